@@ -1,0 +1,56 @@
+cmake_minimum_required(VERSION 3.20)
+project(cagemark VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)   # CGAL warns otherwise; benches need optimisation
+endif()
+set(CGAL_DO_NOT_WARN_ABOUT_CMAKE_BUILD_TYPE TRUE)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(CAGEMARK_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(CAGEMARK_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(CAGEMARK_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+
+if(CAGEMARK_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# ---- dependencies (all Debian packages; see scripts/install-deps.sh) ----
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(spectra REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(OpenSSL REQUIRED)
+find_package(nanoflann REQUIRED)
+find_package(CGAL REQUIRED)
+find_package(OpenMesh REQUIRED CONFIG)   # CONFIG: CGAL ships a FindOpenMesh module that would shadow it; targets OpenMeshCore/OpenMeshTools
+find_package(TBB REQUIRED)
+# OpenSubdiv: Debian's OpenSubdivConfig.cmake is broken (references missing static libs): import by hand.
+find_path(OSD_INCLUDE_DIR opensubdiv/version.h REQUIRED)
+find_library(OSD_CPU_LIBRARY osdCPU REQUIRED)
+add_library(OpenSubdiv::osdCPU SHARED IMPORTED)
+set_target_properties(OpenSubdiv::osdCPU PROPERTIES IMPORTED_LOCATION "${OSD_CPU_LIBRARY}"
+                      INTERFACE_INCLUDE_DIRECTORIES "${OSD_INCLUDE_DIR}")
+
+# Warnings on our own targets only.
+function(cagemark_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-maybe-uninitialized)
+endfunction()
+
+set(CAGEMARK_SHARED_DATA "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of shared public test assets")
+
+add_subdirectory(src)
+add_subdirectory(formats)
+add_subdirectory(tools)
+
+if(CAGEMARK_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(CAGEMARK_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

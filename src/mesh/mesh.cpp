@@ -1,0 +1,290 @@
+#include "mesh/mesh.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <sstream>
+#include <unordered_map>
+
+#include "core/error.h"
+
+namespace cagemark {
+
+namespace {
+
+std::uint64_t edge_key(std::uint32_t a, std::uint32_t b) {
+  return (static_cast<std::uint64_t>(a) << 32) | b;
+}
+
+struct UnionFind {
+  std::vector<std::uint32_t> parent;
+  explicit UnionFind(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0u); }
+  std::uint32_t find(std::uint32_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  }
+  void unite(std::uint32_t a, std::uint32_t b) { parent[find(a)] = find(b); }
+};
+
+void check_faces(const Topology& t) {
+  std::size_t total = 0;
+  for (std::size_t f = 0; f < t.face_sizes.size(); ++f) {
+    if (t.face_sizes[f] < 3)
+      throw InputError("face " + std::to_string(f) + " has " + std::to_string(t.face_sizes[f]) +
+                       " vertices; every face needs at least 3");
+    total += t.face_sizes[f];
+  }
+  if (total != t.face_vertices.size())
+    throw InputError("face index list has " + std::to_string(t.face_vertices.size()) +
+                     " entries but the face sizes add up to " + std::to_string(total));
+  const auto off = t.face_offsets();
+  for (std::size_t f = 0; f < t.num_faces(); ++f) {
+    for (std::size_t i = off[f]; i < off[f + 1]; ++i) {
+      if (t.face_vertices[i] >= t.num_vertices)
+        throw InputError("face " + std::to_string(f) + " references vertex " +
+                         std::to_string(t.face_vertices[i]) + " but the cage has only " +
+                         std::to_string(t.num_vertices) + " vertices (0-based)");
+      for (std::size_t j = off[f]; j < i; ++j)
+        if (t.face_vertices[j] == t.face_vertices[i])
+          throw InputError("face " + std::to_string(f) + " is degenerate: it uses vertex " +
+                           std::to_string(t.face_vertices[i]) +
+                           " twice; every face needs distinct vertices");
+    }
+  }
+}
+
+void check_manifold(const Topology& t) {
+  const auto off = t.face_offsets();
+  // Directed half-edges: each may appear once; the undirected edge at most twice.
+  std::unordered_map<std::uint64_t, std::uint32_t> half;  // (a,b) -> face
+  half.reserve(t.face_vertices.size() * 2);
+  for (std::size_t f = 0; f < t.num_faces(); ++f) {
+    const std::size_t n = t.face_sizes[f];
+    for (std::size_t i = 0; i < n; ++i) {
+      std::uint32_t a = t.face_vertices[off[f] + i], b = t.face_vertices[off[f] + (i + 1) % n];
+      auto [it, inserted] = half.emplace(edge_key(a, b), static_cast<std::uint32_t>(f));
+      if (!inserted) {
+        bool reverse_exists = half.count(edge_key(b, a)) > 0;
+        std::string e = "(" + std::to_string(a) + ", " + std::to_string(b) + ")";
+        if (reverse_exists)
+          throw InputError("cage is non-manifold: edge " + e + " is shared by more than two faces (" +
+                           std::to_string(it->second) + ", " + std::to_string(f) +
+                           ", ...); a cage must be a 2-manifold");
+        throw InputError("faces " + std::to_string(it->second) + " and " + std::to_string(f) +
+                         " both traverse edge " + e +
+                         " in the same direction: the faces are duplicated or inconsistently "
+                         "oriented; a cage must be a consistently oriented 2-manifold");
+      }
+    }
+  }
+  // Bow-tie vertices: the corners around a vertex must form one fan, i.e. be connected through
+  // the edges incident to the vertex.
+  UnionFind uf(t.face_vertices.size());
+  std::unordered_map<std::uint64_t, std::uint32_t> corner_of_out;  // half-edge (v,next) -> corner
+  corner_of_out.reserve(t.face_vertices.size());
+  for (std::size_t f = 0; f < t.num_faces(); ++f) {
+    const std::size_t n = t.face_sizes[f];
+    for (std::size_t i = 0; i < n; ++i) {
+      std::uint32_t v = t.face_vertices[off[f] + i], nx = t.face_vertices[off[f] + (i + 1) % n];
+      corner_of_out[edge_key(v, nx)] = static_cast<std::uint32_t>(off[f] + i);
+    }
+  }
+  for (std::size_t f = 0; f < t.num_faces(); ++f) {
+    const std::size_t n = t.face_sizes[f];
+    for (std::size_t i = 0; i < n; ++i) {
+      // corner at v = face_vertices[off+i]; its incoming edge is (prev, v); the neighbouring
+      // face across that edge traverses (v, prev) and owns the corner at v there.
+      std::uint32_t v = t.face_vertices[off[f] + i];
+      std::uint32_t prev = t.face_vertices[off[f] + (i + n - 1) % n];
+      auto it = corner_of_out.find(edge_key(v, prev));
+      if (it != corner_of_out.end()) uf.unite(static_cast<std::uint32_t>(off[f] + i), it->second);
+    }
+  }
+  std::vector<std::int64_t> root_of_vertex(t.num_vertices, -1);
+  for (std::size_t c = 0; c < t.face_vertices.size(); ++c) {
+    std::uint32_t v = t.face_vertices[c];
+    std::int64_t r = uf.find(static_cast<std::uint32_t>(c));
+    if (root_of_vertex[v] < 0)
+      root_of_vertex[v] = r;
+    else if (root_of_vertex[v] != r)
+      throw InputError("cage is non-manifold at vertex " + std::to_string(v) +
+                       ": its faces form more than one fan (a bow-tie vertex); a cage must be a "
+                       "2-manifold");
+  }
+}
+
+}  // namespace
+
+std::vector<std::pair<std::uint32_t, std::uint32_t>> unique_edges(const Topology& t) {
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> e;
+  e.reserve(t.face_vertices.size());
+  const auto off = t.face_offsets();
+  for (std::size_t f = 0; f < t.num_faces(); ++f) {
+    const std::size_t n = t.face_sizes[f];
+    for (std::size_t i = 0; i < n; ++i) {
+      std::uint32_t a = t.face_vertices[off[f] + i], b = t.face_vertices[off[f] + (i + 1) % n];
+      if (a == b) continue;
+      e.emplace_back(std::min(a, b), std::max(a, b));
+    }
+  }
+  std::sort(e.begin(), e.end());
+  e.erase(std::unique(e.begin(), e.end()), e.end());
+  return e;
+}
+
+std::size_t connected_components(const Topology& t) {
+  UnionFind uf(t.num_vertices);
+  for (auto [a, b] : unique_edges(t)) uf.unite(a, b);
+  std::size_t n = 0;
+  for (std::size_t v = 0; v < t.num_vertices; ++v) n += uf.find(static_cast<std::uint32_t>(v)) == v;
+  return n;
+}
+
+void validate_mesh(const Topology& t, const Positions& p) {
+  if (static_cast<std::size_t>(p.rows()) != t.num_vertices)
+    throw InputError("cage has " + std::to_string(t.num_vertices) + " vertices but " +
+                     std::to_string(p.rows()) + " positions");
+  if (t.num_vertices == 0) throw InputError("cage has no vertices");
+  if (t.num_faces() == 0) throw InputError("cage has no faces (a point cloud is not a cage)");
+  for (Eigen::Index i = 0; i < p.rows(); ++i)
+    for (int c = 0; c < 3; ++c)
+      if (!std::isfinite(p(i, c)))
+        throw InputError("vertex " + std::to_string(i) + " has a non-finite coordinate (" +
+                         (std::isnan(p(i, c)) ? std::string("NaN") : std::string("Inf")) +
+                         "); every coordinate must be a finite number");
+  check_faces(t);
+  check_manifold(t);
+}
+
+void validate_cage(const Cage& cage) {
+  const Topology& t = cage.topology;
+  validate_mesh(t, cage.positions);
+  const auto edges = unique_edges(t);
+  for (const Crease& c : cage.tags.creases) {
+    if (c.v0 >= t.num_vertices || c.v1 >= t.num_vertices)
+      throw InputError("crease (" + std::to_string(c.v0) + ", " + std::to_string(c.v1) +
+                       ") references a vertex beyond the cage's " + std::to_string(t.num_vertices));
+    auto key = std::make_pair(std::min(c.v0, c.v1), std::max(c.v0, c.v1));
+    if (!std::binary_search(edges.begin(), edges.end(), key))
+      throw InputError("crease (" + std::to_string(c.v0) + ", " + std::to_string(c.v1) +
+                       ") is not an edge of the cage");
+    if (!std::isfinite(c.sharpness) || c.sharpness < 0)
+      throw InputError("crease (" + std::to_string(c.v0) + ", " + std::to_string(c.v1) +
+                       ") has an invalid sharpness; it must be a finite number >= 0");
+  }
+  for (const Corner& c : cage.tags.corners) {
+    if (c.v >= t.num_vertices)
+      throw InputError("corner tag references vertex " + std::to_string(c.v) +
+                       " but the cage has only " + std::to_string(t.num_vertices) + " vertices");
+    if (!std::isfinite(c.sharpness) || c.sharpness < 0)
+      throw InputError("corner at vertex " + std::to_string(c.v) +
+                       " has an invalid sharpness; it must be a finite number >= 0");
+  }
+  for (std::uint32_t h : cage.tags.holes)
+    if (h >= t.num_faces())
+      throw InputError("hole tag references face " + std::to_string(h) + " but the cage has only " +
+                       std::to_string(t.num_faces()) + " faces");
+}
+
+BoundingBox bounding_box(const Positions& p) {
+  BoundingBox b;
+  if (p.rows() == 0) {
+    b.min = b.max = Eigen::Vector3d::Zero();
+    return b;
+  }
+  b.min = p.colwise().minCoeff().transpose();
+  b.max = p.colwise().maxCoeff().transpose();
+  return b;
+}
+
+Normalisation normalisation_of(const Positions& p) {
+  BoundingBox b = bounding_box(p);
+  Normalisation n;
+  n.center = b.center();
+  double side = b.largest_side();
+  if (!(side > 0) || !std::isfinite(side))
+    throw InputError("cage has zero extent (all vertices coincide); it cannot be normalised");
+  n.scale = 1.0 / side;
+  return n;
+}
+
+Positions normalise(const Positions& p, const Normalisation& n) {
+  Positions out = p;
+  out.rowwise() -= n.center.transpose();
+  out *= n.scale;
+  return out;
+}
+
+Positions denormalise(const Positions& p, const Normalisation& n) {
+  Positions out = p / n.scale;
+  out.rowwise() += n.center.transpose();
+  return out;
+}
+
+Digest topology_hash(const Topology& t) {
+  Sha256 h;
+  h.update("cagemark-topology-v1", 20);
+  h.update_u64(t.num_vertices);
+  h.update_u64(t.face_sizes.size());
+  for (auto s : t.face_sizes) h.update_u64(s);
+  for (auto v : t.face_vertices) h.update_u64(v);
+  return h.finish();
+}
+
+Digest cage_hash(const Cage& c) {
+  Sha256 h;
+  h.update("cagemark-cage-v1", 16);
+  Digest th = topology_hash(c.topology);
+  h.update(th.data(), th.size());
+  for (Eigen::Index i = 0; i < c.positions.rows(); ++i)
+    for (int k = 0; k < 3; ++k) h.update_double(c.positions(i, k));
+  h.update_u64(static_cast<std::uint64_t>(c.tags.scheme));
+  h.update_u64(static_cast<std::uint64_t>(c.tags.boundary));
+  h.update_u64(c.tags.smooth_triangles);
+  for (auto& cr : c.tags.creases) {
+    h.update_u64(cr.v0);
+    h.update_u64(cr.v1);
+    h.update_double(cr.sharpness);
+  }
+  for (auto& co : c.tags.corners) {
+    h.update_u64(co.v);
+    h.update_double(co.sharpness);
+  }
+  for (auto f : c.tags.holes) h.update_u64(f);
+  return h.finish();
+}
+
+std::vector<std::array<std::uint32_t, 3>> fan_triangulate(const Topology& t) {
+  std::vector<std::array<std::uint32_t, 3>> tris;
+  tris.reserve(t.face_vertices.size());
+  const auto off = t.face_offsets();
+  for (std::size_t f = 0; f < t.num_faces(); ++f)
+    for (std::size_t i = 1; i + 1 < t.face_sizes[f]; ++i)
+      tris.push_back({t.face_vertices[off[f]], t.face_vertices[off[f] + i],
+                      t.face_vertices[off[f] + i + 1]});
+  return tris;
+}
+
+std::string describe(const Topology& t) {
+  std::size_t tri = 0, quad = 0, ngon = 0;
+  for (auto s : t.face_sizes) (s == 3 ? tri : s == 4 ? quad : ngon)++;
+  const auto edges = unique_edges(t);
+  // boundary edges: undirected edges used by one face
+  std::unordered_map<std::uint64_t, int> uses;
+  const auto off = t.face_offsets();
+  for (std::size_t f = 0; f < t.num_faces(); ++f)
+    for (std::size_t i = 0; i < t.face_sizes[f]; ++i) {
+      std::uint32_t a = t.face_vertices[off[f] + i],
+                    b = t.face_vertices[off[f] + (i + 1) % t.face_sizes[f]];
+      uses[edge_key(std::min(a, b), std::max(a, b))]++;
+    }
+  std::size_t boundary = 0;
+  for (auto& [k, n] : uses) boundary += n == 1;
+  std::ostringstream s;
+  s << t.num_vertices << " vertices, " << t.num_faces() << " faces (" << tri << " tri, " << quad
+    << " quad, " << ngon << " n-gon), " << edges.size() << " edges, " << boundary
+    << " boundary edges";
+  return s.str();
+}
+
+}  // namespace cagemark

@@ -1,0 +1,2 @@
+# placeholder until the module lands
+add_library(cagemark_spectral INTERFACE)
