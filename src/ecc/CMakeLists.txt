@@ -1,2 +1,3 @@
-# placeholder until the module lands
-add_library(cagemark_ecc INTERFACE)
+add_library(cagemark_ecc STATIC convolutional.cpp viterbi.cpp repetition.cpp interleaver.cpp)
+target_link_libraries(cagemark_ecc PUBLIC cagemark_core)
+cagemark_warnings(cagemark_ecc)
