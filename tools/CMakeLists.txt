@@ -1,1 +1,10 @@
-# placeholder until the CLI lands
+# The CLI: a library (so tests run it in-process through run()) and a thin main.
+add_library(cagemark_cli STATIC cli.cpp commands.cpp key.cpp bench_command.cpp)
+target_include_directories(cagemark_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(cagemark_cli PUBLIC cagemark_pipeline cagemark_robustness cagemark_attacks
+                      PRIVATE CLI11::CLI11)
+cagemark_warnings(cagemark_cli)
+
+add_executable(cagemark main.cpp)
+target_link_libraries(cagemark PRIVATE cagemark_cli)
+cagemark_warnings(cagemark)

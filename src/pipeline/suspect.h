@@ -1,0 +1,34 @@
+#pragma once
+/// \file suspect.h
+/// Bringing a suspect into correspondence with a reference cage: same vertex order (identity),
+/// or recovered after a relabelling and a change of pose (moment-based start + ICP with scale,
+/// then topology-guided matching); then the global fit that removes the pose (similarity) or any
+/// global linear deformation (affine — our extension; the paper registers rigidly).
+#include <string>
+
+#include "mesh/mesh.h"
+
+namespace cagemark {
+
+enum class Align {
+  None,        ///< use the suspect's coordinates as they are (the paper's Sec. 4.3 experiments)
+  Similarity,  ///< least-squares rotation + uniform scale + translation onto the reference
+  Affine,      ///< least-squares affine map onto the reference (removes non-uniform scaling)
+};
+const char* align_name(Align a);
+Align parse_align(const std::string& s);
+
+struct Correspondence {
+  bool found = false;
+  std::string method;    ///< "identity", "registration" (relabelled/moved), or "" when not found
+  std::string reason;    ///< why not found
+  Positions positions;   ///< #V(reference) × 3: suspect vertex matched to each reference vertex,
+                         ///< after the global fit (in the reference's units)
+  double fit_rms = 0;    ///< RMS distance to the reference after the fit, relative to its bbox side
+};
+
+/// `align` chooses the global fit once correspondence is known.
+Correspondence correspond(const Cage& reference, const Topology& suspect_topology,
+                          const Positions& suspect_positions, Align align);
+
+}  // namespace cagemark

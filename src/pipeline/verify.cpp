@@ -1,0 +1,128 @@
+#include "pipeline/verify.h"
+
+#include <chrono>
+
+#include "formats/cage_io.h"
+#include "core/error.h"
+#include "core/file_io.h"
+#include "watermark/detection.h"
+
+namespace cagemark {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+}  // namespace
+
+nlohmann::json CageVerdict::to_json() const {
+  nlohmann::json j;
+  j["cage_index"] = cage_index;
+  j["cage_name"] = cage_name;
+  j["detected"] = detected;
+  j["correspondence"] = correspondence;
+  if (!reason.empty()) j["reason"] = reason;
+  j["fit_rms"] = fit_rms;
+  j["message"] = extraction.decoded.empty() ? "" : bits_to_hex(extraction.decoded);
+  j["expected_message"] = bits_to_hex(expected);
+  j["bits_total"] = extraction.bits_total;
+  j["bits_matched"] = extraction.bits_matched;
+  j["bit_error_rate"] = extraction.bit_error_rate;
+  j["correlation"] = extraction.correlation;
+  j["false_alarm_probability"] = extraction.false_alarm_probability;
+  j["mark_strength"] = extraction.mark_strength;
+  return j;
+}
+
+nlohmann::json VerifyReport::to_json() const {
+  nlohmann::json j;
+  j["suspect"] = suspect;
+  j["record"] = record;
+  j["detected"] = detected;
+  j["threshold"] = threshold;
+  // Top-level figures are those of the best cage (lowest false-alarm probability).
+  const CageVerdict* best = nullptr;
+  for (const auto& c : cages)
+    if (!best || c.extraction.false_alarm_probability < best->extraction.false_alarm_probability)
+      best = &c;
+  if (best) {
+    nlohmann::json b = best->to_json();
+    for (const char* k : {"message", "bits_total", "bits_matched", "bit_error_rate", "correlation",
+                          "false_alarm_probability", "correspondence", "mark_strength"})
+      j[k] = b[k];
+  }
+  nlohmann::json cj = nlohmann::json::array();
+  for (const auto& c : cages) cj.push_back(c.to_json());
+  j["cages"] = cj;
+  j["timings_ms"] = timings_ms;
+  return j;
+}
+
+CageAnalysis checked_analysis(const CageRecord& rec, const SpectralOptions& spectral) {
+  CageAnalysis a = analyse_for_plan(rec.original, rec.plan, spectral);
+  const BasisDigest d = basis_digest(a.basis, rec.plan.first_column + rec.plan.used());
+  const std::string diff = compare_digest(rec.basis_digest, d);
+  if (!diff.empty())
+    throw RecordError("this cagemark computes a different spectral basis for the recorded cage "
+                      "than the one that embedded the mark (" + diff +
+                      "); verifying would give a wrong verdict — use the cagemark version that "
+                      "wrote the record (" + std::string("see its tool.version") + ")");
+  return a;
+}
+
+CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
+                        const Topology& st, const Positions& sp, const Bytes& key, Align align,
+                        double threshold) {
+  CageVerdict v;
+  v.cage_index = rec.index;
+  v.cage_name = rec.original.name;
+  v.expected = rec.message;
+  v.extraction.bits_total = rec.plan.bits;
+  Correspondence c = correspond(rec.original, st, sp, align);
+  if (!c.found) {
+    v.correspondence = "none";
+    v.reason = c.reason;
+    v.extraction.false_alarm_probability = 1.0;
+    return v;
+  }
+  v.correspondence = c.method;
+  v.fit_rms = c.fit_rms;
+  v.extraction = extract(rec.plan, analysis, c.positions, key, rec.message);
+  v.detected = v.extraction.false_alarm_probability < threshold;
+  return v;
+}
+
+VerifyReport verify_file(const VerifyOptions& o) {
+  const auto t_start = Clock::now();
+  if (o.key.empty()) throw UsageError("no key: set CAGEMARK_KEY or pass --key-file");
+  if (o.record.empty()) throw UsageError("verify needs --record PATH");
+  if (!(o.threshold > 0 && o.threshold < 1))
+    throw UsageError("--threshold must be in (0, 1)");
+  VerifyReport report;
+  report.suspect = o.suspect;
+  report.record = o.record;
+  report.threshold = o.threshold;
+
+  auto t0 = Clock::now();
+  Record rec = parse_record(read_file(o.record, std::size_t(1) << 30), o.key);
+  report.timings_ms["record"] = ms_since(t0);
+  t0 = Clock::now();
+  CageDocument doc = read_cage(o.suspect);
+  report.timings_ms["read"] = ms_since(t0);
+
+  for (const CageRecord& cr : rec.cages) {
+    t0 = Clock::now();
+    CageAnalysis a = checked_analysis(cr, o.spectral);
+    report.timings_ms["spectral"] += ms_since(t0);
+    t0 = Clock::now();
+    report.cages.push_back(verify_cage(cr, a, doc.cage.topology, doc.cage.positions, o.key,
+                                       o.align, o.threshold));
+    report.timings_ms["extract"] += ms_since(t0);
+    report.detected = report.detected || report.cages.back().detected;
+  }
+  report.timings_ms["total"] = ms_since(t_start);
+  return report;
+}
+
+}  // namespace cagemark

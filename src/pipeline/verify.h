@@ -1,0 +1,62 @@
+#pragma once
+/// \file verify.h
+/// `cagemark verify`: bring a suspect into correspondence with a record's cage and extract.
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "core/prf.h"
+#include "pipeline/suspect.h"
+#include "record/record.h"
+#include "watermark/mark.h"
+
+namespace cagemark {
+
+/// Default detection threshold on the false-alarm probability.
+constexpr double kDefaultThreshold = 1e-6;
+
+struct VerifyOptions {
+  std::string suspect;
+  std::string record;
+  Bytes key;
+  double threshold = kDefaultThreshold;
+  Align align = Align::Affine;
+  SpectralOptions spectral;
+};
+
+/// Verdict for one recorded cage.
+struct CageVerdict {
+  std::size_t cage_index = 0;
+  std::string cage_name;
+  bool detected = false;
+  std::string correspondence;   ///< "identity", "registration" or "none"
+  std::string reason;           ///< when no extraction was possible
+  double fit_rms = 0;
+  Extraction extraction;
+  Bits expected;
+  nlohmann::json to_json() const;
+};
+
+struct VerifyReport {
+  std::string suspect, record;
+  bool detected = false;        ///< any recorded cage detected
+  std::vector<CageVerdict> cages;
+  double threshold = kDefaultThreshold;
+  std::map<std::string, double> timings_ms;
+  /// Stable schema: detected, message (hex), bits_total, bits_matched, correlation,
+  /// false_alarm_probability, bit_error_rate (best cage), cages[], threshold, timings_ms.
+  nlohmann::json to_json() const;
+};
+
+/// Verifies one suspect mesh (already read) against one recorded cage. The analysis may be
+/// precomputed with analyse_for_plan (benches reuse it); it is checked against the digest.
+CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
+                        const Topology& suspect_topology, const Positions& suspect_positions,
+                        const Bytes& key, Align align, double threshold);
+
+/// Recomputes the reference analysis and checks it against the record's basis digest
+/// (RecordError naming the first differing column if this build computes another basis).
+CageAnalysis checked_analysis(const CageRecord& rec, const SpectralOptions& spectral);
+
+VerifyReport verify_file(const VerifyOptions& options);
+
+}  // namespace cagemark

@@ -1,0 +1,299 @@
+#include "record/record.h"
+
+#include "core/error.h"
+
+namespace cagemark {
+
+using nlohmann::json;
+
+std::string key_id(const Bytes& key) {
+  Digest d = hmac_sha256(key, std::string("cagemark/key-id/v1"));
+  return to_hex(d.data(), 8);
+}
+
+namespace {
+
+json cage_to_json(const Cage& c) {
+  json j;
+  j["name"] = c.name;
+  j["num_vertices"] = c.topology.num_vertices;
+  j["face_sizes"] = c.topology.face_sizes;
+  j["face_vertices"] = c.topology.face_vertices;
+  std::vector<double> pos(static_cast<std::size_t>(c.positions.size()));
+  for (Eigen::Index i = 0; i < c.positions.rows(); ++i)
+    for (int k = 0; k < 3; ++k) pos[static_cast<std::size_t>(3 * i + k)] = c.positions(i, k);
+  j["positions"] = pos;
+  j["scheme"] = scheme_name(c.tags.scheme);
+  j["scheme_given"] = c.tags.scheme_given;
+  j["boundary_interpolation"] = boundary_name(c.tags.boundary);
+  j["smooth_triangles"] = c.tags.smooth_triangles;
+  json cr = json::array();
+  for (auto& e : c.tags.creases) cr.push_back({e.v0, e.v1, e.sharpness});
+  j["creases"] = cr;
+  json co = json::array();
+  for (auto& e : c.tags.corners) co.push_back({e.v, e.sharpness});
+  j["corners"] = co;
+  j["holes"] = c.tags.holes;
+  return j;
+}
+
+template <class T>
+T get(const json& j, const char* key, const std::string& where) {
+  auto it = j.find(key);
+  if (it == j.end()) throw RecordError("record is missing '" + where + key + "'");
+  try {
+    return it->get<T>();
+  } catch (const json::exception&) {
+    throw RecordError("record field '" + where + key + "' has the wrong type");
+  }
+}
+
+Cage cage_from_json(const json& j) {
+  Cage c;
+  const std::string w = "cage.";
+  c.name = get<std::string>(j, "name", w);
+  c.topology.num_vertices = get<std::size_t>(j, "num_vertices", w);
+  c.topology.face_sizes = get<std::vector<std::uint32_t>>(j, "face_sizes", w);
+  c.topology.face_vertices = get<std::vector<std::uint32_t>>(j, "face_vertices", w);
+  auto pos = get<std::vector<double>>(j, "positions", w);
+  if (pos.size() != 3 * c.topology.num_vertices)
+    throw RecordError("record cage has " + std::to_string(pos.size()) + " coordinates for " +
+                      std::to_string(c.topology.num_vertices) + " vertices");
+  c.positions.resize(static_cast<Eigen::Index>(c.topology.num_vertices), 3);
+  for (std::size_t i = 0; i < pos.size(); ++i)
+    c.positions(static_cast<Eigen::Index>(i / 3), static_cast<int>(i % 3)) = pos[i];
+  try {
+    c.tags.scheme = parse_scheme(get<std::string>(j, "scheme", w));
+    c.tags.boundary = parse_boundary(get<std::string>(j, "boundary_interpolation", w));
+  } catch (const UsageError& e) {
+    throw RecordError(std::string("record cage: ") + e.what());
+  }
+  c.tags.scheme_given = get<bool>(j, "scheme_given", w);
+  c.tags.smooth_triangles = get<bool>(j, "smooth_triangles", w);
+  for (auto& e : get<json>(j, "creases", w)) {
+    if (!e.is_array() || e.size() != 3) throw RecordError("record cage: malformed crease");
+    c.tags.creases.push_back({e[0].get<std::uint32_t>(), e[1].get<std::uint32_t>(), e[2].get<double>()});
+  }
+  for (auto& e : get<json>(j, "corners", w)) {
+    if (!e.is_array() || e.size() != 2) throw RecordError("record cage: malformed corner");
+    c.tags.corners.push_back({e[0].get<std::uint32_t>(), e[1].get<double>()});
+  }
+  c.tags.holes = get<std::vector<std::uint32_t>>(j, "holes", w);
+  try {
+    validate_cage(c);
+  } catch (const InputError& e) {
+    throw RecordError(std::string("record holds an invalid cage: ") + e.what());
+  }
+  return c;
+}
+
+json plan_to_json(const Plan& p) {
+  json j;
+  j["bits"] = p.bits;
+  j["alpha"] = p.alpha;
+  j["alpha_units"] = "fraction of the bounding box's largest side";
+  j["modulation"] = modulation_name(p.modulation);
+  j["T"] = p.T;
+  j["lff_gradient"] = p.lff_gradient;
+  j["code"] = code_name(p.code);
+  j["rate"] = "1/" + std::to_string(p.rate_inverse());
+  j["constraint_length"] = p.conv.constraint_length;
+  json g = json::array();
+  for (auto v : p.conv.generators) {
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "%o", v);
+    g.push_back(buf);
+  }
+  j["generators_octal"] = g;
+  j["terminated"] = p.conv.terminate;
+  j["code_length"] = p.code_length;
+  j["first_coefficient_column"] = p.first_column;
+  j["coefficients_used"] = p.used_coefficients;
+  j["copies"] = p.copies();
+  j["scramble"] = p.scramble;
+  j["weighted_combining"] = p.weighted_combining;
+  j["salt"] = p.salt;
+  return j;
+}
+
+Plan plan_from_json(const json& j) {
+  const std::string w = "watermark.";
+  Plan p;
+  p.bits = get<std::size_t>(j, "bits", w);
+  p.alpha = get<double>(j, "alpha", w);
+  try {
+    p.modulation = parse_modulation(get<std::string>(j, "modulation", w));
+    p.code = parse_code(get<std::string>(j, "code", w));
+  } catch (const UsageError& e) {
+    throw RecordError(std::string("record: ") + e.what());
+  }
+  p.T = get<std::size_t>(j, "T", w);
+  p.lff_gradient = get<double>(j, "lff_gradient", w);
+  p.conv.constraint_length = get<int>(j, "constraint_length", w);
+  p.conv.generators.clear();
+  for (auto& g : get<std::vector<std::string>>(j, "generators_octal", w)) {
+    std::size_t used = 0;
+    unsigned long v = 0;
+    try {
+      v = std::stoul(g, &used, 8);
+    } catch (...) {
+      used = 0;
+    }
+    if (used != g.size() || g.empty()) throw RecordError("record: bad octal generator '" + g + "'");
+    p.conv.generators.push_back(static_cast<std::uint32_t>(v));
+  }
+  p.conv.terminate = get<bool>(j, "terminated", w);
+  try {
+    validate(p.conv);
+  } catch (const UsageError& e) {
+    throw RecordError(std::string("record: ") + e.what());
+  }
+  p.code_length = get<std::size_t>(j, "code_length", w);
+  p.first_column = get<std::size_t>(j, "first_coefficient_column", w);
+  p.used_coefficients = get<std::size_t>(j, "coefficients_used", w);
+  p.scramble = get<bool>(j, "scramble", w);
+  p.weighted_combining = get<bool>(j, "weighted_combining", w);
+  p.salt = get<std::string>(j, "salt", w);
+  if (p.bits < 1 || p.bits > 64) throw RecordError("record: payload size out of range");
+  std::size_t expected_length = 0;
+  try {
+    expected_length = coded_length(p.conv, p.bits);
+  } catch (const UsageError& e) {
+    throw RecordError(std::string("record: ") + e.what());
+  }
+  if (p.code_length != expected_length || p.used_coefficients < p.code_length)
+    throw RecordError("record: code length does not match the code parameters");
+  return p;
+}
+
+}  // namespace
+
+json record_to_json(const Record& r) {
+  json j;
+  j["format"] = kRecordFormat;
+  j["format_version"] = r.format_version;
+  j["tool"] = {{"name", "cagemark"}, {"version", r.tool_version}};
+  j["key_id"] = r.key_id;
+  j["asset"] = {{"format", r.asset_format},
+                {"input", r.input_path},
+                {"input_sha256", r.input_sha256},
+                {"output", r.output_path},
+                {"output_sha256", r.output_sha256}};
+  json cages = json::array();
+  for (const CageRecord& c : r.cages) {
+    json cj;
+    cj["index"] = c.index;
+    cj["cage"] = cage_to_json(c.original);
+    cj["cage_sha256"] = to_hex(cage_hash(c.original));
+    cj["normalisation"] = {{"center", {c.normalisation.center.x(), c.normalisation.center.y(),
+                                       c.normalisation.center.z()}},
+                           {"scale", c.normalisation.scale},
+                           {"definition", "normalised = (p - center) * scale; center = bbox center, "
+                                          "scale = 1 / bbox largest side"}};
+    cj["watermark"] = plan_to_json(c.plan);
+    cj["message_hex"] = bits_to_hex(c.message);
+    cj["basis"] = {{"solver", c.basis_solver},
+                   {"null_dimension", c.plan.first_column},
+                   {"digest",
+                    {{"eigenvalues", c.basis_digest.eigenvalues},
+                     {"probes", c.basis_digest.probes},
+                     {"sha256", c.basis_digest.sha256}}}};
+    cj["embed_report"] = c.embed_report.is_null() ? json::object() : c.embed_report;
+    cages.push_back(cj);
+  }
+  j["cages"] = cages;
+  return j;
+}
+
+Record record_from_json(const json& j) {
+  Record r;
+  r.format_version = get<int>(j, "format_version", "");
+  r.tool_version = get<json>(j, "tool", "").value("version", "");
+  r.key_id = get<std::string>(j, "key_id", "");
+  const json asset = get<json>(j, "asset", "");
+  r.asset_format = get<std::string>(asset, "format", "asset.");
+  r.input_path = get<std::string>(asset, "input", "asset.");
+  r.input_sha256 = get<std::string>(asset, "input_sha256", "asset.");
+  r.output_path = get<std::string>(asset, "output", "asset.");
+  r.output_sha256 = get<std::string>(asset, "output_sha256", "asset.");
+  for (const json& cj : get<json>(j, "cages", "")) {
+    CageRecord c;
+    c.index = get<std::size_t>(cj, "index", "cages[].");
+    c.original = cage_from_json(get<json>(cj, "cage", "cages[]."));
+    if (to_hex(cage_hash(c.original)) != get<std::string>(cj, "cage_sha256", "cages[]."))
+      throw RecordError("record: the stored cage does not match its hash");
+    const json nj = get<json>(cj, "normalisation", "cages[].");
+    auto center = get<std::vector<double>>(nj, "center", "normalisation.");
+    if (center.size() != 3) throw RecordError("record: normalisation center must have 3 numbers");
+    c.normalisation.center = Eigen::Vector3d(center[0], center[1], center[2]);
+    c.normalisation.scale = get<double>(nj, "scale", "normalisation.");
+    c.plan = plan_from_json(get<json>(cj, "watermark", "cages[]."));
+    try {
+      c.message = hex_to_bits(get<std::string>(cj, "message_hex", "cages[]."), c.plan.bits);
+    } catch (const UsageError& e) {
+      throw RecordError(std::string("record: bad message: ") + e.what());
+    }
+    const json bj = get<json>(cj, "basis", "cages[].");
+    c.basis_solver = get<std::string>(bj, "solver", "basis.");
+    const json dj = get<json>(bj, "digest", "basis.");
+    c.basis_digest.eigenvalues = get<std::vector<double>>(dj, "eigenvalues", "basis.digest.");
+    c.basis_digest.probes = get<std::vector<double>>(dj, "probes", "basis.digest.");
+    c.basis_digest.sha256 = get<std::string>(dj, "sha256", "basis.digest.");
+    c.embed_report = cj.value("embed_report", json::object());
+    r.cages.push_back(std::move(c));
+  }
+  if (r.cages.empty()) throw RecordError("record lists no cages");
+  return r;
+}
+
+namespace {
+std::string mac_of(const json& body, const Bytes& key) {
+  return to_hex(hmac_sha256(key, "cagemark-record-mac-v1\n" + body.dump()));
+}
+}  // namespace
+
+std::string serialize_record(const Record& r, const Bytes& key) {
+  json j = record_to_json(r);
+  const std::string mac = mac_of(j, key);
+  j["mac"] = {{"algorithm", "HMAC-SHA256"}, {"value", mac}};
+  return j.dump(1) + "\n";
+}
+
+Record parse_record(const std::string& text, const Bytes& key, std::size_t max_depth) {
+  std::size_t depth = 0;
+  json j;
+  try {
+    j = json::parse(text, [&](int d, json::parse_event_t, json&) {
+      depth = std::max(depth, static_cast<std::size_t>(d));
+      if (depth > max_depth)
+        throw RecordError("record JSON nests deeper than " + std::to_string(max_depth) + " levels");
+      return true;
+    });
+  } catch (const json::parse_error& e) {
+    throw RecordError(std::string("record is not valid JSON: ") + e.what());
+  }
+  if (!j.is_object() || j.value("format", "") != kRecordFormat)
+    throw RecordError("file is not a cagemark record (no \"format\": \"cagemark-record\")");
+  if (!j.contains("format_version") || !j["format_version"].is_number_integer())
+    throw RecordError("record has no integer format_version");
+  const int version = j["format_version"].get<int>();
+  if (version > kRecordFormatVersion)
+    throw RecordError("record format version " + std::to_string(version) +
+                      " is newer than this cagemark supports (" +
+                      std::to_string(kRecordFormatVersion) + "); upgrade cagemark");
+  if (version < 1) throw RecordError("record format version " + std::to_string(version) + " is invalid");
+  const std::string rid = j.value("key_id", "");
+  if (!rid.empty() && rid != key_id(key))
+    throw RecordError("record was made with another key (key id " + rid + ", yours is " +
+                      key_id(key) + ")");
+  if (!j.contains("mac") || !j["mac"].is_object() || !j["mac"].contains("value") ||
+      !j["mac"]["value"].is_string())
+    throw RecordError("record carries no MAC; it cannot be trusted");
+  const std::string mac = j["mac"]["value"].get<std::string>();
+  j.erase("mac");
+  if (!equal_constant_time(mac, mac_of(j, key)))
+    throw RecordError("record MAC does not match: the record was modified after it was written");
+  return record_from_json(j);
+}
+
+}  // namespace cagemark

@@ -1,0 +1,60 @@
+#pragma once
+/// \file record.h
+/// The reference record: a versioned JSON sidecar (`<output>.cagemark.json`) with everything
+/// verification needs — the original cage in full precision, normalisation, every parameter,
+/// the message, a key identifier (never the key), the basis digest, file hashes — and an
+/// HMAC-SHA256 over all of it, so a tampered record, or one made with another key, is refused.
+/// It holds the original geometry: keep it private (see the README's threat model).
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "core/bits.h"
+#include "core/prf.h"
+#include "mesh/mesh.h"
+#include "spectral/basis.h"
+#include "watermark/options.h"
+
+namespace cagemark {
+
+constexpr const char* kRecordFormat = "cagemark-record";
+constexpr int kRecordFormatVersion = 1;
+
+/// One marked cage inside an asset.
+struct CageRecord {
+  std::size_t index = 0;           ///< position of the cage in the asset
+  Cage original;                   ///< topology, full-precision positions, tags
+  Normalisation normalisation;
+  Plan plan;
+  Bits message;
+  std::string basis_solver;        ///< "dense" / "sparse" (informative)
+  BasisDigest basis_digest;
+  nlohmann::json embed_report;     ///< distortion and other figures measured at embed time
+};
+
+struct Record {
+  int format_version = kRecordFormatVersion;
+  std::string tool_version;
+  std::string key_id;
+  std::string asset_format;        ///< "obj", "off", "ply", ...
+  std::string input_path, input_sha256;
+  std::string output_path, output_sha256;
+  std::vector<CageRecord> cages;
+};
+
+/// Public identifier of a key: hex of the first 8 bytes of HMAC-SHA256(key, "cagemark/key-id/v1").
+std::string key_id(const Bytes& key);
+
+/// Record → JSON without the MAC (the MAC covers exactly this document's compact dump).
+nlohmann::json record_to_json(const Record& r);
+/// JSON (MAC already checked or absent) → Record. RecordError on a missing/invalid field.
+Record record_from_json(const nlohmann::json& j);
+
+/// Pretty JSON text with "mac": {"algorithm": "HMAC-SHA256", "value": hex}.
+std::string serialize_record(const Record& r, const Bytes& key);
+
+/// Parses and authenticates a record. RecordError (exit code 4) when the text is not a record,
+/// of an unknown/newer format version, made with another key (key ids differ), or its MAC fails.
+Record parse_record(const std::string& text, const Bytes& key, std::size_t max_depth = 64);
+
+}  // namespace cagemark

@@ -1,0 +1,98 @@
+#include "watermark/mark.h"
+
+#include "core/error.h"
+#include "watermark/codec.h"
+#include "watermark/detection.h"
+#include "watermark/plan.h"
+
+namespace cagemark {
+
+std::string cage_salt(const Cage& cage) {
+  Digest d = cage_hash(cage);
+  return to_hex(d.data(), 16);
+}
+
+namespace {
+
+CageAnalysis analyse(const Cage& cage, std::size_t usable, const SpectralOptions& spectral) {
+  CageAnalysis a;
+  a.normalisation = normalisation_of(cage.positions);
+  a.basis = compute_basis(cage.topology, usable, spectral);
+  a.coefficients = coefficients(a.basis, normalise(cage.positions, a.normalisation));
+  return a;
+}
+
+}  // namespace
+
+Prepared prepare_cage(const Cage& cage, const WatermarkOptions& options,
+                      const SpectralOptions& spectral) {
+  const std::size_t n = cage.num_vertices();
+  const std::size_t null_dim = connected_components(cage.topology);
+  const std::size_t available = n > null_dim ? n - null_dim : 0;
+  const bool dense = spectral.solver == SpectralOptions::Solver::Dense ||
+                     (spectral.solver == SpectralOptions::Solver::Auto &&
+                      n <= spectral.dense_max_vertices);
+  Prepared p;
+  p.plan = resolve_code(options, n, null_dim, available, dense);
+  p.plan.salt = cage_salt(cage);
+  p.analysis = analyse(cage, p.plan.used(), spectral);
+  if (p.analysis.basis.null_dimension != null_dim)
+    throw InternalError("basis null dimension " + std::to_string(p.analysis.basis.null_dimension) +
+                        " differs from the cage's " + std::to_string(null_dim) +
+                        " connected components");
+  plan_strengths(p.plan, p.analysis.coefficients, n, options.T);
+  return p;
+}
+
+CageAnalysis analyse_for_plan(const Cage& original, const Plan& plan,
+                              const SpectralOptions& spectral) {
+  CageAnalysis a = analyse(original, plan.used(), spectral);
+  if (a.basis.null_dimension != plan.first_column)
+    throw RecordError("the record's cage has " + std::to_string(a.basis.null_dimension) +
+                      " connected components but the record says " +
+                      std::to_string(plan.first_column));
+  return a;
+}
+
+Positions embed_positions(const Cage& cage, const Prepared& prepared, const Bits& message,
+                          const Bytes& key) {
+  const Plan& plan = prepared.plan;
+  const CageAnalysis& a = prepared.analysis;
+  KeyedTables t = keyed_tables(plan, key);
+  Bits codeword = encode_message(plan, message, t);
+  Eigen::MatrixXd delta_used = modulation_delta(plan, codeword, t);
+  Eigen::MatrixXd delta = Eigen::MatrixXd::Zero(a.basis.size(), 3);
+  delta.middleRows(static_cast<Eigen::Index>(plan.first_column),
+                   static_cast<Eigen::Index>(plan.used())) = delta_used;
+  Positions normalised = normalise(cage.positions, a.normalisation);
+  return denormalise(apply_delta(a.basis, normalised, delta), a.normalisation);
+}
+
+Extraction extract(const Plan& plan, const CageAnalysis& a, const Positions& suspect,
+                   const Bytes& key, const Bits& expected) {
+  if (static_cast<std::size_t>(suspect.rows()) != static_cast<std::size_t>(a.basis.vectors.rows()))
+    throw InternalError("suspect has " + std::to_string(suspect.rows()) +
+                        " vertices, the reference " + std::to_string(a.basis.vectors.rows()));
+  KeyedTables t = keyed_tables(plan, key);
+  // Both cages on the reference basis, in the reference's normalised frame (Sec. 3.5.2).
+  Eigen::MatrixXd c_hat = coefficients(a.basis, normalise(suspect, a.normalisation));
+  Eigen::MatrixXd diff = (c_hat - a.coefficients)
+                             .middleRows(static_cast<Eigen::Index>(plan.first_column),
+                                         static_cast<Eigen::Index>(plan.used()));
+  Extraction e;
+  e.soft = soft_codeword(plan, diff, t);
+  e.decoded = decode_message(plan, e.soft, t);
+  e.bits_total = plan.bits;
+  e.bits_matched = count_equal(e.decoded, expected);
+  e.bit_error_rate =
+      static_cast<double>(e.bits_total - e.bits_matched) / static_cast<double>(e.bits_total);
+  e.correlation = correlation_percent(e.bits_matched, e.bits_total);
+  e.false_alarm_probability = false_alarm_probability(e.bits_matched, e.bits_total);
+  Bits expected_code = encode_message(plan, expected, t);
+  double s = 0;
+  for (std::size_t i = 0; i < e.soft.size(); ++i) s += e.soft[i] * (expected_code[i] ? 1.0 : -1.0);
+  e.mark_strength = e.soft.empty() ? 0 : s / static_cast<double>(e.soft.size());
+  return e;
+}
+
+}  // namespace cagemark

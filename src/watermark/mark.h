@@ -1,0 +1,57 @@
+#pragma once
+/// \file mark.h
+/// Embedding in and extraction from one cage (positions in the cage's own units).
+#include <string>
+
+#include "core/bits.h"
+#include "core/prf.h"
+#include "mesh/mesh.h"
+#include "spectral/basis.h"
+#include "watermark/options.h"
+
+namespace cagemark {
+
+/// The original cage's spectral analysis, reused by embed and every extraction against it.
+struct CageAnalysis {
+  Normalisation normalisation;   ///< the paper's bbox-of-length-1 normalisation
+  SpectralBasis basis;           ///< at least plan.first_column + plan.used() columns
+  Eigen::MatrixXd coefficients;  ///< basis.size() × 3, of the normalised original positions
+};
+
+/// Plans the mark for a cage (code, rate, spreading, LFF strengths, salt) and computes the basis.
+/// Throws CapacityError when the cage is too small for the payload.
+struct Prepared {
+  Plan plan;
+  CageAnalysis analysis;
+};
+Prepared prepare_cage(const Cage& cage, const WatermarkOptions& options,
+                      const SpectralOptions& spectral = {});
+
+/// Recomputes the analysis for a plan read back from a record (same columns as at embed).
+CageAnalysis analyse_for_plan(const Cage& original, const Plan& plan,
+                              const SpectralOptions& spectral = {});
+
+/// Per-cage salt: hex of the first 16 bytes of cage_hash(original); feeds the keyed tables so two
+/// cages marked with one key get unrelated interleavers.
+std::string cage_salt(const Cage& cage);
+
+/// Marked positions (original units) for a message.
+Positions embed_positions(const Cage& cage, const Prepared& prepared, const Bits& message,
+                          const Bytes& key);
+
+/// What extraction found in a suspect that is already in correspondence with the original
+/// (row i = original vertex i) and aligned to it.
+struct Extraction {
+  Bits decoded;               ///< k message bits
+  std::vector<double> soft;   ///< soft code word (±1 scale)
+  std::size_t bits_total = 0;
+  std::size_t bits_matched = 0;
+  double bit_error_rate = 0;
+  double correlation = 0;     ///< Eq. 20, percent
+  double false_alarm_probability = 1;
+  double mark_strength = 0;   ///< mean of soft·(±1 code word of the expected message); 1 = intact, ~0 = absent
+};
+Extraction extract(const Plan& plan, const CageAnalysis& analysis, const Positions& suspect,
+                   const Bytes& key, const Bits& expected);
+
+}  // namespace cagemark

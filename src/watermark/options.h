@@ -1,0 +1,80 @@
+#pragma once
+/// \file options.h
+/// Watermark parameters (what the user chooses) and the plan derived from them and the cage
+/// (what embed and extract both need, and what the record stores).
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "ecc/convolutional.h"
+
+namespace cagemark {
+
+/// Coefficient modulation (paper Sec. 3.2).
+enum class Modulation {
+  LFF,     ///< low-frequency favouring, Eq. 9–10 (the paper's scheme)
+  Simple,  ///< simple additive, Eq. 7 (Ohbuchi et al.; the baseline)
+};
+/// Channel code (paper Sec. 3.3).
+enum class CodeKind {
+  Convolutional,  ///< convolutional code + soft Viterbi (the paper's scheme)
+  Repetition,     ///< message bits repeated cyclically, soft sum (the baseline)
+};
+
+const char* modulation_name(Modulation m);  ///< "lff" / "simple"
+Modulation parse_modulation(const std::string& s);
+const char* code_name(CodeKind c);  ///< "conv" / "repetition"
+CodeKind parse_code(const std::string& s);
+
+/// Default α: 0.005 of the bounding box's largest side, as in all of the paper's experiments.
+constexpr double kDefaultAlpha = 0.005;
+
+/// What the user chooses. Defaults are the paper's (k = 32, α = 0.005, LFF, conv) plus the two
+/// extensions that `paper = true` turns off (spreading over spare coefficients and a keyed
+/// message scrambler; the affine correction is a verify-side option).
+struct WatermarkOptions {
+  std::size_t bits = 32;                 ///< payload k, 1..64
+  double alpha = kDefaultAlpha;          ///< strength, in normalised units (bbox largest side = 1)
+  Modulation modulation = Modulation::LFF;
+  std::size_t T = 0;                     ///< LFF threshold; 0 = n/10 (n = vertex count), >= 2
+  CodeKind code = CodeKind::Convolutional;
+  int rate_inverse = 0;                  ///< 2 or 3; 0 = auto (1/3 when it fits, else 1/2)
+  std::vector<std::uint32_t> generators; ///< octal generator polynomials; empty = default for the rate
+  int constraint_length = 0;             ///< 0 = default for the rate (3)
+  bool spread = true;                    ///< repeat the interleaved code word over spare coefficients
+  std::size_t max_coefficients = 0;      ///< spreading cap per axis; 0 = automatic (see plan.cpp)
+  bool scramble = true;                  ///< XOR the message with a keyed mask before coding
+  bool weighted_combining = true;        ///< soft values combined with weights β² (maximum-ratio)
+                                         ///< instead of Eq. 19's plain mean
+  /// Apply the paper's scheme exactly: no spreading, no scrambling, Eq. 19's plain mean.
+  void set_paper() {
+    spread = false;
+    scramble = false;
+    weighted_combining = false;
+  }
+};
+
+/// Everything embed and extract must agree on, derived once from the options and the cage.
+/// Coefficient i (1-based, the paper's index) is basis column `first_column + i - 1`.
+struct Plan {
+  std::size_t bits = 32;
+  double alpha = kDefaultAlpha;
+  Modulation modulation = Modulation::LFF;
+  CodeKind code = CodeKind::Convolutional;
+  ConvCode conv;                   ///< generators/K/termination (also sizes the repetition code)
+  std::size_t code_length = 0;     ///< m: coded bits per copy
+  std::size_t used_coefficients = 0;  ///< per axis; >= code_length; the last copy may be partial
+  std::size_t first_column = 1;    ///< = the basis' null dimension (DC never modulated)
+  std::size_t T = 10;
+  double lff_gradient = 0;         ///< g of Eq. 10 (0 for simple modulation)
+  std::vector<double> beta;        ///< β_i for i = 1..used(); all 1 for simple modulation
+  bool scramble = true;
+  bool weighted_combining = true;
+  std::string salt;                ///< hex; per-cage input to the keyed interleavers/scrambler
+  std::size_t used() const { return used_coefficients; }
+  /// Number of (possibly partial) copies of the code word per axis.
+  std::size_t copies() const { return (used_coefficients + code_length - 1) / code_length; }
+  int rate_inverse() const { return static_cast<int>(conv.generators.size()); }
+};
+
+}  // namespace cagemark

@@ -1,0 +1,260 @@
+// The only translation unit that includes CLI11 (9.7 s to compile): flags -> options structs.
+#include "cli.h"
+
+#include <CLI/CLI.hpp>
+#include <sstream>
+
+#include "commands.h"
+#include "core/error.h"
+#include "core/version.h"
+#include "key.h"
+#include "bench_command.h"
+
+namespace cagemark {
+
+namespace {
+
+const char* kExitCodes =
+    "Exit codes: 0 success (verify: mark detected), 1 verify: no mark detected, 2 usage error,\n"
+    "3 bad input file or cage, 4 bad/tampered/foreign record, 5 cage too small for the payload,\n"
+    "6 output could not be written, 7 internal error.";
+
+const char* kKeyHelp =
+    "File holding the secret key (>= 16 bytes; trailing newline ignored). Without it the key is "
+    "read from the CAGEMARK_KEY environment variable. Keys are never accepted as plain "
+    "command-line values, never logged and never written into records.";
+
+int parse_rate(const std::string& s) {
+  if (s == "1/2" || s == "2") return 2;
+  if (s == "1/3" || s == "3") return 3;
+  if (s == "auto") return 0;
+  throw UsageError("--rate must be 1/2, 1/3 or auto, got '" + s + "'");
+}
+
+std::vector<std::uint32_t> parse_generators(const std::string& s) {
+  std::vector<std::uint32_t> g;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    std::size_t used = 0;
+    unsigned long v = 0;
+    try {
+      v = std::stoul(item, &used, 8);
+    } catch (...) {
+      used = 0;
+    }
+    if (used == 0 || used != item.size())
+      throw UsageError("--generators takes octal polynomials separated by commas, e.g. 7,5; got '" + s + "'");
+    g.push_back(static_cast<std::uint32_t>(v));
+  }
+  return g;
+}
+
+SpectralOptions::Solver parse_solver(const std::string& s) {
+  if (s == "auto") return SpectralOptions::Solver::Auto;
+  if (s == "dense") return SpectralOptions::Solver::Dense;
+  if (s == "sparse") return SpectralOptions::Solver::Sparse;
+  throw UsageError("--solver must be auto, dense or sparse");
+}
+
+}  // namespace
+
+int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+  CLI::App app{"cagemark " + std::string(tool_version()) +
+               " — robust, invisible ownership watermarks in subdivision-surface control cages\n"
+               "(Lavoué, Denis, Dupont: Subdivision surface watermarking, Computers & Graphics 2007).\n"
+               "Embed a mark, keep the private reference record, verify suspects later.\n" +
+               std::string(kExitCodes)};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", std::string(tool_version()));
+  app.footer("Run `cagemark COMMAND --help` for each command's flags and defaults.");
+
+  // ---- embed ----
+  EmbedOptions eo;
+  std::string e_message, e_rate = "auto", e_generators, e_scheme, e_solver = "auto", e_key;
+  std::string e_modulation = "lff", e_code = "conv";
+  bool e_json = false, e_paper = false, e_no_spread = false, e_no_scramble = false,
+       e_no_distortion = false, e_no_self_check = false;
+  auto* embed = app.add_subcommand("embed", "Hide a message in a cage and write the marked asset plus its reference record");
+  embed->add_option("input", eo.input, "Cage to mark (.obj with OpenSubdiv tags, .off, .ply)")->required();
+  embed->add_option("output", eo.output, "Marked cage to write (format from its extension; same format keeps every byte but the coordinates)")->required();
+  embed->add_option("--message,-m", e_message, "Message: text (its UTF-8 bytes) or hex as hex:0123abcd / 0x0123abcd; left-padded with zero bits to --bits")->required();
+  embed->add_option("--bits,-k", eo.watermark.bits, "Payload size k in bits, 1..64")->default_val(32)->check(CLI::Range(1, 64));
+  embed->add_option("--strength,-a", eo.watermark.alpha, "Strength alpha, as a fraction of the bounding box's largest side (paper: 0.005)")->default_val(kDefaultAlpha)->check(CLI::Range(0.0, 1.0));
+  embed->add_option("--threshold,-T", eo.watermark.T, "LFF threshold T (Eq. 10): coefficients below T get a linearly rising strength; 0 = n/10")->default_val(0);
+  embed->add_option("--modulation", e_modulation, "lff (paper Eq. 9-10) or simple (additive, Eq. 7, the Ohbuchi baseline)")->default_val("lff")->check(CLI::IsMember({"lff", "simple"}));
+  embed->add_option("--code", e_code, "conv (convolutional + soft Viterbi) or repetition (the baseline)")->default_val("conv")->check(CLI::IsMember({"conv", "repetition"}));
+  embed->add_option("--rate", e_rate, "Code rate 1/2 or 1/3; auto = 1/3 when the cage has room, else 1/2")->default_val("auto");
+  embed->add_option("--generators", e_generators, "Octal generator polynomials, comma-separated (default 7,5 at rate 1/2, 5,7,7 at 1/3; e.g. 171,133 with -K 7)");
+  embed->add_option("--constraint-length,-K", eo.watermark.constraint_length, "Constraint length K (default 3, as the paper)")->default_val(0);
+  embed->add_option("--record,-r", eo.record, "Reference record path (default OUTPUT.cagemark.json)");
+  embed->add_option("--scheme", e_scheme, "Override the subdivision scheme: catmull-clark, loop or bilinear (default: from the file; else loop for all-triangle cages, catmull-clark otherwise)");
+  embed->add_option("--solver", e_solver, "Eigensolver: auto (dense up to 1500 vertices, else partial shift-invert), dense or sparse")->default_val("auto");
+  embed->add_flag("--paper", e_paper, "Run the paper's scheme exactly: no spreading over spare coefficients, no message scrambling, Eq. 19's plain mean");
+  embed->add_flag("--no-spread", e_no_spread, "Do not repeat the code word over the cage's spare coefficients");
+  embed->add_option("--max-coefficients", eo.watermark.max_coefficients, "Cap on coefficients per axis when spreading (0 = all of a dense basis, 2 code words for large cages)")->default_val(0);
+  embed->add_flag("--no-scramble", e_no_scramble, "Do not XOR the message with a keyed mask before coding");
+  embed->add_flag("--no-distortion", e_no_distortion, "Skip the limit-surface distortion measurement");
+  embed->add_option("--distortion-level", eo.distortion_level, "Subdivision level for the distortion measure")->default_val(3)->check(CLI::Range(0, 5));
+  embed->add_flag("--no-self-check", e_no_self_check, "Do not re-read and verify the output before writing it");
+  embed->add_option("--key-file", e_key, kKeyHelp);
+  embed->add_flag("--json", e_json, "Print a JSON report (record, output, distortion {l1,l2,linf}, cages, timings_ms)");
+
+  // ---- verify ----
+  VerifyOptions vo;
+  std::string v_align = "affine", v_key, v_solver = "auto";
+  bool v_json = false;
+  auto* verify = app.add_subcommand("verify", "Check a suspect against a reference record; exit 0 if the mark is detected, 1 if not");
+  verify->add_option("suspect", vo.suspect, "Suspect cage (any supported format; may be reordered, moved, noised, scaled, quantised)")->required();
+  verify->add_option("--record,-r", vo.record, "Reference record written by embed")->required();
+  verify->add_option("--align", v_align, "Global fit onto the reference once vertices correspond: affine (removes non-uniform scaling; our extension), similarity (pose only), none (paper Sec. 4.3)")->default_val("affine")->check(CLI::IsMember({"affine", "similarity", "none"}));
+  verify->add_option("--max-false-alarm", vo.threshold, "Detected when the false-alarm probability is below this")->default_val(kDefaultThreshold);
+  verify->add_option("--solver", v_solver, "Eigensolver, as for embed")->default_val("auto");
+  verify->add_option("--key-file", v_key, kKeyHelp);
+  verify->add_flag("--json", v_json, "Print JSON: detected, message (hex), bits_total, bits_matched, correlation (Eq. 20, %), false_alarm_probability, cages[]");
+
+  // ---- attack ----
+  AttackArgs aa;
+  auto* attack = app.add_subcommand("attack", "Apply attacks to a cage (in command-line order) and write the result");
+  attack->add_option("input", aa.input, "Cage to attack")->required();
+  attack->add_option("output", aa.output, "Attacked cage to write")->required();
+  auto* o_noise = attack->add_option("--noise", "Paper Sec. 4.3.1 noise: each coordinate + uniform [0, E] x bbox side")->check(CLI::Range(0.0, 1.0));
+  auto* o_noise_sym = attack->add_option("--noise-sym", "Benchmark noise (Wang et al. 2010): each coordinate + uniform [-E, E] x bbox side")->check(CLI::Range(0.0, 1.0));
+  auto* o_scale = attack->add_option("--scale", "Non-uniform scaling: each axis x uniform [1-S, 1+S]")->check(CLI::Range(0.0, 0.99));
+  auto* o_quant = attack->add_option("--quantize", "Quantise each axis to B bits over its bbox extent")->check(CLI::Range(1, 30));
+  auto* o_sim = attack->add_flag("--similarity", "Random rotation, uniform scale in [0.5, 2] and translation");
+  auto* o_reorder = attack->add_flag("--reorder", "Random relabelling of vertices, face order and face rotation");
+  attack->add_option("--seed", aa.seed, "Seed of the deterministic attack RNG")->default_val(1);
+  attack->add_flag("--json", aa.json, "Print a JSON summary");
+
+  // ---- inspect ----
+  std::string i_path;
+  bool i_json = false;
+  auto* inspect = app.add_subcommand("inspect", "Describe a cage: counts, face types, tags, spectrum, capacity");
+  inspect->add_option("input", i_path, "Cage file")->required();
+  inspect->add_flag("--json", i_json, "Print JSON");
+
+  // ---- distortion ----
+  std::string d_a, d_b;
+  int d_level = 3;
+  bool d_json = false;
+  auto* distortion = app.add_subcommand("distortion", "Distance between two surfaces (paper Table 2: L1, L2, Linf, fraction of bbox)");
+  distortion->add_option("original", d_a, "Reference cage")->required();
+  distortion->add_option("other", d_b, "Other cage (same topology: limit surfaces are compared)")->required();
+  distortion->add_option("--level", d_level, "Subdivision level of both surfaces")->default_val(3)->check(CLI::Range(0, 5));
+  distortion->add_flag("--json", d_json, "Print JSON");
+
+  // ---- convert ----
+  std::string c_in, c_out;
+  bool c_json = false;
+  auto* convert = app.add_subcommand("convert", "Convert a cage between formats (OBJ keeps tags; OFF/PLY cannot)");
+  convert->add_option("input", c_in, "Input cage")->required();
+  convert->add_option("output", c_out, "Output path (format from the extension)")->required();
+  convert->add_flag("--json", c_json, "Print JSON");
+
+  // ---- bench ----
+  BenchArgs ba;
+  auto* bench = app.add_subcommand("bench", "Robustness bench (paper Figs. 11-13): attacks x strengths x variants, CSV + SVG");
+  std::string b_attacks;
+  bench->add_option("cages", ba.cages, "Cages to test (OBJ/OFF/PLY)")->required();
+  bench->add_option("--out,-o", ba.out_dir, "Folder for robustness.csv, distortion.csv and one SVG per cage and attack")->default_val("results/robustness");
+  bench->add_option("--trials", ba.trials, "Random messages and keys per point (paper: 100)")->default_val(100)->check(CLI::Range(1, 100000));
+  bench->add_option("--seed", ba.seed, "Seed; the results are the same for a seed whatever --jobs")->default_val(2007);
+  bench->add_option("--jobs,-j", ba.jobs, "Worker threads (0 = all cores)")->default_val(0);
+  bench->add_option("--attacks", b_attacks, "Comma-separated subset of noise,noise-sym,scale,quantize (default all)");
+  bench->add_option("--bits,-k", ba.bits, "Payload bits (paper: 32)")->default_val(32)->check(CLI::Range(1, 64));
+  bench->add_option("--strength,-a", ba.alpha, "Strength alpha (paper: 0.005)")->default_val(0.005);
+
+  std::vector<std::string> rev(args.rbegin(), args.rend() - (args.empty() ? 0 : 1));
+  try {
+    app.parse(rev);
+  } catch (const CLI::CallForHelp& e) {
+    out << app.help();
+    return 0;
+  } catch (const CLI::CallForAllHelp&) {
+    out << app.help("", CLI::AppFormatMode::All);
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    if (e.get_name() == "CallForHelp" || e.get_exit_code() == 0) {
+      // Subcommand --help
+      for (auto* sub : app.get_subcommands()) {
+        out << sub->help();
+        return 0;
+      }
+      out << app.help();
+      return 0;
+    }
+    err << "cagemark: " << e.what() << "\n";
+    err << "Run `cagemark --help` or `cagemark COMMAND --help`.\n";
+    return static_cast<int>(ExitCode::Usage);
+  }
+
+  try {
+    if (*embed) {
+      eo.watermark.rate_inverse = parse_rate(e_rate);
+      if (!e_generators.empty()) eo.watermark.generators = parse_generators(e_generators);
+      eo.watermark.modulation = parse_modulation(e_modulation);
+      eo.watermark.code = parse_code(e_code);
+      if (e_paper) eo.watermark.set_paper();
+      if (e_no_spread) eo.watermark.spread = false;
+      if (e_no_scramble) eo.watermark.scramble = false;
+      if (!e_scheme.empty()) eo.scheme = parse_scheme(e_scheme);
+      eo.spectral.solver = parse_solver(e_solver);
+      eo.distortion = !e_no_distortion;
+      eo.self_check = !e_no_self_check;
+      eo.message = parse_message(e_message, eo.watermark.bits);
+      eo.key = load_key(e_key, err);
+      return cmd_embed(eo, e_json, out, err);
+    }
+    if (*verify) {
+      vo.align = parse_align(v_align);
+      vo.spectral.solver = parse_solver(v_solver);
+      vo.key = load_key(v_key, err);
+      return cmd_verify(vo, v_json, out, err);
+    }
+    if (*attack) {
+      // Chain in command-line order.
+      for (CLI::Option* opt : attack->parse_order()) {
+        if (opt == o_noise) aa.steps.push_back({AttackStep::Noise, 0});
+        else if (opt == o_noise_sym) aa.steps.push_back({AttackStep::NoiseSym, 0});
+        else if (opt == o_scale) aa.steps.push_back({AttackStep::Scale, 0});
+        else if (opt == o_quant) aa.steps.push_back({AttackStep::Quantize, 0});
+        else if (opt == o_sim) aa.steps.push_back({AttackStep::Similarity, 0});
+        else if (opt == o_reorder) aa.steps.push_back({AttackStep::Reorder, 0});
+        else continue;
+      }
+      // Values: each option may be given once; take its value.
+      for (AttackStep& s : aa.steps) {
+        CLI::Option* opt = s.kind == AttackStep::Noise      ? o_noise
+                           : s.kind == AttackStep::NoiseSym ? o_noise_sym
+                           : s.kind == AttackStep::Scale    ? o_scale
+                           : s.kind == AttackStep::Quantize ? o_quant
+                                                            : nullptr;
+        if (opt) s.value = opt->as<double>();
+      }
+      return cmd_attack(aa, out, err);
+    }
+    if (*inspect) return cmd_inspect(i_path, i_json, out, err);
+    if (*distortion) return cmd_distortion(d_a, d_b, d_level, d_json, out, err);
+    if (*convert) return cmd_convert(c_in, c_out, c_json, out, err);
+    if (*bench) {
+      std::stringstream ss(b_attacks);
+      std::string item;
+      while (std::getline(ss, item, ','))
+        if (!item.empty()) ba.attacks.push_back(item);
+      return run_bench_command(ba, out, err);
+    }
+  } catch (const Error& e) {
+    err << "cagemark: " << exit_code_name(e.code()) << " error: " << e.what() << "\n";
+    return static_cast<int>(e.code());
+  } catch (const std::bad_alloc&) {
+    err << "cagemark: internal error: out of memory\n";
+    return static_cast<int>(ExitCode::Internal);
+  } catch (const std::exception& e) {
+    err << "cagemark: internal error: " << e.what() << "\n";
+    return static_cast<int>(ExitCode::Internal);
+  }
+  return static_cast<int>(ExitCode::Usage);
+}
+
+}  // namespace cagemark

@@ -1,0 +1,36 @@
+#pragma once
+/// \file commands.h
+/// Command bodies: options in, one library call, report out. No CLI11 here (cli.cpp parses).
+#include <cstdint>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "pipeline/embed.h"
+#include "pipeline/verify.h"
+
+namespace cagemark {
+
+int cmd_embed(const EmbedOptions& o, bool json, std::ostream& out, std::ostream& err);
+int cmd_verify(const VerifyOptions& o, bool json, std::ostream& out, std::ostream& err);
+
+/// One attack of a chain, applied in command-line order.
+struct AttackStep {
+  enum Kind { Noise, NoiseSym, Scale, Quantize, Similarity, Reorder } kind;
+  double value = 0;
+};
+struct AttackArgs {
+  std::string input, output;
+  std::vector<AttackStep> steps;
+  std::uint64_t seed = 1;
+  bool json = false;
+};
+int cmd_attack(const AttackArgs& a, std::ostream& out, std::ostream& err);
+
+int cmd_inspect(const std::string& path, bool json, std::ostream& out, std::ostream& err);
+int cmd_distortion(const std::string& a, const std::string& b, int level, bool json,
+                   std::ostream& out, std::ostream& err);
+int cmd_convert(const std::string& in, const std::string& out_path, bool json, std::ostream& out,
+                std::ostream& err);
+
+}  // namespace cagemark
