@@ -1,5 +1,8 @@
 #include "watermark/mark.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "core/error.h"
 #include "watermark/codec.h"
 #include "watermark/detection.h"
@@ -88,6 +91,15 @@ Extraction extract(const Plan& plan, const CageAnalysis& a, const Positions& sus
       static_cast<double>(e.bits_total - e.bits_matched) / static_cast<double>(e.bits_total);
   e.correlation = correlation_percent(e.bits_matched, e.bits_total);
   e.false_alarm_probability = false_alarm_probability(e.bits_matched, e.bits_total);
+  // A suspect whose coefficients equal the original's carries no signal at all: every soft value
+  // is an erasure and the decoder's tie-breaking, not the suspect, picks the bits. Report that
+  // as "no mark" (probability 1) rather than let an all-zero message match an unmarked cage.
+  double peak = 0;
+  for (double v : e.soft) peak = std::max(peak, std::abs(v));
+  if (peak < 1e-9) {
+    e.false_alarm_probability = 1.0;
+    e.no_signal = true;
+  }
   Bits expected_code = encode_message(plan, expected, t);
   double s = 0;
   for (std::size_t i = 0; i < e.soft.size(); ++i) s += e.soft[i] * (expected_code[i] ? 1.0 : -1.0);

@@ -50,6 +50,7 @@ struct Extraction {
   double correlation = 0;     ///< Eq. 20, percent
   double false_alarm_probability = 1;
   double mark_strength = 0;   ///< mean of soft·(±1 code word of the expected message); 1 = intact, ~0 = absent
+  bool no_signal = false;     ///< the suspect's coefficients equal the original's (an unmarked copy)
 };
 Extraction extract(const Plan& plan, const CageAnalysis& analysis, const Positions& suspect,
                    const Bytes& key, const Bits& expected);
