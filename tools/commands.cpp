@@ -62,6 +62,7 @@ int cmd_verify(const VerifyOptions& o, bool json, std::ostream& out, std::ostrea
     out << r.to_json().dump(2) << "\n";
   } else {
     out << (r.detected ? "DETECTED" : "NOT DETECTED") << "  " << o.suspect << "\n";
+    if (!r.reason.empty()) out << "  " << r.reason << "\n";
     for (const CageVerdict& c : r.cages) {
       out << "  cage " << c.cage_index << " (" << c.cage_name << "): ";
       if (c.correspondence == "none") {

@@ -39,6 +39,11 @@ struct InputError : Error {
 struct RecordError : Error {
   explicit RecordError(const std::string& m) : Error(ExitCode::Record, m) {}
 };
+/// The record was made with another key (its key id differs from the caller's): under this key
+/// no mark can be shown, so `verify` reports "not detected" with the reason, not an error.
+struct ForeignKeyError : RecordError {
+  explicit ForeignKeyError(const std::string& m) : RecordError(m) {}
+};
 struct CapacityError : Error {
   explicit CapacityError(const std::string& m) : Error(ExitCode::Capacity, m) {}
 };

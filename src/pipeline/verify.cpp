@@ -41,6 +41,7 @@ nlohmann::json VerifyReport::to_json() const {
   j["record"] = record;
   j["detected"] = detected;
   j["threshold"] = threshold;
+  if (!reason.empty()) j["reason"] = reason;
   // Top-level figures are those of the best cage (lowest false-alarm probability).
   const CageVerdict* best = nullptr;
   for (const auto& c : cages)
@@ -105,7 +106,17 @@ VerifyReport verify_file(const VerifyOptions& o) {
   report.threshold = o.threshold;
 
   auto t0 = Clock::now();
-  Record rec = parse_record(read_file(o.record, std::size_t(1) << 30), o.key);
+  Record rec;
+  try {
+    rec = parse_record(read_file(o.record, std::size_t(1) << 30), o.key);
+  } catch (const ForeignKeyError& e) {
+    // Not tampering: this key cannot show a mark here. A result, not an error.
+    report.reason = e.what();
+    report.timings_ms["total"] = ms_since(t_start);
+    return report;
+  } catch (const InputError& e) {
+    throw RecordError(std::string("cannot read the record: ") + e.what());
+  }
   report.timings_ms["record"] = ms_since(t0);
   t0 = Clock::now();
   CageDocument doc = read_cage(o.suspect);

@@ -41,6 +41,7 @@ struct VerifyReport {
   bool detected = false;        ///< any recorded cage detected
   std::vector<CageVerdict> cages;
   double threshold = kDefaultThreshold;
+  std::string reason;           ///< why nothing could be extracted (e.g. the record's key differs)
   std::map<std::string, double> timings_ms;
   /// Stable schema: detected, message (hex), bits_total, bits_matched, correlation,
   /// false_alarm_probability, bit_error_rate (best cage), cages[], threshold, timings_ms.

@@ -284,7 +284,7 @@ Record parse_record(const std::string& text, const Bytes& key, std::size_t max_d
   if (version < 1) throw RecordError("record format version " + std::to_string(version) + " is invalid");
   const std::string rid = j.value("key_id", "");
   if (!rid.empty() && rid != key_id(key))
-    throw RecordError("record was made with another key (key id " + rid + ", yours is " +
+    throw ForeignKeyError("record was made with another key (key id " + rid + ", yours is " +
                       key_id(key) + ")");
   if (!j.contains("mac") || !j["mac"].is_object() || !j["mac"].contains("value") ||
       !j["mac"]["value"].is_string())
