@@ -1,2 +1,17 @@
-# placeholder until the module lands
-add_library(cagemark_formats INTERFACE)
+# Cage readers/writers (OBJ with OpenSubdiv tags, OFF, PLY) and format dispatch.
+add_library(cagemark_formats STATIC
+  cage_io.cpp
+  detect.cpp
+  rewrite.cpp
+  scalar.cpp
+  text/text_scan.cpp
+  obj/obj_reader.cpp
+  obj/obj_tags.cpp
+  obj/obj_writer.cpp
+  off/off.cpp
+  ply/ply_header.cpp
+  ply/ply_reader.cpp
+  ply/ply_writer.cpp)
+target_include_directories(cagemark_formats PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(cagemark_formats PUBLIC cagemark_mesh)
+cagemark_warnings(cagemark_formats)
