@@ -52,7 +52,7 @@ Record make_record() {
   cr.plan = p.plan;
   cr.message = parse_message("hex:c0ffee42", 32);
   cr.basis_solver = p.analysis.basis.solver;
-  cr.basis_digest = basis_digest(p.analysis.basis, p.plan.first_column + p.plan.used());
+  cr.basis_digest = basis_digest(p.analysis.basis, p.plan.used());
   Record r;
   r.tool_version = "test";
   r.key_id = key_id(kKey);

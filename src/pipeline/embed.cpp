@@ -116,7 +116,7 @@ EmbedReport embed_file(const EmbedOptions& o) {
   cr.plan = prepared.plan;
   cr.message = o.message;
   cr.basis_solver = prepared.analysis.basis.solver;
-  cr.basis_digest = basis_digest(prepared.analysis.basis, prepared.plan.first_column + prepared.plan.used());
+  cr.basis_digest = basis_digest(prepared.analysis.basis, prepared.plan.used());
 
   nlohmann::json cj;
   cj["index"] = 0;

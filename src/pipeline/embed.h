@@ -9,6 +9,7 @@
 #include "core/bits.h"
 #include "core/prf.h"
 #include "spectral/basis.h"
+#include "spectral/digest.h"
 #include "watermark/options.h"
 
 namespace cagemark {

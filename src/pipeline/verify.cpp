@@ -62,7 +62,7 @@ nlohmann::json VerifyReport::to_json() const {
 
 CageAnalysis checked_analysis(const CageRecord& rec, const SpectralOptions& spectral) {
   CageAnalysis a = analyse_for_plan(rec.original, rec.plan, spectral);
-  const BasisDigest d = basis_digest(a.basis, rec.plan.first_column + rec.plan.used());
+  const BasisDigest d = basis_digest(a.basis, rec.plan.used());
   const std::string diff = compare_digest(rec.basis_digest, d);
   if (!diff.empty())
     throw RecordError("this cagemark computes a different spectral basis for the recorded cage "

@@ -13,6 +13,7 @@
 #include "core/prf.h"
 #include "mesh/mesh.h"
 #include "spectral/basis.h"
+#include "spectral/digest.h"
 #include "watermark/options.h"
 
 namespace cagemark {
