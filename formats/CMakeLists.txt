@@ -1,5 +1,6 @@
 # Cage readers/writers (OBJ with OpenSubdiv tags, OFF, PLY) and format dispatch.
 add_library(cagemark_formats STATIC
+  asset.cpp
   cage_io.cpp
   detect.cpp
   rewrite.cpp
@@ -13,5 +14,5 @@ add_library(cagemark_formats STATIC
   ply/ply_reader.cpp
   ply/ply_writer.cpp)
 target_include_directories(cagemark_formats PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cagemark_formats PUBLIC cagemark_mesh)
+target_link_libraries(cagemark_formats PUBLIC cagemark_mesh nlohmann_json::nlohmann_json)
 cagemark_warnings(cagemark_formats)

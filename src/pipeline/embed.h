@@ -7,6 +7,7 @@
 #include <string>
 
 #include "core/bits.h"
+#include "formats/asset.h"
 #include "core/prf.h"
 #include "spectral/basis.h"
 #include "spectral/digest.h"
@@ -25,12 +26,15 @@ struct EmbedOptions {
   std::optional<Scheme> scheme;       ///< override the file's (or the automatic) scheme
   bool distortion = true;             ///< measure the limit-surface distortion (paper Table 2)
   int distortion_level = 3;           ///< subdivision level of the distortion sampling
-  bool self_check = true;             ///< re-read the written bytes and verify them
+  bool self_check = true;             ///< re-read the written files and verify them
+  AssetWriteOptions write;            ///< Draco re-encoding settings for scene formats
 };
 
 struct EmbedReport {
   std::string output, record;
-  nlohmann::json cages = nlohmann::json::array();  ///< per cage: counts, plan, distortion
+  nlohmann::json cages = nlohmann::json::array();  ///< per marked cage: counts, plan, distortion
+  nlohmann::json skipped = nlohmann::json::array(); ///< meshes too small for the payload
+  std::vector<std::string> files;                  ///< every file written (output first)
   std::map<std::string, double> timings_ms;
   /// Stable schema: record, output, distortion {l1, l2, linf} (first cage), cages[], timings_ms.
   nlohmann::json to_json() const;

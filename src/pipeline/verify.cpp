@@ -2,7 +2,7 @@
 
 #include <chrono>
 
-#include "formats/cage_io.h"
+#include "formats/asset.h"
 #include "core/error.h"
 #include "core/file_io.h"
 #include "watermark/detection.h"
@@ -20,6 +20,7 @@ nlohmann::json CageVerdict::to_json() const {
   nlohmann::json j;
   j["cage_index"] = cage_index;
   j["cage_name"] = cage_name;
+  j["suspect_mesh"] = suspect_mesh;
   j["detected"] = detected;
   j["correspondence"] = correspondence;
   if (!reason.empty()) j["reason"] = reason;
@@ -77,7 +78,7 @@ CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
                         double threshold) {
   CageVerdict v;
   v.cage_index = rec.index;
-  v.cage_name = rec.original.name;
+  v.cage_name = rec.label.empty() ? rec.original.name : rec.label;
   v.expected = rec.message;
   v.extraction.bits_total = rec.plan.bits;
   Correspondence c = correspond(rec.original, st, sp, align);
@@ -119,18 +120,31 @@ VerifyReport verify_file(const VerifyOptions& o) {
   }
   report.timings_ms["record"] = ms_since(t0);
   t0 = Clock::now();
-  CageDocument doc = read_cage(o.suspect);
+  std::unique_ptr<Asset> suspect = read_asset(o.suspect);
   report.timings_ms["read"] = ms_since(t0);
 
+  // Every recorded cage against every mesh of the suspect; the best match counts for each cage.
   for (const CageRecord& cr : rec.cages) {
     t0 = Clock::now();
     CageAnalysis a = checked_analysis(cr, o.spectral);
     report.timings_ms["spectral"] += ms_since(t0);
     t0 = Clock::now();
-    report.cages.push_back(verify_cage(cr, a, doc.cage.topology, doc.cage.positions, o.key,
-                                       o.align, o.threshold));
+    CageVerdict best;
+    bool have = false;
+    for (std::size_t m = 0; m < suspect->meshes.size(); ++m) {
+      const Cage& sc = suspect->meshes[m].cage;
+      CageVerdict v = verify_cage(cr, a, sc.topology, sc.positions, o.key, o.align, o.threshold);
+      v.suspect_mesh = m;
+      if (!have || v.extraction.false_alarm_probability < best.extraction.false_alarm_probability ||
+          (best.correspondence == "none" && v.correspondence != "none")) {
+        best = v;
+        have = true;
+      }
+      if (best.detected) break;
+    }
     report.timings_ms["extract"] += ms_since(t0);
-    report.detected = report.detected || report.cages.back().detected;
+    report.detected = report.detected || best.detected;
+    report.cages.push_back(std::move(best));
   }
   report.timings_ms["total"] = ms_since(t_start);
   return report;

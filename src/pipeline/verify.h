@@ -27,6 +27,7 @@ struct VerifyOptions {
 struct CageVerdict {
   std::size_t cage_index = 0;
   std::string cage_name;
+  std::size_t suspect_mesh = 0; ///< which mesh of the suspect asset matched
   bool detected = false;
   std::string correspondence;   ///< "identity", "registration" or "none"
   std::string reason;           ///< when no extraction was possible

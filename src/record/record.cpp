@@ -183,6 +183,8 @@ json record_to_json(const Record& r) {
   for (const CageRecord& c : r.cages) {
     json cj;
     cj["index"] = c.index;
+    cj["label"] = c.label;
+    cj["where"] = c.where;
     cj["cage"] = cage_to_json(c.original);
     cj["cage_sha256"] = to_hex(cage_hash(c.original));
     cj["normalisation"] = {{"center", {c.normalisation.center.x(), c.normalisation.center.y(),
@@ -219,6 +221,8 @@ Record record_from_json(const json& j) {
   for (const json& cj : get<json>(j, "cages", "")) {
     CageRecord c;
     c.index = get<std::size_t>(cj, "index", "cages[].");
+    c.label = get<std::string>(cj, "label", "cages[].");
+    c.where = get<json>(cj, "where", "cages[].");
     c.original = cage_from_json(get<json>(cj, "cage", "cages[]."));
     if (to_hex(cage_hash(c.original)) != get<std::string>(cj, "cage_sha256", "cages[]."))
       throw RecordError("record: the stored cage does not match its hash");

@@ -23,7 +23,9 @@ constexpr int kRecordFormatVersion = 1;
 
 /// One marked cage inside an asset.
 struct CageRecord {
-  std::size_t index = 0;           ///< position of the cage in the asset
+  std::size_t index = 0;           ///< position of the cage in the asset (formats/asset.h meshes)
+  std::string label;               ///< where it is, for people ("mesh 0 'Duck'", "/World/Cube")
+  nlohmann::json where = nlohmann::json::object();  ///< format-specific location (mesh/node indices...)
   Cage original;                   ///< topology, full-precision positions, tags
   Normalisation normalisation;
   Plan plan;

@@ -1,0 +1,142 @@
+#include "formats/asset.h"
+
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+
+#include "core/error.h"
+#include "core/file_io.h"
+#include "formats/cage_io.h"
+
+namespace cagemark {
+
+namespace {
+
+CageFormat to_cage_format(AssetFormat f) {
+  switch (f) {
+    case AssetFormat::Obj: return CageFormat::Obj;
+    case AssetFormat::Off: return CageFormat::Off;
+    case AssetFormat::Ply: return CageFormat::Ply;
+    default: throw InternalError("not a cage format");
+  }
+}
+
+AssetFormat from_cage_format(CageFormat f) {
+  switch (f) {
+    case CageFormat::Obj: return AssetFormat::Obj;
+    case CageFormat::Off: return AssetFormat::Off;
+    case CageFormat::Ply: return AssetFormat::Ply;
+  }
+  return AssetFormat::Obj;
+}
+
+std::string lower_extension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext;
+}
+
+/// OBJ/OFF/PLY: one cage, written back through the lossless coordinate rewrite.
+class CageAsset final : public Asset {
+ public:
+  explicit CageAsset(CageDocument doc) : doc_(std::move(doc)) {
+    format = from_cage_format(doc_.format);
+    AssetMesh m;
+    m.cage = doc_.cage;
+    m.label = doc_.cage.name;
+    m.where = nlohmann::json::object();
+    meshes.push_back(std::move(m));
+  }
+  std::vector<WrittenFile> write(const std::string& output, const std::vector<Positions>& positions,
+                                 const AssetWriteOptions&) const override {
+    if (positions.empty() || positions[0].rows() == 0) return {{output, doc_.source}};
+    return {{output, rewrite_positions(doc_, positions[0])}};
+  }
+
+ private:
+  CageDocument doc_;
+};
+
+}  // namespace
+
+const char* asset_format_name(AssetFormat f) {
+  switch (f) {
+    case AssetFormat::Obj: return "obj";
+    case AssetFormat::Off: return "off";
+    case AssetFormat::Ply: return "ply";
+    case AssetFormat::Gltf: return "gltf";
+    case AssetFormat::Glb: return "glb";
+    case AssetFormat::Drc: return "drc";
+    case AssetFormat::Usda: return "usda";
+  }
+  return "?";
+}
+
+bool is_cage_format(AssetFormat f) {
+  return f == AssetFormat::Obj || f == AssetFormat::Off || f == AssetFormat::Ply;
+}
+
+AssetFormat asset_format_from_path(const std::string& path, const std::string& prefix) {
+  // Scene formats by magic first (an extension may lie), then by extension.
+  if (prefix.size() >= 4 && prefix.compare(0, 4, "glTF") == 0) return AssetFormat::Glb;
+  if (prefix.size() >= 5 && prefix.compare(0, 5, "DRACO") == 0) return AssetFormat::Drc;
+  if (prefix.rfind("#usda", 0) == 0) return AssetFormat::Usda;
+  if (prefix.size() >= 8 && prefix.compare(0, 8, "PXR-USDC") == 0)
+    throw InputError("'" + path + "' is binary USD (usdc); only USD ASCII (.usda) is supported — "
+                     "convert it with `usdcat --out file.usda`");
+  const std::string ext = lower_extension(path);
+  if (prefix.empty()) {
+    if (ext == ".gltf") return AssetFormat::Gltf;
+    if (ext == ".glb") return AssetFormat::Glb;
+    if (ext == ".drc") return AssetFormat::Drc;
+    if (ext == ".usda") return AssetFormat::Usda;
+  } else {
+    const auto first = prefix.find_first_not_of(" \t\r\n\xef\xbb\xbf");
+    if (ext == ".gltf" || (first != std::string::npos && prefix[first] == '{' && ext != ".obj"))
+      return AssetFormat::Gltf;
+    if (ext == ".usda" || ext == ".usd") return AssetFormat::Usda;
+  }
+  return from_cage_format(format_from_path(path, prefix));
+}
+
+std::unique_ptr<Asset> read_asset(const std::string& path) {
+  std::string bytes = read_file(path);
+  const AssetFormat f = asset_format_from_path(path, bytes.substr(0, 4096));
+  if (is_cage_format(f)) {
+    auto a = std::make_unique<CageAsset>(
+        parse_cage(bytes, to_cage_format(f), std::filesystem::path(path).stem().string()));
+    a->source_path = path;
+    return a;
+  }
+  throw InputError("'" + path + "' is " + asset_format_name(f) +
+                   ", which this build of cagemark cannot read yet (supported: .obj, .off, .ply)");
+}
+
+std::vector<WrittenFile> serialize_asset(const std::vector<Cage>& cages, AssetFormat f,
+                                         const std::string& output) {
+  if (is_cage_format(f)) {
+    if (cages.size() != 1)
+      throw UsageError(std::string("a .") + asset_format_name(f) + " file holds one cage; the asset has " +
+                       std::to_string(cages.size()) + " (write it as glTF or USDA instead)");
+    return {{output, serialize_cage(cages[0], to_cage_format(f))}};
+  }
+  throw UsageError(std::string("writing ") + asset_format_name(f) +
+                   " is not supported by this build (supported: .obj, .off, .ply)");
+}
+
+std::vector<WrittenFile> write_asset_as(const Asset& asset, const std::string& output,
+                                        const std::vector<Positions>& positions,
+                                        const AssetWriteOptions& options) {
+  const AssetFormat f = asset_format_from_path(output, "");
+  if (f == asset.format) return asset.write(output, positions, options);
+  std::vector<Cage> cages;
+  for (std::size_t i = 0; i < asset.meshes.size(); ++i) {
+    Cage c = asset.meshes[i].cage;
+    if (i < positions.size() && positions[i].rows() > 0) c.positions = positions[i];
+    cages.push_back(std::move(c));
+  }
+  return serialize_asset(cages, f, output);
+}
+
+}  // namespace cagemark
