@@ -10,6 +10,7 @@
 
 #include "core/prf.h"
 #include "metrics/distortion.h"
+#include "subdiv/stencil_table.h"
 #include "subdiv/subdivide.h"
 
 namespace {
@@ -59,6 +60,16 @@ void BM_Refine3(benchmark::State& state) {
 }
 BENCHMARK(BM_Refine3)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
+// The same S through Far::StencilTableFactoryReal<double> (what refine() is checked against).
+void BM_StencilTableFactory3(benchmark::State& state) {
+  const Cage c = cage_for(state);
+  for (auto _ : state) {
+    SparseRows S = stencil_table_matrix(c, 3);
+    benchmark::DoNotOptimize(S.nonZeros());
+  }
+}
+BENCHMARK(BM_StencilTableFactory3)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
 void BM_Refine3Limit(benchmark::State& state) {
   const Cage c = cage_for(state);
   for (auto _ : state) {
@@ -67,6 +78,17 @@ void BM_Refine3Limit(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_Refine3Limit)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+// Original and marked cage refined together without S (what surface_distortion does).
+void BM_RefinePositions3TwoSets(benchmark::State& state) {
+  const Cage c = cage_for(state);
+  const std::vector<Positions> sets{c.positions, marked_of(c)};
+  for (auto _ : state) {
+    RefinedPositions rp = refine_positions(c, sets, 3);
+    benchmark::DoNotOptimize(rp.positions[1].data());
+  }
+}
+BENCHMARK(BM_RefinePositions3TwoSets)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_Apply3(benchmark::State& state) {
   const Cage c = cage_for(state);

@@ -14,7 +14,7 @@
 #include "core/error.h"
 #include "core/prf.h"
 #include "mesh/mesh.h"
-#include "subdiv/reference.h"
+#include "subdiv/stencil_table.h"
 #include "subdiv/subdivide.h"
 
 using namespace cagemark;
@@ -215,8 +215,12 @@ TEST(Subdiv, MatchesPrimvarRefiner) {
     for (int level = 1; level <= 3; ++level)
       for (bool limit : {false, true}) {
         const Refinement r = refine(*c, level, limit);
-        const Positions direct = refine_positions_direct(*c, p, level, limit);
+        const RefinedPositions two = refine_positions(*c, {p, c->positions}, level, limit);
+        ASSERT_EQ(two.positions.size(), 2u);
+        EXPECT_EQ(two.topology, r.topology);
+        const Positions& direct = two.positions[0];
         ASSERT_EQ(direct.rows(), r.S.rows());
+        EXPECT_LT((apply(r, c->positions) - two.positions[1]).cwiseAbs().maxCoeff(), 1e-12);
         EXPECT_LT((apply(r, p) - direct).cwiseAbs().maxCoeff(), 1e-12)
             << c->name << " level " << level << " limit " << limit;
         if (!limit) {  // and S itself equals Far::StencilTableFactory's stencils
@@ -257,7 +261,15 @@ TEST(Subdiv, LevelZeroIsIdentityAndBadInputsThrow) {
   Cage bad_index = make_cube();
   bad_index.topology.face_vertices[3] = 8;
   EXPECT_THROW(refine(bad_index, 1), InputError);
+  Cage repeated = make_cube();
+  repeated.topology.face_vertices[3] = repeated.topology.face_vertices[1];
+  EXPECT_THROW(refine(repeated, 1), InputError);
+  Cage bad_sharpness = make_cube();
+  bad_sharpness.tags.corners = {{0, -1.0}};
+  EXPECT_THROW(refine(bad_sharpness, 1), InputError);
   EXPECT_THROW(apply(refine(make_cube(), 1), Positions::Zero(7, 3)), InputError);
+  EXPECT_THROW(refine_positions(make_cube(), {Positions::Zero(7, 3)}, 1), InputError);
+  EXPECT_THROW(refine_positions(make_cube(), {}, 7), UsageError);
 }
 
 TEST(Subdiv, InfinitelySharpCreaseStaysOnTheEdge) {
@@ -314,6 +326,31 @@ TEST(Subdiv, CreaseSharpnessIsMonotone) {
     previous = nearest;
   }
   EXPECT_LT(previous, 1e-12);  // infinitely sharp: the edge midpoint is a refined vertex
+}
+
+TEST(Subdiv, BoundaryInterpolationRules) {
+  // Flat grid, corner vertex 0 at the origin with boundary neighbours (1,0,0) and (0,1,0).
+  // Its level-1 child is row 0. Edge-and-corner pins it; edge-only smooths it along the boundary
+  // with the crease rule 3/4 v + 1/8 (e0 + e1) = (1/8, 1/8, 0).
+  Cage grid = make_grid(3, 1);
+  grid.positions.col(2).setZero();
+  grid.tags.boundary = BoundaryInterpolation::EdgeAndCorner;
+  const Positions pinned = apply(refine(grid, 1), grid.positions);
+  EXPECT_LT(pinned.row(0).norm(), 1e-15);
+  grid.tags.boundary = BoundaryInterpolation::EdgeOnly;
+  const Positions smoothed = apply(refine(grid, 1), grid.positions);
+  EXPECT_LT((smoothed.row(0) - Eigen::RowVector3d(0.125, 0.125, 0)).norm(), 1e-15);
+  grid.tags.boundary = BoundaryInterpolation::None;
+  // None: OpenSubdiv treats faces on boundary vertices as holes (they only support the
+  // interior), so of the 3x3 grid only the middle face's 4 children remain.
+  EXPECT_EQ(refine(grid, 1).topology.num_faces(), 4u);
+  EXPECT_EQ(refine(make_grid(3, 1), 1).topology.num_faces(), 36u);
+  // A sharp corner tag pins cube vertex 7 likewise.
+  Cage cube = make_cube();
+  cube.tags.corners = {{7, 10.0}};
+  const Refinement r = refine(cube, 2);
+  EXPECT_LT((apply(r, cube.positions).row(7) - cube.positions.row(7)).norm(), 1e-15);
+  EXPECT_GT((apply(refine(make_cube(), 2), cube.positions).row(7) - cube.positions.row(7)).norm(), 0.1);
 }
 
 TEST(Subdiv, AllEdgesSharpKeepTheCube) {
@@ -448,11 +485,11 @@ TEST(Subdiv, RealCagesWithCreases) {
     EXPECT_LT(max_row_sum_error(rl.S), 1e-12);
     EXPECT_LT(SparseRows(stencil_table_matrix(cage, 3) - r.S).coeffs().cwiseAbs().maxCoeff(), 1e-12);
     const double side = bounding_box(cage.positions).largest_side();
-    EXPECT_LT((apply(r, cage.positions) - refine_positions_direct(cage, cage.positions, 3))
+    EXPECT_LT((apply(r, cage.positions) - refine_positions(cage, {cage.positions}, 3).positions[0])
                   .cwiseAbs()
                   .maxCoeff(),
               1e-12 * side);
-    EXPECT_LT((apply(rl, cage.positions) - refine_positions_direct(cage, cage.positions, 3, true))
+    EXPECT_LT((apply(rl, cage.positions) - refine_positions(cage, {cage.positions}, 3, true).positions[0])
                   .cwiseAbs()
                   .maxCoeff(),
               1e-12 * side);

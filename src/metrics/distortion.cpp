@@ -79,49 +79,58 @@ void check_indices(const Topology& t, const Positions& p, const char* what) {
                        " of " + std::to_string(t.num_vertices));
 }
 
-}  // namespace
-
-Distortion surface_distortion(const Refinement& r, const Positions& original, const Positions& marked,
-                              bool symmetric) {
-  if (original.rows() != r.S.cols() || marked.rows() != r.S.cols())
-    throw InputError("distortion: the original (" + std::to_string(original.rows()) + ") and marked (" +
-                     std::to_string(marked.rows()) + ") cages must both have the refinement's " +
-                     std::to_string(r.S.cols()) + " vertices");
-  if (!original.allFinite() || !marked.allFinite())
-    throw InputError("distortion: cage positions must be finite numbers");
-  const double side = reference_side(original, "the original cage");
-  // One S for both cages: they share topology and tags, only positions differ.
-  Positions po = apply(r, original);
-  Positions pm = apply(r, marked);
-  auto tris = fan_triangulate(r.topology);
+// Distortion of the refined marked vertices `pm` against the refined original surface `po`
+// (and back when symmetric); both on `topology`, the refined mesh shared by the two cages.
+Distortion distortion_of(Positions po, Positions pm, const Topology& topology, double side, int level,
+                         bool symmetric) {
+  auto tris = fan_triangulate(topology);
   const auto hint = incident_triangle(tris, static_cast<std::size_t>(po.rows()));
   if (!symmetric) {
     // Every query carries a hint (its own triangle before displacement): no kd-tree needed.
     // The index takes po and tris over (fresh memory is the main cost at these sizes).
     const TriangleIndex original_surface(std::move(po), std::move(tris), /*accelerate=*/false);
-    return measure(pm, hint, original_surface, true, side, r.level);
+    return measure(pm, hint, original_surface, true, side, level);
   }
   Distortion d;
   {
     const TriangleIndex original_surface(po, tris, false);
-    d = measure(pm, hint, original_surface, true, side, r.level);
+    d = measure(pm, hint, original_surface, true, side, level);
   }
-  {
-    const TriangleIndex marked_surface(std::move(pm), std::move(tris), false);
-    const Distortion back = measure(po, hint, marked_surface, true, side, r.level);
-    d.l1 = std::max(d.l1, back.l1);
-    d.l2 = std::max(d.l2, back.l2);
-    d.linf = std::max(d.linf, back.linf);
-  }
+  const TriangleIndex marked_surface(std::move(pm), std::move(tris), false);
+  const Distortion back = measure(po, hint, marked_surface, true, side, level);
+  d.l1 = std::max(d.l1, back.l1);
+  d.l2 = std::max(d.l2, back.l2);
+  d.linf = std::max(d.linf, back.linf);
   return d;
 }
 
+void check_cages(const Positions& original, const Positions& marked, Eigen::Index vertices) {
+  if (original.rows() != vertices || marked.rows() != vertices)
+    throw InputError("distortion: the original (" + std::to_string(original.rows()) + ") and marked (" +
+                     std::to_string(marked.rows()) + ") cages must both have the cage's " +
+                     std::to_string(vertices) + " vertices; they must share one topology");
+  if (!original.allFinite() || !marked.allFinite())
+    throw InputError("distortion: cage positions must be finite numbers");
+}
+
+}  // namespace
+
+Distortion surface_distortion(const Refinement& r, const Positions& original, const Positions& marked,
+                              bool symmetric) {
+  check_cages(original, marked, r.S.cols());
+  const double side = reference_side(original, "the original cage");
+  // One S for both cages: they share topology and tags, only positions differ.
+  return distortion_of(apply(r, original), apply(r, marked), r.topology, side, r.level, symmetric);
+}
+
 Distortion surface_distortion(const Cage& original, const Positions& marked, int level, bool symmetric) {
-  if (marked.rows() != static_cast<Eigen::Index>(original.num_vertices()))
-    throw InputError("distortion: the marked cage has " + std::to_string(marked.rows()) +
-                     " vertices but the original has " + std::to_string(original.num_vertices()) +
-                     "; they must share one topology");
-  return surface_distortion(refine(original, level), original.positions, marked, symmetric);
+  check_cages(original.positions, marked, static_cast<Eigen::Index>(original.num_vertices()));
+  const double side = reference_side(original.positions, "the original cage");
+  // Both cages go through one OpenSubdiv pass together (same topology and tags). Without an S
+  // to keep, this skips building it: ~1/3 less fresh memory, which dominates the cost here.
+  RefinedPositions rp = refine_positions(original, {original.positions, marked}, level);
+  return distortion_of(std::move(rp.positions[0]), std::move(rp.positions[1]), rp.topology, side, level,
+                       symmetric);
 }
 
 Distortion mesh_distance(const Topology& a, const Positions& pa, const Topology& b, const Positions& pb) {

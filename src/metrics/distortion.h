@@ -23,9 +23,10 @@ struct Distortion {
 
 /// Distortion of a marked cage against the original, both subdivided to `level` with the same
 /// refinement (topology and tags are the original's; only positions differ). The level-`level`
-/// meshes stand in for the limit surfaces, as the paper's distance maps do (at level 3 they are
-/// within ~1e-3 of the limit for typical cages; pass a refine(..., limit = true) refinement to
-/// the overload below to sample limit positions instead). Samples are the vertices of the marked
+/// meshes stand in for the limit surfaces, as dense subdivided meshes do in the paper's figures
+/// (at level 3 a vertex lies within 5e-4 of the side of its limit position on a 200-vertex torus,
+/// 6e-3 on a bare cube, and both surfaces are refined alike; pass a refine(..., limit = true)
+/// refinement to the overload below to sample limit positions instead). Samples are the vertices of the marked
 /// refined mesh that belong to a face (vertices of hole faces only are skipped); each is measured
 /// to the triangulated original refined surface, then divided by the ORIGINAL cage's largest
 /// bounding-box side. `symmetric`: also measure the original's samples to the marked surface

@@ -99,10 +99,20 @@ void check_cage_topology(const Cage& cage) {
   if (total != t.face_vertices.size())
     throw InputError("face sizes add up to " + std::to_string(total) + " corners but the topology lists " +
                      std::to_string(t.face_vertices.size()) + " face vertices; they must match");
-  for (std::uint32_t v : t.face_vertices)
-    if (v >= nv)
-      throw InputError("a face references vertex " + std::to_string(v) + " but the cage has only " +
-                       std::to_string(nv) + " vertices");
+  std::size_t at = 0;
+  for (std::size_t f = 0; f < t.num_faces(); ++f) {
+    const std::uint32_t* fv = t.face_vertices.data() + at;
+    for (std::uint32_t i = 0; i < t.face_sizes[f]; ++i) {
+      if (fv[i] >= nv)
+        throw InputError("face " + std::to_string(f) + " references vertex " + std::to_string(fv[i]) +
+                         " but the cage has only " + std::to_string(nv) + " vertices");
+      for (std::uint32_t j = 0; j < i; ++j)
+        if (fv[j] == fv[i])
+          throw InputError("face " + std::to_string(f) + " lists vertex " + std::to_string(fv[i]) +
+                           " twice; subdivision needs faces with distinct corners");
+    }
+    at += t.face_sizes[f];
+  }
   const auto edges = unique_edges(t);
   for (const Crease& c : cage.tags.creases) {
     const std::string name = "crease (" + std::to_string(c.v0) + ", " + std::to_string(c.v1) + ")";

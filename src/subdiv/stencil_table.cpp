@@ -1,7 +1,6 @@
-#include "subdiv/reference.h"
+#include "subdiv/stencil_table.h"
 
 #include <memory>
-#include <opensubdiv/far/primvarRefiner.h>
 #include <opensubdiv/far/stencilTable.h>
 #include <opensubdiv/far/stencilTableFactory.h>
 #include <string>
@@ -11,20 +10,6 @@
 #include "subdiv/osd_refiner.h"
 
 namespace cagemark {
-namespace {
-
-// The primvar interface PrimvarRefiner expects: Clear() and AddWithWeight(src, weight).
-struct Point3 {
-  double x[3];
-  void Clear() { x[0] = x[1] = x[2] = 0; }
-  void AddWithWeight(const Point3& s, double w) {
-    x[0] += w * s.x[0];
-    x[1] += w * s.x[1];
-    x[2] += w * s.x[2];
-  }
-};
-
-}  // namespace
 
 SparseRows stencil_table_matrix(const Cage& cage, int level) {
   using namespace subdiv_detail;
@@ -64,36 +49,6 @@ SparseRows stencil_table_matrix(const Cage& cage, int level) {
   SparseRows S(rows, static_cast<Eigen::Index>(cage.topology.num_vertices));
   S.setFromTriplets(trips.begin(), trips.end());  // sums any repeated control index
   return S;
-}
-
-Positions refine_positions_direct(const Cage& cage, const Positions& positions, int level,
-                                  bool limit) {
-  using namespace subdiv_detail;
-  check_request(cage, level, limit);
-  if (positions.rows() != static_cast<Eigen::Index>(cage.topology.num_vertices))
-    throw InputError("positions have " + std::to_string(positions.rows()) + " rows but the cage has " +
-                     std::to_string(cage.topology.num_vertices) + " vertices; they must match");
-  auto refiner = make_refiner(cage, level, limit);
-  std::vector<Point3> cur(static_cast<std::size_t>(positions.rows()));
-  for (Eigen::Index i = 0; i < positions.rows(); ++i)
-    cur[static_cast<std::size_t>(i)] = Point3{{positions(i, 0), positions(i, 1), positions(i, 2)}};
-  Far::PrimvarRefinerReal<double> primvar(*refiner);
-  for (int l = 1; l <= level; ++l) {
-    std::vector<Point3> next(static_cast<std::size_t>(refiner->GetLevel(l).GetNumVertices()));
-    Point3* dst = next.data();  // Interpolate takes dst by non-const reference: pass an lvalue
-    primvar.Interpolate(l, cur.data(), dst);
-    cur.swap(next);
-  }
-  if (limit) {
-    std::vector<Point3> lim(cur.size());
-    Point3* dst = lim.data();
-    primvar.Limit(cur.data(), dst);
-    cur.swap(lim);
-  }
-  Positions out(static_cast<Eigen::Index>(cur.size()), 3);
-  for (std::size_t i = 0; i < cur.size(); ++i)
-    for (int k = 0; k < 3; ++k) out(static_cast<Eigen::Index>(i), k) = cur[i].x[k];
-  return out;
 }
 
 }  // namespace cagemark
