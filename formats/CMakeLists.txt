@@ -16,3 +16,11 @@ add_library(cagemark_formats STATIC
 target_include_directories(cagemark_formats PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cagemark_formats PUBLIC cagemark_mesh nlohmann_json::nlohmann_json)
 cagemark_warnings(cagemark_formats)
+
+# USD ASCII (.usda) layers: one cage per plain Mesh prim, points rewritten in place.
+target_sources(cagemark_formats PRIVATE
+  usd/usda_lexer.cpp
+  usd/usda_scan.cpp
+  usd/usda_mesh.cpp
+  usd/usda_asset.cpp
+  usd/usda_writer.cpp)

@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "core/file_io.h"
 #include "formats/cage_io.h"
+#include "formats/usd/usda.h"
 
 namespace cagemark {
 
@@ -90,7 +91,7 @@ AssetFormat asset_format_from_path(const std::string& path, const std::string& p
     if (ext == ".gltf") return AssetFormat::Gltf;
     if (ext == ".glb") return AssetFormat::Glb;
     if (ext == ".drc") return AssetFormat::Drc;
-    if (ext == ".usda") return AssetFormat::Usda;
+    if (ext == ".usda" || ext == ".usd") return AssetFormat::Usda;  // text .usd: see formats/usd/usda.h
   } else {
     const auto first = prefix.find_first_not_of(" \t\r\n\xef\xbb\xbf");
     if (ext == ".gltf" || (first != std::string::npos && prefix[first] == '{' && ext != ".obj"))
@@ -109,6 +110,7 @@ std::unique_ptr<Asset> read_asset(const std::string& path) {
     a->source_path = path;
     return a;
   }
+  if (f == AssetFormat::Usda) return read_usda_asset(bytes, path);
   throw InputError("'" + path + "' is " + asset_format_name(f) +
                    ", which this build of cagemark cannot read yet (supported: .obj, .off, .ply)");
 }
@@ -121,6 +123,7 @@ std::vector<WrittenFile> serialize_asset(const std::vector<Cage>& cages, AssetFo
                        std::to_string(cages.size()) + " (write it as glTF or USDA instead)");
     return {{output, serialize_cage(cages[0], to_cage_format(f))}};
   }
+  if (f == AssetFormat::Usda) return {{output, serialize_usda(cages)}};
   throw UsageError(std::string("writing ") + asset_format_name(f) +
                    " is not supported by this build (supported: .obj, .off, .ply)");
 }
