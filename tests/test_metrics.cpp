@@ -313,5 +313,7 @@ TEST(Distortion, TwoHundredVertexCageIsFast) {
               d.samples, ms);
   EXPECT_EQ(d.samples, 12800u);
   EXPECT_GT(d.l1, 0);
-  EXPECT_LT(ms, 1000.0);  // loose bound for loaded CI machines; typically far lower
+#ifdef NDEBUG
+  EXPECT_LT(ms, 1000.0);  // loose bound for loaded machines; ~20-40 ms on 2 cores (see bench)
+#endif
 }

@@ -113,7 +113,7 @@ void check_cage_topology(const Cage& cage) {
     }
     at += t.face_sizes[f];
   }
-  const auto edges = unique_edges(t);
+  const auto edges = cage.tags.creases.empty() ? decltype(unique_edges(t)){} : unique_edges(t);
   for (const Crease& c : cage.tags.creases) {
     const std::string name = "crease (" + std::to_string(c.v0) + ", " + std::to_string(c.v1) + ")";
     const auto key = std::make_pair(std::min(c.v0, c.v1), std::max(c.v0, c.v1));
