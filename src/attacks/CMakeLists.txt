@@ -1,2 +1,3 @@
-# placeholder until the module lands
-add_library(cagemark_attacks INTERFACE)
+add_library(cagemark_attacks STATIC geometric.cpp reorder.cpp)
+target_link_libraries(cagemark_attacks PUBLIC cagemark_registration)
+cagemark_warnings(cagemark_attacks)

@@ -1,0 +1,182 @@
+#include "registration/correspondence.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <string>
+#include <unordered_set>
+
+#include "core/error.h"
+#include "mesh/mesh.h"
+#include "registration/face_map.h"
+#include "registration/point_index.h"
+
+namespace cagemark {
+
+namespace {
+
+using detail::FaceGraph;
+using detail::kNone;
+using detail::Propagator;
+
+// Seeds tried per connected component, each against its kCandidates nearest suspect vertices.
+// A wrong candidate usually fails within a few faces; one that succeeds is an automorphism of the
+// component (rings of a surface of revolution have many), and the least-cost map among all
+// successes is the maximum-likelihood choice. Trying several candidates matters where the noise
+// exceeds the vertex spacing: there the nearest suspect vertex is often not the true image.
+// The fallback (more seeds) runs only if every one of these fails.
+constexpr std::size_t kSeeds = 8;
+constexpr std::size_t kCandidates = 6;
+constexpr std::size_t kFallbackSeeds = 64;
+
+struct Seed {
+  std::uint32_t r;
+  std::uint32_t s[kCandidates];  // the nearest suspect vertices (kNone if fewer exist)
+  double ratio;                  // d1 / d2: small = an unambiguous nearest neighbour
+};
+
+double squared_distance(const Positions& a, std::uint32_t i, const Positions& b, std::uint32_t j) {
+  return (a.row(i) - b.row(j)).squaredNorm();
+}
+
+struct Attempt {
+  std::uint32_t fr = kNone, fs = kNone;
+  int o = 0, d = 1;
+  double cost = std::numeric_limits<double>::infinity();
+};
+
+// Tries every alignment of a face of seed r onto the faces of suspect vertex s that puts r on s;
+// keeps the consistent one with the least squared distance in `best` (nothing is committed).
+void try_seed(Propagator& prop, const Positions& ref, const Positions& sus, std::uint32_t r,
+              std::uint32_t s, Attempt& best) {
+  if (s == kNone || prop.r2s[r] != kNone || prop.s2r[s] != kNone) return;
+  const std::uint32_t fr = prop.R.vertex_faces[r].front();
+  const int ir = prop.R.corner_of(fr, r), n = static_cast<int>(prop.R.size(fr));
+  for (std::uint32_t fs : prop.S.vertex_faces[s]) {
+    if (static_cast<int>(prop.S.size(fs)) != n) continue;
+    const int js = prop.S.corner_of(fs, s);
+    for (int d : {1, -1}) {
+      const int o = ((js - d * ir) % n + n) % n;
+      if (prop.propagate(fr, fs, o, d)) {
+        double cost = 0;
+        for (std::uint32_t v : prop.logged_vertices)
+          cost += squared_distance(ref, v, sus, prop.r2s[v]);
+        if (cost < best.cost) best = {fr, fs, o, d, cost};
+      }
+      prop.undo();
+    }
+  }
+}
+
+// Maps one edge-connected component of the reference; false if no seed gives a consistent map.
+bool match_component(Propagator& prop, const Positions& ref, const Positions& sus,
+                     std::vector<Seed> seeds) {
+  std::stable_sort(seeds.begin(), seeds.end(),
+                   [](const Seed& a, const Seed& b) { return a.ratio < b.ratio; });
+  Attempt best;
+  for (std::size_t i = 0; i < std::min(kSeeds, seeds.size()); ++i)
+    for (std::uint32_t s : seeds[i].s) try_seed(prop, ref, sus, seeds[i].r, s, best);
+  for (std::size_t i = kSeeds; best.fr == kNone && i < std::min(kFallbackSeeds, seeds.size()); ++i)
+    for (std::uint32_t s : seeds[i].s) try_seed(prop, ref, sus, seeds[i].r, s, best);
+  if (best.fr == kNone) return false;
+  if (!prop.propagate(best.fr, best.fs, best.o, best.d))
+    throw InternalError("match_vertices: a propagation that succeeded once failed on replay");
+  prop.commit();
+  return true;
+}
+
+// Vertices in no face carry no topology: pair them greedily by distance (meant for a handful).
+bool match_isolated(Propagator& prop, const Positions& ref, const Positions& sus) {
+  std::vector<std::uint32_t> ri, si;
+  for (std::uint32_t v = 0; v < prop.R.vertex_faces.size(); ++v)
+    if (prop.R.vertex_faces[v].empty()) ri.push_back(v);
+  for (std::uint32_t v = 0; v < prop.S.vertex_faces.size(); ++v)
+    if (prop.S.vertex_faces[v].empty()) si.push_back(v);
+  if (ri.size() != si.size()) return false;
+  std::vector<std::pair<double, std::pair<std::uint32_t, std::uint32_t>>> pairs;
+  for (std::uint32_t a : ri)
+    for (std::uint32_t b : si) pairs.push_back({squared_distance(ref, a, sus, b), {a, b}});
+  std::sort(pairs.begin(), pairs.end());
+  for (const auto& [d2, ab] : pairs)
+    if (prop.r2s[ab.first] == kNone && prop.s2r[ab.second] == kNone)
+      prop.pair_vertices(ab.first, ab.second);
+  prop.commit();
+  return true;
+}
+
+bool same_face_counts(const Topology& a, const Topology& b) {
+  if (a.num_vertices != b.num_vertices || a.num_faces() != b.num_faces() ||
+      a.face_vertices.size() != b.face_vertices.size())
+    return false;
+  auto sa = a.face_sizes, sb = b.face_sizes;
+  std::sort(sa.begin(), sa.end());
+  std::sort(sb.begin(), sb.end());
+  return sa == sb;
+}
+
+// Final check, independent of how the map was built: a bijection under which every reference
+// edge is a suspect edge (with equal edge counts, edges then correspond one to one).
+bool verify(const std::vector<std::uint32_t>& map, const Topology& rt, const Topology& st) {
+  std::vector<bool> used(st.num_vertices, false);
+  for (std::uint32_t s : map) {
+    if (s == kNone || s >= st.num_vertices || used[s]) return false;
+    used[s] = true;
+  }
+  const auto re = unique_edges(rt), se = unique_edges(st);
+  if (re.size() != se.size()) return false;
+  std::unordered_set<std::uint64_t> sset;
+  sset.reserve(se.size());
+  for (const auto& [a, b] : se) sset.insert(detail::undirected_edge_key(a, b));
+  for (const auto& [a, b] : re)
+    if (!sset.count(detail::undirected_edge_key(map[a], map[b]))) return false;
+  return true;
+}
+
+}  // namespace
+
+std::vector<std::uint32_t> match_vertices(const Topology& ref_topology, const Positions& ref,
+                                          const Topology& suspect_topology,
+                                          const Positions& suspect_aligned) {
+  if (static_cast<std::size_t>(ref.rows()) != ref_topology.num_vertices)
+    throw InputError("match_vertices: the reference has " + std::to_string(ref.rows()) +
+                     " positions for " + std::to_string(ref_topology.num_vertices) + " vertices");
+  if (static_cast<std::size_t>(suspect_aligned.rows()) != suspect_topology.num_vertices)
+    throw InputError("match_vertices: the suspect has " + std::to_string(suspect_aligned.rows()) +
+                     " positions for " + std::to_string(suspect_topology.num_vertices) +
+                     " vertices");
+  if (!same_face_counts(ref_topology, suspect_topology) || ref_topology.num_vertices == 0)
+    return {};
+  const FaceGraph R(ref_topology, "reference"), S(suspect_topology, "suspect");
+  if (!R.manifold || !S.manifold || R.edge_faces.size() != S.edge_faces.size()) return {};
+
+  // Ratio test against the suspect's two nearest vertices, for every reference vertex.
+  const PointIndex index(suspect_aligned);
+  std::vector<Seed> seed_of(ref_topology.num_vertices);
+  for (std::uint32_t r = 0; r < ref_topology.num_vertices; ++r) {
+    const auto nb = index.nearest_k(Eigen::Vector3d(ref.row(r)), kCandidates);
+    Seed& sd = seed_of[r];
+    sd.r = r;
+    for (std::size_t k = 0; k < kCandidates; ++k) sd.s[k] = k < nb.size() ? nb[k].index : kNone;
+    const double d1 = std::sqrt(nb[0].squared_distance);
+    const double d2 = nb.size() > 1 ? std::sqrt(nb[1].squared_distance) : 0.0;
+    sd.ratio = d2 > 0 ? d1 / d2 : 1.0;
+  }
+
+  Propagator prop(R, S);
+  for (const auto& comp : R.components()) {
+    std::vector<Seed> seeds;
+    std::vector<bool> in(ref_topology.num_vertices, false);
+    for (std::uint32_t f : comp)
+      for (std::uint32_t i = 0; i < R.size(f); ++i) {
+        const std::uint32_t v = R.vertex(f, i);
+        if (!in[v]) in[v] = true, seeds.push_back(seed_of[v]);
+      }
+    if (!match_component(prop, ref, suspect_aligned, std::move(seeds))) return {};
+  }
+  if (!match_isolated(prop, ref, suspect_aligned)) return {};
+  if (!verify(prop.r2s, ref_topology, suspect_topology)) return {};
+  return prop.r2s;
+}
+
+}  // namespace cagemark

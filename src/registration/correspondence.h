@@ -1,0 +1,30 @@
+#pragma once
+/// \file correspondence.h
+/// Vertex correspondence between a reference cage and a suspect with the same connectivity up to
+/// a relabelling of vertices and faces (and a rotation or reversal of each face's vertex list).
+#include <cstdint>
+#include <vector>
+
+#include "mesh/cage.h"
+
+namespace cagemark {
+
+/// Returns map[r] = suspect vertex of reference vertex r (size ref_topology.num_vertices), or an
+/// empty vector when no bijection preserving every edge and face exists.
+///
+/// `suspect_aligned` must already be registered onto the reference (e.g. by align_icp): geometry
+/// picks confident seeds (nearest suspect vertex with a ratio test against the second nearest);
+/// topology does the rest—from a seed face pair, the map spreads face by face across shared edges
+/// and is fully determined, so it works even where the noise exceeds the spacing of close
+/// vertices. Per connected component several seeds and all their face alignments are tried; the
+/// consistent map with the least sum of squared distances wins (this resolves symmetric cages).
+/// Isolated vertices (in no face) are paired by distance. The result is verified: bijective, and
+/// every reference edge maps to a suspect edge (the edge counts being equal).
+///
+/// ref: #V by 3, suspect_aligned: suspect_topology.num_vertices by 3. Throws InputError when a
+/// position count does not match its topology; a suspect of another size just yields empty.
+std::vector<std::uint32_t> match_vertices(const Topology& ref_topology, const Positions& ref,
+                                          const Topology& suspect_topology,
+                                          const Positions& suspect_aligned);
+
+}  // namespace cagemark

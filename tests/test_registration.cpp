@@ -1,0 +1,599 @@
+// Tests of src/registration: least-squares fits, ICP with scale, vertex correspondence.
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+#include <sstream>
+#include <string>
+
+#include "core/error.h"
+#include "core/prf.h"
+#include "mesh/mesh.h"
+#include "registration/correspondence.h"
+#include "registration/icp.h"
+#include "registration/point_index.h"
+#include "registration/transform.h"
+
+using namespace cagemark;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+struct Mesh {
+  Topology topology;
+  Positions positions;
+};
+
+// Tiny OBJ reader (v and f lines only) so these tests do not depend on the formats module.
+Mesh read_obj(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<double> v;
+  Mesh m;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream ss(line);
+    std::string tag;
+    ss >> tag;
+    if (tag == "v") {
+      double x = 0, y = 0, z = 0;
+      ss >> x >> y >> z;
+      v.insert(v.end(), {x, y, z});
+    } else if (tag == "f") {
+      std::uint32_t n = 0;
+      for (std::string tok; ss >> tok; ++n)  // "i/t" tokens: stol stops at the slash
+        m.topology.face_vertices.push_back(static_cast<std::uint32_t>(std::stol(tok) - 1));
+      m.topology.face_sizes.push_back(n);
+    }
+  }
+  m.topology.num_vertices = v.size() / 3;
+  m.positions = Eigen::Map<const Positions>(v.data(), static_cast<Eigen::Index>(v.size() / 3), 3);
+  return m;
+}
+
+bool shared_data_present() {
+  return std::filesystem::exists(std::string(CAGEMARK_SHARED_DATA) +
+                                 "/opensubdiv/catmark_bishop.obj");
+}
+Mesh shared_cage(const std::string& name) {
+  return read_obj(std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv/" + name);
+}
+
+// A closed quad cage without symmetries: a 12 × 6 torus whose radii, height and proportions vary
+// around it, so that the principal moments are distinct and no rotation maps it onto itself.
+Mesh generated_cage() {
+  const int n = 12, k = 6;
+  Mesh m;
+  m.topology.num_vertices = n * k;
+  m.positions.resize(n * k, 3);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < k; ++j) {
+      const double u = 2 * kPi * i / n, v = 2 * kPi * j / k;
+      const double R = 2 + 0.4 * std::cos(u) + 0.3 * std::sin(2 * u), r = 0.6 + 0.15 * std::sin(u);
+      m.positions.row(i * k + j) << 1.5 * (R + r * std::cos(v)) * std::cos(u),
+          (R + r * std::cos(v)) * std::sin(u), 0.8 * r * std::sin(v) + 0.3 * std::cos(u);
+      for (int c :
+           {i * k + j, ((i + 1) % n) * k + j, ((i + 1) % n) * k + (j + 1) % k, i * k + (j + 1) % k})
+        m.topology.face_vertices.push_back(static_cast<std::uint32_t>(c));
+      m.topology.face_sizes.push_back(4);
+    }
+  return m;
+}
+
+double size_of(const Positions& p) { return bounding_box(p).largest_side(); }
+
+Positions random_points(DetRng& rng, int n) {
+  Positions p(n, 3);
+  for (int i = 0; i < n; ++i)
+    for (int c = 0; c < 3; ++c) p(i, c) = rng.uniform(-1.0, 1.0);
+  return p;
+}
+
+// Random similarity: uniform rotation (normalised Gaussian quaternion), log-uniform scale in
+// [0.5, 2], translation up to 3 sizes.
+Similarity random_pose(DetRng& rng, double size) {
+  Similarity t;
+  t.R = Eigen::Quaterniond(rng.normal(), rng.normal(), rng.normal(), rng.normal())
+            .normalized()
+            .toRotationMatrix();
+  t.s = std::exp(rng.uniform(std::log(0.5), std::log(2.0)));
+  for (int c = 0; c < 3; ++c) t.t[c] = rng.uniform(-3.0, 3.0) * size;
+  return t;
+}
+
+// The paper's noise attack (section 4.3.1): each coordinate plus a uniform offset in [0, E]·size;
+// or, symmetric, zero-mean offsets uniform in [−E, E]·size (twice the spread).
+Positions with_noise(const Positions& p, double E, DetRng& rng, bool symmetric = false) {
+  Positions out = p;
+  const double a = E * size_of(p);
+  for (Eigen::Index i = 0; i < out.rows(); ++i)
+    for (int c = 0; c < 3; ++c) out(i, c) += rng.uniform(symmetric ? -a : 0.0, a);
+  return out;
+}
+Positions with_symmetric_noise(const Positions& p, double E, DetRng& rng) {
+  return with_noise(p, E, rng, true);
+}
+
+// A smooth displacement of amplitude 0.5 % of the size, one period or so across the object.
+Positions with_mark(const Positions& p) {
+  Positions out = p;
+  const double s = size_of(p);
+  const Eigen::Vector3d c = bounding_box(p).center();
+  for (Eigen::Index i = 0; i < p.rows(); ++i) {
+    const Eigen::Vector3d q = (p.row(i).transpose() - c) / s;
+    out(i, 0) += 0.005 * s * std::sin(9.0 * q.y() + 1.0);
+    out(i, 1) += 0.005 * s * std::cos(7.0 * q.z() - 0.5);
+    out(i, 2) += 0.005 * s * std::sin(8.0 * q.x() + 5.0 * q.y());
+  }
+  return out;
+}
+
+struct Relabelled {
+  Mesh mesh;
+  std::vector<std::uint32_t> new_of_old;
+};
+
+// Random vertex relabelling, face order and rotation of each face's list (orientation kept).
+Relabelled relabel(const Mesh& m, DetRng& rng) {
+  const std::size_t n = m.topology.num_vertices, nf = m.topology.num_faces();
+  auto permutation = [&](std::size_t k) {  // Fisher–Yates
+    std::vector<std::uint32_t> perm(k);
+    std::iota(perm.begin(), perm.end(), 0u);
+    for (std::size_t i = k; i > 1; --i) std::swap(perm[i - 1], perm[rng.below(i)]);
+    return perm;
+  };
+  Relabelled r;
+  r.new_of_old = permutation(n);
+  const std::vector<std::uint32_t> face_order = permutation(nf);
+  const auto off = m.topology.face_offsets();
+  r.mesh.topology.num_vertices = n;
+  for (std::uint32_t f : face_order) {
+    const std::uint32_t k = m.topology.face_sizes[f];
+    const std::uint64_t shift = rng.below(k);
+    r.mesh.topology.face_sizes.push_back(k);
+    for (std::uint32_t i = 0; i < k; ++i)
+      r.mesh.topology.face_vertices.push_back(
+          r.new_of_old[m.topology.face_vertices[off[f] + (i + shift) % k]]);
+  }
+  r.mesh.positions.resize(m.positions.rows(), 3);
+  for (std::size_t v = 0; v < n; ++v)
+    r.mesh.positions.row(r.new_of_old[v]) = m.positions.row(static_cast<Eigen::Index>(v));
+  return r;
+}
+
+// Rotation error modulo symmetries of the reference. Q = est ∘ truth maps ref onto itself; a
+// small Q (< 0.1 rad) is the error itself. A large Q must be near a symmetry S of ref: S is fitted
+// to nearest-vertex pairs (re-paired a few rounds) and every vertex of S(ref) must land on a ref
+// vertex within `symmetry_tolerance`·size; the error is then angle(Q·S⁻¹), otherwise 10.
+double rotation_error_mod_symmetry(const Positions& ref, const Similarity& truth,
+                                   const Similarity& est, double symmetry_tolerance,
+                                   bool* used_symmetry) {
+  const Similarity q = compose(est, truth);
+  *used_symmetry = false;
+  if (rotation_angle(q.R) < 0.1) return rotation_angle(q.R);
+  const PointIndex index(ref);
+  Similarity sym = q;
+  Positions target(ref.rows(), 3);
+  double worst = 0;
+  for (int round = 0; round < 4; ++round) {
+    const Positions moved = sym.apply(ref);
+    worst = 0;
+    for (Eigen::Index i = 0; i < ref.rows(); ++i) {
+      const PointIndex::Neighbour nb = index.nearest(Eigen::Vector3d(moved.row(i)));
+      target.row(i) = ref.row(nb.index);
+      worst = std::max(worst, std::sqrt(nb.squared_distance));
+    }
+    sym = fit_similarity(ref, target);
+  }
+  if (worst > symmetry_tolerance * size_of(ref)) return 10.0;
+  *used_symmetry = true;
+  return rotation_angle(q.R * sym.R.transpose());
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- transforms and fits
+
+TEST(Transform, InverseAndCompose) {
+  DetRng rng(1);
+  const Similarity t = random_pose(rng, 1.0);
+  const Positions p = random_points(rng, 20);
+  EXPECT_LT((t.inverse().apply(t.apply(p)) - p).cwiseAbs().maxCoeff(), 1e-12);
+  const Similarity u = random_pose(rng, 1.0);
+  EXPECT_LT((compose(u, t).apply(p) - u.apply(t.apply(p))).cwiseAbs().maxCoeff(), 1e-12);
+  Affine a;
+  a.A << 1, 2, 0, 0, 1, 0, 0.5, 0, 3;
+  a.t << 1, -1, 2;
+  EXPECT_NEAR(a.apply(p)(3, 0), p(3, 0) + 2 * p(3, 1) + 1, 1e-14);
+}
+
+TEST(Transform, RotationAngleOverTheWholeRange) {
+  const Eigen::Vector3d axis = Eigen::Vector3d(1, -2, 0.5).normalized();
+  for (double a : {0.0, 1e-9, 0.3, 2.0, kPi - 1e-9, kPi})
+    EXPECT_NEAR(rotation_angle(Eigen::AngleAxisd(a, axis).toRotationMatrix()), a, 1e-12) << a;
+}
+
+TEST(FitSimilarity, RecoversAKnownTransformExactly) {
+  DetRng rng(2);
+  for (int trial = 0; trial < 20; ++trial) {
+    const Positions from = random_points(rng, 30);
+    const Similarity truth = random_pose(rng, 1.0);
+    const Similarity fit = fit_similarity(from, truth.apply(from));
+    EXPECT_LT((fit.R - truth.R).cwiseAbs().maxCoeff(), 1e-10);
+    EXPECT_NEAR(fit.s, truth.s, 1e-10);
+    EXPECT_LT((fit.t - truth.t).cwiseAbs().maxCoeff(), 1e-10);
+    EXPECT_NEAR(fit.R.determinant(), 1.0, 1e-12);
+  }
+}
+
+TEST(FitSimilarity, IsLeastSquaresOptimalAndHonoursWeights) {
+  DetRng rng(3);
+  const Positions from = random_points(rng, 40);
+  const Similarity truth = random_pose(rng, 1.0);
+  const Positions to = with_symmetric_noise(truth.apply(from), 0.05, rng);
+  Eigen::VectorXd w(40);
+  for (int i = 0; i < 40; ++i) w[i] = rng.uniform(0.1, 2.0);
+  const Similarity fit = fit_similarity(from, to, w);
+  auto cost = [&](const Similarity& t) {
+    return (w.array() * (t.apply(from) - to).rowwise().squaredNorm().array()).sum();
+  };
+  const double c0 = cost(fit);
+  // Every one of the 7 degrees of freedom, nudged either way, must raise the weighted cost.
+  for (double eps : {1e-3, -1e-3})
+    for (int k = 0; k < 7; ++k) {
+      Similarity t = fit;
+      if (k < 3)
+        t.R = Eigen::AngleAxisd(eps, Eigen::Matrix3d::Identity().col(k)).toRotationMatrix() * t.R;
+      else if (k < 6)
+        t.t[k - 3] += eps;
+      else
+        t.s *= 1 + eps;
+      EXPECT_GT(cost(t), c0) << k;
+    }
+  // Zero weights drop rows: same fit as on the remaining rows alone.
+  Eigen::VectorXd w2 = Eigen::VectorXd::Ones(40);
+  w2.tail(10).setZero();
+  const Similarity a = fit_similarity(from, to, w2);
+  const Similarity b = fit_similarity(from.topRows(30), to.topRows(30));
+  EXPECT_LT((a.R - b.R).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_NEAR(a.s, b.s, 1e-12);
+  // A mirrored target is still fitted by a proper rotation.
+  Positions mirrored = to;
+  mirrored.col(0) = -mirrored.col(0);
+  EXPECT_NEAR(fit_similarity(from, mirrored).R.determinant(), 1.0, 1e-12);
+}
+
+TEST(FitAffine, RecoversAKnownTransformExactlyAndIsLeastSquares) {
+  DetRng rng(4);
+  const Positions from = random_points(rng, 50);
+  Affine truth;
+  truth.A << 1.3, 0.2, -0.1, 0.05, 0.7, 0.3, -0.4, 0.1, 1.1;
+  truth.t << 3, -2, 0.5;
+  const Affine exact = fit_affine(from, truth.apply(from));
+  EXPECT_LT((exact.A - truth.A).cwiseAbs().maxCoeff(), 1e-10);
+  EXPECT_LT((exact.t - truth.t).cwiseAbs().maxCoeff(), 1e-10);
+
+  const Positions to = with_symmetric_noise(truth.apply(from), 0.05, rng);
+  Eigen::VectorXd w(50);
+  for (int i = 0; i < 50; ++i) w[i] = rng.uniform(0.1, 2.0);
+  const Affine fit = fit_affine(from, to, w);
+  auto cost = [&](const Affine& a) {
+    return (w.array() * (a.apply(from) - to).rowwise().squaredNorm().array()).sum();
+  };
+  const double c0 = cost(fit);
+  for (double eps : {1e-4, -1e-4})
+    for (int k = 0; k < 12; ++k) {
+      Affine a = fit;
+      if (k < 9)
+        a.A(k / 3, k % 3) += eps;
+      else
+        a.t[k - 9] += eps;
+      EXPECT_GT(cost(a), c0) << k;
+    }
+  // Normal equations: weighted residuals are orthogonal to [from, 1].
+  const Positions r = fit.apply(from) - to;
+  Eigen::MatrixXd X(50, 4);
+  X << from, Eigen::VectorXd::Ones(50);
+  EXPECT_LT((X.transpose() * w.asDiagonal() * r).cwiseAbs().maxCoeff(), 1e-10);
+}
+
+TEST(FitAffine, UndoesAGlobalLinearDeformationAndKeepsTheMark) {
+  // A marked cage, then per-axis scaling, shear and translation: the affine fit onto the original
+  // gives back exactly what fitting the unattacked marked cage would (the attack is gone), and
+  // that still differs from the original by most of the mark (the mark is not affine).
+  const Positions original = generated_cage().positions;
+  const Positions marked = with_mark(original);
+  Affine attack;
+  attack.A << 1.3, 0.05, 0, 0, 0.75, 0.1, 0, 0, 1.1;
+  attack.t << 0.4, -2, 1;
+  const Positions attacked = attack.apply(marked);
+  const Positions restored = fit_affine(attacked, original).apply(attacked);
+  const Positions reference = fit_affine(marked, original).apply(marked);
+  EXPECT_LT((restored - reference).cwiseAbs().maxCoeff(), 1e-10);
+  const double mark = (marked - original).norm(), kept = (restored - original).norm();
+  EXPECT_GT(kept, 0.5 * mark);
+  EXPECT_LT(kept, mark);  // the affine part of the mark, and only that, is lost
+}
+
+TEST(Fits, RejectDegenerateInput) {
+  DetRng rng(5);
+  Positions flat = random_points(rng, 10);
+  flat.col(2).setZero();
+  EXPECT_THROW(fit_affine(flat, flat), InputError);
+  EXPECT_THROW(fit_similarity(flat.topRows(5), flat), InputError);
+  EXPECT_THROW(fit_similarity(flat.topRows(2), flat.topRows(2)), InputError);
+  EXPECT_THROW(fit_similarity(Positions::Ones(5, 3), Positions::Ones(5, 3)), InputError);
+  EXPECT_THROW(fit_similarity(flat, flat, -Eigen::VectorXd::Ones(10)), InputError);
+}
+
+// ---------------------------------------------------------------- ICP
+
+namespace {
+
+// Runs ICP on a random pose of `ref` with noise E (fraction of the size) and measures the error.
+struct IcpTrial {
+  double rotation_error;
+  double scale_error;   // |s_est · s_true − 1|
+  double centre_error;  // |est(centroid of the suspect) − centroid of ref| / size
+  bool used_symmetry;
+};
+IcpTrial icp_trial(const Positions& ref, const Similarity& truth, double E, bool symmetric_noise,
+                   DetRng& rng) {
+  const Positions suspect = truth.apply(with_noise(ref, E, rng, symmetric_noise));
+  const IcpResult r = align_icp(suspect, ref);
+  IcpTrial out;
+  // A pose is also right if it differs from the truth by a symmetry of the reference that the
+  // noise cannot resolve: one exact to a tenth of the noise amplitude (1e-5 without noise).
+  out.rotation_error = rotation_error_mod_symmetry(ref, truth, r.transform, std::max(1e-5, E / 10),
+                                                   &out.used_symmetry);
+  out.scale_error = std::abs(r.transform.s * truth.s - 1.0);
+  const Eigen::Vector3d cs = suspect.colwise().mean().transpose();
+  const Eigen::Vector3d cr = ref.colwise().mean().transpose();
+  out.centre_error = (r.transform.apply(cs) - cr).norm() / size_of(ref);
+  return out;
+}
+
+// Rotation error < 1e-3 rad without noise and < 1e-2 rad with noise up to 2 %, scale within
+// 1e-6 / 1 %, centroid within 1e-6 / 0.5 % of the size.
+int expect_icp_recovers(const Positions& ref, std::uint64_t seed, int poses, bool allow_symmetry,
+                        bool symmetric_noise = false) {
+  DetRng rng(seed);
+  int symmetric_poses = 0;
+  const double size = size_of(ref);
+  for (int k = 0; k < poses; ++k) {
+    Similarity truth = random_pose(rng, size);
+    if (k == 0)  // a half turn, where the sign ambiguities of the principal axes bite
+      truth.R =
+          Eigen::AngleAxisd(kPi, Eigen::Vector3d(0.3, -1, 0.2).normalized()).toRotationMatrix();
+    for (double E : {0.0, 0.005, 0.02}) {
+      const IcpTrial t = icp_trial(ref, truth, E, symmetric_noise, rng);
+      const bool clean = E == 0;
+      EXPECT_LT(t.rotation_error, clean ? 1e-3 : 1e-2) << "pose " << k << " noise " << E;
+      EXPECT_LT(t.scale_error, clean ? 1e-6 : 1e-2) << "pose " << k << " noise " << E;
+      EXPECT_LT(t.centre_error, clean ? 1e-6 : 5e-3) << "pose " << k << " noise " << E;
+      if (!allow_symmetry) {
+        EXPECT_FALSE(t.used_symmetry) << "pose " << k << " noise " << E;
+      }
+      symmetric_poses += t.used_symmetry;
+    }
+  }
+  return symmetric_poses;
+}
+
+}  // namespace
+
+TEST(AlignIcp, UndoesRandomSimilaritiesOfAGeneratedCage) {
+  expect_icp_recovers(generated_cage().positions, 10, 4, false);
+  expect_icp_recovers(generated_cage().positions, 14, 2, false, /*symmetric_noise=*/true);
+}
+
+TEST(AlignIcp, ExactWithoutNoiseAndDeterministic) {
+  const Mesh m = generated_cage();
+  DetRng rng(11);
+  const Similarity truth = random_pose(rng, size_of(m.positions));
+  const IcpResult r = align_icp(truth.apply(m.positions), m.positions);
+  EXPECT_LT(rotation_angle(compose(r.transform, truth).R), 1e-9);
+  EXPECT_LT((r.transform.apply(truth.apply(m.positions)) - m.positions).cwiseAbs().maxCoeff(),
+            1e-9 * size_of(m.positions));
+  EXPECT_LT(r.rms, 1e-9);
+  EXPECT_GT(r.starts_tried, 4);
+  // Deterministic: the same input gives bit-identical output.
+  const Positions suspect = truth.apply(with_noise(m.positions, 0.02, rng));
+  const IcpResult a = align_icp(suspect, m.positions), b = align_icp(suspect, m.positions);
+  EXPECT_TRUE(a.transform.R == b.transform.R && a.transform.t == b.transform.t &&
+              a.transform.s == b.transform.s && a.rms == b.rms);
+}
+
+TEST(AlignIcp, UnmovedPartialSuspect) {
+  // Only the vertices left of the middle, not moved: their moments say little about the whole,
+  // the identity start does not care.
+  const Mesh m = generated_cage();
+  DetRng rng(12);
+  const double cut = bounding_box(m.positions).center().x();
+  std::vector<Eigen::Index> rows;
+  for (Eigen::Index i = 0; i < m.positions.rows(); ++i)
+    if (m.positions(i, 0) < cut) rows.push_back(i);
+  Positions part(static_cast<Eigen::Index>(rows.size()), 3);
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    part.row(static_cast<Eigen::Index>(i)) = m.positions.row(rows[i]);
+  const IcpResult r = align_icp(with_symmetric_noise(part, 0.005, rng), m.positions);
+  EXPECT_LT(rotation_angle(r.transform.R), 1e-2);
+  EXPECT_LT(std::abs(r.transform.s - 1.0), 1e-2);
+  EXPECT_LT(r.transform.t.norm(), 1e-2 * size_of(m.positions));
+}
+
+TEST(AlignIcp, UndoesRandomSimilaritiesOfRealCages) {
+  if (!shared_data_present()) GTEST_SKIP() << "no shared data folder at " << CAGEMARK_SHARED_DATA;
+  // All three are (nearly) symmetric: the bishop and rook about their axis, the four icosahedra
+  // under half turns; errors are measured modulo exact symmetries of each reference.
+  std::uint64_t seed = 20;
+  for (const char* name : {"catmark_bishop.obj", "catmark_rook.obj", "loop_icos_semisharp.obj"}) {
+    SCOPED_TRACE(name);
+    const int sym = expect_icp_recovers(shared_cage(name).positions, seed++, 2, true);
+    RecordProperty(std::string(name) + "_poses_off_by_a_symmetry", sym);
+  }
+}
+
+TEST(AlignIcp, DenseSamplingsWithPartialOverlapAndOutliers) {
+  // Two different dense samplings of the same surface: `fixed` all of it, `moving` only the part
+  // with x below 90 % of the way across, with noise, plus 5 % outliers in a box 4 sizes wide,
+  // then moved. The cut shifts moving's centroid and moments, so ICP must slide a long way.
+  const Mesh m = generated_cage();
+  const auto tris = fan_triangulate(m.topology);
+  DetRng rng(30);
+  auto sample = [&](int n) {  // uniform in barycentric coordinates of random triangles
+    Positions p(n, 3);
+    for (int i = 0; i < n; ++i) {
+      const auto& t = tris[rng.below(tris.size())];
+      double a = rng.uniform01(), b = rng.uniform01();
+      if (a + b > 1) a = 1 - a, b = 1 - b;
+      p.row(i) = (1 - a - b) * m.positions.row(t[0]) + a * m.positions.row(t[1]) +
+                 b * m.positions.row(t[2]);
+    }
+    return p;
+  };
+  const Positions fixed = sample(5000);
+  const Positions all = with_symmetric_noise(sample(5000), 0.002, rng);
+  const BoundingBox box = bounding_box(m.positions);
+  const double size = box.largest_side(), cut = box.min.x() + 0.9 * box.extent().x();
+  std::vector<Eigen::Index> keep;
+  for (Eigen::Index i = 0; i < all.rows(); ++i)
+    if (all(i, 0) < cut) keep.push_back(i);
+  const Eigen::Index inliers = static_cast<Eigen::Index>(keep.size()), outliers = inliers / 20;
+  Positions part(inliers + outliers, 3);
+  for (Eigen::Index i = 0; i < inliers; ++i)
+    part.row(i) = all.row(keep[static_cast<std::size_t>(i)]);
+  for (Eigen::Index i = 0; i < outliers; ++i)
+    for (int c = 0; c < 3; ++c) part(inliers + i, c) = rng.uniform(-2.0, 2.0) * size;
+  for (int trial = 0; trial < 2; ++trial) {
+    const Similarity truth = random_pose(rng, size);
+    const IcpResult r = align_icp(truth.apply(part), fixed);
+    EXPECT_LT(rotation_angle(compose(r.transform, truth).R), 1e-2) << trial;
+    EXPECT_LT(std::abs(r.transform.s * truth.s - 1.0), 1e-2) << trial;
+    EXPECT_LT((compose(r.transform, truth).t).norm(), 1e-2 * size) << trial;
+  }
+}
+
+TEST(AlignIcp, IsotropicMomentsAndReflections) {
+  // Six blobs of different sizes and counts at random places, whitened (a linear map making the
+  // covariance a multiple of I): no symmetry, but the principal axes are undefined.
+  DetRng rng(40);
+  Positions p(165, 3);  // blob b has 20 + 3b points of spread 0.04 + 0.03b
+  for (Eigen::Index row = 0, blob = 0; blob < 6; ++blob) {
+    const Eigen::Vector3d centre = random_points(rng, 1).row(0).transpose();
+    for (int i = 0; i < 20 + 3 * blob; ++i, ++row)
+      for (int c = 0; c < 3; ++c) p(row, c) = centre[c] + (0.04 + 0.03 * blob) * rng.normal();
+  }
+  p.rowwise() -= p.colwise().mean();
+  const Eigen::Matrix3d cov = p.transpose() * p / static_cast<double>(p.rows());
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  p = (p * eig.operatorInverseSqrt()).eval();
+  for (int trial = 0; trial < 3; ++trial) {
+    const Similarity truth = random_pose(rng, 1.0);
+    const IcpResult r = align_icp(truth.apply(with_symmetric_noise(p, 0.005, rng)), p);
+    EXPECT_LT(rotation_angle(compose(r.transform, truth).R), 1e-2) << trial;
+    EXPECT_EQ(r.starts_tried, 49);  // identity + 2 × 24 rotations of the cube
+  }
+
+  // A mirrored suspect: recovered as a reflection only when reflections are allowed.
+  const Mesh m = generated_cage();
+  Positions mirrored = random_pose(rng, 1.0).apply(m.positions);
+  mirrored.col(1) = -mirrored.col(1);
+  IcpOptions o;
+  o.allow_reflection = true;
+  const IcpResult with = align_icp(mirrored, m.positions, o);
+  EXPECT_LT(with.transform.R.determinant(), 0);
+  EXPECT_LT((with.transform.apply(mirrored) - m.positions).cwiseAbs().maxCoeff(), 1e-8);
+  const IcpResult without = align_icp(mirrored, m.positions);
+  EXPECT_GT(without.transform.R.determinant(), 0);
+  EXPECT_GT(without.rms, 1e3 * with.rms);
+}
+
+TEST(AlignIcp, RejectsBadInput) {
+  const Positions two = Positions::Random(2, 3), ten = Positions::Random(10, 3);
+  EXPECT_THROW(align_icp(two, ten), InputError);
+  EXPECT_THROW(align_icp(Positions::Ones(10, 3), ten), InputError);
+  IcpOptions o;
+  o.trim_fraction = 0;
+  EXPECT_THROW(align_icp(ten, ten, o), UsageError);
+}
+
+// ---------------------------------------------------------------- correspondence
+
+namespace {
+
+void expect_match_recovers(const Mesh& m, std::uint64_t seed, bool mark) {
+  DetRng rng(seed);
+  for (int trial = 0; trial < 3; ++trial) {
+    const Positions moved =
+        with_symmetric_noise(mark ? with_mark(m.positions) : m.positions, 0.005, rng);
+    Relabelled r = relabel(Mesh{m.topology, moved}, rng);
+    const auto map = match_vertices(m.topology, m.positions, r.mesh.topology, r.mesh.positions);
+    ASSERT_EQ(map.size(), m.topology.num_vertices) << "trial " << trial;
+    EXPECT_EQ(map, r.new_of_old) << "trial " << trial;
+  }
+}
+
+}  // namespace
+
+TEST(MatchVertices, RecoversARelabellingOfAGeneratedCage) {
+  const Mesh m = generated_cage();
+  ASSERT_NO_THROW(validate_mesh(m.topology, m.positions));
+  expect_match_recovers(m, 50, false);
+  expect_match_recovers(m, 51, true);
+}
+
+TEST(MatchVertices, RecoversRelabellingsOfRealCages) {
+  if (!shared_data_present()) GTEST_SKIP() << "no shared data folder at " << CAGEMARK_SHARED_DATA;
+  std::uint64_t seed = 60;
+  for (const char* name : {"catmark_bishop.obj", "catmark_rook.obj", "loop_icos_semisharp.obj"}) {
+    SCOPED_TRACE(name);
+    const Mesh m = shared_cage(name);
+    // The noise (±0.5 % of the size) is far above the closest vertex spacing of these cages
+    // (bishop: 0.07 % of its size), so nearest neighbours alone would mismatch.
+    expect_match_recovers(m, seed++, false);
+    expect_match_recovers(m, seed++, true);
+  }
+}
+
+TEST(MatchVertices, AfterIcpOnAMovedSuspect) {
+  const Mesh m = generated_cage();
+  DetRng rng(70);
+  const Similarity truth = random_pose(rng, size_of(m.positions));
+  Relabelled r =
+      relabel(Mesh{m.topology, with_symmetric_noise(with_mark(m.positions), 0.01, rng)}, rng);
+  const Positions suspect = truth.apply(r.mesh.positions);
+  const IcpResult icp = align_icp(suspect, m.positions);
+  const auto map =
+      match_vertices(m.topology, m.positions, r.mesh.topology, icp.transform.apply(suspect));
+  EXPECT_EQ(map, r.new_of_old);
+}
+
+TEST(MatchVertices, EmptyForADifferentCage) {
+  if (!shared_data_present()) GTEST_SKIP() << "no shared data folder at " << CAGEMARK_SHARED_DATA;
+  const Mesh bishop = shared_cage("catmark_bishop.obj"), rook = shared_cage("catmark_rook.obj");
+  EXPECT_TRUE(
+      match_vertices(bishop.topology, bishop.positions, rook.topology, rook.positions).empty());
+  // Same counts everywhere, one edge flipped: connectivity differs, so no bijection exists.
+  const Mesh icos = shared_cage("loop_icos_semisharp.obj");
+  Topology flipped = icos.topology;
+  // Faces 0 and 1 are (1, 9, 0) and (0, 10, 1) (0-based; the file says "f 2 10 1", "f 1 11 2"):
+  // they share edge (0, 1). Flip it to the other diagonal (9, 10) of their quad, orientation kept.
+  const std::vector<std::uint32_t> before{1, 9, 0, 0, 10, 1}, after{9, 0, 10, 10, 1, 9};
+  ASSERT_TRUE(std::equal(before.begin(), before.end(), flipped.face_vertices.begin()));
+  std::copy(after.begin(), after.end(), flipped.face_vertices.begin());
+  ASSERT_NO_THROW(validate_mesh(flipped, icos.positions));
+  EXPECT_EQ(unique_edges(flipped).size(), unique_edges(icos.topology).size());
+  EXPECT_TRUE(match_vertices(icos.topology, icos.positions, flipped, icos.positions).empty());
+  // And the unmodified topology matches itself exactly.
+  const auto self = match_vertices(icos.topology, icos.positions, icos.topology, icos.positions);
+  ASSERT_EQ(self.size(), 48u);
+  for (std::uint32_t v = 0; v < 48; ++v) EXPECT_EQ(self[v], v);
+  EXPECT_THROW(
+      match_vertices(icos.topology, icos.positions.topRows(3), icos.topology, icos.positions),
+      InputError);
+}
