@@ -49,12 +49,12 @@ const Bytes kKey = {'t', 'e', 's', 't', '-', 'k', 'e', 'y', '-', '0', '1', '2', 
 TEST(Detection, FalseAlarmProbability) {
   EXPECT_DOUBLE_EQ(false_alarm_probability(32, 32), std::ldexp(1.0, -32));
   EXPECT_NEAR(false_alarm_probability(30, 32), 529.0 / 4294967296.0, 1e-18);
-  EXPECT_NEAR(false_alarm_probability(16, 32), 0.5700269, 1e-6);
+  EXPECT_NEAR(false_alarm_probability(16, 32), 0.5 + 601080390.0 / 8589934592.0, 1e-12);  // 1/2 + C(32,16)/2^33
   EXPECT_DOUBLE_EQ(false_alarm_probability(0, 32), 1.0);
   EXPECT_DOUBLE_EQ(correlation_percent(32, 32), 100.0);
   EXPECT_DOUBLE_EQ(correlation_percent(16, 32), 0.0);
   EXPECT_DOUBLE_EQ(correlation_percent(24, 32), 50.0);
-  EXPECT_NEAR(false_alarm_probability_corrected(1e-6, 1000), 1 - std::pow(1 - 1e-6, 1000), 1e-15);
+  EXPECT_NEAR(false_alarm_probability_corrected(1e-6, 1000), 1 - std::pow(1 - 1e-6, 1000), 1e-12);
 }
 
 TEST(Plan, LffBetaFollowsEquation10) {

@@ -61,7 +61,7 @@ nlohmann::json VerifyReport::to_json() const {
   return j;
 }
 
-CageAnalysis checked_analysis(const CageRecord& rec, const SpectralOptions& spectral) {
+CageAnalysis checked_analysis(CageRecord& rec, const SpectralOptions& spectral) {
   CageAnalysis a = analyse_for_plan(rec.original, rec.plan, spectral);
   const BasisDigest d = basis_digest(a.basis, rec.plan.used());
   const std::string diff = compare_digest(rec.basis_digest, d);
@@ -124,7 +124,7 @@ VerifyReport verify_file(const VerifyOptions& o) {
   report.timings_ms["read"] = ms_since(t0);
 
   // Every recorded cage against every mesh of the suspect; the best match counts for each cage.
-  for (const CageRecord& cr : rec.cages) {
+  for (CageRecord& cr : rec.cages) {
     t0 = Clock::now();
     CageAnalysis a = checked_analysis(cr, o.spectral);
     report.timings_ms["spectral"] += ms_since(t0);

@@ -55,9 +55,10 @@ CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
                         const Topology& suspect_topology, const Positions& suspect_positions,
                         const Bytes& key, Align align, double threshold);
 
-/// Recomputes the reference analysis and checks it against the record's basis digest
-/// (RecordError naming the first differing column if this build computes another basis).
-CageAnalysis checked_analysis(const CageRecord& rec, const SpectralOptions& spectral);
+/// Recomputes the reference analysis (and the plan's β in rec.plan) and checks it against the
+/// record's basis digest (RecordError naming the first differing column if this build computes
+/// another basis).
+CageAnalysis checked_analysis(CageRecord& rec, const SpectralOptions& spectral);
 
 VerifyReport verify_file(const VerifyOptions& options);
 

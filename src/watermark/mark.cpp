@@ -47,13 +47,19 @@ Prepared prepare_cage(const Cage& cage, const WatermarkOptions& options,
   return p;
 }
 
-CageAnalysis analyse_for_plan(const Cage& original, const Plan& plan,
+CageAnalysis analyse_for_plan(const Cage& original, Plan& plan,
                               const SpectralOptions& spectral) {
   CageAnalysis a = analyse(original, plan.used(), spectral);
   if (a.basis.null_dimension != plan.first_column)
     throw RecordError("the record's cage has " + std::to_string(a.basis.null_dimension) +
                       " connected components but the record says " +
                       std::to_string(plan.first_column));
+  const double recorded_gradient = plan.lff_gradient;
+  plan_strengths(plan, a.coefficients, original.num_vertices(), plan.T);
+  if (std::abs(plan.lff_gradient - recorded_gradient) > 1e-9 * (1 + std::abs(recorded_gradient)))
+    throw RecordError("the LFF gradient recomputed from the record's cage (" +
+                      std::to_string(plan.lff_gradient) + ") differs from the recorded one (" +
+                      std::to_string(recorded_gradient) + ")");
   return a;
 }
 

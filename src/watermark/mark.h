@@ -27,8 +27,10 @@ struct Prepared {
 Prepared prepare_cage(const Cage& cage, const WatermarkOptions& options,
                       const SpectralOptions& spectral = {});
 
-/// Recomputes the analysis for a plan read back from a record (same columns as at embed).
-CageAnalysis analyse_for_plan(const Cage& original, const Plan& plan,
+/// Recomputes the analysis for a plan read back from a record (same columns as at embed), and
+/// the plan's LFF strengths β from it (records store T and the gradient g, not β); RecordError
+/// when the recomputed gradient differs from the recorded one.
+CageAnalysis analyse_for_plan(const Cage& original, Plan& plan,
                               const SpectralOptions& spectral = {});
 
 /// Per-cage salt: hex of the first 16 bytes of cage_hash(original); feeds the keyed tables so two
