@@ -1,8 +1,12 @@
 #include "pipeline/suspect.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "core/error.h"
 #include "registration/correspondence.h"
 #include "registration/icp.h"
+#include "registration/point_index.h"
 #include "registration/transform.h"
 
 namespace cagemark {
@@ -25,6 +29,10 @@ Align parse_align(const std::string& s) {
 
 namespace {
 
+/// Vertex maps tried at most for a symmetric relabelled cage (the false-alarm probability is
+/// multiplied by the number actually tried).
+constexpr std::size_t kMaxCandidateMaps = 8;
+
 Positions global_fit(const Positions& suspect, const Positions& reference, Align align) {
   switch (align) {
     case Align::None: return suspect;
@@ -32,6 +40,36 @@ Positions global_fit(const Positions& suspect, const Positions& reference, Align
     case Align::Affine: return fit_affine(suspect, reference).apply(suspect);
   }
   return suspect;
+}
+
+/// Suspects that went through Draco or a welding optimiser: vertex order changed and the count
+/// too (duplicates merged, vertices collapsed by quantisation, degenerate faces dropped,
+/// non-manifold vertices split, polygons triangulated), so no bijection exists. Once ICP has
+/// undone the pose, each reference vertex takes its nearest suspect vertex; a vertex merged
+/// away just reads its neighbour's position (noise the code absorbs). Only for counts within
+/// 10 % of the reference's, and only when the surfaces really overlap (median distance under
+/// 2 % of the bounding box side): anything else is a different mesh.
+bool nearest_vertex_order(const Cage& reference, const Positions& sp, Positions& ordered,
+                          std::string& reason) {
+  const double nr = static_cast<double>(reference.num_vertices()), ns = static_cast<double>(sp.rows());
+  if (sp.rows() < 3 || ns < 0.9 * nr || ns > 1.1 * nr) return false;
+  const IcpResult icp = align_icp(sp, reference.positions);
+  const PointIndex index(icp.transform.apply(sp));
+  ordered.resize(reference.positions.rows(), 3);
+  std::vector<double> d(static_cast<std::size_t>(reference.positions.rows()));
+  for (Eigen::Index r = 0; r < reference.positions.rows(); ++r) {
+    const PointIndex::Neighbour n = index.nearest(reference.positions.row(r).transpose());
+    ordered.row(r) = sp.row(n.index);
+    d[static_cast<std::size_t>(r)] = std::sqrt(n.squared_distance);
+  }
+  std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+  const double side = bounding_box(reference.positions).largest_side();
+  if (d[d.size() / 2] > 0.02 * side) {
+    reason = "suspect has nearly the reference's vertex count but its vertices are not near the "
+             "reference's after registration (a different mesh)";
+    return false;
+  }
+  return true;
 }
 
 }  // namespace
@@ -49,18 +87,34 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
     // Same counts, other labels: undo the pose without correspondence first, then match.
     IcpResult icp = align_icp(sp, reference.positions);
     Positions aligned = icp.transform.apply(sp);
-    std::vector<std::uint32_t> map = match_vertices(rt, reference.positions, st, aligned);
-    if (map.empty()) {
-      c.reason = "suspect has the reference's vertex and face counts but no consistent vertex "
-                 "correspondence was found";
-      return c;
+    const auto maps =
+        match_vertex_candidates(rt, reference.positions, st, aligned, kMaxCandidateMaps);
+    auto reorder_rows = [&](const std::vector<std::uint32_t>& map) {
+      Positions out(static_cast<Eigen::Index>(rt.num_vertices), 3);
+      for (std::size_t i = 0; i < map.size(); ++i)
+        out.row(static_cast<Eigen::Index>(i)) = sp.row(static_cast<Eigen::Index>(map[i]));
+      return out;
+    };
+    if (maps.empty()) {
+      if (!nearest_vertex_order(reference, sp, ordered, c.reason)) {
+        c.reason = "suspect has the reference's vertex and face counts but no consistent vertex "
+                   "correspondence was found";
+        return c;
+      }
+      c.method = "nearest";
+    } else {
+      ordered = reorder_rows(maps[0]);
+      c.method = "registration";
     }
-    ordered.resize(static_cast<Eigen::Index>(rt.num_vertices), 3);
-    for (std::size_t i = 0; i < map.size(); ++i)
-      ordered.row(static_cast<Eigen::Index>(i)) = sp.row(static_cast<Eigen::Index>(map[i]));
-    c.method = "registration";
     // A relabelled suspect has necessarily been through another tool: always undo its pose.
     if (align == Align::None) align = Align::Similarity;
+    for (std::size_t k = 1; k < maps.size(); ++k)
+      c.alternatives.push_back(global_fit(reorder_rows(maps[k]), reference.positions, align));
+  } else if (nearest_vertex_order(reference, sp, ordered, c.reason)) {
+    c.method = "nearest";  // Draco / welded copy: order and count changed (see above)
+    if (align == Align::None) align = Align::Similarity;
+  } else if (!c.reason.empty()) {
+    return c;
   } else {
     c.reason = "suspect has " + std::to_string(st.num_vertices) + " vertices and " +
                std::to_string(st.num_faces()) + " faces, the reference cage " +

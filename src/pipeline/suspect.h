@@ -25,6 +25,9 @@ struct Correspondence {
   Positions positions;   ///< #V(reference) × 3: suspect vertex matched to each reference vertex,
                          ///< after the global fit (in the reference's units)
   double fit_rms = 0;    ///< RMS distance to the reference after the fit, relative to its bbox side
+  /// Other vertex maps consistent with topology and geometry (symmetric cages), fitted the same
+  /// way; extraction tries each and corrects the false-alarm probability for the number tried.
+  std::vector<Positions> alternatives;
 };
 
 /// `align` chooses the global fit once correspondence is known.

@@ -1,5 +1,6 @@
 #include "pipeline/verify.h"
 
+#include <algorithm>
 #include <chrono>
 
 #include "formats/asset.h"
@@ -25,6 +26,7 @@ nlohmann::json CageVerdict::to_json() const {
   j["correspondence"] = correspondence;
   if (!reason.empty()) j["reason"] = reason;
   j["fit_rms"] = fit_rms;
+  j["candidates_tried"] = candidates_tried;
   j["message"] = extraction.decoded.empty() ? "" : bits_to_hex(extraction.decoded);
   j["expected_message"] = bits_to_hex(expected);
   j["bits_total"] = extraction.bits_total;
@@ -91,6 +93,15 @@ CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
   v.correspondence = c.method;
   v.fit_rms = c.fit_rms;
   v.extraction = extract(rec.plan, analysis, c.positions, key, rec.message);
+  // Symmetric cages: the other topologically consistent maps, decided by the mark itself; the
+  // false-alarm probability is corrected (Bonferroni) for every map tried.
+  v.candidates_tried = 1 + c.alternatives.size();
+  for (const Positions& alt : c.alternatives) {
+    Extraction e = extract(rec.plan, analysis, alt, key, rec.message);
+    if (e.false_alarm_probability < v.extraction.false_alarm_probability) v.extraction = e;
+  }
+  v.extraction.false_alarm_probability =
+      std::min(1.0, v.extraction.false_alarm_probability * static_cast<double>(v.candidates_tried));
   v.detected = v.extraction.false_alarm_probability < threshold;
   return v;
 }

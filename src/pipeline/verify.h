@@ -32,6 +32,7 @@ struct CageVerdict {
   std::string correspondence;   ///< "identity", "registration" or "none"
   std::string reason;           ///< when no extraction was possible
   double fit_rms = 0;
+  std::size_t candidates_tried = 0;  ///< vertex maps tried (FAP is multiplied by this)
   Extraction extraction;
   Bits expected;
   nlohmann::json to_json() const;

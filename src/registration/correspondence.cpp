@@ -7,6 +7,9 @@
 #include <string>
 #include <unordered_set>
 
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+
 #include "core/error.h"
 #include "mesh/mesh.h"
 #include "registration/face_map.h"
@@ -29,6 +32,8 @@ using detail::Propagator;
 constexpr std::size_t kSeeds = 8;
 constexpr std::size_t kCandidates = 6;
 constexpr std::size_t kFallbackSeeds = 64;
+// Up to this many faces, candidate lists come from all automorphisms rather than from seeds.
+constexpr std::size_t kExhaustiveFaces = 3000;
 
 struct Seed {
   std::uint32_t r;
@@ -46,10 +51,45 @@ struct Attempt {
   double cost = std::numeric_limits<double>::infinity();
 };
 
+// Residual of a candidate map after the best affine fit of the suspect's vertices onto the
+// reference's (least squares on [s 1]). Ranking candidates by this rather than by raw distances
+// makes the choice between the automorphisms of a symmetric cage (the rings of a surface of
+// revolution) immune to what ICP cannot undo — non-uniform scaling, shear — which otherwise
+// lets a map turned by one ring step win. Falls back to raw squared distances for a component
+// too flat or too small for an affine fit.
+double affine_cost(const Propagator& prop, const Positions& ref, const Positions& sus) {
+  Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
+  Eigen::Matrix<double, 4, 3> B = Eigen::Matrix<double, 4, 3>::Zero();
+  double raw = 0;
+  for (std::uint32_t v : prop.logged_vertices) {
+    Eigen::Vector4d h;
+    h << sus.row(prop.r2s[v]).transpose(), 1.0;
+    M += h * h.transpose();
+    B += h * ref.row(v);
+    raw += squared_distance(ref, v, sus, prop.r2s[v]);
+  }
+  Eigen::LDLT<Eigen::Matrix4d> ldlt(M);
+  const double scale = M.diagonal().maxCoeff();
+  if (prop.logged_vertices.size() < 8 || ldlt.info() != Eigen::Success ||
+      ldlt.vectorD().cwiseAbs().minCoeff() < 1e-9 * scale)
+    return raw;
+  const Eigen::Matrix<double, 4, 3> X = ldlt.solve(B);
+  // A mirrored map (det < 0) fits a nearly mirror-symmetric cage almost as well as the true one;
+  // attacks and pipelines keep orientation, so mirrored candidates rank after every proper one.
+  const double mirrored = X.topRows<3>().determinant() < 0 ? 1e100 : 0.0;
+  double cost = mirrored;
+  for (std::uint32_t v : prop.logged_vertices) {
+    Eigen::Vector4d h;
+    h << sus.row(prop.r2s[v]).transpose(), 1.0;
+    cost += (X.transpose() * h - ref.row(v).transpose()).squaredNorm();
+  }
+  return cost;
+}
+
 // Tries every alignment of a face of seed r onto the faces of suspect vertex s that puts r on s;
-// keeps the consistent one with the least squared distance in `best` (nothing is committed).
+// keeps the consistent one with the least affine-fit residual in `best` (nothing is committed).
 void try_seed(Propagator& prop, const Positions& ref, const Positions& sus, std::uint32_t r,
-              std::uint32_t s, Attempt& best) {
+              std::uint32_t s, Attempt& best, std::vector<Attempt>* all) {
   if (s == kNone || prop.r2s[r] != kNone || prop.s2r[s] != kNone) return;
   const std::uint32_t fr = prop.R.vertex_faces[r].front();
   const int ir = prop.R.corner_of(fr, r), n = static_cast<int>(prop.R.size(fr));
@@ -59,10 +99,9 @@ void try_seed(Propagator& prop, const Positions& ref, const Positions& sus, std:
     for (int d : {1, -1}) {
       const int o = ((js - d * ir) % n + n) % n;
       if (prop.propagate(fr, fs, o, d)) {
-        double cost = 0;
-        for (std::uint32_t v : prop.logged_vertices)
-          cost += squared_distance(ref, v, sus, prop.r2s[v]);
+        const double cost = affine_cost(prop, ref, sus);
         if (cost < best.cost) best = {fr, fs, o, d, cost};
+        if (all) all->push_back({fr, fs, o, d, cost});
       }
       prop.undo();
     }
@@ -70,15 +109,16 @@ void try_seed(Propagator& prop, const Positions& ref, const Positions& sus, std:
 }
 
 // Maps one edge-connected component of the reference; false if no seed gives a consistent map.
+// With `all`, every consistent attempt is also appended there (for candidate lists).
 bool match_component(Propagator& prop, const Positions& ref, const Positions& sus,
-                     std::vector<Seed> seeds) {
+                     std::vector<Seed> seeds, std::vector<Attempt>* all = nullptr) {
   std::stable_sort(seeds.begin(), seeds.end(),
                    [](const Seed& a, const Seed& b) { return a.ratio < b.ratio; });
   Attempt best;
   for (std::size_t i = 0; i < std::min(kSeeds, seeds.size()); ++i)
-    for (std::uint32_t s : seeds[i].s) try_seed(prop, ref, sus, seeds[i].r, s, best);
+    for (std::uint32_t s : seeds[i].s) try_seed(prop, ref, sus, seeds[i].r, s, best, all);
   for (std::size_t i = kSeeds; best.fr == kNone && i < std::min(kFallbackSeeds, seeds.size()); ++i)
-    for (std::uint32_t s : seeds[i].s) try_seed(prop, ref, sus, seeds[i].r, s, best);
+    for (std::uint32_t s : seeds[i].s) try_seed(prop, ref, sus, seeds[i].r, s, best, all);
   if (best.fr == kNone) return false;
   if (!prop.propagate(best.fr, best.fs, best.o, best.d))
     throw InternalError("match_vertices: a propagation that succeeded once failed on replay");
@@ -135,9 +175,11 @@ bool verify(const std::vector<std::uint32_t>& map, const Topology& rt, const Top
 
 }  // namespace
 
-std::vector<std::uint32_t> match_vertices(const Topology& ref_topology, const Positions& ref,
-                                          const Topology& suspect_topology,
-                                          const Positions& suspect_aligned) {
+std::vector<std::vector<std::uint32_t>> match_vertex_candidates(const Topology& ref_topology,
+                                                                const Positions& ref,
+                                                                const Topology& suspect_topology,
+                                                                const Positions& suspect_aligned,
+                                                                std::size_t max_maps) {
   if (static_cast<std::size_t>(ref.rows()) != ref_topology.num_vertices)
     throw InputError("match_vertices: the reference has " + std::to_string(ref.rows()) +
                      " positions for " + std::to_string(ref_topology.num_vertices) + " vertices");
@@ -145,6 +187,7 @@ std::vector<std::uint32_t> match_vertices(const Topology& ref_topology, const Po
     throw InputError("match_vertices: the suspect has " + std::to_string(suspect_aligned.rows()) +
                      " positions for " + std::to_string(suspect_topology.num_vertices) +
                      " vertices");
+  if (max_maps == 0) return {};
   if (!same_face_counts(ref_topology, suspect_topology) || ref_topology.num_vertices == 0)
     return {};
   const FaceGraph R(ref_topology, "reference"), S(suspect_topology, "suspect");
@@ -164,7 +207,11 @@ std::vector<std::uint32_t> match_vertices(const Topology& ref_topology, const Po
   }
 
   Propagator prop(R, S);
-  for (const auto& comp : R.components()) {
+  const auto comps = R.components();
+  // Alternatives are listed for a one-component cage only (several components would multiply).
+  std::vector<Attempt> attempts;
+  const bool list = max_maps > 1 && comps.size() == 1;
+  for (const auto& comp : comps) {
     std::vector<Seed> seeds;
     std::vector<bool> in(ref_topology.num_vertices, false);
     for (std::uint32_t f : comp)
@@ -172,11 +219,52 @@ std::vector<std::uint32_t> match_vertices(const Topology& ref_topology, const Po
         const std::uint32_t v = R.vertex(f, i);
         if (!in[v]) in[v] = true, seeds.push_back(seed_of[v]);
       }
-    if (!match_component(prop, ref, suspect_aligned, std::move(seeds))) return {};
+    if (!match_component(prop, ref, suspect_aligned, std::move(seeds), list ? &attempts : nullptr))
+      return {};
   }
   if (!match_isolated(prop, ref, suspect_aligned)) return {};
   if (!verify(prop.r2s, ref_topology, suspect_topology)) return {};
-  return prop.r2s;
+  std::vector<std::vector<std::uint32_t>> maps{prop.r2s};
+  if (!list) return maps;
+  // Small cages: enumerate every consistent map outright (each automorphism of the connectivity
+  // fixes where reference face 0 goes), so a pose that ICP got wrong by several ring steps of a
+  // surface of revolution — e.g. under strong non-uniform scaling — still yields the true map.
+  if (ref_topology.num_faces() <= kExhaustiveFaces) {
+    attempts.clear();
+    const std::uint32_t fr = comps.front().front();
+    const int n = static_cast<int>(R.size(fr));
+    Propagator probe(R, S);
+    for (std::uint32_t fs = 0; fs < suspect_topology.num_faces(); ++fs) {
+      if (static_cast<int>(S.size(fs)) != n) continue;
+      for (int d : {1, -1})
+        for (int o = 0; o < n; ++o) {
+          if (probe.propagate(fr, fs, o, d)) attempts.push_back({fr, fs, o, d, affine_cost(probe, ref, suspect_aligned)});
+          probe.undo();
+        }
+    }
+  }
+  // The committed best map is first; the other distinct consistent maps follow by cost.
+  std::stable_sort(attempts.begin(), attempts.end(),
+                   [](const Attempt& a, const Attempt& b) { return a.cost < b.cost; });
+  const std::vector<std::uint32_t> best = prop.r2s;
+  for (const Attempt& a : attempts) {
+    if (maps.size() >= max_maps) break;
+    Propagator alt(R, S);
+    if (!alt.propagate(a.fr, a.fs, a.o, a.d)) continue;
+    alt.commit();
+    if (!match_isolated(alt, ref, suspect_aligned)) continue;
+    if (std::find(maps.begin(), maps.end(), alt.r2s) != maps.end()) continue;
+    if (!verify(alt.r2s, ref_topology, suspect_topology)) continue;
+    maps.push_back(alt.r2s);
+  }
+  return maps;
+}
+
+std::vector<std::uint32_t> match_vertices(const Topology& ref_topology, const Positions& ref,
+                                          const Topology& suspect_topology,
+                                          const Positions& suspect_aligned) {
+  auto maps = match_vertex_candidates(ref_topology, ref, suspect_topology, suspect_aligned, 1);
+  return maps.empty() ? std::vector<std::uint32_t>{} : maps.front();
 }
 
 }  // namespace cagemark

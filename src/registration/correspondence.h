@@ -27,4 +27,15 @@ std::vector<std::uint32_t> match_vertices(const Topology& ref_topology, const Po
                                           const Topology& suspect_topology,
                                           const Positions& suspect_aligned);
 
+/// Like match_vertices, but for a reference with one connected component also returns the other
+/// consistent maps found (automorphisms of a symmetric cage, e.g. a surface of revolution turned
+/// by a ring step), best first, at most `max_maps` of them. When geometry alone cannot tell them
+/// apart (noise comparable to the cage's asymmetry), the caller may decide with other evidence
+/// — verify tries each and corrects the false-alarm probability for the number tried.
+std::vector<std::vector<std::uint32_t>> match_vertex_candidates(const Topology& ref_topology,
+                                                                const Positions& ref,
+                                                                const Topology& suspect_topology,
+                                                                const Positions& suspect_aligned,
+                                                                std::size_t max_maps);
+
 }  // namespace cagemark
