@@ -52,11 +52,10 @@ struct Attempt {
 };
 
 // Residual of a candidate map after the best affine fit of the suspect's vertices onto the
-// reference's (least squares on [s 1]). Ranking candidates by this rather than by raw distances
-// makes the choice between the automorphisms of a symmetric cage (the rings of a surface of
-// revolution) immune to what ICP cannot undo — non-uniform scaling, shear — which otherwise
-// lets a map turned by one ring step win. Falls back to raw squared distances for a component
-// too flat or too small for an affine fit.
+// reference's (least squares on [s 1]). Used to rank the alternative maps of a symmetric cage
+// (the rings of a surface of revolution): unlike raw distances it does not trust the ICP pose,
+// which strong non-uniform scaling or shear can leave turned by a ring step or more. Falls back
+// to raw squared distances for a component too flat or too small for an affine fit.
 double affine_cost(const Propagator& prop, const Positions& ref, const Positions& sus) {
   Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
   Eigen::Matrix<double, 4, 3> B = Eigen::Matrix<double, 4, 3>::Zero();
@@ -87,7 +86,8 @@ double affine_cost(const Propagator& prop, const Positions& ref, const Positions
 }
 
 // Tries every alignment of a face of seed r onto the faces of suspect vertex s that puts r on s;
-// keeps the consistent one with the least affine-fit residual in `best` (nothing is committed).
+// keeps the consistent one with the least squared distance in `best` (nothing is committed):
+// after ICP the pose is known, and raw distances use it.
 void try_seed(Propagator& prop, const Positions& ref, const Positions& sus, std::uint32_t r,
               std::uint32_t s, Attempt& best, std::vector<Attempt>* all) {
   if (s == kNone || prop.r2s[r] != kNone || prop.s2r[s] != kNone) return;
@@ -99,7 +99,9 @@ void try_seed(Propagator& prop, const Positions& ref, const Positions& sus, std:
     for (int d : {1, -1}) {
       const int o = ((js - d * ir) % n + n) % n;
       if (prop.propagate(fr, fs, o, d)) {
-        const double cost = affine_cost(prop, ref, sus);
+        double cost = 0;
+        for (std::uint32_t v : prop.logged_vertices)
+          cost += squared_distance(ref, v, sus, prop.r2s[v]);
         if (cost < best.cost) best = {fr, fs, o, d, cost};
         if (all) all->push_back({fr, fs, o, d, cost});
       }
