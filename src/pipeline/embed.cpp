@@ -176,7 +176,12 @@ EmbedReport embed_file(const EmbedOptions& o) {
                                {"max", d.rowwise().norm().maxCoeff() / side}};
     if (o.distortion) {
       t0 = Clock::now();
-      Distortion dist = surface_distortion(cage, marked[i], o.distortion_level);
+      const std::size_t nv = cage.num_vertices();
+      const int level = o.distortion_level >= 0 ? o.distortion_level
+                        : nv <= 30000           ? 3
+                        : nv <= 120000          ? 2
+                                                : 1;
+      Distortion dist = surface_distortion(cage, marked[i], level);
       cj["distortion"] = {{"l1", dist.l1}, {"l2", dist.l2}, {"linf", dist.linf},
                           {"level", dist.level}, {"samples", dist.samples},
                           {"units", "fraction of the bounding box's largest side"}};

@@ -96,8 +96,11 @@ Plan resolve_code(const WatermarkOptions& o, std::size_t num_vertices, std::size
       cap = std::max(plan.code_length, std::min(o.max_coefficients, available));
     else
       // Dense bases have every coefficient for free: use them all. Partial (sparse) bases cost
-      // time per extra eigenpair, so large cages get two copies.
-      cap = dense_basis ? available : std::min(available, 2 * plan.code_length);
+      // time per extra eigenpair (Lanczos orthogonalisation grows with their number), so cages
+      // up to 20k vertices get two copies and larger ones one — they are marked on many more
+      // vertices per coefficient anyway.
+      cap = dense_basis ? available
+                        : std::min(available, (num_vertices <= 20000 ? 2 : 1) * plan.code_length);
   }
   plan.used_coefficients = cap;
   return plan;
