@@ -87,7 +87,27 @@ def write(name, data):
     print("%s: %d vertices, %d faces" % (name, len(verts), len(faces)))
 
 
+def torus(nu, nv):
+    """A closed quad torus cage of nu*nv vertices with a bump (for performance runs)."""
+    verts, faces = [], []
+    for i in range(nu):
+        for j in range(nv):
+            u, v = 2 * math.pi * i / nu, 2 * math.pi * j / nv
+            r = 0.35 * (1 + 0.2 * math.cos(3 * u) * math.sin(v))
+            verts.append(((1 + r * math.cos(v)) * math.cos(u), (1 + r * math.cos(v)) * math.sin(u),
+                          r * math.sin(v) + 0.1 * math.cos(u)))
+    for i in range(nu):
+        for j in range(nv):
+            faces.append(tuple((a % nu) * nv + (b % nv) for a, b in ((i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1))))
+    return verts, faces, [], "catmull-clark", "torus %dx%d" % (nu, nv)
+
+
 if __name__ == "__main__":
+    import sys
+    if len(sys.argv) == 5 and sys.argv[1] == "--torus":
+        OUT = os.path.dirname(os.path.abspath(sys.argv[4]))
+        write(os.path.basename(sys.argv[4]), torus(int(sys.argv[2]), int(sys.argv[3])))
+        sys.exit(0)
     os.makedirs(OUT, exist_ok=True)
     write("vase.obj", vase())
     write("blob.obj", blob())
