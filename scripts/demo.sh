@@ -12,6 +12,6 @@ mkdir -p out
 CM=build/tools/cagemark
 set -x
 $CM inspect samples/vase.obj
-$CM embed samples/vase.obj out/vase.marked.obj --message "cagemark" --key-file out/demo.key
+$CM embed samples/vase.obj out/vase.marked.obj --message "ACME" --key-file out/demo.key
 $CM attack out/vase.marked.obj out/vase.attacked.obj --noise 0.01 --scale 0.2 --similarity --reorder --seed 7
 $CM verify out/vase.attacked.obj --record out/vase.marked.obj.cagemark.json --key-file out/demo.key
