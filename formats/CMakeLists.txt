@@ -21,6 +21,7 @@ cagemark_warnings(cagemark_formats)
 target_sources(cagemark_formats PRIVATE
   usd/usda_lexer.cpp
   usd/usda_scan.cpp
+  usd/usda_values.cpp
   usd/usda_mesh.cpp
   usd/usda_asset.cpp
   usd/usda_writer.cpp)

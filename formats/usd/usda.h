@@ -80,8 +80,10 @@ class UsdaAsset final : public Asset {
   /// The layer with positions[i] (#V_i × 3) in place of meshes[i]'s points: only the numbers
   /// whose stored value changes are rewritten (shortest round-trip text of the value at the
   /// declared precision, so float points are quantised to float as USD would), every other byte
-  /// is kept. An empty matrix keeps mesh i. UsageError on a row count mismatch or a non-finite
-  /// value. Options are unused (no compression in USDA).
+  /// is kept, `extent` included (a bounding-box hint; the mark moves points by about the
+  /// strength α of the largest side, so the authored extent may be off by that much). An empty
+  /// matrix keeps mesh i. UsageError on a row count mismatch or a non-finite value, or one
+  /// beyond the float range for point3f. Options are unused (no compression in USDA).
   std::vector<WrittenFile> write(const std::string& output, const std::vector<Positions>& positions,
                                  const AssetWriteOptions& options) const override;
 

@@ -47,20 +47,21 @@ void read_topology(const RawMesh& m, Cage& c, bool left_handed, const Fail& fail
   const std::size_t nv = m.points.values.size() / 3;
   if (nv > UINT32_MAX) fail(m.points.line, "more than 2^32 points");
   const RawInts& counts = m.face_vertex_counts;
+  const std::size_t size = m.face_vertex_indices.values.size();
   std::uint64_t total = 0;
-  for (std::size_t f = 0; f < counts.values.size(); ++f) {
+  bool over = false;  // stop summing once past the index count: no overflow, a true message
+  for (std::size_t f = 0; f < counts.values.size() && !over; ++f) {
     const std::int64_t n = counts.values[f];
     if (n < 3)
       fail(counts.line, "faceVertexCounts[" + std::to_string(f) + "] = " + std::to_string(n) +
                             "; every face needs at least 3 vertices");
     total += static_cast<std::uint64_t>(n);
-    if (total > m.face_vertex_indices.values.size()) break;  // reported below, without overflow
+    over = total > size;
   }
-  if (total != m.face_vertex_indices.values.size())
+  if (over || total != size)
     fail(m.face_vertex_indices.line,
-         "faceVertexCounts add up to " + std::string(total > m.face_vertex_indices.values.size() ? "more than " : "") +
-             std::to_string(total) + " but faceVertexIndices has " +
-             std::to_string(m.face_vertex_indices.values.size()) + " entries; they must be equal");
+         "faceVertexCounts add up to " + (over ? "more than " + std::to_string(size) : std::to_string(total)) +
+             " but faceVertexIndices has " + std::to_string(size) + " entries; they must be equal");
   c.topology.num_vertices = nv;
   c.topology.face_vertices =
       checked_indices(m.face_vertex_indices, nv, "faceVertexIndices", "points", fail);
@@ -83,19 +84,20 @@ void read_creases(const RawMesh& m, Cage& c, const Fail& fail) {
   const auto& sharp = m.crease_sharpnesses;
   if (!idx.present && !len.present && !sharp.present) return;
   std::uint64_t points = 0, edges = 0;
-  for (std::size_t k = 0; k < len.values.size(); ++k) {
+  bool over = false;  // as for faces: stop once past the index count
+  for (std::size_t k = 0; k < len.values.size() && !over; ++k) {
     if (len.values[k] < 2)
       fail(len.line, "creaseLengths[" + std::to_string(k) + "] = " + std::to_string(len.values[k]) +
                          "; a crease chain needs at least 2 points");
     points += static_cast<std::uint64_t>(len.values[k]);
     edges += static_cast<std::uint64_t>(len.values[k] - 1);
-    if (points > idx.values.size()) break;
+    over = points > idx.values.size();
   }
-  if (points != idx.values.size())
+  if (over || points != idx.values.size())
     fail(len.present ? len.line : idx.line,
-         "creaseLengths add up to " + std::string(points > idx.values.size() ? "more than " : "") +
-             std::to_string(points) + " but creaseIndices has " + std::to_string(idx.values.size()) +
-             " entries; they must be equal");
+         "creaseLengths add up to " +
+             (over ? "more than " + std::to_string(idx.values.size()) : std::to_string(points)) +
+             " but creaseIndices has " + std::to_string(idx.values.size()) + " entries; they must be equal");
   const bool per_chain = sharp.values.size() == len.values.size();
   if (!per_chain && sharp.values.size() != edges)
     fail(sharp.present ? sharp.line : len.line,
@@ -156,7 +158,7 @@ void read_tokens(const RawMesh& m, Cage& c, bool& left_handed, const Fail& fail)
 
 std::string missing_geometry(const RawMesh& m) {
   const auto sampled = [](const std::string& attr, std::size_t line) {
-    return attr + " is only time-sampled (line " + std::to_string(line) +
+    return "'" + attr + "' has only time samples (line " + std::to_string(line) +
            "); cagemark reads a mesh's default values, so author one (e.g. bake the frame to mark)";
   };
   struct Item { const char* name; bool present, samples; std::size_t line; };

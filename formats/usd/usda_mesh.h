@@ -11,7 +11,7 @@ namespace cagemark::usd {
 
 /// Empty when the prim authors default values of points, faceVertexCounts and
 /// faceVertexIndices, and no recognised attribute only as time samples; else why not, for a
-/// message ("points are only time-sampled (line 12); ...").
+/// message ("'points' has only time samples (line 12); ...").
 std::string missing_geometry(const RawMesh& m);
 
 /// Builds the cage of a complete mesh (missing_geometry empty) and validates it (validate_cage,

@@ -4,10 +4,10 @@
 #include "formats/usd/usda_scan.h"
 
 #include <algorithm>
-#include <optional>
 
 #include "formats/text/text_scan.h"
 #include "formats/usd/usda_lexer.h"
+#include "formats/usd/usda_values.h"
 
 namespace cagemark::usd {
 
@@ -143,7 +143,9 @@ class Parser {
       if (path.empty() && key.is_word("subLayers")) {
         out_.sublayers.insert(out_.sublayers.end(), refs.begin(), refs.end());
       } else if (const char* phrase = arc_phrase(key.text); phrase && reasons && !none && op != "delete") {
-        const std::string target = refs.empty() ? std::string() : refs.front();
+        std::string target;
+        for (std::size_t i = 0; i < refs.size() && i < 3; ++i) target += (i ? ", " : "") + refs[i];
+        if (refs.size() > 3) target += ", ...";
         out_.arcs.push_back(path + ": " + std::string(key.text) + " " + target);
         const std::string what = key.is_word("variantSets") ? std::string(phrase) + " " + target
                                  : target.empty() ? std::string(phrase)
@@ -347,19 +349,23 @@ class Parser {
         break;
       }
     }
-    if (suffix == "timeSamples" || lx_.peek().is_word("None")) return skip_value(nullptr);
+    if (suffix == "timeSamples") {
+      if (!*present) *line = name.line;  // for "only time-sampled (line n)"; a default overrides it
+      return skip_value(nullptr);
+    }
+    if (lx_.peek().is_word("None")) return skip_value(nullptr);
     if (*present)
       lx_.fail(name.line, "attribute '" + attr + "' of " + m.path + " is authored twice (first on line " +
                               std::to_string(*line) + ")");
     *present = true;
     *line = name.line;
     switch (e->want) {
-      case Want::Points: return read_points(m, attr);
-      case Want::Ints: return read_ints(ints(m, attr).values, attr);
+      case Want::Points: return read_point_list(lx_, m.points);
+      case Want::Ints: return read_int_list(lx_, attr, ints(m, attr).values);
       case Want::Floats:
-        return read_floats(attr == "creaseSharpnesses" ? m.crease_sharpnesses.values
-                                                       : m.corner_sharpnesses.values,
-                           attr, t == "float");
+        return read_float_list(lx_, attr, t == "float",
+                               attr == "creaseSharpnesses" ? m.crease_sharpnesses.values
+                                                           : m.corner_sharpnesses.values);
       case Want::Token: {
         const Tok v = lx_.next();
         if (v.kind != TokKind::String) lx_.fail_at(v, "'" + attr + "' needs a quoted token such as \"catmullClark\"");
@@ -382,64 +388,6 @@ class Parser {
     if (a == "interpolateBoundary") return m.interpolate_boundary;
     if (a == "triangleSubdivisionRule") return m.triangle_subdivision_rule;
     return m.orientation;
-  }
-
-  /// After an element of a list: ',' or the closing ']' (which is not consumed).
-  void list_separator(const std::string& attr) {
-    if (lx_.accept(',')) return;
-    if (!lx_.peek().is(']')) lx_.fail_at(lx_.peek(), "expected ',' or ']' in the list of '" + attr + "'");
-  }
-
-  double number(const Tok& n, const std::string& attr) {
-    std::optional<double> v;
-    if (n.kind == TokKind::Number || n.is_word("inf") || n.is_word("nan")) v = detail::parse_double(n.text);
-    if (!v) lx_.fail_at(n, "expected a number in '" + attr + "'");
-    return *v;
-  }
-
-  void read_ints(std::vector<std::int64_t>& out, const std::string& attr) {
-    lx_.expect('[', ("'[' to open the list of '" + attr + "'").c_str());
-    while (!lx_.accept(']')) {
-      const Tok n = lx_.next();
-      std::optional<std::int64_t> v;
-      if (n.kind == TokKind::Number) v = detail::parse_int(n.text);
-      if (!v) lx_.fail_at(n, "expected an integer in '" + attr + "'");
-      out.push_back(*v);
-      list_separator(attr);
-    }
-  }
-
-  void read_floats(std::vector<double>& out, const std::string& attr, bool as_float) {
-    lx_.expect('[', ("'[' to open the list of '" + attr + "'").c_str());
-    while (!lx_.accept(']')) {
-      const double v = number(lx_.next(), attr);
-      out.push_back(as_float ? static_cast<double>(static_cast<float>(v)) : v);
-      list_separator(attr);
-    }
-  }
-
-  void read_points(RawMesh& m, const std::string& attr) {
-    const bool as_float = m.points.type == ScalarType::Float32;
-    lx_.expect('[', "'[' to open the list of 'points'");
-    while (!lx_.accept(']')) {
-      lx_.expect('(', "'(' to open a point (x, y, z) in 'points'");
-      for (int k = 0; k < 3; ++k) {
-        const Tok n = lx_.next();
-        const double v = number(n, attr);
-        // USD parses the text as double and stores it as the declared float: so do we.
-        m.points.values.push_back(as_float ? static_cast<double>(static_cast<float>(v)) : v);
-        CoordinateSlot s;
-        s.offset = n.offset;
-        s.length = static_cast<std::uint32_t>(n.text.size());
-        s.type = m.points.type;
-        s.text = true;
-        m.points.slots.push_back(s);
-        if (k < 2) lx_.expect(',', "',' between the coordinates of a point (x, y, z)");
-      }
-      lx_.accept(',');
-      lx_.expect(')', "')' after the 3 coordinates of a point");
-      list_separator(attr);
-    }
   }
 
   Lexer lx_;
