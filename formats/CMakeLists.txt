@@ -25,3 +25,23 @@ target_sources(cagemark_formats PRIVATE
   usd/usda_mesh.cpp
   usd/usda_asset.cpp
   usd/usda_writer.cpp)
+
+# glTF 2.0 / GLB (tinygltf, implementation in gltf/tinygltf_impl.cpp only, with Draco decoding)
+# and Draco .drc. Static Draco (no stb: images are never decoded), and never Draco's own glTF
+# I/O in the same binary: libdraco carries an older tinygltf (see debian-dependencies.md).
+find_package(draco 1.5 REQUIRED)
+target_sources(cagemark_formats PRIVATE
+  gltf/tinygltf_impl.cpp
+  gltf/gltf_document.cpp
+  gltf/gltf_accessor.cpp
+  gltf/gltf_read.cpp
+  gltf/gltf_writer.cpp
+  gltf/gltf_draco_write.cpp
+  gltf/gltf_container.cpp
+  gltf/gltf_fresh.cpp
+  gltf/weld.cpp
+  draco/draco_codec.cpp
+  draco/draco_polygons.cpp
+  draco/drc_asset.cpp
+  draco/draco_attack.cpp)
+target_link_libraries(cagemark_formats PRIVATE draco::draco_static)

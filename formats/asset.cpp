@@ -8,6 +8,8 @@
 #include "core/file_io.h"
 #include "formats/cage_io.h"
 #include "formats/usd/usda.h"
+#include "formats/draco/drc.h"
+#include "formats/gltf/gltf.h"
 
 namespace cagemark {
 
@@ -111,6 +113,8 @@ std::unique_ptr<Asset> read_asset(const std::string& path) {
     return a;
   }
   if (f == AssetFormat::Usda) return read_usda_asset(bytes, path);
+  if (f == AssetFormat::Gltf || f == AssetFormat::Glb) return detail::read_gltf_asset(path, bytes);
+  if (f == AssetFormat::Drc) return detail::read_drc_asset(path, bytes);
   throw InputError("'" + path + "' is " + asset_format_name(f) +
                    ", which this build of cagemark cannot read yet (supported: .obj, .off, .ply)");
 }
@@ -124,6 +128,9 @@ std::vector<WrittenFile> serialize_asset(const std::vector<Cage>& cages, AssetFo
     return {{output, serialize_cage(cages[0], to_cage_format(f))}};
   }
   if (f == AssetFormat::Usda) return {{output, serialize_usda(cages)}};
+  if (f == AssetFormat::Gltf || f == AssetFormat::Glb)
+    return detail::serialize_gltf(cages, f == AssetFormat::Glb, output);
+  if (f == AssetFormat::Drc) return {{output, detail::serialize_drc(cages)}};
   throw UsageError(std::string("writing ") + asset_format_name(f) +
                    " is not supported by this build (supported: .obj, .off, .ply)");
 }
@@ -132,7 +139,9 @@ std::vector<WrittenFile> write_asset_as(const Asset& asset, const std::string& o
                                         const std::vector<Positions>& positions,
                                         const AssetWriteOptions& options) {
   const AssetFormat f = asset_format_from_path(output, "");
-  if (f == asset.format) return asset.write(output, positions, options);
+  // .gltf and .glb are one document in two containers: the asset's own writer keeps everything.
+  const auto gltf = [](AssetFormat x) { return x == AssetFormat::Gltf || x == AssetFormat::Glb; };
+  if (f == asset.format || (gltf(f) && gltf(asset.format))) return asset.write(output, positions, options);
   std::vector<Cage> cages;
   for (std::size_t i = 0; i < asset.meshes.size(); ++i) {
     Cage c = asset.meshes[i].cage;

@@ -33,3 +33,15 @@ cagemark_test(test_pipeline cagemark_pipeline cagemark_formats)
 cagemark_test(test_cli cagemark_cli)
 cagemark_test(test_robustness cagemark_robustness)
 cagemark_test(test_usd cagemark_formats cagemark_pipeline)
+cagemark_test(test_gltf cagemark_cli cagemark_pipeline cagemark_formats)
+# The Khronos glTF-Validator on every glTF the glTF tests write: test_gltf runs with
+# CAGEMARK_GLTF_OUTPUTS set, then scripts/validate_gltf.sh (which installs the npm package
+# gltf-validator into this build's validator/ folder on first use) must find 0 errors.
+# Skipped (exit 77) where node/npm are missing.
+if(TARGET test_gltf)
+  add_test(NAME gltf_validator
+           COMMAND sh -c "rm -rf \"$0\" && mkdir -p \"$0\" && { CAGEMARK_GLTF_OUTPUTS=\"$0\" \"$1\" > \"$0/test_gltf.log\" 2>&1 || { cat \"$0/test_gltf.log\"; exit 1; }; } && CAGEMARK_VALIDATOR_PREFIX=\"$2\" \"$3\" \"$0\""
+                   ${CMAKE_CURRENT_BINARY_DIR}/gltf-outputs $<TARGET_FILE:test_gltf>
+                   ${PROJECT_BINARY_DIR}/validator ${PROJECT_SOURCE_DIR}/scripts/validate_gltf.sh)
+  set_tests_properties(gltf_validator PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+endif()

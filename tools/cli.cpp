@@ -76,7 +76,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   bool e_json = false, e_paper = false, e_no_spread = false, e_no_scramble = false,
        e_no_distortion = false, e_no_self_check = false;
   auto* embed = app.add_subcommand("embed", "Hide a message in a cage and write the marked asset plus its reference record");
-  embed->add_option("input", eo.input, "Cage to mark (.obj with OpenSubdiv tags, .off, .ply)")->required();
+  embed->add_option("input", eo.input, "Asset to mark: .obj (OpenSubdiv tags), .off, .ply, .gltf, .glb (plain, Draco, quantized), .drc, .usda; every cage large enough gets a mark")->required();
   embed->add_option("output", eo.output, "Marked cage to write (format from its extension; same format keeps every byte but the coordinates)")->required();
   embed->add_option("--message,-m", e_message, "Message: text (its UTF-8 bytes) or hex as hex:0123abcd / 0x0123abcd; left-padded with zero bits to --bits")->required();
   embed->add_option("--bits,-k", eo.watermark.bits, "Payload size k in bits, 1..64")->default_val(32)->check(CLI::Range(1, 64));
@@ -97,6 +97,8 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   embed->add_flag("--no-distortion", e_no_distortion, "Skip the limit-surface distortion measurement");
   embed->add_option("--distortion-level", eo.distortion_level, "Subdivision level for the distortion measure")->default_val(3)->check(CLI::Range(0, 5));
   embed->add_flag("--no-self-check", e_no_self_check, "Do not re-read and verify the output before writing it");
+  embed->add_option("--draco-bits", eo.write.draco_bits, "Draco input: re-encode positions with N quantisation bits (default: the input's own)")->check(CLI::Range(1, 30));
+  embed->add_flag("--no-draco", eo.write.no_draco, "Draco input: write the marked asset without Draco compression");
   embed->add_option("--key-file", e_key, kKeyHelp);
   embed->add_flag("--json", e_json, "Print a JSON report (record, output, distortion {l1,l2,linf}, cages, timings_ms)");
 
@@ -116,14 +118,15 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   // ---- attack ----
   AttackArgs aa;
   auto* attack = app.add_subcommand("attack", "Apply attacks to a cage (in command-line order) and write the result");
-  attack->add_option("input", aa.input, "Cage to attack")->required();
-  attack->add_option("output", aa.output, "Attacked cage to write")->required();
+  attack->add_option("input", aa.input, "Asset to attack (any supported format; every cage)")->required();
+  attack->add_option("output", aa.output, "Attacked asset to write (format from the extension)")->required();
   auto* o_noise = attack->add_option("--noise", "Paper Sec. 4.3.1 noise: each coordinate + uniform [0, E] x bbox side")->check(CLI::Range(0.0, 1.0));
   auto* o_noise_sym = attack->add_option("--noise-sym", "Benchmark noise (Wang et al. 2010): each coordinate + uniform [-E, E] x bbox side")->check(CLI::Range(0.0, 1.0));
   auto* o_scale = attack->add_option("--scale", "Non-uniform scaling: each axis x uniform [1-S, 1+S]")->check(CLI::Range(0.0, 0.99));
   auto* o_quant = attack->add_option("--quantize", "Quantise each axis to B bits over its bbox extent")->check(CLI::Range(1, 30));
   auto* o_sim = attack->add_flag("--similarity", "Random rotation, uniform scale in [0.5, 2] and translation");
   auto* o_reorder = attack->add_flag("--reorder", "Random relabelling of vertices, face order and face rotation");
+  auto* o_draco = attack->add_option("--draco", "Draco compress + decompress (edgebreaker, Q position bits): triangulated, reordered, duplicates merged")->check(CLI::Range(1, 30));
   attack->add_option("--seed", aa.seed, "Seed of the deterministic attack RNG")->default_val(1);
   attack->add_flag("--json", aa.json, "Print a JSON summary");
 
@@ -147,10 +150,21 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   // ---- convert ----
   std::string c_in, c_out;
   bool c_json = false;
-  auto* convert = app.add_subcommand("convert", "Convert a cage between formats (OBJ keeps tags; OFF/PLY cannot)");
+  auto* convert = app.add_subcommand("convert", "Convert an asset between formats (.obj/.off/.ply/.gltf/.glb/.drc/.usda; OBJ and USDA keep tags)");
   convert->add_option("input", c_in, "Input cage")->required();
   convert->add_option("output", c_out, "Output path (format from the extension)")->required();
   convert->add_flag("--json", c_json, "Print JSON");
+
+  // ---- bench-draco ----
+  BenchDracoArgs bd;
+  auto* bench_draco = app.add_subcommand("bench-draco", "Compression sweep: lowest Draco Q (16..4) and KHR_mesh_quantization bits (16..8) at which the mark still decodes 100%, CSV + SVG + Markdown");
+  bench_draco->add_option("assets", bd.assets, "Assets to test (glTF/GLB, .drc, OBJ/OFF/PLY, USDA); every cage large enough")->required();
+  bench_draco->add_option("--out,-o", bd.out_dir, "Folder for draco_sweep.csv, draco_summary.csv/.md and one SVG per cage")->default_val("results/draco");
+  bench_draco->add_option("--trials", bd.trials, "Random messages and keys per cage")->default_val(10)->check(CLI::Range(1, 100000));
+  bench_draco->add_option("--seed", bd.seed, "Seed; the results are the same for a seed whatever --jobs")->default_val(2007);
+  bench_draco->add_option("--jobs,-j", bd.jobs, "Worker threads (0 = all cores)")->default_val(0);
+  bench_draco->add_option("--bits,-k", bd.bits, "Payload bits")->default_val(32)->check(CLI::Range(1, 64));
+  bench_draco->add_option("--strength,-a", bd.alpha, "Strength alpha")->default_val(0.005);
 
   // ---- bench ----
   BenchArgs ba;
@@ -221,6 +235,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
         else if (opt == o_quant) aa.steps.push_back({AttackStep::Quantize, 0});
         else if (opt == o_sim) aa.steps.push_back({AttackStep::Similarity, 0});
         else if (opt == o_reorder) aa.steps.push_back({AttackStep::Reorder, 0});
+        else if (opt == o_draco) aa.steps.push_back({AttackStep::Draco, 0});
         else continue;
       }
       // Values: each option may be given once; take its value.
@@ -229,6 +244,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
                            : s.kind == AttackStep::NoiseSym ? o_noise_sym
                            : s.kind == AttackStep::Scale    ? o_scale
                            : s.kind == AttackStep::Quantize ? o_quant
+                           : s.kind == AttackStep::Draco    ? o_draco
                                                             : nullptr;
         if (opt) s.value = opt->as<double>();
       }
@@ -237,6 +253,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
     if (*inspect) return cmd_inspect(i_path, i_json, out, err);
     if (*distortion) return cmd_distortion(d_a, d_b, d_level, d_json, out, err);
     if (*convert) return cmd_convert(c_in, c_out, c_json, out, err);
+    if (*bench_draco) return cmd_bench_draco(bd, out, err);
     if (*bench) {
       std::stringstream ss(b_attacks);
       std::string item;

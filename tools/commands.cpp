@@ -1,14 +1,22 @@
 #include "commands.h"
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
 #include <cstdio>
+#include <filesystem>
 #include <iomanip>
 #include <sstream>
 
 #include "attacks/attacks.h"
 #include "core/error.h"
 #include "core/file_io.h"
+#include "formats/asset.h"
 #include "formats/cage_io.h"
+#include "formats/draco/draco_attack.h"
 #include "metrics/distortion.h"
+#include "robustness/draco_sweep.h"
 #include "spectral/basis.h"
 #include "watermark/plan.h"
 
@@ -81,65 +89,88 @@ int cmd_verify(const VerifyOptions& o, bool json, std::ostream& out, std::ostrea
   return r.detected ? 0 : static_cast<int>(ExitCode::NotDetected);
 }
 
+namespace {
+
+/// Writes every file of an asset (the output and its sibling files, e.g. a glTF's .bin).
+void write_files(const std::vector<WrittenFile>& files) {
+  for (const WrittenFile& f : files) write_file_atomic(f.path, f.bytes);
+}
+
+}  // namespace
+
 int cmd_attack(const AttackArgs& a, std::ostream& out, std::ostream&) {
   if (a.steps.empty())
     throw UsageError("attack needs at least one of --noise, --noise-sym, --scale, --quantize, "
-                     "--similarity, --reorder");
+                     "--similarity, --reorder, --draco");
   if (same_file(a.input, a.output))
     throw UsageError("output '" + a.output + "' is the input file; cagemark never overwrites its input");
-  CageDocument doc = read_cage(a.input);
-  Topology topo = doc.cage.topology;
-  Positions p = doc.cage.positions;
+  (void)asset_format_from_path(a.output, "");  // refuse an unknown output extension before any work
+  std::unique_ptr<Asset> asset = read_asset(a.input);
+  // Every cage of the asset takes the chain, in mesh order, from one random stream.
+  std::vector<Topology> topo;
+  std::vector<Positions> pos;
+  for (const AssetMesh& m : asset->meshes) {
+    topo.push_back(m.cage.topology);
+    pos.push_back(m.cage.positions);
+  }
   DetRng rng(a.seed);
   bool relabelled = false;
   nlohmann::json applied = nlohmann::json::array();
   for (const AttackStep& s : a.steps) {
-    switch (s.kind) {
-      case AttackStep::Noise:
-        p = noise_paper(p, s.value, rng);
-        applied.push_back({{"noise", s.value}});
-        break;
-      case AttackStep::NoiseSym:
-        p = noise_symmetric(p, s.value, rng);
-        applied.push_back({{"noise_sym", s.value}});
-        break;
-      case AttackStep::Scale:
-        p = scale_axes(p, s.value, rng);
-        applied.push_back({{"scale", s.value}});
-        break;
-      case AttackStep::Quantize:
-        p = quantize(p, static_cast<int>(s.value));
-        applied.push_back({{"quantize", static_cast<int>(s.value)}});
-        break;
-      case AttackStep::Similarity: {
-        Similarity t = random_similarity(rng, bounding_box(p).largest_side());
-        p = t.apply(p);
-        applied.push_back({{"similarity", {{"scale", t.s}}}});
-        break;
-      }
-      case AttackStep::Reorder: {
-        Reordered r = reorder(topo, p, rng);
-        topo = r.topology;
-        p = r.positions;
-        relabelled = true;
-        applied.push_back({{"reorder", true}});
-        break;
+    for (std::size_t i = 0; i < pos.size(); ++i) {
+      Positions& p = pos[i];
+      switch (s.kind) {
+        case AttackStep::Noise: p = noise_paper(p, s.value, rng); break;
+        case AttackStep::NoiseSym: p = noise_symmetric(p, s.value, rng); break;
+        case AttackStep::Scale: p = scale_axes(p, s.value, rng); break;
+        case AttackStep::Quantize: p = quantize(p, static_cast<int>(s.value)); break;
+        case AttackStep::Similarity: {
+          Similarity t = random_similarity(rng, bounding_box(p).largest_side());
+          p = t.apply(p);
+          if (i == 0) applied.push_back({{"similarity", {{"scale", t.s}}}});
+          break;
+        }
+        case AttackStep::Reorder: {
+          Reordered r = reorder(topo[i], p, rng);
+          topo[i] = r.topology;
+          p = r.positions;
+          relabelled = true;
+          break;
+        }
+        case AttackStep::Draco: {
+          DracoRoundTrip r = draco_roundtrip(topo[i], p, static_cast<int>(s.value));
+          topo[i] = std::move(r.topology);
+          p = std::move(r.positions);
+          relabelled = true;
+          break;
+        }
       }
     }
+    switch (s.kind) {
+      case AttackStep::Noise: applied.push_back({{"noise", s.value}}); break;
+      case AttackStep::NoiseSym: applied.push_back({{"noise_sym", s.value}}); break;
+      case AttackStep::Scale: applied.push_back({{"scale", s.value}}); break;
+      case AttackStep::Quantize: applied.push_back({{"quantize", static_cast<int>(s.value)}}); break;
+      case AttackStep::Similarity: break;
+      case AttackStep::Reorder: applied.push_back({{"reorder", true}}); break;
+      case AttackStep::Draco: applied.push_back({{"draco", static_cast<int>(s.value)}}); break;
+    }
   }
-  const CageFormat out_format = format_from_path(a.output, "");
-  std::string bytes;
-  if (!relabelled && out_format == doc.format) {
-    bytes = rewrite_positions(doc, p);
+  if (!relabelled) {
+    // Same connectivity: the asset's own writer keeps every byte but the coordinates.
+    write_files(write_asset_as(*asset, a.output, pos, {}));
   } else {
-    Cage c = doc.cage;
-    c.topology = topo;
-    c.positions = p;
-    if (relabelled) c.tags = SubdivTags{};  // tags index the old labels; an attacker drops them
-    c.tags.scheme = doc.cage.tags.scheme;
-    bytes = serialize_cage(c, out_format);
+    std::vector<Cage> cages;
+    for (std::size_t i = 0; i < pos.size(); ++i) {
+      Cage c = asset->meshes[i].cage;
+      c.topology = topo[i];
+      c.positions = pos[i];
+      c.tags = SubdivTags{};  // tags index the old labels; an attacker drops them
+      c.tags.scheme = asset->meshes[i].cage.tags.scheme;
+      cages.push_back(std::move(c));
+    }
+    write_files(serialize_asset(cages, asset_format_from_path(a.output, ""), a.output));
   }
-  write_file_atomic(a.output, bytes);
   if (a.json)
     out << nlohmann::json{{"output", a.output}, {"attacks", applied}, {"seed", a.seed}}.dump(2) << "\n";
   else
@@ -149,70 +180,74 @@ int cmd_attack(const AttackArgs& a, std::ostream& out, std::ostream&) {
 }
 
 int cmd_inspect(const std::string& path, bool json, std::ostream& out, std::ostream&) {
-  CageDocument doc = read_cage(path);
-  const Cage& c = doc.cage;
-  const std::size_t n = c.num_vertices();
-  const std::size_t null_dim = connected_components(c.topology);
-  const std::size_t available = n > null_dim ? n - null_dim : 0;
-  // Spectrum summary: the lowest eigenvalues and amplitudes (Eq. 6) of the normalised cage.
-  const std::size_t show = std::min<std::size_t>(available, 16);
-  SpectralBasis b = compute_basis(c.topology, show);
-  Eigen::MatrixXd coef = coefficients(b, normalise(c.positions, normalisation_of(c.positions)));
-  std::vector<double> eig, amp;
-  for (std::size_t i = null_dim; i < null_dim + show && i < b.size(); ++i) {
-    eig.push_back(b.eigenvalues(static_cast<Eigen::Index>(i)));
-    amp.push_back(coef.row(static_cast<Eigen::Index>(i)).norm());
-  }
-  std::size_t tri = 0, quad = 0, ngon = 0;
-  for (auto s : c.topology.face_sizes) (s == 3 ? tri : s == 4 ? quad : ngon)++;
-  auto max_bits = [&](int rate) -> std::size_t {
-    // largest k with (k + K - 1) * rate <= available, K = 3
-    if (available < static_cast<std::size_t>(3 * rate)) return 0;
-    return std::min<std::size_t>(64, available / static_cast<std::size_t>(rate) - 2);
-  };
-  const BoundingBox bb = bounding_box(c.positions);
+  std::unique_ptr<Asset> asset = read_asset(path);
   nlohmann::json j;
   j["path"] = path;
-  j["format"] = format_name(doc.format);
+  j["format"] = asset_format_name(asset->format);
   j["cages"] = nlohmann::json::array();
-  nlohmann::json cj;
-  cj["name"] = c.name;
-  cj["vertices"] = n;
-  cj["faces"] = c.topology.num_faces();
-  cj["face_types"] = {{"triangles", tri}, {"quads", quad}, {"ngons", ngon}};
-  cj["edges"] = unique_edges(c.topology).size();
-  cj["components"] = null_dim;
-  cj["scheme"] = scheme_name(c.tags.scheme);
-  cj["scheme_given"] = c.tags.scheme_given;
-  cj["boundary_interpolation"] = boundary_name(c.tags.boundary);
-  cj["creases"] = c.tags.creases.size();
-  cj["corners"] = c.tags.corners.size();
-  cj["holes"] = c.tags.holes.size();
-  cj["bbox"] = {{"min", {bb.min.x(), bb.min.y(), bb.min.z()}}, {"max", {bb.max.x(), bb.max.y(), bb.max.z()}}};
-  cj["spectrum"] = {{"eigenvalues", eig}, {"amplitudes", amp}};
-  cj["capacity"] = {{"coefficients", available},
-                    {"max_bits_rate_1_2", max_bits(2)},
-                    {"max_bits_rate_1_3", max_bits(3)},
-                    {"vertices_needed_32_bits_rate_1_2", coefficients_needed(32, 2, 3) + null_dim},
-                    {"vertices_needed_32_bits_rate_1_3", coefficients_needed(32, 3, 3) + null_dim}};
-  j["cages"].push_back(cj);
-  if (json) {
-    out << j.dump(2) << "\n";
-    return 0;
+  std::ostringstream text;
+  text << path << " (" << asset_format_name(asset->format) << ", " << asset->meshes.size()
+       << " cage" << (asset->meshes.size() == 1 ? "" : "s") << ")\n";
+  for (const AssetMesh& m : asset->meshes) {
+    const Cage& c = m.cage;
+    const std::size_t n = c.num_vertices();
+    const std::size_t null_dim = connected_components(c.topology);
+    const std::size_t available = n > null_dim ? n - null_dim : 0;
+    // Spectrum summary: the lowest eigenvalues and amplitudes (Eq. 6) of the normalised cage.
+    const std::size_t show = std::min<std::size_t>(available, 16);
+    SpectralBasis b = compute_basis(c.topology, show);
+    Eigen::MatrixXd coef = coefficients(b, normalise(c.positions, normalisation_of(c.positions)));
+    std::vector<double> eig, amp;
+    for (std::size_t i = null_dim; i < null_dim + show && i < b.size(); ++i) {
+      eig.push_back(b.eigenvalues(static_cast<Eigen::Index>(i)));
+      amp.push_back(coef.row(static_cast<Eigen::Index>(i)).norm());
+    }
+    std::size_t tri = 0, quad = 0, ngon = 0;
+    for (auto s : c.topology.face_sizes) (s == 3 ? tri : s == 4 ? quad : ngon)++;
+    auto max_bits = [&](int rate) -> std::size_t {
+      // largest k with (k + K - 1) * rate <= available, K = 3
+      if (available < static_cast<std::size_t>(3 * rate)) return 0;
+      return std::min<std::size_t>(64, available / static_cast<std::size_t>(rate) - 2);
+    };
+    const BoundingBox bb = bounding_box(c.positions);
+    nlohmann::json cj;
+    cj["name"] = c.name;
+    cj["label"] = m.label;
+    cj["where"] = m.where;
+    cj["vertices"] = n;
+    cj["faces"] = c.topology.num_faces();
+    cj["face_types"] = {{"triangles", tri}, {"quads", quad}, {"ngons", ngon}};
+    cj["edges"] = unique_edges(c.topology).size();
+    cj["components"] = null_dim;
+    cj["scheme"] = scheme_name(c.tags.scheme);
+    cj["scheme_given"] = c.tags.scheme_given;
+    cj["boundary_interpolation"] = boundary_name(c.tags.boundary);
+    cj["creases"] = c.tags.creases.size();
+    cj["corners"] = c.tags.corners.size();
+    cj["holes"] = c.tags.holes.size();
+    cj["bbox"] = {{"min", {bb.min.x(), bb.min.y(), bb.min.z()}}, {"max", {bb.max.x(), bb.max.y(), bb.max.z()}}};
+    cj["spectrum"] = {{"eigenvalues", eig}, {"amplitudes", amp}};
+    cj["capacity"] = {{"coefficients", available},
+                      {"max_bits_rate_1_2", max_bits(2)},
+                      {"max_bits_rate_1_3", max_bits(3)},
+                      {"vertices_needed_32_bits_rate_1_2", coefficients_needed(32, 2, 3) + null_dim},
+                      {"vertices_needed_32_bits_rate_1_3", coefficients_needed(32, 3, 3) + null_dim}};
+    j["cages"].push_back(cj);
+    text << "  cage " << m.label << ": " << describe(c.topology) << ", " << null_dim
+         << " component(s)\n"
+         << "  scheme " << scheme_name(c.tags.scheme) << (c.tags.scheme_given ? "" : " (not given by the file)")
+         << ", boundary " << boundary_name(c.tags.boundary) << ", " << c.tags.creases.size()
+         << " creases, " << c.tags.corners.size() << " corners, " << c.tags.holes.size() << " holes\n"
+         << "  capacity: " << available << " coefficients; up to " << max_bits(3)
+         << " bits at rate 1/3, " << max_bits(2) << " at rate 1/2\n"
+         << "  lowest eigenvalues:";
+    for (double e : eig) text << " " << fmt(e, 4);
+    text << "\n  amplitudes:";
+    for (double a : amp) text << " " << fmt(a, 3);
+    text << "\n";
   }
-  out << path << " (" << format_name(doc.format) << ")\n"
-      << "  cage '" << c.name << "': " << describe(c.topology) << ", " << null_dim
-      << " component(s)\n"
-      << "  scheme " << scheme_name(c.tags.scheme) << (c.tags.scheme_given ? "" : " (not given by the file)")
-      << ", boundary " << boundary_name(c.tags.boundary) << ", " << c.tags.creases.size()
-      << " creases, " << c.tags.corners.size() << " corners, " << c.tags.holes.size() << " holes\n"
-      << "  capacity: " << available << " coefficients; up to " << max_bits(3)
-      << " bits at rate 1/3, " << max_bits(2) << " at rate 1/2\n"
-      << "  lowest eigenvalues:";
-  for (double e : eig) out << " " << fmt(e, 4);
-  out << "\n  amplitudes:";
-  for (double a : amp) out << " " << fmt(a, 3);
-  out << "\n";
+  if (json) out << j.dump(2) << "\n";
+  else out << text.str();
   return 0;
 }
 
@@ -246,18 +281,60 @@ int cmd_convert(const std::string& in, const std::string& out_path, bool json, s
                 std::ostream& err) {
   if (same_file(in, out_path))
     throw UsageError("output '" + out_path + "' is the input file; cagemark never overwrites its input");
-  CageDocument doc = read_cage(in);
-  const CageFormat f = format_from_path(out_path, "");
-  if (!format_keeps_tags(f) && (!doc.cage.tags.creases.empty() || !doc.cage.tags.corners.empty() ||
-                                !doc.cage.tags.holes.empty()))
-    err << "cagemark: warning: " << format_name(f)
+  const AssetFormat f = asset_format_from_path(out_path, "");
+  std::unique_ptr<Asset> asset = read_asset(in);
+  // Only OBJ and USDA carry subdivision tags; say so before they are lost.
+  bool tagged = false;
+  for (const AssetMesh& m : asset->meshes)
+    tagged = tagged || !m.cage.tags.creases.empty() || !m.cage.tags.corners.empty() ||
+             !m.cage.tags.holes.empty();
+  if (tagged && f != AssetFormat::Obj && f != AssetFormat::Usda && f != asset->format)
+    err << "cagemark: warning: " << asset_format_name(f)
         << " cannot store subdivision tags; creases, corners and holes are dropped\n";
-  const std::string bytes = f == doc.format ? doc.source : serialize_cage(doc.cage, f);
-  write_file_atomic(out_path, bytes);
+  const std::vector<WrittenFile> files = write_asset_as(*asset, out_path, {}, {});
+  write_files(files);
   if (json)
-    out << nlohmann::json{{"input", in}, {"output", out_path}, {"format", format_name(f)}}.dump(2) << "\n";
+    out << nlohmann::json{{"input", in}, {"output", out_path}, {"format", asset_format_name(f)},
+                          {"cages", asset->meshes.size()}, {"files", files.size()}}.dump(2) << "\n";
   else
-    out << "converted " << in << " -> " << out_path << " (" << format_name(f) << ")\n";
+    out << "converted " << in << " -> " << out_path << " (" << asset_format_name(f) << ", "
+        << asset->meshes.size() << " cage" << (asset->meshes.size() == 1 ? "" : "s") << ")\n";
+  return 0;
+}
+
+int cmd_bench_draco(const BenchDracoArgs& a, std::ostream& out, std::ostream& err) {
+  DracoSweepConfig cfg;
+  cfg.assets = a.assets;
+  cfg.trials = a.trials;
+  cfg.seed = a.seed;
+  cfg.jobs = a.jobs;
+  cfg.bits = a.bits;
+  cfg.alpha = a.alpha;
+  std::error_code ec;
+  std::filesystem::create_directories(a.out_dir, ec);
+  if (ec) throw OutputError("cannot create folder '" + a.out_dir + "': " + ec.message());
+  const bool tty = ::isatty(2);
+  DracoSweepResult r = run_draco_sweep(cfg, [&](std::size_t done, std::size_t total) {
+    if (tty) err << "\rbench-draco: " << done << "/" << total << " cages" << std::flush;
+  });
+  if (tty) err << "\n";
+  write_file_atomic(a.out_dir + "/draco_sweep.csv", draco_sweep_csv(r));
+  write_file_atomic(a.out_dir + "/draco_summary.csv", draco_summary_csv(r));
+  write_file_atomic(a.out_dir + "/draco_summary.md", draco_summary_markdown(r));
+  std::vector<std::pair<std::string, std::string>> cages;
+  for (const DracoSweepSummary& m : r.summary)
+    if (std::find(cages.begin(), cages.end(), std::make_pair(m.asset, m.cage)) == cages.end())
+      cages.push_back({m.asset, m.cage});
+  for (const auto& [asset, cage] : cages) {
+    std::string name = std::filesystem::path(asset).stem().string() + "_" + cage;
+    for (char& c : name)
+      if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_') c = '_';
+    write_file_atomic(a.out_dir + "/" + name + ".svg", draco_sweep_svg(r, asset, cage));
+  }
+  out << "wrote " << a.out_dir << "/draco_sweep.csv, draco_summary.csv, draco_summary.md and "
+      << cages.size() << " SVG figures (" << r.rows.size() << " rows, " << cfg.trials << " trials each)\n"
+      << draco_summary_markdown(r);
+  for (const std::string& s : r.skipped) out << "skipped " << s << "\n";
   return 0;
 }
 

@@ -16,7 +16,7 @@ int cmd_verify(const VerifyOptions& o, bool json, std::ostream& out, std::ostrea
 
 /// One attack of a chain, applied in command-line order.
 struct AttackStep {
-  enum Kind { Noise, NoiseSym, Scale, Quantize, Similarity, Reorder } kind;
+  enum Kind { Noise, NoiseSym, Scale, Quantize, Similarity, Reorder, Draco } kind;
   double value = 0;
 };
 struct AttackArgs {
@@ -30,6 +30,19 @@ int cmd_attack(const AttackArgs& a, std::ostream& out, std::ostream& err);
 int cmd_inspect(const std::string& path, bool json, std::ostream& out, std::ostream& err);
 int cmd_distortion(const std::string& a, const std::string& b, int level, bool json,
                    std::ostream& out, std::ostream& err);
+/// `cagemark bench-draco`: the Draco / KHR_mesh_quantization sweep (robustness/draco_sweep.h),
+/// written as draco_sweep.csv, draco_summary.csv, draco_summary.md and one SVG per cage.
+struct BenchDracoArgs {
+  std::vector<std::string> assets;
+  std::string out_dir = "results/draco";
+  std::size_t trials = 10;
+  std::uint64_t seed = 2007;
+  int jobs = 0;
+  std::size_t bits = 32;
+  double alpha = 0.005;
+};
+int cmd_bench_draco(const BenchDracoArgs& a, std::ostream& out, std::ostream& err);
+
 int cmd_convert(const std::string& in, const std::string& out_path, bool json, std::ostream& out,
                 std::ostream& err);
 

@@ -122,7 +122,10 @@ BenchResult run_bench(const BenchConfig& cfg,
       wo.scramble = true;
       wo.weighted_combining = !v.paper_combining;
       Prepared p;
-      p.plan = resolve_code(wo, n, null_dim, available, true);
+      // The coefficient count follows embed's rule for this cage size (every coefficient of a
+      // dense basis, two code words on the partial one), so the bench measures what the CLI
+      // does; the basis itself is computed dense here, which gives the same columns (to 1e-9).
+      p.plan = resolve_code(wo, n, null_dim, available, n <= SpectralOptions{}.dense_max_vertices);
       p.plan.salt = cage_salt(cage);
       plan_strengths(p.plan, analysis.coefficients, n, 0);
       p.analysis = analysis;

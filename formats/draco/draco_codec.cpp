@@ -1,0 +1,201 @@
+// Draco decode / encode behind one small interface. Re-encoding reuses the input stream's own
+// settings (method, per-attribute quantisation) so that a mark written into a Draco asset goes
+// out "as the pipeline made it"; the bits are read back by a second decode that skips the
+// attribute transforms, because a normal decode dequantises and forgets them.
+#include "formats/draco/draco_codec.h"
+
+#include <draco/attributes/attribute_octahedron_transform.h>
+#include <draco/attributes/attribute_quantization_transform.h>
+#include <draco/compression/expert_encode.h>
+#include <draco/metadata/geometry_metadata.h>
+
+#include <cstring>
+
+#include "core/error.h"
+
+namespace cagemark::detail {
+
+namespace {
+
+void init_buffer(draco::DecoderBuffer& buf, std::string_view bytes) {
+  buf.Init(bytes.data(), bytes.size());
+}
+
+}  // namespace
+
+int DracoSettings::position_bits() const {
+  auto it = bits.find(position_id);
+  return it == bits.end() ? 0 : it->second;
+}
+
+std::unique_ptr<draco::Mesh> decode_draco_mesh(std::string_view bytes, const std::string& what) {
+  draco::DecoderBuffer buf;
+  init_buffer(buf, bytes);
+  auto type = draco::Decoder::GetEncodedGeometryType(&buf);
+  if (!type.ok())
+    throw InputError(what + " is not a Draco stream this build can decode (" +
+                     type.status().error_msg_string() + ")");
+  if (type.value() == draco::POINT_CLOUD)
+    throw InputError(what + " is a Draco point cloud: it has no faces, and a watermark lives in a "
+                            "mesh's control cage; give a Draco mesh (encoded with faces)");
+  if (type.value() != draco::TRIANGULAR_MESH)
+    throw InputError(what + " holds an unknown Draco geometry type");
+  init_buffer(buf, bytes);
+  draco::Decoder decoder;
+  auto decoded = decoder.DecodeMeshFromBuffer(&buf);
+  if (!decoded.ok())
+    throw InputError(what + ": Draco could not decode the mesh (" +
+                     decoded.status().error_msg_string() + ")");
+  std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
+  const draco::PointAttribute* pos = mesh->GetNamedAttribute(draco::GeometryAttribute::POSITION);
+  if (!pos || pos->num_components() != 3)
+    throw InputError(what + " has no 3-component POSITION attribute");
+  if (mesh->num_faces() == 0) throw InputError(what + " is a Draco mesh without faces");
+  return mesh;
+}
+
+DracoSettings read_draco_settings(std::string_view bytes) {
+  DracoSettings s;
+  // Header: "DRACO", major, minor, encoder type, encoder method (0 sequential, 1 edgebreaker).
+  s.edgebreaker = bytes.size() < 9 || static_cast<unsigned char>(bytes[8]) != 0;
+  draco::DecoderBuffer buf;
+  init_buffer(buf, bytes);
+  draco::Decoder decoder;
+  for (int t = 0; t < draco::GeometryAttribute::NAMED_ATTRIBUTES_COUNT; ++t)
+    decoder.SetSkipAttributeTransform(static_cast<draco::GeometryAttribute::Type>(t));
+  auto decoded = decoder.DecodeMeshFromBuffer(&buf);
+  if (!decoded.ok()) return s;  // decode_draco_mesh already vouched for the stream
+  const draco::Mesh& m = *decoded.value();
+  bool have_position = false;
+  for (int i = 0; i < m.num_attributes(); ++i) {
+    const draco::PointAttribute* a = m.attribute(i);
+    if (a->attribute_type() == draco::GeometryAttribute::POSITION && !have_position) {
+      s.position_id = a->unique_id();
+      have_position = true;
+    }
+    const draco::AttributeTransformData* td = a->GetAttributeTransformData();
+    if (!td) continue;
+    int b = 0;
+    if (td->transform_type() == draco::ATTRIBUTE_QUANTIZATION_TRANSFORM) {
+      draco::AttributeQuantizationTransform q;
+      if (q.InitFromAttribute(*a)) b = q.quantization_bits();
+    } else if (td->transform_type() == draco::ATTRIBUTE_OCTAHEDRON_TRANSFORM) {
+      draco::AttributeOctahedronTransform o;
+      if (o.InitFromAttribute(*a)) b = o.quantization_bits();
+    }
+    if (b > 0) s.bits[a->unique_id()] = b;
+  }
+  return s;
+}
+
+std::string encode_draco_mesh(const draco::Mesh& mesh, const DracoSettings& s, int position_bits) {
+  if (position_bits < 0 || position_bits > 30)
+    throw UsageError("Draco position quantisation must be 1..30 bits, got " +
+                     std::to_string(position_bits));
+  draco::ExpertEncoder enc(mesh);
+  enc.SetEncodingMethod(s.edgebreaker ? draco::MESH_EDGEBREAKER_ENCODING
+                                      : draco::MESH_SEQUENTIAL_ENCODING);
+  enc.SetSpeedOptions(3, 3);  // draco_encoder's default compression level 7
+  for (int i = 0; i < mesh.num_attributes(); ++i) {
+    const draco::PointAttribute* a = mesh.attribute(i);
+    int b = 0;
+    if (auto it = s.bits.find(a->unique_id()); it != s.bits.end()) b = it->second;
+    if (a->attribute_type() == draco::GeometryAttribute::POSITION && position_bits > 0)
+      b = position_bits;
+    // Only floating-point attributes are quantised; integer ones are stored losslessly.
+    if (b > 0 && (a->data_type() == draco::DT_FLOAT32 || a->data_type() == draco::DT_FLOAT64))
+      enc.SetAttributeQuantization(i, b);
+  }
+  draco::EncoderBuffer out;
+  const draco::Status st = enc.EncodeToBuffer(&out);
+  if (!st.ok())
+    throw InternalError("Draco could not encode the mesh (" + st.error_msg_string() + ")");
+  return std::string(out.data(), out.size());
+}
+
+Positions draco_point_positions(const draco::Mesh& mesh) {
+  const draco::PointAttribute* pos = mesh.GetNamedAttribute(draco::GeometryAttribute::POSITION);
+  Positions p(static_cast<Eigen::Index>(mesh.num_points()), 3);
+  for (draco::PointIndex i(0); i < mesh.num_points(); ++i) {
+    double v[3] = {0, 0, 0};
+    pos->ConvertValue<double>(pos->mapped_index(i), 3, v);
+    for (int c = 0; c < 3; ++c) p(static_cast<Eigen::Index>(i.value()), c) = v[c];
+  }
+  return p;
+}
+
+void set_draco_point_positions(draco::Mesh& mesh, const Positions& p) {
+  const int id = mesh.GetNamedAttributeId(draco::GeometryAttribute::POSITION);
+  draco::PointAttribute* pos = mesh.attribute(id);
+  if (static_cast<std::size_t>(p.rows()) != mesh.num_points())
+    throw InternalError("Draco write-back: " + std::to_string(p.rows()) + " positions for " +
+                        std::to_string(mesh.num_points()) + " points");
+  std::vector<Eigen::Index> row_of_value(pos->size(), -1);
+  for (draco::PointIndex i(0); i < mesh.num_points(); ++i) {
+    const Eigen::Index r = static_cast<Eigen::Index>(i.value());
+    const draco::AttributeValueIndex avi = pos->mapped_index(i);
+    Eigen::Index& seen = row_of_value[avi.value()];
+    if (seen >= 0) {
+      if (p.row(seen) != p.row(r))
+        throw UsageError("Draco write-back: two points sharing one position were given different "
+                         "positions (they are one cage vertex)");
+      continue;
+    }
+    seen = r;
+    const double v[3] = {p(r, 0), p(r, 1), p(r, 2)};
+    if (pos->data_type() == draco::DT_FLOAT32) {
+      const float f[3] = {static_cast<float>(v[0]), static_cast<float>(v[1]),
+                          static_cast<float>(v[2])};
+      pos->SetAttributeValue(avi, f);
+    } else if (!pos->ConvertAndSetAttributeValue(avi, 3, v).ok()) {
+      throw UsageError("Draco write-back: a position does not fit the attribute's data type");
+    }
+  }
+}
+
+std::unique_ptr<draco::Mesh> make_draco_mesh(const Positions& vertices,
+                                             const std::vector<std::array<std::uint32_t, 3>>& tris,
+                                             const std::vector<std::uint8_t>* added_edges) {
+  auto m = std::make_unique<draco::Mesh>();
+  const std::size_t nt = tris.size();
+  m->set_num_points(static_cast<std::uint32_t>(3 * nt));
+  draco::GeometryAttribute ga;
+  ga.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false,
+          sizeof(float) * 3, 0);
+  const int pos_id = m->AddAttribute(ga, false, static_cast<std::uint32_t>(vertices.rows()));
+  draco::PointAttribute* pos = m->attribute(pos_id);
+  for (Eigen::Index v = 0; v < vertices.rows(); ++v) {
+    const float f[3] = {static_cast<float>(vertices(v, 0)), static_cast<float>(vertices(v, 1)),
+                        static_cast<float>(vertices(v, 2))};
+    pos->SetAttributeValue(draco::AttributeValueIndex(static_cast<std::uint32_t>(v)), f);
+  }
+  draco::PointAttribute* edges = nullptr;
+  if (added_edges) {
+    draco::GeometryAttribute ea;
+    ea.Init(draco::GeometryAttribute::GENERIC, nullptr, 1, draco::DT_UINT8, false, 1, 0);
+    const int edge_id = m->AddAttribute(ea, false, 2);
+    edges = m->attribute(edge_id);
+    for (std::uint8_t k : {0, 1}) edges->SetAttributeValue(draco::AttributeValueIndex(k), &k);
+    auto md = std::make_unique<draco::AttributeMetadata>();
+    md->AddEntryString("name", "added_edges");
+    m->AddAttributeMetadata(edge_id, std::move(md));
+  }
+  m->SetNumFaces(nt);
+  for (std::size_t t = 0; t < nt; ++t) {
+    draco::Mesh::Face face;
+    for (int c = 0; c < 3; ++c) {
+      const draco::PointIndex pt(static_cast<std::uint32_t>(3 * t + c));
+      face[c] = pt;
+      pos->SetPointMapEntry(pt, draco::AttributeValueIndex(tris[t][c]));
+      if (edges)
+        edges->SetPointMapEntry(pt, draco::AttributeValueIndex((*added_edges)[3 * t + c] ? 1 : 0));
+    }
+    m->SetFace(draco::FaceIndex(static_cast<std::uint32_t>(t)), face);
+  }
+  // What Draco's own loaders do before encoding: equal values merged, then equal points.
+  m->DeduplicateAttributeValues();
+  m->DeduplicatePointIds();
+  return m;
+}
+
+}  // namespace cagemark::detail
