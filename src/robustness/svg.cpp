@@ -1,6 +1,7 @@
 // SVG line plots of the bench, in the layout of the paper's Figs. 11–13: correlation (%) on the
 // y axis, attack strength on the x axis, one line per variant. Plain SVG 1.1, no scripts.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <sstream>
@@ -47,6 +48,7 @@ std::string bench_svg(const BenchResult& r, const std::string& cage, const std::
   const double pw = W - L - R, ph = H - T - B;
   // y from a round value below the lowest mean to 100 (the paper's figures zoom the same way).
   double y0 = std::min(90.0, std::floor(ymin / 10.0) * 10.0);
+  if (100 - y0 > 50) y0 = 100 - 20 * std::ceil((100 - y0) / 20);
   if (y0 < -100) y0 = -100;
   const bool reverse_x = attack == "quantize";  // fewer bits = stronger attack, to the right
   if (xmax <= xmin) xmax = xmin + 1;
@@ -63,8 +65,8 @@ std::string bench_svg(const BenchResult& r, const std::string& cage, const std::
     << "<text x=\"" << L << "\" y=\"22\" font-size=\"14\" font-weight=\"bold\">" << cage << ": "
     << attack << " — mean correlation over " << (r.rows.empty() ? 0 : r.rows[0].trials)
     << " trials</text>\n";
-  for (int i = 0; i <= 5; ++i) {
-    double y = y0 + (100 - y0) * i / 5.0;
+  const double step = (100 - y0) <= 50 ? 10 : 20;
+  for (double y = 100; y >= y0 - 1e-9; y -= step) {
     s << "<line x1=\"" << L << "\" x2=\"" << L + pw << "\" y1=\"" << Y(y) << "\" y2=\"" << Y(y)
       << "\" stroke=\"#dddddd\"/>\n"
       << "<text x=\"" << L - 8 << "\" y=\"" << Y(y) + 4 << "\" text-anchor=\"end\">" << num(y)
