@@ -1,4 +1,4 @@
 add_library(cagemark_pipeline STATIC suspect.cpp embed.cpp verify.cpp)
 target_link_libraries(cagemark_pipeline PUBLIC cagemark_record cagemark_watermark cagemark_registration
-                      cagemark_metrics cagemark_formats)
+                      cagemark_metrics cagemark_sync cagemark_formats)
 cagemark_warnings(cagemark_pipeline)

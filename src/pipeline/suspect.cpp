@@ -8,6 +8,7 @@
 #include "registration/icp.h"
 #include "registration/point_index.h"
 #include "registration/transform.h"
+#include "sync/synchronise.h"
 
 namespace cagemark {
 
@@ -96,12 +97,7 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
       return out;
     };
     if (maps.empty()) {
-      if (!nearest_vertex_order(reference, sp, ordered, c.reason)) {
-        c.reason = "suspect has the reference's vertex and face counts but no consistent vertex "
-                   "correspondence was found";
-        return c;
-      }
-      c.method = "nearest";
+      if (nearest_vertex_order(reference, sp, ordered, c.reason)) c.method = "nearest";
     } else {
       ordered = reorder_rows(maps[0]);
       c.method = "registration";
@@ -113,14 +109,24 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
   } else if (nearest_vertex_order(reference, sp, ordered, c.reason)) {
     c.method = "nearest";  // Draco / welded copy: order and count changed (see above)
     if (align == Align::None) align = Align::Similarity;
-  } else if (!c.reason.empty()) {
-    return c;
-  } else {
-    c.reason = "suspect has " + std::to_string(st.num_vertices) + " vertices and " +
-               std::to_string(st.num_faces()) + " faces, the reference cage " +
-               std::to_string(rt.num_vertices) + " and " + std::to_string(rt.num_faces()) +
-               ": a different topology (a subdivided or remeshed suspect needs synchronisation)";
-    return c;
+  }
+  if (c.method.empty()) {
+    // Subdivided, tessellated, simplified, remeshed...: fit the reference cage to the surface.
+    try {
+      SyncResult s = synchronise(reference, st, sp);
+      ordered = std::move(s.cage);
+      c.details = s.to_json();
+      c.method = "synchronisation";
+      c.reason.clear();
+      if (align == Align::None) align = Align::Similarity;
+    } catch (const InputError& e) {
+      c.reason = "suspect has " + std::to_string(st.num_vertices) + " vertices and " +
+                 std::to_string(st.num_faces()) + " faces, the reference cage " +
+                 std::to_string(rt.num_vertices) + " and " + std::to_string(rt.num_faces()) +
+                 (c.reason.empty() ? "" : " (" + c.reason + ")") +
+                 "; synchronisation failed: " + e.what();
+      return c;
+    }
   }
   c.positions = global_fit(ordered, reference.positions, align);
   const double side = bounding_box(reference.positions).largest_side();

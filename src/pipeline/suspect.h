@@ -4,6 +4,7 @@
 /// or recovered after a relabelling and a change of pose (moment-based start + ICP with scale,
 /// then topology-guided matching); then the global fit that removes the pose (similarity) or any
 /// global linear deformation (affine — our extension; the paper registers rigidly).
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "mesh/mesh.h"
@@ -20,7 +21,8 @@ Align parse_align(const std::string& s);
 
 struct Correspondence {
   bool found = false;
-  std::string method;    ///< "identity", "registration" (relabelled/moved), or "" when not found
+  std::string method;    ///< "identity", "registration" (relabelled/moved), "synchronisation"
+                         ///< (a subdivided/tessellated suspect, sync/synchronise.h), "" if none
   std::string reason;    ///< why not found
   Positions positions;   ///< #V(reference) × 3: suspect vertex matched to each reference vertex,
                          ///< after the global fit (in the reference's units)
@@ -28,9 +30,15 @@ struct Correspondence {
   /// Other vertex maps consistent with topology and geometry (symmetric cages), fitted the same
   /// way; extraction tries each and corrects the false-alarm probability for the number tried.
   std::vector<Positions> alternatives;
+  /// Synchronisation only: SyncResult::to_json() (detected level, mode, iterations, every
+  /// iteration's residual, level scores, registration, timings). Empty otherwise.
+  nlohmann::json details;
 };
 
-/// `align` chooses the global fit once correspondence is known.
+/// `align` chooses the global fit once correspondence is known. A suspect that is neither the
+/// cage, a relabelled copy nor a welded copy of it (another vertex or face count, no consistent
+/// vertex map) is synchronised: the reference cage is fitted to it (paper Sec. 3.4) and the fitted cage is
+/// the correspondence. Align::None is then raised to Similarity, as for relabelled suspects.
 Correspondence correspond(const Cage& reference, const Topology& suspect_topology,
                           const Positions& suspect_positions, Align align);
 

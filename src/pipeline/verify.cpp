@@ -26,6 +26,7 @@ nlohmann::json CageVerdict::to_json() const {
   j["correspondence"] = correspondence;
   if (!reason.empty()) j["reason"] = reason;
   j["fit_rms"] = fit_rms;
+  if (!synchronisation.is_null()) j["synchronisation"] = synchronisation;
   j["candidates_tried"] = candidates_tried;
   j["message"] = extraction.decoded.empty() ? "" : bits_to_hex(extraction.decoded);
   j["expected_message"] = bits_to_hex(expected);
@@ -92,6 +93,7 @@ CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
   }
   v.correspondence = c.method;
   v.fit_rms = c.fit_rms;
+  v.synchronisation = c.details;
   v.extraction = extract(rec.plan, analysis, c.positions, key, rec.message);
   // Symmetric cages: the other topologically consistent maps, decided by the mark itself; the
   // false-alarm probability is corrected (Bonferroni) for every map tried.

@@ -29,9 +29,12 @@ struct CageVerdict {
   std::string cage_name;
   std::size_t suspect_mesh = 0; ///< which mesh of the suspect asset matched
   bool detected = false;
-  std::string correspondence;   ///< "identity", "registration" or "none"
+  std::string correspondence;   ///< "identity", "registration", "nearest", "synchronisation" or "none"
   std::string reason;           ///< when no extraction was possible
   double fit_rms = 0;
+  /// Correspondence "synchronisation": detected level, mode, iterations, every iteration's
+  /// residual, level scores, registration and timings (SyncResult::to_json). Null otherwise.
+  nlohmann::json synchronisation;
   std::size_t candidates_tried = 0;  ///< vertex maps tried (FAP is multiplied by this)
   Extraction extraction;
   Bits expected;

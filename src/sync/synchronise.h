@@ -1,0 +1,79 @@
+#pragma once
+/// \file synchronise.h
+/// Control-mesh synchronisation (Lavoué et al. 2007, Sec. 3.4): recover the marked cage from a
+/// suspect that is a dense tessellation of it — subdivided (by OpenSubdiv or another tool, with
+/// vertices on the refined or on the limit surface), triangulated, simplified, remeshed, smoothed,
+/// noised, and moved by any rotation, translation and uniform scale.
+///
+/// Steps (each reported in SyncResult):
+/// 1. Registration: `registration_points` area samples of the suspect are aligned onto area
+///    samples of the reference's level-2 surface with align_icp (identity and principal-axes
+///    starts first; the full moment search with sign flips when those do not fit).
+/// 2. Vertex fit (our extension), when the suspect has as many vertices as a refinement of the
+///    cage: first in OpenSubdiv's vertex order (one least-squares solve; exact for OpenSubdiv-based
+///    tools, triangulated or not, refined or on the limit surface, and noise is averaged over
+///    every vertex), else by nearest neighbours grown over the edges (sync/vertex_match.h).
+///    Accepted only when the residual shows the vertices really are the refined ones. This also
+///    recovers the tangential part of the mark, which no distance to the surface can see.
+/// 3. Otherwise level detection (sync/level.h): two fitting iterations of every smooth candidate
+///    ("1", "2", "3", "limit"); the smallest mean L1 residual wins ("1" only when clearly better).
+/// 4. Surface fit (sync/fit.h, Eq. 12–14) of the winner to convergence, from the registered
+///    reference cage, curvature by the normal cycle (sync/curvature.h) over a ball of radius
+///    max(2 × the suspect's mean edge, `curvature_radius` × the candidate's mean edge), with a
+///    Gaussian prior of `prior_fraction` × the bbox side towards the reference.
+/// 5. The fitted cage is mapped back into the reference's frame.
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "mesh/cage.h"
+#include "registration/transform.h"
+#include "sync/fit.h"
+#include "sync/level.h"
+
+namespace cagemark {
+
+struct SyncOptions {
+  int max_level = 3;                    ///< highest exact level tried (1..3)
+  std::string force_level;              ///< "", or a candidate name ("1", "2", "3", "limit") to skip detection
+  bool try_limit = true;                ///< also try the limit surface
+  std::size_t registration_points = 3000;  ///< suspect area samples moved by ICP
+  std::size_t reference_points = 10000;    ///< area samples of the level-2 surface (ICP target)
+  double curvature_radius = 1.0;        ///< ball radius, × the candidate mesh's mean edge length
+  bool vertex_refinement = true;        ///< step 2
+  double vertex_count_tolerance = 0.1;  ///< |#suspect − #level| / #level allowed for matching
+  double match_fraction = 0.9;          ///< mutual nearest-neighbour share needed for matching
+  /// Expected mark displacement, as a fraction of the reference's bounding-box side: the prior of
+  /// the surface fit (FitOptions::prior_amplitude). 0.01 ≈ the RMS cage displacement of a mark
+  /// of strength α = 0.005 with LFF.
+  double prior_fraction = 0.01;
+  FitOptions fit;
+};
+
+struct SyncResult {
+  std::string level;  ///< winning candidate: "cage", "1", "2", "3" or "limit"
+  std::string mode;   ///< "vertex order", "vertex match" or "surface"
+  Positions cage;     ///< fitted cage, #V(reference) by 3, in the reference's frame and units
+  Similarity registration;  ///< suspect → reference frame (of the winning candidate)
+  /// Surface fit: RMS distance of the samples to the suspect, relative to the reference's
+  /// bounding-box side, at the start (entry 0) and after every solve.
+  std::vector<double> residuals;
+  std::vector<double> vertex_residuals;  ///< RMS matched-vertex distance per vertex round (same units)
+  int iterations = 0;                    ///< surface solves + vertex solves
+  double matched_fraction = 0;           ///< vertex fit's mutual nearest-neighbour share (0 if not used)
+  std::map<std::string, double> vertex_attempts;  ///< matched share of every vertex fit tried
+  std::vector<LevelScore> scores;        ///< every candidate, in level_candidates order
+  std::map<std::string, double> timings_ms;  ///< registration, levels, fit, vertices, total
+  /// {level, mode, iterations, residuals[], vertex_residuals[], matched_fraction, scores{name:
+  /// mean_l1}, registration{scale, rotation_deg, translation[]}, timings_ms{...}}
+  nlohmann::json to_json() const;
+};
+
+/// Synchronises `reference` (the original cage, with its tags) to a suspect mesh (polygons of
+/// any size, #V by 3 positions). Deterministic. Throws InputError for an empty or invalid
+/// suspect, and what refine() throws for a malformed reference.
+SyncResult synchronise(const Cage& reference, const Topology& suspect_topology,
+                       const Positions& suspect_positions, const SyncOptions& options = {});
+
+}  // namespace cagemark
