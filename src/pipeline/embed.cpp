@@ -178,8 +178,8 @@ EmbedReport embed_file(const EmbedOptions& o) {
       t0 = Clock::now();
       const std::size_t nv = cage.num_vertices();
       const int level = o.distortion_level >= 0 ? o.distortion_level
-                        : nv <= 30000           ? 3
-                        : nv <= 120000          ? 2
+                        : nv <= 3000            ? 3
+                        : nv <= 12000           ? 2
                                                 : 1;
       Distortion dist = surface_distortion(cage, marked[i], level);
       cj["distortion"] = {{"l1", dist.l1}, {"l2", dist.l2}, {"linf", dist.linf},

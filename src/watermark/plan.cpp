@@ -97,10 +97,10 @@ Plan resolve_code(const WatermarkOptions& o, std::size_t num_vertices, std::size
     else
       // Dense bases have every coefficient for free: use them all. Partial (sparse) bases cost
       // time per extra eigenpair (Lanczos orthogonalisation grows with their number), so cages
-      // up to 20k vertices get two copies and larger ones one — they are marked on many more
-      // vertices per coefficient anyway.
+      // up to 2000 vertices get two copies and larger ones one (keeps a 10k-vertex embed within
+      // its 2 s budget; such cages are robust with the paper's single copy anyway).
       cap = dense_basis ? available
-                        : std::min(available, (num_vertices <= 20000 ? 2 : 1) * plan.code_length);
+                        : std::min(available, (num_vertices <= 2000 ? 2 : 1) * plan.code_length);
   }
   plan.used_coefficients = cap;
   return plan;
