@@ -177,10 +177,9 @@ EmbedReport embed_file(const EmbedOptions& o) {
     if (o.distortion) {
       t0 = Clock::now();
       const std::size_t nv = cage.num_vertices();
-      const int level = o.distortion_level >= 0 ? o.distortion_level
-                        : nv <= 3000            ? 3
-                        : nv <= 12000           ? 2
-                                                : 1;
+      // Level 3 as the paper's Table 2 for cage-sized meshes; above 3k vertices level 1 already
+      // samples every face 4 times, and level 3 would cost more than the embed itself.
+      const int level = o.distortion_level >= 0 ? o.distortion_level : nv <= 3000 ? 3 : 1;
       Distortion dist = surface_distortion(cage, marked[i], level);
       cj["distortion"] = {{"l1", dist.l1}, {"l2", dist.l2}, {"linf", dist.linf},
                           {"level", dist.level}, {"samples", dist.samples},

@@ -26,7 +26,7 @@ struct EmbedOptions {
   std::optional<Scheme> scheme;       ///< override the file's (or the automatic) scheme
   bool distortion = true;             ///< measure the limit-surface distortion (paper Table 2)
   int distortion_level = -1;          ///< subdivision level of the distortion sampling; -1 = 3
-                                      ///< for cages up to 3k vertices, 2 up to 12k, else 1
+                                      ///< for cages up to 3k vertices, else 1
                                       ///< (keeps the measurement within the embed time budget)
   bool self_check = true;             ///< re-read the written files and verify them
   AssetWriteOptions write;            ///< Draco re-encoding settings for scene formats
