@@ -92,10 +92,10 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   embed->add_option("--solver", e_solver, "Eigensolver: auto (dense up to 1500 vertices, else partial shift-invert), dense or sparse")->default_val("auto");
   embed->add_flag("--paper", e_paper, "Run the paper's scheme exactly: no spreading over spare coefficients, no message scrambling, Eq. 19's plain mean");
   embed->add_flag("--no-spread", e_no_spread, "Do not repeat the code word over the cage's spare coefficients");
-  embed->add_option("--max-coefficients", eo.watermark.max_coefficients, "Cap on coefficients per axis when spreading (0 = all of a dense basis, 2 code words for large cages)")->default_val(0);
+  embed->add_option("--max-coefficients", eo.watermark.max_coefficients, "Cap on coefficients per axis when spreading (0 = every coefficient of a dense basis; 2 code words up to 2000 vertices, 1 above)")->default_val(0);
   embed->add_flag("--no-scramble", e_no_scramble, "Do not XOR the message with a keyed mask before coding");
   embed->add_flag("--no-distortion", e_no_distortion, "Skip the limit-surface distortion measurement");
-  embed->add_option("--distortion-level", eo.distortion_level, "Subdivision level for the distortion measure")->default_val(3)->check(CLI::Range(0, 5));
+  embed->add_option("--distortion-level", eo.distortion_level, "Subdivision level for the distortion measure (-1 = 3 up to 3k vertices, else 1)")->default_val(-1)->check(CLI::Range(-1, 5));
   embed->add_flag("--no-self-check", e_no_self_check, "Do not re-read and verify the output before writing it");
   embed->add_option("--draco-bits", eo.write.draco_bits, "Draco input: re-encode positions with N quantisation bits (default: the input's own)")->check(CLI::Range(1, 30));
   embed->add_flag("--no-draco", eo.write.no_draco, "Draco input: write the marked asset without Draco compression");
