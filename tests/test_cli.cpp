@@ -114,7 +114,9 @@ TEST_F(Cli, EmbedVerifyAndAttacks) {
   ASSERT_EQ(cli({"embed", blob, p("b.obj"), "--message", "x", "--key-file", key}).code, 0);
   Result wr = cli({"verify", p("m.obj"), "--record", p("b.obj.cagemark.json"), "--key-file", key, "--json"});
   EXPECT_EQ(wr.code, 1);
-  EXPECT_EQ(json_of(wr)["cages"][0]["correspondence"], "none");
+  EXPECT_FALSE(json_of(wr)["detected"].get<bool>());
+  EXPECT_NE(json_of(wr)["cages"][0]["correspondence"], "identity");  // another topology
+  EXPECT_GT(json_of(wr)["false_alarm_probability"].get<double>(), 1e-4);
 }
 
 TEST_F(Cli, EmbedIsDeterministicAndKeepsEverythingButPositions) {
