@@ -47,13 +47,15 @@ Positions global_fit(const Positions& suspect, const Positions& reference, Align
 /// too (duplicates merged, vertices collapsed by quantisation, degenerate faces dropped,
 /// non-manifold vertices split, polygons triangulated), so no bijection exists. Once ICP has
 /// undone the pose, each reference vertex takes its nearest suspect vertex; a vertex merged
-/// away just reads its neighbour's position (noise the code absorbs). Only for counts within
-/// 10 % of the reference's, and only when the surfaces really overlap (median distance under
-/// 2 % of the bounding box side): anything else is a different mesh.
+/// away just reads its neighbour's position (noise the code absorbs). Only for counts from 80 %
+/// to 125 % of the reference's (Draco quantises each primitive on its own grid, so vertices on
+/// the seams between primitives no longer weld: +11 % on the Cesium Milk Truck), and only when
+/// the vertices really coincide (median distance under 1 % of the bounding box side, Draco at
+/// 7 bits and finer): a remeshed or different surface is left to synchronisation.
 bool nearest_vertex_order(const Cage& reference, const Positions& sp, Positions& ordered,
                           std::string& reason) {
   const double nr = static_cast<double>(reference.num_vertices()), ns = static_cast<double>(sp.rows());
-  if (sp.rows() < 3 || ns < 0.9 * nr || ns > 1.1 * nr) return false;
+  if (sp.rows() < 3 || ns < 0.8 * nr || ns > 1.25 * nr) return false;
   const IcpResult icp = align_icp(sp, reference.positions);
   const PointIndex index(icp.transform.apply(sp));
   ordered.resize(reference.positions.rows(), 3);
@@ -65,7 +67,7 @@ bool nearest_vertex_order(const Cage& reference, const Positions& sp, Positions&
   }
   std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
   const double side = bounding_box(reference.positions).largest_side();
-  if (d[d.size() / 2] > 0.02 * side) {
+  if (d[d.size() / 2] > 0.01 * side) {
     reason = "suspect has nearly the reference's vertex count but its vertices are not near the "
              "reference's after registration (a different mesh)";
     return false;
@@ -106,6 +108,12 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
     if (align == Align::None) align = Align::Similarity;
     for (std::size_t k = 1; k < maps.size(); ++k)
       c.alternatives.push_back(global_fit(reorder_rows(maps[k]), reference.positions, align));
+    // A requantised copy of a cage with symmetric parts (the Milk Truck's two wheels) may match
+    // topologically the wrong way round; the nearest-vertex order is one more candidate.
+    Positions near;
+    std::string unused;
+    if (!maps.empty() && nearest_vertex_order(reference, sp, near, unused))
+      c.alternatives.push_back(global_fit(near, reference.positions, align));
   } else if (nearest_vertex_order(reference, sp, ordered, c.reason)) {
     c.method = "nearest";  // Draco / welded copy: order and count changed (see above)
     if (align == Align::None) align = Align::Similarity;
