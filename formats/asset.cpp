@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/file_io.h"
+#include "core/limits.h"
 #include "formats/cage_io.h"
 #include "formats/usd/usda.h"
 #include "formats/draco/drc.h"
@@ -99,12 +100,17 @@ AssetFormat asset_format_from_path(const std::string& path, const std::string& p
     if (ext == ".gltf" || (first != std::string::npos && prefix[first] == '{' && ext != ".obj"))
       return AssetFormat::Gltf;
     if (ext == ".usda" || ext == ".usd") return AssetFormat::Usda;
+    // The magic decides for binary containers: a .glb or .drc without it is broken, not unknown.
+    if (ext == ".glb")
+      throw InputError("'" + path + "' is not a GLB file: it does not start with the magic 'glTF'");
+    if (ext == ".drc")
+      throw InputError("'" + path + "' is not a Draco file: it does not start with the magic 'DRACO'");
   }
   return from_cage_format(format_from_path(path, prefix));
 }
 
 std::unique_ptr<Asset> read_asset(const std::string& path) {
-  std::string bytes = read_file(path);
+  std::string bytes = read_file(path, limits().max_file_bytes);
   const AssetFormat f = asset_format_from_path(path, bytes.substr(0, 4096));
   if (is_cage_format(f)) {
     auto a = std::make_unique<CageAsset>(

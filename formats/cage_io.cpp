@@ -5,6 +5,7 @@
 
 #include "core/error.h"
 #include "core/file_io.h"
+#include "core/limits.h"
 #include "formats/parsed_cage.h"
 #include "mesh/mesh.h"
 
@@ -77,7 +78,7 @@ CageDocument parse_cage(const std::string& bytes, CageFormat format, const std::
 }
 
 CageDocument read_cage(const std::string& path) {
-  const std::string bytes = read_file(path);
+  const std::string bytes = read_file(path, limits().max_file_bytes);
   const CageFormat format = format_from_path(path, bytes.substr(0, 4096));
   return parse_cage(bytes, format, std::filesystem::path(path).stem().string());
 }

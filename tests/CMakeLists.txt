@@ -46,3 +46,21 @@ if(TARGET test_gltf)
   set_tests_properties(gltf_validator PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
 endif()
 cagemark_test(test_sync cagemark_sync cagemark_pipeline cagemark_attacks)
+
+# Hardening (issue 6): limits, the bad-input corpus, fuzz-finding replays, killed embeds, keys.
+cagemark_test(test_limits cagemark_cli)
+cagemark_test(test_bad_corpus cagemark_cli)
+cagemark_test(test_fuzz_replay cagemark_formats cagemark_record)
+cagemark_test(test_kill_embed cagemark_cli)
+cagemark_test(test_security cagemark_cli)
+if(TARGET test_fuzz_replay)
+  target_compile_definitions(test_fuzz_replay PRIVATE CAGEMARK_FUZZ_REPLAY)
+endif()
+if(TARGET test_kill_embed)
+  add_dependencies(test_kill_embed cagemark)  # runs the real executable and kills it
+endif()
+# libFuzzer targets (clang + CAGEMARK_SANITIZE; scripts/fuzz.sh). Hooked in here, not at the top.
+option(CAGEMARK_FUZZ "Build the libFuzzer targets in fuzz/ (needs clang and CAGEMARK_SANITIZE)" OFF)
+if(CAGEMARK_FUZZ)
+  add_subdirectory(${PROJECT_SOURCE_DIR}/fuzz ${PROJECT_BINARY_DIR}/fuzz)
+endif()

@@ -8,6 +8,7 @@
 #include "core/error.h"
 #include "core/version.h"
 #include "key.h"
+#include "limit_options.h"
 #include "bench_command.h"
 
 namespace cagemark {
@@ -179,6 +180,11 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   bench->add_option("--bits,-k", ba.bits, "Payload bits (paper: 32)")->default_val(32)->check(CLI::Range(1, 64));
   bench->add_option("--strength,-a", ba.alpha, "Strength alpha (paper: 0.005)")->default_val(0.005);
 
+  // Hostile-input limits (core/limits.h): the same flags on every command.
+  Limits lim = limits();
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
+    add_limit_options(*sub, lim);
+
   std::vector<std::string> rev(args.rbegin(), args.rend() - (args.empty() ? 0 : 1));
   try {
     app.parse(rev);
@@ -204,6 +210,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   }
 
   try {
+    const ScopedLimits scoped_limits(lim);
     if (*embed) {
       eo.watermark.rate_inverse = parse_rate(e_rate);
       if (!e_generators.empty()) eo.watermark.generators = parse_generators(e_generators);

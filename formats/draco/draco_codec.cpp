@@ -12,6 +12,7 @@
 #include <cstring>
 
 #include "core/error.h"
+#include "core/limits.h"
 
 namespace cagemark::detail {
 
@@ -51,6 +52,8 @@ std::unique_ptr<draco::Mesh> decode_draco_mesh(std::string_view bytes, const std
   if (!pos || pos->num_components() != 3)
     throw InputError(what + " has no 3-component POSITION attribute");
   if (mesh->num_faces() == 0) throw InputError(what + " is a Draco mesh without faces");
+  check_vertex_limit(what, mesh->num_points());
+  check_face_limit(what, mesh->num_faces());
   return mesh;
 }
 

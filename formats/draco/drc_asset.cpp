@@ -21,6 +21,8 @@ class DrcAsset final : public Asset {
     std::unique_ptr<draco::Mesh> mesh = decode_draco_mesh(bytes_, what);
     settings_ = read_draco_settings(bytes_);
     const Positions pts = draco_point_positions(*mesh);
+    if (!pts.allFinite())  // hostile input: NaN would poison welding
+      throw InputError(what + " has a non-finite (NaN or Inf) point position; every coordinate must be a finite number");
     PositionWelder welder;
     std::vector<std::uint32_t> welded(static_cast<std::size_t>(pts.rows()));
     for (Eigen::Index i = 0; i < pts.rows(); ++i)

@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "core/error.h"
+#include "formats/gltf/gltf_guard.h"
 
 namespace cagemark::gltf {
 
@@ -91,16 +92,21 @@ Document load_document(const std::string& path, const std::string& bytes) {
   d.binary = bytes.size() >= 4 && bytes.compare(0, 4, "glTF") == 0;
   const std::string text = d.binary ? glb_json_chunk(bytes, path) : bytes;
   try {
-    d.json = Json::parse(text);
+    d.json = parse_json_limited(text, "'" + path + "'");
   } catch (const nlohmann::json::exception& e) {
     throw InputError("'" + path + "' is not valid glTF JSON: " + e.what());
   }
   if (!d.json.is_object() || !d.json.contains("asset"))
     throw InputError("'" + path + "' is not a glTF 2.0 document (no \"asset\" object)");
   refuse_unsupported(d.json, path);
+  // Hostile input: URIs, limits and tinygltf's unchecked Draco path first; its file access ours.
+  ConfinedFs files(path);
+  static const std::string kNoGlb;
+  check_before_tinygltf(d.json, d.binary ? bytes : kNoGlb, files, path);
 
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&ignore_image, nullptr);
+  loader.SetFsCallbacks(files.callbacks());
   std::string err, warn;
   const bool ok =
       d.binary ? loader.LoadBinaryFromMemory(&d.model, &err, &warn,
@@ -112,6 +118,7 @@ Document load_document(const std::string& path, const std::string& bytes) {
     while (!err.empty() && (err.back() == '\n' || err.back() == ' ')) err.pop_back();
     throw InputError("'" + path + "' could not be loaded as glTF 2.0: " + err);
   }
+  check_after_tinygltf(d.model, "'" + path + "'");
   const std::size_t nb = d.json.contains("buffers") ? d.json["buffers"].size() : 0;
   if (d.model.buffers.size() < nb)
     throw InputError("'" + path + "': not every buffer could be loaded");

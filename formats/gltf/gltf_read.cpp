@@ -1,6 +1,7 @@
 // glTF -> cages. One glTF mesh = one cage: the surface is what the primitives draw together,
 // and glTF splits it wherever an attribute differs (UV seams, hard normals, materials), so
 // vertices are welded by exact position across all primitives of the mesh.
+#include <cmath>
 #include <filesystem>
 
 #include "core/error.h"
@@ -105,6 +106,10 @@ GltfAsset::GltfAsset(Document doc) : doc_(std::move(doc)) {
       if (pa.type != TINYGLTF_TYPE_VEC3)
         throw InputError(where + ": POSITION must be a VEC3 accessor");
       const std::vector<double> pos = read_accessor(m, part.position_accessor, bufs, true);
+      for (std::size_t k = 0; k < pos.size(); ++k)  // hostile input: NaN would poison welding
+        if (!std::isfinite(pos[k]))
+          throw InputError(where + ": vertex " + std::to_string(k / 3) + " has a non-finite POSITION (" +
+                           (std::isnan(pos[k]) ? "NaN" : "Inf") + "); every coordinate must be a finite number");
       const std::size_t nv = pa.count;
       std::vector<std::uint32_t> idx;
       if (p.indices >= 0) {
@@ -177,6 +182,10 @@ std::unique_ptr<Asset> read_gltf_asset(const std::string& path, const std::strin
     throw InputError("'" + path + "' has malformed glTF JSON: " + e.what());
   } catch (const std::out_of_range& e) {
     throw InputError("'" + path + "' refers to a glTF object that does not exist (" + e.what() + ")");
+  } catch (const InputError& e) {
+    // Accessor and buffer messages name the object; say which file it is in.
+    if (std::string(e.what()).find(path) != std::string::npos) throw;
+    throw InputError("'" + path + "': " + e.what());
   }
 }
 

@@ -3,6 +3,7 @@
 #include <cctype>
 
 #include "core/error.h"
+#include "core/limits.h"
 #include "formats/obj/obj_tags.h"
 #include "formats/parsed_cage.h"
 #include "formats/text/text_scan.h"
@@ -126,6 +127,7 @@ ParsedCage parse_obj(const std::string& bytes, const std::string& name) {
                    "ends with '\\' (a line continuation), which is not supported; join the lines");
     const std::string_view kw = tok[0].text;
     if (kw == "v") {
+      check_vertex_limit(label, coords.size() / 3 + 1);
       if (tok.size() < 4 || tok.size() > 8)
         fail_at_line(label, line.number,
                      "vertex line needs 'v x y z' with at most 4 extra values "
@@ -147,6 +149,8 @@ ParsedCage parse_obj(const std::string& bytes, const std::string& name) {
         fail_at_line(label, line.number,
                      "face has " + std::to_string(tok.size() - 1) +
                          " vertices; every face needs at least 3");
+      check_face_limit(label, cage.topology.face_sizes.size() + 1);
+      check_face_index_limit(label, corners.size() + tok.size() - 1);
       const std::size_t nv = coords.size() / 3;
       for (std::size_t i = 1; i < tok.size(); ++i)
         corners.push_back(face_corner(tok[i].text, nv, line.number, label));

@@ -2,6 +2,8 @@
 // writer emits it) so that extra values on a line (colours, normals) stay verbatim on rewrite.
 #include <string>
 
+#include "core/limits.h"
+
 #include "formats/parsed_cage.h"
 #include "formats/text/text_scan.h"
 #include "mesh/mesh.h"
@@ -102,6 +104,8 @@ ParsedCage parse_off(const std::string& bytes, const std::string& name) {
     fail_at_line(label, line.number,
                  "declares " + std::to_string(nf) + " faces but only " + std::to_string(left) +
                      " bytes follow");
+  check_vertex_limit(label, nv);
+  check_face_limit(label, nf);
 
   cage.topology.num_vertices = nv;
   cage.positions.resize(static_cast<Eigen::Index>(nv), 3);
@@ -135,6 +139,7 @@ ParsedCage parse_off(const std::string& bytes, const std::string& name) {
       fail_at_line(label, line.number,
                    "face declares " + std::to_string(*n) + " vertices but lists " +
                        std::to_string(tok.size() - 1));
+    check_face_index_limit(label, cage.topology.face_vertices.size() + static_cast<std::size_t>(*n));
     for (std::int64_t k = 1; k <= *n; ++k) {
       auto v = parse_int(tok[k].text);
       if (!v || *v < 0 || static_cast<std::uint64_t>(*v) >= nv)

@@ -4,6 +4,8 @@
 #include <cctype>
 #include <limits>
 
+#include "core/limits.h"
+
 #include "formats/parsed_cage.h"
 #include "formats/ply/ply.h"
 #include "formats/text/text_scan.h"
@@ -145,12 +147,14 @@ void read_body(Cursor& cur, const PlyHeader& h, const std::string& label, Parsed
           fail(label, std::string("the vertex element needs a scalar '") + names[c] + "' property");
       }
       if (e.count > UINT32_MAX) fail(label, "has more than 2^32-1 vertices");
+      check_vertex_limit(label, e.count);
       cage.topology.num_vertices = e.count;
       cage.positions.resize(static_cast<Eigen::Index>(e.count), 3);
       out.slots.resize(e.count * 3);
     }
     if (is_face) {
       seen_face = true;
+      check_face_limit(label, e.count);
       indices = find_property(e, "vertex_indices");
       if (indices < 0) indices = find_property(e, "vertex_index");
       if (indices < 0 || !e.properties[indices].is_list ||
@@ -187,6 +191,7 @@ void read_body(Cursor& cur, const PlyHeader& h, const std::string& label, Parsed
         if (static_cast<std::uint64_t>(n) > cur.remaining() / per)
           fail(label, "face " + std::to_string(i) + " declares " + std::to_string(n) +
                           " vertices but the file ends first (at " + cur.where() + ")");
+        check_face_index_limit(label, cage.topology.face_vertices.size() + static_cast<std::size_t>(n));
         for (std::int64_t k = 0; k < n; ++k) {
           const std::int64_t v = cur.integer(p.value_type);
           if (v < 0 || v > static_cast<std::int64_t>(UINT32_MAX))

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "core/limits.h"
 #include "formats/text/text_scan.h"
 #include "formats/usd/usda.h"
 #include "formats/usd/usda_lexer.h"
@@ -44,6 +45,7 @@ std::string list_refused(const std::vector<std::string>& items) {
 UsdaDocument parse_usda(const std::string& bytes, const std::string& name) {
   const std::string label = detail::source_label(name, "USDA");
   usd::LayerScan scan = usd::scan_layer(bytes, label);
+  check_mesh_limit(label, scan.meshes.size());
   UsdaDocument doc;
   doc.source = bytes;
   doc.name = name;

@@ -8,6 +8,7 @@
 #include <cstdint>
 
 #include "core/error.h"
+#include "core/limits.h"
 #include "formats/text/text_scan.h"
 #include "mesh/mesh.h"
 
@@ -48,6 +49,16 @@ void read_topology(const RawMesh& m, Cage& c, bool left_handed, const Fail& fail
   if (nv > UINT32_MAX) fail(m.points.line, "more than 2^32 points");
   const RawInts& counts = m.face_vertex_counts;
   const std::size_t size = m.face_vertex_indices.values.size();
+  // Hostile input (core/limits.h): sizes first, before any per-face work or allocation.
+  const auto over_limit = [&](std::size_t line, std::size_t n, std::size_t max, const char* what, const char* flag) {
+    if (n > max)
+      fail(line, std::to_string(n) + " " + what + " exceed the limit of " + std::to_string(max) +
+                     "; raise it with " + flag);
+  };
+  over_limit(m.points.line, nv, limits().max_vertices, "points", "--max-vertices");
+  over_limit(counts.line, counts.values.size(), limits().max_faces, "faces", "--max-faces");
+  over_limit(m.face_vertex_indices.line, size, limits().max_face_indices, "face-vertex indices",
+             "--max-face-indices");
   std::uint64_t total = 0;
   bool over = false;  // stop summing once past the index count: no overflow, a true message
   for (std::size_t f = 0; f < counts.values.size() && !over; ++f) {

@@ -6,6 +6,7 @@
 #include "formats/asset.h"
 #include "core/error.h"
 #include "core/file_io.h"
+#include "core/limits.h"
 #include "watermark/detection.h"
 
 namespace cagemark {
@@ -122,7 +123,7 @@ VerifyReport verify_file(const VerifyOptions& o) {
   auto t0 = Clock::now();
   Record rec;
   try {
-    rec = parse_record(read_file(o.record, std::size_t(1) << 30), o.key);
+    rec = parse_record(read_file(o.record, limits().max_file_bytes), o.key, limits().max_json_depth);
   } catch (const ForeignKeyError& e) {
     // Not tampering: this key cannot show a mark here. A result, not an error.
     report.reason = e.what();

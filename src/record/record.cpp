@@ -270,13 +270,17 @@ Record parse_record(const std::string& text, const Bytes& key, std::size_t max_d
     j = json::parse(text, [&](int d, json::parse_event_t, json&) {
       depth = std::max(depth, static_cast<std::size_t>(d));
       if (depth > max_depth)
-        throw RecordError("record JSON nests deeper than " + std::to_string(max_depth) + " levels");
+        throw RecordError("record JSON nests deeper than " + std::to_string(max_depth) +
+                          " levels (raise the limit with --max-json-depth)");
       return true;
     });
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for numbers like 1e999
     throw RecordError(std::string("record is not valid JSON: ") + e.what());
   }
-  if (!j.is_object() || j.value("format", "") != kRecordFormat)
+  // Hostile input: every field is type-checked before use (json::value() throws on a type
+  // mismatch, which would escape the error model).
+  if (!j.is_object() || !j.contains("format") || !j["format"].is_string() ||
+      j["format"].get<std::string>() != kRecordFormat)
     throw RecordError("file is not a cagemark record (no \"format\": \"cagemark-record\")");
   if (!j.contains("format_version") || !j["format_version"].is_number_integer())
     throw RecordError("record has no integer format_version");
@@ -286,7 +290,8 @@ Record parse_record(const std::string& text, const Bytes& key, std::size_t max_d
                       " is newer than this cagemark supports (" +
                       std::to_string(kRecordFormatVersion) + "); upgrade cagemark");
   if (version < 1) throw RecordError("record format version " + std::to_string(version) + " is invalid");
-  const std::string rid = j.value("key_id", "");
+  const std::string rid =
+      j.contains("key_id") && j["key_id"].is_string() ? j["key_id"].get<std::string>() : "";
   if (!rid.empty() && rid != key_id(key))
     throw ForeignKeyError("record was made with another key (key id " + rid + ", yours is " +
                       key_id(key) + ")");
@@ -297,7 +302,11 @@ Record parse_record(const std::string& text, const Bytes& key, std::size_t max_d
   j.erase("mac");
   if (!equal_constant_time(mac, mac_of(j, key)))
     throw RecordError("record MAC does not match: the record was modified after it was written");
-  return record_from_json(j);
+  try {
+    return record_from_json(j);
+  } catch (const nlohmann::json::exception& e) {
+    throw RecordError(std::string("record has a field of the wrong type: ") + e.what());
+  }
 }
 
 }  // namespace cagemark

@@ -1,0 +1,184 @@
+#!/usr/bin/env python3
+"""Makes the seed corpora of the libFuzzer targets (fuzz/) in OUT/<target>/.
+
+Seeds are copied from ../shared/data (public test files, never committed here), samples/, the
+bad-input corpus tests/corpus/bad/ and the fuzz regressions tests/corpus/fuzz/<target>/, by
+extension; files over --max-bytes are left out (large seeds slow every mutation down). The
+Viterbi target gets seeds generated here (valid codes with clean and noisy words, and invalid
+codes); the record target gets records written by `cagemark embed` when --cagemark is given
+(with the fuzz key of fuzz/fuzz_record.cpp, so that their MACs verify).
+
+Usage: scripts/fuzz_corpus.py OUT [--shared DIR] [--cagemark PATH] [--max-bytes N]
+Deterministic: the same inputs give the same seeds.
+"""
+import argparse
+import base64
+import hashlib
+import json
+import os
+import shutil
+import struct
+import subprocess
+import sys
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.normpath(os.path.join(HERE, ".."))
+
+# Target -> file extensions (lower case) whose files are its seeds.
+TARGETS = {
+    "fuzz_obj": [".obj"],
+    "fuzz_off": [".off"],
+    "fuzz_ply": [".ply"],
+    "fuzz_gltf": [".gltf"],
+    "fuzz_glb": [".glb"],
+    "fuzz_drc": [".drc"],
+    "fuzz_usda": [".usda", ".usd"],
+    "fuzz_record": [".json"],
+    "fuzz_viterbi": [".viterbi"],
+}
+
+# Must match fuzz/fuzz_record.cpp.
+FUZZ_KEY = b"cagemark-fuzz-key-0123456789abcdef"
+
+
+def files_under(folder):
+    for base, dirs, names in os.walk(folder):
+        dirs.sort()
+        for n in sorted(names):
+            yield os.path.join(base, n)
+
+
+def add_seed(out_dir, path=None, data=None):
+    """Stores a seed under its SHA-1 name (libFuzzer's convention, no duplicates)."""
+    if data is None:
+        with open(path, "rb") as f:
+            data = f.read()
+    name = hashlib.sha1(data).hexdigest()
+    with open(os.path.join(out_dir, name), "wb") as f:
+        f.write(data)
+
+
+def inline_gltf(path):
+    """A .gltf with its external buffers turned into data: URIs (the fuzz target reads from a
+    folder that does not exist, so external files would never load); None when not possible."""
+    try:
+        with open(path, "rb") as f:
+            doc = json.loads(f.read().decode("utf-8"))
+        for b in doc.get("buffers", []):
+            uri = b.get("uri", "")
+            if uri and not uri.startswith("data:"):
+                with open(os.path.join(os.path.dirname(path), uri), "rb") as f:
+                    raw = f.read()
+                b["uri"] = "data:application/octet-stream;base64," + base64.b64encode(raw).decode()
+        return json.dumps(doc).encode()
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+
+
+def viterbi_seeds(out_dir):
+    """Layout of fuzz/fuzz_viterbi.cpp: K, #generators, generators (2 bytes each, big endian),
+    terminate flag, k, then doubles."""
+    def seed(K, gens, term, k, values):
+        b = bytes([K, len(gens)])
+        for g in gens:
+            b += struct.pack(">H", g)
+        b += bytes([1 if term else 0, k])
+        b += b"".join(struct.pack("<d", v) for v in values)
+        add_seed(out_dir, data=b)
+
+    def encode(K, gens, msg, term):
+        state, out = 0, []
+        bits = list(msg) + ([0] * (K - 1) if term else [])
+        for u in bits:
+            reg = (u << (K - 1)) | state
+            for g in gens:
+                out.append(bin(reg & g).count("1") & 1)
+            state = reg >> 1
+        return out
+
+    for K, gens in [(3, [0o7, 0o5]), (3, [0o5, 0o7, 0o7]), (7, [0o171, 0o133]), (9, [0o561, 0o753])]:
+        for term in (True, False):
+            for k in (1, 8, 32, 64):
+                msg = [(i * 7 + k) % 3 == 0 and 1 or 0 for i in range(k)]
+                word = encode(K, gens, msg, term)
+                seed(K, gens, term, k, [1.0 if c else -1.0 for c in word])
+                seed(K, gens, term, k, [(0.3 if c else -0.3) + 0.8 * ((i * 37) % 11 - 5) / 5
+                                        for i, c in enumerate(word)])
+    seed(3, [0o7, 0o5], True, 4, [float("nan")] * 12)
+    seed(3, [0o7, 0o5], True, 4, [float("inf"), -float("inf")] * 6)
+    seed(3, [0o6, 0o3], True, 4, [1.0] * 12)       # catastrophic (common factor 1+D)
+    seed(10, [0o1777, 0o1555], True, 4, [1.0] * 30)  # K outside 2..9
+    seed(3, [0o7], True, 4, [1.0] * 6)             # one generator
+
+
+def record_seeds(out_dir, cagemark):
+    """Records written by `cagemark embed` with the fuzz key, from small sample cages."""
+    inputs = [os.path.join(ROOT, "samples", "blob.obj"), os.path.join(ROOT, "samples", "vase.obj")]
+    with tempfile.TemporaryDirectory() as tmp:
+        key = os.path.join(tmp, "key")
+        with open(key, "wb") as f:
+            f.write(FUZZ_KEY)
+        os.chmod(key, 0o600)
+        for i, src in enumerate(inputs):
+            if not os.path.exists(src):
+                continue
+            out = os.path.join(tmp, "m%d.obj" % i)
+            args = [cagemark, "embed", src, out, "-m", "hex:c0ffee42" if i == 0 else "hex:beef",
+                    "--key-file", key, "--no-distortion", "--no-self-check"]
+            if i == 1:
+                args += ["--bits", "16", "--rate", "1/2"]
+            r = subprocess.run(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+            if r.returncode != 0:
+                sys.stderr.write("fuzz_corpus: embed failed for %s: %s\n" % (src, r.stderr.decode()))
+                continue
+            add_seed(out_dir, path=out + ".cagemark.json")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("out")
+    ap.add_argument("--shared", default=os.path.join(ROOT, "..", "shared", "data"))
+    ap.add_argument("--cagemark", default="")
+    ap.add_argument("--max-bytes", type=int, default=64 * 1024)
+    a = ap.parse_args()
+
+    sources = [os.path.join(ROOT, "samples"), os.path.join(ROOT, "tests", "corpus", "bad")]
+    if os.path.isdir(a.shared):
+        sources.append(a.shared)
+    else:
+        sys.stderr.write("fuzz_corpus: %s not found; seeding from the repository only\n" % a.shared)
+
+    counts = {}
+    for target, exts in TARGETS.items():
+        d = os.path.join(a.out, target)
+        shutil.rmtree(d, ignore_errors=True)
+        os.makedirs(d)
+        for src in sources:
+            if not os.path.isdir(src):
+                continue
+            for p in files_under(src):
+                if os.path.splitext(p)[1].lower() not in exts:
+                    continue
+                if target == "fuzz_gltf":
+                    data = inline_gltf(p)
+                    if data is not None and len(data) <= a.max_bytes:
+                        add_seed(d, data=data)
+                if os.path.getsize(p) <= a.max_bytes:
+                    add_seed(d, path=p)
+        # Earlier findings, minimised: always seeds.
+        reg = os.path.join(ROOT, "tests", "corpus", "fuzz", target)
+        if os.path.isdir(reg):
+            for p in files_under(reg):
+                add_seed(d, path=p)
+        if target == "fuzz_viterbi":
+            viterbi_seeds(d)
+        if target == "fuzz_record" and a.cagemark:
+            record_seeds(d, a.cagemark)
+        counts[target] = len(os.listdir(d))
+    for t, n in counts.items():
+        print("%-13s %4d seeds" % (t, n))
+
+
+if __name__ == "__main__":
+    main()

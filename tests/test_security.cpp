@@ -1,0 +1,178 @@
+// Security of the key and the records, through the CLI in-process: the key never shows up in
+// any output, record or message; a record of another key is "not detected" with the reason;
+// every edit or forgery of a record is refused (exit 4); reformatting it is not an edit.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <filesystem>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "cli.h"
+#include "core/file_io.h"
+#include "core/prf.h"
+
+using namespace cagemark;
+namespace fs = std::filesystem;
+
+namespace {
+
+// A key with a recognisable text; its bytes, a prefix of them and their hex are searched for.
+const std::string kKey = "SECRET-key-7f3a9c-must-never-appear";
+const std::string kOtherKey = "attacker-key-0123456789abcdef";
+
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+class Security : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir = fs::temp_directory_path() /
+          ("cagemark_security_" +
+           std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    key = p("key");
+    write_file_atomic(key, kKey + "\n");
+    ::chmod(key.c_str(), 0600);
+    other = p("other.key");
+    write_file_atomic(other, kOtherKey + "\n");
+    ::chmod(other.c_str(), 0600);
+    blob = std::string(CAGEMARK_SOURCE_DIR) + "/samples/blob.obj";
+    ::unsetenv("CAGEMARK_KEY");
+  }
+  void TearDown() override {
+    ::unsetenv("CAGEMARK_KEY");
+    fs::remove_all(dir);
+  }
+  std::string p(const std::string& name) const { return (dir / name).string(); }
+
+  Result cli(std::vector<std::string> args) {
+    args.insert(args.begin(), "cagemark");
+    std::ostringstream out, err;
+    const int code = run(args, out, err);
+    transcript += out.str() + err.str();
+    return {code, out.str(), err.str()};
+  }
+  /// Embeds blob.obj as m.obj with kKey; returns the record path.
+  std::string embed() {
+    Result e = cli({"embed", blob, p("m.obj"), "-m", "hex:5eed", "--key-file", key, "--no-distortion"});
+    EXPECT_EQ(e.code, 0) << e.err;
+    return p("m.obj.cagemark.json");
+  }
+  /// Verify exit code and stderr for a record file.
+  Result verify(const std::string& record, const std::string& with_key) {
+    return cli({"verify", p("m.obj"), "--record", record, "--key-file", with_key, "--json"});
+  }
+  /// The record with `edit` applied to its JSON, written as `name`.
+  std::string edited(const std::string& record, const std::string& name,
+                     const std::function<void(nlohmann::json&)>& edit) {
+    nlohmann::json j = nlohmann::json::parse(read_file(record));
+    edit(j);
+    write_file_atomic(p(name), j.dump(1));
+    return p(name);
+  }
+
+  fs::path dir;
+  std::string key, other, blob, transcript;
+};
+
+bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+}  // namespace
+
+TEST_F(Security, KeyNeverInOutputsRecordsOrMessages) {
+  const std::string rec = embed();
+  verify(rec, key);
+  verify(rec, other);
+  cli({"verify", blob, "--record", rec, "--key-file", key});               // unmarked: not detected
+  cli({"embed", p("nope.obj"), p("x.obj"), "-m", "x", "--key-file", key});  // input error
+  cli({"embed", blob, p("x.obj"), "-m", "x", "--bits", "64", "--rate", "1/3", "--no-spread",
+       "--key-file", key, "-K", "9", "--generators", "561,753,711"});       // usage/capacity error
+  write_file_atomic(p("bad.json"), "{\"format\": \"cagemark-record\"");
+  cli({"verify", p("m.obj"), "--record", p("bad.json"), "--key-file", key});
+  ::setenv("CAGEMARK_KEY", kKey.c_str(), 1);                                 // key from the environment
+  cli({"embed", blob, p("e.obj"), "-m", "x", "--no-distortion", "--json"});
+  cli({"verify", p("e.obj"), "--record", p("e.obj.cagemark.json"), "--json"});
+  ::unsetenv("CAGEMARK_KEY");
+  ::chmod(key.c_str(), 0644);                                                // loose: warned about
+  Result loose = cli({"verify", p("m.obj"), "--record", rec, "--key-file", key});
+  EXPECT_TRUE(contains(loose.err, "readable by group or others")) << loose.err;
+
+  const Bytes kb(kKey.begin(), kKey.end());
+  const std::string hex = to_hex(kb.data(), kb.size());
+  std::vector<std::string> texts = {transcript};
+  for (const auto& f : fs::directory_iterator(dir))
+    if (f.path().filename() != "key") texts.push_back(read_file(f.path().string()));
+  ASSERT_GE(texts.size(), 6u);  // transcript, other.key, m.obj, its record, e.obj, its record
+  for (const std::string& t : texts) {
+    EXPECT_FALSE(contains(t, kKey)) << "the key's bytes appear in an output";
+    EXPECT_FALSE(contains(t, hex)) << "the key's hex appears in an output";
+    EXPECT_FALSE(contains(t, kKey.substr(0, 16))) << "a prefix of the key appears in an output";
+  }
+  // What a record does carry: the public key id, never the key.
+  const nlohmann::json r = nlohmann::json::parse(read_file(rec));
+  EXPECT_EQ(r["key_id"].get<std::string>().size(), 16u);
+}
+
+TEST_F(Security, ARecordOfAnotherKeyIsNotDetectedWithTheReason) {
+  const std::string rec = embed();
+  Result v = verify(rec, other);
+  EXPECT_EQ(v.code, 1) << v.err;
+  const nlohmann::json j = nlohmann::json::parse(v.out);
+  EXPECT_FALSE(j["detected"].get<bool>());
+  EXPECT_TRUE(contains(j["reason"].get<std::string>(), "record was made with another key")) << j.dump();
+  // With its own key the same record verifies.
+  EXPECT_EQ(verify(rec, key).code, 0);
+}
+
+TEST_F(Security, EditedAndForgedRecordsAreRefused) {
+  const std::string rec = embed();
+  struct Case {
+    const char* name;
+    std::function<void(nlohmann::json&)> edit;
+    int code;
+    const char* message;
+  };
+  const Bytes other_key(kOtherKey.begin(), kOtherKey.end());
+  const std::vector<Case> cases = {
+      {"coordinate.json", [](nlohmann::json& j) {
+         nlohmann::json& x = j["cages"][0]["cage"]["positions"][0];
+         x = x.get<double>() + 1e-6;
+       }, 4, "record MAC does not match"},
+      {"strength.json", [](nlohmann::json& j) { j["cages"][0]["watermark"]["alpha"] = 0.05; }, 4,
+       "record MAC does not match"},
+      {"message.json", [](nlohmann::json& j) { j["cages"][0]["message_hex"] = "5eee"; }, 4,
+       "record MAC does not match"},
+      {"output_hash.json", [](nlohmann::json& j) { j["asset"]["output_sha256"] = std::string(64, '0'); }, 4,
+       "record MAC does not match"},
+      {"extra_field.json", [](nlohmann::json& j) { j["note"] = "added"; }, 4, "record MAC does not match"},
+      {"mac_removed.json", [](nlohmann::json& j) { j.erase("mac"); }, 4, "record carries no MAC"},
+      {"mac_not_hex.json", [](nlohmann::json& j) { j["mac"]["value"] = 42; }, 4, "record carries no MAC"},
+      {"key_id_removed.json", [](nlohmann::json& j) { j.erase("key_id"); }, 4, "record MAC does not match"},
+      // The attacker's own key: a valid MAC under that key, with our key id kept.
+      {"forged_mac.json", [&](nlohmann::json& j) {
+         j["cages"][0]["message_hex"] = "beef";
+         j.erase("mac");
+         j["mac"] = {{"algorithm", "HMAC-SHA256"},
+                     {"value", to_hex(hmac_sha256(other_key, "cagemark-record-mac-v1\n" + j.dump()))}};
+       }, 4, "record MAC does not match"},
+      {"newer.json", [](nlohmann::json& j) { j["format_version"] = 2; }, 4,
+       "record format version 2 is newer than this cagemark supports (1); upgrade cagemark"},
+      {"version_zero.json", [](nlohmann::json& j) { j["format_version"] = 0; }, 4,
+       "record format version 0 is invalid"},
+      {"not_a_record.json", [](nlohmann::json& j) { j["format"] = "something-else"; }, 4,
+       "file is not a cagemark record"},
+  };
+  for (const Case& c : cases) {
+    Result v = verify(edited(rec, c.name, c.edit), key);
+    EXPECT_EQ(v.code, c.code) << c.name << ": " << v.err << v.out;
+    EXPECT_TRUE(contains(v.err, c.message)) << c.name << ": " << v.err;
+  }
+  // Reformatting is not an edit: the MAC covers the content, not the layout.
+  write_file_atomic(p("compact.json"), nlohmann::json::parse(read_file(rec)).dump());
+  EXPECT_EQ(verify(p("compact.json"), key).code, 0);
+}
