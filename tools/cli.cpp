@@ -128,8 +128,24 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   auto* o_sim = attack->add_flag("--similarity", "Random rotation, uniform scale in [0.5, 2] and translation");
   auto* o_reorder = attack->add_flag("--reorder", "Random relabelling of vertices, face order and face rotation");
   auto* o_draco = attack->add_option("--draco", "Draco compress + decompress (edgebreaker, Q position bits): triangulated, reordered, duplicates merged")->check(CLI::Range(1, 30));
+  auto* o_subdivide = attack->add_option("--subdivide", "N uniform subdivision steps with the cage's scheme and tags (OpenSubdiv); the result has no tags")->check(CLI::Range(1, 6));
+  auto* o_triangulate = attack->add_flag("--triangulate", "Split quads along their shorter diagonal, fan n-gons");
+  auto* o_simplify = attack->add_option("--simplify", "Quadric simplification (OpenMesh) to a fraction R of the vertices")->check(CLI::Range(0.0, 1.0));
+  auto* o_simplify_to = attack->add_option("--simplify-to", "Quadric simplification (OpenMesh) to V vertices")->check(CLI::Range(4, 1 << 30));
+  auto* o_smooth = attack->add_option("--smooth", "N iterations of uniform Laplacian smoothing, lambda = 0.5 (borders along themselves)")->check(CLI::Range(0, 10000));
+  auto* o_remesh = attack->add_flag("--remesh", "Isotropic remeshing (split/collapse/flip/relax, 5 rounds, projected back) at the mean edge length");
   attack->add_option("--seed", aa.seed, "Seed of the deterministic attack RNG")->default_val(1);
   attack->add_flag("--json", aa.json, "Print a JSON summary");
+
+  // ---- subdivide ----
+  SubdivideArgs sa;
+  auto* subdivide = app.add_subcommand("subdivide", "Refine every cage with its own scheme and tags (OpenSubdiv: Catmull-Clark, Loop, bilinear; creases, corners, holes) and write the dense mesh");
+  subdivide->add_option("input", sa.input, "Cage to subdivide (any supported format)")->required();
+  subdivide->add_option("output", sa.output, "Refined mesh to write (format from the extension; no tags)")->required();
+  subdivide->add_option("--levels,-l", sa.levels, "Uniform refinement steps")->default_val(2)->check(CLI::Range(1, 6));
+  subdivide->add_flag("--limit", sa.limit, "Place every refined vertex on the limit surface");
+  subdivide->add_flag("--triangulate", sa.triangulate, "Split the refined quads into triangles (shorter diagonal)");
+  subdivide->add_flag("--json", sa.json, "Print JSON: output, levels, meshes[] {vertices, faces}");
 
   // ---- inspect ----
   std::string i_path;
@@ -243,6 +259,12 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
         else if (opt == o_sim) aa.steps.push_back({AttackStep::Similarity, 0});
         else if (opt == o_reorder) aa.steps.push_back({AttackStep::Reorder, 0});
         else if (opt == o_draco) aa.steps.push_back({AttackStep::Draco, 0});
+        else if (opt == o_subdivide) aa.steps.push_back({AttackStep::Subdivide, 0});
+        else if (opt == o_triangulate) aa.steps.push_back({AttackStep::Triangulate, 0});
+        else if (opt == o_simplify) aa.steps.push_back({AttackStep::Simplify, 0});
+        else if (opt == o_simplify_to) aa.steps.push_back({AttackStep::SimplifyTo, 0});
+        else if (opt == o_smooth) aa.steps.push_back({AttackStep::Smooth, 0});
+        else if (opt == o_remesh) aa.steps.push_back({AttackStep::Remesh, 0});
         else continue;
       }
       // Values: each option may be given once; take its value.
@@ -252,6 +274,10 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
                            : s.kind == AttackStep::Scale    ? o_scale
                            : s.kind == AttackStep::Quantize ? o_quant
                            : s.kind == AttackStep::Draco    ? o_draco
+                           : s.kind == AttackStep::Subdivide ? o_subdivide
+                           : s.kind == AttackStep::Simplify ? o_simplify
+                           : s.kind == AttackStep::SimplifyTo ? o_simplify_to
+                           : s.kind == AttackStep::Smooth   ? o_smooth
                                                             : nullptr;
         if (opt) s.value = opt->as<double>();
       }
@@ -260,6 +286,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
     if (*inspect) return cmd_inspect(i_path, i_json, out, err);
     if (*distortion) return cmd_distortion(d_a, d_b, d_level, d_json, out, err);
     if (*convert) return cmd_convert(c_in, c_out, c_json, out, err);
+    if (*subdivide) return cmd_subdivide(sa, out, err);
     if (*bench_draco) return cmd_bench_draco(bd, out, err);
     if (*bench) {
       std::stringstream ss(b_attacks);

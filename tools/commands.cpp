@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "attacks/attacks.h"
+#include "attacks/tessellate.h"
 #include "core/error.h"
 #include "core/file_io.h"
 #include "formats/asset.h"
@@ -84,6 +85,14 @@ int cmd_verify(const VerifyOptions& o, bool json, std::ostream& out, std::ostrea
           << "    decoded message " << bits_to_hex(e.decoded) << ", expected "
           << bits_to_hex(c.expected) << ", correspondence " << c.correspondence
           << ", mark strength " << fmt(e.mark_strength, 3) << "\n";
+      if (c.synchronisation.is_object()) {
+        const auto& sj = c.synchronisation;
+        const auto& res = sj["residuals"];
+        out << "    synchronisation: level " << sj["level"].get<std::string>() << " ("
+            << sj["mode"].get<std::string>() << "), " << sj["iterations"].get<int>() << " iterations, residual "
+            << (res.empty() ? std::string("-") : sci(res.back().get<double>())) << " of the bbox, "
+            << fmt(sj["timings_ms"]["total"].get<double>(), 3) << " ms\n";
+      }
     }
   }
   return r.detected ? 0 : static_cast<int>(ExitCode::NotDetected);
@@ -101,7 +110,8 @@ void write_files(const std::vector<WrittenFile>& files) {
 int cmd_attack(const AttackArgs& a, std::ostream& out, std::ostream&) {
   if (a.steps.empty())
     throw UsageError("attack needs at least one of --noise, --noise-sym, --scale, --quantize, "
-                     "--similarity, --reorder, --draco");
+                     "--similarity, --reorder, --draco, --subdivide, --triangulate, --simplify, "
+                     "--simplify-to, --smooth, --remesh");
   if (same_file(a.input, a.output))
     throw UsageError("output '" + a.output + "' is the input file; cagemark never overwrites its input");
   (void)asset_format_from_path(a.output, "");  // refuse an unknown output extension before any work
@@ -115,11 +125,42 @@ int cmd_attack(const AttackArgs& a, std::ostream& out, std::ostream&) {
   }
   DetRng rng(a.seed);
   bool relabelled = false;
+  std::vector<bool> retopo(pos.size(), false);  // connectivity changed: the tags no longer apply
+  // Mesh i as a Cage for the connectivity attacks; after any relabelling only its scheme and
+  // boundary rule still hold.
+  auto current = [&](std::size_t i) {
+    Cage c = asset->meshes[i].cage;
+    c.topology = topo[i];
+    c.positions = pos[i];
+    if (retopo[i]) {
+      SubdivTags t;
+      t.scheme = c.tags.scheme;
+      t.scheme_given = c.tags.scheme_given;
+      t.boundary = c.tags.boundary;
+      c.tags = t;
+    }
+    return c;
+  };
+  auto take = [&](std::size_t i, Cage c) {
+    topo[i] = std::move(c.topology);
+    pos[i] = std::move(c.positions);
+    retopo[i] = true;
+    relabelled = true;
+  };
   nlohmann::json applied = nlohmann::json::array();
   for (const AttackStep& s : a.steps) {
     for (std::size_t i = 0; i < pos.size(); ++i) {
       Positions& p = pos[i];
       switch (s.kind) {
+        case AttackStep::Subdivide: take(i, subdivide_mesh(current(i), static_cast<int>(s.value))); break;
+        case AttackStep::Triangulate: take(i, triangulate_mesh(current(i))); break;
+        case AttackStep::Simplify:
+          take(i, simplify_mesh(current(i), std::max<std::size_t>(4, static_cast<std::size_t>(
+                                                                      std::llround(s.value * static_cast<double>(p.rows()))))));
+          break;
+        case AttackStep::SimplifyTo: take(i, simplify_mesh(current(i), static_cast<std::size_t>(s.value))); break;
+        case AttackStep::Smooth: take(i, smooth_mesh(current(i), static_cast<int>(s.value))); break;
+        case AttackStep::Remesh: take(i, remesh_mesh(current(i))); break;
         case AttackStep::Noise: p = noise_paper(p, s.value, rng); break;
         case AttackStep::NoiseSym: p = noise_symmetric(p, s.value, rng); break;
         case AttackStep::Scale: p = scale_axes(p, s.value, rng); break;
@@ -154,6 +195,14 @@ int cmd_attack(const AttackArgs& a, std::ostream& out, std::ostream&) {
       case AttackStep::Similarity: break;
       case AttackStep::Reorder: applied.push_back({{"reorder", true}}); break;
       case AttackStep::Draco: applied.push_back({{"draco", static_cast<int>(s.value)}}); break;
+      case AttackStep::Subdivide: applied.push_back({{"subdivide", static_cast<int>(s.value)}}); break;
+      case AttackStep::Triangulate: applied.push_back({{"triangulate", true}}); break;
+      case AttackStep::Simplify: applied.push_back({{"simplify", s.value}}); break;
+      case AttackStep::SimplifyTo: applied.push_back({{"simplify_to", static_cast<std::size_t>(s.value)}}); break;
+      case AttackStep::Smooth: applied.push_back({{"smooth", static_cast<int>(s.value)}}); break;
+      case AttackStep::Remesh:
+        applied.push_back({{"remesh", {{"target_edge", "mean edge length"}, {"iterations", 5}}}});
+        break;
     }
   }
   if (!relabelled) {
@@ -176,6 +225,38 @@ int cmd_attack(const AttackArgs& a, std::ostream& out, std::ostream&) {
   else
     out << "attacked " << a.input << " -> " << a.output << " (" << applied.dump() << ", seed "
         << a.seed << ")\n";
+  return 0;
+}
+
+int cmd_subdivide(const SubdivideArgs& a, std::ostream& out, std::ostream&) {
+  if (same_file(a.input, a.output))
+    throw UsageError("output '" + a.output + "' is the input file; cagemark never overwrites its input");
+  const AssetFormat f = asset_format_from_path(a.output, "");
+  std::unique_ptr<Asset> asset = read_asset(a.input);
+  std::vector<Cage> cages;
+  nlohmann::json meshes = nlohmann::json::array();
+  for (const AssetMesh& m : asset->meshes) {
+    Cage c = subdivide_mesh(m.cage, a.levels, a.limit);
+    if (a.triangulate) c = triangulate_mesh(c);
+    meshes.push_back({{"name", c.name}, {"vertices", c.num_vertices()}, {"faces", c.topology.num_faces()},
+                      {"scheme", scheme_name(m.cage.tags.scheme)}});
+    cages.push_back(std::move(c));
+  }
+  write_files(serialize_asset(cages, f, a.output));
+  if (a.json) {
+    out << nlohmann::json{{"output", a.output}, {"levels", a.levels}, {"limit", a.limit},
+                          {"triangulate", a.triangulate}, {"meshes", meshes}}
+               .dump(2)
+        << "\n";
+  } else {
+    out << "subdivided " << a.input << " -> " << a.output << " (" << a.levels << " level"
+        << (a.levels == 1 ? "" : "s") << (a.limit ? ", limit positions" : "")
+        << (a.triangulate ? ", triangulated" : "") << "):";
+    for (const auto& m : meshes)
+      out << " " << m["vertices"].get<std::size_t>() << " vertices, " << m["faces"].get<std::size_t>() << " faces ("
+          << m["scheme"].get<std::string>() << ")";
+    out << "\n";
+  }
   return 0;
 }
 

@@ -16,7 +16,11 @@ int cmd_verify(const VerifyOptions& o, bool json, std::ostream& out, std::ostrea
 
 /// One attack of a chain, applied in command-line order.
 struct AttackStep {
-  enum Kind { Noise, NoiseSym, Scale, Quantize, Similarity, Reorder, Draco } kind;
+  enum Kind {
+    Noise, NoiseSym, Scale, Quantize, Similarity, Reorder, Draco,
+    // Connectivity attacks (attacks/tessellate.h): value = levels, fraction, vertices, iterations.
+    Subdivide, Triangulate, Simplify, SimplifyTo, Smooth, Remesh
+  } kind;
   double value = 0;
 };
 struct AttackArgs {
@@ -42,6 +46,17 @@ struct BenchDracoArgs {
   double alpha = 0.005;
 };
 int cmd_bench_draco(const BenchDracoArgs& a, std::ostream& out, std::ostream& err);
+
+/// `cagemark subdivide IN OUT --levels N [--limit] [--triangulate]`: every cage of the asset
+/// refined with its own scheme and tags (OpenSubdiv), written as a dense mesh without tags.
+struct SubdivideArgs {
+  std::string input, output;
+  int levels = 1;
+  bool limit = false;
+  bool triangulate = false;
+  bool json = false;
+};
+int cmd_subdivide(const SubdivideArgs& a, std::ostream& out, std::ostream& err);
 
 int cmd_convert(const std::string& in, const std::string& out_path, bool json, std::ostream& out,
                 std::ostream& err);

@@ -1,137 +1,17 @@
 #include "sync/fit.h"
 
-#include <Eigen/SparseCholesky>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include "core/error.h"
+#include "mesh/mesh.h"
 
 namespace cagemark {
-
-// ---- CageSolver ---------------------------------------------------------------------------
-
-struct CageSolver::Impl {
-  const SparseRows& S;
-  Eigen::Index n = 0;
-  // Block pattern of the lower triangle of SᵀS (block rows a >= block column b), per column.
-  std::vector<Eigen::Index> block_start;  // n + 1
-  std::vector<Eigen::Index> block_row;    // sorted within each column; the diagonal first
-  Eigen::SparseMatrix<double> A;          // 3n × 3n, lower triangle only
-  std::vector<Eigen::Matrix3d> blocks;    // accumulated values, one per pattern block
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt;
-  bool analysed = false;
-
-  explicit Impl(const SparseRows& s) : S(s), n(s.cols()) {
-    const Eigen::SparseMatrix<double> StS = Eigen::SparseMatrix<double>(S.transpose()) * S;
-    block_start.assign(static_cast<std::size_t>(n) + 1, 0);
-    // Column b of StS holds rows a (sorted); keep a >= b, and make sure the diagonal is there.
-    for (Eigen::Index b = 0; b < n; ++b) {
-      block_row.push_back(b);
-      for (Eigen::SparseMatrix<double>::InnerIterator it(StS, b); it; ++it)
-        if (it.row() > b) block_row.push_back(it.row());
-      block_start[static_cast<std::size_t>(b) + 1] = static_cast<Eigen::Index>(block_row.size());
-    }
-    blocks.assign(block_row.size(), Eigen::Matrix3d::Zero());
-    // Scalar lower-triangular pattern: column 3b+j holds, for the diagonal block, rows 3b+j..3b+2,
-    // then 3 rows per off-diagonal block.
-    std::vector<Eigen::Triplet<double>> trip;
-    trip.reserve(block_row.size() * 9);
-    for (Eigen::Index b = 0; b < n; ++b)
-      for (auto p = block_start[static_cast<std::size_t>(b)]; p < block_start[static_cast<std::size_t>(b) + 1]; ++p) {
-        const Eigen::Index a = block_row[static_cast<std::size_t>(p)];
-        for (int j = 0; j < 3; ++j)
-          for (int i = (a == b ? j : 0); i < 3; ++i) trip.emplace_back(3 * a + i, 3 * b + j, 1.0);
-      }
-    A.resize(3 * n, 3 * n);
-    A.setFromTriplets(trip.begin(), trip.end());
-    A.makeCompressed();
-  }
-
-  Eigen::Index find_block(Eigen::Index a, Eigen::Index b) const {
-    const auto first = block_row.begin() + block_start[static_cast<std::size_t>(b)];
-    const auto last = block_row.begin() + block_start[static_cast<std::size_t>(b) + 1];
-    const auto it = std::lower_bound(first + 1, last, a);  // [first] is the diagonal
-    if (a == b) return first - block_row.begin();
-    return it - block_row.begin();
-  }
-
-  // Copies the accumulated blocks (plus λ on the diagonal) into A's value array, in its order.
-  void scatter(double lambda) {
-    double* val = A.valuePtr();
-    Eigen::Index at = 0;
-    for (Eigen::Index b = 0; b < n; ++b)
-      for (int j = 0; j < 3; ++j)
-        for (auto p = block_start[static_cast<std::size_t>(b)]; p < block_start[static_cast<std::size_t>(b) + 1]; ++p) {
-          const Eigen::Index a = block_row[static_cast<std::size_t>(p)];
-          const Eigen::Matrix3d& m = blocks[static_cast<std::size_t>(p)];
-          for (int i = (a == b ? j : 0); i < 3; ++i) val[at++] = m(i, j) + (a == b && i == j ? lambda : 0.0);
-        }
-  }
-};
-
-CageSolver::CageSolver(const SparseRows& S) : impl_(new Impl(S)) {}
-CageSolver::~CageSolver() { delete impl_; }
-
-Positions CageSolver::solve(const SampleTargets& targets, const Positions& previous, double relative,
-                            double absolute) {
-  Impl& m = *impl_;
-  const SparseRows& S = m.S;
-  if (targets.points.rows() != S.rows() || static_cast<Eigen::Index>(targets.forms.size()) != S.rows() ||
-      previous.rows() != m.n)
-    throw InternalError("cage solver: targets or start do not match the sample matrix");
-  for (auto& b : m.blocks) b.setZero();
-  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(3 * m.n);
-  std::vector<Eigen::Index> cols;
-  std::vector<double> w;
-  std::vector<Eigen::Index> pos;
-  for (Eigen::Index k = 0; k < S.rows(); ++k) {
-    const Eigen::Matrix3d& Q = targets.forms[static_cast<std::size_t>(k)];
-    if (Q.isZero(0)) continue;
-    cols.clear();
-    w.clear();
-    for (SparseRows::InnerIterator it(S, k); it; ++it) {
-      cols.push_back(it.col());
-      w.push_back(it.value());
-    }
-    const Eigen::Vector3d Qt = Q * targets.points.row(k).transpose();
-    for (std::size_t i = 0; i < cols.size(); ++i) {
-      rhs.segment<3>(3 * cols[i]) += w[i] * Qt;
-      for (std::size_t j = 0; j < cols.size(); ++j) {
-        if (cols[i] < cols[j]) continue;  // lower triangle: block row >= block column
-        m.blocks[static_cast<std::size_t>(m.find_block(cols[i], cols[j]))] += (w[i] * w[j]) * Q;
-      }
-    }
-  }
-  double trace = 0;
-  for (Eigen::Index b = 0; b < m.n; ++b)
-    trace += m.blocks[static_cast<std::size_t>(m.block_start[static_cast<std::size_t>(b)])].trace();
-  const double mean_diag = trace > 0 ? trace / static_cast<double>(3 * m.n) : 1.0;
-  double lambda = std::max(relative, 1e-12) * mean_diag + std::max(absolute, 0.0);
-  // A singular system (a control point no sample sees) only happens when λ is tiny; raise it.
-  for (int attempt = 0; attempt < 6; ++attempt, lambda *= 100) {
-    m.scatter(lambda);
-    if (!m.analysed) {
-      m.ldlt.analyzePattern(m.A);
-      m.analysed = true;
-    }
-    m.ldlt.factorize(m.A);
-    if (m.ldlt.info() != Eigen::Success) continue;
-    Eigen::VectorXd b = rhs;
-    for (Eigen::Index v = 0; v < m.n; ++v) b.segment<3>(3 * v) += lambda * previous.row(v).transpose();
-    const Eigen::VectorXd x = m.ldlt.solve(b);
-    if (m.ldlt.info() != Eigen::Success || !x.allFinite()) continue;
-    Positions out(m.n, 3);
-    for (Eigen::Index v = 0; v < m.n; ++v) out.row(v) = x.segment<3>(3 * v).transpose();
-    return out;
-  }
-  throw InternalError("synchronisation: the cage fit's normal equations could not be factorised "
-                      "(the samples do not determine the control points even with regularisation)");
-}
-
-// ---- fits ---------------------------------------------------------------------------------
 
 namespace {
 
@@ -152,34 +32,143 @@ bool on_boundary(const SurfaceMesh& m, std::uint32_t t, const Eigen::Vector3d& b
   return false;
 }
 
+double median_of(std::vector<double> d) {
+  if (d.empty()) return 0;
+  std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+  return d[d.size() / 2];
+}
+
+// The reverse direction: suspect vertices onto the current refined reference mesh.
+class ReverseTerm {
+ public:
+  ReverseTerm(const FitProblem& p, const SurfaceMesh& suspect, std::size_t max_points)
+      : p_(p), first_triangle_(static_cast<std::size_t>(p.mesh_rows->rows()), kNoFace) {
+    const std::size_t nv = suspect.num_vertices();
+    std::vector<std::uint32_t> on_face;
+    for (std::uint32_t v = 0; v < nv; ++v)
+      if (suspect.vertex_face_offsets[v] < suspect.vertex_face_offsets[v + 1]) on_face.push_back(v);
+    const std::size_t k = std::min(max_points, on_face.size());
+    points_.resize(static_cast<Eigen::Index>(k), 3);
+    for (std::size_t i = 0; i < k; ++i)
+      points_.row(static_cast<Eigen::Index>(i)) = suspect.vertices.row(on_face[(i * on_face.size()) / k]);
+    for (std::uint32_t t = 0; t < p.triangles->size(); ++t)
+      for (auto r : (*p.triangles)[t])
+        if (first_triangle_[r] == kNoFace) first_triangle_[r] = t;
+    hint_.assign(k, kNoFace);
+    hits_.resize(k);
+  }
+
+  std::size_t size() const { return static_cast<std::size_t>(points_.rows()); }
+
+  // Closest points of the suspect points on the refined mesh of cage P. The first call searches
+  // an AABB tree; later ones walk from the previous footpoint's triangle over edge neighbours
+  // (the cage moves little between iterations, and a tree over a level-3 mesh costs more to
+  // build than all the walks).
+  const std::vector<TriangleIndex::Hit>& query(const Positions& P) {
+    Positions Y = *p_.mesh_rows * P;
+    if (hint_.empty()) return hits_;
+    if (hint_[0] == kNoFace) {
+      const PointIndex nearest(Y);
+      adjacency_ = make_surface(Y, *p_.triangles).across;
+      const TriangleIndex index(std::move(Y), *p_.triangles, /*accelerate=*/false);
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+          const Eigen::Vector3d x = points_.row(static_cast<Eigen::Index>(i)).transpose();
+          const std::uint32_t h = first_triangle_[nearest.nearest(x).index];
+          hits_[i] = h == kNoFace ? index.closest(x) : index.closest(x, h);
+        }
+      });
+    } else {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) hits_[i] = walk(Y, points_.row(static_cast<Eigen::Index>(i)).transpose(), hint_[i]);
+      });
+    }
+    for (std::size_t i = 0; i < size(); ++i) hint_[i] = hits_[i].triangle;
+    return hits_;
+  }
+
+  // Point-to-plane targets (weight `w` each) for the points within `cut`.
+  void targets(const Positions& P, double cut, double w, std::vector<MixedTarget>& out) const {
+    out.clear();
+    for (std::size_t i = 0; i < size(); ++i) {
+      const auto& h = hits_[i];
+      if (h.distance > cut) continue;
+      const auto& tri = (*p_.triangles)[h.triangle];
+      MixedTarget t;
+      t.rows = tri;
+      t.weights = h.barycentric;
+      t.point = points_.row(static_cast<Eigen::Index>(i)).transpose();
+      const Eigen::Vector3d a = p_.mesh_rows->row(tri[0]) * P, b = p_.mesh_rows->row(tri[1]) * P,
+                            c = p_.mesh_rows->row(tri[2]) * P;
+      Eigen::Vector3d n = (b - a).cross(c - a);
+      if (n.squaredNorm() < 1e-30) continue;
+      n.normalize();
+      t.form = w * n * n.transpose();
+      out.push_back(t);
+    }
+  }
+
+ private:
+  TriangleIndex::Hit on(const Positions& Y, const Eigen::Vector3d& x, std::uint32_t t) const {
+    const auto& f = (*p_.triangles)[t];
+    const TrianglePoint tp = closest_on_triangle(x, Y.row(f[0]).transpose(), Y.row(f[1]).transpose(), Y.row(f[2]).transpose());
+    return {(x - tp.point).norm(), t, tp.point, tp.barycentric};
+  }
+  // Greedy descent over edge-adjacent triangles (at most 64 steps).
+  TriangleIndex::Hit walk(const Positions& Y, const Eigen::Vector3d& x, std::uint32_t t) const {
+    TriangleIndex::Hit best = on(Y, x, t);
+    for (int step = 0; step < 64; ++step) {
+      TriangleIndex::Hit next = best;
+      for (std::uint32_t g : adjacency_[best.triangle])
+        if (g != kNoFace) {
+          const TriangleIndex::Hit h = on(Y, x, g);
+          if (h.distance < next.distance) next = h;
+        }
+      if (next.triangle == best.triangle) break;
+      best = next;
+    }
+    return best;
+  }
+
+  const FitProblem& p_;
+  std::vector<std::array<std::uint32_t, 3>> adjacency_;
+  Positions points_;
+  std::vector<std::uint32_t> first_triangle_, hint_;
+  std::vector<TriangleIndex::Hit> hits_;
+};
+
 }  // namespace
 
-FitResult fit_surface(const SparseRows& S, const Positions& start, const SurfaceMesh& suspect,
-                      const TriangleIndex& index, CurvatureField& curvature, const FitOptions& o,
-                      const PointIndex* vertices) {
-  if (start.rows() != S.cols())
-    throw InputError("cage fit: the start cage has " + std::to_string(start.rows()) +
-                     " vertices but the sample matrix has " + std::to_string(S.cols()) + " columns");
-  const auto K = static_cast<std::size_t>(S.rows());
-  CageSolver solver(S);
+FitResult fit_surface(const FitProblem& pr, const Positions& start, const SurfaceMesh& suspect,
+                      const TriangleIndex& index, CurvatureField& curvature, const PointIndex& vertices,
+                      const FitOptions& o) {
+  if (!pr.mesh_rows || !pr.triangles || start.rows() != pr.mesh_rows->cols() || pr.forward_rows < 1 ||
+      pr.forward_rows > pr.mesh_rows->rows() || (pr.anchor && pr.anchor->rows() != start.rows()))
+    throw InputError("cage fit: the start cage, the sample rows and the refined mesh do not match in size");
+  const SparseRows& M = *pr.mesh_rows;
+  const auto K = static_cast<std::size_t>(pr.forward_rows);
+  CageSolver solver(M, o.reverse ? pr.triangles : nullptr, o.smoothness > 0 ? pr.smoothing : nullptr);
+  std::unique_ptr<ReverseTerm> reverse;
+  if (o.reverse) reverse = std::make_unique<ReverseTerm>(pr, suspect, o.reverse_points);
   FitResult r;
   Positions P = start, best_P = start;
   double best = std::numeric_limits<double>::infinity();
   std::vector<TriangleIndex::Hit> hits(K);
   std::vector<std::uint32_t> hint(K, kNoFace);
   SampleTargets targets;
-  targets.points.resize(static_cast<Eigen::Index>(K), 3);
-  targets.forms.assign(K, Eigen::Matrix3d::Zero());
-  std::vector<double> sorted(K);
+  targets.points.setZero(M.rows(), 3);
+  targets.forms.assign(static_cast<std::size_t>(M.rows()), Eigen::Matrix3d::Zero());
+  std::vector<MixedTarget> mixed;
+  std::vector<double> d(K);
   for (int it = 0;; ++it) {
-    const Positions X = S * P;
+    const Positions X = M.topRows(pr.forward_rows) * P;
     // Footpoints: independent queries, each writes its own slot (thread-count independent).
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, K, 128), [&](const tbb::blocked_range<std::size_t>& rg) {
       for (std::size_t k = rg.begin(); k != rg.end(); ++k) {
         const Eigen::Vector3d x = X.row(static_cast<Eigen::Index>(k)).transpose();
         std::uint32_t h = hint[k];
-        if (h == kNoFace && vertices) {
-          const std::uint32_t v = vertices->nearest(x).index;
+        if (h == kNoFace) {
+          const std::uint32_t v = vertices.nearest(x).index;
           if (suspect.vertex_face_offsets[v] < suspect.vertex_face_offsets[v + 1])
             h = suspect.vertex_faces[suspect.vertex_face_offsets[v]];
         }
@@ -187,23 +176,39 @@ FitResult fit_surface(const SparseRows& S, const Positions& start, const Surface
       }
     });
     for (std::size_t k = 0; k < K; ++k) {
-      sorted[k] = hits[k].distance;
+      d[k] = hits[k].distance;
       hint[k] = hits[k].triangle;
     }
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(K / 2), sorted.end());
-    const double median = sorted[K / 2];
+    const double median = median_of(d);
     const double cut = o.trim_factor * median + 1e-12 * (1 + median);
     double sum2 = 0, sum1 = 0;
     std::size_t kept = 0;
-    for (std::size_t k = 0; k < K; ++k)
-      if (hits[k].distance <= cut) {
-        sum2 += hits[k].distance * hits[k].distance;
-        sum1 += hits[k].distance;
+    for (double x : d)
+      if (x <= cut) {
+        sum2 += x * x;
+        sum1 += x;
         ++kept;
       }
-    const double rms = kept ? std::sqrt(sum2 / static_cast<double>(kept)) : 0.0;
-    r.residuals.push_back(rms);
+    double rms = kept ? std::sqrt(sum2 / static_cast<double>(kept)) : 0.0;
     r.mean_residuals.push_back(kept ? sum1 / static_cast<double>(kept) : 0.0);
+    double rev_cut = 0;
+    std::size_t rev_kept = 0;
+    if (reverse && reverse->size() > 0) {
+      const auto& rh = reverse->query(P);
+      std::vector<double> rd(rh.size());
+      for (std::size_t i = 0; i < rh.size(); ++i) rd[i] = rh[i].distance;
+      const double rmed = median_of(rd);
+      rev_cut = o.trim_factor * rmed + 1e-12 * (1 + rmed);
+      double rsum2 = 0;
+      for (double x : rd)
+        if (x <= rev_cut) {
+          rsum2 += x * x;
+          ++rev_kept;
+        }
+      const double rrms = rev_kept ? std::sqrt(rsum2 / static_cast<double>(rev_kept)) : 0.0;
+      rms = std::sqrt(0.5 * (rms * rms + rrms * rrms));
+    }
+    r.residuals.push_back(rms);
     if (rms < best) {
       best = rms;
       best_P = P;
@@ -236,18 +241,44 @@ FitResult fit_surface(const SparseRows& S, const Positions& start, const Surface
       n.normalize();
       Q = n * n.transpose();
       if (o.use_curvature) {
-        const double d = (X.row(static_cast<Eigen::Index>(k)).transpose() - h.point).dot(n);
+        const double dd = (X.row(static_cast<Eigen::Index>(k)).transpose() - h.point).dot(n);
         const Principal pc = tangent_principal_curvatures(curvature.tensor_at(h.triangle, h.barycentric), n);
-        Q += pl_weight(d * pc.k_max) * pc.d_max * pc.d_max.transpose() +
-             pl_weight(d * pc.k_min) * pc.d_min * pc.d_min.transpose();
+        Q += pl_weight(dd * pc.k_max) * pc.d_max * pc.d_max.transpose() +
+             pl_weight(dd * pc.k_min) * pc.d_min * pc.d_min.transpose();
       }
     }
+    if (reverse && rev_kept > 0)
+      reverse->targets(P, rev_cut,
+                       o.reverse_weight * std::max(1.0, static_cast<double>(K) / static_cast<double>(suspect.num_vertices())) *
+                           static_cast<double>(kept) / static_cast<double>(rev_kept),
+                       mixed);
     const double prior = o.prior_amplitude > 0 ? (rms / o.prior_amplitude) * (rms / o.prior_amplitude) : 0.0;
-    P = solver.solve(targets, o.anchor_to_start ? start : P, o.regularisation, prior);
+    P = solver.solve(targets, pr.anchor ? *pr.anchor : start, o.regularisation, prior, reverse ? &mixed : nullptr,
+                     o.smoothness * prior);
     ++r.iterations;
   }
   r.cage = best_P;
   return r;
+}
+
+Eigen::SparseMatrix<double> cage_smoothing_operator(const Topology& cage) {
+  const auto n = static_cast<Eigen::Index>(cage.num_vertices);
+  const auto edges = unique_edges(cage);
+  std::vector<double> degree(static_cast<std::size_t>(n), 0);
+  for (const auto& [a, b] : edges) {
+    ++degree[a];
+    ++degree[b];
+  }
+  std::vector<Eigen::Triplet<double>> trip;
+  trip.reserve(static_cast<std::size_t>(n) + 2 * edges.size());
+  for (Eigen::Index v = 0; v < n; ++v) trip.emplace_back(v, v, degree[static_cast<std::size_t>(v)] > 0 ? 1.0 : 0.0);
+  for (const auto& [a, b] : edges) {
+    trip.emplace_back(a, b, -1.0 / degree[a]);
+    trip.emplace_back(b, a, -1.0 / degree[b]);
+  }
+  Eigen::SparseMatrix<double> G(n, n);
+  G.setFromTriplets(trip.begin(), trip.end());
+  return G;
 }
 
 Positions fit_vertices(const SparseRows& S, const Positions& start, const Positions& targets,

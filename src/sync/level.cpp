@@ -8,25 +8,6 @@ namespace cagemark {
 
 namespace {
 
-// Vertices plus edge midpoints: on the cage polyhedron whatever diagonal a tool used to split
-// its quads (a quad's centre is not), so a triangulated cage is fitted without bias.
-SparseRows cage_rows(const Topology& t) {
-  const auto edges = unique_edges(t);
-  const auto n = static_cast<Eigen::Index>(t.num_vertices);
-  std::vector<Eigen::Triplet<double>> trip;
-  trip.reserve(static_cast<std::size_t>(n) + 2 * edges.size());
-  for (Eigen::Index v = 0; v < n; ++v) trip.emplace_back(v, v, 1.0);
-  Eigen::Index row = n;
-  for (const auto& [a, b] : edges) {
-    trip.emplace_back(row, a, 0.5);
-    trip.emplace_back(row, b, 0.5);
-    ++row;
-  }
-  SparseRows S(row, n);
-  S.setFromTriplets(trip.begin(), trip.end());
-  return S;
-}
-
 LevelCandidate refined(const Cage& c, const char* name, int level, bool limit) {
   LevelCandidate k;
   k.name = name;
@@ -34,7 +15,7 @@ LevelCandidate refined(const Cage& c, const char* name, int level, bool limit) {
   k.limit = limit;
   Refinement r = refine(c, level, limit);
   k.triangles = fan_triangulate(r.topology);
-  k.rows = r.S;
+  k.forward_rows = r.S.rows();
   k.mesh_rows.swap(r.S);
   return k;
 }
@@ -45,10 +26,10 @@ std::vector<LevelCandidate> level_candidates(const Cage& reference, int max_leve
   std::vector<LevelCandidate> out;
   LevelCandidate cage;
   cage.name = "cage";
-  cage.rows = cage_rows(reference.topology);
   cage.mesh_rows.resize(static_cast<Eigen::Index>(reference.num_vertices()),
                         static_cast<Eigen::Index>(reference.num_vertices()));
   cage.mesh_rows.setIdentity();
+  cage.forward_rows = cage.mesh_rows.rows();
   // Hole faces are not part of the surface (refine() drops them too).
   Topology shown = reference.topology;
   if (!reference.tags.holes.empty()) {
@@ -78,9 +59,7 @@ std::vector<LevelCandidate> level_candidates(const Cage& reference, int max_leve
     if (l == 3) {
       // Level 3 is sampled at the children of the level-2 vertices (OpenSubdiv numbers them
       // first): points exactly on the level-3 surface, as many as level 2 has — 4x cheaper.
-      const Eigen::Index v2 = out[out.size() - 2].mesh_rows.rows();
-      SparseRows top = out.back().mesh_rows.topRows(v2);
-      out.back().rows.swap(top);
+      out.back().forward_rows = out[out.size() - 2].mesh_rows.rows();
     }
   }
   if (limit) out.push_back(refined(reference, "limit", 2, true));

@@ -22,13 +22,13 @@ struct LevelCandidate {
   std::string name;  ///< "cage", "1", "2", "3", "limit"
   int level = 0;     ///< refinement level of the rows (limit: 2)
   bool limit = false;
-  /// Sample rows: #samples by #cage vertices. For "cage": the vertices and the edge midpoints
-  /// (points that lie on the polyhedron however its faces are triangulated); for "3": the
-  /// children of the level-2 vertices only (on the level-3 surface, 4x fewer than all).
-  SparseRows rows;
   /// Rows and faces of the candidate's own mesh (the refined vertices; for "cage" the cage):
-  /// the surface scored against the suspect, and the vertex set a one-to-one suspect matches.
+  /// the surface fitted to the suspect, and the vertex set a one-to-one suspect matches.
   SparseRows mesh_rows;
+  /// The surface fit's samples are the first `forward_rows` rows of mesh_rows: all of them,
+  /// except for "3": the children of the level-2 vertices only (OpenSubdiv numbers them first;
+  /// on the level-3 surface, 4x fewer than all).
+  Eigen::Index forward_rows = 0;
   std::vector<std::array<std::uint32_t, 3>> triangles;  ///< over mesh_rows' rows
 };
 

@@ -34,6 +34,27 @@ double mean_edge(const Positions& p, const std::vector<std::array<std::uint32_t,
   return tris.empty() ? 0.0 : s / static_cast<double>(3 * tris.size());
 }
 
+// Mean distance from up to `count` rows of a candidate's refined mesh (an even stride) to the
+// suspect surface, each search started from a face of the nearest suspect vertex.
+double mean_distance(const SparseRows& rows, const Positions& cage, std::size_t count, const SurfaceMesh& surf,
+                     const TriangleIndex& index, const PointIndex& vertices) {
+  const Eigen::Index n = rows.rows(), k = std::min<Eigen::Index>(n, static_cast<Eigen::Index>(count));
+  const Positions all = rows * cage;
+  std::vector<double> d(static_cast<std::size_t>(k));
+  tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, k, 256), [&](const tbb::blocked_range<Eigen::Index>& r) {
+    for (Eigen::Index i = r.begin(); i != r.end(); ++i) {
+      const Eigen::Vector3d x = all.row((i * n) / k).transpose();
+      const std::uint32_t v = vertices.nearest(x).index;
+      const bool has_face = surf.vertex_face_offsets[v] < surf.vertex_face_offsets[v + 1];
+      d[static_cast<std::size_t>(i)] = has_face ? index.closest(x, surf.vertex_faces[surf.vertex_face_offsets[v]]).distance
+                                                : index.closest(x).distance;
+    }
+  });
+  double s = 0;
+  for (double x : d) s += x;  // serial sum in index order: independent of the thread count
+  return d.empty() ? 0.0 : s / static_cast<double>(d.size());
+}
+
 // Step 1: suspect → reference pose against one candidate surface. The identity and the
 // principal-axes starts settle unmoved and most moved suspects; the full moment search (sign
 // flips, sweeps for symmetric shapes) runs only when neither fits to within `accept`.
@@ -60,7 +81,8 @@ nlohmann::json SyncResult::to_json() const {
   j["matched_fraction"] = matched_fraction;
   if (!vertex_attempts.empty()) j["vertex_attempts"] = vertex_attempts;
   nlohmann::json s = nlohmann::json::object();
-  for (const auto& c : scores) s[c.name] = c.mean_l1;
+  for (const auto& c : scores)
+    if (std::isfinite(c.mean_l1)) s[c.name] = c.mean_l1;  // "cage" is judged by its vertices only
   j["level_scores"] = s;
   const double deg = rotation_angle(registration.R) * 180.0 / 3.14159265358979323846;
   j["registration"] = {{"scale", registration.s},
@@ -134,20 +156,24 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       VertexFit f = fit_to_vertices(rows, c.triangles, start, surf.vertices, surf.triangles, suspect_vertices,
                                     8, o.match_fraction);
       res.vertex_attempts[name + " (match)"] = f.fraction;
+      const double fraction = f.fraction;
       if (f.accepted) {
         best = std::move(f);
         best_mode = "vertex match";
         res.level = name;
       }
+      return fraction;
     };
     for (const LevelCandidate& c : cands) {
       if (best.accepted) break;
       const double nr = static_cast<double>(c.mesh_rows.rows());
       if (std::abs(nsv - nr) > o.vertex_count_tolerance * nr) continue;
-      matched(c.mesh_rows, c, c.name);
-      // Tools that put refined vertices on the limit surface (the level-2 one is a candidate).
-      if (!c.limit && c.level != 2 && c.name != "cage" && !best.accepted)
+      const double fraction = matched(c.mesh_rows, c, c.name);
+      // Tools that put refined vertices on the limit surface (the level-2 one is a candidate);
+      // not worth trying when the refined vertices matched nothing like a vertex set.
+      if (!c.limit && c.level != 2 && c.name != "cage" && !best.accepted && fraction > 0.45)
         matched(refine(reference, c.level, true).S, c, "limit " + c.name);
+      if (c.name == "2" && fraction <= 0.45) break;  // nor its limit-surface twin, next
     }
     if (best.accepted) {
       res.mode = best_mode;
@@ -163,18 +189,12 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   }
   res.timings_ms["vertices"] = ms_since(t0);
 
-  // ---- 3. level detection: a short fit of every smooth candidate ----------------------------
-  // The mean L1 distance of the paper, measured after two fitting iterations: by then the pose
-  // left over from registration and the mark itself are largely fitted away, and what remains is
-  // the mismatch between the candidate's surface and the suspect's (shrinkage of a wrong level).
+  // ---- 3. level detection (paper Sec. 3.4.2) -----------------------------------------------
+  // The mean L1 distance from each registered candidate surface to the suspect. An exact
+  // refinement never gets here (step 2 took it), so this only has to tell one subdivision from
+  // two or more and pick the nearest of "2", "3" and "limit" for a simplified, remeshed, smoothed
+  // or noised suspect — close calls between those change the fit little.
   t0 = Clock::now();
-  const double radius_floor = 2.0 * surf.mean_edge_length;
-  FitOptions fit_options = o.fit;
-  if (fit_options.prior_amplitude <= 0 && o.prior_fraction > 0)
-    fit_options.prior_amplitude = o.prior_fraction * side / res.registration.s;
-  std::vector<CurvatureField> fields;
-  fields.reserve(cands.size());
-  std::vector<FitResult> short_fits(cands.size());
   std::size_t winner = cands.size(), level1 = cands.size();
   for (std::size_t c = 0; c < cands.size(); ++c) {
     LevelScore s;
@@ -183,16 +203,9 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     if (cands[c].name == "cage") {  // only ever chosen by its vertices (step 2)
       s.mean_l1 = std::numeric_limits<double>::infinity();
       res.scores.push_back(s);
-      fields.emplace_back(surf, std::max(radius_floor, 1e-300));
       continue;
     }
-    const Positions cp = cands[c].mesh_rows * start;
-    fields.emplace_back(surf, std::max(radius_floor, o.curvature_radius * mean_edge(cp, cands[c].triangles)));
-    FitOptions quick = fit_options;
-    quick.max_iterations = 2;
-    quick.min_improvement = -1;  // always both iterations
-    short_fits[c] = fit_surface(cands[c].rows, start, surf, index, fields[c], quick, &suspect_vertices);
-    s.mean_l1 = short_fits[c].mean_residuals[static_cast<std::size_t>(short_fits[c].best)] * to_rel;
+    s.mean_l1 = mean_distance(cands[c].mesh_rows, start, o.level_points, surf, index, suspect_vertices) * to_rel;
     res.scores.push_back(s);
     if (!o.force_level.empty()) {
       if (cands[c].name == o.force_level) winner = c;
@@ -202,10 +215,10 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       winner = c;
     }
   }
-  // One subdivision only when it is clearly better: with 4x fewer samples it fits any surface
-  // more easily, and real suspects are mostly two or more levels deep (paper: l0 = 2).
+  // One subdivision only when it is clearly better: real suspects are mostly two or more levels
+  // deep (paper: l0 = 2), and the mark alone moves every candidate by about as much.
   if (o.force_level.empty() && level1 < cands.size() &&
-      (winner == cands.size() || res.scores[level1].mean_l1 < 0.5 * res.scores[winner].mean_l1))
+      (winner == cands.size() || res.scores[level1].mean_l1 < 0.7 * res.scores[winner].mean_l1))
     winner = level1;
   if (winner == cands.size())
     throw UsageError("unknown synchronisation level '" + o.force_level + "' (expected 1, 2, 3 or limit)");
@@ -213,16 +226,17 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   res.level = win.name;
   res.timings_ms["levels"] = ms_since(t0);
 
-  // ---- 4. surface fit of the winner to convergence ------------------------------------------
+  // ---- 4. surface fit of the winner ----------------------------------------------------------
   t0 = Clock::now();
-  const FitResult& first = short_fits[winner];
-  for (std::size_t i = 0; i < first.residuals.size(); ++i) res.residuals.push_back(first.residuals[i] * to_rel);
-  res.iterations = first.iterations;
-  FitOptions fo = fit_options;
-  fo.max_iterations = std::max(0, o.fit.max_iterations - first.iterations);
-  const FitResult fr = fit_surface(win.rows, first.cage, surf, index, fields[winner], fo, &suspect_vertices);
-  for (std::size_t i = 1; i < fr.residuals.size(); ++i) res.residuals.push_back(fr.residuals[i] * to_rel);
-  res.iterations += fr.iterations;
+  FitOptions fo = o.fit;
+  if (fo.prior_amplitude <= 0 && o.prior_fraction > 0) fo.prior_amplitude = o.prior_fraction * side / res.registration.s;
+  const Eigen::SparseMatrix<double> smoothing = cage_smoothing_operator(reference.topology);
+  const double cand_edge = mean_edge(win.mesh_rows * start, win.triangles);
+  CurvatureField field(surf, std::max(2.0 * surf.mean_edge_length, o.curvature_radius * cand_edge));
+  const FitProblem problem{&win.mesh_rows, win.forward_rows, &win.triangles, &start, &smoothing};
+  const FitResult fr = fit_surface(problem, start, surf, index, field, suspect_vertices, fo);
+  for (double r : fr.residuals) res.residuals.push_back(r * to_rel);
+  res.iterations = fr.iterations;
   const Positions cage = fr.cage;
   res.mode = "surface";
   res.timings_ms["fit"] = ms_since(t0);

@@ -15,8 +15,9 @@
 ///    every vertex), else by nearest neighbours grown over the edges (sync/vertex_match.h).
 ///    Accepted only when the residual shows the vertices really are the refined ones. This also
 ///    recovers the tangential part of the mark, which no distance to the surface can see.
-/// 3. Otherwise level detection (sync/level.h): two fitting iterations of every smooth candidate
-///    ("1", "2", "3", "limit"); the smallest mean L1 residual wins ("1" only when clearly better).
+/// 3. Otherwise level detection (sync/level.h): the mean L1 distance of every smooth candidate
+///    ("1", "2", "3", "limit") to the suspect after registration; the smallest wins ("1" only
+///    when clearly better).
 /// 4. Surface fit (sync/fit.h, Eq. 12–14) of the winner to convergence, from the registered
 ///    reference cage, curvature by the normal cycle (sync/curvature.h) over a ball of radius
 ///    max(2 × the suspect's mean edge, `curvature_radius` × the candidate's mean edge), with a
@@ -41,6 +42,7 @@ struct SyncOptions {
   std::size_t registration_points = 3000;  ///< suspect area samples moved by ICP
   std::size_t reference_points = 10000;    ///< area samples of the level-2 surface (ICP target)
   double curvature_radius = 1.0;        ///< ball radius, × the candidate mesh's mean edge length
+  std::size_t level_points = 5000;      ///< refined vertices per candidate measured for the level score
   bool vertex_refinement = true;        ///< step 2
   double vertex_count_tolerance = 0.1;  ///< |#suspect − #level| / #level allowed for matching
   double match_fraction = 0.9;          ///< mutual nearest-neighbour share needed for matching

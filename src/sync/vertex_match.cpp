@@ -177,6 +177,8 @@ VertexFit fit_to_vertices(const SparseRows& rows, const std::vector<std::array<s
     ++f.rounds;
     vm = mutual_nearest(rows * f.cage, suspect_index);
     f.rms.push_back(vm.rms);
+    // Not this suspect's vertex set (a remesh with about as many vertices): stop early.
+    if (vm.fraction < 0.5 * min_fraction) break;
     const bool settled = matched <= last_matched && vm.rms >= 0.99 * last_rms;
     last_matched = matched;
     last_rms = vm.rms;
