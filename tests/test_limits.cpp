@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
@@ -12,6 +13,7 @@
 #include "core/limits.h"
 #include "formats/asset.h"
 #include "formats/cage_io.h"
+#include "mesh/mesh.h"
 
 using namespace cagemark;
 namespace fs = std::filesystem;
@@ -192,4 +194,33 @@ TEST(Limits, CliFlagsSetTheLimitsOnEveryCommand) {
   EXPECT_EQ(limits().max_vertices, Limits().max_vertices);
   EXPECT_EQ(run_cli({"inspect", in}, &err), 0) << err;
   fs::remove_all(dir);
+}
+
+TEST(Limits, HugePolygonsAreCheckedInLinearTime) {
+  // One polygon of a million vertices (as a 22 MB OBJ would give, within every default limit):
+  // validation used to compare every pair of its corners (5e11 comparisons, hours); it must be
+  // linear (a fraction of a second here; the bound leaves room for sanitizer builds).
+  const std::uint32_t n = 1'000'000;
+  Topology t;
+  t.num_vertices = n;
+  t.face_sizes = {n};
+  t.face_vertices.resize(n);
+  Positions p(n, 3);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    t.face_vertices[i] = i;
+    const double a = 6.283185307179586 * i / n;
+    p.row(i) << std::cos(a), std::sin(a), 0;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_NO_THROW(validate_mesh(t, p));
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_LT(s, 30.0) << "validating one " << n << "-gon took " << s << " s";
+  // A repeated corner is still found, at the very end of the polygon.
+  t.face_vertices.back() = 16;
+  try {
+    validate_mesh(t, p);
+    ADD_FAILURE() << "a repeated corner was not found";
+  } catch (const InputError& e) {
+    EXPECT_TRUE(contains(e.what(), "face 0 is degenerate: it uses vertex 16 twice")) << e.what();
+  }
 }

@@ -176,3 +176,48 @@ TEST_F(Security, EditedAndForgedRecordsAreRefused) {
   write_file_atomic(p("compact.json"), nlohmann::json::parse(read_file(rec)).dump());
   EXPECT_EQ(verify(p("compact.json"), key).code, 0);
 }
+
+TEST_F(Security, GltfReadsNothingOutsideItsFolder) {
+  // An octahedron glTF whose buffer is an external file: 6 float32 VEC3 + 24 uint16 indices.
+  const float v[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  const std::uint16_t f[24] = {0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5};
+  std::string bin(reinterpret_cast<const char*>(v), sizeof v);
+  bin.append(reinterpret_cast<const char*>(f), sizeof f);
+  auto gltf = [&](const std::string& uri) {
+    nlohmann::json j = {
+        {"asset", {{"version", "2.0"}}},
+        {"meshes", {{{"primitives", {{{"attributes", {{"POSITION", 0}}}, {"indices", 1}}}}}}},
+        {"buffers", {{{"byteLength", bin.size()}, {"uri", uri}}}},
+        {"bufferViews", {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 72}},
+                         {{"buffer", 0}, {"byteOffset", 72}, {"byteLength", 48}}}},
+        {"accessors", {{{"bufferView", 0}, {"componentType", 5126}, {"count", 6}, {"type", "VEC3"},
+                        {"min", {-1, -1, -1}}, {"max", {1, 1, 1}}},
+                       {{"bufferView", 1}, {"componentType", 5123}, {"count", 24}, {"type", "SCALAR"}}}}};
+    return j.dump();
+  };
+  fs::create_directories(dir / "asset" / "sub");
+  fs::create_directories(dir / "outside");
+  write_file_atomic(p("outside/secret.bin"), bin);
+  const std::string asset = p("asset/octa.gltf");
+  auto inspect = [&](const std::string& uri) {
+    write_file_atomic(asset, gltf(uri));
+    return cli({"inspect", asset});
+  };
+  // A symbolic link inside the folder that leads out of it is refused, as are '..' escapes.
+  fs::create_symlink(fs::path("..") / "outside" / "secret.bin", dir / "asset" / "octa.bin");
+  Result link = inspect("octa.bin");
+  EXPECT_EQ(link.code, 3) << link.err;
+  EXPECT_TRUE(contains(link.err, "resolves outside the asset's folder")) << link.err;
+  Result up = inspect("sub/../../outside/secret.bin");
+  EXPECT_EQ(up.code, 3);
+  EXPECT_TRUE(contains(up.err, "leaves the asset's folder through '..'")) << up.err;
+  // The same bytes as a real file inside the folder (also in a subfolder) are read.
+  fs::remove(dir / "asset" / "octa.bin");
+  write_file_atomic(p("asset/octa.bin"), bin);
+  Result ok = inspect("octa.bin");
+  EXPECT_EQ(ok.code, 0) << ok.err;
+  EXPECT_TRUE(contains(ok.out, "6 vertices")) << ok.out;
+  write_file_atomic(p("asset/sub/octa.bin"), bin);
+  EXPECT_EQ(inspect("sub/octa.bin").code, 0);
+  EXPECT_EQ(inspect("sub%2Focta.bin").code, 0);  // percent-encoded '/' stays inside too
+}

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numeric>
 #include <sstream>
 #include <unordered_map>
@@ -38,17 +39,20 @@ void check_faces(const Topology& t) {
     throw InputError("face index list has " + std::to_string(t.face_vertices.size()) +
                      " entries but the face sizes add up to " + std::to_string(total));
   const auto off = t.face_offsets();
+  // The last face that used each vertex: a repeat is found in time linear in the face size (a
+  // pairwise test is quadratic: one 60000-gon took a second, a hostile 6M-gon would take hours).
+  std::vector<std::size_t> used_by(t.num_vertices, SIZE_MAX);
   for (std::size_t f = 0; f < t.num_faces(); ++f) {
     for (std::size_t i = off[f]; i < off[f + 1]; ++i) {
       if (t.face_vertices[i] >= t.num_vertices)
         throw InputError("face " + std::to_string(f) + " references vertex " +
                          std::to_string(t.face_vertices[i]) + " but the cage has only " +
                          std::to_string(t.num_vertices) + " vertices (0-based)");
-      for (std::size_t j = off[f]; j < i; ++j)
-        if (t.face_vertices[j] == t.face_vertices[i])
-          throw InputError("face " + std::to_string(f) + " is degenerate: it uses vertex " +
-                           std::to_string(t.face_vertices[i]) +
-                           " twice; every face needs distinct vertices");
+      if (used_by[t.face_vertices[i]] == f)
+        throw InputError("face " + std::to_string(f) + " is degenerate: it uses vertex " +
+                         std::to_string(t.face_vertices[i]) +
+                         " twice; every face needs distinct vertices");
+      used_by[t.face_vertices[i]] = f;
     }
   }
 }
