@@ -12,3 +12,11 @@ cagemark_bench(bench_ecc cagemark_ecc)
 cagemark_bench(bench_spectral cagemark_spectral)
 cagemark_bench(bench_subdiv cagemark_subdiv cagemark_metrics)
 cagemark_bench(bench_watermark cagemark_watermark)
+
+# Bulk verify throughput against registries of 1k/10k/100k records (issue 5): one whole bulk run
+# per measurement, so a plain program rather than a Google Benchmark (scripts/bench_bulk.sh).
+add_executable(bench_bulk bench_bulk.cpp)
+target_link_libraries(bench_bulk PRIVATE cagemark_bulk cagemark_attacks TBB::tbb)
+target_compile_definitions(bench_bulk PRIVATE CAGEMARK_SHARED_DATA="${CAGEMARK_SHARED_DATA}"
+                           CAGEMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+cagemark_warnings(bench_bulk)

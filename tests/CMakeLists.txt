@@ -64,3 +64,9 @@ option(CAGEMARK_FUZZ "Build the libFuzzer targets in fuzz/ (needs clang and CAGE
 if(CAGEMARK_FUZZ)
   add_subdirectory(${PROJECT_SOURCE_DIR}/fuzz ${PROJECT_BINARY_DIR}/fuzz)
 endif()
+cagemark_test(test_registry cagemark_registry cagemark_attacks cagemark_pipeline)
+cagemark_test(test_bulk cagemark_cli cagemark_bulk cagemark_attacks)
+if(TARGET test_bulk)
+  add_dependencies(test_bulk cagemark)  # the concurrency test runs two real processes
+endif()
+cagemark_test(test_report cagemark_cli cagemark_bulk)

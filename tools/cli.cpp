@@ -10,6 +10,7 @@
 #include "key.h"
 #include "limit_options.h"
 #include "bench_command.h"
+#include "bulk_commands.h"
 
 namespace cagemark {
 
@@ -79,7 +80,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   auto* embed = app.add_subcommand("embed", "Hide a message in a cage and write the marked asset plus its reference record");
   embed->add_option("input", eo.input, "Asset to mark: .obj (OpenSubdiv tags), .off, .ply, .gltf, .glb (plain, Draco, quantized), .drc, .usda; every cage large enough gets a mark")->required();
   embed->add_option("output", eo.output, "Marked cage to write (format from its extension; same format keeps every byte but the coordinates)")->required();
-  embed->add_option("--message,-m", e_message, "Message: text (its UTF-8 bytes) or hex as hex:0123abcd / 0x0123abcd; left-padded with zero bits to --bits")->required();
+  embed->add_option("--message,-m", e_message, "Message: text (its UTF-8 bytes) or hex as hex:0123abcd / 0x0123abcd; left-padded with zero bits to --bits (a folder: for every asset)");
   embed->add_option("--bits,-k", eo.watermark.bits, "Payload size k in bits, 1..64")->default_val(32)->check(CLI::Range(1, 64));
   embed->add_option("--strength,-a", eo.watermark.alpha, "Strength alpha, as a fraction of the bounding box's largest side (paper: 0.005)")->default_val(kDefaultAlpha)->check(CLI::Range(0.0, 1.0));
   embed->add_option("--threshold,-T", eo.watermark.T, "LFF threshold T (Eq. 10): coefficients below T get a linearly rising strength; 0 = n/10")->default_val(0);
@@ -102,19 +103,39 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   embed->add_flag("--no-draco", eo.write.no_draco, "Draco input: write the marked asset without Draco compression");
   embed->add_option("--key-file", e_key, kKeyHelp);
   embed->add_flag("--json", e_json, "Print a JSON report (record, output, distortion {l1,l2,linf}, cages, timings_ms)");
+  BulkEmbedArgs eb;  // batch embed: INPUT and OUTPUT are folders (docs/bulk.md)
+  embed->add_option("--registry", eb.registry, "Registry (SQLite) to add the record(s) to; created when missing");
+  embed->add_option("--files-from", eb.files_from, "Mark only the files listed (one per line, relative to INPUT; - = stdin)");
+  embed->add_option("--messages", eb.messages_csv, "CSV of relative path,message[,recipient] per asset");
+  embed->add_option("--recipient", eb.recipient, "Derive each asset's message from this recipient id (keyed PRF, docs/bulk.md)");
+  embed->add_flag("--fail-on-marked", eb.fail_on_marked, "Refuse (and fail on) assets that already carry a recorded mark instead of skipping them");
+  embed->add_flag("--sidecars", eb.sidecars, "Folder batch: also keep OUTPUT.cagemark.json next to each marked asset");
+  embed->add_flag("--no-mark-check", eb.no_mark_check, "Folder batch: detect already-marked inputs by hash only (skip verifying them against the registry)");
+  embed->add_flag("--no-copy", eb.no_copy, "Folder batch: do not copy files that are not assets (textures, buffers) to OUTPUT");
+  embed->add_flag("--jsonl", eb.jsonl, "Folder batch: one JSON line per file");
+  embed->add_option("--jobs,-j", eb.jobs, "Folder batch: worker threads (0 = all cores)")->default_val(0);
 
   // ---- verify ----
   VerifyOptions vo;
   std::string v_align = "affine", v_key, v_solver = "auto";
   bool v_json = false;
-  auto* verify = app.add_subcommand("verify", "Check a suspect against a reference record; exit 0 if the mark is detected, 1 if not");
-  verify->add_option("suspect", vo.suspect, "Suspect cage (any supported format; may be reordered, moved, noised, scaled, quantised)")->required();
-  verify->add_option("--record,-r", vo.record, "Reference record written by embed")->required();
+  BulkVerifyArgs vb;
+  auto* verify = app.add_subcommand("verify", "Check suspects against a reference record or a registry; exit 0 if a mark is detected, 1 if not (3: some suspect unreadable)");
+  verify->add_option("suspects", vb.paths, "Suspect assets (any supported format; may be reordered, moved, noised, scaled, quantised); folders are searched recursively");
+  verify->add_option("--record,-r", vo.record, "Reference record written by embed");
   verify->add_option("--align", v_align, "Global fit onto the reference once vertices correspond: affine (removes non-uniform scaling; our extension), similarity (pose only), none (paper Sec. 4.3)")->default_val("affine")->check(CLI::IsMember({"affine", "similarity", "none"}));
   verify->add_option("--max-false-alarm", vo.threshold, "Detected when the false-alarm probability is below this")->default_val(kDefaultThreshold);
   verify->add_option("--solver", v_solver, "Eigensolver, as for embed")->default_val("auto");
   verify->add_option("--key-file", v_key, kKeyHelp);
   verify->add_flag("--json", v_json, "Print JSON: detected, message (hex), bits_total, bits_matched, correlation (Eq. 20, %), false_alarm_probability, cages[]");
+  verify->add_option("--registry", vb.registry, "Identify each suspect among the records of this registry (asset, recipient)");
+  verify->add_option("--files-from", vb.files_from, "Also verify the paths listed in FILE (one per line; - = stdin)");
+  verify->add_flag("--jsonl", vb.jsonl, "One JSON line per suspect (schema cagemark-verify-line v1)");
+  verify->add_option("--report", vb.report, "Also write an HTML report with distance heat maps (side files in REPORT_files/)");
+  verify->add_option("--jobs,-j", vb.jobs, "Worker threads (0 = all cores)")->default_val(0);
+  verify->add_option("--shard", vb.shard, "Verify only shard I of N (I/N, 0-based; by a hash of each suspect's path)");
+  verify->add_option("--max-candidates", vb.max_candidates, "Registry: candidate assets tried per suspect mesh")->default_val(8)->check(CLI::Range(1, 100000));
+  verify->add_flag("--exhaustive", vb.exhaustive, "Registry: try every record of the key, not only the signature index's candidates");
 
   // ---- attack ----
   AttackArgs aa;
@@ -196,6 +217,24 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   bench->add_option("--bits,-k", ba.bits, "Payload bits (paper: 32)")->default_val(32)->check(CLI::Range(1, 64));
   bench->add_option("--strength,-a", ba.alpha, "Strength alpha (paper: 0.005)")->default_val(0.005);
 
+  // ---- registry ----
+  std::string r_path, r_dir, r_key;
+  std::vector<std::string> r_files;
+  bool r_json = false;
+  auto* registry = app.add_subcommand("registry", "Records in a registry: list, export as sidecar JSON files, import");
+  registry->require_subcommand(1);
+  auto* r_list = registry->add_subcommand("list", "List the records (id, key, message, recipient, asset)");
+  r_list->add_option("registry", r_path, "Registry file")->required();
+  r_list->add_flag("--json", r_json, "Print JSON");
+  auto* r_export = registry->add_subcommand("export", "Write every record as DIR/<id>-<asset>.cagemark.json plus registry-index.jsonl");
+  r_export->add_option("registry", r_path, "Registry file")->required();
+  r_export->add_option("dir", r_dir, "Output folder")->required();
+  auto* r_import = registry->add_subcommand("import", "Authenticate record files and add them (created when missing)");
+  r_import->add_option("registry", r_path, "Registry file")->required();
+  r_import->add_option("files", r_files, "Record files (.cagemark.json)")->required();
+  r_import->add_option("--key-file", r_key, kKeyHelp);
+  r_import->add_flag("--json", r_json, "Print JSON");
+
   // Hostile-input limits (core/limits.h): the same flags on every command.
   Limits lim = limits();
   for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
@@ -239,6 +278,11 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
       eo.spectral.solver = parse_solver(e_solver);
       eo.distortion = !e_no_distortion;
       eo.self_check = !e_no_self_check;
+      if (embed_is_bulk(eo.input, eb)) {
+        eo.key = load_key(e_key, err);
+        return cmd_embed_bulk(eb, eo, e_message, e_json, out, err);
+      }
+      if (e_message.empty()) throw UsageError("embed needs --message M (for a folder also --messages CSV or --recipient ID)");
       eo.message = parse_message(e_message, eo.watermark.bits);
       eo.key = load_key(e_key, err);
       return cmd_embed(eo, e_json, out, err);
@@ -247,6 +291,9 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
       vo.align = parse_align(v_align);
       vo.spectral.solver = parse_solver(v_solver);
       vo.key = load_key(v_key, err);
+      if (verify_is_bulk(vb)) return cmd_verify_bulk(vb, vo, v_json, out, err);
+      if (vo.record.empty()) throw UsageError("verify needs --record PATH (or --registry REG)");
+      vo.suspect = vb.paths.at(0);
       return cmd_verify(vo, v_json, out, err);
     }
     if (*attack) {
@@ -288,6 +335,9 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
     if (*convert) return cmd_convert(c_in, c_out, c_json, out, err);
     if (*subdivide) return cmd_subdivide(sa, out, err);
     if (*bench_draco) return cmd_bench_draco(bd, out, err);
+    if (*r_list) return cmd_registry_list(r_path, r_json, out, err);
+    if (*r_export) return cmd_registry_export(r_path, r_dir, out, err);
+    if (*r_import) return cmd_registry_import(r_path, r_files, load_key(r_key, err), r_json, out, err);
     if (*bench) {
       std::stringstream ss(b_attacks);
       std::string item;

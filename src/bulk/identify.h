@@ -1,0 +1,123 @@
+#pragma once
+/// \file identify.h
+/// 1:N identification: which recorded asset, and which message (recipient), a suspect carries.
+///
+/// For each mesh of the suspect: candidate groups come from the registry's indexes (the file's
+/// SHA-256 among recorded outputs, the surface signature's range query, the counts + affine
+/// vertex signature), never from a scan unless `exhaustive`. A group is every record sharing one
+/// original cage and plan — all recipients of one asset — so the suspect is brought into
+/// correspondence and decoded once per group, and the decoded bits are compared with each
+/// member's message. The best member's false-alarm probability (already corrected for the
+/// vertex maps tried) is then corrected for the number of records tried:
+/// 1 − (1 − p)^N (watermark/detection.h).
+#include <cstdint>
+#include <list>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "formats/asset.h"
+#include "pipeline/verify.h"
+#include "registry/registry.h"
+
+namespace cagemark {
+
+struct IdentifyOptions {
+  Bytes key;
+  double threshold = kDefaultThreshold;
+  Align align = Align::Affine;
+  SpectralOptions spectral;
+  SignatureTolerance tolerance;
+  std::size_t max_groups = 8;       ///< candidate groups tried per suspect mesh (nearest first)
+  /// Of those, at most this many whose cage has another vertex count than the suspect (±10 %):
+  /// they need synchronisation (a tessellated suspect), by far the costliest step.
+  std::size_t max_sync = 2;
+  std::size_t max_affine = 4;       ///< second-tier candidates from counts + affine moments
+  /// Stop trying candidates once the best record's false-alarm probability, multiplied by the
+  /// number of records of the key in the whole registry, is below the threshold: the verdict
+  /// would then be the same had every record been tried (the reported probability is corrected
+  /// for the records actually tried). Off: every candidate is tried.
+  bool early_stop = true;
+  bool exhaustive = false;          ///< try every group of the key (a scan; for small registries)
+  std::size_t cache_bytes = std::size_t(1) << 30;  ///< bound on cached spectral analyses
+};
+
+/// A reference cage ready for extraction: the authenticated record's cage with its plan's β
+/// recomputed, and its spectral analysis (shared by every suspect tried against it).
+struct ReferenceCage {
+  std::int64_t record_id = 0;      ///< 0 for a record given by path
+  std::string asset;               ///< registry asset column, or the record's output path
+  CageRecord cage;
+  CageAnalysis analysis;
+};
+
+/// The answer for one suspect.
+struct Identification {
+  bool detected = false;
+  std::string reason;                  ///< why nothing was detected, when there is one reason
+  std::int64_t record_id = 0;          ///< best record (0: none tried, or a record file)
+  std::string asset, recipient;        ///< of the best record
+  std::size_t suspect_mesh = 0;
+  CageVerdict verdict;                 ///< best record: bits, correlation, correspondence, fit
+  double false_alarm_probability = 1;  ///< corrected for records_tried
+  double single_false_alarm_probability = 1;  ///< the best record alone
+  std::size_t records_tried = 0, groups_tried = 0;
+  std::string via;                     ///< how the best group was found ("sha256", "surface:2", ...)
+  double index_ms = 0;                 ///< spent finding candidates (signatures + registry queries)
+  /// Synchronisation of a tessellated suspect (Correspondence::details: detected level, mode,
+  /// residuals, ...); null for suspects matched vertex to vertex.
+  nlohmann::json sync;
+  /// For the report: the reference and the suspect's cage fitted onto it (#V by 3, reference
+  /// order and frame; empty when no correspondence was found).
+  std::shared_ptr<const ReferenceCage> reference;
+  Positions fitted;
+};
+
+/// Where references come from: a registry (with its indexes) or a fixed list of records given by
+/// path (`verify --record`: every cage of every record is tried, and N counts those records).
+class Identifier {
+ public:
+  Identifier(Registry& registry, IdentifyOptions options);
+  /// `records`: (display name, record text) pairs, authenticated here. RecordError when one is
+  /// tampered; a record of another key is skipped with its reason kept for the answers.
+  Identifier(const std::vector<std::pair<std::string, std::string>>& records, IdentifyOptions options);
+
+  /// Identifies a suspect asset; `sha256` is the hex SHA-256 of its file (for the byte-copy
+  /// index; may be empty). Thread-safe.
+  Identification identify(const Asset& suspect, const std::string& sha256);
+
+  std::size_t reference_count() const;  ///< records in the registry / records given
+  const IdentifyOptions& options() const { return options_; }
+
+ private:
+  struct Group {
+    CageCandidate representative;
+    std::vector<CageCandidate> members;
+  };
+  std::vector<Group> groups_for(const AssetMesh& mesh, const std::string& sha256);
+  std::shared_ptr<const ReferenceCage> reference(const CageCandidate& c);
+  void try_group(const Group& g, const AssetMesh& mesh, std::size_t mesh_index, Identification& best);
+
+  Registry* registry_ = nullptr;
+  IdentifyOptions options_;
+  std::string key_id_;
+  std::vector<std::shared_ptr<const ReferenceCage>> fixed_;  ///< record-file mode
+  std::size_t fixed_records_ = 0;
+  std::size_t key_records_ = 0;                              ///< registry mode: records of the key
+  std::string fixed_reason_;                                 ///< e.g. the record's key differs
+
+  // LRU cache of references by group key, bounded by the bytes of their bases.
+  std::mutex cache_mutex_;
+  std::list<std::string> lru_;
+  struct Cached {
+    std::shared_ptr<const ReferenceCage> ref;
+    std::list<std::string>::iterator pos;
+    std::size_t bytes = 0;
+  };
+  std::map<std::string, Cached> cache_;
+  std::size_t cache_used_ = 0;
+};
+
+}  // namespace cagemark
