@@ -45,34 +45,64 @@ Positions global_fit(const Positions& suspect, const Positions& reference, Align
 
 /// Suspects that went through Draco or a welding optimiser: vertex order changed and the count
 /// too (duplicates merged, vertices collapsed by quantisation, degenerate faces dropped,
-/// non-manifold vertices split, polygons triangulated), so no bijection exists. Once ICP has
-/// undone the pose, each reference vertex takes its nearest suspect vertex; a vertex merged
-/// away just reads its neighbour's position (noise the code absorbs). Only for counts from 80 %
-/// to 125 % of the reference's (Draco quantises each primitive on its own grid, so vertices on
-/// the seams between primitives no longer weld: +11 % on the Cesium Milk Truck), and only when
-/// the vertices really coincide (median distance under 1 % of the bounding box side, Draco at
-/// 7 bits and finer): a remeshed or different surface is left to synchronisation.
-bool nearest_vertex_order(const Cage& reference, const Positions& sp, Positions& ordered,
-                          std::string& reason) {
+/// non-manifold vertices split, polygons triangulated, primitives quantised on separate grids
+/// so that their seams no longer weld: +11 % on the Cesium Milk Truck), so no bijection exists.
+/// Each reference vertex takes its nearest suspect vertex; a vertex merged away just reads its
+/// neighbour's position (noise the code absorbs). Accepted only for counts from 80 % to 125 %
+/// of the reference's, when the vertices nearly coincide (median distance under 2 % of the
+/// bounding box side: the mark's displacement plus Draco's rounding at 6 bits and finer), and
+/// when the suspect's faces are the reference's (at least half of them have their corners'
+/// nearest reference vertices in one reference face): a remeshed surface of a similar count
+/// fails that and is left to synchronisation. The suspect is first taken as it is (pipelines
+/// keep the mesh's space, and ICP could turn a symmetric cage, such as two equal wheels, onto
+/// itself), then registered by ICP.
+bool nearest_vertex_order(const Cage& reference, const Topology& st, const Positions& sp,
+                          Positions& ordered, std::string& reason) {
   const double nr = static_cast<double>(reference.num_vertices()), ns = static_cast<double>(sp.rows());
-  if (sp.rows() < 3 || ns < 0.8 * nr || ns > 1.25 * nr) return false;
-  const IcpResult icp = align_icp(sp, reference.positions);
-  const PointIndex index(icp.transform.apply(sp));
-  ordered.resize(reference.positions.rows(), 3);
-  std::vector<double> d(static_cast<std::size_t>(reference.positions.rows()));
-  for (Eigen::Index r = 0; r < reference.positions.rows(); ++r) {
-    const PointIndex::Neighbour n = index.nearest(reference.positions.row(r).transpose());
-    ordered.row(r) = sp.row(n.index);
-    d[static_cast<std::size_t>(r)] = std::sqrt(n.squared_distance);
-  }
-  std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+  if (sp.rows() < 3 || ns < 0.8 * nr || ns > 1.25 * nr || st.num_faces() == 0) return false;
   const double side = bounding_box(reference.positions).largest_side();
-  if (d[d.size() / 2] > 0.01 * side) {
-    reason = "suspect has nearly the reference's vertex count but its vertices are not near the "
-             "reference's after registration (a different mesh)";
-    return false;
-  }
-  return true;
+  const Topology& rt = reference.topology;
+  std::vector<std::vector<std::uint32_t>> faces_of(rt.num_vertices);
+  const std::vector<std::size_t> roff = rt.face_offsets(), soff = st.face_offsets();
+  for (std::size_t f = 0; f < rt.num_faces(); ++f)
+    for (std::size_t i = roff[f]; i < roff[f + 1]; ++i) faces_of[rt.face_vertices[i]].push_back(static_cast<std::uint32_t>(f));
+  const PointIndex ref_index(reference.positions);
+  auto fits = [&](const Positions& moved) {
+    const PointIndex index(moved);
+    ordered.resize(reference.positions.rows(), 3);
+    std::vector<double> d(static_cast<std::size_t>(reference.positions.rows()));
+    for (Eigen::Index r = 0; r < reference.positions.rows(); ++r) {
+      const PointIndex::Neighbour n = index.nearest(reference.positions.row(r).transpose());
+      ordered.row(r) = sp.row(n.index);
+      d[static_cast<std::size_t>(r)] = std::sqrt(n.squared_distance);
+    }
+    std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+    if (d[d.size() / 2] > 0.02 * side) return false;
+    std::vector<std::uint32_t> near(static_cast<std::size_t>(moved.rows()));
+    for (Eigen::Index v = 0; v < moved.rows(); ++v) near[static_cast<std::size_t>(v)] = ref_index.nearest(moved.row(v).transpose()).index;
+    std::size_t inside = 0;
+    for (std::size_t f = 0; f < st.num_faces(); ++f) {
+      const std::uint32_t first = near[st.face_vertices[soff[f]]];
+      for (std::uint32_t rf : faces_of[first]) {
+        bool all = true;
+        for (std::size_t i = soff[f] + 1; i < soff[f + 1] && all; ++i) {
+          const std::uint32_t r = near[st.face_vertices[i]];
+          all = std::find(rt.face_vertices.begin() + static_cast<std::ptrdiff_t>(roff[rf]),
+                          rt.face_vertices.begin() + static_cast<std::ptrdiff_t>(roff[rf + 1]), r) !=
+                rt.face_vertices.begin() + static_cast<std::ptrdiff_t>(roff[rf + 1]);
+        }
+        if (all) {
+          ++inside;
+          break;
+        }
+      }
+    }
+    return 2 * inside >= st.num_faces();
+  };
+  if (fits(sp) || fits(align_icp(sp, reference.positions).transform.apply(sp))) return true;
+  reason = "suspect has nearly the reference's vertex count but its vertices and faces are not "
+           "the reference's, as it is or after registration";
+  return false;
 }
 
 }  // namespace
@@ -99,7 +129,7 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
       return out;
     };
     if (maps.empty()) {
-      if (nearest_vertex_order(reference, sp, ordered, c.reason)) c.method = "nearest";
+      if (nearest_vertex_order(reference, st, sp, ordered, c.reason)) c.method = "nearest";
     } else {
       ordered = reorder_rows(maps[0]);
       c.method = "registration";
@@ -112,9 +142,9 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
     // topologically the wrong way round; the nearest-vertex order is one more candidate.
     Positions near;
     std::string unused;
-    if (!maps.empty() && nearest_vertex_order(reference, sp, near, unused))
+    if (!maps.empty() && nearest_vertex_order(reference, st, sp, near, unused))
       c.alternatives.push_back(global_fit(near, reference.positions, align));
-  } else if (nearest_vertex_order(reference, sp, ordered, c.reason)) {
+  } else if (nearest_vertex_order(reference, st, sp, ordered, c.reason)) {
     c.method = "nearest";  // Draco / welded copy: order and count changed (see above)
     if (align == Align::None) align = Align::Similarity;
   }
