@@ -19,7 +19,9 @@
 #include "core/file_io.h"
 #include "formats/asset.h"
 #include "formats/draco/draco_attack.h"
+#include "formats/draco/draco_codec.h"
 #include "formats/gltf/gltf_accessor.h"
+#include "formats/gltf/gltf_asset.h"
 #include "formats/gltf/gltf_document.h"
 #include "mesh/mesh.h"
 #include "pipeline/embed.h"
@@ -314,7 +316,7 @@ TEST_F(Gltf, OutputBesideTheInputNeverOverwritesIt) {
 }
 
 TEST_F(Gltf, DracoWrittenBackAsDracoOrUncompressed) {
-  NEED(kBoxDraco);
+  NEED(kTruckDraco);
   auto a = read_asset(data(kBoxDraco));
   const std::vector<Positions> pos = moved_all(*a);
   Cage target = a->meshes[0].cage;
@@ -489,4 +491,50 @@ TEST_F(Gltf, DracoAttackedCopiesVerify) {
   const VerifyReport v8 = verify_file(vo);
   expect_full(v8, 1);
   EXPECT_EQ(v8.cages[0].correspondence, "nearest");
+}
+
+TEST_F(Gltf, DracoPrimitivesShareOneGrid) {
+  // One mesh, two Draco primitives (the two halves of the vase, seam vertices in both), encoded
+  // on one grid so that the seam is welded. Re-encoded after a move, the primitives must again
+  // share a grid: Draco's own grid per primitive would put the seam vertices apart (a crack).
+  const Cage vase = read_asset(sample("vase.obj"))->meshes[0].cage;
+  const auto tris = fan_triangulate(vase.topology);
+  std::string bin;
+  gltf::Json prims = gltf::Json::array(), views = gltf::Json::array(), accs = gltf::Json::array();
+  const BoundingBox bb = bounding_box(vase.positions);
+  detail::DracoGrid grid;
+  for (int c = 0; c < 3; ++c) grid.origin[c] = static_cast<float>(bb.min(c));
+  grid.range = static_cast<float>(bb.largest_side() * 1.0001);
+  for (int half = 0; half < 2; ++half) {
+    std::vector<std::array<std::uint32_t, 3>> part(tris.begin() + (half ? tris.size() / 2 : 0),
+                                                   half ? tris.end() : tris.begin() + tris.size() / 2);
+    const auto mesh = detail::make_draco_mesh(vase.positions, part);
+    detail::DracoSettings st;
+    st.bits[mesh->attribute(0)->unique_id()] = 12;
+    const std::string stream = detail::encode_draco_mesh(*mesh, st, 0, &grid);
+    views.push_back({{"buffer", 0}, {"byteOffset", bin.size()}, {"byteLength", stream.size()}});
+    bin += stream;
+    while (bin.size() % 4) bin.push_back('\0');
+    const auto back = detail::decode_draco_mesh(stream, "half");
+    const std::size_t a = accs.size();
+    accs.push_back({{"componentType", 5125}, {"count", 3 * back->num_faces()}, {"type", "SCALAR"}});
+    const Positions pts = detail::draco_point_positions(*back);
+    gltf::Json mn = gltf::Json::array(), mx = gltf::Json::array();
+    for (int c = 0; c < 3; ++c) mn.push_back(pts.col(c).minCoeff()), mx.push_back(pts.col(c).maxCoeff());
+    accs.push_back({{"componentType", 5126}, {"count", back->num_points()}, {"type", "VEC3"}, {"min", mn}, {"max", mx}});
+    prims.push_back({{"attributes", {{"POSITION", a + 1}}}, {"indices", a}, {"mode", 4},
+                     {"extensions", {{"KHR_draco_mesh_compression", {{"bufferView", half}, {"attributes", {{"POSITION", 0}}}}}}}});
+  }
+  gltf::Json j = {{"asset", {{"version", "2.0"}}}, {"extensionsUsed", {"KHR_draco_mesh_compression"}},
+                  {"extensionsRequired", {"KHR_draco_mesh_compression"}}, {"buffers", {{{"byteLength", bin.size()}}}},
+                  {"bufferViews", views}, {"accessors", accs}, {"meshes", {{{"primitives", prims}}}},
+                  {"nodes", {{{"mesh", 0}}}}, {"scenes", {{{"nodes", {0}}}}}, {"scene", 0}};
+  gltf::Document none;
+  write_all(gltf::write_container(none, j, {bin}, {true}, p("halves.glb")));
+  auto a = read_asset(p("halves.glb"));
+  ASSERT_EQ(a->meshes.size(), 1u);
+  const std::size_t welded = a->meshes[0].cage.num_vertices();
+  EXPECT_EQ(welded, vase.num_vertices());  // the seam is welded in the input
+  write_all(a->write(p("halves_moved.glb"), moved_all(*a), {}));
+  EXPECT_EQ(read_asset(p("halves_moved.glb"))->meshes[0].cage.num_vertices(), welded);  // and stays so
 }

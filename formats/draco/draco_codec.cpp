@@ -91,7 +91,8 @@ DracoSettings read_draco_settings(std::string_view bytes) {
   return s;
 }
 
-std::string encode_draco_mesh(const draco::Mesh& mesh, const DracoSettings& s, int position_bits) {
+std::string encode_draco_mesh(const draco::Mesh& mesh, const DracoSettings& s, int position_bits,
+                              const DracoGrid* grid) {
   if (position_bits < 0 || position_bits > 30)
     throw UsageError("Draco position quantisation must be 1..30 bits, got " +
                      std::to_string(position_bits));
@@ -106,7 +107,11 @@ std::string encode_draco_mesh(const draco::Mesh& mesh, const DracoSettings& s, i
     if (a->attribute_type() == draco::GeometryAttribute::POSITION && position_bits > 0)
       b = position_bits;
     // Only floating-point attributes are quantised; integer ones are stored losslessly.
-    if (b > 0 && (a->data_type() == draco::DT_FLOAT32 || a->data_type() == draco::DT_FLOAT64))
+    if (b <= 0 || (a->data_type() != draco::DT_FLOAT32 && a->data_type() != draco::DT_FLOAT64)) continue;
+    if (grid && grid->range > 0 && a->attribute_type() == draco::GeometryAttribute::POSITION &&
+        a->num_components() == 3)
+      enc.SetAttributeExplicitQuantization(i, b, 3, grid->origin, grid->range);
+    else
       enc.SetAttributeQuantization(i, b);
   }
   draco::EncoderBuffer out;

@@ -35,11 +35,19 @@ std::unique_ptr<draco::Mesh> decode_draco_mesh(std::string_view bytes, const std
 /// second decode that skips the attribute transforms). Call after decode_draco_mesh succeeded.
 DracoSettings read_draco_settings(std::string_view bytes);
 
+/// One position quantisation grid shared by several streams (the primitives of one glTF mesh):
+/// with it, equal positions in different primitives quantise to the same value, so what was
+/// welded stays welded (Draco's own grid is per stream and opens cracks at primitive seams).
+struct DracoGrid {
+  float origin[3] = {0, 0, 0};  ///< minimum corner of every position quantised on the grid
+  float range = 0;              ///< largest side of their bounding box (> 0)
+};
+
 /// Encodes `mesh` with the given settings; `position_bits` > 0 overrides the POSITION bits
-/// (draco_bits / the attack's Q). Encoder speed 3 (draco_encoder's default -cl 7).
-/// InternalError when Draco refuses the mesh.
+/// (draco_bits / the attack's Q); `grid` (optional) fixes the POSITION grid. Encoder speed 3
+/// (draco_encoder's default -cl 7). InternalError when Draco refuses the mesh.
 std::string encode_draco_mesh(const draco::Mesh& mesh, const DracoSettings& settings,
-                              int position_bits);
+                              int position_bits, const DracoGrid* grid = nullptr);
 
 /// Position of every point (num_points by 3), as doubles (dequantised by the decoder).
 Positions draco_point_positions(const draco::Mesh& mesh);

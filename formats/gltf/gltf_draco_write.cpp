@@ -22,7 +22,31 @@ std::string prim_name(const PrimitivePart& p, const Document& d) {
 
 }  // namespace
 
-void Writer::reencode_draco(const PrimitivePart& part, const Positions* p, int position_bits) {
+detail::DracoGrid Writer::draco_grid(const std::vector<PrimitivePart>& all, int cage, const Positions* p) {
+  Eigen::RowVector3d lo = Eigen::RowVector3d::Constant(1e300), hi = Eigen::RowVector3d::Constant(-1e300);
+  for (const PrimitivePart& q : all) {
+    if (q.cage != cage || q.draco_view < 0 || q.position_accessor < 0) continue;
+    const std::vector<double> pos = read_accessor(d_.model, q.position_accessor, model_bufs_, true);
+    for (std::size_t k = 0; k < q.cage_vertex.size() && 3 * k + 2 < pos.size(); ++k) {
+      Eigen::RowVector3d v(pos[3 * k], pos[3 * k + 1], pos[3 * k + 2]);
+      if (p && q.cage_vertex[k] != detail::kNoVertex) v = p->row(q.cage_vertex[k]);
+      // Draco quantises float32 values: the grid must hold them as floats.
+      for (int c = 0; c < 3; ++c) v(c) = static_cast<float>(v(c));
+      lo = lo.cwiseMin(v);
+      hi = hi.cwiseMax(v);
+    }
+  }
+  detail::DracoGrid g;
+  if (!(hi.x() >= lo.x())) return g;
+  for (int c = 0; c < 3; ++c) g.origin[c] = static_cast<float>(lo(c));
+  // The float origin may sit a rounding above the minimum: widen so every point is inside.
+  const Eigen::RowVector3d o(g.origin[0], g.origin[1], g.origin[2]);
+  g.range = static_cast<float>((hi - o).maxCoeff() * (1 + 1e-6));
+  return g;
+}
+
+void Writer::reencode_draco(const PrimitivePart& part, const Positions* p, int position_bits,
+                            const std::vector<PrimitivePart>& all) {
   const std::string what = prim_name(part, d_);
   Json& pj = primitive_json(part);
   if (pj.contains("targets"))
@@ -40,7 +64,9 @@ void Writer::reencode_draco(const PrimitivePart& part, const Positions* p, int p
         pts.row(static_cast<Eigen::Index>(k)) = p->row(part.cage_vertex[k]);
     detail::set_draco_point_positions(*mesh, pts);
   }
-  const std::string out = detail::encode_draco_mesh(*mesh, detail::read_draco_settings(stream), position_bits);
+  const detail::DracoGrid grid = draco_grid(all, part.cage, p);
+  const std::string out =
+      detail::encode_draco_mesh(*mesh, detail::read_draco_settings(stream), position_bits, &grid);
   replaced_[part.draco_view] = out;
 
   std::unique_ptr<draco::Mesh> back = detail::decode_draco_mesh(out, what + " (re-encoded)");
@@ -153,7 +179,7 @@ std::vector<WrittenFile> GltfAsset::write(const std::string& output,
     if (part.position_accessor < 0) continue;
     if (part.draco_view >= 0) {
       if (options.no_draco) w.decompress_draco(part, p);
-      else if (p) w.reencode_draco(part, p, options.draco_bits);
+      else if (p) w.reencode_draco(part, p, options.draco_bits, prims_);
     } else if (p) {
       w.move_vertices(part, *p);
     }

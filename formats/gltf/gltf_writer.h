@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "formats/gltf/gltf_accessor.h"
+#include "formats/draco/draco_codec.h"
 #include "formats/gltf/gltf_asset.h"
 
 namespace cagemark::gltf {
@@ -20,8 +21,12 @@ class Writer {
   /// InputError when the accessor is shared with another cage that moves it differently.
   void move_vertices(const PrimitivePart& part, const Positions& cage_positions);
   /// Re-encodes a Draco primitive with its vertices moved (`cage_positions` may be null) and the
-  /// input's settings, POSITION bits overridden by `position_bits` > 0.
-  void reencode_draco(const PrimitivePart& part, const Positions* cage_positions, int position_bits);
+  /// input's settings, POSITION bits overridden by `position_bits` > 0; the position grid is
+  /// the one of draco_grid() over all the Draco primitives of the primitive's cage.
+  void reencode_draco(const PrimitivePart& part, const Positions* cage_positions, int position_bits,
+                      const std::vector<PrimitivePart>& all);
+  /// The POSITION grid shared by the Draco primitives of one cage (their moved points' box).
+  detail::DracoGrid draco_grid(const std::vector<PrimitivePart>& all, int cage, const Positions* cage_positions);
   /// Writes a Draco primitive uncompressed (vertices moved when `cage_positions` is given) and
   /// removes its KHR_draco_mesh_compression entry.
   void decompress_draco(const PrimitivePart& part, const Positions* cage_positions);
