@@ -316,7 +316,7 @@ TEST_F(Gltf, OutputBesideTheInputNeverOverwritesIt) {
 }
 
 TEST_F(Gltf, DracoWrittenBackAsDracoOrUncompressed) {
-  NEED(kTruckDraco);
+  NEED(kBoxDraco);
   auto a = read_asset(data(kBoxDraco));
   const std::vector<Positions> pos = moved_all(*a);
   Cage target = a->meshes[0].cage;

@@ -32,7 +32,9 @@
 /// BYTE). An accessor whose changed elements have no storage (sparse without a buffer view) is
 /// rewritten as a plain accessor. Draco input goes out as Draco: each marked primitive is
 /// re-encoded with the Draco encoder (edgebreaker or the input's method, the input's
-/// quantisation bits per attribute, or AssetWriteOptions::draco_bits for POSITION), and the
+/// quantisation bits per attribute, or AssetWriteOptions::draco_bits for POSITION; the Draco
+/// primitives of one cage share one position grid over the cage's box, so seams welded between
+/// primitives stay welded, where Draco's own per-primitive grids would crack them), and the
 /// accessors' counts and min/max follow the new stream; a Draco primitive with morph targets
 /// cannot be re-encoded (Draco reorders vertices) and needs no_draco. With no_draco every
 /// Draco primitive is written uncompressed and KHR_draco_mesh_compression is removed.
