@@ -1,6 +1,5 @@
 // Google Benchmark: soft Viterbi decoding of a 32-bit payload (the paper's k = 32) for the
-// codes cagemark uses. Not wired into CMake by the ecc module; link cagemark_ecc and
-// benchmark::benchmark_main to run it.
+// codes cagemark uses (bench/CMakeLists.txt builds it as bench_ecc).
 #include <benchmark/benchmark.h>
 
 #include <cstdint>
@@ -39,3 +38,4 @@ void BM_ViterbiDecode32(benchmark::State& state) {
 BENCHMARK(BM_ViterbiDecode32)->ArgNames({"K", "n"})->Args({3, 2})->Args({3, 3})->Args({7, 2})->Args({7, 3});
 
 }  // namespace
+BENCHMARK_MAIN();
