@@ -6,9 +6,17 @@
 #include <filesystem>
 #include <map>
 
+#include "attacks/attacks.h"
+#include "attacks/tessellate.h"
 #include "core/error.h"
+#include "formats/cage_io.h"
+#include "metrics/distortion.h"
+#include "pipeline/suspect.h"
+#include "registration/transform.h"
 #include "sync/curvature.h"
 #include "sync/surface.h"
+#include "sync/synchronise.h"
+#include "watermark/mark.h"
 
 using namespace cagemark;
 
@@ -78,6 +86,66 @@ SurfaceMesh cylinder(double r, double h, int nu, int nv) {
   return make_surface(std::move(p), std::move(f));
 }
 
+// A closed, bumpy torus cage of nu × nv quads (Catmull-Clark): smooth and without symmetry.
+Cage torus_cage(int nu, int nv) {
+  Cage c;
+  c.name = "torus";
+  c.topology.num_vertices = static_cast<std::size_t>(nu * nv);
+  c.positions.resize(nu * nv, 3);
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      const double u = 2 * kPi * i / nu, v = 2 * kPi * j / nv;
+      const double r = 0.35 * (1 + 0.25 * std::cos(3 * u) * std::sin(v));
+      c.positions.row(i * nv + j) << (1 + r * std::cos(v)) * std::cos(u), (1 + r * std::cos(v)) * std::sin(u),
+          r * std::sin(v) + 0.15 * std::cos(u);
+    }
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      c.topology.face_sizes.push_back(4);
+      for (auto [a, b] : {std::pair{i, j}, {i + 1, j}, {i + 1, j + 1}, {i, j + 1}})
+        c.topology.face_vertices.push_back(static_cast<std::uint32_t>((a % nu) * nv + (b % nv)));
+    }
+  c.tags.scheme = Scheme::CatmullClark;
+  return c;
+}
+
+const Bytes kKey = {'s', 'y', 'n', 'c', '-', 't', 'e', 's', 't', '-', 'k', 'e', 'y', '-', '0', '1'};
+
+// The reference cage, its plan and a marked copy (k = 32 bits, alpha = 0.005).
+struct Marked {
+  Cage original;
+  Prepared prepared;
+  Bits message;
+  Cage marked;
+};
+Marked mark(const Cage& c, std::uint64_t seed) {
+  Marked m{c, prepare_cage(c, WatermarkOptions{}), Bits(32), c};
+  DetRng r(seed);
+  for (auto& b : m.message) b = static_cast<std::uint8_t>(r.next_u64() & 1);
+  m.marked.positions = embed_positions(c, m.prepared, m.message, kKey);
+  return m;
+}
+
+// RMS of a - b over the rows, relative to the bounding-box side of `of`.
+double rel_rms(const Positions& a, const Positions& b, const Positions& of) {
+  return std::sqrt((a - b).rowwise().squaredNorm().mean()) / bounding_box(of).largest_side();
+}
+
+// Same, once each set is moved onto `of` by its best similarity (a pose is never part of what a
+// suspect can show: it may have been moved).
+double rel_rms_pose_free(const Positions& a, const Positions& b, const Positions& of) {
+  return rel_rms(fit_similarity(a, of).apply(a), fit_similarity(b, of).apply(b), of);
+}
+
+// Suspect -> correspondence (the verify path: synchronisation + affine fit) -> extraction.
+Extraction verify_suspect(const Marked& m, const Cage& suspect, std::string* method = nullptr) {
+  const Correspondence c = correspond(m.original, suspect.topology, suspect.positions, Align::Affine);
+  if (method) *method = c.method;
+  EXPECT_TRUE(c.found) << c.reason;
+  if (!c.found) return Extraction{};
+  return extract(m.prepared.plan, m.prepared.analysis, c.positions, kKey, m.message);
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -141,4 +209,129 @@ TEST(Curvature, InterpolatesTensorsAndFlipsSignWithOrientation) {
   EXPECT_NEAR(p.k_max, -1.0, 0.05);
   EXPECT_NEAR(p.k_min, -1.0, 0.05);
   EXPECT_THROW(CurvatureField(m, 0.0), UsageError);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Attacks of tessellate.h.
+
+TEST(Tessellate, SubdivideTriangulateSimplifySmoothRemesh) {
+  const Cage c = torus_cage(16, 10);
+  const Cage s2 = subdivide_mesh(c, 2);
+  EXPECT_EQ(s2.num_vertices(), 16u * 10u * 16u);  // a closed quad mesh: V quadruples per level
+  EXPECT_TRUE(s2.tags.creases.empty());
+  const Cage t = triangulate_mesh(s2);
+  EXPECT_EQ(t.topology.num_faces(), 2 * s2.topology.num_faces());
+  EXPECT_EQ(t.positions, s2.positions);
+  const Cage simple = simplify_mesh(t, 300);
+  EXPECT_EQ(simple.num_vertices(), 300u);
+  validate_mesh(simple.topology, simple.positions);
+  // Halfedge collapses keep the surviving vertices where they were: on the refined mesh.
+  EXPECT_LT(mesh_distance(simple.topology, simple.positions, t.topology, t.positions).linf, 1e-12);
+  // Laplacian smoothing shrinks a closed surface.
+  const Cage smooth = smooth_mesh(t, 5);
+  EXPECT_LT(bounding_box(smooth.positions).largest_side(), bounding_box(t.positions).largest_side());
+  EXPECT_THROW(smooth_mesh(t, 1, 1.5), UsageError);
+  // Remeshing at the mean edge length: about as many vertices, every one back on the surface.
+  const Cage re = remesh_mesh(t);
+  validate_mesh(re.topology, re.positions);
+  EXPECT_NEAR(static_cast<double>(re.num_vertices()), static_cast<double>(t.num_vertices()), 0.3 * t.num_vertices());
+  EXPECT_LT(mesh_distance(re.topology, re.positions, t.topology, t.positions).linf, 1e-9);
+  EXPECT_THROW(subdivide_mesh(c, 0), UsageError);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Level detection and fit error on a generated cage.
+
+TEST(Synchronise, DetectsTheLevelOfExactRefinements) {
+  const Marked m = mark(torus_cage(12, 8), 1);
+  struct Case {
+    Cage suspect;
+    const char* level;
+  };
+  const std::vector<Case> cases = {{subdivide_mesh(m.marked, 1), "1"},
+                                   {triangulate_mesh(subdivide_mesh(m.marked, 2)), "2"},
+                                   {subdivide_mesh(m.marked, 3), "3"},
+                                   {triangulate_mesh(subdivide_mesh(m.marked, 2, true)), "limit"}};
+  for (const Case& k : cases) {
+    const SyncResult r = synchronise(m.original, k.suspect.topology, k.suspect.positions);
+    EXPECT_EQ(r.level, k.level) << k.suspect.num_vertices() << " vertices";
+    EXPECT_EQ(r.mode, "vertex order");
+    // The fit error leaks into the spectral coefficients: it must be far below alpha = 0.005.
+    EXPECT_LT(rel_rms_pose_free(r.cage, m.marked.positions, m.original.positions), 1e-8) << k.level;
+  }
+}
+
+TEST(Synchronise, RelabelledRefinementIsMatchedVertexByVertex) {
+  const Marked m = mark(torus_cage(12, 8), 2);
+  DetRng rng(7);
+  const Cage s = triangulate_mesh(subdivide_mesh(m.marked, 2));
+  const Reordered r = reorder(s.topology, s.positions, rng);
+  const SyncResult res = synchronise(m.original, r.topology, r.positions);
+  EXPECT_EQ(res.level, "2");
+  EXPECT_EQ(res.mode, "vertex match");
+  EXPECT_GT(res.matched_fraction, 0.99);
+  EXPECT_LT(rel_rms_pose_free(res.cage, m.marked.positions, m.original.positions), 1e-8);
+}
+
+TEST(Synchronise, SurfaceFitOfARemeshedSuspect) {
+  const Marked m = mark(torus_cage(12, 8), 3);
+  const Cage s = remesh_mesh(subdivide_mesh(m.marked, 2));
+  const SyncResult r = synchronise(m.original, s.topology, s.positions);
+  EXPECT_EQ(r.mode, "surface");
+  EXPECT_NE(r.level, "1");
+  EXPECT_NE(r.level, "cage");
+  ASSERT_GE(r.residuals.size(), 2u);
+  EXPECT_LT(r.residuals.back(), 0.25 * r.residuals.front());  // the fit closes most of the gap
+  EXPECT_LT(r.residuals.back(), 1e-3);                        // ... to 0.1 % of the bbox
+  // The surface cannot show how control points slid over it, so the cage error stays near the
+  // mark's own size (what extraction tolerates is tested end to end below), but no worse.
+  const double mark_rms = rel_rms(m.marked.positions, m.original.positions, m.original.positions);
+  EXPECT_LT(rel_rms_pose_free(r.cage, m.marked.positions, m.original.positions), 1.2 * mark_rms);
+}
+
+// ---------------------------------------------------------------------------------------------
+// End to end through correspond() (the verify path) and extraction.
+
+TEST(SyncVerify, SubdividedTriangulatedAndMovedSuspectsDecodeEveryBit) {
+  const Marked m = mark(torus_cage(12, 8), 4);
+  std::string method;
+  const Extraction e = verify_suspect(m, triangulate_mesh(subdivide_mesh(m.marked, 2)), &method);
+  EXPECT_EQ(method, "synchronisation");
+  EXPECT_EQ(e.bits_matched, 32u);
+  EXPECT_LT(e.false_alarm_probability, 1e-9);
+  // Rotated, scaled and moved.
+  DetRng rng(11);
+  Cage moved = triangulate_mesh(subdivide_mesh(m.marked, 2));
+  moved.positions = random_similarity(rng, 1.0).apply(moved.positions);
+  const Extraction em = verify_suspect(m, moved);
+  EXPECT_EQ(em.bits_matched, 32u);
+  EXPECT_LT(em.false_alarm_probability, 1e-9);
+  // Three subdivisions and 0.4 % noise.
+  const Cage noisy = subdivide_mesh(m.marked, 3);
+  Cage n = noisy;
+  n.positions = noise_symmetric(noisy.positions, 0.004, rng);
+  const Extraction en = verify_suspect(m, n);
+  EXPECT_EQ(en.bits_matched, 32u);
+}
+
+TEST(SyncVerify, UnmarkedSubdividedOriginalIsNotDetected) {
+  const Marked m = mark(torus_cage(12, 8), 5);
+  const Extraction e = verify_suspect(m, triangulate_mesh(subdivide_mesh(m.original, 2)));
+  EXPECT_TRUE(e.no_signal || e.false_alarm_probability > 1e-3) << e.false_alarm_probability;
+  EXPECT_LT(e.bits_matched, 28u);
+}
+
+TEST(SyncVerify, RealCagesAfterTwoSubdivisionsAndTriangulation) {
+  const std::string dir = std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv";
+  if (!std::filesystem::exists(dir)) GTEST_SKIP() << "shared data folder " << dir << " is absent";
+  for (const char* name : {"catmark_helmet", "catmark_rook"}) {
+    const Cage c = read_cage(dir + "/" + name + ".obj").cage;
+    const Marked m = mark(c, 6);
+    const Cage s = triangulate_mesh(subdivide_mesh(m.marked, 2));
+    const SyncResult r = synchronise(m.original, s.topology, s.positions);
+    EXPECT_EQ(r.level, "2") << name;
+    EXPECT_LT(rel_rms_pose_free(r.cage, m.marked.positions, m.original.positions), 1e-8) << name;
+    const Extraction e = verify_suspect(m, s);
+    EXPECT_EQ(e.bits_matched, 32u) << name;
+  }
 }

@@ -20,6 +20,11 @@ struct CageSolver::Impl {
   bool analysed = false;
   // Scratch for one merged row.
   std::vector<std::pair<Eigen::Index, double>> merged;
+  Eigen::VectorXd rhs;     // of the last assembly
+  double mean_diag = 1.0;  // of the last assembly
+  bool assembled = false;
+
+  Positions factor_and_solve(const Positions& anchor, double relative, double absolute);
 
   Eigen::SparseMatrix<double> GtG;        // n × n, empty without smoothing
 
@@ -156,23 +161,35 @@ Positions CageSolver::solve(const SampleTargets& targets, const Positions& ancho
   double trace = 0;
   for (Eigen::Index b = 0; b < m.n; ++b)
     trace += m.blocks[static_cast<std::size_t>(m.block_start[static_cast<std::size_t>(b)])].trace();
-  const double mean_diag = trace > 0 ? trace / static_cast<double>(3 * m.n) : 1.0;
+  m.mean_diag = trace > 0 ? trace / static_cast<double>(3 * m.n) : 1.0;
+  m.rhs = std::move(rhs);
+  m.assembled = true;
+  return m.factor_and_solve(anchor, relative, absolute);
+}
+
+Positions CageSolver::resolve(const Positions& anchor, double relative, double absolute) {
+  if (!impl_->assembled) throw UsageError("cage solver: resolve() needs a solve() first");
+  if (anchor.rows() != impl_->n) throw InternalError("cage solver: the anchor does not match the cage");
+  return impl_->factor_and_solve(anchor, relative, absolute);
+}
+
+Positions CageSolver::Impl::factor_and_solve(const Positions& anchor, double relative, double absolute) {
   double lambda = std::max(relative, 1e-12) * mean_diag + std::max(absolute, 0.0);
   // A singular system (a control point no sample sees) only happens when λ is tiny; raise it.
   for (int attempt = 0; attempt < 6; ++attempt, lambda *= 100) {
-    m.scatter(lambda);
-    if (!m.analysed) {
-      m.ldlt.analyzePattern(m.A);
-      m.analysed = true;
+    scatter(lambda);
+    if (!analysed) {
+      ldlt.analyzePattern(A);
+      analysed = true;
     }
-    m.ldlt.factorize(m.A);
-    if (m.ldlt.info() != Eigen::Success) continue;
+    ldlt.factorize(A);
+    if (ldlt.info() != Eigen::Success) continue;
     Eigen::VectorXd b = rhs;
-    for (Eigen::Index v = 0; v < m.n; ++v) b.segment<3>(3 * v) += lambda * anchor.row(v).transpose();
-    const Eigen::VectorXd x = m.ldlt.solve(b);
-    if (m.ldlt.info() != Eigen::Success || !x.allFinite()) continue;
-    Positions out(m.n, 3);
-    for (Eigen::Index v = 0; v < m.n; ++v) out.row(v) = x.segment<3>(3 * v).transpose();
+    for (Eigen::Index v = 0; v < n; ++v) b.segment<3>(3 * v) += lambda * anchor.row(v).transpose();
+    const Eigen::VectorXd x = ldlt.solve(b);
+    if (ldlt.info() != Eigen::Success || !x.allFinite()) continue;
+    Positions out(n, 3);
+    for (Eigen::Index v = 0; v < n; ++v) out.row(v) = x.segment<3>(3 * v).transpose();
     return out;
   }
   throw InternalError("synchronisation: the cage fit's normal equations could not be factorised "

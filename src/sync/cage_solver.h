@@ -48,6 +48,9 @@ class CageSolver {
   /// even after raising λ a hundredfold five times.
   Positions solve(const SampleTargets& targets, const Positions& anchor, double relative, double absolute = 0,
                   const std::vector<MixedTarget>* mixed = nullptr, double smoothing = 0);
+  /// The last solve's targets again with another anchor and λ (no reassembly). UsageError
+  /// before any solve().
+  Positions resolve(const Positions& anchor, double relative, double absolute = 0);
 
  private:
   struct Impl;

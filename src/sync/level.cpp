@@ -1,6 +1,7 @@
 #include "sync/level.h"
 
 #include <algorithm>
+#include <string>
 
 #include "mesh/mesh.h"
 
@@ -20,10 +21,7 @@ LevelCandidate refined(const Cage& c, const char* name, int level, bool limit) {
   return k;
 }
 
-}  // namespace
-
-std::vector<LevelCandidate> level_candidates(const Cage& reference, int max_level, bool limit) {
-  std::vector<LevelCandidate> out;
+LevelCandidate cage_candidate(const Cage& reference) {
   LevelCandidate cage;
   cage.name = "cage";
   cage.mesh_rows.resize(static_cast<Eigen::Index>(reference.num_vertices()),
@@ -48,7 +46,41 @@ std::vector<LevelCandidate> level_candidates(const Cage& reference, int max_leve
     shown = kept;
   }
   cage.triangles = fan_triangulate(shown);
-  out.push_back(std::move(cage));
+  return cage;
+}
+
+}  // namespace
+
+LevelCandidate make_candidate(const Cage& reference, int level, bool limit) {
+  if (level == 0) return cage_candidate(reference);
+  const std::string name = limit ? (level == 2 ? std::string("limit") : "limit " + std::to_string(level))
+                                 : std::to_string(level);
+  return refined(reference, name.c_str(), level, limit);
+}
+
+std::vector<std::size_t> refined_vertex_counts(const Cage& reference, int max_level) {
+  const Topology& t = reference.topology;
+  std::size_t v = t.num_vertices, e = unique_edges(t).size(), f = t.num_faces(), corners = t.face_vertices.size();
+  std::vector<std::size_t> out{v};
+  for (int l = 1; l <= max_level; ++l) {
+    if (reference.tags.scheme == Scheme::Loop) {
+      // Every triangle splits in 4; every edge gains a midpoint.
+      const std::size_t v2 = v + e, e2 = 2 * e + 3 * f, f2 = 4 * f;
+      v = v2, e = e2, f = f2;
+    } else {
+      // A face of k corners becomes k quads around its face point.
+      const std::size_t v2 = v + e + f, e2 = 2 * e + corners, f2 = corners;
+      v = v2, e = e2, f = f2;
+      corners = 4 * f2;
+    }
+    out.push_back(v);
+  }
+  return out;
+}
+
+std::vector<LevelCandidate> level_candidates(const Cage& reference, int max_level, bool limit) {
+  std::vector<LevelCandidate> out;
+  out.push_back(cage_candidate(reference));
   if (reference.tags.scheme == Scheme::Bilinear) {
     out.push_back(refined(reference, "1", 1, false));
     return out;

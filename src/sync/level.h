@@ -37,6 +37,14 @@ struct LevelCandidate {
 /// "1" gives the fit more samples). Throws like refine() on malformed cages.
 std::vector<LevelCandidate> level_candidates(const Cage& reference, int max_level = 3, bool limit = true);
 
+/// One candidate: level 0 is "cage"; `limit` puts the level's vertices on the limit surface
+/// (named "limit" at level 2, "limit L" otherwise).
+LevelCandidate make_candidate(const Cage& reference, int level, bool limit);
+
+/// Vertex count of the uniform refinement at each level 0..max_level, from the topology alone
+/// (Catmull-Clark and bilinear: V' = V + E + F; Loop: V' = V + E), without refining.
+std::vector<std::size_t> refined_vertex_counts(const Cage& reference, int max_level);
+
 /// A candidate's match to the suspect after registration.
 struct LevelScore {
   std::string name;

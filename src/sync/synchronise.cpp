@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "mesh/mesh.h"
 #include "registration/icp.h"
+#include "registration/transform.h"
 #include "sync/sampling.h"
 #include "sync/surface.h"
 #include "sync/vertex_match.h"
@@ -55,7 +56,7 @@ double mean_distance(const SparseRows& rows, const Positions& cage, std::size_t 
   return d.empty() ? 0.0 : s / static_cast<double>(d.size());
 }
 
-// Step 1: suspect → reference pose against one candidate surface. The identity and the
+// Step 2: suspect → reference pose against one candidate surface. The identity and the
 // principal-axes starts settle unmoved and most moved suspects; the full moment search (sign
 // flips, sweeps for symmetric shapes) runs only when neither fits to within `accept`.
 Similarity initial_registration(const Positions& moving, const Positions& fixed, double accept) {
@@ -92,6 +93,81 @@ nlohmann::json SyncResult::to_json() const {
   return j;
 }
 
+namespace {
+
+std::string make_candidate_name(int level, bool limit) {
+  if (level == 0) return "cage";
+  return limit ? (level == 2 ? std::string("limit") : "limit " + std::to_string(level)) : std::to_string(level);
+}
+
+// Step 1: the suspect's vertices in OpenSubdiv's order, at every level whose vertex count is the
+// suspect's (refined or limit positions). No registration needed: rows·P = suspect is solved in
+// the suspect's own frame (the rows sum to 1, so any pose is just another cage).
+bool fit_vertices_in_order(const Cage& reference, const SurfaceMesh& surf, const SyncOptions& o, SyncResult& res) {
+  const std::size_t nsv = surf.num_vertices();
+  const std::vector<std::size_t> counts = refined_vertex_counts(reference, kMaxRefinementLevel);
+  const double side_s = bounding_box(surf.vertices).largest_side();
+  const double order_rms = 0.02 * side_s;  // a wrong order leaves errors of the object's size
+  VertexFit best;
+  double best_rms = std::numeric_limits<double>::infinity();
+  for (int level = 0; level <= kMaxRefinementLevel; ++level) {
+    if (counts[static_cast<std::size_t>(level)] != nsv) continue;
+    // Screen the refined and the limit positions of the reference first (positions only, far
+    // cheaper than S): after Procrustes, the right variant leaves little more than the mark.
+    std::vector<std::pair<double, bool>> screened;
+    for (bool limit : {false, true}) {
+      if (limit && (level == 0 || reference.tags.scheme == Scheme::Bilinear)) continue;
+      const Positions X = level == 0 ? reference.positions
+                                     : refine_positions(reference, {reference.positions}, level, limit).positions.front();
+      if (X.rows() != static_cast<Eigen::Index>(nsv)) continue;
+      const double rms = std::sqrt((fit_similarity(X, surf.vertices).apply(X) - surf.vertices).rowwise().squaredNorm().mean());
+      res.vertex_attempts[make_candidate_name(level, limit) + " (order screen)"] = rms / side_s;
+      if (rms <= order_rms) screened.emplace_back(rms, limit);
+    }
+    std::sort(screened.begin(), screened.end());
+    // Both within 20 %: deep levels, where refined and limit positions nearly agree — fit both
+    // only while they still differ enough to matter (levels up to 3).
+    if (screened.size() == 2 && screened[1].first > 1.2 * screened[0].first) screened.pop_back();
+    if (screened.size() == 2 && level > 3) {
+      screened.clear();
+      screened.emplace_back(0.0, false);
+    }
+    for (const auto& [screen_rms, limit] : screened) {
+      const LevelCandidate c = make_candidate(reference, level, limit);
+      // Rows k < V_j (j <= level) are the level's copies of the level-j vertices (OpenSubdiv
+      // numbers vertex children first): a prefix of at most `order_rows` rows is as exact and
+      // averages noise over hundreds of samples per control point anyway.
+      Eigen::Index rows = c.mesh_rows.rows();
+      for (int j = level; j >= 0 && rows > static_cast<Eigen::Index>(o.order_rows); --j)
+        rows = static_cast<Eigen::Index>(counts[static_cast<std::size_t>(j)]);
+      const SparseRows S = c.mesh_rows.topRows(rows);
+      const Positions target = surf.vertices.topRows(rows);
+      // Procrustes with the order as correspondence gives the start and the prior's centre.
+      const Similarity pose = fit_similarity(S * reference.positions, target);
+      const Positions start = pose.apply(reference.positions);
+      VertexFit f = fit_in_order(S, start, target, order_rms, o.prior_fraction * bounding_box(start).largest_side());
+      res.vertex_attempts[c.name + " (order)"] = f.rms.back() / side_s;
+      if (f.accepted && f.rms.back() < best_rms) {
+        best_rms = f.rms.back();
+        best = std::move(f);
+        res.level = c.name;
+      }
+    }
+  }
+  if (!best.accepted) return false;
+  res.mode = "vertex order";
+  res.matched_fraction = 1;
+  res.iterations = best.rounds;
+  res.registration = fit_similarity(best.cage, reference.positions);
+  const double to_rel = res.registration.s / bounding_box(reference.positions).largest_side();
+  for (double r : best.rms) res.vertex_residuals.push_back(r * to_rel);
+  res.residuals = res.vertex_residuals;
+  res.cage = res.registration.apply(best.cage);
+  return true;
+}
+
+}  // namespace
+
 SyncResult synchronise(const Cage& reference, const Topology& st, const Positions& sp, const SyncOptions& o) {
   const auto t_start = Clock::now();
   SyncResult res;
@@ -100,14 +176,26 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
 
   auto t0 = Clock::now();
   const SurfaceMesh surf = make_surface(st, sp);
+  res.timings_ms["prepare"] = ms_since(t0);
+
+  // ---- 1. vertex fit in OpenSubdiv's order (before any registration: it needs none) --------
+  t0 = Clock::now();
+  if (o.vertex_refinement && o.force_level.empty() && fit_vertices_in_order(reference, surf, o, res)) {
+    res.timings_ms["vertices"] = ms_since(t0);
+    res.timings_ms["total"] = ms_since(t_start);
+    return res;
+  }
+  res.timings_ms["vertices"] = ms_since(t0);
+
+  t0 = Clock::now();
   // Every footpoint search starts from a face of the nearest suspect vertex, so the AABB tree
   // needs no kd-tree acceleration of its own.
   const TriangleIndex index(surf.vertices, surf.triangles, /*accelerate=*/false);
   const PointIndex suspect_vertices(surf.vertices);
   std::vector<LevelCandidate> cands = level_candidates(reference, o.max_level, o.try_limit);
-  res.timings_ms["prepare"] = ms_since(t0);
+  res.timings_ms["prepare"] += ms_since(t0);
 
-  // ---- 1. registration against the level-2 surface ----------------------------------------
+  // ---- 2. registration against the level-2 surface ----------------------------------------
   t0 = Clock::now();
   std::size_t base = cands.size() - 1;
   for (std::size_t c = 0; c < cands.size(); ++c)
@@ -125,33 +213,11 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   const double to_rel = res.registration.s / side;  // suspect units -> fraction of the bbox side
   const Positions start = back.apply(reference.positions);
 
-  // ---- 2. vertex fit: the suspect's vertices are a refinement's vertices --------------------
+  // ---- 3. vertex fit by grown nearest-neighbour matches (relabelled refinements) ---------
   t0 = Clock::now();
-  if (o.vertex_refinement) {
+  if (o.vertex_refinement && o.force_level.empty()) {
     const double nsv = static_cast<double>(surf.num_vertices());
     VertexFit best;
-    std::string best_mode;
-    // Same count and OpenSubdiv's order first: exact, cheap, and it survives noise. Refined and
-    // limit positions of one level both qualify; the smaller residual tells them apart.
-    const double order_rms = 0.02 * side / res.registration.s;
-    double best_rms = std::numeric_limits<double>::infinity();
-    auto in_order = [&](const SparseRows& rows, const std::string& name) {
-      VertexFit f = fit_in_order(rows, start, surf.vertices, order_rms, o.prior_fraction * side / res.registration.s);
-      if (f.rounds == 0) return;
-      res.vertex_attempts[name + " (order)"] = f.rms.back() * to_rel;
-      if (f.accepted && f.rms.back() < best_rms) {
-        best_rms = f.rms.back();
-        best = std::move(f);
-        best_mode = "vertex order";
-        res.level = name;
-      }
-    };
-    for (const LevelCandidate& c : cands) {
-      if (c.mesh_rows.rows() != static_cast<Eigen::Index>(surf.num_vertices())) continue;
-      in_order(c.mesh_rows, c.name);
-      if (!c.limit && c.name != "cage" && c.level != 2) in_order(refine(reference, c.level, true).S, "limit " + c.name);
-    }
-    // Otherwise nearest neighbours grown over the edges (relabelled or re-exported vertices).
     auto matched = [&](const SparseRows& rows, const LevelCandidate& c, const std::string& name) {
       VertexFit f = fit_to_vertices(rows, c.triangles, start, surf.vertices, surf.triangles, suspect_vertices,
                                     8, o.match_fraction);
@@ -159,7 +225,6 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       const double fraction = f.fraction;
       if (f.accepted) {
         best = std::move(f);
-        best_mode = "vertex match";
         res.level = name;
       }
       return fraction;
@@ -176,22 +241,24 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       if (c.name == "2" && fraction <= 0.45) break;  // nor its limit-surface twin, next
     }
     if (best.accepted) {
-      res.mode = best_mode;
+      res.mode = "vertex match";
       res.matched_fraction = best.fraction;
       res.iterations = best.rounds;
       for (double r : best.rms) res.vertex_residuals.push_back(r * to_rel);
       res.residuals = res.vertex_residuals;
+      // The correspondence is now known: Procrustes onto the reference replaces ICP's pose.
+      res.registration = fit_similarity(best.cage, reference.positions);
       res.cage = res.registration.apply(best.cage);
-      res.timings_ms["vertices"] = ms_since(t0);
+      res.timings_ms["vertices"] += ms_since(t0);
       res.timings_ms["total"] = ms_since(t_start);
       return res;
     }
   }
-  res.timings_ms["vertices"] = ms_since(t0);
+  res.timings_ms["vertices"] += ms_since(t0);
 
-  // ---- 3. level detection (paper Sec. 3.4.2) -----------------------------------------------
+  // ---- 4. level detection (paper Sec. 3.4.2) -----------------------------------------------
   // The mean L1 distance from each registered candidate surface to the suspect. An exact
-  // refinement never gets here (step 2 took it), so this only has to tell one subdivision from
+  // refinement never gets here (steps 1 and 3 took it), so this only has to tell one subdivision from
   // two or more and pick the nearest of "2", "3" and "limit" for a simplified, remeshed, smoothed
   // or noised suspect — close calls between those change the fit little.
   t0 = Clock::now();
@@ -200,7 +267,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     LevelScore s;
     s.name = cands[c].name;
     s.registration = res.registration;
-    if (cands[c].name == "cage") {  // only ever chosen by its vertices (step 2)
+    if (cands[c].name == "cage") {  // only ever chosen by its vertices (steps 1 and 3)
       s.mean_l1 = std::numeric_limits<double>::infinity();
       res.scores.push_back(s);
       continue;
@@ -226,7 +293,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   res.level = win.name;
   res.timings_ms["levels"] = ms_since(t0);
 
-  // ---- 4. surface fit of the winner ----------------------------------------------------------
+  // ---- 5. surface fit of the winner ----------------------------------------------------------
   t0 = Clock::now();
   FitOptions fo = o.fit;
   if (fo.prior_amplitude <= 0 && o.prior_fraction > 0) fo.prior_amplitude = o.prior_fraction * side / res.registration.s;
@@ -241,6 +308,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   res.mode = "surface";
   res.timings_ms["fit"] = ms_since(t0);
 
+  res.registration = fit_similarity(cage, reference.positions);
   res.cage = res.registration.apply(cage);
   res.timings_ms["total"] = ms_since(t_start);
   return res;

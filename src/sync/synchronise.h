@@ -6,23 +6,29 @@
 /// noised, and moved by any rotation, translation and uniform scale.
 ///
 /// Steps (each reported in SyncResult):
-/// 1. Registration: `registration_points` area samples of the suspect are aligned onto area
+/// 1. Vertex fit in OpenSubdiv's order (our extension), when the suspect has exactly as many
+///    vertices as a refinement of the cage (levels 0..6, refined or limit positions): one
+///    least-squares solve of rows·P onto the suspect's vertices, in the suspect's own frame (no
+///    registration needed). Exact for OpenSubdiv-based tools, triangulated or not; noise is
+///    averaged over every vertex (with a Gaussian prior of `prior_fraction` × the bbox side).
+///    Accepted when the residual is below 2 % of the bbox (a wrong order leaves far more).
+/// 2. Registration: `registration_points` area samples of the suspect are aligned onto area
 ///    samples of the reference's level-2 surface with align_icp (identity and principal-axes
 ///    starts first; the full moment search with sign flips when those do not fit).
-/// 2. Vertex fit (our extension), when the suspect has as many vertices as a refinement of the
-///    cage: first in OpenSubdiv's vertex order (one least-squares solve; exact for OpenSubdiv-based
-///    tools, triangulated or not, refined or on the limit surface, and noise is averaged over
-///    every vertex), else by nearest neighbours grown over the edges (sync/vertex_match.h).
-///    Accepted only when the residual shows the vertices really are the refined ones. This also
-///    recovers the tangential part of the mark, which no distance to the surface can see.
-/// 3. Otherwise level detection (sync/level.h): the mean L1 distance of every smooth candidate
+/// 3. Vertex fit by nearest neighbours grown over the edges (sync/vertex_match.h), when the
+///    vertex count is within `vertex_count_tolerance` of a level's (relabelled or re-exported
+///    refinements). Accepted only when the matched vertices coincide (RMS < 2 % of their spacing).
+///    Steps 1 and 3 also recover the tangential part of the mark, which no surface distance sees.
+/// 4. Otherwise level detection (sync/level.h): the mean L1 distance of every smooth candidate
 ///    ("1", "2", "3", "limit") to the suspect after registration; the smallest wins ("1" only
 ///    when clearly better).
-/// 4. Surface fit (sync/fit.h, Eq. 12–14) of the winner to convergence, from the registered
-///    reference cage, curvature by the normal cycle (sync/curvature.h) over a ball of radius
-///    max(2 × the suspect's mean edge, `curvature_radius` × the candidate's mean edge), with a
-///    Gaussian prior of `prior_fraction` × the bbox side towards the reference.
-/// 5. The fitted cage is mapped back into the reference's frame.
+/// 5. Surface fit (sync/fit.h, Eq. 12–14, plus the reverse term and a smoothness prior) of the
+///    winner, from the registered reference cage, curvature by the normal cycle
+///    (sync/curvature.h) over a ball of radius max(2 × the suspect's mean edge,
+///    `curvature_radius` × the candidate's mean edge).
+/// 6. The fitted cage is mapped into the reference's frame by the similarity that best maps it
+///    onto the reference cage (Procrustes, now that every control point corresponds; it
+///    replaces ICP's pose, which the mark itself biases).
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -43,7 +49,8 @@ struct SyncOptions {
   std::size_t reference_points = 10000;    ///< area samples of the level-2 surface (ICP target)
   double curvature_radius = 1.0;        ///< ball radius, × the candidate mesh's mean edge length
   std::size_t level_points = 5000;      ///< refined vertices per candidate measured for the level score
-  bool vertex_refinement = true;        ///< step 2
+  bool vertex_refinement = true;        ///< steps 1 and 3
+  std::size_t order_rows = 200000;      ///< step 1 solves on at most this many rows (a prefix)
   double vertex_count_tolerance = 0.1;  ///< |#suspect − #level| / #level allowed for matching
   double match_fraction = 0.9;          ///< mutual nearest-neighbour share needed for matching
   /// Expected mark displacement, as a fraction of the reference's bounding-box side: the prior of
@@ -55,9 +62,9 @@ struct SyncOptions {
 
 struct SyncResult {
   std::string level;  ///< winning candidate: "cage", "1", "2", "3" or "limit"
-  std::string mode;   ///< "vertex order", "vertex match" or "surface"
+  std::string mode;   ///< "vertex order" (step 1), "vertex match" (step 3) or "surface" (step 5)
   Positions cage;     ///< fitted cage, #V(reference) by 3, in the reference's frame and units
-  Similarity registration;  ///< suspect → reference frame (of the winning candidate)
+  Similarity registration;  ///< suspect → reference frame (final Procrustes pose, step 6)
   /// Surface fit: RMS distance of the samples to the suspect, relative to the reference's
   /// bounding-box side, at the start (entry 0) and after every solve.
   std::vector<double> residuals;

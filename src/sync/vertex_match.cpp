@@ -208,7 +208,7 @@ VertexFit fit_in_order(const SparseRows& rows, const Positions& start, const Pos
   // keeps it out of the cage's high frequencies, which subdivision damps and a plain solve amplifies.
   const double sigma = rms / std::sqrt(3.0);
   if (prior > 0 && sigma > 1e-6 * prior) {
-    f.cage = solver.solve(t, start, 1e-9, (sigma / prior) * (sigma / prior));
+    f.cage = solver.resolve(start, 1e-9, (sigma / prior) * (sigma / prior));
     rms = std::sqrt((rows * f.cage - suspect).rowwise().squaredNorm().mean());
     ++f.rounds;
     f.rms.push_back(rms);
