@@ -1,0 +1,127 @@
+// Verify on tessellated suspects (issue 4): synchronisation + extraction of a marked cage from
+// suspects of about 10k, 100k and 1M triangles, on ONE core (TBB limited to one thread).
+//
+//   bench_sync [--benchmark_filter=...]          (Google Benchmark flags)
+//
+// The cage is a generated 25 x 25 quad torus (625 control points, a realistic cage size), marked
+// with 32 bits at alpha = 0.005. Two kinds of suspect per size:
+//   Exact/N    the marked cage subdivided (OpenSubdiv) and triangulated: levels 2, 3 and 5 give
+//              20k, 80k and 1.28M triangles. Verify takes the vertex-order path (sync step 1).
+//   Surface/N  a finer subdivision simplified (OpenMesh quadric decimation) to exactly N/2
+//              vertices, N = 10k, 100k, 1M triangles, then relabelled: no vertex fit applies,
+//              so verify registers, detects the level and runs the surface fit (steps 2-5).
+// Each iteration runs what `cagemark verify` runs after reading the files: correspond()
+// (synchronisation + the global affine fit) and extract(). Suspects are built once, outside the
+// timed loop. Reported: median of 3 repetitions (wall time, one thread).
+#include <benchmark/benchmark.h>
+#include <tbb/global_control.h>
+
+#include <cmath>
+#include <map>
+#include <memory>
+
+#include "attacks/attacks.h"
+#include "attacks/tessellate.h"
+#include "pipeline/suspect.h"
+#include "watermark/mark.h"
+
+using namespace cagemark;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+Cage torus(int nu, int nv) {
+  Cage c;
+  c.name = "torus";
+  c.topology.num_vertices = static_cast<std::size_t>(nu * nv);
+  c.positions.resize(nu * nv, 3);
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      const double u = 2 * kPi * i / nu, v = 2 * kPi * j / nv;
+      const double r = 0.35 * (1 + 0.25 * std::cos(3 * u) * std::sin(2 * v));
+      c.positions.row(i * nv + j) << (1 + r * std::cos(v)) * std::cos(u), (1 + r * std::cos(v)) * std::sin(u),
+          r * std::sin(v) + 0.15 * std::cos(u);
+    }
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      c.topology.face_sizes.push_back(4);
+      for (auto [a, b] : {std::pair{i, j}, {i + 1, j}, {i + 1, j + 1}, {i, j + 1}})
+        c.topology.face_vertices.push_back(static_cast<std::uint32_t>((a % nu) * nv + (b % nv)));
+    }
+  return c;
+}
+
+struct Fixture {
+  Cage original;
+  Prepared prepared;
+  Bits message = Bits(32, 1);
+  Cage marked;
+  Bytes key = Bytes(32, 0x5a);
+  std::map<std::string, Cage> suspects;
+
+  Fixture() : original(torus(25, 25)), prepared(prepare_cage(original, WatermarkOptions{})), marked(original) {
+    DetRng r(2007);
+    for (auto& b : message) b = static_cast<std::uint8_t>(r.next_u64() & 1);
+    marked.positions = embed_positions(original, prepared, message, key);
+  }
+
+  const Cage& suspect(const std::string& kind, long triangles) {
+    const std::string name = kind + "/" + std::to_string(triangles);
+    auto it = suspects.find(name);
+    if (it != suspects.end()) return it->second;
+    Cage s;
+    if (kind == "exact") {
+      const int level = triangles <= 20000 ? 2 : triangles <= 100000 ? 3 : 5;
+      s = triangulate_mesh(subdivide_mesh(marked, level));
+    } else {
+      // Decimate from the first level with at least twice the wanted triangles.
+      int level = 1;
+      while (2 * 625 * (1L << (2 * level)) < 2 * triangles) ++level;
+      s = simplify_mesh(triangulate_mesh(subdivide_mesh(marked, level)), static_cast<std::size_t>(triangles / 2));
+      DetRng rng(9);
+      const Reordered r = reorder(s.topology, s.positions, rng);
+      s.topology = r.topology;
+      s.positions = r.positions;
+    }
+    return suspects.emplace(name, std::move(s)).first->second;
+  }
+};
+
+Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+
+void run(benchmark::State& state, const std::string& kind) {
+  static tbb::global_control one_core(tbb::global_control::max_allowed_parallelism, 1);
+  Fixture& f = fixture();
+  const Cage& s = f.suspect(kind, state.range(0));
+  std::size_t bits = 0;
+  std::string level, mode;
+  for (auto _ : state) {
+    const Correspondence c = correspond(f.original, s.topology, s.positions, Align::Affine);
+    const Extraction e = extract(f.prepared.plan, f.prepared.analysis, c.positions, f.key, f.message);
+    bits = e.bits_matched;
+    if (c.details.is_object()) {
+      level = c.details["level"].get<std::string>();
+      mode = c.details["mode"].get<std::string>();
+    }
+    benchmark::DoNotOptimize(bits);
+  }
+  state.counters["triangles"] = static_cast<double>(s.topology.num_faces());
+  state.counters["bits_matched"] = static_cast<double>(bits);
+  state.SetLabel("level " + level + ", " + mode);
+}
+
+void BM_VerifyExact(benchmark::State& state) { run(state, "exact"); }
+void BM_VerifySurface(benchmark::State& state) { run(state, "surface"); }
+
+}  // namespace
+
+BENCHMARK(BM_VerifyExact)->Arg(10000)->Arg(100000)->Arg(1000000)
+    ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+BENCHMARK(BM_VerifySurface)->Arg(10000)->Arg(100000)->Arg(1000000)
+    ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+
+BENCHMARK_MAIN();
