@@ -31,7 +31,8 @@ inline void fuzz_cage(const std::uint8_t* data, std::size_t size, CageFormat for
     require(back.cage.topology == c.topology, "rewrite_positions keeps the topology");
 
     // A fresh OBJ keeps topology and positions exactly (shortest round-trip decimals).
-    const CageDocument obj = parse_cage(serialize_cage(c, CageFormat::Obj), CageFormat::Obj, "fuzz");
+    const CageDocument obj =
+        parse_cage(serialize_cage(c, CageFormat::Obj), CageFormat::Obj, "fuzz");
     require(obj.cage.topology == c.topology, "fresh OBJ keeps the topology");
     require(obj.cage.positions == c.positions, "fresh OBJ keeps the positions exactly");
   });

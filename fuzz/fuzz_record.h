@@ -42,8 +42,7 @@ inline void fuzz_record(const std::uint8_t* data, std::size_t size) {
   guarded([&] {
     j.erase("mac");
     j["key_id"] = key_id(fuzz_key());
-    const std::string mac =
-        to_hex(hmac_sha256(fuzz_key(), "cagemark-record-mac-v1\n" + j.dump()));
+    const std::string mac = to_hex(hmac_sha256(fuzz_key(), "cagemark-record-mac-v1\n" + j.dump()));
     j["mac"] = {{"algorithm", "HMAC-SHA256"}, {"value", mac}};
     const Record r = parse_record(j.dump(), fuzz_key(), depth);
     const std::string again = serialize_record(r, fuzz_key());

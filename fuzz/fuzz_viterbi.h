@@ -34,13 +34,13 @@ inline void fuzz_viterbi(const std::uint8_t* data, std::size_t size) {
   ConvCode code;
   code.constraint_length = in.byte() % 12;  // 0..11: outside 2..9 must be refused
   code.generators.clear();
-  const int ng = in.byte() % 6;             // 0..5: outside 2..4 must be refused
+  const int ng = in.byte() % 6;  // 0..5: outside 2..4 must be refused
   for (int i = 0; i < ng; ++i) {
     const std::uint32_t hi = in.byte(), lo = in.byte();
     code.generators.push_back((hi << 8) | lo);
   }
   code.terminate = in.byte() & 1;
-  const std::size_t k = in.byte() % 80;     // 0..79 (the pipeline uses 1..64)
+  const std::size_t k = in.byte() % 80;  // 0..79 (the pipeline uses 1..64)
   std::vector<double> soft;
   while (in.n >= 8) {
     double v;

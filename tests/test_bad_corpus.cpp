@@ -2,6 +2,7 @@
 // the exit code and message of expected.json, through the CLI in-process, with nothing written
 // — no output, no record, no staging leftovers, nothing new next to the input. Assets are
 // also read as a suspect (`verify`) and by `inspect`, which must refuse them the same way.
+#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
@@ -50,7 +51,7 @@ std::map<std::string, std::string> listing(const fs::path& dir) {
 class BadCorpus : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    work = fs::temp_directory_path() / "cagemark_bad_corpus";
+    work = fs::temp_directory_path() / ("cagemark_bad_corpus_" + std::to_string(::getpid()));
     fs::remove_all(work);
     fs::create_directories(work / "out");
     key = (work / "key").string();
@@ -71,7 +72,9 @@ class BadCorpus : public ::testing::Test {
 fs::path BadCorpus::work;
 std::string BadCorpus::key, BadCorpus::good_record;
 
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
 
 }  // namespace
 
@@ -104,13 +107,14 @@ TEST_F(BadCorpus, EachFileGivesItsDocumentedErrorAndWritesNothing) {
     Result r;
     if (command == "verify") {
       // A bad record against a good suspect.
-      std::vector<std::string> a = {"verify", (work / "good.obj").string(), "--record", file,
-                                    "--key-file", key, "--json"};
+      std::vector<std::string> a = {
+          "verify", (work / "good.obj").string(), "--record", file, "--key-file", key, "--json"};
       a.insert(a.end(), extra.begin(), extra.end());
       r = cli(a);
       EXPECT_EQ(r.code, code) << r.err << r.out;
       // "Not detected" carries its reason in the report; errors in the message.
-      const std::string text = r.code == 1 ? nlohmann::json::parse(r.out).value("reason", "") : r.err;
+      const std::string text =
+          r.code == 1 ? nlohmann::json::parse(r.out).value("reason", "") : r.err;
       EXPECT_TRUE(contains(text, message)) << "wanted '" << message << "' in: " << text;
     } else {
       const std::string out = (out_dir / ("marked" + fs::path(name).extension().string())).string();

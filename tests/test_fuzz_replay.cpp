@@ -44,10 +44,15 @@ void usda(const std::uint8_t* d, std::size_t n) {
 }
 
 const std::map<std::string, Body>& bodies() {
-  static const std::map<std::string, Body> m = {
-      {"fuzz_obj", obj},   {"fuzz_off", off},   {"fuzz_ply", ply},
-      {"fuzz_gltf", gltf}, {"fuzz_glb", glb},   {"fuzz_drc", drc},
-      {"fuzz_usda", usda}, {"fuzz_record", fuzz::fuzz_record}, {"fuzz_viterbi", fuzz::fuzz_viterbi}};
+  static const std::map<std::string, Body> m = {{"fuzz_obj", obj},
+                                                {"fuzz_off", off},
+                                                {"fuzz_ply", ply},
+                                                {"fuzz_gltf", gltf},
+                                                {"fuzz_glb", glb},
+                                                {"fuzz_drc", drc},
+                                                {"fuzz_usda", usda},
+                                                {"fuzz_record", fuzz::fuzz_record},
+                                                {"fuzz_viterbi", fuzz::fuzz_viterbi}};
   return m;
 }
 
@@ -57,9 +62,11 @@ const fs::path kCorpus = fs::path(CAGEMARK_SOURCE_DIR) / "tests" / "corpus" / "f
 
 TEST(FuzzReplay, EveryFolderNamesATarget) {
   ASSERT_TRUE(fs::is_directory(kCorpus)) << kCorpus;
-  for (const auto& d : fs::directory_iterator(kCorpus))
-    if (d.is_directory())
+  for (const auto& d : fs::directory_iterator(kCorpus)) {
+    if (d.is_directory()) {
       EXPECT_TRUE(bodies().count(d.path().filename().string())) << "no fuzz target " << d.path();
+    }
+  }
 }
 
 TEST(FuzzReplay, FindingsStayFixed) {

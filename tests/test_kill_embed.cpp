@@ -11,8 +11,8 @@
 #include <time.h>
 #include <unistd.h>
 
-#include <cerrno>
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <filesystem>
 
@@ -60,7 +60,8 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 
 void sleep_seconds(double s) {
-  timespec ts{static_cast<time_t>(s), static_cast<long>((s - static_cast<double>(static_cast<time_t>(s))) * 1e9)};
+  timespec ts{static_cast<time_t>(s),
+              static_cast<long>((s - static_cast<double>(static_cast<time_t>(s))) * 1e9)};
   while (nanosleep(&ts, &ts) != 0 && errno == EINTR) {
   }
 }
@@ -74,7 +75,7 @@ bool present(const fs::path& p) {
 
 TEST(KillEmbed, OutputIsAbsentOldOrCompleteNeverTruncated) {
   if (!present(kCagemark)) GTEST_SKIP() << "needs the cagemark executable at " << kCagemark;
-  const fs::path dir = fs::temp_directory_path() / "cagemark_kill_embed";
+  const fs::path dir = fs::temp_directory_path() / ("cagemark_kill_embed_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string key = (dir / "key").string();
@@ -82,8 +83,8 @@ TEST(KillEmbed, OutputIsAbsentOldOrCompleteNeverTruncated) {
   ::chmod(key.c_str(), 0600);
   const std::string input = std::string(CAGEMARK_SOURCE_DIR) + "/samples/vase.obj";
   const fs::path out = dir / "m.obj", record = dir / "m.obj.cagemark.json";
-  const std::vector<std::string> args = {kCagemark, "embed", input, out.string(), "-m", "hex:feed",
-                                         "--key-file", key, "--no-distortion"};
+  const std::vector<std::string> args = {kCagemark,  "embed",      input, out.string(),     "-m",
+                                         "hex:feed", "--key-file", key,   "--no-distortion"};
 
   // Complete runs: the reference bytes (embedding is deterministic) and the shortest duration
   // (the first run may be slower: cold caches).
@@ -130,13 +131,15 @@ TEST(KillEmbed, OutputIsAbsentOldOrCompleteNeverTruncated) {
       ++absent;
     }
     if (present(record)) {
-      EXPECT_EQ(read_file(record.string()), want_record) << "trial " << trial << ": truncated record";
+      EXPECT_EQ(read_file(record.string()), want_record)
+          << "trial " << trial << ": truncated record";
     }
     // Visible files are only the key, the output and the record; temporaries are hidden dot
     // files in the same folder (a SIGKILL leaves no chance to remove them).
     for (const auto& f : fs::directory_iterator(dir)) {
       const std::string name = f.path().filename().string();
-      EXPECT_TRUE(name == "key" || name == "m.obj" || name == "m.obj.cagemark.json" || name[0] == '.')
+      EXPECT_TRUE(name == "key" || name == "m.obj" || name == "m.obj.cagemark.json" ||
+                  name[0] == '.')
           << "unexpected file " << name;
     }
   }

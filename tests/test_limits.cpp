@@ -1,5 +1,6 @@
 // Limits on hostile input (core/limits.h): every reader refuses an input over a limit with an
 // InputError naming the limit's flag, before allocating for it; the CLI sets them from flags.
+#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
@@ -48,7 +49,9 @@ std::string input_error(F&& f) {
   return "";
 }
 
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
 
 }  // namespace
 
@@ -91,7 +94,8 @@ TEST(Limits, CageReadersRefuseOverLimitCounts) {
   {
     ScopedLimits s(l);
     const std::string m = input_error([&] { parse_cage(obj, CageFormat::Obj, "t"); });
-    EXPECT_TRUE(contains(m, "48 vertices exceed the limit of 47; raise it with --max-vertices")) << m;
+    EXPECT_TRUE(contains(m, "48 vertices exceed the limit of 47; raise it with --max-vertices"))
+        << m;
   }
   l = Limits();
   l.max_faces = 10;
@@ -141,7 +145,7 @@ TEST(Limits, CageReadersRefuseOverLimitCounts) {
 }
 
 TEST(Limits, FileSizeLimitAppliesToAssetsBeforeReading) {
-  const fs::path dir = fs::temp_directory_path() / "cagemark_limits_file";
+  const fs::path dir = fs::temp_directory_path() / ("cagemark_limits_file_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string path = (dir / "t.obj").string();
@@ -163,7 +167,7 @@ TEST(Limits, FileSizeLimitAppliesToAssetsBeforeReading) {
 }
 
 TEST(Limits, CliFlagsSetTheLimitsOnEveryCommand) {
-  const fs::path dir = fs::temp_directory_path() / "cagemark_limits_cli";
+  const fs::path dir = fs::temp_directory_path() / ("cagemark_limits_cli_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string in = (dir / "t.obj").string(), out = (dir / "m.obj").string();
@@ -181,8 +185,10 @@ TEST(Limits, CliFlagsSetTheLimitsOnEveryCommand) {
   std::string err;
   // OBJ is counted as it is read: the first vertex over the limit stops it.
   EXPECT_EQ(run_cli({"inspect", in, "--max-vertices", "100"}, &err), 3);
-  EXPECT_TRUE(contains(err, "101 vertices exceed the limit of 100; raise it with --max-vertices")) << err;
-  EXPECT_EQ(run_cli({"embed", in, out, "-m", "x", "--key-file", key, "--max-faces", "50"}, &err), 3);
+  EXPECT_TRUE(contains(err, "101 vertices exceed the limit of 100; raise it with --max-vertices"))
+      << err;
+  EXPECT_EQ(run_cli({"embed", in, out, "-m", "x", "--key-file", key, "--max-faces", "50"}, &err),
+            3);
   EXPECT_TRUE(contains(err, "--max-faces")) << err;
   EXPECT_FALSE(fs::exists(out));
   EXPECT_FALSE(fs::exists(out + ".cagemark.json"));

@@ -59,7 +59,8 @@ class Security : public ::testing::Test {
   }
   /// Embeds blob.obj as m.obj with kKey; returns the record path.
   std::string embed() {
-    Result e = cli({"embed", blob, p("m.obj"), "-m", "hex:5eed", "--key-file", key, "--no-distortion"});
+    Result e =
+        cli({"embed", blob, p("m.obj"), "-m", "hex:5eed", "--key-file", key, "--no-distortion"});
     EXPECT_EQ(e.code, 0) << e.err;
     return p("m.obj.cagemark.json");
   }
@@ -80,7 +81,9 @@ class Security : public ::testing::Test {
   std::string key, other, blob, transcript;
 };
 
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
 
 }  // namespace
 
@@ -88,17 +91,17 @@ TEST_F(Security, KeyNeverInOutputsRecordsOrMessages) {
   const std::string rec = embed();
   verify(rec, key);
   verify(rec, other);
-  cli({"verify", blob, "--record", rec, "--key-file", key});               // unmarked: not detected
+  cli({"verify", blob, "--record", rec, "--key-file", key});  // unmarked: not detected
   cli({"embed", p("nope.obj"), p("x.obj"), "-m", "x", "--key-file", key});  // input error
   cli({"embed", blob, p("x.obj"), "-m", "x", "--bits", "64", "--rate", "1/3", "--no-spread",
-       "--key-file", key, "-K", "9", "--generators", "561,753,711"});       // usage/capacity error
+       "--key-file", key, "-K", "9", "--generators", "561,753,711"});  // usage/capacity error
   write_file_atomic(p("bad.json"), "{\"format\": \"cagemark-record\"");
   cli({"verify", p("m.obj"), "--record", p("bad.json"), "--key-file", key});
-  ::setenv("CAGEMARK_KEY", kKey.c_str(), 1);                                 // key from the environment
+  ::setenv("CAGEMARK_KEY", kKey.c_str(), 1);  // key from the environment
   cli({"embed", blob, p("e.obj"), "-m", "x", "--no-distortion", "--json"});
   cli({"verify", p("e.obj"), "--record", p("e.obj.cagemark.json"), "--json"});
   ::unsetenv("CAGEMARK_KEY");
-  ::chmod(key.c_str(), 0644);                                                // loose: warned about
+  ::chmod(key.c_str(), 0644);  // loose: warned about
   Result loose = cli({"verify", p("m.obj"), "--record", rec, "--key-file", key});
   EXPECT_TRUE(contains(loose.err, "readable by group or others")) << loose.err;
 
@@ -124,7 +127,8 @@ TEST_F(Security, ARecordOfAnotherKeyIsNotDetectedWithTheReason) {
   EXPECT_EQ(v.code, 1) << v.err;
   const nlohmann::json j = nlohmann::json::parse(v.out);
   EXPECT_FALSE(j["detected"].get<bool>());
-  EXPECT_TRUE(contains(j["reason"].get<std::string>(), "record was made with another key")) << j.dump();
+  EXPECT_TRUE(contains(j["reason"].get<std::string>(), "record was made with another key"))
+      << j.dump();
   // With its own key the same record verifies.
   EXPECT_EQ(verify(rec, key).code, 0);
 }
@@ -139,27 +143,36 @@ TEST_F(Security, EditedAndForgedRecordsAreRefused) {
   };
   const Bytes other_key(kOtherKey.begin(), kOtherKey.end());
   const std::vector<Case> cases = {
-      {"coordinate.json", [](nlohmann::json& j) {
+      {"coordinate.json",
+       [](nlohmann::json& j) {
          nlohmann::json& x = j["cages"][0]["cage"]["positions"][0];
          x = x.get<double>() + 1e-6;
-       }, 4, "record MAC does not match"},
+       },
+       4, "record MAC does not match"},
       {"strength.json", [](nlohmann::json& j) { j["cages"][0]["watermark"]["alpha"] = 0.05; }, 4,
        "record MAC does not match"},
       {"message.json", [](nlohmann::json& j) { j["cages"][0]["message_hex"] = "5eee"; }, 4,
        "record MAC does not match"},
-      {"output_hash.json", [](nlohmann::json& j) { j["asset"]["output_sha256"] = std::string(64, '0'); }, 4,
+      {"output_hash.json",
+       [](nlohmann::json& j) { j["asset"]["output_sha256"] = std::string(64, '0'); }, 4,
        "record MAC does not match"},
-      {"extra_field.json", [](nlohmann::json& j) { j["note"] = "added"; }, 4, "record MAC does not match"},
+      {"extra_field.json", [](nlohmann::json& j) { j["note"] = "added"; }, 4,
+       "record MAC does not match"},
       {"mac_removed.json", [](nlohmann::json& j) { j.erase("mac"); }, 4, "record carries no MAC"},
-      {"mac_not_hex.json", [](nlohmann::json& j) { j["mac"]["value"] = 42; }, 4, "record carries no MAC"},
-      {"key_id_removed.json", [](nlohmann::json& j) { j.erase("key_id"); }, 4, "record MAC does not match"},
+      {"mac_not_hex.json", [](nlohmann::json& j) { j["mac"]["value"] = 42; }, 4,
+       "record carries no MAC"},
+      {"key_id_removed.json", [](nlohmann::json& j) { j.erase("key_id"); }, 4,
+       "record MAC does not match"},
       // The attacker's own key: a valid MAC under that key, with our key id kept.
-      {"forged_mac.json", [&](nlohmann::json& j) {
+      {"forged_mac.json",
+       [&](nlohmann::json& j) {
          j["cages"][0]["message_hex"] = "beef";
          j.erase("mac");
-         j["mac"] = {{"algorithm", "HMAC-SHA256"},
-                     {"value", to_hex(hmac_sha256(other_key, "cagemark-record-mac-v1\n" + j.dump()))}};
-       }, 4, "record MAC does not match"},
+         j["mac"] = {
+             {"algorithm", "HMAC-SHA256"},
+             {"value", to_hex(hmac_sha256(other_key, "cagemark-record-mac-v1\n" + j.dump()))}};
+       },
+       4, "record MAC does not match"},
       {"newer.json", [](nlohmann::json& j) { j["format_version"] = 2; }, 4,
        "record format version 2 is newer than this cagemark supports (1); upgrade cagemark"},
       {"version_zero.json", [](nlohmann::json& j) { j["format_version"] = 0; }, 4,
@@ -180,7 +193,8 @@ TEST_F(Security, EditedAndForgedRecordsAreRefused) {
 TEST_F(Security, GltfReadsNothingOutsideItsFolder) {
   // An octahedron glTF whose buffer is an external file: 6 float32 VEC3 + 24 uint16 indices.
   const float v[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-  const std::uint16_t f[24] = {0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5};
+  const std::uint16_t f[24] = {0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4,
+                               2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5};
   std::string bin(reinterpret_cast<const char*>(v), sizeof v);
   bin.append(reinterpret_cast<const char*>(f), sizeof f);
   auto gltf = [&](const std::string& uri) {
@@ -188,11 +202,17 @@ TEST_F(Security, GltfReadsNothingOutsideItsFolder) {
         {"asset", {{"version", "2.0"}}},
         {"meshes", {{{"primitives", {{{"attributes", {{"POSITION", 0}}}, {"indices", 1}}}}}}},
         {"buffers", {{{"byteLength", bin.size()}, {"uri", uri}}}},
-        {"bufferViews", {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 72}},
-                         {{"buffer", 0}, {"byteOffset", 72}, {"byteLength", 48}}}},
-        {"accessors", {{{"bufferView", 0}, {"componentType", 5126}, {"count", 6}, {"type", "VEC3"},
-                        {"min", {-1, -1, -1}}, {"max", {1, 1, 1}}},
-                       {{"bufferView", 1}, {"componentType", 5123}, {"count", 24}, {"type", "SCALAR"}}}}};
+        {"bufferViews",
+         {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 72}},
+          {{"buffer", 0}, {"byteOffset", 72}, {"byteLength", 48}}}},
+        {"accessors",
+         {{{"bufferView", 0},
+           {"componentType", 5126},
+           {"count", 6},
+           {"type", "VEC3"},
+           {"min", {-1, -1, -1}},
+           {"max", {1, 1, 1}}},
+          {{"bufferView", 1}, {"componentType", 5123}, {"count", 24}, {"type", "SCALAR"}}}}};
     return j.dump();
   };
   fs::create_directories(dir / "asset" / "sub");

@@ -43,7 +43,8 @@ ConfinedFs* self(void* user) { return static_cast<ConfinedFs*>(user); }
 
 bool cb_exists(const std::string& path, void* user) { return self(user)->allowed(path); }
 std::string cb_expand(const std::string& path, void*) { return path; }  // no ~ or $VAR expansion
-bool cb_read(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user) {
+bool cb_read(std::vector<unsigned char>* out, std::string* err, const std::string& path,
+             void* user) {
   std::string why;
   const std::vector<unsigned char>* bytes = self(user)->read(path, &why);
   if (!bytes) {
@@ -65,7 +66,8 @@ std::optional<std::uint64_t> uint_field(const Json& j, const char* key) {
   if (!j.is_object() || !j.contains(key)) return std::nullopt;
   const Json& v = j[key];
   if (v.is_number_unsigned()) return v.get<std::uint64_t>();
-  if (v.is_number_integer() && v.get<std::int64_t>() >= 0) return static_cast<std::uint64_t>(v.get<std::int64_t>());
+  if (v.is_number_integer() && v.get<std::int64_t>() >= 0)
+    return static_cast<std::uint64_t>(v.get<std::int64_t>());
   return std::nullopt;
 }
 
@@ -77,10 +79,17 @@ const Json& array_or_empty(const Json& j, const char* key) {
 /// Bytes per component of a glTF componentType; 0 when unknown (tinygltf would say -1).
 std::size_t component_bytes(std::uint64_t t) {
   switch (t) {
-    case 5120: case 5121: return 1;
-    case 5122: case 5123: return 2;
-    case 5125: case 5126: return 4;
-    default: return 0;
+    case 5120:
+    case 5121:
+      return 1;
+    case 5122:
+    case 5123:
+      return 2;
+    case 5125:
+    case 5126:
+      return 4;
+    default:
+      return 0;
   }
 }
 
@@ -102,7 +111,8 @@ std::string uri_problem(const std::string& uri) {
                             uri[i] == '-' || uri[i] == '.'))
     ++i;
   if (i > 0 && i < uri.size() && uri[i] == ':' && std::isalpha(static_cast<unsigned char>(uri[0])))
-    return "has the scheme '" + uri.substr(0, i) + ":'; only data: URIs and relative paths are read";
+    return "has the scheme '" + uri.substr(0, i) +
+           ":'; only data: URIs and relative paths are read";
   const std::string path = uri_decode(uri);
   if (path.empty()) return "is empty";
   if (path.find('\0') != std::string::npos) return "contains a NUL byte";
@@ -118,14 +128,16 @@ std::string uri_problem(const std::string& uri) {
 std::string_view glb_bin_chunk(const std::string& glb) {
   auto le32 = [&](std::size_t o) {
     std::uint32_t v = 0;
-    for (int k = 3; k >= 0; --k) v = (v << 8) | static_cast<unsigned char>(glb[o + static_cast<std::size_t>(k)]);
+    for (int k = 3; k >= 0; --k)
+      v = (v << 8) | static_cast<unsigned char>(glb[o + static_cast<std::size_t>(k)]);
     return static_cast<std::size_t>(v);
   };
   if (glb.size() < 20) return {};
   const std::size_t json_end = 20 + le32(12);
   if (json_end > glb.size() || glb.size() - json_end < 8) return {};
   const std::size_t len = le32(json_end);
-  if (glb.compare(json_end + 4, 4, std::string("BIN\0", 4)) != 0 || len > glb.size() - json_end - 8) return {};
+  if (glb.compare(json_end + 4, 4, std::string("BIN\0", 4)) != 0 || len > glb.size() - json_end - 8)
+    return {};
   return std::string_view(glb).substr(json_end + 8, len);
 }
 
@@ -136,7 +148,8 @@ std::optional<std::string> buffer_bytes(const Json& json, std::size_t b, const s
   const Json& buf = array_or_empty(json, "buffers")[b];
   const auto length = uint_field(buf, "byteLength");
   if (!length) return std::nullopt;
-  const std::string uri = buf.contains("uri") && buf["uri"].is_string() ? buf["uri"].get<std::string>() : "";
+  const std::string uri =
+      buf.contains("uri") && buf["uri"].is_string() ? buf["uri"].get<std::string>() : "";
   if (uri.empty()) {
     const std::string_view bin = glb.empty() || b != 0 ? std::string_view() : glb_bin_chunk(glb);
     if (bin.size() < *length) return std::nullopt;
@@ -158,60 +171,75 @@ std::optional<std::string> buffer_bytes(const Json& json, std::size_t b, const s
 }
 
 /// Checks of one KHR_draco_mesh_compression primitive (see gltf_guard.h item 3).
-void check_draco_primitive(const Json& json, const Json& prim, const Json& ext, const std::string& what,
-                           const std::string& glb, ConfinedFs& files, const std::string& folder) {
+void check_draco_primitive(const Json& json, const Json& prim, const Json& ext,
+                           const std::string& what, const std::string& glb, ConfinedFs& files,
+                           const std::string& folder) {
   const Json& views = array_or_empty(json, "bufferViews");
   const Json& buffers = array_or_empty(json, "buffers");
   const Json& accessors = array_or_empty(json, "accessors");
-  if (!ext.is_object() || !ext.contains("bufferView") || !is_int(ext["bufferView"])) return;  // tinygltf skips it
+  if (!ext.is_object() || !ext.contains("bufferView") || !is_int(ext["bufferView"]))
+    return;  // tinygltf skips it
   const std::int64_t v = ext["bufferView"].get<std::int64_t>();
-  if (v < 0 || static_cast<std::size_t>(v) >= views.size() || !views[static_cast<std::size_t>(v)].is_object())
-    throw InputError(what + ": its Draco extension names buffer view " + std::to_string(v) + ", which does not exist");
+  if (v < 0 || static_cast<std::size_t>(v) >= views.size() ||
+      !views[static_cast<std::size_t>(v)].is_object())
+    throw InputError(what + ": its Draco extension names buffer view " + std::to_string(v) +
+                     ", which does not exist");
   const Json& view = views[static_cast<std::size_t>(v)];
   const auto b = uint_field(view, "buffer");
   if (!b || *b >= buffers.size())
-    throw InputError(what + ": Draco buffer view " + std::to_string(v) + " names no existing buffer");
+    throw InputError(what + ": Draco buffer view " + std::to_string(v) +
+                     " names no existing buffer");
   const std::uint64_t offset = uint_field(view, "byteOffset").value_or(0);
   const auto length = uint_field(view, "byteLength");
   const auto buffer_length = uint_field(buffers[*b], "byteLength");
   if (!length || !buffer_length || offset > *buffer_length || *length > *buffer_length - offset)
-    throw InputError(what + ": Draco buffer view " + std::to_string(v) +
-                     " does not lie within its buffer (byteOffset + byteLength > the buffer's byteLength)");
-  const Json& attrs = prim.contains("attributes") && prim["attributes"].is_object() ? prim["attributes"] : Json::object();
+    throw InputError(
+        what + ": Draco buffer view " + std::to_string(v) +
+        " does not lie within its buffer (byteOffset + byteLength > the buffer's byteLength)");
+  const Json& attrs = prim.contains("attributes") && prim["attributes"].is_object()
+                          ? prim["attributes"]
+                          : Json::object();
   auto check_accessor = [&](std::int64_t a, const std::string& role, bool index) {
-    if (a < 0 || static_cast<std::size_t>(a) >= accessors.size() || !accessors[static_cast<std::size_t>(a)].is_object())
+    if (a < 0 || static_cast<std::size_t>(a) >= accessors.size() ||
+        !accessors[static_cast<std::size_t>(a)].is_object())
       throw InputError(what + ": " + role + " accessor " + std::to_string(a) + " does not exist");
     const auto ct = uint_field(accessors[static_cast<std::size_t>(a)], "componentType");
     const std::size_t size = ct ? component_bytes(*ct) : 0;
     if (size == 0 || (index && (*ct == 5120 || *ct == 5122 || *ct == 5126)))
-      throw InputError(what + ": " + role + " accessor " + std::to_string(a) + " has no valid " +
-                       (index ? "index component type (UNSIGNED_BYTE, _SHORT or _INT)" : "component type"));
+      throw InputError(
+          what + ": " + role + " accessor " + std::to_string(a) + " has no valid " +
+          (index ? "index component type (UNSIGNED_BYTE, _SHORT or _INT)" : "component type"));
   };
-  if (prim.contains("indices") && is_int(prim["indices"])) check_accessor(prim["indices"].get<std::int64_t>(), "index", true);
+  if (prim.contains("indices") && is_int(prim["indices"]))
+    check_accessor(prim["indices"].get<std::int64_t>(), "index", true);
   std::vector<std::int64_t> ids;
   if (ext.contains("attributes") && ext["attributes"].is_object())
     for (const auto& [name, id] : ext["attributes"].items()) {
-      if (!is_int(id) || !attrs.contains(name) || !is_int(attrs[name])) continue;  // tinygltf stops there
+      if (!is_int(id) || !attrs.contains(name) || !is_int(attrs[name]))
+        continue;  // tinygltf stops there
       check_accessor(attrs[name].get<std::int64_t>(), name, false);
       ids.push_back(id.get<std::int64_t>());
     }
   // Decode once (tinygltf will decode again): the ids it follows must exist, with 1..4 components.
   const auto bytes = buffer_bytes(json, static_cast<std::size_t>(*b), glb, files, folder);
   if (!bytes) return;
-  const std::unique_ptr<draco::Mesh> mesh = detail::decode_draco_mesh(
-      std::string_view(*bytes).substr(static_cast<std::size_t>(offset), static_cast<std::size_t>(*length)),
-      what + "'s Draco stream");
+  const std::unique_ptr<draco::Mesh> mesh =
+      detail::decode_draco_mesh(std::string_view(*bytes).substr(static_cast<std::size_t>(offset),
+                                                                static_cast<std::size_t>(*length)),
+                                what + "'s Draco stream");
   check_vertex_limit(what, mesh->num_points());
   check_face_index_limit(what, std::size_t(3) * mesh->num_faces());
   for (std::int64_t id : ids) {
     const draco::PointAttribute* pa =
-        id < 0 || id > INT32_MAX ? nullptr : mesh->GetAttributeByUniqueId(static_cast<std::uint32_t>(id));
+        id < 0 || id > INT32_MAX ? nullptr
+                                 : mesh->GetAttributeByUniqueId(static_cast<std::uint32_t>(id));
     if (!pa)
       throw InputError(what + ": its Draco extension names attribute id " + std::to_string(id) +
                        ", which the Draco stream does not have");
     if (pa->num_components() < 1 || pa->num_components() > 4)
       throw InputError(what + ": Draco attribute id " + std::to_string(id) + " has " +
-                       std::to_string(pa->num_components()) + " components; glTF attributes have 1 to 4");
+                       std::to_string(pa->num_components()) +
+                       " components; glTF attributes have 1 to 4");
   }
 }
 
@@ -253,13 +281,14 @@ const std::vector<unsigned char>* ConfinedFs::read(const std::string& path, std:
   const std::uintmax_t size = fs::file_size(c, ec);
   const std::size_t max = std::min(limits().max_file_bytes, limits().max_buffer_bytes);
   if (ec || size > max) {
-    *why = "'" + path + "' is " + std::to_string(size) + " bytes, over the limit of " + std::to_string(max) +
-           " (raise it with --max-file-bytes / --max-buffer-bytes)";
+    *why = "'" + path + "' is " + std::to_string(size) + " bytes, over the limit of " +
+           std::to_string(max) + " (raise it with --max-file-bytes / --max-buffer-bytes)";
     return nullptr;
   }
   std::vector<unsigned char> bytes(static_cast<std::size_t>(size));
   std::ifstream in(c, std::ios::binary);
-  if (!in || (size > 0 && !in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size)))) {
+  if (!in || (size > 0 && !in.read(reinterpret_cast<char*>(bytes.data()),
+                                   static_cast<std::streamsize>(size)))) {
     *why = "'" + path + "' could not be read";
     return nullptr;
   }
@@ -269,7 +298,8 @@ const std::vector<unsigned char>* ConfinedFs::read(const std::string& path, std:
 Json parse_json_limited(const std::string& text, const std::string& where) {
   const std::size_t max = limits().max_json_depth;
   return Json::parse(text, [&](int depth, Json::parse_event_t, Json&) {
-    if (static_cast<std::size_t>(depth) > max) check_json_depth_limit(where, static_cast<std::size_t>(depth));
+    if (static_cast<std::size_t>(depth) > max)
+      check_json_depth_limit(where, static_cast<std::size_t>(depth));
     return true;
   });
 }
@@ -278,13 +308,21 @@ void check_before_tinygltf(const Json& json, const std::string& glb, ConfinedFs&
                            const std::string& path) {
   const std::string where = "'" + path + "'";
   const std::string folder = fs::path(path).parent_path().string();
+  // Top-level collections are arrays (tinygltf silently skips anything else, and our own code
+  // indexes them as arrays).
+  for (const char* key : {"accessors", "animations", "buffers", "bufferViews", "cameras",
+                          "extensionsRequired", "extensionsUsed", "images", "materials", "meshes",
+                          "nodes", "samplers", "scenes", "skins", "textures"})
+    if (json.contains(key) && !json[key].is_array())
+      throw InputError(where + ": \"" + key + "\" must be an array (glTF 2.0)");
   // URIs of buffers and images: data: or inside the folder (symbolic links included).
   for (const char* kind : {"buffers", "images"}) {
     const Json& list = array_or_empty(json, kind);
     for (std::size_t i = 0; i < list.size(); ++i) {
       if (!list[i].is_object() || !list[i].contains("uri") || !list[i]["uri"].is_string()) continue;
       const std::string uri = list[i]["uri"].get<std::string>();
-      const std::string item = std::string(kind).substr(0, std::string(kind).size() - 1) + " " + std::to_string(i);
+      const std::string item =
+          std::string(kind).substr(0, std::string(kind).size() - 1) + " " + std::to_string(i);
       std::string problem = uri_problem(uri);
       if (problem.empty() && !is_data_uri(uri)) {
         const fs::path p = fs::path(folder.empty() ? "." : folder) / uri_decode(uri);
@@ -302,14 +340,16 @@ void check_before_tinygltf(const Json& json, const std::string& glb, ConfinedFs&
   const Json& buffers = array_or_empty(json, "buffers");
   for (std::size_t i = 0; i < buffers.size(); ++i)
     if (const auto n = uint_field(buffers[i], "byteLength"))
-      check_buffer_limit(where + " buffer " + std::to_string(i), static_cast<std::size_t>(std::min<std::uint64_t>(*n, SIZE_MAX)));
+      check_buffer_limit(where + " buffer " + std::to_string(i),
+                         static_cast<std::size_t>(std::min<std::uint64_t>(*n, SIZE_MAX)));
   const Json& accessors = array_or_empty(json, "accessors");
   for (std::size_t i = 0; i < accessors.size(); ++i) {
     const auto count = uint_field(accessors[i], "count");
     const auto ct = uint_field(accessors[i], "componentType");
     const Json& a = accessors[i];
     const std::size_t comps = a.is_object() && a.contains("type") && a["type"].is_string()
-                                  ? type_components(a["type"].get<std::string>()) : 0;
+                                  ? type_components(a["type"].get<std::string>())
+                                  : 0;
     const std::size_t esize = ct ? component_bytes(*ct) * comps : 0;
     if (count && esize > 0 && *count > limits().max_buffer_bytes / esize)
       check_buffer_limit(where + " accessor " + std::to_string(i), limits().max_buffer_bytes + 1);
@@ -321,21 +361,27 @@ void check_before_tinygltf(const Json& json, const std::string& glb, ConfinedFs&
     for (std::size_t p = 0; p < prims.size(); ++p) {
       const Json& prim = prims[p];
       if (!prim.is_object()) continue;
-      const std::string what = "mesh " + std::to_string(m) + " primitive " + std::to_string(p) + " of " + where;
+      const std::string what =
+          "mesh " + std::to_string(m) + " primitive " + std::to_string(p) + " of " + where;
       auto count_of = [&](const Json& idx) -> std::uint64_t {
-        if (!is_int(idx) || idx.get<std::int64_t>() < 0 || static_cast<std::size_t>(idx.get<std::int64_t>()) >= accessors.size())
+        if (!is_int(idx) || idx.get<std::int64_t>() < 0 ||
+            static_cast<std::size_t>(idx.get<std::int64_t>()) >= accessors.size())
           return 0;
-        return uint_field(accessors[static_cast<std::size_t>(idx.get<std::int64_t>())], "count").value_or(0);
+        return uint_field(accessors[static_cast<std::size_t>(idx.get<std::int64_t>())], "count")
+            .value_or(0);
       };
-      if (prim.contains("attributes") && prim["attributes"].is_object() && prim["attributes"].contains("POSITION"))
+      if (prim.contains("attributes") && prim["attributes"].is_object() &&
+          prim["attributes"].contains("POSITION"))
         vertices += count_of(prim["attributes"]["POSITION"]);
       if (prim.contains("indices")) indices += count_of(prim["indices"]);
-      check_vertex_limit("mesh " + std::to_string(m) + " of " + where, static_cast<std::size_t>(std::min<std::uint64_t>(vertices, SIZE_MAX)));
-      check_face_index_limit("mesh " + std::to_string(m) + " of " + where, static_cast<std::size_t>(std::min<std::uint64_t>(indices, SIZE_MAX)));
+      check_vertex_limit("mesh " + std::to_string(m) + " of " + where,
+                         static_cast<std::size_t>(std::min<std::uint64_t>(vertices, SIZE_MAX)));
+      check_face_index_limit("mesh " + std::to_string(m) + " of " + where,
+                             static_cast<std::size_t>(std::min<std::uint64_t>(indices, SIZE_MAX)));
       if (prim.contains("extensions") && prim["extensions"].is_object() &&
           prim["extensions"].contains("KHR_draco_mesh_compression"))
-        check_draco_primitive(json, prim, prim["extensions"]["KHR_draco_mesh_compression"], what, glb, files,
-                              folder.empty() ? "." : folder);
+        check_draco_primitive(json, prim, prim["extensions"]["KHR_draco_mesh_compression"], what,
+                              glb, files, folder.empty() ? "." : folder);
     }
   }
 }
@@ -347,7 +393,8 @@ void check_after_tinygltf(const tinygltf::Model& model, const std::string& where
     std::size_t vertices = 0, indices = 0;
     for (const tinygltf::Primitive& p : model.meshes[m].primitives) {
       const auto pos = p.attributes.find("POSITION");
-      if (pos != p.attributes.end() && pos->second >= 0 && static_cast<std::size_t>(pos->second) < model.accessors.size())
+      if (pos != p.attributes.end() && pos->second >= 0 &&
+          static_cast<std::size_t>(pos->second) < model.accessors.size())
         vertices += model.accessors[static_cast<std::size_t>(pos->second)].count;
       if (p.indices >= 0 && static_cast<std::size_t>(p.indices) < model.accessors.size())
         indices += model.accessors[static_cast<std::size_t>(p.indices)].count;

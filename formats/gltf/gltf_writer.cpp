@@ -140,10 +140,12 @@ void Writer::place_views() {
     while (s.size() % 4) s.push_back('\0');
   };
   Json& views = json_["bufferViews"];
+  // A document may have buffers and no bufferViews (const operator[] on a missing key is UB).
+  const std::size_t source_views = d_.json.contains("bufferViews") ? d_.json["bufferViews"].size() : 0;
   for (std::size_t b = 0; b < buffers_.size(); ++b) {
     std::vector<int> mine;
     bool replaced_here = false;
-    for (std::size_t v = 0; v < d_.json["bufferViews"].size(); ++v)
+    for (std::size_t v = 0; v < source_views; ++v)
       if (views[v].value("buffer", -1) == static_cast<int>(b)) {
         mine.push_back(static_cast<int>(v));
         replaced_here = replaced_here || replaced_.count(static_cast<int>(v));

@@ -56,13 +56,17 @@ inline void set_limits(const Limits& l) {
   const struct {
     std::size_t value;
     const char* flag;
-  } fields[] = {{l.max_file_bytes, "--max-file-bytes"},     {l.max_vertices, "--max-vertices"},
-                {l.max_faces, "--max-faces"},               {l.max_face_indices, "--max-face-indices"},
-                {l.max_buffer_bytes, "--max-buffer-bytes"}, {l.max_json_depth, "--max-json-depth"},
+  } fields[] = {{l.max_file_bytes, "--max-file-bytes"},
+                {l.max_vertices, "--max-vertices"},
+                {l.max_faces, "--max-faces"},
+                {l.max_face_indices, "--max-face-indices"},
+                {l.max_buffer_bytes, "--max-buffer-bytes"},
+                {l.max_json_depth, "--max-json-depth"},
                 {l.max_meshes, "--max-meshes"}};
   for (const auto& f : fields)
     if (f.value == 0)
-      throw UsageError(std::string(f.flag) + " must be at least 1 (a limit of 0 refuses every input)");
+      throw UsageError(std::string(f.flag) +
+                       " must be at least 1 (a limit of 0 refuses every input)");
   detail::limits_storage() = l;
 }
 
@@ -106,9 +110,7 @@ inline void check_mesh_limit(const std::string& where, std::size_t meshes) {
   check_limit(where, meshes, limits().max_meshes, "meshes", "--max-meshes");
 }
 inline void check_json_depth_limit(const std::string& where, std::size_t depth) {
-  check_limit(where, depth, limits().max_json_depth, "levels of JSON nesting",
-              "--max-json-depth");
+  check_limit(where, depth, limits().max_json_depth, "levels of JSON nesting", "--max-json-depth");
 }
-
 
 }  // namespace cagemark
