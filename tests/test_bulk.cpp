@@ -3,6 +3,7 @@
 // registry; attacked copies (moved, relabelled, Draco, noised, tessellated) mixed with unrelated
 // meshes and broken files; bulk verify naming asset and recipient; JSONL; shards; idempotent
 // re-runs; two batches at once into one registry.
+#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 #include <gtest/gtest.h>
 #include <fcntl.h>
 #include <spawn.h>
@@ -22,6 +23,7 @@
 #include "cli.h"
 #include "core/error.h"
 #include "core/file_io.h"
+#include "core/prf.h"
 #include "formats/asset.h"
 #include "registry/registry.h"
 
@@ -61,7 +63,7 @@ const char* kKeyText = "bulk-test-key-0123456789abcdef";
 class Bulk : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir = fs::temp_directory_path() / "cagemark_bulk_suite";
+    dir = fs::temp_directory_path() / ("cagemark_bulk_suite_" + std::to_string(::getpid()));
     fs::remove_all(dir);
     fs::create_directories(dir / "in" / "props");
     fs::create_directories(dir / "in" / "chars");
@@ -384,6 +386,42 @@ TEST_F(Bulk, ExportImportRoundTrip) {
   EXPECT_EQ(json::parse(list.out)["records"].size(), all.size());
 }
 
+TEST_F(Bulk, OneFileIntoTheRegistry) {
+  const Result r = cli({"embed", kSamples + "/blob.obj", p("single_blob.obj"), "--registry", p("single.db"),
+                        "--recipient", "zed", "--key-file", key, "--no-distortion", "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(json::parse(r.out)["registry"]["inserted"].get<bool>());
+  EXPECT_FALSE(fs::exists(p("single_blob.obj.cagemark.json")));  // the registry holds the record
+  Registry reg(p("single.db"), false);
+  const auto all = reg.list();
+  ASSERT_EQ(all.size(), 1u);
+  EXPECT_EQ(all[0].asset, p("single_blob.obj"));
+  EXPECT_EQ(all[0].recipient, "zed");
+  EXPECT_EQ(all[0].message_hex, hex_for("zed"));
+  EXPECT_EQ(all[0].output_sha256, to_hex(sha256(read_file(p("single_blob.obj")))));
+  // Without any message source a single embed is a usage error, as before.
+  EXPECT_EQ(cli({"embed", kSamples + "/blob.obj", p("single_b2.obj"), "--key-file", key}).code, 2);
+}
+
+TEST(BulkInputs, TreeWalkSkipsTheOutputInsideTheInputAndSidecars) {
+  const fs::path d = fs::temp_directory_path() / ("cagemark_bulk_walk_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d / "a" / "b");
+  fs::create_directories(d / "out" / "a");
+  fs::create_directories(d / ".cagemark-stage-XYZ");
+  for (const char* f : {"a/b/m.OBJ", "a/t.png", "z.glb", "a/m.obj.cagemark.json", "out/a/old.obj", ".cagemark-stage-XYZ/s.obj"})
+    write_file_atomic((d / f).string(), "x");
+  const auto files = walk_tree(d.string(), (d / "out").string());
+  std::vector<std::string> rel;
+  for (const TreeFile& f : files) rel.push_back(f.relative + (f.asset ? "*" : ""));
+  EXPECT_EQ(rel, (std::vector<std::string>{"a/b/m.OBJ*", "a/t.png", "z.glb*"}));
+  EXPECT_THROW(listed_files(d.string(), {"../elsewhere.obj"}), UsageError);
+  EXPECT_EQ(listed_files(d.string(), {"a/b/m.OBJ"}).at(0).relative, "a/b/m.OBJ");
+  const auto sus = expand_suspects({(d / "a").string(), (d / "nope.obj").string()});
+  EXPECT_EQ(sus, (std::vector<std::string>{(d / "a" / "b" / "m.OBJ").string(), (d / "nope.obj").string()}));
+  fs::remove_all(d);
+}
+
 TEST(BulkInputs, RecipientMessagesAndCsv) {
   const Bytes k1 = {'k', 'e', 'y', '-', 'o', 'n', 'e', '-', '0', '1', '2', '3', '4', '5', '6', '7'};
   const Bytes k2 = {'k', 'e', 'y', '-', 't', 'w', 'o', '-', '0', '1', '2', '3', '4', '5', '6', '7'};
@@ -430,7 +468,7 @@ pid_t spawn(const std::string& exe, const std::vector<std::string>& args, const 
 TEST(BulkConcurrency, TwoEmbedProcessesIntoOneRegistryLoseNothing) {
   const std::string exe = std::string(CAGEMARK_BINARY_DIR) + "/tools/cagemark";
   if (!fs::exists(exe)) GTEST_SKIP() << "the cagemark binary " << exe << " is not built";
-  const fs::path d = fs::temp_directory_path() / "cagemark_bulk_concurrent";
+  const fs::path d = fs::temp_directory_path() / ("cagemark_bulk_concurrent_" + std::to_string(::getpid()));
   fs::remove_all(d);
   // Two trees of 6 assets each (the samples under other names, so every record differs).
   for (const char* t : {"a", "b"})
