@@ -15,6 +15,7 @@
 #include "core/error.h"
 #include "formats/asset.h"
 #include "formats/draco/draco_attack.h"
+#include "pipeline/verify.h"
 #include "watermark/mark.h"
 
 namespace cagemark {
@@ -50,15 +51,16 @@ struct Outcome {
   double bits_matched = 0, correlation = 0;
 };
 
-Outcome verify_one(const Cage& cage, const Prepared& prep, const Topology& st, const Positions& sp,
-                   const Bytes& key, const Bits& msg, Align align) {
+/// Verification exactly as `cagemark verify` does it for one recorded cage (verify_cage:
+/// correspondence, alternatives of symmetric cages, global fit, extraction).
+Outcome verify_one(const CageRecord& rec, const Prepared& prep, const Topology& st, const Positions& sp,
+                   const Bytes& key, Align align) {
   Outcome o;
-  const Correspondence c = correspond(cage, st, sp, align);
-  if (!c.found) return o;
-  const Extraction e = extract(prep.plan, prep.analysis, c.positions, key, msg);
+  const CageVerdict v = verify_cage(rec, prep.analysis, st, sp, key, align, kDefaultThreshold);
+  const Extraction& e = v.extraction;
   o.bits_matched = static_cast<double>(e.bits_matched);
-  o.decoded = e.bits_matched == e.bits_total;
-  o.detected = e.false_alarm_probability < 1e-6;
+  o.decoded = v.correspondence != "none" && e.bits_matched == e.bits_total;
+  o.detected = v.detected;
   o.correlation = e.correlation;
   return o;
 }
@@ -143,13 +145,18 @@ DracoSweepResult run_draco_sweep(const DracoSweepConfig& cfg,
           const Bytes key = rng.bytes(32);
           const Positions marked = embed_positions(cage, prep[vi], msg, key);
           const Align align = cfg.variants[vi].align;
+          CageRecord rec;
+          rec.label = m.label;
+          rec.original = cage;
+          rec.plan = prep[vi].plan;
+          rec.message = msg;
           for (std::size_t s = 0; s < nd; ++s) {
             DracoRoundTrip r = draco_roundtrip(cage.topology, marked, cfg.draco_bits[s]);
-            out[vi][s][t] = verify_one(cage, prep[vi], r.topology, r.positions, key, msg, align);
+            out[vi][s][t] = verify_one(rec, prep[vi], r.topology, r.positions, key, align);
           }
           for (std::size_t s = 0; s < nq; ++s)
-            out[vi][nd + s][t] = verify_one(cage, prep[vi], cage.topology,
-                                            khr_quantize(marked, cfg.quantization_bits[s]), key, msg, align);
+            out[vi][nd + s][t] = verify_one(rec, prep[vi], cage.topology,
+                                            khr_quantize(marked, cfg.quantization_bits[s]), key, align);
         }
       });
       for (std::size_t vi = 0; vi < nv; ++vi) {
