@@ -1,3 +1,4 @@
+#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -92,7 +93,7 @@ TEST(Bits, ParseTextAndHex) {
 
 TEST(FileIo, AtomicWriteAndLimits) {
   namespace fs = std::filesystem;
-  fs::path dir = fs::temp_directory_path() / "cagemark_test_core";
+  fs::path dir = fs::temp_directory_path() / ("cagemark_test_core_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const std::string p = (dir / "a.txt").string();
   write_file_atomic(p, "hello");

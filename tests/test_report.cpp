@@ -2,6 +2,7 @@
 // suspect (SVG side files) and a glTF copy coloured by distance (COLOR_0); the page is checked
 // structurally, then opened in headless Chromium with no network (skipped when Chromium is not
 // installed: it is optional, scripts/install-deps.sh does not require it).
+#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
@@ -40,7 +41,7 @@ const std::string kSamples = std::string(CAGEMARK_SOURCE_DIR) + "/samples";
 class Report : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir = fs::temp_directory_path() / "cagemark_report_suite";
+    dir = fs::temp_directory_path() / ("cagemark_report_suite_" + std::to_string(::getpid()));
     fs::remove_all(dir);
     fs::create_directories(dir / "in");
     fs::create_directories(dir / "sus");

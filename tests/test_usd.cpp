@@ -1,6 +1,7 @@
 // USD ASCII: the shared .usda files read (or are refused) as documented, write-back changes only
 // the bytes of `points` numbers, fresh layers round-trip, hostile input is an InputError, and a
 // cage converted to .usda is embedded and verified at 100%.
+#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -360,7 +361,7 @@ TEST(UsdGrammar, NumbersAreWrittenSoThatUsdReadsBackTheSameFloat) {
 }
 
 TEST(UsdGrammar, BinaryUsdIsRefusedAndTextUsdIsRead) {
-  const fs::path dir = fs::temp_directory_path() / "cagemark_test_usd_ext";
+  const fs::path dir = fs::temp_directory_path() / ("cagemark_test_usd_ext_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   write_file_atomic((dir / "b.usd").string(), std::string("PXR-USDC") + std::string(64, '\0'));
   EXPECT_NE(read_error((dir / "b.usd").string()).find("binary USD (usdc)"), std::string::npos);
@@ -590,7 +591,7 @@ TEST(UsdHostile, MutatedLayersParseOrFailWithInputErrorOnly) {
 // ---- end to end -------------------------------------------------------------------------------
 
 TEST(UsdPipeline, SampleCageConvertedToUsdaEmbedsAndVerifiesAtFullStrength) {
-  const fs::path dir = fs::temp_directory_path() / "cagemark_test_usd_e2e";
+  const fs::path dir = fs::temp_directory_path() / ("cagemark_test_usd_e2e_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string in = (dir / "vase.usda").string(), out = (dir / "vase_marked.usda").string();
