@@ -38,7 +38,8 @@ set_target_properties(OpenSubdiv::osdCPU PROPERTIES IMPORTED_LOCATION "${OSD_CPU
 
 # Warnings on our own targets only.
 function(cagemark_warnings target)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-maybe-uninitialized)
+  target_compile_options(${target} PRIVATE -Wall -Wextra
+                         $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)  # GCC-only flag (clang warns)
 endfunction()
 
 set(CAGEMARK_SHARED_DATA "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of shared public test assets")
