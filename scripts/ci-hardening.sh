@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# CI stage 2 (issue 6), run by .ci/run after scripts/test.sh: the sanitizer build and short fuzzing.
+#  1. installs clang and its libFuzzer/sanitizer runtimes (scripts/install-deps.sh --fuzz);
+#  2. builds the ASan + UBSan configuration (CAGEMARK_SANITIZE, clang, benches off) in $BUILD,
+#     with the libFuzzer targets (CAGEMARK_FUZZ) in the same build, so one build serves both;
+#  3. runs the WHOLE ctest suite under the sanitizers (any ASan/UBSan report or leak aborts
+#     the test that made it, so ctest fails);
+#  4. runs every fuzz target for FUZZ_SECONDS (scripts/fuzz.sh, FUZZ_JOBS at a time), failing
+#     on any crash, sanitizer report, leak, timeout or out-of-memory.
+# -O1 with line tables only: the sanitizer build compiles about 2x faster than -O2 -g and keeps
+# symbolised stack traces (file:line); see docs/threat-model.md for the measured CI time.
+#
+# Usage: scripts/ci-hardening.sh   Environment: BUILD (default build-asan), FUZZ_SECONDS
+# (default 20), FUZZ_JOBS (default: the number of cores).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD=${BUILD:-build-asan}
+FUZZ_SECONDS=${FUZZ_SECONDS:-20}
+FUZZ_JOBS=${FUZZ_JOBS:-$(nproc)}
+stage() { echo "ci-hardening: $* ($(date -u +%H:%M:%S), ${SECONDS}s)"; }
+
+stage "dependencies"
+scripts/install-deps.sh --fuzz
+
+stage "sanitizer build in $BUILD"
+cmake -S . -B "$BUILD" -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only -DNDEBUG" \
+  -DCAGEMARK_SANITIZE=ON -DCAGEMARK_FUZZ=ON -DCAGEMARK_BUILD_BENCH=OFF >/dev/null
+cmake --build "$BUILD" -j"$(nproc)"
+
+stage "test suite under ASan + UBSan"
+# Errors abort (UBSan is compiled with -fno-sanitize-recover); leaks are checked at exit.
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:symbolize=1:check_initialization_order=1:detect_stack_use_after_return=1}
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+ctest --test-dir "$BUILD" --output-on-failure -j"$(nproc)"
+
+stage "fuzzing, ${FUZZ_SECONDS} s per target, ${FUZZ_JOBS} at a time"
+BUILD="$BUILD" FUZZ_JOBS="$FUZZ_JOBS" scripts/fuzz.sh "$FUZZ_SECONDS"
+
+stage "done"
