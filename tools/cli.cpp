@@ -66,10 +66,21 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
                " — robust, invisible ownership watermarks in subdivision-surface control cages\n"
                "(Lavoué, Denis, Dupont: Subdivision surface watermarking, Computers & Graphics 2007).\n"
                "Embed a mark, keep the private reference record, verify suspects later.\n" +
-               std::string(kExitCodes)};
+               std::string(kExitCodes),
+               "cagemark"};
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string(tool_version()));
-  app.footer("Run `cagemark COMMAND --help` for each command's flags and defaults.");
+  app.footer(
+      "Formats (by extension, or by magic bytes when the extension lies): glTF 2.0 .gltf/.glb\n"
+      "(also KHR_draco_mesh_compression, KHR_mesh_quantization, FB_ngon_encoding), Draco .drc,\n"
+      "OBJ (with OpenSubdiv `t crease/corner/hole` tags), OFF, PLY, USD ASCII .usda.\n"
+      "The key comes from --key-file PATH or the CAGEMARK_KEY environment variable, never argv.\n\n"
+      "Typical use:\n"
+      "  cagemark embed asset.glb marked.glb --message ACME --key-file my.key   # + marked.glb.cagemark.json\n"
+      "  cagemark verify suspect.glb --record marked.glb.cagemark.json --key-file my.key\n"
+      "  cagemark embed assets/ out/ --registry reg.db --recipient studio-7 --key-file my.key\n"
+      "  cagemark verify suspects/ --registry reg.db --key-file my.key --jsonl --jobs 2\n\n"
+      "Run `cagemark COMMAND --help` for each command's flags and defaults.");
 
   // ---- embed ----
   EmbedOptions eo;
