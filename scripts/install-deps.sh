@@ -5,7 +5,8 @@ set -euo pipefail
 PKGS=(cmake ninja-build g++ pkg-config
       libeigen3-dev libspectra-dev libosd-dev libopenmesh-dev libcgal-dev libnanoflann-dev
       libtinygltf-dev libdraco-dev draco libstb-dev nlohmann-json3-dev libcli11-dev libssl-dev
-      libtbb-dev libsqlite3-dev libgtest-dev libgmock-dev libbenchmark-dev)
+      libtbb-dev libsqlite3-dev libgtest-dev libgmock-dev libbenchmark-dev
+      chromium)  # chromium: tests/test_report.cpp opens the bulk HTML report headless (no network)
 # --fuzz: also clang and its libFuzzer/sanitizer runtimes, for the sanitizer build and fuzz/
 # (scripts/fuzz.sh, CI); optional for everything else.
 if [ "${1:-}" = "--fuzz" ]; then PKGS+=(clang libclang-rt-14-dev); fi
