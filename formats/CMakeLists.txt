@@ -5,6 +5,7 @@ add_library(cagemark_formats STATIC
   detect.cpp
   rewrite.cpp
   scalar.cpp
+  suspect_read.cpp
   text/text_scan.cpp
   obj/obj_reader.cpp
   obj/obj_tags.cpp

@@ -43,6 +43,25 @@ Positions global_fit(const Positions& suspect, const Positions& reference, Align
   return suspect;
 }
 
+/// The suspect's bounding box mapped onto the reference's, axis by axis (scale and translation,
+/// no rotation). Undoes the integer grid of a KHR_mesh_quantization copy (gltfpack -vp,
+/// glTF-Transform quantize: the dequantisation moves into the node transform, which the reader
+/// does not apply, so the mesh sits in grid units) without turning it: ICP may turn a symmetric
+/// cage (a surface of revolution such as a chess pawn) about its axis, and the nearest vertices
+/// are then the wrong ones. The mark moves the box by about α, far inside the 2 % accepted.
+Positions box_aligned(const Positions& sp, const Positions& reference) {
+  const BoundingBox a = bounding_box(sp), b = bounding_box(reference);
+  const double sa = a.largest_side(), sb = b.largest_side();
+  Positions out(sp.rows(), 3);
+  for (int c = 0; c < 3; ++c) {
+    const double ea = a.extent()(c), eb = b.extent()(c);
+    // A flat axis (a planar cage) has no extent to match: take the uniform scale there.
+    const double scale = (ea > 1e-6 * sa && eb > 1e-6 * sb) ? eb / ea : (sa > 0 ? sb / sa : 1.0);
+    out.col(c) = (sp.col(c).array() - a.center()(c)) * scale + b.center()(c);
+  }
+  return out;
+}
+
 /// Suspects that went through Draco or a welding optimiser: vertex order changed and the count
 /// too (duplicates merged, vertices collapsed by quantisation, degenerate faces dropped,
 /// non-manifold vertices split, polygons triangulated, primitives quantised on separate grids
@@ -55,7 +74,8 @@ Positions global_fit(const Positions& suspect, const Positions& reference, Align
 /// nearest reference vertices in one reference face): a remeshed surface of a similar count
 /// fails that and is left to synchronisation. The suspect is first taken as it is (pipelines
 /// keep the mesh's space, and ICP could turn a symmetric cage, such as two equal wheels, onto
-/// itself), then registered by ICP.
+/// itself), then with its bounding box mapped onto the reference's (a quantised copy in grid
+/// units, see box_aligned), then registered by ICP.
 bool nearest_vertex_order(const Cage& reference, const Topology& st, const Positions& sp,
                           Positions& ordered, std::string& reason) {
   const double nr = static_cast<double>(reference.num_vertices()), ns = static_cast<double>(sp.rows());
@@ -99,7 +119,9 @@ bool nearest_vertex_order(const Cage& reference, const Topology& st, const Posit
     }
     return 2 * inside >= st.num_faces();
   };
-  if (fits(sp) || fits(align_icp(sp, reference.positions).transform.apply(sp))) return true;
+  if (fits(sp) || fits(box_aligned(sp, reference.positions)) ||
+      fits(align_icp(sp, reference.positions).transform.apply(sp)))
+    return true;
   reason = "suspect has nearly the reference's vertex count but its vertices and faces are not "
            "the reference's, as it is or after registration";
   return false;

@@ -4,6 +4,7 @@
 #include <chrono>
 
 #include "formats/asset.h"
+#include "formats/suspect_read.h"
 #include "core/error.h"
 #include "core/file_io.h"
 #include "core/limits.h"
@@ -134,7 +135,7 @@ VerifyReport verify_file(const VerifyOptions& o) {
   }
   report.timings_ms["record"] = ms_since(t0);
   t0 = Clock::now();
-  std::unique_ptr<Asset> suspect = read_asset(o.suspect);
+  std::unique_ptr<Asset> suspect = read_suspect_asset(o.suspect);
   report.timings_ms["read"] = ms_since(t0);
 
   // Every recorded cage against every mesh of the suspect; the best match counts for each cage.
