@@ -45,6 +45,18 @@ if(TARGET test_gltf)
                    ${PROJECT_BINARY_DIR}/validator ${PROJECT_SOURCE_DIR}/scripts/validate_gltf.sh)
   set_tests_properties(gltf_validator PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
 endif()
+# Tools we did not write (issue 3): marked real assets re-compressed by glTF-Transform, gltfpack
+# and Debian's draco_encoder/draco_decoder at 8-14 position bits, reordered, welded, deduplicated;
+# `cagemark verify` must get every bit back; glTF-Transform's reader checks that only marked
+# positions changed and seams stayed closed; the Khronos validator checks every glTF written.
+# scripts/independent_tools.sh installs the pinned npm tools into this build's indep-tools/ on
+# first use; skipped (77) without node/npm, draco_encoder or the shared data. Matrix:
+# tests/independent-tools/matrix.tsv.
+add_test(NAME independent_tools
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/independent_tools.sh $<TARGET_FILE:cagemark>
+                 ${CMAKE_CURRENT_BINARY_DIR}/independent-tools)
+set_tests_properties(independent_tools PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 3000
+  ENVIRONMENT "CAGEMARK_SHARED_DATA=${CAGEMARK_SHARED_DATA};CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator")
 cagemark_test(test_sync cagemark_sync cagemark_pipeline cagemark_attacks)
 
 # Hardening (issue 6): limits, the bad-input corpus, fuzz-finding replays, killed embeds, keys.

@@ -169,13 +169,18 @@ DracoSweepResult run_draco_sweep(const DracoSweepConfig& cfg,
           row.bits = s < nd ? cfg.draco_bits[s] : cfg.quantization_bits[s - nd];
           row.vertices = cage.num_vertices();
           row.trials = cfg.trials;
-          const double w = 1.0 / static_cast<double>(cfg.trials);
+          // Fractions from integer counts: a sum of 1/trials steps (1/6 is not a binary fraction)
+          // may fall short of 1 when every trial decoded, and "lowest passing" demands exactly 1.
+          const double n = static_cast<double>(cfg.trials);
+          std::size_t decoded = 0, detected = 0;
           for (const Outcome& o : out[vi][s]) {
-            row.decoded_fraction += (o.decoded ? w : 0);
-            row.detected_fraction += (o.detected ? w : 0);
-            row.mean_bits_matched += o.bits_matched * w;
-            row.mean_correlation += o.correlation * w;
+            decoded += o.decoded ? 1 : 0;
+            detected += o.detected ? 1 : 0;
+            row.mean_bits_matched += o.bits_matched / n;
+            row.mean_correlation += o.correlation / n;
           }
+          row.decoded_fraction = static_cast<double>(decoded) / n;
+          row.detected_fraction = static_cast<double>(detected) / n;
           result.rows.push_back(row);
         }
         DracoSweepSummary sm;

@@ -1,0 +1,283 @@
+#!/usr/bin/env bash
+# Marked assets re-processed by tools cagemark did not write, then verified:
+#   scripts/independent_tools.sh CAGEMARK_BINARY WORK_DIR
+# Writes real assets of ../shared/data back unmarked (BoxTextured .glb and .gltf, Duck, Box_Draco)
+# and marks others (Duck.glb, the two-mesh CesiumMilkTruck .gltf, its legacy-Draco copy, OBJ/OFF
+# cages converted to GLB by `cagemark convert`, the Draco car.drc, OBJ cages); glTF-Transform's
+# reader checks that only positions of marked meshes changed and seams stayed closed
+# (scripts/compare_gltf.mjs); the Khronos glTF-Validator checks every glTF written; then
+# re-compresses / rewrites each marked copy with
+#   - @gltf-transform/cli: draco --quantize-position 8..14, quantize --quantize-position 8..14,
+#     weld, reorder, dedup;
+#   - gltfpack: -vp 8..14 (KHR_mesh_quantization, dequantisation in the node transforms), -vpf,
+#     -vpn, -noq, -cc (EXT_meshopt_compression: cagemark must refuse it with its message, and
+#     verify it once decompressed by `gltf-transform copy` or `gltfpack -noq`);
+#   - Debian's draco_encoder / draco_decoder: -qp 8..14 on the marked .obj / .drc;
+# and runs `cagemark verify --json` on every result: each recorded cage must come back with all
+# its bits (bits_matched = bits_total) and the verdict must be "detected". The matrix is written
+# to WORK_DIR/matrix.tsv (asset, tool, setting, verdict, bits per cage, correspondence).
+#
+# The npm tools are installed on first use into a project-local prefix (never globally):
+# $CAGEMARK_TOOLS_PREFIX, default <build>/indep-tools, pinned versions below. The Khronos
+# validator goes through scripts/validate_gltf.sh ($CAGEMARK_VALIDATOR_PREFIX).
+# Exit status: 0 every case passed, 1 a case failed, 77 (skip) when node/npm, draco_encoder or
+# the shared data are missing.
+set -uo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+if [ $# -ne 2 ]; then
+  echo "usage: $0 CAGEMARK_BINARY WORK_DIR" >&2
+  exit 2
+fi
+cagemark=$(cd "$(dirname "$1")" && pwd)/$(basename "$1")
+work=$2
+data=${CAGEMARK_SHARED_DATA:-$root/../shared/data}
+prefix=${CAGEMARK_TOOLS_PREFIX:-$(dirname "$(dirname "$cagemark")")/indep-tools}
+gltf_transform_version=4.5.1
+gltfpack_version=1.3.0
+
+for tool in node npm draco_encoder draco_decoder; do
+  if ! command -v $tool >/dev/null 2>&1; then
+    echo "independent_tools: $tool not found (npm for @gltf-transform/cli and gltfpack, Debian package draco for draco_encoder); skipped" >&2
+    exit 77
+  fi
+done
+if [ ! -d "$data/draco-testdata" ]; then
+  echo "independent_tools: shared test data not found at $data; skipped" >&2
+  exit 77
+fi
+if [ ! -x "$prefix/node_modules/.bin/gltf-transform" ] || [ ! -x "$prefix/node_modules/.bin/gltfpack" ] ||
+   ! grep -q "\"version\": \"$gltf_transform_version\"" "$prefix/node_modules/@gltf-transform/cli/package.json" 2>/dev/null ||
+   ! grep -q "\"version\": \"$gltfpack_version\"" "$prefix/node_modules/gltfpack/package.json" 2>/dev/null; then
+  mkdir -p "$prefix"
+  if ! npm install --prefix "$prefix" --no-audit --no-fund --loglevel=error \
+      "@gltf-transform/cli@$gltf_transform_version" "gltfpack@$gltfpack_version" >&2; then
+    echo "independent_tools: npm install of @gltf-transform/cli and gltfpack failed; skipped" >&2
+    exit 77
+  fi
+fi
+gt=$prefix/node_modules/.bin/gltf-transform
+gp=$prefix/node_modules/.bin/gltfpack
+
+rm -rf "$work"
+mkdir -p "$work"
+cd "$work" || exit 1
+key=$work/test.key
+printf 'Y2FnZW1hcmsvaW5kZXBlbmRlbnQtdG9vbHMvdGVzdC1rZXkvMDE=\n' > "$key"
+chmod 600 "$key"
+printf 'asset\ttool\tsetting\tverdict\tbits (per cage)\tcorrespondence\tnote\n' > matrix.tsv
+failures=0
+cases=0
+
+# Sums up `cagemark verify --json` on stdin: "detected|bits|correspondence|reason", bits as
+# matched/total per recorded cage (space separated), reason the first one given.
+summarise='
+let s = ""; process.stdin.on("data", d => s += d).on("end", () => {
+  let j; try { j = JSON.parse(s); } catch (e) { console.log("error|-|-|no JSON output"); return; }
+  const cages = j.cages || [];
+  const bits = cages.map(c => `${c.bits_matched}/${c.bits_total}`).join(" ") || `${j.bits_matched}/${j.bits_total}`;
+  const corr = [...new Set(cages.map(c => c.correspondence))].join(",") || j.correspondence;
+  const full = cages.length > 0 && cages.every(c => c.bits_total > 0 && c.bits_matched === c.bits_total);
+  const reason = j.reason || (cages.find(c => c.reason) || {}).reason || "";
+  console.log(`${j.detected && full ? "pass" : "fail"}|${bits}|${corr}|${reason.replace(/[|\t\n]/g, " ")}`);
+});'
+
+# ONLY_ASSETS="duck pawn-obj ...": run just the cases of those assets (for a quick look).
+want() { [ -z "${ONLY_ASSETS:-}" ] || case " $ONLY_ASSETS " in *" $1 "*) true ;; *) false ;; esac; }
+
+row() { printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$@" >> matrix.tsv; }
+
+# verify_case ASSET TOOL SETTING SUSPECT RECORD: the suspect must verify at 100%.
+verify_case() {
+  local asset=$1 tool=$2 setting=$3 suspect=$4 record=$5
+  cases=$((cases + 1))
+  if [ ! -s "$suspect" ]; then
+    row "$asset" "$tool" "$setting" FAIL - - "the tool wrote no output (see $work/tools.log)"
+    echo "FAIL $asset / $tool $setting: the tool wrote no output" >&2
+    failures=$((failures + 1))
+    return
+  fi
+  local out rc
+  out=$("$cagemark" verify "$suspect" --record "$record" --key-file "$key" --json 2>>verify.log)
+  rc=$?
+  IFS='|' read -r verdict bits corr reason <<<"$(printf '%s' "$out" | node -e "$summarise")"
+  if [ "$verdict" = pass ] && [ $rc -eq 0 ]; then
+    row "$asset" "$tool" "$setting" pass "$bits" "$corr" ""
+    echo "ok   $asset / $tool $setting: $bits ($corr)"
+  else
+    row "$asset" "$tool" "$setting" FAIL "$bits" "$corr" "exit $rc $reason"
+    echo "FAIL $asset / $tool $setting: $bits ($corr) exit $rc $reason" >&2
+    failures=$((failures + 1))
+  fi
+}
+
+# refuse_case ASSET TOOL SETTING SUSPECT RECORD PATTERN: verify must refuse the suspect as bad
+# input (exit 3) with a message matching PATTERN.
+refuse_case() {
+  local asset=$1 tool=$2 setting=$3 suspect=$4 record=$5 pattern=$6 msg rc
+  cases=$((cases + 1))
+  msg=$("$cagemark" verify "$suspect" --record "$record" --key-file "$key" 2>&1 >/dev/null)
+  rc=$?
+  msg=$(printf '%s' "$msg" | tr '\n\t' '  ')
+  if [ $rc -eq 3 ] && printf '%s' "$msg" | grep -q -- "$pattern"; then
+    row "$asset" "$tool" "$setting" refused - - "$msg"
+    echo "ok   $asset / $tool $setting: refused: $msg"
+  else
+    row "$asset" "$tool" "$setting" FAIL - - "expected exit 3 matching '$pattern', got exit $rc: $msg"
+    echo "FAIL $asset / $tool $setting: expected a refusal matching '$pattern', got exit $rc: $msg" >&2
+    failures=$((failures + 1))
+  fi
+}
+
+run_tool() {  # run_tool COMMAND...: the tool's output goes to tools.log
+  echo "+ $*" >> tools.log
+  "$@" >> tools.log 2>&1 || echo "  (exit $?)" >> tools.log
+}
+
+embed() {  # embed IN OUT MESSAGE_HEX ARGS... (the payload is as long as the message)
+  local in=$1 out=$2 msg=$3
+  shift 3
+  if ! "$cagemark" embed "$in" "$out" -m "hex:$msg" --bits $((4 * ${#msg})) --key-file "$key" "$@" >> embed.log 2>&1; then
+    echo "FAIL: cagemark embed $in $out $* failed (see $work/embed.log)" >&2
+    tail -5 embed.log >&2
+    failures=$((failures + 1))
+    return 1
+  fi
+}
+
+# compare_case ASSET ORIGINAL OUTPUT RECORD|-: glTF-Transform reads both; only positions of
+# marked meshes may differ and seams must stay closed (scripts/compare_gltf.mjs).
+compare_case() {
+  local asset=$1 orig=$2 out=$3 record=$4 log
+  cases=$((cases + 1))
+  log=$(node "$root/scripts/compare_gltf.mjs" "$prefix/node_modules" "$orig" "$out" "$record" 2>>compare.log)
+  local rc=$?
+  printf '%s\n' "$log"
+  if [ $rc -eq 0 ]; then
+    row "$asset" "glTF-Transform read (compare_gltf.mjs)" "$([ "$record" = - ] && echo "unmarked write-back" || echo "marked vs original")" pass - - "$(printf '%s' "$log" | sed 's/^ok   [^:]*: //' | paste -sd ';' -)"
+  else
+    row "$asset" "glTF-Transform read (compare_gltf.mjs)" "$([ "$record" = - ] && echo "unmarked write-back" || echo "marked vs original")" FAIL - - "$(printf '%s' "$log" | grep FAIL | paste -sd ';' -)"
+    echo "FAIL $asset: compare_gltf.mjs $orig $out" >&2
+    failures=$((failures + 1))
+  fi
+}
+
+# ---- unmarked write-back (cagemark convert to the same format) -------------------------------
+# BoxTextured has 8 cage vertices: too few for any useful payload (embed refuses it with a
+# capacity error), so it serves here, with the others, as an unmarked read -> write.
+mkdir -p marked/unmarked/boxtextured-gltf
+for entry in boxtextured:assimp-gltf2/BoxTextured-glTF-Binary/BoxTextured.glb \
+             boxtextured-gltf:assimp-gltf2/BoxTextured-glTF/BoxTextured.gltf \
+             duck:draco-testdata/KhronosSampleModels/Duck/glTF_Binary/Duck.glb \
+             box-draco:draco-testdata/Box/glTF_Binary/Box_Draco.glb; do
+  name=${entry%%:*}
+  src=$data/${entry#*:}
+  want "$name" || continue
+  case $src in *.gltf) o=marked/unmarked/$name/$(basename "$src") ;; *) o=marked/unmarked/$name.$(basename "$src") ;; esac
+  if "$cagemark" convert "$src" "$o" >> embed.log 2>&1; then
+    compare_case "$name" "$src" "$o" -
+  else
+    echo "FAIL: cagemark convert $src $o" >&2
+    failures=$((failures + 1))
+  fi
+done
+
+# ---- the marked assets ----------------------------------------------------------------------
+mkdir -p marked
+gltf_assets=()
+mark_gltf() {  # mark_gltf NAME ORIGINAL OUTPUT
+  want "$1" || return 0
+  if embed "$2" "$3" c0ffee42; then
+    gltf_assets+=("$1:$3")
+    compare_case "$1" "$2" "$3" "$3.cagemark.json"
+  fi
+}
+mark_gltf duck "$data/draco-testdata/KhronosSampleModels/Duck/glTF_Binary/Duck.glb" marked/duck.glb
+mkdir -p marked/truck
+mark_gltf truck "$data/draco-testdata/CesiumMilkTruck/glTF/CesiumMilkTruck.gltf" marked/truck/CesiumMilkTruck.gltf
+mark_gltf truck-draco "$data/gltf-test-2017-draco/CesiumMilkTruck/glTF-Draco/CesiumMilkTruck.gltf" marked/truck_draco.glb
+"$cagemark" convert "$data/opensubdiv/catmark_pawn.obj" pawn.glb >> embed.log 2>&1
+mark_gltf pawn pawn.glb marked/pawn.glb
+"$cagemark" convert "$data/libigl-tutorial-data/decimated-knight.off" knight.glb >> embed.log 2>&1
+mark_gltf knight knight.glb marked/knight.glb
+
+echo "== Khronos glTF-Validator on the marked and unmarked glTF outputs"
+CAGEMARK_VALIDATOR_PREFIX=${CAGEMARK_VALIDATOR_PREFIX:-$(dirname "$prefix")/validator} \
+  "$root/scripts/validate_gltf.sh" marked > validator.log 2>&1
+vrc=$?
+cat validator.log
+if [ $vrc -eq 77 ]; then
+  echo "(validator skipped: node/npm missing)"
+elif [ $vrc -ne 0 ]; then
+  echo "FAIL: the Khronos validator found errors in the marked outputs" >&2
+  failures=$((failures + 1))
+fi
+
+# ---- glTF tools -------------------------------------------------------------------------------
+mkdir -p out
+for entry in "${gltf_assets[@]}"; do
+  name=${entry%%:*}
+  marked=${entry#*:}
+  record=$marked.cagemark.json
+  for q in 8 10 12 14; do
+    o=out/$name.gt-draco$q.glb
+    run_tool "$gt" draco "$marked" "$o" --quantize-position $q
+    verify_case "$name" "gltf-transform draco" "--quantize-position $q" "$o" "$record"
+  done
+  for q in 8 10 12 14; do
+    o=out/$name.gt-quantize$q.glb
+    run_tool "$gt" quantize "$marked" "$o" --quantize-position $q
+    verify_case "$name" "gltf-transform quantize" "--quantize-position $q" "$o" "$record"
+  done
+  for op in weld reorder dedup; do
+    o=out/$name.gt-$op.glb
+    run_tool "$gt" $op "$marked" "$o"
+    verify_case "$name" "gltf-transform $op" "" "$o" "$record"
+  done
+  for q in 8 10 12 14; do
+    o=out/$name.gp-vp$q.glb
+    run_tool "$gp" -i "$marked" -o "$o" -vp $q
+    verify_case "$name" "gltfpack" "-vp $q" "$o" "$record"
+  done
+  for flag in -vpf -vpn -noq; do
+    o=out/$name.gp$flag.glb
+    run_tool "$gp" -i "$marked" -o "$o" $flag
+    verify_case "$name" "gltfpack" "$flag" "$o" "$record"
+  done
+  o=out/$name.gp-cc.glb
+  run_tool "$gp" -i "$marked" -o "$o" -cc
+  refuse_case "$name" "gltfpack" "-cc" "$o" "$record" "EXT_meshopt_compression"
+  # The two ways out the refusal names: both decode the meshopt data.
+  run_tool "$gt" copy "$o" "out/$name.gp-cc.copy.glb"
+  verify_case "$name" "gltfpack -cc, then gltf-transform copy" "" "out/$name.gp-cc.copy.glb" "$record"
+  run_tool "$gp" -i "$o" -o "out/$name.gp-cc.noq.glb" -noq
+  verify_case "$name" "gltfpack -cc, then gltfpack -noq" "" "out/$name.gp-cc.noq.glb" "$record"
+done
+
+# ---- Debian's draco_encoder / draco_decoder ---------------------------------------------------
+obj_assets=()
+if want pawn-obj && embed "$data/opensubdiv/catmark_pawn.obj" marked/pawn.obj c0ffee42; then obj_assets+=(pawn-obj:marked/pawn.obj); fi
+"$cagemark" convert "$data/libigl-tutorial-data/decimated-knight.off" knight.obj >> embed.log 2>&1
+if want knight-obj && embed knight.obj marked/knight.obj c0ffee42; then obj_assets+=(knight-obj:marked/knight.obj); fi
+if want car-drc && embed "$data/draco-testdata/car.drc" marked/car.drc c0ffee42; then
+  run_tool draco_decoder -i marked/car.drc -o marked/car.decoded.obj
+  cp marked/car.drc.cagemark.json marked/car.decoded.obj.cagemark.json
+  verify_case car-drc "draco_decoder" "(marked .drc -> .obj)" marked/car.decoded.obj marked/car.drc.cagemark.json
+  obj_assets+=(car-drc:marked/car.decoded.obj)
+fi
+for entry in "${obj_assets[@]}"; do
+  name=${entry%%:*}
+  marked=${entry#*:}
+  record=$marked.cagemark.json
+  for q in 8 10 12 14; do
+    o=out/$name.qp$q.drc
+    run_tool draco_encoder -i "$marked" -o "$o" -qp $q -cl 7
+    verify_case "$name" "draco_encoder" "-qp $q (.drc)" "$o" "$record"
+    run_tool draco_decoder -i "$o" -o "out/$name.qp$q.obj"
+    verify_case "$name" "draco_encoder+draco_decoder" "-qp $q (.obj)" "out/$name.qp$q.obj" "$record"
+  done
+done
+
+echo "== $cases cases, $failures failure(s); matrix: $work/matrix.tsv"
+[ $failures -eq 0 ] && exit 0
+echo "independent_tools: $failures failure(s)" >&2
+exit 1
