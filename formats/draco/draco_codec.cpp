@@ -7,8 +7,12 @@
 #include <draco/attributes/attribute_octahedron_transform.h>
 #include <draco/attributes/attribute_quantization_transform.h>
 #include <draco/compression/expert_encode.h>
+#include <draco/compression/point_cloud/point_cloud_decoder.h>
+#include <draco/core/varint_decoding.h>
+#include <draco/metadata/metadata_decoder.h>
 #include <draco/metadata/geometry_metadata.h>
 
+#include <cstdint>
 #include <cstring>
 
 #include "core/error.h"
@@ -20,6 +24,47 @@ namespace {
 
 void init_buffer(draco::DecoderBuffer& buf, std::string_view bytes) {
   buf.Init(bytes.data(), bytes.size());
+}
+
+/// The vertex and face counts a Draco mesh stream declares in its connectivity header, checked
+/// against --max-vertices / --max-faces BEFORE decoding: a small stream can declare (and a
+/// valid one decode to) far more than the limits allow — a decompression bomb: a 300 KB
+/// edgebreaker grid decodes to 1.4M vertices — and Draco allocates for the declared counts
+/// before it finds anything wrong. Layout (Draco's decoders): 11-byte header, geometry
+/// metadata when flagged (bitstream >= 1.3), then sequential: faces, points; edgebreaker: a
+/// traversal byte, [new vertices, u32, < 2.2], vertices, faces — varints from 2.2 (edgebreaker
+/// 2.0), u32 before. Anything unreadable is left to Draco's own decode (which reports it).
+void check_declared_counts(std::string_view bytes, const std::string& what) {
+  draco::DecoderBuffer buf;
+  init_buffer(buf, bytes);
+  draco::DracoHeader h;
+  if (!draco::PointCloudDecoder::DecodeHeader(&buf, &h).ok()) return;
+  if (h.encoder_type != draco::TRIANGULAR_MESH) return;
+  const std::uint16_t version = DRACO_BITSTREAM_VERSION(h.version_major, h.version_minor);
+  if (version >= DRACO_BITSTREAM_VERSION(1, 3) && (h.flags & METADATA_FLAG_MASK)) {
+    draco::GeometryMetadata metadata;
+    if (!draco::MetadataDecoder().DecodeGeometryMetadata(&buf, &metadata)) return;
+  }
+  auto count = [&](bool varint, std::uint32_t* n) {
+    return varint ? draco::DecodeVarint(n, &buf) : buf.Decode(n);
+  };
+  std::uint32_t vertices = 0, faces = 0;
+  if (h.encoder_method == draco::MESH_SEQUENTIAL_ENCODING) {
+    const bool varint = version >= DRACO_BITSTREAM_VERSION(2, 2);
+    if (!count(varint, &faces) || !count(varint, &vertices)) return;
+  } else if (h.encoder_method == draco::MESH_EDGEBREAKER_ENCODING) {
+    std::uint8_t traversal = 0;
+    std::uint32_t new_vertices = 0;
+    if (!buf.Decode(&traversal)) return;
+    if (version < DRACO_BITSTREAM_VERSION(2, 2) && !buf.Decode(&new_vertices)) return;
+    const bool varint = version >= DRACO_BITSTREAM_VERSION(2, 0);
+    if (!count(varint, &vertices) || !count(varint, &faces)) return;
+  } else {
+    return;
+  }
+  const std::string where = what + " (as its Draco header declares)";
+  check_vertex_limit(where, vertices);
+  check_face_limit(where, faces);
 }
 
 }  // namespace
@@ -41,6 +86,7 @@ std::unique_ptr<draco::Mesh> decode_draco_mesh(std::string_view bytes, const std
                             "mesh's control cage; give a Draco mesh (encoded with faces)");
   if (type.value() != draco::TRIANGULAR_MESH)
     throw InputError(what + " holds an unknown Draco geometry type");
+  check_declared_counts(bytes, what);
   init_buffer(buf, bytes);
   draco::Decoder decoder;
   auto decoded = decoder.DecodeMeshFromBuffer(&buf);
@@ -54,6 +100,14 @@ std::unique_ptr<draco::Mesh> decode_draco_mesh(std::string_view bytes, const std
   if (mesh->num_faces() == 0) throw InputError(what + " is a Draco mesh without faces");
   check_vertex_limit(what, mesh->num_points());
   check_face_limit(what, mesh->num_faces());
+  // Draco does not check that a decoded face names existing points (a fuzzed stream read
+  // past the point array: tests/corpus/fuzz/fuzz_drc/); every user indexes with them.
+  for (draco::FaceIndex f(0); f < mesh->num_faces(); ++f)
+    for (int c = 0; c < 3; ++c)
+      if (mesh->face(f)[c].value() >= mesh->num_points())
+        throw InputError(what + ": Draco face " + std::to_string(f.value()) + " names point " +
+                         std::to_string(mesh->face(f)[c].value()) + ", but the mesh has " +
+                         std::to_string(mesh->num_points()) + " points");
   return mesh;
 }
 
