@@ -20,6 +20,19 @@ std::string prim_name(const PrimitivePart& p, const Document& d) {
          d.path + "'";
 }
 
+/// A glTF index as the JSON holds it: -1 unless a non-negative integer below `size`. The
+/// guard lets non-integer ids through where tinygltf skips them (a fuzzed Draco extension named
+/// attribute id 2e60: get<uint32_t>() of it was undefined behaviour).
+std::int64_t json_index(const Json& v, std::size_t size) {
+  std::int64_t i = -1;
+  if (v.is_number_unsigned() && v.get<std::uint64_t>() < size)
+    i = static_cast<std::int64_t>(v.get<std::uint64_t>());
+  else if (v.is_number_integer() && v.get<std::int64_t>() >= 0 &&
+           static_cast<std::uint64_t>(v.get<std::int64_t>()) < size)
+    i = v.get<std::int64_t>();
+  return i;
+}
+
 }  // namespace
 
 detail::DracoGrid Writer::draco_grid(const std::vector<PrimitivePart>& all, int cage, const Positions* p) {
@@ -73,8 +86,11 @@ void Writer::reencode_draco(const PrimitivePart& part, const Positions* p, int p
   const Json& ext = pj["extensions"]["KHR_draco_mesh_compression"];
   for (auto it = ext["attributes"].begin(); it != ext["attributes"].end(); ++it) {
     if (!pj["attributes"].contains(it.key())) continue;
-    const std::size_t a = pj["attributes"][it.key()].get<std::size_t>();
-    const draco::PointAttribute* att = back->GetAttributeByUniqueId(it.value().get<std::uint32_t>());
+    const std::int64_t ai = json_index(pj["attributes"][it.key()], json_["accessors"].size());
+    const std::int64_t id = json_index(it.value(), std::size_t(INT32_MAX) + 1);
+    if (ai < 0 || id < 0) continue;  // tinygltf did not decode it either
+    const std::size_t a = static_cast<std::size_t>(ai);
+    const draco::PointAttribute* att = back->GetAttributeByUniqueId(static_cast<std::uint32_t>(id));
     if (!att) throw InternalError(what + ": attribute " + it.key() + " is missing from the re-encoded stream");
     Json& aj = json_["accessors"][a];
     aj["count"] = back->num_points();
@@ -87,8 +103,9 @@ void Writer::reencode_draco(const PrimitivePart& part, const Positions* p, int p
                                 &raw[static_cast<std::size_t>(nc) * i.value()]);
     set_min_max(static_cast<int>(a), raw);
   }
-  if (pj.contains("indices")) {
-    Json& ij = json_["accessors"][pj["indices"].get<std::size_t>()];
+  if (pj.contains("indices") && json_index(pj["indices"], json_["accessors"].size()) >= 0) {
+    Json& ij = json_["accessors"][static_cast<std::size_t>(
+        json_index(pj["indices"], json_["accessors"].size()))];
     ij["count"] = 3 * back->num_faces();
     const int ct = ij.value("componentType", 0);
     if ((ct == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT && back->num_points() > 65536) ||
@@ -104,8 +121,8 @@ void Writer::decompress_draco(const PrimitivePart& part, const Positions* p) {
   const Json ext = pj["extensions"]["KHR_draco_mesh_compression"];
   const int buffer = json_["bufferViews"][static_cast<std::size_t>(part.draco_view)].value("buffer", 0);
   // The stream's view is reused for the indices; every attribute gets a view of its own.
-  if (pj.contains("indices")) {
-    const int ia = pj["indices"].get<int>();
+  if (pj.contains("indices") && json_index(pj["indices"], d_.model.accessors.size()) >= 0) {
+    const int ia = static_cast<int>(json_index(pj["indices"], d_.model.accessors.size()));
     const auto& acc = d_.model.accessors[static_cast<std::size_t>(ia)];
     const std::vector<double> raw = read_accessor(d_.model, ia, model_bufs_, false);
     int ct = acc.componentType;
@@ -125,8 +142,12 @@ void Writer::decompress_draco(const PrimitivePart& part, const Positions* p) {
     replaced_[part.draco_view] = std::string();
   }
   for (auto it = ext["attributes"].begin(); it != ext["attributes"].end(); ++it) {
-    if (!pj["attributes"].contains(it.key())) continue;
-    const int a = pj["attributes"][it.key()].get<int>();
+    if (!pj["attributes"].contains(it.key()) ||
+        json_index(it.value(), std::size_t(INT32_MAX) + 1) < 0)
+      continue;
+    const std::int64_t ai = json_index(pj["attributes"][it.key()], d_.model.accessors.size());
+    if (ai < 0) continue;  // tinygltf did not decode it either
+    const int a = static_cast<int>(ai);
     const auto& acc = d_.model.accessors[static_cast<std::size_t>(a)];
     std::vector<double> raw = read_accessor(d_.model, a, model_bufs_, false);
     const bool position = a == part.position_accessor;
