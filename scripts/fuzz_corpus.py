@@ -68,11 +68,19 @@ def inline_gltf(path):
         for b in doc.get("buffers", []):
             uri = b.get("uri", "")
             if uri and not uri.startswith("data:"):
-                with open(os.path.join(os.path.dirname(path), uri), "rb") as f:
+                # The bad corpus holds escaping URIs and symbolic links: inline only regular
+                # files inside the .gltf's own folder (as cagemark itself reads them).
+                folder = os.path.realpath(os.path.dirname(path))
+                target = os.path.realpath(os.path.join(folder, uri))
+                if os.path.dirname(target) != folder and not target.startswith(folder + os.sep):
+                    return None
+                if os.path.islink(os.path.join(folder, uri)) or not os.path.isfile(target):
+                    return None
+                with open(target, "rb") as f:
                     raw = f.read()
                 b["uri"] = "data:application/octet-stream;base64," + base64.b64encode(raw).decode()
         return json.dumps(doc).encode()
-    except (OSError, ValueError, UnicodeDecodeError):
+    except (OSError, ValueError, UnicodeDecodeError, RecursionError):
         return None
 
 

@@ -99,6 +99,12 @@ TEST_F(BadCorpus, EachFileGivesItsDocumentedErrorAndWritesNothing) {
     SCOPED_TRACE(name);
     const std::string file = (kBad / name).string();
     const std::string command = want.value("command", "embed");
+    if (command == "none") {
+      // Not an input of its own: a file another entry names (the symbolic link to
+      // /etc/passwd that gltf_uri_symlink.gltf points its buffer at).
+      EXPECT_TRUE(fs::is_symlink(kBad / name)) << name << " should be a symbolic link";
+      continue;
+    }
     const int code = want.at("exit").get<int>();
     const std::string message = want.at("message").get<std::string>();
     std::vector<std::string> extra;
@@ -125,10 +131,17 @@ TEST_F(BadCorpus, EachFileGivesItsDocumentedErrorAndWritesNothing) {
       EXPECT_TRUE(contains(r.err, message)) << "wanted '" << message << "' in: " << r.err;
       EXPECT_TRUE(fs::is_empty(out_dir)) << "embed wrote something for " << name;
       if (code == 3 && extra.empty()) {
-        // The same file found in the wild: as a suspect and for inspection, the same refusal.
+        // The same file found in the wild: as a suspect and for inspection, the same refusal —
+        // except a cage refused for its topology alone ("suspect": "read"), which verify reads
+        // as a welded mesh (formats/suspect_read.h: Draco decoders write bow-ties) and judges.
         Result v = cli({"verify", file, "--record", good_record, "--key-file", key});
-        EXPECT_EQ(v.code, 3) << "verify: " << v.err;
-        EXPECT_TRUE(contains(v.err, message)) << "verify: " << v.err;
+        if (want.value("suspect", "") == "read") {
+          EXPECT_EQ(v.code, 1) << "verify of a readable suspect: " << v.err << v.out;
+        } else {
+          EXPECT_EQ(v.code, 3) << "verify: " << v.err;
+          EXPECT_TRUE(contains(v.err, message)) << "verify: " << v.err;
+        }
+        EXPECT_FALSE(contains(v.err, "internal error")) << v.err;
         Result i = cli({"inspect", file});
         EXPECT_EQ(i.code, 3) << "inspect: " << i.err;
       }

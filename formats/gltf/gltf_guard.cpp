@@ -351,8 +351,13 @@ void check_before_tinygltf(const Json& json, const std::string& glb, ConfinedFs&
                                   ? type_components(a["type"].get<std::string>())
                                   : 0;
     const std::size_t esize = ct ? component_bytes(*ct) * comps : 0;
-    if (count && esize > 0 && *count > limits().max_buffer_bytes / esize)
-      check_buffer_limit(where + " accessor " + std::to_string(i), limits().max_buffer_bytes + 1);
+    if (count && esize > 0 && *count > limits().max_buffer_bytes / esize) {
+      // The declared size itself (saturated), so the message says how big the bomb is.
+      const std::uint64_t bytes =
+          *count > UINT64_MAX / esize ? UINT64_MAX : *count * static_cast<std::uint64_t>(esize);
+      check_buffer_limit(where + " accessor " + std::to_string(i),
+                         static_cast<std::size_t>(std::min<std::uint64_t>(bytes, SIZE_MAX)));
+    }
   }
   // Per mesh: POSITION and index counts (sums over primitives) and the Draco path.
   for (std::size_t m = 0; m < meshes.size(); ++m) {

@@ -313,6 +313,117 @@ def record_files(cagemark):
     write("record_number_overflow.json", '{"format": "cagemark-record", "format_version": 1, "x": 1e999}')
 
 
+# ---- hostile files (issue 6, "files the team has not seen") --------------------------------
+def varint(n):
+    out = b""
+    while True:
+        b, n = n & 0x7F, n >> 7
+        if not n:
+            return out + bytes([b])
+        out += bytes([b | 0x80])
+
+
+def hostile_files():
+    octa_idx = [i for f in OCTA_F for i in f]
+    doc, buf = gltf_doc(OCTA_V, octa_idx)
+
+    def put(name, d):
+        write(name, json.dumps(d, indent=1))
+
+    # URIs: file scheme to /etc/passwd, parent escapes to a .bin (plain, percent-encoded with
+    # an encoded '/'), a NUL smuggled in percent-encoding, and a symbolic link to /etc/passwd.
+    for name, uri in [("gltf_uri_file_passwd.gltf", "file:///etc/passwd"),
+                      ("gltf_uri_parent_bin.gltf", "../../x.bin"),
+                      ("gltf_uri_parent_bin_encoded.gltf", "%2e%2e/x.bin"),
+                      ("gltf_uri_parent_encoded_slash.gltf", "%2E%2E%2Fx.bin"),
+                      ("gltf_uri_nul_byte.gltf", "x.bin%00.png"),
+                      ("gltf_uri_symlink.gltf", "gltf_uri_symlink.bin")]:
+        d, _ = gltf_doc(OCTA_V, octa_idx, uri=uri, byte_length=len(buf))
+        put(name, d)
+    link = os.path.join(HERE, "gltf_uri_symlink.bin")
+    if os.path.lexists(link):
+        os.remove(link)
+    os.symlink("/etc/passwd", link)
+
+    # Decompression bombs in glTF: accessors without a buffer view are zeros of any count
+    # (10^9 positions = 12 GB from 600 bytes), also as a sparse accessor, and an index
+    # accessor of 10^9 zeros.
+    d, _ = gltf_doc(OCTA_V, octa_idx)
+    del d["accessors"][0]["bufferView"]
+    d["accessors"][0]["count"] = 10 ** 9
+    put("gltf_bomb_accessor_without_view.gltf", d)
+    d, _ = gltf_doc(OCTA_V, octa_idx)
+    del d["accessors"][0]["bufferView"]
+    d["accessors"][0]["count"] = 178956970
+    d["accessors"][0]["sparse"] = {"count": 1, "indices": {"bufferView": 1, "componentType": 5123},
+                                   "values": {"bufferView": 0}}
+    put("gltf_bomb_sparse_accessor.gltf", d)
+    d, _ = gltf_doc(OCTA_V, octa_idx)
+    del d["accessors"][1]["bufferView"]
+    d["accessors"][1]["count"] = 10 ** 9
+    put("gltf_bomb_index_accessor_without_view.gltf", d)
+    # Nesting far beyond the limit (100 000 levels): refused before any recursive code.
+    write("gltf_deep_json_100k.gltf", '{"asset": {"version": "2.0"}, "x": ' + "[" * 100000 +
+          "]" * 100000 + "}")
+
+    # GLB: a JSON chunk length of 2^32 - 1 (wraps 32-bit offset arithmetic) and one 4 bytes
+    # past the end of the file.
+    del doc["buffers"][0]["uri"]
+    good = glb(doc, buf)
+    for name, length in [("glb_json_chunk_length_4gb.glb", 0xFFFFFFFF),
+                         ("glb_json_chunk_length_past_end.glb", len(good) - 20 + 4)]:
+        bad = bytearray(good)
+        struct.pack_into("<I", bad, 12, length)
+        write(name, bytes(bad))
+
+    # USDA: one face declaring 10^8 points, an index of 10^8.
+    pts = [tuple(str(float(c)) for c in v) for v in OCTA_V]
+    write("usda_face_of_1e8_points.usda", usda_mesh([10 ** 8], octa_idx, pts))
+    write("usda_index_1e8.usda", usda_mesh([3] * 8, [10 ** 8] + octa_idx[1:], pts))
+
+    # Records nested 100 000 levels deep (arrays and objects).
+    write("record_deep_100k.json", '{"format": "cagemark-record", "x": ' + "[" * 100000 +
+          "]" * 100000 + "}")
+    write("record_deep_objects_100k.json", '{"format": "cagemark-record", "x": ' +
+          '{"a":' * 100000 + "1" + "}" * 100000 + "}")
+
+
+def draco_hostile_files(tmp):
+    """Draco streams declaring 2^31 points (sequential and edgebreaker), and a real
+    decompression bomb: a 100 x 100 vertex grid (10 000 vertices, 19 602 triangles) whose
+    edgebreaker stream is a few KB; the manifest gives it --max-vertices 1000 so it must be
+    refused from its header, before Draco decodes (and allocates) anything."""
+    n = 100
+    src = os.path.join(tmp, "grid.obj")
+    with open(src, "w") as f:
+        for j in range(n):
+            for i in range(n):
+                f.write("v %d %d 0\n" % (i, j))
+        for j in range(n - 1):
+            for i in range(n - 1):
+                a = j * n + i + 1
+                f.write("f %d %d %d\nf %d %d %d\n" % (a, a + 1, a + n + 1, a, a + n + 1, a + n))
+
+    def enc(inp, extra, name):
+        out = os.path.join(tmp, name)
+        subprocess.run(["draco_encoder", "-i", inp, "-o", out] + extra, check=True,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        with open(out, "rb") as f:
+            return f.read()
+
+    write("drc_bomb_grid_10k_vertices.drc", enc(src, ["-cl", "10", "-qp", "11"], "g.drc"))
+    octa = os.path.join(tmp, "octa.obj")
+    with open(octa, "w") as f:
+        f.write(obj(OCTA_V, OCTA_F))
+    seq = enc(octa, ["-cl", "0"], "s.drc")
+    eb = enc(octa, ["-cl", "10"], "e.drc")
+    assert seq[:5] == b"DRACO" and seq[8] == 0 and eb[8] == 1
+    # Sequential 2.2: header (11 bytes), faces, points (varints; the octahedron's are 1 byte each).
+    write("drc_sequential_2e31_points.drc", seq[:11] + varint(2 ** 31) + varint(2 ** 31) + seq[13:])
+    # Edgebreaker 2.2: header, traversal byte, vertices, faces.
+    write("drc_edgebreaker_2e31_points.drc", eb[:12] + varint(2 ** 31) + varint(2 ** 31) + eb[14:])
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cagemark", default="")
@@ -321,6 +432,9 @@ def main():
     gltf_files()
     draco_files()
     usda_files()
+    hostile_files()
+    with tempfile.TemporaryDirectory() as tmp:
+        draco_hostile_files(tmp)
     if a.cagemark:
         record_files(a.cagemark)
 
