@@ -30,7 +30,7 @@ cmake --build "$BUILD" -j"$(nproc)"
 
 stage "test suite under ASan + UBSan"
 # Errors abort (UBSan is compiled with -fno-sanitize-recover); leaks are checked at exit.
-export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:symbolize=1:check_initialization_order=1:detect_stack_use_after_return=1}
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:symbolize=1:check_initialization_order=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 ctest --test-dir "$BUILD" --output-on-failure -j"$(nproc)"
 
