@@ -233,6 +233,12 @@ for entry in "${gltf_assets[@]}"; do
     run_tool "$gt" $op "$marked" "$o"
     verify_case "$name" "gltf-transform $op" "" "$o" "$record"
   done
+  if grep -q KHR_draco_mesh_compression "$marked"; then
+    # gltfpack cannot read Draco ("file requires Draco mesh compression support").
+    row "$name" "gltfpack" "(all settings)" "n/a" - - "gltfpack cannot read KHR_draco_mesh_compression input"
+    echo "n/a  $name / gltfpack: cannot read Draco input"
+    continue
+  fi
   for q in 8 10 12 14; do
     o=out/$name.gp-vp$q.glb
     run_tool "$gp" -i "$marked" -o "$o" -vp $q
