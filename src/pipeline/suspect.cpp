@@ -179,6 +179,33 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
       c.method = "synchronisation";
       c.reason.clear();
       if (align == Align::None) align = Align::Similarity;
+      // A symmetric cage (a surface of revolution, a mirror-symmetric helmet...) has refined
+      // surfaces that a proper rotation maps onto themselves: registration may have found such
+      // a turn, and the fitted cage is then the marked cage with its vertices permuted by an
+      // automorphism. The fitted cage is a copy of the reference in the reference's frame, so
+      // the consistent maps of it onto the reference list those permutations; the mark decides
+      // among them (and the false-alarm probability is corrected for the number tried).
+      const auto maps = match_vertex_candidates(rt, reference.positions, rt, ordered, kMaxCandidateMaps);
+      if (maps.size() > 1) {
+        auto reorder_rows = [&](const std::vector<std::uint32_t>& map) {
+          Positions out(static_cast<Eigen::Index>(rt.num_vertices), 3);
+          for (std::size_t i = 0; i < map.size(); ++i)
+            out.row(static_cast<Eigen::Index>(i)) = ordered.row(static_cast<Eigen::Index>(map[i]));
+          return out;
+        };
+        bool identity_listed = false;
+        for (const auto& map : maps) {
+          bool identity = true;
+          for (std::size_t i = 0; i < map.size() && identity; ++i) identity = map[i] == i;
+          if (identity) {
+            identity_listed = true;
+            continue;
+          }
+          c.alternatives.push_back(global_fit(reorder_rows(map), reference.positions, align));
+        }
+        // The fitted order itself stays the primary candidate; keep the count at kMaxCandidateMaps.
+        if (!identity_listed && !c.alternatives.empty()) c.alternatives.pop_back();
+      }
     } catch (const InputError& e) {
       c.reason = "suspect has " + std::to_string(st.num_vertices) + " vertices and " +
                  std::to_string(st.num_faces()) + " faces, the reference cage " +

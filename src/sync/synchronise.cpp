@@ -9,7 +9,9 @@
 
 #include "core/error.h"
 #include "mesh/mesh.h"
+#include "registration/correspondence.h"
 #include "registration/icp.h"
+#include "registration/initial_pose.h"
 #include "registration/transform.h"
 #include "sync/sampling.h"
 #include "sync/surface.h"
@@ -25,6 +27,7 @@ double ms_since(Clock::time_point t0) {
 }
 
 constexpr std::uint64_t kSuspectSeed = 0x73796e632d737573ULL;    // "sync-sus"
+constexpr std::size_t kSymmetryMaps = 8;  // near-automorphisms tried by the vertex match
 constexpr std::uint64_t kReferenceSeed = 0x73796e632d726566ULL;  // "sync-ref"
 
 double mean_edge(const Positions& p, const std::vector<std::array<std::uint32_t, 3>>& tris) {
@@ -56,18 +59,40 @@ double mean_distance(const SparseRows& rows, const Positions& cage, std::size_t 
   return d.empty() ? 0.0 : s / static_cast<double>(d.size());
 }
 
-// Step 2: suspect → reference pose against one candidate surface. The identity and the
+// Step 2: suspect → reference pose against one candidate surface. The suspect is first
+// brought to the reference's centroid and RMS radius (no rotation), so the identity start only
+// has a rotation left to find whatever the suspect's translation and scale. The identity and the
 // principal-axes starts settle unmoved and most moved suspects; the full moment search (sign
-// flips, sweeps for symmetric shapes) runs only when neither fits to within `accept`.
+// flips, sweeps for symmetric shapes) runs unless the identity start fits to within `accept`. A pose
+// counts only with a plausible scale: trimmed ICP with scale can shrink the suspect onto a few
+// target points, where its RMS (in the target's units) is tiny too.
 Similarity initial_registration(const Positions& moving, const Positions& fixed, double accept) {
+  const Moments mm = moments_of(moving), mf = moments_of(fixed);
+  Similarity pre;
+  if (mm.rms_radius > 0 && mf.rms_radius > 0) {
+    pre.s = mf.rms_radius / mm.rms_radius;
+    pre.t = mf.centroid - pre.s * mm.centroid;
+  }
+  const Positions normalised = pre.apply(moving);
+  auto plausible = [&](const IcpResult& r) { return r.transform.s > 0.5 && r.transform.s < 2.0; };
+  // RMS in the suspect's (normalised) units: comparable between poses of any scale.
+  auto score = [&](const IcpResult& r) {
+    return plausible(r) ? r.rms / r.transform.s : std::numeric_limits<double>::infinity();
+  };
   IcpOptions search;
   search.tolerance = 1e-7;  // the fit refines the pose further; no need to creep to 1e-10
   IcpOptions quick = search;
   quick.try_sign_flips = false;
-  const IcpResult r = align_icp(moving, fixed, quick);
-  if (r.rms <= accept) return r.transform;
-  const IcpResult full = align_icp(moving, fixed, search);
-  return full.rms < r.rms ? full.transform : r.transform;
+  const IcpResult r = align_icp(normalised, fixed, quick);
+  // Only an unmoved (or merely shifted and scaled) suspect settles on the identity start: a
+  // turned one may sit in a near-symmetric basin that fits as well (a wrong turn about the axis
+  // of a surface of revolution leaves a small RMS), so a turn of more than 10° or any other
+  // start gets the full search.
+  constexpr double kTenDegrees = 10.0 * 3.14159265358979323846 / 180.0;
+  if (plausible(r) && r.rms <= accept && r.start == 0 && rotation_angle(r.transform.R) < kTenDegrees)
+    return compose(r.transform, pre);
+  const IcpResult full = align_icp(normalised, fixed, search);
+  return compose(score(full) < score(r) || !plausible(r) ? full.transform : r.transform, pre);
 }
 
 }  // namespace
@@ -197,16 +222,19 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
 
   // ---- 2. registration against the level-2 surface ----------------------------------------
   t0 = Clock::now();
-  std::size_t base = cands.size() - 1;
-  for (std::size_t c = 0; c < cands.size(); ++c)
-    if (cands[c].name == "2") base = c;
-  const Positions base_points = cands[base].mesh_rows * reference.positions;
-  const Positions fixed = area_samples(base_points, cands[base].triangles, o.reference_points, kReferenceSeed);
   const Positions moving = area_samples(surf.vertices, surf.triangles, o.registration_points, kSuspectSeed);
-  // An aligned suspect lies within ~the spacing of the target samples (plus the mark).
-  const double spacing = std::sqrt(total_area(base_points, cands[base].triangles) /
-                                   static_cast<double>(o.reference_points));
-  res.registration = initial_registration(moving, fixed, std::max(0.01 * side, 1.5 * spacing));
+  auto register_on = [&](const Cage& ref, const std::vector<LevelCandidate>& cs) {
+    std::size_t base = cs.size() - 1;
+    for (std::size_t c = 0; c < cs.size(); ++c)
+      if (cs[c].name == "2") base = c;
+    const Positions base_points = cs[base].mesh_rows * ref.positions;
+    const Positions fixed = area_samples(base_points, cs[base].triangles, o.reference_points, kReferenceSeed);
+    // An aligned suspect lies within ~the spacing of the target samples (plus the mark).
+    const double spacing = std::sqrt(total_area(base_points, cs[base].triangles) /
+                                     static_cast<double>(o.reference_points));
+    return initial_registration(moving, fixed, std::max(0.01 * side, 1.5 * spacing));
+  };
+  res.registration = register_on(reference, cands);
   res.timings_ms["registration"] = ms_since(t0);
 
   const Similarity back = res.registration.inverse();
@@ -214,31 +242,117 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   const Positions start = back.apply(reference.positions);
 
   // ---- 3. vertex fit by grown nearest-neighbour matches (relabelled refinements) ---------
+  // Tools that ignore the cage's creases and corners (OpenMesh's subdividers, importers that
+  // drop the OBJ `t` tags) refine the same cage by the smooth rules: when the tagged reference
+  // matches nothing, steps 1 and 3 are tried again with the tags removed (same control points,
+  // so the fitted cage is the reference's all the same).
   t0 = Clock::now();
   if (o.vertex_refinement && o.force_level.empty()) {
     const double nsv = static_cast<double>(surf.num_vertices());
     VertexFit best;
-    auto matched = [&](const SparseRows& rows, const LevelCandidate& c, const std::string& name) {
-      VertexFit f = fit_to_vertices(rows, c.triangles, start, surf.vertices, surf.triangles, suspect_vertices,
-                                    8, o.match_fraction);
-      res.vertex_attempts[name + " (match)"] = f.fraction;
-      const double fraction = f.fraction;
-      if (f.accepted) {
-        best = std::move(f);
-        res.level = name;
+    Cage plain = reference;
+    plain.tags.creases.clear();
+    plain.tags.corners.clear();
+    const bool tagged = !reference.tags.creases.empty() || !reference.tags.corners.empty();
+    // The cage's near-symmetries (non-identity automorphisms of its connectivity that map its
+    // vertices within 5 % of the bbox side onto each other), computed once when first needed.
+    std::vector<std::vector<std::uint32_t>> symmetry_maps;
+    bool symmetries_listed = false;
+    auto symmetries = [&]() -> const std::vector<std::vector<std::uint32_t>>& {
+      if (symmetries_listed) return symmetry_maps;
+      symmetries_listed = true;
+      const Positions& x = reference.positions;
+      for (auto& map : match_vertex_candidates(reference.topology, x, reference.topology, x, kSymmetryMaps)) {
+        Positions y(x.rows(), 3);
+        bool identity = true;
+        for (std::size_t i = 0; i < map.size(); ++i) {
+          y.row(static_cast<Eigen::Index>(i)) = x.row(static_cast<Eigen::Index>(map[i]));
+          identity = identity && map[i] == i;
+        }
+        const double rms = std::sqrt((fit_similarity(y, x).apply(y) - x).rowwise().squaredNorm().mean());
+        if (!identity && rms < 0.05 * side) symmetry_maps.push_back(std::move(map));
       }
-      return fraction;
+      return symmetry_maps;
     };
-    for (const LevelCandidate& c : cands) {
-      if (best.accepted) break;
-      const double nr = static_cast<double>(c.mesh_rows.rows());
-      if (std::abs(nsv - nr) > o.vertex_count_tolerance * nr) continue;
-      const double fraction = matched(c.mesh_rows, c, c.name);
-      // Tools that put refined vertices on the limit surface (the level-2 one is a candidate);
-      // not worth trying when the refined vertices matched nothing like a vertex set.
-      if (!c.limit && c.level != 2 && c.name != "cage" && !best.accepted && fraction > 0.45)
-        matched(refine(reference, c.level, true).S, c, "limit " + c.name);
-      if (c.name == "2" && fraction <= 0.45) break;  // nor its limit-surface twin, next
+    for (int variant = 0; variant < (tagged ? 2 : 1) && !best.accepted; ++variant) {
+      const Cage& ref = variant == 0 ? reference : plain;
+      const std::string suffix = variant == 0 ? "" : " untagged";
+      if (variant == 1) {
+        SyncResult order_res;
+        if (fit_vertices_in_order(plain, surf, o, order_res)) {
+          for (const auto& [k, v] : res.vertex_attempts) order_res.vertex_attempts.emplace(k, v);
+          order_res.level += suffix;
+          order_res.timings_ms = res.timings_ms;
+          res = std::move(order_res);
+          res.timings_ms["vertices"] += ms_since(t0);
+          res.timings_ms["total"] = ms_since(t_start);
+          return res;
+        }
+        for (const auto& [k, v] : order_res.vertex_attempts) res.vertex_attempts[k + suffix] = v;
+      }
+      const std::vector<LevelCandidate> variant_cands =
+          variant == 0 ? std::vector<LevelCandidate>{} : level_candidates(plain, o.max_level, o.try_limit);
+      const std::vector<LevelCandidate>& vc = variant == 0 ? cands : variant_cands;
+      // The untagged surface differs from the tagged one along every crease: register again.
+      const Positions start_v = variant == 0 ? start : register_on(plain, vc).inverse().apply(reference.positions);
+      auto matched = [&](const SparseRows& rows, const LevelCandidate& c, const std::string& name) {
+        VertexFit f = fit_to_vertices(rows, c.triangles, start_v, surf.vertices, surf.triangles, suspect_vertices,
+                                      8, o.match_fraction);
+        res.vertex_attempts[name + " (match)"] = f.fraction;
+        const double fraction = f.fraction;
+        // A nearly symmetric cage (a mirror-symmetric helmet, a surface of revolution) can be
+        // registered turned onto itself by one of its near-symmetries, which vertex matching
+        // then cannot close (only an exact symmetry maps the vertex sets onto each other). The
+        // start with its vertices permuted by each near-automorphism is where the cage lies in
+        // that pose; tried when the vertex counts agree and the plain start matched much.
+        // A pose from ICP against a sampled surface can be off by a good part of the vertex
+        // spacing (an open, creased or marked surface): when matching almost worked, the pose
+        // is refined by ICP of the suspect's vertices onto the candidate's refined vertices
+        // (two samplings of one surface, about equally many) and the match is tried again.
+        if (!f.accepted && fraction > 0.45) {
+          IcpOptions pose;
+          pose.try_sign_flips = false;
+          pose.tolerance = 1e-8;
+          const IcpResult r = align_icp(surf.vertices, rows * start_v, pose);
+          if (r.transform.s > 0.8 && r.transform.s < 1.25) {
+            VertexFit g = fit_to_vertices(rows, c.triangles, r.transform.inverse().apply(start_v), surf.vertices,
+                                          surf.triangles, suspect_vertices, 8, o.match_fraction);
+            res.vertex_attempts[name + " (match, refined pose)"] = g.fraction;
+            if (g.accepted || g.fraction > f.fraction) f = std::move(g);
+          }
+        }
+        if (!f.accepted && fraction > 0.45 && std::abs(nsv - static_cast<double>(rows.rows())) < 0.5) {
+          for (const auto& map : symmetries()) {
+            Positions permuted(start_v.rows(), 3);
+            for (std::size_t i = 0; i < map.size(); ++i)
+              permuted.row(static_cast<Eigen::Index>(i)) = start_v.row(static_cast<Eigen::Index>(map[i]));
+            VertexFit g = fit_to_vertices(rows, c.triangles, permuted, surf.vertices, surf.triangles,
+                                          suspect_vertices, 8, o.match_fraction);
+            if (g.accepted) {
+              f = std::move(g);
+              res.vertex_attempts[name + " (match, turned)"] = f.fraction;
+              break;
+            }
+          }
+        }
+        if (f.accepted) {
+          best = std::move(f);
+          res.level = name;
+        }
+        return fraction;
+      };
+      for (const LevelCandidate& c : vc) {
+        if (best.accepted) break;
+        if (variant == 1 && c.name == "cage") continue;  // the cage has no tags to ignore
+        const double nr = static_cast<double>(c.mesh_rows.rows());
+        if (std::abs(nsv - nr) > o.vertex_count_tolerance * nr) continue;
+        const double fraction = matched(c.mesh_rows, c, c.name + suffix);
+        // Tools that put refined vertices on the limit surface (the level-2 one is a candidate);
+        // not worth trying when the refined vertices matched nothing like a vertex set.
+        if (!c.limit && c.level != 2 && c.name != "cage" && !best.accepted && fraction > 0.45)
+          matched(refine(ref, c.level, true).S, c, "limit " + c.name + suffix);
+        if (c.name == "2" && fraction <= 0.45) break;  // nor its limit-surface twin, next
+      }
     }
     if (best.accepted) {
       res.mode = "vertex match";

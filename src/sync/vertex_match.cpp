@@ -187,6 +187,51 @@ VertexFit fit_to_vertices(const SparseRows& rows, const std::vector<std::array<s
   f.fraction = vm.fraction;
   f.spacing = median_spacing(rows * f.cage);
   f.accepted = f.rounds > 0 && vm.fraction >= min_fraction && vm.rms <= max_rms_ratio * f.spacing;
+  // Another implementation may refine most vertices alike but some by other rules (OpenMesh's
+  // Catmull-Clark puts a boundary vertex at (4v + a + b) / 6 and knows no corners; tools that
+  // drop some tags): the vertex set then coincides except there. Trimmed refits on the
+  // mutually nearest pairs within 3 × their median distance recover the cage from the
+  // vertices that do coincide; accepted when at least 3/4 of all rows remain and coincide.
+  if (!f.accepted && f.rounds > 0 && vm.fraction >= min_fraction) {
+    Positions cage = f.cage;
+    double kept_fraction = 0, kept_rms = std::numeric_limits<double>::infinity();
+    for (int round = 0; round < 4; ++round) {
+      const Positions X = rows * cage;
+      const VertexMatch m = mutual_nearest(X, suspect_index);
+      std::vector<double> d;
+      for (std::size_t k = 0; k < K; ++k)
+        if (m.used[k]) d.push_back((X.row(static_cast<Eigen::Index>(k)) - m.targets.row(static_cast<Eigen::Index>(k))).norm());
+      if (d.empty()) break;
+      std::vector<double> sorted = d;
+      std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+      const double tau = std::max(3.0 * sorted[sorted.size() / 2], 1e-9 * f.spacing);
+      t.points = X;
+      std::size_t kept = 0;
+      for (std::size_t k = 0, j = 0; k < K; ++k) {
+        const bool keep = m.used[k] && d[j] <= tau;
+        if (m.used[k]) ++j;
+        if (keep) t.points.row(static_cast<Eigen::Index>(k)) = m.targets.row(static_cast<Eigen::Index>(k));
+        t.forms[k] = keep ? Eigen::Matrix3d(Eigen::Matrix3d::Identity()) : Eigen::Matrix3d(Eigen::Matrix3d::Zero());
+        kept += keep;
+      }
+      cage = solver.solve(t, cage, 1e-6);
+      ++f.rounds;
+      const Positions Y = rows * cage;
+      double sum2 = 0;
+      for (std::size_t k = 0; k < K; ++k)
+        if (t.forms[k](0, 0) > 0)
+          sum2 += (Y.row(static_cast<Eigen::Index>(k)) - t.points.row(static_cast<Eigen::Index>(k))).squaredNorm();
+      kept_fraction = static_cast<double>(kept) / static_cast<double>(K);
+      kept_rms = kept ? std::sqrt(sum2 / static_cast<double>(kept)) : kept_rms;
+      f.rms.push_back(kept_rms);
+      if (kept_fraction >= 0.75 && kept_rms <= max_rms_ratio * f.spacing) {
+        f.cage = cage;
+        f.accepted = true;
+        f.fraction = kept_fraction;
+        break;
+      }
+    }
+  }
   return f;
 }
 

@@ -47,7 +47,10 @@ std::vector<std::uint32_t> propagate_matches(const Positions& refined,
 /// (fit_vertices), until the match stops growing and the RMS stops falling (at most
 /// `max_rounds`). Accepted when at least `min_fraction` of the rows are matched by mutual nearest
 /// neighbours at the end and their RMS is below `max_rms_ratio` × the median spacing of the
-/// refined vertices — then nearest neighbours are the true correspondents.
+/// refined vertices — then nearest neighbours are the true correspondents. Failing that, up to
+/// four trimmed refits on the mutual pairs within 3 × their median distance (vertices another
+/// implementation refines by other rules, e.g. boundaries, drop out); accepted when at least 3/4
+/// of the rows remain within that RMS (`fraction` is then the share kept).
 struct VertexFit {
   bool accepted = false;
   Positions cage;            ///< #n by 3, units of the inputs
