@@ -201,11 +201,18 @@ mark_gltf pawn pawn.glb marked/pawn.glb
 mark_gltf knight knight.glb marked/knight.glb
 
 echo "== Khronos glTF-Validator on the marked and unmarked glTF outputs"
-CAGEMARK_VALIDATOR_PREFIX=${CAGEMARK_VALIDATOR_PREFIX:-$(dirname "$prefix")/validator} \
-  "$root/scripts/validate_gltf.sh" marked > validator.log 2>&1
-vrc=$?
-cat validator.log
-if [ $vrc -eq 77 ]; then
+if [ -z "$(find marked -name '*.gl[tb]*' -print -quit)" ]; then
+  vrc=-1  # ONLY_ASSETS left no glTF output
+  echo "(no glTF output to validate)"
+else
+  CAGEMARK_VALIDATOR_PREFIX=${CAGEMARK_VALIDATOR_PREFIX:-$(dirname "$prefix")/validator} \
+    "$root/scripts/validate_gltf.sh" marked > validator.log 2>&1
+  vrc=$?
+  cat validator.log
+fi
+if [ $vrc -eq -1 ]; then
+  :
+elif [ $vrc -eq 77 ]; then
   echo "(validator skipped: node/npm missing)"
 elif [ $vrc -ne 0 ]; then
   echo "FAIL: the Khronos validator found errors in the marked outputs" >&2
