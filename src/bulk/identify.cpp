@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <set>
 
 #include "core/error.h"
 #include "watermark/detection.h"
@@ -10,13 +11,51 @@ namespace cagemark {
 
 namespace {
 
+/// Bytes the cached reference will hold once analysed (the basis dominates: dense up to 1500
+/// vertices, else the planned columns).
 std::size_t bytes_of(const ReferenceCage& r) {
-  return 8 * static_cast<std::size_t>(r.analysis.basis.vectors.size() + r.analysis.coefficients.size() +
-                                      3 * r.cage.original.positions.size()) +
-         4 * r.cage.original.topology.face_vertices.size() + 4096;
+  const std::size_t v = r.cage.original.positions.rows();
+  const std::size_t cols = v <= 1500 ? v : r.cage.plan.first_column + r.cage.plan.used();
+  return 8 * (v * cols + cols * 3 + 3 * v) + 4 * r.cage.original.topology.face_vertices.size() + 4096;
+}
+
+/// Sorted distances of the vertices to their centroid, over their RMS, at 32 quantiles: exact
+/// invariants of a vertex set under relabelling and similarity, stable under noise, Draco's
+/// quantisation and welding. A cheap ranking of candidates that need a registration when the
+/// index finds many variants of one mesh (which its 4-number signature cannot tell apart).
+std::vector<double> radial_profile(const Positions& p) {
+  std::vector<double> out(32, 0.0);
+  if (p.rows() < 2) return out;
+  const Eigen::RowVector3d c = p.colwise().mean();
+  std::vector<double> r(static_cast<std::size_t>(p.rows()));
+  double ms = 0;
+  for (Eigen::Index i = 0; i < p.rows(); ++i) {
+    r[static_cast<std::size_t>(i)] = (p.row(i) - c).norm();
+    ms += r[static_cast<std::size_t>(i)] * r[static_cast<std::size_t>(i)];
+  }
+  const double rms = std::sqrt(ms / static_cast<double>(r.size()));
+  if (!(rms > 0)) return out;
+  std::sort(r.begin(), r.end());
+  for (std::size_t q = 0; q < out.size(); ++q)
+    out[q] = r[(q * 2 + 1) * (r.size() - 1) / (2 * out.size())] / rms;
+  return out;
+}
+
+double profile_distance(const std::vector<double>& a, const std::vector<double>& b) {
+  double d = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) d += (a[i] - b[i]) * (a[i] - b[i]);
+  return std::sqrt(d / static_cast<double>(a.size()));
 }
 
 }  // namespace
+
+const CageAnalysis& ReferenceCage::analysis(const SpectralOptions& spectral) const {
+  std::call_once(once_, [&] {
+    // checked_analysis recomputes plan.beta in place: done once, before any extraction reads it.
+    analysis_ = checked_analysis(const_cast<CageRecord&>(cage), spectral);
+  });
+  return analysis_;
+}
 
 Identifier::Identifier(Registry& registry, IdentifyOptions options)
     : registry_(&registry), options_(std::move(options)), key_id_(key_id(options_.key)) {
@@ -42,7 +81,7 @@ Identifier::Identifier(const std::vector<std::pair<std::string, std::string>>& r
       auto ref = std::make_shared<ReferenceCage>();
       ref->asset = name;
       ref->cage = c;
-      ref->analysis = checked_analysis(ref->cage, options_.spectral);
+      ref->analysis(options_.spectral);  // a record file's basis is checked up front
       fixed_.push_back(std::move(ref));
     }
   }
@@ -75,7 +114,6 @@ std::shared_ptr<const ReferenceCage> Identifier::reference(const CageCandidate& 
   if (!found)
     throw RecordError("registry record " + std::to_string(c.record_id) + " has no cage " +
                       std::to_string(c.cage_index));
-  ref->analysis = checked_analysis(ref->cage, options_.spectral);
   const std::size_t bytes = bytes_of(*ref);
   std::lock_guard<std::mutex> lock(cache_mutex_);
   if (cache_.count(c.group_key)) return cache_[c.group_key].ref;
@@ -106,61 +144,46 @@ std::vector<Identifier::Group> Identifier::groups_for(const AssetMesh& mesh, con
   }
   std::vector<CageCandidate> reps;
   if (!sha.empty()) reps = registry_->candidates_by_output(key_id_, sha);
-  const std::size_t exact = reps.size();
   if (options_.exhaustive) {
     for (const CageCandidate& c : registry_->all_groups(key_id_)) reps.push_back(c);
   } else {
     try {
       const SurfaceSignature s = surface_signature(mesh.cage.topology, mesh.cage.positions);
       const VertexSignature v = vertex_signature(mesh.cage.topology, mesh.cage.positions);
-      for (const CageCandidate& c :
-           registry_->candidates(key_id_, s, v, options_.tolerance, options_.max_groups, options_.max_affine))
+      const std::size_t f = std::max<std::size_t>(1, options_.fetch_factor);
+      for (const CageCandidate& c : registry_->candidates(key_id_, s, v, options_.tolerance, f * options_.max_groups,
+                                                          f * options_.max_affine))
         reps.push_back(c);
     } catch (const InputError&) {
       // No surface to describe (e.g. a point cloud): only the byte-copy index can help.
     }
   }
-  const double nv = static_cast<double>(mesh.cage.num_vertices());
-  std::size_t syncs = 0;
-  for (std::size_t i = 0; i < reps.size(); ++i) {
-    bool dup = false;
-    for (const Group& g : groups) dup = dup || g.representative.group_key == reps[i].group_key;
-    if (dup) continue;
-    if (i >= exact && !options_.exhaustive) {
-      if (groups.size() >= exact + options_.max_groups + options_.max_affine) break;
-      // correspond() synchronises when no vertex map can exist (suspect.cpp: counts beyond 10 %).
-      const double rv = static_cast<double>(reps[i].vertices);
-      if (rv > 0 && (nv < 0.9 * rv || nv > 1.1 * rv) && ++syncs > options_.max_sync) continue;
-    }
-    groups.push_back({reps[i], registry_->group(key_id_, reps[i].group_key)});
-  }
+  std::set<std::string> seen;
+  for (const CageCandidate& r : reps)
+    if (seen.insert(r.group_key).second) groups.push_back({r, registry_->group(key_id_, r.group_key)});
   return groups;
 }
 
-void Identifier::try_group(const Group& g, const AssetMesh& mesh, std::size_t mesh_index,
+void Identifier::try_group(const Group& g, const ReferenceCage& ref, std::shared_ptr<const ReferenceCage> keep,
+                           const Correspondence& c, std::size_t mesh_index,
                            Identification& best) {
-  std::shared_ptr<const ReferenceCage> ref;
+  const CageAnalysis* analysis = nullptr;
   try {
-    ref = reference(g.representative);
+    analysis = &ref.analysis(options_.spectral);
   } catch (const RecordError& e) {
-    // A damaged or foreign record in the registry must not stop the others being tried.
+    // A damaged record (or one of another cagemark's basis) must not stop the others being tried.
     if (best.reason.empty()) best.reason = e.what();
     return;
   }
   ++best.groups_tried;
   best.records_tried += g.members.size();
-  const CageRecord& rc = ref->cage;
-  const Correspondence c = correspond(rc.original, mesh.cage.topology, mesh.cage.positions, options_.align);
-  if (!c.found) {
-    if (best.verdict.correspondence.empty() && best.reason.empty()) best.reason = c.reason;
-    return;
-  }
+  const CageRecord& rc = ref.cage;
   std::vector<const Positions*> maps = {&c.positions};
   for (const Positions& a : c.alternatives) maps.push_back(&a);
   // Decoding does not depend on the expected message: decode each map once, then compare the
   // bits with every member's message.
   std::vector<Extraction> decoded;
-  for (const Positions* m : maps) decoded.push_back(extract(rc.plan, ref->analysis, *m, options_.key, rc.message));
+  for (const Positions* m : maps) decoded.push_back(extract(rc.plan, *analysis, *m, options_.key, rc.message));
   const double n_maps = static_cast<double>(maps.size());
   double best_p = 2;
   std::size_t best_member = 0, best_map = 0;
@@ -188,14 +211,14 @@ void Identifier::try_group(const Group& g, const AssetMesh& mesh, std::size_t me
   v.fit_rms = c.fit_rms;
   v.candidates_tried = maps.size();
   v.expected = hex_to_bits(member.message_hex, rc.plan.bits);
-  v.extraction = extract(rc.plan, ref->analysis, *maps[best_map], options_.key, v.expected);
+  v.extraction = extract(rc.plan, *analysis, *maps[best_map], options_.key, v.expected);
   v.extraction.false_alarm_probability = best_p;
   best.verdict = v;
   best.single_false_alarm_probability = best_p;
   best.record_id = member.record_id;
   best.suspect_mesh = mesh_index;
   best.via = g.representative.via;
-  best.reference = ref;
+  best.reference = std::move(keep);
   best.fitted = *maps[best_map];
   best.sync = c.details.empty() ? nlohmann::json() : c.details;
   best.reason.clear();
@@ -213,16 +236,111 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
            best.single_false_alarm_probability * static_cast<double>(std::max<std::size_t>(1, key_records_)) <
                options_.threshold;
   };
+  std::size_t sync_skipped = 0;
   for (std::size_t m = 0; m < suspect.meshes.size() && !decisive(); ++m) {
+    const AssetMesh& mesh = suspect.meshes[m];
     const auto t0 = std::chrono::steady_clock::now();
-    const std::vector<Group> groups = groups_for(suspect.meshes[m], sha);
+    const std::vector<Group> groups = groups_for(mesh, sha);
     best.index_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     groups_found += groups.size();
+    // Cost tiers: byte copies (sha256); cages with the suspect's very topology (an affine fit,
+    // ranked by its residual — a 4-number signature cannot rank many variants of one mesh);
+    // then, nearest signature first, up to max_groups registrations (relabelled, moved, Draco);
+    // last, up to max_sync synchronisations (tessellated suspects).
+    struct Try {
+      const Group* group;
+      std::shared_ptr<const ReferenceCage> ref;
+      Correspondence c;
+    };
+    std::vector<Try> exact, same_topology, others;
     for (const Group& g : groups) {
-      try_group(g, suspect.meshes[m], m, best);
+      std::shared_ptr<const ReferenceCage> ref;
+      try {
+        ref = reference(g.representative);
+      } catch (const RecordError& e) {
+        if (best.reason.empty()) best.reason = e.what();
+        continue;
+      }
+      if (g.representative.via == "sha256") exact.push_back({&g, ref, {}});
+      else if (ref->cage.original.topology == mesh.cage.topology) same_topology.push_back({&g, ref, {}});
+      else others.push_back({&g, ref, {}});
+    }
+    if (registry_ && !options_.exhaustive) {
+      // Candidates of about the suspect's vertex count (relabelled, moved, Draco copies) ranked
+      // by their radial profile, the others (tessellated suspects) after them in index order;
+      // max_groups of the first kind, plus max_affine of the counts tier not already among them.
+      const std::vector<double> sp = radial_profile(mesh.cage.positions);
+      const double nv = static_cast<double>(mesh.cage.num_vertices());
+      std::vector<std::pair<double, std::size_t>> near;
+      std::vector<std::size_t> far;
+      for (std::size_t i = 0; i < others.size(); ++i) {
+        const double rv = static_cast<double>(others[i].ref->cage.original.num_vertices());
+        if (nv <= 1.25 * rv && nv >= 0.8 * rv)
+          near.push_back({profile_distance(sp, radial_profile(others[i].ref->cage.original.positions)), i});
+        else
+          far.push_back(i);
+      }
+      std::stable_sort(near.begin(), near.end());
+      std::vector<Try> kept;
+      std::vector<bool> taken(others.size(), false);
+      for (std::size_t k = 0; k < near.size() && kept.size() < options_.max_groups; ++k) {
+        taken[near[k].second] = true;
+        kept.push_back(others[near[k].second]);
+      }
+      std::size_t affine = 0;
+      for (std::size_t i = 0; i < others.size() && affine < options_.max_affine; ++i)
+        if (!taken[i] && others[i].group->representative.via == "counts") {
+          taken[i] = true;
+          kept.push_back(others[i]);
+          ++affine;
+        }
+      for (std::size_t i : far) kept.push_back(others[i]);  // their cost is bounded by max_sync
+      others = std::move(kept);
+    }
+    auto attempt = [&](Try& t, bool allow_sync) {
+      if (t.c.positions.size() == 0)
+        t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, allow_sync);
+      if (!t.c.found) {
+        if (best.verdict.correspondence.empty() && best.reason.empty() && !t.c.needs_synchronisation)
+          best.reason = t.c.reason;
+        return;
+      }
+      try_group(*t.group, *t.ref, t.ref, t.c, m, best);
+    };
+    for (Try& t : exact) {
       if (decisive()) break;
+      attempt(t, true);
+    }
+    for (Try& t : same_topology) t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align);
+    std::stable_sort(same_topology.begin(), same_topology.end(),
+                     [](const Try& a, const Try& b) { return a.c.fit_rms < b.c.fit_rms; });
+    for (Try& t : same_topology) {
+      if (decisive()) break;
+      try_group(*t.group, *t.ref, t.ref, t.c, m, best);
+    }
+    std::vector<Try*> need_sync;
+    for (Try& t : others) {
+      if (decisive()) break;
+      attempt(t, false);
+      if (t.c.needs_synchronisation) need_sync.push_back(&t);
+    }
+    const double nv = static_cast<double>(mesh.cage.num_vertices());
+    std::size_t syncs = 0;
+    for (Try* t : need_sync) {
+      if (decisive()) break;
+      const double rv = static_cast<double>(t->ref->cage.original.num_vertices());
+      const bool other_density = nv > 1.25 * rv || nv < 0.8 * rv;
+      if (registry_ && !options_.exhaustive && (!other_density || syncs >= options_.max_sync)) {
+        ++sync_skipped;
+        continue;
+      }
+      ++syncs;
+      t->c = Correspondence{};
+      attempt(*t, true);
     }
   }
+  if (best.verdict.correspondence.empty() && best.reason.empty() && sync_skipped)
+    best.reason = "the candidates would need synchronisation beyond the budget (--exhaustive tries them)";
   if (!registry_) best.records_tried = fixed_records_;
   if (groups_found == 0)
     best.reason = "no recorded cage resembles the suspect (the signature index found no candidate)";

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "formats/asset.h"
+#include "pipeline/suspect.h"
 #include "pipeline/verify.h"
 #include "registry/registry.h"
 
@@ -30,11 +31,17 @@ struct IdentifyOptions {
   Align align = Align::Affine;
   SpectralOptions spectral;
   SignatureTolerance tolerance;
-  std::size_t max_groups = 8;       ///< candidate groups tried per suspect mesh (nearest first)
-  /// Of those, at most this many whose cage has another vertex count than the suspect (±10 %):
-  /// they need synchronisation (a tessellated suspect), by far the costliest step.
+  /// Candidate groups tried per suspect mesh that need a registration (relabelled, moved, Draco
+  /// copies), nearest signature first. Candidates whose cage has the suspect's very topology
+  /// (copies in the original vertex order) cost only an affine fit: every one the index finds
+  /// (up to `fetch_factor` times these budgets) is ranked by its fit residual and tried first.
+  std::size_t max_groups = 8;
+  /// At most this many synchronisations (a tessellated suspect: by far the costliest step) per
+  /// suspect mesh, tried after every cheaper candidate, and only for cages whose vertex count
+  /// is outside 0.8-1.25x the suspect's (a remesh at the cage's own density: `exhaustive`).
   std::size_t max_sync = 2;
   std::size_t max_affine = 4;       ///< second-tier candidates from counts + affine moments
+  std::size_t fetch_factor = 4;     ///< index rows fetched per budgeted candidate
   /// Stop trying candidates once the best record's false-alarm probability, multiplied by the
   /// number of records of the key in the whole registry, is below the threshold: the verdict
   /// would then be the same had every record been tried (the reported probability is corrected
@@ -44,13 +51,19 @@ struct IdentifyOptions {
   std::size_t cache_bytes = std::size_t(1) << 30;  ///< bound on cached spectral analyses
 };
 
-/// A reference cage ready for extraction: the authenticated record's cage with its plan's β
-/// recomputed, and its spectral analysis (shared by every suspect tried against it).
+/// A reference cage ready for extraction: the authenticated record's cage and, computed on
+/// first use (most candidates are rejected before extraction), its spectral analysis with the
+/// plan's β recomputed — shared by every suspect tried against it.
 struct ReferenceCage {
   std::int64_t record_id = 0;      ///< 0 for a record given by path
   std::string asset;               ///< registry asset column, or the record's output path
-  CageRecord cage;
-  CageAnalysis analysis;
+  CageRecord cage;                 ///< plan.beta is valid once analysis() has returned
+  /// Thread-safe; RecordError when the basis differs from the recorded digest.
+  const CageAnalysis& analysis(const SpectralOptions& spectral) const;
+
+ private:
+  mutable std::once_flag once_;
+  mutable CageAnalysis analysis_;
 };
 
 /// The answer for one suspect.
@@ -98,7 +111,9 @@ class Identifier {
   };
   std::vector<Group> groups_for(const AssetMesh& mesh, const std::string& sha256);
   std::shared_ptr<const ReferenceCage> reference(const CageCandidate& c);
-  void try_group(const Group& g, const AssetMesh& mesh, std::size_t mesh_index, Identification& best);
+  /// Decodes the suspect against one group once its correspondence is known.
+  void try_group(const Group& g, const ReferenceCage& ref, std::shared_ptr<const ReferenceCage> keep,
+                 const Correspondence& c, std::size_t mesh_index, Identification& best);
 
   Registry* registry_ = nullptr;
   IdentifyOptions options_;

@@ -130,7 +130,7 @@ bool nearest_vertex_order(const Cage& reference, const Topology& st, const Posit
 }  // namespace
 
 Correspondence correspond(const Cage& reference, const Topology& st, const Positions& sp,
-                          Align align) {
+                          Align align, bool allow_synchronisation) {
   Correspondence c;
   const Topology& rt = reference.topology;
   Positions ordered;
@@ -169,6 +169,11 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
   } else if (nearest_vertex_order(reference, st, sp, ordered, c.reason)) {
     c.method = "nearest";  // Draco / welded copy: order and count changed (see above)
     if (align == Align::None) align = Align::Similarity;
+  }
+  if (c.method.empty() && !allow_synchronisation) {
+    c.needs_synchronisation = true;
+    if (c.reason.empty()) c.reason = "no vertex map onto the reference; synchronisation not tried";
+    return c;
   }
   if (c.method.empty()) {
     // Subdivided, tessellated, simplified, remeshed...: fit the reference cage to the surface.

@@ -33,13 +33,18 @@ struct Correspondence {
   /// Synchronisation only: SyncResult::to_json() (detected level, mode, iterations, every
   /// iteration's residual, level scores, registration, timings). Empty otherwise.
   nlohmann::json details;
+  /// Only with allow_synchronisation off: no vertex map exists, synchronisation was skipped.
+  bool needs_synchronisation = false;
 };
 
 /// `align` chooses the global fit once correspondence is known. A suspect that is neither the
 /// cage, a relabelled copy nor a welded copy of it (another vertex or face count, no consistent
 /// vertex map) is synchronised: the reference cage is fitted to it (paper Sec. 3.4) and the fitted cage is
 /// the correspondence. Align::None is then raised to Similarity, as for relabelled suspects.
+/// With `allow_synchronisation` off that costly last step is skipped (found = false,
+/// needs_synchronisation = true): 1:N identification tries the cheap candidates first.
 Correspondence correspond(const Cage& reference, const Topology& suspect_topology,
-                          const Positions& suspect_positions, Align align);
+                          const Positions& suspect_positions, Align align,
+                          bool allow_synchronisation = true);
 
 }  // namespace cagemark
