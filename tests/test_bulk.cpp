@@ -25,6 +25,7 @@
 #include "core/file_io.h"
 #include "core/prf.h"
 #include "formats/asset.h"
+#include "mesh/mesh.h"
 #include "registry/registry.h"
 
 extern char** environ;
@@ -347,6 +348,96 @@ TEST_F(Bulk, RerunsAreIdempotentAndMarkedInputsAreDetected) {
   EXPECT_EQ(l[0]["status"], "already-marked") << l[0].dump();
   EXPECT_NE(l[0]["detail"].get<std::string>().find("carries the mark"), std::string::npos);
   EXPECT_EQ(reg.size(), before);
+}
+
+TEST_F(Bulk, GltfBufferStaysMarkedThroughReruns) {
+  // A glTF keeps its positions in a sibling .bin: the batch copies the tree's other files too,
+  // and must never put the unmarked original buffer back over the marked one (a re-run that
+  // found the asset up to date once did, leaving a "marked" asset that carried no mark).
+  const fs::path in = dir / "gltf-in", out = dir / "gltf-out";
+  fs::create_directories(in / "m");
+  ASSERT_EQ(cli({"convert", kSamples + "/vase.obj", (in / "m" / "vase.gltf").string()}).code, 0);
+  ASSERT_TRUE(fs::exists(in / "m" / "vase.bin"));
+  const std::string reg = p("gltf.db");
+  for (int run = 0; run < 2; ++run) {
+    const Result r = cli({"embed", in.string(), out.string(), "--registry", reg, "--recipient", "gina", "--key-file",
+                          key, "--jsonl", "--no-distortion", "-j", "2"});
+    ASSERT_EQ(r.code, 0) << r.out << r.err;
+    std::map<std::string, std::string> status;
+    for (const json& l : lines_of(r.out)) status[l["file"].get<std::string>()] = l["status"].get<std::string>();
+    EXPECT_EQ(status["m/vase.gltf"], run == 0 ? "marked" : "up-to-date");
+    EXPECT_EQ(status["m/vase.bin"], "kept");
+    EXPECT_NE(read_file((out / "m" / "vase.bin").string()), read_file((in / "m" / "vase.bin").string())) << "run " << run;
+    const Result v = cli({"verify", (out / "m" / "vase.gltf").string(), "--registry", reg, "--key-file", key, "--jsonl"});
+    ASSERT_EQ(v.code, 0) << v.out << v.err;
+    const auto l = lines_of(v.out);
+    ASSERT_EQ(l.size(), 1u);
+    EXPECT_EQ(l[0]["recipient"], "gina");
+    EXPECT_EQ(l[0]["bits_matched"], 32);
+  }
+  // An unmarked buffer put back, or a lost one, is not "up to date": the asset is marked again.
+  fs::copy_file(in / "m" / "vase.bin", out / "m" / "vase.bin", fs::copy_options::overwrite_existing);
+  const Result redo = cli({"embed", in.string(), out.string(), "--registry", reg, "--recipient", "gina", "--key-file",
+                           key, "--jsonl", "--no-distortion"});
+  EXPECT_EQ(redo.code, 0) << redo.err;
+  EXPECT_NE(redo.out.find("\"marked\""), std::string::npos) << redo.out;
+  EXPECT_NE(read_file((out / "m" / "vase.bin").string()), read_file((in / "m" / "vase.bin").string()));
+  fs::remove(out / "m" / "vase.bin");
+  const Result again = cli({"embed", in.string(), out.string(), "--registry", reg, "--recipient", "gina", "--key-file",
+                            key, "--jsonl", "--no-distortion"});
+  EXPECT_EQ(again.code, 0) << again.err;
+  EXPECT_NE(again.out.find("\"marked\""), std::string::npos) << again.out;
+  EXPECT_TRUE(fs::exists(out / "m" / "vase.bin"));
+}
+
+TEST_F(Bulk, ManyVariantsOfOneMeshAreToldApart) {
+  // A registry of many smooth deformations of one flat patch (one topology): their 4-number
+  // surface signatures all fall in each other's boxes, so the index alone cannot rank them. The
+  // copy in the original vertex order is ranked by its affine-fit residual, the relabelled and
+  // Draco copies by their radial profile; with a budget of 2 registrations the right variant and
+  // recipient must still be named.
+  if (!have_data) GTEST_SKIP() << "needs " << kData << "/opensubdiv/catmark_single_crease.obj";
+  const fs::path in = dir / "variants-in";
+  const Cage base = read_asset(kData + "/opensubdiv/catmark_single_crease.obj")->meshes.at(0).cage;
+  DetRng rng(41);
+  const BoundingBox b = bounding_box(base.positions);
+  for (int v = 0; v < 14; ++v) {
+    Cage c = base;
+    const double bend = rng.uniform(-0.4, 0.4), twist = rng.uniform(-0.4, 0.4), sx = std::exp(rng.uniform(-0.3, 0.3));
+    for (Eigen::Index i = 0; i < c.positions.rows(); ++i) {
+      Eigen::Vector3d x = (base.positions.row(i).transpose() - b.center()) / b.largest_side();
+      x.z() += bend * x.x() * x.x() + twist * x.x() * x.y();
+      x.x() *= sx;
+      c.positions.row(i) = (x * b.largest_side()).transpose();
+    }
+    fs::create_directories(in);
+    for (const WrittenFile& f : serialize_asset({c}, AssetFormat::Obj, (in / ("v" + std::to_string(v) + ".obj")).string()))
+      write_file_atomic(f.path, f.bytes);
+  }
+  const std::string reg = p("variants.db");
+  for (const char* r : {"ann", "ben"}) {
+    const Result e = cli({"embed", in.string(), p(std::string("variants-") + r), "--registry", reg, "--recipient", r,
+                          "--key-file", key, "--no-distortion", "--no-mark-check", "-j", "2"});
+    ASSERT_EQ(e.code, 0) << e.out << e.err;
+  }
+  const std::string marked = p("variants-ben/v9.obj");
+  fs::create_directories(dir / "variants-sus");
+  ASSERT_EQ(cli({"attack", marked, p("variants-sus/noisy.ply"), "--noise-sym", "0.001", "--quantize", "14"}).code, 0);
+  ASSERT_EQ(cli({"attack", marked, p("variants-sus/moved.obj"), "--reorder", "--similarity", "--seed", "3"}).code, 0);
+  ASSERT_EQ(cli({"attack", marked, p("variants-sus/draco.obj"), "--draco", "12", "--similarity", "--seed", "5"}).code, 0);
+  const Result r = cli({"verify", p("variants-sus"), "--registry", reg, "--key-file", key, "--jsonl", "--max-candidates",
+                        "2", "-j", "2"});
+  EXPECT_EQ(r.code, 0) << r.err;
+  const auto lines = lines_of(r.out);
+  ASSERT_EQ(lines.size(), 3u);
+  for (const json& l : lines) {
+    EXPECT_TRUE(l["detected"].get<bool>()) << l.dump();
+    EXPECT_EQ(l["asset"], "v9.obj") << l.dump();
+    EXPECT_EQ(l["recipient"], "ben") << l.dump();
+    EXPECT_EQ(l["bits_matched"], 32) << l.dump();
+    // Found among the first candidates: at most 2 groups decoded (the budget), 28 records.
+    EXPECT_LE(l["groups_tried"].get<int>(), 2) << l.dump();
+  }
 }
 
 TEST_F(Bulk, ExportImportRoundTrip) {

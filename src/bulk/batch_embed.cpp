@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <mutex>
+#include <set>
 
 #include "bulk/identify.h"
 #include "core/file_io.h"
@@ -54,6 +55,23 @@ void copy_verbatim(const std::string& from, const std::string& to) {
   write_file_atomic(to, read_file(from));
 }
 
+/// Whether some mesh of `b` has other positions than the same mesh of `a` (the marked output of
+/// an asset whose positions live in a sibling file: the hash of the main file cannot tell).
+bool positions_differ(const std::string& a, const std::string& b) {
+  try {
+    const std::unique_ptr<Asset> x = read_asset(a), y = read_asset(b);
+    if (x->meshes.size() != y->meshes.size()) return true;
+    for (std::size_t i = 0; i < x->meshes.size(); ++i) {
+      const Positions& p = x->meshes[i].cage.positions;
+      const Positions& q = y->meshes[i].cage.positions;
+      if (p.rows() != q.rows() || p != q) return true;
+    }
+    return false;
+  } catch (const Error&) {
+    return false;  // an unreadable output is not up to date
+  }
+}
+
 class Batch {
  public:
   explicit Batch(const BatchEmbedOptions& o) : o_(o), key_id_(key_id(o.embed.key)) {
@@ -75,7 +93,7 @@ class Batch {
     f.message_hex = bits_to_hex(message);
     const std::string sha_in = to_hex(sha256(read_file(in)));
     if (registry_ && marked_output(f, in, sha_in)) return;
-    if (registry_ && up_to_date(f, sha_in)) return;
+    if (registry_ && up_to_date(f, in, sha_in)) return;
     if (identifier_ && carries_mark(f, in, sha_in)) return;
 
     std::error_code ec;
@@ -86,6 +104,8 @@ class Batch {
     eo.record.clear();
     eo.message = message;
     const EmbedReport report = embed_file(eo);
+    for (const std::string& p : report.files)
+      if (p != report.record) f.owned.push_back(p);
     // embed_file wrote the record sidecar; the registry takes its exact text (MAC included).
     const std::string text = read_file(report.record);
     if (registry_) {
@@ -139,12 +159,29 @@ class Batch {
   }
 
   /// Step 2: the same input, message and asset path were marked before and the output is intact.
-  bool up_to_date(BatchFile& f, const std::string& sha_in) {
+  /// The record hashes the output file itself; the sibling files its marking wrote (a glTF's
+  /// .bin holds the marked positions) must exist too, and are then left alone (`owned`: the copy
+  /// of the tree's other files must not put the unmarked originals back over them).
+  bool up_to_date(BatchFile& f, const std::string& in, const std::string& sha_in) {
+    std::vector<std::string> side;
+    bool side_known = false;
     for (const RegistryEntry& e : registry_->find_by_input_sha256(key_id_, sha_in)) {
       if (e.asset != f.relative || e.message_hex != f.message_hex) continue;
       std::error_code ec;
       if (!fs::is_regular_file(f.output, ec)) continue;
       if (to_hex(sha256(read_file(f.output))) != e.output_sha256) continue;
+      if (!side_known) {
+        // The files this asset is written as (positions unchanged: only the paths are used).
+        const std::unique_ptr<Asset> a = read_asset(in);
+        for (const WrittenFile& w : a->write(f.output, std::vector<Positions>(a->meshes.size()), o_.embed.write))
+          side.push_back(w.path);
+        side_known = true;
+      }
+      bool all = true;
+      for (const std::string& p : side) all = all && fs::is_regular_file(p, ec);
+      if (!all) continue;
+      if (side.size() > 1 && !positions_differ(in, f.output)) continue;  // e.g. an original .bin put back
+      f.owned = side;
       f.status = "up-to-date";
       f.record_id = e.id;
       f.detail = "record " + std::to_string(e.id) + " already holds this asset and message";
@@ -242,12 +279,11 @@ BatchEmbedResult run_batch_embed(const BatchEmbedOptions& o, const BatchProgress
     ++done;
     if (progress) progress(done, tree.size());
   };
-  // Other files first, so that a marked glTF's own buffer replaces the copied original one.
-  std::vector<std::size_t> assets;
-  for (std::size_t i = 0; i < tree.size(); ++i) {
-    if (tree[i].asset) assets.push_back(i);
-    else run_one(i);
-  }
+  // Assets first, then the other files, except those an asset's marking wrote or keeps (a
+  // marked glTF's own .bin): a verbatim copy of the original must never replace them, in this
+  // run or in a re-run that finds the asset up to date.
+  std::vector<std::size_t> assets, others;
+  for (std::size_t i = 0; i < tree.size(); ++i) (tree[i].asset ? assets : others).push_back(i);
   tbb::task_arena arena(o.jobs > 0 ? o.jobs : tbb::task_arena::automatic);
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, assets.size(), 1),
@@ -255,6 +291,24 @@ BatchEmbedResult run_batch_embed(const BatchEmbedOptions& o, const BatchProgress
                         for (std::size_t k = r.begin(); k != r.end(); ++k) run_one(assets[k]);
                       });
   });
+  std::set<std::string> owned;
+  for (std::size_t i : assets)
+    for (const std::string& p : result.files[i].owned) owned.insert(fs::weakly_canonical(p, ec).string());
+  for (std::size_t i : others) {
+    const std::string out = (fs::path(o.output_root) / tree[i].relative).string();
+    if (owned.count(fs::weakly_canonical(out, ec).string())) {
+      BatchFile& f = result.files[i];
+      f.relative = tree[i].relative;
+      f.output = out;
+      f.status = "kept";
+      f.detail = "written with a marked asset (a file it references, e.g. its buffer); the original is not copied over it";
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      ++done;
+      if (progress) progress(done, tree.size());
+      continue;
+    }
+    run_one(i);
+  }
   for (const BatchFile& f : result.files) ++result.counts[f.status];
   result.elapsed_s = ms_since(t_start) / 1000;
   return result;

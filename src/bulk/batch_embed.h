@@ -44,12 +44,15 @@ struct BatchEmbedOptions {
 /// What happened to one file.
 struct BatchFile {
   std::string relative, output;
-  std::string status;       ///< "marked", "up-to-date", "already-marked", "copied", "failed", "refused"
+  std::string status;       ///< "marked", "up-to-date", "already-marked", "copied", "kept", "failed", "refused"
   std::string detail;       ///< reason or error message
   ExitCode error = ExitCode::Ok;  ///< for failed/refused
   std::string message_hex, recipient;
   std::int64_t record_id = 0;
   double time_ms = 0;
+  /// Files under the output folder that this asset's marking wrote (marked) or keeps (up to
+  /// date), besides the record; the batch never copies an original over them.
+  std::vector<std::string> owned;
   nlohmann::json to_json() const;
 };
 
