@@ -58,6 +58,8 @@ add_test(NAME independent_tools
 set_tests_properties(independent_tools PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 3000
   ENVIRONMENT "CAGEMARK_SHARED_DATA=${CAGEMARK_SHARED_DATA};CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator")
 cagemark_test(test_sync cagemark_sync cagemark_pipeline cagemark_attacks)
+# Independent subdividers (OpenMesh, tests/independent_subdiv.py) then `cagemark verify`.
+cagemark_test(test_sync_independent cagemark_cli cagemark_attacks cagemark_formats OpenMeshCore OpenMeshTools)
 
 # Hardening (issue 6): limits, the bad-input corpus, fuzz-finding replays, killed embeds, keys.
 cagemark_test(test_limits cagemark_cli)
