@@ -172,7 +172,8 @@ TEST(OpenSubdivShapes, BrokenCagesAreRefusedWithTheReason) {
   };
   for (const auto& [file, reason] : cases) {
     SCOPED_TRACE(file);
-    const std::string msg = input_error_of([&] { read_cage((kData / file).string()); });
+    const std::string path = (kData / file).string();  // clang: no structured binding in lambdas (C++17)
+    const std::string msg = input_error_of([&] { read_cage(path); });
     EXPECT_TRUE(contains(msg, reason)) << msg;
     EXPECT_TRUE(contains(msg, fs::path(file).stem().string() + " (OBJ)")) << msg;
   }
@@ -361,7 +362,8 @@ TEST(Obj, MalformedInputNamesTheLine) {
   };
   for (const auto& [text, expected] : cases) {
     SCOPED_TRACE(text);
-    const std::string msg = input_error_of([&] { parse_cage(text, CageFormat::Obj, "bad"); });
+    const std::string& input = text;  // clang: no structured binding in lambdas (C++17)
+    const std::string msg = input_error_of([&] { parse_cage(input, CageFormat::Obj, "bad"); });
     EXPECT_TRUE(contains(msg, "bad (OBJ)")) << msg;
     EXPECT_TRUE(contains(msg, expected)) << msg;
   }
@@ -403,7 +405,8 @@ TEST(Off, MalformedInputIsRefused) {
   };
   for (const auto& [text, expected] : cases) {
     SCOPED_TRACE(text);
-    const std::string msg = input_error_of([&] { parse_cage(text, CageFormat::Off, "bad"); });
+    const std::string& input = text;  // clang: no structured binding in lambdas (C++17)
+    const std::string msg = input_error_of([&] { parse_cage(input, CageFormat::Off, "bad"); });
     EXPECT_TRUE(contains(msg, expected)) << msg;
   }
 }
@@ -504,7 +507,8 @@ TEST(Ply, HostileInputIsAnInputError) {
   };
   for (const auto& [text, expected] : cases) {
     SCOPED_TRACE(text);
-    const std::string msg = input_error_of([&] { parse_cage(text, CageFormat::Ply, "bad"); });
+    const std::string& input = text;  // clang: no structured binding in lambdas (C++17)
+    const std::string msg = input_error_of([&] { parse_cage(input, CageFormat::Ply, "bad"); });
     EXPECT_TRUE(contains(msg, expected)) << msg;
   }
   // Binary with a list length of 2^32-1 in a tiny file.
