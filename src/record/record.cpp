@@ -1,5 +1,10 @@
 #include "record/record.h"
 
+#include <cstdint>
+#include <limits>
+#include <type_traits>
+#include <vector>
+
 #include "core/error.h"
 
 namespace cagemark {
@@ -37,15 +42,55 @@ json cage_to_json(const Cage& c) {
   return j;
 }
 
-template <class T>
+/// v as an integer of type U; RecordError unless v is an integer JSON number within U's range.
+/// nlohmann's get<U>() converts a float with a static_cast (undefined behaviour out of range: a
+/// fuzz_record finding, 1.5e22 in face_vertices) and wraps negative integers.
+template <typename U>
+U as_integer(const json& v, const std::string& what) {
+  constexpr auto max = static_cast<std::uint64_t>(std::numeric_limits<U>::max());
+  bool ok = false;
+  if (v.is_number_unsigned()) {
+    ok = v.get<std::uint64_t>() <= max;
+  } else if (v.is_number_integer()) {
+    const std::int64_t x = v.get<std::int64_t>();
+    ok = x >= 0 ? static_cast<std::uint64_t>(x) <= max
+                : std::is_signed_v<U> &&
+                      x >= static_cast<std::int64_t>(std::numeric_limits<U>::min());
+  }
+  if (!ok) throw RecordError("record field '" + what + "' is not an integer in range");
+  return v.get<U>();
+}
+
+template <typename T>
+struct IntegerVector : std::false_type {};
+template <typename U>
+struct IntegerVector<std::vector<U>>
+    : std::bool_constant<std::is_integral_v<U> && !std::is_same_v<U, bool>> {};
+
+template <typename T>
 T get(const json& j, const char* key, const std::string& where) {
   auto it = j.find(key);
   if (it == j.end()) throw RecordError("record is missing '" + where + key + "'");
-  try {
-    return it->get<T>();
-  } catch (const json::exception&) {
-    throw RecordError("record field '" + where + key + "' has the wrong type");
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    return as_integer<T>(*it, where + key);
+  } else if constexpr (IntegerVector<T>::value) {
+    if (!it->is_array()) throw RecordError("record field '" + where + key + "' has the wrong type");
+    T out;
+    out.reserve(it->size());
+    for (const auto& v : *it) out.push_back(as_integer<typename T::value_type>(v, where + key));
+    return out;
+  } else {
+    try {
+      return it->get<T>();
+    } catch (const json::exception&) {
+      throw RecordError("record field '" + where + key + "' has the wrong type");
+    }
   }
+}
+
+double as_number(const json& v, const std::string& what) {
+  if (!v.is_number()) throw RecordError("record field '" + what + "' is not a number");
+  return v.get<double>();
 }
 
 Cage cage_from_json(const json& j) {
@@ -72,11 +117,14 @@ Cage cage_from_json(const json& j) {
   c.tags.smooth_triangles = get<bool>(j, "smooth_triangles", w);
   for (auto& e : get<json>(j, "creases", w)) {
     if (!e.is_array() || e.size() != 3) throw RecordError("record cage: malformed crease");
-    c.tags.creases.push_back({e[0].get<std::uint32_t>(), e[1].get<std::uint32_t>(), e[2].get<double>()});
+    c.tags.creases.push_back({as_integer<std::uint32_t>(e[0], w + "creases"),
+                              as_integer<std::uint32_t>(e[1], w + "creases"),
+                              as_number(e[2], w + "creases")});
   }
   for (auto& e : get<json>(j, "corners", w)) {
     if (!e.is_array() || e.size() != 2) throw RecordError("record cage: malformed corner");
-    c.tags.corners.push_back({e[0].get<std::uint32_t>(), e[1].get<double>()});
+    c.tags.corners.push_back(
+        {as_integer<std::uint32_t>(e[0], w + "corners"), as_number(e[1], w + "corners")});
   }
   c.tags.holes = get<std::vector<std::uint32_t>>(j, "holes", w);
   try {
