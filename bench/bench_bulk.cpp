@@ -7,6 +7,7 @@
 //
 // Usage: bench_bulk [--out results/bulk] [--work DIR] [--sizes 1000,10000,100000] [--jobs 2]
 //                   [--suspects 1000] [--assets 100] [--recipients 10]
+//                   [--suspects-per-size 1000,1000,300]  (a spread subset of the suspects per size)
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -85,7 +86,15 @@ struct Args {
   std::vector<std::size_t> sizes = {1000, 10000, 100000};
   int jobs = 2;
   std::size_t suspects = 1000, assets = 100, recipients = 10;
+  std::vector<std::size_t> per_size;  ///< suspects measured at each size (default: all)
 };
+
+double load1() {
+  std::ifstream f("/proc/loadavg");
+  double l = 0;
+  f >> l;
+  return l;
+}
 
 std::string machine() {
   std::ifstream f("/proc/cpuinfo");
@@ -110,7 +119,10 @@ int main(int argc, char** argv) {
     else if (k == "--suspects") a.suspects = std::stoul(v);
     else if (k == "--assets") a.assets = std::stoul(v);
     else if (k == "--recipients") a.recipients = std::stoul(v);
-    else if (k == "--sizes") {
+    else if (k == "--suspects-per-size") {
+      std::stringstream ss(v);
+      for (std::string t; std::getline(ss, t, ',');) a.per_size.push_back(std::stoul(t));
+    } else if (k == "--sizes") {
       a.sizes.clear();
       std::stringstream ss(v);
       for (std::string t; std::getline(ss, t, ',');) a.sizes.push_back(std::stoul(t));
@@ -235,13 +247,13 @@ int main(int argc, char** argv) {
   // ---- registries of growing size ----
   const std::string mach = machine();
   std::ofstream thr(a.out + "/throughput.csv"), cat_csv(a.out + "/categories.csv"), build(a.out + "/registry_build.csv");
-  thr << "registry_records,suspects,jobs,wall_s,suspects_per_s,cage_sized_per_s,mean_index_ms,detected,correct,false_positives,missed,errors,machine\n";
+  thr << "registry_records,suspects,jobs,wall_s,suspects_per_s,cage_sized_per_s,cage_sized_p50_ms,mean_index_ms,detected,correct,false_positives,missed,errors,load_before,load_after,machine\n";
   cat_csv << "registry_records,category,suspects,detected,correct,false_positives,mean_ms,p50_ms,p95_ms,mean_index_ms,mean_records_tried,mean_groups_tried\n";
   build << "registry_records,added,build_s,file_mb\n";
   build << marked << "," << marked << "," << embed_s << "," << fs::file_size(reg1k) / 1048576.0 << "\n";
   std::ostringstream md;
-  md << "| registry records | suspects/s (all, " << a.jobs << " threads) | suspects/s (cage-sized) | index ms/suspect | correct | false positives | missed | mean ms: copy / moved / noise / draco / tessellated / unrelated |\n"
-     << "|---|---|---|---|---|---|---|---|\n";
+  md << "| registry records | suspects | suspects/s (all, " << a.jobs << " threads) | suspects/s (cage-sized) | median ms (cage-sized) | index ms/suspect | correct | false positives | missed | mean ms: copy / moved / noise / draco / tessellated / unrelated | load before/after |\n"
+     << "|---|---|---|---|---|---|---|---|---|---|---|\n";
 
   const std::vector<std::pair<std::string, Cage>> decoy_bases = [&] {
     std::vector<std::pair<std::string, Cage>> v;
@@ -251,7 +263,8 @@ int main(int argc, char** argv) {
   }();
   std::string current = reg1k;
   std::size_t have = marked, decoy_seed = 0;
-  for (std::size_t size : a.sizes) {
+  for (std::size_t si = 0; si < a.sizes.size(); ++si) {
+    const std::size_t size = a.sizes[si];
     if (size > have) {
       // Decoys: real authenticated records of deformed small cages (no files: the record is all
       // the registry needs), added by `jobs` threads at once like parallel pipeline jobs.
@@ -300,7 +313,10 @@ int main(int argc, char** argv) {
     }
     // ---- the measurement: one bulk verify over every suspect ----
     BulkVerifyOptions vo;
-    vo.suspects = suspects;
+    // A subset spread evenly over the whole list keeps the category mix.
+    const std::size_t want = si < a.per_size.size() ? std::min(a.per_size[si], suspects.size()) : suspects.size();
+    for (std::size_t j = 0; j < want; ++j) vo.suspects.push_back(suspects[j * suspects.size() / want]);
+    const double load_before = load1();
     vo.registry = current;
     vo.identify.key = key;
     vo.jobs = a.jobs;
@@ -330,8 +346,10 @@ int main(int argc, char** argv) {
       if (e.asset.empty()) ++fp[e.category];
       else if (r.id.asset == e.asset && r.id.recipient == e.recipient) ++ok[e.category];
     });
+    const double load_after = load1();
     std::size_t correct = 0, false_pos = 0, expected_det = 0;
     double cage_ms = 0, cage_n = 0, all_index = 0;
+    std::vector<double> cage_times;
     std::string per_cat;
     for (const char* c : cats) {
       std::vector<double>& t = times[c];
@@ -350,6 +368,7 @@ int main(int argc, char** argv) {
       if (std::string(c) != "unrelated") expected_det += n[c];
       if (std::string(c) != "tessellated") {
         for (double x : t) cage_ms += x;
+        cage_times.insert(cage_times.end(), t.begin(), t.end());
         cage_n += static_cast<double>(t.size());
       }
       char buf[32];
@@ -359,18 +378,24 @@ int main(int argc, char** argv) {
     // Cage-sized rate: the workers' time on those suspects, spread over the `jobs` threads.
     const double cage_rate = cage_ms > 0 ? cage_n / (cage_ms / 1000.0 / a.jobs) : 0;
     const double mean_index = all_index / std::max<std::size_t>(1, s.suspects);
+    std::sort(cage_times.begin(), cage_times.end());
+    const double cage_p50 = cage_times.empty() ? 0 : cage_times[cage_times.size() / 2];
     thr << size << "," << s.suspects << "," << a.jobs << "," << s.elapsed_s << "," << s.suspects / s.elapsed_s << ","
-        << cage_rate << "," << mean_index << "," << s.detected << "," << correct << "," << false_pos << "," << expected_det - correct << ","
-        << errors << ",\"" << mach << "\"\n" << std::flush;
-    char line[256];
-    std::snprintf(line, sizeof line, "| %zu | %.1f | %.1f | %.2f | %zu/%zu | %zu | %zu | %s |\n", size, s.suspects / s.elapsed_s,
-                  cage_rate, mean_index, correct, expected_det, false_pos, expected_det - correct, per_cat.c_str());
+        << cage_rate << "," << cage_p50 << "," << mean_index << "," << s.detected << "," << correct << "," << false_pos << ","
+        << expected_det - correct << "," << errors << "," << load_before << "," << load_after << ",\"" << mach << "\"\n"
+        << std::flush;
+    char line[512];
+    std::snprintf(line, sizeof line, "| %zu | %zu | %.1f | %.1f | %.0f | %.2f | %zu/%zu | %zu | %zu | %s | %.1f / %.1f |\n", size,
+                  s.suspects, s.suspects / s.elapsed_s, cage_rate, cage_p50, mean_index, correct, expected_det, false_pos,
+                  expected_det - correct, per_cat.c_str(), load_before, load_after);
     md << line;
     std::cerr << "bench_bulk: " << size << " records: " << s.suspects / s.elapsed_s << " suspects/s, " << correct << "/"
               << expected_det << " correct, " << false_pos << " false positives\n";
   }
-  std::ofstream(a.out + "/summary.md") << "Bulk verify, " << a.suspects << " suspects, " << a.jobs << " threads, "
-                                       << mach << ", cagemark " << tool_version() << ".\n\n" << md.str();
+  std::ofstream(a.out + "/summary.md") << "Bulk verify of " << a.suspects << " suspects (or the spread subset in column 2), "
+                                       << a.jobs << " threads, " << mach << ", cagemark " << tool_version()
+                                       << ". Load averages (1 min) are the machine's, shared with other work.\n\n"
+                                       << md.str();
   std::cout << md.str();
   return 0;
 }
