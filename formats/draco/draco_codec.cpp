@@ -97,6 +97,11 @@ std::unique_ptr<draco::Mesh> decode_draco_mesh(std::string_view bytes, const std
   const draco::PointAttribute* pos = mesh->GetNamedAttribute(draco::GeometryAttribute::POSITION);
   if (!pos || pos->num_components() != 3)
     throw InputError(what + " has no 3-component POSITION attribute");
+  // Two POSITION attributes make no sense to a reader (which is the surface?) and crash Draco's
+  // own edgebreaker encoder when the mesh is written back (fuzz_gltf finding).
+  if (const int n = mesh->NumNamedAttributes(draco::GeometryAttribute::POSITION); n != 1)
+    throw InputError(what + " has " + std::to_string(n) +
+                     " POSITION attributes; a Draco mesh must have exactly one");
   if (mesh->num_faces() == 0) throw InputError(what + " is a Draco mesh without faces");
   check_vertex_limit(what, mesh->num_points());
   check_face_limit(what, mesh->num_faces());
