@@ -176,7 +176,10 @@ std::string encode_draco_mesh(const draco::Mesh& mesh, const DracoSettings& s, i
   draco::EncoderBuffer out;
   const draco::Status st = enc.EncodeToBuffer(&out);
   if (!st.ok())
-    throw InternalError("Draco could not encode the mesh (" + st.error_msg_string() + ")");
+    // Draco decoded this mesh but cannot encode it again (e.g. attributes of a fuzzed stream
+    // its encoder rejects): a property of the input, refused with the way out, not a crash.
+    throw InputError("Draco could not encode the mesh again (" + st.error_msg_string() +
+                     "); write it without Draco compression (--no-draco)");
   return std::string(out.data(), out.size());
 }
 
