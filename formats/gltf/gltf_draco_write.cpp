@@ -68,8 +68,11 @@ void Writer::reencode_draco(const PrimitivePart& part, const Positions* p, int p
   const std::string stream = view_bytes(part.draco_view);
   std::unique_ptr<draco::Mesh> mesh = detail::decode_draco_mesh(stream, what);
   if (mesh->num_points() != part.cage_vertex.size())
-    throw InternalError(what + ": the Draco stream decodes to " + std::to_string(mesh->num_points()) +
-                        " points, tinygltf's decode had " + std::to_string(part.cage_vertex.size()));
+    // Only a file that disagrees with itself gets here (accessors and Draco stream of different
+    // sizes that tinygltf read anyway; fuzz_gltf finding): refused as input, not a crash.
+    throw InputError(what + ": the Draco stream decodes to " + std::to_string(mesh->num_points()) +
+                     " points but its accessors describe " + std::to_string(part.cage_vertex.size()) +
+                     "; the file is inconsistent and cannot be written back with Draco (--no-draco)");
   if (p) {
     Positions pts = detail::draco_point_positions(*mesh);
     for (std::size_t k = 0; k < part.cage_vertex.size(); ++k)
