@@ -12,7 +12,7 @@
 #include <set>
 #include <sstream>
 
-#include "cli.h"
+#include "cli_run.h"
 #include "core/file_io.h"
 
 using namespace cagemark;
@@ -23,17 +23,8 @@ namespace {
 const fs::path kBad = fs::path(CAGEMARK_SOURCE_DIR) / "tests" / "corpus" / "bad";
 const char* kKey = "bad-corpus-test-key-0123456789";  // as in make_bad_corpus.py
 
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-Result cli(std::vector<std::string> args) {
-  args.insert(args.begin(), "cagemark");
-  std::ostringstream out, err;
-  const int code = run(args, out, err);
-  return {code, out.str(), err.str()};
-}
+using test::cli;
+using test::Result;
 
 /// Name, size and modification time of every entry of a folder (to see that nothing changed).
 std::map<std::string, std::string> listing(const fs::path& dir) {

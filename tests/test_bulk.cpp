@@ -20,7 +20,7 @@
 
 #include "attacks/tessellate.h"
 #include "bulk/inputs.h"
-#include "cli.h"
+#include "cli_run.h"
 #include "core/error.h"
 #include "core/file_io.h"
 #include "core/prf.h"
@@ -36,17 +36,8 @@ using nlohmann::json;
 
 namespace {
 
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-Result cli(std::vector<std::string> args) {
-  args.insert(args.begin(), "cagemark");
-  std::ostringstream out, err;
-  const int code = run(args, out, err);
-  return {code, out.str(), err.str()};
-}
+using test::cli;
+using test::Result;
 
 std::vector<json> lines_of(const std::string& text) {
   std::vector<json> v;

@@ -12,7 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "cli.h"
+#include "cli_run.h"
 #include "core/file_io.h"
 #include "formats/asset.h"
 
@@ -22,17 +22,8 @@ using nlohmann::json;
 
 namespace {
 
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-Result cli(std::vector<std::string> args) {
-  args.insert(args.begin(), "cagemark");
-  std::ostringstream out, err;
-  const int code = run(args, out, err);
-  return {code, out.str(), err.str()};
-}
+using test::cli;
+using test::Result;
 
 const std::string kSamples = std::string(CAGEMARK_SOURCE_DIR) + "/samples";
 
