@@ -79,6 +79,7 @@ nlohmann::json SuspectResult::to_json(double threshold) const {
   j["single_false_alarm_probability"] = id.single_false_alarm_probability;
   j["threshold"] = threshold;
   j["records_tried"] = id.records_tried;
+  j["records_searched"] = id.records_searched;
   j["groups_tried"] = id.groups_tried;
   j["bits_matched"] = e.bits_matched;
   j["bits_total"] = e.bits_total;

@@ -17,8 +17,8 @@ namespace cagemark {
 constexpr const char* kVerifyLineSchema = "cagemark-verify-line";
 /// Version 1 fields: schema, schema_version, suspect, detected, asset, record_id, recipient,
 /// message (hex, when detected), decoded_message, expected_message, false_alarm_probability
-/// (corrected for records_tried), single_false_alarm_probability, threshold, records_tried,
-/// groups_tried, bits_matched, bits_total, correlation, correspondence, fit_rms, cage{index,
+/// (corrected for records_searched), single_false_alarm_probability, threshold, records_tried,
+/// records_searched (added in 0.1.1; readers of version 1 ignore unknown fields), groups_tried, bits_matched, bits_total, correlation, correspondence, fit_rms, cage{index,
 /// label}, suspect_mesh, via, reason, error{kind, message} (only when the suspect could not be
 /// read; `detected` is then false), index_ms (finding candidates), time_ms (the whole suspect).
 constexpr int kVerifyLineSchemaVersion = 1;

@@ -60,7 +60,6 @@ const CageAnalysis& ReferenceCage::analysis(const SpectralOptions& spectral) con
 Identifier::Identifier(Registry& registry, IdentifyOptions options)
     : registry_(&registry), options_(std::move(options)), key_id_(key_id(options_.key)) {
   if (options_.key.empty()) throw UsageError("no key: set CAGEMARK_KEY or pass --key-file");
-  key_records_ = registry.size(key_id_);
 }
 
 Identifier::Identifier(const std::vector<std::pair<std::string, std::string>>& records,
@@ -230,30 +229,36 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
     best.reason = fixed_reason_.empty() ? "no record to try" : fixed_reason_;
     return best;
   }
-  std::size_t groups_found = 0;
-  auto decisive = [&] {
-    return registry_ && options_.early_stop && !best.verdict.correspondence.empty() &&
-           best.single_false_alarm_probability * static_cast<double>(std::max<std::size_t>(1, key_records_)) <
-               options_.threshold;
+  // ---- 1. the search list, fixed before anything is decoded --------------------------------
+  // For every mesh of the suspect, the candidate groups from the indexes, sorted into cost tiers
+  // (cheapest first): byte copies (sha256); cages with the suspect's very topology (an affine
+  // fit, ranked by its residual — a 4-number signature cannot rank many variants of one mesh);
+  // then, nearest radial profile first, up to max_groups registrations (relabelled, moved,
+  // Draco) plus max_affine of the counts tier; last, up to max_groups cages of another density,
+  // nearest signature first, of which at most max_sync are synchronised (tessellated suspects).
+  // The list depends only on the suspect's geometry and the registry, never on decoded bits, so
+  // a Bonferroni correction over all its records bounds the false-alarm probability of the whole
+  // search even though it stops at the first decisive record (see `decisive` below).
+  struct Try {
+    const Group* group;
+    std::shared_ptr<const ReferenceCage> ref;
+    Correspondence c;
   };
-  std::size_t sync_skipped = 0;
-  for (std::size_t m = 0; m < suspect.meshes.size() && !decisive(); ++m) {
-    const AssetMesh& mesh = suspect.meshes[m];
-    const auto t0 = std::chrono::steady_clock::now();
-    const std::vector<Group> groups = groups_for(mesh, sha);
-    best.index_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    groups_found += groups.size();
-    // Cost tiers: byte copies (sha256); cages with the suspect's very topology (an affine fit,
-    // ranked by its residual — a 4-number signature cannot rank many variants of one mesh);
-    // then, nearest signature first, up to max_groups registrations (relabelled, moved, Draco);
-    // last, up to max_sync synchronisations (tessellated suspects).
-    struct Try {
-      const Group* group;
-      std::shared_ptr<const ReferenceCage> ref;
-      Correspondence c;
-    };
+  struct MeshPlan {
+    std::vector<Group> groups;
     std::vector<Try> exact, same_topology, others;
-    for (const Group& g : groups) {
+  };
+  std::vector<MeshPlan> plans(suspect.meshes.size());  // sized once: Try::group points into it
+  std::size_t groups_found = 0, searched = 0;
+  for (std::size_t m = 0; m < suspect.meshes.size(); ++m) {
+    const AssetMesh& mesh = suspect.meshes[m];
+    MeshPlan& plan = plans[m];
+    const auto t0 = std::chrono::steady_clock::now();
+    plan.groups = groups_for(mesh, sha);
+    best.index_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    groups_found += plan.groups.size();
+    std::vector<Try> others;
+    for (const Group& g : plan.groups) {
       std::shared_ptr<const ReferenceCage> ref;
       try {
         ref = reference(g.representative);
@@ -261,14 +266,11 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
         if (best.reason.empty()) best.reason = e.what();
         continue;
       }
-      if (g.representative.via == "sha256") exact.push_back({&g, ref, {}});
-      else if (ref->cage.original.topology == mesh.cage.topology) same_topology.push_back({&g, ref, {}});
+      if (g.representative.via == "sha256") plan.exact.push_back({&g, ref, {}});
+      else if (ref->cage.original.topology == mesh.cage.topology) plan.same_topology.push_back({&g, ref, {}});
       else others.push_back({&g, ref, {}});
     }
     if (registry_ && !options_.exhaustive) {
-      // Candidates of about the suspect's vertex count (relabelled, moved, Draco copies) ranked
-      // by their radial profile, the others (tessellated suspects) after them in index order;
-      // max_groups of the first kind, plus max_affine of the counts tier not already among them.
       const std::vector<double> sp = radial_profile(mesh.cage.positions);
       const double nv = static_cast<double>(mesh.cage.num_vertices());
       std::vector<std::pair<double, std::size_t>> near;
@@ -294,9 +296,29 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
           kept.push_back(others[i]);
           ++affine;
         }
-      for (std::size_t i : far) kept.push_back(others[i]);  // their cost is bounded by max_sync
+      for (std::size_t k = 0; k < far.size() && k < options_.max_groups; ++k) kept.push_back(others[far[k]]);
       others = std::move(kept);
     }
+    plan.others = std::move(others);
+    for (const auto* tier : {&plan.exact, &plan.same_topology, &plan.others})
+      for (const Try& t : *tier) searched += t.group->members.size();
+  }
+  best.records_searched = registry_ ? searched : fixed_records_;
+  const double hypotheses = static_cast<double>(std::max<std::size_t>(1, best.records_searched));
+
+  // ---- 2. decode, cheapest tier first, until the verdict is decisive -----------------------
+  // Decisive: the best record's probability times every record of the search list is below the
+  // threshold. Trying the rest of the list could not undo the detection, and the reported
+  // probability (corrected for the whole list) is a valid bound whatever stopped the search:
+  // P(any false detection) <= sum over the list of P(p_i * N < threshold) <= threshold.
+  auto decisive = [&] {
+    return registry_ && options_.early_stop && !best.verdict.correspondence.empty() &&
+           best.single_false_alarm_probability * hypotheses < options_.threshold;
+  };
+  std::size_t sync_skipped = 0;
+  for (std::size_t m = 0; m < suspect.meshes.size() && !decisive(); ++m) {
+    const AssetMesh& mesh = suspect.meshes[m];
+    MeshPlan& plan = plans[m];
     auto attempt = [&](Try& t, bool allow_sync) {
       if (t.c.positions.size() == 0)
         t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, allow_sync);
@@ -307,19 +329,21 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
       }
       try_group(*t.group, *t.ref, t.ref, t.c, m, best);
     };
-    for (Try& t : exact) {
+    for (Try& t : plan.exact) {
       if (decisive()) break;
       attempt(t, true);
     }
-    for (Try& t : same_topology) t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align);
-    std::stable_sort(same_topology.begin(), same_topology.end(),
+    if (decisive()) break;
+    for (Try& t : plan.same_topology)
+      t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align);
+    std::stable_sort(plan.same_topology.begin(), plan.same_topology.end(),
                      [](const Try& a, const Try& b) { return a.c.fit_rms < b.c.fit_rms; });
-    for (Try& t : same_topology) {
+    for (Try& t : plan.same_topology) {
       if (decisive()) break;
       try_group(*t.group, *t.ref, t.ref, t.c, m, best);
     }
     std::vector<Try*> need_sync;
-    for (Try& t : others) {
+    for (Try& t : plan.others) {
       if (decisive()) break;
       attempt(t, false);
       if (t.c.needs_synchronisation) need_sync.push_back(&t);
@@ -348,7 +372,7 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
       best.verdict.correspondence.empty()
           ? 1.0
           : false_alarm_probability_corrected(best.single_false_alarm_probability,
-                                              std::max<std::size_t>(1, best.records_tried));
+                                              std::max(best.records_searched, best.records_tried));
   best.detected = best.false_alarm_probability < options_.threshold;
   best.verdict.detected = best.detected;
   if (best.verdict.correspondence.empty()) return best;

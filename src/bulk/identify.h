@@ -8,7 +8,7 @@
 /// original cage and plan — all recipients of one asset — so the suspect is brought into
 /// correspondence and decoded once per group, and the decoded bits are compared with each
 /// member's message. The best member's false-alarm probability (already corrected for the
-/// vertex maps tried) is then corrected for the number of records tried:
+/// vertex maps tried) is then corrected for the N records of the search list:
 /// 1 − (1 − p)^N (watermark/detection.h).
 #include <cstdint>
 #include <list>
@@ -43,9 +43,9 @@ struct IdentifyOptions {
   std::size_t max_affine = 4;       ///< second-tier candidates from counts + affine moments
   std::size_t fetch_factor = 4;     ///< index rows fetched per budgeted candidate
   /// Stop trying candidates once the best record's false-alarm probability, multiplied by the
-  /// number of records of the key in the whole registry, is below the threshold: the verdict
-  /// would then be the same had every record been tried (the reported probability is corrected
-  /// for the records actually tried). Off: every candidate is tried.
+  /// number of records on the suspect's search list, is below the threshold: the verdict would
+  /// then be the same had every record of the list been tried (the reported probability is
+  /// corrected for the whole list). Off: every candidate of the list is tried.
   bool early_stop = true;
   bool exhaustive = false;          ///< try every group of the key (a scan; for small registries)
   std::size_t cache_bytes = std::size_t(1) << 30;  ///< bound on cached spectral analyses
@@ -74,9 +74,12 @@ struct Identification {
   std::string asset, recipient;        ///< of the best record
   std::size_t suspect_mesh = 0;
   CageVerdict verdict;                 ///< best record: bits, correlation, correspondence, fit
-  double false_alarm_probability = 1;  ///< corrected for records_tried
+  double false_alarm_probability = 1;  ///< corrected for records_searched
   double single_false_alarm_probability = 1;  ///< the best record alone
-  std::size_t records_tried = 0, groups_tried = 0;
+  /// Records decoded, and records on the search list (fixed from the suspect's geometry before
+  /// any decoding; >= records_tried, which stops at the first decisive record). The correction
+  /// uses records_searched, which keeps it valid despite the early stop.
+  std::size_t records_tried = 0, groups_tried = 0, records_searched = 0;
   std::string via;                     ///< how the best group was found ("sha256", "surface:2", ...)
   double index_ms = 0;                 ///< spent finding candidates (signatures + registry queries)
   /// Synchronisation of a tessellated suspect (Correspondence::details: detected level, mode,
@@ -120,7 +123,6 @@ class Identifier {
   std::string key_id_;
   std::vector<std::shared_ptr<const ReferenceCage>> fixed_;  ///< record-file mode
   std::size_t fixed_records_ = 0;
-  std::size_t key_records_ = 0;                              ///< registry mode: records of the key
   std::string fixed_reason_;                                 ///< e.g. the record's key differs
 
   // LRU cache of references by group key, bounded by the bytes of their bases.

@@ -75,9 +75,11 @@ Positions box_aligned(const Positions& sp, const Positions& reference) {
 /// fails that and is left to synchronisation. The suspect is first taken as it is (pipelines
 /// keep the mesh's space, and ICP could turn a symmetric cage, such as two equal wheels, onto
 /// itself), then with its bounding box mapped onto the reference's (a quantised copy in grid
-/// units, see box_aligned), then registered by ICP.
+/// units, see box_aligned), then registered by ICP (`registered`: the suspect → reference pose
+/// when the caller has already run that very ICP, align_icp(sp, reference) with the default
+/// options; it is computed here otherwise).
 bool nearest_vertex_order(const Cage& reference, const Topology& st, const Positions& sp,
-                          Positions& ordered, std::string& reason) {
+                          Positions& ordered, std::string& reason, const Similarity* registered = nullptr) {
   const double nr = static_cast<double>(reference.num_vertices()), ns = static_cast<double>(sp.rows());
   if (sp.rows() < 3 || ns < 0.8 * nr || ns > 1.25 * nr || st.num_faces() == 0) return false;
   const double side = bounding_box(reference.positions).largest_side();
@@ -120,7 +122,7 @@ bool nearest_vertex_order(const Cage& reference, const Topology& st, const Posit
     return 2 * inside >= st.num_faces();
   };
   if (fits(sp) || fits(box_aligned(sp, reference.positions)) ||
-      fits(align_icp(sp, reference.positions).transform.apply(sp)))
+      fits((registered ? *registered : align_icp(sp, reference.positions).transform).apply(sp)))
     return true;
   reason = "suspect has nearly the reference's vertex count but its vertices and faces are not "
            "the reference's, as it is or after registration";
@@ -151,7 +153,7 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
       return out;
     };
     if (maps.empty()) {
-      if (nearest_vertex_order(reference, st, sp, ordered, c.reason)) c.method = "nearest";
+      if (nearest_vertex_order(reference, st, sp, ordered, c.reason, &icp.transform)) c.method = "nearest";
     } else {
       ordered = reorder_rows(maps[0]);
       c.method = "registration";
@@ -164,7 +166,7 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
     // topologically the wrong way round; the nearest-vertex order is one more candidate.
     Positions near;
     std::string unused;
-    if (!maps.empty() && nearest_vertex_order(reference, st, sp, near, unused))
+    if (!maps.empty() && nearest_vertex_order(reference, st, sp, near, unused, &icp.transform))
       c.alternatives.push_back(global_fit(near, reference.positions, align));
   } else if (nearest_vertex_order(reference, st, sp, ordered, c.reason)) {
     c.method = "nearest";  // Draco / welded copy: order and count changed (see above)
