@@ -17,6 +17,8 @@
 #include <tbb/global_control.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <iostream>
 #include <map>
 #include <memory>
 
@@ -106,6 +108,10 @@ void run(benchmark::State& state, const std::string& kind) {
     if (c.details.is_object()) {
       level = c.details["level"].get<std::string>();
       mode = c.details["mode"].get<std::string>();
+      // CAGEMARK_BENCH_DETAILS=1: the synchronisation report (timings_ms, level scores,
+      // residuals) of every run on stderr, for profiling.
+      if (const char* d = std::getenv("CAGEMARK_BENCH_DETAILS"); d && *d == '1')
+        std::cerr << kind << "/" << state.range(0) << " bits " << e.bits_matched << " " << c.details.dump() << "\n";
     }
     benchmark::DoNotOptimize(bits);
   }

@@ -335,3 +335,37 @@ TEST(SyncVerify, RealCagesAfterTwoSubdivisionsAndTriangulation) {
     EXPECT_EQ(e.bits_matched, 32u) << name;
   }
 }
+
+// A cage whose smooth surface has a symmetry its control points do not share: this torus is
+// mapped onto itself by the half-turn about y (u -> pi - u, v -> -v), but with an odd number of
+// rings the turned cage sits half a ring step off its own vertices. The turned pose fits the
+// suspect's surface about as well as the right one in ICP's eyes (bench_sync's 100k suspect
+// took it: 18/32 bits), and the surface fit then slides the cage by half a step. Only the fit
+// tells the poses apart (its residual is ~3x larger in the turned one): synchronise() must try
+// every near-equal ICP pose, whatever the suspect's own pose.
+Cage symmetric_torus_cage(int nu, int nv) {
+  Cage c = torus_cage(nu, nv);
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      const double u = 2 * kPi * i / nu, v = 2 * kPi * j / nv;
+      const double r = 0.35 * (1 + 0.25 * std::cos(3 * u) * std::sin(2 * v));
+      c.positions.row(i * nv + j) << (1 + r * std::cos(v)) * std::cos(u), (1 + r * std::cos(v)) * std::sin(u),
+          r * std::sin(v) + 0.15 * std::cos(u);
+    }
+  return c;
+}
+
+TEST(SyncVerify, SimplifiedSuspectOfACageWithAHiddenSurfaceSymmetry) {
+  const Marked m = mark(symmetric_torus_cage(15, 10), 8);
+  const Cage dense = triangulate_mesh(subdivide_mesh(m.marked, 3));
+  DetRng rng(21);
+  for (int pose = 0; pose < 3; ++pose) {
+    Cage s = simplify_mesh(dense, 2500);
+    const Reordered r = reorder(s.topology, s.positions, rng);
+    s.topology = r.topology;
+    s.positions = pose == 0 ? r.positions : random_similarity(rng, 1.0).apply(r.positions);
+    const Extraction e = verify_suspect(m, s);
+    EXPECT_EQ(e.bits_matched, 32u) << "pose " << pose;
+    EXPECT_LT(e.false_alarm_probability, 1e-9) << "pose " << pose;
+  }
+}

@@ -135,25 +135,49 @@ IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOp
     }
   }
 
+  // The winner (and any runner-up kept) converged on the subsample; finish it on ever larger
+  // even-stride subsets (×8 per stage, then all points). Each stage starts close to its
+  // optimum, so the long creep of point-to-point ICP happens on few points and the full set
+  // needs only a few passes.
+  auto finish = [&](IcpRun run, int& spent) {
+    for (Eigen::Index size = std::min<Eigen::Index>(n, 8 * k); k < n;
+         size = std::min<Eigen::Index>(n, 8 * size)) {
+      Positions stage(size, 3), stage_mirrored(size, 3);
+      for (Eigen::Index i = 0; i < size; ++i) {
+        stage.row(i) = moving.row((i * n) / size);
+        stage_mirrored.row(i) = mirrored.row((i * n) / size);
+      }
+      run = refine(stage, stage_mirrored, index, run.transform, o.max_iterations, o.polish_iterations, o);
+      spent += run.iterations;
+      if (size == n) break;
+    }
+    return run;
+  };
+
   IcpResult best;
   best.starts_tried = static_cast<int>(starts.size());
   best.start = static_cast<int>(chosen[winner]);
-  IcpRun final_run = fine[winner];
-  int spent = coarse[chosen[winner]].iterations + final_run.iterations;
-  // The winner converged on the subsample; finish it on ever larger even-stride subsets (×8 per
-  // stage, then all points). Each stage starts close to its optimum, so the long creep of
-  // point-to-point ICP happens on few points and the full set needs only a few passes.
-  for (Eigen::Index size = std::min<Eigen::Index>(n, 8 * k); k < n;
-       size = std::min<Eigen::Index>(n, 8 * size)) {
-    Positions stage(size, 3), stage_mirrored(size, 3);
-    for (Eigen::Index i = 0; i < size; ++i) {
-      stage.row(i) = moving.row((i * n) / size);
-      stage_mirrored.row(i) = mirrored.row((i * n) / size);
+  int spent = coarse[chosen[winner]].iterations + fine[winner].iterations;
+  const IcpRun final_run = finish(fine[winner], spent);
+  if (o.alternative_ratio > 0) {
+    std::vector<std::pair<double, std::size_t>> others;
+    for (std::size_t c = 0; c < fine.size(); ++c) {
+      if (c == winner || !(fine[c].transform.s > 0)) continue;
+      const double ratio = detail::truncated_score(nbs[c], fine[c].transform.s, tau) / std::max(best_score, 1e-300);
+      if (ratio <= o.alternative_ratio) others.emplace_back(ratio, c);
     }
-    final_run = refine(stage, stage_mirrored, index, final_run.transform, o.max_iterations,
-                       o.polish_iterations, o);
-    spent += final_run.iterations;
-    if (size == n) break;
+    std::stable_sort(others.begin(), others.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (const auto& [ratio, c] : others) {
+      if (static_cast<int>(best.alternatives.size()) >= o.max_alternatives) break;
+      int unused = 0;
+      const IcpRun alt = finish(fine[c], unused);
+      // Finishing can bring a runner-up into the winner's basin: keep distinct poses only.
+      bool duplicate = close_poses(alt.transform, final_run.transform, mf.rms_radius);
+      for (const auto& a : best.alternatives)
+        duplicate = duplicate || close_poses(alt.transform, a.transform, mf.rms_radius);
+      if (!duplicate) best.alternatives.push_back({alt.transform, alt.rms, ratio});
+    }
   }
   best.transform = final_run.transform;
   best.rms = final_run.rms;

@@ -5,6 +5,8 @@
 /// step-doubling line search so that sets which must slide a long way converge quickly).
 /// Works for a suspect cage against its reference cage (same vertex count) and for dense
 /// samplings of two surfaces (different counts, outliers, partial overlap).
+#include <vector>
+
 #include "mesh/cage.h"
 #include "registration/transform.h"
 
@@ -35,6 +37,12 @@ struct IcpOptions {
   /// trimmed distance (0 disables): trimming discards good pairs too, and with noise alone that
   /// costs precision; far outliers and non-overlapping parts stay excluded.
   int polish_iterations = 10;
+  /// Also return the other distinct refined poses whose truncated score is within this factor
+  /// of the winner's (IcpResult::alternatives; 0 = none), each finished on all points like the
+  /// winner. For shapes with a near-symmetry (a surface symmetric where its points are not)
+  /// point distances cannot tell the poses apart; the caller decides with a finer test.
+  double alternative_ratio = 0;
+  int max_alternatives = 3;
 };
 
 struct IcpResult {
@@ -43,6 +51,14 @@ struct IcpResult {
   int iterations = 0;    ///< ICP iterations spent on the winning start (coarse + refinement)
   int start = 0;         ///< winning initial pose: 0 = identity, 1.. = moment-based poses
   int starts_tried = 0;  ///< number of initial poses screened
+  /// IcpOptions::alternative_ratio > 0: the runner-up poses (moving → fixed), best first, with
+  /// their trimmed RMS; empty otherwise.
+  struct Alternative {
+    Similarity transform;
+    double rms = 0;
+    double score_ratio = 1;  ///< truncated score / the winner's (>= 1)
+  };
+  std::vector<Alternative> alternatives;
 };
 
 /// Aligns point set `moving` (#N by 3, N >= 3; e.g. suspect vertices) onto `fixed` (#M by 3,

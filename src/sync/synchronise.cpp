@@ -29,6 +29,10 @@ double ms_since(Clock::time_point t0) {
 constexpr std::uint64_t kSuspectSeed = 0x73796e632d737573ULL;    // "sync-sus"
 constexpr std::size_t kSymmetryMaps = 8;  // near-automorphisms tried by the vertex match
 constexpr std::uint64_t kReferenceSeed = 0x73796e632d726566ULL;  // "sync-ref"
+// Registration poses whose ICP score is within this factor of the best are all tried by the
+// surface fit (kTrialSolves solves each; the lowest residual goes on).
+constexpr double kAlternativeRatio = 1.25;
+constexpr int kTrialSolves = 2;
 
 double mean_edge(const Positions& p, const std::vector<std::array<std::uint32_t, 3>>& tris) {
   double s = 0;
@@ -66,7 +70,7 @@ double mean_distance(const SparseRows& rows, const Positions& cage, std::size_t 
 // flips, sweeps for symmetric shapes) runs unless the identity start fits to within `accept`. A pose
 // counts only with a plausible scale: trimmed ICP with scale can shrink the suspect onto a few
 // target points, where its RMS (in the target's units) is tiny too.
-Similarity initial_registration(const Positions& moving, const Positions& fixed, double accept) {
+std::vector<Similarity> initial_registration(const Positions& moving, const Positions& fixed, double accept) {
   const Moments mm = moments_of(moving), mf = moments_of(fixed);
   Similarity pre;
   if (mm.rms_radius > 0 && mf.rms_radius > 0) {
@@ -74,25 +78,34 @@ Similarity initial_registration(const Positions& moving, const Positions& fixed,
     pre.t = mf.centroid - pre.s * mm.centroid;
   }
   const Positions normalised = pre.apply(moving);
-  auto plausible = [&](const IcpResult& r) { return r.transform.s > 0.5 && r.transform.s < 2.0; };
+  auto plausible = [&](const Similarity& t) { return t.s > 0.5 && t.s < 2.0; };
   // RMS in the suspect's (normalised) units: comparable between poses of any scale.
   auto score = [&](const IcpResult& r) {
-    return plausible(r) ? r.rms / r.transform.s : std::numeric_limits<double>::infinity();
+    return plausible(r.transform) ? r.rms / r.transform.s : std::numeric_limits<double>::infinity();
   };
   IcpOptions search;
   search.tolerance = 1e-7;  // the fit refines the pose further; no need to creep to 1e-10
   IcpOptions quick = search;
   quick.try_sign_flips = false;
   const IcpResult r = align_icp(normalised, fixed, quick);
-  // Only an unmoved (or merely shifted and scaled) suspect settles on the identity start: a
+  // Only an unmoved (or merely shifted and scaled) suspect settles within 10° of the identity
+  // (from the identity or the unflipped principal-axes start, which then land in one basin): a
   // turned one may sit in a near-symmetric basin that fits as well (a wrong turn about the axis
-  // of a surface of revolution leaves a small RMS), so a turn of more than 10° or any other
-  // start gets the full search.
+  // of a surface of revolution leaves a small RMS), so any other pose gets the full search.
   constexpr double kTenDegrees = 10.0 * 3.14159265358979323846 / 180.0;
-  if (plausible(r) && r.rms <= accept && r.start == 0 && rotation_angle(r.transform.R) < kTenDegrees)
-    return compose(r.transform, pre);
+  if (plausible(r.transform) && r.rms <= accept && rotation_angle(r.transform.R) < kTenDegrees)
+    return {compose(r.transform, pre)};
+  // The full search also returns the distinct poses that fit nearly as well: a surface can be
+  // symmetric where its cage is not (the cage's vertices fall between each other's images), and
+  // point distances cannot tell those poses apart. The surface fit decides (step 5).
+  search.alternative_ratio = kAlternativeRatio;
   const IcpResult full = align_icp(normalised, fixed, search);
-  return compose(score(full) < score(r) || !plausible(r) ? full.transform : r.transform, pre);
+  std::vector<Similarity> poses;
+  const bool full_wins = score(full) < score(r) || !plausible(r.transform);
+  poses.push_back(compose(full_wins ? full.transform : r.transform, pre));
+  for (const auto& alt : full.alternatives)
+    if (plausible(alt.transform)) poses.push_back(compose(alt.transform, pre));
+  return poses;
 }
 
 }  // namespace
@@ -105,6 +118,7 @@ nlohmann::json SyncResult::to_json() const {
   j["residuals"] = residuals;
   j["vertex_residuals"] = vertex_residuals;
   j["matched_fraction"] = matched_fraction;
+  if (!pose_trials.empty()) j["pose_trials"] = pose_trials;
   if (!vertex_attempts.empty()) j["vertex_attempts"] = vertex_attempts;
   nlohmann::json s = nlohmann::json::object();
   for (const auto& c : scores)
@@ -234,7 +248,8 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
                                      static_cast<double>(o.reference_points));
     return initial_registration(moving, fixed, std::max(0.01 * side, 1.5 * spacing));
   };
-  res.registration = register_on(reference, cands);
+  const std::vector<Similarity> poses = register_on(reference, cands);
+  res.registration = poses.front();
   res.timings_ms["registration"] = ms_since(t0);
 
   const Similarity back = res.registration.inverse();
@@ -294,7 +309,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
           variant == 0 ? std::vector<LevelCandidate>{} : level_candidates(plain, o.max_level, o.try_limit);
       const std::vector<LevelCandidate>& vc = variant == 0 ? cands : variant_cands;
       // The untagged surface differs from the tagged one along every crease: register again.
-      const Positions start_v = variant == 0 ? start : register_on(plain, vc).inverse().apply(reference.positions);
+      const Positions start_v = variant == 0 ? start : register_on(plain, vc).front().inverse().apply(reference.positions);
       auto matched = [&](const SparseRows& rows, const LevelCandidate& c, const std::string& name) {
         VertexFit f = fit_to_vertices(rows, c.triangles, start_v, surf.vertices, surf.triangles, suspect_vertices,
                                       8, o.match_fraction);
@@ -414,9 +429,44 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   const Eigen::SparseMatrix<double> smoothing = cage_smoothing_operator(reference.topology);
   const double cand_edge = mean_edge(win.mesh_rows * start, win.triangles);
   CurvatureField field(surf, std::max(2.0 * surf.mean_edge_length, o.curvature_radius * cand_edge));
-  const FitProblem problem{&win.mesh_rows, win.forward_rows, &win.triangles, &start, &smoothing};
-  const FitResult fr = fit_surface(problem, start, surf, index, field, suspect_vertices, fo);
-  for (double r : fr.residuals) res.residuals.push_back(r * to_rel);
+  // Every registration pose kept (step 2) gets kTrialSolves solves; the one with the lowest
+  // residual (suspect units, so comparable) goes on from where its trial stopped, anchored at
+  // its own start. One pose: no trial.
+  std::vector<Positions> starts;
+  for (const Similarity& pose : poses) starts.push_back(pose.inverse().apply(reference.positions));
+  std::size_t chosen = 0;
+  FitResult fr;
+  if (starts.size() > 1) {
+    FitOptions trial_options = fo;
+    trial_options.max_iterations = kTrialSolves;
+    std::vector<FitResult> trials;
+    for (std::size_t p = 0; p < starts.size(); ++p) {
+      const FitProblem trial_problem{&win.mesh_rows, win.forward_rows, &win.triangles, &starts[p], &smoothing};
+      trials.push_back(fit_surface(trial_problem, starts[p], surf, index, field, suspect_vertices, trial_options));
+      res.pose_trials.push_back(trials.back().residuals[static_cast<std::size_t>(trials.back().best)] * poses[p].s / side);
+      if (trials[p].residuals[static_cast<std::size_t>(trials[p].best)] <
+          trials[chosen].residuals[static_cast<std::size_t>(trials[chosen].best)])
+        chosen = p;
+    }
+    fr = std::move(trials[chosen]);
+    if (fr.iterations == kTrialSolves && fo.max_iterations > kTrialSolves) {
+      FitOptions rest = fo;
+      rest.max_iterations = fo.max_iterations - kTrialSolves;
+      const FitProblem problem{&win.mesh_rows, win.forward_rows, &win.triangles, &starts[chosen], &smoothing};
+      const FitResult more = fit_surface(problem, fr.cage, surf, index, field, suspect_vertices, rest);
+      fr.residuals.resize(static_cast<std::size_t>(fr.best) + 1);
+      fr.residuals.insert(fr.residuals.end(), more.residuals.begin() + 1, more.residuals.end());
+      fr.iterations += more.iterations;
+      fr.best += more.best;
+      fr.cage = more.cage;
+    }
+  } else {
+    const FitProblem problem{&win.mesh_rows, win.forward_rows, &win.triangles, &start, &smoothing};
+    fr = fit_surface(problem, start, surf, index, field, suspect_vertices, fo);
+  }
+  res.registration = poses[chosen];
+  const double fit_rel = res.registration.s / side;
+  for (double r : fr.residuals) res.residuals.push_back(r * fit_rel);
   res.iterations = fr.iterations;
   const Positions cage = fr.cage;
   res.mode = "surface";

@@ -73,8 +73,12 @@ struct SyncResult {
   double matched_fraction = 0;           ///< vertex fit's mutual nearest-neighbour share (0 if not used)
   std::map<std::string, double> vertex_attempts;  ///< matched share of every vertex fit tried
   std::vector<LevelScore> scores;        ///< every candidate, in level_candidates order
+  /// Surface fit from more than one registration pose (near-symmetric shapes): each pose's
+  /// residual after its trial solves (relative to the bbox side), in pose order; the lowest won.
+  std::vector<double> pose_trials;
   std::map<std::string, double> timings_ms;  ///< registration, levels, fit, vertices, total
-  /// {level, mode, iterations, residuals[], vertex_residuals[], matched_fraction, scores{name:
+  /// {level, mode, iterations, residuals[], vertex_residuals[], matched_fraction, pose_trials[]
+  /// (when tried), scores{name:
   /// mean_l1}, registration{scale, rotation_deg, translation[]}, timings_ms{...}}
   nlohmann::json to_json() const;
 };
