@@ -128,7 +128,7 @@ std::shared_ptr<const ReferenceCage> Identifier::reference(const CageCandidate& 
   return ref;
 }
 
-std::vector<Identifier::Group> Identifier::groups_for(const AssetMesh& mesh, const std::string& sha) {
+std::vector<Identifier::Group> Identifier::groups_for(const AssetMesh& mesh, const std::string& sha, bool copies_only) {
   std::vector<Group> groups;
   if (!registry_) {
     for (std::size_t i = 0; i < fixed_.size(); ++i) {
@@ -143,7 +143,9 @@ std::vector<Identifier::Group> Identifier::groups_for(const AssetMesh& mesh, con
   }
   std::vector<CageCandidate> reps;
   if (!sha.empty()) reps = registry_->candidates_by_output(key_id_, sha);
-  if (options_.exhaustive) {
+  if (copies_only) {
+    // the byte-copy stage: nothing else
+  } else if (options_.exhaustive) {
     for (const CageCandidate& c : registry_->all_groups(key_id_)) reps.push_back(c);
   } else {
     try {
@@ -239,129 +241,138 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
   // The list depends only on the suspect's geometry and the registry, never on decoded bits, so
   // a Bonferroni correction over all its records bounds the false-alarm probability of the whole
   // search even though it stops at the first decisive record (see `decisive` below).
-  struct Try {
-    const Group* group;
-    std::shared_ptr<const ReferenceCage> ref;
-    Correspondence c;
-  };
-  struct MeshPlan {
-    std::vector<Group> groups;
-    std::vector<Try> exact, same_topology, others;
-  };
-  std::vector<MeshPlan> plans(suspect.meshes.size());  // sized once: Try::group points into it
-  std::size_t groups_found = 0, searched = 0;
-  for (std::size_t m = 0; m < suspect.meshes.size(); ++m) {
-    const AssetMesh& mesh = suspect.meshes[m];
-    MeshPlan& plan = plans[m];
-    const auto t0 = std::chrono::steady_clock::now();
-    plan.groups = groups_for(mesh, sha);
-    best.index_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    groups_found += plan.groups.size();
-    std::vector<Try> others;
-    for (const Group& g : plan.groups) {
+  // Stage 0, byte copies: a suspect whose file is a recorded output is tried against those
+  // records alone first (one SHA-256 lookup). Unmarked or unrelated suspects never have such a
+  // record, so this stage adds nothing to their false-alarm probability; it spares copies the
+  // signature search. Stage 1 is the search below with every index.
+  bool copies_only = registry_ && !options_.exhaustive && !sha.empty() &&
+                     !registry_->candidates_by_output(key_id_, sha).empty();
+  std::size_t groups_found = 0, sync_skipped = 0;
+  for (;; copies_only = false) {
+    struct Try {
+      const Group* group;
       std::shared_ptr<const ReferenceCage> ref;
-      try {
-        ref = reference(g.representative);
-      } catch (const RecordError& e) {
-        if (best.reason.empty()) best.reason = e.what();
-        continue;
-      }
-      if (g.representative.via == "sha256") plan.exact.push_back({&g, ref, {}});
-      else if (ref->cage.original.topology == mesh.cage.topology) plan.same_topology.push_back({&g, ref, {}});
-      else others.push_back({&g, ref, {}});
-    }
-    if (registry_ && !options_.exhaustive) {
-      const std::vector<double> sp = radial_profile(mesh.cage.positions);
-      const double nv = static_cast<double>(mesh.cage.num_vertices());
-      std::vector<std::pair<double, std::size_t>> near;
-      std::vector<std::size_t> far;
-      for (std::size_t i = 0; i < others.size(); ++i) {
-        const double rv = static_cast<double>(others[i].ref->cage.original.num_vertices());
-        if (nv <= 1.25 * rv && nv >= 0.8 * rv)
-          near.push_back({profile_distance(sp, radial_profile(others[i].ref->cage.original.positions)), i});
-        else
-          far.push_back(i);
-      }
-      std::stable_sort(near.begin(), near.end());
-      std::vector<Try> kept;
-      std::vector<bool> taken(others.size(), false);
-      for (std::size_t k = 0; k < near.size() && kept.size() < options_.max_groups; ++k) {
-        taken[near[k].second] = true;
-        kept.push_back(others[near[k].second]);
-      }
-      std::size_t affine = 0;
-      for (std::size_t i = 0; i < others.size() && affine < options_.max_affine; ++i)
-        if (!taken[i] && others[i].group->representative.via == "counts") {
-          taken[i] = true;
-          kept.push_back(others[i]);
-          ++affine;
-        }
-      for (std::size_t k = 0; k < far.size() && k < options_.max_groups; ++k) kept.push_back(others[far[k]]);
-      others = std::move(kept);
-    }
-    plan.others = std::move(others);
-    for (const auto* tier : {&plan.exact, &plan.same_topology, &plan.others})
-      for (const Try& t : *tier) searched += t.group->members.size();
-  }
-  best.records_searched = registry_ ? searched : fixed_records_;
-  const double hypotheses = static_cast<double>(std::max<std::size_t>(1, best.records_searched));
-
-  // ---- 2. decode, cheapest tier first, until the verdict is decisive -----------------------
-  // Decisive: the best record's probability times every record of the search list is below the
-  // threshold. Trying the rest of the list could not undo the detection, and the reported
-  // probability (corrected for the whole list) is a valid bound whatever stopped the search:
-  // P(any false detection) <= sum over the list of P(p_i * N < threshold) <= threshold.
-  auto decisive = [&] {
-    return registry_ && options_.early_stop && !best.verdict.correspondence.empty() &&
-           best.single_false_alarm_probability * hypotheses < options_.threshold;
-  };
-  std::size_t sync_skipped = 0;
-  for (std::size_t m = 0; m < suspect.meshes.size() && !decisive(); ++m) {
-    const AssetMesh& mesh = suspect.meshes[m];
-    MeshPlan& plan = plans[m];
-    auto attempt = [&](Try& t, bool allow_sync) {
-      if (t.c.positions.size() == 0)
-        t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, allow_sync);
-      if (!t.c.found) {
-        if (best.verdict.correspondence.empty() && best.reason.empty() && !t.c.needs_synchronisation)
-          best.reason = t.c.reason;
-        return;
-      }
-      try_group(*t.group, *t.ref, t.ref, t.c, m, best);
+      Correspondence c;
     };
-    for (Try& t : plan.exact) {
-      if (decisive()) break;
-      attempt(t, true);
-    }
-    if (decisive()) break;
-    for (Try& t : plan.same_topology)
-      t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align);
-    std::stable_sort(plan.same_topology.begin(), plan.same_topology.end(),
-                     [](const Try& a, const Try& b) { return a.c.fit_rms < b.c.fit_rms; });
-    for (Try& t : plan.same_topology) {
-      if (decisive()) break;
-      try_group(*t.group, *t.ref, t.ref, t.c, m, best);
-    }
-    std::vector<Try*> need_sync;
-    for (Try& t : plan.others) {
-      if (decisive()) break;
-      attempt(t, false);
-      if (t.c.needs_synchronisation) need_sync.push_back(&t);
-    }
-    const double nv = static_cast<double>(mesh.cage.num_vertices());
-    std::size_t syncs = 0;
-    for (Try* t : need_sync) {
-      if (decisive()) break;
-      const double rv = static_cast<double>(t->ref->cage.original.num_vertices());
-      const bool other_density = nv > 1.25 * rv || nv < 0.8 * rv;
-      if (registry_ && !options_.exhaustive && (!other_density || syncs >= options_.max_sync)) {
-        ++sync_skipped;
-        continue;
+    struct MeshPlan {
+      std::vector<Group> groups;
+      std::vector<Try> exact, same_topology, others;
+    };
+    std::vector<MeshPlan> plans(suspect.meshes.size());  // sized once: Try::group points into it
+    std::size_t searched = 0;
+    for (std::size_t m = 0; m < suspect.meshes.size(); ++m) {
+      const AssetMesh& mesh = suspect.meshes[m];
+      MeshPlan& plan = plans[m];
+      const auto t0 = std::chrono::steady_clock::now();
+      plan.groups = groups_for(mesh, sha, copies_only);
+      best.index_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      groups_found += plan.groups.size();
+      std::vector<Try> others;
+      for (const Group& g : plan.groups) {
+        std::shared_ptr<const ReferenceCage> ref;
+        try {
+          ref = reference(g.representative);
+        } catch (const RecordError& e) {
+          if (best.reason.empty()) best.reason = e.what();
+          continue;
+        }
+        if (g.representative.via == "sha256") plan.exact.push_back({&g, ref, {}});
+        else if (ref->cage.original.topology == mesh.cage.topology) plan.same_topology.push_back({&g, ref, {}});
+        else others.push_back({&g, ref, {}});
       }
-      ++syncs;
-      t->c = Correspondence{};
-      attempt(*t, true);
+      if (registry_ && !options_.exhaustive) {
+        const std::vector<double> sp = radial_profile(mesh.cage.positions);
+        const double nv = static_cast<double>(mesh.cage.num_vertices());
+        std::vector<std::pair<double, std::size_t>> near;
+        std::vector<std::size_t> far;
+        for (std::size_t i = 0; i < others.size(); ++i) {
+          const double rv = static_cast<double>(others[i].ref->cage.original.num_vertices());
+          if (nv <= 1.25 * rv && nv >= 0.8 * rv)
+            near.push_back({profile_distance(sp, radial_profile(others[i].ref->cage.original.positions)), i});
+          else
+            far.push_back(i);
+        }
+        std::stable_sort(near.begin(), near.end());
+        std::vector<Try> kept;
+        std::vector<bool> taken(others.size(), false);
+        for (std::size_t k = 0; k < near.size() && kept.size() < options_.max_groups; ++k) {
+          taken[near[k].second] = true;
+          kept.push_back(others[near[k].second]);
+        }
+        std::size_t affine = 0;
+        for (std::size_t i = 0; i < others.size() && affine < options_.max_affine; ++i)
+          if (!taken[i] && others[i].group->representative.via == "counts") {
+            taken[i] = true;
+            kept.push_back(others[i]);
+            ++affine;
+          }
+        for (std::size_t k = 0; k < far.size() && k < options_.max_groups; ++k) kept.push_back(others[far[k]]);
+        others = std::move(kept);
+      }
+      plan.others = std::move(others);
+      for (const auto* tier : {&plan.exact, &plan.same_topology, &plan.others})
+        for (const Try& t : *tier) searched += t.group->members.size();
     }
+    best.records_searched = std::max(best.records_searched, registry_ ? searched : fixed_records_);
+    const double hypotheses = static_cast<double>(std::max<std::size_t>(1, best.records_searched));
+
+    // ---- 2. decode, cheapest tier first, until the verdict is decisive -----------------------
+    // Decisive: the best record's probability times every record of the search list is below the
+    // threshold. Trying the rest of the list could not undo the detection, and the reported
+    // probability (corrected for the whole list) is a valid bound whatever stopped the search:
+    // P(any false detection) <= sum over the list of P(p_i * N < threshold) <= threshold.
+    auto decisive = [&] {
+      return registry_ && options_.early_stop && !best.verdict.correspondence.empty() &&
+             best.single_false_alarm_probability * hypotheses < options_.threshold;
+    };
+    for (std::size_t m = 0; m < suspect.meshes.size() && !decisive(); ++m) {
+      const AssetMesh& mesh = suspect.meshes[m];
+      MeshPlan& plan = plans[m];
+      auto attempt = [&](Try& t, bool allow_sync) {
+        if (t.c.positions.size() == 0)
+          t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, allow_sync);
+        if (!t.c.found) {
+          if (best.verdict.correspondence.empty() && best.reason.empty() && !t.c.needs_synchronisation)
+            best.reason = t.c.reason;
+          return;
+        }
+        try_group(*t.group, *t.ref, t.ref, t.c, m, best);
+      };
+      for (Try& t : plan.exact) {
+        if (decisive()) break;
+        attempt(t, true);
+      }
+      if (decisive()) break;
+      for (Try& t : plan.same_topology)
+        t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align);
+      std::stable_sort(plan.same_topology.begin(), plan.same_topology.end(),
+                       [](const Try& a, const Try& b) { return a.c.fit_rms < b.c.fit_rms; });
+      for (Try& t : plan.same_topology) {
+        if (decisive()) break;
+        try_group(*t.group, *t.ref, t.ref, t.c, m, best);
+      }
+      std::vector<Try*> need_sync;
+      for (Try& t : plan.others) {
+        if (decisive()) break;
+        attempt(t, false);
+        if (t.c.needs_synchronisation) need_sync.push_back(&t);
+      }
+      const double nv = static_cast<double>(mesh.cage.num_vertices());
+      std::size_t syncs = 0;
+      for (Try* t : need_sync) {
+        if (decisive()) break;
+        const double rv = static_cast<double>(t->ref->cage.original.num_vertices());
+        const bool other_density = nv > 1.25 * rv || nv < 0.8 * rv;
+        if (registry_ && !options_.exhaustive && (!other_density || syncs >= options_.max_sync)) {
+          ++sync_skipped;
+          continue;
+        }
+        ++syncs;
+        t->c = Correspondence{};
+        attempt(*t, true);
+      }
+    }
+    if (!copies_only || decisive()) break;
   }
   if (best.verdict.correspondence.empty() && best.reason.empty() && sync_skipped)
     best.reason = "the candidates would need synchronisation beyond the budget (--exhaustive tries them)";

@@ -112,7 +112,8 @@ class Identifier {
     CageCandidate representative;
     std::vector<CageCandidate> members;
   };
-  std::vector<Group> groups_for(const AssetMesh& mesh, const std::string& sha256);
+  /// `copies_only`: only the records whose output has this SHA-256 (the byte-copy stage).
+  std::vector<Group> groups_for(const AssetMesh& mesh, const std::string& sha256, bool copies_only);
   std::shared_ptr<const ReferenceCage> reference(const CageCandidate& c);
   /// Decodes the suspect against one group once its correspondence is known.
   void try_group(const Group& g, const ReferenceCage& ref, std::shared_ptr<const ReferenceCage> keep,

@@ -297,11 +297,13 @@ std::vector<CageCandidate> Registry::candidates(const std::string& key_id,
   // Surface signatures: R*Tree box queries — the cage's own signature with the tight box, its
   // subdivided surfaces with the wide one but only for suspects denser than the cage. The exact
   // distance (max over the dimensions, in tolerance units) ranks the hits; the best row of each
-  // group represents it.
+  // group represents it. CROSS JOIN fixes the join order so that the R*Tree drives the query
+  // (SQLite's planner otherwise scans every cage of the key and probes the tree per row: linear
+  // in the registry size, 150 ms per query at 10k records instead of about 1 ms).
   const char* sql =
       "SELECT c.id, c.record_id, c.cage_index, c.group_key, c.message_hex, s.level, "
       "min(max(abs(s.f0 - ?1) / ?5, abs(s.f1 - ?2) / ?6, abs(s.f2 - ?3) / ?7, abs(s.f3 - ?4) / ?8)) AS d, "
-      "c.vertices FROM surface_index AS b JOIN surfaces AS s ON s.id = b.id JOIN cages AS c ON c.id = s.cage_id "
+      "c.vertices FROM surface_index AS b CROSS JOIN surfaces AS s ON s.id = b.id CROSS JOIN cages AS c ON c.id = s.cage_id "
       "WHERE b.f0_max >= ?1 - ?5 AND b.f0_min <= ?1 + ?5 AND b.f1_max >= ?2 - ?6 AND b.f1_min <= ?2 + ?6 "
       "AND b.f2_max >= ?3 - ?7 AND b.f2_min <= ?3 + ?7 AND b.f3_max >= ?4 - ?8 AND b.f3_min <= ?4 + ?8 "
       "AND c.key_id = ?9 AND (?11 = (s.level = 'cage')) AND (?11 OR c.vertices * ?12 <= ?13) "
