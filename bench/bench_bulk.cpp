@@ -302,7 +302,8 @@ int main(int argc, char** argv) {
           rec.output_sha256 = to_hex(sha256(m.data(), static_cast<std::size_t>(m.size()) * sizeof(double)));
           rec.cages.push_back(std::move(cr));
           const std::string text = serialize_record(rec, key);
-          reg.add(text, rec, rec.input_path, "decoy-" + std::to_string(id));
+          const std::vector<Positions> marked{m};
+          reg.add(text, rec, rec.input_path, "decoy-" + std::to_string(id), &marked);
         });
       });
       decoy_seed += add;

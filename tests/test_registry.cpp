@@ -17,6 +17,7 @@
 #include "formats/draco/draco_attack.h"
 #include "mesh/mesh.h"
 #include "pipeline/embed.h"
+#include "pipeline/verify.h"
 #include "registry/registry.h"
 #include "registry/signature.h"
 #include "subdiv/subdivide.h"
@@ -299,6 +300,34 @@ TEST_F(RegistryTest, CandidatesComeFromTheSignatureIndex) {
   // Another key sees nothing.
   EXPECT_TRUE(reg.candidates("ffffffffffffffff", surface_signature(r.topology, r.positions),
                              vertex_signature(r.topology, r.positions), tol, 8).empty());
+}
+
+TEST_F(RegistryTest, IndexesTheMarkedCageWhatCopiesCarry) {
+  // The watermark's low frequencies move a cage's covariance ratios: a copy of the marked output
+  // must sit at the centre of its record's box, not up to most of the box away.
+  const std::string tv = marked("vase.obj", "v.obj", "hex:5a5a0f0f");
+  const Record rv = parse_record(tv, kKey);
+  const std::vector<Positions> m = marked_positions(rv, kKey);
+  ASSERT_EQ(m.size(), 1u);
+  // What marked_positions recomputes is what the embed wrote (the output file), to 1e-9.
+  const Cage out = read_cage(p("v.obj")).cage;
+  ASSERT_EQ(out.positions.rows(), m[0].rows());
+  EXPECT_LT((out.positions - m[0]).cwiseAbs().maxCoeff(), 1e-9 * bounding_box(m[0]).largest_side());
+  const Cage& vase = rv.cages[0].original;
+  const SurfaceSignature copy = surface_signature(vase.topology, m[0]);
+  const SignatureTolerance tol;
+  Registry with(p("marked.db"), true), without(p("original.db"), true);
+  with.add(tv, rv, "vase", "", &m);
+  without.add(tv, rv, "vase", "");
+  const auto a = with.candidates(key_id(kKey), copy, vertex_signature(vase.topology, m[0]), tol, 8);
+  const auto b = without.candidates(key_id(kKey), copy, vertex_signature(vase.topology, m[0]), tol, 8);
+  ASSERT_FALSE(a.empty());
+  ASSERT_FALSE(b.empty());
+  EXPECT_LT(a[0].distance, 1e-6);  // float32 R*Tree boxes; the exact columns give ~0
+  EXPECT_GT(b[0].distance, 10 * a[0].distance + 1e-4);  // the mark moved the original's signature
+  // A record whose marked cages do not match it is a programming error, not silently indexed.
+  const std::vector<Positions> none;
+  EXPECT_THROW(with.add(tv, rv, "vase", "", &none), InternalError);
 }
 
 TEST_F(RegistryTest, RefusesFilesThatAreNotRegistries) {

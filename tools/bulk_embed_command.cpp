@@ -34,7 +34,7 @@ int embed_one_registered(const BulkEmbedArgs& a, EmbedOptions eo, const std::str
   const std::string text = read_file(r.record);
   AddResult added;
   try {
-    added = reg.add(text, parse_record(text, eo.key), eo.output, recipient);
+    added = reg.add(text, parse_record(text, eo.key), eo.output, recipient, &r.marked);
   } catch (...) {
     for (const std::string& p : r.files) std::remove(p.c_str());
     std::remove(r.record.c_str());

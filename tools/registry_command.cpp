@@ -8,6 +8,7 @@
 
 #include "bulk_commands.h"
 #include "core/file_io.h"
+#include "pipeline/verify.h"
 #include "registry/registry.h"
 
 namespace cagemark {
@@ -124,7 +125,8 @@ int cmd_registry_import(const std::string& path, const std::vector<std::string>&
       const nlohmann::json meta = meta_of(f);
       const std::string asset = meta.contains("asset") ? meta["asset"].get<std::string>() : rec.output_path;
       const std::string recipient = meta.contains("recipient") && meta["recipient"].is_string() ? meta["recipient"].get<std::string>() : "";
-      const AddResult a = reg.add(text, rec, asset, recipient);
+      const std::vector<Positions> marked = marked_positions(rec, key);
+      const AddResult a = reg.add(text, rec, asset, recipient, &marked);
       (a.inserted ? added : present)++;
       r["status"] = a.inserted ? "added" : "present";
       r["record_id"] = a.id;

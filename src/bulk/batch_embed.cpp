@@ -111,7 +111,7 @@ class Batch {
     if (registry_) {
       try {
         const Record rec = parse_record(text, o_.embed.key);
-        f.record_id = registry_->add(text, rec, f.relative, f.recipient).id;
+        f.record_id = registry_->add(text, rec, f.relative, f.recipient, &report.marked).id;
       } catch (...) {
         for (const std::string& p : report.files) std::remove(p.c_str());
         std::remove(report.record.c_str());

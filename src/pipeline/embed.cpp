@@ -188,6 +188,7 @@ EmbedReport embed_file(const EmbedOptions& o) {
     }
     cr.embed_report = cj;
     report.cages.push_back(cj);
+    report.marked.push_back(marked[i]);
     rec.cages.push_back(std::move(cr));
   }
   if (rec.cages.empty()) throw CapacityError("no cage of '" + o.input + "' is large enough for the payload");

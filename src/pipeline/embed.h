@@ -37,6 +37,7 @@ struct EmbedReport {
   nlohmann::json cages = nlohmann::json::array();  ///< per marked cage: counts, plan, distortion
   nlohmann::json skipped = nlohmann::json::array(); ///< meshes too small for the payload
   std::vector<std::string> files;                  ///< every file written (output first)
+  std::vector<Positions> marked;                   ///< marked positions per record cage (record order)
   std::map<std::string, double> timings_ms;
   /// Stable schema: record, output, distortion {l1, l2, linf} (first cage), cages[], timings_ms.
   nlohmann::json to_json() const;

@@ -78,6 +78,17 @@ CageAnalysis checked_analysis(CageRecord& rec, const SpectralOptions& spectral) 
   return a;
 }
 
+std::vector<Positions> marked_positions(const Record& record, const Bytes& key, const SpectralOptions& spectral) {
+  std::vector<Positions> out;
+  for (CageRecord rc : record.cages) {
+    Prepared p;
+    p.analysis = checked_analysis(rc, spectral);
+    p.plan = rc.plan;
+    out.push_back(embed_positions(rc.original, p, rc.message, key));
+  }
+  return out;
+}
+
 CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
                         const Topology& st, const Positions& sp, const Bytes& key, Align align,
                         double threshold) {

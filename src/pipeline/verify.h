@@ -64,6 +64,11 @@ CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
 /// another basis).
 CageAnalysis checked_analysis(CageRecord& rec, const SpectralOptions& spectral);
 
+/// The marked positions of every cage of an authenticated record (record order), recomputed from
+/// its original, plan, message and the key — what the embed wrote. One spectral analysis per
+/// cage (RecordError as checked_analysis).
+std::vector<Positions> marked_positions(const Record& record, const Bytes& key, const SpectralOptions& spectral = {});
+
 VerifyReport verify_file(const VerifyOptions& options);
 
 }  // namespace cagemark

@@ -149,7 +149,10 @@ std::string Registry::group_key_of(const Record& r, std::size_t cage) {
 }
 
 AddResult Registry::add(const std::string& text, const Record& rec, const std::string& asset,
-                        const std::string& recipient) {
+                        const std::string& recipient, const std::vector<Positions>* marked) {
+  if (marked && marked->size() != rec.cages.size())
+    throw InternalError("registry add: " + std::to_string(marked->size()) + " marked cages for a record of " +
+                        std::to_string(rec.cages.size()));
   if (rec.cages.empty()) throw RecordError("cannot register a record without cages");
   // The expensive part (subdividing each cage for its level signatures) runs before the lock.
   struct CageRow {
@@ -160,7 +163,12 @@ AddResult Registry::add(const std::string& text, const Record& rec, const std::s
   std::vector<CageRow> rows;
   std::size_t vertices = 0, faces = 0;
   for (std::size_t i = 0; i < rec.cages.size(); ++i) {
-    const Cage& c = rec.cages[i].original;
+    Cage c = rec.cages[i].original;
+    if (marked) {
+      if ((*marked)[i].rows() != c.positions.rows())
+        throw InternalError("registry add: marked cage " + std::to_string(i) + " has another vertex count");
+      c.positions = (*marked)[i];
+    }
     rows.push_back({group_key_of(rec, i), bits_to_hex(rec.cages[i].message),
                     vertex_signature(c.topology, c.positions), reference_signatures(c)});
     vertices += c.num_vertices();

@@ -72,8 +72,12 @@ class Registry {
 
   /// Adds one record (its text as written by serialize_record and its parsed form). Idempotent:
   /// the same text again returns the existing id. Retries while other writers hold the lock.
+  /// `marked`: the marked positions of each record cage (record order), which is what copies of
+  /// the asset carry: the signatures are computed from them (the mark's low frequencies move a
+  /// cage's covariance ratios by up to ~0.02, most of the index box). Without them, the
+  /// originals' signatures are indexed (marked_positions() in pipeline/verify.h recomputes them).
   AddResult add(const std::string& record_text, const Record& record, const std::string& asset,
-                const std::string& recipient);
+                const std::string& recipient, const std::vector<Positions>* marked = nullptr);
 
   /// Records of `key_id` whose output (marked file) has this SHA-256 (hex).
   std::vector<RegistryEntry> find_by_output_sha256(const std::string& key_id, const std::string& sha);
