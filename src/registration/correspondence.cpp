@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <queue>
 #include <string>
 #include <unordered_set>
 
@@ -34,6 +35,8 @@ constexpr std::size_t kCandidates = 6;
 constexpr std::size_t kFallbackSeeds = 64;
 // Up to this many faces, candidate lists come from all automorphisms rather than from seeds.
 constexpr std::size_t kExhaustiveFaces = 3000;
+// The exhaustive enumeration bounds each map's cost on a patch of 1/kBoundShare of the vertices.
+constexpr std::size_t kBoundShare = 8;
 
 struct Seed {
   std::uint32_t r;
@@ -83,6 +86,35 @@ double affine_cost(const Propagator& prop, const Positions& ref, const Positions
     cost += (X.transpose() * h - ref.row(v).transpose()).squaredNorm();
   }
   return cost;
+}
+
+// Lower bound of affine_cost() for any map that extends the partial one in `prop`: the least
+// affine residual over a subset of the vertices never exceeds the least over all of them (nor
+// the raw distances, nor the residual plus the mirrored penalty). 0 when the subset is too
+// small or flat to fit.
+double affine_cost_bound(const Propagator& prop, const Positions& ref, const Positions& sus) {
+  Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
+  Eigen::Matrix<double, 4, 3> B = Eigen::Matrix<double, 4, 3>::Zero();
+  for (std::uint32_t v : prop.logged_vertices) {
+    Eigen::Vector4d h;
+    h << sus.row(prop.r2s[v]).transpose(), 1.0;
+    M += h * h.transpose();
+    B += h * ref.row(v);
+  }
+  Eigen::LDLT<Eigen::Matrix4d> ldlt(M);
+  const double scale = M.diagonal().maxCoeff();
+  if (prop.logged_vertices.size() < 8 || ldlt.info() != Eigen::Success ||
+      ldlt.vectorD().cwiseAbs().minCoeff() < 1e-9 * scale)
+    return 0;
+  const Eigen::Matrix<double, 4, 3> X = ldlt.solve(B);
+  double cost = 0;
+  for (std::uint32_t v : prop.logged_vertices) {
+    Eigen::Vector4d h;
+    h << sus.row(prop.r2s[v]).transpose(), 1.0;
+    cost += (X.transpose() * h - ref.row(v).transpose()).squaredNorm();
+  }
+  // Rounding: the subset's fit is solved apart from the full one; never claim more than 1 − 1e-9.
+  return cost * (1 - 1e-9);
 }
 
 // Tries every alignment of a face of seed r onto the faces of suspect vertex s that puts r on s;
@@ -231,33 +263,67 @@ std::vector<std::vector<std::uint32_t>> match_vertex_candidates(const Topology& 
   // Small cages: enumerate every consistent map outright (each automorphism of the connectivity
   // fixes where reference face 0 goes), so a pose that ICP got wrong by several ring steps of a
   // surface of revolution — e.g. under strong non-uniform scaling — still yields the true map.
+  // Only the cheapest maps are kept, so each start is first propagated over a patch of
+  // kBoundShare of the vertices, whose affine residual bounds the whole map's cost from below;
+  // whole maps are then completed in order of that bound, and emitted in (cost, start) order
+  // once no bound left can beat them — exactly the order of sorting every whole map by cost.
+  auto emit = [&](const Attempt& a) {
+    Propagator alt(R, S);
+    if (!alt.propagate(a.fr, a.fs, a.o, a.d)) return;
+    alt.commit();
+    if (!match_isolated(alt, ref, suspect_aligned)) return;
+    if (std::find(maps.begin(), maps.end(), alt.r2s) != maps.end()) return;
+    if (!verify(alt.r2s, ref_topology, suspect_topology)) return;
+    maps.push_back(alt.r2s);
+  };
   if (ref_topology.num_faces() <= kExhaustiveFaces) {
-    attempts.clear();
     const std::uint32_t fr = comps.front().front();
     const int n = static_cast<int>(R.size(fr));
+    const std::size_t patch = std::max<std::size_t>(32, ref_topology.num_vertices / kBoundShare);
+    struct Start {
+      Attempt a;
+      double bound;
+      std::size_t order;  // position in the enumeration (ties keep it)
+    };
+    std::vector<Start> starts;
     Propagator probe(R, S);
     for (std::uint32_t fs = 0; fs < suspect_topology.num_faces(); ++fs) {
       if (static_cast<int>(S.size(fs)) != n) continue;
       for (int d : {1, -1})
         for (int o = 0; o < n; ++o) {
-          if (probe.propagate(fr, fs, o, d)) attempts.push_back({fr, fs, o, d, affine_cost(probe, ref, suspect_aligned)});
+          if (probe.propagate_partly(fr, fs, o, d, patch))
+            starts.push_back({{fr, fs, o, d, 0.0}, affine_cost_bound(probe, ref, suspect_aligned), starts.size()});
           probe.undo();
         }
     }
+    std::stable_sort(starts.begin(), starts.end(), [](const Start& x, const Start& y) { return x.bound < y.bound; });
+    // Whole maps completed so far, cheapest (then earliest) first out.
+    auto later = [](const Start& x, const Start& y) { return x.a.cost > y.a.cost || (x.a.cost == y.a.cost && x.order > y.order); };
+    std::priority_queue<Start, std::vector<Start>, decltype(later)> done(later);
+    std::size_t next = 0;
+    while (maps.size() < max_maps && (next < starts.size() || !done.empty())) {
+      const double bound = next < starts.size() ? starts[next].bound : std::numeric_limits<double>::infinity();
+      if (!done.empty() && done.top().a.cost < bound) {
+        emit(done.top().a);
+        done.pop();
+        continue;
+      }
+      Start st = starts[next++];
+      const bool whole = probe.propagate(st.a.fr, st.a.fs, st.a.o, st.a.d);
+      if (whole) {
+        st.a.cost = affine_cost(probe, ref, suspect_aligned);
+        done.push(st);
+      }
+      probe.undo();
+    }
+    return maps;
   }
   // The committed best map is first; the other distinct consistent maps follow by cost.
   std::stable_sort(attempts.begin(), attempts.end(),
                    [](const Attempt& a, const Attempt& b) { return a.cost < b.cost; });
-  const std::vector<std::uint32_t> best = prop.r2s;
   for (const Attempt& a : attempts) {
     if (maps.size() >= max_maps) break;
-    Propagator alt(R, S);
-    if (!alt.propagate(a.fr, a.fs, a.o, a.d)) continue;
-    alt.commit();
-    if (!match_isolated(alt, ref, suspect_aligned)) continue;
-    if (std::find(maps.begin(), maps.end(), alt.r2s) != maps.end()) continue;
-    if (!verify(alt.r2s, ref_topology, suspect_topology)) continue;
-    maps.push_back(alt.r2s);
+    emit(a);
   }
   return maps;
 }

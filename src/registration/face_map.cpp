@@ -36,6 +36,12 @@ FaceGraph::FaceGraph(const Topology& topology, const char* which)
       }
     }
   }
+  corner_across.assign(t.face_vertices.size(), kNone);
+  for (std::uint32_t f = 0; f < t.num_faces(); ++f)
+    for (std::uint32_t i = 0; i < size(f); ++i) {
+      const auto& faces = edge_faces.find(undirected_edge_key(vertex(f, i), vertex(f, (i + 1) % size(f))))->second;
+      corner_across[off[f] + i] = faces[0] == f ? faces[1] : faces[1] == f ? faces[0] : kNone;
+    }
 }
 
 int FaceGraph::corner_of(std::uint32_t f, std::uint32_t v) const {
@@ -45,10 +51,14 @@ int FaceGraph::corner_of(std::uint32_t f, std::uint32_t v) const {
 }
 
 std::uint32_t FaceGraph::across(std::uint32_t f, std::uint32_t a, std::uint32_t b) const {
-  auto it = edge_faces.find(undirected_edge_key(a, b));
-  if (it == edge_faces.end()) return kNone;
-  if (it->second[0] == f) return it->second[1];
-  return it->second[1] == f ? it->second[0] : kNone;
+  // (a, b) is an edge of f when they are neighbouring corners, in either direction.
+  const std::uint32_t n = size(f);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    if (vertex(f, i) != a) continue;
+    if (vertex(f, (i + 1) % n) == b) return corner_across[off[f] + i];
+    if (vertex(f, (i + n - 1) % n) == b) return corner_across[off[f] + (i + n - 1) % n];
+  }
+  return kNone;
 }
 
 std::vector<std::vector<std::uint32_t>> FaceGraph::components() const {
@@ -84,15 +94,26 @@ Propagator::Propagator(const FaceGraph& r, const FaceGraph& s)
       fs2r(s.t.num_faces(), kNone) {}
 
 bool Propagator::propagate(std::uint32_t fr, std::uint32_t fs, int o, int d) {
-  std::vector<std::uint32_t> queue;
-  if (!assign(fr, fs, o, d, queue)) return false;
-  while (!queue.empty()) {
+  return propagate_partly(fr, fs, o, d, std::numeric_limits<std::size_t>::max());
+}
+
+bool Propagator::propagate_partly(std::uint32_t fr, std::uint32_t fs, int o, int d, std::size_t vertex_limit) {
+  queue_.clear();
+  if (!assign(fr, fs, o, d, queue_)) return false;
+  return spread(vertex_limit);
+}
+
+bool Propagator::resume() { return spread(std::numeric_limits<std::size_t>::max()); }
+
+bool Propagator::spread(std::size_t vertex_limit) {
+  std::vector<std::uint32_t>& queue = queue_;
+  while (!queue.empty() && logged_vertices.size() < vertex_limit) {
     const std::uint32_t f = queue.back();
     queue.pop_back();
     const std::uint32_t g = fr2s[f], n = R.size(f);
     for (std::uint32_t i = 0; i < n; ++i) {
       const std::uint32_t a = R.vertex(f, i), b = R.vertex(f, (i + 1) % n);
-      const std::uint32_t fa = R.across(f, a, b), ga = S.across(g, r2s[a], r2s[b]);
+      const std::uint32_t fa = R.corner_across[R.off[f] + i], ga = S.across(g, r2s[a], r2s[b]);
       if ((fa == kNone) != (ga == kNone)) return false;  // boundary edge against an interior one
       if (fa == kNone) continue;
       if (fr2s[fa] != kNone) {
@@ -155,6 +176,7 @@ void Propagator::undo() {
 }
 
 void Propagator::commit() {
+  queue_.clear();
   logged_faces_.clear();
   logged_vertices.clear();
 }

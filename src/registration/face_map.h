@@ -27,6 +27,9 @@ struct FaceGraph {
   std::vector<std::size_t> off;
   std::unordered_map<std::uint64_t, std::array<std::uint32_t, 2>> edge_faces;
   std::vector<std::vector<std::uint32_t>> vertex_faces;
+  /// Per corner (off[f] + i): the face across edge (corner i, corner i + 1) of f, kNone on a
+  /// boundary (and on a non-manifold edge's third face). Lets across() skip the edge hash.
+  std::vector<std::uint32_t> corner_across;
   bool manifold = true;
 
   std::uint32_t size(std::uint32_t f) const { return t.face_sizes[f]; }
@@ -51,6 +54,11 @@ class Propagator {
   /// at the first contradiction (sizes, boundary vs interior edge, or a vertex/face already
   /// mapped elsewhere); the partial work stays logged until undo() or commit().
   bool propagate(std::uint32_t fr, std::uint32_t fs, int o, int d);
+  /// The same, but stops (returning true) once at least `vertex_limit` ref vertices are mapped
+  /// since the last commit; resume() then carries on to the end (same result as propagate()).
+  bool propagate_partly(std::uint32_t fr, std::uint32_t fs, int o, int d, std::size_t vertex_limit);
+  /// Continues a propagate_partly() that stopped early; true when nothing was pending.
+  bool resume();
   /// Pairs one ref vertex with one suspect vertex (both unmapped), logged like propagate.
   void pair_vertices(std::uint32_t r, std::uint32_t s);
   /// Rolls back everything since the last commit.
@@ -66,7 +74,9 @@ class Propagator {
 
  private:
   bool assign(std::uint32_t fr, std::uint32_t fs, int o, int d, std::vector<std::uint32_t>& queue);
+  bool spread(std::size_t vertex_limit);
   std::vector<std::uint32_t> logged_faces_;
+  std::vector<std::uint32_t> queue_;  // faces whose neighbours are still to visit
 };
 
 }  // namespace cagemark::detail

@@ -61,6 +61,12 @@ struct CageSolver::Impl {
       block_start[static_cast<std::size_t>(b) + 1] = static_cast<Eigen::Index>(block_row.size());
     }
     blocks.assign(block_row.size(), Eigen::Matrix3d::Zero());
+    if (n <= kDenseLookup) {
+      lookup.assign(static_cast<std::size_t>(n * n), -1);
+      for (Eigen::Index b = 0; b < n; ++b)
+        for (auto p = block_start[static_cast<std::size_t>(b)]; p < block_start[static_cast<std::size_t>(b) + 1]; ++p)
+          lookup[static_cast<std::size_t>(b * n + block_row[static_cast<std::size_t>(p)])] = static_cast<std::int32_t>(p);
+    }
     // Scalar lower-triangular pattern: column 3b+j holds, for the diagonal block, rows 3b+j..3b+2,
     // then 3 rows per off-diagonal block.
     std::vector<Eigen::Triplet<double>> trip;
@@ -76,7 +82,18 @@ struct CageSolver::Impl {
     A.makeCompressed();
   }
 
+  // Dense (a, b) -> block index table for cages up to kDenseLookup control points (the
+  // accumulation looks a block up for every pair of every row; a binary search per pair cost
+  // more than the factorisation's setup).
+  static constexpr Eigen::Index kDenseLookup = 2048;
+  std::vector<std::int32_t> lookup;
+
   Eigen::Index find_block(Eigen::Index a, Eigen::Index b) const {
+    if (!lookup.empty()) {
+      const std::int32_t p = lookup[static_cast<std::size_t>(b * n + a)];
+      if (p < 0) throw InternalError("cage solver: a target reaches outside the normal-matrix pattern");
+      return p;
+    }
     const auto first = block_row.begin() + block_start[static_cast<std::size_t>(b)];
     if (a == b) return first - block_row.begin();
     const auto last = block_row.begin() + block_start[static_cast<std::size_t>(b) + 1];
@@ -175,6 +192,16 @@ Positions CageSolver::resolve(const Positions& anchor, double relative, double a
 
 Positions CageSolver::Impl::factor_and_solve(const Positions& anchor, double relative, double absolute) {
   double lambda = std::max(relative, 1e-12) * mean_diag + std::max(absolute, 0.0);
+  auto positions = [&](const Eigen::VectorXd& x) {
+    Positions out(n, 3);
+    for (Eigen::Index v = 0; v < n; ++v) out.row(v) = x.segment<3>(3 * v).transpose();
+    return out;
+  };
+  auto right_side = [&](double l) {
+    Eigen::VectorXd b = rhs;
+    for (Eigen::Index v = 0; v < n; ++v) b.segment<3>(3 * v) += l * anchor.row(v).transpose();
+    return b;
+  };
   // A singular system (a control point no sample sees) only happens when λ is tiny; raise it.
   for (int attempt = 0; attempt < 6; ++attempt, lambda *= 100) {
     scatter(lambda);
@@ -184,13 +211,9 @@ Positions CageSolver::Impl::factor_and_solve(const Positions& anchor, double rel
     }
     ldlt.factorize(A);
     if (ldlt.info() != Eigen::Success) continue;
-    Eigen::VectorXd b = rhs;
-    for (Eigen::Index v = 0; v < n; ++v) b.segment<3>(3 * v) += lambda * anchor.row(v).transpose();
-    const Eigen::VectorXd x = ldlt.solve(b);
+    const Eigen::VectorXd x = ldlt.solve(right_side(lambda));
     if (ldlt.info() != Eigen::Success || !x.allFinite()) continue;
-    Positions out(n, 3);
-    for (Eigen::Index v = 0; v < n; ++v) out.row(v) = x.segment<3>(3 * v).transpose();
-    return out;
+    return positions(x);
   }
   throw InternalError("synchronisation: the cage fit's normal equations could not be factorised "
                       "(the samples do not determine the control points even with regularisation)");
