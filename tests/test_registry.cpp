@@ -79,9 +79,10 @@ TEST(Signature, ExactInvariantsOfSimilarityAndRelabelling) {
   const Similarity t = random_similarity(rng, 3.0);
   const Reordered r = reorder(c.topology, t.apply(c.positions), rng);
   const SurfaceSignature s1 = surface_signature(r.topology, r.positions);
-  // Quads are fan-split from their first vertex, which reorder rotates: the surface changes by
-  // the choice of diagonal only, so the invariants agree to what that changes (not to rounding).
-  for (std::size_t k = 0; k < kSignatureDims; ++k) EXPECT_NEAR(s0.f[k], s1.f[k], 2e-3) << k;
+  // Quads are split about their corner centroid, whichever corner reorder puts first: equal to
+  // rounding (a first-corner fan picked the other diagonal of non-planar quads: up to 2e-3 here,
+  // 0.02 on the helmet's cage, enough to lose the record among 10k variants).
+  for (std::size_t k = 0; k < kSignatureDims; ++k) EXPECT_NEAR(s0.f[k], s1.f[k], 1e-9) << k;
   // A pure similarity without relabelling: equal to rounding.
   const SurfaceSignature s2 = surface_signature(c.topology, t.apply(c.positions));
   for (std::size_t k = 0; k < kSignatureDims; ++k) EXPECT_NEAR(s0.f[k], s2.f[k], 1e-9) << k;

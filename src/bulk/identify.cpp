@@ -359,8 +359,11 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
       }
       const double nv = static_cast<double>(mesh.cage.num_vertices());
       std::size_t syncs = 0;
-      for (Try* t : need_sync) {
+      std::vector<bool> transferred(need_sync.size(), false);
+      for (std::size_t k = 0; k < need_sync.size(); ++k) {
+        Try* t = need_sync[k];
         if (decisive()) break;
+        if (transferred[k]) continue;
         const double rv = static_cast<double>(t->ref->cage.original.num_vertices());
         const bool other_density = nv > 1.25 * rv || nv < 0.8 * rv;
         if (registry_ && !options_.exhaustive && (!other_density || syncs >= options_.max_sync)) {
@@ -370,6 +373,24 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
         ++syncs;
         t->c = Correspondence{};
         attempt(*t, true);
+        if (!t->c.found) continue;
+        // Variants of one base mesh (same topology, other shapes) share the synchronised cage:
+        // it is the suspect's, whichever variant the fit started from. Move it onto each of the
+        // later ones and decode them in order of fit residual — a vertex-order fit solves any
+        // variant exactly, so the first one synchronised is often merely a sibling.
+        std::vector<std::pair<double, std::size_t>> siblings;
+        for (std::size_t j = k + 1; j < need_sync.size(); ++j)
+          if (!transferred[j] && need_sync[j]->ref->cage.original.topology == t->ref->cage.original.topology) {
+            need_sync[j]->c = transfer_correspondence(t->c, t->ref->cage.original, need_sync[j]->ref->cage.original,
+                                                      options_.align);
+            siblings.push_back({need_sync[j]->c.fit_rms, j});
+            transferred[j] = true;
+          }
+        std::stable_sort(siblings.begin(), siblings.end());
+        for (const auto& [rms, j] : siblings) {
+          if (decisive()) break;
+          try_group(*need_sync[j]->group, *need_sync[j]->ref, need_sync[j]->ref, need_sync[j]->c, m, best);
+        }
       }
     }
     if (!copies_only || decisive()) break;

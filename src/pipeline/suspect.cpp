@@ -229,4 +229,18 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
   return c;
 }
 
+Correspondence transfer_correspondence(const Correspondence& c, const Cage& from, const Cage& to, Align align) {
+  if (!(from.topology == to.topology))
+    throw InputError("transfer_correspondence: the two references have different topologies");
+  Correspondence out = c;
+  if (!c.found) return out;
+  if (align == Align::None) align = Align::Similarity;  // as correspond() for moved suspects
+  out.positions = global_fit(c.positions, to.positions, align);
+  out.alternatives.clear();
+  for (const Positions& a : c.alternatives) out.alternatives.push_back(global_fit(a, to.positions, align));
+  const double side = bounding_box(to.positions).largest_side();
+  out.fit_rms = std::sqrt((out.positions - to.positions).rowwise().squaredNorm().mean()) / side;
+  return out;
+}
+
 }  // namespace cagemark

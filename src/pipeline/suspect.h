@@ -47,4 +47,12 @@ Correspondence correspond(const Cage& reference, const Topology& suspect_topolog
                           const Positions& suspect_positions, Align align,
                           bool allow_synchronisation = true);
 
+/// A correspondence found against one reference, moved onto another reference cage of the same
+/// topology (variants of one base mesh): the suspect's cage in vertex order is the same, only
+/// the global fit changes. A synchronisation's fitted cage is the suspect's cage whichever
+/// variant it started from (the vertex-order fit solves for the cage; the surface fit converges
+/// onto the suspect), so 1:N identification synchronises once and ranks the variants by fit_rms.
+/// InputError when the topologies differ.
+Correspondence transfer_correspondence(const Correspondence& c, const Cage& from, const Cage& to, Align align);
+
 }  // namespace cagemark

@@ -37,17 +37,35 @@ SurfaceSignature surface_signature(const Topology& t, const Positions& p) {
     throw InputError("signature: " + std::to_string(p.rows()) + " positions for " +
                      std::to_string(t.num_vertices) + " vertices");
   if (!p.allFinite()) throw InputError("signature: the mesh has non-finite coordinates");
-  const auto tris = fan_triangulate(t);
-  if (tris.empty()) throw InputError("signature: the mesh has no faces");
+  // Polygons of four or more corners are split into triangles about their corner centroid:
+  // a split that does not depend on which corner a face's list starts with nor on its
+  // orientation, so relabelled copies of a non-planar quad cage (where a first-corner fan would
+  // pick the other diagonal) have the same signature to rounding. Triangles are taken as they are.
   // Work relative to the bounding-box centre so that far-away meshes lose no precision.
   const Eigen::Vector3d origin = p.rows() ? bounding_box(p).center() : Eigen::Vector3d::Zero();
   auto at = [&](std::uint32_t v) -> Eigen::Vector3d { return p.row(v).transpose() - origin; };
+  std::vector<std::array<Eigen::Vector3d, 3>> tris;
+  tris.reserve(t.face_vertices.size());
+  std::size_t o = 0;
+  for (const std::uint32_t n : t.face_sizes) {
+    if (n == 3) {
+      tris.push_back({at(t.face_vertices[o]), at(t.face_vertices[o + 1]), at(t.face_vertices[o + 2])});
+    } else if (n > 3) {
+      Eigen::Vector3d c = Eigen::Vector3d::Zero();
+      for (std::size_t i = 0; i < n; ++i) c += at(t.face_vertices[o + i]);
+      c /= static_cast<double>(n);
+      for (std::size_t i = 0; i < n; ++i)
+        tris.push_back({c, at(t.face_vertices[o + i]), at(t.face_vertices[o + (i + 1) % n])});
+    }
+    o += n;
+  }
+  if (tris.empty()) throw InputError("signature: the mesh has no faces");
 
   double area = 0;
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   std::vector<double> areas(tris.size());
   for (std::size_t i = 0; i < tris.size(); ++i) {
-    const Eigen::Vector3d a = at(tris[i][0]), b = at(tris[i][1]), c = at(tris[i][2]);
+    const Eigen::Vector3d& a = tris[i][0], &b = tris[i][1], &c = tris[i][2];
     areas[i] = 0.5 * (b - a).cross(c - a).norm();
     area += areas[i];
     centroid += areas[i] * (a + b + c) / 3.0;
@@ -60,8 +78,7 @@ SurfaceSignature surface_signature(const Topology& t, const Positions& p) {
   double s4 = 0;
   for (std::size_t i = 0; i < tris.size(); ++i) {
     if (areas[i] == 0) continue;
-    const Eigen::Vector3d a = at(tris[i][0]) - centroid, b = at(tris[i][1]) - centroid,
-                          c = at(tris[i][2]) - centroid;
+    const Eigen::Vector3d a = tris[i][0] - centroid, b = tris[i][1] - centroid, c = tris[i][2] - centroid;
     for (const QuadPoint& q : radon7()) {
       const Eigen::Vector3d x = q.a * a + q.b * b + q.c * c;
       const double w = areas[i] * q.w, r2 = x.squaredNorm();
