@@ -231,12 +231,13 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkTwoLevelsOfRookAndBishop) {
   openmesh_cc_case(*this, "catmark_rook", 2, true, rook);
   const Mesh bishop = read(embed(kData + "/catmark_bishop.obj", "catmark_bishop"));
   openmesh_cc_case(*this, "catmark_bishop", 2, false, bishop);
+  openmesh_cc_case(*this, "catmark_bishop", 2, true, bishop);  // was 17/32 before the pose trials
 }
 
 // KNOWN FAILURES (measured, not yet fixed): OpenMesh Catmull-Clark of the creased rook and bishop
-// at one level (rook 14-16/32 bits, bishop 17-27/32), and the bishop at two levels triangulated
-// (17/32). The crease-free refinement matches 87-98 % of the vertices but not closely enough
-// for the vertex fit, and the surface fit against the creased reference surface then fails.
+// at one level: rook 20/32 (quads) and 15/32 (triangulated), bishop 31/32 (detected) and 26/32.
+// The crease-free refinement matches 87-98 % of the vertices but not closely enough for the
+// vertex fit, and the surface fit (tagged or untagged) does not close the rest.
 // Run with --gtest_also_run_disabled_tests.
 TEST_F(IndependentSync, DISABLED_OpenMeshCatmullClarkOneLevelOfRookAndBishop) {
   const Mesh rook = read(embed(kData + "/catmark_rook.obj", "catmark_rook"));
@@ -245,7 +246,6 @@ TEST_F(IndependentSync, DISABLED_OpenMeshCatmullClarkOneLevelOfRookAndBishop) {
   const Mesh bishop = read(embed(kData + "/catmark_bishop.obj", "catmark_bishop"));
   openmesh_cc_case(*this, "catmark_bishop", 1, false, bishop);
   openmesh_cc_case(*this, "catmark_bishop", 1, true, bishop);
-  openmesh_cc_case(*this, "catmark_bishop", 2, true, bishop);
 }
 
 TEST_F(IndependentSync, OpenMeshCatmullClarkThreeLevelsOfALargeCage) {
@@ -266,68 +266,92 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkOfTheBlob) {
   }
 }
 
-// KNOWN FAILURES (measured): the vase (an open surface of revolution) through OpenMesh
-// Catmull-Clark: one level 20/32 bits (vertex match accepted on a turned correspondence that
-// the 8 candidate maps do not undo), two levels 30/32 (surface fit, still detected).
-TEST_F(IndependentSync, DISABLED_OpenMeshCatmullClarkOfTheVase) {
-  const Mesh cage = read(embed(std::string(CAGEMARK_SOURCE_DIR) + "/samples/vase.obj", "vase"));
-  for (int level : {1, 2}) {
-    const Mesh s = shuffle_and_move(triangulated(catmull_clark(cage, level)), 200 + static_cast<std::uint64_t>(level));
-    const std::string file = p("vase_cc" + std::to_string(level) + ".obj");
-    write_openmesh(s, file);
-    expect_detected(file, "vase", 32, file);
-  }
+// The vase (an open surface of revolution) through OpenMesh Catmull-Clark, two levels: 32/32
+// (30/32 before the pose trials and the untagged-twin fit).
+void openmesh_vase_case(IndependentSync& t, int level) {
+  const Mesh cage = t.read(t.embed(std::string(CAGEMARK_SOURCE_DIR) + "/samples/vase.obj", "vase"));
+  const Mesh s = shuffle_and_move(triangulated(catmull_clark(cage, level)), 200 + static_cast<std::uint64_t>(level));
+  const std::string file = t.p("vase_cc" + std::to_string(level) + ".obj");
+  write_openmesh(s, file);
+  t.expect_detected(file, "vase", 32, file);
 }
 
-// KNOWN FAILURE (measured): a Loop cage (48 vertices: 20 bits, all it holds) through OpenMesh's
-// LoopT, which ignores its semi-sharp creases: one level gives 12/20 bits.
-TEST_F(IndependentSync, DISABLED_OpenMeshLoopOfALoopCage) {
-  const Mesh cage = read(embed(kData + "/loop_icos_semisharp.obj", "loop", 20));
-  for (int level = 1; level <= 3; ++level) {
-    const Mesh s = shuffle_and_move(subdivide_tri<OpenMesh::Subdivider::Uniform::LoopT<TriMesh>>(cage, level), 300 + static_cast<std::uint64_t>(level));
-    const std::string file = p("loop" + std::to_string(level) + ".ply");
-    write_openmesh(s, file);
-    expect_detected(file, "loop", 20, file);
-  }
+TEST_F(IndependentSync, OpenMeshCatmullClarkTwoLevelsOfTheVase) { openmesh_vase_case(*this, 2); }
+
+// KNOWN FAILURE (measured): the vase, one OpenMesh level: 20/32 bits (vertex match accepted on a
+// turned correspondence that the 8 candidate maps do not undo).
+TEST_F(IndependentSync, DISABLED_OpenMeshCatmullClarkOneLevelOfTheVase) { openmesh_vase_case(*this, 1); }
+
+// A Loop cage (48 vertices: 20 bits, all it holds) through OpenMesh's LoopT, which ignores its
+// semi-sharp creases: two and three levels give 20/20.
+void openmesh_loop_case(IndependentSync& t, int level) {
+  const Mesh cage = t.read(t.embed(kData + "/loop_icos_semisharp.obj", "loop", 20));
+  const Mesh s = shuffle_and_move(subdivide_tri<OpenMesh::Subdivider::Uniform::LoopT<TriMesh>>(cage, level), 300 + static_cast<std::uint64_t>(level));
+  const std::string file = t.p("loop" + std::to_string(level) + ".ply");
+  write_openmesh(s, file);
+  t.expect_detected(file, "loop", 20, file);
 }
 
-// KNOWN FAILURE (measured): simplification of an OpenMesh (crease-ignoring) refinement, relabelled
-// and moved, to ~3x and ~1.3x the cage's vertex count (paper 4.4.1: 270 and 110 from 86):
-// helmet 23 and 18/32 bits, rook 10 and 15/32. The same simplification of OpenSubdiv's own
-// refinement is detected with 32/32 (results/sync/experiments.csv); the surface fit against a
-// crease-free surface (the "untagged" level candidates) is not good enough yet.
-TEST_F(IndependentSync, DISABLED_OpenMeshCatmullClarkThenQuadricDecimation) {
-  for (const char* name : {"catmark_helmet", "catmark_rook"}) {
-    const Mesh cage = read(embed(kData + "/" + name + ".obj", name));
-    const Mesh dense = triangulated(catmull_clark(cage, 2));
-    for (double factor : {3.0, 1.3}) {
-      const auto target = static_cast<std::size_t>(factor * static_cast<double>(cage.positions.rows()) + 0.5);
-      const Mesh s = shuffle_and_move(decimate(dense, target), 400);
-      EXPECT_NEAR(static_cast<double>(s.positions.rows()), static_cast<double>(target), 2.0);
-      const std::string file = p(std::string(name) + "_dec" + std::to_string(target) + ".obj");
-      write_openmesh(s, file);
-      expect_detected(file, name, 32, file);
-    }
-  }
+TEST_F(IndependentSync, OpenMeshLoopOfALoopCageTwoAndThreeLevels) {
+  openmesh_loop_case(*this, 2);
+  openmesh_loop_case(*this, 3);
 }
 
-// KNOWN FAILURE (measured): three OpenMesh subdivisions + uniform noise of ±0.4 % of the
-// bounding box (paper 4.4.2), relabelled and moved: helmet 30/32 (detected), rook 14/32.
-TEST_F(IndependentSync, DISABLED_OpenMeshThreeLevelsPlusNoise) {
-  for (const char* name : {"catmark_helmet", "catmark_rook"}) {
-    const Mesh cage = read(embed(kData + "/" + name + ".obj", name));
-    Mesh s = from_openmesh(catmull_clark(cage, 3));
-    DetRng rng(500);
-    s.positions = noise_symmetric(s.positions, 0.004, rng);
-    s = shuffle_and_move(s, 501);
-    const std::string file = p(std::string(name) + "_cc3_noise.ply");
-    write_openmesh(s, file);
-    expect_detected(file, name, 32, file);
-  }
+// KNOWN FAILURE (measured): the same, one level: 12/20 bits (vertex match).
+TEST_F(IndependentSync, DISABLED_OpenMeshLoopOfALoopCageOneLevel) { openmesh_loop_case(*this, 1); }
+
+// Simplification of an OpenMesh (crease-ignoring) refinement, relabelled and moved, to ~3x and
+// ~1.3x the cage's vertex count (paper 4.4.1: 270 and 110 from 86), and three OpenMesh
+// subdivisions + uniform noise of ±0.4 % of the bounding box (paper 4.4.2). The surface fit
+// also fits the winner's untagged twin (the smooth rules OpenMesh uses) and keeps the lower
+// residual: the helmet decimated to 3x went from 23/32 bits to 32/32.
+void openmesh_decimation_case(IndependentSync& t, const char* name, double factor) {
+  const Mesh cage = t.read(t.embed(kData + "/" + name + ".obj", name));
+  const Mesh dense = triangulated(catmull_clark(cage, 2));
+  const auto target = static_cast<std::size_t>(factor * static_cast<double>(cage.positions.rows()) + 0.5);
+  const Mesh s = shuffle_and_move(decimate(dense, target), 400);
+  EXPECT_NEAR(static_cast<double>(s.positions.rows()), static_cast<double>(target), 2.0);
+  const std::string file = t.p(std::string(name) + "_dec" + std::to_string(target) + ".obj");
+  write_openmesh(s, file);
+  t.expect_detected(file, name, 32, file);
 }
+
+void openmesh_noise_case(IndependentSync& t, const char* name) {
+  const Mesh cage = t.read(t.embed(kData + "/" + name + ".obj", name));
+  Mesh s = from_openmesh(catmull_clark(cage, 3));
+  DetRng rng(500);
+  s.positions = noise_symmetric(s.positions, 0.004, rng);
+  s = shuffle_and_move(s, 501);
+  const std::string file = t.p(std::string(name) + "_cc3_noise.ply");
+  write_openmesh(s, file);
+  t.expect_detected(file, name, 32, file);
+}
+
+TEST_F(IndependentSync, OpenMeshCatmullClarkThenQuadricDecimationOfTheHelmetTo3x) {
+  openmesh_decimation_case(*this, "catmark_helmet", 3.0);
+}
+
+// KNOWN FAILURES (measured after the untagged-twin fit): the helmet decimated to 1.3x (94
+// vertices) 31/32 bits (detected; 18/32 before), three levels + 0.4 % noise 31/32 (detected;
+// 30/32 before); the rook decimated to 3x and 1.3x (2304, 998 vertices) 12 and 19/32, three
+// levels + noise 18/32. The rook's registration poses (turns of a near surface of revolution)
+// and its tagged and untagged fits all leave residuals within 2-6 % of each other, so the fit
+// residual does not decide between them.
+TEST_F(IndependentSync, DISABLED_OpenMeshCatmullClarkThenQuadricDecimationOfTheHelmetTo1_3x) {
+  openmesh_decimation_case(*this, "catmark_helmet", 1.3);
+}
+
+TEST_F(IndependentSync, DISABLED_OpenMeshCatmullClarkThenQuadricDecimationOfTheRook) {
+  openmesh_decimation_case(*this, "catmark_rook", 3.0);
+  openmesh_decimation_case(*this, "catmark_rook", 1.3);
+}
+
+TEST_F(IndependentSync, DISABLED_OpenMeshThreeLevelsPlusNoiseOfTheHelmet) { openmesh_noise_case(*this, "catmark_helmet"); }
+
+TEST_F(IndependentSync, DISABLED_OpenMeshThreeLevelsPlusNoiseOfTheRook) { openmesh_noise_case(*this, "catmark_rook"); }
 
 // KNOWN FAILURE (measured): other schemes on the triangulated marked cage, interpolating (modified
-// butterfly) and sqrt(3): 16 and 14/32 bits. Neither surface is the cage's Catmull-Clark surface,
+// butterfly) and sqrt(3): 18 and 18/32 bits (16 and 14 before the untagged-twin fit). Neither surface is the cage's Catmull-Clark surface,
 // so the fit recovers a different cage; whether such a copy should count is a policy question.
 TEST_F(IndependentSync, DISABLED_OtherSchemesOnTheTriangulatedCage) {
   const Mesh cage = read(embed(kData + "/catmark_rook.obj", "rook"));
@@ -373,8 +397,8 @@ TEST_F(IndependentSync, PythonCatmullClarkWithLimitPositions) {
 
 // KNOWN FAILURES (measured): the rook through the Python subdivider (whose crease rules differ
 // from OpenSubdiv's on some rook vertices, so the exact vertex fit does not apply): once,
-// triangulated, GLB: 15/32 bits; twice with limit positions but another pose (seed 4 instead of
-// the passing seed 5 above): 11/32. The surface fit of the rook depends on the registration.
+// triangulated, GLB: 13/32 bits; twice with limit positions but another pose (seed 4 instead of
+// the passing seed 5 above): 16/32. The surface fit of the rook depends on the registration.
 TEST_F(IndependentSync, DISABLED_PythonRookOtherCases) {
   if (!python()) GTEST_SKIP() << "python3 is not installed";
   embed(kData + "/catmark_rook.obj", "rook");

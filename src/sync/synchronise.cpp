@@ -119,6 +119,7 @@ nlohmann::json SyncResult::to_json() const {
   j["vertex_residuals"] = vertex_residuals;
   j["matched_fraction"] = matched_fraction;
   if (!pose_trials.empty()) j["pose_trials"] = pose_trials;
+  if (tagged_residual > 0) j["surface_residuals"] = {{"tagged", tagged_residual}, {"untagged", untagged_residual}};
   if (!vertex_attempts.empty()) j["vertex_attempts"] = vertex_attempts;
   nlohmann::json s = nlohmann::json::object();
   for (const auto& c : scores)
@@ -133,6 +134,8 @@ nlohmann::json SyncResult::to_json() const {
 }
 
 namespace {
+
+bool tagged_reference(const Cage& c) { return !c.tags.creases.empty() || !c.tags.corners.empty(); }
 
 std::string make_candidate_name(int level, bool limit) {
   if (level == 0) return "cage";
@@ -463,6 +466,26 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   } else {
     const FitProblem problem{&win.mesh_rows, win.forward_rows, &win.triangles, &start, &smoothing};
     fr = fit_surface(problem, start, surf, index, field, suspect_vertices, fo);
+  }
+  // Tools that ignore the cage's creases and corners (OpenMesh, most importers) make the smooth
+  // surface of the same control points: for a tagged cage the winner's untagged twin is fitted
+  // too, from the chosen pose, and the lower final residual (suspect units) wins.
+  if (tagged_reference(reference)) {
+    Cage plain = reference;
+    plain.tags.creases.clear();
+    plain.tags.corners.clear();
+    LevelCandidate twin = make_candidate(plain, win.level, win.limit);
+    twin.forward_rows = std::min(twin.forward_rows, win.forward_rows);  // level 3: level-2 children
+    const FitProblem problem{&twin.mesh_rows, twin.forward_rows, &twin.triangles, &starts[chosen], &smoothing};
+    FitResult other = fit_surface(problem, starts[chosen], surf, index, field, suspect_vertices, fo);
+    const double mine = fr.residuals[static_cast<std::size_t>(fr.best)];
+    const double theirs = other.residuals[static_cast<std::size_t>(other.best)];
+    res.untagged_residual = theirs * poses[chosen].s / side;
+    res.tagged_residual = mine * poses[chosen].s / side;
+    if (theirs < mine) {
+      fr = std::move(other);
+      res.level = win.name + " untagged";
+    }
   }
   res.registration = poses[chosen];
   const double fit_rel = res.registration.s / side;
