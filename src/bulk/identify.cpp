@@ -233,8 +233,9 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
   }
   // ---- 1. the search list, fixed before anything is decoded --------------------------------
   // For every mesh of the suspect, the candidate groups from the indexes, sorted into cost tiers
-  // (cheapest first): byte copies (sha256); cages with the suspect's very topology (an affine
-  // fit, ranked by its residual — a 4-number signature cannot rank many variants of one mesh);
+  // (cheapest first): byte copies (sha256); up to max_groups cages with the suspect's very
+  // topology (an affine fit each, the best residuals kept — a 4-number signature cannot rank
+  // many variants of one mesh);
   // then, nearest radial profile first, up to max_groups registrations (relabelled, moved,
   // Draco) plus max_affine of the counts tier; last, up to max_groups cages of another density,
   // nearest signature first, of which at most max_sync are synchronised (tessellated suspects).
@@ -310,6 +311,16 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
         others = std::move(kept);
       }
       plan.others = std::move(others);
+      // Copies in the original vertex order need only an affine fit: done now for every listed
+      // cage of the suspect's topology, ranked by its residual (geometry only), and the
+      // max_groups best are kept. A registry of many variants of one mesh (LODs, skins, or the
+      // bench's decoys) otherwise had every fresh unmarked variant decoded against ~48 of them.
+      for (Try& t : plan.same_topology)
+        t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align);
+      std::stable_sort(plan.same_topology.begin(), plan.same_topology.end(),
+                       [](const Try& a, const Try& b) { return a.c.fit_rms < b.c.fit_rms; });
+      if (registry_ && !options_.exhaustive && plan.same_topology.size() > options_.max_groups)
+        plan.same_topology.resize(options_.max_groups);
       for (const auto* tier : {&plan.exact, &plan.same_topology, &plan.others})
         for (const Try& t : *tier) searched += t.group->members.size();
     }
@@ -343,10 +354,6 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
         attempt(t, true);
       }
       if (decisive()) break;
-      for (Try& t : plan.same_topology)
-        t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align);
-      std::stable_sort(plan.same_topology.begin(), plan.same_topology.end(),
-                       [](const Try& a, const Try& b) { return a.c.fit_rms < b.c.fit_rms; });
       for (Try& t : plan.same_topology) {
         if (decisive()) break;
         try_group(*t.group, *t.ref, t.ref, t.c, m, best);

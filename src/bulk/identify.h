@@ -32,9 +32,10 @@ struct IdentifyOptions {
   SpectralOptions spectral;
   SignatureTolerance tolerance;
   /// Candidate groups tried per suspect mesh that need a registration (relabelled, moved, Draco
-  /// copies), nearest signature first. Candidates whose cage has the suspect's very topology
-  /// (copies in the original vertex order) cost only an affine fit: every one the index finds
-  /// (up to `fetch_factor` times these budgets) is ranked by its fit residual and tried first.
+  /// copies), nearest radial profile first; also the cap on the cages of the suspect's very
+  /// topology (copies in the original vertex order: only an affine fit, so every one the index
+  /// finds, up to `fetch_factor` times the budgets, is fitted and the best by residual are kept)
+  /// and on the cages of another density (tessellated suspects).
   std::size_t max_groups = 8;
   /// At most this many synchronisations (a tessellated suspect: by far the costliest step) per
   /// suspect mesh, tried after every cheaper candidate, and only for cages whose vertex count

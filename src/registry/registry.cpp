@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <ctime>
+#include <unordered_set>
 
 #include "core/error.h"
 #include "registry/sqlite_db.h"
@@ -302,6 +303,9 @@ std::vector<CageCandidate> Registry::candidates(const std::string& key_id,
                                                 std::size_t affine_limit) {
   std::lock_guard<std::mutex> lock(mutex_);
   std::vector<CageCandidate> out;
+  // Group keys already listed (a set: a registry of many variants of one mesh returns thousands
+  // of rows from the counts query below, and a linear search per row was quadratic: 100 ms).
+  std::unordered_set<std::string> seen;
   // Surface signatures: R*Tree box queries — the cage's own signature with the tight box, its
   // subdivided surfaces with the wide one but only for suspects denser than the cage. The exact
   // distance (max over the dimensions, in tolerance units) ranks the hits; the best row of each
@@ -326,9 +330,7 @@ std::vector<CageCandidate> Registry::candidates(const std::string& key_id,
     s.bind(9, key_id).bind(10, static_cast<std::int64_t>(limit)).bind(11, static_cast<std::int64_t>(cage_level));
     s.bind(12, tol.subdivided_vertex_ratio).bind(13, static_cast<std::int64_t>(vsig.vertices));
     while (s.step()) {
-      bool seen = false;
-      for (const CageCandidate& c : out) seen = seen || c.group_key == s.text(3);
-      if (seen) continue;
+      if (!seen.insert(s.text(3)).second) continue;
       CageCandidate c = candidate_of(s, "surface:" + s.text(5));
       c.distance = s.real(6);
       c.vertices = static_cast<std::size_t>(s.int64(7));
@@ -338,6 +340,8 @@ std::vector<CageCandidate> Registry::candidates(const std::string& key_id,
   std::stable_sort(out.begin(), out.end(),
                    [](const CageCandidate& a, const CageCandidate& b) { return a.distance < b.distance; });
   if (out.size() > limit) out.resize(limit);
+  seen.clear();
+  for (const CageCandidate& c : out) seen.insert(c.group_key);
   // Same counts and affine vertex moments: copies that were scaled non-uniformly. A second tier
   // after the surface hits: these moments cannot tell apart shapes that differ by an affine map,
   // so in a registry of many variants of one mesh they match many records.
@@ -355,10 +359,7 @@ std::vector<CageCandidate> Registry::candidates(const std::string& key_id,
       const double skew = v.real(5), kurt = v.real(6);
       const double skew_tol = tol.skewness_absolute + 0.03 * std::max(skew, vsig.skewness);
       if (std::abs(skew - vsig.skewness) > skew_tol) continue;
-      bool seen = false;
-      for (const CageCandidate& c : out) seen = seen || c.group_key == v.text(3);
-      for (const CageCandidate& c : affine) seen = seen || c.group_key == v.text(3);
-      if (seen) continue;
+      if (!seen.insert(v.text(3)).second) continue;
       CageCandidate c = candidate_of(v, "counts");
       c.vertices = static_cast<std::size_t>(v.int64(7));
       c.distance = std::max(std::abs(kurt - vsig.kurtosis) / (tol.kurtosis_relative * vsig.kurtosis),
