@@ -10,6 +10,9 @@
 //   Surface/N  a finer subdivision simplified (OpenMesh quadric decimation) to exactly N/2
 //              vertices, N = 10k, 100k, 1M triangles, then relabelled: no vertex fit applies,
 //              so verify registers, detects the level and runs the surface fit (steps 2-5).
+//   SurfaceMoved/N  the same suspect rotated, scaled and moved (random similarity, seed 31):
+//              the registration's full moment search runs, and the torus's surface symmetry
+//              (a half-turn its cage does not share) gives pose trials in the fit.
 // Each iteration runs what `cagemark verify` runs after reading the files: correspond()
 // (synchronisation + the global affine fit) and extract(). Suspects are built once, outside the
 // timed loop. Reported: median of 3 repetitions (wall time, one thread).
@@ -73,7 +76,11 @@ struct Fixture {
     auto it = suspects.find(name);
     if (it != suspects.end()) return it->second;
     Cage s;
-    if (kind == "exact") {
+    if (kind == "moved") {
+      s = suspect("surface", triangles);
+      DetRng rng(31);
+      s.positions = random_similarity(rng, 1.0).apply(s.positions);
+    } else if (kind == "exact") {
       const int level = triangles <= 20000 ? 2 : triangles <= 100000 ? 3 : 5;
       s = triangulate_mesh(subdivide_mesh(marked, level));
     } else {
@@ -122,12 +129,15 @@ void run(benchmark::State& state, const std::string& kind) {
 
 void BM_VerifyExact(benchmark::State& state) { run(state, "exact"); }
 void BM_VerifySurface(benchmark::State& state) { run(state, "surface"); }
+void BM_VerifySurfaceMoved(benchmark::State& state) { run(state, "moved"); }
 
 }  // namespace
 
 BENCHMARK(BM_VerifyExact)->Arg(10000)->Arg(100000)->Arg(1000000)
     ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
 BENCHMARK(BM_VerifySurface)->Arg(10000)->Arg(100000)->Arg(1000000)
+    ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+BENCHMARK(BM_VerifySurfaceMoved)->Arg(10000)->Arg(100000)->Arg(1000000)
     ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
 
 BENCHMARK_MAIN();
