@@ -13,11 +13,13 @@
 #include <algorithm>
 #include <cstring>
 #include <filesystem>
+#include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 
+#include "attacks/attacks.h"
 #include "attacks/tessellate.h"
 #include "bulk/inputs.h"
 #include "cli_run.h"
@@ -25,6 +27,7 @@
 #include "core/file_io.h"
 #include "core/prf.h"
 #include "formats/asset.h"
+#include "formats/draco/draco_attack.h"
 #include "mesh/mesh.h"
 #include "pipeline/suspect.h"
 #include "registry/registry.h"
@@ -629,4 +632,40 @@ TEST(Identify, SynchronisedCageTransfersToSiblingVariants) {
   // Another topology cannot take it.
   const Cage other = read_asset(std::string(CAGEMARK_SOURCE_DIR) + "/samples/blob.obj")->meshes.at(0).cage;
   EXPECT_THROW(transfer_correspondence(ca, a, other, Align::Affine), InputError);
+}
+
+// A moved Draco copy of a symmetric cage (OpenSubdiv's pawn, a surface of revolution; a helmet
+// variant) can be registered turned onto itself, and its nearest-vertex order is then the marked
+// cage permuted by a near-automorphism: the consistent vertex maps of the matched cage are tried
+// as alternatives (bench_bulk misses at 1k records: helmet 17/32, pawn 22/32; `verify --record`
+// missed them too).
+TEST(Identify, MovedDracoCopiesOfSymmetricCagesTryTheirTurns) {
+  const std::string path = kData + "/opensubdiv/catmark_pawn.obj";
+  if (!fs::exists(path)) GTEST_SKIP() << "needs " << path << " (../shared/data)";
+  const Cage cage = read_asset(path)->meshes.at(0).cage;
+  const Prepared prep = prepare_cage(cage, WatermarkOptions{});
+  Bits message(32, 0);
+  DetRng rng(21);
+  for (auto& bit : message) bit = static_cast<std::uint8_t>(rng.next_u64() & 1);
+  const Bytes key(32, 0x17);
+  const Positions marked = embed_positions(cage, prep, message, key);
+  std::size_t turned = 0;
+  for (int seed = 1; seed <= 8; ++seed) {
+    DetRng r(static_cast<std::uint64_t>(seed));
+    const DracoRoundTrip d = draco_roundtrip(cage.topology, marked, 14);
+    const Positions moved = random_similarity(r, bounding_box(d.positions).largest_side()).apply(d.positions);
+    const Correspondence c = correspond(cage, d.topology, moved, Align::Affine);
+    ASSERT_TRUE(c.found) << seed << ": " << c.reason;
+    EXPECT_EQ(c.method, "nearest") << seed;
+    std::size_t best = extract(prep.plan, prep.analysis, c.positions, key, message).bits_matched;
+    const bool primary_ok = best == 32;
+    for (const Positions& a : c.alternatives)
+      best = std::max(best, extract(prep.plan, prep.analysis, a, key, message).bits_matched);
+    EXPECT_EQ(best, 32u) << "seed " << seed;
+    turned += primary_ok ? 0 : 1;
+  }
+  // The pawn, a surface of revolution, is matched turned about its axis by every pose here (8 of
+  // 8 measured): the case this test is about.
+  EXPECT_GE(turned, 1u);
+  std::cout << "[ info ] " << turned << " of 8 moved Draco copies were matched turned\n";
 }

@@ -2,9 +2,15 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <deque>
+#include <limits>
 #include <set>
+#include <tuple>
 
 #include "core/error.h"
+#include "mesh/mesh.h"
+#include "registration/transform.h"
 #include "watermark/detection.h"
 
 namespace cagemark {
@@ -256,8 +262,9 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
       Correspondence c;
     };
     struct MeshPlan {
-      std::vector<Group> groups;
+      std::deque<Group> groups;  // a deque: Try::group stays valid when groups are added
       std::vector<Try> exact, same_topology, others;
+      std::size_t presynced = 0;  // synchronisations run while planning (count towards max_sync)
     };
     std::vector<MeshPlan> plans(suspect.meshes.size());  // sized once: Try::group points into it
     std::size_t searched = 0;
@@ -265,7 +272,7 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
       const AssetMesh& mesh = suspect.meshes[m];
       MeshPlan& plan = plans[m];
       const auto t0 = std::chrono::steady_clock::now();
-      plan.groups = groups_for(mesh, sha, copies_only);
+      for (Group& g : groups_for(mesh, sha, copies_only)) plan.groups.push_back(std::move(g));
       best.index_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       groups_found += plan.groups.size();
       std::vector<Try> others;
@@ -293,7 +300,23 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
           else
             far.push_back(i);
         }
-        std::stable_sort(near.begin(), near.end());
+        // Ranked by the sum of two ranks: the signature distance (the index's order: exact for
+        // moved copies, since the marked cages are indexed) and the radial profile (exact
+        // invariants too, but measured on the unmarked original, which the mark shifts by about
+        // as much as a 72-vertex cage's near variants differ). Either alone lost the record
+        // among 10k variants of one mesh; ties go to the nearer profile.
+        {
+          std::vector<std::size_t> by_profile(near.size());
+          for (std::size_t k = 0; k < near.size(); ++k) by_profile[k] = k;
+          std::stable_sort(by_profile.begin(), by_profile.end(),
+                           [&](std::size_t a, std::size_t b) { return near[a].first < near[b].first; });
+          std::vector<std::size_t> profile_rank(near.size());
+          for (std::size_t r = 0; r < by_profile.size(); ++r) profile_rank[by_profile[r]] = r;
+          std::vector<std::tuple<std::size_t, double, std::size_t>> keyed;  // rank sum, profile, index
+          for (std::size_t k = 0; k < near.size(); ++k) keyed.emplace_back(k + profile_rank[k], near[k].first, near[k].second);
+          std::stable_sort(keyed.begin(), keyed.end());
+          for (std::size_t k = 0; k < near.size(); ++k) near[k] = {std::get<1>(keyed[k]), std::get<2>(keyed[k])};
+        }
         std::vector<Try> kept;
         std::vector<bool> taken(others.size(), false);
         for (std::size_t k = 0; k < near.size() && kept.size() < options_.max_groups; ++k) {
@@ -311,14 +334,82 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
         others = std::move(kept);
       }
       plan.others = std::move(others);
+      // A tessellated suspect (every candidate of another density): synchronise against the
+      // nearest one now, while planning. Its fitted cage is the suspect's own cage (whichever
+      // variant the fit started from), so its signature, looked up in the cage index with the
+      // tight box, finds the record itself even among thousands of variants whose subdivided
+      // surfaces crowd the wide box. Those records join the list (ranked by that distance) and
+      // cost no synchronisation of their own when they share the topology (see below). All of
+      // this depends on geometry only: the list is still fixed before anything is decoded.
+      bool all_far = registry_ && !options_.exhaustive && !plan.others.empty() && plan.exact.empty() &&
+                     plan.same_topology.empty();
+      const double snv = static_cast<double>(mesh.cage.num_vertices());
+      for (const Try& t : plan.others) {
+        const double rv = static_cast<double>(t.ref->cage.original.num_vertices());
+        all_far = all_far && (snv > 1.25 * rv || snv < 0.8 * rv);
+      }
+      if (all_far) {
+        Try& first = plan.others.front();
+        first.c = correspond(first.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, true);
+        ++plan.presynced;
+        if (first.c.found) {
+          std::vector<CageCandidate> more;
+          try {
+            const Topology& ft = first.ref->cage.original.topology;
+            more = registry_->candidates(key_id_, surface_signature(ft, first.c.positions),
+                                         vertex_signature(ft, first.c.positions), options_.tolerance,
+                                         std::max<std::size_t>(1, options_.fetch_factor) * options_.max_groups, 0);
+          } catch (const InputError&) {
+            // a degenerate fitted cage: nothing to look up
+          }
+          std::set<std::string> listed;
+          for (const Try& t : plan.others) listed.insert(t.group->representative.group_key);
+          std::vector<Try> found;
+          for (const CageCandidate& c : more) {
+            if (found.size() >= options_.max_groups) break;
+            if (!listed.insert(c.group_key).second) continue;
+            std::shared_ptr<const ReferenceCage> ref;
+            try {
+              ref = reference(c);
+            } catch (const RecordError& e) {
+              if (best.reason.empty()) best.reason = e.what();
+              continue;
+            }
+            CageCandidate rep = c;
+            rep.via = "sync:" + c.via;
+            plan.groups.push_back({rep, registry_->group(key_id_, c.group_key)});
+            found.push_back({&plan.groups.back(), ref, {}});
+          }
+          plan.others.insert(plan.others.begin() + 1, found.begin(), found.end());
+        }
+      }
       // Copies in the original vertex order need only an affine fit: done now for every listed
       // cage of the suspect's topology, ranked by its residual (geometry only), and the
       // max_groups best are kept. A registry of many variants of one mesh (LODs, skins, or the
       // bench's decoys) otherwise had every fresh unmarked variant decoded against ~48 of them.
-      for (Try& t : plan.same_topology)
+      // The residual is measured in the suspect's frame (each reference fitted onto the suspect,
+      // over the suspect's box): c.fit_rms, over each reference's own box, favoured references
+      // stretched along one axis, and an affine fit absorbs much of a small cage's
+      // low-frequency mark, so unmarked stretched variants outranked the true record.
+      std::vector<std::pair<double, std::size_t>> rank;
+      const double suspect_side = bounding_box(mesh.cage.positions).largest_side();
+      for (std::size_t i = 0; i < plan.same_topology.size(); ++i) {
+        Try& t = plan.same_topology[i];
         t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align);
-      std::stable_sort(plan.same_topology.begin(), plan.same_topology.end(),
-                       [](const Try& a, const Try& b) { return a.c.fit_rms < b.c.fit_rms; });
+        const Positions& rp = t.ref->cage.original.positions;
+        double r = std::numeric_limits<double>::infinity();
+        try {
+          const Positions fitted = fit_affine(rp, mesh.cage.positions).apply(rp);
+          r = std::sqrt((fitted - mesh.cage.positions).rowwise().squaredNorm().mean()) / suspect_side;
+        } catch (const InputError&) {
+          // a degenerate (flat) reference: ranked last
+        }
+        rank.push_back({r, i});
+      }
+      std::stable_sort(rank.begin(), rank.end());
+      std::vector<Try> ranked;
+      for (const auto& [r, i] : rank) ranked.push_back(std::move(plan.same_topology[i]));
+      plan.same_topology = std::move(ranked);
       if (registry_ && !options_.exhaustive && plan.same_topology.size() > options_.max_groups)
         plan.same_topology.resize(options_.max_groups);
       for (const auto* tier : {&plan.exact, &plan.same_topology, &plan.others})
@@ -364,13 +455,41 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
         attempt(t, false);
         if (t.c.needs_synchronisation) need_sync.push_back(&t);
       }
+      // Variants of one base mesh (same topology, other shapes) share a synchronised cage: it is
+      // the suspect's, whichever variant the fit started from. It is moved onto each of them
+      // (transfer_correspondence) and they are decoded in order of fit residual, without a
+      // synchronisation of their own — a vertex-order fit solves any variant exactly, so the
+      // first one synchronised is often merely a sibling of the right record.
+      std::vector<const Try*> synced;
+      for (const Try& t : plan.others)
+        if (t.c.found && t.c.method == "synchronisation") synced.push_back(&t);
+      std::vector<bool> done(need_sync.size(), false);
+      auto decode_siblings = [&] {
+        std::vector<std::pair<double, std::size_t>> siblings;
+        for (std::size_t j = 0; j < need_sync.size(); ++j) {
+          if (done[j]) continue;
+          for (const Try* s : synced)
+            if (s->ref->cage.original.topology == need_sync[j]->ref->cage.original.topology) {
+              need_sync[j]->c = transfer_correspondence(s->c, s->ref->cage.original,
+                                                        need_sync[j]->ref->cage.original, options_.align);
+              siblings.push_back({need_sync[j]->c.fit_rms, j});
+              done[j] = true;
+              break;
+            }
+        }
+        std::stable_sort(siblings.begin(), siblings.end());
+        for (const auto& [rms, j] : siblings) {
+          if (decisive()) break;
+          try_group(*need_sync[j]->group, *need_sync[j]->ref, need_sync[j]->ref, need_sync[j]->c, m, best);
+        }
+      };
+      decode_siblings();
       const double nv = static_cast<double>(mesh.cage.num_vertices());
-      std::size_t syncs = 0;
-      std::vector<bool> transferred(need_sync.size(), false);
+      std::size_t syncs = plan.presynced;
       for (std::size_t k = 0; k < need_sync.size(); ++k) {
         Try* t = need_sync[k];
         if (decisive()) break;
-        if (transferred[k]) continue;
+        if (done[k]) continue;
         const double rv = static_cast<double>(t->ref->cage.original.num_vertices());
         const bool other_density = nv > 1.25 * rv || nv < 0.8 * rv;
         if (registry_ && !options_.exhaustive && (!other_density || syncs >= options_.max_sync)) {
@@ -378,26 +497,12 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
           continue;
         }
         ++syncs;
+        done[k] = true;
         t->c = Correspondence{};
         attempt(*t, true);
         if (!t->c.found) continue;
-        // Variants of one base mesh (same topology, other shapes) share the synchronised cage:
-        // it is the suspect's, whichever variant the fit started from. Move it onto each of the
-        // later ones and decode them in order of fit residual — a vertex-order fit solves any
-        // variant exactly, so the first one synchronised is often merely a sibling.
-        std::vector<std::pair<double, std::size_t>> siblings;
-        for (std::size_t j = k + 1; j < need_sync.size(); ++j)
-          if (!transferred[j] && need_sync[j]->ref->cage.original.topology == t->ref->cage.original.topology) {
-            need_sync[j]->c = transfer_correspondence(t->c, t->ref->cage.original, need_sync[j]->ref->cage.original,
-                                                      options_.align);
-            siblings.push_back({need_sync[j]->c.fit_rms, j});
-            transferred[j] = true;
-          }
-        std::stable_sort(siblings.begin(), siblings.end());
-        for (const auto& [rms, j] : siblings) {
-          if (decisive()) break;
-          try_group(*need_sync[j]->group, *need_sync[j]->ref, need_sync[j]->ref, need_sync[j]->c, m, best);
-        }
+        synced.push_back(t);
+        decode_siblings();
       }
     }
     if (!copies_only || decisive()) break;

@@ -129,6 +129,40 @@ bool nearest_vertex_order(const Cage& reference, const Topology& st, const Posit
   return false;
 }
 
+/// A cage matched to the reference by a pose that registration found (ICP onto the reference, or
+/// a synchronisation's fit) is, for a symmetric cage (a surface of revolution, a mirror-symmetric
+/// helmet...), possibly the marked cage turned onto itself: its vertices permuted by an
+/// automorphism. `ordered` is in the reference's order (any frame), so the consistent vertex maps
+/// of it onto the reference list those permutations; they become alternatives, the mark decides
+/// among them (and the false-alarm probability is corrected for the number tried).
+void add_symmetric_alternatives(const Cage& reference, const Positions& ordered, Align align, Correspondence& c) {
+  const Topology& rt = reference.topology;
+  // Vertex matching compares positions: the pose that made `ordered` fit is undone first (a
+  // Draco copy's nearest order is still in the suspect's frame).
+  const Positions aligned = fit_similarity(ordered, reference.positions).apply(ordered);
+  const auto maps = match_vertex_candidates(rt, reference.positions, rt, aligned, kMaxCandidateMaps);
+  if (maps.size() <= 1) return;
+  auto reorder_rows = [&](const std::vector<std::uint32_t>& map) {
+    Positions out(static_cast<Eigen::Index>(rt.num_vertices), 3);
+    for (std::size_t i = 0; i < map.size(); ++i)
+      out.row(static_cast<Eigen::Index>(i)) = ordered.row(static_cast<Eigen::Index>(map[i]));
+    return out;
+  };
+  bool identity_listed = false;
+  const std::size_t before = c.alternatives.size();
+  for (const auto& map : maps) {
+    bool identity = true;
+    for (std::size_t i = 0; i < map.size() && identity; ++i) identity = map[i] == i;
+    if (identity) {
+      identity_listed = true;
+      continue;
+    }
+    c.alternatives.push_back(global_fit(reorder_rows(map), reference.positions, align));
+  }
+  // The matched order itself stays the primary candidate; keep the count at kMaxCandidateMaps.
+  if (!identity_listed && c.alternatives.size() > before) c.alternatives.pop_back();
+}
+
 }  // namespace
 
 Correspondence correspond(const Cage& reference, const Topology& st, const Positions& sp,
@@ -171,6 +205,9 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
   } else if (nearest_vertex_order(reference, st, sp, ordered, c.reason)) {
     c.method = "nearest";  // Draco / welded copy: order and count changed (see above)
     if (align == Align::None) align = Align::Similarity;
+    // A moved Draco copy of a symmetric cage may have been registered turned onto itself (the
+    // mirror-symmetric helmet: 17/32 bits in the nearest order, 32/32 in its mirror map).
+    add_symmetric_alternatives(reference, ordered, align, c);
   }
   if (c.method.empty() && !allow_synchronisation) {
     c.needs_synchronisation = true;
@@ -189,30 +226,8 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
       // A symmetric cage (a surface of revolution, a mirror-symmetric helmet...) has refined
       // surfaces that a proper rotation maps onto themselves: registration may have found such
       // a turn, and the fitted cage is then the marked cage with its vertices permuted by an
-      // automorphism. The fitted cage is a copy of the reference in the reference's frame, so
-      // the consistent maps of it onto the reference list those permutations; the mark decides
-      // among them (and the false-alarm probability is corrected for the number tried).
-      const auto maps = match_vertex_candidates(rt, reference.positions, rt, ordered, kMaxCandidateMaps);
-      if (maps.size() > 1) {
-        auto reorder_rows = [&](const std::vector<std::uint32_t>& map) {
-          Positions out(static_cast<Eigen::Index>(rt.num_vertices), 3);
-          for (std::size_t i = 0; i < map.size(); ++i)
-            out.row(static_cast<Eigen::Index>(i)) = ordered.row(static_cast<Eigen::Index>(map[i]));
-          return out;
-        };
-        bool identity_listed = false;
-        for (const auto& map : maps) {
-          bool identity = true;
-          for (std::size_t i = 0; i < map.size() && identity; ++i) identity = map[i] == i;
-          if (identity) {
-            identity_listed = true;
-            continue;
-          }
-          c.alternatives.push_back(global_fit(reorder_rows(map), reference.positions, align));
-        }
-        // The fitted order itself stays the primary candidate; keep the count at kMaxCandidateMaps.
-        if (!identity_listed && !c.alternatives.empty()) c.alternatives.pop_back();
-      }
+      // automorphism (see add_symmetric_alternatives).
+      add_symmetric_alternatives(reference, ordered, align, c);
     } catch (const InputError& e) {
       c.reason = "suspect has " + std::to_string(st.num_vertices) + " vertices and " +
                  std::to_string(st.num_faces()) + " faces, the reference cage " +
