@@ -295,9 +295,13 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
         std::vector<std::size_t> far;
         for (std::size_t i = 0; i < others.size(); ++i) {
           const double rv = static_cast<double>(others[i].ref->cage.original.num_vertices());
+          // Of another density, only cages the suspect is denser than: a tessellated, simplified
+          // or remeshed copy keeps more vertices than its cage (the attacks go down to
+          // 1.3x), and synchronising a suspect onto a finer cage (an unrelated small mesh onto a
+          // big cage's signature twin) is seconds of ICP for nothing.
           if (nv <= 1.25 * rv && nv >= 0.8 * rv)
             near.push_back({profile_distance(sp, radial_profile(others[i].ref->cage.original.positions)), i});
-          else
+          else if (nv > 1.25 * rv)
             far.push_back(i);
         }
         // Ranked by the sum of two ranks: the signature distance (the index's order: exact for
@@ -346,7 +350,7 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
       const double snv = static_cast<double>(mesh.cage.num_vertices());
       for (const Try& t : plan.others) {
         const double rv = static_cast<double>(t.ref->cage.original.num_vertices());
-        all_far = all_far && (snv > 1.25 * rv || snv < 0.8 * rv);
+        all_far = all_far && snv > 1.25 * rv;
       }
       if (all_far) {
         Try& first = plan.others.front();
@@ -491,7 +495,7 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
         if (decisive()) break;
         if (done[k]) continue;
         const double rv = static_cast<double>(t->ref->cage.original.num_vertices());
-        const bool other_density = nv > 1.25 * rv || nv < 0.8 * rv;
+        const bool other_density = nv > 1.25 * rv;  // the suspect is denser than this cage
         if (registry_ && !options_.exhaustive && (!other_density || syncs >= options_.max_sync)) {
           ++sync_skipped;
           continue;

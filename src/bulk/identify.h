@@ -38,8 +38,9 @@ struct IdentifyOptions {
   /// and on the cages of another density (tessellated suspects).
   std::size_t max_groups = 8;
   /// At most this many synchronisations (a tessellated suspect: by far the costliest step) per
-  /// suspect mesh, tried after every cheaper candidate, and only for cages whose vertex count
-  /// is outside 0.8-1.25x the suspect's (a remesh at the cage's own density: `exhaustive`).
+  /// suspect mesh, tried after every cheaper candidate, and only for cages of which the suspect
+  /// has over 1.25x the vertices (a remesh at the cage's own density, or a suspect coarser than
+  /// the cage: `exhaustive`).
   std::size_t max_sync = 2;
   std::size_t max_affine = 4;       ///< second-tier candidates from counts + affine moments
   std::size_t fetch_factor = 4;     ///< index rows fetched per budgeted candidate
