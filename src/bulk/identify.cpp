@@ -242,9 +242,10 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
   // (cheapest first): byte copies (sha256); up to max_groups cages with the suspect's very
   // topology (an affine fit each, the best residuals kept — a 4-number signature cannot rank
   // many variants of one mesh);
-  // then, nearest radial profile first, up to max_groups registrations (relabelled, moved,
-  // Draco) plus max_affine of the counts tier; last, up to max_groups cages of another density,
-  // nearest signature first, of which at most max_sync are synchronised (tessellated suspects).
+  // then, by signature + radial-profile rank, up to max_groups registrations (relabelled, moved,
+  // Draco) plus max_affine of the counts tier; last, up to max_groups cages the suspect is
+  // denser than, nearest signature first, of which at most max_sync are synchronised
+  // (tessellated suspects; see the planning synchronisation below).
   // The list depends only on the suspect's geometry and the registry, never on decoded bits, so
   // a Bonferroni correction over all its records bounds the false-alarm probability of the whole
   // search even though it stops at the first decisive record (see `decisive` below).
