@@ -80,6 +80,7 @@ if(CAGEMARK_FUZZ)
 endif()
 cagemark_test(test_registry cagemark_registry cagemark_attacks cagemark_pipeline)
 cagemark_test(test_bulk cagemark_cli cagemark_bulk cagemark_attacks)
+cagemark_test(test_identify cagemark_pipeline cagemark_formats cagemark_attacks)
 if(TARGET test_bulk)
   add_dependencies(test_bulk cagemark)  # the concurrency test runs two real processes
 endif()
