@@ -129,6 +129,14 @@ bool nearest_vertex_order(const Cage& reference, const Topology& st, const Posit
   return false;
 }
 
+/// Row i of the result is row map[i] of `p` (a vertex map onto the reference's order).
+Positions rows_in_order(const Positions& p, const std::vector<std::uint32_t>& map) {
+  Positions out(static_cast<Eigen::Index>(map.size()), 3);
+  for (std::size_t i = 0; i < map.size(); ++i)
+    out.row(static_cast<Eigen::Index>(i)) = p.row(static_cast<Eigen::Index>(map[i]));
+  return out;
+}
+
 /// A cage matched to the reference by a pose that registration found (ICP onto the reference, or
 /// a synchronisation's fit) is, for a symmetric cage (a surface of revolution, a mirror-symmetric
 /// helmet...), possibly the marked cage turned onto itself: its vertices permuted by an
@@ -142,12 +150,6 @@ void add_symmetric_alternatives(const Cage& reference, const Positions& ordered,
   const Positions aligned = fit_similarity(ordered, reference.positions).apply(ordered);
   const auto maps = match_vertex_candidates(rt, reference.positions, rt, aligned, kMaxCandidateMaps);
   if (maps.size() <= 1) return;
-  auto reorder_rows = [&](const std::vector<std::uint32_t>& map) {
-    Positions out(static_cast<Eigen::Index>(rt.num_vertices), 3);
-    for (std::size_t i = 0; i < map.size(); ++i)
-      out.row(static_cast<Eigen::Index>(i)) = ordered.row(static_cast<Eigen::Index>(map[i]));
-    return out;
-  };
   bool identity_listed = false;
   const std::size_t before = c.alternatives.size();
   for (const auto& map : maps) {
@@ -157,7 +159,7 @@ void add_symmetric_alternatives(const Cage& reference, const Positions& ordered,
       identity_listed = true;
       continue;
     }
-    c.alternatives.push_back(global_fit(reorder_rows(map), reference.positions, align));
+    c.alternatives.push_back(global_fit(rows_in_order(ordered, map), reference.positions, align));
   }
   // The matched order itself stays the primary candidate; keep the count at kMaxCandidateMaps.
   if (!identity_listed && c.alternatives.size() > before) c.alternatives.pop_back();
@@ -180,22 +182,16 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
     Positions aligned = icp.transform.apply(sp);
     const auto maps =
         match_vertex_candidates(rt, reference.positions, st, aligned, kMaxCandidateMaps);
-    auto reorder_rows = [&](const std::vector<std::uint32_t>& map) {
-      Positions out(static_cast<Eigen::Index>(rt.num_vertices), 3);
-      for (std::size_t i = 0; i < map.size(); ++i)
-        out.row(static_cast<Eigen::Index>(i)) = sp.row(static_cast<Eigen::Index>(map[i]));
-      return out;
-    };
     if (maps.empty()) {
       if (nearest_vertex_order(reference, st, sp, ordered, c.reason, &icp.transform)) c.method = "nearest";
     } else {
-      ordered = reorder_rows(maps[0]);
+      ordered = rows_in_order(sp, maps[0]);
       c.method = "registration";
     }
     // A relabelled suspect has necessarily been through another tool: always undo its pose.
     if (align == Align::None) align = Align::Similarity;
     for (std::size_t k = 1; k < maps.size(); ++k)
-      c.alternatives.push_back(global_fit(reorder_rows(maps[k]), reference.positions, align));
+      c.alternatives.push_back(global_fit(rows_in_order(sp, maps[k]), reference.positions, align));
     // A requantised copy of a cage with symmetric parts (the Milk Truck's two wheels) may match
     // topologically the wrong way round; the nearest-vertex order is one more candidate.
     Positions near;

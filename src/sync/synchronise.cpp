@@ -137,6 +137,15 @@ namespace {
 
 bool tagged_reference(const Cage& c) { return !c.tags.creases.empty() || !c.tags.corners.empty(); }
 
+/// The same control points with the creases and corners dropped: the smooth surface that tools
+/// ignoring the tags (OpenMesh's subdividers, importers that drop OBJ `t` lines) refine.
+Cage untagged(const Cage& c) {
+  Cage plain = c;
+  plain.tags.creases.clear();
+  plain.tags.corners.clear();
+  return plain;
+}
+
 std::string make_candidate_name(int level, bool limit) {
   if (level == 0) return "cage";
   return limit ? (level == 2 ? std::string("limit") : "limit " + std::to_string(level)) : std::to_string(level);
@@ -268,10 +277,8 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   if (o.vertex_refinement && o.force_level.empty()) {
     const double nsv = static_cast<double>(surf.num_vertices());
     VertexFit best;
-    Cage plain = reference;
-    plain.tags.creases.clear();
-    plain.tags.corners.clear();
-    const bool tagged = !reference.tags.creases.empty() || !reference.tags.corners.empty();
+    const Cage plain = untagged(reference);
+    const bool tagged = tagged_reference(reference);
     // The cage's near-symmetries (non-identity automorphisms of its connectivity that map its
     // vertices within 5 % of the bbox side onto each other), computed once when first needed.
     std::vector<std::vector<std::uint32_t>> symmetry_maps;
@@ -471,9 +478,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   // surface of the same control points: for a tagged cage the winner's untagged twin is fitted
   // too, from the chosen pose, and the lower final residual (suspect units) wins.
   if (tagged_reference(reference)) {
-    Cage plain = reference;
-    plain.tags.creases.clear();
-    plain.tags.corners.clear();
+    const Cage plain = untagged(reference);
     LevelCandidate twin = make_candidate(plain, win.level, win.limit);
     twin.forward_rows = std::min(twin.forward_rows, win.forward_rows);  // level 3: level-2 children
     const FitProblem problem{&twin.mesh_rows, twin.forward_rows, &twin.triangles, &starts[chosen], &smoothing};
