@@ -128,7 +128,8 @@ class IndependentSync : public ::testing::Test {
     ::chmod(key.c_str(), 0600);
   }
   void TearDown() override {
-    if (!dir.empty()) fs::remove_all(dir);
+    // CAGEMARK_KEEP_TEST_FILES=1 keeps the suspects and records for a look by hand.
+    if (!dir.empty() && !std::getenv("CAGEMARK_KEEP_TEST_FILES")) fs::remove_all(dir);
   }
   std::string p(const std::string& name) const { return (dir / name).string(); }
 
@@ -234,15 +235,21 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkTwoLevelsOfRookAndBishop) {
   openmesh_cc_case(*this, "catmark_bishop", 2, true, bishop);  // was 17/32 before the pose trials
 }
 
-// KNOWN FAILURES (measured, not yet fixed): OpenMesh Catmull-Clark of the creased rook and bishop
-// at one level: rook 20/32 (quads) and 15/32 (triangulated), bishop 31/32 (detected) and 26/32.
-// The crease-free refinement matches 87-98 % of the vertices but not closely enough for the
-// vertex fit, and the surface fit (tagged or untagged) does not close the rest.
-// Run with --gtest_also_run_disabled_tests.
-TEST_F(IndependentSync, DISABLED_OpenMeshCatmullClarkOneLevelOfRookAndBishop) {
+// One level of OpenMesh Catmull-Clark of the creased rook: the crease-free refinement matches
+// 98 % of the vertices; before the reweighted refits (vertex_match.cpp) and the turned starts
+// (synchronise.cpp) 20/32 (quads) and 15/32 (triangulated): the registration's pose was a
+// segment turn of this near surface of revolution, and the hard-trimmed refit stranded the
+// vertices whose rows all started off.
+TEST_F(IndependentSync, OpenMeshCatmullClarkOneLevelOfTheRook) {
   const Mesh rook = read(embed(kData + "/catmark_rook.obj", "catmark_rook"));
   openmesh_cc_case(*this, "catmark_rook", 1, false, rook);
   openmesh_cc_case(*this, "catmark_rook", 1, true, rook);
+}
+
+// KNOWN FAILURE (measured, not yet fixed): the same for the bishop, 31/32 (detected) quads and
+// 26/32 triangulated: its vertex match does not close (86-89 % matched) and the surface fit
+// (level 3 chosen) is one to six bits short. Run with --gtest_also_run_disabled_tests.
+TEST_F(IndependentSync, DISABLED_OpenMeshCatmullClarkOneLevelOfTheBishop) {
   const Mesh bishop = read(embed(kData + "/catmark_bishop.obj", "catmark_bishop"));
   openmesh_cc_case(*this, "catmark_bishop", 1, false, bishop);
   openmesh_cc_case(*this, "catmark_bishop", 1, true, bishop);
@@ -278,9 +285,9 @@ void openmesh_vase_case(IndependentSync& t, int level) {
 
 TEST_F(IndependentSync, OpenMeshCatmullClarkTwoLevelsOfTheVase) { openmesh_vase_case(*this, 2); }
 
-// KNOWN FAILURE (measured): the vase, one OpenMesh level: 20/32 bits (vertex match accepted on a
-// turned correspondence that the 8 candidate maps do not undo).
-TEST_F(IndependentSync, DISABLED_OpenMeshCatmullClarkOneLevelOfTheVase) { openmesh_vase_case(*this, 1); }
+// One level: 20/32 before the turned starts (vertex match accepted on a turned correspondence
+// that the 8 candidate maps did not undo).
+TEST_F(IndependentSync, OpenMeshCatmullClarkOneLevelOfTheVase) { openmesh_vase_case(*this, 1); }
 
 // A Loop cage (48 vertices: 20 bits, all it holds) through OpenMesh's LoopT, which ignores its
 // semi-sharp creases: two and three levels give 20/20.
@@ -395,11 +402,12 @@ TEST_F(IndependentSync, PythonCatmullClarkWithLimitPositions) {
   }
 }
 
-// KNOWN FAILURES (measured): the rook through the Python subdivider (whose crease rules differ
-// from OpenSubdiv's on some rook vertices, so the exact vertex fit does not apply): once,
-// triangulated, GLB: 13/32 bits; twice with limit positions but another pose (seed 4 instead of
-// the passing seed 5 above): 16/32. The surface fit of the rook depends on the registration.
-TEST_F(IndependentSync, DISABLED_PythonRookOtherCases) {
+// The rook through the Python subdivider (whose crease rules differ from OpenSubdiv's on some
+// rook vertices, so the exact vertex fit does not apply): once, triangulated, GLB; twice with
+// limit positions in another pose (seed 4 instead of seed 5 above). 13/32 and 16/32 bits before
+// the reweighted refits and the turned starts of the vertex match (the surface fit of the rook
+// depends on the registration's turn).
+TEST_F(IndependentSync, PythonRookOtherCases) {
   if (!python()) GTEST_SKIP() << "python3 is not installed";
   embed(kData + "/catmark_rook.obj", "rook");
   py(p("rook.marked.obj"), p("rook1.glb"), "--levels 1 --triangulate --shuffle 4 --similarity 54");

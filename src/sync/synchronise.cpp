@@ -1,6 +1,7 @@
 #include "sync/synchronise.h"
 
 #include <algorithm>
+#include <Eigen/Geometry>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -33,6 +34,10 @@ constexpr std::uint64_t kReferenceSeed = 0x73796e632d726566ULL;  // "sync-ref"
 // Every registration pose (sync/pose_search.h) gets this many solves of the surface fit; the
 // lowest residual goes on.
 constexpr int kTrialSolves = 2;
+// A vertex match is accepted when its matched RMS is below this share of the vertex spacing.
+constexpr double kVertexRms = 0.02;
+// Above this many refined vertices, no reweighted refits or other starts for the vertex match.
+constexpr Eigen::Index kDenseRows = 20000;
 
 double mean_edge(const Positions& p, const std::vector<std::array<std::uint32_t, 3>>& tris) {
   double s = 0;
@@ -99,6 +104,48 @@ Cage untagged(const Cage& c) {
   plain.tags.creases.clear();
   plain.tags.corners.clear();
   return plain;
+}
+
+// Starts turned about the reference's principal axes, for the vertex match when no registration
+// pose closes it. A cage of revolution (the rook, the bishop: 24 segments) has an ICP minimum at
+// every segment step, and a turned start matches most vertices turned too (the grown matches
+// then close a turned correspondence on most rows). Axial moments: 47 turns 7.5° apart about
+// the distinct axis and the same with the axis reversed; distinct moments: the three half-turns;
+// isotropic: none (the rotation group is too large to screen this way).
+std::vector<Positions> turned_starts(const Positions& reference, const Similarity& pose) {
+  constexpr double kPi = 3.14159265358979323846;
+  constexpr int kTurns = 48;
+  const Moments m = moments_of(reference);
+  const Degeneracy d = degeneracy_of(m.moments);
+  std::vector<Eigen::Matrix3d> rotations;
+  if (d.kind == Degeneracy::Axial) {
+    const Eigen::Vector3d axis = m.axes.col(d.distinct), perp = m.axes.col((d.distinct + 1) % 3);
+    const Eigen::Matrix3d flip = Eigen::AngleAxisd(kPi, perp).toRotationMatrix();
+    for (int reversed = 0; reversed < 2; ++reversed)
+      for (int k = reversed ? 0 : 1; k < kTurns; ++k) {
+        const Eigen::Matrix3d turn = Eigen::AngleAxisd(2.0 * kPi * k / kTurns, axis).toRotationMatrix();
+        rotations.push_back(reversed ? Eigen::Matrix3d(turn * flip) : turn);
+      }
+  } else if (d.kind == Degeneracy::None) {
+    for (int a = 0; a < 3; ++a) rotations.push_back(Eigen::AngleAxisd(kPi, m.axes.col(a)).toRotationMatrix());
+  }
+  const Similarity back = pose.inverse();
+  std::vector<Positions> out;
+  for (const Eigen::Matrix3d& r : rotations) {
+    Positions x = reference;
+    for (Eigen::Index i = 0; i < x.rows(); ++i)
+      x.row(i) = (m.centroid + r * (reference.row(i).transpose() - m.centroid)).transpose();
+    out.push_back(back.apply(x));
+  }
+  return out;
+}
+
+// At most `count` rows of `p`, an even stride (all of them when there are fewer).
+Positions strided(const Positions& p, Eigen::Index count) {
+  if (p.rows() <= count) return p;
+  Positions out(count, 3);
+  for (Eigen::Index i = 0; i < count; ++i) out.row(i) = p.row((i * p.rows()) / count);
+  return out;
 }
 
 std::string make_candidate_name(int level, bool limit) {
@@ -254,6 +301,17 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       }
       return symmetry_maps;
     };
+    // Matches that came close but were not accepted, for the refits and other starts below.
+    struct Attempt {
+      double fraction;
+      VertexFit fit;
+      SparseRows rows;
+      std::vector<std::array<std::uint32_t, 3>> triangles;
+      std::string name;
+      std::vector<Similarity> poses;
+      Positions start;
+    };
+    std::vector<Attempt> attempts;
     for (int variant = 0; variant < (tagged ? 2 : 1) && !best.accepted; ++variant) {
       const Cage& ref = variant == 0 ? reference : plain;
       const std::string suffix = variant == 0 ? "" : " untagged";
@@ -274,50 +332,41 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
           variant == 0 ? std::vector<LevelCandidate>{} : level_candidates(plain, o.max_level, o.try_limit);
       const std::vector<LevelCandidate>& vc = variant == 0 ? cands : variant_cands;
       // The untagged surface differs from the tagged one along every crease: register again.
-      const Positions start_v = variant == 0 ? start : register_on(plain, vc).front().inverse().apply(reference.positions);
+      const std::vector<Similarity> variant_poses = variant == 0 ? poses : register_on(plain, vc);
+      const Positions start_v = variant_poses.front().inverse().apply(reference.positions);
       auto matched = [&](const SparseRows& rows, const LevelCandidate& c, const std::string& name) {
+        // Dense candidates (level 3 of most cages: a round costs ~0.3 s at 60k rows) get fewer
+        // rounds and the pose refinement only when the match nearly closed; the surface fit
+        // recovers the others well.
+        const bool dense = rows.rows() > kDenseRows;
         VertexFit f = fit_to_vertices(rows, c.triangles, start_v, surf.vertices, surf.triangles, suspect_vertices,
-                                      8, o.match_fraction);
+                                      dense ? 4 : 8, o.match_fraction, kVertexRms, /*refit=*/false);
         res.vertex_attempts[name + " (match)"] = f.fraction;
         const double fraction = f.fraction;
-        // A nearly symmetric cage (a mirror-symmetric helmet, a surface of revolution) can be
-        // registered turned onto itself by one of its near-symmetries, which vertex matching
-        // then cannot close (only an exact symmetry maps the vertex sets onto each other). The
-        // start with its vertices permuted by each near-automorphism is where the cage lies in
-        // that pose; tried when the vertex counts agree and the plain start matched much.
         // A pose from ICP against a sampled surface can be off by a good part of the vertex
         // spacing (an open, creased or marked surface): when matching almost worked, the pose
         // is refined by ICP of the suspect's vertices onto the candidate's refined vertices
         // (two samplings of one surface, about equally many) and the match is tried again.
-        if (!f.accepted && fraction > 0.45) {
+        if (!f.accepted && fraction > (dense ? 0.9 : 0.45)) {
           IcpOptions pose;
           pose.try_sign_flips = false;
           pose.tolerance = 1e-8;
-          const IcpResult r = align_icp(surf.vertices, rows * start_v, pose);
+          // An even stride of at most 5000 suspect vertices: as good a pose, at a fraction of the
+          // nearest-neighbour queries on a dense suspect.
+          const IcpResult r = align_icp(strided(surf.vertices, 5000), rows * start_v, pose);
           if (r.transform.s > 0.8 && r.transform.s < 1.25) {
             VertexFit g = fit_to_vertices(rows, c.triangles, r.transform.inverse().apply(start_v), surf.vertices,
-                                          surf.triangles, suspect_vertices, 8, o.match_fraction);
+                                          surf.triangles, suspect_vertices, dense ? 4 : 8, o.match_fraction,
+                                          kVertexRms, /*refit=*/false);
             res.vertex_attempts[name + " (match, refined pose)"] = g.fraction;
             if (g.accepted || g.fraction > f.fraction) f = std::move(g);
-          }
-        }
-        if (!f.accepted && fraction > 0.45 && std::abs(nsv - static_cast<double>(rows.rows())) < 0.5) {
-          for (const auto& map : symmetries()) {
-            Positions permuted(start_v.rows(), 3);
-            for (std::size_t i = 0; i < map.size(); ++i)
-              permuted.row(static_cast<Eigen::Index>(i)) = start_v.row(static_cast<Eigen::Index>(map[i]));
-            VertexFit g = fit_to_vertices(rows, c.triangles, permuted, surf.vertices, surf.triangles,
-                                          suspect_vertices, 8, o.match_fraction);
-            if (g.accepted) {
-              f = std::move(g);
-              res.vertex_attempts[name + " (match, turned)"] = f.fraction;
-              break;
-            }
           }
         }
         if (f.accepted) {
           best = std::move(f);
           res.level = name;
+        } else if (fraction > 0.45) {
+          attempts.push_back({f.fraction, std::move(f), rows, c.triangles, name, variant_poses, start_v});
         }
         return fraction;
       };
@@ -332,6 +381,66 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
         if (!c.limit && c.level != 2 && c.name != "cage" && !best.accepted && fraction > 0.45)
           matched(refine(ref, c.level, true).S, c, "limit " + c.name + suffix);
         if (c.name == "2" && fraction <= 0.45) break;  // nor its limit-surface twin, next
+      }
+    }
+    // Nothing matched exactly (another implementation's rules on part of the rows, or a turned
+    // pose): the close matches get the refits (refit_vertices), closest first, until one
+    // coincides on 97 % of the rows; failing that, the closest is matched from other starts.
+    std::stable_sort(attempts.begin(), attempts.end(),
+                     [](const Attempt& x, const Attempt& y) { return x.fraction > y.fraction; });
+    // Dense candidates (over kDenseRows rows: level 3 of most cages) are left to the surface fit,
+    // which recovers them well; the refits cost seconds there and rarely close (pose error
+    // against a vertex spacing that fine).
+    attempts.erase(std::remove_if(attempts.begin(), attempts.end(),
+                                  [](const Attempt& at) { return at.rows.rows() > kDenseRows; }),
+                   attempts.end());
+    for (Attempt& at : attempts) {
+      if (best.accepted && best.fraction >= 0.97) break;
+      refit_vertices(at.rows, at.triangles, surf.vertices, surf.triangles, suspect_vertices, o.match_fraction,
+                     kVertexRms, at.fit);
+      res.vertex_attempts[at.name + " (refit)"] = at.fit.accepted ? at.fit.fraction : 0.0;
+      if (at.fit.accepted && (!best.accepted || at.fit.fraction > best.fraction)) {
+        best = at.fit;
+        res.level = at.name;
+      }
+    }
+    // Other starts, for the closest match: the registration's other near-equal poses, the start
+    // permuted by each near-automorphism of the cage (same vertex counts only), and starts turned
+    // about the cage's principal axes (turned_starts). A near-symmetric cage registered turned
+    // also coincides on most rows in the turned correspondence, so an accepted refit below 97 %
+    // may be such a one. Each start is screened by the share of its refined vertices mutually
+    // nearest to a suspect vertex (cheap); the three best are matched, and the match whose rows
+    // coincide most wins.
+    if (!attempts.empty() && (!best.accepted || best.fraction < 0.97)) {
+      const Attempt& at = attempts.front();
+      std::vector<std::pair<std::string, Positions>> starts;
+      for (std::size_t i = 1; i < at.poses.size(); ++i)
+        starts.emplace_back("pose " + std::to_string(i + 1), at.poses[i].inverse().apply(reference.positions));
+      if (std::abs(nsv - static_cast<double>(at.rows.rows())) < 0.5)
+        for (const auto& map : symmetries()) {
+          Positions permuted(at.start.rows(), 3);
+          for (std::size_t i = 0; i < map.size(); ++i)
+            permuted.row(static_cast<Eigen::Index>(i)) = at.start.row(static_cast<Eigen::Index>(map[i]));
+          starts.emplace_back("turned", std::move(permuted));
+        }
+      for (Positions& x : turned_starts(reference.positions, at.poses.front()))
+        starts.emplace_back("axis turn", std::move(x));
+      std::vector<std::pair<double, std::size_t>> screened(starts.size());
+      tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t i) {
+        screened[i] = {mutual_nearest(at.rows * starts[i].second, suspect_vertices, 0.5).fraction, i};
+      });
+      std::stable_sort(screened.begin(), screened.end(),
+                       [](const auto& x, const auto& y) { return x.first > y.first; });
+      for (std::size_t k = 0; k < std::min<std::size_t>(3, screened.size()); ++k) {
+        const auto& [label, x] = starts[screened[k].second];
+        VertexFit g = fit_to_vertices(at.rows, at.triangles, x, surf.vertices, surf.triangles, suspect_vertices, 8,
+                                      o.match_fraction, kVertexRms);
+        if (g.accepted && (!best.accepted || g.fraction > best.fraction + 0.01)) {
+          best = std::move(g);
+          res.level = at.name;
+          res.vertex_attempts[at.name + " (match, " + label + ")"] = best.fraction;
+          if (best.fraction >= 0.97) break;
+        }
       }
     }
     if (best.accepted) {

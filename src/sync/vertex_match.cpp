@@ -144,11 +144,148 @@ std::vector<std::uint32_t> propagate_matches(const Positions& refined,
   return propagate(refined, ra, suspect, sa, seeds, suspect_index);
 }
 
+namespace {
+
+// Another implementation may refine most vertices alike but some by other rules (OpenMesh's
+// Catmull-Clark puts a boundary vertex at (4v + a + b) / 6 and knows no corners; tools that drop
+// some tags): the vertex set then coincides except there. Refits on the grown pairs recover the
+// cage from the vertices that do coincide; accepted when at least 3/4 of all rows coincide
+// (within 3 × the median pair distance) after the annealing rounds.
+//
+// Iteratively reweighted: every grown pair keeps the weight 1 / (1 + (d / c)^2) (Cauchy), with
+// c = 3 × the median pair distance but not below a floor that halves from 10 % of the vertex
+// spacing over the first rounds. A hard cut (as here before) strands the cage vertices whose rows
+// all start off: they keep their wrong place and their rows stay off (the OpenMesh rook at one
+// level: 57 % of the rows exact, the rest stuck). Down-weighted rows still move such vertices,
+// while the rows of foreign rules weigh next to nothing once the rest coincide.
+void refit_matched(const SparseRows& rows, const Adjacency& ra, const Adjacency& sa, const Positions& suspect,
+                   const PointIndex& suspect_index, CageSolver& solver, double max_rms_ratio, VertexFit& f) {
+  constexpr double kRatio = 0.5;
+  constexpr int kAnneal = 8, kRounds = 12;
+  const auto K = static_cast<std::size_t>(rows.rows());
+  SampleTargets t;
+  t.forms.assign(K, Eigen::Matrix3d::Zero());
+  // Pairs grown over the edges from the mutually nearest seeds (as in fit_to_vertices): where the
+  // vertex spacing is finer than the cage's error, plain nearest pairs would be wrong pairs.
+  // d[k] < 0: row k unpaired. Returns the median pair distance.
+  auto grown_pairs = [&](const Positions& X, std::vector<double>& d, Positions& targets) {
+    const std::vector<std::uint32_t> grown =
+        propagate(X, ra, suspect, sa, mutual_nearest(X, suspect_index, kRatio), suspect_index);
+    targets = X;
+    d.assign(K, -1.0);
+    std::vector<double> sorted;
+    for (std::size_t k = 0; k < K; ++k) {
+      if (grown[k] == kNoMatch) continue;
+      targets.row(static_cast<Eigen::Index>(k)) = suspect.row(grown[k]);
+      d[k] = (X.row(static_cast<Eigen::Index>(k)) - suspect.row(grown[k])).norm();
+      sorted.push_back(d[k]);
+    }
+    if (sorted.empty()) return -1.0;
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+    return sorted[sorted.size() / 2];
+  };
+  Positions cage = f.cage, targets;
+  std::vector<double> d;
+  double last_kept = 0;
+  for (int round = 0; round < kRounds; ++round) {
+    const double median = grown_pairs(rows * cage, d, t.points);
+    if (median < 0) break;
+    const double floor = round < kAnneal ? 0.1 * f.spacing / static_cast<double>(1 << round) : 0.0;
+    const double c = std::max({3.0 * median, floor, 1e-9 * f.spacing});
+    for (std::size_t k = 0; k < K; ++k) {
+      const double w = d[k] < 0 ? 0.0 : 1.0 / (1.0 + (d[k] / c) * (d[k] / c));
+      t.forms[k] = w * Eigen::Matrix3d::Identity();
+    }
+    cage = solver.solve(t, cage, 1e-6);
+    ++f.rounds;
+    const double after = grown_pairs(rows * cage, d, targets);
+    if (after < 0) break;
+    const double tau = std::max(3.0 * after, 1e-9 * f.spacing);
+    std::size_t kept = 0;
+    double sum2 = 0;
+    for (std::size_t k = 0; k < K; ++k)
+      if (d[k] >= 0 && d[k] <= tau) {
+        ++kept;
+        sum2 += d[k] * d[k];
+      }
+    const double kept_fraction = static_cast<double>(kept) / static_cast<double>(K);
+    const double kept_rms = kept ? std::sqrt(sum2 / static_cast<double>(kept)) : 0.0;
+    f.rms.push_back(kept_rms);
+    if (round >= kAnneal && kept_fraction >= 0.75 && kept_rms <= max_rms_ratio * f.spacing) {
+      f.cage = cage;
+      f.accepted = true;
+      f.fraction = kept_fraction;
+      return;
+    }
+    // Past the annealing, a share that no longer grows will not reach 3/4.
+    if (round >= kAnneal && kept_fraction < last_kept + 0.002) return;
+    last_kept = kept_fraction;
+  }
+}
+
+// The hard-trimmed refits (the first version of the above, kept as its fallback: where the
+// foreign rules move most rows a little, e.g. plain-Python Catmull-Clark with the creases
+// dropped, the reweighted refit keeps under 3/4 of the rows while this one closes): up to four
+// refits on the mutually nearest pairs within 3 × their median distance; accepted when at least
+// 3/4 of all rows remain and the refit's RMS on them is within `max_rms_ratio` of the spacing.
+void trim_matched(const SparseRows& rows, const PointIndex& suspect_index, CageSolver& solver, double max_rms_ratio,
+                  VertexFit& f) {
+  const auto K = static_cast<std::size_t>(rows.rows());
+  SampleTargets t;
+  t.forms.assign(K, Eigen::Matrix3d::Zero());
+  Positions cage = f.cage;
+  for (int round = 0; round < 4; ++round) {
+    const Positions X = rows * cage;
+    const VertexMatch m = mutual_nearest(X, suspect_index);
+    std::vector<double> d;
+    for (std::size_t k = 0; k < K; ++k)
+      if (m.used[k]) d.push_back((X.row(static_cast<Eigen::Index>(k)) - m.targets.row(static_cast<Eigen::Index>(k))).norm());
+    if (d.empty()) return;
+    std::vector<double> sorted = d;
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+    const double tau = std::max(3.0 * sorted[sorted.size() / 2], 1e-9 * f.spacing);
+    t.points = X;
+    std::size_t kept = 0;
+    for (std::size_t k = 0, j = 0; k < K; ++k) {
+      const bool keep = m.used[k] && d[j] <= tau;
+      if (m.used[k]) ++j;
+      if (keep) t.points.row(static_cast<Eigen::Index>(k)) = m.targets.row(static_cast<Eigen::Index>(k));
+      t.forms[k] = keep ? Eigen::Matrix3d(Eigen::Matrix3d::Identity()) : Eigen::Matrix3d(Eigen::Matrix3d::Zero());
+      kept += keep;
+    }
+    cage = solver.solve(t, cage, 1e-6);
+    ++f.rounds;
+    const Positions Y = rows * cage;
+    double sum2 = 0;
+    for (std::size_t k = 0; k < K; ++k)
+      if (t.forms[k](0, 0) > 0)
+        sum2 += (Y.row(static_cast<Eigen::Index>(k)) - t.points.row(static_cast<Eigen::Index>(k))).squaredNorm();
+    const double kept_fraction = static_cast<double>(kept) / static_cast<double>(K);
+    const double kept_rms = kept ? std::sqrt(sum2 / static_cast<double>(kept)) : 0.0;
+    f.rms.push_back(kept_rms);
+    if (kept && kept_fraction >= 0.75 && kept_rms <= max_rms_ratio * f.spacing) {
+      f.cage = cage;
+      f.accepted = true;
+      f.fraction = kept_fraction;
+      return;
+    }
+  }
+}
+
+// Reweighted refits, then the hard-trimmed ones from the same start.
+void refit_both(const SparseRows& rows, const Adjacency& ra, const Adjacency& sa, const Positions& suspect,
+                const PointIndex& suspect_index, CageSolver& solver, double max_rms_ratio, VertexFit& f) {
+  refit_matched(rows, ra, sa, suspect, suspect_index, solver, max_rms_ratio, f);
+  if (!f.accepted) trim_matched(rows, suspect_index, solver, max_rms_ratio, f);
+}
+
+}  // namespace
+
 VertexFit fit_to_vertices(const SparseRows& rows, const std::vector<std::array<std::uint32_t, 3>>& refined_triangles,
                           const Positions& start, const Positions& suspect,
                           const std::vector<std::array<std::uint32_t, 3>>& suspect_triangles,
                           const PointIndex& suspect_index, int max_rounds, double min_fraction,
-                          double max_rms_ratio) {
+                          double max_rms_ratio, bool refit) {
   constexpr double kRatio = 0.5;
   VertexFit f;
   f.cage = start;
@@ -187,52 +324,19 @@ VertexFit fit_to_vertices(const SparseRows& rows, const std::vector<std::array<s
   f.fraction = vm.fraction;
   f.spacing = median_spacing(rows * f.cage);
   f.accepted = f.rounds > 0 && vm.fraction >= min_fraction && vm.rms <= max_rms_ratio * f.spacing;
-  // Another implementation may refine most vertices alike but some by other rules (OpenMesh's
-  // Catmull-Clark puts a boundary vertex at (4v + a + b) / 6 and knows no corners; tools that
-  // drop some tags): the vertex set then coincides except there. Trimmed refits on the
-  // mutually nearest pairs within 3 × their median distance recover the cage from the
-  // vertices that do coincide; accepted when at least 3/4 of all rows remain and coincide.
-  if (!f.accepted && f.rounds > 0 && vm.fraction >= min_fraction) {
-    Positions cage = f.cage;
-    double kept_fraction = 0, kept_rms = std::numeric_limits<double>::infinity();
-    for (int round = 0; round < 4; ++round) {
-      const Positions X = rows * cage;
-      const VertexMatch m = mutual_nearest(X, suspect_index);
-      std::vector<double> d;
-      for (std::size_t k = 0; k < K; ++k)
-        if (m.used[k]) d.push_back((X.row(static_cast<Eigen::Index>(k)) - m.targets.row(static_cast<Eigen::Index>(k))).norm());
-      if (d.empty()) break;
-      std::vector<double> sorted = d;
-      std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
-      const double tau = std::max(3.0 * sorted[sorted.size() / 2], 1e-9 * f.spacing);
-      t.points = X;
-      std::size_t kept = 0;
-      for (std::size_t k = 0, j = 0; k < K; ++k) {
-        const bool keep = m.used[k] && d[j] <= tau;
-        if (m.used[k]) ++j;
-        if (keep) t.points.row(static_cast<Eigen::Index>(k)) = m.targets.row(static_cast<Eigen::Index>(k));
-        t.forms[k] = keep ? Eigen::Matrix3d(Eigen::Matrix3d::Identity()) : Eigen::Matrix3d(Eigen::Matrix3d::Zero());
-        kept += keep;
-      }
-      cage = solver.solve(t, cage, 1e-6);
-      ++f.rounds;
-      const Positions Y = rows * cage;
-      double sum2 = 0;
-      for (std::size_t k = 0; k < K; ++k)
-        if (t.forms[k](0, 0) > 0)
-          sum2 += (Y.row(static_cast<Eigen::Index>(k)) - t.points.row(static_cast<Eigen::Index>(k))).squaredNorm();
-      kept_fraction = static_cast<double>(kept) / static_cast<double>(K);
-      kept_rms = kept ? std::sqrt(sum2 / static_cast<double>(kept)) : kept_rms;
-      f.rms.push_back(kept_rms);
-      if (kept_fraction >= 0.75 && kept_rms <= max_rms_ratio * f.spacing) {
-        f.cage = cage;
-        f.accepted = true;
-        f.fraction = kept_fraction;
-        break;
-      }
-    }
-  }
+  if (refit && !f.accepted && f.rounds > 0 && vm.fraction >= min_fraction)
+    refit_both(rows, ra, sa, suspect, suspect_index, solver, max_rms_ratio, f);
   return f;
+}
+
+void refit_vertices(const SparseRows& rows, const std::vector<std::array<std::uint32_t, 3>>& refined_triangles,
+                    const Positions& suspect, const std::vector<std::array<std::uint32_t, 3>>& suspect_triangles,
+                    const PointIndex& suspect_index, double min_fraction, double max_rms_ratio, VertexFit& f) {
+  if (f.accepted || f.rounds == 0 || f.fraction < min_fraction) return;
+  const auto K = static_cast<std::size_t>(rows.rows());
+  const Adjacency ra(K, refined_triangles), sa(static_cast<std::size_t>(suspect.rows()), suspect_triangles);
+  CageSolver solver(rows);
+  refit_both(rows, ra, sa, suspect, suspect_index, solver, max_rms_ratio, f);
 }
 
 VertexFit fit_in_order(const SparseRows& rows, const Positions& start, const Positions& suspect, double max_rms,

@@ -47,10 +47,8 @@ std::vector<std::uint32_t> propagate_matches(const Positions& refined,
 /// (fit_vertices), until the match stops growing and the RMS stops falling (at most
 /// `max_rounds`). Accepted when at least `min_fraction` of the rows are matched by mutual nearest
 /// neighbours at the end and their RMS is below `max_rms_ratio` × the median spacing of the
-/// refined vertices — then nearest neighbours are the true correspondents. Failing that, up to
-/// four trimmed refits on the mutual pairs within 3 × their median distance (vertices another
-/// implementation refines by other rules, e.g. boundaries, drop out); accepted when at least 3/4
-/// of the rows remain within that RMS (`fraction` is then the share kept).
+/// refined vertices — then nearest neighbours are the true correspondents. Failing that (and
+/// when `refit`), refit_vertices.
 struct VertexFit {
   bool accepted = false;
   Positions cage;            ///< #n by 3, units of the inputs
@@ -63,7 +61,16 @@ VertexFit fit_to_vertices(const SparseRows& rows, const std::vector<std::array<s
                           const Positions& start, const Positions& suspect,
                           const std::vector<std::array<std::uint32_t, 3>>& suspect_triangles,
                           const PointIndex& suspect_index, int max_rounds = 8, double min_fraction = 0.9,
-                          double max_rms_ratio = 0.02);
+                          double max_rms_ratio = 0.02, bool refit = true);
+
+/// For a fit that matched at least `min_fraction` but was not accepted: iteratively reweighted
+/// refits on pairs grown over the edges (vertices another implementation refines by other rules,
+/// e.g. boundaries, weigh next to nothing once the rest coincide); accepted when at least 3/4 of
+/// the rows coincide within 3 × their median distance, RMS below `max_rms_ratio` × the spacing
+/// (`fraction` is then that share). Does nothing to an accepted fit.
+void refit_vertices(const SparseRows& rows, const std::vector<std::array<std::uint32_t, 3>>& refined_triangles,
+                    const Positions& suspect, const std::vector<std::array<std::uint32_t, 3>>& suspect_triangles,
+                    const PointIndex& suspect_index, double min_fraction, double max_rms_ratio, VertexFit& f);
 
 /// The suspect keeps OpenSubdiv's vertex order (row k of `suspect` is refined vertex k, as
 /// OpenSubdiv-based tools write them, triangulated or not): one least-squares solve of
