@@ -15,7 +15,8 @@
 //              (a half-turn its cage does not share) gives pose trials in the fit.
 // Each iteration runs what `cagemark verify` runs after reading the files: correspond()
 // (synchronisation + the global affine fit) and extract(). Suspects are built once, outside the
-// timed loop. Reported: median of 3 repetitions (wall time, one thread).
+// timed loop. Reported: median of 3 repetitions (wall time, one thread); counters bits_matched,
+// registration_ms (step 2 of the last run) and poses (registration poses the surface fit tried).
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
@@ -106,7 +107,8 @@ void run(benchmark::State& state, const std::string& kind) {
   static tbb::global_control one_core(tbb::global_control::max_allowed_parallelism, 1);
   Fixture& f = fixture();
   const Cage& s = f.suspect(kind, state.range(0));
-  std::size_t bits = 0;
+  std::size_t bits = 0, poses = 1;
+  double registration_ms = 0;
   std::string level, mode;
   for (auto _ : state) {
     const Correspondence c = correspond(f.original, s.topology, s.positions, Align::Affine);
@@ -115,6 +117,11 @@ void run(benchmark::State& state, const std::string& kind) {
     if (c.details.is_object()) {
       level = c.details["level"].get<std::string>();
       mode = c.details["mode"].get<std::string>();
+      // Step 2's share of the time, and how many registration poses the surface fit tried.
+      if (c.details.contains("timings_ms") && c.details["timings_ms"].contains("registration"))
+        registration_ms = c.details["timings_ms"]["registration"].get<double>();
+      if (c.details.contains("pose_trials") && !c.details["pose_trials"].empty())
+        poses = c.details["pose_trials"].size();
       // CAGEMARK_BENCH_DETAILS=1: the synchronisation report (timings_ms, level scores,
       // residuals) of every run on stderr, for profiling.
       if (const char* d = std::getenv("CAGEMARK_BENCH_DETAILS"); d && *d == '1')
@@ -124,6 +131,8 @@ void run(benchmark::State& state, const std::string& kind) {
   }
   state.counters["triangles"] = static_cast<double>(s.topology.num_faces());
   state.counters["bits_matched"] = static_cast<double>(bits);
+  state.counters["registration_ms"] = registration_ms;
+  state.counters["poses"] = static_cast<double>(poses);
   state.SetLabel("level " + level + ", " + mode);
 }
 

@@ -4,6 +4,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <numeric>
@@ -15,6 +16,7 @@
 #include "mesh/mesh.h"
 #include "registration/correspondence.h"
 #include "registration/icp.h"
+#include "registration/plane_icp.h"
 #include "registration/point_index.h"
 #include "registration/transform.h"
 
@@ -596,4 +598,124 @@ TEST(MatchVertices, EmptyForADifferentCage) {
   EXPECT_THROW(
       match_vertices(icos.topology, icos.positions.topRows(3), icos.topology, icos.positions),
       InputError);
+}
+
+// ---------------------------------------------------------------- point-to-plane refinement
+
+namespace {
+
+// The bench torus (bench/bench_sync.cpp) as a smooth surface: bumps cos 3u · sin 2v on the tube
+// radius and a tilt 0.15 cos u. A half-turn about the y axis maps it onto itself (u → π − u,
+// v → −v); the turns by 120° about z and the half-turns about the other in-plane axes only
+// nearly do (the tilt breaks them).
+Eigen::Vector3d torus_point(double u, double v) {
+  const double r = 0.35 * (1 + 0.25 * std::cos(3 * u) * std::sin(2 * v));
+  return {(1 + r * std::cos(v)) * std::cos(u), (1 + r * std::cos(v)) * std::sin(u), r * std::sin(v) + 0.15 * std::cos(u)};
+}
+
+Positions torus_samples(std::uint64_t seed, int n) {
+  DetRng rng(seed);
+  Positions p(n, 3);
+  for (int i = 0; i < n; ++i) {
+    const double u = rng.uniform(0, 2 * kPi), v = rng.uniform(0, 2 * kPi);
+    p.row(i) = torus_point(u, v).transpose();
+  }
+  return p;
+}
+
+double angle_between(const Similarity& a, const Similarity& b) { return rotation_angle(a.R * b.R.transpose()); }
+
+}  // namespace
+
+TEST(EstimateNormals, AreRadialOnASphere) {
+  DetRng rng(77);
+  Positions p(4000, 3);
+  for (Eigen::Index i = 0; i < p.rows(); ++i)
+    p.row(i) = Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal()).normalized().transpose();
+  const PointIndex index(p);
+  const Positions n = estimate_normals(index);
+  double worst = 0, sum = 0;
+  for (Eigen::Index i = 0; i < p.rows(); ++i) {
+    EXPECT_NEAR(n.row(i).norm(), 1.0, 1e-12);
+    const double e = std::acos(std::min(1.0, std::abs(n.row(i).dot(p.row(i)))));
+    worst = std::max(worst, e);
+    sum += e;
+  }
+  // 12 neighbours of 4000 random points span ~6° of the sphere; their plane tilts by a fraction.
+  EXPECT_LT(sum / static_cast<double>(p.rows()), 1.0 * kPi / 180) << "mean " << sum / p.rows() * 180 / kPi << " deg";
+  EXPECT_LT(worst, 6.0 * kPi / 180) << "worst normal error " << worst * 180 / kPi << " deg";
+}
+
+// A pose 3° off about the torus's axis (where point-to-point ICP creeps) and 1 % of the size
+// off in translation: point-to-plane refinement lands within 0.1° and 0.2 % of the truth, with
+// and without the scale (started 1 % off when it is refined).
+TEST(PlaneIcp, RefinesATurnAboutTheAxisOfANearSurfaceOfRevolution) {
+  const Positions fixed = torus_samples(1, 10000);
+  DetRng rng(5);
+  const Similarity truth = random_pose(rng, 1.0);  // maps fixed's frame onto moving's
+  const Positions moving = truth.apply(torus_samples(2, 3000));
+  const Similarity want = truth.inverse();          // moving → fixed
+  Similarity off;
+  off.R = Eigen::AngleAxisd(3 * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  off.t = Eigen::Vector3d(0.01, -0.01, 0.005);
+  const PointIndex index(fixed);
+  const Positions normals = estimate_normals(index);
+  for (bool scale : {false, true}) {
+    Similarity start = compose(off, want);
+    if (scale) start.s *= 1.01;  // refined back; without fit_scale the start's (true) scale stays
+    PlaneIcpOptions o;
+    o.fit_scale = scale;
+    const PlaneIcpResult r = refine_point_to_plane(moving, index, normals, start, o);
+    EXPECT_GT(r.iterations, 0);
+    EXPECT_LT(angle_between(r.transform, want), 0.1 * kPi / 180)
+        << "scale " << scale << ": " << angle_between(r.transform, want) * 180 / kPi << " deg";
+    EXPECT_NEAR(r.transform.s / want.s, 1.0, 2e-3) << "scale " << scale;
+    const Eigen::Vector3d c = moving.colwise().mean().transpose();
+    EXPECT_LT((r.transform.apply(c) - want.apply(c)).norm(), scale ? 4e-3 : 2e-2) << "scale " << scale;
+    EXPECT_LT(r.rms, 5e-3) << "scale " << scale;
+  }
+  PlaneIcpOptions o;
+  EXPECT_THROW(refine_point_to_plane(moving, index, normals.topRows(10), want, o), InputError);
+}
+
+// The coarse-to-fine search with the point-to-plane finish (IcpOptions::refine_points,
+// plane_iterations; not yet enabled in sync/pose_search.cpp) on a moved torus: the true pose
+// within 0.5°, the half-turn the surface is symmetric under within 1° among the alternatives,
+// and nothing else but a near-duplicate (the 120° turns and the other half-turns fit only
+// nearly as well and are dropped by their point-to-plane score).
+TEST(AlignIcp, MovedTorusSamplesGiveTheTruePoseAndItsHalfTurnOnly) {
+  const Positions fixed = torus_samples(3, 10000);
+  const Eigen::Matrix3d half_turn = Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  DetRng rng(31);
+  for (int trial = 0; trial < 2; ++trial) {
+    const Similarity truth = random_pose(rng, 1.0);
+    const Positions moving = truth.apply(torus_samples(4 + static_cast<std::uint64_t>(trial), 3000));
+    const Similarity want = truth.inverse();
+    Similarity twin = want;
+    twin.R = half_turn * want.R;
+    twin.t = half_turn * want.t;
+    IcpOptions o;
+    o.tolerance = 1e-7;
+    o.alternative_ratio = 1.25;
+    o.coarse_points = 600;
+    o.refine_points = 1000;
+    o.plane_iterations = 30;
+    const IcpResult r = align_icp(moving, fixed, o);
+    std::vector<Similarity> poses{r.transform};
+    for (const auto& a : r.alternatives) poses.push_back(a.transform);
+    double to_truth = kPi, to_twin = kPi;
+    for (const Similarity& p : poses) {
+      const double a = angle_between(p, want), b = angle_between(p, twin);
+      to_truth = std::min(to_truth, a);
+      to_twin = std::min(to_twin, b);
+      EXPECT_LT(std::min(a, b), 1.0 * kPi / 180) << "trial " << trial << ": a pose " << a * 180 / kPi
+                                                  << " deg from the truth, " << b * 180 / kPi << " from its twin";
+      EXPECT_NEAR(p.s / want.s, 1.0, 5e-3) << "trial " << trial;
+    }
+    EXPECT_LT(to_truth, 0.5 * kPi / 180) << "trial " << trial << ": " << to_truth * 180 / kPi << " deg";
+    EXPECT_LT(to_twin, 1.0 * kPi / 180) << "trial " << trial << ": " << to_twin * 180 / kPi << " deg";
+    EXPECT_LE(poses.size(), 3u) << "trial " << trial;
+    std::printf("trial %d: %zu poses, %.3f deg from the truth, %.3f deg from its half-turn twin\n", trial, poses.size(),
+                to_truth * 180 / kPi, to_twin * 180 / kPi);
+  }
 }

@@ -4,6 +4,7 @@ add_library(cagemark_registration STATIC
   initial_pose.cpp
   icp.cpp
   icp_steps.cpp
+  plane_icp.cpp
   face_map.cpp
   correspondence.cpp)
 target_link_libraries(cagemark_registration

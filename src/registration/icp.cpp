@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "registration/icp_steps.h"
 #include "registration/initial_pose.h"
+#include "registration/plane_icp.h"
 #include "registration/point_index.h"
 
 namespace cagemark {
@@ -36,11 +37,36 @@ IcpRun refine(const Positions& moving, const Positions& moving_mirrored, const P
 }
 
 // Two poses are "the same start" for refinement when they move the points nearly alike.
-bool close_poses(const Similarity& a, const Similarity& b, double radius) {
-  constexpr double kTwoDegrees = 2.0 * 3.14159265358979323846 / 180.0;
+bool close_poses(const Similarity& a, const Similarity& b, double radius, double degrees = 2.0) {
   if (a.R.determinant() * b.R.determinant() < 0) return false;
-  return rotation_angle(a.R * b.R.transpose()) < kTwoDegrees && std::abs(a.s / b.s - 1) < 0.02 &&
-         (a.t - b.t).norm() < 0.02 * radius;
+  return rotation_angle(a.R * b.R.transpose()) < degrees * 3.14159265358979323846 / 180.0 &&
+         std::abs(a.s / b.s - 1) < 0.02 && (a.t - b.t).norm() < 0.02 * radius;
+}
+
+// Truncated point-to-plane score of each pose in moving's units: sqrt(mean over all moving rows
+// of min(r, cap)²), r the distance to the tangent plane of the nearest fixed point, cap the
+// smallest median trimmed pair distance among the poses (a common cap, so scores compare).
+std::vector<double> plane_scores(const Positions& moving, const PointIndex& index, const Positions& normals,
+                                 const std::vector<Similarity>& poses, double trim) {
+  std::vector<std::vector<PointIndex::Neighbour>> nbs;
+  double cap = std::numeric_limits<double>::infinity();
+  for (const Similarity& t : poses) {
+    nbs.push_back(detail::nearest_all(moving, t, index));
+    cap = std::min(cap, detail::median_kept_distance(nbs.back(), t.s, trim));
+  }
+  std::vector<double> out;
+  for (std::size_t p = 0; p < poses.size(); ++p) {
+    double sum = 0;
+    for (Eigen::Index i = 0; i < moving.rows(); ++i) {
+      const PointIndex::Neighbour& nb = nbs[p][static_cast<std::size_t>(i)];
+      const Eigen::Vector3d d = poses[p].apply(Eigen::Vector3d(moving.row(i))) - index.points().row(nb.index).transpose();
+      const double r = std::min(std::abs(normals.row(nb.index).dot(d)) / poses[p].s, cap);
+      sum += r * r;
+    }
+    out.push_back(poses[p].s > 0 ? std::sqrt(sum / static_cast<double>(moving.rows()))
+                                 : std::numeric_limits<double>::infinity());
+  }
+  return out;
 }
 
 void check_inputs(const Positions& moving, const Positions& fixed, const IcpOptions& o) {
@@ -54,9 +80,10 @@ void check_inputs(const Positions& moving, const Positions& fixed, const IcpOpti
     throw UsageError("IcpOptions::trim_fraction must be in (0, 1], got " +
                      std::to_string(o.trim_fraction));
   if (o.max_iterations < 0 || o.coarse_iterations < 0 || o.polish_iterations < 0 ||
-      o.coarse_points < 3 || o.refine_best < 1 || !(o.tolerance >= 0))
+      o.plane_iterations < 0 || o.coarse_points < 3 || o.refine_best < 1 || !(o.tolerance >= 0) ||
+      o.refine_points < 0)
     throw UsageError(
-        "IcpOptions: iteration counts and tolerance must be >= 0, coarse_points "
+        "IcpOptions: iteration counts, point counts and tolerance must be >= 0, coarse_points "
         ">= 3 and refine_best >= 1");
 }
 
@@ -77,17 +104,28 @@ IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOp
   const PointIndex index(fixed);
   Positions mirrored = moving;
   mirrored.col(2) = -mirrored.col(2);
-  // Screening on an even-stride subsample (the whole set when it is small), no polish.
-  const Eigen::Index n = moving.rows(), k = std::min<Eigen::Index>(n, o.coarse_points);
-  Positions sub(k, 3), sub_mirrored(k, 3);
-  for (Eigen::Index i = 0; i < k; ++i) {
-    sub.row(i) = moving.row((i * n) / k);
-    sub_mirrored.row(i) = mirrored.row((i * n) / k);
-  }
+  // Even-stride subsets of moving (the whole set when it is small) and its mirror image.
+  const Eigen::Index n = moving.rows();
+  auto stride = [&](Eigen::Index size, Positions& out, Positions& out_mirrored) {
+    out.resize(size, 3);
+    out_mirrored.resize(size, 3);
+    for (Eigen::Index i = 0; i < size; ++i) {
+      out.row(i) = moving.row((i * n) / size);
+      out_mirrored.row(i) = mirrored.row((i * n) / size);
+    }
+  };
+  // Screening on a subsample of moving, no polish.
+  const Eigen::Index k0 = std::min<Eigen::Index>(n, o.coarse_points);
+  Positions screen, screen_mirrored;
+  stride(k0, screen, screen_mirrored);
+  // Refinement and scoring of the distinct screened poses: refine_points of moving, all of fixed.
+  const Eigen::Index k = o.refine_points > 0 ? std::min<Eigen::Index>(n, o.refine_points) : k0;
+  Positions sub, sub_mirrored;
+  stride(k, sub, sub_mirrored);
   std::vector<IcpRun> coarse(starts.size());
   std::vector<double> coarse_score(starts.size());
   for (std::size_t s = 0; s < starts.size(); ++s) {
-    coarse[s] = refine(sub, sub_mirrored, index, starts[s], o.coarse_iterations, 0, o);
+    coarse[s] = refine(screen, screen_mirrored, index, starts[s], o.coarse_iterations, 0, o);
     coarse_score[s] = coarse[s].transform.s > 0 ? coarse[s].rms / coarse[s].transform.s
                                                 : std::numeric_limits<double>::infinity();
   }
@@ -139,6 +177,9 @@ IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOp
   // even-stride subsets (×8 per stage, then all points). Each stage starts close to its
   // optimum, so the long creep of point-to-point ICP happens on few points and the full set
   // needs only a few passes.
+  Positions normals;  // of fixed, for the point-to-plane finish (estimated when first needed)
+  Similarity last_plane;  // the point-to-plane pose of the last finish (= its result unless
+                          // IcpOptions::plane_moves_poses is off)
   auto finish = [&](IcpRun run, int& spent) {
     for (Eigen::Index size = std::min<Eigen::Index>(n, 8 * k); k < n;
          size = std::min<Eigen::Index>(n, 8 * size)) {
@@ -151,6 +192,31 @@ IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOp
       spent += run.iterations;
       if (size == n) break;
     }
+    last_plane = run.transform;
+    if (o.plane_iterations > 0) {
+      if (normals.rows() == 0) normals = estimate_normals(index);
+      // Rotation and translation only: the point-to-point scale is kept (PlaneIcpOptions::fit_scale).
+      PlaneIcpOptions po;
+      po.max_iterations = o.plane_iterations;
+      po.tolerance = std::sqrt(o.tolerance);
+      // A stronger point-to-point anchor than the default: it stops ~0.8° short of the plane
+      // optimum on the bench torus (from 2° off), but with 0 or 0.01 the helmet of
+      // test_sync_independent (decimated to 3x) lost a bit — its fit is that sensitive to the pose.
+      po.point_weight = 0.05;
+      po.fit_scale = false;
+      const PlaneIcpResult p = refine_point_to_plane(moving, index, normals, run.transform, po);
+      spent += p.iterations;
+      // A slide along a near-symmetry is a few degrees (the torus: 2°); a bigger turn means the
+      // planes do not pin the rotation (a near-sphere: every turn slides it onto itself) and
+      // the point-to-point pose is kept.
+      if (rotation_angle(p.transform.R * run.transform.R.transpose()) <= o.plane_max_turn) {
+        last_plane = p.transform;
+        if (o.plane_moves_poses) {
+          run.transform = p.transform;
+          run.rms = detail::trimmed_rms(detail::nearest_all(moving, run.transform, index), o.trim_fraction);
+        }
+      }
+    }
     return run;
   };
 
@@ -158,7 +224,8 @@ IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOp
   best.starts_tried = static_cast<int>(starts.size());
   best.start = static_cast<int>(chosen[winner]);
   int spent = coarse[chosen[winner]].iterations + fine[winner].iterations;
-  const IcpRun final_run = finish(fine[winner], spent);
+  IcpRun final_run = finish(fine[winner], spent);
+  std::vector<Similarity> plane_poses{last_plane};  // winner, then each alternative kept
   if (o.alternative_ratio > 0) {
     std::vector<std::pair<double, std::size_t>> others;
     for (std::size_t c = 0; c < fine.size(); ++c) {
@@ -168,15 +235,39 @@ IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOp
     }
     std::stable_sort(others.begin(), others.end(),
                      [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::vector<std::size_t> finished{winner};
     for (const auto& [ratio, c] : others) {
       if (static_cast<int>(best.alternatives.size()) >= o.max_alternatives) break;
+      if (o.plane_iterations > 0 && o.plane_moves_poses) {
+        bool near = false;
+        for (std::size_t f : finished) near = near || close_poses(fine[c].transform, fine[f].transform, mf.rms_radius, 5.0);
+        if (near) continue;
+        finished.push_back(c);
+      }
       int unused = 0;
       const IcpRun alt = finish(fine[c], unused);
       // Finishing can bring a runner-up into the winner's basin: keep distinct poses only.
       bool duplicate = close_poses(alt.transform, final_run.transform, mf.rms_radius);
       for (const auto& a : best.alternatives)
         duplicate = duplicate || close_poses(alt.transform, a.transform, mf.rms_radius);
-      if (!duplicate) best.alternatives.push_back({alt.transform, alt.rms, ratio});
+      if (!duplicate) {
+        best.alternatives.push_back({alt.transform, alt.rms, ratio});
+        plane_poses.push_back(last_plane);
+      }
+    }
+    if (o.plane_iterations > 0 && !best.alternatives.empty()) {
+      // The finished poses are now accurate, and their point-to-plane scores tell a true
+      // near-symmetry (ratio ~1) from a pose that only the sample spacing made look as good as
+      // the winner: runner-ups more than alternative_ratio above the best plane score are
+      // dropped. The winner stays first (re-ranking it by plane score picked a turn of the Loop
+      // icosahedron of test_sync_independent whose vertex match failed).
+      const std::vector<Similarity>& poses = plane_poses;
+      const std::vector<double> sc = plane_scores(moving, index, normals, poses, o.trim_fraction);
+      const double top = std::max(*std::min_element(sc.begin(), sc.end()), 1e-300);
+      std::vector<IcpResult::Alternative> kept;
+      for (std::size_t i = 1; i < poses.size(); ++i)
+        if (sc[i] / top <= o.alternative_ratio) kept.push_back(best.alternatives[i - 1]);
+      best.alternatives = kept;
     }
   }
   best.transform = final_run.transform;

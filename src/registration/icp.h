@@ -33,6 +33,27 @@ struct IcpOptions {
   int coarse_iterations = 10;
   int coarse_points = 1000;
   int refine_best = 6;
+  /// Moving points (an even stride) the distinct screened poses are refined and scored on
+  /// (0 = the screening's coarse_points).
+  int refine_points = 0;
+  /// After the winner and the alternatives are finished on all points: up to this many
+  /// point-to-plane iterations of their rotation and translation (refine_point_to_plane with
+  /// fit_scale off, normals of fixed from its 12 nearest neighbours; 0 = none). Point-to-point ICP
+  /// stops short of the optimum where points must slide along the surface (a near surface of
+  /// revolution turning about its axis: ~2° off on a torus); the tangent planes take that slide
+  /// in a few steps. With it, runner-ups within 5° of a pose already finished are not finished
+  /// again (the finish merges such basins), and finished runner-ups whose truncated
+  /// point-to-plane score is more than alternative_ratio × the best are dropped: that score
+  /// tells a true near-symmetry (ratio ~1) from a pose that only the sample spacing made look as
+  /// good (the bench torus: 1.47×). The winner stays the point-to-point one.
+  int plane_iterations = 0;
+  /// The point-to-plane result is kept only if it turned the pose by at most this (radians);
+  /// otherwise the point-to-point pose stays (on a near-sphere the planes do not pin the
+  /// rotation and the refinement wanders: the Loop icosahedron of test_sync_independent).
+  double plane_max_turn = 3.0 * 3.14159265358979323846 / 180.0;
+  /// false: the point-to-plane poses only score (and prune) the runner-ups; the returned poses
+  /// stay the point-to-point ones, and runner-ups within 5° are not merged.
+  bool plane_moves_poses = true;
   /// After trimmed ICP converges, refit up to this many times on every pair within 3 × the median
   /// trimmed distance (0 disables): trimming discards good pairs too, and with noise alone that
   /// costs precision; far outliers and non-overlapping parts stay excluded.

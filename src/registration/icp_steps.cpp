@@ -160,6 +160,10 @@ IcpRun polish(const Positions& moving, const PointIndex& fixed, IcpRun run, int 
   return run;
 }
 
+double trimmed_rms(const std::vector<Neighbour>& nb, double trim) {
+  return rms_of(nb, closest_rows(nb, kept_count(nb.size(), trim)));
+}
+
 double median_kept_distance(const std::vector<Neighbour>& nb, double s, double trim) {
   const std::vector<std::uint32_t> kept = closest_rows(nb, kept_count(nb.size(), trim));
   return std::sqrt(nb[kept[kept.size() / 2]].squared_distance) / s;

@@ -39,6 +39,9 @@ IcpRun trimmed_icp(const Positions& moving, const PointIndex& fixed, const Simil
 IcpRun polish(const Positions& moving, const PointIndex& fixed, IcpRun run, int max_iterations,
               double trim, double tolerance);
 
+/// Trimmed RMS (fixed units) of the kept_count(n, trim) closest pairs.
+double trimmed_rms(const std::vector<Neighbour>& nb, double trim);
+
 /// Median of the trimmed pair distances, in moving's units (distance / s).
 double median_kept_distance(const std::vector<Neighbour>& nb, double s, double trim);
 
