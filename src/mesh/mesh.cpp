@@ -190,6 +190,13 @@ void validate_cage(const Cage& cage) {
                        std::to_string(t.num_faces()) + " faces");
 }
 
+Positions even_stride(const Positions& p, Eigen::Index count) {
+  if (p.rows() <= count) return p;
+  Positions out(count, 3);
+  for (Eigen::Index i = 0; i < count; ++i) out.row(i) = p.row((i * p.rows()) / count);
+  return out;
+}
+
 BoundingBox bounding_box(const Positions& p) {
   BoundingBox b;
   if (p.rows() == 0) {

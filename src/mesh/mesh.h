@@ -34,6 +34,10 @@ struct BoundingBox {
 };
 BoundingBox bounding_box(const Positions& p);
 
+/// At most `count` rows of `p` in an even stride (row (i · n) / count for i < count); all of them
+/// when there are no more than `count`.
+Positions even_stride(const Positions& p, Eigen::Index count);
+
 /// The paper's normalisation: the object is scaled so that its axis-aligned bounding box has a
 /// largest side of length 1 ("every object is scaled to a bounding box of length equal to 1").
 /// normalised = (p - center) * scale, with scale = 1 / largest side. All strengths (α), noise

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "mesh/mesh.h"
 #include "registration/icp_steps.h"
 #include "registration/initial_pose.h"
 #include "registration/plane_icp.h"
@@ -104,24 +105,13 @@ IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOp
   const PointIndex index(fixed);
   Positions mirrored = moving;
   mirrored.col(2) = -mirrored.col(2);
-  // Even-stride subsets of moving (the whole set when it is small) and its mirror image.
+  // Screening on an even-stride subsample of moving (the whole set when it is small), no polish.
   const Eigen::Index n = moving.rows();
-  auto stride = [&](Eigen::Index size, Positions& out, Positions& out_mirrored) {
-    out.resize(size, 3);
-    out_mirrored.resize(size, 3);
-    for (Eigen::Index i = 0; i < size; ++i) {
-      out.row(i) = moving.row((i * n) / size);
-      out_mirrored.row(i) = mirrored.row((i * n) / size);
-    }
-  };
-  // Screening on a subsample of moving, no polish.
   const Eigen::Index k0 = std::min<Eigen::Index>(n, o.coarse_points);
-  Positions screen, screen_mirrored;
-  stride(k0, screen, screen_mirrored);
+  const Positions screen = even_stride(moving, k0), screen_mirrored = even_stride(mirrored, k0);
   // Refinement and scoring of the distinct screened poses: refine_points of moving, all of fixed.
   const Eigen::Index k = o.refine_points > 0 ? std::min<Eigen::Index>(n, o.refine_points) : k0;
-  Positions sub, sub_mirrored;
-  stride(k, sub, sub_mirrored);
+  const Positions sub = even_stride(moving, k), sub_mirrored = even_stride(mirrored, k);
   std::vector<IcpRun> coarse(starts.size());
   std::vector<double> coarse_score(starts.size());
   for (std::size_t s = 0; s < starts.size(); ++s) {
@@ -183,12 +173,8 @@ IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOp
   auto finish = [&](IcpRun run, int& spent) {
     for (Eigen::Index size = std::min<Eigen::Index>(n, 8 * k); k < n;
          size = std::min<Eigen::Index>(n, 8 * size)) {
-      Positions stage(size, 3), stage_mirrored(size, 3);
-      for (Eigen::Index i = 0; i < size; ++i) {
-        stage.row(i) = moving.row((i * n) / size);
-        stage_mirrored.row(i) = mirrored.row((i * n) / size);
-      }
-      run = refine(stage, stage_mirrored, index, run.transform, o.max_iterations, o.polish_iterations, o);
+      run = refine(even_stride(moving, size), even_stride(mirrored, size), index, run.transform, o.max_iterations,
+                   o.polish_iterations, o);
       spent += run.iterations;
       if (size == n) break;
     }

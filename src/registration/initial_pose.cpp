@@ -30,7 +30,8 @@ std::vector<Eigen::Matrix3d> cube_rotations() {
   return out;
 }
 
-// Rotations G of the canonical (principal-axes) frame to try.
+}  // namespace
+
 std::vector<Eigen::Matrix3d> canonical_rotations(const Degeneracy& d, bool sign_flips) {
   std::vector<Eigen::Matrix3d> out;
   if (!sign_flips) {
@@ -69,8 +70,6 @@ std::vector<Eigen::Matrix3d> canonical_rotations(const Degeneracy& d, bool sign_
   }
   return out;
 }
-
-}  // namespace
 
 Moments moments_of(const Positions& p) {
   // Far outliers would dominate second moments, so only points within 3 × the median distance

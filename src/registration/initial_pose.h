@@ -35,4 +35,11 @@ Degeneracy degeneracy_of(const Eigen::Vector3d& ascending_moments, double gap = 
 std::vector<Similarity> moment_poses(const Moments& moving, const Moments& fixed, bool sign_flips,
                                      bool reflections);
 
+/// The rotations G of the canonical (principal-axes) frame moment_poses tries, identity first:
+/// only the identity without `sign_flips`; else the four proper sign patterns (None), 48 turns
+/// about the distinct axis with and without the half-turn reversing it (Axial), or the cube
+/// group and its copy turned 45° about a body diagonal (Isotropic). In the frame of a point set
+/// with principal axes A (det +1), G acts as A G Aᵀ.
+std::vector<Eigen::Matrix3d> canonical_rotations(const Degeneracy& d, bool sign_flips);
+
 }  // namespace cagemark

@@ -1,7 +1,6 @@
 #include "sync/synchronise.h"
 
 #include <algorithm>
-#include <Eigen/Geometry>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -109,42 +108,24 @@ Cage untagged(const Cage& c) {
 // Starts turned about the reference's principal axes, for the vertex match when no registration
 // pose closes it. A cage of revolution (the rook, the bishop: 24 segments) has an ICP minimum at
 // every segment step, and a turned start matches most vertices turned too (the grown matches
-// then close a turned correspondence on most rows). Axial moments: 47 turns 7.5° apart about
-// the distinct axis and the same with the axis reversed; distinct moments: the three half-turns;
-// isotropic: none (the rotation group is too large to screen this way).
+// then close a turned correspondence on most rows). The turns are those of the moment search
+// (canonical_rotations, identity left out): axial moments, 47 turns 7.5° apart about the distinct
+// axis and 48 with the axis reversed; distinct moments, the three half-turns; isotropic, none
+// (the rotation group is too large to screen this way).
 std::vector<Positions> turned_starts(const Positions& reference, const Similarity& pose) {
-  constexpr double kPi = 3.14159265358979323846;
-  constexpr int kTurns = 48;
   const Moments m = moments_of(reference);
   const Degeneracy d = degeneracy_of(m.moments);
-  std::vector<Eigen::Matrix3d> rotations;
-  if (d.kind == Degeneracy::Axial) {
-    const Eigen::Vector3d axis = m.axes.col(d.distinct), perp = m.axes.col((d.distinct + 1) % 3);
-    const Eigen::Matrix3d flip = Eigen::AngleAxisd(kPi, perp).toRotationMatrix();
-    for (int reversed = 0; reversed < 2; ++reversed)
-      for (int k = reversed ? 0 : 1; k < kTurns; ++k) {
-        const Eigen::Matrix3d turn = Eigen::AngleAxisd(2.0 * kPi * k / kTurns, axis).toRotationMatrix();
-        rotations.push_back(reversed ? Eigen::Matrix3d(turn * flip) : turn);
-      }
-  } else if (d.kind == Degeneracy::None) {
-    for (int a = 0; a < 3; ++a) rotations.push_back(Eigen::AngleAxisd(kPi, m.axes.col(a)).toRotationMatrix());
-  }
+  if (d.kind == Degeneracy::Isotropic) return {};
   const Similarity back = pose.inverse();
   std::vector<Positions> out;
-  for (const Eigen::Matrix3d& r : rotations) {
+  for (const Eigen::Matrix3d& g : canonical_rotations(d, /*sign_flips=*/true)) {
+    if (g.isIdentity()) continue;
+    const Eigen::Matrix3d r = m.axes * g * m.axes.transpose();
     Positions x = reference;
     for (Eigen::Index i = 0; i < x.rows(); ++i)
       x.row(i) = (m.centroid + r * (reference.row(i).transpose() - m.centroid)).transpose();
     out.push_back(back.apply(x));
   }
-  return out;
-}
-
-// At most `count` rows of `p`, an even stride (all of them when there are fewer).
-Positions strided(const Positions& p, Eigen::Index count) {
-  if (p.rows() <= count) return p;
-  Positions out(count, 3);
-  for (Eigen::Index i = 0; i < count; ++i) out.row(i) = p.row((i * p.rows()) / count);
   return out;
 }
 
@@ -302,6 +283,9 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       return symmetry_maps;
     };
     // Matches that came close but were not accepted, for the refits and other starts below.
+    // Dense candidates (over kDenseRows rows: level 3 of most cages) are not kept: the surface
+    // fit recovers them well, and refits cost seconds there and rarely close (the unmarked
+    // reference's refined vertices sit about a vertex spacing from the marked ones).
     struct Attempt {
       double fraction;
       VertexFit fit;
@@ -353,7 +337,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
           pose.tolerance = 1e-8;
           // An even stride of at most 5000 suspect vertices: as good a pose, at a fraction of the
           // nearest-neighbour queries on a dense suspect.
-          const IcpResult r = align_icp(strided(surf.vertices, 5000), rows * start_v, pose);
+          const IcpResult r = align_icp(even_stride(surf.vertices, 5000), rows * start_v, pose);
           if (r.transform.s > 0.8 && r.transform.s < 1.25) {
             VertexFit g = fit_to_vertices(rows, c.triangles, r.transform.inverse().apply(start_v), surf.vertices,
                                           surf.triangles, suspect_vertices, dense ? 4 : 8, o.match_fraction,
@@ -365,7 +349,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
         if (f.accepted) {
           best = std::move(f);
           res.level = name;
-        } else if (fraction > 0.45) {
+        } else if (fraction > 0.45 && !dense) {
           attempts.push_back({f.fraction, std::move(f), rows, c.triangles, name, variant_poses, start_v});
         }
         return fraction;
@@ -388,12 +372,6 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     // coincides on 97 % of the rows; failing that, the closest is matched from other starts.
     std::stable_sort(attempts.begin(), attempts.end(),
                      [](const Attempt& x, const Attempt& y) { return x.fraction > y.fraction; });
-    // Dense candidates (over kDenseRows rows: level 3 of most cages) are left to the surface fit,
-    // which recovers them well; the refits cost seconds there and rarely close (pose error
-    // against a vertex spacing that fine).
-    attempts.erase(std::remove_if(attempts.begin(), attempts.end(),
-                                  [](const Attempt& at) { return at.rows.rows() > kDenseRows; }),
-                   attempts.end());
     for (Attempt& at : attempts) {
       if (best.accepted && best.fraction >= 0.97) break;
       refit_vertices(at.rows, at.triangles, surf.vertices, surf.triangles, suspect_vertices, o.match_fraction,
