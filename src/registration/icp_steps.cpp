@@ -75,11 +75,15 @@ struct PoseShift {
 
 }  // namespace
 
-std::vector<Neighbour> nearest_all(const Positions& moving, const Similarity& t,
-                                   const PointIndex& fixed) {
+std::vector<Neighbour> nearest_all(const Positions& moving, const Similarity& t, const PointIndex& fixed,
+                                   const std::vector<Neighbour>* hints) {
   std::vector<Neighbour> nb(static_cast<std::size_t>(moving.rows()));
-  for (Eigen::Index i = 0; i < moving.rows(); ++i)
-    nb[static_cast<std::size_t>(i)] = fixed.nearest(t.apply(Eigen::Vector3d(moving.row(i))));
+  const bool hinted = hints && hints->size() == nb.size();
+  for (Eigen::Index i = 0; i < moving.rows(); ++i) {
+    const auto r = static_cast<std::size_t>(i);
+    const Eigen::Vector3d q = t.apply(Eigen::Vector3d(moving.row(i)));
+    nb[r] = hinted ? fixed.nearest(q, (*hints)[r].index) : fixed.nearest(q);
+  }
   return nb;
 }
 
@@ -102,7 +106,7 @@ IcpRun trimmed_icp(const Positions& moving, const PointIndex& fixed, const Simil
   while (run.iterations < max_iterations && run.rms > 0) {
     Similarity next;
     if (!fit_pairs(moving, fixed, nb, rows, next)) break;
-    std::vector<Neighbour> next_nb = nearest_all(moving, next, fixed);
+    std::vector<Neighbour> next_nb = nearest_all(moving, next, fixed, &nb);
     std::vector<std::uint32_t> next_rows = closest_rows(next_nb, keep);
     double rms = rms_of(next_nb, next_rows);
     ++run.iterations;
@@ -114,7 +118,7 @@ IcpRun trimmed_icp(const Positions& moving, const PointIndex& fixed, const Simil
     Similarity step = compose(next, run.transform.inverse());
     for (int k = 0; k < kMaxDoublings; ++k) {
       const Similarity further = compose(step, next);
-      std::vector<Neighbour> f_nb = nearest_all(moving, further, fixed);
+      std::vector<Neighbour> f_nb = nearest_all(moving, further, fixed, &next_nb);
       std::vector<std::uint32_t> f_rows = closest_rows(f_nb, keep);
       const double f_rms = rms_of(f_nb, f_rows);
       if (!(f_rms < rms)) break;
@@ -153,7 +157,7 @@ IcpRun polish(const Positions& moving, const PointIndex& fixed, IcpRun run, int 
     ++run.iterations;
     const double moved = shift(run.transform, next);
     run.transform = next;
-    nb = nearest_all(moving, run.transform, fixed);
+    nb = nearest_all(moving, run.transform, fixed, &nb);
     if (moved <= std::sqrt(tolerance)) break;
   }
   run.rms = rms_of(nb, closest_rows(nb, keep));

@@ -20,8 +20,10 @@ struct IcpRun {
 };
 
 /// Nearest fixed point of every moving row under t (#N entries, squared distances in fixed units).
-std::vector<Neighbour> nearest_all(const Positions& moving, const Similarity& t,
-                                   const PointIndex& fixed);
+/// `hints` (the pairs of a nearby pose, one per row) only speed the searches up
+/// (PointIndex::nearest with a hint): the result is the same.
+std::vector<Neighbour> nearest_all(const Positions& moving, const Similarity& t, const PointIndex& fixed,
+                                   const std::vector<Neighbour>* hints = nullptr);
 
 /// Number of pairs trimmed ICP keeps out of n: ceil(trim·n), at least min(3, n).
 std::size_t kept_count(std::size_t n, double trim);

@@ -66,6 +66,28 @@ PointIndex::Neighbour PointIndex::nearest(const Eigen::Vector3d& q) const {
   return {idx, d2};
 }
 
+PointIndex::Neighbour PointIndex::nearest(const Eigen::Vector3d& q, std::uint32_t hint) const {
+  if (hint >= size()) return nearest(q);
+  const Eigen::Vector3d h = impl_->points.row(static_cast<Eigen::Index>(hint)).transpose();
+  // Widened so that every point at the hint's distance is still visited in the search's own
+  // order (the first one met wins, as in nearest(q)); the hint itself lies inside the bound.
+  const double bound = (q - h).squaredNorm() * (1 + 1e-9) + 1e-300;
+  std::uint32_t idx = hint;
+  double d2 = bound;
+  nanoflann::KNNResultSet<double, std::uint32_t> rs(1);
+  rs.init(&idx, &d2);
+  rs.addPoint(bound, hint);
+  impl_->tree->findNeighbors(rs, q.data(), nanoflann::SearchParams());
+  if (d2 == bound) {  // nothing nearer than the bound: the hint, at its distance summed as nanoflann sums
+    d2 = 0;
+    for (Eigen::Index k = 0; k < 3; ++k) {
+      const double diff = q(k) - impl_->points(static_cast<Eigen::Index>(idx), k);
+      d2 += diff * diff;
+    }
+  }
+  return {idx, d2};
+}
+
 std::vector<PointIndex::Neighbour> PointIndex::nearest_k(const Eigen::Vector3d& q,
                                                          std::size_t k) const {
   k = std::min(k, size());

@@ -35,6 +35,11 @@ class PointIndex {
 
   /// The nearest indexed point to q.
   Neighbour nearest(const Eigen::Vector3d& q) const;
+  /// The same point as nearest(q), found faster when indexed point `hint` is near q (ICP
+  /// re-pairing after a small move: the last partner). The search starts bounded by the hint's
+  /// distance (slightly widened), which prunes every subtree farther away; the bound only
+  /// prunes, so the result, ties included, is exactly what nearest(q) returns.
+  Neighbour nearest(const Eigen::Vector3d& q, std::uint32_t hint) const;
   /// The min(k, N) nearest points to q, closest first.
   std::vector<Neighbour> nearest_k(const Eigen::Vector3d& q, std::size_t k) const;
   /// All points within Euclidean distance `radius` (not squared) of q, closest first.
