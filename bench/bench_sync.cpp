@@ -13,8 +13,9 @@
 //   SurfaceMoved/N  the same suspect rotated, scaled and moved (random similarity, seed 31):
 //              the registration's full moment search runs, and the torus's surface symmetry
 //              (a half-turn its cage does not share) gives pose trials in the fit.
-// Each iteration runs what `cagemark verify` runs after reading the files: correspond()
-// (synchronisation + the global affine fit) and extract(). Suspects are built once, outside the
+// Each iteration runs what `cagemark verify` runs after reading the files: verify_cage()
+// (synchronisation, the global affine fit, and extraction from the fitted cage and from each
+// alternative the synchronisation returned, the false-alarm probability corrected). Suspects are built once, outside the
 // timed loop. Reported: median of 3 repetitions (wall time, one thread); counters bits_matched,
 // registration_ms (step 2 of the last run) and poses (registration poses the surface fit tried).
 #include <benchmark/benchmark.h>
@@ -28,7 +29,7 @@
 
 #include "attacks/attacks.h"
 #include "attacks/tessellate.h"
-#include "pipeline/suspect.h"
+#include "pipeline/verify.h"
 #include "watermark/mark.h"
 
 using namespace cagemark;
@@ -66,10 +67,15 @@ struct Fixture {
   Bytes key = Bytes(32, 0x5a);
   std::map<std::string, Cage> suspects;
 
+  CageRecord record;
+
   Fixture() : original(torus(25, 25)), prepared(prepare_cage(original, WatermarkOptions{})), marked(original) {
     DetRng r(2007);
     for (auto& b : message) b = static_cast<std::uint8_t>(r.next_u64() & 1);
     marked.positions = embed_positions(original, prepared, message, key);
+    record.original = original;
+    record.plan = prepared.plan;
+    record.message = message;
   }
 
   const Cage& suspect(const std::string& kind, long triangles) {
@@ -111,21 +117,22 @@ void run(benchmark::State& state, const std::string& kind) {
   double registration_ms = 0;
   std::string level, mode;
   for (auto _ : state) {
-    const Correspondence c = correspond(f.original, s.topology, s.positions, Align::Affine);
-    const Extraction e = extract(f.prepared.plan, f.prepared.analysis, c.positions, f.key, f.message);
-    bits = e.bits_matched;
-    if (c.details.is_object()) {
-      level = c.details["level"].get<std::string>();
-      mode = c.details["mode"].get<std::string>();
+    const CageVerdict v =
+        verify_cage(f.record, f.prepared.analysis, s.topology, s.positions, f.key, Align::Affine, kDefaultThreshold);
+    bits = v.extraction.bits_matched;
+    const nlohmann::json& d = v.synchronisation;
+    if (d.is_object()) {
+      level = d["level"].get<std::string>();
+      mode = d["mode"].get<std::string>();
       // Step 2's share of the time, and how many registration poses the surface fit tried.
-      if (c.details.contains("timings_ms") && c.details["timings_ms"].contains("registration"))
-        registration_ms = c.details["timings_ms"]["registration"].get<double>();
-      if (c.details.contains("pose_trials") && !c.details["pose_trials"].empty())
-        poses = c.details["pose_trials"].size();
+      if (d.contains("timings_ms") && d["timings_ms"].contains("registration"))
+        registration_ms = d["timings_ms"]["registration"].get<double>();
+      if (d.contains("pose_trials") && !d["pose_trials"].empty()) poses = d["pose_trials"].size();
       // CAGEMARK_BENCH_DETAILS=1: the synchronisation report (timings_ms, level scores,
       // residuals) of every run on stderr, for profiling.
-      if (const char* d = std::getenv("CAGEMARK_BENCH_DETAILS"); d && *d == '1')
-        std::cerr << kind << "/" << state.range(0) << " bits " << e.bits_matched << " " << c.details.dump() << "\n";
+      if (const char* e = std::getenv("CAGEMARK_BENCH_DETAILS"); e && *e == '1')
+        std::cerr << kind << "/" << state.range(0) << " bits " << bits << " cages tried " << v.candidates_tried
+                  << " " << d.dump() << "\n";
     }
     benchmark::DoNotOptimize(bits);
   }
