@@ -20,6 +20,8 @@
 #   sub2+smooth3    2 subdivisions + 3 Laplacian smoothing steps (λ = 0.5)
 #   sub2+remesh     2 subdivisions + isotropic remeshing at the mean edge length
 #   sub2+tri+moved  2 subdivisions + triangulation + random rotation, scale and translation
+#   ...+moved       s3x, s1.3x and noise0.4% again, then moved (--similarity) and relabelled
+#                   (--reorder), as a copy from other tools would come
 #   limit2+tri      2 levels with every vertex on the limit surface (`subdivide --limit`)
 #   unmarked        the ORIGINAL cage, 2 subdivisions + triangulation: must be "not detected"
 set -euo pipefail
@@ -84,6 +86,9 @@ for spec in catmark_helmet:32:5ca1ab1e catmark_rook:32:5ca1ab1e catmark_bishop:3
   A sub2+smooth3 --subdivide 2 --smooth 3
   A sub2+remesh --subdivide 2 --remesh
   A sub2+tri+moved --subdivide 2 --triangulate --similarity --seed 5
+  A sub2+tri+s3x+moved --subdivide 2 --triangulate --simplify-to "$s3" --similarity --reorder --seed 5
+  A sub2+tri+s1.3x+moved --subdivide 2 --triangulate --simplify-to "$s13" --similarity --reorder --seed 5
+  A sub3+noise0.4%+moved --subdivide 3 --noise-sym 0.004 --similarity --reorder --seed 3
   "$CM" subdivide "$marked" "$TMP/$cage.limit.obj" --levels 2 --limit --triangulate > /dev/null
   run_case "$cage" "$bits" limit2+tri "$TMP/$cage.limit.obj" "$record" "$n"
   "$CM" subdivide "$src" "$TMP/$cage.unmarked.obj" --levels 2 --triangulate > /dev/null
