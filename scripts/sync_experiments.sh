@@ -25,24 +25,11 @@
 #   limit2+tri      2 levels with every vertex on the limit surface (`subdivide --limit`)
 #   unmarked        the ORIGINAL cage, 2 subdivisions + triangulation: must be "not detected"
 set -euo pipefail
-ROOT="$(cd "$(dirname "$0")/.." && pwd)"
-CM="${1:-$ROOT/build/tools/cagemark}"
-DATA="${2:-$ROOT/../shared/data/opensubdiv}"
-OUT="${3:-$ROOT/results/sync}"
-[ -x "$CM" ] || { echo "no cagemark executable at $CM (build first: scripts/build.sh)" >&2; exit 2; }
-[ -d "$DATA" ] || { echo "no data folder $DATA" >&2; exit 2; }
-mkdir -p "$OUT"
-TMP="$(mktemp -d)"
-trap 'rm -rf "$TMP"' EXIT
-printf 'cagemark-sync-experiments-key-v1' > "$TMP/key"
-chmod 600 "$TMP/key"
+source "$(dirname "$0")/sync_setup.sh"  # CM, DATA, OUT, TMP with the key, vertices()
 
 CSV="$OUT/experiments.csv"
 echo "cage,cage_vertices,bits,attack,suspect_vertices,detected,bits_matched,bits_total,correlation_percent,false_alarm_probability,level,mode,iterations,final_residual,sync_ms,verify_ms" > "$CSV"
 
-vertices() {  # vertex count of a mesh file, from `inspect --json`
-  "$CM" inspect "$1" --json | python3 -c 'import json,sys; print(json.load(sys.stdin)["cages"][0]["vertices"])'
-}
 
 run_case() {  # cage bits label suspect record
   local cage=$1 bits=$2 label=$3 suspect=$4 record=$5 n=$6

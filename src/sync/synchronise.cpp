@@ -33,6 +33,16 @@ constexpr std::uint64_t kReferenceSeed = 0x73796e632d726566ULL;  // "sync-ref"
 // Every registration pose (sync/pose_search.h) gets this many solves of the surface fit; the
 // lowest residual goes on.
 constexpr int kTrialSolves = 2;
+// Suspects with fewer vertices than kCoarseSuspect x the cage's get kPoseRounds pose rounds
+// after the surface fit (step 5). The helmet (72 vertices) simplified to 1.3x (94) and moved:
+// 3 of 8 random poses gave every bit without them, 8 of 8 with 2 or 3 rounds
+// (scripts/sync_pose_sweep.sh); dense suspects register precisely and skip them (their fits
+// are the costly ones).
+constexpr double kCoarseSuspect = 4.0;
+constexpr int kPoseRounds = 3;
+// ... and only when the first fit's residual is below this share of the bounding-box side (the
+// mark's strength α is 0.5 % of it): helmet, rook and bishop fits end at 0.02-0.2 %.
+constexpr double kRoundResidual = 0.004;
 // A vertex match is accepted when its matched RMS is below this share of the vertex spacing.
 constexpr double kVertexRms = 0.02;
 // Above this many refined vertices, no reweighted refits or other starts for the vertex match.
@@ -78,6 +88,7 @@ nlohmann::json SyncResult::to_json() const {
   j["vertex_residuals"] = vertex_residuals;
   j["matched_fraction"] = matched_fraction;
   if (!pose_trials.empty()) j["pose_trials"] = pose_trials;
+  if (pose_rounds > 0) j["pose_rounds"] = pose_rounds;
   if (tagged_residual > 0) j["surface_residuals"] = {{"tagged", tagged_residual}, {"untagged", untagged_residual}};
   if (!vertex_attempts.empty()) j["vertex_attempts"] = vertex_attempts;
   nlohmann::json s = nlohmann::json::object();
@@ -516,6 +527,26 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     const FitProblem problem{&win.mesh_rows, win.forward_rows, &win.triangles, &start, &smoothing};
     fr = fit_surface(problem, start, surf, index, field, suspect_vertices, fo);
   }
+  // Pose rounds for coarse suspects: the prior holds the cage at its start, i.e. at the
+  // registration's pose, and ICP's pose is biased on a suspect with few vertices (its facets
+  // cut chords under the smooth reference). Re-anchored at the similarity of the fitted cage
+  // and refitted, kPoseRounds times; the last fit is kept (its residual is no guide: the
+  // helmet's pose-ruined fits have the same residual as the right ones). Only when the fit is
+  // close (residual below kRoundResidual of the side): a fit farther off than the mark's own
+  // size gives a worse anchor than the registration (the Loop cage simplified to 3x and moved,
+  // residual 0.75 % of the side: 20/20 bits without rounds, 11/20 with them).
+  int round_solves = 0;
+  const double first_residual = fr.residuals[static_cast<std::size_t>(fr.best)] * poses[chosen].s / side;
+  if (static_cast<double>(surf.num_vertices()) < kCoarseSuspect * static_cast<double>(reference.positions.rows()) &&
+      first_residual < kRoundResidual) {
+    for (int round = 0; round < kPoseRounds; ++round) {
+      starts[chosen] = fit_similarity(reference.positions, fr.cage).apply(reference.positions);
+      const FitProblem problem{&win.mesh_rows, win.forward_rows, &win.triangles, &starts[chosen], &smoothing};
+      round_solves += fr.iterations;
+      fr = fit_surface(problem, starts[chosen], surf, index, field, suspect_vertices, fo);
+    }
+    res.pose_rounds = kPoseRounds;
+  }
   // Tools that ignore the cage's creases and corners (OpenMesh, most importers) make the smooth
   // surface of the same control points: for a tagged cage the winner's untagged twin is fitted
   // too, from the chosen pose, and the lower final residual (suspect units) wins.
@@ -530,6 +561,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     res.untagged_residual = theirs * poses[chosen].s / side;
     res.tagged_residual = mine * poses[chosen].s / side;
     if (theirs < mine) {
+      round_solves += fr.iterations;  // the tagged fit's solves, now not the kept one
       fr = std::move(other);
       res.level = win.name + " untagged";
     }
@@ -537,7 +569,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   res.registration = poses[chosen];
   const double fit_rel = res.registration.s / side;
   for (double r : fr.residuals) res.residuals.push_back(r * fit_rel);
-  res.iterations = fr.iterations;
+  res.iterations = round_solves + fr.iterations;
   const Positions cage = fr.cage;
   res.mode = "surface";
   res.timings_ms["fit"] = ms_since(t0);

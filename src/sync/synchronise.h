@@ -76,12 +76,16 @@ struct SyncResult {
   /// Surface fit from more than one registration pose (near-symmetric shapes): each pose's
   /// residual after its trial solves (relative to the bbox side), in pose order; the lowest won.
   std::vector<double> pose_trials;
+  /// Surface fit of a coarse suspect (fewer than 4 × the cage's vertices): the fits re-anchored
+  /// at the fitted cage's own pose after the first (0: none). `residuals` are the kept fit's;
+  /// `iterations` counts the solves of every fit of the chosen pose (rounds, untagged twin).
+  int pose_rounds = 0;
   /// Surface fit of a tagged cage: the final residual against the tagged winner and against its
   /// untagged twin (relative to the bbox side; 0 when not fitted); the lower one won.
   double tagged_residual = 0, untagged_residual = 0;
   std::map<std::string, double> timings_ms;  ///< registration, levels, fit, vertices, total
   /// {level, mode, iterations, residuals[], vertex_residuals[], matched_fraction, pose_trials[]
-  /// (when tried), scores{name:
+  /// (when tried), pose_rounds (when run), scores{name:
   /// mean_l1}, registration{scale, rotation_deg, translation[]}, timings_ms{...}}
   nlohmann::json to_json() const;
 };
