@@ -14,8 +14,9 @@
 //              the registration's full moment search runs, and the torus's surface symmetry
 //              (a half-turn its cage does not share) gives pose trials in the fit.
 // Each iteration runs what `cagemark verify` runs after reading the files: verify_cage()
-// (synchronisation, the global affine fit, and extraction from the fitted cage and from each
-// alternative the synchronisation returned, the false-alarm probability corrected). Suspects are built once, outside the
+// (synchronisation, the global affine fit, extraction from the fitted cage and from every
+// alternative vertex map of the correspondence — the cage's near-automorphisms — with the
+// false-alarm probability corrected for the maps tried). Suspects are built once, outside the
 // timed loop. Reported: median of 3 repetitions (wall time, one thread); counters bits_matched,
 // registration_ms (step 2 of the last run) and poses (registration poses the surface fit tried).
 #include <benchmark/benchmark.h>
@@ -66,8 +67,7 @@ struct Fixture {
   Cage marked;
   Bytes key = Bytes(32, 0x5a);
   std::map<std::string, Cage> suspects;
-
-  CageRecord record;
+  CageRecord record;  // what verify_cage reads: the original cage, the plan and the message
 
   Fixture() : original(torus(25, 25)), prepared(prepare_cage(original, WatermarkOptions{})), marked(original) {
     DetRng r(2007);

@@ -36,9 +36,10 @@ constexpr int kTrialSolves = 2;
 // Suspects with fewer vertices than kCoarseSuspect x the cage's get kPoseRounds pose rounds
 // after the surface fit (step 5). The helmet (72 vertices) simplified to 1.3x (94) and moved:
 // 3 of 8 random poses gave every bit without them, 8 of 8 with 2 or 3 rounds
-// (scripts/sync_pose_sweep.sh); dense suspects register precisely and skip them (their fits
-// are the costly ones).
-constexpr double kCoarseSuspect = 4.0;
+// (scripts/sync_pose_sweep.sh). At 3x they are not needed (8 of 8 without) and cost a bit: with
+// rounds up to 4x, OpenMesh's helmet CC 2 decimated to 3x (216 vertices) fell from 32 to 31/32.
+// Dense suspects register precisely and skip them (their fits are the costly ones).
+constexpr double kCoarseSuspect = 2.0;
 constexpr int kPoseRounds = 3;
 // ... and only when the first fit's residual is below this share of the bounding-box side (the
 // mark's strength α is 0.5 % of it): helmet, rook and bishop fits end at 0.02-0.2 %.

@@ -76,7 +76,7 @@ struct SyncResult {
   /// Surface fit from more than one registration pose (near-symmetric shapes): each pose's
   /// residual after its trial solves (relative to the bbox side), in pose order; the lowest won.
   std::vector<double> pose_trials;
-  /// Surface fit of a coarse suspect (fewer than 4 × the cage's vertices): the fits re-anchored
+  /// Surface fit of a coarse suspect (fewer than 2 × the cage's vertices): the fits re-anchored
   /// at the fitted cage's own pose after the first (0: none). `residuals` are the kept fit's;
   /// `iterations` counts the solves of every fit of the chosen pose (rounds, untagged twin).
   int pose_rounds = 0;
