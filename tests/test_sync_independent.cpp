@@ -340,7 +340,7 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkThenQuadricDecimationOfTheHelmetTo3x
 
 // KNOWN FAILURES (measured after the untagged-twin fit): the helmet decimated to 1.3x (94
 // vertices) 31/32 bits (detected; 18/32 before), three levels + 0.4 % noise 31/32 (detected;
-// 30/32 before); the rook decimated to 3x and 1.3x (2304, 998 vertices) 12 and 19/32 (14 and
+// 30/32 before); the rook decimated to 3x and 1.3x (2304, 998 vertices) 12 and 19/32 (1.3x:
 // 15/32 with the pose rounds of step 5, 13 Dec), three levels + noise 18/32. The rook's
 // registration poses (turns of a near surface of revolution) and its tagged and untagged fits
 // all leave residuals within 2-6 % of each other, so the fit residual does not decide between
