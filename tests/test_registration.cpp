@@ -335,6 +335,37 @@ TEST(Fits, RejectDegenerateInput) {
 
 // ---------------------------------------------------------------- ICP
 
+// The hinted search (ICP's re-pairing from the last partner) must return exactly the plain
+// search's neighbour, ties included: a 10×10×10 integer grid (queries at half-integers are
+// equidistant from 2, 4 or 8 points) plus random queries, hints near, far and out of range.
+TEST(PointIndex, HintedSearchReturnsThePlainSearchsNeighbour) {
+  Positions grid(1000, 3);
+  for (int i = 0; i < 1000; ++i) grid.row(i) << i % 10, (i / 10) % 10, i / 100;
+  const PointIndex index(grid);
+  DetRng rng(77);
+  int ties = 0;
+  for (int q = 0; q < 4000; ++q) {
+    Eigen::Vector3d x;
+    for (int k = 0; k < 3; ++k)
+      x(k) = q % 2 ? rng.uniform(-2, 11) : 0.5 * static_cast<double>(rng.next_u64() % 22) - 1;
+    const PointIndex::Neighbour plain = index.nearest(x);
+    // Even queries (on the half-integer lattice): the hint is the grid point at the rounded-up
+    // corner, often one of several equidistant nearest points; odd ones: any index, >= 1000 none.
+    auto corner = [&](int k) { return std::clamp(static_cast<int>(std::ceil(x(k))), 0, 9); };
+    const auto hint = q % 2 ? static_cast<std::uint32_t>(rng.next_u64() % 1100)
+                            : static_cast<std::uint32_t>(corner(0) + 10 * corner(1) + 100 * corner(2));
+    const PointIndex::Neighbour hinted = index.nearest(x, hint);
+    ASSERT_EQ(hinted.index, plain.index) << "query " << q << " hint " << hint;
+    ASSERT_EQ(hinted.squared_distance, plain.squared_distance) << "query " << q;
+    // The hint at the same distance as the answer: a tie the plain search resolved otherwise.
+    if (hint < 1000 && hint != plain.index &&
+        (x - grid.row(hint).transpose()).squaredNorm() == plain.squared_distance)
+      ++ties;
+  }
+  EXPECT_GT(ties, 20);  // the tie case was exercised
+}
+
+
 namespace {
 
 // Runs ICP on a random pose of `ref` with noise E (fraction of the size) and measures the error.
@@ -627,36 +658,6 @@ Positions torus_samples(std::uint64_t seed, int n) {
 double angle_between(const Similarity& a, const Similarity& b) { return rotation_angle(a.R * b.R.transpose()); }
 
 }  // namespace
-
-// The hinted search (ICP's re-pairing from the last partner) must return exactly the plain
-// search's neighbour, ties included: a 10×10×10 integer grid (queries at half-integers are
-// equidistant from 2, 4 or 8 points) plus random queries, hints near, far and out of range.
-TEST(PointIndex, HintedSearchReturnsThePlainSearchsNeighbour) {
-  Positions grid(1000, 3);
-  for (int i = 0; i < 1000; ++i) grid.row(i) << i % 10, (i / 10) % 10, i / 100;
-  const PointIndex index(grid);
-  DetRng rng(77);
-  int ties = 0;
-  for (int q = 0; q < 4000; ++q) {
-    Eigen::Vector3d x;
-    for (int k = 0; k < 3; ++k)
-      x(k) = q % 2 ? rng.uniform(-2, 11) : 0.5 * static_cast<double>(rng.next_u64() % 22) - 1;
-    const PointIndex::Neighbour plain = index.nearest(x);
-    // Even queries (on the half-integer lattice): the hint is the grid point at the rounded-up
-    // corner, often one of several equidistant nearest points; odd ones: any index, >= 1000 none.
-    auto corner = [&](int k) { return std::clamp(static_cast<int>(std::ceil(x(k))), 0, 9); };
-    const auto hint = q % 2 ? static_cast<std::uint32_t>(rng.next_u64() % 1100)
-                            : static_cast<std::uint32_t>(corner(0) + 10 * corner(1) + 100 * corner(2));
-    const PointIndex::Neighbour hinted = index.nearest(x, hint);
-    ASSERT_EQ(hinted.index, plain.index) << "query " << q << " hint " << hint;
-    ASSERT_EQ(hinted.squared_distance, plain.squared_distance) << "query " << q;
-    // The hint at the same distance as the answer: a tie the plain search resolved otherwise.
-    if (hint < 1000 && hint != plain.index &&
-        (x - grid.row(hint).transpose()).squaredNorm() == plain.squared_distance)
-      ++ties;
-  }
-  EXPECT_GT(ties, 20);  // the tie case was exercised
-}
 
 TEST(EstimateNormals, AreRadialOnASphere) {
   DetRng rng(77);
