@@ -16,6 +16,8 @@
 #include "pipeline/verify.h"
 #include "registration/transform.h"
 #include "sync/curvature.h"
+#include "sync/pose_search.h"
+#include "sync/sampling.h"
 #include "sync/surface.h"
 #include "sync/synchronise.h"
 #include "watermark/mark.h"
@@ -268,6 +270,51 @@ TEST(Tessellate, SubdivideTriangulateSimplifySmoothRemesh) {
 // ---------------------------------------------------------------------------------------------
 // Level detection and fit error on a generated cage.
 
+// Step 2's turn sweep (axial_poses) on a torus with three bumps about its axis: its surface
+// maps onto itself under turns of 120 degrees. From an ICP pose 35 degrees off, the three turns
+// come back, each within 0.3 degree of the truth (measured 0.02), untilted and unshifted, the
+// scale untouched. Without the turn search between the two refinements one turn stopped at
+// 2.4x the others' score (point-to-plane ICP barely slides along a turn); the copy is noise-free,
+// so its turns' scores differ by sampling noise only (1.2x, 1e-5 of the side), which the slack
+// of axial_poses keeps.
+TEST(Synchronise, TurnSweepFindsEveryTurnOfANearSymmetricSurface) {
+  Cage c = torus_cage(24, 12);
+  for (int i = 0; i < 24; ++i)
+    for (int j = 0; j < 12; ++j) {
+      const double u = 2 * kPi * i / 24, v = 2 * kPi * j / 12, r = 0.35 * (1 + 0.25 * std::cos(3 * u));
+      c.positions.row(i * 12 + j) << (1 + r * std::cos(v)) * std::cos(u), (1 + r * std::cos(v)) * std::sin(u), r * std::sin(v);
+    }
+  const Cage fine = triangulate_mesh(subdivide_mesh(c, 2));
+  const SurfaceMesh s = make_surface(fine.topology, fine.positions);
+  const TriangleIndex surface(s.vertices, s.triangles);
+  const Positions fixed = area_samples(s.vertices, s.triangles, 10000, 1);
+  Similarity truth;  // reference -> suspect
+  truth.R = Eigen::AngleAxisd(50 * kPi / 180, Eigen::Vector3d(0.3, -0.2, 0.93).normalized()).toRotationMatrix();
+  truth.s = 1.7;
+  truth.t = Eigen::Vector3d(0.3, -2, 5);
+  const Positions moving = truth.apply(area_samples(s.vertices, s.triangles, 3000, 2));
+  const Eigen::Matrix3d off = Eigen::AngleAxisd(35 * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  Similarity icp = truth.inverse();
+  icp.R = off * icp.R;
+  icp.t = off * icp.t;
+  const std::vector<Similarity> poses =
+      axial_poses(moving, {icp}, fixed, surface, bounding_box(s.vertices).largest_side());
+  ASSERT_EQ(poses.size(), 3u);
+  std::vector<bool> seen(3, false);
+  for (const Similarity& p : poses) {
+    const Similarity e = compose(p, truth);  // reference -> reference: a turn about z
+    EXPECT_NEAR(e.s, 1.0, 1e-12);
+    const double turn = std::atan2(e.R(1, 0), e.R(0, 0)) * 180 / kPi;
+    const int k = static_cast<int>(std::lround((turn < 0 ? turn + 360 : turn) / 120)) % 3;
+    const double err = std::abs(std::remainder(turn - 120.0 * k, 360.0));
+    EXPECT_LT(err, 0.3) << "turn " << turn;
+    EXPECT_LT(std::acos(std::min(1.0, e.R(2, 2))), 0.3 * kPi / 180) << "tilted";
+    EXPECT_LT(e.t.norm(), 0.005) << "shifted";
+    seen[static_cast<std::size_t>(k)] = true;
+  }
+  EXPECT_TRUE(seen[0] && seen[1] && seen[2]);
+}
+
 TEST(Synchronise, DetectsTheLevelOfExactRefinements) {
   const Marked m = mark(torus_cage(12, 8), 1);
   struct Case {
@@ -420,13 +467,35 @@ TEST(SyncVerify, SimplifiedThenMovedHelmetInEightPoses) {
   EXPECT_GE(full, 6u) << "bits per pose" << bits;
 }
 
+// The rook (768 vertices): its 8 crenels make 8 turns of its surface that fit a simplified
+// copy equally well, while its cage has no automorphism that verify's alternatives could undo a
+// turn with. The turn sweep of step 2 finds the 8 turns and the mark's blind judge picks one in
+// step 5. Before (13 Dec, scripts/sync_pose_sweep.sh with another key): every bit in 3 of 8
+// poses at 1.3x.
+TEST(SyncVerify, SimplifiedThenMovedRookInEightPoses) {
+  const std::string dir = std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv";
+  if (!std::filesystem::exists(dir)) GTEST_SKIP() << "shared data folder " << dir << " is absent";
+  const Marked m = mark(read_cage(dir + "/catmark_rook.obj").cage, 6);
+  std::string bits;
+  for (std::uint64_t seed = 41; seed < 49; ++seed) {
+    const CageVerdict v = verdict(m, simplified_moved(m, 1.3, seed));
+    EXPECT_EQ(v.extraction.bits_matched, 32u) << "seed " << seed;
+    EXPECT_TRUE(v.detected) << "seed " << seed;
+    const auto& judged = v.synchronisation["pose_judgements"];
+    EXPECT_GE(judged.size(), 8u) << "seed " << seed << ": the sweep should keep the 8 turns";
+    bits += " " + std::to_string(v.extraction.bits_matched);
+  }
+  std::printf("rook 1.3x moved, bits per pose:%s\n", bits.c_str());
+}
+
 // KNOWN FAILURE (measured): the same for the bishop (917 vertices, a near surface of
-// revolution), where the issue expects every bit in every pose. Measured here (13 Dec): 3x 32
-// 15 32 32 32 12 15 32, 1.3x 32 15 27 32 32 12 26 32 (180 s); scripts/sync_pose_sweep.sh,
-// another key: every bit in 1 of 8 poses at 3x, 4 of 8 at 1.3x. Registration keeps four poses
-// that may all be turned about the bishop's axis away from the truth (58.9, 13.5, 8.4 and 30.8
-// degrees for one 3x copy), and a turned cage fits the surface about as well as the right one
-// (docs/sync.md, "the rook's decimated failures are the pose").
+// revolution with one asymmetric feature, its mitre's slit), where the issue expects every bit
+// in every pose. Measured here (13 Dec, with the turn sweep and judge): 3x 32 32 32 18 32 32 32
+// 32, 1.3x 32 32 32 32 32 26 32 32 (before them: 3x 5 of 8, 1.3x 4 of 8 with every bit). In the
+// failing 3x pose the sweep's refined turns all score within 1-7 % of each other after the
+// point-to-plane refinement (which absorbs part of the mark's low frequencies at a wrong turn),
+// the truth 47 degrees from ICP's pose is no minimum of the sweep, and the fit needs its start
+// within a fraction of a degree of the truth (docs/sync.md).
 TEST(SyncVerify, DISABLED_SimplifiedThenMovedBishopInEightPoses) {
   const std::string dir = std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv";
   if (!std::filesystem::exists(dir)) GTEST_SKIP() << "shared data folder " << dir << " is absent";

@@ -340,28 +340,30 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkThenQuadricDecimationOfTheHelmetTo3x
 
 // KNOWN FAILURES (measured after the untagged-twin fit): the helmet decimated to 1.3x (94
 // vertices) 31/32 bits (detected; 18/32 before), three levels + 0.4 % noise 31/32 (detected;
-// 30/32 before); the rook decimated to 3x and 1.3x (2304, 998 vertices) 12 and 19/32 (1.3x:
-// 15/32 with the pose rounds of step 5, 13 Dec), three levels + noise 18/32. The rook's
-// registration poses (turns of a near surface of revolution) and its tagged and untagged fits
-// all leave residuals within 2-6 % of each other, so the fit residual does not decide between
-// them.
+// 30/32 before).
 TEST_F(IndependentSync, DISABLED_OpenMeshCatmullClarkThenQuadricDecimationOfTheHelmetTo1_3x) {
   openmesh_decimation_case(*this, "catmark_helmet", 1.3);
 }
 
-TEST_F(IndependentSync, DISABLED_OpenMeshCatmullClarkThenQuadricDecimationOfTheRook) {
+// The rook (a near surface of revolution whose 8 crenels are turns of its surface but not of its
+// cage) decimated to 3x and 1.3x (2304, 998 vertices): 12 and 15/32 until the turn sweep and the
+// mark's judge of step 2/5 (13 Dec); every bit since. Registration had kept turns 45 degrees
+// apart that all fit within 2-6 % of each other.
+TEST_F(IndependentSync, OpenMeshCatmullClarkThenQuadricDecimationOfTheRook) {
   openmesh_decimation_case(*this, "catmark_rook", 3.0);
   openmesh_decimation_case(*this, "catmark_rook", 1.3);
 }
 
 TEST_F(IndependentSync, DISABLED_OpenMeshThreeLevelsPlusNoiseOfTheHelmet) { openmesh_noise_case(*this, "catmark_helmet"); }
 
-TEST_F(IndependentSync, DISABLED_OpenMeshThreeLevelsPlusNoiseOfTheRook) { openmesh_noise_case(*this, "catmark_rook"); }
+// The rook's three levels + 0.4 % noise: 18/32 before the turn sweep and judge, 32/32 since.
+TEST_F(IndependentSync, OpenMeshThreeLevelsPlusNoiseOfTheRook) { openmesh_noise_case(*this, "catmark_rook"); }
 
-// KNOWN FAILURE (measured): other schemes on the triangulated marked cage, interpolating (modified
-// butterfly) and sqrt(3): 18 and 18/32 bits (16 and 14 before the untagged-twin fit). Neither surface is the cage's Catmull-Clark surface,
-// so the fit recovers a different cage; whether such a copy should count is a policy question.
-TEST_F(IndependentSync, DISABLED_OtherSchemesOnTheTriangulatedCage) {
+// Other schemes on the triangulated marked rook, interpolating (modified butterfly) and sqrt(3),
+// two levels each, relabelled and moved. Neither surface is the cage's Catmull-Clark surface,
+// yet the fit of the Catmull-Clark cage recovers every bit: the 18/32 measured before the turn
+// sweep and judge (13 Dec) were the rook's turn, not the scheme.
+TEST_F(IndependentSync, OtherSchemesOnTheTriangulatedCage) {
   const Mesh cage = read(embed(kData + "/catmark_rook.obj", "rook"));
   const Mesh bf = subdivide_tri<OpenMesh::Subdivider::Uniform::ModifiedButterflyT<TriMesh>>(cage, 2);
   const Mesh s3 = subdivide_tri<OpenMesh::Subdivider::Uniform::Sqrt3T<TriMesh>>(cage, 2);

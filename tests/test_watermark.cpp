@@ -167,6 +167,29 @@ TEST(Watermark, UnmarkedAndWrongKeyAreNotDetected) {
   EXPECT_LT(std::abs(mean), 12.0);  // 3 sigma of the mean of 60 draws (sigma 100/sqrt(32*60))
 }
 
+// The blind judge of synchronisation (decoding_confidence): ~1 for an intact mark, what the
+// decoder finds in noise for none (an unmarked noised copy, the mark read with wrong keys).
+TEST(Watermark, DecodingConfidenceTellsAMarkFromNoise) {
+  Cage c = torus(16, 10);
+  Prepared p = prepare_cage(c, WatermarkOptions{});
+  DetRng r(11);
+  const Bits msg = random_bits(r, 32);
+  const Positions m = embed_positions(c, p, msg, kKey);
+  const Bits any(32, 0);  // the confidence does not read the expected message
+  EXPECT_GT(decoding_confidence(p.plan, extract(p.plan, p.analysis, m, kKey, any), kKey), 0.95);
+  EXPECT_GT(decoding_confidence(p.plan, extract(p.plan, p.analysis, noise_paper(m, 0.01, r), kKey, any), kKey), 0.8);
+  double worst = 0;
+  for (int i = 0; i < 20; ++i) {
+    const Bytes other = r.bytes(16);
+    worst = std::max(worst, decoding_confidence(p.plan, extract(p.plan, p.analysis, m, other, any), other));
+    worst = std::max(worst, decoding_confidence(p.plan, extract(p.plan, p.analysis, noise_symmetric(c.positions, 0.002, r), kKey, any), kKey));
+  }
+  std::printf("confidence of no mark, worst of 40: %.3f\n", worst);
+  EXPECT_LT(worst, 0.7);
+  // No signal at all (the original itself): 0.
+  EXPECT_EQ(decoding_confidence(p.plan, extract(p.plan, p.analysis, c.positions, kKey, any), kKey), 0.0);
+}
+
 TEST(Watermark, SurvivesPaperAttacks) {
   Cage c = torus(20, 12);  // 240 vertices
   Prepared p = prepare_cage(c, WatermarkOptions{});

@@ -171,6 +171,14 @@ std::vector<Identifier::Group> Identifier::groups_for(const AssetMesh& mesh, con
   return groups;
 }
 
+CageJudge Identifier::judge_for(const ReferenceCage& ref) const {
+  try {
+    return mark_judge(ref.cage.plan, ref.analysis(options_.spectral), options_.key);
+  } catch (const RecordError&) {
+    return {};
+  }
+}
+
 void Identifier::try_group(const Group& g, const ReferenceCage& ref, std::shared_ptr<const ReferenceCage> keep,
                            const Correspondence& c, std::size_t mesh_index,
                            Identification& best) {
@@ -355,7 +363,8 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
       }
       if (all_far) {
         Try& first = plan.others.front();
-        first.c = correspond(first.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, true);
+        first.c = correspond(first.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, true,
+                             judge_for(*first.ref));
         ++plan.presynced;
         if (first.c.found) {
           std::vector<CageCandidate> more;
@@ -400,7 +409,8 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
       const double suspect_side = bounding_box(mesh.cage.positions).largest_side();
       for (std::size_t i = 0; i < plan.same_topology.size(); ++i) {
         Try& t = plan.same_topology[i];
-        t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align);
+        t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, true,
+                         judge_for(*t.ref));
         const Positions& rp = t.ref->cage.original.positions;
         double r = std::numeric_limits<double>::infinity();
         try {
@@ -437,7 +447,8 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
       MeshPlan& plan = plans[m];
       auto attempt = [&](Try& t, bool allow_sync) {
         if (t.c.positions.size() == 0)
-          t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, allow_sync);
+          t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, allow_sync,
+                           judge_for(*t.ref));
         if (!t.c.found) {
           if (best.verdict.correspondence.empty() && best.reason.empty() && !t.c.needs_synchronisation)
             best.reason = t.c.reason;

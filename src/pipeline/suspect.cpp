@@ -168,7 +168,7 @@ void add_symmetric_alternatives(const Cage& reference, const Positions& ordered,
 }  // namespace
 
 Correspondence correspond(const Cage& reference, const Topology& st, const Positions& sp,
-                          Align align, bool allow_synchronisation) {
+                          Align align, bool allow_synchronisation, const CageJudge& judge) {
   Correspondence c;
   const Topology& rt = reference.topology;
   Positions ordered;
@@ -213,7 +213,11 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
   if (c.method.empty()) {
     // Subdivided, tessellated, simplified, remeshed...: fit the reference cage to the surface.
     try {
-      SyncResult s = synchronise(reference, st, sp);
+      SyncOptions so;
+      const Align sync_align = align == Align::None ? Align::Similarity : align;
+      if (judge)
+        so.judge = [&](const Positions& cage) { return judge(global_fit(cage, reference.positions, sync_align)); };
+      SyncResult s = synchronise(reference, st, sp, so);
       ordered = std::move(s.cage);
       c.details = s.to_json();
       c.method = "synchronisation";

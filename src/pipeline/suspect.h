@@ -4,6 +4,7 @@
 /// or recovered after a relabelling and a change of pose (moment-based start + ICP with scale,
 /// then topology-guided matching); then the global fit that removes the pose (similarity) or any
 /// global linear deformation (affine — our extension; the paper registers rigidly).
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -37,15 +38,21 @@ struct Correspondence {
   bool needs_synchronisation = false;
 };
 
+/// Scores a candidate cage (reference vertex order, after the global fit): higher = a clearer
+/// mark. verify passes mark_judge (pipeline/verify.h).
+using CageJudge = std::function<double(const Positions&)>;
+
 /// `align` chooses the global fit once correspondence is known. A suspect that is neither the
 /// cage, a relabelled copy nor a welded copy of it (another vertex or face count, no consistent
 /// vertex map) is synchronised: the reference cage is fitted to it (paper Sec. 3.4) and the fitted cage is
 /// the correspondence. Align::None is then raised to Similarity, as for relabelled suspects.
 /// With `allow_synchronisation` off that costly last step is skipped (found = false,
 /// needs_synchronisation = true): 1:N identification tries the cheap candidates first.
+/// `judge` (optional) decides, in a synchronisation, between registration poses that fit the
+/// suspect equally well (SyncOptions::judge).
 Correspondence correspond(const Cage& reference, const Topology& suspect_topology,
                           const Positions& suspect_positions, Align align,
-                          bool allow_synchronisation = true);
+                          bool allow_synchronisation = true, const CageJudge& judge = {});
 
 /// A correspondence found against one reference, moved onto another reference cage of the same
 /// topology (variants of one base mesh): the suspect's cage in vertex order is the same, only

@@ -89,6 +89,14 @@ std::vector<Positions> marked_positions(const Record& record, const Bytes& key, 
   return out;
 }
 
+CageJudge mark_judge(const Plan& plan, const CageAnalysis& analysis, const Bytes& key) {
+  return [&plan, &analysis, &key](const Positions& cage) {
+    // The expected message only sets bits_matched, which the confidence does not read.
+    const Extraction e = extract(plan, analysis, cage, key, Bits(plan.bits, 0));
+    return decoding_confidence(plan, e, key);
+  };
+}
+
 CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
                         const Topology& st, const Positions& sp, const Bytes& key, Align align,
                         double threshold) {
@@ -97,7 +105,7 @@ CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
   v.cage_name = rec.label.empty() ? rec.original.name : rec.label;
   v.expected = rec.message;
   v.extraction.bits_total = rec.plan.bits;
-  Correspondence c = correspond(rec.original, st, sp, align);
+  Correspondence c = correspond(rec.original, st, sp, align, true, mark_judge(rec.plan, analysis, key));
   if (!c.found) {
     v.correspondence = "none";
     v.reason = c.reason;

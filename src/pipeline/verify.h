@@ -53,6 +53,11 @@ struct VerifyReport {
   nlohmann::json to_json() const;
 };
 
+/// The judge verify hands to correspond (CageJudge): the blind decoding confidence
+/// (decoding_confidence) of the mark extracted from a candidate cage. Blind, so the choice it
+/// makes needs no false-alarm correction; the plan, analysis and key must outlive it.
+CageJudge mark_judge(const Plan& plan, const CageAnalysis& analysis, const Bytes& key);
+
 /// Verifies one suspect mesh (already read) against one recorded cage. The analysis may be
 /// precomputed with analyse_for_plan (benches reuse it); it is checked against the digest.
 CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,

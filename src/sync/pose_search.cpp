@@ -1,10 +1,16 @@
 #include "sync/pose_search.h"
 
+#include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include "registration/icp.h"
 #include "registration/initial_pose.h"
+#include "registration/plane_icp.h"
+#include "registration/point_index.h"
 
 namespace cagemark {
 
@@ -12,6 +18,55 @@ namespace {
 // Registration poses whose ICP score is within this factor of the best are all returned (and
 // tried by the surface fit).
 constexpr double kAlternativeRatio = 1.25;
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kSweepSteps = 144;  // 2.5 degrees apart
+constexpr int kGoldenSteps = 16;  // a 5-degree bracket shrinks to 0.002 degrees
+constexpr Eigen::Index kSweepPoints = 1000;
+// Sweep minima within this factor of the best are refined (the grid's scores are those of
+// poses a little off in tilt and position: the rook's true turn scored 1.4x the best before
+// the refinement, within 2 % after it).
+constexpr std::size_t kSweepMinima = 16;
+constexpr int kWindow = 4;  // prominence over 10 degrees either side
+// Refined poses within this factor of the best are kept (the rook's 8 turns: within 2 %; the
+// next minimum, between crenels, 12 % or 3.3e-4 of the side above).
+constexpr double kTurnRatio = 1.1;
+constexpr std::size_t kMaxTurnPoses = 8;
+// ... or within this share of the side of it: a noise-free copy scores near 0, where 10 % is
+// sampling noise (the three-bump torus of test_sync: its turns within 1.2x, 1e-5 of the side).
+constexpr double kTurnSlack = 1e-4;
+constexpr double kCapShare = 0.02;  // distances capped at 2 % of the side (outliers, lost parts)
+
+// centre + R (x - centre) after `pose`: the pose turned by `angle` about the axis.
+Similarity turned(const Similarity& pose, const Eigen::Vector3d& centre, const Eigen::Vector3d& axis, double angle) {
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+  Similarity out = pose;
+  out.R = r * pose.R;
+  out.t = r * (pose.t - centre) + centre;
+  return out;
+}
+// Golden-section search of f on [a, b] (kGoldenSteps steps): the better of its last two points.
+template <class F>
+std::pair<double, double> golden(F&& f, double a, double b) {
+  const double g = (std::sqrt(5.0) - 1) / 2;
+  double c1 = b - g * (b - a), c2 = a + g * (b - a);
+  double f1 = f(c1), f2 = f(c2);
+  for (int it = 0; it < kGoldenSteps; ++it) {
+    if (f1 < f2) {
+      b = c2;
+      c2 = c1;
+      f2 = f1;
+      c1 = b - g * (b - a);
+      f1 = f(c1);
+    } else {
+      a = c1;
+      c1 = c2;
+      f1 = f2;
+      c2 = a + g * (b - a);
+      f2 = f(c2);
+    }
+  }
+  return f1 < f2 ? std::pair{c1, f1} : std::pair{c2, f2};
+}
 }  // namespace
 
 // Step 2: suspect → reference pose against one candidate surface. The suspect is first
@@ -57,6 +112,141 @@ std::vector<Similarity> initial_registration(const Positions& moving, const Posi
   for (const auto& alt : full.alternatives)
     if (plausible(alt.transform)) poses.push_back(compose(alt.transform, pre));
   return poses;
+}
+
+double surface_score(const Positions& points, const Similarity& pose, const TriangleIndex& surface, double cap) {
+  const Positions x = pose.apply(points);
+  std::vector<double> d(static_cast<std::size_t>(x.rows()));
+  tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, x.rows(), 64), [&](const tbb::blocked_range<Eigen::Index>& b) {
+    for (Eigen::Index i = b.begin(); i != b.end(); ++i)
+      d[static_cast<std::size_t>(i)] = std::min(surface.closest(x.row(i).transpose()).distance, cap);
+  });
+  double s = 0;
+  for (double v : d) s += v;
+  return d.empty() ? 0.0 : s / static_cast<double>(d.size());
+}
+
+std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& pose, const Eigen::Vector3d& centre,
+                                    const Eigen::Vector3d& axis, const TriangleIndex& surface, double cap,
+                                    std::size_t max_poses) {
+  const Positions x = pose.apply(points);
+  const Eigen::Index n = x.rows();
+  std::vector<std::uint32_t> hint(static_cast<std::size_t>(n), 0);
+  for (Eigen::Index i = 0; i < n; ++i) hint[static_cast<std::size_t>(i)] = surface.closest(x.row(i).transpose()).triangle;
+  std::vector<double> d(static_cast<std::size_t>(n));
+  // Each point's search starts from its triangle at the previous angle (the same answer, faster).
+  auto score = [&](double angle) {
+    const Eigen::Matrix3d r = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+    tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 64), [&](const tbb::blocked_range<Eigen::Index>& b) {
+      for (Eigen::Index i = b.begin(); i != b.end(); ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        const TriangleIndex::Hit h = surface.closest(centre + r * (x.row(i).transpose() - centre), hint[k]);
+        hint[k] = h.triangle;
+        d[k] = std::min(h.distance, cap);
+      }
+    });
+    double s = 0;
+    for (double v : d) s += v;  // serial, in index order: independent of the thread count
+    return n > 0 ? s / static_cast<double>(n) : 0.0;
+  };
+  const double step = 2 * kPi / kSweepSteps;
+  std::vector<double> grid(kSweepSteps);
+  for (int k = 0; k < kSweepSteps; ++k) grid[static_cast<std::size_t>(k)] = score(k * step);
+  // Grid minima, ranked by prominence: the lower of the highest scores within kWindow steps on
+  // either side, less the minimum's own. The turns of a near-symmetry are narrow deep dips;
+  // minima between them (the rook's crenels half a step apart) are shallow, and a raw score
+  // would rank them above far turns, which score a little worse while the pose is imperfect.
+  struct GridMinimum {
+    int k;
+    double prominence;
+  };
+  std::vector<GridMinimum> found;
+  auto at = [&](int k) { return grid[static_cast<std::size_t>(((k % kSweepSteps) + kSweepSteps) % kSweepSteps)]; };
+  for (int k = 0; k < kSweepSteps; ++k) {
+    const double here = at(k);
+    if (!(here <= at(k - 1) && here < at(k + 1))) continue;
+    double left = here, right = here;
+    for (int j = 1; j <= kWindow; ++j) {
+      left = std::max(left, at(k - j));
+      right = std::max(right, at(k + j));
+    }
+    found.push_back({k, std::min(left, right) - here});
+  }
+  std::stable_sort(found.begin(), found.end(),
+                   [](const GridMinimum& u, const GridMinimum& v) { return u.prominence > v.prominence; });
+  if (found.size() > max_poses) found.resize(max_poses);
+  std::vector<TurnedPose> minima;
+  for (const GridMinimum& m : found) {
+    const int k = m.k;
+    const double here = at(k);
+    const auto [arg, f] = golden(score, (k - 1) * step, (k + 1) * step);
+    const double best = f < here ? arg : k * step;
+    minima.push_back({turned(pose, centre, axis, best), std::min(f, here), best, m.prominence});
+  }
+  return minima;
+}
+
+std::vector<Similarity> axial_poses(const Positions& moving, const std::vector<Similarity>& icp_poses,
+                                    const Positions& fixed, const TriangleIndex& surface, double side) {
+  const Moments mf = moments_of(fixed);
+  const Degeneracy d = degeneracy_of(mf.moments);
+  if (d.kind != Degeneracy::Axial || icp_poses.empty()) return icp_poses;
+  const Eigen::Vector3d axis = mf.axes.col(d.distinct);
+  const Positions points = even_stride(moving, kSweepPoints);
+  const double cap = kCapShare * side;
+  // The axis as the suspect sees it under each pose: a pose that reverses it starts a sweep too.
+  std::vector<const Similarity*> from{&icp_poses.front()};
+  const Eigen::Vector3d first = icp_poses.front().R.transpose() * axis;
+  for (const Similarity& p : icp_poses)
+    if ((p.R.transpose() * axis).dot(first) < 0) {
+      from.push_back(&p);
+      break;
+    }
+  const PointIndex fixed_index(fixed);
+  const Positions normals = estimate_normals(fixed_index);
+  PlaneIcpOptions po;
+  po.fit_scale = false;  // the registration's scale stands; only the turn, tilt and shift move
+  po.max_iterations = 30;
+  // Each sweep turns a pose first refined in its own basin: the turn is about the reference's
+  // axis, and a pose still tilted or shifted there (ICP stopped early) scores every turn away
+  // from its start worse (the rook: 3 of its 8 turns crowded out by minima between crenels).
+  std::vector<TurnedPose> all;
+  for (const Similarity* p : from) {
+    const Similarity start = refine_point_to_plane(points, fixed_index, normals, *p, po).transform;
+    for (TurnedPose& t : sweep_turns(points, start, mf.centroid, axis, surface, cap, kSweepMinima))
+      all.push_back(std::move(t));
+  }
+  std::vector<std::pair<double, Similarity>> refined(all.size());
+  // Point-to-plane ICP barely slides along the turn (the planes hardly resist it), so the turn
+  // is searched again between two refinements: the sweep's turn was that of a pose tilted and
+  // shifted for another basin (the three-bump torus of test_sync: one of its three turns stopped
+  // at 2.4x the others' score without this, 1.2x with it).
+  tbb::parallel_for(std::size_t{0}, all.size(), [&](std::size_t i) {
+    const Similarity r = refine_point_to_plane(points, fixed_index, normals, all[i].pose, po).transform;
+    const double half = kPi / kSweepSteps;  // half a grid step either side
+    const auto [turn, f] = golden([&](double a) { return surface_score(points, turned(r, mf.centroid, axis, a), surface, cap); },
+                                  -half, half);
+    const Similarity t = f < surface_score(points, r, surface, cap) ? turned(r, mf.centroid, axis, turn) : r;
+    const Similarity r2 = refine_point_to_plane(points, fixed_index, normals, t, po).transform;
+    refined[i] = {surface_score(points, r2, surface, cap), r2};
+  });
+  std::stable_sort(refined.begin(), refined.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::vector<Similarity> out;
+  constexpr double kOneDegree = kPi / 180;
+  // ICP's own pose stays first while it scores with the best: the sweep only overrules it when
+  // it found a clearly better turn (the bishop); a shape with a discrete near-symmetry that
+  // happens to have two equal moments (the Loop icosahedron of test_sync_independent) keeps
+  // the pose the vertex match starts from, and the judge still sees every kept turn.
+  const double keep = refined.empty() ? 0.0 : kTurnRatio * refined.front().first + kTurnSlack * side;
+  if (!refined.empty() && surface_score(points, icp_poses.front(), surface, cap) <= keep) out.push_back(icp_poses.front());
+  for (const auto& [score, pose] : refined) {
+    if (out.size() >= kMaxTurnPoses || score > keep) break;
+    bool distinct = true;  // two sweeps (or neighbouring minima) may refine into one basin
+    for (const Similarity& o : out)
+      distinct = distinct && rotation_angle(o.R.transpose() * pose.R) > kOneDegree;
+    if (distinct) out.push_back(pose);
+  }
+  return out.empty() ? icp_poses : out;
 }
 
 }  // namespace cagemark

@@ -33,6 +33,8 @@ constexpr std::uint64_t kReferenceSeed = 0x73796e632d726566ULL;  // "sync-ref"
 // Every registration pose (sync/pose_search.h) gets this many solves of the surface fit; the
 // lowest residual goes on.
 constexpr int kTrialSolves = 2;
+// Poses whose trial residual is within this factor of the lowest are judged (SyncOptions::judge).
+constexpr double kJudgedResidual = 1.25;
 // Suspects with fewer vertices than kCoarseSuspect x the cage's get kPoseRounds pose rounds
 // after the surface fit (step 5). The helmet (72 vertices) simplified to 1.3x (94) and moved:
 // 3 of 8 random poses gave every bit without them, 8 of 8 with 2 or 3 rounds
@@ -89,6 +91,11 @@ nlohmann::json SyncResult::to_json() const {
   j["vertex_residuals"] = vertex_residuals;
   j["matched_fraction"] = matched_fraction;
   if (!pose_trials.empty()) j["pose_trials"] = pose_trials;
+  if (!pose_judgements.empty()) {
+    nlohmann::json pj = nlohmann::json::array();
+    for (double v : pose_judgements) pj.push_back(std::isfinite(v) ? nlohmann::json(v) : nlohmann::json());
+    j["pose_judgements"] = pj;
+  }
   if (pose_rounds > 0) j["pose_rounds"] = pose_rounds;
   if (tagged_residual > 0) j["surface_residuals"] = {{"tagged", tagged_residual}, {"untagged", untagged_residual}};
   if (!vertex_attempts.empty()) j["vertex_attempts"] = vertex_attempts;
@@ -244,6 +251,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   // ---- 2. registration against the level-2 surface ----------------------------------------
   t0 = Clock::now();
   const Positions moving = area_samples(surf.vertices, surf.triangles, o.registration_points, kSuspectSeed);
+  bool swept = false;  // the reference is a surface of revolution: poses from the turn sweep
   auto register_on = [&](const Cage& ref, const std::vector<LevelCandidate>& cs) {
     std::size_t base = cs.size() - 1;
     for (std::size_t c = 0; c < cs.size(); ++c)
@@ -253,7 +261,13 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     // An aligned suspect lies within ~the spacing of the target samples (plus the mark).
     const double spacing = std::sqrt(total_area(base_points, cs[base].triangles) /
                                      static_cast<double>(o.reference_points));
-    return initial_registration(moving, fixed, std::max(0.01 * side, 1.5 * spacing));
+    const std::vector<Similarity> icp = initial_registration(moving, fixed, std::max(0.01 * side, 1.5 * spacing));
+    // A surface of revolution: ICP stops wherever it started about the axis; the turn sweep
+    // finds the turns (axial_poses; other shapes keep the ICP poses).
+    if (degeneracy_of(moments_of(fixed).moments).kind != Degeneracy::Axial) return icp;
+    swept = true;
+    const TriangleIndex surface(base_points, cs[base].triangles);
+    return axial_poses(moving, icp, fixed, surface, side);
   };
   const std::vector<Similarity> poses = register_on(reference, cands);
   res.registration = poses.front();
@@ -511,6 +525,28 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       if (trials[p].residuals[static_cast<std::size_t>(trials[p].best)] <
           trials[chosen].residuals[static_cast<std::size_t>(trials[chosen].best)])
         chosen = p;
+    }
+    // A surface of revolution with an n-fold near-symmetry (the rook's crenels) fits every
+    // turn equally well, and its cage has no automorphism for verify's alternatives to undo the
+    // turn: the judge, when given, decides between the near-equal residuals. Other shapes keep
+    // the residual's choice (the helmet's turned pose is an automorphism of its cage, and
+    // judging its primary map alone chose worse: 5 of 8 moved 1.3x copies with every bit, at
+    // least 6 by the residual — SyncVerify.SimplifiedThenMovedHelmetInEightPoses).
+    if (o.judge && swept) {
+      double least = std::numeric_limits<double>::infinity();
+      for (const FitResult& t : trials) least = std::min(least, t.residuals[static_cast<std::size_t>(t.best)]);
+      double top = -std::numeric_limits<double>::infinity();
+      for (std::size_t p = 0; p < trials.size(); ++p) {
+        double v = std::numeric_limits<double>::quiet_NaN();
+        if (trials[p].residuals[static_cast<std::size_t>(trials[p].best)] <= kJudgedResidual * least) {
+          v = o.judge(trials[p].cage);
+          if (v > top) {
+            top = v;
+            chosen = p;
+          }
+        }
+        res.pose_judgements.push_back(v);
+      }
     }
     fr = std::move(trials[chosen]);
     if (fr.iterations == kTrialSolves && fo.max_iterations > kTrialSolves) {

@@ -14,7 +14,10 @@
 ///    Accepted when the residual is below 2 % of the bbox (a wrong order leaves far more).
 /// 2. Registration: `registration_points` area samples of the suspect are aligned onto area
 ///    samples of the reference's level-2 surface with align_icp (identity and principal-axes
-///    starts first; the full moment search with sign flips when those do not fit).
+///    starts first; the full moment search with sign flips when those do not fit). For a
+///    reference with an axis of revolution (two equal principal moments) the poses are then
+///    turned about that axis by a sweep of the surface distance (sync/pose_search.h,
+///    axial_poses): every turn that fits within 10 % of the best is kept.
 /// 3. Vertex fit by nearest neighbours grown over the edges (sync/vertex_match.h), when the
 ///    vertex count is within `vertex_count_tolerance` of a level's (relabelled or re-exported
 ///    refinements). Accepted only when the matched vertices coincide (RMS < 2 % of their spacing).
@@ -25,10 +28,13 @@
 /// 5. Surface fit (sync/fit.h, Eq. 12–14, plus the reverse term and a smoothness prior) of the
 ///    winner, from the registered reference cage, curvature by the normal cycle
 ///    (sync/curvature.h) over a ball of radius max(2 × the suspect's mean edge,
-///    `curvature_radius` × the candidate's mean edge).
+///    `curvature_radius` × the candidate's mean edge). Several registration poses: each gets
+///    two trial solves; the lowest residual goes on, or, for swept poses and with
+///    `SyncOptions::judge`, the judge's choice among the trials within 25 % of it.
 /// 6. The fitted cage is mapped into the reference's frame by the similarity that best maps it
 ///    onto the reference cage (Procrustes, now that every control point corresponds; it
 ///    replaces ICP's pose, which the mark itself biases).
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -58,6 +64,13 @@ struct SyncOptions {
   /// of strength α = 0.005 with LFF.
   double prior_fraction = 0.01;
   FitOptions fit;
+  /// Decides between registration poses whose trial fits leave residuals within 25 % of the
+  /// best (a surface with a near-symmetry its cage lacks: the rook's 8 crenels are turns of
+  /// the surface, not of the cage's vertices, and every turn fits as well). Called with each
+  /// such trial fit (the cage in the reference's vertex order, in the suspect's frame); the
+  /// highest value wins. Verify passes the mark's blind decoding confidence
+  /// (decoding_confidence). Empty: the lowest residual decides.
+  std::function<double(const Positions&)> judge;
 };
 
 struct SyncResult {
@@ -76,6 +89,9 @@ struct SyncResult {
   /// Surface fit from more than one registration pose (near-symmetric shapes): each pose's
   /// residual after its trial solves (relative to the bbox side), in pose order; the lowest won.
   std::vector<double> pose_trials;
+  /// With SyncOptions::judge and more than one pose: the judge's value of each pose's trial fit
+  /// (pose order; NaN where the residual was too high to be judged). The highest chose the pose.
+  std::vector<double> pose_judgements;
   /// Surface fit of a coarse suspect (fewer than 2 × the cage's vertices): the fits re-anchored
   /// at the fitted cage's own pose after the first (0: none). `residuals` are the kept fit's;
   /// `iterations` counts the solves of every fit of the chosen pose (rounds, untagged twin).
@@ -85,7 +101,7 @@ struct SyncResult {
   double tagged_residual = 0, untagged_residual = 0;
   std::map<std::string, double> timings_ms;  ///< registration, levels, fit, vertices, total
   /// {level, mode, iterations, residuals[], vertex_residuals[], matched_fraction, pose_trials[]
-  /// (when tried), pose_rounds (when run), scores{name:
+  /// and pose_judgements[] (null where not judged) when tried, pose_rounds (when run), scores{name:
   /// mean_l1}, registration{scale, rotation_deg, translation[]}, timings_ms{...}}
   nlohmann::json to_json() const;
 };

@@ -113,4 +113,18 @@ Extraction extract(const Plan& plan, const CageAnalysis& a, const Positions& sus
   return e;
 }
 
+double decoding_confidence(const Plan& plan, const Extraction& e, const Bytes& key) {
+  if (e.soft.empty()) return 0;
+  const Bits code = encode_message(plan, e.decoded, keyed_tables(plan, key));
+  if (code.size() != e.soft.size()) throw InternalError("decoding_confidence: code word and soft word differ in length");
+  double agree = 0, power = 0;
+  for (std::size_t i = 0; i < e.soft.size(); ++i) {
+    agree += e.soft[i] * (code[i] ? 1.0 : -1.0);
+    power += e.soft[i] * e.soft[i];
+  }
+  if (!(power > 0)) return 0;
+  const double n = static_cast<double>(e.soft.size());
+  return (agree / n) / std::sqrt(power / n);
+}
+
 }  // namespace cagemark

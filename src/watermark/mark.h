@@ -57,4 +57,13 @@ struct Extraction {
 Extraction extract(const Plan& plan, const CageAnalysis& analysis, const Positions& suspect,
                    const Bytes& key, const Bits& expected);
 
+/// Blind evidence of a mark, without the expected message: how well the soft code word agrees
+/// with the code word of its own decoded message, mean(soft · (±1 code word)) / RMS(soft), in
+/// [−1, 1]. An intact mark gives ~1; soft values of no mark give what the Viterbi decoder's best
+/// path finds in noise (measured 0.3-0.5). 0 for an all-zero soft word. A choice between
+/// candidates by it does not look at the expected message, so the chosen one's false-alarm
+/// probability needs no correction for the number compared (under the null hypothesis its bits
+/// are as independent of the expected message as any candidate's).
+double decoding_confidence(const Plan& plan, const Extraction& e, const Bytes& key);
+
 }  // namespace cagemark
