@@ -272,8 +272,8 @@ TEST(Tessellate, SubdivideTriangulateSimplifySmoothRemesh) {
 
 // Step 2's turn sweep (axial_poses) on a torus with three bumps about its axis: its surface
 // maps onto itself under turns of 120 degrees. From an ICP pose 35 degrees off, the three turns
-// come back, each within 0.3 degree of the truth (measured 0.02), untilted and unshifted, the
-// scale untouched. Without the turn search between the two refinements one turn stopped at
+// come back first, each within 0.3 degree of the truth (measured 0.02), untilted and unshifted,
+// the scale untouched; ICP's own pose comes last (kept for the judge). Without the turn search between the two refinements one turn stopped at
 // 2.4x the others' score (point-to-plane ICP barely slides along a turn); the copy is noise-free,
 // so its turns' scores differ by sampling noise only (1.2x, 1e-5 of the side), which the slack
 // of axial_poses keeps.
@@ -299,9 +299,11 @@ TEST(Synchronise, TurnSweepFindsEveryTurnOfANearSymmetricSurface) {
   icp.t = off * icp.t;
   const std::vector<Similarity> poses =
       axial_poses(moving, {icp}, fixed, surface, bounding_box(s.vertices).largest_side());
-  ASSERT_EQ(poses.size(), 3u);
+  ASSERT_EQ(poses.size(), 4u);  // the three turns, then ICP's pose (it scores worse: not first)
+  EXPECT_LT(rotation_angle(poses.back().R.transpose() * icp.R), 1e-12);
   std::vector<bool> seen(3, false);
-  for (const Similarity& p : poses) {
+  for (std::size_t i = 0; i < 3; ++i) {
+    const Similarity& p = poses[i];
     const Similarity e = compose(p, truth);  // reference -> reference: a turn about z
     EXPECT_NEAR(e.s, 1.0, 1e-12);
     const double turn = std::atan2(e.R(1, 0), e.R(0, 0)) * 180 / kPi;

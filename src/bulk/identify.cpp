@@ -172,11 +172,14 @@ std::vector<Identifier::Group> Identifier::groups_for(const AssetMesh& mesh, con
 }
 
 CageJudge Identifier::judge_for(const ReferenceCage& ref) const {
-  try {
-    return mark_judge(ref.cage.plan, ref.analysis(options_.spectral), options_.key);
-  } catch (const RecordError&) {
-    return {};
-  }
+  // Lazy: the reference's spectral analysis is computed only if a synchronisation asks.
+  return [this, &ref](const Positions& cage) {
+    try {
+      return mark_judge(ref.cage.plan, ref.analysis(options_.spectral), options_.key)(cage);
+    } catch (const RecordError&) {
+      return 0.0;  // a damaged record: no judgement (the decode reports it)
+    }
+  };
 }
 
 void Identifier::try_group(const Group& g, const ReferenceCage& ref, std::shared_ptr<const ReferenceCage> keep,

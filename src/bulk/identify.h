@@ -118,8 +118,9 @@ class Identifier {
   std::vector<Group> groups_for(const AssetMesh& mesh, const std::string& sha256, bool copies_only);
   std::shared_ptr<const ReferenceCage> reference(const CageCandidate& c);
   /// Decodes the suspect against one group once its correspondence is known.
-  /// mark_judge for a reference (the synchronisation's choice between equally fitting poses);
-  /// empty when its analysis cannot be computed (the decode reports that).
+  /// mark_judge for a reference (the synchronisation's choice between equally fitting poses),
+  /// computing its analysis on first use; 0 for every pose when that fails (the decode reports
+  /// it). `ref` must outlive the judge.
   CageJudge judge_for(const ReferenceCage& ref) const;
   void try_group(const Group& g, const ReferenceCage& ref, std::shared_ptr<const ReferenceCage> keep,
                  const Correspondence& c, std::size_t mesh_index, Identification& best);

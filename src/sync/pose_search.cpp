@@ -76,7 +76,9 @@ std::pair<double, double> golden(F&& f, double a, double b) {
 // flips, sweeps for symmetric shapes) runs unless the identity start fits to within `accept`. A pose
 // counts only with a plausible scale: trimmed ICP with scale can shrink the suspect onto a few
 // target points, where its RMS (in the target's units) is tiny too.
-std::vector<Similarity> initial_registration(const Positions& moving, const Positions& fixed, double accept) {
+std::vector<Similarity> initial_registration(const Positions& moving, const Positions& fixed, double accept,
+                                             bool* settled) {
+  if (settled) *settled = false;
   const Moments mm = moments_of(moving), mf = moments_of(fixed);
   Similarity pre;
   if (mm.rms_radius > 0 && mf.rms_radius > 0) {
@@ -99,8 +101,10 @@ std::vector<Similarity> initial_registration(const Positions& moving, const Posi
   // turned one may sit in a near-symmetric basin that fits as well (a wrong turn about the axis
   // of a surface of revolution leaves a small RMS), so any other pose gets the full search.
   constexpr double kTenDegrees = 10.0 * 3.14159265358979323846 / 180.0;
-  if (plausible(r.transform) && r.rms <= accept && rotation_angle(r.transform.R) < kTenDegrees)
+  if (plausible(r.transform) && r.rms <= accept && rotation_angle(r.transform.R) < kTenDegrees) {
+    if (settled) *settled = true;
     return {compose(r.transform, pre)};
+  }
   // The full search also returns the distinct poses that fit nearly as well: a surface can be
   // symmetric where its cage is not (the cage's vertices fall between each other's images), and
   // point distances cannot tell those poses apart. The surface fit decides (step 5).
@@ -238,14 +242,21 @@ std::vector<Similarity> axial_poses(const Positions& moving, const std::vector<S
   // happens to have two equal moments (the Loop icosahedron of test_sync_independent) keeps
   // the pose the vertex match starts from, and the judge still sees every kept turn.
   const double keep = refined.empty() ? 0.0 : kTurnRatio * refined.front().first + kTurnSlack * side;
-  if (!refined.empty() && surface_score(points, icp_poses.front(), surface, cap) <= keep) out.push_back(icp_poses.front());
+  const bool icp_leads = !refined.empty() && surface_score(points, icp_poses.front(), surface, cap) <= keep;
+  if (icp_leads) out.push_back(icp_poses.front());
+  auto distinct = [&](const Similarity& pose) {  // two sweeps or neighbouring minima may refine into one basin
+    for (const Similarity& o : out)
+      if (rotation_angle(o.R.transpose() * pose.R) <= kOneDegree) return false;
+    return true;
+  };
   for (const auto& [score, pose] : refined) {
     if (out.size() >= kMaxTurnPoses || score > keep) break;
-    bool distinct = true;  // two sweeps (or neighbouring minima) may refine into one basin
-    for (const Similarity& o : out)
-      distinct = distinct && rotation_angle(o.R.transpose() * pose.R) > kOneDegree;
-    if (distinct) out.push_back(pose);
+    if (distinct(pose)) out.push_back(pose);
   }
+  // ICP's poses still come last: the refinement can fit a wrong turn better than the right one
+  // (it absorbs part of the mark's low frequencies), and the judge may still prefer one of them.
+  for (const Similarity& p : icp_poses)
+    if (distinct(p)) out.push_back(p);
   return out.empty() ? icp_poses : out;
 }
 

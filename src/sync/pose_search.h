@@ -11,7 +11,10 @@ namespace cagemark {
 /// Poses (suspect -> reference) of the area samples `moving` against `fixed`: the first is the
 /// best; the others fit nearly as well (near-symmetric poses the surface fit decides between).
 /// `accept` is the RMS (reference units) under which a pose near the identity is taken at once.
-std::vector<Similarity> initial_registration(const Positions& moving, const Positions& fixed, double accept);
+/// `settled` (optional) is set when the identity start was accepted at once (an unmoved or
+/// merely shifted and scaled suspect: no moment search ran).
+std::vector<Similarity> initial_registration(const Positions& moving, const Positions& fixed, double accept,
+                                             bool* settled = nullptr);
 
 /// Mean distance of `points` (suspect units) mapped by `pose` to `surface` (reference units), each
 /// capped at `cap`. Deterministic (serial sum).
@@ -43,7 +46,9 @@ std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& p
 /// each first refined by point-to-plane ICP onto `fixed` (rotation and translation); the 16 most
 /// prominent minima of each sweep are refined the same way and scored again. Returns the
 /// distinct refined poses scoring within 10 % of the best, best first, at most 8 — ICP's own
-/// first pose leads while it scores within that too. On a surface with an n-fold
+/// first pose leads while it scores within that too — then every other distinct ICP pose (a
+/// judge may prefer one: the refinement can fit a wrong turn better than the right one, since
+/// it absorbs part of the mark's low frequencies). On a surface with an n-fold
 /// near-symmetry (the rook's 8 crenels) those are its turns, which no distance tells apart: the
 /// surface fit's judge decides (SyncOptions::judge). `surface` is the reference's level-2
 /// surface, `side` its bounding-box side (distances are capped at 2 % of it).

@@ -261,10 +261,15 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     // An aligned suspect lies within ~the spacing of the target samples (plus the mark).
     const double spacing = std::sqrt(total_area(base_points, cs[base].triangles) /
                                      static_cast<double>(o.reference_points));
-    const std::vector<Similarity> icp = initial_registration(moving, fixed, std::max(0.01 * side, 1.5 * spacing));
-    // A surface of revolution: ICP stops wherever it started about the axis; the turn sweep
-    // finds the turns (axial_poses; other shapes keep the ICP poses).
-    if (degeneracy_of(moments_of(fixed).moments).kind != Degeneracy::Axial) return icp;
+    bool settled = false;
+    const std::vector<Similarity> icp =
+        initial_registration(moving, fixed, std::max(0.01 * side, 1.5 * spacing), &settled);
+    // A moved suspect of a surface of revolution: ICP stops wherever it started about the axis;
+    // the turn sweep finds the turns (axial_poses). Other shapes keep the ICP poses, and so do
+    // suspects that settled from the identity start (unmoved: their turn is ICP's; the Loop
+    // icosahedron simplified to 1.3x, whose moments happen to be axial, lost 5 of its 14 bits
+    // to the sweep).
+    if (settled || degeneracy_of(moments_of(fixed).moments).kind != Degeneracy::Axial) return icp;
     swept = true;
     const TriangleIndex surface(base_points, cs[base].triangles);
     return axial_poses(moving, icp, fixed, surface, side);
