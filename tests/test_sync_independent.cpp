@@ -248,8 +248,9 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkOneLevelOfTheRook) {
 
 // KNOWN FAILURE (measured, not yet fixed): the same for the bishop, 31/32 (detected) quads and
 // 26/32 triangulated: its vertex match does not close (86-89 % matched) and the surface fit
-// (level 3 chosen) is one to six bits short. With the turn sweep and judge (13 Dec): 20/32 quads
-// (every judged turn 0.46-0.53: none is the mark's), 31/32 triangulated. Run with --gtest_also_run_disabled_tests.
+// (level 3 chosen) is one to six bits short. With the turn sweep and judge (13 Dec): quads 31/32
+// (13/32 before ICP's own poses were appended to the swept turns: every judged turn scored
+// 0.46-0.53, none the mark's), triangulated 32/32 — only the quads fail now. Run with --gtest_also_run_disabled_tests.
 TEST_F(IndependentSync, DISABLED_OpenMeshCatmullClarkOneLevelOfTheBishop) {
   const Mesh bishop = read(embed(kData + "/catmark_bishop.obj", "catmark_bishop"));
   openmesh_cc_case(*this, "catmark_bishop", 1, false, bishop);

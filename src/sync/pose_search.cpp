@@ -22,9 +22,10 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr int kSweepSteps = 144;  // 2.5 degrees apart
 constexpr int kGoldenSteps = 16;  // a 5-degree bracket shrinks to 0.002 degrees
 constexpr Eigen::Index kSweepPoints = 1000;
-// Sweep minima within this factor of the best are refined (the grid's scores are those of
-// poses a little off in tilt and position: the rook's true turn scored 1.4x the best before
-// the refinement, within 2 % after it).
+// The most prominent grid minima of each sweep are refined (the rook's 8 turns are its 8 most
+// prominent, 2.7-3.7e-4 of the side deep, the next 0.8e-4). Refinement matters: the grid
+// scores poses a little off in tilt and position (a far turn of the rook scored 1.3x the best
+// before it, within 2 % after it). 10 instead of 16 saved nothing measurable (run G).
 constexpr std::size_t kSweepMinima = 16;
 constexpr int kWindow = 4;  // prominence over 10 degrees either side
 // Refined poses within this factor of the best are kept (the rook's 8 turns: within 2 %; the
