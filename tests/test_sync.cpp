@@ -492,12 +492,13 @@ TEST(SyncVerify, SimplifiedThenMovedRookInEightPoses) {
 
 // KNOWN FAILURE (measured): the same for the bishop (917 vertices, a near surface of
 // revolution with one asymmetric feature, its mitre's slit), where the issue expects every bit
-// in every pose. Measured here (13 Dec, with the turn sweep and judge): 3x 32 32 32 18 32 32 32
-// 32, 1.3x 32 32 32 32 32 26 32 32 (before them: 3x 5 of 8, 1.3x 4 of 8 with every bit). In the
-// failing 3x pose the sweep's refined turns all score within 1-7 % of each other after the
-// point-to-plane refinement (which absorbs part of the mark's low frequencies at a wrong turn),
-// the truth 47 degrees from ICP's pose is no minimum of the sweep, and the fit needs its start
-// within a fraction of a degree of the truth (docs/sync.md).
+// in every pose. Measured here (14 Dec, 00:13, the committed code): 3x 32 32 32 32 32 32 32 32,
+// 1.3x 32 32 27 32 32 32 32 32 (before the turn sweep and judge: 3x 5 of 8, 1.3x 4 of 8 with
+// every bit; with the sweep but before ICP's poses were appended to it, 3x seed 44 gave 18:
+// its refined turns all scored within 1-7 % of each other — the point-to-plane refinement
+// absorbs part of the mark's low frequencies at a wrong turn — and the truth, 47 degrees from
+// ICP's pose, was no minimum of the sweep). Left: 1.3x, where the fit needs its start within a
+// fraction of a degree of the truth (docs/sync.md). Kept disabled for its 3 minutes.
 TEST(SyncVerify, DISABLED_SimplifiedThenMovedBishopInEightPoses) {
   const std::string dir = std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv";
   if (!std::filesystem::exists(dir)) GTEST_SKIP() << "shared data folder " << dir << " is absent";
