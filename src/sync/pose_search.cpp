@@ -45,6 +45,25 @@ Similarity turned(const Similarity& pose, const Eigen::Vector3d& centre, const E
   out.t = r * (pose.t - centre) + centre;
   return out;
 }
+// Mean distance of the points at(0..n-1) to `surface`, each capped at `cap`. With `hint`, each
+// point's search starts from its entry there (the same answer, faster) and leaves its triangle
+// there. The sum is serial, in index order: independent of the thread count.
+template <class At>
+double capped_mean(Eigen::Index n, At&& at, const TriangleIndex& surface, double cap, std::vector<std::uint32_t>* hint) {
+  std::vector<double> d(static_cast<std::size_t>(n));
+  tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 64), [&](const tbb::blocked_range<Eigen::Index>& b) {
+    for (Eigen::Index i = b.begin(); i != b.end(); ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      const TriangleIndex::Hit h = hint ? surface.closest(at(i), (*hint)[k]) : surface.closest(at(i));
+      if (hint) (*hint)[k] = h.triangle;
+      d[k] = std::min(h.distance, cap);
+    }
+  });
+  double s = 0;
+  for (double v : d) s += v;
+  return n > 0 ? s / static_cast<double>(n) : 0.0;
+}
+
 // Golden-section search of f on [a, b] (kGoldenSteps steps): the better of its last two points.
 template <class F>
 std::pair<double, double> golden(F&& f, double a, double b) {
@@ -121,14 +140,8 @@ std::vector<Similarity> initial_registration(const Positions& moving, const Posi
 
 double surface_score(const Positions& points, const Similarity& pose, const TriangleIndex& surface, double cap) {
   const Positions x = pose.apply(points);
-  std::vector<double> d(static_cast<std::size_t>(x.rows()));
-  tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, x.rows(), 64), [&](const tbb::blocked_range<Eigen::Index>& b) {
-    for (Eigen::Index i = b.begin(); i != b.end(); ++i)
-      d[static_cast<std::size_t>(i)] = std::min(surface.closest(x.row(i).transpose()).distance, cap);
-  });
-  double s = 0;
-  for (double v : d) s += v;
-  return d.empty() ? 0.0 : s / static_cast<double>(d.size());
+  return capped_mean(x.rows(), [&](Eigen::Index i) -> Eigen::Vector3d { return x.row(i).transpose(); }, surface, cap,
+                     nullptr);
 }
 
 std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& pose, const Eigen::Vector3d& centre,
@@ -138,21 +151,12 @@ std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& p
   const Eigen::Index n = x.rows();
   std::vector<std::uint32_t> hint(static_cast<std::size_t>(n), 0);
   for (Eigen::Index i = 0; i < n; ++i) hint[static_cast<std::size_t>(i)] = surface.closest(x.row(i).transpose()).triangle;
-  std::vector<double> d(static_cast<std::size_t>(n));
   // Each point's search starts from its triangle at the previous angle (the same answer, faster).
   auto score = [&](double angle) {
     const Eigen::Matrix3d r = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
-    tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 64), [&](const tbb::blocked_range<Eigen::Index>& b) {
-      for (Eigen::Index i = b.begin(); i != b.end(); ++i) {
-        const auto k = static_cast<std::size_t>(i);
-        const TriangleIndex::Hit h = surface.closest(centre + r * (x.row(i).transpose() - centre), hint[k]);
-        hint[k] = h.triangle;
-        d[k] = std::min(h.distance, cap);
-      }
-    });
-    double s = 0;
-    for (double v : d) s += v;  // serial, in index order: independent of the thread count
-    return n > 0 ? s / static_cast<double>(n) : 0.0;
+    return capped_mean(
+        n, [&](Eigen::Index i) -> Eigen::Vector3d { return centre + r * (x.row(i).transpose() - centre); }, surface,
+        cap, &hint);
   };
   const double step = 2 * kPi / kSweepSteps;
   std::vector<double> grid(kSweepSteps);
