@@ -7,8 +7,11 @@
 #     the test that made it, so ctest fails);
 #  4. runs every fuzz target for FUZZ_SECONDS (scripts/fuzz.sh, FUZZ_JOBS at a time), failing
 #     on any crash, sanitizer report, leak, timeout or out-of-memory.
-# -O1 with line tables only: the sanitizer build compiles about 2x faster than -O2 -g and keeps
-# symbolised stack traces (file:line); see docs/threat-model.md for the measured CI time.
+# -O2 with line tables only: symbolised stack traces (file:line) without full debug info. -O2,
+# not -O1: the suite under the sanitizers is dominated by the synchronisation tests (Eigen,
+# nanoflann and CGAL templates), which ran 1.2-2.6x faster at -O2 (measured 14 Dec: the turn
+# sweep test 9.0 -> 3.5 s, the hidden-symmetry test 73 -> 62 s, one core each), for a build a
+# few minutes longer; see docs/threat-model.md for the measured CI time.
 #
 # Usage: scripts/ci-hardening.sh   Environment: BUILD (default build-asan), FUZZ_SECONDS
 # (default 20), FUZZ_JOBS (default: the number of cores).
@@ -24,7 +27,7 @@ scripts/install-deps.sh --fuzz
 
 stage "sanitizer build in $BUILD"
 cmake -S . -B "$BUILD" -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only -DNDEBUG" \
+  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -gline-tables-only -DNDEBUG" \
   -DCAGEMARK_SANITIZE=ON -DCAGEMARK_FUZZ=ON -DCAGEMARK_BUILD_BENCH=OFF >/dev/null
 cmake --build "$BUILD" -j"$(nproc)"
 

@@ -20,6 +20,9 @@
 # The npm tools are installed on first use into a project-local prefix (never globally):
 # $CAGEMARK_TOOLS_PREFIX, default <build>/indep-tools, pinned versions below. The Khronos
 # validator goes through scripts/validate_gltf.sh ($CAGEMARK_VALIDATOR_PREFIX).
+# CAGEMARK_TEST_CASE_STRIDE=K (default 1): verify only every K-th suspect (the first included;
+# the others are listed as "skipped" in the matrix; every tool and every refusal still runs).
+# ctest sets 4 in the sanitizer build, where each verify takes several seconds.
 # Exit status: 0 every case passed, 1 a case failed, 77 (skip) when node/npm, draco_encoder or
 # the shared data are missing.
 set -uo pipefail
@@ -67,6 +70,9 @@ chmod 600 "$key"
 printf 'asset\ttool\tsetting\tverdict\tbits (per cage)\tcorrespondence\tnote\n' > matrix.tsv
 failures=0
 cases=0
+skipped=0
+stride=${CAGEMARK_TEST_CASE_STRIDE:-1}
+case $stride in '' | *[!0-9]* | 0) echo "CAGEMARK_TEST_CASE_STRIDE must be a positive integer, not '$stride'" >&2; exit 2 ;; esac
 
 # Sums up `cagemark verify --json` on stdin: "detected|bits|correspondence|reason", bits as
 # matched/total per recorded cage (space separated), reason the first one given.
@@ -90,6 +96,11 @@ row() { printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$@" >> matrix.tsv; }
 verify_case() {
   local asset=$1 tool=$2 setting=$3 suspect=$4 record=$5
   cases=$((cases + 1))
+  if [ $(((cases - 1) % stride)) -ne 0 ]; then
+    row "$asset" "$tool" "$setting" skipped - - "CAGEMARK_TEST_CASE_STRIDE=$stride"
+    skipped=$((skipped + 1))
+    return
+  fi
   if [ ! -s "$suspect" ]; then
     row "$asset" "$tool" "$setting" FAIL - - "the tool wrote no output (see $work/tools.log)"
     echo "FAIL $asset / $tool $setting: the tool wrote no output" >&2
@@ -290,7 +301,9 @@ for entry in "${obj_assets[@]}"; do
   done
 done
 
-echo "== $cases cases, $failures failure(s); matrix: $work/matrix.tsv"
+note=""
+[ "$stride" -gt 1 ] && note=" ($skipped not verified: CAGEMARK_TEST_CASE_STRIDE=$stride)"
+echo "== $cases cases$note, $failures failure(s); matrix: $work/matrix.tsv"
 [ $failures -eq 0 ] && exit 0
 echo "independent_tools: $failures failure(s)" >&2
 exit 1

@@ -1,21 +1,41 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# cagemark_test(<name> <libs...>): tests/<name>.cpp -> executable <name>, discovered by ctest.
-# Tests that need ../shared/data read CAGEMARK_SHARED_DATA and GTEST_SKIP() when it is absent.
+# cagemark_test(<name> <libs...> [COST <c>] [PROPERTIES <p> <v>...]): tests/<name>.cpp ->
+# executable <name>, discovered by ctest. Tests that need ../shared/data read
+# CAGEMARK_SHARED_DATA and GTEST_SKIP() when it is absent.
+# COST orders a fresh build's run: ctest starts the costliest tests first (it has no timings of
+# its own before the first run), so the long ones do not run alone at the end while the other
+# cores idle; the values are the measured seconds per test of the Release suite, rounded.
+# Under the sanitizers every test runs slower than in Release (the synchronisation tests 10-16x,
+# measured 14 Dec), so their time limit is 5x there, and the long robustness loops run every 4th
+# case (tests/case_subset.h; independent_tools: CAGEMARK_TEST_CASE_STRIDE).
+if(CAGEMARK_SANITIZE)
+  set(CAGEMARK_TEST_TIMEOUT 3000)
+else()
+  set(CAGEMARK_TEST_TIMEOUT 600)
+endif()
 function(cagemark_test name)
+  cmake_parse_arguments(PARSE_ARGV 1 T "" "COST" "PROPERTIES")
   if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp)
     return()
   endif()
+  if(NOT T_COST)
+    set(T_COST 0)
+  endif()
   add_executable(${name} ${name}.cpp)
-  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE ${T_UNPARSED_ARGUMENTS} GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     CAGEMARK_SHARED_DATA="${CAGEMARK_SHARED_DATA}"
     CAGEMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     CAGEMARK_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  if(CAGEMARK_SANITIZE)
+    target_compile_definitions(${name} PRIVATE CAGEMARK_SANITIZED)  # case_subset.h
+  endif()
   cagemark_warnings(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES TIMEOUT ${CAGEMARK_TEST_TIMEOUT} COST ${T_COST} ${T_PROPERTIES})
 endfunction()
 
 cagemark_test(test_core cagemark_core)
@@ -25,25 +45,32 @@ cagemark_test(test_spectral cagemark_spectral)
 cagemark_test(test_formats cagemark_formats)
 cagemark_test(test_subdiv cagemark_subdiv)
 cagemark_test(test_metrics cagemark_metrics)
-cagemark_test(test_registration cagemark_registration)
+cagemark_test(test_registration COST 10 cagemark_registration)
 cagemark_test(test_attacks cagemark_attacks)
 cagemark_test(test_watermark cagemark_watermark cagemark_attacks)
 cagemark_test(test_record cagemark_record)
 cagemark_test(test_pipeline cagemark_pipeline cagemark_formats)
 cagemark_test(test_cli cagemark_cli)
-cagemark_test(test_robustness cagemark_robustness)
+cagemark_test(test_robustness COST 5 cagemark_robustness)
 cagemark_test(test_usd cagemark_formats cagemark_pipeline)
-cagemark_test(test_gltf cagemark_cli cagemark_pipeline cagemark_formats)
-# The Khronos glTF-Validator on every glTF the glTF tests write: test_gltf runs with
-# CAGEMARK_GLTF_OUTPUTS set, then scripts/validate_gltf.sh (which installs the npm package
-# gltf-validator into this build's validator/ folder on first use) must find 0 errors.
-# Skipped (exit 77) where node/npm are missing.
+# The Khronos glTF-Validator on every glTF the glTF tests write: each test_gltf test keeps what
+# it wrote in gltf-outputs/<test name>/ (CAGEMARK_GLTF_OUTPUTS), then `gltf_validator` runs
+# scripts/validate_gltf.sh (which installs the npm package gltf-validator into this build's
+# validator/ folder on first use) on the folder and must find 0 errors. Fixtures order them:
+# `gltf_outputs_clean` empties the folder before any glTF test, `gltf_validator` runs after
+# all of them (ctest -R gltf_validator runs them too). Skipped (exit 77) where node/npm are
+# missing. (It used to run the whole of test_gltf a second time: 200 s more under the sanitizers.)
+set(CAGEMARK_GLTF_OUTPUTS ${CMAKE_CURRENT_BINARY_DIR}/gltf-outputs)
+cagemark_test(test_gltf cagemark_cli cagemark_pipeline cagemark_formats COST 30
+              PROPERTIES ENVIRONMENT CAGEMARK_GLTF_OUTPUTS=${CAGEMARK_GLTF_OUTPUTS}
+                         FIXTURES_REQUIRED gltf_outputs_clean FIXTURES_SETUP gltf_outputs)
 if(TARGET test_gltf)
+  add_test(NAME gltf_outputs_clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${CAGEMARK_GLTF_OUTPUTS})
+  set_tests_properties(gltf_outputs_clean PROPERTIES FIXTURES_SETUP gltf_outputs_clean)
   add_test(NAME gltf_validator
-           COMMAND sh -c "rm -rf \"$0\" && mkdir -p \"$0\" && { CAGEMARK_GLTF_OUTPUTS=\"$0\" \"$1\" > \"$0/test_gltf.log\" 2>&1 || { cat \"$0/test_gltf.log\"; exit 1; }; } && CAGEMARK_VALIDATOR_PREFIX=\"$2\" \"$3\" \"$0\""
-                   ${CMAKE_CURRENT_BINARY_DIR}/gltf-outputs $<TARGET_FILE:test_gltf>
-                   ${PROJECT_BINARY_DIR}/validator ${PROJECT_SOURCE_DIR}/scripts/validate_gltf.sh)
-  set_tests_properties(gltf_validator PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+           COMMAND ${PROJECT_SOURCE_DIR}/scripts/validate_gltf.sh ${CAGEMARK_GLTF_OUTPUTS})
+  set_tests_properties(gltf_validator PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900
+    FIXTURES_REQUIRED gltf_outputs ENVIRONMENT CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator)
 endif()
 # Tools we did not write (issue 3): marked real assets re-compressed by glTF-Transform, gltfpack
 # and Debian's draco_encoder/draco_decoder at 8-14 position bits, reordered, welded, deduplicated;
@@ -52,18 +79,25 @@ endif()
 # scripts/independent_tools.sh installs the pinned npm tools into this build's indep-tools/ on
 # first use; skipped (77) without node/npm, draco_encoder or the shared data. Matrix:
 # tests/independent-tools/matrix.tsv.
+# In the sanitizer build every 4th verify runs (CAGEMARK_TEST_CASE_STRIDE; all tools and
+# refusals still run): 129 sanitized verifies took 924 s of it.
 add_test(NAME independent_tools
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/independent_tools.sh $<TARGET_FILE:cagemark>
                  ${CMAKE_CURRENT_BINARY_DIR}/independent-tools)
-set_tests_properties(independent_tools PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 3000
-  ENVIRONMENT "CAGEMARK_SHARED_DATA=${CAGEMARK_SHARED_DATA};CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator")
-cagemark_test(test_sync cagemark_sync cagemark_pipeline cagemark_attacks)
+if(CAGEMARK_SANITIZE)
+  set(CAGEMARK_TOOLS_STRIDE 4)
+else()
+  set(CAGEMARK_TOOLS_STRIDE 1)
+endif()
+set_tests_properties(independent_tools PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 3000 COST 400
+  ENVIRONMENT "CAGEMARK_SHARED_DATA=${CAGEMARK_SHARED_DATA};CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator;CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TOOLS_STRIDE}")
+cagemark_test(test_sync COST 60 cagemark_sync cagemark_pipeline cagemark_attacks)
 # Independent subdividers (OpenMesh, tests/independent_subdiv.py) then `cagemark verify`.
-cagemark_test(test_sync_independent cagemark_cli cagemark_attacks cagemark_formats OpenMeshCore OpenMeshTools)
+cagemark_test(test_sync_independent COST 100 cagemark_cli cagemark_attacks cagemark_formats OpenMeshCore OpenMeshTools)
 
 # Hardening (issue 6): limits, the bad-input corpus, fuzz-finding replays, killed embeds, keys.
 cagemark_test(test_limits cagemark_cli)
-cagemark_test(test_bad_corpus cagemark_cli)
+cagemark_test(test_bad_corpus COST 10 cagemark_cli)
 cagemark_test(test_fuzz_replay cagemark_formats cagemark_record)
 cagemark_test(test_kill_embed cagemark_cli)
 cagemark_test(test_security cagemark_cli)
@@ -79,7 +113,7 @@ if(CAGEMARK_FUZZ)
   add_subdirectory(${PROJECT_SOURCE_DIR}/fuzz ${PROJECT_BINARY_DIR}/fuzz)
 endif()
 cagemark_test(test_registry cagemark_registry cagemark_attacks cagemark_pipeline)
-cagemark_test(test_bulk cagemark_cli cagemark_bulk cagemark_attacks)
+cagemark_test(test_bulk COST 10 cagemark_cli cagemark_bulk cagemark_attacks)
 cagemark_test(test_identify cagemark_pipeline cagemark_formats cagemark_attacks)
 if(TARGET test_bulk)
   add_dependencies(test_bulk cagemark)  # the concurrency test runs two real processes

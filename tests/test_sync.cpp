@@ -9,6 +9,7 @@
 
 #include "attacks/attacks.h"
 #include "attacks/tessellate.h"
+#include "case_subset.h"
 #include "core/error.h"
 #include "formats/cage_io.h"
 #include "metrics/distortion.h"
@@ -439,6 +440,7 @@ TEST(SyncVerify, SimplifiedSuspectOfACageWithAHiddenSurfaceSymmetry) {
     const Reordered r = reorder(s.topology, s.positions, rng);
     s.topology = r.topology;
     s.positions = pose == 0 ? r.positions : random_similarity(rng, 1.0).apply(r.positions);
+    if (!cagemark_test::run_case(static_cast<std::size_t>(pose))) continue;  // sanitizer build: pose 0
     const Extraction e = verify_suspect(m, s);
     EXPECT_EQ(e.bits_matched, 32u) << "pose " << pose;
     EXPECT_LT(e.false_alarm_probability, 1e-9) << "pose " << pose;
@@ -456,17 +458,19 @@ TEST(SyncVerify, SimplifiedThenMovedHelmetInEightPoses) {
   const std::string dir = std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv";
   if (!std::filesystem::exists(dir)) GTEST_SKIP() << "shared data folder " << dir << " is absent";
   const Marked m = mark(read_cage(dir + "/catmark_helmet.obj").cage, 6);
-  std::size_t full = 0, least = 32;
+  std::size_t full = 0, least = 32, ran = 0;
   std::string bits;
   for (std::uint64_t seed = 41; seed < 49; ++seed) {
+    if (!cagemark_test::run_case(seed - 41)) continue;  // the sanitizer build: seeds 41 and 45
     const CageVerdict v = verdict(m, simplified_moved(m, 1.3, seed));
     EXPECT_EQ(v.correspondence, "synchronisation") << "seed " << seed;
     full += v.extraction.bits_matched == 32u;
     least = std::min(least, v.extraction.bits_matched);
     bits += " " + std::to_string(v.extraction.bits_matched);
+    ++ran;
   }
   EXPECT_GE(least, 30u) << "bits per pose" << bits;
-  EXPECT_GE(full, 6u) << "bits per pose" << bits;
+  if (ran == 8) EXPECT_GE(full, 6u) << "bits per pose" << bits;
 }
 
 // The rook (768 vertices): its 8 crenels make 8 turns of its surface that fit a simplified
@@ -480,6 +484,7 @@ TEST(SyncVerify, SimplifiedThenMovedRookInEightPoses) {
   const Marked m = mark(read_cage(dir + "/catmark_rook.obj").cage, 6);
   std::string bits;
   for (std::uint64_t seed = 41; seed < 49; ++seed) {
+    if (!cagemark_test::run_case(seed - 41)) continue;  // the sanitizer build: seeds 41 and 45
     const CageVerdict v = verdict(m, simplified_moved(m, 1.3, seed));
     EXPECT_EQ(v.extraction.bits_matched, 32u) << "seed " << seed;
     EXPECT_TRUE(v.detected) << "seed " << seed;

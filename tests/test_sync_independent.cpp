@@ -21,12 +21,14 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "attacks/attacks.h"
+#include "case_subset.h"
 #include "cli.h"
 #include "core/file_io.h"
 #include "core/prf.h"
@@ -151,7 +153,16 @@ class IndependentSync : public ::testing::Test {
     cli({"verify", suspect, "--record", p(name + ".rec"), "--key-file", key, "--json"}, &out);
     return out.empty() ? nlohmann::json::object() : nlohmann::json::parse(out);
   }
+  // Whether the test's next case runs (all of them, except every 4th in the sanitizer build:
+  // case_subset.h).
+  bool next_case(const std::string& what) {
+    if (cases.next()) return true;
+    std::printf("sanitizer build: case %zu skipped (every %zuth runs): %s\n", cases.seen() - 1,
+                cagemark_test::case_stride(), what.c_str());
+    return false;
+  }
   void expect_detected(const std::string& suspect, const std::string& name, int bits, const std::string& what) {
+    if (!next_case(what)) return;
     const nlohmann::json j = verify(suspect, name);
     ASSERT_TRUE(j.contains("cages")) << what << ": " << j.dump();
     const auto& c = j["cages"][0];
@@ -169,6 +180,7 @@ class IndependentSync : public ::testing::Test {
 
   fs::path dir;
   std::string key;
+  cagemark_test::CaseCounter cases;
 };
 
 PolyMesh catmull_clark(const Mesh& cage, int levels) {
@@ -444,6 +456,7 @@ TEST_F(IndependentSync, UnmarkedSubdividedOriginalIsNotDetected) {
       files.push_back(p(std::string(name) + "_unmarked.glb"));
     }
     for (const std::string& f : files) {
+      if (!next_case(f)) continue;
       const nlohmann::json j = verify(f, name);
       ASSERT_TRUE(j.contains("cages")) << j.dump();
       EXPECT_FALSE(j["detected"].get<bool>()) << f;

@@ -1,0 +1,39 @@
+#pragma once
+/// \file case_subset.h
+/// The sanitizer build (CMake option CAGEMARK_SANITIZE) runs every test of the suite, but under
+/// ASan + UBSan the synchronisation code runs 10-16x slower than in Release (measured 14 Dec:
+/// IndependentSync.OpenMeshCatmullClarkTwoLevelsOfRookAndBishop 46 s in Release, 742 s under
+/// the sanitizers at -O2). There, the long robustness tests that repeat one verify over many
+/// suspects (poses, levels, tools) run every kSanitizerCaseStride-th of their cases, the first
+/// included: the cases differ in data and pose, not in the code they run, and the Release stage
+/// runs them all. CAGEMARK_TEST_ALL_CASES=1 runs every case under the sanitizers too.
+#include <cstddef>
+#include <cstdlib>
+
+namespace cagemark_test {
+
+constexpr std::size_t kSanitizerCaseStride = 4;
+
+/// The stride between the cases that run: 1 (all) except in the sanitizer build.
+inline std::size_t case_stride() {
+#ifdef CAGEMARK_SANITIZED
+  const char* all = std::getenv("CAGEMARK_TEST_ALL_CASES");
+  if (!(all && all[0] == '1' && all[1] == '\0')) return kSanitizerCaseStride;
+#endif
+  return 1;
+}
+
+/// Whether case `index` (0-based, in the test's own order) runs in this build.
+inline bool run_case(std::size_t index) { return index % case_stride() == 0; }
+
+/// Counts a test's cases in order: `next()` is run_case(0), run_case(1), ... on each call.
+class CaseCounter {
+ public:
+  bool next() { return run_case(seen_++); }
+  std::size_t seen() const { return seen_; }
+
+ private:
+  std::size_t seen_ = 0;
+};
+
+}  // namespace cagemark_test
