@@ -6,7 +6,8 @@ include(GoogleTest)
 # CAGEMARK_SHARED_DATA and GTEST_SKIP() when it is absent.
 # COST orders a fresh build's run: ctest starts the costliest tests first (it has no timings of
 # its own before the first run), so the long ones do not run alone at the end while the other
-# cores idle; the values are the measured seconds per test of the Release suite, rounded.
+# cores idle; a value is roughly the Release seconds of the executable's longest tests (all the
+# tests of one executable share it).
 # Under the sanitizers every test runs slower than in Release (the synchronisation tests 10-16x,
 # measured 14 Dec), so their time limit is 5x there, and the long robustness loops run every 4th
 # case (tests/case_subset.h; independent_tools: CAGEMARK_TEST_CASE_STRIDE).
@@ -79,8 +80,8 @@ endif()
 # scripts/independent_tools.sh installs the pinned npm tools into this build's indep-tools/ on
 # first use; skipped (77) without node/npm, draco_encoder or the shared data. Matrix:
 # tests/independent-tools/matrix.tsv.
-# In the sanitizer build every 4th verify runs (CAGEMARK_TEST_CASE_STRIDE; all tools and
-# refusals still run): 129 sanitized verifies took 924 s of it.
+# In the sanitizer build every 4th verify runs (CAGEMARK_TEST_CASE_STRIDE; every tool and
+# refusal still runs): the test took 924 s there with all 125 verifies, 735 s with 37.
 add_test(NAME independent_tools
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/independent_tools.sh $<TARGET_FILE:cagemark>
                  ${CMAKE_CURRENT_BINARY_DIR}/independent-tools)
