@@ -397,6 +397,42 @@ TEST(SyncVerify, UnmarkedSubdividedOriginalIsNotDetected) {
   EXPECT_LT(e.bits_matched, 28u);
 }
 
+// A suspect asset whose first mesh is a tessellated copy of the marked cage and whose second is
+// the marked cage itself (a multi-mesh asset: each recorded cage has its own mesh, the others
+// are other objects). Every mesh is tried without synchronisation first, so the cage is found
+// by identity in mesh 1 and mesh 0 is never synchronised (the Cesium Milk Truck: 14 s to 0.6 s).
+// With no exact mesh, the second pass synchronises the meshes the first found nothing in (the
+// unrelated one, then the tessellated copy, which is detected).
+TEST(SyncVerify, MultiMeshSuspectTriesEveryMeshWithoutSynchronisationFirst) {
+  const Marked m = mark(torus_cage(12, 8), 9);
+  CageRecord rec;
+  rec.original = m.original;
+  rec.plan = m.prepared.plan;
+  rec.message = m.message;
+  const Cage dense = triangulate_mesh(subdivide_mesh(m.marked, 2));
+  const Cage other = torus_cage(10, 6);  // an unrelated object of the same asset
+  auto better = [](const CageVerdict& v, const CageVerdict& b) {
+    return v.extraction.false_alarm_probability < b.extraction.false_alarm_probability;
+  };
+  auto enough = [](const CageVerdict& v) { return v.detected; };
+  const CageVerdict both = verify_cage_among(rec, m.prepared.analysis, {&dense, &m.marked}, kKey, Align::Affine,
+                                             kDefaultThreshold, better, enough);
+  EXPECT_EQ(both.correspondence, "identity");
+  EXPECT_EQ(both.suspect_mesh, 1u);
+  EXPECT_EQ(both.extraction.bits_matched, 32u);
+  const CageVerdict tessellated = verify_cage_among(rec, m.prepared.analysis, {&other, &dense}, kKey,
+                                                    Align::Affine, kDefaultThreshold, better, enough);
+  EXPECT_EQ(tessellated.correspondence, "synchronisation");
+  EXPECT_EQ(tessellated.suspect_mesh, 1u);
+  EXPECT_EQ(tessellated.extraction.bits_matched, 32u);
+  EXPECT_TRUE(tessellated.detected);
+  // The first pass's verdict for the tessellated copy: no vertex correspondence, nothing decoded.
+  const CageVerdict none = verify_cage(rec, m.prepared.analysis, dense.topology, dense.positions, kKey,
+                                       Align::Affine, kDefaultThreshold, /*allow_synchronisation=*/false);
+  EXPECT_EQ(none.correspondence, "none");
+  EXPECT_FALSE(none.detected);
+}
+
 TEST(SyncVerify, RealCagesAfterTwoSubdivisionsAndTriangulation) {
   const std::string dir = std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv";
   if (!std::filesystem::exists(dir)) GTEST_SKIP() << "shared data folder " << dir << " is absent";
@@ -470,7 +506,9 @@ TEST(SyncVerify, SimplifiedThenMovedHelmetInEightPoses) {
     ++ran;
   }
   EXPECT_GE(least, 30u) << "bits per pose" << bits;
-  if (ran == 8) EXPECT_GE(full, 6u) << "bits per pose" << bits;
+  if (ran == 8) {
+    EXPECT_GE(full, 6u) << "bits per pose" << bits;
+  }
 }
 
 // The rook (768 vertices): its 8 crenels make 8 turns of its surface that fit a simplified

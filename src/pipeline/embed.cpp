@@ -209,15 +209,16 @@ EmbedReport embed_file(const EmbedOptions& o) {
     // demand the whole mark from every marked cage.
     t0 = Clock::now();
     std::unique_ptr<Asset> back = read_asset(stage.staged(o.output).string());
+    std::vector<const Cage*> meshes;
+    for (const AssetMesh& m : back->meshes) meshes.push_back(&m.cage);
     for (const CageRecord& cr : rec.cages) {
       const std::size_t i = cr.index;
-      CageVerdict best;
-      for (const AssetMesh& m : back->meshes) {
-        CageVerdict v = verify_cage(cr, prepared[i].analysis, m.cage.topology, m.cage.positions,
-                                    o.key, Align::Similarity, kDefaultThreshold);
-        if (v.extraction.bits_matched >= best.extraction.bits_matched) best = v;
-        if (best.extraction.bits_matched == cr.plan.bits) break;
-      }
+      const CageVerdict best = verify_cage_among(
+          cr, prepared[i].analysis, meshes, o.key, Align::Similarity, kDefaultThreshold,
+          [](const CageVerdict& v, const CageVerdict& b) {
+            return v.extraction.bits_matched > b.extraction.bits_matched;
+          },
+          [&cr](const CageVerdict& v) { return v.extraction.bits_matched == cr.plan.bits; });
       if (best.extraction.bits_matched != cr.plan.bits)
         throw CapacityError("self-check failed for " + cr.label + ": the written file carries only " +
                             std::to_string(best.extraction.bits_matched) + "/" +

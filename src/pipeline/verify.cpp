@@ -99,13 +99,14 @@ CageJudge mark_judge(const Plan& plan, const CageAnalysis& analysis, const Bytes
 
 CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
                         const Topology& st, const Positions& sp, const Bytes& key, Align align,
-                        double threshold) {
+                        double threshold, bool allow_synchronisation) {
   CageVerdict v;
   v.cage_index = rec.index;
   v.cage_name = rec.label.empty() ? rec.original.name : rec.label;
   v.expected = rec.message;
   v.extraction.bits_total = rec.plan.bits;
-  Correspondence c = correspond(rec.original, st, sp, align, true, mark_judge(rec.plan, analysis, key));
+  Correspondence c =
+      correspond(rec.original, st, sp, align, allow_synchronisation, mark_judge(rec.plan, analysis, key));
   if (!c.found) {
     v.correspondence = "none";
     v.reason = c.reason;
@@ -127,6 +128,36 @@ CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
       std::min(1.0, v.extraction.false_alarm_probability * static_cast<double>(v.candidates_tried));
   v.detected = v.extraction.false_alarm_probability < threshold;
   return v;
+}
+
+CageVerdict verify_cage_among(const CageRecord& rec, const CageAnalysis& analysis,
+                              const std::vector<const Cage*>& meshes, const Bytes& key, Align align,
+                              double threshold,
+                              const std::function<bool(const CageVerdict&, const CageVerdict&)>& better,
+                              const std::function<bool(const CageVerdict&)>& enough) {
+  CageVerdict best;
+  bool have = false;
+  auto consider = [&](CageVerdict v, std::size_t m) {
+    v.suspect_mesh = m;
+    // A synchronised verdict replaces the same mesh's "none" of the first pass ("not tried").
+    if (!have || better(v, best) || (best.correspondence == "none" && best.suspect_mesh == m)) {
+      best = std::move(v);
+      have = true;
+    }
+  };
+  std::vector<std::size_t> unmatched;
+  for (std::size_t m = 0; m < meshes.size(); ++m) {
+    CageVerdict v = verify_cage(rec, analysis, meshes[m]->topology, meshes[m]->positions, key, align, threshold,
+                                /*allow_synchronisation=*/false);
+    if (v.correspondence == "none") unmatched.push_back(m);
+    consider(std::move(v), m);
+    if (enough(best)) return best;
+  }
+  for (std::size_t m : unmatched) {
+    consider(verify_cage(rec, analysis, meshes[m]->topology, meshes[m]->positions, key, align, threshold), m);
+    if (enough(best)) break;
+  }
+  return best;
 }
 
 VerifyReport verify_file(const VerifyOptions& o) {
@@ -163,19 +194,15 @@ VerifyReport verify_file(const VerifyOptions& o) {
     CageAnalysis a = checked_analysis(cr, o.spectral);
     report.timings_ms["spectral"] += ms_since(t0);
     t0 = Clock::now();
-    CageVerdict best;
-    bool have = false;
-    for (std::size_t m = 0; m < suspect->meshes.size(); ++m) {
-      const Cage& sc = suspect->meshes[m].cage;
-      CageVerdict v = verify_cage(cr, a, sc.topology, sc.positions, o.key, o.align, o.threshold);
-      v.suspect_mesh = m;
-      if (!have || v.extraction.false_alarm_probability < best.extraction.false_alarm_probability ||
-          (best.correspondence == "none" && v.correspondence != "none")) {
-        best = v;
-        have = true;
-      }
-      if (best.detected) break;
-    }
+    std::vector<const Cage*> meshes;
+    for (const AssetMesh& m : suspect->meshes) meshes.push_back(&m.cage);
+    CageVerdict best = verify_cage_among(
+        cr, a, meshes, o.key, o.align, o.threshold,
+        [](const CageVerdict& v, const CageVerdict& b) {
+          return v.extraction.false_alarm_probability < b.extraction.false_alarm_probability ||
+                 (b.correspondence == "none" && v.correspondence != "none");
+        },
+        [](const CageVerdict& v) { return v.detected; });
     report.timings_ms["extract"] += ms_since(t0);
     report.detected = report.detected || best.detected;
     report.cages.push_back(std::move(best));

@@ -1,8 +1,10 @@
 #pragma once
 /// \file verify.h
 /// `cagemark verify`: bring a suspect into correspondence with a record's cage and extract.
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "core/prf.h"
 #include "pipeline/suspect.h"
@@ -60,9 +62,23 @@ CageJudge mark_judge(const Plan& plan, const CageAnalysis& analysis, const Bytes
 
 /// Verifies one suspect mesh (already read) against one recorded cage. The analysis may be
 /// precomputed with analyse_for_plan (benches reuse it); it is checked against the digest.
+/// allow_synchronisation false: a mesh with no vertex correspondence (neither the cage, nor
+/// relabelled, nor a Draco/welded copy) gives correspondence "none" at once.
 CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
                         const Topology& suspect_topology, const Positions& suspect_positions,
-                        const Bytes& key, Align align, double threshold);
+                        const Bytes& key, Align align, double threshold, bool allow_synchronisation = true);
+
+/// Verifies one recorded cage against the meshes of a suspect asset and returns the best
+/// verdict by `better` (CageVerdict::suspect_mesh says which mesh), stopping as soon as `enough`
+/// holds for it. Every mesh is first tried without synchronisation (milliseconds each); only
+/// when none of them is enough are the meshes without a vertex correspondence synchronised
+/// (seconds each). Otherwise each cage of a multi-mesh asset would first be fitted to the
+/// meshes before its own: the Cesium Milk Truck's wheels onto its body took 13 of a 14 s verify.
+CageVerdict verify_cage_among(const CageRecord& rec, const CageAnalysis& analysis,
+                              const std::vector<const Cage*>& meshes, const Bytes& key, Align align,
+                              double threshold,
+                              const std::function<bool(const CageVerdict&, const CageVerdict&)>& better,
+                              const std::function<bool(const CageVerdict&)>& enough);
 
 /// Recomputes the reference analysis (and the plan's β in rec.plan) and checks it against the
 /// record's basis digest (RecordError naming the first differing column if this build computes
