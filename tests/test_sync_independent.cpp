@@ -153,8 +153,8 @@ class IndependentSync : public ::testing::Test {
     cli({"verify", suspect, "--record", p(name + ".rec"), "--key-file", key, "--json"}, &out);
     return out.empty() ? nlohmann::json::object() : nlohmann::json::parse(out);
   }
-  // Whether the test's next case runs (all of them, except every 4th in the sanitizer build:
-  // case_subset.h).
+  // Whether the test's next case runs: all of them, except in the sanitizer build, where every
+  // 4th runs, the first included (case_subset.h).
   bool next_case(const std::string& what) {
     if (cases.next()) return true;
     std::printf("sanitizer build: case %zu skipped (every %zuth runs): %s\n", cases.seen() - 1,
