@@ -13,8 +13,10 @@ include(GoogleTest)
 # case (tests/case_subset.h; independent_tools: CAGEMARK_TEST_CASE_STRIDE).
 if(CAGEMARK_SANITIZE)
   set(CAGEMARK_TEST_TIMEOUT 3000)
+  set(CAGEMARK_TEST_CASE_STRIDE 4)
 else()
   set(CAGEMARK_TEST_TIMEOUT 600)
+  set(CAGEMARK_TEST_CASE_STRIDE 1)
 endif()
 function(cagemark_test name)
   cmake_parse_arguments(PARSE_ARGV 1 T "" "COST" "PROPERTIES")
@@ -31,9 +33,7 @@ function(cagemark_test name)
     CAGEMARK_SHARED_DATA="${CAGEMARK_SHARED_DATA}"
     CAGEMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     CAGEMARK_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  if(CAGEMARK_SANITIZE)
-    target_compile_definitions(${name} PRIVATE CAGEMARK_SANITIZED)  # case_subset.h
-  endif()
+  target_compile_definitions(${name} PRIVATE CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TEST_CASE_STRIDE})  # case_subset.h
   cagemark_warnings(${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
                        PROPERTIES TIMEOUT ${CAGEMARK_TEST_TIMEOUT} COST ${T_COST} ${T_PROPERTIES})
@@ -85,13 +85,8 @@ endif()
 add_test(NAME independent_tools
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/independent_tools.sh $<TARGET_FILE:cagemark>
                  ${CMAKE_CURRENT_BINARY_DIR}/independent-tools)
-if(CAGEMARK_SANITIZE)
-  set(CAGEMARK_TOOLS_STRIDE 4)
-else()
-  set(CAGEMARK_TOOLS_STRIDE 1)
-endif()
 set_tests_properties(independent_tools PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 3000 COST 400
-  ENVIRONMENT "CAGEMARK_SHARED_DATA=${CAGEMARK_SHARED_DATA};CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator;CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TOOLS_STRIDE}")
+  ENVIRONMENT "CAGEMARK_SHARED_DATA=${CAGEMARK_SHARED_DATA};CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator;CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TEST_CASE_STRIDE}")
 cagemark_test(test_sync COST 60 cagemark_sync cagemark_pipeline cagemark_attacks)
 # Independent subdividers (OpenMesh, tests/independent_subdiv.py) then `cagemark verify`.
 cagemark_test(test_sync_independent COST 100 cagemark_cli cagemark_attacks cagemark_formats OpenMeshCore OpenMeshTools)

@@ -4,23 +4,27 @@
 /// ASan + UBSan the synchronisation code runs 10-16x slower than in Release (measured 14 Dec:
 /// IndependentSync.OpenMeshCatmullClarkTwoLevelsOfRookAndBishop 46 s in Release, 742 s under
 /// the sanitizers at -O2). There, the long robustness tests that repeat one verify over many
-/// suspects (poses, levels, tools) run every kSanitizerCaseStride-th of their cases, the first
+/// suspects (poses, levels, tools) run every 4th of their cases (CAGEMARK_TEST_CASE_STRIDE), the first
 /// included: the cases differ in data and pose, not in the code they run, and the Release stage
 /// runs them all. CAGEMARK_TEST_ALL_CASES=1 runs every case under the sanitizers too.
+/// The stride is tests/CMakeLists.txt's CAGEMARK_TEST_CASE_STRIDE (4 with CAGEMARK_SANITIZE,
+/// else 1), the same value independent_tools gets in its environment.
 #include <cstddef>
 #include <cstdlib>
 
-namespace cagemark_test {
+#ifndef CAGEMARK_TEST_CASE_STRIDE
+#define CAGEMARK_TEST_CASE_STRIDE 1
+#endif
 
-constexpr std::size_t kSanitizerCaseStride = 4;
+namespace cagemark_test {
 
 /// The stride between the cases that run: 1 (all) except in the sanitizer build.
 inline std::size_t case_stride() {
-#ifdef CAGEMARK_SANITIZED
+  constexpr std::size_t stride = CAGEMARK_TEST_CASE_STRIDE;
+  static_assert(stride >= 1, "CAGEMARK_TEST_CASE_STRIDE must be at least 1");
   const char* all = std::getenv("CAGEMARK_TEST_ALL_CASES");
-  if (!(all && all[0] == '1' && all[1] == '\0')) return kSanitizerCaseStride;
-#endif
-  return 1;
+  if (stride > 1 && all && all[0] == '1' && all[1] == '\0') return 1;
+  return stride;
 }
 
 /// Whether case `index` (0-based, in the test's own order) runs in this build.
