@@ -147,7 +147,9 @@ FitResult fit_surface(const FitProblem& pr, const Positions& start, const Surfac
     throw InputError("cage fit: the start cage, the sample rows and the refined mesh do not match in size");
   const SparseRows& M = *pr.mesh_rows;
   const auto K = static_cast<std::size_t>(pr.forward_rows);
-  CageSolver solver(M, o.reverse ? pr.triangles : nullptr, o.smoothness > 0 ? pr.smoothing : nullptr);
+  std::unique_ptr<CageSolver> own;
+  if (!pr.solver) own = make_fit_solver(pr, o);
+  CageSolver& solver = pr.solver ? *pr.solver : *own;
   std::unique_ptr<ReverseTerm> reverse;
   if (o.reverse) reverse = std::make_unique<ReverseTerm>(pr, suspect, o.reverse_points);
   FitResult r;
@@ -259,6 +261,12 @@ FitResult fit_surface(const FitProblem& pr, const Positions& start, const Surfac
   }
   r.cage = best_P;
   return r;
+}
+
+std::unique_ptr<CageSolver> make_fit_solver(const FitProblem& pr, const FitOptions& o) {
+  if (!pr.mesh_rows) throw InputError("cage fit: no sample rows to build a solver for");
+  return std::make_unique<CageSolver>(*pr.mesh_rows, o.reverse ? pr.triangles : nullptr,
+                                      o.smoothness > 0 ? pr.smoothing : nullptr);
 }
 
 Eigen::SparseMatrix<double> cage_smoothing_operator(const Topology& cage) {

@@ -29,6 +29,7 @@
 /// after `max_iterations`; the best iterate is returned.
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "metrics/closest_point.h"
@@ -78,7 +79,16 @@ struct FitProblem {
   const Positions* anchor = nullptr;  ///< centre of the prior (#n by 3); null = the start cage
   /// Optional n by n operator G of the smoothness prior (e.g. cage_smoothing_operator()).
   const Eigen::SparseMatrix<double>* smoothing = nullptr;
+  /// Optional solver from make_fit_solver() for these rows, triangles and smoothing and the
+  /// fit's options, reused by every fit of one problem (pose trials, continuations, pose
+  /// rounds); null = each fit builds its own. Building one costs about as much as a solve:
+  /// the normal-matrix pattern (SᵀS and the triangle unions) and its symbolic analysis
+  /// (170 ms for the rook's 49k level-3 rows, built 11 times by one moved verify).
+  CageSolver* solver = nullptr;
 };
+
+/// The solver fit_surface() builds for `problem` under `options` (problem.solver ignored).
+std::unique_ptr<CageSolver> make_fit_solver(const FitProblem& problem, const FitOptions& options);
 
 /// G = I − D⁻¹A of the cage's edge graph: (G d)_v is how far vertex v's displacement is from
 /// its neighbours' mean. ‖G d‖² is small for smooth displacement fields (a mark on the lowest

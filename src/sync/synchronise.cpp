@@ -33,6 +33,14 @@ constexpr std::uint64_t kReferenceSeed = 0x73796e632d726566ULL;  // "sync-ref"
 // Every registration pose (sync/pose_search.h) gets this many solves of the surface fit; the
 // lowest residual goes on.
 constexpr int kTrialSolves = 2;
+// Suspects with at least kDenseTrialSuspect x the cage's vertices get their pose trials on a
+// subset of the fit's samples: at least kTrialRows forward rows (a prefix: the copies of a
+// coarser level's vertices) and kTrialReversePoints reverse points. The rook moved, 100k
+// triangles: 9 trials of 12k rows and 20k reverse points, 0.4 s each on one core, were most of
+// its fit. Coarse suspects (the hard cases for the judge: 1.3x and 3x) keep every sample.
+constexpr double kDenseTrialSuspect = 8.0;
+constexpr Eigen::Index kTrialRows = 2000;
+constexpr std::size_t kTrialReversePoints = 5000;
 // Poses whose trial residual is within this factor of the lowest are judged (SyncOptions::judge).
 constexpr double kJudgedResidual = 1.25;
 // Suspects with fewer vertices than kCoarseSuspect x the cage's get kPoseRounds pose rounds
@@ -50,6 +58,11 @@ constexpr double kRoundResidual = 0.004;
 constexpr double kVertexRms = 0.02;
 // Above this many refined vertices, no reweighted refits or other starts for the vertex match.
 constexpr Eigen::Index kDenseRows = 20000;
+// The most a dense match's round is expected to add to its matched share: measured 0.001-0.015
+// per round (rook and bishop at level 3: relabelled exact refinements, OpenMesh's,
+// with and without tags); a decimation to about a level's vertex count sits near 0.56 and
+// stops after one round (the moved rook at 100k triangles: four matches, 3.7 s -> 1 s, one core).
+constexpr double kDenseRoundGain = 0.05;
 
 double mean_edge(const Positions& p, const std::vector<std::array<std::uint32_t, 3>>& tris) {
   double s = 0;
@@ -343,19 +356,37 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
         }
         for (const auto& [k, v] : order_res.vertex_attempts) res.vertex_attempts[k + suffix] = v;
       }
+      // The untagged variant has the tagged one's vertex counts: without a level in range there
+      // is nothing to match, nor its candidates and registration to build.
+      auto in_range = [&](const LevelCandidate& c) {
+        const double nr = static_cast<double>(c.mesh_rows.rows());
+        return (variant == 0 || c.name != "cage") && std::abs(nsv - nr) <= o.vertex_count_tolerance * nr;
+      };
+      if (variant == 1 && std::none_of(cands.begin(), cands.end(), in_range)) break;
       const std::vector<LevelCandidate> variant_cands =
           variant == 0 ? std::vector<LevelCandidate>{} : level_candidates(plain, o.max_level, o.try_limit);
       const std::vector<LevelCandidate>& vc = variant == 0 ? cands : variant_cands;
-      // The untagged surface differs from the tagged one along every crease: register again.
-      const std::vector<Similarity> variant_poses = variant == 0 ? poses : register_on(plain, vc);
-      const Positions start_v = variant_poses.front().inverse().apply(reference.positions);
+      // The untagged surface differs from the tagged one along every crease: register again
+      // (a full search: refining the tagged poses locally kept a turned basin of the OpenMesh
+      // rook at one level and of the Loop icosahedron, 17/32 and 9/20 bits) — only once a
+      // candidate's vertex count is in range (3.6 s for the moved rook on one core).
+      std::vector<Similarity> variant_poses;
+      Positions start_v;
+      auto pose_variant = [&] {
+        if (!variant_poses.empty()) return;
+        variant_poses = variant == 0 ? poses : register_on(plain, vc);
+        start_v = variant_poses.front().inverse().apply(reference.positions);
+      };
       auto matched = [&](const SparseRows& rows, const LevelCandidate& c, const std::string& name) {
+        pose_variant();
         // Dense candidates (level 3 of most cages: a round costs ~0.3 s at 60k rows) get fewer
         // rounds and the pose refinement only when the match nearly closed; the surface fit
-        // recovers the others well.
+        // recovers the others well. Nothing refits them, so their rounds also stop once the
+        // match is out of reach at kDenseRoundGain per round.
         const bool dense = rows.rows() > kDenseRows;
         VertexFit f = fit_to_vertices(rows, c.triangles, start_v, surf.vertices, surf.triangles, suspect_vertices,
-                                      dense ? 4 : 8, o.match_fraction, kVertexRms, /*refit=*/false);
+                                      dense ? 4 : 8, o.match_fraction, kVertexRms, /*refit=*/false,
+                                      dense ? kDenseRoundGain : 0.0);
         res.vertex_attempts[name + " (match)"] = f.fraction;
         const double fraction = f.fraction;
         // A pose from ICP against a sampled surface can be off by a good part of the vertex
@@ -372,7 +403,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
           if (r.transform.s > 0.8 && r.transform.s < 1.25) {
             VertexFit g = fit_to_vertices(rows, c.triangles, r.transform.inverse().apply(start_v), surf.vertices,
                                           surf.triangles, suspect_vertices, dense ? 4 : 8, o.match_fraction,
-                                          kVertexRms, /*refit=*/false);
+                                          kVertexRms, /*refit=*/false, dense ? kDenseRoundGain : 0.0);
             res.vertex_attempts[name + " (match, refined pose)"] = g.fraction;
             if (g.accepted || g.fraction > f.fraction) f = std::move(g);
           }
@@ -387,9 +418,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       };
       for (const LevelCandidate& c : vc) {
         if (best.accepted) break;
-        if (variant == 1 && c.name == "cage") continue;  // the cage has no tags to ignore
-        const double nr = static_cast<double>(c.mesh_rows.rows());
-        if (std::abs(nsv - nr) > o.vertex_count_tolerance * nr) continue;
+        if (!in_range(c)) continue;  // (the untagged cage: it has no tags to ignore)
         const double fraction = matched(c.mesh_rows, c, c.name + suffix);
         // Tools that put refined vertices on the limit surface (the level-2 one is a candidate);
         // not worth trying when the refined vertices matched nothing like a vertex set.
@@ -519,12 +548,31 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   for (const Similarity& pose : poses) starts.push_back(pose.inverse().apply(reference.positions));
   std::size_t chosen = 0;
   FitResult fr;
+  // One solver for every fit of the winner (its pattern does not depend on the start).
+  const std::unique_ptr<CageSolver> solver =
+      make_fit_solver(FitProblem{&win.mesh_rows, win.forward_rows, &win.triangles, &start, &smoothing}, fo);
+  auto problem_from = [&](const Positions& anchor) {
+    return FitProblem{&win.mesh_rows, win.forward_rows, &win.triangles, &anchor, &smoothing, solver.get()};
+  };
   if (starts.size() > 1) {
     FitOptions trial_options = fo;
     trial_options.max_iterations = kTrialSolves;
+    // A dense suspect's trials fit a subset: the first rows down to a coarser level's copies
+    // (OpenSubdiv numbers coarser levels' vertices first, so the prefix spreads over the whole
+    // surface) and fewer reverse points. The winner then goes on with every sample.
+    Eigen::Index trial_rows = win.forward_rows;
+    if (static_cast<double>(surf.num_vertices()) >= kDenseTrialSuspect * static_cast<double>(reference.positions.rows())) {
+      trial_options.reverse_points = std::min(trial_options.reverse_points, kTrialReversePoints);
+      const std::vector<std::size_t> counts = refined_vertex_counts(reference, win.level);
+      for (int j = win.level; j >= 0; --j) {
+        const auto c = static_cast<Eigen::Index>(counts[static_cast<std::size_t>(j)]);
+        if (c < trial_rows && c >= kTrialRows) trial_rows = c;
+      }
+    }
     std::vector<FitResult> trials;
     for (std::size_t p = 0; p < starts.size(); ++p) {
-      const FitProblem trial_problem{&win.mesh_rows, win.forward_rows, &win.triangles, &starts[p], &smoothing};
+      FitProblem trial_problem = problem_from(starts[p]);
+      trial_problem.forward_rows = trial_rows;
       trials.push_back(fit_surface(trial_problem, starts[p], surf, index, field, suspect_vertices, trial_options));
       res.pose_trials.push_back(trials.back().residuals[static_cast<std::size_t>(trials.back().best)] * poses[p].s / side);
       if (trials[p].residuals[static_cast<std::size_t>(trials[p].best)] <
@@ -557,8 +605,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     if (fr.iterations == kTrialSolves && fo.max_iterations > kTrialSolves) {
       FitOptions rest = fo;
       rest.max_iterations = fo.max_iterations - kTrialSolves;
-      const FitProblem problem{&win.mesh_rows, win.forward_rows, &win.triangles, &starts[chosen], &smoothing};
-      const FitResult more = fit_surface(problem, fr.cage, surf, index, field, suspect_vertices, rest);
+      const FitResult more = fit_surface(problem_from(starts[chosen]), fr.cage, surf, index, field, suspect_vertices, rest);
       fr.residuals.resize(static_cast<std::size_t>(fr.best) + 1);
       fr.residuals.insert(fr.residuals.end(), more.residuals.begin() + 1, more.residuals.end());
       fr.iterations += more.iterations;
@@ -566,8 +613,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       fr.cage = more.cage;
     }
   } else {
-    const FitProblem problem{&win.mesh_rows, win.forward_rows, &win.triangles, &start, &smoothing};
-    fr = fit_surface(problem, start, surf, index, field, suspect_vertices, fo);
+    fr = fit_surface(problem_from(start), start, surf, index, field, suspect_vertices, fo);
   }
   // Pose rounds for coarse suspects: the prior holds the cage at its start, i.e. at the
   // registration's pose, and ICP's pose is biased on a suspect with few vertices (its facets
@@ -583,9 +629,8 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       first_residual < kRoundResidual) {
     for (int round = 0; round < kPoseRounds; ++round) {
       starts[chosen] = fit_similarity(reference.positions, fr.cage).apply(reference.positions);
-      const FitProblem problem{&win.mesh_rows, win.forward_rows, &win.triangles, &starts[chosen], &smoothing};
       round_solves += fr.iterations;
-      fr = fit_surface(problem, starts[chosen], surf, index, field, suspect_vertices, fo);
+      fr = fit_surface(problem_from(starts[chosen]), starts[chosen], surf, index, field, suspect_vertices, fo);
     }
     res.pose_rounds = kPoseRounds;
   }
