@@ -24,10 +24,6 @@ using detail::IcpRun;
 // T(p) = T'(J·p) with det R' = +1, so R = R'·J.
 const Eigen::Matrix3d kMirror = Eigen::Vector3d(1, 1, -1).asDiagonal();
 
-// The coarse screen of many starts: every start's first iterations, then the best ones only.
-constexpr int kFirstIterations = 3;
-constexpr std::size_t kContinued = 24;
-
 IcpRun refine(const Positions& moving, const Positions& moving_mirrored, const PointIndex& fixed,
               const Similarity& start, int iterations, int polish_iterations, const IcpOptions& o) {
   const bool mirrored = start.R.determinant() < 0;
@@ -118,31 +114,15 @@ IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOp
   const Positions sub = even_stride(moving, k), sub_mirrored = even_stride(mirrored, k);
   std::vector<IcpRun> coarse(starts.size());
   std::vector<double> coarse_score(starts.size());
-  auto score_of = [](const IcpRun& r) {
-    return r.transform.s > 0 ? r.rms / r.transform.s : std::numeric_limits<double>::infinity();
-  };
-  // Two rounds when there are many starts (the moment search of an axial shape: 97): every start
-  // gets kFirstIterations, and only the kContinued best go on to coarse_iterations. A start
-  // that ranks below them after a few steps lands in a basin another start has reached.
-  const bool two_rounds = starts.size() > kContinued && o.coarse_iterations > kFirstIterations;
   for (std::size_t s = 0; s < starts.size(); ++s) {
-    coarse[s] = refine(screen, screen_mirrored, index, starts[s], two_rounds ? kFirstIterations : o.coarse_iterations, 0, o);
-    coarse_score[s] = score_of(coarse[s]);
+    coarse[s] = refine(screen, screen_mirrored, index, starts[s], o.coarse_iterations, 0, o);
+    coarse_score[s] = coarse[s].transform.s > 0 ? coarse[s].rms / coarse[s].transform.s
+                                                : std::numeric_limits<double>::infinity();
   }
   std::vector<std::size_t> order(starts.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
-  auto by_score = [&](std::size_t a, std::size_t b) { return coarse_score[a] < coarse_score[b]; };
-  std::stable_sort(order.begin(), order.end(), by_score);
-  if (two_rounds) {
-    for (std::size_t i = 0; i < kContinued; ++i) {
-      const std::size_t s = order[i];
-      const int spent = coarse[s].iterations;
-      coarse[s] = refine(screen, screen_mirrored, index, coarse[s].transform, o.coarse_iterations - kFirstIterations, 0, o);
-      coarse[s].iterations += spent;
-      coarse_score[s] = score_of(coarse[s]);
-    }
-    std::stable_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(kContinued), by_score);
-  }
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return coarse_score[a] < coarse_score[b]; });
 
   // Refine the best distinct coarse poses (neighbouring starts often land in the same basin) to
   // convergence, still on the subsample.
