@@ -20,10 +20,7 @@ namespace {
 constexpr double kAlternativeRatio = 1.25;
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kSweepSteps = 144;  // 2.5 degrees apart
-// The turn search between the two point-to-plane refinements: its 2.5-degree bracket shrinks to
-// 0.02 degrees (3e-4 rad: under 2e-4 of the side at the rim, far below the fit's reach; the
-// second refinement and the surface fit's pose rounds settle the rest).
-constexpr int kGoldenSteps = 10;
+constexpr int kGoldenSteps = 16;  // a 5-degree bracket shrinks to 0.002 degrees
 constexpr Eigen::Index kSweepPoints = 1000;
 // The most prominent grid minima of each sweep are refined (the rook's 8 turns are its 8 most
 // prominent, 2.7-3.7e-4 of the side deep, the next 0.8e-4). Refinement matters: the grid
@@ -187,26 +184,13 @@ std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& p
   std::stable_sort(found.begin(), found.end(),
                    [](const GridMinimum& u, const GridMinimum& v) { return u.prominence > v.prominence; });
   if (found.size() > max_poses) found.resize(max_poses);
-  // Each minimum's turn from the parabola through it and its two grid neighbours (one score
-  // more, kept when lower). axial_poses refines the turn again after point-to-plane ICP, which
-  // changes the tilt and shift the sweep scored under: a golden-section search to 0.002° here
-  // (16 scores per minimum, two thirds of the sweep's queries) bought nothing that refinement
-  // keeps — the three-bump torus's turns came back within 0.02° of the truth either way.
   std::vector<TurnedPose> minima;
   for (const GridMinimum& m : found) {
     const int k = m.k;
-    const double here = at(k), left = at(k - 1), right = at(k + 1);
-    const double curvature = left - 2 * here + right;
-    const double offset = curvature > 0 ? std::clamp(0.5 * (left - right) / curvature, -1.0, 1.0) : 0.0;
-    double best = k * step, f = here;
-    if (offset != 0) {
-      const double g = score((k + offset) * step);
-      if (g < here) {
-        best = (k + offset) * step;
-        f = g;
-      }
-    }
-    minima.push_back({turned(pose, centre, axis, best), f, best, m.prominence});
+    const double here = at(k);
+    const auto [arg, f] = golden(score, (k - 1) * step, (k + 1) * step);
+    const double best = f < here ? arg : k * step;
+    minima.push_back({turned(pose, centre, axis, best), std::min(f, here), best, m.prominence});
   }
   return minima;
 }

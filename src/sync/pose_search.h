@@ -34,8 +34,8 @@ struct TurnedPose {
 /// `points` (suspect units, at most a few thousand) are mapped by `pose`, turned about the
 /// axis through `centre` in 2.5-degree steps over the full turn and scored by their mean
 /// distance to the reference `surface`, each capped at `cap`. The `max_poses` most prominent
-/// local minima are refined by the parabola through each and its grid neighbours and returned,
-/// most prominent first. Deterministic.
+/// local minima are refined by golden-section search to ~0.01 degree and returned, most
+/// prominent first. Deterministic.
 std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& pose, const Eigen::Vector3d& centre,
                                     const Eigen::Vector3d& axis, const TriangleIndex& surface, double cap,
                                     std::size_t max_poses);
