@@ -56,13 +56,16 @@ constexpr int kPoseRounds = 3;
 constexpr double kRoundResidual = 0.004;
 // A vertex match is accepted when its matched RMS is below this share of the vertex spacing.
 constexpr double kVertexRms = 0.02;
-// Above this many refined vertices, no reweighted refits or other starts for the vertex match.
+// Candidates with more refined vertices than this (level 3 of cages over ~300 control points)
+// get no vertex match: at that spacing the unmarked reference's refined vertices sit about a
+// spacing from the marked ones, and matching from them never closed — in the whole test suite
+// (8 attempts), nor for the rook at level 3 relabelled and moved, marked (90 % of the rows
+// matched after 4 rounds) or even unmarked (96 %, RMS 0.22 of the spacing where 0.02 is
+// needed), nor with the refits (they accepted a wrong limit-surface match of the unmarked
+// rook). The surface fit recovers these (32/32), and the matches cost 1-1.3 s each, up to 6 per
+// suspect plus the untagged twin's registration: the moved rook at 100k triangles spent 5-9 s
+// of 15-19 there on one core.
 constexpr Eigen::Index kDenseRows = 20000;
-// The most a dense match's round is expected to add to its matched share: measured 0.001-0.015
-// per round (rook and bishop at level 3: relabelled exact refinements, OpenMesh's,
-// with and without tags); a decimation to about a level's vertex count sits near 0.56 and
-// stops after one round (the moved rook at 100k triangles: four matches, 3.7 s -> 1 s, one core).
-constexpr double kDenseRoundGain = 0.05;
 
 double mean_edge(const Positions& p, const std::vector<std::array<std::uint32_t, 3>>& tris) {
   double s = 0;
@@ -327,9 +330,6 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       return symmetry_maps;
     };
     // Matches that came close but were not accepted, for the refits and other starts below.
-    // Dense candidates (over kDenseRows rows: level 3 of most cages) are not kept: the surface
-    // fit recovers them well, and refits cost seconds there and rarely close (the unmarked
-    // reference's refined vertices sit about a vertex spacing from the marked ones).
     struct Attempt {
       double fraction;
       VertexFit fit;
@@ -356,11 +356,13 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
         }
         for (const auto& [k, v] : order_res.vertex_attempts) res.vertex_attempts[k + suffix] = v;
       }
-      // The untagged variant has the tagged one's vertex counts: without a level in range there
-      // is nothing to match, nor its candidates and registration to build.
+      // Candidates matched: a vertex count within tolerance of the suspect's, and not dense
+      // (kDenseRows). The untagged variant has the tagged one's counts: without such a level
+      // there is nothing to match, nor its candidates and registration to build.
       auto in_range = [&](const LevelCandidate& c) {
         const double nr = static_cast<double>(c.mesh_rows.rows());
-        return (variant == 0 || c.name != "cage") && std::abs(nsv - nr) <= o.vertex_count_tolerance * nr;
+        return (variant == 0 || c.name != "cage") && c.mesh_rows.rows() <= kDenseRows &&
+               std::abs(nsv - nr) <= o.vertex_count_tolerance * nr;
       };
       if (variant == 1 && std::none_of(cands.begin(), cands.end(), in_range)) break;
       const std::vector<LevelCandidate> variant_cands =
@@ -379,21 +381,15 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       };
       auto matched = [&](const SparseRows& rows, const LevelCandidate& c, const std::string& name) {
         pose_variant();
-        // Dense candidates (level 3 of most cages: a round costs ~0.3 s at 60k rows) get fewer
-        // rounds and the pose refinement only when the match nearly closed; the surface fit
-        // recovers the others well. Nothing refits them, so their rounds also stop once the
-        // match is out of reach at kDenseRoundGain per round.
-        const bool dense = rows.rows() > kDenseRows;
-        VertexFit f = fit_to_vertices(rows, c.triangles, start_v, surf.vertices, surf.triangles, suspect_vertices,
-                                      dense ? 4 : 8, o.match_fraction, kVertexRms, /*refit=*/false,
-                                      dense ? kDenseRoundGain : 0.0);
+        VertexFit f = fit_to_vertices(rows, c.triangles, start_v, surf.vertices, surf.triangles, suspect_vertices, 8,
+                                      o.match_fraction, kVertexRms, /*refit=*/false);
         res.vertex_attempts[name + " (match)"] = f.fraction;
         const double fraction = f.fraction;
         // A pose from ICP against a sampled surface can be off by a good part of the vertex
         // spacing (an open, creased or marked surface): when matching almost worked, the pose
         // is refined by ICP of the suspect's vertices onto the candidate's refined vertices
         // (two samplings of one surface, about equally many) and the match is tried again.
-        if (!f.accepted && fraction > (dense ? 0.9 : 0.45)) {
+        if (!f.accepted && fraction > 0.45) {
           IcpOptions pose;
           pose.try_sign_flips = false;
           pose.tolerance = 1e-8;
@@ -402,8 +398,8 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
           const IcpResult r = align_icp(even_stride(surf.vertices, 5000), rows * start_v, pose);
           if (r.transform.s > 0.8 && r.transform.s < 1.25) {
             VertexFit g = fit_to_vertices(rows, c.triangles, r.transform.inverse().apply(start_v), surf.vertices,
-                                          surf.triangles, suspect_vertices, dense ? 4 : 8, o.match_fraction,
-                                          kVertexRms, /*refit=*/false, dense ? kDenseRoundGain : 0.0);
+                                          surf.triangles, suspect_vertices, 8, o.match_fraction, kVertexRms,
+                                          /*refit=*/false);
             res.vertex_attempts[name + " (match, refined pose)"] = g.fraction;
             if (g.accepted || g.fraction > f.fraction) f = std::move(g);
           }
@@ -411,7 +407,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
         if (f.accepted) {
           best = std::move(f);
           res.level = name;
-        } else if (fraction > 0.45 && !dense) {
+        } else if (fraction > 0.45) {
           attempts.push_back({f.fraction, std::move(f), rows, c.triangles, name, variant_poses, start_v});
         }
         return fraction;

@@ -285,7 +285,7 @@ VertexFit fit_to_vertices(const SparseRows& rows, const std::vector<std::array<s
                           const Positions& start, const Positions& suspect,
                           const std::vector<std::array<std::uint32_t, 3>>& suspect_triangles,
                           const PointIndex& suspect_index, int max_rounds, double min_fraction,
-                          double max_rms_ratio, bool refit, double reach_gain) {
+                          double max_rms_ratio, bool refit) {
   constexpr double kRatio = 0.5;
   VertexFit f;
   f.cage = start;
@@ -314,11 +314,8 @@ VertexFit fit_to_vertices(const SparseRows& rows, const std::vector<std::array<s
     ++f.rounds;
     vm = mutual_nearest(rows * f.cage, suspect_index);
     f.rms.push_back(vm.rms);
-    // Not this suspect's vertex set (a remesh with about as many vertices): stop early. With
-    // reach_gain, also when the rounds left cannot reach min_fraction at that gain each.
-    if (vm.fraction < 0.5 * min_fraction ||
-        (reach_gain > 0 && vm.fraction + reach_gain * static_cast<double>(max_rounds - 1 - round) < min_fraction))
-      break;
+    // Not this suspect's vertex set (a remesh with about as many vertices): stop early.
+    if (vm.fraction < 0.5 * min_fraction) break;
     const bool settled = matched <= last_matched && vm.rms >= 0.99 * last_rms;
     last_matched = matched;
     last_rms = vm.rms;

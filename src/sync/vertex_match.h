@@ -48,8 +48,7 @@ std::vector<std::uint32_t> propagate_matches(const Positions& refined,
 /// `max_rounds`). Accepted when at least `min_fraction` of the rows are matched by mutual nearest
 /// neighbours at the end and their RMS is below `max_rms_ratio` × the median spacing of the
 /// refined vertices — then nearest neighbours are the true correspondents. Failing that (and
-/// when `refit`), refit_vertices. `reach_gain` > 0: the rounds also stop once the share left
-/// to gain exceeds `reach_gain` per remaining round (for a match nothing refits afterwards).
+/// when `refit`), refit_vertices.
 struct VertexFit {
   bool accepted = false;
   Positions cage;            ///< #n by 3, units of the inputs
@@ -62,7 +61,7 @@ VertexFit fit_to_vertices(const SparseRows& rows, const std::vector<std::array<s
                           const Positions& start, const Positions& suspect,
                           const std::vector<std::array<std::uint32_t, 3>>& suspect_triangles,
                           const PointIndex& suspect_index, int max_rounds = 8, double min_fraction = 0.9,
-                          double max_rms_ratio = 0.02, bool refit = true, double reach_gain = 0);
+                          double max_rms_ratio = 0.02, bool refit = true);
 
 /// For a fit that matched at least `min_fraction` but was not accepted: iteratively reweighted
 /// refits on pairs grown over the edges (vertices another implementation refines by other rules,
