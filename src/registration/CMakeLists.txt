@@ -9,5 +9,5 @@ add_library(cagemark_registration STATIC
   correspondence.cpp)
 target_link_libraries(cagemark_registration
   PUBLIC cagemark_mesh
-  PRIVATE nanoflann::nanoflann)
+  PRIVATE nanoflann::nanoflann TBB::tbb)
 cagemark_warnings(cagemark_registration)

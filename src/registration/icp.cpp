@@ -6,6 +6,7 @@
 #include <limits>
 #include <numeric>
 #include <string>
+#include <tbb/parallel_for.h>
 
 #include "core/error.h"
 #include "mesh/mesh.h"
@@ -112,13 +113,16 @@ IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOp
   // Refinement and scoring of the distinct screened poses: refine_points of moving, all of fixed.
   const Eigen::Index k = o.refine_points > 0 ? std::min<Eigen::Index>(n, o.refine_points) : k0;
   const Positions sub = even_stride(moving, k), sub_mirrored = even_stride(mirrored, k);
+  // Every start and every chosen refinement is independent and writes its own slot: run in
+  // parallel, the results are those of the serial loops (the moment search's 97 starts are
+  // most of a moved verify's registration).
   std::vector<IcpRun> coarse(starts.size());
   std::vector<double> coarse_score(starts.size());
-  for (std::size_t s = 0; s < starts.size(); ++s) {
+  tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t s) {
     coarse[s] = refine(screen, screen_mirrored, index, starts[s], o.coarse_iterations, 0, o);
     coarse_score[s] = coarse[s].transform.s > 0 ? coarse[s].rms / coarse[s].transform.s
                                                 : std::numeric_limits<double>::infinity();
-  }
+  });
   std::vector<std::size_t> order(starts.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::stable_sort(order.begin(), order.end(),
@@ -127,17 +131,17 @@ IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOp
   // Refine the best distinct coarse poses (neighbouring starts often land in the same basin) to
   // convergence, still on the subsample.
   std::vector<std::size_t> chosen;
-  std::vector<IcpRun> fine;
   for (std::size_t s : order) {
     if (static_cast<int>(chosen.size()) >= o.refine_best) break;
     bool duplicate = false;
     for (std::size_t c : chosen)
       duplicate = duplicate || close_poses(coarse[s].transform, coarse[c].transform, mf.rms_radius);
-    if (duplicate) continue;
-    chosen.push_back(s);
-    fine.push_back(refine(sub, sub_mirrored, index, coarse[s].transform, o.max_iterations,
-                          o.polish_iterations, o));
+    if (!duplicate) chosen.push_back(s);
   }
+  std::vector<IcpRun> fine(chosen.size());
+  tbb::parallel_for(std::size_t{0}, chosen.size(), [&](std::size_t c) {
+    fine[c] = refine(sub, sub_mirrored, index, coarse[chosen[c]].transform, o.max_iterations, o.polish_iterations, o);
+  });
 
   // Common cap for the truncated score: 3 × the smallest median pair distance among the
   // candidates (in moving's units), kept above rounding level so exact fits still win.
