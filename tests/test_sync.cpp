@@ -17,6 +17,8 @@
 #include "pipeline/verify.h"
 #include "registration/transform.h"
 #include "sync/curvature.h"
+#include "sync/fit.h"
+#include "sync/level.h"
 #include "sync/pose_search.h"
 #include "sync/sampling.h"
 #include "sync/surface.h"
@@ -318,6 +320,47 @@ TEST(Synchronise, TurnSweepFindsEveryTurnOfANearSymmetricSurface) {
   EXPECT_TRUE(seen[0] && seen[1] && seen[2]);
 }
 
+// One cage solver shared by several fits of one problem (what step 5 does for its pose
+// trials) must give exactly the fits of a solver per fit: the solver keeps its pattern and
+// symbolic analysis between solves, nothing of the previous targets. Two starts (the reference
+// cage turned 3 degrees either way), each fitted with a fresh solver and then with the shared
+// one after the other start's fit: equal to the last bit.
+TEST(Synchronise, SharedCageSolverGivesTheFitsOfFreshOnes) {
+  const Marked m = mark(torus_cage(12, 8), 3);
+  const Cage fine = triangulate_mesh(simplify_mesh(triangulate_mesh(subdivide_mesh(m.marked, 3)), 2500));
+  const SurfaceMesh surf = make_surface(fine.topology, fine.positions);
+  const TriangleIndex index(surf.vertices, surf.triangles, false);
+  const PointIndex vertices(surf.vertices);
+  const LevelCandidate c = make_candidate(m.original, 2, false);
+  const Eigen::SparseMatrix<double> smoothing = cage_smoothing_operator(m.original.topology);
+  CurvatureField field(surf, 2.0 * surf.mean_edge_length);
+  std::vector<Positions> starts;
+  for (double deg : {3.0, -3.0}) {
+    const Eigen::Matrix3d r = Eigen::AngleAxisd(deg * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    starts.push_back((m.original.positions * r.transpose()).eval());
+  }
+  FitOptions fo;
+  fo.max_iterations = 3;
+  fo.prior_amplitude = 0.005 * bounding_box(m.original.positions).largest_side();
+  std::vector<FitResult> fresh;
+  for (const Positions& s : starts) {
+    const FitProblem p{&c.mesh_rows, c.forward_rows, &c.triangles, &s, &smoothing};
+    fresh.push_back(fit_surface(p, s, surf, index, field, vertices, fo));
+  }
+  const std::unique_ptr<CageSolver> solver =
+      make_fit_solver(FitProblem{&c.mesh_rows, c.forward_rows, &c.triangles, &starts[0], &smoothing}, fo);
+  for (std::size_t k : {std::size_t{1}, std::size_t{0}}) {
+    const FitProblem p{&c.mesh_rows, c.forward_rows, &c.triangles, &starts[k], &smoothing, solver.get()};
+    const FitResult shared = fit_surface(p, starts[k], surf, index, field, vertices, fo);
+    ASSERT_GT(shared.iterations, 0);
+    EXPECT_EQ(shared.iterations, fresh[k].iterations);
+    EXPECT_EQ(shared.residuals, fresh[k].residuals);
+    EXPECT_EQ((shared.cage - fresh[k].cage).cwiseAbs().maxCoeff(), 0.0) << "start " << k;
+    // and the fit did move the cage: the test compares real solves
+    EXPECT_GT((shared.cage - starts[k]).cwiseAbs().maxCoeff(), 1e-4);
+  }
+}
+
 TEST(Synchronise, DetectsTheLevelOfExactRefinements) {
   const Marked m = mark(torus_cage(12, 8), 1);
   struct Case {
@@ -388,6 +431,27 @@ TEST(SyncVerify, SubdividedTriangulatedAndMovedSuspectsDecodeEveryBit) {
   n.positions = noise_symmetric(noisy.positions, 0.004, rng);
   const Extraction en = verify_suspect(m, n);
   EXPECT_EQ(en.bits_matched, 32u);
+}
+
+// A relabelled exact level-3 refinement of a 400-point cage (25 600 refined vertices: a dense
+// candidate, > 20 000) is not vertex-matched — matching from the unmarked reference never closes
+// at that spacing and cost seconds per attempt — but recovered by the surface fit, every bit.
+TEST(SyncVerify, DenseRelabelledRefinementGoesStraightToTheSurfaceFit) {
+  const Marked m = mark(torus_cage(20, 20), 6);
+  Cage s = triangulate_mesh(subdivide_mesh(m.marked, 3));
+  DetRng rng(12);
+  const Reordered r = reorder(s.topology, s.positions, rng);
+  s.topology = r.topology;
+  s.positions = r.positions;
+  ASSERT_EQ(s.positions.rows(), 25600);
+  const CageVerdict v = verdict(m, s);
+  const nlohmann::json& d = v.synchronisation;
+  ASSERT_TRUE(d.is_object());
+  EXPECT_EQ(d["mode"], "surface");
+  EXPECT_FALSE(d["vertex_attempts"].contains("3 (match)")) << d["vertex_attempts"].dump();
+  EXPECT_EQ(v.extraction.bits_matched, 32u);
+  EXPECT_TRUE(v.detected);
+  EXPECT_LT(v.extraction.false_alarm_probability, 1e-8);  // 2^-32 x the grid's maps tried (8)
 }
 
 TEST(SyncVerify, UnmarkedSubdividedOriginalIsNotDetected) {

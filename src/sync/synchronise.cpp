@@ -63,8 +63,8 @@ constexpr double kVertexRms = 0.02;
 // matched after 4 rounds) or even unmarked (96 %, RMS 0.22 of the spacing where 0.02 is
 // needed), nor with the refits (they accepted a wrong limit-surface match of the unmarked
 // rook). The surface fit recovers these (32/32), and the matches cost 1-1.3 s each, up to 6 per
-// suspect plus the untagged twin's registration: the moved rook at 100k triangles spent 5-9 s
-// of 15-19 there on one core.
+// suspect plus the untagged twin's registration: the moved rook at 100k triangles spent 6-8 s
+// of 18-21 there on one core (SyncVerify.DenseRelabelledRefinementGoesStraightToTheSurfaceFit).
 constexpr Eigen::Index kDenseRows = 20000;
 
 double mean_edge(const Positions& p, const std::vector<std::array<std::uint32_t, 3>>& tris) {
