@@ -545,10 +545,13 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   std::size_t chosen = 0;
   FitResult fr;
   // One solver for every fit of the winner (its pattern does not depend on the start).
-  const std::unique_ptr<CageSolver> solver =
-      make_fit_solver(FitProblem{&win.mesh_rows, win.forward_rows, &win.triangles, &start, &smoothing}, fo);
+  FitProblem win_problem{&win.mesh_rows, win.forward_rows, &win.triangles, &start, &smoothing};
+  const std::unique_ptr<CageSolver> solver = make_fit_solver(win_problem, fo);
+  win_problem.solver = solver.get();
   auto problem_from = [&](const Positions& anchor) {
-    return FitProblem{&win.mesh_rows, win.forward_rows, &win.triangles, &anchor, &smoothing, solver.get()};
+    FitProblem p = win_problem;
+    p.anchor = &anchor;
+    return p;
   };
   if (starts.size() > 1) {
     FitOptions trial_options = fo;
