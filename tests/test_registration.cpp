@@ -632,6 +632,122 @@ TEST(MatchVertices, EmptyForADifferentCage) {
       InputError);
 }
 
+// Two copies of the asymmetric generated cage: A moved 10 along x, B = A turned half a turn
+// about z. The half turn maps A onto B and B onto A, so the whole cage has exactly one symmetry
+// besides the identity, while each component alone has none.
+Mesh two_component_cage() {
+  const Mesh a = generated_cage();
+  const auto n = static_cast<std::uint32_t>(a.topology.num_vertices);
+  const Eigen::Matrix3d half = Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  Mesh m;
+  m.topology = a.topology;
+  m.topology.num_vertices = 2 * n;
+  for (std::uint32_t v : a.topology.face_vertices) m.topology.face_vertices.push_back(v + n);
+  m.topology.face_sizes.insert(m.topology.face_sizes.end(), a.topology.face_sizes.begin(), a.topology.face_sizes.end());
+  m.positions.resize(2 * n, 3);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d p = a.positions.row(i).transpose() + Eigen::Vector3d(10, 0, 0);
+    m.positions.row(i) = p.transpose();
+    m.positions.row(i + n) = (half * p).transpose();
+  }
+  return m;
+}
+
+TEST(ComponentSymmetries, FindTheHalfTurnThatSwapsTwoEqualComponents) {
+  const Mesh m = two_component_cage();
+  const std::uint32_t n = static_cast<std::uint32_t>(m.topology.num_vertices / 2);
+  const double side = size_of(m.positions);
+  const auto maps = component_symmetries(m.topology, m.positions, 0.05 * side, 8);
+  ASSERT_EQ(maps.size(), 2u);
+  for (std::uint32_t i = 0; i < 2 * n; ++i) {
+    EXPECT_EQ(maps[0][i], i);                          // the identity first (RMS 0)
+    EXPECT_EQ(maps[1][i], i < n ? i + n : i - n) << i;  // the swap
+  }
+  // Noise of ±0.2 % of the size (a tenth of the vertex spacing) breaks the symmetry by less
+  // than the tolerance: still found; a tolerance below it finds the identity alone.
+  DetRng rng(5);
+  const Positions marked = with_symmetric_noise(m.positions, 0.002, rng);
+  EXPECT_EQ(component_symmetries(m.topology, marked, 0.05 * side, 8).size(), 2u);
+  EXPECT_EQ(component_symmetries(m.topology, marked, 1e-4 * side, 8).size(), 1u);
+  EXPECT_EQ(component_symmetries(m.topology, m.positions, 0.05 * side, 1).size(), 1u);
+  // B moved along the turn's axis (a shift across it would only move the axis): no symmetry but
+  // the identity.
+  Positions shifted = m.positions;
+  shifted.bottomRows(n).col(2).array() += 0.2 * side;
+  EXPECT_EQ(component_symmetries(m.topology, shifted, 0.05 * side, 8).size(), 1u);
+  // One component: none listed (match_vertex_candidates lists those automorphisms).
+  const Mesh one = generated_cage();
+  EXPECT_TRUE(component_symmetries(one.topology, one.positions, 0.05 * side, 8).empty());
+  EXPECT_THROW(component_symmetries(m.topology, m.positions.topRows(5), 0.05 * side, 8), InputError);
+}
+
+// nx × ny × nz unit cubes (quads, outward), 3 apart, centred on the origin.
+Mesh cube_grid(int nx, int ny, int nz) {
+  Mesh m;
+  const int corner[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  std::vector<Eigen::Vector3d> p;
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j)
+      for (int k = 0; k < nz; ++k) {
+        const auto base = static_cast<std::uint32_t>(p.size());
+        const Eigen::Vector3d c(3.0 * i - 1.5 * (nx - 1), 3.0 * j - 1.5 * (ny - 1), 3.0 * k - 1.5 * (nz - 1));
+        for (int v = 0; v < 8; ++v) p.push_back(c + Eigen::Vector3d(v & 1 ? 0.5 : -0.5, v & 2 ? 0.5 : -0.5, v & 4 ? 0.5 : -0.5));
+        for (const auto& f : corner) {
+          for (int v : f) m.topology.face_vertices.push_back(base + static_cast<std::uint32_t>(v));
+          m.topology.face_sizes.push_back(4);
+        }
+      }
+  m.topology.num_vertices = p.size();
+  m.positions.resize(static_cast<Eigen::Index>(p.size()), 3);
+  for (std::size_t i = 0; i < p.size(); ++i) m.positions.row(static_cast<Eigen::Index>(i)) = p[i].transpose();
+  return m;
+}
+
+// A 4 × 4 grid of equal cubes in a plane: the square's eight turns (four about its normal, four
+// half turns in its plane), each one a symmetry of every cube too. Poses that only shift the
+// grid by one (mapping one cube onto its neighbour) fit 12 of the 16 cubes and are refused.
+TEST(ComponentSymmetries, GridOfEqualCubesHasTheSquaresEightTurns) {
+  const Mesh m = cube_grid(4, 4, 1);
+  const auto maps = component_symmetries(m.topology, m.positions, 0.05 * size_of(m.positions), 16);
+  ASSERT_EQ(maps.size(), 8u);
+  for (const auto& map : maps) {
+    Positions image(m.positions.rows(), 3);
+    for (std::size_t i = 0; i < map.size(); ++i)
+      image.row(static_cast<Eigen::Index>(i)) = m.positions.row(static_cast<Eigen::Index>(map[i]));
+    const Similarity g = fit_similarity(m.positions, image);
+    EXPECT_LT((g.apply(m.positions) - image).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LT(g.t.norm(), 1e-9);  // about the grid's centre: no shift
+  }
+}
+
+// OpenSubdiv's loop_icos_semisharp: four equal icosahedra at the corners of a square in the XZ
+// plane (their creases differ, their positions do not). Whole-cage symmetries: the identity and
+// the half turns about x, y and z, each swapping the icosahedra in pairs.
+TEST(ComponentSymmetries, FourEqualIcosahedraHaveTheThreeHalfTurns) {
+  if (!shared_data_present()) GTEST_SKIP() << "no shared data folder at " << CAGEMARK_SHARED_DATA;
+  const Mesh icos = shared_cage("loop_icos_semisharp.obj");
+  const double side = size_of(icos.positions);
+  const auto maps = component_symmetries(icos.topology, icos.positions, 0.05 * side, 8);
+  ASSERT_EQ(maps.size(), 4u);
+  std::vector<double> angles;
+  for (const auto& map : maps) {
+    Positions image(icos.positions.rows(), 3);
+    for (std::size_t i = 0; i < map.size(); ++i)
+      image.row(static_cast<Eigen::Index>(i)) = icos.positions.row(static_cast<Eigen::Index>(map[i]));
+    const Similarity g = fit_similarity(icos.positions, image);
+    EXPECT_LT((g.apply(icos.positions) - image).cwiseAbs().maxCoeff(), 1e-9 * side);
+    EXPECT_NEAR(g.s, 1.0, 1e-12);
+    angles.push_back(rotation_angle(g.R));
+    // Every vertex goes to another icosahedron (12 vertices each, in file order), or all stay.
+    std::size_t moved = 0;
+    for (std::size_t i = 0; i < map.size(); ++i) moved += map[i] / 12 != i / 12;
+    EXPECT_TRUE(moved == 0 || moved == 48) << moved;
+  }
+  std::sort(angles.begin(), angles.end());
+  EXPECT_NEAR(angles[0], 0.0, 1e-9);
+  for (int k = 1; k < 4; ++k) EXPECT_NEAR(angles[static_cast<std::size_t>(k)], kPi, 1e-9);
+}
+
 // ---------------------------------------------------------------- point-to-plane refinement
 
 namespace {

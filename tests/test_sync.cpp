@@ -512,6 +512,59 @@ TEST(SyncVerify, RealCagesAfterTwoSubdivisionsAndTriangulation) {
   }
 }
 
+// Two equal bumpy tori, B the half turn about z of A (moved off the axis): the cage as a whole
+// is symmetric under that turn, which swaps the components, while neither torus is. A copy
+// turned by it fits the reference exactly at the identity pose — with its vertices permuted —
+// and only the mark tells the two apart (the shape of OpenSubdiv's loop_icos_semisharp, four equal
+// icosahedra in a square, after a crease-free subdivider: 11 of its 20 bits before).
+Cage twin_tori_cage() {
+  const Cage a = torus_cage(12, 8);
+  const auto n = static_cast<std::uint32_t>(a.topology.num_vertices);
+  const Eigen::Matrix3d half = Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  Cage c = a;
+  c.name = "twin tori";
+  c.topology.num_vertices = 2 * n;
+  for (std::uint32_t v : a.topology.face_vertices) c.topology.face_vertices.push_back(v + n);
+  c.topology.face_sizes.insert(c.topology.face_sizes.end(), a.topology.face_sizes.begin(), a.topology.face_sizes.end());
+  c.positions.resize(2 * n, 3);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d p = a.positions.row(i).transpose() + Eigen::Vector3d(2, 0, 0);
+    c.positions.row(i) = p.transpose();
+    c.positions.row(i + n) = (half * p).transpose();
+  }
+  return c;
+}
+
+TEST(SyncVerify, CageOfEqualComponentsTurnedOntoItselfIsJudgedByItsMark) {
+  const Marked m = mark(twin_tori_cage(), 8);
+  const Eigen::Matrix3d half = Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  auto turned = [&](Cage s) {
+    DetRng rng(13);
+    const Reordered r = reorder(s.topology, s.positions, rng);
+    s.topology = r.topology;
+    s.positions = r.positions * half.transpose();  // rows p -> (half p)^T
+    return s;
+  };
+  // The cage itself relabelled and turned (vertex matching), and twice subdivided, triangulated,
+  // relabelled and turned (synchronisation: the vertex match of the level-2 refinement).
+  for (const Cage& s : {turned(m.marked), turned(triangulate_mesh(subdivide_mesh(m.marked, 2)))}) {
+    const CageVerdict v = verdict(m, s);
+    SCOPED_TRACE(v.correspondence);
+    EXPECT_EQ(v.symmetries_judged, 2u);
+    // The judge's choice is blind to the message: no factor for it (a relabelled cage's
+    // nearest-vertex order is one more candidate, as for any cage).
+    EXPECT_EQ(v.candidates_tried, v.correspondence == "registration" ? 2u : 1u);
+    EXPECT_EQ(v.extraction.bits_matched, 32u);
+    EXPECT_TRUE(v.detected);
+    EXPECT_LT(v.extraction.false_alarm_probability, 1e-9);
+  }
+  // The unmarked original, turned the same way, is still not detected.
+  const CageVerdict u = verdict(m, turned(triangulate_mesh(subdivide_mesh(m.original, 2))));
+  EXPECT_EQ(u.symmetries_judged, 2u);
+  EXPECT_FALSE(u.detected);
+  EXPECT_LT(u.extraction.bits_matched, 28u);
+}
+
 // A cage whose smooth surface has a symmetry its control points do not share: this torus is
 // mapped onto itself by the half-turn about y (u -> pi - u, v -> -v), but with an odd number of
 // rings the turned cage sits half a ring step off its own vertices. The turned pose fits the

@@ -318,8 +318,11 @@ TEST_F(IndependentSync, OpenMeshLoopOfALoopCageTwoAndThreeLevels) {
   openmesh_loop_case(*this, 3);
 }
 
-// KNOWN FAILURE (measured): the same, one level: 12/20 bits (vertex match).
-TEST_F(IndependentSync, DISABLED_OpenMeshLoopOfALoopCageOneLevel) { openmesh_loop_case(*this, 1); }
+// The same, one level: the cage is four equal icosahedra in a square, and without its creases
+// the refinement is symmetric under three half turns that swap them; registration took one, the
+// vertex match was exact (RMS 4e-8) and 11 of the 20 bits were right. The whole-cage symmetries
+// are now judged by the mark (suspect.cpp, component_symmetries): 20/20.
+TEST_F(IndependentSync, OpenMeshLoopOfALoopCageOneLevel) { openmesh_loop_case(*this, 1); }
 
 // Simplification of an OpenMesh (crease-ignoring) refinement, relabelled and moved, to ~3x and
 // ~1.3x the cage's vertex count (paper 4.4.1: 270 and 110 from 86), and three OpenMesh

@@ -228,6 +228,7 @@ void Identifier::try_group(const Group& g, const ReferenceCage& ref, std::shared
   v.correspondence = c.method;
   v.fit_rms = c.fit_rms;
   v.candidates_tried = maps.size();
+  v.symmetries_judged = c.symmetries_judged;
   v.expected = hex_to_bits(member.message_hex, rc.plan.bits);
   v.extraction = extract(rc.plan, *analysis, *maps[best_map], options_.key, v.expected);
   v.extraction.false_alarm_probability = best_p;

@@ -33,6 +33,9 @@ namespace {
 /// Vertex maps tried at most for a symmetric relabelled cage (the false-alarm probability is
 /// multiplied by the number actually tried).
 constexpr std::size_t kMaxCandidateMaps = 8;
+/// A several-component cage's symmetries move every vertex within this share of the bbox side
+/// of a vertex (the synchronisation's near-automorphisms use the same 5 %).
+constexpr double kSymmetryTolerance = 0.05;
 
 Positions global_fit(const Positions& suspect, const Positions& reference, Align align) {
   switch (align) {
@@ -165,6 +168,47 @@ void add_symmetric_alternatives(const Cage& reference, const Positions& ordered,
   if (!identity_listed && c.alternatives.size() > before) c.alternatives.pop_back();
 }
 
+/// A cage of several equal components (four icosahedra in a square; a car's wheels) is
+/// symmetric as a whole, and the matcher lists no automorphism for it (per component they would
+/// multiply): a copy registered at one of its symmetries (a half turn swapping the components in
+/// pairs) matches exactly with its vertices permuted. The whole-cage symmetries
+/// (component_symmetries) are the candidates, `ordered` among them. With a judge, the one with
+/// the clearest mark replaces `ordered`: the judge reads the decoding's own confidence, never the
+/// expected message, so the comparison with that message stays one test (a Bonferroni factor of
+/// 4 would leave a 20-bit mark, 2^-20 ≈ 9.5e-7 at best, above the 1e-6 threshold). Without a
+/// judge they become alternatives, corrected as the others.
+void judge_component_symmetries(const Cage& reference, Positions& ordered, Align align, const CageJudge& judge,
+                                Correspondence& c) {
+  const double side = bounding_box(reference.positions).largest_side();
+  const auto maps =
+      component_symmetries(reference.topology, reference.positions, kSymmetryTolerance * side, kMaxCandidateMaps);
+  if (maps.size() <= 1) return;
+  c.symmetries_judged = maps.size();
+  auto is_identity = [](const std::vector<std::uint32_t>& map) {
+    for (std::size_t i = 0; i < map.size(); ++i)
+      if (map[i] != i) return false;
+    return true;
+  };
+  if (!judge) {
+    for (const auto& map : maps)
+      if (!is_identity(map)) c.alternatives.push_back(global_fit(rows_in_order(ordered, map), reference.positions, align));
+    c.symmetries_judged = 0;
+    return;
+  }
+  double best = judge(global_fit(ordered, reference.positions, align));
+  Positions chosen;
+  for (const auto& map : maps) {
+    if (is_identity(map)) continue;
+    Positions candidate = rows_in_order(ordered, map);
+    const double v = judge(global_fit(candidate, reference.positions, align));
+    if (v > best) {
+      best = v;
+      chosen = std::move(candidate);
+    }
+  }
+  if (chosen.rows() > 0) ordered = std::move(chosen);
+}
+
 }  // namespace
 
 Correspondence correspond(const Cage& reference, const Topology& st, const Positions& sp,
@@ -237,6 +281,7 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
       return c;
     }
   }
+  if (c.method != "identity") judge_component_symmetries(reference, ordered, align, judge, c);
   c.positions = global_fit(ordered, reference.positions, align);
   const double side = bounding_box(reference.positions).largest_side();
   c.fit_rms = std::sqrt((c.positions - reference.positions).rowwise().squaredNorm().mean()) / side;

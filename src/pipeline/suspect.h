@@ -31,6 +31,10 @@ struct Correspondence {
   /// Other vertex maps consistent with topology and geometry (symmetric cages), fitted the same
   /// way; extraction tries each and corrects the false-alarm probability for the number tried.
   std::vector<Positions> alternatives;
+  /// A cage of several equal components: the whole-cage symmetries (component_symmetries) that
+  /// the judge chose among, the identity included (0 = none listed). The choice is blind to the
+  /// expected message, so it needs no false-alarm correction (see correspond()).
+  std::size_t symmetries_judged = 0;
   /// Synchronisation only: SyncResult::to_json() (detected level, mode, iterations, every
   /// iteration's residual, level scores, registration, timings). Empty otherwise.
   nlohmann::json details;
@@ -49,7 +53,9 @@ using CageJudge = std::function<double(const Positions&)>;
 /// With `allow_synchronisation` off that costly last step is skipped (found = false,
 /// needs_synchronisation = true): 1:N identification tries the cheap candidates first.
 /// `judge` (optional) decides, in a synchronisation, between registration poses that fit the
-/// suspect equally well (SyncOptions::judge).
+/// suspect equally well (SyncOptions::judge), and, for a cage of several equal components,
+/// between its whole-cage symmetries (a registration cannot tell them apart); without a judge
+/// those become alternatives.
 Correspondence correspond(const Cage& reference, const Topology& suspect_topology,
                           const Positions& suspect_positions, Align align,
                           bool allow_synchronisation = true, const CageJudge& judge = {});

@@ -30,6 +30,7 @@ nlohmann::json CageVerdict::to_json() const {
   j["fit_rms"] = fit_rms;
   if (!synchronisation.is_null()) j["synchronisation"] = synchronisation;
   j["candidates_tried"] = candidates_tried;
+  if (symmetries_judged > 0) j["symmetries_judged"] = symmetries_judged;
   j["message"] = extraction.decoded.empty() ? "" : bits_to_hex(extraction.decoded);
   j["expected_message"] = bits_to_hex(expected);
   j["bits_total"] = extraction.bits_total;
@@ -120,6 +121,7 @@ CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
   // Symmetric cages: the other topologically consistent maps, decided by the mark itself; the
   // false-alarm probability is corrected (Bonferroni) for every map tried.
   v.candidates_tried = 1 + c.alternatives.size();
+  v.symmetries_judged = c.symmetries_judged;
   for (const Positions& alt : c.alternatives) {
     Extraction e = extract(rec.plan, analysis, alt, key, rec.message);
     if (e.false_alarm_probability < v.extraction.false_alarm_probability) v.extraction = e;

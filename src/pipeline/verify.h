@@ -38,6 +38,9 @@ struct CageVerdict {
   /// residual, level scores, registration and timings (SyncResult::to_json). Null otherwise.
   nlohmann::json synchronisation;
   std::size_t candidates_tried = 0;  ///< vertex maps tried (FAP is multiplied by this)
+  /// Whole-cage symmetries of a several-component cage chosen among by the mark's own decoding
+  /// confidence, blind to the expected message (no FAP factor; 0 = none). Correspondence::symmetries_judged.
+  std::size_t symmetries_judged = 0;
   Extraction extraction;
   Bits expected;
   nlohmann::json to_json() const;

@@ -15,6 +15,7 @@
 #include "mesh/mesh.h"
 #include "registration/face_map.h"
 #include "registration/point_index.h"
+#include "registration/transform.h"
 
 namespace cagemark {
 
@@ -333,6 +334,117 @@ std::vector<std::uint32_t> match_vertices(const Topology& ref_topology, const Po
                                           const Positions& suspect_aligned) {
   auto maps = match_vertex_candidates(ref_topology, ref, suspect_topology, suspect_aligned, 1);
   return maps.empty() ? std::vector<std::uint32_t>{} : maps.front();
+}
+
+std::vector<std::vector<std::uint32_t>> component_symmetries(const Topology& topology, const Positions& x,
+                                                             double tolerance, std::size_t max_maps) {
+  if (static_cast<std::size_t>(x.rows()) != topology.num_vertices)
+    throw InputError("component_symmetries: " + std::to_string(x.rows()) + " positions for " +
+                     std::to_string(topology.num_vertices) + " vertices");
+  if (max_maps == 0 || topology.num_faces() == 0 || topology.num_faces() > kExhaustiveFaces) return {};
+  const FaceGraph g(topology, "cage");
+  if (!g.manifold) return {};
+  const auto comps = g.components();
+  if (comps.size() < 2) return {};
+  auto vertices_of = [&](const std::vector<std::uint32_t>& comp) {
+    std::vector<std::uint32_t> v;
+    for (std::uint32_t f : comp)
+      for (std::uint32_t i = 0; i < g.size(f); ++i) v.push_back(g.vertex(f, i));
+    std::sort(v.begin(), v.end());
+    v.erase(std::unique(v.begin(), v.end()), v.end());
+    return v;
+  };
+  // The smallest component is the one mapped around (fewest faces to propagate per start).
+  std::size_t smallest = 0;
+  for (std::size_t c = 1; c < comps.size(); ++c)
+    if (comps[c].size() < comps[smallest].size()) smallest = c;
+  const std::vector<std::uint32_t>& c0 = comps[smallest];
+  const std::vector<std::uint32_t> v0 = vertices_of(c0);
+  const std::uint32_t f0 = c0.front();
+  const std::uint32_t n = g.size(f0);
+  const PointIndex index(x);
+  const double tol2 = tolerance * tolerance;
+  const std::size_t nv = topology.num_vertices;
+  // A vertex's image must also lie within half the distance to its image's nearest other vertex
+  // (a coarser tolerance than the spacing would let any pose that maps the parts' centres onto
+  // each other pass, vertex by nearest vertex, and only the edge check would refuse it).
+  std::vector<double> near2(nv, tol2);
+  for (std::size_t i = 0; i < nv; ++i) {
+    const auto nb = index.nearest_k(Eigen::Vector3d(x.row(static_cast<Eigen::Index>(i))), 2);
+    if (nb.size() == 2) near2[i] = std::min(tol2, 0.25 * nb[1].squared_distance);
+  }
+  std::size_t stride = std::max<std::size_t>(1, static_cast<std::size_t>(0.618 * static_cast<double>(nv)));
+  while (std::gcd(stride, nv) != 1) ++stride;  // coprime: every vertex visited once
+  struct Found {
+    double rms;
+    std::vector<std::uint32_t> map;
+  };
+  std::vector<Found> found;
+  Propagator prop(g, g);
+  Positions from(static_cast<Eigen::Index>(v0.size()), 3), to(from.rows(), 3);
+  std::vector<std::uint32_t> map(nv), prop_image(v0.size());
+  std::vector<bool> used(nv);
+  for (const auto& cj : comps) {
+    if (cj.size() != c0.size() || vertices_of(cj).size() != v0.size()) continue;
+    for (std::uint32_t fs : cj) {
+      if (g.size(fs) != n) continue;
+      for (int d : {1, -1})
+        for (int o = 0; o < static_cast<int>(n); ++o) {
+          const bool whole = prop.propagate(f0, fs, o, d);
+          if (whole)
+            for (std::size_t k = 0; k < v0.size(); ++k) {
+              prop_image[k] = prop.r2s[v0[k]];
+              from.row(static_cast<Eigen::Index>(k)) = x.row(v0[k]);
+              to.row(static_cast<Eigen::Index>(k)) = x.row(prop_image[k]);
+            }
+          prop.undo();
+          if (!whole || v0.size() < 3) continue;
+          Similarity t;
+          try {
+            t = fit_similarity(from, to);
+          } catch (const InputError&) {
+            continue;  // the component's vertices coincide: no pose from it
+          }
+          // The mapped component itself first (a mirror map of it fits no proper pose).
+          bool near = true;
+          for (std::size_t k = 0; k < v0.size() && near; ++k)
+            near = (t.apply(Eigen::Vector3d(from.row(static_cast<Eigen::Index>(k)).transpose())) -
+                    to.row(static_cast<Eigen::Index>(k)).transpose()).squaredNorm() <= near2[prop_image[k]];
+          if (!near) continue;
+          // Then every vertex, in a strided order, each image a distinct vertex: a pose that only
+          // fits part of the cage (a grid of equal parts shifted by one) fails after a few of
+          // them, not after the parts it fits.
+          double sum = 0;
+          std::fill(used.begin(), used.end(), false);
+          for (std::size_t k = 0, i = 0; k < nv && near; ++k, i = (i + stride) % nv) {
+            const PointIndex::Neighbour nb = index.nearest(t.apply(Eigen::Vector3d(x.row(static_cast<Eigen::Index>(i)))));
+            near = nb.squared_distance <= near2[nb.index] && !used[nb.index];
+            used[nb.index] = true;
+            map[i] = nb.index;
+            sum += nb.squared_distance;
+          }
+          if (!near || !verify(map, topology, topology)) continue;
+          if (std::any_of(found.begin(), found.end(), [&](const Found& f) { return f.map == map; })) continue;
+          found.push_back({std::sqrt(sum / static_cast<double>(nv)), map});
+        }
+    }
+  }
+  // The identity first (its RMS is rounding, like an exact symmetry's), then by RMS.
+  auto identity = [](const Found& f) {
+    for (std::size_t i = 0; i < f.map.size(); ++i)
+      if (f.map[i] != i) return false;
+    return true;
+  };
+  std::stable_sort(found.begin(), found.end(), [&](const Found& a, const Found& b) {
+    const bool ia = identity(a), ib = identity(b);
+    return ia != ib ? ia : a.rms < b.rms;
+  });
+  std::vector<std::vector<std::uint32_t>> out;
+  for (Found& f : found) {
+    if (out.size() >= max_maps) break;
+    out.push_back(std::move(f.map));
+  }
+  return out;
 }
 
 }  // namespace cagemark
