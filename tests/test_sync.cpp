@@ -454,6 +454,40 @@ TEST(SyncVerify, DenseRelabelledRefinementGoesStraightToTheSurfaceFit) {
   EXPECT_LT(v.extraction.false_alarm_probability, 1e-8);  // 2^-32 x the grid's maps tried (8)
 }
 
+// Three levels + 0.4 % noise, relabelled: the vertex match pairs most rows but at the noise's
+// residual, so it is not accepted; it goes to the judge beside the surface fit, and the clearer
+// mark wins (for OpenMesh's and the Python helmet the match: 32/32, the fit 31/32).
+TEST(SyncVerify, NoisedRelabelledRefinementJudgesItsCloseVertexMatchAgainstTheSurfaceFit) {
+  const Marked m = mark(torus_cage(12, 8), 9);
+  DetRng rng(14);
+  Cage s = subdivide_mesh(m.marked, 3);
+  s.positions = noise_symmetric(s.positions, 0.004, rng);
+  const Reordered r = reorder(s.topology, s.positions, rng);
+  s.topology = r.topology;
+  s.positions = r.positions;
+  const CageVerdict v = verdict(m, s);
+  const nlohmann::json& d = v.synchronisation;
+  ASSERT_TRUE(d.is_object());
+  ASSERT_TRUE(d.contains("match_judgements")) << d.dump();
+  const nlohmann::json& j = d["match_judgements"];
+  ASSERT_TRUE(j.contains("surface"));
+  ASSERT_GE(j.size(), 2u) << j.dump();
+  std::string top;
+  double best = -1;
+  for (const auto& [name, value] : j.items())
+    if (value.get<double>() > best) best = value.get<double>(), top = name;
+  EXPECT_EQ(d["mode"], top == "surface" ? "surface" : "vertex match (judged)") << j.dump();
+  // Measured: the matches 0.91 ("3") and 0.93 ("limit 3"), the surface fit 0.78.
+  EXPECT_EQ(d["mode"], "vertex match (judged)");
+  if (top != "surface") {
+    EXPECT_EQ(d["level"], top);
+  }
+  EXPECT_GT(best, 0.8) << j.dump();  // a clear mark: wrong cages judge ~0.5
+  std::printf("match judgements %s, mode %s\n", j.dump().c_str(), d["mode"].get<std::string>().c_str());
+  EXPECT_EQ(v.extraction.bits_matched, 32u);
+  EXPECT_TRUE(v.detected);
+}
+
 TEST(SyncVerify, UnmarkedSubdividedOriginalIsNotDetected) {
   const Marked m = mark(torus_cage(12, 8), 5);
   const Extraction e = verify_suspect(m, triangulate_mesh(subdivide_mesh(m.original, 2)));

@@ -258,12 +258,13 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkOneLevelOfTheRook) {
   openmesh_cc_case(*this, "catmark_rook", 1, true, rook);
 }
 
-// KNOWN FAILURE (measured, not yet fixed): the same for the bishop, 31/32 (detected) quads and
-// 26/32 triangulated: its vertex match does not close (86-89 % matched) and the surface fit
-// (level 3 chosen) is one to six bits short. With the turn sweep and judge (13 Dec): quads 31/32
-// (13/32 before ICP's own poses were appended to the swept turns: every judged turn scored
-// 0.46-0.53, none the mark's), triangulated 32/32 — only the quads fail now. Run with --gtest_also_run_disabled_tests.
-TEST_F(IndependentSync, DISABLED_OpenMeshCatmullClarkOneLevelOfTheBishop) {
+// The same for the bishop: its vertex match does not close (89 % matched) and the surface fit
+// (level 3 chosen) was one to six bits short: 31/32 quads and 26/32 triangulated, then with the
+// turn sweep and judge (13 Dec) quads 31/32 (13/32 before ICP's own poses were appended to the
+// swept turns), triangulated 32/32. Since the close matches are judged against the surface fit
+// (21 Dec): the quads' match 0.89 against the fit's 0.60, 32/32; triangulated 0.67 against 0.65,
+// 32/32 either way.
+TEST_F(IndependentSync, OpenMeshCatmullClarkOneLevelOfTheBishop) {
   const Mesh bishop = read(embed(kData + "/catmark_bishop.obj", "catmark_bishop"));
   openmesh_cc_case(*this, "catmark_bishop", 1, false, bishop);
   openmesh_cc_case(*this, "catmark_bishop", 1, true, bishop);
@@ -355,9 +356,8 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkThenQuadricDecimationOfTheHelmetTo3x
   openmesh_decimation_case(*this, "catmark_helmet", 3.0);
 }
 
-// KNOWN FAILURES (measured after the untagged-twin fit): the helmet decimated to 1.3x (94
-// vertices) 31/32 bits (detected; 18/32 before), three levels + 0.4 % noise 31/32 (detected;
-// 30/32 before).
+// KNOWN FAILURE (measured after the untagged-twin fit): the helmet decimated to 1.3x (94
+// vertices) 31/32 bits (detected; 18/32 before).
 TEST_F(IndependentSync, DISABLED_OpenMeshCatmullClarkThenQuadricDecimationOfTheHelmetTo1_3x) {
   openmesh_decimation_case(*this, "catmark_helmet", 1.3);
 }
@@ -371,7 +371,10 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkThenQuadricDecimationOfTheRook) {
   openmesh_decimation_case(*this, "catmark_rook", 1.3);
 }
 
-TEST_F(IndependentSync, DISABLED_OpenMeshThreeLevelsPlusNoiseOfTheHelmet) { openmesh_noise_case(*this, "catmark_helmet"); }
+// Three levels + 0.4 % noise of the helmet: 31/32 by the surface fit (30/32 before the
+// untagged-twin fit); the untagged level-3 vertex match pairs 95 % of the rows at the noise's
+// residual, and judged against the fit (0.91 against 0.51) decodes every bit: 32/32.
+TEST_F(IndependentSync, OpenMeshThreeLevelsPlusNoiseOfTheHelmet) { openmesh_noise_case(*this, "catmark_helmet"); }
 
 // The rook's three levels + 0.4 % noise: 18/32 before the turn sweep and judge, 32/32 since.
 TEST_F(IndependentSync, OpenMeshThreeLevelsPlusNoiseOfTheRook) { openmesh_noise_case(*this, "catmark_rook"); }
@@ -436,10 +439,12 @@ TEST_F(IndependentSync, PythonRookOtherCases) {
   expect_detected(p("rook2.ply"), "rook", 32, "rook, Python CC x2 limit, PLY, seed 4");
 }
 
-// KNOWN FAILURE (measured): three Python subdivisions with limit positions + 0.4 % noise,
-// relabelled and moved: 31/32 bits (detected, false-alarm 7.7e-9, but not every bit). Our own
-// refinement + the same noise gives 32/32 (results/sync/experiments.csv), through the vertex fit.
-TEST_F(IndependentSync, DISABLED_PythonThreeLevelsPlusNoise) {
+// Three Python subdivisions with limit positions + 0.4 % noise, relabelled and moved: 31/32 bits
+// by the surface fit (detected, false-alarm 7.7e-9, but not every bit). The vertex match pairs
+// 89 % of the rows at the noise's residual (not accepted); judged against the fit (0.95 against
+// 0.56) it decodes every bit: 32/32, as our own refinement + the same noise does through the
+// vertex fit in order (results/sync/experiments.csv).
+TEST_F(IndependentSync, PythonThreeLevelsPlusNoise) {
   if (!python()) GTEST_SKIP() << "python3 is not installed";
   embed(kData + "/catmark_helmet.obj", "helmet");
   py(p("helmet.marked.obj"), p("helmet_noise.obj"), "--levels 3 --limit --noise 0.004 --seed 9 --shuffle 1 --similarity 2");

@@ -43,6 +43,11 @@ constexpr Eigen::Index kTrialRows = 2000;
 constexpr std::size_t kTrialReversePoints = 5000;
 // Poses whose trial residual is within this factor of the lowest are judged (SyncOptions::judge).
 constexpr double kJudgedResidual = 1.25;
+// Step-3 vertex matches that paired at least this share of the rows without being accepted are
+// judged against the surface fit, the closest kJudgedMatches of them (noised copies from other
+// tools paired 0.89-0.95; a turned correspondence ~0.77).
+constexpr double kJudgedMatchFraction = 0.8;
+constexpr std::size_t kJudgedMatches = 3;
 // Suspects with fewer vertices than kCoarseSuspect x the cage's get kPoseRounds pose rounds
 // after the surface fit (step 5). The helmet (72 vertices) simplified to 1.3x (94) and moved:
 // 3 of 8 random poses gave every bit without them, 8 of 8 with 2 or 3 rounds
@@ -115,6 +120,7 @@ nlohmann::json SyncResult::to_json() const {
   if (pose_rounds > 0) j["pose_rounds"] = pose_rounds;
   if (tagged_residual > 0) j["surface_residuals"] = {{"tagged", tagged_residual}, {"untagged", untagged_residual}};
   if (!vertex_attempts.empty()) j["vertex_attempts"] = vertex_attempts;
+  if (!match_judgements.empty()) j["match_judgements"] = match_judgements;
   nlohmann::json s = nlohmann::json::object();
   for (const auto& c : scores)
     if (std::isfinite(c.mean_l1)) s[c.name] = c.mean_l1;  // "cage" is judged by its vertices only
@@ -304,6 +310,14 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   // matches nothing, steps 1 and 3 are tried again with the tags removed (same control points,
   // so the fitted cage is the reference's all the same).
   t0 = Clock::now();
+  // Vertex matches that came close but were not accepted (a noised copy: the residual is the
+  // noise's, far above an exact refinement's), for the judge after the surface fit (step 5).
+  struct CloseMatch {
+    std::string name;
+    double fraction;
+    VertexFit fit;
+  };
+  std::vector<CloseMatch> close_matches;
   if (o.vertex_refinement && o.force_level.empty()) {
     const double nsv = static_cast<double>(surf.num_vertices());
     VertexFit best;
@@ -477,6 +491,11 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
         }
       }
     }
+    if (!best.accepted && o.judge)
+      for (Attempt& at : attempts) {  // closest first
+        if (close_matches.size() >= kJudgedMatches || at.fraction < kJudgedMatchFraction) break;
+        close_matches.push_back({at.name, at.fraction, std::move(at.fit)});
+      }
     if (best.accepted) {
       res.mode = "vertex match";
       res.matched_fraction = best.fraction;
@@ -656,8 +675,36 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   const double fit_rel = res.registration.s / side;
   for (double r : fr.residuals) res.residuals.push_back(r * fit_rel);
   res.iterations = round_solves + fr.iterations;
-  const Positions cage = fr.cage;
+  Positions cage = fr.cage;
   res.mode = "surface";
+  // A close vertex match (most rows paired, but at the noise's residual: 0.4 % noise on an
+  // independent tool's three levels) pins every control point by point pairs, where the surface
+  // fit only sees normal distances: for the OpenMesh helmet and the Python one the match decoded
+  // every bit and the fit 31/32. The judge (blind to the expected message, so no false-alarm
+  // factor) keeps the clearer mark; wrong matches (a turned correspondence) judge like noise.
+  if (!close_matches.empty()) {
+    const double surface_value = o.judge(cage);
+    res.match_judgements["surface"] = surface_value;
+    double top = surface_value;
+    const CloseMatch* chosen = nullptr;
+    for (const CloseMatch& m : close_matches) {
+      const double v = o.judge(m.fit.cage);
+      res.match_judgements[m.name] = v;
+      if (v > top) {
+        top = v;
+        chosen = &m;
+      }
+    }
+    if (chosen) {
+      cage = chosen->fit.cage;
+      res.mode = "vertex match (judged)";
+      res.level = chosen->name;
+      res.matched_fraction = chosen->fraction;
+      res.iterations += chosen->fit.rounds;
+      res.vertex_residuals.clear();
+      for (double r : chosen->fit.rms) res.vertex_residuals.push_back(r * to_rel);
+    }
+  }
   res.timings_ms["fit"] = ms_since(t0);
 
   res.registration = fit_similarity(cage, reference.positions);

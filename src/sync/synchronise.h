@@ -75,7 +75,8 @@ struct SyncOptions {
 
 struct SyncResult {
   std::string level;  ///< winning candidate: "cage", "1", "2", "3" or "limit"
-  std::string mode;   ///< "vertex order" (step 1), "vertex match" (step 3) or "surface" (step 5)
+  std::string mode;   ///< "vertex order" (step 1), "vertex match" (step 3), "surface" (step 5) or
+                      ///< "vertex match (judged)" (a close step-3 match the judge preferred to step 5)
   Positions cage;     ///< fitted cage, #V(reference) by 3, in the reference's frame and units
   Similarity registration;  ///< suspect → reference frame (final Procrustes pose, step 6)
   /// Surface fit: RMS distance of the samples to the suspect, relative to the reference's
@@ -92,6 +93,10 @@ struct SyncResult {
   /// With SyncOptions::judge and more than one pose: the judge's value of each pose's trial fit
   /// (pose order; NaN where the residual was too high to be judged). The highest chose the pose.
   std::vector<double> pose_judgements;
+  /// With SyncOptions::judge, when vertex matches came close (at least 80 % of the rows) but were
+  /// not accepted: the judge's value of the surface fit ("surface") and of each such match (by
+  /// its vertex_attempts name). The highest is kept (mode "vertex match (judged)" if a match).
+  std::map<std::string, double> match_judgements;
   /// Surface fit of a coarse suspect (fewer than 2 × the cage's vertices): the fits re-anchored
   /// at the fitted cage's own pose after the first (0: none). `residuals` are the kept fit's;
   /// `iterations` counts the solves of every fit of the chosen pose (rounds, untagged twin).
