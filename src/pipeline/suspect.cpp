@@ -156,9 +156,7 @@ void add_symmetric_alternatives(const Cage& reference, const Positions& ordered,
   bool identity_listed = false;
   const std::size_t before = c.alternatives.size();
   for (const auto& map : maps) {
-    bool identity = true;
-    for (std::size_t i = 0; i < map.size() && identity; ++i) identity = map[i] == i;
-    if (identity) {
+    if (is_identity_map(map)) {
       identity_listed = true;
       continue;
     }
@@ -184,21 +182,16 @@ void judge_component_symmetries(const Cage& reference, Positions& ordered, Align
       component_symmetries(reference.topology, reference.positions, kSymmetryTolerance * side, kMaxCandidateMaps);
   if (maps.size() <= 1) return;
   c.symmetries_judged = maps.size();
-  auto is_identity = [](const std::vector<std::uint32_t>& map) {
-    for (std::size_t i = 0; i < map.size(); ++i)
-      if (map[i] != i) return false;
-    return true;
-  };
   if (!judge) {
     for (const auto& map : maps)
-      if (!is_identity(map)) c.alternatives.push_back(global_fit(rows_in_order(ordered, map), reference.positions, align));
+      if (!is_identity_map(map)) c.alternatives.push_back(global_fit(rows_in_order(ordered, map), reference.positions, align));
     c.symmetries_judged = 0;
     return;
   }
   double best = judge(global_fit(ordered, reference.positions, align));
   Positions chosen;
   for (const auto& map : maps) {
-    if (is_identity(map)) continue;
+    if (is_identity_map(map)) continue;
     Positions candidate = rows_in_order(ordered, map);
     const double v = judge(global_fit(candidate, reference.positions, align));
     if (v > best) {

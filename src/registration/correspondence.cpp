@@ -336,6 +336,12 @@ std::vector<std::uint32_t> match_vertices(const Topology& ref_topology, const Po
   return maps.empty() ? std::vector<std::uint32_t>{} : maps.front();
 }
 
+bool is_identity_map(const std::vector<std::uint32_t>& map) {
+  for (std::size_t i = 0; i < map.size(); ++i)
+    if (map[i] != i) return false;
+  return true;
+}
+
 std::vector<std::vector<std::uint32_t>> component_symmetries(const Topology& topology, const Positions& x,
                                                              double tolerance, std::size_t max_maps) {
   if (static_cast<std::size_t>(x.rows()) != topology.num_vertices)
@@ -430,13 +436,8 @@ std::vector<std::vector<std::uint32_t>> component_symmetries(const Topology& top
     }
   }
   // The identity first (its RMS is rounding, like an exact symmetry's), then by RMS.
-  auto identity = [](const Found& f) {
-    for (std::size_t i = 0; i < f.map.size(); ++i)
-      if (f.map[i] != i) return false;
-    return true;
-  };
   std::stable_sort(found.begin(), found.end(), [&](const Found& a, const Found& b) {
-    const bool ia = identity(a), ib = identity(b);
+    const bool ia = is_identity_map(a.map), ib = is_identity_map(b.map);
     return ia != ib ? ia : a.rms < b.rms;
   });
   std::vector<std::vector<std::uint32_t>> out;

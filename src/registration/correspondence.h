@@ -38,6 +38,9 @@ std::vector<std::vector<std::uint32_t>> match_vertex_candidates(const Topology& 
                                                                 const Positions& suspect_aligned,
                                                                 std::size_t max_maps);
 
+/// Whether vertex map `map` (row i ↦ map[i]) is the identity.
+bool is_identity_map(const std::vector<std::uint32_t>& map);
+
 /// The near-symmetries of a cage with several connected components (match_vertex_candidates
 /// lists a one-component cage's automorphisms, but per component they would multiply): vertex
 /// maps σ that preserve the connectivity and under which one proper similarity G carries every

@@ -333,13 +333,10 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       const Positions& x = reference.positions;
       for (auto& map : match_vertex_candidates(reference.topology, x, reference.topology, x, kSymmetryMaps)) {
         Positions y(x.rows(), 3);
-        bool identity = true;
-        for (std::size_t i = 0; i < map.size(); ++i) {
+        for (std::size_t i = 0; i < map.size(); ++i)
           y.row(static_cast<Eigen::Index>(i)) = x.row(static_cast<Eigen::Index>(map[i]));
-          identity = identity && map[i] == i;
-        }
         const double rms = std::sqrt((fit_similarity(y, x).apply(y) - x).rowwise().squaredNorm().mean());
-        if (!identity && rms < 0.05 * side) symmetry_maps.push_back(std::move(map));
+        if (!is_identity_map(map) && rms < 0.05 * side) symmetry_maps.push_back(std::move(map));
       }
       return symmetry_maps;
     };
