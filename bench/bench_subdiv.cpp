@@ -1,9 +1,6 @@
 // Google Benchmark: refine() and surface_distortion() on closed quad tori of ~200 and ~2k
-// vertices (Catmull-Clark, level 3). Not wired into CMake by the subdiv module; build by hand:
-//   g++ -O3 -DNDEBUG -std=c++17 -Isrc -I/usr/include/eigen3 bench/bench_subdiv.cpp \
-//       <build>/src/metrics/libcagemark_metrics.a <build>/src/subdiv/libcagemark_subdiv.a \
-//       <build>/src/mesh/libcagemark_mesh.a <build>/src/core/libcagemark_core.a \
-//       -losdCPU -ltbb -lcrypto -lgmp -lmpfr -lbenchmark -lpthread -o bench_subdiv
+// vertices (Catmull-Clark, level 3). Built with the other benches (bench/CMakeLists.txt):
+// build/bench/bench_subdiv.
 #include <benchmark/benchmark.h>
 
 #include <cmath>

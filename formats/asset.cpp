@@ -54,8 +54,15 @@ class CageAsset final : public Asset {
   }
   std::vector<WrittenFile> write(const std::string& output, const std::vector<Positions>& positions,
                                  const AssetWriteOptions&) const override {
-    if (positions.empty() || positions[0].rows() == 0) return {{output, doc_.source}};
-    return {{output, rewrite_positions(doc_, positions[0])}};
+    std::string bytes = positions.empty() || positions[0].rows() == 0 ? doc_.source
+                                                                       : rewrite_positions(doc_, positions[0]);
+    // An OBJ whose scheme only its name gave (OpenSubdiv's `loop_icos_semisharp.obj`) written
+    // under a name that gives another (`marked.obj` reads as Catmull-Clark): the scheme comment
+    // goes first, so the copy subdivides as its source did.
+    if (doc_.format == CageFormat::Obj && doc_.scheme_from_name &&
+        obj_scheme_from_name(std::filesystem::path(output).stem().string()) != doc_.cage.tags.scheme)
+      bytes = std::string("# cagemark scheme: ") + scheme_name(doc_.cage.tags.scheme) + "\n" + bytes;
+    return {{output, std::move(bytes)}};
   }
 
  private:

@@ -73,6 +73,7 @@ CageDocument parse_cage(const std::string& bytes, CageFormat format, const std::
   doc.cage = std::move(parsed.cage);
   doc.format = format;
   doc.source = bytes;
+  doc.scheme_from_name = parsed.scheme_from_name;
   doc.slots_ = std::move(parsed.slots);
   return doc;
 }

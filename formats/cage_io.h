@@ -37,6 +37,7 @@
 ///   `vertex_index` list of any integer count/index types; other properties and elements are
 ///   skipped on read and kept on rewrite.
 /// OFF and PLY carry no subdivision tags: scheme_given = false and tags stay at their defaults.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -67,6 +68,9 @@ struct CageDocument {
   Cage cage;
   CageFormat format = CageFormat::Obj;
   std::string source;  ///< the bytes as read
+  /// OBJ: the subdivision scheme came from the file name's prefix (`loop_...`), not from a
+  /// `# cagemark scheme:` comment; a copy written under another name must say it (asset.cpp).
+  bool scheme_from_name = false;
 
   /// Where each coordinate lives in `source`: 3 slots per vertex (x, y, z), in vertex order and
   /// increasing offsets. For diagnostics and tests; rewrite_positions uses them.
@@ -81,6 +85,10 @@ struct CageDocument {
 /// Parses bytes as the given format; `name` becomes cage.name (and selects the OBJ scheme by
 /// its prefix). InputError, naming the file and the line, on any malformed or invalid input.
 CageDocument parse_cage(const std::string& bytes, CageFormat format, const std::string& name);
+
+/// The subdivision scheme OpenSubdiv's file naming gives an OBJ named `name` (its stem):
+/// `catmark_` Catmull-Clark, `loop_` Loop, `bilinear_` bilinear; none otherwise.
+std::optional<Scheme> obj_scheme_from_name(const std::string& name);
 
 /// Reads a file (core/file_io.h read_file, so its size limit applies), detects its format with
 /// format_from_path and parses it; the cage name is the file stem.

@@ -13,6 +13,7 @@ namespace cagemark::detail {
 struct ParsedCage {
   Cage cage;
   std::vector<CoordinateSlot> slots;  ///< 3 per vertex, x y z, increasing offsets
+  bool scheme_from_name = false;      ///< OBJ: the scheme came from the name's prefix alone
 };
 
 /// OBJ with OpenSubdiv tag lines (formats/obj/).

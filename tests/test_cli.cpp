@@ -172,3 +172,31 @@ TEST_F(Cli, HelpAndInspect) {
   EXPECT_EQ(ij["cages"][0]["face_types"]["triangles"], 24);
   EXPECT_EQ(ij["cages"][0]["capacity"]["vertices_needed_32_bits_rate_1_2"], 69);
 }
+
+// An all-triangle cage with no scheme in its file (OFF) is marked as a Loop cage, and
+// `subdivide` and `attack --subdivide` refine it as Loop too: one level of an octahedron (6
+// vertices, 12 edges, 8 faces) is 6 + 12 = 18 vertices by Loop, 26 by Catmull-Clark. An OBJ
+// named by OpenSubdiv's convention keeps its scheme when marked under another name.
+TEST_F(Cli, SubdivisionUsesTheSchemeEmbedRecorded) {
+  write_file_atomic(p("octa.off"),
+                    "OFF\n6 8 0\n1 0 0\n-1 0 0\n0 1 0\n0 -1 0\n0 0 1\n0 0 -1\n"
+                    "3 0 2 4\n3 2 1 4\n3 1 3 4\n3 3 0 4\n3 2 0 5\n3 1 2 5\n3 3 1 5\n3 0 3 5\n");
+  Result s = cli({"subdivide", p("octa.off"), p("octa1.obj"), "--levels", "1", "--json"});
+  ASSERT_EQ(s.code, 0) << s.err;
+  EXPECT_EQ(json_of(s)["meshes"][0]["vertices"], 18);
+  EXPECT_EQ(json_of(s)["meshes"][0]["scheme"], "loop");
+  Result a = cli({"attack", p("octa.off"), p("octa1a.obj"), "--subdivide", "1", "--json"});
+  ASSERT_EQ(a.code, 0) << a.err;
+  Result i = cli({"inspect", p("octa1a.obj"), "--json"});
+  ASSERT_EQ(i.code, 0) << i.err;
+  EXPECT_EQ(json_of(i)["cages"][0]["vertices"], 18);
+  // OpenSubdiv's name convention: loop_octa.obj (the refinement above, 18 vertices, no scheme
+  // comment) is a Loop cage by its name; marked as m.obj it stays one.
+  fs::copy_file(p("octa1.obj"), p("loop_octa.obj"));
+  Result e = cli({"embed", p("loop_octa.obj"), p("m.obj"), "--message", "hex:5", "--bits", "4", "--key-file", key});
+  ASSERT_EQ(e.code, 0) << e.err << e.out;
+  Result im = cli({"inspect", p("m.obj"), "--json"});
+  ASSERT_EQ(im.code, 0) << im.err;
+  EXPECT_EQ(json_of(im)["cages"][0]["scheme"], "loop");
+  EXPECT_EQ(json_of(im)["cages"][0]["scheme_given"], true);
+}

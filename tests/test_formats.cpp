@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "core/file_io.h"
 #include "core/prf.h"
+#include "formats/asset.h"
 #include "formats/cage_io.h"
 
 namespace cagemark {
@@ -596,6 +597,43 @@ TEST(Detect, ReadCageFollowsTheMagicOfAFileOnDisk) {
   EXPECT_EQ(d.cage.num_vertices(), 4u);
   fs::remove_all(dir);
   EXPECT_THROW(read_cage(lying.string()), InputError) << "a missing file is an input error";
+}
+
+// OpenSubdiv names its OBJ cages by scheme (`loop_...`, `catmark_...`) and has no scheme field:
+// a copy written under another name (`marked.obj` would read as Catmull-Clark) starts with the
+// scheme comment; under a name with the same prefix, or when a comment gave the scheme, the
+// bytes are the source's but for the coordinates.
+TEST(Rewrite, AnObjWhoseNameGaveTheSchemeKeepsItUnderAnyName) {
+  const fs::path dir = fs::path(CAGEMARK_BINARY_DIR) / "test_formats_scheme_tmp";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n";
+  write_file_atomic((dir / "loop_tet.obj").string(), obj);
+  write_file_atomic((dir / "said.obj").string(), "# cagemark scheme: loop\n" + obj);
+  const std::unique_ptr<Asset> named = read_asset((dir / "loop_tet.obj").string());
+  ASSERT_EQ(named->meshes.at(0).cage.tags.scheme, Scheme::Loop);
+  Positions moved = named->meshes[0].cage.positions;
+  moved(3, 2) = 2;
+  const auto out = named->write((dir / "marked.obj").string(), {moved}, AssetWriteOptions{});
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out[0].bytes.rfind("# cagemark scheme: loop\n", 0), 0u) << out[0].bytes;
+  write_file_atomic(out[0].path, out[0].bytes);
+  const CageDocument back = read_cage(out[0].path);
+  EXPECT_EQ(back.cage.tags.scheme, Scheme::Loop);
+  EXPECT_FALSE(back.scheme_from_name);
+  EXPECT_EQ(back.cage.positions(3, 2), 2.0);
+  // Same prefix: nothing added (the bytes differ from the source in the one coordinate only).
+  const auto same = named->write((dir / "loop_marked.obj").string(), {moved}, AssetWriteOptions{});
+  EXPECT_EQ(same[0].bytes, "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 2\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n");
+  // The scheme from a comment: already in the bytes, nothing added.
+  const std::unique_ptr<Asset> said = read_asset((dir / "said.obj").string());
+  EXPECT_EQ(said->meshes.at(0).cage.tags.scheme, Scheme::Loop);
+  EXPECT_EQ(said->write((dir / "copy.obj").string(), {}, AssetWriteOptions{})[0].bytes,
+            "# cagemark scheme: loop\n" + obj);
+  // No scheme at all (Catmull-Clark by default): nothing added either.
+  write_file_atomic((dir / "plain.obj").string(), obj);
+  EXPECT_EQ(read_asset((dir / "plain.obj").string())->write((dir / "copy2.obj").string(), {}, AssetWriteOptions{})[0].bytes, obj);
+  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -116,6 +116,8 @@ int cmd_attack(const AttackArgs& a, std::ostream& out, std::ostream&) {
     throw UsageError("output '" + a.output + "' is the input file; cagemark never overwrites its input");
   (void)asset_format_from_path(a.output, "");  // refuse an unknown output extension before any work
   std::unique_ptr<Asset> asset = read_asset(a.input);
+  // --subdivide uses each cage's scheme, resolved as embed resolved it (resolve_default_scheme).
+  for (AssetMesh& m : asset->meshes) resolve_default_scheme(m.cage);
   // Every cage of the asset takes the chain, in mesh order, from one random stream.
   std::vector<Topology> topo;
   std::vector<Positions> pos;
@@ -235,7 +237,8 @@ int cmd_subdivide(const SubdivideArgs& a, std::ostream& out, std::ostream&) {
   std::unique_ptr<Asset> asset = read_asset(a.input);
   std::vector<Cage> cages;
   nlohmann::json meshes = nlohmann::json::array();
-  for (const AssetMesh& m : asset->meshes) {
+  for (AssetMesh& m : asset->meshes) {
+    resolve_default_scheme(m.cage);  // as embed did: an all-triangle cage with no scheme is Loop
     Cage c = subdivide_mesh(m.cage, a.levels, a.limit);
     if (a.triangulate) c = triangulate_mesh(c);
     meshes.push_back({{"name", c.name}, {"vertices", c.num_vertices()}, {"faces", c.topology.num_faces()},

@@ -4,6 +4,7 @@
 
 #include "core/error.h"
 #include "core/limits.h"
+#include "formats/cage_io.h"
 #include "formats/obj/obj_tags.h"
 #include "formats/parsed_cage.h"
 #include "formats/text/text_scan.h"
@@ -41,14 +42,6 @@ std::optional<Scheme> scheme_comment(std::string_view comment, std::size_t line,
                      " in '# cagemark scheme:' comment; use catmull-clark, loop or "
                      "bilinear");
   }
-}
-
-std::optional<Scheme> scheme_from_prefix(const std::string& name) {
-  auto starts = [&](const char* p) { return name.rfind(p, 0) == 0; };
-  if (starts("catmark_")) return Scheme::CatmullClark;
-  if (starts("loop_")) return Scheme::Loop;
-  if (starts("bilinear_")) return Scheme::Bilinear;
-  return std::nullopt;
 }
 
 // One `f` corner "a", "a/b", "a//c" or "a/b/c"; returns the 0-based vertex index.
@@ -184,12 +177,25 @@ ParsedCage parse_obj(const std::string& bytes, const std::string& name) {
   for (std::size_t i = 0; i < coords.size(); ++i)
     cage.positions(static_cast<Eigen::Index>(i / 3), static_cast<Eigen::Index>(i % 3)) = coords[i];
 
-  const auto prefix = scheme_from_prefix(name);
+  const auto prefix = obj_scheme_from_name(name);
   if (comment_scheme || prefix) {
     cage.tags.scheme = comment_scheme ? *comment_scheme : *prefix;
     cage.tags.scheme_given = true;
+    out.scheme_from_name = !comment_scheme;
   }
   return out;
 }
 
 }  // namespace cagemark::detail
+
+namespace cagemark {
+
+std::optional<Scheme> obj_scheme_from_name(const std::string& name) {
+  auto starts = [&](const char* p) { return name.rfind(p, 0) == 0; };
+  if (starts("catmark_")) return Scheme::CatmullClark;
+  if (starts("loop_")) return Scheme::Loop;
+  if (starts("bilinear_")) return Scheme::Bilinear;
+  return std::nullopt;
+}
+
+}  // namespace cagemark

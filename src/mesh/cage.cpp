@@ -39,6 +39,13 @@ const char* scheme_name(Scheme s) {
   return "?";
 }
 
+void resolve_default_scheme(Cage& cage) {
+  if (cage.tags.scheme_given) return;
+  bool all_tris = true;
+  for (auto s : cage.topology.face_sizes) all_tris = all_tris && s == 3;
+  cage.tags.scheme = all_tris ? Scheme::Loop : Scheme::CatmullClark;
+}
+
 Scheme parse_scheme(const std::string& s) {
   if (s == "catmull-clark" || s == "catmark" || s == "catmullClark") return Scheme::CatmullClark;
   if (s == "loop") return Scheme::Loop;

@@ -65,6 +65,13 @@ struct Cage {
 
 const char* scheme_name(Scheme s);  ///< "catmull-clark", "loop", "bilinear"
 Scheme parse_scheme(const std::string& s);  ///< accepts the names above (UsageError otherwise)
+
+struct Cage;
+/// Where the file said nothing about subdivision (OFF, PLY, glTF, Draco, an OBJ without tag or
+/// OpenSubdiv name): Loop for an all-triangle cage, Catmull-Clark otherwise (what OpenSubdiv does
+/// with mixed quad/triangle cages). A scheme the file gave is left alone. embed, subdivide, attack
+/// and the benches all resolve it this way, so a record's scheme and a refinement's agree.
+void resolve_default_scheme(Cage& cage);
 const char* boundary_name(BoundaryInterpolation b);  ///< "none", "edge-only", "edge-and-corner"
 BoundaryInterpolation parse_boundary(const std::string& s);
 

@@ -25,18 +25,14 @@ double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-/// Where a file says nothing about subdivision (OFF, PLY, glTF): Loop for all-triangle cages,
-/// otherwise Catmull-Clark (OpenSubdiv applies CC to mixed quad/triangle cages).
+/// --scheme, else what the file says, else resolve_default_scheme (mesh/cage.h).
 void resolve_scheme(Cage& cage, const std::optional<Scheme>& override_scheme) {
   if (override_scheme) {
     cage.tags.scheme = *override_scheme;
     cage.tags.scheme_given = true;
     return;
   }
-  if (cage.tags.scheme_given) return;
-  bool all_tris = true;
-  for (auto s : cage.topology.face_sizes) all_tris = all_tris && s == 3;
-  cage.tags.scheme = all_tris ? Scheme::Loop : Scheme::CatmullClark;
+  resolve_default_scheme(cage);
 }
 
 /// A private folder next to the output: files are written and checked there, then renamed into

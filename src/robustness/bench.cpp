@@ -94,11 +94,7 @@ BenchResult run_bench(const BenchConfig& cfg,
   for (const std::string& path : cfg.cage_paths) {
     CageDocument doc = read_cage(path);
     Cage cage = doc.cage;
-    if (!cage.tags.scheme_given) {
-      bool tris = std::all_of(cage.topology.face_sizes.begin(), cage.topology.face_sizes.end(),
-                              [](std::uint32_t s) { return s == 3; });
-      cage.tags.scheme = tris ? Scheme::Loop : Scheme::CatmullClark;
-    }
+    resolve_default_scheme(cage);
     const std::size_t n = cage.num_vertices();
     const std::size_t null_dim = connected_components(cage.topology);
     const std::size_t available = n - null_dim;

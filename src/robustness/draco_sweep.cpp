@@ -65,13 +65,6 @@ Outcome verify_one(const CageRecord& rec, const Prepared& prep, const Topology& 
   return o;
 }
 
-void resolve_scheme(Cage& cage) {
-  if (cage.tags.scheme_given) return;
-  const bool tris = std::all_of(cage.topology.face_sizes.begin(), cage.topology.face_sizes.end(),
-                                [](std::uint32_t s) { return s == 3; });
-  cage.tags.scheme = tris ? Scheme::Loop : Scheme::CatmullClark;
-}
-
 int lowest_passing(const std::vector<DracoSweepRow>& rows, const std::string& asset,
                    const std::string& cage, const std::string& variant, const std::string& attack) {
   std::vector<std::pair<int, double>> pts;
@@ -117,7 +110,7 @@ DracoSweepResult run_draco_sweep(const DracoSweepConfig& cfg,
     const std::string asset = std::filesystem::path(cfg.assets[ai]).filename().string();
     for (const AssetMesh& m : assets[ai]->meshes) {
       Cage cage = m.cage;
-      resolve_scheme(cage);
+      resolve_default_scheme(cage);
       std::vector<Prepared> prep;
       try {
         validate_cage(cage);
