@@ -24,10 +24,8 @@ for cage in catmark_helmet catmark_rook catmark_bishop loop_icos_semisharp; do
   for q in 6 7 8 10 11 14; do
     suspect="$TMP/suspect.drc"
     "$CM" attack "$TMP/$cage.marked.obj" "$suspect" --subdivide 2 --draco "$q" > /dev/null
-    start=$(date +%s%N)
-    json=$("$CM" verify "$suspect" --record "$TMP/record.json" --key-file "$TMP/key" --json || true)
-    end=$(date +%s%N)
-    python3 - "$cage" "$bits" "$q" "$(vertices "$suspect")" "$(( (end - start) / 1000000 ))" "$json" >> "$CSV" <<'PY'
+    timed_verify "$suspect" "$TMP/record.json"
+    python3 - "$cage" "$bits" "$q" "$(vertices "$suspect")" "$ms" "$json" >> "$CSV" <<'PY'
 import json, sys
 cage, bits, q, sv, ms, text = sys.argv[1:7]
 j = json.loads(text)

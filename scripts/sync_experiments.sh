@@ -33,12 +33,10 @@ echo "cage,cage_vertices,bits,attack,suspect_vertices,detected,bits_matched,bits
 
 run_case() {  # cage bits label suspect record
   local cage=$1 bits=$2 label=$3 suspect=$4 record=$5 n=$6
-  local sv start end json
+  local sv json ms
   sv=$(vertices "$suspect")
-  start=$(date +%s%N)
-  json=$("$CM" verify "$suspect" --record "$record" --key-file "$TMP/key" --json || true)
-  end=$(date +%s%N)
-  python3 - "$cage" "$n" "$bits" "$label" "$sv" "$(( (end - start) / 1000000 ))" "$json" >> "$CSV" <<'PY'
+  timed_verify "$suspect" "$record"
+  python3 - "$cage" "$n" "$bits" "$label" "$sv" "$ms" "$json" >> "$CSV" <<'PY'
 import json, sys
 cage, n, bits, label, sv, ms, text = sys.argv[1:8]
 j = json.loads(text)

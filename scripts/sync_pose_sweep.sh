@@ -31,10 +31,8 @@ for cage in catmark_helmet catmark_rook catmark_bishop; do
     for seed in $(seq 1 "$POSES"); do
       suspect="$TMP/moved.obj"
       "$CM" attack "$TMP/$attack.obj" "$suspect" --similarity --reorder --seed "$seed" > /dev/null
-      start=$(date +%s%N)
-      json=$("$CM" verify "$suspect" --record "$record" --key-file "$TMP/key" --json || true)
-      end=$(date +%s%N)
-      python3 - "$cage" "$attack" "$seed" "$(vertices "$suspect")" "$(( (end - start) / 1000000 ))" "$json" >> "$CSV" <<'PY'
+      timed_verify "$suspect" "$record"
+      python3 - "$cage" "$attack" "$seed" "$(vertices "$suspect")" "$ms" "$json" >> "$CSV" <<'PY'
 import json, sys
 cage, attack, seed, sv, ms, text = sys.argv[1:7]
 j = json.loads(text)
