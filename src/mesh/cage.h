@@ -66,7 +66,6 @@ struct Cage {
 const char* scheme_name(Scheme s);  ///< "catmull-clark", "loop", "bilinear"
 Scheme parse_scheme(const std::string& s);  ///< accepts the names above (UsageError otherwise)
 
-struct Cage;
 /// Where the file said nothing about subdivision (OFF, PLY, glTF, Draco, an OBJ without tag or
 /// OpenSubdiv name): Loop for an all-triangle cage, Catmull-Clark otherwise (what OpenSubdiv does
 /// with mixed quad/triangle cages). A scheme the file gave is left alone. embed, subdivide, attack
