@@ -241,6 +241,45 @@ bool fit_vertices_in_order(const Cage& reference, const SurfaceMesh& surf, const
   return true;
 }
 
+// A step-3 vertex match that came close but was not accepted (a noised copy: the residual is the
+// noise's, far above an exact refinement's), kept for judge_close_matches.
+struct CloseMatch {
+  std::string name;
+  double fraction;
+  VertexFit fit;
+};
+
+// After the surface fit (step 5): a close vertex match (most rows paired, but at the noise's
+// residual: 0.4 % noise on an independent tool's three levels) pins every control point by
+// point pairs, where the surface fit only sees normal distances: for the OpenMesh helmet and the
+// Python one the match decoded every bit and the fit 31/32. The judge (blind to the expected
+// message, so no false-alarm factor) keeps the clearer mark — `cage` (the fit's, suspect units)
+// is replaced and `res` reports the match — and wrong matches (a turned correspondence) judge
+// like noise. `to_rel`: suspect units to a share of the reference's side.
+void judge_close_matches(const std::vector<CloseMatch>& matches, const std::function<double(const Positions&)>& judge,
+                         double to_rel, Positions& cage, SyncResult& res) {
+  const double surface_value = judge(cage);
+  res.match_judgements["surface"] = surface_value;
+  double top = surface_value;
+  const CloseMatch* picked = nullptr;
+  for (const CloseMatch& m : matches) {
+    const double v = judge(m.fit.cage);
+    res.match_judgements[m.name] = v;
+    if (v > top) {
+      top = v;
+      picked = &m;
+    }
+  }
+  if (!picked) return;
+  cage = picked->fit.cage;
+  res.mode = "vertex match (judged)";
+  res.level = picked->name;
+  res.matched_fraction = picked->fraction;
+  res.iterations += picked->fit.rounds;
+  res.vertex_residuals.clear();
+  for (double r : picked->fit.rms) res.vertex_residuals.push_back(r * to_rel);
+}
+
 }  // namespace
 
 SyncResult synchronise(const Cage& reference, const Topology& st, const Positions& sp, const SyncOptions& o) {
@@ -310,13 +349,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   // matches nothing, steps 1 and 3 are tried again with the tags removed (same control points,
   // so the fitted cage is the reference's all the same).
   t0 = Clock::now();
-  // Vertex matches that came close but were not accepted (a noised copy: the residual is the
-  // noise's, far above an exact refinement's), for the judge after the surface fit (step 5).
-  struct CloseMatch {
-    std::string name;
-    double fraction;
-    VertexFit fit;
-  };
+  // Vertex matches that came close but were not accepted, for the judge after step 5.
   std::vector<CloseMatch> close_matches;
   if (o.vertex_refinement && o.force_level.empty()) {
     const double nsv = static_cast<double>(surf.num_vertices());
@@ -674,34 +707,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   res.iterations = round_solves + fr.iterations;
   Positions cage = fr.cage;
   res.mode = "surface";
-  // A close vertex match (most rows paired, but at the noise's residual: 0.4 % noise on an
-  // independent tool's three levels) pins every control point by point pairs, where the surface
-  // fit only sees normal distances: for the OpenMesh helmet and the Python one the match decoded
-  // every bit and the fit 31/32. The judge (blind to the expected message, so no false-alarm
-  // factor) keeps the clearer mark; wrong matches (a turned correspondence) judge like noise.
-  if (!close_matches.empty()) {
-    const double surface_value = o.judge(cage);
-    res.match_judgements["surface"] = surface_value;
-    double top = surface_value;
-    const CloseMatch* chosen = nullptr;
-    for (const CloseMatch& m : close_matches) {
-      const double v = o.judge(m.fit.cage);
-      res.match_judgements[m.name] = v;
-      if (v > top) {
-        top = v;
-        chosen = &m;
-      }
-    }
-    if (chosen) {
-      cage = chosen->fit.cage;
-      res.mode = "vertex match (judged)";
-      res.level = chosen->name;
-      res.matched_fraction = chosen->fraction;
-      res.iterations += chosen->fit.rounds;
-      res.vertex_residuals.clear();
-      for (double r : chosen->fit.rms) res.vertex_residuals.push_back(r * to_rel);
-    }
-  }
+  if (!close_matches.empty()) judge_close_matches(close_matches, o.judge, to_rel, cage, res);
   res.timings_ms["fit"] = ms_since(t0);
 
   res.registration = fit_similarity(cage, reference.positions);
