@@ -361,6 +361,44 @@ TEST(Synchronise, SharedCageSolverGivesTheFitsOfFreshOnes) {
   }
 }
 
+// The judged pose trials give every pose one solve and the finalists a second one through
+// their FitSession: that must be the 2-solve fit itself (the reverse term's walk starts from its
+// last footpoints), residual for residual and bit for bit.
+TEST(Synchronise, FitContinuedThroughItsSessionIsTheLongerFit) {
+  const Marked m = mark(torus_cage(12, 8), 3);
+  const Cage fine = triangulate_mesh(simplify_mesh(triangulate_mesh(subdivide_mesh(m.marked, 3)), 2500));
+  const SurfaceMesh surf = make_surface(fine.topology, fine.positions);
+  const TriangleIndex index(surf.vertices, surf.triangles, false);
+  const PointIndex vertices(surf.vertices);
+  const LevelCandidate c = make_candidate(m.original, 2, false);
+  const Eigen::SparseMatrix<double> smoothing = cage_smoothing_operator(m.original.topology);
+  CurvatureField field(surf, 2.0 * surf.mean_edge_length);
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(4.0 * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Positions start = m.original.positions * r.transpose();
+  const FitProblem p{&c.mesh_rows, c.forward_rows, &c.triangles, &start, &smoothing};
+  FitOptions fo;
+  fo.prior_amplitude = 0.005 * bounding_box(m.original.positions).largest_side();
+  fo.max_iterations = 3;
+  const FitResult whole = fit_surface(p, start, surf, index, field, vertices, fo);
+  ASSERT_EQ(whole.iterations, 3);  // no early stop: every piece below solves
+  fo.max_iterations = 1;
+  FitSession session;
+  std::vector<double> residuals;
+  Positions cage = start;
+  for (int piece = 0; piece < 3; ++piece) {
+    const FitResult part = fit_surface(p, cage, surf, index, field, vertices, fo, &session);
+    ASSERT_EQ(part.iterations, 1);
+    ASSERT_EQ(part.best, 1) << "piece " << piece;  // each solve lowered the residual
+    if (residuals.empty()) residuals.push_back(part.residuals[0]);
+    EXPECT_EQ(part.residuals[0], residuals.back()) << "piece " << piece << " starts where the last ended";
+    residuals.push_back(part.residuals[1]);
+    cage = part.cage;
+  }
+  EXPECT_EQ(residuals, whole.residuals);
+  EXPECT_EQ((cage - whole.cage).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_GT((cage - start).cwiseAbs().maxCoeff(), 1e-4);  // real solves
+}
+
 TEST(Synchronise, DetectsTheLevelOfExactRefinements) {
   const Marked m = mark(torus_cage(12, 8), 1);
   struct Case {

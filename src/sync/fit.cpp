@@ -130,7 +130,7 @@ class ReverseTerm {
     return best;
   }
 
-  const FitProblem& p_;
+  const FitProblem p_;  // a copy: a session keeps the term beyond the caller's problem
   std::vector<std::array<std::uint32_t, 3>> adjacency_;
   Positions points_;
   std::vector<std::uint32_t> first_triangle_, hint_;
@@ -139,9 +139,18 @@ class ReverseTerm {
 
 }  // namespace
 
+struct FitSession::State {
+  std::unique_ptr<ReverseTerm> reverse;
+  std::vector<std::uint32_t> hint;  // forward footpoints' triangles
+};
+FitSession::FitSession() = default;
+FitSession::~FitSession() = default;
+FitSession::FitSession(FitSession&&) noexcept = default;
+FitSession& FitSession::operator=(FitSession&&) noexcept = default;
+
 FitResult fit_surface(const FitProblem& pr, const Positions& start, const SurfaceMesh& suspect,
                       const TriangleIndex& index, CurvatureField& curvature, const PointIndex& vertices,
-                      const FitOptions& o) {
+                      const FitOptions& o, FitSession* session) {
   if (!pr.mesh_rows || !pr.triangles || start.rows() != pr.mesh_rows->cols() || pr.forward_rows < 1 ||
       pr.forward_rows > pr.mesh_rows->rows() || (pr.anchor && pr.anchor->rows() != start.rows()))
     throw InputError("cage fit: the start cage, the sample rows and the refined mesh do not match in size");
@@ -150,13 +159,16 @@ FitResult fit_surface(const FitProblem& pr, const Positions& start, const Surfac
   std::unique_ptr<CageSolver> own;
   if (!pr.solver) own = make_fit_solver(pr, o);
   CageSolver& solver = pr.solver ? *pr.solver : *own;
-  std::unique_ptr<ReverseTerm> reverse;
-  if (o.reverse) reverse = std::make_unique<ReverseTerm>(pr, suspect, o.reverse_points);
+  FitSession::State fresh;
+  FitSession::State& st = session ? (session->state ? *session->state : *(session->state = std::make_unique<FitSession::State>())) : fresh;
+  if (o.reverse && !st.reverse) st.reverse = std::make_unique<ReverseTerm>(pr, suspect, o.reverse_points);
+  ReverseTerm* const reverse = o.reverse ? st.reverse.get() : nullptr;
+  if (st.hint.size() != K) st.hint.assign(K, kNoFace);
+  std::vector<std::uint32_t>& hint = st.hint;
   FitResult r;
   Positions P = start, best_P = start;
   double best = std::numeric_limits<double>::infinity();
   std::vector<TriangleIndex::Hit> hits(K);
-  std::vector<std::uint32_t> hint(K, kNoFace);
   SampleTargets targets;
   targets.points.setZero(M.rows(), 3);
   targets.forms.assign(static_cast<std::size_t>(M.rows()), Eigen::Matrix3d::Zero());

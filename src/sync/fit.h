@@ -95,12 +95,29 @@ std::unique_ptr<CageSolver> make_fit_solver(const FitProblem& problem, const Fit
 /// spectral coefficients, a pose change) and large for rough ones.
 Eigen::SparseMatrix<double> cage_smoothing_operator(const Topology& cage);
 
+/// What a surface fit carries from one iteration to the next besides the cage: the forward
+/// footpoints' triangles and the reverse term's footpoints, from which its next search walks
+/// (the walk is greedy, so where it starts can change where it ends). A fit given a session
+/// leaves its state there; the next fit given the same session, started from the last one's
+/// cage with the same problem and options, continues exactly as one longer fit would
+/// (before its stopping test: a continued fit always solves at least once).
+class FitSession {
+ public:
+  FitSession();
+  ~FitSession();
+  FitSession(FitSession&&) noexcept;
+  FitSession& operator=(FitSession&&) noexcept;
+  struct State;
+  std::unique_ptr<State> state;
+};
+
 /// Surface fit from `start` (#n by 3, suspect units). `index` and `curvature` are over `suspect`
 /// (the curvature cache fills as footpoints land); `vertices` (over suspect.vertices) gives
-/// every first footpoint search a start face. Throws InputError when sizes do not match.
+/// every first footpoint search a start face. `session` (optional): continue the fit that last
+/// used it (FitSession). Throws InputError when sizes do not match.
 FitResult fit_surface(const FitProblem& problem, const Positions& start, const SurfaceMesh& suspect,
                       const TriangleIndex& index, CurvatureField& curvature, const PointIndex& vertices,
-                      const FitOptions& options = {});
+                      const FitOptions& options = {}, FitSession* session = nullptr);
 
 /// Vertex fit: point-to-point onto fixed targets (#K by 3, rows matched to S's rows; `use[k]`
 /// false drops sample k). One solve, regularised towards `start`.

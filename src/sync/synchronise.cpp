@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -43,6 +44,13 @@ constexpr Eigen::Index kTrialRows = 2000;
 constexpr std::size_t kTrialReversePoints = 5000;
 // Poses whose trial residual is within this factor of the lowest are judged (SyncOptions::judge).
 constexpr double kJudgedResidual = 1.25;
+// Judged trials (a judge and poses from the turn sweep) run in two stages: every pose gets one
+// solve and is judged; the kFinalists it judged highest get the second solve and are judged
+// again, as every pose's 2-solve trial was before. After one solve the judge already ranks the
+// poses as after two (the moved rook at 100k, 10 poses: the right turn 0.90 against at most
+// 0.60, after two 0.93 against 0.58; the bishop's best three the same three), and the second
+// solves of the others were ~1 s of the rook's 3 s fit on one core.
+constexpr std::size_t kFinalists = 3;
 // Step-3 vertex matches that paired at least this share of the rows without being accepted are
 // judged against the surface fit, the closest kJudgedMatches of them (noised copies from other
 // tools paired 0.89-0.95; a turned correspondence ~0.77).
@@ -101,6 +109,16 @@ double mean_distance(const SparseRows& rows, const Positions& cage, std::size_t 
   return d.empty() ? 0.0 : s / static_cast<double>(d.size());
 }
 
+// `fit` continued by `more` (a fit started from fit.cage): one residual history, the best
+// iterate of both.
+void append_fit(FitResult& fit, const FitResult& more) {
+  fit.residuals.resize(static_cast<std::size_t>(fit.best) + 1);
+  fit.residuals.insert(fit.residuals.end(), more.residuals.begin() + 1, more.residuals.end());
+  fit.iterations += more.iterations;
+  fit.best += more.best;
+  fit.cage = more.cage;
+}
+
 }  // namespace
 
 nlohmann::json SyncResult::to_json() const {
@@ -116,6 +134,14 @@ nlohmann::json SyncResult::to_json() const {
     nlohmann::json pj = nlohmann::json::array();
     for (double v : pose_judgements) pj.push_back(std::isfinite(v) ? nlohmann::json(v) : nlohmann::json());
     j["pose_judgements"] = pj;
+  }
+  if (!pose_finalists.empty()) {
+    nlohmann::json pf = nlohmann::json::array();
+    for (const PoseFinalist& f : pose_finalists)
+      pf.push_back({{"pose", f.pose},
+                    {"residual", f.residual},
+                    {"judgement", std::isfinite(f.judgement) ? nlohmann::json(f.judgement) : nlohmann::json()}});
+    j["pose_finalists"] = pf;
   }
   if (pose_rounds > 0) j["pose_rounds"] = pose_rounds;
   if (tagged_residual > 0) j["surface_residuals"] = {{"tagged", tagged_residual}, {"untagged", untagged_residual}};
@@ -617,15 +643,20 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
         if (c < trial_rows && c >= kTrialRows) trial_rows = c;
       }
     }
+    // Judged trials: one solve each, then the second for the finalists only (kFinalists).
+    const bool judged = o.judge && swept;
+    FitOptions first = trial_options;
+    if (judged) first.max_iterations = 1;
+    auto residual_of = [](const FitResult& t) { return t.residuals[static_cast<std::size_t>(t.best)]; };
     std::vector<FitResult> trials;
+    std::vector<FitSession> sessions(judged ? starts.size() : 0);  // a finalist's second solve continues its first
     for (std::size_t p = 0; p < starts.size(); ++p) {
       FitProblem trial_problem = problem_from(starts[p]);
       trial_problem.forward_rows = trial_rows;
-      trials.push_back(fit_surface(trial_problem, starts[p], surf, index, field, suspect_vertices, trial_options));
-      res.pose_trials.push_back(trials.back().residuals[static_cast<std::size_t>(trials.back().best)] * poses[p].s / side);
-      if (trials[p].residuals[static_cast<std::size_t>(trials[p].best)] <
-          trials[chosen].residuals[static_cast<std::size_t>(trials[chosen].best)])
-        chosen = p;
+      trials.push_back(fit_surface(trial_problem, starts[p], surf, index, field, suspect_vertices, first,
+                                   judged ? &sessions[p] : nullptr));
+      res.pose_trials.push_back(residual_of(trials.back()) * poses[p].s / side);
+      if (residual_of(trials[p]) < residual_of(trials[chosen])) chosen = p;
     }
     // A surface of revolution with an n-fold near-symmetry (the rook's crenels) fits every
     // turn equally well, and its cage has no automorphism for verify's alternatives to undo the
@@ -633,32 +664,51 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     // the residual's choice (the helmet's turned pose is an automorphism of its cage, and
     // judging its primary map alone chose worse: 5 of 8 moved 1.3x copies with every bit, at
     // least 6 by the residual — SyncVerify.SimplifiedThenMovedHelmetInEightPoses).
-    if (o.judge && swept) {
+    if (judged) {
+      for (const FitResult& t : trials) res.pose_judgements.push_back(o.judge(t.cage));
+      std::vector<std::size_t> order(trials.size());
+      std::iota(order.begin(), order.end(), std::size_t{0});
+      auto judgement = [&](std::size_t p) {  // a NaN judgement ranks last
+        const double v = res.pose_judgements[p];
+        return std::isnan(v) ? -std::numeric_limits<double>::infinity() : v;
+      };
+      std::stable_sort(order.begin(), order.end(),
+                       [&](std::size_t a, std::size_t b) { return judgement(a) > judgement(b); });
+      order.resize(std::min(order.size(), kFinalists));
+      // The second solve continues the first (its session, anchored at the pose's start): the
+      // iterate a 2-solve trial reaches, unless the first solve already stalled.
+      FitOptions second = trial_options;
+      second.max_iterations = 1;
+      for (std::size_t p : order) {
+        FitResult& t = trials[p];
+        if (t.iterations == 1 && t.best == 1 &&
+            t.residuals[1] < (1 - trial_options.min_improvement) * t.residuals[0]) {
+          FitProblem trial_problem = problem_from(starts[p]);
+          trial_problem.forward_rows = trial_rows;
+          append_fit(t, fit_surface(trial_problem, t.cage, surf, index, field, suspect_vertices, second, &sessions[p]));
+        }
+      }
       double least = std::numeric_limits<double>::infinity();
-      for (const FitResult& t : trials) least = std::min(least, t.residuals[static_cast<std::size_t>(t.best)]);
+      for (std::size_t p : order) least = std::min(least, residual_of(trials[p]));
       double top = -std::numeric_limits<double>::infinity();
-      for (std::size_t p = 0; p < trials.size(); ++p) {
+      chosen = order.front();
+      for (std::size_t p : order) {
         double v = std::numeric_limits<double>::quiet_NaN();
-        if (trials[p].residuals[static_cast<std::size_t>(trials[p].best)] <= kJudgedResidual * least) {
+        if (residual_of(trials[p]) <= kJudgedResidual * least) {
           v = o.judge(trials[p].cage);
           if (v > top) {
             top = v;
             chosen = p;
           }
         }
-        res.pose_judgements.push_back(v);
+        res.pose_finalists.push_back({p, residual_of(trials[p]) * poses[p].s / side, v});
       }
     }
     fr = std::move(trials[chosen]);
     if (fr.iterations == kTrialSolves && fo.max_iterations > kTrialSolves) {
       FitOptions rest = fo;
       rest.max_iterations = fo.max_iterations - kTrialSolves;
-      const FitResult more = fit_surface(problem_from(starts[chosen]), fr.cage, surf, index, field, suspect_vertices, rest);
-      fr.residuals.resize(static_cast<std::size_t>(fr.best) + 1);
-      fr.residuals.insert(fr.residuals.end(), more.residuals.begin() + 1, more.residuals.end());
-      fr.iterations += more.iterations;
-      fr.best += more.best;
-      fr.cage = more.cage;
+      append_fit(fr, fit_surface(problem_from(starts[chosen]), fr.cage, surf, index, field, suspect_vertices, rest));
     }
   } else {
     fr = fit_surface(problem_from(start), start, surf, index, field, suspect_vertices, fo);

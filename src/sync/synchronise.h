@@ -88,11 +88,21 @@ struct SyncResult {
   std::map<std::string, double> vertex_attempts;  ///< matched share of every vertex fit tried
   std::vector<LevelScore> scores;        ///< every candidate, in level_candidates order
   /// Surface fit from more than one registration pose (near-symmetric shapes): each pose's
-  /// residual after its trial solves (relative to the bbox side), in pose order; the lowest won.
+  /// residual after its trial solves (relative to the bbox side), in pose order; the lowest won
+  /// (with a judge and swept poses: after one solve each; see pose_finalists).
   std::vector<double> pose_trials;
-  /// With SyncOptions::judge and more than one pose: the judge's value of each pose's trial fit
-  /// (pose order; NaN where the residual was too high to be judged). The highest chose the pose.
+  /// With SyncOptions::judge and poses from the turn sweep: the judge's value of each pose's
+  /// trial fit after its first solve (pose order); the highest three became finalists.
   std::vector<double> pose_judgements;
+  /// ... and the finalists after their second solve: pose index, residual (relative to the
+  /// bbox side), judgement (NaN where the residual exceeded 1.25 x the finalists' lowest). The
+  /// highest judgement chose the pose.
+  struct PoseFinalist {
+    std::size_t pose = 0;
+    double residual = 0;
+    double judgement = 0;
+  };
+  std::vector<PoseFinalist> pose_finalists;
   /// With SyncOptions::judge, when vertex matches came close (at least 80 % of the rows) but were
   /// not accepted: the judge's value of the surface fit ("surface") and of each such match (by
   /// its vertex_attempts name). The highest is kept (mode "vertex match (judged)" if a match).
@@ -106,7 +116,8 @@ struct SyncResult {
   double tagged_residual = 0, untagged_residual = 0;
   std::map<std::string, double> timings_ms;  ///< registration, levels, fit, vertices, total
   /// {level, mode, iterations, residuals[], vertex_residuals[], matched_fraction, pose_trials[]
-  /// and pose_judgements[] (null where not judged) when tried, pose_rounds (when run), scores{name:
+  /// and pose_judgements[] when tried, pose_finalists[{pose, residual, judgement (null where not
+  /// judged)}] when judged, pose_rounds (when run), scores{name:
   /// mean_l1}, registration{scale, rotation_deg, translation[]}, timings_ms{...}}
   nlohmann::json to_json() const;
 };
