@@ -51,6 +51,15 @@ constexpr double kJudgedResidual = 1.25;
 // 0.60, after two 0.93 against 0.58; the bishop's best three the same three), and the second
 // solves of the others were ~1 s of the rook's 3 s fit on one core.
 constexpr std::size_t kFinalists = 3;
+// The untagged twin's fit (step 5) is given up after kTwinProbeSolves solves when its residual
+// then exceeds kTwinAbandonRatio x the tagged fit's after as many: it could only win by falling
+// below the tagged fit's final residual, which is lower still. Measured ratios after 3 solves
+// (21 Dec): where the tagged fit won in the end 1.32 (the rook decimated from 4 levels, and
+// simplified to 1.3x and moved), 1.41-1.68 (other moved rook and bishop copies), 4.0 (the bishop
+// CC3); where the twin won 0.52 (OpenMesh's helmet decimated to 3x) and 0.92 (OpenMesh's rook,
+// 3 levels + noise). The twin's remaining solves were 3-7 full-row solves of a moved real cage.
+constexpr int kTwinProbeSolves = 3;
+constexpr double kTwinAbandonRatio = 1.25;
 // Step-3 vertex matches that paired at least this share of the rows without being accepted are
 // judged against the surface fit, the closest kJudgedMatches of them (noised copies from other
 // tools paired 0.89-0.95; a turned correspondence ~0.77).
@@ -144,7 +153,10 @@ nlohmann::json SyncResult::to_json() const {
     j["pose_finalists"] = pf;
   }
   if (pose_rounds > 0) j["pose_rounds"] = pose_rounds;
-  if (tagged_residual > 0) j["surface_residuals"] = {{"tagged", tagged_residual}, {"untagged", untagged_residual}};
+  if (tagged_residual > 0) {
+    j["surface_residuals"] = {{"tagged", tagged_residual}, {"untagged", untagged_residual}};
+    if (untagged_abandoned_after > 0) j["surface_residuals"]["untagged_abandoned_after"] = untagged_abandoned_after;
+  }
   if (!vertex_attempts.empty()) j["vertex_attempts"] = vertex_attempts;
   if (!match_judgements.empty()) j["match_judgements"] = match_judgements;
   nlohmann::json s = nlohmann::json::object();
@@ -740,7 +752,25 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     LevelCandidate twin = make_candidate(plain, win.level, win.limit);
     twin.forward_rows = std::min(twin.forward_rows, win.forward_rows);  // level 3: level-2 children
     const FitProblem problem{&twin.mesh_rows, twin.forward_rows, &twin.triangles, &starts[chosen], &smoothing};
-    FitResult other = fit_surface(problem, starts[chosen], surf, index, field, suspect_vertices, fo);
+    // kTwinProbeSolves first, then (through the session: the same fit as in one call) the rest
+    // unless it trails the tagged fit after as many solves by more than kTwinAbandonRatio.
+    FitSession twin_session;
+    FitOptions probe = fo;
+    probe.max_iterations = std::min(fo.max_iterations, kTwinProbeSolves);
+    FitResult other = fit_surface(problem, starts[chosen], surf, index, field, suspect_vertices, probe, &twin_session);
+    const auto k = static_cast<std::size_t>(other.iterations);
+    const bool went_on = other.iterations == probe.max_iterations && k >= 1 && other.best == other.iterations &&
+                         other.residuals[k] < (1 - fo.min_improvement) * other.residuals[k - 1];
+    if (went_on && fo.max_iterations > probe.max_iterations) {
+      const double tagged_then = fr.residuals[std::min(k, fr.residuals.size() - 1)];
+      if (other.residuals[k] > kTwinAbandonRatio * tagged_then) {
+        res.untagged_abandoned_after = other.iterations;
+      } else {
+        FitOptions rest = fo;
+        rest.max_iterations = fo.max_iterations - probe.max_iterations;
+        append_fit(other, fit_surface(problem, other.cage, surf, index, field, suspect_vertices, rest, &twin_session));
+      }
+    }
     const double mine = fr.residuals[static_cast<std::size_t>(fr.best)];
     const double theirs = other.residuals[static_cast<std::size_t>(other.best)];
     res.untagged_residual = theirs * poses[chosen].s / side;

@@ -114,6 +114,9 @@ struct SyncResult {
   /// Surface fit of a tagged cage: the final residual against the tagged winner and against its
   /// untagged twin (relative to the bbox side; 0 when not fitted); the lower one won.
   double tagged_residual = 0, untagged_residual = 0;
+  /// > 0: the untagged twin's fit was given up after this many solves, trailing the tagged fit
+  /// (untagged_residual is then its residual there).
+  int untagged_abandoned_after = 0;
   std::map<std::string, double> timings_ms;  ///< registration, levels, fit, vertices, total
   /// {level, mode, iterations, residuals[], vertex_residuals[], matched_fraction, pose_trials[]
   /// and pose_judgements[] when tried, pose_finalists[{pose, residual, judgement (null where not
