@@ -492,6 +492,49 @@ TEST(SyncVerify, DenseRelabelledRefinementGoesStraightToTheSurfaceFit) {
   EXPECT_LT(v.extraction.false_alarm_probability, 1e-8);  // 2^-32 x the grid's maps tried (8)
 }
 
+// A creased cage's surface fit also fits the untagged twin (tools that drop the creases) and
+// keeps the lower residual; the twin is given up after 3 solves when it then trails the tagged
+// fit by more than 1.25x. A copy refined with the creases (3 levels, simplified to 2500
+// vertices, relabelled): the twin trails and is given up (measured: final tagged 1.8e-4 of the
+// side, the twin 5.0e-4 after its 3 solves), every bit decodes. The same cage refined without
+// them: the twin leads, goes on and wins (4.9e-4 against the tagged 6.4e-4).
+TEST(SyncVerify, UntaggedTwinIsGivenUpWhenItTrailsAndWinsWhenTheCreasesWereDropped) {
+  Cage c = torus_cage(12, 8);
+  for (std::uint32_t i = 0; i < 12; ++i)
+    for (std::uint32_t j : {0u, 4u}) c.tags.creases.push_back({i * 8 + j, ((i + 1) % 12) * 8 + j, 10.0});
+  const Marked m = mark(c, 5);
+  auto suspect = [&](Cage from, std::uint64_t seed) {
+    Cage s = simplify_mesh(triangulate_mesh(subdivide_mesh(from, 3)), 2500);
+    DetRng rng(seed);
+    const Reordered r = reorder(s.topology, s.positions, rng);
+    s.topology = r.topology;
+    s.positions = r.positions;
+    return s;
+  };
+  const CageVerdict tagged = verdict(m, suspect(m.marked, 21));
+  const nlohmann::json& t = tagged.synchronisation;
+  ASSERT_TRUE(t.contains("surface_residuals")) << t.dump();
+  EXPECT_EQ(t["mode"], "surface");
+  EXPECT_EQ(t["level"].get<std::string>().find("untagged"), std::string::npos) << t["level"];
+  EXPECT_EQ(t["surface_residuals"].value("untagged_abandoned_after", 0), 3) << t.dump();
+  EXPECT_GT(t["surface_residuals"]["untagged"].get<double>(), 1.25 * t["surface_residuals"]["tagged"].get<double>());
+  std::printf("tagged copy: %s\n", t["surface_residuals"].dump().c_str());
+  EXPECT_EQ(tagged.extraction.bits_matched, 32u);
+  EXPECT_TRUE(tagged.detected);
+
+  Cage dropped = m.marked;
+  dropped.tags.creases.clear();
+  const CageVerdict plain = verdict(m, suspect(dropped, 22));
+  const nlohmann::json& u = plain.synchronisation;
+  ASSERT_TRUE(u.contains("surface_residuals")) << u.dump();
+  EXPECT_NE(u["level"].get<std::string>().find("untagged"), std::string::npos) << u["level"];
+  EXPECT_FALSE(u["surface_residuals"].contains("untagged_abandoned_after")) << u["surface_residuals"].dump();
+  EXPECT_LT(u["surface_residuals"]["untagged"].get<double>(), u["surface_residuals"]["tagged"].get<double>());
+  std::printf("creases dropped: %s\n", u["surface_residuals"].dump().c_str());
+  EXPECT_EQ(plain.extraction.bits_matched, 32u);
+  EXPECT_TRUE(plain.detected);
+}
+
 // Three levels + 0.4 % noise, relabelled: the vertex match pairs most rows but at the noise's
 // residual, so it is not accepted; it goes to the judge beside the surface fit, and the clearer
 // mark wins (for OpenMesh's and the Python helmet the match: 32/32, the fit 31/32).
