@@ -325,15 +325,21 @@ TEST(Synchronise, TurnSweepFindsEveryTurnOfANearSymmetricSurface) {
 // symbolic analysis between solves, nothing of the previous targets. Two starts (the reference
 // cage turned 3 degrees either way), each fitted with a fresh solver and then with the shared
 // one after the other start's fit: equal to the last bit.
-TEST(Synchronise, SharedCageSolverGivesTheFitsOfFreshOnes) {
+// A marked torus cage refined 3 times, triangulated and simplified to 2500 vertices, with what a
+// surface fit of it needs (the level-2 candidate's rows).
+class SurfaceFit : public ::testing::Test {
+ protected:
   const Marked m = mark(torus_cage(12, 8), 3);
   const Cage fine = triangulate_mesh(simplify_mesh(triangulate_mesh(subdivide_mesh(m.marked, 3)), 2500));
   const SurfaceMesh surf = make_surface(fine.topology, fine.positions);
-  const TriangleIndex index(surf.vertices, surf.triangles, false);
-  const PointIndex vertices(surf.vertices);
+  const TriangleIndex index{surf.vertices, surf.triangles, false};
+  const PointIndex vertices{surf.vertices};
   const LevelCandidate c = make_candidate(m.original, 2, false);
   const Eigen::SparseMatrix<double> smoothing = cage_smoothing_operator(m.original.topology);
-  CurvatureField field(surf, 2.0 * surf.mean_edge_length);
+  CurvatureField field{surf, 2.0 * surf.mean_edge_length};
+};
+
+TEST_F(SurfaceFit, SharedCageSolverGivesTheFitsOfFreshOnes) {
   std::vector<Positions> starts;
   for (double deg : {3.0, -3.0}) {
     const Eigen::Matrix3d r = Eigen::AngleAxisd(deg * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -364,15 +370,7 @@ TEST(Synchronise, SharedCageSolverGivesTheFitsOfFreshOnes) {
 // The judged pose trials give every pose one solve and the finalists a second one through
 // their FitSession: that must be the 2-solve fit itself (the reverse term's walk starts from its
 // last footpoints), residual for residual and bit for bit.
-TEST(Synchronise, FitContinuedThroughItsSessionIsTheLongerFit) {
-  const Marked m = mark(torus_cage(12, 8), 3);
-  const Cage fine = triangulate_mesh(simplify_mesh(triangulate_mesh(subdivide_mesh(m.marked, 3)), 2500));
-  const SurfaceMesh surf = make_surface(fine.topology, fine.positions);
-  const TriangleIndex index(surf.vertices, surf.triangles, false);
-  const PointIndex vertices(surf.vertices);
-  const LevelCandidate c = make_candidate(m.original, 2, false);
-  const Eigen::SparseMatrix<double> smoothing = cage_smoothing_operator(m.original.topology);
-  CurvatureField field(surf, 2.0 * surf.mean_edge_length);
+TEST_F(SurfaceFit, ContinuedThroughItsSessionIsTheLongerFit) {
   const Eigen::Matrix3d r = Eigen::AngleAxisd(4.0 * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   const Positions start = m.original.positions * r.transpose();
   const FitProblem p{&c.mesh_rows, c.forward_rows, &c.triangles, &start, &smoothing};
