@@ -160,7 +160,8 @@ FitResult fit_surface(const FitProblem& pr, const Positions& start, const Surfac
   if (!pr.solver) own = make_fit_solver(pr, o);
   CageSolver& solver = pr.solver ? *pr.solver : *own;
   FitSession::State fresh;
-  FitSession::State& st = session ? (session->state ? *session->state : *(session->state = std::make_unique<FitSession::State>())) : fresh;
+  if (session && !session->state) session->state = std::make_unique<FitSession::State>();
+  FitSession::State& st = session ? *session->state : fresh;
   if (o.reverse && !st.reverse) st.reverse = std::make_unique<ReverseTerm>(pr, suspect, o.reverse_points);
   ReverseTerm* const reverse = o.reverse ? st.reverse.get() : nullptr;
   if (st.hint.size() != K) st.hint.assign(K, kNoFace);
