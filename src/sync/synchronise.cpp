@@ -759,9 +759,10 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     probe.max_iterations = std::min(fo.max_iterations, kTwinProbeSolves);
     FitResult other = fit_surface(problem, starts[chosen], surf, index, field, suspect_vertices, probe, &twin_session);
     const auto k = static_cast<std::size_t>(other.iterations);
-    const bool went_on = other.iterations == probe.max_iterations && k >= 1 && other.best == other.iterations &&
-                         other.residuals[k] < (1 - fo.min_improvement) * other.residuals[k - 1];
-    if (went_on && fo.max_iterations > probe.max_iterations) {
+    // Not stopped on its own after the probe (a one-call fit would solve again here).
+    const bool still_falling = other.iterations == probe.max_iterations && k >= 1 && other.best == other.iterations &&
+                              other.residuals[k] < (1 - fo.min_improvement) * other.residuals[k - 1];
+    if (still_falling && fo.max_iterations > probe.max_iterations) {
       const double tagged_then = fr.residuals[std::min(k, fr.residuals.size() - 1)];
       if (other.residuals[k] > kTwinAbandonRatio * tagged_then) {
         res.untagged_abandoned_after = other.iterations;
