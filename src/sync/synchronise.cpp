@@ -118,6 +118,9 @@ double mean_distance(const SparseRows& rows, const Positions& cage, std::size_t 
   return d.empty() ? 0.0 : s / static_cast<double>(d.size());
 }
 
+// The residual of a fit's returned cage.
+double best_residual(const FitResult& t) { return t.residuals[static_cast<std::size_t>(t.best)]; }
+
 // `fit` continued by `more` (a fit started from fit.cage): one residual history, the best
 // iterate of both.
 void append_fit(FitResult& fit, const FitResult& more) {
@@ -316,6 +319,45 @@ void judge_close_matches(const std::vector<CloseMatch>& matches, const std::func
   res.iterations += picked->fit.rounds;
   res.vertex_residuals.clear();
   for (double r : picked->fit.rms) res.vertex_residuals.push_back(r * to_rel);
+}
+
+// Step 5's judged pose trials, after every pose's one-solve trial: each is judged
+// (res.pose_judgements); the kFinalists judged highest get their second solve (`second_solve(p)`
+// continues trials[p] by one solve), unless the first already stalled (a 2-solve trial would
+// have stopped there too); among the finalists whose residual is within kJudgedResidual of
+// their lowest the highest judgement wins (res.pose_finalists). Returns the chosen pose.
+std::size_t choose_judged_pose(std::vector<FitResult>& trials, const std::function<void(std::size_t)>& second_solve,
+                               double min_improvement, const std::function<double(const Positions&)>& judge,
+                               const std::vector<Similarity>& poses, double side, SyncResult& res) {
+  for (const FitResult& t : trials) res.pose_judgements.push_back(judge(t.cage));
+  std::vector<std::size_t> order(trials.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  auto judgement = [&](std::size_t p) {  // a NaN judgement ranks last
+    const double v = res.pose_judgements[p];
+    return std::isnan(v) ? -std::numeric_limits<double>::infinity() : v;
+  };
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return judgement(a) > judgement(b); });
+  order.resize(std::min(order.size(), kFinalists));
+  for (std::size_t p : order) {
+    const FitResult& t = trials[p];
+    if (t.iterations == 1 && t.best == 1 && t.residuals[1] < (1 - min_improvement) * t.residuals[0]) second_solve(p);
+  }
+  double least = std::numeric_limits<double>::infinity();
+  for (std::size_t p : order) least = std::min(least, best_residual(trials[p]));
+  double top = -std::numeric_limits<double>::infinity();
+  std::size_t chosen = order.front();
+  for (std::size_t p : order) {
+    double v = std::numeric_limits<double>::quiet_NaN();
+    if (best_residual(trials[p]) <= kJudgedResidual * least) {
+      v = judge(trials[p].cage);
+      if (v > top) {
+        top = v;
+        chosen = p;
+      }
+    }
+    res.pose_finalists.push_back({p, best_residual(trials[p]) * poses[p].s / side, v});
+  }
+  return chosen;
 }
 
 }  // namespace
@@ -659,7 +701,6 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     const bool judged = o.judge && swept;
     FitOptions first = trial_options;
     if (judged) first.max_iterations = 1;
-    auto residual_of = [](const FitResult& t) { return t.residuals[static_cast<std::size_t>(t.best)]; };
     std::vector<FitResult> trials;
     std::vector<FitSession> sessions(judged ? starts.size() : 0);  // a finalist's second solve continues its first
     for (std::size_t p = 0; p < starts.size(); ++p) {
@@ -667,8 +708,8 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       trial_problem.forward_rows = trial_rows;
       trials.push_back(fit_surface(trial_problem, starts[p], surf, index, field, suspect_vertices, first,
                                    judged ? &sessions[p] : nullptr));
-      res.pose_trials.push_back(residual_of(trials.back()) * poses[p].s / side);
-      if (residual_of(trials[p]) < residual_of(trials[chosen])) chosen = p;
+      res.pose_trials.push_back(best_residual(trials.back()) * poses[p].s / side);
+      if (best_residual(trials[p]) < best_residual(trials[chosen])) chosen = p;
     }
     // A surface of revolution with an n-fold near-symmetry (the rook's crenels) fits every
     // turn equally well, and its cage has no automorphism for verify's alternatives to undo the
@@ -677,44 +718,16 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     // judging its primary map alone chose worse: 5 of 8 moved 1.3x copies with every bit, at
     // least 6 by the residual — SyncVerify.SimplifiedThenMovedHelmetInEightPoses).
     if (judged) {
-      for (const FitResult& t : trials) res.pose_judgements.push_back(o.judge(t.cage));
-      std::vector<std::size_t> order(trials.size());
-      std::iota(order.begin(), order.end(), std::size_t{0});
-      auto judgement = [&](std::size_t p) {  // a NaN judgement ranks last
-        const double v = res.pose_judgements[p];
-        return std::isnan(v) ? -std::numeric_limits<double>::infinity() : v;
-      };
-      std::stable_sort(order.begin(), order.end(),
-                       [&](std::size_t a, std::size_t b) { return judgement(a) > judgement(b); });
-      order.resize(std::min(order.size(), kFinalists));
-      // The second solve continues the first (its session, anchored at the pose's start): the
-      // iterate a 2-solve trial reaches, unless the first solve already stalled.
+      // The second solve continues the first (its session, anchored at the pose's start).
       FitOptions second = trial_options;
       second.max_iterations = 1;
-      for (std::size_t p : order) {
-        FitResult& t = trials[p];
-        if (t.iterations == 1 && t.best == 1 &&
-            t.residuals[1] < (1 - trial_options.min_improvement) * t.residuals[0]) {
-          FitProblem trial_problem = problem_from(starts[p]);
-          trial_problem.forward_rows = trial_rows;
-          append_fit(t, fit_surface(trial_problem, t.cage, surf, index, field, suspect_vertices, second, &sessions[p]));
-        }
-      }
-      double least = std::numeric_limits<double>::infinity();
-      for (std::size_t p : order) least = std::min(least, residual_of(trials[p]));
-      double top = -std::numeric_limits<double>::infinity();
-      chosen = order.front();
-      for (std::size_t p : order) {
-        double v = std::numeric_limits<double>::quiet_NaN();
-        if (residual_of(trials[p]) <= kJudgedResidual * least) {
-          v = o.judge(trials[p].cage);
-          if (v > top) {
-            top = v;
-            chosen = p;
-          }
-        }
-        res.pose_finalists.push_back({p, residual_of(trials[p]) * poses[p].s / side, v});
-      }
+      auto second_solve = [&](std::size_t p) {
+        FitProblem trial_problem = problem_from(starts[p]);
+        trial_problem.forward_rows = trial_rows;
+        append_fit(trials[p], fit_surface(trial_problem, trials[p].cage, surf, index, field, suspect_vertices, second,
+                                          &sessions[p]));
+      };
+      chosen = choose_judged_pose(trials, second_solve, trial_options.min_improvement, o.judge, poses, side, res);
     }
     fr = std::move(trials[chosen]);
     if (fr.iterations == kTrialSolves && fo.max_iterations > kTrialSolves) {
