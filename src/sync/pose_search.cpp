@@ -7,6 +7,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "core/error.h"
 #include "registration/icp.h"
 #include "registration/initial_pose.h"
 #include "registration/plane_icp.h"
@@ -47,14 +48,19 @@ Similarity turned(const Similarity& pose, const Eigen::Vector3d& centre, const E
 }
 // Mean distance of the points at(0..n-1) to `surface`, each capped at `cap`. With `hint`, each
 // point's search starts from its entry there (the same answer, faster) and leaves its triangle
-// there. The sum is serial, in index order: independent of the thread count.
+// there; an empty `hint` is filled (searched without one). The sum is serial, in index order:
+// independent of the thread count.
 template <class At>
 double capped_mean(Eigen::Index n, At&& at, const TriangleIndex& surface, double cap, std::vector<std::uint32_t>* hint) {
+  const bool hinted = hint && !hint->empty();
+  if (hinted && hint->size() != static_cast<std::size_t>(n))
+    throw InternalError("pose search: one hint triangle per point is needed");
+  if (hint && !hinted) hint->assign(static_cast<std::size_t>(n), 0);
   std::vector<double> d(static_cast<std::size_t>(n));
   tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 64), [&](const tbb::blocked_range<Eigen::Index>& b) {
     for (Eigen::Index i = b.begin(); i != b.end(); ++i) {
       const auto k = static_cast<std::size_t>(i);
-      const TriangleIndex::Hit h = hint ? surface.closest(at(i), (*hint)[k]) : surface.closest(at(i));
+      const TriangleIndex::Hit h = hinted ? surface.closest(at(i), (*hint)[k]) : surface.closest(at(i));
       if (hint) (*hint)[k] = h.triangle;
       d[k] = std::min(h.distance, cap);
     }
@@ -138,10 +144,11 @@ std::vector<Similarity> initial_registration(const Positions& moving, const Posi
   return poses;
 }
 
-double surface_score(const Positions& points, const Similarity& pose, const TriangleIndex& surface, double cap) {
+double surface_score(const Positions& points, const Similarity& pose, const TriangleIndex& surface, double cap,
+                     std::vector<std::uint32_t>* hint) {
   const Positions x = pose.apply(points);
   return capped_mean(x.rows(), [&](Eigen::Index i) -> Eigen::Vector3d { return x.row(i).transpose(); }, surface, cap,
-                     nullptr);
+                     hint);
 }
 
 std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& pose, const Eigen::Vector3d& centre,
@@ -149,9 +156,8 @@ std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& p
                                     std::size_t max_poses) {
   const Positions x = pose.apply(points);
   const Eigen::Index n = x.rows();
-  std::vector<std::uint32_t> hint(static_cast<std::size_t>(n), 0);
-  for (Eigen::Index i = 0; i < n; ++i) hint[static_cast<std::size_t>(i)] = surface.closest(x.row(i).transpose()).triangle;
   // Each point's search starts from its triangle at the previous angle (the same answer, faster).
+  std::vector<std::uint32_t> hint;
   auto score = [&](double angle) {
     const Eigen::Matrix3d r = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
     return capped_mean(
@@ -160,7 +166,11 @@ std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& p
   };
   const double step = 2 * kPi / kSweepSteps;
   std::vector<double> grid(kSweepSteps);
-  for (int k = 0; k < kSweepSteps; ++k) grid[static_cast<std::size_t>(k)] = score(k * step);
+  std::vector<std::vector<std::uint32_t>> grid_hints(kSweepSteps);  // each angle's triangles
+  for (int k = 0; k < kSweepSteps; ++k) {
+    grid[static_cast<std::size_t>(k)] = score(k * step);
+    grid_hints[static_cast<std::size_t>(k)] = hint;
+  }
   // Grid minima, ranked by prominence: the lower of the highest scores within kWindow steps on
   // either side, less the minimum's own. The turns of a near-symmetry are narrow deep dips;
   // minima between them (the rook's crenels half a step apart) are shallow, and a raw score
@@ -188,6 +198,7 @@ std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& p
   for (const GridMinimum& m : found) {
     const int k = m.k;
     const double here = at(k);
+    hint = grid_hints[static_cast<std::size_t>(k)];  // the bracket's searches start from its centre's triangles
     const auto [arg, f] = golden(score, (k - 1) * step, (k + 1) * step);
     const double best = f < here ? arg : k * step;
     minima.push_back({turned(pose, centre, axis, best), std::min(f, here), best, m.prominence});
@@ -233,11 +244,16 @@ std::vector<Similarity> axial_poses(const Positions& moving, const std::vector<S
   tbb::parallel_for(std::size_t{0}, all.size(), [&](std::size_t i) {
     const Similarity r = refine_point_to_plane(points, fixed_index, normals, all[i].pose, po).transform;
     const double half = kPi / kSweepSteps;  // half a grid step either side
-    const auto [turn, f] = golden([&](double a) { return surface_score(points, turned(r, mf.centroid, axis, a), surface, cap); },
-                                  -half, half);
-    const Similarity t = f < surface_score(points, r, surface, cap) ? turned(r, mf.centroid, axis, turn) : r;
+    // Every score of this minimum starts its searches where the previous one ended (its turns
+    // are within a grid step of each other): the same scores, at a fraction of the queries.
+    std::vector<std::uint32_t> hint;
+    const double unturned = surface_score(points, r, surface, cap, &hint);
+    const auto [turn, f] = golden(
+        [&](double a) { return surface_score(points, turned(r, mf.centroid, axis, a), surface, cap, &hint); }, -half,
+        half);
+    const Similarity t = f < unturned ? turned(r, mf.centroid, axis, turn) : r;
     const Similarity r2 = refine_point_to_plane(points, fixed_index, normals, t, po).transform;
-    refined[i] = {surface_score(points, r2, surface, cap), r2};
+    refined[i] = {surface_score(points, r2, surface, cap, &hint), r2};
   });
   std::stable_sort(refined.begin(), refined.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
   std::vector<Similarity> out;

@@ -17,8 +17,11 @@ std::vector<Similarity> initial_registration(const Positions& moving, const Posi
                                              bool* settled = nullptr);
 
 /// Mean distance of `points` (suspect units) mapped by `pose` to `surface` (reference units), each
-/// capped at `cap`. Deterministic (serial sum).
-double surface_score(const Positions& points, const Similarity& pose, const TriangleIndex& surface, double cap);
+/// capped at `cap`. Deterministic (serial sum). With `hint` (one triangle per point, or empty:
+/// then filled), each point's search starts from its triangle there and leaves its new one:
+/// the same score, found faster when the pose moved little since the hints were left.
+double surface_score(const Positions& points, const Similarity& pose, const TriangleIndex& surface, double cap,
+                     std::vector<std::uint32_t>* hint = nullptr);
 
 /// A pose turned about an axis of revolution to a local minimum of the surface distance.
 struct TurnedPose {
