@@ -320,6 +320,44 @@ TEST(Synchronise, TurnSweepFindsEveryTurnOfANearSymmetricSurface) {
   EXPECT_TRUE(seen[0] && seen[1] && seen[2]);
 }
 
+// A hinted score (what the turn search does between neighbouring turns) is the unhinted one: an
+// empty hint list is filled by the first score, and later scores at turns 0.1-2 degrees on, or
+// from a hint list left by a far turn (60 degrees), give the same mean to rounding and leave
+// each point's new triangle. A hint list of the wrong length is refused.
+TEST(Synchronise, HintedSurfaceScoreIsTheUnhintedOne) {
+  const Cage fine = triangulate_mesh(subdivide_mesh(torus_cage(16, 8), 2));
+  const SurfaceMesh s = make_surface(fine.topology, fine.positions);
+  const TriangleIndex surface(s.vertices, s.triangles);
+  const Positions points = area_samples(s.vertices, s.triangles, 800, 3);
+  const double cap = 0.02 * bounding_box(s.vertices).largest_side();
+  auto about_z = [](double degrees) {
+    Similarity t;
+    t.R = Eigen::AngleAxisd(degrees * kPi / 180, Eigen::Vector3d(0.1, 0.2, 1).normalized()).toRotationMatrix();
+    t.t = Eigen::Vector3d(0.01, -0.02, 0.03);
+    return t;
+  };
+  std::vector<std::uint32_t> hint;
+  const double first = surface_score(points, about_z(0), surface, cap, &hint);
+  ASSERT_EQ(hint.size(), 800u);
+  EXPECT_DOUBLE_EQ(first, surface_score(points, about_z(0), surface, cap));
+  EXPECT_GT(first, 1e-4);  // the shift and tilt leave real distances to compare
+  for (double deg : {0.1, 0.5, 2.0, 60.0, 60.3}) {
+    const double plain = surface_score(points, about_z(deg), surface, cap);
+    EXPECT_NEAR(surface_score(points, about_z(deg), surface, cap, &hint), plain, 1e-14 * (1 + plain)) << deg;
+    // The hints now hold each point's closest triangle at this turn.
+    const Positions x = about_z(deg).apply(points);
+    for (Eigen::Index i = 0; i < x.rows(); ++i) {
+      const Eigen::Vector3d q = x.row(i).transpose();
+      const auto& t = s.triangles[hint[static_cast<std::size_t>(i)]];
+      const TrianglePoint on = closest_on_triangle(q, s.vertices.row(t[0]).transpose(), s.vertices.row(t[1]).transpose(),
+                                                   s.vertices.row(t[2]).transpose());
+      ASSERT_NEAR((q - on.point).norm(), surface.closest(q).distance, 1e-12) << deg << " point " << i;
+    }
+  }
+  std::vector<std::uint32_t> wrong(799, 0);
+  EXPECT_THROW(surface_score(points, about_z(0), surface, cap, &wrong), InternalError);
+}
+
 // One cage solver shared by several fits of one problem (what step 5 does for its pose
 // trials) must give exactly the fits of a solver per fit: the solver keeps its pattern and
 // symbolic analysis between solves, nothing of the previous targets. Two starts (the reference
