@@ -528,6 +528,54 @@ TEST(SyncVerify, DenseRelabelledRefinementGoesStraightToTheSurfaceFit) {
   EXPECT_LT(v.extraction.false_alarm_probability, 1e-8);  // 2^-32 x the grid's maps tried (8)
 }
 
+// With a judge, step 5 keeps the fit of the chosen pose the judge is surest of: the last one
+// (by residual) unless an earlier one is judged at least 0.7 and more than 0.05 above it. A
+// coarse copy of the torus (simplified to 182 vertices, 1.9x its 96 control points, unmoved;
+// at 1.3x its fit ends at 0.5 % of the side, above where pose rounds run) gets the fit and
+// three pose rounds: four stages, judged in order. A stub judge preferring whatever it sees
+// first keeps the first fit; one preferring the latest keeps the last, which is then exactly
+// the fit without a judge; one valuing the first fit 0.65 and the others 0.5 keeps the last
+// too (below the floor). Every solve is counted either way.
+TEST(SyncVerify, EarlierFitIsKeptWhenTheJudgeIsSurerOfIt) {
+  const Marked m = mark(torus_cage(12, 8), 3);
+  const Cage s = simplify_mesh(triangulate_mesh(subdivide_mesh(m.marked, 2)), 182);
+  const SyncResult plain = synchronise(m.original, s.topology, s.positions);
+  ASSERT_EQ(plain.mode, "surface");
+  ASSERT_EQ(plain.pose_rounds, 3) << plain.to_json().dump();
+  EXPECT_TRUE(plain.stage_judgements.empty());
+  int calls = 0;
+  SyncOptions first, latest;
+  first.judge = [&](const Positions&) { return 1.0 - 0.1 * calls++; };
+  latest.judge = [&](const Positions&) { return 0.1 * calls++; };
+  const SyncResult kept_first = synchronise(m.original, s.topology, s.positions, first);
+  calls = 0;
+  const SyncResult kept_last = synchronise(m.original, s.topology, s.positions, latest);
+  // The first fit leads by 0.15 but at 0.65, below the 0.7 the judge must reach: the last stays.
+  SyncOptions weak;
+  weak.judge = [&](const Positions&) { return calls++ == 0 ? 0.65 : 0.5; };
+  calls = 0;
+  const SyncResult kept_weak = synchronise(m.original, s.topology, s.positions, weak);
+  ASSERT_EQ(kept_weak.stage_judgements.size(), 4u);
+  EXPECT_EQ(kept_weak.fit_stage, "");
+  EXPECT_EQ(kept_weak.residuals, plain.residuals);
+  ASSERT_EQ(kept_first.stage_judgements.size(), 4u);
+  const std::vector<std::string> names = {"fit", "pose round 1", "pose round 2", "pose round 3"};
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(kept_first.stage_judgements[i].first, names[i]);
+    EXPECT_NEAR(kept_first.stage_judgements[i].second, 1.0 - 0.1 * static_cast<double>(i), 1e-12);
+  }
+  EXPECT_EQ(kept_first.fit_stage, "fit");
+  EXPECT_EQ(kept_first.to_json()["fit_stage"], "fit");
+  EXPECT_EQ(kept_last.fit_stage, "");
+  EXPECT_EQ(kept_last.to_json()["fit_stage"], "pose round 3");
+  EXPECT_EQ(kept_last.residuals, plain.residuals);
+  EXPECT_EQ((kept_last.cage - plain.cage).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_NE(kept_first.residuals, plain.residuals);
+  EXPECT_GT((kept_first.cage - plain.cage).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_EQ(kept_first.iterations, plain.iterations);
+  EXPECT_EQ(kept_last.iterations, plain.iterations);
+}
+
 // A creased cage's surface fit also fits the untagged twin (tools that drop the creases) and
 // keeps the lower residual; the twin is given up after 3 solves when it then trails the tagged
 // fit by more than 1.25x. A copy refined with the creases (3 levels, simplified to 2500
@@ -801,24 +849,24 @@ TEST(SyncVerify, SimplifiedThenMovedRookInEightPoses) {
   std::printf("rook 1.3x moved, bits per pose:%s\n", bits.c_str());
 }
 
-// KNOWN FAILURE (measured): the same for the bishop (917 vertices, a near surface of
-// revolution with one asymmetric feature, its mitre's slit), where the issue expects every bit
-// in every pose. Measured here (14 Dec, 00:13, the committed code): 3x 32 32 32 32 32 32 32 32,
-// 1.3x 32 32 27 32 32 32 32 32 (before the turn sweep and judge: 3x 5 of 8, 1.3x 4 of 8 with
-// every bit; with the sweep but before ICP's poses were appended to it, 3x seed 44 gave 18:
-// its refined turns all scored within 1-7 % of each other — the point-to-plane refinement
-// absorbs part of the mark's low frequencies at a wrong turn — and the truth, 47 degrees from
-// ICP's pose, was no minimum of the sweep). Left: 1.3x, where the fit needs its start within a
-// fraction of a degree of the truth (docs/sync.md). Kept disabled for its 3 minutes.
-TEST(SyncVerify, DISABLED_SimplifiedThenMovedBishopInEightPoses) {
+// The same for the bishop (917 vertices, a near surface of revolution with one asymmetric
+// feature, its mitre's slit), where the issue expects every bit in every pose: 3x and 1.3x, 8
+// poses each. Measured (21 Dec 15:15, session 11): 32 in all 16 (82.7 s in Release). Before the
+// judged fit stage 1.3x gave 27 in one pose (the right turn; its pose trial decoded every bit,
+// the later solves fitted the mark away); before the turn sweep and judge, 3x had every bit in 5
+// of 8 poses, 1.3x in 4. The sanitizer build runs every 4th case.
+TEST(SyncVerify, SimplifiedThenMovedBishopInEightPoses) {
   const std::string dir = std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv";
   if (!std::filesystem::exists(dir)) GTEST_SKIP() << "shared data folder " << dir << " is absent";
   const Marked m = mark(read_cage(dir + "/catmark_bishop.obj").cage, 6);
+  std::size_t index = 0;
   for (double factor : {3.0, 1.3}) {
     std::string bits;
     for (std::uint64_t seed = 41; seed < 49; ++seed) {
+      if (!cagemark_test::run_case(index++)) continue;  // the sanitizer build: every 4th
       const CageVerdict v = verdict(m, simplified_moved(m, factor, seed));
       EXPECT_EQ(v.extraction.bits_matched, 32u) << factor << "x, seed " << seed;
+      EXPECT_TRUE(v.detected) << factor << "x, seed " << seed;
       bits += " " + std::to_string(v.extraction.bits_matched);
     }
     std::printf("bishop %.1fx moved, bits per pose:%s\n", factor, bits.c_str());

@@ -60,6 +60,17 @@ constexpr std::size_t kFinalists = 3;
 // 3 levels + noise). The twin's remaining solves were 3-7 full-row solves of a moved real cage.
 constexpr int kTwinProbeSolves = 3;
 constexpr double kTwinAbandonRatio = 1.25;
+// With a judge, an earlier fit of the chosen pose is kept instead of the last when the judge
+// values it more than this above the last (SyncResult::fit_stage). The moved bishop simplified
+// to 1.3x (scripts/sync_pose_sweep.sh, seeds 4 and 6): its pose trial decoded every bit at 0.80
+// and 0.81, the fit continued from it 0.72 and 0.67, the last pose round 0.66 and 0.65 with 28
+// and 30 bits (on 1192 vertices for 917 control points, the later solves fit the mark away).
+// At 0.02 the helmet at 1.3x (SyncVerify.SimplifiedThenMovedHelmetInEightPoses), whose stages
+// are judged 0.58-0.72 and within 0.045 of each other, lost bits in 2 of 8 poses.
+constexpr double kStageMargin = 0.05;
+// ... and only when it is judged at least this: below it the judge sees what noise gives (the
+// unmarked rook simplified to 3x and moved: 0.49-0.56) and a choice between such fits is a toss.
+constexpr double kStageFloor = 0.7;
 // Step-3 vertex matches that paired at least this share of the rows without being accepted are
 // judged against the surface fit, the closest kJudgedMatches of them (noised copies from other
 // tools paired 0.89-0.95; a turned correspondence ~0.77).
@@ -156,6 +167,13 @@ nlohmann::json SyncResult::to_json() const {
     j["pose_finalists"] = pf;
   }
   if (pose_rounds > 0) j["pose_rounds"] = pose_rounds;
+  if (!stage_judgements.empty()) {
+    nlohmann::json sj = nlohmann::json::array();
+    for (const auto& [name, v] : stage_judgements)
+      sj.push_back({{"stage", name}, {"judgement", std::isfinite(v) ? nlohmann::json(v) : nlohmann::json()}});
+    j["stage_judgements"] = sj;
+    j["fit_stage"] = fit_stage.empty() ? stage_judgements.back().first : fit_stage;
+  }
   if (tagged_residual > 0) {
     j["surface_residuals"] = {{"tagged", tagged_residual}, {"untagged", untagged_residual}};
     if (untagged_abandoned_after > 0) j["surface_residuals"]["untagged_abandoned_after"] = untagged_abandoned_after;
@@ -673,6 +691,17 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   for (const Similarity& pose : poses) starts.push_back(pose.inverse().apply(reference.positions));
   std::size_t chosen = 0;
   FitResult fr;
+  // The fits of the chosen pose on the way to the last (with a judge): the pose trial before
+  // its continuation, the fit before each pose round (none when the untagged twin wins).
+  struct Stage {
+    std::string name, level;
+    FitResult fit;
+    double judgement = 0;
+  };
+  std::vector<Stage> stages;
+  auto keep_stage = [&](const std::string& name, const FitResult& f) {
+    if (o.judge) stages.push_back({name, res.level, f, 0.0});
+  };
   // One solver for every fit of the winner (its pattern does not depend on the start).
   FitProblem win_problem{&win.mesh_rows, win.forward_rows, &win.triangles, &start, &smoothing};
   const std::unique_ptr<CageSolver> solver = make_fit_solver(win_problem, fo);
@@ -731,6 +760,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     }
     fr = std::move(trials[chosen]);
     if (fr.iterations == kTrialSolves && fo.max_iterations > kTrialSolves) {
+      keep_stage("pose trial", fr);
       FitOptions rest = fo;
       rest.max_iterations = fo.max_iterations - kTrialSolves;
       append_fit(fr, fit_surface(problem_from(starts[chosen]), fr.cage, surf, index, field, suspect_vertices, rest));
@@ -753,6 +783,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     for (int round = 0; round < kPoseRounds; ++round) {
       starts[chosen] = fit_similarity(reference.positions, fr.cage).apply(reference.positions);
       round_solves += fr.iterations;
+      keep_stage(round == 0 ? "fit" : "pose round " + std::to_string(round), fr);
       fr = fit_surface(problem_from(starts[chosen]), starts[chosen], surf, index, field, suspect_vertices, fo);
     }
     res.pose_rounds = kPoseRounds;
@@ -793,12 +824,38 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       round_solves += fr.iterations;  // the tagged fit's solves, now not the kept one
       fr = std::move(other);
       res.level = win.name + " untagged";
+      // The residual told the surfaces apart (the suspect was made by the smooth rules): the
+      // tagged fits are no candidates for the judge (OpenMesh's helmet decimated to 1.3x: its
+      // tagged pose trial judged 0.61 against the twin's 0.54, 23 bits against 31).
+      stages.clear();
+    }
+  }
+  res.iterations = round_solves + fr.iterations;  // every solve spent, whichever fit is kept
+  // With a judge, the kept fit is the last one (chosen by residual) unless the judge is clearly
+  // surer of an earlier one, which the later solves moved the mark out of: among the earlier
+  // stages judged at least kStageFloor and more than kStageMargin above the last, the highest.
+  // Blind, like the pose choice: no false-alarm correction.
+  if (o.judge && !stages.empty()) {
+    keep_stage(res.pose_rounds > 0 ? "pose round " + std::to_string(kPoseRounds) : "fit", fr);
+    const std::size_t last = stages.size() - 1;
+    for (Stage& st : stages) {
+      st.judgement = o.judge(st.fit.cage);
+      res.stage_judgements.push_back({st.name, st.judgement});
+    }
+    std::size_t pick = last;
+    for (std::size_t i = 0; i < last; ++i)
+      if (stages[i].judgement >= kStageFloor && stages[i].judgement > stages[last].judgement + kStageMargin &&
+          (pick == last || stages[i].judgement > stages[pick].judgement))
+        pick = i;
+    if (pick != last) {
+      fr = std::move(stages[pick].fit);
+      res.level = stages[pick].level;
+      res.fit_stage = stages[pick].name;
     }
   }
   res.registration = poses[chosen];
   const double fit_rel = res.registration.s / side;
   for (double r : fr.residuals) res.residuals.push_back(r * fit_rel);
-  res.iterations = round_solves + fr.iterations;
   Positions cage = fr.cage;
   res.mode = "surface";
   if (!close_matches.empty()) judge_close_matches(close_matches, o.judge, to_rel, cage, res);

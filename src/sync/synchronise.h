@@ -38,6 +38,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "mesh/cage.h"
@@ -111,6 +112,13 @@ struct SyncResult {
   /// at the fitted cage's own pose after the first (0: none). `residuals` are the kept fit's;
   /// `iterations` counts the solves of every fit of the chosen pose (rounds, untagged twin).
   int pose_rounds = 0;
+  /// With SyncOptions::judge and more than one fit of the chosen pose (a pose trial continued,
+  /// pose rounds; not when the untagged twin won): the judge's value of each, in order ("pose
+  /// trial", "fit", "pose round k"; the last is the one the residuals chose). `fit_stage` names
+  /// the kept one when it is not the last: the highest of the earlier fits judged at least 0.7
+  /// and more than 0.05 above the last (the later solves can fit a coarse suspect's mark away).
+  std::vector<std::pair<std::string, double>> stage_judgements;
+  std::string fit_stage;
   /// Surface fit of a tagged cage: the final residual against the tagged winner and against its
   /// untagged twin (relative to the bbox side; 0 when not fitted); the lower one won.
   double tagged_residual = 0, untagged_residual = 0;
