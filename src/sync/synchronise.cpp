@@ -795,7 +795,11 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     const Cage plain = untagged(reference);
     LevelCandidate twin = make_candidate(plain, win.level, win.limit);
     twin.forward_rows = std::min(twin.forward_rows, win.forward_rows);  // level 3: level-2 children
-    const FitProblem problem{&twin.mesh_rows, twin.forward_rows, &twin.triangles, &starts[chosen], &smoothing};
+    FitProblem problem{&twin.mesh_rows, twin.forward_rows, &twin.triangles, &starts[chosen], &smoothing};
+    // One solver for the probe and its continuation (its pattern and symbolic analysis cost
+    // about a solve each time they are built: the rook's level 3, ~0.2 s).
+    const std::unique_ptr<CageSolver> twin_solver = make_fit_solver(problem, fo);
+    problem.solver = twin_solver.get();
     // kTwinProbeSolves first, then (through the session: the same fit as in one call) the rest
     // unless it trails the tagged fit after as many solves by more than kTwinAbandonRatio.
     FitSession twin_session;
