@@ -842,9 +842,9 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   if (o.judge && !stages.empty()) {
     keep_stage(res.pose_rounds > 0 ? "pose round " + std::to_string(kPoseRounds) : "fit", fr);
     const std::size_t last = stages.size() - 1;
-    for (Stage& st : stages) {
-      st.judgement = o.judge(st.fit.cage);
-      res.stage_judgements.push_back({st.name, st.judgement});
+    for (Stage& stage : stages) {
+      stage.judgement = o.judge(stage.fit.cage);
+      res.stage_judgements.push_back({stage.name, stage.judgement});
     }
     std::size_t pick = last;
     for (std::size_t i = 0; i < last; ++i)

@@ -128,8 +128,9 @@ struct SyncResult {
   std::map<std::string, double> timings_ms;  ///< registration, levels, fit, vertices, total
   /// {level, mode, iterations, residuals[], vertex_residuals[], matched_fraction, pose_trials[]
   /// and pose_judgements[] when tried, pose_finalists[{pose, residual, judgement (null where not
-  /// judged)}] when judged, pose_rounds (when run), scores{name:
-  /// mean_l1}, registration{scale, rotation_deg, translation[]}, timings_ms{...}}
+  /// judged)}] when judged, pose_rounds (when run), stage_judgements[{stage, judgement}] and
+  /// fit_stage (the kept one's name) when judged, scores{name: mean_l1}, registration{scale,
+  /// rotation_deg, translation[]}, timings_ms{...}}
   nlohmann::json to_json() const;
 };
 
