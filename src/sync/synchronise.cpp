@@ -132,6 +132,12 @@ double mean_distance(const SparseRows& rows, const Positions& cage, std::size_t 
 // The residual of a fit's returned cage.
 double best_residual(const FitResult& t) { return t.residuals[static_cast<std::size_t>(t.best)]; }
 
+// One fit of the chosen pose on the way to the last (step 5, with a judge).
+struct FitStage {
+  std::string name;  // "pose trial", "fit", "pose round k"
+  FitResult fit;
+};
+
 // `fit` continued by `more` (a fit started from fit.cage): one residual history, the best
 // iterate of both.
 void append_fit(FitResult& fit, const FitResult& more) {
@@ -376,6 +382,29 @@ std::size_t choose_judged_pose(std::vector<FitResult>& trials, const std::functi
     res.pose_finalists.push_back({p, best_residual(trials[p]) * poses[p].s / side, v});
   }
   return chosen;
+}
+
+// Step 5's judged fit stage: `stages` are the chosen pose's fits in order, the last the one the
+// residuals chose (all of one surface). Each is judged (res.stage_judgements); the last is kept
+// in `fr` unless the judge is clearly surer of an earlier one, which the later solves moved the
+// mark out of: among the earlier stages judged at least kStageFloor and more than kStageMargin
+// above the last, the highest replaces `fr` (res.fit_stage). Blind, like the pose choice: no
+// false-alarm correction.
+void choose_judged_stage(std::vector<FitStage>& stages, const std::function<double(const Positions&)>& judge,
+                         FitResult& fr, SyncResult& res) {
+  std::vector<double> judged;
+  for (const FitStage& stage : stages) {
+    judged.push_back(judge(stage.fit.cage));
+    res.stage_judgements.push_back({stage.name, judged.back()});
+  }
+  const std::size_t last = stages.size() - 1;
+  std::size_t pick = last;
+  for (std::size_t i = 0; i < last; ++i)
+    if (judged[i] >= kStageFloor && judged[i] > judged[last] + kStageMargin && (pick == last || judged[i] > judged[pick]))
+      pick = i;
+  if (pick == last) return;
+  fr = std::move(stages[pick].fit);
+  res.fit_stage = stages[pick].name;
 }
 
 }  // namespace
@@ -693,14 +722,9 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   FitResult fr;
   // The fits of the chosen pose on the way to the last (with a judge): the pose trial before
   // its continuation, the fit before each pose round (none when the untagged twin wins).
-  struct Stage {
-    std::string name, level;
-    FitResult fit;
-    double judgement = 0;
-  };
-  std::vector<Stage> stages;
+  std::vector<FitStage> stages;
   auto keep_stage = [&](const std::string& name, const FitResult& f) {
-    if (o.judge) stages.push_back({name, res.level, f, 0.0});
+    if (o.judge) stages.push_back({name, f});
   };
   // One solver for every fit of the winner (its pattern does not depend on the start).
   FitProblem win_problem{&win.mesh_rows, win.forward_rows, &win.triangles, &start, &smoothing};
@@ -777,7 +801,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   // size gives a worse anchor than the registration (the Loop cage simplified to 3x and moved,
   // residual 0.75 % of the side: 20/20 bits without rounds, 11/20 with them).
   int round_solves = 0;
-  const double first_residual = fr.residuals[static_cast<std::size_t>(fr.best)] * poses[chosen].s / side;
+  const double first_residual = best_residual(fr) * poses[chosen].s / side;
   if (static_cast<double>(surf.num_vertices()) < kCoarseSuspect * static_cast<double>(reference.positions.rows()) &&
       first_residual < kRoundResidual) {
     for (int round = 0; round < kPoseRounds; ++round) {
@@ -820,8 +844,8 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
         append_fit(other, fit_surface(problem, other.cage, surf, index, field, suspect_vertices, rest, &twin_session));
       }
     }
-    const double mine = fr.residuals[static_cast<std::size_t>(fr.best)];
-    const double theirs = other.residuals[static_cast<std::size_t>(other.best)];
+    const double mine = best_residual(fr);
+    const double theirs = best_residual(other);
     res.untagged_residual = theirs * poses[chosen].s / side;
     res.tagged_residual = mine * poses[chosen].s / side;
     if (theirs < mine) {
@@ -835,27 +859,9 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     }
   }
   res.iterations = round_solves + fr.iterations;  // every solve spent, whichever fit is kept
-  // With a judge, the kept fit is the last one (chosen by residual) unless the judge is clearly
-  // surer of an earlier one, which the later solves moved the mark out of: among the earlier
-  // stages judged at least kStageFloor and more than kStageMargin above the last, the highest.
-  // Blind, like the pose choice: no false-alarm correction.
   if (o.judge && !stages.empty()) {
     keep_stage(res.pose_rounds > 0 ? "pose round " + std::to_string(kPoseRounds) : "fit", fr);
-    const std::size_t last = stages.size() - 1;
-    for (Stage& stage : stages) {
-      stage.judgement = o.judge(stage.fit.cage);
-      res.stage_judgements.push_back({stage.name, stage.judgement});
-    }
-    std::size_t pick = last;
-    for (std::size_t i = 0; i < last; ++i)
-      if (stages[i].judgement >= kStageFloor && stages[i].judgement > stages[last].judgement + kStageMargin &&
-          (pick == last || stages[i].judgement > stages[pick].judgement))
-        pick = i;
-    if (pick != last) {
-      fr = std::move(stages[pick].fit);
-      res.level = stages[pick].level;
-      res.fit_stage = stages[pick].name;
-    }
+    choose_judged_stage(stages, o.judge, fr, res);
   }
   res.registration = poses[chosen];
   const double fit_rel = res.registration.s / side;
