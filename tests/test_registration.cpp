@@ -365,6 +365,35 @@ TEST(PointIndex, HintedSearchReturnsThePlainSearchsNeighbour) {
   EXPECT_GT(ties, 20);  // the tie case was exercised
 }
 
+// The same on what ICP re-pairs: samples of a surface (a unit sphere, and a flat square, whose
+// bounding box has no depth) queried a small move away from their last partner, as in the
+// moment search's iterations, where the hinted search scans the few grid cells within the
+// partner's distance instead of descending the tree.
+TEST(PointIndex, HintedSearchAfterSmallMovesOnSampledSurfaces) {
+  DetRng rng(5);
+  for (const bool flat : {false, true}) {
+    Positions p(10000, 3);
+    for (Eigen::Index i = 0; i < p.rows(); ++i) {
+      if (flat) {
+        p.row(i) << rng.uniform(-1, 1), rng.uniform(-1, 1), 0;
+      } else {
+        Eigen::Vector3d v(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
+        p.row(i) = v.normalized().transpose();
+      }
+    }
+    const PointIndex index(p);
+    for (int q = 0; q < 20000; ++q) {
+      const Eigen::Vector3d x = p.row(q % p.rows()).transpose() +
+                                Eigen::Vector3d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)) *
+                                    (q % 3 == 0 ? 0.2 : 0.02);
+      const std::uint32_t hint = index.nearest(p.row(q % p.rows()).transpose() * 1.001).index;
+      const PointIndex::Neighbour plain = index.nearest(x), hinted = index.nearest(x, hint);
+      ASSERT_EQ(hinted.index, plain.index) << (flat ? "square" : "sphere") << " query " << q;
+      ASSERT_EQ(hinted.squared_distance, plain.squared_distance) << "query " << q;
+    }
+  }
+}
+
 
 namespace {
 

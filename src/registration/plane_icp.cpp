@@ -17,6 +17,7 @@ namespace {
 // unit normal n.
 struct Pair {
   std::uint32_t row;
+  std::uint32_t fixed;  // index of y in the fixed set
   Eigen::Vector3d y, n;
   double d2;  // squared point distance, fixed units
 };
@@ -27,12 +28,17 @@ struct Sets {
   const Positions& fixed_normals;
 };
 
-std::vector<Pair> pair_up(const Sets& in, const Similarity& t) {
+// With `before` (the pairs of a nearby pose, one per row), each search starts from the row's
+// last partner: the same nearest point (PointIndex::nearest's hint), found faster.
+std::vector<Pair> pair_up(const Sets& in, const Similarity& t, const std::vector<Pair>* before = nullptr) {
   std::vector<Pair> out;
   out.reserve(static_cast<std::size_t>(in.moving.rows()));
+  const bool hinted = before && before->size() == static_cast<std::size_t>(in.moving.rows());
   for (Eigen::Index i = 0; i < in.moving.rows(); ++i) {
-    const PointIndex::Neighbour nb = in.fixed.nearest(t.apply(Eigen::Vector3d(in.moving.row(i))));
-    out.push_back({static_cast<std::uint32_t>(i), in.fixed.points().row(nb.index).transpose(),
+    const Eigen::Vector3d x = t.apply(Eigen::Vector3d(in.moving.row(i)));
+    const PointIndex::Neighbour nb =
+        hinted ? in.fixed.nearest(x, (*before)[static_cast<std::size_t>(i)].fixed) : in.fixed.nearest(x);
+    out.push_back({static_cast<std::uint32_t>(i), nb.index, in.fixed.points().row(nb.index).transpose(),
                    in.fixed_normals.row(nb.index).transpose(), nb.squared_distance});
   }
   return out;
@@ -153,7 +159,7 @@ PlaneIcpResult refine_point_to_plane(const Positions& moving, const PointIndex& 
       u.s = ds;
       u.t = c + x.segment<3>(4) - ds * (dR * c);
       next = compose(u, res.transform);
-      next_pairs = pair_up(in, next);
+      next_pairs = pair_up(in, next, &pairs);
       accepted = cost_of(in, next, next_pairs, cap2, lambda) < old_cost;
     }
     if (!accepted) break;

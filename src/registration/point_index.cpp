@@ -1,5 +1,8 @@
 #include "registration/point_index.h"
 
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <nanoflann.hpp>
 #include <string>
 
@@ -27,12 +30,75 @@ struct RowsAdaptor {
 using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, RowsAdaptor>,
                                                  RowsAdaptor, 3, std::uint32_t>;
 
+// A uniform grid over the points (cells of ~2 points on a sampled surface; compressed rows:
+// each cell's points contiguous, coordinates copied in cell order). It answers the hinted
+// queries of ICP's re-pairing, whose bound (the last partner's distance) is usually within a
+// cell or two: scanning the few cells the bound's ball touches costs a fraction of a tree
+// descent from the root (the moved rook's moment search: ~4M such queries).
+struct Grid {
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  double inv_cell = 0;
+  std::array<std::int64_t, 3> dims{1, 1, 1};
+  std::vector<std::uint32_t> start;  // cell c's entries are [start[c], start[c + 1])
+  std::vector<std::uint32_t> index;  // original row of each entry
+  std::vector<double> xyz;           // its coordinates, 3 per entry
+
+  explicit Grid(const Positions& p) {
+    const auto n = static_cast<std::size_t>(p.rows());
+    const Eigen::Vector3d lo = p.colwise().minCoeff().transpose(), hi = p.colwise().maxCoeff().transpose();
+    const Eigen::Vector3d extent = hi - lo;
+    const double largest = extent.maxCoeff();
+    double cell = largest > 0 ? largest / std::cbrt(static_cast<double>(n)) : 1.0;
+    // ~n/2 cells in the bounding box: a surface's samples fill some of them with a few points.
+    auto cells_for = [&](double h) {
+      std::int64_t total = 1;
+      for (int k = 0; k < 3; ++k) total *= std::max<std::int64_t>(1, static_cast<std::int64_t>(extent(k) / h) + 1);
+      return total;
+    };
+    const auto target = static_cast<std::int64_t>(std::max<std::size_t>(1, n / 2));
+    while (cell > 0 && cells_for(cell) < target) cell *= 0.8;
+    while (cell > 0 && cells_for(cell) > 4 * target) cell *= 1.25;
+    if (!(cell > 0)) cell = 1.0;
+    origin = lo;
+    inv_cell = 1.0 / cell;
+    for (int k = 0; k < 3; ++k)
+      dims[static_cast<std::size_t>(k)] = std::max<std::int64_t>(1, static_cast<std::int64_t>(extent(k) * inv_cell) + 1);
+    const auto cells = static_cast<std::size_t>(dims[0] * dims[1] * dims[2]);
+    std::vector<std::uint32_t> of(n);
+    start.assign(cells + 1, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      of[i] = static_cast<std::uint32_t>(cell_of(p.row(static_cast<Eigen::Index>(i)).transpose()));
+      ++start[of[i] + 1];
+    }
+    for (std::size_t c = 0; c < cells; ++c) start[c + 1] += start[c];
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    index.resize(n);
+    xyz.resize(3 * n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint32_t e = fill[of[i]]++;
+      index[e] = static_cast<std::uint32_t>(i);
+      for (int k = 0; k < 3; ++k) xyz[3 * e + static_cast<std::size_t>(k)] = p(static_cast<Eigen::Index>(i), k);
+    }
+  }
+  std::int64_t coord(const Eigen::Vector3d& q, int k) const {
+    const auto c = static_cast<std::int64_t>(std::floor((q(k) - origin(k)) * inv_cell));
+    return std::clamp<std::int64_t>(c, 0, dims[static_cast<std::size_t>(k)] - 1);
+  }
+  std::size_t cell_of(const Eigen::Vector3d& q) const {
+    return static_cast<std::size_t>((coord(q, 2) * dims[1] + coord(q, 1)) * dims[0] + coord(q, 0));
+  }
+};
+
+// Cells a bound's ball may touch before the tree is the cheaper search.
+constexpr std::int64_t kMaxGridCells = 64;
+
 }  // namespace
 
 struct PointIndex::Impl {
   Positions points;
   RowsAdaptor adaptor;
   std::unique_ptr<Tree> tree;
+  std::unique_ptr<Grid> grid;
 };
 
 PointIndex::PointIndex(const Positions& points) : impl_(std::make_unique<Impl>()) {
@@ -48,6 +114,7 @@ PointIndex::PointIndex(const Positions& points) : impl_(std::make_unique<Impl>()
   impl_->tree =
       std::make_unique<Tree>(3, impl_->adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
   impl_->tree->buildIndex();
+  impl_->grid = std::make_unique<Grid>(impl_->points);
 }
 
 PointIndex::~PointIndex() = default;
@@ -69,6 +136,52 @@ PointIndex::Neighbour PointIndex::nearest(const Eigen::Vector3d& q) const {
 PointIndex::Neighbour PointIndex::nearest(const Eigen::Vector3d& q, std::uint32_t hint) const {
   if (hint >= size()) return nearest(q);
   const Eigen::Vector3d h = impl_->points.row(static_cast<Eigen::Index>(hint)).transpose();
+  // The grid first: every point within the hint's distance lies in the cells of the ball's
+  // bounding box. Squared distances are summed as nanoflann's L2_Simple_Adaptor sums them, so
+  // the nearest point is the tree's; an exact tie (which the tree breaks by its own visiting
+  // order) goes to the tree.
+  {
+    const Grid& g = *impl_->grid;
+    double best = 0;
+    for (Eigen::Index k = 0; k < 3; ++k) {
+      const double diff = q(k) - h(k);
+      best += diff * diff;
+    }
+    const double r = std::sqrt(best) * (1 + 1e-9);
+    std::array<std::int64_t, 3> lo{}, hi{};
+    std::int64_t cells = 1;
+    for (int k = 0; k < 3; ++k) {
+      lo[static_cast<std::size_t>(k)] = g.coord(q - Eigen::Vector3d::Constant(r), k);
+      hi[static_cast<std::size_t>(k)] = g.coord(q + Eigen::Vector3d::Constant(r), k);
+      cells *= hi[static_cast<std::size_t>(k)] - lo[static_cast<std::size_t>(k)] + 1;
+    }
+    if (cells <= kMaxGridCells) {
+      std::uint32_t idx = hint;
+      bool tie = false;
+      for (std::int64_t z = lo[2]; z <= hi[2]; ++z)
+        for (std::int64_t y = lo[1]; y <= hi[1]; ++y) {
+          const auto row = static_cast<std::size_t>((z * g.dims[1] + y) * g.dims[0]);
+          const std::uint32_t e0 = g.start[row + static_cast<std::size_t>(lo[0])];
+          const std::uint32_t e1 = g.start[row + static_cast<std::size_t>(hi[0]) + 1];
+          for (std::uint32_t e = e0; e < e1; ++e) {
+            const double* c = &g.xyz[3 * static_cast<std::size_t>(e)];
+            double d2 = 0;
+            for (int k = 0; k < 3; ++k) {
+              const double diff = q(k) - c[k];
+              d2 += diff * diff;
+            }
+            if (d2 < best) {
+              best = d2;
+              idx = g.index[e];
+              tie = false;
+            } else if (d2 == best && g.index[e] != idx) {
+              tie = true;
+            }
+          }
+        }
+      if (!tie) return {idx, best};
+    }
+  }
   // Widened so that every point at the hint's distance is still visited in the search's own
   // order (the first one met wins, as in nearest(q)); the hint itself lies inside the bound.
   const double bound = (q - h).squaredNorm() * (1 + 1e-9) + 1e-300;
