@@ -59,40 +59,63 @@ void check_faces(const Topology& t) {
 
 void check_manifold(const Topology& t) {
   const auto off = t.face_offsets();
-  // Directed half-edges: each may appear once; the undirected edge at most twice.
-  std::unordered_map<std::uint64_t, std::uint32_t> half;  // (a,b) -> face
-  half.reserve(t.face_vertices.size() * 2);
+  const std::size_t corners = t.face_vertices.size();
+  // Every corner c (vertex a = face_vertices[c]) starts the half-edge (a, next); per vertex, its
+  // outgoing half-edges sorted by (next, corner): compressed rows instead of hash maps (two maps
+  // of every half-edge were ~0.3 s of reading a 120k-triangle suspect).
+  std::vector<std::uint32_t> next_of(corners), face_of(corners);
   for (std::size_t f = 0; f < t.num_faces(); ++f) {
     const std::size_t n = t.face_sizes[f];
     for (std::size_t i = 0; i < n; ++i) {
-      std::uint32_t a = t.face_vertices[off[f] + i], b = t.face_vertices[off[f] + (i + 1) % n];
-      auto [it, inserted] = half.emplace(edge_key(a, b), static_cast<std::uint32_t>(f));
-      if (!inserted) {
-        bool reverse_exists = half.count(edge_key(b, a)) > 0;
-        std::string e = "(" + std::to_string(a) + ", " + std::to_string(b) + ")";
-        if (reverse_exists)
-          throw InputError("cage is non-manifold: edge " + e + " is shared by more than two faces (" +
-                           std::to_string(it->second) + ", " + std::to_string(f) +
-                           ", ...); a cage must be a 2-manifold");
-        throw InputError("faces " + std::to_string(it->second) + " and " + std::to_string(f) +
-                         " both traverse edge " + e +
-                         " in the same direction: the faces are duplicated or inconsistently "
-                         "oriented; a cage must be a consistently oriented 2-manifold");
-      }
+      next_of[off[f] + i] = t.face_vertices[off[f] + (i + 1) % n];
+      face_of[off[f] + i] = static_cast<std::uint32_t>(f);
     }
+  }
+  std::vector<std::size_t> row(t.num_vertices + 1, 0);
+  for (std::size_t c = 0; c < corners; ++c) ++row[t.face_vertices[c] + 1];
+  for (std::size_t v = 0; v < t.num_vertices; ++v) row[v + 1] += row[v];
+  std::vector<std::uint32_t> out(corners);  // corner indices, grouped by their vertex
+  {
+    std::vector<std::size_t> fill(row.begin(), row.end() - 1);
+    for (std::size_t c = 0; c < corners; ++c) out[fill[t.face_vertices[c]]++] = static_cast<std::uint32_t>(c);
+  }
+  auto by_next = [&](std::uint32_t x, std::uint32_t y) {
+    return next_of[x] < next_of[y] || (next_of[x] == next_of[y] && x < y);
+  };
+  for (std::size_t v = 0; v < t.num_vertices; ++v)
+    std::sort(out.begin() + static_cast<std::ptrdiff_t>(row[v]), out.begin() + static_cast<std::ptrdiff_t>(row[v + 1]),
+              by_next);
+  // Corner of half-edge (a, b) among the corners before `before` (all when SIZE_MAX), or SIZE_MAX.
+  auto find = [&](std::uint32_t a, std::uint32_t b, std::size_t before) -> std::size_t {
+    const auto lo = out.begin() + static_cast<std::ptrdiff_t>(row[a]), hi = out.begin() + static_cast<std::ptrdiff_t>(row[a + 1]);
+    const auto it = std::lower_bound(lo, hi, b, [&](std::uint32_t c, std::uint32_t target) { return next_of[c] < target; });
+    return it != hi && next_of[*it] == b && *it < before ? *it : SIZE_MAX;
+  };
+  // Directed half-edges: each may appear once; the undirected edge at most twice. The error is
+  // the one a pass over the corners in order meets first: the earliest second use of a half-edge.
+  std::size_t repeat = SIZE_MAX, first_use = 0;
+  for (std::size_t v = 0; v < t.num_vertices; ++v)
+    for (std::size_t k = row[v] + 1; k < row[v + 1]; ++k)
+      if (next_of[out[k]] == next_of[out[k - 1]] && out[k] < repeat) {
+        repeat = out[k];
+        first_use = out[k - 1];
+      }
+  if (repeat != SIZE_MAX) {
+    const std::uint32_t a = t.face_vertices[repeat], b = next_of[repeat];
+    const bool reverse_exists = find(b, a, repeat) != SIZE_MAX;
+    const std::string e = "(" + std::to_string(a) + ", " + std::to_string(b) + ")";
+    if (reverse_exists)
+      throw InputError("cage is non-manifold: edge " + e + " is shared by more than two faces (" +
+                       std::to_string(face_of[first_use]) + ", " + std::to_string(face_of[repeat]) +
+                       ", ...); a cage must be a 2-manifold");
+    throw InputError("faces " + std::to_string(face_of[first_use]) + " and " + std::to_string(face_of[repeat]) +
+                     " both traverse edge " + e +
+                     " in the same direction: the faces are duplicated or inconsistently "
+                     "oriented; a cage must be a consistently oriented 2-manifold");
   }
   // Bow-tie vertices: the corners around a vertex must form one fan, i.e. be connected through
   // the edges incident to the vertex.
-  UnionFind uf(t.face_vertices.size());
-  std::unordered_map<std::uint64_t, std::uint32_t> corner_of_out;  // half-edge (v,next) -> corner
-  corner_of_out.reserve(t.face_vertices.size());
-  for (std::size_t f = 0; f < t.num_faces(); ++f) {
-    const std::size_t n = t.face_sizes[f];
-    for (std::size_t i = 0; i < n; ++i) {
-      std::uint32_t v = t.face_vertices[off[f] + i], nx = t.face_vertices[off[f] + (i + 1) % n];
-      corner_of_out[edge_key(v, nx)] = static_cast<std::uint32_t>(off[f] + i);
-    }
-  }
+  UnionFind uf(corners);
   for (std::size_t f = 0; f < t.num_faces(); ++f) {
     const std::size_t n = t.face_sizes[f];
     for (std::size_t i = 0; i < n; ++i) {
@@ -100,12 +123,12 @@ void check_manifold(const Topology& t) {
       // face across that edge traverses (v, prev) and owns the corner at v there.
       std::uint32_t v = t.face_vertices[off[f] + i];
       std::uint32_t prev = t.face_vertices[off[f] + (i + n - 1) % n];
-      auto it = corner_of_out.find(edge_key(v, prev));
-      if (it != corner_of_out.end()) uf.unite(static_cast<std::uint32_t>(off[f] + i), it->second);
+      const std::size_t other = find(v, prev, SIZE_MAX);
+      if (other != SIZE_MAX) uf.unite(static_cast<std::uint32_t>(off[f] + i), static_cast<std::uint32_t>(other));
     }
   }
   std::vector<std::int64_t> root_of_vertex(t.num_vertices, -1);
-  for (std::size_t c = 0; c < t.face_vertices.size(); ++c) {
+  for (std::size_t c = 0; c < corners; ++c) {
     std::uint32_t v = t.face_vertices[c];
     std::int64_t r = uf.find(static_cast<std::uint32_t>(c));
     if (root_of_vertex[v] < 0)
