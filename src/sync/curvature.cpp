@@ -87,6 +87,13 @@ CurvatureField::CurvatureField(const SurfaceMesh& mesh, double radius) : mesh_(m
       face_tensor_[t] += (0.5 * beta * len) * dir * dir.transpose();
     }
   }
+  // Each flood tests the centroids of the faces around its ball; a relabelled suspect's faces
+  // lie in random memory order, so reading three vertex rows per test was most of its cost.
+  face_centroid_.resize(nt);
+  for (std::size_t t = 0; t < nt; ++t) {
+    const auto& tg = mesh.triangles[t];
+    face_centroid_[t] = (mesh.vertices.row(tg[0]) + mesh.vertices.row(tg[1]) + mesh.vertices.row(tg[2])).transpose() / 3.0;
+  }
   vertex_tensor_.assign(mesh.num_vertices(), Eigen::Matrix3d::Zero());
   vertex_normal_.assign(mesh.num_vertices(), Eigen::Vector3d::Zero());
   done_.assign(mesh.num_vertices(), 0);
@@ -119,10 +126,7 @@ void CurvatureField::compute(std::uint32_t v) {
     for (std::uint32_t g : mesh_.across[f]) {
       if (g == kNoFace || seen_[g] == stamp_) continue;
       seen_[g] = stamp_;
-      const auto& tg = mesh_.triangles[g];
-      const Eigen::Vector3d centroid =
-          (mesh_.vertices.row(tg[0]) + mesh_.vertices.row(tg[1]) + mesh_.vertices.row(tg[2])).transpose() / 3.0;
-      if ((centroid - c).squaredNorm() <= r2) stack_.push_back(g);
+      if ((face_centroid_[g] - c).squaredNorm() <= r2) stack_.push_back(g);
     }
   }
   vertex_tensor_[v] = area > 0 ? Eigen::Matrix3d(sum / area) : Eigen::Matrix3d::Zero();

@@ -77,6 +77,7 @@ class CurvatureField {
   const SurfaceMesh& mesh_;
   double radius_;
   std::vector<Eigen::Matrix3d> face_tensor_;  ///< ½ Σ_{edges of f} β |e| ē ēᵀ
+  std::vector<Eigen::Vector3d> face_centroid_;  ///< the flood's ball test, once per face
   std::vector<Eigen::Matrix3d> vertex_tensor_;
   std::vector<Eigen::Vector3d> vertex_normal_;
   std::vector<std::uint8_t> done_;
