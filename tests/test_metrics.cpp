@@ -150,6 +150,36 @@ TEST(ClosestPoint, MatchesBruteForce) {
   EXPECT_THROW(plain.closest(Eigen::Vector3d::Zero(), static_cast<std::uint32_t>(s.t.size())), UsageError);
 }
 
+// The triangle grid answers hinted queries with exactly CGAL's hit: the same triangle (also
+// where several are equally near: the subdivided cube's flat faces meet at edges and corners, and
+// queries on a lattice are often equidistant from two or more triangles; those go to the tree),
+// distance, point and barycentrics. Hints near (the previous query's triangle, a small move
+// away, as in the fit's and the turn sweep's searches) and random.
+TEST(ClosestPoint, GridAnswersHintedQueriesAsTheTreeDoes) {
+  const Soup s = make_soup();
+  const TriangleIndex tree_only(s.v, s.t, false, /*grid=*/false);
+  const TriangleIndex with_grid(s.v, s.t, false, /*grid=*/true);
+  DetRng rng(3);
+  std::uint32_t previous = 0;
+  Eigen::Vector3d q = Eigen::Vector3d::Zero();
+  for (int k = 0; k < 6000; ++k) {
+    if (k % 3 == 0) {
+      // Lattice points (multiples of 1/8 inside and around the cube): many exact ties.
+      for (int c = 0; c < 3; ++c) q(c) = static_cast<double>(static_cast<int>(rng.below(29)) - 14) / 8.0;
+    } else {
+      q += Eigen::Vector3d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)) * (k % 3 == 1 ? 0.01 : 0.3);
+    }
+    const std::uint32_t hint = k % 5 == 0 ? static_cast<std::uint32_t>(rng.below(s.t.size())) : previous;
+    const TriangleIndex::Hit a = tree_only.closest(q, hint), b = with_grid.closest(q, hint);
+    ASSERT_EQ(a.triangle, b.triangle) << "query " << k;
+    ASSERT_EQ(a.distance, b.distance) << "query " << k;
+    ASSERT_EQ(a.point, b.point) << "query " << k;
+    ASSERT_EQ(a.barycentric, b.barycentric) << "query " << k;
+    previous = b.triangle;
+    if (q.norm() > 3) q = Eigen::Vector3d::Zero();
+  }
+}
+
 TEST(ClosestPoint, ConcurrentQueriesMatchSerial) {
   const Soup s = make_soup();
   const TriangleIndex index(s.v, s.t);

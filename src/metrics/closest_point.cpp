@@ -10,6 +10,7 @@
 #include <boost/property_map/property_map.hpp>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "core/error.h"
@@ -115,10 +116,94 @@ TrianglePoint closest_on_triangle(const Eigen::Vector3d& q, const Eigen::Vector3
   return {a + v * ab + w * ac, Eigen::Vector3d(1 - v - w, v, w)};
 }
 
+namespace {
+
+// A uniform grid over the triangles' bounding boxes (cells about the size of a triangle), for
+// hinted queries: the closest triangle lies within the hint's distance, so only the cells of that
+// ball's box are scanned, each triangle culled by its own box first. Answers are CGAL's: a unique
+// nearest triangle (ahead of every other by a margin far above rounding) is returned directly,
+// and anything closer to a tie — which CGAL breaks by its traversal order — goes to the tree.
+struct TriangleGrid {
+  bool usable = false;
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  double inv_cell = 0, tie_margin = 0;
+  std::array<std::int64_t, 3> dims{1, 1, 1};
+  std::vector<std::uint32_t> start, entry;
+  std::vector<std::array<double, 6>> box;  // per triangle: min xyz, max xyz
+
+  std::int64_t coord(double x, int k) const {
+    const auto c = static_cast<std::int64_t>(std::floor((x - origin(k)) * inv_cell));
+    return std::clamp<std::int64_t>(c, 0, dims[static_cast<std::size_t>(k)] - 1);
+  }
+  void build(const Positions& v, const std::vector<std::array<std::uint32_t, 3>>& tris) {
+    const std::size_t nt = tris.size();
+    box.resize(nt);
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+    double size_sum = 0;
+    for (std::size_t t = 0; t < nt; ++t) {
+      std::array<double, 6>& b = box[t];
+      for (int k = 0; k < 3; ++k) {
+        const double x0 = v(tris[t][0], k), x1 = v(tris[t][1], k), x2 = v(tris[t][2], k);
+        b[static_cast<std::size_t>(k)] = std::min({x0, x1, x2});
+        b[static_cast<std::size_t>(k) + 3] = std::max({x0, x1, x2});
+        lo(k) = std::min(lo(k), b[static_cast<std::size_t>(k)]);
+        hi(k) = std::max(hi(k), b[static_cast<std::size_t>(k) + 3]);
+      }
+      size_sum += std::max({b[3] - b[0], b[4] - b[1], b[5] - b[2]});
+    }
+    const Eigen::Vector3d extent = hi - lo;
+    const double diagonal = extent.norm();
+    if (!(diagonal > 0) || nt == 0) return;
+    tie_margin = 1e-12 * diagonal;
+    double cell = std::max(1.5 * size_sum / static_cast<double>(nt), 1e-9 * diagonal);
+    auto cells_for = [&](double h) {
+      double total = 1;
+      for (int k = 0; k < 3; ++k) total *= std::floor(extent(k) / h) + 1;
+      return total;
+    };
+    while (cells_for(cell) > 8.0 * static_cast<double>(nt) + 64) cell *= 1.25;
+    origin = lo;
+    inv_cell = 1.0 / cell;
+    for (int k = 0; k < 3; ++k) dims[static_cast<std::size_t>(k)] = static_cast<std::int64_t>(extent(k) * inv_cell) + 1;
+    const auto cells = static_cast<std::size_t>(dims[0] * dims[1] * dims[2]);
+    // Two passes over each triangle's cells: count, then fill. Give up (CGAL alone) when huge
+    // triangles would spread over far more cells than there are triangles.
+    std::vector<std::uint64_t> count(cells + 1, 0);
+    std::uint64_t total = 0;
+    const std::uint64_t budget = 32 * static_cast<std::uint64_t>(nt) + 4096;
+    auto for_cells = [&](std::size_t t, auto&& f) {
+      const std::array<double, 6>& b = box[t];
+      const std::int64_t x0 = coord(b[0], 0), x1 = coord(b[3], 0), y0 = coord(b[1], 1), y1 = coord(b[4], 1),
+                         z0 = coord(b[2], 2), z1 = coord(b[5], 2);
+      for (std::int64_t z = z0; z <= z1; ++z)
+        for (std::int64_t y = y0; y <= y1; ++y)
+          for (std::int64_t x = x0; x <= x1; ++x) f(static_cast<std::size_t>((z * dims[1] + y) * dims[0] + x));
+    };
+    for (std::size_t t = 0; t < nt && total <= budget; ++t)
+      for_cells(t, [&](std::size_t c) {
+        ++count[c + 1];
+        ++total;
+      });
+    if (total > budget) return;
+    for (std::size_t c = 0; c < cells; ++c) count[c + 1] += count[c];
+    start.assign(count.begin(), count.end());
+    entry.resize(total);
+    std::vector<std::uint64_t> fill(count.begin(), count.end() - 1);
+    for (std::size_t t = 0; t < nt; ++t) for_cells(t, [&](std::size_t c) { entry[fill[c]++] = static_cast<std::uint32_t>(t); });
+    usable = true;
+  }
+};
+
+// Cells a hinted query may scan before the tree is the cheaper search.
+constexpr std::int64_t kMaxQueryCells = 64;
+
+}  // namespace
+
 struct TriangleIndex::Impl {
   Positions vertices;
   std::vector<std::array<std::uint32_t, 3>> triangles;
   Tree tree;  // refers to vertices/triangles above: Impl never moves (it lives behind a pointer)
+  TriangleGrid grid;
 
   Eigen::Vector3d corner(std::uint32_t t, int k) const {
     return vertices.row(triangles[t][static_cast<std::size_t>(k)]).transpose();
@@ -132,7 +217,7 @@ struct TriangleIndex::Impl {
 };
 
 TriangleIndex::TriangleIndex(Positions vertices,
-                             std::vector<std::array<std::uint32_t, 3>> triangles, bool accelerate)
+                             std::vector<std::array<std::uint32_t, 3>> triangles, bool accelerate, bool grid)
     : impl_(std::make_unique<Impl>()) {
   if (triangles.empty())
     throw InputError("closest-point index needs at least one triangle; the surface is empty");
@@ -152,6 +237,7 @@ TriangleIndex::TriangleIndex(Positions vertices,
                      TriangleMap{src}, ReferencePointMap{src});
   // Build everything now: later const queries then never trigger a lazy (locked) build.
   impl_->tree.build();
+  if (grid) impl_->grid.build(impl_->vertices, impl_->triangles);
   if (accelerate)
     impl_->tree.accelerate_distance_queries();
   else
@@ -177,6 +263,61 @@ TriangleIndex::Hit TriangleIndex::closest(const Eigen::Vector3d& query,
                      " triangles");
   // Start from the nearest point of the hint triangle: the tighter the start, the fewer boxes.
   const Hit start = impl_->finish(query, hint_triangle);
+  const TriangleGrid& g = impl_->grid;
+  if (g.usable) {
+    std::uint32_t best = hint_triangle;
+    double best_d = start.distance, other_d = std::numeric_limits<double>::infinity();
+    auto scan = [&](std::size_t c) {
+      for (std::uint32_t e = g.start[c]; e < g.start[c + 1]; ++e) {
+        const std::uint32_t t = g.entry[e];
+        if (t == best) continue;
+        // Box culling against the runner-up bound: what can neither win nor tie is skipped.
+        const double bound = std::min(other_d, best_d + g.tie_margin);
+        const std::array<double, 6>& b = g.box[t];
+        double d2 = 0;
+        for (int k = 0; k < 3; ++k) {
+          const double below = b[static_cast<std::size_t>(k)] - query(k), above = query(k) - b[static_cast<std::size_t>(k) + 3];
+          const double out = std::max({below, above, 0.0});
+          d2 += out * out;
+        }
+        if (d2 > bound * bound) continue;
+        const double d =
+            (query - closest_on_triangle(query, impl_->corner(t, 0), impl_->corner(t, 1), impl_->corner(t, 2)).point).norm();
+        if (d < best_d) {
+          other_d = best_d;
+          best_d = d;
+          best = t;
+        } else {
+          other_d = std::min(other_d, d);
+        }
+      }
+    };
+    // The query's own cell first (it usually holds the nearest triangle), then every cell of the
+    // box of the ball that is left: within the best distance so far (every triangle nearer than
+    // it, or tied with it, has its box there).
+    std::array<std::int64_t, 3> own{};
+    for (int k = 0; k < 3; ++k) own[static_cast<std::size_t>(k)] = g.coord(query(k), k);
+    const auto own_cell = static_cast<std::size_t>((own[2] * g.dims[1] + own[1]) * g.dims[0] + own[0]);
+    scan(own_cell);
+    const double r = best_d + g.tie_margin;
+    std::array<std::int64_t, 3> lo{}, hi{};
+    std::int64_t cells = 1;
+    for (int k = 0; k < 3; ++k) {
+      lo[static_cast<std::size_t>(k)] = g.coord(query(k) - r, k);
+      hi[static_cast<std::size_t>(k)] = g.coord(query(k) + r, k);
+      cells *= hi[static_cast<std::size_t>(k)] - lo[static_cast<std::size_t>(k)] + 1;
+    }
+    if (cells <= kMaxQueryCells) {
+      for (std::int64_t z = lo[2]; z <= hi[2]; ++z)
+        for (std::int64_t y = lo[1]; y <= hi[1]; ++y)
+          for (std::int64_t x = lo[0]; x <= hi[0]; ++x) {
+            const auto c = static_cast<std::size_t>((z * g.dims[1] + y) * g.dims[0] + x);
+            if (c != own_cell) scan(c);
+          }
+      // A clear winner is the tree's answer too; a near tie is the tree's to break.
+      if (other_d > best_d + g.tie_margin + 1e-9 * best_d) return impl_->finish(query, best);
+    }
+  }
   const Tree::Point_and_primitive_id hint(to_cgal(start.point), hint_triangle);
   const auto pp = impl_->tree.closest_point_and_primitive(to_cgal(query), hint);
   return impl_->finish(query, pp.second);

@@ -31,9 +31,11 @@ class TriangleIndex {
   /// an empty triangle list, an index out of range or non-finite coordinates.
   /// `accelerate`: also build CGAL's kd-tree of sample points, which finds a good start for
   /// queries without a hint (costs about as much as the tree itself); leave it off when every
-  /// query comes with a hint triangle.
+  /// query comes with a hint triangle. `grid`: also build a uniform grid of the triangles for
+  /// hinted queries (same answers; ~2x faster per query, worth its build beyond a few
+  /// queries per triangle).
   TriangleIndex(Positions vertices, std::vector<std::array<std::uint32_t, 3>> triangles,
-                bool accelerate = true);
+                bool accelerate = true, bool grid = true);
   ~TriangleIndex();
   TriangleIndex(TriangleIndex&&) noexcept;
   TriangleIndex& operator=(TriangleIndex&&) noexcept;

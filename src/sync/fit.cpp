@@ -70,7 +70,9 @@ class ReverseTerm {
     if (hint_[0] == kNoFace) {
       const PointIndex nearest(Y);
       adjacency_ = make_surface(Y, *p_.triangles).across;
-      const TriangleIndex index(std::move(Y), *p_.triangles, /*accelerate=*/false);
+      // One search per point, each from its nearest vertex's triangle: no grid (its build would
+      // cost about what it saves).
+      const TriangleIndex index(std::move(Y), *p_.triangles, /*accelerate=*/false, /*grid=*/false);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
           const Eigen::Vector3d x = points_.row(static_cast<Eigen::Index>(i)).transpose();
