@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -335,6 +336,23 @@ TEST(Fits, RejectDegenerateInput) {
 
 // ---------------------------------------------------------------- ICP
 
+namespace {
+// `got` is a nearest point of x among the rows of p: its squared distance (summed over x, y, z
+// in order, as the index sums it) is the least, and it is one of the points at that distance.
+void expect_brute_force_nearest(const Positions& p, const Eigen::Vector3d& x, const PointIndex::Neighbour& got, int q) {
+  double least = std::numeric_limits<double>::infinity();
+  for (Eigen::Index i = 0; i < p.rows(); ++i) {
+    double d2 = 0;
+    for (int k = 0; k < 3; ++k) d2 += (x(k) - p(i, k)) * (x(k) - p(i, k));
+    least = std::min(least, d2);
+  }
+  double mine = 0;
+  for (int k = 0; k < 3; ++k) mine += (x(k) - p(got.index, k)) * (x(k) - p(got.index, k));
+  ASSERT_EQ(got.squared_distance, least) << "query " << q;
+  ASSERT_EQ(mine, least) << "query " << q;
+}
+}  // namespace
+
 // The hinted search (ICP's re-pairing from the last partner) must return exactly the plain
 // search's neighbour, ties included: a 10×10×10 integer grid (queries at half-integers are
 // equidistant from 2, 4 or 8 points) plus random queries, hints near, far and out of range.
@@ -357,6 +375,7 @@ TEST(PointIndex, HintedSearchReturnsThePlainSearchsNeighbour) {
     const PointIndex::Neighbour hinted = index.nearest(x, hint);
     ASSERT_EQ(hinted.index, plain.index) << "query " << q << " hint " << hint;
     ASSERT_EQ(hinted.squared_distance, plain.squared_distance) << "query " << q;
+    expect_brute_force_nearest(grid, x, plain, q);
     // The hint at the same distance as the answer: a tie the plain search resolved otherwise.
     if (hint < 1000 && hint != plain.index &&
         (x - grid.row(hint).transpose()).squaredNorm() == plain.squared_distance)
@@ -390,6 +409,7 @@ TEST(PointIndex, HintedSearchAfterSmallMovesOnSampledSurfaces) {
       const PointIndex::Neighbour plain = index.nearest(x), hinted = index.nearest(x, hint);
       ASSERT_EQ(hinted.index, plain.index) << (flat ? "square" : "sphere") << " query " << q;
       ASSERT_EQ(hinted.squared_distance, plain.squared_distance) << "query " << q;
+      if (q % 10 == 0) expect_brute_force_nearest(p, x, plain, q);
     }
   }
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <nanoflann.hpp>
 #include <string>
 
@@ -91,6 +92,70 @@ struct Grid {
 
 // Cells a bound's ball may touch before the tree is the cheaper search.
 constexpr std::int64_t kMaxGridCells = 64;
+constexpr std::uint32_t kNoPoint = UINT32_MAX;
+
+// The nearest point by the grid: every point within distance √best of q (best: the squared
+// distance of the candidate idx, e.g. a hint; infinity with idx = kNoPoint for none) lies in
+// the cells of that ball's bounding box. Without a candidate, the query's own cell and then the
+// rings of cells around it (out to two) give one first. (With a hint, scanning the own cell
+// first to shrink the ball was slower: ICP's hints are mostly within a cell already.) Squared distances are summed as nanoflann's L2_Simple_Adaptor sums
+// them, so the nearest point is the tree's. False — ask the tree — when the ball spans more than
+// kMaxGridCells cells, nothing was found near q, or the nearest distance is an exact tie
+// (which the tree breaks by its own visiting order).
+bool grid_nearest(const Grid& g, const Eigen::Vector3d& q, std::uint32_t& idx, double& best) {
+  bool tie = false;
+  auto scan = [&](std::uint32_t e0, std::uint32_t e1) {
+    for (std::uint32_t e = e0; e < e1; ++e) {
+      const double* c = &g.xyz[3 * static_cast<std::size_t>(e)];
+      double d2 = 0;
+      for (int k = 0; k < 3; ++k) {
+        const double diff = q(k) - c[k];
+        d2 += diff * diff;
+      }
+      if (d2 < best) {
+        best = d2;
+        idx = g.index[e];
+        tie = false;
+      } else if (d2 == best && g.index[e] != idx) {
+        tie = true;
+      }
+    }
+  };
+  auto scan_box = [&](const std::array<std::int64_t, 3>& lo, const std::array<std::int64_t, 3>& hi) {
+    // Rows of cells are contiguous entries.
+    for (std::int64_t z = lo[2]; z <= hi[2]; ++z)
+      for (std::int64_t y = lo[1]; y <= hi[1]; ++y) {
+        const auto row = static_cast<std::size_t>((z * g.dims[1] + y) * g.dims[0]);
+        scan(g.start[row + static_cast<std::size_t>(lo[0])], g.start[row + static_cast<std::size_t>(hi[0]) + 1]);
+      }
+  };
+  if (idx == kNoPoint) {
+    const std::size_t own = g.cell_of(q);
+    scan(g.start[own], g.start[own + 1]);
+  }
+  for (std::int64_t ring = 1; idx == kNoPoint && ring <= 2; ++ring) {
+    // Without a candidate: the cubes of cells around the own one (rescanned cells: harmless).
+    std::array<std::int64_t, 3> lo{}, hi{};
+    for (int k = 0; k < 3; ++k) {
+      const std::int64_t c = g.coord(q, k);
+      lo[static_cast<std::size_t>(k)] = std::max<std::int64_t>(0, c - ring);
+      hi[static_cast<std::size_t>(k)] = std::min<std::int64_t>(g.dims[static_cast<std::size_t>(k)] - 1, c + ring);
+    }
+    scan_box(lo, hi);
+  }
+  if (idx == kNoPoint) return false;
+  const double r = std::sqrt(best) * (1 + 1e-9);
+  std::array<std::int64_t, 3> lo{}, hi{};
+  std::int64_t cells = 1;
+  for (int k = 0; k < 3; ++k) {
+    lo[static_cast<std::size_t>(k)] = g.coord(q - Eigen::Vector3d::Constant(r), k);
+    hi[static_cast<std::size_t>(k)] = g.coord(q + Eigen::Vector3d::Constant(r), k);
+    cells *= hi[static_cast<std::size_t>(k)] - lo[static_cast<std::size_t>(k)] + 1;
+  }
+  if (cells > kMaxGridCells) return false;
+  scan_box(lo, hi);  // cells seen before are seen again: harmless, the same distances
+  return !tie;
+}
 
 }  // namespace
 
@@ -125,6 +190,11 @@ std::size_t PointIndex::size() const { return static_cast<std::size_t>(impl_->po
 const Positions& PointIndex::points() const { return impl_->points; }
 
 PointIndex::Neighbour PointIndex::nearest(const Eigen::Vector3d& q) const {
+  {
+    std::uint32_t idx = kNoPoint;
+    double best = std::numeric_limits<double>::infinity();
+    if (grid_nearest(*impl_->grid, q, idx, best)) return {idx, best};
+  }
   std::uint32_t idx = 0;
   double d2 = 0;
   nanoflann::KNNResultSet<double, std::uint32_t> rs(1);
@@ -136,51 +206,14 @@ PointIndex::Neighbour PointIndex::nearest(const Eigen::Vector3d& q) const {
 PointIndex::Neighbour PointIndex::nearest(const Eigen::Vector3d& q, std::uint32_t hint) const {
   if (hint >= size()) return nearest(q);
   const Eigen::Vector3d h = impl_->points.row(static_cast<Eigen::Index>(hint)).transpose();
-  // The grid first: every point within the hint's distance lies in the cells of the ball's
-  // bounding box. Squared distances are summed as nanoflann's L2_Simple_Adaptor sums them, so
-  // the nearest point is the tree's; an exact tie (which the tree breaks by its own visiting
-  // order) goes to the tree.
   {
-    const Grid& g = *impl_->grid;
     double best = 0;
     for (Eigen::Index k = 0; k < 3; ++k) {
       const double diff = q(k) - h(k);
       best += diff * diff;
     }
-    const double r = std::sqrt(best) * (1 + 1e-9);
-    std::array<std::int64_t, 3> lo{}, hi{};
-    std::int64_t cells = 1;
-    for (int k = 0; k < 3; ++k) {
-      lo[static_cast<std::size_t>(k)] = g.coord(q - Eigen::Vector3d::Constant(r), k);
-      hi[static_cast<std::size_t>(k)] = g.coord(q + Eigen::Vector3d::Constant(r), k);
-      cells *= hi[static_cast<std::size_t>(k)] - lo[static_cast<std::size_t>(k)] + 1;
-    }
-    if (cells <= kMaxGridCells) {
-      std::uint32_t idx = hint;
-      bool tie = false;
-      for (std::int64_t z = lo[2]; z <= hi[2]; ++z)
-        for (std::int64_t y = lo[1]; y <= hi[1]; ++y) {
-          const auto row = static_cast<std::size_t>((z * g.dims[1] + y) * g.dims[0]);
-          const std::uint32_t e0 = g.start[row + static_cast<std::size_t>(lo[0])];
-          const std::uint32_t e1 = g.start[row + static_cast<std::size_t>(hi[0]) + 1];
-          for (std::uint32_t e = e0; e < e1; ++e) {
-            const double* c = &g.xyz[3 * static_cast<std::size_t>(e)];
-            double d2 = 0;
-            for (int k = 0; k < 3; ++k) {
-              const double diff = q(k) - c[k];
-              d2 += diff * diff;
-            }
-            if (d2 < best) {
-              best = d2;
-              idx = g.index[e];
-              tie = false;
-            } else if (d2 == best && g.index[e] != idx) {
-              tie = true;
-            }
-          }
-        }
-      if (!tie) return {idx, best};
-    }
+    std::uint32_t idx = hint;
+    if (grid_nearest(*impl_->grid, q, idx, best)) return {idx, best};
   }
   // Widened so that every point at the hint's distance is still visited in the search's own
   // order (the first one met wins, as in nearest(q)); the hint itself lies inside the bound.
