@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <map>
 
 #include "attacks/attacks.h"
@@ -377,7 +378,7 @@ class SurfaceFit : public ::testing::Test {
   CurvatureField field{surf, 2.0 * surf.mean_edge_length};
 };
 
-TEST_F(SurfaceFit, SharedCageSolverGivesTheFitsOfFreshOnes) {
+TEST_F(SurfaceFit, SharedCageSolverAndAdjacencyGiveTheFitsOfFreshOnes) {
   std::vector<Positions> starts;
   for (double deg : {3.0, -3.0}) {
     const Eigen::Matrix3d r = Eigen::AngleAxisd(deg * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -393,8 +394,12 @@ TEST_F(SurfaceFit, SharedCageSolverGivesTheFitsOfFreshOnes) {
   }
   const std::unique_ptr<CageSolver> solver =
       make_fit_solver(FitProblem{&c.mesh_rows, c.forward_rows, &c.triangles, &starts[0], &smoothing}, fo);
+  // ... and with the reverse term's triangle adjacency shared too (what make_surface links).
+  const std::vector<std::array<std::uint32_t, 3>> adjacency = triangle_adjacency(c.triangles);
+  EXPECT_EQ(adjacency, make_surface(Positions(c.mesh_rows * m.original.positions), c.triangles).across);
   for (std::size_t k : {std::size_t{1}, std::size_t{0}}) {
-    const FitProblem p{&c.mesh_rows, c.forward_rows, &c.triangles, &starts[k], &smoothing, solver.get()};
+    FitProblem p{&c.mesh_rows, c.forward_rows, &c.triangles, &starts[k], &smoothing, solver.get()};
+    p.adjacency = &adjacency;
     const FitResult shared = fit_surface(p, starts[k], surf, index, field, vertices, fo);
     ASSERT_GT(shared.iterations, 0);
     EXPECT_EQ(shared.iterations, fresh[k].iterations);
@@ -528,6 +533,30 @@ TEST(SyncVerify, DenseRelabelledRefinementGoesStraightToTheSurfaceFit) {
   EXPECT_LT(v.extraction.false_alarm_probability, 1e-8);  // 2^-32 x the grid's maps tried (8)
 }
 
+// Judged pose trials stop once a pose is judged sure (>= 0.85) and every pose left is another
+// turn (> 15 degrees away). A moved copy of the torus (a surface of revolution: turn-sweep
+// poses), refined twice and simplified to 10x its 96 control points: with a stub judge that is
+// never sure every pose is tried; with one that always is, the trials stop early, and the ones
+// tried are the same fits in the same order.
+TEST(SyncVerify, JudgedTrialsStopOnceOnePoseIsSureAndThePosesLeftAreOtherTurns) {
+  const Marked m = mark(torus_cage(12, 8), 3);
+  const Cage s = simplified_moved(m, 10.0, 4);
+  SyncOptions unsure, sure;
+  unsure.judge = [](const Positions&) { return 0.5; };
+  sure.judge = [](const Positions&) { return 0.9; };
+  const SyncResult all = synchronise(m.original, s.topology, s.positions, unsure);
+  const SyncResult early = synchronise(m.original, s.topology, s.positions, sure);
+  ASSERT_GE(all.pose_trials.size(), 3u) << all.to_json().dump();
+  EXPECT_EQ(all.poses_untried, 0u);
+  EXPECT_FALSE(all.to_json().contains("poses_untried"));
+  EXPECT_GE(early.poses_untried, 1u) << early.to_json().dump();
+  EXPECT_EQ(early.to_json()["poses_untried"], early.poses_untried);
+  EXPECT_EQ(early.pose_trials.size() + early.poses_untried, all.pose_trials.size());
+  EXPECT_EQ(early.pose_judgements.size(), early.pose_trials.size());
+  for (std::size_t i = 0; i < early.pose_trials.size(); ++i) EXPECT_EQ(early.pose_trials[i], all.pose_trials[i]) << i;
+  std::printf("poses %zu, tried with a sure judge %zu\n", all.pose_trials.size(), early.pose_trials.size());
+}
+
 // With a judge, step 5 keeps the fit of the chosen pose the judge is surest of: the last one
 // (by residual) unless an earlier one is judged at least 0.7 and more than 0.05 above it. A
 // coarse copy of the torus (simplified to 182 vertices, 1.9x its 96 control points, unmoved;
@@ -577,12 +606,15 @@ TEST(SyncVerify, EarlierFitIsKeptWhenTheJudgeIsSurerOfIt) {
 }
 
 // A creased cage's surface fit also fits the untagged twin (tools that drop the creases) and
-// keeps the lower residual; the twin is given up after 3 solves when it then trails the tagged
-// fit by more than 1.25x. A copy refined with the creases (3 levels, simplified to 2500
-// vertices, relabelled): the twin trails and is given up (measured: final tagged 1.8e-4 of the
-// side, the twin 5.0e-4 after its 3 solves), every bit decodes. The same cage refined without
-// them: the twin leads, goes on and wins (4.9e-4 against the tagged 6.4e-4).
-TEST(SyncVerify, UntaggedTwinIsGivenUpWhenItTrailsAndWinsWhenTheCreasesWereDropped) {
+// keeps the lower residual, unless the twin's surface of the tagged fit's cage is more than 3x
+// as far from the suspect as the tagged surface (SyncOptions::twin_skip_ratio); a twin that is
+// fitted is given up after 3 solves when it then trails the tagged fit by more than 1.25x. A
+// copy refined with the creases (3 levels, simplified to 2500 vertices, relabelled): surface
+// ratio 7.3 (measured), so the twin is skipped; made to fit anyway, it trails and is given up
+// (final tagged 1.8e-4 of the side, the twin 5.0e-4 after its 3 solves); every bit decodes.
+// The same cage refined without them: surface ratio 1.3, the twin leads, goes on and wins
+// (4.9e-4 against the tagged 6.4e-4).
+TEST(SyncVerify, UntaggedTwinIsSkippedOrGivenUpWhenItTrailsAndWinsWhenTheCreasesWereDropped) {
   Cage c = torus_cage(12, 8);
   for (std::uint32_t i = 0; i < 12; ++i)
     for (std::uint32_t j : {0u, 4u}) c.tags.creases.push_back({i * 8 + j, ((i + 1) % 12) * 8 + j, 10.0});
@@ -595,16 +627,27 @@ TEST(SyncVerify, UntaggedTwinIsGivenUpWhenItTrailsAndWinsWhenTheCreasesWereDropp
     s.positions = r.positions;
     return s;
   };
-  const CageVerdict tagged = verdict(m, suspect(m.marked, 21));
+  const Cage kept = suspect(m.marked, 21);
+  const CageVerdict tagged = verdict(m, kept);
   const nlohmann::json& t = tagged.synchronisation;
   ASSERT_TRUE(t.contains("surface_residuals")) << t.dump();
   EXPECT_EQ(t["mode"], "surface");
   EXPECT_EQ(t["level"].get<std::string>().find("untagged"), std::string::npos) << t["level"];
-  EXPECT_EQ(t["surface_residuals"].value("untagged_abandoned_after", 0), 3) << t.dump();
-  EXPECT_GT(t["surface_residuals"]["untagged"].get<double>(), 1.25 * t["surface_residuals"]["tagged"].get<double>());
+  EXPECT_GT(t["surface_residuals"]["untagged_surface_ratio"].get<double>(), 3.0) << t.dump();
+  EXPECT_TRUE(t["surface_residuals"]["untagged"].is_null()) << t.dump();
   std::printf("tagged copy: %s\n", t["surface_residuals"].dump().c_str());
   EXPECT_EQ(tagged.extraction.bits_matched, 32u);
   EXPECT_TRUE(tagged.detected);
+  SyncOptions always;
+  always.twin_skip_ratio = std::numeric_limits<double>::infinity();
+  const SyncResult probed = synchronise(m.original, kept.topology, kept.positions, always);
+  EXPECT_EQ(probed.untagged_abandoned_after, 3);
+  EXPECT_GT(probed.untagged_residual, 1.25 * probed.tagged_residual);
+  EXPECT_EQ(probed.level.find("untagged"), std::string::npos) << probed.level;
+  const SyncResult skipped = synchronise(m.original, kept.topology, kept.positions);
+  EXPECT_EQ(skipped.untagged_residual, 0.0);
+  EXPECT_EQ(skipped.untagged_surface_ratio, probed.untagged_surface_ratio);
+  EXPECT_EQ(skipped.residuals, probed.residuals);  // the tagged fit is the same either way
 
   Cage dropped = m.marked;
   dropped.tags.creases.clear();
@@ -613,6 +656,7 @@ TEST(SyncVerify, UntaggedTwinIsGivenUpWhenItTrailsAndWinsWhenTheCreasesWereDropp
   ASSERT_TRUE(u.contains("surface_residuals")) << u.dump();
   EXPECT_NE(u["level"].get<std::string>().find("untagged"), std::string::npos) << u["level"];
   EXPECT_FALSE(u["surface_residuals"].contains("untagged_abandoned_after")) << u["surface_residuals"].dump();
+  EXPECT_LT(u["surface_residuals"]["untagged_surface_ratio"].get<double>(), 3.0) << u.dump();
   EXPECT_LT(u["surface_residuals"]["untagged"].get<double>(), u["surface_residuals"]["tagged"].get<double>());
   std::printf("creases dropped: %s\n", u["surface_residuals"].dump().c_str());
   EXPECT_EQ(plain.extraction.bits_matched, 32u);

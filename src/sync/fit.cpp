@@ -69,7 +69,12 @@ class ReverseTerm {
     if (hint_.empty()) return hits_;
     if (hint_[0] == kNoFace) {
       const PointIndex nearest(Y);
-      adjacency_ = make_surface(Y, *p_.triangles).across;
+      if (p_.adjacency) {
+        adjacency_ = p_.adjacency;
+      } else {
+        own_adjacency_ = triangle_adjacency(*p_.triangles);
+        adjacency_ = &own_adjacency_;
+      }
       // One search per point, each from its nearest vertex's triangle: no grid (its build would
       // cost about what it saves).
       const TriangleIndex index(std::move(Y), *p_.triangles, /*accelerate=*/false, /*grid=*/false);
@@ -121,7 +126,7 @@ class ReverseTerm {
     TriangleIndex::Hit best = on(Y, x, t);
     for (int step = 0; step < 64; ++step) {
       TriangleIndex::Hit next = best;
-      for (std::uint32_t g : adjacency_[best.triangle])
+      for (std::uint32_t g : (*adjacency_)[best.triangle])
         if (g != kNoFace) {
           const TriangleIndex::Hit h = on(Y, x, g);
           if (h.distance < next.distance) next = h;
@@ -133,7 +138,8 @@ class ReverseTerm {
   }
 
   const FitProblem p_;  // a copy: a session keeps the term beyond the caller's problem
-  std::vector<std::array<std::uint32_t, 3>> adjacency_;
+  const std::vector<std::array<std::uint32_t, 3>>* adjacency_ = nullptr;  // the problem's, or own_adjacency_
+  std::vector<std::array<std::uint32_t, 3>> own_adjacency_;
   Positions points_;
   std::vector<std::uint32_t> first_triangle_, hint_;
   std::vector<TriangleIndex::Hit> hits_;

@@ -85,6 +85,10 @@ struct FitProblem {
   /// the normal-matrix pattern (SᵀS and the triangle unions) and its symbolic analysis
   /// (170 ms for the rook's 49k level-3 rows, built 11 times by one moved verify).
   CageSolver* solver = nullptr;
+  /// Optional triangle_adjacency(*triangles), shared by the fits of one problem for the reverse
+  /// term's walks; null = each fit's reverse term builds it (a sort of every half-edge: ~20 ms
+  /// for the rook's level 3, once per pose trial).
+  const std::vector<std::array<std::uint32_t, 3>>* adjacency = nullptr;
 };
 
 /// The solver fit_surface() builds for `problem` under `options` (problem.solver ignored).

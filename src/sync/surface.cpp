@@ -19,35 +19,43 @@ struct HalfEdge {
 };
 
 // Edge adjacency by sorting half-edges on their undirected key: ~10x faster than a hash map on
-// million-triangle suspects and with a fixed, input-determined order.
-void link_faces(SurfaceMesh& m) {
-  const std::size_t nt = m.triangles.size();
+// million-triangle suspects and with a fixed, input-determined order. Calls `edge(i, j)` for each
+// undirected edge, its half-edges he[i..j), after linking the faces of manifold ones in `across`.
+template <class EdgeFn>
+void link_faces(const std::vector<std::array<std::uint32_t, 3>>& triangles,
+                std::vector<std::array<std::uint32_t, 3>>& across, EdgeFn&& edge) {
+  const std::size_t nt = triangles.size();
   std::vector<HalfEdge> he;
   he.reserve(3 * nt);
   for (std::uint32_t t = 0; t < nt; ++t)
     for (std::uint32_t k = 0; k < 3; ++k) {
-      const std::uint64_t a = m.triangles[t][k], b = m.triangles[t][(k + 1) % 3];
+      const std::uint64_t a = triangles[t][k], b = triangles[t][(k + 1) % 3];
       he.push_back({std::min(a, b) << 32 | std::max(a, b), t, k});
     }
   std::sort(he.begin(), he.end(), [](const HalfEdge& x, const HalfEdge& y) {
     return x.key != y.key ? x.key < y.key : x.face < y.face;
   });
-  m.across.assign(nt, {kNoFace, kNoFace, kNoFace});
-  double length_sum = 0;
-  std::size_t edges = 0;
+  across.assign(nt, {kNoFace, kNoFace, kNoFace});
   for (std::size_t i = 0; i < he.size();) {
     std::size_t j = i;
     while (j < he.size() && he[j].key == he[i].key) ++j;
-    const auto a = static_cast<Eigen::Index>(he[i].key >> 32),
-               b = static_cast<Eigen::Index>(he[i].key & 0xffffffffu);
-    length_sum += (m.vertices.row(a) - m.vertices.row(b)).norm();
-    ++edges;
     if (j - i == 2) {  // manifold interior edge; more than two faces: leave as boundary
-      m.across[he[i].face][he[i].corner] = he[i + 1].face;
-      m.across[he[i + 1].face][he[i + 1].corner] = he[i].face;
+      across[he[i].face][he[i].corner] = he[i + 1].face;
+      across[he[i + 1].face][he[i + 1].corner] = he[i].face;
     }
+    edge(he[i].key);
     i = j;
   }
+}
+
+void link_faces(SurfaceMesh& m) {
+  double length_sum = 0;
+  std::size_t edges = 0;
+  link_faces(m.triangles, m.across, [&](std::uint64_t key) {
+    const auto a = static_cast<Eigen::Index>(key >> 32), b = static_cast<Eigen::Index>(key & 0xffffffffu);
+    length_sum += (m.vertices.row(a) - m.vertices.row(b)).norm();
+    ++edges;
+  });
   m.mean_edge_length = edges ? length_sum / static_cast<double>(edges) : 0.0;
 }
 
@@ -85,6 +93,12 @@ void vertex_face_lists(SurfaceMesh& m) {
 }
 
 }  // namespace
+
+std::vector<std::array<std::uint32_t, 3>> triangle_adjacency(const std::vector<std::array<std::uint32_t, 3>>& triangles) {
+  std::vector<std::array<std::uint32_t, 3>> across;
+  link_faces(triangles, across, [](std::uint64_t) {});
+  return across;
+}
 
 SurfaceMesh make_surface(Positions positions, std::vector<std::array<std::uint32_t, 3>> triangles) {
   if (triangles.empty())

@@ -42,4 +42,8 @@ SurfaceMesh make_surface(const Topology& topology, const Positions& positions);
 /// Same from triangles directly (indices < positions.rows()).
 SurfaceMesh make_surface(Positions positions, std::vector<std::array<std::uint32_t, 3>> triangles);
 
+/// SurfaceMesh::across of a triangle list alone (no positions needed): the edge-adjacent
+/// triangles of each, kNoFace on boundary and non-manifold edges.
+std::vector<std::array<std::uint32_t, 3>> triangle_adjacency(const std::vector<std::array<std::uint32_t, 3>>& triangles);
+
 }  // namespace cagemark

@@ -51,6 +51,20 @@ constexpr double kJudgedResidual = 1.25;
 // 0.60, after two 0.93 against 0.58; the bishop's best three the same three), and the second
 // solves of the others were ~1 s of the rook's 3 s fit on one core.
 constexpr std::size_t kFinalists = 3;
+// ... and of those only the ones judged within kFinalistGap of the highest: in the pose sweep
+// (scripts/sync_pose_sweep.sh, 72 moved copies of the rook and the bishop) the pose chosen after
+// the second solve was always within 0.003 of the highest first judgement, while the finalists
+// judged 0.25-0.35 below it (a wrong turn of the rook: 0.55-0.60 against 0.86-0.90) never won;
+// their second solves were two of the moved rook's 13 trial solves.
+constexpr double kFinalistGap = 0.15;
+// Judged trials stop early: once a pose is judged at least kSureJudgement after its first solve
+// and every pose still to be tried is more than kNearTurn from it (another turn: the rook's
+// crenels are 45 degrees apart), those are not tried. In the pose sweep the highest first
+// judgement was 0.83-0.90 where the mark was recovered and a wrong turn's at most 0.62; where
+// two tried poses were both judged above 0.85 they were near each other (the bishop's refined
+// turn and ICP's pose of the same turn), which is why near poses are still tried.
+constexpr double kSureJudgement = 0.85;
+constexpr double kNearTurn = 15.0 * 3.14159265358979323846 / 180.0;
 // The untagged twin's fit (step 5) is given up after kTwinProbeSolves solves when its residual
 // then exceeds kTwinAbandonRatio x the tagged fit's after as many: it could only win by falling
 // below the tagged fit's final residual, which is lower still. Measured ratios after 3 solves
@@ -173,6 +187,7 @@ nlohmann::json SyncResult::to_json() const {
     j["pose_finalists"] = pf;
   }
   if (pose_rounds > 0) j["pose_rounds"] = pose_rounds;
+  if (poses_untried > 0) j["poses_untried"] = poses_untried;
   if (!stage_judgements.empty()) {
     nlohmann::json sj = nlohmann::json::array();
     for (const auto& [name, v] : stage_judgements)
@@ -181,7 +196,9 @@ nlohmann::json SyncResult::to_json() const {
     j["fit_stage"] = fit_stage.empty() ? stage_judgements.back().first : fit_stage;
   }
   if (tagged_residual > 0) {
-    j["surface_residuals"] = {{"tagged", tagged_residual}, {"untagged", untagged_residual}};
+    j["surface_residuals"] = {{"tagged", tagged_residual},
+                              {"untagged", untagged_residual > 0 ? nlohmann::json(untagged_residual) : nlohmann::json()},
+                              {"untagged_surface_ratio", untagged_surface_ratio}};
     if (untagged_abandoned_after > 0) j["surface_residuals"]["untagged_abandoned_after"] = untagged_abandoned_after;
   }
   if (!vertex_attempts.empty()) j["vertex_attempts"] = vertex_attempts;
@@ -345,15 +362,15 @@ void judge_close_matches(const std::vector<CloseMatch>& matches, const std::func
   for (double r : picked->fit.rms) res.vertex_residuals.push_back(r * to_rel);
 }
 
-// Step 5's judged pose trials, after every pose's one-solve trial: each is judged
-// (res.pose_judgements); the kFinalists judged highest get their second solve (`second_solve(p)`
+// Step 5's judged pose trials, after every tried pose's one-solve trial, judged in
+// res.pose_judgements: the kFinalists judged highest (and within kFinalistGap of the
+// highest) get their second solve (`second_solve(p)`
 // continues trials[p] by one solve), unless the first already stalled (a 2-solve trial would
 // have stopped there too); among the finalists whose residual is within kJudgedResidual of
 // their lowest the highest judgement wins (res.pose_finalists). Returns the chosen pose.
 std::size_t choose_judged_pose(std::vector<FitResult>& trials, const std::function<void(std::size_t)>& second_solve,
                                double min_improvement, const std::function<double(const Positions&)>& judge,
                                const std::vector<Similarity>& poses, double side, SyncResult& res) {
-  for (const FitResult& t : trials) res.pose_judgements.push_back(judge(t.cage));
   std::vector<std::size_t> order(trials.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
   auto judgement = [&](std::size_t p) {  // a NaN judgement ranks last
@@ -362,6 +379,8 @@ std::size_t choose_judged_pose(std::vector<FitResult>& trials, const std::functi
   };
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return judgement(a) > judgement(b); });
   order.resize(std::min(order.size(), kFinalists));
+  const double highest = judgement(order.front());
+  while (order.size() > 1 && judgement(order.back()) < highest - kFinalistGap) order.pop_back();
   for (std::size_t p : order) {
     const FitResult& t = trials[p];
     if (t.iterations == 1 && t.best == 1 && t.residuals[1] < (1 - min_improvement) * t.residuals[0]) second_solve(p);
@@ -728,6 +747,8 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   };
   // One solver for every fit of the winner (its pattern does not depend on the start).
   FitProblem win_problem{&win.mesh_rows, win.forward_rows, &win.triangles, &start, &smoothing};
+  const std::vector<std::array<std::uint32_t, 3>> win_adjacency = triangle_adjacency(win.triangles);
+  win_problem.adjacency = &win_adjacency;
   const std::unique_ptr<CageSolver> solver = make_fit_solver(win_problem, fo);
   win_problem.solver = solver.get();
   auto problem_from = [&](const Positions& anchor) {
@@ -763,6 +784,15 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
                                    judged ? &sessions[p] : nullptr));
       res.pose_trials.push_back(best_residual(trials.back()) * poses[p].s / side);
       if (best_residual(trials[p]) < best_residual(trials[chosen])) chosen = p;
+      if (!judged) continue;
+      res.pose_judgements.push_back(o.judge(trials[p].cage));
+      bool far_from_the_rest = true;
+      for (std::size_t q = p + 1; q < starts.size() && far_from_the_rest; ++q)
+        far_from_the_rest = rotation_angle(poses[q].R * poses[p].R.transpose()) > kNearTurn;
+      if (res.pose_judgements.back() >= kSureJudgement && far_from_the_rest && p + 1 < starts.size()) {
+        res.poses_untried = starts.size() - p - 1;
+        break;
+      }
     }
     // A surface of revolution with an n-fold near-symmetry (the rook's crenels) fits every
     // turn equally well, and its cage has no automorphism for verify's alternatives to undo the
@@ -814,48 +844,60 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   }
   // Tools that ignore the cage's creases and corners (OpenMesh, most importers) make the smooth
   // surface of the same control points: for a tagged cage the winner's untagged twin is fitted
-  // too, from the chosen pose, and the lower final residual (suspect units) wins.
+  // too, from the chosen pose, and the lower final residual (suspect units) wins — unless a
+  // test that needs no fit rules it out: the twin's surface of the tagged fit's cage against the
+  // tagged one's (mean L1 to the suspect, as in level detection). Where the suspect kept the
+  // creases, the tagged fit follows them and the smooth surface of its cage is far off there;
+  // where they were dropped, the tagged fit could not follow the suspect and both surfaces of
+  // its cage are about as far (SyncOptions::twin_skip_ratio).
   if (tagged_reference(reference)) {
-    const Cage plain = untagged(reference);
-    LevelCandidate twin = make_candidate(plain, win.level, win.limit);
+    LevelCandidate twin = make_candidate(untagged(reference), win.level, win.limit);
     twin.forward_rows = std::min(twin.forward_rows, win.forward_rows);  // level 3: level-2 children
-    FitProblem problem{&twin.mesh_rows, twin.forward_rows, &twin.triangles, &starts[chosen], &smoothing};
-    // One solver for the probe and its continuation (its pattern and symbolic analysis cost
-    // about a solve each time they are built: the rook's level 3, ~0.2 s).
-    const std::unique_ptr<CageSolver> twin_solver = make_fit_solver(problem, fo);
-    problem.solver = twin_solver.get();
-    // kTwinProbeSolves first, then (through the session: the same fit as in one call) the rest
-    // unless it trails the tagged fit after as many solves by more than kTwinAbandonRatio.
-    FitSession twin_session;
-    FitOptions probe = fo;
-    probe.max_iterations = std::min(fo.max_iterations, kTwinProbeSolves);
-    FitResult other = fit_surface(problem, starts[chosen], surf, index, field, suspect_vertices, probe, &twin_session);
-    const auto k = static_cast<std::size_t>(other.iterations);
-    // Not stopped on its own after the probe (a one-call fit would solve again here).
-    const bool still_falling = other.iterations == probe.max_iterations && k >= 1 && other.best == other.iterations &&
-                              other.residuals[k] < (1 - fo.min_improvement) * other.residuals[k - 1];
-    if (still_falling && fo.max_iterations > probe.max_iterations) {
-      const double tagged_then = fr.residuals[std::min(k, fr.residuals.size() - 1)];
-      if (other.residuals[k] > kTwinAbandonRatio * tagged_then) {
-        res.untagged_abandoned_after = other.iterations;
-      } else {
-        FitOptions rest = fo;
-        rest.max_iterations = fo.max_iterations - probe.max_iterations;
-        append_fit(other, fit_surface(problem, other.cage, surf, index, field, suspect_vertices, rest, &twin_session));
+    const double tagged_l1 = mean_distance(win.mesh_rows, fr.cage, o.level_points, surf, index, suspect_vertices);
+    const double twin_l1 = mean_distance(twin.mesh_rows, fr.cage, o.level_points, surf, index, suspect_vertices);
+    res.untagged_surface_ratio = tagged_l1 > 0 ? twin_l1 / tagged_l1 : std::numeric_limits<double>::infinity();
+    res.tagged_residual = best_residual(fr) * poses[chosen].s / side;
+    if (!(res.untagged_surface_ratio > o.twin_skip_ratio)) {
+      FitProblem problem{&twin.mesh_rows, twin.forward_rows, &twin.triangles, &starts[chosen], &smoothing};
+      // (Its fits are one probe and its continuation, one session: the reverse term builds the
+      // adjacency once.)
+      // One solver for the probe and its continuation (its pattern and symbolic analysis cost
+      // about a solve each time they are built: the rook's level 3, ~0.2 s).
+      const std::unique_ptr<CageSolver> twin_solver = make_fit_solver(problem, fo);
+      problem.solver = twin_solver.get();
+      // kTwinProbeSolves first, then (through the session: the same fit as in one call) the rest
+      // unless it trails the tagged fit after as many solves by more than kTwinAbandonRatio.
+      FitSession twin_session;
+      FitOptions probe = fo;
+      probe.max_iterations = std::min(fo.max_iterations, kTwinProbeSolves);
+      FitResult other = fit_surface(problem, starts[chosen], surf, index, field, suspect_vertices, probe, &twin_session);
+      const auto k = static_cast<std::size_t>(other.iterations);
+      // Not stopped on its own after the probe (a one-call fit would solve again here).
+      const bool still_falling = other.iterations == probe.max_iterations && k >= 1 && other.best == other.iterations &&
+                                other.residuals[k] < (1 - fo.min_improvement) * other.residuals[k - 1];
+      if (still_falling && fo.max_iterations > probe.max_iterations) {
+        const double tagged_then = fr.residuals[std::min(k, fr.residuals.size() - 1)];
+        if (other.residuals[k] > kTwinAbandonRatio * tagged_then) {
+          res.untagged_abandoned_after = other.iterations;
+        } else {
+          FitOptions rest = fo;
+          rest.max_iterations = fo.max_iterations - probe.max_iterations;
+          append_fit(other, fit_surface(problem, other.cage, surf, index, field, suspect_vertices, rest, &twin_session));
+        }
       }
-    }
-    const double mine = best_residual(fr);
-    const double theirs = best_residual(other);
-    res.untagged_residual = theirs * poses[chosen].s / side;
-    res.tagged_residual = mine * poses[chosen].s / side;
-    if (theirs < mine) {
-      round_solves += fr.iterations;  // the tagged fit's solves, now not the kept one
-      fr = std::move(other);
-      res.level = win.name + " untagged";
-      // The residual told the surfaces apart (the suspect was made by the smooth rules): the
-      // tagged fits are no candidates for the judge (OpenMesh's helmet decimated to 1.3x: its
-      // tagged pose trial judged 0.61 against the twin's 0.54, 23 bits against 31).
-      stages.clear();
+      const double mine = best_residual(fr);
+      const double theirs = best_residual(other);
+      res.untagged_residual = theirs * poses[chosen].s / side;
+      res.tagged_residual = mine * poses[chosen].s / side;
+      if (theirs < mine) {
+        round_solves += fr.iterations;  // the tagged fit's solves, now not the kept one
+        fr = std::move(other);
+        res.level = win.name + " untagged";
+        // The residual told the surfaces apart (the suspect was made by the smooth rules): the
+        // tagged fits are no candidates for the judge (OpenMesh's helmet decimated to 1.3x: its
+        // tagged pose trial judged 0.61 against the twin's 0.54, 23 bits against 31).
+        stages.clear();
+      }
     }
   }
   res.iterations = round_solves + fr.iterations;  // every solve spent, whichever fit is kept

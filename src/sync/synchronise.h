@@ -65,6 +65,15 @@ struct SyncOptions {
   /// of strength α = 0.005 with LFF.
   double prior_fraction = 0.01;
   FitOptions fit;
+  /// A tagged cage's untagged twin (step 5) is not fitted when its surface of the tagged fit's
+  /// cage lies more than this times as far from the suspect (mean L1) as the tagged surface of
+  /// that cage (SyncResult::untagged_surface_ratio); infinity: always fitted. Measured where the
+  /// twin went on to win: 0.64-1.49 (test_sync_independent's OpenMesh, Python and other-scheme
+  /// refinements, 14 fits; the rook CC3 without its creases, relabelled and moved, 0.82); where
+  /// the tagged fit won: 1.5-2.9 on copies simplified to 1.3x and 3x (the twin is then still
+  /// probed), 7.3-24 on dense ones (the moved rook, decimated rook and bishop at ~100k
+  /// triangles). A skip saves the twin's solver and 3-solve probe: ~0.5 s of the moved rook.
+  double twin_skip_ratio = 3.0;
   /// Decides between registration poses whose trial fits leave residuals within 25 % of the
   /// best (a surface with a near-symmetry its cage lacks: the rook's 8 crenels are turns of
   /// the surface, not of the cage's vertices, and every turn fits as well). Called with each
@@ -95,6 +104,10 @@ struct SyncResult {
   /// With SyncOptions::judge and poses from the turn sweep: the judge's value of each pose's
   /// trial fit after its first solve (pose order); the highest three became finalists.
   std::vector<double> pose_judgements;
+  /// Judged trials: the poses not tried because one was judged sure (>= 0.85) and every pose
+  /// left was another turn (> 15 degrees from it); pose_trials and pose_judgements list the
+  /// tried ones, in order.
+  std::size_t poses_untried = 0;
   /// ... and the finalists after their second solve: pose index, residual (relative to the
   /// bbox side), judgement (NaN where the residual exceeded 1.25 x the finalists' lowest). The
   /// highest judgement chose the pose.
@@ -122,15 +135,22 @@ struct SyncResult {
   /// Surface fit of a tagged cage: the final residual against the tagged winner and against its
   /// untagged twin (relative to the bbox side; 0 when not fitted); the lower one won.
   double tagged_residual = 0, untagged_residual = 0;
+  /// Surface fit of a tagged cage: the mean L1 distance to the suspect of the untagged twin's
+  /// surface of the tagged fit's cage, over the tagged surface's (0: not tested). Above
+  /// SyncOptions::twin_skip_ratio the twin is not fitted (the suspect kept the creases), and
+  /// untagged_residual stays 0.
+  double untagged_surface_ratio = 0;
   /// > 0: the untagged twin's fit was given up after this many solves, trailing the tagged fit
   /// (untagged_residual is then its residual there).
   int untagged_abandoned_after = 0;
   std::map<std::string, double> timings_ms;  ///< registration, levels, fit, vertices, total
   /// {level, mode, iterations, residuals[], vertex_residuals[], matched_fraction, pose_trials[]
-  /// and pose_judgements[] when tried, pose_finalists[{pose, residual, judgement (null where not
-  /// judged)}] when judged, pose_rounds (when run), stage_judgements[{stage, judgement}] and
-  /// fit_stage (the kept one's name) when judged, scores{name: mean_l1}, registration{scale,
-  /// rotation_deg, translation[]}, timings_ms{...}}
+  /// and pose_judgements[] when tried, poses_untried (when > 0), pose_finalists[{pose,
+  /// residual, judgement (null where not judged)}] when judged, pose_rounds (when run),
+  /// stage_judgements[{stage, judgement}] and
+  /// fit_stage (the kept one's name) when judged, surface_residuals{tagged, untagged (null when
+  /// not fitted), untagged_surface_ratio, untagged_abandoned_after} for a tagged cage's surface
+  /// fit, scores{name: mean_l1}, registration{scale, rotation_deg, translation[]}, timings_ms{...}}
   nlohmann::json to_json() const;
 };
 
