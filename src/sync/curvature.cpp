@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "core/error.h"
@@ -69,7 +70,7 @@ CurvatureField::CurvatureField(const SurfaceMesh& mesh, double radius) : mesh_(m
     throw UsageError("curvature: the neighbourhood radius must be a positive number, got " +
                      std::to_string(radius));
   const std::size_t nt = mesh.num_triangles();
-  face_tensor_.assign(nt, Eigen::Matrix3d::Zero());
+  std::vector<Eigen::Matrix3d> tensor(nt, Eigen::Matrix3d::Zero());
   for (std::size_t t = 0; t < nt; ++t) {
     const auto& f = mesh.triangles[t];
     const Eigen::Vector3d n1 = mesh.face_normals.row(static_cast<Eigen::Index>(t));
@@ -84,15 +85,42 @@ CurvatureField::CurvatureField(const SurfaceMesh& mesh, double radius) : mesh_(m
       const Eigen::Vector3d dir = e / len;
       // Signed dihedral angle, e taken along t's own traversal: (n1 × n2)·ē > 0 where convex.
       const double beta = std::atan2(n1.cross(n2).dot(dir), n1.dot(n2));
-      face_tensor_[t] += (0.5 * beta * len) * dir * dir.transpose();
+      tensor[t] += (0.5 * beta * len) * dir * dir.transpose();
     }
   }
-  // Each flood tests the centroids of the faces around its ball; a relabelled suspect's faces
-  // lie in random memory order, so reading three vertex rows per test was most of its cost.
-  face_centroid_.resize(nt);
+  std::vector<Eigen::Vector3d> centroid(nt);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   for (std::size_t t = 0; t < nt; ++t) {
     const auto& tg = mesh.triangles[t];
-    face_centroid_[t] = (mesh.vertices.row(tg[0]) + mesh.vertices.row(tg[1]) + mesh.vertices.row(tg[2])).transpose() / 3.0;
+    centroid[t] = (mesh.vertices.row(tg[0]) + mesh.vertices.row(tg[1]) + mesh.vertices.row(tg[2])).transpose() / 3.0;
+    lo = lo.cwiseMin(centroid[t]);
+    hi = hi.cwiseMax(centroid[t]);
+  }
+  // Slots by Morton code (10 bits per axis over the centroids' box), ties by face index.
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> order(nt);
+  const Eigen::Vector3d extent = (hi - lo).cwiseMax(Eigen::Vector3d::Constant(1e-300));
+  for (std::size_t t = 0; t < nt; ++t) {
+    std::uint32_t code = 0;
+    std::array<std::uint32_t, 3> q{};
+    for (int k = 0; k < 3; ++k)
+      q[static_cast<std::size_t>(k)] = static_cast<std::uint32_t>(
+          std::clamp((centroid[t](k) - lo(k)) / extent(k) * 1023.0, 0.0, 1023.0));
+    for (int bit = 9; bit >= 0; --bit)
+      for (int k = 0; k < 3; ++k) code = (code << 1) | ((q[static_cast<std::size_t>(k)] >> bit) & 1u);
+    order[t] = {code, static_cast<std::uint32_t>(t)};
+  }
+  std::sort(order.begin(), order.end());
+  slot_.resize(nt);
+  for (std::size_t i = 0; i < nt; ++i) slot_[order[i].second] = static_cast<std::uint32_t>(i);
+  faces_.resize(nt);
+  for (std::size_t i = 0; i < nt; ++i) {
+    const std::uint32_t t = order[i].second;
+    Face& f = faces_[i];
+    f.tensor = tensor[t];
+    f.normal = mesh.face_normals.row(t).transpose();
+    f.centroid = centroid[t];
+    f.area = mesh.face_areas(t);
+    for (std::size_t k = 0; k < 3; ++k) f.across[k] = mesh.across[t][k] == kNoFace ? kNoFace : slot_[mesh.across[t][k]];
   }
   vertex_tensor_.assign(mesh.num_vertices(), Eigen::Matrix3d::Zero());
   vertex_normal_.assign(mesh.num_vertices(), Eigen::Vector3d::Zero());
@@ -112,21 +140,21 @@ void CurvatureField::compute(std::uint32_t v) {
   double area = 0;
   stack_.clear();
   for (std::uint32_t i = mesh_.vertex_face_offsets[v]; i < mesh_.vertex_face_offsets[v + 1]; ++i) {
-    const std::uint32_t f = mesh_.vertex_faces[i];
+    const std::uint32_t f = slot_[mesh_.vertex_faces[i]];
     seen_[f] = stamp_;
     stack_.push_back(f);
   }
   // Depth-first flood over edge-adjacent faces whose centroid is inside the ball.
   while (!stack_.empty()) {
-    const std::uint32_t f = stack_.back();
+    const Face& face = faces_[stack_.back()];
     stack_.pop_back();
-    sum += face_tensor_[f];
-    area += mesh_.face_areas(f);
-    nsum += mesh_.face_areas(f) * mesh_.face_normals.row(f).transpose();
-    for (std::uint32_t g : mesh_.across[f]) {
+    sum += face.tensor;
+    area += face.area;
+    nsum += face.area * face.normal;
+    for (std::uint32_t g : face.across) {
       if (g == kNoFace || seen_[g] == stamp_) continue;
       seen_[g] = stamp_;
-      if ((face_centroid_[g] - c).squaredNorm() <= r2) stack_.push_back(g);
+      if ((faces_[g].centroid - c).squaredNorm() <= r2) stack_.push_back(g);
     }
   }
   vertex_tensor_[v] = area > 0 ? Eigen::Matrix3d(sum / area) : Eigen::Matrix3d::Zero();

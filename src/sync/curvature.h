@@ -18,6 +18,7 @@
 /// Sign convention: κ > 0 where the surface bends away from the normal (a sphere with outward
 /// normals has κ = +1/r).
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -76,8 +77,19 @@ class CurvatureField {
 
   const SurfaceMesh& mesh_;
   double radius_;
-  std::vector<Eigen::Matrix3d> face_tensor_;  ///< ½ Σ_{edges of f} β |e| ē ēᵀ
-  std::vector<Eigen::Vector3d> face_centroid_;  ///< the flood's ball test, once per face
+  // What a flood reads of a face, packed, in a spatially coherent order (faces sorted by the
+  // Morton code of their centroids; slot_[f] is face f's place). A relabelled suspect's faces
+  // lie in random memory order, and each flood's ~30 faces were as many cache misses per array.
+  // The flood visits the same faces in the same order whatever their slots, so the sums are
+  // those of the mesh's own order.
+  struct Face {
+    Eigen::Matrix3d tensor;  ///< ½ Σ_{edges of f} β |e| ē ēᵀ
+    Eigen::Vector3d normal, centroid;
+    double area;
+    std::array<std::uint32_t, 3> across;  ///< neighbours' slots (kNoFace at a boundary)
+  };
+  std::vector<Face> faces_;
+  std::vector<std::uint32_t> slot_;
   std::vector<Eigen::Matrix3d> vertex_tensor_;
   std::vector<Eigen::Vector3d> vertex_normal_;
   std::vector<std::uint8_t> done_;
