@@ -408,6 +408,13 @@ TEST_F(SurfaceFit, SharedCageSolverAndAdjacencyGiveTheFitsOfFreshOnes) {
     // and the fit did move the cage: the test compares real solves
     EXPECT_GT((shared.cage - starts[k]).cwiseAbs().maxCoeff(), 1e-4);
   }
+  // The pattern found by multiplying the sparse matrices out (the path beyond 4096 control
+  // points) is the bitmap's: the same solves bit for bit.
+  CageSolver by_products(c.mesh_rows, &c.triangles, &smoothing, CageSolver::PatternBuild::Products);
+  FitProblem p{&c.mesh_rows, c.forward_rows, &c.triangles, &starts[0], &smoothing, &by_products};
+  const FitResult multiplied = fit_surface(p, starts[0], surf, index, field, vertices, fo);
+  EXPECT_EQ(multiplied.residuals, fresh[0].residuals);
+  EXPECT_EQ((multiplied.cage - fresh[0].cage).cwiseAbs().maxCoeff(), 0.0);
 }
 
 // The judged pose trials give every pose one solve and the finalists a second one through

@@ -29,12 +29,100 @@ struct CageSolver::Impl {
   Eigen::SparseMatrix<double> GtG;        // n × n, empty without smoothing
 
   Impl(const SparseRows& s, const std::vector<std::array<std::uint32_t, 3>>* triangles,
-       const Eigen::SparseMatrix<double>* smoothing)
+       const Eigen::SparseMatrix<double>* smoothing, bool by_products)
       : S(s), n(s.cols()) {
+    if (smoothing) GtG = Eigen::SparseMatrix<double>(smoothing->transpose()) * (*smoothing);
+    if (n <= kBitmapPattern && !by_products)
+      bitmap_pattern(triangles);
+    else
+      product_pattern(triangles);
+    blocks.assign(block_row.size(), Eigen::Matrix3d::Zero());
+    if (n <= kDenseLookup) {
+      lookup.assign(static_cast<std::size_t>(n * n), -1);
+      for (Eigen::Index b = 0; b < n; ++b)
+        for (auto p = block_start[static_cast<std::size_t>(b)]; p < block_start[static_cast<std::size_t>(b) + 1]; ++p)
+          lookup[static_cast<std::size_t>(b * n + block_row[static_cast<std::size_t>(p)])] = static_cast<std::int32_t>(p);
+    }
+    // Scalar lower-triangular pattern: column 3b+j holds, for the diagonal block, rows 3b+j..3b+2,
+    // then 3 rows per off-diagonal block.
+    std::vector<Eigen::Triplet<double>> trip;
+    trip.reserve(block_row.size() * 9);
+    for (Eigen::Index b = 0; b < n; ++b)
+      for (auto p = block_start[static_cast<std::size_t>(b)]; p < block_start[static_cast<std::size_t>(b) + 1]; ++p) {
+        const Eigen::Index a = block_row[static_cast<std::size_t>(p)];
+        for (int j = 0; j < 3; ++j)
+          for (int i = (a == b ? j : 0); i < 3; ++i) trip.emplace_back(3 * a + i, 3 * b + j, 1.0);
+      }
+    A.resize(3 * n, 3 * n);
+    A.setFromTriplets(trip.begin(), trip.end());
+    A.makeCompressed();
+  }
+
+  // The block pattern of the normal matrix: every pair of control points that one forward row,
+  // one triangle's three rows (a mixed target) or the smoothness prior couples. Structurally
+  // SᵀS + GᵀG + (TS)ᵀ(TS), T the triangles' row sums.
+  //
+  // Up to kBitmapPattern control points it is marked in an n × n bitmap from each row's and
+  // each triangle's support, each distinct support once (a regular region's rows and triangles
+  // share one): the sparse products below did the same by multiplying out (TS)ᵀ(TS), ~0.2 s
+  // for a level-3 cage of 900 points, built once per fitted problem.
+  static constexpr Eigen::Index kBitmapPattern = 4096;
+  void bitmap_pattern(const std::vector<std::array<std::uint32_t, 3>>* triangles) {
+    const auto nn = static_cast<std::size_t>(n);
+    std::vector<std::uint64_t> bits((nn * nn + 63) / 64, 0);
+    auto set = [&](std::size_t a, std::size_t b) {  // a >= b
+      const std::size_t i = b * nn + a;
+      bits[i >> 6] |= std::uint64_t{1} << (i & 63);
+    };
+    std::vector<std::uint32_t> last;  // the previous support marked (rows in order repeat it)
+    std::vector<std::vector<std::uint32_t>> seen;  // supports marked, sorted (for triangles)
+    auto mark = [&](const std::vector<std::uint32_t>& sup) {
+      if (sup == last) return;
+      last = sup;
+      for (std::size_t i = 0; i < sup.size(); ++i)
+        for (std::size_t j = 0; j <= i; ++j) set(sup[i], sup[j]);
+    };
+    auto support_of = [&](Eigen::Index r, std::vector<std::uint32_t>& out) {
+      for (SparseRows::InnerIterator it(S, r); it; ++it) out.push_back(static_cast<std::uint32_t>(it.col()));
+    };
+    std::vector<std::uint32_t> sup;
+    for (Eigen::Index r = 0; r < S.rows(); ++r) {
+      sup.clear();
+      support_of(r, sup);
+      std::sort(sup.begin(), sup.end());
+      mark(sup);
+    }
+    if (triangles && !triangles->empty()) {
+      for (const auto& t : *triangles) {
+        sup.clear();
+        for (auto r : t) support_of(r, sup);
+        std::sort(sup.begin(), sup.end());
+        sup.erase(std::unique(sup.begin(), sup.end()), sup.end());
+        seen.push_back(sup);
+      }
+      std::sort(seen.begin(), seen.end());
+      seen.erase(std::unique(seen.begin(), seen.end()), seen.end());
+      for (const auto& u : seen) mark(u);
+    }
+    if (GtG.size() > 0)
+      for (Eigen::Index b = 0; b < n; ++b)
+        for (Eigen::SparseMatrix<double>::InnerIterator it(GtG, b); it; ++it)
+          if (it.row() >= b) set(static_cast<std::size_t>(it.row()), static_cast<std::size_t>(b));
+    block_start.assign(nn + 1, 0);
+    for (std::size_t b = 0; b < nn; ++b) {
+      block_row.push_back(static_cast<Eigen::Index>(b));
+      for (std::size_t a = b + 1; a < nn; ++a) {
+        const std::size_t i = b * nn + a;
+        if (bits[i >> 6] >> (i & 63) & 1u) block_row.push_back(static_cast<Eigen::Index>(a));
+      }
+      block_start[b + 1] = static_cast<Eigen::Index>(block_row.size());
+    }
+  }
+  // The same by sparse products (any size).
+  void product_pattern(const std::vector<std::array<std::uint32_t, 3>>* triangles) {
     const Eigen::SparseMatrix<double> St(S.transpose());
     Eigen::SparseMatrix<double> pattern = St * S;
-    if (smoothing) {
-      GtG = Eigen::SparseMatrix<double>(smoothing->transpose()) * (*smoothing);
+    if (GtG.size() > 0) {
       Eigen::SparseMatrix<double> p = GtG;
       p.coeffs() = p.coeffs().abs() + 1.0;
       pattern = pattern + p;
@@ -60,26 +148,6 @@ struct CageSolver::Impl {
         if (it.row() > b) block_row.push_back(it.row());
       block_start[static_cast<std::size_t>(b) + 1] = static_cast<Eigen::Index>(block_row.size());
     }
-    blocks.assign(block_row.size(), Eigen::Matrix3d::Zero());
-    if (n <= kDenseLookup) {
-      lookup.assign(static_cast<std::size_t>(n * n), -1);
-      for (Eigen::Index b = 0; b < n; ++b)
-        for (auto p = block_start[static_cast<std::size_t>(b)]; p < block_start[static_cast<std::size_t>(b) + 1]; ++p)
-          lookup[static_cast<std::size_t>(b * n + block_row[static_cast<std::size_t>(p)])] = static_cast<std::int32_t>(p);
-    }
-    // Scalar lower-triangular pattern: column 3b+j holds, for the diagonal block, rows 3b+j..3b+2,
-    // then 3 rows per off-diagonal block.
-    std::vector<Eigen::Triplet<double>> trip;
-    trip.reserve(block_row.size() * 9);
-    for (Eigen::Index b = 0; b < n; ++b)
-      for (auto p = block_start[static_cast<std::size_t>(b)]; p < block_start[static_cast<std::size_t>(b) + 1]; ++p) {
-        const Eigen::Index a = block_row[static_cast<std::size_t>(p)];
-        for (int j = 0; j < 3; ++j)
-          for (int i = (a == b ? j : 0); i < 3; ++i) trip.emplace_back(3 * a + i, 3 * b + j, 1.0);
-      }
-    A.resize(3 * n, 3 * n);
-    A.setFromTriplets(trip.begin(), trip.end());
-    A.makeCompressed();
   }
 
   // Dense (a, b) -> block index table for cages up to kDenseLookup control points (the
@@ -128,8 +196,8 @@ struct CageSolver::Impl {
 };
 
 CageSolver::CageSolver(const SparseRows& S, const std::vector<std::array<std::uint32_t, 3>>* triangles,
-                       const Eigen::SparseMatrix<double>* smoothing)
-    : impl_(std::make_unique<Impl>(S, triangles, smoothing)) {}
+                       const Eigen::SparseMatrix<double>* smoothing, PatternBuild build)
+    : impl_(std::make_unique<Impl>(S, triangles, smoothing, build == PatternBuild::Products)) {}
 CageSolver::~CageSolver() = default;
 
 Positions CageSolver::solve(const SampleTargets& targets, const Positions& anchor, double relative, double absolute,

@@ -36,9 +36,14 @@ class CageSolver {
   /// `S`: K by n rows. `triangles` (optional): triples of S's rows that MixedTargets may mix;
   /// their pairs join the pattern. `smoothing` (optional, n by n, e.g. the cage's graph
   /// Laplacian): solve() may add μ ‖G (P − anchor)‖² per axis. All must outlive the solver.
+  /// How the normal matrix's pattern is found: Automatic marks every row's and triangle's
+  /// support in a bitmap up to 4096 control points and multiplies the sparse matrices out
+  /// beyond; Products always multiplies (the same pattern, slower; for tests).
+  enum class PatternBuild { Automatic, Products };
   explicit CageSolver(const SparseRows& S,
                       const std::vector<std::array<std::uint32_t, 3>>* triangles = nullptr,
-                      const Eigen::SparseMatrix<double>* smoothing = nullptr);
+                      const Eigen::SparseMatrix<double>* smoothing = nullptr,
+                      PatternBuild build = PatternBuild::Automatic);
   ~CageSolver();
   CageSolver(const CageSolver&) = delete;
   CageSolver& operator=(const CageSolver&) = delete;
