@@ -15,20 +15,24 @@ namespace {
 // Extrapolation of a trimmed-ICP step: at most 2^kMaxDoublings times the fitted motion.
 constexpr int kMaxDoublings = 5;
 
-// Rows of the `keep` closest pairs, ties broken by row so that the choice is deterministic.
+// Rows of the `keep` closest pairs, closest first, ties broken by row so that the choice (and
+// every sum over it) is deterministic. Sorted as (distance, row) records rather than row
+// indices compared through nb: the same order, without an indirection per comparison.
 std::vector<std::uint32_t> closest_rows(const std::vector<Neighbour>& nb, std::size_t keep) {
-  std::vector<std::uint32_t> order(nb.size());
-  std::iota(order.begin(), order.end(), 0u);
-  auto closer = [&](std::uint32_t a, std::uint32_t b) {
-    return nb[a].squared_distance < nb[b].squared_distance ||
-           (nb[a].squared_distance == nb[b].squared_distance && a < b);
+  struct Key {
+    double d;
+    std::uint32_t row;
+    bool operator<(const Key& o) const { return d < o.d || (d == o.d && row < o.row); }
   };
-  if (keep < order.size()) {
-    std::nth_element(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(keep), order.end(),
-                     closer);
-    order.resize(keep);
+  std::vector<Key> keys(nb.size());
+  for (std::size_t i = 0; i < nb.size(); ++i) keys[i] = {nb[i].squared_distance, static_cast<std::uint32_t>(i)};
+  if (keep < keys.size()) {
+    std::nth_element(keys.begin(), keys.begin() + static_cast<std::ptrdiff_t>(keep), keys.end());
+    keys.resize(keep);
   }
-  std::sort(order.begin(), order.end(), closer);
+  std::sort(keys.begin(), keys.end());
+  std::vector<std::uint32_t> order(keys.size());
+  for (std::size_t i = 0; i < keys.size(); ++i) order[i] = keys[i].row;
   return order;
 }
 
