@@ -178,6 +178,13 @@ TEST(ClosestPoint, GridAnswersHintedQueriesAsTheTreeDoes) {
     previous = b.triangle;
     if (q.norm() > 3) q = Eigen::Vector3d::Zero();
   }
+  // Far queries: clamped onto the grid's border, then the tree (the ball spans every cell).
+  for (const double far : {1e6, -1e20}) {
+    const Eigen::Vector3d x(0.25, far, 0.5);
+    const TriangleIndex::Hit a = tree_only.closest(x, 3), b = with_grid.closest(x, 3);
+    EXPECT_EQ(a.triangle, b.triangle);
+    EXPECT_EQ(a.distance, b.distance);
+  }
 }
 
 TEST(ClosestPoint, ConcurrentQueriesMatchSerial) {

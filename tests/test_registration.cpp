@@ -411,6 +411,13 @@ TEST(PointIndex, HintedSearchAfterSmallMovesOnSampledSurfaces) {
       ASSERT_EQ(hinted.squared_distance, plain.squared_distance) << "query " << q;
       if (q % 10 == 0) expect_brute_force_nearest(p, x, plain, q);
     }
+    // Far queries (a wild ICP pose): clamped onto the grid's border, answered like any other.
+    for (const double far : {1e6, -1e12, 1e20}) {
+      const Eigen::Vector3d x(far, 0.5, -0.25);
+      const PointIndex::Neighbour plain = index.nearest(x), hinted = index.nearest(x, 7);
+      EXPECT_EQ(plain.index, hinted.index);
+      expect_brute_force_nearest(p, x, plain, -1);
+    }
   }
 }
 

@@ -131,9 +131,12 @@ struct TriangleGrid {
   std::vector<std::uint32_t> start, entry;
   std::vector<std::array<double, 6>> box;  // per triangle: min xyz, max xyz
 
+  // Clamped in floating point before the conversion: a far (or non-finite) query must not
+  // overflow the integer.
   std::int64_t coord(double x, int k) const {
-    const auto c = static_cast<std::int64_t>(std::floor((x - origin(k)) * inv_cell));
-    return std::clamp<std::int64_t>(c, 0, dims[static_cast<std::size_t>(k)] - 1);
+    const double c = std::floor((x - origin(k)) * inv_cell);
+    const auto last = static_cast<double>(dims[static_cast<std::size_t>(k)] - 1);
+    return c >= 0 ? static_cast<std::int64_t>(std::min(c, last)) : 0;
   }
   void build(const Positions& v, const std::vector<std::array<std::uint32_t, 3>>& tris) {
     const std::size_t nt = tris.size();

@@ -51,12 +51,12 @@ struct Grid {
     const double largest = extent.maxCoeff();
     double cell = largest > 0 ? largest / std::cbrt(static_cast<double>(n)) : 1.0;
     // ~n/2 cells in the bounding box: a surface's samples fill some of them with a few points.
-    auto cells_for = [&](double h) {
-      std::int64_t total = 1;
-      for (int k = 0; k < 3; ++k) total *= std::max<std::int64_t>(1, static_cast<std::int64_t>(extent(k) / h) + 1);
+    auto cells_for = [&](double h) {  // in floating point: no integer overflow while searching
+      double total = 1;
+      for (int k = 0; k < 3; ++k) total *= std::floor(extent(k) / h) + 1;
       return total;
     };
-    const auto target = static_cast<std::int64_t>(std::max<std::size_t>(1, n / 2));
+    const auto target = static_cast<double>(std::max<std::size_t>(1, n / 2));
     while (cell > 0 && cells_for(cell) < target) cell *= 0.8;
     while (cell > 0 && cells_for(cell) > 4 * target) cell *= 1.25;
     if (!(cell > 0)) cell = 1.0;
@@ -81,9 +81,12 @@ struct Grid {
       for (int k = 0; k < 3; ++k) xyz[3 * e + static_cast<std::size_t>(k)] = p(static_cast<Eigen::Index>(i), k);
     }
   }
+  // Clamped in floating point before the conversion: a far (or non-finite) query must not
+  // overflow the integer.
   std::int64_t coord(const Eigen::Vector3d& q, int k) const {
-    const auto c = static_cast<std::int64_t>(std::floor((q(k) - origin(k)) * inv_cell));
-    return std::clamp<std::int64_t>(c, 0, dims[static_cast<std::size_t>(k)] - 1);
+    const double c = std::floor((q(k) - origin(k)) * inv_cell);
+    const auto last = static_cast<double>(dims[static_cast<std::size_t>(k)] - 1);
+    return c >= 0 ? static_cast<std::int64_t>(std::min(c, last)) : 0;
   }
   std::size_t cell_of(const Eigen::Vector3d& q) const {
     return static_cast<std::size_t>((coord(q, 2) * dims[1] + coord(q, 1)) * dims[0] + coord(q, 0));
