@@ -893,8 +893,9 @@ TEST(SyncVerify, SimplifiedThenMovedRookInEightPoses) {
     const CageVerdict v = verdict(m, simplified_moved(m, 1.3, seed));
     EXPECT_EQ(v.extraction.bits_matched, 32u) << "seed " << seed;
     EXPECT_TRUE(v.detected) << "seed " << seed;
-    const auto& judged = v.synchronisation["pose_judgements"];
-    EXPECT_GE(judged.size(), 8u) << "seed " << seed << ": the sweep should keep the 8 turns";
+    // Judged poses plus those left untried once one was judged sure (poses_untried).
+    const std::size_t kept = v.synchronisation["pose_judgements"].size() + v.synchronisation.value("poses_untried", 0u);
+    EXPECT_GE(kept, 8u) << "seed " << seed << ": the sweep should keep the 8 turns";
     bits += " " + std::to_string(v.extraction.bits_matched);
   }
   std::printf("rook 1.3x moved, bits per pose:%s\n", bits.c_str());
