@@ -859,10 +859,9 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     res.tagged_residual = best_residual(fr) * poses[chosen].s / side;
     if (!(res.untagged_surface_ratio > o.twin_skip_ratio)) {
       FitProblem problem{&twin.mesh_rows, twin.forward_rows, &twin.triangles, &starts[chosen], &smoothing};
-      // (Its fits are one probe and its continuation, one session: the reverse term builds the
-      // adjacency once.)
       // One solver for the probe and its continuation (its pattern and symbolic analysis cost
-      // about a solve each time they are built: the rook's level 3, ~0.2 s).
+      // about a solve each time they are built: the rook's level 3, ~0.2 s); one session, so
+      // its reverse term builds the triangle adjacency once too.
       const std::unique_ptr<CageSolver> twin_solver = make_fit_solver(problem, fo);
       problem.solver = twin_solver.get();
       // kTwinProbeSolves first, then (through the session: the same fit as in one call) the rest
