@@ -14,6 +14,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "mesh/uniform_grid.h"
 
 namespace cagemark {
 namespace {
@@ -125,18 +126,14 @@ namespace {
 // and anything closer to a tie — which CGAL breaks by its traversal order — goes to the tree.
 struct TriangleGrid {
   bool usable = false;
-  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
-  double inv_cell = 0, tie_margin = 0;
-  std::array<std::int64_t, 3> dims{1, 1, 1};
+  GridFrame frame;
+  double tie_margin = 0;
   std::vector<std::uint32_t> start, entry;
   std::vector<std::array<double, 6>> box;  // per triangle: min xyz, max xyz
 
-  // Clamped in floating point before the conversion: a far (or non-finite) query must not
-  // overflow the integer.
-  std::int64_t coord(double x, int k) const {
-    const double c = std::floor((x - origin(k)) * inv_cell);
-    const auto last = static_cast<double>(dims[static_cast<std::size_t>(k)] - 1);
-    return c >= 0 ? static_cast<std::int64_t>(std::min(c, last)) : 0;
+  GridFrame::Box cells_of(std::size_t t) const {
+    const std::array<double, 6>& b = box[t];
+    return frame.box(Eigen::Vector3d(b[0], b[1], b[2]), Eigen::Vector3d(b[3], b[4], b[5]));
   }
   void build(const Positions& v, const std::vector<std::array<std::uint32_t, 3>>& tris) {
     const std::size_t nt = tris.size();
@@ -159,40 +156,21 @@ struct TriangleGrid {
     if (!(diagonal > 0) || nt == 0) return;
     tie_margin = 1e-12 * diagonal;
     double cell = std::max(1.5 * size_sum / static_cast<double>(nt), 1e-9 * diagonal);
-    auto cells_for = [&](double h) {
-      double total = 1;
-      for (int k = 0; k < 3; ++k) total *= std::floor(extent(k) / h) + 1;
-      return total;
-    };
-    while (cells_for(cell) > 8.0 * static_cast<double>(nt) + 64) cell *= 1.25;
-    origin = lo;
-    inv_cell = 1.0 / cell;
-    for (int k = 0; k < 3; ++k) dims[static_cast<std::size_t>(k)] = static_cast<std::int64_t>(extent(k) * inv_cell) + 1;
-    const auto cells = static_cast<std::size_t>(dims[0] * dims[1] * dims[2]);
-    // Two passes over each triangle's cells: count, then fill. Give up (CGAL alone) when huge
-    // triangles would spread over far more cells than there are triangles.
-    std::vector<std::uint64_t> count(cells + 1, 0);
+    while (GridFrame::cells_for(extent, cell) > 8.0 * static_cast<double>(nt) + 64) cell *= 1.25;
+    frame = GridFrame(lo, extent, cell);
+    // Give up (CGAL alone) when huge triangles would spread over far more cells than there are
+    // triangles.
     std::uint64_t total = 0;
     const std::uint64_t budget = 32 * static_cast<std::uint64_t>(nt) + 4096;
-    auto for_cells = [&](std::size_t t, auto&& f) {
-      const std::array<double, 6>& b = box[t];
-      const std::int64_t x0 = coord(b[0], 0), x1 = coord(b[3], 0), y0 = coord(b[1], 1), y1 = coord(b[4], 1),
-                         z0 = coord(b[2], 2), z1 = coord(b[5], 2);
-      for (std::int64_t z = z0; z <= z1; ++z)
-        for (std::int64_t y = y0; y <= y1; ++y)
-          for (std::int64_t x = x0; x <= x1; ++x) f(static_cast<std::size_t>((z * dims[1] + y) * dims[0] + x));
-    };
-    for (std::size_t t = 0; t < nt && total <= budget; ++t)
-      for_cells(t, [&](std::size_t c) {
-        ++count[c + 1];
-        ++total;
-      });
+    for (std::size_t t = 0; t < nt && total <= budget; ++t) total += static_cast<std::uint64_t>(cells_of(t).count());
     if (total > budget) return;
-    for (std::size_t c = 0; c < cells; ++c) count[c + 1] += count[c];
-    start.assign(count.begin(), count.end());
-    entry.resize(total);
-    std::vector<std::uint64_t> fill(count.begin(), count.end() - 1);
-    for (std::size_t t = 0; t < nt; ++t) for_cells(t, [&](std::size_t c) { entry[fill[c]++] = static_cast<std::uint32_t>(t); });
+    fill_cells(nt, frame.cells(),
+               [&](std::size_t t, auto&& f) {
+                 frame.for_each_row(cells_of(t), [&](std::size_t first, std::size_t last) {
+                   for (std::size_t c = first; c <= last; ++c) f(c);
+                 });
+               },
+               start, entry);
     usable = true;
   }
 };
@@ -298,25 +276,14 @@ TriangleIndex::Hit TriangleIndex::closest(const Eigen::Vector3d& query,
     // The query's own cell first (it usually holds the nearest triangle), then every cell of the
     // box of the ball that is left: within the best distance so far (every triangle nearer than
     // it, or tied with it, has its box there).
-    std::array<std::int64_t, 3> own{};
-    for (int k = 0; k < 3; ++k) own[static_cast<std::size_t>(k)] = g.coord(query(k), k);
-    const auto own_cell = static_cast<std::size_t>((own[2] * g.dims[1] + own[1]) * g.dims[0] + own[0]);
+    const std::size_t own_cell = g.frame.cell_of(query);
     scan(own_cell);
-    const double r = best_d + g.tie_margin;
-    std::array<std::int64_t, 3> lo{}, hi{};
-    std::int64_t cells = 1;
-    for (int k = 0; k < 3; ++k) {
-      lo[static_cast<std::size_t>(k)] = g.coord(query(k) - r, k);
-      hi[static_cast<std::size_t>(k)] = g.coord(query(k) + r, k);
-      cells *= hi[static_cast<std::size_t>(k)] - lo[static_cast<std::size_t>(k)] + 1;
-    }
-    if (cells <= kMaxQueryCells) {
-      for (std::int64_t z = lo[2]; z <= hi[2]; ++z)
-        for (std::int64_t y = lo[1]; y <= hi[1]; ++y)
-          for (std::int64_t x = lo[0]; x <= hi[0]; ++x) {
-            const auto c = static_cast<std::size_t>((z * g.dims[1] + y) * g.dims[0] + x);
-            if (c != own_cell) scan(c);
-          }
+    const GridFrame::Box b = g.frame.ball(query, best_d + g.tie_margin);
+    if (b.count() <= kMaxQueryCells) {
+      g.frame.for_each_row(b, [&](std::size_t first, std::size_t last) {
+        for (std::size_t c = first; c <= last; ++c)
+          if (c != own_cell) scan(c);
+      });
       // A clear winner is the tree's answer too; a near tie is the tree's to break.
       if (other_d > best_d + g.tie_margin + 1e-9 * best_d) return impl_->finish(query, best);
     }

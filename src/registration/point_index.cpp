@@ -8,6 +8,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "mesh/uniform_grid.h"
 
 namespace cagemark {
 
@@ -37,9 +38,7 @@ using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<do
 // cell or two: scanning the few cells the bound's ball touches costs a fraction of a tree
 // descent from the root (the moved rook's moment search: ~4M such queries).
 struct Grid {
-  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
-  double inv_cell = 0;
-  std::array<std::int64_t, 3> dims{1, 1, 1};
+  GridFrame frame;
   std::vector<std::uint32_t> start;  // cell c's entries are [start[c], start[c + 1])
   std::vector<std::uint32_t> index;  // original row of each entry
   std::vector<double> xyz;           // its coordinates, 3 per entry
@@ -51,45 +50,16 @@ struct Grid {
     const double largest = extent.maxCoeff();
     double cell = largest > 0 ? largest / std::cbrt(static_cast<double>(n)) : 1.0;
     // ~n/2 cells in the bounding box: a surface's samples fill some of them with a few points.
-    auto cells_for = [&](double h) {  // in floating point: no integer overflow while searching
-      double total = 1;
-      for (int k = 0; k < 3; ++k) total *= std::floor(extent(k) / h) + 1;
-      return total;
-    };
     const auto target = static_cast<double>(std::max<std::size_t>(1, n / 2));
-    while (cell > 0 && cells_for(cell) < target) cell *= 0.8;
-    while (cell > 0 && cells_for(cell) > 4 * target) cell *= 1.25;
+    while (cell > 0 && GridFrame::cells_for(extent, cell) < target) cell *= 0.8;
+    while (cell > 0 && GridFrame::cells_for(extent, cell) > 4 * target) cell *= 1.25;
     if (!(cell > 0)) cell = 1.0;
-    origin = lo;
-    inv_cell = 1.0 / cell;
-    for (int k = 0; k < 3; ++k)
-      dims[static_cast<std::size_t>(k)] = std::max<std::int64_t>(1, static_cast<std::int64_t>(extent(k) * inv_cell) + 1);
-    const auto cells = static_cast<std::size_t>(dims[0] * dims[1] * dims[2]);
-    std::vector<std::uint32_t> of(n);
-    start.assign(cells + 1, 0);
-    for (std::size_t i = 0; i < n; ++i) {
-      of[i] = static_cast<std::uint32_t>(cell_of(p.row(static_cast<Eigen::Index>(i)).transpose()));
-      ++start[of[i] + 1];
-    }
-    for (std::size_t c = 0; c < cells; ++c) start[c + 1] += start[c];
-    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-    index.resize(n);
+    frame = GridFrame(lo, extent, cell);
+    fill_cells(n, frame.cells(), [&](std::size_t i, auto&& f) { f(frame.cell_of(p.row(static_cast<Eigen::Index>(i)).transpose())); },
+               start, index);
     xyz.resize(3 * n);
-    for (std::size_t i = 0; i < n; ++i) {
-      const std::uint32_t e = fill[of[i]]++;
-      index[e] = static_cast<std::uint32_t>(i);
-      for (int k = 0; k < 3; ++k) xyz[3 * e + static_cast<std::size_t>(k)] = p(static_cast<Eigen::Index>(i), k);
-    }
-  }
-  // Clamped in floating point before the conversion: a far (or non-finite) query must not
-  // overflow the integer.
-  std::int64_t coord(const Eigen::Vector3d& q, int k) const {
-    const double c = std::floor((q(k) - origin(k)) * inv_cell);
-    const auto last = static_cast<double>(dims[static_cast<std::size_t>(k)] - 1);
-    return c >= 0 ? static_cast<std::int64_t>(std::min(c, last)) : 0;
-  }
-  std::size_t cell_of(const Eigen::Vector3d& q) const {
-    return static_cast<std::size_t>((coord(q, 2) * dims[1] + coord(q, 1)) * dims[0] + coord(q, 0));
+    for (std::size_t e = 0; e < n; ++e)
+      for (int k = 0; k < 3; ++k) xyz[3 * e + static_cast<std::size_t>(k)] = p(static_cast<Eigen::Index>(index[e]), k);
   }
 };
 
@@ -124,39 +94,29 @@ bool grid_nearest(const Grid& g, const Eigen::Vector3d& q, std::uint32_t& idx, d
       }
     }
   };
-  auto scan_box = [&](const std::array<std::int64_t, 3>& lo, const std::array<std::int64_t, 3>& hi) {
-    // Rows of cells are contiguous entries.
-    for (std::int64_t z = lo[2]; z <= hi[2]; ++z)
-      for (std::int64_t y = lo[1]; y <= hi[1]; ++y) {
-        const auto row = static_cast<std::size_t>((z * g.dims[1] + y) * g.dims[0]);
-        scan(g.start[row + static_cast<std::size_t>(lo[0])], g.start[row + static_cast<std::size_t>(hi[0]) + 1]);
-      }
+  // Rows of cells are contiguous entries.
+  auto scan_box = [&](const GridFrame::Box& b) {
+    g.frame.for_each_row(b, [&](std::size_t first, std::size_t last) { scan(g.start[first], g.start[last + 1]); });
   };
+  const GridFrame& f = g.frame;
   if (idx == kNoPoint) {
-    const std::size_t own = g.cell_of(q);
+    const std::size_t own = f.cell_of(q);
     scan(g.start[own], g.start[own + 1]);
   }
   for (std::int64_t ring = 1; idx == kNoPoint && ring <= 2; ++ring) {
     // Without a candidate: the cubes of cells around the own one (rescanned cells: harmless).
-    std::array<std::int64_t, 3> lo{}, hi{};
+    GridFrame::Box b;
     for (int k = 0; k < 3; ++k) {
-      const std::int64_t c = g.coord(q, k);
-      lo[static_cast<std::size_t>(k)] = std::max<std::int64_t>(0, c - ring);
-      hi[static_cast<std::size_t>(k)] = std::min<std::int64_t>(g.dims[static_cast<std::size_t>(k)] - 1, c + ring);
+      const std::int64_t c = f.coord(q(k), k);
+      b.lo[static_cast<std::size_t>(k)] = std::max<std::int64_t>(0, c - ring);
+      b.hi[static_cast<std::size_t>(k)] = std::min<std::int64_t>(f.dims[static_cast<std::size_t>(k)] - 1, c + ring);
     }
-    scan_box(lo, hi);
+    scan_box(b);
   }
   if (idx == kNoPoint) return false;
-  const double r = std::sqrt(best) * (1 + 1e-9);
-  std::array<std::int64_t, 3> lo{}, hi{};
-  std::int64_t cells = 1;
-  for (int k = 0; k < 3; ++k) {
-    lo[static_cast<std::size_t>(k)] = g.coord(q - Eigen::Vector3d::Constant(r), k);
-    hi[static_cast<std::size_t>(k)] = g.coord(q + Eigen::Vector3d::Constant(r), k);
-    cells *= hi[static_cast<std::size_t>(k)] - lo[static_cast<std::size_t>(k)] + 1;
-  }
-  if (cells > kMaxGridCells) return false;
-  scan_box(lo, hi);  // cells seen before are seen again: harmless, the same distances
+  const GridFrame::Box b = f.ball(q, std::sqrt(best) * (1 + 1e-9));
+  if (b.count() > kMaxGridCells) return false;
+  scan_box(b);  // cells seen before are seen again: harmless, the same distances
   return !tie;
 }
 
