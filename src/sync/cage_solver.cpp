@@ -62,10 +62,10 @@ struct CageSolver::Impl {
   // one triangle's three rows (a mixed target) or the smoothness prior couples. Structurally
   // SᵀS + GᵀG + (TS)ᵀ(TS), T the triangles' row sums.
   //
-  // Up to kBitmapPattern control points it is marked in an n × n bitmap from each row's and
-  // each triangle's support, each distinct support once (a regular region's rows and triangles
-  // share one): the sparse products below did the same by multiplying out (TS)ᵀ(TS), ~0.2 s
-  // for a level-3 cage of 900 points, built once per fitted problem.
+  // Up to kBitmapPattern control points it is marked in an n × n bitmap from each row's support
+  // (a repeat of the previous row's skipped) and each distinct triangle support once (a regular
+  // region's triangles share one): the sparse products below did the same by multiplying out
+  // (TS)ᵀ(TS), ~0.2 s for a level-3 cage of 900 points, built once per fitted problem.
   static constexpr Eigen::Index kBitmapPattern = 4096;
   void bitmap_pattern(const std::vector<std::array<std::uint32_t, 3>>* triangles) {
     const auto nn = static_cast<std::size_t>(n);
