@@ -18,6 +18,7 @@
 #include "mesh/mesh.h"
 #include "registration/correspondence.h"
 #include "registration/icp.h"
+#include "registration/icp_steps.h"
 #include "registration/plane_icp.h"
 #include "registration/point_index.h"
 #include "registration/transform.h"
@@ -922,4 +923,36 @@ TEST(AlignIcp, MovedTorusSamplesGiveTheTruePoseAndItsHalfTurnOnly) {
     std::printf("trial %d: %zu poses, %.3f deg from the truth, %.3f deg from its half-turn twin\n", trial, poses.size(),
                 to_truth * 180 / kPi, to_twin * 180 / kPi);
   }
+}
+
+// align_icp probes its many starts for two iterations and resumes only the promising ones: that
+// is only the unpruned screen if a run resumed from its pose is the uninterrupted run.
+TEST(TrimmedIcp, ResumedFromItsPoseIsTheUninterruptedRun) {
+  const Positions fixed = torus_samples(3, 4000);
+  DetRng rng(57);
+  const Similarity truth = random_pose(rng, 1.0);
+  const Positions moving = truth.apply(torus_samples(4, 1000));
+  const PointIndex index(fixed);
+  // A start 20 degrees off the answer: ICP needs many iterations from there.
+  Similarity start = truth.inverse();
+  start.R = Eigen::AngleAxisd(20 * kPi / 180, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix() * start.R;
+  for (int probe : {1, 2, 4}) {
+    const detail::IcpRun whole = detail::trimmed_icp(moving, index, start, 10, 0.9, 1e-7);
+    const detail::IcpRun first = detail::trimmed_icp(moving, index, start, probe, 0.9, 1e-7);
+    ASSERT_EQ(first.iterations, probe);
+    EXPECT_FALSE(first.converged);
+    detail::IcpRun rest = detail::trimmed_icp(moving, index, first.transform, 10 - probe, 0.9, 1e-7);
+    EXPECT_EQ(first.iterations + rest.iterations, whole.iterations) << "probe " << probe;
+    EXPECT_TRUE(rest.transform.R == whole.transform.R && rest.transform.t == whole.transform.t &&
+                rest.transform.s == whole.transform.s && rest.rms == whole.rms)
+        << "probe " << probe;
+    EXPECT_GT(rotation_angle(first.transform.R * whole.transform.R.transpose()), 1e-3) << "probe " << probe;
+  }
+  // converged: set when the run stops on its own, not at its cap.
+  const detail::IcpRun done = detail::trimmed_icp(moving, index, start, 500, 0.9, 1e-7);
+  EXPECT_TRUE(done.converged);
+  EXPECT_LT(done.iterations, 500);
+  // (Point-to-point ICP stops a few degrees short on a torus, which slides along itself: the
+  // point-to-plane finish of align_icp takes the rest.)
+  EXPECT_LT(rotation_angle(compose(done.transform, truth).R), 5 * kPi / 180);
 }

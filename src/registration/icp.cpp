@@ -21,6 +21,11 @@ namespace {
 
 using detail::IcpRun;
 
+// The probe of a many-start screen (see align_icp).
+constexpr int kProbeIterations = 2;
+constexpr double kProbeRatio = 8.0;
+constexpr int kProbeKeep = 24;
+
 // Mirrored starts run as proper ICP on moving with z negated (J), then J is folded back in:
 // T(p) = T'(J·p) with det R' = +1, so R = R'·J.
 const Eigen::Matrix3d kMirror = Eigen::Vector3d(1, 1, -1).asDiagonal();
@@ -118,11 +123,41 @@ IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOp
   // most of a moved verify's registration).
   std::vector<IcpRun> coarse(starts.size());
   std::vector<double> coarse_score(starts.size());
+  auto score_of = [](const IcpRun& r) {
+    return r.transform.s > 0 ? r.rms / r.transform.s : std::numeric_limits<double>::infinity();
+  };
+  // Many starts: each is probed for kProbeIterations first, and only the starts that are then
+  // within kProbeRatio of the best probe score (or among the kProbeKeep best) run on to
+  // coarse_iterations; the others keep their probe pose and rank last. Resuming a probe
+  // from its pose is the uninterrupted run (trimmed_icp carries no other state), so when every
+  // start the refinement below picks survives, the result is the unpruned screen's. Measured
+  // on the 58 full moment searches of the pose sweep and the paper-4.4 experiments (moved
+  // helmet, rook and bishop suspects): the picked starts probed at most 4.0x the best (the
+  // rook decimated to 1.3x: its starts converge slowly), while the bishop's turns about its
+  // flipped axis (half of its 97 starts, and the slowest: far from the surface, each takes
+  // every iteration) probe ~9.5x. Every picked start survived in all 58.
+  const bool probe = static_cast<int>(starts.size()) > kProbeKeep && o.coarse_iterations > kProbeIterations;
+  const int first = probe ? kProbeIterations : o.coarse_iterations;
   tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t s) {
-    coarse[s] = refine(screen, screen_mirrored, index, starts[s], o.coarse_iterations, 0, o);
-    coarse_score[s] = coarse[s].transform.s > 0 ? coarse[s].rms / coarse[s].transform.s
-                                                : std::numeric_limits<double>::infinity();
+    coarse[s] = refine(screen, screen_mirrored, index, starts[s], first, 0, o);
+    coarse_score[s] = score_of(coarse[s]);
   });
+  if (probe) {
+    std::vector<double> ranked = coarse_score;
+    std::nth_element(ranked.begin(), ranked.begin() + (kProbeKeep - 1), ranked.end());
+    const double keep_below = std::max(ranked[kProbeKeep - 1], kProbeRatio * *std::min_element(ranked.begin(), ranked.end()));
+    tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t s) {
+      if (!(coarse_score[s] <= keep_below)) {
+        coarse_score[s] = std::numeric_limits<double>::infinity();
+        return;
+      }
+      if (coarse[s].converged) return;
+      IcpRun more = refine(screen, screen_mirrored, index, coarse[s].transform, o.coarse_iterations - first, 0, o);
+      more.iterations += coarse[s].iterations;
+      coarse[s] = more;
+      coarse_score[s] = score_of(coarse[s]);
+    });
+  }
   std::vector<std::size_t> order(starts.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::stable_sort(order.begin(), order.end(),

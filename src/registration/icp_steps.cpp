@@ -107,14 +107,21 @@ IcpRun trimmed_icp(const Positions& moving, const PointIndex& fixed, const Simil
   const PoseShift shift(moving);
   // Each fit lowers the sum over the kept pairs and re-pairing + re-trimming lowers it further,
   // so the trimmed RMS never rises; a rise can only be rounding, and then the old pose is optimal.
+  run.converged = !(run.rms > 0);
   while (run.iterations < max_iterations && run.rms > 0) {
     Similarity next;
-    if (!fit_pairs(moving, fixed, nb, rows, next)) break;
+    if (!fit_pairs(moving, fixed, nb, rows, next)) {
+      run.converged = true;
+      break;
+    }
     std::vector<Neighbour> next_nb = nearest_all(moving, next, fixed, &nb);
     std::vector<std::uint32_t> next_rows = closest_rows(next_nb, keep);
     double rms = rms_of(next_nb, next_rows);
     ++run.iterations;
-    if (!(rms <= run.rms)) break;
+    if (!(rms <= run.rms)) {
+      run.converged = true;
+      break;
+    }
     // Point-to-point ICP crawls when the sets must slide along a surface (partial overlap, a
     // shifted centroid): successive steps repeat the same small motion. Extrapolate it, doubling
     // the step while that still lowers the trimmed RMS (a line search in the spirit of Besl &
@@ -140,7 +147,10 @@ IcpRun trimmed_icp(const Positions& moving, const PointIndex& fixed, const Simil
     // Converged when the RMS stalls, or when the points barely move (√tolerance of their radius,
     // 1e-5 by default: far below what noise lets a pose be known to, and it spares large inputs
     // a long creep of negligible steps).
-    if (gain <= tolerance * rms || moved <= std::sqrt(tolerance)) break;
+    if (gain <= tolerance * rms || moved <= std::sqrt(tolerance) || !(rms > 0)) {
+      run.converged = true;
+      break;
+    }
   }
   return run;
 }

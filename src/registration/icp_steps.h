@@ -17,6 +17,9 @@ struct IcpRun {
   Similarity transform;
   double rms = 0;      ///< trimmed RMS (units of fixed) of `transform`
   int iterations = 0;  ///< fits performed
+  /// trimmed_icp stopped on its own (converged, or no further fit possible) rather than at its
+  /// iteration cap: resuming it from `transform` would change nothing.
+  bool converged = false;
 };
 
 /// Nearest fixed point of every moving row under t (#N entries, squared distances in fixed units).
@@ -30,7 +33,9 @@ std::size_t kept_count(std::size_t n, double trim);
 
 /// Trimmed ICP (Chetverikov et al. 2002) with an Umeyama similarity fit per iteration, from
 /// `start`, keeping the `kept_count` closest pairs. Stops after `max_iterations` fits, or when the
-/// trimmed RMS improves by less than tolerance × RMS.
+/// trimmed RMS improves by less than tolerance × RMS. No state but the pose carries from one
+/// iteration to the next, so a run capped at j iterations and resumed from its pose for k more
+/// is the run of j + k iterations (IcpRun::converged says whether resuming can change it).
 IcpRun trimmed_icp(const Positions& moving, const PointIndex& fixed, const Similarity& start,
                    int max_iterations, double trim, double tolerance);
 
