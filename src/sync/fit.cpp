@@ -60,12 +60,15 @@ class ReverseTerm {
 
   std::size_t size() const { return static_cast<std::size_t>(points_.rows()); }
 
-  // Closest points of the suspect points on the refined mesh of cage P. The first call searches
-  // an AABB tree; later ones walk from the previous footpoint's triangle over edge neighbours
-  // (the cage moves little between iterations, and a tree over a level-3 mesh costs more to
-  // build than all the walks).
+  // Closest points of the suspect points on the refined mesh of cage P, each by a walk over
+  // edge neighbours: the first call's from a triangle of the point's nearest mesh vertex, later
+  // ones' from the previous footpoint's triangle (the cage moves little between iterations).
+  // The first call walked from an AABB tree's exact answer before: a tree over a level-3 mesh
+  // (120k triangles for the bishop) cost ~70 ms per pose trial to build, and the walk from the
+  // nearest vertex ends where the tree did but for a few points (pose sweep, experiments and
+  // the Draco sweep unchanged in bits, level and mode).
   const std::vector<TriangleIndex::Hit>& query(const Positions& P) {
-    Positions Y = *p_.mesh_rows * P;
+    const Positions Y = *p_.mesh_rows * P;
     if (hint_.empty()) return hits_;
     if (hint_[0] == kNoFace) {
       const PointIndex nearest(Y);
@@ -75,14 +78,12 @@ class ReverseTerm {
         own_adjacency_ = triangle_adjacency(*p_.triangles);
         adjacency_ = &own_adjacency_;
       }
-      // One search per point, each from its nearest vertex's triangle: no grid (its build would
-      // cost about what it saves).
-      const TriangleIndex index(std::move(Y), *p_.triangles, /*accelerate=*/false, /*grid=*/false);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
           const Eigen::Vector3d x = points_.row(static_cast<Eigen::Index>(i)).transpose();
-          const std::uint32_t h = first_triangle_[nearest.nearest(x).index];
-          hits_[i] = h == kNoFace ? index.closest(x) : index.closest(x, h);
+          std::uint32_t h = first_triangle_[nearest.nearest(x).index];
+          if (h == kNoFace) h = 0;  // a mesh vertex on no triangle: walk from anywhere
+          hits_[i] = walk(Y, x, h);
         }
       });
     } else {
