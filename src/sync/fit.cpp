@@ -65,8 +65,9 @@ class ReverseTerm {
   // ones' from the previous footpoint's triangle (the cage moves little between iterations).
   // The first call walked from an AABB tree's exact answer before: a tree over a level-3 mesh
   // (120k triangles for the bishop) cost ~70 ms per pose trial to build, and the walk from the
-  // nearest vertex ends where the tree did but for a few points (pose sweep, experiments and
-  // the Draco sweep unchanged in bits, level and mode).
+  // nearest vertex ends where the tree did but for a few points: the pose sweep, the paper-4.4
+  // experiments and the Draco sweep kept every detection and level (fits moved by ±3
+  // iterations; the bishop at Draco Q=6 went from 28 to 32 of 32 bits).
   const std::vector<TriangleIndex::Hit>& query(const Positions& P) {
     const Positions Y = *p_.mesh_rows * P;
     if (hint_.empty()) return hits_;
