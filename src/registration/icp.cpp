@@ -131,10 +131,10 @@ IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOp
   // coarse_iterations; the others keep their probe pose and rank last. Resuming a probe
   // from its pose is the uninterrupted run (trimmed_icp carries no other state), so when every
   // start the refinement below picks survives, the result is the unpruned screen's. Measured
-  // on the 58 full moment searches of the pose sweep and the paper-4.4 experiments (moved
-  // helmet, rook and bishop suspects): the picked starts probed at most 4.0x the best (the
-  // rook decimated to 1.3x: its starts converge slowly), while the bishop's turns about its
-  // flipped axis (half of its 97 starts, and the slowest: far from the surface, each takes
+  // on the 58 full moment searches (97 starts each: moved rook and bishop suspects) of the pose
+  // sweep and the paper-4.4 experiments: the picked starts probed at most 4.0x the best (the
+  // bishop noised or decimated, whose starts converge slowly), while the bishop's turns about
+  // its flipped axis (half of its starts, and the slowest: far from the surface, each takes
   // every iteration) probe ~9.5x. Every picked start survived in all 58.
   const bool probe = static_cast<int>(starts.size()) > kProbeKeep && o.coarse_iterations > kProbeIterations;
   const int first = probe ? kProbeIterations : o.coarse_iterations;

@@ -47,7 +47,8 @@ class ReverseTerm {
     std::vector<std::uint32_t> on_face;
     for (std::uint32_t v = 0; v < nv; ++v)
       if (suspect.vertex_face_offsets[v] < suspect.vertex_face_offsets[v + 1]) on_face.push_back(v);
-    const std::size_t k = std::min(max_points, on_face.size());
+    // No triangles to pull onto (a degenerate refined mesh): no reverse term.
+    const std::size_t k = p.triangles->empty() ? 0 : std::min(max_points, on_face.size());
     points_.resize(static_cast<Eigen::Index>(k), 3);
     for (std::size_t i = 0; i < k; ++i)
       points_.row(static_cast<Eigen::Index>(i)) = suspect.vertices.row(on_face[(i * on_face.size()) / k]);
