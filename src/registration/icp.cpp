@@ -135,7 +135,7 @@ IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOp
   // sweep and the paper-4.4 experiments: the picked starts probed at most 4.0x the best (the
   // bishop noised or decimated, whose starts converge slowly), while the bishop's turns about
   // its flipped axis (half of its starts, and the slowest: far from the surface, each takes
-  // every iteration) probe ~9.5x. Every picked start survived in all 58.
+  // every iteration) probe 9.5-12x on its CC3 suspect. Every picked start survived in all 58.
   const bool probe = static_cast<int>(starts.size()) > kProbeKeep && o.coarse_iterations > kProbeIterations;
   const int first = probe ? kProbeIterations : o.coarse_iterations;
   tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t s) {
