@@ -187,6 +187,43 @@ TEST(ClosestPoint, GridAnswersHintedQueriesAsTheTreeDoes) {
   }
 }
 
+// closest_any_tie is closest but where several triangles are (nearly) equally near: then any
+// of them, at the same distance up to rounding. Lattice queries about the subdivided cube have
+// many such ties; elsewhere the hit is closest's to the bit.
+TEST(ClosestPoint, AnyTieGivesTheClosestDistanceAndTheHitElsewhere) {
+  const Soup s = make_soup();
+  const TriangleIndex index(s.v, s.t, false, /*grid=*/true);
+  DetRng rng(5);
+  std::uint32_t previous = 0;
+  Eigen::Vector3d q = Eigen::Vector3d::Zero();
+  int ties = 0, same = 0;
+  for (int k = 0; k < 6000; ++k) {
+    if (k % 3 == 0) {
+      for (int c = 0; c < 3; ++c) q(c) = static_cast<double>(static_cast<int>(rng.below(29)) - 14) / 8.0;
+    } else {
+      q += Eigen::Vector3d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)) * (k % 3 == 1 ? 0.01 : 0.3);
+    }
+    const TriangleIndex::Hit a = index.closest(q, previous), b = index.closest_any_tie(q, previous);
+    ASSERT_NEAR(a.distance, b.distance, 1e-14 * (1 + a.distance)) << "query " << k;
+    // b's triangle is at b's distance, and no triangle is nearer than it.
+    const auto& t = s.t[b.triangle];
+    const TrianglePoint tp = closest_on_triangle(q, s.v.row(t[0]).transpose(), s.v.row(t[1]).transpose(), s.v.row(t[2]).transpose());
+    ASSERT_EQ((q - tp.point).norm(), b.distance) << "query " << k;
+    if (a.triangle == b.triangle) {
+      ++same;
+      ASSERT_EQ(a.distance, b.distance) << "query " << k;
+      ASSERT_EQ(a.point, b.point) << "query " << k;
+    } else {
+      ++ties;
+    }
+    previous = a.triangle;
+    if (q.norm() > 3) q = Eigen::Vector3d::Zero();
+  }
+  EXPECT_GT(ties, 50);  // the lattice does produce ties the tree breaks otherwise
+  EXPECT_GT(same, 4000);
+  std::printf("closest_any_tie: %d of 6000 queries picked another of tied triangles\n", ties);
+}
+
 TEST(ClosestPoint, ConcurrentQueriesMatchSerial) {
   const Soup s = make_soup();
   const TriangleIndex index(s.v, s.t);

@@ -236,8 +236,8 @@ TriangleIndex::Hit TriangleIndex::closest(const Eigen::Vector3d& query) const {
   return impl_->finish(query, pp.second);
 }
 
-TriangleIndex::Hit TriangleIndex::closest(const Eigen::Vector3d& query,
-                                          std::uint32_t hint_triangle) const {
+TriangleIndex::Hit TriangleIndex::hinted(const Eigen::Vector3d& query, std::uint32_t hint_triangle,
+                                          bool any_tie) const {
   if (hint_triangle >= impl_->triangles.size())
     throw UsageError("closest-point hint triangle " + std::to_string(hint_triangle) +
                      " is out of range; the index holds " + std::to_string(impl_->triangles.size()) +
@@ -284,13 +284,22 @@ TriangleIndex::Hit TriangleIndex::closest(const Eigen::Vector3d& query,
         for (std::size_t c = first; c <= last; ++c)
           if (c != own_cell) scan(c);
       });
-      // A clear winner is the tree's answer too; a near tie is the tree's to break.
-      if (other_d > best_d + g.tie_margin + 1e-9 * best_d) return impl_->finish(query, best);
+      // A clear winner is the tree's answer too; a near tie is the tree's to break (unless any
+      // of the tied triangles will do).
+      if (any_tie || other_d > best_d + g.tie_margin + 1e-9 * best_d) return impl_->finish(query, best);
     }
   }
   const Tree::Point_and_primitive_id hint(to_cgal(start.point), hint_triangle);
   const auto pp = impl_->tree.closest_point_and_primitive(to_cgal(query), hint);
   return impl_->finish(query, pp.second);
+}
+
+TriangleIndex::Hit TriangleIndex::closest(const Eigen::Vector3d& query, std::uint32_t hint_triangle) const {
+  return hinted(query, hint_triangle, false);
+}
+
+TriangleIndex::Hit TriangleIndex::closest_any_tie(const Eigen::Vector3d& query, std::uint32_t hint_triangle) const {
+  return hinted(query, hint_triangle, true);
 }
 
 }  // namespace cagemark

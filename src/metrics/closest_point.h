@@ -54,10 +54,17 @@ class TriangleIndex {
   /// the triangle that held the query point before it was displaced). Throws UsageError if the
   /// hint is out of range. Thread-safe.
   Hit closest(const Eigen::Vector3d& query, std::uint32_t hint_triangle) const;
+  /// closest(query, hint_triangle) but for near ties: where two or more triangles are nearest
+  /// within 1e-9 relative (a point nearest to the edge or vertex they share), the first of
+  /// them the grid met rather than the one CGAL's tree would pick — the same distance up to
+  /// rounding, without the tree search (~3 µs) that learning CGAL's pick costs. For scores
+  /// that only sum distances (the turn sweep's). Thread-safe.
+  Hit closest_any_tie(const Eigen::Vector3d& query, std::uint32_t hint_triangle) const;
   /// Number of triangles.
   std::size_t size() const;
 
  private:
+  Hit hinted(const Eigen::Vector3d& query, std::uint32_t hint_triangle, bool any_tie) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

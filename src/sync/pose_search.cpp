@@ -60,7 +60,8 @@ double capped_mean(Eigen::Index n, At&& at, const TriangleIndex& surface, double
   tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 64), [&](const tbb::blocked_range<Eigen::Index>& b) {
     for (Eigen::Index i = b.begin(); i != b.end(); ++i) {
       const auto k = static_cast<std::size_t>(i);
-      const TriangleIndex::Hit h = hinted ? surface.closest(at(i), (*hint)[k]) : surface.closest(at(i));
+      // Only the distance counts here: a near tie need not learn which triangle CGAL picks.
+      const TriangleIndex::Hit h = hinted ? surface.closest_any_tie(at(i), (*hint)[k]) : surface.closest(at(i));
       if (hint) (*hint)[k] = h.triangle;
       d[k] = std::min(h.distance, cap);
     }
