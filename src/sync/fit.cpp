@@ -62,13 +62,10 @@ class ReverseTerm {
   std::size_t size() const { return static_cast<std::size_t>(points_.rows()); }
 
   // Closest points of the suspect points on the refined mesh of cage P, each by a walk over
-  // edge neighbours: the first call's from a triangle of the point's nearest mesh vertex, later
-  // ones' from the previous footpoint's triangle (the cage moves little between iterations).
-  // The first call walked from an AABB tree's exact answer before: a tree over a level-3 mesh
-  // (120k triangles for the bishop) cost ~70 ms per pose trial to build, and the walk from the
-  // nearest vertex ends where the tree did but for a few points: the pose sweep, the paper-4.4
-  // experiments and the Draco sweep kept every detection and level (fits moved by ±3
-  // iterations; the bishop at Draco Q=6 went from 28 to 32 of 32 bits).
+  // edge neighbours from its last footpoint's triangle (the cage moves little between
+  // iterations); the first call starts each walk from a triangle of the point's nearest mesh
+  // vertex (an AABB tree over a level-3 mesh, 120k triangles for the bishop, cost ~70 ms per
+  // pose trial to build for that one query, and changed no detection or level of the sweeps).
   const std::vector<TriangleIndex::Hit>& query(const Positions& P) {
     const Positions Y = *p_.mesh_rows * P;
     if (hint_.empty()) return hits_;
@@ -82,17 +79,14 @@ class ReverseTerm {
       }
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
-          const Eigen::Vector3d x = points_.row(static_cast<Eigen::Index>(i)).transpose();
-          std::uint32_t h = first_triangle_[nearest.nearest(x).index];
-          if (h == kNoFace) h = 0;  // a mesh vertex on no triangle: walk from anywhere
-          hits_[i] = walk(Y, x, h);
+          const std::uint32_t h = first_triangle_[nearest.nearest(points_.row(static_cast<Eigen::Index>(i)).transpose()).index];
+          hint_[i] = h == kNoFace ? 0 : h;  // a mesh vertex on no triangle: walk from anywhere
         }
       });
-    } else {
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) hits_[i] = walk(Y, points_.row(static_cast<Eigen::Index>(i)).transpose(), hint_[i]);
-      });
     }
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i) hits_[i] = walk(Y, points_.row(static_cast<Eigen::Index>(i)).transpose(), hint_[i]);
+    });
     for (std::size_t i = 0; i < size(); ++i) hint_[i] = hits_[i].triangle;
     return hits_;
   }
