@@ -956,3 +956,23 @@ TEST(TrimmedIcp, ResumedFromItsPoseIsTheUninterruptedRun) {
   // point-to-plane finish of align_icp takes the rest.)
   EXPECT_LT(rotation_angle(compose(done.transform, truth).R), 5 * kPi / 180);
 }
+
+// The trimmed statistics keep the kept_count(n, trim) closest pairs (ties at the cut by row)
+// and take the median among them by distance, whatever order the pairs come in.
+TEST(TrimmedIcp, TrimmedStatisticsKeepTheClosestPairs) {
+  // Squared distances of 10 pairs, shuffled, with a tie at the cut (two 16s).
+  const std::vector<double> d2 = {16, 1, 81, 4, 100, 0, 16, 9, 49, 25};
+  std::vector<PointIndex::Neighbour> nb;
+  for (std::size_t i = 0; i < d2.size(); ++i) nb.push_back({static_cast<std::uint32_t>(i), d2[i]});
+  // trim 0.5: the 5 closest (0, 1, 4, 9 and one 16): sum 30.
+  EXPECT_EQ(detail::kept_count(nb.size(), 0.5), 5u);
+  EXPECT_NEAR(detail::trimmed_rms(nb, 0.5), std::sqrt(30.0 / 5), 1e-15);
+  // Their median by distance is the third closest (squared 4), in moving's units (s = 2).
+  EXPECT_NEAR(detail::median_kept_distance(nb, 2.0, 0.5), 1.0, 1e-15);
+  // trim 0.6: both 16s (sum 46); the median of 6 is the 4th closest (9).
+  EXPECT_NEAR(detail::trimmed_rms(nb, 0.6), std::sqrt(46.0 / 6), 1e-15);
+  EXPECT_NEAR(detail::median_kept_distance(nb, 1.0, 0.6), 3.0, 1e-15);
+  // Everything kept: the RMS of all and the median of all (the 6th closest of 10: the second 16).
+  EXPECT_NEAR(detail::trimmed_rms(nb, 1.0), std::sqrt(301.0 / 10), 1e-13);
+  EXPECT_NEAR(detail::median_kept_distance(nb, 1.0, 1.0), 4.0, 1e-15);
+}

@@ -15,25 +15,39 @@ namespace {
 // Extrapolation of a trimmed-ICP step: at most 2^kMaxDoublings times the fitted motion.
 constexpr int kMaxDoublings = 5;
 
-// Rows of the `keep` closest pairs, closest first, ties broken by row so that the choice (and
-// every sum over it) is deterministic. Sorted as (distance, row) records rather than row
-// indices compared through nb: the same order, without an indirection per comparison.
+// Rows of the `keep` closest pairs, in row order. Which rows is decided by (distance, row)
+// records — ties at the cut broken by row — so the choice, and every sum over it (taken in row
+// order), is deterministic. Linear time: nth_element finds the cut and one pass keeps what lies
+// below it (sorting the kept pairs closest-first, as before, was ~5 % of the moved bench torus's
+// profile; without it the moved rook verifies in 2.70 s instead of 2.84 s on one core).
+struct Key {
+  double d;
+  std::uint32_t row;
+  bool operator<(const Key& o) const { return d < o.d || (d == o.d && row < o.row); }
+};
 std::vector<std::uint32_t> closest_rows(const std::vector<Neighbour>& nb, std::size_t keep) {
-  struct Key {
-    double d;
-    std::uint32_t row;
-    bool operator<(const Key& o) const { return d < o.d || (d == o.d && row < o.row); }
-  };
+  std::vector<std::uint32_t> order;
+  order.reserve(std::min(keep, nb.size()));
+  if (keep >= nb.size()) {
+    for (std::size_t i = 0; i < nb.size(); ++i) order.push_back(static_cast<std::uint32_t>(i));
+    return order;
+  }
   std::vector<Key> keys(nb.size());
   for (std::size_t i = 0; i < nb.size(); ++i) keys[i] = {nb[i].squared_distance, static_cast<std::uint32_t>(i)};
-  if (keep < keys.size()) {
-    std::nth_element(keys.begin(), keys.begin() + static_cast<std::ptrdiff_t>(keep), keys.end());
-    keys.resize(keep);
-  }
-  std::sort(keys.begin(), keys.end());
-  std::vector<std::uint32_t> order(keys.size());
-  for (std::size_t i = 0; i < keys.size(); ++i) order[i] = keys[i].row;
+  std::nth_element(keys.begin(), keys.begin() + static_cast<std::ptrdiff_t>(keep), keys.end());
+  const Key cut = keys[keep];  // the first pair not kept
+  for (std::size_t i = 0; i < nb.size(); ++i)
+    if (Key{nb[i].squared_distance, static_cast<std::uint32_t>(i)} < cut) order.push_back(static_cast<std::uint32_t>(i));
   return order;
+}
+
+// The squared distance of the middle one of `rows` by distance (the (size / 2)-th closest).
+double median_squared(const std::vector<Neighbour>& nb, const std::vector<std::uint32_t>& rows) {
+  std::vector<Key> keys(rows.size());
+  for (std::size_t k = 0; k < rows.size(); ++k) keys[k] = {nb[rows[k]].squared_distance, rows[k]};
+  const auto mid = keys.begin() + static_cast<std::ptrdiff_t>(keys.size() / 2);
+  std::nth_element(keys.begin(), mid, keys.end());
+  return mid->d;
 }
 
 double rms_of(const std::vector<Neighbour>& nb, const std::vector<std::uint32_t>& rows) {
@@ -162,7 +176,7 @@ IcpRun polish(const Positions& moving, const PointIndex& fixed, IcpRun run, int 
   const PoseShift shift(moving);
   for (int it = 0; it < max_iterations; ++it) {
     const std::vector<std::uint32_t> kept = closest_rows(nb, keep);
-    const double limit2 = 9.0 * nb[kept[kept.size() / 2]].squared_distance;  // (3 × median)²
+    const double limit2 = 9.0 * median_squared(nb, kept);  // (3 × median)²
     std::vector<std::uint32_t> inliers;
     for (std::uint32_t i = 0; i < nb.size(); ++i)
       if (nb[i].squared_distance <= limit2) inliers.push_back(i);
@@ -184,7 +198,7 @@ double trimmed_rms(const std::vector<Neighbour>& nb, double trim) {
 
 double median_kept_distance(const std::vector<Neighbour>& nb, double s, double trim) {
   const std::vector<std::uint32_t> kept = closest_rows(nb, kept_count(nb.size(), trim));
-  return std::sqrt(nb[kept[kept.size() / 2]].squared_distance) / s;
+  return std::sqrt(median_squared(nb, kept)) / s;
 }
 
 double truncated_score(const std::vector<Neighbour>& nb, double s, double tau) {
