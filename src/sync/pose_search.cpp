@@ -22,7 +22,13 @@ constexpr double kAlternativeRatio = 1.25;
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kSweepSteps = 144;  // 2.5 degrees apart
 constexpr int kGoldenSteps = 16;  // a 5-degree bracket shrinks to 0.002 degrees
-constexpr Eigen::Index kSweepPoints = 1000;
+// Points of the suspect's area samples that the sweep, its refinements and the refined poses
+// scores use (an even stride). 500 instead of 1000 (run M): pose sweep (72 moved copies) and
+// Draco sweep identical in every detection, bit, level and mode; experiments the same but for
+// two moved 1.3x rows (the bishop: 32/32 in 16 instead of 19 solves; the undetected Loop cage
+// 10/20, was 8/20); registration of the moved rook 1.17 -> 0.85 s, of the bench torus 1.79 ->
+// 1.26 s. 300 was no faster overall: the noisier sweep kept more turns for the fit to try.
+constexpr Eigen::Index kSweepPoints = 500;
 // The most prominent grid minima of each sweep are refined (the rook's 8 turns are its 8 most
 // prominent, 2.7-3.7e-4 of the side deep, the next 0.8e-4). Refinement matters: the grid
 // scores poses a little off in tilt and position (a far turn of the rook scored 1.3x the best

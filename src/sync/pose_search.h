@@ -44,7 +44,7 @@ std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& p
                                     std::size_t max_poses);
 
 /// Step 2 for a reference whose area samples `fixed` have an axis of revolution (axial
-/// moments; otherwise `icp_poses` come back unchanged): the turn sweep (sweep_turns, 1000 of
+/// moments; otherwise `icp_poses` come back unchanged): the turn sweep (sweep_turns, 500 of
 /// `moving`) from the first ICP pose, and from the first pose with the axis reversed if any,
 /// each first refined by point-to-plane ICP onto `fixed` (rotation and translation); the 16 most
 /// prominent minima of each sweep are refined the same way and scored again. Returns the
