@@ -22,7 +22,7 @@ constexpr double kAlternativeRatio = 1.25;
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kSweepSteps = 144;  // 2.5 degrees apart
 constexpr int kGoldenSteps = 16;  // a 5-degree bracket shrinks to 0.002 degrees
-// Points of the suspect's area samples that the sweep, its refinements and the refined poses
+// Points of the suspect's area samples that the sweep, its refinements and the refined poses'
 // scores use (an even stride). 500 instead of 1000 (run M): pose sweep (72 moved copies) and
 // Draco sweep identical in every detection, bit, level and mode; experiments the same but for
 // two moved 1.3x rows (the bishop: 32/32 in 16 instead of 19 solves; the undetected Loop cage
