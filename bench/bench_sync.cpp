@@ -19,6 +19,8 @@
 // false-alarm probability corrected for the maps tried). Suspects are built once, outside the
 // timed loop. Reported: median of 3 repetitions (wall time, one thread); counters bits_matched,
 // registration_ms (step 2 of the last run) and poses (registration poses the surface fit tried).
+// The process runs with the CLI's heap policy (core/heap_policy.h; CAGEMARK_HEAP=default for
+// glibc's defaults).
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
@@ -30,6 +32,7 @@
 
 #include "attacks/attacks.h"
 #include "attacks/tessellate.h"
+#include "core/heap_policy.h"
 #include "pipeline/verify.h"
 #include "watermark/mark.h"
 
@@ -156,4 +159,13 @@ BENCHMARK(BM_VerifySurface)->Arg(10000)->Arg(100000)->Arg(1000000)
 BENCHMARK(BM_VerifySurfaceMoved)->Arg(10000)->Arg(100000)->Arg(1000000)
     ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
 
-BENCHMARK_MAIN();
+// BENCHMARK_MAIN with the allocator policy of the cagemark executable first
+// (core/heap_policy.h), so that the process measured allocates as `cagemark verify` does.
+int main(int argc, char** argv) {
+  apply_heap_policy();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -2,12 +2,16 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <set>
 
 #include "core/bits.h"
 #include "core/error.h"
 #include "core/file_io.h"
+#include "core/heap_policy.h"
 #include "core/prf.h"
 
 using namespace cagemark;
@@ -111,3 +115,43 @@ TEST(FileIo, AtomicWriteAndLimits) {
   EXPECT_FALSE(same_file(p, (dir / "b.txt").string()));
   fs::remove_all(dir);
 }
+
+#if defined(__linux__) && defined(__GLIBC__)
+namespace {
+// The VmFlags line of the mapping of /proc/self/smaps holding address a ("" if none).
+std::string vm_flags_at(const void* a) {
+  std::ifstream smaps("/proc/self/smaps");
+  const auto x = reinterpret_cast<std::uintptr_t>(a);
+  bool inside = false;
+  for (std::string line; std::getline(smaps, line);) {
+    unsigned long lo = 0, hi = 0;
+    char dash = 0;
+    std::istringstream head(line);
+    if (line.find("VmFlags:") == 0) {
+      if (inside) return line;
+      continue;
+    }
+    if ((head >> std::hex >> lo >> dash >> hi) && dash == '-') inside = lo <= x && x < hi;
+  }
+  return "";
+}
+}  // namespace
+
+TEST(HeapPolicy, KeepsBlocksOnTheHeapAdvisedForHugePages) {
+  setenv("CAGEMARK_HEAP", "default", 1);
+  const HeapPolicy off = apply_heap_policy();
+  unsetenv("CAGEMARK_HEAP");
+  EXPECT_FALSE(off.applied);
+  EXPECT_NE(off.note.find("CAGEMARK_HEAP=default"), std::string::npos);
+  // glibc's default would mmap an 8 MiB block (above its 128 KiB threshold), outside the heap.
+  const HeapPolicy p = apply_heap_policy();
+  ASSERT_TRUE(p.applied) << p.note;
+  EXPECT_GE(p.huge_page_bytes, std::size_t{512} << 20) << p.note;
+  void* block = std::malloc(std::size_t{8} << 20);
+  ASSERT_NE(block, nullptr);
+  // Its start may lie below the first 2 MiB boundary of the grown range; its end does not.
+  const std::string flags = vm_flags_at(static_cast<char*>(block) + (std::size_t{6} << 20));
+  std::free(block);
+  EXPECT_NE(flags.find(" hg"), std::string::npos) << "the block is not in the advised heap: " << flags;
+}
+#endif
