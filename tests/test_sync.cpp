@@ -243,6 +243,26 @@ TEST(Curvature, InterpolatesTensorsAndFlipsSignWithOrientation) {
   EXPECT_THROW(CurvatureField(m, 0.0), UsageError);
 }
 
+TEST(Curvature, PrepareAllGivesTheTensorsAndNormalsComputedOnDemand) {
+  // A relabelled cylinder (faces in random memory order), open at both ends: prepare_all
+  // visits the vertices in the faces' spatial order, and must give what each vertex computed on
+  // its own gives, to the last bit.
+  SurfaceMesh base = cylinder(1.0, 3.0, 40, 24);
+  auto tris = base.triangles;
+  DetRng rng(3);
+  for (std::size_t i = tris.size(); i > 1; --i) std::swap(tris[i - 1], tris[rng.below(i)]);
+  const SurfaceMesh m = make_surface(base.vertices, tris);
+  CurvatureField lazy(m, 0.3), eager(m, 0.3);
+  eager.prepare_all();
+  EXPECT_EQ(eager.computed(), m.num_vertices());  // every vertex lies on a face
+  std::size_t differing = 0;
+  for (std::uint32_t v = m.num_vertices(); v-- > 0;)  // the other order
+    if (lazy.tensor(v) != eager.tensor(v) || lazy.normal(v) != eager.normal(v)) ++differing;
+  EXPECT_EQ(differing, 0u);
+  EXPECT_EQ(eager.computed(), m.num_vertices());  // nothing computed twice
+  EXPECT_GT(eager.tensor(7).norm(), 0.5);         // |κ| = 1 across the axis
+}
+
 // ---------------------------------------------------------------------------------------------
 // Attacks of tessellate.h.
 

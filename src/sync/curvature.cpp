@@ -164,6 +164,17 @@ void CurvatureField::compute(std::uint32_t v) {
   ++computed_count_;
 }
 
+void CurvatureField::prepare_all() {
+  // Vertices by the slot of their first face (Morton order): consecutive floods overlap in memory.
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> order;
+  order.reserve(done_.size());
+  for (std::uint32_t v = 0; v < done_.size(); ++v)
+    if (mesh_.vertex_face_offsets[v] < mesh_.vertex_face_offsets[v + 1])
+      order.emplace_back(slot_[mesh_.vertex_faces[mesh_.vertex_face_offsets[v]]], v);
+  std::sort(order.begin(), order.end());
+  for (const auto& [s, v] : order) tensor(v);
+}
+
 void CurvatureField::prepare(const std::vector<std::uint32_t>& vertices) {
   for (std::uint32_t v : vertices) tensor(v);
 }

@@ -51,9 +51,13 @@ class CurvatureField {
   /// `radius` (> 0, model units): radius of the geodesic ball B. Throws UsageError otherwise.
   CurvatureField(const SurfaceMesh& mesh, double radius);
 
-  /// Computes the tensors of the listed vertices not computed yet (in parallel; the result does
-  /// not depend on the thread count). Call it before reading tensors from several threads.
+  /// Computes the tensors of the listed vertices not computed yet (serially: the flood's scratch
+  /// is the field's own). Call it before reading tensors from several threads.
   void prepare(const std::vector<std::uint32_t>& vertices);
+  /// Computes every vertex on a face (serially, in the faces' spatial order: a flood then finds
+  /// most of its faces in cache from the previous one). For a suspect most of whose vertices
+  /// the fit's footpoints reach; a huge one does better on demand.
+  void prepare_all();
   /// Same for the three corners of each listed triangle.
   void prepare_triangles(const std::vector<std::uint32_t>& triangles);
 

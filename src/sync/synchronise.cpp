@@ -42,6 +42,11 @@ constexpr int kTrialSolves = 2;
 constexpr double kDenseTrialSuspect = 8.0;
 constexpr Eigen::Index kTrialRows = 2000;
 constexpr std::size_t kTrialReversePoints = 5000;
+// Suspects with at most kEagerCurvature vertices per forward row of the fit get every vertex's
+// curvature tensor before the fits (CurvatureField::prepare_all); denser ones fill it on demand.
+// The fits' footpoints reached 53.5k of the moved bishop's 59.9k vertices (4.0 per row: eager,
+// its fit ~5 % faster) and 32k of the bench torus's 50k (5.0 per row: lazy; eager no faster).
+constexpr double kEagerCurvature = 4.5;
 // Poses whose trial residual is within this factor of the lowest are judged (SyncOptions::judge).
 constexpr double kJudgedResidual = 1.25;
 // Judged trials (a judge and poses from the turn sweep) run in two stages: every pose gets one
@@ -732,6 +737,11 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   const Eigen::SparseMatrix<double> smoothing = cage_smoothing_operator(reference.topology);
   const double cand_edge = mean_edge(win.mesh_rows * start, win.triangles);
   CurvatureField field(surf, std::max(2.0 * surf.mean_edge_length, o.curvature_radius * cand_edge));
+  // Nearly every vertex of a suspect not much denser than the fit's samples gets a footpoint:
+  // computed up front in the faces' spatial order, the tensors cost less than filled in as
+  // footpoints land (the moved bishop's fit 1.58 -> 1.53 s; the same bytes out).
+  if (static_cast<double>(surf.num_vertices()) <= kEagerCurvature * static_cast<double>(win.forward_rows))
+    field.prepare_all();
   // Every registration pose kept (step 2) gets kTrialSolves solves; the one with the lowest
   // residual (suspect units, so comparable) goes on from where its trial stopped, anchored at
   // its own start. One pose: no trial.
