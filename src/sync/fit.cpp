@@ -67,7 +67,8 @@ class ReverseTerm {
   // vertex (an AABB tree over a level-3 mesh, 120k triangles for the bishop, cost ~70 ms per
   // pose trial to build for that one query, and changed no detection or level of the sweeps).
   const std::vector<TriangleIndex::Hit>& query(const Positions& P) {
-    const Positions Y = *p_.mesh_rows * P;
+    Y_ = *p_.mesh_rows * P;
+    const Positions& Y = Y_;
     if (hint_.empty()) return hits_;
     if (hint_[0] == kNoFace) {
       const PointIndex nearest(Y);
@@ -91,8 +92,9 @@ class ReverseTerm {
     return hits_;
   }
 
-  // Point-to-plane targets (weight `w` each) for the points within `cut`.
-  void targets(const Positions& P, double cut, double w, std::vector<MixedTarget>& out) const {
+  // Point-to-plane targets (weight `w` each) for the points within `cut`, on the refined mesh
+  // of the cage the last query() placed.
+  void targets(double cut, double w, std::vector<MixedTarget>& out) const {
     out.clear();
     for (std::size_t i = 0; i < size(); ++i) {
       const auto& h = hits_[i];
@@ -102,8 +104,7 @@ class ReverseTerm {
       t.rows = tri;
       t.weights = h.barycentric;
       t.point = points_.row(static_cast<Eigen::Index>(i)).transpose();
-      const Eigen::Vector3d a = p_.mesh_rows->row(tri[0]) * P, b = p_.mesh_rows->row(tri[1]) * P,
-                            c = p_.mesh_rows->row(tri[2]) * P;
+      const Eigen::Vector3d a = Y_.row(tri[0]).transpose(), b = Y_.row(tri[1]).transpose(), c = Y_.row(tri[2]).transpose();
       Eigen::Vector3d n = (b - a).cross(c - a);
       if (n.squaredNorm() < 1e-30) continue;
       n.normalize();
@@ -138,6 +139,7 @@ class ReverseTerm {
   const std::vector<std::array<std::uint32_t, 3>>* adjacency_ = nullptr;  // the problem's, or own_adjacency_
   std::vector<std::array<std::uint32_t, 3>> own_adjacency_;
   Positions points_;
+  Positions Y_;  // the refined mesh of the last query's cage
   std::vector<std::uint32_t> first_triangle_, hint_;
   std::vector<TriangleIndex::Hit> hits_;
 };
@@ -268,7 +270,7 @@ FitResult fit_surface(const FitProblem& pr, const Positions& start, const Surfac
       }
     }
     if (reverse && rev_kept > 0)
-      reverse->targets(P, rev_cut,
+      reverse->targets(rev_cut,
                        o.reverse_weight * std::max(1.0, static_cast<double>(K) / static_cast<double>(suspect.num_vertices())) *
                            static_cast<double>(kept) / static_cast<double>(rev_kept),
                        mixed);
