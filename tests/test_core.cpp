@@ -137,7 +137,21 @@ std::string vm_flags_at(const void* a) {
 }
 }  // namespace
 
+#if defined(__SANITIZE_ADDRESS__)
+#define CAGEMARK_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define CAGEMARK_TEST_ASAN 1
+#endif
+#endif
+
 TEST(HeapPolicy, KeepsBlocksOnTheHeapAdvisedForHugePages) {
+#ifdef CAGEMARK_TEST_ASAN
+  // AddressSanitizer replaces malloc: its mallopt refuses every setting, so the policy (rightly)
+  // reports itself not applied.
+  EXPECT_FALSE(apply_heap_policy().applied);
+  GTEST_SKIP() << "the heap policy is glibc's malloc's; AddressSanitizer brings its own allocator";
+#endif
   setenv("CAGEMARK_HEAP", "default", 1);
   const HeapPolicy off = apply_heap_policy();
   unsetenv("CAGEMARK_HEAP");
