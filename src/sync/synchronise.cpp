@@ -132,11 +132,10 @@ double mean_edge(const Positions& p, const std::vector<std::array<std::uint32_t,
 double mean_distance(const SparseRows& rows, const Positions& cage, std::size_t count, const SurfaceMesh& surf,
                      const TriangleIndex& index, const PointIndex& vertices) {
   const Eigen::Index n = rows.rows(), k = std::min<Eigen::Index>(n, static_cast<Eigen::Index>(count));
-  const Positions all = rows * cage;
   std::vector<double> d(static_cast<std::size_t>(k));
   tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, k, 256), [&](const tbb::blocked_range<Eigen::Index>& r) {
     for (Eigen::Index i = r.begin(); i != r.end(); ++i) {
-      const Eigen::Vector3d x = all.row((i * n) / k).transpose();
+      const Eigen::Vector3d x = (rows.row((i * n) / k) * cage).transpose();  // the measured rows only
       const std::uint32_t v = vertices.nearest(x).index;
       const bool has_face = surf.vertex_face_offsets[v] < surf.vertex_face_offsets[v + 1];
       d[static_cast<std::size_t>(i)] = has_face ? index.closest(x, surf.vertex_faces[surf.vertex_face_offsets[v]]).distance
