@@ -18,7 +18,7 @@ namespace cagemark {
 struct HeapPolicy {
   bool applied = false;           ///< false: not glibc/Linux, or disabled by the environment
   std::size_t huge_page_bytes = 0;  ///< heap address range advised for transparent huge pages
-  std::string note;               ///< what was done, for --verbose style diagnostics
+  std::string note;               ///< what was done, in words (diagnostics, tests)
 };
 
 /// Applies the policy once, at the start of main() before any thread starts:
