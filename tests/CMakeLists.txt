@@ -88,6 +88,7 @@ add_test(NAME independent_tools
 set_tests_properties(independent_tools PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 3000 COST 400
   ENVIRONMENT "CAGEMARK_SHARED_DATA=${CAGEMARK_SHARED_DATA};CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator;CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TEST_CASE_STRIDE}")
 cagemark_test(test_sync COST 60 cagemark_sync cagemark_pipeline cagemark_attacks)
+cagemark_test(test_vertex_subset cagemark_sync)
 # Independent subdividers (OpenMesh, tests/independent_subdiv.py) then `cagemark verify`.
 cagemark_test(test_sync_independent COST 100 cagemark_cli cagemark_attacks cagemark_formats OpenMeshCore OpenMeshTools)
 

@@ -595,19 +595,23 @@ TEST(SyncVerify, JudgedTrialsStopOnceOnePoseIsSureAndThePosesLeftAreOtherTurns) 
 TEST(SyncVerify, EarlierFitIsKeptWhenTheJudgeIsSurerOfIt) {
   const Marked m = mark(torus_cage(12, 8), 3);
   const Cage s = simplify_mesh(triangulate_mesh(subdivide_mesh(m.marked, 2)), 182);
-  const SyncResult plain = synchronise(m.original, s.topology, s.positions);
+  // The simplifier kept its vertices where they were: the vertex subset (step 5b) would replace
+  // every fit judged here by its exact one (SyncVerify.SimplifiedSuspectKeepingItsVertices...).
+  SyncOptions base;
+  base.vertex_subset = false;
+  const SyncResult plain = synchronise(m.original, s.topology, s.positions, base);
   ASSERT_EQ(plain.mode, "surface");
   ASSERT_EQ(plain.pose_rounds, 3) << plain.to_json().dump();
   EXPECT_TRUE(plain.stage_judgements.empty());
   int calls = 0;
-  SyncOptions first, latest;
+  SyncOptions first = base, latest = base;
   first.judge = [&](const Positions&) { return 1.0 - 0.1 * calls++; };
   latest.judge = [&](const Positions&) { return 0.1 * calls++; };
   const SyncResult kept_first = synchronise(m.original, s.topology, s.positions, first);
   calls = 0;
   const SyncResult kept_last = synchronise(m.original, s.topology, s.positions, latest);
   // The first fit leads by 0.15 but at 0.65, below the 0.7 the judge must reach: the last stays.
-  SyncOptions weak;
+  SyncOptions weak = base;
   weak.judge = [&](const Positions&) { return calls++ == 0 ? 0.65 : 0.5; };
   calls = 0;
   const SyncResult kept_weak = synchronise(m.original, s.topology, s.positions, weak);
@@ -889,9 +893,10 @@ TEST(SyncVerify, SimplifiedThenMovedHelmetInEightPoses) {
     EXPECT_EQ(v.correspondence, "synchronisation") << "seed " << seed;
     full += v.extraction.bits_matched == 32u;
     least = std::min(least, v.extraction.bits_matched);
-    bits += " " + std::to_string(v.extraction.bits_matched);
+    bits += " " + std::to_string(v.extraction.bits_matched) + " (" + v.synchronisation.value("mode", "?") + ")";
     ++ran;
   }
+  std::printf("helmet 1.3x moved, bits per pose:%s\n", bits.c_str());
   EXPECT_GE(least, 30u) << "bits per pose" << bits;
   if (ran == 8) {
     EXPECT_GE(full, 6u) << "bits per pose" << bits;
@@ -916,7 +921,7 @@ TEST(SyncVerify, SimplifiedThenMovedRookInEightPoses) {
     // Judged poses plus those left untried once one was judged sure (poses_untried).
     const std::size_t kept = v.synchronisation["pose_judgements"].size() + v.synchronisation.value("poses_untried", 0u);
     EXPECT_GE(kept, 8u) << "seed " << seed << ": the sweep should keep the 8 turns";
-    bits += " " + std::to_string(v.extraction.bits_matched);
+    bits += " " + std::to_string(v.extraction.bits_matched) + " (" + v.synchronisation.value("mode", "?") + ")";
   }
   std::printf("rook 1.3x moved, bits per pose:%s\n", bits.c_str());
 }
@@ -939,7 +944,7 @@ TEST(SyncVerify, SimplifiedThenMovedBishopInEightPoses) {
       const CageVerdict v = verdict(m, simplified_moved(m, factor, seed));
       EXPECT_EQ(v.extraction.bits_matched, 32u) << factor << "x, seed " << seed;
       EXPECT_TRUE(v.detected) << factor << "x, seed " << seed;
-      bits += " " + std::to_string(v.extraction.bits_matched);
+      bits += " " + std::to_string(v.extraction.bits_matched) + " (" + v.synchronisation.value("mode", "?") + ")";
     }
     std::printf("bishop %.1fx moved, bits per pose:%s\n", factor, bits.c_str());
   }

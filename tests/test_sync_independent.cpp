@@ -356,9 +356,12 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkThenQuadricDecimationOfTheHelmetTo3x
   openmesh_decimation_case(*this, "catmark_helmet", 3.0);
 }
 
-// KNOWN FAILURE (measured after the untagged-twin fit): the helmet decimated to 1.3x (94
-// vertices) 31/32 bits (detected; 18/32 before).
-TEST_F(IndependentSync, DISABLED_OpenMeshCatmullClarkThenQuadricDecimationOfTheHelmetTo1_3x) {
+// The helmet decimated to 1.3x (94 vertices): 18/32 before the untagged-twin fit, 31/32 by the
+// surface fit after it (its refined vertices slid 0.2-0.75 of their spacing along the 184
+// facets: the surface cannot pin them), 32/32 since the vertex subset (step 5b): the decimater
+// kept its survivors where OpenMesh's level 2 put them, and all 94 pair with level-2 untagged
+// vertices (58 exactly; the rest carry OpenMesh's boundary rule, (4v + a + b) / 6).
+TEST_F(IndependentSync, OpenMeshCatmullClarkThenQuadricDecimationOfTheHelmetTo1_3x) {
   openmesh_decimation_case(*this, "catmark_helmet", 1.3);
 }
 

@@ -103,6 +103,9 @@ constexpr std::size_t kJudgedMatches = 3;
 // Dense suspects register precisely and skip them (their fits are the costly ones).
 constexpr double kCoarseSuspect = 2.0;
 constexpr int kPoseRounds = 3;
+// Suspects with at most this many times the cage's vertices are tried as a vertex subset of a
+// refinement (step 5b, fit_vertex_subset).
+constexpr double kSubsetSuspect = 4.0;
 // ... and only when the first fit's residual is below this share of the bounding-box side (the
 // mark's strength α is 0.5 % of it): helmet, rook and bishop fits end at 0.02-0.2 %.
 constexpr double kRoundResidual = 0.004;
@@ -918,7 +921,62 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   for (double r : fr.residuals) res.residuals.push_back(r * fit_rel);
   Positions cage = fr.cage;
   res.mode = "surface";
-  if (!close_matches.empty()) judge_close_matches(close_matches, o.judge, to_rel, cage, res);
+  // ---- 5b. vertex subset: a simplifier that kept its vertices where they were ---------------
+  // Edge collapses onto an end (OpenMesh's decimater, meshoptimizer) leave a subset of the
+  // refined vertices, each exactly a row of S·P: paired with the fitted cage's refined vertices
+  // and solved point to point they pin the control points that the surface, cut into a few
+  // large facets, cannot (fit_vertex_subset). Tried for every candidate, tagged and untagged,
+  // from the surface fit's cage; an accepted fit replaces the surface fit (the most exact
+  // pairs beyond the unknowns' count first, then the lowest median residual relative to the
+  // spacing). Only coarse suspects (kSubsetSuspect): there the surface fit is weakest, while
+  // denser ones register and fit precisely and would pay a tree of each level per pairing.
+  // timings_ms["subset"] is part of "fit".
+  bool subset = false;
+  if (o.vertex_subset &&
+      static_cast<double>(surf.num_vertices()) <= kSubsetSuspect * static_cast<double>(reference.positions.rows())) {
+    const auto ts = Clock::now();
+    // Not the dense candidates (kDenseRows, as for the vertex match): at their spacing the
+    // surface fit's slide spans several refined vertices, and the pairing never closes (the
+    // rook's and the bishop's level 3, 49k and 58k rows: 300-600 ms of a 3x suspect's verify).
+    auto sparse = [&](const LevelCandidate& c) { return c.name != "cage" && c.mesh_rows.rows() <= kDenseRows; };
+    std::vector<LevelCandidate> plain;
+    if (tagged_reference(reference)) {
+      const Cage smooth = untagged(reference);
+      for (const LevelCandidate& c : cands)
+        if (sparse(c)) plain.push_back(make_candidate(smooth, c.level, c.limit));
+    }
+    SubsetFit chosen_subset;
+    std::string subset_name;
+    double subset_ratio = std::numeric_limits<double>::infinity();
+    auto attempt = [&](const LevelCandidate& c, const std::string& name) {
+      if (!sparse(c)) return;
+      SubsetFit sf = fit_vertex_subset(c.mesh_rows, cage, surf.vertices);
+      if (sf.spacing > 0) res.vertex_attempts[name + " (subset)"] = sf.fraction;
+      // Exact pairs beyond what the unknowns could fit of any vertex set decide first (most
+      // wins), then the lowest median residual.
+      const bool better = !chosen_subset.accepted || (sf.exact_evidence && !chosen_subset.exact_evidence) ||
+                          (sf.exact_evidence && chosen_subset.exact_evidence && sf.exact > chosen_subset.exact) ||
+                          (!sf.exact_evidence && !chosen_subset.exact_evidence && sf.median / sf.spacing < subset_ratio);
+      if (sf.accepted && better) {
+        subset_ratio = sf.median / sf.spacing;
+        subset_name = name;
+        chosen_subset = std::move(sf);
+      }
+    };
+    for (const LevelCandidate& c : cands) attempt(c, c.name);
+    for (const LevelCandidate& c : plain) attempt(c, c.name + " untagged");
+    if (chosen_subset.accepted) {
+      subset = true;
+      cage = chosen_subset.cage;
+      res.mode = "vertex subset";
+      res.level = subset_name;
+      res.matched_fraction = chosen_subset.fraction;
+      res.vertex_residuals = {chosen_subset.rms * to_rel};
+      res.iterations += chosen_subset.rounds;
+    }
+    res.timings_ms["subset"] = ms_since(ts);
+  }
+  if (!subset && !close_matches.empty()) judge_close_matches(close_matches, o.judge, to_rel, cage, res);
   res.timings_ms["fit"] = ms_since(t0);
 
   res.registration = fit_similarity(cage, reference.positions);

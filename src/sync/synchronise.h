@@ -31,6 +31,15 @@
 ///    `curvature_radius` × the candidate's mean edge). Several registration poses: each gets
 ///    two trial solves; the lowest residual goes on, or, for swept poses and with
 ///    `SyncOptions::judge`, the judge's choice among the trials within 25 % of it.
+/// 5b. Vertex subset (sync/vertex_match.h, fit_vertex_subset): a suspect with at most 4 x the
+///    cage's vertices may be a refinement simplified by edge collapses that kept the survivors
+///    where they were (OpenMesh's decimater, meshoptimizer): its vertices are then a subset of
+///    a candidate's refined vertices. Non-rigid ICP from the surface fit's cage pairs them (the
+///    surface fit leaves the refined vertices slid along the few large facets by up to 0.75 of
+///    their spacing) and solves the cage point to point; every candidate up to kDenseRows rows,
+///    tagged and untagged, is tried, and an accepted fit (>= 90 % of the suspect's vertices
+///    paired with a median residual below 2 % of the spacing, or exact pairs beyond 1.5 x the
+///    control points) replaces the surface fit (mode "vertex subset"; residuals stay the fit's).
 /// 6. The fitted cage is mapped into the reference's frame by the similarity that best maps it
 ///    onto the reference cage (Procrustes, now that every control point corresponds; it
 ///    replaces ICP's pose, which the mark itself biases).
@@ -74,6 +83,10 @@ struct SyncOptions {
   /// probed), 7.3-24 on dense ones (the moved rook, decimated rook and bishop at ~100k
   /// triangles). A skip saves the twin's solver and 3-solve probe: ~0.5 s of the moved rook.
   double twin_skip_ratio = 3.0;
+  /// Step 5b: after the surface fit of a suspect with at most 4 x the cage's vertices, try its
+  /// vertices as a subset of a refinement's (fit_vertex_subset; simplifiers that keep vertex
+  /// positions). false: the surface fit stands (tests of the fit's own stages; ablations).
+  bool vertex_subset = true;
   /// Decides between registration poses whose trial fits leave residuals within 25 % of the
   /// best (a surface with a near-symmetry its cage lacks: the rook's 8 crenels are turns of
   /// the surface, not of the cage's vertices, and every turn fits as well). Called with each
@@ -85,17 +98,22 @@ struct SyncOptions {
 
 struct SyncResult {
   std::string level;  ///< winning candidate: "cage", "1", "2", "3" or "limit"
-  std::string mode;   ///< "vertex order" (step 1), "vertex match" (step 3), "surface" (step 5) or
+  std::string mode;   ///< "vertex order" (step 1), "vertex match" (step 3), "surface" (step 5),
                       ///< "vertex match (judged)" (a close step-3 match the judge preferred to step 5)
+                      ///< or "vertex subset" (step 5b)
   Positions cage;     ///< fitted cage, #V(reference) by 3, in the reference's frame and units
   Similarity registration;  ///< suspect → reference frame (final Procrustes pose, step 6)
   /// Surface fit: RMS distance of the samples to the suspect, relative to the reference's
   /// bounding-box side, at the start (entry 0) and after every solve.
   std::vector<double> residuals;
-  std::vector<double> vertex_residuals;  ///< RMS matched-vertex distance per vertex round (same units)
+  std::vector<double> vertex_residuals;  ///< RMS matched-vertex distance per vertex round (same units;
+                                         ///< step 5b: its final RMS only)
   int iterations = 0;                    ///< surface solves + vertex solves
-  double matched_fraction = 0;           ///< vertex fit's mutual nearest-neighbour share (0 if not used)
-  std::map<std::string, double> vertex_attempts;  ///< matched share of every vertex fit tried
+  double matched_fraction = 0;           ///< vertex fit's mutual nearest-neighbour share (0 if not used;
+                                         ///< step 5b: the share of the suspect's vertices paired)
+  /// Matched share of every vertex fit tried; step 5b's as "<candidate> (subset)" (of the
+  /// suspect's vertices, where the pairing ended or was given up).
+  std::map<std::string, double> vertex_attempts;
   std::vector<LevelScore> scores;        ///< every candidate, in level_candidates order
   /// Surface fit from more than one registration pose (near-symmetric shapes): each pose's
   /// residual after its trial solves (relative to the bbox side), in pose order; the lowest won
@@ -143,7 +161,7 @@ struct SyncResult {
   /// > 0: the untagged twin's fit was given up after this many solves, trailing the tagged fit
   /// (untagged_residual is then its residual there).
   int untagged_abandoned_after = 0;
-  std::map<std::string, double> timings_ms;  ///< registration, levels, fit, vertices, total
+  std::map<std::string, double> timings_ms;  ///< registration, levels, fit, vertices, subset (5b), total
   /// {level, mode, iterations, residuals[], vertex_residuals[], matched_fraction, pose_trials[]
   /// and pose_judgements[] when tried, poses_untried (when > 0), pose_finalists[{pose,
   /// residual, judgement (null where not judged)}] when judged, pose_rounds (when run),
