@@ -126,8 +126,10 @@ struct Marked {
   Bits message;
   Cage marked;
 };
-Marked mark(const Cage& c, std::uint64_t seed) {
-  Marked m{c, prepare_cage(c, WatermarkOptions{}), Bits(32), c};
+Marked mark(const Cage& c, std::uint64_t seed, std::size_t bits = 32) {
+  WatermarkOptions wo;
+  wo.bits = bits;
+  Marked m{c, prepare_cage(c, wo), Bits(bits), c};
   DetRng r(seed);
   for (auto& b : m.message) b = static_cast<std::uint8_t>(r.next_u64() & 1);
   m.marked.positions = embed_positions(c, m.prepared, m.message, kKey);
@@ -877,7 +879,8 @@ TEST(SyncVerify, SimplifiedSuspectOfACageWithAHiddenSurfaceSymmetry) {
 // Paper 4.4 (b) as another tool's copy would come: simplified to 1.3x the cage's vertex count
 // (94 vertices), relabelled and moved, in 8 random poses: the helmet (72 vertices; its mirror
 // turn is a second candidate map). Measured bits per pose with the pose rounds of step 5: 31 32
-// 32 32 32 32 32 30; without them 28 31 31 30 32 32 31 32. (At 3x, where no rounds run: 31 24
+// 32 32 32 32 32 30; without them 28 31 31 30 32 32 31 32; since the vertex subset (step 5b,
+// session 16) 32 in every pose, each copy's 94 vertices paired with level 2. (At 3x, where no rounds run: 31 24
 // 30 30 31 30 31 30 with this test's key and message — even unmoved, relabelled copies lose
 // 1-3 bits — while the key and message of scripts/sync_pose_sweep.sh give 32/32 in all 8
 // poses: the 3x margin depends on the mark.)
@@ -891,15 +894,49 @@ TEST(SyncVerify, SimplifiedThenMovedHelmetInEightPoses) {
     if (!cagemark_test::run_case(seed - 41)) continue;  // the sanitizer build: seeds 41 and 45
     const CageVerdict v = verdict(m, simplified_moved(m, 1.3, seed));
     EXPECT_EQ(v.correspondence, "synchronisation") << "seed " << seed;
+    EXPECT_EQ(v.synchronisation.value("mode", ""), "vertex subset") << "seed " << seed;
+    EXPECT_EQ(v.synchronisation.value("level", ""), "2") << "seed " << seed;
     full += v.extraction.bits_matched == 32u;
     least = std::min(least, v.extraction.bits_matched);
     bits += " " + std::to_string(v.extraction.bits_matched) + " (" + v.synchronisation.value("mode", "?") + ")";
     ++ran;
   }
   std::printf("helmet 1.3x moved, bits per pose:%s\n", bits.c_str());
-  EXPECT_GE(least, 30u) << "bits per pose" << bits;
-  if (ran == 8) {
-    EXPECT_GE(full, 6u) << "bits per pose" << bits;
+  EXPECT_EQ(least, 32u) << "bits per pose" << bits;
+  EXPECT_EQ(full, ran) << "bits per pose" << bits;
+}
+
+// The vertex subset (step 5b) of coarse simplified copies: OpenSubdiv's level 2, simplified by
+// OpenMesh's decimater (which keeps the survivors' positions) to 1.3x the cage. The Loop cage
+// (48 vertices, 20 bits, four equal icosahedra in a square): unmoved, all 62 vertices pair with
+// level-2 vertices exactly from the surface fit (13/20 by the fit alone, session 15); moved
+// (paper-4.4 seed 5), every pose's surface fit ends ~2 % of the side off (the facets' chords)
+// and the judge took pose 4 (0.64) — only pose 0's trial fit pairs every vertex (judged 0.999),
+// which step 5b tries because the judge was unsure of the chosen fit (10/20 before).
+TEST(SyncVerify, CoarseSimplifiedLoopCageDecodesThroughItsVertexSubset) {
+  const std::string dir = std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv";
+  if (!std::filesystem::exists(dir)) GTEST_SKIP() << "shared data folder " << dir << " is absent";
+  const Marked m = mark(read_cage(dir + "/loop_icos_semisharp.obj").cage, 9, 20);
+  const Cage s = simplify_mesh(triangulate_mesh(subdivide_mesh(m.marked, 2)), 62);
+  ASSERT_EQ(s.positions.rows(), 62);
+  for (int moved = 0; moved < 2; ++moved) {
+    if (!cagemark_test::run_case(static_cast<std::size_t>(moved))) continue;  // the sanitizer build: unmoved
+    Cage x = s;
+    if (moved) {
+      DetRng rng(5);
+      const Reordered r = reorder(x.topology, x.positions, rng);
+      x.topology = r.topology;
+      x.positions = random_similarity(rng, 1.0).apply(r.positions);
+    }
+    const CageVerdict v = verdict(m, x);
+    EXPECT_EQ(v.synchronisation.value("mode", ""), "vertex subset") << "moved " << moved << ": " << v.synchronisation.dump();
+    EXPECT_EQ(v.synchronisation.value("level", ""), "2") << "moved " << moved;
+    EXPECT_DOUBLE_EQ(v.synchronisation.value("matched_fraction", 0.0), 1.0) << "moved " << moved;
+    EXPECT_EQ(v.extraction.bits_matched, 20u) << "moved " << moved;
+    EXPECT_TRUE(v.detected) << "moved " << moved;
+    std::printf("loop cage 1.3x, moved %d: %zu/20 bits, %s, level %s%s\n", moved, v.extraction.bits_matched,
+                v.synchronisation.value("mode", "?").c_str(), v.synchronisation.value("level", "?").c_str(),
+                v.synchronisation.contains("subset_from_pose") ? (", from pose " + v.synchronisation["subset_from_pose"]["pose"].dump()).c_str() : "");
   }
 }
 

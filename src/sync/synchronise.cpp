@@ -103,9 +103,14 @@ constexpr std::size_t kJudgedMatches = 3;
 // Dense suspects register precisely and skip them (their fits are the costly ones).
 constexpr double kCoarseSuspect = 2.0;
 constexpr int kPoseRounds = 3;
-// Suspects with at most this many times the cage's vertices are tried as a vertex subset of a
-// refinement (step 5b, fit_vertex_subset).
-constexpr double kSubsetSuspect = 4.0;
+// Suspects with fewer than this many times the cage's vertices are tried as a vertex subset of
+// a refinement (step 5b, fit_vertex_subset): the coarse ones of the pose rounds. At 3x the
+// surface fit decodes every copy measured (paper 4.4, pose sweep, OpenMesh's helmet), and the
+// pairing costs more there (the rook at 3x: 0.65-1.9 s of a 2.5-3.8 s verify with a 4x bound).
+constexpr double kSubsetSuspect = kCoarseSuspect;
+// Step 5b tries the other poses' trial fits only when a candidate paired at least this share of
+// the suspect's vertices from the chosen pose's fit without closing.
+constexpr double kSubsetClose = 0.8;
 // ... and only when the first fit's residual is below this share of the bounding-box side (the
 // mark's strength α is 0.5 % of it): helmet, rook and bishop fits end at 0.02-0.2 %.
 constexpr double kRoundResidual = 0.004;
@@ -209,6 +214,10 @@ nlohmann::json SyncResult::to_json() const {
     if (untagged_abandoned_after > 0) j["surface_residuals"]["untagged_abandoned_after"] = untagged_abandoned_after;
   }
   if (!vertex_attempts.empty()) j["vertex_attempts"] = vertex_attempts;
+  if (subset_pose >= 0)
+    j["subset_from_pose"] = {{"pose", subset_pose},
+                             {"surface_judgement", subset_judgements.first},
+                             {"subset_judgement", subset_judgements.second}};
   if (!match_judgements.empty()) j["match_judgements"] = match_judgements;
   nlohmann::json s = nlohmann::json::object();
   for (const auto& c : scores)
@@ -751,6 +760,10 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   for (const Similarity& pose : poses) starts.push_back(pose.inverse().apply(reference.positions));
   std::size_t chosen = 0;
   FitResult fr;
+  // Coarse suspects: the other poses' trial fits, for step 5b (pose index, cage).
+  const bool subset_step = o.vertex_subset && static_cast<double>(surf.num_vertices()) <
+                                                  kSubsetSuspect * static_cast<double>(reference.positions.rows());
+  std::vector<std::pair<std::size_t, Positions>> other_trials;
   // The fits of the chosen pose on the way to the last (with a judge): the pose trial before
   // its continuation, the fit before each pose round (none when the untagged twin wins).
   std::vector<FitStage> stages;
@@ -824,6 +837,9 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       };
       chosen = choose_judged_pose(trials, second_solve, trial_options.min_improvement, o.judge, poses, side, res);
     }
+    if (subset_step && o.judge)
+      for (std::size_t p = 0; p < trials.size(); ++p)
+        if (p != chosen) other_trials.emplace_back(p, trials[p].cage);
     fr = std::move(trials[chosen]);
     if (fr.iterations == kTrialSolves && fo.max_iterations > kTrialSolves) {
       keep_stage("pose trial", fr);
@@ -932,8 +948,7 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   // denser ones register and fit precisely and would pay a tree of each level per pairing.
   // timings_ms["subset"] is part of "fit".
   bool subset = false;
-  if (o.vertex_subset &&
-      static_cast<double>(surf.num_vertices()) <= kSubsetSuspect * static_cast<double>(reference.positions.rows())) {
+  if (subset_step) {
     const auto ts = Clock::now();
     // Not the dense candidates (kDenseRows, as for the vertex match): at their spacing the
     // surface fit's slide spans several refined vertices, and the pairing never closes (the
@@ -945,34 +960,65 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       for (const LevelCandidate& c : cands)
         if (sparse(c)) plain.push_back(make_candidate(smooth, c.level, c.limit));
     }
-    SubsetFit chosen_subset;
-    std::string subset_name;
-    double subset_ratio = std::numeric_limits<double>::infinity();
-    auto attempt = [&](const LevelCandidate& c, const std::string& name) {
-      if (!sparse(c)) return;
-      SubsetFit sf = fit_vertex_subset(c.mesh_rows, cage, surf.vertices);
-      if (sf.spacing > 0) res.vertex_attempts[name + " (subset)"] = sf.fraction;
-      // Exact pairs beyond what the unknowns could fit of any vertex set decide first (most
-      // wins), then the lowest median residual.
-      const bool better = !chosen_subset.accepted || (sf.exact_evidence && !chosen_subset.exact_evidence) ||
-                          (sf.exact_evidence && chosen_subset.exact_evidence && sf.exact > chosen_subset.exact) ||
-                          (!sf.exact_evidence && !chosen_subset.exact_evidence && sf.median / sf.spacing < subset_ratio);
-      if (sf.accepted && better) {
-        subset_ratio = sf.median / sf.spacing;
-        subset_name = name;
-        chosen_subset = std::move(sf);
-      }
+    // The best accepted subset fit from one start over every candidate: exact pairs beyond what
+    // the unknowns could fit of any vertex set decide first (most wins), then the lowest median
+    // residual relative to the spacing. `record`: list the shares in vertex_attempts.
+    double closest = 0;  // the largest share paired from the chosen pose's fit
+    auto best_from = [&](const Positions& from, bool record) {
+      std::pair<SubsetFit, std::string> best;
+      auto attempt = [&](const LevelCandidate& c, const std::string& name) {
+        if (!sparse(c)) return;
+        SubsetFit sf = fit_vertex_subset(c.mesh_rows, from, surf.vertices);
+        if (record && sf.spacing > 0) {
+          res.vertex_attempts[name + " (subset)"] = sf.fraction;
+          closest = std::max(closest, sf.fraction);
+        }
+        const SubsetFit& b = best.first;
+        const bool better = !b.accepted || (sf.exact_evidence && !b.exact_evidence) ||
+                            (sf.exact_evidence && b.exact_evidence && sf.exact > b.exact) ||
+                            (!sf.exact_evidence && !b.exact_evidence && sf.median / sf.spacing < b.median / b.spacing);
+        if (sf.accepted && better) best = {std::move(sf), name};
+      };
+      for (const LevelCandidate& c : cands) attempt(c, c.name);
+      for (const LevelCandidate& c : plain) attempt(c, c.name + " untagged");
+      return best;
     };
-    for (const LevelCandidate& c : cands) attempt(c, c.name);
-    for (const LevelCandidate& c : plain) attempt(c, c.name + " untagged");
-    if (chosen_subset.accepted) {
+    std::pair<SubsetFit, std::string> chosen_subset = best_from(cage, true);
+    // None from the chosen pose's fit, though one candidate came close (kSubsetClose of the
+    // vertices paired), and the fit judged below kStageFloor (what a recovered mark reaches):
+    // the other poses' trial fits are tried too, and the one judged highest is kept if it beats
+    // the fit by kStageMargin. The Loop
+    // cage simplified to 1.3x and moved: its surface fits end 2 % of the side off from every
+    // pose (the facets' chords), the judge chose pose 4 (0.64), its fit paired 84 % at most,
+    // and only pose 0's trial, the lowest residual, pairs every vertex exactly (judged 0.999; a
+    // wrong pose's accepted subset 0.55). The moved rook and bishop at 1.3x skip it (fits
+    // judged 0.74-0.86; the rook's paired 86 %): their poses' attempts cost 0.8-2.2 s.
+    if (!chosen_subset.first.accepted && closest >= kSubsetClose && o.judge && !other_trials.empty()) {
+      const double surface_judgement = o.judge(cage);
+      if (surface_judgement < kStageFloor) {
+        double best_judgement = surface_judgement + kStageMargin;
+        for (const auto& [p, trial_cage] : other_trials) {
+          std::pair<SubsetFit, std::string> g = best_from(trial_cage, false);
+          if (!g.first.accepted) continue;
+          const double j = o.judge(g.first.cage);
+          if (j > best_judgement) {
+            best_judgement = j;
+            chosen_subset = std::move(g);
+            res.subset_pose = static_cast<int>(p);
+            res.subset_judgements = {surface_judgement, j};
+          }
+        }
+      }
+    }
+    if (chosen_subset.first.accepted) {
+      const SubsetFit& sf = chosen_subset.first;
       subset = true;
-      cage = chosen_subset.cage;
+      cage = sf.cage;
       res.mode = "vertex subset";
-      res.level = subset_name;
-      res.matched_fraction = chosen_subset.fraction;
-      res.vertex_residuals = {chosen_subset.rms * to_rel};
-      res.iterations += chosen_subset.rounds;
+      res.level = chosen_subset.second;
+      res.matched_fraction = sf.fraction;
+      res.vertex_residuals = {sf.rms * to_rel};
+      res.iterations += sf.rounds;
     }
     res.timings_ms["subset"] = ms_since(ts);
   }

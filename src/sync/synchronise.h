@@ -31,8 +31,8 @@
 ///    `curvature_radius` × the candidate's mean edge). Several registration poses: each gets
 ///    two trial solves; the lowest residual goes on, or, for swept poses and with
 ///    `SyncOptions::judge`, the judge's choice among the trials within 25 % of it.
-/// 5b. Vertex subset (sync/vertex_match.h, fit_vertex_subset): a suspect with at most 4 x the
-///    cage's vertices may be a refinement simplified by edge collapses that kept the survivors
+/// 5b. Vertex subset (sync/vertex_match.h, fit_vertex_subset): a suspect with fewer than 2 x
+///    the cage's vertices may be a refinement simplified by edge collapses that kept the survivors
 ///    where they were (OpenMesh's decimater, meshoptimizer): its vertices are then a subset of
 ///    a candidate's refined vertices. Non-rigid ICP from the surface fit's cage pairs them (the
 ///    surface fit leaves the refined vertices slid along the few large facets by up to 0.75 of
@@ -40,6 +40,8 @@
 ///    tagged and untagged, is tried, and an accepted fit (>= 90 % of the suspect's vertices
 ///    paired with a median residual below 2 % of the spacing, or exact pairs beyond 1.5 x the
 ///    control points) replaces the surface fit (mode "vertex subset"; residuals stay the fit's).
+///    None accepted and the judge unsure of the chosen pose's fit (< 0.85): the other poses'
+///    trial fits are tried too, the highest judged kept if 0.05 above the fit.
 /// 6. The fitted cage is mapped into the reference's frame by the similarity that best maps it
 ///    onto the reference cage (Procrustes, now that every control point corresponds; it
 ///    replaces ICP's pose, which the mark itself biases).
@@ -83,7 +85,7 @@ struct SyncOptions {
   /// probed), 7.3-24 on dense ones (the moved rook, decimated rook and bishop at ~100k
   /// triangles). A skip saves the twin's solver and 3-solve probe: ~0.5 s of the moved rook.
   double twin_skip_ratio = 3.0;
-  /// Step 5b: after the surface fit of a suspect with at most 4 x the cage's vertices, try its
+  /// Step 5b: after the surface fit of a suspect with fewer than 2 x the cage's vertices, try its
   /// vertices as a subset of a refinement's (fit_vertex_subset; simplifiers that keep vertex
   /// positions). false: the surface fit stands (tests of the fit's own stages; ablations).
   bool vertex_subset = true;
@@ -161,6 +163,11 @@ struct SyncResult {
   /// > 0: the untagged twin's fit was given up after this many solves, trailing the tagged fit
   /// (untagged_residual is then its residual there).
   int untagged_abandoned_after = 0;
+  /// Step 5b from another pose's trial fit (none accepted from the chosen pose's fit, which the
+  /// judge was unsure of): that pose's index (-1: none), and the judge's value of the surface
+  /// fit and of the subset fit kept.
+  int subset_pose = -1;
+  std::pair<double, double> subset_judgements{0, 0};
   std::map<std::string, double> timings_ms;  ///< registration, levels, fit, vertices, subset (5b), total
   /// {level, mode, iterations, residuals[], vertex_residuals[], matched_fraction, pose_trials[]
   /// and pose_judgements[] when tried, poses_untried (when > 0), pose_finalists[{pose,
@@ -168,7 +175,9 @@ struct SyncResult {
   /// stage_judgements[{stage, judgement}] and
   /// fit_stage (the kept one's name) when judged, surface_residuals{tagged, untagged (null when
   /// not fitted), untagged_surface_ratio, untagged_abandoned_after} for a tagged cage's surface
-  /// fit, scores{name: mean_l1}, registration{scale, rotation_deg, translation[]}, timings_ms{...}}
+  /// fit, vertex_attempts{...}, subset_from_pose{pose, surface_judgement, subset_judgement}
+  /// (step 5b from another pose), scores{name: mean_l1}, registration{scale, rotation_deg,
+  /// translation[]}, timings_ms{...}}
   nlohmann::json to_json() const;
 };
 
