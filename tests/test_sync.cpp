@@ -11,6 +11,7 @@
 #include "attacks/attacks.h"
 #include "attacks/tessellate.h"
 #include "case_subset.h"
+#include "torus_cage.h"
 #include "core/error.h"
 #include "formats/cage_io.h"
 #include "metrics/distortion.h"
@@ -94,28 +95,9 @@ SurfaceMesh cylinder(double r, double h, int nu, int nv) {
   return make_surface(std::move(p), std::move(f));
 }
 
-// A closed, bumpy torus cage of nu × nv quads (Catmull-Clark): smooth and without symmetry.
-Cage torus_cage(int nu, int nv) {
-  Cage c;
-  c.name = "torus";
-  c.topology.num_vertices = static_cast<std::size_t>(nu * nv);
-  c.positions.resize(nu * nv, 3);
-  for (int i = 0; i < nu; ++i)
-    for (int j = 0; j < nv; ++j) {
-      const double u = 2 * kPi * i / nu, v = 2 * kPi * j / nv;
-      const double r = 0.35 * (1 + 0.25 * std::cos(3 * u) * std::sin(v));
-      c.positions.row(i * nv + j) << (1 + r * std::cos(v)) * std::cos(u), (1 + r * std::cos(v)) * std::sin(u),
-          r * std::sin(v) + 0.15 * std::cos(u);
-    }
-  for (int i = 0; i < nu; ++i)
-    for (int j = 0; j < nv; ++j) {
-      c.topology.face_sizes.push_back(4);
-      for (auto [a, b] : {std::pair{i, j}, {i + 1, j}, {i + 1, j + 1}, {i, j + 1}})
-        c.topology.face_vertices.push_back(static_cast<std::uint32_t>((a % nu) * nv + (b % nv)));
-    }
-  c.tags.scheme = Scheme::CatmullClark;
-  return c;
-}
+// A closed, bumpy torus cage of nu × nv quads (Catmull-Clark): smooth and without symmetry
+// (tests/torus_cage.h, shared with test_vertex_subset).
+using cagemark_test::torus_cage;
 
 const Bytes kKey = {'s', 'y', 'n', 'c', '-', 't', 'e', 's', 't', '-', 'k', 'e', 'y', '-', '0', '1'};
 

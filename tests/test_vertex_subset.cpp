@@ -14,6 +14,7 @@
 #include "registration/point_index.h"
 #include "subdiv/subdivide.h"
 #include "sync/vertex_match.h"
+#include "torus_cage.h"
 
 using namespace cagemark;
 
@@ -21,28 +22,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// A bumpy torus cage of nu x nv quads (no symmetry left by the bumps and the tilt).
-Cage torus_cage(int nu, int nv) {
-  Cage c;
-  c.name = "torus";
-  c.topology.num_vertices = static_cast<std::size_t>(nu * nv);
-  c.positions.resize(nu * nv, 3);
-  for (int i = 0; i < nu; ++i)
-    for (int j = 0; j < nv; ++j) {
-      const double u = 2 * kPi * i / nu, v = 2 * kPi * j / nv;
-      const double r = 0.35 * (1 + 0.25 * std::cos(3 * u) * std::sin(v));
-      c.positions.row(i * nv + j) << (1 + r * std::cos(v)) * std::cos(u), (1 + r * std::cos(v)) * std::sin(u),
-          r * std::sin(v) + 0.15 * std::cos(u);
-    }
-  for (int i = 0; i < nu; ++i)
-    for (int j = 0; j < nv; ++j) {
-      c.topology.face_sizes.push_back(4);
-      for (auto [a, b] : {std::pair{i, j}, {i + 1, j}, {i + 1, j + 1}, {i, j + 1}})
-        c.topology.face_vertices.push_back(static_cast<std::uint32_t>((a % nu) * nv + (b % nv)));
-    }
-  c.tags.scheme = Scheme::CatmullClark;
-  return c;
-}
+using cagemark_test::torus_cage;
 
 // The cage turned by `deg` degrees about the z axis (the torus's axis: its refined vertices
 // slide along the surface, as a surface fit's do on a coarse suspect).
