@@ -392,10 +392,11 @@ SubsetFit fit_vertex_subset(const SparseRows& rows, const Positions& start, cons
     // that closed (the helmet's and the Loop cage's, simplified to 1.3x and 3x, moved or not,
     // OpenSubdiv's and OpenMesh's) paired 0.91-1.0 of the vertices after one solve and
     // 0.99-1.0 after two; those that did not close at most 0.76 and 0.83 (the rook and the
-    // bishop at 3x, whose surface fits slide by more than a spacing; wrong levels 0.29-0.92
-    // after two: the acceptance tells those). Each hopeless candidate then costs three pairings
-    // instead of up to eleven (the rook at 3x: 650 ms of its 1.4 s verify before). The prior
-    // holds the control points that the first rounds' few pairs do not reach.
+    // bishop at 3x, tried with a first bound of 4x the cage's vertices: their surface fits slide
+    // by more than a spacing; wrong levels 0.29-0.92 after two: the acceptance tells those).
+    // Each hopeless candidate then costs three pairings instead of up to eleven (the rook at 3x:
+    // 650 ms of its 1.4 s verify before). The prior holds the control points that the first
+    // rounds' few pairs do not reach.
     const double share = static_cast<double>(used.size()) / static_cast<double>(V);
     if (used.empty() || (round == 1 && share < 0.6) || (round == 2 && share < 0.85) ||
         (round >= kAnneal && share < kSettleShare))
