@@ -1,4 +1,4 @@
-// fit_vertex_subset (sync/vertex_match.h): suspects simplified by edge collapses that keep every
+// fit_vertex_subset (sync/vertex_subset.h): suspects simplified by edge collapses that keep every
 // survivor where it was (OpenMesh's decimater, meshoptimizer) hold a subset of a refinement's
 // vertices; the subset fit pairs them with the refined vertices of a start cage that slid along
 // the surface and solves the cage exactly, and refuses vertex sets that are not refined vertices.
@@ -14,6 +14,7 @@
 #include "registration/point_index.h"
 #include "subdiv/subdivide.h"
 #include "sync/vertex_match.h"
+#include "sync/vertex_subset.h"
 #include "torus_cage.h"
 
 using namespace cagemark;

@@ -18,6 +18,7 @@
 #include "sync/sampling.h"
 #include "sync/surface.h"
 #include "sync/vertex_match.h"
+#include "sync/vertex_subset.h"
 
 namespace cagemark {
 
@@ -960,65 +961,35 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       for (const LevelCandidate& c : cands)
         if (sparse(c)) plain.push_back(make_candidate(smooth, c.level, c.limit));
     }
-    // The best accepted subset fit from one start over every candidate: exact pairs beyond what
-    // the unknowns could fit of any vertex set decide first (most wins), then the lowest median
-    // residual relative to the spacing. `record`: list the shares in vertex_attempts.
-    double closest = 0;  // the largest share paired from the chosen pose's fit
-    auto best_from = [&](const Positions& from, bool record) {
-      std::pair<SubsetFit, std::string> best;
-      auto attempt = [&](const LevelCandidate& c, const std::string& name) {
-        if (!sparse(c)) return;
-        SubsetFit sf = fit_vertex_subset(c.mesh_rows, from, surf.vertices);
-        if (record && sf.spacing > 0) {
-          res.vertex_attempts[name + " (subset)"] = sf.fraction;
-          closest = std::max(closest, sf.fraction);
-        }
-        const SubsetFit& b = best.first;
-        const bool better = !b.accepted || (sf.exact_evidence && !b.exact_evidence) ||
-                            (sf.exact_evidence && b.exact_evidence && sf.exact > b.exact) ||
-                            (!sf.exact_evidence && !b.exact_evidence && sf.median / sf.spacing < b.median / b.spacing);
-        if (sf.accepted && better) best = {std::move(sf), name};
-      };
-      for (const LevelCandidate& c : cands) attempt(c, c.name);
-      for (const LevelCandidate& c : plain) attempt(c, c.name + " untagged");
-      return best;
-    };
-    std::pair<SubsetFit, std::string> chosen_subset = best_from(cage, true);
+    std::vector<std::pair<std::string, const SparseRows*>> subset_candidates;
+    for (const LevelCandidate& c : cands)
+      if (sparse(c)) subset_candidates.emplace_back(c.name, &c.mesh_rows);
+    for (const LevelCandidate& c : plain) subset_candidates.emplace_back(c.name + " untagged", &c.mesh_rows);
     // None from the chosen pose's fit, though one candidate came close (kSubsetClose of the
     // vertices paired), and the fit judged below kStageFloor (what a recovered mark reaches):
     // the other poses' trial fits are tried too, and the one judged highest is kept if it beats
-    // the fit by kStageMargin. The Loop
-    // cage simplified to 1.3x and moved: its surface fits end 2 % of the side off from every
-    // pose (the facets' chords), the judge chose pose 4 (0.64), its fit paired 84 % at most,
-    // and only pose 0's trial, the lowest residual, pairs every vertex exactly (judged 0.999; a
-    // wrong pose's accepted subset 0.55). The moved rook and bishop at 1.3x skip it (fits
-    // judged 0.74-0.86; the rook's paired 86 %): their poses' attempts cost 0.8-2.2 s.
-    if (!chosen_subset.first.accepted && closest >= kSubsetClose && o.judge && !other_trials.empty()) {
-      const double surface_judgement = o.judge(cage);
-      if (surface_judgement < kStageFloor) {
-        double best_judgement = surface_judgement + kStageMargin;
-        for (const auto& [p, trial_cage] : other_trials) {
-          std::pair<SubsetFit, std::string> g = best_from(trial_cage, false);
-          if (!g.first.accepted) continue;
-          const double j = o.judge(g.first.cage);
-          if (j > best_judgement) {
-            best_judgement = j;
-            chosen_subset = std::move(g);
-            res.subset_pose = static_cast<int>(p);
-            res.subset_judgements = {surface_judgement, j};
-          }
-        }
-      }
-    }
-    if (chosen_subset.first.accepted) {
-      const SubsetFit& sf = chosen_subset.first;
+    // the fit by kStageMargin. The Loop cage simplified to 1.3x and moved: its surface fits end
+    // 2 % of the side off from every pose (the facets' chords), the judge chose pose 4 (0.64),
+    // its fit paired 84 % at most, and only pose 0's trial, the lowest residual, pairs every
+    // vertex exactly (judged 0.999; a wrong pose's accepted subset 0.55). The moved rook and
+    // bishop at 1.3x skip it (fits judged 0.74-0.86; the rook's paired 86 %): their poses'
+    // attempts cost 0.8-2.2 s.
+    const SubsetChoice chosen_subset =
+        choose_vertex_subset(subset_candidates, cage, other_trials, surf.vertices, o.judge, kSubsetClose,
+                             kStageFloor, kStageMargin, res.vertex_attempts);
+    if (chosen_subset.fit.accepted) {
+      const SubsetFit& sf = chosen_subset.fit;
       subset = true;
       cage = sf.cage;
       res.mode = "vertex subset";
-      res.level = chosen_subset.second;
+      res.level = chosen_subset.name;
       res.matched_fraction = sf.fraction;
       res.vertex_residuals = {sf.rms * to_rel};
       res.iterations += sf.rounds;
+      if (chosen_subset.pose >= 0) {
+        res.subset_pose = chosen_subset.pose;
+        res.subset_judgements = {chosen_subset.surface_judgement, chosen_subset.subset_judgement};
+      }
     }
     res.timings_ms["subset"] = ms_since(ts);
   }

@@ -31,7 +31,7 @@
 ///    `curvature_radius` × the candidate's mean edge). Several registration poses: each gets
 ///    two trial solves; the lowest residual goes on, or, for swept poses and with
 ///    `SyncOptions::judge`, the judge's choice among the trials within 25 % of it.
-/// 5b. Vertex subset (sync/vertex_match.h, fit_vertex_subset): a suspect with fewer than 2 x
+/// 5b. Vertex subset (sync/vertex_subset.h): a suspect with fewer than 2 x
 ///    the cage's vertices may be a refinement simplified by edge collapses that kept the survivors
 ///    where they were (OpenMesh's decimater, meshoptimizer): its vertices are then a subset of
 ///    a candidate's refined vertices. Non-rigid ICP from the surface fit's cage pairs them (the

@@ -72,43 +72,6 @@ void refit_vertices(const SparseRows& rows, const std::vector<std::array<std::ui
                     const Positions& suspect, const std::vector<std::array<std::uint32_t, 3>>& suspect_triangles,
                     const PointIndex& suspect_index, double min_fraction, double max_rms_ratio, VertexFit& f);
 
-/// A simplified suspect whose simplifier moved no vertex — edge collapses onto one end
-/// (OpenMesh's decimater, meshoptimizer's simplify as gltfpack runs it) keep each survivor where
-/// it was — has a SUBSET of a refinement's vertices as its own: each is one row of `rows`·P.
-/// Non-rigid ICP from `start` (a surface fit: its refined vertices slide along the suspect's
-/// few large facets, by up to 0.75 of their spacing): every suspect vertex is paired with its
-/// nearest refined vertex within a radius that shrinks from 0.6 to 0.1 of the refined vertices'
-/// median spacing (and nearer than 0.8 × the second nearest; one suspect vertex per row), rows·P
-/// is solved point to point onto the pairs — held towards `start` while the radius shrinks
-/// (λ = 1e-2 of the normal matrix's mean diagonal), then exactly (1e-9) with six Cauchy
-/// reweightings (scale 2e-3 of the spacing: a few wrong pairs must not bend the cage) — and the
-/// pairing is redone from the new cage until it settles. Given up early when too few pair (below
-/// 0.6 of the suspect's vertices after one solve, 0.85 after two and later). Accepted when the
-/// pairs are more than `min_redundancy` × the control points and either at least `min_fraction`
-/// of the suspect's vertices are paired with a median residual below `max_rms_ratio` × the
-/// spacing (the vertex matches' bound, kVertexRms), or more than 1.5 × the control points are
-/// fitted exactly (`exact_evidence`). Pairs from another implementation's boundary rules
-/// (OpenMesh: (4v + a + b) / 6) are off by a few hundredths of the spacing and stay in, weighted
-/// down.
-struct SubsetFit {
-  bool accepted = false;
-  Positions cage;           ///< #n by 3, units of the inputs (the start if nothing was solved)
-  std::size_t pairs = 0;    ///< suspect vertices paired at the end
-  double fraction = 0;      ///< pairs / suspect vertices
-  double rms = 0;           ///< RMS residual of the pairs after the last solve (units of the inputs)
-  double median = 0;        ///< their median residual (the acceptance and the choice between candidates)
-  /// Pairs the last solve fits exactly (residual below 1e-4 of the spacing: the rows the suspect
-  /// holds as they are; another implementation's boundary rules, a wrong pair or a wrong level
-  /// are off), and whether they are more than 1.5 x the control points: with 3n unknowns a
-  /// solve can fit up to n pairs of any vertex set exactly, so only more are evidence.
-  std::size_t exact = 0;
-  bool exact_evidence = false;
-  double spacing = 0;       ///< median spacing of the refined vertices at the start
-  int rounds = 0;           ///< pairings solved
-};
-SubsetFit fit_vertex_subset(const SparseRows& rows, const Positions& start, const Positions& suspect,
-                            double min_fraction = 0.9, double min_redundancy = 1.1, double max_rms_ratio = 0.02);
-
 /// The suspect keeps OpenSubdiv's vertex order (row k of `suspect` is refined vertex k, as
 /// OpenSubdiv-based tools write them, triangulated or not): one least-squares solve of
 /// rows·P onto the suspect's rows. Accepted when there are as many rows as suspect vertices and
