@@ -42,8 +42,6 @@ function(cagemark_warnings target)
                          $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)  # GCC-only flag (clang warns)
 endfunction()
 
-set(CAGEMARK_SHARED_DATA "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of shared public test assets")
-
 add_subdirectory(src)
 add_subdirectory(formats)
 add_subdirectory(tools)

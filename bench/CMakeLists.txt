@@ -24,7 +24,7 @@ cagemark_warnings(false_alarm)
 # per measurement, so a plain program rather than a Google Benchmark (scripts/bench_bulk.sh).
 add_executable(bench_bulk bench_bulk.cpp)
 target_link_libraries(bench_bulk PRIVATE cagemark_bulk cagemark_attacks TBB::tbb)
-target_compile_definitions(bench_bulk PRIVATE CAGEMARK_SHARED_DATA="${CAGEMARK_SHARED_DATA}"
+target_compile_definitions(bench_bulk PRIVATE CAGEMARK_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data"
                            CAGEMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 cagemark_warnings(bench_bulk)
 cagemark_bench(bench_sync cagemark_pipeline cagemark_attacks TBB::tbb)

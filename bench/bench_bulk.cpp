@@ -135,7 +135,7 @@ int main(int argc, char** argv) {
   fs::remove_all(a.work);
   fs::create_directories(a.work);
   fs::create_directories(a.out);
-  const std::string data = CAGEMARK_SHARED_DATA;
+  const std::string data = CAGEMARK_TEST_DATA;
   const std::string key_text = "bench-bulk-key-0123456789abcdef";
   const Bytes key(key_text.begin(), key_text.end());
   const std::string w = a.work;

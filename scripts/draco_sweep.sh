@@ -17,10 +17,10 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cagemark=${1:-$root/build/tools/cagemark}
 out=${2:-$root/results/draco}
-data=${CAGEMARK_SHARED_DATA:-$root/../shared/data}
+data=${CAGEMARK_TEST_DATA:-$root/tests/data}
 jobs=${JOBS:-0}
 if [ ! -d "$data/draco-testdata" ]; then
-  echo "draco_sweep: shared test data not found at $data" >&2
+  echo "draco_sweep: test data not found at $data" >&2
   exit 1
 fi
 mkdir -p "$out"

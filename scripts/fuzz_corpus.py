@@ -1,14 +1,14 @@
 #!/usr/bin/env python3
 """Makes the seed corpora of the libFuzzer targets (fuzz/) in OUT/<target>/.
 
-Seeds are copied from ../shared/data (public test files, never committed here), samples/, the
+Seeds are copied from tests/data (public test files), samples/, the
 bad-input corpus tests/corpus/bad/ and the fuzz regressions tests/corpus/fuzz/<target>/, by
 extension; files over --max-bytes are left out (large seeds slow every mutation down). The
 Viterbi target gets seeds generated here (valid codes with clean and noisy words, and invalid
 codes); the record target gets records written by `cagemark embed` when --cagemark is given
 (with the fuzz key of fuzz/fuzz_record.cpp, so that their MACs verify).
 
-Usage: scripts/fuzz_corpus.py OUT [--shared DIR] [--cagemark PATH] [--max-bytes N]
+Usage: scripts/fuzz_corpus.py OUT [--data DIR] [--cagemark PATH] [--max-bytes N]
 Deterministic: the same inputs give the same seeds.
 """
 import argparse
@@ -146,16 +146,15 @@ def record_seeds(out_dir, cagemark):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("out")
-    ap.add_argument("--shared", default=os.path.join(ROOT, "..", "shared", "data"))
+    ap.add_argument("--data", default=os.path.join(ROOT, "tests", "data"))
     ap.add_argument("--cagemark", default="")
     ap.add_argument("--max-bytes", type=int, default=64 * 1024)
     a = ap.parse_args()
 
     sources = [os.path.join(ROOT, "samples"), os.path.join(ROOT, "tests", "corpus", "bad")]
-    if os.path.isdir(a.shared):
-        sources.append(a.shared)
-    else:
-        sys.stderr.write("fuzz_corpus: %s not found; seeding from the repository only\n" % a.shared)
+    if not os.path.isdir(a.data):
+        sys.exit("fuzz_corpus: test data folder %s not found" % a.data)
+    sources.append(a.data)
 
     counts = {}
     for target, exts in TARGETS.items():

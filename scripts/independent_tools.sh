@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Marked assets re-processed by tools cagemark did not write, then verified:
 #   scripts/independent_tools.sh CAGEMARK_BINARY WORK_DIR
-# Writes real assets of ../shared/data back unmarked (BoxTextured .glb and .gltf, Duck, Box_Draco)
+# Writes real assets of tests/data back unmarked (BoxTextured .glb and .gltf, Duck, Box_Draco)
 # and marks others (Duck.glb, the two-mesh CesiumMilkTruck .gltf, its legacy-Draco copy, OBJ/OFF
 # cages converted to GLB by `cagemark convert`, the Draco car.drc, OBJ cages); glTF-Transform's
 # reader checks that only positions of marked meshes changed and seams stayed closed
@@ -23,8 +23,9 @@
 # CAGEMARK_TEST_CASE_STRIDE=K (default 1): verify only every K-th suspect (the first included;
 # the others are listed as "skipped" in the matrix; every tool and every refusal still runs).
 # ctest sets 4 in the sanitizer build, where each verify takes several seconds.
-# Exit status: 0 every case passed, 1 a case failed, 77 (skip) when node/npm, draco_encoder or
-# the shared data are missing.
+# Exit status: 0 every case passed, 1 a case failed or the test data are missing, 77 (skip) when
+# node/npm or draco_encoder are missing — except in CI (CI set), where a missing tool fails (1):
+# scripts/install-deps.sh installs them.
 set -uo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 if [ $# -ne 2 ]; then
@@ -33,20 +34,24 @@ if [ $# -ne 2 ]; then
 fi
 cagemark=$(cd "$(dirname "$1")" && pwd)/$(basename "$1")
 work=$2
-data=${CAGEMARK_SHARED_DATA:-$root/../shared/data}
+data=${CAGEMARK_TEST_DATA:-$root/tests/data}
 prefix=${CAGEMARK_TOOLS_PREFIX:-$(dirname "$(dirname "$cagemark")")/indep-tools}
 gltf_transform_version=4.5.1
 gltfpack_version=1.3.0
 
+missing_tool() {  # skip outside CI, fail in CI
+  echo "independent_tools: $*" >&2
+  if [ -n "${CI:-}" ]; then exit 1; fi
+  exit 77
+}
 for tool in node npm draco_encoder draco_decoder; do
   if ! command -v $tool >/dev/null 2>&1; then
-    echo "independent_tools: $tool not found (npm for @gltf-transform/cli and gltfpack, Debian package draco for draco_encoder); skipped" >&2
-    exit 77
+    missing_tool "$tool not found (npm for @gltf-transform/cli and gltfpack, Debian package draco for draco_encoder)"
   fi
 done
 if [ ! -d "$data/draco-testdata" ]; then
-  echo "independent_tools: shared test data not found at $data; skipped" >&2
-  exit 77
+  echo "independent_tools: test data not found at $data" >&2
+  exit 1
 fi
 if [ ! -x "$prefix/node_modules/.bin/gltf-transform" ] || [ ! -x "$prefix/node_modules/.bin/gltfpack" ] ||
    ! grep -q "\"version\": \"$gltf_transform_version\"" "$prefix/node_modules/@gltf-transform/cli/package.json" 2>/dev/null ||
@@ -54,8 +59,7 @@ if [ ! -x "$prefix/node_modules/.bin/gltf-transform" ] || [ ! -x "$prefix/node_m
   mkdir -p "$prefix"
   if ! npm install --prefix "$prefix" --no-audit --no-fund --loglevel=error \
       "@gltf-transform/cli@$gltf_transform_version" "gltfpack@$gltfpack_version" >&2; then
-    echo "independent_tools: npm install of @gltf-transform/cli and gltfpack failed; skipped" >&2
-    exit 77
+    missing_tool "npm install of @gltf-transform/cli and gltfpack failed"
   fi
 fi
 gt=$prefix/node_modules/.bin/gltf-transform

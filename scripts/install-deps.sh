@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Installs the Debian 12 packages cagemark builds with (see ../shared/notes/debian-dependencies.md).
+# Installs the Debian 12 packages cagemark builds with.
 # Safe to run again: apt-get skips what is there. Needs root (or sudo). Usage: [--fuzz]
 set -euo pipefail
 PKGS=(cmake ninja-build g++ pkg-config
@@ -10,6 +10,11 @@ PKGS=(cmake ninja-build g++ pkg-config
 # --fuzz: also clang and its libFuzzer/sanitizer runtimes, for the sanitizer build and fuzz/
 # (scripts/fuzz.sh, CI); optional for everything else.
 if [ "${1:-}" = "--fuzz" ]; then PKGS+=(clang libclang-rt-14-dev); fi
+# Test-only tools: node/npm (glTF-Transform, gltfpack, the Khronos validator, installed by the
+# test scripts into the build tree) and python3 (tests/independent_subdiv.py). Debian's are taken
+# only where the machine has none of its own.
+command -v node >/dev/null 2>&1 && command -v npm >/dev/null 2>&1 || PKGS+=(nodejs npm)
+command -v python3 >/dev/null 2>&1 || PKGS+=(python3)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

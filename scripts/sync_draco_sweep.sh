@@ -7,7 +7,7 @@
 #
 #   scripts/sync_draco_sweep.sh [CAGEMARK] [DATA_DIR] [OUT_DIR]
 #
-# Defaults: build/tools/cagemark, ../shared/data/opensubdiv, results/sync. The key is a fixed
+# Defaults: build/tools/cagemark, tests/data/opensubdiv, results/sync. The key is a fixed
 # test key and Draco is deterministic, so a rerun gives the same table.
 set -euo pipefail
 source "$(dirname "$0")/sync_setup.sh"  # CM, DATA, OUT, TMP with the key, vertices()

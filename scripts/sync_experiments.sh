@@ -5,7 +5,7 @@
 #
 #   scripts/sync_experiments.sh [CAGEMARK] [DATA_DIR] [OUT_DIR]
 #
-# Defaults: build/tools/cagemark, ../shared/data/opensubdiv, results/sync. Keys and every
+# Defaults: build/tools/cagemark, tests/data/opensubdiv, results/sync. Keys and every
 # intermediate file live in a temporary folder that is removed at the end. The key is a fixed
 # test key (written there), so a rerun gives the same table.
 #

@@ -6,7 +6,7 @@
 #
 #   scripts/sync_pose_sweep.sh [CAGEMARK] [DATA_DIR] [OUT_DIR] [POSES]
 #
-# Defaults: build/tools/cagemark, ../shared/data/opensubdiv, results/sync, 8 poses. The key is a
+# Defaults: build/tools/cagemark, tests/data/opensubdiv, results/sync, 8 poses. The key is a
 # fixed test key and the seeds are 1..POSES, so a rerun gives the same table.
 set -euo pipefail
 source "$(dirname "$0")/sync_setup.sh"  # CM, DATA, OUT, TMP with the key, vertices()

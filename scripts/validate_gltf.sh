@@ -11,6 +11,7 @@ prefix=${CAGEMARK_VALIDATOR_PREFIX:-$root/build/validator}
 version=2.0.0-dev.3.10
 if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
   echo "validate_gltf: node/npm not found; cannot run the Khronos glTF-Validator" >&2
+  if [ -n "${CI:-}" ]; then exit 1; fi  # CI installs node (scripts/install-deps.sh): fail there
   exit 77
 fi
 pkg=$prefix/node_modules/gltf-validator

@@ -1,9 +1,11 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# cagemark_test(<name> <libs...> [COST <c>] [PROPERTIES <p> <v>...]): tests/<name>.cpp ->
-# executable <name>, discovered by ctest. Tests that need ../shared/data read
-# CAGEMARK_SHARED_DATA and GTEST_SKIP() when it is absent.
+# cagemark_test(<name> <libs...> [COST <c>] [LABEL quick|full] [PROPERTIES <p> <v>...]):
+# tests/<name>.cpp -> executable <name>, discovered by ctest. Test data are read from
+# CAGEMARK_TEST_DATA (tests/data, part of the repository; tests/test_env.h): a missing file fails.
+# LABEL (default quick): `ctest -L quick` is the developer loop (under 3 minutes on 2 cores);
+# an executable whose tests take more than a few seconds in all is `full`.
 # COST orders a fresh build's run: ctest starts the costliest tests first (it has no timings of
 # its own before the first run), so the long ones do not run alone at the end while the other
 # cores idle; a value is roughly the Release seconds of the executable's longest tests (all the
@@ -19,24 +21,27 @@ else()
   set(CAGEMARK_TEST_CASE_STRIDE 1)
 endif()
 function(cagemark_test name)
-  cmake_parse_arguments(PARSE_ARGV 1 T "" "COST" "PROPERTIES")
+  cmake_parse_arguments(PARSE_ARGV 1 T "" "COST;LABEL" "PROPERTIES")
   if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp)
     return()
   endif()
   if(NOT T_COST)
     set(T_COST 0)
   endif()
+  if(NOT T_LABEL)
+    set(T_LABEL quick)
+  endif()
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE ${T_UNPARSED_ARGUMENTS} GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
-    CAGEMARK_SHARED_DATA="${CAGEMARK_SHARED_DATA}"
+    CAGEMARK_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data"
     CAGEMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     CAGEMARK_BINARY_DIR="${PROJECT_BINARY_DIR}")
   target_compile_definitions(${name} PRIVATE CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TEST_CASE_STRIDE})  # case_subset.h
   cagemark_warnings(${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-                       PROPERTIES TIMEOUT ${CAGEMARK_TEST_TIMEOUT} COST ${T_COST} ${T_PROPERTIES})
+                       PROPERTIES TIMEOUT ${CAGEMARK_TEST_TIMEOUT} COST ${T_COST} LABELS ${T_LABEL} ${T_PROPERTIES})
 endfunction()
 
 cagemark_test(test_core cagemark_core)
@@ -67,10 +72,10 @@ cagemark_test(test_gltf cagemark_cli cagemark_pipeline cagemark_formats COST 30
                          FIXTURES_REQUIRED gltf_outputs_clean FIXTURES_SETUP gltf_outputs)
 if(TARGET test_gltf)
   add_test(NAME gltf_outputs_clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${CAGEMARK_GLTF_OUTPUTS})
-  set_tests_properties(gltf_outputs_clean PROPERTIES FIXTURES_SETUP gltf_outputs_clean)
+  set_tests_properties(gltf_outputs_clean PROPERTIES FIXTURES_SETUP gltf_outputs_clean LABELS quick)
   add_test(NAME gltf_validator
            COMMAND ${PROJECT_SOURCE_DIR}/scripts/validate_gltf.sh ${CAGEMARK_GLTF_OUTPUTS})
-  set_tests_properties(gltf_validator PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900
+  set_tests_properties(gltf_validator PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS quick
     FIXTURES_REQUIRED gltf_outputs ENVIRONMENT CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator)
 endif()
 # Tools we did not write (issue 3): marked real assets re-compressed by glTF-Transform, gltfpack
@@ -85,12 +90,12 @@ endif()
 add_test(NAME independent_tools
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/independent_tools.sh $<TARGET_FILE:cagemark>
                  ${CMAKE_CURRENT_BINARY_DIR}/independent-tools)
-set_tests_properties(independent_tools PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 3000 COST 400
-  ENVIRONMENT "CAGEMARK_SHARED_DATA=${CAGEMARK_SHARED_DATA};CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator;CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TEST_CASE_STRIDE}")
-cagemark_test(test_sync COST 60 cagemark_sync cagemark_pipeline cagemark_attacks)
+set_tests_properties(independent_tools PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 3000 COST 400 LABELS full
+  ENVIRONMENT "CAGEMARK_TEST_DATA=${PROJECT_SOURCE_DIR}/tests/data;CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator;CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TEST_CASE_STRIDE}")
+cagemark_test(test_sync COST 60 LABEL full cagemark_sync cagemark_pipeline cagemark_attacks)
 cagemark_test(test_vertex_subset cagemark_sync)
 # Independent subdividers (OpenMesh, tests/independent_subdiv.py) then `cagemark verify`.
-cagemark_test(test_sync_independent COST 100 cagemark_cli cagemark_attacks cagemark_formats OpenMeshCore OpenMeshTools)
+cagemark_test(test_sync_independent COST 100 LABEL full cagemark_cli cagemark_attacks cagemark_formats OpenMeshCore OpenMeshTools)
 
 # Hardening (issue 6): limits, the bad-input corpus, fuzz-finding replays, killed embeds, keys.
 cagemark_test(test_limits cagemark_cli)

@@ -47,7 +47,7 @@ std::vector<json> lines_of(const std::string& text) {
 }
 
 const std::string kSamples = std::string(CAGEMARK_SOURCE_DIR) + "/samples";
-const std::string kData = CAGEMARK_SHARED_DATA;
+const std::string kData = CAGEMARK_TEST_DATA;
 const char* kKeyText = "bulk-test-key-0123456789abcdef";
 
 /// One marked tree shared by the tests: in/ → out/ (--messages: alice, bob, carol) and
@@ -64,11 +64,8 @@ class Bulk : public ::testing::Test {
     ::chmod(key.c_str(), 0600);
     fs::copy_file(kSamples + "/vase.obj", p("in/props/vase.obj"));
     fs::copy_file(kSamples + "/blob.obj", p("in/chars/blob.obj"));
-    have_data = fs::exists(kData + "/opensubdiv/catmark_pawn.obj");
-    if (have_data) {
-      fs::copy_file(kData + "/opensubdiv/catmark_pawn.obj", p("in/chars/pawn.obj"));
-      fs::copy_file(kData + "/opensubdiv/catmark_torus.obj", p("in/props/torus.obj"));  // too small for 32 bits
-    }
+    fs::copy_file(kData + "/opensubdiv/catmark_pawn.obj", p("in/chars/pawn.obj"));
+    fs::copy_file(kData + "/opensubdiv/catmark_torus.obj", p("in/props/torus.obj"));  // too small for 32 bits
     write_file_atomic(p("in/README.txt"), "not an asset; copied through\n");
     write_file_atomic(p("in/props/broken.obj"), "v 1 2\nf 1 2 3\n");
     write_file_atomic(p("messages.csv"),
@@ -119,13 +116,11 @@ class Bulk : public ::testing::Test {
         write_file_atomic(f.path, f.bytes);
       expected["vase_subdivided.obj"] = {"props/vase.obj", "dave"};
     }
-    if (have_data) {
-      attack("out/chars/pawn.obj", "pawn_moved.off", {"--similarity", "--noise-sym", "0.0005"});
-      expected["pawn_moved.off"] = {"chars/pawn.obj", "carol"};
-      for (const char* u : {"catmark_rook", "loop_icos_semisharp", "catmark_bishop"}) {
-        fs::copy_file(kData + "/opensubdiv/" + u + ".obj", p(std::string("sus/") + u + ".obj"));
-        expected[std::string(u) + ".obj"] = {"", ""};
-      }
+    attack("out/chars/pawn.obj", "pawn_moved.off", {"--similarity", "--noise-sym", "0.0005"});
+    expected["pawn_moved.off"] = {"chars/pawn.obj", "carol"};
+    for (const char* u : {"catmark_rook", "loop_icos_semisharp", "catmark_bishop"}) {
+      fs::copy_file(kData + "/opensubdiv/" + u + ".obj", p(std::string("sus/") + u + ".obj"));
+      expected[std::string(u) + ".obj"] = {"", ""};
     }
     // The unmarked original is unrelated to every mark.
     fs::copy_file(p("in/props/vase.obj"), p("sus/vase_original.obj"));
@@ -138,7 +133,6 @@ class Bulk : public ::testing::Test {
 
   static fs::path dir;
   static std::string key;
-  static bool have_data;
   static Result first, second;
   static std::map<std::string, std::pair<std::string, std::string>> expected;
   static std::set<std::string> broken;
@@ -146,7 +140,6 @@ class Bulk : public ::testing::Test {
 
 fs::path Bulk::dir;
 std::string Bulk::key;
-bool Bulk::have_data = false;
 Result Bulk::first, Bulk::second;
 std::map<std::string, std::pair<std::string, std::string>> Bulk::expected;
 std::set<std::string> Bulk::broken;
@@ -165,11 +158,9 @@ TEST_F(Bulk, BatchEmbedMarksEveryAssetAndReportsTheRest) {
   EXPECT_EQ(by_file["README.txt"]["status"], "copied");
   EXPECT_EQ(by_file["props/broken.obj"]["status"], "failed");
   EXPECT_EQ(by_file["props/broken.obj"]["error"]["kind"], "input");
-  if (have_data) {
-    EXPECT_EQ(by_file["chars/pawn.obj"]["message"], "0badf00d");
-    EXPECT_EQ(by_file["props/torus.obj"]["status"], "failed");
-    EXPECT_EQ(by_file["props/torus.obj"]["error"]["kind"], "capacity");
-  }
+  EXPECT_EQ(by_file["chars/pawn.obj"]["message"], "0badf00d");
+  EXPECT_EQ(by_file["props/torus.obj"]["status"], "failed");
+  EXPECT_EQ(by_file["props/torus.obj"]["error"]["kind"], "capacity");
   EXPECT_EQ(read_file(p("out/README.txt")), read_file(p("in/README.txt")));
   EXPECT_TRUE(fs::exists(p("out/props/vase.obj")));
   EXPECT_FALSE(fs::exists(p("out/props/vase.obj.cagemark.json")));  // registry only, no sidecar
@@ -177,7 +168,7 @@ TEST_F(Bulk, BatchEmbedMarksEveryAssetAndReportsTheRest) {
   // The second batch: same assets for dave, into the same registry.
   EXPECT_EQ(second.code, 3) << second.err;
   Registry reg(p("reg.db"), false);
-  const std::size_t marked = have_data ? 3 : 2;
+  const std::size_t marked = 3;
   ASSERT_EQ(reg.size(), 2 * marked);
   std::set<std::string> recipients;
   for (const RegistryEntry& e : reg.list()) recipients.insert(e.asset + ":" + e.recipient);
@@ -387,7 +378,6 @@ TEST_F(Bulk, ManyVariantsOfOneMeshAreToldApart) {
   // copy in the original vertex order is ranked by its affine-fit residual, the relabelled and
   // Draco copies by their radial profile; with a budget of 2 registrations the right variant and
   // recipient must still be named.
-  if (!have_data) GTEST_SKIP() << "needs " << kData << "/opensubdiv/catmark_single_crease.obj";
   const fs::path in = dir / "variants-in";
   const Cage base = read_asset(kData + "/opensubdiv/catmark_single_crease.obj")->meshes.at(0).cage;
   DetRng rng(41);
@@ -549,7 +539,7 @@ pid_t spawn(const std::string& exe, const std::vector<std::string>& args, const 
 
 TEST(BulkConcurrency, TwoEmbedProcessesIntoOneRegistryLoseNothing) {
   const std::string exe = std::string(CAGEMARK_BINARY_DIR) + "/tools/cagemark";
-  if (!fs::exists(exe)) GTEST_SKIP() << "the cagemark binary " << exe << " is not built";
+  ASSERT_TRUE(fs::exists(exe)) << "the cagemark binary " << exe << " is not built";
   const fs::path d = fs::temp_directory_path() / ("cagemark_bulk_concurrent_" + std::to_string(::getpid()));
   fs::remove_all(d);
   // Two trees of 6 assets each (the samples under other names, so every record differs).

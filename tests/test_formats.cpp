@@ -1,6 +1,6 @@
 // Tests of formats/: OBJ (OpenSubdiv tags), OFF and PLY readers, lossless rewrite, fresh
 // serialisation, hostile input and format detection. Data-dependent tests skip without
-// CAGEMARK_SHARED_DATA; the rest run on small inline files.
+// CAGEMARK_TEST_DATA; the rest run on small inline files.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -21,10 +21,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const fs::path kData = CAGEMARK_SHARED_DATA;
+const fs::path kData = CAGEMARK_TEST_DATA;
 
 #define REQUIRE_DATA() \
-  if (!fs::is_directory(kData)) GTEST_SKIP() << "shared test data not found at " << kData.string()
+  ASSERT_TRUE(fs::is_directory(kData)) << "test data missing: " << kData.string()
 
 // The message of the InputError that parsing throws ("" when it does not throw).
 template <typename F>
@@ -78,7 +78,7 @@ struct ShapeRow {
   int v, f, creases, corners;
 };
 
-// From /work/shared/data/README.md: V, F, creases, corners.
+// V, F, creases, corners as listed in the data set's README (tests/data/README.md).
 // clang-format off
 const std::map<std::string, ShapeRow> kShapes = {
     {"bilinear_cube", {8, 6, 0, 0}}, {"bilinear_nonquads1", {20, 11, 0, 0}},

@@ -32,7 +32,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const fs::path kData = CAGEMARK_SHARED_DATA;
+const fs::path kData = CAGEMARK_TEST_DATA;
 const std::string kBox = "draco-testdata/Box/glTF/Box.gltf", kBoxGlb = "draco-testdata/Box/glTF_Binary/Box.glb",
                   kBoxDraco = "draco-testdata/Box/glTF_Binary/Box_Draco.glb",
                   kBoxDraco2 = "gltf-transform/extensions/test/in/BoxDraco.gltf",
@@ -50,7 +50,7 @@ const std::string kBox = "draco-testdata/Box/glTF/Box.gltf", kBoxGlb = "draco-te
 std::string data(const std::string& rel) { return (kData / rel).string(); }
 
 #define NEED(rel) \
-  if (!fs::exists(kData / (rel))) GTEST_SKIP() << "shared test data not found: " << (kData / (rel)).string()
+  ASSERT_TRUE(fs::exists(kData / (rel))) << "test data missing: " << (kData / (rel)).string()
 
 std::string sample(const char* name) { return std::string(CAGEMARK_SOURCE_DIR) + "/samples/" + name; }
 

@@ -21,7 +21,7 @@ using namespace cagemark;
 namespace fs = std::filesystem;
 
 namespace {
-const std::string kData = CAGEMARK_SHARED_DATA;
+const std::string kData = CAGEMARK_TEST_DATA;
 }  // namespace
 
 // Variants of one base mesh (same topology, other shapes) share a tessellated suspect's
@@ -73,7 +73,7 @@ TEST(Identify, SynchronisedCageTransfersToSiblingVariants) {
 // missed them too).
 TEST(Identify, MovedDracoCopiesOfSymmetricCagesTryTheirTurns) {
   const std::string path = kData + "/opensubdiv/catmark_pawn.obj";
-  if (!fs::exists(path)) GTEST_SKIP() << "needs " << path << " (../shared/data)";
+  ASSERT_TRUE(fs::exists(path)) << "test data missing: " << path;
   const Cage cage = read_asset(path)->meshes.at(0).cage;
   const Prepared prep = prepare_cage(cage, WatermarkOptions{});
   Bits message(32, 0);

@@ -74,7 +74,7 @@ bool present(const fs::path& p) {
 }  // namespace
 
 TEST(KillEmbed, OutputIsAbsentOldOrCompleteNeverTruncated) {
-  if (!present(kCagemark)) GTEST_SKIP() << "needs the cagemark executable at " << kCagemark;
+  ASSERT_TRUE(present(kCagemark)) << "needs the cagemark executable at " << kCagemark;
   const fs::path dir = fs::temp_directory_path() / ("cagemark_kill_embed_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);

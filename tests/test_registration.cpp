@@ -61,11 +61,11 @@ Mesh read_obj(const std::string& path) {
 }
 
 bool shared_data_present() {
-  return std::filesystem::exists(std::string(CAGEMARK_SHARED_DATA) +
+  return std::filesystem::exists(std::string(CAGEMARK_TEST_DATA) +
                                  "/opensubdiv/catmark_bishop.obj");
 }
 Mesh shared_cage(const std::string& name) {
-  return read_obj(std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv/" + name);
+  return read_obj(std::string(CAGEMARK_TEST_DATA) + "/opensubdiv/" + name);
 }
 
 // A closed quad cage without symmetries: a 12 × 6 torus whose radii, height and proportions vary
@@ -518,7 +518,7 @@ TEST(AlignIcp, UnmovedPartialSuspect) {
 }
 
 TEST(AlignIcp, UndoesRandomSimilaritiesOfRealCages) {
-  if (!shared_data_present()) GTEST_SKIP() << "no shared data folder at " << CAGEMARK_SHARED_DATA;
+  ASSERT_TRUE(shared_data_present()) << "test data missing in " << CAGEMARK_TEST_DATA;
   // All three are (nearly) symmetric: the bishop and rook about their axis, the four icosahedra
   // under half turns; errors are measured modulo exact symmetries of each reference.
   std::uint64_t seed = 20;
@@ -639,7 +639,7 @@ TEST(MatchVertices, RecoversARelabellingOfAGeneratedCage) {
 }
 
 TEST(MatchVertices, RecoversRelabellingsOfRealCages) {
-  if (!shared_data_present()) GTEST_SKIP() << "no shared data folder at " << CAGEMARK_SHARED_DATA;
+  ASSERT_TRUE(shared_data_present()) << "test data missing in " << CAGEMARK_TEST_DATA;
   std::uint64_t seed = 60;
   for (const char* name : {"catmark_bishop.obj", "catmark_rook.obj", "loop_icos_semisharp.obj"}) {
     SCOPED_TRACE(name);
@@ -665,7 +665,7 @@ TEST(MatchVertices, AfterIcpOnAMovedSuspect) {
 }
 
 TEST(MatchVertices, EmptyForADifferentCage) {
-  if (!shared_data_present()) GTEST_SKIP() << "no shared data folder at " << CAGEMARK_SHARED_DATA;
+  ASSERT_TRUE(shared_data_present()) << "test data missing in " << CAGEMARK_TEST_DATA;
   const Mesh bishop = shared_cage("catmark_bishop.obj"), rook = shared_cage("catmark_rook.obj");
   EXPECT_TRUE(
       match_vertices(bishop.topology, bishop.positions, rook.topology, rook.positions).empty());
@@ -781,7 +781,7 @@ TEST(ComponentSymmetries, GridOfEqualCubesHasTheSquaresEightTurns) {
 // plane (their creases differ, their positions do not). Whole-cage symmetries: the identity and
 // the half turns about x, y and z, each swapping the icosahedra in pairs.
 TEST(ComponentSymmetries, FourEqualIcosahedraHaveTheThreeHalfTurns) {
-  if (!shared_data_present()) GTEST_SKIP() << "no shared data folder at " << CAGEMARK_SHARED_DATA;
+  ASSERT_TRUE(shared_data_present()) << "test data missing in " << CAGEMARK_TEST_DATA;
   const Mesh icos = shared_cage("loop_icos_semisharp.obj");
   const double side = size_of(icos.positions);
   const auto maps = component_symmetries(icos.topology, icos.positions, 0.05 * side, 8);

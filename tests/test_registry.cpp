@@ -27,7 +27,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::string kData = CAGEMARK_SHARED_DATA;
+const std::string kData = CAGEMARK_TEST_DATA;
 const std::string kSamples = std::string(CAGEMARK_SOURCE_DIR) + "/samples";
 
 /// Cages the signature tests run on: the two samples always, OpenSubdiv's when the data is there.
@@ -38,7 +38,7 @@ std::vector<std::string> signature_cages() {
                         "catmark_single_crease", "catmark_toroidal_tet", "catmark_cubes_semisharp",
                         "loop_triangle_edgecorner", "catmark_pole64", "catmark_xord_interior"}) {
     const std::string p = kData + "/opensubdiv/" + n + ".obj";
-    if (fs::exists(p)) v.push_back(p);
+    v.push_back(p);
   }
   return v;
 }
@@ -93,7 +93,6 @@ TEST(Signature, KnownValuesOfAUnitSphereApproximation) {
   // The limit surface of a subdivided cube is nearly a sphere: eigenvalue ratios near 1, the
   // radial kurtosis near 1 (all points at one radius), the dipole near 0.
   const Cage cube = load(kData + "/opensubdiv/catmark_cube.obj");
-  if (cube.num_vertices() == 0) GTEST_SKIP();
   RefinedPositions r = refine_positions(cube, {cube.positions}, 4, true);
   const SurfaceSignature s = surface_signature(r.topology, r.positions[0]);
   EXPECT_NEAR(s.f[0], 1.0, 1e-6);
@@ -103,7 +102,7 @@ TEST(Signature, KnownValuesOfAUnitSphereApproximation) {
 }
 
 TEST(Signature, AttackedCopiesStayInsideTheSearchBox) {
-  if (!fs::exists(kData)) GTEST_SKIP() << "shared data folder " << kData << " is absent";
+  ASSERT_TRUE(fs::exists(kData)) << "test data missing: " << kData;
   const SignatureTolerance tol;
   double worst = 0;
   std::string worst_what;
@@ -141,7 +140,7 @@ TEST(Signature, AttackedCopiesStayInsideTheSearchBox) {
 }
 
 TEST(Signature, DistinctCagesAreMostlyApart) {
-  if (!fs::exists(kData)) GTEST_SKIP() << "shared data folder " << kData << " is absent";
+  ASSERT_TRUE(fs::exists(kData)) << "test data missing: " << kData;
   const SignatureTolerance tol;
   std::vector<std::vector<LevelSignature>> refs;
   std::vector<std::string> names;

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "cli_run.h"
+#include "test_env.h"
 #include "core/file_io.h"
 #include "formats/asset.h"
 
@@ -140,7 +141,7 @@ TEST_F(Report, ReportHasPicturesAndColouredGltfCopies) {
 
 TEST_F(Report, ReportShowsItsPicturesInHeadlessChromium) {
   const std::string browser = chromium();
-  if (browser.empty()) GTEST_SKIP() << "chromium is not installed (optional: apt-get install chromium)";
+  CAGEMARK_NEEDS_TOOL(!browser.empty(), "chromium");
   const Result r = cli({"verify", p("sus"), "--registry", p("reg.db"), "--key-file", key, "--report", p("web/report.html")});
   ASSERT_EQ(r.code, 3) << r.err;
   std::size_t detected = 0;

@@ -320,8 +320,8 @@ TEST(Basis, DenseAndSparseAgreeOnFourEqualComponents) {
 }
 
 TEST(Basis, DenseAndSparseAgreeOnCatmarkTorus) {
-  const std::string path = std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv/catmark_torus.obj";
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << "shared test data not found: " << path;
+  const std::string path = std::string(CAGEMARK_TEST_DATA) + "/opensubdiv/catmark_torus.obj";
+  ASSERT_TRUE(std::filesystem::exists(path)) << "test data missing: " << path;
   TestCage c;
   ASSERT_TRUE(read_obj(path, c));
   ASSERT_EQ(c.t.num_vertices, 32u);

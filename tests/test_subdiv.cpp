@@ -462,8 +462,8 @@ TEST(Subdiv, Triangulated) {
 }
 
 TEST(Subdiv, RealCagesWithCreases) {
-  const std::filesystem::path dir = std::filesystem::path(CAGEMARK_SHARED_DATA) / "opensubdiv";
-  if (!std::filesystem::exists(dir)) GTEST_SKIP() << "shared data folder absent: " << dir;
+  const std::filesystem::path dir = std::filesystem::path(CAGEMARK_TEST_DATA) / "opensubdiv";
+  ASSERT_TRUE(std::filesystem::exists(dir)) << "test data missing: " << dir;
   struct Case {
     const char* file;
     std::size_t creases, corners;

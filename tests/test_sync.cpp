@@ -756,8 +756,8 @@ TEST(SyncVerify, MultiMeshSuspectTriesEveryMeshWithoutSynchronisationFirst) {
 }
 
 TEST(SyncVerify, RealCagesAfterTwoSubdivisionsAndTriangulation) {
-  const std::string dir = std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv";
-  if (!std::filesystem::exists(dir)) GTEST_SKIP() << "shared data folder " << dir << " is absent";
+  const std::string dir = std::string(CAGEMARK_TEST_DATA) + "/opensubdiv";
+  ASSERT_TRUE(std::filesystem::exists(dir)) << "test data missing: " << dir;
   for (const char* name : {"catmark_helmet", "catmark_rook"}) {
     const Cage c = read_cage(dir + "/" + name + ".obj").cage;
     const Marked m = mark(c, 6);
@@ -867,8 +867,8 @@ TEST(SyncVerify, SimplifiedSuspectOfACageWithAHiddenSurfaceSymmetry) {
 // 1-3 bits — while the key and message of scripts/sync_pose_sweep.sh give 32/32 in all 8
 // poses: the 3x margin depends on the mark.)
 TEST(SyncVerify, SimplifiedThenMovedHelmetInEightPoses) {
-  const std::string dir = std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv";
-  if (!std::filesystem::exists(dir)) GTEST_SKIP() << "shared data folder " << dir << " is absent";
+  const std::string dir = std::string(CAGEMARK_TEST_DATA) + "/opensubdiv";
+  ASSERT_TRUE(std::filesystem::exists(dir)) << "test data missing: " << dir;
   const Marked m = mark(read_cage(dir + "/catmark_helmet.obj").cage, 6);
   std::size_t full = 0, least = 32, ran = 0;
   std::string bits;
@@ -896,8 +896,8 @@ TEST(SyncVerify, SimplifiedThenMovedHelmetInEightPoses) {
 // and the judge took pose 4 (0.64) — only pose 0's trial fit pairs every vertex (judged 0.999),
 // which step 5b tries because the judge was unsure of the chosen fit (10/20 before).
 TEST(SyncVerify, CoarseSimplifiedLoopCageDecodesThroughItsVertexSubset) {
-  const std::string dir = std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv";
-  if (!std::filesystem::exists(dir)) GTEST_SKIP() << "shared data folder " << dir << " is absent";
+  const std::string dir = std::string(CAGEMARK_TEST_DATA) + "/opensubdiv";
+  ASSERT_TRUE(std::filesystem::exists(dir)) << "test data missing: " << dir;
   const Marked m = mark(read_cage(dir + "/loop_icos_semisharp.obj").cage, 9, 20);
   const Cage s = simplify_mesh(triangulate_mesh(subdivide_mesh(m.marked, 2)), 62);
   ASSERT_EQ(s.positions.rows(), 62);
@@ -928,8 +928,8 @@ TEST(SyncVerify, CoarseSimplifiedLoopCageDecodesThroughItsVertexSubset) {
 // step 5. Before (13 Dec, scripts/sync_pose_sweep.sh with another key): every bit in 3 of 8
 // poses at 1.3x.
 TEST(SyncVerify, SimplifiedThenMovedRookInEightPoses) {
-  const std::string dir = std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv";
-  if (!std::filesystem::exists(dir)) GTEST_SKIP() << "shared data folder " << dir << " is absent";
+  const std::string dir = std::string(CAGEMARK_TEST_DATA) + "/opensubdiv";
+  ASSERT_TRUE(std::filesystem::exists(dir)) << "test data missing: " << dir;
   const Marked m = mark(read_cage(dir + "/catmark_rook.obj").cage, 6);
   std::string bits;
   for (std::uint64_t seed = 41; seed < 49; ++seed) {
@@ -952,8 +952,8 @@ TEST(SyncVerify, SimplifiedThenMovedRookInEightPoses) {
 // the later solves fitted the mark away); before the turn sweep and judge, 3x had every bit in 5
 // of 8 poses, 1.3x in 4. The sanitizer build runs every 4th case.
 TEST(SyncVerify, SimplifiedThenMovedBishopInEightPoses) {
-  const std::string dir = std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv";
-  if (!std::filesystem::exists(dir)) GTEST_SKIP() << "shared data folder " << dir << " is absent";
+  const std::string dir = std::string(CAGEMARK_TEST_DATA) + "/opensubdiv";
+  ASSERT_TRUE(std::filesystem::exists(dir)) << "test data missing: " << dir;
   const Marked m = mark(read_cage(dir + "/catmark_bishop.obj").cage, 6);
   std::size_t index = 0;
   for (double factor : {3.0, 1.3}) {

@@ -29,6 +29,7 @@
 
 #include "attacks/attacks.h"
 #include "case_subset.h"
+#include "test_env.h"
 #include "cli.h"
 #include "core/file_io.h"
 #include "core/prf.h"
@@ -46,7 +47,7 @@ struct DoubleTraits : public OpenMesh::DefaultTraits {
 using PolyMesh = OpenMesh::PolyMesh_ArrayKernelT<DoubleTraits>;
 using TriMesh = OpenMesh::TriMesh_ArrayKernelT<DoubleTraits>;
 
-const std::string kData = std::string(CAGEMARK_SHARED_DATA) + "/opensubdiv";
+const std::string kData = std::string(CAGEMARK_TEST_DATA) + "/opensubdiv";
 const std::string kScript = std::string(CAGEMARK_SOURCE_DIR) + "/tests/independent_subdiv.py";
 
 int cli(std::vector<std::string> args, std::string* out_text = nullptr) {
@@ -119,7 +120,7 @@ void write_openmesh(const Mesh& m, const std::string& path) {
 class IndependentSync : public ::testing::Test {
  public:
   void SetUp() override {
-    if (!fs::exists(kData)) GTEST_SKIP() << "shared data folder " << kData << " is absent";
+    ASSERT_TRUE(fs::exists(kData)) << "test data missing: " << kData;
     dir = fs::temp_directory_path() /
           ("cagemark_syncind_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
            "_" + std::to_string(::getpid()));
@@ -399,7 +400,7 @@ TEST_F(IndependentSync, OtherSchemesOnTheTriangulatedCage) {
 // The plain-Python Catmull-Clark (creases honoured or ignored, refined or limit positions, its
 // own vertex order, shuffled, moved), exported as OBJ, PLY and GLB.
 TEST_F(IndependentSync, PythonCatmullClarkWithLimitPositions) {
-  if (!python()) GTEST_SKIP() << "python3 is not installed";
+  CAGEMARK_NEEDS_TOOL(python(), "python3");
   struct Case {
     const char* cage;
     int level;
@@ -434,7 +435,7 @@ TEST_F(IndependentSync, PythonCatmullClarkWithLimitPositions) {
 // the reweighted refits and the turned starts of the vertex match (the surface fit of the rook
 // depends on the registration's turn).
 TEST_F(IndependentSync, PythonRookOtherCases) {
-  if (!python()) GTEST_SKIP() << "python3 is not installed";
+  CAGEMARK_NEEDS_TOOL(python(), "python3");
   embed(kData + "/catmark_rook.obj", "rook");
   py(p("rook.marked.obj"), p("rook1.glb"), "--levels 1 --triangulate --shuffle 4 --similarity 54");
   expect_detected(p("rook1.glb"), "rook", 32, "rook, Python CC x1, triangulated, GLB");
@@ -448,7 +449,7 @@ TEST_F(IndependentSync, PythonRookOtherCases) {
 // 0.56) it decodes every bit: 32/32, as our own refinement + the same noise does through the
 // vertex fit in order (results/sync/experiments.csv).
 TEST_F(IndependentSync, PythonThreeLevelsPlusNoise) {
-  if (!python()) GTEST_SKIP() << "python3 is not installed";
+  CAGEMARK_NEEDS_TOOL(python(), "python3");
   embed(kData + "/catmark_helmet.obj", "helmet");
   py(p("helmet.marked.obj"), p("helmet_noise.obj"), "--levels 3 --limit --noise 0.004 --seed 9 --shuffle 1 --similarity 2");
   expect_detected(p("helmet_noise.obj"), "helmet", 32, "helmet, Python limit x3 + 0.4 % noise");

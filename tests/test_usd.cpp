@@ -25,10 +25,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const fs::path kUsd = fs::path(CAGEMARK_SHARED_DATA) / "usd";
+const fs::path kUsd = fs::path(CAGEMARK_TEST_DATA) / "usd";
 
 #define NEED_DATA()                                                                   \
-  if (!fs::is_directory(kUsd)) GTEST_SKIP() << "shared test data not found at " << kUsd.string()
+  ASSERT_TRUE(fs::is_directory(kUsd)) << "test data missing: " << kUsd.string()
 
 std::string data(const std::string& rel) { return (kUsd / rel).string(); }
 const char* kTags = "openusd/pxr/usdImaging/usdImagingGL/testenv/testUsdImagingGLBasicDrawing/subdivTags.usda";
