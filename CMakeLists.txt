@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.20)
-project(cagemark VERSION 0.1.0 LANGUAGES CXX)
+project(cagemark VERSION 0.2.0 LANGUAGES CXX)
+include(GNUInstallDirs)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -9,10 +10,17 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 set(CGAL_DO_NOT_WARN_ABOUT_CMAKE_BUILD_TYPE TRUE)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# Every static library also goes into the shared public library (src/api): position-independent
+# code throughout; no semantic interposition, so -fPIC keeps GCC's inlining of our functions.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-fno-semantic-interposition)
+endif()
 
 option(CAGEMARK_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(CAGEMARK_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(CAGEMARK_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(CAGEMARK_WERROR "Treat compiler warnings on cagemark's own targets as errors (CI)" OFF)
 
 if(CAGEMARK_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
@@ -39,12 +47,14 @@ set_target_properties(OpenSubdiv::osdCPU PROPERTIES IMPORTED_LOCATION "${OSD_CPU
 # Warnings on our own targets only.
 function(cagemark_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra
-                         $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)  # GCC-only flag (clang warns)
+                         $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>  # GCC-only flag (clang warns)
+                         $<$<BOOL:${CAGEMARK_WERROR}>:-Werror>)
 endfunction()
 
 add_subdirectory(src)
 add_subdirectory(formats)
 add_subdirectory(tools)
+include(cmake/install.cmake)
 
 if(CAGEMARK_BUILD_TESTS)
   enable_testing()

@@ -13,14 +13,14 @@ cagemark_bench(bench_spectral cagemark_spectral)
 cagemark_bench(bench_subdiv cagemark_subdiv cagemark_metrics)
 cagemark_bench(bench_watermark cagemark_watermark)
 
-# Empirical false-alarm rate of verify (issue 6; a measurement program, not a Google Benchmark
+# Empirical false-alarm rate of verify (a measurement program, not a Google Benchmark
 # one): `false_alarm [--trials N]` writes results/false_alarm/*.csv (docs/threat-model.md).
 add_executable(false_alarm false_alarm.cpp)
 target_link_libraries(false_alarm PRIVATE cagemark_pipeline cagemark_formats cagemark_attacks)
 target_compile_definitions(false_alarm PRIVATE CAGEMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 cagemark_warnings(false_alarm)
 
-# Bulk verify throughput against registries of 1k/10k/100k records (issue 5): one whole bulk run
+# Bulk verify throughput against registries of 1k/10k/100k records: one whole bulk run
 # per measurement, so a plain program rather than a Google Benchmark (scripts/bench_bulk.sh).
 add_executable(bench_bulk bench_bulk.cpp)
 target_link_libraries(bench_bulk PRIVATE cagemark_bulk cagemark_attacks TBB::tbb)

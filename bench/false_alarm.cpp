@@ -1,4 +1,4 @@
-// Empirical false-alarm rate of verification (issue 6): verify many cages that carry no mark of
+// Empirical false-alarm rate of verification: verify many cages that carry no mark of
 // the record's key against records, count how often `detected` comes out, and compare the
 // distribution of matched bits with the binomial model of watermark/detection.h (under no mark
 // of this key the k decoded bits are fair coin flips, matched ~ Binomial(k, 1/2)).

@@ -113,8 +113,15 @@ AssetFormat asset_format_from_path(const std::string& path, const std::string& p
     if (ext == ".drc")
       throw InputError("'" + path + "' is not a Draco file: it does not start with the magic 'DRACO'");
   }
-  return from_cage_format(format_from_path(path, prefix));
+  try {
+    return from_cage_format(format_from_path(path, prefix));
+  } catch (const UsageError&) {  // the cage formats' message would name only theirs
+    throw UsageError("cannot tell the format of '" + path + "': the extension '" + ext + "' is not one of " +
+                     asset_extensions() + " and the content starts with no known magic");
+  }
 }
+
+const char* asset_extensions() { return ".obj, .off, .ply, .gltf, .glb, .drc, .usda, .usd"; }
 
 std::unique_ptr<Asset> read_asset(const std::string& path) {
   std::string bytes = read_file(path, limits().max_file_bytes);
@@ -129,7 +136,7 @@ std::unique_ptr<Asset> read_asset(const std::string& path) {
   if (f == AssetFormat::Gltf || f == AssetFormat::Glb) return detail::read_gltf_asset(path, bytes);
   if (f == AssetFormat::Drc) return detail::read_drc_asset(path, bytes);
   throw InputError("'" + path + "' is " + asset_format_name(f) +
-                   ", which this build of cagemark cannot read yet (supported: .obj, .off, .ply)");
+                   ", which this build of cagemark cannot read (supported: " + asset_extensions() + ")");
 }
 
 std::vector<WrittenFile> serialize_asset(const std::vector<Cage>& cages, AssetFormat f,
@@ -145,7 +152,7 @@ std::vector<WrittenFile> serialize_asset(const std::vector<Cage>& cages, AssetFo
     return detail::serialize_gltf(cages, f == AssetFormat::Glb, output);
   if (f == AssetFormat::Drc) return {{output, detail::serialize_drc(cages)}};
   throw UsageError(std::string("writing ") + asset_format_name(f) +
-                   " is not supported by this build (supported: .obj, .off, .ply)");
+                   " is not supported by this build (supported: " + asset_extensions() + ")");
 }
 
 std::vector<WrittenFile> write_asset_as(const Asset& asset, const std::string& output,

@@ -20,6 +20,8 @@ const char* asset_format_name(AssetFormat f);
 /// Format from the path's extension, corrected by magic bytes at the start of `prefix`
 /// (UsageError listing the extensions when neither tells).
 AssetFormat asset_format_from_path(const std::string& path, const std::string& prefix);
+/// Every extension read_asset understands, for messages: ".obj, .off, .ply, .gltf, ...".
+const char* asset_extensions();
 /// True for OBJ/OFF/PLY (one cage per file).
 bool is_cage_format(AssetFormat f);
 

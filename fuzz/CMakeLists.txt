@@ -1,4 +1,4 @@
-# libFuzzer targets, one per reader (issue 6). Built with -DCAGEMARK_FUZZ=ON (hooked in from
+# libFuzzer targets, one per reader. Built with -DCAGEMARK_FUZZ=ON (hooked in from
 # tests/CMakeLists.txt), which needs clang and the sanitizer build:
 #   cmake -S . -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 #         -DCAGEMARK_SANITIZE=ON -DCAGEMARK_FUZZ=ON -DCAGEMARK_BUILD_BENCH=OFF

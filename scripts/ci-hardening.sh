@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# CI stage 2 (issue 6), run by .ci/run after scripts/test.sh: the sanitizer build and short fuzzing.
+# CI stage 3, run by .ci/run after scripts/test.sh and scripts/ci-checks.sh: the sanitizer build
+# and short fuzzing.
 #  1. installs clang and its libFuzzer/sanitizer runtimes (scripts/install-deps.sh --fuzz);
 #  2. builds the ASan + UBSan configuration (CAGEMARK_SANITIZE, clang, benches off) in $BUILD,
 #     with the libFuzzer targets (CAGEMARK_FUZZ) in the same build, so one build serves both;
@@ -9,9 +10,9 @@
 #     on any crash, sanitizer report, leak, timeout or out-of-memory.
 # -O2 with line tables only: symbolised stack traces (file:line) without full debug info. -O2,
 # not -O1: the suite under the sanitizers is dominated by the synchronisation tests (Eigen,
-# nanoflann and CGAL templates), which ran 1.2-2.6x faster at -O2 (measured 14 Dec: the turn
-# sweep test 9.0 -> 3.5 s, the hidden-symmetry test 73 -> 62 s, one core each), for a build a
-# few minutes longer; see docs/threat-model.md for the measured CI time.
+# nanoflann and CGAL templates), which ran 1.2-2.6x faster at -O2 than at -O1 (the turn sweep
+# test 9.0 -> 3.5 s, the hidden-symmetry test 73 -> 62 s, one core each), for a build a few
+# minutes longer.
 #
 # Usage: scripts/ci-hardening.sh   Environment: BUILD (default build-asan), FUZZ_SECONDS
 # (default 20), FUZZ_JOBS (default: the number of cores).

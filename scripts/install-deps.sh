@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages cagemark builds with.
-# Safe to run again: apt-get skips what is there. Needs root (or sudo). Usage: [--fuzz]
+# Safe to run again: apt-get skips what is there. Needs root (or sudo). Usage: [--fuzz] [--lint]
 set -euo pipefail
 PKGS=(cmake ninja-build g++ pkg-config
       libeigen3-dev libspectra-dev libosd-dev libopenmesh-dev libcgal-dev libnanoflann-dev
@@ -9,7 +9,14 @@ PKGS=(cmake ninja-build g++ pkg-config
       chromium)  # chromium: tests/test_report.cpp opens the bulk HTML report headless (no network)
 # --fuzz: also clang and its libFuzzer/sanitizer runtimes, for the sanitizer build and fuzz/
 # (scripts/fuzz.sh, CI); optional for everything else.
-if [ "${1:-}" = "--fuzz" ]; then PKGS+=(clang libclang-rt-14-dev); fi
+# --lint: clang-format and clang-tidy (scripts/format.sh, scripts/tidy.sh; CI).
+for a in "$@"; do
+  case $a in
+    --fuzz) PKGS+=(clang libclang-rt-14-dev) ;;
+    --lint) PKGS+=(clang-format clang-tidy) ;;
+    *) echo "install-deps: unknown option $a (--fuzz, --lint)" >&2; exit 2 ;;
+  esac
+done
 # Test-only tools: node/npm (glTF-Transform, gltfpack, the Khronos validator, installed by the
 # test scripts into the build tree) and python3 (tests/independent_subdiv.py). Debian's are taken
 # only where the machine has none of its own.

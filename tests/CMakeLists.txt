@@ -10,8 +10,8 @@ include(GoogleTest)
 # its own before the first run), so the long ones do not run alone at the end while the other
 # cores idle; a value is roughly the Release seconds of the executable's longest tests (all the
 # tests of one executable share it).
-# Under the sanitizers every test runs slower than in Release (the synchronisation tests 10-16x,
-# measured 14 Dec), so their time limit is 5x there, and the long robustness loops run every 4th
+# Under the sanitizers every test runs slower than in Release (the synchronisation tests 10-16x),
+# so their time limit is 5x there, and the long robustness loops run every 4th
 # case (tests/case_subset.h; independent_tools: CAGEMARK_TEST_CASE_STRIDE).
 if(CAGEMARK_SANITIZE)
   set(CAGEMARK_TEST_TIMEOUT 3000)
@@ -57,6 +57,7 @@ cagemark_test(test_watermark cagemark_watermark cagemark_attacks)
 cagemark_test(test_record cagemark_record)
 cagemark_test(test_pipeline cagemark_pipeline cagemark_formats)
 cagemark_test(test_cli cagemark_cli)
+cagemark_test(test_api cagemark::cagemark)  # the public API through libcagemark.so only
 cagemark_test(test_robustness COST 5 cagemark_robustness)
 cagemark_test(test_usd cagemark_formats cagemark_pipeline)
 # The Khronos glTF-Validator on every glTF the glTF tests write: each test_gltf test keeps what
@@ -78,12 +79,12 @@ if(TARGET test_gltf)
   set_tests_properties(gltf_validator PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS quick
     FIXTURES_REQUIRED gltf_outputs ENVIRONMENT CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator)
 endif()
-# Tools we did not write (issue 3): marked real assets re-compressed by glTF-Transform, gltfpack
+# Tools we did not write: marked real assets re-compressed by glTF-Transform, gltfpack
 # and Debian's draco_encoder/draco_decoder at 8-14 position bits, reordered, welded, deduplicated;
 # `cagemark verify` must get every bit back; glTF-Transform's reader checks that only marked
 # positions changed and seams stayed closed; the Khronos validator checks every glTF written.
 # scripts/independent_tools.sh installs the pinned npm tools into this build's indep-tools/ on
-# first use; skipped (77) without node/npm, draco_encoder or the shared data. Matrix:
+# first use; skipped (77) without node/npm or draco_encoder outside CI, failed in CI. Matrix:
 # tests/independent-tools/matrix.tsv.
 # In the sanitizer build every 4th verify runs (CAGEMARK_TEST_CASE_STRIDE; every tool and
 # refusal still runs): the test took 924 s there with all 125 verifies, 735 s with 37.
@@ -92,12 +93,15 @@ add_test(NAME independent_tools
                  ${CMAKE_CURRENT_BINARY_DIR}/independent-tools)
 set_tests_properties(independent_tools PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 3000 COST 400 LABELS full
   ENVIRONMENT "CAGEMARK_TEST_DATA=${PROJECT_SOURCE_DIR}/tests/data;CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator;CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TEST_CASE_STRIDE}")
+# docs/cli.md is generated from the tool's --help (scripts/cli_docs.sh): it must match the build.
+add_test(NAME cli_docs COMMAND ${PROJECT_SOURCE_DIR}/scripts/cli_docs.sh --check $<TARGET_FILE:cagemark>)
+set_tests_properties(cli_docs PROPERTIES LABELS quick)
 cagemark_test(test_sync COST 60 LABEL full cagemark_sync cagemark_pipeline cagemark_attacks)
 cagemark_test(test_vertex_subset cagemark_sync)
 # Independent subdividers (OpenMesh, tests/independent_subdiv.py) then `cagemark verify`.
 cagemark_test(test_sync_independent COST 100 LABEL full cagemark_cli cagemark_attacks cagemark_formats OpenMeshCore OpenMeshTools)
 
-# Hardening (issue 6): limits, the bad-input corpus, fuzz-finding replays, killed embeds, keys.
+# Hardening: limits, the bad-input corpus, fuzz-finding replays, killed embeds, keys.
 cagemark_test(test_limits cagemark_cli)
 cagemark_test(test_bad_corpus COST 10 cagemark_cli)
 cagemark_test(test_fuzz_replay cagemark_formats cagemark_record)

@@ -20,15 +20,7 @@ int run_bench_command(const BenchArgs& a, std::ostream& out, std::ostream& err) 
   cfg.jobs = a.jobs;
   cfg.bits = a.bits;
   cfg.alpha = a.alpha;
-  if (!a.attacks.empty()) {
-    std::vector<BenchAttack> keep;
-    for (const BenchAttack& at : default_attacks())
-      if (std::find(a.attacks.begin(), a.attacks.end(), at.name) != a.attacks.end())
-        keep.push_back(at);
-    if (keep.size() != a.attacks.size())
-      throw UsageError("--attacks takes a comma-separated subset of noise,noise-sym,scale,quantize");
-    cfg.attacks = keep;
-  }
+  if (!a.attacks.empty()) cfg.attacks = bench_attacks_named(a.attacks);
   std::error_code ec;
   std::filesystem::create_directories(a.out_dir, ec);
   if (ec) throw OutputError("cannot create folder '" + a.out_dir + "': " + ec.message());

@@ -6,7 +6,9 @@
 #include <string>
 #include <vector>
 
+#include "pipeline/attack.h"
 #include "pipeline/embed.h"
+#include "pipeline/refine.h"
 #include "pipeline/verify.h"
 
 namespace cagemark {
@@ -14,22 +16,7 @@ namespace cagemark {
 int cmd_embed(const EmbedOptions& o, bool json, std::ostream& out, std::ostream& err);
 int cmd_verify(const VerifyOptions& o, bool json, std::ostream& out, std::ostream& err);
 
-/// One attack of a chain, applied in command-line order.
-struct AttackStep {
-  enum Kind {
-    Noise, NoiseSym, Scale, Quantize, Similarity, Reorder, Draco,
-    // Connectivity attacks (attacks/tessellate.h): value = levels, fraction, vertices, iterations.
-    Subdivide, Triangulate, Simplify, SimplifyTo, Smooth, Remesh
-  } kind;
-  double value = 0;
-};
-struct AttackArgs {
-  std::string input, output;
-  std::vector<AttackStep> steps;
-  std::uint64_t seed = 1;
-  bool json = false;
-};
-int cmd_attack(const AttackArgs& a, std::ostream& out, std::ostream& err);
+int cmd_attack(const AttackOptions& o, bool json, std::ostream& out, std::ostream& err);
 
 int cmd_inspect(const std::string& path, bool json, std::ostream& out, std::ostream& err);
 int cmd_distortion(const std::string& a, const std::string& b, int level, bool json,
@@ -47,16 +34,7 @@ struct BenchDracoArgs {
 };
 int cmd_bench_draco(const BenchDracoArgs& a, std::ostream& out, std::ostream& err);
 
-/// `cagemark subdivide IN OUT --levels N [--limit] [--triangulate]`: every cage of the asset
-/// refined with its own scheme and tags (OpenSubdiv), written as a dense mesh without tags.
-struct SubdivideArgs {
-  std::string input, output;
-  int levels = 1;
-  bool limit = false;
-  bool triangulate = false;
-  bool json = false;
-};
-int cmd_subdivide(const SubdivideArgs& a, std::ostream& out, std::ostream& err);
+int cmd_subdivide(const SubdivideOptions& o, bool json, std::ostream& out, std::ostream& err);
 
 int cmd_convert(const std::string& in, const std::string& out_path, bool json, std::ostream& out,
                 std::ostream& err);

@@ -6,12 +6,10 @@
 #include <ostream>
 #include <string>
 
+#include "core/key_text.h"
 #include "core/prf.h"
 
 namespace cagemark {
-
-/// Minimum key length in bytes.
-constexpr std::size_t kMinKeyBytes = 16;
 
 /// Loads the key: the file's bytes with trailing newlines/whitespace removed, or the
 /// environment variable's value. Warns on `warn` when the key file is readable by group/others.

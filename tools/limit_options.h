@@ -1,9 +1,10 @@
 #pragma once
 /// \file limit_options.h
-/// The hostile-input limits (core/limits.h) as command-line flags, the same on every command:
+/// The hostile-input limits (core/limits.h) as command-line flags of the app (every command
+/// hands them up to it, so they are listed once, in `cagemark --help`):
 /// `--max-file-bytes N`, `--max-vertices N`, `--max-faces N`, `--max-face-indices N`,
 /// `--max-buffer-bytes N`, `--max-json-depth N`, `--max-meshes N`. A template over the CLI11 app
-/// type so that cli.cpp stays the only translation unit that includes CLI11.
+/// type so that this header needs no CLI11 include.
 #include <string>
 
 #include "core/limits.h"

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "attacks/attacks.h"
+#include "attacks/registry.h"
 #include "core/error.h"
 #include "formats/cage_io.h"
 #include "metrics/distortion.h"
@@ -35,12 +36,21 @@ std::vector<BenchVariant> default_variants() {
 }
 
 std::vector<BenchAttack> default_attacks() {
-  return {
-      {"noise", {0.005, 0.01, 0.015, 0.02, 0.025, 0.03}},
-      {"noise-sym", {0.0025, 0.005, 0.0075, 0.01, 0.0125, 0.015}},
-      {"scale", {0.05, 0.1, 0.15, 0.2, 0.25, 0.3}},
-      {"quantize", {10, 9, 8, 7, 6, 5, 4}},
-  };
+  std::vector<BenchAttack> v;
+  for (const AttackSpec* s : bench_attacks()) v.push_back({s->name, s->bench_strengths});
+  return v;
+}
+
+std::vector<BenchAttack> bench_attacks_named(const std::vector<std::string>& names) {
+  std::vector<BenchAttack> keep;
+  for (const BenchAttack& at : default_attacks())
+    if (std::find(names.begin(), names.end(), at.name) != names.end()) keep.push_back(at);
+  if (keep.size() != names.size()) {
+    std::string all;
+    for (const BenchAttack& at : default_attacks()) all += (all.empty() ? "" : ",") + at.name;
+    throw UsageError("--attacks takes a comma-separated subset of " + all);
+  }
+  return keep;
 }
 
 namespace {
@@ -57,12 +67,11 @@ std::uint64_t hash_string(const std::string& s) {
   return v;
 }
 
-Positions attack_positions(const BenchAttack& a, double strength, const Positions& p, DetRng& rng) {
-  if (a.name == "noise") return noise_paper(p, strength, rng);
-  if (a.name == "noise-sym") return noise_symmetric(p, strength, rng);
-  if (a.name == "scale") return scale_axes(p, strength, rng);
-  if (a.name == "quantize") return quantize(p, static_cast<int>(strength));
-  throw UsageError("unknown bench attack '" + a.name + "' (noise, noise-sym, scale, quantize)");
+Positions attacked_positions(const BenchAttack& a, double strength, const Positions& p, DetRng& rng) {
+  const AttackSpec* spec = find_attack(a.name);
+  if (!spec || spec->bench_strengths.empty())
+    throw UsageError("unknown bench attack '" + a.name + "'");
+  return attack_positions(spec->kind, strength, p, rng);
 }
 
 Positions fit(const Positions& suspect, const Positions& reference, Align align) {
@@ -162,7 +171,7 @@ BenchResult run_bench(const BenchConfig& cfg,
             for (auto& b : msg) b = static_cast<std::uint8_t>(rng.next_u64() & 1);
             Bytes key = rng.bytes(32);
             Positions marked = embed_positions(cage, prepared[vi], msg, key);
-            Positions attacked = attack_positions(attack, strength, marked, rng);
+            Positions attacked = attacked_positions(attack, strength, marked, rng);
             Positions aligned = fit(attacked, cage.positions, cfg.variants[vi].align);
             Extraction e = extract(prepared[vi].plan, analysis, aligned, key, msg);
             trials[vi][t] = {e.correlation, e.bit_error_rate, e.false_alarm_probability < 1e-6};

@@ -31,7 +31,11 @@ struct BenchAttack {
   std::string name;               ///< "noise", "noise-sym", "scale", "quantize"
   std::vector<double> strengths;  ///< E, E, S or bits
 };
+/// The robustness attacks of attacks/registry.h with their strengths.
 std::vector<BenchAttack> default_attacks();
+/// The default attacks named in `names`, in the default order (UsageError naming the choices
+/// when a name is not a bench attack).
+std::vector<BenchAttack> bench_attacks_named(const std::vector<std::string>& names);
 
 struct BenchConfig {
   std::vector<std::string> cage_paths;

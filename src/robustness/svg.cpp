@@ -6,6 +6,7 @@
 #include <map>
 #include <sstream>
 
+#include "attacks/registry.h"
 #include "robustness/bench.h"
 
 namespace cagemark {
@@ -23,11 +24,8 @@ std::string num(double v) {
 }
 
 std::string attack_label(const std::string& a) {
-  if (a == "noise") return "noise E (each coordinate + U[0,E] x bbox side)";
-  if (a == "noise-sym") return "symmetric noise E (U[-E,E] x bbox side)";
-  if (a == "scale") return "non-uniform scaling S (axes x U[1-S,1+S])";
-  if (a == "quantize") return "quantisation (bits per axis)";
-  return a;
+  const AttackSpec* spec = find_attack(a);
+  return spec && spec->plot_label ? spec->plot_label : a;
 }
 
 }  // namespace

@@ -25,6 +25,13 @@ std::size_t coefficients_needed(std::size_t bits, int rate_inverse, int constrai
          static_cast<std::size_t>(rate_inverse);
 }
 
+std::size_t max_payload_bits(std::size_t available, int rate_inverse, int constraint_length) {
+  const auto r = static_cast<std::size_t>(rate_inverse);
+  const auto tail = static_cast<std::size_t>(constraint_length - 1);
+  if (available / r <= tail) return 0;
+  return std::min<std::size_t>(64, available / r - tail);
+}
+
 namespace {
 
 ConvCode code_for(const WatermarkOptions& o, int rate_inverse) {

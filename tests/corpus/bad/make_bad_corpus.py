@@ -313,7 +313,7 @@ def record_files(cagemark):
     write("record_number_overflow.json", '{"format": "cagemark-record", "format_version": 1, "x": 1e999}')
 
 
-# ---- hostile files (issue 6, "files the team has not seen") --------------------------------
+# ---- hostile files, beyond the readers' own test inputs --------------------------------------
 def varint(n):
     out = b""
     while True:

@@ -1,0 +1,103 @@
+#include "pipeline/inspect.h"
+
+#include <algorithm>
+#include <memory>
+
+#include "formats/asset.h"
+#include "spectral/basis.h"
+#include "watermark/plan.h"
+
+namespace cagemark {
+
+namespace {
+
+constexpr std::size_t kSpectrumShown = 16;
+
+/// The lowest non-null eigenvalues and their amplitudes (Eq. 6) of the normalised cage.
+void add_spectrum(const Cage& c, CageInspection& r) {
+  const std::size_t show = std::min(r.coefficients, kSpectrumShown);
+  const SpectralBasis b = compute_basis(c.topology, show);
+  const Eigen::MatrixXd coef = coefficients(b, normalise(c.positions, normalisation_of(c.positions)));
+  for (std::size_t i = r.components; i < r.components + show && i < b.size(); ++i) {
+    r.eigenvalues.push_back(b.eigenvalues(static_cast<Eigen::Index>(i)));
+    r.amplitudes.push_back(coef.row(static_cast<Eigen::Index>(i)).norm());
+  }
+}
+
+void add_capacity(CageInspection& r) {
+  r.coefficients = r.vertices > r.components ? r.vertices - r.components : 0;
+  r.max_bits_rate_1_2 = max_payload_bits(r.coefficients, 2);
+  r.max_bits_rate_1_3 = max_payload_bits(r.coefficients, 3);
+  r.vertices_needed_32_bits_rate_1_2 = coefficients_needed(32, 2, 3) + r.components;
+  r.vertices_needed_32_bits_rate_1_3 = coefficients_needed(32, 3, 3) + r.components;
+}
+
+CageInspection inspect_cage(const AssetMesh& m) {
+  Cage c = m.cage;
+  resolve_default_scheme(c);  // what embed will use: an all-triangle cage without a scheme is Loop
+  CageInspection r;
+  r.name = c.name;
+  r.label = m.label;
+  r.where = m.where;
+  r.topology = describe(c.topology);
+  r.vertices = c.num_vertices();
+  r.faces = c.topology.num_faces();
+  r.edges = unique_edges(c.topology).size();
+  r.components = connected_components(c.topology);
+  for (auto s : c.topology.face_sizes) (s == 3 ? r.triangles : s == 4 ? r.quads : r.ngons)++;
+  r.scheme = c.tags.scheme;
+  r.scheme_given = c.tags.scheme_given;
+  r.boundary = c.tags.boundary;
+  r.creases = c.tags.creases.size();
+  r.corners = c.tags.corners.size();
+  r.holes = c.tags.holes.size();
+  r.bbox = bounding_box(c.positions);
+  add_capacity(r);
+  add_spectrum(c, r);
+  return r;
+}
+
+}  // namespace
+
+nlohmann::json CageInspection::to_json() const {
+  nlohmann::json j;
+  j["name"] = name;
+  j["label"] = label;
+  j["where"] = where;
+  j["vertices"] = vertices;
+  j["faces"] = faces;
+  j["face_types"] = {{"triangles", triangles}, {"quads", quads}, {"ngons", ngons}};
+  j["edges"] = edges;
+  j["components"] = components;
+  j["scheme"] = scheme_name(scheme);
+  j["scheme_given"] = scheme_given;
+  j["boundary_interpolation"] = boundary_name(boundary);
+  j["creases"] = creases;
+  j["corners"] = corners;
+  j["holes"] = holes;
+  j["bbox"] = {{"min", {bbox.min.x(), bbox.min.y(), bbox.min.z()}}, {"max", {bbox.max.x(), bbox.max.y(), bbox.max.z()}}};
+  j["spectrum"] = {{"eigenvalues", eigenvalues}, {"amplitudes", amplitudes}};
+  j["capacity"] = {{"coefficients", coefficients},
+                   {"max_bits_rate_1_2", max_bits_rate_1_2},
+                   {"max_bits_rate_1_3", max_bits_rate_1_3},
+                   {"vertices_needed_32_bits_rate_1_2", vertices_needed_32_bits_rate_1_2},
+                   {"vertices_needed_32_bits_rate_1_3", vertices_needed_32_bits_rate_1_3}};
+  return j;
+}
+
+nlohmann::json AssetInspection::to_json() const {
+  nlohmann::json j{{"path", path}, {"format", format}, {"cages", nlohmann::json::array()}};
+  for (const CageInspection& c : cages) j["cages"].push_back(c.to_json());
+  return j;
+}
+
+AssetInspection inspect_file(const std::string& path) {
+  const std::unique_ptr<Asset> asset = read_asset(path);
+  AssetInspection r;
+  r.path = path;
+  r.format = asset_format_name(asset->format);
+  for (const AssetMesh& m : asset->meshes) r.cages.push_back(inspect_cage(m));
+  return r;
+}
+
+}  // namespace cagemark
