@@ -202,7 +202,7 @@ int cmd_bench_draco(const BenchDracoArgs& a, std::ostream& out, std::ostream& er
   std::vector<std::pair<std::string, std::string>> cages;
   for (const DracoSweepSummary& m : r.summary)
     if (std::find(cages.begin(), cages.end(), std::make_pair(m.asset, m.cage)) == cages.end())
-      cages.push_back({m.asset, m.cage});
+      cages.emplace_back(m.asset, m.cage);
   for (const auto& [asset, cage] : cages) {
     std::string name = std::filesystem::path(asset).stem().string() + "_" + cage;
     for (char& c : name)
