@@ -22,9 +22,13 @@ list=()
 for f in $files; do grep -q "\"file\": \".*/$f\"" "$BUILD/compile_commands.json" && list+=("$f"); done
 if [ ${#list[@]} -eq 0 ]; then echo "tidy: no changed C++ source"; exit 0; fi
 echo "tidy: ${#list[@]} file(s)"
-# The database without GCC's precompiled-header flags (clang cannot read GCC's .gch).
+# The database without GCC-only flags: precompiled headers (clang cannot read GCC's .gch),
+# GCC-only warning options, and -Werror (compiler warnings are the build's business; tidy's own
+# checks are errors through .clang-tidy's WarningsAsErrors).
 db=$(mktemp -d)
 trap 'rm -rf "$db"' EXIT
-sed -E 's# -Winvalid-pch##g; s# -include [^ ]*cmake_pch\.hxx##g' "$BUILD/compile_commands.json" > "$db/compile_commands.json"
-printf '%s\n' "${list[@]}" | xargs -P "$(nproc)" -n 1 clang-tidy -p "$db" --quiet
+sed -E 's# -Winvalid-pch##g; s# -include [^ ]*cmake_pch\.hxx##g; s# -Werror( |")#\1#g; s# -Wno-maybe-uninitialized##g' \
+  "$BUILD/compile_commands.json" > "$db/compile_commands.json"
+printf '%s\n' "${list[@]}" | xargs -P "$(nproc)" -n 1 clang-tidy -p "$db" --quiet \
+  --extra-arg=-Wno-unknown-warning-option
 echo "tidy: clean"
