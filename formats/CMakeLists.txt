@@ -15,7 +15,7 @@ add_library(cagemark_formats STATIC
   ply/ply_reader.cpp
   ply/ply_writer.cpp)
 target_include_directories(cagemark_formats PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cagemark_formats PUBLIC cagemark_mesh nlohmann_json::nlohmann_json)
+target_link_libraries(cagemark_formats PUBLIC cagemark_mesh cagemark_json nlohmann_json::nlohmann_json)
 cagemark_warnings(cagemark_formats)
 
 # USD ASCII (.usda) layers: one cage per plain Mesh prim, points rewritten in place.

@@ -14,7 +14,8 @@ if(NOT CAGEMARK_SANITIZE)
 endif()
 
 # Coverage instrumentation for the code under test (libFuzzer's main comes with the targets).
-foreach(lib cagemark_core cagemark_mesh cagemark_formats cagemark_ecc cagemark_record)
+foreach(lib cagemark_core cagemark_json cagemark_mesh cagemark_formats cagemark_ecc cagemark_record
+            cagemark_registry cagemark_bulk)
   target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link)
 endforeach()
 
@@ -37,6 +38,9 @@ cagemark_fuzz(fuzz_drc cagemark_formats)
 cagemark_fuzz(fuzz_usda cagemark_formats)
 cagemark_fuzz(fuzz_record cagemark_record)
 cagemark_fuzz(fuzz_viterbi cagemark_ecc)
+cagemark_fuzz(fuzz_registry cagemark_registry)
+cagemark_fuzz(fuzz_walker cagemark_bulk)
 
 add_custom_target(cagemark_fuzz_all DEPENDS fuzz_obj fuzz_off fuzz_ply fuzz_gltf fuzz_glb fuzz_drc
-                                            fuzz_usda fuzz_record fuzz_viterbi)
+                                            fuzz_usda fuzz_record fuzz_viterbi fuzz_registry
+                                            fuzz_walker)

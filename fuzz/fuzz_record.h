@@ -2,7 +2,8 @@
 /// \file fuzz_record.h
 /// Body of the record target (fuzz_record.cpp; replayed by tests/test_fuzz_replay.cpp).
 // Reference records (record/record.h). Two paths per input:
-//  1. parse_record as verify calls it: JSON, depth limit, format/version checks, key id, MAC;
+//  1. parse_record as verify calls it: size, the bounded scan (syntax, depth, duplicate keys,
+//     canonical text), format/version checks, key id, MAC;
 //  2. the same JSON with a valid MAC put on it, so that the fuzzer also reaches the field-by-
 //     field decoding (record_from_json) that only authenticated records get to. An accepted
 //     record must survive serialize_record -> parse_record unchanged.
@@ -10,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "fuzz/fuzz_common.h"
+#include "json/bounded_json.h"
 #include "record/record.h"
 
 namespace cagemark::fuzz {
@@ -28,17 +30,17 @@ inline void fuzz_record(const std::uint8_t* data, std::size_t size) {
   const std::size_t depth = limits().max_json_depth;
   guarded([&] { (void)parse_record(text, fuzz_key(), depth); });
 
-  // Path 2: sign what the fuzzer wrote (objects within the depth limit only: dump() recurses,
-  // and parse_record refuses deeper documents before it gets to the MAC anyway).
-  std::size_t deepest = 0;
-  nlohmann::json j = nlohmann::json::parse(
-      text,
-      [&](int d, nlohmann::json::parse_event_t, nlohmann::json&) {
-        deepest = std::max(deepest, static_cast<std::size_t>(d));
-        return true;
-      },
-      /*allow_exceptions=*/false);
-  if (!j.is_object() || deepest > depth) return;
+  // Path 2: sign what the fuzzer wrote (documents the bounded scan accepts: within the depth
+  // limit, no duplicate keys). The scan's canonical text, which the MAC covers, must be exactly
+  // nlohmann's dump of the parsed document.
+  JsonScanOptions so;
+  so.max_depth = depth;
+  so.canonical = true;
+  const JsonScan scan = scan_json(text, so);
+  if (scan.refusal) return;
+  nlohmann::json j = nlohmann::json::parse(text);
+  require(scan.canonical == j.dump(), "the bounded scan's canonical text is the document's dump");
+  if (!j.is_object()) return;
   guarded([&] {
     j.erase("mac");
     j["key_id"] = key_id(fuzz_key());

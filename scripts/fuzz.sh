@@ -14,7 +14,8 @@ cd "$(dirname "$0")/.."
 SECONDS_PER_TARGET=${1:-30}
 shift || true
 BUILD=${BUILD:-build-fuzz}
-ALL=(fuzz_obj fuzz_off fuzz_ply fuzz_gltf fuzz_glb fuzz_drc fuzz_usda fuzz_record fuzz_viterbi)
+ALL=(fuzz_obj fuzz_off fuzz_ply fuzz_gltf fuzz_glb fuzz_drc fuzz_usda fuzz_record fuzz_viterbi
+     fuzz_registry fuzz_walker)
 TARGETS=("$@")
 [ ${#TARGETS[@]} -gt 0 ] || TARGETS=("${ALL[@]}")
 
@@ -40,6 +41,7 @@ dict_of() {
     fuzz_glb) echo fuzz/dict/glb.dict ;;
     fuzz_drc) echo fuzz/dict/drc.dict ;;
     fuzz_usda) echo fuzz/dict/usda.dict ;;
+    fuzz_registry) echo fuzz/dict/sqlite.dict ;;
     *) echo "" ;;
   esac
 }
@@ -50,8 +52,12 @@ run_one() {
   dict=$(dict_of "$t")
   # -timeout: one input may take 30 s at most (a hang is a finding; ASan runs are slow);
   # -rss_limit_mb / -malloc_limit_mb: a decompression bomb or a trusted declared size is one.
+  # Registries: an SQLite file of one small record is ~100 KB (4 KiB pages, one per table and
+  # index), so that target takes longer inputs.
+  local max_len=65536
+  [ "$t" = fuzz_registry ] && max_len=262144
   "$BUILD/fuzz/$t" -max_total_time="$SECONDS_PER_TARGET" -timeout=30 -rss_limit_mb=2048 \
-    -malloc_limit_mb=1024 -max_len=65536 -print_final_stats=1 ${dict:+-dict=$dict} \
+    -malloc_limit_mb=1024 -max_len="$max_len" -print_final_stats=1 ${dict:+-dict=$dict} \
     -artifact_prefix="$art/" "$work" "$BUILD/fuzz-seeds/$t" >"$BUILD/fuzz-$t.log" 2>&1
 }
 

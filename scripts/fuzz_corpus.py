@@ -6,7 +6,9 @@ bad-input corpus tests/corpus/bad/ and the fuzz regressions tests/corpus/fuzz/<t
 extension; files over --max-bytes are left out (large seeds slow every mutation down). The
 Viterbi target gets seeds generated here (valid codes with clean and noisy words, and invalid
 codes); the record target gets records written by `cagemark embed` when --cagemark is given
-(with the fuzz key of fuzz/fuzz_record.cpp, so that their MACs verify).
+(with the fuzz key of fuzz/fuzz_record.cpp, so that their MACs verify), and so does the registry
+target (a registry of those records); the walker target gets tree-building programs
+(fuzz/fuzz_walker.h) using every operation.
 
 Usage: scripts/fuzz_corpus.py OUT [--data DIR] [--cagemark PATH] [--max-bytes N]
 Deterministic: the same inputs give the same seeds.
@@ -36,6 +38,8 @@ TARGETS = {
     "fuzz_usda": [".usda", ".usd"],
     "fuzz_record": [".json"],
     "fuzz_viterbi": [".viterbi"],
+    "fuzz_registry": [".db"],
+    "fuzz_walker": [".walker"],
 }
 
 # Must match fuzz/fuzz_record.cpp.
@@ -143,6 +147,36 @@ def record_seeds(out_dir, cagemark):
             add_seed(out_dir, path=out + ".cagemark.json")
 
 
+def registry_seeds(out_dir, cagemark):
+    """A registry holding one record, written by `cagemark embed --registry` with the fuzz key."""
+    src = os.path.join(ROOT, "samples", "blob.obj")
+    with tempfile.TemporaryDirectory() as tmp:
+        key = os.path.join(tmp, "key")
+        with open(key, "wb") as f:
+            f.write(FUZZ_KEY)
+        os.chmod(key, 0o600)
+        reg = os.path.join(tmp, "reg.db")
+        r = subprocess.run([cagemark, "embed", src, os.path.join(tmp, "m.obj"), "-m", "hex:c0ffee42",
+                            "--registry", reg, "--key-file", key, "--no-distortion", "--no-self-check"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        if r.returncode != 0:
+            sys.stderr.write("fuzz_corpus: registry embed failed: %s\n" % r.stderr.decode())
+            return
+        add_seed(out_dir, path=reg)
+
+
+def walker_seeds(out_dir):
+    """Programs of 3-byte operations (fuzz/fuzz_walker.h): each operation alone on a few names,
+    then mixes; the first byte selects --copy-links (bit 0) and a key inside the tree (bit 1)."""
+    for flags in range(4):
+        for op in range(11):
+            add_seed(out_dir, data=bytes([flags, 0, 0, 0, 0, 1, 0, op, 2, 1, op, 7, 0, 0, 5, 9]))
+    mix = [0, 0, 1, 0, 6, 0, 2, 7, 0, 3, 8, 0, 4, 9, 1, 5, 10, 1, 6, 11, 0, 7, 12, 0,
+           8, 13, 1, 9, 14, 0, 10, 0, 0, 2, 15, 6]
+    for flags in range(4):
+        add_seed(out_dir, data=bytes([flags] + mix))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("out")
@@ -182,6 +216,10 @@ def main():
             viterbi_seeds(d)
         if target == "fuzz_record" and a.cagemark:
             record_seeds(d, a.cagemark)
+        if target == "fuzz_registry" and a.cagemark:
+            registry_seeds(d, a.cagemark)
+        if target == "fuzz_walker":
+            walker_seeds(d)
         counts[target] = len(os.listdir(d))
     for t, n in counts.items():
         print("%-13s %4d seeds" % (t, n))

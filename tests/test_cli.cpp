@@ -88,10 +88,10 @@ TEST_F(Cli, EmbedVerifyAndAttacks) {
   Result vq = cli({"verify", p("q.ply"), "--record", rec, "--key-file", key, "--json"});
   EXPECT_EQ(vq.code, 0) << vq.out;
 
-  // Another key: not detected (exit 1) with the reason; a tampered record is refused (exit 4).
+  // Another key, and a tampered record: both refused (exit 4), the first naming the key ids.
   Result wk = cli({"verify", p("m.obj"), "--record", rec, "--key-file", other_key, "--json"});
-  EXPECT_EQ(wk.code, 1);
-  EXPECT_NE(json_of(wk)["reason"].get<std::string>().find("another key"), std::string::npos);
+  EXPECT_EQ(wk.code, 4);
+  EXPECT_NE(wk.err.find("not made with this key, or tampered"), std::string::npos) << wk.err;
   std::string text = read_file(rec);
   std::size_t pos = text.find("c0ffee42");
   ASSERT_NE(pos, std::string::npos);

@@ -15,7 +15,9 @@
 #include "fuzz/fuzz_asset.h"
 #include "fuzz/fuzz_cage.h"
 #include "fuzz/fuzz_record.h"
+#include "fuzz/fuzz_registry.h"
 #include "fuzz/fuzz_viterbi.h"
+#include "fuzz/fuzz_walker.h"
 
 using namespace cagemark;
 namespace fs = std::filesystem;
@@ -52,7 +54,9 @@ const std::map<std::string, Body>& bodies() {
                                                 {"fuzz_drc", drc},
                                                 {"fuzz_usda", usda},
                                                 {"fuzz_record", fuzz::fuzz_record},
-                                                {"fuzz_viterbi", fuzz::fuzz_viterbi}};
+                                                {"fuzz_viterbi", fuzz::fuzz_viterbi},
+                                                {"fuzz_registry", fuzz::fuzz_registry},
+                                                {"fuzz_walker", fuzz::fuzz_walker}};
   return m;
 }
 

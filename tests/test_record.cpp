@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "core/limits.h"
 #include "record/record.h"
 #include "watermark/mark.h"
 
@@ -110,7 +111,8 @@ TEST(Record, TamperingIsRefused) {
   t.replace(pos, 8, "c0ffee43");
   EXPECT_NE(refusal(t, kKey).find("MAC does not match"), std::string::npos);
   // Another key.
-  EXPECT_NE(refusal(text, Bytes(20, 0x33)).find("made with another key"), std::string::npos);
+  EXPECT_NE(refusal(text, Bytes(20, 0x33)).find("record refused: not made with this key, or tampered"),
+            std::string::npos);
   // MAC removed.
   nlohmann::json j = nlohmann::json::parse(text);
   j.erase("mac");
@@ -130,4 +132,61 @@ TEST(Record, KeyIdIsStableAndPublic) {
   EXPECT_EQ(key_id(kKey), key_id(Bytes(20, 0x5a)));
   EXPECT_NE(key_id(kKey), key_id(Bytes(20, 0x5b)));
   EXPECT_EQ(key_id(kKey).size(), 16u);
+}
+
+TEST(Record, DuplicateKeysAreRefusedEvenWhenTheMacWouldMatch) {
+  // A second "message_hex" after a genuine one: nlohmann keeps the last, a person or another
+  // parser may read the first. Refused before the MAC, wherever the duplicate is.
+  const std::string text = serialize_record(make_record(), kKey);
+  std::string t = text;
+  const std::size_t pos = t.find("\"message_hex\"");
+  t.insert(pos, "\"message_hex\": \"00000000\",\n");
+  const std::string why = refusal(t, kKey);
+  EXPECT_NE(why.find("names the key \"message_hex\" twice in one object (at /cages/0)"), std::string::npos) << why;
+  // At the root, in key order.
+  t = text;
+  t.insert(t.rfind('}'), ",\"tool\": {}");
+  EXPECT_NE(refusal(t, kKey).find("names the key \"tool\" twice"), std::string::npos);
+}
+
+TEST(Record, ReorderedKeysAreNotAnEdit) {
+  // Keys in another order (as an editor or another JSON library may write them) give the same
+  // canonical text, so the MAC still holds; the record reads back the same.
+  const std::string text = serialize_record(make_record(), kKey);
+  const nlohmann::json j = nlohmann::json::parse(text);
+  nlohmann::ordered_json reversed;
+  std::vector<std::string> keys;
+  for (const auto& [k, v] : j.items()) keys.push_back(k);
+  for (auto it = keys.rbegin(); it != keys.rend(); ++it) reversed[*it] = j[*it];
+  const std::string t = reversed.dump(2);
+  ASSERT_NE(t.find("\"tool\""), std::string::npos);
+  ASSERT_LT(t.find("\"tool\""), t.find("\"asset\""));  // really out of order
+  EXPECT_EQ(refusal(t, kKey), "");
+  EXPECT_EQ(record_to_json(parse_record(t, kKey)), record_to_json(parse_record(text, kKey)));
+}
+
+TEST(Record, OversizedRecordsAreRefusedBeforeParsing) {
+  Limits l;
+  l.max_record_bytes = 1000;
+  const ScopedLimits scoped(l);
+  const std::string why = refusal(std::string(1001, ' '), kKey);
+  EXPECT_NE(why.find("over the limit of 1000 (raise it with --max-record-bytes)"), std::string::npos) << why;
+}
+
+TEST(Record, HostileRecordsAreRefusedByTheMacBeforeAnyDocumentIsBuilt) {
+  // The shapes of the issue, smaller than the size limit: 400,000 empty objects in a record
+  // that names our key id (1.2 MB), and a forged record with 2,000,000 numbers. Both must be
+  // refused by the MAC (their sizes and timings are measured in results/hardening/).
+  std::string empties = "{\"format\": \"cagemark-record\", \"format_version\": 1, \"key_id\": \"" +
+                        key_id(kKey) + "\", \"cages\": [";
+  for (int i = 0; i < 400'000; ++i) empties += i ? ",{}" : "{}";
+  empties += "], \"mac\": {\"algorithm\": \"HMAC-SHA256\", \"value\": \"00\"}}";
+  EXPECT_GT(empties.size(), 1'200'000u);
+  EXPECT_NE(refusal(empties, kKey).find("record MAC does not match"), std::string::npos);
+  nlohmann::json j = nlohmann::json::parse(serialize_record(make_record(), kKey));
+  std::string forged = j.dump();
+  std::string numbers = ",\"pad\":[0";
+  for (int i = 1; i < 2'000'000; ++i) numbers += ",0";
+  forged.insert(forged.rfind('}'), numbers + "]");
+  EXPECT_NE(refusal(forged, kKey).find("record MAC does not match"), std::string::npos);
 }

@@ -1,5 +1,5 @@
 // Security of the key and the records, through the CLI in-process: the key never shows up in
-// any output, record or message; a record of another key is "not detected" with the reason;
+// any output, record or message; a record of another key is refused (exit 4), as a tampered one;
 // every edit or forgery of a record is refused (exit 4); reformatting it is not an edit.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
@@ -121,14 +121,12 @@ TEST_F(Security, KeyNeverInOutputsRecordsOrMessages) {
   EXPECT_EQ(r["key_id"].get<std::string>().size(), 16u);
 }
 
-TEST_F(Security, ARecordOfAnotherKeyIsNotDetectedWithTheReason) {
+TEST_F(Security, ARecordOfAnotherKeyIsRefusedWithExit4) {
+  // One rule with an edited key id (tests/test_hardening.cpp): the two cannot be told apart.
   const std::string rec = embed();
   Result v = verify(rec, other);
-  EXPECT_EQ(v.code, 1) << v.err;
-  const nlohmann::json j = nlohmann::json::parse(v.out);
-  EXPECT_FALSE(j["detected"].get<bool>());
-  EXPECT_TRUE(contains(j["reason"].get<std::string>(), "record was made with another key"))
-      << j.dump();
+  EXPECT_EQ(v.code, 4) << v.err;
+  EXPECT_TRUE(contains(v.err, "record refused: not made with this key, or tampered")) << v.err;
   // With its own key the same record verifies.
   EXPECT_EQ(verify(rec, key).code, 0);
 }

@@ -16,6 +16,7 @@ namespace cagemark {
 struct BulkEmbedArgs {
   std::string registry, files_from, messages_csv, recipient;
   bool fail_on_marked = false, sidecars = false, no_mark_check = false, no_copy = false;
+  bool copy_links = false;
   bool jsonl = false;
   int jobs = 0;
 };

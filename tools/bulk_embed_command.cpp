@@ -71,11 +71,14 @@ int cmd_embed_bulk(const BulkEmbedArgs& a, const EmbedOptions& eo, const std::st
   o.embed = eo;
   o.message = message;
   o.recipient = a.recipient;
+  protect_file(a.messages_csv, kInputRole);
+  protect_file(a.files_from, kInputRole);
   if (!a.messages_csv.empty()) o.messages = parse_messages_csv(read_file(a.messages_csv));
   if (!a.files_from.empty()) o.files_from = read_path_list(a.files_from, std::cin);
   o.fail_on_marked = a.fail_on_marked;
   o.check_marks = !a.no_mark_check;
   o.copy_other = !a.no_copy;
+  o.copy_links = a.copy_links;
   o.jobs = a.jobs;
   ProgressBar bar(err, "embed");
   const BatchEmbedResult r = run_batch_embed(o, [&](std::size_t done, std::size_t total) { bar.update(done, total); });

@@ -78,6 +78,11 @@ int cmd_verify_bulk(const BulkVerifyArgs& a, const VerifyOptions& vo, bool json,
   o.identify.exhaustive = a.exhaustive;
   o.jobs = a.jobs;
   if (!a.report.empty()) o.evidence_dir = report_files_dir(a.report);
+  // The report may not replace the key or an input: refused now, not after all the work.
+  for (const std::string& p : o.suspects) protect_file(p, kInputRole);
+  for (const std::string& p : o.records) protect_file(p, kInputRole);
+  protect_file(o.registry, kInputRole);
+  if (!a.report.empty()) check_output_path(a.report);
 
   std::vector<SuspectResult> rows;
   const bool keep = json || !a.report.empty();

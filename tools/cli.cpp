@@ -6,6 +6,7 @@
 
 #include "commands.h"
 #include "core/error.h"
+#include "core/file_io.h"
 #include "core/version.h"
 #include "key.h"
 #include "limit_options.h"
@@ -17,9 +18,12 @@ namespace cagemark {
 namespace {
 
 const char* kExitCodes =
-    "Exit codes: 0 success (verify: mark detected), 1 verify: no mark detected, 2 usage error,\n"
-    "3 bad input file or cage, 4 bad/tampered/foreign record, 5 cage too small for the payload,\n"
-    "6 output could not be written, 7 internal error.";
+    "Exit codes: 0 success (verify: mark detected), 1 verify: no mark detected, 2 usage error\n"
+    "(also: an output that is the key file or an input), 3 bad input file or cage, 4 record\n"
+    "refused: not made with this key, or tampered (also: malformed, of a newer version),\n"
+    "5 cage too small for the payload, 6 output could not be written, 7 internal error.\n"
+    "Records (and new registries) are written 0600 (owner only; the umask may narrow it), other\n"
+    "outputs 0666 minus the umask.";
 
 const char* kKeyHelp =
     "File holding the secret key (>= 16 bytes; trailing newline ignored). Without it the key is "
@@ -102,7 +106,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   embed->add_option("--rate", e_rate, "Code rate 1/2 or 1/3; auto = 1/3 when the cage has room, else 1/2")->default_val("auto");
   embed->add_option("--generators", e_generators, "Octal generator polynomials, comma-separated (default 7,5 at rate 1/2, 5,7,7 at 1/3; e.g. 171,133 with -K 7)");
   embed->add_option("--constraint-length,-K", eo.watermark.constraint_length, "Constraint length K (default 3, as the paper)")->default_val(0);
-  embed->add_option("--record,-r", eo.record, "Reference record path (default OUTPUT.cagemark.json)");
+  embed->add_option("--record,-r", eo.record, "Reference record path (default OUTPUT.cagemark.json); written 0600: it holds the unmarked cage");
   embed->add_option("--scheme", e_scheme, "Override the subdivision scheme: catmull-clark, loop or bilinear (default: from the file; else loop for all-triangle cages, catmull-clark otherwise)");
   embed->add_option("--solver", e_solver, "Eigensolver: auto (dense up to 1500 vertices, else partial shift-invert), dense or sparse")->default_val("auto");
   embed->add_flag("--paper", e_paper, "Run the paper's scheme exactly: no spreading over spare coefficients, no message scrambling, Eq. 19's plain mean");
@@ -125,6 +129,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   embed->add_flag("--sidecars", eb.sidecars, "Folder batch: also keep OUTPUT.cagemark.json next to each marked asset");
   embed->add_flag("--no-mark-check", eb.no_mark_check, "Folder batch: detect already-marked inputs by hash only (skip verifying them against the registry)");
   embed->add_flag("--no-copy", eb.no_copy, "Folder batch: do not copy files that are not assets (textures, buffers) to OUTPUT");
+  embed->add_flag("--copy-links", eb.copy_links, "Folder batch: a symbolic link to a file inside INPUT is marked or copied as the file it points to (default: skipped and reported; links leaving INPUT are always refused, the key file is never copied)");
   embed->add_flag("--jsonl", eb.jsonl, "Folder batch: one JSON line per file");
   embed->add_option("--jobs,-j", eb.jobs, "Folder batch: worker threads (0 = all cores)")->default_val(0);
 
@@ -279,6 +284,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
 
   try {
     const ScopedLimits scoped_limits(lim);
+    const FileProtection protection;  // the key file and the inputs: never an output
     if (*embed) {
       eo.watermark.rate_inverse = parse_rate(e_rate);
       if (!e_generators.empty()) eo.watermark.generators = parse_generators(e_generators);

@@ -66,6 +66,8 @@ int cmd_embed(const EmbedOptions& o, bool json, std::ostream& out, std::ostream&
 }
 
 int cmd_verify(const VerifyOptions& o, bool json, std::ostream& out, std::ostream&) {
+  protect_file(o.suspect, kInputRole);
+  protect_file(o.record, kInputRole);
   VerifyReport r = verify_file(o);
   if (json) {
     out << r.to_json().dump(2) << "\n";
@@ -108,6 +110,7 @@ void write_files(const std::vector<WrittenFile>& files) {
 }  // namespace
 
 int cmd_attack(const AttackArgs& a, std::ostream& out, std::ostream&) {
+  protect_file(a.input, kInputRole);
   if (a.steps.empty())
     throw UsageError("attack needs at least one of --noise, --noise-sym, --scale, --quantize, "
                      "--similarity, --reorder, --draco, --subdivide, --triangulate, --simplify, "
@@ -231,6 +234,7 @@ int cmd_attack(const AttackArgs& a, std::ostream& out, std::ostream&) {
 }
 
 int cmd_subdivide(const SubdivideArgs& a, std::ostream& out, std::ostream&) {
+  protect_file(a.input, kInputRole);
   if (same_file(a.input, a.output))
     throw UsageError("output '" + a.output + "' is the input file; cagemark never overwrites its input");
   const AssetFormat f = asset_format_from_path(a.output, "");
@@ -363,6 +367,7 @@ int cmd_distortion(const std::string& a, const std::string& b, int level, bool j
 
 int cmd_convert(const std::string& in, const std::string& out_path, bool json, std::ostream& out,
                 std::ostream& err) {
+  protect_file(in, kInputRole);
   if (same_file(in, out_path))
     throw UsageError("output '" + out_path + "' is the input file; cagemark never overwrites its input");
   const AssetFormat f = asset_format_from_path(out_path, "");
@@ -387,6 +392,7 @@ int cmd_convert(const std::string& in, const std::string& out_path, bool json, s
 }
 
 int cmd_bench_draco(const BenchDracoArgs& a, std::ostream& out, std::ostream& err) {
+  for (const std::string& asset : a.assets) protect_file(asset, kInputRole);
   DracoSweepConfig cfg;
   cfg.assets = a.assets;
   cfg.trials = a.trials;

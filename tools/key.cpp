@@ -25,6 +25,7 @@ Bytes load_key(const std::string& key_file, std::ostream& warn) {
       throw UsageError("cannot read key file '" + key_file + "' (at most 64 KiB)");
     }
     origin = "key file '" + key_file + "'";
+    protect_file(key_file, kKeyFileRole);  // no output may replace it (core/file_io.h)
   } else if (const char* env = std::getenv("CAGEMARK_KEY"); env && *env) {
     text = env;
     origin = "CAGEMARK_KEY";

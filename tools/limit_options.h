@@ -2,7 +2,8 @@
 /// \file limit_options.h
 /// The hostile-input limits (core/limits.h) as command-line flags, the same on every command:
 /// `--max-file-bytes N`, `--max-vertices N`, `--max-faces N`, `--max-face-indices N`,
-/// `--max-buffer-bytes N`, `--max-json-depth N`, `--max-meshes N`. A template over the CLI11 app
+/// `--max-buffer-bytes N`, `--max-json-depth N`, `--max-meshes N`, `--max-record-bytes N`,
+/// `--max-json-values N`. A template over the CLI11 app
 /// type so that cli.cpp stays the only translation unit that includes CLI11.
 #include <string>
 
@@ -30,6 +31,10 @@ void add_limit_options(App& app, Limits& l) {
       "Largest decoded buffer (glTF buffer or accessor data, Draco output), bytes");
   add("--max-json-depth", l.max_json_depth, "Deepest JSON nesting (glTF, records)");
   add("--max-meshes", l.max_meshes, "Most meshes (cages) in one asset");
+  add("--max-record-bytes", l.max_record_bytes,
+      "Largest reference record (file or registry entry), bytes; checked before it is parsed");
+  add("--max-json-values", l.max_json_values,
+      "Most values (numbers, strings, arrays, objects) in one glTF JSON document");
 }
 
 }  // namespace cagemark

@@ -8,6 +8,7 @@
 
 #include "bulk_commands.h"
 #include "core/file_io.h"
+#include "core/limits.h"
 #include "pipeline/verify.h"
 #include "registry/registry.h"
 
@@ -67,6 +68,7 @@ int cmd_registry_list(const std::string& path, bool json, std::ostream& out, std
 }
 
 int cmd_registry_export(const std::string& path, const std::string& dir, std::ostream& out, std::ostream&) {
+  protect_file(path, kInputRole);
   Registry reg(existing(path), false);
   std::error_code ec;
   fs::create_directories(dir, ec);
@@ -75,7 +77,7 @@ int cmd_registry_export(const std::string& path, const std::string& dir, std::os
   const std::vector<RegistryEntry> all = reg.list();
   for (const RegistryEntry& e : all) {
     const std::string name = file_name_of(e);
-    write_file_atomic((fs::path(dir) / name).string(), reg.record_text(e.id));
+    write_file_atomic((fs::path(dir) / name).string(), reg.record_text(e.id), FileAccess::Private);
     nlohmann::json line = entry_json(e);
     line["file"] = name;
     index += line.dump() + "\n";
@@ -88,6 +90,7 @@ int cmd_registry_export(const std::string& path, const std::string& dir, std::os
 
 int cmd_registry_import(const std::string& path, const std::vector<std::string>& files,
                         const Bytes& key, bool json, std::ostream& out, std::ostream& err) {
+  for (const std::string& f : files) protect_file(f, kInputRole);
   Registry reg(path, true);
   // Asset names and recipients from the export index of each folder, when there is one.
   std::map<std::string, std::map<std::string, nlohmann::json>> indexes;
@@ -99,13 +102,14 @@ int cmd_registry_import(const std::string& path, const std::vector<std::string>&
       std::error_code ec;
       const fs::path idx = p.parent_path() / kIndexName;
       if (fs::is_regular_file(idx, ec)) {
-        std::istringstream lines(read_file(idx.string()));
+        std::istringstream lines(read_file(idx.string(), limits().max_file_bytes));
         for (std::string l; std::getline(lines, l);) {
           if (l.empty()) continue;
           try {
             nlohmann::json j = nlohmann::json::parse(l);
-            m[j.at("file").get<std::string>()] = j;
-          } catch (const nlohmann::json::exception&) {
+            if (!j.is_object() || !j.contains("file") || !j["file"].is_string()) throw InputError("");
+            m[j["file"].get<std::string>()] = j;
+          } catch (const std::exception&) {
             throw InputError("'" + idx.string() + "' is not a registry export index (one JSON object per line)");
           }
         }
@@ -120,10 +124,10 @@ int cmd_registry_import(const std::string& path, const std::vector<std::string>&
   for (const std::string& f : files) {
     nlohmann::json r{{"file", f}};
     try {
-      const std::string text = read_file(f, std::size_t(1) << 30);
+      const std::string text = read_record_file(f);
       const Record rec = parse_record(text, key);
       const nlohmann::json meta = meta_of(f);
-      const std::string asset = meta.contains("asset") ? meta["asset"].get<std::string>() : rec.output_path;
+      const std::string asset = meta.contains("asset") && meta["asset"].is_string() ? meta["asset"].get<std::string>() : rec.output_path;
       const std::string recipient = meta.contains("recipient") && meta["recipient"].is_string() ? meta["recipient"].get<std::string>() : "";
       const std::vector<Positions> marked = marked_positions(rec, key);
       const AddResult a = reg.add(text, rec, asset, recipient, &marked);

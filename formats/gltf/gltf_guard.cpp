@@ -14,6 +14,7 @@
 #include "core/error.h"
 #include "core/limits.h"
 #include "formats/draco/draco_codec.h"
+#include "json/bounded_json.h"
 
 namespace cagemark::gltf {
 
@@ -296,12 +297,28 @@ const std::vector<unsigned char>* ConfinedFs::read(const std::string& path, std:
 }
 
 Json parse_json_limited(const std::string& text, const std::string& where) {
-  const std::size_t max = limits().max_json_depth;
-  return Json::parse(text, [&](int depth, Json::parse_event_t, Json&) {
-    if (static_cast<std::size_t>(depth) > max)
-      check_json_depth_limit(where, static_cast<std::size_t>(depth));
-    return true;
-  });
+  // One linear scan (json/bounded_json.h) before the document is built: nesting, the number of
+  // values, and duplicate keys, which glTF 2.0 forbids ("names within JSON objects must be
+  // unique") and which tinygltf and this guard could otherwise resolve differently.
+  JsonScanOptions so;
+  so.max_depth = limits().max_json_depth;
+  so.max_values = limits().max_json_values;
+  const JsonScan s = scan_json(text, so);
+  if (s.refusal) {
+    const JsonRefusal& r = *s.refusal;
+    const std::string at = r.where.empty() ? "the root object" : "the object at " + r.where;
+    switch (r.kind) {
+      case JsonRefusal::Kind::Depth: check_json_depth_limit(where, r.count); break;
+      case JsonRefusal::Kind::Values: check_json_values_limit(where, r.count); break;
+      case JsonRefusal::Kind::DuplicateKey:
+        throw InputError(where + ": " + at + " names the key \"" + r.detail.substr(0, 80) +
+                         "\" twice; glTF 2.0 requires unique keys");
+      case JsonRefusal::Kind::Syntax:
+      case JsonRefusal::Kind::Canonical: break;
+    }
+    throw InputError(where + " is not valid glTF JSON: " + r.detail);
+  }
+  return Json::parse(text);  // linear: no callback
 }
 
 void check_before_tinygltf(const Json& json, const std::string& glb, ConfinedFs& files,

@@ -8,7 +8,8 @@
 ///    expansion, never a write. Every buffer and image URI is checked before tinygltf sees the
 ///    document: `data:` or a relative path inside the folder; absolute paths, `..` escapes (also
 ///    percent-encoded), `~`, backslashes and every other scheme (file:, http:, ...) are refused.
-/// 2. Limits. JSON nesting (--max-json-depth; tinygltf converts extras recursively), meshes
+/// 2. Limits. JSON nesting (--max-json-depth; tinygltf converts extras recursively), values
+///    (--max-json-values) and duplicate keys, in one linear scan before any document is built; meshes
 ///    (--max-meshes), declared buffer sizes and accessor data (--max-buffer-bytes), POSITION and
 ///    index accessor counts (--max-vertices, --max-face-indices) — before anything is allocated
 ///    for them (accessor reading allocates per element before its range checks).
@@ -45,7 +46,8 @@ class ConfinedFs {
   std::map<std::string, std::vector<unsigned char>> cache_;
 };
 
-/// Parses glTF JSON text with the nesting limit (InputError "... --max-json-depth").
+/// Parses glTF JSON text after a linear bounded scan: InputError naming --max-json-depth or
+/// --max-json-values, a duplicated key, or the syntax error.
 Json parse_json_limited(const std::string& text, const std::string& where);
 
 /// The checks of items 1–3 on the document's JSON, before tinygltf loads it. `glb` is the

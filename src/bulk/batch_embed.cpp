@@ -72,6 +72,41 @@ bool positions_differ(const std::string& a, const std::string& b) {
   }
 }
 
+/// Whether a walked entry is read at all; when not, `f` says why (see batch_embed.h).
+bool admitted(const BatchEmbedOptions& o, const TreeFile& t, BatchFile& f) {
+  const std::string in = (fs::path(o.input_root) / t.relative).string();
+  f.output = (fs::path(o.output_root) / t.relative).string();
+  auto refuse = [&](const std::string& why) {
+    f.status = "refused";
+    f.error = ExitCode::Input;
+    f.detail = why;
+    return false;
+  };
+  auto skip = [&](const std::string& why) {
+    f.status = "skipped";
+    f.detail = why;
+    return false;
+  };
+  switch (t.kind) {
+    case TreeFile::Kind::LinkOutside:
+      return refuse("a symbolic link to '" + t.target + "', outside the input folder; not read or copied");
+    case TreeFile::Kind::LinkFolder:
+      return skip("a symbolic link to a folder; folders are not followed, nothing copied");
+    case TreeFile::Kind::NotAFile:
+      return skip("not a regular file (FIFO, socket or device); not read or copied");
+    case TreeFile::Kind::LinkInside:
+      if (!o.copy_links)
+        return skip("a symbolic link to '" + t.target + "' inside the input folder; not copied "
+                    "(pass --copy-links to copy what it points to)");
+      break;
+    case TreeFile::Kind::File:
+      break;
+  }
+  if (protected_role(in) == kKeyFileRole)
+    return refuse("this is the key file (or a link to it); cagemark never copies or marks its key");
+  return true;
+}
+
 class Batch {
  public:
   explicit Batch(const BatchEmbedOptions& o) : o_(o), key_id_(key_id(o.embed.key)) {
@@ -239,6 +274,9 @@ BatchEmbedResult run_batch_embed(const BatchEmbedOptions& o, const BatchProgress
     throw UsageError("output folder '" + o.output_root + "' is the input folder; cagemark never overwrites its input");
   const std::vector<TreeFile> tree =
       o.files_from.empty() ? walk_tree(o.input_root, o.output_root) : listed_files(o.input_root, o.files_from);
+  // Every file of the tree is an input: no output (nor the registry) may be one, or a link to one.
+  for (const TreeFile& t : tree)
+    if (t.kind == TreeFile::Kind::File) protect_file((fs::path(o.input_root) / t.relative).string(), kInputRole);
   fs::create_directories(o.output_root, ec);
   if (!fs::is_directory(o.output_root, ec))
     throw OutputError("cannot create output folder '" + o.output_root + "'");
@@ -248,11 +286,18 @@ BatchEmbedResult run_batch_embed(const BatchEmbedOptions& o, const BatchProgress
   result.files.resize(tree.size());
   std::mutex progress_mutex;
   std::size_t done = 0;
+  auto done_one = [&](BatchFile& f, Clock::time_point t0) {
+    f.time_ms = ms_since(t0);
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    ++done;
+    if (progress) progress(done, tree.size());
+  };
   auto run_one = [&](std::size_t i) {
     BatchFile& f = result.files[i];
     f.relative = tree[i].relative;
     const auto t0 = Clock::now();
     try {
+      if (!admitted(o, tree[i], f)) return done_one(f, t0);  // skipped or refused, with the reason
       if (tree[i].asset) {
         batch.asset(f);
       } else {
@@ -274,10 +319,7 @@ BatchEmbedResult run_batch_embed(const BatchEmbedOptions& o, const BatchProgress
       f.error = ExitCode::Internal;
       f.detail = e.what();
     }
-    f.time_ms = ms_since(t0);
-    std::lock_guard<std::mutex> lock(progress_mutex);
-    ++done;
-    if (progress) progress(done, tree.size());
+    done_one(f, t0);
   };
   // Assets first, then the other files, except those an asset's marking wrote or keeps (a
   // marked glTF's own .bin): a verbatim copy of the original must never replace them, in this

@@ -14,7 +14,11 @@
 ///    registry; if that fails, the marked files are removed again — never an asset without
 ///    its record.
 /// Other files are copied verbatim (textures, buffers) unless `copy_other` is off. A failure is
-/// reported for its file and never stops the batch.
+/// reported for its file and never stops the batch. The input tree is walked without following
+/// links: a symbolic link leaving it is refused (exit 3 at the end), one inside it is skipped
+/// unless `copy_links`, folder links and special files are skipped, and the key file (or a
+/// link to it) is refused; each with its reason. No output replaces the key or an input
+/// (core/file_io.h check_output_path), not even through a hard link.
 #include <functional>
 #include <map>
 #include <string>
@@ -38,13 +42,17 @@ struct BatchEmbedOptions {
   bool fail_on_marked = false;
   bool check_marks = true;                ///< step 3 above
   bool copy_other = true;
+  /// A symbolic link to a file inside the input folder is marked or copied as the file it
+  /// points to (the output gets a regular file). Off: such links are skipped and reported.
+  /// Links that leave the input folder are always refused, and the key file is never copied.
+  bool copy_links = false;
   int jobs = 0;                           ///< worker threads; 0 = all cores
 };
 
 /// What happened to one file.
 struct BatchFile {
   std::string relative, output;
-  std::string status;       ///< "marked", "up-to-date", "already-marked", "copied", "kept", "failed", "refused"
+  std::string status;       ///< "marked", "up-to-date", "already-marked", "copied", "kept", "skipped", "failed", "refused"
   std::string detail;       ///< reason or error message
   ExitCode error = ExitCode::Ok;  ///< for failed/refused
   std::string message_hex, recipient;

@@ -129,6 +129,10 @@ BulkVerifySummary run_bulk_verify(const BulkVerifyOptions& o, const ResultSink& 
     throw UsageError("verify needs either --registry REG or --record PATH (not both)");
   if (!(o.identify.threshold > 0 && o.identify.threshold < 1))
     throw UsageError("--max-false-alarm must be in (0, 1)");
+  // Inputs, which no output (the HTML report, heat maps) may replace (core/file_io.h).
+  for (const std::string& p : o.suspects) protect_file(p, kInputRole);
+  for (const std::string& p : o.records) protect_file(p, kInputRole);
+  protect_file(o.registry, kInputRole);
   std::unique_ptr<Registry> registry;
   std::unique_ptr<Identifier> identifier;
   if (!o.registry.empty()) {
@@ -139,13 +143,7 @@ BulkVerifySummary run_bulk_verify(const BulkVerifyOptions& o, const ResultSink& 
     identifier = std::make_unique<Identifier>(*registry, o.identify);
   } else {
     std::vector<std::pair<std::string, std::string>> texts;
-    for (const std::string& r : o.records) {
-      try {
-        texts.push_back({r, read_file(r, std::size_t(1) << 30)});
-      } catch (const InputError& e) {
-        throw RecordError(std::string("cannot read the record: ") + e.what());
-      }
-    }
+    for (const std::string& r : o.records) texts.push_back({r, read_record_file(r)});
     identifier = std::make_unique<Identifier>(texts, o.identify);
   }
   if (!o.evidence_dir.empty()) {

@@ -73,14 +73,8 @@ Identifier::Identifier(const std::vector<std::pair<std::string, std::string>>& r
     : options_(std::move(options)), key_id_(key_id(options_.key)) {
   if (options_.key.empty()) throw UsageError("no key: set CAGEMARK_KEY or pass --key-file");
   for (const auto& [name, text] : records) {
-    Record rec;
-    try {
-      rec = parse_record(text, options_.key);
-    } catch (const ForeignKeyError& e) {
-      // As in single verify: under this key no mark can be shown; a result, not an error.
-      fixed_reason_ = e.what();
-      continue;
-    }
+    // As in single verify, a record of another key is refused (RecordError), not skipped.
+    Record rec = parse_record(text, options_.key);
     ++fixed_records_;
     for (CageRecord& c : rec.cages) {
       auto ref = std::make_shared<ReferenceCage>();
@@ -246,7 +240,7 @@ void Identifier::try_group(const Group& g, const ReferenceCage& ref, std::shared
 Identification Identifier::identify(const Asset& suspect, const std::string& sha) {
   Identification best;
   if (!registry_ && fixed_.empty()) {
-    best.reason = fixed_reason_.empty() ? "no record to try" : fixed_reason_;
+    best.reason = "no record to try";
     return best;
   }
   // ---- 1. the search list, fixed before anything is decoded --------------------------------

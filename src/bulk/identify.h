@@ -99,7 +99,7 @@ class Identifier {
  public:
   Identifier(Registry& registry, IdentifyOptions options);
   /// `records`: (display name, record text) pairs, authenticated here. RecordError when one is
-  /// tampered; a record of another key is skipped with its reason kept for the answers.
+  /// tampered or made with another key ("not made with this key, or tampered").
   Identifier(const std::vector<std::pair<std::string, std::string>>& records, IdentifyOptions options);
 
   /// Identifies a suspect asset; `sha256` is the hex SHA-256 of its file (for the byte-copy
@@ -130,7 +130,6 @@ class Identifier {
   std::string key_id_;
   std::vector<std::shared_ptr<const ReferenceCage>> fixed_;  ///< record-file mode
   std::size_t fixed_records_ = 0;
-  std::string fixed_reason_;                                 ///< e.g. the record's key differs
 
   // LRU cache of references by group key, bounded by the bytes of their bases.
   std::mutex cache_mutex_;

@@ -25,9 +25,45 @@ bool ends_with(const std::string& s, const std::string& tail) {
 
 bool is_sidecar(const std::string& path) { return ends_with(lower(path), ".cagemark.json"); }
 
-/// Recursion order must not depend on the file system's directory order: sort by the generic
-/// ('/'-separated) relative path.
-std::vector<fs::path> sorted_files(const fs::path& root) {
+/// True when `p` (canonical) is strictly inside `folder` (canonical).
+bool inside(const fs::path& folder, const fs::path& p) {
+  const fs::path rel = p.lexically_relative(folder);
+  if (rel.empty() || rel == ".") return false;
+  for (const auto& part : rel)
+    if (part == "..") return false;
+  return true;
+}
+
+/// Where an entry itself is (its folder resolved, its own name kept: a link stays a link).
+fs::path location(const fs::path& p) {
+  std::error_code ec;
+  return fs::weakly_canonical(fs::absolute(p, ec).parent_path(), ec) / p.filename();
+}
+
+/// What `p` is, without following it; `root` is canonical.
+TreeFile::Kind classify(const fs::path& p, const fs::path& root, std::string& target) {
+  std::error_code ec;
+  const fs::file_status st = fs::symlink_status(p, ec);
+  // A missing listed file is a file that cannot be read (reported so when it is read).
+  if (fs::is_regular_file(st) || st.type() == fs::file_type::not_found) return TreeFile::Kind::File;
+  if (!fs::is_symlink(st)) return TreeFile::Kind::NotAFile;
+  const fs::path to = fs::weakly_canonical(fs::absolute(p, ec), ec);
+  if (ec) {  // a loop, or too many levels: where it leads cannot be known
+    target = "(unresolvable: " + ec.message() + ")";
+    return TreeFile::Kind::LinkOutside;
+  }
+  target = to.string();
+  if (!inside(root, to)) return TreeFile::Kind::LinkOutside;
+  const fs::file_status ts = fs::status(to, ec);
+  if (fs::is_directory(ts)) return TreeFile::Kind::LinkFolder;
+  // A link to a FIFO or device is never opened (reading one could block forever).
+  if (fs::exists(ts) && !fs::is_regular_file(ts)) return TreeFile::Kind::NotAFile;
+  return TreeFile::Kind::LinkInside;
+}
+
+/// Every entry under `root` that is not a folder (links not followed), sorted by the generic
+/// ('/'-separated) relative path, so the order never depends on the file system's.
+std::vector<fs::path> sorted_entries(const fs::path& root) {
   std::vector<fs::path> files;
   std::error_code ec;
   fs::recursive_directory_iterator it(root, fs::directory_options::skip_permission_denied, ec), end;
@@ -35,11 +71,12 @@ std::vector<fs::path> sorted_files(const fs::path& root) {
   for (; it != end; it.increment(ec)) {
     if (ec) throw InputError("cannot list folder '" + root.string() + "': " + ec.message());
     const std::string name = it->path().filename().string();
-    if (it->is_directory(ec) && name.rfind(".cagemark-stage-", 0) == 0) {
-      it.disable_recursion_pending();
+    const fs::file_status st = it->symlink_status(ec);
+    if (fs::is_directory(st)) {
+      if (name.rfind(".cagemark-stage-", 0) == 0) it.disable_recursion_pending();
       continue;
     }
-    if (it->is_regular_file(ec)) files.push_back(it->path());
+    files.push_back(it->path());
   }
   std::sort(files.begin(), files.end(), [&](const fs::path& a, const fs::path& b) {
     return a.lexically_relative(root).generic_string() < b.lexically_relative(root).generic_string();
@@ -85,8 +122,10 @@ std::vector<std::string> expand_suspects(const std::vector<std::string>& paths) 
   for (const std::string& p : paths) {
     std::error_code ec;
     if (fs::is_directory(p, ec)) {
-      for (const fs::path& f : sorted_files(p))
-        if (is_asset_path(f.string())) out.push_back((fs::path(p) / f.lexically_relative(p)).string());
+      // Suspects are only read: links to files are followed (as a named path would be).
+      for (const fs::path& f : sorted_entries(p))
+        if (is_asset_path(f.string()) && fs::is_regular_file(f, ec))
+          out.push_back((fs::path(p) / f.lexically_relative(p)).string());
     } else {
       out.push_back(p);
     }
@@ -131,16 +170,17 @@ std::vector<std::string> select_shard(const std::vector<std::string>& paths, con
 std::vector<TreeFile> walk_tree(const std::string& root, const std::string& exclude) {
   std::error_code ec;
   if (!fs::is_directory(root, ec)) throw UsageError("input folder '" + root + "' does not exist");
+  const fs::path base = fs::weakly_canonical(root, ec);
   const fs::path ex = exclude.empty() ? fs::path() : fs::weakly_canonical(exclude, ec);
   std::vector<TreeFile> out;
-  for (const fs::path& f : sorted_files(root)) {
-    if (!ex.empty()) {
-      const fs::path rel = fs::weakly_canonical(f, ec).lexically_relative(ex);
-      if (!rel.empty() && *rel.begin() != "..") continue;  // inside the output tree
-    }
-    const std::string rel = f.lexically_relative(root).generic_string();
-    if (is_sidecar(rel)) continue;
-    out.push_back({rel, is_asset_path(rel)});
+  for (const fs::path& f : sorted_entries(root)) {
+    if (!ex.empty() && (inside(ex, location(f)) || location(f) == ex)) continue;  // the output tree
+    TreeFile t;
+    t.relative = f.lexically_relative(root).generic_string();
+    if (is_sidecar(t.relative)) continue;
+    t.asset = is_asset_path(t.relative);
+    t.kind = classify(f, base, t.target);
+    out.push_back(std::move(t));
   }
   return out;
 }
@@ -151,10 +191,14 @@ std::vector<TreeFile> listed_files(const std::string& root, const std::vector<st
   std::vector<TreeFile> out;
   for (const std::string& entry : list) {
     fs::path p = fs::path(entry).is_absolute() ? fs::path(entry) : fs::path(root) / entry;
-    const fs::path rel = fs::weakly_canonical(p, ec).lexically_relative(base);
-    if (rel.empty() || *rel.begin() == "..")
+    const fs::path where = location(p);
+    if (!inside(base, where))
       throw UsageError("--files-from entry '" + entry + "' is not inside the input folder '" + root + "'");
-    out.push_back({rel.generic_string(), is_asset_path(rel.string())});
+    TreeFile t;
+    t.relative = where.lexically_relative(base).generic_string();
+    t.asset = is_asset_path(t.relative);
+    t.kind = classify(p, base, t.target);
+    out.push_back(std::move(t));
   }
   return out;
 }

@@ -37,17 +37,29 @@ Shard parse_shard(const std::string& s);
 std::size_t shard_of(const std::string& path, std::size_t count);
 std::vector<std::string> select_shard(const std::vector<std::string>& paths, const Shard& shard);
 
-/// One file of a batch embed: its path relative to the input root ('/'-separated), and whether
-/// it is an asset (to mark) or another file (copied verbatim so the output mirrors the input).
+/// One file of a batch embed: its path relative to the input root ('/'-separated), whether it
+/// is an asset (to mark) or another file (copied verbatim so the output mirrors the input), and
+/// what the walker found there — symbolic links are never followed by the walk itself.
 struct TreeFile {
+  enum class Kind {
+    File,         ///< a regular file
+    LinkInside,   ///< a symbolic link to a file inside the root (copied only when asked to)
+    LinkOutside,  ///< a symbolic link leaving the root (or dangling outside it): refused
+    LinkFolder,   ///< a symbolic link to a folder inside the root: folders are not followed
+    NotAFile,     ///< a FIFO, socket or device: never read
+  };
   std::string relative;
   bool asset = false;
+  Kind kind = Kind::File;
+  std::string target;  ///< links: where the link leads (resolved), for the report
 };
-/// Every regular file under `root`, sorted; skips record sidecars, cagemark staging folders and
-/// anything under `exclude` (the output root, when it lies inside the input root).
+/// Every entry under `root` that is not a folder, sorted; skips record sidecars, cagemark
+/// staging folders and anything under `exclude` (the output root, when it lies inside the input
+/// root). Links and special files are listed with their kind, never followed.
 std::vector<TreeFile> walk_tree(const std::string& root, const std::string& exclude);
 /// The files named by a `--files-from` list, relative to `root` (absolute entries must lie
-/// inside it). UsageError for an entry outside the root.
+/// inside it), classified as walk_tree does. UsageError for an entry whose own location is
+/// outside the root (a link inside the root that leads out is listed as LinkOutside).
 std::vector<TreeFile> listed_files(const std::string& root, const std::vector<std::string>& list);
 
 /// The message a recipient id stands for: the first k bits (most significant first) of

@@ -8,6 +8,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <mutex>
 
 #include "core/error.h"
 
@@ -18,6 +20,9 @@ std::string read_file(const std::string& path, std::size_t max_bytes) {
   if (!std::filesystem::exists(path, ec)) throw InputError("cannot read '" + path + "': no such file");
   if (std::filesystem::is_directory(path, ec))
     throw InputError("cannot read '" + path + "': it is a directory");
+  // A FIFO or device could block or never end: only regular files (links to them included).
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw InputError("cannot read '" + path + "': not a regular file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError("cannot read '" + path + "': " + std::strerror(errno));
   in.seekg(0, std::ios::end);
@@ -33,15 +38,28 @@ std::string read_file(const std::string& path, std::size_t max_bytes) {
   return bytes;
 }
 
-void write_file_atomic(const std::string& path, const std::string& bytes) {
+unsigned process_umask() {
+  std::ifstream status("/proc/self/status");
+  for (std::string line; std::getline(status, line);)
+    if (line.rfind("Umask:", 0) == 0) return static_cast<unsigned>(std::stoul(line.substr(6), nullptr, 8));
+  // No /proc: the classic read (umask sets and returns); serialised against other callers.
+  static std::mutex m;
+  std::lock_guard<std::mutex> lock(m);
+  const mode_t old = ::umask(077);
+  ::umask(old);
+  return static_cast<unsigned>(old);
+}
+
+void write_file_atomic(const std::string& path, const std::string& bytes, FileAccess access) {
   namespace fs = std::filesystem;
+  check_output_path(path);
   fs::path target(path);
   fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
   std::error_code ec;
   if (!fs::is_directory(dir, ec))
     throw OutputError("cannot write '" + path + "': folder '" + dir.string() + "' does not exist");
   std::string tmpl = (dir / ("." + target.filename().string() + ".tmp-XXXXXX")).string();
-  int fd = ::mkstemp(tmpl.data());
+  int fd = ::mkstemp(tmpl.data());  // created 0600: never readable by others while written
   if (fd < 0) throw OutputError("cannot write '" + path + "': " + std::strerror(errno));
   auto fail = [&](const std::string& why) {
     ::close(fd);
@@ -59,7 +77,8 @@ void write_file_atomic(const std::string& path, const std::string& bytes) {
     p += n;
     left -= static_cast<std::size_t>(n);
   }
-  if (::fchmod(fd, 0644) != 0) fail(std::strerror(errno));
+  const unsigned wanted = access == FileAccess::Private ? 0600u : 0666u;
+  if (::fchmod(fd, static_cast<mode_t>(wanted & ~process_umask() & 0777u)) != 0) fail(std::strerror(errno));
   if (::fsync(fd) != 0) fail(std::strerror(errno));
   if (::close(fd) != 0) {
     ::unlink(tmpl.c_str());
@@ -79,6 +98,60 @@ bool same_file(const std::string& a, const std::string& b) {
   namespace fs = std::filesystem;
   std::error_code ec;
   return fs::weakly_canonical(a, ec) == fs::weakly_canonical(b, ec);
+}
+
+namespace {
+
+struct Protection {
+  std::mutex mutex;
+  int scopes = 0;
+  /// (device, inode) -> (role, path as given)
+  std::map<std::pair<dev_t, ino_t>, std::pair<std::string, std::string>> files;
+};
+Protection& protection() {
+  static Protection p;
+  return p;
+}
+
+}  // namespace
+
+FileProtection::FileProtection() {
+  std::lock_guard<std::mutex> lock(protection().mutex);
+  ++protection().scopes;
+}
+
+FileProtection::~FileProtection() {
+  std::lock_guard<std::mutex> lock(protection().mutex);
+  if (--protection().scopes == 0) protection().files.clear();
+}
+
+void protect_file(const std::string& path, const std::string& role) {
+  struct stat st {};
+  if (path.empty() || ::stat(path.c_str(), &st) != 0) return;  // stat follows links: the file itself
+  std::lock_guard<std::mutex> lock(protection().mutex);
+  if (protection().scopes == 0) return;
+  auto [it, fresh] = protection().files.emplace(std::make_pair(st.st_dev, st.st_ino), std::make_pair(role, path));
+  if (!fresh && role == kKeyFileRole) it->second = {role, path};  // the key stays the key when also an input
+}
+
+std::string protected_role(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return "";
+  std::lock_guard<std::mutex> lock(protection().mutex);
+  const auto it = protection().files.find({st.st_dev, st.st_ino});
+  return it == protection().files.end() ? "" : it->second.first;
+}
+
+void check_output_path(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return;  // a new file cannot be anything protected
+  std::lock_guard<std::mutex> lock(protection().mutex);
+  const auto it = protection().files.find({st.st_dev, st.st_ino});
+  if (it == protection().files.end()) return;
+  const auto& [role, original] = it->second;
+  const std::string how = path == original ? "" : " ('" + original + "', the same file through a link)";
+  throw UsageError("output '" + path + "' is " + role + how +
+                   "; cagemark never writes over its key or its inputs — choose another path");
 }
 
 }  // namespace cagemark

@@ -38,6 +38,15 @@ struct Limits {
   std::size_t max_json_depth = 64;
   /// Meshes (cages) in one asset: glTF meshes, USD Mesh prims. --max-meshes
   std::size_t max_meshes = 4096;
+  /// One reference record (file, or text in a registry), in bytes. Checked before the record is
+  /// read or parsed; a record takes about 150 bytes per cage vertex, so the default serves
+  /// cages of ~400k vertices. --max-record-bytes
+  std::size_t max_record_bytes = std::size_t(64) << 20;
+  /// Values (numbers, strings, arrays, objects...) in one glTF JSON document, counted before a
+  /// document is built from it: each costs up to a few hundred bytes once parsed (tinygltf
+  /// converts `extras` into its own tree), and real glTF JSON holds few (the data are in
+  /// buffers). --max-json-values
+  std::size_t max_json_values = 2'000'000;
 };
 
 namespace detail {
@@ -62,7 +71,9 @@ inline void set_limits(const Limits& l) {
                 {l.max_face_indices, "--max-face-indices"},
                 {l.max_buffer_bytes, "--max-buffer-bytes"},
                 {l.max_json_depth, "--max-json-depth"},
-                {l.max_meshes, "--max-meshes"}};
+                {l.max_meshes, "--max-meshes"},
+                {l.max_record_bytes, "--max-record-bytes"},
+                {l.max_json_values, "--max-json-values"}};
   for (const auto& f : fields)
     if (f.value == 0)
       throw UsageError(std::string(f.flag) +
@@ -111,6 +122,9 @@ inline void check_mesh_limit(const std::string& where, std::size_t meshes) {
 }
 inline void check_json_depth_limit(const std::string& where, std::size_t depth) {
   check_limit(where, depth, limits().max_json_depth, "levels of JSON nesting", "--max-json-depth");
+}
+inline void check_json_values_limit(const std::string& where, std::size_t values) {
+  check_limit(where, values, limits().max_json_values, "JSON values", "--max-json-values");
 }
 
 }  // namespace cagemark

@@ -68,6 +68,7 @@ class Staging {
   }
   /// Renames every staged file onto its final path (atomic per file).
   void commit(const std::vector<WrittenFile>& files) {
+    for (const WrittenFile& f : files) check_output_path(f.path);
     for (const WrittenFile& f : files) {
       std::error_code ec;
       fs::create_directories(fs::path(f.path).has_parent_path() ? fs::path(f.path).parent_path() : ".", ec);
@@ -105,6 +106,11 @@ EmbedReport embed_file(const EmbedOptions& o) {
   if (same_file(o.input, record_path) || same_file(o.output, record_path))
     throw UsageError("record path '" + record_path + "' collides with the input or output");
   if (o.key.empty()) throw UsageError("no key: set CAGEMARK_KEY or pass --key-file");
+  // Neither the output nor the record may be the key file or an input (core/file_io.h): refused
+  // here before any work, and again for every file as it is written.
+  protect_file(o.input, kInputRole);
+  check_output_path(o.output);
+  check_output_path(record_path);
   (void)asset_format_from_path(o.output, "");  // refuse an unknown output extension before any work
 
   EmbedReport report;
@@ -194,6 +200,7 @@ EmbedReport embed_file(const EmbedOptions& o) {
   report.timings_ms["serialize"] = ms_since(t0);
   for (const auto& f : files) {
     if (same_file(f.path, o.input)) throw UsageError("output file '" + f.path + "' would overwrite the input");
+    check_output_path(f.path);
     report.files.push_back(f.path);
   }
   rec.output_sha256 = to_hex(sha256(files.at(0).bytes));
@@ -230,7 +237,7 @@ EmbedReport embed_file(const EmbedOptions& o) {
   const std::string record_text = serialize_record(rec, o.key);
   stage.commit(files);
   try {
-    write_file_atomic(record_path, record_text);
+    write_file_atomic(record_path, record_text, FileAccess::Private);  // it holds the original cage
   } catch (...) {
     for (const auto& f : files) std::remove(f.path.c_str());  // never a marked asset without its record
     throw;

@@ -174,17 +174,9 @@ VerifyReport verify_file(const VerifyOptions& o) {
   report.threshold = o.threshold;
 
   auto t0 = Clock::now();
-  Record rec;
-  try {
-    rec = parse_record(read_file(o.record, limits().max_file_bytes), o.key, limits().max_json_depth);
-  } catch (const ForeignKeyError& e) {
-    // Not tampering: this key cannot show a mark here. A result, not an error.
-    report.reason = e.what();
-    report.timings_ms["total"] = ms_since(t_start);
-    return report;
-  } catch (const InputError& e) {
-    throw RecordError(std::string("cannot read the record: ") + e.what());
-  }
+  // A record of another key is refused like a tampered one (exit 4): a record whose key id was
+  // edited and a record made with another key cannot be told apart.
+  Record rec = parse_record(read_record_file(o.record), o.key, limits().max_json_depth);
   report.timings_ms["record"] = ms_since(t0);
   t0 = Clock::now();
   std::unique_ptr<Asset> suspect = read_suspect_asset(o.suspect);

@@ -1,11 +1,15 @@
 #include "record/record.h"
 
 #include <cstdint>
+#include <filesystem>
 #include <limits>
 #include <type_traits>
 #include <vector>
 
 #include "core/error.h"
+#include "core/file_io.h"
+#include "core/limits.h"
+#include "json/bounded_json.h"
 
 namespace cagemark {
 
@@ -311,46 +315,98 @@ std::string serialize_record(const Record& r, const Bytes& key) {
   return j.dump(1) + "\n";
 }
 
-Record parse_record(const std::string& text, const Bytes& key, std::size_t max_depth) {
-  std::size_t depth = 0;
-  json j;
-  try {
-    j = json::parse(text, [&](int d, json::parse_event_t, json&) {
-      depth = std::max(depth, static_cast<std::size_t>(d));
-      if (depth > max_depth)
-        throw RecordError("record JSON nests deeper than " + std::to_string(max_depth) +
-                          " levels (raise the limit with --max-json-depth)");
-      return true;
-    });
-  } catch (const json::exception& e) {  // parse_error, and out_of_range for numbers like 1e999
-    throw RecordError(std::string("record is not valid JSON: ") + e.what());
+namespace {
+
+/// The refusal of a record text by the bounded scan, as a RecordError.
+[[noreturn]] void refuse_scan(const JsonRefusal& r, std::size_t max_depth) {
+  using K = JsonRefusal::Kind;
+  const std::string at = r.where.empty() ? "" : " (at " + r.where + ")";
+  switch (r.kind) {
+    case K::Depth:
+      throw RecordError("record JSON nests deeper than " + std::to_string(max_depth) +
+                        " levels (raise the limit with --max-json-depth)");
+    case K::DuplicateKey:
+      throw RecordError("record JSON names the key \"" + r.detail.substr(0, 80) + "\" twice in one object" +
+                        at + "; a reader could take either value, so the record cannot be trusted");
+    case K::Canonical:
+      throw RecordError("record JSON is not in a form cagemark writes (its numbers grow past " +
+                        std::to_string(r.count) + " bytes when written canonically)");
+    case K::Values:
+    case K::Syntax:
+      break;
   }
-  // Hostile input: every field is type-checked before use (json::value() throws on a type
-  // mismatch, which would escape the error model).
-  if (!j.is_object() || !j.contains("format") || !j["format"].is_string() ||
-      j["format"].get<std::string>() != kRecordFormat)
+  throw RecordError("record is not valid JSON: " + r.detail);
+}
+
+/// What the bounded scan of a record gives before anything is built from it: the fields that
+/// decide whether to go on, and the canonical text the MAC covers.
+JsonScan scan_record(const std::string& text, std::size_t max_depth) {
+  JsonScanOptions so;
+  so.max_depth = max_depth;
+  so.canonical = true;
+  so.canonical_skip_root_key = "mac";
+  // A record cagemark wrote is its canonical text plus layout; no reformatting makes it much
+  // longer (numbers keep their form), so a text growing past this is not one.
+  so.max_canonical_bytes = text.size() + text.size() / 4 + 4096;
+  so.capture = {{"format"}, {"format_version"}, {"key_id"}, {"mac", "value"}};
+  JsonScan s = scan_json(text, so);
+  if (s.refusal) refuse_scan(*s.refusal, max_depth);
+  return s;
+}
+
+const json* captured(const JsonScan& s, const char* path) {
+  const auto it = s.captured.find(path);
+  return it == s.captured.end() ? nullptr : &it->second;
+}
+
+}  // namespace
+
+std::string read_record_file(const std::string& path) {
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (!ec && size > limits().max_record_bytes)
+    throw RecordError("record '" + path + "' is " + std::to_string(size) +
+                      " bytes, over the limit of " + std::to_string(limits().max_record_bytes) +
+                      " (raise it with --max-record-bytes)");
+  try {
+    return read_file(path, limits().max_record_bytes);
+  } catch (const InputError& e) {
+    throw RecordError(std::string("cannot read the record: ") + e.what());
+  }
+}
+
+Record parse_record(const std::string& text, const Bytes& key, std::size_t max_depth) {
+  // In order, each step before anything larger is built: the size; one linear scan that
+  // checks the syntax, nesting and duplicate keys and writes the canonical text; the format,
+  // version and key id; the MAC over that text; only then the document and the record.
+  if (text.size() > limits().max_record_bytes)
+    throw RecordError("record is " + std::to_string(text.size()) + " bytes, over the limit of " +
+                      std::to_string(limits().max_record_bytes) + " (raise it with --max-record-bytes)");
+  const JsonScan s = scan_record(text, max_depth);
+  const json* format = captured(s, "format");
+  if (!s.root_is_object || !format || !format->is_string() || format->get<std::string>() != kRecordFormat)
     throw RecordError("file is not a cagemark record (no \"format\": \"cagemark-record\")");
-  if (!j.contains("format_version") || !j["format_version"].is_number_integer())
-    throw RecordError("record has no integer format_version");
-  const int version = j["format_version"].get<int>();
-  if (version > kRecordFormatVersion)
-    throw RecordError("record format version " + std::to_string(version) +
+  const json* v = captured(s, "format_version");
+  if (!v || !v->is_number_integer()) throw RecordError("record has no integer format_version");
+  if (!v->is_number_unsigned() || v->get<std::uint64_t>() < 1)
+    throw RecordError("record format version " + v->dump() + " is invalid");
+  if (v->get<std::uint64_t>() > static_cast<std::uint64_t>(kRecordFormatVersion))
+    throw RecordError("record format version " + v->dump() +
                       " is newer than this cagemark supports (" +
                       std::to_string(kRecordFormatVersion) + "); upgrade cagemark");
-  if (version < 1) throw RecordError("record format version " + std::to_string(version) + " is invalid");
-  const std::string rid =
-      j.contains("key_id") && j["key_id"].is_string() ? j["key_id"].get<std::string>() : "";
+  const json* kid = captured(s, "key_id");
+  const std::string rid = kid && kid->is_string() ? kid->get<std::string>() : "";
   if (!rid.empty() && rid != key_id(key))
-    throw ForeignKeyError("record was made with another key (key id " + rid + ", yours is " +
-                      key_id(key) + ")");
-  if (!j.contains("mac") || !j["mac"].is_object() || !j["mac"].contains("value") ||
-      !j["mac"]["value"].is_string())
-    throw RecordError("record carries no MAC; it cannot be trusted");
-  const std::string mac = j["mac"]["value"].get<std::string>();
-  j.erase("mac");
-  if (!equal_constant_time(mac, mac_of(j, key)))
+    throw ForeignKeyError("record refused: not made with this key, or tampered (its key id is " +
+                          rid.substr(0, 64) + ", your key's is " + key_id(key) + ")");
+  const json* mac = captured(s, "mac/value");
+  if (!mac || !mac->is_string()) throw RecordError("record carries no MAC; it cannot be trusted");
+  const std::string expected = to_hex(hmac_sha256(key, "cagemark-record-mac-v1\n" + s.canonical));
+  if (!equal_constant_time(mac->get<std::string>(), expected))
     throw RecordError("record MAC does not match: the record was modified after it was written");
   try {
+    json j = json::parse(text);  // authenticated: linear, no callback; duplicates were refused
+    j.erase("mac");
     return record_from_json(j);
   } catch (const nlohmann::json::exception& e) {
     throw RecordError(std::string("record has a field of the wrong type: ") + e.what());

@@ -56,8 +56,15 @@ Record record_from_json(const nlohmann::json& j);
 /// Pretty JSON text with "mac": {"algorithm": "HMAC-SHA256", "value": hex}.
 std::string serialize_record(const Record& r, const Bytes& key);
 
-/// Parses and authenticates a record. RecordError (exit code 4) when the text is not a record,
-/// of an unknown/newer format version, made with another key (key ids differ), or its MAC fails.
+/// Parses and authenticates a record. RecordError (exit code 4) when the text is over
+/// --max-record-bytes, not valid JSON, nested deeper than `max_depth`, names a key twice in one
+/// object, is not a record, is of an unknown/newer format version, names another key id
+/// (ForeignKeyError: "not made with this key, or tampered") or its MAC fails. Linear in the
+/// text, and nothing larger than the text is built before the MAC has been checked.
 Record parse_record(const std::string& text, const Bytes& key, std::size_t max_depth = 64);
+
+/// A record file's text, refused (RecordError) without reading it when it is over
+/// --max-record-bytes.
+std::string read_record_file(const std::string& path);
 
 }  // namespace cagemark

@@ -6,6 +6,7 @@
 #include <unordered_set>
 
 #include "core/error.h"
+#include "core/limits.h"
 #include "registry/sqlite_db.h"
 
 namespace cagemark {
@@ -141,6 +142,35 @@ void Registry::check_schema() {
     throw InputError("registry '" + path_ + "' has schema version " + version +
                      ", newer than this cagemark supports (" +
                      std::to_string(kRegistrySchemaVersion) + "); upgrade cagemark");
+  check_tables();
+}
+
+void Registry::check_tables() {
+  // A registry file is untrusted input: every table the queries read must be there with its
+  // columns (a damaged or hand-made file is an input error, not an SQL failure that would read
+  // as an internal one). The R*Tree is checked by the queries themselves (SQLITE_CORRUPT_VTAB).
+  static const std::vector<std::pair<const char*, std::vector<const char*>>> kTables = {
+      {"records", {"id", "asset", "output_path", "input_path", "input_sha256", "output_sha256",
+                   "key_id", "message_hex", "recipient", "vertices", "faces", "cages", "created_at",
+                   "record_sha256", "record_json"}},
+      {"cages", {"id", "record_id", "cage_index", "key_id", "group_key", "message_hex", "vertices",
+                 "faces", "vsig_skewness", "vsig_kurtosis"}},
+      {"surfaces", {"id", "cage_id", "level", "f0", "f1", "f2", "f3", "area"}},
+      {"surface_index", {"id", "f0_min", "f0_max", "f1_min", "f1_max", "f2_min", "f2_max",
+                         "f3_min", "f3_max"}}};
+  for (const auto& [table, columns] : kTables) {
+    Statement t = db_->prepare("SELECT type FROM sqlite_master WHERE name = ?1");
+    t.bind(1, std::string(table));
+    if (!t.step() || t.text(0) != "table")
+      throw InputError("'" + path_ + "' is not a complete cagemark registry: it has no table '" + table + "'");
+    std::unordered_set<std::string> have;
+    Statement c = db_->prepare(std::string("PRAGMA table_info(") + table + ")");
+    while (c.step()) have.insert(c.text(1));
+    for (const char* col : columns)
+      if (!have.count(col))
+        throw InputError("'" + path_ + "' is not a complete cagemark registry: table '" + table +
+                         "' has no column '" + col + "'");
+  }
 }
 
 std::string Registry::group_key_of(const Record& r, std::size_t cage) {
@@ -267,6 +297,14 @@ std::optional<RegistryEntry> Registry::entry(std::int64_t id) {
 
 std::string Registry::record_text(std::int64_t id) {
   std::lock_guard<std::mutex> lock(mutex_);
+  // The size first: a damaged or hostile registry could hold a record of any length.
+  Statement n = db_->prepare("SELECT length(CAST(record_json AS BLOB)) FROM records WHERE id = ?1");
+  n.bind(1, id);
+  if (!n.step()) throw RecordError("registry '" + path_ + "' has no record " + std::to_string(id));
+  if (n.int64(0) < 0 || static_cast<std::uint64_t>(n.int64(0)) > limits().max_record_bytes)
+    throw RecordError("registry '" + path_ + "': record " + std::to_string(id) + " is " +
+                      std::to_string(n.int64(0)) + " bytes, over the limit of " +
+                      std::to_string(limits().max_record_bytes) + " (raise it with --max-record-bytes)");
   Statement s = db_->prepare("SELECT record_json FROM records WHERE id = ?1");
   s.bind(1, id);
   if (!s.step()) throw RecordError("registry '" + path_ + "' has no record " + std::to_string(id));

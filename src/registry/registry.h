@@ -117,6 +117,7 @@ class Registry {
  private:
   void create_schema();
   void check_schema();
+  void check_tables();
   std::string path_;
   std::unique_ptr<Database> db_;
   std::mutex mutex_;

@@ -1,9 +1,13 @@
 #include "registry/sqlite_db.h"
 
+#include <fcntl.h>
 #include <sqlite3.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <thread>
+
+#include "core/file_io.h"
 
 namespace cagemark {
 
@@ -86,6 +90,13 @@ std::string Statement::text(int col) const {
 }
 
 Database::Database(const std::string& path, bool create, int busy_ms) : path_(path) {
+  if (create) {
+    // Never the key file or an input; a new registry holds original cages: owner only (SQLite
+    // would create it 0644, and gives its -wal/-shm files the database file's permissions).
+    check_output_path(path);
+    const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+    if (fd >= 0) ::close(fd);  // EEXIST: it is there already (or another process made it)
+  }
   const int flags = SQLITE_OPEN_READWRITE | (create ? SQLITE_OPEN_CREATE : 0) | SQLITE_OPEN_NOMUTEX;
   const int rc = sqlite3_open_v2(path.c_str(), &db_, flags, nullptr);
   if (rc != SQLITE_OK) {
@@ -115,6 +126,10 @@ Database::Database(const std::string& path, bool create, int busy_ms) : path_(pa
   // NORMAL is durable in WAL mode except for the last transactions before a power loss; the
   // registry is never left corrupt either way.
   exec("PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=ON");
+  // The file is untrusted: its schema (views, triggers) may not call functions with side
+  // effects, and SQL may not corrupt it on purpose (writable_schema and the like).
+  exec("PRAGMA trusted_schema=OFF");
+  sqlite3_db_config(db_, SQLITE_DBCONFIG_DEFENSIVE, 1, nullptr);
 }
 
 Database::~Database() { sqlite3_close(db_); }

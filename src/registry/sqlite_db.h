@@ -52,7 +52,8 @@ class Statement {
 /// An SQLite database file opened for reading and writing.
 class Database {
  public:
-  /// Opens `path`; `create` allows creating a new file. Sets a busy timeout (`busy_ms`), WAL
+  /// Opens `path`; `create` allows creating a new file (0600, and never over a protected file:
+  /// core/file_io.h check_output_path). Sets a busy timeout (`busy_ms`), WAL
   /// journaling (so readers never block the writer and a crash never corrupts the file) and
   /// foreign keys. InputError when the file cannot be opened or is not an SQLite database.
   Database(const std::string& path, bool create, int busy_ms = 60000);

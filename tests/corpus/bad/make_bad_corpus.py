@@ -386,6 +386,13 @@ def hostile_files():
           "]" * 100000 + "}")
     write("record_deep_objects_100k.json", '{"format": "cagemark-record", "x": ' +
           '{"a":' * 100000 + "1" + "}" * 100000 + "}")
+    # Duplicate keys: what a person reads could differ from what was verified (parsers disagree
+    # on which value wins). In keys' order and out of it, at the root and nested.
+    write("record_duplicate_key.json",
+          '{"format": "cagemark-record", "format_version": 1, "format_version": 2}')
+    write("record_duplicate_key_nested.json",
+          '{"format": "cagemark-record", "cages": [{"label": "a", "index": 0, "label": "b"}]}')
+    write("gltf_duplicate_key.gltf", '{"asset": {"version": "2.0"}, "meshes": [], "asset": {"version": "2.0"}}')
 
 
 def draco_hostile_files(tmp):
