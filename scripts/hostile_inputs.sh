@@ -50,6 +50,7 @@ def empties(name, n):
             out.write(chunk)
         out.write('], "mac": {"algorithm": "HMAC-SHA256", "value": "00"}}')
 empties("record_1.2MB.json", 400000)
+empties("record_16MB.json", 5500000)  # just under the default --max-record-bytes (16 MiB)
 empties("record_120MB.json", 40000000)
 # A genuine record padded with 50M numbers: its MAC no longer matches.
 body = open("m.obj.cagemark.json").read().rstrip()
@@ -85,13 +86,15 @@ run() {  # name, input file (for its size), cagemark arguments...
   secs=$(awk -F': ' '/Elapsed \(wall clock\)/ {n=split($2,a,":"); s=0; for(i=1;i<=n;i++) s=s*60+a[i]; print s}' time.txt)
   rss=$(awk -F': ' '/Maximum resident set size/ {printf "%.0f", $2/1024}' time.txt)
   msg=$(grep -m1 -o 'error: .*' err.txt | cut -c8-130 | tr ',"' ';'"'" || true)
-  [ -n "$msg" ] || msg=$(head -c 120 out.txt | head -1 | tr ',"' ';'"'")
+  [ -n "$msg" ] || msg=$(tail -1 err.txt | cut -c1-130 | tr ',"' ';'"'")
+  [ -n "$msg" ] || msg=$(head -1 out.txt | cut -c1-120 | tr ',"' ';'"'")
   echo "$name,$bytes,$code,$secs,$rss,\"$msg\"" >>"$CSV"
   printf '%-34s %10s B  exit %s  %6ss  %5s MB  %s\n' "$name" "$bytes" "$code" "$secs" "$rss" "$msg"
 }
 run gltf_400k_empty_objects empties.gltf inspect empties.gltf
 run gltf_duplicate_key duplicate.gltf inspect duplicate.gltf
 run record_1.2MB_empty_objects record_1.2MB.json verify m.obj --record record_1.2MB.json --key-file key
+run record_16MB_empty_objects record_16MB.json verify m.obj --record record_16MB.json --key-file key
 run record_120MB_empty_objects record_120MB.json verify m.obj --record record_120MB.json --key-file key
 run record_120MB_limit_raised record_120MB.json verify m.obj --record record_120MB.json --key-file key --max-record-bytes 200000000
 run record_forged_100MB record_forged_100MB.json verify m.obj --record record_forged_100MB.json --key-file key
@@ -107,8 +110,10 @@ cat >"$OLDPWD/$OUT/hostile_inputs.md" <<EOF
 
 Made and measured by \`scripts/hostile_inputs.sh\` (every input generated there) on $(date -u +%Y-%m-%d),
 $(nproc) cores shared with other jobs ($(uname -m), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')),
-cagemark $("$CAGEMARK" --version) (Release). One run each: wall time and peak RSS from GNU time -v; the
-machine was shared, so times are indicative.
+commit $(git -C "$OLDPWD" rev-parse --short HEAD) (Release build). One run each: wall time and peak RSS from GNU
+time -v; the machine was shared (load average $(cut -d' ' -f1 /proc/loadavg) on $(nproc) cores at the end), so times are
+indicative only. The issue's inputs are the 1.2 MB glTF, the 1.2 MB and 120 MB records and the
+100 MB forged record at the default limits; the "limit raised" rows show the linear scan alone.
 
 | case | bytes | exit | s | max RSS MB | message |
 |---|---:|---:|---:|---:|---|

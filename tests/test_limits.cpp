@@ -64,6 +64,8 @@ TEST(Limits, DefaultsAreTheDocumentedOnes) {
   EXPECT_EQ(l.max_buffer_bytes, 256u << 20);
   EXPECT_EQ(l.max_json_depth, 64u);
   EXPECT_EQ(l.max_meshes, 4096u);
+  EXPECT_EQ(l.max_record_bytes, 16u << 20);
+  EXPECT_EQ(l.max_json_values, 2'000'000u);
 }
 
 TEST(Limits, ScopedLimitsRestoreAndZeroIsRefused) {

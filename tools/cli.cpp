@@ -121,7 +121,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   embed->add_option("--key-file", e_key, kKeyHelp);
   embed->add_flag("--json", e_json, "Print a JSON report (record, output, distortion {l1,l2,linf}, cages, timings_ms)");
   BulkEmbedArgs eb;  // batch embed: INPUT and OUTPUT are folders (docs/bulk.md)
-  embed->add_option("--registry", eb.registry, "Registry (SQLite) to add the record(s) to; created when missing");
+  embed->add_option("--registry", eb.registry, "Registry (SQLite) to add the record(s) to; created when missing, 0600 (it holds the original cages)");
   embed->add_option("--files-from", eb.files_from, "Mark only the files listed (one per line, relative to INPUT; - = stdin)");
   embed->add_option("--messages", eb.messages_csv, "CSV of relative path,message[,recipient] per asset");
   embed->add_option("--recipient", eb.recipient, "Derive each asset's message from this recipient id (keyed PRF, docs/bulk.md)");

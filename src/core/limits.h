@@ -39,9 +39,10 @@ struct Limits {
   /// Meshes (cages) in one asset: glTF meshes, USD Mesh prims. --max-meshes
   std::size_t max_meshes = 4096;
   /// One reference record (file, or text in a registry), in bytes. Checked before the record is
-  /// read or parsed; a record takes about 150 bytes per cage vertex, so the default serves
-  /// cages of ~400k vertices. --max-record-bytes
-  std::size_t max_record_bytes = std::size_t(64) << 20;
+  /// read or parsed; a record takes about 180 bytes per cage vertex, so the default serves
+  /// cages of ~90k vertices (the largest test cage has 7k), and a hostile record under it is
+  /// refused in well under a second. --max-record-bytes
+  std::size_t max_record_bytes = std::size_t(16) << 20;
   /// Values (numbers, strings, arrays, objects...) in one glTF JSON document, counted before a
   /// document is built from it: each costs up to a few hundred bytes once parsed (tinygltf
   /// converts `extras` into its own tree), and real glTF JSON holds few (the data are in

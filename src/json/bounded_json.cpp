@@ -37,15 +37,15 @@ class Handler {
     for (const auto& p : o_.capture) capture_len_ = std::max(capture_len_, p.size());
   }
 
-  bool null() { return scalar("null", json()); }
-  bool boolean(bool b) { return scalar(b ? "true" : "false", json(b)); }
+  bool null() { return scalar("null", nullptr); }
+  bool boolean(bool b) { return scalar(b ? "true" : "false", b); }
   bool number_integer(json::number_integer_t v) { return integer(v); }
   bool number_unsigned(json::number_unsigned_t v) { return integer(v); }
   bool number_float(json::number_float_t v, const std::string&) {
     // The parser refuses non-finite numbers (1e999) before this event.
     char buf[64];
     char* end = nlohmann::detail::to_chars(buf, buf + sizeof buf, v);
-    return scalar(std::string_view(buf, static_cast<std::size_t>(end - buf)), json(v));
+    return scalar(std::string_view(buf, static_cast<std::size_t>(end - buf)), v);
   }
   bool string(std::string& s) {
     if (!before_value()) return false;
@@ -78,11 +78,11 @@ class Handler {
     if (skip) {
       skipping_ = true;
     } else if (writing()) {
-      if (f.items++ > 0) put(",");
+      if (f.items++ > 0) put(',');
       m.begin = out().size();
       m.written = true;
       put_string(k);
-      put(":");
+      put(':');
     }
     f.members.push_back(std::move(m));
     return ok_;
@@ -98,6 +98,11 @@ class Handler {
   std::string& out() { return r_.canonical; }
   void put(std::string_view s) {
     out().append(s.data(), s.size());
+    if (out().size() > o_.max_canonical_bytes)
+      refuse(JsonRefusal::Kind::Canonical, "", out().size());
+  }
+  void put(char c) {
+    out().push_back(c);
     if (out().size() > o_.max_canonical_bytes)
       refuse(JsonRefusal::Kind::Canonical, "", out().size());
   }
@@ -126,19 +131,21 @@ class Handler {
           }
       }
     }
-    put("\"");
+    put('"');
   }
 
   template <typename T>
   bool integer(T v) {
     char buf[24];
     const auto res = std::to_chars(buf, buf + sizeof buf, v);
-    return scalar(std::string_view(buf, static_cast<std::size_t>(res.ptr - buf)), json(v));
+    return scalar(std::string_view(buf, static_cast<std::size_t>(res.ptr - buf)), v);
   }
-  bool scalar(std::string_view text, const json& value) {
+  /// A scalar written as `text`; `value` becomes a JSON value only when it is captured.
+  template <typename T>
+  bool scalar(std::string_view text, const T& value) {
     if (!before_value()) return false;
     if (writing()) put(text);
-    if (capturing()) capture(value);
+    if (capturing()) capture(json(value));
     return after_value();
   }
 
@@ -149,7 +156,7 @@ class Handler {
       return false;
     }
     if (!stack_.empty() && !stack_.back().object && stack_.back().items++ > 0 && writing())
-      put(",");
+      put(',');
     return ok_;
   }
   /// Ends an object member's region; ends the skipped root member.
@@ -171,14 +178,14 @@ class Handler {
     Frame f;
     f.object = object;
     f.start = out().size();
-    if (writing()) put(std::string_view(&bracket, 1));
+    if (writing()) put(bracket);
     stack_.push_back(std::move(f));
     r_.depth = std::max(r_.depth, stack_.size());
     if (stack_.size() == 1) r_.root_is_object = object;
     return ok_;
   }
   bool close(char bracket) {
-    if (writing()) put(std::string_view(&bracket, 1));
+    if (writing()) put(bracket);
     if (!stack_.back().object) --arrays_open_;
     stack_.pop_back();
     return after_value();
@@ -271,6 +278,11 @@ class Handler {
 
 JsonScan scan_json(std::string_view text, const JsonScanOptions& options) {
   JsonScan r;
+  if (options.canonical) {
+    // Compact text is never longer than its source unless numbers grow: one allocation.
+    r.canonical.reserve(std::min(options.canonical_prefix.size() + text.size(), options.max_canonical_bytes));
+    r.canonical = options.canonical_prefix;
+  }
   Handler h(options, r);
   const bool ok = json::sax_parse(text.begin(), text.end(), &h);
   if (!ok && !r.refusal) r.refusal = JsonRefusal{JsonRefusal::Kind::Syntax, "parse stopped", "", 0};

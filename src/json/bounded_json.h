@@ -38,6 +38,9 @@ struct JsonScanOptions {
   bool canonical = false;
   /// A member of the root object left out of the canonical text (a record's "mac").
   std::string canonical_skip_root_key;
+  /// Bytes the canonical text starts with (a MAC's domain label: the text is then MACed as it
+  /// is, without a copy).
+  std::string canonical_prefix;
   /// Canonical text longer than this is refused (Refusal::Canonical): numbers can grow when
   /// written canonically ("1e14" is "100000000000000.0"), so the text is bounded on its own.
   std::size_t max_canonical_bytes = SIZE_MAX;
@@ -58,7 +61,7 @@ struct JsonScan {
   std::size_t values = 0;              ///< values seen (up to the refusal)
   std::size_t depth = 0;               ///< deepest nesting seen
   bool root_is_object = false;
-  std::string canonical;               ///< when requested and not refused
+  std::string canonical;               ///< canonical_prefix + the text, when requested and not refused
   /// capture path joined with '/' -> its scalar value (only scalars; paths through arrays
   /// are not followed).
   std::map<std::string, nlohmann::json> captured;

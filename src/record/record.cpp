@@ -22,6 +22,9 @@ std::string key_id(const Bytes& key) {
 
 namespace {
 
+/// What the MAC covers: this label, then the canonical (compact) text of the record without "mac".
+const std::string kMacLabel = "cagemark-record-mac-v1\n";
+
 json cage_to_json(const Cage& c) {
   json j;
   j["name"] = c.name;
@@ -304,7 +307,7 @@ Record record_from_json(const json& j) {
 
 namespace {
 std::string mac_of(const json& body, const Bytes& key) {
-  return to_hex(hmac_sha256(key, "cagemark-record-mac-v1\n" + body.dump()));
+  return to_hex(hmac_sha256(key, kMacLabel + body.dump()));
 }
 }  // namespace
 
@@ -345,9 +348,10 @@ JsonScan scan_record(const std::string& text, std::size_t max_depth) {
   so.max_depth = max_depth;
   so.canonical = true;
   so.canonical_skip_root_key = "mac";
+  so.canonical_prefix = kMacLabel;
   // A record cagemark wrote is its canonical text plus layout; no reformatting makes it much
   // longer (numbers keep their form), so a text growing past this is not one.
-  so.max_canonical_bytes = text.size() + text.size() / 4 + 4096;
+  so.max_canonical_bytes = so.canonical_prefix.size() + text.size() + text.size() / 4 + 4096;
   so.capture = {{"format"}, {"format_version"}, {"key_id"}, {"mac", "value"}};
   JsonScan s = scan_json(text, so);
   if (s.refusal) refuse_scan(*s.refusal, max_depth);
@@ -401,7 +405,7 @@ Record parse_record(const std::string& text, const Bytes& key, std::size_t max_d
                           rid.substr(0, 64) + ", your key's is " + key_id(key) + ")");
   const json* mac = captured(s, "mac/value");
   if (!mac || !mac->is_string()) throw RecordError("record carries no MAC; it cannot be trusted");
-  const std::string expected = to_hex(hmac_sha256(key, "cagemark-record-mac-v1\n" + s.canonical));
+  const std::string expected = to_hex(hmac_sha256(key, s.canonical.data(), s.canonical.size()));
   if (!equal_constant_time(mac->get<std::string>(), expected))
     throw RecordError("record MAC does not match: the record was modified after it was written");
   try {
