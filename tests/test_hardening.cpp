@@ -1,7 +1,8 @@
-// The second hardening round, through the CLI in-process, each finding with its input (the
-// large ones generated here): quadratic JSON (a 1.2 MB glTF of 400,000 empty objects, 1.2 MB
-// and 120 MB hostile records), folder embed reading outside its tree, world-readable records,
-// outputs that destroy the key or an input, and one exit code for records of another key.
+// Hostile use of the CLI, in-process, each case with its input (the large ones generated
+// here): JSON shapes that make callback parsers quadratic (a 1.2 MB glTF of 400,000 empty
+// objects, 1.2 MB and 120 MB hostile records), folder embeds with links out of their tree,
+// record permissions, outputs that would destroy the key or an input, and one exit code for
+// records of another key.
 // Behaviour only: times and memory are measured by scripts/hostile_inputs.sh (results/hardening).
 #include <gtest/gtest.h>
 #include <sys/stat.h>

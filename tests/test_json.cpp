@@ -210,8 +210,8 @@ TEST(BoundedJson, SyntaxErrorsAreRefusalsNotExceptions) {
 }
 
 TEST(BoundedJson, ManySiblingObjectsScanInOnePass) {
-  // The shape that made the callback parser quadratic (400,000 empty objects in one array:
-  // 34 s); here one pass. Behaviour only: timings are in results/hardening/.
+  // The shape that makes a callback parser quadratic (400,000 empty objects in one array);
+  // here one pass. Behaviour only: timings are in results/hardening/.
   std::string text = "{\"extras\":[";
   for (int i = 0; i < 400'000; ++i) text += i ? ",{}" : "{}";
   text += "]}";

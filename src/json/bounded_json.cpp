@@ -1,8 +1,8 @@
 // The bounded scan (bounded_json.h). Why not json::parse with a callback: nlohmann's callback
 // parser, after every object or array that ends, walks all the members of the enclosing
-// container to find a discarded one, so a document of n sibling objects costs n²/2 steps (a
-// 1.2 MB glTF with 400,000 empty objects took 34 s). The SAX handler below does constant work
-// per event, plus one sort of an object's keys when they did not arrive in order.
+// container to find a discarded one, so a document of n sibling objects costs n²/2 steps. The
+// SAX handler below does constant work per event, plus one sort of an object's keys when they
+// did not arrive in order.
 #include "json/bounded_json.h"
 
 #include <algorithm>

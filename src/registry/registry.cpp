@@ -170,6 +170,14 @@ void Registry::check_tables() {
       if (!have.count(col))
         throw InputError("'" + path_ + "' is not a complete cagemark registry: table '" + table +
                          "' has no column '" + col + "'");
+    // And it can be read (an R*Tree needs its shadow tables): SQL errors here are the file's.
+    try {
+      Statement q = db_->prepare(std::string("SELECT * FROM ") + table + " LIMIT 1");
+      (void)q.step();
+    } catch (const InternalError& e) {
+      throw InputError("'" + path_ + "' is a damaged cagemark registry: table '" + table +
+                       "' cannot be read (" + e.what() + ")");
+    }
   }
 }
 

@@ -108,6 +108,19 @@ Database::Database(const std::string& path, bool create, int busy_ms) : path_(pa
   }
   sqlite3_busy_timeout(db_, busy_ms);
   sqlite3_extended_result_codes(db_, 1);
+  // The file is untrusted: read its schema once now, so that a damaged one (SQL that does not
+  // parse, an unsupported format) is an input error here rather than a failing statement later.
+  {
+    char* msg = nullptr;
+    const int probe = sqlite3_exec(db_, "SELECT count(*) FROM sqlite_master", nullptr, nullptr, &msg);
+    const std::string why = msg ? msg : sqlite3_errstr(probe);
+    sqlite3_free(msg);
+    if (probe != SQLITE_OK && !is_busy(probe)) {
+      sqlite3_close(db_);
+      db_ = nullptr;
+      throw InputError("'" + path + "' is not a readable SQLite registry: " + why);
+    }
+  }
   // Switching to WAL needs a moment of exclusive access; a second process opening the same new
   // file at the same time can see SQLITE_BUSY even with the timeout, so retry it.
   for (int attempt = 0;; ++attempt) {
