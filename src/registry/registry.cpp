@@ -108,7 +108,13 @@ Registry::Registry(const std::string& path, bool create) : path_(path) {
       throw InputError("'" + path + "' is an SQLite file but not a cagemark registry (no meta table)");
     create_schema();
   }
-  check_schema();
+  try {
+    check_schema();
+  } catch (const InternalError& e) {
+    // SQL failing on a schema this code did not make (a meta table without its columns, ...)
+    // is the file's fault: an input error naming it.
+    throw InputError("'" + path + "' is a damaged cagemark registry (" + e.what() + ")");
+  }
 }
 
 Registry::~Registry() = default;
