@@ -9,6 +9,7 @@
 
 #include "cli_app.h"
 #include "core/error.h"
+#include "core/file_io.h"
 #include "core/limits.h"
 #include "core/version.h"
 #include "limit_options.h"
@@ -18,9 +19,12 @@ namespace cagemark {
 namespace {
 
 const char* kExitCodes =
-    "Exit codes: 0 success (verify: mark detected), 1 verify: no mark detected, 2 usage error,\n"
-    "3 bad input file or cage, 4 bad/tampered/foreign record, 5 cage too small for the payload,\n"
-    "6 output could not be written, 7 internal error.";
+    "Exit codes: 0 success (verify: mark detected), 1 verify: no mark detected, 2 usage error\n"
+    "(also: an output that is the key file or an input), 3 bad input file or cage, 4 record\n"
+    "refused: not made with this key, or tampered (also: malformed, of a newer version),\n"
+    "5 cage too small for the payload, 6 output could not be written, 7 internal error.\n"
+    "Records (and new registries) are written 0600 (owner only; the umask may narrow it), other\n"
+    "outputs 0666 minus the umask.";
 
 const char* kFooter =
     "Formats (by extension, or by magic bytes when the extension lies): glTF 2.0 .gltf/.glb\n"
@@ -89,6 +93,7 @@ std::optional<int> parse(CLI::App& app, const std::vector<std::string>& args, st
 int run_action(const cli::Commands& commands, const Limits& lim, std::ostream& out, std::ostream& err) {
   try {
     const ScopedLimits scoped_limits(lim);  // for this run only
+    const FileProtection protection;        // the key file and the inputs: never an output
     for (const cli::Command& c : commands)
       if (c.app->parsed()) return c.run(out, err);
   } catch (const Error& e) {

@@ -80,7 +80,7 @@ void add_embed_flags(CLI::App* e, EmbedFlags& f) {
   e->add_option("--rate", f.rate, "Code rate 1/2 or 1/3; auto = 1/3 when the cage has room, else 1/2")->default_val("auto");
   e->add_option("--generators", f.generators, "Octal generator polynomials, comma-separated (default 7,5 at rate 1/2, 5,7,7 at 1/3; e.g. 171,133 with -K 7)");
   e->add_option("--constraint-length,-K", o.watermark.constraint_length, "Constraint length K (default 3, as the paper)")->default_val(0);
-  e->add_option("--record,-r", o.record, "Reference record path (default OUTPUT.cagemark.json)");
+  e->add_option("--record,-r", o.record, "Reference record path (default OUTPUT.cagemark.json); written 0600: it holds the unmarked cage");
   e->add_option("--scheme", f.scheme, "Override the subdivision scheme: catmull-clark, loop or bilinear (default: from the file; else loop for all-triangle cages, catmull-clark otherwise)");
   e->add_option("--solver", f.solver, solver_help())->default_val("auto");
   e->add_flag("--paper", f.paper, "Run the paper's scheme exactly: no spreading over spare coefficients, no message scrambling, Eq. 19's plain mean");
@@ -98,7 +98,7 @@ void add_embed_flags(CLI::App* e, EmbedFlags& f) {
 
 void add_bulk_embed_flags(CLI::App* e, BulkEmbedArgs& b) {
   auto* g = e->add_option_group("Batch", "Folders and registries (docs/bulk.md)");
-  g->add_option("--registry", b.registry, "Registry (SQLite) to add the record(s) to; created when missing");
+  g->add_option("--registry", b.registry, "Registry (SQLite) to add the record(s) to; created when missing, 0600 (it holds the original cages)");
   g->add_option("--files-from", b.files_from, "Mark only the files listed (one per line, relative to INPUT; - = stdin)");
   g->add_option("--messages", b.messages_csv, "CSV of relative path,message[,recipient] per asset");
   g->add_option("--recipient", b.recipient, "Derive each asset's message from this recipient id (keyed PRF, docs/bulk.md)");
@@ -106,6 +106,7 @@ void add_bulk_embed_flags(CLI::App* e, BulkEmbedArgs& b) {
   g->add_flag("--sidecars", b.sidecars, "Folder batch: also keep OUTPUT.cagemark.json next to each marked asset");
   g->add_flag("--no-mark-check", b.no_mark_check, "Folder batch: detect already-marked inputs by hash only (skip verifying them against the registry)");
   g->add_flag("--no-copy", b.no_copy, "Folder batch: do not copy files that are not assets (textures, buffers) to OUTPUT");
+  g->add_flag("--copy-links", b.copy_links, "Folder batch: a symbolic link to a file inside INPUT is marked or copied as the file it points to (default: skipped and reported; links leaving INPUT are always refused, the key file is never copied)");
   g->add_flag("--jsonl", b.jsonl, "Folder batch: one JSON line per file");
   g->add_option("--jobs,-j", b.jobs, "Folder batch: worker threads (0 = all cores)")->default_val(0);
 }

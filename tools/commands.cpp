@@ -65,6 +65,8 @@ int cmd_embed(const EmbedOptions& o, bool json, std::ostream& out, std::ostream&
 }
 
 int cmd_verify(const VerifyOptions& o, bool json, std::ostream& out, std::ostream&) {
+  protect_file(o.suspect, kInputRole);
+  protect_file(o.record, kInputRole);
   VerifyReport r = verify_file(o);
   if (json) {
     out << r.to_json().dump(2) << "\n";
@@ -98,6 +100,7 @@ int cmd_verify(const VerifyOptions& o, bool json, std::ostream& out, std::ostrea
 }
 
 int cmd_attack(const AttackOptions& o, bool json, std::ostream& out, std::ostream&) {
+  protect_file(o.input, kInputRole);  // no output may replace it (core/file_io.h)
   const AttackReport r = attack_file(o);
   if (json)
     out << r.to_json().dump(2) << "\n";
@@ -108,6 +111,7 @@ int cmd_attack(const AttackOptions& o, bool json, std::ostream& out, std::ostrea
 }
 
 int cmd_subdivide(const SubdivideOptions& o, bool json, std::ostream& out, std::ostream&) {
+  protect_file(o.input, kInputRole);
   const SubdivideReport r = subdivide_file(o);
   if (json) {
     out << r.to_json().dump(2) << "\n";
@@ -167,6 +171,7 @@ int cmd_distortion(const std::string& a, const std::string& b, int level, bool j
 
 int cmd_convert(const std::string& in, const std::string& out_path, bool json, std::ostream& out,
                 std::ostream& err) {
+  protect_file(in, kInputRole);
   const ConvertReport r = convert_file(in, out_path);
   if (r.tags_dropped)
     err << "cagemark: warning: " << r.format
@@ -181,6 +186,7 @@ int cmd_convert(const std::string& in, const std::string& out_path, bool json, s
 }
 
 int cmd_bench_draco(const BenchDracoArgs& a, std::ostream& out, std::ostream& err) {
+  for (const std::string& asset : a.assets) protect_file(asset, kInputRole);
   DracoSweepConfig cfg;
   cfg.assets = a.assets;
   cfg.trials = a.trials;

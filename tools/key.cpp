@@ -3,6 +3,7 @@
 #include <cstdlib>
 
 #include "core/error.h"
+#include "core/file_io.h"
 #include "core/key_text.h"
 
 namespace cagemark {
@@ -14,6 +15,7 @@ Bytes load_key(const std::string& key_file, std::ostream& warn) {
     if (group_readable)
       warn << "cagemark: warning: key file '" << key_file
            << "' is readable by group or others; restrict it with chmod 600\n";
+    protect_file(key_file, kKeyFileRole);  // no output may replace it (core/file_io.h)
     return key;
   }
   if (const char* env = std::getenv("CAGEMARK_KEY"); env && *env) return key_from_text(env, "CAGEMARK_KEY");

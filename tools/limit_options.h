@@ -3,8 +3,9 @@
 /// The hostile-input limits (core/limits.h) as command-line flags of the app (every command
 /// hands them up to it, so they are listed once, in `cagemark --help`):
 /// `--max-file-bytes N`, `--max-vertices N`, `--max-faces N`, `--max-face-indices N`,
-/// `--max-buffer-bytes N`, `--max-json-depth N`, `--max-meshes N`. A template over the CLI11 app
-/// type so that this header needs no CLI11 include.
+/// `--max-buffer-bytes N`, `--max-json-depth N`, `--max-meshes N`, `--max-record-bytes N`,
+/// `--max-json-values N`. A template over the CLI11 app type so that this header needs no
+/// CLI11 include.
 #include <string>
 
 #include "core/limits.h"
@@ -31,6 +32,10 @@ void add_limit_options(App& app, Limits& l) {
       "Largest decoded buffer (glTF buffer or accessor data, Draco output), bytes");
   add("--max-json-depth", l.max_json_depth, "Deepest JSON nesting (glTF, records)");
   add("--max-meshes", l.max_meshes, "Most meshes (cages) in one asset");
+  add("--max-record-bytes", l.max_record_bytes,
+      "Largest reference record (file or registry entry), bytes; checked before it is parsed");
+  add("--max-json-values", l.max_json_values,
+      "Most values (numbers, strings, arrays, objects) in one glTF JSON document");
 }
 
 }  // namespace cagemark

@@ -1,9 +1,13 @@
 #include "registry/sqlite_db.h"
 
+#include <fcntl.h>
 #include <sqlite3.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <thread>
+
+#include "core/file_io.h"
 
 namespace cagemark {
 
@@ -86,6 +90,13 @@ std::string Statement::text(int col) const {
 }
 
 Database::Database(const std::string& path, bool create, int busy_ms) : path_(path) {
+  if (create) {
+    // Never the key file or an input; a new registry holds original cages: owner only (SQLite
+    // would create it 0644, and gives its -wal/-shm files the database file's permissions).
+    check_output_path(path);
+    const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+    if (fd >= 0) ::close(fd);  // EEXIST: it is there already (or another process made it)
+  }
   const int flags = SQLITE_OPEN_READWRITE | (create ? SQLITE_OPEN_CREATE : 0) | SQLITE_OPEN_NOMUTEX;
   const int rc = sqlite3_open_v2(path.c_str(), &db_, flags, nullptr);
   if (rc != SQLITE_OK) {
@@ -97,6 +108,19 @@ Database::Database(const std::string& path, bool create, int busy_ms) : path_(pa
   }
   sqlite3_busy_timeout(db_, busy_ms);
   sqlite3_extended_result_codes(db_, 1);
+  // The file is untrusted: read its schema once now, so that a damaged one (SQL that does not
+  // parse, an unsupported format) is an input error here rather than a failing statement later.
+  {
+    char* msg = nullptr;
+    const int probe = sqlite3_exec(db_, "SELECT count(*) FROM sqlite_master", nullptr, nullptr, &msg);
+    const std::string why = msg ? msg : sqlite3_errstr(probe);
+    sqlite3_free(msg);
+    if (probe != SQLITE_OK && !is_busy(probe)) {
+      sqlite3_close(db_);
+      db_ = nullptr;
+      throw InputError("'" + path + "' is not a readable SQLite registry: " + why);
+    }
+  }
   // Switching to WAL needs a moment of exclusive access; a second process opening the same new
   // file at the same time can see SQLITE_BUSY even with the timeout, so retry it.
   for (int attempt = 0;; ++attempt) {
@@ -115,6 +139,10 @@ Database::Database(const std::string& path, bool create, int busy_ms) : path_(pa
   // NORMAL is durable in WAL mode except for the last transactions before a power loss; the
   // registry is never left corrupt either way.
   exec("PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=ON");
+  // The file is untrusted: its schema (views, triggers) may not call functions with side
+  // effects, and SQL may not corrupt it on purpose (writable_schema and the like).
+  exec("PRAGMA trusted_schema=OFF");
+  sqlite3_db_config(db_, SQLITE_DBCONFIG_DEFENSIVE, 1, nullptr);
 }
 
 Database::~Database() { sqlite3_close(db_); }
