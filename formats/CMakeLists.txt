@@ -27,6 +27,21 @@ target_sources(cagemark_formats PRIVATE
   usd/usda_asset.cpp
   usd/usda_writer.cpp)
 
+# USD crate layers (.usdc; LZ4 blocks from Debian's liblz4), USDZ packages and layer stacks.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+target_sources(cagemark_formats PRIVATE
+  usd/crate_bytes.cpp
+  usd/crate_file.cpp
+  usd/crate_values.cpp
+  usd/crate_mesh.cpp
+  usd/crate_asset.cpp
+  usd/usd_layer.cpp
+  usd/layer_stack.cpp
+  usd/usdz.cpp
+  usd/usdz_asset.cpp)
+target_link_libraries(cagemark_formats PRIVATE PkgConfig::LZ4)
+
 # glTF 2.0 / GLB (tinygltf, implementation in gltf/tinygltf_impl.cpp only, with Draco decoding)
 # and Draco .drc. Static Draco (no stb: images are never decoded), and never Draco's own glTF
 # I/O in the same binary: libdraco carries an older tinygltf (see debian-dependencies.md).

@@ -8,7 +8,10 @@
 #include "core/file_io.h"
 #include "core/limits.h"
 #include "formats/cage_io.h"
+#include "formats/usd/crate.h"
+#include "formats/usd/layer_stack.h"
 #include "formats/usd/usda.h"
+#include "formats/usd/usdz.h"
 #include "formats/draco/drc.h"
 #include "formats/gltf/gltf.h"
 
@@ -80,6 +83,8 @@ const char* asset_format_name(AssetFormat f) {
     case AssetFormat::Glb: return "glb";
     case AssetFormat::Drc: return "drc";
     case AssetFormat::Usda: return "usda";
+    case AssetFormat::Usdc: return "usdc";
+    case AssetFormat::Usdz: return "usdz";
   }
   return "?";
 }
@@ -93,10 +98,16 @@ AssetFormat asset_format_from_path(const std::string& path, const std::string& p
   if (prefix.size() >= 4 && prefix.compare(0, 4, "glTF") == 0) return AssetFormat::Glb;
   if (prefix.size() >= 5 && prefix.compare(0, 5, "DRACO") == 0) return AssetFormat::Drc;
   if (prefix.rfind("#usda", 0) == 0) return AssetFormat::Usda;
-  if (prefix.size() >= 8 && prefix.compare(0, 8, "PXR-USDC") == 0)
-    throw InputError("'" + path + "' is binary USD (usdc); only USD ASCII (.usda) is supported — "
-                     "convert it with `usdcat --out file.usda`");
+  if (prefix.size() >= 8 && prefix.compare(0, 8, "PXR-USDC") == 0) return AssetFormat::Usdc;
   const std::string ext = lower_extension(path);
+  if (ext == ".usdz") {
+    if (prefix.empty() || prefix.compare(0, 4, std::string("PK\x03\x04", 4)) == 0) return AssetFormat::Usdz;
+    throw InputError("'" + path + "' is not a USDZ package: it does not start with a zip header");
+  }
+  if (ext == ".usdc") {
+    if (prefix.empty()) return AssetFormat::Usdc;
+    throw InputError("'" + path + "' is not a USD crate layer: it does not start with 'PXR-USDC'");
+  }
   if (prefix.empty()) {
     if (ext == ".gltf") return AssetFormat::Gltf;
     if (ext == ".glb") return AssetFormat::Glb;
@@ -125,7 +136,8 @@ std::unique_ptr<Asset> read_asset(const std::string& path) {
     a->source_path = path;
     return a;
   }
-  if (f == AssetFormat::Usda) return read_usda_asset(bytes, path);
+  if (f == AssetFormat::Usda || f == AssetFormat::Usdc) return read_usd_layer_asset(bytes, path);
+  if (f == AssetFormat::Usdz) return read_usdz_asset(bytes, path);
   if (f == AssetFormat::Gltf || f == AssetFormat::Glb) return detail::read_gltf_asset(path, bytes);
   if (f == AssetFormat::Drc) return detail::read_drc_asset(path, bytes);
   throw InputError("'" + path + "' is " + asset_format_name(f) +
@@ -141,6 +153,10 @@ std::vector<WrittenFile> serialize_asset(const std::vector<Cage>& cages, AssetFo
     return {{output, serialize_cage(cages[0], to_cage_format(f))}};
   }
   if (f == AssetFormat::Usda) return {{output, serialize_usda(cages)}};
+  if (f == AssetFormat::Usdc || f == AssetFormat::Usdz)
+    throw UsageError(std::string("cagemark writes .") + asset_format_name(f) +
+                     " only as a marked copy of a ." + asset_format_name(f) +
+                     " input; write a fresh USD layer as .usda");
   if (f == AssetFormat::Gltf || f == AssetFormat::Glb)
     return detail::serialize_gltf(cages, f == AssetFormat::Glb, output);
   if (f == AssetFormat::Drc) return {{output, detail::serialize_drc(cages)}};
@@ -154,7 +170,10 @@ std::vector<WrittenFile> write_asset_as(const Asset& asset, const std::string& o
   const AssetFormat f = asset_format_from_path(output, "");
   // .gltf and .glb are one document in two containers: the asset's own writer keeps everything.
   const auto gltf = [](AssetFormat x) { return x == AssetFormat::Gltf || x == AssetFormat::Glb; };
-  if (f == asset.format || (gltf(f) && gltf(asset.format))) return asset.write(output, positions, options);
+  // A .usd file is text or crate by content: a USD input keeps its own container under .usd.
+  const auto usd = [](AssetFormat x) { return x == AssetFormat::Usda || x == AssetFormat::Usdc; };
+  const bool dot_usd = lower_extension(output) == ".usd" && usd(asset.format);
+  if (f == asset.format || (gltf(f) && gltf(asset.format)) || dot_usd) return asset.write(output, positions, options);
   std::vector<Cage> cages;
   for (std::size_t i = 0; i < asset.meshes.size(); ++i) {
     Cage c = asset.meshes[i].cage;

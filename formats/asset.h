@@ -13,9 +13,10 @@
 
 namespace cagemark {
 
-enum class AssetFormat { Obj, Off, Ply, Gltf, Glb, Drc, Usda };
+enum class AssetFormat { Obj, Off, Ply, Gltf, Glb, Drc, Usda, Usdc, Usdz };
 
-/// "obj", "off", "ply", "gltf", "glb", "drc", "usda".
+/// "obj", "off", "ply", "gltf", "glb", "drc", "usda", "usdc", "usdz". A `.usd` file is USDA or
+/// usdc by its first bytes; a USD layer stack reports its top layer's format.
 const char* asset_format_name(AssetFormat f);
 /// Format from the path's extension, corrected by magic bytes at the start of `prefix`
 /// (UsageError listing the extensions when neither tells).
@@ -47,6 +48,9 @@ class Asset {
   AssetFormat format = AssetFormat::Obj;
   std::string source_path;
   std::vector<AssetMesh> meshes;
+  /// What the reader found besides the cages, for `inspect`: meshes it does not mark and why,
+  /// followed and missing USD layers, crate versions, animated points (empty for most formats).
+  std::vector<std::string> notes;
 
   /// The files of this asset written as `output` (same format as the input), with meshes[i]'s
   /// positions replaced by positions[i] (#V_i × 3; an empty matrix keeps mesh i unchanged).

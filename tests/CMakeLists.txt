@@ -59,6 +59,7 @@ cagemark_test(test_pipeline cagemark_pipeline cagemark_formats)
 cagemark_test(test_cli cagemark_cli)
 cagemark_test(test_robustness COST 5 cagemark_robustness)
 cagemark_test(test_usd cagemark_formats cagemark_pipeline)
+cagemark_test(test_usd_crate cagemark_formats)
 # The Khronos glTF-Validator on every glTF the glTF tests write: each test_gltf test keeps what
 # it wrote in gltf-outputs/<test name>/ (CAGEMARK_GLTF_OUTPUTS), then `gltf_validator` runs
 # scripts/validate_gltf.sh (which installs the npm package gltf-validator into this build's

@@ -225,14 +225,18 @@ TEST(UsdData, ComposedMeshesAreRefusedWithTheReason) {
   EXPECT_EQ(d.meshes[1].cage.tags.holes, (std::vector<std::uint32_t>{8, 9}));
   EXPECT_FALSE(d.meshes[2].has_cage);
 
+  // Layers that name other layers are read as layer stacks (layer_stack.h): every layer is
+  // followed and the refusal names the meshes of each and why they are not marked.
   const std::string pyr = read_error(data(std::string(kPyramids) + "Pyramid/Pyramid.usd"));
-  EXPECT_NE(pyr.find("defines no Mesh prim"), std::string::npos) << pyr;
-  EXPECT_NE(pyr.find("/Pyramid: payload @./payload.usda@"), std::string::npos) << pyr;
+  EXPECT_NE(pyr.find("Pyramid.usd: no Mesh prim of the layer stack (4 layers) can be marked"), std::string::npos) << pyr;
+  EXPECT_NE(pyr.find("geo.usda:/ASSET_geo_variant_0/ASSET{geo=quad_creases}geo/shape: mesh geometry comes from "
+                     "variant set \"geo\""), std::string::npos) << pyr;
   EXPECT_NE(pyr.find("usdcat --flatten"), std::string::npos);
   const std::string spin = read_error(data(std::string(kPyramids) + "Creases_SpinningPyramids.usda"));
-  EXPECT_NE(spin.find("/World/Pyramid_NoCreases: references @./Pyramid/Pyramid.usd@"), std::string::npos) << spin;
+  EXPECT_NE(spin.find("layer stack (5 layers)"), std::string::npos) << spin;
+  EXPECT_NE(spin.find("Pyramid/geo.usda:/ASSET_geo_variant_1/ASSET{geo=quad_holes}geo/shape"), std::string::npos) << spin;
   const std::string payload = read_error(data(std::string(kPyramids) + "Pyramid/payload.usda"));
-  EXPECT_NE(payload.find("references @./mtl.usda@, @./geo.usda@"), std::string::npos) << payload;
+  EXPECT_NE(payload.find("layer stack (3 layers)"), std::string::npos) << payload;
   const std::string geo = read_error(data(std::string(kPyramids) + "Pyramid/geo.usda"));
   EXPECT_NE(geo.find("/ASSET_geo_variant_0/ASSET{geo=quad_creases}geo/shape (line 36): mesh geometry comes from "
                      "variant set \"geo\""), std::string::npos) << geo;
@@ -250,6 +254,7 @@ TEST(UsdData, EveryFileIsReadOrRefusedAndRewritesToTheSameBytes) {
   for (const auto& e : fs::recursive_directory_iterator(kUsd)) {
     const std::string ext = e.path().extension().string();
     if (ext != ".usda" && ext != ".usd") continue;
+    if (e.path().string().find("openchessset") != std::string::npos) continue;  // test_usd_crate.cpp
     std::unique_ptr<Asset> a;
     try {
       a = read_asset(e.path().string());
@@ -360,11 +365,11 @@ TEST(UsdGrammar, NumbersAreWrittenSoThatUsdReadsBackTheSameFloat) {
   EXPECT_EQ(t, "0.1");
 }
 
-TEST(UsdGrammar, BinaryUsdIsRefusedAndTextUsdIsRead) {
+TEST(UsdGrammar, TruncatedBinaryUsdIsRefusedAndTextUsdIsRead) {
   const fs::path dir = fs::temp_directory_path() / ("cagemark_test_usd_ext_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   write_file_atomic((dir / "b.usd").string(), std::string("PXR-USDC") + std::string(64, '\0'));
-  EXPECT_NE(read_error((dir / "b.usd").string()).find("binary USD (usdc)"), std::string::npos);
+  EXPECT_NE(read_error((dir / "b.usd").string()).find("88-byte 'PXR-USDC' header"), std::string::npos);
   write_file_atomic((dir / "t.usd").string(), kCube);
   const auto a = read_asset((dir / "t.usd").string());
   EXPECT_EQ(a->format, AssetFormat::Usda);

@@ -330,6 +330,8 @@ int cmd_inspect(const std::string& path, bool json, std::ostream& out, std::ostr
     for (double a : amp) text << " " << fmt(a, 3);
     text << "\n";
   }
+  j["notes"] = asset->notes;  // e.g. USD meshes not marked and why, layers followed or missing
+  for (const std::string& n : asset->notes) text << "  note: " << n << "\n";
   if (json) out << j.dump(2) << "\n";
   else out << text.str();
   return 0;

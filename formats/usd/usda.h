@@ -63,6 +63,7 @@ struct UsdaDocument {
   std::vector<UsdaMesh> meshes;
   std::vector<std::string> arcs;    ///< "<prim path>: <arc> <target>" for each composition arc
   std::vector<std::string> sublayers;
+  std::vector<std::string> asset_arcs;  ///< asset paths of subLayers, references, payloads (usda_scan.h)
 };
 
 /// Parses a layer. InputError (with the line) on malformed USDA, on malformed or inconsistent

@@ -51,6 +51,7 @@ UsdaDocument parse_usda(const std::string& bytes, const std::string& name) {
   doc.name = name;
   doc.arcs = std::move(scan.arcs);
   doc.sublayers = std::move(scan.sublayers);
+  doc.asset_arcs = std::move(scan.asset_arcs);
   for (const usd::RawMesh& raw : scan.meshes) {
     UsdaMesh m;
     m.path = raw.path;
@@ -90,6 +91,7 @@ UsdaAsset::UsdaAsset(UsdaDocument doc) : doc_(std::move(doc)) {
     const UsdaMesh& m = doc_.meshes[i];
     if (!m.unmarkable.empty()) {
       refused.push_back(m.path + " (line " + std::to_string(m.line) + "): " + m.unmarkable);
+      notes.push_back(m.path + " (line " + std::to_string(m.line) + ", " + m.specifier + " Mesh): not marked: " + m.unmarkable);
       composed = composed || m.composed;
       continue;
     }

@@ -20,6 +20,8 @@ struct Fail {
   const RawMesh& m;
   const std::string& label;
   [[noreturn]] void operator()(std::size_t line, const std::string& what) const {
+    // Crate layers have no lines: their messages name the prim only.
+    if (!line && !m.line) detail::fail(label, "Mesh " + m.path + ": " + what);
     detail::fail_at_line(label, line ? line : m.line, "Mesh " + m.path + ": " + what);
   }
 };

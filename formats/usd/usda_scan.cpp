@@ -47,6 +47,12 @@ const char* arc_phrase(std::string_view key) {
   return nullptr;
 }
 
+/// An asset token's path: `@path@` or `@@@path@@@`.
+std::string asset_text(std::string_view t) {
+  const std::size_t q = t.size() >= 6 && t.substr(0, 3) == "@@@" ? 3 : t.size() >= 2 && t[0] == '@' ? 1 : 0;
+  return std::string(t.substr(q, t.size() - 2 * q));
+}
+
 class Parser {
  public:
   Parser(const std::string& source, const std::string& label) : lx_(source, label) {}
@@ -70,6 +76,8 @@ class Parser {
  private:
   // ---- skipping -------------------------------------------------------------------------
   void collect(const Tok& t, std::vector<std::string>* refs) {
+    if (assets_ && t.kind == TokKind::Asset && out_.asset_arcs.size() < kMaxAssetArcs)
+      out_.asset_arcs.push_back(asset_text(t.text));
     if (!refs || refs->size() >= 16) return;
     if (t.kind == TokKind::Asset || t.kind == TokKind::Path || t.kind == TokKind::String)
       refs->emplace_back(t.text);
@@ -139,7 +147,9 @@ class Parser {
       lx_.expect('=', "'=' after the metadata name");
       const bool none = lx_.peek().is_word("None");
       std::vector<std::string> refs;
+      assets_ = op != "delete" && (key.is_word("subLayers") || key.is_word("references") || key.is_word("payload"));
       skip_value(&refs);
+      assets_ = false;
       if (path.empty() && key.is_word("subLayers")) {
         out_.sublayers.insert(out_.sublayers.end(), refs.begin(), refs.end());
       } else if (const char* phrase = arc_phrase(key.text); phrase && reasons && !none && op != "delete") {
@@ -392,6 +402,7 @@ class Parser {
 
   Lexer lx_;
   LayerScan out_;
+  bool assets_ = false;  ///< inside the value of subLayers, references or payload
 };
 
 }  // namespace

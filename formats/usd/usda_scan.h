@@ -23,6 +23,7 @@ namespace cagemark::usd {
 
 constexpr std::size_t kMaxPrimDepth = 128;
 constexpr std::size_t kMaxBracketDepth = 256;
+constexpr std::size_t kMaxAssetArcs = 4096;
 
 /// One authored attribute value (default value only; time samples are flagged, not kept).
 struct RawInts {
@@ -72,6 +73,9 @@ struct LayerScan {
   std::vector<RawMesh> meshes;          ///< every Mesh prim (any specifier), in file order
   std::vector<std::string> arcs;        ///< "<path>: <arc> <target>" for every prim with an arc
   std::vector<std::string> sublayers;   ///< asset paths of the layer's subLayers
+  /// Asset paths (without the @ quotes) of every subLayer, reference and payload, in file order,
+  /// deleted list items excepted: the layers a layer stack follows (at most kMaxAssetArcs).
+  std::vector<std::string> asset_arcs;
   std::size_t prims = 0;                ///< all prims seen
 };
 
