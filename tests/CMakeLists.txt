@@ -60,6 +60,11 @@ cagemark_test(test_cli cagemark_cli)
 cagemark_test(test_robustness COST 5 cagemark_robustness)
 cagemark_test(test_usd cagemark_formats cagemark_pipeline)
 cagemark_test(test_usd_crate cagemark_formats)
+# An independent USD reader (TinyUSDZ in headless Chromium, scripts/usd_independent.sh installs
+# the npm package into this build's tinyusdz/ on first use) on every marked crate and USDZ, its
+# USDA rendering read back and verified; repackaged and tessellated copies verified.
+cagemark_test(test_usd_independent LABEL full COST 120 cagemark_cli cagemark_formats
+              PROPERTIES ENVIRONMENT CAGEMARK_TINYUSDZ_PREFIX=${PROJECT_BINARY_DIR}/tinyusdz)
 # The Khronos glTF-Validator on every glTF the glTF tests write: each test_gltf test keeps what
 # it wrote in gltf-outputs/<test name>/ (CAGEMARK_GLTF_OUTPUTS), then `gltf_validator` runs
 # scripts/validate_gltf.sh (which installs the npm package gltf-validator into this build's

@@ -73,7 +73,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   app.footer(
       "Formats (by extension, or by magic bytes when the extension lies): glTF 2.0 .gltf/.glb\n"
       "(also KHR_draco_mesh_compression, KHR_mesh_quantization, FB_ngon_encoding), Draco .drc,\n"
-      "OBJ (with OpenSubdiv `t crease/corner/hole` tags), OFF, PLY, USD ASCII .usda.\n"
+      "OBJ (with OpenSubdiv `t crease/corner/hole` tags), OFF, PLY, USD (.usda, crate .usdc/.usd, .usdz, layer stacks).\n"
       "The key comes from --key-file PATH or the CAGEMARK_KEY environment variable, never argv.\n"
       "CAGEMARK_HEAP=default runs with the C library's allocator defaults (by default freed\n"
       "memory is kept and the heap asks for transparent huge pages: faster, the same output).\n\n"
@@ -91,7 +91,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   bool e_json = false, e_paper = false, e_no_spread = false, e_no_scramble = false,
        e_no_distortion = false, e_no_self_check = false;
   auto* embed = app.add_subcommand("embed", "Hide a message in a cage and write the marked asset plus its reference record");
-  embed->add_option("input", eo.input, "Asset to mark: .obj (OpenSubdiv tags), .off, .ply, .gltf, .glb (plain, Draco, quantized), .drc, .usda; every cage large enough gets a mark")->required();
+  embed->add_option("input", eo.input, "Asset to mark: .obj (OpenSubdiv tags), .off, .ply, .gltf, .glb (plain, Draco, quantized), .drc, .usda, .usdc/.usd (crate), .usdz, a USD top layer (its stack is followed); every cage large enough gets a mark")->required();
   embed->add_option("output", eo.output, "Marked cage to write (format from its extension; same format keeps every byte but the coordinates)")->required();
   embed->add_option("--message,-m", e_message, "Message: text (its UTF-8 bytes) or hex as hex:0123abcd / 0x0123abcd; left-padded with zero bits to --bits (a folder: for every asset)");
   embed->add_option("--bits,-k", eo.watermark.bits, "Payload size k in bits, 1..64")->default_val(32)->check(CLI::Range(1, 64));

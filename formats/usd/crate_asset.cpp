@@ -78,7 +78,7 @@ std::string rewrite_crate_points(const CrateDocument& doc, const std::vector<std
 }
 
 std::vector<std::string> describe_crate(const CrateDocument& doc, const std::string& prefix) {
-  std::vector<std::string> out{prefix + "crate layer version " + doc.version};
+  std::vector<std::string> out{prefix + (prefix.empty() ? "" : " ") + "crate layer version " + doc.version};
   for (const CrateMesh& m : doc.meshes) {
     const std::string at = prefix + m.path;
     if (!m.xform_ops.empty()) {
