@@ -35,8 +35,10 @@ cagemark_fuzz(fuzz_gltf cagemark_formats)
 cagemark_fuzz(fuzz_glb cagemark_formats)
 cagemark_fuzz(fuzz_drc cagemark_formats)
 cagemark_fuzz(fuzz_usda cagemark_formats)
+cagemark_fuzz(fuzz_usdc cagemark_formats)
+cagemark_fuzz(fuzz_usdz cagemark_formats)
 cagemark_fuzz(fuzz_record cagemark_record)
 cagemark_fuzz(fuzz_viterbi cagemark_ecc)
 
 add_custom_target(cagemark_fuzz_all DEPENDS fuzz_obj fuzz_off fuzz_ply fuzz_gltf fuzz_glb fuzz_drc
-                                            fuzz_usda fuzz_record fuzz_viterbi)
+                                            fuzz_usda fuzz_usdc fuzz_usdz fuzz_record fuzz_viterbi)

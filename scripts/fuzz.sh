@@ -14,7 +14,7 @@ cd "$(dirname "$0")/.."
 SECONDS_PER_TARGET=${1:-30}
 shift || true
 BUILD=${BUILD:-build-fuzz}
-ALL=(fuzz_obj fuzz_off fuzz_ply fuzz_gltf fuzz_glb fuzz_drc fuzz_usda fuzz_record fuzz_viterbi)
+ALL=(fuzz_obj fuzz_off fuzz_ply fuzz_gltf fuzz_glb fuzz_drc fuzz_usda fuzz_usdc fuzz_usdz fuzz_record fuzz_viterbi)
 TARGETS=("$@")
 [ ${#TARGETS[@]} -gt 0 ] || TARGETS=("${ALL[@]}")
 
@@ -40,6 +40,8 @@ dict_of() {
     fuzz_glb) echo fuzz/dict/glb.dict ;;
     fuzz_drc) echo fuzz/dict/drc.dict ;;
     fuzz_usda) echo fuzz/dict/usda.dict ;;
+    fuzz_usdc) echo fuzz/dict/usdc.dict ;;
+    fuzz_usdz) echo fuzz/dict/usdz.dict ;;
     *) echo "" ;;
   esac
 }

@@ -34,6 +34,8 @@ TARGETS = {
     "fuzz_glb": [".glb"],
     "fuzz_drc": [".drc"],
     "fuzz_usda": [".usda", ".usd"],
+    "fuzz_usdc": [".usdc", ".usd"],
+    "fuzz_usdz": [".usdz"],
     "fuzz_record": [".json"],
     "fuzz_viterbi": [".viterbi"],
 }
@@ -82,6 +84,24 @@ def inline_gltf(path):
         return json.dumps(doc).encode()
     except (OSError, ValueError, UnicodeDecodeError, RecursionError):
         return None
+
+
+def crate_members(out_dir, sources, max_bytes):
+    """The crate layers inside the USDZ packages of the sources (stored zip members)."""
+    import zipfile
+    for src in sources:
+        if not os.path.isdir(src):
+            continue
+        for p in files_under(src):
+            if not p.lower().endswith(".usdz"):
+                continue
+            try:
+                with zipfile.ZipFile(p) as z:
+                    for info in z.infolist():
+                        if info.filename.lower().endswith((".usdc", ".usd")) and info.file_size <= max_bytes:
+                            add_seed(out_dir, data=z.read(info))
+            except (zipfile.BadZipFile, OSError, NotImplementedError, ValueError):
+                continue  # the bad corpus holds broken packages
 
 
 def viterbi_seeds(out_dir):
@@ -178,6 +198,8 @@ def main():
         if os.path.isdir(reg):
             for p in files_under(reg):
                 add_seed(d, path=p)
+        if target == "fuzz_usdc":
+            crate_members(d, sources, a.max_bytes)
         if target == "fuzz_viterbi":
             viterbi_seeds(d)
         if target == "fuzz_record" and a.cagemark:

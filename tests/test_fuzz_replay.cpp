@@ -11,7 +11,9 @@
 #include "core/file_io.h"
 #include "formats/draco/drc.h"
 #include "formats/gltf/gltf.h"
+#include "formats/usd/crate.h"
 #include "formats/usd/usda.h"
+#include "formats/usd/usdz.h"
 #include "fuzz/fuzz_asset.h"
 #include "fuzz/fuzz_cage.h"
 #include "fuzz/fuzz_record.h"
@@ -43,6 +45,17 @@ void usda(const std::uint8_t* d, std::size_t n) {
   });
 }
 
+void usdc(const std::uint8_t* d, std::size_t n) {
+  fuzz::fuzz_asset(d, n, ".usdc", [](const std::string& p, const std::string& b) {
+    return read_crate_asset(b, p);
+  });
+}
+void usdz(const std::uint8_t* d, std::size_t n) {
+  fuzz::fuzz_asset(d, n, ".usdz", [](const std::string& p, const std::string& b) {
+    return read_usdz_asset(b, p);
+  });
+}
+
 const std::map<std::string, Body>& bodies() {
   static const std::map<std::string, Body> m = {{"fuzz_obj", obj},
                                                 {"fuzz_off", off},
@@ -51,6 +64,8 @@ const std::map<std::string, Body>& bodies() {
                                                 {"fuzz_glb", glb},
                                                 {"fuzz_drc", drc},
                                                 {"fuzz_usda", usda},
+                                                {"fuzz_usdc", usdc},
+                                                {"fuzz_usdz", usdz},
                                                 {"fuzz_record", fuzz::fuzz_record},
                                                 {"fuzz_viterbi", fuzz::fuzz_viterbi}};
   return m;

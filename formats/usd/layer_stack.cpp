@@ -171,6 +171,7 @@ class UsdStackAsset final : public Asset {
       for (std::size_t i = 0; i < ms.size(); ++i) {
         if (!ms[i].unmarkable.empty() || !ms[i].cage) {
           refused_.push_back(layers_[l].rel + ":" + ms[i].path + ": " + ms[i].unmarkable);
+          composed_ = composed_ || ms[i].composed;
           continue;
         }
         AssetMesh a;
@@ -188,7 +189,8 @@ class UsdStackAsset final : public Asset {
                       " layer" + (layers_.size() == 1 ? "" : "s") + ") can be marked";
     if (!refused_.empty()) why += ": " + list_items(refused_);
     if (!missing_.empty()) why += "; missing layers: " + list_items(missing_);
-    throw InputError(why + "; flatten the stage first, e.g. `usdcat --flatten in.usd -o flat.usda`");
+    if (composed_ || refused_.empty()) why += "; flatten the stage first, e.g. `usdcat --flatten in.usd -o flat.usda`";
+    throw InputError(why);
   }
 
   std::string folder_;
@@ -196,6 +198,7 @@ class UsdStackAsset final : public Asset {
   std::vector<Layer> layers_;
   std::vector<std::pair<std::size_t, std::size_t>> mesh_of_;  ///< asset mesh → (layer, marked slot)
   std::vector<std::string> missing_, refused_, skipped_;
+  bool composed_ = false;  ///< some mesh is unmarked for composition (flattening would help)
 };
 
 std::unique_ptr<Asset> read_usd_layer_asset(const std::string& bytes, const std::string& path) {

@@ -8,9 +8,9 @@ std::vector<LayerMesh> UsdLayer::meshes() const {
   if (is_crate) {
     for (const CrateMesh& m : crate.meshes)
       out.push_back({m.path, !m.unmarkable.empty() ? m.unmarkable : m.has_cage ? "" : "no valid cage",
-                     m.has_cage ? &m.cage : nullptr});
+                     m.has_cage ? &m.cage : nullptr, m.composed});
   } else {
-    for (const UsdaMesh& m : usda.meshes) out.push_back({m.path, m.unmarkable, m.has_cage ? &m.cage : nullptr});
+    for (const UsdaMesh& m : usda.meshes) out.push_back({m.path, m.unmarkable, m.has_cage ? &m.cage : nullptr, m.composed});
   }
   return out;
 }

@@ -15,6 +15,7 @@ struct LayerMesh {
   std::string path;
   std::string unmarkable;  ///< "" when the mesh is marked
   const Cage* cage = nullptr;
+  bool composed = false;   ///< unmarkable through composition (arcs, variants, over, class)
 };
 
 struct UsdLayer {

@@ -109,6 +109,8 @@ std::string local_header_at(const ZipMember& m, std::size_t at, std::uint32_t cr
     append16(kept, static_cast<std::uint32_t>(pad - 4));
     kept.append(pad - 4, '\0');
   }
+  if (kept.size() > 0xffff)
+    throw UsageError("member '" + m.name + "': its extra fields leave no room for USDZ's alignment padding");
   h.resize(kLocalFixed + n);
   put16(h, 28, static_cast<std::uint32_t>(kept.size()));
   return h + kept;

@@ -271,6 +271,134 @@ def usda_files():
           ", ".join("(%s, %s, %s)" % p for p in pts))
 
 
+# ---- USD crate layers and USDZ packages --------------------------------------------------------
+# A minimal crate writer (the layout of formats/usd/crate_file.h): LZ4 blocks of literals only
+# (a valid LZ4 stream that never matches), USD's integer coding with every delta 32 bits wide.
+def lz4_literals(raw):
+    n = len(raw)
+    token = min(n, 15) << 4
+    extra = b""
+    if n >= 15:
+        rest = n - 15
+        while rest >= 255:
+            extra += b"\xff"
+            rest -= 255
+        extra += bytes([rest])
+    return b"\x00" + bytes([token]) + extra + raw  # USD framing: chunk count 0, one block
+
+
+def usd_ints(values):
+    if not values:
+        return struct.pack("<Q", 0)
+    codes = bytearray((len(values) * 2 + 7) // 8)
+    deltas, prev = b"", 0
+    for i, v in enumerate(values):
+        codes[i // 4] |= 3 << (2 * (i % 4))
+        deltas += struct.pack("<I", (v - prev) & 0xFFFFFFFF)
+        prev = v
+    z = lz4_literals(struct.pack("<i", 0) + bytes(codes) + deltas)
+    return struct.pack("<Q", len(z)) + z
+
+
+def crate_cube(minor=8, token_count=None, points_count=None, jumps=None):
+    """An 8-point, 6-quad Catmull-Clark cube as a crate layer; the keyword arguments lie."""
+    tokens = ["", "Cube", "points", "faceVertexCounts", "faceVertexIndices", "specifier",
+              "typeName", "Mesh", "default"]
+    data = bytearray(88)
+
+    def align():
+        while len(data) % 8:
+            data.append(0)
+        return len(data)
+
+    def rep(t, payload, array=False, inlined=False, compressed=False):
+        return ((1 << 63) if array else 0) | ((1 << 62) if inlined else 0) | \
+               ((1 << 61) if compressed else 0) | (t << 48) | payload
+
+    pts = [(-1, -1, -1), (1, -1, -1), (1, 1, -1), (-1, 1, -1), (-1, -1, 1), (1, -1, 1), (1, 1, 1), (-1, 1, 1)]
+    at_p = align()
+    data += struct.pack("<Q", len(pts) if points_count is None else points_count)
+    data += b"".join(struct.pack("<3f", *v) for v in pts)
+    at_c = align()
+    data += struct.pack("<Q", 6) + struct.pack("<6i", *([4] * 6))
+    idx = [0, 3, 2, 1, 4, 5, 6, 7, 0, 1, 5, 4, 3, 7, 6, 2, 0, 4, 7, 3, 1, 2, 6, 5]
+    at_i = align()
+    data += struct.pack("<Q", len(idx)) + usd_ints(idx)
+    fields = [(5, rep(42, 0, inlined=True)), (6, rep(11, 7, inlined=True)),   # specifier def, Mesh
+              (8, rep(24, at_p, array=True)), (8, rep(3, at_c, array=True)),
+              (8, rep(3, at_i, array=True, compressed=True))]
+    fieldsets = [0, 1, 0xFFFFFFFF, 2, 0xFFFFFFFF, 3, 0xFFFFFFFF, 4, 0xFFFFFFFF, 0xFFFFFFFF]
+    # Paths: / (0), /Cube (1), /Cube.points (2), .faceVertexCounts (3), .faceVertexIndices (4).
+    path_index, elements = [0, 1, 2, 3, 4], [0, 1, -2, -3, -4]
+    jumps = jumps or [-1, -1, 0, 0, -2]
+    specs = [(1, 0, 6), (2, 3, 1), (3, 5, 1), (4, 7, 1), (0, 9, 7)]  # path, field set, spec type
+    sections = []
+
+    def section(name, body):
+        sections.append((name, len(data), len(body)))
+        data.extend(body)
+
+    raw = b"".join(t.encode() + b"\0" for t in tokens)
+    z = lz4_literals(raw)
+    section("TOKENS", struct.pack("<QQQ", len(tokens) if token_count is None else token_count, len(raw), len(z)) + z)
+    section("STRINGS", struct.pack("<Q", 0))
+    reps = lz4_literals(b"".join(struct.pack("<Q", r) for _, r in fields))
+    section("FIELDS", struct.pack("<Q", len(fields)) + usd_ints([t for t, _ in fields]) +
+            struct.pack("<Q", len(reps)) + reps)
+    section("FIELDSETS", struct.pack("<Q", len(fieldsets)) + usd_ints(fieldsets))
+    section("PATHS", struct.pack("<QQ", 5, 5) + usd_ints(path_index) +
+            usd_ints([e & 0xFFFFFFFF for e in elements]) + usd_ints([j & 0xFFFFFFFF for j in jumps]))
+    section("SPECS", struct.pack("<Q", len(specs)) + usd_ints([s[0] for s in specs]) +
+            usd_ints([s[1] for s in specs]) + usd_ints([s[2] for s in specs]))
+    toc = len(data)
+    data += struct.pack("<Q", len(sections))
+    for name, start, size in sections:
+        data += name.encode().ljust(16, b"\0") + struct.pack("<QQ", start, size)
+    data[0:8] = b"PXR-USDC"
+    data[8:11] = bytes([0, minor, 0])
+    data[16:24] = struct.pack("<Q", toc)
+    return bytes(data), toc, sections
+
+
+def stored_zip(members, align=64):
+    """A stored zip (members: (name, bytes)), data aligned like USDZ."""
+    import zlib
+    out, central = b"", b""
+    for name, body in members:
+        n = name.encode()
+        pad = (-(len(out) + 30 + len(n))) % align
+        if 0 < pad < 4:
+            pad += align
+        extra = struct.pack("<HH", 0x1986, pad - 4) + b"\0" * (pad - 4) if pad else b""
+        crc = zlib.crc32(body) & 0xFFFFFFFF
+        head = struct.pack("<IHHHHHIIIHH", 0x04034B50, 20, 0, 0, 0, 0, crc, len(body), len(body), len(n), len(extra))
+        central += struct.pack("<IHHHHHHIIIHHHHHII", 0x02014B50, 20, 20, 0, 0, 0, 0, crc, len(body), len(body),
+                               len(n), 0, 0, 0, 0, 0, len(out)) + n
+        out += head + n + extra + body
+    return out + central + struct.pack("<IHHHHIIH", 0x06054B50, 0, 0, len(members), len(members), len(central), len(out), 0)
+
+
+def usd_files():
+    good, toc, sections = crate_cube()
+    starts = {name: start for name, start, _ in sections}
+    write("usdc_truncated_toc.usdc", good[: toc + 40])
+    write("usdc_section_past_end.usdc",
+          good[: toc + 8 + 16] + struct.pack("<Q", len(good) + 4096) + good[toc + 8 + 24:])
+    t = starts["TOKENS"]
+    write("usdc_compressed_size_lies.usdc", good[: t + 16] + struct.pack("<Q", 1 << 20) + good[t + 24:])
+    write("usdc_tokens_2e31.usdc", crate_cube(token_count=2 ** 31)[0])
+    write("usdc_points_2e40.usdc", crate_cube(points_count=2 ** 40)[0])
+    write("usdc_version_0_6.usdc", crate_cube(minor=6)[0])
+    write("usdc_path_tree_loop.usdc", crate_cube(jumps=[2, 0, 0, 0, -2])[0])
+    pkg = stored_zip([("cube.usdc", good)])
+    write("usdz_truncated.usdz", pkg[: len(pkg) - 30])
+    write("usdz_deflated.usdz", pkg[:8] + struct.pack("<H", 8) + pkg[10:])
+    bad_crc = bytearray(pkg)
+    bad_crc[200] ^= 0x01
+    write("usdz_crc_mismatch.usdz", bytes(bad_crc))
+    write("usdz_first_member_not_usd.usdz", stored_zip([("texture.png", b"\x89PNG"), ("cube.usdc", good)]))
+
+
 # ---- records (need cagemark) -------------------------------------------------------------------
 def record_files(cagemark):
     with tempfile.TemporaryDirectory() as tmp:
@@ -432,6 +560,7 @@ def main():
     gltf_files()
     draco_files()
     usda_files()
+    usd_files()
     hostile_files()
     with tempfile.TemporaryDirectory() as tmp:
         draco_hostile_files(tmp)
