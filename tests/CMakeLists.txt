@@ -59,7 +59,7 @@ cagemark_test(test_pipeline cagemark_pipeline cagemark_formats)
 cagemark_test(test_cli cagemark_cli)
 cagemark_test(test_robustness COST 5 cagemark_robustness)
 cagemark_test(test_usd cagemark_formats cagemark_pipeline)
-cagemark_test(test_usd_crate cagemark_formats)
+cagemark_test(test_usd_crate cagemark_formats cagemark_cli)
 # An independent USD reader (TinyUSDZ in headless Chromium, scripts/usd_independent.sh installs
 # the npm package into this build's tinyusdz/ on first use) on every marked crate and USDZ, its
 # USDA rendering read back and verified; repackaged and tessellated copies verified.

@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/file_io.h"
+#include "cli_run.h"
 #include "core/prf.h"
 #include "crate_builder.h"
 #include "formats/asset.h"
@@ -324,8 +325,9 @@ TEST(CrateHostile, BrokenStructureIsAnInputErrorNamingTheCause) {
 }
 
 TEST(CrateHostile, MutatedLayersParseOrFailWithInputErrorOnly) {
-  CAGEMARK_REQUIRE_DATA(std::string(kPawn) + "Pawn_geom.usd");
-  const std::vector<std::string> seeds = {cube_crate(), read_file(data(std::string(kPawn) + "Pawn_geom.usd"))};
+  CAGEMARK_REQUIRE_DATA("usd/usdz/RoughnessTest.usdz");
+  const ZipArchive z = read_zip(read_file(data("usd/usdz/RoughnessTest.usdz")), "r");
+  const std::vector<std::string> seeds = {cube_crate(), z.data(z.members[0])};  // 30 KB, 6 meshes
   DetRng rng(2026);
   std::size_t refused = 0, read = 0;
   for (int round = 0; round < 300; ++round) {
@@ -505,5 +507,50 @@ TEST(UsdStack, MissingAndEscapingLayersAreReportedByName) {
   EXPECT_NE(r.missing[2].find("is an absolute path"), std::string::npos);
   EXPECT_NE(r.missing[3].find("has the scheme 'http:'"), std::string::npos);
   EXPECT_NE(r.missing[4].find("@./link.usd@ resolves outside the top layer's folder"), std::string::npos) << r.missing[4];
+  fs::remove_all(dir);
+}
+
+// ---- the whole pipeline -----------------------------------------------------------------------
+
+TEST(UsdPipeline, PawnStackEmbedsVerifiesAndChangesOnlyItsGeometryLayer) {
+  CAGEMARK_REQUIRE_DATA(std::string(kPawn) + "Pawn.usd");
+  const fs::path dir = temp_dir("pipeline");
+  write_file_atomic((dir / "key").string(), "usd-pipeline-test-key-0123456789\n");
+  const std::string key = (dir / "key").string();
+  const auto e = test::cli({"embed", data(std::string(kPawn) + "Pawn.usd"), (dir / "Pawn.usd").string(), "-m",
+                            "hex:c0ffee42", "--key-file", key, "--json"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  const nlohmann::json report = nlohmann::json::parse(e.out);
+  ASSERT_EQ(report["files"].size(), 4u);
+  const nlohmann::json rec = nlohmann::json::parse(read_file((dir / "Pawn.usd.cagemark.json").string()));
+  EXPECT_EQ(rec["cages"][0]["where"], (nlohmann::json{{"layer", "Pawn_geom.usd"}, {"prim_path", "/Pawn/Geom_Top/Render"}}));
+  for (const char* name : {"Pawn.usd", "Pawn_payload.usd", "Pawn_look.usd"})
+    EXPECT_EQ(read_file((dir / name).string()), read_file(data(std::string(kPawn) + name))) << name;
+  const std::string src = read_file(data(std::string(kPawn) + "Pawn_geom.usd"));
+  const std::string out = read_file((dir / "Pawn_geom.usd").string());
+  ASSERT_EQ(out.size(), src.size());
+  const CrateDocument d = parse_crate(src, "Pawn_geom.usd");
+  const CratePointArray& top = d.meshes[1].points[0];
+  ASSERT_EQ(d.meshes[1].path, "/Pawn/Geom_Top/Render");
+  const std::vector<std::size_t> diff = diff_offsets(src, out);
+  ASSERT_FALSE(diff.empty());
+  EXPECT_GE(diff.front(), top.offset);
+  EXPECT_LT(diff.back(), top.offset + top.values.size() * 4);
+  // The stack, its crate layer alone, and the layer inside a USDZ all verify.
+  write_file_atomic((dir / "pawn.usdz").string(), [&] {
+    ZipArchive z = read_zip(read_file(data("usd/usdz/BoxAnimated.usdz")), "b");
+    return write_zip(z, {out});
+  }());
+  for (const char* suspect : {"Pawn.usd", "Pawn_geom.usd", "pawn.usdz"}) {
+    const auto v = test::cli({"verify", (dir / suspect).string(), "-r", (dir / "Pawn.usd.cagemark.json").string(),
+                              "--key-file", key, "--json"});
+    ASSERT_EQ(v.code, 0) << suspect << ": " << v.out << v.err;
+    const nlohmann::json j = nlohmann::json::parse(v.out);
+    EXPECT_EQ((j.is_array() ? j[0] : j)["bits_matched"], 32) << suspect;
+  }
+  const auto i = test::cli({"inspect", (dir / "Pawn.usd").string(), "--json"});
+  ASSERT_EQ(i.code, 0) << i.err;
+  const nlohmann::json notes = nlohmann::json::parse(i.out)["notes"];
+  EXPECT_NE(notes.dump().find("Pawn_geom.usd:/Pawn/Geom_Body/Render (def Mesh, catmullClark"), std::string::npos) << notes;
   fs::remove_all(dir);
 }
