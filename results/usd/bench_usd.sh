@@ -12,6 +12,7 @@ data=$root/tests/data/usd/openchessset/assets
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 printf 'key-for-the-usd-bench-0123456789\n' > "$work/key"
+chmod 600 "$work/key"
 inputs=("$data/Pawn/Pawn_geom.usd" "$data/Rook/Rook_geom.usd" "$data/Rook/Rook.usd")
 printf 'input\tbytes\tvertices\tread_ms\tspectral_ms\tembed_ms\tserialize_ms\twrite_ms\tself_check_ms\ttotal_ms\n'
 for in in "${inputs[@]}"; do
