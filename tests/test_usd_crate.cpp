@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/file_io.h"
+#include "core/limits.h"
 #include "cli_run.h"
 #include "core/prf.h"
 #include "crate_builder.h"
@@ -292,6 +293,27 @@ TEST(CrateBuilt, SharedOrCompressedPointArraysAreNotMarked) {
 }
 
 // ---- hostile crate layers ---------------------------------------------------------------------
+
+TEST(CrateHostile, ASharedArrayCountsForEveryValueThatUsesIt) {
+  // 16 meshes naming one 20,000-point array: 16 × 60,000 values decoded, over a 4 MB budget
+  // (524,288 doubles) though the layer holds 240 KB of points.
+  CrateBuilder b;
+  std::vector<float> pts(60000);
+  for (std::size_t i = 0; i < pts.size(); ++i) pts[i] = static_cast<float>(i % 977);
+  const std::uint64_t shared = b.points(pts);
+  for (int k = 0; k < 16; ++k) {
+    const std::string path = "/M" + std::to_string(k);
+    b.spec(path, CrateBuilder::kPrim, {{"specifier", CrateBuilder::specifier(0)}, {"typeName", b.token("Mesh")}});
+    b.spec(path + ".points", CrateBuilder::kAttribute, {{"default", shared}});
+  }
+  const std::string layer = b.finish();
+  Limits l = limits();
+  l.max_buffer_bytes = std::size_t(4) << 20;
+  const ScopedLimits scoped(l);
+  const std::string e = input_error([&] { parse_crate(layer, "shared.usdc"); });
+  EXPECT_NE(e.find("array values decoded (an array shared by several values counts for each)"), std::string::npos) << e;
+  EXPECT_NE(e.find("--max-buffer-bytes"), std::string::npos) << e;
+}
 
 TEST(CrateHostile, BrokenStructureIsAnInputErrorNamingTheCause) {
   const std::string good = cube_crate();

@@ -67,10 +67,21 @@ struct CrateDocument {
   std::vector<std::string> arc_assets;  ///< asset paths of every reference and payload
 };
 
+/// How many array values the readers of one asset may decode in all. A crate stores equal
+/// arrays once and any number of values may name one: without a budget a small hostile layer
+/// (or many of them in a USDZ or a stack) could make the reader decode the same megabytes
+/// thousands of times. The budget is --max-buffer-bytes worth of doubles, shared across the
+/// layers of one asset.
+struct DecodeBudget {
+  std::size_t values = 0;
+  /// Counts n more decoded values; InputError naming --max-buffer-bytes when over.
+  void take(std::size_t n, const std::string& where);
+};
+
 /// Parses a crate layer. InputError for a damaged or unsupported layer (every offset, size and
 /// count is checked). A mesh whose geometry is no valid cage (non-manifold, a bow-tie, bad
 /// indices) is kept with the reason in `unmarkable`: production layers mix both.
-CrateDocument parse_crate(const std::string& bytes, const std::string& name);
+CrateDocument parse_crate(const std::string& bytes, const std::string& name, DecodeBudget* budget = nullptr);
 
 /// The layer's bytes with positions[k] written into mesh_index[k]'s point arrays (an empty
 /// matrix keeps that mesh). UsageError on a row count mismatch, a non-finite value, or one out

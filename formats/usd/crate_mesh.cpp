@@ -35,10 +35,15 @@ struct PrimInfo {
 
 struct Layer {
   const CrateFile& f;
+  DecodeBudget* budget;
   std::unordered_map<std::string, std::size_t> spec_at;  ///< path → spec index
   std::map<std::string, PrimInfo> prims;
   /// Every array payload of the layer → the "<path>:<field>" values that use it.
   std::unordered_map<std::uint64_t, std::vector<std::string>> array_users;
+  /// Time samples read once each (they may be shared too): payload → the samples' arrays.
+  std::unordered_map<std::uint64_t, std::vector<std::uint64_t>> sample_arrays;
+
+  void spend(std::size_t n) const { budget->take(n, f.label); }
 
   const Fields* fields(const std::string& path, Fields& storage) const {
     const auto it = spec_at.find(path);
@@ -89,15 +94,22 @@ void index_arrays(Layer& L, const std::string& path, const Fields& fs) {
   for (const auto& [name, r] : fs) {
     if (r.is_array() && !r.is_inlined() && r.payload() != 0) L.array_users[r.payload()].push_back(path + ":" + name);
     if (r.type() == Type::TimeSamples && !r.is_inlined() && !r.is_array()) {
-      const TimeSamples ts = read_time_samples(L.f, r, "timeSamples");
-      for (const ValueRep& v : ts.values)
-        if (v.is_array() && !v.is_inlined() && v.payload() != 0) L.array_users[v.payload()].push_back(path + ":" + name);
+      auto it = L.sample_arrays.find(r.payload());
+      if (it == L.sample_arrays.end()) {
+        const TimeSamples ts = read_time_samples(L.f, r, "timeSamples");
+        std::vector<std::uint64_t> arrays;
+        for (const ValueRep& v : ts.values)
+          if (v.is_array() && !v.is_inlined() && v.payload() != 0) arrays.push_back(v.payload());
+        it = L.sample_arrays.emplace(r.payload(), std::move(arrays)).first;
+      }
+      L.spend(it->second.size() + 1);
+      for (std::uint64_t a : it->second) L.array_users[a].push_back(path + ":" + name);
     }
   }
 }
 
-Layer read_layer(const CrateFile& f, CrateDocument& doc) {
-  Layer L{f, {}, {}, {}};
+Layer read_layer(const CrateFile& f, CrateDocument& doc, DecodeBudget* budget) {
+  Layer L{f, budget, {}, {}, {}, {}};
   for (std::size_t k = 0; k < f.specs.size(); ++k) {
     const std::string& path = f.path(f.specs[k].path, "spec");
     if (!L.spec_at.emplace(path, k).second) f.fail("two specs for " + path);
@@ -167,6 +179,7 @@ void read_ints(const Layer& L, const std::string& prim, const char* name, std::s
   const Attr a = attribute(L, prim, name);
   mark_presence(out, a);
   if (a.def) out.values = read_int_array(L.f, *a.def, max, name);
+  L.spend(out.values.size());
 }
 
 void read_floats(const Layer& L, const std::string& prim, const char* name, usd::RawFloats& out) {
@@ -175,6 +188,7 @@ void read_floats(const Layer& L, const std::string& prim, const char* name, usd:
   if (a.def)
     for (double v : read_float_array(L.f, *a.def, limits().max_face_indices, name))
       out.values.push_back(static_cast<double>(static_cast<float>(v)));
+  L.spend(out.values.size());
 }
 
 void read_token_attr(const Layer& L, const std::string& prim, const char* name, usd::RawToken& out) {
@@ -186,6 +200,7 @@ void read_token_attr(const Layer& L, const std::string& prim, const char* name, 
 CratePointArray point_array(const Layer& L, ValueRep r, const char* what) {
   const NumericArray a = read_vec3_array(L.f, r, limits().max_vertices, what);
   if (a.type == Type::Vec3h) L.f.fail(std::string(what) + " is stored as half floats (point3h[]), which cagemark does not mark");
+  L.spend(a.values.size());
   CratePointArray p;
   p.offset = a.data_offset;
   p.type = a.type == Type::Vec3d ? ScalarType::Float64 : ScalarType::Float32;
@@ -205,6 +220,7 @@ std::string read_points(const Layer& L, const std::string& prim, CrateMesh& m, u
   if (a.samples) {
     m.animated = true;
     const TimeSamples ts = read_time_samples(L.f, *a.samples, "points.timeSamples");
+    L.spend(ts.times.size());
     std::vector<std::pair<double, ValueRep>> order;
     for (std::size_t k = 0; k < ts.times.size(); ++k) order.emplace_back(ts.times[k], ts.values[k]);
     std::stable_sort(order.begin(), order.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
@@ -338,13 +354,21 @@ CrateMesh read_mesh(const Layer& L, const std::string& path, const PrimInfo& inf
 
 }  // namespace
 
-CrateDocument parse_crate(const std::string& bytes, const std::string& name) {
+void DecodeBudget::take(std::size_t n, const std::string& where) {
+  values += n;
+  check_buffer_limit(where + ": array values decoded (an array shared by several values counts for each)",
+                     values * sizeof(double));
+}
+
+CrateDocument parse_crate(const std::string& bytes, const std::string& name, DecodeBudget* budget) {
+  DecodeBudget own;
+  if (!budget) budget = &own;
   const CrateFile f = read_crate_structure(bytes, name);
   CrateDocument doc;
   doc.source = bytes;
   doc.name = name;
   doc.version = f.version_string();
-  const Layer L = read_layer(f, doc);
+  const Layer L = read_layer(f, doc, budget);
   for (const auto& [path, info] : L.prims)
     if (info.type == "Mesh") doc.meshes.push_back(read_mesh(L, path, info));
   return doc;

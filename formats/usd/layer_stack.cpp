@@ -160,7 +160,7 @@ class UsdStackAsset final : public Asset {
       const std::string bytes = read_file(abs, limits().max_file_bytes);
       if (!usd::looks_like_usd_layer(bytes.substr(0, 16)))
         throw InputError(rel + " (named by " + from + "): not a USD layer (neither '#usda' nor 'PXR-USDC' at its start)");
-      layers_.push_back({rel, abs, usd::parse_usd_layer(bytes, rel), {}});
+      layers_.push_back({rel, abs, usd::parse_usd_layer(bytes, rel, &budget_), {}});
       follow(layers_.size() - 1);
     }
   }
@@ -199,6 +199,7 @@ class UsdStackAsset final : public Asset {
   std::vector<std::pair<std::size_t, std::size_t>> mesh_of_;  ///< asset mesh → (layer, marked slot)
   std::vector<std::string> missing_, refused_, skipped_;
   bool composed_ = false;  ///< some mesh is unmarked for composition (flattening would help)
+  DecodeBudget budget_;    ///< shared by every layer of the stack
 };
 
 std::unique_ptr<Asset> read_usd_layer_asset(const std::string& bytes, const std::string& path) {

@@ -42,10 +42,10 @@ bool looks_like_usd_layer(const std::string& prefix) {
   return prefix.rfind("#usda", 0) == 0 || prefix.rfind("PXR-USDC", 0) == 0;
 }
 
-UsdLayer parse_usd_layer(const std::string& bytes, const std::string& name) {
+UsdLayer parse_usd_layer(const std::string& bytes, const std::string& name, DecodeBudget* budget) {
   UsdLayer l;
   l.is_crate = bytes.rfind("PXR-USDC", 0) == 0;
-  if (l.is_crate) l.crate = parse_crate(bytes, name);
+  if (l.is_crate) l.crate = parse_crate(bytes, name, budget);
   else l.usda = parse_usda(bytes, name);
   return l;
 }

@@ -37,6 +37,6 @@ struct UsdLayer {
 bool looks_like_usd_layer(const std::string& prefix);
 
 /// Parses a layer by its first bytes (crate magic, else USDA). InputError as the readers do.
-UsdLayer parse_usd_layer(const std::string& bytes, const std::string& name);
+UsdLayer parse_usd_layer(const std::string& bytes, const std::string& name, DecodeBudget* budget = nullptr);
 
 }  // namespace cagemark::usd

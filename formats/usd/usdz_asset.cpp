@@ -28,10 +28,11 @@ class UsdzAsset final : public Asset {
       throw InputError(label + " (USDZ): the first member is '" + zip_.members[0].name +
                        "'; a USDZ package starts with its USD layer");
     std::vector<std::string> refused;
+    DecodeBudget budget;  // shared by every layer member
     for (std::size_t i = 0; i < zip_.members.size(); ++i) {
       if (!is_layer_member(zip_.members[i].name)) continue;
       const std::string data = zip_.data(zip_.members[i]);
-      Member mem{i, usd::parse_usd_layer(data, zip_.members[i].name), {}};
+      Member mem{i, usd::parse_usd_layer(data, zip_.members[i].name, &budget), {}};
       const std::vector<usd::LayerMesh> ms = mem.layer.meshes();
       for (std::size_t k = 0; k < ms.size(); ++k) {
         if (!ms[k].unmarkable.empty() || !ms[k].cage) {
