@@ -138,7 +138,7 @@ class UsdStackAsset final : public Asset {
         continue;
       }
       if (!is_layer_name(a)) {
-        const std::string what = from + ": @" + a + "@ (not a USD layer; not followed, not copied)";
+        const std::string what = from + ": @" + a + "@ (not a .usd/.usda/.usdc layer; not followed, not copied)";
         if (std::find(skipped_.begin(), skipped_.end(), what) == skipped_.end()) skipped_.push_back(what);
         continue;
       }
