@@ -117,6 +117,31 @@ std::string cube_crate(const CubeOptions& o = {}) {
 
 }  // namespace
 
+// ---- codecs ------------------------------------------------------------------------------------
+
+TEST(CrateBytes, LZ4FramingOneBlockOrChunksAndTheIntegerCoding) {
+  const std::string label = "t";
+  const usd::crate::Cursor where("", 0, &label);
+  std::string raw;
+  for (int i = 0; i < 5000; ++i) raw += static_cast<char>('a' + (i * 7) % 13);
+  const std::string one = usd::crate::lz4_compress(raw);
+  EXPECT_EQ(one[0], '\0');
+  EXPECT_EQ(usd::crate::lz4_decompress(one, raw.size(), where, "x"), raw);
+  // Two chunks: count byte 2, then an int32 size before each raw LZ4 block.
+  const std::string a = usd::crate::lz4_compress(raw.substr(0, 3000)).substr(1);
+  const std::string b = usd::crate::lz4_compress(raw.substr(3000)).substr(1);
+  const auto i32 = [](std::size_t n) { const auto v = static_cast<std::int32_t>(n); return std::string(reinterpret_cast<const char*>(&v), 4); };
+  const std::string two = std::string(1, '\2') + i32(a.size()) + a + i32(b.size()) + b;
+  EXPECT_EQ(usd::crate::lz4_decompress(two, raw.size(), where, "x"), raw);
+  EXPECT_THROW(usd::crate::lz4_decompress(two.substr(0, two.size() - 3), raw.size(), where, "x"), InputError);
+  EXPECT_THROW(usd::crate::lz4_decompress(std::string(1, '\x80') + a, 3000, where, "x"), InputError);  // 128 chunks
+  EXPECT_THROW(usd::crate::lz4_decompress(one, raw.size() + 1, where, "x"), InputError);  // size that lies
+  const std::vector<std::uint32_t> v = {0, 5, 4, 4000000000u, 7, 7, 7, 7, 7, 1u << 31, 3};
+  EXPECT_EQ(usd::crate::decode_ints32(usd::crate::encode_ints32(v), v.size(), where, "x"), v);
+  EXPECT_THROW(usd::crate::decode_ints32(usd::crate::encode_ints32(v), v.size() + 40, where, "x"), InputError);
+  EXPECT_TRUE(usd::crate::decode_ints32("", 0, where, "x").empty());
+}
+
 // ---- real crate layers ------------------------------------------------------------------------
 
 TEST(CrateData, RookGeometryIsOneLeftHandedCatmullClarkMesh) {
