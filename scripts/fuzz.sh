@@ -14,8 +14,8 @@ cd "$(dirname "$0")/.."
 SECONDS_PER_TARGET=${1:-30}
 shift || true
 BUILD=${BUILD:-build-fuzz}
-ALL=(fuzz_obj fuzz_off fuzz_ply fuzz_gltf fuzz_glb fuzz_drc fuzz_usda fuzz_record fuzz_viterbi
-     fuzz_registry fuzz_walker)
+ALL=(fuzz_obj fuzz_off fuzz_ply fuzz_gltf fuzz_glb fuzz_drc fuzz_usda fuzz_usdc fuzz_usdz fuzz_record
+     fuzz_viterbi fuzz_registry fuzz_walker)
 TARGETS=("$@")
 [ ${#TARGETS[@]} -gt 0 ] || TARGETS=("${ALL[@]}")
 
@@ -42,6 +42,8 @@ dict_of() {
     fuzz_drc) echo fuzz/dict/drc.dict ;;
     fuzz_usda) echo fuzz/dict/usda.dict ;;
     fuzz_registry) echo fuzz/dict/sqlite.dict ;;
+    fuzz_usdc) echo fuzz/dict/usdc.dict ;;
+    fuzz_usdz) echo fuzz/dict/usdz.dict ;;
     *) echo "" ;;
   esac
 }

@@ -29,7 +29,7 @@ const char* kExitCodes =
 const char* kFooter =
     "Formats (by extension, or by magic bytes when the extension lies): glTF 2.0 .gltf/.glb\n"
     "(also KHR_draco_mesh_compression, KHR_mesh_quantization, FB_ngon_encoding), Draco .drc,\n"
-    "OBJ (with OpenSubdiv `t crease/corner/hole` tags), OFF, PLY, USD ASCII .usda.\n"
+    "OBJ (with OpenSubdiv `t crease/corner/hole` tags), OFF, PLY, USD (.usda, crate .usdc/.usd,\n.usdz, layer stacks).\n"
     "The key comes from --key-file PATH or the CAGEMARK_KEY environment variable, never argv.\n"
     "The limit flags (--max-*) bound hostile input for every command: give them before or after\n"
     "the command. CAGEMARK_HEAP=default runs with the C library's allocator defaults (by default\n"

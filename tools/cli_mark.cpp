@@ -69,7 +69,7 @@ struct EmbedFlags {
 
 void add_embed_flags(CLI::App* e, EmbedFlags& f) {
   EmbedOptions& o = f.o;
-  e->add_option("input", o.input, "Asset to mark: .obj (OpenSubdiv tags), .off, .ply, .gltf, .glb (plain, Draco, quantized), .drc, .usda; every cage large enough gets a mark; a folder for a batch")->required();
+  e->add_option("input", o.input, "Asset to mark: .obj (OpenSubdiv tags), .off, .ply, .gltf, .glb (plain, Draco, quantized), .drc, .usda, .usdc/.usd (crate), .usdz, a USD top layer (its stack is followed); every cage large enough gets a mark; a folder for a batch")->required();
   e->add_option("output", o.output, "Marked asset to write (format from its extension; same format keeps every byte but the coordinates); a folder for a batch")->required();
   e->add_option("--message,-m", f.message, "Message: text (its UTF-8 bytes) or hex as hex:0123abcd / 0x0123abcd; left-padded with zero bits to --bits (a folder: for every asset)");
   e->add_option("--bits,-k", o.watermark.bits, "Payload size k in bits, 1..64")->default_val(32)->check(CLI::Range(1, 64));

@@ -148,6 +148,7 @@ int cmd_inspect(const std::string& path, bool json, std::ostream& out, std::ostr
     for (double a : c.amplitudes) out << " " << fmt(a, 3);
     out << "\n";
   }
+  for (const std::string& n : r.notes) out << "  note: " << n << "\n";
   return 0;
 }
 

@@ -88,6 +88,7 @@ nlohmann::json CageInspection::to_json() const {
 nlohmann::json AssetInspection::to_json() const {
   nlohmann::json j{{"path", path}, {"format", format}, {"cages", nlohmann::json::array()}};
   for (const CageInspection& c : cages) j["cages"].push_back(c.to_json());
+  j["notes"] = notes;
   return j;
 }
 
@@ -97,6 +98,7 @@ AssetInspection inspect_file(const std::string& path) {
   r.path = path;
   r.format = asset_format_name(asset->format);
   for (const AssetMesh& m : asset->meshes) r.cages.push_back(inspect_cage(m));
+  r.notes = asset->notes;
   return r;
 }
 

@@ -33,7 +33,9 @@ struct CageInspection {
 struct AssetInspection {
   std::string path, format;
   std::vector<CageInspection> cages;
-  /// {"path", "format", "cages": [...]} (schema in docs/schemas.md).
+  /// The reader's notes (Asset::notes): e.g. USD meshes not marked and why, layers followed.
+  std::vector<std::string> notes;
+  /// {"path", "format", "cages": [...], "notes": [...]} (schema in docs/schemas.md).
   nlohmann::json to_json() const;
 };
 
