@@ -36,7 +36,7 @@
 ///    where they were (OpenMesh's decimater, meshoptimizer): its vertices are then a subset of
 ///    a candidate's refined vertices. Non-rigid ICP from the surface fit's cage pairs them (the
 ///    surface fit leaves the refined vertices slid along the few large facets by up to 0.75 of
-///    their spacing) and solves the cage point to point; every candidate up to kDenseRows rows,
+///    their spacing) and solves the cage point to point; every candidate up to tuning.dense_rows rows,
 ///    tagged and untagged, is tried, and an accepted fit (>= 90 % of the suspect's vertices
 ///    paired with a median residual below 2 % of the spacing, or exact pairs beyond 1.5 x the
 ///    control points) replaces the surface fit (mode "vertex subset"; residuals stay the fit's).
@@ -56,6 +56,7 @@
 #include "registration/transform.h"
 #include "sync/fit.h"
 #include "sync/level.h"
+#include "sync/tuning.h"
 
 namespace cagemark {
 
@@ -96,6 +97,8 @@ struct SyncOptions {
   /// highest value wins. Verify passes the mark's blind decoding confidence
   /// (decoding_confidence). Empty: the lowest residual decides.
   std::function<double(const Positions&)> judge;
+  /// The steps' tuning constants (sync/tuning.h; their measurements in docs/sync.md).
+  SyncTuning tuning;
 };
 
 struct SyncResult {

@@ -28,7 +28,7 @@ namespace cagemark {
 /// 0.6 of the suspect's vertices after one solve, 0.85 after two and later). Accepted when the
 /// pairs are more than `min_redundancy` × the control points and either at least `min_fraction`
 /// of the suspect's vertices are paired with a median residual below `max_rms_ratio` × the
-/// spacing (the vertex matches' bound, kVertexRms), or more than 1.5 × the control points are
+/// spacing (the vertex matches' bound, SyncTuning::vertex_rms), or more than 1.5 × the control points are
 /// fitted exactly (`exact_evidence`). Pairs from another implementation's boundary rules
 /// (OpenMesh: (4v + a + b) / 6) are off by a few hundredths of the spacing and stay in, weighted
 /// down.

@@ -1,0 +1,143 @@
+#pragma once
+/// \file steps.h
+/// INTERNAL to src/sync: the steps of synchronise() (synchronise.h describes them), each a
+/// function with its inputs and outputs in structs. synchronise.cpp runs them in order.
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "metrics/closest_point.h"
+#include "registration/point_index.h"
+#include "sync/cage_solver.h"
+#include "sync/curvature.h"
+#include "sync/fit.h"
+#include "sync/level.h"
+#include "sync/surface.h"
+#include "sync/synchronise.h"
+#include "sync/vertex_match.h"
+
+namespace cagemark::sync_detail {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0);
+
+/// What the steps after step 1 read: the reference and the options, the suspect with its
+/// indexes, the reference's level candidates and the suspect's registration samples.
+struct SyncContext {
+  const Cage& reference;
+  const SyncOptions& options;
+  double side;  ///< the reference's bounding-box side
+  const SurfaceMesh& surf;
+  const TriangleIndex& index;             ///< over surf (footpoints)
+  const PointIndex& suspect_vertices;     ///< over surf.vertices
+  const std::vector<LevelCandidate>& candidates;  ///< level_candidates(reference)
+  const Positions& moving;                ///< the suspect's area samples moved by registration
+  const SyncTuning& tuning() const { return options.tuning; }
+};
+
+bool tagged_reference(const Cage& c);
+/// The same control points with the creases and corners dropped: the smooth surface that tools
+/// ignoring the tags (OpenMesh's subdividers, importers that drop OBJ `t` lines) refine.
+Cage untagged(const Cage& c);
+/// "cage", "1", "2", "3", "limit" (level 2) or "limit L".
+std::string make_candidate_name(int level, bool limit);
+/// Mean distance from up to `count` rows of a candidate's refined mesh (an even stride) to the
+/// suspect surface, each search started from a face of the nearest suspect vertex.
+double mean_distance(const SparseRows& rows, const Positions& cage, std::size_t count, const SurfaceMesh& surf,
+                     const TriangleIndex& index, const PointIndex& vertices);
+
+// ---- step 1 ---------------------------------------------------------------------------------
+/// The suspect's vertices in OpenSubdiv's order, at every level whose vertex count is the
+/// suspect's (refined or limit positions), solved in the suspect's own frame. True (and `res`
+/// filled as the answer) when a fit was accepted; `res.vertex_attempts` gets every try.
+bool fit_vertices_in_order(const Cage& reference, const SurfaceMesh& surf, const SyncOptions& o, SyncResult& res);
+
+// ---- step 2 ---------------------------------------------------------------------------------
+struct Registration {
+  std::vector<Similarity> poses;  ///< suspect -> reference, best first
+  bool swept = false;             ///< the poses came from the turn sweep (an axis of revolution)
+};
+/// The suspect's area samples registered onto `ref`'s level-2 surface (its candidates `cands`).
+Registration register_suspect(const SyncContext& ctx, const Cage& ref, const std::vector<LevelCandidate>& cands);
+
+// ---- step 3 ---------------------------------------------------------------------------------
+/// A vertex match that came close but was not accepted, for judge_close_matches.
+struct CloseMatch {
+  std::string name;
+  double fraction;
+  VertexFit fit;
+};
+struct MatchOutcome {
+  bool final = false;  ///< `res` is the answer (an untagged order fit or an accepted match)
+  bool swept = false;  ///< the untagged variant's own registration came from the turn sweep
+  std::vector<CloseMatch> close_matches;  ///< with a judge, when nothing was accepted
+};
+/// Vertex fit by grown nearest-neighbour matches, tagged then untagged, with pose refinement,
+/// refits and other starts. `reg` is the tagged registration.
+MatchOutcome match_vertices(const SyncContext& ctx, const Registration& reg, SyncResult& res);
+
+// ---- step 4 ---------------------------------------------------------------------------------
+/// Level detection from the registered start (`start`, suspect frame): fills res.scores and
+/// res.level; returns the winner's index in ctx.candidates. UsageError for an unknown
+/// options.force_level.
+std::size_t detect_level(const SyncContext& ctx, const Positions& start, double to_rel, SyncResult& res);
+
+// ---- step 5 ---------------------------------------------------------------------------------
+/// One fit of the chosen pose on the way to the last (with a judge).
+struct FitStage {
+  std::string name;  ///< "pose trial", "fit", "pose round k"
+  FitResult fit;
+};
+/// What every fit of step 5 shares: options, priors, the curvature field, the starts of every
+/// pose and one solver for the winner's rows. Holds pointers into itself: not movable.
+struct SurfaceFitSetup {
+  SurfaceFitSetup(const SyncContext& ctx, const Registration& reg, const LevelCandidate& win, const Positions& start);
+  SurfaceFitSetup(const SurfaceFitSetup&) = delete;
+  SurfaceFitSetup& operator=(const SurfaceFitSetup&) = delete;
+  /// The winner's problem anchored at `anchor` (the centre of the prior).
+  FitProblem problem_from(const Positions& anchor) const;
+
+  const LevelCandidate& win;
+  FitOptions fo;
+  Eigen::SparseMatrix<double> smoothing;
+  CurvatureField field;
+  std::vector<Positions> starts;  ///< the reference cage at each registration pose
+  std::vector<std::array<std::uint32_t, 3>> adjacency;
+  FitProblem problem;
+  std::unique_ptr<CageSolver> solver;
+};
+/// Step 5's state as it goes: the fit kept so far and the pose it came from.
+struct SurfaceFitState {
+  FitResult fit;
+  std::size_t chosen = 0;  ///< index into the registration poses
+  int round_solves = 0;    ///< solves of fits no longer kept (pose rounds, the tagged fit)
+  std::vector<FitStage> stages;  ///< with a judge: the chosen pose's earlier fits
+  std::vector<std::pair<std::size_t, Positions>> other_trials;  ///< coarse suspects: other poses' trial fits
+};
+/// Every pose's trial fit (or the one fit of a single pose), the chosen one continued.
+void fit_poses(const SyncContext& ctx, const Registration& reg, bool subset_step, SurfaceFitSetup& setup,
+               SurfaceFitState& st, SyncResult& res);
+/// Coarse suspects with a close fit: re-anchored at the fitted cage's pose and refitted.
+void run_pose_rounds(const SyncContext& ctx, const Registration& reg, SurfaceFitSetup& setup, SurfaceFitState& st,
+                     SyncResult& res);
+/// A tagged cage's untagged twin fitted from the chosen pose; the lower residual is kept.
+void fit_untagged_twin(const SyncContext& ctx, const Registration& reg, SurfaceFitSetup& setup, SurfaceFitState& st,
+                       SyncResult& res);
+/// With a judge: the chosen pose's earlier fits judged against the last (res.stage_judgements).
+void choose_judged_stage(std::vector<FitStage>& stages, const std::function<double(const Positions&)>& judge,
+                         double floor, double margin, FitResult& fr, SyncResult& res);
+
+// ---- step 5b and the close matches ----------------------------------------------------------
+/// Step 5b for a coarse suspect: its vertices as a subset of a candidate's refined vertices,
+/// from the surface fit's `cage` (replaced, and `res` reporting it, when one is accepted).
+bool fit_subset_step(const SyncContext& ctx, const std::vector<std::pair<std::size_t, Positions>>& other_trials,
+                     double to_rel, Positions& cage, SyncResult& res);
+/// The close vertex matches judged against the surface fit's `cage`; the clearer mark is kept.
+void judge_close_matches(const std::vector<CloseMatch>& matches, const std::function<double(const Positions&)>& judge,
+                         double to_rel, Positions& cage, SyncResult& res);
+
+}  // namespace cagemark::sync_detail

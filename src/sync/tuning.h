@@ -1,0 +1,107 @@
+#pragma once
+/// \file tuning.h
+/// The tuning constants of synchronise(), one struct (SyncOptions::tuning). Each has a one-line
+/// why; the measurements behind the values are in docs/sync.md ("Tuning constants").
+#include <Eigen/Core>
+#include <cstddef>
+
+namespace cagemark {
+
+struct SyncTuning {
+  // ---- step 1: vertex fit in OpenSubdiv's order -------------------------------------------
+  /// Order fit accepted below this RMS x the suspect's bbox side: a wrong order leaves errors of
+  /// the object's size, noise only its own.
+  double order_rms = 0.02;
+  /// Refined and limit screens both kept only when the worse is within this factor of the better
+  /// (further apart, the worse is not the suspect's).
+  double order_screen_ratio = 1.2;
+  /// Above this level refined and limit positions agree too closely to be worth two fits.
+  int order_both_max_level = 3;
+
+  // ---- step 2: registration ----------------------------------------------------------------
+  /// A pose near the identity is taken at once below max(this x side, 1.5 x the target
+  /// samples' spacing): an aligned suspect lies within about the spacing (plus the mark).
+  double accept_side = 0.01;
+  double accept_spacing = 1.5;
+
+  // ---- step 3: vertex match ----------------------------------------------------------------
+  /// A vertex match is accepted when its matched RMS is below this share of the vertex spacing.
+  double vertex_rms = 0.02;
+  /// A match that paired more than this share "came close": its pose is refined, the limit
+  /// twin tried, and it joins the refits (less: nothing like the suspect's vertex set).
+  double close_match = 0.45;
+  /// A refit or other start that coincides on this share of the rows ends the search (a turned
+  /// correspondence of a near-symmetric cage stays below it).
+  double sure_match = 0.97;
+  /// Suspect vertices (an even stride) used to refine a close match's pose by ICP.
+  std::size_t pose_refine_points = 5000;
+  /// A refined pose is used only with a scale within these bounds (ICP collapsing otherwise).
+  double pose_refine_min_scale = 0.8, pose_refine_max_scale = 1.25;
+  /// Near-automorphisms of the cage tried as other starts, and how near (x the bbox side).
+  std::size_t symmetry_maps = 8;
+  double symmetry_rms = 0.05;
+  /// Other starts matched in full after the cheap screen, best screened first.
+  std::size_t other_starts = 3;
+  /// Candidates with more refined vertices get no vertex match: at that spacing the reference's
+  /// refined vertices sit about a spacing from the marked ones and the match never closes.
+  Eigen::Index dense_rows = 20000;
+  /// Close matches that paired at least this share are judged against the surface fit, at most
+  /// judged_matches of them (noised copies from other tools pair 0.89-0.95, a turned one ~0.77).
+  double judged_match_fraction = 0.8;
+  std::size_t judged_matches = 3;
+
+  // ---- step 4: level detection -------------------------------------------------------------
+  /// Level 1 wins only below this factor of the best other candidate's score (real suspects are
+  /// mostly two or more levels deep, and the mark moves every candidate about as much).
+  double level1_ratio = 0.7;
+
+  // ---- step 5: surface fit -----------------------------------------------------------------
+  /// Solves per registration pose before the lowest residual goes on.
+  int trial_solves = 2;
+  /// Suspects with at least this many times the cage's vertices fit their pose trials on a
+  /// subset (>= trial_rows forward rows, trial_reverse_points reverse points): dense fits are
+  /// precise, and full-size trials were most of a dense moved suspect's fit.
+  double dense_trial_suspect = 8.0;
+  Eigen::Index trial_rows = 2000;
+  std::size_t trial_reverse_points = 5000;
+  /// Up to this many suspect vertices per forward row, every curvature tensor is computed up
+  /// front (cheaper in the faces' order when nearly every vertex gets a footpoint).
+  double eager_curvature = 4.5;
+  /// Judged poses: those within this factor of the finalists' lowest residual.
+  double judged_residual = 1.25;
+  /// Judged trials: the poses judged highest after one solve that get the second (the ranking
+  /// after one solve already is the one after two).
+  std::size_t finalists = 3;
+  /// ... only those judged within this of the highest (the others never won in the pose sweep).
+  double finalist_gap = 0.15;
+  /// A pose judged this sure after one solve ends the trials when every pose left is another
+  /// turn (more than near_turn radians from it): a wrong turn was never judged this high.
+  double sure_judgement = 0.85;
+  double near_turn = 15.0 * 3.14159265358979323846 / 180.0;
+  /// The untagged twin is given up after twin_probe_solves solves when its residual then exceeds
+  /// twin_abandon_ratio x the tagged fit's: it could only win by falling below the tagged fit.
+  int twin_probe_solves = 3;
+  double twin_abandon_ratio = 1.25;
+  /// An earlier fit of the chosen pose replaces the last when judged more than stage_margin
+  /// above it and at least stage_floor (below which the judge sees what noise gives): the later
+  /// solves can fit a coarse suspect's mark away.
+  double stage_margin = 0.05;
+  double stage_floor = 0.7;
+  /// Suspects with fewer than this many times the cage's vertices get pose_rounds re-anchored
+  /// fits: on a coarse suspect ICP's pose is biased by the facets' chords.
+  double coarse_suspect = 2.0;
+  int pose_rounds = 3;
+  /// ... only when the first fit's residual is below this share of the side (a fit farther off
+  /// than the mark's own size is a worse anchor than the registration).
+  double round_residual = 0.004;
+
+  // ---- step 5b: vertex subset --------------------------------------------------------------
+  /// Suspects with fewer than this many times the cage's vertices are tried as a vertex subset
+  /// of a refinement (where the surface fit is weakest; denser ones fit precisely).
+  double subset_suspect = 2.0;
+  /// The other poses' trial fits are tried when a candidate paired at least this share of the
+  /// suspect's vertices from the chosen fit without closing.
+  double subset_close = 0.8;
+};
+
+}  // namespace cagemark
