@@ -13,6 +13,9 @@
 //   SurfaceMoved/N  the same suspect rotated, scaled and moved (random similarity, seed 31):
 //              the registration's full moment search runs, and the torus's surface symmetry
 //              (a half-turn its cage does not share) gives pose trials in the fit.
+//   RejectUnmarked/N  the SurfaceMoved recipe from the unmarked original: not detected.
+//   RejectOtherShape/N  the same recipe from another asset (a fatter torus with five waves):
+//              not detected; the shape gate rejects it before registration.
 // Each iteration runs what `cagemark verify` runs after reading the files: verify_cage()
 // (synchronisation, the global affine fit, extraction from the fitted cage and from every
 // alternative vertex map of the correspondence — the cage's near-automorphisms — with the
@@ -42,7 +45,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-Cage torus(int nu, int nv) {
+Cage torus(int nu, int nv, double tube = 0.35, int waves = 3) {
   Cage c;
   c.name = "torus";
   c.topology.num_vertices = static_cast<std::size_t>(nu * nv);
@@ -50,7 +53,7 @@ Cage torus(int nu, int nv) {
   for (int i = 0; i < nu; ++i)
     for (int j = 0; j < nv; ++j) {
       const double u = 2 * kPi * i / nu, v = 2 * kPi * j / nv;
-      const double r = 0.35 * (1 + 0.25 * std::cos(3 * u) * std::sin(2 * v));
+      const double r = tube * (1 + 0.25 * std::cos(waves * u) * std::sin(2 * v));
       c.positions.row(i * nv + j) << (1 + r * std::cos(v)) * std::cos(u), (1 + r * std::cos(v)) * std::sin(u),
           r * std::sin(v) + 0.15 * std::cos(u);
     }
@@ -90,6 +93,18 @@ struct Fixture {
       s = suspect("surface", triangles);
       DetRng rng(31);
       s.positions = random_similarity(rng, 1.0).apply(s.positions);
+    } else if (kind == "unmarked" || kind == "other") {
+      // The moved suspect's recipe from the ORIGINAL cage, or from another asset (a fatter
+      // torus with five waves: same topology and size, another shape).
+      const Cage source = kind == "unmarked" ? original : torus(25, 25, 0.6, 5);
+      int level = 1;
+      while (2 * 625 * (1L << (2 * level)) < 2 * triangles) ++level;
+      s = simplify_mesh(triangulate_mesh(subdivide_mesh(source, level)), static_cast<std::size_t>(triangles / 2));
+      DetRng rng(9);
+      const Reordered r = reorder(s.topology, s.positions, rng);
+      s.topology = r.topology;
+      DetRng move(31);
+      s.positions = random_similarity(move, 1.0).apply(r.positions);
     } else if (kind == "exact") {
       const int level = triangles <= 20000 ? 2 : triangles <= 100000 ? 3 : 5;
       s = triangulate_mesh(subdivide_mesh(marked, level));
@@ -124,7 +139,10 @@ void run(benchmark::State& state, const std::string& kind) {
         verify_cage(f.record, f.prepared.analysis, s.topology, s.positions, f.key, Align::Affine, kDefaultThreshold);
     bits = v.extraction.bits_matched;
     const nlohmann::json& d = v.synchronisation;
-    if (d.is_object()) {
+    if (v.correspondence == "none") {
+      level = "-";
+      mode = "no correspondence: " + v.reason.substr(0, 60);
+    } else if (d.is_object()) {
       level = d["level"].get<std::string>();
       mode = d["mode"].get<std::string>();
       // Step 2's share of the time, and how many registration poses the surface fit tried.
@@ -149,6 +167,9 @@ void run(benchmark::State& state, const std::string& kind) {
 void BM_VerifyExact(benchmark::State& state) { run(state, "exact"); }
 void BM_VerifySurface(benchmark::State& state) { run(state, "surface"); }
 void BM_VerifySurfaceMoved(benchmark::State& state) { run(state, "moved"); }
+// Non-matching suspects (must be rejected: not detected, and fast).
+void BM_RejectUnmarked(benchmark::State& state) { run(state, "unmarked"); }
+void BM_RejectOtherShape(benchmark::State& state) { run(state, "other"); }
 
 }  // namespace
 
@@ -157,6 +178,11 @@ BENCHMARK(BM_VerifyExact)->Arg(10000)->Arg(100000)->Arg(1000000)
 BENCHMARK(BM_VerifySurface)->Arg(10000)->Arg(100000)->Arg(1000000)
     ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
 BENCHMARK(BM_VerifySurfaceMoved)->Arg(10000)->Arg(100000)->Arg(1000000)
+    ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+
+BENCHMARK(BM_RejectUnmarked)->Arg(10000)->Arg(100000)
+    ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+BENCHMARK(BM_RejectOtherShape)->Arg(10000)->Arg(100000)
     ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
 
 // BENCHMARK_MAIN with the allocator policy of the cagemark executable first

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""An independent Catmull-Clark subdivider for the synchronisation tests (plain Python, no numpy).
+"""An independent subdivider (Catmull-Clark, bilinear, Loop) for the synchronisation tests (plain Python, no numpy).
 
 Written from the published rules, sharing no code with cagemark or OpenSubdiv, so a suspect made
 with it is what a foreign tool would hand the verifier:
@@ -9,6 +9,13 @@ with it is what a foreign tool would hand the verifier:
     blends sharp and smooth rules by s when 0 < s < 1, and is s - 1 one level down; boundary
     edges are infinitely sharp and a boundary vertex of one face is a corner (OpenSubdiv's
     "edge and corner" boundary interpolation); `t corner` tags make corners.
+  * --scheme bilinear: the cage's polygons split uniformly (face centroid, edge midpoints, the
+    vertices kept), as a DCC tool's "simple" subdivision; --scheme loop: Loop (1987) on the
+    cage triangulated (shorter diagonal), with Loop's weights (edge 3/8, 3/8, 1/8, 1/8; vertex
+    beta = (5/8 - (3/8 + cos(2 pi / n) / 4)^2) / n), boundaries by the cubic B-spline rules
+    (edge midpoints, vertex (a + 6 v + b) / 8); creases and corners are not honoured.
+  * --smooth N [--smooth-factor F]: N passes of uniform Laplacian smoothing after subdivision,
+    each vertex moved by F towards the mean of its edge neighbours (a DCC smoothing modifier).
   * --limit: every vertex of the last level is moved to the limit surface: smooth vertex of
     valence n: (n^2 v + 4 sum(e_i) + sum(f_i)) / (n (n + 5)) (Halstead et al. 1993); crease
     vertex: (a + 4 v + b) / 6 (the cubic B-spline limit); corner: v.
@@ -18,8 +25,8 @@ with it is what a foreign tool would hand the verifier:
   * writes OBJ (text), PLY (binary little-endian, float32) or GLB (glTF 2.0 binary, float32
     positions, uint32 indices), chosen by the output's extension.
 
-  independent_subdiv.py IN.obj OUT.{obj,ply,glb} --levels N [--limit] [--triangulate]
-      [--ignore-creases] [--shuffle SEED] [--similarity SEED] [--noise FRACTION --seed SEED]
+  independent_subdiv.py IN.obj OUT.{obj,ply,glb} --levels N [--scheme catmark|bilinear|loop]
+      [--limit] [--triangulate] [--ignore-creases] [--smooth N [--smooth-factor F]] [--shuffle SEED] [--similarity SEED] [--noise FRACTION --seed SEED]
 """
 import argparse
 import json
@@ -164,6 +171,80 @@ def subdivide(verts, faces, creases, corners):
     return new_verts, new_faces, new_creases, new_corners
 
 
+def subdivide_bilinear(verts, faces):
+    """Uniform bilinear split: face centroid, edge midpoints, vertices kept; quads around each corner."""
+    edge_faces, _, _ = edges_of(faces)
+    face_pts = [mean([verts[v] for v in f]) for f in faces]
+    edge_list = sorted(edge_faces, key=lambda e: tuple(sorted(e)))
+    edge_index = {e: i for i, e in enumerate(edge_list)}
+    edge_pts = [mean([verts[v] for v in e]) for e in edge_list]
+    nf, ne = len(face_pts), len(edge_pts)
+    new_faces = []
+    for fi, f in enumerate(faces):
+        n = len(f)
+        for k in range(n):
+            v, nxt, prv = f[k], f[(k + 1) % n], f[(k - 1) % n]
+            new_faces.append([nf + ne + v, nf + edge_index[frozenset((v, nxt))], fi,
+                              nf + edge_index[frozenset((prv, v))]])
+    return face_pts + edge_pts + [list(p) for p in verts], new_faces
+
+
+def subdivide_loop(verts, tris):
+    """One Loop step of a triangle mesh: vertex points first (same index), then edge points."""
+    edge_faces, vert_faces, vert_edges = edges_of(tris)
+    edge_list = sorted(edge_faces, key=lambda e: tuple(sorted(e)))
+    edge_index = {e: i for i, e in enumerate(edge_list)}
+    edge_pts = []
+    for e in edge_list:
+        a, b = sorted(e)
+        fs = edge_faces[e]
+        if len(fs) != 2:
+            edge_pts.append(mean([verts[a], verts[b]]))
+            continue
+        opp = [next(v for v in tris[f] if v != a and v != b) for f in fs]
+        edge_pts.append(add(mul(add(verts[a], verts[b]), 3.0 / 8), mul(add(verts[opp[0]], verts[opp[1]]), 1.0 / 8)))
+    vert_pts = []
+    for v in range(len(verts)):
+        es = vert_edges.get(v, [])
+        if not es:
+            vert_pts.append(list(verts[v]))
+            continue
+        boundary = [e for e in es if len(edge_faces[e]) != 2]
+        if boundary:
+            if len(boundary) == 2:
+                o = [next(iter(e - {v})) for e in boundary]
+                vert_pts.append(mul(add(add(verts[o[0]], verts[o[1]]), mul(verts[v], 6)), 1.0 / 8))
+            else:
+                vert_pts.append(list(verts[v]))
+            continue
+        n = len(es)
+        beta = (5.0 / 8 - (3.0 / 8 + math.cos(2 * math.pi / n) / 4) ** 2) / n
+        ring = [0.0, 0.0, 0.0]
+        for e in es:
+            ring = add(ring, verts[next(iter(e - {v}))])
+        vert_pts.append(add(mul(verts[v], 1 - n * beta), mul(ring, beta)))
+    nv = len(verts)
+    new_tris = []
+    for t in tris:
+        a, b, c = t
+        ab, bc, ca = (nv + edge_index[frozenset(p)] for p in ((a, b), (b, c), (c, a)))
+        new_tris += [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]
+    return vert_pts + edge_pts, new_tris
+
+
+def smooth(verts, faces, passes, factor):
+    """Uniform Laplacian smoothing: each vertex moved by `factor` towards its edge neighbours' mean."""
+    nbrs = [set() for _ in verts]
+    for f in faces:
+        for k in range(len(f)):
+            a, b = f[k], f[(k + 1) % len(f)]
+            nbrs[a].add(b)
+            nbrs[b].add(a)
+    for _ in range(passes):
+        verts = [lerp(p, mean([verts[q] for q in nbrs[i]]), factor) if nbrs[i] else p for i, p in enumerate(verts)]
+    return verts
+
+
 def limit_positions(verts, faces, creases, corners):
     """Vertices of an all-quad Catmull-Clark mesh moved to the limit surface."""
     edge_faces, vert_faces, vert_edges = edges_of(faces)
@@ -267,6 +348,9 @@ def main():
     ap.add_argument("input")
     ap.add_argument("output")
     ap.add_argument("--levels", type=int, required=True)
+    ap.add_argument("--scheme", choices=["catmark", "bilinear", "loop"], default="catmark")
+    ap.add_argument("--smooth", type=int, default=0)
+    ap.add_argument("--smooth-factor", type=float, default=0.5)
     ap.add_argument("--limit", action="store_true")
     ap.add_argument("--triangulate", action="store_true")
     ap.add_argument("--ignore-creases", action="store_true")
@@ -278,8 +362,19 @@ def main():
     verts, faces, creases, corners = read_obj(a.input)
     if a.ignore_creases:
         creases, corners = {}, {}
+    if a.scheme == "loop":
+        faces = triangulate(verts, faces)
     for _ in range(a.levels):
-        verts, faces, creases, corners = subdivide(verts, faces, creases, corners)
+        if a.scheme == "bilinear":
+            verts, faces = subdivide_bilinear(verts, faces)
+        elif a.scheme == "loop":
+            verts, faces = subdivide_loop(verts, faces)
+        else:
+            verts, faces, creases, corners = subdivide(verts, faces, creases, corners)
+    if a.limit and a.scheme != "catmark":
+        sys.exit("--limit is for --scheme catmark only")
+    if a.smooth > 0:
+        verts = smooth(verts, faces, a.smooth, a.smooth_factor)
     if a.limit:
         if a.levels < 1:
             sys.exit("--limit needs --levels >= 1 (the limit rules here are for quads)")

@@ -25,7 +25,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <map>
+#include <set>
 #include <sstream>
+#include <tuple>
 
 #include "attacks/attacks.h"
 #include "case_subset.h"
@@ -162,15 +165,20 @@ class IndependentSync : public ::testing::Test {
                 cagemark_test::case_stride(), what.c_str());
     return false;
   }
-  void expect_detected(const std::string& suspect, const std::string& name, int bits, const std::string& what) {
+  void expect_detected(const std::string& suspect, const std::string& name, int bits, const std::string& what,
+                       int at_least = -1) {
     if (!next_case(what)) return;
     const nlohmann::json j = verify(suspect, name);
     ASSERT_TRUE(j.contains("cages")) << what << ": " << j.dump();
     const auto& c = j["cages"][0];
     const nlohmann::json sync = c.value("synchronisation", nlohmann::json::object());
     EXPECT_TRUE(j["detected"].get<bool>()) << what << ": " << c.dump();
-    EXPECT_EQ(c["bits_matched"].get<int>(), bits)
-        << what << " (level " << sync.value("level", "?") << ", " << sync.value("mode", "?") << ")";
+    if (at_least < 0)
+      EXPECT_EQ(c["bits_matched"].get<int>(), bits)
+          << what << " (level " << sync.value("level", "?") << ", " << sync.value("mode", "?") << ")";
+    else
+      EXPECT_GE(c["bits_matched"].get<int>(), at_least)
+          << what << " (level " << sync.value("level", "?") << ", " << sync.value("mode", "?") << ")";
     EXPECT_LT(c["false_alarm_probability"].get<double>(), 1e-5) << what;
   }
   bool python() { return std::system("python3 -c 'import sys' > /dev/null 2>&1") == 0; }
@@ -475,5 +483,159 @@ TEST_F(IndependentSync, UnmarkedSubdividedOriginalIsNotDetected) {
       EXPECT_GT(j["cages"][0]["false_alarm_probability"].get<double>(), 1e-3) << f;
       EXPECT_LT(j["cages"][0]["bits_matched"].get<int>(), 28) << f;
     }
+  }
+}
+
+// ---- other tools' other subdivision rules -----------------------------------------------------
+// A DCC tool's "simple" subdivision is bilinear; another tool's Loop runs on the cage
+// triangulated; a smoothing modifier after the subdivision moves every vertex. The suspects below
+// are made by tests/independent_subdiv.py (its own bilinear and Loop code, shorter-diagonal
+// triangulation, own vertex order, shuffled and moved) and OpenMesh's LoopT and
+// ModifiedButterflyT (fan triangulation), then verified with the suspect and the record only.
+
+namespace {
+
+// The rook's cage (quads and triangles) with `pairs` triangles merged with a neighbouring quad
+// into pentagons: a cage with triangles, quads and pentagons. Creases on a merged edge dropped.
+std::string pentagon_rook(const std::string& out, std::size_t pairs) {
+  CageDocument d = read_cage(kData + "/catmark_rook.obj");
+  Cage c = d.cage;
+  const Topology& t = c.topology;
+  const auto off = t.face_offsets();
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::vector<std::size_t>> edge_faces;
+  for (std::size_t f = 0; f < t.num_faces(); ++f)
+    for (std::size_t k = off[f]; k < off[f + 1]; ++k) {
+      std::uint32_t a = t.face_vertices[k], b = t.face_vertices[k + 1 == off[f + 1] ? off[f] : k + 1];
+      edge_faces[{std::min(a, b), std::max(a, b)}].push_back(f);
+    }
+  std::vector<int> used(t.num_faces(), 0);
+  std::vector<std::vector<std::uint32_t>> faces;
+  std::set<std::pair<std::uint32_t, std::uint32_t>> removed;
+  std::size_t merged = 0;
+  auto face = [&](std::size_t f) {
+    return std::vector<std::uint32_t>(t.face_vertices.begin() + static_cast<std::ptrdiff_t>(off[f]),
+                                      t.face_vertices.begin() + static_cast<std::ptrdiff_t>(off[f + 1]));
+  };
+  for (std::size_t f = 0; f < t.num_faces() && merged < pairs; ++f) {
+    if (used[f] || t.face_sizes[f] != 3) continue;
+    const std::vector<std::uint32_t> tri = face(f);
+    for (int k = 0; k < 3 && !used[f]; ++k) {
+      const std::uint32_t a = tri[static_cast<std::size_t>(k)], b = tri[static_cast<std::size_t>((k + 1) % 3)];
+      for (std::size_t g : edge_faces[{std::min(a, b), std::max(a, b)}]) {
+        if (g == f || used[g] || t.face_sizes[g] != 4) continue;
+        // Consistently oriented, the quad walks b -> a: rotated to [a, x, y, b], then the
+        // triangle's apex c closes the pentagon a x y b c (the edge a-b is gone).
+        std::vector<std::uint32_t> q = face(g);
+        int turns = 0;
+        while (!(q[0] == a && q[3] == b) && turns++ < 4) std::rotate(q.begin(), q.begin() + 1, q.end());
+        if (!(q[0] == a && q[3] == b)) continue;
+        const std::uint32_t apex = tri[static_cast<std::size_t>((k + 2) % 3)];
+        if (std::find(q.begin(), q.end(), apex) != q.end()) continue;  // would repeat a vertex
+        std::vector<std::uint32_t> pent = q;
+        pent.push_back(apex);
+        faces.push_back(pent);
+        used[f] = used[g] = 1;
+        removed.insert({std::min(a, b), std::max(a, b)});
+        ++merged;
+        break;
+      }
+    }
+  }
+  for (std::size_t f = 0; f < t.num_faces(); ++f)
+    if (!used[f]) faces.push_back(face(f));
+  Topology merged_topology;
+  merged_topology.num_vertices = t.num_vertices;
+  for (const auto& f : faces) {
+    merged_topology.face_sizes.push_back(static_cast<std::uint32_t>(f.size()));
+    merged_topology.face_vertices.insert(merged_topology.face_vertices.end(), f.begin(), f.end());
+  }
+  c.topology = merged_topology;
+  std::vector<Crease> kept;
+  for (const Crease& cr : c.tags.creases)
+    if (!removed.count({std::min(cr.v0, cr.v1), std::max(cr.v0, cr.v1)})) kept.push_back(cr);
+  c.tags.creases = kept;
+  c.tags.scheme_given = true;
+  write_file_atomic(out, serialize_cage(c, CageFormat::Obj));
+  EXPECT_EQ(merged, pairs);
+  return out;
+}
+
+}  // namespace
+
+// Bilinear ("simple") subdivision keeps every marked cage vertex exactly and puts the others on
+// the cage's flat facets: neither the Catmull-Clark surface nor its vertices. The rook with 12
+// triangle-quad pairs merged into pentagons (triangles, quads and pentagons), two levels
+// relabelled and moved (OBJ, quads) and one level (GLB, triangulated); the all-quad helmet two
+// levels (GLB).
+TEST_F(IndependentSync, BilinearSubdivisionOfMixedCages) {
+  CAGEMARK_NEEDS_TOOL(python(), "python3");
+  embed(pentagon_rook(p("catmark_rookpent.obj"), 12), "rookpent");
+  py(p("rookpent.marked.obj"), p("rookpent_bil2.obj"), "--levels 2 --scheme bilinear --shuffle 11 --similarity 61");
+  expect_detected(p("rookpent_bil2.obj"), "rookpent", 32, "rook with pentagons, bilinear x2");
+  py(p("rookpent.marked.obj"), p("rookpent_bil1.glb"), "--levels 1 --scheme bilinear --shuffle 12 --similarity 62");
+  expect_detected(p("rookpent_bil1.glb"), "rookpent", 32, "rook with pentagons, bilinear x1, GLB");
+  embed(kData + "/catmark_helmet.obj", "helmet");
+  py(p("helmet.marked.obj"), p("helmet_bil2.glb"), "--levels 2 --scheme bilinear --shuffle 13 --similarity 63");
+  expect_detected(p("helmet_bil2.glb"), "helmet", 32, "helmet, bilinear x2, GLB");
+}
+
+// Loop subdivision of the cage triangulated: the Python Loop (shorter diagonal) of the helmet
+// and of the rook, two levels; OpenMesh's LoopT (fan triangulation) of the helmet, two levels.
+TEST_F(IndependentSync, LoopSubdivisionOfTheTriangulatedCage) {
+  CAGEMARK_NEEDS_TOOL(python(), "python3");
+  const Mesh helmet = read(embed(kData + "/catmark_helmet.obj", "helmet"));
+  py(p("helmet.marked.obj"), p("helmet_loop2.obj"), "--levels 2 --scheme loop --shuffle 21 --similarity 71");
+  expect_detected(p("helmet_loop2.obj"), "helmet", 32, "helmet, Python Loop x2");
+  write_openmesh(shuffle_and_move(subdivide_tri<OpenMesh::Subdivider::Uniform::LoopT<TriMesh>>(helmet, 2), 72),
+                 p("helmet_omloop2.ply"));
+  expect_detected(p("helmet_omloop2.ply"), "helmet", 32, "helmet, OpenMesh LoopT x2");
+  embed(kData + "/catmark_rook.obj", "rook");
+  py(p("rook.marked.obj"), p("rook_loop2.ply"), "--levels 2 --scheme loop --shuffle 22 --similarity 73");
+  expect_detected(p("rook_loop2.ply"), "rook", 32, "rook, Python Loop x2");
+}
+
+// Ten passes of Laplacian smoothing (each vertex half-way to its neighbours' mean) after two
+// Catmull-Clark levels, relabelled and moved: no rule family makes this surface; the close
+// vertex match judged against the surface fit decodes 30-31 of the 32 bits (the bar:
+// at least 30, detected).
+TEST_F(IndependentSync, TenSmoothingPassesAfterTwoLevels) {
+  CAGEMARK_NEEDS_TOOL(python(), "python3");
+  embed(kData + "/catmark_helmet.obj", "helmet");
+  py(p("helmet.marked.obj"), p("helmet_smooth10.obj"), "--levels 2 --smooth 10 --shuffle 31 --similarity 81");
+  expect_detected(p("helmet_smooth10.obj"), "helmet", 32, "helmet, CC x2 + 10 smoothing passes", 30);
+}
+
+// An interpolating scheme keeps the cage's vertices: OpenMesh's modified butterfly of the
+// triangulated helmet, one and two levels.
+TEST_F(IndependentSync, ButterflyOfTheTriangulatedHelmet) {
+  const Mesh helmet = read(embed(kData + "/catmark_helmet.obj", "helmet"));
+  for (int level : {1, 2}) {
+    const std::string file = p("helmet_bf" + std::to_string(level) + ".obj");
+    write_openmesh(shuffle_and_move(subdivide_tri<OpenMesh::Subdivider::Uniform::ModifiedButterflyT<TriMesh>>(helmet, level),
+                                    90 + static_cast<std::uint64_t>(level)),
+                   file);
+    expect_detected(file, "helmet", 32, "helmet, OpenMesh butterfly x" + std::to_string(level));
+  }
+}
+
+// The ORIGINALS through the same rules: never detected.
+TEST_F(IndependentSync, UnmarkedOriginalsUnderOtherRulesAreNotDetected) {
+  CAGEMARK_NEEDS_TOOL(python(), "python3");
+  embed(pentagon_rook(p("catmark_rookpent.obj"), 12), "rookpent");
+  embed(kData + "/catmark_helmet.obj", "helmet");
+  const std::vector<std::tuple<std::string, std::string, std::string>> cases = {
+      {p("catmark_rookpent.obj"), "rookpent", "--levels 2 --scheme bilinear --shuffle 41 --similarity 91"},
+      {kData + "/catmark_helmet.obj", "helmet", "--levels 2 --scheme loop --shuffle 42 --similarity 92"},
+      {kData + "/catmark_helmet.obj", "helmet", "--levels 2 --smooth 10 --shuffle 43 --similarity 93"},
+  };
+  int k = 0;
+  for (const auto& [source, name, flags] : cases) {
+    const std::string file = p("unmarked" + std::to_string(k++) + ".obj");
+    py(source, file, flags);
+    if (!next_case(file)) continue;
+    const nlohmann::json j = verify(file, name);
+    ASSERT_TRUE(j.contains("cages")) << j.dump();
+    EXPECT_FALSE(j["detected"].get<bool>()) << file << " " << flags;
+    EXPECT_GT(j["cages"][0]["false_alarm_probability"].get<double>(), 1e-3) << file << " " << flags;
   }
 }

@@ -255,6 +255,11 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
       if (judge)
         so.judge = [&](const Positions& cage) { return judge(global_fit(cage, reference.positions, sync_align)); };
       SyncResult s = synchronise(reference, st, sp, so);
+      if (!s.rejected.empty()) {  // not this reference's surface: no correspondence, a result
+        c.details = s.to_json();
+        c.reason = "synchronisation rejected the suspect: " + s.rejected;
+        return c;
+      }
       ordered = std::move(s.cage);
       c.details = s.to_json();
       c.method = "synchronisation";

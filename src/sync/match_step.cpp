@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <tbb/parallel_for.h>
 
 #include "mesh/mesh.h"
@@ -13,6 +14,7 @@
 #include "registration/icp.h"
 #include "registration/initial_pose.h"
 #include "registration/transform.h"
+#include "sync/families.h"
 #include "sync/sampling.h"
 #include "sync/steps.h"
 
@@ -150,7 +152,7 @@ double match_candidate(const SyncContext& ctx, VariantPose& vp, const SparseRows
 // matched in order, each also on the limit surface when its refined vertices came close.
 void match_variant(const SyncContext& ctx, const Cage& ref, const std::vector<LevelCandidate>& vc,
                    const std::string& suffix, const std::function<bool(const LevelCandidate&)>& in_range,
-                   VariantPose& vp, MatchSearch& s, SyncResult& res) {
+                   VariantPose& vp, MatchSearch& s, SyncResult& res, bool limit_twins = true) {
   const double close = ctx.tuning().close_match;
   for (const LevelCandidate& c : vc) {
     if (s.best.accepted) break;
@@ -158,7 +160,7 @@ void match_variant(const SyncContext& ctx, const Cage& ref, const std::vector<Le
     const double fraction = match_candidate(ctx, vp, c.mesh_rows, c, c.name + suffix, s, res);
     // Tools that put refined vertices on the limit surface (the level-2 one is a candidate);
     // not worth trying when the refined vertices matched nothing like a vertex set.
-    if (!c.limit && c.level != 2 && c.name != "cage" && !s.best.accepted && fraction > close)
+    if (limit_twins && !c.limit && c.level != 2 && c.name != "cage" && !s.best.accepted && fraction > close)
       match_candidate(ctx, vp, refine(ref, c.level, true).S, c, "limit " + c.name + suffix, s, res);
     if (c.name == "2" && fraction <= close) break;  // nor its limit-surface twin, next
   }
@@ -190,9 +192,10 @@ void refit_close_matches(const SyncContext& ctx, MatchSearch& s, SyncResult& res
 // be such a one. Each start is screened by the share of its refined vertices mutually nearest to
 // a suspect vertex (cheap); the best other_starts are matched, and the match whose rows coincide
 // most wins.
-void match_from_other_starts(const SyncContext& ctx, CageSymmetries& symmetries, MatchSearch& s, SyncResult& res) {
+void match_from_other_starts(const SyncContext& ctx, CageSymmetries& symmetries, MatchSearch& s, SyncResult& res,
+                             std::size_t which = 0, bool refit = true) {
   const SyncTuning& tu = ctx.tuning();
-  const Attempt& at = s.attempts.front();
+  const Attempt& at = s.attempts[which];
   const double nsv = static_cast<double>(ctx.surf.num_vertices());
   std::vector<std::pair<std::string, Positions>> starts;
   for (std::size_t i = 1; i < at.poses.size(); ++i)
@@ -214,7 +217,7 @@ void match_from_other_starts(const SyncContext& ctx, CageSymmetries& symmetries,
   for (std::size_t k = 0; k < std::min<std::size_t>(tu.other_starts, screened.size()); ++k) {
     const auto& [label, x] = starts[screened[k].second];
     VertexFit g = fit_to_vertices(at.rows, at.triangles, x, ctx.surf.vertices, ctx.surf.triangles,
-                                  ctx.suspect_vertices, 8, ctx.options.match_fraction, tu.vertex_rms);
+                                  ctx.suspect_vertices, 8, ctx.options.match_fraction, tu.vertex_rms, refit);
     if (g.accepted && (!s.best.accepted || g.fraction > s.best.fraction + 0.01)) {
       s.best = std::move(g);
       res.level = at.name;
@@ -222,6 +225,75 @@ void match_from_other_starts(const SyncContext& ctx, CageSymmetries& symmetries,
       if (s.best.fraction >= tu.sure_match) break;
     }
   }
+}
+
+// The candidates of another rule family (families.h): bilinear at levels 1..max_level (its
+// refined vertices are its limit too), Loop's own candidates but the cage.
+std::vector<LevelCandidate> family_candidates(const Cage& fc, Family f, const SyncOptions& o) {
+  std::vector<LevelCandidate> out;
+  if (f == Family::Bilinear) {
+    for (int l = 1; l <= std::min(o.max_level, 3); ++l) out.push_back(make_candidate(fc, l, false));
+    return out;
+  }
+  for (LevelCandidate& c : level_candidates(fc, o.max_level, o.try_limit))
+    if (c.name != "cage") out.push_back(std::move(c));
+  return out;
+}
+
+// Other rule families than the cage's own and its untagged twin: a DCC tool's simple (bilinear)
+// subdivision, another tool's Loop of the cage triangulated. Each is the same control points
+// refined by other rules: its vertex order is tried (step 1), then its candidates within the
+// vertex-count tolerance are matched from the tagged registration (the family's surface lies
+// near the cage's own; the pose refinement takes up the difference) and the close ones refitted.
+// A match is accepted only when the vertices coincide (no refits: those accept 3/4 of the rows,
+// which another family's vertex set can give), so a wrong family is not taken. The paired share
+// does not tell the families apart (their vertices lie within a fraction of the spacing of each
+// other): the closest attempts by matched RMS over the spacing get the other starts (a turned
+// correspondence of a near-symmetric cage). Returns true when `res` is the answer.
+bool match_other_families(const SyncContext& ctx, const Registration& reg, CageSymmetries& symmetries,
+                          MatchSearch& fam, SyncResult& res) {
+  const SyncOptions& o = ctx.options;
+  const SyncTuning& tu = ctx.tuning();
+  const double nsv = static_cast<double>(ctx.surf.num_vertices());
+  for (Family f : other_families(ctx.reference)) {
+    if (f == Family::Untagged || fam.best.accepted) continue;  // (the untagged twin came first)
+    const Cage fc = family_cage(ctx.reference, f);
+    const std::string suffix = family_suffix(f);
+    SyncResult order_res;
+    if (fit_vertices_in_order(fc, ctx.surf, o, order_res)) {
+      for (const auto& [k, v] : res.vertex_attempts) order_res.vertex_attempts.emplace(k, v);
+      order_res.level += suffix;
+      order_res.timings_ms = res.timings_ms;
+      res = std::move(order_res);
+      return true;
+    }
+    for (const auto& [k, v] : order_res.vertex_attempts) res.vertex_attempts[k + suffix] = v;
+    const std::vector<std::size_t> counts = refined_vertex_counts(fc, std::min(o.max_level, 3));
+    auto count_in_range = [&](std::size_t n) {
+      const double nr = static_cast<double>(n);
+      return n <= static_cast<std::size_t>(tu.dense_rows) && std::abs(nsv - nr) <= o.vertex_count_tolerance * nr;
+    };
+    if (std::none_of(counts.begin() + 1, counts.end(), count_in_range)) continue;
+    const std::vector<LevelCandidate> cands = family_candidates(fc, f, o);
+    auto in_range = [&](const LevelCandidate& c) { return count_in_range(static_cast<std::size_t>(c.mesh_rows.rows())); };
+    VariantPose vp;
+    vp.reference = &ctx.reference.positions;
+    vp.make = [&] { return Registration{reg.poses, false}; };
+    match_variant(ctx, fc, cands, suffix, in_range, vp, fam, res, /*limit_twins=*/f != Family::Bilinear);
+  }
+  if (fam.best.accepted || fam.attempts.empty()) return false;
+  auto relative_rms = [](const Attempt& a) {
+    return a.fit.rms.empty() || !(a.fit.spacing > 0) ? std::numeric_limits<double>::infinity()
+                                                     : a.fit.rms.back() / a.fit.spacing;
+  };
+  std::stable_sort(fam.attempts.begin(), fam.attempts.end(),
+                   [&](const Attempt& x, const Attempt& y) { return relative_rms(x) < relative_rms(y); });
+  for (std::size_t k = 0; k < std::min<std::size_t>(tu.family_other_starts, fam.attempts.size()) && !fam.best.accepted; ++k)
+    match_from_other_starts(ctx, symmetries, fam, res, k, /*refit=*/false);
+  // For the judge: the closest by paired share first, as the cage's own attempts.
+  std::stable_sort(fam.attempts.begin(), fam.attempts.end(),
+                   [](const Attempt& x, const Attempt& y) { return x.fraction > y.fraction; });
+  return false;
 }
 
 // The accepted match as the answer: the correspondence is now known, so Procrustes onto the
@@ -290,11 +362,18 @@ MatchOutcome match_vertices(const SyncContext& ctx, const Registration& reg, Syn
   if (!s.attempts.empty() && (!s.best.accepted || s.best.fraction < tu.sure_match))
     match_from_other_starts(ctx, symmetries, s, res);
   out.swept = s.swept;
+  MatchSearch fam;  // the other families, after every try of the cage's own rules
+  if (!s.best.accepted && o.families && match_other_families(ctx, reg, symmetries, fam, res)) {
+    out.final = true;
+    return out;
+  }
+  if (fam.best.accepted) s.best = std::move(fam.best);
   if (!s.best.accepted && o.judge)
-    for (Attempt& at : s.attempts) {  // closest first
-      if (out.close_matches.size() >= tu.judged_matches || at.fraction < tu.judged_match_fraction) break;
-      out.close_matches.push_back({at.name, at.fraction, std::move(at.fit)});
-    }
+    for (std::vector<Attempt>* pool : {&s.attempts, &fam.attempts})
+      for (Attempt& at : *pool) {  // closest first
+        if (out.close_matches.size() >= tu.judged_matches || at.fraction < tu.judged_match_fraction) break;
+        out.close_matches.push_back({at.name, at.fraction, std::move(at.fit)});
+      }
   if (s.best.accepted) {
     report_match(ctx, s.best, to_rel, res);
     out.final = true;

@@ -57,12 +57,29 @@ double mean_distance(const SparseRows& rows, const Positions& cage, std::size_t 
 bool fit_vertices_in_order(const Cage& reference, const SurfaceMesh& surf, const SyncOptions& o, SyncResult& res);
 
 // ---- step 2 ---------------------------------------------------------------------------------
+/// The registration target: area samples of a reference's level-2 surface (its candidates'
+/// "2", else the last) and their spacing.
+struct ReferenceSamples {
+  std::size_t base = 0;   ///< index of the candidate sampled
+  Positions base_points;  ///< that candidate's refined vertices
+  Positions fixed;        ///< options.reference_points area samples of its surface
+  double spacing = 0;     ///< sqrt(area / samples)
+};
+ReferenceSamples reference_samples(const SyncContext& ctx, const Cage& ref, const std::vector<LevelCandidate>& cands);
+/// Sorted distances of points to their centroid over their RMS, at 32 quantiles: invariants of
+/// a surface's area samples under any similarity, as stable as the samples under tessellation,
+/// simplification and noise.
+std::vector<double> radial_profile(const Positions& points);
+/// The shape gate: the largest difference between the suspect's and the reference's radial
+/// profiles (inner quantiles 1..30 of 0..31: the extremes are a few samples each).
+double profile_distance(const std::vector<double>& a, const std::vector<double>& b);
 struct Registration {
   std::vector<Similarity> poses;  ///< suspect -> reference, best first
   bool swept = false;             ///< the poses came from the turn sweep (an axis of revolution)
 };
 /// The suspect's area samples registered onto `ref`'s level-2 surface (its candidates `cands`).
-Registration register_suspect(const SyncContext& ctx, const Cage& ref, const std::vector<LevelCandidate>& cands);
+Registration register_suspect(const SyncContext& ctx, const Cage& ref, const std::vector<LevelCandidate>& cands,
+                              const ReferenceSamples* samples = nullptr);
 
 // ---- step 3 ---------------------------------------------------------------------------------
 /// A vertex match that came close but was not accepted, for judge_close_matches.
@@ -117,6 +134,7 @@ struct SurfaceFitState {
   int round_solves = 0;    ///< solves of fits no longer kept (pose rounds, the tagged fit)
   std::vector<FitStage> stages;  ///< with a judge: the chosen pose's earlier fits
   std::vector<std::pair<std::size_t, Positions>> other_trials;  ///< coarse suspects: other poses' trial fits
+  bool kept_untagged = false;  ///< the untagged twin's fit is kept
 };
 /// Every pose's trial fit (or the one fit of a single pose), the chosen one continued.
 void fit_poses(const SyncContext& ctx, const Registration& reg, bool subset_step, SurfaceFitSetup& setup,
@@ -127,6 +145,11 @@ void run_pose_rounds(const SyncContext& ctx, const Registration& reg, SurfaceFit
 /// A tagged cage's untagged twin fitted from the chosen pose; the lower residual is kept.
 void fit_untagged_twin(const SyncContext& ctx, const Registration& reg, SurfaceFitSetup& setup, SurfaceFitState& st,
                        SyncResult& res);
+/// Other rule families' twins (Loop of the triangulated cage, bilinear) at the winner's level,
+/// each fitted from the chosen pose unless the surface ratio rules it out; the lowest residual
+/// is kept (res.family_twins).
+void fit_family_twins(const SyncContext& ctx, const Registration& reg, SurfaceFitSetup& setup, SurfaceFitState& st,
+                      SyncResult& res);
 /// With a judge: the chosen pose's earlier fits judged against the last (res.stage_judgements).
 void choose_judged_stage(std::vector<FitStage>& stages, const std::function<double(const Positions&)>& judge,
                          double floor, double margin, FitResult& fr, SyncResult& res);

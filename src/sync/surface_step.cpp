@@ -8,6 +8,7 @@
 #include "core/error.h"
 #include "mesh/mesh.h"
 #include "registration/transform.h"
+#include "sync/families.h"
 #include "sync/steps.h"
 
 namespace cagemark::sync_detail {
@@ -255,29 +256,16 @@ void run_pose_rounds(const SyncContext& ctx, const Registration& reg, SurfaceFit
   res.pose_rounds = tu.pose_rounds;
 }
 
-// Tools that ignore the cage's creases and corners (OpenMesh, most importers) make the smooth
-// surface of the same control points: the winner's untagged twin is fitted too, from the chosen
-// pose, and the lower final residual (suspect units) wins — unless a test that needs no fit
-// rules it out: the twin's surface of the tagged fit's cage against the tagged one's (mean L1 to
-// the suspect). Where the suspect kept the creases, the tagged fit follows them and the smooth
-// surface of its cage is far off there; where they were dropped, both surfaces of its cage are
-// about as far (SyncOptions::twin_skip_ratio).
-void fit_untagged_twin(const SyncContext& ctx, const Registration& reg, SurfaceFitSetup& setup, SurfaceFitState& st,
-                       SyncResult& res) {
-  if (!tagged_reference(ctx.reference)) return;
-  const SyncOptions& o = ctx.options;
+namespace {
+
+// A twin's fit from the chosen pose: twin_probe_solves solves first, then (through its session:
+// the same fit as in one call) the rest unless it trails the kept fit after as many solves by
+// more than twin_abandon_ratio. `abandoned_after` > 0: given up after that many solves.
+FitResult probe_twin(const SyncContext& ctx, SurfaceFitSetup& setup, const SurfaceFitState& st,
+                     const LevelCandidate& twin, int& abandoned_after) {
   const SyncTuning& tu = ctx.tuning();
   const FitOptions& fo = setup.fo;
-  const LevelCandidate& win = setup.win;
-  FitResult& fr = st.fit;
-  const double pose_scale = reg.poses[st.chosen].s;
-  LevelCandidate twin = make_candidate(untagged(ctx.reference), win.level, win.limit);
-  twin.forward_rows = std::min(twin.forward_rows, win.forward_rows);  // level 3: level-2 children
-  const double tagged_l1 = mean_distance(win.mesh_rows, fr.cage, o.level_points, ctx.surf, ctx.index, ctx.suspect_vertices);
-  const double twin_l1 = mean_distance(twin.mesh_rows, fr.cage, o.level_points, ctx.surf, ctx.index, ctx.suspect_vertices);
-  res.untagged_surface_ratio = tagged_l1 > 0 ? twin_l1 / tagged_l1 : std::numeric_limits<double>::infinity();
-  res.tagged_residual = best_residual(fr) * pose_scale / ctx.side;
-  if (res.untagged_surface_ratio > o.twin_skip_ratio) return;
+  const FitResult& fr = st.fit;
   const Positions& anchor = setup.starts[st.chosen];
   FitProblem problem{&twin.mesh_rows, twin.forward_rows, &twin.triangles, &anchor, &setup.smoothing};
   // One solver for the probe and its continuation; one session, so its reverse term builds the
@@ -287,8 +275,6 @@ void fit_untagged_twin(const SyncContext& ctx, const Registration& reg, SurfaceF
   auto fit = [&](const Positions& from, const FitOptions& opt, FitSession* session) {
     return fit_surface(problem, from, ctx.surf, ctx.index, setup.field, ctx.suspect_vertices, opt, session);
   };
-  // twin_probe_solves first, then (through the session: the same fit as in one call) the rest
-  // unless it trails the tagged fit after as many solves by more than twin_abandon_ratio.
   FitSession twin_session;
   FitOptions probe = fo;
   probe.max_iterations = std::min(fo.max_iterations, tu.twin_probe_solves);
@@ -298,15 +284,48 @@ void fit_untagged_twin(const SyncContext& ctx, const Registration& reg, SurfaceF
   const bool still_falling = other.iterations == probe.max_iterations && k >= 1 && other.best == other.iterations &&
                              other.residuals[k] < (1 - fo.min_improvement) * other.residuals[k - 1];
   if (still_falling && fo.max_iterations > probe.max_iterations) {
-    const double tagged_then = fr.residuals[std::min(k, fr.residuals.size() - 1)];
-    if (other.residuals[k] > tu.twin_abandon_ratio * tagged_then) {
-      res.untagged_abandoned_after = other.iterations;
+    const double kept_then = fr.residuals[std::min(k, fr.residuals.size() - 1)];
+    if (other.residuals[k] > tu.twin_abandon_ratio * kept_then) {
+      abandoned_after = other.iterations;
     } else {
       FitOptions rest = fo;
       rest.max_iterations = fo.max_iterations - probe.max_iterations;
       append_fit(other, fit(other.cage, rest, &twin_session));
     }
   }
+  return other;
+}
+
+// The twin's surface of the kept fit's cage against the kept surface's (mean L1 to the
+// suspect): near 1 where the suspect was made by the twin's rules (the kept fit could not
+// follow it, both surfaces of its cage are about as far), large where it was made by the kept
+// rules (the kept fit follows them, the twin's surface of its cage is far off).
+double twin_surface_ratio(const SyncContext& ctx, const SparseRows& kept_rows, const LevelCandidate& twin,
+                          const Positions& cage) {
+  const SyncOptions& o = ctx.options;
+  const double kept_l1 = mean_distance(kept_rows, cage, o.level_points, ctx.surf, ctx.index, ctx.suspect_vertices);
+  const double twin_l1 = mean_distance(twin.mesh_rows, cage, o.level_points, ctx.surf, ctx.index, ctx.suspect_vertices);
+  return kept_l1 > 0 ? twin_l1 / kept_l1 : std::numeric_limits<double>::infinity();
+}
+
+}  // namespace
+
+// Tools that ignore the cage's creases and corners (OpenMesh, most importers) make the smooth
+// surface of the same control points: the winner's untagged twin is fitted too, from the chosen
+// pose, and the lower final residual (suspect units) wins — unless the surface ratio rules it
+// out (SyncOptions::twin_skip_ratio; twin_surface_ratio).
+void fit_untagged_twin(const SyncContext& ctx, const Registration& reg, SurfaceFitSetup& setup, SurfaceFitState& st,
+                       SyncResult& res) {
+  if (!tagged_reference(ctx.reference)) return;
+  const LevelCandidate& win = setup.win;
+  FitResult& fr = st.fit;
+  const double pose_scale = reg.poses[st.chosen].s;
+  LevelCandidate twin = make_candidate(untagged(ctx.reference), win.level, win.limit);
+  twin.forward_rows = std::min(twin.forward_rows, win.forward_rows);  // level 3: level-2 children
+  res.untagged_surface_ratio = twin_surface_ratio(ctx, win.mesh_rows, twin, fr.cage);
+  res.tagged_residual = best_residual(fr) * pose_scale / ctx.side;
+  if (res.untagged_surface_ratio > ctx.options.twin_skip_ratio) return;
+  FitResult other = probe_twin(ctx, setup, st, twin, res.untagged_abandoned_after);
   const double mine = best_residual(fr);
   const double theirs = best_residual(other);
   res.untagged_residual = theirs * pose_scale / ctx.side;
@@ -315,9 +334,66 @@ void fit_untagged_twin(const SyncContext& ctx, const Registration& reg, SurfaceF
     st.round_solves += fr.iterations;  // the tagged fit's solves, now not the kept one
     fr = std::move(other);
     res.level = win.name + " untagged";
+    st.kept_untagged = true;
     // The residual told the surfaces apart (the suspect was made by the smooth rules): the
     // tagged fits are no candidates for the judge.
     st.stages.clear();
+  }
+}
+
+void fit_family_twins(const SyncContext& ctx, const Registration& reg, SurfaceFitSetup& setup, SurfaceFitState& st,
+                      SyncResult& res) {
+  const LevelCandidate& win = setup.win;
+  const double pose_scale = reg.poses[st.chosen].s;
+  // The rows of the kept fit's surface: the winner's, or its untagged twin's when that won.
+  std::unique_ptr<LevelCandidate> kept_twin;
+  const SparseRows* kept_rows = &win.mesh_rows;
+  if (st.kept_untagged) {
+    kept_twin = std::make_unique<LevelCandidate>(make_candidate(untagged(ctx.reference), win.level, win.limit));
+    kept_rows = &kept_twin->mesh_rows;
+  }
+  for (Family f : other_families(ctx.reference)) {
+    // Loop's twin is not fitted: the other tool triangulated the marked cage, the mark flips the
+    // shorter diagonal of near-square quads (62 of the helmet's 116 triangles), and with the
+    // diagonals of the kept fit's cage the twin still trailed Catmull-Clark's untagged level 3
+    // on the helmet's Loop copy (residual 4.7e-4 against 3.2e-4).
+    if (f != Family::Bilinear) continue;
+    const Cage fc = family_cage(ctx.reference, f);
+    // The family's own level: the nearest of its levels 2 and 3 (and Loop's limit) to the
+    // suspect, with the kept fit's cage (the family's level need not be the winner's).
+    LevelCandidate twin;
+    double twin_l1 = std::numeric_limits<double>::infinity();
+    for (const auto& [level, limit] : std::vector<std::pair<int, bool>>{{2, false}, {3, false}, {2, true}}) {
+      if (limit && f == Family::Bilinear) continue;  // bilinear has no limit of its own
+      LevelCandidate c = make_candidate(fc, level, limit);
+      if (level == 3) c.forward_rows = static_cast<Eigen::Index>(refined_vertex_counts(fc, 2)[2]);  // as "3"
+      const double l1 = mean_distance(c.mesh_rows, st.fit.cage, ctx.options.level_points, ctx.surf, ctx.index,
+                                      ctx.suspect_vertices);
+      if (l1 < twin_l1) {
+        twin_l1 = l1;
+        twin = std::move(c);
+      }
+    }
+    const double kept_l1 =
+        mean_distance(*kept_rows, st.fit.cage, ctx.options.level_points, ctx.surf, ctx.index, ctx.suspect_vertices);
+    SyncResult::FamilyTwin report;
+    report.family = family_suffix(f) + 1;
+    report.surface_ratio = kept_l1 > 0 ? twin_l1 / kept_l1 : std::numeric_limits<double>::infinity();
+    report.level = twin.name;
+    if (report.surface_ratio <= ctx.options.twin_skip_ratio) {
+      FitResult other = probe_twin(ctx, setup, st, twin, report.abandoned_after);
+      report.residual = best_residual(other) * pose_scale / ctx.side;
+      if (best_residual(other) < best_residual(st.fit)) {
+        st.round_solves += st.fit.iterations;
+        st.fit = std::move(other);
+        res.level = twin.name + family_suffix(f);
+        st.stages.clear();
+        kept_twin = std::make_unique<LevelCandidate>(std::move(twin));
+        kept_rows = &kept_twin->mesh_rows;
+        report.won = true;
+      }
+    }
+    res.family_twins.push_back(report);
   }
 }
 

@@ -58,16 +58,50 @@ double mean_distance(const SparseRows& rows, const Positions& cage, std::size_t 
   return d.empty() ? 0.0 : s / static_cast<double>(d.size());
 }
 
-Registration register_suspect(const SyncContext& ctx, const Cage& ref, const std::vector<LevelCandidate>& cs) {
+ReferenceSamples reference_samples(const SyncContext& ctx, const Cage& ref, const std::vector<LevelCandidate>& cs) {
   const SyncOptions& o = ctx.options;
-  std::size_t base = cs.size() - 1;
+  ReferenceSamples r;
+  r.base = cs.size() - 1;
   for (std::size_t c = 0; c < cs.size(); ++c)
-    if (cs[c].name == "2") base = c;
-  const Positions base_points = cs[base].mesh_rows * ref.positions;
-  const Positions fixed = area_samples(base_points, cs[base].triangles, o.reference_points, kReferenceSeed);
+    if (cs[c].name == "2") r.base = c;
+  r.base_points = cs[r.base].mesh_rows * ref.positions;
+  r.fixed = area_samples(r.base_points, cs[r.base].triangles, o.reference_points, kReferenceSeed);
+  r.spacing = std::sqrt(total_area(r.base_points, cs[r.base].triangles) / static_cast<double>(o.reference_points));
+  return r;
+}
+
+std::vector<double> radial_profile(const Positions& p) {
+  std::vector<double> out(32, 0.0);
+  if (p.rows() < 2) return out;
+  const Eigen::RowVector3d c = p.colwise().mean();
+  std::vector<double> r(static_cast<std::size_t>(p.rows()));
+  double ms = 0;
+  for (Eigen::Index i = 0; i < p.rows(); ++i) {
+    r[static_cast<std::size_t>(i)] = (p.row(i) - c).norm();
+    ms += r[static_cast<std::size_t>(i)] * r[static_cast<std::size_t>(i)];
+  }
+  const double rms = std::sqrt(ms / static_cast<double>(r.size()));
+  if (!(rms > 0)) return out;
+  std::sort(r.begin(), r.end());
+  for (std::size_t q = 0; q < out.size(); ++q) out[q] = r[(q * 2 + 1) * (r.size() - 1) / (2 * out.size())] / rms;
+  return out;
+}
+
+double profile_distance(const std::vector<double>& a, const std::vector<double>& b) {
+  double d = 0;
+  for (std::size_t i = 1; i + 1 < std::min(a.size(), b.size()); ++i) d = std::max(d, std::abs(a[i] - b[i]));
+  return d;
+}
+
+Registration register_suspect(const SyncContext& ctx, const Cage& ref, const std::vector<LevelCandidate>& cs,
+                              const ReferenceSamples* given) {
+  const ReferenceSamples own = given ? ReferenceSamples{} : reference_samples(ctx, ref, cs);
+  const ReferenceSamples& rs = given ? *given : own;
+  const std::size_t base = rs.base;
+  const Positions& base_points = rs.base_points;
+  const Positions& fixed = rs.fixed;
   // An aligned suspect lies within ~the spacing of the target samples (plus the mark).
-  const double spacing =
-      std::sqrt(total_area(base_points, cs[base].triangles) / static_cast<double>(o.reference_points));
+  const double spacing = rs.spacing;
   bool settled = false;
   Registration reg;
   reg.poses = initial_registration(ctx.moving, fixed,
@@ -177,6 +211,7 @@ Positions fit_winner(const SyncContext& ctx, Registration& reg, const LevelCandi
   fit_poses(ctx, reg, subset_step, setup, fit, res);
   run_pose_rounds(ctx, reg, setup, fit, res);
   fit_untagged_twin(ctx, reg, setup, fit, res);
+  if (o.families) fit_family_twins(ctx, reg, setup, fit, res);
   res.iterations = fit.round_solves + fit.fit.iterations;  // every solve spent, whichever fit is kept
   if (o.judge && !fit.stages.empty()) {
     fit.stages.push_back({res.pose_rounds > 0 ? "pose round " + std::to_string(tu.pose_rounds) : "fit", fit.fit});
@@ -200,6 +235,8 @@ nlohmann::json SyncResult::to_json() const {
   nlohmann::json j;
   j["level"] = level;
   j["mode"] = mode;
+  if (shape_distance > 0) j["shape_distance"] = shape_distance;
+  if (!rejected.empty()) j["rejected"] = rejected;
   j["iterations"] = iterations;
   j["residuals"] = residuals;
   j["vertex_residuals"] = vertex_residuals;
@@ -232,6 +269,17 @@ nlohmann::json SyncResult::to_json() const {
                               {"untagged", untagged_residual > 0 ? nlohmann::json(untagged_residual) : nlohmann::json()},
                               {"untagged_surface_ratio", untagged_surface_ratio}};
     if (untagged_abandoned_after > 0) j["surface_residuals"]["untagged_abandoned_after"] = untagged_abandoned_after;
+  }
+  if (!family_twins.empty()) {
+    nlohmann::json ft = nlohmann::json::array();
+    for (const FamilyTwin& t : family_twins)
+      ft.push_back({{"family", t.family},
+                    {"level", t.level},
+                    {"surface_ratio", t.surface_ratio},
+                    {"residual", t.residual > 0 ? nlohmann::json(t.residual) : nlohmann::json()},
+                    {"abandoned_after", t.abandoned_after},
+                    {"won", t.won}});
+    j["family_twins"] = ft;
   }
   if (!vertex_attempts.empty()) j["vertex_attempts"] = vertex_attempts;
   if (subset_pose >= 0)
@@ -285,7 +333,17 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   t0 = Clock::now();
   const Positions moving = area_samples(surf.vertices, surf.triangles, o.registration_points, kSuspectSeed);
   const SyncContext ctx{reference, o, side, surf, index, suspect_vertices, cands, moving};
-  Registration reg = register_suspect(ctx, reference, cands);
+  const ReferenceSamples target = reference_samples(ctx, reference, cands);
+  // Shape gate, before any fit: a suspect whose radial profile is far from the reference
+  // surface's is another shape (SyncTuning::shape_gate).
+  res.shape_distance = profile_distance(radial_profile(moving), radial_profile(target.fixed));
+  if (res.shape_distance > o.tuning.shape_gate) {
+    res.mode = "rejected";
+    res.rejected = "shape: the suspect's radial profile is " + std::to_string(res.shape_distance) +
+                   " of its RMS radius from the reference surface's (gate " + std::to_string(o.tuning.shape_gate) + ")";
+    return finish("registration", t0);
+  }
+  Registration reg = register_suspect(ctx, reference, cands, &target);
   res.registration = reg.poses.front();
   res.timings_ms["registration"] = ms_since(t0);
   const double to_rel = res.registration.s / side;  // suspect units -> fraction of the bbox side

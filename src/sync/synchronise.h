@@ -97,6 +97,10 @@ struct SyncOptions {
   /// highest value wins. Verify passes the mark's blind decoding confidence
   /// (decoding_confidence). Empty: the lowest residual decides.
   std::function<double(const Positions&)> judge;
+  /// Also try other tools' rule families (sync/families.h: bilinear, Loop of the cage
+  /// triangulated) in the vertex match and as twins of the surface fit. false: the cage's own
+  /// rules and its untagged twin only.
+  bool families = true;
   /// The steps' tuning constants (sync/tuning.h; their measurements in docs/sync.md).
   SyncTuning tuning;
 };
@@ -107,6 +111,12 @@ struct SyncResult {
                       ///< "vertex match (judged)" (a close step-3 match the judge preferred to step 5)
                       ///< or "vertex subset" (step 5b)
   Positions cage;     ///< fitted cage, #V(reference) by 3, in the reference's frame and units
+                      ///< (empty when `rejected`)
+  /// The shape gate's measure (largest difference of the radial profiles, in RMS radii; 0 when
+  /// step 1 answered first) and, when non-empty, why the suspect was rejected before any fit
+  /// (mode "rejected": the suspect is not this reference's surface; no cage).
+  double shape_distance = 0;
+  std::string rejected;
   Similarity registration;  ///< suspect → reference frame (final Procrustes pose, step 6)
   /// Surface fit: RMS distance of the samples to the suspect, relative to the reference's
   /// bounding-box side, at the start (entry 0) and after every solve.
@@ -166,6 +176,18 @@ struct SyncResult {
   /// > 0: the untagged twin's fit was given up after this many solves, trailing the tagged fit
   /// (untagged_residual is then its residual there).
   int untagged_abandoned_after = 0;
+  /// Surface fit: the other rule families' twins tried (families.h) — the family and its level, its surface
+  /// ratio (as untagged_surface_ratio; above SyncOptions::twin_skip_ratio it was not fitted),
+  /// its final residual (0: not fitted), the solves after which it was given up (0: not), and
+  /// whether it won (res.level then names it, e.g. "2 loop").
+  struct FamilyTwin {
+    std::string family;
+    std::string level;  ///< the family's candidate fitted: "2", "3" or "limit"
+    double surface_ratio = 0, residual = 0;
+    int abandoned_after = 0;
+    bool won = false;
+  };
+  std::vector<FamilyTwin> family_twins;
   /// Step 5b from another pose's trial fit (none accepted from the chosen pose's fit, which the
   /// judge was unsure of): that pose's index (-1: none), and the judge's value of the surface
   /// fit and of the subset fit kept.
@@ -178,7 +200,8 @@ struct SyncResult {
   /// stage_judgements[{stage, judgement}] and
   /// fit_stage (the kept one's name) when judged, surface_residuals{tagged, untagged (null when
   /// not fitted), untagged_surface_ratio, untagged_abandoned_after} for a tagged cage's surface
-  /// fit, vertex_attempts{...}, subset_from_pose{pose, surface_judgement, subset_judgement}
+  /// fit, family_twins[{family, level, surface_ratio, residual (null when not fitted), abandoned_after,
+  /// won}] when tried, vertex_attempts{...}, subset_from_pose{pose, surface_judgement, subset_judgement}
   /// (step 5b from another pose), scores{name: mean_l1}, registration{scale, rotation_deg,
   /// translation[]}, timings_ms{...}}
   nlohmann::json to_json() const;

@@ -4,6 +4,7 @@
 /// why; the measurements behind the values are in docs/sync.md ("Tuning constants").
 #include <Eigen/Core>
 #include <cstddef>
+#include <limits>
 
 namespace cagemark {
 
@@ -24,6 +25,14 @@ struct SyncTuning {
   double accept_side = 0.01;
   double accept_spacing = 1.5;
 
+  /// Shape gate: a suspect whose radial profile (area samples' distances to their centroid
+  /// over their RMS, 32 quantiles) differs from the reference level-2 surface's by more than
+  /// this at some inner quantile is another shape, rejected before registration. True copies
+  /// measured up to 0.048 (Loop, bilinear, smoothed, 1.3x, noised, remeshed copies), other
+  /// assets from 0.06 (the rook against the helmet) to 0.27: the gate keeps 2.5x the largest
+  /// true copy's, and rejects only clearly other shapes.
+  double shape_gate = 0.12;
+
   // ---- step 3: vertex match ----------------------------------------------------------------
   /// A vertex match is accepted when its matched RMS is below this share of the vertex spacing.
   double vertex_rms = 0.02;
@@ -42,6 +51,8 @@ struct SyncTuning {
   double symmetry_rms = 0.05;
   /// Other starts matched in full after the cheap screen, best screened first.
   std::size_t other_starts = 3;
+  /// Other families' attempts (closest by matched RMS over the spacing) given the other starts.
+  std::size_t family_other_starts = 2;
   /// Candidates with more refined vertices get no vertex match: at that spacing the reference's
   /// refined vertices sit about a spacing from the marked ones and the match never closes.
   Eigen::Index dense_rows = 20000;
