@@ -145,9 +145,9 @@ void run_pose_rounds(const SyncContext& ctx, const Registration& reg, SurfaceFit
 /// A tagged cage's untagged twin fitted from the chosen pose; the lower residual is kept.
 void fit_untagged_twin(const SyncContext& ctx, const Registration& reg, SurfaceFitSetup& setup, SurfaceFitState& st,
                        SyncResult& res);
-/// Other rule families' twins (Loop of the triangulated cage, bilinear) at the winner's level,
-/// each fitted from the chosen pose unless the surface ratio rules it out; the lowest residual
-/// is kept (res.family_twins).
+/// Other rule families' twins (families.h; bilinear: Loop's is not fitted, see the .cpp) at
+/// their nearest level, each fitted from the chosen pose unless the surface ratio rules it out;
+/// the lower residual is kept (res.family_twins).
 void fit_family_twins(const SyncContext& ctx, const Registration& reg, SurfaceFitSetup& setup, SurfaceFitState& st,
                       SyncResult& res);
 /// With a judge: the chosen pose's earlier fits judged against the last (res.stage_judgements).

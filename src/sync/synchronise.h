@@ -12,6 +12,9 @@
 ///    registration needed). Exact for OpenSubdiv-based tools, triangulated or not; noise is
 ///    averaged over every vertex (with a Gaussian prior of `prior_fraction` × the bbox side).
 ///    Accepted when the residual is below 2 % of the bbox (a wrong order leaves far more).
+/// Gate: before registration, the radial profile of the suspect's area samples against the
+///    reference surface's (SyncTuning::shape_gate); another shape is rejected
+///    (SyncResult::rejected, no cage).
 /// 2. Registration: `registration_points` area samples of the suspect are aligned onto area
 ///    samples of the reference's level-2 surface with align_icp (identity and principal-axes
 ///    starts first; the full moment search with sign flips when those do not fit). For a
@@ -22,6 +25,8 @@
 ///    vertex count is within `vertex_count_tolerance` of a level's (relabelled or re-exported
 ///    refinements). Accepted only when the matched vertices coincide (RMS < 2 % of their spacing).
 ///    Steps 1 and 3 also recover the tangential part of the mark, which no surface distance sees.
+///    After the cage's own rules and its untagged twin, other tools' rule families
+///    (sync/families.h: bilinear, Loop of the triangulated cage) are tried, strictly.
 /// 4. Otherwise level detection (sync/level.h): the mean L1 distance of every smooth candidate
 ///    ("1", "2", "3", "limit") to the suspect after registration; the smallest wins ("1" only
 ///    when clearly better).
@@ -97,9 +102,9 @@ struct SyncOptions {
   /// highest value wins. Verify passes the mark's blind decoding confidence
   /// (decoding_confidence). Empty: the lowest residual decides.
   std::function<double(const Positions&)> judge;
-  /// Also try other tools' rule families (sync/families.h: bilinear, Loop of the cage
-  /// triangulated) in the vertex match and as twins of the surface fit. false: the cage's own
-  /// rules and its untagged twin only.
+  /// Also try other tools' rule families (sync/families.h: bilinear and Loop of the cage
+  /// triangulated in the vertex match, bilinear as a twin of the surface fit). false: the cage's
+  /// own rules and its untagged twin only.
   bool families = true;
   /// The steps' tuning constants (sync/tuning.h; their measurements in docs/sync.md).
   SyncTuning tuning;
