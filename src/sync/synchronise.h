@@ -12,6 +12,9 @@
 ///    registration needed). Exact for OpenSubdiv-based tools, triangulated or not; noise is
 ///    averaged over every vertex (with a Gaussian prior of `prior_fraction` × the bbox side).
 ///    Accepted when the residual is below 2 % of the bbox (a wrong order leaves far more).
+/// Gate: before registration, the radial profile of the suspect's area samples against the
+///    reference surface's (SyncTuning::shape_gate); another shape is rejected
+///    (SyncResult::rejected, no cage).
 /// 2. Registration: `registration_points` area samples of the suspect are aligned onto area
 ///    samples of the reference's level-2 surface with align_icp (identity and principal-axes
 ///    starts first; the full moment search with sign flips when those do not fit). For a
@@ -22,6 +25,8 @@
 ///    vertex count is within `vertex_count_tolerance` of a level's (relabelled or re-exported
 ///    refinements). Accepted only when the matched vertices coincide (RMS < 2 % of their spacing).
 ///    Steps 1 and 3 also recover the tangential part of the mark, which no surface distance sees.
+///    After the cage's own rules and its untagged twin, other tools' rule families
+///    (sync/families.h: bilinear, Loop of the triangulated cage) are tried, strictly.
 /// 4. Otherwise level detection (sync/level.h): the mean L1 distance of every smooth candidate
 ///    ("1", "2", "3", "limit") to the suspect after registration; the smallest wins ("1" only
 ///    when clearly better).
@@ -36,7 +41,7 @@
 ///    where they were (OpenMesh's decimater, meshoptimizer): its vertices are then a subset of
 ///    a candidate's refined vertices. Non-rigid ICP from the surface fit's cage pairs them (the
 ///    surface fit leaves the refined vertices slid along the few large facets by up to 0.75 of
-///    their spacing) and solves the cage point to point; every candidate up to kDenseRows rows,
+///    their spacing) and solves the cage point to point; every candidate up to tuning.dense_rows rows,
 ///    tagged and untagged, is tried, and an accepted fit (>= 90 % of the suspect's vertices
 ///    paired with a median residual below 2 % of the spacing, or exact pairs beyond 1.5 x the
 ///    control points) replaces the surface fit (mode "vertex subset"; residuals stay the fit's).
@@ -56,6 +61,7 @@
 #include "registration/transform.h"
 #include "sync/fit.h"
 #include "sync/level.h"
+#include "sync/tuning.h"
 
 namespace cagemark {
 
@@ -96,6 +102,12 @@ struct SyncOptions {
   /// highest value wins. Verify passes the mark's blind decoding confidence
   /// (decoding_confidence). Empty: the lowest residual decides.
   std::function<double(const Positions&)> judge;
+  /// Also try other tools' rule families (sync/families.h: bilinear and Loop of the cage
+  /// triangulated in the vertex match, bilinear as a twin of the surface fit). false: the cage's
+  /// own rules and its untagged twin only.
+  bool families = true;
+  /// The steps' tuning constants (sync/tuning.h; their measurements in docs/sync.md).
+  SyncTuning tuning;
 };
 
 struct SyncResult {
@@ -104,6 +116,12 @@ struct SyncResult {
                       ///< "vertex match (judged)" (a close step-3 match the judge preferred to step 5)
                       ///< or "vertex subset" (step 5b)
   Positions cage;     ///< fitted cage, #V(reference) by 3, in the reference's frame and units
+                      ///< (empty when `rejected`)
+  /// The shape gate's measure (largest difference of the radial profiles, in RMS radii; 0 when
+  /// step 1 answered first) and, when non-empty, why the suspect was rejected before any fit
+  /// (mode "rejected": the suspect is not this reference's surface; no cage).
+  double shape_distance = 0;
+  std::string rejected;
   Similarity registration;  ///< suspect → reference frame (final Procrustes pose, step 6)
   /// Surface fit: RMS distance of the samples to the suspect, relative to the reference's
   /// bounding-box side, at the start (entry 0) and after every solve.
@@ -163,6 +181,18 @@ struct SyncResult {
   /// > 0: the untagged twin's fit was given up after this many solves, trailing the tagged fit
   /// (untagged_residual is then its residual there).
   int untagged_abandoned_after = 0;
+  /// Surface fit: the other rule families' twins tried (families.h) — the family and its level, its surface
+  /// ratio (as untagged_surface_ratio; above SyncOptions::twin_skip_ratio it was not fitted),
+  /// its final residual (0: not fitted), the solves after which it was given up (0: not), and
+  /// whether it won (res.level then names it, e.g. "2 loop").
+  struct FamilyTwin {
+    std::string family;
+    std::string level;  ///< the family's candidate fitted: "2", "3" or "limit"
+    double surface_ratio = 0, residual = 0;
+    int abandoned_after = 0;
+    bool won = false;
+  };
+  std::vector<FamilyTwin> family_twins;
   /// Step 5b from another pose's trial fit (none accepted from the chosen pose's fit, which the
   /// judge was unsure of): that pose's index (-1: none), and the judge's value of the surface
   /// fit and of the subset fit kept.
@@ -175,7 +205,8 @@ struct SyncResult {
   /// stage_judgements[{stage, judgement}] and
   /// fit_stage (the kept one's name) when judged, surface_residuals{tagged, untagged (null when
   /// not fitted), untagged_surface_ratio, untagged_abandoned_after} for a tagged cage's surface
-  /// fit, vertex_attempts{...}, subset_from_pose{pose, surface_judgement, subset_judgement}
+  /// fit, family_twins[{family, level, surface_ratio, residual (null when not fitted), abandoned_after,
+  /// won}] when tried, vertex_attempts{...}, subset_from_pose{pose, surface_judgement, subset_judgement}
   /// (step 5b from another pose), scores{name: mean_l1}, registration{scale, rotation_deg,
   /// translation[]}, timings_ms{...}}
   nlohmann::json to_json() const;
