@@ -40,6 +40,7 @@ target_sources(cagemark_formats PRIVATE
   gltf/gltf_writer.cpp
   gltf/gltf_draco_write.cpp
   gltf/gltf_container.cpp
+  gltf/gltf_meshopt.cpp
   gltf/gltf_fresh.cpp
   gltf/weld.cpp
   draco/draco_codec.cpp
@@ -47,3 +48,7 @@ target_sources(cagemark_formats PRIVATE
   draco/drc_asset.cpp
   draco/draco_attack.cpp)
 target_link_libraries(cagemark_formats PRIVATE draco::draco_static)
+# EXT_meshopt_compression (gltfpack -c/-cc, glTF-Transform `meshopt`): libmeshoptimizer's decoders
+# and encoders (Debian ships only the shared library, with a CMake config).
+find_package(meshoptimizer REQUIRED)
+target_link_libraries(cagemark_formats PRIVATE meshoptimizer::meshoptimizer)

@@ -132,6 +132,15 @@ std::unique_ptr<Asset> read_asset(const std::string& path) {
                    ", which this build of cagemark cannot read yet (supported: .obj, .off, .ply)");
 }
 
+std::vector<std::string> asset_references(const std::string& path) {
+  try {
+    const AssetFormat f = asset_format_from_path(path, read_file(path, limits().max_file_bytes).substr(0, 4096));
+    if (f == AssetFormat::Gltf || f == AssetFormat::Glb) return detail::gltf_references(path);
+  } catch (const std::exception&) {
+  }
+  return {};
+}
+
 std::vector<WrittenFile> serialize_asset(const std::vector<Cage>& cages, AssetFormat f,
                                          const std::string& output) {
   if (is_cage_format(f)) {

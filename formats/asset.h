@@ -4,6 +4,7 @@
 /// cages' positions changed. Cage formats (OBJ/OFF/PLY) hold one cage; scene formats (glTF/GLB,
 /// Draco, USDA) may hold several (one per glTF mesh, USD Mesh prim, ...). Third-party document
 /// types stay behind this interface, inside formats/.
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -39,6 +40,17 @@ struct WrittenFile {
 struct AssetWriteOptions {
   int draco_bits = 0;      ///< Draco position quantisation bits for re-encoding; 0 = the input's
   bool no_draco = false;   ///< write Draco-compressed input uncompressed
+  /// Per mesh (index into Asset::meshes): Draco POSITION bits overriding draco_bits for that
+  /// mesh's primitives (embed's per-mesh policy raises the bits of a mesh that needs them).
+  std::map<std::size_t, int> mesh_draco_bits;
+  /// When set, the writer adds what it did beyond moving positions, per mesh index (as a
+  /// string key): e.g. {"draco": {"position_bits", "points_in", "points_out", "requantised"}}.
+  nlohmann::json* notes = nullptr;
+  /// The POSITION bits mesh `mesh` is re-encoded with (0: the input's).
+  int draco_bits_for(std::size_t mesh) const {
+    const auto it = mesh_draco_bits.find(mesh);
+    return it != mesh_draco_bits.end() ? it->second : draco_bits;
+  }
 };
 
 class Asset {
@@ -58,6 +70,11 @@ class Asset {
 
 /// Reads any supported asset (format by extension and magic bytes). InputError on bad input.
 std::unique_ptr<Asset> read_asset(const std::string& path);
+
+/// The files an asset file refers to besides itself (a .gltf's or .glb's external buffers and
+/// images that lie in its folder), as paths; best effort: empty for other formats and for a
+/// file that cannot be parsed. Never throws.
+std::vector<std::string> asset_references(const std::string& path);
 
 /// Writes `cages` as a fresh file of format `f` at `output` (for format changes and `convert`).
 /// Cage formats take exactly one cage (UsageError otherwise).

@@ -10,12 +10,20 @@
 #   - @gltf-transform/cli: draco --quantize-position 8..14, quantize --quantize-position 8..14,
 #     weld, reorder, dedup;
 #   - gltfpack: -vp 8..14 (KHR_mesh_quantization, dequantisation in the node transforms), -vpf,
-#     -vpn, -noq, -cc (EXT_meshopt_compression: cagemark must refuse it with its message, and
-#     verify it once decompressed by `gltf-transform copy` or `gltfpack -noq`);
+#     -vpn, -noq, -c / -cc / -cc -vpf (EXT_meshopt_compression, with KHR_mesh_quantization),
+#     -si 0.75 (simplified: a LOD);
+#   - @gltf-transform/cli meshopt, simplify --ratio 0.75, and on multi-mesh assets join,
+#     flatten, instance;
 #   - Debian's draco_encoder / draco_decoder: -qp 8..14 on the marked .obj / .drc;
 # and runs `cagemark verify --json` on every result: each recorded cage must come back with all
 # its bits (bits_matched = bits_total) and the verdict must be "detected". The matrix is written
 # to WORK_DIR/matrix.tsv (asset, tool, setting, verdict, bits per cage, correspondence).
+# A multi-mesh "engine" scene (OBJ cages of many sizes and the Duck, merged by glTF-Transform,
+# Draco-compressed at 6 position bits) is marked with the per-mesh policy: the meshes too small
+# for the payload must be reported skipped and every other one marked; meshopt inputs (gltfpack
+# -cc of the Duck and the truck) are marked and written back compressed. Cases in KNOWN_MISSES
+# (below: suspects coarser than the cage, or whose meshes were merged — not matched by this
+# version) are run and listed as "known-miss" (or "pass" once they pass) without failing.
 #
 # The npm tools are installed on first use into a project-local prefix (never globally):
 # $CAGEMARK_TOOLS_PREFIX, default <build>/indep-tools, pinned versions below. The Khronos
@@ -91,6 +99,24 @@ let s = ""; process.stdin.on("data", d => s += d).on("end", () => {
   console.log(`${j.detected && full ? "pass" : "fail"}|${bits}|${corr}|${reason.replace(/[|\t\n]/g, " ")}`);
 });'
 
+# asset|tool|setting of the cases this version is known not to detect (see the header).
+KNOWN_MISSES='
+truck|gltfpack|-si 0.75
+duck|gltfpack|-si 0.75
+pawn|gltfpack|-si 0.75
+knight|gltfpack|-si 0.75
+truck|gltf-transform simplify|--ratio 0.75
+duck|gltf-transform simplify|--ratio 0.75
+pawn|gltf-transform simplify|--ratio 0.75
+knight|gltf-transform simplify|--ratio 0.75
+truck|gltf-transform join|defaults
+engine|gltf-transform join|defaults
+engine|gltf-transform simplify|--ratio 0.75
+'
+known_miss() { case "$KNOWN_MISSES" in *"
+$1|$2|$3
+"*) true ;; *) false ;; esac; }
+
 # ONLY_ASSETS="duck pawn-obj ...": run just the cases of those assets (for a quick look).
 want() { [ -z "${ONLY_ASSETS:-}" ] || case " $ONLY_ASSETS " in *" $1 "*) true ;; *) false ;; esac; }
 
@@ -116,8 +142,11 @@ verify_case() {
   rc=$?
   IFS='|' read -r verdict bits corr reason <<<"$(printf '%s' "$out" | node -e "$summarise")"
   if [ "$verdict" = pass ] && [ $rc -eq 0 ]; then
-    row "$asset" "$tool" "$setting" pass "$bits" "$corr" ""
+    row "$asset" "$tool" "$setting" pass "$bits" "$corr" "$(known_miss "$asset" "$tool" "${setting:-defaults}" && echo "listed in KNOWN_MISSES, passes now")"
     echo "ok   $asset / $tool $setting: $bits ($corr)"
+  elif known_miss "$asset" "$tool" "${setting:-defaults}"; then
+    row "$asset" "$tool" "$setting" known-miss "$bits" "$corr" "exit $rc $reason"
+    echo "miss $asset / $tool $setting: $bits ($corr) exit $rc (known: KNOWN_MISSES)"
   else
     row "$asset" "$tool" "$setting" FAIL "$bits" "$corr" "exit $rc $reason"
     echo "FAIL $asset / $tool $setting: $bits ($corr) exit $rc $reason" >&2
@@ -250,11 +279,15 @@ for entry in "${gltf_assets[@]}"; do
     run_tool "$gt" quantize "$marked" "$o" --quantize-position $q
     verify_case "$name" "gltf-transform quantize" "--quantize-position $q" "$o" "$record"
   done
-  for op in weld reorder dedup; do
+  for op in weld reorder dedup meshopt join flatten instance; do
+    case $op in join | flatten | instance) [ "$name" = truck ] || [ "$name" = truck-draco ] || continue ;; esac
     o=out/$name.gt-$op.glb
     run_tool "$gt" $op "$marked" "$o"
     verify_case "$name" "gltf-transform $op" "" "$o" "$record"
   done
+  o=out/$name.gt-simplify.glb
+  run_tool "$gt" simplify "$marked" "$o" --ratio 0.75 --error 0.01
+  verify_case "$name" "gltf-transform simplify" "--ratio 0.75" "$o" "$record"
   if grep -q KHR_draco_mesh_compression "$marked"; then
     # gltfpack cannot read Draco ("file requires Draco mesh compression support").
     row "$name" "gltfpack" "(all settings)" "n/a" - - "gltfpack cannot read KHR_draco_mesh_compression input"
@@ -271,15 +304,114 @@ for entry in "${gltf_assets[@]}"; do
     run_tool "$gp" -i "$marked" -o "$o" $flag
     verify_case "$name" "gltfpack" "$flag" "$o" "$record"
   done
-  o=out/$name.gp-cc.glb
-  run_tool "$gp" -i "$marked" -o "$o" -cc
-  refuse_case "$name" "gltfpack" "-cc" "$o" "$record" "EXT_meshopt_compression"
-  # The two ways out the refusal names: both decode the meshopt data.
-  run_tool "$gt" copy "$o" "out/$name.gp-cc.copy.glb"
-  verify_case "$name" "gltfpack -cc, then gltf-transform copy" "" "out/$name.gp-cc.copy.glb" "$record"
-  run_tool "$gp" -i "$o" -o "out/$name.gp-cc.noq.glb" -noq
-  verify_case "$name" "gltfpack -cc, then gltfpack -noq" "" "out/$name.gp-cc.noq.glb" "$record"
+  # EXT_meshopt_compression (with KHR_mesh_quantization, gltfpack's default), read directly.
+  for flags in "-c" "-cc" "-cc -vpf"; do
+    o=out/$name.gp$(echo "$flags" | tr -d ' ').glb
+    run_tool "$gp" -i "$marked" -o "$o" $flags
+    verify_case "$name" "gltfpack" "$flags" "$o" "$record"
+  done
+  o=out/$name.gp-si.glb
+  run_tool "$gp" -i "$marked" -o "$o" -si 0.75
+  verify_case "$name" "gltfpack" "-si 0.75" "$o" "$record"
 done
+
+# ---- meshopt inputs: marked and written back compressed --------------------------------------
+mkdir -p meshopt
+meshopt_assets=()
+for entry in duck:draco-testdata/KhronosSampleModels/Duck/glTF_Binary/Duck.glb \
+             truck:draco-testdata/CesiumMilkTruck/glTF/CesiumMilkTruck.gltf; do
+  name=${entry%%:*}-meshopt
+  want "$name" || continue
+  run_tool "$gp" -i "$data/${entry#*:}" -o "meshopt/$name.glb" -cc
+  if embed "meshopt/$name.glb" "marked/$name.glb" c0ffee42; then
+    if grep -q EXT_meshopt_compression "marked/$name.glb"; then
+      meshopt_assets+=("$name:marked/$name.glb")
+      row "$name" "cagemark embed" "gltfpack -cc input" pass - - "written back with EXT_meshopt_compression"
+    else
+      row "$name" "cagemark embed" "gltfpack -cc input" FAIL - - "output lost EXT_meshopt_compression"
+      failures=$((failures + 1))
+    fi
+  fi
+done
+for entry in "${meshopt_assets[@]}"; do
+  name=${entry%%:*}
+  marked=${entry#*:}
+  verify_case "$name" "cagemark (marked meshopt output)" "" "$marked" "$marked.cagemark.json"
+  run_tool "$gt" copy "$marked" "out/$name.gt-copy.glb"
+  verify_case "$name" "gltf-transform copy" "" "out/$name.gt-copy.glb" "$marked.cagemark.json"
+  run_tool "$gp" -i "$marked" -o "out/$name.gp-noq.glb" -noq
+  verify_case "$name" "gltfpack" "-noq" "out/$name.gp-noq.glb" "$marked.cagemark.json"
+done
+
+# ---- a multi-mesh Draco scene: the per-mesh policy ----------------------------------------------
+# OBJ cages of many sizes and the Duck merged into one scene by glTF-Transform and Draco-compressed
+# at 6 position bits; catmark_torus (32 vertices) and loop_icosahedron (12) are too small for a
+# 32-bit payload and must be reported skipped, every other mesh marked.
+if want engine; then
+  mkdir -p engine
+  parts=()
+  for c in catmark_pawn catmark_bishop catmark_rook catmark_helmet catmark_torus loop_icosahedron; do
+    "$cagemark" convert "$data/opensubdiv/$c.obj" "engine/$c.glb" >> embed.log 2>&1
+    parts+=("engine/$c.glb")
+  done
+  run_tool "$gt" merge "${parts[@]}" "$data/draco-testdata/KhronosSampleModels/Duck/glTF_Binary/Duck.glb" engine/merged.glb --merge-scenes
+  run_tool "$gt" draco engine/merged.glb engine/engine.glb --quantize-position 6
+  cases=$((cases + 1))
+  ejson=$("$cagemark" embed engine/engine.glb marked/engine.glb -m hex:c0ffee42 --bits 32 --key-file "$key" --json 2>>embed.log)
+  erc=$?
+  outcome=$(printf '%s' "$ejson" | node -e '
+let s = ""; process.stdin.on("data", d => s += d).on("end", () => {
+  let j; try { j = JSON.parse(s); } catch (e) { console.log("no JSON"); return; }
+  const marked = j.cages.map(c => c.label.replace(/^mesh \d+ /, "")).sort().join(",");
+  const skipped = j.skipped.map(c => c.label.replace(/^mesh \d+ /, "") + ":" + c.reason).sort().join(",");
+  const raised = j.cages.filter(c => c.draco_bits_attempts).map(c => c.label.replace(/^mesh \d+ /, "") + "@" + c.draco.position_bits).join(",");
+  console.log(`marked ${marked} | skipped ${skipped} | bits raised ${raised || "none"}`);
+});')
+  if [ $erc -eq 0 ] && printf '%s' "$outcome" | grep -q "skipped 'catmark_torus':capacity,'loop_icosahedron':capacity |" &&
+     printf '%s' "$outcome" | grep -q "marked 'LOD3spShape','catmark_bishop','catmark_helmet','catmark_pawn','catmark_rook' |"; then
+    row engine "cagemark embed (per-mesh policy)" "Draco 6 bits, 7 meshes" pass - - "$outcome"
+    echo "ok   engine / per-mesh policy: $outcome"
+    gltf_engine=1
+  else
+    row engine "cagemark embed (per-mesh policy)" "Draco 6 bits, 7 meshes" FAIL - - "exit $erc: $outcome"
+    echo "FAIL engine / per-mesh policy: exit $erc: $outcome" >&2
+    failures=$((failures + 1))
+    gltf_engine=0
+  fi
+  if [ "$gltf_engine" = 1 ]; then
+    record=marked/engine.glb.cagemark.json
+    embed engine/engine.glb marked/engine_plain.glb c0ffee42 --no-draco
+    verify_case engine "cagemark (marked output)" "" marked/engine.glb "$record"
+    for q in 8 14; do
+      run_tool "$gt" draco marked/engine.glb "out/engine.gt-draco$q.glb" --quantize-position $q
+      verify_case engine "gltf-transform draco" "--quantize-position $q" "out/engine.gt-draco$q.glb" "$record"
+    done
+    for op in reorder flatten instance join; do
+      run_tool "$gt" $op marked/engine.glb "out/engine.gt-$op.glb"
+      verify_case engine "gltf-transform $op" "" "out/engine.gt-$op.glb" "$record"
+    done
+    run_tool "$gt" simplify marked/engine.glb out/engine.gt-simplify.glb --ratio 0.75 --error 0.01
+    verify_case engine "gltf-transform simplify" "--ratio 0.75" out/engine.gt-simplify.glb "$record"
+    plain_record=marked/engine_plain.glb.cagemark.json
+    for flags in "-c" "-cc"; do
+      o=out/engine.gp$(echo "$flags" | tr -d ' ').glb
+      run_tool "$gp" -i marked/engine_plain.glb -o "$o" $flags
+      verify_case engine "gltfpack (on the --no-draco output)" "$flags" "$o" "$plain_record"
+    done
+  fi
+fi
+
+echo "== Khronos glTF-Validator on the marked meshopt, engine and --no-draco outputs"
+if [ -n "$(find marked -maxdepth 1 \( -name '*meshopt*.glb' -o -name 'engine*.glb' \) -print -quit)" ]; then
+  CAGEMARK_VALIDATOR_PREFIX=${CAGEMARK_VALIDATOR_PREFIX:-$(dirname "$prefix")/validator} \
+    "$root/scripts/validate_gltf.sh" $(find marked -maxdepth 1 \( -name '*meshopt*.glb' -o -name 'engine*.glb' \)) > validator2.log 2>&1
+  vrc=$?
+  cat validator2.log
+  if [ $vrc -ne 0 ] && [ $vrc -ne 77 ]; then
+    echo "FAIL: the Khronos validator found errors in the meshopt / engine outputs" >&2
+    failures=$((failures + 1))
+  fi
+fi
 
 # ---- Debian's draco_encoder / draco_decoder ---------------------------------------------------
 obj_assets=()

@@ -70,6 +70,15 @@ set(CAGEMARK_GLTF_OUTPUTS ${CMAKE_CURRENT_BINARY_DIR}/gltf-outputs)
 cagemark_test(test_gltf cagemark_cli cagemark_pipeline cagemark_formats COST 30
               PROPERTIES ENVIRONMENT CAGEMARK_GLTF_OUTPUTS=${CAGEMARK_GLTF_OUTPUTS}
                          FIXTURES_REQUIRED gltf_outputs_clean FIXTURES_SETUP gltf_outputs)
+# Multi-mesh scenes (per-mesh policy), --no-draco bounds, EXT_meshopt_compression files it builds
+# with libmeshoptimizer; its outputs go to the validator too.
+cagemark_test(test_gltf_scene cagemark_cli cagemark_pipeline cagemark_bulk cagemark_formats COST 20
+              PROPERTIES ENVIRONMENT CAGEMARK_GLTF_OUTPUTS=${CAGEMARK_GLTF_OUTPUTS}
+                         FIXTURES_REQUIRED gltf_outputs_clean FIXTURES_SETUP gltf_outputs)
+if(TARGET test_gltf_scene)
+  find_package(meshoptimizer REQUIRED)
+  target_link_libraries(test_gltf_scene PRIVATE meshoptimizer::meshoptimizer)
+endif()
 if(TARGET test_gltf)
   add_test(NAME gltf_outputs_clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${CAGEMARK_GLTF_OUTPUTS})
   set_tests_properties(gltf_outputs_clean PROPERTIES FIXTURES_SETUP gltf_outputs_clean LABELS quick)

@@ -196,8 +196,9 @@ TEST_F(Gltf, RefusesWhatItCannotRead) {
   EXPECT_NE(e.find("mode 1 (LINES)"), std::string::npos) << e;
   write_file_atomic(p("bad.glb"), std::string("glTF\2\0\0\0\x40\0\0\0", 12));
   EXPECT_FALSE(error_of(p("bad.glb")).empty());
-  write_file_atomic(p("meshopt.gltf"), R"({"asset":{"version":"2.0"},"extensionsRequired":["EXT_meshopt_compression"]})");
-  EXPECT_NE(error_of(p("meshopt.gltf")).find("EXT_meshopt_compression"), std::string::npos);
+  // EXT_meshopt_compression is read (test_gltf_scene); its successor is not yet.
+  write_file_atomic(p("meshopt.gltf"), R"({"asset":{"version":"2.0"},"extensionsRequired":["KHR_meshopt_compression"]})");
+  EXPECT_NE(error_of(p("meshopt.gltf")).find("requires KHR_meshopt_compression"), std::string::npos);
 }
 
 TEST_F(Gltf, UnmarkedWriteBackIsTheSameAsset) {
@@ -322,7 +323,9 @@ TEST_F(Gltf, DracoWrittenBackAsDracoOrUncompressed) {
   Cage target = a->meshes[0].cage;
   target.positions = pos[0];
   write_all(a->write(p("box_draco.glb"), pos, {}));
-  write_all(a->write(p("box_plain.glb"), pos, {0, true}));
+  AssetWriteOptions plain;
+  plain.no_draco = true;
+  write_all(a->write(p("box_plain.glb"), pos, plain));
   write_all(a->write(p("box_draco.gltf"), pos, {}));  // GLB -> .gltf: BIN becomes a sibling
   const gltf::Document dd = load(p("box_draco.glb")), dp = load(p("box_plain.glb"));
   EXPECT_TRUE(dd.json["meshes"][0]["primitives"][0]["extensions"].contains("KHR_draco_mesh_compression"));
@@ -339,7 +342,9 @@ TEST_F(Gltf, DracoWrittenBackAsDracoOrUncompressed) {
     EXPECT_LT(c.fit_rms, f == "box_plain.glb" ? 1e-7 : 1.0 / 2047) << f;
   }
   try {
-    read_asset(data(kBox))->write(p("x.glb"), {}, {12, false});
+    AssetWriteOptions bits;
+    bits.draco_bits = 12;
+    read_asset(data(kBox))->write(p("x.glb"), {}, bits);
     ADD_FAILURE() << "--draco-bits on a plain glTF must be refused";
   } catch (const UsageError& e) {
     EXPECT_NE(std::string(e.what()).find("Draco"), std::string::npos);
@@ -443,11 +448,23 @@ TEST_F(Gltf, EmbedVerifyGlbGltfDracoDrc) {
 
 TEST_F(Gltf, SelfCheckRefusesTooCoarseDraco) {
   NEED(kDuckDraco);
-  AssetWriteOptions w;
-  w.draco_bits = 3;
-  EXPECT_THROW(embed_verify(data(kDuckDraco), p("coarse.glb"), 32, w), CapacityError);
+  EmbedOptions eo;
+  eo.input = data(kDuckDraco);
+  eo.output = p("coarse.glb");
+  eo.key = key;
+  eo.message = Bits(32, 1);
+  eo.distortion = false;
+  eo.write.draco_bits = 3;
+  eo.max_draco_bits = 3;  // no raise: 3 bits destroy the mark
+  EXPECT_THROW(embed_file(eo), CapacityError);
   EXPECT_FALSE(fs::exists(p("coarse.glb")));
   EXPECT_FALSE(fs::exists(p("coarse.glb.cagemark.json")));
+  // With raising (the default bound), the single mesh gets the smallest bits that keep the mark.
+  eo.max_draco_bits = 16;
+  const EmbedReport r = embed_file(eo);
+  ASSERT_EQ(r.cages.size(), 1u);
+  EXPECT_GT(r.cages[0]["draco"]["position_bits"].get<int>(), 3);
+  EXPECT_EQ(r.cages[0]["draco_bits_attempts"].size(), static_cast<std::size_t>(r.cages[0]["draco"]["position_bits"].get<int>() - 3 + 1));
 }
 
 TEST_F(Gltf, DracoAttackedCopiesVerify) {

@@ -114,6 +114,8 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   embed->add_flag("--no-self-check", e_no_self_check, "Do not re-read and verify the output before writing it");
   embed->add_option("--draco-bits", eo.write.draco_bits, "Draco input: re-encode positions with N quantisation bits (default: the input's own)")->check(CLI::Range(1, 30));
   embed->add_flag("--no-draco", eo.write.no_draco, "Draco input: write the marked asset without Draco compression");
+  embed->add_option("--max-draco-bits", eo.max_draco_bits, "Draco input: a mesh whose mark does not survive its POSITION bits gets one more bit at a time up to N (the smallest that passes the self-check); 0 = never raise")->default_val(16)->check(CLI::Range(0, 30));
+  embed->add_flag("--require-all", eo.require_all, "Refuse the asset (exit 5, nothing written) when any mesh cannot carry the mark; by default such meshes are left unmarked and listed as skipped (exit 0)");
   embed->add_option("--key-file", e_key, kKeyHelp);
   embed->add_flag("--json", e_json, "Print a JSON report (record, output, distortion {l1,l2,linf}, cages, timings_ms)");
   BulkEmbedArgs eb;  // batch embed: INPUT and OUTPUT are folders (docs/bulk.md)
@@ -231,20 +233,22 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   bench->add_option("--strength,-a", ba.alpha, "Strength alpha (paper: 0.005)")->default_val(0.005);
 
   // ---- registry ----
-  std::string r_path, r_dir, r_key;
+  std::string r_path, r_dir, r_key, r_flag;  // the registry: positional, or --registry as embed/verify take it
   std::vector<std::string> r_files;
   bool r_json = false;
   auto* registry = app.add_subcommand("registry", "Records in a registry: list, export as sidecar JSON files, import");
   registry->require_subcommand(1);
   auto* r_list = registry->add_subcommand("list", "List the records (id, key, message, recipient, asset)");
-  r_list->add_option("registry", r_path, "Registry file")->required();
+  r_list->add_option("registry", r_path, "Registry file (or --registry REG)");
   r_list->add_flag("--json", r_json, "Print JSON");
   auto* r_export = registry->add_subcommand("export", "Write every record as DIR/<id>-<asset>.cagemark.json plus registry-index.jsonl");
-  r_export->add_option("registry", r_path, "Registry file")->required();
-  r_export->add_option("dir", r_dir, "Output folder")->required();
+  r_export->add_option("registry", r_path, "Registry file (or --registry REG)");
+  r_export->add_option("dir", r_dir, "Output folder");
   auto* r_import = registry->add_subcommand("import", "Authenticate record files and add them (created when missing)");
-  r_import->add_option("registry", r_path, "Registry file")->required();
-  r_import->add_option("files", r_files, "Record files (.cagemark.json)")->required();
+  r_import->add_option("registry", r_path, "Registry file (or --registry REG)");
+  r_import->add_option("files", r_files, "Record files (.cagemark.json)");
+  for (CLI::App* sub : {r_list, r_export, r_import})
+    sub->add_option("--registry", r_flag, "Registry file, as `embed` and `verify` take it (instead of the first argument)");
   r_import->add_option("--key-file", r_key, kKeyHelp);
   r_import->add_flag("--json", r_json, "Print JSON");
 
@@ -348,6 +352,18 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
     if (*convert) return cmd_convert(c_in, c_out, c_json, out, err);
     if (*subdivide) return cmd_subdivide(sa, out, err);
     if (*bench_draco) return cmd_bench_draco(bd, out, err);
+    if (*r_list || *r_export || *r_import) {
+      if (!r_flag.empty()) {  // --registry REG: the positional arguments shift by one
+        if (*r_export && r_dir.empty()) r_dir = r_path;
+        else if (*r_import && !r_path.empty()) r_files.insert(r_files.begin(), r_path);
+        else if (!r_path.empty() && r_path != r_flag)
+          throw UsageError("two registries given: '" + r_path + "' and --registry '" + r_flag + "'");
+        r_path = r_flag;
+      }
+      if (r_path.empty()) throw UsageError("registry needs the registry file (REG or --registry REG)");
+      if (*r_export && r_dir.empty()) throw UsageError("registry export needs the output folder");
+      if (*r_import && r_files.empty()) throw UsageError("registry import needs record files");
+    }
     if (*r_list) return cmd_registry_list(r_path, r_json, out, err);
     if (*r_export) return cmd_registry_export(r_path, r_dir, out, err);
     if (*r_import) return cmd_registry_import(r_path, r_files, load_key(r_key, err), r_json, out, err);

@@ -45,21 +45,39 @@ int cmd_embed(const EmbedOptions& o, bool json, std::ostream& out, std::ostream&
     out << r.to_json().dump(2) << "\n";
     return 0;
   }
-  const auto& c = r.cages.at(0);
-  out << "marked " << o.input << " -> " << r.output << "\n"
-      << "  cage: " << c["vertices"].get<std::size_t>() << " vertices, "
-      << c["faces"].get<std::size_t>() << " faces, scheme " << c["scheme"].get<std::string>()
-      << "\n"
-      << "  code: " << o.watermark.bits << " bits, rate " << c["rate"].get<std::string>() << ", "
-      << c["code_length"].get<std::size_t>() << " coded bits on "
-      << c["coefficients_used"].get<std::size_t>() << " coefficients per axis ("
-      << c["copies"].get<std::size_t>() << " copies), T = " << c["T"].get<std::size_t>()
-      << ", " << c["solver"].get<std::string>() << " basis\n";
-  if (c.contains("distortion"))
-    out << "  distortion (limit surface, level " << c["distortion"]["level"].get<int>()
-        << ", fraction of bbox): L1 " << sci(c["distortion"]["l1"].get<double>()) << ", L2 "
-        << sci(c["distortion"]["l2"].get<double>()) << ", Linf "
-        << sci(c["distortion"]["linf"].get<double>()) << "\n";
+  out << "marked " << o.input << " -> " << r.output << "\n";
+  for (const auto& c : r.cages) {
+    if (r.cages.size() + r.skipped.size() > 1) out << "  " << c["label"].get<std::string>() << "\n";
+    out << "  cage: " << c["vertices"].get<std::size_t>() << " vertices, "
+        << c["faces"].get<std::size_t>() << " faces, scheme " << c["scheme"].get<std::string>()
+        << "\n"
+        << "  code: " << o.watermark.bits << " bits, rate " << c["rate"].get<std::string>() << ", "
+        << c["code_length"].get<std::size_t>() << " coded bits on "
+        << c["coefficients_used"].get<std::size_t>() << " coefficients per axis ("
+        << c["copies"].get<std::size_t>() << " copies), T = " << c["T"].get<std::size_t>()
+        << ", " << c["solver"].get<std::string>() << " basis\n";
+    if (c.contains("distortion"))
+      out << "  distortion (limit surface, level " << c["distortion"]["level"].get<int>()
+          << ", fraction of bbox): L1 " << sci(c["distortion"]["l1"].get<double>()) << ", L2 "
+          << sci(c["distortion"]["l2"].get<double>()) << ", Linf "
+          << sci(c["distortion"]["linf"].get<double>()) << "\n";
+    if (c.contains("draco")) {
+      const auto& d = c["draco"];
+      out << "  Draco: re-encoded at " << d["position_bits"].get<int>() << " POSITION bits"
+          << (c.contains("draco_bits_attempts") ? " (raised for the mark to survive)" : "") << ", "
+          << d["points_in"].get<std::size_t>() << " -> " << d["points_out"].get<std::size_t>()
+          << " points (Draco merges and splits points)";
+      if (d.contains("requantised") && !d["requantised"].empty()) {
+        out << "; re-quantised at the input's bits:";
+        for (auto it = d["requantised"].begin(); it != d["requantised"].end(); ++it)
+          out << " " << it.key() << " " << it.value().get<int>();
+      }
+      out << "\n";
+    }
+  }
+  for (const auto& s : r.skipped)
+    out << "  skipped " << s["label"].get<std::string>() << " (" << s["vertices"].get<std::size_t>()
+        << " vertices, left unmarked): " << s["detail"].get<std::string>() << "\n";
   out << "  record: " << r.record << "\n"
       << "  time: " << fmt(r.timings_ms.at("total"), 3) << " ms\n";
   return 0;
@@ -273,7 +291,9 @@ int cmd_inspect(const std::string& path, bool json, std::ostream& out, std::ostr
   text << path << " (" << asset_format_name(asset->format) << ", " << asset->meshes.size()
        << " cage" << (asset->meshes.size() == 1 ? "" : "s") << ")\n";
   for (const AssetMesh& m : asset->meshes) {
-    const Cage& c = m.cage;
+    Cage resolved = m.cage;
+    resolve_default_scheme(resolved);  // the scheme embed uses: Loop for an all-triangle cage
+    const Cage& c = resolved;
     const std::size_t n = c.num_vertices();
     const std::size_t null_dim = connected_components(c.topology);
     const std::size_t available = n > null_dim ? n - null_dim : 0;
@@ -319,7 +339,7 @@ int cmd_inspect(const std::string& path, bool json, std::ostream& out, std::ostr
     j["cages"].push_back(cj);
     text << "  cage " << m.label << ": " << describe(c.topology) << ", " << null_dim
          << " component(s)\n"
-         << "  scheme " << scheme_name(c.tags.scheme) << (c.tags.scheme_given ? "" : " (not given by the file)")
+         << "  scheme " << scheme_name(c.tags.scheme) << (c.tags.scheme_given ? "" : " (not given by the file; embed uses it: Loop for all-triangle cages, else Catmull-Clark)")
          << ", boundary " << boundary_name(c.tags.boundary) << ", " << c.tags.creases.size()
          << " creases, " << c.tags.corners.size() << " corners, " << c.tags.holes.size() << " holes\n"
          << "  capacity: " << available << " coefficients; up to " << max_bits(3)

@@ -67,7 +67,8 @@ class DrcAsset final : public Asset {
   std::vector<WrittenFile> write(const std::string& output, const std::vector<Positions>& positions,
                                  const AssetWriteOptions& options) const override {
     const bool moved = !positions.empty() && positions[0].rows() > 0;
-    if (!moved && options.draco_bits == 0 && !options.no_draco) return {{output, bytes_}};
+    const int bits = options.no_draco ? 0 : options.draco_bits_for(0);
+    if (!moved && bits == 0 && !options.no_draco) return {{output, bytes_}};
     std::unique_ptr<draco::Mesh> mesh = decode_draco_mesh(bytes_, "'" + source_path + "'");
     if (moved) {
       Positions p = positions[0];
@@ -83,7 +84,13 @@ class DrcAsset final : public Asset {
     }
     DracoSettings s = settings_;
     if (options.no_draco) s.bits.erase(s.position_id);
-    return {{output, encode_draco_mesh(*mesh, s, options.no_draco ? 0 : options.draco_bits)}};
+    std::string out = encode_draco_mesh(*mesh, s, bits);
+    if (options.notes) {
+      const std::unique_ptr<draco::Mesh> back = decode_draco_mesh(out, "'" + output + "'");
+      (*options.notes)["0"]["draco"] = {{"position_bits", bits > 0 ? bits : settings_.position_bits()},
+                                       {"points_in", mesh->num_points()}, {"points_out", back->num_points()}};
+    }
+    return {{output, std::move(out)}};
   }
 
  private:

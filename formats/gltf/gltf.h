@@ -54,6 +54,10 @@ namespace cagemark::detail {
 
 std::unique_ptr<Asset> read_gltf_asset(const std::string& path, const std::string& bytes);
 
+/// The external buffer and image files of a .gltf/.glb (relative URIs inside its folder), as
+/// paths; InputError when its JSON cannot be read.
+std::vector<std::string> gltf_references(const std::string& path);
+
 /// A fresh glTF (binary: GLB) of `cages`: one node and one mesh per cage, one TRIANGLES
 /// primitive each with float32 POSITION and UNSIGNED_INT indices; polygons are fanned with
 /// FB_ngon_encoding (anchors alternating so that consecutive polygons never share one), so

@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "core/file_io.h"
 #include "formats/gltf/gltf_asset.h"
+#include "formats/gltf/gltf_meshopt.h"
 
 namespace cagemark::gltf {
 
@@ -68,8 +69,10 @@ std::vector<WrittenFile> write_container(const Document& source, Json json,
     return name;
   };
 
+  const std::vector<bool> no_data = meshopt_fallback_without_data(json);
   for (std::size_t i = 0; i < buffers.size(); ++i) {
     Json& bj = json["buffers"][i];
+    if (i < no_data.size() && no_data[i] && !(binary && i == 0)) continue;  // meshopt fallback: no bytes, no file
     const std::string uri = bj.contains("uri") && bj["uri"].is_string() ? bj["uri"].get<std::string>() : "";
     if (binary && i == 0) {
       bj.erase("uri");  // buffer 0 is the BIN chunk

@@ -2,11 +2,14 @@
 // was) next to tinygltf's (which loads the buffers, resolves URIs and decodes Draco).
 #include "formats/gltf/gltf_document.h"
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
+#include <map>
 
 #include "core/error.h"
 #include "formats/gltf/gltf_guard.h"
+#include "formats/gltf/gltf_meshopt.h"
 
 namespace cagemark::gltf {
 
@@ -45,11 +48,93 @@ void refuse_unsupported(const Json& j, const std::string& path) {
   for (const auto& e : j["extensionsRequired"]) {
     if (!e.is_string()) continue;
     const std::string name = e.get<std::string>();
-    if (name == "EXT_meshopt_compression" || name == "KHR_meshopt_compression")
+    if (name == "KHR_meshopt_compression")
       throw InputError("'" + path + "' requires " + name +
-                       ", which this build cannot decode; decompress it first (e.g. "
-                       "`gltf-transform copy in.glb out.glb` or `gltfpack -noq` without -c)");
+                       ", which this build cannot decode (it reads EXT_meshopt_compression); "
+                       "decompress it first (e.g. `gltf-transform copy in.glb out.glb`)");
   }
+}
+
+/// File name given (for tinygltf only) to a meshopt fallback buffer without URI: tinygltf loads
+/// every buffer, and this one is served as zeros of its byteLength, then filled by decoding.
+/// The \x01 keeps it from naming any real file.
+std::string fallback_name(std::size_t b) { return std::string("\x01") + "cagemark-meshopt-fallback-" + std::to_string(b); }
+
+/// tinygltf's file callbacks: the fallback names above answered here, all else by ConfinedFs.
+struct FallbackFs {
+  tinygltf::FsCallbacks inner;
+  std::map<std::string, std::size_t> zeros;  ///< fallback name -> byte length
+
+  const std::size_t* find(const std::string& path) const {
+    const auto it = zeros.find(std::filesystem::path(path).filename().string());
+    return it == zeros.end() ? nullptr : &it->second;
+  }
+  static bool exists(const std::string& p, void* u) {
+    auto* self = static_cast<FallbackFs*>(u);
+    return self->find(p) || self->inner.FileExists(p, self->inner.user_data);
+  }
+  static std::string expand(const std::string& p, void* u) {
+    auto* self = static_cast<FallbackFs*>(u);
+    return self->find(p) ? p : self->inner.ExpandFilePath(p, self->inner.user_data);
+  }
+  static bool read(std::vector<unsigned char>* out, std::string* err, const std::string& p, void* u) {
+    auto* self = static_cast<FallbackFs*>(u);
+    if (const std::size_t* n = self->find(p)) {
+      out->assign(*n, 0);
+      return true;
+    }
+    return self->inner.ReadWholeFile(out, err, p, self->inner.user_data);
+  }
+  static bool write(std::string* err, const std::string& p, const std::vector<unsigned char>& c, void* u) {
+    auto* self = static_cast<FallbackFs*>(u);
+    return self->inner.WriteWholeFile(err, p, c, self->inner.user_data);
+  }
+  tinygltf::FsCallbacks callbacks() {
+    tinygltf::FsCallbacks c{};
+    c.FileExists = &exists;
+    c.ExpandFilePath = &expand;
+    c.ReadWholeFile = &read;
+    c.WriteWholeFile = &write;
+    c.user_data = this;
+    return c;
+  }
+};
+
+void put_le32(std::string& s, std::uint32_t v) {
+  for (int i = 0; i < 4; ++i) s.push_back(static_cast<char>((v >> (8 * i)) & 0xff));
+}
+
+/// The GLB `bytes` with its JSON chunk replaced by `json` (the other chunks as they were).
+std::string with_json_chunk(const std::string& bytes, const Json& json) {
+  std::string js = json.dump();
+  while (js.size() % 4) js.push_back(' ');
+  const std::size_t rest = 20 + static_cast<std::size_t>(le32(bytes, 12));
+  const std::string tail = rest < bytes.size() ? bytes.substr(rest) : std::string();
+  std::string out = "glTF";
+  put_le32(out, 2);
+  put_le32(out, static_cast<std::uint32_t>(20 + js.size() + tail.size()));
+  put_le32(out, static_cast<std::uint32_t>(js.size()));
+  put_le32(out, 0x4E4F534Au);
+  return out + js + tail;
+}
+
+/// EXT_meshopt_compression: every compressed view decoded into its (fallback) buffer of the model.
+void decode_meshopt(Document& d, const std::vector<MeshoptView>& views) {
+  const std::string where = "'" + d.path + "'";
+  std::map<int, std::string> targets;
+  for (const MeshoptView& v : views) {
+    if (static_cast<std::size_t>(std::max(v.source_buffer, v.target_buffer)) >= d.model.buffers.size())
+      throw InputError(where + ": buffer view " + std::to_string(v.view) + " names a buffer that was not loaded");
+    auto it = targets.find(v.target_buffer);
+    if (it == targets.end()) {
+      const auto& data = d.model.buffers[static_cast<std::size_t>(v.target_buffer)].data;
+      it = targets.emplace(v.target_buffer, std::string(data.begin(), data.end())).first;
+    }
+    const auto& src = d.model.buffers[static_cast<std::size_t>(v.source_buffer)].data;
+    decode_meshopt_view(v, std::string(src.begin(), src.end()), it->second, where);
+  }
+  for (auto& [b, bytes] : targets)
+    d.model.buffers[static_cast<std::size_t>(b)].data.assign(bytes.begin(), bytes.end());
 }
 
 }  // namespace
@@ -104,21 +189,39 @@ Document load_document(const std::string& path, const std::string& bytes) {
   static const std::string kNoGlb;
   check_before_tinygltf(d.json, d.binary ? bytes : kNoGlb, files, path);
 
+  // EXT_meshopt_compression: fallback buffers without data get a name tinygltf can load (as
+  // zeros); the compressed views are decoded into them afterwards.
+  const std::vector<MeshoptView> meshopt = meshopt_views(d.json, "'" + path + "'");
+  const std::vector<bool> no_data = meshopt_fallback_without_data(d.json);
+  FallbackFs fallback{files.callbacks(), {}};
+  std::string patched;
+  if (std::find(no_data.begin(), no_data.end(), true) != no_data.end()) {
+    Json j = d.json;
+    for (std::size_t b = 0; b < no_data.size(); ++b)
+      if (no_data[b]) {
+        j["buffers"][b]["uri"] = fallback_name(b);
+        fallback.zeros[fallback_name(b)] = j["buffers"][b].value("byteLength", std::size_t(0));
+      }
+    patched = d.binary ? with_json_chunk(bytes, j) : j.dump();
+  }
+  const std::string& input = patched.empty() ? bytes : patched;
+
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&ignore_image, nullptr);
-  loader.SetFsCallbacks(files.callbacks());
+  loader.SetFsCallbacks(fallback.callbacks());
   std::string err, warn;
   const bool ok =
       d.binary ? loader.LoadBinaryFromMemory(&d.model, &err, &warn,
-                                              reinterpret_cast<const unsigned char*>(bytes.data()),
-                                              static_cast<unsigned int>(bytes.size()), d.base_dir)
-               : loader.LoadASCIIFromString(&d.model, &err, &warn, bytes.data(),
-                                            static_cast<unsigned int>(bytes.size()), d.base_dir);
+                                              reinterpret_cast<const unsigned char*>(input.data()),
+                                              static_cast<unsigned int>(input.size()), d.base_dir)
+               : loader.LoadASCIIFromString(&d.model, &err, &warn, input.data(),
+                                            static_cast<unsigned int>(input.size()), d.base_dir);
   if (!ok) {
     while (!err.empty() && (err.back() == '\n' || err.back() == ' ')) err.pop_back();
     throw InputError("'" + path + "' could not be loaded as glTF 2.0: " + err);
   }
   check_after_tinygltf(d.model, "'" + path + "'");
+  if (!meshopt.empty()) decode_meshopt(d, meshopt);
   const std::size_t nb = d.json.contains("buffers") ? d.json["buffers"].size() : 0;
   if (d.model.buffers.size() < nb)
     throw InputError("'" + path + "': not every buffer could be loaded");
@@ -129,7 +232,9 @@ Document load_document(const std::string& path, const std::string& bytes) {
     if (data.size() < len)
       throw InputError("'" + path + "': buffer " + std::to_string(i) + " declares " +
                        std::to_string(len) + " bytes but holds " + std::to_string(data.size()));
-    d.buffers.emplace_back(reinterpret_cast<const char*>(data.data()), len);
+    // A fallback buffer without URI has no bytes of its own (the model holds the decoded ones).
+    if (i < no_data.size() && no_data[i]) d.buffers.emplace_back();
+    else d.buffers.emplace_back(reinterpret_cast<const char*>(data.data()), len);
   }
   return d;
 }

@@ -58,8 +58,8 @@ detail::DracoGrid Writer::draco_grid(const std::vector<PrimitivePart>& all, int 
   return g;
 }
 
-void Writer::reencode_draco(const PrimitivePart& part, const Positions* p, int position_bits,
-                            const std::vector<PrimitivePart>& all) {
+DracoNote Writer::reencode_draco(const PrimitivePart& part, const Positions* p, int position_bits,
+                                 const std::vector<PrimitivePart>& all) {
   const std::string what = prim_name(part, d_);
   Json& pj = primitive_json(part);
   if (pj.contains("targets"))
@@ -81,9 +81,12 @@ void Writer::reencode_draco(const PrimitivePart& part, const Positions* p, int p
     detail::set_draco_point_positions(*mesh, pts);
   }
   const detail::DracoGrid grid = draco_grid(all, part.cage, p);
-  const std::string out =
-      detail::encode_draco_mesh(*mesh, detail::read_draco_settings(stream), position_bits, &grid);
+  const detail::DracoSettings settings = detail::read_draco_settings(stream);
+  const std::string out = detail::encode_draco_mesh(*mesh, settings, position_bits, &grid);
   replaced_[part.draco_view] = out;
+  DracoNote note;
+  note.points_in = mesh->num_points();
+  note.position_bits = position_bits > 0 ? position_bits : settings.position_bits();
 
   std::unique_ptr<draco::Mesh> back = detail::decode_draco_mesh(out, what + " (re-encoded)");
   const Json& ext = pj["extensions"]["KHR_draco_mesh_compression"];
@@ -95,6 +98,9 @@ void Writer::reencode_draco(const PrimitivePart& part, const Positions* p, int p
     const std::size_t a = static_cast<std::size_t>(ai);
     const draco::PointAttribute* att = back->GetAttributeByUniqueId(static_cast<std::uint32_t>(id));
     if (!att) throw InternalError(what + ": attribute " + it.key() + " is missing from the re-encoded stream");
+    if (const auto b = settings.bits.find(static_cast<std::uint32_t>(id));
+        b != settings.bits.end() && it.key() != "POSITION")
+      note.requantised[it.key()] = b->second;
     Json& aj = json_["accessors"][a];
     aj["count"] = back->num_points();
     const bool float_data = att->data_type() == draco::DT_FLOAT32;
@@ -117,6 +123,8 @@ void Writer::reencode_draco(const PrimitivePart& part, const Positions* p, int p
     ij.erase("min");
     ij.erase("max");
   }
+  note.points_out = back->num_points();
+  return note;
 }
 
 void Writer::decompress_draco(const PrimitivePart& part, const Positions* p) {
@@ -141,6 +149,8 @@ void Writer::decompress_draco(const PrimitivePart& part, const Positions* p) {
     aj["componentType"] = ct;
     aj["count"] = raw.size();
     aj.erase("byteOffset");
+    // The decoded indices, not the pre-Draco bounds the input may declare (Draco renumbers).
+    if (aj.contains("min") || aj.contains("max")) set_min_max(ia, raw);
   } else {
     replaced_[part.draco_view] = std::string();
   }
@@ -195,6 +205,7 @@ std::vector<WrittenFile> GltfAsset::write(const std::string& output,
     detail::unify_coincident(written[c], coincident_[c]);
   }
   Writer w(doc_);
+  std::map<int, DracoNote> notes;  // per cage, over its Draco primitives
   for (const PrimitivePart& part : prims_) {
     const Positions* p = nullptr;
     if (part.cage >= 0 && static_cast<std::size_t>(part.cage) < written.size() &&
@@ -202,12 +213,25 @@ std::vector<WrittenFile> GltfAsset::write(const std::string& output,
       p = &written[static_cast<std::size_t>(part.cage)];
     if (part.position_accessor < 0) continue;
     if (part.draco_view >= 0) {
-      if (options.no_draco) w.decompress_draco(part, p);
-      else if (p) w.reencode_draco(part, p, options.draco_bits, prims_);
+      if (options.no_draco) {
+        w.decompress_draco(part, p);
+      } else if (p) {
+        const DracoNote n = w.reencode_draco(part, p, options.draco_bits_for(static_cast<std::size_t>(part.cage)), prims_);
+        DracoNote& sum = notes[part.cage];
+        sum.points_in += n.points_in;
+        sum.points_out += n.points_out;
+        sum.position_bits = std::max(sum.position_bits, n.position_bits);
+        sum.requantised.update(n.requantised);
+      }
     } else if (p) {
       w.move_vertices(part, *p);
     }
   }
+  if (options.notes)
+    for (const auto& [cage, n] : notes)
+      (*options.notes)[std::to_string(cage)]["draco"] = {
+          {"position_bits", n.position_bits}, {"points_in", n.points_in}, {"points_out", n.points_out},
+          {"requantised", n.requantised}};
   if (options.no_draco && any_draco) w.drop_draco_extension();
   return w.finish(output);
 }

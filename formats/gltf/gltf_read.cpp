@@ -1,11 +1,15 @@
 // glTF -> cages. One glTF mesh = one cage: the surface is what the primitives draw together,
 // and glTF splits it wherever an attribute differs (UV seams, hard normals, materials), so
 // vertices are welded by exact position across all primitives of the mesh.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
 #include "core/error.h"
+#include "core/file_io.h"
+#include "core/limits.h"
 #include "formats/gltf/gltf.h"
+#include "formats/gltf/gltf_guard.h"
 #include "formats/gltf/gltf_accessor.h"
 #include "formats/gltf/gltf_asset.h"
 #include "formats/gltf/weld.h"
@@ -187,6 +191,32 @@ std::unique_ptr<Asset> read_gltf_asset(const std::string& path, const std::strin
     if (std::string(e.what()).find(path) != std::string::npos) throw;
     throw InputError("'" + path + "': " + e.what());
   }
+}
+
+std::vector<std::string> gltf_references(const std::string& path) {
+  const std::string bytes = read_file(path, limits().max_file_bytes);
+  std::string text = bytes;
+  if (bytes.size() >= 20 && bytes.compare(0, 4, "glTF") == 0) {
+    std::uint32_t n = 0;
+    for (int i = 3; i >= 0; --i) n = (n << 8) | static_cast<unsigned char>(bytes[12 + static_cast<std::size_t>(i)]);
+    if (20 + static_cast<std::size_t>(n) > bytes.size()) throw InputError("'" + path + "': truncated GLB");
+    text = bytes.substr(20, n);
+  }
+  const gltf::Json j = gltf::parse_json_limited(text, "'" + path + "'");
+  std::vector<std::string> out;
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  for (const char* list : {"buffers", "images"}) {
+    if (!j.is_object() || !j.contains(list) || !j[list].is_array()) continue;
+    for (const gltf::Json& item : j[list]) {
+      if (!item.is_object() || !item.contains("uri") || !item["uri"].is_string()) continue;
+      const std::string uri = item["uri"].get<std::string>();
+      if (gltf::is_data_uri(uri) || uri.find(':') != std::string::npos) continue;
+      const std::filesystem::path rel = gltf::uri_decode(uri);
+      if (rel.is_absolute() || std::find(rel.begin(), rel.end(), "..") != rel.end()) continue;
+      out.push_back((dir / rel).string());
+    }
+  }
+  return out;
 }
 
 }  // namespace cagemark::detail

@@ -5,6 +5,7 @@
 #include "formats/gltf/gltf_writer.h"
 
 #include <algorithm>
+#include <set>
 
 #include "core/error.h"
 #include "formats/gltf/weld.h"
@@ -17,7 +18,20 @@ constexpr int kArrayBuffer = 34962;
 
 Writer::Writer(const Document& d)
     : d_(d), json_(d.json), buffers_(d.buffers), changed_(d.buffers.size(), false),
-      model_bufs_(model_buffers(d.model)) {}
+      model_bufs_(model_buffers(d.model)) {
+  meshopt_ = meshopt_views(d.json, "'" + d.path + "'");
+  no_data_ = meshopt_fallback_without_data(d.json);
+  no_data_.resize(buffers_.size(), false);
+  meshopt_dirty_.assign(meshopt_.size(), 0);
+  for (const MeshoptView& v : meshopt_)
+    if (!decoded_.count(v.target_buffer))
+      decoded_[v.target_buffer] = std::string(model_bufs_.at(static_cast<std::size_t>(v.target_buffer)));
+}
+
+std::string& Writer::storage(int buffer) {
+  auto it = decoded_.find(buffer);
+  return it != decoded_.end() ? it->second : buffers_[static_cast<std::size_t>(buffer)];
+}
 
 Json& Writer::primitive_json(const PrimitivePart& part) {
   return json_["meshes"][static_cast<std::size_t>(part.mesh)]["primitives"][static_cast<std::size_t>(part.primitive)];
@@ -87,18 +101,24 @@ void Writer::apply_edits() {
     const std::vector<Slot> slots = element_slots(d_.model, a, model_bufs_);
     const std::size_t nc = 3;
     const int cs = component_size(acc.componentType);
-    bool storage = true;
+    bool in_place = true;
     for (std::size_t k = 0; k < slots.size(); ++k)
       if (e.changed[k] && (slots[k].buffer < 0 || static_cast<std::size_t>(slots[k].buffer) >= buffers_.size()))
-        storage = false;
-    if (storage) {
+        in_place = false;
+    if (in_place) {
       for (std::size_t k = 0; k < slots.size(); ++k) {
         if (!e.changed[k]) continue;
-        std::string& buf = buffers_[static_cast<std::size_t>(slots[k].buffer)];
+        const int b = slots[k].buffer;
+        std::string& buf = storage(b);
         for (std::size_t c = 0; c < nc; ++c)
           store_component(&buf[slots[k].offset + c * static_cast<std::size_t>(cs)], acc.componentType,
                           e.raw[3 * k + c]);
-        changed_[static_cast<std::size_t>(slots[k].buffer)] = true;
+        for (std::size_t m = 0; m < meshopt_.size(); ++m)
+          if (meshopt_[m].target_buffer == b && slots[k].offset >= meshopt_[m].target_offset &&
+              slots[k].offset < meshopt_[m].target_offset + meshopt_[m].count * meshopt_[m].stride)
+            meshopt_dirty_[m] = 1;
+        // A meshopt fallback buffer without bytes of its own stays without (never a file).
+        if (!no_data_[static_cast<std::size_t>(b)]) changed_[static_cast<std::size_t>(b)] = true;
       }
     } else {
       // Elements that live nowhere (a sparse accessor without base data): write the accessor
@@ -126,13 +146,56 @@ int Writer::new_view(int buffer, std::string bytes, int target) {
   return index;
 }
 
-std::string Writer::view_bytes(int view) const {
-  const Json& v = d_.json["bufferViews"][static_cast<std::size_t>(view)];
+void Writer::reencode_meshopt() {
+  const std::string where = "'" + d_.path + "'";
+  std::set<int> views;
+  for (std::size_t m = 0; m < meshopt_.size(); ++m) {
+    if (!meshopt_dirty_[m]) continue;
+    const MeshoptView& v = meshopt_[m];
+    std::string& target = decoded_.at(v.target_buffer);
+    const std::string data = target.substr(v.target_offset, v.count * v.stride);
+    const std::string& src = d_.buffers.at(static_cast<std::size_t>(v.source_buffer));
+    if (v.source_offset > src.size() || v.source_length > src.size() - v.source_offset)
+      throw InputError(where + ": buffer view " + std::to_string(v.view) + "'s compressed data lie outside their buffer");
+    const std::string stream = encode_meshopt_view(v, data, src.substr(v.source_offset, v.source_length), where);
+    // What a reader will decode (the EXPONENTIAL filter rounds): the bounds must be of that.
+    MeshoptView back = v;
+    back.source_offset = 0;
+    back.source_length = stream.size();
+    decode_meshopt_view(back, stream, target, where);
+    std::string& own = buffers_[static_cast<std::size_t>(v.target_buffer)];
+    if (!no_data_[static_cast<std::size_t>(v.target_buffer)] && own.size() >= v.target_offset + data.size()) {
+      own.replace(v.target_offset, data.size(), target, v.target_offset, data.size());  // keep the fallback in step
+      changed_[static_cast<std::size_t>(v.target_buffer)] = true;
+    }
+    replaced_meshopt_[v.view] = stream;
+    views.insert(v.view);
+  }
+  if (views.empty()) return;
+  BufferBytes bufs = model_bufs_;
+  for (const auto& [b, bytes] : decoded_) bufs[static_cast<std::size_t>(b)] = bytes;
+  for (const auto& [a, e] : edits_)
+    if (views.count(d_.model.accessors[static_cast<std::size_t>(a)].bufferView) &&
+        std::any_of(e.changed.begin(), e.changed.end(), [](char c) { return c != 0; }))
+      set_min_max(a, read_accessor(d_.model, a, bufs, false));
+}
+
+std::string Writer::view_bytes(int view) const { return range_bytes({view, false}); }
+
+Json& Writer::range_json(const Range& r) {
+  Json& v = json_["bufferViews"][static_cast<std::size_t>(r.view)];
+  return r.meshopt ? v["extensions"][kMeshopt] : v;
+}
+
+std::string Writer::range_bytes(const Range& r) const {
+  const Json& v0 = d_.json["bufferViews"][static_cast<std::size_t>(r.view)];
+  const Json& v = r.meshopt ? v0["extensions"][kMeshopt] : v0;
   const std::size_t b = v.value("buffer", std::size_t(0)), off = v.value("byteOffset", std::size_t(0)),
                     len = v.value("byteLength", std::size_t(0));
-  if (b >= d_.buffers.size() || off > d_.buffers[b].size() || len > d_.buffers[b].size() - off)
-    throw InputError("buffer view " + std::to_string(view) + " reaches past the end of its buffer");
-  return d_.buffers[b].substr(off, len);
+  // The bytes as edited so far (positions written in place), at the source's offsets.
+  if (b >= buffers_.size() || off > buffers_[b].size() || len > buffers_[b].size() - off)
+    throw InputError("buffer view " + std::to_string(r.view) + " reaches past the end of its buffer");
+  return buffers_[b].substr(off, len);
 }
 
 void Writer::place_views() {
@@ -142,40 +205,51 @@ void Writer::place_views() {
   Json& views = json_["bufferViews"];
   // A document may have buffers and no bufferViews (const operator[] on a missing key is UB).
   const std::size_t source_views = d_.json.contains("bufferViews") ? d_.json["bufferViews"].size() : 0;
+  // Every byte range of the source: a view's own, and the compressed range of a meshopt view.
+  std::vector<Range> ranges;
+  for (std::size_t v = 0; v < source_views; ++v) {
+    ranges.push_back({static_cast<int>(v), false});
+    const Json& vj = d_.json["bufferViews"][v];
+    if (vj.contains("extensions") && vj["extensions"].is_object() && vj["extensions"].contains(kMeshopt))
+      ranges.push_back({static_cast<int>(v), true});
+  }
+  auto replacement = [&](const Range& r) -> const std::string* {
+    const auto& map = r.meshopt ? replaced_meshopt_ : replaced_;
+    auto it = map.find(r.view);
+    return it == map.end() ? nullptr : &it->second;
+  };
+  auto offset = [&](const Range& r) { return range_json(r).value("byteOffset", 0LL); };
   for (std::size_t b = 0; b < buffers_.size(); ++b) {
-    std::vector<int> mine;
+    std::vector<Range> mine;
     bool replaced_here = false;
-    for (std::size_t v = 0; v < source_views; ++v)
-      if (views[v].value("buffer", -1) == static_cast<int>(b)) {
-        mine.push_back(static_cast<int>(v));
-        replaced_here = replaced_here || replaced_.count(static_cast<int>(v));
+    for (const Range& r : ranges)
+      if (range_json(r).value("buffer", -1) == static_cast<int>(b)) {
+        mine.push_back(r);
+        replaced_here = replaced_here || replacement(r);
       }
     if (replaced_here) {
-      std::sort(mine.begin(), mine.end(), [&](int x, int y) {
-        return views[x].value("byteOffset", 0LL) < views[y].value("byteOffset", 0LL);
-      });
+      std::stable_sort(mine.begin(), mine.end(), [&](const Range& x, const Range& y) { return offset(x) < offset(y); });
       bool overlap = false;
       for (std::size_t k = 1; k < mine.size(); ++k)
-        overlap = overlap || views[mine[k - 1]].value("byteOffset", 0LL) + views[mine[k - 1]].value("byteLength", 0LL) >
-                                 views[mine[k]].value("byteOffset", 0LL);
+        overlap = overlap || offset(mine[k - 1]) + range_json(mine[k - 1]).value("byteLength", 0LL) > offset(mine[k]);
       if (overlap) {
         // Views that overlap cannot be repacked: the new streams go after the old data.
-        for (int v : mine) {
-          auto it = replaced_.find(v);
-          if (it == replaced_.end()) continue;
+        for (const Range& r : mine) {
+          const std::string* bytes = replacement(r);
+          if (!bytes) continue;
           pad4(buffers_[b]);
-          views[v]["byteOffset"] = buffers_[b].size();
-          views[v]["byteLength"] = it->second.size();
-          buffers_[b] += it->second;
+          range_json(r)["byteOffset"] = buffers_[b].size();
+          range_json(r)["byteLength"] = bytes->size();
+          buffers_[b] += *bytes;
         }
       } else {
         std::string packed;
-        for (int v : mine) {
+        for (const Range& r : mine) {
           pad4(packed);
-          auto it = replaced_.find(v);
-          const std::string bytes = it != replaced_.end() ? it->second : view_bytes(v);
-          views[v]["byteOffset"] = packed.size();
-          views[v]["byteLength"] = bytes.size();
+          const std::string* rep = replacement(r);
+          const std::string bytes = rep ? *rep : range_bytes(r);
+          range_json(r)["byteOffset"] = packed.size();
+          range_json(r)["byteLength"] = bytes.size();
           packed += bytes;
         }
         buffers_[b] = std::move(packed);
@@ -206,6 +280,7 @@ void Writer::drop_draco_extension() {
 
 std::vector<WrittenFile> Writer::finish(const std::string& output) {
   apply_edits();
+  reencode_meshopt();
   place_views();
   return write_container(d_, std::move(json_), std::move(buffers_), changed_, output);
 }

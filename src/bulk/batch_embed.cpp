@@ -120,6 +120,9 @@ class Batch {
     }
     if (!o_.sidecars) std::remove(report.record.c_str());
     f.status = "marked";
+    for (const auto& sk : report.skipped)
+      f.detail += std::string(f.detail.empty() ? "" : "; ") + "skipped " + sk["label"].get<std::string>() +
+                  " (left unmarked): " + sk["detail"].get<std::string>();
   }
 
  private:
@@ -294,8 +297,32 @@ BatchEmbedResult run_batch_embed(const BatchEmbedOptions& o, const BatchProgress
   std::set<std::string> owned;
   for (std::size_t i : assets)
     for (const std::string& p : result.files[i].owned) owned.insert(fs::weakly_canonical(p, ec).string());
+  // The buffers and textures of an asset that failed are not copied without it (unless an asset
+  // that did not fail refers to them too): a .bin without its .gltf is of no use downstream.
+  std::map<std::string, std::string> orphaned;  // canonical input path -> the failed asset
+  std::set<std::string> needed;
+  for (std::size_t i : assets) {
+    const bool failed = result.files[i].status == "failed";
+    for (const std::string& p : asset_references((fs::path(o.input_root) / tree[i].relative).string())) {
+      const std::string c = fs::weakly_canonical(p, ec).string();
+      if (failed) orphaned.emplace(c, tree[i].relative);
+      else needed.insert(c);
+    }
+  }
   for (std::size_t i : others) {
     const std::string out = (fs::path(o.output_root) / tree[i].relative).string();
+    const std::string in = fs::weakly_canonical(fs::path(o.input_root) / tree[i].relative, ec).string();
+    if (const auto it = orphaned.find(in); it != orphaned.end() && !needed.count(in)) {
+      BatchFile& f = result.files[i];
+      f.relative = tree[i].relative;
+      f.output = out;
+      f.status = "withheld";
+      f.detail = "a file of '" + it->second + "', which failed; not copied without it";
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      ++done;
+      if (progress) progress(done, tree.size());
+      continue;
+    }
     if (owned.count(fs::weakly_canonical(out, ec).string())) {
       BatchFile& f = result.files[i];
       f.relative = tree[i].relative;

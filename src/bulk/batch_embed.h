@@ -13,8 +13,9 @@
 /// 4. otherwise embed_file() marks it (staged self-check), and its record goes into the
 ///    registry; if that fails, the marked files are removed again — never an asset without
 ///    its record.
-/// Other files are copied verbatim (textures, buffers) unless `copy_other` is off. A failure is
-/// reported for its file and never stops the batch.
+/// Other files are copied verbatim (textures, buffers) unless `copy_other` is off; the buffers
+/// and textures only a failed asset refers to are withheld (never a .bin without its .gltf). A
+/// failure is reported for its file and never stops the batch.
 #include <functional>
 #include <map>
 #include <string>
@@ -44,7 +45,8 @@ struct BatchEmbedOptions {
 /// What happened to one file.
 struct BatchFile {
   std::string relative, output;
-  std::string status;       ///< "marked", "up-to-date", "already-marked", "copied", "kept", "failed", "refused"
+  std::string status;       ///< "marked", "up-to-date", "already-marked", "copied", "kept", "withheld"
+                            ///< (a buffer/texture of a failed asset), "failed", "refused"
   std::string detail;       ///< reason or error message
   ExitCode error = ExitCode::Ok;  ///< for failed/refused
   std::string message_hex, recipient;

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -96,6 +97,231 @@ nlohmann::json EmbedReport::to_json() const {
   return j;
 }
 
+namespace {
+
+/// One cage being marked: its plan, marked positions, record entry and report line.
+struct MarkedCage {
+  std::size_t index = 0;
+  Prepared prepared;
+  Positions marked;
+  CageRecord record;
+  nlohmann::json report;
+  bool skipped = false;
+  Positions seen;  ///< what the self-check read back when it passed (to notice later changes)
+};
+
+void skip(EmbedReport& report, const AssetMesh& m, std::size_t index, const std::string& reason,
+          const std::string& detail) {
+  report.skipped.push_back({{"index", index}, {"label", m.label}, {"vertices", m.cage.num_vertices()},
+                            {"reason", reason}, {"detail", detail}});
+}
+
+/// The report line of a marked cage (counts, plan, displacement, distortion).
+nlohmann::json cage_report(const EmbedOptions& o, const Cage& cage, const MarkedCage& mc, const std::string& label,
+                           EmbedReport& report) {
+  const Plan& plan = mc.prepared.plan;
+  nlohmann::json cj;
+  cj["index"] = mc.index;
+  cj["label"] = label;
+  cj["vertices"] = cage.num_vertices();
+  cj["faces"] = cage.topology.num_faces();
+  cj["scheme"] = scheme_name(cage.tags.scheme);
+  cj["rate"] = "1/" + std::to_string(plan.rate_inverse());
+  cj["code_length"] = plan.code_length;
+  cj["coefficients_used"] = plan.used();
+  cj["copies"] = plan.copies();
+  cj["T"] = plan.T;
+  cj["solver"] = mc.prepared.analysis.basis.solver;
+  const double side = bounding_box(cage.positions).largest_side();
+  const Positions d = mc.marked - cage.positions;
+  cj["cage_displacement"] = {{"rms", std::sqrt(d.rowwise().squaredNorm().mean()) / side},
+                             {"max", d.rowwise().norm().maxCoeff() / side}};
+  if (o.distortion) {
+    const auto t0 = Clock::now();
+    const std::size_t nv = cage.num_vertices();
+    // Level 3 as the paper's Table 2 for cage-sized meshes; above 3k vertices level 1 already
+    // samples every face 4 times, and level 3 would cost more than the embed itself.
+    const int level = o.distortion_level >= 0 ? o.distortion_level : nv <= 3000 ? 3 : 1;
+    Distortion dist = surface_distortion(cage, mc.marked, level);
+    cj["distortion"] = {{"l1", dist.l1}, {"l2", dist.l2}, {"linf", dist.linf},
+                        {"level", dist.level}, {"samples", dist.samples},
+                        {"units", "fraction of the bounding box's largest side"}};
+    report.timings_ms["distortion"] += ms_since(t0);
+  }
+  return cj;
+}
+
+/// Step 1: plans and marks every cage large enough; the others are skipped (a single-cage
+/// asset, or --require-all, refuses instead).
+std::vector<MarkedCage> mark_cages(const EmbedOptions& o, const Asset& asset, EmbedReport& report) {
+  std::vector<MarkedCage> out;
+  for (std::size_t i = 0; i < asset.meshes.size(); ++i) {
+    Cage cage = asset.meshes[i].cage;
+    resolve_scheme(cage, o.scheme);
+    try {
+      validate_cage(cage);
+    } catch (const InputError& e) {  // e.g. one non-manifold mesh among many: not a cage
+      if (asset.meshes.size() == 1 || o.require_all) throw;
+      skip(report, asset.meshes[i], i, "invalid-cage", e.what());
+      continue;
+    }
+    MarkedCage mc;
+    mc.index = i;
+    auto t0 = Clock::now();
+    try {
+      mc.prepared = prepare_cage(cage, o.watermark, o.spectral);
+    } catch (const CapacityError& e) {
+      if (asset.meshes.size() == 1 || o.require_all) throw;
+      skip(report, asset.meshes[i], i, "capacity", e.what());
+      continue;
+    }
+    report.timings_ms["spectral"] += ms_since(t0);
+    t0 = Clock::now();
+    mc.marked = embed_positions(cage, mc.prepared, o.message, o.key);
+    report.timings_ms["embed"] += ms_since(t0);
+    CageRecord& cr = mc.record;
+    cr.index = i;
+    cr.label = asset.meshes[i].label;
+    cr.where = asset.meshes[i].where;
+    cr.original = cage;
+    cr.normalisation = mc.prepared.analysis.normalisation;
+    cr.plan = mc.prepared.plan;
+    cr.message = o.message;
+    cr.basis_solver = mc.prepared.analysis.basis.solver;
+    cr.basis_digest = basis_digest(mc.prepared.analysis.basis, mc.prepared.plan.used());
+    mc.report = cage_report(o, cage, mc, asset.meshes[i].label, report);
+    out.push_back(std::move(mc));
+  }
+  return out;
+}
+
+/// The files of the asset with every cage not skipped marked, and the writer's notes.
+std::vector<WrittenFile> write_marked(const Asset& asset, const EmbedOptions& o, const std::vector<MarkedCage>& cages,
+                                      const std::map<std::size_t, int>& bits, nlohmann::json& notes) {
+  std::vector<Positions> positions(asset.meshes.size());
+  for (const MarkedCage& c : cages)
+    if (!c.skipped) positions[c.index] = c.marked;
+  AssetWriteOptions w = o.write;
+  for (const auto& [mesh, b] : bits) w.mesh_draco_bits[mesh] = b;
+  notes = nlohmann::json::object();
+  w.notes = &notes;
+  return write_asset_as(asset, o.output, positions, w);
+}
+
+/// Bits of cage `c` found in the read-back output: in the mesh of the same index when the
+/// output has the input's meshes (always, but for a format change that merges), without
+/// synchronisation — our own output must be found by identity, registration or nearest vertices
+/// (Draco's merged points); where it is not, its precision destroyed the cage, and fitting it
+/// would only cost seconds per attempt. Otherwise the output's meshes are searched as verify does.
+std::size_t bits_back(const MarkedCage& c, const Asset& back, std::size_t asset_meshes, const EmbedOptions& o) {
+  if (back.meshes.size() == asset_meshes) {
+    const Cage& m = back.meshes[c.index].cage;
+    return verify_cage(c.record, c.prepared.analysis, m.topology, m.positions, o.key, Align::Similarity,
+                       kDefaultThreshold, false)
+        .extraction.bits_matched;
+  }
+  std::vector<const Cage*> meshes;
+  for (const AssetMesh& m : back.meshes) meshes.push_back(&m.cage);
+  const std::size_t total = c.record.plan.bits;
+  const CageVerdict best = verify_cage_among(
+      c.record, c.prepared.analysis, meshes, o.key, Align::Similarity, kDefaultThreshold,
+      [](const CageVerdict& v, const CageVerdict& b) { return v.extraction.bits_matched > b.extraction.bits_matched; },
+      [total](const CageVerdict& v) { return v.extraction.bits_matched == total; });
+  return best.extraction.bits_matched;
+}
+
+/// The Draco POSITION bits the writer used for mesh `i` (0: not re-encoded with Draco).
+int draco_bits_written(const nlohmann::json& notes, std::size_t i) {
+  const std::string k = std::to_string(i);
+  if (!notes.contains(k) || !notes[k].contains("draco")) return 0;
+  return notes[k]["draco"].value("position_bits", 0);
+}
+
+/// Step 2, the per-mesh policy: writes, reads back and verifies every marked cage; a cage whose
+/// mark does not come back whole gets one more Draco POSITION bit at a time (up to
+/// max_draco_bits: the smallest value that passes), else it is left unmarked and reported.
+/// Returns the files of the last write, staged.
+std::vector<WrittenFile> self_check(const EmbedOptions& o, const Asset& asset, std::vector<MarkedCage>& cages,
+                                    Staging& stage, EmbedReport& report, nlohmann::json& notes) {
+  std::map<std::size_t, int> bits;
+  std::map<std::size_t, std::vector<nlohmann::json>> tried;  // per cage: {bits, matched} per attempt
+  std::vector<std::size_t> pending;
+  for (std::size_t k = 0; k < cages.size(); ++k) pending.push_back(k);
+  std::vector<WrittenFile> files;
+  std::unique_ptr<Asset> back;
+  while (true) {
+    files = write_marked(asset, o, cages, bits, notes);
+    stage.write(files);
+    back = read_asset(stage.staged(o.output).string());
+    std::vector<std::size_t> failing;
+    for (std::size_t k : pending) {
+      MarkedCage& c = cages[k];
+      const std::size_t got = bits_back(c, *back, asset.meshes.size(), o);
+      const int b = draco_bits_written(notes, c.index);
+      tried[k].push_back({{"draco_bits", b}, {"bits_matched", got}});
+      if (got == c.record.plan.bits) {
+        if (back->meshes.size() == asset.meshes.size()) c.seen = back->meshes[c.index].cage.positions;
+        continue;
+      }
+      if (b > 0 && b < o.max_draco_bits) {
+        bits[c.index] = b + 1;
+        failing.push_back(k);
+        continue;
+      }
+      c.skipped = true;
+      bits.erase(c.index);
+      std::string detail = "self-check: the written file carries only " + std::to_string(got) + "/" +
+                           std::to_string(c.record.plan.bits) + " bits of its mark (the output's precision or " +
+                           "compression destroys it)";
+      if (b > 0)
+        detail += "; Draco POSITION bits " + std::to_string(tried[k].front()["draco_bits"].get<int>()) + ".." +
+                  std::to_string(b) + " tried (--max-draco-bits " + std::to_string(o.max_draco_bits) + ")";
+      skip(report, asset.meshes[c.index], c.index, "self-check", detail);
+      report.skipped.back()["attempts"] = tried[k];
+      failing.push_back(k);  // written once more, unmarked
+    }
+    if (failing.empty()) break;
+    pending.clear();
+    for (std::size_t k : failing)
+      if (!cages[k].skipped) pending.push_back(k);
+  }
+  // A cage that passed before another one changed must read back as it did (each mesh is written
+  // on its own, so it does); if not, it is checked again.
+  for (MarkedCage& c : cages) {
+    if (c.skipped) continue;
+    const bool same = back->meshes.size() == asset.meshes.size() && c.seen.size() > 0 &&
+                      back->meshes[c.index].cage.positions.rows() == c.seen.rows() &&
+                      back->meshes[c.index].cage.positions == c.seen;
+    if (!same && bits_back(c, *back, asset.meshes.size(), o) != c.record.plan.bits)
+      throw InternalError("self-check: " + c.record.label + " lost its mark when another mesh was written again");
+  }
+  for (auto& [k, attempts] : tried)
+    if (!cages[k].skipped && attempts.size() > 1) cages[k].report["draco_bits_attempts"] = attempts;
+  return files;
+}
+
+/// Refuses when nothing (or, with --require-all, not everything) could be marked.
+void check_outcome(const EmbedOptions& o, const Asset& asset, const std::vector<MarkedCage>& cages,
+                   const EmbedReport& report) {
+  const bool any = std::any_of(cages.begin(), cages.end(), [](const MarkedCage& c) { return !c.skipped; });
+  if (any && (report.skipped.empty() || !o.require_all)) return;
+  std::string why;
+  for (const auto& s : report.skipped)
+    why += (why.empty() ? "" : "; ") + s["label"].get<std::string>() + " (" +
+           std::to_string(s["vertices"].get<std::size_t>()) + " vertices): " + s["detail"].get<std::string>();
+  if (asset.meshes.size() == 1 && !report.skipped.empty())
+    throw CapacityError("self-check failed for " + report.skipped[0]["label"].get<std::string>() + ": " +
+                        report.skipped[0]["detail"].get<std::string>() +
+                        "; raise --strength, or for Draco raise --max-draco-bits or use --no-draco; nothing was written");
+  if (!any)
+    throw CapacityError("no mesh of '" + o.input + "' can carry the mark: " + why + "; nothing was written");
+  throw CapacityError("--require-all: " + std::to_string(report.skipped.size()) + " of " +
+                      std::to_string(asset.meshes.size()) + " meshes cannot carry the mark: " + why +
+                      "; nothing was written");
+}
+
+}  // namespace
+
 EmbedReport embed_file(const EmbedOptions& o) {
   const auto t_start = Clock::now();
   if (o.input.empty() || o.output.empty()) throw UsageError("embed needs an input and an output path");
@@ -115,6 +341,30 @@ EmbedReport embed_file(const EmbedOptions& o) {
   std::unique_ptr<Asset> asset = read_asset(o.input);
   report.timings_ms["read"] = ms_since(t0);
 
+  std::vector<MarkedCage> cages = mark_cages(o, *asset, report);
+  if (cages.empty()) throw CapacityError("no cage of '" + o.input + "' is large enough for the payload");
+  if (o.require_all) check_outcome(o, *asset, cages, report);
+
+  Staging stage(o.output);
+  std::vector<WrittenFile> files;
+  nlohmann::json notes;
+  t0 = Clock::now();
+  if (o.self_check) {
+    // Read our own output back exactly as a verifier would (decoding any compression) and
+    // demand the whole mark from every marked cage.
+    files = self_check(o, *asset, cages, stage, report, notes);
+    report.timings_ms["self_check"] = ms_since(t0);
+    check_outcome(o, *asset, cages, report);
+  } else {
+    files = write_marked(*asset, o, cages, {}, notes);
+    stage.write(files);
+    report.timings_ms["serialize"] = ms_since(t0);
+  }
+  for (const auto& f : files) {
+    if (same_file(f.path, o.input)) throw UsageError("output file '" + f.path + "' would overwrite the input");
+    report.files.push_back(f.path);
+  }
+
   Record rec;
   rec.tool_version = tool_version();
   rec.key_id = key_id(o.key);
@@ -122,109 +372,21 @@ EmbedReport embed_file(const EmbedOptions& o) {
   rec.input_path = o.input;
   rec.input_sha256 = to_hex(sha256(read_file(o.input)));
   rec.output_path = o.output;
-
-  std::vector<Positions> marked(asset->meshes.size());
-  std::vector<Prepared> prepared(asset->meshes.size());
-  for (std::size_t i = 0; i < asset->meshes.size(); ++i) {
-    Cage cage = asset->meshes[i].cage;
-    resolve_scheme(cage, o.scheme);
-    validate_cage(cage);
-    t0 = Clock::now();
-    try {
-      prepared[i] = prepare_cage(cage, o.watermark, o.spectral);
-    } catch (const CapacityError& e) {
-      // An asset with several meshes gets a mark in each cage large enough.
-      if (asset->meshes.size() == 1) throw;
-      report.skipped.push_back({{"index", i}, {"label", asset->meshes[i].label}, {"reason", e.what()}});
-      continue;
-    }
-    report.timings_ms["spectral"] += ms_since(t0);
-    t0 = Clock::now();
-    marked[i] = embed_positions(cage, prepared[i], o.message, o.key);
-    report.timings_ms["embed"] += ms_since(t0);
-
-    CageRecord cr;
-    cr.index = i;
-    cr.label = asset->meshes[i].label;
-    cr.where = asset->meshes[i].where;
-    cr.original = cage;
-    cr.normalisation = prepared[i].analysis.normalisation;
-    cr.plan = prepared[i].plan;
-    cr.message = o.message;
-    cr.basis_solver = prepared[i].analysis.basis.solver;
-    cr.basis_digest = basis_digest(prepared[i].analysis.basis, prepared[i].plan.used());
-
-    nlohmann::json cj;
-    cj["index"] = i;
-    cj["label"] = asset->meshes[i].label;
-    cj["vertices"] = cage.num_vertices();
-    cj["faces"] = cage.topology.num_faces();
-    cj["scheme"] = scheme_name(cage.tags.scheme);
-    cj["rate"] = "1/" + std::to_string(cr.plan.rate_inverse());
-    cj["code_length"] = cr.plan.code_length;
-    cj["coefficients_used"] = cr.plan.used();
-    cj["copies"] = cr.plan.copies();
-    cj["T"] = cr.plan.T;
-    cj["solver"] = cr.basis_solver;
-    const double side = bounding_box(cage.positions).largest_side();
-    const Positions d = marked[i] - cage.positions;
-    cj["cage_displacement"] = {{"rms", std::sqrt(d.rowwise().squaredNorm().mean()) / side},
-                               {"max", d.rowwise().norm().maxCoeff() / side}};
-    if (o.distortion) {
-      t0 = Clock::now();
-      const std::size_t nv = cage.num_vertices();
-      // Level 3 as the paper's Table 2 for cage-sized meshes; above 3k vertices level 1 already
-      // samples every face 4 times, and level 3 would cost more than the embed itself.
-      const int level = o.distortion_level >= 0 ? o.distortion_level : nv <= 3000 ? 3 : 1;
-      Distortion dist = surface_distortion(cage, marked[i], level);
-      cj["distortion"] = {{"l1", dist.l1}, {"l2", dist.l2}, {"linf", dist.linf},
-                          {"level", dist.level}, {"samples", dist.samples},
-                          {"units", "fraction of the bounding box's largest side"}};
-      report.timings_ms["distortion"] += ms_since(t0);
-    }
-    cr.embed_report = cj;
-    report.cages.push_back(cj);
-    report.marked.push_back(marked[i]);
-    rec.cages.push_back(std::move(cr));
-  }
-  if (rec.cages.empty()) throw CapacityError("no cage of '" + o.input + "' is large enough for the payload");
-
-  t0 = Clock::now();
-  std::vector<WrittenFile> files = write_asset_as(*asset, o.output, marked, o.write);
-  report.timings_ms["serialize"] = ms_since(t0);
-  for (const auto& f : files) {
-    if (same_file(f.path, o.input)) throw UsageError("output file '" + f.path + "' would overwrite the input");
-    report.files.push_back(f.path);
-  }
   rec.output_sha256 = to_hex(sha256(files.at(0).bytes));
-
-  Staging stage(o.output);
-  stage.write(files);
-  if (o.self_check) {
-    // Read our own output back exactly as a verifier would (decoding any compression) and
-    // demand the whole mark from every marked cage.
-    t0 = Clock::now();
-    std::unique_ptr<Asset> back = read_asset(stage.staged(o.output).string());
-    std::vector<const Cage*> meshes;
-    for (const AssetMesh& m : back->meshes) meshes.push_back(&m.cage);
-    for (const CageRecord& cr : rec.cages) {
-      const std::size_t i = cr.index;
-      const CageVerdict best = verify_cage_among(
-          cr, prepared[i].analysis, meshes, o.key, Align::Similarity, kDefaultThreshold,
-          [](const CageVerdict& v, const CageVerdict& b) {
-            return v.extraction.bits_matched > b.extraction.bits_matched;
-          },
-          [&cr](const CageVerdict& v) { return v.extraction.bits_matched == cr.plan.bits; });
-      if (best.extraction.bits_matched != cr.plan.bits)
-        throw CapacityError("self-check failed for " + cr.label + ": the written file carries only " +
-                            std::to_string(best.extraction.bits_matched) + "/" +
-                            std::to_string(cr.plan.bits) +
-                            " bits (the output's precision or compression destroys the mark); raise "
-                            "--strength, or for Draco raise --draco-bits or use --no-draco; nothing "
-                            "was written");
+  for (MarkedCage& c : cages) {
+    if (c.skipped) continue;
+    const std::string k = std::to_string(c.index);
+    if (notes.contains(k) && notes[k].contains("draco")) {
+      c.report["draco"] = notes[k]["draco"];
+      c.report["draco"]["note"] = "re-encoded with Draco: its points are merged and split anew (points_in -> "
+                                  "points_out) and every quantised attribute is quantised again at the input's bits";
     }
-    report.timings_ms["self_check"] = ms_since(t0);
+    c.record.embed_report = c.report;
+    report.cages.push_back(c.report);
+    report.marked.push_back(c.marked);
+    rec.cages.push_back(std::move(c.record));
   }
+  rec.skipped = report.skipped;
 
   t0 = Clock::now();
   const std::string record_text = serialize_record(rec, o.key);

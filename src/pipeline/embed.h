@@ -30,16 +30,29 @@ struct EmbedOptions {
                                       ///< (keeps the measurement within the embed time budget)
   bool self_check = true;             ///< re-read the written files and verify them
   AssetWriteOptions write;            ///< Draco re-encoding settings for scene formats
+  /// Per-mesh policy. A mesh of a multi-mesh asset that cannot carry the payload (too few
+  /// coefficients, not a valid cage, or its mark does not survive the output's precision) is
+  /// left unmarked and reported in `skipped`;
+  /// with require_all the asset is refused instead (CapacityError, nothing written).
+  bool require_all = false;
+  /// A Draco mesh whose mark does not survive gets one more POSITION bit at a time up to this
+  /// bound (the smallest value that passes the self-check): 16 bits put a vertex within 1/65535
+  /// of the mesh's box, finer than pipelines ship; 0 = never raise.
+  int max_draco_bits = 16;
 };
 
 struct EmbedReport {
   std::string output, record;
   nlohmann::json cages = nlohmann::json::array();  ///< per marked cage: counts, plan, distortion
-  nlohmann::json skipped = nlohmann::json::array(); ///< meshes too small for the payload
+  /// Meshes left unmarked: index, label, vertices, reason ("capacity": too few coefficients;
+  /// "invalid-cage": not a 2-manifold cage; "self-check": the mark did not survive the output),
+  /// detail, attempts (Draco bits tried).
+  nlohmann::json skipped = nlohmann::json::array();
   std::vector<std::string> files;                  ///< every file written (output first)
   std::vector<Positions> marked;                   ///< marked positions per record cage (record order)
   std::map<std::string, double> timings_ms;
-  /// Stable schema: record, output, distortion {l1, l2, linf} (first cage), cages[], timings_ms.
+  /// Stable schema: record, output, distortion {l1, l2, linf} (first cage), cages[], skipped[],
+  /// timings_ms.
   nlohmann::json to_json() const;
 };
 

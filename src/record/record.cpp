@@ -252,6 +252,7 @@ json record_to_json(const Record& r) {
     cages.push_back(cj);
   }
   j["cages"] = cages;
+  if (!r.skipped.empty()) j["skipped"] = r.skipped;
   return j;
 }
 
@@ -295,6 +296,10 @@ Record record_from_json(const json& j) {
     r.cages.push_back(std::move(c));
   }
   if (r.cages.empty()) throw RecordError("record lists no cages");
+  if (j.contains("skipped")) {
+    if (!j["skipped"].is_array()) throw RecordError("record: \"skipped\" must be an array");
+    r.skipped = j["skipped"];
+  }
   return r;
 }
 

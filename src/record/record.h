@@ -43,6 +43,9 @@ struct Record {
   std::string input_path, input_sha256;
   std::string output_path, output_sha256;
   std::vector<CageRecord> cages;
+  /// Meshes of the asset left unmarked (embed's per-mesh policy): index, label, vertices,
+  /// reason, detail — as EmbedReport::skipped. Written only when non-empty.
+  nlohmann::json skipped = nlohmann::json::array();
 };
 
 /// Public identifier of a key: hex of the first 8 bytes of HMAC-SHA256(key, "cagemark/key-id/v1").
