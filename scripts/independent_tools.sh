@@ -19,7 +19,7 @@
 # its bits (bits_matched = bits_total) and the verdict must be "detected". The matrix is written
 # to WORK_DIR/matrix.tsv (asset, tool, setting, verdict, bits per cage, correspondence).
 # A multi-mesh "engine" scene (OBJ cages of many sizes and the Duck, merged by glTF-Transform,
-# Draco-compressed at 6 position bits) is marked with the per-mesh policy: the meshes too small
+# Draco-compressed at 8 position bits) is marked with the per-mesh policy: the meshes too small
 # for the payload must be reported skipped and every other one marked; meshopt inputs (gltfpack
 # -cc of the Duck and the truck) are marked and written back compressed. Cases in KNOWN_MISSES
 # (below: suspects coarser than the cage, or whose meshes were merged — not matched by this
@@ -28,7 +28,8 @@
 # The npm tools are installed on first use into a project-local prefix (never globally):
 # $CAGEMARK_TOOLS_PREFIX, default <build>/indep-tools, pinned versions below. The Khronos
 # validator goes through scripts/validate_gltf.sh ($CAGEMARK_VALIDATOR_PREFIX).
-# CAGEMARK_TEST_CASE_STRIDE=K (default 1): verify only every K-th suspect (the first included;
+# CAGEMARK_CASE_TIMEOUT=S (default 300): a verify running longer fails its case (a known miss
+# is listed as such). CAGEMARK_TEST_CASE_STRIDE=K (default 1): verify only every K-th suspect (the first included;
 # the others are listed as "skipped" in the matrix; every tool and every refusal still runs).
 # ctest sets 4 in the sanitizer build, where each verify takes several seconds.
 # Exit status: 0 every case passed, 1 a case failed or the test data are missing, 77 (skip) when
@@ -84,6 +85,7 @@ failures=0
 cases=0
 skipped=0
 stride=${CAGEMARK_TEST_CASE_STRIDE:-1}
+case_timeout=${CAGEMARK_CASE_TIMEOUT:-300}  # seconds per verify: a case never hangs the run
 case $stride in '' | *[!0-9]* | 0) echo "CAGEMARK_TEST_CASE_STRIDE must be a positive integer, not '$stride'" >&2; exit 2 ;; esac
 
 # Sums up `cagemark verify --json` on stdin: "detected|bits|correspondence|reason", bits as
@@ -108,8 +110,7 @@ knight|gltfpack|-si 0.75
 truck|gltf-transform simplify|--ratio 0.75
 duck|gltf-transform simplify|--ratio 0.75
 pawn|gltf-transform simplify|--ratio 0.75
-knight|gltf-transform simplify|--ratio 0.75
-truck|gltf-transform join|defaults
+truck-draco|gltf-transform simplify|--ratio 0.75
 engine|gltf-transform join|defaults
 engine|gltf-transform simplify|--ratio 0.75
 '
@@ -138,9 +139,10 @@ verify_case() {
     return
   fi
   local out rc
-  out=$("$cagemark" verify "$suspect" --record "$record" --key-file "$key" --json 2>>verify.log)
+  out=$(timeout "$case_timeout" "$cagemark" verify "$suspect" --record "$record" --key-file "$key" --json 2>>verify.log)
   rc=$?
   IFS='|' read -r verdict bits corr reason <<<"$(printf '%s' "$out" | node -e "$summarise")"
+  [ $rc -eq 124 ] && reason="verify timed out after ${case_timeout} s (CAGEMARK_CASE_TIMEOUT)"
   if [ "$verdict" = pass ] && [ $rc -eq 0 ]; then
     row "$asset" "$tool" "$setting" pass "$bits" "$corr" "$(known_miss "$asset" "$tool" "${setting:-defaults}" && echo "listed in KNOWN_MISSES, passes now")"
     echo "ok   $asset / $tool $setting: $bits ($corr)"
@@ -345,7 +347,7 @@ done
 
 # ---- a multi-mesh Draco scene: the per-mesh policy ----------------------------------------------
 # OBJ cages of many sizes and the Duck merged into one scene by glTF-Transform and Draco-compressed
-# at 6 position bits; catmark_torus (32 vertices) and loop_icosahedron (12) are too small for a
+# at 8 position bits (at 6 the Duck's vertices collapse into a non-manifold mesh: skipped too); catmark_torus (32 vertices) and loop_icosahedron (12) are too small for a
 # 32-bit payload and must be reported skipped, every other mesh marked.
 if want engine; then
   mkdir -p engine
@@ -355,7 +357,7 @@ if want engine; then
     parts+=("engine/$c.glb")
   done
   run_tool "$gt" merge "${parts[@]}" "$data/draco-testdata/KhronosSampleModels/Duck/glTF_Binary/Duck.glb" engine/merged.glb --merge-scenes
-  run_tool "$gt" draco engine/merged.glb engine/engine.glb --quantize-position 6
+  run_tool "$gt" draco engine/merged.glb engine/engine.glb --quantize-position 8
   cases=$((cases + 1))
   ejson=$("$cagemark" embed engine/engine.glb marked/engine.glb -m hex:c0ffee42 --bits 32 --key-file "$key" --json 2>>embed.log)
   erc=$?
@@ -369,11 +371,11 @@ let s = ""; process.stdin.on("data", d => s += d).on("end", () => {
 });')
   if [ $erc -eq 0 ] && printf '%s' "$outcome" | grep -q "skipped 'catmark_torus':capacity,'loop_icosahedron':capacity |" &&
      printf '%s' "$outcome" | grep -q "marked 'LOD3spShape','catmark_bishop','catmark_helmet','catmark_pawn','catmark_rook' |"; then
-    row engine "cagemark embed (per-mesh policy)" "Draco 6 bits, 7 meshes" pass - - "$outcome"
+    row engine "cagemark embed (per-mesh policy)" "Draco 8 bits, 7 meshes" pass - - "$outcome"
     echo "ok   engine / per-mesh policy: $outcome"
     gltf_engine=1
   else
-    row engine "cagemark embed (per-mesh policy)" "Draco 6 bits, 7 meshes" FAIL - - "exit $erc: $outcome"
+    row engine "cagemark embed (per-mesh policy)" "Draco 8 bits, 7 meshes" FAIL - - "exit $erc: $outcome"
     echo "FAIL engine / per-mesh policy: exit $erc: $outcome" >&2
     failures=$((failures + 1))
     gltf_engine=0

@@ -16,9 +16,11 @@ include(GoogleTest)
 if(CAGEMARK_SANITIZE)
   set(CAGEMARK_TEST_TIMEOUT 3000)
   set(CAGEMARK_TEST_CASE_STRIDE 4)
+  set(CAGEMARK_CASE_TIMEOUT 900)
 else()
   set(CAGEMARK_TEST_TIMEOUT 600)
   set(CAGEMARK_TEST_CASE_STRIDE 1)
+  set(CAGEMARK_CASE_TIMEOUT 180)  # one independent_tools verify (the known misses synchronise long)
 endif()
 function(cagemark_test name)
   cmake_parse_arguments(PARSE_ARGV 1 T "" "COST;LABEL" "PROPERTIES")
@@ -100,7 +102,7 @@ add_test(NAME independent_tools
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/independent_tools.sh $<TARGET_FILE:cagemark>
                  ${CMAKE_CURRENT_BINARY_DIR}/independent-tools)
 set_tests_properties(independent_tools PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 3000 COST 400 LABELS full
-  ENVIRONMENT "CAGEMARK_TEST_DATA=${PROJECT_SOURCE_DIR}/tests/data;CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator;CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TEST_CASE_STRIDE}")
+  ENVIRONMENT "CAGEMARK_TEST_DATA=${PROJECT_SOURCE_DIR}/tests/data;CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator;CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TEST_CASE_STRIDE};CAGEMARK_CASE_TIMEOUT=${CAGEMARK_CASE_TIMEOUT}")
 cagemark_test(test_sync COST 60 LABEL full cagemark_sync cagemark_pipeline cagemark_attacks)
 cagemark_test(test_vertex_subset cagemark_sync)
 # Independent subdividers (OpenMesh, tests/independent_subdiv.py) then `cagemark verify`.

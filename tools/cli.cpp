@@ -17,9 +17,10 @@ namespace cagemark {
 namespace {
 
 const char* kExitCodes =
-    "Exit codes: 0 success (verify: mark detected), 1 verify: no mark detected, 2 usage error,\n"
-    "3 bad input file or cage, 4 bad/tampered/foreign record, 5 cage too small for the payload,\n"
-    "6 output could not be written, 7 internal error.";
+    "Exit codes: 0 success (verify: mark detected; embed: marked, meshes that cannot carry the\n"
+    "mark listed as skipped), 1 verify: no mark detected, 2 usage error, 3 bad input file or cage,\n"
+    "4 bad/tampered/foreign record, 5 cage too small for the payload or self-check failed (embed\n"
+    "--require-all: some mesh cannot carry the mark), 6 output could not be written, 7 internal error.";
 
 const char* kKeyHelp =
     "File holding the secret key (>= 16 bytes; trailing newline ignored). Without it the key is "
