@@ -22,14 +22,15 @@
 # Draco-compressed at 8 position bits) is marked with the per-mesh policy: the meshes too small
 # for the payload must be reported skipped and every other one marked; meshopt inputs (gltfpack
 # -cc of the Duck and the truck) are marked and written back compressed. Cases in KNOWN_MISSES
-# (below: suspects coarser than the cage, or whose meshes were merged — not matched by this
-# version) are run and listed as "known-miss" (or "pass" once they pass) without failing.
+# (below: suspects coarser than the cage, or whose meshes were merged by glTF-Transform `join` or
+# gltfpack's default mesh merging — not matched by this version) are run and listed as
+# "known-miss" (or "pass" once they pass) without failing.
 #
 # The npm tools are installed on first use into a project-local prefix (never globally):
 # $CAGEMARK_TOOLS_PREFIX, default <build>/indep-tools, pinned versions below. The Khronos
 # validator goes through scripts/validate_gltf.sh ($CAGEMARK_VALIDATOR_PREFIX).
 # CAGEMARK_CASE_TIMEOUT=S (default 300): a verify running longer fails its case (a known miss
-# is listed as such). CAGEMARK_TEST_CASE_STRIDE=K (default 1): verify only every K-th suspect (the first included;
+# gets S/3 and is listed as such). CAGEMARK_TEST_CASE_STRIDE=K (default 1): verify only every K-th suspect (the first included;
 # the others are listed as "skipped" in the matrix; every tool and every refusal still runs).
 # ctest sets 4 in the sanitizer build, where each verify takes several seconds.
 # Exit status: 0 every case passed, 1 a case failed or the test data are missing, 77 (skip) when
@@ -86,6 +87,7 @@ cases=0
 skipped=0
 stride=${CAGEMARK_TEST_CASE_STRIDE:-1}
 case_timeout=${CAGEMARK_CASE_TIMEOUT:-300}  # seconds per verify: a case never hangs the run
+miss_timeout=$((case_timeout / 3))          # a known miss gets less: its verdict is known
 case $stride in '' | *[!0-9]* | 0) echo "CAGEMARK_TEST_CASE_STRIDE must be a positive integer, not '$stride'" >&2; exit 2 ;; esac
 
 # Sums up `cagemark verify --json` on stdin: "detected|bits|correspondence|reason", bits as
@@ -113,6 +115,8 @@ pawn|gltf-transform simplify|--ratio 0.75
 truck-draco|gltf-transform simplify|--ratio 0.75
 engine|gltf-transform join|defaults
 engine|gltf-transform simplify|--ratio 0.75
+engine|gltfpack (on the --no-draco output)|-c
+engine|gltfpack (on the --no-draco output)|-cc
 '
 known_miss() { case "$KNOWN_MISSES" in *"
 $1|$2|$3
@@ -139,10 +143,12 @@ verify_case() {
     return
   fi
   local out rc
-  out=$(timeout "$case_timeout" "$cagemark" verify "$suspect" --record "$record" --key-file "$key" --json 2>>verify.log)
+  local limit=$case_timeout
+  known_miss "$asset" "$tool" "${setting:-defaults}" && limit=$miss_timeout
+  out=$(timeout "$limit" "$cagemark" verify "$suspect" --record "$record" --key-file "$key" --json 2>>verify.log)
   rc=$?
   IFS='|' read -r verdict bits corr reason <<<"$(printf '%s' "$out" | node -e "$summarise")"
-  [ $rc -eq 124 ] && reason="verify timed out after ${case_timeout} s (CAGEMARK_CASE_TIMEOUT)"
+  [ $rc -eq 124 ] && reason="verify timed out after ${limit} s"
   if [ "$verdict" = pass ] && [ $rc -eq 0 ]; then
     row "$asset" "$tool" "$setting" pass "$bits" "$corr" "$(known_miss "$asset" "$tool" "${setting:-defaults}" && echo "listed in KNOWN_MISSES, passes now")"
     echo "ok   $asset / $tool $setting: $bits ($corr)"

@@ -14,6 +14,8 @@ def cell(row):
     if verdict == "pass" and bits not in ("", "-"):
         return f"{bits} ({corr})" + (" — listed as a known miss" if "KNOWN_MISSES" in note else "")
     if verdict == "known-miss":
+        if bits in ("", "-"):
+            return "known miss (" + note.replace("exit 124 ", "") + ")"
         return f"known miss: {bits} ({corr})"
     if verdict == "refused":
         return "refused (exit 3)"
