@@ -16,9 +16,11 @@ include(GoogleTest)
 if(CAGEMARK_SANITIZE)
   set(CAGEMARK_TEST_TIMEOUT 3000)
   set(CAGEMARK_TEST_CASE_STRIDE 4)
+  set(CAGEMARK_CASE_TIMEOUT 900)
 else()
   set(CAGEMARK_TEST_TIMEOUT 600)
   set(CAGEMARK_TEST_CASE_STRIDE 1)
+  set(CAGEMARK_CASE_TIMEOUT 180)  # one independent_tools verify (the known misses synchronise long)
 endif()
 function(cagemark_test name)
   cmake_parse_arguments(PARSE_ARGV 1 T "" "COST;LABEL" "PROPERTIES")
@@ -78,6 +80,15 @@ set(CAGEMARK_GLTF_OUTPUTS ${CMAKE_CURRENT_BINARY_DIR}/gltf-outputs)
 cagemark_test(test_gltf cagemark_cli cagemark_pipeline cagemark_formats COST 30
               PROPERTIES ENVIRONMENT CAGEMARK_GLTF_OUTPUTS=${CAGEMARK_GLTF_OUTPUTS}
                          FIXTURES_REQUIRED gltf_outputs_clean FIXTURES_SETUP gltf_outputs)
+# Multi-mesh scenes (per-mesh policy), --no-draco bounds, EXT_meshopt_compression files it builds
+# with libmeshoptimizer; its outputs go to the validator too.
+cagemark_test(test_gltf_scene cagemark_cli cagemark_pipeline cagemark_bulk cagemark_formats COST 20
+              PROPERTIES ENVIRONMENT CAGEMARK_GLTF_OUTPUTS=${CAGEMARK_GLTF_OUTPUTS}
+                         FIXTURES_REQUIRED gltf_outputs_clean FIXTURES_SETUP gltf_outputs)
+if(TARGET test_gltf_scene)
+  find_package(meshoptimizer REQUIRED)
+  target_link_libraries(test_gltf_scene PRIVATE meshoptimizer::meshoptimizer)
+endif()
 if(TARGET test_gltf)
   add_test(NAME gltf_outputs_clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${CAGEMARK_GLTF_OUTPUTS})
   set_tests_properties(gltf_outputs_clean PROPERTIES FIXTURES_SETUP gltf_outputs_clean LABELS quick)
@@ -99,7 +110,7 @@ add_test(NAME independent_tools
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/independent_tools.sh $<TARGET_FILE:cagemark>
                  ${CMAKE_CURRENT_BINARY_DIR}/independent-tools)
 set_tests_properties(independent_tools PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 3000 COST 400 LABELS full
-  ENVIRONMENT "CAGEMARK_TEST_DATA=${PROJECT_SOURCE_DIR}/tests/data;CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator;CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TEST_CASE_STRIDE}")
+  ENVIRONMENT "CAGEMARK_TEST_DATA=${PROJECT_SOURCE_DIR}/tests/data;CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator;CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TEST_CASE_STRIDE};CAGEMARK_CASE_TIMEOUT=${CAGEMARK_CASE_TIMEOUT}")
 # docs/cli.md is generated from the tool's --help (scripts/cli_docs.sh): it must match the build.
 add_test(NAME cli_docs COMMAND ${PROJECT_SOURCE_DIR}/scripts/cli_docs.sh --check $<TARGET_FILE:cagemark>)
 set_tests_properties(cli_docs PROPERTIES LABELS quick)

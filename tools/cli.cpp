@@ -19,10 +19,12 @@ namespace cagemark {
 namespace {
 
 const char* kExitCodes =
-    "Exit codes: 0 success (verify: mark detected), 1 verify: no mark detected, 2 usage error\n"
-    "(also: an output that is the key file or an input), 3 bad input file or cage, 4 record\n"
-    "refused: not made with this key, or tampered (also: malformed, of a newer version),\n"
-    "5 cage too small for the payload, 6 output could not be written, 7 internal error.\n"
+    "Exit codes: 0 success (verify: mark detected; embed: marked, meshes that cannot carry the\n"
+    "mark listed as skipped), 1 verify: no mark detected, 2 usage error (also: an output that is\n"
+    "the key file or an input), 3 bad input file or cage, 4 record refused: not made with this key,\n"
+    "or tampered (also: malformed, of a newer version), 5 cage too small for the payload or\n"
+    "self-check failed (embed --require-all: some mesh cannot carry the mark), 6 output could not\n"
+    "be written, 7 internal error.\n"
     "Records (and new registries) are written 0600 (owner only; the umask may narrow it), other\n"
     "outputs 0666 minus the umask.";
 

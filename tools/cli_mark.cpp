@@ -92,6 +92,8 @@ void add_embed_flags(CLI::App* e, EmbedFlags& f) {
   e->add_flag("--no-self-check", f.no_self_check, "Do not re-read and verify the output before writing it");
   e->add_option("--draco-bits", o.write.draco_bits, "Draco input: re-encode positions with N quantisation bits (default: the input's own)")->check(CLI::Range(1, 30));
   e->add_flag("--no-draco", o.write.no_draco, "Draco input: write the marked asset without Draco compression");
+  e->add_option("--max-draco-bits", o.max_draco_bits, "Draco input: a mesh whose mark does not survive its POSITION bits gets one more bit at a time up to N (the smallest that passes the self-check); 0 = never raise")->default_val(16)->check(CLI::Range(0, 30));
+  e->add_flag("--require-all", o.require_all, "Refuse the asset (exit 5, nothing written) when any mesh cannot carry the mark; by default such meshes are left unmarked and listed as skipped (exit 0)");
   e->add_option("--key-file", f.key, kKeyHelp);
   e->add_flag("--json", f.json, "Print a JSON report (record, output, distortion {l1,l2,linf}, cages, timings_ms)");
 }

@@ -13,11 +13,12 @@
 /// 4. otherwise embed_file() marks it (staged self-check), and its record goes into the
 ///    registry; if that fails, the marked files are removed again — never an asset without
 ///    its record.
-/// Other files are copied verbatim (textures, buffers) unless `copy_other` is off. A failure is
-/// reported for its file and never stops the batch. The input tree is walked without following
-/// links: a symbolic link leaving it is refused (exit 3 at the end), one inside it is skipped
-/// unless `copy_links`, folder links and special files are skipped, and the key file (or a
-/// link to it) is refused; each with its reason. No output replaces the key or an input
+/// Other files are copied verbatim (textures, buffers) unless `copy_other` is off; the buffers
+/// and textures only a failed asset refers to are withheld (never a .bin without its .gltf). A
+/// failure is reported for its file and never stops the batch. The input tree is walked without
+/// following links: a symbolic link leaving it is refused (exit 3 at the end), one inside it is
+/// skipped unless `copy_links`, folder links and special files are skipped, and the key file (or
+/// a link to it) is refused; each with its reason. No output replaces the key or an input
 /// (core/file_io.h check_output_path), not even through a hard link.
 #include <functional>
 #include <map>
@@ -52,7 +53,8 @@ struct BatchEmbedOptions {
 /// What happened to one file.
 struct BatchFile {
   std::string relative, output;
-  std::string status;       ///< "marked", "up-to-date", "already-marked", "copied", "kept", "skipped", "failed", "refused"
+  std::string status;       ///< "marked", "up-to-date", "already-marked", "copied", "kept", "skipped",
+                            ///< "withheld" (a buffer/texture of a failed asset), "failed", "refused"
   std::string detail;       ///< reason or error message
   ExitCode error = ExitCode::Ok;  ///< for failed/refused
   std::string message_hex, recipient;
