@@ -28,3 +28,20 @@ target_compile_definitions(bench_bulk PRIVATE CAGEMARK_TEST_DATA="${PROJECT_SOUR
                            CAGEMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 cagemark_warnings(bench_bulk)
 cagemark_bench(bench_sync cagemark_pipeline cagemark_attacks TBB::tbb)
+
+# Verify of multi-mesh scenes (merged, moved, relabelled copies; unmarked and unrelated scenes),
+# timed: `bench_scene --out results/scene` (scripts/bench_scene.sh).
+add_executable(bench_scene bench_scene.cpp)
+target_link_libraries(bench_scene PRIVATE cagemark_pipeline cagemark_attacks)
+target_compile_definitions(bench_scene PRIVATE CAGEMARK_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")
+target_include_directories(bench_scene PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # tests/scene_fixtures.h
+cagemark_warnings(bench_scene)
+
+# Levels of detail: marked assets simplified (meshoptimizer, quadric, quadric with optimal
+# placement) to 90..25 % and verified: `bench_lod --out results/lod` (bits per ratio).
+find_package(meshoptimizer REQUIRED)
+add_executable(bench_lod bench_lod.cpp)
+target_link_libraries(bench_lod PRIVATE cagemark_pipeline cagemark_attacks meshoptimizer::meshoptimizer)
+target_compile_definitions(bench_lod PRIVATE CAGEMARK_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")
+target_include_directories(bench_lod PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # tests/scene_fixtures.h
+cagemark_warnings(bench_lod)

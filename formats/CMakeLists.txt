@@ -36,6 +36,7 @@ target_sources(cagemark_formats PRIVATE
   gltf/gltf_document.cpp
   gltf/gltf_accessor.cpp
   gltf/gltf_read.cpp
+  gltf/gltf_placements.cpp
   gltf/gltf_guard.cpp
   gltf/gltf_writer.cpp
   gltf/gltf_draco_write.cpp

@@ -28,6 +28,9 @@ struct AssetMesh {
   Cage cage;               ///< welded polygon cage in the mesh's own coordinate space
   std::string label;       ///< human-readable location, e.g. "mesh 0 'Duck'" or "/World/Cube"
   nlohmann::json where;    ///< format-specific location stored in records, e.g. {"mesh_index": 0}
+  /// Where the scene draws the mesh: one 4 by 4 world matrix (column vectors) per placement
+  /// (glTF: every node referencing it). Empty: the format has no scene graph (drawn as it is).
+  std::vector<Eigen::Matrix4d> placements;
 };
 
 /// A file to write: `path` is the output path itself or a sibling file (e.g. a glTF's .bin).

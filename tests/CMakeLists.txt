@@ -94,6 +94,8 @@ set_tests_properties(independent_tools PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 30
   ENVIRONMENT "CAGEMARK_TEST_DATA=${PROJECT_SOURCE_DIR}/tests/data;CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator;CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TEST_CASE_STRIDE}")
 cagemark_test(test_sync COST 60 LABEL full cagemark_sync cagemark_pipeline cagemark_attacks)
 cagemark_test(test_vertex_subset cagemark_sync)
+cagemark_test(test_scene COST 20 LABEL full cagemark_pipeline cagemark_scene cagemark_attacks)
+cagemark_test(test_lod COST 20 LABEL full cagemark_pipeline cagemark_lod cagemark_attacks)
 # Independent subdividers (OpenMesh, tests/independent_subdiv.py) then `cagemark verify`.
 cagemark_test(test_sync_independent COST 100 LABEL full cagemark_cli cagemark_attacks cagemark_formats OpenMeshCore OpenMeshTools)
 

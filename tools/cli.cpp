@@ -11,6 +11,7 @@
 #include "limit_options.h"
 #include "bench_command.h"
 #include "bulk_commands.h"
+#include "scene_cli.h"
 
 namespace cagemark {
 
@@ -149,6 +150,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   verify->add_option("--shard", vb.shard, "Verify only shard I of N (I/N, 0-based; by a hash of each suspect's path)");
   verify->add_option("--max-candidates", vb.max_candidates, "Registry: candidate assets tried per suspect mesh")->default_val(8)->check(CLI::Range(1, 100000));
   verify->add_flag("--exhaustive", vb.exhaustive, "Registry: try every record of the key, not only the signature index's candidates");
+  add_scene_budget_options(*verify, vo.budget);
 
   // ---- attack ----
   AttackArgs aa;
@@ -307,6 +309,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
       if (verify_is_bulk(vb)) return cmd_verify_bulk(vb, vo, v_json, out, err);
       if (vo.record.empty()) throw UsageError("verify needs --record PATH (or --registry REG)");
       vo.suspect = vb.paths.at(0);
+      vo.jobs = vb.jobs;
       return cmd_verify(vo, v_json, out, err);
     }
     if (*attack) {

@@ -8,6 +8,7 @@
 #include "formats/gltf/gltf.h"
 #include "formats/gltf/gltf_accessor.h"
 #include "formats/gltf/gltf_asset.h"
+#include "formats/gltf/gltf_placements.h"
 #include "formats/gltf/weld.h"
 
 namespace cagemark::gltf {
@@ -61,6 +62,7 @@ GltfAsset::GltfAsset(Document doc) : doc_(std::move(doc)) {
     if (m.nodes[n].mesh >= 0 && static_cast<std::size_t>(m.nodes[n].mesh) < m.meshes.size())
       nodes_of[static_cast<std::size_t>(m.nodes[n].mesh)].push_back(static_cast<int>(n));
   std::vector<int> draco_user(m.bufferViews.size(), -1);
+  const std::vector<std::vector<Eigen::Matrix4d>> placements = mesh_placements(m);
 
   for (std::size_t mi = 0; mi < m.meshes.size(); ++mi) {
     const tinygltf::Mesh& mesh = m.meshes[mi];
@@ -167,6 +169,7 @@ GltfAsset::GltfAsset(Document doc) : doc_(std::move(doc)) {
     am.label = mesh_label;
     am.where = {{"mesh_index", mi}, {"mesh_name", mesh.name}, {"nodes", nodes_of[mi]}};
     am.cage = std::move(cage);
+    am.placements = placements[mi];
     meshes.push_back(std::move(am));
   }
 }

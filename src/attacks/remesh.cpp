@@ -3,6 +3,7 @@
 #include <OpenMesh/Tools/Decimater/DecimaterT.hh>
 #include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
+#include <Eigen/Dense>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -141,9 +142,58 @@ void relax_and_project(OMesh& m, const TriangleIndex& surface) {
   for (auto v : m.vertices()) m.set_point(v, next[static_cast<std::size_t>(v.idx())]);
 }
 
-}  // namespace
+/// Moves the vertex a collapse keeps to the point that minimises the sum of its and the
+/// removed vertex's plane quadrics (Garland & Heckbert 1997), as Blender's decimate and most
+/// DCC decimators place it: every vertex of the result may then sit off the input's vertices.
+/// A binary module (it never vetoes a collapse; ModQuadricT ranks them). Where the quadric is
+/// singular (flat or straight regions) or its optimum lies farther than the collapsed edge, the
+/// kept vertex stays where it is.
+template <class MeshT>
+class ModOptimalPlacementT : public OpenMesh::Decimater::ModBaseT<MeshT> {
+ public:
+  DECIMATING_MODULE(ModOptimalPlacementT, MeshT, OptimalPlacement);
+  explicit ModOptimalPlacementT(MeshT& m) : Base(m, true) { m.add_property(q_); }
+  ~ModOptimalPlacementT() override { Base::mesh().remove_property(q_); }
 
-Cage simplify_mesh(const Cage& mesh, std::size_t target_vertices) {
+  void initialize() override {
+    MeshT& m = Base::mesh();
+    for (auto v : m.vertices()) m.property(q_, v).clear();
+    for (auto f : m.faces()) {
+      auto fv = m.cfv_iter(f);
+      const auto p0 = m.point(*fv), p1 = m.point(*(++fv)), p2 = m.point(*(++fv));
+      OpenMesh::Vec3d n = OpenMesh::cross(p1 - p0, p2 - p0);
+      const double area = n.norm();
+      if (!(area > 0)) continue;
+      n /= area;
+      OpenMesh::Geometry::QuadricT<double> q(n[0], n[1], n[2], -OpenMesh::dot(n, p0));
+      q *= area;
+      for (auto v : m.fv_range(f)) m.property(q_, v) += q;
+    }
+  }
+
+  float collapse_priority(const CollapseInfo&) override { return Base::LEGAL_COLLAPSE; }
+
+  void postprocess_collapse(const CollapseInfo& ci) override {
+    MeshT& m = Base::mesh();
+    auto& q = m.property(q_, ci.v1);
+    q += m.property(q_, ci.v0);
+    Eigen::Matrix3d A;
+    A << q.a(), q.b(), q.c(), q.b(), q.e(), q.f(), q.c(), q.f(), q.h();
+    const Eigen::Vector3d rhs(-q.d(), -q.g(), -q.i());
+    const Eigen::FullPivLU<Eigen::Matrix3d> lu(A);
+    if (lu.rank() < 3) return;
+    const Eigen::Vector3d x = lu.solve(rhs);
+    const auto p1 = m.point(ci.v1);
+    const double edge = (ci.p1 - ci.p0).norm();
+    if (!x.allFinite() || (x - Eigen::Vector3d(p1[0], p1[1], p1[2])).norm() > edge) return;
+    m.set_point(ci.v1, typename MeshT::Point(x[0], x[1], x[2]));
+  }
+
+ private:
+  OpenMesh::VPropHandleT<OpenMesh::Geometry::QuadricT<double>> q_;
+};
+
+Cage decimate(const Cage& mesh, std::size_t target_vertices, bool optimal_placement) {
   if (target_vertices < 4) throw UsageError("simplification needs a target of at least 4 vertices");
   const Cage tri = triangulate_mesh(mesh);
   OMesh m = to_openmesh(tri);
@@ -155,12 +205,24 @@ Cage simplify_mesh(const Cage& mesh, std::size_t target_vertices) {
   OpenMesh::Decimater::DecimaterT<OMesh> dec(m);
   OpenMesh::Decimater::ModQuadricT<OMesh>::Handle quadric;
   OpenMesh::Decimater::ModNormalFlippingT<OMesh>::Handle no_flip;
+  ModOptimalPlacementT<OMesh>::Handle placement;
   dec.add(quadric);
   dec.add(no_flip);
+  if (optimal_placement) dec.add(placement);
   dec.module(quadric).unset_max_err();
   if (!dec.initialize()) throw InternalError("OpenMesh's decimater could not be initialised");
   if (target_vertices < m.n_vertices()) dec.decimate_to(target_vertices);
   return from_openmesh(m, mesh);
+}
+
+}  // namespace
+
+Cage simplify_mesh_placed(const Cage& mesh, std::size_t target_vertices) {
+  return decimate(mesh, target_vertices, /*optimal_placement=*/true);
+}
+
+Cage simplify_mesh(const Cage& mesh, std::size_t target_vertices) {
+  return decimate(mesh, target_vertices, /*optimal_placement=*/false);
 }
 
 Cage remesh_mesh(const Cage& mesh, double target_edge, int iterations) {

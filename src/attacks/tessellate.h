@@ -34,6 +34,12 @@ Cage smooth_mesh(const Cage& mesh, int iterations, double lambda = 0.5);
 /// collapses: surviving vertices keep their positions. target_vertices >= 4 (UsageError).
 Cage simplify_mesh(const Cage& mesh, std::size_t target_vertices);
 
+/// The same decimation with the kept vertex of every collapse moved to the optimum of the two
+/// vertices' summed plane quadrics (Garland & Heckbert; how Blender's decimate and most DCC
+/// tools place it) where that optimum is defined and within the collapsed edge's length: the
+/// result's vertices sit off the input's. target_vertices >= 4 (UsageError).
+Cage simplify_mesh_placed(const Cage& mesh, std::size_t target_vertices);
+
 /// Isotropic remeshing (Botsch & Kobbelt 2004): `iterations` rounds of splitting edges longer
 /// than 4/3 L, collapsing edges shorter than 4/5 L, flipping edges towards valence 6 (4 on
 /// borders), tangential relaxation towards the neighbours' centroid, and projection back onto

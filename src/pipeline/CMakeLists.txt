@@ -1,4 +1,5 @@
-add_library(cagemark_pipeline STATIC suspect.cpp embed.cpp verify.cpp)
+add_library(cagemark_pipeline STATIC suspect.cpp embed.cpp verify.cpp scene_verify.cpp)
 target_link_libraries(cagemark_pipeline PUBLIC cagemark_record cagemark_watermark cagemark_registration
-                      cagemark_metrics cagemark_sync cagemark_formats)
+                      cagemark_metrics cagemark_sync cagemark_formats
+                      cagemark_scene cagemark_lod PRIVATE TBB::tbb)
 cagemark_warnings(cagemark_pipeline)

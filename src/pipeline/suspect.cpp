@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "lod/resample.h"
 #include "registration/correspondence.h"
 #include "registration/icp.h"
 #include "registration/point_index.h"
@@ -132,6 +133,11 @@ bool nearest_vertex_order(const Cage& reference, const Topology& st, const Posit
   return false;
 }
 
+nlohmann::json resample_json(const ResampleResult& r) {
+  return {{"mode", "resampled"}, {"survivors", r.survivors}, {"projected", r.projected}, {"rms", r.rms}, {"surface_rms", r.surface_rms},
+          {"registration", {{"scale", r.pose.s}, {"rotation_deg", rotation_angle(r.pose.R) * 180.0 / 3.14159265358979323846}}}};
+}
+
 /// Row i of the result is row map[i] of `p` (a vertex map onto the reference's order).
 Positions rows_in_order(const Positions& p, const std::vector<std::uint32_t>& map) {
   Positions out(static_cast<Eigen::Index>(map.size()), 3);
@@ -242,10 +248,37 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
     // mirror-symmetric helmet: 17/32 bits in the nearest order, 32/32 in its mirror map).
     add_symmetric_alternatives(reference, ordered, align, c);
   }
+  // A coarser copy (a level of detail) in the nearest-vertex range: each collapsed-away vertex
+  // read its neighbour's position there; the resampling projects it instead. The judge (blind)
+  // keeps the clearer of the two.
+  if (c.method == "nearest" && judge && st.num_vertices < rt.num_vertices) {
+    const ResampleResult lod = resample_coarse(reference, st, sp);
+    if (lod.ok && judge(global_fit(lod.cage, reference.positions, align)) >
+                      judge(global_fit(ordered, reference.positions, align))) {
+      ordered = lod.cage;
+      c.method = "resampled";
+      c.alternatives.clear();
+      c.resampling = resample_json(lod);
+    }
+  }
   if (c.method.empty() && !allow_synchronisation) {
     c.needs_synchronisation = true;
     if (c.reason.empty()) c.reason = "no vertex map onto the reference; synchronisation not tried";
     return c;
+  }
+  if (c.method.empty() && st.num_vertices < rt.num_vertices) {
+    // Coarser than the cage (a level of detail): resampled onto the cage (lod/resample.h).
+    const ResampleResult lod = resample_coarse(reference, st, sp);
+    if (lod.ok) {
+      ordered = lod.cage;
+      c.method = "resampled";
+      c.reason.clear();
+      c.resampling = resample_json(lod);
+      if (align == Align::None) align = Align::Similarity;
+      add_symmetric_alternatives(reference, ordered, align, c);
+    } else {
+      c.reason = lod.reason;
+    }
   }
   if (c.method.empty()) {
     // Subdivided, tessellated, simplified, remeshed...: fit the reference cage to the surface.

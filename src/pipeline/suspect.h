@@ -22,7 +22,8 @@ Align parse_align(const std::string& s);
 
 struct Correspondence {
   bool found = false;
-  std::string method;    ///< "identity", "registration" (relabelled/moved), "synchronisation"
+  std::string method;    ///< "identity", "registration" (relabelled/moved), "nearest" (Draco,
+                         ///< welded), "resampled" (coarser, lod/resample.h), "synchronisation"
                          ///< (a subdivided/tessellated suspect, sync/synchronise.h), "" if none
   std::string reason;    ///< why not found
   Positions positions;   ///< #V(reference) × 3: suspect vertex matched to each reference vertex,
@@ -38,6 +39,9 @@ struct Correspondence {
   /// Synchronisation only: SyncResult::to_json() (detected level, mode, iterations, every
   /// iteration's residual, level scores, registration, timings). Empty otherwise.
   nlohmann::json details;
+  /// Method "resampled" (a suspect coarser than the cage, lod/resample.h): survivors, projected,
+  /// rms, registration {scale, rotation_deg}. Empty otherwise.
+  nlohmann::json resampling;
   /// Only with allow_synchronisation off: no vertex map exists, synchronisation was skipped.
   bool needs_synchronisation = false;
 };

@@ -9,6 +9,11 @@
 #include "core/file_io.h"
 #include "core/limits.h"
 #include "watermark/detection.h"
+#include "pipeline/scene_verify.h"
+
+#include <exception>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 namespace cagemark {
 
@@ -39,6 +44,10 @@ nlohmann::json CageVerdict::to_json() const {
   j["correlation"] = extraction.correlation;
   j["false_alarm_probability"] = extraction.false_alarm_probability;
   j["mark_strength"] = extraction.mark_strength;
+  j["suspect_candidates"] = suspect_candidates;
+  if (!scene.is_null()) j["scene"] = scene;
+  if (!resampling.is_null()) j["resampling"] = resampling;
+  if (!budget.empty()) j["budget"] = budget;
   return j;
 }
 
@@ -117,6 +126,7 @@ CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
   v.correspondence = c.method;
   v.fit_rms = c.fit_rms;
   v.synchronisation = c.details;
+  v.resampling = c.resampling;
   v.extraction = extract(rec.plan, analysis, c.positions, key, rec.message);
   // Symmetric cages: the other topologically consistent maps, decided by the mark itself; the
   // false-alarm probability is corrected (Bonferroni) for every map tried.
@@ -190,24 +200,46 @@ VerifyReport verify_file(const VerifyOptions& o) {
   std::unique_ptr<Asset> suspect = read_suspect_asset(o.suspect);
   report.timings_ms["read"] = ms_since(t0);
 
-  // Every recorded cage against every mesh of the suspect; the best match counts for each cage.
-  for (CageRecord& cr : rec.cages) {
-    t0 = Clock::now();
-    CageAnalysis a = checked_analysis(cr, o.spectral);
-    report.timings_ms["spectral"] += ms_since(t0);
-    t0 = Clock::now();
-    std::vector<const Cage*> meshes;
-    for (const AssetMesh& m : suspect->meshes) meshes.push_back(&m.cage);
-    CageVerdict best = verify_cage_among(
-        cr, a, meshes, o.key, o.align, o.threshold,
-        [](const CageVerdict& v, const CageVerdict& b) {
-          return v.extraction.false_alarm_probability < b.extraction.false_alarm_probability ||
-                 (b.correspondence == "none" && v.correspondence != "none");
-        },
-        [](const CageVerdict& v) { return v.detected; });
-    report.timings_ms["extract"] += ms_since(t0);
-    report.detected = report.detected || best.detected;
-    report.cages.push_back(std::move(best));
+  // Every recorded cage against the suspect scene (pipeline/scene_verify.h), the cages in
+  // parallel; the best match counts for each cage.
+  t0 = Clock::now();
+  std::vector<SuspectScene::Mesh> meshes;
+  for (const AssetMesh& m : suspect->meshes) {
+    SuspectScene::Mesh sm;
+    sm.cage = &m.cage;
+    sm.placements = m.placements;
+    meshes.push_back(std::move(sm));
+  }
+  const SuspectScene scene(std::move(meshes));
+  report.timings_ms["scene"] = ms_since(t0);
+  const Deadline deadline(o.budget.time_limit_s);
+  std::vector<CageVerdict> verdicts(rec.cages.size());
+  std::vector<double> spectral_ms(rec.cages.size(), 0), extract_ms(rec.cages.size(), 0);
+  std::vector<std::exception_ptr> errors(rec.cages.size());
+  tbb::task_arena arena(o.jobs > 0 ? o.jobs : tbb::task_arena::automatic);
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t{0}, rec.cages.size(), std::size_t{1}, [&](std::size_t i) {
+      try {
+        auto t1 = Clock::now();
+        CageRecord& cr = rec.cages[i];
+        CageAnalysis a = checked_analysis(cr, o.spectral);
+        spectral_ms[i] = ms_since(t1);
+        t1 = Clock::now();
+        verdicts[i] = verify_in_scene(cr, a, scene, o.key, o.align, o.threshold, o.budget, deadline);
+        extract_ms[i] = ms_since(t1);
+      } catch (...) {
+        errors[i] = std::current_exception();
+      }
+    });
+  });
+  for (const std::exception_ptr& e : errors)
+    if (e) std::rethrow_exception(e);
+  for (std::size_t i = 0; i < verdicts.size(); ++i) {
+    // Summed over the cages (CPU time across the workers, not wall time).
+    report.timings_ms["spectral"] += spectral_ms[i];
+    report.timings_ms["extract"] += extract_ms[i];
+    report.detected = report.detected || verdicts[i].detected;
+    report.cages.push_back(std::move(verdicts[i]));
   }
   report.timings_ms["total"] = ms_since(t_start);
   return report;

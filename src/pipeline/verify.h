@@ -9,12 +9,45 @@
 #include "core/prf.h"
 #include "pipeline/suspect.h"
 #include "record/record.h"
+#include "scene/assemble.h"
 #include "watermark/mark.h"
 
 namespace cagemark {
 
 /// Default detection threshold on the false-alarm probability.
 constexpr double kDefaultThreshold = 1e-6;
+
+/// Budgets and gates of the scene-level search (pipeline/scene_verify.h).
+struct SceneBudget {
+  /// Synchronisations (or resamplings) per recorded cage, nearest signature first: a copy that
+  /// needs one is nearly always the nearest candidate; each costs up to seconds.
+  std::size_t max_synchronisations = 3;
+  /// Candidates are synchronised only when their signature lies within this many half-widths
+  /// (SignatureTolerance: cage for the cage level, subdivided for its refinements) of a level of
+  /// the cage: the registry's gate (1) leaves a factor 2 over the measured spread; twice that
+  /// takes simplified copies (LODs to 25 %), which move the signature further.
+  double sync_signature_distance = 2.0;
+  /// A suspect of one mesh whose signature matches no level is still synchronised (nearest
+  /// first, within the budget): one synchronisation is the whole cost there, and a heavily
+  /// smoothed or remeshed copy may sit outside the gate. Scenes of several meshes are gated.
+  bool synchronise_single_mesh = true;
+  /// Assemblies of pieces are synchronised only when they hold at least this share of the
+  /// cage's vertices (a merged copy keeps every piece; a partial match is another object).
+  double sync_min_coverage = 0.8;
+  /// A mesh of another topology but 80–125 % of the cage's vertices (Draco, welded) is tried
+  /// without synchronisation only within this many half-widths of the cage's own signature, or
+  /// with the cage's affine-invariant vertex moments (a non-uniformly scaled copy).
+  double nearest_signature_distance = 3.0;
+  /// A vertex correspondence (identity, registration, nearest) fitting the cage within this
+  /// share of its bounding-box side is the cage's own copy: the search ends there, marked or
+  /// not (a mark moves vertices by ~1 % of the box; another mesh of the same counts fits far worse).
+  double copy_fit = 0.02;
+  /// Wall-clock limit of the whole verify in seconds (0: none): once passed, no further
+  /// synchronisation starts and the verdicts say so. The work budget above is deterministic;
+  /// this is the safety net of a CI stage.
+  double time_limit_s = 0;
+  AssembleOptions assemble;
+};
 
 struct VerifyOptions {
   std::string suspect;
@@ -23,6 +56,9 @@ struct VerifyOptions {
   double threshold = kDefaultThreshold;
   Align align = Align::Affine;
   SpectralOptions spectral;
+  /// Worker threads over the recorded cages (0 = all cores).
+  int jobs = 0;
+  SceneBudget budget;
 };
 
 /// Verdict for one recorded cage.
@@ -43,6 +79,16 @@ struct CageVerdict {
   std::size_t symmetries_judged = 0;
   Extraction extraction;
   Bits expected;
+  /// Suspect candidates (whole meshes, assemblies of pieces) extracted for this cage: the
+  /// false-alarm probability is multiplied by it (a union bound). 0 when none was extracted.
+  std::size_t suspect_candidates = 0;
+  /// The match was put together from the scene's pieces (scene/assemble.h): pieces found and
+  /// their meshes, coverage, anchor level. Null for a whole-mesh match.
+  nlohmann::json scene;
+  /// Method "resampled": Correspondence::resampling. Null otherwise.
+  nlohmann::json resampling;
+  /// Set when a budget ended the search before every candidate was tried (what and why).
+  std::string budget;
   nlohmann::json to_json() const;
 };
 

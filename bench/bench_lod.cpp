@@ -1,0 +1,158 @@
+// How far down a level of detail still carries the mark: each marked asset simplified to a
+// share of its vertices by three simplifiers, verified (lod/resample.h does the work), the bits
+// per cage written as a table.
+//
+//   bench_lod [--out results/lod] [--work DIR] [--jobs 2] [--ratios 0.9,0.75,0.5,0.25]
+//
+// Simplifiers (every mesh of the asset on its own):
+//   meshopt   meshoptimizer's meshopt_simplify (what `gltf-transform simplify` and gltfpack -si
+//             run), no error bound, target = ratio x the index count; collapses keep vertex
+//             positions (float, as a glTF stores them);
+//   quadric   OpenMesh's quadric decimater (halfedge collapses: survivors keep their positions),
+//             target = ratio x the vertex count;
+//   placed    the same with every kept vertex moved to its quadric optimum (Blender-style
+//             decimation; no vertex stays where it was).
+// Assets: the Duck and the two-mesh Cesium Milk Truck (glTF), the OpenSubdiv pawn, rook and
+// bishop cages (OBJ). Writes OUT/lod.csv: asset, simplifier, ratio asked, vertex ratio got,
+// bits per cage, detected.
+#include <meshoptimizer.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "attacks/tessellate.h"
+#include "pipeline/embed.h"
+#include "pipeline/verify.h"
+#include "scene_fixtures.h"
+
+using namespace cagemark;
+using namespace cagemark::bench;
+namespace fs = std::filesystem;
+
+namespace {
+
+Bytes bench_key() {
+  const std::string k = "bench-lod-key-0123456789abcdef!!";
+  return Bytes(k.begin(), k.end());
+}
+
+Cage meshopt_simplified(const Cage& mesh, double ratio) {
+  const Cage tri = triangulate_mesh(mesh);
+  std::vector<float> pos(static_cast<std::size_t>(tri.positions.size()));
+  for (Eigen::Index v = 0; v < tri.positions.rows(); ++v)
+    for (int c = 0; c < 3; ++c) pos[static_cast<std::size_t>(3 * v + c)] = static_cast<float>(tri.positions(v, c));
+  std::vector<unsigned> idx(tri.topology.face_vertices.begin(), tri.topology.face_vertices.end()), out(idx.size());
+  const std::size_t target = static_cast<std::size_t>(ratio * static_cast<double>(idx.size())) / 3 * 3;
+  out.resize(meshopt_simplify(out.data(), idx.data(), idx.size(), pos.data(), static_cast<std::size_t>(tri.positions.rows()),
+                              3 * sizeof(float), target, 1.0f));
+  // Compact: vertices no triangle uses go.
+  std::vector<std::uint32_t> id(static_cast<std::size_t>(tri.positions.rows()), UINT32_MAX);
+  Cage c;
+  c.name = mesh.name;
+  c.tags.scheme = mesh.tags.scheme;
+  std::vector<Eigen::Index> rows;
+  for (unsigned& i : out) {
+    if (id[i] == UINT32_MAX) {
+      id[i] = static_cast<std::uint32_t>(rows.size());
+      rows.push_back(i);
+    }
+    c.topology.face_vertices.push_back(id[i]);
+  }
+  c.topology.face_sizes.assign(out.size() / 3, 3);
+  c.topology.num_vertices = rows.size();
+  c.positions.resize(static_cast<Eigen::Index>(rows.size()), 3);
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    for (int k = 0; k < 3; ++k) c.positions(static_cast<Eigen::Index>(i), k) = pos[static_cast<std::size_t>(3 * rows[i] + k)];
+  return c;
+}
+
+Cage simplified(const Cage& mesh, const std::string& how, double ratio) {
+  if (how == "meshopt") return meshopt_simplified(mesh, ratio);
+  const auto target = std::max<std::size_t>(4, static_cast<std::size_t>(ratio * static_cast<double>(mesh.num_vertices())));
+  return how == "quadric" ? simplify_mesh(mesh, target) : simplify_mesh_placed(mesh, target);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string out_dir = "results/lod", work;
+  int jobs = 2;
+  std::vector<double> ratios = {0.9, 0.75, 0.5, 0.25};
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string k = argv[i], v = argv[i + 1];
+    if (k == "--out") out_dir = v;
+    else if (k == "--work") work = v;
+    else if (k == "--jobs") jobs = std::stoi(v);
+    else if (k == "--ratios") {
+      ratios.clear();
+      std::stringstream ss(v);
+      for (std::string t; std::getline(ss, t, ',');) ratios.push_back(std::stod(t));
+    } else {
+      std::cerr << "unknown option " << k << "\n";
+      return 2;
+    }
+  }
+  if (work.empty()) work = (fs::temp_directory_path() / "cagemark_bench_lod").string();
+  fs::create_directories(work);
+  fs::create_directories(out_dir);
+  const std::string data = CAGEMARK_TEST_DATA;
+  const std::vector<std::pair<std::string, std::string>> assets = {
+      {"Duck", data + "/draco-testdata/KhronosSampleModels/Duck/glTF/Duck.gltf"},
+      {"CesiumMilkTruck", data + "/draco-testdata/CesiumMilkTruck/glTF/CesiumMilkTruck.gltf"},
+      {"pawn", data + "/opensubdiv/catmark_pawn.obj"},
+      {"rook", data + "/opensubdiv/catmark_rook.obj"},
+      {"bishop", data + "/opensubdiv/catmark_bishop.obj"}};
+  std::ofstream csv(out_dir + "/lod.csv");
+  csv << "asset,simplifier,ratio,vertex_ratio,bits,detected,correspondence,seconds\n";
+  for (const auto& [name, path] : assets) {
+    const std::string marked = work + "/" + name + "_marked" + fs::path(path).extension().string();
+    EmbedOptions e;
+    e.input = path;
+    e.output = marked;
+    e.key = bench_key();
+    e.message = parse_message("hex:1a2b3c4d", 32);
+    e.distortion = false;
+    e.self_check = false;
+    const std::string record = embed_file(e).record;
+    std::unique_ptr<Asset> m = read_asset(marked);
+    for (const char* how : {"meshopt", "quadric", "placed"}) {
+      for (double ratio : ratios) {
+        std::vector<Cage> lods;
+        std::size_t before = 0, after = 0;
+        for (const AssetMesh& am : m->meshes) {
+          Cage c = am.cage;
+          resolve_default_scheme(c);
+          lods.push_back(simplified(c, how, ratio));
+          before += c.num_vertices();
+          after += lods.back().num_vertices();
+        }
+        const std::string suspect = work + "/" + name + "_" + how + "_" + std::to_string(ratio) + ".glb";
+        write_scene(lods, suspect);
+        VerifyOptions o;
+        o.suspect = suspect;
+        o.record = record;
+        o.key = bench_key();
+        o.jobs = jobs;
+        const auto t0 = std::chrono::steady_clock::now();
+        const VerifyReport r = verify_file(o);
+        const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        std::string bits, corr;
+        for (const CageVerdict& c : r.cages) {
+          bits += (bits.empty() ? "" : " ") + std::to_string(c.extraction.bits_matched) + "/" + std::to_string(c.extraction.bits_total);
+          corr += (corr.empty() ? "" : " ") + c.correspondence;
+        }
+        const double vr = static_cast<double>(after) / static_cast<double>(before);
+        csv << name << "," << how << "," << ratio << "," << vr << "," << bits << "," << (r.detected ? 1 : 0) << "," << corr
+            << "," << secs << "\n";
+        csv.flush();
+        std::cerr << name << " " << how << " " << ratio << " (" << vr << "): " << bits << " "
+                  << (r.detected ? "DETECTED" : "not detected") << " [" << corr << "] " << secs << " s\n";
+      }
+    }
+  }
+  return 0;
+}

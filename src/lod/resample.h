@@ -1,0 +1,64 @@
+#pragma once
+/// \file resample.h
+/// A suspect coarser than the cage itself — a level of detail made by a simplifier (edge
+/// collapses by meshoptimizer, quadric decimation, Blender's decimate), with fewer vertices
+/// than the marked cage — resampled onto the reference cage's vertices so that the mark can be
+/// read in the cage's own vertex order:
+/// 1. pose: the suspect's vertices registered onto the reference's (ICP with scale), then
+///    refitted on the pairs found (Procrustes);
+/// 2. survivors: a suspect vertex that is the mutual nearest of a reference vertex, within
+///    `pair_fraction` of that vertex's shortest edge, is taken as that vertex, where it is (a
+///    collapse that keeps one endpoint keeps that vertex's mark);
+/// 3. the rest: every other reference vertex is projected onto the suspect's surface (closest
+///    point), in the fitted pose: the simplified surface still carries the survivors' marked
+///    displacement around it, and its normal part is what the low frequencies hold most of.
+/// The result is in the reference's frame and vertex order; extraction then proceeds as for
+/// any other correspondence.
+#include <cstddef>
+#include <string>
+
+#include "mesh/cage.h"
+#include "registration/transform.h"
+
+namespace cagemark {
+
+struct ResampleOptions {
+  /// A survivor lies within this share of its reference vertex's shortest edge: the mark moves a
+  /// vertex by a fraction of an edge, a collapsed-away vertex's nearest survivor is at least an
+  /// edge away (half of it would still be unambiguous; less keeps neighbours out).
+  double pair_fraction = 0.4;
+  /// Pose refits on the pairs (each followed by re-pairing): the ICP pose is biased by the
+  /// vertices that have no partner, the pairs' Procrustes fit is not.
+  int pose_refits = 2;
+  /// Accepted only when the suspect lies on the reference: the RMS distance of its vertices to
+  /// their nearest reference vertex, after the pose, below this share of the bounding-box side
+  /// (a simplified copy's moved vertices sit within an edge of the cage's; another shape does not).
+  double max_rms = 0.03;
+  /// ... and the RMS distance of its vertices to the reference's surface stays below this share
+  /// of the side: a simplifier's vertices (kept or placed at a quadric optimum) sit on the
+  /// marked surface, within the mark's ~1 % of the original; another shape of a similar outline
+  /// does not.
+  double max_surface_rms = 0.015;
+  /// ... and the suspect has at most this share of the reference's vertices (a denser suspect is
+  /// a refinement: synchronisation's case).
+  double max_vertex_ratio = 1.0;
+};
+
+struct ResampleResult {
+  bool ok = false;
+  std::string reason;        ///< why not, when !ok
+  Positions cage;            ///< #V(reference) by 3, reference order, in the reference's frame
+  Similarity pose;           ///< suspect → reference
+  std::size_t survivors = 0; ///< reference vertices taken from a suspect vertex
+  std::size_t projected = 0; ///< reference vertices projected onto the suspect's surface
+  double rms = 0;            ///< suspect vertices to nearest reference vertex, / bbox side
+  double surface_rms = 0;    ///< suspect vertices to the reference's surface, / bbox side
+};
+
+/// Resamples a coarse suspect (polygons, #S by 3, any pose) onto `reference`. Deterministic.
+/// Never throws for a suspect that is merely not the reference's (ok = false, reason); InputError
+/// for an invalid suspect mesh.
+ResampleResult resample_coarse(const Cage& reference, const Topology& suspect_topology,
+                               const Positions& suspect_positions, const ResampleOptions& options = {});
+
+}  // namespace cagemark
