@@ -14,7 +14,8 @@
 //            merged + moved + noised (0.01 % of the scene's side); the unmarked original; the marked 30 meshes among 70
 //            unrelated ones (100 meshes); 100 unrelated meshes; 115 unrelated meshes of ~110k
 //            triangles.
-// Writes OUT/scene.csv (one row per suspect: verdict, cages detected, bits, time) and prints it.
+// Writes OUT/scene.csv (OUT/scene_ONLY.csv with --only; one row per suspect: verdict, cages
+// detected, bits, wall and CPU time, load) and prints it.
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
@@ -301,7 +302,8 @@ int main(int argc, char** argv) {
       report(run("scene30", s, w + "/s30/" + s + ".glb", record, a));
   }
 
-  std::ofstream csv(a.out + "/scene.csv");
+  const std::string csv_path = a.out + "/scene" + (a.only.empty() ? "" : "_" + a.only) + ".csv";
+  std::ofstream csv(csv_path);
   csv << "asset,suspect,meshes,triangles,detected,cages_detected,cages,cages_all_bits,min_bits,median_s,median_cpu_s,load1,correspondences\n";
   for (const Row& r : rows) {
     std::size_t det, full, minb;
@@ -310,7 +312,7 @@ int main(int argc, char** argv) {
         << "," << det << "," << r.report.cages.size() << "," << full << "," << minb << "," << r.median_s << "," << r.median_cpu_s << "," << r.load << ",\"" << how
         << "\"\n";
   }
-  std::cerr << "wrote " << a.out << "/scene.csv (" << std::thread::hardware_concurrency() << " cores, jobs " << a.jobs
+  std::cerr << "wrote " << csv_path << " (" << std::thread::hardware_concurrency() << " cores, jobs " << a.jobs
             << ", median of " << a.repeat << ")\n";
   return 0;
 }

@@ -1,9 +1,13 @@
 #include "pipeline/suspect.h"
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <limits>
 #include <cmath>
 
 #include "core/error.h"
+#include "mesh/mesh.h"
 #include "lod/resample.h"
 #include "registration/correspondence.h"
 #include "registration/icp.h"
@@ -208,6 +212,74 @@ void judge_component_symmetries(const Cage& reference, Positions& ordered, Align
   if (chosen.rows() > 0) ordered = std::move(chosen);
 }
 
+/// The axis of a cage whose vertex moments are those of a body of revolution (two principal
+/// moments within 3 %), through its centroid; false otherwise.
+bool revolution_axis(const Positions& p, Eigen::Vector3d& centre, Eigen::Vector3d& axis) {
+  centre = p.colwise().mean().transpose();
+  const Eigen::MatrixXd x = p.rowwise() - centre.transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(x.transpose() * x);
+  const Eigen::Vector3d l = es.eigenvalues();  // ascending
+  if (!(l(2) > 0)) return false;
+  if (l(2) - l(1) < 0.03 * l(2)) {
+    axis = es.eigenvectors().col(0);
+    return true;
+  }
+  if (l(1) - l(0) < 0.03 * l(1)) {
+    axis = es.eigenvectors().col(2);
+    return true;
+  }
+  return false;
+}
+
+/// A relabelled, moved copy of a cage of revolution (a pair of wheels on one axle): ICP stops at
+/// any turn about the axis, every turn by a symmetry fits the vertices exactly, and the mark
+/// alone tells them apart. When the judge is unsure of every map found (< 0.85), the registered
+/// suspect is turned about the axis over the full circle, in steps of at most 5 degrees and a
+/// quarter of the shortest vertex spacing at the rim, as it is and end for end (a half-turn
+/// about a perpendicular axis); each turn's nearest-vertex map is judged
+/// (blind: no false-alarm correction) and the clearest replaces `ordered` when it beats it by 0.05.
+void judge_turns(const Cage& reference, const Positions& sp, const Similarity& pose, Align align,
+                 const CageJudge& judge, Correspondence& c, Positions& ordered) {
+  constexpr double kPi = 3.14159265358979323846;
+  double best = judge(global_fit(ordered, reference.positions, align));
+  for (const Positions& alt : c.alternatives) best = std::max(best, judge(alt));
+  if (best >= 0.85) return;
+  Eigen::Vector3d centre, axis;
+  if (!revolution_axis(reference.positions, centre, axis)) return;
+  double rim = 0, spacing = std::numeric_limits<double>::infinity();
+  for (Eigen::Index v = 0; v < reference.positions.rows(); ++v) {
+    const Eigen::Vector3d d = reference.positions.row(v).transpose() - centre;
+    rim = std::max(rim, (d - d.dot(axis) * axis).norm());
+  }
+  for (const auto& [a, b] : unique_edges(reference.topology))
+    spacing = std::min(spacing, (reference.positions.row(a) - reference.positions.row(b)).norm());
+  if (!(rim > 0) || !(spacing > 0)) return;
+  const double step = std::min(5.0 * kPi / 180.0, 0.25 * spacing / rim);
+  const int turns = std::min(360, static_cast<int>(std::ceil(2 * kPi / step)));
+  const Positions aligned = pose.apply(sp);
+  // A half-turn about a perpendicular axis too: it swaps the ends (the two wheels), which no
+  // turn about the axis does.
+  const Eigen::Vector3d side_axis =
+      axis.cross(std::abs(axis.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY()).normalized();
+  const Eigen::Matrix3d flip = Eigen::AngleAxisd(kPi, side_axis).toRotationMatrix();
+  Positions chosen;
+  for (int k = 1; k < 2 * turns; ++k) {
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(2 * kPi * (k % turns) / turns, axis).toRotationMatrix() *
+                              (k >= turns ? flip : Eigen::Matrix3d::Identity());
+    const Positions turned = ((aligned.rowwise() - centre.transpose()) * R.transpose()).rowwise() + centre.transpose();
+    const PointIndex index(turned);
+    Positions candidate(reference.positions.rows(), 3);
+    for (Eigen::Index r = 0; r < reference.positions.rows(); ++r)
+      candidate.row(r) = sp.row(index.nearest(reference.positions.row(r).transpose()).index);
+    const double j = judge(global_fit(candidate, reference.positions, align));
+    if (j > best + 0.05) {
+      best = j;
+      chosen = std::move(candidate);
+    }
+  }
+  if (chosen.rows() > 0) ordered = std::move(chosen);
+}
+
 }  // namespace
 
 Correspondence correspond(const Cage& reference, const Topology& st, const Positions& sp,
@@ -241,6 +313,7 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
     std::string unused;
     if (!maps.empty() && nearest_vertex_order(reference, st, sp, near, unused, &icp.transform))
       c.alternatives.push_back(global_fit(near, reference.positions, align));
+    if (!c.method.empty() && judge) judge_turns(reference, sp, icp.transform, align, judge, c, ordered);
   } else if (nearest_vertex_order(reference, st, sp, ordered, c.reason)) {
     c.method = "nearest";  // Draco / welded copy: order and count changed (see above)
     if (align == Align::None) align = Align::Similarity;
