@@ -25,6 +25,7 @@
 #include <sstream>
 
 #include "attacks/tessellate.h"
+#include "core/error.h"
 #include "pipeline/embed.h"
 #include "pipeline/verify.h"
 #include "scene_fixtures.h"
@@ -131,21 +132,29 @@ int main(int argc, char** argv) {
           after += lods.back().num_vertices();
         }
         const std::string suspect = work + "/" + name + "_" + how + "_" + std::to_string(ratio) + ".glb";
-        write_scene(lods, suspect);
-        VerifyOptions o;
-        o.suspect = suspect;
-        o.record = record;
-        o.key = bench_key();
-        o.jobs = jobs;
+        const double vr = static_cast<double>(after) / static_cast<double>(before);
+        VerifyReport r;
         const auto t0 = std::chrono::steady_clock::now();
-        const VerifyReport r = verify_file(o);
+        try {
+          write_scene(lods, suspect);
+          VerifyOptions o;
+          o.suspect = suspect;
+          o.record = record;
+          o.key = bench_key();
+          o.jobs = jobs;
+          r = verify_file(o);
+        } catch (const Error& err) {
+          // A simplifier may leave an edge shared by three faces: no cage, so no verify.
+          csv << name << "," << how << "," << ratio << "," << vr << ",unreadable,0,\"" << err.what() << "\",0\n";
+          std::cerr << name << " " << how << " " << ratio << ": " << err.what() << "\n";
+          continue;
+        }
         const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         std::string bits, corr;
         for (const CageVerdict& c : r.cages) {
           bits += (bits.empty() ? "" : " ") + std::to_string(c.extraction.bits_matched) + "/" + std::to_string(c.extraction.bits_total);
           corr += (corr.empty() ? "" : " ") + c.correspondence;
         }
-        const double vr = static_cast<double>(after) / static_cast<double>(before);
         csv << name << "," << how << "," << ratio << "," << vr << "," << bits << "," << (r.detected ? 1 : 0) << "," << corr
             << "," << secs << "\n";
         csv.flush();

@@ -246,7 +246,7 @@ int main(int argc, char** argv) {
     const std::string how = summary(r.report, det, full, minb);
     std::cerr << r.asset << " / " << r.suspect << ": " << (r.report.detected ? "DETECTED" : "not detected") << ", "
               << det << "/" << r.report.cages.size() << " cages detected, min bits " << minb << ", " << r.median_s
-              << " s (" << how << ")\n";
+              << " s wall, " << r.median_cpu_s << " s CPU (" << how << ")\n";
     rows.push_back(r);
   };
 

@@ -55,7 +55,11 @@ ResampleResult resample_coarse(const Cage& reference, const Topology& st, const 
     r.reason = "the suspect is not coarser than the cage";
     return r;
   }
-  validate_mesh(st, sp);
+  if (!sp.allFinite() || st.num_vertices != ns ||
+      std::any_of(st.face_vertices.begin(), st.face_vertices.end(), [&](std::uint32_t v) { return v >= ns; })) {
+    r.reason = "the suspect's faces or coordinates are not a mesh (indices out of range or non-finite values)";
+    return r;
+  }
   const Positions& ref = reference.positions;
   const double side = bounding_box(ref).largest_side();
   const std::vector<double> h = shortest_edges(reference.topology, ref);

@@ -56,8 +56,8 @@ struct ResampleResult {
 };
 
 /// Resamples a coarse suspect (polygons, #S by 3, any pose) onto `reference`. Deterministic.
-/// Never throws for a suspect that is merely not the reference's (ok = false, reason); InputError
-/// for an invalid suspect mesh.
+/// Never throws for a suspect that is not the reference's or not a clean mesh (a copy quantised
+/// until faces fold: ok = false, reason); only the surface is used, not its manifoldness.
 ResampleResult resample_coarse(const Cage& reference, const Topology& suspect_topology,
                                const Positions& suspect_positions, const ResampleOptions& options = {});
 

@@ -66,8 +66,8 @@ class Search {
 
   /// Verifies one candidate; true when the search is over (detected, or the cage's copy found).
   bool consider(const Topology& t, const Positions& p, Align align, bool sync, std::size_t mesh,
-                const Assembly* assembly, const SceneBudget& budget) {
-    CageVerdict v = verify_cage(rec_, analysis_, t, p, key_, align, threshold_, sync);
+                const Assembly* assembly, const SceneBudget& budget, bool sync_coarse = true) {
+    CageVerdict v = verify_cage(rec_, analysis_, t, p, key_, align, threshold_, sync, sync_coarse);
     v.suspect_mesh = mesh;
     if (assembly) v.scene = assembly_json(*assembly);
     if (v.correspondence != "none") {
@@ -209,7 +209,9 @@ CageVerdict verify_in_scene(const CageRecord& rec, const CageAnalysis& analysis,
       const SuspectScene::Mesh& mesh = scene.meshes()[m];
       if (!mesh.has_signature) continue;
       const double d = level_distance(mesh.signature, levels);
-      if (d <= b.sync_signature_distance || (b.synchronise_single_mesh && scene.meshes().size() == 1))
+      const bool coarser = mesh.cage->num_vertices() < ref.num_vertices();
+      if (d <= (coarser ? b.resample_signature_distance : b.sync_signature_distance) ||
+          (b.synchronise_single_mesh && scene.meshes().size() == 1))
         cands.push_back({d, m, nullptr});
     }
   }
@@ -217,7 +219,8 @@ CageVerdict verify_in_scene(const CageRecord& rec, const CageAnalysis& analysis,
   // mesh's must and they cover most of the cage: the wide signature window of stage 2 lets
   // unrelated pieces through, which costs nothing there and seconds here.
   for (const Assembly& a : assemblies)
-    if (!a.whole_mesh && a.error <= b.sync_signature_distance && a.coverage >= b.sync_min_coverage)
+    if (!a.whole_mesh && a.coverage >= b.sync_min_coverage &&
+        a.error <= (a.topology.num_vertices < ref.num_vertices() ? b.resample_signature_distance : b.sync_signature_distance))
       cands.push_back({a.error + (1.0 - a.coverage), a.mesh, &a});
   std::stable_sort(cands.begin(), cands.end(),
                    [](const SyncCandidate& x, const SyncCandidate& y) { return x.distance < y.distance; });
@@ -237,7 +240,9 @@ CageVerdict verify_in_scene(const CageRecord& rec, const CageAnalysis& analysis,
     const Cage* whole = c.assembly ? nullptr : scene.meshes()[c.mesh].cage;
     const Topology& t = whole ? whole->topology : c.assembly->topology;
     const Positions& p = whole ? whole->positions : c.assembly->positions;
-    if (s.consider(t, p, whole ? align : moved, true, c.mesh, c.assembly, b)) break;
+    // A coarse candidate of a scene is resampled only: were it the cage's level of detail, the
+    // resampling would have taken it.
+    if (s.consider(t, p, whole ? align : moved, true, c.mesh, c.assembly, b, scene.meshes().size() == 1)) break;
   }
   CageVerdict v = s.take();
   if (cands.empty() && v.correspondence == "none")

@@ -255,26 +255,51 @@ void judge_turns(const Cage& reference, const Positions& sp, const Similarity& p
     spacing = std::min(spacing, (reference.positions.row(a) - reference.positions.row(b)).norm());
   if (!(rim > 0) || !(spacing > 0)) return;
   const double step = std::min(5.0 * kPi / 180.0, 0.25 * spacing / rim);
-  const int turns = std::min(360, static_cast<int>(std::ceil(2 * kPi / step)));
-  const Positions aligned = pose.apply(sp);
+  // At most ~1M nearest-vertex queries in all (a dense cage then steps coarser than a quarter
+  // of its spacing: a turn that misses the exact one maps some vertices wrong and is judged low).
+  const int cap = std::max(72, static_cast<int>(500000 / std::max<Eigen::Index>(1, reference.positions.rows())));
+  const int turns = std::min({1440, cap, static_cast<int>(std::ceil(2 * kPi / step))});
   // A half-turn about a perpendicular axis too: it swaps the ends (the two wheels), which no
   // turn about the axis does.
   const Eigen::Vector3d side_axis =
       axis.cross(std::abs(axis.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY()).normalized();
   const Eigen::Matrix3d flip = Eigen::AngleAxisd(kPi, side_axis).toRotationMatrix();
-  Positions chosen;
-  for (int k = 1; k < 2 * turns; ++k) {
+  // The reference is turned the other way instead of the suspect: one index of the suspect.
+  const PointIndex index(pose.apply(sp));
+  auto turned_map = [&](int k, std::vector<std::uint32_t>& map) {
     const Eigen::Matrix3d R = Eigen::AngleAxisd(2 * kPi * (k % turns) / turns, axis).toRotationMatrix() *
                               (k >= turns ? flip : Eigen::Matrix3d::Identity());
-    const Positions turned = ((aligned.rowwise() - centre.transpose()) * R.transpose()).rowwise() + centre.transpose();
-    const PointIndex index(turned);
-    Positions candidate(reference.positions.rows(), 3);
-    for (Eigen::Index r = 0; r < reference.positions.rows(); ++r)
-      candidate.row(r) = sp.row(index.nearest(reference.positions.row(r).transpose()).index);
+    double sum = 0;
+    map.resize(static_cast<std::size_t>(reference.positions.rows()));
+    for (Eigen::Index r = 0; r < reference.positions.rows(); ++r) {
+      const Eigen::Vector3d q = R.transpose() * (reference.positions.row(r).transpose() - centre) + centre;
+      const PointIndex::Neighbour n = index.nearest(q);
+      map[static_cast<std::size_t>(r)] = n.index;
+      sum += n.squared_distance;
+    }
+    return sum;
+  };
+  // Every turn's residual first (queries only); the mark is judged at the turns that fit the
+  // vertices about as well as the best one does, local minima of the residual.
+  std::vector<double> residual(static_cast<std::size_t>(2 * turns));
+  std::vector<std::uint32_t> map;
+  for (int k = 0; k < 2 * turns; ++k) residual[static_cast<std::size_t>(k)] = turned_map(k, map);
+  const double least = *std::min_element(residual.begin(), residual.end());
+  Positions chosen;
+  int judged = 0;
+  for (int k = 1; k < 2 * turns && judged < 64; ++k) {
+    const int base = k >= turns ? turns : 0, i = k - base;
+    const double here = residual[static_cast<std::size_t>(k)];
+    const double before = residual[static_cast<std::size_t>(base + (i + turns - 1) % turns)];
+    const double after = residual[static_cast<std::size_t>(base + (i + 1) % turns)];
+    if (here > 2 * least + 1e-18 || here > before || here > after) continue;
+    ++judged;
+    turned_map(k, map);
+    const Positions candidate = rows_in_order(sp, map);
     const double j = judge(global_fit(candidate, reference.positions, align));
     if (j > best + 0.05) {
       best = j;
-      chosen = std::move(candidate);
+      chosen = candidate;
     }
   }
   if (chosen.rows() > 0) ordered = std::move(chosen);
@@ -283,7 +308,8 @@ void judge_turns(const Cage& reference, const Positions& sp, const Similarity& p
 }  // namespace
 
 Correspondence correspond(const Cage& reference, const Topology& st, const Positions& sp,
-                          Align align, bool allow_synchronisation, const CageJudge& judge) {
+                          Align align, bool allow_synchronisation, const CageJudge& judge,
+                          bool synchronise_coarse) {
   Correspondence c;
   const Topology& rt = reference.topology;
   Positions ordered;
@@ -351,6 +377,10 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
       add_symmetric_alternatives(reference, ordered, align, c);
     } else {
       c.reason = lod.reason;
+      if (!synchronise_coarse) {
+        c.needs_synchronisation = true;
+        return c;
+      }
     }
   }
   if (c.method.empty()) {

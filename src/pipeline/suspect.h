@@ -60,9 +60,13 @@ using CageJudge = std::function<double(const Positions&)>;
 /// suspect equally well (SyncOptions::judge), and, for a cage of several equal components,
 /// between its whole-cage symmetries (a registration cannot tell them apart); without a judge
 /// those become alternatives.
+/// `synchronise_coarse` false: a suspect coarser than the cage that resampling refused is not
+/// synchronised either (a scene's many meshes: synchronising a coarse mesh that is not the
+/// cage's level of detail costs seconds and finds nothing).
 Correspondence correspond(const Cage& reference, const Topology& suspect_topology,
                           const Positions& suspect_positions, Align align,
-                          bool allow_synchronisation = true, const CageJudge& judge = {});
+                          bool allow_synchronisation = true, const CageJudge& judge = {},
+                          bool synchronise_coarse = true);
 
 /// A correspondence found against one reference, moved onto another reference cage of the same
 /// topology (variants of one base mesh): the suspect's cage in vertex order is the same, only

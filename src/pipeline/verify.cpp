@@ -109,14 +109,15 @@ CageJudge mark_judge(const Plan& plan, const CageAnalysis& analysis, const Bytes
 
 CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
                         const Topology& st, const Positions& sp, const Bytes& key, Align align,
-                        double threshold, bool allow_synchronisation) {
+                        double threshold, bool allow_synchronisation, bool synchronise_coarse) {
   CageVerdict v;
   v.cage_index = rec.index;
   v.cage_name = rec.label.empty() ? rec.original.name : rec.label;
   v.expected = rec.message;
   v.extraction.bits_total = rec.plan.bits;
   Correspondence c =
-      correspond(rec.original, st, sp, align, allow_synchronisation, mark_judge(rec.plan, analysis, key));
+      correspond(rec.original, st, sp, align, allow_synchronisation, mark_judge(rec.plan, analysis, key),
+                 synchronise_coarse);
   if (!c.found) {
     v.correspondence = "none";
     v.reason = c.reason;

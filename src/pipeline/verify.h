@@ -22,11 +22,16 @@ struct SceneBudget {
   /// Synchronisations (or resamplings) per recorded cage, nearest signature first: a copy that
   /// needs one is nearly always the nearest candidate; each costs up to seconds.
   std::size_t max_synchronisations = 3;
-  /// Candidates are synchronised only when their signature lies within this many half-widths
-  /// (SignatureTolerance: cage for the cage level, subdivided for its refinements) of a level of
-  /// the cage: the registry's gate (1) leaves a factor 2 over the measured spread; twice that
-  /// takes simplified copies (LODs to 25 %), which move the signature further.
-  double sync_signature_distance = 2.0;
+  /// Candidates denser than the cage are synchronised only when their signature lies within
+  /// this many half-widths (SignatureTolerance: cage for the cage level, subdivided for its
+  /// refinements) of a level of the cage: the registry's gate, which leaves a factor 2 over the
+  /// spread measured for tessellations (test_registry). Wider lets unrelated meshes of a
+  /// 100-mesh scene through, at seconds each.
+  double sync_signature_distance = 1.0;
+  /// Candidates coarser than the cage (levels of detail) are resampled (lod/resample.h, tens of
+  /// milliseconds) within this many half-widths: simplification to 25 % moves a signature
+  /// further than tessellation does.
+  double resample_signature_distance = 2.0;
   /// A suspect of one mesh whose signature matches no level is still synchronised (nearest
   /// first, within the budget): one synchronisation is the whole cost there, and a heavily
   /// smoothed or remeshed copy may sit outside the gate. Scenes of several meshes are gated.
@@ -115,7 +120,8 @@ CageJudge mark_judge(const Plan& plan, const CageAnalysis& analysis, const Bytes
 /// relabelled, nor a Draco/welded copy) gives correspondence "none" at once.
 CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
                         const Topology& suspect_topology, const Positions& suspect_positions,
-                        const Bytes& key, Align align, double threshold, bool allow_synchronisation = true);
+                        const Bytes& key, Align align, double threshold, bool allow_synchronisation = true,
+                        bool synchronise_coarse = true);
 
 /// Verifies one recorded cage against the meshes of a suspect asset and returns the best
 /// verdict by `better` (CageVerdict::suspect_mesh says which mesh), stopping as soon as `enough`
