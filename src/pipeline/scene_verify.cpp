@@ -61,13 +61,13 @@ struct SyncCandidate {
 /// The running search of one recorded cage: the best verdict so far and the union bound.
 class Search {
  public:
-  Search(const CageRecord& rec, const CageAnalysis& analysis, const Bytes& key, double threshold)
+  Search(const CageRecord& rec, const AnalysisSource& analysis, const Bytes& key, double threshold)
       : rec_(rec), analysis_(analysis), key_(key), threshold_(threshold) {}
 
   /// Verifies one candidate; true when the search is over (detected, or the cage's copy found).
   bool consider(const Topology& t, const Positions& p, Align align, bool sync, std::size_t mesh,
                 const Assembly* assembly, const SceneBudget& budget, bool sync_coarse = true) {
-    CageVerdict v = verify_cage(rec_, analysis_, t, p, key_, align, threshold_, sync, sync_coarse);
+    CageVerdict v = verify_cage(rec_, analysis_(), t, p, key_, align, threshold_, sync, sync_coarse);
     v.suspect_mesh = mesh;
     if (assembly) v.scene = assembly_json(*assembly);
     if (v.correspondence != "none") {
@@ -126,7 +126,7 @@ class Search {
   }
 
   const CageRecord& rec_;
-  const CageAnalysis& analysis_;
+  const AnalysisSource& analysis_;
   const Bytes& key_;
   double threshold_;
   CageVerdict best_;
@@ -173,7 +173,7 @@ double level_distance(const SurfaceSignature& s, const std::vector<LevelSignatur
 
 }  // namespace
 
-CageVerdict verify_in_scene(const CageRecord& rec, const CageAnalysis& analysis, const SuspectScene& scene,
+CageVerdict verify_in_scene(const CageRecord& rec, const AnalysisSource& analysis, const SuspectScene& scene,
                             const Bytes& key, Align align, double threshold, const SceneBudget& b,
                             const Deadline& deadline) {
   Search s(rec, analysis, key, threshold);
@@ -244,8 +244,9 @@ CageVerdict verify_in_scene(const CageRecord& rec, const CageAnalysis& analysis,
     // resampling would have taken it.
     if (s.consider(t, p, whole ? align : moved, true, c.mesh, c.assembly, b, scene.meshes().size() == 1)) break;
   }
+  const bool tried = s.have();
   CageVerdict v = s.take();
-  if (cands.empty() && v.correspondence == "none")
+  if (tried && cands.empty() && v.correspondence == "none")
     v.reason = (v.reason.empty() ? std::string() : v.reason + "; ") +
                "no mesh or piece of the suspect matches this cage's shape signature (not synchronised)";
   return v;

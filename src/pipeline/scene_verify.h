@@ -18,6 +18,7 @@
 /// number of candidates extracted so far (a union bound over what was tried).
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <vector>
@@ -62,7 +63,11 @@ class Deadline {
   std::chrono::steady_clock::time_point end_;
 };
 
-CageVerdict verify_in_scene(const CageRecord& rec, const CageAnalysis& analysis, const SuspectScene& scene,
+/// The recorded cage's spectral analysis, computed on first use: a cage no candidate reaches
+/// extraction for is rejected without its basis (most of an unrelated scene's cost otherwise).
+using AnalysisSource = std::function<const CageAnalysis&()>;
+
+CageVerdict verify_in_scene(const CageRecord& rec, const AnalysisSource& analysis, const SuspectScene& scene,
                             const Bytes& key, Align align, double threshold, const SceneBudget& budget,
                             const Deadline& deadline);
 

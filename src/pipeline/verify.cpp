@@ -12,6 +12,7 @@
 #include "pipeline/scene_verify.h"
 
 #include <exception>
+#include <optional>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -221,13 +222,19 @@ VerifyReport verify_file(const VerifyOptions& o) {
   arena.execute([&] {
     tbb::parallel_for(std::size_t{0}, rec.cages.size(), std::size_t{1}, [&](std::size_t i) {
       try {
-        auto t1 = Clock::now();
+        const auto t1 = Clock::now();
         CageRecord& cr = rec.cages[i];
-        CageAnalysis a = checked_analysis(cr, o.spectral);
-        spectral_ms[i] = ms_since(t1);
-        t1 = Clock::now();
-        verdicts[i] = verify_in_scene(cr, a, scene, o.key, o.align, o.threshold, o.budget, deadline);
-        extract_ms[i] = ms_since(t1);
+        std::optional<CageAnalysis> a;
+        const AnalysisSource analysis = [&]() -> const CageAnalysis& {
+          if (!a) {
+            const auto t2 = Clock::now();
+            a = checked_analysis(cr, o.spectral);
+            spectral_ms[i] = ms_since(t2);
+          }
+          return *a;
+        };
+        verdicts[i] = verify_in_scene(cr, analysis, scene, o.key, o.align, o.threshold, o.budget, deadline);
+        extract_ms[i] = ms_since(t1) - spectral_ms[i];
       } catch (...) {
         errors[i] = std::current_exception();
       }

@@ -127,6 +127,7 @@ namespace {
 
 /// An assembly in progress from one anchor match: the scale it sets and the pieces chosen.
 struct Placing {
+  Placing(const ReferenceParts& r, const SceneParts& s, const AssembleOptions& opt) : ref(r), scene(s), o(opt) {}
   const ReferenceParts& ref;
   const SceneParts& scene;
   const AssembleOptions& o;
@@ -241,7 +242,7 @@ std::vector<Assembly> assemble(const ReferenceParts& ref, const SceneParts& scen
     const Match& am = anchors[ai];
     const ScenePart& as = scene.parts()[am.part];
     if (!(am.level_area > 0) || !(as.shape.area > 0)) continue;
-    Placing pl{ref, scene, o};
+    Placing pl(ref, scene, o);
     // The scale: from the pieces' RMS radii for a copy at the cage's resolution (noise
     // inflates areas), from the areas for a tessellation (whose radius is its level's).
     const double radius_ratio = as.shape.rms_radius / ref.parts[ref.anchor].shape.rms_radius;
