@@ -1,9 +1,10 @@
 # One folder = one concern = one static library; dependencies point one way:
 # json (std + nlohmann only: bounded scans of untrusted JSON) <- record, formats
 # core <- mesh <- spectral/subdiv/metrics/registration/attacks <- watermark <- record <- pipeline
-# record + subdiv <- registry; pipeline + registry <- bulk; pipeline <- api (the public library)
-set(CAGEMARK_LIBRARIES core json ecc mesh spectral subdiv metrics registration attacks watermark record sync
-    pipeline robustness registry bulk)
+# record + subdiv <- registry <- scene; registration + metrics <- lod; scene + lod <- pipeline;
+# pipeline + registry <- bulk; pipeline <- api (the public library)
+set(CAGEMARK_LIBRARIES core json ecc mesh spectral subdiv metrics registration attacks watermark record
+    sync lod registry scene pipeline robustness bulk)
 foreach(dir ${CAGEMARK_LIBRARIES})
   add_subdirectory(${dir})
   add_library(cagemark::${dir} ALIAS cagemark_${dir})

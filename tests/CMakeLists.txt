@@ -116,6 +116,8 @@ add_test(NAME cli_docs COMMAND ${PROJECT_SOURCE_DIR}/scripts/cli_docs.sh --check
 set_tests_properties(cli_docs PROPERTIES LABELS quick)
 cagemark_test(test_sync COST 60 LABEL full cagemark_sync cagemark_pipeline cagemark_attacks)
 cagemark_test(test_vertex_subset cagemark_sync)
+cagemark_test(test_scene COST 20 LABEL full cagemark_pipeline cagemark_scene cagemark_attacks)
+cagemark_test(test_lod COST 20 LABEL full cagemark_pipeline cagemark_lod cagemark_attacks)
 # Independent subdividers (OpenMesh, tests/independent_subdiv.py) then `cagemark verify`.
 cagemark_test(test_sync_independent COST 100 LABEL full cagemark_cli cagemark_attacks cagemark_formats OpenMeshCore OpenMeshTools)
 

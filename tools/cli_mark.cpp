@@ -8,6 +8,7 @@
 #include "commands.h"
 #include "core/error.h"
 #include "key.h"
+#include "scene_cli.h"
 #include "spectral/basis.h"
 
 namespace cagemark::cli {
@@ -159,10 +160,11 @@ void add_verify_flags(CLI::App* v, VerifyFlags& f) {
   g->add_option("--files-from", b.files_from, "Also verify the paths listed in FILE (one per line; - = stdin)");
   g->add_flag("--jsonl", b.jsonl, "One JSON line per suspect (schema cagemark-verify-line v1)");
   g->add_option("--report", b.report, "Also write an HTML report with distance heat maps (side files in REPORT_files/)");
-  g->add_option("--jobs,-j", b.jobs, "Worker threads (0 = all cores)")->default_val(0);
+  g->add_option("--jobs,-j", b.jobs, "Worker threads (0 = all cores): suspects of a bulk run, or the recorded cages of one suspect")->default_val(0);
   g->add_option("--shard", b.shard, "Verify only shard I of N (I/N, 0-based; by a hash of each suspect's path)");
   g->add_option("--max-candidates", b.max_candidates, "Registry: candidate assets tried per suspect mesh")->default_val(8)->check(CLI::Range(1, 100000));
   g->add_flag("--exhaustive", b.exhaustive, "Registry: try every record of the key, not only the signature index's candidates");
+  add_scene_budget_options(*v, o.budget);
 }
 
 int run_verify(VerifyFlags& f, std::ostream& out, std::ostream& err) {
@@ -174,6 +176,7 @@ int run_verify(VerifyFlags& f, std::ostream& out, std::ostream& err) {
   if (o.record.empty()) throw UsageError("verify needs --record PATH (or --registry REG)");
   if (f.bulk.paths.empty()) throw UsageError("verify needs a suspect file or folder");
   o.suspect = f.bulk.paths.at(0);
+  o.jobs = f.bulk.jobs;
   return cmd_verify(o, f.json, out, err);
 }
 

@@ -1,9 +1,14 @@
 #include "pipeline/suspect.h"
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <limits>
 #include <cmath>
 
 #include "core/error.h"
+#include "mesh/mesh.h"
+#include "lod/resample.h"
 #include "registration/correspondence.h"
 #include "registration/icp.h"
 #include "registration/point_index.h"
@@ -132,6 +137,11 @@ bool nearest_vertex_order(const Cage& reference, const Topology& st, const Posit
   return false;
 }
 
+nlohmann::json resample_json(const ResampleResult& r) {
+  return {{"mode", "resampled"}, {"survivors", r.survivors}, {"projected", r.projected}, {"rms", r.rms}, {"surface_rms", r.surface_rms},
+          {"registration", {{"scale", r.pose.s}, {"rotation_deg", rotation_angle(r.pose.R) * 180.0 / 3.14159265358979323846}}}};
+}
+
 /// Row i of the result is row map[i] of `p` (a vertex map onto the reference's order).
 Positions rows_in_order(const Positions& p, const std::vector<std::uint32_t>& map) {
   Positions out(static_cast<Eigen::Index>(map.size()), 3);
@@ -202,10 +212,104 @@ void judge_component_symmetries(const Cage& reference, Positions& ordered, Align
   if (chosen.rows() > 0) ordered = std::move(chosen);
 }
 
+/// The axis of a cage whose vertex moments are those of a body of revolution (two principal
+/// moments within 3 %), through its centroid; false otherwise.
+bool revolution_axis(const Positions& p, Eigen::Vector3d& centre, Eigen::Vector3d& axis) {
+  centre = p.colwise().mean().transpose();
+  const Eigen::MatrixXd x = p.rowwise() - centre.transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(x.transpose() * x);
+  const Eigen::Vector3d l = es.eigenvalues();  // ascending
+  if (!(l(2) > 0)) return false;
+  if (l(2) - l(1) < 0.03 * l(2)) {
+    axis = es.eigenvectors().col(0);
+    return true;
+  }
+  if (l(1) - l(0) < 0.03 * l(1)) {
+    axis = es.eigenvectors().col(2);
+    return true;
+  }
+  return false;
+}
+
+/// A relabelled, moved copy of a cage of revolution (a pair of wheels on one axle): ICP stops at
+/// any turn about the axis, every turn by a symmetry fits the vertices exactly, and the mark
+/// alone tells them apart. When the judge is unsure of every map found (< 0.85), the registered
+/// suspect is turned about the axis over the full circle, in steps of at most 5 degrees and a
+/// quarter of the shortest vertex spacing at the rim, as it is and end for end (a half-turn
+/// about a perpendicular axis); each turn's nearest-vertex map is judged
+/// (blind: no false-alarm correction) and the clearest replaces `ordered` when it beats it by 0.05.
+void judge_turns(const Cage& reference, const Positions& sp, const Similarity& pose, Align align,
+                 const CageJudge& judge, Correspondence& c, Positions& ordered) {
+  constexpr double kPi = 3.14159265358979323846;
+  double best = judge(global_fit(ordered, reference.positions, align));
+  for (const Positions& alt : c.alternatives) best = std::max(best, judge(alt));
+  if (best >= 0.85) return;
+  Eigen::Vector3d centre, axis;
+  if (!revolution_axis(reference.positions, centre, axis)) return;
+  double rim = 0, spacing = std::numeric_limits<double>::infinity();
+  for (Eigen::Index v = 0; v < reference.positions.rows(); ++v) {
+    const Eigen::Vector3d d = reference.positions.row(v).transpose() - centre;
+    rim = std::max(rim, (d - d.dot(axis) * axis).norm());
+  }
+  for (const auto& [a, b] : unique_edges(reference.topology))
+    spacing = std::min(spacing, (reference.positions.row(a) - reference.positions.row(b)).norm());
+  if (!(rim > 0) || !(spacing > 0)) return;
+  const double step = std::min(5.0 * kPi / 180.0, 0.25 * spacing / rim);
+  // At most ~1M nearest-vertex queries in all (a dense cage then steps coarser than a quarter
+  // of its spacing: a turn that misses the exact one maps some vertices wrong and is judged low).
+  const int cap = std::max(72, static_cast<int>(500000 / std::max<Eigen::Index>(1, reference.positions.rows())));
+  const int turns = std::min({1440, cap, static_cast<int>(std::ceil(2 * kPi / step))});
+  // A half-turn about a perpendicular axis too: it swaps the ends (the two wheels), which no
+  // turn about the axis does.
+  const Eigen::Vector3d side_axis =
+      axis.cross(std::abs(axis.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY()).normalized();
+  const Eigen::Matrix3d flip = Eigen::AngleAxisd(kPi, side_axis).toRotationMatrix();
+  // The reference is turned the other way instead of the suspect: one index of the suspect.
+  const PointIndex index(pose.apply(sp));
+  auto turned_map = [&](int k, std::vector<std::uint32_t>& map) {
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(2 * kPi * (k % turns) / turns, axis).toRotationMatrix() *
+                              (k >= turns ? flip : Eigen::Matrix3d::Identity());
+    double sum = 0;
+    map.resize(static_cast<std::size_t>(reference.positions.rows()));
+    for (Eigen::Index r = 0; r < reference.positions.rows(); ++r) {
+      const Eigen::Vector3d q = R.transpose() * (reference.positions.row(r).transpose() - centre) + centre;
+      const PointIndex::Neighbour n = index.nearest(q);
+      map[static_cast<std::size_t>(r)] = n.index;
+      sum += n.squared_distance;
+    }
+    return sum;
+  };
+  // Every turn's residual first (queries only); the mark is judged at the turns that fit the
+  // vertices about as well as the best one does, local minima of the residual.
+  std::vector<double> residual(static_cast<std::size_t>(2 * turns));
+  std::vector<std::uint32_t> map;
+  for (int k = 0; k < 2 * turns; ++k) residual[static_cast<std::size_t>(k)] = turned_map(k, map);
+  const double least = *std::min_element(residual.begin(), residual.end());
+  Positions chosen;
+  int judged = 0;
+  for (int k = 1; k < 2 * turns && judged < 64; ++k) {
+    const int base = k >= turns ? turns : 0, i = k - base;
+    const double here = residual[static_cast<std::size_t>(k)];
+    const double before = residual[static_cast<std::size_t>(base + (i + turns - 1) % turns)];
+    const double after = residual[static_cast<std::size_t>(base + (i + 1) % turns)];
+    if (here > 2 * least + 1e-18 || here > before || here > after) continue;
+    ++judged;
+    turned_map(k, map);
+    const Positions candidate = rows_in_order(sp, map);
+    const double j = judge(global_fit(candidate, reference.positions, align));
+    if (j > best + 0.05) {
+      best = j;
+      chosen = candidate;
+    }
+  }
+  if (chosen.rows() > 0) ordered = std::move(chosen);
+}
+
 }  // namespace
 
 Correspondence correspond(const Cage& reference, const Topology& st, const Positions& sp,
-                          Align align, bool allow_synchronisation, const CageJudge& judge) {
+                          Align align, bool allow_synchronisation, const CageJudge& judge,
+                          bool synchronise_coarse) {
   Correspondence c;
   const Topology& rt = reference.topology;
   Positions ordered;
@@ -235,6 +339,7 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
     std::string unused;
     if (!maps.empty() && nearest_vertex_order(reference, st, sp, near, unused, &icp.transform))
       c.alternatives.push_back(global_fit(near, reference.positions, align));
+    if (!c.method.empty() && judge) judge_turns(reference, sp, icp.transform, align, judge, c, ordered);
   } else if (nearest_vertex_order(reference, st, sp, ordered, c.reason)) {
     c.method = "nearest";  // Draco / welded copy: order and count changed (see above)
     if (align == Align::None) align = Align::Similarity;
@@ -242,10 +347,41 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
     // mirror-symmetric helmet: 17/32 bits in the nearest order, 32/32 in its mirror map).
     add_symmetric_alternatives(reference, ordered, align, c);
   }
+  // A coarser copy (a level of detail) in the nearest-vertex range: each collapsed-away vertex
+  // read its neighbour's position there; the resampling projects it instead. The judge (blind)
+  // keeps the clearer of the two.
+  if (c.method == "nearest" && judge && st.num_vertices < rt.num_vertices) {
+    const ResampleResult lod = resample_coarse(reference, st, sp);
+    if (lod.ok && judge(global_fit(lod.cage, reference.positions, align)) >
+                      judge(global_fit(ordered, reference.positions, align))) {
+      ordered = lod.cage;
+      c.method = "resampled";
+      c.alternatives.clear();
+      c.resampling = resample_json(lod);
+    }
+  }
   if (c.method.empty() && !allow_synchronisation) {
     c.needs_synchronisation = true;
     if (c.reason.empty()) c.reason = "no vertex map onto the reference; synchronisation not tried";
     return c;
+  }
+  if (c.method.empty() && st.num_vertices < rt.num_vertices) {
+    // Coarser than the cage (a level of detail): resampled onto the cage (lod/resample.h).
+    const ResampleResult lod = resample_coarse(reference, st, sp);
+    if (lod.ok) {
+      ordered = lod.cage;
+      c.method = "resampled";
+      c.reason.clear();
+      c.resampling = resample_json(lod);
+      if (align == Align::None) align = Align::Similarity;
+      add_symmetric_alternatives(reference, ordered, align, c);
+    } else {
+      c.reason = lod.reason;
+      if (!synchronise_coarse) {
+        c.needs_synchronisation = true;
+        return c;
+      }
+    }
   }
   if (c.method.empty()) {
     // Subdivided, tessellated, simplified, remeshed...: fit the reference cage to the surface.

@@ -22,7 +22,8 @@ Align parse_align(const std::string& s);
 
 struct Correspondence {
   bool found = false;
-  std::string method;    ///< "identity", "registration" (relabelled/moved), "synchronisation"
+  std::string method;    ///< "identity", "registration" (relabelled/moved), "nearest" (Draco,
+                         ///< welded), "resampled" (coarser, lod/resample.h), "synchronisation"
                          ///< (a subdivided/tessellated suspect, sync/synchronise.h), "" if none
   std::string reason;    ///< why not found
   Positions positions;   ///< #V(reference) × 3: suspect vertex matched to each reference vertex,
@@ -38,6 +39,9 @@ struct Correspondence {
   /// Synchronisation only: SyncResult::to_json() (detected level, mode, iterations, every
   /// iteration's residual, level scores, registration, timings). Empty otherwise.
   nlohmann::json details;
+  /// Method "resampled" (a suspect coarser than the cage, lod/resample.h): survivors, projected,
+  /// rms, registration {scale, rotation_deg}. Empty otherwise.
+  nlohmann::json resampling;
   /// Only with allow_synchronisation off: no vertex map exists, synchronisation was skipped.
   bool needs_synchronisation = false;
 };
@@ -56,9 +60,13 @@ using CageJudge = std::function<double(const Positions&)>;
 /// suspect equally well (SyncOptions::judge), and, for a cage of several equal components,
 /// between its whole-cage symmetries (a registration cannot tell them apart); without a judge
 /// those become alternatives.
+/// `synchronise_coarse` false: a suspect coarser than the cage that resampling refused is not
+/// synchronised either (a scene's many meshes: synchronising a coarse mesh that is not the
+/// cage's level of detail costs seconds and finds nothing).
 Correspondence correspond(const Cage& reference, const Topology& suspect_topology,
                           const Positions& suspect_positions, Align align,
-                          bool allow_synchronisation = true, const CageJudge& judge = {});
+                          bool allow_synchronisation = true, const CageJudge& judge = {},
+                          bool synchronise_coarse = true);
 
 /// A correspondence found against one reference, moved onto another reference cage of the same
 /// topology (variants of one base mesh): the suspect's cage in vertex order is the same, only
