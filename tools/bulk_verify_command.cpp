@@ -43,6 +43,10 @@ void table_row(std::ostream& out, const SuspectResult& r) {
       << cell(id.detected ? id.asset : "-", 28) << cell(id.detected && !id.recipient.empty() ? id.recipient : "-", 14)
       << cell(id.detected ? bits_to_hex(id.verdict.extraction.decoded) : "-", 16) << r.suspect << "\n";
   if (r.failed) out << "    " << exit_code_name(r.error_code) << " error: " << r.error << "\n";
+  for (const Colluder& c : id.collusion.named)
+    out << "    colluder: " << (c.recipient.empty() ? "record " + std::to_string(c.record_id) : c.recipient) << " ("
+        << (c.asset.empty() ? "" : c.asset + ", ") << "message " << c.message_hex << ", false-alarm probability "
+        << sci(c.false_alarm_probability) << ")\n";
 }
 
 std::string utc_now() {

@@ -109,6 +109,8 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   embed->add_flag("--no-spread", e_no_spread, "Do not repeat the code word over the cage's spare coefficients");
   embed->add_option("--max-coefficients", eo.watermark.max_coefficients, "Cap on coefficients per axis when spreading (0 = every coefficient of a dense basis; 2 code words up to 2000 vertices, 1 above)")->default_val(0);
   embed->add_flag("--no-scramble", e_no_scramble, "Do not XOR the message with a keyed mask before coding");
+  std::string e_layout;
+  embed->add_option("--layout", e_layout, "Where the mark goes: spectral (coefficients 1..m, the paper's; the default), auto (symmetry-invariant carriers on a cage with a symmetry group, so averaging the cage over its group cannot remove the mark; else spectral), invariant (as auto, but fails when the group leaves too few carriers)")->check(CLI::IsMember({"auto", "spectral", "invariant"}));
   embed->add_flag("--no-distortion", e_no_distortion, "Skip the limit-surface distortion measurement");
   embed->add_option("--distortion-level", eo.distortion_level, "Subdivision level for the distortion measure (-1 = 3 up to 3k vertices, else 1)")->default_val(-1)->check(CLI::Range(-1, 5));
   embed->add_flag("--no-self-check", e_no_self_check, "Do not re-read and verify the output before writing it");
@@ -168,6 +170,9 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   auto* o_simplify_to = attack->add_option("--simplify-to", "Quadric simplification (OpenMesh) to V vertices")->check(CLI::Range(4, 1 << 30));
   auto* o_smooth = attack->add_option("--smooth", "N iterations of uniform Laplacian smoothing, lambda = 0.5 (borders along themselves)")->check(CLI::Range(0, 10000));
   auto* o_remesh = attack->add_flag("--remesh", "Isotropic remeshing (split/collapse/flip/relax, 5 rounds, projected back) at the mean edge length");
+  auto* o_symmetrise = attack->add_flag("--symmetrise", "Average the cage over its symmetry group (rotations, reflections about its centroid); after --noise-sym E the noise lands in the group-invariant band");
+  double a_sym_tol = 0.02;
+  attack->add_option("--symmetry-tolerance", a_sym_tol, "--symmetrise: per-vertex tolerance of a symmetry, fraction of the bbox side (the mark itself breaks symmetry by about 1-2 %)")->default_val(0.02)->check(CLI::Range(0.0, 0.5));
   attack->add_option("--seed", aa.seed, "Seed of the deterministic attack RNG")->default_val(1);
   attack->add_flag("--json", aa.json, "Print a JSON summary");
 
@@ -285,6 +290,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
       eo.watermark.modulation = parse_modulation(e_modulation);
       eo.watermark.code = parse_code(e_code);
       if (e_paper) eo.watermark.set_paper();
+      if (!e_layout.empty()) eo.watermark.layout = parse_layout_choice(e_layout);
       if (e_no_spread) eo.watermark.spread = false;
       if (e_no_scramble) eo.watermark.scramble = false;
       if (!e_scheme.empty()) eo.scheme = parse_scheme(e_scheme);
@@ -325,6 +331,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
         else if (opt == o_simplify_to) aa.steps.push_back({AttackStep::SimplifyTo, 0});
         else if (opt == o_smooth) aa.steps.push_back({AttackStep::Smooth, 0});
         else if (opt == o_remesh) aa.steps.push_back({AttackStep::Remesh, 0});
+        else if (opt == o_symmetrise) aa.steps.push_back({AttackStep::Symmetrise, a_sym_tol});
         else continue;
       }
       // Values: each option may be given once; take its value.

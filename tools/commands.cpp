@@ -19,6 +19,8 @@
 #include "metrics/distortion.h"
 #include "robustness/draco_sweep.h"
 #include "spectral/basis.h"
+#include "symmetry/group.h"
+#include "watermark/mark.h"
 #include "watermark/plan.h"
 
 namespace cagemark {
@@ -111,7 +113,7 @@ int cmd_attack(const AttackArgs& a, std::ostream& out, std::ostream&) {
   if (a.steps.empty())
     throw UsageError("attack needs at least one of --noise, --noise-sym, --scale, --quantize, "
                      "--similarity, --reorder, --draco, --subdivide, --triangulate, --simplify, "
-                     "--simplify-to, --smooth, --remesh");
+                     "--simplify-to, --smooth, --remesh, --symmetrise");
   if (same_file(a.input, a.output))
     throw UsageError("output '" + a.output + "' is the input file; cagemark never overwrites its input");
   (void)asset_format_from_path(a.output, "");  // refuse an unknown output extension before any work
@@ -163,6 +165,12 @@ int cmd_attack(const AttackArgs& a, std::ostream& out, std::ostream&) {
         case AttackStep::SimplifyTo: take(i, simplify_mesh(current(i), static_cast<std::size_t>(s.value))); break;
         case AttackStep::Smooth: take(i, smooth_mesh(current(i), static_cast<int>(s.value))); break;
         case AttackStep::Remesh: take(i, remesh_mesh(current(i))); break;
+        case AttackStep::Symmetrise: {
+          SymmetryGroup g;
+          p = symmetrise_positions(topo[i], p, s.value, &g);
+          if (i == 0) applied.push_back({{"symmetrise", {{"tolerance", s.value}, {"group", group_json(g)}}}});
+          break;
+        }
         case AttackStep::Noise: p = noise_paper(p, s.value, rng); break;
         case AttackStep::NoiseSym: p = noise_symmetric(p, s.value, rng); break;
         case AttackStep::Scale: p = scale_axes(p, s.value, rng); break;
@@ -195,6 +203,7 @@ int cmd_attack(const AttackArgs& a, std::ostream& out, std::ostream&) {
       case AttackStep::Scale: applied.push_back({{"scale", s.value}}); break;
       case AttackStep::Quantize: applied.push_back({{"quantize", static_cast<int>(s.value)}}); break;
       case AttackStep::Similarity: break;
+      case AttackStep::Symmetrise: break;
       case AttackStep::Reorder: applied.push_back({{"reorder", true}}); break;
       case AttackStep::Draco: applied.push_back({{"draco", static_cast<int>(s.value)}}); break;
       case AttackStep::Subdivide: applied.push_back({{"subdivide", static_cast<int>(s.value)}}); break;
@@ -316,7 +325,27 @@ int cmd_inspect(const std::string& path, bool json, std::ostream& out, std::ostr
                       {"max_bits_rate_1_3", max_bits(3)},
                       {"vertices_needed_32_bits_rate_1_2", coefficients_needed(32, 2, 3) + null_dim},
                       {"vertices_needed_32_bits_rate_1_3", coefficients_needed(32, 3, 3) + null_dim}};
+    // The symmetry group at the default strength's tolerance, and what the default layout does.
+    const SymmetryGroup group = find_symmetry_group(
+        c.topology, c.positions, {WatermarkOptions{}.symmetry_tolerance * kDefaultAlpha, 256, true});
+    nlohmann::json sj = group_json(group);
+    try {
+      Cage rc = c;
+      resolve_default_scheme(rc);
+      WatermarkOptions wo;
+      wo.layout = LayoutChoice::Auto;
+      const Prepared p = prepare_cage(rc, wo);
+      sj["layout"] = layout_name(p.plan.layout);
+      sj["carriers"] = p.plan.carriers;
+      sj["note"] = p.plan.layout_note;
+    } catch (const CapacityError& e) {
+      sj["note"] = e.what();
+    }
+    cj["symmetry"] = sj;
     j["cages"].push_back(cj);
+    text << "  symmetry: " << summarise(group).text;
+    if (sj.contains("layout")) text << "; a 32-bit mark with --layout auto: " << sj["note"].get<std::string>();
+    text << "\n";
     text << "  cage " << m.label << ": " << describe(c.topology) << ", " << null_dim
          << " component(s)\n"
          << "  scheme " << scheme_name(c.tags.scheme) << (c.tags.scheme_given ? "" : " (not given by the file)")

@@ -19,7 +19,8 @@ struct AttackStep {
   enum Kind {
     Noise, NoiseSym, Scale, Quantize, Similarity, Reorder, Draco,
     // Connectivity attacks (attacks/tessellate.h): value = levels, fraction, vertices, iterations.
-    Subdivide, Triangulate, Simplify, SimplifyTo, Smooth, Remesh
+    Subdivide, Triangulate, Simplify, SimplifyTo, Smooth, Remesh,
+    Symmetrise  ///< value = per-vertex tolerance (fraction of the bbox side)
   } kind;
   double value = 0;
 };

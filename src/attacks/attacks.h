@@ -13,6 +13,7 @@
 #include "core/prf.h"
 #include "mesh/cage.h"
 #include "registration/transform.h"
+#include "symmetry/group.h"
 
 namespace cagemark {
 
@@ -40,6 +41,14 @@ Positions quantize(const Positions& p, int bits);
 /// 3 uniforms), scale log-uniform in [0.5, 2] (1 uniform; shrinking and growing equally likely),
 /// translation uniform in [−1, 1]³·size (3 uniforms), drawn in that order. size >= 0.
 Similarity random_similarity(DetRng& rng, double size = 1.0);
+
+/// Symmetrisation, the removal attack on marks of symmetric cages: the positions replaced by
+/// their average over the approximate symmetry group found on them with per-vertex tolerance
+/// `tolerance` (fraction of the bounding box's largest side): find_symmetry_group's or, when
+/// larger, revolution_group's (symmetry/group.h). Deterministic; the identity for a cage without
+/// symmetry. `group` (optional) receives the group used.
+Positions symmetrise_positions(const Topology& t, const Positions& p, double tolerance,
+                               SymmetryGroup* group = nullptr);
 
 /// A relabelled copy of a mesh: same geometry and connectivity, new vertex and face numbering.
 struct Reordered {

@@ -58,6 +58,7 @@ nlohmann::json SuspectResult::to_json(double threshold) const {
   j["schema_version"] = kVerifyLineSchemaVersion;
   j["suspect"] = suspect;
   j["detected"] = !failed && id.detected;
+  if (id.collusion.tested) j["collusion"] = id.collusion.to_json();
   if (failed) {
     j["asset"] = nullptr;
     j["message"] = nullptr;

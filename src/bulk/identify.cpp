@@ -202,6 +202,8 @@ void Identifier::try_group(const Group& g, const ReferenceCage& ref, std::shared
   // bits with every member's message.
   std::vector<Extraction> decoded;
   for (const Positions* m : maps) decoded.push_back(extract(rc.plan, *analysis, *m, options_.key, rc.message));
+  keep_stronger(best.collusion, test_group_collusion(rc.plan, options_.key, decoded, g.members,
+                                                    static_cast<double>(best.records_searched), options_.threshold));
   const double n_maps = static_cast<double>(maps.size());
   double best_p = 2;
   std::size_t best_member = 0, best_map = 0;
@@ -537,7 +539,8 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
           ? 1.0
           : false_alarm_probability_corrected(best.single_false_alarm_probability,
                                               std::max(best.records_searched, best.records_tried));
-  best.detected = best.false_alarm_probability < options_.threshold;
+  name_colluders(best.collusion, registry_);
+  best.detected = best.false_alarm_probability < options_.threshold || !best.collusion.named.empty();
   best.verdict.detected = best.detected;
   if (best.verdict.correspondence.empty()) return best;
   if (registry_ && best.record_id) {

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "bulk/collusion.h"
 #include "formats/asset.h"
 #include "pipeline/suspect.h"
 #include "pipeline/verify.h"
@@ -91,6 +92,9 @@ struct Identification {
   /// order and frame; empty when no correspondence was found).
   std::shared_ptr<const ReferenceCage> reference;
   Positions fitted;
+  /// Whether the suspect is an average of several recipients' copies (bulk/collusion.h): the
+  /// most significant group's test; named colluders make the suspect detected.
+  CollusionReport collusion;
 };
 
 /// Where references come from: a registry (with its indexes) or a fixed list of records given by

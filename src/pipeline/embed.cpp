@@ -166,6 +166,16 @@ EmbedReport embed_file(const EmbedOptions& o) {
     cj["copies"] = cr.plan.copies();
     cj["T"] = cr.plan.T;
     cj["solver"] = cr.basis_solver;
+    cj["layout"] = layout_name(cr.plan.layout);
+    if (!prepared[i].analysis.group.elements.empty()) {
+      nlohmann::json sj = group_json(prepared[i].analysis.group);
+      if (cr.plan.layout == Layout::Invariant) {
+        sj["carriers"] = cr.plan.carriers;
+        sj["carrier_amplitude"] = cr.plan.carrier_amplitude;
+      }
+      sj["note"] = cr.plan.layout_note;
+      cj["symmetry"] = sj;
+    }
     const double side = bounding_box(cage.positions).largest_side();
     const Positions d = marked[i] - cage.positions;
     cj["cage_displacement"] = {{"rms", std::sqrt(d.rowwise().squaredNorm().mean()) / side},

@@ -161,6 +161,13 @@ json plan_to_json(const Plan& p) {
   j["scramble"] = p.scramble;
   j["weighted_combining"] = p.weighted_combining;
   j["salt"] = p.salt;
+  j["layout"] = layout_name(p.layout);
+  if (p.layout == Layout::Invariant)
+    j["symmetry"] = {{"order", p.symmetry_order},
+                     {"digest", p.symmetry_digest},
+                     {"tolerance", p.symmetry_tolerance},
+                     {"carriers", p.carriers},
+                     {"carrier_amplitude", p.carrier_amplitude}};
   return j;
 }
 
@@ -202,6 +209,21 @@ Plan plan_from_json(const json& j) {
   p.scramble = get<bool>(j, "scramble", w);
   p.weighted_combining = get<bool>(j, "weighted_combining", w);
   p.salt = get<std::string>(j, "salt", w);
+  try {
+    p.layout = parse_layout(j.value("layout", std::string("spectral")));  // absent before layouts existed
+  } catch (const UsageError& e) {
+    throw RecordError(std::string("record: ") + e.what());
+  } catch (const json::exception&) {
+    throw RecordError("record: watermark.layout must be a string");
+  }
+  if (p.layout == Layout::Invariant) {
+    const json sj = get<json>(j, "symmetry", w);
+    p.symmetry_order = get<std::size_t>(sj, "order", w + "symmetry.");
+    p.symmetry_digest = get<std::string>(sj, "digest", w + "symmetry.");
+    p.symmetry_tolerance = get<double>(sj, "tolerance", w + "symmetry.");
+    p.carriers = get<std::size_t>(sj, "carriers", w + "symmetry.");
+    p.carrier_amplitude = get<double>(sj, "carrier_amplitude", w + "symmetry.");
+  }
   if (p.bits < 1 || p.bits > 64) throw RecordError("record: payload size out of range");
   std::size_t expected_length = 0;
   try {
@@ -209,8 +231,13 @@ Plan plan_from_json(const json& j) {
   } catch (const UsageError& e) {
     throw RecordError(std::string("record: ") + e.what());
   }
-  if (p.code_length != expected_length || p.used_coefficients < p.code_length)
+  // The invariant layout's uncoded fallback carries the k message bits themselves.
+  const bool uncoded = p.layout == Layout::Invariant && p.code == CodeKind::Repetition && p.code_length == p.bits;
+  if ((p.code_length != expected_length && !uncoded) || p.used_coefficients < p.code_length)
     throw RecordError("record: code length does not match the code parameters");
+  if (p.layout == Layout::Invariant &&
+      (p.carriers < p.code_length || p.symmetry_order < 2 || !(p.carrier_amplitude >= 0)))
+    throw RecordError("record: the invariant layout's carriers, group order or amplitude are invalid");
   return p;
 }
 

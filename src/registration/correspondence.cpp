@@ -342,16 +342,54 @@ bool is_identity_map(const std::vector<std::uint32_t>& map) {
   return true;
 }
 
-std::vector<std::vector<std::uint32_t>> component_symmetries(const Topology& topology, const Positions& x,
-                                                             double tolerance, std::size_t max_maps) {
+namespace {
+
+/// Whether one candidate pose G carries every vertex near a distinct vertex (within near2 of
+/// the image), in a strided order; fills map and the sum of squared distances.
+bool pose_fits(const Similarity& t, const Positions& x, const PointIndex& index, const std::vector<double>& near2,
+               std::size_t stride, std::vector<std::uint32_t>& map, std::vector<bool>& used, double& sum) {
+  const std::size_t nv = static_cast<std::size_t>(x.rows());
+  std::fill(used.begin(), used.end(), false);
+  sum = 0;
+  for (std::size_t k = 0, i = 0; k < nv; ++k, i = (i + stride) % nv) {
+    const PointIndex::Neighbour nb = index.nearest(t.apply(Eigen::Vector3d(x.row(static_cast<Eigen::Index>(i)))));
+    if (nb.squared_distance > near2[nb.index] || used[nb.index]) return false;
+    used[nb.index] = true;
+    map[i] = nb.index;
+    sum += nb.squared_distance;
+  }
+  return true;
+}
+
+/// Least-squares similarity from -> to, or (mirrored) the one after reflecting `from` in the
+/// plane x = 0: G = S ∘ diag(−1, 1, 1), so det G.R = −1.
+bool fit_pose(const Positions& from, const Positions& to, bool mirrored, Similarity& t) {
+  try {
+    if (!mirrored) {
+      t = fit_similarity(from, to);
+      return true;
+    }
+    Positions flipped = from;
+    flipped.col(0) = -flipped.col(0);
+    t = fit_similarity(flipped, to);
+    t.R.col(0) = -t.R.col(0);
+    return true;
+  } catch (const InputError&) {
+    return false;  // the component's vertices coincide: no pose from it
+  }
+}
+
+}  // namespace
+
+std::vector<CageSymmetry> cage_symmetries(const Topology& topology, const Positions& x, const SymmetrySearch& search) {
   if (static_cast<std::size_t>(x.rows()) != topology.num_vertices)
-    throw InputError("component_symmetries: " + std::to_string(x.rows()) + " positions for " +
+    throw InputError("cage_symmetries: " + std::to_string(x.rows()) + " positions for " +
                      std::to_string(topology.num_vertices) + " vertices");
-  if (max_maps == 0 || topology.num_faces() == 0 || topology.num_faces() > kExhaustiveFaces) return {};
+  if (search.max_maps == 0 || topology.num_faces() == 0 || topology.num_faces() > kExhaustiveFaces) return {};
   const FaceGraph g(topology, "cage");
   if (!g.manifold) return {};
   const auto comps = g.components();
-  if (comps.size() < 2) return {};
+  if (comps.size() < (search.single_component ? 1u : 2u)) return {};
   auto vertices_of = [&](const std::vector<std::uint32_t>& comp) {
     std::vector<std::uint32_t> v;
     for (std::uint32_t f : comp)
@@ -369,7 +407,7 @@ std::vector<std::vector<std::uint32_t>> component_symmetries(const Topology& top
   const std::uint32_t f0 = c0.front();
   const std::uint32_t n = g.size(f0);
   const PointIndex index(x);
-  const double tol2 = tolerance * tolerance;
+  const double tol2 = search.tolerance * search.tolerance;
   const std::size_t nv = topology.num_vertices;
   // A vertex's image must also lie within half the distance to its image's nearest other vertex
   // (a coarser tolerance than the spacing would let any pose that maps the parts' centres onto
@@ -381,11 +419,7 @@ std::vector<std::vector<std::uint32_t>> component_symmetries(const Topology& top
   }
   std::size_t stride = std::max<std::size_t>(1, static_cast<std::size_t>(0.618 * static_cast<double>(nv)));
   while (std::gcd(stride, nv) != 1) ++stride;  // coprime: every vertex visited once
-  struct Found {
-    double rms;
-    std::vector<std::uint32_t> map;
-  };
-  std::vector<Found> found;
+  std::vector<CageSymmetry> found;
   Propagator prop(g, g);
   Positions from(static_cast<Eigen::Index>(v0.size()), 3), to(from.rows(), 3);
   std::vector<std::uint32_t> map(nv), prop_image(v0.size());
@@ -405,46 +439,56 @@ std::vector<std::vector<std::uint32_t>> component_symmetries(const Topology& top
             }
           prop.undo();
           if (!whole || v0.size() < 3) continue;
-          Similarity t;
-          try {
-            t = fit_similarity(from, to);
-          } catch (const InputError&) {
-            continue;  // the component's vertices coincide: no pose from it
+          for (bool mirrored : {false, true}) {
+            if (mirrored && !search.reflections) continue;
+            Similarity t;
+            if (!fit_pose(from, to, mirrored, t)) continue;
+            // The mapped component itself first (a mirror map of it fits no proper pose).
+            const bool trusted = search.trust_connectivity && comps.size() == 1;
+            bool near = true;
+            for (std::size_t k = 0; k < v0.size() && near && !trusted; ++k)
+              near = (t.apply(Eigen::Vector3d(from.row(static_cast<Eigen::Index>(k)).transpose())) -
+                      to.row(static_cast<Eigen::Index>(k)).transpose()).squaredNorm() <= near2[prop_image[k]];
+            if (!near) continue;
+            // Then every vertex, in a strided order, each image a distinct vertex: a pose that only
+            // fits part of the cage (a grid of equal parts shifted by one) fails after a few of
+            // them, not after the parts it fits.
+            double sum = 0;
+            if (trusted) {
+              bool fits = true;
+              for (std::size_t k = 0; k < v0.size() && fits; ++k) {
+                const double d2 = (t.apply(Eigen::Vector3d(from.row(static_cast<Eigen::Index>(k)).transpose())) -
+                                   to.row(static_cast<Eigen::Index>(k)).transpose()).squaredNorm();
+                fits = d2 <= tol2;
+                map[v0[k]] = prop_image[k];
+                sum += d2;
+              }
+              if (!fits || v0.size() != nv || !verify(map, topology, topology)) continue;
+            } else if (!pose_fits(t, x, index, near2, stride, map, used, sum) || !verify(map, topology, topology)) {
+              continue;
+            }
+            if (std::any_of(found.begin(), found.end(), [&](const CageSymmetry& f) { return f.map == map; })) continue;
+            found.push_back({map, t, std::sqrt(sum / static_cast<double>(nv))});
           }
-          // The mapped component itself first (a mirror map of it fits no proper pose).
-          bool near = true;
-          for (std::size_t k = 0; k < v0.size() && near; ++k)
-            near = (t.apply(Eigen::Vector3d(from.row(static_cast<Eigen::Index>(k)).transpose())) -
-                    to.row(static_cast<Eigen::Index>(k)).transpose()).squaredNorm() <= near2[prop_image[k]];
-          if (!near) continue;
-          // Then every vertex, in a strided order, each image a distinct vertex: a pose that only
-          // fits part of the cage (a grid of equal parts shifted by one) fails after a few of
-          // them, not after the parts it fits.
-          double sum = 0;
-          std::fill(used.begin(), used.end(), false);
-          for (std::size_t k = 0, i = 0; k < nv && near; ++k, i = (i + stride) % nv) {
-            const PointIndex::Neighbour nb = index.nearest(t.apply(Eigen::Vector3d(x.row(static_cast<Eigen::Index>(i)))));
-            near = nb.squared_distance <= near2[nb.index] && !used[nb.index];
-            used[nb.index] = true;
-            map[i] = nb.index;
-            sum += nb.squared_distance;
-          }
-          if (!near || !verify(map, topology, topology)) continue;
-          if (std::any_of(found.begin(), found.end(), [&](const Found& f) { return f.map == map; })) continue;
-          found.push_back({std::sqrt(sum / static_cast<double>(nv)), map});
         }
     }
   }
   // The identity first (its RMS is rounding, like an exact symmetry's), then by RMS.
-  std::stable_sort(found.begin(), found.end(), [&](const Found& a, const Found& b) {
+  std::stable_sort(found.begin(), found.end(), [&](const CageSymmetry& a, const CageSymmetry& b) {
     const bool ia = is_identity_map(a.map), ib = is_identity_map(b.map);
     return ia != ib ? ia : a.rms < b.rms;
   });
+  if (found.size() > search.max_maps) found.resize(search.max_maps);
+  return found;
+}
+
+std::vector<std::vector<std::uint32_t>> component_symmetries(const Topology& topology, const Positions& x,
+                                                             double tolerance, std::size_t max_maps) {
+  SymmetrySearch search;
+  search.tolerance = tolerance;
+  search.max_maps = max_maps;
   std::vector<std::vector<std::uint32_t>> out;
-  for (Found& f : found) {
-    if (out.size() >= max_maps) break;
-    out.push_back(std::move(f.map));
-  }
+  for (CageSymmetry& s : cage_symmetries(topology, x, search)) out.push_back(std::move(s.map));
   return out;
 }
 

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "mesh/cage.h"
+#include "registration/transform.h"
 
 namespace cagemark {
 
@@ -57,5 +58,32 @@ bool is_identity_map(const std::vector<std::uint32_t>& map);
 /// more than 3000 faces (the enumeration's bound, as match_vertex_candidates').
 std::vector<std::vector<std::uint32_t>> component_symmetries(const Topology& topology, const Positions& positions,
                                                              double tolerance, std::size_t max_maps);
+
+/// What cage_symmetries searches for.
+struct SymmetrySearch {
+  double tolerance = 0;          ///< per-vertex bound |G·x_i − x_σ(i)| (positions' units)
+  std::size_t max_maps = 8;      ///< at most this many maps (the identity included)
+  bool reflections = false;      ///< also orientation-reversing G (mirror symmetries, det R = −1)
+  bool single_component = false; ///< also cages of one component (then every automorphism of it)
+  /// One-component cages: take the map the connectivity determines and check only
+  /// |G·x_i − x_σ(i)| <= tolerance (no nearest-neighbour test, so vertices closer together than
+  /// the residual do not refuse a symmetry).
+  bool trust_connectivity = false;
+};
+
+/// One near-symmetry: σ and the least-squares similarity G (fitted on the mapped component).
+struct CageSymmetry {
+  std::vector<std::uint32_t> map;  ///< σ: vertex i ↦ map[i]
+  Similarity transform;            ///< G; R is a reflection for a mirror symmetry
+  double rms = 0;                  ///< RMS over the vertices of |G·x_i − x_σ(i)|
+};
+
+/// component_symmetries' search, generalised: with `single_component` a one-component cage's
+/// face-consistent automorphisms are tried too (the smallest component is the cage), and with
+/// `reflections` each one is also fitted as a mirror image (a proper similarity after a fixed
+/// reflection), so mirror and rotatory-reflection symmetries are found. Same acceptance rules
+/// and order (identity first, then by RMS); empty under the same conditions.
+std::vector<CageSymmetry> cage_symmetries(const Topology& topology, const Positions& positions,
+                                          const SymmetrySearch& search);
 
 }  // namespace cagemark

@@ -13,6 +13,7 @@
 #include "metrics/distortion.h"
 #include "registration/transform.h"
 #include "watermark/detection.h"
+#include "watermark/invariant_layout.h"
 #include "watermark/mark.h"
 #include "watermark/plan.h"
 
@@ -30,6 +31,9 @@ std::vector<BenchVariant> default_variants() {
       {"lff+conv+affine", Modulation::LFF, CodeKind::Convolutional, false, true, Align::Affine},
       {"lff+conv+spread", Modulation::LFF, CodeKind::Convolutional, true, false, Align::None},
       {"lff+conv+spread+affine", Modulation::LFF, CodeKind::Convolutional, true, false, Align::Affine},
+      // Symmetry-aware: the mark on the cage's group-invariant carriers.
+      {"invariant+affine", Modulation::LFF, CodeKind::Convolutional, true, false, Align::Affine,
+       LayoutChoice::Invariant},
   };
   return v;
 }
@@ -40,6 +44,9 @@ std::vector<BenchAttack> default_attacks() {
       {"noise-sym", {0.0025, 0.005, 0.0075, 0.01, 0.0125, 0.015}},
       {"scale", {0.05, 0.1, 0.15, 0.2, 0.25, 0.3}},
       {"quantize", {10, 9, 8, 7, 6, 5, 4}},
+      // Noise of amplitude E, then the average over the group found on the noisy copy: the
+      // noise that remains is all in the invariant band (E = 0: the plain average).
+      {"symmetrise", {0, 0.001, 0.002, 0.003}},
   };
 }
 
@@ -57,12 +64,14 @@ std::uint64_t hash_string(const std::string& s) {
   return v;
 }
 
-Positions attack_positions(const BenchAttack& a, double strength, const Positions& p, DetRng& rng) {
+Positions attack_positions(const BenchAttack& a, double strength, const SymmetryGroup& group, const Positions& p,
+                           DetRng& rng) {
+  if (a.name == "symmetrise") return symmetrise(strength > 0 ? noise_symmetric(p, strength, rng) : p, group);
   if (a.name == "noise") return noise_paper(p, strength, rng);
   if (a.name == "noise-sym") return noise_symmetric(p, strength, rng);
   if (a.name == "scale") return scale_axes(p, strength, rng);
   if (a.name == "quantize") return quantize(p, static_cast<int>(strength));
-  throw UsageError("unknown bench attack '" + a.name + "' (noise, noise-sym, scale, quantize)");
+  throw UsageError("unknown bench attack '" + a.name + "' (noise, noise-sym, scale, quantize, symmetrise)");
 }
 
 Positions fit(const Positions& suspect, const Positions& reference, Align align) {
@@ -74,7 +83,16 @@ Positions fit(const Positions& suspect, const Positions& reference, Align align)
 struct Trial {
   double correlation = 0, ber = 0;
   bool detected = false;
+  std::size_t bits = 0;
+  double attack_rms = 0, mark_rms = 0;
 };
+
+/// Coefficients per axis (spectral) or invariant carriers that carry the code word.
+std::size_t slots(const Plan& p) { return p.layout == Layout::Invariant ? p.carriers : p.used(); }
+
+double rms_from(const Positions& a, const Positions& original, double side) {
+  return std::sqrt((a - original).rowwise().squaredNorm().mean()) / side;
+}
 
 }  // namespace
 
@@ -100,6 +118,12 @@ BenchResult run_bench(const BenchConfig& cfg,
     const std::size_t available = n - null_dim;
     SpectralOptions so;
     so.solver = SpectralOptions::Solver::Dense;
+    const double side = bounding_box(cage.positions).largest_side();
+    // The symmetrisation attacker's group: the whole group of the unmarked cage, the strongest
+    // one (a group found on a marked copy is a subgroup of it, or smaller still).
+    SymmetryOptions sym;
+    sym.tolerance = kBenchSymmetryTolerance;
+    const SymmetryGroup group = find_symmetry_group(cage.topology, cage.positions, sym);
     CageAnalysis analysis;
     analysis.normalisation = normalisation_of(cage.positions);
     analysis.basis = compute_basis(cage.topology, available, so);
@@ -117,6 +141,7 @@ BenchResult run_bench(const BenchConfig& cfg,
       wo.spread = v.spread;
       wo.scramble = true;
       wo.weighted_combining = !v.paper_combining;
+      wo.layout = v.layout;
       Prepared p;
       // The coefficient count follows embed's rule for this cage size (every coefficient of a
       // dense basis, two code words on the partial one), so the bench measures what the CLI
@@ -125,6 +150,7 @@ BenchResult run_bench(const BenchConfig& cfg,
       p.plan.salt = cage_salt(cage);
       plan_strengths(p.plan, analysis.coefficients, n, 0);
       p.analysis = analysis;
+      plan_invariant(cage, wo, so, p);
       prepared.push_back(std::move(p));
     }
 
@@ -133,7 +159,7 @@ BenchResult run_bench(const BenchConfig& cfg,
       DistortionRow d;
       d.cage = cage.name;
       d.variant = cfg.variants[vi].name;
-      d.coefficients = prepared[vi].plan.used();
+      d.coefficients = slots(prepared[vi].plan);
       for (int t = 0; t < 3; ++t) {
         DetRng rng(mix(cfg.seed, mix(hash_string(cage.name), 1000 + static_cast<std::uint64_t>(t))));
         Bits msg(cfg.bits);
@@ -162,10 +188,11 @@ BenchResult run_bench(const BenchConfig& cfg,
             for (auto& b : msg) b = static_cast<std::uint8_t>(rng.next_u64() & 1);
             Bytes key = rng.bytes(32);
             Positions marked = embed_positions(cage, prepared[vi], msg, key);
-            Positions attacked = attack_positions(attack, strength, marked, rng);
+            Positions attacked = attack_positions(attack, strength, group, marked, rng);
             Positions aligned = fit(attacked, cage.positions, cfg.variants[vi].align);
-            Extraction e = extract(prepared[vi].plan, analysis, aligned, key, msg);
-            trials[vi][t] = {e.correlation, e.bit_error_rate, e.false_alarm_probability < 1e-6};
+            Extraction e = extract(prepared[vi].plan, prepared[vi].analysis, aligned, key, msg);
+            trials[vi][t] = {e.correlation, e.bit_error_rate, e.false_alarm_probability < 1e-6, e.bits_matched,
+                             rms_from(attacked, cage.positions, side), rms_from(marked, cage.positions, side)};
           }
         });
         for (std::size_t vi = 0; vi < cfg.variants.size(); ++vi) {
@@ -176,9 +203,15 @@ BenchResult run_bench(const BenchConfig& cfg,
           row.strength = strength;
           row.trials = cfg.trials;
           row.vertices = n;
-          row.coefficients = prepared[vi].plan.used();
+          row.coefficients = slots(prepared[vi].plan);
           row.min_correlation = 100;
+          row.min_bits = static_cast<double>(cfg.bits);
           for (const Trial& tr : trials[vi]) {
+            const double w = 1.0 / static_cast<double>(cfg.trials);
+            row.mean_bits += w * static_cast<double>(tr.bits);
+            row.min_bits = std::min(row.min_bits, static_cast<double>(tr.bits));
+            row.attack_rms += w * tr.attack_rms;
+            row.mark_rms += w * tr.mark_rms;
             row.mean_correlation += tr.correlation / static_cast<double>(cfg.trials);
             row.mean_ber += tr.ber / static_cast<double>(cfg.trials);
             row.detected_fraction += (tr.detected ? 1.0 : 0.0) / static_cast<double>(cfg.trials);
@@ -197,11 +230,12 @@ std::string bench_csv(const BenchResult& r) {
   std::ostringstream s;
   s.precision(6);
   s << "cage,vertices,attack,strength,variant,coefficients,trials,mean_correlation,min_correlation,"
-       "mean_ber,detected_fraction\n";
+       "mean_ber,detected_fraction,mean_bits,min_bits,attack_rms,mark_rms\n";
   for (const BenchRow& row : r.rows)
     s << row.cage << "," << row.vertices << "," << row.attack << "," << row.strength << ","
       << row.variant << "," << row.coefficients << "," << row.trials << "," << row.mean_correlation
-      << "," << row.min_correlation << "," << row.mean_ber << "," << row.detected_fraction << "\n";
+      << "," << row.min_correlation << "," << row.mean_ber << "," << row.detected_fraction << ","
+      << row.mean_bits << "," << row.min_bits << "," << row.attack_rms << "," << row.mark_rms << "\n";
   return s.str();
 }
 

@@ -23,15 +23,22 @@ struct BenchVariant {
   bool spread = false;
   bool paper_combining = true;  ///< Eq. 19's plain mean (paper) vs weighted combining
   Align align = Align::None;
+  /// Invariant: the symmetry-aware layout (falls back to spectral on an asymmetric cage).
+  LayoutChoice layout = LayoutChoice::Spectral;
 };
-/// The paper's four variants followed by the three extension variants.
+/// The paper's four variants, the three extension variants (spectral layout), and the
+/// symmetry-aware one ("invariant+affine": the last extension on the invariant carriers).
 std::vector<BenchVariant> default_variants();
 
 struct BenchAttack {
-  std::string name;               ///< "noise", "noise-sym", "scale", "quantize"
-  std::vector<double> strengths;  ///< E, E, S or bits
+  std::string name;               ///< "noise", "noise-sym", "scale", "quantize", "symmetrise"
+  std::vector<double> strengths;  ///< E, E, S, bits, or E of noise-sym put before the group average
 };
+/// noise, noise-sym, scale, quantize (the paper's Sec. 4.3) and symmetrise.
 std::vector<BenchAttack> default_attacks();
+/// Per-vertex tolerance of the symmetrisation attacker's group, found on the unmarked cage
+/// (fraction of the bbox side).
+constexpr double kBenchSymmetryTolerance = 0.01;
 
 struct BenchConfig {
   std::vector<std::string> cage_paths;
@@ -50,6 +57,10 @@ struct BenchRow {
   double strength = 0;
   std::size_t trials = 0, vertices = 0, coefficients = 0;
   double mean_correlation = 0, min_correlation = 0, mean_ber = 0, detected_fraction = 0;
+  double mean_bits = 0, min_bits = 0;  ///< message bits recovered
+  /// What the attack cost: RMS vertex distance of the attacked cage from the original (before
+  /// any fit; fraction of the bbox side), and the marked cage's own for comparison.
+  double attack_rms = 0, mark_rms = 0;
 };
 
 struct DistortionRow {

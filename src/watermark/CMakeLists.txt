@@ -1,3 +1,3 @@
-add_library(cagemark_watermark STATIC plan.cpp codec.cpp detection.cpp mark.cpp)
-target_link_libraries(cagemark_watermark PUBLIC cagemark_spectral cagemark_ecc cagemark_mesh)
+add_library(cagemark_watermark STATIC plan.cpp codec.cpp detection.cpp mark.cpp invariant_layout.cpp)
+target_link_libraries(cagemark_watermark PUBLIC cagemark_spectral cagemark_ecc cagemark_mesh cagemark_symmetry)
 cagemark_warnings(cagemark_watermark)

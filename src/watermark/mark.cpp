@@ -6,6 +6,7 @@
 #include "core/error.h"
 #include "watermark/codec.h"
 #include "watermark/detection.h"
+#include "watermark/invariant_layout.h"
 #include "watermark/plan.h"
 
 namespace cagemark {
@@ -44,6 +45,7 @@ Prepared prepare_cage(const Cage& cage, const WatermarkOptions& options,
                         " differs from the cage's " + std::to_string(null_dim) +
                         " connected components");
   plan_strengths(p.plan, p.analysis.coefficients, n, options.T);
+  plan_invariant(cage, options, spectral, p);
   return p;
 }
 
@@ -60,6 +62,7 @@ CageAnalysis analyse_for_plan(const Cage& original, Plan& plan,
     throw RecordError("the LFF gradient recomputed from the record's cage (" +
                       std::to_string(plan.lff_gradient) + ") differs from the recorded one (" +
                       std::to_string(recorded_gradient) + ")");
+  if (plan.layout == Layout::Invariant) analyse_invariant(original, plan, a, spectral);
   return a;
 }
 
@@ -69,11 +72,12 @@ Positions embed_positions(const Cage& cage, const Prepared& prepared, const Bits
   const CageAnalysis& a = prepared.analysis;
   KeyedTables t = keyed_tables(plan, key);
   Bits codeword = encode_message(plan, message, t);
-  Eigen::MatrixXd delta_used = modulation_delta(plan, codeword, t);
+  Positions normalised = normalise(cage.positions, a.normalisation);
+  if (plan.layout == Layout::Invariant)
+    return denormalise(normalised + invariant_delta(plan, a.carriers, codeword, t), a.normalisation);
   Eigen::MatrixXd delta = Eigen::MatrixXd::Zero(a.basis.size(), 3);
   delta.middleRows(static_cast<Eigen::Index>(plan.first_column),
-                   static_cast<Eigen::Index>(plan.used())) = delta_used;
-  Positions normalised = normalise(cage.positions, a.normalisation);
+                   static_cast<Eigen::Index>(plan.used())) = modulation_delta(plan, codeword, t);
   return denormalise(apply_delta(a.basis, normalised, delta), a.normalisation);
 }
 
@@ -84,12 +88,15 @@ Extraction extract(const Plan& plan, const CageAnalysis& a, const Positions& sus
                         " vertices, the reference " + std::to_string(a.basis.vectors.rows()));
   KeyedTables t = keyed_tables(plan, key);
   // Both cages on the reference basis, in the reference's normalised frame (Sec. 3.5.2).
-  Eigen::MatrixXd c_hat = coefficients(a.basis, normalise(suspect, a.normalisation));
-  Eigen::MatrixXd diff = (c_hat - a.coefficients)
-                             .middleRows(static_cast<Eigen::Index>(plan.first_column),
-                                         static_cast<Eigen::Index>(plan.used()));
   Extraction e;
-  e.soft = soft_codeword(plan, diff, t);
+  if (plan.layout == Layout::Invariant) {
+    e.soft = invariant_soft(plan, a.carriers, normalise(suspect, a.normalisation) - a.original, t);
+  } else {
+    const Eigen::MatrixXd c_hat = coefficients(a.basis, normalise(suspect, a.normalisation));
+    e.soft = soft_codeword(plan, (c_hat - a.coefficients)
+                                     .middleRows(static_cast<Eigen::Index>(plan.first_column),
+                                                 static_cast<Eigen::Index>(plan.used())), t);
+  }
   e.decoded = decode_message(plan, e.soft, t);
   e.bits_total = plan.bits;
   e.bits_matched = count_equal(e.decoded, expected);

@@ -7,6 +7,7 @@
 #include "core/prf.h"
 #include "mesh/mesh.h"
 #include "spectral/basis.h"
+#include "symmetry/invariant.h"
 #include "watermark/options.h"
 
 namespace cagemark {
@@ -16,6 +17,9 @@ struct CageAnalysis {
   Normalisation normalisation;   ///< the paper's bbox-of-length-1 normalisation
   SpectralBasis basis;           ///< at least plan.first_column + plan.used() columns
   Eigen::MatrixXd coefficients;  ///< basis.size() × 3, of the normalised original positions
+  SymmetryGroup group;           ///< the original's symmetry group (Auto/Invariant layouts; else empty)
+  InvariantCarriers carriers;    ///< Layout::Invariant: the carriers of the band (else empty)
+  Positions original;            ///< Layout::Invariant: the normalised original positions
 };
 
 /// Plans the mark for a cage (code, rate, spreading, LFF strengths, salt) and computes the basis.

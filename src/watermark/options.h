@@ -21,6 +21,25 @@ enum class CodeKind {
   Repetition,     ///< message bits repeated cyclically, soft sum (the baseline)
 };
 
+/// Where the code word is placed.
+enum class Layout {
+  Spectral,   ///< coefficients 1..used of P, Q, R (the paper's scheme)
+  Invariant,  ///< the cage's symmetry-invariant carriers (symmetry/invariant.h): averaging the
+              ///< cage over its symmetry group leaves the mark intact
+};
+/// What the user asks for.
+enum class LayoutChoice {
+  Auto,       ///< Invariant when the cage has a non-trivial symmetry group that can carry the
+              ///< payload, else Spectral (with the reason in Plan::layout_note)
+  Spectral,
+  Invariant,  ///< CapacityError when the group leaves too few carriers; Spectral on an
+              ///< asymmetric cage (every pattern is invariant there)
+};
+const char* layout_name(Layout l);  ///< "spectral" / "invariant"
+Layout parse_layout(const std::string& s);
+const char* layout_choice_name(LayoutChoice l);  ///< "auto" / "spectral" / "invariant"
+LayoutChoice parse_layout_choice(const std::string& s);
+
 const char* modulation_name(Modulation m);  ///< "lff" / "simple"
 Modulation parse_modulation(const std::string& s);
 const char* code_name(CodeKind c);  ///< "conv" / "repetition"
@@ -46,11 +65,17 @@ struct WatermarkOptions {
   bool scramble = true;                  ///< XOR the message with a keyed mask before coding
   bool weighted_combining = true;        ///< soft values combined with weights β² (maximum-ratio)
                                          ///< instead of Eq. 19's plain mean
+  LayoutChoice layout = LayoutChoice::Spectral;  // see docs/threat-model.md: opt-in for now
+  /// Near-symmetries defended against: per-vertex residual up to this many α (normalised units).
+  /// Averaging over a near-symmetry moves vertices by about its residual, so up to ~2α it costs
+  /// an attacker no more than the mark's own displacement (measured 1.5-2.5α RMS).
+  double symmetry_tolerance = 2.0;
   /// Apply the paper's scheme exactly: no spreading, no scrambling, Eq. 19's plain mean.
   void set_paper() {
     spread = false;
     scramble = false;
     weighted_combining = false;
+    layout = LayoutChoice::Spectral;
   }
 };
 
@@ -71,9 +96,23 @@ struct Plan {
   bool scramble = true;
   bool weighted_combining = true;
   std::string salt;                ///< hex; per-cage input to the keyed interleavers/scrambler
+  Layout layout = Layout::Spectral;
+  /// Invariant layout: the group (order, symmetry/group.h digest) found on the original with
+  /// per-vertex tolerance symmetry_tolerance (fraction of the bbox side), its carriers and their
+  /// common amplitude (normalised units; the spectral plan's energy shared among the carriers).
+  std::size_t symmetry_order = 1;
+  std::string symmetry_digest;
+  double symmetry_tolerance = 0;
+  std::size_t carriers = 0;
+  double carrier_amplitude = 0;
+  std::string layout_note;         ///< why Auto chose what it chose (reports only, not recorded)
   std::size_t used() const { return used_coefficients; }
-  /// Number of (possibly partial) copies of the code word per axis.
-  std::size_t copies() const { return (used_coefficients + code_length - 1) / code_length; }
+  /// Number of (possibly partial) copies of the code word: per axis (spectral) or over the
+  /// carriers (invariant).
+  std::size_t copies() const {
+    const std::size_t slots = layout == Layout::Invariant ? carriers : used_coefficients;
+    return (slots + code_length - 1) / code_length;
+  }
   int rate_inverse() const { return static_cast<int>(conv.generators.size()); }
 };
 

@@ -7,6 +7,22 @@
 
 namespace cagemark {
 
+const char* layout_name(Layout l) { return l == Layout::Invariant ? "invariant" : "spectral"; }
+Layout parse_layout(const std::string& s) {
+  if (s == "spectral") return Layout::Spectral;
+  if (s == "invariant") return Layout::Invariant;
+  throw UsageError("unknown layout '" + s + "' (expected spectral or invariant)");
+}
+const char* layout_choice_name(LayoutChoice l) {
+  return l == LayoutChoice::Auto ? "auto" : l == LayoutChoice::Invariant ? "invariant" : "spectral";
+}
+LayoutChoice parse_layout_choice(const std::string& s) {
+  if (s == "auto") return LayoutChoice::Auto;
+  if (s == "spectral") return LayoutChoice::Spectral;
+  if (s == "invariant" || s == "symmetric") return LayoutChoice::Invariant;
+  throw UsageError("unknown --layout '" + s + "' (expected auto, spectral or invariant)");
+}
+
 const char* modulation_name(Modulation m) { return m == Modulation::LFF ? "lff" : "simple"; }
 Modulation parse_modulation(const std::string& s) {
   if (s == "lff") return Modulation::LFF;
