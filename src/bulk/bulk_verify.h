@@ -19,7 +19,9 @@ constexpr const char* kVerifyLineSchema = "cagemark-verify-line";
 /// message (hex, when detected), decoded_message, expected_message, false_alarm_probability
 /// (corrected for records_searched), single_false_alarm_probability, threshold, records_tried,
 /// records_searched (added in 0.1.1; readers of version 1 ignore unknown fields), groups_tried, bits_matched, bits_total, correlation, correspondence, fit_rms, cage{index,
-/// label}, suspect_mesh, via, reason, error{kind, message} (only when the suspect could not be
+/// label}, suspect_mesh, via, reason, collusion{tested, members, screened, records_searched,
+/// colluders[]} (bulk/collusion.h; when a group of 2+ records was decoded; added in 0.1.2),
+/// error{kind, message} (only when the suspect could not be
 /// read; `detected` is then false), index_ms (finding candidates), time_ms (the whole suspect).
 constexpr int kVerifyLineSchemaVersion = 1;
 

@@ -13,6 +13,11 @@ namespace cagemark {
 
 namespace {
 
+/// Auto: the invariant layout from this group order up. Averaging over a mirror (order 2) halves
+/// a spectral mark's energy and leaves it decodable (bishop, vase: 100 % after symmetrisation,
+/// results/symmetry); rotation groups remove ~(1 − 1/|G|) of it.
+constexpr std::size_t kAutoMinOrder = 3;
+
 /// The strongest code the carriers hold: what resolve_code picks with `available` = carriers
 /// (rate 1/3, else 1/2, or the user's rate/code), else — unless the user asked for a rate — the
 /// message bits themselves repeated over the carriers (code length k). nullopt when even k
@@ -47,6 +52,12 @@ void plan_invariant(const Cage& cage, const WatermarkOptions& o, const SpectralO
   a.group = find_symmetry_group(cage.topology, cage.positions, so);
   if (a.group.trivial()) {
     plan.layout_note = "no symmetry within " + std::to_string(so.tolerance) + " of the bbox side: spectral layout";
+    return;
+  }
+  if (o.layout == LayoutChoice::Auto && a.group.order() < kAutoMinOrder) {
+    plan.layout_note = "symmetry group " + summary_text(a.group) +
+                       ": averaging over it leaves the spectral mark decodable (measured on mirrored cages), "
+                       "spectral layout";
     return;
   }
   const std::size_t n = cage.num_vertices(), first = plan.first_column, available = n - first;

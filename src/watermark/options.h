@@ -29,8 +29,9 @@ enum class Layout {
 };
 /// What the user asks for.
 enum class LayoutChoice {
-  Auto,       ///< Invariant when the cage has a non-trivial symmetry group that can carry the
-              ///< payload, else Spectral (with the reason in Plan::layout_note)
+  Auto,       ///< Invariant when the cage's symmetry group has rotations (order >= 3; a mirror
+              ///< alone leaves a spectral mark decodable) and its carriers hold the payload,
+              ///< else Spectral (with the reason in Plan::layout_note)
   Spectral,
   Invariant,  ///< CapacityError when the group leaves too few carriers; Spectral on an
               ///< asymmetric cage (every pattern is invariant there)
@@ -65,7 +66,10 @@ struct WatermarkOptions {
   bool scramble = true;                  ///< XOR the message with a keyed mask before coding
   bool weighted_combining = true;        ///< soft values combined with weights β² (maximum-ratio)
                                          ///< instead of Eq. 19's plain mean
-  LayoutChoice layout = LayoutChoice::Spectral;  // see docs/threat-model.md: opt-in for now
+  /// Spectral by default: the invariant layout gives up robustness to coarse axis-aligned
+  /// quantisation (a ring's vertices snap alike, so the error lands on the invariant carriers:
+  /// 5 bits keep 62-68 % correlation on the pawn and rook, spectral 100 %); docs/threat-model.md.
+  LayoutChoice layout = LayoutChoice::Spectral;
   /// Near-symmetries defended against: per-vertex residual up to this many α (normalised units).
   /// Averaging over a near-symmetry moves vertices by about its residual, so up to ~2α it costs
   /// an attacker no more than the mark's own displacement (measured 1.5-2.5α RMS).

@@ -1,0 +1,97 @@
+#!/usr/bin/env python3
+"""Tables for the symmetrisation attack and the symmetry-aware layout from a `cagemark bench` run.
+
+    results/symmetry/run.sh              # runs the bench (see there) and this script
+    make_table.py BENCH_DIR [REFERENCE_CSV] > symmetry.md
+
+BENCH_DIR holds robustness.csv / distortion.csv of `cagemark bench`; REFERENCE_CSV (default
+results/robustness/robustness.csv) is the earlier table, compared for the asymmetric cage(s).
+"""
+import csv
+import sys
+
+PAPER, DEFAULT, INV = "lff+conv", "lff+conv+spread+affine", "invariant+affine"
+NAMES = {PAPER: "paper", DEFAULT: "default (spectral)", INV: "symmetry-aware"}
+
+
+def load(path):
+    return list(csv.DictReader(open(path)))
+
+
+def main():
+    bench = sys.argv[1]
+    ref_path = sys.argv[2] if len(sys.argv) > 2 else "results/robustness/robustness.csv"
+    rows = load(bench + "/robustness.csv")
+    dist = {(d["cage"], d["variant"]): d for d in load(bench + "/distortion.csv")}
+    cages = []
+    for r in rows:
+        if r["cage"] not in cages:
+            cages.append(r["cage"])
+    trials = rows[0]["trials"]
+    print("# Symmetrisation: bits against distortion\n")
+    print(f"`cagemark bench` ({trials} trials per cell, 32-bit messages, α = 0.005). Attack "
+          "`symmetrise E`: uniform noise ±E·side on every coordinate, then the average over the "
+          "cage's whole symmetry group (found on the unmarked cage, per-vertex tolerance 1 % of "
+          "the side: the strongest such attacker). Cells: mean / minimum bits recovered, share "
+          "detected (p < 1e-6), and the attacked copy's RMS vertex distance from the original "
+          "(fraction of the bbox side) against the marked copy's own.\n")
+    print("| cage | E | " + " | ".join(NAMES[v] for v in (PAPER, DEFAULT, INV)) + " |")
+    print("|---|---|---|---|---|")
+    for c in cages:
+        for r in rows:
+            if r["cage"] != c or r["attack"] != "symmetrise" or r["variant"] != PAPER:
+                continue
+            cells = []
+            for v in (PAPER, DEFAULT, INV):
+                x = next(q for q in rows if q["cage"] == c and q["attack"] == "symmetrise" and
+                         q["strength"] == r["strength"] and q["variant"] == v)
+                cells.append(f"{float(x['mean_bits']):.1f} / {float(x['min_bits']):.0f}, "
+                             f"{100 * float(x['detected_fraction']):.0f} %, "
+                             f"{float(x['attack_rms']):.4f} vs {float(x['mark_rms']):.4f}")
+            print(f"| {c} | {r['strength']} | " + " | ".join(cells) + " |")
+    print("\nLimit-surface L2 distortion of each layout (level 3, fraction of the bbox side; "
+          "coefficients = per axis, or invariant carriers):\n")
+    print("| cage | " + " | ".join(NAMES[v] for v in (PAPER, DEFAULT, INV)) + " |")
+    print("|---|---|---|---|")
+    for c in cages:
+        print(f"| {c} | " + " | ".join(
+            f"{float(dist[(c, v)]['l2']):.5f} ({dist[(c, v)]['coefficients']})" for v in (PAPER, DEFAULT, INV)) + " |")
+    print("\n# The other attacks: symmetry-aware against the default\n")
+    print("Mean correlation (%), default / symmetry-aware, at each attack's two strongest levels.\n")
+    print("| cage | " + " | ".join(["noise 0.025", "noise 0.03", "noise-sym 0.0125", "noise-sym 0.015",
+                                     "scale 0.25", "scale 0.3", "quantize 5", "quantize 4"]) + " |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    levels = [("noise", "0.025"), ("noise", "0.03"), ("noise-sym", "0.0125"), ("noise-sym", "0.015"),
+              ("scale", "0.25"), ("scale", "0.3"), ("quantize", "5"), ("quantize", "4")]
+    for c in cages:
+        cells = []
+        for a, s in levels:
+            get = lambda v: next(float(q["mean_correlation"]) for q in rows if q["cage"] == c and q["attack"] == a
+                                 and q["strength"] == s and q["variant"] == v)
+            cells.append(f"{get(DEFAULT):.1f} / {get(INV):.1f}")
+        print(f"| {c} | " + " | ".join(cells) + " |")
+    try:
+        ref = load(ref_path)
+    except OSError:
+        return
+    print(f"\n# The spectral variants against `{ref_path}`\n")
+    print("Largest difference of mean correlation (points) over every attack and strength of the "
+          "earlier table, per cage, for the spectral variants (their code path is unchanged; the "
+          "earlier table has 100 trials, the first of which are the same random draws as here).\n")
+    print("| cage | largest difference | at |")
+    print("|---|---|---|")
+    for c in cages:
+        worst, where = 0.0, ""
+        for r in rows:
+            if r["cage"] != c or r["variant"] == INV or r["attack"] == "symmetrise":
+                continue
+            for q in ref:
+                if (q["cage"], q["attack"], q["strength"], q["variant"]) == (c, r["attack"], r["strength"], r["variant"]):
+                    d = abs(float(q["mean_correlation"]) - float(r["mean_correlation"]))
+                    if d > worst:
+                        worst, where = d, f"{r['attack']} {r['strength']} {r['variant']}"
+        print(f"| {c} | {worst:.1f} | {where} |")
+
+
+if __name__ == "__main__":
+    main()
