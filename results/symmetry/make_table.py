@@ -2,10 +2,11 @@
 """Tables for the symmetrisation attack and the symmetry-aware layout from a `cagemark bench` run.
 
     results/symmetry/run.sh              # runs the bench (see there) and this script
-    make_table.py BENCH_DIR [REFERENCE_CSV] > symmetry.md
+    make_table.py BENCH_DIR [CHECK_CSV [REFERENCE_CSV]] > symmetry.md
 
-BENCH_DIR holds robustness.csv / distortion.csv of `cagemark bench`; REFERENCE_CSV (default
-results/robustness/robustness.csv) is the earlier table, compared for the asymmetric cage(s).
+BENCH_DIR holds robustness.csv / distortion.csv of `cagemark bench`; CHECK_CSV (a bench of the
+asymmetric cage with the earlier table's trials) is compared row by row with REFERENCE_CSV
+(default results/robustness/robustness.csv).
 """
 import csv
 import sys
@@ -20,7 +21,6 @@ def load(path):
 
 def main():
     bench = sys.argv[1]
-    ref_path = sys.argv[2] if len(sys.argv) > 2 else "results/robustness/robustness.csv"
     rows = load(bench + "/robustness.csv")
     dist = {(d["cage"], d["variant"]): d for d in load(bench + "/distortion.csv")}
     cages = []
@@ -70,28 +70,25 @@ def main():
                                  and q["strength"] == s and q["variant"] == v)
             cells.append(f"{get(DEFAULT):.1f} / {get(INV):.1f}")
         print(f"| {c} | " + " | ".join(cells) + " |")
-    try:
-        ref = load(ref_path)
-    except OSError:
+    if len(sys.argv) < 3:
         return
-    print(f"\n# The spectral variants against `{ref_path}`\n")
-    print("Largest difference of mean correlation (points) over every attack and strength of the "
-          "earlier table, per cage, for the spectral variants (their code path is unchanged; the "
-          "earlier table has 100 trials, the first of which are the same random draws as here).\n")
-    print("| cage | largest difference | at |")
-    print("|---|---|---|")
-    for c in cages:
-        worst, where = 0.0, ""
-        for r in rows:
-            if r["cage"] != c or r["variant"] == INV or r["attack"] == "symmetrise":
-                continue
-            for q in ref:
-                if (q["cage"], q["attack"], q["strength"], q["variant"]) == (c, r["attack"], r["strength"], r["variant"]):
-                    d = abs(float(q["mean_correlation"]) - float(r["mean_correlation"]))
-                    if d > worst:
-                        worst, where = d, f"{r['attack']} {r['strength']} {r['variant']}"
-        print(f"| {c} | {worst:.1f} | {where} |")
-
+    check = load(sys.argv[2])
+    ref = load(sys.argv[3] if len(sys.argv) > 3 else "results/robustness/robustness.csv")
+    idx = {(q["cage"], q["attack"], q["strength"], q["variant"]): q for q in ref}
+    worst, n, where = 0.0, 0, "-"
+    for r in check:
+        q = idx.get((r["cage"], r["attack"], r["strength"], r["variant"]))
+        if q is None:
+            continue
+        n += 1
+        d = abs(float(q["mean_correlation"]) - float(r["mean_correlation"]))
+        if d > worst:
+            worst, where = d, f"{r['cage']} {r['attack']} {r['strength']} {r['variant']}"
+    trials = check[0]["trials"] if check else "?"
+    print(f"\n# The asymmetric cage against the earlier table\n")
+    print(f"`{sys.argv[2]}` ({trials} trials, attacks noise, noise-sym, scale, quantize) against the "
+          f"earlier table: {n} rows compared, largest difference of mean correlation {worst:.2f} "
+          f"points ({where}).")
 
 if __name__ == "__main__":
     main()
