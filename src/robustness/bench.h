@@ -34,8 +34,12 @@ struct BenchAttack {
   std::string name;               ///< "noise", "noise-sym", "scale", "quantize", "symmetrise"
   std::vector<double> strengths;  ///< E, E, S, bits, or E of noise-sym put before the group average
 };
-/// noise, noise-sym, scale, quantize (the paper's Sec. 4.3) and symmetrise.
+/// The robustness attacks of attacks/registry.h with their strengths, then "symmetrise" (noise
+/// ±E·side on every coordinate, then the average over the cage's whole symmetry group).
 std::vector<BenchAttack> default_attacks();
+/// The default attacks named in `names`, in the default order (UsageError naming the choices
+/// when a name is not a bench attack).
+std::vector<BenchAttack> bench_attacks_named(const std::vector<std::string>& names);
 /// Per-vertex tolerance of the symmetrisation attacker's group, found on the unmarked cage
 /// (fraction of the bbox side).
 constexpr double kBenchSymmetryTolerance = 0.01;
