@@ -2,9 +2,9 @@
 # json (std + nlohmann only: bounded scans of untrusted JSON) <- record, formats
 # core <- mesh <- spectral/subdiv/metrics/registration/attacks <- watermark <- record <- pipeline
 # record + subdiv <- registry <- scene; registration + metrics <- lod; scene + lod <- pipeline;
-# pipeline + registry <- bulk; pipeline <- api (the public library)
-set(CAGEMARK_LIBRARIES core json ecc mesh spectral subdiv metrics registration attacks watermark record
-    sync lod registry scene pipeline robustness bulk)
+# pipeline + registry <- bulk; pipeline <- api (the public library); symmetry <- attacks, watermark
+set(CAGEMARK_LIBRARIES core json ecc mesh spectral subdiv metrics registration symmetry attacks watermark
+    record sync lod registry scene pipeline robustness bulk)
 foreach(dir ${CAGEMARK_LIBRARIES})
   add_subdirectory(${dir})
   add_library(cagemark::${dir} ALIAS cagemark_${dir})

@@ -63,7 +63,7 @@ struct EmbedFlags {
   EmbedOptions o;
   BulkEmbedArgs bulk;
   std::string message, rate = "auto", generators, scheme, solver = "auto", key;
-  std::string modulation = "lff", code = "conv";
+  std::string modulation = "lff", code = "conv", layout;
   bool json = false, paper = false, no_spread = false, no_scramble = false, no_distortion = false,
        no_self_check = false;
 };
@@ -88,6 +88,7 @@ void add_embed_flags(CLI::App* e, EmbedFlags& f) {
   e->add_flag("--no-spread", f.no_spread, "Do not repeat the code word over the cage's spare coefficients");
   e->add_option("--max-coefficients", o.watermark.max_coefficients, "Cap on coefficients per axis when spreading (0 = every coefficient of a dense basis; 2 code words up to 2000 vertices, 1 above)")->default_val(0);
   e->add_flag("--no-scramble", f.no_scramble, "Do not XOR the message with a keyed mask before coding");
+  e->add_option("--layout", f.layout, "Where the mark goes: spectral (coefficients 1..m, the paper's; the default), auto (symmetry-invariant carriers on a cage whose symmetry group has rotations, so averaging the cage over its group cannot remove the mark; else spectral), invariant (as auto for any group, failing when it leaves too few carriers)")->check(CLI::IsMember({"auto", "spectral", "invariant"}));
   e->add_flag("--no-distortion", f.no_distortion, "Skip the limit-surface distortion measurement");
   e->add_option("--distortion-level", o.distortion_level, "Subdivision level for the distortion measure (-1 = 3 up to 3k vertices, else 1)")->default_val(-1)->check(CLI::Range(-1, 5));
   e->add_flag("--no-self-check", f.no_self_check, "Do not re-read and verify the output before writing it");
@@ -121,6 +122,7 @@ int run_embed(EmbedFlags& f, std::ostream& out, std::ostream& err) {
   o.watermark.modulation = parse_modulation(f.modulation);
   o.watermark.code = parse_code(f.code);
   if (f.paper) o.watermark.set_paper();
+  if (!f.layout.empty()) o.watermark.layout = parse_layout_choice(f.layout);
   if (f.no_spread) o.watermark.spread = false;
   if (f.no_scramble) o.watermark.scramble = false;
   if (!f.scheme.empty()) o.scheme = parse_scheme(f.scheme);

@@ -160,6 +160,7 @@ int cmd_inspect(const std::string& path, bool json, std::ostream& out, std::ostr
         << " corners, " << c.holes << " holes\n"
         << "  capacity: " << c.coefficients << " coefficients; up to " << c.max_bits_rate_1_3
         << " bits at rate 1/3, " << c.max_bits_rate_1_2 << " at rate 1/2\n"
+        << "  symmetry: " << c.symmetry_text << "\n"
         << "  lowest eigenvalues:";
     for (double e : c.eigenvalues) out << " " << fmt(e, 4);
     out << "\n  amplitudes:";

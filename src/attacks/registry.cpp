@@ -34,6 +34,11 @@ const std::vector<AttackSpec>& attack_specs() {
       {K::Remesh, "remesh",
        "Isotropic remeshing (split/collapse/flip/relax, 5 rounds, projected back) at the mean edge length",
        V::None, 0, 0, {}},
+      {K::Symmetrise, "symmetrise",
+       "Average the cage over its symmetry group (rotations, reflections), each vertex within T x bbox side of "
+       "its image (a mark breaks symmetry by 1-2 %: T = 0.02); after --noise-sym the noise lands in the "
+       "group-invariant band",
+       V::Real, 0, 0.5, {}},
   };
   return specs;
 }

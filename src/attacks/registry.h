@@ -13,7 +13,7 @@ namespace cagemark {
 
 enum class AttackKind {
   Noise, NoiseSym, Scale, Quantize, Similarity, Reorder, Draco,
-  Subdivide, Triangulate, Simplify, SimplifyTo, Smooth, Remesh
+  Subdivide, Triangulate, Simplify, SimplifyTo, Smooth, Remesh, Symmetrise
 };
 
 /// What an attack's flag takes.

@@ -72,6 +72,7 @@ double apply_step(const AttackStep& step, std::size_t i, ChainState& s, DetRng& 
     case AttackKind::SimplifyTo: s.take(i, simplify_mesh(s.current(i), static_cast<std::size_t>(step.value))); break;
     case AttackKind::Smooth: s.take(i, smooth_mesh(s.current(i), static_cast<int>(step.value))); break;
     case AttackKind::Remesh: s.take(i, remesh_mesh(s.current(i))); break;
+    case AttackKind::Symmetrise: p = symmetrise_positions(s.topology[i], p, step.value); break;
     case AttackKind::Reorder: {
       Reordered r = reorder(s.topology[i], p, rng);
       s.topology[i] = std::move(r.topology);

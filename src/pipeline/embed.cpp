@@ -133,6 +133,16 @@ nlohmann::json cage_report(const EmbedOptions& o, const Cage& cage, const Marked
   cj["copies"] = plan.copies();
   cj["T"] = plan.T;
   cj["solver"] = mc.prepared.analysis.basis.solver;
+  cj["layout"] = layout_name(plan.layout);
+  if (!mc.prepared.analysis.group.elements.empty()) {
+    nlohmann::json sj = group_json(mc.prepared.analysis.group);
+    if (plan.layout == Layout::Invariant) {
+      sj["carriers"] = plan.carriers;
+      sj["carrier_amplitude"] = plan.carrier_amplitude;
+    }
+    sj["note"] = plan.layout_note;
+    cj["symmetry"] = sj;
+  }
   const double side = bounding_box(cage.positions).largest_side();
   const Positions d = mc.marked - cage.positions;
   cj["cage_displacement"] = {{"rms", std::sqrt(d.rowwise().squaredNorm().mean()) / side},

@@ -5,6 +5,8 @@
 
 #include "formats/asset.h"
 #include "spectral/basis.h"
+#include "symmetry/group.h"
+#include "watermark/mark.h"
 #include "watermark/plan.h"
 
 namespace cagemark {
@@ -21,6 +23,27 @@ void add_spectrum(const Cage& c, CageInspection& r) {
   for (std::size_t i = r.components; i < r.components + show && i < b.size(); ++i) {
     r.eigenvalues.push_back(b.eigenvalues(static_cast<Eigen::Index>(i)));
     r.amplitudes.push_back(coef.row(static_cast<Eigen::Index>(i)).norm());
+  }
+}
+
+/// The group (tolerance of a default-strength mark) and what --layout auto would do.
+void add_symmetry(const Cage& c, CageInspection& r) {
+  const WatermarkOptions defaults;
+  SymmetryOptions so;
+  so.tolerance = defaults.symmetry_tolerance * defaults.alpha;
+  const SymmetryGroup group = find_symmetry_group(c.topology, c.positions, so);
+  r.symmetry = group_json(group);
+  r.symmetry_text = summarise(group).text;
+  try {
+    WatermarkOptions wo;
+    wo.layout = LayoutChoice::Auto;
+    const Prepared p = prepare_cage(c, wo);
+    r.symmetry["layout"] = layout_name(p.plan.layout);
+    r.symmetry["carriers"] = p.plan.carriers;
+    r.symmetry["note"] = p.plan.layout_note;
+    r.symmetry_text += "; a 32-bit mark with --layout auto: " + p.plan.layout_note;
+  } catch (const CapacityError& e) {
+    r.symmetry["note"] = e.what();
   }
 }
 
@@ -54,6 +77,7 @@ CageInspection inspect_cage(const AssetMesh& m) {
   r.bbox = bounding_box(c.positions);
   add_capacity(r);
   add_spectrum(c, r);
+  add_symmetry(c, r);
   return r;
 }
 
@@ -82,6 +106,7 @@ nlohmann::json CageInspection::to_json() const {
                    {"max_bits_rate_1_3", max_bits_rate_1_3},
                    {"vertices_needed_32_bits_rate_1_2", vertices_needed_32_bits_rate_1_2},
                    {"vertices_needed_32_bits_rate_1_3", vertices_needed_32_bits_rate_1_3}};
+  j["symmetry"] = symmetry;
   return j;
 }
 

@@ -27,6 +27,10 @@ struct CageInspection {
   std::size_t coefficients = 0;         ///< non-null coefficients per axis (the capacity)
   std::size_t max_bits_rate_1_2 = 0, max_bits_rate_1_3 = 0;
   std::size_t vertices_needed_32_bits_rate_1_2 = 0, vertices_needed_32_bits_rate_1_3 = 0;
+  /// The symmetry group at the default strength's tolerance (symmetry/group.h group_json) and
+  /// what `embed --layout auto` would do with a 32-bit mark: layout, carriers, note.
+  nlohmann::json symmetry;
+  std::string symmetry_text;            ///< one line for people
   nlohmann::json to_json() const;
 };
 
