@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <memory>
 
+#include "core/error.h"
 #include "formats/asset.h"
 #include "spectral/basis.h"
 #include "symmetry/group.h"
