@@ -4,7 +4,7 @@
 set -euo pipefail
 PKGS=(cmake ninja-build g++ pkg-config
       libeigen3-dev libspectra-dev libosd-dev libopenmesh-dev libcgal-dev libnanoflann-dev
-      libtinygltf-dev libdraco-dev draco libstb-dev nlohmann-json3-dev libcli11-dev libssl-dev
+      libtinygltf-dev libdraco-dev draco libstb-dev nlohmann-json3-dev libcli11-dev libssl-dev libcurl4-openssl-dev openssl
       libtbb-dev libsqlite3-dev libgtest-dev libgmock-dev libbenchmark-dev
       chromium)  # chromium: tests/test_report.cpp opens the bulk HTML report headless (no network)
 # --fuzz: also clang and its libFuzzer/sanitizer runtimes, for the sanitizer build and fuzz/

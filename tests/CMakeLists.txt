@@ -121,3 +121,8 @@ if(TARGET test_bulk)
   add_dependencies(test_bulk cagemark)  # the concurrency test runs two real processes
 endif()
 cagemark_test(test_report cagemark_cli cagemark_bulk)
+
+# Evidence: RFC 3161 against a local test TSA, signed records, the registry's log, disputes.
+cagemark_test(test_tsa cagemark_evidence OpenSSL::Crypto)
+cagemark_test(test_evidence COST 20 cagemark_cli cagemark_registry OpenSSL::Crypto)
+cagemark_test(test_dispute COST 30 cagemark_cli cagemark_dispute OpenSSL::Crypto)

@@ -117,7 +117,7 @@ TEST(Record, TamperingIsRefused) {
   EXPECT_NE(refusal(j.dump(), kKey).find("carries no MAC"), std::string::npos);
   // Newer format version.
   j = nlohmann::json::parse(text);
-  j["format_version"] = 2;
+  j["format_version"] = 99;
   EXPECT_NE(refusal(j.dump(), kKey).find("newer than this cagemark supports"), std::string::npos);
   // Not a record / not JSON / too deep.
   EXPECT_NE(refusal("{\"hello\": 1}", kKey).find("not a cagemark record"), std::string::npos);

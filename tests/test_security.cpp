@@ -173,8 +173,8 @@ TEST_F(Security, EditedAndForgedRecordsAreRefused) {
              {"value", to_hex(hmac_sha256(other_key, "cagemark-record-mac-v1\n" + j.dump()))}};
        },
        4, "record MAC does not match"},
-      {"newer.json", [](nlohmann::json& j) { j["format_version"] = 2; }, 4,
-       "record format version 2 is newer than this cagemark supports (1); upgrade cagemark"},
+      {"newer.json", [](nlohmann::json& j) { j["format_version"] = 99; }, 4,
+       "record format version 99 is newer than this cagemark supports (2); upgrade cagemark"},
       {"version_zero.json", [](nlohmann::json& j) { j["format_version"] = 0; }, 4,
        "record format version 0 is invalid"},
       {"not_a_record.json", [](nlohmann::json& j) { j["format"] = "something-else"; }, 4,

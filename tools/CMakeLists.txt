@@ -1,8 +1,8 @@
 # The CLI: a library (so tests run it in-process through run()) and a thin main.
 add_library(cagemark_cli STATIC cli.cpp commands.cpp key.cpp bench_command.cpp
-            bulk_embed_command.cpp bulk_verify_command.cpp registry_command.cpp)
+            bulk_embed_command.cpp bulk_verify_command.cpp registry_command.cpp evidence_cli.cpp)
 target_include_directories(cagemark_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(cagemark_cli PUBLIC cagemark_pipeline cagemark_robustness cagemark_attacks cagemark_bulk
+target_link_libraries(cagemark_cli PUBLIC cagemark_pipeline cagemark_robustness cagemark_attacks cagemark_bulk cagemark_dispute
                       PRIVATE CLI11::CLI11)
 cagemark_warnings(cagemark_cli)
 

@@ -30,6 +30,7 @@ int embed_one_registered(const BulkEmbedArgs& a, EmbedOptions eo, const std::str
   else if (!recipient.empty()) eo.message = recipient_message(eo.key, recipient, eo.watermark.bits);
   else throw UsageError("embed needs --message M or --recipient ID");
   Registry reg(a.registry, true);
+  reg.set_signer(eo.evidence.signer);
   const EmbedReport r = embed_file(eo);
   const std::string text = read_file(r.record);
   AddResult added;
@@ -40,6 +41,7 @@ int embed_one_registered(const BulkEmbedArgs& a, EmbedOptions eo, const std::str
     std::remove(r.record.c_str());
     throw;
   }
+  if (added.inserted) reg.write_head(eo.evidence.tsa_url);
   if (!a.sidecars && eo.record.empty()) std::remove(r.record.c_str());
   if (json) {
     nlohmann::json j = r.to_json();

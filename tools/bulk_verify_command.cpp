@@ -77,6 +77,8 @@ int cmd_verify_bulk(const BulkVerifyArgs& a, const VerifyOptions& vo, bool json,
   o.identify.max_groups = a.max_candidates;
   o.identify.exhaustive = a.exhaustive;
   o.jobs = a.jobs;
+  o.public_key = vo.public_key;
+  o.tsa_certs = vo.tsa_certs;
   if (!a.report.empty()) o.evidence_dir = report_files_dir(a.report);
 
   std::vector<SuspectResult> rows;

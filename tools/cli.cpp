@@ -11,6 +11,7 @@
 #include "limit_options.h"
 #include "bench_command.h"
 #include "bulk_commands.h"
+#include "evidence_cli.h"
 
 namespace cagemark {
 
@@ -248,6 +249,8 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   r_import->add_option("--key-file", r_key, kKeyHelp);
   r_import->add_flag("--json", r_json, "Print JSON");
 
+  EvidenceCli evidence(app, eo, vo);  // keygen, record, timestamp, registry check, dispute
+
   // Hostile-input limits (core/limits.h): the same flags on every command.
   Limits lim = limits();
   for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
@@ -279,6 +282,8 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
 
   try {
     const ScopedLimits scoped_limits(lim);
+    evidence.prepare(err);
+    if (auto rc = evidence.run(out, err)) return *rc;
     if (*embed) {
       eo.watermark.rate_inverse = parse_rate(e_rate);
       if (!e_generators.empty()) eo.watermark.generators = parse_generators(e_generators);

@@ -72,6 +72,11 @@ int cmd_verify(const VerifyOptions& o, bool json, std::ostream& out, std::ostrea
   } else {
     out << (r.detected ? "DETECTED" : "NOT DETECTED") << "  " << o.suspect << "\n";
     if (!r.reason.empty()) out << "  " << r.reason << "\n";
+    for (const std::string& n : r.notes) out << "  note: " << n << "\n";
+    if (r.signed_time.is_object())
+      out << "  record signed time: "
+          << (r.signed_time["time"].is_string() ? r.signed_time["time"].get<std::string>() : std::string("none")) << " ("
+          << r.signed_time["note"].get<std::string>() << ")\n";
     for (const CageVerdict& c : r.cages) {
       out << "  cage " << c.cage_index << " (" << c.cage_name << "): ";
       if (c.correspondence == "none") {
@@ -94,6 +99,7 @@ int cmd_verify(const VerifyOptions& o, bool json, std::ostream& out, std::ostrea
             << fmt(sj["timings_ms"]["total"].get<double>(), 3) << " ms\n";
       }
     }
+    if (!r.cages.empty()) out << "  note: " << kFalseAlarmAssumption << "\n";
   }
   return r.detected ? 0 : static_cast<int>(ExitCode::NotDetected);
 }

@@ -77,6 +77,7 @@ class Batch {
   explicit Batch(const BatchEmbedOptions& o) : o_(o), key_id_(key_id(o.embed.key)) {
     if (!o.registry.empty()) {
       registry_ = std::make_unique<Registry>(o.registry, true);
+      registry_->set_signer(o.embed.evidence.signer);
       if (o.check_marks) {
         IdentifyOptions io;
         io.key = o.embed.key;
@@ -84,6 +85,11 @@ class Batch {
         identifier_ = std::make_unique<Identifier>(*registry_, io);
       }
     }
+  }
+
+  /// A signed head over the log (timestamped with the embed's --tsa-url) once the batch is in.
+  void finish() {
+    if (registry_) registry_->write_head(o_.embed.evidence.tsa_url);
   }
 
   void asset(BatchFile& f) {
@@ -310,6 +316,7 @@ BatchEmbedResult run_batch_embed(const BatchEmbedOptions& o, const BatchProgress
     run_one(i);
   }
   for (const BatchFile& f : result.files) ++result.counts[f.status];
+  if (result.counts["marked"] > 0) batch.finish();
   result.elapsed_s = ms_since(t_start) / 1000;
   return result;
 }

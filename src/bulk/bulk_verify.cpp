@@ -136,6 +136,13 @@ BulkVerifySummary run_bulk_verify(const BulkVerifyOptions& o, const ResultSink& 
     if (!fs::is_regular_file(o.registry, ec))
       throw UsageError("registry '" + o.registry + "' does not exist");
     registry = std::make_unique<Registry>(o.registry, false);
+    // A registry edited behind cagemark's back could name another asset or recipient: refused.
+    std::optional<IdentityKey> owner;
+    if (!o.public_key.empty()) owner = IdentityKey::load_public(o.public_key);
+    const RegistryCheck check = registry->check(owner ? &*owner : nullptr, o.tsa_certs);
+    if (!check.ok())
+      throw RecordError("registry '" + o.registry + "' fails its integrity check, so it cannot name an asset or a "
+                        "recipient: " + check.summary() + " (all findings: `cagemark registry check " + o.registry + "`)");
     identifier = std::make_unique<Identifier>(*registry, o.identify);
   } else {
     std::vector<std::pair<std::string, std::string>> texts;

@@ -30,6 +30,8 @@ struct BulkVerifyOptions {
   IdentifyOptions identify;
   int jobs = 0;                       ///< worker threads; 0 = all cores
   std::string evidence_dir;           ///< when set: heat-map SVG + GLB per detected suspect here
+  std::string public_key;             ///< the owner's public key (PEM): the registry's rows must be signed by it
+  std::vector<std::string> tsa_certs; ///< TSA certificates for the registry heads' tokens
 };
 
 /// Evidence files of a detected suspect (paths relative to evidence_dir's parent).

@@ -199,7 +199,7 @@ void Identifier::try_group(const Group& g, const ReferenceCage& ref, std::shared
   std::vector<const Positions*> maps = {&c.positions};
   for (const Positions& a : c.alternatives) maps.push_back(&a);
   // Decoding does not depend on the expected message: decode each map once, then compare the
-  // bits with every member's message.
+  // bits with every member's message (unscrambled with that member's mask: decoded_as).
   std::vector<Extraction> decoded;
   for (const Positions* m : maps) decoded.push_back(extract(rc.plan, *analysis, *m, options_.key, rc.message));
   const double n_maps = static_cast<double>(maps.size());
@@ -211,7 +211,8 @@ void Identifier::try_group(const Group& g, const ReferenceCage& ref, std::shared
       const double p = decoded[m].no_signal
                            ? 1.0
                            : std::min(1.0, n_maps * false_alarm_probability(
-                                                        count_equal(decoded[m].decoded, bits), rc.plan.bits));
+                                                        count_equal(decoded_as(rc.plan, decoded[m], options_.key, bits), bits),
+                                                        rc.plan.bits));
       if (p < best_p) {
         best_p = p;
         best_member = k;

@@ -72,6 +72,50 @@ void write_file_atomic(const std::string& path, const std::string& bytes) {
   }
 }
 
+void write_file_new(const std::string& path, const std::string& bytes, unsigned mode) {
+  namespace fs = std::filesystem;
+  fs::path target(path);
+  fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    throw OutputError("cannot write '" + path + "': folder '" + dir.string() + "' does not exist");
+  if (fs::exists(fs::symlink_status(target, ec)))
+    throw OutputError("'" + path + "' exists; cagemark never overwrites it (move it away first)");
+  std::string tmpl = (dir / ("." + target.filename().string() + ".tmp-XXXXXX")).string();
+  int fd = ::mkstemp(tmpl.data());
+  if (fd < 0) throw OutputError("cannot write '" + path + "': " + std::strerror(errno));
+  auto fail = [&](const std::string& why) {
+    ::close(fd);
+    ::unlink(tmpl.c_str());
+    throw OutputError("cannot write '" + path + "': " + why);
+  };
+  const char* p = bytes.data();
+  std::size_t left = bytes.size();
+  while (left > 0) {
+    ssize_t n = ::write(fd, p, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      fail(std::strerror(errno));
+    }
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  if (::fchmod(fd, static_cast<mode_t>(mode)) != 0) fail(std::strerror(errno));
+  if (::fsync(fd) != 0) fail(std::strerror(errno));
+  if (::close(fd) != 0) {
+    ::unlink(tmpl.c_str());
+    throw OutputError("cannot write '" + path + "': " + std::strerror(errno));
+  }
+  // link() refuses an existing target: no window in which another file could be replaced.
+  if (::link(tmpl.c_str(), path.c_str()) != 0) {
+    const int e = errno;
+    ::unlink(tmpl.c_str());
+    if (e == EEXIST) throw OutputError("'" + path + "' exists; cagemark never overwrites it (move it away first)");
+    throw OutputError("cannot write '" + path + "': " + std::strerror(e));
+  }
+  ::unlink(tmpl.c_str());
+}
+
 bool same_file(const std::string& a, const std::string& b) {
   struct stat sa {}, sb {};
   if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0)

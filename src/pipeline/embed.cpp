@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/file_io.h"
 #include "core/version.h"
+#include "evidence/timestamp.h"
 #include "metrics/distortion.h"
 #include "pipeline/verify.h"
 #include "record/record.h"
@@ -83,6 +84,14 @@ class Staging {
 }  // namespace
 
 std::string default_record_path(const std::string& output) { return output + ".cagemark.json"; }
+
+std::string sign_and_timestamp(const Record& record, const Bytes& key, const EvidenceOptions& o) {
+  const std::string text = serialize_record(record, key, o.signer.get());
+  if (o.tsa_url.empty()) return text;
+  const Record signed_record = parse_record_unauthenticated(text);
+  const TimestampToken token = fetch_timestamp(o.tsa_url, timestamp_imprint(signed_record));
+  return attach_timestamp(text, token.der);
+}
 
 nlohmann::json EmbedReport::to_json() const {
   nlohmann::json j;
@@ -227,7 +236,7 @@ EmbedReport embed_file(const EmbedOptions& o) {
   }
 
   t0 = Clock::now();
-  const std::string record_text = serialize_record(rec, o.key);
+  const std::string record_text = sign_and_timestamp(rec, o.key, o.evidence);
   stage.commit(files);
   try {
     write_file_atomic(record_path, record_text);

@@ -2,18 +2,27 @@
 /// \file embed.h
 /// `cagemark embed`: read an asset, mark its cage, self-check, write the asset and its record.
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 
 #include "core/bits.h"
 #include "formats/asset.h"
+#include "record/record.h"
 #include "core/prf.h"
+#include "evidence/identity.h"
 #include "spectral/basis.h"
 #include "spectral/digest.h"
 #include "watermark/options.h"
 
 namespace cagemark {
+
+/// Evidence attached to a record at embed time (record/record.h, format 2).
+struct EvidenceOptions {
+  std::shared_ptr<const IdentityKey> signer;  ///< signs the record; null = unsigned
+  std::string tsa_url;                        ///< RFC 3161 TSA to timestamp the record; empty = none
+};
 
 struct EmbedOptions {
   std::string input;
@@ -30,7 +39,12 @@ struct EmbedOptions {
                                       ///< (keeps the measurement within the embed time budget)
   bool self_check = true;             ///< re-read the written files and verify them
   AssetWriteOptions write;            ///< Draco re-encoding settings for scene formats
+  EvidenceOptions evidence;           ///< signature and timestamp of the record
 };
+
+/// The record text with its signature (options.signer) and, with options.tsa_url, its RFC 3161
+/// token fetched from the TSA (InputError when the TSA cannot be reached or refuses).
+std::string sign_and_timestamp(const Record& record, const Bytes& key, const EvidenceOptions& options);
 
 struct EmbedReport {
   std::string output, record;

@@ -8,6 +8,8 @@
 #include "core/error.h"
 #include "core/file_io.h"
 #include "core/limits.h"
+#include "evidence/identity.h"
+#include "evidence/timestamp.h"
 #include "watermark/detection.h"
 
 namespace cagemark {
@@ -49,6 +51,9 @@ nlohmann::json VerifyReport::to_json() const {
   j["detected"] = detected;
   j["threshold"] = threshold;
   if (!reason.empty()) j["reason"] = reason;
+  j["false_alarm_assumption"] = kFalseAlarmAssumption;
+  j["signed_time"] = signed_time;
+  j["notes"] = notes;
   // Top-level figures are those of the best cage (lowest false-alarm probability).
   const CageVerdict* best = nullptr;
   for (const auto& c : cages)
@@ -162,6 +167,34 @@ CageVerdict verify_cage_among(const CageRecord& rec, const CageAnalysis& analysi
   return best;
 }
 
+namespace {
+
+/// The record's token time, verified when TSA certificates are given.
+nlohmann::json signed_time_of(const Record& rec, const std::vector<std::string>& certs) {
+  if (rec.timestamp_token.empty()) return nullptr;
+  std::string der;
+  try {
+    der = base64_decode(rec.timestamp_token);
+  } catch (const InputError&) {
+    return {{"time", nullptr}, {"verified", false}, {"note", "the token is not base64"}};
+  }
+  TimestampToken info;
+  if (certs.empty()) {
+    try {
+      info = parse_token(der);
+    } catch (const RecordError& e) {
+      return {{"time", nullptr}, {"verified", false}, {"note", e.what()}};
+    }
+    return {{"time", info.time}, {"verified", false}, {"note", "not checked against a TSA chain (give --tsa-cert)"}};
+  }
+  const std::string why = verify_token(der, timestamp_imprint(rec), certs, &info);
+  return {{"time", why.empty() ? nlohmann::json(info.time) : nlohmann::json()},
+          {"verified", why.empty()},
+          {"note", why.empty() ? "verified against the given TSA certificates" : why}};
+}
+
+}  // namespace
+
 VerifyReport verify_file(const VerifyOptions& o) {
   const auto t_start = Clock::now();
   if (o.key.empty()) throw UsageError("no key: set CAGEMARK_KEY or pass --key-file");
@@ -175,8 +208,10 @@ VerifyReport verify_file(const VerifyOptions& o) {
 
   auto t0 = Clock::now();
   Record rec;
+  std::string record_text;
   try {
-    rec = parse_record(read_file(o.record, limits().max_file_bytes), o.key, limits().max_json_depth);
+    record_text = read_file(o.record, limits().max_file_bytes);
+    rec = parse_record(record_text, o.key, limits().max_json_depth);
   } catch (const ForeignKeyError& e) {
     // Not tampering: this key cannot show a mark here. A result, not an error.
     report.reason = e.what();
@@ -186,6 +221,13 @@ VerifyReport verify_file(const VerifyOptions& o) {
     throw RecordError(std::string("cannot read the record: ") + e.what());
   }
   report.timings_ms["record"] = ms_since(t0);
+  report.notes = rec.notes;
+  if (!o.public_key.empty()) {
+    // The owner's identity, when the caller names it: a record signed by anyone else is refused.
+    const RecordCheck check = check_record(record_text, IdentityKey::load_public(o.public_key), {});
+    if (!check.signature_ok) throw RecordError("the record is not signed by the given public key: " + check.signature);
+  }
+  report.signed_time = signed_time_of(rec, o.tsa_certs);
   t0 = Clock::now();
   std::unique_ptr<Asset> suspect = read_suspect_asset(o.suspect);
   report.timings_ms["read"] = ms_since(t0);

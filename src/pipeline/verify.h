@@ -16,6 +16,12 @@ namespace cagemark {
 /// Default detection threshold on the false-alarm probability.
 constexpr double kDefaultThreshold = 1e-6;
 
+/// What every reported false-alarm probability assumes (printed by verify and dispute).
+constexpr const char* kFalseAlarmAssumption =
+    "the probability assumes the record (its original, message and key) was fixed before the suspect "
+    "existed; a record made after the suspect can be tuned to it, so check the record's signed time "
+    "(`cagemark record check`) and, between claimants, use `cagemark dispute`";
+
 struct VerifyOptions {
   std::string suspect;
   std::string record;
@@ -23,6 +29,8 @@ struct VerifyOptions {
   double threshold = kDefaultThreshold;
   Align align = Align::Affine;
   SpectralOptions spectral;
+  std::string public_key;               ///< owner's public key (PEM): the record (or a registry's rows) must be signed by it
+  std::vector<std::string> tsa_certs;   ///< TSA certificates: the record's token is verified
 };
 
 /// Verdict for one recorded cage.
@@ -52,9 +60,13 @@ struct VerifyReport {
   std::vector<CageVerdict> cages;
   double threshold = kDefaultThreshold;
   std::string reason;           ///< why nothing could be extracted (e.g. the record's key differs)
+  std::vector<std::string> notes;  ///< about the record (e.g. an older format)
+  /// The record's RFC 3161 time: {time, verified, note}; null when it carries no token.
+  nlohmann::json signed_time;
   std::map<std::string, double> timings_ms;
   /// Stable schema: detected, message (hex), bits_total, bits_matched, correlation,
-  /// false_alarm_probability, bit_error_rate (best cage), cages[], threshold, timings_ms.
+  /// false_alarm_probability, bit_error_rate (best cage), cages[], threshold, timings_ms;
+  /// false_alarm_assumption (what the probability assumes), signed_time, notes.
   nlohmann::json to_json() const;
 };
 

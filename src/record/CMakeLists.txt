@@ -1,3 +1,3 @@
 add_library(cagemark_record STATIC record.cpp)
-target_link_libraries(cagemark_record PUBLIC cagemark_watermark nlohmann_json::nlohmann_json)
+target_link_libraries(cagemark_record PUBLIC cagemark_watermark cagemark_evidence nlohmann_json::nlohmann_json)
 cagemark_warnings(cagemark_record)

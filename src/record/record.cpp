@@ -6,6 +6,8 @@
 #include <vector>
 
 #include "core/error.h"
+#include "evidence/timestamp.h"
+#include "watermark/mark.h"
 
 namespace cagemark {
 
@@ -161,10 +163,11 @@ json plan_to_json(const Plan& p) {
   j["scramble"] = p.scramble;
   j["weighted_combining"] = p.weighted_combining;
   j["salt"] = p.salt;
+  j["message_bound"] = p.bind_message;
   return j;
 }
 
-Plan plan_from_json(const json& j) {
+Plan plan_from_json(const json& j, int version) {
   const std::string w = "watermark.";
   Plan p;
   p.bits = get<std::size_t>(j, "bits", w);
@@ -202,6 +205,12 @@ Plan plan_from_json(const json& j) {
   p.scramble = get<bool>(j, "scramble", w);
   p.weighted_combining = get<bool>(j, "weighted_combining", w);
   p.salt = get<std::string>(j, "salt", w);
+  // Format 1 keyed the scrambler by the salt alone; format 2 binds the message whenever it
+  // scrambles, and a record cannot opt out (that would reopen the after-the-fact message choice).
+  p.bind_message = version >= 2 && get<bool>(j, "message_bound", w);
+  if (version >= 2 && p.scramble && !p.bind_message)
+    throw RecordError("record field 'watermark.message_bound' is false in a format 2 record; the "
+                      "record was edited");
   if (p.bits < 1 || p.bits > 64) throw RecordError("record: payload size out of range");
   std::size_t expected_length = 0;
   try {
@@ -222,6 +231,10 @@ json record_to_json(const Record& r) {
   j["format_version"] = r.format_version;
   j["tool"] = {{"name", "cagemark"}, {"version", r.tool_version}};
   j["key_id"] = r.key_id;
+  if (!r.signer_public_key.empty())
+    j["identity"] = {{"algorithm", "Ed25519"},
+                     {"public_key", r.signer_public_key},
+                     {"fingerprint", r.signer_fingerprint}};
   j["asset"] = {{"format", r.asset_format},
                 {"input", r.input_path},
                 {"input_sha256", r.input_sha256},
@@ -255,9 +268,42 @@ json record_to_json(const Record& r) {
   return j;
 }
 
+namespace {
+
+/// RecordError unless the plan's salt is the one the recorded original implies (mark.h).
+void check_salt(const CageRecord& c, int version, std::size_t i) {
+  const std::string expected = version >= 2 ? cage_salt(c.original) : cage_salt_v1(c.original);
+  if (c.plan.salt != expected)
+    throw RecordError("record field 'cages[" + std::to_string(i) + "].watermark.salt' (" + c.plan.salt +
+                      ") is not the digest of the recorded cage (" + expected +
+                      "): the keyed tables must derive from the recorded original, so this record "
+                      "was forged or edited");
+}
+
+void read_identity(const json& j, Record& r) {
+  if (!j.contains("identity")) return;
+  const json id = get<json>(j, "identity", "");
+  if (get<std::string>(id, "algorithm", "identity.") != "Ed25519")
+    throw RecordError("record field 'identity.algorithm' is not Ed25519");
+  r.signer_public_key = get<std::string>(id, "public_key", "identity.");
+  r.signer_fingerprint = get<std::string>(id, "fingerprint", "identity.");
+  Bytes raw;
+  try {
+    raw = hex_decode(r.signer_public_key);
+  } catch (const InputError& e) {
+    throw RecordError(std::string("record field 'identity.public_key': ") + e.what());
+  }
+  if (raw.size() != 32 || key_fingerprint(raw) != r.signer_fingerprint)
+    throw RecordError("record field 'identity.fingerprint' does not match 'identity.public_key'");
+}
+
+}  // namespace
+
 Record record_from_json(const json& j) {
   Record r;
   r.format_version = get<int>(j, "format_version", "");
+  if (r.format_version < 1 || r.format_version > kRecordFormatVersion)
+    throw RecordError("record format version " + std::to_string(r.format_version) + " is not supported");
   r.tool_version = get<json>(j, "tool", "").value("version", "");
   r.key_id = get<std::string>(j, "key_id", "");
   const json asset = get<json>(j, "asset", "");
@@ -279,7 +325,8 @@ Record record_from_json(const json& j) {
     if (center.size() != 3) throw RecordError("record: normalisation center must have 3 numbers");
     c.normalisation.center = Eigen::Vector3d(center[0], center[1], center[2]);
     c.normalisation.scale = get<double>(nj, "scale", "normalisation.");
-    c.plan = plan_from_json(get<json>(cj, "watermark", "cages[]."));
+    c.plan = plan_from_json(get<json>(cj, "watermark", "cages[]."), r.format_version);
+    check_salt(c, r.format_version, r.cages.size());
     try {
       c.message = hex_to_bits(get<std::string>(cj, "message_hex", "cages[]."), c.plan.bits);
     } catch (const UsageError& e) {
@@ -295,23 +342,39 @@ Record record_from_json(const json& j) {
     r.cages.push_back(std::move(c));
   }
   if (r.cages.empty()) throw RecordError("record lists no cages");
+  if (r.format_version >= 2) {
+    read_identity(j, r);
+  } else {
+    r.notes.push_back("record format 1 (an older cagemark): its scrambler mask is not bound to the "
+                      "message and it has no signature or trusted time; it verifies as before but is "
+                      "weak evidence in a dispute (re-mark the original for a format 2 record)");
+  }
   return r;
 }
 
 namespace {
+
 std::string mac_of(const json& body, const Bytes& key) {
   return to_hex(hmac_sha256(key, "cagemark-record-mac-v1\n" + body.dump()));
 }
-}  // namespace
 
-std::string serialize_record(const Record& r, const Bytes& key) {
-  json j = record_to_json(r);
-  const std::string mac = mac_of(j, key);
-  j["mac"] = {{"algorithm", "HMAC-SHA256"}, {"value", mac}};
-  return j.dump(1) + "\n";
+/// The signed and MAC'd part: everything but the MAC, the signature and the token.
+json body_of(json j) {
+  j.erase("mac");
+  j.erase("signature");
+  j.erase("timestamp");
+  return j;
 }
 
-Record parse_record(const std::string& text, const Bytes& key, std::size_t max_depth) {
+std::string digest_hex(const json& body) { return to_hex(sha256("cagemark-record-v2\n" + body.dump())); }
+
+std::string signed_message(const std::string& digest) { return "cagemark-record-signature-v2\n" + digest; }
+
+Digest imprint_of(const std::string& digest, const std::string& signature) {
+  return sha256("cagemark-timestamp-v2\n" + digest + "\n" + signature);
+}
+
+json parse_document(const std::string& text, std::size_t max_depth) {
   std::size_t depth = 0;
   json j;
   try {
@@ -338,6 +401,97 @@ Record parse_record(const std::string& text, const Bytes& key, std::size_t max_d
                       " is newer than this cagemark supports (" +
                       std::to_string(kRecordFormatVersion) + "); upgrade cagemark");
   if (version < 1) throw RecordError("record format version " + std::to_string(version) + " is invalid");
+  return j;
+}
+
+/// The signature and the token, which sit outside the body.
+void read_evidence(const json& j, Record& r) {
+  r.digest = digest_hex(body_of(j));
+  if (j.contains("signature")) {
+    const json& s = j["signature"];
+    if (!s.is_object() || !s.contains("value") || !s["value"].is_string())
+      throw RecordError("record field 'signature' is malformed");
+    r.signature = s["value"].get<std::string>();
+  }
+  if (j.contains("timestamp")) {
+    const json& t = j["timestamp"];
+    if (!t.is_object() || !t.contains("token") || !t["token"].is_string())
+      throw RecordError("record field 'timestamp' is malformed");
+    r.timestamp_token = t["token"].get<std::string>();
+  }
+}
+
+Record record_of(const json& j) {
+  try {
+    Record r = record_from_json(body_of(j));
+    read_evidence(j, r);
+    return r;
+  } catch (const nlohmann::json::exception& e) {
+    throw RecordError(std::string("record has a field of the wrong type: ") + e.what());
+  }
+}
+
+std::string timestamp_json_time(const std::string& token_der) {
+  try {
+    return parse_token(token_der).time;
+  } catch (const Error&) {
+    return "";
+  }
+}
+
+}  // namespace
+
+Digest record_digest(const Record& r) {
+  if (!r.digest.empty()) {
+    const Bytes b = hex_decode(r.digest);
+    Digest d{};
+    std::copy(b.begin(), b.end(), d.begin());
+    return d;
+  }
+  return sha256("cagemark-record-v2\n" + record_to_json(r).dump());
+}
+
+Digest timestamp_imprint(const Record& r) { return imprint_of(to_hex(record_digest(r)), r.signature); }
+
+std::string serialize_record(const Record& rec, const Bytes& key, const IdentityKey* signer) {
+  Record r = rec;
+  if (signer) {
+    r.signer_public_key = to_hex(signer->public_bytes().data(), 32);
+    r.signer_fingerprint = signer->fingerprint();
+  }
+  json j = record_to_json(r);
+  const std::string mac = mac_of(j, key);
+  const std::string digest = digest_hex(j);
+  std::string signature = r.signature;
+  if (signer) {
+    const Bytes sig = signer->sign(signed_message(digest));
+    signature = to_hex(sig.data(), sig.size());
+  }
+  if (!signature.empty()) j["signature"] = {{"algorithm", "Ed25519"}, {"value", signature}};
+  if (!r.timestamp_token.empty())
+    j["timestamp"] = {{"algorithm", "RFC 3161"}, {"token", r.timestamp_token},
+                      {"time", timestamp_json_time(base64_decode(r.timestamp_token))}};
+  j["mac"] = {{"algorithm", "HMAC-SHA256"}, {"value", mac}};
+  return j.dump(1) + "\n";
+}
+
+std::string attach_timestamp(const std::string& text, const std::string& token_der) {
+  json j = parse_document(text, 64);
+  if (j["format_version"].get<int>() < 2)
+    throw RecordError("a format 1 record cannot carry a timestamp; re-mark the original with this cagemark");
+  const Record r = record_of(j);
+  (void)token_from_response(token_der, timestamp_imprint(r));  // RecordError unless over this record
+  j["timestamp"] = {{"algorithm", "RFC 3161"}, {"token", base64_encode(token_der)},
+                    {"time", timestamp_json_time(token_der)}};
+  return j.dump(1) + "\n";
+}
+
+Record parse_record_unauthenticated(const std::string& text, std::size_t max_depth) {
+  return record_of(parse_document(text, max_depth));
+}
+
+Record parse_record(const std::string& text, const Bytes& key, std::size_t max_depth) {
+  json j = parse_document(text, max_depth);
   const std::string rid =
       j.contains("key_id") && j["key_id"].is_string() ? j["key_id"].get<std::string>() : "";
   if (!rid.empty() && rid != key_id(key))
@@ -347,14 +501,102 @@ Record parse_record(const std::string& text, const Bytes& key, std::size_t max_d
       !j["mac"]["value"].is_string())
     throw RecordError("record carries no MAC; it cannot be trusted");
   const std::string mac = j["mac"]["value"].get<std::string>();
-  j.erase("mac");
-  if (!equal_constant_time(mac, mac_of(j, key)))
+  if (!equal_constant_time(mac, mac_of(body_of(j), key)))
     throw RecordError("record MAC does not match: the record was modified after it was written");
+  return record_of(j);
+}
+
+nlohmann::json RecordCheck::to_json() const {
+  json j;
+  j["ok"] = ok();
+  j["format_version"] = format_version;
+  j["digest_ok"] = digest_ok;
+  j["digest"] = digest;
+  j["signature_ok"] = signature_ok;
+  j["signature"] = signature;
+  j["timestamp_checked"] = timestamp_checked;
+  j["timestamp_ok"] = timestamp_ok;
+  j["timestamp"] = timestamp;
+  j["signed_time"] = signed_time.empty() ? json() : json(signed_time);
+  j["fingerprint"] = fingerprint;
+  j["record_digest"] = record_digest;
+  return j;
+}
+
+namespace {
+
+std::string check_signature(const json& j, const Record* r, const IdentityKey& signer) {
+  if (j["format_version"].get<int>() < 2) return "a format 1 record is not signed";
+  if (!r) return "the record cannot be read, so its signature cannot be checked";
+  if (r->signature.empty() || r->signer_public_key.empty())
+    return "the record is not signed (embed with --signing-key)";
+  if (r->signer_fingerprint != signer.fingerprint())
+    return "the record is signed by key " + r->signer_fingerprint + ", not by the given public key " +
+           signer.fingerprint();
+  Bytes sig;
   try {
-    return record_from_json(j);
-  } catch (const nlohmann::json::exception& e) {
-    throw RecordError(std::string("record has a field of the wrong type: ") + e.what());
+    sig = hex_decode(r->signature);
+  } catch (const InputError&) {
+    return "the signature is not hex";
   }
+  if (!signer.verify(signed_message(r->digest), sig))
+    return "the signature does not verify: the record was changed after it was signed";
+  return "ok";
+}
+
+}  // namespace
+
+RecordCheck check_record(const std::string& text, const IdentityKey& signer,
+                         const std::vector<std::string>& tsa_certs, std::size_t max_depth) {
+  RecordCheck c;
+  c.timestamp_checked = !tsa_certs.empty();
+  json j;
+  try {
+    j = parse_document(text, max_depth);
+  } catch (const RecordError& e) {
+    c.digest = c.signature = c.timestamp = e.what();
+    return c;
+  }
+  c.format_version = j["format_version"].get<int>();
+  std::optional<Record> r;
+  try {
+    r = record_of(j);
+    c.digest_ok = true;
+    c.digest = "ok";
+  } catch (const RecordError& e) {
+    c.digest = e.what();
+  }
+  c.record_digest = digest_hex(body_of(j));
+  if (r) {
+    c.fingerprint = r->signer_fingerprint;
+  }
+  c.signature = check_signature(j, r ? &*r : nullptr, signer);
+  c.signature_ok = c.signature == "ok";
+  if (!r || r->timestamp_token.empty()) {
+    c.timestamp = "the record carries no timestamp (embed with --tsa-url, or `cagemark timestamp request|attach`)";
+    return c;
+  }
+  std::string der;
+  try {
+    der = base64_decode(r->timestamp_token);
+  } catch (const InputError&) {
+    c.timestamp = "the timestamp token is not base64";
+    return c;
+  }
+  if (!c.timestamp_checked) {
+    const std::string t = timestamp_json_time(der);
+    c.timestamp = "a token dated " + (t.empty() ? std::string("?") : t) +
+                  " is present but was not checked (give --tsa-cert)";
+    return c;
+  }
+  TimestampToken info;
+  c.timestamp = verify_token(der, timestamp_imprint(*r), tsa_certs, &info);
+  c.timestamp_ok = c.timestamp.empty();
+  if (c.timestamp_ok) {
+    c.timestamp = "ok";
+    c.signed_time = info.time;
+  }
+  return c;
 }
 
 }  // namespace cagemark

@@ -1,6 +1,6 @@
 # The record registry: one SQLite file (Debian's libsqlite3, WAL mode) holding the authenticated
 # JSON records, indexed columns, and per cage shape signatures in an R*Tree for range queries.
 find_package(SQLite3 REQUIRED)
-add_library(cagemark_registry STATIC sqlite_db.cpp signature.cpp registry.cpp)
-target_link_libraries(cagemark_registry PUBLIC cagemark_record cagemark_subdiv PRIVATE SQLite::SQLite3)
+add_library(cagemark_registry STATIC sqlite_db.cpp signature.cpp registry.cpp log.cpp)
+target_link_libraries(cagemark_registry PUBLIC cagemark_record cagemark_evidence cagemark_subdiv PRIVATE SQLite::SQLite3)
 cagemark_warnings(cagemark_registry)

@@ -6,13 +6,14 @@
 #include <unordered_set>
 
 #include "core/error.h"
+#include "registry/registry_internal.h"
 #include "registry/sqlite_db.h"
 
 namespace cagemark {
 
 namespace {
 
-// Schema version 1. Every statement is idempotent so that two processes creating the same new
+// Schema version 2 (1 had no log and heads). Every statement is idempotent so that two processes creating the same new
 // registry at once both succeed. The R*Tree holds one box per surface signature (a point: min ==
 // max, stored as 32-bit floats rounded outwards by SQLite); `surfaces` keeps the exact doubles.
 const char* kSchema = R"sql(
@@ -47,7 +48,15 @@ CREATE TABLE IF NOT EXISTS surfaces(
 CREATE INDEX IF NOT EXISTS surfaces_cage ON surfaces(cage_id);
 CREATE VIRTUAL TABLE IF NOT EXISTS surface_index USING rtree(
   id, f0_min, f0_max, f1_min, f1_max, f2_min, f2_max, f3_min, f3_max);
+CREATE TABLE IF NOT EXISTS log(
+  seq INTEGER PRIMARY KEY, record_id INTEGER NOT NULL, row_json TEXT NOT NULL,
+  prev_hash TEXT NOT NULL, row_hash TEXT NOT NULL, signature TEXT, signer TEXT);
+CREATE TABLE IF NOT EXISTS heads(
+  seq INTEGER PRIMARY KEY, head_hash TEXT NOT NULL, created_at TEXT NOT NULL,
+  signature TEXT, signer TEXT, tsa_token TEXT);
 )sql";
+
+}  // namespace
 
 const char* kEntryColumns =
     "id, asset, output_path, input_path, input_sha256, output_sha256, key_id, message_hex, "
@@ -72,6 +81,13 @@ RegistryEntry entry_of(const Statement& s) {
   return e;
 }
 
+std::string legacy_message(const std::string& path) {
+  return "registry '" + path + "' was made by an older cagemark (schema 1) and has no tamper-evident "
+         "log; move its records into a new registry: `cagemark registry export " + path +
+         " DIR && cagemark registry import NEW.db DIR/*.cagemark.json --key-file KEY` (asset and "
+         "recipient are kept; the rows' times become the import time)";
+}
+
 std::string utc_now() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
@@ -80,6 +96,8 @@ std::string utc_now() {
   std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
   return buf;
 }
+
+namespace {
 
 /// Columns 0..4 of every candidate query: cage id, record id, cage index, group key, message.
 CageCandidate candidate_of(const Statement& s, const std::string& via) {
@@ -141,6 +159,7 @@ void Registry::check_schema() {
     throw InputError("registry '" + path_ + "' has schema version " + version +
                      ", newer than this cagemark supports (" +
                      std::to_string(kRegistrySchemaVersion) + "); upgrade cagemark");
+  schema_version_ = v;
 }
 
 std::string Registry::group_key_of(const Record& r, std::size_t cage) {
@@ -155,6 +174,7 @@ AddResult Registry::add(const std::string& text, const Record& rec, const std::s
     throw InternalError("registry add: " + std::to_string(marked->size()) + " marked cages for a record of " +
                         std::to_string(rec.cages.size()));
   if (rec.cages.empty()) throw RecordError("cannot register a record without cages");
+  if (schema_version_ < 2) throw RecordError(legacy_message(path_));
   // The expensive part (subdividing each cage for its level signatures) runs before the lock.
   struct CageRow {
     std::string group, message;
@@ -201,6 +221,7 @@ AddResult Registry::add(const std::string& text, const Record& rec, const std::s
     }
     result.id = db_->last_insert_rowid();
     result.inserted = true;
+    append_log(result.id);
     Statement cage = db_->prepare(
         "INSERT INTO cages(record_id, cage_index, key_id, group_key, message_hex, vertices, "
         "faces, vsig_skewness, vsig_kurtosis) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)");

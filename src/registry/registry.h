@@ -11,17 +11,26 @@
 /// signature with the counts (B-tree index), and its surface signatures of the cage and of its
 /// subdivided surfaces in an R*Tree, so candidates come from a range query, never a scan.
 ///
+/// Tamper evidence (schema 2): the records table is an append-only log. Each row's canonical
+/// text (every column but the record text, plus that text's SHA-256) is hash-chained to the row
+/// before it and, when the registry has a signer, signed with the owner's Ed25519 key; heads
+/// (the chain hash at a row count) can carry RFC 3161 timestamp tokens. check() finds any row
+/// edited, deleted, reordered or inserted with sqlite3 behind cagemark's back, and says which.
+///
 /// Concurrency: WAL journaling, a busy timeout and BEGIN IMMEDIATE transactions retried on
 /// SQLITE_BUSY, so several processes (parallel pipeline jobs) can add records to one file at
 /// once without losing or corrupting any. One Registry object serialises its own callers with a
 /// mutex, so threads may share it.
 #include <cstdint>
+#include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "evidence/identity.h"
 #include "record/record.h"
 #include "registry/signature.h"
 
@@ -30,7 +39,32 @@ namespace cagemark {
 class Database;
 
 constexpr const char* kRegistryFormat = "cagemark-registry";
-constexpr int kRegistrySchemaVersion = 1;
+constexpr int kRegistrySchemaVersion = 2;
+
+/// One finding of Registry::check.
+struct RegistryProblem {
+  std::int64_t seq = 0;        ///< log position (0: not in the log)
+  std::int64_t record_id = 0;  ///< records.id (0: none)
+  std::string asset;
+  std::string what;
+};
+
+/// What Registry::check found.
+struct RegistryCheck {
+  int schema_version = 0;
+  std::size_t rows = 0, signed_rows = 0;
+  std::string signer;          ///< fingerprint the rows were checked against; empty = unsigned
+  bool signer_pinned = false;  ///< the key came from the caller, not from the registry itself
+  std::string head_hash;       ///< chain hash after the last row
+  std::size_t heads = 0, heads_timestamped = 0;
+  std::string last_timestamp;  ///< time of the newest timestamped head (verified when certs given)
+  std::vector<RegistryProblem> problems;
+  std::vector<std::string> notes;
+  bool ok() const { return problems.empty(); }
+  nlohmann::json to_json() const;
+  /// The first `max_items` problems, one per line, for error messages.
+  std::string summary(std::size_t max_items = 5) const;
+};
 
 /// One row of the registry's record table.
 struct RegistryEntry {
@@ -112,11 +146,30 @@ class Registry {
   /// i.e. everything extraction depends on except the message.
   static std::string group_key_of(const Record& r, std::size_t cage);
 
+  /// Signs every row added from now on (the registry remembers the first signer's public key and
+  /// refuses rows signed by another). Null: rows are chained but unsigned.
+  void set_signer(std::shared_ptr<const IdentityKey> signer);
+  /// Checks the log: every row's chain hash, signature (against `expected`, else the key the
+  /// registry names), columns and record text, the rows' order and count, the heads and the
+  /// index tables' messages. `tsa_certs`: also verify the heads' timestamp tokens.
+  RegistryCheck check(const IdentityKey* expected = nullptr, const std::vector<std::string>& tsa_certs = {});
+  /// Records a signed head over the whole log and, with a TSA URL, its RFC 3161 token.
+  void write_head(const std::string& tsa_url);
+  int schema_version() const { return schema_version_; }
+
   const std::string& path() const { return path_; }
 
  private:
   void create_schema();
   void check_schema();
+  /// Appends records row `id` to the log (inside add's transaction).
+  void append_log(std::int64_t id);
+  void check_index(const std::map<std::int64_t, RegistryEntry>& records,
+                   const std::map<std::int64_t, std::map<std::size_t, std::string>>& messages, RegistryCheck& c);
+  void check_heads(const std::map<std::int64_t, std::string>& hash_at, const IdentityKey* key,
+                   const std::vector<std::string>& tsa_certs, std::int64_t last_seq, RegistryCheck& c);
+  int schema_version_ = kRegistrySchemaVersion;
+  std::shared_ptr<const IdentityKey> signer_;
   std::string path_;
   std::unique_ptr<Database> db_;
   std::mutex mutex_;

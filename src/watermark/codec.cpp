@@ -6,7 +6,21 @@
 
 namespace cagemark {
 
-KeyedTables keyed_tables(const Plan& plan, const Bytes& key) {
+Bits scramble_mask(const Plan& plan, const Bytes& key, const Bits& message) {
+  Bits mask(plan.bits, 0);
+  if (!plan.scramble) return mask;
+  // Format 1 keyed the mask by the salt alone; format 2 also by the message it scrambles.
+  const std::string label = plan.bind_message
+                                ? "cagemark/v2/scramble/" + plan.salt + "/" + std::to_string(plan.bits) + "/" +
+                                      bits_to_hex(message)
+                                : "cagemark/v1/scramble/" + plan.salt;
+  KeyedStream ks(key, label);
+  std::uint64_t v = ks.next_u64();
+  for (std::size_t i = 0; i < plan.bits; ++i) mask[i] = static_cast<std::uint8_t>((v >> i) & 1);
+  return mask;
+}
+
+KeyedTables keyed_tables(const Plan& plan, const Bytes& key, const Bits& message) {
   KeyedTables t;
   const std::size_t copies = plan.copies();
   for (int axis = 0; axis < 3; ++axis)
@@ -15,12 +29,7 @@ KeyedTables keyed_tables(const Plan& plan, const Bytes& key) {
                                          "cagemark/v1/interleaver/" + plan.salt + "/" +
                                              std::to_string(axis) + "/" + std::to_string(c),
                                          plan.code_length));
-  t.mask.assign(plan.bits, 0);
-  if (plan.scramble) {
-    KeyedStream ks(key, "cagemark/v1/scramble/" + plan.salt);
-    std::uint64_t v = ks.next_u64();
-    for (std::size_t i = 0; i < plan.bits; ++i) t.mask[i] = static_cast<std::uint8_t>((v >> i) & 1);
-  }
+  t.mask = scramble_mask(plan, key, message);
   return t;
 }
 

@@ -13,7 +13,9 @@
 namespace cagemark {
 
 /// Key-derived material for one cage: one interleaver per (axis, copy) — copy 0 of each axis
-/// is the paper's I_1, I_2, I_3 (Eq. 15) — and the scrambler mask.
+/// is the paper's I_1, I_2, I_3 (Eq. 15) — and the scrambler mask. The interleavers depend on
+/// the key and the plan's salt (the digest of the original cage); the mask also on the message
+/// when plan.bind_message, so extraction builds it for the message it expects.
 struct KeyedTables {
   std::vector<Interleaver> perms;  ///< index axis * copies + copy
   Bits mask;                       ///< k bits (all zero when the plan does not scramble)
@@ -21,7 +23,11 @@ struct KeyedTables {
     return perms[static_cast<std::size_t>(axis) * copies + copy];
   }
 };
-KeyedTables keyed_tables(const Plan& plan, const Bytes& key);
+KeyedTables keyed_tables(const Plan& plan, const Bytes& key, const Bits& message);
+
+/// The scrambler mask alone (k bits; zero when the plan does not scramble): HMAC-keyed stream
+/// over the salt, and over the message when plan.bind_message.
+Bits scramble_mask(const Plan& plan, const Bytes& key, const Bits& message);
 
 /// Message (k bits) → code word (plan.code_length bits): scramble, then convolutional
 /// (zero tail) or cyclic repetition.

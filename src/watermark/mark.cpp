@@ -11,6 +11,11 @@
 namespace cagemark {
 
 std::string cage_salt(const Cage& cage) {
+  const Digest d = sha256("cagemark/salt/v2\n" + to_hex(cage_hash(cage)));
+  return to_hex(d.data(), 16);
+}
+
+std::string cage_salt_v1(const Cage& cage) {
   Digest d = cage_hash(cage);
   return to_hex(d.data(), 16);
 }
@@ -67,7 +72,7 @@ Positions embed_positions(const Cage& cage, const Prepared& prepared, const Bits
                           const Bytes& key) {
   const Plan& plan = prepared.plan;
   const CageAnalysis& a = prepared.analysis;
-  KeyedTables t = keyed_tables(plan, key);
+  KeyedTables t = keyed_tables(plan, key, message);
   Bits codeword = encode_message(plan, message, t);
   Eigen::MatrixXd delta_used = modulation_delta(plan, codeword, t);
   Eigen::MatrixXd delta = Eigen::MatrixXd::Zero(a.basis.size(), 3);
@@ -82,7 +87,7 @@ Extraction extract(const Plan& plan, const CageAnalysis& a, const Positions& sus
   if (static_cast<std::size_t>(suspect.rows()) != static_cast<std::size_t>(a.basis.vectors.rows()))
     throw InternalError("suspect has " + std::to_string(suspect.rows()) +
                         " vertices, the reference " + std::to_string(a.basis.vectors.rows()));
-  KeyedTables t = keyed_tables(plan, key);
+  KeyedTables t = keyed_tables(plan, key, expected);
   // Both cages on the reference basis, in the reference's normalised frame (Sec. 3.5.2).
   Eigen::MatrixXd c_hat = coefficients(a.basis, normalise(suspect, a.normalisation));
   Eigen::MatrixXd diff = (c_hat - a.coefficients)
@@ -91,6 +96,7 @@ Extraction extract(const Plan& plan, const CageAnalysis& a, const Positions& sus
   Extraction e;
   e.soft = soft_codeword(plan, diff, t);
   e.decoded = decode_message(plan, e.soft, t);
+  e.bound_to = expected;
   e.bits_total = plan.bits;
   e.bits_matched = count_equal(e.decoded, expected);
   e.bit_error_rate =
@@ -115,7 +121,7 @@ Extraction extract(const Plan& plan, const CageAnalysis& a, const Positions& sus
 
 double decoding_confidence(const Plan& plan, const Extraction& e, const Bytes& key) {
   if (e.soft.empty()) return 0;
-  const Bits code = encode_message(plan, e.decoded, keyed_tables(plan, key));
+  const Bits code = encode_message(plan, e.decoded, keyed_tables(plan, key, e.bound_to));
   if (code.size() != e.soft.size()) throw InternalError("decoding_confidence: code word and soft word differ in length");
   double agree = 0, power = 0;
   for (std::size_t i = 0; i < e.soft.size(); ++i) {
@@ -125,6 +131,14 @@ double decoding_confidence(const Plan& plan, const Extraction& e, const Bytes& k
   if (!(power > 0)) return 0;
   const double n = static_cast<double>(e.soft.size());
   return (agree / n) / std::sqrt(power / n);
+}
+
+Bits decoded_as(const Plan& plan, const Extraction& e, const Bytes& key, const Bits& message) {
+  if (!plan.scramble || !plan.bind_message || message == e.bound_to) return e.decoded;
+  const Bits from = scramble_mask(plan, key, e.bound_to), to = scramble_mask(plan, key, message);
+  Bits out = e.decoded;
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] ^= static_cast<std::uint8_t>(from[i] ^ to[i]);
+  return out;
 }
 
 }  // namespace cagemark

@@ -33,9 +33,15 @@ Prepared prepare_cage(const Cage& cage, const WatermarkOptions& options,
 CageAnalysis analyse_for_plan(const Cage& original, Plan& plan,
                               const SpectralOptions& spectral = {});
 
-/// Per-cage salt: hex of the first 16 bytes of cage_hash(original); feeds the keyed tables so two
-/// cages marked with one key get unrelated interleavers.
+/// Per-cage salt (record format 2): hex of the first 16 bytes of
+/// SHA-256("cagemark/salt/v2\n" || hex cage_hash(original)) — a digest of the original's
+/// canonical bytes (topology, positions, tags). It feeds the keyed tables, so two cages marked
+/// with one key get unrelated interleavers, and verification recomputes it from the recorded
+/// cage: a record can only carry the pattern its own original implies, so a fabricated original
+/// (a published asset minus a chosen pattern) would have to be a fixed point of the hash.
 std::string cage_salt(const Cage& cage);
+/// The salt of record format 1: hex of the first 16 bytes of cage_hash(original).
+std::string cage_salt_v1(const Cage& cage);
 
 /// Marked positions (original units) for a message.
 Positions embed_positions(const Cage& cage, const Prepared& prepared, const Bits& message,
@@ -53,6 +59,7 @@ struct Extraction {
   double false_alarm_probability = 1;
   double mark_strength = 0;   ///< mean of soft·(±1 code word of the expected message); 1 = intact, ~0 = absent
   bool no_signal = false;     ///< the suspect's coefficients equal the original's (an unmarked copy)
+  Bits bound_to;              ///< the message whose scrambler mask unscrambled `decoded`
 };
 Extraction extract(const Plan& plan, const CageAnalysis& analysis, const Positions& suspect,
                    const Bytes& key, const Bits& expected);
@@ -65,5 +72,10 @@ Extraction extract(const Plan& plan, const CageAnalysis& analysis, const Positio
 /// probability needs no correction for the number compared (under the null hypothesis its bits
 /// are as independent of the expected message as any candidate's).
 double decoding_confidence(const Plan& plan, const Extraction& e, const Bytes& key);
+
+/// What `e` decodes to when the mark is assumed to carry `message` (a message-bound plan
+/// unscrambles with that message's mask): equal to `message` bit for bit only when the suspect
+/// carries that very message. One extraction serves every candidate message of a group.
+Bits decoded_as(const Plan& plan, const Extraction& e, const Bytes& key, const Bits& message);
 
 }  // namespace cagemark

@@ -64,6 +64,7 @@ Plan resolve_code(const WatermarkOptions& o, std::size_t num_vertices, std::size
   plan.modulation = o.modulation;
   plan.code = o.code;
   plan.scramble = o.scramble;
+  plan.bind_message = o.scramble;
   plan.weighted_combining = o.weighted_combining;
   plan.first_column = null_dimension;
 

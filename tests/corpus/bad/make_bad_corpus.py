@@ -299,7 +299,7 @@ def record_files(cagemark):
     t["cages"][0]["message_hex"] = "c0ffee43"
     put("record_tampered_message.json", t)
     t = json.loads(json.dumps(rec))
-    t["format_version"] = 2
+    t["format_version"] = 99
     put("record_newer_version.json", t)
     t = json.loads(json.dumps(rec))
     del t["mac"]
