@@ -331,6 +331,10 @@ TEST_F(RegistryLog, EverySqliteEditIsFoundAndBulkVerifyRefuses) {
   Result r = cli({"registry", "check", p("reg.db"), "--public-key", pk("other")});
   EXPECT_EQ(r.code, 4);
   EXPECT_TRUE(contains(r.out, "not the given public key")) << r.out;
+  // Unsigned rows are refused once the registry is signed.
+  r = cli({"embed", blob, p("u.obj"), "--registry", p("reg.db"), "--message", "U", "--key-file", key("owner"), "--no-distortion"});
+  EXPECT_EQ(r.code, 4) << r.err;
+  EXPECT_TRUE(contains(r.err, "is signed: add rows with --signing-key")) << r.err;
   // Adding rows with another signing key is refused.
   r = cli({"embed", blob, p("d.obj"), "--registry", p("reg.db"), "--message", "D", "--key-file", key("owner"),
            "--signing-key", sk("other"), "--no-distortion"});
@@ -349,6 +353,18 @@ TEST_F(RegistryLog, OlderRegistriesAreRefusedWithHowToMoveThem) {
   r = cli({"embed", blob, p("e.obj"), "--registry", db, "--message", "E", "--key-file", key("owner"), "--no-distortion"});
   EXPECT_EQ(r.code, 4) << r.err;
   EXPECT_TRUE(contains(r.err, "registry import")) << r.err;
-  // Listing and export still work, which is the way out.
+  // Listing and export still work, which is the way out: export, import signed, check.
   EXPECT_EQ(cli({"registry", "export", db, p("moved")}).code, 0);
+  std::vector<std::string> import = {"registry", "import", p("new.db"), "--key-file", key("owner"), "--signing-key", sk("owner")};
+  for (const auto& e : fs::directory_iterator(p("moved")))
+    if (e.path().extension() == ".json") import.push_back(e.path().string());
+  r = cli(import);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "imported 3 records")) << r.out;
+  r = cli({"registry", "check", p("new.db"), "--public-key", pk("owner"), "--json"});
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(json_of(r.out)["signed_rows"], 3);
+  r = cli({"verify", p("out/c.obj"), "--registry", p("new.db"), "--key-file", key("owner"), "--public-key", pk("owner"), "--json"});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "\"carol\"")) << r.out;
 }

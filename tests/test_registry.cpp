@@ -376,4 +376,8 @@ TEST_F(RegistryTest, ConcurrentWritersLoseNothing) {
   // Every record kept its signatures: one group, all members.
   EXPECT_EQ(reg.group(key_id(kKey), Registry::group_key_of(rec, 0)).size(),
             static_cast<std::size_t>(kWriters * kEach));
+  // Concurrent appends keep one unbroken hash chain.
+  const RegistryCheck check = reg.check();
+  EXPECT_TRUE(check.ok()) << check.summary();
+  EXPECT_EQ(check.rows, static_cast<std::size_t>(kWriters * kEach));
 }

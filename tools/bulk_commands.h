@@ -2,12 +2,14 @@
 /// \file bulk_commands.h
 /// Command bodies of the bulk features: batch `embed` into a registry, bulk `verify` with a
 /// registry or record files, and `registry list|export|import`. No CLI11 here (cli.cpp parses).
+#include <memory>
 #include <ostream>
 #include <string>
 #include <vector>
 
 #include "bulk/batch_embed.h"
 #include "bulk/bulk_verify.h"
+#include "evidence/identity.h"
 #include "pipeline/verify.h"
 
 namespace cagemark {
@@ -49,7 +51,9 @@ int cmd_registry_export(const std::string& registry, const std::string& dir, std
                         std::ostream& err);
 /// Authenticates and adds record files; asset and recipient come from a `registry-index.jsonl`
 /// next to the file when it lists it, else the asset is the record's output path.
+/// `signer`: signs the rows (required when the registry is signed).
 int cmd_registry_import(const std::string& registry, const std::vector<std::string>& files,
-                        const Bytes& key, bool json, std::ostream& out, std::ostream& err);
+                        const Bytes& key, bool json, std::ostream& out, std::ostream& err,
+                        std::shared_ptr<const IdentityKey> signer = nullptr);
 
 }  // namespace cagemark

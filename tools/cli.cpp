@@ -355,7 +355,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
     if (*bench_draco) return cmd_bench_draco(bd, out, err);
     if (*r_list) return cmd_registry_list(r_path, r_json, out, err);
     if (*r_export) return cmd_registry_export(r_path, r_dir, out, err);
-    if (*r_import) return cmd_registry_import(r_path, r_files, load_key(r_key, err), r_json, out, err);
+    if (*r_import) return cmd_registry_import(r_path, r_files, load_key(r_key, err), r_json, out, err, evidence.import_signer());
     if (*bench) {
       std::stringstream ss(b_attacks);
       std::string item;

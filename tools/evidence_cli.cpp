@@ -23,6 +23,8 @@ struct EvidenceCli::State {
   CLI::App *keygen = nullptr, *record_check = nullptr, *ts_request = nullptr, *ts_attach = nullptr,
            *registry_check = nullptr, *registry_head = nullptr, *dispute = nullptr;
   std::string signing_key;  // embed --signing-key
+  std::string import_signing_key;  // registry import --signing-key
+  std::shared_ptr<const IdentityKey> import_signer;
   // keygen
   std::string prefix;
   // record check / timestamp / registry check
@@ -255,6 +257,9 @@ EvidenceCli::EvidenceCli(CLI::App& app, EmbedOptions& eo, VerifyOptions& vo) : s
     s.registry_check->add_option("--public-key", s.public_key, "The owner's public key (default: the key the registry names)");
     s.registry_check->add_option("--tsa-cert", s.tsa_certs, kTsaCertHelp)->allow_extra_args(false);
     s.registry_check->add_flag("--json", s.json, "Print JSON");
+    if (CLI::App* import = registry->get_subcommand("import"))
+      import->add_option("--signing-key", s.import_signing_key,
+                         "Ed25519 private key that signs the imported rows (needed when the registry is signed)");
     s.registry_head = registry->add_subcommand("head", "Write a signed head over the whole log, timestamped with --tsa-url");
     s.registry_head->add_option("registry", s.registry, "Registry file")->required();
     s.registry_head->add_option("--signing-key", s.key_file, "Ed25519 private key that signs the head");
@@ -275,7 +280,11 @@ EvidenceCli::~EvidenceCli() = default;
 void EvidenceCli::prepare(std::ostream&) {
   if (!s_->signing_key.empty())
     s_->eo->evidence.signer = std::make_shared<IdentityKey>(IdentityKey::load_private(s_->signing_key));
+  if (!s_->import_signing_key.empty())
+    s_->import_signer = std::make_shared<IdentityKey>(IdentityKey::load_private(s_->import_signing_key));
 }
+
+std::shared_ptr<const IdentityKey> EvidenceCli::import_signer() const { return s_->import_signer; }
 
 std::optional<int> EvidenceCli::run(std::ostream& out, std::ostream& err) {
   State& s = *s_;

@@ -9,6 +9,7 @@
 #include <ostream>
 #include <string>
 
+#include "evidence/identity.h"
 #include "pipeline/embed.h"
 #include "pipeline/verify.h"
 
@@ -28,6 +29,8 @@ class EvidenceCli {
   void prepare(std::ostream& err);
   /// Runs the evidence command that was selected, or nullopt when none was.
   std::optional<int> run(std::ostream& out, std::ostream& err);
+  /// `registry import --signing-key`: the key that signs the imported rows (null when not given).
+  std::shared_ptr<const IdentityKey> import_signer() const;
 
   struct State;  ///< the parsed flags (evidence_cli.cpp)
 

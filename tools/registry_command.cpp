@@ -87,8 +87,10 @@ int cmd_registry_export(const std::string& path, const std::string& dir, std::os
 }
 
 int cmd_registry_import(const std::string& path, const std::vector<std::string>& files,
-                        const Bytes& key, bool json, std::ostream& out, std::ostream& err) {
+                        const Bytes& key, bool json, std::ostream& out, std::ostream& err,
+                        std::shared_ptr<const IdentityKey> signer) {
   Registry reg(path, true);
+  reg.set_signer(std::move(signer));
   // Asset names and recipients from the export index of each folder, when there is one.
   std::map<std::string, std::map<std::string, nlohmann::json>> indexes;
   auto meta_of = [&](const std::string& file) -> nlohmann::json {
@@ -139,6 +141,7 @@ int cmd_registry_import(const std::string& path, const std::vector<std::string>&
     }
     results.push_back(r);
   }
+  if (added > 0) reg.write_head("");
   if (json) out << nlohmann::json{{"registry", path}, {"files", results}, {"added", added}, {"present", present}}.dump(2) << "\n";
   else out << "imported " << added << " record" << (added == 1 ? "" : "s") << " into " << path << " (" << present
            << " already present, " << files.size() - added - present << " failed)\n";

@@ -121,6 +121,9 @@ void Registry::append_log(std::int64_t id) {
   const std::string row = row_json(seq, e);
   const std::string hash = chain_hash(prev, row);
   std::optional<std::string> signature, signer;
+  if (!signer_ && !meta_value(*db_, "signer_public_key").empty())
+    throw RecordError("registry '" + path_ + "' is signed: add rows with --signing-key (the owner's key), or an "
+                      "unsigned row would make it fail its check");
   if (signer_) {
     const std::string registered = meta_value(*db_, "signer_public_key");
     const std::string mine = to_hex(signer_->public_bytes().data(), 32);

@@ -84,8 +84,8 @@ RegistryEntry entry_of(const Statement& s) {
 std::string legacy_message(const std::string& path) {
   return "registry '" + path + "' was made by an older cagemark (schema 1) and has no tamper-evident "
          "log; move its records into a new registry: `cagemark registry export " + path +
-         " DIR && cagemark registry import NEW.db DIR/*.cagemark.json --key-file KEY` (asset and "
-         "recipient are kept; the rows' times become the import time)";
+         " DIR && cagemark registry import NEW.db DIR/*.cagemark.json --key-file KEY --signing-key SK` "
+         "(asset and recipient are kept; the rows' times become the import time)";
 }
 
 std::string utc_now() {

@@ -147,7 +147,8 @@ class Registry {
   static std::string group_key_of(const Record& r, std::size_t cage);
 
   /// Signs every row added from now on (the registry remembers the first signer's public key and
-  /// refuses rows signed by another). Null: rows are chained but unsigned.
+  /// refuses rows signed by another, or unsigned rows once it is signed). Null: rows are chained
+  /// but unsigned.
   void set_signer(std::shared_ptr<const IdentityKey> signer);
   /// Checks the log: every row's chain hash, signature (against `expected`, else the key the
   /// registry names), columns and record text, the rows' order and count, the heads and the
