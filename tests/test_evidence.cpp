@@ -200,7 +200,6 @@ TEST_F(Evidence, FormatOneRecordsAreReadWithANoteAndTheirSaltChecked) {
   Cage cage = doc.cage;
   resolve_default_scheme(cage);
   Prepared prep = prepare_cage(cage, WatermarkOptions{});
-  prep.plan.salt = cage_salt_v1(cage);
   prep.plan.bind_message = false;
   const Bits message = parse_message("OLD1", 32);
   write_file_atomic(p("old.obj"), rewrite_positions(doc, embed_positions(cage, prep, message, k)));

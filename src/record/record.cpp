@@ -272,7 +272,8 @@ namespace {
 
 /// RecordError unless the plan's salt is the one the recorded original implies (mark.h).
 void check_salt(const CageRecord& c, int version, std::size_t i) {
-  const std::string expected = version >= 2 ? cage_salt(c.original) : cage_salt_v1(c.original);
+  (void)version;  // both formats derive the salt alike; format 2 also binds the message (plan)
+  const std::string expected = cage_salt(c.original);
   if (c.plan.salt != expected)
     throw RecordError("record field 'cages[" + std::to_string(i) + "].watermark.salt' (" + c.plan.salt +
                       ") is not the digest of the recorded cage (" + expected +

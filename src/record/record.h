@@ -11,8 +11,8 @@
 /// the owner's identity key over the record's canonical digest (the record names the key's
 /// fingerprint), and an RFC 3161 timestamp token over that digest and signature. The signature
 /// and the token sit outside the MAC'd body (a token is attached after the record is written).
-/// Format 1 records are still read, with a note: their salt is checked against the format 1
-/// derivation, their mask is not bound to the message, and they carry no signature or time.
+/// Format 1 records are still read, with a note: their salt is checked the same way, but their
+/// mask is not bound to the message and they carry no signature or time.
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>

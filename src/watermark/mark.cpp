@@ -11,11 +11,6 @@
 namespace cagemark {
 
 std::string cage_salt(const Cage& cage) {
-  const Digest d = sha256("cagemark/salt/v2\n" + to_hex(cage_hash(cage)));
-  return to_hex(d.data(), 16);
-}
-
-std::string cage_salt_v1(const Cage& cage) {
   Digest d = cage_hash(cage);
   return to_hex(d.data(), 16);
 }

@@ -33,15 +33,13 @@ Prepared prepare_cage(const Cage& cage, const WatermarkOptions& options,
 CageAnalysis analyse_for_plan(const Cage& original, Plan& plan,
                               const SpectralOptions& spectral = {});
 
-/// Per-cage salt (record format 2): hex of the first 16 bytes of
-/// SHA-256("cagemark/salt/v2\n" || hex cage_hash(original)) — a digest of the original's
+/// Per-cage salt: hex of the first 16 bytes of cage_hash(original), a digest of the original's
 /// canonical bytes (topology, positions, tags). It feeds the keyed tables, so two cages marked
-/// with one key get unrelated interleavers, and verification recomputes it from the recorded
-/// cage: a record can only carry the pattern its own original implies, so a fabricated original
-/// (a published asset minus a chosen pattern) would have to be a fixed point of the hash.
+/// with one key get unrelated interleavers, and every reader recomputes it from the recorded
+/// cage (record.h): a record can only carry the pattern its own original implies, so a
+/// fabricated original (a published asset minus a chosen pattern) would have to be a fixed
+/// point of the hash.
 std::string cage_salt(const Cage& cage);
-/// The salt of record format 1: hex of the first 16 bytes of cage_hash(original).
-std::string cage_salt_v1(const Cage& cage);
 
 /// Marked positions (original units) for a message.
 Positions embed_positions(const Cage& cage, const Prepared& prepared, const Bits& message,

@@ -72,7 +72,7 @@ struct Plan {
   bool weighted_combining = true;
   std::string salt;                ///< hex; per-cage input to the keyed interleavers/scrambler
   /// The scrambler mask is keyed by the message too (record format 2): a record's message can
-  /// then not be chosen after the fact to match what a suspect decodes to (mark.h cage_salt).
+  /// then not be chosen after the fact to match what a suspect decodes to (docs/threat-model.md).
   bool bind_message = true;
   std::size_t used() const { return used_coefficients; }
   /// Number of (possibly partial) copies of the code word per axis.
