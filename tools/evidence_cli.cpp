@@ -1,9 +1,11 @@
-// CLI11 wiring and thin bodies of the evidence commands (evidence_cli.h).
-#include "evidence_cli.h"
-
-#include <CLI/CLI.hpp>
+// The evidence commands: `keygen`, `record check`, `timestamp request|attach`, `registry
+// check|head` and `dispute` — flags -> options -> one library call each (docs/threat-model.md).
+// The evidence flags of embed and verify are in cli_mark.cpp.
 #include <cstdio>
+#include <memory>
 #include <sstream>
+
+#include "cli_app.h"
 
 #include "core/error.h"
 #include "core/file_io.h"
@@ -15,30 +17,28 @@
 #include "record/record.h"
 #include "registry/registry.h"
 
-namespace cagemark {
+namespace cagemark::cli {
 
-struct EvidenceCli::State {
-  EmbedOptions* eo = nullptr;
-  VerifyOptions* vo = nullptr;
-  CLI::App *keygen = nullptr, *record_check = nullptr, *ts_request = nullptr, *ts_attach = nullptr,
-           *registry_check = nullptr, *registry_head = nullptr, *dispute = nullptr;
-  std::string signing_key;  // embed --signing-key
-  std::string import_signing_key;  // registry import --signing-key
-  std::shared_ptr<const IdentityKey> import_signer;
-  // keygen
-  std::string prefix;
-  // record check / timestamp / registry check
+namespace {
+
+/// Every flag of the evidence commands, as parsed (one command runs per process).
+struct State {
+  std::string prefix;                                                     // keygen
   std::string record, response, output, public_key, registry, tsa_url, key_file;
+  std::vector<std::string> args;                                          // registry: [DB]
   std::vector<std::string> tsa_certs;
   bool json = false;
-  // dispute
-  std::string asset;
+  std::string asset;                                                      // dispute
   std::vector<std::string> claims;
   double threshold = kDefaultThreshold;
   std::string align = "affine";
+  /// The registry: --registry DB, else the first positional (as the other registry commands).
+  std::string registry_path(const char* usage) const {
+    if (!registry.empty() && args.empty()) return registry;
+    if (registry.empty() && args.size() == 1) return args[0];
+    throw UsageError(std::string("usage: ") + usage);
+  }
 };
-
-namespace {
 
 const char* kTsaCertHelp =
     "PEM file of a TSA certificate to trust (its CA, or the TSA's own certificate); repeat for several. "
@@ -98,7 +98,7 @@ int cmd_keygen(const std::string& prefix, bool json, std::ostream& out) {
   return 0;
 }
 
-int cmd_record_check(const EvidenceCli::State& s, std::ostream& out) {
+int cmd_record_check(const State& s, std::ostream& out) {
   if (s.public_key.empty()) throw UsageError("record check needs --public-key PUB (the owner's public key)");
   const IdentityKey pub = IdentityKey::load_public(s.public_key);
   const RecordCheck c = check_record(read_file(s.record, limits().max_file_bytes), pub, s.tsa_certs,
@@ -123,7 +123,7 @@ int cmd_timestamp_request(const std::string& record, std::ostream& out) {
   return 0;
 }
 
-int cmd_timestamp_attach(const EvidenceCli::State& s, std::ostream& out) {
+int cmd_timestamp_attach(const State& s, std::ostream& out) {
   const std::string text = read_file(s.record, limits().max_file_bytes);
   const Record r = parse_record_unauthenticated(text, limits().max_json_depth);
   const TimestampToken token = token_from_response(read_file(s.response, 1 << 20), timestamp_imprint(r));
@@ -138,20 +138,21 @@ int cmd_timestamp_attach(const EvidenceCli::State& s, std::ostream& out) {
   return 0;
 }
 
-int cmd_registry_check(const EvidenceCli::State& s, std::ostream& out) {
+int cmd_registry_check(const State& s, std::ostream& out) {
+  const std::string db = s.registry_path("cagemark registry check DB | --registry DB");
   std::optional<IdentityKey> pub;
   if (!s.public_key.empty()) pub = IdentityKey::load_public(s.public_key);
-  std::FILE* f = std::fopen(s.registry.c_str(), "rb");
-  if (!f) throw UsageError("registry '" + s.registry + "' does not exist");
+  std::FILE* f = std::fopen(db.c_str(), "rb");
+  if (!f) throw UsageError("registry '" + db + "' does not exist");
   std::fclose(f);
-  Registry reg(s.registry, false);
+  Registry reg(db, false);
   const RegistryCheck c = reg.check(pub ? &*pub : nullptr, s.tsa_certs);
   if (s.json) {
     nlohmann::json j = c.to_json();
-    j["registry"] = s.registry;
+    j["registry"] = db;
     out << j.dump(2) << "\n";
   } else {
-    out << (c.ok() ? "REGISTRY OK" : "REGISTRY TAMPERED") << "  " << s.registry << ": " << c.rows << " rows, "
+    out << (c.ok() ? "REGISTRY OK" : "REGISTRY TAMPERED") << "  " << db << ": " << c.rows << " rows, "
         << c.signed_rows << " signed" << (c.signer.empty() ? "" : " by " + c.signer) << ", head " << c.head_hash << "\n";
     if (c.heads) out << "  " << c.heads << " heads, " << c.heads_timestamped << " timestamped" << (c.last_timestamp.empty() ? "" : ", newest " + c.last_timestamp) << "\n";
     for (const RegistryProblem& p : c.problems) {
@@ -165,10 +166,9 @@ int cmd_registry_check(const EvidenceCli::State& s, std::ostream& out) {
   return c.ok() ? 0 : static_cast<int>(ExitCode::Record);
 }
 
-int cmd_registry_head(const EvidenceCli::State& s, std::ostream& out, std::ostream& err) {
-  Registry reg(s.registry, false);
+int cmd_registry_head(const State& s, std::ostream& out) {
+  Registry reg(s.registry_path("cagemark registry head DB | --registry DB"), false);
   if (!s.key_file.empty()) reg.set_signer(std::make_shared<IdentityKey>(IdentityKey::load_private(s.key_file)));
-  (void)err;
   reg.write_head(s.tsa_url);
   const RegistryCheck c = reg.check();
   out << "head over " << c.rows << " rows written: " << c.head_hash
@@ -180,7 +180,7 @@ void print_finding(std::ostream& out, const MarkFinding& f) {
   out << (f.detected ? "yes" : "no") << " (" << f.bits_matched << "/" << f.bits_total << ", p " << f.false_alarm_probability << ")";
 }
 
-int cmd_dispute(const EvidenceCli::State& s, std::ostream& out, std::ostream& err) {
+int cmd_dispute(const State& s, std::ostream& out, std::ostream& err) {
   DisputeOptions o;
   o.asset = s.asset;
   for (const std::string& c : s.claims) o.claims.push_back(parse_claim(c, err));
@@ -213,89 +213,60 @@ int cmd_dispute(const EvidenceCli::State& s, std::ostream& out, std::ostream& er
 
 }  // namespace
 
-EvidenceCli::EvidenceCli(CLI::App& app, EmbedOptions& eo, VerifyOptions& vo) : s_(std::make_unique<State>()) {
-  State& s = *s_;
-  s.eo = &eo;
-  s.vo = &vo;
-  if (CLI::App* embed = app.get_subcommand("embed")) {
-    embed->add_option("--signing-key", s.signing_key,
-                      "Ed25519 private key (PEM, from `cagemark keygen`) that signs the record and the registry rows");
-    embed->add_option("--tsa-url", eo.evidence.tsa_url,
-                      "RFC 3161 timestamp authority (http:// or https://) asked for a token over each record "
-                      "(and the registry head): a time nobody can back-date");
-  }
-  if (CLI::App* verify = app.get_subcommand("verify")) {
-    verify->add_option("--public-key", vo.public_key, "The owner's public key (PEM): the record, or the registry's rows, must be signed by it (exit 4 otherwise)");
-    verify->add_option("--tsa-cert", vo.tsa_certs, kTsaCertHelp)->allow_extra_args(false);
-  }
+void add_evidence_commands(CLI::App& app, Commands& commands) {
+  auto st = std::make_shared<State>();
+  State& s = *st;
+  auto add = [&](CLI::App* c, Action a) { commands.push_back({c, std::move(a)}); };
 
-  s.keygen = app.add_subcommand("keygen", "Make a secret watermark key and an Ed25519 identity key pair (never overwrites)");
-  s.keygen->add_option("prefix", s.prefix, "Writes PREFIX.key (watermark key, 0600), PREFIX.ed25519.pem (signing key, 0600), PREFIX.ed25519.pub.pem (public key)")->required();
-  s.keygen->add_flag("--json", s.json, "Print JSON");
+  CLI::App* keygen = app.add_subcommand("keygen", "Make a secret watermark key and an Ed25519 identity key pair (never overwrites)");
+  keygen->add_option("prefix", s.prefix, "Writes PREFIX.key (watermark key, 0600), PREFIX.ed25519.pem (signing key, 0600), PREFIX.ed25519.pub.pem (public key)")->required();
+  keygen->add_flag("--json", s.json, "Print JSON");
+  add(keygen, [st](std::ostream& out, std::ostream&) { return cmd_keygen(st->prefix, st->json, out); });
 
   CLI::App* record = app.add_subcommand("record", "Records: check one without the watermark key");
   record->require_subcommand(1);
-  s.record_check = record->add_subcommand("check", "Check a record's digests, signature and timestamp with the owner's public key (exit 0 ok, 4 refused)");
-  s.record_check->add_option("record", s.record, "Record file (.cagemark.json)")->required();
-  s.record_check->add_option("--public-key", s.public_key, "The owner's public key (PEM)")->required();
-  s.record_check->add_option("--tsa-cert", s.tsa_certs, kTsaCertHelp)->allow_extra_args(false);
-  s.record_check->add_flag("--json", s.json, "Print JSON");
+  CLI::App* check = record->add_subcommand("check", "Check a record's digests, signature and timestamp with the owner's public key (exit 0 ok, 4 refused)");
+  check->add_option("record", s.record, "Record file (.cagemark.json)")->required();
+  check->add_option("--public-key", s.public_key, "The owner's public key (PEM)")->required();
+  check->add_option("--tsa-cert", s.tsa_certs, kTsaCertHelp)->allow_extra_args(false);
+  check->add_flag("--json", s.json, "Print JSON");
+  add(check, [st](std::ostream& out, std::ostream&) { return cmd_record_check(*st, out); });
 
   CLI::App* ts = app.add_subcommand("timestamp", "RFC 3161 timestamps for records made without --tsa-url");
   ts->require_subcommand(1);
-  s.ts_request = ts->add_subcommand("request", "Write a timestamp request (DER .tsq) for a record to stdout: send it to any RFC 3161 TSA");
-  s.ts_request->add_option("record", s.record, "Record file")->required();
-  s.ts_attach = ts->add_subcommand("attach", "Attach a TSA's response (DER .tsr) to the record it answers");
-  s.ts_attach->add_option("record", s.record, "Record file (rewritten, unless --output)")->required();
-  s.ts_attach->add_option("response", s.response, "The TSA's response (.tsr) or a bare token")->required();
-  s.ts_attach->add_option("--output,-o", s.output, "Write the timestamped record here instead");
-  s.ts_attach->add_option("--tsa-cert", s.tsa_certs, kTsaCertHelp)->allow_extra_args(false);
+  CLI::App* request = ts->add_subcommand("request", "Write a timestamp request (DER .tsq) for a record to stdout: send it to any RFC 3161 TSA");
+  request->add_option("record", s.record, "Record file")->required();
+  add(request, [st](std::ostream& out, std::ostream&) { return cmd_timestamp_request(st->record, out); });
+  CLI::App* attach = ts->add_subcommand("attach", "Attach a TSA's response (DER .tsr) to the record it answers");
+  attach->add_option("record", s.record, "Record file (rewritten, unless --output)")->required();
+  attach->add_option("response", s.response, "The TSA's response (.tsr) or a bare token")->required();
+  attach->add_option("--output,-o", s.output, "Write the timestamped record here instead");
+  attach->add_option("--tsa-cert", s.tsa_certs, kTsaCertHelp)->allow_extra_args(false);
+  add(attach, [st](std::ostream& out, std::ostream&) { return cmd_timestamp_attach(*st, out); });
 
-  if (CLI::App* registry = app.get_subcommand("registry")) {
-    s.registry_check = registry->add_subcommand("check", "Check the registry's hash chain, signatures and heads: finds edited, deleted, reordered or inserted rows (exit 0 ok, 4 tampered)");
-    s.registry_check->add_option("registry", s.registry, "Registry file")->required();
-    s.registry_check->add_option("--public-key", s.public_key, "The owner's public key (default: the key the registry names)");
-    s.registry_check->add_option("--tsa-cert", s.tsa_certs, kTsaCertHelp)->allow_extra_args(false);
-    s.registry_check->add_flag("--json", s.json, "Print JSON");
-    if (CLI::App* import = registry->get_subcommand("import"))
-      import->add_option("--signing-key", s.import_signing_key,
-                         "Ed25519 private key that signs the imported rows (needed when the registry is signed)");
-    s.registry_head = registry->add_subcommand("head", "Write a signed head over the whole log, timestamped with --tsa-url");
-    s.registry_head->add_option("registry", s.registry, "Registry file")->required();
-    s.registry_head->add_option("--signing-key", s.key_file, "Ed25519 private key that signs the head");
-    s.registry_head->add_option("--tsa-url", s.tsa_url, "RFC 3161 TSA to timestamp the head");
-  }
+  CLI::App* registry = app.get_subcommand("registry");
+  CLI::App* rcheck = registry->add_subcommand("check", "Check the registry's hash chain, signatures and heads: finds edited, deleted, reordered or inserted rows (exit 0 ok, 4 tampered)");
+  rcheck->add_option("--registry", s.registry, "Registry file (SQLite; or the first positional)");
+  rcheck->add_option("args", s.args, "[DB]");
+  rcheck->add_option("--public-key", s.public_key, "The owner's public key (default: the key the registry names)");
+  rcheck->add_option("--tsa-cert", s.tsa_certs, kTsaCertHelp)->allow_extra_args(false);
+  rcheck->add_flag("--json", s.json, "Print JSON");
+  add(rcheck, [st](std::ostream& out, std::ostream&) { return cmd_registry_check(*st, out); });
+  CLI::App* head = registry->add_subcommand("head", "Write a signed head over the whole log, timestamped with --tsa-url");
+  head->add_option("--registry", s.registry, "Registry file (SQLite; or the first positional)");
+  head->add_option("args", s.args, "[DB]");
+  head->add_option("--signing-key", s.key_file, "Ed25519 private key that signs the head");
+  head->add_option("--tsa-url", s.tsa_url, "RFC 3161 TSA to timestamp the head");
+  add(head, [st](std::ostream& out, std::ostream&) { return cmd_registry_head(*st, out); });
 
-  s.dispute = app.add_subcommand("dispute", "Decide who marked an asset first from the claimants' records, disclosed keys and signed times (exit 0 decided, 1 undecided)");
-  s.dispute->add_option("asset", s.asset, "The disputed asset")->required();
-  s.dispute->add_option("--claim", s.claims, "One claim: id=NAME,record=REC,key=KEYFILE[,public-key=PUB][,tsa-cert=PEM]; give two or more")->required()->allow_extra_args(false);
-  s.dispute->add_option("--tsa-cert", s.tsa_certs, kTsaCertHelp)->allow_extra_args(false);
-  s.dispute->add_option("--max-false-alarm", s.threshold, "A mark counts as found below this false-alarm probability")->default_val(kDefaultThreshold);
-  s.dispute->add_option("--align", s.align, "As for verify")->default_val("affine")->check(CLI::IsMember({"affine", "similarity", "none"}));
-  s.dispute->add_flag("--json", s.json, "Print JSON: claims[] {mark_in_asset, mark_in_other_originals, signed_time, signature_ok, digest_ok}, verdict {first, reasons}");
+  CLI::App* dispute = app.add_subcommand("dispute", "Decide who marked an asset first from the claimants' records, disclosed keys and signed times (exit 0 decided, 1 undecided)");
+  dispute->add_option("asset", s.asset, "The disputed asset")->required();
+  dispute->add_option("--claim", s.claims, "One claim: id=NAME,record=REC,key=KEYFILE[,public-key=PUB][,tsa-cert=PEM]; give two or more")->required()->allow_extra_args(false);
+  dispute->add_option("--tsa-cert", s.tsa_certs, kTsaCertHelp)->allow_extra_args(false);
+  dispute->add_option("--max-false-alarm", s.threshold, "A mark counts as found below this false-alarm probability")->default_val(kDefaultThreshold);
+  dispute->add_option("--align", s.align, "As for verify")->default_val("affine")->check(CLI::IsMember({"affine", "similarity", "none"}));
+  dispute->add_flag("--json", s.json, "Print JSON: claims[] {mark_in_asset, mark_in_other_originals, signed_time, signature_ok, digest_ok}, verdict {first, reasons}");
+  add(dispute, [st](std::ostream& out, std::ostream& err) { return cmd_dispute(*st, out, err); });
 }
 
-EvidenceCli::~EvidenceCli() = default;
-
-void EvidenceCli::prepare(std::ostream&) {
-  if (!s_->signing_key.empty())
-    s_->eo->evidence.signer = std::make_shared<IdentityKey>(IdentityKey::load_private(s_->signing_key));
-  if (!s_->import_signing_key.empty())
-    s_->import_signer = std::make_shared<IdentityKey>(IdentityKey::load_private(s_->import_signing_key));
-}
-
-std::shared_ptr<const IdentityKey> EvidenceCli::import_signer() const { return s_->import_signer; }
-
-std::optional<int> EvidenceCli::run(std::ostream& out, std::ostream& err) {
-  State& s = *s_;
-  if (*s.keygen) return cmd_keygen(s.prefix, s.json, out);
-  if (*s.record_check) return cmd_record_check(s, out);
-  if (*s.ts_request) return cmd_timestamp_request(s.record, out);
-  if (*s.ts_attach) return cmd_timestamp_attach(s, out);
-  if (s.registry_check && *s.registry_check) return cmd_registry_check(s, out);
-  if (s.registry_head && *s.registry_head) return cmd_registry_head(s, out, err);
-  if (*s.dispute) return cmd_dispute(s, out, err);
-  return std::nullopt;
-}
-
-}  // namespace cagemark
+}  // namespace cagemark::cli
