@@ -83,7 +83,7 @@ TEST(CodewordTail, EqualsTheExhaustiveCountOverAllMessages) {
   const Bytes key = rng.bytes(32);
   for (CodeKind code : {CodeKind::Convolutional, CodeKind::Repetition}) {
     const Plan plan = small_plan(code, 10);
-    const KeyedTables t = keyed_tables(plan, key);
+    const KeyedTables t = keyed_tables(plan, key, Bits(plan.bits, 0));
     std::vector<double> r(plan.code_length);
     for (double& v : r) v = rng.uniform(-1.0, 1.0);
     const CodewordTail tail(plan, r);

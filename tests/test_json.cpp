@@ -77,7 +77,7 @@ JsonScan scan(const std::string& text, JsonScanOptions o = {}) { return scan_jso
 JsonScanOptions canonical(const std::string& skip = "") {
   JsonScanOptions o;
   o.canonical = true;
-  o.canonical_skip_root_key = skip;
+  if (!skip.empty()) o.canonical_skip_root_keys = {skip};
   return o;
 }
 

@@ -81,6 +81,8 @@ int cmd_verify_bulk(const BulkVerifyArgs& a, const VerifyOptions& vo, bool json,
   o.identify.max_groups = a.max_candidates;
   o.identify.exhaustive = a.exhaustive;
   o.jobs = a.jobs;
+  o.public_key = vo.public_key;
+  o.tsa_certs = vo.tsa_certs;
   if (!a.report.empty()) o.evidence_dir = report_files_dir(a.report);
   // The report may not replace the key or an input: refused now, not after all the work.
   for (const std::string& p : o.suspects) protect_file(p, kInputRole);

@@ -23,6 +23,9 @@ void add_attack_command(CLI::App& app, Commands& commands);     ///< attack (cli
 void add_asset_commands(CLI::App& app, Commands& commands);     ///< subdivide, inspect, distortion, convert
 void add_bench_commands(CLI::App& app, Commands& commands);     ///< bench, bench-draco (cli_bench.cpp)
 void add_registry_commands(CLI::App& app, Commands& commands);  ///< registry list|export|import
+/// keygen, record check, timestamp request|attach, registry check|head, dispute (evidence_cli.cpp;
+/// after add_registry_commands)
+void add_evidence_commands(CLI::App& app, Commands& commands);
 
 /// --key-file's help, shared by every command that takes a key.
 extern const char* const kKeyHelp;

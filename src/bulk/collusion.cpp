@@ -159,7 +159,9 @@ CollusionReport test_collusion(const Plan& plan, const Bytes& key, const std::ve
     if (energy(soft[m]) > energy(soft[best_map])) best_map = m;
   const std::vector<double>& s = soft[best_map];
   if (!(energy(s) > 0)) return rep;
-  const KeyedTables t = keyed_tables(plan, key);
+  // The interleavers are the asset's; the scrambler mask is each member's own (bound to its
+  // message, codec.h), so an innocent's code word is still that of a uniformly random word.
+  KeyedTables t = keyed_tables(plan, key, Bits(plan.bits, 0));
   // Members by distinct message (two records of one message are one hypothesis).
   std::map<std::string, std::vector<std::size_t>> by_message;
   for (std::size_t k = 0; k < messages_hex.size(); ++k) by_message[messages_hex[k]].push_back(k);
@@ -167,7 +169,9 @@ CollusionReport test_collusion(const Plan& plan, const Bytes& key, const std::ve
   std::vector<std::vector<double>> x;
   for (const auto& [hex, members] : by_message) {
     distinct.push_back(hex);
-    x.push_back(pm1(encode_message(plan, hex_to_bits(hex, plan.bits), t)));
+    const Bits message = hex_to_bits(hex, plan.bits);
+    t.mask = scramble_mask(plan, key, message);
+    x.push_back(pm1(encode_message(plan, message, t)));
   }
   rep.tested = true;
   rep.members = messages_hex.size();

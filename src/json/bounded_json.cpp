@@ -73,8 +73,9 @@ class Handler {
     }
     Member m;
     m.key = k;
-    const bool skip = stack_.size() == 1 && !o_.canonical_skip_root_key.empty() &&
-                      k == o_.canonical_skip_root_key;
+    const bool skip = stack_.size() == 1 && std::find(o_.canonical_skip_root_keys.begin(),
+                                                      o_.canonical_skip_root_keys.end(),
+                                                      k) != o_.canonical_skip_root_keys.end();
     if (skip) {
       skipping_ = true;
     } else if (writing()) {

@@ -36,8 +36,9 @@ struct JsonScanOptions {
   bool refuse_duplicate_keys = true;
   /// Write JsonScan::canonical.
   bool canonical = false;
-  /// A member of the root object left out of the canonical text (a record's "mac").
-  std::string canonical_skip_root_key;
+  /// Members of the root object left out of the canonical text (a record's "mac", and its
+  /// signature and timestamp token, which the MAC does not cover).
+  std::vector<std::string> canonical_skip_root_keys;
   /// Bytes the canonical text starts with (a MAC's domain label: the text is then MACed as it
   /// is, without a copy).
   std::string canonical_prefix;

@@ -110,6 +110,9 @@ struct Plan {
   std::size_t carriers = 0;
   double carrier_amplitude = 0;
   std::string layout_note;         ///< why Auto chose what it chose (reports only, not recorded)
+  /// The scrambler mask is keyed by the message too (record format 2): a record's message can
+  /// then not be chosen after the fact to match what a suspect decodes to (docs/threat-model.md).
+  bool bind_message = true;
   std::size_t used() const { return used_coefficients; }
   /// Number of (possibly partial) copies of the code word: per axis (spectral) or over the
   /// carriers (invariant).
