@@ -124,6 +124,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   cli::add_asset_commands(app, commands);
   cli::add_bench_commands(app, commands);
   cli::add_registry_commands(app, commands);
+  cli::add_evidence_commands(app, commands);
   app.footer(kFooter);  // after the commands: they would inherit it
   Limits lim = limits();
   add_limit_options(app, lim);

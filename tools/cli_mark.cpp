@@ -66,6 +66,7 @@ struct EmbedFlags {
   std::string modulation = "lff", code = "conv", layout;
   bool json = false, paper = false, no_spread = false, no_scramble = false, no_distortion = false,
        no_self_check = false;
+  std::string signing_key;  ///< --signing-key (docs/threat-model.md)
 };
 
 void add_embed_flags(CLI::App* e, EmbedFlags& f) {
@@ -98,6 +99,9 @@ void add_embed_flags(CLI::App* e, EmbedFlags& f) {
   e->add_flag("--require-all", o.require_all, "Refuse the asset (exit 5, nothing written) when any mesh cannot carry the mark; by default such meshes are left unmarked and listed as skipped (exit 0)");
   e->add_option("--key-file", f.key, kKeyHelp);
   e->add_flag("--json", f.json, "Print a JSON report (record, output, distortion {l1,l2,linf}, cages, timings_ms)");
+  auto* g = e->add_option_group("Evidence", "Signature and trusted time of the record (docs/threat-model.md)");
+  g->add_option("--signing-key", f.signing_key, "Ed25519 private key (PEM, from `cagemark keygen`) that signs the record and the registry rows");
+  g->add_option("--tsa-url", o.evidence.tsa_url, "RFC 3161 timestamp authority (http:// or https://) asked for a token over each record (and the registry head): a time nobody can back-date");
 }
 
 void add_bulk_embed_flags(CLI::App* e, BulkEmbedArgs& b) {
@@ -129,6 +133,7 @@ int run_embed(EmbedFlags& f, std::ostream& out, std::ostream& err) {
   o.spectral.solver = parse_solver(f.solver);
   o.distortion = !f.no_distortion;
   o.self_check = !f.no_self_check;
+  if (!f.signing_key.empty()) o.evidence.signer = std::make_shared<IdentityKey>(IdentityKey::load_private(f.signing_key));
   if (embed_is_bulk(o.input, f.bulk)) {
     o.key = load_key(f.key, err);
     return cmd_embed_bulk(f.bulk, o, f.message, f.json, out, err);
@@ -167,6 +172,9 @@ void add_verify_flags(CLI::App* v, VerifyFlags& f) {
   g->add_option("--max-candidates", b.max_candidates, "Registry: candidate assets tried per suspect mesh")->default_val(8)->check(CLI::Range(1, 100000));
   g->add_flag("--exhaustive", b.exhaustive, "Registry: try every record of the key, not only the signature index's candidates");
   add_scene_budget_options(*v, o.budget);
+  auto* ev = v->add_option_group("Evidence", "Identity and time of the record or registry (docs/threat-model.md)");
+  ev->add_option("--public-key", o.public_key, "The owner's public key (PEM): the record, or the registry's rows, must be signed by it (exit 4 otherwise)");
+  ev->add_option("--tsa-cert", o.tsa_certs, "PEM file of a TSA certificate to trust (its CA, or the TSA's own); repeat for several: the record's token is verified against them")->allow_extra_args(false);
 }
 
 int run_verify(VerifyFlags& f, std::ostream& out, std::ostream& err) {

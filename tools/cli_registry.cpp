@@ -12,7 +12,7 @@ namespace cagemark::cli {
 namespace {
 
 struct RegistryFlags {
-  std::string registry, key;
+  std::string registry, key, signing_key;
   std::vector<std::string> args;  ///< positionals: [DB] then the command's own
   bool json = false;
 
@@ -60,10 +60,13 @@ void add_registry_commands(CLI::App& app, Commands& commands) {
 
   CLI::App* imp = add_registry_subcommand(registry, "import", "Authenticate record files and add them (created when missing)", "[DB] FILES...", *f);
   imp->add_option("--key-file", f->key, kKeyHelp);
+  imp->add_option("--signing-key", f->signing_key, "Ed25519 private key that signs the imported rows (needed when the registry is signed)");
   imp->add_flag("--json", f->json, "Print JSON");
   commands.push_back({imp, [f](std::ostream& out, std::ostream& err) {
                         const auto [db, files] = f->split("cagemark registry import DB FILES... | --registry DB FILES...", -1);
-                        return cmd_registry_import(db, files, load_key(f->key, err), f->json, out, err);
+                        std::shared_ptr<const IdentityKey> signer;
+                        if (!f->signing_key.empty()) signer = std::make_shared<IdentityKey>(IdentityKey::load_private(f->signing_key));
+                        return cmd_registry_import(db, files, load_key(f->key, err), f->json, out, err, signer);
                       }});
 }
 

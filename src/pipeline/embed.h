@@ -2,18 +2,27 @@
 /// \file embed.h
 /// `cagemark embed`: read an asset, mark its cage, self-check, write the asset and its record.
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 
 #include "core/bits.h"
 #include "formats/asset.h"
+#include "record/record.h"
 #include "core/prf.h"
+#include "evidence/identity.h"
 #include "spectral/basis.h"
 #include "spectral/digest.h"
 #include "watermark/options.h"
 
 namespace cagemark {
+
+/// Evidence attached to a record at embed time (record/record.h, format 2).
+struct EvidenceOptions {
+  std::shared_ptr<const IdentityKey> signer;  ///< signs the record; null = unsigned
+  std::string tsa_url;                        ///< RFC 3161 TSA to timestamp the record; empty = none
+};
 
 struct EmbedOptions {
   std::string input;
@@ -39,7 +48,12 @@ struct EmbedOptions {
   /// bound (the smallest value that passes the self-check): 16 bits put a vertex within 1/65535
   /// of the mesh's box, finer than pipelines ship; 0 = never raise.
   int max_draco_bits = 16;
+  EvidenceOptions evidence;           ///< signature and timestamp of the record
 };
+
+/// The record text with its signature (options.signer) and, with options.tsa_url, its RFC 3161
+/// token fetched from the TSA (InputError when the TSA cannot be reached or refuses).
+std::string sign_and_timestamp(const Record& record, const Bytes& key, const EvidenceOptions& options);
 
 struct EmbedReport {
   std::string output, record;
