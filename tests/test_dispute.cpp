@@ -77,6 +77,32 @@ TEST_F(Dispute, PostHocClaimOnThePublishedAssetLosesToTheOwner) {
   EXPECT_TRUE(claimant["digest_ok"].get<bool>());
 }
 
+// Attack 1 with unsigned records: an unsigned mark does not bind its message, so the fitted
+// record matches the published asset — and says it is no evidence; the dispute refuses the
+// unsigned claim and names the owner.
+TEST_F(Dispute, UnsignedPostHocClaimMatchesButIsNoEvidence) {
+  keygen("claimant");
+  ASSERT_EQ(cli({"attack", p("published.obj"), p("mine.obj"), "--noise-sym", "0.001", "--seed", "7"}).code, 0);
+  auto unsigned_embed = [&](const std::string& out, const std::string& message) {
+    return cli({"embed", p("mine.obj"), p(out), "--message", message, "--key-file", key("claimant"),
+                "--no-distortion"}).code;
+  };
+  ASSERT_EQ(unsigned_embed("u1.obj", "ANY"), 0);
+  Result r = cli({"verify", p("published.obj"), "--record", p("u1.obj.cagemark.json"), "--key-file", key("claimant"), "--json"});
+  ASSERT_EQ(r.code, 1) << r.out;
+  ASSERT_EQ(unsigned_embed("u2.obj", "hex:" + json_of(r.out)["message"].get<std::string>()), 0);
+  r = cli({"verify", p("published.obj"), "--record", p("u2.obj.cagemark.json"), "--key-file", key("claimant"), "--json"});
+  EXPECT_EQ(r.code, 0) << r.out;  // the fitted message matches: what binding prevents
+  EXPECT_NE(r.out.find("unsigned record"), std::string::npos) << r.out;
+
+  const nlohmann::json d = dispute(p("published.obj"), {owner_claim(), claim("claimant", p("u2.obj.cagemark.json"))}, 0);
+  EXPECT_EQ(d["verdict"]["first"], "owner") << d.dump(1);
+  const auto& claimant = claim_of(d, "claimant");
+  EXPECT_FALSE(claimant["signature_ok"].get<bool>());
+  EXPECT_TRUE(claimant["refused"].get<bool>()) << claimant.dump(1);
+  EXPECT_NE(reasons(d).find("claimant is refused"), std::string::npos) << reasons(d);
+}
+
 // Attack 2: the forger's record claims a fabricated original F = published - W with the
 // pattern W chosen for another salt. The claim is refused, and the owner named.
 TEST_F(Dispute, ForgedRecordIsRefusedAndTheOwnerNamed) {

@@ -100,7 +100,7 @@ void add_embed_flags(CLI::App* e, EmbedFlags& f) {
   e->add_option("--key-file", f.key, kKeyHelp);
   e->add_flag("--json", f.json, "Print a JSON report (record, output, distortion {l1,l2,linf}, cages, timings_ms)");
   auto* g = e->add_option_group("Evidence", "Signature and trusted time of the record (docs/threat-model.md)");
-  g->add_option("--signing-key", f.signing_key, "Ed25519 private key (PEM, from `cagemark keygen`) that signs the record and the registry rows");
+  g->add_option("--signing-key", f.signing_key, "Ed25519 private key (PEM, from `cagemark keygen`) that signs the record and the registry rows; a signed record's mark also binds its message (its scrambler is keyed by it), so the record cannot be fitted to a suspect after the fact");
   g->add_option("--tsa-url", o.evidence.tsa_url, "RFC 3161 timestamp authority (http:// or https://) asked for a token over each record (and the registry head): a time nobody can back-date");
 }
 

@@ -126,6 +126,15 @@ void skip(EmbedReport& report, const AssetMesh& m, std::size_t index, const std:
                             {"reason", reason}, {"detail", detail}});
 }
 
+/// The watermark options of an embed: a signed record's mark binds its message (evidence that
+/// cannot be fitted to a suspect after the fact, docs/threat-model.md); an unsigned one is the
+/// mark of every earlier version, bit for bit.
+WatermarkOptions bound_if_signed(const EmbedOptions& o) {
+  WatermarkOptions w = o.watermark;
+  if (o.evidence.signer) w.bind_message = true;
+  return w;
+}
+
 /// The report line of a marked cage (counts, plan, displacement, distortion).
 nlohmann::json cage_report(const EmbedOptions& o, const Cage& cage, const MarkedCage& mc, const std::string& label,
                            EmbedReport& report) {
@@ -189,7 +198,7 @@ std::vector<MarkedCage> mark_cages(const EmbedOptions& o, const Asset& asset, Em
     mc.index = i;
     auto t0 = Clock::now();
     try {
-      mc.prepared = prepare_cage(cage, o.watermark, o.spectral);
+      mc.prepared = prepare_cage(cage, bound_if_signed(o), o.spectral);
     } catch (const CapacityError& e) {
       if (asset.meshes.size() == 1 || o.require_all) throw;
       skip(report, asset.meshes[i], i, "capacity", e.what());

@@ -234,12 +234,9 @@ Plan plan_from_json(const json& j, int version) {
     p.carriers = get<std::size_t>(sj, "carriers", w + "symmetry.");
     p.carrier_amplitude = get<double>(sj, "carrier_amplitude", w + "symmetry.");
   }
-  // Format 1 keyed the scrambler by the salt alone; format 2 binds the message whenever it
-  // scrambles, and a record cannot opt out (that would reopen the after-the-fact message choice).
+  // Format 1 keyed the scrambler by the salt alone; format 2 binds the message when the record
+  // is signed (checked in record_from_json: a signed record cannot opt out).
   p.bind_message = version >= 2 && get<bool>(j, "message_bound", w);
-  if (version >= 2 && p.scramble && !p.bind_message)
-    throw RecordError("record field 'watermark.message_bound' is false in a format 2 record; the "
-                      "record was edited");
   if (p.bits < 1 || p.bits > 64) throw RecordError("record: payload size out of range");
   std::size_t expected_length = 0;
   try {
@@ -333,6 +330,20 @@ void read_identity(const json& j, Record& r) {
     throw RecordError("record field 'identity.fingerprint' does not match 'identity.public_key'");
 }
 
+/// A signed record's marks bind their message (an unbound one would let its message be chosen
+/// after the fact); an unsigned record's may not, and says so.
+void check_binding(Record& r) {
+  bool unbound = false;
+  for (const CageRecord& c : r.cages) unbound = unbound || (c.plan.scramble && !c.plan.bind_message);
+  if (!unbound) return;
+  if (!r.signer_public_key.empty())
+    throw RecordError("record field 'watermark.message_bound' is false in a signed record; the record "
+                      "was edited");
+  r.notes.push_back("unsigned record: its mark does not bind its message, so a record made after a "
+                    "suspect could be fitted to it; evidence for a dispute is a signed (embed "
+                    "--signing-key), timestamped record");
+}
+
 }  // namespace
 
 Record record_from_json(const json& j) {
@@ -384,6 +395,7 @@ Record record_from_json(const json& j) {
   }
   if (r.format_version >= 2) {
     read_identity(j, r);
+    check_binding(r);
   } else {
     r.notes.push_back("record format 1 (an older cagemark): its scrambler mask is not bound to the "
                       "message and it has no signature or trusted time; it verifies as before but is "

@@ -64,6 +64,10 @@ struct WatermarkOptions {
   bool spread = true;                    ///< repeat the interleaved code word over spare coefficients
   std::size_t max_coefficients = 0;      ///< spreading cap per axis; 0 = automatic (see plan.cpp)
   bool scramble = true;                  ///< XOR the message with a keyed mask before coding
+  /// Key the scrambler mask by the message too (Plan::bind_message). embed turns it on for a
+  /// signed record: evidence whose message cannot be chosen after the fact. Off, the mark is
+  /// bit for bit the unsigned one of every earlier version.
+  bool bind_message = false;
   bool weighted_combining = true;        ///< soft values combined with weights β² (maximum-ratio)
                                          ///< instead of Eq. 19's plain mean
   /// Spectral by default: the invariant layout gives up robustness to coarse axis-aligned
@@ -110,9 +114,10 @@ struct Plan {
   std::size_t carriers = 0;
   double carrier_amplitude = 0;
   std::string layout_note;         ///< why Auto chose what it chose (reports only, not recorded)
-  /// The scrambler mask is keyed by the message too (record format 2): a record's message can
-  /// then not be chosen after the fact to match what a suspect decodes to (docs/threat-model.md).
-  bool bind_message = true;
+  /// The scrambler mask is keyed by the message too (signed records, format 2): a record's
+  /// message can then not be chosen after the fact to match what a suspect decodes to
+  /// (docs/threat-model.md).
+  bool bind_message = false;
   std::size_t used() const { return used_coefficients; }
   /// Number of (possibly partial) copies of the code word: per axis (spectral) or over the
   /// carriers (invariant).

@@ -87,7 +87,7 @@ Plan resolve_code(const WatermarkOptions& o, std::size_t num_vertices, std::size
   plan.modulation = o.modulation;
   plan.code = o.code;
   plan.scramble = o.scramble;
-  plan.bind_message = o.scramble;
+  plan.bind_message = o.scramble && o.bind_message;
   plan.weighted_combining = o.weighted_combining;
   plan.first_column = null_dimension;
 
