@@ -383,7 +383,12 @@ void fit_family_twins(const SyncContext& ctx, const Registration& reg, SurfaceFi
     if (report.surface_ratio <= ctx.options.twin_skip_ratio) {
       FitResult other = probe_twin(ctx, setup, st, twin, report.abandoned_after);
       report.residual = best_residual(other) * pose_scale / ctx.side;
-      if (best_residual(other) < best_residual(st.fit)) {
+      bool better = best_residual(other) < best_residual(st.fit);
+      if (better && ctx.options.judge) {
+        report.judgements = {ctx.options.judge(other.cage), ctx.options.judge(st.fit.cage)};
+        better = report.judgements.first >= report.judgements.second;
+      }
+      if (better) {
         st.round_solves += st.fit.iterations;
         st.fit = std::move(other);
         res.level = twin.name + family_suffix(f);

@@ -278,6 +278,9 @@ nlohmann::json SyncResult::to_json() const {
                     {"surface_ratio", t.surface_ratio},
                     {"residual", t.residual > 0 ? nlohmann::json(t.residual) : nlohmann::json()},
                     {"abandoned_after", t.abandoned_after},
+                    {"judgements", t.judgements.first > 0 || t.judgements.second > 0
+                                       ? nlohmann::json::array({t.judgements.first, t.judgements.second})
+                                       : nlohmann::json()},
                     {"won", t.won}});
     j["family_twins"] = ft;
   }

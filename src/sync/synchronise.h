@@ -190,6 +190,11 @@ struct SyncResult {
     std::string level;  ///< the family's candidate fitted: "2", "3" or "limit"
     double surface_ratio = 0, residual = 0;
     int abandoned_after = 0;
+    /// With a judge: its value of the twin's fit and of the fit it competed with (0: not judged).
+    /// A twin of lower residual wins only when the judge does not prefer the other fit: on a
+    /// simplified copy, whose flat facets a bilinear surface follows as closely as the
+    /// suspect's own rule, the residual alone cannot tell the families apart.
+    std::pair<double, double> judgements{0, 0};
     bool won = false;
   };
   std::vector<FamilyTwin> family_twins;
