@@ -240,6 +240,316 @@ void Identifier::try_group(const Group& g, const ReferenceCage& ref, std::shared
   best.reason.clear();
 }
 
+/// One candidate group of a suspect mesh: its reference and, once computed, the correspondence.
+struct Identifier::Try {
+  const Group* group;
+  std::shared_ptr<const ReferenceCage> ref;
+  Correspondence c;
+};
+
+/// A suspect mesh's search list by cost tier, cheapest first.
+struct Identifier::MeshPlan {
+  std::deque<Group> groups;  // a deque: Try::group stays valid when groups are added
+  std::vector<Try> exact, same_topology, others;
+  std::size_t presynced = 0;  // synchronisations run while planning (count towards max_sync)
+};
+
+/// The candidates of other tiers waiting for a synchronisation, those already synchronised (whose
+/// cage their siblings share), and which waiting ones have been handled.
+struct Identifier::SyncQueue {
+  std::vector<Try*> need_sync;
+  std::vector<const Try*> synced;
+  std::vector<bool> done;
+};
+
+namespace {
+
+/// Reorders `near` ((profile distance, index) pairs, in the index's signature order) by the sum
+/// of the two ranks, ties to the nearer profile.
+void order_by_rank_sum(std::vector<std::pair<double, std::size_t>>& near) {
+  std::vector<std::size_t> by_profile(near.size());
+  for (std::size_t k = 0; k < near.size(); ++k) by_profile[k] = k;
+  std::stable_sort(by_profile.begin(), by_profile.end(),
+                   [&](std::size_t a, std::size_t b) { return near[a].first < near[b].first; });
+  std::vector<std::size_t> profile_rank(near.size());
+  for (std::size_t r = 0; r < by_profile.size(); ++r) profile_rank[by_profile[r]] = r;
+  std::vector<std::tuple<std::size_t, double, std::size_t>> keyed;  // rank sum, profile, index
+  for (std::size_t k = 0; k < near.size(); ++k) keyed.emplace_back(k + profile_rank[k], near[k].first, near[k].second);
+  std::stable_sort(keyed.begin(), keyed.end());
+  for (std::size_t k = 0; k < near.size(); ++k) near[k] = {std::get<1>(keyed[k]), std::get<2>(keyed[k])};
+}
+
+}  // namespace
+
+void Identifier::split_tiers(const AssetMesh& mesh, MeshPlan& plan, Identification& best) {
+  for (const Group& g : plan.groups) {
+    std::shared_ptr<const ReferenceCage> ref;
+    try {
+      ref = reference(g.representative);
+    } catch (const RecordError& e) {
+      if (best.reason.empty()) best.reason = e.what();
+      continue;
+    }
+    if (g.representative.via == "sha256") plan.exact.push_back({&g, ref, {}});
+    else if (ref->cage.original.topology == mesh.cage.topology) plan.same_topology.push_back({&g, ref, {}});
+    else plan.others.push_back({&g, ref, {}});
+  }
+}
+
+void Identifier::shortlist_others(const AssetMesh& mesh, std::vector<Try>& others) const {
+  const std::vector<double> sp = radial_profile(mesh.cage.positions);
+  const double nv = static_cast<double>(mesh.cage.num_vertices());
+  std::vector<std::pair<double, std::size_t>> near;
+  std::vector<std::size_t> far;
+  for (std::size_t i = 0; i < others.size(); ++i) {
+    const double rv = static_cast<double>(others[i].ref->cage.original.num_vertices());
+    // Of another density, only cages the suspect is denser than: a tessellated, simplified
+    // or remeshed copy keeps more vertices than its cage (the attacks handled go down to
+    // 1.3x), and synchronising a suspect onto a finer cage (an unrelated small mesh onto a
+    // big cage's signature twin) is seconds of ICP for nothing.
+    if (nv <= 1.25 * rv && nv >= 0.8 * rv)
+      near.push_back({profile_distance(sp, radial_profile(others[i].ref->cage.original.positions)), i});
+    else if (nv > 1.25 * rv)
+      far.push_back(i);
+  }
+  // Ranked by the sum of two ranks: the signature distance (the index's order: exact for
+  // moved copies, since the marked cages are indexed) and the radial profile (exact
+  // invariants too, but measured on the unmarked original, which the mark shifts by about
+  // as much as a 72-vertex cage's near variants differ). Either alone lost the record
+  // among 10k variants of one mesh; ties go to the nearer profile.
+  order_by_rank_sum(near);
+  std::vector<Try> kept;
+  std::vector<bool> taken(others.size(), false);
+  for (std::size_t k = 0; k < near.size() && kept.size() < options_.max_groups; ++k) {
+    taken[near[k].second] = true;
+    kept.push_back(others[near[k].second]);
+  }
+  std::size_t affine = 0;
+  for (std::size_t i = 0; i < others.size() && affine < options_.max_affine; ++i)
+    if (!taken[i] && others[i].group->representative.via == "counts") {
+      taken[i] = true;
+      kept.push_back(others[i]);
+      ++affine;
+    }
+  for (std::size_t k = 0; k < far.size() && k < options_.max_groups; ++k) kept.push_back(others[far[k]]);
+  others = std::move(kept);
+}
+
+void Identifier::presynchronise(const AssetMesh& mesh, MeshPlan& plan, Identification& best) {
+  bool all_far = registry_ && !options_.exhaustive && !plan.others.empty() && plan.exact.empty() &&
+                 plan.same_topology.empty();
+  const double snv = static_cast<double>(mesh.cage.num_vertices());
+  for (const Try& t : plan.others) {
+    const double rv = static_cast<double>(t.ref->cage.original.num_vertices());
+    all_far = all_far && snv > 1.25 * rv;
+  }
+  if (!all_far) return;
+  Try& first = plan.others.front();
+  first.c = correspond(first.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, true,
+                       judge_for(*first.ref));
+  ++plan.presynced;
+  if (!first.c.found) return;
+  std::vector<CageCandidate> more;
+  try {
+    const Topology& ft = first.ref->cage.original.topology;
+    more = registry_->candidates(key_id_, surface_signature(ft, first.c.positions),
+                                 vertex_signature(ft, first.c.positions), options_.tolerance,
+                                 std::max<std::size_t>(1, options_.fetch_factor) * options_.max_groups, 0);
+  } catch (const InputError&) {
+    // a degenerate fitted cage: nothing to look up
+  }
+  std::set<std::string> listed;
+  for (const Try& t : plan.others) listed.insert(t.group->representative.group_key);
+  std::vector<Try> found;
+  for (const CageCandidate& c : more) {
+    if (found.size() >= options_.max_groups) break;
+    if (!listed.insert(c.group_key).second) continue;
+    std::shared_ptr<const ReferenceCage> ref;
+    try {
+      ref = reference(c);
+    } catch (const RecordError& e) {
+      if (best.reason.empty()) best.reason = e.what();
+      continue;
+    }
+    CageCandidate rep = c;
+    rep.via = "sync:" + c.via;
+    plan.groups.push_back({rep, registry_->group(key_id_, c.group_key)});
+    found.push_back({&plan.groups.back(), ref, {}});
+  }
+  plan.others.insert(plan.others.begin() + 1, found.begin(), found.end());
+}
+
+void Identifier::rank_same_topology(const AssetMesh& mesh, MeshPlan& plan) const {
+  std::vector<std::pair<double, std::size_t>> rank;
+  const double suspect_side = bounding_box(mesh.cage.positions).largest_side();
+  for (std::size_t i = 0; i < plan.same_topology.size(); ++i) {
+    Try& t = plan.same_topology[i];
+    t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, true,
+                     judge_for(*t.ref));
+    const Positions& rp = t.ref->cage.original.positions;
+    double r = std::numeric_limits<double>::infinity();
+    try {
+      const Positions fitted = fit_affine(rp, mesh.cage.positions).apply(rp);
+      r = std::sqrt((fitted - mesh.cage.positions).rowwise().squaredNorm().mean()) / suspect_side;
+    } catch (const InputError&) {
+      // a degenerate (flat) reference: ranked last
+    }
+    rank.push_back({r, i});
+  }
+  std::stable_sort(rank.begin(), rank.end());
+  std::vector<Try> ranked;
+  for (const auto& [r, i] : rank) ranked.push_back(std::move(plan.same_topology[i]));
+  plan.same_topology = std::move(ranked);
+  if (registry_ && !options_.exhaustive && plan.same_topology.size() > options_.max_groups)
+    plan.same_topology.resize(options_.max_groups);
+}
+
+std::size_t Identifier::plan_mesh(const AssetMesh& mesh, const std::string& sha, bool copies_only, MeshPlan& plan,
+                                  Identification& best, std::size_t& groups_found) {
+  const auto t0 = std::chrono::steady_clock::now();
+  for (Group& g : groups_for(mesh, sha, copies_only)) plan.groups.push_back(std::move(g));
+  best.index_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  groups_found += plan.groups.size();
+  split_tiers(mesh, plan, best);
+  if (registry_ && !options_.exhaustive) shortlist_others(mesh, plan.others);
+  // A tessellated suspect (every candidate of another density): synchronise against the
+  // nearest one now, while planning. Its fitted cage is the suspect's own cage (whichever
+  // variant the fit started from), so its signature, looked up in the cage index with the
+  // tight box, finds the record itself even among thousands of variants whose subdivided
+  // surfaces crowd the wide box. Those records join the list (ranked by that distance) and
+  // cost no synchronisation of their own when they share the topology (see decode_mesh). All
+  // of this depends on geometry only: the list is still fixed before anything is decoded.
+  presynchronise(mesh, plan, best);
+  // Copies in the original vertex order need only an affine fit: done now for every listed
+  // cage of the suspect's topology, ranked by its residual (geometry only), and the
+  // max_groups best are kept. A registry of many variants of one mesh (LODs, skins, or the
+  // bench's decoys) otherwise had every fresh unmarked variant decoded against ~48 of them.
+  // The residual is measured in the suspect's frame (each reference fitted onto the suspect,
+  // over the suspect's box): c.fit_rms, over each reference's own box, favoured references
+  // stretched along one axis, and an affine fit absorbs much of a small cage's
+  // low-frequency mark, so unmarked stretched variants outranked the true record.
+  rank_same_topology(mesh, plan);
+  std::size_t searched = 0;
+  for (const auto* tier : {&plan.exact, &plan.same_topology, &plan.others})
+    for (const Try& t : *tier) searched += t.group->members.size();
+  return searched;
+}
+
+bool Identifier::decisive(const Identification& best, double hypotheses) const {
+  return registry_ && options_.early_stop && !best.verdict.correspondence.empty() &&
+         best.single_false_alarm_probability * hypotheses < options_.threshold;
+}
+
+void Identifier::attempt(Try& t, bool allow_sync, const AssetMesh& mesh, std::size_t m, Identification& best) {
+  if (t.c.positions.size() == 0)
+    t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, allow_sync,
+                     judge_for(*t.ref));
+  if (!t.c.found) {
+    if (best.verdict.correspondence.empty() && best.reason.empty() && !t.c.needs_synchronisation)
+      best.reason = t.c.reason;
+    return;
+  }
+  try_group(*t.group, *t.ref, t.ref, t.c, m, best);
+}
+
+void Identifier::decode_siblings(SyncQueue& q, std::size_t m, double hypotheses, Identification& best) {
+  std::vector<std::pair<double, std::size_t>> siblings;
+  for (std::size_t j = 0; j < q.need_sync.size(); ++j) {
+    if (q.done[j]) continue;
+    Try& t = *q.need_sync[j];
+    for (const Try* s : q.synced)
+      if (s->ref->cage.original.topology == t.ref->cage.original.topology) {
+        t.c = transfer_correspondence(s->c, s->ref->cage.original, t.ref->cage.original, options_.align);
+        siblings.push_back({t.c.fit_rms, j});
+        q.done[j] = true;
+        break;
+      }
+  }
+  std::stable_sort(siblings.begin(), siblings.end());
+  for (const auto& [rms, j] : siblings) {
+    if (decisive(best, hypotheses)) break;
+    const Try& t = *q.need_sync[j];
+    try_group(*t.group, *t.ref, t.ref, t.c, m, best);
+  }
+}
+
+void Identifier::synchronise_queue(SyncQueue& q, const AssetMesh& mesh, std::size_t m, std::size_t syncs,
+                                   double hypotheses, Identification& best, std::size_t& sync_skipped) {
+  const double nv = static_cast<double>(mesh.cage.num_vertices());
+  for (std::size_t k = 0; k < q.need_sync.size(); ++k) {
+    Try* t = q.need_sync[k];
+    if (decisive(best, hypotheses)) break;
+    if (q.done[k]) continue;
+    const double rv = static_cast<double>(t->ref->cage.original.num_vertices());
+    const bool other_density = nv > 1.25 * rv;  // the suspect is denser than this cage
+    if (registry_ && !options_.exhaustive && (!other_density || syncs >= options_.max_sync)) {
+      ++sync_skipped;
+      continue;
+    }
+    ++syncs;
+    q.done[k] = true;
+    t->c = Correspondence{};
+    attempt(*t, true, mesh, m, best);
+    if (!t->c.found) continue;
+    q.synced.push_back(t);
+    decode_siblings(q, m, hypotheses, best);
+  }
+}
+
+void Identifier::decode_mesh(const AssetMesh& mesh, std::size_t m, MeshPlan& plan, double hypotheses,
+                             Identification& best, std::size_t& sync_skipped) {
+  for (Try& t : plan.exact) {
+    if (decisive(best, hypotheses)) break;
+    attempt(t, true, mesh, m, best);
+  }
+  if (decisive(best, hypotheses)) return;
+  for (Try& t : plan.same_topology) {
+    if (decisive(best, hypotheses)) break;
+    try_group(*t.group, *t.ref, t.ref, t.c, m, best);
+  }
+  SyncQueue q;
+  for (Try& t : plan.others) {
+    if (decisive(best, hypotheses)) break;
+    attempt(t, false, mesh, m, best);
+    if (t.c.needs_synchronisation) q.need_sync.push_back(&t);
+  }
+  // Variants of one base mesh (same topology, other shapes) share a synchronised cage: it is
+  // the suspect's, whichever variant the fit started from. It is moved onto each of them
+  // (transfer_correspondence) and they are decoded in order of fit residual, without a
+  // synchronisation of their own — a vertex-order fit solves any variant exactly, so the
+  // first one synchronised is often merely a sibling of the right record.
+  for (const Try& t : plan.others)
+    if (t.c.found && t.c.method == "synchronisation") q.synced.push_back(&t);
+  q.done.assign(q.need_sync.size(), false);
+  decode_siblings(q, m, hypotheses, best);
+  synchronise_queue(q, mesh, m, plan.presynced, hypotheses, best, sync_skipped);
+}
+
+void Identifier::conclude(Identification& best, std::size_t groups_found, std::size_t sync_skipped) const {
+  if (best.verdict.correspondence.empty() && best.reason.empty() && sync_skipped)
+    best.reason = "the candidates would need synchronisation beyond the budget (--exhaustive tries them)";
+  if (!registry_) best.records_tried = fixed_records_;
+  if (groups_found == 0)
+    best.reason = "no recorded cage resembles the suspect (the signature index found no candidate)";
+  best.false_alarm_probability =
+      best.verdict.correspondence.empty()
+          ? 1.0
+          : false_alarm_probability_corrected(best.single_false_alarm_probability,
+                                              std::max(best.records_searched, best.records_tried));
+  name_colluders(best.collusion, registry_);
+  best.detected = best.false_alarm_probability < options_.threshold || !best.collusion.named.empty();
+  best.verdict.detected = best.detected;
+  if (best.verdict.correspondence.empty()) return;
+  if (registry_ && best.record_id) {
+    if (auto e = registry_->entry(best.record_id)) {
+      best.asset = e->asset;
+      best.recipient = e->recipient;
+    }
+  } else if (best.reference) {
+    best.asset = best.reference->asset;
+  }
+}
+
 Identification Identifier::identify(const Asset& suspect, const std::string& sha) {
   Identification best;
   if (!registry_ && fixed_.empty()) {
@@ -254,10 +564,10 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
   // then, by signature + radial-profile rank, up to max_groups registrations (relabelled, moved,
   // Draco) plus max_affine of the counts tier; last, up to max_groups cages the suspect is
   // denser than, nearest signature first, of which at most max_sync are synchronised
-  // (tessellated suspects; see the planning synchronisation below).
+  // (tessellated suspects; see presynchronise).
   // The list depends only on the suspect's geometry and the registry, never on decoded bits, so
   // a Bonferroni correction over all its records bounds the false-alarm probability of the whole
-  // search even though it stops at the first decisive record (see `decisive` below).
+  // search even though it stops at the first decisive record (see `decisive`).
   // Stage 0, byte copies: a suspect whose file is a recorded output is tried against those
   // records alone first (one SHA-256 lookup). Unmarked or unrelated suspects never have such a
   // record, so this stage adds nothing to their false-alarm probability; it spares copies the
@@ -266,286 +576,22 @@ Identification Identifier::identify(const Asset& suspect, const std::string& sha
                      !registry_->candidates_by_output(key_id_, sha).empty();
   std::size_t groups_found = 0, sync_skipped = 0;
   for (;; copies_only = false) {
-    struct Try {
-      const Group* group;
-      std::shared_ptr<const ReferenceCage> ref;
-      Correspondence c;
-    };
-    struct MeshPlan {
-      std::deque<Group> groups;  // a deque: Try::group stays valid when groups are added
-      std::vector<Try> exact, same_topology, others;
-      std::size_t presynced = 0;  // synchronisations run while planning (count towards max_sync)
-    };
     std::vector<MeshPlan> plans(suspect.meshes.size());  // sized once: Try::group points into it
     std::size_t searched = 0;
-    for (std::size_t m = 0; m < suspect.meshes.size(); ++m) {
-      const AssetMesh& mesh = suspect.meshes[m];
-      MeshPlan& plan = plans[m];
-      const auto t0 = std::chrono::steady_clock::now();
-      for (Group& g : groups_for(mesh, sha, copies_only)) plan.groups.push_back(std::move(g));
-      best.index_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      groups_found += plan.groups.size();
-      std::vector<Try> others;
-      for (const Group& g : plan.groups) {
-        std::shared_ptr<const ReferenceCage> ref;
-        try {
-          ref = reference(g.representative);
-        } catch (const RecordError& e) {
-          if (best.reason.empty()) best.reason = e.what();
-          continue;
-        }
-        if (g.representative.via == "sha256") plan.exact.push_back({&g, ref, {}});
-        else if (ref->cage.original.topology == mesh.cage.topology) plan.same_topology.push_back({&g, ref, {}});
-        else others.push_back({&g, ref, {}});
-      }
-      if (registry_ && !options_.exhaustive) {
-        const std::vector<double> sp = radial_profile(mesh.cage.positions);
-        const double nv = static_cast<double>(mesh.cage.num_vertices());
-        std::vector<std::pair<double, std::size_t>> near;
-        std::vector<std::size_t> far;
-        for (std::size_t i = 0; i < others.size(); ++i) {
-          const double rv = static_cast<double>(others[i].ref->cage.original.num_vertices());
-          // Of another density, only cages the suspect is denser than: a tessellated, simplified
-          // or remeshed copy keeps more vertices than its cage (the attacks go down to
-          // 1.3x), and synchronising a suspect onto a finer cage (an unrelated small mesh onto a
-          // big cage's signature twin) is seconds of ICP for nothing.
-          if (nv <= 1.25 * rv && nv >= 0.8 * rv)
-            near.push_back({profile_distance(sp, radial_profile(others[i].ref->cage.original.positions)), i});
-          else if (nv > 1.25 * rv)
-            far.push_back(i);
-        }
-        // Ranked by the sum of two ranks: the signature distance (the index's order: exact for
-        // moved copies, since the marked cages are indexed) and the radial profile (exact
-        // invariants too, but measured on the unmarked original, which the mark shifts by about
-        // as much as a 72-vertex cage's near variants differ). Either alone lost the record
-        // among 10k variants of one mesh; ties go to the nearer profile.
-        {
-          std::vector<std::size_t> by_profile(near.size());
-          for (std::size_t k = 0; k < near.size(); ++k) by_profile[k] = k;
-          std::stable_sort(by_profile.begin(), by_profile.end(),
-                           [&](std::size_t a, std::size_t b) { return near[a].first < near[b].first; });
-          std::vector<std::size_t> profile_rank(near.size());
-          for (std::size_t r = 0; r < by_profile.size(); ++r) profile_rank[by_profile[r]] = r;
-          std::vector<std::tuple<std::size_t, double, std::size_t>> keyed;  // rank sum, profile, index
-          for (std::size_t k = 0; k < near.size(); ++k) keyed.emplace_back(k + profile_rank[k], near[k].first, near[k].second);
-          std::stable_sort(keyed.begin(), keyed.end());
-          for (std::size_t k = 0; k < near.size(); ++k) near[k] = {std::get<1>(keyed[k]), std::get<2>(keyed[k])};
-        }
-        std::vector<Try> kept;
-        std::vector<bool> taken(others.size(), false);
-        for (std::size_t k = 0; k < near.size() && kept.size() < options_.max_groups; ++k) {
-          taken[near[k].second] = true;
-          kept.push_back(others[near[k].second]);
-        }
-        std::size_t affine = 0;
-        for (std::size_t i = 0; i < others.size() && affine < options_.max_affine; ++i)
-          if (!taken[i] && others[i].group->representative.via == "counts") {
-            taken[i] = true;
-            kept.push_back(others[i]);
-            ++affine;
-          }
-        for (std::size_t k = 0; k < far.size() && k < options_.max_groups; ++k) kept.push_back(others[far[k]]);
-        others = std::move(kept);
-      }
-      plan.others = std::move(others);
-      // A tessellated suspect (every candidate of another density): synchronise against the
-      // nearest one now, while planning. Its fitted cage is the suspect's own cage (whichever
-      // variant the fit started from), so its signature, looked up in the cage index with the
-      // tight box, finds the record itself even among thousands of variants whose subdivided
-      // surfaces crowd the wide box. Those records join the list (ranked by that distance) and
-      // cost no synchronisation of their own when they share the topology (see below). All of
-      // this depends on geometry only: the list is still fixed before anything is decoded.
-      bool all_far = registry_ && !options_.exhaustive && !plan.others.empty() && plan.exact.empty() &&
-                     plan.same_topology.empty();
-      const double snv = static_cast<double>(mesh.cage.num_vertices());
-      for (const Try& t : plan.others) {
-        const double rv = static_cast<double>(t.ref->cage.original.num_vertices());
-        all_far = all_far && snv > 1.25 * rv;
-      }
-      if (all_far) {
-        Try& first = plan.others.front();
-        first.c = correspond(first.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, true,
-                             judge_for(*first.ref));
-        ++plan.presynced;
-        if (first.c.found) {
-          std::vector<CageCandidate> more;
-          try {
-            const Topology& ft = first.ref->cage.original.topology;
-            more = registry_->candidates(key_id_, surface_signature(ft, first.c.positions),
-                                         vertex_signature(ft, first.c.positions), options_.tolerance,
-                                         std::max<std::size_t>(1, options_.fetch_factor) * options_.max_groups, 0);
-          } catch (const InputError&) {
-            // a degenerate fitted cage: nothing to look up
-          }
-          std::set<std::string> listed;
-          for (const Try& t : plan.others) listed.insert(t.group->representative.group_key);
-          std::vector<Try> found;
-          for (const CageCandidate& c : more) {
-            if (found.size() >= options_.max_groups) break;
-            if (!listed.insert(c.group_key).second) continue;
-            std::shared_ptr<const ReferenceCage> ref;
-            try {
-              ref = reference(c);
-            } catch (const RecordError& e) {
-              if (best.reason.empty()) best.reason = e.what();
-              continue;
-            }
-            CageCandidate rep = c;
-            rep.via = "sync:" + c.via;
-            plan.groups.push_back({rep, registry_->group(key_id_, c.group_key)});
-            found.push_back({&plan.groups.back(), ref, {}});
-          }
-          plan.others.insert(plan.others.begin() + 1, found.begin(), found.end());
-        }
-      }
-      // Copies in the original vertex order need only an affine fit: done now for every listed
-      // cage of the suspect's topology, ranked by its residual (geometry only), and the
-      // max_groups best are kept. A registry of many variants of one mesh (LODs, skins, or the
-      // bench's decoys) otherwise had every fresh unmarked variant decoded against ~48 of them.
-      // The residual is measured in the suspect's frame (each reference fitted onto the suspect,
-      // over the suspect's box): c.fit_rms, over each reference's own box, favoured references
-      // stretched along one axis, and an affine fit absorbs much of a small cage's
-      // low-frequency mark, so unmarked stretched variants outranked the true record.
-      std::vector<std::pair<double, std::size_t>> rank;
-      const double suspect_side = bounding_box(mesh.cage.positions).largest_side();
-      for (std::size_t i = 0; i < plan.same_topology.size(); ++i) {
-        Try& t = plan.same_topology[i];
-        t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, true,
-                         judge_for(*t.ref));
-        const Positions& rp = t.ref->cage.original.positions;
-        double r = std::numeric_limits<double>::infinity();
-        try {
-          const Positions fitted = fit_affine(rp, mesh.cage.positions).apply(rp);
-          r = std::sqrt((fitted - mesh.cage.positions).rowwise().squaredNorm().mean()) / suspect_side;
-        } catch (const InputError&) {
-          // a degenerate (flat) reference: ranked last
-        }
-        rank.push_back({r, i});
-      }
-      std::stable_sort(rank.begin(), rank.end());
-      std::vector<Try> ranked;
-      for (const auto& [r, i] : rank) ranked.push_back(std::move(plan.same_topology[i]));
-      plan.same_topology = std::move(ranked);
-      if (registry_ && !options_.exhaustive && plan.same_topology.size() > options_.max_groups)
-        plan.same_topology.resize(options_.max_groups);
-      for (const auto* tier : {&plan.exact, &plan.same_topology, &plan.others})
-        for (const Try& t : *tier) searched += t.group->members.size();
-    }
+    for (std::size_t m = 0; m < suspect.meshes.size(); ++m)
+      searched += plan_mesh(suspect.meshes[m], sha, copies_only, plans[m], best, groups_found);
     best.records_searched = std::max(best.records_searched, registry_ ? searched : fixed_records_);
     const double hypotheses = static_cast<double>(std::max<std::size_t>(1, best.records_searched));
-
     // ---- 2. decode, cheapest tier first, until the verdict is decisive -----------------------
     // Decisive: the best record's probability times every record of the search list is below the
     // threshold. Trying the rest of the list could not undo the detection, and the reported
     // probability (corrected for the whole list) is a valid bound whatever stopped the search:
     // P(any false detection) <= sum over the list of P(p_i * N < threshold) <= threshold.
-    auto decisive = [&] {
-      return registry_ && options_.early_stop && !best.verdict.correspondence.empty() &&
-             best.single_false_alarm_probability * hypotheses < options_.threshold;
-    };
-    for (std::size_t m = 0; m < suspect.meshes.size() && !decisive(); ++m) {
-      const AssetMesh& mesh = suspect.meshes[m];
-      MeshPlan& plan = plans[m];
-      auto attempt = [&](Try& t, bool allow_sync) {
-        if (t.c.positions.size() == 0)
-          t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, allow_sync,
-                           judge_for(*t.ref));
-        if (!t.c.found) {
-          if (best.verdict.correspondence.empty() && best.reason.empty() && !t.c.needs_synchronisation)
-            best.reason = t.c.reason;
-          return;
-        }
-        try_group(*t.group, *t.ref, t.ref, t.c, m, best);
-      };
-      for (Try& t : plan.exact) {
-        if (decisive()) break;
-        attempt(t, true);
-      }
-      if (decisive()) break;
-      for (Try& t : plan.same_topology) {
-        if (decisive()) break;
-        try_group(*t.group, *t.ref, t.ref, t.c, m, best);
-      }
-      std::vector<Try*> need_sync;
-      for (Try& t : plan.others) {
-        if (decisive()) break;
-        attempt(t, false);
-        if (t.c.needs_synchronisation) need_sync.push_back(&t);
-      }
-      // Variants of one base mesh (same topology, other shapes) share a synchronised cage: it is
-      // the suspect's, whichever variant the fit started from. It is moved onto each of them
-      // (transfer_correspondence) and they are decoded in order of fit residual, without a
-      // synchronisation of their own — a vertex-order fit solves any variant exactly, so the
-      // first one synchronised is often merely a sibling of the right record.
-      std::vector<const Try*> synced;
-      for (const Try& t : plan.others)
-        if (t.c.found && t.c.method == "synchronisation") synced.push_back(&t);
-      std::vector<bool> done(need_sync.size(), false);
-      auto decode_siblings = [&] {
-        std::vector<std::pair<double, std::size_t>> siblings;
-        for (std::size_t j = 0; j < need_sync.size(); ++j) {
-          if (done[j]) continue;
-          for (const Try* s : synced)
-            if (s->ref->cage.original.topology == need_sync[j]->ref->cage.original.topology) {
-              need_sync[j]->c = transfer_correspondence(s->c, s->ref->cage.original,
-                                                        need_sync[j]->ref->cage.original, options_.align);
-              siblings.push_back({need_sync[j]->c.fit_rms, j});
-              done[j] = true;
-              break;
-            }
-        }
-        std::stable_sort(siblings.begin(), siblings.end());
-        for (const auto& [rms, j] : siblings) {
-          if (decisive()) break;
-          try_group(*need_sync[j]->group, *need_sync[j]->ref, need_sync[j]->ref, need_sync[j]->c, m, best);
-        }
-      };
-      decode_siblings();
-      const double nv = static_cast<double>(mesh.cage.num_vertices());
-      std::size_t syncs = plan.presynced;
-      for (std::size_t k = 0; k < need_sync.size(); ++k) {
-        Try* t = need_sync[k];
-        if (decisive()) break;
-        if (done[k]) continue;
-        const double rv = static_cast<double>(t->ref->cage.original.num_vertices());
-        const bool other_density = nv > 1.25 * rv;  // the suspect is denser than this cage
-        if (registry_ && !options_.exhaustive && (!other_density || syncs >= options_.max_sync)) {
-          ++sync_skipped;
-          continue;
-        }
-        ++syncs;
-        done[k] = true;
-        t->c = Correspondence{};
-        attempt(*t, true);
-        if (!t->c.found) continue;
-        synced.push_back(t);
-        decode_siblings();
-      }
-    }
-    if (!copies_only || decisive()) break;
+    for (std::size_t m = 0; m < suspect.meshes.size() && !decisive(best, hypotheses); ++m)
+      decode_mesh(suspect.meshes[m], m, plans[m], hypotheses, best, sync_skipped);
+    if (!copies_only || decisive(best, hypotheses)) break;
   }
-  if (best.verdict.correspondence.empty() && best.reason.empty() && sync_skipped)
-    best.reason = "the candidates would need synchronisation beyond the budget (--exhaustive tries them)";
-  if (!registry_) best.records_tried = fixed_records_;
-  if (groups_found == 0)
-    best.reason = "no recorded cage resembles the suspect (the signature index found no candidate)";
-  best.false_alarm_probability =
-      best.verdict.correspondence.empty()
-          ? 1.0
-          : false_alarm_probability_corrected(best.single_false_alarm_probability,
-                                              std::max(best.records_searched, best.records_tried));
-  name_colluders(best.collusion, registry_);
-  best.detected = best.false_alarm_probability < options_.threshold || !best.collusion.named.empty();
-  best.verdict.detected = best.detected;
-  if (best.verdict.correspondence.empty()) return best;
-  if (registry_ && best.record_id) {
-    if (auto e = registry_->entry(best.record_id)) {
-      best.asset = e->asset;
-      best.recipient = e->recipient;
-    }
-  } else if (best.reference) {
-    best.asset = best.reference->asset;
-  }
+  conclude(best, groups_found, sync_skipped);
   return best;
 }
 

@@ -129,6 +129,37 @@ class Identifier {
   void try_group(const Group& g, const ReferenceCage& ref, std::shared_ptr<const ReferenceCage> keep,
                  const Correspondence& c, std::size_t mesh_index, Identification& best);
 
+  // The steps of identify(), in the order it runs them (identify.cpp).
+  struct Try;
+  struct MeshPlan;
+  struct SyncQueue;
+  /// Step 1 for one suspect mesh: its search list by cost tier; returns the records listed.
+  std::size_t plan_mesh(const AssetMesh& mesh, const std::string& sha256, bool copies_only, MeshPlan& plan,
+                        Identification& best, std::size_t& groups_found);
+  /// Sorts plan.groups into the exact / same-topology / other tiers (fetching each reference).
+  void split_tiers(const AssetMesh& mesh, MeshPlan& plan, Identification& best);
+  /// Keeps the budgeted candidates of the other tier: near density by rank, counts, denser.
+  void shortlist_others(const AssetMesh& mesh, std::vector<Try>& others) const;
+  /// A suspect denser than every candidate: synchronised onto the first now, and the records
+  /// the fitted cage's signature finds join the other tier.
+  void presynchronise(const AssetMesh& mesh, MeshPlan& plan, Identification& best);
+  /// Affine fit of every same-topology candidate, ranked by residual, max_groups kept.
+  void rank_same_topology(const AssetMesh& mesh, MeshPlan& plan) const;
+  /// True once no other record of the search list could change the verdict.
+  bool decisive(const Identification& best, double hypotheses) const;
+  /// Step 2 for one suspect mesh: decodes its tiers in order until decisive.
+  void decode_mesh(const AssetMesh& mesh, std::size_t m, MeshPlan& plan, double hypotheses, Identification& best,
+                   std::size_t& sync_skipped);
+  /// Brings the suspect into correspondence with one candidate (if not yet) and decodes it.
+  void attempt(Try& t, bool allow_sync, const AssetMesh& mesh, std::size_t m, Identification& best);
+  /// Decodes the waiting candidates that share a synchronised candidate's topology.
+  void decode_siblings(SyncQueue& q, std::size_t m, double hypotheses, Identification& best);
+  /// Synchronises the waiting candidates within the max_sync budget (`syncs` already run).
+  void synchronise_queue(SyncQueue& q, const AssetMesh& mesh, std::size_t m, std::size_t syncs, double hypotheses,
+                         Identification& best, std::size_t& sync_skipped);
+  /// Step 3: the reason, the corrected probability, the verdict, the best record's names.
+  void conclude(Identification& best, std::size_t groups_found, std::size_t sync_skipped) const;
+
   Registry* registry_ = nullptr;
   IdentifyOptions options_;
   std::string key_id_;
