@@ -103,6 +103,143 @@ double rms_from(const Positions& a, const Positions& original, double side) {
   return std::sqrt((a - original).rowwise().squaredNorm().mean()) / side;
 }
 
+/// One bench cage, analysed once for every variant: its size, frame, symmetry group and dense
+/// spectral analysis.
+struct BenchCage {
+  Cage cage;
+  std::size_t n = 0, null_dim = 0, available = 0;  ///< vertices, components, usable columns
+  SpectralOptions so;
+  double side = 0;  ///< largest bounding-box side (the RMS unit)
+  SymmetryGroup group;
+  CageAnalysis analysis;
+};
+
+BenchCage load_bench_cage(const std::string& path) {
+  BenchCage b;
+  CageDocument doc = read_cage(path);
+  b.cage = doc.cage;
+  resolve_default_scheme(b.cage);
+  const Cage& cage = b.cage;
+  b.n = cage.num_vertices();
+  b.null_dim = connected_components(cage.topology);
+  b.available = b.n - b.null_dim;
+  b.so.solver = SpectralOptions::Solver::Dense;
+  b.side = bounding_box(cage.positions).largest_side();
+  // The symmetrisation attacker's group: the whole group of the unmarked cage, the strongest
+  // one (a group found on a marked copy is a subgroup of it, or smaller still).
+  SymmetryOptions sym;
+  sym.tolerance = kBenchSymmetryTolerance;
+  b.group = find_symmetry_group(cage.topology, cage.positions, sym);
+  b.analysis.normalisation = normalisation_of(cage.positions);
+  b.analysis.basis = compute_basis(cage.topology, b.available, b.so);
+  b.analysis.coefficients = coefficients(b.analysis.basis, normalise(cage.positions, b.analysis.normalisation));
+  return b;
+}
+
+/// One plan per variant; the rate is the same for all (auto: the paper's choice for this cage).
+std::vector<Prepared> prepare_variants(const BenchConfig& cfg, const BenchCage& b) {
+  std::vector<Prepared> prepared;
+  for (const BenchVariant& v : cfg.variants) {
+    WatermarkOptions wo;
+    wo.bits = cfg.bits;
+    wo.alpha = cfg.alpha;
+    wo.modulation = v.modulation;
+    wo.code = v.code;
+    wo.rate_inverse = cfg.rate_inverse;
+    wo.spread = v.spread;
+    wo.scramble = true;
+    wo.weighted_combining = !v.paper_combining;
+    wo.layout = v.layout;
+    Prepared p;
+    // The coefficient count follows embed's rule for this cage size (every coefficient of a
+    // dense basis, two code words on the partial one), so the bench measures what the CLI
+    // does; the basis itself is computed dense here, which gives the same columns (to 1e-9).
+    p.plan = resolve_code(wo, b.n, b.null_dim, b.available, b.n <= SpectralOptions{}.dense_max_vertices);
+    p.plan.salt = cage_salt(b.cage);
+    plan_strengths(p.plan, b.analysis.coefficients, b.n, 0);
+    p.analysis = b.analysis;
+    plan_invariant(b.cage, wo, b.so, p);
+    prepared.push_back(std::move(p));
+  }
+  return prepared;
+}
+
+/// Distortion of each variant (limit surface, level 3), mean over 3 random messages.
+void measure_distortion(const BenchConfig& cfg, const BenchCage& b, const std::vector<Prepared>& prepared,
+                        BenchResult& result) {
+  for (std::size_t vi = 0; vi < cfg.variants.size(); ++vi) {
+    DistortionRow d;
+    d.cage = b.cage.name;
+    d.variant = cfg.variants[vi].name;
+    d.coefficients = slots(prepared[vi].plan);
+    for (int t = 0; t < 3; ++t) {
+      DetRng rng(mix(cfg.seed, mix(hash_string(b.cage.name), 1000 + static_cast<std::uint64_t>(t))));
+      Bits msg(cfg.bits);
+      for (auto& bit : msg) bit = static_cast<std::uint8_t>(rng.next_u64() & 1);
+      Bytes key = rng.bytes(32);
+      Positions marked = embed_positions(b.cage, prepared[vi], msg, key);
+      Distortion dist = surface_distortion(b.cage, marked, 3);
+      d.l1 += dist.l1 / 3;
+      d.l2 += dist.l2 / 3;
+      d.linf += dist.linf / 3;
+    }
+    result.distortion.push_back(d);
+  }
+}
+
+/// cfg.trials trials of every variant against one attack strength (trials[variant][trial]).
+std::vector<std::vector<Trial>> run_trials(const BenchConfig& cfg, const BenchCage& b,
+                                           const std::vector<Prepared>& prepared, const BenchAttack& attack,
+                                           std::size_t si) {
+  const double strength = attack.strengths[si];
+  const Cage& cage = b.cage;
+  std::vector<std::vector<Trial>> trials(cfg.variants.size(), std::vector<Trial>(cfg.trials));
+  tbb::parallel_for(std::size_t(0), cfg.trials, [&](std::size_t t) {
+    // Paired design: every variant sees the same message, key and attack randomness.
+    const std::uint64_t base = mix(mix(cfg.seed, hash_string(cage.name + "/" + attack.name)), mix(si, t));
+    for (std::size_t vi = 0; vi < cfg.variants.size(); ++vi) {
+      DetRng rng(base);
+      Bits msg(cfg.bits);
+      for (auto& bit : msg) bit = static_cast<std::uint8_t>(rng.next_u64() & 1);
+      Bytes key = rng.bytes(32);
+      Positions marked = embed_positions(cage, prepared[vi], msg, key);
+      Positions attacked = attacked_positions(attack, strength, b.group, marked, rng);
+      Positions aligned = fit(attacked, cage.positions, cfg.variants[vi].align);
+      Extraction e = extract(prepared[vi].plan, prepared[vi].analysis, aligned, key, msg);
+      trials[vi][t] = {e.correlation, e.bit_error_rate, e.false_alarm_probability < 1e-6, e.bits_matched,
+                       rms_from(attacked, cage.positions, b.side), rms_from(marked, cage.positions, b.side)};
+    }
+  });
+  return trials;
+}
+
+/// The table row of one variant's trials.
+BenchRow summarise(const BenchConfig& cfg, const BenchCage& b, const Prepared& prepared, const BenchVariant& variant,
+                   const BenchAttack& attack, double strength, const std::vector<Trial>& trials) {
+  BenchRow row;
+  row.cage = b.cage.name;
+  row.attack = attack.name;
+  row.variant = variant.name;
+  row.strength = strength;
+  row.trials = cfg.trials;
+  row.vertices = b.n;
+  row.coefficients = slots(prepared.plan);
+  row.min_correlation = 100;
+  row.min_bits = static_cast<double>(cfg.bits);
+  for (const Trial& tr : trials) {
+    const double w = 1.0 / static_cast<double>(cfg.trials);
+    row.mean_bits += w * static_cast<double>(tr.bits);
+    row.min_bits = std::min(row.min_bits, static_cast<double>(tr.bits));
+    row.attack_rms += w * tr.attack_rms;
+    row.mark_rms += w * tr.mark_rms;
+    row.mean_correlation += tr.correlation / static_cast<double>(cfg.trials);
+    row.mean_ber += tr.ber / static_cast<double>(cfg.trials);
+    row.detected_fraction += (tr.detected ? 1.0 : 0.0) / static_cast<double>(cfg.trials);
+    row.min_correlation = std::min(row.min_correlation, tr.correlation);
+  }
+  return row;
+}
+
 }  // namespace
 
 BenchResult run_bench(const BenchConfig& cfg,
@@ -119,115 +256,15 @@ BenchResult run_bench(const BenchConfig& cfg,
   total *= cfg.cage_paths.size();
 
   for (const std::string& path : cfg.cage_paths) {
-    CageDocument doc = read_cage(path);
-    Cage cage = doc.cage;
-    resolve_default_scheme(cage);
-    const std::size_t n = cage.num_vertices();
-    const std::size_t null_dim = connected_components(cage.topology);
-    const std::size_t available = n - null_dim;
-    SpectralOptions so;
-    so.solver = SpectralOptions::Solver::Dense;
-    const double side = bounding_box(cage.positions).largest_side();
-    // The symmetrisation attacker's group: the whole group of the unmarked cage, the strongest
-    // one (a group found on a marked copy is a subgroup of it, or smaller still).
-    SymmetryOptions sym;
-    sym.tolerance = kBenchSymmetryTolerance;
-    const SymmetryGroup group = find_symmetry_group(cage.topology, cage.positions, sym);
-    CageAnalysis analysis;
-    analysis.normalisation = normalisation_of(cage.positions);
-    analysis.basis = compute_basis(cage.topology, available, so);
-    analysis.coefficients = coefficients(analysis.basis, normalise(cage.positions, analysis.normalisation));
-
-    // One plan per variant; the rate is the same for all (auto: the paper's choice for this cage).
-    std::vector<Prepared> prepared;
-    for (const BenchVariant& v : cfg.variants) {
-      WatermarkOptions wo;
-      wo.bits = cfg.bits;
-      wo.alpha = cfg.alpha;
-      wo.modulation = v.modulation;
-      wo.code = v.code;
-      wo.rate_inverse = cfg.rate_inverse;
-      wo.spread = v.spread;
-      wo.scramble = true;
-      wo.weighted_combining = !v.paper_combining;
-      wo.layout = v.layout;
-      Prepared p;
-      // The coefficient count follows embed's rule for this cage size (every coefficient of a
-      // dense basis, two code words on the partial one), so the bench measures what the CLI
-      // does; the basis itself is computed dense here, which gives the same columns (to 1e-9).
-      p.plan = resolve_code(wo, n, null_dim, available, n <= SpectralOptions{}.dense_max_vertices);
-      p.plan.salt = cage_salt(cage);
-      plan_strengths(p.plan, analysis.coefficients, n, 0);
-      p.analysis = analysis;
-      plan_invariant(cage, wo, so, p);
-      prepared.push_back(std::move(p));
-    }
-
-    // Distortion of each variant (limit surface, level 3), mean over 3 random messages.
-    for (std::size_t vi = 0; vi < cfg.variants.size(); ++vi) {
-      DistortionRow d;
-      d.cage = cage.name;
-      d.variant = cfg.variants[vi].name;
-      d.coefficients = slots(prepared[vi].plan);
-      for (int t = 0; t < 3; ++t) {
-        DetRng rng(mix(cfg.seed, mix(hash_string(cage.name), 1000 + static_cast<std::uint64_t>(t))));
-        Bits msg(cfg.bits);
-        for (auto& b : msg) b = static_cast<std::uint8_t>(rng.next_u64() & 1);
-        Bytes key = rng.bytes(32);
-        Positions marked = embed_positions(cage, prepared[vi], msg, key);
-        Distortion dist = surface_distortion(cage, marked, 3);
-        d.l1 += dist.l1 / 3;
-        d.l2 += dist.l2 / 3;
-        d.linf += dist.linf / 3;
-      }
-      result.distortion.push_back(d);
-    }
-
+    const BenchCage b = load_bench_cage(path);
+    const std::vector<Prepared> prepared = prepare_variants(cfg, b);
+    measure_distortion(cfg, b, prepared, result);
     for (const BenchAttack& attack : cfg.attacks) {
       for (std::size_t si = 0; si < attack.strengths.size(); ++si) {
-        const double strength = attack.strengths[si];
-        std::vector<std::vector<Trial>> trials(cfg.variants.size(), std::vector<Trial>(cfg.trials));
-        tbb::parallel_for(std::size_t(0), cfg.trials, [&](std::size_t t) {
-          // Paired design: every variant sees the same message, key and attack randomness.
-          const std::uint64_t base =
-              mix(mix(cfg.seed, hash_string(cage.name + "/" + attack.name)), mix(si, t));
-          for (std::size_t vi = 0; vi < cfg.variants.size(); ++vi) {
-            DetRng rng(base);
-            Bits msg(cfg.bits);
-            for (auto& b : msg) b = static_cast<std::uint8_t>(rng.next_u64() & 1);
-            Bytes key = rng.bytes(32);
-            Positions marked = embed_positions(cage, prepared[vi], msg, key);
-            Positions attacked = attacked_positions(attack, strength, group, marked, rng);
-            Positions aligned = fit(attacked, cage.positions, cfg.variants[vi].align);
-            Extraction e = extract(prepared[vi].plan, prepared[vi].analysis, aligned, key, msg);
-            trials[vi][t] = {e.correlation, e.bit_error_rate, e.false_alarm_probability < 1e-6, e.bits_matched,
-                             rms_from(attacked, cage.positions, side), rms_from(marked, cage.positions, side)};
-          }
-        });
-        for (std::size_t vi = 0; vi < cfg.variants.size(); ++vi) {
-          BenchRow row;
-          row.cage = cage.name;
-          row.attack = attack.name;
-          row.variant = cfg.variants[vi].name;
-          row.strength = strength;
-          row.trials = cfg.trials;
-          row.vertices = n;
-          row.coefficients = slots(prepared[vi].plan);
-          row.min_correlation = 100;
-          row.min_bits = static_cast<double>(cfg.bits);
-          for (const Trial& tr : trials[vi]) {
-            const double w = 1.0 / static_cast<double>(cfg.trials);
-            row.mean_bits += w * static_cast<double>(tr.bits);
-            row.min_bits = std::min(row.min_bits, static_cast<double>(tr.bits));
-            row.attack_rms += w * tr.attack_rms;
-            row.mark_rms += w * tr.mark_rms;
-            row.mean_correlation += tr.correlation / static_cast<double>(cfg.trials);
-            row.mean_ber += tr.ber / static_cast<double>(cfg.trials);
-            row.detected_fraction += (tr.detected ? 1.0 : 0.0) / static_cast<double>(cfg.trials);
-            row.min_correlation = std::min(row.min_correlation, tr.correlation);
-          }
-          result.rows.push_back(row);
-        }
+        const std::vector<std::vector<Trial>> trials = run_trials(cfg, b, prepared, attack, si);
+        for (std::size_t vi = 0; vi < cfg.variants.size(); ++vi)
+          result.rows.push_back(
+              summarise(cfg, b, prepared[vi], cfg.variants[vi], attack, attack.strengths[si], trials[vi]));
         if (progress) progress(++done, total);
       }
     }
