@@ -195,6 +195,7 @@ void Identifier::try_group(const Group& g, const ReferenceCage& ref, std::shared
   // Decoding does not depend on the expected message: decode each map once, then compare the
   // bits with every member's message (unscrambled with that member's mask: decoded_as).
   std::vector<Extraction> decoded;
+  decoded.reserve(maps.size());
   for (const Positions* m : maps) decoded.push_back(extract(rc.plan, *analysis, *m, options_.key, rc.message));
   keep_stronger(best.collusion, test_group_collusion(rc.plan, options_.key, decoded, g.members,
                                                     static_cast<double>(best.records_searched), options_.threshold));
@@ -308,7 +309,7 @@ void Identifier::shortlist_others(const AssetMesh& mesh, std::vector<Try>& other
     // 1.3x), and synchronising a suspect onto a finer cage (an unrelated small mesh onto a
     // big cage's signature twin) is seconds of ICP for nothing.
     if (nv <= 1.25 * rv && nv >= 0.8 * rv)
-      near.push_back({profile_distance(sp, radial_profile(others[i].ref->cage.original.positions)), i});
+      near.emplace_back(profile_distance(sp, radial_profile(others[i].ref->cage.original.positions)), i);
     else if (nv > 1.25 * rv)
       far.push_back(i);
   }
@@ -394,10 +395,11 @@ void Identifier::rank_same_topology(const AssetMesh& mesh, MeshPlan& plan) const
     } catch (const InputError&) {
       // a degenerate (flat) reference: ranked last
     }
-    rank.push_back({r, i});
+    rank.emplace_back(r, i);
   }
   std::stable_sort(rank.begin(), rank.end());
   std::vector<Try> ranked;
+  ranked.reserve(rank.size());
   for (const auto& [r, i] : rank) ranked.push_back(std::move(plan.same_topology[i]));
   plan.same_topology = std::move(ranked);
   if (registry_ && !options_.exhaustive && plan.same_topology.size() > options_.max_groups)
@@ -460,7 +462,7 @@ void Identifier::decode_siblings(SyncQueue& q, std::size_t m, double hypotheses,
     for (const Try* s : q.synced)
       if (s->ref->cage.original.topology == t.ref->cage.original.topology) {
         t.c = transfer_correspondence(s->c, s->ref->cage.original, t.ref->cage.original, options_.align);
-        siblings.push_back({t.c.fit_rms, j});
+        siblings.emplace_back(t.c.fit_rms, j);
         q.done[j] = true;
         break;
       }
