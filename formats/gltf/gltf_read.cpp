@@ -52,6 +52,43 @@ void ngon_polygons(const std::vector<std::uint32_t>& idx, std::vector<std::vecto
   }
 }
 
+/// The POSITION accessor's coordinates (x, y, z per vertex): VEC3 and finite (NaN would poison
+/// welding), else an InputError naming `where`.
+std::vector<double> primitive_positions(const tinygltf::Model& m, int accessor, const BufferBytes& bufs,
+                                        const std::string& where) {
+  const tinygltf::Accessor& pa = m.accessors.at(static_cast<std::size_t>(accessor));
+  if (pa.type != TINYGLTF_TYPE_VEC3)
+    throw InputError(where + ": POSITION must be a VEC3 accessor");
+  std::vector<double> pos = read_accessor(m, accessor, bufs, true);
+  for (std::size_t k = 0; k < pos.size(); ++k)  // hostile input: NaN would poison welding
+    if (!std::isfinite(pos[k]))
+      throw InputError(where + ": vertex " + std::to_string(k / 3) + " has a non-finite POSITION (" +
+                       (std::isnan(pos[k]) ? "NaN" : "Inf") + "); every coordinate must be a finite number");
+  return pos;
+}
+
+/// The primitive's triangle indices (its index accessor, or 0..nv-1 without one), each checked
+/// against the nv vertices, their count a multiple of 3.
+std::vector<std::uint32_t> primitive_indices(const tinygltf::Model& m, const tinygltf::Primitive& p,
+                                             const BufferBytes& bufs, std::size_t nv, const std::string& where) {
+  std::vector<std::uint32_t> idx;
+  if (p.indices >= 0) {
+    const std::vector<double> raw = read_accessor(m, p.indices, bufs, false);
+    idx.reserve(raw.size());
+    for (double v : raw) {
+      if (!(v >= 0 && v < static_cast<double>(nv)))
+        throw InputError(where + ": index " + std::to_string(v) + " is out of range (the primitive has " +
+                         std::to_string(nv) + " vertices)");
+      idx.push_back(static_cast<std::uint32_t>(v));
+    }
+  } else {
+    for (std::size_t v = 0; v < nv; ++v) idx.push_back(static_cast<std::uint32_t>(v));
+  }
+  if (idx.size() % 3 != 0)
+    throw InputError(where + " has " + std::to_string(idx.size()) + " indices, not a multiple of 3 (TRIANGLES)");
+  return idx;
+}
+
 }  // namespace
 
 GltfAsset::GltfAsset(Document doc) : doc_(std::move(doc)) {
@@ -108,31 +145,9 @@ GltfAsset::GltfAsset(Document doc) : doc_(std::move(doc)) {
           throw InputError(where + ": its Draco data could not be decoded (a corrupt stream, a point "
                                    "cloud, or attribute ids that do not match the stream)");
       }
-      const tinygltf::Accessor& pa = m.accessors.at(static_cast<std::size_t>(part.position_accessor));
-      if (pa.type != TINYGLTF_TYPE_VEC3)
-        throw InputError(where + ": POSITION must be a VEC3 accessor");
-      const std::vector<double> pos = read_accessor(m, part.position_accessor, bufs, true);
-      for (std::size_t k = 0; k < pos.size(); ++k)  // hostile input: NaN would poison welding
-        if (!std::isfinite(pos[k]))
-          throw InputError(where + ": vertex " + std::to_string(k / 3) + " has a non-finite POSITION (" +
-                           (std::isnan(pos[k]) ? "NaN" : "Inf") + "); every coordinate must be a finite number");
-      const std::size_t nv = pa.count;
-      std::vector<std::uint32_t> idx;
-      if (p.indices >= 0) {
-        const std::vector<double> raw = read_accessor(m, p.indices, bufs, false);
-        idx.reserve(raw.size());
-        for (double v : raw) {
-          if (!(v >= 0 && v < static_cast<double>(nv)))
-            throw InputError(where + ": index " + std::to_string(v) + " is out of range (the primitive has " +
-                             std::to_string(nv) + " vertices)");
-          idx.push_back(static_cast<std::uint32_t>(v));
-        }
-      } else {
-        for (std::size_t v = 0; v < nv; ++v) idx.push_back(static_cast<std::uint32_t>(v));
-      }
-      if (idx.size() % 3 != 0)
-        throw InputError(where + " has " + std::to_string(idx.size()) +
-                         " indices, not a multiple of 3 (TRIANGLES)");
+      const std::vector<double> pos = primitive_positions(m, part.position_accessor, bufs, where);
+      const std::size_t nv = m.accessors.at(static_cast<std::size_t>(part.position_accessor)).count;
+      const std::vector<std::uint32_t> idx = primitive_indices(m, p, bufs, nv, where);
       std::vector<std::vector<std::uint32_t>> polys;
       const bool ngon = pj.contains("extensions") && pj["extensions"].contains("FB_ngon_encoding");
       if (ngon && !draco) {
