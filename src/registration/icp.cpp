@@ -94,6 +94,242 @@ void check_inputs(const Positions& moving, const Positions& fixed, const IcpOpti
         ">= 3 and refine_best >= 1");
 }
 
+/// The point sets the stages run on: moving (and its mirror image, for mirrored starts) whole
+/// and at the screening and refinement subsample sizes, and the index over fixed.
+struct IcpSets {
+  IcpSets(const Positions& moving_points, const PointIndex& fixed_index, const IcpOptions& o)
+      : moving(moving_points), mirrored(moving_points), index(fixed_index), n(moving_points.rows()) {
+    mirrored.col(2) = -mirrored.col(2);
+    // Screening on an even-stride subsample of moving (the whole set when it is small), no polish.
+    const Eigen::Index k0 = std::min<Eigen::Index>(n, o.coarse_points);
+    screen = even_stride(moving, k0);
+    screen_mirrored = even_stride(mirrored, k0);
+    // Refinement and scoring of the distinct screened poses: refine_points of moving, all of fixed.
+    k = o.refine_points > 0 ? std::min<Eigen::Index>(n, o.refine_points) : k0;
+    sub = even_stride(moving, k);
+    sub_mirrored = even_stride(mirrored, k);
+  }
+
+  const Positions& moving;
+  Positions mirrored;  ///< moving with z negated
+  const PointIndex& index;
+  Eigen::Index n = 0;  ///< moving's rows
+  Eigen::Index k = 0;  ///< rows of the refinement subsample
+  Positions screen, screen_mirrored;  ///< coarse_points even-stride rows (screening)
+  Positions sub, sub_mirrored;        ///< refine_points even-stride rows (refinement, ranking)
+};
+
+double run_score(const IcpRun& r) {
+  return r.transform.s > 0 ? r.rms / r.transform.s : std::numeric_limits<double>::infinity();
+}
+
+/// Every start run on the screening subsample, and the starts by score, best first.
+struct Screen {
+  std::vector<IcpRun> coarse;
+  std::vector<double> score;
+  std::vector<std::size_t> order;
+};
+
+// Every start and every chosen refinement is independent and writes its own slot: run in
+// parallel, the results are those of the serial loops (the moment search's 97 starts are
+// most of a moved verify's registration).
+Screen screen_starts(const IcpSets& s, const std::vector<Similarity>& starts, const IcpOptions& o) {
+  Screen sc;
+  sc.coarse.resize(starts.size());
+  sc.score.resize(starts.size());
+  // Many starts: each is probed for kProbeIterations first, and only the starts that are then
+  // within kProbeRatio of the best probe score (or among the kProbeKeep best) run on to
+  // coarse_iterations; the others keep their probe pose and rank last. Resuming a probe
+  // from its pose is the uninterrupted run (trimmed_icp carries no other state), so when every
+  // start the refinement below picks survives, the result is the unpruned screen's. Measured
+  // on the 58 full moment searches (97 starts each: moved rook and bishop suspects) of the pose
+  // sweep and the paper-4.4 experiments: the picked starts probed at most 4.0x the best (the
+  // bishop noised or decimated, whose starts converge slowly), while the bishop's turns about
+  // its flipped axis (half of its starts, and the slowest: far from the surface, each takes
+  // every iteration) probe 9.5-12x on its CC3 suspect. Every picked start survived in all 58.
+  const bool probe = static_cast<int>(starts.size()) > kProbeKeep && o.coarse_iterations > kProbeIterations;
+  const int first = probe ? kProbeIterations : o.coarse_iterations;
+  tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t i) {
+    sc.coarse[i] = refine(s.screen, s.screen_mirrored, s.index, starts[i], first, 0, o);
+    sc.score[i] = run_score(sc.coarse[i]);
+  });
+  if (probe) {
+    std::vector<double> ranked = sc.score;
+    std::nth_element(ranked.begin(), ranked.begin() + (kProbeKeep - 1), ranked.end());
+    const double keep_below = std::max(ranked[kProbeKeep - 1], kProbeRatio * *std::min_element(ranked.begin(), ranked.end()));
+    tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t i) {
+      if (!(sc.score[i] <= keep_below)) {
+        sc.score[i] = std::numeric_limits<double>::infinity();
+        return;
+      }
+      if (sc.coarse[i].converged) return;
+      IcpRun more = refine(s.screen, s.screen_mirrored, s.index, sc.coarse[i].transform, o.coarse_iterations - first, 0, o);
+      more.iterations += sc.coarse[i].iterations;
+      sc.coarse[i] = more;
+      sc.score[i] = run_score(sc.coarse[i]);
+    });
+  }
+  sc.order.resize(starts.size());
+  std::iota(sc.order.begin(), sc.order.end(), std::size_t{0});
+  std::stable_sort(sc.order.begin(), sc.order.end(),
+                   [&](std::size_t a, std::size_t b) { return sc.score[a] < sc.score[b]; });
+  return sc;
+}
+
+/// The best refine_best screened starts whose poses differ (neighbouring starts often land in
+/// the same basin).
+std::vector<std::size_t> distinct_best(const Screen& sc, int refine_best, double radius) {
+  std::vector<std::size_t> chosen;
+  for (std::size_t s : sc.order) {
+    if (static_cast<int>(chosen.size()) >= refine_best) break;
+    bool duplicate = false;
+    for (std::size_t c : chosen)
+      duplicate = duplicate || close_poses(sc.coarse[s].transform, sc.coarse[c].transform, radius);
+    if (!duplicate) chosen.push_back(s);
+  }
+  return chosen;
+}
+
+/// The refined candidates' pairs on the subsample, the common cap of their truncated score, and
+/// the winner by that score.
+struct Ranking {
+  std::vector<std::vector<PointIndex::Neighbour>> nbs;
+  double tau = std::numeric_limits<double>::infinity();
+  std::size_t winner = 0;
+  double best_score = std::numeric_limits<double>::infinity();
+};
+
+Ranking rank_refined(const std::vector<IcpRun>& fine, const IcpSets& s, double moving_radius, double trim) {
+  // Common cap for the truncated score: 3 × the smallest median pair distance among the
+  // candidates (in moving's units), kept above rounding level so exact fits still win.
+  Ranking rk;
+  rk.nbs.resize(fine.size());
+  for (std::size_t c = 0; c < fine.size(); ++c) {
+    const bool mirrored_pose = fine[c].transform.R.determinant() < 0;
+    Similarity proper = fine[c].transform;
+    if (mirrored_pose) proper.R = proper.R * kMirror;
+    rk.nbs[c] = detail::nearest_all(mirrored_pose ? s.sub_mirrored : s.sub, proper, s.index);
+    if (fine[c].transform.s > 0)
+      rk.tau = std::min(rk.tau, 3.0 * detail::median_kept_distance(rk.nbs[c], fine[c].transform.s, trim));
+  }
+  rk.tau = std::max(rk.tau, 1e-12 * moving_radius);
+  for (std::size_t c = 0; c < fine.size(); ++c) {
+    const double sc = detail::truncated_score(rk.nbs[c], fine[c].transform.s, rk.tau);
+    if (c == 0 || sc < rk.best_score) {
+      rk.best_score = sc;
+      rk.winner = c;
+    }
+  }
+  return rk;
+}
+
+// A converged candidate is finished on ever larger even-stride subsets (×8 per stage, then all
+// points). Each stage starts close to its optimum, so the long creep of point-to-point ICP
+// happens on few points and the full set needs only a few passes.
+class Finisher {
+ public:
+  Finisher(const IcpSets& s, const IcpOptions& o) : s_(s), o_(o) {}
+
+  IcpRun operator()(IcpRun run, int& spent) {
+    for (Eigen::Index size = std::min<Eigen::Index>(s_.n, 8 * s_.k); s_.k < s_.n;
+         size = std::min<Eigen::Index>(s_.n, 8 * size)) {
+      run = refine(even_stride(s_.moving, size), even_stride(s_.mirrored, size), s_.index, run.transform,
+                   o_.max_iterations, o_.polish_iterations, o_);
+      spent += run.iterations;
+      if (size == s_.n) break;
+    }
+    last_plane_ = run.transform;
+    if (o_.plane_iterations > 0) finish_on_planes(run, spent);
+    return run;
+  }
+
+  /// The point-to-plane pose of the last finish (its result unless IcpOptions::plane_moves_poses
+  /// is off).
+  const Similarity& last_plane() const { return last_plane_; }
+  /// Normals of fixed (estimated on the first point-to-plane finish).
+  const Positions& normals() const { return normals_; }
+
+ private:
+  void finish_on_planes(IcpRun& run, int& spent) {
+    if (normals_.rows() == 0) normals_ = estimate_normals(s_.index);
+    // Rotation and translation only: the point-to-point scale is kept (PlaneIcpOptions::fit_scale).
+    PlaneIcpOptions po;
+    po.max_iterations = o_.plane_iterations;
+    po.tolerance = std::sqrt(o_.tolerance);
+    // A stronger point-to-point anchor than the default: it stops ~0.8° short of the plane
+    // optimum on the bench torus (from 2° off), but with 0 or 0.01 the helmet of
+    // test_sync_independent (decimated to 3x) lost a bit — its fit is that sensitive to the pose.
+    po.point_weight = 0.05;
+    po.fit_scale = false;
+    const PlaneIcpResult p = refine_point_to_plane(s_.moving, s_.index, normals_, run.transform, po);
+    spent += p.iterations;
+    // A slide along a near-symmetry is a few degrees (the torus: 2°); a bigger turn means the
+    // planes do not pin the rotation (a near-sphere: every turn slides it onto itself) and
+    // the point-to-point pose is kept.
+    if (rotation_angle(p.transform.R * run.transform.R.transpose()) <= o_.plane_max_turn) {
+      last_plane_ = p.transform;
+      if (o_.plane_moves_poses) {
+        run.transform = p.transform;
+        run.rms = detail::trimmed_rms(detail::nearest_all(s_.moving, run.transform, s_.index), o_.trim_fraction);
+      }
+    }
+  }
+
+  const IcpSets& s_;
+  const IcpOptions& o_;
+  Positions normals_;
+  Similarity last_plane_;
+};
+
+/// Finishes the runner-ups within alternative_ratio of the winner's score (up to
+/// max_alternatives distinct poses) into best.alternatives; plane_poses gets each one's
+/// point-to-plane pose after the winner's.
+void finish_alternatives(const std::vector<IcpRun>& fine, const Ranking& rk, const IcpRun& final_run, double radius,
+                         const IcpOptions& o, Finisher& finish, IcpResult& best,
+                         std::vector<Similarity>& plane_poses) {
+  std::vector<std::pair<double, std::size_t>> others;
+  for (std::size_t c = 0; c < fine.size(); ++c) {
+    if (c == rk.winner || !(fine[c].transform.s > 0)) continue;
+    const double ratio = detail::truncated_score(rk.nbs[c], fine[c].transform.s, rk.tau) / std::max(rk.best_score, 1e-300);
+    if (ratio <= o.alternative_ratio) others.emplace_back(ratio, c);
+  }
+  std::stable_sort(others.begin(), others.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<std::size_t> finished{rk.winner};
+  for (const auto& [ratio, c] : others) {
+    if (static_cast<int>(best.alternatives.size()) >= o.max_alternatives) break;
+    if (o.plane_iterations > 0 && o.plane_moves_poses) {
+      bool near = false;
+      for (std::size_t f : finished) near = near || close_poses(fine[c].transform, fine[f].transform, radius, 5.0);
+      if (near) continue;
+      finished.push_back(c);
+    }
+    int unused = 0;
+    const IcpRun alt = finish(fine[c], unused);
+    // Finishing can bring a runner-up into the winner's basin: keep distinct poses only.
+    bool duplicate = close_poses(alt.transform, final_run.transform, radius);
+    for (const auto& a : best.alternatives) duplicate = duplicate || close_poses(alt.transform, a.transform, radius);
+    if (!duplicate) {
+      best.alternatives.push_back({alt.transform, alt.rms, ratio});
+      plane_poses.push_back(finish.last_plane());
+    }
+  }
+}
+
+// The finished poses are accurate, and their point-to-plane scores tell a true near-symmetry
+// (ratio ~1) from a pose that only the sample spacing made look as good as the winner:
+// runner-ups more than alternative_ratio above the best plane score are dropped. The winner
+// stays first (re-ranking it by plane score picked a turn of the Loop icosahedron of
+// test_sync_independent whose vertex match failed).
+void drop_by_plane_score(const IcpSets& s, const Positions& normals, const std::vector<Similarity>& poses,
+                         const IcpOptions& o, IcpResult& best) {
+  const std::vector<double> sc = plane_scores(s.moving, s.index, normals, poses, o.trim_fraction);
+  const double top = std::max(*std::min_element(sc.begin(), sc.end()), 1e-300);
+  std::vector<IcpResult::Alternative> kept;
+  for (std::size_t i = 1; i < poses.size(); ++i)
+    if (sc[i] / top <= o.alternative_ratio) kept.push_back(best.alternatives[i - 1]);
+  best.alternatives = kept;
+}
+
 }  // namespace
 
 IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOptions& o) {
@@ -109,191 +345,29 @@ IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOp
     starts.push_back(s);
 
   const PointIndex index(fixed);
-  Positions mirrored = moving;
-  mirrored.col(2) = -mirrored.col(2);
-  // Screening on an even-stride subsample of moving (the whole set when it is small), no polish.
-  const Eigen::Index n = moving.rows();
-  const Eigen::Index k0 = std::min<Eigen::Index>(n, o.coarse_points);
-  const Positions screen = even_stride(moving, k0), screen_mirrored = even_stride(mirrored, k0);
-  // Refinement and scoring of the distinct screened poses: refine_points of moving, all of fixed.
-  const Eigen::Index k = o.refine_points > 0 ? std::min<Eigen::Index>(n, o.refine_points) : k0;
-  const Positions sub = even_stride(moving, k), sub_mirrored = even_stride(mirrored, k);
-  // Every start and every chosen refinement is independent and writes its own slot: run in
-  // parallel, the results are those of the serial loops (the moment search's 97 starts are
-  // most of a moved verify's registration).
-  std::vector<IcpRun> coarse(starts.size());
-  std::vector<double> coarse_score(starts.size());
-  auto score_of = [](const IcpRun& r) {
-    return r.transform.s > 0 ? r.rms / r.transform.s : std::numeric_limits<double>::infinity();
-  };
-  // Many starts: each is probed for kProbeIterations first, and only the starts that are then
-  // within kProbeRatio of the best probe score (or among the kProbeKeep best) run on to
-  // coarse_iterations; the others keep their probe pose and rank last. Resuming a probe
-  // from its pose is the uninterrupted run (trimmed_icp carries no other state), so when every
-  // start the refinement below picks survives, the result is the unpruned screen's. Measured
-  // on the 58 full moment searches (97 starts each: moved rook and bishop suspects) of the pose
-  // sweep and the paper-4.4 experiments: the picked starts probed at most 4.0x the best (the
-  // bishop noised or decimated, whose starts converge slowly), while the bishop's turns about
-  // its flipped axis (half of its starts, and the slowest: far from the surface, each takes
-  // every iteration) probe 9.5-12x on its CC3 suspect. Every picked start survived in all 58.
-  const bool probe = static_cast<int>(starts.size()) > kProbeKeep && o.coarse_iterations > kProbeIterations;
-  const int first = probe ? kProbeIterations : o.coarse_iterations;
-  tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t s) {
-    coarse[s] = refine(screen, screen_mirrored, index, starts[s], first, 0, o);
-    coarse_score[s] = score_of(coarse[s]);
-  });
-  if (probe) {
-    std::vector<double> ranked = coarse_score;
-    std::nth_element(ranked.begin(), ranked.begin() + (kProbeKeep - 1), ranked.end());
-    const double keep_below = std::max(ranked[kProbeKeep - 1], kProbeRatio * *std::min_element(ranked.begin(), ranked.end()));
-    tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t s) {
-      if (!(coarse_score[s] <= keep_below)) {
-        coarse_score[s] = std::numeric_limits<double>::infinity();
-        return;
-      }
-      if (coarse[s].converged) return;
-      IcpRun more = refine(screen, screen_mirrored, index, coarse[s].transform, o.coarse_iterations - first, 0, o);
-      more.iterations += coarse[s].iterations;
-      coarse[s] = more;
-      coarse_score[s] = score_of(coarse[s]);
-    });
-  }
-  std::vector<std::size_t> order(starts.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t a, std::size_t b) { return coarse_score[a] < coarse_score[b]; });
-
-  // Refine the best distinct coarse poses (neighbouring starts often land in the same basin) to
-  // convergence, still on the subsample.
-  std::vector<std::size_t> chosen;
-  for (std::size_t s : order) {
-    if (static_cast<int>(chosen.size()) >= o.refine_best) break;
-    bool duplicate = false;
-    for (std::size_t c : chosen)
-      duplicate = duplicate || close_poses(coarse[s].transform, coarse[c].transform, mf.rms_radius);
-    if (!duplicate) chosen.push_back(s);
-  }
+  const IcpSets sets(moving, index, o);
+  const Screen screen = screen_starts(sets, starts, o);
+  // Refine the best distinct coarse poses to convergence, still on the subsample.
+  const std::vector<std::size_t> chosen = distinct_best(screen, o.refine_best, mf.rms_radius);
   std::vector<IcpRun> fine(chosen.size());
   tbb::parallel_for(std::size_t{0}, chosen.size(), [&](std::size_t c) {
-    fine[c] = refine(sub, sub_mirrored, index, coarse[chosen[c]].transform, o.max_iterations, o.polish_iterations, o);
+    fine[c] = refine(sets.sub, sets.sub_mirrored, index, screen.coarse[chosen[c]].transform, o.max_iterations,
+                     o.polish_iterations, o);
   });
+  const Ranking rk = rank_refined(fine, sets, mm.rms_radius, o.trim_fraction);
 
-  // Common cap for the truncated score: 3 × the smallest median pair distance among the
-  // candidates (in moving's units), kept above rounding level so exact fits still win.
-  std::vector<std::vector<PointIndex::Neighbour>> nbs(fine.size());
-  double tau = std::numeric_limits<double>::infinity();
-  for (std::size_t c = 0; c < fine.size(); ++c) {
-    const bool mirrored_pose = fine[c].transform.R.determinant() < 0;
-    Similarity proper = fine[c].transform;
-    if (mirrored_pose) proper.R = proper.R * kMirror;
-    nbs[c] = detail::nearest_all(mirrored_pose ? sub_mirrored : sub, proper, index);
-    if (fine[c].transform.s > 0)
-      tau = std::min(
-          tau, 3.0 * detail::median_kept_distance(nbs[c], fine[c].transform.s, o.trim_fraction));
-  }
-  tau = std::max(tau, 1e-12 * mm.rms_radius);
-  std::size_t winner = 0;
-  double best_score = std::numeric_limits<double>::infinity();
-  for (std::size_t c = 0; c < fine.size(); ++c) {
-    const double sc = detail::truncated_score(nbs[c], fine[c].transform.s, tau);
-    if (c == 0 || sc < best_score) {
-      best_score = sc;
-      winner = c;
-    }
-  }
-
-  // The winner (and any runner-up kept) converged on the subsample; finish it on ever larger
-  // even-stride subsets (×8 per stage, then all points). Each stage starts close to its
-  // optimum, so the long creep of point-to-point ICP happens on few points and the full set
-  // needs only a few passes.
-  Positions normals;  // of fixed, for the point-to-plane finish (estimated when first needed)
-  Similarity last_plane;  // the point-to-plane pose of the last finish (= its result unless
-                          // IcpOptions::plane_moves_poses is off)
-  auto finish = [&](IcpRun run, int& spent) {
-    for (Eigen::Index size = std::min<Eigen::Index>(n, 8 * k); k < n;
-         size = std::min<Eigen::Index>(n, 8 * size)) {
-      run = refine(even_stride(moving, size), even_stride(mirrored, size), index, run.transform, o.max_iterations,
-                   o.polish_iterations, o);
-      spent += run.iterations;
-      if (size == n) break;
-    }
-    last_plane = run.transform;
-    if (o.plane_iterations > 0) {
-      if (normals.rows() == 0) normals = estimate_normals(index);
-      // Rotation and translation only: the point-to-point scale is kept (PlaneIcpOptions::fit_scale).
-      PlaneIcpOptions po;
-      po.max_iterations = o.plane_iterations;
-      po.tolerance = std::sqrt(o.tolerance);
-      // A stronger point-to-point anchor than the default: it stops ~0.8° short of the plane
-      // optimum on the bench torus (from 2° off), but with 0 or 0.01 the helmet of
-      // test_sync_independent (decimated to 3x) lost a bit — its fit is that sensitive to the pose.
-      po.point_weight = 0.05;
-      po.fit_scale = false;
-      const PlaneIcpResult p = refine_point_to_plane(moving, index, normals, run.transform, po);
-      spent += p.iterations;
-      // A slide along a near-symmetry is a few degrees (the torus: 2°); a bigger turn means the
-      // planes do not pin the rotation (a near-sphere: every turn slides it onto itself) and
-      // the point-to-point pose is kept.
-      if (rotation_angle(p.transform.R * run.transform.R.transpose()) <= o.plane_max_turn) {
-        last_plane = p.transform;
-        if (o.plane_moves_poses) {
-          run.transform = p.transform;
-          run.rms = detail::trimmed_rms(detail::nearest_all(moving, run.transform, index), o.trim_fraction);
-        }
-      }
-    }
-    return run;
-  };
-
+  // The winner (and any runner-up kept) converged on the subsample; finish it on all points.
+  Finisher finish(sets, o);
   IcpResult best;
   best.starts_tried = static_cast<int>(starts.size());
-  best.start = static_cast<int>(chosen[winner]);
-  int spent = coarse[chosen[winner]].iterations + fine[winner].iterations;
-  IcpRun final_run = finish(fine[winner], spent);
-  std::vector<Similarity> plane_poses{last_plane};  // winner, then each alternative kept
+  best.start = static_cast<int>(chosen[rk.winner]);
+  int spent = screen.coarse[chosen[rk.winner]].iterations + fine[rk.winner].iterations;
+  const IcpRun final_run = finish(fine[rk.winner], spent);
+  std::vector<Similarity> plane_poses{finish.last_plane()};  // winner, then each alternative kept
   if (o.alternative_ratio > 0) {
-    std::vector<std::pair<double, std::size_t>> others;
-    for (std::size_t c = 0; c < fine.size(); ++c) {
-      if (c == winner || !(fine[c].transform.s > 0)) continue;
-      const double ratio = detail::truncated_score(nbs[c], fine[c].transform.s, tau) / std::max(best_score, 1e-300);
-      if (ratio <= o.alternative_ratio) others.emplace_back(ratio, c);
-    }
-    std::stable_sort(others.begin(), others.end(),
-                     [](const auto& a, const auto& b) { return a.first < b.first; });
-    std::vector<std::size_t> finished{winner};
-    for (const auto& [ratio, c] : others) {
-      if (static_cast<int>(best.alternatives.size()) >= o.max_alternatives) break;
-      if (o.plane_iterations > 0 && o.plane_moves_poses) {
-        bool near = false;
-        for (std::size_t f : finished) near = near || close_poses(fine[c].transform, fine[f].transform, mf.rms_radius, 5.0);
-        if (near) continue;
-        finished.push_back(c);
-      }
-      int unused = 0;
-      const IcpRun alt = finish(fine[c], unused);
-      // Finishing can bring a runner-up into the winner's basin: keep distinct poses only.
-      bool duplicate = close_poses(alt.transform, final_run.transform, mf.rms_radius);
-      for (const auto& a : best.alternatives)
-        duplicate = duplicate || close_poses(alt.transform, a.transform, mf.rms_radius);
-      if (!duplicate) {
-        best.alternatives.push_back({alt.transform, alt.rms, ratio});
-        plane_poses.push_back(last_plane);
-      }
-    }
-    if (o.plane_iterations > 0 && !best.alternatives.empty()) {
-      // The finished poses are now accurate, and their point-to-plane scores tell a true
-      // near-symmetry (ratio ~1) from a pose that only the sample spacing made look as good as
-      // the winner: runner-ups more than alternative_ratio above the best plane score are
-      // dropped. The winner stays first (re-ranking it by plane score picked a turn of the Loop
-      // icosahedron of test_sync_independent whose vertex match failed).
-      const std::vector<Similarity>& poses = plane_poses;
-      const std::vector<double> sc = plane_scores(moving, index, normals, poses, o.trim_fraction);
-      const double top = std::max(*std::min_element(sc.begin(), sc.end()), 1e-300);
-      std::vector<IcpResult::Alternative> kept;
-      for (std::size_t i = 1; i < poses.size(); ++i)
-        if (sc[i] / top <= o.alternative_ratio) kept.push_back(best.alternatives[i - 1]);
-      best.alternatives = kept;
-    }
+    finish_alternatives(fine, rk, final_run, mf.rms_radius, o, finish, best, plane_poses);
+    if (o.plane_iterations > 0 && !best.alternatives.empty())
+      drop_by_plane_score(sets, finish.normals(), plane_poses, o, best);
   }
   best.transform = final_run.transform;
   best.rms = final_run.rms;
