@@ -144,6 +144,75 @@ class ReverseTerm {
   std::vector<TriangleIndex::Hit> hits_;
 };
 
+// Nearest suspect footpoint of every forward row X (#K by 3), each search started from its last
+// footpoint's triangle (`hint`, updated), or else from a face of the nearest suspect vertex.
+// Independent queries, each writes its own slot (thread-count independent).
+void find_footpoints(const Positions& X, const SurfaceMesh& suspect, const TriangleIndex& index,
+                     const PointIndex& vertices, std::vector<std::uint32_t>& hint,
+                     std::vector<TriangleIndex::Hit>& hits) {
+  const std::size_t K = hits.size();
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, K, 128), [&](const tbb::blocked_range<std::size_t>& rg) {
+    for (std::size_t k = rg.begin(); k != rg.end(); ++k) {
+      const Eigen::Vector3d x = X.row(static_cast<Eigen::Index>(k)).transpose();
+      std::uint32_t h = hint[k];
+      if (h == kNoFace) {
+        const std::uint32_t v = vertices.nearest(x).index;
+        if (suspect.vertex_face_offsets[v] < suspect.vertex_face_offsets[v + 1])
+          h = suspect.vertex_faces[suspect.vertex_face_offsets[v]];
+      }
+      hits[k] = h == kNoFace ? index.closest(x) : index.closest(x, h);
+    }
+  });
+  for (std::size_t k = 0; k < K; ++k) hint[k] = hits[k].triangle;
+}
+
+// The distances within trim_factor × their median (plus a rounding margin): the cut, how many,
+// their RMS and their mean.
+struct Trimmed {
+  double cut = 0, rms = 0, mean = 0;
+  std::size_t kept = 0;
+};
+
+Trimmed trimmed(const std::vector<double>& d, double trim_factor) {
+  Trimmed t;
+  const double median = median_of(d);
+  t.cut = trim_factor * median + 1e-12 * (1 + median);
+  double sum2 = 0, sum1 = 0;
+  for (double x : d)
+    if (x <= t.cut) {
+      sum2 += x * x;
+      sum1 += x;
+      ++t.kept;
+    }
+  t.rms = t.kept ? std::sqrt(sum2 / static_cast<double>(t.kept)) : 0.0;
+  t.mean = t.kept ? sum1 / static_cast<double>(t.kept) : 0.0;
+  return t;
+}
+
+// The quadratic form pulling forward row k of X towards its footpoint h: none beyond the cut,
+// point-to-point on a boundary or without a normal, else point-to-plane plus (use_curvature)
+// the Eq. 12 curvature terms.
+Eigen::Matrix3d footpoint_form(const TriangleIndex::Hit& h, const Positions& X, Eigen::Index k, double cut,
+                               const SurfaceMesh& suspect, CurvatureField& curvature, const FitOptions& o) {
+  if (h.distance > cut) return Eigen::Matrix3d::Zero();
+  // Beyond a boundary the nearest point is the boundary itself.
+  if (on_boundary(suspect, h.triangle, h.barycentric)) return Eigen::Matrix3d::Identity();
+  // Normal averaged over the curvature ball: the one-ring normal of a noisy suspect points
+  // anywhere, and would turn the point-to-plane term into a random tangential pull.
+  Eigen::Vector3d n = curvature.normal_at(h.triangle, h.barycentric);
+  if (n.squaredNorm() < 1e-20) n = suspect.face_normals.row(h.triangle).transpose();
+  if (n.squaredNorm() < 1e-20) return Eigen::Matrix3d::Identity();
+  n.normalize();
+  Eigen::Matrix3d Q = n * n.transpose();
+  if (o.use_curvature) {
+    const double dd = (X.row(k).transpose() - h.point).dot(n);
+    const Principal pc = tangent_principal_curvatures(curvature.tensor_at(h.triangle, h.barycentric), n);
+    Q += pl_weight(dd * pc.k_max) * pc.d_max * pc.d_max.transpose() +
+         pl_weight(dd * pc.k_min) * pc.d_min * pc.d_min.transpose();
+  }
+  return Q;
+}
+
 }  // namespace
 
 struct FitSession::State {
@@ -172,7 +241,6 @@ FitResult fit_surface(const FitProblem& pr, const Positions& start, const Surfac
   if (o.reverse && !st.reverse) st.reverse = std::make_unique<ReverseTerm>(pr, suspect, o.reverse_points);
   ReverseTerm* const reverse = o.reverse ? st.reverse.get() : nullptr;
   if (st.hint.size() != K) st.hint.assign(K, kNoFace);
-  std::vector<std::uint32_t>& hint = st.hint;
   FitResult r;
   Positions P = start, best_P = start;
   double best = std::numeric_limits<double>::infinity();
@@ -184,51 +252,18 @@ FitResult fit_surface(const FitProblem& pr, const Positions& start, const Surfac
   std::vector<double> d(K);
   for (int it = 0;; ++it) {
     const Positions X = M.topRows(pr.forward_rows) * P;
-    // Footpoints: independent queries, each writes its own slot (thread-count independent).
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, K, 128), [&](const tbb::blocked_range<std::size_t>& rg) {
-      for (std::size_t k = rg.begin(); k != rg.end(); ++k) {
-        const Eigen::Vector3d x = X.row(static_cast<Eigen::Index>(k)).transpose();
-        std::uint32_t h = hint[k];
-        if (h == kNoFace) {
-          const std::uint32_t v = vertices.nearest(x).index;
-          if (suspect.vertex_face_offsets[v] < suspect.vertex_face_offsets[v + 1])
-            h = suspect.vertex_faces[suspect.vertex_face_offsets[v]];
-        }
-        hits[k] = h == kNoFace ? index.closest(x) : index.closest(x, h);
-      }
-    });
-    for (std::size_t k = 0; k < K; ++k) {
-      d[k] = hits[k].distance;
-      hint[k] = hits[k].triangle;
-    }
-    const double median = median_of(d);
-    const double cut = o.trim_factor * median + 1e-12 * (1 + median);
-    double sum2 = 0, sum1 = 0;
-    std::size_t kept = 0;
-    for (double x : d)
-      if (x <= cut) {
-        sum2 += x * x;
-        sum1 += x;
-        ++kept;
-      }
-    double rms = kept ? std::sqrt(sum2 / static_cast<double>(kept)) : 0.0;
-    r.mean_residuals.push_back(kept ? sum1 / static_cast<double>(kept) : 0.0);
-    double rev_cut = 0;
-    std::size_t rev_kept = 0;
+    find_footpoints(X, suspect, index, vertices, st.hint, hits);
+    for (std::size_t k = 0; k < K; ++k) d[k] = hits[k].distance;
+    const Trimmed fwd = trimmed(d, o.trim_factor);
+    double rms = fwd.rms;
+    r.mean_residuals.push_back(fwd.mean);
+    Trimmed rev;
     if (reverse && reverse->size() > 0) {
       const auto& rh = reverse->query(P);
       std::vector<double> rd(rh.size());
       for (std::size_t i = 0; i < rh.size(); ++i) rd[i] = rh[i].distance;
-      const double rmed = median_of(rd);
-      rev_cut = o.trim_factor * rmed + 1e-12 * (1 + rmed);
-      double rsum2 = 0;
-      for (double x : rd)
-        if (x <= rev_cut) {
-          rsum2 += x * x;
-          ++rev_kept;
-        }
-      const double rrms = rev_kept ? std::sqrt(rsum2 / static_cast<double>(rev_kept)) : 0.0;
-      rms = std::sqrt(0.5 * (rms * rms + rrms * rrms));
+      rev = trimmed(rd, o.trim_factor);
+      rms = std::sqrt(0.5 * (rms * rms + rev.rms * rev.rms));
     }
     r.residuals.push_back(rms);
     if (rms < best) {
@@ -241,38 +276,13 @@ FitResult fit_surface(const FitProblem& pr, const Positions& start, const Surfac
 
     // Approximants at the footpoints (serial: the curvature cache fills as footpoints land).
     for (std::size_t k = 0; k < K; ++k) {
-      const auto& h = hits[k];
-      Eigen::Matrix3d& Q = targets.forms[k];
-      targets.points.row(static_cast<Eigen::Index>(k)) = h.point.transpose();
-      if (h.distance > cut) {
-        Q.setZero();
-        continue;
-      }
-      if (on_boundary(suspect, h.triangle, h.barycentric)) {
-        Q.setIdentity();  // beyond a boundary the nearest point is the boundary itself
-        continue;
-      }
-      // Normal averaged over the curvature ball: the one-ring normal of a noisy suspect points
-      // anywhere, and would turn the point-to-plane term into a random tangential pull.
-      Eigen::Vector3d n = curvature.normal_at(h.triangle, h.barycentric);
-      if (n.squaredNorm() < 1e-20) n = suspect.face_normals.row(h.triangle).transpose();
-      if (n.squaredNorm() < 1e-20) {
-        Q.setIdentity();
-        continue;
-      }
-      n.normalize();
-      Q = n * n.transpose();
-      if (o.use_curvature) {
-        const double dd = (X.row(static_cast<Eigen::Index>(k)).transpose() - h.point).dot(n);
-        const Principal pc = tangent_principal_curvatures(curvature.tensor_at(h.triangle, h.barycentric), n);
-        Q += pl_weight(dd * pc.k_max) * pc.d_max * pc.d_max.transpose() +
-             pl_weight(dd * pc.k_min) * pc.d_min * pc.d_min.transpose();
-      }
+      targets.points.row(static_cast<Eigen::Index>(k)) = hits[k].point.transpose();
+      targets.forms[k] = footpoint_form(hits[k], X, static_cast<Eigen::Index>(k), fwd.cut, suspect, curvature, o);
     }
-    if (reverse && rev_kept > 0)
-      reverse->targets(rev_cut,
+    if (reverse && rev.kept > 0)
+      reverse->targets(rev.cut,
                        o.reverse_weight * std::max(1.0, static_cast<double>(K) / static_cast<double>(suspect.num_vertices())) *
-                           static_cast<double>(kept) / static_cast<double>(rev_kept),
+                           static_cast<double>(fwd.kept) / static_cast<double>(rev.kept),
                        mixed);
     const double prior = o.prior_amplitude > 0 ? (rms / o.prior_amplitude) * (rms / o.prior_amplitude) : 0.0;
     P = solver.solve(targets, pr.anchor ? *pr.anchor : start, o.regularisation, prior, reverse ? &mixed : nullptr,
