@@ -1,4 +1,4 @@
-// Bulk verification throughput (issue 5): 1,000 suspects — byte copies, moved/relabelled,
+// Bulk verification throughput: 1,000 suspects — byte copies, moved/relabelled,
 // noised + quantised, Draco round trips, tessellated copies and unrelated meshes — against
 // registries of 1k real records (100 assets x 10 recipients, marked by the batch embed), then
 // 10k and 100k records (the 1k plus synthesised decoy records: real, authenticated records of

@@ -1,4 +1,4 @@
-// Verify on tessellated suspects (issue 4): synchronisation + extraction of a marked cage from
+// Verify on tessellated suspects: synchronisation + extraction of a marked cage from
 // suspects of about 10k, 100k and 1M triangles, on ONE core (TBB limited to one thread).
 //
 //   bench_sync [--benchmark_filter=...]          (Google Benchmark flags)

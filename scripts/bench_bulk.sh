@@ -1,13 +1,12 @@
 #!/usr/bin/env bash
-# Bulk verify throughput (issue 5): 1,000 suspects (byte copies, moved/relabelled, noised +
+# Bulk verify throughput: 1,000 suspects (byte copies, moved/relabelled, noised +
 # quantised, Draco round trips, tessellated copies, unrelated meshes) against registries of 1k
 # real records (100 assets x 10 recipients, batch embed) and 10k / 100k records (plus synthesised
 # decoy records). Writes results/bulk/{throughput,categories,registry_build}.csv and summary.md.
-# 1,000 suspects at 1k and 10k records, a spread subset of 300 at 100k. Measured 2026-12-13 on the
-# shared 2-core VM at load 15-20: the 1k registry (1,000 batch embeds) 280 s, 1,000 suspects at
-# 1k 1,342 s, 9,000 decoys 147 s; the 10k pass did not finish within the 35 min budget, so the
-# 35 min target is NOT met on a loaded machine — use --sizes/--suspects-per-size to cut it
-# (e.g. --suspects-per-size 300,300,100). Needs ~2.5 GB in the work folder
+# 1,000 suspects at 1k and 10k records, a spread subset of 300 at 100k. On a loaded 2-core
+# machine the full run takes well over 35 minutes (the 1k pass alone over 20; measured times in
+# results/bulk/) — use --sizes/--suspects-per-size to cut it (e.g. --suspects-per-size
+# 300,300,100). Needs ~2.5 GB in the work folder
 # (default $TMPDIR/cagemark_bench_bulk) for the 100k registry.
 # Usage: scripts/bench_bulk.sh [BUILD_DIR] [bench_bulk options, e.g. --sizes 1000,10000]
 set -euo pipefail

@@ -1,4 +1,4 @@
-// `cagemark dispute`, replaying the attacks through the CLI with fresh keys and a local
+// `cagemark dispute`, replaying the threat model's attacks through the CLI with fresh keys and a local
 // TSA: a claim made from the owner's published asset (attack 1), a record with a chosen pattern
 // for a fabricated original (attack 2), a pirate who re-marked a copy of the marked asset, and
 // the cases where the evidence does not decide.

@@ -152,7 +152,7 @@ TEST_F(Evidence, OfflineTimestampRequestAndAttach) {
   EXPECT_EQ(cli({"verify", p("m.obj"), "--record", rec, "--key-file", key("owner")}).code, 0);
 }
 
-// Attack 2 of the issue: a record whose keyed pattern was chosen for a fabricated original (the
+// Attack 2 (forged original): a record whose keyed pattern was chosen for a fabricated original (the
 // published asset minus the forger's own pattern). Its salt cannot be the fabricated cage's
 // digest, so every reader refuses it, naming the field.
 TEST_F(Evidence, ForgedOriginalWithChosenSaltIsRefused) {

@@ -174,7 +174,7 @@ TEST(Record, OversizedRecordsAreRefusedBeforeParsing) {
 }
 
 TEST(Record, HostileRecordsAreRefusedByTheMacBeforeAnyDocumentIsBuilt) {
-  // The shapes of the issue, smaller than the size limit: 400,000 empty objects in a record
+  // Hostile shapes smaller than the size limit: 400,000 empty objects in a record
   // that names our key id (1.2 MB), and a forged record with 2,000,000 numbers. Both must be
   // refused by the MAC (their sizes and timings are measured in results/hardening/).
   std::string empties = "{\"format\": \"cagemark-record\", \"format_version\": 1, \"key_id\": \"" +

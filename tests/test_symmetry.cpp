@@ -46,7 +46,7 @@ WatermarkOptions layout_options(LayoutChoice l) {
   return o;
 }
 
-/// The attacker of the issue, written apart from the library: the axis of a surface of
+/// The symmetrisation attacker, written apart from the library: the axis of a surface of
 /// revolution from the principal axes (the one whose inertia differs from the other two), then
 /// the turn by 2π/N about it with each vertex sent to its nearest vertex; the cage is replaced by
 /// the average over the N turns (each pulled back by its inverse rotation).

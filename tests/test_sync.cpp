@@ -860,9 +860,9 @@ TEST(SyncVerify, SimplifiedSuspectOfACageWithAHiddenSurfaceSymmetry) {
 
 // Paper 4.4 (b) as another tool's copy would come: simplified to 1.3x the cage's vertex count
 // (94 vertices), relabelled and moved, in 8 random poses: the helmet (72 vertices; its mirror
-// turn is a second candidate map). Measured bits per pose with the pose rounds of step 5: 31 32
-// 32 32 32 32 32 30; without them 28 31 31 30 32 32 31 32; since the vertex subset (step 5b,
-// session 16) 32 in every pose, each copy's 94 vertices paired with level 2. (At 3x, where no rounds run: 31 24
+// turn is a second candidate map). The vertex subset (step 5b) pairs each copy's 94 vertices
+// with level 2: 32 bits in every pose (the pose rounds of step 5 alone: 31 32 32 32 32 32 32 30;
+// without them 28 31 31 30 32 32 31 32). (At 3x, where no rounds run: 31 24
 // 30 30 31 30 31 30 with this test's key and message — even unmoved, relabelled copies lose
 // 1-3 bits — while the key and message of scripts/sync_pose_sweep.sh give 32/32 in all 8
 // poses: the 3x margin depends on the mark.)
@@ -891,10 +891,10 @@ TEST(SyncVerify, SimplifiedThenMovedHelmetInEightPoses) {
 // The vertex subset (step 5b) of coarse simplified copies: OpenSubdiv's level 2, simplified by
 // OpenMesh's decimater (which keeps the survivors' positions) to 1.3x the cage. The Loop cage
 // (48 vertices, 20 bits, four equal icosahedra in a square): unmoved, all 62 vertices pair with
-// level-2 vertices exactly from the surface fit (13/20 by the fit alone, session 15); moved
-// (paper-4.4 seed 5), every pose's surface fit ends ~2 % of the side off (the facets' chords)
-// and the judge took pose 4 (0.64) — only pose 0's trial fit pairs every vertex (judged 0.999),
-// which step 5b tries because the judge was unsure of the chosen fit (10/20 before).
+// level-2 vertices exactly from the surface fit (13/20 by the fit alone); moved (paper-4.4
+// seed 5), every pose's surface fit ends ~2 % of the side off (the facets' chords) and the
+// judge takes pose 4 (0.64) — only pose 0's trial fit pairs every vertex (judged 0.999), which
+// step 5b tries because the judge is unsure of the chosen fit (10/20 without step 5b).
 TEST(SyncVerify, CoarseSimplifiedLoopCageDecodesThroughItsVertexSubset) {
   const std::string dir = std::string(CAGEMARK_TEST_DATA) + "/opensubdiv";
   ASSERT_TRUE(std::filesystem::exists(dir)) << "test data missing: " << dir;
@@ -925,8 +925,8 @@ TEST(SyncVerify, CoarseSimplifiedLoopCageDecodesThroughItsVertexSubset) {
 // The rook (768 vertices): its 8 crenels make 8 turns of its surface that fit a simplified
 // copy equally well, while its cage has no automorphism that verify's alternatives could undo a
 // turn with. The turn sweep of step 2 finds the 8 turns and the mark's blind judge picks one in
-// step 5. Before (13 Dec, scripts/sync_pose_sweep.sh with another key): every bit in 3 of 8
-// poses at 1.3x.
+// step 5 (without them, scripts/sync_pose_sweep.sh with another key gives every bit in only 3 of
+// 8 poses at 1.3x).
 TEST(SyncVerify, SimplifiedThenMovedRookInEightPoses) {
   const std::string dir = std::string(CAGEMARK_TEST_DATA) + "/opensubdiv";
   ASSERT_TRUE(std::filesystem::exists(dir)) << "test data missing: " << dir;
@@ -946,11 +946,10 @@ TEST(SyncVerify, SimplifiedThenMovedRookInEightPoses) {
 }
 
 // The same for the bishop (917 vertices, a near surface of revolution with one asymmetric
-// feature, its mitre's slit), where the issue expects every bit in every pose: 3x and 1.3x, 8
-// poses each. Measured (21 Dec 15:15, session 11): 32 in all 16 (82.7 s in Release). Before the
-// judged fit stage 1.3x gave 27 in one pose (the right turn; its pose trial decoded every bit,
-// the later solves fitted the mark away); before the turn sweep and judge, 3x had every bit in 5
-// of 8 poses, 1.3x in 4. The sanitizer build runs every 4th case.
+// feature, its mitre's slit): every bit in every pose, 3x and 1.3x, 8 poses each (about 80 s in
+// Release). Without the judged fit stage 1.3x gives 27 in one pose (the right turn; its pose
+// trial decodes every bit, the later solves fit the mark away); without the turn sweep and
+// judge, 3x has every bit in 5 of 8 poses, 1.3x in 4. The sanitizer build runs every 4th case.
 TEST(SyncVerify, SimplifiedThenMovedBishopInEightPoses) {
   const std::string dir = std::string(CAGEMARK_TEST_DATA) + "/opensubdiv";
   ASSERT_TRUE(std::filesystem::exists(dir)) << "test data missing: " << dir;

@@ -1,11 +1,11 @@
-// Synchronisation against subdivision implementations we did not write (issue 4, "how it will be
-// checked"): a cage is marked with `cagemark embed`, subdivided by OpenMesh's own uniform
-// subdividers (CatmullClarkT, LoopT, Sqrt3T, ModifiedButterflyT — no crease support, their own
-// vertex order) or by tests/independent_subdiv.py (a plain-Python Catmull-Clark with creases and
-// limit-position projection), relabelled, rotated, scaled and moved, written as OBJ, PLY or GLB by
-// those tools' own writers, and handed to `cagemark verify` with only the suspect and the record.
+// Synchronisation against subdivision implementations we did not write: a cage is marked with
+// `cagemark embed`, subdivided by OpenMesh's own uniform subdividers (CatmullClarkT, LoopT,
+// Sqrt3T, ModifiedButterflyT — no crease support, their own vertex order) or by
+// tests/independent_subdiv.py (a plain-Python Catmull-Clark with creases and limit-position
+// projection), relabelled, rotated, scaled and moved, written as OBJ, PLY or GLB by those tools'
+// own writers, and handed to `cagemark verify` with only the suspect and the record.
 //
-// Expected, as the issue states it: 32/32 bits for levels 1-3 with and without triangulation,
+// Expected: 32/32 bits for levels 1-3 with and without triangulation,
 // for simplification to ~1.3x the cage's vertex count, and for 3 subdivisions + 0.4 % noise; an
 // unmarked subdivided original is not detected.
 #include <OpenMesh/Core/IO/MeshIO.hh>
@@ -267,12 +267,10 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkOneLevelOfTheRook) {
   openmesh_cc_case(*this, "catmark_rook", 1, true, rook);
 }
 
-// The same for the bishop: its vertex match does not close (89 % matched) and the surface fit
-// (level 3 chosen) was one to six bits short: 31/32 quads and 26/32 triangulated, then with the
-// turn sweep and judge (13 Dec) quads 31/32 (13/32 before ICP's own poses were appended to the
-// swept turns), triangulated 32/32. Since the close matches are judged against the surface fit
-// (21 Dec): the quads' match 0.89 against the fit's 0.60, 32/32; triangulated 0.67 against 0.65,
-// 32/32 either way.
+// The same for the bishop: its vertex match does not close (89 % matched), and the surface fit
+// (level 3) alone can fall a bit short on the quads, so the close match is judged against the
+// fit: the quads' match 0.89 against the fit's 0.60, 32/32; triangulated 0.67 against 0.65,
+// 32/32 either way. The quads also need ICP's own poses next to the swept turns.
 TEST_F(IndependentSync, OpenMeshCatmullClarkOneLevelOfTheBishop) {
   const Mesh bishop = read(embed(kData + "/catmark_bishop.obj", "catmark_bishop"));
   openmesh_cc_case(*this, "catmark_bishop", 1, false, bishop);
@@ -375,9 +373,9 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkThenQuadricDecimationOfTheHelmetTo1_
 }
 
 // The rook (a near surface of revolution whose 8 crenels are turns of its surface but not of its
-// cage) decimated to 3x and 1.3x (2304, 998 vertices): 12 and 15/32 until the turn sweep and the
-// mark's judge of step 2/5 (13 Dec); every bit since. Registration had kept turns 45 degrees
-// apart that all fit within 2-6 % of each other.
+// cage) decimated to 3x and 1.3x (2304, 998 vertices): every bit. Registration alone keeps turns
+// 45 degrees apart that all fit within 2-6 % of each other; the turn sweep (step 2) and the
+// mark's judge (step 5) pick the right one (without them 12 and 15/32).
 TEST_F(IndependentSync, OpenMeshCatmullClarkThenQuadricDecimationOfTheRook) {
   openmesh_decimation_case(*this, "catmark_rook", 3.0);
   openmesh_decimation_case(*this, "catmark_rook", 1.3);
@@ -388,13 +386,13 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkThenQuadricDecimationOfTheRook) {
 // residual, and judged against the fit (0.91 against 0.51) decodes every bit: 32/32.
 TEST_F(IndependentSync, OpenMeshThreeLevelsPlusNoiseOfTheHelmet) { openmesh_noise_case(*this, "catmark_helmet"); }
 
-// The rook's three levels + 0.4 % noise: 18/32 before the turn sweep and judge, 32/32 since.
+// The rook's three levels + 0.4 % noise: 32/32 (18/32 without the turn sweep and judge).
 TEST_F(IndependentSync, OpenMeshThreeLevelsPlusNoiseOfTheRook) { openmesh_noise_case(*this, "catmark_rook"); }
 
 // Other schemes on the triangulated marked rook, interpolating (modified butterfly) and sqrt(3),
 // two levels each, relabelled and moved. Neither surface is the cage's Catmull-Clark surface,
-// yet the fit of the Catmull-Clark cage recovers every bit: the 18/32 measured before the turn
-// sweep and judge (13 Dec) were the rook's turn, not the scheme.
+// yet the fit of the Catmull-Clark cage recovers every bit: what the turn sweep and judge win
+// back here (18/32 without them) is the rook's turn, not the scheme.
 TEST_F(IndependentSync, OtherSchemesOnTheTriangulatedCage) {
   const Mesh cage = read(embed(kData + "/catmark_rook.obj", "rook"));
   const Mesh bf = subdivide_tri<OpenMesh::Subdivider::Uniform::ModifiedButterflyT<TriMesh>>(cage, 2);
@@ -596,7 +594,7 @@ TEST_F(IndependentSync, LoopSubdivisionOfTheTriangulatedCage) {
 
 // Ten passes of Laplacian smoothing (each vertex half-way to its neighbours' mean) after two
 // Catmull-Clark levels, relabelled and moved: no rule family makes this surface; the close
-// vertex match judged against the surface fit decodes 30-31 of the 32 bits (the issue's bar:
+// vertex match judged against the surface fit decodes 30-31 of the 32 bits (the bar:
 // at least 30, detected).
 TEST_F(IndependentSync, TenSmoothingPassesAfterTwoLevels) {
   CAGEMARK_NEEDS_TOOL(python(), "python3");
