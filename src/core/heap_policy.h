@@ -6,10 +6,10 @@
 /// Why: a verify of a dense suspect allocates, frees and reallocates the same large arrays (one
 /// set per fit, per pose trial, per level candidate). glibc's defaults hand blocks above 128 KiB
 /// straight back to the kernel (mmap threshold, top-of-heap trimming), so every reuse faults its
-/// pages in again; and each first touch of a 4 KiB page is a page fault, which costs ~7 µs on
-/// this project's virtual machine. The moved 120k-triangle bishop took 44.5k page faults and
-/// 3.28 s; with this policy 1.2k and 3.12 s (docs/sync.md, "Run N"). Nothing computed depends
-/// on it: the same bytes come out either way.
+/// pages in again; and each first touch of a 4 KiB page is a page fault (several µs each). The
+/// moved 120k-triangle bishop took 44.5k page faults and 3.28 s; with this policy 1.2k and
+/// 3.12 s (docs/development.md, "Runtime: heap policy"). Nothing computed depends on it: the
+/// same bytes come out either way.
 #include <cstddef>
 #include <string>
 
