@@ -41,7 +41,9 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 Cage load(const std::string& path) {
   Cage c = read_asset(path)->meshes.at(0).cage;
@@ -58,7 +60,8 @@ Cage load(const std::string& path) {
 Positions deform(const Positions& p, DetRng& rng, double strength) {
   const BoundingBox b = bounding_box(p);
   const double side = b.largest_side();
-  const Eigen::Vector3d s(std::exp(rng.uniform(-strength, strength)), std::exp(rng.uniform(-strength, strength)),
+  const Eigen::Vector3d s(std::exp(rng.uniform(-strength, strength)),
+                          std::exp(rng.uniform(-strength, strength)),
                           std::exp(rng.uniform(-strength, strength)));
   const double bend = rng.uniform(-strength, strength), twist = rng.uniform(-strength, strength);
   Positions out(p.rows(), 3);
@@ -113,12 +116,18 @@ int main(int argc, char** argv) {
   Args a;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
-    if (k == "--out") a.out = v;
-    else if (k == "--work") a.work = v;
-    else if (k == "--jobs") a.jobs = std::stoi(v);
-    else if (k == "--suspects") a.suspects = std::stoul(v);
-    else if (k == "--assets") a.assets = std::stoul(v);
-    else if (k == "--recipients") a.recipients = std::stoul(v);
+    if (k == "--out")
+      a.out = v;
+    else if (k == "--work")
+      a.work = v;
+    else if (k == "--jobs")
+      a.jobs = std::stoi(v);
+    else if (k == "--suspects")
+      a.suspects = std::stoul(v);
+    else if (k == "--assets")
+      a.assets = std::stoul(v);
+    else if (k == "--recipients")
+      a.recipients = std::stoul(v);
     else if (k == "--suspects-per-size") {
       std::stringstream ss(v);
       for (std::string t; std::getline(ss, t, ',');) a.per_size.push_back(std::stoul(t));
@@ -145,14 +154,17 @@ int main(int argc, char** argv) {
   bases.push_back({"vase", load(std::string(CAGEMARK_SOURCE_DIR) + "/samples/vase.obj")});
   bases.push_back({"blob", load(std::string(CAGEMARK_SOURCE_DIR) + "/samples/blob.obj")});
   // Not catmark_pole64: its 64-fold symmetry has more automorphisms than correspond() tries.
-  for (const char* n : {"catmark_pawn", "catmark_rook", "catmark_helmet", "catmark_righthanded", "catmark_single_crease",
-                        "catmark_xord_interior", "loop_xord_interior"})
-    if (fs::exists(data + "/opensubdiv/" + n + ".obj")) bases.push_back({n, load(data + "/opensubdiv/" + n + ".obj")});
+  for (const char* n : {"catmark_pawn", "catmark_rook", "catmark_helmet", "catmark_righthanded",
+                        "catmark_single_crease", "catmark_xord_interior", "loop_xord_interior"})
+    if (fs::exists(data + "/opensubdiv/" + n + ".obj"))
+      bases.push_back({n, load(data + "/opensubdiv/" + n + ".obj")});
   std::vector<std::pair<std::string, Cage>> others;  // never registered: unrelated suspects
-  for (const char* n : {"catmark_bishop", "catmark_car", "loop_icos_semisharp", "catmark_cubes_semisharp",
-                        "catmark_toroidal_tet", "catmark_edgenone"})
-    if (fs::exists(data + "/opensubdiv/" + n + ".obj")) others.push_back({n, load(data + "/opensubdiv/" + n + ".obj")});
-  std::cerr << "bench_bulk: " << bases.size() << " base cages, " << others.size() << " unrelated ones\n";
+  for (const char* n : {"catmark_bishop", "catmark_car", "loop_icos_semisharp",
+                        "catmark_cubes_semisharp", "catmark_toroidal_tet", "catmark_edgenone"})
+    if (fs::exists(data + "/opensubdiv/" + n + ".obj"))
+      others.push_back({n, load(data + "/opensubdiv/" + n + ".obj")});
+  std::cerr << "bench_bulk: " << bases.size() << " base cages, " << others.size()
+            << " unrelated ones\n";
 
   // ---- 1k real records: `assets` deformed variants x `recipients`, by the batch embed ----
   DetRng rng(2007);
@@ -178,7 +190,8 @@ int main(int argc, char** argv) {
     const BatchEmbedResult res = run_batch_embed(bo);
     marked += res.counts.count("marked") ? res.counts.at("marked") : 0;
     for (const BatchFile& f : res.files)
-      if (f.status != "marked") std::cerr << "  " << f.relative << ": " << f.status << " " << f.detail << "\n";
+      if (f.status != "marked")
+        std::cerr << "  " << f.relative << ": " << f.status << " " << f.detail << "\n";
   }
   const double embed_s = seconds_since(t_embed);
   std::cerr << "bench_bulk: " << marked << " records in " << embed_s << " s\n";
@@ -194,7 +207,8 @@ int main(int argc, char** argv) {
   const double share[] = {0.15, 0.25, 0.15, 0.15, 0.10, 0.20};
   std::size_t made = 0;
   for (int ci = 0; ci < 6; ++ci) {
-    const std::size_t n = ci == 5 ? a.suspects - made : static_cast<std::size_t>(std::lround(share[ci] * a.suspects));
+    const std::size_t n =
+        ci == 5 ? a.suspects - made : static_cast<std::size_t>(std::lround(share[ci] * a.suspects));
     for (std::size_t k = 0; k < n; ++k, ++made) {
       const std::string cat = cats[ci];
       const std::string base = w + "/suspects/" + cat + "/" + std::to_string(made);
@@ -209,7 +223,8 @@ int main(int argc, char** argv) {
         continue;
       }
       const fs::path src = outputs[rng.below(outputs.size())];
-      const std::string rel = src.lexically_relative(w + "/out").generic_string();  // r3/blob/v1.obj
+      const std::string rel =
+          src.lexically_relative(w + "/out").generic_string();  // r3/blob/v1.obj
       const std::string recipient = "recipient-" + rel.substr(1, rel.find('/') - 1);
       const std::string asset = rel.substr(rel.find('/') + 1);
       Cage c = read_asset(src.string())->meshes.at(0).cage;
@@ -218,7 +233,10 @@ int main(int argc, char** argv) {
         fs::create_directories(fs::path(path).parent_path());
         fs::copy_file(src, path);
       } else if (cat == "moved") {
-        const Reordered r = reorder(c.topology, random_similarity(rng, bounding_box(c.positions).largest_side()).apply(c.positions), rng);
+        const Reordered r = reorder(
+            c.topology,
+            random_similarity(rng, bounding_box(c.positions).largest_side()).apply(c.positions),
+            rng);
         c.topology = r.topology;
         c.positions = r.positions;
         c.tags = SubdivTags{};
@@ -230,12 +248,14 @@ int main(int argc, char** argv) {
       } else if (cat == "draco") {
         const DracoRoundTrip d = draco_roundtrip(c.topology, c.positions, 14);
         c.topology = d.topology;
-        c.positions = random_similarity(rng, bounding_box(d.positions).largest_side()).apply(d.positions);
+        c.positions =
+            random_similarity(rng, bounding_box(d.positions).largest_side()).apply(d.positions);
         c.tags = SubdivTags{};
         write_cage(c, AssetFormat::Obj, path);
       } else {  // tessellated: one subdivision step, moved
         Cage s = subdivide_mesh(c, 1);
-        s.positions = random_similarity(rng, bounding_box(s.positions).largest_side()).apply(s.positions);
+        s.positions =
+            random_similarity(rng, bounding_box(s.positions).largest_side()).apply(s.positions);
         write_cage(s, AssetFormat::Obj, path);
       }
       suspects.push_back(path);
@@ -246,13 +266,21 @@ int main(int argc, char** argv) {
 
   // ---- registries of growing size ----
   const std::string mach = machine();
-  std::ofstream thr(a.out + "/throughput.csv"), cat_csv(a.out + "/categories.csv"), build(a.out + "/registry_build.csv");
-  thr << "registry_records,suspects,jobs,wall_s,suspects_per_s,cage_sized_per_s,cage_sized_p50_ms,mean_index_ms,detected,correct,false_positives,missed,errors,load_before,load_after,machine\n";
-  cat_csv << "registry_records,category,suspects,detected,correct,false_positives,mean_ms,p50_ms,p95_ms,mean_index_ms,mean_records_tried,mean_groups_tried\n";
+  std::ofstream thr(a.out + "/throughput.csv"), cat_csv(a.out + "/categories.csv"),
+      build(a.out + "/registry_build.csv");
+  thr << "registry_records,suspects,jobs,wall_s,suspects_per_s,cage_sized_per_s,cage_sized_p50_ms,"
+         "mean_index_ms,detected,correct,false_positives,missed,errors,load_before,load_after,"
+         "machine\n";
+  cat_csv << "registry_records,category,suspects,detected,correct,false_positives,mean_ms,p50_ms,"
+             "p95_ms,mean_index_ms,mean_records_tried,mean_groups_tried\n";
   build << "registry_records,added,build_s,file_mb\n";
-  build << marked << "," << marked << "," << embed_s << "," << fs::file_size(reg1k) / 1048576.0 << "\n";
+  build << marked << "," << marked << "," << embed_s << "," << fs::file_size(reg1k) / 1048576.0
+        << "\n";
   std::ostringstream md;
-  md << "| registry records | suspects | suspects/s (all, " << a.jobs << " threads) | suspects/s (cage-sized) | median ms (cage-sized) | index ms/suspect | correct | false positives | missed | mean ms: copy / moved / noise / draco / tessellated / unrelated | load before/after |\n"
+  md << "| registry records | suspects | suspects/s (all, " << a.jobs
+     << " threads) | suspects/s (cage-sized) | median ms (cage-sized) | index ms/suspect | correct "
+        "| false positives | missed | mean ms: copy / moved / noise / draco / tessellated / "
+        "unrelated | load before/after |\n"
      << "|---|---|---|---|---|---|---|---|---|---|---|\n";
 
   const std::vector<std::pair<std::string, Cage>> decoy_bases = [&] {
@@ -299,7 +327,8 @@ int main(int argc, char** argv) {
           cr.basis_solver = pr.analysis.basis.solver;
           cr.basis_digest = basis_digest(pr.analysis.basis, pr.plan.used());
           const Positions m = embed_positions(c, pr, cr.message, key);
-          rec.output_sha256 = to_hex(sha256(m.data(), static_cast<std::size_t>(m.size()) * sizeof(double)));
+          rec.output_sha256 =
+              to_hex(sha256(m.data(), static_cast<std::size_t>(m.size()) * sizeof(double)));
           rec.cages.push_back(std::move(cr));
           const std::string text = serialize_record(rec, key);
           const std::vector<Positions> marked{m};
@@ -309,14 +338,19 @@ int main(int argc, char** argv) {
       decoy_seed += add;
       have = size;
       current = next;
-      build << size << "," << add << "," << seconds_since(t0) << "," << fs::file_size(next) / 1048576.0 << "\n" << std::flush;
-      std::cerr << "bench_bulk: registry of " << size << " records (" << add << " decoys in " << seconds_since(t0) << " s)\n";
+      build << size << "," << add << "," << seconds_since(t0) << ","
+            << fs::file_size(next) / 1048576.0 << "\n"
+            << std::flush;
+      std::cerr << "bench_bulk: registry of " << size << " records (" << add << " decoys in "
+                << seconds_since(t0) << " s)\n";
     }
     // ---- the measurement: one bulk verify over every suspect ----
     BulkVerifyOptions vo;
     // A subset spread evenly over the whole list keeps the category mix.
-    const std::size_t want = si < a.per_size.size() ? std::min(a.per_size[si], suspects.size()) : suspects.size();
-    for (std::size_t j = 0; j < want; ++j) vo.suspects.push_back(suspects[j * suspects.size() / want]);
+    const std::size_t want =
+        si < a.per_size.size() ? std::min(a.per_size[si], suspects.size()) : suspects.size();
+    for (std::size_t j = 0; j < want; ++j)
+      vo.suspects.push_back(suspects[j * suspects.size() / want]);
     const double load_before = load1();
     vo.registry = current;
     vo.identify.key = key;
@@ -339,13 +373,15 @@ int main(int argc, char** argv) {
       }
       if (!r.id.detected) {
         if (!e.asset.empty())
-          std::cerr << "  missed " << r.suspect << " (" << e.asset << ", " << e.recipient << "): "
-                    << r.to_json(vo.identify.threshold).dump() << "\n";
+          std::cerr << "  missed " << r.suspect << " (" << e.asset << ", " << e.recipient
+                    << "): " << r.to_json(vo.identify.threshold).dump() << "\n";
         return;
       }
       ++det[e.category];
-      if (e.asset.empty()) ++fp[e.category];
-      else if (r.id.asset == e.asset && r.id.recipient == e.recipient) ++ok[e.category];
+      if (e.asset.empty())
+        ++fp[e.category];
+      else if (r.id.asset == e.asset && r.id.recipient == e.recipient)
+        ++ok[e.category];
     });
     const double load_after = load1();
     std::size_t correct = 0, false_pos = 0, expected_det = 0;
@@ -358,9 +394,11 @@ int main(int argc, char** argv) {
       double mean = 0;
       for (double x : t) mean += x;
       mean /= std::max<std::size_t>(1, t.size());
-      const double p50 = t.empty() ? 0 : t[t.size() / 2], p95 = t.empty() ? 0 : t[std::min(t.size() - 1, t.size() * 95 / 100)];
-      cat_csv << size << "," << c << "," << n[c] << "," << det[c] << "," << ok[c] << "," << fp[c] << "," << mean << ","
-              << p50 << "," << p95 << "," << index_ms[c] / std::max<std::size_t>(1, n[c]) << ","
+      const double p50 = t.empty() ? 0 : t[t.size() / 2],
+                   p95 = t.empty() ? 0 : t[std::min(t.size() - 1, t.size() * 95 / 100)];
+      cat_csv << size << "," << c << "," << n[c] << "," << det[c] << "," << ok[c] << "," << fp[c]
+              << "," << mean << "," << p50 << "," << p95 << ","
+              << index_ms[c] / std::max<std::size_t>(1, n[c]) << ","
               << tried[c] / std::max<std::size_t>(1, n[c]) << ","
               << groups[c] / std::max<std::size_t>(1, n[c]) << "\n";
       correct += ok[c];
@@ -381,22 +419,27 @@ int main(int argc, char** argv) {
     const double mean_index = all_index / std::max<std::size_t>(1, s.suspects);
     std::sort(cage_times.begin(), cage_times.end());
     const double cage_p50 = cage_times.empty() ? 0 : cage_times[cage_times.size() / 2];
-    thr << size << "," << s.suspects << "," << a.jobs << "," << s.elapsed_s << "," << s.suspects / s.elapsed_s << ","
-        << cage_rate << "," << cage_p50 << "," << mean_index << "," << s.detected << "," << correct << "," << false_pos << ","
-        << expected_det - correct << "," << errors << "," << load_before << "," << load_after << ",\"" << mach << "\"\n"
+    thr << size << "," << s.suspects << "," << a.jobs << "," << s.elapsed_s << ","
+        << s.suspects / s.elapsed_s << "," << cage_rate << "," << cage_p50 << "," << mean_index
+        << "," << s.detected << "," << correct << "," << false_pos << "," << expected_det - correct
+        << "," << errors << "," << load_before << "," << load_after << ",\"" << mach << "\"\n"
         << std::flush;
     char line[512];
-    std::snprintf(line, sizeof line, "| %zu | %zu | %.1f | %.1f | %.0f | %.2f | %zu/%zu | %zu | %zu | %s | %.1f / %.1f |\n", size,
-                  s.suspects, s.suspects / s.elapsed_s, cage_rate, cage_p50, mean_index, correct, expected_det, false_pos,
-                  expected_det - correct, per_cat.c_str(), load_before, load_after);
+    std::snprintf(
+        line, sizeof line,
+        "| %zu | %zu | %.1f | %.1f | %.0f | %.2f | %zu/%zu | %zu | %zu | %s | %.1f / %.1f |\n",
+        size, s.suspects, s.suspects / s.elapsed_s, cage_rate, cage_p50, mean_index, correct,
+        expected_det, false_pos, expected_det - correct, per_cat.c_str(), load_before, load_after);
     md << line;
-    std::cerr << "bench_bulk: " << size << " records: " << s.suspects / s.elapsed_s << " suspects/s, " << correct << "/"
-              << expected_det << " correct, " << false_pos << " false positives\n";
+    std::cerr << "bench_bulk: " << size << " records: " << s.suspects / s.elapsed_s
+              << " suspects/s, " << correct << "/" << expected_det << " correct, " << false_pos
+              << " false positives\n";
   }
-  std::ofstream(a.out + "/summary.md") << "Bulk verify of " << a.suspects << " suspects (or the spread subset in column 2), "
-                                       << a.jobs << " threads, " << mach << ", cagemark " << tool_version()
-                                       << ". Load averages (1 min) are the machine's, shared with other work.\n\n"
-                                       << md.str();
+  std::ofstream(a.out + "/summary.md")
+      << "Bulk verify of " << a.suspects << " suspects (or the spread subset in column 2), "
+      << a.jobs << " threads, " << mach << ", cagemark " << tool_version()
+      << ". Load averages (1 min) are the machine's, shared with other work.\n\n"
+      << md.str();
   std::cout << md.str();
   return 0;
 }

@@ -45,11 +45,15 @@ Cage meshopt_simplified(const Cage& mesh, double ratio) {
   const Cage tri = triangulate_mesh(mesh);
   std::vector<float> pos(static_cast<std::size_t>(tri.positions.size()));
   for (Eigen::Index v = 0; v < tri.positions.rows(); ++v)
-    for (int c = 0; c < 3; ++c) pos[static_cast<std::size_t>(3 * v + c)] = static_cast<float>(tri.positions(v, c));
-  std::vector<unsigned> idx(tri.topology.face_vertices.begin(), tri.topology.face_vertices.end()), out(idx.size());
-  const std::size_t target = static_cast<std::size_t>(ratio * static_cast<double>(idx.size())) / 3 * 3;
-  out.resize(meshopt_simplify(out.data(), idx.data(), idx.size(), pos.data(), static_cast<std::size_t>(tri.positions.rows()),
-                              3 * sizeof(float), target, 1.0f));
+    for (int c = 0; c < 3; ++c)
+      pos[static_cast<std::size_t>(3 * v + c)] = static_cast<float>(tri.positions(v, c));
+  std::vector<unsigned> idx(tri.topology.face_vertices.begin(), tri.topology.face_vertices.end()),
+      out(idx.size());
+  const std::size_t target =
+      static_cast<std::size_t>(ratio * static_cast<double>(idx.size())) / 3 * 3;
+  out.resize(meshopt_simplify(out.data(), idx.data(), idx.size(), pos.data(),
+                              static_cast<std::size_t>(tri.positions.rows()), 3 * sizeof(float),
+                              target, 1.0f));
   // Compact: vertices no triangle uses go.
   std::vector<std::uint32_t> id(static_cast<std::size_t>(tri.positions.rows()), UINT32_MAX);
   Cage c;
@@ -67,13 +71,15 @@ Cage meshopt_simplified(const Cage& mesh, double ratio) {
   c.topology.num_vertices = rows.size();
   c.positions.resize(static_cast<Eigen::Index>(rows.size()), 3);
   for (std::size_t i = 0; i < rows.size(); ++i)
-    for (int k = 0; k < 3; ++k) c.positions(static_cast<Eigen::Index>(i), k) = pos[static_cast<std::size_t>(3 * rows[i] + k)];
+    for (int k = 0; k < 3; ++k)
+      c.positions(static_cast<Eigen::Index>(i), k) = pos[static_cast<std::size_t>(3 * rows[i] + k)];
   return c;
 }
 
 Cage simplified(const Cage& mesh, const std::string& how, double ratio) {
   if (how == "meshopt") return meshopt_simplified(mesh, ratio);
-  const auto target = std::max<std::size_t>(4, static_cast<std::size_t>(ratio * static_cast<double>(mesh.num_vertices())));
+  const auto target = std::max<std::size_t>(
+      4, static_cast<std::size_t>(ratio * static_cast<double>(mesh.num_vertices())));
   return how == "quadric" ? simplify_mesh(mesh, target) : simplify_mesh_placed(mesh, target);
 }
 
@@ -85,9 +91,12 @@ int main(int argc, char** argv) {
   std::vector<double> ratios = {0.9, 0.75, 0.5, 0.25};
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
-    if (k == "--out") out_dir = v;
-    else if (k == "--work") work = v;
-    else if (k == "--jobs") jobs = std::stoi(v);
+    if (k == "--out")
+      out_dir = v;
+    else if (k == "--work")
+      work = v;
+    else if (k == "--jobs")
+      jobs = std::stoi(v);
     else if (k == "--ratios") {
       ratios.clear();
       std::stringstream ss(v);
@@ -131,7 +140,8 @@ int main(int argc, char** argv) {
           before += c.num_vertices();
           after += lods.back().num_vertices();
         }
-        const std::string suspect = work + "/" + name + "_" + how + "_" + std::to_string(ratio) + ".glb";
+        const std::string suspect =
+            work + "/" + name + "_" + how + "_" + std::to_string(ratio) + ".glb";
         const double vr = static_cast<double>(after) / static_cast<double>(before);
         VerifyReport r;
         const auto t0 = std::chrono::steady_clock::now();
@@ -145,21 +155,25 @@ int main(int argc, char** argv) {
           r = verify_file(o);
         } catch (const Error& err) {
           // A simplifier may leave an edge shared by three faces: no cage, so no verify.
-          csv << name << "," << how << "," << ratio << "," << vr << ",unreadable,0,\"" << err.what() << "\",0\n";
+          csv << name << "," << how << "," << ratio << "," << vr << ",unreadable,0,\"" << err.what()
+              << "\",0\n";
           std::cerr << name << " " << how << " " << ratio << ": " << err.what() << "\n";
           continue;
         }
-        const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const double secs =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         std::string bits, corr;
         for (const CageVerdict& c : r.cages) {
-          bits += (bits.empty() ? "" : " ") + std::to_string(c.extraction.bits_matched) + "/" + std::to_string(c.extraction.bits_total);
+          bits += (bits.empty() ? "" : " ") + std::to_string(c.extraction.bits_matched) + "/" +
+                  std::to_string(c.extraction.bits_total);
           corr += (corr.empty() ? "" : " ") + c.correspondence;
         }
-        csv << name << "," << how << "," << ratio << "," << vr << "," << bits << "," << (r.detected ? 1 : 0) << "," << corr
-            << "," << secs << "\n";
+        csv << name << "," << how << "," << ratio << "," << vr << "," << bits << ","
+            << (r.detected ? 1 : 0) << "," << corr << "," << secs << "\n";
         csv.flush();
         std::cerr << name << " " << how << " " << ratio << " (" << vr << "): " << bits << " "
-                  << (r.detected ? "DETECTED" : "not detected") << " [" << corr << "] " << secs << " s\n";
+                  << (r.detected ? "DETECTED" : "not detected") << " [" << corr << "] " << secs
+                  << " s\n";
       }
     }
   }

@@ -11,11 +11,13 @@
 //   scene30  30 meshes (OpenSubdiv cages refined to 1-2 levels, the Duck, the truck's meshes,
 //            six small bolts) placed by random similarities, about 100k triangles, marked;
 //            suspects: the marked file; merged into 6 and into 1 mesh; merged + relabelled;
-//            merged + moved + noised (0.01 % of the scene's side); the unmarked original; the marked 30 meshes among 70
-//            unrelated ones (100 meshes); 100 unrelated meshes; 115 unrelated meshes of ~110k
-//            triangles.
+//            merged + moved + noised (0.01 % of the scene's side); the unmarked original; the
+//            marked 30 meshes among 70 unrelated ones (100 meshes); 100 unrelated meshes; 115
+//            unrelated meshes of ~110k triangles.
 // Writes OUT/scene.csv (OUT/scene_ONLY.csv with --only; one row per suspect: verdict, cages
 // detected, bits, wall and CPU time, load) and prints it.
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
@@ -23,7 +25,6 @@
 #include <iostream>
 #include <map>
 #include <sstream>
-#include <sys/resource.h>
 #include <thread>
 
 #include "attacks/tessellate.h"
@@ -46,9 +47,10 @@ struct Row {
   std::string asset, suspect;
   std::size_t meshes = 0, triangles = 0;
   VerifyReport report;
-  double median_s = 0;      ///< wall clock
-  double median_cpu_s = 0;  ///< process CPU time (user + system, all threads): the machine is shared
-  double load = 0;          ///< 1-minute load average after the runs
+  double median_s = 0;  ///< wall clock
+  double median_cpu_s =
+      0;            ///< process CPU time (user + system, all threads): the machine is shared
+  double load = 0;  ///< 1-minute load average after the runs
 };
 
 double load1() {
@@ -61,7 +63,8 @@ double load1() {
 double cpu_seconds() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
-  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 Bytes bench_key() {
@@ -81,8 +84,8 @@ std::string embed(const std::string& in, const std::string& out) {
   return r.record;
 }
 
-Row run(const std::string& asset, const std::string& name, const std::string& suspect, const std::string& record,
-        const Args& a) {
+Row run(const std::string& asset, const std::string& name, const std::string& suspect,
+        const std::string& record, const Args& a) {
   Row row;
   row.asset = asset;
   row.suspect = name;
@@ -112,7 +115,8 @@ Row run(const std::string& asset, const std::string& name, const std::string& su
   return row;
 }
 
-std::string summary(const VerifyReport& r, std::size_t& detected, std::size_t& full, std::size_t& min_bits) {
+std::string summary(const VerifyReport& r, std::size_t& detected, std::size_t& full,
+                    std::size_t& min_bits) {
   std::map<std::string, int> how;
   detected = full = 0;
   min_bits = 64;
@@ -122,7 +126,12 @@ std::string summary(const VerifyReport& r, std::size_t& detected, std::size_t& f
     if (c.extraction.bits_matched == c.extraction.bits_total) ++full;
     min_bits = std::min(min_bits, c.extraction.bits_matched);
     ++how[c.correspondence + (c.scene.is_null() ? "" : "/scene")];
-    if (!c.budget.empty()) budget = "; budget ended on " + std::to_string(std::count_if(r.cages.begin(), r.cages.end(), [](const CageVerdict& v) { return !v.budget.empty(); })) + " cages";
+    if (!c.budget.empty())
+      budget =
+          "; budget ended on " +
+          std::to_string(std::count_if(r.cages.begin(), r.cages.end(),
+                                       [](const CageVerdict& v) { return !v.budget.empty(); })) +
+          " cages";
   }
   std::string s;
   for (const auto& [k, n] : how) s += (s.empty() ? "" : " ") + k + ":" + std::to_string(n);
@@ -143,15 +152,19 @@ std::vector<Cage> scene30(const std::string& data, DetRng& rng) {
     int level;
     int copies;
   };
-  const std::vector<Slot> slots = {
-      {"opensubdiv/catmark_pawn.obj", 1, 3},    {"opensubdiv/catmark_rook.obj", 1, 3},
-      {"opensubdiv/catmark_bishop.obj", 1, 2},  {"opensubdiv/catmark_car.obj", 1, 1},
-      {"opensubdiv/catmark_helmet.obj", 2, 2},  {"opensubdiv/catmark_torus.obj", 2, 2},
-      {"opensubdiv/catmark_xord_interior.obj", 1, 1}, {"opensubdiv/catmark_tent.obj", 2, 1},
-      {"opensubdiv/catmark_pyramid.obj", 2, 1}, {"opensubdiv/catmark_righthanded.obj", 1, 1},
-      {"opensubdiv/catmark_single_crease.obj", 2, 1},
-      {"draco-testdata/KhronosSampleModels/Duck/glTF/Duck.gltf", 0, 2},
-      {"opensubdiv/catmark_cube.obj", 0, 6}};
+  const std::vector<Slot> slots = {{"opensubdiv/catmark_pawn.obj", 1, 3},
+                                   {"opensubdiv/catmark_rook.obj", 1, 3},
+                                   {"opensubdiv/catmark_bishop.obj", 1, 2},
+                                   {"opensubdiv/catmark_car.obj", 1, 1},
+                                   {"opensubdiv/catmark_helmet.obj", 2, 2},
+                                   {"opensubdiv/catmark_torus.obj", 2, 2},
+                                   {"opensubdiv/catmark_xord_interior.obj", 1, 1},
+                                   {"opensubdiv/catmark_tent.obj", 2, 1},
+                                   {"opensubdiv/catmark_pyramid.obj", 2, 1},
+                                   {"opensubdiv/catmark_righthanded.obj", 1, 1},
+                                   {"opensubdiv/catmark_single_crease.obj", 2, 1},
+                                   {"draco-testdata/KhronosSampleModels/Duck/glTF/Duck.gltf", 0, 2},
+                                   {"opensubdiv/catmark_cube.obj", 0, 6}};
   std::vector<Cage> out;
   for (const Slot& s : slots) {
     Cage base = load_cage(data + "/" + s.path);
@@ -165,13 +178,15 @@ std::vector<Cage> scene30(const std::string& data, DetRng& rng) {
     const double size = std::string(s.path).find("cube") != std::string::npos ? 0.08 : 1.0;
     for (int k = 0; k < s.copies; ++k) {
       Cage c = base;
-      c.positions = (base.positions.rowwise() - bounding_box(base.positions).center().transpose()) * (size / side);
+      c.positions = (base.positions.rowwise() - bounding_box(base.positions).center().transpose()) *
+                    (size / side);
       c = moved(c, random_pose(rng, 6.0));
       c.name = fs::path(s.path).stem().string() + "_" + std::to_string(k);
       out.push_back(std::move(c));
     }
   }
-  std::unique_ptr<Asset> truck = read_asset(data + "/draco-testdata/CesiumMilkTruck/glTF/CesiumMilkTruck.gltf");
+  std::unique_ptr<Asset> truck =
+      read_asset(data + "/draco-testdata/CesiumMilkTruck/glTF/CesiumMilkTruck.gltf");
   for (const AssetMesh& m : truck->meshes) {
     Cage c = m.cage;
     c.positions = (c.positions.rowwise() - bounding_box(c.positions).center().transpose()) /
@@ -182,9 +197,11 @@ std::vector<Cage> scene30(const std::string& data, DetRng& rng) {
 }
 
 /// Meshes no record holds: other cages refined, deformed off their shape, placed.
-std::vector<Cage> unrelated(const std::string& data, std::size_t count, std::size_t target_triangles, DetRng& rng) {
-  const char* names[] = {"loop_icos_semisharp", "catmark_cubes_semisharp", "catmark_toroidal_tet", "catmark_edgenone",
-                         "catmark_gregory_test8", "catmark_hole_test2", "loop_cube", "catmark_dart_edgecorner"};
+std::vector<Cage> unrelated(const std::string& data, std::size_t count,
+                            std::size_t target_triangles, DetRng& rng) {
+  const char* names[] = {"loop_icos_semisharp", "catmark_cubes_semisharp", "catmark_toroidal_tet",
+                         "catmark_edgenone",    "catmark_gregory_test8",   "catmark_hole_test2",
+                         "loop_cube",           "catmark_dart_edgecorner"};
   std::vector<Cage> bases;
   for (const char* n : names) {
     Cage c = load_cage(data + "/opensubdiv/" + std::string(n) + ".obj");
@@ -226,11 +243,16 @@ int main(int argc, char** argv) {
   Args a;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
-    if (k == "--out") a.out = v;
-    else if (k == "--work") a.work = v;
-    else if (k == "--jobs") a.jobs = std::stoi(v);
-    else if (k == "--repeat") a.repeat = std::stoi(v);
-    else if (k == "--only") a.only = v;
+    if (k == "--out")
+      a.out = v;
+    else if (k == "--work")
+      a.work = v;
+    else if (k == "--jobs")
+      a.jobs = std::stoi(v);
+    else if (k == "--repeat")
+      a.repeat = std::stoi(v);
+    else if (k == "--only")
+      a.only = v;
     else {
       std::cerr << "unknown option " << k << "\n";
       return 2;
@@ -244,8 +266,9 @@ int main(int argc, char** argv) {
   auto report = [&](const Row& r) {
     std::size_t det, full, minb;
     const std::string how = summary(r.report, det, full, minb);
-    std::cerr << r.asset << " / " << r.suspect << ": " << (r.report.detected ? "DETECTED" : "not detected") << ", "
-              << det << "/" << r.report.cages.size() << " cages detected, min bits " << minb << ", " << r.median_s
+    std::cerr << r.asset << " / " << r.suspect << ": "
+              << (r.report.detected ? "DETECTED" : "not detected") << ", " << det << "/"
+              << r.report.cages.size() << " cages detected, min bits " << minb << ", " << r.median_s
               << " s wall, " << r.median_cpu_s << " s CPU (" << how << ")\n";
     rows.push_back(r);
   };
@@ -259,8 +282,9 @@ int main(int argc, char** argv) {
     const Cage baked = merge(placed_meshes(*m), "baked");
     DetRng rng(28);
     write_scene({baked}, w + "/truck/baked.glb");
-    write_scene({moved(baked, random_similarity(rng, bounding_box(baked.positions).largest_side()))},
-                w + "/truck/baked_similarity.glb");
+    write_scene(
+        {moved(baked, random_similarity(rng, bounding_box(baked.positions).largest_side()))},
+        w + "/truck/baked_similarity.glb");
     write_scene({shuffled(baked, rng)}, w + "/truck/baked_shuffle.glb");
     Cage noised = baked;
     noised.positions = noise_symmetric(baked.positions, 0.0005, rng);
@@ -278,7 +302,8 @@ int main(int argc, char** argv) {
     const auto t0 = std::chrono::steady_clock::now();
     const std::string record = embed(original, marked);
     std::cerr << "scene30: " << scene.size() << " meshes embedded in "
-              << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s\n";
+              << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()
+              << " s\n";
     std::unique_ptr<Asset> m = read_asset(marked);
     const std::vector<Cage> mc = placed_meshes(*m);
     write_scene(merge_groups(mc, 5), w + "/s30/merged6.glb");
@@ -304,15 +329,17 @@ int main(int argc, char** argv) {
 
   const std::string csv_path = a.out + "/scene" + (a.only.empty() ? "" : "_" + a.only) + ".csv";
   std::ofstream csv(csv_path);
-  csv << "asset,suspect,meshes,triangles,detected,cages_detected,cages,cages_all_bits,min_bits,median_s,median_cpu_s,load1,correspondences\n";
+  csv << "asset,suspect,meshes,triangles,detected,cages_detected,cages,cages_all_bits,min_bits,"
+         "median_s,median_cpu_s,load1,correspondences\n";
   for (const Row& r : rows) {
     std::size_t det, full, minb;
     const std::string how = summary(r.report, det, full, minb);
-    csv << r.asset << "," << r.suspect << "," << r.meshes << "," << r.triangles << "," << (r.report.detected ? 1 : 0)
-        << "," << det << "," << r.report.cages.size() << "," << full << "," << minb << "," << r.median_s << "," << r.median_cpu_s << "," << r.load << ",\"" << how
-        << "\"\n";
+    csv << r.asset << "," << r.suspect << "," << r.meshes << "," << r.triangles << ","
+        << (r.report.detected ? 1 : 0) << "," << det << "," << r.report.cages.size() << "," << full
+        << "," << minb << "," << r.median_s << "," << r.median_cpu_s << "," << r.load << ",\""
+        << how << "\"\n";
   }
-  std::cerr << "wrote " << csv_path << " (" << std::thread::hardware_concurrency() << " cores, jobs " << a.jobs
-            << ", median of " << a.repeat << ")\n";
+  std::cerr << "wrote " << csv_path << " (" << std::thread::hardware_concurrency()
+            << " cores, jobs " << a.jobs << ", median of " << a.repeat << ")\n";
   return 0;
 }

@@ -39,10 +39,14 @@ Cage torus_cage(std::uint32_t nu, std::uint32_t nv) {
 /// Sizes: 10×10 = 100, 40×25 = 1000, 100×100 = 10000, 400×250 = 100000 vertices.
 Cage cage_for(std::int64_t n) {
   switch (n) {
-    case 100: return torus_cage(10, 10);
-    case 1000: return torus_cage(40, 25);
-    case 10000: return torus_cage(100, 100);
-    default: return torus_cage(400, 250);
+    case 100:
+      return torus_cage(10, 10);
+    case 1000:
+      return torus_cage(40, 25);
+    case 10000:
+      return torus_cage(100, 100);
+    default:
+      return torus_cage(400, 250);
   }
 }
 
@@ -78,6 +82,11 @@ void BM_Coefficients(benchmark::State& state) {
 BENCHMARK(BM_ComputeBasis)->Arg(100)->Arg(1000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ComputeBasis)->Arg(10000)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_ComputeBasis)->Arg(100000)->Unit(benchmark::kMillisecond)->Iterations(1);
-BENCHMARK(BM_Coefficients)->Arg(100)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Coefficients)
+    ->Arg(100)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Unit(benchmark::kMicrosecond);
 
 BENCHMARK_MAIN();

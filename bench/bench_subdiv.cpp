@@ -37,7 +37,9 @@ Cage torus(int nu, int nv) {
 }
 
 // Arg 0 -> 10x20 = 200 vertices, arg 1 -> 40x50 = 2000 vertices.
-Cage cage_for(const benchmark::State& state) { return state.range(0) == 0 ? torus(10, 20) : torus(40, 50); }
+Cage cage_for(const benchmark::State& state) {
+  return state.range(0) == 0 ? torus(10, 20) : torus(40, 50);
+}
 
 Positions marked_of(const Cage& c) {
   DetRng rng(7);

@@ -54,8 +54,8 @@ Cage torus(int nu, int nv, double tube = 0.35, int waves = 3) {
     for (int j = 0; j < nv; ++j) {
       const double u = 2 * kPi * i / nu, v = 2 * kPi * j / nv;
       const double r = tube * (1 + 0.25 * std::cos(waves * u) * std::sin(2 * v));
-      c.positions.row(i * nv + j) << (1 + r * std::cos(v)) * std::cos(u), (1 + r * std::cos(v)) * std::sin(u),
-          r * std::sin(v) + 0.15 * std::cos(u);
+      c.positions.row(i * nv + j) << (1 + r * std::cos(v)) * std::cos(u),
+          (1 + r * std::cos(v)) * std::sin(u), r * std::sin(v) + 0.15 * std::cos(u);
     }
   for (int i = 0; i < nu; ++i)
     for (int j = 0; j < nv; ++j) {
@@ -75,7 +75,10 @@ struct Fixture {
   std::map<std::string, Cage> suspects;
   CageRecord record;  // what verify_cage reads: the original cage, the plan and the message
 
-  Fixture() : original(torus(25, 25)), prepared(prepare_cage(original, WatermarkOptions{})), marked(original) {
+  Fixture()
+      : original(torus(25, 25)),
+        prepared(prepare_cage(original, WatermarkOptions{})),
+        marked(original) {
     DetRng r(2007);
     for (auto& b : message) b = static_cast<std::uint8_t>(r.next_u64() & 1);
     marked.positions = embed_positions(original, prepared, message, key);
@@ -99,7 +102,8 @@ struct Fixture {
       const Cage source = kind == "unmarked" ? original : torus(25, 25, 0.6, 5);
       int level = 1;
       while (2 * 625 * (1L << (2 * level)) < 2 * triangles) ++level;
-      s = simplify_mesh(triangulate_mesh(subdivide_mesh(source, level)), static_cast<std::size_t>(triangles / 2));
+      s = simplify_mesh(triangulate_mesh(subdivide_mesh(source, level)),
+                        static_cast<std::size_t>(triangles / 2));
       DetRng rng(9);
       const Reordered r = reorder(s.topology, s.positions, rng);
       s.topology = r.topology;
@@ -112,7 +116,8 @@ struct Fixture {
       // Decimate from the first level with at least twice the wanted triangles.
       int level = 1;
       while (2 * 625 * (1L << (2 * level)) < 2 * triangles) ++level;
-      s = simplify_mesh(triangulate_mesh(subdivide_mesh(marked, level)), static_cast<std::size_t>(triangles / 2));
+      s = simplify_mesh(triangulate_mesh(subdivide_mesh(marked, level)),
+                        static_cast<std::size_t>(triangles / 2));
       DetRng rng(9);
       const Reordered r = reorder(s.topology, s.positions, rng);
       s.topology = r.topology;
@@ -135,8 +140,8 @@ void run(benchmark::State& state, const std::string& kind) {
   double registration_ms = 0;
   std::string level, mode;
   for (auto _ : state) {
-    const CageVerdict v =
-        verify_cage(f.record, f.prepared.analysis, s.topology, s.positions, f.key, Align::Affine, kDefaultThreshold);
+    const CageVerdict v = verify_cage(f.record, f.prepared.analysis, s.topology, s.positions, f.key,
+                                      Align::Affine, kDefaultThreshold);
     bits = v.extraction.bits_matched;
     const nlohmann::json& d = v.synchronisation;
     if (v.correspondence == "none") {
@@ -152,8 +157,8 @@ void run(benchmark::State& state, const std::string& kind) {
       // CAGEMARK_BENCH_DETAILS=1: the synchronisation report (timings_ms, level scores,
       // residuals) of every run on stderr, for profiling.
       if (const char* e = std::getenv("CAGEMARK_BENCH_DETAILS"); e && *e == '1')
-        std::cerr << kind << "/" << state.range(0) << " bits " << bits << " cages tried " << v.candidates_tried
-                  << " " << d.dump() << "\n";
+        std::cerr << kind << "/" << state.range(0) << " bits " << bits << " cages tried "
+                  << v.candidates_tried << " " << d.dump() << "\n";
     }
     benchmark::DoNotOptimize(bits);
   }
@@ -173,17 +178,45 @@ void BM_RejectOtherShape(benchmark::State& state) { run(state, "other"); }
 
 }  // namespace
 
-BENCHMARK(BM_VerifyExact)->Arg(10000)->Arg(100000)->Arg(1000000)
-    ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
-BENCHMARK(BM_VerifySurface)->Arg(10000)->Arg(100000)->Arg(1000000)
-    ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
-BENCHMARK(BM_VerifySurfaceMoved)->Arg(10000)->Arg(100000)->Arg(1000000)
-    ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+BENCHMARK(BM_VerifyExact)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Arg(1000000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_VerifySurface)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Arg(1000000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_VerifySurfaceMoved)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Arg(1000000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
 
-BENCHMARK(BM_RejectUnmarked)->Arg(10000)->Arg(100000)
-    ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
-BENCHMARK(BM_RejectOtherShape)->Arg(10000)->Arg(100000)
-    ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+BENCHMARK(BM_RejectUnmarked)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_RejectOtherShape)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
 
 // BENCHMARK_MAIN with the allocator policy of the cagemark executable first
 // (core/heap_policy.h), so that the process measured allocates as `cagemark verify` does.

@@ -8,12 +8,12 @@
 #include "core/file_io.h"
 #include "core/limits.h"
 #include "formats/cage_io.h"
+#include "formats/draco/drc.h"
+#include "formats/gltf/gltf.h"
 #include "formats/usd/crate.h"
 #include "formats/usd/layer_stack.h"
 #include "formats/usd/usda.h"
 #include "formats/usd/usdz.h"
-#include "formats/draco/drc.h"
-#include "formats/gltf/gltf.h"
 
 namespace cagemark {
 
@@ -21,18 +21,25 @@ namespace {
 
 CageFormat to_cage_format(AssetFormat f) {
   switch (f) {
-    case AssetFormat::Obj: return CageFormat::Obj;
-    case AssetFormat::Off: return CageFormat::Off;
-    case AssetFormat::Ply: return CageFormat::Ply;
-    default: throw InternalError("not a cage format");
+    case AssetFormat::Obj:
+      return CageFormat::Obj;
+    case AssetFormat::Off:
+      return CageFormat::Off;
+    case AssetFormat::Ply:
+      return CageFormat::Ply;
+    default:
+      throw InternalError("not a cage format");
   }
 }
 
 AssetFormat from_cage_format(CageFormat f) {
   switch (f) {
-    case CageFormat::Obj: return AssetFormat::Obj;
-    case CageFormat::Off: return AssetFormat::Off;
-    case CageFormat::Ply: return AssetFormat::Ply;
+    case CageFormat::Obj:
+      return AssetFormat::Obj;
+    case CageFormat::Off:
+      return AssetFormat::Off;
+    case CageFormat::Ply:
+      return AssetFormat::Ply;
   }
   return AssetFormat::Obj;
 }
@@ -57,14 +64,17 @@ class CageAsset final : public Asset {
   }
   std::vector<WrittenFile> write(const std::string& output, const std::vector<Positions>& positions,
                                  const AssetWriteOptions&) const override {
-    std::string bytes = positions.empty() || positions[0].rows() == 0 ? doc_.source
-                                                                       : rewrite_positions(doc_, positions[0]);
+    std::string bytes = positions.empty() || positions[0].rows() == 0
+                            ? doc_.source
+                            : rewrite_positions(doc_, positions[0]);
     // An OBJ whose scheme only its name gave (OpenSubdiv's `loop_icos_semisharp.obj`) written
     // under a name that gives another (`marked.obj` reads as Catmull-Clark): the scheme comment
     // goes first, so the copy subdivides as its source did.
     if (doc_.format == CageFormat::Obj && doc_.scheme_from_name &&
-        obj_scheme_from_name(std::filesystem::path(output).stem().string()) != doc_.cage.tags.scheme)
-      bytes = std::string("# cagemark scheme: ") + scheme_name(doc_.cage.tags.scheme) + "\n" + bytes;
+        obj_scheme_from_name(std::filesystem::path(output).stem().string()) !=
+            doc_.cage.tags.scheme)
+      bytes =
+          std::string("# cagemark scheme: ") + scheme_name(doc_.cage.tags.scheme) + "\n" + bytes;
     return {{output, std::move(bytes)}};
   }
 
@@ -76,15 +86,24 @@ class CageAsset final : public Asset {
 
 const char* asset_format_name(AssetFormat f) {
   switch (f) {
-    case AssetFormat::Obj: return "obj";
-    case AssetFormat::Off: return "off";
-    case AssetFormat::Ply: return "ply";
-    case AssetFormat::Gltf: return "gltf";
-    case AssetFormat::Glb: return "glb";
-    case AssetFormat::Drc: return "drc";
-    case AssetFormat::Usda: return "usda";
-    case AssetFormat::Usdc: return "usdc";
-    case AssetFormat::Usdz: return "usdz";
+    case AssetFormat::Obj:
+      return "obj";
+    case AssetFormat::Off:
+      return "off";
+    case AssetFormat::Ply:
+      return "ply";
+    case AssetFormat::Gltf:
+      return "gltf";
+    case AssetFormat::Glb:
+      return "glb";
+    case AssetFormat::Drc:
+      return "drc";
+    case AssetFormat::Usda:
+      return "usda";
+    case AssetFormat::Usdc:
+      return "usdc";
+    case AssetFormat::Usdz:
+      return "usdz";
   }
   return "?";
 }
@@ -101,7 +120,8 @@ AssetFormat asset_format_from_path(const std::string& path, const std::string& p
   if (prefix.size() >= 8 && prefix.compare(0, 8, "PXR-USDC") == 0) return AssetFormat::Usdc;
   const std::string ext = lower_extension(path);
   if (ext == ".usdz") {
-    if (prefix.empty() || prefix.compare(0, 4, std::string("PK\x03\x04", 4)) == 0) return AssetFormat::Usdz;
+    if (prefix.empty() || prefix.compare(0, 4, std::string("PK\x03\x04", 4)) == 0)
+      return AssetFormat::Usdz;
     throw InputError("'" + path + "' is not a USDZ package: it does not start with a zip header");
   }
   if (ext == ".usdc") {
@@ -112,7 +132,8 @@ AssetFormat asset_format_from_path(const std::string& path, const std::string& p
     if (ext == ".gltf") return AssetFormat::Gltf;
     if (ext == ".glb") return AssetFormat::Glb;
     if (ext == ".drc") return AssetFormat::Drc;
-    if (ext == ".usda" || ext == ".usd") return AssetFormat::Usda;  // text .usd: see formats/usd/usda.h
+    if (ext == ".usda" || ext == ".usd")
+      return AssetFormat::Usda;  // text .usd: see formats/usd/usda.h
   } else {
     const auto first = prefix.find_first_not_of(" \t\r\n\xef\xbb\xbf");
     if (ext == ".gltf" || (first != std::string::npos && prefix[first] == '{' && ext != ".obj"))
@@ -122,13 +143,15 @@ AssetFormat asset_format_from_path(const std::string& path, const std::string& p
     if (ext == ".glb")
       throw InputError("'" + path + "' is not a GLB file: it does not start with the magic 'glTF'");
     if (ext == ".drc")
-      throw InputError("'" + path + "' is not a Draco file: it does not start with the magic 'DRACO'");
+      throw InputError("'" + path +
+                       "' is not a Draco file: it does not start with the magic 'DRACO'");
   }
   try {
     return from_cage_format(format_from_path(path, prefix));
   } catch (const UsageError&) {  // the cage formats' message would name only theirs
-    throw UsageError("cannot tell the format of '" + path + "': the extension '" + ext + "' is not one of " +
-                     asset_extensions() + " and the content starts with no known magic");
+    throw UsageError("cannot tell the format of '" + path + "': the extension '" + ext +
+                     "' is not one of " + asset_extensions() +
+                     " and the content starts with no known magic");
   }
 }
 
@@ -148,12 +171,14 @@ std::unique_ptr<Asset> read_asset(const std::string& path) {
   if (f == AssetFormat::Gltf || f == AssetFormat::Glb) return detail::read_gltf_asset(path, bytes);
   if (f == AssetFormat::Drc) return detail::read_drc_asset(path, bytes);
   throw InputError("'" + path + "' is " + asset_format_name(f) +
-                   ", which this build of cagemark cannot read (supported: " + asset_extensions() + ")");
+                   ", which this build of cagemark cannot read (supported: " + asset_extensions() +
+                   ")");
 }
 
 std::vector<std::string> asset_references(const std::string& path) {
   try {
-    const AssetFormat f = asset_format_from_path(path, read_file(path, limits().max_file_bytes).substr(0, 4096));
+    const AssetFormat f =
+        asset_format_from_path(path, read_file(path, limits().max_file_bytes).substr(0, 4096));
     if (f == AssetFormat::Gltf || f == AssetFormat::Glb) return detail::gltf_references(path);
   } catch (const std::exception&) {
   }
@@ -164,8 +189,9 @@ std::vector<WrittenFile> serialize_asset(const std::vector<Cage>& cages, AssetFo
                                          const std::string& output) {
   if (is_cage_format(f)) {
     if (cages.size() != 1)
-      throw UsageError(std::string("a .") + asset_format_name(f) + " file holds one cage; the asset has " +
-                       std::to_string(cages.size()) + " (write it as glTF or USDA instead)");
+      throw UsageError(std::string("a .") + asset_format_name(f) +
+                       " file holds one cage; the asset has " + std::to_string(cages.size()) +
+                       " (write it as glTF or USDA instead)");
     return {{output, serialize_cage(cages[0], to_cage_format(f))}};
   }
   if (f == AssetFormat::Usda) return {{output, serialize_usda(cages)}};
@@ -189,7 +215,8 @@ std::vector<WrittenFile> write_asset_as(const Asset& asset, const std::string& o
   // A .usd file is text or crate by content: a USD input keeps its own container under .usd.
   const auto usd = [](AssetFormat x) { return x == AssetFormat::Usda || x == AssetFormat::Usdc; };
   const bool dot_usd = lower_extension(output) == ".usd" && usd(asset.format);
-  if (f == asset.format || (gltf(f) && gltf(asset.format)) || dot_usd) return asset.write(output, positions, options);
+  if (f == asset.format || (gltf(f) && gltf(asset.format)) || dot_usd)
+    return asset.write(output, positions, options);
   std::vector<Cage> cages;
   for (std::size_t i = 0; i < asset.meshes.size(); ++i) {
     Cage c = asset.meshes[i].cage;

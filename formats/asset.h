@@ -29,9 +29,9 @@ bool is_cage_format(AssetFormat f);
 
 /// One cage of an asset.
 struct AssetMesh {
-  Cage cage;               ///< welded polygon cage in the mesh's own coordinate space
-  std::string label;       ///< human-readable location, e.g. "mesh 0 'Duck'" or "/World/Cube"
-  nlohmann::json where;    ///< format-specific location stored in records, e.g. {"mesh_index": 0}
+  Cage cage;             ///< welded polygon cage in the mesh's own coordinate space
+  std::string label;     ///< human-readable location, e.g. "mesh 0 'Duck'" or "/World/Cube"
+  nlohmann::json where;  ///< format-specific location stored in records, e.g. {"mesh_index": 0}
   /// Where the scene draws the mesh: one 4 by 4 world matrix (column vectors) per placement
   /// (glTF: every node referencing it). Empty: the format has no scene graph (drawn as it is).
   std::vector<Eigen::Matrix4d> placements;
@@ -44,8 +44,8 @@ struct WrittenFile {
 };
 
 struct AssetWriteOptions {
-  int draco_bits = 0;      ///< Draco position quantisation bits for re-encoding; 0 = the input's
-  bool no_draco = false;   ///< write Draco-compressed input uncompressed
+  int draco_bits = 0;     ///< Draco position quantisation bits for re-encoding; 0 = the input's
+  bool no_draco = false;  ///< write Draco-compressed input uncompressed
   /// Per mesh (index into Asset::meshes): Draco POSITION bits overriding draco_bits for that
   /// mesh's primitives (embed's per-mesh policy raises the bits of a mesh that needs them).
   std::map<std::size_t, int> mesh_draco_bits;

@@ -86,7 +86,8 @@ std::unique_ptr<Asset> read_suspect_asset(const std::string& path) {
       detail::ParsedCage parsed = f == AssetFormat::Obj   ? detail::parse_obj(bytes, name)
                                   : f == AssetFormat::Off ? detail::parse_off(bytes, name)
                                                           : detail::parse_ply(bytes, name);
-      if (parsed.cage.num_vertices() > limits().max_vertices || parsed.cage.topology.num_faces() > limits().max_faces)
+      if (parsed.cage.num_vertices() > limits().max_vertices ||
+          parsed.cage.topology.num_faces() > limits().max_faces)
         throw strict;
       return std::make_unique<WeldedSuspect>(f, path, welded_cage(parsed.cage));
     } catch (const InputError&) {

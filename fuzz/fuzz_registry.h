@@ -21,7 +21,8 @@ namespace cagemark::fuzz {
 inline void fuzz_registry(const std::uint8_t* data, std::size_t size) {
   init();
   namespace fs = std::filesystem;
-  static const fs::path dir = fs::temp_directory_path() / ("cagemark-fuzz-registry-" + std::to_string(::getpid()));
+  static const fs::path dir =
+      fs::temp_directory_path() / ("cagemark-fuzz-registry-" + std::to_string(::getpid()));
   std::error_code ec;
   fs::remove_all(dir, ec);
   fs::create_directories(dir, ec);

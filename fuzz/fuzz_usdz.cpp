@@ -16,8 +16,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const ZipArchive back = read_zip(write_zip(z, contents), "out.usdz");
     fuzz::require(back.members.size() == z.members.size(), "a re-packed archive keeps its members");
     for (std::size_t i = 0; i < z.members.size(); ++i)
-      fuzz::require(back.data(back.members[i]) == contents[i] && back.members[i].data_offset % 64 == 0,
-                    "re-packed members keep their bytes, 64-byte aligned");
+      fuzz::require(
+          back.data(back.members[i]) == contents[i] && back.members[i].data_offset % 64 == 0,
+          "re-packed members keep their bytes, 64-byte aligned");
   });
   return 0;
 }

@@ -80,15 +80,33 @@ inline void apply(const Tree& t, std::uint8_t kind, std::uint8_t a, std::uint8_t
       std::ofstream(p, std::ios::binary) << "input " << name(a) << " " << int(b);
       break;
     }
-    case 1: fs::create_directories(t.in / name(a) / "sub", ec); break;
-    case 2: fs::create_symlink(fs::relative(t.in / name(b), p.parent_path(), ec), p, ec); break;
-    case 3: fs::create_symlink(fs::relative(t.outside / "secret.txt", p.parent_path(), ec), p, ec); break;
-    case 4: fs::create_symlink(b % 2 ? t.outside / "secret.txt" : fs::path("/etc/passwd"), p, ec); break;
-    case 5: fs::create_symlink(b % 2 ? t.key : fs::relative(t.key, p.parent_path(), ec), p, ec); break;
-    case 6: fs::create_hard_link(t.key, p, ec); break;
-    case 7: ::mkfifo(p.c_str(), 0600); break;
-    case 8: fs::create_symlink(b % 2 ? fs::path("..") : t.outside, p, ec); break;  // folders
-    case 9: fs::create_symlink(p.filename(), p, ec); break;  // a loop onto itself
+    case 1:
+      fs::create_directories(t.in / name(a) / "sub", ec);
+      break;
+    case 2:
+      fs::create_symlink(fs::relative(t.in / name(b), p.parent_path(), ec), p, ec);
+      break;
+    case 3:
+      fs::create_symlink(fs::relative(t.outside / "secret.txt", p.parent_path(), ec), p, ec);
+      break;
+    case 4:
+      fs::create_symlink(b % 2 ? t.outside / "secret.txt" : fs::path("/etc/passwd"), p, ec);
+      break;
+    case 5:
+      fs::create_symlink(b % 2 ? t.key : fs::relative(t.key, p.parent_path(), ec), p, ec);
+      break;
+    case 6:
+      fs::create_hard_link(t.key, p, ec);
+      break;
+    case 7:
+      ::mkfifo(p.c_str(), 0600);
+      break;
+    case 8:
+      fs::create_symlink(b % 2 ? fs::path("..") : t.outside, p, ec);
+      break;  // folders
+    case 9:
+      fs::create_symlink(p.filename(), p, ec);
+      break;    // a loop onto itself
     case 10: {  // an output that already is a hard link to an input
       const fs::path o = t.out / name(b);
       if (!fresh(t.out, o) || !plain(t.in, p)) break;
@@ -104,7 +122,8 @@ inline std::map<std::string, std::string> snapshot(const fs::path& dir) {
   std::map<std::string, std::string> m;
   std::error_code ec;
   for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
-    if (fs::is_regular_file(it->symlink_status(ec))) m[it->path().lexically_relative(dir).string()] = slurp(it->path());
+    if (fs::is_regular_file(it->symlink_status(ec)))
+      m[it->path().lexically_relative(dir).string()] = slurp(it->path());
   return m;
 }
 
@@ -132,7 +151,8 @@ inline void fuzz_walker(const std::uint8_t* data, std::size_t size) {
     fs::create_directories(t.key.parent_path(), ec);
     std::ofstream(t.key, std::ios::binary) << t.key_bytes;
   }
-  for (std::size_t i = 1; i + 2 < size && i < 1 + 3 * 24; i += 3) apply(t, data[i], data[i + 1], data[i + 2]);
+  for (std::size_t i = 1; i + 2 < size && i < 1 + 3 * 24; i += 3)
+    apply(t, data[i], data[i + 1], data[i + 2]);
   const auto inputs_before = snapshot(t.in);
   std::set<std::pair<dev_t, ino_t>> outputs_before;  // the hard links operation 10 made
   for (fs::recursive_directory_iterator it(t.out, ec), end; !ec && it != end; it.increment(ec)) {
@@ -165,7 +185,8 @@ inline void fuzz_walker(const std::uint8_t* data, std::size_t size) {
       continue;  // made by the program, not the batch (its bytes are checked as the input's)
     const std::string bytes = slurp(it->path());
     require(bytes.find(t.key_bytes) == std::string::npos, "no output holds the key");
-    require(bytes.find(t.outside_bytes) == std::string::npos, "no output holds a file from outside");
+    require(bytes.find(t.outside_bytes) == std::string::npos,
+            "no output holds a file from outside");
   }
   for (const BatchFile& f : result.files) {
     if (f.status == "refused" || f.status == "skipped") {
@@ -174,13 +195,15 @@ inline void fuzz_walker(const std::uint8_t* data, std::size_t size) {
       struct stat so {};
       const bool exists = ::lstat(f.output.c_str(), &so) == 0 && !S_ISDIR(so.st_mode);
       if (exists && !outputs_before.count({so.st_dev, so.st_ino}))
-        finding("invariant", ("a refused or skipped entry has no output: " + f.relative + " (" + f.status +
-                              ": " + f.detail + ")").c_str());
+        finding("invariant", ("a refused or skipped entry has no output: " + f.relative + " (" +
+                              f.status + ": " + f.detail + ")")
+                                 .c_str());
     }
     if (f.status == "copied") {
       const fs::path in = t.in / f.relative;
       require(slurp(f.output) == slurp(in), "a copy holds its input's bytes");
-      require(copy_links || !fs::is_symlink(fs::symlink_status(in, ec)), "links are copied only when asked");
+      require(copy_links || !fs::is_symlink(fs::symlink_status(in, ec)),
+              "links are copied only when asked");
     }
   }
   // 3. Nothing read was changed.

@@ -4,11 +4,11 @@
 /// ASan + UBSan the synchronisation code runs 10-16x slower than in Release
 /// (IndependentSync.OpenMeshCatmullClarkTwoLevelsOfRookAndBishop: 46 s in Release, 742 s under
 /// the sanitizers at -O2). There, the long robustness tests that repeat one verify over many
-/// suspects (poses, levels, tools) run every 4th of their cases (CAGEMARK_TEST_CASE_STRIDE), the first
-/// included: the cases differ in data and pose, not in the code they run, and the Release stage
-/// runs them all. CAGEMARK_TEST_ALL_CASES=1 runs every case under the sanitizers too.
-/// The stride is tests/CMakeLists.txt's CAGEMARK_TEST_CASE_STRIDE (4 with CAGEMARK_SANITIZE,
-/// else 1), the same value independent_tools gets in its environment.
+/// suspects (poses, levels, tools) run every 4th of their cases (CAGEMARK_TEST_CASE_STRIDE), the
+/// first included: the cases differ in data and pose, not in the code they run, and the Release
+/// stage runs them all. CAGEMARK_TEST_ALL_CASES=1 runs every case under the sanitizers too. The
+/// stride is tests/CMakeLists.txt's CAGEMARK_TEST_CASE_STRIDE (4 with CAGEMARK_SANITIZE, else 1),
+/// the same value independent_tools gets in its environment.
 #include <cstddef>
 #include <cstdlib>
 

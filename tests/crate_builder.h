@@ -19,7 +19,9 @@ class CrateBuilder {
   enum : std::uint32_t { kAttribute = 1, kPrim = 6, kPseudoRoot = 7 };
   using Fields = std::vector<std::pair<std::string, std::uint64_t>>;
 
-  CrateBuilder() : data_(88, '\0') { tok(""); }  // token 0 stays unused (a property -0 is ambiguous)
+  CrateBuilder() : data_(88, '\0') {
+    tok("");
+  }  // token 0 stays unused (a property -0 is ambiguous)
 
   std::uint32_t tok(const std::string& s) {
     const auto it = index_.find(s);
@@ -28,7 +30,8 @@ class CrateBuilder {
     return index_[s] = static_cast<std::uint32_t>(tokens_.size() - 1);
   }
 
-  static std::uint64_t rep(std::uint8_t type, bool array, bool inlined, bool compressed, std::uint64_t payload) {
+  static std::uint64_t rep(std::uint8_t type, bool array, bool inlined, bool compressed,
+                           std::uint64_t payload) {
     return (array ? 1ull << 63 : 0) | (inlined ? 1ull << 62 : 0) | (compressed ? 1ull << 61 : 0) |
            (std::uint64_t(type) << 48) | (payload & ((1ull << 48) - 1));
   }
@@ -147,7 +150,9 @@ class CrateBuilder {
     std::vector<std::size_t> kids;
   };
 
-  static std::string u64(std::uint64_t v) { return std::string(reinterpret_cast<const char*>(&v), 8); }
+  static std::string u64(std::uint64_t v) {
+    return std::string(reinterpret_cast<const char*>(&v), 8);
+  }
   static std::string ints32(const std::vector<std::uint32_t>& v) {
     const std::string z = usd::crate::encode_ints32(v);
     return u64(z.size()) + z;
@@ -178,7 +183,8 @@ class CrateBuilder {
       return at[p] = nodes.size() - 1;
     };
     for (const auto& s : specs_) node(s.path, node);
-    for (std::size_t i = 0; i < names.size(); ++i) path_index_[names[i]] = static_cast<std::uint32_t>(i);
+    for (std::size_t i = 0; i < names.size(); ++i)
+      path_index_[names[i]] = static_cast<std::uint32_t>(i);
     std::vector<std::uint32_t> index, element, jump;
     const auto emit = [&](std::size_t n, bool sibling, auto& self) -> void {
       const std::size_t me = index.size();
@@ -186,9 +192,13 @@ class CrateBuilder {
       const std::int32_t e = n == 0 ? 0 : static_cast<std::int32_t>(tok(nodes[n].name));
       element.push_back(static_cast<std::uint32_t>(nodes[n].property ? -e : e));
       jump.push_back(0);
-      for (std::size_t k = 0; k < nodes[n].kids.size(); ++k) self(nodes[n].kids[k], k + 1 < nodes[n].kids.size(), self);
+      for (std::size_t k = 0; k < nodes[n].kids.size(); ++k)
+        self(nodes[n].kids[k], k + 1 < nodes[n].kids.size(), self);
       const bool child = !nodes[n].kids.empty();
-      const std::int32_t j = child && sibling ? static_cast<std::int32_t>(index.size() - me) : child ? -1 : sibling ? 0 : -2;
+      const std::int32_t j = child && sibling ? static_cast<std::int32_t>(index.size() - me)
+                             : child          ? -1
+                             : sibling        ? 0
+                                              : -2;
       jump[me] = static_cast<std::uint32_t>(j);
     };
     emit(0, false, emit);

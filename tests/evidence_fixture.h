@@ -19,7 +19,8 @@ class EvidenceTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir = std::filesystem::temp_directory_path() /
-          ("cagemark_" + std::string(::testing::UnitTest::GetInstance()->current_test_suite()->name()) + "_" +
+          ("cagemark_" +
+           std::string(::testing::UnitTest::GetInstance()->current_test_suite()->name()) + "_" +
            ::testing::UnitTest::GetInstance()->current_test_info()->name());
     std::filesystem::remove_all(dir);
     std::filesystem::create_directories(dir);
@@ -44,11 +45,14 @@ class EvidenceTest : public ::testing::Test {
   std::string pk(const std::string& name) const { return p(name) + ".ed25519.pub.pem"; }
 
   /// Signed, timestamped embed (fast: no distortion measure); the TSA's clock is set to `when`.
-  Result embed(const std::string& in, const std::string& out, const std::string& who, const std::string& message,
-               std::time_t when, bool timestamp = true) {
+  Result embed(const std::string& in, const std::string& out, const std::string& who,
+               const std::string& message, std::time_t when, bool timestamp = true) {
     tsa->set_time(when);
-    std::vector<std::string> args = {"embed", in, out, "--message", message, "--key-file", key(who),
-                                     "--signing-key", sk(who), "--no-distortion"};
+    std::vector<std::string> args = {"embed",  in,
+                                     out,      "--message",
+                                     message,  "--key-file",
+                                     key(who), "--signing-key",
+                                     sk(who),  "--no-distortion"};
     if (timestamp) {
       args.push_back("--tsa-url");
       args.push_back(tsa_url);

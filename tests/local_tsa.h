@@ -81,14 +81,16 @@ class LocalTsa {
     return out;
   }
 
-  /// Serves POSTed requests on 127.0.0.1 (one connection at a time) until destroyed; returns the URL.
+  /// Serves POSTed requests on 127.0.0.1 (one connection at a time) until destroyed; returns the
+  /// URL.
   std::string start_http() {
     listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
     sockaddr_in addr{};
     addr.sin_family = AF_INET;
     addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
     addr.sin_port = 0;
-    if (::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 || ::listen(listen_fd_, 8) != 0)
+    if (::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 ||
+        ::listen(listen_fd_, 8) != 0)
       throw std::runtime_error("test TSA: cannot listen on 127.0.0.1");
     socklen_t len = sizeof addr;
     ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&addr), &len);
@@ -109,7 +111,8 @@ class LocalTsa {
     return 1;
   }
 
-  static X509* make_cert(const std::string& cn, EVP_PKEY* key, X509* issuer, EVP_PKEY* issuer_key, bool ca) {
+  static X509* make_cert(const std::string& cn, EVP_PKEY* key, X509* issuer, EVP_PKEY* issuer_key,
+                         bool ca) {
     X509* x = X509_new();
     X509_set_version(x, 2);
     static long serial = 1;
@@ -118,7 +121,8 @@ class LocalTsa {
     X509_gmtime_adj(X509_getm_notAfter(x), 86400L * 3650);
     X509_set_pubkey(x, key);
     X509_NAME* name = X509_get_subject_name(x);
-    X509_NAME_add_entry_by_txt(name, "CN", MBSTRING_ASC, reinterpret_cast<const unsigned char*>(cn.c_str()), -1, -1, 0);
+    X509_NAME_add_entry_by_txt(name, "CN", MBSTRING_ASC,
+                               reinterpret_cast<const unsigned char*>(cn.c_str()), -1, -1, 0);
     X509_set_issuer_name(x, issuer ? X509_get_subject_name(issuer) : name);
     X509V3_CTX v3;
     X509V3_set_ctx(&v3, issuer ? issuer : x, x, nullptr, nullptr, 0);
@@ -171,8 +175,9 @@ class LocalTsa {
       }
       const auto head = in.find("\r\n\r\n");
       std::string body = head == std::string::npos ? "" : respond(in.substr(head + 4));
-      const std::string reply = "HTTP/1.1 200 OK\r\nContent-Type: application/timestamp-reply\r\nContent-Length: " +
-                                std::to_string(body.size()) + "\r\nConnection: close\r\n\r\n" + body;
+      const std::string reply =
+          "HTTP/1.1 200 OK\r\nContent-Type: application/timestamp-reply\r\nContent-Length: " +
+          std::to_string(body.size()) + "\r\nConnection: close\r\n\r\n" + body;
       std::size_t off = 0;
       while (off < reply.size()) {
         const ssize_t n = ::write(fd, reply.data() + off, reply.size() - off);

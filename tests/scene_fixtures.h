@@ -1,7 +1,7 @@
 #pragma once
-// Test scenes for tests/test_scene.cpp, bench_scene and bench_lod, built from tests/data with our own code: cages
-// placed by similarities and baked into a multi-mesh GLB; merges into fewer meshes (what
-// gltf-transform join/flatten and gltfpack do to vertices: each mesh's placement applied, the
+// Test scenes for tests/test_scene.cpp, bench_scene and bench_lod, built from tests/data with our
+// own code: cages placed by similarities and baked into a multi-mesh GLB; merges into fewer meshes
+// (what gltf-transform join/flatten and gltfpack do to vertices: each mesh's placement applied, the
 // meshes' vertex and face lists concatenated in order); per-mesh attacks.
 #include <filesystem>
 #include <string>
@@ -32,7 +32,8 @@ inline std::vector<Cage> placed_meshes(const Asset& a) {
     for (const Eigen::Matrix4d& w : m.placements) {
       Cage c = m.cage;
       const Eigen::Matrix3d A = w.topLeftCorner<3, 3>();
-      c.positions = (m.cage.positions * A.transpose()).rowwise() + w.topRightCorner<3, 1>().transpose();
+      c.positions =
+          (m.cage.positions * A.transpose()).rowwise() + w.topRightCorner<3, 1>().transpose();
       out.push_back(std::move(c));
     }
   }
@@ -50,7 +51,8 @@ inline Cage merge(const std::vector<Cage>& parts, const std::string& name) {
   for (const Cage& c : parts) {
     out.positions.middleRows(static_cast<Eigen::Index>(o), c.positions.rows()) = c.positions;
     for (std::uint32_t s : c.topology.face_sizes) out.topology.face_sizes.push_back(s);
-    for (std::uint32_t v : c.topology.face_vertices) out.topology.face_vertices.push_back(static_cast<std::uint32_t>(v + o));
+    for (std::uint32_t v : c.topology.face_vertices)
+      out.topology.face_vertices.push_back(static_cast<std::uint32_t>(v + o));
     o += c.num_vertices();
   }
   out.topology.num_vertices = n;
@@ -61,8 +63,9 @@ inline Cage merge(const std::vector<Cage>& parts, const std::string& name) {
 inline std::vector<Cage> merge_groups(const std::vector<Cage>& meshes, std::size_t per_group) {
   std::vector<Cage> out;
   for (std::size_t i = 0; i < meshes.size(); i += per_group) {
-    std::vector<Cage> g(meshes.begin() + static_cast<std::ptrdiff_t>(i),
-                        meshes.begin() + static_cast<std::ptrdiff_t>(std::min(meshes.size(), i + per_group)));
+    std::vector<Cage> g(
+        meshes.begin() + static_cast<std::ptrdiff_t>(i),
+        meshes.begin() + static_cast<std::ptrdiff_t>(std::min(meshes.size(), i + per_group)));
     out.push_back(merge(g, "merged " + std::to_string(out.size())));
   }
   return out;
@@ -70,7 +73,8 @@ inline std::vector<Cage> merge_groups(const std::vector<Cage>& meshes, std::size
 
 inline void write_scene(const std::vector<Cage>& cages, const std::string& path) {
   std::filesystem::create_directories(std::filesystem::path(path).parent_path());
-  for (const WrittenFile& w : serialize_asset(cages, AssetFormat::Glb, path)) write_file_atomic(w.path, w.bytes);
+  for (const WrittenFile& w : serialize_asset(cages, AssetFormat::Glb, path))
+    write_file_atomic(w.path, w.bytes);
 }
 
 inline Cage moved(const Cage& c, const Similarity& s) {

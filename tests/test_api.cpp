@@ -1,8 +1,8 @@
 // The public API (include/cagemark/) through the shared library, as a consumer links it.
+#include <cagemark/cagemark.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <cagemark/cagemark.h>
 #include <filesystem>
 #include <fstream>
 #include <string>

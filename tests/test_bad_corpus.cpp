@@ -2,9 +2,9 @@
 // the exit code and message of expected.json, through the CLI in-process, with nothing written
 // — no output, no record, no staging leftovers, nothing new next to the input. Assets are
 // also read as a suspect (`verify`) and by `inspect`, which must refuse them the same way.
-#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 #include <gtest/gtest.h>
 #include <sys/stat.h>
+#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 
 #include <filesystem>
 #include <map>

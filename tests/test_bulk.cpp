@@ -3,12 +3,12 @@
 // registry; attacked copies (moved, relabelled, Draco, noised, tessellated) mixed with unrelated
 // meshes and broken files; bulk verify naming asset and recipient; JSONL; shards; idempotent
 // re-runs; two batches at once into one registry.
-#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <spawn.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
+#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 
 #include <algorithm>
 #include <cstring>
@@ -65,14 +65,16 @@ class Bulk : public ::testing::Test {
     fs::copy_file(kSamples + "/vase.obj", p("in/props/vase.obj"));
     fs::copy_file(kSamples + "/blob.obj", p("in/chars/blob.obj"));
     fs::copy_file(kData + "/opensubdiv/catmark_pawn.obj", p("in/chars/pawn.obj"));
-    fs::copy_file(kData + "/opensubdiv/catmark_torus.obj", p("in/props/torus.obj"));  // too small for 32 bits
+    fs::copy_file(kData + "/opensubdiv/catmark_torus.obj",
+                  p("in/props/torus.obj"));  // too small for 32 bits
     write_file_atomic(p("in/README.txt"), "not an asset; copied through\n");
     write_file_atomic(p("in/props/broken.obj"), "v 1 2\nf 1 2 3\n");
-    write_file_atomic(p("messages.csv"),
-                      "path,message,recipient\nprops/vase.obj,,alice\nchars/blob.obj,,bob\n"
-                      "chars/pawn.obj,hex:0badf00d,carol\nprops/torus.obj,,alice\nprops/broken.obj,,alice\n");
-    first = cli({"embed", p("in"), p("out"), "--registry", p("reg.db"), "--messages", p("messages.csv"),
-                 "--key-file", key, "--jsonl", "--no-distortion"});
+    write_file_atomic(
+        p("messages.csv"),
+        "path,message,recipient\nprops/vase.obj,,alice\nchars/blob.obj,,bob\n"
+        "chars/pawn.obj,hex:0badf00d,carol\nprops/torus.obj,,alice\nprops/broken.obj,,alice\n");
+    first = cli({"embed", p("in"), p("out"), "--registry", p("reg.db"), "--messages",
+                 p("messages.csv"), "--key-file", key, "--jsonl", "--no-distortion"});
     second = cli({"embed", p("in"), p("out-dave"), "--registry", p("reg.db"), "--recipient", "dave",
                   "--key-file", key, "--no-distortion", "-j", "2"});
     make_suspects();
@@ -81,11 +83,13 @@ class Bulk : public ::testing::Test {
 
   static std::string p(const std::string& rel) { return (dir / rel).string(); }
   /// The file `registry export` wrote for an asset and recipient (from its registry-index.jsonl).
-  static std::string exported(const std::string& folder, const std::string& asset, const std::string& recipient) {
+  static std::string exported(const std::string& folder, const std::string& asset,
+                              const std::string& recipient) {
     std::istringstream in(read_file(p(folder + "/registry-index.jsonl")));
     for (std::string l; std::getline(in, l);) {
       const json j = json::parse(l);
-      if (j["asset"] == asset && j["recipient"] == recipient) return p(folder + "/" + j["file"].get<std::string>());
+      if (j["asset"] == asset && j["recipient"] == recipient)
+        return p(folder + "/" + j["file"].get<std::string>());
     }
     return "";
   }
@@ -97,7 +101,8 @@ class Bulk : public ::testing::Test {
   /// Expected answers by suspect file name: asset and recipient ("" = must not be detected).
   static void make_suspects() {
     fs::create_directories(dir / "sus" / "deep");
-    auto attack = [&](const std::string& in, const std::string& out, std::vector<std::string> flags) {
+    auto attack = [&](const std::string& in, const std::string& out,
+                      std::vector<std::string> flags) {
       std::vector<std::string> args = {"attack", p(in), p("sus/" + out)};
       args.insert(args.end(), flags.begin(), flags.end());
       ASSERT_EQ(cli(args).code, 0) << out;
@@ -112,7 +117,8 @@ class Bulk : public ::testing::Test {
     {
       std::unique_ptr<Asset> a = read_asset(p("out-dave/props/vase.obj"));
       Cage c = subdivide_mesh(a->meshes[0].cage, 2);
-      for (const WrittenFile& f : serialize_asset({c}, AssetFormat::Obj, p("sus/vase_subdivided.obj")))
+      for (const WrittenFile& f :
+           serialize_asset({c}, AssetFormat::Obj, p("sus/vase_subdivided.obj")))
         write_file_atomic(f.path, f.bytes);
       expected["vase_subdivided.obj"] = {"props/vase.obj", "dave"};
     }
@@ -177,7 +183,8 @@ TEST_F(Bulk, BatchEmbedMarksEveryAssetAndReportsTheRest) {
 }
 
 TEST_F(Bulk, VerifyNamesAssetAndRecipientOfEveryAttackedCopy) {
-  const Result r = cli({"verify", p("sus"), "--registry", p("reg.db"), "--key-file", key, "--jsonl", "-j", "2"});
+  const Result r =
+      cli({"verify", p("sus"), "--registry", p("reg.db"), "--key-file", key, "--jsonl", "-j", "2"});
   EXPECT_EQ(r.code, 3) << r.err;  // broken suspects are reported, and make the exit code 3
   const std::vector<json> lines = lines_of(r.out);
   std::set<std::string> seen;
@@ -208,7 +215,8 @@ TEST_F(Bulk, VerifyNamesAssetAndRecipientOfEveryAttackedCopy) {
     // Two records share each asset (two recipients); the probability is corrected for both.
     EXPECT_GE(l["records_tried"].get<int>(), 2) << name;
     EXPECT_LT(l["false_alarm_probability"].get<double>(), 1e-6) << name;
-    EXPECT_GE(l["false_alarm_probability"].get<double>(), l["single_false_alarm_probability"].get<double>());
+    EXPECT_GE(l["false_alarm_probability"].get<double>(),
+              l["single_false_alarm_probability"].get<double>());
   }
   // Every asset suspect and every broken file has its line; the .txt inside the folder is skipped.
   EXPECT_EQ(seen.size(), expected.size() + broken.size());
@@ -223,12 +231,13 @@ TEST_F(Bulk, VerifyNamesAssetAndRecipientOfEveryAttackedCopy) {
 }
 
 TEST_F(Bulk, ShardsPartitionTheSuspectsAndConcatenate) {
-  const Result all = cli({"verify", p("sus"), "--registry", p("reg.db"), "--key-file", key, "--jsonl"});
+  const Result all =
+      cli({"verify", p("sus"), "--registry", p("reg.db"), "--key-file", key, "--jsonl"});
   std::multiset<std::string> whole, joined;
   for (const json& l : lines_of(all.out)) whole.insert(l.dump());
   for (int i = 0; i < 3; ++i) {
-    const Result s = cli({"verify", p("sus"), "--registry", p("reg.db"), "--key-file", key, "--jsonl",
-                          "--shard", std::to_string(i) + "/3"});
+    const Result s = cli({"verify", p("sus"), "--registry", p("reg.db"), "--key-file", key,
+                          "--jsonl", "--shard", std::to_string(i) + "/3"});
     for (json l : lines_of(s.out)) {
       EXPECT_EQ(shard_of(l["suspect"].get<std::string>(), 3), static_cast<std::size_t>(i));
       joined.insert(l.dump());
@@ -247,10 +256,14 @@ TEST_F(Bulk, ShardsPartitionTheSuspectsAndConcatenate) {
     return out;
   };
   EXPECT_EQ(strip(whole), strip(joined));
-  EXPECT_EQ(cli({"verify", p("sus"), "--registry", p("reg.db"), "--key-file", key, "--shard", "3/3"}).code, 2);
+  EXPECT_EQ(
+      cli({"verify", p("sus"), "--registry", p("reg.db"), "--key-file", key, "--shard", "3/3"})
+          .code,
+      2);
   // The split is a pure function of the path: balanced over many names, the same every time.
   std::vector<std::string> names;
-  for (int i = 0; i < 3000; ++i) names.push_back("assets/batch" + std::to_string(i % 7) + "/m" + std::to_string(i) + ".glb");
+  for (int i = 0; i < 3000; ++i)
+    names.push_back("assets/batch" + std::to_string(i % 7) + "/m" + std::to_string(i) + ".glb");
   std::size_t total = 0;
   for (std::size_t i = 0; i < 4; ++i) {
     const auto part = select_shard(names, {i, 4});
@@ -262,8 +275,10 @@ TEST_F(Bulk, ShardsPartitionTheSuspectsAndConcatenate) {
 
 TEST_F(Bulk, FilesFromJsonDocumentAndTable) {
   // --files-from a list (with a path that does not exist: reported, not dropped).
-  write_file_atomic(p("list.txt"), p("sus/vase_moved.obj") + "\n\n" + p("sus/missing.obj") + "\r\n");
-  const Result j = cli({"verify", "--files-from", p("list.txt"), "--registry", p("reg.db"), "--key-file", key, "--json"});
+  write_file_atomic(p("list.txt"),
+                    p("sus/vase_moved.obj") + "\n\n" + p("sus/missing.obj") + "\r\n");
+  const Result j = cli({"verify", "--files-from", p("list.txt"), "--registry", p("reg.db"),
+                        "--key-file", key, "--json"});
   EXPECT_EQ(j.code, 3);
   const json doc = json::parse(j.out);
   EXPECT_EQ(doc["schema"], "cagemark-verify-bulk");
@@ -273,8 +288,8 @@ TEST_F(Bulk, FilesFromJsonDocumentAndTable) {
   EXPECT_EQ(doc["suspects"][0]["recipient"], "alice");
   EXPECT_EQ(doc["suspects"][1]["error"]["kind"], "input");
   // Human table: one row per suspect and the summary line; exit 0 when something is detected.
-  const Result t = cli({"verify", p("sus/vase_moved.obj"), p("sus/vase_original.obj"), "--registry", p("reg.db"),
-                        "--key-file", key});
+  const Result t = cli({"verify", p("sus/vase_moved.obj"), p("sus/vase_original.obj"), "--registry",
+                        p("reg.db"), "--key-file", key});
   EXPECT_EQ(t.code, 0) << t.err;
   EXPECT_NE(t.out.find("DETECTED"), std::string::npos);
   EXPECT_NE(t.out.find("not detected"), std::string::npos);
@@ -283,8 +298,8 @@ TEST_F(Bulk, FilesFromJsonDocumentAndTable) {
   ASSERT_EQ(cli({"registry", "export", p("reg.db"), p("one")}).code, 0);
   const std::string record = exported("one", "props/vase.obj", "alice");
   ASSERT_FALSE(record.empty());
-  const Result rr = cli({"verify", p("sus/vase_moved.obj"), p("sus/blob_noisy.ply"), "--record", record,
-                         "--key-file", key, "--jsonl"});
+  const Result rr = cli({"verify", p("sus/vase_moved.obj"), p("sus/blob_noisy.ply"), "--record",
+                         record, "--key-file", key, "--jsonl"});
   EXPECT_EQ(rr.code, 0) << rr.err;
   const auto l = lines_of(rr.out);
   ASSERT_EQ(l.size(), 2u);
@@ -298,8 +313,8 @@ TEST_F(Bulk, RerunsAreIdempotentAndMarkedInputsAreDetected) {
   Registry reg(p("reg.db"), false);
   const std::size_t before = reg.size();
   // The same stage again: nothing new.
-  const Result again = cli({"embed", p("in"), p("out"), "--registry", p("reg.db"), "--messages", p("messages.csv"),
-                            "--key-file", key, "--jsonl", "--no-distortion"});
+  const Result again = cli({"embed", p("in"), p("out"), "--registry", p("reg.db"), "--messages",
+                            p("messages.csv"), "--key-file", key, "--jsonl", "--no-distortion"});
   for (const json& l : lines_of(again.out)) {
     if (l["file"] == "props/vase.obj" || l["file"] == "chars/blob.obj") {
       EXPECT_EQ(l["status"], "up-to-date") << l.dump();
@@ -307,8 +322,8 @@ TEST_F(Bulk, RerunsAreIdempotentAndMarkedInputsAreDetected) {
   }
   EXPECT_EQ(reg.size(), before);
   // Marked outputs as inputs: skipped and copied through, or refused with --fail-on-marked.
-  const Result skip = cli({"embed", p("out"), p("out2"), "--registry", p("reg.db"), "--recipient", "erin",
-                           "--key-file", key, "--jsonl"});
+  const Result skip = cli({"embed", p("out"), p("out2"), "--registry", p("reg.db"), "--recipient",
+                           "erin", "--key-file", key, "--jsonl"});
   EXPECT_EQ(skip.code, 0) << skip.out << skip.err;
   for (const json& l : lines_of(skip.out)) {
     if (l["file"] == "props/vase.obj") {
@@ -316,15 +331,17 @@ TEST_F(Bulk, RerunsAreIdempotentAndMarkedInputsAreDetected) {
     }
   }
   EXPECT_EQ(read_file(p("out2/props/vase.obj")), read_file(p("out/props/vase.obj")));
-  const Result refuse = cli({"embed", p("out"), p("out3"), "--registry", p("reg.db"), "--recipient", "erin",
-                             "--key-file", key, "--fail-on-marked"});
+  const Result refuse = cli({"embed", p("out"), p("out3"), "--registry", p("reg.db"), "--recipient",
+                             "erin", "--key-file", key, "--fail-on-marked"});
   EXPECT_EQ(refuse.code, 3);
   EXPECT_NE(refuse.out.find("refused"), std::string::npos);
   // A marked asset that was converted and relabelled (other bytes): found by verification.
   fs::create_directories(dir / "in4");
-  ASSERT_EQ(cli({"attack", p("out/props/vase.obj"), p("in4/vase.ply"), "--reorder", "--seed", "9"}).code, 0);
-  const Result conv = cli({"embed", p("in4"), p("out4"), "--registry", p("reg.db"), "--recipient", "erin",
-                           "--key-file", key, "--jsonl", "--no-distortion"});
+  ASSERT_EQ(
+      cli({"attack", p("out/props/vase.obj"), p("in4/vase.ply"), "--reorder", "--seed", "9"}).code,
+      0);
+  const Result conv = cli({"embed", p("in4"), p("out4"), "--registry", p("reg.db"), "--recipient",
+                           "erin", "--key-file", key, "--jsonl", "--no-distortion"});
   const auto l = lines_of(conv.out);
   ASSERT_EQ(l.size(), 1u);
   EXPECT_EQ(l[0]["status"], "already-marked") << l[0].dump();
@@ -342,15 +359,19 @@ TEST_F(Bulk, GltfBufferStaysMarkedThroughReruns) {
   ASSERT_TRUE(fs::exists(in / "m" / "vase.bin"));
   const std::string reg = p("gltf.db");
   for (int run = 0; run < 2; ++run) {
-    const Result r = cli({"embed", in.string(), out.string(), "--registry", reg, "--recipient", "gina", "--key-file",
-                          key, "--jsonl", "--no-distortion", "-j", "2"});
+    const Result r = cli({"embed", in.string(), out.string(), "--registry", reg, "--recipient",
+                          "gina", "--key-file", key, "--jsonl", "--no-distortion", "-j", "2"});
     ASSERT_EQ(r.code, 0) << r.out << r.err;
     std::map<std::string, std::string> status;
-    for (const json& l : lines_of(r.out)) status[l["file"].get<std::string>()] = l["status"].get<std::string>();
+    for (const json& l : lines_of(r.out))
+      status[l["file"].get<std::string>()] = l["status"].get<std::string>();
     EXPECT_EQ(status["m/vase.gltf"], run == 0 ? "marked" : "up-to-date");
     EXPECT_EQ(status["m/vase.bin"], "kept");
-    EXPECT_NE(read_file((out / "m" / "vase.bin").string()), read_file((in / "m" / "vase.bin").string())) << "run " << run;
-    const Result v = cli({"verify", (out / "m" / "vase.gltf").string(), "--registry", reg, "--key-file", key, "--jsonl"});
+    EXPECT_NE(read_file((out / "m" / "vase.bin").string()),
+              read_file((in / "m" / "vase.bin").string()))
+        << "run " << run;
+    const Result v = cli({"verify", (out / "m" / "vase.gltf").string(), "--registry", reg,
+                          "--key-file", key, "--jsonl"});
     ASSERT_EQ(v.code, 0) << v.out << v.err;
     const auto l = lines_of(v.out);
     ASSERT_EQ(l.size(), 1u);
@@ -358,15 +379,17 @@ TEST_F(Bulk, GltfBufferStaysMarkedThroughReruns) {
     EXPECT_EQ(l[0]["bits_matched"], 32);
   }
   // An unmarked buffer put back, or a lost one, is not "up to date": the asset is marked again.
-  fs::copy_file(in / "m" / "vase.bin", out / "m" / "vase.bin", fs::copy_options::overwrite_existing);
-  const Result redo = cli({"embed", in.string(), out.string(), "--registry", reg, "--recipient", "gina", "--key-file",
-                           key, "--jsonl", "--no-distortion"});
+  fs::copy_file(in / "m" / "vase.bin", out / "m" / "vase.bin",
+                fs::copy_options::overwrite_existing);
+  const Result redo = cli({"embed", in.string(), out.string(), "--registry", reg, "--recipient",
+                           "gina", "--key-file", key, "--jsonl", "--no-distortion"});
   EXPECT_EQ(redo.code, 0) << redo.err;
   EXPECT_NE(redo.out.find("\"marked\""), std::string::npos) << redo.out;
-  EXPECT_NE(read_file((out / "m" / "vase.bin").string()), read_file((in / "m" / "vase.bin").string()));
+  EXPECT_NE(read_file((out / "m" / "vase.bin").string()),
+            read_file((in / "m" / "vase.bin").string()));
   fs::remove(out / "m" / "vase.bin");
-  const Result again = cli({"embed", in.string(), out.string(), "--registry", reg, "--recipient", "gina", "--key-file",
-                            key, "--jsonl", "--no-distortion"});
+  const Result again = cli({"embed", in.string(), out.string(), "--registry", reg, "--recipient",
+                            "gina", "--key-file", key, "--jsonl", "--no-distortion"});
   EXPECT_EQ(again.code, 0) << again.err;
   EXPECT_NE(again.out.find("\"marked\""), std::string::npos) << again.out;
   EXPECT_TRUE(fs::exists(out / "m" / "vase.bin"));
@@ -384,7 +407,8 @@ TEST_F(Bulk, ManyVariantsOfOneMeshAreToldApart) {
   const BoundingBox b = bounding_box(base.positions);
   for (int v = 0; v < 14; ++v) {
     Cage c = base;
-    const double bend = rng.uniform(-0.4, 0.4), twist = rng.uniform(-0.4, 0.4), sx = std::exp(rng.uniform(-0.3, 0.3));
+    const double bend = rng.uniform(-0.4, 0.4), twist = rng.uniform(-0.4, 0.4),
+                 sx = std::exp(rng.uniform(-0.3, 0.3));
     for (Eigen::Index i = 0; i < c.positions.rows(); ++i) {
       Eigen::Vector3d x = (base.positions.row(i).transpose() - b.center()) / b.largest_side();
       x.z() += bend * x.x() * x.x() + twist * x.x() * x.y();
@@ -392,22 +416,33 @@ TEST_F(Bulk, ManyVariantsOfOneMeshAreToldApart) {
       c.positions.row(i) = (x * b.largest_side()).transpose();
     }
     fs::create_directories(in);
-    for (const WrittenFile& f : serialize_asset({c}, AssetFormat::Obj, (in / ("v" + std::to_string(v) + ".obj")).string()))
+    for (const WrittenFile& f :
+         serialize_asset({c}, AssetFormat::Obj, (in / ("v" + std::to_string(v) + ".obj")).string()))
       write_file_atomic(f.path, f.bytes);
   }
   const std::string reg = p("variants.db");
   for (const char* r : {"ann", "ben"}) {
-    const Result e = cli({"embed", in.string(), p(std::string("variants-") + r), "--registry", reg, "--recipient", r,
-                          "--key-file", key, "--no-distortion", "--no-mark-check", "-j", "2"});
+    const Result e =
+        cli({"embed", in.string(), p(std::string("variants-") + r), "--registry", reg,
+             "--recipient", r, "--key-file", key, "--no-distortion", "--no-mark-check", "-j", "2"});
     ASSERT_EQ(e.code, 0) << e.out << e.err;
   }
   const std::string marked = p("variants-ben/v9.obj");
   fs::create_directories(dir / "variants-sus");
-  ASSERT_EQ(cli({"attack", marked, p("variants-sus/noisy.ply"), "--noise-sym", "0.001", "--quantize", "14"}).code, 0);
-  ASSERT_EQ(cli({"attack", marked, p("variants-sus/moved.obj"), "--reorder", "--similarity", "--seed", "3"}).code, 0);
-  ASSERT_EQ(cli({"attack", marked, p("variants-sus/draco.obj"), "--draco", "12", "--similarity", "--seed", "5"}).code, 0);
-  const Result r = cli({"verify", p("variants-sus"), "--registry", reg, "--key-file", key, "--jsonl", "--max-candidates",
-                        "2", "-j", "2"});
+  ASSERT_EQ(cli({"attack", marked, p("variants-sus/noisy.ply"), "--noise-sym", "0.001",
+                 "--quantize", "14"})
+                .code,
+            0);
+  ASSERT_EQ(cli({"attack", marked, p("variants-sus/moved.obj"), "--reorder", "--similarity",
+                 "--seed", "3"})
+                .code,
+            0);
+  ASSERT_EQ(cli({"attack", marked, p("variants-sus/draco.obj"), "--draco", "12", "--similarity",
+                 "--seed", "5"})
+                .code,
+            0);
+  const Result r = cli({"verify", p("variants-sus"), "--registry", reg, "--key-file", key,
+                        "--jsonl", "--max-candidates", "2", "-j", "2"});
   EXPECT_EQ(r.code, 0) << r.err;
   const auto lines = lines_of(r.out);
   ASSERT_EQ(lines.size(), 3u);
@@ -434,13 +469,15 @@ TEST_F(Bulk, ExportImportRoundTrip) {
     }
   EXPECT_EQ(files, all.size());
   // An exported file is a sidecar record: single verify accepts it.
-  const Result v = cli({"verify", p("sus/vase_moved.obj"), "--record", exported("exported", "props/vase.obj", "alice"),
-                        "--key-file", key, "--json"});
+  const Result v =
+      cli({"verify", p("sus/vase_moved.obj"), "--record",
+           exported("exported", "props/vase.obj", "alice"), "--key-file", key, "--json"});
   EXPECT_EQ(v.code, 0) << v.err;
   EXPECT_TRUE(json::parse(v.out)["detected"].get<bool>());
   // Import into a new registry: same records, assets and recipients; a tampered file fails alone.
   std::string t = read_file(paths[0]);
-  t.replace(t.find("\"message_hex\": \"") + 16, 1, t[t.find("\"message_hex\": \"") + 16] == '0' ? "1" : "0");
+  t.replace(t.find("\"message_hex\": \"") + 16, 1,
+            t[t.find("\"message_hex\": \"") + 16] == '0' ? "1" : "0");
   write_file_atomic(p("tampered.cagemark.json"), t);
   std::vector<std::string> args = {"registry", "import", p("copy.db")};
   args.insert(args.end(), paths.begin(), paths.end());
@@ -459,8 +496,9 @@ TEST_F(Bulk, ExportImportRoundTrip) {
 }
 
 TEST_F(Bulk, OneFileIntoTheRegistry) {
-  const Result r = cli({"embed", kSamples + "/blob.obj", p("single_blob.obj"), "--registry", p("single.db"),
-                        "--recipient", "zed", "--key-file", key, "--no-distortion", "--json"});
+  const Result r =
+      cli({"embed", kSamples + "/blob.obj", p("single_blob.obj"), "--registry", p("single.db"),
+           "--recipient", "zed", "--key-file", key, "--no-distortion", "--json"});
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(json::parse(r.out)["registry"]["inserted"].get<bool>());
   EXPECT_FALSE(fs::exists(p("single_blob.obj.cagemark.json")));  // the registry holds the record
@@ -476,12 +514,14 @@ TEST_F(Bulk, OneFileIntoTheRegistry) {
 }
 
 TEST(BulkInputs, TreeWalkSkipsTheOutputInsideTheInputAndSidecars) {
-  const fs::path d = fs::temp_directory_path() / ("cagemark_bulk_walk_" + std::to_string(::getpid()));
+  const fs::path d =
+      fs::temp_directory_path() / ("cagemark_bulk_walk_" + std::to_string(::getpid()));
   fs::remove_all(d);
   fs::create_directories(d / "a" / "b");
   fs::create_directories(d / "out" / "a");
   fs::create_directories(d / ".cagemark-stage-XYZ");
-  for (const char* f : {"a/b/m.OBJ", "a/t.png", "z.glb", "a/m.obj.cagemark.json", "out/a/old.obj", ".cagemark-stage-XYZ/s.obj"})
+  for (const char* f : {"a/b/m.OBJ", "a/t.png", "z.glb", "a/m.obj.cagemark.json", "out/a/old.obj",
+                        ".cagemark-stage-XYZ/s.obj"})
     write_file_atomic((d / f).string(), "x");
   const auto files = walk_tree(d.string(), (d / "out").string());
   std::vector<std::string> rel;
@@ -490,7 +530,8 @@ TEST(BulkInputs, TreeWalkSkipsTheOutputInsideTheInputAndSidecars) {
   EXPECT_THROW(listed_files(d.string(), {"../elsewhere.obj"}), UsageError);
   EXPECT_EQ(listed_files(d.string(), {"a/b/m.OBJ"}).at(0).relative, "a/b/m.OBJ");
   const auto sus = expand_suspects({(d / "a").string(), (d / "nope.obj").string()});
-  EXPECT_EQ(sus, (std::vector<std::string>{(d / "a" / "b" / "m.OBJ").string(), (d / "nope.obj").string()}));
+  EXPECT_EQ(sus, (std::vector<std::string>{(d / "a" / "b" / "m.OBJ").string(),
+                                           (d / "nope.obj").string()}));
   fs::remove_all(d);
 }
 
@@ -504,7 +545,8 @@ TEST(BulkInputs, RecipientMessagesAndCsv) {
   // The first bits are those of the HMAC: a 20-bit message is the 32-bit one's prefix.
   const Bits b32 = recipient_message(k1, "alice", 32), b20 = recipient_message(k1, "alice", 20);
   EXPECT_TRUE(std::equal(b20.begin(), b20.end(), b32.begin()));
-  const auto m = parse_messages_csv("path,message\n\"a, b/c.obj\",\"say \"\"hi\"\"\"\nd/e.glb,,r1\r\n./f.ply,hex:ff\n");
+  const auto m = parse_messages_csv(
+      "path,message\n\"a, b/c.obj\",\"say \"\"hi\"\"\"\nd/e.glb,,r1\r\n./f.ply,hex:ff\n");
   ASSERT_EQ(m.size(), 3u);
   EXPECT_EQ(m.at("a, b/c.obj").message, "say \"hi\"");
   EXPECT_EQ(m.at("d/e.glb").recipient, "r1");
@@ -528,7 +570,8 @@ pid_t spawn(const std::string& exe, const std::vector<std::string>& args, const 
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&fa, 2, (log + ".err").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&fa, 2, (log + ".err").c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                   0644);
   pid_t pid = 0;
   const int rc = posix_spawn(&pid, exe.c_str(), &fa, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&fa);
@@ -540,7 +583,8 @@ pid_t spawn(const std::string& exe, const std::vector<std::string>& args, const 
 TEST(BulkConcurrency, TwoEmbedProcessesIntoOneRegistryLoseNothing) {
   const std::string exe = std::string(CAGEMARK_BINARY_DIR) + "/tools/cagemark";
   ASSERT_TRUE(fs::exists(exe)) << "the cagemark binary " << exe << " is not built";
-  const fs::path d = fs::temp_directory_path() / ("cagemark_bulk_concurrent_" + std::to_string(::getpid()));
+  const fs::path d =
+      fs::temp_directory_path() / ("cagemark_bulk_concurrent_" + std::to_string(::getpid()));
   fs::remove_all(d);
   // Two trees of 6 assets each (the samples under other names, so every record differs).
   for (const char* t : {"a", "b"})
@@ -555,15 +599,17 @@ TEST(BulkConcurrency, TwoEmbedProcessesIntoOneRegistryLoseNothing) {
   const std::string reg = (d / "reg.db").string();
   std::vector<pid_t> pids;
   for (const char* t : {"a", "b"})
-    pids.push_back(spawn(exe, {"embed", (d / t).string(), (d / (std::string(t) + "-out")).string(), "--registry", reg,
-                               "--recipient", std::string("r-") + t, "--key-file", key, "--no-distortion", "-j", "2"},
-                         (d / (std::string(t) + ".log")).string()));
+    pids.push_back(spawn(
+        exe,
+        {"embed", (d / t).string(), (d / (std::string(t) + "-out")).string(), "--registry", reg,
+         "--recipient", std::string("r-") + t, "--key-file", key, "--no-distortion", "-j", "2"},
+        (d / (std::string(t) + ".log")).string()));
   for (pid_t pid : pids) {
     ASSERT_GT(pid, 0);
     int status = 0;
     ASSERT_EQ(waitpid(pid, &status, 0), pid);
-    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << read_file((d / "a.log.err").string())
-                                                              << read_file((d / "b.log.err").string());
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0)
+        << read_file((d / "a.log.err").string()) << read_file((d / "b.log.err").string());
   }
   Registry r(reg, false);
   const auto all = r.list();
@@ -571,7 +617,8 @@ TEST(BulkConcurrency, TwoEmbedProcessesIntoOneRegistryLoseNothing) {
   std::set<std::string> assets;
   for (const RegistryEntry& e : all) {
     assets.insert(e.recipient + ":" + e.asset);
-    EXPECT_NO_THROW(parse_record(r.record_text(e.id), Bytes(kKeyText, kKeyText + std::strlen(kKeyText))));
+    EXPECT_NO_THROW(
+        parse_record(r.record_text(e.id), Bytes(kKeyText, kKeyText + std::strlen(kKeyText))));
   }
   EXPECT_EQ(assets.size(), 12u);
   fs::remove_all(d);

@@ -22,7 +22,8 @@ class Cli : public ::testing::Test {
  protected:
   void SetUp() override {
     dir = fs::temp_directory_path() /
-          ("cagemark_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+          ("cagemark_cli_" +
+           std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir);
     fs::create_directories(dir);
     key = (dir / "key").string();
@@ -46,7 +47,8 @@ nlohmann::json json_of(const Result& r) { return nlohmann::json::parse(r.out); }
 }  // namespace
 
 TEST_F(Cli, EmbedVerifyAndAttacks) {
-  Result e = cli({"embed", vase, p("m.obj"), "--message", "hex:c0ffee42", "--key-file", key, "--json"});
+  Result e =
+      cli({"embed", vase, p("m.obj"), "--message", "hex:c0ffee42", "--key-file", key, "--json"});
   ASSERT_EQ(e.code, 0) << e.err;
   auto ej = json_of(e);
   EXPECT_EQ(ej["record"], p("m.obj") + ".cagemark.json");
@@ -75,8 +77,8 @@ TEST_F(Cli, EmbedVerifyAndAttacks) {
   EXPECT_GT(json_of(u)["false_alarm_probability"].get<double>(), 1e-3);
 
   // Chained attacks: paper noise, non-uniform scaling, random similarity, relabelling.
-  Result a = cli({"attack", p("m.obj"), p("a.obj"), "--noise", "0.02", "--scale", "0.3", "--similarity",
-                  "--reorder", "--seed", "3"});
+  Result a = cli({"attack", p("m.obj"), p("a.obj"), "--noise", "0.02", "--scale", "0.3",
+                  "--similarity", "--reorder", "--seed", "3"});
   ASSERT_EQ(a.code, 0) << a.err;
   Result va = cli({"verify", p("a.obj"), "--record", rec, "--key-file", key, "--json"});
   EXPECT_EQ(va.code, 0) << va.out;
@@ -84,7 +86,8 @@ TEST_F(Cli, EmbedVerifyAndAttacks) {
   EXPECT_GE(json_of(va)["bits_matched"].get<int>(), 31);
 
   // Quantisation to 6 bits and symmetric noise, written as PLY (format change).
-  ASSERT_EQ(cli({"attack", p("m.obj"), p("q.ply"), "--quantize", "6", "--noise-sym", "0.01"}).code, 0);
+  ASSERT_EQ(cli({"attack", p("m.obj"), p("q.ply"), "--quantize", "6", "--noise-sym", "0.01"}).code,
+            0);
   Result vq = cli({"verify", p("q.ply"), "--record", rec, "--key-file", key, "--json"});
   EXPECT_EQ(vq.code, 0) << vq.out;
 
@@ -103,7 +106,8 @@ TEST_F(Cli, EmbedVerifyAndAttacks) {
 
   // A record of another asset: no correspondence, not detected.
   ASSERT_EQ(cli({"embed", blob, p("b.obj"), "--message", "x", "--key-file", key}).code, 0);
-  Result wr = cli({"verify", p("m.obj"), "--record", p("b.obj.cagemark.json"), "--key-file", key, "--json"});
+  Result wr = cli(
+      {"verify", p("m.obj"), "--record", p("b.obj.cagemark.json"), "--key-file", key, "--json"});
   EXPECT_EQ(wr.code, 1);
   EXPECT_FALSE(json_of(wr)["detected"].get<bool>());
   EXPECT_NE(json_of(wr)["cages"][0]["correspondence"], "identity");  // another topology
@@ -111,16 +115,20 @@ TEST_F(Cli, EmbedVerifyAndAttacks) {
 }
 
 TEST_F(Cli, EmbedIsDeterministicAndKeepsEverythingButPositions) {
-  ASSERT_EQ(cli({"embed", vase, p("1.obj"), "-m", "abc", "--key-file", key, "--no-distortion"}).code, 0);
-  ASSERT_EQ(cli({"embed", vase, p("2.obj"), "-m", "abc", "--key-file", key, "--no-distortion"}).code, 0);
+  ASSERT_EQ(
+      cli({"embed", vase, p("1.obj"), "-m", "abc", "--key-file", key, "--no-distortion"}).code, 0);
+  ASSERT_EQ(
+      cli({"embed", vase, p("2.obj"), "-m", "abc", "--key-file", key, "--no-distortion"}).code, 0);
   EXPECT_EQ(read_file(p("1.obj")), read_file(p("2.obj")));
   // Every non-vertex line is kept byte for byte.
   std::istringstream a(read_file(vase)), b(read_file(p("1.obj")));
   std::string la, lb;
   int changed = 0;
   while (std::getline(a, la) && std::getline(b, lb)) {
-    if (la.rfind("v ", 0) == 0) changed += la != lb;
-    else EXPECT_EQ(la, lb);
+    if (la.rfind("v ", 0) == 0)
+      changed += la != lb;
+    else
+      EXPECT_EQ(la, lb);
   }
   EXPECT_GT(changed, 200);
 }
@@ -130,9 +138,11 @@ TEST_F(Cli, ErrorsHaveCodesAndMessages) {
   write_file_atomic(p("cube.obj"),
                     "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
                     "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n");
-  Result small = cli({"embed", p("cube.obj"), p("c2.obj"), "-m", "x", "--rate", "1/2", "--key-file", key});
+  Result small =
+      cli({"embed", p("cube.obj"), p("c2.obj"), "-m", "x", "--rate", "1/2", "--key-file", key});
   EXPECT_EQ(small.code, 5);
-  EXPECT_NE(small.err.find("cage has 8 vertices; a 32-bit mark at rate 1/2 needs at least 69"), std::string::npos);
+  EXPECT_NE(small.err.find("cage has 8 vertices; a 32-bit mark at rate 1/2 needs at least 69"),
+            std::string::npos);
   EXPECT_FALSE(fs::exists(p("c2.obj")));
   // Output equal to input.
   EXPECT_EQ(cli({"embed", p("cube.obj"), p("cube.obj"), "-m", "x", "--key-file", key}).code, 2);
@@ -147,7 +157,8 @@ TEST_F(Cli, ErrorsHaveCodesAndMessages) {
   ::unsetenv("CAGEMARK_KEY");
   // Missing input, bad flag.
   EXPECT_EQ(cli({"embed", p("nope.obj"), p("y.obj"), "-m", "x", "--key-file", key}).code, 3);
-  EXPECT_EQ(cli({"embed", vase, p("y.obj"), "-m", "x", "--rate", "1/5", "--key-file", key}).code, 2);
+  EXPECT_EQ(cli({"embed", vase, p("y.obj"), "-m", "x", "--rate", "1/5", "--key-file", key}).code,
+            2);
   EXPECT_EQ(cli({"frobnicate"}).code, 2);
   // A loose key file is warned about.
   ::chmod(key.c_str(), 0644);
@@ -193,7 +204,8 @@ TEST_F(Cli, SubdivisionUsesTheSchemeEmbedRecorded) {
   // OpenSubdiv's name convention: loop_octa.obj (the refinement above, 18 vertices, no scheme
   // comment) is a Loop cage by its name; marked as m.obj it stays one.
   fs::copy_file(p("octa1.obj"), p("loop_octa.obj"));
-  Result e = cli({"embed", p("loop_octa.obj"), p("m.obj"), "--message", "hex:5", "--bits", "4", "--key-file", key});
+  Result e = cli({"embed", p("loop_octa.obj"), p("m.obj"), "--message", "hex:5", "--bits", "4",
+                  "--key-file", key});
   ASSERT_EQ(e.code, 0) << e.err << e.out;
   Result im = cli({"inspect", p("m.obj"), "--json"});
   ASSERT_EQ(im.code, 0) << im.err;

@@ -65,7 +65,8 @@ Cage load(const std::string& rel) {
 Positions average(const Cage& c, const Prepared& p, const Recipients& r, const Bytes& key,
                   const std::vector<std::size_t>& who, const std::vector<double>& w) {
   Positions sum = Positions::Zero(c.positions.rows(), 3);
-  for (std::size_t i = 0; i < who.size(); ++i) sum += w[i] * embed_positions(c, p, r.bits[who[i]], key);
+  for (std::size_t i = 0; i < who.size(); ++i)
+    sum += w[i] * embed_positions(c, p, r.bits[who[i]], key);
   return sum;
 }
 
@@ -88,11 +89,13 @@ TEST(CodewordTail, EqualsTheExhaustiveCountOverAllMessages) {
     for (double& v : r) v = rng.uniform(-1.0, 1.0);
     const CodewordTail tail(plan, r);
     std::vector<double> p(1024);
-    for (std::size_t m = 0; m < p.size(); ++m) p[m] = tail.tail(pm1(encode_message(plan, from_index(m, 10), t)));
+    for (std::size_t m = 0; m < p.size(); ++m)
+      p[m] = tail.tail(pm1(encode_message(plan, from_index(m, 10), t)));
     // tail() decreases with the score, so P[score(X) >= score(x)] counts the messages whose tail
     // is at most x's.
     for (std::size_t m = 0; m < p.size(); m += 37) {
-      const double count = static_cast<double>(std::count_if(p.begin(), p.end(), [&](double q) { return q <= p[m]; }));
+      const double count = static_cast<double>(
+          std::count_if(p.begin(), p.end(), [&](double q) { return q <= p[m]; }));
       EXPECT_NEAR(p[m], count / 1024.0, 1e-12) << code_name(code) << " message " << m;
     }
     // The message whose code word is r's sign alone has the largest score.
@@ -111,7 +114,8 @@ TEST(Collusion, AveragedCopiesNameTheirRecipientsAndNoInnocent) {
   const Prepared p = prepare_cage(c, o);
   const Recipients r = recipients(key, 100);
   auto test = [&](const std::vector<std::size_t>& who, const std::vector<double>& w) {
-    const Extraction e = extract(p.plan, p.analysis, average(c, p, r, key, who, w), key, r.bits[who[0]]);
+    const Extraction e =
+        extract(p.plan, p.analysis, average(c, p, r, key, who, w), key, r.bits[who[0]]);
     return test_collusion(p.plan, key, {e.soft}, r.ids, r.hex, 100.0);
   };
   // One copy: its recipient alone.
@@ -129,7 +133,9 @@ TEST(Collusion, AveragedCopiesNameTheirRecipientsAndNoInnocent) {
     const std::vector<std::int64_t> named = named_ids(test(trio, {1.0 / 3, 1.0 / 3, 1.0 / 3}));
     EXPECT_GE(named.size(), 1u);
     for (std::int64_t id : named)
-      EXPECT_TRUE(std::find(trio.begin(), trio.end(), static_cast<std::size_t>(id - 1)) != trio.end()) << id;
+      EXPECT_TRUE(std::find(trio.begin(), trio.end(), static_cast<std::size_t>(id - 1)) !=
+                  trio.end())
+          << id;
   }
 }
 
@@ -161,6 +167,8 @@ TEST(Collusion, InvariantMarksOfASymmetricCage) {
   const Prepared p = prepare_cage(c, o);
   ASSERT_EQ(p.plan.layout, Layout::Invariant);
   const Recipients r = recipients(key, 100);
-  const Extraction e = extract(p.plan, p.analysis, average(c, p, r, key, {5, 60}, {0.5, 0.5}), key, r.bits[5]);
-  EXPECT_EQ(named_ids(test_collusion(p.plan, key, {e.soft}, r.ids, r.hex, 100.0)), std::vector<std::int64_t>({6, 61}));
+  const Extraction e =
+      extract(p.plan, p.analysis, average(c, p, r, key, {5, 60}, {0.5, 0.5}), key, r.bits[5]);
+  EXPECT_EQ(named_ids(test_collusion(p.plan, key, {e.soft}, r.ids, r.hex, 100.0)),
+            std::vector<std::int64_t>({6, 61}));
 }

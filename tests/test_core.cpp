@@ -1,12 +1,12 @@
-#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 #include <gtest/gtest.h>
+#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <set>
+#include <sstream>
 
 #include "core/bits.h"
 #include "core/error.h"
@@ -86,10 +86,10 @@ TEST(Bits, ParseTextAndHex) {
   Bits b = parse_message("hex:0f", 8);
   EXPECT_EQ(b, (Bits{0, 0, 0, 0, 1, 1, 1, 1}));
   EXPECT_EQ(bits_to_hex(parse_message("0xdeadbeef", 32)), "deadbeef");
-  EXPECT_EQ(bits_to_hex(parse_message("AB", 16)), "4142");  // text: UTF-8 bytes
+  EXPECT_EQ(bits_to_hex(parse_message("AB", 16)), "4142");         // text: UTF-8 bytes
   EXPECT_EQ(bits_to_hex(parse_message("hex:5", 32)), "00000005");  // left-padded
   EXPECT_EQ(bits_to_hex(hex_to_bits("1f", 5)), "1f");
-  EXPECT_THROW(parse_message("hex:1ff", 8), UsageError);   // needs 9 bits
+  EXPECT_THROW(parse_message("hex:1ff", 8), UsageError);  // needs 9 bits
   EXPECT_THROW(parse_message("hex:xyz", 8), UsageError);
   EXPECT_THROW(parse_message("cagemark!", 64), UsageError);  // 72 bits of text
   EXPECT_EQ(count_equal(Bits{1, 0, 1}, Bits{1, 1, 1}), 2u);
@@ -109,7 +109,8 @@ TEST(FileIo, AtomicWriteAndLimits) {
   EXPECT_THROW(write_file_atomic((dir / "no/such/dir/x").string(), "x"), OutputError);
   // No temporary files left behind.
   int n = 0;
-  for (auto& e : fs::directory_iterator(dir)) n += e.path().filename().string().rfind(".a.txt.tmp", 0) == 0;
+  for (auto& e : fs::directory_iterator(dir))
+    n += e.path().filename().string().rfind(".a.txt.tmp", 0) == 0;
   EXPECT_EQ(n, 0);
   EXPECT_TRUE(same_file(p, (dir / "." / "a.txt").string()));
   EXPECT_FALSE(same_file(p, (dir / "b.txt").string()));
@@ -166,6 +167,7 @@ TEST(HeapPolicy, KeepsBlocksOnTheHeapAdvisedForHugePages) {
   // Its start may lie below the first 2 MiB boundary of the grown range; its end does not.
   const std::string flags = vm_flags_at(static_cast<char*>(block) + (std::size_t{6} << 20));
   std::free(block);
-  EXPECT_NE(flags.find(" hg"), std::string::npos) << "the block is not in the advised heap: " << flags;
+  EXPECT_NE(flags.find(" hg"), std::string::npos)
+      << "the block is not in the advised heap: " << flags;
 }
 #endif

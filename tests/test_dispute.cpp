@@ -1,11 +1,11 @@
-// `cagemark dispute`, replaying the threat model's attacks through the CLI with fresh keys and a local
-// TSA: a claim made from the owner's published asset (attack 1), a record with a chosen pattern
-// for a fabricated original (attack 2), a pirate who re-marked a copy of the marked asset, and
-// the cases where the evidence does not decide.
+// `cagemark dispute`, replaying the threat model's attacks through the CLI with fresh keys and a
+// local TSA: a claim made from the owner's published asset (attack 1), a record with a chosen
+// pattern for a fabricated original (attack 2), a pirate who re-marked a copy of the marked asset,
+// and the cases where the evidence does not decide.
 #include "core/error.h"
+#include "dispute/dispute.h"
 #include "evidence_fixture.h"
 #include "formats/cage_io.h"
-#include "dispute/dispute.h"
 #include "record/record.h"
 
 using namespace cagemark;
@@ -25,7 +25,8 @@ class Dispute : public EvidenceTest {
   std::string claim(const std::string& who, const std::string& record) const {
     return "id=" + who + ",record=" + record + ",key=" + key(who) + ",public-key=" + pk(who);
   }
-  nlohmann::json dispute(const std::string& asset, const std::vector<std::string>& claims, int expect_code) {
+  nlohmann::json dispute(const std::string& asset, const std::vector<std::string>& claims,
+                         int expect_code) {
     std::vector<std::string> args = {"dispute", asset, "--tsa-cert", tsa->ca_pem, "--json"};
     for (const std::string& c : claims) {
       args.push_back("--claim");
@@ -51,18 +52,24 @@ std::string reasons(const nlohmann::json& report) { return report["verdict"]["re
 // published asset decodes to under that record, and embed again with exactly that message.
 TEST_F(Dispute, PostHocClaimOnThePublishedAssetLosesToTheOwner) {
   keygen("claimant");
-  ASSERT_EQ(cli({"attack", p("published.obj"), p("mine.obj"), "--noise-sym", "0.001", "--seed", "7"}).code, 0);
+  ASSERT_EQ(
+      cli({"attack", p("published.obj"), p("mine.obj"), "--noise-sym", "0.001", "--seed", "7"})
+          .code,
+      0);
   ASSERT_EQ(embed(p("mine.obj"), p("x1.obj"), "claimant", "ANY", kMarch).code, 0);
-  Result r = cli({"verify", p("published.obj"), "--record", p("x1.obj.cagemark.json"), "--key-file", key("claimant"), "--json"});
+  Result r = cli({"verify", p("published.obj"), "--record", p("x1.obj.cagemark.json"), "--key-file",
+                  key("claimant"), "--json"});
   ASSERT_EQ(r.code, 1) << r.out;
   const std::string decoded = json_of(r.out)["message"];
   ASSERT_EQ(embed(p("mine.obj"), p("x2.obj"), "claimant", "hex:" + decoded, kMarch).code, 0);
   // The message is bound into the keyed tables: choosing it after the fact no longer matches.
-  r = cli({"verify", p("published.obj"), "--record", p("x2.obj.cagemark.json"), "--key-file", key("claimant"), "--json"});
+  r = cli({"verify", p("published.obj"), "--record", p("x2.obj.cagemark.json"), "--key-file",
+           key("claimant"), "--json"});
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_LT(json_of(r.out)["bits_matched"].get<int>(), 27) << r.out;
 
-  const nlohmann::json d = dispute(p("published.obj"), {owner_claim(), claim("claimant", p("x2.obj.cagemark.json"))}, 0);
+  const nlohmann::json d =
+      dispute(p("published.obj"), {owner_claim(), claim("claimant", p("x2.obj.cagemark.json"))}, 0);
   EXPECT_EQ(d["verdict"]["first"], "owner") << d.dump(1);
   const auto& owner = claim_of(d, "owner");
   const auto& claimant = claim_of(d, "claimant");
@@ -82,20 +89,27 @@ TEST_F(Dispute, PostHocClaimOnThePublishedAssetLosesToTheOwner) {
 // unsigned claim and names the owner.
 TEST_F(Dispute, UnsignedPostHocClaimMatchesButIsNoEvidence) {
   keygen("claimant");
-  ASSERT_EQ(cli({"attack", p("published.obj"), p("mine.obj"), "--noise-sym", "0.001", "--seed", "7"}).code, 0);
+  ASSERT_EQ(
+      cli({"attack", p("published.obj"), p("mine.obj"), "--noise-sym", "0.001", "--seed", "7"})
+          .code,
+      0);
   auto unsigned_embed = [&](const std::string& out, const std::string& message) {
     return cli({"embed", p("mine.obj"), p(out), "--message", message, "--key-file", key("claimant"),
-                "--no-distortion"}).code;
+                "--no-distortion"})
+        .code;
   };
   ASSERT_EQ(unsigned_embed("u1.obj", "ANY"), 0);
-  Result r = cli({"verify", p("published.obj"), "--record", p("u1.obj.cagemark.json"), "--key-file", key("claimant"), "--json"});
+  Result r = cli({"verify", p("published.obj"), "--record", p("u1.obj.cagemark.json"), "--key-file",
+                  key("claimant"), "--json"});
   ASSERT_EQ(r.code, 1) << r.out;
   ASSERT_EQ(unsigned_embed("u2.obj", "hex:" + json_of(r.out)["message"].get<std::string>()), 0);
-  r = cli({"verify", p("published.obj"), "--record", p("u2.obj.cagemark.json"), "--key-file", key("claimant"), "--json"});
+  r = cli({"verify", p("published.obj"), "--record", p("u2.obj.cagemark.json"), "--key-file",
+           key("claimant"), "--json"});
   EXPECT_EQ(r.code, 0) << r.out;  // the fitted message matches: what binding prevents
   EXPECT_NE(r.out.find("unsigned record"), std::string::npos) << r.out;
 
-  const nlohmann::json d = dispute(p("published.obj"), {owner_claim(), claim("claimant", p("u2.obj.cagemark.json"))}, 0);
+  const nlohmann::json d =
+      dispute(p("published.obj"), {owner_claim(), claim("claimant", p("u2.obj.cagemark.json"))}, 0);
   EXPECT_EQ(d["verdict"]["first"], "owner") << d.dump(1);
   const auto& claimant = claim_of(d, "claimant");
   EXPECT_FALSE(claimant["signature_ok"].get<bool>());
@@ -116,11 +130,13 @@ TEST_F(Dispute, ForgedRecordIsRefusedAndTheOwnerNamed) {
       2 * read_cage(p("published.obj")).cage.positions - read_cage(p("f.obj")).cage.positions;
   const std::string forged = serialize_record(rec, fkey, nullptr);
   write_file_atomic(p("forged.json"), forged);
-  const nlohmann::json d = dispute(p("published.obj"), {owner_claim(), claim("forger", p("forged.json"))}, 0);
+  const nlohmann::json d =
+      dispute(p("published.obj"), {owner_claim(), claim("forger", p("forged.json"))}, 0);
   EXPECT_EQ(d["verdict"]["first"], "owner") << d.dump(1);
   const auto& forger = claim_of(d, "forger");
   EXPECT_TRUE(forger["refused"].get<bool>());
-  EXPECT_TRUE(forger["refusal"].get<std::string>().find("watermark.salt") != std::string::npos) << forger.dump(1);
+  EXPECT_TRUE(forger["refusal"].get<std::string>().find("watermark.salt") != std::string::npos)
+      << forger.dump(1);
   EXPECT_FALSE(forger["digest_ok"].get<bool>());
 }
 
@@ -129,7 +145,8 @@ TEST_F(Dispute, ForgedRecordIsRefusedAndTheOwnerNamed) {
 TEST_F(Dispute, PirateWhoRemarkedACopyLosesToTheOwner) {
   keygen("pirate");
   ASSERT_EQ(embed(p("published.obj"), p("pirated.obj"), "pirate", "PIRA", kMarch).code, 0);
-  const std::vector<std::string> claims = {owner_claim(), claim("pirate", p("pirated.obj.cagemark.json"))};
+  const std::vector<std::string> claims = {owner_claim(),
+                                           claim("pirate", p("pirated.obj.cagemark.json"))};
   nlohmann::json d = dispute(p("pirated.obj"), claims, 0);
   EXPECT_EQ(d["verdict"]["first"], "owner") << d.dump(1);
   EXPECT_TRUE(claim_of(d, "owner")["mark_in_asset"]["detected"].get<bool>());
@@ -138,7 +155,10 @@ TEST_F(Dispute, PirateWhoRemarkedACopyLosesToTheOwner) {
   EXPECT_FALSE(claim_of(d, "pirate")["mark_in_other_originals"]["owner"]["detected"].get<bool>());
   EXPECT_TRUE(reasons(d).find("the signed times agree") != std::string::npos) << reasons(d);
   // The same on a noisy copy of the pirate's asset.
-  ASSERT_EQ(cli({"attack", p("pirated.obj"), p("pirated_noisy.obj"), "--noise-sym", "0.0005", "--seed", "3"}).code, 0);
+  ASSERT_EQ(cli({"attack", p("pirated.obj"), p("pirated_noisy.obj"), "--noise-sym", "0.0005",
+                 "--seed", "3"})
+                .code,
+            0);
   d = dispute(p("pirated_noisy.obj"), claims, 0);
   EXPECT_EQ(d["verdict"]["first"], "owner") << d.dump(1);
   // Text output names the verdict too.
@@ -155,11 +175,13 @@ TEST_F(Dispute, PirateWhoRemarkedACopyLosesToTheOwner) {
 TEST_F(Dispute, UndecidedWhenTheEvidenceDoesNotDecide) {
   keygen("pirate");
   ASSERT_EQ(embed(p("published.obj"), p("pirated.obj"), "pirate", "PIRA", kMarch).code, 0);
-  const std::vector<std::string> claims = {owner_claim(), claim("pirate", p("pirated.obj.cagemark.json"))};
+  const std::vector<std::string> claims = {owner_claim(),
+                                           claim("pirate", p("pirated.obj.cagemark.json"))};
   // The unmarked original carries neither claimant's mark.
   nlohmann::json d = dispute(blob, claims, 1);
   EXPECT_EQ(d["verdict"]["first"], "undecided");
-  EXPECT_TRUE(reasons(d).find("no valid claim's mark is detected") != std::string::npos) << reasons(d);
+  EXPECT_TRUE(reasons(d).find("no valid claim's mark is detected") != std::string::npos)
+      << reasons(d);
   // The marks say the owner was first, but the owner's record was timestamped after the
   // pirate's (the owner timestamped late): contradictory evidence is not guessed at.
   tsa->set_time(kJune);

@@ -138,16 +138,16 @@ TEST(ConvCode, ValidateRejectsBadCodes) {
   EXPECT_NO_THROW(validate(code_of(2, {3, 1}, true)));
   EXPECT_NO_THROW(validate(code_of(9, {0561, 0753}, true)));
   EXPECT_NO_THROW(validate(code_of(3, {07, 05, 07, 05}, false)));
-  EXPECT_THROW(validate(code_of(1, {1, 1}, true)), UsageError);         // K too small
-  EXPECT_THROW(validate(code_of(10, {01761, 01317}, true)), UsageError);  // K too large
-  EXPECT_THROW(validate(code_of(3, {07}, true)), UsageError);            // rate 1/1
+  EXPECT_THROW(validate(code_of(1, {1, 1}, true)), UsageError);                // K too small
+  EXPECT_THROW(validate(code_of(10, {01761, 01317}, true)), UsageError);       // K too large
+  EXPECT_THROW(validate(code_of(3, {07}, true)), UsageError);                  // rate 1/1
   EXPECT_THROW(validate(code_of(3, {07, 05, 07, 05, 07}, true)), UsageError);  // rate 1/5
-  EXPECT_THROW(validate(code_of(3, {07, 0}, true)), UsageError);         // zero generator
-  EXPECT_THROW(validate(code_of(3, {017, 05}, true)), UsageError);       // 4 bits for K=3
-  EXPECT_THROW(validate(code_of(3, {03, 01}, true)), UsageError);        // never taps U_n
-  EXPECT_THROW(validate(code_of(3, {06, 04}, true)), UsageError);        // never taps U_{n-2}
-  EXPECT_THROW(validate(code_of(3, {05, 03}, true)), UsageError);        // 1+D^2, D+D^2: catastrophic
-  EXPECT_THROW(validate(code_of(3, {07, 07}, true)), UsageError);        // identical: catastrophic
+  EXPECT_THROW(validate(code_of(3, {07, 0}, true)), UsageError);               // zero generator
+  EXPECT_THROW(validate(code_of(3, {017, 05}, true)), UsageError);             // 4 bits for K=3
+  EXPECT_THROW(validate(code_of(3, {03, 01}, true)), UsageError);              // never taps U_n
+  EXPECT_THROW(validate(code_of(3, {06, 04}, true)), UsageError);              // never taps U_{n-2}
+  EXPECT_THROW(validate(code_of(3, {05, 03}, true)), UsageError);  // 1+D^2, D+D^2: catastrophic
+  EXPECT_THROW(validate(code_of(3, {07, 07}, true)), UsageError);  // identical: catastrophic
   try {
     validate(code_of(3, {05, 03}, true));
   } catch (const UsageError& e) {
@@ -178,7 +178,8 @@ TEST(ConvCode, RoundTripWithoutNoise) {
         const Bits m = random_bits(rng, k);
         const Bits code = conv_encode(c, m);
         ASSERT_EQ(code.size(), coded_length(c, k));
-        ASSERT_EQ(viterbi_decode(c, to_pm1(code), k), m) << "K=" << c.constraint_length << " k=" << k;
+        ASSERT_EQ(viterbi_decode(c, to_pm1(code), k), m)
+            << "K=" << c.constraint_length << " k=" << k;
         ASSERT_EQ(viterbi_decode_hard(c, code, k), m) << "K=" << c.constraint_length << " k=" << k;
         // Scaling the soft values by any positive factor must not change the decision.
         std::vector<double> scaled = to_pm1(code);
@@ -339,8 +340,8 @@ TEST(ConvCode, SoftDecodingGainAt3dB) {
   // At 3 dB: uncoded BER = Q(2) = 2.3e-2. Soft (7,5) decoding stays far below it, while hard
   // decisions do not reach it at this SNR. Measured: soft 12, hard 100, uncoded 55 of 2560.
   const BerCount n = simulate(default_code(2), 3.0, 64, 40, 1);
-  SCOPED_TRACE("soft " + std::to_string(n.soft) + " hard " + std::to_string(n.hard) +
-               " uncoded " + std::to_string(n.uncoded));
+  SCOPED_TRACE("soft " + std::to_string(n.soft) + " hard " + std::to_string(n.hard) + " uncoded " +
+               std::to_string(n.uncoded));
   EXPECT_EQ(n.bits, 2560u);
   const double expected_uncoded = q_function(2.0 * std::sqrt(std::pow(10.0, 0.3) / 2.0)) * n.bits;
   EXPECT_NEAR(static_cast<double>(n.uncoded), expected_uncoded, 0.35 * expected_uncoded);
@@ -400,7 +401,8 @@ TEST(Repetition, SoftSumWeighsConfidence) {
 // ---------------------------------------------------------------- interleavers
 
 namespace {
-const Bytes kKey = {'c', 'a', 'g', 'e', 'm', 'a', 'r', 'k', '-', 't', 'e', 's', 't', '-', 'k', 'e', 'y'};
+const Bytes kKey = {'c', 'a', 'g', 'e', 'm', 'a', 'r', 'k', '-',
+                    't', 'e', 's', 't', '-', 'k', 'e', 'y'};
 }
 
 TEST(Interleaver, IsAValidPermutation) {
@@ -423,7 +425,8 @@ TEST(Interleaver, DeinterleaveInvertsInterleave) {
   std::vector<double> x(102);
   for (double& v : x) v = rng.normal();
   const std::vector<double> y = interleave(il, x);
-  for (std::size_t i = 0; i < x.size(); ++i) ASSERT_EQ(y[i], x[il.perm[i]]);  // out[i] = in[perm[i]]
+  for (std::size_t i = 0; i < x.size(); ++i)
+    ASSERT_EQ(y[i], x[il.perm[i]]);  // out[i] = in[perm[i]]
   EXPECT_EQ(deinterleave(il, y), x);
   EXPECT_EQ(interleave(il, deinterleave(il, x)), x);
   const Bits b = random_bits(rng, 102);
@@ -431,7 +434,8 @@ TEST(Interleaver, DeinterleaveInvertsInterleave) {
 }
 
 TEST(Interleaver, KeyAndLabelSelectThePermutation) {
-  const Bytes other_key = {'c', 'a', 'g', 'e', 'm', 'a', 'r', 'k', '-', 't', 'e', 's', 't', '-', 'k', 'e', 'z'};
+  const Bytes other_key = {'c', 'a', 'g', 'e', 'm', 'a', 'r', 'k', '-',
+                           't', 'e', 's', 't', '-', 'k', 'e', 'z'};
   const auto a = make_interleaver(kKey, "I1", 96).perm;
   EXPECT_EQ(make_interleaver(kKey, "I1", 96).perm, a);
   const auto b = make_interleaver(kKey, "I2", 96).perm;
@@ -460,14 +464,15 @@ TEST(Interleaver, RejectsMismatchedOrBrokenPermutations) {
   const Interleaver il = make_interleaver(kKey, "I1", 8);
   EXPECT_THROW(interleave(il, std::vector<double>(7, 0.0)), UsageError);
   EXPECT_THROW(deinterleave(il, Bits(9, 0)), UsageError);
-  EXPECT_THROW(interleave(Interleaver{{0, 1, 1}}, Bits{1, 0, 1}), UsageError);   // repeat
-  EXPECT_THROW(deinterleave(Interleaver{{0, 3, 1}}, Bits{1, 0, 1}), UsageError); // out of range
+  EXPECT_THROW(interleave(Interleaver{{0, 1, 1}}, Bits{1, 0, 1}), UsageError);    // repeat
+  EXPECT_THROW(deinterleave(Interleaver{{0, 3, 1}}, Bits{1, 0, 1}), UsageError);  // out of range
 }
 
 // ---------------------------------------------------------------- the paper's chain (Eq. 15-19)
 
 TEST(EccChain, ThreeInterleavedCopiesAveragedThenSoftDecoded) {
-  // A = 32 bits -> B (rate 1/3, 102 bits) -> B^x = I_x(B) -> ±1 + noise -> I_x^{-1} -> mean -> Viterbi.
+  // A = 32 bits -> B (rate 1/3, 102 bits) -> B^x = I_x(B) -> ±1 + noise -> I_x^{-1} -> mean ->
+  // Viterbi.
   const ConvCode c = default_code(3);
   DetRng rng(31);
   const Bits a = random_bits(rng, 32);

@@ -26,15 +26,15 @@ inline bool in_ci() {
 }  // namespace cagemark::test
 
 /// Asserts that tests/data/<rel> exists (a missing file is a broken checkout, never a skip).
-#define CAGEMARK_REQUIRE_DATA(rel)                                                              \
-  ASSERT_TRUE(std::filesystem::exists(::cagemark::test::data_path(rel)))                       \
+#define CAGEMARK_REQUIRE_DATA(rel)                                       \
+  ASSERT_TRUE(std::filesystem::exists(::cagemark::test::data_path(rel))) \
       << "test data missing: " << ::cagemark::test::data_path(rel)
 
 /// For a missing optional tool: fails in CI (the install script installs it), skips elsewhere.
-#define CAGEMARK_NEEDS_TOOL(present, what)                                                      \
-  do {                                                                                          \
-    if (!(present)) {                                                                           \
-      if (::cagemark::test::in_ci()) FAIL() << "CI: " << what << " is missing";                \
-      GTEST_SKIP() << what << " is not installed (scripts/install-deps.sh installs it)";      \
-    }                                                                                           \
+#define CAGEMARK_NEEDS_TOOL(present, what)                                               \
+  do {                                                                                   \
+    if (!(present)) {                                                                    \
+      if (::cagemark::test::in_ci()) FAIL() << "CI: " << what << " is missing";          \
+      GTEST_SKIP() << what << " is not installed (scripts/install-deps.sh installs it)"; \
+    }                                                                                    \
   } while (0)

@@ -22,7 +22,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-bool contains(const std::string& s, const std::string& what) { return s.find(what) != std::string::npos; }
+bool contains(const std::string& s, const std::string& what) {
+  return s.find(what) != std::string::npos;
+}
 
 unsigned mode_of(const std::string& path) {
   struct stat st {};
@@ -62,7 +64,8 @@ TEST_F(Evidence, ThirdPartyChecksSignatureAndTimeWithoutTheWatermarkKey) {
   keygen("other");
   ASSERT_EQ(embed(blob, p("m.obj"), "owner", "ACME", kJanuary).code, 0);
   const std::string rec = p("m.obj.cagemark.json");
-  Result r = cli({"record", "check", rec, "--public-key", pk("owner"), "--tsa-cert", tsa->ca_pem, "--json"});
+  Result r = cli(
+      {"record", "check", rec, "--public-key", pk("owner"), "--tsa-cert", tsa->ca_pem, "--json"});
   ASSERT_EQ(r.code, 0) << r.out << r.err;
   nlohmann::json j = json_of(r.out);
   EXPECT_EQ(j["signed_time"], "2026-01-01T00:00:00Z");
@@ -80,17 +83,23 @@ TEST_F(Evidence, ThirdPartyChecksSignatureAndTimeWithoutTheWatermarkKey) {
     std::string message;
   };
   const std::vector<Case> cases = {
-      {"output_hash", [](nlohmann::json& x) { x["asset"]["output_sha256"] = std::string(64, '0'); }, "signature does not verify"},
-      {"message", [](nlohmann::json& x) { x["cages"][0]["message_hex"] = "41434d46"; }, "signature does not verify"},
-      {"coordinate", [](nlohmann::json& x) { x["cages"][0]["cage"]["positions"][0] = 0.125; }, "does not match its hash"},
-      {"salt", [](nlohmann::json& x) { x["cages"][0]["watermark"]["salt"] = std::string(32, 'a'); }, "watermark.salt"},
-      {"signature", [](nlohmann::json& x) { x["signature"]["value"] = std::string(128, '0'); }, "signature does not verify"},
+      {"output_hash", [](nlohmann::json& x) { x["asset"]["output_sha256"] = std::string(64, '0'); },
+       "signature does not verify"},
+      {"message", [](nlohmann::json& x) { x["cages"][0]["message_hex"] = "41434d46"; },
+       "signature does not verify"},
+      {"coordinate", [](nlohmann::json& x) { x["cages"][0]["cage"]["positions"][0] = 0.125; },
+       "does not match its hash"},
+      {"salt", [](nlohmann::json& x) { x["cages"][0]["watermark"]["salt"] = std::string(32, 'a'); },
+       "watermark.salt"},
+      {"signature", [](nlohmann::json& x) { x["signature"]["value"] = std::string(128, '0'); },
+       "signature does not verify"},
       {"unsigned", [](nlohmann::json& x) { x.erase("signature"); }, "not signed"},
       {"token", [](nlohmann::json& x) { x.erase("timestamp"); }, "carries no timestamp"},
   };
   for (const Case& c : cases) {
     write_file_atomic(p(c.name + ".json"), edited(text, c.edit));
-    r = cli({"record", "check", p(c.name + ".json"), "--public-key", pk("owner"), "--tsa-cert", tsa->ca_pem});
+    r = cli({"record", "check", p(c.name + ".json"), "--public-key", pk("owner"), "--tsa-cert",
+             tsa->ca_pem});
     EXPECT_EQ(r.code, 4) << c.name << ": " << r.out;
     EXPECT_TRUE(contains(r.out, c.message)) << c.name << ": " << r.out;
     EXPECT_TRUE(contains(r.out, "RECORD REFUSED")) << c.name;
@@ -109,19 +118,25 @@ TEST_F(Evidence, ThirdPartyChecksSignatureAndTimeWithoutTheWatermarkKey) {
   EXPECT_TRUE(contains(r.out, "was not checked")) << r.out;
 
   // verify reports the signed time and what its probability assumes.
-  r = cli({"verify", p("m.obj"), "--record", rec, "--key-file", key("owner"), "--tsa-cert", tsa->ca_pem, "--json"});
+  r = cli({"verify", p("m.obj"), "--record", rec, "--key-file", key("owner"), "--tsa-cert",
+           tsa->ca_pem, "--json"});
   ASSERT_EQ(r.code, 0) << r.err;
   j = json_of(r.out);
   EXPECT_EQ(j["signed_time"]["time"], "2026-01-01T00:00:00Z");
   EXPECT_TRUE(j["signed_time"]["verified"].get<bool>());
-  EXPECT_TRUE(contains(j["false_alarm_assumption"].get<std::string>(), "fixed before the suspect existed"));
+  EXPECT_TRUE(
+      contains(j["false_alarm_assumption"].get<std::string>(), "fixed before the suspect existed"));
   r = cli({"verify", p("m.obj"), "--record", rec, "--key-file", key("owner")});
   EXPECT_EQ(r.code, 0);
   EXPECT_TRUE(contains(r.out, "fixed before the suspect existed")) << r.out;
   EXPECT_TRUE(contains(r.out, "record signed time: 2026-01-01T00:00:00Z")) << r.out;
   // verify --public-key: the record must be signed by that key.
-  EXPECT_EQ(cli({"verify", p("m.obj"), "--record", rec, "--key-file", key("owner"), "--public-key", pk("owner")}).code, 0);
-  r = cli({"verify", p("m.obj"), "--record", rec, "--key-file", key("owner"), "--public-key", pk("other")});
+  EXPECT_EQ(cli({"verify", p("m.obj"), "--record", rec, "--key-file", key("owner"), "--public-key",
+                 pk("owner")})
+                .code,
+            0);
+  r = cli({"verify", p("m.obj"), "--record", rec, "--key-file", key("owner"), "--public-key",
+           pk("other")});
   EXPECT_EQ(r.code, 4);
   EXPECT_TRUE(contains(r.err, "not signed by the given public key")) << r.err;
 }
@@ -145,15 +160,16 @@ TEST_F(Evidence, OfflineTimestampRequestAndAttach) {
   r = cli({"timestamp", "attach", rec, p("resp.tsr"), "--tsa-cert", tsa->ca_pem});
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(contains(r.out, "2026-03-01T00:00:00Z")) << r.out;
-  r = cli({"record", "check", rec, "--public-key", pk("owner"), "--tsa-cert", tsa->ca_pem, "--json"});
+  r = cli(
+      {"record", "check", rec, "--public-key", pk("owner"), "--tsa-cert", tsa->ca_pem, "--json"});
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(json_of(r.out)["signed_time"], "2026-03-01T00:00:00Z");
   // The MAC does not cover the token: the record still verifies with the watermark key.
   EXPECT_EQ(cli({"verify", p("m.obj"), "--record", rec, "--key-file", key("owner")}).code, 0);
 }
 
-// Attack 2 (forged original): a record whose keyed pattern was chosen for a fabricated original (the
-// published asset minus the forger's own pattern). Its salt cannot be the fabricated cage's
+// Attack 2 (forged original): a record whose keyed pattern was chosen for a fabricated original
+// (the published asset minus the forger's own pattern). Its salt cannot be the fabricated cage's
 // digest, so every reader refuses it, naming the field.
 TEST_F(Evidence, ForgedOriginalWithChosenSaltIsRefused) {
   keygen("owner");
@@ -170,7 +186,8 @@ TEST_F(Evidence, ForgedOriginalWithChosenSaltIsRefused) {
   const Positions published = read_cage(p("published.obj")).cage.positions;
   const Positions forger_marked = read_cage(p("f.obj")).cage.positions;
   rec.cages[0].original.positions = 2 * published - forger_marked;  // the fabricated original
-  write_file_atomic(p("forged.json"), serialize_record(rec, fkey));  // a valid MAC under the forger's key
+  write_file_atomic(p("forged.json"),
+                    serialize_record(rec, fkey));  // a valid MAC under the forger's key
   // The owner's unmarked original, which the forger claims carries their mark.
   Result r = cli({"verify", blob, "--record", p("forged.json"), "--key-file", key("forger")});
   EXPECT_EQ(r.code, 4) << r.out << r.err;
@@ -243,11 +260,13 @@ class RegistryLog : public EvidenceTest {
     keygen("owner");
     fs::create_directories(p("in"));
     for (const char* n : {"a.obj", "b.obj", "c.obj"}) fs::copy_file(blob, p("in/") + n);
-    write_file_atomic(p("messages.csv"), "a.obj,hex:0a0a0a0a,alice\nb.obj,hex:0b0b0b0b,bob\nc.obj,hex:0c0c0c0c,carol\n");
+    write_file_atomic(
+        p("messages.csv"),
+        "a.obj,hex:0a0a0a0a,alice\nb.obj,hex:0b0b0b0b,bob\nc.obj,hex:0c0c0c0c,carol\n");
     tsa->set_time(kJanuary);
-    const Result r = cli({"embed", p("in"), p("out"), "--registry", p("reg.db"), "--messages", p("messages.csv"),
-                          "--key-file", key("owner"), "--signing-key", sk("owner"), "--tsa-url", tsa_url,
-                          "--no-distortion", "--jobs", "1"});
+    const Result r = cli({"embed", p("in"), p("out"), "--registry", p("reg.db"), "--messages",
+                          p("messages.csv"), "--key-file", key("owner"), "--signing-key",
+                          sk("owner"), "--tsa-url", tsa_url, "--no-distortion", "--jobs", "1"});
     ASSERT_EQ(r.code, 0) << r.out << r.err;
   }
   /// A copy of the registry with `sql` run on it by sqlite (no cagemark involved).
@@ -267,7 +286,8 @@ class RegistryLog : public EvidenceTest {
 }  // namespace
 
 TEST_F(RegistryLog, IntactRegistryChecksAndIdentifies) {
-  Result r = cli({"registry", "check", p("reg.db"), "--public-key", pk("owner"), "--tsa-cert", tsa->ca_pem, "--json"});
+  Result r = cli({"registry", "check", p("reg.db"), "--public-key", pk("owner"), "--tsa-cert",
+                  tsa->ca_pem, "--json"});
   ASSERT_EQ(r.code, 0) << r.out << r.err;
   const nlohmann::json j = json_of(r.out);
   EXPECT_EQ(j["rows"], 3);
@@ -281,12 +301,16 @@ TEST_F(RegistryLog, IntactRegistryChecksAndIdentifies) {
   std::size_t checked = 0;
   for (const auto& e : fs::directory_iterator(p("export")))
     if (e.path().extension() == ".json") {
-      EXPECT_EQ(cli({"record", "check", e.path().string(), "--public-key", pk("owner"), "--tsa-cert", tsa->ca_pem}).code, 0)
+      EXPECT_EQ(cli({"record", "check", e.path().string(), "--public-key", pk("owner"),
+                     "--tsa-cert", tsa->ca_pem})
+                    .code,
+                0)
           << e.path();
       ++checked;
     }
   EXPECT_EQ(checked, 3u);
-  r = cli({"verify", p("out/b.obj"), "--registry", p("reg.db"), "--key-file", key("owner"), "--public-key", pk("owner"), "--json"});
+  r = cli({"verify", p("out/b.obj"), "--registry", p("reg.db"), "--key-file", key("owner"),
+           "--public-key", pk("owner"), "--json"});
   ASSERT_EQ(r.code, 0) << r.out << r.err;
   EXPECT_TRUE(contains(r.out, "\"bob\"")) << r.out;
 }
@@ -296,24 +320,35 @@ TEST_F(RegistryLog, EverySqliteEditIsFoundAndBulkVerifyRefuses) {
     std::string name, sql, expect;
   };
   const std::vector<Case> cases = {
-      {"time", "UPDATE records SET created_at = '2020-01-01T00:00:00Z' WHERE id = 2", "edited: created_at"},
-      {"recipient", "UPDATE records SET recipient = 'mallory' WHERE id = 2", "recipient ('bob' in the log, 'mallory' now)"},
+      {"time", "UPDATE records SET created_at = '2020-01-01T00:00:00Z' WHERE id = 2",
+       "edited: created_at"},
+      {"recipient", "UPDATE records SET recipient = 'mallory' WHERE id = 2",
+       "recipient ('bob' in the log, 'mallory' now)"},
       {"asset", "UPDATE records SET asset = 'z.obj' WHERE id = 2", "edited: asset"},
-      {"record_text", "UPDATE records SET record_json = record_json || ' ' WHERE id = 2", "the record text was edited"},
+      {"record_text", "UPDATE records SET record_json = record_json || ' ' WHERE id = 2",
+       "the record text was edited"},
       {"deleted", "DELETE FROM records WHERE id = 2", "deleted from the records table"},
-      {"deleted_with_log", "DELETE FROM records WHERE id = 2; DELETE FROM log WHERE seq = 2", "are missing (deleted)"},
+      {"deleted_with_log", "DELETE FROM records WHERE id = 2; DELETE FROM log WHERE seq = 2",
+       "are missing (deleted)"},
       {"inserted",
-       "INSERT INTO records(asset, output_path, input_path, input_sha256, output_sha256, key_id, message_hex, "
-       "recipient, vertices, faces, cages, created_at, record_sha256, record_json) SELECT 'evil.obj', output_path, "
-       "input_path, input_sha256, output_sha256, key_id, message_hex, 'mallory', vertices, faces, cages, created_at, "
+       "INSERT INTO records(asset, output_path, input_path, input_sha256, output_sha256, key_id, "
+       "message_hex, "
+       "recipient, vertices, faces, cages, created_at, record_sha256, record_json) SELECT "
+       "'evil.obj', output_path, "
+       "input_path, input_sha256, output_sha256, key_id, message_hex, 'mallory', vertices, faces, "
+       "cages, created_at, "
        "'x' || record_sha256, record_json FROM records WHERE id = 1",
        "not in the log (inserted without cagemark)"},
-      {"reordered", "UPDATE records SET id = 100 WHERE id = 1; UPDATE records SET id = 1 WHERE id = 3; "
-                    "UPDATE records SET id = 3 WHERE id = 100",
+      {"reordered",
+       "UPDATE records SET id = 100 WHERE id = 1; UPDATE records SET id = 1 WHERE id = 3; "
+       "UPDATE records SET id = 3 WHERE id = 100",
        "edited: "},
-      {"log_rewritten", "UPDATE log SET row_json = replace(row_json, 'bob', 'eve') WHERE seq = 2", "the log's row text or hash was edited"},
-      {"index", "UPDATE cages SET message_hex = '0a0a0a0a' WHERE record_id = 2", "index table's cage row differs"},
-      {"truncated", "DELETE FROM records WHERE id = 3; DELETE FROM log WHERE seq = 3", "rows were deleted from its end"},
+      {"log_rewritten", "UPDATE log SET row_json = replace(row_json, 'bob', 'eve') WHERE seq = 2",
+       "the log's row text or hash was edited"},
+      {"index", "UPDATE cages SET message_hex = '0a0a0a0a' WHERE record_id = 2",
+       "index table's cage row differs"},
+      {"truncated", "DELETE FROM records WHERE id = 3; DELETE FROM log WHERE seq = 3",
+       "rows were deleted from its end"},
   };
   for (const Case& c : cases) {
     const std::string db = tampered(c.name, c.sql);
@@ -331,30 +366,34 @@ TEST_F(RegistryLog, EverySqliteEditIsFoundAndBulkVerifyRefuses) {
   EXPECT_EQ(r.code, 4);
   EXPECT_TRUE(contains(r.out, "not the given public key")) << r.out;
   // Unsigned rows are refused once the registry is signed.
-  r = cli({"embed", blob, p("u.obj"), "--registry", p("reg.db"), "--message", "U", "--key-file", key("owner"), "--no-distortion"});
+  r = cli({"embed", blob, p("u.obj"), "--registry", p("reg.db"), "--message", "U", "--key-file",
+           key("owner"), "--no-distortion"});
   EXPECT_EQ(r.code, 4) << r.err;
   EXPECT_TRUE(contains(r.err, "is signed: add rows with --signing-key")) << r.err;
   // Adding rows with another signing key is refused.
-  r = cli({"embed", blob, p("d.obj"), "--registry", p("reg.db"), "--message", "D", "--key-file", key("owner"),
-           "--signing-key", sk("other"), "--no-distortion"});
+  r = cli({"embed", blob, p("d.obj"), "--registry", p("reg.db"), "--message", "D", "--key-file",
+           key("owner"), "--signing-key", sk("other"), "--no-distortion"});
   EXPECT_EQ(r.code, 4) << r.err;
   EXPECT_TRUE(contains(r.err, "is signed by key")) << r.err;
 }
 
 TEST_F(RegistryLog, OlderRegistriesAreRefusedWithHowToMoveThem) {
-  const std::string db = tampered("legacy", "UPDATE meta SET value = '1' WHERE key = 'schema_version'");
+  const std::string db =
+      tampered("legacy", "UPDATE meta SET value = '1' WHERE key = 'schema_version'");
   Result r = check(db);
   EXPECT_EQ(r.code, 4);
   EXPECT_TRUE(contains(r.out, "schema 1")) << r.out;
   EXPECT_TRUE(contains(r.out, "cagemark registry export")) << r.out;
   r = cli({"verify", p("out/a.obj"), "--registry", db, "--key-file", key("owner")});
   EXPECT_EQ(r.code, 4);
-  r = cli({"embed", blob, p("e.obj"), "--registry", db, "--message", "E", "--key-file", key("owner"), "--no-distortion"});
+  r = cli({"embed", blob, p("e.obj"), "--registry", db, "--message", "E", "--key-file",
+           key("owner"), "--no-distortion"});
   EXPECT_EQ(r.code, 4) << r.err;
   EXPECT_TRUE(contains(r.err, "registry import")) << r.err;
   // Listing and export still work, which is the way out: export, import signed, check.
   EXPECT_EQ(cli({"registry", "export", db, p("moved")}).code, 0);
-  std::vector<std::string> import = {"registry", "import", p("new.db"), "--key-file", key("owner"), "--signing-key", sk("owner")};
+  std::vector<std::string> import = {"registry",   "import",        p("new.db"), "--key-file",
+                                     key("owner"), "--signing-key", sk("owner")};
   for (const auto& e : fs::directory_iterator(p("moved")))
     if (e.path().extension() == ".json") import.push_back(e.path().string());
   r = cli(import);
@@ -363,7 +402,8 @@ TEST_F(RegistryLog, OlderRegistriesAreRefusedWithHowToMoveThem) {
   r = cli({"registry", "check", p("new.db"), "--public-key", pk("owner"), "--json"});
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(json_of(r.out)["signed_rows"], 3);
-  r = cli({"verify", p("out/c.obj"), "--registry", p("new.db"), "--key-file", key("owner"), "--public-key", pk("owner"), "--json"});
+  r = cli({"verify", p("out/c.obj"), "--registry", p("new.db"), "--key-file", key("owner"),
+           "--public-key", pk("owner"), "--json"});
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(contains(r.out, "\"carol\"")) << r.out;
 }

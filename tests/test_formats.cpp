@@ -173,7 +173,8 @@ TEST(OpenSubdivShapes, BrokenCagesAreRefusedWithTheReason) {
   };
   for (const auto& [file, reason] : cases) {
     SCOPED_TRACE(file);
-    const std::string path = (kData / file).string();  // clang: no structured binding in lambdas (C++17)
+    const std::string path =
+        (kData / file).string();  // clang: no structured binding in lambdas (C++17)
     const std::string msg = input_error_of([&] { read_cage(path); });
     EXPECT_TRUE(contains(msg, reason)) << msg;
     EXPECT_TRUE(contains(msg, fs::path(file).stem().string() + " (OBJ)")) << msg;
@@ -607,7 +608,8 @@ TEST(Rewrite, AnObjWhoseNameGaveTheSchemeKeepsItUnderAnyName) {
   const fs::path dir = fs::path(CAGEMARK_BINARY_DIR) / "test_formats_scheme_tmp";
   fs::remove_all(dir);
   fs::create_directories(dir);
-  const std::string obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n";
+  const std::string obj =
+      "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n";
   write_file_atomic((dir / "loop_tet.obj").string(), obj);
   write_file_atomic((dir / "said.obj").string(), "# cagemark scheme: loop\n" + obj);
   const std::unique_ptr<Asset> named = read_asset((dir / "loop_tet.obj").string());
@@ -624,7 +626,8 @@ TEST(Rewrite, AnObjWhoseNameGaveTheSchemeKeepsItUnderAnyName) {
   EXPECT_EQ(back.cage.positions(3, 2), 2.0);
   // Same prefix: nothing added (the bytes differ from the source in the one coordinate only).
   const auto same = named->write((dir / "loop_marked.obj").string(), {moved}, AssetWriteOptions{});
-  EXPECT_EQ(same[0].bytes, "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 2\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n");
+  EXPECT_EQ(same[0].bytes,
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 2\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n");
   // The scheme from a comment: already in the bytes, nothing added.
   const std::unique_ptr<Asset> said = read_asset((dir / "said.obj").string());
   EXPECT_EQ(said->meshes.at(0).cage.tags.scheme, Scheme::Loop);
@@ -632,7 +635,10 @@ TEST(Rewrite, AnObjWhoseNameGaveTheSchemeKeepsItUnderAnyName) {
             "# cagemark scheme: loop\n" + obj);
   // No scheme at all (Catmull-Clark by default): nothing added either.
   write_file_atomic((dir / "plain.obj").string(), obj);
-  EXPECT_EQ(read_asset((dir / "plain.obj").string())->write((dir / "copy2.obj").string(), {}, AssetWriteOptions{})[0].bytes, obj);
+  EXPECT_EQ(read_asset((dir / "plain.obj").string())
+                ->write((dir / "copy2.obj").string(), {}, AssetWriteOptions{})[0]
+                .bytes,
+            obj);
   fs::remove_all(dir);
 }
 

@@ -33,7 +33,8 @@ namespace fs = std::filesystem;
 namespace {
 
 const fs::path kData = CAGEMARK_TEST_DATA;
-const std::string kBox = "draco-testdata/Box/glTF/Box.gltf", kBoxGlb = "draco-testdata/Box/glTF_Binary/Box.glb",
+const std::string kBox = "draco-testdata/Box/glTF/Box.gltf",
+                  kBoxGlb = "draco-testdata/Box/glTF_Binary/Box.glb",
                   kBoxDraco = "draco-testdata/Box/glTF_Binary/Box_Draco.glb",
                   kBoxDraco2 = "gltf-transform/extensions/test/in/BoxDraco.gltf",
                   kEmbedded = "gltf-transform/core/test/in/Box_glTF-Embedded/Box.gltf",
@@ -43,8 +44,10 @@ const std::string kBox = "draco-testdata/Box/glTF/Box.gltf", kBoxGlb = "draco-te
                   kDuckGlb = "draco-testdata/KhronosSampleModels/Duck/glTF_Binary/Duck.glb",
                   kTruck = "draco-testdata/CesiumMilkTruck/glTF/CesiumMilkTruck.gltf",
                   kDuckDraco = "gltf-test-2017-draco/Duck/glTF-Draco/Duck.gltf",
-                  kTruckDraco = "gltf-test-2017-draco/CesiumMilkTruck/glTF-Draco/CesiumMilkTruck.gltf",
-                  kCar = "draco-testdata/car.drc", kOctagon = "draco-testdata/octagon_preserved.drc",
+                  kTruckDraco =
+                      "gltf-test-2017-draco/CesiumMilkTruck/glTF-Draco/CesiumMilkTruck.gltf",
+                  kCar = "draco-testdata/car.drc",
+                  kOctagon = "draco-testdata/octagon_preserved.drc",
                   kPointCloud = "draco-testdata/cube_pc.drc";
 
 std::string data(const std::string& rel) { return (kData / rel).string(); }
@@ -52,7 +55,9 @@ std::string data(const std::string& rel) { return (kData / rel).string(); }
 #define NEED(rel) \
   ASSERT_TRUE(fs::exists(kData / (rel))) << "test data missing: " << (kData / (rel)).string()
 
-std::string sample(const char* name) { return std::string(CAGEMARK_SOURCE_DIR) + "/samples/" + name; }
+std::string sample(const char* name) {
+  return std::string(CAGEMARK_SOURCE_DIR) + "/samples/" + name;
+}
 
 class Gltf : public ::testing::Test {
  protected:
@@ -62,14 +67,16 @@ class Gltf : public ::testing::Test {
     dir = fs::temp_directory_path() / ("cagemark_gltf_" + name + "_" + std::to_string(::getpid()));
     fs::remove_all(dir);
     fs::create_directories(dir);
-    key = Bytes{'g', 'l', 't', 'f', '-', 't', 'e', 's', 't', '-', 'k', 'e', 'y', '-', '0', '1', '2', '3'};
+    key = Bytes{'g', 'l', 't', 'f', '-', 't', 'e', 's', 't',
+                '-', 'k', 'e', 'y', '-', '0', '1', '2', '3'};
   }
   void TearDown() override {
     // Keep every glTF written (with its siblings) for the validator run.
     if (const char* keep = std::getenv("CAGEMARK_GLTF_OUTPUTS"); keep && keep_outputs) {
       std::error_code ec;
       fs::create_directories(fs::path(keep) / name, ec);
-      fs::copy(dir, fs::path(keep) / name, fs::copy_options::recursive | fs::copy_options::overwrite_existing, ec);
+      fs::copy(dir, fs::path(keep) / name,
+               fs::copy_options::recursive | fs::copy_options::overwrite_existing, ec);
     }
     fs::remove_all(dir);
   }
@@ -89,7 +96,8 @@ class Gltf : public ::testing::Test {
     eo.key = key;
     eo.watermark.bits = bits;
     eo.message = Bits(bits);
-    for (std::size_t i = 0; i < bits; ++i) eo.message[i] = static_cast<std::uint8_t>((i * 7 + 3) % 5 < 2);
+    for (std::size_t i = 0; i < bits; ++i)
+      eo.message[i] = static_cast<std::uint8_t>((i * 7 + 3) % 5 < 2);
     eo.distortion = false;
     eo.write = w;
     const EmbedReport er = embed_file(eo);
@@ -104,7 +112,8 @@ class Gltf : public ::testing::Test {
     EXPECT_TRUE(r.detected);
     ASSERT_EQ(r.cages.size(), cages);
     for (const CageVerdict& c : r.cages) {
-      EXPECT_EQ(c.extraction.bits_matched, c.extraction.bits_total) << c.cage_name << ": " << c.reason;
+      EXPECT_EQ(c.extraction.bits_matched, c.extraction.bits_total)
+          << c.cage_name << ": " << c.reason;
       EXPECT_LT(c.extraction.false_alarm_probability, 1e-6) << c.cage_name;
     }
   }
@@ -119,7 +128,8 @@ Positions moved(const Positions& p) {
   const double side = bounding_box(p).largest_side();
   Positions q = p;
   for (Eigen::Index i = 0; i < p.rows(); ++i)
-    for (int c = 0; c < 3; ++c) q(i, c) += 0.01 * side * std::sin(1.7 * static_cast<double>(i) + 2.1 * c);
+    for (int c = 0; c < 3; ++c)
+      q(i, c) += 0.01 * side * std::sin(1.7 * static_cast<double>(i) + 2.1 * c);
   return q;
 }
 
@@ -135,7 +145,8 @@ gltf::Document load(const std::string& path) { return gltf::load_document(path, 
 std::set<std::size_t> position_accessors(const gltf::Json& j) {
   std::set<std::size_t> s;
   for (const auto& m : j["meshes"])
-    for (const auto& pr : m["primitives"]) s.insert(pr["attributes"]["POSITION"].get<std::size_t>());
+    for (const auto& pr : m["primitives"])
+      s.insert(pr["attributes"]["POSITION"].get<std::size_t>());
   return s;
 }
 
@@ -160,12 +171,24 @@ int run_cli(std::vector<std::string> args) {
 
 TEST_F(Gltf, SharedFilesReadAsCages) {
   NEED(kTruck);
-  struct Want { std::string file; std::size_t cages, v0, f0; };
-  for (const Want& w : std::vector<Want>{{kBox, 1, 8, 12}, {kBoxGlb, 1, 8, 12}, {kBoxDraco, 1, 8, 12},
-                                         {kBoxDraco2, 1, 8, 12}, {kEmbedded, 1, 8, 12}, {kTextured, 1, 8, 12},
-                                         {kTexturedGlb, 1, 8, 12}, {kDuck, 1, 2108, 4212}, {kDuckGlb, 1, 2108, 4212},
-                                         {kDuckDraco, 1, 2108, 4212}, {kTruck, 2, 1066, 2088}, {kTruckDraco, 2, 1186, 2088},
-                                         {kCar, 1, 922, 1744}, {kOctagon, 1, 8, 1}}) {
+  struct Want {
+    std::string file;
+    std::size_t cages, v0, f0;
+  };
+  for (const Want& w : std::vector<Want>{{kBox, 1, 8, 12},
+                                         {kBoxGlb, 1, 8, 12},
+                                         {kBoxDraco, 1, 8, 12},
+                                         {kBoxDraco2, 1, 8, 12},
+                                         {kEmbedded, 1, 8, 12},
+                                         {kTextured, 1, 8, 12},
+                                         {kTexturedGlb, 1, 8, 12},
+                                         {kDuck, 1, 2108, 4212},
+                                         {kDuckGlb, 1, 2108, 4212},
+                                         {kDuckDraco, 1, 2108, 4212},
+                                         {kTruck, 2, 1066, 2088},
+                                         {kTruckDraco, 2, 1186, 2088},
+                                         {kCar, 1, 922, 1744},
+                                         {kOctagon, 1, 8, 1}}) {
     SCOPED_TRACE(w.file);
     auto a = read_asset(data(w.file));
     ASSERT_EQ(a->meshes.size(), w.cages);
@@ -179,7 +202,8 @@ TEST_F(Gltf, SharedFilesReadAsCages) {
   EXPECT_EQ(truck->meshes[1].where["nodes"], nlohmann::json::array({2, 4}));
   EXPECT_EQ(truck->meshes[1].cage.num_vertices(), 388u);
   auto oct = read_asset(data(kOctagon));
-  EXPECT_EQ(oct->meshes[0].cage.topology.face_sizes, std::vector<std::uint32_t>{8});  // polygon kept
+  EXPECT_EQ(oct->meshes[0].cage.topology.face_sizes,
+            std::vector<std::uint32_t>{8});  // polygon kept
 }
 
 TEST_F(Gltf, RefusesWhatItCannotRead) {
@@ -187,8 +211,9 @@ TEST_F(Gltf, RefusesWhatItCannotRead) {
   keep_outputs = false;
   EXPECT_NE(error_of(data(kPointCloud)).find("point cloud"), std::string::npos);
   // A LINES primitive: the message names the mesh, the primitive and the mode.
-  write_file_atomic(p("lines.gltf"),
-                    R"({"asset":{"version":"2.0"},"buffers":[{"byteLength":24,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAA"}],
+  write_file_atomic(
+      p("lines.gltf"),
+      R"({"asset":{"version":"2.0"},"buffers":[{"byteLength":24,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAA"}],
                     "bufferViews":[{"buffer":0,"byteLength":24}],"accessors":[{"bufferView":0,"componentType":5126,"count":2,"type":"VEC3","min":[0,0,0],"max":[1,0,0]}],
                     "meshes":[{"name":"wire","primitives":[{"attributes":{"POSITION":0},"mode":1}]}]})");
   const std::string e = error_of(p("lines.gltf"));
@@ -197,24 +222,29 @@ TEST_F(Gltf, RefusesWhatItCannotRead) {
   write_file_atomic(p("bad.glb"), std::string("glTF\2\0\0\0\x40\0\0\0", 12));
   EXPECT_FALSE(error_of(p("bad.glb")).empty());
   // EXT_meshopt_compression is read (test_gltf_scene); its successor is not yet.
-  write_file_atomic(p("meshopt.gltf"), R"({"asset":{"version":"2.0"},"extensionsRequired":["KHR_meshopt_compression"]})");
-  EXPECT_NE(error_of(p("meshopt.gltf")).find("requires KHR_meshopt_compression"), std::string::npos);
+  write_file_atomic(
+      p("meshopt.gltf"),
+      R"({"asset":{"version":"2.0"},"extensionsRequired":["KHR_meshopt_compression"]})");
+  EXPECT_NE(error_of(p("meshopt.gltf")).find("requires KHR_meshopt_compression"),
+            std::string::npos);
 }
 
 TEST_F(Gltf, UnmarkedWriteBackIsTheSameAsset) {
   NEED(kTruckDraco);
-  for (const std::string& f : {kBox, kBoxGlb, kBoxDraco, kBoxDraco2, kEmbedded, kTextured, kTexturedGlb, kDuck,
-                               kTruck, kDuckDraco, kTruckDraco}) {
+  for (const std::string& f : {kBox, kBoxGlb, kBoxDraco, kBoxDraco2, kEmbedded, kTextured,
+                               kTexturedGlb, kDuck, kTruck, kDuckDraco, kTruckDraco}) {
     SCOPED_TRACE(f);
     // One folder per file: siblings of different files may share a name (Duck0.bin).
-    const std::string in = data(f), out = p(std::to_string(std::hash<std::string>{}(f) % 100000) + "/" + fs::path(f).filename().string());
+    const std::string in = data(f), out = p(std::to_string(std::hash<std::string>{}(f) % 100000) +
+                                            "/" + fs::path(f).filename().string());
     auto a = read_asset(in);
     const auto files = a->write(out, {}, {});
     write_all(files);
     const gltf::Document d0 = load(in), d1 = load(out);
     EXPECT_EQ(plain(d0.json), plain(d1.json));
     ASSERT_EQ(d0.buffers.size(), d1.buffers.size());
-    for (std::size_t i = 0; i < d0.buffers.size(); ++i) EXPECT_TRUE(d0.buffers[i] == d1.buffers[i]) << "buffer " << i;
+    for (std::size_t i = 0; i < d0.buffers.size(); ++i)
+      EXPECT_TRUE(d0.buffers[i] == d1.buffers[i]) << "buffer " << i;
     // External images come along, byte for byte.
     for (const auto& im : d0.json.value("images", gltf::Json::array())) {
       if (!im.contains("uri")) continue;
@@ -237,7 +267,8 @@ TEST_F(Gltf, MovedCagesChangeOnlyPositionBytes) {
   NEED(kTruck);
   for (const std::string& f : {kTextured, kTexturedGlb, kEmbedded, kDuckGlb, kTruck}) {
     SCOPED_TRACE(f);
-    const std::string in = data(f), out = p(std::to_string(std::hash<std::string>{}(f) % 100000) + "/m_" + fs::path(f).filename().string());
+    const std::string in = data(f), out = p(std::to_string(std::hash<std::string>{}(f) % 100000) +
+                                            "/m_" + fs::path(f).filename().string());
     auto a = read_asset(in);
     std::vector<Positions> pos = moved_all(*a);
     if (a->meshes.size() > 1) pos[0] = Positions();  // Milk Truck: only the wheels are marked
@@ -246,7 +277,8 @@ TEST_F(Gltf, MovedCagesChangeOnlyPositionBytes) {
     // JSON: the same but for the bounds of the POSITION accessors written.
     nlohmann::json j0 = plain(d0.json), j1 = plain(d1.json);
     for (std::size_t acc : position_accessors(d0.json))
-      for (auto* j : {&j0, &j1}) (*j)["accessors"][acc].erase("min"), (*j)["accessors"][acc].erase("max");
+      for (auto* j : {&j0, &j1})
+        (*j)["accessors"][acc].erase("min"), (*j)["accessors"][acc].erase("max");
     for (auto* j : {&j0, &j1})  // data: URIs hold the buffers, compared below
       for (auto& b : (*j)["buffers"])
         if (b.contains("uri") && b["uri"].get<std::string>().rfind("data:", 0) == 0) b.erase("uri");
@@ -258,14 +290,18 @@ TEST_F(Gltf, MovedCagesChangeOnlyPositionBytes) {
     for (std::size_t mi = 0; mi < d0.json["meshes"].size(); ++mi) {
       if (a->meshes.size() > 1 && mi == 0) continue;
       for (const auto& pr : d0.json["meshes"][mi]["primitives"])
-        for (const gltf::Slot& s : gltf::element_slots(d0.model, pr["attributes"]["POSITION"].get<int>(), bb))
-          std::fill_n(mask[static_cast<std::size_t>(s.buffer)].begin() + static_cast<std::ptrdiff_t>(s.offset), 12, 1);
+        for (const gltf::Slot& s :
+             gltf::element_slots(d0.model, pr["attributes"]["POSITION"].get<int>(), bb))
+          std::fill_n(mask[static_cast<std::size_t>(s.buffer)].begin() +
+                          static_cast<std::ptrdiff_t>(s.offset),
+                      12, 1);
     }
     std::size_t changed = 0;
     for (std::size_t i = 0; i < d0.buffers.size(); ++i)
       for (std::size_t k = 0; k < d0.buffers[i].size(); ++k)
         if (d0.buffers[i][k] != d1.buffers[i][k]) {
-          ASSERT_TRUE(mask[i][k]) << "buffer " << i << " byte " << k << " outside POSITION data changed";
+          ASSERT_TRUE(mask[i][k]) << "buffer " << i << " byte " << k
+                                  << " outside POSITION data changed";
           ++changed;
         }
     EXPECT_GT(changed, 0u);
@@ -274,28 +310,33 @@ TEST_F(Gltf, MovedCagesChangeOnlyPositionBytes) {
     for (std::size_t i = 0; i < a->meshes.size(); ++i) {
       EXPECT_EQ(b->meshes[i].cage.topology, a->meshes[i].cage.topology);
       const Positions& want = pos[i].rows() ? pos[i] : a->meshes[i].cage.positions;
-      EXPECT_LT((b->meshes[i].cage.positions - want).cwiseAbs().maxCoeff(), 1e-6 * want.cwiseAbs().maxCoeff());
+      EXPECT_LT((b->meshes[i].cage.positions - want).cwiseAbs().maxCoeff(),
+                1e-6 * want.cwiseAbs().maxCoeff());
     }
     // Bounds follow the data; every glTF vertex of a mesh that shared a position still does.
     const gltf::BufferBytes nb = gltf::model_buffers(d1.model);
     for (std::size_t mi = 0; mi < d1.json["meshes"].size(); ++mi) {
-    std::map<std::array<double, 3>, std::array<double, 3>> after_of_before;
-    for (const auto& pr : d1.json["meshes"][mi]["primitives"]) {
-      const std::size_t acc = pr["attributes"]["POSITION"].get<std::size_t>();
-      const std::vector<double> v0 = gltf::read_accessor(d0.model, static_cast<int>(acc), bb, true);
-      const std::vector<double> v1 = gltf::read_accessor(d1.model, static_cast<int>(acc), nb, true);
-      for (int c = 0; c < 3 && pos[mi].rows() > 0; ++c) {  // bounds of written accessors only
-        double lo = 1e300, hi = -1e300;
-        for (std::size_t k = static_cast<std::size_t>(c); k < v1.size(); k += 3) lo = std::min(lo, v1[k]), hi = std::max(hi, v1[k]);
-        EXPECT_EQ(d1.json["accessors"][acc]["min"][c].get<double>(), lo);
-        EXPECT_EQ(d1.json["accessors"][acc]["max"][c].get<double>(), hi);
+      std::map<std::array<double, 3>, std::array<double, 3>> after_of_before;
+      for (const auto& pr : d1.json["meshes"][mi]["primitives"]) {
+        const std::size_t acc = pr["attributes"]["POSITION"].get<std::size_t>();
+        const std::vector<double> v0 =
+            gltf::read_accessor(d0.model, static_cast<int>(acc), bb, true);
+        const std::vector<double> v1 =
+            gltf::read_accessor(d1.model, static_cast<int>(acc), nb, true);
+        for (int c = 0; c < 3 && pos[mi].rows() > 0; ++c) {  // bounds of written accessors only
+          double lo = 1e300, hi = -1e300;
+          for (std::size_t k = static_cast<std::size_t>(c); k < v1.size(); k += 3)
+            lo = std::min(lo, v1[k]), hi = std::max(hi, v1[k]);
+          EXPECT_EQ(d1.json["accessors"][acc]["min"][c].get<double>(), lo);
+          EXPECT_EQ(d1.json["accessors"][acc]["max"][c].get<double>(), hi);
+        }
+        for (std::size_t k = 0; k + 2 < v0.size(); k += 3) {
+          const std::array<double, 3> before{v0[k], v0[k + 1], v0[k + 2]},
+              now{v1[k], v1[k + 1], v1[k + 2]};
+          auto [it, fresh] = after_of_before.emplace(before, now);
+          EXPECT_TRUE(fresh || it->second == now) << "a seam opened at glTF vertex " << k / 3;
+        }
       }
-      for (std::size_t k = 0; k + 2 < v0.size(); k += 3) {
-        const std::array<double, 3> before{v0[k], v0[k + 1], v0[k + 2]}, now{v1[k], v1[k + 1], v1[k + 2]};
-        auto [it, fresh] = after_of_before.emplace(before, now);
-        EXPECT_TRUE(fresh || it->second == now) << "a seam opened at glTF vertex " << k / 3;
-      }
-    }
     }
   }
 }
@@ -328,7 +369,8 @@ TEST_F(Gltf, DracoWrittenBackAsDracoOrUncompressed) {
   write_all(a->write(p("box_plain.glb"), pos, plain));
   write_all(a->write(p("box_draco.gltf"), pos, {}));  // GLB -> .gltf: BIN becomes a sibling
   const gltf::Document dd = load(p("box_draco.glb")), dp = load(p("box_plain.glb"));
-  EXPECT_TRUE(dd.json["meshes"][0]["primitives"][0]["extensions"].contains("KHR_draco_mesh_compression"));
+  EXPECT_TRUE(
+      dd.json["meshes"][0]["primitives"][0]["extensions"].contains("KHR_draco_mesh_compression"));
   EXPECT_FALSE(dp.json["meshes"][0]["primitives"][0].contains("extensions"));
   EXPECT_FALSE(dp.json.contains("extensionsRequired"));
   EXPECT_TRUE(fs::exists(p("box_draco.bin")));
@@ -336,7 +378,8 @@ TEST_F(Gltf, DracoWrittenBackAsDracoOrUncompressed) {
     auto b = read_asset(p(f));
     ASSERT_EQ(b->meshes[0].cage.num_vertices(), 8u) << f;
     // Re-encoded at the input's bits (Box_Draco: 14): within a quantisation step of the target.
-    const Correspondence c = correspond(target, b->meshes[0].cage.topology, b->meshes[0].cage.positions, Align::None);
+    const Correspondence c =
+        correspond(target, b->meshes[0].cage.topology, b->meshes[0].cage.positions, Align::None);
     ASSERT_TRUE(c.found) << f;
     // Plain: the moved float positions; Draco: within one step of the input's 11-bit grid.
     EXPECT_LT(c.fit_rms, f == "box_plain.glb" ? 1e-7 : 1.0 / 2047) << f;
@@ -363,13 +406,14 @@ TEST_F(Gltf, QuantizedSparseInterleavedAccessors) {
     buf += std::string{char(10 * v), char(20), char(30), char(40)};
   }
   const std::uint16_t idx[12] = {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3};
-  buf.append(reinterpret_cast<const char*>(idx), 24);                     // offset 48
+  buf.append(reinterpret_cast<const char*>(idx), 24);  // offset 48
   const std::uint8_t sidx[2] = {1, 3};
-  buf.append(reinterpret_cast<const char*>(sidx), 2);                      // offset 72
+  buf.append(reinterpret_cast<const char*>(sidx), 2);  // offset 72
   buf.append(2, '\0');
   const float sval[6] = {2, 0, 0, 0, 0, 2};
-  buf.append(reinterpret_cast<const char*>(sval), 24);                     // offset 76
-  gltf::Json j = gltf::Json::parse(R"({"asset":{"version":"2.0"},"extensionsUsed":["KHR_mesh_quantization"],
+  buf.append(reinterpret_cast<const char*>(sval), 24);  // offset 76
+  gltf::Json j =
+      gltf::Json::parse(R"({"asset":{"version":"2.0"},"extensionsUsed":["KHR_mesh_quantization"],
     "extensionsRequired":["KHR_mesh_quantization"],"buffers":[{"byteLength":100}],
     "bufferViews":[{"buffer":0,"byteLength":48,"byteStride":12,"target":34962},{"buffer":0,"byteOffset":48,"byteLength":24,"target":34963},
                    {"buffer":0,"byteOffset":72,"byteLength":2},{"buffer":0,"byteOffset":76,"byteLength":24}],
@@ -382,8 +426,11 @@ TEST_F(Gltf, QuantizedSparseInterleavedAccessors) {
     "nodes":[{"mesh":0,"scale":[3,3,3]},{"mesh":1}],"scenes":[{"nodes":[0,1]}],"scene":0})");
   std::string glb = "glTF";
   const std::string js = j.dump() + std::string((4 - j.dump().size() % 4) % 4, ' ');
-  auto le = [](std::string& s, std::uint32_t v) { for (int i = 0; i < 4; ++i) s.push_back(char(v >> (8 * i))); };
-  le(glb, 2), le(glb, static_cast<std::uint32_t>(28 + js.size() + buf.size())), le(glb, static_cast<std::uint32_t>(js.size()));
+  auto le = [](std::string& s, std::uint32_t v) {
+    for (int i = 0; i < 4; ++i) s.push_back(char(v >> (8 * i)));
+  };
+  le(glb, 2), le(glb, static_cast<std::uint32_t>(28 + js.size() + buf.size())),
+      le(glb, static_cast<std::uint32_t>(js.size()));
   glb += "JSON" + js;
   le(glb, static_cast<std::uint32_t>(buf.size())), glb += std::string("BIN\0", 4) + buf;
   write_file_atomic(p("q.glb"), glb);
@@ -396,13 +443,13 @@ TEST_F(Gltf, QuantizedSparseInterleavedAccessors) {
   EXPECT_EQ(a->meshes[1].cage.num_vertices(), 3u);
   EXPECT_EQ(a->meshes[1].cage.positions.colwise().maxCoeff(), Eigen::RowVector3d(2, 0, 2));
   std::vector<Positions> pos = {a->meshes[0].cage.positions, a->meshes[1].cage.positions};
-  pos[0](r, 0) = 0.5;                        // -> round(0.5 * 32767) = 16384
-  pos[1].array() += 0.25;                    // moves the zero vertices too: the accessor is densified
+  pos[0](r, 0) = 0.5;      // -> round(0.5 * 32767) = 16384
+  pos[1].array() += 0.25;  // moves the zero vertices too: the accessor is densified
   write_all(a->write(p("q_moved.glb"), pos, {}));
   const gltf::Document d = load(p("q_moved.glb"));
   EXPECT_EQ(d.json["accessors"][0]["max"], gltf::Json::parse("[16384, 32767, 32767]"));
-  EXPECT_EQ(d.json["accessors"][1], j["accessors"][1]);          // COLOR_0 untouched
-  EXPECT_EQ(d.buffers[0].substr(8, 4), buf.substr(8, 4));        // interleaved colour bytes kept
+  EXPECT_EQ(d.json["accessors"][1], j["accessors"][1]);    // COLOR_0 untouched
+  EXPECT_EQ(d.buffers[0].substr(8, 4), buf.substr(8, 4));  // interleaved colour bytes kept
   EXPECT_FALSE(d.json["accessors"][3].contains("sparse"));
   auto b = read_asset(p("q_moved.glb"));
   EXPECT_DOUBLE_EQ(b->meshes[0].cage.positions(r, 0), 16384.0 / 32767.0);
@@ -431,7 +478,8 @@ TEST_F(Gltf, PolygonsSurviveGltfAndDrc) {
 
 TEST_F(Gltf, EmbedVerifyGlbGltfDracoDrc) {
   NEED(kTruck);
-  write_all(serialize_asset({read_asset(sample("vase.obj"))->meshes[0].cage}, AssetFormat::Glb, p("vase.glb")));
+  write_all(serialize_asset({read_asset(sample("vase.obj"))->meshes[0].cage}, AssetFormat::Glb,
+                            p("vase.glb")));
   expect_full(embed_verify(p("vase.glb"), p("vase_marked.glb")), 1);
   expect_full(embed_verify(data(kDuck), p("duck_marked.gltf")), 1);
   EXPECT_TRUE(fs::exists(p("Duck0.bin")) && fs::exists(p("DuckCM.png")));
@@ -439,8 +487,9 @@ TEST_F(Gltf, EmbedVerifyGlbGltfDracoDrc) {
   auto dd = read_asset(data(kDuckDraco));
   write_all(write_asset_as(*dd, p("duck_draco.glb"), {}, {}));
   expect_full(embed_verify(p("duck_draco.glb"), p("duck_draco_marked.glb")), 1);
-  EXPECT_TRUE(load(p("duck_draco_marked.glb")).json["meshes"][0]["primitives"][0]["extensions"].contains(
-      "KHR_draco_mesh_compression"));
+  EXPECT_TRUE(load(p("duck_draco_marked.glb"))
+                  .json["meshes"][0]["primitives"][0]["extensions"]
+                  .contains("KHR_draco_mesh_compression"));
   expect_full(embed_verify(data(kCar), p("car_marked.drc")), 1);
   // Several meshes: a mark in each cage, the record lists them all.
   expect_full(embed_verify(data(kTruck), p("truck_marked.glb")), 2);
@@ -464,12 +513,14 @@ TEST_F(Gltf, SelfCheckRefusesTooCoarseDraco) {
   const EmbedReport r = embed_file(eo);
   ASSERT_EQ(r.cages.size(), 1u);
   EXPECT_GT(r.cages[0]["draco"]["position_bits"].get<int>(), 3);
-  EXPECT_EQ(r.cages[0]["draco_bits_attempts"].size(), static_cast<std::size_t>(r.cages[0]["draco"]["position_bits"].get<int>() - 3 + 1));
+  EXPECT_EQ(r.cages[0]["draco_bits_attempts"].size(),
+            static_cast<std::size_t>(r.cages[0]["draco"]["position_bits"].get<int>() - 3 + 1));
 }
 
 TEST_F(Gltf, DracoAttackedCopiesVerify) {
   NEED(kDuckGlb);
-  write_all(serialize_asset({read_asset(sample("vase.obj"))->meshes[0].cage}, AssetFormat::Glb, p("vase.glb")));
+  write_all(serialize_asset({read_asset(sample("vase.obj"))->meshes[0].cage}, AssetFormat::Glb,
+                            p("vase.glb")));
   EmbedOptions eo;
   eo.input = p("vase.glb");
   eo.output = p("vase_marked.glb");
@@ -482,7 +533,9 @@ TEST_F(Gltf, DracoAttackedCopiesVerify) {
     SCOPED_TRACE(q);
     const std::string out = p("vase_draco" + std::to_string(q) + ".glb");
     // The CLI's attack, chained after a tiny noise: Draco triangulates, relabels, re-quantises.
-    ASSERT_EQ(run_cli({"attack", eo.output, out, "--noise-sym", "0.0002", "--draco", std::to_string(q)}), 0);
+    ASSERT_EQ(
+        run_cli({"attack", eo.output, out, "--noise-sym", "0.0002", "--draco", std::to_string(q)}),
+        0);
     EXPECT_NE(read_asset(out)->meshes[0].cage.topology, marked);
     VerifyOptions vo;
     vo.suspect = out;
@@ -499,7 +552,8 @@ TEST_F(Gltf, DracoAttackedCopiesVerify) {
   const EmbedReport ed = embed_file(eo);
   const Cage duck = read_asset(eo.output)->meshes[0].cage;
   DracoRoundTrip r = draco_roundtrip(duck.topology, duck.positions, 8);
-  write_all(serialize_asset({Cage{"duck", r.topology, r.positions, {}}}, AssetFormat::Glb, p("duck_q8.glb")));
+  write_all(serialize_asset({Cage{"duck", r.topology, r.positions, {}}}, AssetFormat::Glb,
+                            p("duck_q8.glb")));
   EXPECT_LT(read_asset(p("duck_q8.glb"))->meshes[0].cage.num_vertices(), duck.num_vertices());
   VerifyOptions vo;
   vo.suspect = p("duck_q8.glb");
@@ -523,8 +577,9 @@ TEST_F(Gltf, DracoPrimitivesShareOneGrid) {
   for (int c = 0; c < 3; ++c) grid.origin[c] = static_cast<float>(bb.min(c));
   grid.range = static_cast<float>(bb.largest_side() * 1.0001);
   for (int half = 0; half < 2; ++half) {
-    std::vector<std::array<std::uint32_t, 3>> part(tris.begin() + (half ? tris.size() / 2 : 0),
-                                                   half ? tris.end() : tris.begin() + tris.size() / 2);
+    std::vector<std::array<std::uint32_t, 3>> part(
+        tris.begin() + (half ? tris.size() / 2 : 0),
+        half ? tris.end() : tris.begin() + tris.size() / 2);
     const auto mesh = detail::make_draco_mesh(vase.positions, part);
     detail::DracoSettings st;
     st.bits[mesh->attribute(0)->unique_id()] = 12;
@@ -537,15 +592,30 @@ TEST_F(Gltf, DracoPrimitivesShareOneGrid) {
     accs.push_back({{"componentType", 5125}, {"count", 3 * back->num_faces()}, {"type", "SCALAR"}});
     const Positions pts = detail::draco_point_positions(*back);
     gltf::Json mn = gltf::Json::array(), mx = gltf::Json::array();
-    for (int c = 0; c < 3; ++c) mn.push_back(pts.col(c).minCoeff()), mx.push_back(pts.col(c).maxCoeff());
-    accs.push_back({{"componentType", 5126}, {"count", back->num_points()}, {"type", "VEC3"}, {"min", mn}, {"max", mx}});
-    prims.push_back({{"attributes", {{"POSITION", a + 1}}}, {"indices", a}, {"mode", 4},
-                     {"extensions", {{"KHR_draco_mesh_compression", {{"bufferView", half}, {"attributes", {{"POSITION", 0}}}}}}}});
+    for (int c = 0; c < 3; ++c)
+      mn.push_back(pts.col(c).minCoeff()), mx.push_back(pts.col(c).maxCoeff());
+    accs.push_back({{"componentType", 5126},
+                    {"count", back->num_points()},
+                    {"type", "VEC3"},
+                    {"min", mn},
+                    {"max", mx}});
+    prims.push_back({{"attributes", {{"POSITION", a + 1}}},
+                     {"indices", a},
+                     {"mode", 4},
+                     {"extensions",
+                      {{"KHR_draco_mesh_compression",
+                        {{"bufferView", half}, {"attributes", {{"POSITION", 0}}}}}}}});
   }
-  gltf::Json j = {{"asset", {{"version", "2.0"}}}, {"extensionsUsed", {"KHR_draco_mesh_compression"}},
-                  {"extensionsRequired", {"KHR_draco_mesh_compression"}}, {"buffers", {{{"byteLength", bin.size()}}}},
-                  {"bufferViews", views}, {"accessors", accs}, {"meshes", {{{"primitives", prims}}}},
-                  {"nodes", {{{"mesh", 0}}}}, {"scenes", {{{"nodes", {0}}}}}, {"scene", 0}};
+  gltf::Json j = {{"asset", {{"version", "2.0"}}},
+                  {"extensionsUsed", {"KHR_draco_mesh_compression"}},
+                  {"extensionsRequired", {"KHR_draco_mesh_compression"}},
+                  {"buffers", {{{"byteLength", bin.size()}}}},
+                  {"bufferViews", views},
+                  {"accessors", accs},
+                  {"meshes", {{{"primitives", prims}}}},
+                  {"nodes", {{{"mesh", 0}}}},
+                  {"scenes", {{{"nodes", {0}}}}},
+                  {"scene", 0}};
   gltf::Document none;
   write_all(gltf::write_container(none, j, {bin}, {true}, p("halves.glb")));
   auto a = read_asset(p("halves.glb"));
@@ -553,5 +623,6 @@ TEST_F(Gltf, DracoPrimitivesShareOneGrid) {
   const std::size_t welded = a->meshes[0].cage.num_vertices();
   EXPECT_EQ(welded, vase.num_vertices());  // the seam is welded in the input
   write_all(a->write(p("halves_moved.glb"), moved_all(*a), {}));
-  EXPECT_EQ(read_asset(p("halves_moved.glb"))->meshes[0].cage.num_vertices(), welded);  // and stays so
+  EXPECT_EQ(read_asset(p("halves_moved.glb"))->meshes[0].cage.num_vertices(),
+            welded);  // and stays so
 }

@@ -42,7 +42,8 @@ namespace {
 const std::string kDuckGlb = "draco-testdata/KhronosSampleModels/Duck/glTF_Binary/Duck.glb",
                   kDuck = "draco-testdata/KhronosSampleModels/Duck/glTF/Duck.gltf",
                   kTruck = "draco-testdata/CesiumMilkTruck/glTF/CesiumMilkTruck.gltf",
-                  kTruckDraco = "gltf-test-2017-draco/CesiumMilkTruck/glTF-Draco/CesiumMilkTruck.gltf",
+                  kTruckDraco =
+                      "gltf-test-2017-draco/CesiumMilkTruck/glTF-Draco/CesiumMilkTruck.gltf",
                   kTextured = "assimp-gltf2/BoxTextured-glTF/BoxTextured.gltf";
 
 Cage obj(const std::string& name) {
@@ -62,7 +63,8 @@ void pad4(std::string& s) {
 
 Json bounds(const Positions& p, bool max) {
   Json a = Json::array();
-  for (int c = 0; c < 3; ++c) a.push_back(static_cast<float>(max ? p.col(c).maxCoeff() : p.col(c).minCoeff()));
+  for (int c = 0; c < 3; ++c)
+    a.push_back(static_cast<float>(max ? p.col(c).maxCoeff() : p.col(c).minCoeff()));
   return a;
 }
 
@@ -89,22 +91,41 @@ void write_scene(const std::vector<Part>& parts, const std::string& path) {
       views.push_back({{"buffer", 0}, {"byteOffset", bin.size()}, {"byteLength", stream.size()}});
       bin += stream;
       pad4(bin);
-      accs.push_back({{"componentType", 5125}, {"count", 3 * back->num_faces()}, {"type", "SCALAR"}});
-      accs.push_back({{"componentType", 5126}, {"count", back->num_points()}, {"type", "VEC3"},
-                      {"min", bounds(pts, false)}, {"max", bounds(pts, true)}});
-      prim["extensions"] = {{"KHR_draco_mesh_compression", {{"bufferView", views.size() - 1}, {"attributes", {{"POSITION", 0}}}}}};
+      accs.push_back(
+          {{"componentType", 5125}, {"count", 3 * back->num_faces()}, {"type", "SCALAR"}});
+      accs.push_back({{"componentType", 5126},
+                      {"count", back->num_points()},
+                      {"type", "VEC3"},
+                      {"min", bounds(pts, false)},
+                      {"max", bounds(pts, true)}});
+      prim["extensions"] = {
+          {"KHR_draco_mesh_compression",
+           {{"bufferView", views.size() - 1}, {"attributes", {{"POSITION", 0}}}}}};
     } else {
       std::vector<double> p(static_cast<std::size_t>(pos.size())), idx;
       for (Eigen::Index v = 0; v < pos.rows(); ++v)
         for (int c = 0; c < 3; ++c) p[static_cast<std::size_t>(3 * v + c)] = pos(v, c);
       for (const auto& t : tris) idx.insert(idx.end(), t.begin(), t.end());
-      views.push_back({{"buffer", 0}, {"byteOffset", bin.size()}, {"byteLength", 4 * idx.size()}, {"target", 34963}});
+      views.push_back({{"buffer", 0},
+                       {"byteOffset", bin.size()},
+                       {"byteLength", 4 * idx.size()},
+                       {"target", 34963}});
       bin += gltf::pack(idx, 5125);
-      views.push_back({{"buffer", 0}, {"byteOffset", bin.size()}, {"byteLength", 4 * p.size()}, {"target", 34962}});
+      views.push_back({{"buffer", 0},
+                       {"byteOffset", bin.size()},
+                       {"byteLength", 4 * p.size()},
+                       {"target", 34962}});
       bin += gltf::pack(p, 5126);
-      accs.push_back({{"bufferView", views.size() - 2}, {"componentType", 5125}, {"count", idx.size()}, {"type", "SCALAR"}});
-      accs.push_back({{"bufferView", views.size() - 1}, {"componentType", 5126}, {"count", pos.rows()}, {"type", "VEC3"},
-                      {"min", bounds(pos, false)}, {"max", bounds(pos, true)}});
+      accs.push_back({{"bufferView", views.size() - 2},
+                      {"componentType", 5125},
+                      {"count", idx.size()},
+                      {"type", "SCALAR"}});
+      accs.push_back({{"bufferView", views.size() - 1},
+                      {"componentType", 5126},
+                      {"count", pos.rows()},
+                      {"type", "VEC3"},
+                      {"min", bounds(pos, false)},
+                      {"max", bounds(pos, true)}});
     }
     prim["indices"] = accs.size() - 2;
     prim["attributes"] = {{"POSITION", accs.size() - 1}};
@@ -112,14 +133,21 @@ void write_scene(const std::vector<Part>& parts, const std::string& path) {
     nodes.push_back({{"mesh", i}, {"name", part.cage.name}});
     roots.push_back(i);
   }
-  Json j = {{"asset", {{"version", "2.0"}}}, {"buffers", {{{"byteLength", bin.size()}}}}, {"bufferViews", views},
-            {"accessors", accs}, {"meshes", meshes}, {"nodes", nodes}, {"scenes", {{{"nodes", roots}}}}, {"scene", 0}};
+  Json j = {{"asset", {{"version", "2.0"}}},
+            {"buffers", {{{"byteLength", bin.size()}}}},
+            {"bufferViews", views},
+            {"accessors", accs},
+            {"meshes", meshes},
+            {"nodes", nodes},
+            {"scenes", {{{"nodes", roots}}}},
+            {"scene", 0}};
   if (draco) {
     j["extensionsUsed"] = {"KHR_draco_mesh_compression"};
     j["extensionsRequired"] = {"KHR_draco_mesh_compression"};
   }
   gltf::Document none;
-  for (const WrittenFile& f : gltf::write_container(none, j, {bin}, {true}, path)) write_file_atomic(f.path, f.bytes);
+  for (const WrittenFile& f : gltf::write_container(none, j, {bin}, {true}, path))
+    write_file_atomic(f.path, f.bytes);
 }
 
 /// Every accessor with min/max declares the bounds of its data (what the validator checks).
@@ -133,9 +161,12 @@ void expect_bounds_match(const std::string& path) {
     const std::size_t nc = aj["min"].size();
     for (std::size_t c = 0; c < nc; ++c) {
       double lo = 1e300, hi = -1e300;
-      for (std::size_t i = c; i < v.size(); i += nc) lo = std::min(lo, v[i]), hi = std::max(hi, v[i]);
-      EXPECT_EQ(static_cast<float>(aj["min"][c].get<double>()), static_cast<float>(lo)) << path << " accessor " << a;
-      EXPECT_EQ(static_cast<float>(aj["max"][c].get<double>()), static_cast<float>(hi)) << path << " accessor " << a;
+      for (std::size_t i = c; i < v.size(); i += nc)
+        lo = std::min(lo, v[i]), hi = std::max(hi, v[i]);
+      EXPECT_EQ(static_cast<float>(aj["min"][c].get<double>()), static_cast<float>(lo))
+          << path << " accessor " << a;
+      EXPECT_EQ(static_cast<float>(aj["max"][c].get<double>()), static_cast<float>(hi))
+          << path << " accessor " << a;
     }
   }
 }
@@ -144,10 +175,12 @@ class GltfScene : public ::testing::Test {
  protected:
   void SetUp() override {
     name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    dir = fs::temp_directory_path() / ("cagemark_gltf_scene_" + name + "_" + std::to_string(::getpid()));
+    dir = fs::temp_directory_path() /
+          ("cagemark_gltf_scene_" + name + "_" + std::to_string(::getpid()));
     fs::remove_all(dir);
     fs::create_directories(dir);
-    key = Bytes{'s', 'c', 'e', 'n', 'e', '-', 't', 'e', 's', 't', '-', 'k', 'e', 'y', '-', '0', '1'};
+    key =
+        Bytes{'s', 'c', 'e', 'n', 'e', '-', 't', 'e', 's', 't', '-', 'k', 'e', 'y', '-', '0', '1'};
   }
   void TearDown() override {
     if (const char* keep = std::getenv("CAGEMARK_GLTF_OUTPUTS")) {
@@ -165,7 +198,8 @@ class GltfScene : public ::testing::Test {
     eo.output = out;
     eo.key = key;
     eo.message = Bits(32);
-    for (std::size_t i = 0; i < 32; ++i) eo.message[i] = static_cast<std::uint8_t>((i * 5 + 1) % 3 == 0);
+    for (std::size_t i = 0; i < 32; ++i)
+      eo.message[i] = static_cast<std::uint8_t>((i * 5 + 1) % 3 == 0);
     eo.distortion = false;
     return eo;
   }
@@ -187,8 +221,9 @@ class GltfScene : public ::testing::Test {
     fin.topology.face_vertices = {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3, 0, 1, 4};
     fin.positions.resize(5, 3);
     fin.positions << 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0.5, -1, 0.5;
-    return {{obj("catmark_pawn"), 0, 0},   {obj("catmark_bishop"), 11, 3},   {obj("catmark_helmet"), 11, 6},
-            {fin, 11, 9},                   {obj("catmark_torus"), 11, 12},    {obj("loop_icosahedron"), 11, 15}};
+    return {{obj("catmark_pawn"), 0, 0},    {obj("catmark_bishop"), 11, 3},
+            {obj("catmark_helmet"), 11, 6}, {fin, 11, 9},
+            {obj("catmark_torus"), 11, 12}, {obj("loop_icosahedron"), 11, 15}};
   }
   std::string name;
   fs::path dir;
@@ -225,10 +260,14 @@ TEST_F(GltfScene, PerMeshPolicyMarksWhatItCanAndReportsTheRest) {
   for (const CageVerdict& c : v.cages) EXPECT_EQ(c.extraction.bits_matched, 32u) << c.cage_name;
   // The skipped meshes are written as they were: the same Draco stream.
   const gltf::Document in = gltf::load_document(p("engine.glb"), read_file(p("engine.glb")));
-  const gltf::Document out = gltf::load_document(p("engine_marked.glb"), read_file(p("engine_marked.glb")));
+  const gltf::Document out =
+      gltf::load_document(p("engine_marked.glb"), read_file(p("engine_marked.glb")));
   auto stream = [](const gltf::Document& d, int mesh) {
-    const Json& v = d.json["bufferViews"][d.json["meshes"][mesh]["primitives"][0]["extensions"]["KHR_draco_mesh_compression"]["bufferView"].get<std::size_t>()];
-    return d.buffers[0].substr(v.value("byteOffset", std::size_t(0)), v["byteLength"].get<std::size_t>());
+    const Json& v = d.json["bufferViews"][d.json["meshes"][mesh]["primitives"][0]["extensions"]
+                                                ["KHR_draco_mesh_compression"]["bufferView"]
+                                                    .get<std::size_t>()];
+    return d.buffers[0].substr(v.value("byteOffset", std::size_t(0)),
+                               v["byteLength"].get<std::size_t>());
   };
   for (int m : {3, 4, 5}) EXPECT_EQ(stream(in, m), stream(out, m)) << m;
   EXPECT_NE(stream(in, 1), stream(out, 1));
@@ -273,7 +312,8 @@ TEST_F(GltfScene, BoundedRaiseSkipsAndRequireAllRefuses) {
   EXPECT_EQ(r.skipped[3]["index"], 1);
   EXPECT_EQ(r.skipped[3]["reason"], "self-check");
   EXPECT_LT(r.skipped[3]["attempts"][0]["bits_matched"].get<int>(), 32);
-  EXPECT_NE(r.skipped[3]["detail"].get<std::string>().find("Draco POSITION bits 4..4"), std::string::npos);
+  EXPECT_NE(r.skipped[3]["detail"].get<std::string>().find("Draco POSITION bits 4..4"),
+            std::string::npos);
   EXPECT_TRUE(verify(p("capped.glb"), r.record).detected);
   // --require-all: the asset is refused, nothing is written.
   eo.output = p("strict.glb");
@@ -312,17 +352,34 @@ TEST_F(GltfScene, CliReportsEveryMeshAndExitCodes) {
     return rc;
   };
   std::string text;
-  ASSERT_EQ(cli({"embed", p("engine.glb"), p("m.glb"), "-m", "hex:c0ffee42", "--no-distortion", "--key-file", keyfile}, &text), 0) << text;
-  EXPECT_NE(text.find("skipped mesh 4 'catmark_torus' (32 vertices, left unmarked)"), std::string::npos) << text;
-  EXPECT_NE(text.find("skipped mesh 3 'fin' (5 vertices, left unmarked): faces 0 and 3"), std::string::npos) << text;
+  ASSERT_EQ(cli({"embed", p("engine.glb"), p("m.glb"), "-m", "hex:c0ffee42", "--no-distortion",
+                 "--key-file", keyfile},
+                &text),
+            0)
+      << text;
+  EXPECT_NE(text.find("skipped mesh 4 'catmark_torus' (32 vertices, left unmarked)"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("skipped mesh 3 'fin' (5 vertices, left unmarked): faces 0 and 3"),
+            std::string::npos)
+      << text;
   EXPECT_NE(text.find("Draco: re-encoded at 11 POSITION bits"), std::string::npos) << text;
-  ASSERT_EQ(cli({"embed", p("engine.glb"), p("r.glb"), "-m", "hex:c0ffee42", "--no-distortion", "--key-file", keyfile, "--draco-bits", "4"}, &text), 0) << text;
+  ASSERT_EQ(cli({"embed", p("engine.glb"), p("r.glb"), "-m", "hex:c0ffee42", "--no-distortion",
+                 "--key-file", keyfile, "--draco-bits", "4"},
+                &text),
+            0)
+      << text;
   EXPECT_NE(text.find("(raised for the mark to survive)"), std::string::npos) << text;
-  ASSERT_EQ(cli({"embed", p("engine.glb"), p("j.glb"), "-m", "hex:c0ffee42", "--no-distortion", "--key-file", keyfile, "--json"}, &text), 0);
+  ASSERT_EQ(cli({"embed", p("engine.glb"), p("j.glb"), "-m", "hex:c0ffee42", "--no-distortion",
+                 "--key-file", keyfile, "--json"},
+                &text),
+            0);
   const nlohmann::json j = nlohmann::json::parse(text.substr(0, text.rfind('}') + 1));
   EXPECT_EQ(j["skipped"].size(), 3u);
   EXPECT_EQ(j["cages"].size(), 3u);
-  EXPECT_EQ(cli({"embed", p("engine.glb"), p("s.glb"), "-m", "hex:c0ffee42", "--no-distortion", "--key-file", keyfile, "--require-all"}, &text),
+  EXPECT_EQ(cli({"embed", p("engine.glb"), p("s.glb"), "-m", "hex:c0ffee42", "--no-distortion",
+                 "--key-file", keyfile, "--require-all"},
+                &text),
             static_cast<int>(ExitCode::Input))
       << text;  // the fin: not a cage
   EXPECT_FALSE(fs::exists(p("s.glb")));
@@ -330,21 +387,28 @@ TEST_F(GltfScene, CliReportsEveryMeshAndExitCodes) {
   ASSERT_EQ(cli({"inspect", test::data_path(kDuckGlb), "--json"}, &text), 0);
   EXPECT_EQ(nlohmann::json::parse(text)["cages"][0]["scheme"], "loop");
   // registry list takes the registry positionally and as --registry.
-  ASSERT_EQ(cli({"registry", "import", p("reg.db"), p("m.glb.cagemark.json"), "--key-file", keyfile}, &text), 0) << text;
+  ASSERT_EQ(
+      cli({"registry", "import", p("reg.db"), p("m.glb.cagemark.json"), "--key-file", keyfile},
+          &text),
+      0)
+      << text;
   std::string a, b;
   ASSERT_EQ(cli({"registry", "list", p("reg.db")}, &a), 0) << a;
   ASSERT_EQ(cli({"registry", "list", "--registry", p("reg.db")}, &b), 0) << b;
   EXPECT_EQ(a, b);
   EXPECT_NE(a.find("m.glb"), std::string::npos) << a;
-  ASSERT_EQ(cli({"registry", "export", "--registry", p("reg.db"), p("exported")}, &text), 0) << text;
+  ASSERT_EQ(cli({"registry", "export", "--registry", p("reg.db"), p("exported")}, &text), 0)
+      << text;
   EXPECT_TRUE(fs::exists(p("exported/registry-index.jsonl")));
-  EXPECT_EQ(cli({"registry", "list", p("reg.db"), "--registry", p("other.db")}, &text), static_cast<int>(ExitCode::Usage));
+  EXPECT_EQ(cli({"registry", "list", p("reg.db"), "--registry", p("other.db")}, &text),
+            static_cast<int>(ExitCode::Usage));
 }
 
 TEST_F(GltfScene, NoDracoAndDracoOutputsDeclareTheirBounds) {
   CAGEMARK_REQUIRE_DATA(kTruckDraco);
   for (const bool no_draco : {true, false}) {
-    EmbedOptions eo = options(test::data_path(kTruckDraco), p(no_draco ? "plain.glb" : "draco.glb"));
+    EmbedOptions eo =
+        options(test::data_path(kTruckDraco), p(no_draco ? "plain.glb" : "draco.glb"));
     eo.write.no_draco = no_draco;
     const EmbedReport r = embed_file(eo);
     ASSERT_EQ(r.cages.size(), 2u);
@@ -369,23 +433,28 @@ namespace {
 /// (stride a multiple of 4) and index view compressed into buffer 0, the decoded data in a
 /// fallback buffer 1 without bytes. POSITION views get `position_filter` ("NONE" or
 /// "EXPONENTIAL" with 15 mantissa bits).
-void write_meshopt(const std::string& src, const std::string& out, const std::string& position_filter) {
+void write_meshopt(const std::string& src, const std::string& out,
+                   const std::string& position_filter) {
   const gltf::Document d = gltf::load_document(src, read_file(src));
   Json j = d.json;
   std::set<std::size_t> position_views, index_views;
   for (const Json& m : j["meshes"])
     for (const Json& pr : m["primitives"]) {
-      position_views.insert(j["accessors"][pr["attributes"]["POSITION"].get<std::size_t>()]["bufferView"].get<std::size_t>());
-      if (pr.contains("indices")) index_views.insert(j["accessors"][pr["indices"].get<std::size_t>()]["bufferView"].get<std::size_t>());
+      position_views.insert(
+          j["accessors"][pr["attributes"]["POSITION"].get<std::size_t>()]["bufferView"]
+              .get<std::size_t>());
+      if (pr.contains("indices"))
+        index_views.insert(
+            j["accessors"][pr["indices"].get<std::size_t>()]["bufferView"].get<std::size_t>());
     }
   std::string compressed, fallback;
   for (std::size_t v = 0; v < j["bufferViews"].size(); ++v) {
     Json& bv = j["bufferViews"][v];
-    const std::string bytes = d.buffers[bv["buffer"].get<std::size_t>()].substr(bv.value("byteOffset", std::size_t(0)),
-                                                                              bv["byteLength"].get<std::size_t>());
+    const std::string bytes = d.buffers[bv["buffer"].get<std::size_t>()].substr(
+        bv.value("byteOffset", std::size_t(0)), bv["byteLength"].get<std::size_t>());
     std::size_t stride = bv.value("byteStride", std::size_t(0));
     const bool indices = index_views.count(v) > 0;
-    if (indices) stride = 2;  // the samples' indices are UNSIGNED_SHORT
+    if (indices) stride = 2;                        // the samples' indices are UNSIGNED_SHORT
     if (!indices && (stride == 0 || stride % 4)) {  // not vertex data (an image): stays in buffer 0
       pad4(compressed);
       bv["buffer"] = 0;
@@ -398,9 +467,12 @@ void write_meshopt(const std::string& src, const std::string& out, const std::st
     std::string filter = "NONE";
     if (indices) {
       std::vector<unsigned int> idx(count);
-      for (std::size_t i = 0; i < count; ++i) idx[i] = static_cast<unsigned char>(bytes[2 * i]) | static_cast<unsigned char>(bytes[2 * i + 1]) << 8;
+      for (std::size_t i = 0; i < count; ++i)
+        idx[i] = static_cast<unsigned char>(bytes[2 * i]) |
+                 static_cast<unsigned char>(bytes[2 * i + 1]) << 8;
       encoded.resize(meshopt_encodeIndexBufferBound(count, 65536));
-      encoded.resize(meshopt_encodeIndexBuffer(reinterpret_cast<unsigned char*>(encoded.data()), encoded.size(), idx.data(), count));
+      encoded.resize(meshopt_encodeIndexBuffer(reinterpret_cast<unsigned char*>(encoded.data()),
+                                               encoded.size(), idx.data(), count));
     } else {
       std::string data = bytes;
       if (position_views.count(v) && position_filter == "EXPONENTIAL") {
@@ -427,12 +499,17 @@ void write_meshopt(const std::string& src, const std::string& out, const std::st
         }
       }
       encoded.resize(meshopt_encodeVertexBufferBound(count, stride));
-      encoded.resize(meshopt_encodeVertexBuffer(reinterpret_cast<unsigned char*>(encoded.data()), encoded.size(), data.data(), count, stride));
+      encoded.resize(meshopt_encodeVertexBuffer(reinterpret_cast<unsigned char*>(encoded.data()),
+                                                encoded.size(), data.data(), count, stride));
     }
     pad4(compressed);
     pad4(fallback);
-    Json ext = {{"buffer", 0}, {"byteOffset", compressed.size()}, {"byteLength", encoded.size()}, {"byteStride", stride},
-                {"mode", indices ? "TRIANGLES" : "ATTRIBUTES"}, {"count", count}};
+    Json ext = {{"buffer", 0},
+                {"byteOffset", compressed.size()},
+                {"byteLength", encoded.size()},
+                {"byteStride", stride},
+                {"mode", indices ? "TRIANGLES" : "ATTRIBUTES"},
+                {"count", count}};
     if (filter != "NONE") ext["filter"] = filter;
     compressed += encoded;
     bv["buffer"] = 1;
@@ -444,7 +521,8 @@ void write_meshopt(const std::string& src, const std::string& out, const std::st
   pad4(compressed);
   pad4(fallback);
   j["buffers"] = {{{"byteLength", compressed.size()}},
-                  {{"byteLength", fallback.size()}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}}};
+                  {{"byteLength", fallback.size()},
+                   {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}}};
   j["extensionsUsed"].push_back("EXT_meshopt_compression");
   j["extensionsRequired"].push_back("EXT_meshopt_compression");
   gltf::Document none;
@@ -459,7 +537,8 @@ TEST_F(GltfScene, MeshoptReadsAsItsSourceAndIsWrittenBackCompressed) {
   CAGEMARK_REQUIRE_DATA(kTruck);
   for (const std::string filter : {"NONE", "EXPONENTIAL"}) {
     SCOPED_TRACE(filter);
-    const std::string in = p("truck_meshopt_" + filter + ".glb"), out = p("truck_meshopt_" + filter + "_marked.glb");
+    const std::string in = p("truck_meshopt_" + filter + ".glb"),
+                      out = p("truck_meshopt_" + filter + "_marked.glb");
     write_meshopt(test::data_path(kTruck), in, filter);
     const auto plain = read_asset(test::data_path(kTruck)), packed = read_asset(in);
     ASSERT_EQ(packed->meshes.size(), plain->meshes.size());
@@ -477,9 +556,10 @@ TEST_F(GltfScene, MeshoptReadsAsItsSourceAndIsWrittenBackCompressed) {
     const EmbedReport r = embed_file(options(in, out));
     ASSERT_EQ(r.cages.size(), 2u);
     const gltf::Document d = gltf::load_document(out, read_file(out));
-    EXPECT_TRUE(d.json["extensionsRequired"].dump().find("EXT_meshopt_compression") != std::string::npos);
+    EXPECT_TRUE(d.json["extensionsRequired"].dump().find("EXT_meshopt_compression") !=
+                std::string::npos);
     EXPECT_FALSE(d.json["buffers"][1].contains("uri"));  // the fallback stays without bytes
-    EXPECT_EQ(r.files.size(), 1u);                        // ... and without a file
+    EXPECT_EQ(r.files.size(), 1u);                       // ... and without a file
     // Still compressed: the output is about the size of the input (not the 3x of decoded data).
     EXPECT_LT(read_file(out).size(), read_file(in).size() * 11 / 10);
     expect_bounds_match(out);
@@ -487,7 +567,8 @@ TEST_F(GltfScene, MeshoptReadsAsItsSourceAndIsWrittenBackCompressed) {
     EXPECT_TRUE(v.detected);
     for (const CageVerdict& c : v.cages) EXPECT_EQ(c.extraction.bits_matched, 32u) << c.cage_name;
     // Unmarked write-back: the very same bytes.
-    for (const WrittenFile& f : packed->write(p("same.glb"), {}, {})) EXPECT_EQ(f.bytes, read_file(in));
+    for (const WrittenFile& f : packed->write(p("same.glb"), {}, {}))
+      EXPECT_EQ(f.bytes, read_file(in));
   }
 }
 
@@ -495,12 +576,14 @@ TEST_F(GltfScene, MeshoptRefusesWhatItCannotDecode) {
   CAGEMARK_REQUIRE_DATA(kTruck);
   write_meshopt(test::data_path(kTruck), p("ok.glb"), "NONE");
   gltf::Document d = gltf::load_document(p("ok.glb"), read_file(p("ok.glb")));
-  auto variant = [&](const std::string& file, const std::function<void(Json&, std::string&)>& edit) {
+  auto variant = [&](const std::string& file,
+                     const std::function<void(Json&, std::string&)>& edit) {
     Json j = d.json;
     std::string bin = d.buffers[0];
     edit(j, bin);
     gltf::Document none;
-    for (const WrittenFile& f : gltf::write_container(none, j, {bin, ""}, {true, true}, p(file))) write_file_atomic(f.path, f.bytes);
+    for (const WrittenFile& f : gltf::write_container(none, j, {bin, ""}, {true, true}, p(file)))
+      write_file_atomic(f.path, f.bytes);
     try {
       read_asset(p(file));
     } catch (const InputError& e) {
@@ -511,15 +594,29 @@ TEST_F(GltfScene, MeshoptRefusesWhatItCannotDecode) {
   std::size_t pos_view = 0;
   for (std::size_t v = 0; v < d.json["bufferViews"].size(); ++v)
     if (d.json["bufferViews"][v].contains("extensions")) pos_view = v;
-  const auto ext = [&](Json& j) -> Json& { return j["bufferViews"][pos_view]["extensions"]["EXT_meshopt_compression"]; };
-  EXPECT_NE(variant("mode.glb", [&](Json& j, std::string&) { ext(j)["mode"] = "STRIPS"; }).find("has mode 'STRIPS'"), std::string::npos);
-  EXPECT_NE(variant("stride.glb", [&](Json& j, std::string&) { ext(j)["byteStride"] = 6; }).find("byteStride 6"), std::string::npos);
-  EXPECT_NE(variant("range.glb", [&](Json& j, std::string&) { ext(j)["byteOffset"] = 1 << 30; }).find("reaches past the end"), std::string::npos);
-  EXPECT_NE(variant("count.glb", [&](Json& j, std::string&) { ext(j)["count"] = 1 << 24; }).find("exceeds the view's byteLength"), std::string::npos);
-  EXPECT_NE(variant("corrupt.glb", [&](Json& j, std::string& bin) {
-              const std::size_t off = ext(j)["byteOffset"], len = ext(j)["byteLength"];
-              for (std::size_t i = off; i < off + len; ++i) bin[i] = static_cast<char>(0xff);
-            }).find("does not decode"), std::string::npos);
+  const auto ext = [&](Json& j) -> Json& {
+    return j["bufferViews"][pos_view]["extensions"]["EXT_meshopt_compression"];
+  };
+  EXPECT_NE(variant("mode.glb", [&](Json& j, std::string&) { ext(j)["mode"] = "STRIPS"; })
+                .find("has mode 'STRIPS'"),
+            std::string::npos);
+  EXPECT_NE(variant("stride.glb", [&](Json& j, std::string&) { ext(j)["byteStride"] = 6; })
+                .find("byteStride 6"),
+            std::string::npos);
+  EXPECT_NE(variant("range.glb", [&](Json& j, std::string&) { ext(j)["byteOffset"] = 1 << 30; })
+                .find("reaches past the end"),
+            std::string::npos);
+  EXPECT_NE(variant("count.glb", [&](Json& j, std::string&) { ext(j)["count"] = 1 << 24; })
+                .find("exceeds the view's byteLength"),
+            std::string::npos);
+  EXPECT_NE(variant("corrupt.glb",
+                    [&](Json& j, std::string& bin) {
+                      const std::size_t off = ext(j)["byteOffset"], len = ext(j)["byteLength"];
+                      for (std::size_t i = off; i < off + len; ++i)
+                        bin[i] = static_cast<char>(0xff);
+                    })
+                .find("does not decode"),
+            std::string::npos);
 }
 
 TEST_F(GltfScene, BatchWithholdsTheFilesOfAFailedAsset) {

@@ -27,7 +27,9 @@ namespace {
 const std::string kKey = "hardening-test-key-0123456789abcdef";
 const std::string kOtherKey = "hardening-other-key-0123456789abc";
 
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
 
 unsigned mode_of(const std::string& p) {
   struct stat st {};
@@ -61,7 +63,8 @@ class Hardening : public ::testing::Test {
   std::string p(const std::string& name) const { return (dir / name).string(); }
   /// blob.obj marked as m.obj; the record path.
   std::string embed() {
-    const Result e = cli({"embed", blob, p("m.obj"), "-m", "hex:5eed", "--key-file", key, "--no-distortion"});
+    const Result e =
+        cli({"embed", blob, p("m.obj"), "-m", "hex:5eed", "--key-file", key, "--no-distortion"});
     EXPECT_EQ(e.code, 0) << e.err;
     return p("m.obj.cagemark.json");
   }
@@ -74,7 +77,8 @@ class Hardening : public ::testing::Test {
 /// A record-like text of about `bytes` bytes: our key id, no valid MAC, `cages` an array of
 /// empty objects (the shape that made the callback parser quadratic).
 std::string empties_record(const std::string& kid, std::size_t objects) {
-  std::string t = "{\"format\": \"cagemark-record\", \"format_version\": 1, \"key_id\": \"" + kid + "\", \"cages\": [";
+  std::string t = "{\"format\": \"cagemark-record\", \"format_version\": 1, \"key_id\": \"" + kid +
+                  "\", \"cages\": [";
   t.reserve(t.size() + 3 * objects + 100);
   for (std::size_t i = 0; i < objects; ++i) t += i ? ",{}" : "{}";
   return t + "], \"mac\": {\"algorithm\": \"HMAC-SHA256\", \"value\": \"00\"}}";
@@ -94,11 +98,13 @@ TEST_F(Hardening, AnotherKeyAndAnEditedKeyIdAreBothRefusedWithExit4) {
   nlohmann::json j = nlohmann::json::parse(read_file(rec));
   j["key_id"] = "0123456789abcdef";
   write_file_atomic(p("edited.json"), j.dump(1));
-  const Result edited = cli({"verify", p("m.obj"), "--record", p("edited.json"), "--key-file", key});
+  const Result edited =
+      cli({"verify", p("m.obj"), "--record", p("edited.json"), "--key-file", key});
   EXPECT_EQ(edited.code, 4) << edited.err;
   EXPECT_TRUE(contains(edited.err, why)) << edited.err;
   // The same in bulk verify with record files (one JSON line per suspect would hide it).
-  const Result bulk = cli({"verify", p("m.obj"), blob, "--record", rec, "--key-file", other, "--jsonl"});
+  const Result bulk =
+      cli({"verify", p("m.obj"), blob, "--record", rec, "--key-file", other, "--jsonl"});
   EXPECT_EQ(bulk.code, 4) << bulk.err;
   EXPECT_TRUE(contains(bulk.err, why)) << bulk.err;
   // With its own key the record verifies.
@@ -106,11 +112,12 @@ TEST_F(Hardening, AnotherKeyAndAnEditedKeyIdAreBothRefusedWithExit4) {
 }
 
 TEST_F(Hardening, RegistryVerifyWithAnotherKeyKeepsItsPerSuspectReport) {
-  const Result e = cli({"embed", blob, p("r.obj"), "-m", "hex:5eed", "--registry", p("reg.db"), "--key-file", key,
-                        "--no-distortion"});
+  const Result e = cli({"embed", blob, p("r.obj"), "-m", "hex:5eed", "--registry", p("reg.db"),
+                        "--key-file", key, "--no-distortion"});
   ASSERT_EQ(e.code, 0) << e.err;
   // Another key sees no record of its own: each suspect is reported, not detected.
-  const Result v = cli({"verify", p("r.obj"), "--registry", p("reg.db"), "--key-file", other, "--jsonl"});
+  const Result v =
+      cli({"verify", p("r.obj"), "--registry", p("reg.db"), "--key-file", other, "--jsonl"});
   EXPECT_EQ(v.code, 1) << v.err;
   const nlohmann::json line = nlohmann::json::parse(v.out.substr(0, v.out.find('\n')));
   EXPECT_FALSE(line["detected"].get<bool>());
@@ -159,7 +166,8 @@ TEST_F(Hardening, HostileRecordsAreRefusedBySizeOrMac) {
 TEST_F(Hardening, AGltfOfManyEmptyObjectsIsReadAndDuplicateKeysAreRefused) {
   // The octahedron as a glTF with 400,000 empty objects in its extras (1.2 MB).
   const float v[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-  const std::uint16_t f[24] = {0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5};
+  const std::uint16_t f[24] = {0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4,
+                               2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5};
   std::string bin(reinterpret_cast<const char*>(v), sizeof v);
   bin.append(reinterpret_cast<const char*>(f), sizeof f);
   write_file_atomic(p("octa.bin"), bin);
@@ -167,11 +175,17 @@ TEST_F(Hardening, AGltfOfManyEmptyObjectsIsReadAndDuplicateKeysAreRefused) {
       {"asset", {{"version", "2.0"}}},
       {"meshes", {{{"primitives", {{{"attributes", {{"POSITION", 0}}}, {"indices", 1}}}}}}},
       {"buffers", {{{"byteLength", bin.size()}, {"uri", "octa.bin"}}}},
-      {"bufferViews", {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 72}},
-                       {{"buffer", 0}, {"byteOffset", 72}, {"byteLength", 48}}}},
-      {"accessors", {{{"bufferView", 0}, {"componentType", 5126}, {"count", 6}, {"type", "VEC3"},
-                      {"min", {-1, -1, -1}}, {"max", {1, 1, 1}}},
-                     {{"bufferView", 1}, {"componentType", 5123}, {"count", 24}, {"type", "SCALAR"}}}}};
+      {"bufferViews",
+       {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 72}},
+        {{"buffer", 0}, {"byteOffset", 72}, {"byteLength", 48}}}},
+      {"accessors",
+       {{{"bufferView", 0},
+         {"componentType", 5126},
+         {"count", 6},
+         {"type", "VEC3"},
+         {"min", {-1, -1, -1}},
+         {"max", {1, 1, 1}}},
+        {{"bufferView", 1}, {"componentType", 5123}, {"count", 24}, {"type", "SCALAR"}}}}};
   std::string text = j.dump();
   std::string extras = ",\"extras\":{\"x\":[{}";
   for (int i = 1; i < 400'000; ++i) extras += ",{}";
@@ -190,7 +204,8 @@ TEST_F(Hardening, AGltfOfManyEmptyObjectsIsReadAndDuplicateKeysAreRefused) {
   write_file_atomic(p("dup.gltf"), text);
   const Result d = cli({"inspect", p("dup.gltf")});
   EXPECT_EQ(d.code, 3);
-  EXPECT_TRUE(contains(d.err, "names the key \"asset\" twice; glTF 2.0 requires unique keys")) << d.err;
+  EXPECT_TRUE(contains(d.err, "names the key \"asset\" twice; glTF 2.0 requires unique keys"))
+      << d.err;
 }
 
 // ---- no output is the key or an input ---------------------------------------------------
@@ -211,8 +226,10 @@ TEST_F(Hardening, NoOutputReplacesTheKeyOrAnInput) {
       {{"embed", blob, p("key.hardlink"), "-m", "x"}, "is the key file"},
       {{"embed", p("in.obj"), p("in.hardlink.obj"), "-m", "x"}, "is the input file"},
       {{"verify", p("m.obj"), blob, "--record", rec, "--report", key}, "is the key file"},
-      {{"verify", p("m.obj"), blob, "--record", rec, "--report", p("key.hardlink")}, "is the key file"},
-      {{"verify", p("m.obj"), blob, "--record", rec, "--report", p("key.symlink")}, "is the key file"},
+      {{"verify", p("m.obj"), blob, "--record", rec, "--report", p("key.hardlink")},
+       "is the key file"},
+      {{"verify", p("m.obj"), blob, "--record", rec, "--report", p("key.symlink")},
+       "is the key file"},
       {{"verify", p("m.obj"), blob, "--record", rec, "--report", rec}, "is an input"},
       {{"verify", p("m.obj"), blob, "--record", rec, "--report", p("m.obj")}, "is an input"},
       {{"embed", blob, p("y.obj"), "-m", "x", "--registry", p("key.symlink")}, "is the key file"},
@@ -243,10 +260,15 @@ TEST_F(Hardening, RecordsAndNewRegistriesAreOwnerOnlyOtherOutputsFollowTheUmask)
     const std::string rec = embed();
     EXPECT_EQ(mode_of(rec), 0600u);
     EXPECT_EQ(mode_of(p("m.obj")), 0644u);
-    ASSERT_EQ(cli({"embed", blob, p("r.obj"), "-m", "x", "--registry", p("reg.db"), "--key-file", key,
-                   "--no-distortion"}).code, 0);
+    ASSERT_EQ(cli({"embed", blob, p("r.obj"), "-m", "x", "--registry", p("reg.db"), "--key-file",
+                   key, "--no-distortion"})
+                  .code,
+              0);
     EXPECT_EQ(mode_of(p("reg.db")), 0600u);
-    ASSERT_EQ(cli({"verify", p("m.obj"), blob, "--record", rec, "--report", p("report.html"), "--key-file", key}).code, 0);
+    ASSERT_EQ(cli({"verify", p("m.obj"), blob, "--record", rec, "--report", p("report.html"),
+                   "--key-file", key})
+                  .code,
+              0);
     EXPECT_EQ(mode_of(p("report.html")), 0644u);
     ASSERT_EQ(cli({"registry", "export", p("reg.db"), p("export")}).code, 0);
     for (const auto& e : fs::directory_iterator(p("export")))
@@ -256,13 +278,15 @@ TEST_F(Hardening, RecordsAndNewRegistriesAreOwnerOnlyOtherOutputsFollowTheUmask)
   }
   {
     const Umask u(077);  // never widened
-    ASSERT_EQ(cli({"embed", blob, p("n.obj"), "-m", "x", "--key-file", key, "--no-distortion"}).code, 0);
+    ASSERT_EQ(
+        cli({"embed", blob, p("n.obj"), "-m", "x", "--key-file", key, "--no-distortion"}).code, 0);
     EXPECT_EQ(mode_of(p("n.obj")), 0600u);
     EXPECT_EQ(mode_of(p("n.obj.cagemark.json")), 0600u);
   }
   {
     const Umask u(027);
-    ASSERT_EQ(cli({"embed", blob, p("g.obj"), "-m", "x", "--key-file", key, "--no-distortion"}).code, 0);
+    ASSERT_EQ(
+        cli({"embed", blob, p("g.obj"), "-m", "x", "--key-file", key, "--no-distortion"}).code, 0);
     EXPECT_EQ(mode_of(p("g.obj")), 0640u);
     EXPECT_EQ(mode_of(p("g.obj.cagemark.json")), 0600u);
   }
@@ -276,18 +300,19 @@ TEST_F(Hardening, FolderEmbedRefusesLinksOutOfItsTreeAndNeverCopiesTheKey) {
   fs::create_directories(dir / "outside");
   write_file_atomic(p("outside/secret.txt"), "OUTSIDE-SECRET");
   write_file_atomic(p("in/textures/wood.txt"), "wood");
-  fs::create_symlink("../../outside/secret.txt", dir / "in" / "textures" / "stolen.png");  // relative
-  fs::create_symlink("/etc/passwd", dir / "in" / "textures" / "passwd.png");               // absolute
-  fs::create_symlink(key, dir / "in" / "textures" / "key.png");                            // the key
-  fs::create_symlink("wood.txt", dir / "in" / "textures" / "alias.txt");                   // inside
-  fs::create_symlink("../outside", dir / "in" / "outside_folder");                         // a folder out
-  fs::create_symlink("textures", dir / "in" / "textures_again");                           // a folder in
-  write_file_atomic(p("in/keys/k"), kKey + "\n");                                          // a key kept inside
+  fs::create_symlink("../../outside/secret.txt",
+                     dir / "in" / "textures" / "stolen.png");                 // relative
+  fs::create_symlink("/etc/passwd", dir / "in" / "textures" / "passwd.png");  // absolute
+  fs::create_symlink(key, dir / "in" / "textures" / "key.png");               // the key
+  fs::create_symlink("wood.txt", dir / "in" / "textures" / "alias.txt");      // inside
+  fs::create_symlink("../outside", dir / "in" / "outside_folder");            // a folder out
+  fs::create_symlink("textures", dir / "in" / "textures_again");              // a folder in
+  write_file_atomic(p("in/keys/k"), kKey + "\n");                             // a key kept inside
   ::chmod(p("in/keys/k").c_str(), 0600);
   ::mkfifo(p("in/textures/pipe").c_str(), 0600);
   auto run = [&](const std::string& out, bool copy_links) {
-    std::vector<std::string> a = {"embed", p("in"), p(out), "-m", "x", "--sidecars", "--json",
-                                  "--key-file", p("in/keys/k")};
+    std::vector<std::string> a = {"embed",      p("in"),  p(out),       "-m",          "x",
+                                  "--sidecars", "--json", "--key-file", p("in/keys/k")};
     if (copy_links) a.push_back("--copy-links");
     return cli(a);
   };
@@ -298,10 +323,13 @@ TEST_F(Hardening, FolderEmbedRefusesLinksOutOfItsTreeAndNeverCopiesTheKey) {
     const nlohmann::json j = nlohmann::json::parse(r.out);
     std::map<std::string, nlohmann::json> by;
     for (const auto& f : j["files"]) by[f["file"].get<std::string>()] = f;
-    auto status = [&](const std::string& f) { return by.count(f) ? by[f]["status"].get<std::string>() : "missing"; };
+    auto status = [&](const std::string& f) {
+      return by.count(f) ? by[f]["status"].get<std::string>() : "missing";
+    };
     EXPECT_EQ(status("textures/wood.txt"), "copied");
     EXPECT_EQ(status("textures/stolen.png"), "refused");
-    EXPECT_TRUE(contains(by["textures/stolen.png"].value("detail", ""), "outside the input folder"));
+    EXPECT_TRUE(
+        contains(by["textures/stolen.png"].value("detail", ""), "outside the input folder"));
     EXPECT_EQ(status("textures/passwd.png"), "refused");
     EXPECT_EQ(status("textures/key.png"), "refused");
     EXPECT_EQ(status("outside_folder"), "refused");

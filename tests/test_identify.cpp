@@ -29,14 +29,17 @@ const std::string kData = CAGEMARK_TEST_DATA;
 // lists and moves the fitted cage onto the others (transfer_correspondence), ranked by residual.
 // A vertex-order fit solves for the cage of any variant exactly, so the first is often a sibling.
 TEST(Identify, SynchronisedCageTransfersToSiblingVariants) {
-  const Cage b = read_asset(std::string(CAGEMARK_SOURCE_DIR) + "/samples/vase.obj")->meshes.at(0).cage;
+  const Cage b =
+      read_asset(std::string(CAGEMARK_SOURCE_DIR) + "/samples/vase.obj")->meshes.at(0).cage;
   Cage a = b;  // a sibling: the same cage a little bent (the vertex-order fit's screen takes
                // variants within 2 % of the box after a similarity)
   const BoundingBox box = bounding_box(b.positions);
   const double side = box.largest_side();
   for (Eigen::Index i = 0; i < a.positions.rows(); ++i) {
     const Eigen::Vector3d x = (b.positions.row(i).transpose() - box.center()) / side;
-    a.positions.row(i) = (box.center() + side * Eigen::Vector3d(x.x() + 0.12 * x.y() * x.y(), x.y(), x.z())).transpose();
+    a.positions.row(i) =
+        (box.center() + side * Eigen::Vector3d(x.x() + 0.12 * x.y() * x.y(), x.y(), x.z()))
+            .transpose();
   }
   const Prepared pb = prepare_cage(b, WatermarkOptions{});
   Bits message(32, 0);
@@ -62,7 +65,8 @@ TEST(Identify, SynchronisedCageTransfersToSiblingVariants) {
   const Extraction ea = extract(pa.plan, pa.analysis, ca.positions, key, message);
   EXPECT_LE(ea.bits_matched, 26u);
   // Another topology cannot take it.
-  const Cage other = read_asset(std::string(CAGEMARK_SOURCE_DIR) + "/samples/blob.obj")->meshes.at(0).cage;
+  const Cage other =
+      read_asset(std::string(CAGEMARK_SOURCE_DIR) + "/samples/blob.obj")->meshes.at(0).cage;
   EXPECT_THROW(transfer_correspondence(ca, a, other, Align::Affine), InputError);
 }
 
@@ -85,7 +89,8 @@ TEST(Identify, MovedDracoCopiesOfSymmetricCagesTryTheirTurns) {
   for (int seed = 1; seed <= 8; ++seed) {
     DetRng r(static_cast<std::uint64_t>(seed));
     const DracoRoundTrip d = draco_roundtrip(cage.topology, marked, 14);
-    const Positions moved = random_similarity(r, bounding_box(d.positions).largest_side()).apply(d.positions);
+    const Positions moved =
+        random_similarity(r, bounding_box(d.positions).largest_side()).apply(d.positions);
     const Correspondence c = correspond(cage, d.topology, moved, Align::Affine);
     ASSERT_TRUE(c.found) << seed << ": " << c.reason;
     EXPECT_EQ(c.method, "nearest") << seed;

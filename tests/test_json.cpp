@@ -27,27 +27,53 @@ class RandomJson {
   std::size_t below(std::size_t n) { return static_cast<std::size_t>(rng_.next_u64() % n); }
   std::string value(int depth) {
     switch (below(depth > 5 ? 6 : 8)) {
-      case 0: return "null";
-      case 1: return below(2) ? "true" : "false";
-      case 2: return number();
-      case 3: return number();
+      case 0:
+        return "null";
+      case 1:
+        return below(2) ? "true" : "false";
+      case 2:
+        return number();
+      case 3:
+        return number();
       case 4:
-      case 5: return string();
-      case 6: return object(depth + 1);
-      default: return array(depth + 1);
+      case 5:
+        return string();
+      case 6:
+        return object(depth + 1);
+      default:
+        return array(depth + 1);
     }
   }
   std::string number() {
-    static const char* forms[] = {"0", "-0", "7", "-12", "18446744073709551615", "-9223372036854775808",
-                                  "1.0", "-0.0", "0.1", "1e14", "1E15", "1e16", "2.5e-7", "1e-5",
-                                  "123456.789", "3.141592653589793", "1e308", "4.9e-324", "100",
-                                  "9007199254740993", "1.5E+3", "-2e0"};
+    static const char* forms[] = {"0",
+                                  "-0",
+                                  "7",
+                                  "-12",
+                                  "18446744073709551615",
+                                  "-9223372036854775808",
+                                  "1.0",
+                                  "-0.0",
+                                  "0.1",
+                                  "1e14",
+                                  "1E15",
+                                  "1e16",
+                                  "2.5e-7",
+                                  "1e-5",
+                                  "123456.789",
+                                  "3.141592653589793",
+                                  "1e308",
+                                  "4.9e-324",
+                                  "100",
+                                  "9007199254740993",
+                                  "1.5E+3",
+                                  "-2e0"};
     return forms[below(sizeof forms / sizeof *forms)];
   }
   std::string string() {
-    static const char* parts[] = {"a", "key", "\\\"", "\\\\", "\\n", "\\t", "\\u0001", "\\u001f",
-                                  "\\u00e9", "\xc3\xa9", "\\ud83d\\ude00", "\xe2\x82\xac", "/", "\\/",
-                                  "~", "\x7f", " ", "\\b\\f\\r"};
+    static const char* parts[] = {
+        "a",       "key",     "\\\"",     "\\\\",           "\\n",          "\\t", "\\u0001",
+        "\\u001f", "\\u00e9", "\xc3\xa9", "\\ud83d\\ude00", "\xe2\x82\xac", "/",   "\\/",
+        "~",       "\x7f",    " ",        "\\b\\f\\r"};
     std::string s = "\"";
     for (std::size_t i = below(5); i > 0; --i) s += parts[below(sizeof parts / sizeof *parts)];
     return s + "\"";
@@ -59,8 +85,8 @@ class RandomJson {
     for (std::size_t i = 0; i < n; ++i) {
       // Unique keys (a distinct digit first), ascending or descending: both paths of the scan.
       const std::size_t d = ascending ? i : n - i;
-      s += (i ? "," : "") + std::string(" ") + string().insert(1, std::to_string(d) + "k") +
-           " : " + value(depth);
+      s += (i ? "," : "") + std::string(" ") + string().insert(1, std::to_string(d) + "k") + " : " +
+           value(depth);
     }
     return s + "}";
   }
@@ -133,7 +159,8 @@ TEST(BoundedJson, SkippedRootMemberIsLeftOutExactly) {
 TEST(BoundedJson, CapturesScalarsAtObjectPaths) {
   JsonScanOptions o;
   o.capture = {{"format"}, {"mac", "value"}, {"v"}};
-  const JsonScan s = scan(R"({"v": [1], "mac": {"value": "abc"}, "format": "f", "x": {"format": 1}})", o);
+  const JsonScan s =
+      scan(R"({"v": [1], "mac": {"value": "abc"}, "format": "f", "x": {"format": 1}})", o);
   ASSERT_FALSE(s.refusal);
   EXPECT_EQ(s.captured.at("format"), "f");
   EXPECT_EQ(s.captured.at("mac/value"), "abc");
@@ -161,10 +188,10 @@ TEST(BoundedJson, DuplicateKeysAreRefusedInAndOutOfOrder) {
     const char* key;
     const char* where;
   };
-  for (const Case& c : {Case{R"({"a": 1, "a": 2})", "a", ""},
-                        Case{R"({"b": 1, "a": 2, "b": 3})", "b", ""},
-                        Case{R"({"x": [0, {"k": 1, "j": 2, "k": 1}]})", "k", "/x/1"},
-                        Case{R"({"o": {"p/q": {"z": 1, "z": 1}}})", "z", "/o/p~1q"}}) {
+  for (const Case& c :
+       {Case{R"({"a": 1, "a": 2})", "a", ""}, Case{R"({"b": 1, "a": 2, "b": 3})", "b", ""},
+        Case{R"({"x": [0, {"k": 1, "j": 2, "k": 1}]})", "k", "/x/1"},
+        Case{R"({"o": {"p/q": {"z": 1, "z": 1}}})", "z", "/o/p~1q"}}) {
     for (bool canon : {false, true}) {
       JsonScanOptions o;
       o.canonical = canon;
@@ -201,7 +228,8 @@ TEST(BoundedJson, ValueCountAndCanonicalSizeAreBounded) {
 }
 
 TEST(BoundedJson, SyntaxErrorsAreRefusalsNotExceptions) {
-  for (const char* bad : {"", "{", "{\"a\" 1}", "[1,]", "{\"a\": 1e999}", "\"\xff\"", "[1] x", "nul"}) {
+  for (const char* bad :
+       {"", "{", "{\"a\" 1}", "[1,]", "{\"a\": 1e999}", "\"\xff\"", "[1] x", "nul"}) {
     const JsonScan s = scan(bad, canonical());
     ASSERT_TRUE(s.refusal) << bad;
     EXPECT_EQ(s.refusal->kind, JsonRefusal::Kind::Syntax) << bad;

@@ -75,7 +75,8 @@ bool present(const fs::path& p) {
 
 TEST(KillEmbed, OutputIsAbsentOldOrCompleteNeverTruncated) {
   ASSERT_TRUE(present(kCagemark)) << "needs the cagemark executable at " << kCagemark;
-  const fs::path dir = fs::temp_directory_path() / ("cagemark_kill_embed_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("cagemark_kill_embed_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string key = (dir / "key").string();

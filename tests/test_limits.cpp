@@ -1,8 +1,8 @@
 // Limits on hostile input (core/limits.h): every reader refuses an input over a limit with an
 // InputError naming the limit's flag, before allocating for it; the CLI sets them from flags.
-#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 #include <gtest/gtest.h>
 #include <sys/stat.h>
+#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 
 #include <chrono>
 #include <cmath>
@@ -147,7 +147,8 @@ TEST(Limits, CageReadersRefuseOverLimitCounts) {
 }
 
 TEST(Limits, FileSizeLimitAppliesToAssetsBeforeReading) {
-  const fs::path dir = fs::temp_directory_path() / ("cagemark_limits_file_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("cagemark_limits_file_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string path = (dir / "t.obj").string();
@@ -169,7 +170,8 @@ TEST(Limits, FileSizeLimitAppliesToAssetsBeforeReading) {
 }
 
 TEST(Limits, CliFlagsSetTheLimitsOnEveryCommand) {
-  const fs::path dir = fs::temp_directory_path() / ("cagemark_limits_cli_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("cagemark_limits_cli_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string in = (dir / "t.obj").string(), out = (dir / "m.obj").string();

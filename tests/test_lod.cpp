@@ -80,8 +80,10 @@ TEST(LodVerify, DuckSimplifiedTo75PercentIsDetected) {
   std::unique_ptr<Asset> m = read_asset(e.output);
   Cage marked = m->meshes.at(0).cage;
   resolve_default_scheme(marked);
-  for (const auto& [name, lod] : {std::pair<std::string, Cage>{"quadric", simplify_mesh(marked, marked.num_vertices() * 3 / 4)},
-                                  {"placed", simplify_mesh_placed(marked, marked.num_vertices() * 3 / 4)}}) {
+  for (const auto& [name, lod] :
+       {std::pair<std::string, Cage>{"quadric",
+                                     simplify_mesh(marked, marked.num_vertices() * 3 / 4)},
+        {"placed", simplify_mesh_placed(marked, marked.num_vertices() * 3 / 4)}}) {
     write_scene({lod}, dir + "/" + name + ".glb");
     VerifyOptions o;
     o.suspect = dir + "/" + name + ".glb";

@@ -14,7 +14,8 @@ Cage cube() {
   Cage c;
   c.topology.num_vertices = 8;
   c.topology.face_sizes = {4, 4, 4, 4, 4, 4};
-  c.topology.face_vertices = {0, 3, 2, 1, 4, 5, 6, 7, 0, 1, 5, 4, 1, 2, 6, 5, 2, 3, 7, 6, 3, 0, 4, 7};
+  c.topology.face_vertices = {0, 3, 2, 1, 4, 5, 6, 7, 0, 1, 5, 4,
+                              1, 2, 6, 5, 2, 3, 7, 6, 3, 0, 4, 7};
   c.positions.resize(8, 3);
   c.positions << 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0, 0, 0, 1, 1, 0, 1, 1, 1, 1, 0, 1, 1;
   return c;
@@ -37,7 +38,8 @@ TEST(Mesh, CubeIsValid) {
   EXPECT_EQ(unique_edges(c.topology).size(), 12u);
   EXPECT_EQ(connected_components(c.topology), 1u);
   EXPECT_EQ(fan_triangulate(c.topology).size(), 12u);
-  EXPECT_EQ(describe(c.topology), "8 vertices, 6 faces (0 tri, 6 quad, 0 n-gon), 12 edges, 0 boundary edges");
+  EXPECT_EQ(describe(c.topology),
+            "8 vertices, 6 faces (0 tri, 6 quad, 0 n-gon), 12 edges, 0 boundary edges");
 }
 
 TEST(Mesh, RefusesBadCages) {

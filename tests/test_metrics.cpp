@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -28,8 +27,8 @@ Cage make_cube() {
     c.positions.row(i) << ((i & 1) ? 1 : -1), ((i & 2) ? 1 : -1), ((i & 4) ? 1 : -1);
   c.topology.num_vertices = 8;
   c.topology.face_sizes.assign(6, 4);
-  c.topology.face_vertices = {0, 2, 3, 1,  4, 5, 7, 6,  0, 1, 5, 4,
-                              2, 6, 7, 3,  0, 4, 6, 2,  1, 3, 7, 5};
+  c.topology.face_vertices = {0, 2, 3, 1, 4, 5, 7, 6, 0, 1, 5, 4,
+                              2, 6, 7, 3, 0, 4, 6, 2, 1, 3, 7, 5};
   return c;
 }
 
@@ -45,7 +44,8 @@ Cage make_flat_grid(int n) {
     for (int i = 0; i < n; ++i) {
       const auto a = static_cast<std::uint32_t>(j * w + i), uw = static_cast<std::uint32_t>(w);
       c.topology.face_sizes.push_back(4);
-      c.topology.face_vertices.insert(c.topology.face_vertices.end(), {a, a + 1, a + 1 + uw, a + uw});
+      c.topology.face_vertices.insert(c.topology.face_vertices.end(),
+                                      {a, a + 1, a + 1 + uw, a + uw});
     }
   return c;
 }
@@ -93,7 +93,8 @@ double brute_distance(const Eigen::Vector3d& q, const Eigen::Vector3d& a, const 
   Eigen::Matrix2d g;
   g << e0.dot(e0), e0.dot(e1), e0.dot(e1), e1.dot(e1);
   const Eigen::Vector2d st = g.ldlt().solve(Eigen::Vector2d(e0.dot(q - a), e1.dot(q - a)));
-  if (st[0] >= 0 && st[1] >= 0 && st[0] + st[1] <= 1) return (a + st[0] * e0 + st[1] * e1 - q).norm();
+  if (st[0] >= 0 && st[1] >= 0 && st[0] + st[1] <= 1)
+    return (a + st[0] * e0 + st[1] * e1 - q).norm();
   return std::min({seg(a, b), seg(b, c), seg(c, a)});
 }
 
@@ -147,7 +148,8 @@ TEST(ClosestPoint, MatchesBruteForce) {
                                s.v.row(t[2]).transpose()),
                 best, 1e-12);
   }
-  EXPECT_THROW(plain.closest(Eigen::Vector3d::Zero(), static_cast<std::uint32_t>(s.t.size())), UsageError);
+  EXPECT_THROW(plain.closest(Eigen::Vector3d::Zero(), static_cast<std::uint32_t>(s.t.size())),
+               UsageError);
 }
 
 // The triangle grid answers hinted queries with exactly CGAL's hit: the same triangle (also
@@ -165,11 +167,14 @@ TEST(ClosestPoint, GridAnswersHintedQueriesAsTheTreeDoes) {
   for (int k = 0; k < 6000; ++k) {
     if (k % 3 == 0) {
       // Lattice points (multiples of 1/8 inside and around the cube): many exact ties.
-      for (int c = 0; c < 3; ++c) q(c) = static_cast<double>(static_cast<int>(rng.below(29)) - 14) / 8.0;
+      for (int c = 0; c < 3; ++c)
+        q(c) = static_cast<double>(static_cast<int>(rng.below(29)) - 14) / 8.0;
     } else {
-      q += Eigen::Vector3d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)) * (k % 3 == 1 ? 0.01 : 0.3);
+      q += Eigen::Vector3d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)) *
+           (k % 3 == 1 ? 0.01 : 0.3);
     }
-    const std::uint32_t hint = k % 5 == 0 ? static_cast<std::uint32_t>(rng.below(s.t.size())) : previous;
+    const std::uint32_t hint =
+        k % 5 == 0 ? static_cast<std::uint32_t>(rng.below(s.t.size())) : previous;
     const TriangleIndex::Hit a = tree_only.closest(q, hint), b = with_grid.closest(q, hint);
     ASSERT_EQ(a.triangle, b.triangle) << "query " << k;
     ASSERT_EQ(a.distance, b.distance) << "query " << k;
@@ -199,15 +204,18 @@ TEST(ClosestPoint, AnyTieGivesTheClosestDistanceAndTheHitElsewhere) {
   int ties = 0, same = 0;
   for (int k = 0; k < 6000; ++k) {
     if (k % 3 == 0) {
-      for (int c = 0; c < 3; ++c) q(c) = static_cast<double>(static_cast<int>(rng.below(29)) - 14) / 8.0;
+      for (int c = 0; c < 3; ++c)
+        q(c) = static_cast<double>(static_cast<int>(rng.below(29)) - 14) / 8.0;
     } else {
-      q += Eigen::Vector3d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)) * (k % 3 == 1 ? 0.01 : 0.3);
+      q += Eigen::Vector3d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)) *
+           (k % 3 == 1 ? 0.01 : 0.3);
     }
     const TriangleIndex::Hit a = index.closest(q, previous), b = index.closest_any_tie(q, previous);
     ASSERT_NEAR(a.distance, b.distance, 1e-14 * (1 + a.distance)) << "query " << k;
     // b's triangle is at b's distance, and no triangle is nearer than it.
     const auto& t = s.t[b.triangle];
-    const TrianglePoint tp = closest_on_triangle(q, s.v.row(t[0]).transpose(), s.v.row(t[1]).transpose(), s.v.row(t[2]).transpose());
+    const TrianglePoint tp = closest_on_triangle(
+        q, s.v.row(t[0]).transpose(), s.v.row(t[1]).transpose(), s.v.row(t[2]).transpose());
     ASSERT_EQ((q - tp.point).norm(), b.distance) << "query " << k;
     if (a.triangle == b.triangle) {
       ++same;
@@ -229,13 +237,15 @@ TEST(ClosestPoint, ConcurrentQueriesMatchSerial) {
   const TriangleIndex index(s.v, s.t);
   std::vector<Eigen::Vector3d> queries;
   DetRng rng(3);
-  for (int k = 0; k < 2000; ++k) queries.emplace_back(rng.uniform(-3, 3), rng.uniform(-3, 3), rng.uniform(-3, 3));
+  for (int k = 0; k < 2000; ++k)
+    queries.emplace_back(rng.uniform(-3, 3), rng.uniform(-3, 3), rng.uniform(-3, 3));
   std::vector<double> serial(queries.size()), parallel(queries.size());
   for (std::size_t i = 0; i < queries.size(); ++i) serial[i] = index.closest(queries[i]).distance;
   std::vector<std::thread> workers;
   for (std::size_t w = 0; w < 4; ++w)
     workers.emplace_back([&, w] {
-      for (std::size_t i = w; i < queries.size(); i += 4) parallel[i] = index.closest(queries[i]).distance;
+      for (std::size_t i = w; i < queries.size(); i += 4)
+        parallel[i] = index.closest(queries[i]).distance;
     });
   for (auto& t : workers) t.join();
   EXPECT_EQ(serial, parallel);
@@ -354,7 +364,8 @@ TEST(Distortion, MeshDistanceAgreesWithSurfaceDistortion) {
   const Distortion ds = surface_distortion(r, torus.positions, marked);
   const Positions pb = apply(r, torus.positions), pa = apply(r, marked);
   const Distortion dm = mesh_distance(r.topology, pa, r.topology, pb);
-  const double ratio = bounding_box(pb).largest_side() / bounding_box(torus.positions).largest_side();
+  const double ratio =
+      bounding_box(pb).largest_side() / bounding_box(torus.positions).largest_side();
   EXPECT_EQ(dm.samples, ds.samples);
   EXPECT_NEAR(dm.linf * ratio, ds.linf, 1e-12);
   EXPECT_NEAR(dm.l1 * ratio, ds.l1, 1e-12);
@@ -382,7 +393,8 @@ TEST(Distortion, TwoHundredVertexCageIsFast) {
   surface_distortion(torus, marked);  // warm up TBB's thread pool
   const auto t0 = std::chrono::steady_clock::now();
   const Distortion d = surface_distortion(torus, marked);
-  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   std::printf("[ timing ] surface_distortion, 200-vertex cage, level 3, %zu samples: %.1f ms\n",
               d.samples, ms);
   EXPECT_EQ(d.samples, 12800u);

@@ -18,8 +18,8 @@ Cage grid_sphere() {
   for (int j = 0; j < R; ++j)
     for (int i = 0; i < N; ++i) {
       double th = M_PI * (j + 1) / (R + 1), ph = 2 * M_PI * i / N;
-      c.positions.row(j * N + i) << std::sin(th) * std::cos(ph) * (1 + 0.1 * j), std::sin(th) * std::sin(ph),
-          std::cos(th);
+      c.positions.row(j * N + i) << std::sin(th) * std::cos(ph) * (1 + 0.1 * j),
+          std::sin(th) * std::sin(ph), std::cos(th);
     }
   c.positions.row(R * N) << 0, 0, 1;
   c.positions.row(R * N + 1) << 0, 0, -1;
@@ -28,13 +28,16 @@ Cage grid_sphere() {
   for (int j = 0; j + 1 < R; ++j)
     for (int i = 0; i < N; ++i) {
       c.topology.face_sizes.push_back(4);
-      for (auto v : {id(j, i), id(j + 1, i), id(j + 1, i + 1), id(j, i + 1)}) c.topology.face_vertices.push_back(v);
+      for (auto v : {id(j, i), id(j + 1, i), id(j + 1, i + 1), id(j, i + 1)})
+        c.topology.face_vertices.push_back(v);
     }
   for (int i = 0; i < N; ++i) {
     c.topology.face_sizes.push_back(3);
-    for (auto v : {static_cast<std::uint32_t>(R * N), id(0, i), id(0, i + 1)}) c.topology.face_vertices.push_back(v);
+    for (auto v : {static_cast<std::uint32_t>(R * N), id(0, i), id(0, i + 1)})
+      c.topology.face_vertices.push_back(v);
     c.topology.face_sizes.push_back(3);
-    for (auto v : {static_cast<std::uint32_t>(R * N + 1), id(R - 1, i + 1), id(R - 1, i)}) c.topology.face_vertices.push_back(v);
+    for (auto v : {static_cast<std::uint32_t>(R * N + 1), id(R - 1, i + 1), id(R - 1, i)})
+      c.topology.face_vertices.push_back(v);
   }
   c.tags.creases.push_back({id(4, 0), id(4, 1), 2.5});
   c.tags.scheme_given = true;
@@ -111,8 +114,9 @@ TEST(Record, TamperingIsRefused) {
   t.replace(pos, 8, "c0ffee43");
   EXPECT_NE(refusal(t, kKey).find("MAC does not match"), std::string::npos);
   // Another key.
-  EXPECT_NE(refusal(text, Bytes(20, 0x33)).find("record refused: not made with this key, or tampered"),
-            std::string::npos);
+  EXPECT_NE(
+      refusal(text, Bytes(20, 0x33)).find("record refused: not made with this key, or tampered"),
+      std::string::npos);
   // MAC removed.
   nlohmann::json j = nlohmann::json::parse(text);
   j.erase("mac");
@@ -124,7 +128,8 @@ TEST(Record, TamperingIsRefused) {
   // Not a record / not JSON / too deep.
   EXPECT_NE(refusal("{\"hello\": 1}", kKey).find("not a cagemark record"), std::string::npos);
   EXPECT_NE(refusal("{\"format\": ", kKey).find("not valid JSON"), std::string::npos);
-  EXPECT_NE(refusal(std::string(200, '[') + std::string(200, ']'), kKey).find("nests deeper"), std::string::npos);
+  EXPECT_NE(refusal(std::string(200, '[') + std::string(200, ']'), kKey).find("nests deeper"),
+            std::string::npos);
   EXPECT_EQ(refusal(text, kKey), "");
 }
 
@@ -142,7 +147,9 @@ TEST(Record, DuplicateKeysAreRefusedEvenWhenTheMacWouldMatch) {
   const std::size_t pos = t.find("\"message_hex\"");
   t.insert(pos, "\"message_hex\": \"00000000\",\n");
   const std::string why = refusal(t, kKey);
-  EXPECT_NE(why.find("names the key \"message_hex\" twice in one object (at /cages/0)"), std::string::npos) << why;
+  EXPECT_NE(why.find("names the key \"message_hex\" twice in one object (at /cages/0)"),
+            std::string::npos)
+      << why;
   // At the root, in key order.
   t = text;
   t.insert(t.rfind('}'), ",\"tool\": {}");
@@ -170,7 +177,9 @@ TEST(Record, OversizedRecordsAreRefusedBeforeParsing) {
   l.max_record_bytes = 1000;
   const ScopedLimits scoped(l);
   const std::string why = refusal(std::string(1001, ' '), kKey);
-  EXPECT_NE(why.find("over the limit of 1000 (raise it with --max-record-bytes)"), std::string::npos) << why;
+  EXPECT_NE(why.find("over the limit of 1000 (raise it with --max-record-bytes)"),
+            std::string::npos)
+      << why;
 }
 
 TEST(Record, HostileRecordsAreRefusedByTheMacBeforeAnyDocumentIsBuilt) {

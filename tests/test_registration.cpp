@@ -5,10 +5,10 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <numeric>
 #include <sstream>
 #include <string>
@@ -340,7 +340,8 @@ TEST(Fits, RejectDegenerateInput) {
 namespace {
 // `got` is a nearest point of x among the rows of p: its squared distance (summed over x, y, z
 // in order, as the index sums it) is the least, and it is one of the points at that distance.
-void expect_brute_force_nearest(const Positions& p, const Eigen::Vector3d& x, const PointIndex::Neighbour& got, int q) {
+void expect_brute_force_nearest(const Positions& p, const Eigen::Vector3d& x,
+                                const PointIndex::Neighbour& got, int q) {
   double least = std::numeric_limits<double>::infinity();
   for (Eigen::Index i = 0; i < p.rows(); ++i) {
     double d2 = 0;
@@ -371,8 +372,9 @@ TEST(PointIndex, HintedSearchReturnsThePlainSearchsNeighbour) {
     // Even queries (on the half-integer lattice): the hint is the grid point at the rounded-up
     // corner, often one of several equidistant nearest points; odd ones: any index, >= 1000 none.
     auto corner = [&](int k) { return std::clamp(static_cast<int>(std::ceil(x(k))), 0, 9); };
-    const auto hint = q % 2 ? static_cast<std::uint32_t>(rng.next_u64() % 1100)
-                            : static_cast<std::uint32_t>(corner(0) + 10 * corner(1) + 100 * corner(2));
+    const auto hint =
+        q % 2 ? static_cast<std::uint32_t>(rng.next_u64() % 1100)
+              : static_cast<std::uint32_t>(corner(0) + 10 * corner(1) + 100 * corner(2));
     const PointIndex::Neighbour hinted = index.nearest(x, hint);
     ASSERT_EQ(hinted.index, plain.index) << "query " << q << " hint " << hint;
     ASSERT_EQ(hinted.squared_distance, plain.squared_distance) << "query " << q;
@@ -403,9 +405,10 @@ TEST(PointIndex, HintedSearchAfterSmallMovesOnSampledSurfaces) {
     }
     const PointIndex index(p);
     for (int q = 0; q < 20000; ++q) {
-      const Eigen::Vector3d x = p.row(q % p.rows()).transpose() +
-                                Eigen::Vector3d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)) *
-                                    (q % 3 == 0 ? 0.2 : 0.02);
+      const Eigen::Vector3d x =
+          p.row(q % p.rows()).transpose() +
+          Eigen::Vector3d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)) *
+              (q % 3 == 0 ? 0.2 : 0.02);
       const std::uint32_t hint = index.nearest(p.row(q % p.rows()).transpose() * 1.001).index;
       const PointIndex::Neighbour plain = index.nearest(x), hinted = index.nearest(x, hint);
       ASSERT_EQ(hinted.index, plain.index) << (flat ? "square" : "sphere") << " query " << q;
@@ -421,7 +424,6 @@ TEST(PointIndex, HintedSearchAfterSmallMovesOnSampledSurfaces) {
     }
   }
 }
-
 
 namespace {
 
@@ -700,7 +702,8 @@ Mesh two_component_cage() {
   m.topology = a.topology;
   m.topology.num_vertices = 2 * n;
   for (std::uint32_t v : a.topology.face_vertices) m.topology.face_vertices.push_back(v + n);
-  m.topology.face_sizes.insert(m.topology.face_sizes.end(), a.topology.face_sizes.begin(), a.topology.face_sizes.end());
+  m.topology.face_sizes.insert(m.topology.face_sizes.end(), a.topology.face_sizes.begin(),
+                               a.topology.face_sizes.end());
   m.positions.resize(2 * n, 3);
   for (std::uint32_t i = 0; i < n; ++i) {
     const Eigen::Vector3d p = a.positions.row(i).transpose() + Eigen::Vector3d(10, 0, 0);
@@ -717,7 +720,7 @@ TEST(ComponentSymmetries, FindTheHalfTurnThatSwapsTwoEqualComponents) {
   const auto maps = component_symmetries(m.topology, m.positions, 0.05 * side, 8);
   ASSERT_EQ(maps.size(), 2u);
   for (std::uint32_t i = 0; i < 2 * n; ++i) {
-    EXPECT_EQ(maps[0][i], i);                          // the identity first (RMS 0)
+    EXPECT_EQ(maps[0][i], i);                           // the identity first (RMS 0)
     EXPECT_EQ(maps[1][i], i < n ? i + n : i - n) << i;  // the swap
   }
   // Noise of ±0.2 % of the size (a tenth of the vertex spacing) breaks the symmetry by less
@@ -735,20 +738,25 @@ TEST(ComponentSymmetries, FindTheHalfTurnThatSwapsTwoEqualComponents) {
   // One component: none listed (match_vertex_candidates lists those automorphisms).
   const Mesh one = generated_cage();
   EXPECT_TRUE(component_symmetries(one.topology, one.positions, 0.05 * side, 8).empty());
-  EXPECT_THROW(component_symmetries(m.topology, m.positions.topRows(5), 0.05 * side, 8), InputError);
+  EXPECT_THROW(component_symmetries(m.topology, m.positions.topRows(5), 0.05 * side, 8),
+               InputError);
 }
 
 // nx × ny × nz unit cubes (quads, outward), 3 apart, centred on the origin.
 Mesh cube_grid(int nx, int ny, int nz) {
   Mesh m;
-  const int corner[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  const int corner[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                            {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
   std::vector<Eigen::Vector3d> p;
   for (int i = 0; i < nx; ++i)
     for (int j = 0; j < ny; ++j)
       for (int k = 0; k < nz; ++k) {
         const auto base = static_cast<std::uint32_t>(p.size());
-        const Eigen::Vector3d c(3.0 * i - 1.5 * (nx - 1), 3.0 * j - 1.5 * (ny - 1), 3.0 * k - 1.5 * (nz - 1));
-        for (int v = 0; v < 8; ++v) p.push_back(c + Eigen::Vector3d(v & 1 ? 0.5 : -0.5, v & 2 ? 0.5 : -0.5, v & 4 ? 0.5 : -0.5));
+        const Eigen::Vector3d c(3.0 * i - 1.5 * (nx - 1), 3.0 * j - 1.5 * (ny - 1),
+                                3.0 * k - 1.5 * (nz - 1));
+        for (int v = 0; v < 8; ++v)
+          p.push_back(c +
+                      Eigen::Vector3d(v & 1 ? 0.5 : -0.5, v & 2 ? 0.5 : -0.5, v & 4 ? 0.5 : -0.5));
         for (const auto& f : corner) {
           for (int v : f) m.topology.face_vertices.push_back(base + static_cast<std::uint32_t>(v));
           m.topology.face_sizes.push_back(4);
@@ -756,7 +764,8 @@ Mesh cube_grid(int nx, int ny, int nz) {
       }
   m.topology.num_vertices = p.size();
   m.positions.resize(static_cast<Eigen::Index>(p.size()), 3);
-  for (std::size_t i = 0; i < p.size(); ++i) m.positions.row(static_cast<Eigen::Index>(i)) = p[i].transpose();
+  for (std::size_t i = 0; i < p.size(); ++i)
+    m.positions.row(static_cast<Eigen::Index>(i)) = p[i].transpose();
   return m;
 }
 
@@ -790,7 +799,8 @@ TEST(ComponentSymmetries, FourEqualIcosahedraHaveTheThreeHalfTurns) {
   for (const auto& map : maps) {
     Positions image(icos.positions.rows(), 3);
     for (std::size_t i = 0; i < map.size(); ++i)
-      image.row(static_cast<Eigen::Index>(i)) = icos.positions.row(static_cast<Eigen::Index>(map[i]));
+      image.row(static_cast<Eigen::Index>(i)) =
+          icos.positions.row(static_cast<Eigen::Index>(map[i]));
     const Similarity g = fit_similarity(icos.positions, image);
     EXPECT_LT((g.apply(icos.positions) - image).cwiseAbs().maxCoeff(), 1e-9 * side);
     EXPECT_NEAR(g.s, 1.0, 1e-12);
@@ -815,7 +825,8 @@ namespace {
 // nearly do (the tilt breaks them).
 Eigen::Vector3d torus_point(double u, double v) {
   const double r = 0.35 * (1 + 0.25 * std::cos(3 * u) * std::sin(2 * v));
-  return {(1 + r * std::cos(v)) * std::cos(u), (1 + r * std::cos(v)) * std::sin(u), r * std::sin(v) + 0.15 * std::cos(u)};
+  return {(1 + r * std::cos(v)) * std::cos(u), (1 + r * std::cos(v)) * std::sin(u),
+          r * std::sin(v) + 0.15 * std::cos(u)};
 }
 
 Positions torus_samples(std::uint64_t seed, int n) {
@@ -828,7 +839,9 @@ Positions torus_samples(std::uint64_t seed, int n) {
   return p;
 }
 
-double angle_between(const Similarity& a, const Similarity& b) { return rotation_angle(a.R * b.R.transpose()); }
+double angle_between(const Similarity& a, const Similarity& b) {
+  return rotation_angle(a.R * b.R.transpose());
+}
 
 }  // namespace
 
@@ -847,7 +860,8 @@ TEST(EstimateNormals, AreRadialOnASphere) {
     sum += e;
   }
   // 12 neighbours of 4000 random points span ~6° of the sphere; their plane tilts by a fraction.
-  EXPECT_LT(sum / static_cast<double>(p.rows()), 1.0 * kPi / 180) << "mean " << sum / p.rows() * 180 / kPi << " deg";
+  EXPECT_LT(sum / static_cast<double>(p.rows()), 1.0 * kPi / 180)
+      << "mean " << sum / p.rows() * 180 / kPi << " deg";
   EXPECT_LT(worst, 6.0 * kPi / 180) << "worst normal error " << worst * 180 / kPi << " deg";
 }
 
@@ -859,7 +873,7 @@ TEST(PlaneIcp, RefinesATurnAboutTheAxisOfANearSurfaceOfRevolution) {
   DetRng rng(5);
   const Similarity truth = random_pose(rng, 1.0);  // maps fixed's frame onto moving's
   const Positions moving = truth.apply(torus_samples(2, 3000));
-  const Similarity want = truth.inverse();          // moving → fixed
+  const Similarity want = truth.inverse();  // moving → fixed
   Similarity off;
   off.R = Eigen::AngleAxisd(3 * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   off.t = Eigen::Vector3d(0.01, -0.01, 0.005);
@@ -876,7 +890,8 @@ TEST(PlaneIcp, RefinesATurnAboutTheAxisOfANearSurfaceOfRevolution) {
         << "scale " << scale << ": " << angle_between(r.transform, want) * 180 / kPi << " deg";
     EXPECT_NEAR(r.transform.s / want.s, 1.0, 2e-3) << "scale " << scale;
     const Eigen::Vector3d c = moving.colwise().mean().transpose();
-    EXPECT_LT((r.transform.apply(c) - want.apply(c)).norm(), scale ? 4e-3 : 2e-2) << "scale " << scale;
+    EXPECT_LT((r.transform.apply(c) - want.apply(c)).norm(), scale ? 4e-3 : 2e-2)
+        << "scale " << scale;
     EXPECT_LT(r.rms, 5e-3) << "scale " << scale;
   }
   PlaneIcpOptions o;
@@ -890,11 +905,13 @@ TEST(PlaneIcp, RefinesATurnAboutTheAxisOfANearSurfaceOfRevolution) {
 // nearly as well and are dropped by their point-to-plane score).
 TEST(AlignIcp, MovedTorusSamplesGiveTheTruePoseAndItsHalfTurnOnly) {
   const Positions fixed = torus_samples(3, 10000);
-  const Eigen::Matrix3d half_turn = Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::Matrix3d half_turn =
+      Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitY()).toRotationMatrix();
   DetRng rng(31);
   for (int trial = 0; trial < 2; ++trial) {
     const Similarity truth = random_pose(rng, 1.0);
-    const Positions moving = truth.apply(torus_samples(4 + static_cast<std::uint64_t>(trial), 3000));
+    const Positions moving =
+        truth.apply(torus_samples(4 + static_cast<std::uint64_t>(trial), 3000));
     const Similarity want = truth.inverse();
     Similarity twin = want;
     twin.R = half_turn * want.R;
@@ -913,15 +930,18 @@ TEST(AlignIcp, MovedTorusSamplesGiveTheTruePoseAndItsHalfTurnOnly) {
       const double a = angle_between(p, want), b = angle_between(p, twin);
       to_truth = std::min(to_truth, a);
       to_twin = std::min(to_twin, b);
-      EXPECT_LT(std::min(a, b), 1.0 * kPi / 180) << "trial " << trial << ": a pose " << a * 180 / kPi
-                                                  << " deg from the truth, " << b * 180 / kPi << " from its twin";
+      EXPECT_LT(std::min(a, b), 1.0 * kPi / 180)
+          << "trial " << trial << ": a pose " << a * 180 / kPi << " deg from the truth, "
+          << b * 180 / kPi << " from its twin";
       EXPECT_NEAR(p.s / want.s, 1.0, 5e-3) << "trial " << trial;
     }
-    EXPECT_LT(to_truth, 0.5 * kPi / 180) << "trial " << trial << ": " << to_truth * 180 / kPi << " deg";
-    EXPECT_LT(to_twin, 1.0 * kPi / 180) << "trial " << trial << ": " << to_twin * 180 / kPi << " deg";
+    EXPECT_LT(to_truth, 0.5 * kPi / 180)
+        << "trial " << trial << ": " << to_truth * 180 / kPi << " deg";
+    EXPECT_LT(to_twin, 1.0 * kPi / 180)
+        << "trial " << trial << ": " << to_twin * 180 / kPi << " deg";
     EXPECT_LE(poses.size(), 3u) << "trial " << trial;
-    std::printf("trial %d: %zu poses, %.3f deg from the truth, %.3f deg from its half-turn twin\n", trial, poses.size(),
-                to_truth * 180 / kPi, to_twin * 180 / kPi);
+    std::printf("trial %d: %zu poses, %.3f deg from the truth, %.3f deg from its half-turn twin\n",
+                trial, poses.size(), to_truth * 180 / kPi, to_twin * 180 / kPi);
   }
 }
 
@@ -935,18 +955,22 @@ TEST(TrimmedIcp, ResumedFromItsPoseIsTheUninterruptedRun) {
   const PointIndex index(fixed);
   // A start 20 degrees off the answer: ICP needs many iterations from there.
   Similarity start = truth.inverse();
-  start.R = Eigen::AngleAxisd(20 * kPi / 180, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix() * start.R;
+  start.R =
+      Eigen::AngleAxisd(20 * kPi / 180, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix() *
+      start.R;
   for (int probe : {1, 2, 4}) {
     const detail::IcpRun whole = detail::trimmed_icp(moving, index, start, 10, 0.9, 1e-7);
     const detail::IcpRun first = detail::trimmed_icp(moving, index, start, probe, 0.9, 1e-7);
     ASSERT_EQ(first.iterations, probe);
     EXPECT_FALSE(first.converged);
-    detail::IcpRun rest = detail::trimmed_icp(moving, index, first.transform, 10 - probe, 0.9, 1e-7);
+    detail::IcpRun rest =
+        detail::trimmed_icp(moving, index, first.transform, 10 - probe, 0.9, 1e-7);
     EXPECT_EQ(first.iterations + rest.iterations, whole.iterations) << "probe " << probe;
     EXPECT_TRUE(rest.transform.R == whole.transform.R && rest.transform.t == whole.transform.t &&
                 rest.transform.s == whole.transform.s && rest.rms == whole.rms)
         << "probe " << probe;
-    EXPECT_GT(rotation_angle(first.transform.R * whole.transform.R.transpose()), 1e-3) << "probe " << probe;
+    EXPECT_GT(rotation_angle(first.transform.R * whole.transform.R.transpose()), 1e-3)
+        << "probe " << probe;
   }
   // converged: set when the run stops on its own, not at its cap.
   const detail::IcpRun done = detail::trimmed_icp(moving, index, start, 500, 0.9, 1e-7);

@@ -33,10 +33,11 @@ const std::string kSamples = std::string(CAGEMARK_SOURCE_DIR) + "/samples";
 /// Cages the signature tests run on: the two samples always, OpenSubdiv's when the data is there.
 std::vector<std::string> signature_cages() {
   std::vector<std::string> v = {kSamples + "/vase.obj", kSamples + "/blob.obj"};
-  for (const char* n : {"catmark_car", "catmark_bishop", "catmark_pawn", "catmark_rook",
-                        "catmark_helmet", "catmark_torus", "catmark_righthanded", "loop_icos_semisharp",
-                        "catmark_single_crease", "catmark_toroidal_tet", "catmark_cubes_semisharp",
-                        "loop_triangle_edgecorner", "catmark_pole64", "catmark_xord_interior"}) {
+  for (const char* n :
+       {"catmark_car", "catmark_bishop", "catmark_pawn", "catmark_rook", "catmark_helmet",
+        "catmark_torus", "catmark_righthanded", "loop_icos_semisharp", "catmark_single_crease",
+        "catmark_toroidal_tet", "catmark_cubes_semisharp", "loop_triangle_edgecorner",
+        "catmark_pole64", "catmark_xord_interior"}) {
     const std::string p = kData + "/opensubdiv/" + n + ".obj";
     v.push_back(p);
   }
@@ -57,11 +58,13 @@ Cage load(const std::string& path) {
 /// signature with the tight box, and (for a tessellated suspect only, as Registry::candidates
 /// does) the subdivided surfaces with the wide one.
 double best_distance(const std::vector<LevelSignature>& ref, const SurfaceSignature& s,
-                     const SignatureTolerance& tol, bool tessellated, std::string* level = nullptr) {
+                     const SignatureTolerance& tol, bool tessellated,
+                     std::string* level = nullptr) {
   double best = 1e300;
   for (const LevelSignature& l : ref) {
     if (l.level != "cage" && !tessellated) continue;
-    const double d = signature_distance(l.signature, s, l.level == "cage" ? tol.cage : tol.subdivided);
+    const double d =
+        signature_distance(l.signature, s, l.level == "cage" ? tol.cage : tol.subdivided);
     if (d < best) {
       best = d;
       if (level) *level = l.level;
@@ -128,7 +131,8 @@ TEST(Signature, AttackedCopiesStayInsideTheSearchBox) {
     for (const auto& [what, mesh] : suspects) {
       std::string level;
       const bool tessellated = what.rfind("level", 0) == 0;
-      const double dist = best_distance(ref, surface_signature(mesh.first, mesh.second), tol, tessellated, &level);
+      const double dist =
+          best_distance(ref, surface_signature(mesh.first, mesh.second), tol, tessellated, &level);
       EXPECT_LE(dist, 1.0) << path << " " << what << " (closest level " << level << ")";
       if (dist > worst) {
         worst = dist;
@@ -198,13 +202,15 @@ TEST(Signature, VertexMomentsAreAffineInvariant) {
 
 namespace {
 
-const Bytes kKey = {'r', 'e', 'g', 'i', 's', 't', 'r', 'y', '-', 't', 'e', 's', 't', '-', 'k', 'e', 'y', '!'};
+const Bytes kKey = {'r', 'e', 'g', 'i', 's', 't', 'r', 'y', '-',
+                    't', 'e', 's', 't', '-', 'k', 'e', 'y', '!'};
 
 class RegistryTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir = fs::temp_directory_path() /
-          ("cagemark_registry_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+          ("cagemark_registry_" +
+           std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir);
     fs::create_directories(dir);
   }
@@ -212,7 +218,8 @@ class RegistryTest : public ::testing::Test {
   std::string p(const std::string& n) const { return (dir / n).string(); }
 
   /// Marks a sample and returns its record text.
-  std::string marked(const std::string& sample, const std::string& out, const std::string& message) {
+  std::string marked(const std::string& sample, const std::string& out,
+                     const std::string& message) {
     EmbedOptions o;
     o.input = kSamples + "/" + sample;
     o.output = p(out);
@@ -232,7 +239,8 @@ TEST_F(RegistryTest, AddListFindAndIdempotence) {
   const std::string t2 = marked("vase.obj", "v2.obj", "hex:00000002");
   const std::string t3 = marked("blob.obj", "b.obj", "hex:00000003");
   Registry reg(p("reg.db"), true);
-  const Record r1 = parse_record(t1, kKey), r2 = parse_record(t2, kKey), r3 = parse_record(t3, kKey);
+  const Record r1 = parse_record(t1, kKey), r2 = parse_record(t2, kKey),
+               r3 = parse_record(t3, kKey);
   const AddResult a1 = reg.add(t1, r1, "props/vase.obj", "alice");
   const AddResult a2 = reg.add(t2, r2, "props/vase.obj", "bob");
   const AddResult a3 = reg.add(t3, r3, "chars/blob.obj", "");
@@ -255,7 +263,8 @@ TEST_F(RegistryTest, AddListFindAndIdempotence) {
   EXPECT_EQ(all[2].vertices, 162u);
   EXPECT_EQ(all[0].key_id, key_id(kKey));
   ASSERT_EQ(reg.find_by_output_sha256(key_id(kKey), r3.output_sha256).size(), 1u);
-  EXPECT_EQ(reg.find_by_input_sha256(key_id(kKey), r1.input_sha256).size(), 2u);  // both vase records
+  EXPECT_EQ(reg.find_by_input_sha256(key_id(kKey), r1.input_sha256).size(),
+            2u);  // both vase records
   EXPECT_TRUE(reg.find_by_output_sha256("0000000000000000", r3.output_sha256).empty());
   // Both vase records share one group (same original cage and plan); the blob has its own.
   EXPECT_EQ(Registry::group_key_of(r1, 0), Registry::group_key_of(r2, 0));
@@ -275,7 +284,9 @@ TEST_F(RegistryTest, CandidatesComeFromTheSignatureIndex) {
   DetRng rng(9);
   // A moved, relabelled, noised copy of the vase finds the vase first (and not the blob).
   const Cage& vase = rv.cages[0].original;
-  const Reordered r = reorder(vase.topology, random_similarity(rng, 1).apply(noise_symmetric(vase.positions, 0.001, rng)), rng);
+  const Reordered r =
+      reorder(vase.topology,
+              random_similarity(rng, 1).apply(noise_symmetric(vase.positions, 0.001, rng)), rng);
   const auto c = reg.candidates(key_id(kKey), surface_signature(r.topology, r.positions),
                                 vertex_signature(r.topology, r.positions), tol, 8);
   ASSERT_FALSE(c.empty());
@@ -299,7 +310,8 @@ TEST_F(RegistryTest, CandidatesComeFromTheSignatureIndex) {
   EXPECT_TRUE(found);
   // Another key sees nothing.
   EXPECT_TRUE(reg.candidates("ffffffffffffffff", surface_signature(r.topology, r.positions),
-                             vertex_signature(r.topology, r.positions), tol, 8).empty());
+                             vertex_signature(r.topology, r.positions), tol, 8)
+                  .empty());
 }
 
 TEST_F(RegistryTest, IndexesTheMarkedCageWhatCopiesCarry) {
@@ -320,7 +332,8 @@ TEST_F(RegistryTest, IndexesTheMarkedCageWhatCopiesCarry) {
   with.add(tv, rv, "vase", "", &m);
   without.add(tv, rv, "vase", "");
   const auto a = with.candidates(key_id(kKey), copy, vertex_signature(vase.topology, m[0]), tol, 8);
-  const auto b = without.candidates(key_id(kKey), copy, vertex_signature(vase.topology, m[0]), tol, 8);
+  const auto b =
+      without.candidates(key_id(kKey), copy, vertex_signature(vase.topology, m[0]), tol, 8);
   ASSERT_FALSE(a.empty());
   ASSERT_FALSE(b.empty());
   EXPECT_LT(a[0].distance, 1e-6);  // float32 R*Tree boxes; the exact columns give ~0

@@ -2,9 +2,9 @@
 // suspect (SVG side files) and a glTF copy coloured by distance (COLOR_0); the page is checked
 // structurally, then opened in headless Chromium with no network (skipped when Chromium is not
 // installed: it is optional, scripts/install-deps.sh does not require it).
-#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 #include <gtest/gtest.h>
 #include <sys/stat.h>
+#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 
 #include <algorithm>
 #include <cstdio>
@@ -13,9 +13,9 @@
 #include <sstream>
 
 #include "cli_run.h"
-#include "test_env.h"
 #include "core/file_io.h"
 #include "formats/asset.h"
+#include "test_env.h"
 
 using namespace cagemark;
 namespace fs = std::filesystem;
@@ -42,11 +42,15 @@ class Report : public ::testing::Test {
     ::chmod(key.c_str(), 0600);
     fs::copy_file(kSamples + "/vase.obj", p("in/vase.obj"));
     fs::copy_file(kSamples + "/blob.obj", p("in/blob.obj"));
-    embed = cli({"embed", p("in"), p("out"), "--registry", p("reg.db"), "--recipient", "studio-a", "--key-file", key,
-                 "--no-distortion"});
-    attacks.push_back(cli({"attack", p("out/vase.obj"), p("sus/vase_moved.obj"), "--reorder", "--similarity"}).code);
-    attacks.push_back(cli({"attack", p("out/blob.obj"), p("sus/blob_draco.obj"), "--draco", "14"}).code);
-    attacks.push_back(cli({"attack", p("out/vase.obj"), p("sus/vase_noisy.ply"), "--noise-sym", "0.001"}).code);
+    embed = cli({"embed", p("in"), p("out"), "--registry", p("reg.db"), "--recipient", "studio-a",
+                 "--key-file", key, "--no-distortion"});
+    attacks.push_back(
+        cli({"attack", p("out/vase.obj"), p("sus/vase_moved.obj"), "--reorder", "--similarity"})
+            .code);
+    attacks.push_back(
+        cli({"attack", p("out/blob.obj"), p("sus/blob_draco.obj"), "--draco", "14"}).code);
+    attacks.push_back(
+        cli({"attack", p("out/vase.obj"), p("sus/vase_noisy.ply"), "--noise-sym", "0.001"}).code);
     fs::copy_file(kSamples + "/blob.obj", p("sus/blob_original.obj"));
     write_file_atomic(p("sus/broken.off"), "OFF\n3 1 0\n0 0 0\n");
   }
@@ -74,7 +78,8 @@ namespace {
 
 std::uint32_t u32(const std::string& b, std::size_t at) {
   std::uint32_t v = 0;
-  for (int i = 3; i >= 0; --i) v = (v << 8) | static_cast<unsigned char>(b.at(at + static_cast<std::size_t>(i)));
+  for (int i = 3; i >= 0; --i)
+    v = (v << 8) | static_cast<unsigned char>(b.at(at + static_cast<std::size_t>(i)));
   return v;
 }
 
@@ -89,20 +94,23 @@ std::string chromium() {
 }  // namespace
 
 TEST_F(Report, ReportHasPicturesAndColouredGltfCopies) {
-  const Result r = cli({"verify", p("sus"), "--registry", p("reg.db"), "--key-file", key, "--report", p("rep/report.html"), "--json"});
+  const Result r = cli({"verify", p("sus"), "--registry", p("reg.db"), "--key-file", key,
+                        "--report", p("rep/report.html"), "--json"});
   ASSERT_EQ(r.code, 3) << r.err;
   const json doc = json::parse(r.out);
   const std::string html = read_file(p("rep/report.html"));
   std::size_t detected = 0;
   for (const json& l : doc["suspects"]) {
-    EXPECT_NE(html.find(fs::path(l["suspect"].get<std::string>()).filename().string()), std::string::npos);
+    EXPECT_NE(html.find(fs::path(l["suspect"].get<std::string>()).filename().string()),
+              std::string::npos);
     if (!l["detected"].get<bool>()) continue;
     ++detected;
     ASSERT_TRUE(l.contains("evidence")) << l.dump();
     const std::string svg = read_file(p("rep/" + l["evidence"]["svg"].get<std::string>()));
     EXPECT_EQ(svg.rfind("<svg ", 0), 0u);
     EXPECT_GT(std::count(svg.begin(), svg.end(), 'M'), 100);  // one path per triangle
-    EXPECT_NE(html.find("src=\"" + l["evidence"]["svg"].get<std::string>() + "\""), std::string::npos);
+    EXPECT_NE(html.find("src=\"" + l["evidence"]["svg"].get<std::string>() + "\""),
+              std::string::npos);
     // The mark displaces the surface by about alpha = 0.005 of the box: the distances say so.
     EXPECT_GT(l["evidence"]["max_distance"].get<double>(), 1e-4);
     EXPECT_LT(l["evidence"]["max_distance"].get<double>(), 0.1);
@@ -142,18 +150,22 @@ TEST_F(Report, ReportHasPicturesAndColouredGltfCopies) {
 TEST_F(Report, ReportShowsItsPicturesInHeadlessChromium) {
   const std::string browser = chromium();
   CAGEMARK_NEEDS_TOOL(!browser.empty(), "chromium");
-  const Result r = cli({"verify", p("sus"), "--registry", p("reg.db"), "--key-file", key, "--report", p("web/report.html")});
+  const Result r = cli({"verify", p("sus"), "--registry", p("reg.db"), "--key-file", key,
+                        "--report", p("web/report.html")});
   ASSERT_EQ(r.code, 3) << r.err;
   std::size_t detected = 0;
-  for (const auto& e : fs::directory_iterator(p("web/report_files"))) detected += e.path().extension() == ".svg";
+  for (const auto& e : fs::directory_iterator(p("web/report_files")))
+    detected += e.path().extension() == ".svg";
   ASSERT_EQ(detected, 3u);
   // Flags from the machine notes: headless, no sandbox (root), nothing in the background that
   // would reach for the network; a fresh profile.
-  const std::string cmd = "timeout 90 " + browser +
-                          " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run"
-                          " --disable-background-networking --disable-component-update --disable-sync"
-                          " --user-data-dir=" + p("chromium-profile") +
-                          " --virtual-time-budget=3000 --dump-dom file://" + p("web/report.html") + " 2>/dev/null";
+  const std::string cmd =
+      "timeout 90 " + browser +
+      " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run"
+      " --disable-background-networking --disable-component-update --disable-sync"
+      " --user-data-dir=" +
+      p("chromium-profile") + " --virtual-time-budget=3000 --dump-dom file://" +
+      p("web/report.html") + " 2>/dev/null";
   FILE* f = ::popen(cmd.c_str(), "r");
   ASSERT_NE(f, nullptr);
   std::string dom;
@@ -162,7 +174,7 @@ TEST_F(Report, ReportShowsItsPicturesInHeadlessChromium) {
   ::pclose(f);
   ASSERT_FALSE(dom.empty()) << "chromium printed nothing";
   // The page's load handler counts decoded pictures: every heat map must have decoded.
-  const std::string want = "data-images=\"" + std::to_string(detected) + "/" + std::to_string(detected) + "\"";
+  const std::string want =
+      "data-images=\"" + std::to_string(detected) + "/" + std::to_string(detected) + "\"";
   EXPECT_NE(dom.find(want), std::string::npos) << dom.substr(0, 300);
 }
-

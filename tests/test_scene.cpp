@@ -22,8 +22,11 @@ Cage box(const Eigen::Vector3d& lo, const Eigen::Vector3d& size) {
   c.topology.num_vertices = 8;
   c.positions.resize(8, 3);
   for (int i = 0; i < 8; ++i)
-    c.positions.row(i) = (lo + Eigen::Vector3d((i & 1) * size.x(), ((i >> 1) & 1) * size.y(), ((i >> 2) & 1) * size.z())).transpose();
-  const std::uint32_t f[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+    c.positions.row(i) = (lo + Eigen::Vector3d((i & 1) * size.x(), ((i >> 1) & 1) * size.y(),
+                                               ((i >> 2) & 1) * size.z()))
+                             .transpose();
+  const std::uint32_t f[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                                 {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
   for (const auto& q : f) {
     c.topology.face_sizes.push_back(4);
     for (std::uint32_t v : q) c.topology.face_vertices.push_back(v);
@@ -72,9 +75,9 @@ TEST(Assemble, FindsTheReferencePiecesAmongDecoysAfterAMove) {
   const Cage ref = merge({box({0, 0, 0}, {1, 2, 3}), pyramid({4, 0, 0}, 1.0)}, "ref");
   DetRng rng(7);
   const Similarity pose = random_similarity(rng, 5.0);
-  const Cage scene_mesh =
-      merge({pyramid({-20, 0, 0}, 2.0), moved(ref, pose), moved(box({0, 0, 0}, {1, 2, 3}), random_similarity(rng, 30.0))},
-            "scene");
+  const Cage scene_mesh = merge({pyramid({-20, 0, 0}, 2.0), moved(ref, pose),
+                                 moved(box({0, 0, 0}, {1, 2, 3}), random_similarity(rng, 30.0))},
+                                "scene");
   const Cage lone_box = box({0, 0, 0}, {1, 2, 3});
   SceneParts scene({{&scene_mesh.topology, &scene_mesh.positions, {}}});
   ASSERT_EQ(scene.parts().size(), 4u);
@@ -99,7 +102,8 @@ TEST(Assemble, PlacementsPutSplitMeshesInOneFrame) {
   const Cage ref = merge({b, pyramid({4, 0, 0}, 1.0)}, "ref");
   Placement at_origin = Placement::Identity(), at_four = Placement::Identity();
   at_four(0, 3) = 4;
-  SceneParts scene({{&b.topology, &b.positions, {at_origin}}, {&p.topology, &p.positions, {at_four}}});
+  SceneParts scene(
+      {{&b.topology, &b.positions, {at_origin}}, {&p.topology, &p.positions, {at_four}}});
   const std::vector<Assembly> as = assemble(reference_parts(ref), scene);
   ASSERT_FALSE(as.empty());
   EXPECT_DOUBLE_EQ(as[0].coverage, 1.0);
@@ -155,7 +159,8 @@ TEST_F(MergedTruck, BakedIntoOneMeshEveryCageComesBack) {
     EXPECT_EQ(c.extraction.bits_matched, 32u) << c.cage_name;
     // The merge kept each mesh's vertex order (identity) or the glTF reader's welding renumbered
     // it (registration recovers the map); either way no synchronisation.
-    EXPECT_TRUE(c.correspondence == "identity" || c.correspondence == "registration") << c.correspondence;
+    EXPECT_TRUE(c.correspondence == "identity" || c.correspondence == "registration")
+        << c.correspondence;
     EXPECT_FALSE(c.scene.is_null()) << c.cage_name;
   }
 }
@@ -172,7 +177,8 @@ TEST_F(MergedTruck, BakedMovedRelabelledNoisedStillDetected) {
   Cage noised = *baked_;
   noised.positions = noise_symmetric(baked_->positions, 0.0005, rng);
   for (const auto& [name, suspect] : {std::pair<std::string, const Cage*>{"similarity", &sim},
-                                      {"shuffle", &shuffled}, {"noise", &noised}}) {
+                                      {"shuffle", &shuffled},
+                                      {"noise", &noised}}) {
     const VerifyReport r = verify(*suspect, name);
     ASSERT_EQ(r.cages.size(), 2u);
     for (const CageVerdict& c : r.cages) {
@@ -184,11 +190,13 @@ TEST_F(MergedTruck, BakedMovedRelabelledNoisedStillDetected) {
 
 TEST_F(MergedTruck, UnmarkedOriginalRejectedWithoutSynchronisation) {
   CAGEMARK_REQUIRE_DATA("draco-testdata/CesiumMilkTruck/glTF/CesiumMilkTruck.gltf");
-  std::unique_ptr<Asset> o = read_asset(test::data_path("draco-testdata/CesiumMilkTruck/glTF/CesiumMilkTruck.gltf"));
+  std::unique_ptr<Asset> o =
+      read_asset(test::data_path("draco-testdata/CesiumMilkTruck/glTF/CesiumMilkTruck.gltf"));
   const VerifyReport r = verify(merge(placed_meshes(*o), "original"), "original");
   EXPECT_FALSE(r.detected);
   for (const CageVerdict& c : r.cages) {
-    EXPECT_TRUE(c.correspondence == "identity" || c.correspondence == "registration") << c.correspondence;
+    EXPECT_TRUE(c.correspondence == "identity" || c.correspondence == "registration")
+        << c.correspondence;
     EXPECT_TRUE(c.synchronisation.is_null()) << c.cage_name;
     EXPECT_GT(c.extraction.false_alarm_probability, 1e-3) << c.cage_name;
   }

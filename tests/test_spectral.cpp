@@ -58,11 +58,13 @@ TestCage grid(std::uint32_t nx, std::uint32_t ny) {
   for (std::uint32_t j = 0; j <= ny; ++j)
     for (std::uint32_t i = 0; i <= nx; ++i) c.p.row(id(i, j)) << i, j, 0.1 * std::sin(i + 2.0 * j);
   for (std::uint32_t j = 0; j < ny; ++j)
-    for (std::uint32_t i = 0; i < nx; ++i) add_quad(c.t, id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+    for (std::uint32_t i = 0; i < nx; ++i)
+      add_quad(c.t, id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
   return c;
 }
 
-/// Closed torus of nu by nv quads (graph C_nu × C_nv): eigenvalues (2 − 2cos 2πa/nu) + (2 − 2cos 2πb/nv).
+/// Closed torus of nu by nv quads (graph C_nu × C_nv): eigenvalues (2 − 2cos 2πa/nu) + (2 − 2cos
+/// 2πb/nv).
 TestCage torus_grid(std::uint32_t nu, std::uint32_t nv) {
   TestCage c;
   c.t.num_vertices = nu * nv;
@@ -71,11 +73,12 @@ TestCage torus_grid(std::uint32_t nu, std::uint32_t nv) {
   for (std::uint32_t j = 0; j < nv; ++j)
     for (std::uint32_t i = 0; i < nu; ++i) {
       const double u = 2 * kPi * i / nu, v = 2 * kPi * j / nv;
-      c.p.row(id(i, j)) << (2 + 0.7 * std::cos(v)) * std::cos(u), (2 + 0.7 * std::cos(v)) * std::sin(u),
-          0.7 * std::sin(v);
+      c.p.row(id(i, j)) << (2 + 0.7 * std::cos(v)) * std::cos(u),
+          (2 + 0.7 * std::cos(v)) * std::sin(u), 0.7 * std::sin(v);
     }
   for (std::uint32_t j = 0; j < nv; ++j)
-    for (std::uint32_t i = 0; i < nu; ++i) add_quad(c.t, id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+    for (std::uint32_t i = 0; i < nu; ++i)
+      add_quad(c.t, id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
   return c;
 }
 
@@ -225,7 +228,8 @@ TEST(Basis, TorusGridMatchesAnalyticSpectrum) {
   const SpectralBasis b = compute_basis(tg.t, kAllEigenvectors);
   const std::vector<double> analytic = torus_spectrum(8, 6);
   ASSERT_EQ(b.size(), analytic.size());
-  for (std::size_t i = 0; i < analytic.size(); ++i) EXPECT_NEAR(b.eigenvalues[i], analytic[i], 1e-12) << i;
+  for (std::size_t i = 0; i < analytic.size(); ++i)
+    EXPECT_NEAR(b.eigenvalues[i], analytic[i], 1e-12) << i;
   EXPECT_GE(repeated_clusters(b), 5u);
   expect_eigenbasis(tg.t, b, 1e-9);
 }
@@ -240,12 +244,16 @@ TEST(PartialSolver, DeflationFindsAMissingCopyAndInertiaCounts) {
   const SpectralBasis full = compute_basis(tg.t, kAllEigenvectors);
   std::pair<std::size_t, std::size_t> eight{0, 0};
   for (const auto& c : eigen_clusters(full.eigenvalues, 1, 1e-6))
-    if (c.second - c.first == 8) { eight = c; break; }
+    if (c.second - c.first == 8) {
+      eight = c;
+      break;
+    }
   ASSERT_EQ(eight.second - eight.first, 8u);
   const double lambda = full.eigenvalues[static_cast<Eigen::Index>(eight.first)];
   const auto end = static_cast<Eigen::Index>(eight.second);
   Eigen::MatrixXd found(400, end - 1);
-  found << full.vectors.leftCols(end - 3), full.vectors.middleCols(end - 2, 2);  // drop column end−3
+  found << full.vectors.leftCols(end - 3),
+      full.vectors.middleCols(end - 2, 2);  // drop column end−3
 
   const detail::PartialEigensolver solver(L);
   const detail::EigenPairs more = solver.lowest(6, found, 7);
@@ -259,7 +267,9 @@ TEST(PartialSolver, DeflationFindsAMissingCopyAndInertiaCounts) {
   // Inertia: number of eigenvalues below τ for τ inside three gaps of the analytic spectrum.
   for (std::size_t i : {std::size_t{1}, std::size_t{eight.second}, std::size_t{101}}) {
     if (analytic[i] - analytic[i - 1] < 1e-6) continue;
-    EXPECT_EQ(solver.count_below(0.5 * (analytic[i - 1] + analytic[i])), static_cast<Eigen::Index>(i)) << i;
+    EXPECT_EQ(solver.count_below(0.5 * (analytic[i - 1] + analytic[i])),
+              static_cast<Eigen::Index>(i))
+        << i;
   }
 }
 
@@ -340,7 +350,8 @@ TEST(Basis, CanonicalFormIgnoresRotationInsideEigenspaces) {
     const auto d = static_cast<Eigen::Index>(e - s);
     Eigen::MatrixXd m(d, d);
     for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = rng.normal();
-    const Eigen::MatrixXd o = Eigen::HouseholderQR<Eigen::MatrixXd>(m).householderQ();  // random orthogonal
+    const Eigen::MatrixXd o =
+        Eigen::HouseholderQR<Eigen::MatrixXd>(m).householderQ();  // random orthogonal
     auto block = rotated.middleCols(static_cast<Eigen::Index>(s), d);
     block = (block * o).eval();
     if (d > 1) ++rotated_blocks;
@@ -372,7 +383,8 @@ TEST(Basis, CoefficientsAndDelta) {
   ASSERT_EQ(coef.cols(), 3);
   // The null coefficient is sqrt(n) times the centroid (|w_0| = 1/sqrt(n) with sign from g_1).
   const Eigen::RowVector3d centroid = tg.p.colwise().mean();
-  EXPECT_LT((coef.row(0).cwiseAbs() - std::sqrt(48.0) * centroid.cwiseAbs()).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((coef.row(0).cwiseAbs() - std::sqrt(48.0) * centroid.cwiseAbs()).cwiseAbs().maxCoeff(),
+            1e-12);
   // Full basis: removing every coefficient leaves the origin; a zero delta changes nothing.
   EXPECT_LT(max_abs(apply_delta(full, tg.p, -coef)), 1e-12);
   EXPECT_LT(max_abs(apply_delta(full, tg.p, Eigen::MatrixXd::Zero(48, 3)) - tg.p), 1e-15);
@@ -444,9 +456,12 @@ TEST(Digest, DenseAndSparseAgreeAndTopologyChangeIsDetected) {
   TestCage changed = tg;
   changed.t.face_sizes[0] = 3;
   changed.t.face_sizes.insert(changed.t.face_sizes.begin() + 1, 3);
-  const std::vector<std::uint32_t> q(changed.t.face_vertices.begin(), changed.t.face_vertices.begin() + 4);
-  changed.t.face_vertices.erase(changed.t.face_vertices.begin(), changed.t.face_vertices.begin() + 4);
-  changed.t.face_vertices.insert(changed.t.face_vertices.begin(), {q[0], q[1], q[2], q[0], q[2], q[3]});
+  const std::vector<std::uint32_t> q(changed.t.face_vertices.begin(),
+                                     changed.t.face_vertices.begin() + 4);
+  changed.t.face_vertices.erase(changed.t.face_vertices.begin(),
+                                changed.t.face_vertices.begin() + 4);
+  changed.t.face_vertices.insert(changed.t.face_vertices.begin(),
+                                 {q[0], q[1], q[2], q[0], q[2], q[3]});
   ASSERT_EQ(laplacian(changed.t).nonZeros(), laplacian(tg.t).nonZeros() + 2);
   const BasisDigest dc = basis_digest(compute_basis(changed.t, 40), 40);
   const std::string msg = compare_digest(dd, dc);

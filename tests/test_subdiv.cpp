@@ -30,8 +30,8 @@ Cage make_cube() {
   c.topology.num_vertices = 8;
   // Outward counter-clockwise quads (vertex bit 0 = x, bit 1 = y, bit 2 = z).
   c.topology.face_sizes.assign(6, 4);
-  c.topology.face_vertices = {0, 2, 3, 1,  4, 5, 7, 6,  0, 1, 5, 4,
-                              2, 6, 7, 3,  0, 4, 6, 2,  1, 3, 7, 5};
+  c.topology.face_vertices = {0, 2, 3, 1, 4, 5, 7, 6, 0, 1, 5, 4,
+                              2, 6, 7, 3, 0, 4, 6, 2, 1, 3, 7, 5};
   return c;
 }
 
@@ -138,7 +138,8 @@ Cage read_shape_obj(const std::string& path) {
   }
   c.topology.num_vertices = pts.size();
   c.positions.resize(static_cast<Eigen::Index>(pts.size()), 3);
-  for (std::size_t i = 0; i < pts.size(); ++i) c.positions.row(static_cast<Eigen::Index>(i)) = pts[i];
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    c.positions.row(static_cast<Eigen::Index>(i)) = pts[i];
   return c;
 }
 
@@ -195,7 +196,8 @@ TEST(Subdiv, RowsSumToOne) {
     for (int level = 0; level <= 4; ++level)
       for (bool limit : {false, true}) {
         const Refinement r = refine(*c, level, limit);
-        EXPECT_LT(max_row_sum_error(r.S), 1e-12) << c->name << " level " << level << " limit " << limit;
+        EXPECT_LT(max_row_sum_error(r.S), 1e-12)
+            << c->name << " level " << level << " limit " << limit;
       }
 }
 
@@ -350,7 +352,8 @@ TEST(Subdiv, BoundaryInterpolationRules) {
   cube.tags.corners = {{7, 10.0}};
   const Refinement r = refine(cube, 2);
   EXPECT_LT((apply(r, cube.positions).row(7) - cube.positions.row(7)).norm(), 1e-15);
-  EXPECT_GT((apply(refine(make_cube(), 2), cube.positions).row(7) - cube.positions.row(7)).norm(), 0.1);
+  EXPECT_GT((apply(refine(make_cube(), 2), cube.positions).row(7) - cube.positions.row(7)).norm(),
+            0.1);
 }
 
 TEST(Subdiv, AllEdgesSharpKeepTheCube) {
@@ -390,7 +393,8 @@ TEST(Subdiv, RegularLimitStencil) {
   const Refinement r0 = refine(grid, 0, true);
   const int c = 3 * (n + 1) + 3;
   std::map<int, double> row;
-  for (SparseRows::InnerIterator it(r0.S, c); it; ++it) row[static_cast<int>(it.col())] = it.value();
+  for (SparseRows::InnerIterator it(r0.S, c); it; ++it)
+    row[static_cast<int>(it.col())] = it.value();
   ASSERT_EQ(row.size(), 9u);
   const int w = n + 1;
   EXPECT_NEAR(row[c], 16.0 / 36, 1e-12);
@@ -402,7 +406,8 @@ TEST(Subdiv, RegularLimitStencil) {
   const Refinement r1 = refine(grid, 1);
   const Positions p1 = apply(r1, grid.positions);
   const Positions l1 = apply(refine(grid, 1, true), grid.positions);
-  std::vector<std::set<std::uint32_t>> edge_nb(r1.topology.num_vertices), diag_nb(r1.topology.num_vertices);
+  std::vector<std::set<std::uint32_t>> edge_nb(r1.topology.num_vertices),
+      diag_nb(r1.topology.num_vertices);
   std::vector<int> valence_faces(r1.topology.num_vertices, 0);
   for (std::size_t f = 0; f < r1.topology.num_faces(); ++f) {
     const std::uint32_t* q = &r1.topology.face_vertices[4 * f];
@@ -457,8 +462,8 @@ TEST(Subdiv, Triangulated) {
   const Topology tri = triangulated(t);
   EXPECT_EQ(tri.num_vertices, 9u);
   EXPECT_EQ(tri.face_sizes, std::vector<std::uint32_t>(6, 3));
-  EXPECT_EQ(tri.face_vertices, (std::vector<std::uint32_t>{0, 1, 2, 0, 2, 3, 3, 2, 4, 4, 5, 6, 4, 6,
-                                                           7, 4, 7, 8}));
+  EXPECT_EQ(tri.face_vertices,
+            (std::vector<std::uint32_t>{0, 1, 2, 0, 2, 3, 3, 2, 4, 4, 5, 6, 4, 6, 7, 4, 7, 8}));
 }
 
 TEST(Subdiv, RealCagesWithCreases) {
@@ -468,7 +473,8 @@ TEST(Subdiv, RealCagesWithCreases) {
     const char* file;
     std::size_t creases, corners;
   };
-  for (const Case& k : {Case{"catmark_helmet.obj", 38, 0}, Case{"loop_icos_semisharp.obj", 15, 2}}) {
+  for (const Case& k :
+       {Case{"catmark_helmet.obj", 38, 0}, Case{"loop_icos_semisharp.obj", 15, 2}}) {
     const Cage cage = read_shape_obj((dir / k.file).string());
     ASSERT_NO_THROW(validate_cage(cage)) << k.file;
     EXPECT_EQ(cage.tags.creases.size(), k.creases);
@@ -483,22 +489,25 @@ TEST(Subdiv, RealCagesWithCreases) {
     EXPECT_EQ(r.topology.num_faces(), want.f) << k.file;
     EXPECT_LT(max_row_sum_error(r.S), 1e-12);
     EXPECT_LT(max_row_sum_error(rl.S), 1e-12);
-    EXPECT_LT(SparseRows(stencil_table_matrix(cage, 3) - r.S).coeffs().cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT(SparseRows(stencil_table_matrix(cage, 3) - r.S).coeffs().cwiseAbs().maxCoeff(),
+              1e-12);
     const double side = bounding_box(cage.positions).largest_side();
     EXPECT_LT((apply(r, cage.positions) - refine_positions(cage, {cage.positions}, 3).positions[0])
                   .cwiseAbs()
                   .maxCoeff(),
               1e-12 * side);
-    EXPECT_LT((apply(rl, cage.positions) - refine_positions(cage, {cage.positions}, 3, true).positions[0])
-                  .cwiseAbs()
-                  .maxCoeff(),
-              1e-12 * side);
+    EXPECT_LT(
+        (apply(rl, cage.positions) - refine_positions(cage, {cage.positions}, 3, true).positions[0])
+            .cwiseAbs()
+            .maxCoeff(),
+        1e-12 * side);
     // The crease tags change the surface: without them it differs by more than rounding.
     Cage plain = cage;
     plain.tags.creases.clear();
     plain.tags.corners.clear();
-    EXPECT_GT((apply(refine(plain, 3), cage.positions) - apply(r, cage.positions)).cwiseAbs().maxCoeff(),
-              1e-3 * side);
+    EXPECT_GT(
+        (apply(refine(plain, 3), cage.positions) - apply(r, cage.positions)).cwiseAbs().maxCoeff(),
+        1e-3 * side);
     EXPECT_LT(ms, 2000.0) << k.file;
   }
 }

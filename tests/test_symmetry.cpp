@@ -84,7 +84,8 @@ TEST(SymmetryGroup, SurfacesOfRevolutionHaveDihedralGroups) {
     const char* file;
     std::size_t fold;
   };
-  for (const Case& k : {Case{"opensubdiv/catmark_pawn.obj", 24}, Case{"opensubdiv/catmark_rook.obj", 8}}) {
+  for (const Case& k :
+       {Case{"opensubdiv/catmark_pawn.obj", 24}, Case{"opensubdiv/catmark_rook.obj", 8}}) {
     const Cage c = load(k.file);
     const SymmetryGroup g = find_symmetry_group(c.topology, c.positions);
     const GroupSummary s = summarise(g);
@@ -119,7 +120,8 @@ TEST(InvariantCarriers, AreInvariantAndOrthonormal) {
   const Cage c = load("opensubdiv/catmark_rook.obj");
   const SymmetryGroup g = find_symmetry_group(c.topology, c.positions);
   const SpectralBasis b = compute_basis(c.topology, 300);
-  const InvariantCarriers inv = invariant_carriers(b, b.null_dimension, g, SpectralOptions{}.cluster_tolerance);
+  const InvariantCarriers inv =
+      invariant_carriers(b, b.null_dimension, g, SpectralOptions{}.cluster_tolerance);
   // About 2 of the 3·300 coordinates per 16 group elements (x, y radial and z axial patterns
   // survive the 8 turns; the mirror planes remove the tangential one).
   EXPECT_GT(inv.size(), 3 * 300 / 16 / 2);
@@ -158,7 +160,8 @@ TEST(InvariantLayout, MarkSurvivesSymmetrisationWhereTheSpectralOneDoesNot) {
     EXPECT_LT(e_inv.false_alarm_probability, 1e-6) << file;
     EXPECT_LT(e_spec.bits_matched, 30u) << file << ": the attack must beat the spectral layout";
     // The two layouts cost about the same displacement (equal energy).
-    const double d_inv = rms_displacement(c.positions, marked_inv), d_spec = rms_displacement(c.positions, marked_spec);
+    const double d_inv = rms_displacement(c.positions, marked_inv),
+                 d_spec = rms_displacement(c.positions, marked_spec);
     EXPECT_NEAR(d_inv / d_spec, 1.0, 0.05) << file;
     // Symmetrising an invariant mark removes nothing of it (only the original's own asymmetry
     // moves: 1e-4 of the side on the pawn, 4e-4 on the rook); the spectral one loses most.
@@ -239,4 +242,3 @@ TEST(InvariantLayout, VerifySideRecomputesTheSameCarriers) {
   plan.symmetry_digest = std::string(64, '0');
   EXPECT_THROW((void)analyse_for_plan(c, plan), RecordError);
 }
-

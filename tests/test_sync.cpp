@@ -11,7 +11,6 @@
 #include "attacks/attacks.h"
 #include "attacks/tessellate.h"
 #include "case_subset.h"
-#include "torus_cage.h"
 #include "core/error.h"
 #include "formats/cage_io.h"
 #include "metrics/distortion.h"
@@ -25,6 +24,7 @@
 #include "sync/sampling.h"
 #include "sync/surface.h"
 #include "sync/synchronise.h"
+#include "torus_cage.h"
 #include "watermark/mark.h"
 
 using namespace cagemark;
@@ -36,13 +36,13 @@ constexpr double kPi = 3.14159265358979323846;
 // Icosphere of radius r: an icosahedron split `levels` times (midpoints pushed to the sphere).
 SurfaceMesh icosphere(double r, int levels) {
   const double g = (1 + std::sqrt(5.0)) / 2;
-  std::vector<Eigen::Vector3d> v = {{-1, g, 0}, {1, g, 0},  {-1, -g, 0}, {1, -g, 0},
-                                    {0, -1, g}, {0, 1, g},  {0, -1, -g}, {0, 1, -g},
-                                    {g, 0, -1}, {g, 0, 1},  {-g, 0, -1}, {-g, 0, 1}};
+  std::vector<Eigen::Vector3d> v = {{-1, g, 0}, {1, g, 0}, {-1, -g, 0}, {1, -g, 0},
+                                    {0, -1, g}, {0, 1, g}, {0, -1, -g}, {0, 1, -g},
+                                    {g, 0, -1}, {g, 0, 1}, {-g, 0, -1}, {-g, 0, 1}};
   std::vector<std::array<std::uint32_t, 3>> f = {
-      {0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+      {0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
       {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-      {3, 8, 9},  {4, 9, 5},  {2, 4, 11},  {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+      {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
   for (auto& p : v) p = p.normalized();
   for (int l = 0; l < levels; ++l) {
     std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> mid;
@@ -66,7 +66,8 @@ SurfaceMesh icosphere(double r, int levels) {
     f = std::move(next);
   }
   Positions p(static_cast<Eigen::Index>(v.size()), 3);
-  for (std::size_t i = 0; i < v.size(); ++i) p.row(static_cast<Eigen::Index>(i)) = r * v[i].transpose();
+  for (std::size_t i = 0; i < v.size(); ++i)
+    p.row(static_cast<Eigen::Index>(i)) = r * v[i].transpose();
   return make_surface(std::move(p), std::move(f));
 }
 
@@ -87,7 +88,7 @@ SurfaceMesh cylinder(double r, double h, int nu, int nv) {
       if (j % 2 == 0) {  // ring j+1 is turned forward: (j,i) (j,i+1) (j+1,i)
         f.push_back({id(j, i), id(j, i + 1), id(j + 1, i)});
         f.push_back({id(j, i + 1), id(j + 1, i + 1), id(j + 1, i)});
-      } else {           // ring j is turned forward
+      } else {  // ring j is turned forward
         f.push_back({id(j, i), id(j + 1, i + 1), id(j + 1, i)});
         f.push_back({id(j, i), id(j, i + 1), id(j + 1, i + 1)});
       }
@@ -131,7 +132,8 @@ double rel_rms_pose_free(const Positions& a, const Positions& b, const Positions
 
 // Suspect -> correspondence (the verify path: synchronisation + affine fit) -> extraction.
 Extraction verify_suspect(const Marked& m, const Cage& suspect, std::string* method = nullptr) {
-  const Correspondence c = correspond(m.original, suspect.topology, suspect.positions, Align::Affine);
+  const Correspondence c =
+      correspond(m.original, suspect.topology, suspect.positions, Align::Affine);
   if (method) *method = c.method;
   EXPECT_TRUE(c.found) << c.reason;
   if (!c.found) return Extraction{};
@@ -146,14 +148,15 @@ CageVerdict verdict(const Marked& m, const Cage& suspect) {
   rec.original = m.original;
   rec.plan = m.prepared.plan;
   rec.message = m.message;
-  return verify_cage(rec, m.prepared.analysis, suspect.topology, suspect.positions, kKey, Align::Affine,
-                     kDefaultThreshold);
+  return verify_cage(rec, m.prepared.analysis, suspect.topology, suspect.positions, kKey,
+                     Align::Affine, kDefaultThreshold);
 }
 
 // A real cage subdivided twice (OpenSubdiv, tags honoured), triangulated, simplified to
 // `factor` × its vertex count, relabelled and moved by a random similarity.
 Cage simplified_moved(const Marked& m, double factor, std::uint64_t seed) {
-  const auto target = static_cast<std::size_t>(factor * static_cast<double>(m.marked.positions.rows()) + 0.5);
+  const auto target =
+      static_cast<std::size_t>(factor * static_cast<double>(m.marked.positions.rows()) + 0.5);
   Cage s = simplify_mesh(triangulate_mesh(subdivide_mesh(m.marked, 2)), target);
   DetRng rng(seed);
   const Reordered r = reorder(s.topology, s.positions, rng);
@@ -180,8 +183,8 @@ TEST(Curvature, SphereHasEqualPrincipalCurvaturesOneOverR) {
     const Principal t = tangent_principal_curvatures(field.tensor(v), n);
     worst = std::max({worst, std::abs(t.k_max * r - 1), std::abs(t.k_min * r - 1)});
   }
-  EXPECT_LT(worst, 0.05);        // both curvatures within 5 % of 1/r
-  EXPECT_LT(worst_normal, 0.05); // the tensor's null direction within 3° of the normal
+  EXPECT_LT(worst, 0.05);         // both curvatures within 5 % of 1/r
+  EXPECT_LT(worst_normal, 0.05);  // the tensor's null direction within 3° of the normal
   EXPECT_GT(field.computed(), 300u);
 }
 
@@ -212,8 +215,9 @@ TEST(Curvature, InterpolatesTensorsAndFlipsSignWithOrientation) {
   const SurfaceMesh m = icosphere(1.0, 3);
   CurvatureField field(m, 0.3);
   // At a triangle's centroid the interpolated tensor is the mean of the corners'.
-  const Eigen::Matrix3d mean =
-      (field.tensor(m.triangles[5][0]) + field.tensor(m.triangles[5][1]) + field.tensor(m.triangles[5][2])) / 3;
+  const Eigen::Matrix3d mean = (field.tensor(m.triangles[5][0]) + field.tensor(m.triangles[5][1]) +
+                                field.tensor(m.triangles[5][2])) /
+                               3;
   EXPECT_LT((field.tensor_at(5, Eigen::Vector3d::Constant(1.0 / 3)) - mean).norm(), 1e-12);
   // Inward-facing triangles: the same sphere is now concave, κ = −1/r.
   auto flipped = m.triangles;
@@ -265,12 +269,14 @@ TEST(Tessellate, SubdivideTriangulateSimplifySmoothRemesh) {
   EXPECT_LT(mesh_distance(simple.topology, simple.positions, t.topology, t.positions).linf, 1e-12);
   // Laplacian smoothing shrinks a closed surface.
   const Cage smooth = smooth_mesh(t, 5);
-  EXPECT_LT(bounding_box(smooth.positions).largest_side(), bounding_box(t.positions).largest_side());
+  EXPECT_LT(bounding_box(smooth.positions).largest_side(),
+            bounding_box(t.positions).largest_side());
   EXPECT_THROW(smooth_mesh(t, 1, 1.5), UsageError);
   // Remeshing at the mean edge length: about as many vertices, every one back on the surface.
   const Cage re = remesh_mesh(t);
   validate_mesh(re.topology, re.positions);
-  EXPECT_NEAR(static_cast<double>(re.num_vertices()), static_cast<double>(t.num_vertices()), 0.3 * t.num_vertices());
+  EXPECT_NEAR(static_cast<double>(re.num_vertices()), static_cast<double>(t.num_vertices()),
+              0.3 * t.num_vertices());
   EXPECT_LT(mesh_distance(re.topology, re.positions, t.topology, t.positions).linf, 1e-9);
   EXPECT_THROW(subdivide_mesh(c, 0), UsageError);
 }
@@ -281,27 +287,31 @@ TEST(Tessellate, SubdivideTriangulateSimplifySmoothRemesh) {
 // Step 2's turn sweep (axial_poses) on a torus with three bumps about its axis: its surface
 // maps onto itself under turns of 120 degrees. From an ICP pose 35 degrees off, the three turns
 // come back first, each within 0.3 degree of the truth (measured 0.02), untilted and unshifted,
-// the scale untouched; ICP's own pose comes last (kept for the judge). Without the turn search between the two refinements one turn stopped at
-// 2.4x the others' score (point-to-plane ICP barely slides along a turn); the copy is noise-free,
-// so its turns' scores differ by sampling noise only (1.2x, 1e-5 of the side), which the slack
-// of axial_poses keeps.
+// the scale untouched; ICP's own pose comes last (kept for the judge). Without the turn search
+// between the two refinements one turn stopped at 2.4x the others' score (point-to-plane ICP barely
+// slides along a turn); the copy is noise-free, so its turns' scores differ by sampling noise only
+// (1.2x, 1e-5 of the side), which the slack of axial_poses keeps.
 TEST(Synchronise, TurnSweepFindsEveryTurnOfANearSymmetricSurface) {
   Cage c = torus_cage(24, 12);
   for (int i = 0; i < 24; ++i)
     for (int j = 0; j < 12; ++j) {
-      const double u = 2 * kPi * i / 24, v = 2 * kPi * j / 12, r = 0.35 * (1 + 0.25 * std::cos(3 * u));
-      c.positions.row(i * 12 + j) << (1 + r * std::cos(v)) * std::cos(u), (1 + r * std::cos(v)) * std::sin(u), r * std::sin(v);
+      const double u = 2 * kPi * i / 24, v = 2 * kPi * j / 12,
+                   r = 0.35 * (1 + 0.25 * std::cos(3 * u));
+      c.positions.row(i * 12 + j) << (1 + r * std::cos(v)) * std::cos(u),
+          (1 + r * std::cos(v)) * std::sin(u), r * std::sin(v);
     }
   const Cage fine = triangulate_mesh(subdivide_mesh(c, 2));
   const SurfaceMesh s = make_surface(fine.topology, fine.positions);
   const TriangleIndex surface(s.vertices, s.triangles);
   const Positions fixed = area_samples(s.vertices, s.triangles, 10000, 1);
   Similarity truth;  // reference -> suspect
-  truth.R = Eigen::AngleAxisd(50 * kPi / 180, Eigen::Vector3d(0.3, -0.2, 0.93).normalized()).toRotationMatrix();
+  truth.R = Eigen::AngleAxisd(50 * kPi / 180, Eigen::Vector3d(0.3, -0.2, 0.93).normalized())
+                .toRotationMatrix();
   truth.s = 1.7;
   truth.t = Eigen::Vector3d(0.3, -2, 5);
   const Positions moving = truth.apply(area_samples(s.vertices, s.triangles, 3000, 2));
-  const Eigen::Matrix3d off = Eigen::AngleAxisd(35 * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d off =
+      Eigen::AngleAxisd(35 * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   Similarity icp = truth.inverse();
   icp.R = off * icp.R;
   icp.t = off * icp.t;
@@ -337,7 +347,8 @@ TEST(Synchronise, HintedSurfaceScoreIsTheUnhintedOne) {
   const double cap = 0.02 * bounding_box(s.vertices).largest_side();
   auto about_z = [](double degrees) {
     Similarity t;
-    t.R = Eigen::AngleAxisd(degrees * kPi / 180, Eigen::Vector3d(0.1, 0.2, 1).normalized()).toRotationMatrix();
+    t.R = Eigen::AngleAxisd(degrees * kPi / 180, Eigen::Vector3d(0.1, 0.2, 1).normalized())
+              .toRotationMatrix();
     t.t = Eigen::Vector3d(0.01, -0.02, 0.03);
     return t;
   };
@@ -348,15 +359,19 @@ TEST(Synchronise, HintedSurfaceScoreIsTheUnhintedOne) {
   EXPECT_GT(first, 1e-4);  // the shift and tilt leave real distances to compare
   for (double deg : {0.1, 0.5, 2.0, 60.0, 60.3}) {
     const double plain = surface_score(points, about_z(deg), surface, cap);
-    EXPECT_NEAR(surface_score(points, about_z(deg), surface, cap, &hint), plain, 1e-14 * (1 + plain)) << deg;
+    EXPECT_NEAR(surface_score(points, about_z(deg), surface, cap, &hint), plain,
+                1e-14 * (1 + plain))
+        << deg;
     // The hints now hold each point's closest triangle at this turn.
     const Positions x = about_z(deg).apply(points);
     for (Eigen::Index i = 0; i < x.rows(); ++i) {
       const Eigen::Vector3d q = x.row(i).transpose();
       const auto& t = s.triangles[hint[static_cast<std::size_t>(i)]];
-      const TrianglePoint on = closest_on_triangle(q, s.vertices.row(t[0]).transpose(), s.vertices.row(t[1]).transpose(),
-                                                   s.vertices.row(t[2]).transpose());
-      ASSERT_NEAR((q - on.point).norm(), surface.closest(q).distance, 1e-12) << deg << " point " << i;
+      const TrianglePoint on =
+          closest_on_triangle(q, s.vertices.row(t[0]).transpose(), s.vertices.row(t[1]).transpose(),
+                              s.vertices.row(t[2]).transpose());
+      ASSERT_NEAR((q - on.point).norm(), surface.closest(q).distance, 1e-12)
+          << deg << " point " << i;
     }
   }
   std::vector<std::uint32_t> wrong(799, 0);
@@ -373,7 +388,8 @@ TEST(Synchronise, HintedSurfaceScoreIsTheUnhintedOne) {
 class SurfaceFit : public ::testing::Test {
  protected:
   const Marked m = mark(torus_cage(12, 8), 3);
-  const Cage fine = triangulate_mesh(simplify_mesh(triangulate_mesh(subdivide_mesh(m.marked, 3)), 2500));
+  const Cage fine =
+      triangulate_mesh(simplify_mesh(triangulate_mesh(subdivide_mesh(m.marked, 3)), 2500));
   const SurfaceMesh surf = make_surface(fine.topology, fine.positions);
   const TriangleIndex index{surf.vertices, surf.triangles, false};
   const PointIndex vertices{surf.vertices};
@@ -385,7 +401,8 @@ class SurfaceFit : public ::testing::Test {
 TEST_F(SurfaceFit, SharedCageSolverAndAdjacencyGiveTheFitsOfFreshOnes) {
   std::vector<Positions> starts;
   for (double deg : {3.0, -3.0}) {
-    const Eigen::Matrix3d r = Eigen::AngleAxisd(deg * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Matrix3d r =
+        Eigen::AngleAxisd(deg * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     starts.push_back((m.original.positions * r.transpose()).eval());
   }
   FitOptions fo;
@@ -396,11 +413,12 @@ TEST_F(SurfaceFit, SharedCageSolverAndAdjacencyGiveTheFitsOfFreshOnes) {
     const FitProblem p{&c.mesh_rows, c.forward_rows, &c.triangles, &s, &smoothing};
     fresh.push_back(fit_surface(p, s, surf, index, field, vertices, fo));
   }
-  const std::unique_ptr<CageSolver> solver =
-      make_fit_solver(FitProblem{&c.mesh_rows, c.forward_rows, &c.triangles, &starts[0], &smoothing}, fo);
+  const std::unique_ptr<CageSolver> solver = make_fit_solver(
+      FitProblem{&c.mesh_rows, c.forward_rows, &c.triangles, &starts[0], &smoothing}, fo);
   // ... and with the reverse term's triangle adjacency shared too (what make_surface links).
   const std::vector<std::array<std::uint32_t, 3>> adjacency = triangle_adjacency(c.triangles);
-  EXPECT_EQ(adjacency, make_surface(Positions(c.mesh_rows * m.original.positions), c.triangles).across);
+  EXPECT_EQ(adjacency,
+            make_surface(Positions(c.mesh_rows * m.original.positions), c.triangles).across);
   for (std::size_t k : {std::size_t{1}, std::size_t{0}}) {
     FitProblem p{&c.mesh_rows, c.forward_rows, &c.triangles, &starts[k], &smoothing, solver.get()};
     p.adjacency = &adjacency;
@@ -425,7 +443,8 @@ TEST_F(SurfaceFit, SharedCageSolverAndAdjacencyGiveTheFitsOfFreshOnes) {
 // their FitSession: that must be the 2-solve fit itself (the reverse term's walk starts from its
 // last footpoints), residual for residual and bit for bit.
 TEST_F(SurfaceFit, ContinuedThroughItsSessionIsTheLongerFit) {
-  const Eigen::Matrix3d r = Eigen::AngleAxisd(4.0 * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d r =
+      Eigen::AngleAxisd(4.0 * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   const Positions start = m.original.positions * r.transpose();
   const FitProblem p{&c.mesh_rows, c.forward_rows, &c.triangles, &start, &smoothing};
   FitOptions fo;
@@ -442,7 +461,8 @@ TEST_F(SurfaceFit, ContinuedThroughItsSessionIsTheLongerFit) {
     ASSERT_EQ(part.iterations, 1);
     ASSERT_EQ(part.best, 1) << "piece " << piece;  // each solve lowered the residual
     if (residuals.empty()) residuals.push_back(part.residuals[0]);
-    EXPECT_EQ(part.residuals[0], residuals.back()) << "piece " << piece << " starts where the last ended";
+    EXPECT_EQ(part.residuals[0], residuals.back())
+        << "piece " << piece << " starts where the last ended";
     residuals.push_back(part.residuals[1]);
     cage = part.cage;
   }
@@ -564,8 +584,10 @@ TEST(SyncVerify, JudgedTrialsStopOnceOnePoseIsSureAndThePosesLeftAreOtherTurns) 
   EXPECT_EQ(early.to_json()["poses_untried"], early.poses_untried);
   EXPECT_EQ(early.pose_trials.size() + early.poses_untried, all.pose_trials.size());
   EXPECT_EQ(early.pose_judgements.size(), early.pose_trials.size());
-  for (std::size_t i = 0; i < early.pose_trials.size(); ++i) EXPECT_EQ(early.pose_trials[i], all.pose_trials[i]) << i;
-  std::printf("poses %zu, tried with a sure judge %zu\n", all.pose_trials.size(), early.pose_trials.size());
+  for (std::size_t i = 0; i < early.pose_trials.size(); ++i)
+    EXPECT_EQ(early.pose_trials[i], all.pose_trials[i]) << i;
+  std::printf("poses %zu, tried with a sure judge %zu\n", all.pose_trials.size(),
+              early.pose_trials.size());
 }
 
 // With a judge, step 5 keeps the fit of the chosen pose the judge is surest of: the last one
@@ -632,7 +654,8 @@ TEST(SyncVerify, EarlierFitIsKeptWhenTheJudgeIsSurerOfIt) {
 TEST(SyncVerify, UntaggedTwinIsSkippedOrGivenUpWhenItTrailsAndWinsWhenTheCreasesWereDropped) {
   Cage c = torus_cage(12, 8);
   for (std::uint32_t i = 0; i < 12; ++i)
-    for (std::uint32_t j : {0u, 4u}) c.tags.creases.push_back({i * 8 + j, ((i + 1) % 12) * 8 + j, 10.0});
+    for (std::uint32_t j : {0u, 4u})
+      c.tags.creases.push_back({i * 8 + j, ((i + 1) % 12) * 8 + j, 10.0});
   const Marked m = mark(c, 5);
   auto suspect = [&](Cage from, std::uint64_t seed) {
     Cage s = simplify_mesh(triangulate_mesh(subdivide_mesh(from, 3)), 2500);
@@ -670,9 +693,11 @@ TEST(SyncVerify, UntaggedTwinIsSkippedOrGivenUpWhenItTrailsAndWinsWhenTheCreases
   const nlohmann::json& u = plain.synchronisation;
   ASSERT_TRUE(u.contains("surface_residuals")) << u.dump();
   EXPECT_NE(u["level"].get<std::string>().find("untagged"), std::string::npos) << u["level"];
-  EXPECT_FALSE(u["surface_residuals"].contains("untagged_abandoned_after")) << u["surface_residuals"].dump();
+  EXPECT_FALSE(u["surface_residuals"].contains("untagged_abandoned_after"))
+      << u["surface_residuals"].dump();
   EXPECT_LT(u["surface_residuals"]["untagged_surface_ratio"].get<double>(), 3.0) << u.dump();
-  EXPECT_LT(u["surface_residuals"]["untagged"].get<double>(), u["surface_residuals"]["tagged"].get<double>());
+  EXPECT_LT(u["surface_residuals"]["untagged"].get<double>(),
+            u["surface_residuals"]["tagged"].get<double>());
   std::printf("creases dropped: %s\n", u["surface_residuals"].dump().c_str());
   EXPECT_EQ(plain.extraction.bits_matched, 32u);
   EXPECT_TRUE(plain.detected);
@@ -707,7 +732,8 @@ TEST(SyncVerify, NoisedRelabelledRefinementJudgesItsCloseVertexMatchAgainstTheSu
     EXPECT_EQ(d["level"], top);
   }
   EXPECT_GT(best, 0.8) << j.dump();  // a clear mark: wrong cages judge ~0.5
-  std::printf("match judgements %s, mode %s\n", j.dump().c_str(), d["mode"].get<std::string>().c_str());
+  std::printf("match judgements %s, mode %s\n", j.dump().c_str(),
+              d["mode"].get<std::string>().c_str());
   EXPECT_EQ(v.extraction.bits_matched, 32u);
   EXPECT_TRUE(v.detected);
 }
@@ -737,20 +763,22 @@ TEST(SyncVerify, MultiMeshSuspectTriesEveryMeshWithoutSynchronisationFirst) {
     return v.extraction.false_alarm_probability < b.extraction.false_alarm_probability;
   };
   auto enough = [](const CageVerdict& v) { return v.detected; };
-  const CageVerdict both = verify_cage_among(rec, m.prepared.analysis, {&dense, &m.marked}, kKey, Align::Affine,
-                                             kDefaultThreshold, better, enough);
+  const CageVerdict both = verify_cage_among(rec, m.prepared.analysis, {&dense, &m.marked}, kKey,
+                                             Align::Affine, kDefaultThreshold, better, enough);
   EXPECT_EQ(both.correspondence, "identity");
   EXPECT_EQ(both.suspect_mesh, 1u);
   EXPECT_EQ(both.extraction.bits_matched, 32u);
-  const CageVerdict tessellated = verify_cage_among(rec, m.prepared.analysis, {&other, &dense}, kKey,
-                                                    Align::Affine, kDefaultThreshold, better, enough);
+  const CageVerdict tessellated =
+      verify_cage_among(rec, m.prepared.analysis, {&other, &dense}, kKey, Align::Affine,
+                        kDefaultThreshold, better, enough);
   EXPECT_EQ(tessellated.correspondence, "synchronisation");
   EXPECT_EQ(tessellated.suspect_mesh, 1u);
   EXPECT_EQ(tessellated.extraction.bits_matched, 32u);
   EXPECT_TRUE(tessellated.detected);
   // The first pass's verdict for the tessellated copy: no vertex correspondence, nothing decoded.
-  const CageVerdict none = verify_cage(rec, m.prepared.analysis, dense.topology, dense.positions, kKey,
-                                       Align::Affine, kDefaultThreshold, /*allow_synchronisation=*/false);
+  const CageVerdict none =
+      verify_cage(rec, m.prepared.analysis, dense.topology, dense.positions, kKey, Align::Affine,
+                  kDefaultThreshold, /*allow_synchronisation=*/false);
   EXPECT_EQ(none.correspondence, "none");
   EXPECT_FALSE(none.detected);
 }
@@ -783,7 +811,8 @@ Cage twin_tori_cage() {
   c.name = "twin tori";
   c.topology.num_vertices = 2 * n;
   for (std::uint32_t v : a.topology.face_vertices) c.topology.face_vertices.push_back(v + n);
-  c.topology.face_sizes.insert(c.topology.face_sizes.end(), a.topology.face_sizes.begin(), a.topology.face_sizes.end());
+  c.topology.face_sizes.insert(c.topology.face_sizes.end(), a.topology.face_sizes.begin(),
+                               a.topology.face_sizes.end());
   c.positions.resize(2 * n, 3);
   for (std::uint32_t i = 0; i < n; ++i) {
     const Eigen::Vector3d p = a.positions.row(i).transpose() + Eigen::Vector3d(2, 0, 0);
@@ -836,8 +865,8 @@ Cage symmetric_torus_cage(int nu, int nv) {
     for (int j = 0; j < nv; ++j) {
       const double u = 2 * kPi * i / nu, v = 2 * kPi * j / nv;
       const double r = 0.35 * (1 + 0.25 * std::cos(3 * u) * std::sin(2 * v));
-      c.positions.row(i * nv + j) << (1 + r * std::cos(v)) * std::cos(u), (1 + r * std::cos(v)) * std::sin(u),
-          r * std::sin(v) + 0.15 * std::cos(u);
+      c.positions.row(i * nv + j) << (1 + r * std::cos(v)) * std::cos(u),
+          (1 + r * std::cos(v)) * std::sin(u), r * std::sin(v) + 0.15 * std::cos(u);
     }
   return c;
 }
@@ -851,7 +880,8 @@ TEST(SyncVerify, SimplifiedSuspectOfACageWithAHiddenSurfaceSymmetry) {
     const Reordered r = reorder(s.topology, s.positions, rng);
     s.topology = r.topology;
     s.positions = pose == 0 ? r.positions : random_similarity(rng, 1.0).apply(r.positions);
-    if (!cagemark_test::run_case(static_cast<std::size_t>(pose))) continue;  // sanitizer build: pose 0
+    if (!cagemark_test::run_case(static_cast<std::size_t>(pose)))
+      continue;  // sanitizer build: pose 0
     const Extraction e = verify_suspect(m, s);
     EXPECT_EQ(e.bits_matched, 32u) << "pose " << pose;
     EXPECT_LT(e.false_alarm_probability, 1e-9) << "pose " << pose;
@@ -880,7 +910,8 @@ TEST(SyncVerify, SimplifiedThenMovedHelmetInEightPoses) {
     EXPECT_EQ(v.synchronisation.value("level", ""), "2") << "seed " << seed;
     full += v.extraction.bits_matched == 32u;
     least = std::min(least, v.extraction.bits_matched);
-    bits += " " + std::to_string(v.extraction.bits_matched) + " (" + v.synchronisation.value("mode", "?") + ")";
+    bits += " " + std::to_string(v.extraction.bits_matched) + " (" +
+            v.synchronisation.value("mode", "?") + ")";
     ++ran;
   }
   std::printf("helmet 1.3x moved, bits per pose:%s\n", bits.c_str());
@@ -902,7 +933,8 @@ TEST(SyncVerify, CoarseSimplifiedLoopCageDecodesThroughItsVertexSubset) {
   const Cage s = simplify_mesh(triangulate_mesh(subdivide_mesh(m.marked, 2)), 62);
   ASSERT_EQ(s.positions.rows(), 62);
   for (int moved = 0; moved < 2; ++moved) {
-    if (!cagemark_test::run_case(static_cast<std::size_t>(moved))) continue;  // the sanitizer build: unmoved
+    if (!cagemark_test::run_case(static_cast<std::size_t>(moved)))
+      continue;  // the sanitizer build: unmoved
     Cage x = s;
     if (moved) {
       DetRng rng(5);
@@ -911,14 +943,18 @@ TEST(SyncVerify, CoarseSimplifiedLoopCageDecodesThroughItsVertexSubset) {
       x.positions = random_similarity(rng, 1.0).apply(r.positions);
     }
     const CageVerdict v = verdict(m, x);
-    EXPECT_EQ(v.synchronisation.value("mode", ""), "vertex subset") << "moved " << moved << ": " << v.synchronisation.dump();
+    EXPECT_EQ(v.synchronisation.value("mode", ""), "vertex subset")
+        << "moved " << moved << ": " << v.synchronisation.dump();
     EXPECT_EQ(v.synchronisation.value("level", ""), "2") << "moved " << moved;
     EXPECT_DOUBLE_EQ(v.synchronisation.value("matched_fraction", 0.0), 1.0) << "moved " << moved;
     EXPECT_EQ(v.extraction.bits_matched, 20u) << "moved " << moved;
     EXPECT_TRUE(v.detected) << "moved " << moved;
-    std::printf("loop cage 1.3x, moved %d: %zu/20 bits, %s, level %s%s\n", moved, v.extraction.bits_matched,
-                v.synchronisation.value("mode", "?").c_str(), v.synchronisation.value("level", "?").c_str(),
-                v.synchronisation.contains("subset_from_pose") ? (", from pose " + v.synchronisation["subset_from_pose"]["pose"].dump()).c_str() : "");
+    std::printf(
+        "loop cage 1.3x, moved %d: %zu/20 bits, %s, level %s%s\n", moved, v.extraction.bits_matched,
+        v.synchronisation.value("mode", "?").c_str(), v.synchronisation.value("level", "?").c_str(),
+        v.synchronisation.contains("subset_from_pose")
+            ? (", from pose " + v.synchronisation["subset_from_pose"]["pose"].dump()).c_str()
+            : "");
   }
 }
 
@@ -938,9 +974,11 @@ TEST(SyncVerify, SimplifiedThenMovedRookInEightPoses) {
     EXPECT_EQ(v.extraction.bits_matched, 32u) << "seed " << seed;
     EXPECT_TRUE(v.detected) << "seed " << seed;
     // Judged poses plus those left untried once one was judged sure (poses_untried).
-    const std::size_t kept = v.synchronisation["pose_judgements"].size() + v.synchronisation.value("poses_untried", 0u);
+    const std::size_t kept =
+        v.synchronisation["pose_judgements"].size() + v.synchronisation.value("poses_untried", 0u);
     EXPECT_GE(kept, 8u) << "seed " << seed << ": the sweep should keep the 8 turns";
-    bits += " " + std::to_string(v.extraction.bits_matched) + " (" + v.synchronisation.value("mode", "?") + ")";
+    bits += " " + std::to_string(v.extraction.bits_matched) + " (" +
+            v.synchronisation.value("mode", "?") + ")";
   }
   std::printf("rook 1.3x moved, bits per pose:%s\n", bits.c_str());
 }
@@ -962,7 +1000,8 @@ TEST(SyncVerify, SimplifiedThenMovedBishopInEightPoses) {
       const CageVerdict v = verdict(m, simplified_moved(m, factor, seed));
       EXPECT_EQ(v.extraction.bits_matched, 32u) << factor << "x, seed " << seed;
       EXPECT_TRUE(v.detected) << factor << "x, seed " << seed;
-      bits += " " + std::to_string(v.extraction.bits_matched) + " (" + v.synchronisation.value("mode", "?") + ")";
+      bits += " " + std::to_string(v.extraction.bits_matched) + " (" +
+              v.synchronisation.value("mode", "?") + ")";
     }
     std::printf("bishop %.1fx moved, bits per pose:%s\n", factor, bits.c_str());
   }

@@ -8,6 +8,10 @@
 // Expected: 32/32 bits for levels 1-3 with and without triangulation,
 // for simplification to ~1.3x the cage's vertex count, and for 3 subdivisions + 0.4 % noise; an
 // unmarked subdivided original is not detected.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
@@ -17,26 +21,22 @@
 #include <OpenMesh/Tools/Subdivider/Uniform/LoopT.hh>
 #include <OpenMesh/Tools/Subdivider/Uniform/ModifiedButterFlyT.hh>
 #include <OpenMesh/Tools/Subdivider/Uniform/Sqrt3T.hh>
-#include <gtest/gtest.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <nlohmann/json.hpp>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <tuple>
 
 #include "attacks/attacks.h"
 #include "case_subset.h"
-#include "test_env.h"
 #include "cli.h"
 #include "core/file_io.h"
 #include "core/prf.h"
 #include "formats/cage_io.h"
+#include "test_env.h"
 
 using namespace cagemark;
 namespace fs = std::filesystem;
@@ -73,7 +73,8 @@ M to_openmesh(const Mesh& m) {
   M om;
   std::vector<typename M::VertexHandle> vh;
   for (Eigen::Index i = 0; i < m.positions.rows(); ++i)
-    vh.push_back(om.add_vertex(typename M::Point(m.positions(i, 0), m.positions(i, 1), m.positions(i, 2))));
+    vh.push_back(
+        om.add_vertex(typename M::Point(m.positions(i, 0), m.positions(i, 1), m.positions(i, 2))));
   std::size_t at = 0;
   for (std::uint32_t n : m.topology.face_sizes) {
     std::vector<typename M::VertexHandle> f;
@@ -108,7 +109,8 @@ Mesh from_openmesh(const M& om) {
 Mesh shuffle_and_move(const Mesh& m, std::uint64_t seed) {
   DetRng rng(seed);
   const Reordered r = reorder(m.topology, m.positions, rng);
-  const double side = (m.positions.colwise().maxCoeff() - m.positions.colwise().minCoeff()).maxCoeff();
+  const double side =
+      (m.positions.colwise().maxCoeff() - m.positions.colwise().minCoeff()).maxCoeff();
   return {r.topology, random_similarity(rng, 3 * side).apply(r.positions)};
 }
 
@@ -116,7 +118,8 @@ Mesh shuffle_and_move(const Mesh& m, std::uint64_t seed) {
 void write_openmesh(const Mesh& m, const std::string& path) {
   PolyMesh om = to_openmesh<PolyMesh>(m);
   OpenMesh::IO::Options opt;
-  if (path.size() > 4 && path.substr(path.size() - 4) == ".ply") opt += OpenMesh::IO::Options::Binary;
+  if (path.size() > 4 && path.substr(path.size() - 4) == ".ply")
+    opt += OpenMesh::IO::Options::Binary;
   ASSERT_TRUE(OpenMesh::IO::write_mesh(om, path, opt, 10)) << path;
 }
 
@@ -125,8 +128,9 @@ class IndependentSync : public ::testing::Test {
   void SetUp() override {
     ASSERT_TRUE(fs::exists(kData)) << "test data missing: " << kData;
     dir = fs::temp_directory_path() /
-          ("cagemark_syncind_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
-           "_" + std::to_string(::getpid()));
+          ("cagemark_syncind_" +
+           std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+           std::to_string(::getpid()));
     fs::remove_all(dir);
     fs::create_directories(dir);
     key = (dir / "key").string();
@@ -142,8 +146,9 @@ class IndependentSync : public ::testing::Test {
   // Marks `source` (32 bits unless the cage holds fewer); returns the marked OBJ's path.
   std::string embed(const std::string& source, const std::string& name, int bits = 32) {
     const std::string out = p(name + ".marked.obj");
-    EXPECT_EQ(cli({"embed", source, out, "--message", bits == 32 ? "hex:5ca1ab1e" : "hex:ca1ab", "--bits",
-                   std::to_string(bits), "--record", p(name + ".rec"), "--key-file", key, "--no-distortion"}),
+    EXPECT_EQ(cli({"embed", source, out, "--message", bits == 32 ? "hex:5ca1ab1e" : "hex:ca1ab",
+                   "--bits", std::to_string(bits), "--record", p(name + ".rec"), "--key-file", key,
+                   "--no-distortion"}),
               0);
     return out;
   }
@@ -165,8 +170,8 @@ class IndependentSync : public ::testing::Test {
                 cagemark_test::case_stride(), what.c_str());
     return false;
   }
-  void expect_detected(const std::string& suspect, const std::string& name, int bits, const std::string& what,
-                       int at_least = -1) {
+  void expect_detected(const std::string& suspect, const std::string& name, int bits,
+                       const std::string& what, int at_least = -1) {
     if (!next_case(what)) return;
     const nlohmann::json j = verify(suspect, name);
     ASSERT_TRUE(j.contains("cages")) << what << ": " << j.dump();
@@ -175,15 +180,18 @@ class IndependentSync : public ::testing::Test {
     EXPECT_TRUE(j["detected"].get<bool>()) << what << ": " << c.dump();
     if (at_least < 0)
       EXPECT_EQ(c["bits_matched"].get<int>(), bits)
-          << what << " (level " << sync.value("level", "?") << ", " << sync.value("mode", "?") << ")";
+          << what << " (level " << sync.value("level", "?") << ", " << sync.value("mode", "?")
+          << ")";
     else
       EXPECT_GE(c["bits_matched"].get<int>(), at_least)
-          << what << " (level " << sync.value("level", "?") << ", " << sync.value("mode", "?") << ")";
+          << what << " (level " << sync.value("level", "?") << ", " << sync.value("mode", "?")
+          << ")";
     EXPECT_LT(c["false_alarm_probability"].get<double>(), 1e-5) << what;
   }
   bool python() { return std::system("python3 -c 'import sys' > /dev/null 2>&1") == 0; }
   void py(const std::string& in, const std::string& out, const std::string& flags) {
-    const std::string cmd = "python3 '" + kScript + "' '" + in + "' '" + out + "' " + flags + " > /dev/null";
+    const std::string cmd =
+        "python3 '" + kScript + "' '" + in + "' '" + out + "' " + flags + " > /dev/null";
     ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   }
 
@@ -233,9 +241,11 @@ Mesh decimate(const Mesh& m, std::size_t vertices) {
 
 // OpenMesh Catmull-Clark (smooth rules only: the cages' creases are ignored; boundary vertices
 // at (4v + a + b) / 6, no corners), relabelled and moved, OBJ (quads) and PLY (triangulated).
-void openmesh_cc_case(IndependentSync& t, const std::string& name, int level, bool tri, const Mesh& cage) {
+void openmesh_cc_case(IndependentSync& t, const std::string& name, int level, bool tri,
+                      const Mesh& cage) {
   const PolyMesh sub = catmull_clark(cage, level);
-  const Mesh s = shuffle_and_move(tri ? triangulated(sub) : from_openmesh(sub), 100 + static_cast<std::uint64_t>(level));
+  const Mesh s = shuffle_and_move(tri ? triangulated(sub) : from_openmesh(sub),
+                                  100 + static_cast<std::uint64_t>(level));
   const std::string file = t.p(name + "_cc" + std::to_string(level) + (tri ? "t.ply" : ".obj"));
   write_openmesh(s, file);
   t.expect_detected(file, name, 32, file);
@@ -288,7 +298,8 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkThreeLevelsOfALargeCage) {
 TEST_F(IndependentSync, OpenMeshCatmullClarkOfTheBlob) {
   const Mesh cage = read(embed(std::string(CAGEMARK_SOURCE_DIR) + "/samples/blob.obj", "blob"));
   for (int level : {1, 2}) {
-    const Mesh s = shuffle_and_move(triangulated(catmull_clark(cage, level)), 200 + static_cast<std::uint64_t>(level));
+    const Mesh s = shuffle_and_move(triangulated(catmull_clark(cage, level)),
+                                    200 + static_cast<std::uint64_t>(level));
     const std::string file = p("blob_cc" + std::to_string(level) + ".obj");
     write_openmesh(s, file);
     expect_detected(file, "blob", 32, file);
@@ -299,7 +310,8 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkOfTheBlob) {
 // (30/32 before the pose trials and the untagged-twin fit).
 void openmesh_vase_case(IndependentSync& t, int level) {
   const Mesh cage = t.read(t.embed(std::string(CAGEMARK_SOURCE_DIR) + "/samples/vase.obj", "vase"));
-  const Mesh s = shuffle_and_move(triangulated(catmull_clark(cage, level)), 200 + static_cast<std::uint64_t>(level));
+  const Mesh s = shuffle_and_move(triangulated(catmull_clark(cage, level)),
+                                  200 + static_cast<std::uint64_t>(level));
   const std::string file = t.p("vase_cc" + std::to_string(level) + ".obj");
   write_openmesh(s, file);
   t.expect_detected(file, "vase", 32, file);
@@ -315,7 +327,9 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkOneLevelOfTheVase) { openmesh_vase_c
 // semi-sharp creases: two and three levels give 20/20.
 void openmesh_loop_case(IndependentSync& t, int level) {
   const Mesh cage = t.read(t.embed(kData + "/loop_icos_semisharp.obj", "loop", 20));
-  const Mesh s = shuffle_and_move(subdivide_tri<OpenMesh::Subdivider::Uniform::LoopT<TriMesh>>(cage, level), 300 + static_cast<std::uint64_t>(level));
+  const Mesh s =
+      shuffle_and_move(subdivide_tri<OpenMesh::Subdivider::Uniform::LoopT<TriMesh>>(cage, level),
+                       300 + static_cast<std::uint64_t>(level));
   const std::string file = t.p("loop" + std::to_string(level) + ".ply");
   write_openmesh(s, file);
   t.expect_detected(file, "loop", 20, file);
@@ -340,7 +354,8 @@ TEST_F(IndependentSync, OpenMeshLoopOfALoopCageOneLevel) { openmesh_loop_case(*t
 void openmesh_decimation_case(IndependentSync& t, const char* name, double factor) {
   const Mesh cage = t.read(t.embed(kData + "/" + name + ".obj", name));
   const Mesh dense = triangulated(catmull_clark(cage, 2));
-  const auto target = static_cast<std::size_t>(factor * static_cast<double>(cage.positions.rows()) + 0.5);
+  const auto target =
+      static_cast<std::size_t>(factor * static_cast<double>(cage.positions.rows()) + 0.5);
   const Mesh s = shuffle_and_move(decimate(dense, target), 400);
   EXPECT_NEAR(static_cast<double>(s.positions.rows()), static_cast<double>(target), 2.0);
   const std::string file = t.p(std::string(name) + "_dec" + std::to_string(target) + ".obj");
@@ -384,10 +399,14 @@ TEST_F(IndependentSync, OpenMeshCatmullClarkThenQuadricDecimationOfTheRook) {
 // Three levels + 0.4 % noise of the helmet: 31/32 by the surface fit (30/32 before the
 // untagged-twin fit); the untagged level-3 vertex match pairs 95 % of the rows at the noise's
 // residual, and judged against the fit (0.91 against 0.51) decodes every bit: 32/32.
-TEST_F(IndependentSync, OpenMeshThreeLevelsPlusNoiseOfTheHelmet) { openmesh_noise_case(*this, "catmark_helmet"); }
+TEST_F(IndependentSync, OpenMeshThreeLevelsPlusNoiseOfTheHelmet) {
+  openmesh_noise_case(*this, "catmark_helmet");
+}
 
 // The rook's three levels + 0.4 % noise: 32/32 (18/32 without the turn sweep and judge).
-TEST_F(IndependentSync, OpenMeshThreeLevelsPlusNoiseOfTheRook) { openmesh_noise_case(*this, "catmark_rook"); }
+TEST_F(IndependentSync, OpenMeshThreeLevelsPlusNoiseOfTheRook) {
+  openmesh_noise_case(*this, "catmark_rook");
+}
 
 // Other schemes on the triangulated marked rook, interpolating (modified butterfly) and sqrt(3),
 // two levels each, relabelled and moved. Neither surface is the cage's Catmull-Clark surface,
@@ -395,7 +414,8 @@ TEST_F(IndependentSync, OpenMeshThreeLevelsPlusNoiseOfTheRook) { openmesh_noise_
 // back here (18/32 without them) is the rook's turn, not the scheme.
 TEST_F(IndependentSync, OtherSchemesOnTheTriangulatedCage) {
   const Mesh cage = read(embed(kData + "/catmark_rook.obj", "rook"));
-  const Mesh bf = subdivide_tri<OpenMesh::Subdivider::Uniform::ModifiedButterflyT<TriMesh>>(cage, 2);
+  const Mesh bf =
+      subdivide_tri<OpenMesh::Subdivider::Uniform::ModifiedButterflyT<TriMesh>>(cage, 2);
   const Mesh s3 = subdivide_tri<OpenMesh::Subdivider::Uniform::Sqrt3T<TriMesh>>(cage, 2);
   write_openmesh(shuffle_and_move(bf, 600), p("rook_butterfly.obj"));
   write_openmesh(shuffle_and_move(s3, 601), p("rook_sqrt3.obj"));
@@ -429,8 +449,8 @@ TEST_F(IndependentSync, PythonCatmullClarkWithLimitPositions) {
     marked[c.cage] = true;
     const std::string file = p(std::string(c.cage) + "_py" + std::to_string(c.seed) + "." + c.ext);
     py(p(std::string(c.cage) + ".marked.obj"), file,
-       "--levels " + std::to_string(c.level) + " " + c.flags + " --shuffle " + std::to_string(c.seed) +
-           " --similarity " + std::to_string(c.seed + 50));
+       "--levels " + std::to_string(c.level) + " " + c.flags + " --shuffle " +
+           std::to_string(c.seed) + " --similarity " + std::to_string(c.seed + 50));
     expect_detected(file, c.cage, 32, file + " (" + c.flags + ")");
   }
 }
@@ -457,7 +477,8 @@ TEST_F(IndependentSync, PythonRookOtherCases) {
 TEST_F(IndependentSync, PythonThreeLevelsPlusNoise) {
   CAGEMARK_NEEDS_TOOL(python(), "python3");
   embed(kData + "/catmark_helmet.obj", "helmet");
-  py(p("helmet.marked.obj"), p("helmet_noise.obj"), "--levels 3 --limit --noise 0.004 --seed 9 --shuffle 1 --similarity 2");
+  py(p("helmet.marked.obj"), p("helmet_noise.obj"),
+     "--levels 3 --limit --noise 0.004 --seed 9 --shuffle 1 --similarity 2");
   expect_detected(p("helmet_noise.obj"), "helmet", 32, "helmet, Python limit x3 + 0.4 % noise");
 }
 
@@ -470,7 +491,8 @@ TEST_F(IndependentSync, UnmarkedSubdividedOriginalIsNotDetected) {
     write_openmesh(s, p(std::string(name) + "_unmarked.obj"));
     std::vector<std::string> files = {p(std::string(name) + "_unmarked.obj")};
     if (python()) {
-      py(kData + "/" + name + ".obj", p(std::string(name) + "_unmarked.glb"), "--levels 2 --limit --shuffle 4 --similarity 5");
+      py(kData + "/" + name + ".obj", p(std::string(name) + "_unmarked.glb"),
+         "--levels 2 --limit --shuffle 4 --similarity 5");
       files.push_back(p(std::string(name) + "_unmarked.glb"));
     }
     for (const std::string& f : files) {
@@ -503,7 +525,8 @@ std::string pentagon_rook(const std::string& out, std::size_t pairs) {
   std::map<std::pair<std::uint32_t, std::uint32_t>, std::vector<std::size_t>> edge_faces;
   for (std::size_t f = 0; f < t.num_faces(); ++f)
     for (std::size_t k = off[f]; k < off[f + 1]; ++k) {
-      std::uint32_t a = t.face_vertices[k], b = t.face_vertices[k + 1 == off[f + 1] ? off[f] : k + 1];
+      std::uint32_t a = t.face_vertices[k],
+                    b = t.face_vertices[k + 1 == off[f + 1] ? off[f] : k + 1];
       edge_faces[{std::min(a, b), std::max(a, b)}].push_back(f);
     }
   std::vector<int> used(t.num_faces(), 0);
@@ -511,21 +534,24 @@ std::string pentagon_rook(const std::string& out, std::size_t pairs) {
   std::set<std::pair<std::uint32_t, std::uint32_t>> removed;
   std::size_t merged = 0;
   auto face = [&](std::size_t f) {
-    return std::vector<std::uint32_t>(t.face_vertices.begin() + static_cast<std::ptrdiff_t>(off[f]),
-                                      t.face_vertices.begin() + static_cast<std::ptrdiff_t>(off[f + 1]));
+    return std::vector<std::uint32_t>(
+        t.face_vertices.begin() + static_cast<std::ptrdiff_t>(off[f]),
+        t.face_vertices.begin() + static_cast<std::ptrdiff_t>(off[f + 1]));
   };
   for (std::size_t f = 0; f < t.num_faces() && merged < pairs; ++f) {
     if (used[f] || t.face_sizes[f] != 3) continue;
     const std::vector<std::uint32_t> tri = face(f);
     for (int k = 0; k < 3 && !used[f]; ++k) {
-      const std::uint32_t a = tri[static_cast<std::size_t>(k)], b = tri[static_cast<std::size_t>((k + 1) % 3)];
+      const std::uint32_t a = tri[static_cast<std::size_t>(k)],
+                          b = tri[static_cast<std::size_t>((k + 1) % 3)];
       for (std::size_t g : edge_faces[{std::min(a, b), std::max(a, b)}]) {
         if (g == f || used[g] || t.face_sizes[g] != 4) continue;
         // Consistently oriented, the quad walks b -> a: rotated to [a, x, y, b], then the
         // triangle's apex c closes the pentagon a x y b c (the edge a-b is gone).
         std::vector<std::uint32_t> q = face(g);
         int turns = 0;
-        while (!(q[0] == a && q[3] == b) && turns++ < 4) std::rotate(q.begin(), q.begin() + 1, q.end());
+        while (!(q[0] == a && q[3] == b) && turns++ < 4)
+          std::rotate(q.begin(), q.begin() + 1, q.end());
         if (!(q[0] == a && q[3] == b)) continue;
         const std::uint32_t apex = tri[static_cast<std::size_t>((k + 2) % 3)];
         if (std::find(q.begin(), q.end(), apex) != q.end()) continue;  // would repeat a vertex
@@ -568,12 +594,15 @@ std::string pentagon_rook(const std::string& out, std::size_t pairs) {
 TEST_F(IndependentSync, BilinearSubdivisionOfMixedCages) {
   CAGEMARK_NEEDS_TOOL(python(), "python3");
   embed(pentagon_rook(p("catmark_rookpent.obj"), 12), "rookpent");
-  py(p("rookpent.marked.obj"), p("rookpent_bil2.obj"), "--levels 2 --scheme bilinear --shuffle 11 --similarity 61");
+  py(p("rookpent.marked.obj"), p("rookpent_bil2.obj"),
+     "--levels 2 --scheme bilinear --shuffle 11 --similarity 61");
   expect_detected(p("rookpent_bil2.obj"), "rookpent", 32, "rook with pentagons, bilinear x2");
-  py(p("rookpent.marked.obj"), p("rookpent_bil1.glb"), "--levels 1 --scheme bilinear --shuffle 12 --similarity 62");
+  py(p("rookpent.marked.obj"), p("rookpent_bil1.glb"),
+     "--levels 1 --scheme bilinear --shuffle 12 --similarity 62");
   expect_detected(p("rookpent_bil1.glb"), "rookpent", 32, "rook with pentagons, bilinear x1, GLB");
   embed(kData + "/catmark_helmet.obj", "helmet");
-  py(p("helmet.marked.obj"), p("helmet_bil2.glb"), "--levels 2 --scheme bilinear --shuffle 13 --similarity 63");
+  py(p("helmet.marked.obj"), p("helmet_bil2.glb"),
+     "--levels 2 --scheme bilinear --shuffle 13 --similarity 63");
   expect_detected(p("helmet_bil2.glb"), "helmet", 32, "helmet, bilinear x2, GLB");
 }
 
@@ -582,13 +611,16 @@ TEST_F(IndependentSync, BilinearSubdivisionOfMixedCages) {
 TEST_F(IndependentSync, LoopSubdivisionOfTheTriangulatedCage) {
   CAGEMARK_NEEDS_TOOL(python(), "python3");
   const Mesh helmet = read(embed(kData + "/catmark_helmet.obj", "helmet"));
-  py(p("helmet.marked.obj"), p("helmet_loop2.obj"), "--levels 2 --scheme loop --shuffle 21 --similarity 71");
+  py(p("helmet.marked.obj"), p("helmet_loop2.obj"),
+     "--levels 2 --scheme loop --shuffle 21 --similarity 71");
   expect_detected(p("helmet_loop2.obj"), "helmet", 32, "helmet, Python Loop x2");
-  write_openmesh(shuffle_and_move(subdivide_tri<OpenMesh::Subdivider::Uniform::LoopT<TriMesh>>(helmet, 2), 72),
-                 p("helmet_omloop2.ply"));
+  write_openmesh(
+      shuffle_and_move(subdivide_tri<OpenMesh::Subdivider::Uniform::LoopT<TriMesh>>(helmet, 2), 72),
+      p("helmet_omloop2.ply"));
   expect_detected(p("helmet_omloop2.ply"), "helmet", 32, "helmet, OpenMesh LoopT x2");
   embed(kData + "/catmark_rook.obj", "rook");
-  py(p("rook.marked.obj"), p("rook_loop2.ply"), "--levels 2 --scheme loop --shuffle 22 --similarity 73");
+  py(p("rook.marked.obj"), p("rook_loop2.ply"),
+     "--levels 2 --scheme loop --shuffle 22 --similarity 73");
   expect_detected(p("rook_loop2.ply"), "rook", 32, "rook, Python Loop x2");
 }
 
@@ -599,8 +631,10 @@ TEST_F(IndependentSync, LoopSubdivisionOfTheTriangulatedCage) {
 TEST_F(IndependentSync, TenSmoothingPassesAfterTwoLevels) {
   CAGEMARK_NEEDS_TOOL(python(), "python3");
   embed(kData + "/catmark_helmet.obj", "helmet");
-  py(p("helmet.marked.obj"), p("helmet_smooth10.obj"), "--levels 2 --smooth 10 --shuffle 31 --similarity 81");
-  expect_detected(p("helmet_smooth10.obj"), "helmet", 32, "helmet, CC x2 + 10 smoothing passes", 30);
+  py(p("helmet.marked.obj"), p("helmet_smooth10.obj"),
+     "--levels 2 --smooth 10 --shuffle 31 --similarity 81");
+  expect_detected(p("helmet_smooth10.obj"), "helmet", 32, "helmet, CC x2 + 10 smoothing passes",
+                  30);
 }
 
 // An interpolating scheme keeps the cage's vertices: OpenMesh's modified butterfly of the
@@ -609,9 +643,11 @@ TEST_F(IndependentSync, ButterflyOfTheTriangulatedHelmet) {
   const Mesh helmet = read(embed(kData + "/catmark_helmet.obj", "helmet"));
   for (int level : {1, 2}) {
     const std::string file = p("helmet_bf" + std::to_string(level) + ".obj");
-    write_openmesh(shuffle_and_move(subdivide_tri<OpenMesh::Subdivider::Uniform::ModifiedButterflyT<TriMesh>>(helmet, level),
-                                    90 + static_cast<std::uint64_t>(level)),
-                   file);
+    write_openmesh(
+        shuffle_and_move(subdivide_tri<OpenMesh::Subdivider::Uniform::ModifiedButterflyT<TriMesh>>(
+                             helmet, level),
+                         90 + static_cast<std::uint64_t>(level)),
+        file);
     expect_detected(file, "helmet", 32, "helmet, OpenMesh butterfly x" + std::to_string(level));
   }
 }
@@ -622,9 +658,12 @@ TEST_F(IndependentSync, UnmarkedOriginalsUnderOtherRulesAreNotDetected) {
   embed(pentagon_rook(p("catmark_rookpent.obj"), 12), "rookpent");
   embed(kData + "/catmark_helmet.obj", "helmet");
   const std::vector<std::tuple<std::string, std::string, std::string>> cases = {
-      {p("catmark_rookpent.obj"), "rookpent", "--levels 2 --scheme bilinear --shuffle 41 --similarity 91"},
-      {kData + "/catmark_helmet.obj", "helmet", "--levels 2 --scheme loop --shuffle 42 --similarity 92"},
-      {kData + "/catmark_helmet.obj", "helmet", "--levels 2 --smooth 10 --shuffle 43 --similarity 93"},
+      {p("catmark_rookpent.obj"), "rookpent",
+       "--levels 2 --scheme bilinear --shuffle 41 --similarity 91"},
+      {kData + "/catmark_helmet.obj", "helmet",
+       "--levels 2 --scheme loop --shuffle 42 --similarity 92"},
+      {kData + "/catmark_helmet.obj", "helmet",
+       "--levels 2 --smooth 10 --shuffle 43 --similarity 93"},
   };
   int k = 0;
   for (const auto& [source, name, flags] : cases) {

@@ -19,7 +19,8 @@ class Tsa : public ::testing::Test {
  protected:
   void SetUp() override {
     dir = fs::temp_directory_path() /
-          ("cagemark_tsa_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+          ("cagemark_tsa_" +
+           std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir);
     fs::create_directories(dir);
   }
@@ -64,9 +65,11 @@ TEST_F(Tsa, OtherDigestsOtherTsasAndOtherNoncesAreRefused) {
   }
   EXPECT_THROW(token_from_response(resp, d, "0123"), RecordError);  // another request's nonce
   const TimestampToken t = token_from_response(resp, d, req.nonce_hex);
-  EXPECT_NE(verify_token(t.der, other, {tsa.ca_pem}).find("covers another digest"), std::string::npos);
+  EXPECT_NE(verify_token(t.der, other, {tsa.ca_pem}).find("covers another digest"),
+            std::string::npos);
   // Signed by a TSA the verifier does not trust.
-  const std::string why = verify_token(token_from_response(rogue.respond(req.der), d).der, d, {tsa.ca_pem});
+  const std::string why =
+      verify_token(token_from_response(rogue.respond(req.der), d).der, d, {tsa.ca_pem});
   EXPECT_NE(why.find("does not verify"), std::string::npos) << why;
   // No trust anchors at all: never valid.
   EXPECT_NE(verify_token(t.der, d, {}), "");

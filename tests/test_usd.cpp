@@ -1,8 +1,8 @@
 // USD ASCII: the shared .usda files read (or are refused) as documented, write-back changes only
 // the bytes of `points` numbers, fresh layers round-trip, hostile input is an InputError, and a
 // cage converted to .usda is embedded and verified at 100%.
-#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 #include <gtest/gtest.h>
+#include <unistd.h>  // getpid: a temporary folder per test process (ctest -j runs tests at once)
 
 #include <cmath>
 #include <cstring>
@@ -27,19 +27,21 @@ namespace {
 
 const fs::path kUsd = fs::path(CAGEMARK_TEST_DATA) / "usd";
 
-#define NEED_DATA()                                                                   \
-  ASSERT_TRUE(fs::is_directory(kUsd)) << "test data missing: " << kUsd.string()
+#define NEED_DATA() ASSERT_TRUE(fs::is_directory(kUsd)) << "test data missing: " << kUsd.string()
 
 std::string data(const std::string& rel) { return (kUsd / rel).string(); }
-const char* kTags = "openusd/pxr/usdImaging/usdImagingGL/testenv/testUsdImagingGLBasicDrawing/subdivTags.usda";
+const char* kTags =
+    "openusd/pxr/usdImaging/usdImagingGL/testenv/testUsdImagingGLBasicDrawing/subdivTags.usda";
 const char* kSmoothTris =
     "openusd/pxr/usdImaging/usdImagingGL/testenv/testUsdImagingGLTriangleSubdivisionRuleOsd3/"
     "catmark_and_smooth_tris.usda";
 const char* kRefinement =
     "openusd/pxr/usdImaging/usdImagingGL/testenv/testUsdImagingGLPrimvarRefinement/"
     "testUsdImagingGLPrimvarRefinement.usda";
-const char* kRing = "openusd/pxr/usdImaging/usdImagingGL/testenv/testUsdImagingGLSubdivisionSchemeNone/ring.usda";
-const char* kOriginal = "openusd/pxr/usd/plugin/usdAbc/testenv/testUsdAbcConversionSubdiv/original.usda";
+const char* kRing =
+    "openusd/pxr/usdImaging/usdImagingGL/testenv/testUsdImagingGLSubdivisionSchemeNone/ring.usda";
+const char* kOriginal =
+    "openusd/pxr/usd/plugin/usdAbc/testenv/testUsdAbcConversionSubdiv/original.usda";
 const char* kMeshes = "usd-wg-assets/test_assets/schemaTests/usdGeom/meshes/";
 const char* kPyramids = "usd-wg-assets/full_assets/SubdivisionSurfaces/";
 
@@ -91,8 +93,10 @@ const char* kCube =
     "#usda 1.0\n"
     "def Mesh \"Cube\"\n{\n"
     "    int[] faceVertexCounts = [4, 4, 4, 4, 4, 4]\n"
-    "    int[] faceVertexIndices = [0, 3, 2, 1, 4, 5, 6, 7, 0, 1, 5, 4, 3, 7, 6, 2, 0, 4, 7, 3, 1, 2, 6, 5]\n"
-    "    point3f[] points = [(-1, -1, -1), (1, -1, -1), (1, 1, -1), (-1, 1, -1), (-1, -1, 1), (1, -1, 1), "
+    "    int[] faceVertexIndices = [0, 3, 2, 1, 4, 5, 6, 7, 0, 1, 5, 4, 3, 7, 6, 2, 0, 4, 7, 3, 1, "
+    "2, 6, 5]\n"
+    "    point3f[] points = [(-1, -1, -1), (1, -1, -1), (1, 1, -1), (-1, 1, -1), (-1, -1, 1), (1, "
+    "-1, 1), "
     "(1, 1, 1), (-1, 1, 1)]\n"
     "}\n";
 
@@ -111,8 +115,9 @@ TEST(UsdData, SubdivTagsHasSixMeshesWithTheirBoundaryRulesCreasesAndCorners) {
   const auto a = read_asset(data(kTags));
   ASSERT_EQ(a->format, AssetFormat::Usda);
   ASSERT_EQ(a->meshes.size(), 6u);
-  const std::vector<std::string> labels = {"/Geom/xform1/cube1", "/Geom/xform2/cube2", "/Geom/xform3/cube3",
-                                           "/Geom/xform4/plane1", "/Geom/xform5/plane2", "/Geom/xform6/plane3"};
+  const std::vector<std::string> labels = {"/Geom/xform1/cube1",  "/Geom/xform2/cube2",
+                                           "/Geom/xform3/cube3",  "/Geom/xform4/plane1",
+                                           "/Geom/xform5/plane2", "/Geom/xform6/plane3"};
   // interpolateBoundary: unauthored on the cubes (USD fallback edgeAndCorner), then the planes'.
   const std::vector<BoundaryInterpolation> boundary = {
       BoundaryInterpolation::EdgeAndCorner, BoundaryInterpolation::EdgeAndCorner,
@@ -128,7 +133,8 @@ TEST(UsdData, SubdivTagsHasSixMeshesWithTheirBoundaryRulesCreasesAndCorners) {
     EXPECT_EQ(c.num_vertices(), i < 3 ? 8u : 16u);
     EXPECT_EQ(c.topology.num_faces(), i < 3 ? 6u : 9u);
   }
-  const auto& cr = a->meshes[1].cage.tags.creases;  // chains [0 1][1 2][2 3][3 0], one sharpness each
+  const auto& cr =
+      a->meshes[1].cage.tags.creases;  // chains [0 1][1 2][2 3][3 0], one sharpness each
   ASSERT_EQ(cr.size(), 4u);
   const double sharp[] = {2, 2, 5, 5};
   for (std::size_t k = 0; k < 4; ++k) {
@@ -159,12 +165,13 @@ TEST(UsdData, TriangleSubdivisionRuleAndSchemes) {
   EXPECT_FALSE(a->meshes[0].cage.tags.smooth_triangles);
   EXPECT_TRUE(a->meshes[1].cage.tags.smooth_triangles);
 
-  const std::map<std::string, Scheme> schemes = {{"subdiv_catmullClark/subdiv_catmullClark.usda", Scheme::CatmullClark},
-                                                 {"subdiv_loop_triangles/subdiv_loop_triangles.usda", Scheme::Loop},
-                                                 {"subdiv_loop_quads/subdiv_loop_quads.usda", Scheme::Loop},
-                                                 {"subdiv_bilinear/subdiv_bilinear.usda", Scheme::Bilinear},
-                                                 {"subdiv_none/subdiv_none.usda", Scheme::Bilinear},
-                                                 {"mixed_faceVertexCounts/mixed.usda", Scheme::CatmullClark}};
+  const std::map<std::string, Scheme> schemes = {
+      {"subdiv_catmullClark/subdiv_catmullClark.usda", Scheme::CatmullClark},
+      {"subdiv_loop_triangles/subdiv_loop_triangles.usda", Scheme::Loop},
+      {"subdiv_loop_quads/subdiv_loop_quads.usda", Scheme::Loop},
+      {"subdiv_bilinear/subdiv_bilinear.usda", Scheme::Bilinear},
+      {"subdiv_none/subdiv_none.usda", Scheme::Bilinear},
+      {"mixed_faceVertexCounts/mixed.usda", Scheme::CatmullClark}};
   for (const auto& [file, scheme] : schemes) {
     const auto m = read_asset(data(std::string(kMeshes) + file));
     ASSERT_EQ(m->meshes.size(), 1u) << file;
@@ -176,7 +183,8 @@ TEST(UsdData, TriangleSubdivisionRuleAndSchemes) {
   EXPECT_EQ(mixed->meshes[0].cage.topology.num_faces(), 11u);
   EXPECT_EQ(mixed->meshes[0].cage.topology.face_sizes[0], 4u);
 
-  const auto ring = read_asset(data(kRing));  // subdivisionScheme "none": a polygonal cage, bilinear
+  const auto ring =
+      read_asset(data(kRing));  // subdivisionScheme "none": a polygonal cage, bilinear
   ASSERT_EQ(ring->meshes.size(), 1u);
   EXPECT_EQ(ring->meshes[0].cage.tags.scheme, Scheme::Bilinear);
   EXPECT_EQ(ring->meshes[0].cage.num_vertices(), 32u);
@@ -196,8 +204,10 @@ TEST(UsdData, OriginalHas42MeshesWithCreaseChainsAndCorners) {
     for (const auto& c : t.creases) EXPECT_EQ(c.sharpness, 1000.0);
     for (const auto& c : t.corners) EXPECT_EQ(c.sharpness, 1000.0);
   }
-  const auto& c = a->meshes[0].cage.tags.creases;  // creaseIndices [0, 1, 3, 2, 0, 4, 5, 7, 6, 4, 1, 5, ...]
-  const std::uint32_t chain[][2] = {{0, 1}, {1, 3}, {3, 2}, {2, 0}, {4, 5}, {5, 7}, {7, 6}, {6, 4}, {1, 5}};
+  const auto& c =
+      a->meshes[0].cage.tags.creases;  // creaseIndices [0, 1, 3, 2, 0, 4, 5, 7, 6, 4, 1, 5, ...]
+  const std::uint32_t chain[][2] = {{0, 1}, {1, 3}, {3, 2}, {2, 0}, {4, 5},
+                                    {5, 7}, {7, 6}, {6, 4}, {1, 5}};
   for (std::size_t k = 0; k < 9; ++k) {
     EXPECT_EQ(c[k].v0, chain[k][0]) << k;
     EXPECT_EQ(c[k].v1, chain[k][1]) << k;
@@ -212,8 +222,11 @@ TEST(UsdData, ComposedMeshesAreRefusedWithTheReason) {
   // Internal references to class prims: nothing plain to mark; the protos still parse (holes).
   const std::string ref = read_error(data(kRefinement));
   EXPECT_NE(ref.find("no Mesh prim of this layer can be marked"), std::string::npos) << ref;
-  EXPECT_NE(ref.find("/Scene/Geom/QuadMeshVertexColor (line 126): mesh geometry comes from a reference "
-                     "(</QuadMeshProto>)"), std::string::npos) << ref;
+  EXPECT_NE(
+      ref.find("/Scene/Geom/QuadMeshVertexColor (line 126): mesh geometry comes from a reference "
+               "(</QuadMeshProto>)"),
+      std::string::npos)
+      << ref;
   EXPECT_NE(ref.find("usdcat --flatten"), std::string::npos);
   const UsdaDocument d = parse_usda(read_file(data(kRefinement)), "r");
   ASSERT_EQ(d.meshes.size(), 6u);
@@ -228,20 +241,33 @@ TEST(UsdData, ComposedMeshesAreRefusedWithTheReason) {
   // Layers that name other layers are read as layer stacks (layer_stack.h): every layer is
   // followed and the refusal names the meshes of each and why they are not marked.
   const std::string pyr = read_error(data(std::string(kPyramids) + "Pyramid/Pyramid.usd"));
-  EXPECT_NE(pyr.find("Pyramid.usd: no Mesh prim of the layer stack (4 layers) can be marked"), std::string::npos) << pyr;
-  EXPECT_NE(pyr.find("geo.usda:/ASSET_geo_variant_0/ASSET{geo=quad_creases}geo/shape: mesh geometry comes from "
-                     "variant set \"geo\""), std::string::npos) << pyr;
+  EXPECT_NE(pyr.find("Pyramid.usd: no Mesh prim of the layer stack (4 layers) can be marked"),
+            std::string::npos)
+      << pyr;
+  EXPECT_NE(pyr.find("geo.usda:/ASSET_geo_variant_0/ASSET{geo=quad_creases}geo/shape: mesh "
+                     "geometry comes from "
+                     "variant set \"geo\""),
+            std::string::npos)
+      << pyr;
   EXPECT_NE(pyr.find("usdcat --flatten"), std::string::npos);
-  const std::string spin = read_error(data(std::string(kPyramids) + "Creases_SpinningPyramids.usda"));
+  const std::string spin =
+      read_error(data(std::string(kPyramids) + "Creases_SpinningPyramids.usda"));
   EXPECT_NE(spin.find("layer stack (5 layers)"), std::string::npos) << spin;
-  EXPECT_NE(spin.find("Pyramid/geo.usda:/ASSET_geo_variant_1/ASSET{geo=quad_holes}geo/shape"), std::string::npos) << spin;
+  EXPECT_NE(spin.find("Pyramid/geo.usda:/ASSET_geo_variant_1/ASSET{geo=quad_holes}geo/shape"),
+            std::string::npos)
+      << spin;
   const std::string payload = read_error(data(std::string(kPyramids) + "Pyramid/payload.usda"));
   EXPECT_NE(payload.find("layer stack (3 layers)"), std::string::npos) << payload;
   const std::string geo = read_error(data(std::string(kPyramids) + "Pyramid/geo.usda"));
-  EXPECT_NE(geo.find("/ASSET_geo_variant_0/ASSET{geo=quad_creases}geo/shape (line 36): mesh geometry comes from "
-                     "variant set \"geo\""), std::string::npos) << geo;
-  EXPECT_NE(geo.find("variant {geo=quad_creases} of /ASSET_geo_variant_0/ASSET"), std::string::npos);
-  const UsdaDocument g = parse_usda(read_file(data(std::string(kPyramids) + "Pyramid/geo.usda")), "g");
+  EXPECT_NE(geo.find("/ASSET_geo_variant_0/ASSET{geo=quad_creases}geo/shape (line 36): mesh "
+                     "geometry comes from "
+                     "variant set \"geo\""),
+            std::string::npos)
+      << geo;
+  EXPECT_NE(geo.find("variant {geo=quad_creases} of /ASSET_geo_variant_0/ASSET"),
+            std::string::npos);
+  const UsdaDocument g =
+      parse_usda(read_file(data(std::string(kPyramids) + "Pyramid/geo.usda")), "g");
   ASSERT_EQ(g.meshes.size(), 4u);
   ASSERT_TRUE(g.meshes[3].has_cage);  // the quad_holes variant: 16 points, 16 faces, 4 holes
   EXPECT_EQ(g.meshes[3].cage.num_vertices(), 16u);
@@ -254,13 +280,15 @@ TEST(UsdData, EveryFileIsReadOrRefusedAndRewritesToTheSameBytes) {
   for (const auto& e : fs::recursive_directory_iterator(kUsd)) {
     const std::string ext = e.path().extension().string();
     if (ext != ".usda" && ext != ".usd") continue;
-    if (e.path().string().find("openchessset") != std::string::npos) continue;  // test_usd_crate.cpp
+    if (e.path().string().find("openchessset") != std::string::npos)
+      continue;  // test_usd_crate.cpp
     std::unique_ptr<Asset> a;
     try {
       a = read_asset(e.path().string());
     } catch (const InputError& err) {
       ++refused;
-      EXPECT_NE(std::string(err.what()).find("flatten the stage first"), std::string::npos) << err.what();
+      EXPECT_NE(std::string(err.what()).find("flatten the stage first"), std::string::npos)
+          << err.what();
       continue;
     }
     ++read;
@@ -366,16 +394,19 @@ TEST(UsdGrammar, NumbersAreWrittenSoThatUsdReadsBackTheSameFloat) {
 }
 
 TEST(UsdGrammar, TruncatedBinaryUsdIsRefusedAndTextUsdIsRead) {
-  const fs::path dir = fs::temp_directory_path() / ("cagemark_test_usd_ext_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("cagemark_test_usd_ext_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   write_file_atomic((dir / "b.usd").string(), std::string("PXR-USDC") + std::string(64, '\0'));
-  EXPECT_NE(read_error((dir / "b.usd").string()).find("88-byte 'PXR-USDC' header"), std::string::npos);
+  EXPECT_NE(read_error((dir / "b.usd").string()).find("88-byte 'PXR-USDC' header"),
+            std::string::npos);
   write_file_atomic((dir / "t.usd").string(), kCube);
   const auto a = read_asset((dir / "t.usd").string());
   EXPECT_EQ(a->format, AssetFormat::Usda);
   EXPECT_EQ(a->meshes.size(), 1u);
   // A marked text .usd is written as .usd again by the layer's own writer.
-  const auto files = write_asset_as(*a, (dir / "o.usd").string(), {moved(a->meshes[0].cage.positions, 5)}, {});
+  const auto files =
+      write_asset_as(*a, (dir / "o.usd").string(), {moved(a->meshes[0].cage.positions, 5)}, {});
   EXPECT_EQ(parse_usda(files.at(0).bytes, "o").meshes.size(), 1u);
   fs::remove_all(dir);
 }
@@ -388,7 +419,8 @@ TEST(UsdWrite, MovedPointsChangeOnlyTheirNumbers) {
     const std::string src = read_file(data(file));
     const auto a = read_asset(data(file));
     std::vector<Positions> p;
-    for (std::size_t i = 0; i < a->meshes.size(); ++i) p.push_back(moved(a->meshes[i].cage.positions, i + 1));
+    for (std::size_t i = 0; i < a->meshes.size(); ++i)
+      p.push_back(moved(a->meshes[i].cage.positions, i + 1));
     const std::string out = a->write("x.usda", p, {}).at(0).bytes;
     ASSERT_NE(out, src);
     const UsdaDocument before = parse_usda(src, "before"), after = parse_usda(out, "after");
@@ -444,7 +476,8 @@ TEST(UsdWrite, LeftHandedFacesAreReversedOnReadAndTheFileKeepsItsIndices) {
 }
 
 TEST(UsdWrite, TimeSamplesUseTheDefaultOrRefuseTheMesh) {
-  const std::string both = cube_with("point3f[] points.timeSamples = { 1: [(0, 0, 0)], 2: [(1, 1, 1)] }");
+  const std::string both =
+      cube_with("point3f[] points.timeSamples = { 1: [(0, 0, 0)], 2: [(1, 1, 1)] }");
   UsdaAsset a(parse_usda(both, "t"));
   ASSERT_EQ(a.meshes.size(), 1u);
   EXPECT_EQ(a.meshes[0].cage.num_vertices(), 8u);
@@ -452,7 +485,8 @@ TEST(UsdWrite, TimeSamplesUseTheDefaultOrRefuseTheMesh) {
   only.replace(only.find("points = ["), 10, "points.timeSamples = { 1: [");
   only.insert(only.find("]\n}") + 1, " }");
   const std::string msg = input_error(only);
-  EXPECT_NE(msg.find("/Cube (line 2): 'points' has only time samples (line 6)"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("/Cube (line 2): 'points' has only time samples (line 6)"), std::string::npos)
+      << msg;
 }
 
 TEST(UsdWrite, PlainMeshesAreMarkedAndComposedOnesReported) {
@@ -462,8 +496,9 @@ TEST(UsdWrite, PlainMeshesAreMarkedAndComposedOnesReported) {
   ASSERT_EQ(a.meshes.size(), 1u);
   EXPECT_EQ(a.meshes[0].label, "/Cube");
   ASSERT_EQ(a.refused.size(), 1u);
-  EXPECT_EQ(a.refused[0], "/Referenced (line 8): mesh geometry comes from a reference (@./other.usda@, </Geo>) "
-                          "on /Referenced");
+  EXPECT_EQ(a.refused[0],
+            "/Referenced (line 8): mesh geometry comes from a reference (@./other.usda@, </Geo>) "
+            "on /Referenced");
 }
 
 // ---- fresh layers -----------------------------------------------------------------------------
@@ -485,11 +520,16 @@ TEST(UsdSerialize, FreshLayerRoundTripsTopologyTagsAndFloatPositions) {
   for (std::size_t i = 0; i < 6; ++i) {
     EXPECT_EQ(d.meshes[i].cage.topology, cages[i].topology) << i;
     EXPECT_EQ(d.meshes[i].cage.tags, cages[i].tags) << i;
-    EXPECT_EQ(d.meshes[i].cage.positions, Positions(cages[i].positions.cast<float>().cast<double>())) << i;
+    EXPECT_EQ(d.meshes[i].cage.positions,
+              Positions(cages[i].positions.cast<float>().cast<double>()))
+        << i;
   }
   // Written by serialize_asset when the output is .usda, with loop chosen for an all-triangle
   // cage that does not name its scheme (the embed default).
-  Cage tri = read_asset(data(std::string(kMeshes) + "subdiv_loop_triangles/subdiv_loop_triangles.usda"))->meshes[0].cage;
+  Cage tri =
+      read_asset(data(std::string(kMeshes) + "subdiv_loop_triangles/subdiv_loop_triangles.usda"))
+          ->meshes[0]
+          .cage;
   tri.tags.scheme = Scheme::CatmullClark;
   tri.tags.scheme_given = false;
   const auto files = serialize_asset({tri}, AssetFormat::Usda, "x.usda");
@@ -507,31 +547,44 @@ TEST(UsdHostile, MalformedLayersAreInputErrorsWithLines) {
     return s;
   };
   const std::vector<std::pair<std::string, std::string>> cases = {
-      {"t.usda (USDA), line 1: a USD ASCII layer must start with the line '#usda 1.0'", "def Mesh \"m\" {}\n"},
+      {"t.usda (USDA), line 1: a USD ASCII layer must start with the line '#usda 1.0'",
+       "def Mesh \"m\" {}\n"},
       {"line 1: a USD ASCII layer must start", "#sdf 1.0\n"},
       {"line 3: '[' is never closed", "#usda 1.0\ndef Xform \"a\" {\n  float[] x = [1, 2,\n"},
-      {"line 4: expected ']' to close the '[' opened on line 3, found '}'", "#usda 1.0\ndef Xform \"a\" {\n  float[] x = [1, 2,\n}\n"},
+      {"line 4: expected ']' to close the '[' opened on line 3, found '}'",
+       "#usda 1.0\ndef Xform \"a\" {\n  float[] x = [1, 2,\n}\n"},
       {"expected '(' to open a point (x, y, z) in 'points', found the end of the file",
        "#usda 1.0\ndef Mesh \"m\" {\n point3f[] points = [(1, 2, 3),\n"},
       {"line 2: unterminated string", "#usda 1.0\ndef Xform \"a {\n}\n"},
       {"line 2: unterminated /* comment", "#usda 1.0\n/* def Xform \"a\" {}\n"},
       {"line 3: byte '\\x01' is not text", "#usda 1.0\n\n\x01garbage"},
-      {"line 2: expected a prim ('def', 'over' or 'class') at the top level of the layer, found 'foo'", "#usda 1.0\nfoo\n"},
+      {"line 2: expected a prim ('def', 'over' or 'class') at the top level of the layer, found "
+       "'foo'",
+       "#usda 1.0\nfoo\n"},
       {"line 2: unexpected character '!'", "#usda 1.0\ndef \"a\" { ! }\n"},
-      {"line 3: the '{' of /a/b is never closed ('}' missing)", "#usda 1.0\ndef Xform \"a\" {\n def Mesh \"b\" {\n"},
+      {"line 3: the '{' of /a/b is never closed ('}' missing)",
+       "#usda 1.0\ndef Xform \"a\" {\n def Mesh \"b\" {\n"},
       {"prim name '1a' is not a valid identifier", "#usda 1.0\ndef Xform \"1a\" {}\n"},
-      {"faceVertexCounts add up to 20 but faceVertexIndices has 24 entries", edit("[4, 4, 4, 4, 4, 4]", "[4, 4, 4, 4, 4]")},
-      {"faceVertexCounts add up to more than 23 but faceVertexIndices has 23 entries", edit(", 6, 5]", ", 6]")},
-      {"faceVertexCounts[0] = 2; every face needs at least 3 vertices", edit("[4, 4, 4", "[2, 6, 4")},
-      {"faceVertexIndices[3] = 8 is outside [0, 8), the range of points", edit("[0, 3, 2, 1,", "[0, 3, 2, 8,")},
-      {"Mesh attribute 'faceVertexCounts' of /Cube is declared 'float[]'; UsdGeomMesh needs 'int[]'",
+      {"faceVertexCounts add up to 20 but faceVertexIndices has 24 entries",
+       edit("[4, 4, 4, 4, 4, 4]", "[4, 4, 4, 4, 4]")},
+      {"faceVertexCounts add up to more than 23 but faceVertexIndices has 23 entries",
+       edit(", 6, 5]", ", 6]")},
+      {"faceVertexCounts[0] = 2; every face needs at least 3 vertices",
+       edit("[4, 4, 4", "[2, 6, 4")},
+      {"faceVertexIndices[3] = 8 is outside [0, 8), the range of points",
+       edit("[0, 3, 2, 1,", "[0, 3, 2, 8,")},
+      {"Mesh attribute 'faceVertexCounts' of /Cube is declared 'float[]'; UsdGeomMesh needs "
+       "'int[]'",
        edit("int[] faceVertexCounts", "float[] faceVertexCounts")},
       {"creaseSharpnesses has 3 values; it needs one per crease (1) or one per crease edge (2)",
-       cube_with("int[] creaseIndices = [0, 1, 2]\nint[] creaseLengths = [3]\nfloat[] creaseSharpnesses = [1, 2, 3]")},
+       cube_with("int[] creaseIndices = [0, 1, 2]\nint[] creaseLengths = [3]\nfloat[] "
+                 "creaseSharpnesses = [1, 2, 3]")},
       {"creaseLengths[0] = 1; a crease chain needs at least 2 points",
-       cube_with("int[] creaseIndices = [0]\nint[] creaseLengths = [1]\nfloat[] creaseSharpnesses = [1]")},
+       cube_with("int[] creaseIndices = [0]\nint[] creaseLengths = [1]\nfloat[] creaseSharpnesses "
+                 "= [1]")},
       {"creaseLengths add up to 2 but creaseIndices has 3 entries",
-       cube_with("int[] creaseIndices = [0, 1, 2]\nint[] creaseLengths = [2]\nfloat[] creaseSharpnesses = [1]")},
+       cube_with("int[] creaseIndices = [0, 1, 2]\nint[] creaseLengths = [2]\nfloat[] "
+                 "creaseSharpnesses = [1]")},
       {"attribute 'faceVertexIndices' of /Cube is authored twice (first on line 5)",
        cube_with("int[] faceVertexIndices = [0]")},
       {"subdivisionScheme = 'catmark' is not one of catmullClark, loop, bilinear, none",
@@ -539,9 +592,11 @@ TEST(UsdHostile, MalformedLayersAreInputErrorsWithLines) {
       {"cornerIndices has 2 entries but cornerSharpnesses has 1",
        cube_with("int[] cornerIndices = [0, 1]\nfloat[] cornerSharpnesses = [3]")},
       {"Mesh /Cube: crease (0, 6) is not an edge of the cage",
-       cube_with("int[] creaseIndices = [0, 6]\nint[] creaseLengths = [2]\nfloat[] creaseSharpnesses = [1]")},
+       cube_with("int[] creaseIndices = [0, 6]\nint[] creaseLengths = [2]\nfloat[] "
+                 "creaseSharpnesses = [1]")},
       {"expected an integer in 'faceVertexCounts', found '4.5'", edit("[4, 4, 4", "[4.5, 4, 4")},
-      {"holeIndices[0] = 6 is outside [0, 6), the range of faces", cube_with("int[] holeIndices = [6]")},
+      {"holeIndices[0] = 6 is outside [0, 6), the range of faces",
+       cube_with("int[] holeIndices = [6]")},
       {"point 8 belongs to no face", edit("(-1, 1, 1)]", "(-1, 1, 1), (5, 5, 5)]")},
   };
   for (const auto& [want, text] : cases) {
@@ -555,7 +610,8 @@ TEST(UsdHostile, DeepNestingIsRefusedWithoutExhaustingTheStack) {
   for (int i = 0; i < 100000; ++i) prims += "def \"a\" {\n";
   EXPECT_NE(input_error(prims).find("prims nested deeper than 128 levels"), std::string::npos);
   std::string brackets = "#usda 1.0\ndef Xform \"a\" {\n float[] x = " + std::string(100000, '[');
-  EXPECT_NE(input_error(brackets).find("brackets nested deeper than 256 levels"), std::string::npos);
+  EXPECT_NE(input_error(brackets).find("brackets nested deeper than 256 levels"),
+            std::string::npos);
   std::string parens = "#usda 1.0\n" + std::string(100000, '(');
   EXPECT_NE(input_error(parens).find("line 2:"), std::string::npos);
 }
@@ -564,7 +620,8 @@ TEST(UsdHostile, MutatedLayersParseOrFailWithInputErrorOnly) {
   // Random byte edits of a real layer: every outcome is a parse or an InputError, never a crash
   // or another exception type (a few hundred mutants keep this well under a second).
   const std::string base = cube_with(
-      "int[] creaseIndices = [0, 1, 2]\nint[] creaseLengths = [3]\nfloat[] creaseSharpnesses = [2]\n"
+      "int[] creaseIndices = [0, 1, 2]\nint[] creaseLengths = [3]\nfloat[] creaseSharpnesses = "
+      "[2]\n"
       "int[] holeIndices = [1]\nint[] cornerIndices = [4]\nfloat[] cornerSharpnesses = [3]");
   ASSERT_EQ(input_error(base), "");
   DetRng rng(2024);
@@ -576,9 +633,15 @@ TEST(UsdHostile, MutatedLayersParseOrFailWithInputErrorOnly) {
     for (int e = 0; e < edits; ++e) {
       const std::size_t at = rng.below(s.size());
       switch (rng.below(3)) {
-        case 0: s[at] = alphabet[rng.below(alphabet.size())]; break;
-        case 1: s.erase(at, 1 + rng.below(8)); break;
-        default: s.insert(at, 1, alphabet[rng.below(alphabet.size())]); break;
+        case 0:
+          s[at] = alphabet[rng.below(alphabet.size())];
+          break;
+        case 1:
+          s.erase(at, 1 + rng.below(8));
+          break;
+        default:
+          s.insert(at, 1, alphabet[rng.below(alphabet.size())]);
+          break;
       }
     }
     try {
@@ -596,7 +659,8 @@ TEST(UsdHostile, MutatedLayersParseOrFailWithInputErrorOnly) {
 // ---- end to end -------------------------------------------------------------------------------
 
 TEST(UsdPipeline, SampleCageConvertedToUsdaEmbedsAndVerifiesAtFullStrength) {
-  const fs::path dir = fs::temp_directory_path() / ("cagemark_test_usd_e2e_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("cagemark_test_usd_e2e_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string in = (dir / "vase.usda").string(), out = (dir / "vase_marked.usda").string();
@@ -624,7 +688,8 @@ TEST(UsdPipeline, SampleCageConvertedToUsdaEmbedsAndVerifiesAtFullStrength) {
   EXPECT_EQ(vr.cages[0].extraction.decoded, eo.message);
 
   // The marked layer differs from its input only inside `points` numbers.
-  const UsdaDocument before = parse_usda(read_file(in), "in"), after = parse_usda(read_file(out), "out");
+  const UsdaDocument before = parse_usda(read_file(in), "in"),
+                     after = parse_usda(read_file(out), "out");
   EXPECT_EQ(outside_points(before), outside_points(after));
   EXPECT_NE(before.meshes[0].cage.positions, after.meshes[0].cage.positions);
   fs::remove_all(dir);

@@ -1,17 +1,17 @@
 // USD as pipelines carry it: binary crate layers read and marked in place (only points bytes
 // change), USDZ packages re-packed with members and alignment kept, layer stacks followed inside
 // their folder and written to another, hostile crate and zip files refused with InputError.
-#include <unistd.h>  // getpid: a temporary folder per test process
 #include <gtest/gtest.h>
+#include <unistd.h>  // getpid: a temporary folder per test process
 
 #include <cstring>
 #include <filesystem>
 #include <functional>
 
+#include "cli_run.h"
 #include "core/error.h"
 #include "core/file_io.h"
 #include "core/limits.h"
-#include "cli_run.h"
 #include "core/prf.h"
 #include "crate_builder.h"
 #include "formats/asset.h"
@@ -34,7 +34,8 @@ const char* kPawn = "usd/openchessset/assets/Pawn/";
 std::string data(const std::string& rel) { return test::data_path(rel); }
 
 fs::path temp_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("cagemark_test_crate_" + name + "_" + std::to_string(::getpid()));
+  const fs::path d = fs::temp_directory_path() /
+                     ("cagemark_test_crate_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
@@ -68,9 +69,9 @@ std::vector<std::size_t> diff_offsets(const std::string& a, const std::string& b
 
 /// A cube (8 points, 6 quads) as a crate layer, with optional extras on the mesh's attributes.
 struct CubeOptions {
-  bool samples_only = false;                ///< points given only as time samples
-  std::vector<double> sample_times;         ///< time samples of points (moved copies)
-  bool second_mesh_shares_points = false;   ///< /World/Other uses the same points array
+  bool samples_only = false;               ///< points given only as time samples
+  std::vector<double> sample_times;        ///< time samples of points (moved copies)
+  bool second_mesh_shares_points = false;  ///< /World/Other uses the same points array
   bool flag_points_compressed = false;
   int minor = 8;
 };
@@ -83,9 +84,11 @@ const std::vector<std::int32_t> kCubeIndices = {0, 3, 2, 1, 4, 5, 6, 7, 0, 1, 5,
 std::string cube_crate(const CubeOptions& o = {}) {
   CrateBuilder b;
   b.spec("/", CrateBuilder::kPseudoRoot, {{"defaultPrim", b.token("World")}});
-  b.spec("/World", CrateBuilder::kPrim, {{"specifier", CrateBuilder::specifier(0)}, {"typeName", b.token("Xform")}});
+  b.spec("/World", CrateBuilder::kPrim,
+         {{"specifier", CrateBuilder::specifier(0)}, {"typeName", b.token("Xform")}});
   const auto mesh = [&](const std::string& path, std::uint64_t points_rep) {
-    b.spec(path, CrateBuilder::kPrim, {{"specifier", CrateBuilder::specifier(0)}, {"typeName", b.token("Mesh")}});
+    b.spec(path, CrateBuilder::kPrim,
+           {{"specifier", CrateBuilder::specifier(0)}, {"typeName", b.token("Mesh")}});
     CrateBuilder::Fields pf{{"typeName", b.token("point3f[]")}};
     if (!o.samples_only) pf.push_back({"default", points_rep});
     if (!o.sample_times.empty()) {
@@ -98,15 +101,22 @@ std::string cube_crate(const CubeOptions& o = {}) {
       pf.push_back({"timeSamples", b.time_samples(s)});
     }
     b.spec(path + ".points", CrateBuilder::kAttribute, pf);
-    b.spec(path + ".faceVertexCounts", CrateBuilder::kAttribute, {{"default", b.ints({4, 4, 4, 4, 4, 4}, true)}});
-    b.spec(path + ".faceVertexIndices", CrateBuilder::kAttribute, {{"default", b.ints(kCubeIndices, true)}});
-    b.spec(path + ".subdivisionScheme", CrateBuilder::kAttribute, {{"default", b.token("catmullClark")}});
-    b.spec(path + ".interpolateBoundary", CrateBuilder::kAttribute, {{"default", b.token("edgeOnly")}});
+    b.spec(path + ".faceVertexCounts", CrateBuilder::kAttribute,
+           {{"default", b.ints({4, 4, 4, 4, 4, 4}, true)}});
+    b.spec(path + ".faceVertexIndices", CrateBuilder::kAttribute,
+           {{"default", b.ints(kCubeIndices, true)}});
+    b.spec(path + ".subdivisionScheme", CrateBuilder::kAttribute,
+           {{"default", b.token("catmullClark")}});
+    b.spec(path + ".interpolateBoundary", CrateBuilder::kAttribute,
+           {{"default", b.token("edgeOnly")}});
     b.spec(path + ".cornerIndices", CrateBuilder::kAttribute, {{"default", b.ints({0, 6}, false)}});
-    b.spec(path + ".cornerSharpnesses", CrateBuilder::kAttribute, {{"default", b.floats({2.5f, 10})}});
-    b.spec(path + ".xformOpOrder", CrateBuilder::kAttribute, {{"default", b.token_vector({"xformOp:translate"})}});
+    b.spec(path + ".cornerSharpnesses", CrateBuilder::kAttribute,
+           {{"default", b.floats({2.5f, 10})}});
+    b.spec(path + ".xformOpOrder", CrateBuilder::kAttribute,
+           {{"default", b.token_vector({"xformOp:translate"})}});
     b.spec(path + ".xformOp:translate", CrateBuilder::kAttribute,
-           {{"default", CrateBuilder::rep(23, false, true, false, 0x00030201)}});  // (1, 2, 3) inlined as int8
+           {{"default",
+             CrateBuilder::rep(23, false, true, false, 0x00030201)}});  // (1, 2, 3) inlined as int8
   };
   std::uint64_t pts = b.points(kCubePoints);
   if (o.flag_points_compressed) pts |= 1ull << 61;
@@ -130,15 +140,22 @@ TEST(CrateBytes, LZ4FramingOneBlockOrChunksAndTheIntegerCoding) {
   // Two chunks: count byte 2, then an int32 size before each raw LZ4 block.
   const std::string a = usd::crate::lz4_compress(raw.substr(0, 3000)).substr(1);
   const std::string b = usd::crate::lz4_compress(raw.substr(3000)).substr(1);
-  const auto i32 = [](std::size_t n) { const auto v = static_cast<std::int32_t>(n); return std::string(reinterpret_cast<const char*>(&v), 4); };
+  const auto i32 = [](std::size_t n) {
+    const auto v = static_cast<std::int32_t>(n);
+    return std::string(reinterpret_cast<const char*>(&v), 4);
+  };
   const std::string two = std::string(1, '\2') + i32(a.size()) + a + i32(b.size()) + b;
   EXPECT_EQ(usd::crate::lz4_decompress(two, raw.size(), where, "x"), raw);
-  EXPECT_THROW(usd::crate::lz4_decompress(two.substr(0, two.size() - 3), raw.size(), where, "x"), InputError);
-  EXPECT_THROW(usd::crate::lz4_decompress(std::string(1, '\x80') + a, 3000, where, "x"), InputError);  // 128 chunks
-  EXPECT_THROW(usd::crate::lz4_decompress(one, raw.size() + 1, where, "x"), InputError);  // size that lies
+  EXPECT_THROW(usd::crate::lz4_decompress(two.substr(0, two.size() - 3), raw.size(), where, "x"),
+               InputError);
+  EXPECT_THROW(usd::crate::lz4_decompress(std::string(1, '\x80') + a, 3000, where, "x"),
+               InputError);  // 128 chunks
+  EXPECT_THROW(usd::crate::lz4_decompress(one, raw.size() + 1, where, "x"),
+               InputError);  // size that lies
   const std::vector<std::uint32_t> v = {0, 5, 4, 4000000000u, 7, 7, 7, 7, 7, 1u << 31, 3};
   EXPECT_EQ(usd::crate::decode_ints32(usd::crate::encode_ints32(v), v.size(), where, "x"), v);
-  EXPECT_THROW(usd::crate::decode_ints32(usd::crate::encode_ints32(v), v.size() + 40, where, "x"), InputError);
+  EXPECT_THROW(usd::crate::decode_ints32(usd::crate::encode_ints32(v), v.size() + 40, where, "x"),
+               InputError);
   EXPECT_TRUE(usd::crate::decode_ints32("", 0, where, "x").empty());
 }
 
@@ -146,7 +163,8 @@ TEST(CrateBytes, LZ4FramingOneBlockOrChunksAndTheIntegerCoding) {
 
 TEST(CrateData, RookGeometryIsOneLeftHandedCatmullClarkMesh) {
   CAGEMARK_REQUIRE_DATA(std::string(kRook) + "Rook_geom.usd");
-  const CrateDocument d = parse_crate(read_file(data(std::string(kRook) + "Rook_geom.usd")), "Rook_geom.usd");
+  const CrateDocument d =
+      parse_crate(read_file(data(std::string(kRook) + "Rook_geom.usd")), "Rook_geom.usd");
   EXPECT_EQ(d.version, "0.8.0");
   ASSERT_EQ(d.meshes.size(), 1u);
   const CrateMesh& m = d.meshes[0];
@@ -165,8 +183,10 @@ TEST(CrateData, RookGeometryIsOneLeftHandedCatmullClarkMesh) {
   EXPECT_TRUE(m.left_handed);
   const auto& fv = m.cage.topology.face_vertices;
   // Left-handed faces keep their first index and reverse the rest.
-  EXPECT_EQ((std::vector<std::uint32_t>(fv.begin(), fv.begin() + 4)), (std::vector<std::uint32_t>{12, 8581, 2862, 8574}));
-  EXPECT_EQ((std::vector<std::uint32_t>(fv.end() - 4, fv.end())), (std::vector<std::uint32_t>{15269, 11669, 15266, 13349}));
+  EXPECT_EQ((std::vector<std::uint32_t>(fv.begin(), fv.begin() + 4)),
+            (std::vector<std::uint32_t>{12, 8581, 2862, 8574}));
+  EXPECT_EQ((std::vector<std::uint32_t>(fv.end() - 4, fv.end())),
+            (std::vector<std::uint32_t>{15269, 11669, 15266, 13349}));
   EXPECT_EQ(m.cage.tags.scheme, Scheme::CatmullClark);
   EXPECT_TRUE(m.cage.tags.scheme_given);
   EXPECT_EQ(m.cage.tags.boundary, BoundaryInterpolation::EdgeAndCorner);
@@ -185,10 +205,15 @@ TEST(CrateData, PawnMarksItsTopAndReportsTheNonManifoldBody) {
   EXPECT_EQ(a->meshes[0].where, (nlohmann::json{{"prim_path", "/Pawn/Geom_Top/Render"}}));
   const auto& refused = dynamic_cast<const CrateAsset&>(*a).refused;
   ASSERT_EQ(refused.size(), 1u);
-  EXPECT_NE(refused[0].find("/Pawn/Geom_Body/Render: not a valid cage: cage is non-manifold"), std::string::npos) << refused[0];
+  EXPECT_NE(refused[0].find("/Pawn/Geom_Body/Render: not a valid cage: cage is non-manifold"),
+            std::string::npos)
+      << refused[0];
   bool noted = false;
   for (const std::string& n : a->notes)
-    noted = noted || n.rfind("/Pawn/Geom_Body/Render (def Mesh, catmullClark, edgeAndCorner, 21354 points, 21951 faces): not marked: not a valid cage", 0) == 0;
+    noted = noted || n.rfind(
+                         "/Pawn/Geom_Body/Render (def Mesh, catmullClark, edgeAndCorner, 21354 "
+                         "points, 21951 faces): not marked: not a valid cage",
+                         0) == 0;
   EXPECT_TRUE(noted) << nlohmann::json(a->notes).dump(1);
 }
 
@@ -213,7 +238,9 @@ TEST(CrateWrite, MarkedRookDiffersOnlyInItsPointsBytes) {
   ASSERT_TRUE(back.meshes[0].has_cage);
   EXPECT_EQ(back.meshes[0].cage.topology, m.cage.topology);
   for (Eigen::Index i = 0; i < p.rows(); ++i)
-    for (int k = 0; k < 3; ++k) ASSERT_EQ(back.meshes[0].cage.positions(i, k), static_cast<double>(static_cast<float>(p(i, k))));
+    for (int k = 0; k < 3; ++k)
+      ASSERT_EQ(back.meshes[0].cage.positions(i, k),
+                static_cast<double>(static_cast<float>(p(i, k))));
   EXPECT_THROW(rewrite_crate_points(d, {0}, {Positions::Zero(3, 3)}), UsageError);
   Positions bad = p;
   bad(3, 1) = std::nan("");
@@ -251,12 +278,15 @@ TEST(CrateBuilt, VersionsFromSevenToTenAreReadOthersRefusedByName) {
     CubeOptions o;
     o.minor = minor;
     const std::string e = input_error([&] { parse_crate(cube_crate(o), "cube.usdc"); });
-    EXPECT_NE(e.find("crate version 0." + std::to_string(minor) + ".0 is not read by cagemark (it reads 0.7.0 to 0.10.x)"),
-              std::string::npos) << e;
+    EXPECT_NE(e.find("crate version 0." + std::to_string(minor) +
+                     ".0 is not read by cagemark (it reads 0.7.0 to 0.10.x)"),
+              std::string::npos)
+        << e;
   }
   std::string major = cube_crate();
   major[8] = 1;
-  EXPECT_NE(input_error([&] { parse_crate(major, "cube.usdc"); }).find("crate version 1.8.0"), std::string::npos);
+  EXPECT_NE(input_error([&] { parse_crate(major, "cube.usdc"); }).find("crate version 1.8.0"),
+            std::string::npos);
 }
 
 TEST(CrateBuilt, TagsAndXformOpsAreRead) {
@@ -307,14 +337,19 @@ TEST(CrateBuilt, SharedOrCompressedPointArraysAreNotMarked) {
   const CrateDocument d = parse_crate(cube_crate(o), "shared.usdc");
   ASSERT_EQ(d.meshes.size(), 2u);
   for (const CrateMesh& m : d.meshes) {
-    EXPECT_NE(m.unmarkable.find("its points array is stored once for it and"), std::string::npos) << m.unmarkable;
+    EXPECT_NE(m.unmarkable.find("its points array is stored once for it and"), std::string::npos)
+        << m.unmarkable;
     EXPECT_TRUE(m.has_cage);  // listed with its geometry, only not marked
   }
-  const std::string e = input_error([&] { CrateAsset a(parse_crate(cube_crate(o), "shared.usdc")); });
+  const std::string e =
+      input_error([&] { CrateAsset a(parse_crate(cube_crate(o), "shared.usdc")); });
   EXPECT_NE(e.find("no Mesh prim of this layer can be marked"), std::string::npos) << e;
   CubeOptions c;
   c.flag_points_compressed = true;
-  EXPECT_NE(input_error([&] { parse_crate(cube_crate(c), "c.usdc"); }).find("points is flagged compressed"), std::string::npos);
+  EXPECT_NE(input_error([&] {
+              parse_crate(cube_crate(c), "c.usdc");
+            }).find("points is flagged compressed"),
+            std::string::npos);
 }
 
 // ---- hostile crate layers ---------------------------------------------------------------------
@@ -328,7 +363,8 @@ TEST(CrateHostile, ASharedArrayCountsForEveryValueThatUsesIt) {
   const std::uint64_t shared = b.points(pts);
   for (int k = 0; k < 16; ++k) {
     const std::string path = "/M" + std::to_string(k);
-    b.spec(path, CrateBuilder::kPrim, {{"specifier", CrateBuilder::specifier(0)}, {"typeName", b.token("Mesh")}});
+    b.spec(path, CrateBuilder::kPrim,
+           {{"specifier", CrateBuilder::specifier(0)}, {"typeName", b.token("Mesh")}});
     b.spec(path + ".points", CrateBuilder::kAttribute, {{"default", shared}});
   }
   const std::string layer = b.finish();
@@ -336,7 +372,9 @@ TEST(CrateHostile, ASharedArrayCountsForEveryValueThatUsesIt) {
   l.max_buffer_bytes = std::size_t(4) << 20;
   const ScopedLimits scoped(l);
   const std::string e = input_error([&] { parse_crate(layer, "shared.usdc"); });
-  EXPECT_NE(e.find("array values decoded (an array shared by several values counts for each)"), std::string::npos) << e;
+  EXPECT_NE(e.find("array values decoded (an array shared by several values counts for each)"),
+            std::string::npos)
+      << e;
   EXPECT_NE(e.find("--max-buffer-bytes"), std::string::npos) << e;
 }
 
@@ -349,14 +387,17 @@ TEST(CrateHostile, BrokenStructureIsAnInputErrorNamingTheCause) {
     std::memcpy(&s[at], &v, 8);
     return s;
   };
-  struct Case { std::string bytes; const char* expect; };
+  struct Case {
+    std::string bytes;
+    const char* expect;
+  };
   const Case cases[] = {
       {good.substr(0, 60), "88-byte 'PXR-USDC' header"},
-      {good.substr(0, toc + 20), "sections; 0 fit in the file"},          // truncated TOC
-      {with(16, good.size() + 5), "past the end"},                         // TOC offset past the end
-      {with(toc, 1u << 30), "sections"},                                   // section count lies
-      {with(toc + 8 + 16, good.size() - 4), "past the end of the"},        // TOKENS start past the end
-      {with(toc + 8 + 24, 1ull << 40), "past the end of the"},             // TOKENS size past the end
+      {good.substr(0, toc + 20), "sections; 0 fit in the file"},     // truncated TOC
+      {with(16, good.size() + 5), "past the end"},                   // TOC offset past the end
+      {with(toc, 1u << 30), "sections"},                             // section count lies
+      {with(toc + 8 + 16, good.size() - 4), "past the end of the"},  // TOKENS start past the end
+      {with(toc + 8 + 24, 1ull << 40), "past the end of the"},       // TOKENS size past the end
   };
   for (const Case& c : cases) {
     const std::string e = input_error([&] { parse_crate(c.bytes, "bad.usdc"); });
@@ -365,8 +406,12 @@ TEST(CrateHostile, BrokenStructureIsAnInputErrorNamingTheCause) {
   // TOKENS: count 2^31, compressed size larger than the section, uncompressed size that lies.
   std::uint64_t tokens_at;
   std::memcpy(&tokens_at, &good[toc + 8 + 16], 8);
-  EXPECT_NE(input_error([&] { parse_crate(with(tokens_at, 1ull << 31), "t.usdc"); }).find("token"), std::string::npos);
-  EXPECT_NE(input_error([&] { parse_crate(with(tokens_at + 16, 1u << 20), "t.usdc"); }).find("compressed tokens needs"), std::string::npos);
+  EXPECT_NE(input_error([&] { parse_crate(with(tokens_at, 1ull << 31), "t.usdc"); }).find("token"),
+            std::string::npos);
+  EXPECT_NE(input_error([&] {
+              parse_crate(with(tokens_at + 16, 1u << 20), "t.usdc");
+            }).find("compressed tokens needs"),
+            std::string::npos);
   const std::string lie = input_error([&] { parse_crate(with(tokens_at + 8, 3), "t.usdc"); });
   EXPECT_NE(lie.find("21 tokens cannot fit in 3 bytes"), std::string::npos) << lie;
 }
@@ -383,7 +428,8 @@ TEST(CrateHostile, MutatedLayersParseOrFailWithInputErrorOnly) {
     // Flip bytes in the structural sections (the end of the file) or anywhere.
     const std::size_t from = round % 3 == 0 ? 0 : s.size() - std::min<std::size_t>(s.size(), 1200);
     for (int k = 0; k < 1 + round % 4; ++k)
-      s[from + static_cast<std::size_t>(rng.uniform(0, static_cast<double>(s.size() - from - 1)))] ^=
+      s[from +
+        static_cast<std::size_t>(rng.uniform(0, static_cast<double>(s.size() - from - 1)))] ^=
           static_cast<char>(1 + static_cast<int>(rng.uniform(0, 254)));
     try {
       parse_crate(s, "m.usdc");
@@ -427,8 +473,9 @@ TEST(Usdz, RepackedPackageKeepsOrderAlignmentAndOtherMembers) {
     bool in_points = false;
     for (const CrateMesh& m : layer.meshes)
       for (const CratePointArray& arr : m.points)
-        in_points = in_points || (off >= in.members[0].data_offset + arr.offset &&
-                                  off < in.members[0].data_offset + arr.offset + arr.values.size() * 4);
+        in_points =
+            in_points || (off >= in.members[0].data_offset + arr.offset &&
+                          off < in.members[0].data_offset + arr.offset + arr.values.size() * 4);
     std::uint32_t cd_at;  // the central directory's offset, from the end record
     std::memcpy(&cd_at, &src[src.size() - 22 + 16], 4);
     const bool crc = (off >= 14 && off < 18) || (off >= cd_at + 16 && off < cd_at + 20);
@@ -440,8 +487,10 @@ TEST(Usdz, ALongerUsdaMemberMovesTheNextMembersToAlignedOffsets) {
   // A package whose first member is a USDA layer: marking changes its length.
   const std::string usda =
       "#usda 1.0\ndef Mesh \"Cube\"\n{\n    int[] faceVertexCounts = [4, 4, 4, 4, 4, 4]\n"
-      "    int[] faceVertexIndices = [0, 3, 2, 1, 4, 5, 6, 7, 0, 1, 5, 4, 3, 7, 6, 2, 0, 4, 7, 3, 1, 2, 6, 5]\n"
-      "    point3f[] points = [(-1, -1, -1), (1, -1, -1), (1, 1, -1), (-1, 1, -1), (-1, -1, 1), (1, -1, 1), (1, 1, 1), (-1, 1, 1)]\n}\n";
+      "    int[] faceVertexIndices = [0, 3, 2, 1, 4, 5, 6, 7, 0, 1, 5, 4, 3, 7, 6, 2, 0, 4, 7, 3, "
+      "1, 2, 6, 5]\n"
+      "    point3f[] points = [(-1, -1, -1), (1, -1, -1), (1, 1, -1), (-1, 1, -1), (-1, -1, 1), "
+      "(1, -1, 1), (1, 1, 1), (-1, 1, 1)]\n}\n";
   CAGEMARK_REQUIRE_DATA("usd/usdz/RoughnessTest.usdz");
   ZipArchive base = read_zip(read_file(data("usd/usdz/RoughnessTest.usdz")), "base");
   std::vector<std::string> contents;
@@ -472,7 +521,8 @@ TEST(Usdz, HostilePackagesAreRefused) {
   CAGEMARK_REQUIRE_DATA("usd/usdz/BoxAnimated.usdz");
   const std::string good = read_file(data("usd/usdz/BoxAnimated.usdz"));
   const auto err = [](const std::string& b) { return input_error([&] { read_zip(b, "bad"); }); };
-  EXPECT_NE(err(good.substr(0, good.size() - 10)).find("end-of-central-directory"), std::string::npos);
+  EXPECT_NE(err(good.substr(0, good.size() - 10)).find("end-of-central-directory"),
+            std::string::npos);
   std::string crc = good;
   crc[200] ^= 1;  // inside the first member's data
   EXPECT_NE(err(crc).find("CRC-32"), std::string::npos);
@@ -486,7 +536,8 @@ TEST(Usdz, HostilePackagesAreRefused) {
   EXPECT_NE(err(big).find("central directory"), std::string::npos);
   // BoxAnimated's meshes are no cages (inconsistent winding): the package is read and refused.
   const std::string box = input_error([&] { read_asset(data("usd/usdz/BoxAnimated.usdz")); });
-  EXPECT_NE(box.find("no Mesh prim of the package's layers can be marked"), std::string::npos) << box;
+  EXPECT_NE(box.find("no Mesh prim of the package's layers can be marked"), std::string::npos)
+      << box;
   EXPECT_NE(box.find("inconsistently oriented"), std::string::npos) << box;
 }
 
@@ -498,7 +549,8 @@ TEST(UsdStack, RookStackIsFollowedAndWrittenToAnotherFolder) {
   EXPECT_EQ(a->format, AssetFormat::Usda);
   ASSERT_EQ(a->meshes.size(), 1u);
   EXPECT_EQ(a->meshes[0].label, "Rook_geom.usd:/Rook/Geom/Render");
-  EXPECT_EQ(a->meshes[0].where, (nlohmann::json{{"layer", "Rook_geom.usd"}, {"prim_path", "/Rook/Geom/Render"}}));
+  EXPECT_EQ(a->meshes[0].where,
+            (nlohmann::json{{"layer", "Rook_geom.usd"}, {"prim_path", "/Rook/Geom/Render"}}));
   const UsdStackAsset* s = as_usd_stack(*a);
   ASSERT_NE(s, nullptr);
   const UsdStackReport r = usd_stack_report(*s);
@@ -528,7 +580,8 @@ TEST(UsdStack, RookStackIsFollowedAndWrittenToAnotherFolder) {
   }
   const auto back = read_asset((out / "Rook.usd").string());
   ASSERT_EQ(back->meshes.size(), 1u);
-  EXPECT_EQ(back->meshes[0].cage.positions(10, 1), static_cast<double>(static_cast<float>(p(10, 1))));
+  EXPECT_EQ(back->meshes[0].cage.positions(10, 1),
+            static_cast<double>(static_cast<float>(p(10, 1))));
   // Writing the stack next to its own layers would overwrite them.
   EXPECT_THROW(write_asset_as(*a, data(std::string(kRook) + "Copy.usd"), {p}, {}), UsageError);
   fs::remove_all(out);
@@ -542,7 +595,8 @@ TEST(UsdStack, MissingAndEscapingLayersAreReportedByName) {
   fs::copy_file(data(std::string(kRook) + "Rook_geom.usd"), dir / "outside.usd");
   fs::create_symlink(dir / "outside.usd", dir / "top" / "link.usd");
   write_file_atomic((dir / "top" / "scene.usda").string(),
-                    "#usda 1.0\n(\n    subLayers = [@./sub/geom.usd@, @./Queen.usd@, @../outside.usd@, @/etc/passwd.usd@, "
+                    "#usda 1.0\n(\n    subLayers = [@./sub/geom.usd@, @./Queen.usd@, "
+                    "@../outside.usd@, @/etc/passwd.usd@, "
                     "@http://example.com/a.usd@, @./link.usd@]\n)\n");
   const auto a = read_asset((dir / "top" / "scene.usda").string());
   ASSERT_EQ(a->meshes.size(), 1u);
@@ -550,10 +604,13 @@ TEST(UsdStack, MissingAndEscapingLayersAreReportedByName) {
   const UsdStackReport r = usd_stack_report(*as_usd_stack(*a));
   ASSERT_EQ(r.missing.size(), 5u);
   EXPECT_EQ(r.missing[0], "scene.usda: @./Queen.usd@ is missing (no file Queen.usd)");
-  EXPECT_NE(r.missing[1].find("@../outside.usd@ leaves the folder through '..'"), std::string::npos) << r.missing[1];
+  EXPECT_NE(r.missing[1].find("@../outside.usd@ leaves the folder through '..'"), std::string::npos)
+      << r.missing[1];
   EXPECT_NE(r.missing[2].find("is an absolute path"), std::string::npos);
   EXPECT_NE(r.missing[3].find("has the scheme 'http:'"), std::string::npos);
-  EXPECT_NE(r.missing[4].find("@./link.usd@ resolves outside the top layer's folder"), std::string::npos) << r.missing[4];
+  EXPECT_NE(r.missing[4].find("@./link.usd@ resolves outside the top layer's folder"),
+            std::string::npos)
+      << r.missing[4];
   fs::remove_all(dir);
 }
 
@@ -564,13 +621,16 @@ TEST(UsdPipeline, PawnStackEmbedsVerifiesAndChangesOnlyItsGeometryLayer) {
   const fs::path dir = temp_dir("pipeline");
   write_file_atomic((dir / "key").string(), "usd-pipeline-test-key-0123456789\n");
   const std::string key = (dir / "key").string();
-  const auto e = test::cli({"embed", data(std::string(kPawn) + "Pawn.usd"), (dir / "Pawn.usd").string(), "-m",
-                            "hex:c0ffee42", "--key-file", key, "--json"});
+  const auto e =
+      test::cli({"embed", data(std::string(kPawn) + "Pawn.usd"), (dir / "Pawn.usd").string(), "-m",
+                 "hex:c0ffee42", "--key-file", key, "--json"});
   ASSERT_EQ(e.code, 0) << e.err;
   const nlohmann::json report = nlohmann::json::parse(e.out);
   ASSERT_EQ(report["files"].size(), 4u);
-  const nlohmann::json rec = nlohmann::json::parse(read_file((dir / "Pawn.usd.cagemark.json").string()));
-  EXPECT_EQ(rec["cages"][0]["where"], (nlohmann::json{{"layer", "Pawn_geom.usd"}, {"prim_path", "/Pawn/Geom_Top/Render"}}));
+  const nlohmann::json rec =
+      nlohmann::json::parse(read_file((dir / "Pawn.usd.cagemark.json").string()));
+  EXPECT_EQ(rec["cages"][0]["where"],
+            (nlohmann::json{{"layer", "Pawn_geom.usd"}, {"prim_path", "/Pawn/Geom_Top/Render"}}));
   for (const char* name : {"Pawn.usd", "Pawn_payload.usd", "Pawn_look.usd"})
     EXPECT_EQ(read_file((dir / name).string()), read_file(data(std::string(kPawn) + name))) << name;
   const std::string src = read_file(data(std::string(kPawn) + "Pawn_geom.usd"));
@@ -589,8 +649,9 @@ TEST(UsdPipeline, PawnStackEmbedsVerifiesAndChangesOnlyItsGeometryLayer) {
     return write_zip(z, {out});
   }());
   for (const char* suspect : {"Pawn.usd", "Pawn_geom.usd", "pawn.usdz"}) {
-    const auto v = test::cli({"verify", (dir / suspect).string(), "-r", (dir / "Pawn.usd.cagemark.json").string(),
-                              "--key-file", key, "--json"});
+    const auto v =
+        test::cli({"verify", (dir / suspect).string(), "-r",
+                   (dir / "Pawn.usd.cagemark.json").string(), "--key-file", key, "--json"});
     ASSERT_EQ(v.code, 0) << suspect << ": " << v.out << v.err;
     const nlohmann::json j = nlohmann::json::parse(v.out);
     EXPECT_EQ((j.is_array() ? j[0] : j)["bits_matched"], 32) << suspect;
@@ -598,6 +659,8 @@ TEST(UsdPipeline, PawnStackEmbedsVerifiesAndChangesOnlyItsGeometryLayer) {
   const auto i = test::cli({"inspect", (dir / "Pawn.usd").string(), "--json"});
   ASSERT_EQ(i.code, 0) << i.err;
   const nlohmann::json notes = nlohmann::json::parse(i.out)["notes"];
-  EXPECT_NE(notes.dump().find("Pawn_geom.usd:/Pawn/Geom_Body/Render (def Mesh, catmullClark"), std::string::npos) << notes;
+  EXPECT_NE(notes.dump().find("Pawn_geom.usd:/Pawn/Geom_Body/Render (def Mesh, catmullClark"),
+            std::string::npos)
+      << notes;
   fs::remove_all(dir);
 }

@@ -4,9 +4,9 @@
 // reader) to the same points and verifies; a marked piece packaged into a USDZ by Python's
 // zipfile, and one exported to OBJ and tessellated into a GLB by an independent Catmull-Clark
 // subdivider (tests/independent_subdiv.py), verify against the USD record.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
-#include <gtest/gtest.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -47,14 +47,17 @@ int shell(const std::string& cmd) {
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
 }
 
-bool have(const char* tool) { return shell(std::string("command -v ") + tool + " >/dev/null 2>&1") == 0; }
+bool have(const char* tool) {
+  return shell(std::string("command -v ") + tool + " >/dev/null 2>&1") == 0;
+}
 
 using Triple = std::tuple<float, float, float>;
 
 std::set<Triple> triples(const Positions& p) {
   std::set<Triple> s;
   for (Eigen::Index i = 0; i < p.rows(); ++i)
-    s.insert({static_cast<float>(p(i, 0)), static_cast<float>(p(i, 1)), static_cast<float>(p(i, 2))});
+    s.insert(
+        {static_cast<float>(p(i, 0)), static_cast<float>(p(i, 1)), static_cast<float>(p(i, 2))});
   return s;
 }
 
@@ -67,7 +70,8 @@ std::set<Triple> triples(const nlohmann::json& flat) {
 
 /// The embed of `in` as `out` (32 bits) with the test key; fails the test on a non-zero exit.
 void embed(const Work& w, const std::string& in, const std::string& out) {
-  const auto r = test::cli({"embed", in, out, "-m", "hex:c0ffee42", "--key-file", w.key, "--no-distortion"});
+  const auto r =
+      test::cli({"embed", in, out, "-m", "hex:c0ffee42", "--key-file", w.key, "--no-distortion"});
   ASSERT_EQ(r.code, 0) << r.err;
 }
 
@@ -104,7 +108,8 @@ TEST(UsdIndependent, TinyUsdzSeesTheMarkedPointsAndItsUsdaVerifies) {
   write_file_atomic(w.p("pkg/rook.usdz"), rook_package());
   embed(w, w.p("pkg/rook.usdz"), w.p("pkg/marked.usdz"));
   const std::string original = test::data_path(std::string(kRook) + "Rook_geom.usd");
-  const std::vector<std::string> files = {w.p("stack/Rook_geom.usd"), w.p("pkg/marked.usdz"), original};
+  const std::vector<std::string> files = {w.p("stack/Rook_geom.usd"), w.p("pkg/marked.usdz"),
+                                          original};
 
   std::string cmd = kSource + "/scripts/usd_independent.sh " + w.p("tinyusdz-work");
   for (const std::string& f : files) cmd += " " + f;
@@ -122,8 +127,9 @@ TEST(UsdIndependent, TinyUsdzSeesTheMarkedPointsAndItsUsdaVerifies) {
   for (std::size_t f = 0; f < 2; ++f) {
     const nlohmann::json& r = seen[f];
     ASSERT_TRUE(r["ok"].get<bool>()) << files[f] << ": " << r["error"];
-    const auto it = std::find_if(r["meshes"].begin(), r["meshes"].end(),
-                                 [](const nlohmann::json& m) { return m["path"] == "/Rook/Geom/Render"; });
+    const auto it =
+        std::find_if(r["meshes"].begin(), r["meshes"].end(),
+                     [](const nlohmann::json& m) { return m["path"] == "/Rook/Geom/Render"; });
     ASSERT_NE(it, r["meshes"].end()) << files[f];
     EXPECT_EQ(triples((*it)["points"]), ours) << files[f];
   }
@@ -157,16 +163,19 @@ TEST(UsdIndependent, RepackagedAndTessellatedCopiesVerifyAgainstTheUsdRecord) {
   EXPECT_EQ(verified_bits(w, w.p("stack/Rook.usd"), record), 32);
   EXPECT_EQ(verified_bits(w, w.p("stack/Rook_geom.usd"), record), 32);
   // Python's zipfile (stored, no 64-byte alignment) packages the marked crate layer.
-  ASSERT_EQ(shell("cd " + w.p("stack") + " && python3 -c \"import zipfile; z = zipfile.ZipFile('../py.usdz', 'w', "
-                  "zipfile.ZIP_STORED); z.write('Rook_geom.usd', 'Rook.usdc'); z.close()\""), 0);
+  ASSERT_EQ(shell("cd " + w.p("stack") +
+                  " && python3 -c \"import zipfile; z = zipfile.ZipFile('../py.usdz', 'w', "
+                  "zipfile.ZIP_STORED); z.write('Rook_geom.usd', 'Rook.usdc'); z.close()\""),
+            0);
   EXPECT_EQ(verified_bits(w, w.p("py.usdz"), record), 32);
   // Exported to OBJ, then triangulated (shorter diagonals), renumbered and written as a GLB by
   // the independent subdivider (a copy it also subdivides once is not detected: see
   // docs/formats.md, USD).
   const auto c = test::cli({"convert", w.p("stack/Rook_geom.usd"), w.p("rook.obj")});
   ASSERT_EQ(c.code, 0) << c.err;
-  ASSERT_EQ(shell("python3 " + kSource + "/tests/independent_subdiv.py " + w.p("rook.obj") + " " + w.p("rook_tri.glb") +
-                  " --levels 0 --triangulate --shuffle 7 > /dev/null"), 0);
+  ASSERT_EQ(shell("python3 " + kSource + "/tests/independent_subdiv.py " + w.p("rook.obj") + " " +
+                  w.p("rook_tri.glb") + " --levels 0 --triangulate --shuffle 7 > /dev/null"),
+            0);
   EXPECT_EQ(verified_bits(w, w.p("rook.obj"), record), 32);
   EXPECT_EQ(verified_bits(w, w.p("rook_tri.glb"), record), 32);
 }

@@ -47,7 +47,9 @@ struct Fixture {
     DetRng rng(7);
     marked = cage.positions;
     for (Eigen::Index i = 0; i < marked.rows(); ++i)
-      for (int k = 0; k < 3; ++k) marked(i, k) += 0.012 * std::sin(3.0 * cage.positions(i, (k + 1) % 3) + k) + 0.004 * rng.uniform(-1, 1);
+      for (int k = 0; k < 3; ++k)
+        marked(i, k) +=
+            0.012 * std::sin(3.0 * cage.positions(i, (k + 1) % 3) + k) + 0.004 * rng.uniform(-1, 1);
     side = bounding_box(marked).largest_side();
     spacing = median_spacing(level2.S * marked);
   }
@@ -77,11 +79,13 @@ TEST(VertexSubset, RecoversTheCageFromAQuarterOfTheRefinedVerticesFromASlidStart
     const PointIndex refined(f.level2.S * start);
     std::vector<double> d;
     for (Eigen::Index i = 0; i < suspect.rows(); ++i)
-      d.push_back(std::sqrt(refined.nearest(suspect.row(i).transpose()).squared_distance) / f.spacing);
+      d.push_back(std::sqrt(refined.nearest(suspect.row(i).transpose()).squared_distance) /
+                  f.spacing);
     std::sort(d.begin(), d.end());
     EXPECT_GT(d[d.size() / 2], 0.3);
-    std::printf("start: nearest refined vertex at %.2f / %.2f / %.2f of the spacing (10/50/90 %%)\n", d[d.size() / 10],
-                d[d.size() / 2], d[9 * d.size() / 10]);
+    std::printf(
+        "start: nearest refined vertex at %.2f / %.2f / %.2f of the spacing (10/50/90 %%)\n",
+        d[d.size() / 10], d[d.size() / 2], d[9 * d.size() / 10]);
   }
   const SubsetFit s = fit_vertex_subset(f.level2.S, start, suspect);
   EXPECT_TRUE(s.accepted);
@@ -111,8 +115,8 @@ TEST(VertexSubset, RefusesVerticesMovedOffTheRefinedOnes) {
   EXPECT_LE(s.exact, 60u);
 }
 
-// The vertices of another level: level-3 vertices (every 16th: 240 of 3840) are no rows of the level-2
-// refinement; most are not within a tenth of the spacing of any once the solve has settled.
+// The vertices of another level: level-3 vertices (every 16th: 240 of 3840) are no rows of the
+// level-2 refinement; most are not within a tenth of the spacing of any once the solve has settled.
 TEST(VertexSubset, RefusesAnotherLevelsVertices) {
   const Fixture f;
   const SubsetFit s = fit_vertex_subset(f.level2.S, f.marked, f.subset(3, 16));
@@ -144,8 +148,9 @@ TEST(VertexSubset, AFewVerticesOffTheirRowsDoNotBendTheCage) {
     suspect.row(i) += 0.07 * f.spacing * d.normalized().transpose();
   }
   const SubsetFit s = fit_vertex_subset(f.level2.S, f.marked, suspect);
-  std::printf("median %.3g, rms %.3g of the spacing; cage error %.3g of the side\n", s.median / s.spacing,
-              s.rms / s.spacing, (s.cage - f.marked).cwiseAbs().maxCoeff() / f.side);
+  std::printf("median %.3g, rms %.3g of the spacing; cage error %.3g of the side\n",
+              s.median / s.spacing, s.rms / s.spacing,
+              (s.cage - f.marked).cwiseAbs().maxCoeff() / f.side);
   EXPECT_TRUE(s.accepted);
   EXPECT_EQ(s.pairs, 240u);
   EXPECT_LT(s.median, 1e-4 * s.spacing);

@@ -49,7 +49,8 @@ const Bytes kKey = {'t', 'e', 's', 't', '-', 'k', 'e', 'y', '-', '0', '1', '2', 
 TEST(Detection, FalseAlarmProbability) {
   EXPECT_DOUBLE_EQ(false_alarm_probability(32, 32), std::ldexp(1.0, -32));
   EXPECT_NEAR(false_alarm_probability(30, 32), 529.0 / 4294967296.0, 1e-18);
-  EXPECT_NEAR(false_alarm_probability(16, 32), 0.5 + 601080390.0 / 8589934592.0, 1e-12);  // 1/2 + C(32,16)/2^33
+  EXPECT_NEAR(false_alarm_probability(16, 32), 0.5 + 601080390.0 / 8589934592.0,
+              1e-12);  // 1/2 + C(32,16)/2^33
   EXPECT_DOUBLE_EQ(false_alarm_probability(0, 32), 1.0);
   EXPECT_DOUBLE_EQ(correlation_percent(32, 32), 100.0);
   EXPECT_DOUBLE_EQ(correlation_percent(16, 32), 0.0);
@@ -85,7 +86,9 @@ TEST(Plan, CapacityMessageNamesWhatIsNeeded) {
     resolve_code(o, 8, 1, 7, true);
     FAIL() << "expected CapacityError";
   } catch (const CapacityError& e) {
-    EXPECT_STREQ(e.what(), "cage has 8 vertices; a 32-bit mark at rate 1/2 needs at least 69 (or fewer --bits)");
+    EXPECT_STREQ(
+        e.what(),
+        "cage has 8 vertices; a 32-bit mark at rate 1/2 needs at least 69 (or fewer --bits)");
   }
   // Auto rate: 1/3 when (32+2)*3 = 102 coefficients fit, else 1/2.
   o.rate_inverse = 0;
@@ -128,11 +131,13 @@ TEST(Watermark, RoundTripAllVariants) {
           Bits msg = random_bits(r, 32);
           Positions m = embed_positions(c, p, msg, kKey);
           Extraction e = extract(p.plan, p.analysis, m, kKey, msg);
-          EXPECT_EQ(e.bits_matched, 32u) << modulation_name(mod) << " " << code_name(code) << " 1/" << rate;
+          EXPECT_EQ(e.bits_matched, 32u)
+              << modulation_name(mod) << " " << code_name(code) << " 1/" << rate;
           EXPECT_NEAR(e.mark_strength, 1.0, 1e-9);
           EXPECT_TRUE(e.false_alarm_probability < 1e-9);
           // The modulated coefficients moved by exactly +-alpha*beta (Eq. 17).
-          Eigen::MatrixXd c1 = coefficients(p.analysis.basis, normalise(m, p.analysis.normalisation));
+          Eigen::MatrixXd c1 =
+              coefficients(p.analysis.basis, normalise(m, p.analysis.normalisation));
           Eigen::MatrixXd d = c1 - p.analysis.coefficients;
           for (std::size_t j = 0; j < p.plan.used(); ++j)
             EXPECT_NEAR(std::abs(d(static_cast<Eigen::Index>(p.plan.first_column + j), 0)),
@@ -177,17 +182,25 @@ TEST(Watermark, DecodingConfidenceTellsAMarkFromNoise) {
   const Positions m = embed_positions(c, p, msg, kKey);
   const Bits any(32, 0);  // the confidence does not read the expected message
   EXPECT_GT(decoding_confidence(p.plan, extract(p.plan, p.analysis, m, kKey, any), kKey), 0.95);
-  EXPECT_GT(decoding_confidence(p.plan, extract(p.plan, p.analysis, noise_paper(m, 0.01, r), kKey, any), kKey), 0.8);
+  EXPECT_GT(decoding_confidence(
+                p.plan, extract(p.plan, p.analysis, noise_paper(m, 0.01, r), kKey, any), kKey),
+            0.8);
   double worst = 0;
   for (int i = 0; i < 20; ++i) {
     const Bytes other = r.bytes(16);
-    worst = std::max(worst, decoding_confidence(p.plan, extract(p.plan, p.analysis, m, other, any), other));
-    worst = std::max(worst, decoding_confidence(p.plan, extract(p.plan, p.analysis, noise_symmetric(c.positions, 0.002, r), kKey, any), kKey));
+    worst = std::max(
+        worst, decoding_confidence(p.plan, extract(p.plan, p.analysis, m, other, any), other));
+    worst = std::max(
+        worst,
+        decoding_confidence(
+            p.plan, extract(p.plan, p.analysis, noise_symmetric(c.positions, 0.002, r), kKey, any),
+            kKey));
   }
   std::printf("confidence of no mark, worst of 40: %.3f\n", worst);
   EXPECT_LT(worst, 0.7);
   // No signal at all (the original itself): 0.
-  EXPECT_EQ(decoding_confidence(p.plan, extract(p.plan, p.analysis, c.positions, kKey, any), kKey), 0.0);
+  EXPECT_EQ(decoding_confidence(p.plan, extract(p.plan, p.analysis, c.positions, kKey, any), kKey),
+            0.0);
 }
 
 TEST(Watermark, SurvivesPaperAttacks) {
@@ -201,7 +214,9 @@ TEST(Watermark, SurvivesPaperAttacks) {
     Positions m = embed_positions(c, p, msg, kKey);
     sum_noise += extract(p.plan, p.analysis, noise_paper(m, 0.02, r), kKey, msg).correlation;
     Positions scaled = scale_axes(m, 0.3, r);
-    sum_scale += extract(p.plan, p.analysis, fit_affine(scaled, c.positions).apply(scaled), kKey, msg).correlation;
+    sum_scale +=
+        extract(p.plan, p.analysis, fit_affine(scaled, c.positions).apply(scaled), kKey, msg)
+            .correlation;
     sum_quant += extract(p.plan, p.analysis, quantize(m, 6), kKey, msg).correlation;
   }
   EXPECT_GE(sum_noise / trials, 99.0);

@@ -21,8 +21,8 @@ inline cagemark::Cage torus_cage(int nu, int nv) {
     for (int j = 0; j < nv; ++j) {
       const double u = 2 * kPi * i / nu, v = 2 * kPi * j / nv;
       const double r = 0.35 * (1 + 0.25 * std::cos(3 * u) * std::sin(v));
-      c.positions.row(i * nv + j) << (1 + r * std::cos(v)) * std::cos(u), (1 + r * std::cos(v)) * std::sin(u),
-          r * std::sin(v) + 0.15 * std::cos(u);
+      c.positions.row(i * nv + j) << (1 + r * std::cos(v)) * std::cos(u),
+          (1 + r * std::cos(v)) * std::sin(u), r * std::sin(v) + 0.15 * std::cos(u);
     }
   for (int i = 0; i < nu; ++i)
     for (int j = 0; j < nv; ++j) {

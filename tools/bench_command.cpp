@@ -40,8 +40,9 @@ int run_bench_command(const BenchArgs& a, std::ostream& out, std::ostream& err) 
   for (const auto& c : cages)
     for (const auto& at : attacks)
       write_file_atomic(a.out_dir + "/" + c + "_" + at + ".svg", bench_svg(r, c, at));
-  out << "wrote " << a.out_dir << "/robustness.csv, distortion.csv and " << cages.size() * attacks.size()
-      << " SVG figures (" << r.rows.size() << " rows, " << cfg.trials << " trials each)\n";
+  out << "wrote " << a.out_dir << "/robustness.csv, distortion.csv and "
+      << cages.size() * attacks.size() << " SVG figures (" << r.rows.size() << " rows, "
+      << cfg.trials << " trials each)\n";
   // A compact summary: the strongest attack level of each kind, per cage and variant.
   for (const auto& c : cages)
     for (const auto& at : attacks) {

@@ -24,11 +24,15 @@ namespace {
 /// marked files are removed again if that fails: never a mark without its record).
 int embed_one_registered(const BulkEmbedArgs& a, EmbedOptions eo, const std::string& message,
                          bool json, std::ostream& out) {
-  if (a.registry.empty()) throw UsageError("--files-from, --messages and --jsonl need an input folder");
+  if (a.registry.empty())
+    throw UsageError("--files-from, --messages and --jsonl need an input folder");
   std::string recipient = a.recipient;
-  if (!message.empty()) eo.message = parse_message(message, eo.watermark.bits);
-  else if (!recipient.empty()) eo.message = recipient_message(eo.key, recipient, eo.watermark.bits);
-  else throw UsageError("embed needs --message M or --recipient ID");
+  if (!message.empty())
+    eo.message = parse_message(message, eo.watermark.bits);
+  else if (!recipient.empty())
+    eo.message = recipient_message(eo.key, recipient, eo.watermark.bits);
+  else
+    throw UsageError("embed needs --message M or --recipient ID");
   Registry reg(a.registry, true);
   reg.set_signer(eo.evidence.signer);
   const EmbedReport r = embed_file(eo);
@@ -49,8 +53,8 @@ int embed_one_registered(const BulkEmbedArgs& a, EmbedOptions eo, const std::str
     out << j.dump(2) << "\n";
   } else {
     out << "marked " << eo.input << " -> " << eo.output << " (message " << bits_to_hex(eo.message)
-        << (recipient.empty() ? "" : ", recipient " + recipient) << "), record " << added.id << " in "
-        << a.registry << "\n";
+        << (recipient.empty() ? "" : ", recipient " + recipient) << "), record " << added.id
+        << " in " << a.registry << "\n";
   }
   return 0;
 }
@@ -61,10 +65,14 @@ int cmd_embed_bulk(const BulkEmbedArgs& a, const EmbedOptions& eo, const std::st
                    bool json, std::ostream& out, std::ostream& err) {
   std::error_code ec;
   if (!fs::is_directory(eo.input, ec)) {
-    if (!fs::exists(eo.input, ec)) throw InputError("cannot read '" + eo.input + "': no such file or folder");
+    if (!fs::exists(eo.input, ec))
+      throw InputError("cannot read '" + eo.input + "': no such file or folder");
     return embed_one_registered(a, eo, message, json, out);
   }
-  if (!eo.record.empty()) throw UsageError("--record names one record file; a folder batch writes one per asset (--sidecars) or a --registry");
+  if (!eo.record.empty())
+    throw UsageError(
+        "--record names one record file; a folder batch writes one per asset (--sidecars) or a "
+        "--registry");
   BatchEmbedOptions o;
   o.input_root = eo.input;
   o.output_root = eo.output;
@@ -83,7 +91,8 @@ int cmd_embed_bulk(const BulkEmbedArgs& a, const EmbedOptions& eo, const std::st
   o.copy_links = a.copy_links;
   o.jobs = a.jobs;
   ProgressBar bar(err, "embed");
-  const BatchEmbedResult r = run_batch_embed(o, [&](std::size_t done, std::size_t total) { bar.update(done, total); });
+  const BatchEmbedResult r =
+      run_batch_embed(o, [&](std::size_t done, std::size_t total) { bar.update(done, total); });
   if (json) {
     out << r.to_json().dump(2) << "\n";
   } else if (a.jsonl) {
@@ -92,16 +101,18 @@ int cmd_embed_bulk(const BulkEmbedArgs& a, const EmbedOptions& eo, const std::st
     for (const BatchFile& f : r.files) {
       out << f.status << "  " << f.relative;
       if (!f.message_hex.empty() && f.status == "marked")
-        out << "  message " << f.message_hex << (f.recipient.empty() ? "" : " (" + f.recipient + ")");
+        out << "  message " << f.message_hex
+            << (f.recipient.empty() ? "" : " (" + f.recipient + ")");
       if (f.record_id) out << "  record " << f.record_id;
       if (!f.detail.empty() && f.status != "copied") out << "\n    " << f.detail;
       out << "\n";
     }
   }
   std::string counts;
-  for (const auto& [status, n] : r.counts) counts += (counts.empty() ? "" : ", ") + std::to_string(n) + " " + status;
-  err << "cagemark embed: " << r.files.size() << " files (" << counts << ") in " << r.elapsed_s << " s"
-      << (r.failed() ? "; some files FAILED" : "") << "\n";
+  for (const auto& [status, n] : r.counts)
+    counts += (counts.empty() ? "" : ", ") + std::to_string(n) + " " + status;
+  err << "cagemark embed: " << r.files.size() << " files (" << counts << ") in " << r.elapsed_s
+      << " s" << (r.failed() ? "; some files FAILED" : "") << "\n";
   return r.exit_code();
 }
 

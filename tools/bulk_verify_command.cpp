@@ -40,13 +40,16 @@ void table_row(std::ostream& out, const SuspectResult& r) {
   const Identification& id = r.id;
   std::string verdict = r.failed ? "ERROR" : id.detected ? "DETECTED" : "not detected";
   out << cell(verdict, 12) << cell(r.failed ? "-" : sci(id.false_alarm_probability), 9)
-      << cell(id.detected ? id.asset : "-", 28) << cell(id.detected && !id.recipient.empty() ? id.recipient : "-", 14)
-      << cell(id.detected ? bits_to_hex(id.verdict.extraction.decoded) : "-", 16) << r.suspect << "\n";
+      << cell(id.detected ? id.asset : "-", 28)
+      << cell(id.detected && !id.recipient.empty() ? id.recipient : "-", 14)
+      << cell(id.detected ? bits_to_hex(id.verdict.extraction.decoded) : "-", 16) << r.suspect
+      << "\n";
   if (r.failed) out << "    " << exit_code_name(r.error_code) << " error: " << r.error << "\n";
   for (const Colluder& c : id.collusion.named)
-    out << "    colluder: " << (c.recipient.empty() ? "record " + std::to_string(c.record_id) : c.recipient) << " ("
-        << (c.asset.empty() ? "" : c.asset + ", ") << "message " << c.message_hex << ", false-alarm probability "
-        << sci(c.false_alarm_probability) << ")\n";
+    out << "    colluder: "
+        << (c.recipient.empty() ? "record " + std::to_string(c.record_id) : c.recipient) << " ("
+        << (c.asset.empty() ? "" : c.asset + ", ") << "message " << c.message_hex
+        << ", false-alarm probability " << sci(c.false_alarm_probability) << ")\n";
 }
 
 std::string utc_now() {
@@ -62,16 +65,20 @@ std::string utc_now() {
 
 int cmd_verify_bulk(const BulkVerifyArgs& a, const VerifyOptions& vo, bool json, std::ostream& out,
                     std::ostream& err) {
-  if (json && a.jsonl) throw UsageError("--json and --jsonl are exclusive: one document, or one line per suspect");
+  if (json && a.jsonl)
+    throw UsageError("--json and --jsonl are exclusive: one document, or one line per suspect");
   std::vector<std::string> paths = a.paths;
   if (!a.files_from.empty())
     for (const std::string& p : read_path_list(a.files_from, std::cin)) paths.push_back(p);
-  if (paths.empty()) throw UsageError("verify needs suspects: paths, folders or --files-from FILE|-");
+  if (paths.empty())
+    throw UsageError("verify needs suspects: paths, folders or --files-from FILE|-");
   BulkVerifyOptions o;
   o.suspects = expand_suspects(paths);
   if (!a.shard.empty()) o.suspects = select_shard(o.suspects, parse_shard(a.shard));
-  if (!a.registry.empty() && !vo.record.empty()) throw UsageError("give --registry or --record, not both");
-  if (a.registry.empty() && vo.record.empty()) throw UsageError("verify needs --record PATH or --registry REG");
+  if (!a.registry.empty() && !vo.record.empty())
+    throw UsageError("give --registry or --record, not both");
+  if (a.registry.empty() && vo.record.empty())
+    throw UsageError("verify needs --record PATH or --registry REG");
   o.registry = a.registry;
   if (!vo.record.empty()) o.records = {vo.record};
   o.identify.key = vo.key;
@@ -105,13 +112,19 @@ int cmd_verify_bulk(const BulkVerifyArgs& a, const VerifyOptions& vo, bool json,
         if (keep) rows.push_back(r);
       },
       [&](std::size_t done, std::size_t total, const BulkVerifySummary& now) {
-        bar.update(done, total, std::to_string(now.detected) + " detected, " + std::to_string(now.errors) + " errors");
+        bar.update(
+            done, total,
+            std::to_string(now.detected) + " detected, " + std::to_string(now.errors) + " errors");
       });
-  const std::string refs = !a.registry.empty() ? "registry " + a.registry + " (" + std::to_string(s.records) + " records)"
+  const std::string refs = !a.registry.empty() ? "registry " + a.registry + " (" +
+                                                     std::to_string(s.records) + " records)"
                                                : "record " + vo.record;
   if (json) {
-    nlohmann::json j{{"schema", "cagemark-verify-bulk"}, {"schema_version", 1}, {"threshold", vo.threshold},
-                     {"references", refs}, {"summary", s.to_json()}};
+    nlohmann::json j{{"schema", "cagemark-verify-bulk"},
+                     {"schema_version", 1},
+                     {"threshold", vo.threshold},
+                     {"references", refs},
+                     {"summary", s.to_json()}};
     nlohmann::json list = nlohmann::json::array();
     for (const SuspectResult& r : rows) list.push_back(r.to_json(vo.threshold));
     j["suspects"] = list;
@@ -121,9 +134,9 @@ int cmd_verify_bulk(const BulkVerifyArgs& a, const VerifyOptions& vo, bool json,
     write_file_atomic(a.report, report_html(rows, s, {refs, vo.threshold, utc_now()}));
   }
   std::ostringstream line;
-  line << "cagemark verify: " << s.suspects << " suspects, " << s.detected << " detected, " << s.not_detected
-       << " not detected, " << s.errors << " unreadable; " << s.records << " records; "
-       << std::setprecision(3) << s.elapsed_s << " s";
+  line << "cagemark verify: " << s.suspects << " suspects, " << s.detected << " detected, "
+       << s.not_detected << " not detected, " << s.errors << " unreadable; " << s.records
+       << " records; " << std::setprecision(3) << s.elapsed_s << " s";
   if (!a.shard.empty()) line << " (shard " << a.shard << ")";
   if (!a.report.empty()) line << "; report " << a.report;
   (table ? out : err) << line.str() << "\n";

@@ -21,7 +21,8 @@ namespace {
 const char* kExitCodes =
     "Exit codes: 0 success (verify: mark detected; embed: marked, meshes that cannot carry the\n"
     "mark listed as skipped), 1 verify: no mark detected, 2 usage error (also: an output that is\n"
-    "the key file or an input), 3 bad input file or cage, 4 record refused: not made with this key,\n"
+    "the key file or an input), 3 bad input file or cage, 4 record refused: not made with this "
+    "key,\n"
     "or tampered (also: malformed, of a newer version), 5 cage too small for the payload or\n"
     "self-check failed (embed --require-all: some mesh cannot carry the mark), 6 output could not\n"
     "be written, 7 internal error.\n"
@@ -31,13 +32,16 @@ const char* kExitCodes =
 const char* kFooter =
     "Formats (by extension, or by magic bytes when the extension lies): glTF 2.0 .gltf/.glb\n"
     "(also KHR_draco_mesh_compression, KHR_mesh_quantization, FB_ngon_encoding), Draco .drc,\n"
-    "OBJ (with OpenSubdiv `t crease/corner/hole` tags), OFF, PLY, USD (.usda, crate .usdc/.usd,\n.usdz, layer stacks).\n"
+    "OBJ (with OpenSubdiv `t crease/corner/hole` tags), OFF, PLY, USD (.usda, crate "
+    ".usdc/.usd,\n.usdz, layer stacks).\n"
     "The key comes from --key-file PATH or the CAGEMARK_KEY environment variable, never argv.\n"
     "The limit flags (--max-*) bound hostile input for every command: give them before or after\n"
     "the command. CAGEMARK_HEAP=default runs with the C library's allocator defaults (by default\n"
-    "freed memory is kept and the heap asks for transparent huge pages: faster, the same output).\n\n"
+    "freed memory is kept and the heap asks for transparent huge pages: faster, the same "
+    "output).\n\n"
     "Typical use:\n"
-    "  cagemark embed asset.glb marked.glb --message ACME --key-file my.key   # + marked.glb.cagemark.json\n"
+    "  cagemark embed asset.glb marked.glb --message ACME --key-file my.key   # + "
+    "marked.glb.cagemark.json\n"
     "  cagemark verify suspect.glb --record marked.glb.cagemark.json --key-file my.key\n"
     "  cagemark embed assets/ out/ --registry reg.db --recipient studio-7 --key-file my.key\n"
     "  cagemark verify suspects/ --registry reg.db --key-file my.key --jsonl --jobs 2\n\n"
@@ -92,7 +96,8 @@ std::optional<int> parse(CLI::App& app, const std::vector<std::string>& args, st
   return std::nullopt;
 }
 
-int run_action(const cli::Commands& commands, const Limits& lim, std::ostream& out, std::ostream& err) {
+int run_action(const cli::Commands& commands, const Limits& lim, std::ostream& out,
+               std::ostream& err) {
   try {
     const ScopedLimits scoped_limits(lim);  // for this run only
     const FileProtection protection;        // the key file and the inputs: never an output

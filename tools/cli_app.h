@@ -18,10 +18,11 @@ struct Command {
 };
 using Commands = std::vector<Command>;
 
-void add_mark_commands(CLI::App& app, Commands& commands);      ///< embed, verify (cli_mark.cpp)
-void add_attack_command(CLI::App& app, Commands& commands);     ///< attack (cli_attack.cpp)
-void add_asset_commands(CLI::App& app, Commands& commands);     ///< subdivide, inspect, distortion, convert
-void add_bench_commands(CLI::App& app, Commands& commands);     ///< bench, bench-draco (cli_bench.cpp)
+void add_mark_commands(CLI::App& app, Commands& commands);   ///< embed, verify (cli_mark.cpp)
+void add_attack_command(CLI::App& app, Commands& commands);  ///< attack (cli_attack.cpp)
+void add_asset_commands(CLI::App& app,
+                        Commands& commands);  ///< subdivide, inspect, distortion, convert
+void add_bench_commands(CLI::App& app, Commands& commands);  ///< bench, bench-draco (cli_bench.cpp)
 void add_registry_commands(CLI::App& app, Commands& commands);  ///< registry list|export|import
 /// keygen, record check, timestamp request|attach, registry check|head, dispute (evidence_cli.cpp;
 /// after add_registry_commands)

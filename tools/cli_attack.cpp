@@ -15,15 +15,18 @@ struct AttackFlags {
 };
 
 void add_attack_flags(CLI::App* a, AttackFlags& f) {
-  a->add_option("input", f.o.input, "Asset to attack (any supported format; every cage)")->required();
-  a->add_option("output", f.o.output, "Attacked asset to write (format from the extension)")->required();
+  a->add_option("input", f.o.input, "Asset to attack (any supported format; every cage)")
+      ->required();
+  a->add_option("output", f.o.output, "Attacked asset to write (format from the extension)")
+      ->required();
   for (const AttackSpec& s : attack_specs()) {
     const std::string flag = std::string("--") + s.name;
     CLI::Option* opt = nullptr;
     if (s.value == AttackValue::None)
       opt = a->add_flag(flag, s.help);
     else if (s.value == AttackValue::Integer)
-      opt = a->add_option(flag, s.help)->check(CLI::Range(static_cast<long long>(s.min), static_cast<long long>(s.max)));
+      opt = a->add_option(flag, s.help)
+                ->check(CLI::Range(static_cast<long long>(s.min), static_cast<long long>(s.max)));
     else
       opt = a->add_option(flag, s.help)->check(CLI::Range(s.min, s.max));
     f.flags.emplace_back(opt, &s);
@@ -46,7 +49,8 @@ std::vector<AttackStep> chain_of(const CLI::App& a, const AttackFlags& f) {
 
 void add_attack_command(CLI::App& app, Commands& commands) {
   auto f = std::make_shared<AttackFlags>();
-  CLI::App* a = app.add_subcommand("attack", "Apply attacks to an asset (in command-line order) and write the result");
+  CLI::App* a = app.add_subcommand(
+      "attack", "Apply attacks to an asset (in command-line order) and write the result");
   add_attack_flags(a, *f);
   commands.push_back({a, [f, a](std::ostream& out, std::ostream& err) {
                         f->o.steps = chain_of(*a, *f);

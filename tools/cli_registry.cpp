@@ -24,7 +24,8 @@ struct RegistryFlags {
       db = a.front();
       a.erase(a.begin());
     }
-    if (db.empty() || (rest >= 0 && a.size() != static_cast<std::size_t>(rest)) || (rest < 0 && a.empty()))
+    if (db.empty() || (rest >= 0 && a.size() != static_cast<std::size_t>(rest)) ||
+        (rest < 0 && a.empty()))
       throw UsageError(std::string("usage: ") + usage);
     return {db, a};
   }
@@ -42,32 +43,46 @@ CLI::App* add_registry_subcommand(CLI::App* registry, const char* name, const ch
 
 void add_registry_commands(CLI::App& app, Commands& commands) {
   auto f = std::make_shared<RegistryFlags>();
-  CLI::App* registry = app.add_subcommand("registry", "Records in a registry: list, export as sidecar JSON files, import");
+  CLI::App* registry = app.add_subcommand(
+      "registry", "Records in a registry: list, export as sidecar JSON files, import");
   registry->require_subcommand(1);
 
-  CLI::App* list = add_registry_subcommand(registry, "list", "List the records (id, key, message, recipient, asset)", "[DB]", *f);
+  CLI::App* list = add_registry_subcommand(
+      registry, "list", "List the records (id, key, message, recipient, asset)", "[DB]", *f);
   list->add_flag("--json", f->json, "Print JSON");
   commands.push_back({list, [f](std::ostream& out, std::ostream& err) {
-                        const auto [db, rest] = f->split("cagemark registry list DB | --registry DB", 0);
+                        const auto [db, rest] =
+                            f->split("cagemark registry list DB | --registry DB", 0);
                         return cmd_registry_list(db, f->json, out, err);
                       }});
 
-  CLI::App* exp = add_registry_subcommand(registry, "export", "Write every record as DIR/<id>-<asset>.cagemark.json plus registry-index.jsonl", "[DB] DIR", *f);
+  CLI::App* exp = add_registry_subcommand(
+      registry, "export",
+      "Write every record as DIR/<id>-<asset>.cagemark.json plus registry-index.jsonl", "[DB] DIR",
+      *f);
   commands.push_back({exp, [f](std::ostream& out, std::ostream& err) {
-                        const auto [db, rest] = f->split("cagemark registry export DB DIR | --registry DB DIR", 1);
+                        const auto [db, rest] =
+                            f->split("cagemark registry export DB DIR | --registry DB DIR", 1);
                         return cmd_registry_export(db, rest[0], out, err);
                       }});
 
-  CLI::App* imp = add_registry_subcommand(registry, "import", "Authenticate record files and add them (created when missing)", "[DB] FILES...", *f);
+  CLI::App* imp = add_registry_subcommand(
+      registry, "import", "Authenticate record files and add them (created when missing)",
+      "[DB] FILES...", *f);
   imp->add_option("--key-file", f->key, kKeyHelp);
-  imp->add_option("--signing-key", f->signing_key, "Ed25519 private key that signs the imported rows (needed when the registry is signed)");
+  imp->add_option(
+      "--signing-key", f->signing_key,
+      "Ed25519 private key that signs the imported rows (needed when the registry is signed)");
   imp->add_flag("--json", f->json, "Print JSON");
-  commands.push_back({imp, [f](std::ostream& out, std::ostream& err) {
-                        const auto [db, files] = f->split("cagemark registry import DB FILES... | --registry DB FILES...", -1);
-                        std::shared_ptr<const IdentityKey> signer;
-                        if (!f->signing_key.empty()) signer = std::make_shared<IdentityKey>(IdentityKey::load_private(f->signing_key));
-                        return cmd_registry_import(db, files, load_key(f->key, err), f->json, out, err, signer);
-                      }});
+  commands.push_back(
+      {imp, [f](std::ostream& out, std::ostream& err) {
+         const auto [db, files] =
+             f->split("cagemark registry import DB FILES... | --registry DB FILES...", -1);
+         std::shared_ptr<const IdentityKey> signer;
+         if (!f->signing_key.empty())
+           signer = std::make_shared<IdentityKey>(IdentityKey::load_private(f->signing_key));
+         return cmd_registry_import(db, files, load_key(f->key, err), f->json, out, err, signer);
+       }});
 }
 
 }  // namespace cagemark::cli

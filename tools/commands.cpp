@@ -53,8 +53,8 @@ int cmd_embed(const EmbedOptions& o, bool json, std::ostream& out, std::ostream&
         << "  code: " << o.watermark.bits << " bits, rate " << c["rate"].get<std::string>() << ", "
         << c["code_length"].get<std::size_t>() << " coded bits on "
         << c["coefficients_used"].get<std::size_t>() << " coefficients per axis ("
-        << c["copies"].get<std::size_t>() << " copies), T = " << c["T"].get<std::size_t>()
-        << ", " << c["solver"].get<std::string>() << " basis\n";
+        << c["copies"].get<std::size_t>() << " copies), T = " << c["T"].get<std::size_t>() << ", "
+        << c["solver"].get<std::string>() << " basis\n";
     if (c.contains("distortion"))
       out << "  distortion (limit surface, level " << c["distortion"]["level"].get<int>()
           << ", fraction of bbox): L1 " << sci(c["distortion"]["l1"].get<double>()) << ", L2 "
@@ -94,8 +94,9 @@ int cmd_verify(const VerifyOptions& o, bool json, std::ostream& out, std::ostrea
     for (const std::string& n : r.notes) out << "  note: " << n << "\n";
     if (r.signed_time.is_object())
       out << "  record signed time: "
-          << (r.signed_time["time"].is_string() ? r.signed_time["time"].get<std::string>() : std::string("none")) << " ("
-          << r.signed_time["note"].get<std::string>() << ")\n";
+          << (r.signed_time["time"].is_string() ? r.signed_time["time"].get<std::string>()
+                                                : std::string("none"))
+          << " (" << r.signed_time["note"].get<std::string>() << ")\n";
     for (const CageVerdict& c : r.cages) {
       out << "  cage " << c.cage_index << " (" << c.cage_name << "): ";
       if (c.correspondence == "none") {
@@ -103,9 +104,9 @@ int cmd_verify(const VerifyOptions& o, bool json, std::ostream& out, std::ostrea
         continue;
       }
       const Extraction& e = c.extraction;
-      out << e.bits_matched << "/" << e.bits_total << " bits, correlation "
-          << fmt(e.correlation, 4) << "%, false-alarm probability "
-          << sci(e.false_alarm_probability) << " (threshold " << sci(r.threshold) << ")\n"
+      out << e.bits_matched << "/" << e.bits_total << " bits, correlation " << fmt(e.correlation, 4)
+          << "%, false-alarm probability " << sci(e.false_alarm_probability) << " (threshold "
+          << sci(r.threshold) << ")\n"
           << "    decoded message " << bits_to_hex(e.decoded) << ", expected "
           << bits_to_hex(c.expected) << ", correspondence " << c.correspondence
           << ", mark strength " << fmt(e.mark_strength, 3) << "\n";
@@ -113,7 +114,8 @@ int cmd_verify(const VerifyOptions& o, bool json, std::ostream& out, std::ostrea
         const auto& sj = c.synchronisation;
         const auto& res = sj["residuals"];
         out << "    synchronisation: level " << sj["level"].get<std::string>() << " ("
-            << sj["mode"].get<std::string>() << "), " << sj["iterations"].get<int>() << " iterations, residual "
+            << sj["mode"].get<std::string>() << "), " << sj["iterations"].get<int>()
+            << " iterations, residual "
             << (res.empty() ? std::string("-") : sci(res.back().get<double>())) << " of the bbox, "
             << fmt(sj["timings_ms"]["total"].get<double>(), 3) << " ms\n";
       }
@@ -129,8 +131,8 @@ int cmd_attack(const AttackOptions& o, bool json, std::ostream& out, std::ostrea
   if (json)
     out << r.to_json().dump(2) << "\n";
   else
-    out << "attacked " << o.input << " -> " << r.output << " (" << r.applied.dump() << ", seed " << r.seed
-        << ")\n";
+    out << "attacked " << o.input << " -> " << r.output << " (" << r.applied.dump() << ", seed "
+        << r.seed << ")\n";
   return 0;
 }
 
@@ -145,8 +147,8 @@ int cmd_subdivide(const SubdivideOptions& o, bool json, std::ostream& out, std::
       << (o.levels == 1 ? "" : "s") << (o.limit ? ", limit positions" : "")
       << (o.triangulate ? ", triangulated" : "") << "):";
   for (const auto& m : r.meshes)
-    out << " " << m["vertices"].get<std::size_t>() << " vertices, " << m["faces"].get<std::size_t>() << " faces ("
-        << m["scheme"].get<std::string>() << ")";
+    out << " " << m["vertices"].get<std::size_t>() << " vertices, " << m["faces"].get<std::size_t>()
+        << " faces (" << m["scheme"].get<std::string>() << ")";
   out << "\n";
   return 0;
 }
@@ -157,12 +159,13 @@ int cmd_inspect(const std::string& path, bool json, std::ostream& out, std::ostr
     out << r.to_json().dump(2) << "\n";
     return 0;
   }
-  out << path << " (" << r.format << ", " << r.cages.size() << " cage" << (r.cages.size() == 1 ? "" : "s")
-      << ")\n";
+  out << path << " (" << r.format << ", " << r.cages.size() << " cage"
+      << (r.cages.size() == 1 ? "" : "s") << ")\n";
   for (const CageInspection& c : r.cages) {
     out << "  cage " << c.label << ": " << c.topology << ", " << c.components << " component(s)\n"
-        << "  scheme " << scheme_name(c.scheme) << (c.scheme_given ? "" : " (not given by the file: embed's choice)")
-        << ", boundary " << boundary_name(c.boundary) << ", " << c.creases << " creases, " << c.corners
+        << "  scheme " << scheme_name(c.scheme)
+        << (c.scheme_given ? "" : " (not given by the file: embed's choice)") << ", boundary "
+        << boundary_name(c.boundary) << ", " << c.creases << " creases, " << c.corners
         << " corners, " << c.holes << " holes\n"
         << "  capacity: " << c.coefficients << " coefficients; up to " << c.max_bits_rate_1_3
         << " bits at rate 1/3, " << c.max_bits_rate_1_2 << " at rate 1/2\n"
@@ -189,8 +192,8 @@ int cmd_distortion(const std::string& a, const std::string& b, int level, bool j
     out << "distortion of " << b << " from " << a;
     if (r.cages.size() > 1) out << ", cage " << c.label;
     out << " (" << c.method << "), fraction of the bbox's largest side:\n"
-        << "  L1 " << sci(d.l1) << "  L2 " << sci(d.l2) << "  Linf " << sci(d.linf) << "  (" << d.samples
-        << " samples)\n";
+        << "  L1 " << sci(d.l1) << "  L2 " << sci(d.l2) << "  Linf " << sci(d.linf) << "  ("
+        << d.samples << " samples)\n";
   }
   return 0;
 }
@@ -203,8 +206,13 @@ int cmd_convert(const std::string& in, const std::string& out_path, bool json, s
     err << "cagemark: warning: " << r.format
         << " cannot store subdivision tags; creases, corners and holes are dropped\n";
   if (json)
-    out << nlohmann::json{{"input", r.input}, {"output", r.output}, {"format", r.format},
-                          {"cages", r.cages}, {"files", r.files.size()}}.dump(2) << "\n";
+    out << nlohmann::json{{"input", r.input},
+                          {"output", r.output},
+                          {"format", r.format},
+                          {"cages", r.cages},
+                          {"files", r.files.size()}}
+               .dump(2)
+        << "\n";
   else
     out << "converted " << r.input << " -> " << r.output << " (" << r.format << ", " << r.cages
         << " cage" << (r.cages == 1 ? "" : "s") << ")\n";
@@ -242,7 +250,8 @@ int cmd_bench_draco(const BenchDracoArgs& a, std::ostream& out, std::ostream& er
     write_file_atomic(a.out_dir + "/" + name + ".svg", draco_sweep_svg(r, asset, cage));
   }
   out << "wrote " << a.out_dir << "/draco_sweep.csv, draco_summary.csv, draco_summary.md and "
-      << cages.size() << " SVG figures (" << r.rows.size() << " rows, " << cfg.trials << " trials each)\n"
+      << cages.size() << " SVG figures (" << r.rows.size() << " rows, " << cfg.trials
+      << " trials each)\n"
       << draco_summary_markdown(r);
   for (const std::string& s : r.skipped) out << "skipped " << s << "\n";
   return 0;

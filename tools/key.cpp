@@ -18,9 +18,11 @@ Bytes load_key(const std::string& key_file, std::ostream& warn) {
     protect_file(key_file, kKeyFileRole);  // no output may replace it (core/file_io.h)
     return key;
   }
-  if (const char* env = std::getenv("CAGEMARK_KEY"); env && *env) return key_from_text(env, "CAGEMARK_KEY");
-  throw UsageError("no key: pass --key-file PATH or set CAGEMARK_KEY (e.g. "
-                   "`head -c 32 /dev/urandom | base64 > key && chmod 600 key`)");
+  if (const char* env = std::getenv("CAGEMARK_KEY"); env && *env)
+    return key_from_text(env, "CAGEMARK_KEY");
+  throw UsageError(
+      "no key: pass --key-file PATH or set CAGEMARK_KEY (e.g. "
+      "`head -c 32 /dev/urandom | base64 > key && chmod 600 key`)");
 }
 
 }  // namespace cagemark

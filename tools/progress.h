@@ -14,7 +14,9 @@ namespace cagemark {
 class ProgressBar {
  public:
   ProgressBar(std::ostream& err, std::string label)
-      : err_(err), label_(std::move(label)), on_(&err == &std::cerr && ::isatty(2)),
+      : err_(err),
+        label_(std::move(label)),
+        on_(&err == &std::cerr && ::isatty(2)),
         t0_(std::chrono::steady_clock::now()) {}
   ~ProgressBar() {
     if (on_ && drawn_) err_ << "\n" << std::flush;

@@ -27,11 +27,20 @@ const std::string& existing(const std::string& path) {
 }
 
 nlohmann::json entry_json(const RegistryEntry& e) {
-  return {{"id", e.id}, {"asset", e.asset}, {"key_id", e.key_id}, {"message", e.message_hex},
+  return {{"id", e.id},
+          {"asset", e.asset},
+          {"key_id", e.key_id},
+          {"message", e.message_hex},
           {"recipient", e.recipient.empty() ? nlohmann::json() : nlohmann::json(e.recipient)},
-          {"vertices", e.vertices}, {"faces", e.faces}, {"cages", e.cages},
-          {"created_at", e.created_at}, {"output", e.output_path}, {"output_sha256", e.output_sha256},
-          {"input", e.input_path}, {"input_sha256", e.input_sha256}, {"record_sha256", e.record_sha256}};
+          {"vertices", e.vertices},
+          {"faces", e.faces},
+          {"cages", e.cages},
+          {"created_at", e.created_at},
+          {"output", e.output_path},
+          {"output_sha256", e.output_sha256},
+          {"input", e.input_path},
+          {"input_sha256", e.input_sha256},
+          {"record_sha256", e.record_sha256}};
 }
 
 std::string file_name_of(const RegistryEntry& e) {
@@ -50,7 +59,9 @@ int cmd_registry_list(const std::string& path, bool json, std::ostream& out, std
   Registry reg(existing(path), false);
   const std::vector<RegistryEntry> all = reg.list();
   if (json) {
-    nlohmann::json j{{"schema", kRegistryFormat}, {"schema_version", kRegistrySchemaVersion}, {"registry", path}};
+    nlohmann::json j{{"schema", kRegistryFormat},
+                     {"schema_version", kRegistrySchemaVersion},
+                     {"registry", path}};
     nlohmann::json list = nlohmann::json::array();
     for (const RegistryEntry& e : all) list.push_back(entry_json(e));
     j["records"] = list;
@@ -58,16 +69,18 @@ int cmd_registry_list(const std::string& path, bool json, std::ostream& out, std
     return 0;
   }
   out << std::left << std::setw(7) << "ID" << std::setw(18) << "KEY" << std::setw(18) << "MESSAGE"
-      << std::setw(16) << "RECIPIENT" << std::setw(9) << "VERTICES" << std::setw(22) << "CREATED" << "ASSET\n";
+      << std::setw(16) << "RECIPIENT" << std::setw(9) << "VERTICES" << std::setw(22) << "CREATED"
+      << "ASSET\n";
   for (const RegistryEntry& e : all)
-    out << std::left << std::setw(7) << e.id << std::setw(18) << e.key_id << std::setw(18) << e.message_hex
-        << std::setw(16) << (e.recipient.empty() ? "-" : e.recipient) << std::setw(9) << e.vertices
-        << std::setw(22) << e.created_at << e.asset << "\n";
+    out << std::left << std::setw(7) << e.id << std::setw(18) << e.key_id << std::setw(18)
+        << e.message_hex << std::setw(16) << (e.recipient.empty() ? "-" : e.recipient)
+        << std::setw(9) << e.vertices << std::setw(22) << e.created_at << e.asset << "\n";
   out << all.size() << " record" << (all.size() == 1 ? "" : "s") << " in " << path << "\n";
   return 0;
 }
 
-int cmd_registry_export(const std::string& path, const std::string& dir, std::ostream& out, std::ostream&) {
+int cmd_registry_export(const std::string& path, const std::string& dir, std::ostream& out,
+                        std::ostream&) {
   protect_file(path, kInputRole);
   Registry reg(existing(path), false);
   std::error_code ec;
@@ -109,10 +122,12 @@ int cmd_registry_import(const std::string& path, const std::vector<std::string>&
           if (l.empty()) continue;
           try {
             nlohmann::json j = nlohmann::json::parse(l);
-            if (!j.is_object() || !j.contains("file") || !j["file"].is_string()) throw InputError("");
+            if (!j.is_object() || !j.contains("file") || !j["file"].is_string())
+              throw InputError("");
             m[j["file"].get<std::string>()] = j;
           } catch (const std::exception&) {
-            throw InputError("'" + idx.string() + "' is not a registry export index (one JSON object per line)");
+            throw InputError("'" + idx.string() +
+                             "' is not a registry export index (one JSON object per line)");
           }
         }
       }
@@ -129,8 +144,12 @@ int cmd_registry_import(const std::string& path, const std::vector<std::string>&
       const std::string text = read_record_file(f);
       const Record rec = parse_record(text, key);
       const nlohmann::json meta = meta_of(f);
-      const std::string asset = meta.contains("asset") && meta["asset"].is_string() ? meta["asset"].get<std::string>() : rec.output_path;
-      const std::string recipient = meta.contains("recipient") && meta["recipient"].is_string() ? meta["recipient"].get<std::string>() : "";
+      const std::string asset = meta.contains("asset") && meta["asset"].is_string()
+                                    ? meta["asset"].get<std::string>()
+                                    : rec.output_path;
+      const std::string recipient = meta.contains("recipient") && meta["recipient"].is_string()
+                                        ? meta["recipient"].get<std::string>()
+                                        : "";
       const std::vector<Positions> marked = marked_positions(rec, key);
       const AddResult a = reg.add(text, rec, asset, recipient, &marked);
       (a.inserted ? added : present)++;
@@ -141,14 +160,22 @@ int cmd_registry_import(const std::string& path, const std::vector<std::string>&
       r["status"] = "failed";
       r["error"] = {{"kind", exit_code_name(e.code())}, {"message", e.what()}};
       if (!code) code = static_cast<int>(e.code());
-      err << "cagemark: " << f << ": " << exit_code_name(e.code()) << " error: " << e.what() << "\n";
+      err << "cagemark: " << f << ": " << exit_code_name(e.code()) << " error: " << e.what()
+          << "\n";
     }
     results.push_back(r);
   }
   if (added > 0) reg.write_head("");
-  if (json) out << nlohmann::json{{"registry", path}, {"files", results}, {"added", added}, {"present", present}}.dump(2) << "\n";
-  else out << "imported " << added << " record" << (added == 1 ? "" : "s") << " into " << path << " (" << present
-           << " already present, " << files.size() - added - present << " failed)\n";
+  if (json)
+    out << nlohmann::json{{"registry", path},
+                          {"files", results},
+                          {"added", added},
+                          {"present", present}}
+               .dump(2)
+        << "\n";
+  else
+    out << "imported " << added << " record" << (added == 1 ? "" : "s") << " into " << path << " ("
+        << present << " already present, " << files.size() - added - present << " failed)\n";
   return code;
 }
 

@@ -23,8 +23,8 @@ int main(int argc, char** argv) {
     e.output = argv[2];
     e.message = "hex:c0ffee42";
     const cm::EmbedResult marked = cm::embed(e, key);
-    std::printf("marked %zu cage(s) into %s, record %s\n", marked.cages_marked, marked.output.c_str(),
-                marked.record.c_str());
+    std::printf("marked %zu cage(s) into %s, record %s\n", marked.cages_marked,
+                marked.output.c_str(), marked.record.c_str());
 
     const cm::VerifyResult v = cm::verify({marked.output, marked.record, 1e-6}, key);
     std::printf("verify marked: %s, %zu/%zu bits, message %s, false alarm %.3g\n",
@@ -45,7 +45,8 @@ int main(int argc, char** argv) {
     }
     return v.detected && !o.detected ? 0 : 1;
   } catch (const cm::Error& err) {
-    std::fprintf(stderr, "consumer: %s error (%d): %s\n", err.kind().c_str(), err.exit_code(), err.what());
+    std::fprintf(stderr, "consumer: %s error (%d): %s\n", err.kind().c_str(), err.exit_code(),
+                 err.what());
     return err.exit_code();
   }
 }

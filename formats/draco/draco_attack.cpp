@@ -9,7 +9,8 @@ namespace cagemark {
 
 DracoRoundTrip draco_roundtrip(const Topology& t, const Positions& p, int position_bits) {
   if (position_bits < 1 || position_bits > 30)
-    throw UsageError("--draco takes position quantisation bits 1..30, got " + std::to_string(position_bits));
+    throw UsageError("--draco takes position quantisation bits 1..30, got " +
+                     std::to_string(position_bits));
   if (static_cast<std::size_t>(p.rows()) != t.num_vertices)
     throw InputError("draco attack: " + std::to_string(p.rows()) + " positions for " +
                      std::to_string(t.num_vertices) + " vertices");
@@ -17,7 +18,8 @@ DracoRoundTrip draco_roundtrip(const Topology& t, const Positions& p, int positi
   std::size_t off = 0;
   for (std::uint32_t n : t.face_sizes) {
     for (std::uint32_t j = 0; j + 2 < n; ++j)
-      tris.push_back({t.face_vertices[off], t.face_vertices[off + j + 1], t.face_vertices[off + j + 2]});
+      tris.push_back(
+          {t.face_vertices[off], t.face_vertices[off + j + 1], t.face_vertices[off + j + 2]});
     off += n;
   }
   if (tris.empty()) throw InputError("draco attack: the mesh has no faces");
@@ -25,7 +27,8 @@ DracoRoundTrip draco_roundtrip(const Topology& t, const Positions& p, int positi
   detail::DracoSettings s;
   s.edgebreaker = true;
   const std::string stream = detail::encode_draco_mesh(*mesh, s, position_bits);
-  std::unique_ptr<draco::Mesh> back = detail::decode_draco_mesh(stream, "the Draco attack's stream");
+  std::unique_ptr<draco::Mesh> back =
+      detail::decode_draco_mesh(stream, "the Draco attack's stream");
   DracoRoundTrip r;
   r.positions = detail::draco_point_positions(*back);
   r.topology.num_vertices = back->num_points();

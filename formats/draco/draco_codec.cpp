@@ -9,8 +9,8 @@
 #include <draco/compression/expert_encode.h>
 #include <draco/compression/point_cloud/point_cloud_decoder.h>
 #include <draco/core/varint_decoding.h>
-#include <draco/metadata/metadata_decoder.h>
 #include <draco/metadata/geometry_metadata.h>
+#include <draco/metadata/metadata_decoder.h>
 
 #include <cstdint>
 #include <cstring>
@@ -82,8 +82,9 @@ std::unique_ptr<draco::Mesh> decode_draco_mesh(std::string_view bytes, const std
     throw InputError(what + " is not a Draco stream this build can decode (" +
                      type.status().error_msg_string() + ")");
   if (type.value() == draco::POINT_CLOUD)
-    throw InputError(what + " is a Draco point cloud: it has no faces, and a watermark lives in a "
-                            "mesh's control cage; give a Draco mesh (encoded with faces)");
+    throw InputError(what +
+                     " is a Draco point cloud: it has no faces, and a watermark lives in a "
+                     "mesh's control cage; give a Draco mesh (encoded with faces)");
   if (type.value() != draco::TRIANGULAR_MESH)
     throw InputError(what + " holds an unknown Draco geometry type");
   check_declared_counts(bytes, what);
@@ -166,7 +167,8 @@ std::string encode_draco_mesh(const draco::Mesh& mesh, const DracoSettings& s, i
     if (a->attribute_type() == draco::GeometryAttribute::POSITION && position_bits > 0)
       b = position_bits;
     // Only floating-point attributes are quantised; integer ones are stored losslessly.
-    if (b <= 0 || (a->data_type() != draco::DT_FLOAT32 && a->data_type() != draco::DT_FLOAT64)) continue;
+    if (b <= 0 || (a->data_type() != draco::DT_FLOAT32 && a->data_type() != draco::DT_FLOAT64))
+      continue;
     if (grid && grid->range > 0 && a->attribute_type() == draco::GeometryAttribute::POSITION &&
         a->num_components() == 3)
       enc.SetAttributeExplicitQuantization(i, b, 3, grid->origin, grid->range);
@@ -207,8 +209,9 @@ void set_draco_point_positions(draco::Mesh& mesh, const Positions& p) {
     Eigen::Index& seen = row_of_value[avi.value()];
     if (seen >= 0) {
       if (p.row(seen) != p.row(r))
-        throw UsageError("Draco write-back: two points sharing one position were given different "
-                         "positions (they are one cage vertex)");
+        throw UsageError(
+            "Draco write-back: two points sharing one position were given different "
+            "positions (they are one cage vertex)");
       continue;
     }
     seen = r;

@@ -8,11 +8,11 @@
 
 #include <array>
 #include <cstdint>
-#include <vector>
 #include <map>
 #include <memory>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "mesh/cage.h"
 
@@ -20,10 +20,11 @@ namespace cagemark::detail {
 
 /// How a Draco stream was encoded: what a re-encoding needs to reproduce "the same pipeline".
 struct DracoSettings {
-  bool edgebreaker = true;              ///< else sequential (which keeps face order)
-  std::map<std::uint32_t, int> bits;    ///< attribute unique id -> quantisation bits (absent: lossless)
-  int position_bits() const;            ///< bits of the first POSITION attribute seen (0: lossless)
-  std::uint32_t position_id = 0;        ///< unique id of the POSITION attribute
+  bool edgebreaker = true;  ///< else sequential (which keeps face order)
+  std::map<std::uint32_t, int>
+      bits;                       ///< attribute unique id -> quantisation bits (absent: lossless)
+  int position_bits() const;      ///< bits of the first POSITION attribute seen (0: lossless)
+  std::uint32_t position_id = 0;  ///< unique id of the POSITION attribute
 };
 
 /// Decodes a Draco mesh stream. `what` names the source in messages ("'a.drc'", "mesh 0
@@ -61,9 +62,9 @@ void set_draco_point_positions(draco::Mesh& mesh, const Positions& p);
 /// `added_edges` (one flag per corner, 3 per triangle: 1 when the edge opposite that corner is a
 /// diagonal added by triangulation) it also carries Draco's polygon-preservation attribute
 /// (GENERIC uint8 with metadata name = "added_edges"), so polygons survive the stream.
-std::unique_ptr<draco::Mesh> make_draco_mesh(const Positions& vertices,
-                                             const std::vector<std::array<std::uint32_t, 3>>& triangles,
-                                             const std::vector<std::uint8_t>* added_edges = nullptr);
+std::unique_ptr<draco::Mesh> make_draco_mesh(
+    const Positions& vertices, const std::vector<std::array<std::uint32_t, 3>>& triangles,
+    const std::vector<std::uint8_t>* added_edges = nullptr);
 
 /// Polygons recovered from a mesh carrying the "added_edges" attribute: triangles joined across
 /// flagged edges, as loops of welded vertices (`vertex_of_point` maps Draco points to them);

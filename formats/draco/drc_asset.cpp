@@ -22,7 +22,9 @@ class DrcAsset final : public Asset {
     settings_ = read_draco_settings(bytes_);
     const Positions pts = draco_point_positions(*mesh);
     if (!pts.allFinite())  // hostile input: NaN would poison welding
-      throw InputError(what + " has a non-finite (NaN or Inf) point position; every coordinate must be a finite number");
+      throw InputError(what +
+                       " has a non-finite (NaN or Inf) point position; every coordinate must be a "
+                       "finite number");
     PositionWelder welder;
     std::vector<std::uint32_t> welded(static_cast<std::size_t>(pts.rows()));
     for (Eigen::Index i = 0; i < pts.rows(); ++i)
@@ -56,7 +58,8 @@ class DrcAsset final : public Asset {
     cage.positions = std::move(fc.positions);
     coincident_ = std::move(fc.coincident);
     vertex_of_point_.resize(welded.size());
-    for (std::size_t i = 0; i < welded.size(); ++i) vertex_of_point_[i] = fc.cage_vertex(i, welded[i]);
+    for (std::size_t i = 0; i < welded.size(); ++i)
+      vertex_of_point_[i] = fc.cage_vertex(i, welded[i]);
     AssetMesh m;
     m.label = "mesh '" + cage.name + "'";
     m.where = {{"mesh_index", 0}, {"mesh_name", cage.name}};
@@ -73,7 +76,8 @@ class DrcAsset final : public Asset {
     if (moved) {
       Positions p = positions[0];
       if (static_cast<std::size_t>(p.rows()) != meshes[0].cage.num_vertices())
-        throw UsageError("Draco write-back: " + std::to_string(p.rows()) + " positions for a cage of " +
+        throw UsageError("Draco write-back: " + std::to_string(p.rows()) +
+                         " positions for a cage of " +
                          std::to_string(meshes[0].cage.num_vertices()) + " vertices");
       unify_coincident(p, coincident_);
       Positions pts = draco_point_positions(*mesh);
@@ -87,8 +91,10 @@ class DrcAsset final : public Asset {
     std::string out = encode_draco_mesh(*mesh, s, bits);
     if (options.notes) {
       const std::unique_ptr<draco::Mesh> back = decode_draco_mesh(out, "'" + output + "'");
-      (*options.notes)["0"]["draco"] = {{"position_bits", bits > 0 ? bits : settings_.position_bits()},
-                                       {"points_in", mesh->num_points()}, {"points_out", back->num_points()}};
+      (*options.notes)["0"]["draco"] = {
+          {"position_bits", bits > 0 ? bits : settings_.position_bits()},
+          {"points_in", mesh->num_points()},
+          {"points_out", back->num_points()}};
     }
     return {{output, std::move(out)}};
   }
@@ -122,11 +128,13 @@ std::string serialize_drc(const std::vector<Cage>& cages) {
     // except in the last triangle, the edge opposite corner 2 except in the first.
     for (std::uint32_t j = 0; j + 2 < n; ++j) {
       tris.push_back({v[0], v[j + 1], v[j + 2]});
-      added.insert(added.end(), {0, static_cast<std::uint8_t>(j + 3 < n), static_cast<std::uint8_t>(j > 0)});
+      added.insert(added.end(),
+                   {0, static_cast<std::uint8_t>(j + 3 < n), static_cast<std::uint8_t>(j > 0)});
     }
     off += n;
   }
-  std::unique_ptr<draco::Mesh> mesh = make_draco_mesh(c.positions, tris, polygons ? &added : nullptr);
+  std::unique_ptr<draco::Mesh> mesh =
+      make_draco_mesh(c.positions, tris, polygons ? &added : nullptr);
   DracoSettings lossless;
   return encode_draco_mesh(*mesh, lossless, 0);
 }

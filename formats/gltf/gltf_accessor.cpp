@@ -27,32 +27,52 @@ void store_le(char* p, std::uint64_t v, int n) {
 
 double decode(const char* p, int type) {
   switch (type) {
-    case TINYGLTF_COMPONENT_TYPE_BYTE: return static_cast<std::int8_t>(load_le(p, 1));
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return static_cast<double>(load_le(p, 1));
-    case TINYGLTF_COMPONENT_TYPE_SHORT: return static_cast<std::int16_t>(load_le(p, 2));
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return static_cast<double>(load_le(p, 2));
-    case TINYGLTF_COMPONENT_TYPE_INT: return static_cast<std::int32_t>(load_le(p, 4));
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: return static_cast<double>(load_le(p, 4));
+    case TINYGLTF_COMPONENT_TYPE_BYTE:
+      return static_cast<std::int8_t>(load_le(p, 1));
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return static_cast<double>(load_le(p, 1));
+    case TINYGLTF_COMPONENT_TYPE_SHORT:
+      return static_cast<std::int16_t>(load_le(p, 2));
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+      return static_cast<double>(load_le(p, 2));
+    case TINYGLTF_COMPONENT_TYPE_INT:
+      return static_cast<std::int32_t>(load_le(p, 4));
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
+      return static_cast<double>(load_le(p, 4));
     case TINYGLTF_COMPONENT_TYPE_FLOAT: {
       const std::uint32_t bits = static_cast<std::uint32_t>(load_le(p, 4));
       float f;
       std::memcpy(&f, &bits, 4);
       return f;
     }
-    default: throw InputError("unknown accessor component type " + std::to_string(type));
+    default:
+      throw InputError("unknown accessor component type " + std::to_string(type));
   }
 }
 
 /// Range [lo, hi] and normalisation divisor of an integer component type.
 void int_range(int type, double& lo, double& hi, double& divisor) {
   switch (type) {
-    case TINYGLTF_COMPONENT_TYPE_BYTE: lo = -128, hi = 127, divisor = 127; return;
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: lo = 0, hi = 255, divisor = 255; return;
-    case TINYGLTF_COMPONENT_TYPE_SHORT: lo = -32768, hi = 32767, divisor = 32767; return;
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: lo = 0, hi = 65535, divisor = 65535; return;
-    case TINYGLTF_COMPONENT_TYPE_INT: lo = -2147483648.0, hi = 2147483647.0, divisor = 2147483647.0; return;
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: lo = 0, hi = 4294967295.0, divisor = 4294967295.0; return;
-    default: throw InputError("unknown accessor component type " + std::to_string(type));
+    case TINYGLTF_COMPONENT_TYPE_BYTE:
+      lo = -128, hi = 127, divisor = 127;
+      return;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      lo = 0, hi = 255, divisor = 255;
+      return;
+    case TINYGLTF_COMPONENT_TYPE_SHORT:
+      lo = -32768, hi = 32767, divisor = 32767;
+      return;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+      lo = 0, hi = 65535, divisor = 65535;
+      return;
+    case TINYGLTF_COMPONENT_TYPE_INT:
+      lo = -2147483648.0, hi = 2147483647.0, divisor = 2147483647.0;
+      return;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
+      lo = 0, hi = 4294967295.0, divisor = 4294967295.0;
+      return;
+    default:
+      throw InputError("unknown accessor component type " + std::to_string(type));
   }
 }
 
@@ -61,7 +81,8 @@ bool is_signed(int type) {
          type == TINYGLTF_COMPONENT_TYPE_INT;
 }
 
-void check_range(std::size_t begin, std::size_t length, std::size_t limit, const std::string& what) {
+void check_range(std::size_t begin, std::size_t length, std::size_t limit,
+                 const std::string& what) {
   if (begin > limit || length > limit - begin)
     throw InputError(what + " reaches past the end of its data (" + std::to_string(begin) + " + " +
                      std::to_string(length) + " > " + std::to_string(limit) + " bytes)");
@@ -91,27 +112,39 @@ BufferBytes model_buffers(const tinygltf::Model& m) {
 
 int components_of(int type) {
   switch (type) {
-    case TINYGLTF_TYPE_SCALAR: return 1;
-    case TINYGLTF_TYPE_VEC2: return 2;
-    case TINYGLTF_TYPE_VEC3: return 3;
-    case TINYGLTF_TYPE_VEC4: return 4;
-    case TINYGLTF_TYPE_MAT2: return 4;
-    case TINYGLTF_TYPE_MAT3: return 9;
-    case TINYGLTF_TYPE_MAT4: return 16;
-    default: throw InputError("unknown accessor type " + std::to_string(type));
+    case TINYGLTF_TYPE_SCALAR:
+      return 1;
+    case TINYGLTF_TYPE_VEC2:
+      return 2;
+    case TINYGLTF_TYPE_VEC3:
+      return 3;
+    case TINYGLTF_TYPE_VEC4:
+      return 4;
+    case TINYGLTF_TYPE_MAT2:
+      return 4;
+    case TINYGLTF_TYPE_MAT3:
+      return 9;
+    case TINYGLTF_TYPE_MAT4:
+      return 16;
+    default:
+      throw InputError("unknown accessor type " + std::to_string(type));
   }
 }
 
 int component_size(int t) {
   switch (t) {
     case TINYGLTF_COMPONENT_TYPE_BYTE:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return 1;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return 1;
     case TINYGLTF_COMPONENT_TYPE_SHORT:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return 2;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+      return 2;
     case TINYGLTF_COMPONENT_TYPE_INT:
     case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: return 4;
-    default: throw InputError("unknown accessor component type " + std::to_string(t));
+    case TINYGLTF_COMPONENT_TYPE_FLOAT:
+      return 4;
+    default:
+      throw InputError("unknown accessor component type " + std::to_string(t));
   }
 }
 
@@ -127,7 +160,8 @@ std::vector<Slot> element_slots(const tinygltf::Model& m, int a, const BufferByt
   if (acc.bufferView >= 0) {
     const tinygltf::BufferView& bv = view_of(m, acc.bufferView, buffers, what);
     const std::size_t stride = bv.byteStride ? bv.byteStride : esize;
-    if (stride < esize) throw InputError(what + ": byte stride " + std::to_string(stride) + " < element size");
+    if (stride < esize)
+      throw InputError(what + ": byte stride " + std::to_string(stride) + " < element size");
     if (count > 0) check_range(acc.byteOffset, stride * (count - 1) + esize, bv.byteLength, what);
     for (std::size_t i = 0; i < count; ++i)
       slots[i] = {bv.buffer, bv.byteOffset + acc.byteOffset + i * stride};
@@ -135,13 +169,16 @@ std::vector<Slot> element_slots(const tinygltf::Model& m, int a, const BufferByt
   if (acc.sparse.isSparse) {
     const auto& sp = acc.sparse;
     if (sp.count < 0 || static_cast<std::size_t>(sp.count) > count)
-      throw InputError(what + ": sparse count " + std::to_string(sp.count) + " exceeds the accessor's count");
+      throw InputError(what + ": sparse count " + std::to_string(sp.count) +
+                       " exceeds the accessor's count");
     const std::size_t n = static_cast<std::size_t>(sp.count);
-    const tinygltf::BufferView& iv = view_of(m, sp.indices.bufferView, buffers, what + " (sparse indices)");
-    const tinygltf::BufferView& vv = view_of(m, sp.values.bufferView, buffers, what + " (sparse values)");
+    const tinygltf::BufferView& iv =
+        view_of(m, sp.indices.bufferView, buffers, what + " (sparse indices)");
+    const tinygltf::BufferView& vv =
+        view_of(m, sp.values.bufferView, buffers, what + " (sparse values)");
     const int isize = component_size(sp.indices.componentType);
-    check_range(static_cast<std::size_t>(sp.indices.byteOffset), n * static_cast<std::size_t>(isize),
-                iv.byteLength, what + " (sparse indices)");
+    check_range(static_cast<std::size_t>(sp.indices.byteOffset),
+                n * static_cast<std::size_t>(isize), iv.byteLength, what + " (sparse indices)");
     check_range(static_cast<std::size_t>(sp.values.byteOffset), n * esize, vv.byteLength,
                 what + " (sparse values)");
     const char* ip = buffers[static_cast<std::size_t>(iv.buffer)].data() + iv.byteOffset +
@@ -150,7 +187,8 @@ std::vector<Slot> element_slots(const tinygltf::Model& m, int a, const BufferByt
       const std::uint64_t idx = load_le(ip + k * static_cast<std::size_t>(isize), isize);
       if (idx >= count)
         throw InputError(what + ": sparse index " + std::to_string(idx) + " is out of range");
-      slots[idx] = {vv.buffer, vv.byteOffset + static_cast<std::size_t>(sp.values.byteOffset) + k * esize};
+      slots[idx] = {vv.buffer,
+                    vv.byteOffset + static_cast<std::size_t>(sp.values.byteOffset) + k * esize};
     }
   }
   return slots;
@@ -204,7 +242,8 @@ void store_component(char* dst, int type, double raw) {
 std::string pack(const std::vector<double>& raw, int type) {
   const int cs = component_size(type);
   std::string out(raw.size() * static_cast<std::size_t>(cs), '\0');
-  for (std::size_t i = 0; i < raw.size(); ++i) store_component(&out[i * static_cast<std::size_t>(cs)], type, raw[i]);
+  for (std::size_t i = 0; i < raw.size(); ++i)
+    store_component(&out[i * static_cast<std::size_t>(cs)], type, raw[i]);
   return out;
 }
 

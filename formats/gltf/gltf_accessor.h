@@ -4,10 +4,10 @@
 /// `normalized` flag, byte strides, interleaved views and sparse substitution — over tinygltf's
 /// accessor and buffer-view records and a set of buffer bytes (the file's, or the copies being
 /// written).
-#include "formats/gltf/tinygltf.h"
-
 #include <string_view>
 #include <vector>
+
+#include "formats/gltf/tinygltf.h"
 
 namespace cagemark::gltf {
 

@@ -14,9 +14,9 @@ namespace cagemark::gltf {
 struct PrimitivePart {
   int mesh = 0, primitive = 0;
   int position_accessor = -1;
-  int indices_accessor = -1;          ///< -1: not indexed
-  int draco_view = -1;                ///< KHR_draco_mesh_compression buffer view, or -1
-  int cage = -1;                      ///< index into Asset::meshes, or -1
+  int indices_accessor = -1;               ///< -1: not indexed
+  int draco_view = -1;                     ///< KHR_draco_mesh_compression buffer view, or -1
+  int cage = -1;                           ///< index into Asset::meshes, or -1
   std::vector<std::uint32_t> cage_vertex;  ///< per glTF vertex: cage vertex or detail::kNoVertex
 };
 

@@ -72,8 +72,10 @@ std::vector<WrittenFile> write_container(const Document& source, Json json,
   const std::vector<bool> no_data = meshopt_fallback_without_data(json);
   for (std::size_t i = 0; i < buffers.size(); ++i) {
     Json& bj = json["buffers"][i];
-    if (i < no_data.size() && no_data[i] && !(binary && i == 0)) continue;  // meshopt fallback: no bytes, no file
-    const std::string uri = bj.contains("uri") && bj["uri"].is_string() ? bj["uri"].get<std::string>() : "";
+    if (i < no_data.size() && no_data[i] && !(binary && i == 0))
+      continue;  // meshopt fallback: no bytes, no file
+    const std::string uri =
+        bj.contains("uri") && bj["uri"].is_string() ? bj["uri"].get<std::string>() : "";
     if (binary && i == 0) {
       bj.erase("uri");  // buffer 0 is the BIN chunk
       continue;
@@ -120,7 +122,8 @@ std::vector<WrittenFile> write_container(const Document& source, Json json,
     while (bin.size() % 4) bin.push_back('\0');
     const std::size_t total = 12 + 8 + js.size() + (buffers.empty() ? 0 : 8 + bin.size());
     if (total > 0xffffffffull)
-      throw UsageError("the GLB would be " + std::to_string(total) + " bytes; GLB is limited to 4 GiB");
+      throw UsageError("the GLB would be " + std::to_string(total) +
+                       " bytes; GLB is limited to 4 GiB");
     main.reserve(total);
     main += "glTF";
     put_le32(main, 2);

@@ -17,7 +17,8 @@ namespace {
 
 std::uint32_t le32(const std::string& b, std::size_t o) {
   std::uint32_t v = 0;
-  for (int i = 3; i >= 0; --i) v = (v << 8) | static_cast<unsigned char>(b[o + static_cast<std::size_t>(i)]);
+  for (int i = 3; i >= 0; --i)
+    v = (v << 8) | static_cast<unsigned char>(b[o + static_cast<std::size_t>(i)]);
   return v;
 }
 
@@ -30,8 +31,9 @@ std::string glb_json_chunk(const std::string& bytes, const std::string& path) {
     throw InputError(where + " is GLB version " + std::to_string(le32(bytes, 4)) +
                      "; only glTF 2.0 GLB files are supported");
   if (le32(bytes, 8) > bytes.size())
-    throw InputError(where + " is truncated: its GLB header says " + std::to_string(le32(bytes, 8)) +
-                     " bytes, the file has " + std::to_string(bytes.size()));
+    throw InputError(where + " is truncated: its GLB header says " +
+                     std::to_string(le32(bytes, 8)) + " bytes, the file has " +
+                     std::to_string(bytes.size()));
   const std::uint32_t n = le32(bytes, 12);
   if (le32(bytes, 16) != 0x4E4F534Au || 20 + static_cast<std::size_t>(n) > bytes.size())
     throw InputError(where + ": the first GLB chunk must be the JSON chunk, within the file");
@@ -58,7 +60,9 @@ void refuse_unsupported(const Json& j, const std::string& path) {
 /// File name given (for tinygltf only) to a meshopt fallback buffer without URI: tinygltf loads
 /// every buffer, and this one is served as zeros of its byteLength, then filled by decoding.
 /// The \x01 keeps it from naming any real file.
-std::string fallback_name(std::size_t b) { return std::string("\x01") + "cagemark-meshopt-fallback-" + std::to_string(b); }
+std::string fallback_name(std::size_t b) {
+  return std::string("\x01") + "cagemark-meshopt-fallback-" + std::to_string(b);
+}
 
 /// tinygltf's file callbacks: the fallback names above answered here, all else by ConfinedFs.
 struct FallbackFs {
@@ -77,7 +81,8 @@ struct FallbackFs {
     auto* self = static_cast<FallbackFs*>(u);
     return self->find(p) ? p : self->inner.ExpandFilePath(p, self->inner.user_data);
   }
-  static bool read(std::vector<unsigned char>* out, std::string* err, const std::string& p, void* u) {
+  static bool read(std::vector<unsigned char>* out, std::string* err, const std::string& p,
+                   void* u) {
     auto* self = static_cast<FallbackFs*>(u);
     if (const std::size_t* n = self->find(p)) {
       out->assign(*n, 0);
@@ -85,7 +90,8 @@ struct FallbackFs {
     }
     return self->inner.ReadWholeFile(out, err, p, self->inner.user_data);
   }
-  static bool write(std::string* err, const std::string& p, const std::vector<unsigned char>& c, void* u) {
+  static bool write(std::string* err, const std::string& p, const std::vector<unsigned char>& c,
+                    void* u) {
     auto* self = static_cast<FallbackFs*>(u);
     return self->inner.WriteWholeFile(err, p, c, self->inner.user_data);
   }
@@ -123,8 +129,10 @@ void decode_meshopt(Document& d, const std::vector<MeshoptView>& views) {
   const std::string where = "'" + d.path + "'";
   std::map<int, std::string> targets;
   for (const MeshoptView& v : views) {
-    if (static_cast<std::size_t>(std::max(v.source_buffer, v.target_buffer)) >= d.model.buffers.size())
-      throw InputError(where + ": buffer view " + std::to_string(v.view) + " names a buffer that was not loaded");
+    if (static_cast<std::size_t>(std::max(v.source_buffer, v.target_buffer)) >=
+        d.model.buffers.size())
+      throw InputError(where + ": buffer view " + std::to_string(v.view) +
+                       " names a buffer that was not loaded");
     auto it = targets.find(v.target_buffer);
     if (it == targets.end()) {
       const auto& data = d.model.buffers[static_cast<std::size_t>(v.target_buffer)].data;
@@ -144,7 +152,8 @@ bool is_data_uri(const std::string& uri) { return uri.rfind("data:", 0) == 0; }
 std::string uri_decode(const std::string& uri) {
   std::string out;
   for (std::size_t i = 0; i < uri.size(); ++i) {
-    if (uri[i] == '%' && i + 2 < uri.size() && std::isxdigit(static_cast<unsigned char>(uri[i + 1])) &&
+    if (uri[i] == '%' && i + 2 < uri.size() &&
+        std::isxdigit(static_cast<unsigned char>(uri[i + 1])) &&
         std::isxdigit(static_cast<unsigned char>(uri[i + 2]))) {
       out.push_back(static_cast<char>(std::stoi(uri.substr(i + 1, 2), nullptr, 16)));
       i += 2;
@@ -212,8 +221,8 @@ Document load_document(const std::string& path, const std::string& bytes) {
   std::string err, warn;
   const bool ok =
       d.binary ? loader.LoadBinaryFromMemory(&d.model, &err, &warn,
-                                              reinterpret_cast<const unsigned char*>(input.data()),
-                                              static_cast<unsigned int>(input.size()), d.base_dir)
+                                             reinterpret_cast<const unsigned char*>(input.data()),
+                                             static_cast<unsigned int>(input.size()), d.base_dir)
                : loader.LoadASCIIFromString(&d.model, &err, &warn, input.data(),
                                             static_cast<unsigned int>(input.size()), d.base_dir);
   if (!ok) {
@@ -233,8 +242,10 @@ Document load_document(const std::string& path, const std::string& bytes) {
       throw InputError("'" + path + "': buffer " + std::to_string(i) + " declares " +
                        std::to_string(len) + " bytes but holds " + std::to_string(data.size()));
     // A fallback buffer without URI has no bytes of its own (the model holds the decoded ones).
-    if (i < no_data.size() && no_data[i]) d.buffers.emplace_back();
-    else d.buffers.emplace_back(reinterpret_cast<const char*>(data.data()), len);
+    if (i < no_data.size() && no_data[i])
+      d.buffers.emplace_back();
+    else
+      d.buffers.emplace_back(reinterpret_cast<const char*>(data.data()), len);
   }
   return d;
 }

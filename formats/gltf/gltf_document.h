@@ -4,11 +4,11 @@
 /// (key order kept; the write-back edits a copy of it), the original bytes of every buffer, and
 /// tinygltf's parse of it, where Draco-compressed primitives are already decoded (tinygltf
 /// appends the decoded data as extra buffers and buffer views after the file's own).
-#include "formats/gltf/tinygltf.h"
-
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
+
+#include "formats/gltf/tinygltf.h"
 
 namespace cagemark::gltf {
 

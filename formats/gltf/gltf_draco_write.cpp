@@ -35,8 +35,10 @@ std::int64_t json_index(const Json& v, std::size_t size) {
 
 }  // namespace
 
-detail::DracoGrid Writer::draco_grid(const std::vector<PrimitivePart>& all, int cage, const Positions* p) {
-  Eigen::RowVector3d lo = Eigen::RowVector3d::Constant(1e300), hi = Eigen::RowVector3d::Constant(-1e300);
+detail::DracoGrid Writer::draco_grid(const std::vector<PrimitivePart>& all, int cage,
+                                     const Positions* p) {
+  Eigen::RowVector3d lo = Eigen::RowVector3d::Constant(1e300),
+                     hi = Eigen::RowVector3d::Constant(-1e300);
   for (const PrimitivePart& q : all) {
     if (q.cage != cage || q.draco_view < 0 || q.position_accessor < 0) continue;
     const std::vector<double> pos = read_accessor(d_.model, q.position_accessor, model_bufs_, true);
@@ -63,16 +65,18 @@ DracoNote Writer::reencode_draco(const PrimitivePart& part, const Positions* p, 
   const std::string what = prim_name(part, d_);
   Json& pj = primitive_json(part);
   if (pj.contains("targets"))
-    throw UsageError(what + " has morph targets: Draco re-encoding reorders vertices and would break "
-                            "them; write it uncompressed with --no-draco");
+    throw UsageError(what +
+                     " has morph targets: Draco re-encoding reorders vertices and would break "
+                     "them; write it uncompressed with --no-draco");
   const std::string stream = view_bytes(part.draco_view);
   std::unique_ptr<draco::Mesh> mesh = detail::decode_draco_mesh(stream, what);
   if (mesh->num_points() != part.cage_vertex.size())
     // Only a file that disagrees with itself gets here (accessors and Draco stream of different
     // sizes that tinygltf read anyway; fuzz_gltf finding): refused as input, not a crash.
-    throw InputError(what + ": the Draco stream decodes to " + std::to_string(mesh->num_points()) +
-                     " points but its accessors describe " + std::to_string(part.cage_vertex.size()) +
-                     "; the file is inconsistent and cannot be written back with Draco (--no-draco)");
+    throw InputError(
+        what + ": the Draco stream decodes to " + std::to_string(mesh->num_points()) +
+        " points but its accessors describe " + std::to_string(part.cage_vertex.size()) +
+        "; the file is inconsistent and cannot be written back with Draco (--no-draco)");
   if (p) {
     Positions pts = detail::draco_point_positions(*mesh);
     for (std::size_t k = 0; k < part.cage_vertex.size(); ++k)
@@ -97,7 +101,9 @@ DracoNote Writer::reencode_draco(const PrimitivePart& part, const Positions* p, 
     if (ai < 0 || id < 0) continue;  // tinygltf did not decode it either
     const std::size_t a = static_cast<std::size_t>(ai);
     const draco::PointAttribute* att = back->GetAttributeByUniqueId(static_cast<std::uint32_t>(id));
-    if (!att) throw InternalError(what + ": attribute " + it.key() + " is missing from the re-encoded stream");
+    if (!att)
+      throw InternalError(what + ": attribute " + it.key() +
+                          " is missing from the re-encoded stream");
     if (const auto b = settings.bits.find(static_cast<std::uint32_t>(id));
         b != settings.bits.end() && it.key() != "POSITION")
       note.requantised[it.key()] = b->second;
@@ -113,8 +119,9 @@ DracoNote Writer::reencode_draco(const PrimitivePart& part, const Positions* p, 
     set_min_max(static_cast<int>(a), raw);
   }
   if (pj.contains("indices") && json_index(pj["indices"], json_["accessors"].size()) >= 0) {
-    Json& ij = json_["accessors"][static_cast<std::size_t>(
-        json_index(pj["indices"], json_["accessors"].size()))];
+    Json& ij =
+        json_["accessors"]
+             [static_cast<std::size_t>(json_index(pj["indices"], json_["accessors"].size()))];
     ij["count"] = 3 * back->num_faces();
     const int ct = ij.value("componentType", 0);
     if ((ct == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT && back->num_points() > 65536) ||
@@ -130,7 +137,8 @@ DracoNote Writer::reencode_draco(const PrimitivePart& part, const Positions* p, 
 void Writer::decompress_draco(const PrimitivePart& part, const Positions* p) {
   Json& pj = primitive_json(part);
   const Json ext = pj["extensions"]["KHR_draco_mesh_compression"];
-  const int buffer = json_["bufferViews"][static_cast<std::size_t>(part.draco_view)].value("buffer", 0);
+  const int buffer =
+      json_["bufferViews"][static_cast<std::size_t>(part.draco_view)].value("buffer", 0);
   // The stream's view is reused for the indices; every attribute gets a view of its own.
   if (pj.contains("indices") && json_index(pj["indices"], d_.model.accessors.size()) >= 0) {
     const int ia = static_cast<int>(json_index(pj["indices"], d_.model.accessors.size()));
@@ -138,7 +146,8 @@ void Writer::decompress_draco(const PrimitivePart& part, const Positions* p) {
     const std::vector<double> raw = read_accessor(d_.model, ia, model_bufs_, false);
     int ct = acc.componentType;
     if (ct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT && raw.size() > 0 &&
-        *std::max_element(raw.begin(), raw.end()) >= (ct == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT ? 65535 : 255))
+        *std::max_element(raw.begin(), raw.end()) >=
+            (ct == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT ? 65535 : 255))
       ct = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
     replaced_[part.draco_view] = pack(raw, ct);
     Json& vj = json_["bufferViews"][static_cast<std::size_t>(part.draco_view)];
@@ -188,7 +197,8 @@ std::vector<WrittenFile> GltfAsset::write(const std::string& output,
   if (positions.size() > meshes.size())
     throw UsageError("glTF write-back: positions for " + std::to_string(positions.size()) +
                      " cages, the asset has " + std::to_string(meshes.size()));
-  const bool any_draco = std::any_of(prims_.begin(), prims_.end(), [](const PrimitivePart& p) { return p.draco_view >= 0; });
+  const bool any_draco = std::any_of(prims_.begin(), prims_.end(),
+                                     [](const PrimitivePart& p) { return p.draco_view >= 0; });
   if (options.draco_bits > 0 && !any_draco)
     throw UsageError("--draco-bits applies to Draco-compressed input; '" + doc_.path +
                      "' has no KHR_draco_mesh_compression primitive");
@@ -198,9 +208,9 @@ std::vector<WrittenFile> GltfAsset::write(const std::string& output,
   for (std::size_t c = 0; c < positions.size(); ++c) {
     if (positions[c].rows() == 0) continue;
     if (static_cast<std::size_t>(positions[c].rows()) != meshes[c].cage.num_vertices())
-      throw UsageError("glTF write-back: " + std::to_string(positions[c].rows()) + " positions for " +
-                       meshes[c].label + ", which has " + std::to_string(meshes[c].cage.num_vertices()) +
-                       " vertices");
+      throw UsageError("glTF write-back: " + std::to_string(positions[c].rows()) +
+                       " positions for " + meshes[c].label + ", which has " +
+                       std::to_string(meshes[c].cage.num_vertices()) + " vertices");
     written[c] = positions[c];
     detail::unify_coincident(written[c], coincident_[c]);
   }
@@ -216,7 +226,8 @@ std::vector<WrittenFile> GltfAsset::write(const std::string& output,
       if (options.no_draco) {
         w.decompress_draco(part, p);
       } else if (p) {
-        const DracoNote n = w.reencode_draco(part, p, options.draco_bits_for(static_cast<std::size_t>(part.cage)), prims_);
+        const DracoNote n = w.reencode_draco(
+            part, p, options.draco_bits_for(static_cast<std::size_t>(part.cage)), prims_);
         DracoNote& sum = notes[part.cage];
         sum.points_in += n.points_in;
         sum.points_out += n.points_out;
@@ -229,9 +240,10 @@ std::vector<WrittenFile> GltfAsset::write(const std::string& output,
   }
   if (options.notes)
     for (const auto& [cage, n] : notes)
-      (*options.notes)[std::to_string(cage)]["draco"] = {
-          {"position_bits", n.position_bits}, {"points_in", n.points_in}, {"points_out", n.points_out},
-          {"requantised", n.requantised}};
+      (*options.notes)[std::to_string(cage)]["draco"] = {{"position_bits", n.position_bits},
+                                                         {"points_in", n.points_in},
+                                                         {"points_out", n.points_out},
+                                                         {"requantised", n.requantised}};
   if (options.no_draco && any_draco) w.drop_draco_extension();
   return w.finish(output);
 }

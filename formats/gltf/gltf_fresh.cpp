@@ -59,23 +59,34 @@ std::vector<WrittenFile> serialize_gltf(const std::vector<Cage>& cages, bool bin
     any_ngon = any_ngon || ngon;
     const std::size_t pv = j["bufferViews"].size();
     append(buf, gltf::pack(pos, TINYGLTF_COMPONENT_TYPE_FLOAT));
-    j["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", buf.size() - pos.size() * 4},
-                                {"byteLength", pos.size() * 4}, {"target", 34962}});
+    j["bufferViews"].push_back({{"buffer", 0},
+                                {"byteOffset", buf.size() - pos.size() * 4},
+                                {"byteLength", pos.size() * 4},
+                                {"target", 34962}});
     append(buf, gltf::pack(idx, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT));
-    j["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", buf.size() - idx.size() * 4},
-                                {"byteLength", idx.size() * 4}, {"target", 34963}});
+    j["bufferViews"].push_back({{"buffer", 0},
+                                {"byteOffset", buf.size() - idx.size() * 4},
+                                {"byteLength", idx.size() * 4},
+                                {"target", 34963}});
     Json mn = Json::array(), mx = Json::array();
     for (int k = 0; k < 3; ++k) {
       double lo = pos.empty() ? 0 : pos[static_cast<std::size_t>(k)], hi = lo;
-      for (std::size_t q = static_cast<std::size_t>(k); q < pos.size(); q += 3) lo = std::min(lo, pos[q]), hi = std::max(hi, pos[q]);
+      for (std::size_t q = static_cast<std::size_t>(k); q < pos.size(); q += 3)
+        lo = std::min(lo, pos[q]), hi = std::max(hi, pos[q]);
       mn.push_back(lo);
       mx.push_back(hi);
     }
     const std::size_t pa = j["accessors"].size();
-    j["accessors"].push_back({{"bufferView", pv}, {"componentType", TINYGLTF_COMPONENT_TYPE_FLOAT},
-                              {"count", c.positions.rows()}, {"type", "VEC3"}, {"min", mn}, {"max", mx}});
-    j["accessors"].push_back({{"bufferView", pv + 1}, {"componentType", TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT},
-                              {"count", idx.size()}, {"type", "SCALAR"}});
+    j["accessors"].push_back({{"bufferView", pv},
+                              {"componentType", TINYGLTF_COMPONENT_TYPE_FLOAT},
+                              {"count", c.positions.rows()},
+                              {"type", "VEC3"},
+                              {"min", mn},
+                              {"max", mx}});
+    j["accessors"].push_back({{"bufferView", pv + 1},
+                              {"componentType", TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT},
+                              {"count", idx.size()},
+                              {"type", "SCALAR"}});
     Json prim = {{"attributes", {{"POSITION", pa}}}, {"indices", pa + 1}, {"mode", 4}};
     if (ngon) prim["extensions"] = {{"FB_ngon_encoding", Json::object()}};
     Json mesh = {{"primitives", Json::array({prim})}};

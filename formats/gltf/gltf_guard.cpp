@@ -308,13 +308,18 @@ Json parse_json_limited(const std::string& text, const std::string& where) {
     const JsonRefusal& r = *s.refusal;
     const std::string at = r.where.empty() ? "the root object" : "the object at " + r.where;
     switch (r.kind) {
-      case JsonRefusal::Kind::Depth: check_json_depth_limit(where, r.count); break;
-      case JsonRefusal::Kind::Values: check_json_values_limit(where, r.count); break;
+      case JsonRefusal::Kind::Depth:
+        check_json_depth_limit(where, r.count);
+        break;
+      case JsonRefusal::Kind::Values:
+        check_json_values_limit(where, r.count);
+        break;
       case JsonRefusal::Kind::DuplicateKey:
         throw InputError(where + ": " + at + " names the key \"" + r.detail.substr(0, 80) +
                          "\" twice; glTF 2.0 requires unique keys");
       case JsonRefusal::Kind::Syntax:
-      case JsonRefusal::Kind::Canonical: break;
+      case JsonRefusal::Kind::Canonical:
+        break;
     }
     throw InputError(where + " is not valid glTF JSON: " + r.detail);
   }

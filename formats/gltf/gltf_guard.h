@@ -9,7 +9,8 @@
 ///    document: `data:` or a relative path inside the folder; absolute paths, `..` escapes (also
 ///    percent-encoded), `~`, backslashes and every other scheme (file:, http:, ...) are refused.
 /// 2. Limits. JSON nesting (--max-json-depth; tinygltf converts extras recursively), values
-///    (--max-json-values) and duplicate keys, in one linear scan before any document is built; meshes
+///    (--max-json-values) and duplicate keys, in one linear scan before any document is built;
+///    meshes
 ///    (--max-meshes), declared buffer sizes and accessor data (--max-buffer-bytes), POSITION and
 ///    index accessor counts (--max-vertices, --max-face-indices) — before anything is allocated
 ///    for them (accessor reading allocates per element before its range checks).

@@ -56,7 +56,7 @@ void decode_meshopt_view(const MeshoptView& v, const std::string& source, std::s
 /// `previous` is its current compressed stream (EXPONENTIAL takes its mantissa bits from it).
 /// InputError for filters that cannot be re-applied to changed data (OCTAHEDRAL, QUATERNION:
 /// never POSITION data) and for index views.
-std::string encode_meshopt_view(const MeshoptView& v, const std::string& data, const std::string& previous,
-                                const std::string& where);
+std::string encode_meshopt_view(const MeshoptView& v, const std::string& data,
+                                const std::string& previous, const std::string& where);
 
 }  // namespace cagemark::gltf

@@ -11,24 +11,32 @@ Eigen::Matrix4d local_matrix(const tinygltf::Node& n) {
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
   if (n.matrix.size() == 16) {
     for (int c = 0; c < 4; ++c)
-      for (int r = 0; r < 4; ++r) m(r, c) = n.matrix[static_cast<std::size_t>(4 * c + r)];  // column-major
+      for (int r = 0; r < 4; ++r)
+        m(r, c) = n.matrix[static_cast<std::size_t>(4 * c + r)];  // column-major
     return m;
   }
-  if (n.scale.size() == 3) m.topLeftCorner<3, 3>() = Eigen::Vector3d(n.scale[0], n.scale[1], n.scale[2]).asDiagonal();
+  if (n.scale.size() == 3)
+    m.topLeftCorner<3, 3>() = Eigen::Vector3d(n.scale[0], n.scale[1], n.scale[2]).asDiagonal();
   if (n.rotation.size() == 4) {
-    const Eigen::Quaterniond q(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2]);  // x, y, z, w
+    const Eigen::Quaterniond q(n.rotation[3], n.rotation[0], n.rotation[1],
+                               n.rotation[2]);  // x, y, z, w
     m.topLeftCorner<3, 3>() = q.normalized().toRotationMatrix() * m.topLeftCorner<3, 3>();
   }
-  if (n.translation.size() == 3) m.topRightCorner<3, 1>() = Eigen::Vector3d(n.translation[0], n.translation[1], n.translation[2]);
+  if (n.translation.size() == 3)
+    m.topRightCorner<3, 1>() =
+        Eigen::Vector3d(n.translation[0], n.translation[1], n.translation[2]);
   return m;
 }
 
-void visit(const tinygltf::Model& m, int node, const Eigen::Matrix4d& parent, std::vector<char>& on_path,
-           std::vector<std::vector<Eigen::Matrix4d>>& out) {
-  if (node < 0 || static_cast<std::size_t>(node) >= m.nodes.size() || on_path[static_cast<std::size_t>(node)]) return;
+void visit(const tinygltf::Model& m, int node, const Eigen::Matrix4d& parent,
+           std::vector<char>& on_path, std::vector<std::vector<Eigen::Matrix4d>>& out) {
+  if (node < 0 || static_cast<std::size_t>(node) >= m.nodes.size() ||
+      on_path[static_cast<std::size_t>(node)])
+    return;
   const tinygltf::Node& n = m.nodes[static_cast<std::size_t>(node)];
   const Eigen::Matrix4d world = parent * local_matrix(n);
-  if (n.mesh >= 0 && static_cast<std::size_t>(n.mesh) < out.size()) out[static_cast<std::size_t>(n.mesh)].push_back(world);
+  if (n.mesh >= 0 && static_cast<std::size_t>(n.mesh) < out.size())
+    out[static_cast<std::size_t>(n.mesh)].push_back(world);
   on_path[static_cast<std::size_t>(node)] = 1;
   for (int c : n.children) visit(m, c, world, on_path, out);
   on_path[static_cast<std::size_t>(node)] = 0;
@@ -48,7 +56,8 @@ std::vector<std::vector<Eigen::Matrix4d>> mesh_placements(const tinygltf::Model&
     std::vector<char> child(m.nodes.size(), 0);
     for (const auto& n : m.nodes)
       for (int c : n.children)
-        if (c >= 0 && static_cast<std::size_t>(c) < child.size()) child[static_cast<std::size_t>(c)] = 1;
+        if (c >= 0 && static_cast<std::size_t>(c) < child.size())
+          child[static_cast<std::size_t>(c)] = 1;
     for (std::size_t i = 0; i < m.nodes.size(); ++i)
       if (!child[i]) roots.push_back(static_cast<int>(i));
   }

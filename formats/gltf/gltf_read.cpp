@@ -9,9 +9,9 @@
 #include "core/file_io.h"
 #include "core/limits.h"
 #include "formats/gltf/gltf.h"
-#include "formats/gltf/gltf_guard.h"
 #include "formats/gltf/gltf_accessor.h"
 #include "formats/gltf/gltf_asset.h"
+#include "formats/gltf/gltf_guard.h"
 #include "formats/gltf/gltf_placements.h"
 #include "formats/gltf/weld.h"
 
@@ -23,14 +23,22 @@ using detail::kNoVertex;
 
 const char* mode_name(int mode) {
   switch (mode) {
-    case 0: return "POINTS";
-    case 1: return "LINES";
-    case 2: return "LINE_LOOP";
-    case 3: return "LINE_STRIP";
-    case 4: return "TRIANGLES";
-    case 5: return "TRIANGLE_STRIP";
-    case 6: return "TRIANGLE_FAN";
-    default: return "unknown";
+    case 0:
+      return "POINTS";
+    case 1:
+      return "LINES";
+    case 2:
+      return "LINE_LOOP";
+    case 3:
+      return "LINE_STRIP";
+    case 4:
+      return "TRIANGLES";
+    case 5:
+      return "TRIANGLE_STRIP";
+    case 6:
+      return "TRIANGLE_FAN";
+    default:
+      return "unknown";
   }
 }
 
@@ -38,7 +46,8 @@ const char* mode_name(int mode) {
 /// (anchor, the run's first second vertex, then each triangle's third vertex). We also demand
 /// that the run chains as a fan (each triangle's second vertex is the previous one's third);
 /// where it does not, a new polygon starts, so a malformed run never yields a bogus polygon.
-void ngon_polygons(const std::vector<std::uint32_t>& idx, std::vector<std::vector<std::uint32_t>>& out) {
+void ngon_polygons(const std::vector<std::uint32_t>& idx,
+                   std::vector<std::vector<std::uint32_t>>& out) {
   const std::size_t nt = idx.size() / 3;
   for (std::size_t t = 0; t < nt;) {
     std::vector<std::uint32_t> poly = {idx[3 * t], idx[3 * t + 1], idx[3 * t + 2]};
@@ -54,38 +63,41 @@ void ngon_polygons(const std::vector<std::uint32_t>& idx, std::vector<std::vecto
 
 /// The POSITION accessor's coordinates (x, y, z per vertex): VEC3 and finite (NaN would poison
 /// welding), else an InputError naming `where`.
-std::vector<double> primitive_positions(const tinygltf::Model& m, int accessor, const BufferBytes& bufs,
-                                        const std::string& where) {
+std::vector<double> primitive_positions(const tinygltf::Model& m, int accessor,
+                                        const BufferBytes& bufs, const std::string& where) {
   const tinygltf::Accessor& pa = m.accessors.at(static_cast<std::size_t>(accessor));
-  if (pa.type != TINYGLTF_TYPE_VEC3)
-    throw InputError(where + ": POSITION must be a VEC3 accessor");
+  if (pa.type != TINYGLTF_TYPE_VEC3) throw InputError(where + ": POSITION must be a VEC3 accessor");
   std::vector<double> pos = read_accessor(m, accessor, bufs, true);
   for (std::size_t k = 0; k < pos.size(); ++k)  // hostile input: NaN would poison welding
     if (!std::isfinite(pos[k]))
-      throw InputError(where + ": vertex " + std::to_string(k / 3) + " has a non-finite POSITION (" +
-                       (std::isnan(pos[k]) ? "NaN" : "Inf") + "); every coordinate must be a finite number");
+      throw InputError(where + ": vertex " + std::to_string(k / 3) +
+                       " has a non-finite POSITION (" + (std::isnan(pos[k]) ? "NaN" : "Inf") +
+                       "); every coordinate must be a finite number");
   return pos;
 }
 
 /// The primitive's triangle indices (its index accessor, or 0..nv-1 without one), each checked
 /// against the nv vertices, their count a multiple of 3.
 std::vector<std::uint32_t> primitive_indices(const tinygltf::Model& m, const tinygltf::Primitive& p,
-                                             const BufferBytes& bufs, std::size_t nv, const std::string& where) {
+                                             const BufferBytes& bufs, std::size_t nv,
+                                             const std::string& where) {
   std::vector<std::uint32_t> idx;
   if (p.indices >= 0) {
     const std::vector<double> raw = read_accessor(m, p.indices, bufs, false);
     idx.reserve(raw.size());
     for (double v : raw) {
       if (!(v >= 0 && v < static_cast<double>(nv)))
-        throw InputError(where + ": index " + std::to_string(v) + " is out of range (the primitive has " +
-                         std::to_string(nv) + " vertices)");
+        throw InputError(where + ": index " + std::to_string(v) +
+                         " is out of range (the primitive has " + std::to_string(nv) +
+                         " vertices)");
       idx.push_back(static_cast<std::uint32_t>(v));
     }
   } else {
     for (std::size_t v = 0; v < nv; ++v) idx.push_back(static_cast<std::uint32_t>(v));
   }
   if (idx.size() % 3 != 0)
-    throw InputError(where + " has " + std::to_string(idx.size()) + " indices, not a multiple of 3 (TRIANGLES)");
+    throw InputError(where + " has " + std::to_string(idx.size()) +
+                     " indices, not a multiple of 3 (TRIANGLES)");
   return idx;
 }
 
@@ -132,18 +144,21 @@ GltfAsset::GltfAsset(Document doc) : doc_(std::move(doc)) {
       part.position_accessor = pos_it->second;
       part.indices_accessor = p.indices;
       const Json& pj = doc_.json["meshes"][mi]["primitives"][pi];
-      const bool draco = pj.contains("extensions") && pj["extensions"].contains("KHR_draco_mesh_compression");
+      const bool draco =
+          pj.contains("extensions") && pj["extensions"].contains("KHR_draco_mesh_compression");
       if (draco) {
         part.draco_view = pj["extensions"]["KHR_draco_mesh_compression"].value("bufferView", -1);
         if (part.draco_view < 0 || static_cast<std::size_t>(part.draco_view) >= draco_user.size())
           throw InputError(where + ": its KHR_draco_mesh_compression names no valid buffer view");
         if (draco_user[static_cast<std::size_t>(part.draco_view)] >= 0)
-          throw InputError(where + " shares its Draco buffer view with another primitive; one Draco "
-                                   "stream per primitive is needed");
+          throw InputError(where +
+                           " shares its Draco buffer view with another primitive; one Draco "
+                           "stream per primitive is needed");
         draco_user[static_cast<std::size_t>(part.draco_view)] = static_cast<int>(prims_.size());
         if (m.accessors.at(static_cast<std::size_t>(part.position_accessor)).bufferView < 0)
-          throw InputError(where + ": its Draco data could not be decoded (a corrupt stream, a point "
-                                   "cloud, or attribute ids that do not match the stream)");
+          throw InputError(where +
+                           ": its Draco data could not be decoded (a corrupt stream, a point "
+                           "cloud, or attribute ids that do not match the stream)");
       }
       const std::vector<double> pos = primitive_positions(m, part.position_accessor, bufs, where);
       const std::size_t nv = m.accessors.at(static_cast<std::size_t>(part.position_accessor)).count;
@@ -153,7 +168,8 @@ GltfAsset::GltfAsset(Document doc) : doc_(std::move(doc)) {
       if (ngon && !draco) {
         ngon_polygons(idx, polys);
       } else {
-        for (std::size_t t = 0; t + 2 < idx.size(); t += 3) polys.push_back({idx[t], idx[t + 1], idx[t + 2]});
+        for (std::size_t t = 0; t + 2 < idx.size(); t += 3)
+          polys.push_back({idx[t], idx[t + 1], idx[t + 2]});
       }
       std::vector<std::uint32_t> w(nv, kNoVertex);
       std::vector<std::uint64_t> src;
@@ -177,7 +193,8 @@ GltfAsset::GltfAsset(Document doc) : doc_(std::move(doc)) {
       part.cage = static_cast<int>(meshes.size());
       part.cage_vertex.resize(welded[k - first].size());
       for (std::size_t v = 0; v < part.cage_vertex.size(); ++v)
-        part.cage_vertex[v] = fc.cage_vertex(static_cast<std::uint64_t>(k) << 32 | v, welded[k - first][v]);
+        part.cage_vertex[v] =
+            fc.cage_vertex(static_cast<std::uint64_t>(k) << 32 | v, welded[k - first][v]);
     }
     coincident_.push_back(std::move(fc.coincident));
     Cage cage;
@@ -203,7 +220,8 @@ std::unique_ptr<Asset> read_gltf_asset(const std::string& path, const std::strin
   } catch (const nlohmann::json::exception& e) {
     throw InputError("'" + path + "' has malformed glTF JSON: " + e.what());
   } catch (const std::out_of_range& e) {
-    throw InputError("'" + path + "' refers to a glTF object that does not exist (" + e.what() + ")");
+    throw InputError("'" + path + "' refers to a glTF object that does not exist (" + e.what() +
+                     ")");
   } catch (const InputError& e) {
     // Accessor and buffer messages name the object; say which file it is in.
     if (std::string(e.what()).find(path) != std::string::npos) throw;
@@ -216,8 +234,10 @@ std::vector<std::string> gltf_references(const std::string& path) {
   std::string text = bytes;
   if (bytes.size() >= 20 && bytes.compare(0, 4, "glTF") == 0) {
     std::uint32_t n = 0;
-    for (int i = 3; i >= 0; --i) n = (n << 8) | static_cast<unsigned char>(bytes[12 + static_cast<std::size_t>(i)]);
-    if (20 + static_cast<std::size_t>(n) > bytes.size()) throw InputError("'" + path + "': truncated GLB");
+    for (int i = 3; i >= 0; --i)
+      n = (n << 8) | static_cast<unsigned char>(bytes[12 + static_cast<std::size_t>(i)]);
+    if (20 + static_cast<std::size_t>(n) > bytes.size())
+      throw InputError("'" + path + "': truncated GLB");
     text = bytes.substr(20, n);
   }
   const gltf::Json j = gltf::parse_json_limited(text, "'" + path + "'");

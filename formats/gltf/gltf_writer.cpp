@@ -17,7 +17,10 @@ constexpr int kArrayBuffer = 34962;
 }
 
 Writer::Writer(const Document& d)
-    : d_(d), json_(d.json), buffers_(d.buffers), changed_(d.buffers.size(), false),
+    : d_(d),
+      json_(d.json),
+      buffers_(d.buffers),
+      changed_(d.buffers.size(), false),
       model_bufs_(model_buffers(d.model)) {
   meshopt_ = meshopt_views(d.json, "'" + d.path + "'");
   no_data_ = meshopt_fallback_without_data(d.json);
@@ -25,7 +28,8 @@ Writer::Writer(const Document& d)
   meshopt_dirty_.assign(meshopt_.size(), 0);
   for (const MeshoptView& v : meshopt_)
     if (!decoded_.count(v.target_buffer))
-      decoded_[v.target_buffer] = std::string(model_bufs_.at(static_cast<std::size_t>(v.target_buffer)));
+      decoded_[v.target_buffer] =
+          std::string(model_bufs_.at(static_cast<std::size_t>(v.target_buffer)));
 }
 
 std::string& Writer::storage(int buffer) {
@@ -34,7 +38,8 @@ std::string& Writer::storage(int buffer) {
 }
 
 Json& Writer::primitive_json(const PrimitivePart& part) {
-  return json_["meshes"][static_cast<std::size_t>(part.mesh)]["primitives"][static_cast<std::size_t>(part.primitive)];
+  return json_["meshes"][static_cast<std::size_t>(part.mesh)]["primitives"]
+              [static_cast<std::size_t>(part.primitive)];
 }
 
 Writer::Edit& Writer::edit_of(int a) {
@@ -62,9 +67,11 @@ void Writer::move_vertices(const PrimitivePart& part, const Positions& p) {
       raw[c] = quantize_component(p(cv, c), acc.componentType, acc.normalized);
     if (e.owner[k] >= 0 && e.owner[k] != owner &&
         !std::equal(raw, raw + 3, e.raw.begin() + static_cast<std::ptrdiff_t>(3 * k)))
-      throw InputError("accessor " + std::to_string(a) + " holds the positions of two cages (glTF meshes "
-                       "sharing vertex data); they cannot carry different marks — give each mesh its "
-                       "own POSITION accessor");
+      throw InputError(
+          "accessor " + std::to_string(a) +
+          " holds the positions of two cages (glTF meshes "
+          "sharing vertex data); they cannot carry different marks — give each mesh its "
+          "own POSITION accessor");
     e.owner[k] = owner;
     for (int c = 0; c < 3; ++c) {
       e.raw[3 * k + static_cast<std::size_t>(c)] = raw[c];
@@ -80,7 +87,8 @@ void Writer::set_min_max(int a, const std::vector<double>& raw) {
   Json mn = Json::array(), mx = Json::array();
   for (std::size_t c = 0; c < nc; ++c) {
     double lo = raw[c], hi = raw[c];
-    for (std::size_t i = c; i < raw.size(); i += nc) lo = std::min(lo, raw[i]), hi = std::max(hi, raw[i]);
+    for (std::size_t i = c; i < raw.size(); i += nc)
+      lo = std::min(lo, raw[i]), hi = std::max(hi, raw[i]);
     if (acc.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT) {
       mn.push_back(lo);
       mx.push_back(hi);
@@ -103,7 +111,8 @@ void Writer::apply_edits() {
     const int cs = component_size(acc.componentType);
     bool in_place = true;
     for (std::size_t k = 0; k < slots.size(); ++k)
-      if (e.changed[k] && (slots[k].buffer < 0 || static_cast<std::size_t>(slots[k].buffer) >= buffers_.size()))
+      if (e.changed[k] &&
+          (slots[k].buffer < 0 || static_cast<std::size_t>(slots[k].buffer) >= buffers_.size()))
         in_place = false;
     if (in_place) {
       for (std::size_t k = 0; k < slots.size(); ++k) {
@@ -111,8 +120,8 @@ void Writer::apply_edits() {
         const int b = slots[k].buffer;
         std::string& buf = storage(b);
         for (std::size_t c = 0; c < nc; ++c)
-          store_component(&buf[slots[k].offset + c * static_cast<std::size_t>(cs)], acc.componentType,
-                          e.raw[3 * k + c]);
+          store_component(&buf[slots[k].offset + c * static_cast<std::size_t>(cs)],
+                          acc.componentType, e.raw[3 * k + c]);
         for (std::size_t m = 0; m < meshopt_.size(); ++m)
           if (meshopt_[m].target_buffer == b && slots[k].offset >= meshopt_[m].target_offset &&
               slots[k].offset < meshopt_[m].target_offset + meshopt_[m].count * meshopt_[m].stride)
@@ -124,8 +133,11 @@ void Writer::apply_edits() {
       // Elements that live nowhere (a sparse accessor without base data): write the accessor
       // out as plain data in a new view of the buffer that held its substitutions.
       int buffer = 0;
-      if (acc.bufferView >= 0) buffer = d_.model.bufferViews[static_cast<std::size_t>(acc.bufferView)].buffer;
-      else if (acc.sparse.isSparse) buffer = d_.model.bufferViews[static_cast<std::size_t>(acc.sparse.values.bufferView)].buffer;
+      if (acc.bufferView >= 0)
+        buffer = d_.model.bufferViews[static_cast<std::size_t>(acc.bufferView)].buffer;
+      else if (acc.sparse.isSparse)
+        buffer =
+            d_.model.bufferViews[static_cast<std::size_t>(acc.sparse.values.bufferView)].buffer;
       const int v = new_view(buffer, pack(e.raw, acc.componentType), kArrayBuffer);
       Json& aj = json_["accessors"][static_cast<std::size_t>(a)];
       aj["bufferView"] = v;
@@ -156,16 +168,20 @@ void Writer::reencode_meshopt() {
     const std::string data = target.substr(v.target_offset, v.count * v.stride);
     const std::string& src = d_.buffers.at(static_cast<std::size_t>(v.source_buffer));
     if (v.source_offset > src.size() || v.source_length > src.size() - v.source_offset)
-      throw InputError(where + ": buffer view " + std::to_string(v.view) + "'s compressed data lie outside their buffer");
-    const std::string stream = encode_meshopt_view(v, data, src.substr(v.source_offset, v.source_length), where);
+      throw InputError(where + ": buffer view " + std::to_string(v.view) +
+                       "'s compressed data lie outside their buffer");
+    const std::string stream =
+        encode_meshopt_view(v, data, src.substr(v.source_offset, v.source_length), where);
     // What a reader will decode (the EXPONENTIAL filter rounds): the bounds must be of that.
     MeshoptView back = v;
     back.source_offset = 0;
     back.source_length = stream.size();
     decode_meshopt_view(back, stream, target, where);
     std::string& own = buffers_[static_cast<std::size_t>(v.target_buffer)];
-    if (!no_data_[static_cast<std::size_t>(v.target_buffer)] && own.size() >= v.target_offset + data.size()) {
-      own.replace(v.target_offset, data.size(), target, v.target_offset, data.size());  // keep the fallback in step
+    if (!no_data_[static_cast<std::size_t>(v.target_buffer)] &&
+        own.size() >= v.target_offset + data.size()) {
+      own.replace(v.target_offset, data.size(), target, v.target_offset,
+                  data.size());  // keep the fallback in step
       changed_[static_cast<std::size_t>(v.target_buffer)] = true;
     }
     replaced_meshopt_[v.view] = stream;
@@ -190,11 +206,13 @@ Json& Writer::range_json(const Range& r) {
 std::string Writer::range_bytes(const Range& r) const {
   const Json& v0 = d_.json["bufferViews"][static_cast<std::size_t>(r.view)];
   const Json& v = r.meshopt ? v0["extensions"][kMeshopt] : v0;
-  const std::size_t b = v.value("buffer", std::size_t(0)), off = v.value("byteOffset", std::size_t(0)),
+  const std::size_t b = v.value("buffer", std::size_t(0)),
+                    off = v.value("byteOffset", std::size_t(0)),
                     len = v.value("byteLength", std::size_t(0));
   // The bytes as edited so far (positions written in place), at the source's offsets.
   if (b >= buffers_.size() || off > buffers_[b].size() || len > buffers_[b].size() - off)
-    throw InputError("buffer view " + std::to_string(r.view) + " reaches past the end of its buffer");
+    throw InputError("buffer view " + std::to_string(r.view) +
+                     " reaches past the end of its buffer");
   return buffers_[b].substr(off, len);
 }
 
@@ -204,13 +222,15 @@ void Writer::place_views() {
   };
   Json& views = json_["bufferViews"];
   // A document may have buffers and no bufferViews (const operator[] on a missing key is UB).
-  const std::size_t source_views = d_.json.contains("bufferViews") ? d_.json["bufferViews"].size() : 0;
+  const std::size_t source_views =
+      d_.json.contains("bufferViews") ? d_.json["bufferViews"].size() : 0;
   // Every byte range of the source: a view's own, and the compressed range of a meshopt view.
   std::vector<Range> ranges;
   for (std::size_t v = 0; v < source_views; ++v) {
     ranges.push_back({static_cast<int>(v), false});
     const Json& vj = d_.json["bufferViews"][v];
-    if (vj.contains("extensions") && vj["extensions"].is_object() && vj["extensions"].contains(kMeshopt))
+    if (vj.contains("extensions") && vj["extensions"].is_object() &&
+        vj["extensions"].contains(kMeshopt))
       ranges.push_back({static_cast<int>(v), true});
   }
   auto replacement = [&](const Range& r) -> const std::string* {
@@ -228,10 +248,13 @@ void Writer::place_views() {
         replaced_here = replaced_here || replacement(r);
       }
     if (replaced_here) {
-      std::stable_sort(mine.begin(), mine.end(), [&](const Range& x, const Range& y) { return offset(x) < offset(y); });
+      std::stable_sort(mine.begin(), mine.end(),
+                       [&](const Range& x, const Range& y) { return offset(x) < offset(y); });
       bool overlap = false;
       for (std::size_t k = 1; k < mine.size(); ++k)
-        overlap = overlap || offset(mine[k - 1]) + range_json(mine[k - 1]).value("byteLength", 0LL) > offset(mine[k]);
+        overlap =
+            overlap || offset(mine[k - 1]) + range_json(mine[k - 1]).value("byteLength", 0LL) >
+                           offset(mine[k]);
       if (overlap) {
         // Views that overlap cannot be repacked: the new streams go after the old data.
         for (const Range& r : mine) {
@@ -272,9 +295,12 @@ void Writer::drop_draco_extension() {
     if (!json_.contains(key) || !json_[key].is_array()) continue;
     Json kept = Json::array();
     for (const Json& e : json_[key])
-      if (!(e.is_string() && e.get<std::string>() == "KHR_draco_mesh_compression")) kept.push_back(e);
-    if (kept.empty()) json_.erase(key);
-    else json_[key] = std::move(kept);
+      if (!(e.is_string() && e.get<std::string>() == "KHR_draco_mesh_compression"))
+        kept.push_back(e);
+    if (kept.empty())
+      json_.erase(key);
+    else
+      json_[key] = std::move(kept);
   }
 }
 

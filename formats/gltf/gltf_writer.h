@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "formats/gltf/gltf_accessor.h"
 #include "formats/draco/draco_codec.h"
+#include "formats/gltf/gltf_accessor.h"
 #include "formats/gltf/gltf_asset.h"
 #include "formats/gltf/gltf_meshopt.h"
 
@@ -16,9 +16,10 @@ namespace cagemark::gltf {
 
 /// What re-encoding a Draco primitive did besides moving positions (reported by embed).
 struct DracoNote {
-  std::size_t points_in = 0, points_out = 0;  ///< Draco points before / after (it merges and splits)
-  int position_bits = 0;                      ///< POSITION bits written
-  Json requantised = Json::object();          ///< other quantised attributes -> their bits (the input's)
+  std::size_t points_in = 0,
+              points_out = 0;         ///< Draco points before / after (it merges and splits)
+  int position_bits = 0;              ///< POSITION bits written
+  Json requantised = Json::object();  ///< other quantised attributes -> their bits (the input's)
 };
 
 class Writer {
@@ -31,10 +32,11 @@ class Writer {
   /// Re-encodes a Draco primitive with its vertices moved (`cage_positions` may be null) and the
   /// input's settings, POSITION bits overridden by `position_bits` > 0; the position grid is
   /// the one of draco_grid() over all the Draco primitives of the primitive's cage.
-  DracoNote reencode_draco(const PrimitivePart& part, const Positions* cage_positions, int position_bits,
-                           const std::vector<PrimitivePart>& all);
+  DracoNote reencode_draco(const PrimitivePart& part, const Positions* cage_positions,
+                           int position_bits, const std::vector<PrimitivePart>& all);
   /// The POSITION grid shared by the Draco primitives of one cage (their moved points' box).
-  detail::DracoGrid draco_grid(const std::vector<PrimitivePart>& all, int cage, const Positions* cage_positions);
+  detail::DracoGrid draco_grid(const std::vector<PrimitivePart>& all, int cage,
+                               const Positions* cage_positions);
   /// Writes a Draco primitive uncompressed (vertices moved when `cage_positions` is given) and
   /// removes its KHR_draco_mesh_compression entry.
   void decompress_draco(const PrimitivePart& part, const Positions* cage_positions);
@@ -79,12 +81,12 @@ class Writer {
   std::vector<bool> changed_;
   BufferBytes model_bufs_;
   std::map<int, Edit> edits_;
-  std::map<int, std::string> replaced_;  ///< buffer view -> its new bytes
+  std::map<int, std::string> replaced_;          ///< buffer view -> its new bytes
   std::map<int, std::string> replaced_meshopt_;  ///< buffer view -> its new compressed stream
   std::vector<MeshoptView> meshopt_;
-  std::vector<bool> no_data_;                    ///< per buffer: a meshopt fallback without bytes
-  std::map<int, std::string> decoded_;           ///< meshopt target buffer -> decoded bytes
-  std::vector<char> meshopt_dirty_;              ///< per meshopt_ entry
+  std::vector<bool> no_data_;           ///< per buffer: a meshopt fallback without bytes
+  std::map<int, std::string> decoded_;  ///< meshopt target buffer -> decoded bytes
+  std::vector<char> meshopt_dirty_;     ///< per meshopt_ entry
   std::vector<NewView> new_views_;
 };
 

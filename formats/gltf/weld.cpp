@@ -159,7 +159,8 @@ FinishedCage finish_cage(const FaceCollector& faces, const PositionWelder& welde
   c.positions = welder.positions();
   const auto& src = faces.corner_sources();
   std::vector<std::vector<std::uint32_t>> split = split_bowties(c.topology, c.positions);
-  for (std::size_t i = 0; i < src.size(); ++i) c.by_source.emplace(src[i], c.topology.face_vertices[i]);
+  for (std::size_t i = 0; i < src.size(); ++i)
+    c.by_source.emplace(src[i], c.topology.face_vertices[i]);
   c.remap = drop_unused_vertices(c.topology, c.positions);
   for (auto& g : split) {
     for (auto& v : g) v = c.remap[v];  // every member is used by a face: none is dropped

@@ -51,7 +51,8 @@ class FaceCollector {
  private:
   std::vector<std::uint32_t> sizes_, verts_;
   std::vector<std::uint64_t> srcs_;
-  std::unordered_map<std::uint64_t, std::vector<std::size_t>> by_hash_;  ///< canonical-cycle hash -> faces
+  std::unordered_map<std::uint64_t, std::vector<std::size_t>>
+      by_hash_;  ///< canonical-cycle hash -> faces
   std::vector<std::size_t> offsets_;
   std::size_t dropped_ = 0;
 };

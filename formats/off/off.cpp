@@ -3,7 +3,6 @@
 #include <string>
 
 #include "core/limits.h"
-
 #include "formats/parsed_cage.h"
 #include "formats/text/text_scan.h"
 #include "mesh/mesh.h"
@@ -139,7 +138,8 @@ ParsedCage parse_off(const std::string& bytes, const std::string& name) {
       fail_at_line(label, line.number,
                    "face declares " + std::to_string(*n) + " vertices but lists " +
                        std::to_string(tok.size() - 1));
-    check_face_index_limit(label, cage.topology.face_vertices.size() + static_cast<std::size_t>(*n));
+    check_face_index_limit(label,
+                           cage.topology.face_vertices.size() + static_cast<std::size_t>(*n));
     for (std::int64_t k = 1; k <= *n; ++k) {
       auto v = parse_int(tok[k].text);
       if (!v || *v < 0 || static_cast<std::uint64_t>(*v) >= nv)

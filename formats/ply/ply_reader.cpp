@@ -5,7 +5,6 @@
 #include <limits>
 
 #include "core/limits.h"
-
 #include "formats/parsed_cage.h"
 #include "formats/ply/ply.h"
 #include "formats/text/text_scan.h"
@@ -191,7 +190,8 @@ void read_body(Cursor& cur, const PlyHeader& h, const std::string& label, Parsed
         if (static_cast<std::uint64_t>(n) > cur.remaining() / per)
           fail(label, "face " + std::to_string(i) + " declares " + std::to_string(n) +
                           " vertices but the file ends first (at " + cur.where() + ")");
-        check_face_index_limit(label, cage.topology.face_vertices.size() + static_cast<std::size_t>(n));
+        check_face_index_limit(label,
+                               cage.topology.face_vertices.size() + static_cast<std::size_t>(n));
         for (std::int64_t k = 0; k < n; ++k) {
           const std::int64_t v = cur.integer(p.value_type);
           if (v < 0 || v > static_cast<std::int64_t>(UINT32_MAX))

@@ -43,9 +43,9 @@ struct CratePointArray {
 /// One Mesh prim of a crate layer.
 struct CrateMesh {
   std::string path;
-  std::string specifier;           ///< "def", "over" or "class"
-  std::string unmarkable;          ///< empty when the mesh is marked; else why not
-  bool composed = false;           ///< unmarkable through composition (arcs, variants, over, class)
+  std::string specifier;   ///< "def", "over" or "class"
+  std::string unmarkable;  ///< empty when the mesh is marked; else why not
+  bool composed = false;   ///< unmarkable through composition (arcs, variants, over, class)
   bool has_cage = false;
   Cage cage;
   bool left_handed = false;
@@ -53,14 +53,15 @@ struct CrateMesh {
   std::vector<std::string> xform_ops;   ///< "xformOp:translate = (0, 1, 0)", in xformOpOrder
   bool animated = false;                ///< points has time samples
   std::string tags;                     ///< scheme, boundary rule and tag counts as authored
-  std::size_t points_count = 0, faces_count = 0;  ///< as authored (also for meshes that are no cage)
+  std::size_t points_count = 0,
+              faces_count = 0;  ///< as authored (also for meshes that are no cage)
 };
 
 /// A parsed crate layer.
 struct CrateDocument {
   std::string source;
   std::string name;
-  std::string version;                  ///< "0.8.0"
+  std::string version;  ///< "0.8.0"
   std::vector<CrateMesh> meshes;
   std::vector<std::string> arcs;        ///< "<prim path>: <arc> @asset@<prim>"
   std::vector<std::string> sublayers;   ///< asset paths of the layer's subLayers
@@ -81,12 +82,14 @@ struct DecodeBudget {
 /// Parses a crate layer. InputError for a damaged or unsupported layer (every offset, size and
 /// count is checked). A mesh whose geometry is no valid cage (non-manifold, a bow-tie, bad
 /// indices) is kept with the reason in `unmarkable`: production layers mix both.
-CrateDocument parse_crate(const std::string& bytes, const std::string& name, DecodeBudget* budget = nullptr);
+CrateDocument parse_crate(const std::string& bytes, const std::string& name,
+                          DecodeBudget* budget = nullptr);
 
 /// The layer's bytes with positions[k] written into mesh_index[k]'s point arrays (an empty
 /// matrix keeps that mesh). UsageError on a row count mismatch, a non-finite value, or one out
 /// of float range for point3f.
-std::string rewrite_crate_points(const CrateDocument& doc, const std::vector<std::size_t>& mesh_index,
+std::string rewrite_crate_points(const CrateDocument& doc,
+                                 const std::vector<std::size_t>& mesh_index,
                                  const std::vector<Positions>& positions);
 
 /// Lines for Asset::notes: the crate version, each mesh's xformOps and animation, and each

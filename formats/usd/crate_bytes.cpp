@@ -16,9 +16,9 @@ namespace cagemark::usd::crate {
 
 namespace {
 
-constexpr std::size_t kMaxChunks = 127;              // the chunk count is a signed byte
-constexpr std::size_t kLz4ChunkBytes = 0x7E000000;   // LZ4_MAX_INPUT_SIZE: USD's chunk size
-constexpr std::size_t kLz4MaxRatio = 255;            // LZ4 cannot expand a block more than this
+constexpr std::size_t kMaxChunks = 127;             // the chunk count is a signed byte
+constexpr std::size_t kLz4ChunkBytes = 0x7E000000;  // LZ4_MAX_INPUT_SIZE: USD's chunk size
+constexpr std::size_t kLz4MaxRatio = 255;           // LZ4 cannot expand a block more than this
 
 template <class T>
 T load(const char* p) {
@@ -46,7 +46,8 @@ std::size_t lz4_into(std::string_view in, char* out, std::size_t capacity, const
       where.fail(std::string(what) + ": a compressed block larger than LZ4 allows");
     const int n = LZ4_decompress_safe(src.data(), dst, static_cast<int>(src.size()),
                                       static_cast<int>(std::min(cap, kLz4ChunkBytes)));
-    if (n < 0) where.fail(std::string(what) + ": corrupt LZ4 data (or it decodes to more than declared)");
+    if (n < 0)
+      where.fail(std::string(what) + ": corrupt LZ4 data (or it decodes to more than declared)");
     return static_cast<std::size_t>(n);
   };
   if (chunks == 0) return block(in, out, capacity);
@@ -91,15 +92,23 @@ std::vector<Int> decode_ints(std::string_view compressed, std::size_t count, con
   SInt prev = 0;
   for (std::size_t i = 0; i < count; ++i) {
     const unsigned code = (static_cast<unsigned char>(codes[i / 4]) >> (2 * (i % 4))) & 3u;
-    const std::size_t w = code == 0 ? 0 : code == 1 ? sizeof(Small) : code == 2 ? sizeof(Medium) : sizeof(SInt);
+    const std::size_t w = code == 0   ? 0
+                          : code == 1 ? sizeof(Small)
+                          : code == 2 ? sizeof(Medium)
+                                      : sizeof(SInt);
     if (static_cast<std::size_t>(end - vals) < w)
-      where.fail(std::string(what) + ": the integer coding is cut short at value " + std::to_string(i));
+      where.fail(std::string(what) + ": the integer coding is cut short at value " +
+                 std::to_string(i));
     // Wrapping arithmetic in the unsigned type, as the format's signed deltas wrap.
     Int delta = 0;
-    if (code == 0) delta = static_cast<Int>(common);
-    else if (code == 1) delta = static_cast<Int>(static_cast<SInt>(load<Small>(vals)));
-    else if (code == 2) delta = static_cast<Int>(static_cast<SInt>(load<Medium>(vals)));
-    else delta = static_cast<Int>(load<SInt>(vals));
+    if (code == 0)
+      delta = static_cast<Int>(common);
+    else if (code == 1)
+      delta = static_cast<Int>(static_cast<SInt>(load<Small>(vals)));
+    else if (code == 2)
+      delta = static_cast<Int>(static_cast<SInt>(load<Medium>(vals)));
+    else
+      delta = static_cast<Int>(load<SInt>(vals));
     vals += w;
     prev = static_cast<SInt>(static_cast<Int>(static_cast<Int>(prev) + delta));
     out[i] = static_cast<Int>(prev);
@@ -149,7 +158,8 @@ std::string lz4_decompress(std::string_view compressed, std::size_t size, const 
 }
 
 std::string lz4_compress(std::string_view raw) {
-  std::string out(1 + static_cast<std::size_t>(LZ4_compressBound(static_cast<int>(raw.size()))), '\0');
+  std::string out(1 + static_cast<std::size_t>(LZ4_compressBound(static_cast<int>(raw.size()))),
+                  '\0');
   const int n = LZ4_compress_default(raw.data(), out.data() + 1, static_cast<int>(raw.size()),
                                      static_cast<int>(out.size() - 1));
   out.resize(1 + static_cast<std::size_t>(n));

@@ -79,14 +79,16 @@ void read_tokens(CrateFile& f) {
   const std::uint64_t raw = c.u64("token bytes");
   const std::uint64_t packed = c.u64("compressed token bytes");
   const std::string_view z = c.take(packed, "compressed tokens");
-  if (n > raw) c.fail(std::to_string(n) + " tokens cannot fit in " + std::to_string(raw) + " bytes");
+  if (n > raw)
+    c.fail(std::to_string(n) + " tokens cannot fit in " + std::to_string(raw) + " bytes");
   const std::string text = lz4_decompress(z, static_cast<std::size_t>(raw), c, "tokens");
   f.tokens.reserve(static_cast<std::size_t>(n));
   std::size_t at = 0;
   for (std::uint64_t k = 0; k < n; ++k) {
     const std::size_t end = text.find('\0', at);
     if (end == std::string::npos)
-      c.fail("token " + std::to_string(k) + " of " + std::to_string(n) + " runs past the token data");
+      c.fail("token " + std::to_string(k) + " of " + std::to_string(n) +
+             " runs past the token data");
     f.tokens.emplace_back(text, at, end - at);
     at = end + 1;
   }
@@ -95,10 +97,13 @@ void read_tokens(CrateFile& f) {
 void read_strings(CrateFile& f) {
   Cursor c = section_cursor(f, "STRINGS");
   const std::uint64_t n = c.u64("string count");
-  if (n > c.left() / 4) c.fail("string count " + std::to_string(n) + " does not fit in the section");
+  if (n > c.left() / 4)
+    c.fail("string count " + std::to_string(n) + " does not fit in the section");
   for (std::uint64_t k = 0; k < n; ++k) {
     const std::uint32_t t = c.u32("string");
-    if (t >= f.tokens.size()) c.fail("string " + std::to_string(k) + " names token " + std::to_string(t) + ", which does not exist");
+    if (t >= f.tokens.size())
+      c.fail("string " + std::to_string(k) + " names token " + std::to_string(t) +
+             ", which does not exist");
     f.strings.push_back(t);
   }
 }
@@ -111,7 +116,9 @@ void read_fields(CrateFile& f) {
   const std::string reps = lz4_decompress(c.take(packed, "field values"), n * 8, c, "field values");
   f.fields.resize(n);
   for (std::size_t k = 0; k < n; ++k) {
-    if (names[k] >= f.tokens.size()) c.fail("field " + std::to_string(k) + " names token " + std::to_string(names[k]) + ", which does not exist");
+    if (names[k] >= f.tokens.size())
+      c.fail("field " + std::to_string(k) + " names token " + std::to_string(names[k]) +
+             ", which does not exist");
     f.fields[k].token = names[k];
     std::memcpy(&f.fields[k].rep.data, reps.data() + 8 * k, 8);
   }
@@ -122,8 +129,10 @@ void read_fieldsets(CrateFile& f) {
   const std::uint64_t n = read_count(c, 4, "field set entries");
   f.fieldsets = read_compressed_ints32(c, n, "field sets");
   for (std::uint32_t v : f.fieldsets)
-    if (v != kNoIndex && v >= f.fields.size()) c.fail("a field set names field " + std::to_string(v) + ", which does not exist");
-  if (!f.fieldsets.empty() && f.fieldsets.back() != kNoIndex) c.fail("the last field set is not terminated");
+    if (v != kNoIndex && v >= f.fields.size())
+      c.fail("a field set names field " + std::to_string(v) + ", which does not exist");
+  if (!f.fieldsets.empty() && f.fieldsets.back() != kNoIndex)
+    c.fail("the last field set is not terminated");
 }
 
 std::string child_path(const std::string& parent, const std::string& element, bool property) {
@@ -135,12 +144,15 @@ std::string child_path(const std::string& parent, const std::string& element, bo
 /// The path tree: from each entry the next one is its first child (jump -1 or > 0) or its
 /// next sibling (jump 0); a positive jump also gives the sibling's index. Walked with an
 /// explicit stack (no recursion on hostile depth), every entry at most once.
-void build_paths(CrateFile& f, const std::vector<std::uint32_t>& index, const std::vector<std::uint32_t>& element,
+void build_paths(CrateFile& f, const std::vector<std::uint32_t>& index,
+                 const std::vector<std::uint32_t>& element,
                  const std::vector<std::uint32_t>& jump_bits, const Cursor& c) {
   constexpr std::size_t kNone = ~std::size_t(0);
   const std::size_t n = index.size();
   std::vector<bool> seen(n, false);
-  struct Todo { std::size_t at, parent; };  // parent: index into f.paths, kNone for the root
+  struct Todo {
+    std::size_t at, parent;
+  };  // parent: index into f.paths, kNone for the root
   std::vector<Todo> todo;
   if (n) todo.push_back({0, kNone});
   std::size_t chars = 0;
@@ -149,16 +161,22 @@ void build_paths(CrateFile& f, const std::vector<std::uint32_t>& index, const st
     todo.pop_back();
     std::size_t parent = t.parent;
     for (std::size_t i = t.at;; ++i) {
-      if (i >= n || seen[i]) c.fail("the path tree is malformed (entry " + std::to_string(i) + " is out of range or reached twice)");
+      if (i >= n || seen[i])
+        c.fail("the path tree is malformed (entry " + std::to_string(i) +
+               " is out of range or reached twice)");
       seen[i] = true;
-      if (index[i] >= f.paths.size()) c.fail("path entry " + std::to_string(i) + " has index " + std::to_string(index[i]) + " past the path count");
-      if (!f.paths[index[i]].empty()) c.fail("path index " + std::to_string(index[i]) + " is coded twice");
+      if (index[i] >= f.paths.size())
+        c.fail("path entry " + std::to_string(i) + " has index " + std::to_string(index[i]) +
+               " past the path count");
+      if (!f.paths[index[i]].empty())
+        c.fail("path index " + std::to_string(index[i]) + " is coded twice");
       std::string here;
       if (parent == kNone) {
         here = "/";
       } else {
         const auto e = static_cast<std::int32_t>(element[i]);
-        const std::uint64_t tok = e < 0 ? static_cast<std::uint64_t>(-static_cast<std::int64_t>(e)) : static_cast<std::uint64_t>(e);
+        const std::uint64_t tok = e < 0 ? static_cast<std::uint64_t>(-static_cast<std::int64_t>(e))
+                                        : static_cast<std::uint64_t>(e);
         here = child_path(f.paths[parent], f.token(tok, "path element"), e < 0);
       }
       if (here.size() > kMaxPathChars)
@@ -169,7 +187,8 @@ void build_paths(CrateFile& f, const std::vector<std::uint32_t>& index, const st
       const auto jump = static_cast<std::int32_t>(jump_bits[i]);
       const bool child = jump > 0 || jump == -1, sibling = jump >= 0;
       if (child && sibling) {
-        if (static_cast<std::uint64_t>(jump) >= n - i) c.fail("a path sibling jump leaves the path table");
+        if (static_cast<std::uint64_t>(jump) >= n - i)
+          c.fail("a path sibling jump leaves the path table");
         todo.push_back({i + static_cast<std::size_t>(jump), parent});
       }
       if (child) parent = index[i];
@@ -200,9 +219,13 @@ void read_specs(CrateFile& f) {
   const auto type = read_compressed_ints32(c, n, "spec types");
   f.specs.resize(n);
   for (std::size_t k = 0; k < n; ++k) {
-    if (path[k] >= f.paths.size() || f.paths[path[k]].empty()) c.fail("spec " + std::to_string(k) + " has no valid path");
-    if (fset[k] >= f.fieldsets.size()) c.fail("spec " + std::to_string(k) + " names field set " + std::to_string(fset[k]) + " past the field set table");
-    if (type[k] > static_cast<std::uint32_t>(SpecType::VariantSet)) c.fail("spec " + std::to_string(k) + " has the unknown spec type " + std::to_string(type[k]));
+    if (path[k] >= f.paths.size() || f.paths[path[k]].empty())
+      c.fail("spec " + std::to_string(k) + " has no valid path");
+    if (fset[k] >= f.fieldsets.size())
+      c.fail("spec " + std::to_string(k) + " names field set " + std::to_string(fset[k]) +
+             " past the field set table");
+    if (type[k] > static_cast<std::uint32_t>(SpecType::VariantSet))
+      c.fail("spec " + std::to_string(k) + " has the unknown spec type " + std::to_string(type[k]));
     f.specs[k] = {path[k], fset[k], static_cast<SpecType>(type[k])};
   }
 }
@@ -214,12 +237,14 @@ std::string CrateFile::version_string() const {
 }
 
 const std::string& CrateFile::token(std::uint64_t i, const char* what) const {
-  if (i >= tokens.size()) fail(std::string(what) + " names token " + std::to_string(i) + ", which does not exist");
+  if (i >= tokens.size())
+    fail(std::string(what) + " names token " + std::to_string(i) + ", which does not exist");
   return tokens[static_cast<std::size_t>(i)];
 }
 
 const std::string& CrateFile::string_at(std::uint64_t i, const char* what) const {
-  if (i >= strings.size()) fail(std::string(what) + " names string " + std::to_string(i) + ", which does not exist");
+  if (i >= strings.size())
+    fail(std::string(what) + " names string " + std::to_string(i) + ", which does not exist");
   return tokens[strings[static_cast<std::size_t>(i)]];
 }
 

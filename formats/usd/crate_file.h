@@ -33,12 +33,39 @@ constexpr int kMaxMinor = 10;  ///< newest: 0.10.x
 
 /// Value types (the crate format's type enumeration; only those cagemark decodes are named).
 enum class Type : std::uint8_t {
-  Invalid = 0, Bool = 1, UChar = 2, Int = 3, UInt = 4, Int64 = 5, UInt64 = 6, Half = 7,
-  Float = 8, Double = 9, String = 10, Token = 11, AssetPath = 12, Matrix4d = 15, Vec3d = 23,
-  Vec3f = 24, Vec3h = 25, Dictionary = 31, TokenListOp = 32, StringListOp = 33, PathListOp = 34,
-  ReferenceListOp = 35, PathVector = 40, TokenVector = 41, Specifier = 42, Variability = 44,
-  VariantSelectionMap = 45, TimeSamples = 46, Payload = 47, DoubleVector = 48,
-  StringVector = 50, ValueBlock = 51, PayloadListOp = 55
+  Invalid = 0,
+  Bool = 1,
+  UChar = 2,
+  Int = 3,
+  UInt = 4,
+  Int64 = 5,
+  UInt64 = 6,
+  Half = 7,
+  Float = 8,
+  Double = 9,
+  String = 10,
+  Token = 11,
+  AssetPath = 12,
+  Matrix4d = 15,
+  Vec3d = 23,
+  Vec3f = 24,
+  Vec3h = 25,
+  Dictionary = 31,
+  TokenListOp = 32,
+  StringListOp = 33,
+  PathListOp = 34,
+  ReferenceListOp = 35,
+  PathVector = 40,
+  TokenVector = 41,
+  Specifier = 42,
+  Variability = 44,
+  VariantSelectionMap = 45,
+  TimeSamples = 46,
+  Payload = 47,
+  DoubleVector = 48,
+  StringVector = 50,
+  ValueBlock = 51,
+  PayloadListOp = 55
 };
 
 struct ValueRep {
@@ -54,8 +81,17 @@ struct ValueRep {
 
 /// Spec types (SdfSpecType).
 enum class SpecType : std::uint32_t {
-  Unknown = 0, Attribute = 1, Connection = 2, Expression = 3, Mapper = 4, MapperArg = 5,
-  Prim = 6, PseudoRoot = 7, Relationship = 8, RelationshipTarget = 9, Variant = 10,
+  Unknown = 0,
+  Attribute = 1,
+  Connection = 2,
+  Expression = 3,
+  Mapper = 4,
+  MapperArg = 5,
+  Prim = 6,
+  PseudoRoot = 7,
+  Relationship = 8,
+  RelationshipTarget = 9,
+  Variant = 10,
   VariantSet = 11
 };
 
@@ -85,7 +121,7 @@ struct CrateFile {
   std::vector<std::uint32_t> strings;  ///< token index of each string
   std::vector<Field> fields;
   std::vector<std::uint32_t> fieldsets;
-  std::vector<std::string> paths;      ///< "/A/B", "/A/B.points", "/A{set=v}B"; "" = unused index
+  std::vector<std::string> paths;  ///< "/A/B", "/A/B.points", "/A{set=v}B"; "" = unused index
   std::vector<Spec> specs;
 
   std::string version_string() const;
@@ -112,7 +148,7 @@ struct NumericArray {
   std::uint64_t count = 0;
   std::uint64_t data_offset = 0;  ///< first byte of the raw elements; 0 when compressed/empty
   bool compressed = false;
-  std::vector<double> values;     ///< count × components
+  std::vector<double> values;  ///< count × components
 };
 
 /// Time samples: the times and the value representation of each sample.
@@ -140,7 +176,8 @@ std::vector<std::int64_t> read_int_array(const CrateFile& f, ValueRep r, std::si
 std::vector<double> read_float_array(const CrateFile& f, ValueRep r, std::size_t max_count,
                                      const char* what);
 /// Vec3f / Vec3d arrays (uncompressed, as the format writes them), at most max_count vectors.
-NumericArray read_vec3_array(const CrateFile& f, ValueRep r, std::size_t max_count, const char* what);
+NumericArray read_vec3_array(const CrateFile& f, ValueRep r, std::size_t max_count,
+                             const char* what);
 /// A scalar or inlined value of any numeric/vector/matrix type, as doubles (for xformOps).
 std::vector<double> read_numeric_scalar(const CrateFile& f, ValueRep r, const char* what);
 TimeSamples read_time_samples(const CrateFile& f, ValueRep r, const char* what);

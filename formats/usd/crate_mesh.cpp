@@ -56,7 +56,8 @@ struct Layer {
 std::string arc_text(const std::vector<AssetArc>& arcs) {
   std::string s;
   for (std::size_t i = 0; i < arcs.size() && i < 3; ++i)
-    s += (i ? ", @" : "@") + arcs[i].asset + "@" + (arcs[i].prim.empty() ? "" : "<" + arcs[i].prim + ">");
+    s += (i ? ", @" : "@") + arcs[i].asset + "@" +
+         (arcs[i].prim.empty() ? "" : "<" + arcs[i].prim + ">");
   if (arcs.size() > 3) s += ", ...";
   return s;
 }
@@ -78,9 +79,11 @@ void read_prim(Layer& L, CrateDocument& doc, const std::string& path, const Fiel
     for (const AssetArc& x : arcs)
       if (!x.asset.empty()) doc.arc_assets.push_back(x.asset);
     doc.arcs.push_back(path + ": " + a[0] + " " + arc_text(arcs));
-    p.arcs.push_back("mesh geometry comes from " + std::string(a[1]) + " (" + arc_text(arcs) + ") on " + path);
+    p.arcs.push_back("mesh geometry comes from " + std::string(a[1]) + " (" + arc_text(arcs) +
+                     ") on " + path);
   }
-  static const char* path_arcs[][2] = {{"inherits", "an inherits arc"}, {"specializes", "a specializes arc"},
+  static const char* path_arcs[][2] = {{"inherits", "an inherits arc"},
+                                       {"specializes", "a specializes arc"},
                                        {"variantSetNames", "a variant set"}};
   for (const auto& a : path_arcs)
     if (find_field(fs, a[0])) {
@@ -92,7 +95,8 @@ void read_prim(Layer& L, CrateDocument& doc, const std::string& path, const Fiel
 
 void index_arrays(Layer& L, const std::string& path, const Fields& fs) {
   for (const auto& [name, r] : fs) {
-    if (r.is_array() && !r.is_inlined() && r.payload() != 0) L.array_users[r.payload()].push_back(path + ":" + name);
+    if (r.is_array() && !r.is_inlined() && r.payload() != 0)
+      L.array_users[r.payload()].push_back(path + ":" + name);
     if (r.type() == Type::TimeSamples && !r.is_inlined() && !r.is_array()) {
       auto it = L.sample_arrays.find(r.payload());
       if (it == L.sample_arrays.end()) {
@@ -119,14 +123,16 @@ Layer read_layer(const CrateFile& f, CrateDocument& doc, DecodeBudget* budget) {
     const std::string& path = f.paths[s.path];
     fs = f.spec_fields(s);
     if (s.type == SpecType::PseudoRoot) {
-      if (const ValueRep* r = find_field(fs, "subLayers")) doc.sublayers = read_string_vector(f, *r, "subLayers");
+      if (const ValueRep* r = find_field(fs, "subLayers"))
+        doc.sublayers = read_string_vector(f, *r, "subLayers");
     } else if (s.type == SpecType::Prim) {
       read_prim(L, doc, path, fs);
     }
     index_arrays(L, path, fs);
   }
   check_mesh_limit(f.label, static_cast<std::size_t>(std::count_if(
-                                L.prims.begin(), L.prims.end(), [](const auto& p) { return p.second.type == "Mesh"; })));
+                                L.prims.begin(), L.prims.end(),
+                                [](const auto& p) { return p.second.type == "Mesh"; })));
   return L;
 }
 
@@ -140,14 +146,17 @@ std::vector<std::string> hidden_reasons(const Layer& L, const std::string& path)
     if (it != L.prims.end()) {
       r.insert(r.end(), it->second.arcs.begin(), it->second.arcs.end());
       if (it->second.specifier == usd::Specifier::Over)
-        r.push_back("mesh is in 'over' " + p + ", an override of a prim that another layer defines");
+        r.push_back("mesh is in 'over' " + p +
+                    ", an override of a prim that another layer defines");
       if (it->second.specifier == usd::Specifier::Class)
-        r.push_back("mesh is in the class prim " + p + ", which is abstract (drawn only through prims "
+        r.push_back("mesh is in the class prim " + p +
+                    ", which is abstract (drawn only through prims "
                     "that inherit or reference it)");
     }
     const std::size_t cut = p.find_last_of("/{");
     if (cut != std::string::npos && p[cut] == '{')
-      r.push_back("mesh is inside variant " + p.substr(cut, p.find('}', cut) - cut + 1) + " of " + p.substr(0, cut));
+      r.push_back("mesh is inside variant " + p.substr(cut, p.find('}', cut) - cut + 1) + " of " +
+                  p.substr(0, cut));
     p = cut == std::string::npos || cut == 0 ? std::string() : p.substr(0, cut);
   }
   if (r.size() > 3) r.resize(3);
@@ -175,7 +184,8 @@ void mark_presence(Raw& raw, const Attr& a) {
   raw.time_samples = a.samples != nullptr;
 }
 
-void read_ints(const Layer& L, const std::string& prim, const char* name, std::size_t max, usd::RawInts& out) {
+void read_ints(const Layer& L, const std::string& prim, const char* name, std::size_t max,
+               usd::RawInts& out) {
   const Attr a = attribute(L, prim, name);
   mark_presence(out, a);
   if (a.def) out.values = read_int_array(L.f, *a.def, max, name);
@@ -191,7 +201,8 @@ void read_floats(const Layer& L, const std::string& prim, const char* name, usd:
   L.spend(out.values.size());
 }
 
-void read_token_attr(const Layer& L, const std::string& prim, const char* name, usd::RawToken& out) {
+void read_token_attr(const Layer& L, const std::string& prim, const char* name,
+                     usd::RawToken& out) {
   const Attr a = attribute(L, prim, name);
   mark_presence(out, a);
   if (a.def) out.value = read_token(L.f, *a.def, name);
@@ -199,7 +210,9 @@ void read_token_attr(const Layer& L, const std::string& prim, const char* name, 
 
 CratePointArray point_array(const Layer& L, ValueRep r, const char* what) {
   const NumericArray a = read_vec3_array(L.f, r, limits().max_vertices, what);
-  if (a.type == Type::Vec3h) L.f.fail(std::string(what) + " is stored as half floats (point3h[]), which cagemark does not mark");
+  if (a.type == Type::Vec3h)
+    L.f.fail(std::string(what) +
+             " is stored as half floats (point3h[]), which cagemark does not mark");
   L.spend(a.values.size());
   CratePointArray p;
   p.offset = a.data_offset;
@@ -210,7 +223,8 @@ CratePointArray point_array(const Layer& L, ValueRep r, const char* what) {
 
 /// The points arrays of a mesh: the default first (or the earliest sample), then every sample.
 /// Returns why the mesh cannot be marked ("" when it can).
-std::string read_points(const Layer& L, const std::string& prim, CrateMesh& m, usd::RawPoints& raw) {
+std::string read_points(const Layer& L, const std::string& prim, CrateMesh& m,
+                        usd::RawPoints& raw) {
   const Attr a = attribute(L, prim, "points");
   raw.present = a.def || a.samples;
   if (a.def) {
@@ -223,7 +237,8 @@ std::string read_points(const Layer& L, const std::string& prim, CrateMesh& m, u
     L.spend(ts.times.size());
     std::vector<std::pair<double, ValueRep>> order;
     for (std::size_t k = 0; k < ts.times.size(); ++k) order.emplace_back(ts.times[k], ts.values[k]);
-    std::stable_sort(order.begin(), order.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+    std::stable_sort(order.begin(), order.end(),
+                     [](const auto& x, const auto& y) { return x.first < y.first; });
     for (const auto& [t, v] : order) {
       if (v.type() == Type::ValueBlock) continue;
       if (!v.is_array() || (v.type() != Type::Vec3f && v.type() != Type::Vec3d))
@@ -280,7 +295,9 @@ std::vector<std::string> read_xform_ops(const Layer& L, const std::string& prim)
       const std::vector<double> v = read_numeric_scalar(L.f, *a.def, "xformOp");
       s += " = " + (v.empty() ? type_name(*a.def) : format_values(v));
     }
-    if (a.samples) s += " (" + std::to_string(read_time_samples(L.f, *a.samples, "xformOp").times.size()) + " time samples)";
+    if (a.samples)
+      s += " (" + std::to_string(read_time_samples(L.f, *a.samples, "xformOp").times.size()) +
+           " time samples)";
     out.push_back(std::move(s));
   }
   return out;
@@ -289,15 +306,22 @@ std::vector<std::string> read_xform_ops(const Layer& L, const std::string& prim)
 /// "catmullClark, edgeAndCorner, 12 crease edges, 2 corners, 1 hole" from the authored values
 /// (fallbacks where unauthored), for listings of meshes that may be no cage.
 std::string tag_summary(const usd::RawMesh& r) {
-  const auto token = [](const usd::RawToken& t, const char* fallback) { return t.present ? t.value : std::string(fallback); };
-  std::string s = token(r.subdivision_scheme, "catmullClark") + ", " + token(r.interpolate_boundary, "edgeAndCorner");
+  const auto token = [](const usd::RawToken& t, const char* fallback) {
+    return t.present ? t.value : std::string(fallback);
+  };
+  std::string s = token(r.subdivision_scheme, "catmullClark") + ", " +
+                  token(r.interpolate_boundary, "edgeAndCorner");
   if (r.triangle_subdivision_rule.present) s += ", triangles " + r.triangle_subdivision_rule.value;
-  if (r.orientation.present && r.orientation.value != "rightHanded") s += ", " + r.orientation.value;
+  if (r.orientation.present && r.orientation.value != "rightHanded")
+    s += ", " + r.orientation.value;
   std::size_t crease_edges = 0;
-  for (std::int64_t n : r.crease_lengths.values) crease_edges += n > 1 ? static_cast<std::size_t>(n - 1) : 0;
+  for (std::int64_t n : r.crease_lengths.values)
+    crease_edges += n > 1 ? static_cast<std::size_t>(n - 1) : 0;
   if (crease_edges) s += ", " + std::to_string(crease_edges) + " crease edges";
-  if (!r.corner_indices.values.empty()) s += ", " + std::to_string(r.corner_indices.values.size()) + " corners";
-  if (!r.hole_indices.values.empty()) s += ", " + std::to_string(r.hole_indices.values.size()) + " holes";
+  if (!r.corner_indices.values.empty())
+    s += ", " + std::to_string(r.corner_indices.values.size()) + " corners";
+  if (!r.hole_indices.values.empty())
+    s += ", " + std::to_string(r.hole_indices.values.size()) + " holes";
   return s;
 }
 
@@ -345,10 +369,12 @@ CrateMesh read_mesh(const Layer& L, const std::string& path, const PrimInfo& inf
       const std::string what = e.what();
       const std::string lead = ": Mesh " + path + ": ";
       const std::size_t at = what.find(lead);
-      invalid = "not a valid cage: " + (at == std::string::npos ? what : what.substr(at + lead.size()));
+      invalid =
+          "not a valid cage: " + (at == std::string::npos ? what : what.substr(at + lead.size()));
     }
   }
-  if (m.unmarkable.empty()) m.unmarkable = !missing.empty() ? missing : !points_problem.empty() ? points_problem : invalid;
+  if (m.unmarkable.empty())
+    m.unmarkable = !missing.empty() ? missing : !points_problem.empty() ? points_problem : invalid;
   return m;
 }
 
@@ -356,8 +382,9 @@ CrateMesh read_mesh(const Layer& L, const std::string& path, const PrimInfo& inf
 
 void DecodeBudget::take(std::size_t n, const std::string& where) {
   values += n;
-  check_buffer_limit(where + ": array values decoded (an array shared by several values counts for each)",
-                     values * sizeof(double));
+  check_buffer_limit(
+      where + ": array values decoded (an array shared by several values counts for each)",
+      values * sizeof(double));
 }
 
 CrateDocument parse_crate(const std::string& bytes, const std::string& name, DecodeBudget* budget) {

@@ -39,11 +39,15 @@ bool inside(const std::string& folder, const std::string& p) {
 /// Why an asset path is not followed ("" when it is a relative path inside the folder).
 std::string asset_problem(const std::string& a) {
   std::size_t i = 0;
-  while (i < a.size() && (std::isalnum(static_cast<unsigned char>(a[i])) || a[i] == '+' || a[i] == '-' || a[i] == '.')) ++i;
-  if (i > 1 && i < a.size() && a[i] == ':') return "has the scheme '" + a.substr(0, i) + ":'; only relative paths are followed";
+  while (i < a.size() && (std::isalnum(static_cast<unsigned char>(a[i])) || a[i] == '+' ||
+                          a[i] == '-' || a[i] == '.'))
+    ++i;
+  if (i > 1 && i < a.size() && a[i] == ':')
+    return "has the scheme '" + a.substr(0, i) + ":'; only relative paths are followed";
   if (a.find('\0') != std::string::npos) return "contains a NUL byte";
   if (a.find('\\') != std::string::npos) return "contains a backslash; use '/'";
-  if (a[0] == '/') return "is an absolute path; only relative paths inside the top layer's folder are followed";
+  if (a[0] == '/')
+    return "is an absolute path; only relative paths inside the top layer's folder are followed";
   if (a[0] == '~') return "starts with '~' (a home folder)";
   for (const auto& part : fs::path(a))
     if (part == "..") return "leaves the folder through '..'";
@@ -52,7 +56,8 @@ std::string asset_problem(const std::string& a) {
 
 bool is_layer_name(const std::string& a) {
   std::string ext = fs::path(a).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext == ".usd" || ext == ".usda" || ext == ".usdc";
 }
 
@@ -76,15 +81,17 @@ class UsdStackAsset final : public Asset {
   UsdStackAsset(const std::string& path, usd::UsdLayer top) {
     source_path = path;
     format = top.is_crate ? AssetFormat::Usdc : AssetFormat::Usda;
-    folder_ = canonical_path(fs::path(path).has_parent_path() ? fs::path(path).parent_path() : fs::path("."));
+    folder_ = canonical_path(fs::path(path).has_parent_path() ? fs::path(path).parent_path()
+                                                              : fs::path("."));
     const std::string abs = canonical_path(path);
     seen_.insert(abs);
     layers_.push_back({fs::path(path).filename().string(), abs, std::move(top), {}});
     follow(0);
     collect_meshes();
     for (const Layer& L : layers_) {
-      notes.push_back("layer " + L.rel + " (" + (L.layer.is_crate ? "usdc" : "usda") + "): " +
-                      std::to_string(L.marked.size()) + " marked mesh" + (L.marked.size() == 1 ? "" : "es"));
+      notes.push_back("layer " + L.rel + " (" + (L.layer.is_crate ? "usdc" : "usda") +
+                      "): " + std::to_string(L.marked.size()) + " marked mesh" +
+                      (L.marked.size() == 1 ? "" : "es"));
       for (std::string& n : L.layer.notes("  " + L.rel + ":")) notes.push_back(std::move(n));
     }
     for (const std::string& m : missing_) notes.push_back("missing layer: " + m);
@@ -97,16 +104,18 @@ class UsdStackAsset final : public Asset {
     for (std::size_t l = 0; l < layers_.size(); ++l) per[l].resize(layers_[l].marked.size());
     for (std::size_t k = 0; k < mesh_of_.size() && k < positions.size(); ++k)
       per[mesh_of_[k].first][mesh_of_[k].second] = positions[k];
-    const fs::path dir = fs::path(output).has_parent_path() ? fs::path(output).parent_path() : fs::path(".");
+    const fs::path dir =
+        fs::path(output).has_parent_path() ? fs::path(output).parent_path() : fs::path(".");
     std::vector<WrittenFile> out;
     for (std::size_t l = 0; l < layers_.size(); ++l) {
       const Layer& L = layers_[l];
       const std::string target = l == 0 ? output : (dir / L.rel).string();
       std::error_code ec;
       if (fs::exists(target, ec) && fs::equivalent(target, L.abs, ec))
-        throw UsageError("writing the layer stack as '" + output + "' would overwrite its layer '" + L.abs +
-                         "'; write it to another folder");
-      const bool moved = std::any_of(per[l].begin(), per[l].end(), [](const Positions& p) { return p.rows() > 0; });
+        throw UsageError("writing the layer stack as '" + output + "' would overwrite its layer '" +
+                         L.abs + "'; write it to another folder");
+      const bool moved = std::any_of(per[l].begin(), per[l].end(),
+                                     [](const Positions& p) { return p.rows() > 0; });
       out.push_back({target, moved ? L.layer.rewrite(L.marked, per[l]) : L.layer.source()});
     }
     return out;
@@ -117,13 +126,15 @@ class UsdStackAsset final : public Asset {
     r.missing = missing_;
     r.refused = refused_;
     r.skipped = skipped_;
-    for (const Layer& L : layers_) r.layers.push_back({L.rel, L.layer.is_crate ? "usdc" : "usda", L.marked.size()});
+    for (const Layer& L : layers_)
+      r.layers.push_back({L.rel, L.layer.is_crate ? "usdc" : "usda", L.marked.size()});
     return r;
   }
 
  private:
   void report_missing(const std::string& what) {
-    if (std::find(missing_.begin(), missing_.end(), what) == missing_.end()) missing_.push_back(what);
+    if (std::find(missing_.begin(), missing_.end(), what) == missing_.end())
+      missing_.push_back(what);
   }
 
   void follow(std::size_t index) {
@@ -138,28 +149,34 @@ class UsdStackAsset final : public Asset {
         continue;
       }
       if (!is_layer_name(a)) {
-        const std::string what = from + ": @" + a + "@ (not a .usd/.usda/.usdc layer; not followed, not copied)";
-        if (std::find(skipped_.begin(), skipped_.end(), what) == skipped_.end()) skipped_.push_back(what);
+        const std::string what =
+            from + ": @" + a + "@ (not a .usd/.usda/.usdc layer; not followed, not copied)";
+        if (std::find(skipped_.begin(), skipped_.end(), what) == skipped_.end())
+          skipped_.push_back(what);
         continue;
       }
       const std::string abs = canonical_path(base / a);
       if (!inside(folder_, abs)) {
-        report_missing(from + ": @" + a + "@ resolves outside the top layer's folder (links are followed)");
+        report_missing(from + ": @" + a +
+                       "@ resolves outside the top layer's folder (links are followed)");
         continue;
       }
       if (seen_.count(abs)) continue;
       std::error_code ec;
       if (!fs::is_regular_file(abs, ec)) {
-        report_missing(from + ": @" + a + "@ is missing (no file " + fs::path(abs).lexically_relative(folder_).string() + ")");
+        report_missing(from + ": @" + a + "@ is missing (no file " +
+                       fs::path(abs).lexically_relative(folder_).string() + ")");
         continue;
       }
       if (layers_.size() >= kMaxLayers)
-        throw InputError(layers_[0].rel + ": the layer stack names more than " + std::to_string(kMaxLayers) + " layers");
+        throw InputError(layers_[0].rel + ": the layer stack names more than " +
+                         std::to_string(kMaxLayers) + " layers");
       seen_.insert(abs);
       const std::string rel = fs::path(abs).lexically_relative(folder_).string();
       const std::string bytes = read_file(abs, limits().max_file_bytes);
       if (!usd::looks_like_usd_layer(bytes.substr(0, 16)))
-        throw InputError(rel + " (named by " + from + "): not a USD layer (neither '#usda' nor 'PXR-USDC' at its start)");
+        throw InputError(rel + " (named by " + from +
+                         "): not a USD layer (neither '#usda' nor 'PXR-USDC' at its start)");
       layers_.push_back({rel, abs, usd::parse_usd_layer(bytes, rel, &budget_), {}});
       follow(layers_.size() - 1);
     }
@@ -185,11 +202,13 @@ class UsdStackAsset final : public Asset {
     }
     check_mesh_limit(layers_[0].rel, meshes.size());
     if (!meshes.empty()) return;
-    std::string why = layers_[0].rel + ": no Mesh prim of the layer stack (" + std::to_string(layers_.size()) +
-                      " layer" + (layers_.size() == 1 ? "" : "s") + ") can be marked";
+    std::string why = layers_[0].rel + ": no Mesh prim of the layer stack (" +
+                      std::to_string(layers_.size()) + " layer" + (layers_.size() == 1 ? "" : "s") +
+                      ") can be marked";
     if (!refused_.empty()) why += ": " + list_items(refused_);
     if (!missing_.empty()) why += "; missing layers: " + list_items(missing_);
-    if (composed_ || refused_.empty()) why += "; flatten the stage first, e.g. `usdcat --flatten in.usd -o flat.usda`";
+    if (composed_ || refused_.empty())
+      why += "; flatten the stage first, e.g. `usdcat --flatten in.usd -o flat.usda`";
     throw InputError(why);
   }
 
@@ -209,8 +228,10 @@ std::unique_ptr<Asset> read_usd_layer_asset(const std::string& bytes, const std:
   arcs.erase(std::remove(arcs.begin(), arcs.end(), std::string()), arcs.end());
   if (!arcs.empty()) return std::make_unique<UsdStackAsset>(path, std::move(top));
   std::unique_ptr<Asset> a;
-  if (top.is_crate) a = std::make_unique<CrateAsset>(std::move(top.crate));
-  else a = std::make_unique<UsdaAsset>(std::move(top.usda));
+  if (top.is_crate)
+    a = std::make_unique<CrateAsset>(std::move(top.crate));
+  else
+    a = std::make_unique<UsdaAsset>(std::move(top.usda));
   a->source_path = path;
   return a;
 }

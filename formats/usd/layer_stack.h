@@ -29,8 +29,8 @@ namespace cagemark {
 
 /// A followed layer of a stack.
 struct StackLayer {
-  std::string rel;       ///< path relative to the top layer's folder ("Rook_geom.usd")
-  std::string format;    ///< "usda" or "usdc"
+  std::string rel;     ///< path relative to the top layer's folder ("Rook_geom.usd")
+  std::string format;  ///< "usda" or "usdc"
   std::size_t marked = 0;
 };
 
@@ -45,9 +45,9 @@ const UsdStackAsset* as_usd_stack(const Asset& a);
 /// Layers and problems of a stack, for `inspect`.
 struct UsdStackReport {
   std::vector<StackLayer> layers;
-  std::vector<std::string> missing;   ///< "<layer names it>: <asset path>: <why>"
-  std::vector<std::string> refused;   ///< "<layer>:<prim path>: <reason>" for unmarked meshes
-  std::vector<std::string> skipped;   ///< assets that are not USD layers, not followed
+  std::vector<std::string> missing;  ///< "<layer names it>: <asset path>: <why>"
+  std::vector<std::string> refused;  ///< "<layer>:<prim path>: <reason>" for unmarked meshes
+  std::vector<std::string> skipped;  ///< assets that are not USD layers, not followed
 };
 UsdStackReport usd_stack_report(const UsdStackAsset& s);
 

@@ -7,10 +7,14 @@ std::vector<LayerMesh> UsdLayer::meshes() const {
   std::vector<LayerMesh> out;
   if (is_crate) {
     for (const CrateMesh& m : crate.meshes)
-      out.push_back({m.path, !m.unmarkable.empty() ? m.unmarkable : m.has_cage ? "" : "no valid cage",
+      out.push_back({m.path,
+                     !m.unmarkable.empty() ? m.unmarkable
+                     : m.has_cage          ? ""
+                                           : "no valid cage",
                      m.has_cage ? &m.cage : nullptr, m.composed});
   } else {
-    for (const UsdaMesh& m : usda.meshes) out.push_back({m.path, m.unmarkable, m.has_cage ? &m.cage : nullptr, m.composed});
+    for (const UsdaMesh& m : usda.meshes)
+      out.push_back({m.path, m.unmarkable, m.has_cage ? &m.cage : nullptr, m.composed});
   }
   return out;
 }
@@ -45,8 +49,10 @@ bool looks_like_usd_layer(const std::string& prefix) {
 UsdLayer parse_usd_layer(const std::string& bytes, const std::string& name, DecodeBudget* budget) {
   UsdLayer l;
   l.is_crate = bytes.rfind("PXR-USDC", 0) == 0;
-  if (l.is_crate) l.crate = parse_crate(bytes, name, budget);
-  else l.usda = parse_usda(bytes, name);
+  if (l.is_crate)
+    l.crate = parse_crate(bytes, name, budget);
+  else
+    l.usda = parse_usda(bytes, name);
   return l;
 }
 

@@ -15,7 +15,7 @@ struct LayerMesh {
   std::string path;
   std::string unmarkable;  ///< "" when the mesh is marked
   const Cage* cage = nullptr;
-  bool composed = false;   ///< unmarkable through composition (arcs, variants, over, class)
+  bool composed = false;  ///< unmarkable through composition (arcs, variants, over, class)
 };
 
 struct UsdLayer {
@@ -30,13 +30,15 @@ struct UsdLayer {
   /// Asset::notes lines for this layer (crate: describe_crate; USDA: the unmarked meshes).
   std::vector<std::string> notes(const std::string& prefix) const;
   /// The layer with positions[k] for doc mesh mesh_index[k] (usda or crate rewrite).
-  std::string rewrite(const std::vector<std::size_t>& mesh_index, const std::vector<Positions>& positions) const;
+  std::string rewrite(const std::vector<std::size_t>& mesh_index,
+                      const std::vector<Positions>& positions) const;
 };
 
 /// True when `prefix` starts like a USD layer (`#usda` or `PXR-USDC`).
 bool looks_like_usd_layer(const std::string& prefix);
 
 /// Parses a layer by its first bytes (crate magic, else USDA). InputError as the readers do.
-UsdLayer parse_usd_layer(const std::string& bytes, const std::string& name, DecodeBudget* budget = nullptr);
+UsdLayer parse_usd_layer(const std::string& bytes, const std::string& name,
+                         DecodeBudget* budget = nullptr);
 
 }  // namespace cagemark::usd

@@ -59,11 +59,12 @@ struct UsdaMesh {
 /// A parsed layer: its bytes and every Mesh prim, in file order.
 struct UsdaDocument {
   std::string source;
-  std::string name;                 ///< for messages (file stem)
+  std::string name;  ///< for messages (file stem)
   std::vector<UsdaMesh> meshes;
-  std::vector<std::string> arcs;    ///< "<prim path>: <arc> <target>" for each composition arc
+  std::vector<std::string> arcs;  ///< "<prim path>: <arc> <target>" for each composition arc
   std::vector<std::string> sublayers;
-  std::vector<std::string> asset_arcs;  ///< asset paths of subLayers, references, payloads (usda_scan.h)
+  std::vector<std::string>
+      asset_arcs;  ///< asset paths of subLayers, references, payloads (usda_scan.h)
 };
 
 /// Parses a layer. InputError (with the line) on malformed USDA, on malformed or inconsistent

@@ -24,9 +24,12 @@ constexpr const char* kFlatten =
 
 const char* specifier_name(usd::Specifier s) {
   switch (s) {
-    case usd::Specifier::Def: return "def";
-    case usd::Specifier::Over: return "over";
-    case usd::Specifier::Class: return "class";
+    case usd::Specifier::Def:
+      return "def";
+    case usd::Specifier::Over:
+      return "over";
+    case usd::Specifier::Class:
+      return "class";
   }
   return "?";
 }
@@ -91,7 +94,8 @@ UsdaAsset::UsdaAsset(UsdaDocument doc) : doc_(std::move(doc)) {
     const UsdaMesh& m = doc_.meshes[i];
     if (!m.unmarkable.empty()) {
       refused.push_back(m.path + " (line " + std::to_string(m.line) + "): " + m.unmarkable);
-      notes.push_back(m.path + " (line " + std::to_string(m.line) + ", " + m.specifier + " Mesh): not marked: " + m.unmarkable);
+      notes.push_back(m.path + " (line " + std::to_string(m.line) + ", " + m.specifier +
+                      " Mesh): not marked: " + m.unmarkable);
       composed = composed || m.composed;
       continue;
     }
@@ -116,10 +120,12 @@ UsdaAsset::UsdaAsset(UsdaDocument doc) : doc_(std::move(doc)) {
   detail::fail(label, why);
 }
 
-std::vector<WrittenFile> UsdaAsset::write(const std::string& output, const std::vector<Positions>& positions,
+std::vector<WrittenFile> UsdaAsset::write(const std::string& output,
+                                          const std::vector<Positions>& positions,
                                           const AssetWriteOptions&) const {
   std::vector<Positions> per_mesh(marked_.size());
-  for (std::size_t i = 0; i < marked_.size() && i < positions.size(); ++i) per_mesh[i] = positions[i];
+  for (std::size_t i = 0; i < marked_.size() && i < positions.size(); ++i)
+    per_mesh[i] = positions[i];
   return {{output, rewrite_usda_points(doc_, marked_, per_mesh)}};
 }
 
@@ -137,12 +143,14 @@ std::string rewrite_usda_points(const UsdaDocument& doc, const std::vector<std::
     const Positions& p = positions[k];
     if (p.rows() == 0) continue;
     if (mesh_index[k] >= doc.meshes.size() || !doc.meshes[mesh_index[k]].has_cage)
-      throw UsageError("rewrite_usda_points: mesh " + std::to_string(mesh_index[k]) + " has no cage to rewrite");
+      throw UsageError("rewrite_usda_points: mesh " + std::to_string(mesh_index[k]) +
+                       " has no cage to rewrite");
     const UsdaMesh& m = doc.meshes[mesh_index[k]];
     const std::size_t nv = m.cage.num_vertices();
     if (static_cast<std::size_t>(p.rows()) != nv || m.slots.size() != 3 * nv)
-      throw UsageError("rewrite_usda_points: " + std::to_string(p.rows()) + " positions given for " +
-                       m.path + ", which has " + std::to_string(nv) + " points; one row per point is needed");
+      throw UsageError("rewrite_usda_points: " + std::to_string(p.rows()) +
+                       " positions given for " + m.path + ", which has " + std::to_string(nv) +
+                       " points; one row per point is needed");
     for (std::size_t s = 0; s < m.slots.size(); ++s) {
       const auto row = static_cast<Eigen::Index>(s / 3);
       const int col = static_cast<int>(s % 3);
@@ -150,7 +158,8 @@ std::string rewrite_usda_points(const UsdaDocument& doc, const std::vector<std::
       const bool is_float = m.slots[s].type == ScalarType::Float32;
       if (!std::isfinite(v) || (is_float && std::abs(v) > std::numeric_limits<float>::max()))
         throw UsageError("rewrite_usda_points: point " + std::to_string(row) + " of " + m.path +
-                         " has a coordinate that is not a finite " + (is_float ? "float" : "double"));
+                         " has a coordinate that is not a finite " +
+                         (is_float ? "float" : "double"));
       // What USD will hold; an unchanged stored value keeps its original text.
       const double stored = is_float ? static_cast<double>(static_cast<float>(v)) : v;
       if (same_bits(stored, m.cage.positions(row, col))) continue;
@@ -159,7 +168,8 @@ std::string rewrite_usda_points(const UsdaDocument& doc, const std::vector<std::
       edits.push_back(std::move(e));
     }
   }
-  std::sort(edits.begin(), edits.end(), [](const Edit& a, const Edit& b) { return a.offset < b.offset; });
+  std::sort(edits.begin(), edits.end(),
+            [](const Edit& a, const Edit& b) { return a.offset < b.offset; });
   const std::string& src = doc.source;
   std::string out;
   out.reserve(src.size() + src.size() / 8);
@@ -176,7 +186,8 @@ std::string rewrite_usda_points(const UsdaDocument& doc, const std::vector<std::
 }
 
 std::unique_ptr<Asset> read_usda_asset(const std::string& bytes, const std::string& path) {
-  auto a = std::make_unique<UsdaAsset>(parse_usda(bytes, std::filesystem::path(path).filename().string()));
+  auto a = std::make_unique<UsdaAsset>(
+      parse_usda(bytes, std::filesystem::path(path).filename().string()));
   a->source_path = path;
   return a;
 }

@@ -18,7 +18,8 @@ bool ident_char(unsigned char c) { return ident_start(c) || std::isdigit(c); }
 bool digit(char c) { return c >= '0' && c <= '9'; }
 
 std::size_t line_of(std::string_view s, std::size_t offset) {
-  return 1 + static_cast<std::size_t>(std::count(s.begin(), s.begin() + static_cast<long>(offset), '\n'));
+  return 1 + static_cast<std::size_t>(
+                 std::count(s.begin(), s.begin() + static_cast<long>(offset), '\n'));
 }
 
 }  // namespace
@@ -71,7 +72,8 @@ Tok Lexer::expect(char c, const char* what) {
 
 void Lexer::newline_at(std::size_t i) {
   // "\n", "\r\n" and a lone "\r" each end one line.
-  if (src_[i] == '\n' || (src_[i] == '\r' && (i + 1 >= src_.size() || src_[i + 1] != '\n'))) ++line_;
+  if (src_[i] == '\n' || (src_[i] == '\r' && (i + 1 >= src_.size() || src_[i + 1] != '\n')))
+    ++line_;
 }
 
 void Lexer::skip_blank() {
@@ -120,8 +122,9 @@ void Lexer::scan_string(std::size_t line) {
     }
     if (c == '\n' || c == '\r') {
       if (!triple)
-        fail(line, "unterminated string (a quoted string ends on its own line; multi-line "
-                   "strings use triple quotes)");
+        fail(line,
+             "unterminated string (a quoted string ends on its own line; multi-line "
+             "strings use triple quotes)");
       newline_at(pos_);
     }
     ++pos_;
@@ -133,7 +136,8 @@ void Lexer::scan_delimited(char close, const char* what, std::size_t line) {
   // @@@…@@@ asset paths may contain a single '@'.
   if (close == '@' && src_.compare(pos_, 3, "@@@") == 0) {
     const std::size_t end = src_.find("@@@", pos_ + 3);
-    if (end == std::string_view::npos || src_.substr(pos_, end - pos_).find('\n') != std::string_view::npos)
+    if (end == std::string_view::npos ||
+        src_.substr(pos_, end - pos_).find('\n') != std::string_view::npos)
       fail(line, std::string("unterminated ") + what);
     pos_ = end + 3;
     return;
@@ -199,9 +203,9 @@ Tok Lexer::scan() {
     }
     return make(TokKind::Ident, begin, line);
   }
-  const bool signed_number = (c == '-' || c == '+') &&
-                             (digit(at(1)) || (at(1) == '.' && digit(at(2))) ||
-                              src_.compare(pos_ + 1, 3, "inf") == 0);
+  const bool signed_number =
+      (c == '-' || c == '+') &&
+      (digit(at(1)) || (at(1) == '.' && digit(at(2))) || src_.compare(pos_ + 1, 3, "inf") == 0);
   if (digit(c) || (c == '.' && digit(at(1))) || signed_number) {
     scan_number();
     return make(TokKind::Number, begin, line);
@@ -248,13 +252,15 @@ void append_number(std::string& out, double v, bool as_float) {
   std::from_chars(buf, r.ptr, back);
   // The shortest float text could in principle sit so near a float rounding boundary that
   // USD's decimal -> double -> float path lands elsewhere; the double's own text never does.
-  if (static_cast<float>(back) != f) r = std::to_chars(buf, buf + sizeof buf, static_cast<double>(f));
+  if (static_cast<float>(back) != f)
+    r = std::to_chars(buf, buf + sizeof buf, static_cast<double>(f));
   out.append(buf, r.ptr);
 }
 
 bool is_identifier(std::string_view s) {
   if (s.empty() || !ident_start(static_cast<unsigned char>(s[0]))) return false;
-  return std::all_of(s.begin(), s.end(), [](char c) { return ident_char(static_cast<unsigned char>(c)); });
+  return std::all_of(s.begin(), s.end(),
+                     [](char c) { return ident_char(static_cast<unsigned char>(c)); });
 }
 
 }  // namespace cagemark::usd

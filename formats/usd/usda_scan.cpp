@@ -49,7 +49,9 @@ const char* arc_phrase(std::string_view key) {
 
 /// An asset token's path: `@path@` or `@@@path@@@`.
 std::string asset_text(std::string_view t) {
-  const std::size_t q = t.size() >= 6 && t.substr(0, 3) == "@@@" ? 3 : t.size() >= 2 && t[0] == '@' ? 1 : 0;
+  const std::size_t q = t.size() >= 6 && t.substr(0, 3) == "@@@" ? 3
+                        : t.size() >= 2 && t[0] == '@'           ? 1
+                                                                 : 0;
   return std::string(t.substr(q, t.size() - 2 * q));
 }
 
@@ -147,18 +149,20 @@ class Parser {
       lx_.expect('=', "'=' after the metadata name");
       const bool none = lx_.peek().is_word("None");
       std::vector<std::string> refs;
-      assets_ = op != "delete" && (key.is_word("subLayers") || key.is_word("references") || key.is_word("payload"));
+      assets_ = op != "delete" &&
+                (key.is_word("subLayers") || key.is_word("references") || key.is_word("payload"));
       skip_value(&refs);
       assets_ = false;
       if (path.empty() && key.is_word("subLayers")) {
         out_.sublayers.insert(out_.sublayers.end(), refs.begin(), refs.end());
-      } else if (const char* phrase = arc_phrase(key.text); phrase && reasons && !none && op != "delete") {
+      } else if (const char* phrase = arc_phrase(key.text);
+                 phrase && reasons && !none && op != "delete") {
         std::string target;
         for (std::size_t i = 0; i < refs.size() && i < 3; ++i) target += (i ? ", " : "") + refs[i];
         if (refs.size() > 3) target += ", ...";
         out_.arcs.push_back(path + ": " + std::string(key.text) + " " + target);
         const std::string what = key.is_word("variantSets") ? std::string(phrase) + " " + target
-                                 : target.empty() ? std::string(phrase)
+                                 : target.empty()           ? std::string(phrase)
                                                   : std::string(phrase) + " (" + target + ")";
         add_reason(*reasons, "mesh geometry comes from " + what + " on " + path);
       }
@@ -184,11 +188,11 @@ class Parser {
     if (lx_.peek().is('(')) metadata(ctx.path, &ctx.arcs);
     if (spec.is_word("over"))
       add_reason(ctx.context, "mesh is in 'over' " + ctx.path +
-                                 ", an override of a prim that another layer defines");
+                                  ", an override of a prim that another layer defines");
     if (spec.is_word("class"))
       add_reason(ctx.context, "mesh is in the class prim " + ctx.path +
-                                 ", which is abstract (drawn only through prims that inherit or "
-                                 "reference it)");
+                                  ", which is abstract (drawn only through prims that inherit or "
+                                  "reference it)");
     ++out_.prims;
     long mesh = -1;
     if (type == "Mesh") {
@@ -196,8 +200,9 @@ class Parser {
       RawMesh& m = out_.meshes.emplace_back();
       m.path = ctx.path;
       m.line = spec.line;
-      m.specifier = spec.is_word("def") ? Specifier::Def : spec.is_word("over") ? Specifier::Over
-                                                                                : Specifier::Class;
+      m.specifier = spec.is_word("def")    ? Specifier::Def
+                    : spec.is_word("over") ? Specifier::Over
+                                           : Specifier::Class;
       m.hidden = reasons_of(ctx);
     }
     body(ctx, mesh, depth);
@@ -217,7 +222,8 @@ class Parser {
       }
       if (t.kind == TokKind::End)
         lx_.fail(open, "the '{' of " + ctx.path + " is never closed ('}' missing)");
-      if (t.kind != TokKind::Ident) lx_.fail_at(t, "expected a prim, a property or '}' in " + ctx.path);
+      if (t.kind != TokKind::Ident)
+        lx_.fail_at(t, "expected a prim, a property or '}' in " + ctx.path);
       if (t.is_word("def") || t.is_word("over") || t.is_word("class")) {
         prim(ctx, depth + 1);
       } else if (t.is_word("variantSet")) {
@@ -242,7 +248,8 @@ class Parser {
   void variant_set(const Context& ctx, std::size_t depth) {
     const Tok kw = lx_.next();
     if (depth > kMaxPrimDepth)
-      lx_.fail(kw.line, "variant sets nested deeper than " + std::to_string(kMaxPrimDepth) + " levels");
+      lx_.fail(kw.line,
+               "variant sets nested deeper than " + std::to_string(kMaxPrimDepth) + " levels");
     const Tok set = lx_.next();
     if (set.kind != TokKind::String) lx_.fail_at(set, "expected the variant set's name in quotes");
     lx_.expect('=', "'=' after the variant set's name");
@@ -265,7 +272,8 @@ class Parser {
   // ---- properties -------------------------------------------------------------------------
   void property(long mesh) {
     if (lx_.peek().is_word("custom")) lx_.next();
-    if (lx_.peek().is_word("uniform") || lx_.peek().is_word("config") || lx_.peek().is_word("varying"))
+    if (lx_.peek().is_word("uniform") || lx_.peek().is_word("config") ||
+        lx_.peek().is_word("varying"))
       lx_.next();
     if (lx_.peek().is_word("rel")) {
       lx_.next();
@@ -277,7 +285,8 @@ class Parser {
       return;
     }
     const Tok type = lx_.next();
-    if (type.kind != TokKind::Ident) lx_.fail_at(type, "expected a property type such as 'float3[]'");
+    if (type.kind != TokKind::Ident)
+      lx_.fail_at(type, "expected a property type such as 'float3[]'");
     bool array = false;
     if (lx_.accept('[')) {
       lx_.expect(']', "']' after '[' in an array type");
@@ -289,7 +298,8 @@ class Parser {
     std::string_view suffix;
     if (lx_.accept('.')) {
       const Tok s = lx_.next();
-      if (s.kind != TokKind::Ident) lx_.fail_at(s, "expected 'timeSamples', 'connect' or 'spline' after '.'");
+      if (s.kind != TokKind::Ident)
+        lx_.fail_at(s, "expected 'timeSamples', 'connect' or 'spline' after '.'");
       suffix = s.text;
     }
     if (lx_.accept('=')) {
@@ -301,17 +311,27 @@ class Parser {
     if (lx_.peek().is('(')) skip_balanced(nullptr);  // attribute metadata
   }
 
-  /// The value of a Mesh property: recognised attributes are type-checked and read, the rest skipped.
-  void mesh_value(RawMesh& m, const Tok& type, bool array, const Tok& name, std::string_view suffix) {
-    struct Entry { const char* name; Want want; };
-    static const Entry table[] = {
-        {"points", Want::Points},          {"faceVertexCounts", Want::Ints},
-        {"faceVertexIndices", Want::Ints}, {"creaseIndices", Want::Ints},
-        {"creaseLengths", Want::Ints},     {"cornerIndices", Want::Ints},
-        {"holeIndices", Want::Ints},       {"creaseSharpnesses", Want::Floats},
-        {"cornerSharpnesses", Want::Floats}, {"subdivisionScheme", Want::Token},
-        {"interpolateBoundary", Want::Token}, {"triangleSubdivisionRule", Want::Token},
-        {"orientation", Want::Token}};
+  /// The value of a Mesh property: recognised attributes are type-checked and read, the rest
+  /// skipped.
+  void mesh_value(RawMesh& m, const Tok& type, bool array, const Tok& name,
+                  std::string_view suffix) {
+    struct Entry {
+      const char* name;
+      Want want;
+    };
+    static const Entry table[] = {{"points", Want::Points},
+                                  {"faceVertexCounts", Want::Ints},
+                                  {"faceVertexIndices", Want::Ints},
+                                  {"creaseIndices", Want::Ints},
+                                  {"creaseLengths", Want::Ints},
+                                  {"cornerIndices", Want::Ints},
+                                  {"holeIndices", Want::Ints},
+                                  {"creaseSharpnesses", Want::Floats},
+                                  {"cornerSharpnesses", Want::Floats},
+                                  {"subdivisionScheme", Want::Token},
+                                  {"interpolateBoundary", Want::Token},
+                                  {"triangleSubdivisionRule", Want::Token},
+                                  {"orientation", Want::Token}};
     const Entry* e = nullptr;
     for (const Entry& x : table)
       if (name.text == x.name) e = &x;
@@ -328,7 +348,8 @@ class Parser {
       case Want::Points: {
         if (!array || (t != "point3f" && t != "float3" && t != "point3d" && t != "double3"))
           wrong_type("'point3f[]'");
-        m.points.type = (t == "point3f" || t == "float3") ? ScalarType::Float32 : ScalarType::Float64;
+        m.points.type =
+            (t == "point3f" || t == "float3") ? ScalarType::Float32 : ScalarType::Float64;
         present = &m.points.present;
         line = &m.points.line;
         if (suffix == "timeSamples") m.points.time_samples = true;
@@ -365,20 +386,23 @@ class Parser {
     }
     if (lx_.peek().is_word("None")) return skip_value(nullptr);
     if (*present)
-      lx_.fail(name.line, "attribute '" + attr + "' of " + m.path + " is authored twice (first on line " +
-                              std::to_string(*line) + ")");
+      lx_.fail(name.line, "attribute '" + attr + "' of " + m.path +
+                              " is authored twice (first on line " + std::to_string(*line) + ")");
     *present = true;
     *line = name.line;
     switch (e->want) {
-      case Want::Points: return read_point_list(lx_, m.points);
-      case Want::Ints: return read_int_list(lx_, attr, ints(m, attr).values);
+      case Want::Points:
+        return read_point_list(lx_, m.points);
+      case Want::Ints:
+        return read_int_list(lx_, attr, ints(m, attr).values);
       case Want::Floats:
         return read_float_list(lx_, attr, t == "float",
                                attr == "creaseSharpnesses" ? m.crease_sharpnesses.values
                                                            : m.corner_sharpnesses.values);
       case Want::Token: {
         const Tok v = lx_.next();
-        if (v.kind != TokKind::String) lx_.fail_at(v, "'" + attr + "' needs a quoted token such as \"catmullClark\"");
+        if (v.kind != TokKind::String)
+          lx_.fail_at(v, "'" + attr + "' needs a quoted token such as \"catmullClark\"");
         token(m, attr).value = unquote(v);
         return;
       }

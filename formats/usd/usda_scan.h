@@ -48,17 +48,18 @@ struct RawPoints {
   bool present = false;
   bool time_samples = false;
   std::size_t line = 0;
-  ScalarType type = ScalarType::Float32;  ///< Float32 for point3f[]/float3[], Float64 for point3d[]/double3[]
-  std::vector<double> values;             ///< 3 per point, rounded to the declared precision
-  std::vector<CoordinateSlot> slots;      ///< 3 per point: where each number is in the source
+  ScalarType type =
+      ScalarType::Float32;     ///< Float32 for point3f[]/float3[], Float64 for point3d[]/double3[]
+  std::vector<double> values;  ///< 3 per point, rounded to the declared precision
+  std::vector<CoordinateSlot> slots;  ///< 3 per point: where each number is in the source
 };
 
 enum class Specifier { Def, Over, Class };
 
 /// A prim of type Mesh with the attributes a cage needs.
 struct RawMesh {
-  std::string path;           ///< e.g. "/World/Geo/Cube"; variant selections as "/A{set=v}B"
-  std::size_t line = 0;       ///< line of the prim's specifier
+  std::string path;      ///< e.g. "/World/Geo/Cube"; variant selections as "/A{set=v}B"
+  std::size_t line = 0;  ///< line of the prim's specifier
   Specifier specifier = Specifier::Def;
   std::vector<std::string> hidden;  ///< why the geometry is not this layer's alone (empty = plain)
   RawPoints points;
@@ -70,13 +71,13 @@ struct RawMesh {
 
 /// What a layer walk found.
 struct LayerScan {
-  std::vector<RawMesh> meshes;          ///< every Mesh prim (any specifier), in file order
-  std::vector<std::string> arcs;        ///< "<path>: <arc> <target>" for every prim with an arc
-  std::vector<std::string> sublayers;   ///< asset paths of the layer's subLayers
+  std::vector<RawMesh> meshes;         ///< every Mesh prim (any specifier), in file order
+  std::vector<std::string> arcs;       ///< "<path>: <arc> <target>" for every prim with an arc
+  std::vector<std::string> sublayers;  ///< asset paths of the layer's subLayers
   /// Asset paths (without the @ quotes) of every subLayer, reference and payload, in file order,
   /// deleted list items excepted: the layers a layer stack follows (at most kMaxAssetArcs).
   std::vector<std::string> asset_arcs;
-  std::size_t prims = 0;                ///< all prims seen
+  std::size_t prims = 0;  ///< all prims seen
 };
 
 /// Walks a whole layer. `label` prefixes messages. InputError (with the line) on anything that is

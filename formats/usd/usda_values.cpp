@@ -15,12 +15,14 @@ namespace {
 /// After an element of a list: ',' or the closing ']' (which is not consumed).
 void list_separator(Lexer& lx, const std::string& attr) {
   if (lx.accept(',')) return;
-  if (!lx.peek().is(']')) lx.fail_at(lx.peek(), "expected ',' or ']' in the list of '" + attr + "'");
+  if (!lx.peek().is(']'))
+    lx.fail_at(lx.peek(), "expected ',' or ']' in the list of '" + attr + "'");
 }
 
 double number(Lexer& lx, const Tok& n, const std::string& attr) {
   std::optional<double> v;
-  if (n.kind == TokKind::Number || n.is_word("inf") || n.is_word("nan")) v = detail::parse_double(n.text);
+  if (n.kind == TokKind::Number || n.is_word("inf") || n.is_word("nan"))
+    v = detail::parse_double(n.text);
   if (!v) lx.fail_at(n, "expected a number in '" + attr + "'");
   return *v;
 }

@@ -65,18 +65,24 @@ const char* scheme_token(const Cage& c) {
     return "loop";
   }
   switch (c.tags.scheme) {
-    case Scheme::CatmullClark: return "catmullClark";
-    case Scheme::Loop: return "loop";
-    case Scheme::Bilinear: return "bilinear";
+    case Scheme::CatmullClark:
+      return "catmullClark";
+    case Scheme::Loop:
+      return "loop";
+    case Scheme::Bilinear:
+      return "bilinear";
   }
   return "catmullClark";
 }
 
 const char* boundary_token(BoundaryInterpolation b) {
   switch (b) {
-    case BoundaryInterpolation::None: return "none";
-    case BoundaryInterpolation::EdgeOnly: return "edgeOnly";
-    case BoundaryInterpolation::EdgeAndCorner: return "edgeAndCorner";
+    case BoundaryInterpolation::None:
+      return "none";
+    case BoundaryInterpolation::EdgeOnly:
+      return "edgeOnly";
+    case BoundaryInterpolation::EdgeAndCorner:
+      return "edgeAndCorner";
   }
   return "edgeAndCorner";
 }
@@ -85,7 +91,8 @@ void put_mesh(std::string& out, const Cage& c, const std::string& name) {
   const char* scheme = scheme_token(c);
   out += "    def Mesh \"" + name + "\"\n    {\n";
   out += std::string(kIndent) + "uniform token subdivisionScheme = \"" + scheme + "\"\n";
-  out += std::string(kIndent) + "token interpolateBoundary = \"" + boundary_token(c.tags.boundary) + "\"\n";
+  out += std::string(kIndent) + "token interpolateBoundary = \"" + boundary_token(c.tags.boundary) +
+         "\"\n";
   if (std::string(scheme) == "catmullClark")
     out += std::string(kIndent) + "token triangleSubdivisionRule = \"" +
            (c.tags.smooth_triangles ? "smooth" : "catmullClark") + "\"\n";
@@ -94,7 +101,8 @@ void put_mesh(std::string& out, const Cage& c, const std::string& name) {
   put_list(out, "int[] faceVertexIndices", c.topology.face_vertices, put_int);
   std::vector<Eigen::Vector3d> pts;
   pts.reserve(c.num_vertices());
-  for (Eigen::Index v = 0; v < c.positions.rows(); ++v) pts.emplace_back(c.positions.row(v).transpose());
+  for (Eigen::Index v = 0; v < c.positions.rows(); ++v)
+    pts.emplace_back(c.positions.row(v).transpose());
   put_list(out, "point3f[] points", pts, put_point);
   // extent of the stored (float) points, so it matches what USD reads.
   const Positions stored = c.positions.cast<float>().cast<double>();
@@ -136,7 +144,8 @@ std::string serialize_usda(const std::vector<Cage>& cages) {
     for (Eigen::Index v = 0; v < c.positions.rows(); ++v)
       for (int k = 0; k < 3; ++k)
         if (std::abs(c.positions(v, k)) > std::numeric_limits<float>::max())
-          throw InputError("cage '" + c.name + "' has a coordinate beyond the float range; USD points are point3f");
+          throw InputError("cage '" + c.name +
+                           "' has a coordinate beyond the float range; USD points are point3f");
   }
   std::string out =
       "#usda 1.0\n"

@@ -18,10 +18,12 @@ constexpr std::size_t kAlign = 64;            // USDZ: member data start at mult
 constexpr std::uint16_t kPaddingId = 0x1986;  // the extra field USD's writer pads with
 
 std::uint16_t le16(const std::string& b, std::size_t o) {
-  return static_cast<std::uint16_t>(static_cast<unsigned char>(b[o]) | (static_cast<unsigned char>(b[o + 1]) << 8));
+  return static_cast<std::uint16_t>(static_cast<unsigned char>(b[o]) |
+                                    (static_cast<unsigned char>(b[o + 1]) << 8));
 }
 std::uint32_t le32(const std::string& b, std::size_t o) {
-  return static_cast<std::uint32_t>(le16(b, o)) | (static_cast<std::uint32_t>(le16(b, o + 2)) << 16);
+  return static_cast<std::uint32_t>(le16(b, o)) |
+         (static_cast<std::uint32_t>(le16(b, o + 2)) << 16);
 }
 void put16(std::string& b, std::size_t o, std::uint32_t v) {
   b[o] = static_cast<char>(v & 0xff);
@@ -42,7 +44,9 @@ void append32(std::string& b, std::uint32_t v) {
 
 struct Fail {
   const std::string& label;
-  [[noreturn]] void operator()(const std::string& what) const { throw InputError(label + ": " + what); }
+  [[noreturn]] void operator()(const std::string& what) const {
+    throw InputError(label + ": " + what);
+  }
 };
 
 std::size_t find_end_record(const std::string& b, const Fail& fail) {
@@ -54,9 +58,11 @@ std::size_t find_end_record(const std::string& b, const Fail& fail) {
 }
 
 ZipMember read_member(const std::string& b, std::size_t& at, std::size_t cd_end, const Fail& fail) {
-  if (at + kCentralFixed > cd_end || le32(b, at) != kCentralSig) fail("a central directory entry is damaged");
+  if (at + kCentralFixed > cd_end || le32(b, at) != kCentralSig)
+    fail("a central directory entry is damaged");
   const std::size_t n = le16(b, at + 28), e = le16(b, at + 30), c = le16(b, at + 32);
-  if (at + kCentralFixed + n + e + c > cd_end) fail("a central directory entry runs past the directory");
+  if (at + kCentralFixed + n + e + c > cd_end)
+    fail("a central directory entry runs past the directory");
   ZipMember m;
   m.name = b.substr(at + kCentralFixed, n);
   m.central_entry = b.substr(at, kCentralFixed + n + e + c);
@@ -64,29 +70,37 @@ ZipMember read_member(const std::string& b, std::size_t& at, std::size_t cd_end,
   const std::string who = "member '" + m.name + "'";
   const std::uint16_t flags = le16(m.central_entry, 8), method = le16(m.central_entry, 10);
   if (flags & 1u) fail(who + " is encrypted; USDZ members are not");
-  if (flags & 8u) fail(who + " uses a data descriptor; USDZ packages are written without (re-package with usdzip)");
-  if (method != 0) fail(who + " is compressed (method " + std::to_string(method) + "); USDZ members are stored");
+  if (flags & 8u)
+    fail(who +
+         " uses a data descriptor; USDZ packages are written without (re-package with usdzip)");
+  if (method != 0)
+    fail(who + " is compressed (method " + std::to_string(method) + "); USDZ members are stored");
   m.crc = le32(m.central_entry, 16);
   const std::uint32_t csize = le32(m.central_entry, 20), usize = le32(m.central_entry, 24);
   m.local_offset = le32(m.central_entry, 42);
-  if (csize == 0xffffffffu || m.local_offset == 0xffffffffu) fail(who + " needs zip64, which USDZ packages do not use");
+  if (csize == 0xffffffffu || m.local_offset == 0xffffffffu)
+    fail(who + " needs zip64, which USDZ packages do not use");
   if (csize != usize) fail(who + " is stored with different compressed and uncompressed sizes");
   m.size = csize;
   const std::size_t lo = m.local_offset;
-  if (lo + kLocalFixed > b.size() || le32(b, lo) != kLocalSig) fail(who + ": no local header at offset " + std::to_string(lo));
+  if (lo + kLocalFixed > b.size() || le32(b, lo) != kLocalSig)
+    fail(who + ": no local header at offset " + std::to_string(lo));
   const std::size_t ln = le16(b, lo + 26), le = le16(b, lo + 28);
   if (lo + kLocalFixed + ln + le > b.size() || b.compare(lo + kLocalFixed, ln, m.name) != 0)
     fail(who + ": the local header does not name it");
-  if (le16(b, lo + 8) != 0 || le32(b, lo + 18) != csize || le32(b, lo + 22) != usize || le32(b, lo + 14) != m.crc)
+  if (le16(b, lo + 8) != 0 || le32(b, lo + 18) != csize || le32(b, lo + 22) != usize ||
+      le32(b, lo + 14) != m.crc)
     fail(who + ": the local header disagrees with the central directory (method, sizes or CRC)");
   m.local_header = b.substr(lo, kLocalFixed + ln + le);
   m.data_offset = lo + m.local_header.size();
-  if (m.data_offset > b.size() || m.size > b.size() - m.data_offset) fail(who + ": its data run past the end of the archive");
+  if (m.data_offset > b.size() || m.size > b.size() - m.data_offset)
+    fail(who + ": its data run past the end of the archive");
   return m;
 }
 
 /// The local header for data starting after `at` + header: CRC and size set, padded to kAlign.
-std::string local_header_at(const ZipMember& m, std::size_t at, std::uint32_t crc, std::uint32_t size) {
+std::string local_header_at(const ZipMember& m, std::size_t at, std::uint32_t crc,
+                            std::uint32_t size) {
   std::string h = m.local_header;
   put32(h, 14, crc);
   put32(h, 18, size);
@@ -110,7 +124,8 @@ std::string local_header_at(const ZipMember& m, std::size_t at, std::uint32_t cr
     kept.append(pad - 4, '\0');
   }
   if (kept.size() > 0xffff)
-    throw UsageError("member '" + m.name + "': its extra fields leave no room for USDZ's alignment padding");
+    throw UsageError("member '" + m.name +
+                     "': its extra fields leave no room for USDZ's alignment padding");
   h.resize(kLocalFixed + n);
   put16(h, 28, static_cast<std::uint32_t>(kept.size()));
   return h + kept;
@@ -139,7 +154,8 @@ ZipArchive read_zip(const std::string& bytes, const std::string& name) {
   ZipArchive z;
   z.bytes = bytes;
   const std::size_t end = find_end_record(bytes, fail);
-  const std::size_t total = le16(bytes, end + 10), cd_size = le32(bytes, end + 12), cd_at = le32(bytes, end + 16);
+  const std::size_t total = le16(bytes, end + 10), cd_size = le32(bytes, end + 12),
+                    cd_at = le32(bytes, end + 16);
   if (le16(bytes, end + 4) != 0 || le16(bytes, end + 6) != 0 || le16(bytes, end + 8) != total)
     fail("a multi-disk zip archive, which USDZ packages are not");
   if (total == 0xffff || cd_at == 0xffffffffu) fail("a zip64 archive, which USDZ packages are not");
@@ -148,8 +164,10 @@ ZipArchive read_zip(const std::string& bytes, const std::string& name) {
   std::size_t at = cd_at;
   for (std::size_t k = 0; k < total; ++k) {
     ZipMember m = read_member(bytes, at, cd_at + cd_size, fail);
-    if (m.data_offset + m.size > cd_at) fail("member '" + m.name + "' overlaps the central directory");
-    if (crc32(z.data(m)) != m.crc) fail("member '" + m.name + "' fails its CRC-32 check (the package is damaged)");
+    if (m.data_offset + m.size > cd_at)
+      fail("member '" + m.name + "' overlaps the central directory");
+    if (crc32(z.data(m)) != m.crc)
+      fail("member '" + m.name + "' fails its CRC-32 check (the package is damaged)");
     z.members.push_back(std::move(m));
   }
   if (z.members.empty()) fail("the package has no members; a USDZ starts with a USD layer");
@@ -157,7 +175,8 @@ ZipArchive read_zip(const std::string& bytes, const std::string& name) {
 }
 
 std::string write_zip(const ZipArchive& zip, const std::vector<std::string>& contents) {
-  if (contents.size() != zip.members.size()) throw InternalError("write_zip: one content per member is needed");
+  if (contents.size() != zip.members.size())
+    throw InternalError("write_zip: one content per member is needed");
   std::string out, central;
   for (std::size_t i = 0; i < zip.members.size(); ++i) {
     const ZipMember& m = zip.members[i];

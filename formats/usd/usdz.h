@@ -29,8 +29,8 @@ struct ZipMember {
   std::size_t data_offset = 0;
   std::size_t size = 0;
   std::uint32_t crc = 0;
-  std::string local_header;      ///< the 30 fixed bytes + name + extra, as read
-  std::string central_entry;     ///< the central directory entry (46 bytes + name + extra + comment)
+  std::string local_header;   ///< the 30 fixed bytes + name + extra, as read
+  std::string central_entry;  ///< the central directory entry (46 bytes + name + extra + comment)
 };
 
 struct ZipArchive {

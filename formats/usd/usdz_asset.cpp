@@ -14,7 +14,8 @@ namespace {
 
 bool is_layer_member(const std::string& name) {
   std::string ext = std::filesystem::path(name).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext == ".usd" || ext == ".usda" || ext == ".usdc";
 }
 
@@ -47,15 +48,17 @@ class UsdzAsset final : public Asset {
         mesh_of_.push_back({members_.size(), mem.marked.size()});
         mem.marked.push_back(k);
       }
-      notes.push_back("member " + zip_.members[i].name + ": " + std::to_string(mem.marked.size()) + " marked mesh" +
-                      (mem.marked.size() == 1 ? "" : "es"));
-      for (std::string& n : mem.layer.notes("  " + zip_.members[i].name + ":")) notes.push_back(std::move(n));
+      notes.push_back("member " + zip_.members[i].name + ": " + std::to_string(mem.marked.size()) +
+                      " marked mesh" + (mem.marked.size() == 1 ? "" : "es"));
+      for (std::string& n : mem.layer.notes("  " + zip_.members[i].name + ":"))
+        notes.push_back(std::move(n));
       members_.push_back(std::move(mem));
     }
     check_mesh_limit(label, meshes.size());
     if (meshes.empty()) {
       std::string why = label + " (USDZ): no Mesh prim of the package's layers can be marked";
-      for (std::size_t i = 0; i < refused.size() && i < 5; ++i) why += (i ? "; " : ": ") + refused[i];
+      for (std::size_t i = 0; i < refused.size() && i < 5; ++i)
+        why += (i ? "; " : ": ") + refused[i];
       throw InputError(why);
     }
   }
@@ -69,14 +72,15 @@ class UsdzAsset final : public Asset {
     for (std::size_t k = 0; k < mesh_of_.size() && k < positions.size(); ++k)
       per[mesh_of_[k].first][mesh_of_[k].second] = positions[k];
     for (std::size_t i = 0; i < members_.size(); ++i)
-      if (std::any_of(per[i].begin(), per[i].end(), [](const Positions& p) { return p.rows() > 0; }))
+      if (std::any_of(per[i].begin(), per[i].end(),
+                      [](const Positions& p) { return p.rows() > 0; }))
         contents[members_[i].index] = members_[i].layer.rewrite(members_[i].marked, per[i]);
     return {{output, write_zip(zip_, contents)}};
   }
 
  private:
   struct Member {
-    std::size_t index;              ///< in zip_.members
+    std::size_t index;  ///< in zip_.members
     usd::UsdLayer layer;
     std::vector<std::size_t> marked;
   };
@@ -88,7 +92,8 @@ class UsdzAsset final : public Asset {
 }  // namespace
 
 std::unique_ptr<Asset> read_usdz_asset(const std::string& bytes, const std::string& path) {
-  return std::make_unique<UsdzAsset>(read_zip(bytes, std::filesystem::path(path).filename().string()), path);
+  return std::make_unique<UsdzAsset>(
+      read_zip(bytes, std::filesystem::path(path).filename().string()), path);
 }
 
 }  // namespace cagemark

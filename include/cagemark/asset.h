@@ -9,17 +9,17 @@ namespace cagemark::api {
 
 /// One mesh (cage) of an asset.
 struct MeshInfo {
-  std::string label;            ///< "mesh 0 'Duck'", "/World/Cube", the file name for OBJ/OFF/PLY
-  std::size_t vertices = 0;     ///< welded cage vertices
+  std::string label;         ///< "mesh 0 'Duck'", "/World/Cube", the file name for OBJ/OFF/PLY
+  std::size_t vertices = 0;  ///< welded cage vertices
   std::size_t faces = 0;
-  std::string scheme;           ///< "catmull-clark", "loop" or "bilinear"
+  std::string scheme;  ///< "catmull-clark", "loop" or "bilinear"
   std::size_t creases = 0;
   std::size_t corners = 0;
   std::size_t holes = 0;
 };
 
 struct AssetInfo {
-  std::string format;           ///< "obj", "off", "ply", "gltf", "glb", "drc", "usda", ...
+  std::string format;  ///< "obj", "off", "ply", "gltf", "glb", "drc", "usda", ...
   std::vector<MeshInfo> meshes;
 };
 

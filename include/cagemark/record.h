@@ -11,10 +11,10 @@ namespace cagemark::api {
 
 /// One marked cage of a record.
 struct RecordCage {
-  std::string label;            ///< where it is in the asset ("mesh 0 'Duck'", "/World/Cube")
+  std::string label;  ///< where it is in the asset ("mesh 0 'Duck'", "/World/Cube")
   std::size_t vertices = 0;
   std::size_t faces = 0;
-  std::string message_hex;      ///< the embedded message
+  std::string message_hex;  ///< the embedded message
   std::size_t bits = 0;
 };
 
@@ -22,8 +22,8 @@ struct RecordCage {
 struct RecordInfo {
   int format_version = 0;
   std::string key_id;
-  std::string asset_format;     ///< "obj", "glb", ...
-  std::string output_path;      ///< the marked asset the record was written for
+  std::string asset_format;  ///< "obj", "glb", ...
+  std::string output_path;   ///< the marked asset the record was written for
   std::vector<RecordCage> cages;
 };
 

@@ -44,7 +44,8 @@ EmbedOptions embed_options(const EmbedSettings& s, const Key& key) {
   o.input = s.input;
   o.output = s.output;
   o.record = s.record;
-  if (s.bits < 1 || s.bits > 64) throw UsageError("bits must be 1..64, got " + std::to_string(s.bits));
+  if (s.bits < 1 || s.bits > 64)
+    throw UsageError("bits must be 1..64, got " + std::to_string(s.bits));
   o.watermark.bits = static_cast<std::size_t>(s.bits);
   o.watermark.alpha = s.strength;
   if (s.paper) o.watermark.set_paper();
@@ -138,8 +139,9 @@ AssetInfo read_asset_info(const std::string& path) {
     for (const AssetMesh& m : a->meshes) {
       Cage c = m.cage;
       resolve_default_scheme(c);
-      info.meshes.push_back({m.label, c.num_vertices(), c.topology.num_faces(), scheme_name(c.tags.scheme),
-                             c.tags.creases.size(), c.tags.corners.size(), c.tags.holes.size()});
+      info.meshes.push_back({m.label, c.num_vertices(), c.topology.num_faces(),
+                             scheme_name(c.tags.scheme), c.tags.creases.size(),
+                             c.tags.corners.size(), c.tags.holes.size()});
     }
     return info;
   });

@@ -12,8 +12,20 @@
 namespace cagemark {
 
 enum class AttackKind {
-  Noise, NoiseSym, Scale, Quantize, Similarity, Reorder, Draco,
-  Subdivide, Triangulate, Simplify, SimplifyTo, Smooth, Remesh, Symmetrise
+  Noise,
+  NoiseSym,
+  Scale,
+  Quantize,
+  Similarity,
+  Reorder,
+  Draco,
+  Subdivide,
+  Triangulate,
+  Simplify,
+  SimplifyTo,
+  Smooth,
+  Remesh,
+  Symmetrise
 };
 
 /// What an attack's flag takes.
@@ -21,10 +33,10 @@ enum class AttackValue { None, Real, Integer };
 
 struct AttackSpec {
   AttackKind kind;
-  const char* name;          ///< flag "--<name>", bench and JSON name (JSON: '-' becomes '_')
-  const char* help;          ///< one line for --help and the docs, with the value's meaning
+  const char* name;  ///< flag "--<name>", bench and JSON name (JSON: '-' becomes '_')
+  const char* help;  ///< one line for --help and the docs, with the value's meaning
   AttackValue value;
-  double min = 0, max = 0;   ///< accepted values (inclusive)
+  double min = 0, max = 0;  ///< accepted values (inclusive)
   /// Robustness bench (paper Figs. 11-13): the strengths swept, weakest first, and the plot's
   /// axis label; empty for attacks the bench does not run.
   std::vector<double> bench_strengths;

@@ -1,9 +1,9 @@
 // OpenMesh-based attacks of tessellate.h: quadric simplification and isotropic remeshing.
+#include <Eigen/Dense>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <OpenMesh/Tools/Decimater/DecimaterT.hh>
 #include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
-#include <Eigen/Dense>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -29,12 +29,14 @@ OMesh to_openmesh(const Cage& tri) {
   std::vector<OMesh::VertexHandle> vh;
   vh.reserve(tri.topology.num_vertices);
   for (Eigen::Index v = 0; v < tri.positions.rows(); ++v)
-    vh.push_back(m.add_vertex(OMesh::Point(tri.positions(v, 0), tri.positions(v, 1), tri.positions(v, 2))));
+    vh.push_back(
+        m.add_vertex(OMesh::Point(tri.positions(v, 0), tri.positions(v, 1), tri.positions(v, 2))));
   for (std::size_t f = 0; f < tri.topology.num_faces(); ++f) {
     const std::uint32_t* i = tri.topology.face_vertices.data() + 3 * f;
     if (!m.add_face(vh[i[0]], vh[i[1]], vh[i[2]]).is_valid())
-      throw InputError("the mesh is not a manifold triangle mesh (OpenMesh refused face " + std::to_string(f) +
-                       "); simplification and remeshing need an edge-manifold, consistently oriented mesh");
+      throw InputError(
+          "the mesh is not a manifold triangle mesh (OpenMesh refused face " + std::to_string(f) +
+          "); simplification and remeshing need an edge-manifold, consistently oriented mesh");
   }
   return m;
 }
@@ -51,7 +53,8 @@ Cage from_openmesh(OMesh& m, const Cage& like) {
   std::uint32_t next = 0;
   for (auto f : m.faces())
     for (auto v : m.fv_range(f))
-      if (id[static_cast<std::size_t>(v.idx())] == UINT32_MAX) id[static_cast<std::size_t>(v.idx())] = next++;
+      if (id[static_cast<std::size_t>(v.idx())] == UINT32_MAX)
+        id[static_cast<std::size_t>(v.idx())] = next++;
   out.topology.num_vertices = next;
   out.positions.resize(next, 3);
   for (auto v : m.vertices()) {
@@ -62,7 +65,8 @@ Cage from_openmesh(OMesh& m, const Cage& like) {
   }
   for (auto f : m.faces()) {
     out.topology.face_sizes.push_back(3);
-    for (auto v : m.fv_range(f)) out.topology.face_vertices.push_back(id[static_cast<std::size_t>(v.idx())]);
+    for (auto v : m.fv_range(f))
+      out.topology.face_vertices.push_back(id[static_cast<std::size_t>(v.idx())]);
   }
   return out;
 }
@@ -75,7 +79,8 @@ void split_long(OMesh& m, double high) {
     const OMesh::EdgeHandle e(static_cast<int>(i));
     if (m.status(e).deleted() || length(m, e) <= high) continue;
     const auto h = m.halfedge_handle(e, 0);
-    const OMesh::Point mid = 0.5 * (m.point(m.from_vertex_handle(h)) + m.point(m.to_vertex_handle(h)));
+    const OMesh::Point mid =
+        0.5 * (m.point(m.from_vertex_handle(h)) + m.point(m.to_vertex_handle(h)));
     m.split(e, mid);
   }
 }
@@ -110,9 +115,12 @@ void flip_to_valence(OMesh& m) {
     if (m.is_boundary(e) || !m.is_flip_ok(e)) continue;
     const auto h0 = m.halfedge_handle(e, 0), h1 = m.halfedge_handle(e, 1);
     const auto a = m.to_vertex_handle(h0), b = m.to_vertex_handle(h1);
-    const auto c = m.to_vertex_handle(m.next_halfedge_handle(h0)), d = m.to_vertex_handle(m.next_halfedge_handle(h1));
-    const int before = deviation(m, a, 0) + deviation(m, b, 0) + deviation(m, c, 0) + deviation(m, d, 0);
-    const int after = deviation(m, a, -1) + deviation(m, b, -1) + deviation(m, c, 1) + deviation(m, d, 1);
+    const auto c = m.to_vertex_handle(m.next_halfedge_handle(h0)),
+               d = m.to_vertex_handle(m.next_halfedge_handle(h1));
+    const int before =
+        deviation(m, a, 0) + deviation(m, b, 0) + deviation(m, c, 0) + deviation(m, d, 0);
+    const int after =
+        deviation(m, a, -1) + deviation(m, b, -1) + deviation(m, c, 1) + deviation(m, d, 1);
     if (after < before) m.flip(e);
   }
 }
@@ -137,7 +145,8 @@ void relax_and_project(OMesh& m, const TriangleIndex& surface) {
     // Tangential part only: the normal part would shrink the surface like smoothing does.
     const OMesh::Point moved = m.point(v) + (d - OpenMesh::dot(d, n) * n);
     const auto hit = surface.closest(Eigen::Vector3d(moved[0], moved[1], moved[2]));
-    next[static_cast<std::size_t>(v.idx())] = OMesh::Point(hit.point.x(), hit.point.y(), hit.point.z());
+    next[static_cast<std::size_t>(v.idx())] =
+        OMesh::Point(hit.point.x(), hit.point.y(), hit.point.z());
   }
   for (auto v : m.vertices()) m.set_point(v, next[static_cast<std::size_t>(v.idx())]);
 }

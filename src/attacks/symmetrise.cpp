@@ -6,11 +6,13 @@
 
 namespace cagemark {
 
-Positions symmetrise_positions(const Topology& t, const Positions& p, double tolerance, SymmetryGroup* group) {
+Positions symmetrise_positions(const Topology& t, const Positions& p, double tolerance,
+                               SymmetryGroup* group) {
   if (!p.allFinite()) throw InputError("symmetrise: positions contain NaN or infinite values");
   if (!(tolerance >= 0 && tolerance < 1))
-    throw UsageError("symmetrise: the tolerance must be in [0, 1) (a fraction of the bounding-box size), got " +
-                     std::to_string(tolerance));
+    throw UsageError(
+        "symmetrise: the tolerance must be in [0, 1) (a fraction of the bounding-box size), got " +
+        std::to_string(tolerance));
   SymmetryOptions o;
   o.tolerance = tolerance;
   SymmetryGroup g = find_symmetry_group(t, p, o);

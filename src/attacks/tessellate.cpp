@@ -32,8 +32,8 @@ double mean_edge_length(const Topology& t, const Positions& p) {
 
 Cage subdivide_mesh(const Cage& cage, int levels, bool limit) {
   if (levels < 1 || levels > kMaxRefinementLevel)
-    throw UsageError("--subdivide takes 1.." + std::to_string(kMaxRefinementLevel) + " levels, got " +
-                     std::to_string(levels));
+    throw UsageError("--subdivide takes 1.." + std::to_string(kMaxRefinementLevel) +
+                     " levels, got " + std::to_string(levels));
   RefinedPositions r = refine_positions(cage, {cage.positions}, levels, limit);
   Cage out;
   out.name = cage.name;
@@ -89,7 +89,8 @@ Cage smooth_mesh(const Cage& mesh, int iterations, double lambda) {
     for (std::size_t f = 0; f < mesh.topology.num_faces(); ++f)
       for (std::size_t i = 0; i < mesh.topology.face_sizes[f]; ++i) {
         std::uint32_t a = mesh.topology.face_vertices[off[f] + i],
-                      b = mesh.topology.face_vertices[off[f] + (i + 1) % mesh.topology.face_sizes[f]];
+                      b = mesh.topology
+                              .face_vertices[off[f] + (i + 1) % mesh.topology.face_sizes[f]];
         if (a > b) std::swap(a, b);
         const auto it = std::lower_bound(edges.begin(), edges.end(), std::make_pair(a, b));
         ++uses[static_cast<std::size_t>(it - edges.begin())];
@@ -116,7 +117,8 @@ Cage smooth_mesh(const Cage& mesh, int iterations, double lambda) {
       for (auto u : nb) mean += out.positions.row(u);
       mean /= static_cast<double>(nb.size());
       next.row(static_cast<Eigen::Index>(v)) =
-          out.positions.row(static_cast<Eigen::Index>(v)) + lambda * (mean - out.positions.row(static_cast<Eigen::Index>(v)));
+          out.positions.row(static_cast<Eigen::Index>(v)) +
+          lambda * (mean - out.positions.row(static_cast<Eigen::Index>(v)));
     }
     out.positions = next;
   }

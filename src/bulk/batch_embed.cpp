@@ -45,7 +45,8 @@ Bits message_for(const BatchEmbedOptions& o, const std::string& rel, std::string
     return recipient_message(o.embed.key, recipient, k);
   }
   if (!o.message.empty()) return parse_message(o.message, k);
-  throw UsageError("no message for '" + rel + "': it is not in --messages and neither --message nor --recipient is given");
+  throw UsageError("no message for '" + rel +
+                   "': it is not in --messages and neither --message nor --recipient is given");
 }
 
 void copy_verbatim(const std::string& from, const std::string& to) {
@@ -89,14 +90,16 @@ bool admitted(const BatchEmbedOptions& o, const TreeFile& t, BatchFile& f) {
   };
   switch (t.kind) {
     case TreeFile::Kind::LinkOutside:
-      return refuse("a symbolic link to '" + t.target + "', outside the input folder; not read or copied");
+      return refuse("a symbolic link to '" + t.target +
+                    "', outside the input folder; not read or copied");
     case TreeFile::Kind::LinkFolder:
       return skip("a symbolic link to a folder; folders are not followed, nothing copied");
     case TreeFile::Kind::NotAFile:
       return skip("not a regular file (FIFO, socket or device); not read or copied");
     case TreeFile::Kind::LinkInside:
       if (!o.copy_links)
-        return skip("a symbolic link to '" + t.target + "' inside the input folder; not copied "
+        return skip("a symbolic link to '" + t.target +
+                    "' inside the input folder; not copied "
                     "(pass --copy-links to copy what it points to)");
       break;
     case TreeFile::Kind::File:
@@ -162,7 +165,8 @@ class Batch {
     if (!o_.sidecars) std::remove(report.record.c_str());
     f.status = "marked";
     for (const auto& sk : report.skipped)
-      f.detail += std::string(f.detail.empty() ? "" : "; ") + "skipped " + sk["label"].get<std::string>() +
+      f.detail += std::string(f.detail.empty() ? "" : "; ") + "skipped " +
+                  sk["label"].get<std::string>() +
                   " (left unmarked): " + sk["detail"].get<std::string>();
   }
 
@@ -172,8 +176,10 @@ class Batch {
     const auto outputs = registry_->find_by_output_sha256(key_id_, sha_in);
     if (outputs.empty()) return false;
     f.record_id = outputs[0].id;
-    return refuse_or_copy(f, in, "identical to the marked output of record " + std::to_string(outputs[0].id) +
-                                     " ('" + outputs[0].asset + "', message " + outputs[0].message_hex + ")");
+    return refuse_or_copy(f, in,
+                          "identical to the marked output of record " +
+                              std::to_string(outputs[0].id) + " ('" + outputs[0].asset +
+                              "', message " + outputs[0].message_hex + ")");
   }
 
   /// Step 3: the input carries a mark of a recorded asset (converted, re-exported, attacked).
@@ -184,9 +190,11 @@ class Batch {
     char p[32];
     std::snprintf(p, sizeof p, "%.3g", id.false_alarm_probability);
     f.record_id = id.record_id;
-    return refuse_or_copy(f, in, "carries the mark of record " + std::to_string(id.record_id) + " ('" + id.asset +
-                                     "', message " + bits_to_hex(id.verdict.extraction.decoded) +
-                                     ", false-alarm probability " + p + ")");
+    return refuse_or_copy(f, in,
+                          "carries the mark of record " + std::to_string(id.record_id) + " ('" +
+                              id.asset + "', message " +
+                              bits_to_hex(id.verdict.extraction.decoded) +
+                              ", false-alarm probability " + p + ")");
   }
 
   bool refuse_or_copy(BatchFile& f, const std::string& in, const std::string& why) {
@@ -217,14 +225,16 @@ class Batch {
       if (!side_known) {
         // The files this asset is written as (positions unchanged: only the paths are used).
         const std::unique_ptr<Asset> a = read_asset(in);
-        for (const WrittenFile& w : a->write(f.output, std::vector<Positions>(a->meshes.size()), o_.embed.write))
+        for (const WrittenFile& w :
+             a->write(f.output, std::vector<Positions>(a->meshes.size()), o_.embed.write))
           side.push_back(w.path);
         side_known = true;
       }
       bool all = true;
       for (const std::string& p : side) all = all && fs::is_regular_file(p, ec);
       if (!all) continue;
-      if (side.size() > 1 && !positions_differ(in, f.output)) continue;  // e.g. an original .bin put back
+      if (side.size() > 1 && !positions_differ(in, f.output))
+        continue;  // e.g. an original .bin put back
       f.owned = side;
       f.status = "up-to-date";
       f.record_id = e.id;
@@ -243,12 +253,14 @@ class Batch {
 }  // namespace
 
 nlohmann::json BatchFile::to_json() const {
-  nlohmann::json j{{"file", relative}, {"output", output}, {"status", status}, {"time_ms", time_ms}};
+  nlohmann::json j{
+      {"file", relative}, {"output", output}, {"status", status}, {"time_ms", time_ms}};
   if (!detail.empty()) j["detail"] = detail;
   if (!message_hex.empty()) j["message"] = message_hex;
   if (!recipient.empty()) j["recipient"] = recipient;
   if (record_id) j["record_id"] = record_id;
-  if (status == "failed" || status == "refused") j["error"] = {{"kind", exit_code_name(error)}, {"message", detail}};
+  if (status == "failed" || status == "refused")
+    j["error"] = {{"kind", exit_code_name(error)}, {"message", detail}};
   return j;
 }
 
@@ -265,7 +277,9 @@ nlohmann::json BatchEmbedResult::to_json() const {
   nlohmann::json fj = nlohmann::json::array();
   for (const BatchFile& f : files) fj.push_back(f.to_json());
   j["files"] = fj;
-  j["summary"] = {{"files", files.size()}, {"counts", counts}, {"elapsed_s", elapsed_s},
+  j["summary"] = {{"files", files.size()},
+                  {"counts", counts},
+                  {"elapsed_s", elapsed_s},
                   {"exit_code", exit_code()}};
   return j;
 }
@@ -275,17 +289,21 @@ BatchEmbedResult run_batch_embed(const BatchEmbedOptions& o, const BatchProgress
   if (o.embed.key.empty()) throw UsageError("no key: set CAGEMARK_KEY or pass --key-file");
   if (o.output_root.empty()) throw UsageError("batch embed needs an output folder");
   if (o.registry.empty() && !o.sidecars)
-    throw UsageError("batch embed needs --registry REG (or --sidecars) so that every mark has its record");
+    throw UsageError(
+        "batch embed needs --registry REG (or --sidecars) so that every mark has its record");
   if (o.message.empty() && o.recipient.empty() && o.messages.empty())
     throw UsageError("batch embed needs --message, --messages CSV or --recipient ID");
   std::error_code ec;
   if (same_file(o.input_root, o.output_root))
-    throw UsageError("output folder '" + o.output_root + "' is the input folder; cagemark never overwrites its input");
-  const std::vector<TreeFile> tree =
-      o.files_from.empty() ? walk_tree(o.input_root, o.output_root) : listed_files(o.input_root, o.files_from);
+    throw UsageError("output folder '" + o.output_root +
+                     "' is the input folder; cagemark never overwrites its input");
+  const std::vector<TreeFile> tree = o.files_from.empty()
+                                         ? walk_tree(o.input_root, o.output_root)
+                                         : listed_files(o.input_root, o.files_from);
   // Every file of the tree is an input: no output (nor the registry) may be one, or a link to one.
   for (const TreeFile& t : tree)
-    if (t.kind == TreeFile::Kind::File) protect_file((fs::path(o.input_root) / t.relative).string(), kInputRole);
+    if (t.kind == TreeFile::Kind::File)
+      protect_file((fs::path(o.input_root) / t.relative).string(), kInputRole);
   fs::create_directories(o.output_root, ec);
   if (!fs::is_directory(o.output_root, ec))
     throw OutputError("cannot create output folder '" + o.output_root + "'");
@@ -344,22 +362,27 @@ BatchEmbedResult run_batch_embed(const BatchEmbedOptions& o, const BatchProgress
   });
   std::set<std::string> owned;
   for (std::size_t i : assets)
-    for (const std::string& p : result.files[i].owned) owned.insert(fs::weakly_canonical(p, ec).string());
+    for (const std::string& p : result.files[i].owned)
+      owned.insert(fs::weakly_canonical(p, ec).string());
   // The buffers and textures of an asset that failed are not copied without it (unless an asset
   // that did not fail refers to them too): a .bin without its .gltf is of no use downstream.
   std::map<std::string, std::string> orphaned;  // canonical input path -> the failed asset
   std::set<std::string> needed;
   for (std::size_t i : assets) {
     const bool failed = result.files[i].status == "failed";
-    for (const std::string& p : asset_references((fs::path(o.input_root) / tree[i].relative).string())) {
+    for (const std::string& p :
+         asset_references((fs::path(o.input_root) / tree[i].relative).string())) {
       const std::string c = fs::weakly_canonical(p, ec).string();
-      if (failed) orphaned.emplace(c, tree[i].relative);
-      else needed.insert(c);
+      if (failed)
+        orphaned.emplace(c, tree[i].relative);
+      else
+        needed.insert(c);
     }
   }
   for (std::size_t i : others) {
     const std::string out = (fs::path(o.output_root) / tree[i].relative).string();
-    const std::string in = fs::weakly_canonical(fs::path(o.input_root) / tree[i].relative, ec).string();
+    const std::string in =
+        fs::weakly_canonical(fs::path(o.input_root) / tree[i].relative, ec).string();
     if (const auto it = orphaned.find(in); it != orphaned.end() && !needed.count(in)) {
       BatchFile& f = result.files[i];
       f.relative = tree[i].relative;
@@ -376,7 +399,9 @@ BatchEmbedResult run_batch_embed(const BatchEmbedOptions& o, const BatchProgress
       f.relative = tree[i].relative;
       f.output = out;
       f.status = "kept";
-      f.detail = "written with a marked asset (a file it references, e.g. its buffer); the original is not copied over it";
+      f.detail =
+          "written with a marked asset (a file it references, e.g. its buffer); the original is "
+          "not copied over it";
       std::lock_guard<std::mutex> lock(progress_mutex);
       ++done;
       if (progress) progress(done, tree.size());

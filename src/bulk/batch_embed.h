@@ -33,29 +33,29 @@ namespace cagemark {
 
 struct BatchEmbedOptions {
   std::string input_root, output_root;
-  std::string registry;                   ///< registry file (created when missing); may be empty
-  bool sidecars = false;                  ///< also keep `<output>.cagemark.json` next to each asset
-  std::vector<std::string> files_from;    ///< when set: only these (relative to input_root)
-  EmbedOptions embed;                     ///< template: key, watermark, spectral, write, ...
-  std::string message;                    ///< --message for every asset (parse_message syntax)
-  std::string recipient;                  ///< --recipient: message derived per recipient
+  std::string registry;                 ///< registry file (created when missing); may be empty
+  bool sidecars = false;                ///< also keep `<output>.cagemark.json` next to each asset
+  std::vector<std::string> files_from;  ///< when set: only these (relative to input_root)
+  EmbedOptions embed;                   ///< template: key, watermark, spectral, write, ...
+  std::string message;                  ///< --message for every asset (parse_message syntax)
+  std::string recipient;                ///< --recipient: message derived per recipient
   std::map<std::string, MessageEntry> messages;  ///< --messages CSV by relative path
   bool fail_on_marked = false;
-  bool check_marks = true;                ///< step 3 above
+  bool check_marks = true;  ///< step 3 above
   bool copy_other = true;
   /// A symbolic link to a file inside the input folder is marked or copied as the file it
   /// points to (the output gets a regular file). Off: such links are skipped and reported.
   /// Links that leave the input folder are always refused, and the key file is never copied.
   bool copy_links = false;
-  int jobs = 0;                           ///< worker threads; 0 = all cores
+  int jobs = 0;  ///< worker threads; 0 = all cores
 };
 
 /// What happened to one file.
 struct BatchFile {
   std::string relative, output;
-  std::string status;       ///< "marked", "up-to-date", "already-marked", "copied", "kept", "skipped",
-                            ///< "withheld" (a buffer/texture of a failed asset), "failed", "refused"
-  std::string detail;       ///< reason or error message
+  std::string status;  ///< "marked", "up-to-date", "already-marked", "copied", "kept", "skipped",
+                       ///< "withheld" (a buffer/texture of a failed asset), "failed", "refused"
+  std::string detail;  ///< reason or error message
   ExitCode error = ExitCode::Ok;  ///< for failed/refused
   std::string message_hex, recipient;
   std::int64_t record_id = 0;
@@ -67,7 +67,7 @@ struct BatchFile {
 };
 
 struct BatchEmbedResult {
-  std::vector<BatchFile> files;   ///< in tree order
+  std::vector<BatchFile> files;               ///< in tree order
   std::map<std::string, std::size_t> counts;  ///< per status
   double elapsed_s = 0;
   bool failed() const;
@@ -81,6 +81,7 @@ using BatchProgress = std::function<void(std::size_t, std::size_t)>;
 
 /// Runs the batch. UsageError for unusable options (no input folder, no message source, ...);
 /// per-file problems are results, not exceptions.
-BatchEmbedResult run_batch_embed(const BatchEmbedOptions& options, const BatchProgress& progress = {});
+BatchEmbedResult run_batch_embed(const BatchEmbedOptions& options,
+                                 const BatchProgress& progress = {});
 
 }  // namespace cagemark

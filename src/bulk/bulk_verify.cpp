@@ -25,7 +25,9 @@ double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-nlohmann::json or_null(const std::string& s) { return s.empty() ? nlohmann::json() : nlohmann::json(s); }
+nlohmann::json or_null(const std::string& s) {
+  return s.empty() ? nlohmann::json() : nlohmann::json(s);
+}
 
 /// Writes the evidence of a detected suspect: <dir>/<index>.svg and .glb.
 EvidenceFiles write_evidence(const SuspectResult& r, const std::string& dir) {
@@ -73,8 +75,10 @@ nlohmann::json SuspectResult::to_json(double threshold) const {
   j["record_id"] = id.detected && id.record_id ? nlohmann::json(id.record_id) : nlohmann::json();
   j["recipient"] = id.detected ? or_null(id.recipient) : nlohmann::json();
   j["message"] = id.detected ? nlohmann::json(bits_to_hex(e.decoded)) : nlohmann::json();
-  j["decoded_message"] = extracted && !e.decoded.empty() ? nlohmann::json(bits_to_hex(e.decoded)) : nlohmann::json();
-  j["expected_message"] = extracted ? nlohmann::json(bits_to_hex(id.verdict.expected)) : nlohmann::json();
+  j["decoded_message"] =
+      extracted && !e.decoded.empty() ? nlohmann::json(bits_to_hex(e.decoded)) : nlohmann::json();
+  j["expected_message"] =
+      extracted ? nlohmann::json(bits_to_hex(id.verdict.expected)) : nlohmann::json();
   j["closest_asset"] = extracted ? or_null(id.asset) : nlohmann::json();
   j["false_alarm_probability"] = id.false_alarm_probability;
   j["single_false_alarm_probability"] = id.single_false_alarm_probability;
@@ -87,8 +91,9 @@ nlohmann::json SuspectResult::to_json(double threshold) const {
   j["correlation"] = e.correlation;
   j["correspondence"] = extracted ? nlohmann::json(id.verdict.correspondence) : nlohmann::json();
   j["fit_rms"] = extracted ? nlohmann::json(id.verdict.fit_rms) : nlohmann::json();
-  j["cage"] = extracted ? nlohmann::json{{"index", id.verdict.cage_index}, {"label", id.verdict.cage_name}}
-                        : nlohmann::json();
+  j["cage"] =
+      extracted ? nlohmann::json{{"index", id.verdict.cage_index}, {"label", id.verdict.cage_name}}
+                : nlohmann::json();
   if (!id.sync.is_null()) {
     // The synchronisation's own figures: detected subdivision level and the fit residuals.
     j["level"] = id.sync.value("level", nlohmann::json());
@@ -102,8 +107,11 @@ nlohmann::json SuspectResult::to_json(double threshold) const {
   j["via"] = or_null(id.via);
   if (!id.reason.empty()) j["reason"] = id.reason;
   if (!evidence.svg.empty())
-    j["evidence"] = {{"svg", evidence.svg}, {"glb", evidence.glb}, {"level", evidence.level},
-                     {"max_distance", evidence.max}, {"mean_distance", evidence.mean}};
+    j["evidence"] = {{"svg", evidence.svg},
+                     {"glb", evidence.glb},
+                     {"level", evidence.level},
+                     {"max_distance", evidence.max},
+                     {"mean_distance", evidence.mean}};
   else if (!evidence.error.empty())
     j["evidence"] = {{"error", evidence.error}};
   j["index_ms"] = id.index_ms;
@@ -112,8 +120,12 @@ nlohmann::json SuspectResult::to_json(double threshold) const {
 }
 
 nlohmann::json BulkVerifySummary::to_json() const {
-  return {{"suspects", suspects}, {"detected", detected}, {"not_detected", not_detected},
-          {"errors", errors}, {"records", records}, {"elapsed_s", elapsed_s},
+  return {{"suspects", suspects},
+          {"detected", detected},
+          {"not_detected", not_detected},
+          {"errors", errors},
+          {"records", records},
+          {"elapsed_s", elapsed_s},
           {"suspects_per_second", elapsed_s > 0 ? static_cast<double>(suspects) / elapsed_s : 0.0}};
 }
 
@@ -146,8 +158,11 @@ BulkVerifySummary run_bulk_verify(const BulkVerifyOptions& o, const ResultSink& 
     if (!o.public_key.empty()) owner = IdentityKey::load_public(o.public_key);
     const RegistryCheck check = registry->check(owner ? &*owner : nullptr, o.tsa_certs);
     if (!check.ok())
-      throw RecordError("registry '" + o.registry + "' fails its integrity check, so it cannot name an asset or a "
-                        "recipient: " + check.summary() + " (all findings: `cagemark registry check " + o.registry + "`)");
+      throw RecordError("registry '" + o.registry +
+                        "' fails its integrity check, so it cannot name an asset or a "
+                        "recipient: " +
+                        check.summary() + " (all findings: `cagemark registry check " + o.registry +
+                        "`)");
     identifier = std::make_unique<Identifier>(*registry, o.identify);
   } else {
     std::vector<std::pair<std::string, std::string>> texts;
@@ -177,7 +192,8 @@ BulkVerifySummary run_bulk_verify(const BulkVerifyOptions& o, const ResultSink& 
       const std::string sha = to_hex(sha256(read_file(r.suspect)));
       const std::unique_ptr<Asset> asset = read_asset(r.suspect);
       r.id = identifier->identify(*asset, sha);
-      if (r.id.detected && !o.evidence_dir.empty() && r.id.reference) r.evidence = write_evidence(r, o.evidence_dir);
+      if (r.id.detected && !o.evidence_dir.empty() && r.id.reference)
+        r.evidence = write_evidence(r, o.evidence_dir);
     } catch (const Error& e) {
       // The registry and records were opened and checked above, so what fails here is this
       // suspect (unreadable, unknown format, invalid mesh): a result, and the batch goes on.
@@ -195,9 +211,12 @@ BulkVerifySummary run_bulk_verify(const BulkVerifyOptions& o, const ResultSink& 
     std::lock_guard<std::mutex> lock(mutex);
     ++done;
     ++summary.suspects;
-    if (r.failed) ++summary.errors;
-    else if (r.id.detected) ++summary.detected;
-    else ++summary.not_detected;
+    if (r.failed)
+      ++summary.errors;
+    else if (r.id.detected)
+      ++summary.detected;
+    else
+      ++summary.not_detected;
     pending[i] = std::move(r);
     while (next < n && pending[next]) {
       if (sink) sink(*pending[next]);
@@ -208,9 +227,10 @@ BulkVerifySummary run_bulk_verify(const BulkVerifyOptions& o, const ResultSink& 
   };
   tbb::task_arena arena(o.jobs > 0 ? o.jobs : tbb::task_arena::automatic);
   arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-      for (std::size_t i = r.begin(); i != r.end(); ++i) run_one(i);
-    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t i = r.begin(); i != r.end(); ++i) run_one(i);
+                      });
   });
   summary.elapsed_s = ms_since(t_start) / 1000;
   return summary;

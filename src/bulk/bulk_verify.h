@@ -18,11 +18,12 @@ constexpr const char* kVerifyLineSchema = "cagemark-verify-line";
 /// Version 1 fields: schema, schema_version, suspect, detected, asset, record_id, recipient,
 /// message (hex, when detected), decoded_message, expected_message, false_alarm_probability
 /// (corrected for records_searched), single_false_alarm_probability, threshold, records_tried,
-/// records_searched (added in 0.1.1; readers of version 1 ignore unknown fields), groups_tried, bits_matched, bits_total, correlation, correspondence, fit_rms, cage{index,
-/// label}, suspect_mesh, via, reason, collusion{tested, members, screened, records_searched,
-/// colluders[]} (bulk/collusion.h; when a group of 2+ records was decoded; added in 0.1.2),
-/// error{kind, message} (only when the suspect could not be
-/// read; `detected` is then false), index_ms (finding candidates), time_ms (the whole suspect).
+/// records_searched (added in 0.1.1; readers of version 1 ignore unknown fields), groups_tried,
+/// bits_matched, bits_total, correlation, correspondence, fit_rms, cage{index, label},
+/// suspect_mesh, via, reason, collusion{tested, members, screened, records_searched, colluders[]}
+/// (bulk/collusion.h; when a group of 2+ records was decoded; added in 0.1.2), error{kind, message}
+/// (only when the suspect could not be read; `detected` is then false), index_ms (finding
+/// candidates), time_ms (the whole suspect).
 constexpr int kVerifyLineSchemaVersion = 1;
 
 struct BulkVerifyOptions {
@@ -30,10 +31,11 @@ struct BulkVerifyOptions {
   std::string registry;               ///< registry file, or
   std::vector<std::string> records;   ///< record files (every suspect is tried against each)
   IdentifyOptions identify;
-  int jobs = 0;                       ///< worker threads; 0 = all cores
-  std::string evidence_dir;           ///< when set: heat-map SVG + GLB per detected suspect here
-  std::string public_key;             ///< the owner's public key (PEM): the registry's rows must be signed by it
-  std::vector<std::string> tsa_certs; ///< TSA certificates for the registry heads' tokens
+  int jobs = 0;              ///< worker threads; 0 = all cores
+  std::string evidence_dir;  ///< when set: heat-map SVG + GLB per detected suspect here
+  std::string
+      public_key;  ///< the owner's public key (PEM): the registry's rows must be signed by it
+  std::vector<std::string> tsa_certs;  ///< TSA certificates for the registry heads' tokens
 };
 
 /// Evidence files of a detected suspect (paths relative to evidence_dir's parent).
@@ -47,10 +49,10 @@ struct EvidenceFiles {
 struct SuspectResult {
   std::size_t index = 0;
   std::string suspect;
-  bool failed = false;          ///< the suspect could not be read
+  bool failed = false;  ///< the suspect could not be read
   ExitCode error_code = ExitCode::Ok;
   std::string error;
-  Identification id;            ///< reference/fitted are released after the evidence is made
+  Identification id;  ///< reference/fitted are released after the evidence is made
   EvidenceFiles evidence;
   double time_ms = 0;
   nlohmann::json to_json(double threshold) const;  ///< one JSONL line (schema above)
@@ -59,7 +61,8 @@ struct SuspectResult {
 struct BulkVerifySummary {
   std::size_t suspects = 0, detected = 0, not_detected = 0, errors = 0, records = 0;
   double elapsed_s = 0;
-  nlohmann::json to_json() const;  ///< {suspects, detected, not_detected, errors, records, elapsed_s, suspects_per_second}
+  nlohmann::json to_json() const;  ///< {suspects, detected, not_detected, errors, records,
+                                   ///< elapsed_s, suspects_per_second}
 };
 
 /// Called once per suspect in input order (streaming; from one thread at a time).

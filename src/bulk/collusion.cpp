@@ -34,10 +34,12 @@ void add_shifted(const Distribution& in, long w, double p, Distribution& out) {
 
 /// Convolutional code: the trellis over the k message bits and the K − 1 zero tail bits; the
 /// register holds the current input in bit K − 1 and the state below it (convolutional.h).
-Distribution conv_distribution(const ConvCode& code, std::size_t k, const std::vector<long>& q, long offset) {
+Distribution conv_distribution(const ConvCode& code, std::size_t k, const std::vector<long>& q,
+                               long offset) {
   const int K = code.constraint_length;
   const std::size_t states = std::size_t{1} << (K - 1), nout = code.generators.size();
-  const std::size_t steps = k + static_cast<std::size_t>(K - 1), width = static_cast<std::size_t>(2 * offset + 1);
+  const std::size_t steps = k + static_cast<std::size_t>(K - 1),
+                    width = static_cast<std::size_t>(2 * offset + 1);
   std::vector<Distribution> dist(states, Distribution(width, 0.0)), next = dist;
   dist[0][static_cast<std::size_t>(offset)] = 1.0;
   for (std::size_t t = 0; t < steps; ++t) {
@@ -84,12 +86,14 @@ std::vector<double> pm1(const Bits& b) {
 }
 
 /// s minus its least-squares fit by the columns x_j, j in J.
-std::vector<double> residual(const std::vector<double>& s, const std::vector<const std::vector<double>*>& J) {
+std::vector<double> residual(const std::vector<double>& s,
+                             const std::vector<const std::vector<double>*>& J) {
   if (J.empty()) return s;
   const auto m = static_cast<Eigen::Index>(s.size());
   Eigen::MatrixXd X(m, static_cast<Eigen::Index>(J.size()));
   for (std::size_t j = 0; j < J.size(); ++j)
-    for (Eigen::Index i = 0; i < m; ++i) X(i, static_cast<Eigen::Index>(j)) = (*J[j])[static_cast<std::size_t>(i)];
+    for (Eigen::Index i = 0; i < m; ++i)
+      X(i, static_cast<Eigen::Index>(j)) = (*J[j])[static_cast<std::size_t>(i)];
   const Eigen::VectorXd y = Eigen::Map<const Eigen::VectorXd>(s.data(), m);
   const Eigen::VectorXd beta = X.colPivHouseholderQr().solve(y);
   const Eigen::VectorXd r = y - X * beta;
@@ -118,8 +122,9 @@ CodewordTail::CodewordTail(const Plan& plan, const std::vector<double>& r) {
     sum += std::abs(q_[i]);
   }
   offset_ = sum;
-  const Distribution d = plan.code == CodeKind::Convolutional ? conv_distribution(plan.conv, plan.bits, q_, offset_)
-                                                              : repetition_distribution(plan.bits, q_, offset_);
+  const Distribution d = plan.code == CodeKind::Convolutional
+                             ? conv_distribution(plan.conv, plan.bits, q_, offset_)
+                             : repetition_distribution(plan.bits, q_, offset_);
   tail_.assign(d.size() + 1, 0.0);
   for (std::size_t i = d.size(); i-- > 0;) tail_[i] = tail_[i + 1] + d[i];
 }
@@ -141,15 +146,22 @@ nlohmann::json CollusionReport::to_json() const {
   j["records_searched"] = records_searched;
   nlohmann::json n = nlohmann::json::array();
   for (const Colluder& c : named)
-    n.push_back({{"record_id", c.record_id}, {"recipient", c.recipient}, {"asset", c.asset},
-                 {"message", c.message_hex}, {"false_alarm_probability", c.false_alarm_probability},
-                 {"p", c.p}, {"screen_p", c.screen_p}, {"explained_by", c.explained_by}});
+    n.push_back({{"record_id", c.record_id},
+                 {"recipient", c.recipient},
+                 {"asset", c.asset},
+                 {"message", c.message_hex},
+                 {"false_alarm_probability", c.false_alarm_probability},
+                 {"p", c.p},
+                 {"screen_p", c.screen_p},
+                 {"explained_by", c.explained_by}});
   j["colluders"] = n;
   return j;
 }
 
-CollusionReport test_collusion(const Plan& plan, const Bytes& key, const std::vector<std::vector<double>>& soft,
-                               const std::vector<std::int64_t>& record_ids, const std::vector<std::string>& messages_hex,
+CollusionReport test_collusion(const Plan& plan, const Bytes& key,
+                               const std::vector<std::vector<double>>& soft,
+                               const std::vector<std::int64_t>& record_ids,
+                               const std::vector<std::string>& messages_hex,
                                double records_searched, const CollusionOptions& o) {
   CollusionReport rep;
   if (soft.empty() || messages_hex.empty() || record_ids.size() != messages_hex.size()) return rep;
@@ -176,7 +188,8 @@ CollusionReport test_collusion(const Plan& plan, const Bytes& key, const std::ve
   rep.tested = true;
   rep.members = messages_hex.size();
   rep.records_searched = std::max(records_searched, static_cast<double>(messages_hex.size()));
-  const double screen = o.screen > 0 ? o.screen : std::min(1e-3, 0.1 / static_cast<double>(distinct.size()));
+  const double screen =
+      o.screen > 0 ? o.screen : std::min(1e-3, 0.1 / static_cast<double>(distinct.size()));
   const CodewordTail single(plan, s);
   std::vector<double> p0(distinct.size());
   std::vector<std::size_t> S;
@@ -218,9 +231,10 @@ CollusionReport test_collusion(const Plan& plan, const Bytes& key, const std::ve
   return rep;
 }
 
-CollusionReport test_group_collusion(const Plan& plan, const Bytes& key, const std::vector<Extraction>& decoded,
-                                     const std::vector<CageCandidate>& members, double records_searched,
-                                     double threshold) {
+CollusionReport test_group_collusion(const Plan& plan, const Bytes& key,
+                                     const std::vector<Extraction>& decoded,
+                                     const std::vector<CageCandidate>& members,
+                                     double records_searched, double threshold) {
   if (members.size() < 2) return {};
   std::vector<std::vector<double>> soft;
   for (const Extraction& e : decoded)
@@ -238,7 +252,9 @@ CollusionReport test_group_collusion(const Plan& plan, const Bytes& key, const s
 
 void keep_stronger(CollusionReport& best, CollusionReport c) {
   if (!c.tested) return;
-  const auto best_p = [](const CollusionReport& r) { return r.named.empty() ? 2.0 : r.named.front().false_alarm_probability; };
+  const auto best_p = [](const CollusionReport& r) {
+    return r.named.empty() ? 2.0 : r.named.front().false_alarm_probability;
+  };
   if (!best.tested || c.named.size() > best.named.size() ||
       (c.named.size() == best.named.size() && best_p(c) < best_p(best)))
     best = std::move(c);

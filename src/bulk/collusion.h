@@ -37,8 +37,8 @@
 namespace cagemark {
 
 struct CollusionOptions {
-  double threshold = 1e-6;   ///< on the corrected probability
-  double screen = 0;         ///< screen level for p0; 0 = min(1e-3, 0.1 / members)
+  double threshold = 1e-6;  ///< on the corrected probability
+  double screen = 0;        ///< screen level for p0; 0 = min(1e-3, 0.1 / members)
 };
 
 struct Colluder {
@@ -52,10 +52,10 @@ struct Colluder {
 
 struct CollusionReport {
   bool tested = false;
-  std::size_t members = 0;       ///< recipients of the asset tested
-  std::size_t screened = 0;      ///< |S|
-  double records_searched = 0;   ///< the correction factor N
-  std::vector<Colluder> named;   ///< false_alarm_probability < threshold, most significant first
+  std::size_t members = 0;      ///< recipients of the asset tested
+  std::size_t screened = 0;     ///< |S|
+  double records_searched = 0;  ///< the correction factor N
+  std::vector<Colluder> named;  ///< false_alarm_probability < threshold, most significant first
   nlohmann::json to_json() const;
 };
 
@@ -75,16 +75,18 @@ class CodewordTail {
 /// The test above for one group. `soft`: one soft code word per candidate map of the suspect
 /// (the highest-energy one is used); `messages_hex`: the members' messages (index = member).
 /// Empty report (tested = false) when there is nothing to test.
-CollusionReport test_collusion(const Plan& plan, const Bytes& key, const std::vector<std::vector<double>>& soft,
+CollusionReport test_collusion(const Plan& plan, const Bytes& key,
+                               const std::vector<std::vector<double>>& soft,
                                const std::vector<std::int64_t>& record_ids,
-                               const std::vector<std::string>& messages_hex, double records_searched,
-                               const CollusionOptions& options = {});
+                               const std::vector<std::string>& messages_hex,
+                               double records_searched, const CollusionOptions& options = {});
 
 /// The same for one registry group: the members' messages and the suspect's extraction per map.
 /// Not tested (an empty report) for a group of one record.
-CollusionReport test_group_collusion(const Plan& plan, const Bytes& key, const std::vector<Extraction>& decoded,
-                                     const std::vector<CageCandidate>& members, double records_searched,
-                                     double threshold);
+CollusionReport test_group_collusion(const Plan& plan, const Bytes& key,
+                                     const std::vector<Extraction>& decoded,
+                                     const std::vector<CageCandidate>& members,
+                                     double records_searched, double threshold);
 
 /// Keeps the more significant of two reports (the one naming more, then the smaller best
 /// probability) in `best`.

@@ -8,8 +8,8 @@
 #include <sstream>
 
 #include "core/error.h"
-#include "metrics/closest_point.h"
 #include "mesh/mesh.h"
+#include "metrics/closest_point.h"
 #include "subdiv/subdivide.h"
 
 namespace cagemark {
@@ -23,11 +23,16 @@ std::vector<std::array<std::uint32_t, 3>> triangles_of(const Topology& t) {
 std::string esc(const std::string& s) {
   std::string o;
   for (char c : s) {
-    if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '&') o += "&amp;";
-    else if (c == '"') o += "&quot;";
-    else o += c;
+    if (c == '<')
+      o += "&lt;";
+    else if (c == '>')
+      o += "&gt;";
+    else if (c == '&')
+      o += "&amp;";
+    else if (c == '"')
+      o += "&quot;";
+    else
+      o += c;
   }
   return o;
 }
@@ -46,7 +51,8 @@ std::string hex_colour(const std::array<std::uint8_t, 3>& c) {
 
 }  // namespace
 
-DistanceField distance_field(const Cage& reference, const Positions& fitted, std::size_t max_triangles) {
+DistanceField distance_field(const Cage& reference, const Positions& fitted,
+                             std::size_t max_triangles) {
   if (fitted.rows() != reference.positions.rows())
     throw InputError("distance field: the fitted suspect has " + std::to_string(fitted.rows()) +
                      " vertices, the reference " + std::to_string(reference.positions.rows()));
@@ -74,13 +80,16 @@ DistanceField distance_field(const Cage& reference, const Positions& fitted, std
   for (std::size_t t = 0; t < f.triangles.size(); ++t)
     for (std::uint32_t v : f.triangles[t]) hint[v] = static_cast<std::uint32_t>(t);
   for (std::size_t v = 0; v < f.distance.size(); ++v)
-    f.distance[v] = index.closest(f.positions.row(static_cast<Eigen::Index>(v)).transpose(), hint[v]).distance / side;
+    f.distance[v] =
+        index.closest(f.positions.row(static_cast<Eigen::Index>(v)).transpose(), hint[v]).distance /
+        side;
   if (!f.distance.empty()) {
     std::vector<double> s = f.distance;
     std::sort(s.begin(), s.end());
     f.max = s.back();
     f.mean = std::accumulate(s.begin(), s.end(), 0.0) / static_cast<double>(s.size());
-    f.p95 = s[std::min(s.size() - 1, static_cast<std::size_t>(0.95 * static_cast<double>(s.size())))];
+    f.p95 =
+        s[std::min(s.size() - 1, static_cast<std::size_t>(0.95 * static_cast<double>(s.size())))];
   }
   return f;
 }
@@ -96,7 +105,8 @@ std::array<std::uint8_t, 3> heat_colour(double t) {
   const int i = std::min(7, static_cast<int>(x));
   const double u = x - i;
   std::array<std::uint8_t, 3> c{};
-  for (int j = 0; j < 3; ++j) c[j] = static_cast<std::uint8_t>(std::lround(k[i][j] * (1 - u) + k[i + 1][j] * u));
+  for (int j = 0; j < 3; ++j)
+    c[j] = static_cast<std::uint8_t>(std::lround(k[i][j] * (1 - u) + k[i + 1][j] * u));
   return c;
 }
 
@@ -105,7 +115,8 @@ std::string heatmap_svg(const DistanceField& f, const std::string& title) {
   const Eigen::Index n = f.positions.rows();
   // View: principal axes of the surface (largest across the screen), turned 35° about the
   // vertical and tipped 20° towards the viewer, so the shape reads as 3-D.
-  const Eigen::RowVector3d c = n ? Eigen::RowVector3d(f.positions.colwise().mean()) : Eigen::RowVector3d::Zero();
+  const Eigen::RowVector3d c =
+      n ? Eigen::RowVector3d(f.positions.colwise().mean()) : Eigen::RowVector3d::Zero();
   const Eigen::MatrixXd x = f.positions.rowwise() - c;
   Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();
   if (n >= 3) {
@@ -126,8 +137,13 @@ std::string heatmap_svg(const DistanceField& f, const std::string& title) {
   }
   const double span = std::max({hi_x - lo_x, hi_y - lo_y, 1e-300});
   const double scale = (plot - 2 * margin) / span;
-  auto sx = [&](Eigen::Index i) { return margin + (v(i, 0) - lo_x) * scale + (plot - 2 * margin - (hi_x - lo_x) * scale) / 2; };
-  auto sy = [&](Eigen::Index i) { return H - 20 - margin - (v(i, 1) - lo_y) * scale - (plot - 2 * margin - (hi_y - lo_y) * scale) / 2; };
+  auto sx = [&](Eigen::Index i) {
+    return margin + (v(i, 0) - lo_x) * scale + (plot - 2 * margin - (hi_x - lo_x) * scale) / 2;
+  };
+  auto sy = [&](Eigen::Index i) {
+    return H - 20 - margin - (v(i, 1) - lo_y) * scale -
+           (plot - 2 * margin - (hi_y - lo_y) * scale) / 2;
+  };
 
   std::vector<std::size_t> order(f.triangles.size());
   std::iota(order.begin(), order.end(), 0);
@@ -135,14 +151,16 @@ std::string heatmap_svg(const DistanceField& f, const std::string& title) {
   for (std::size_t t = 0; t < f.triangles.size(); ++t)
     depth[t] = v(f.triangles[t][0], 2) + v(f.triangles[t][1], 2) + v(f.triangles[t][2], 2);
   // Painter's algorithm: farthest (most negative depth, away from the viewer) first.
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return depth[a] < depth[b]; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return depth[a] < depth[b]; });
   const double vmax = f.p95 > 0 ? f.p95 : (f.max > 0 ? f.max : 1);
 
   std::ostringstream s;
   s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H
     << "\" viewBox=\"0 0 " << W << " " << H << "\">\n"
     << "<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>\n"
-    << "<text x=\"10\" y=\"18\" font-family=\"sans-serif\" font-size=\"13\">" << esc(title) << "</text>\n<g stroke-width=\"0.4\" stroke-linejoin=\"round\">\n";
+    << "<text x=\"10\" y=\"18\" font-family=\"sans-serif\" font-size=\"13\">" << esc(title)
+    << "</text>\n<g stroke-width=\"0.4\" stroke-linejoin=\"round\">\n";
   for (std::size_t t : order) {
     const auto& tri = f.triangles[t];
     const Eigen::Vector3d a = v.row(tri[0]), b = v.row(tri[1]), cc = v.row(tri[2]);
@@ -164,16 +182,20 @@ std::string heatmap_svg(const DistanceField& f, const std::string& title) {
   const double bx = plot + 40, by = 60, bh = 300, bw = 24;
   s << "<defs><linearGradient id=\"bar\" x1=\"0\" y1=\"1\" x2=\"0\" y2=\"0\">";
   for (int i = 0; i <= 8; ++i)
-    s << "<stop offset=\"" << num(i / 8.0, "%.3f") << "\" stop-color=\"" << hex_colour(heat_colour(i / 8.0)) << "\"/>";
+    s << "<stop offset=\"" << num(i / 8.0, "%.3f") << "\" stop-color=\""
+      << hex_colour(heat_colour(i / 8.0)) << "\"/>";
   s << "</linearGradient></defs>\n<rect x=\"" << bx << "\" y=\"" << by << "\" width=\"" << bw
     << "\" height=\"" << bh << "\" fill=\"url(#bar)\" stroke=\"#333\"/>\n";
   for (int i = 0; i <= 4; ++i)
-    s << "<text x=\"" << bx + bw + 6 << "\" y=\"" << num(by + bh - i * bh / 4 + 4) << "\" font-family=\"sans-serif\" font-size=\"11\">"
-      << (i == 4 ? "&#8805; " : "") << num(vmax * i / 4, "%.2e") << "</text>\n";
-  s << "<text x=\"" << bx - 10 << "\" y=\"" << by - 12 << "\" font-family=\"sans-serif\" font-size=\"11\">distance / bbox</text>\n"
-    << "<text x=\"10\" y=\"" << H - 8 << "\" font-family=\"sans-serif\" font-size=\"11\">level " << f.level
-    << " surface, " << f.triangles.size() << " triangles; max " << num(f.max, "%.2e") << ", mean "
-    << num(f.mean, "%.2e") << ", 95th percentile " << num(f.p95, "%.2e") << "</text>\n</svg>\n";
+    s << "<text x=\"" << bx + bw + 6 << "\" y=\"" << num(by + bh - i * bh / 4 + 4)
+      << "\" font-family=\"sans-serif\" font-size=\"11\">" << (i == 4 ? "&#8805; " : "")
+      << num(vmax * i / 4, "%.2e") << "</text>\n";
+  s << "<text x=\"" << bx - 10 << "\" y=\"" << by - 12
+    << "\" font-family=\"sans-serif\" font-size=\"11\">distance / bbox</text>\n"
+    << "<text x=\"10\" y=\"" << H - 8 << "\" font-family=\"sans-serif\" font-size=\"11\">level "
+    << f.level << " surface, " << f.triangles.size() << " triangles; max " << num(f.max, "%.2e")
+    << ", mean " << num(f.mean, "%.2e") << ", 95th percentile " << num(f.p95, "%.2e")
+    << "</text>\n</svg>\n";
   return s.str();
 }
 

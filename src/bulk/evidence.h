@@ -21,10 +21,10 @@ namespace cagemark {
 
 /// A triangle surface with one value per vertex.
 struct DistanceField {
-  Positions positions;                                  ///< #V by 3 (reference frame)
+  Positions positions;  ///< #V by 3 (reference frame)
   std::vector<std::array<std::uint32_t, 3>> triangles;
-  std::vector<double> distance;                         ///< #V, fraction of the bbox side
-  int level = 0;                                        ///< subdivision level shown
+  std::vector<double> distance;  ///< #V, fraction of the bbox side
+  int level = 0;                 ///< subdivision level shown
   double max = 0, mean = 0, p95 = 0;
 };
 

@@ -58,18 +58,23 @@ std::string heatmap_glb(const DistanceField& f, const std::string& name) {
   auto view = [&](const auto& data, int target) {
     const std::size_t offset = bin.size();
     append(bin, data);
-    views.push_back({{"buffer", 0}, {"byteOffset", offset},
-                     {"byteLength", data.size() * sizeof(data[0])}, {"target", target}});
+    views.push_back({{"buffer", 0},
+                     {"byteOffset", offset},
+                     {"byteLength", data.size() * sizeof(data[0])},
+                     {"target", target}});
     return views.size() - 1;
   };
-  const std::size_t vp = view(pos, 34962), vc = view(col, 34962), vd = view(dist, 34962), vi = view(idx, 34963);
+  const std::size_t vp = view(pos, 34962), vc = view(col, 34962), vd = view(dist, 34962),
+                    vi = view(idx, 34963);
   nlohmann::json j;
   j["asset"] = {{"version", "2.0"}, {"generator", std::string("cagemark ") + tool_version()}};
   j["scene"] = 0;
   j["scenes"] = {{{"nodes", {0}}}};
   j["nodes"] = {{{"mesh", 0}, {"name", name}}};
-  j["materials"] = {{{"name", "distance"}, {"doubleSided", true},
-                     {"pbrMetallicRoughness", {{"metallicFactor", 0.0}, {"roughnessFactor", 0.9}}}}};
+  j["materials"] = {
+      {{"name", "distance"},
+       {"doubleSided", true},
+       {"pbrMetallicRoughness", {{"metallicFactor", 0.0}, {"roughnessFactor", 0.9}}}}};
   nlohmann::json prim;
   prim["attributes"] = {{"POSITION", 0}, {"COLOR_0", 1}, {"_DISTANCE", 2}};
   prim["indices"] = 3;
@@ -80,15 +85,20 @@ std::string heatmap_glb(const DistanceField& f, const std::string& name) {
   mesh["primitives"] = nlohmann::json::array({prim});
   j["meshes"] = nlohmann::json::array({mesh});
   j["accessors"] = {
-      {{"bufferView", vp}, {"componentType", 5126}, {"count", n}, {"type", "VEC3"},
-       {"min", {lo[0], lo[1], lo[2]}}, {"max", {hi[0], hi[1], hi[2]}}},
+      {{"bufferView", vp},
+       {"componentType", 5126},
+       {"count", n},
+       {"type", "VEC3"},
+       {"min", {lo[0], lo[1], lo[2]}},
+       {"max", {hi[0], hi[1], hi[2]}}},
       {{"bufferView", vc}, {"componentType", 5126}, {"count", n}, {"type", "VEC3"}},
       {{"bufferView", vd}, {"componentType", 5126}, {"count", n}, {"type", "SCALAR"}},
       {{"bufferView", vi}, {"componentType", 5125}, {"count", idx.size()}, {"type", "SCALAR"}}};
   j["bufferViews"] = views;
   j["buffers"] = {{{"byteLength", bin.size()}}};
   j["extras"] = {{"distance_units", "fraction of the reference bounding box's largest side"},
-                 {"colour_scale_max", vmax}, {"subdivision_level", f.level}};
+                 {"colour_scale_max", vmax},
+                 {"subdivision_level", f.level}};
   std::string text = j.dump();
   while (text.size() % 4) text.push_back(' ');
 

@@ -22,7 +22,8 @@ namespace {
 std::size_t bytes_of(const ReferenceCage& r) {
   const std::size_t v = r.cage.original.positions.rows();
   const std::size_t cols = v <= 1500 ? v : r.cage.plan.first_column + r.cage.plan.used();
-  return 8 * (v * cols + cols * 3 + 3 * v) + 4 * r.cage.original.topology.face_vertices.size() + 4096;
+  return 8 * (v * cols + cols * 3 + 3 * v) + 4 * r.cage.original.topology.face_vertices.size() +
+         4096;
 }
 
 /// Sorted distances of the vertices to their centroid, over their RMS, at 32 quantiles: exact
@@ -128,7 +129,8 @@ std::shared_ptr<const ReferenceCage> Identifier::reference(const CageCandidate& 
   return ref;
 }
 
-std::vector<Identifier::Group> Identifier::groups_for(const AssetMesh& mesh, const std::string& sha, bool copies_only) {
+std::vector<Identifier::Group> Identifier::groups_for(const AssetMesh& mesh, const std::string& sha,
+                                                      bool copies_only) {
   std::vector<Group> groups;
   if (!registry_) {
     for (std::size_t i = 0; i < fixed_.size(); ++i) {
@@ -152,8 +154,8 @@ std::vector<Identifier::Group> Identifier::groups_for(const AssetMesh& mesh, con
       const SurfaceSignature s = surface_signature(mesh.cage.topology, mesh.cage.positions);
       const VertexSignature v = vertex_signature(mesh.cage.topology, mesh.cage.positions);
       const std::size_t f = std::max<std::size_t>(1, options_.fetch_factor);
-      for (const CageCandidate& c : registry_->candidates(key_id_, s, v, options_.tolerance, f * options_.max_groups,
-                                                          f * options_.max_affine))
+      for (const CageCandidate& c : registry_->candidates(
+               key_id_, s, v, options_.tolerance, f * options_.max_groups, f * options_.max_affine))
         reps.push_back(c);
     } catch (const InputError&) {
       // No surface to describe (e.g. a point cloud): only the byte-copy index can help.
@@ -161,7 +163,8 @@ std::vector<Identifier::Group> Identifier::groups_for(const AssetMesh& mesh, con
   }
   std::set<std::string> seen;
   for (const CageCandidate& r : reps)
-    if (seen.insert(r.group_key).second) groups.push_back({r, registry_->group(key_id_, r.group_key)});
+    if (seen.insert(r.group_key).second)
+      groups.push_back({r, registry_->group(key_id_, r.group_key)});
   return groups;
 }
 
@@ -176,9 +179,9 @@ CageJudge Identifier::judge_for(const ReferenceCage& ref) const {
   };
 }
 
-void Identifier::try_group(const Group& g, const ReferenceCage& ref, std::shared_ptr<const ReferenceCage> keep,
-                           const Correspondence& c, std::size_t mesh_index,
-                           Identification& best) {
+void Identifier::try_group(const Group& g, const ReferenceCage& ref,
+                           std::shared_ptr<const ReferenceCage> keep, const Correspondence& c,
+                           std::size_t mesh_index, Identification& best) {
   const CageAnalysis* analysis = nullptr;
   try {
     analysis = &ref.analysis(options_.spectral);
@@ -196,9 +199,11 @@ void Identifier::try_group(const Group& g, const ReferenceCage& ref, std::shared
   // bits with every member's message (unscrambled with that member's mask: decoded_as).
   std::vector<Extraction> decoded;
   decoded.reserve(maps.size());
-  for (const Positions* m : maps) decoded.push_back(extract(rc.plan, *analysis, *m, options_.key, rc.message));
+  for (const Positions* m : maps)
+    decoded.push_back(extract(rc.plan, *analysis, *m, options_.key, rc.message));
   keep_stronger(best.collusion, test_group_collusion(rc.plan, options_.key, decoded, g.members,
-                                                    static_cast<double>(best.records_searched), options_.threshold));
+                                                     static_cast<double>(best.records_searched),
+                                                     options_.threshold));
   const double n_maps = static_cast<double>(maps.size());
   double best_p = 2;
   std::size_t best_member = 0, best_map = 0;
@@ -208,7 +213,9 @@ void Identifier::try_group(const Group& g, const ReferenceCage& ref, std::shared
       const double p = decoded[m].no_signal
                            ? 1.0
                            : std::min(1.0, n_maps * false_alarm_probability(
-                                                        count_equal(decoded_as(rc.plan, decoded[m], options_.key, bits), bits),
+                                                        count_equal(decoded_as(rc.plan, decoded[m],
+                                                                               options_.key, bits),
+                                                                    bits),
                                                         rc.plan.bits));
       if (p < best_p) {
         best_p = p;
@@ -275,9 +282,11 @@ void order_by_rank_sum(std::vector<std::pair<double, std::size_t>>& near) {
   std::vector<std::size_t> profile_rank(near.size());
   for (std::size_t r = 0; r < by_profile.size(); ++r) profile_rank[by_profile[r]] = r;
   std::vector<std::tuple<std::size_t, double, std::size_t>> keyed;  // rank sum, profile, index
-  for (std::size_t k = 0; k < near.size(); ++k) keyed.emplace_back(k + profile_rank[k], near[k].first, near[k].second);
+  for (std::size_t k = 0; k < near.size(); ++k)
+    keyed.emplace_back(k + profile_rank[k], near[k].first, near[k].second);
   std::stable_sort(keyed.begin(), keyed.end());
-  for (std::size_t k = 0; k < near.size(); ++k) near[k] = {std::get<1>(keyed[k]), std::get<2>(keyed[k])};
+  for (std::size_t k = 0; k < near.size(); ++k)
+    near[k] = {std::get<1>(keyed[k]), std::get<2>(keyed[k])};
 }
 
 }  // namespace
@@ -291,9 +300,12 @@ void Identifier::split_tiers(const AssetMesh& mesh, MeshPlan& plan, Identificati
       if (best.reason.empty()) best.reason = e.what();
       continue;
     }
-    if (g.representative.via == "sha256") plan.exact.push_back({&g, ref, {}});
-    else if (ref->cage.original.topology == mesh.cage.topology) plan.same_topology.push_back({&g, ref, {}});
-    else plan.others.push_back({&g, ref, {}});
+    if (g.representative.via == "sha256")
+      plan.exact.push_back({&g, ref, {}});
+    else if (ref->cage.original.topology == mesh.cage.topology)
+      plan.same_topology.push_back({&g, ref, {}});
+    else
+      plan.others.push_back({&g, ref, {}});
   }
 }
 
@@ -309,7 +321,8 @@ void Identifier::shortlist_others(const AssetMesh& mesh, std::vector<Try>& other
     // 1.3x), and synchronising a suspect onto a finer cage (an unrelated small mesh onto a
     // big cage's signature twin) is seconds of ICP for nothing.
     if (nv <= 1.25 * rv && nv >= 0.8 * rv)
-      near.emplace_back(profile_distance(sp, radial_profile(others[i].ref->cage.original.positions)), i);
+      near.emplace_back(
+          profile_distance(sp, radial_profile(others[i].ref->cage.original.positions)), i);
     else if (nv > 1.25 * rv)
       far.push_back(i);
   }
@@ -332,7 +345,8 @@ void Identifier::shortlist_others(const AssetMesh& mesh, std::vector<Try>& other
       kept.push_back(others[i]);
       ++affine;
     }
-  for (std::size_t k = 0; k < far.size() && k < options_.max_groups; ++k) kept.push_back(others[far[k]]);
+  for (std::size_t k = 0; k < far.size() && k < options_.max_groups; ++k)
+    kept.push_back(others[far[k]]);
   others = std::move(kept);
 }
 
@@ -346,16 +360,17 @@ void Identifier::presynchronise(const AssetMesh& mesh, MeshPlan& plan, Identific
   }
   if (!all_far) return;
   Try& first = plan.others.front();
-  first.c = correspond(first.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, true,
-                       judge_for(*first.ref));
+  first.c = correspond(first.ref->cage.original, mesh.cage.topology, mesh.cage.positions,
+                       options_.align, true, judge_for(*first.ref));
   ++plan.presynced;
   if (!first.c.found) return;
   std::vector<CageCandidate> more;
   try {
     const Topology& ft = first.ref->cage.original.topology;
-    more = registry_->candidates(key_id_, surface_signature(ft, first.c.positions),
-                                 vertex_signature(ft, first.c.positions), options_.tolerance,
-                                 std::max<std::size_t>(1, options_.fetch_factor) * options_.max_groups, 0);
+    more = registry_->candidates(
+        key_id_, surface_signature(ft, first.c.positions), vertex_signature(ft, first.c.positions),
+        options_.tolerance, std::max<std::size_t>(1, options_.fetch_factor) * options_.max_groups,
+        0);
   } catch (const InputError&) {
     // a degenerate fitted cage: nothing to look up
   }
@@ -385,8 +400,8 @@ void Identifier::rank_same_topology(const AssetMesh& mesh, MeshPlan& plan) const
   const double suspect_side = bounding_box(mesh.cage.positions).largest_side();
   for (std::size_t i = 0; i < plan.same_topology.size(); ++i) {
     Try& t = plan.same_topology[i];
-    t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, true,
-                     judge_for(*t.ref));
+    t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align,
+                     true, judge_for(*t.ref));
     const Positions& rp = t.ref->cage.original.positions;
     double r = std::numeric_limits<double>::infinity();
     try {
@@ -406,11 +421,12 @@ void Identifier::rank_same_topology(const AssetMesh& mesh, MeshPlan& plan) const
     plan.same_topology.resize(options_.max_groups);
 }
 
-std::size_t Identifier::plan_mesh(const AssetMesh& mesh, const std::string& sha, bool copies_only, MeshPlan& plan,
-                                  Identification& best, std::size_t& groups_found) {
+std::size_t Identifier::plan_mesh(const AssetMesh& mesh, const std::string& sha, bool copies_only,
+                                  MeshPlan& plan, Identification& best, std::size_t& groups_found) {
   const auto t0 = std::chrono::steady_clock::now();
   for (Group& g : groups_for(mesh, sha, copies_only)) plan.groups.push_back(std::move(g));
-  best.index_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  best.index_ms +=
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   groups_found += plan.groups.size();
   split_tiers(mesh, plan, best);
   if (registry_ && !options_.exhaustive) shortlist_others(mesh, plan.others);
@@ -442,10 +458,11 @@ bool Identifier::decisive(const Identification& best, double hypotheses) const {
          best.single_false_alarm_probability * hypotheses < options_.threshold;
 }
 
-void Identifier::attempt(Try& t, bool allow_sync, const AssetMesh& mesh, std::size_t m, Identification& best) {
+void Identifier::attempt(Try& t, bool allow_sync, const AssetMesh& mesh, std::size_t m,
+                         Identification& best) {
   if (t.c.positions.size() == 0)
-    t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align, allow_sync,
-                     judge_for(*t.ref));
+    t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align,
+                     allow_sync, judge_for(*t.ref));
   if (!t.c.found) {
     if (best.verdict.correspondence.empty() && best.reason.empty() && !t.c.needs_synchronisation)
       best.reason = t.c.reason;
@@ -454,14 +471,16 @@ void Identifier::attempt(Try& t, bool allow_sync, const AssetMesh& mesh, std::si
   try_group(*t.group, *t.ref, t.ref, t.c, m, best);
 }
 
-void Identifier::decode_siblings(SyncQueue& q, std::size_t m, double hypotheses, Identification& best) {
+void Identifier::decode_siblings(SyncQueue& q, std::size_t m, double hypotheses,
+                                 Identification& best) {
   std::vector<std::pair<double, std::size_t>> siblings;
   for (std::size_t j = 0; j < q.need_sync.size(); ++j) {
     if (q.done[j]) continue;
     Try& t = *q.need_sync[j];
     for (const Try* s : q.synced)
       if (s->ref->cage.original.topology == t.ref->cage.original.topology) {
-        t.c = transfer_correspondence(s->c, s->ref->cage.original, t.ref->cage.original, options_.align);
+        t.c = transfer_correspondence(s->c, s->ref->cage.original, t.ref->cage.original,
+                                      options_.align);
         siblings.emplace_back(t.c.fit_rms, j);
         q.done[j] = true;
         break;
@@ -475,8 +494,9 @@ void Identifier::decode_siblings(SyncQueue& q, std::size_t m, double hypotheses,
   }
 }
 
-void Identifier::synchronise_queue(SyncQueue& q, const AssetMesh& mesh, std::size_t m, std::size_t syncs,
-                                   double hypotheses, Identification& best, std::size_t& sync_skipped) {
+void Identifier::synchronise_queue(SyncQueue& q, const AssetMesh& mesh, std::size_t m,
+                                   std::size_t syncs, double hypotheses, Identification& best,
+                                   std::size_t& sync_skipped) {
   const double nv = static_cast<double>(mesh.cage.num_vertices());
   for (std::size_t k = 0; k < q.need_sync.size(); ++k) {
     Try* t = q.need_sync[k];
@@ -498,8 +518,8 @@ void Identifier::synchronise_queue(SyncQueue& q, const AssetMesh& mesh, std::siz
   }
 }
 
-void Identifier::decode_mesh(const AssetMesh& mesh, std::size_t m, MeshPlan& plan, double hypotheses,
-                             Identification& best, std::size_t& sync_skipped) {
+void Identifier::decode_mesh(const AssetMesh& mesh, std::size_t m, MeshPlan& plan,
+                             double hypotheses, Identification& best, std::size_t& sync_skipped) {
   for (Try& t : plan.exact) {
     if (decisive(best, hypotheses)) break;
     attempt(t, true, mesh, m, best);
@@ -527,9 +547,11 @@ void Identifier::decode_mesh(const AssetMesh& mesh, std::size_t m, MeshPlan& pla
   synchronise_queue(q, mesh, m, plan.presynced, hypotheses, best, sync_skipped);
 }
 
-void Identifier::conclude(Identification& best, std::size_t groups_found, std::size_t sync_skipped) const {
+void Identifier::conclude(Identification& best, std::size_t groups_found,
+                          std::size_t sync_skipped) const {
   if (best.verdict.correspondence.empty() && best.reason.empty() && sync_skipped)
-    best.reason = "the candidates would need synchronisation beyond the budget (--exhaustive tries them)";
+    best.reason =
+        "the candidates would need synchronisation beyond the budget (--exhaustive tries them)";
   if (!registry_) best.records_tried = fixed_records_;
   if (groups_found == 0)
     best.reason = "no recorded cage resembles the suspect (the signature index found no candidate)";
@@ -539,7 +561,8 @@ void Identifier::conclude(Identification& best, std::size_t groups_found, std::s
           : false_alarm_probability_corrected(best.single_false_alarm_probability,
                                               std::max(best.records_searched, best.records_tried));
   name_colluders(best.collusion, registry_);
-  best.detected = best.false_alarm_probability < options_.threshold || !best.collusion.named.empty();
+  best.detected =
+      best.false_alarm_probability < options_.threshold || !best.collusion.named.empty();
   best.verdict.detected = best.detected;
   if (best.verdict.correspondence.empty()) return;
   if (registry_ && best.record_id) {

@@ -43,14 +43,14 @@ struct IdentifyOptions {
   /// has over 1.25x the vertices (a remesh at the cage's own density, or a suspect coarser than
   /// the cage: `exhaustive`).
   std::size_t max_sync = 2;
-  std::size_t max_affine = 4;       ///< second-tier candidates from counts + affine moments
-  std::size_t fetch_factor = 4;     ///< index rows fetched per budgeted candidate
+  std::size_t max_affine = 4;    ///< second-tier candidates from counts + affine moments
+  std::size_t fetch_factor = 4;  ///< index rows fetched per budgeted candidate
   /// Stop trying candidates once the best record's false-alarm probability, multiplied by the
   /// number of records on the suspect's search list, is below the threshold: the verdict would
   /// then be the same had every record of the list been tried (the reported probability is
   /// corrected for the whole list). Off: every candidate of the list is tried.
   bool early_stop = true;
-  bool exhaustive = false;          ///< try every group of the key (a scan; for small registries)
+  bool exhaustive = false;  ///< try every group of the key (a scan; for small registries)
   std::size_t cache_bytes = std::size_t(1) << 30;  ///< bound on cached spectral analyses
 };
 
@@ -58,9 +58,9 @@ struct IdentifyOptions {
 /// first use (most candidates are rejected before extraction), its spectral analysis with the
 /// plan's β recomputed — shared by every suspect tried against it.
 struct ReferenceCage {
-  std::int64_t record_id = 0;      ///< 0 for a record given by path
-  std::string asset;               ///< registry asset column, or the record's output path
-  CageRecord cage;                 ///< plan.beta is valid once analysis() has returned
+  std::int64_t record_id = 0;  ///< 0 for a record given by path
+  std::string asset;           ///< registry asset column, or the record's output path
+  CageRecord cage;             ///< plan.beta is valid once analysis() has returned
   /// Thread-safe; RecordError when the basis differs from the recorded digest.
   const CageAnalysis& analysis(const SpectralOptions& spectral) const;
 
@@ -72,9 +72,9 @@ struct ReferenceCage {
 /// The answer for one suspect.
 struct Identification {
   bool detected = false;
-  std::string reason;                  ///< why nothing was detected, when there is one reason
-  std::int64_t record_id = 0;          ///< best record (0: none tried, or a record file)
-  std::string asset, recipient;        ///< of the best record
+  std::string reason;            ///< why nothing was detected, when there is one reason
+  std::int64_t record_id = 0;    ///< best record (0: none tried, or a record file)
+  std::string asset, recipient;  ///< of the best record
   std::size_t suspect_mesh = 0;
   CageVerdict verdict;                 ///< best record: bits, correlation, correspondence, fit
   double false_alarm_probability = 1;  ///< corrected for records_searched
@@ -83,8 +83,8 @@ struct Identification {
   /// any decoding; >= records_tried, which stops at the first decisive record). The correction
   /// uses records_searched, which keeps it valid despite the early stop.
   std::size_t records_tried = 0, groups_tried = 0, records_searched = 0;
-  std::string via;                     ///< how the best group was found ("sha256", "surface:2", ...)
-  double index_ms = 0;                 ///< spent finding candidates (signatures + registry queries)
+  std::string via;      ///< how the best group was found ("sha256", "surface:2", ...)
+  double index_ms = 0;  ///< spent finding candidates (signatures + registry queries)
   /// Synchronisation of a tessellated suspect (Correspondence::details: detected level, mode,
   /// residuals, ...); null for suspects matched vertex to vertex.
   nlohmann::json sync;
@@ -104,7 +104,8 @@ class Identifier {
   Identifier(Registry& registry, IdentifyOptions options);
   /// `records`: (display name, record text) pairs, authenticated here. RecordError when one is
   /// tampered or made with another key ("not made with this key, or tampered").
-  Identifier(const std::vector<std::pair<std::string, std::string>>& records, IdentifyOptions options);
+  Identifier(const std::vector<std::pair<std::string, std::string>>& records,
+             IdentifyOptions options);
 
   /// Identifies a suspect asset; `sha256` is the hex SHA-256 of its file (for the byte-copy
   /// index; may be empty). Thread-safe.
@@ -126,16 +127,17 @@ class Identifier {
   /// computing its analysis on first use; 0 for every pose when that fails (the decode reports
   /// it). `ref` must outlive the judge.
   CageJudge judge_for(const ReferenceCage& ref) const;
-  void try_group(const Group& g, const ReferenceCage& ref, std::shared_ptr<const ReferenceCage> keep,
-                 const Correspondence& c, std::size_t mesh_index, Identification& best);
+  void try_group(const Group& g, const ReferenceCage& ref,
+                 std::shared_ptr<const ReferenceCage> keep, const Correspondence& c,
+                 std::size_t mesh_index, Identification& best);
 
   // The steps of identify(), in the order it runs them (identify.cpp).
   struct Try;
   struct MeshPlan;
   struct SyncQueue;
   /// Step 1 for one suspect mesh: its search list by cost tier; returns the records listed.
-  std::size_t plan_mesh(const AssetMesh& mesh, const std::string& sha256, bool copies_only, MeshPlan& plan,
-                        Identification& best, std::size_t& groups_found);
+  std::size_t plan_mesh(const AssetMesh& mesh, const std::string& sha256, bool copies_only,
+                        MeshPlan& plan, Identification& best, std::size_t& groups_found);
   /// Sorts plan.groups into the exact / same-topology / other tiers (fetching each reference).
   void split_tiers(const AssetMesh& mesh, MeshPlan& plan, Identification& best);
   /// Keeps the budgeted candidates of the other tier: near density by rank, counts, denser.
@@ -148,15 +150,15 @@ class Identifier {
   /// True once no other record of the search list could change the verdict.
   bool decisive(const Identification& best, double hypotheses) const;
   /// Step 2 for one suspect mesh: decodes its tiers in order until decisive.
-  void decode_mesh(const AssetMesh& mesh, std::size_t m, MeshPlan& plan, double hypotheses, Identification& best,
-                   std::size_t& sync_skipped);
+  void decode_mesh(const AssetMesh& mesh, std::size_t m, MeshPlan& plan, double hypotheses,
+                   Identification& best, std::size_t& sync_skipped);
   /// Brings the suspect into correspondence with one candidate (if not yet) and decodes it.
   void attempt(Try& t, bool allow_sync, const AssetMesh& mesh, std::size_t m, Identification& best);
   /// Decodes the waiting candidates that share a synchronised candidate's topology.
   void decode_siblings(SyncQueue& q, std::size_t m, double hypotheses, Identification& best);
   /// Synchronises the waiting candidates within the max_sync budget (`syncs` already run).
-  void synchronise_queue(SyncQueue& q, const AssetMesh& mesh, std::size_t m, std::size_t syncs, double hypotheses,
-                         Identification& best, std::size_t& sync_skipped);
+  void synchronise_queue(SyncQueue& q, const AssetMesh& mesh, std::size_t m, std::size_t syncs,
+                         double hypotheses, Identification& best, std::size_t& sync_skipped);
   /// Step 3: the reason, the corrected probability, the verdict, the best record's names.
   void conclude(Identification& best, std::size_t groups_found, std::size_t sync_skipped) const;
 

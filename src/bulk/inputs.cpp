@@ -79,7 +79,8 @@ std::vector<fs::path> sorted_entries(const fs::path& root) {
     files.push_back(it->path());
   }
   std::sort(files.begin(), files.end(), [&](const fs::path& a, const fs::path& b) {
-    return a.lexically_relative(root).generic_string() < b.lexically_relative(root).generic_string();
+    return a.lexically_relative(root).generic_string() <
+           b.lexically_relative(root).generic_string();
   });
   return files;
 }
@@ -100,7 +101,8 @@ std::vector<std::string> read_path_list(const std::string& list, std::istream& i
     text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   } else {
     std::error_code ec;
-    if (!fs::is_regular_file(list, ec)) throw UsageError("--files-from: cannot read '" + list + "'");
+    if (!fs::is_regular_file(list, ec))
+      throw UsageError("--files-from: cannot read '" + list + "'");
     std::ifstream f(list, std::ios::binary);
     text.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
   }
@@ -193,7 +195,8 @@ std::vector<TreeFile> listed_files(const std::string& root, const std::vector<st
     fs::path p = fs::path(entry).is_absolute() ? fs::path(entry) : fs::path(root) / entry;
     const fs::path where = location(p);
     if (!inside(base, where))
-      throw UsageError("--files-from entry '" + entry + "' is not inside the input folder '" + root + "'");
+      throw UsageError("--files-from entry '" + entry + "' is not inside the input folder '" +
+                       root + "'");
     TreeFile t;
     t.relative = where.lexically_relative(base).generic_string();
     t.asset = is_asset_path(t.relative);
@@ -220,9 +223,12 @@ std::vector<std::string> csv_fields(const std::string& line, std::size_t line_no
   for (std::size_t i = 0; i < line.size(); ++i) {
     const char c = line[i];
     if (quoted) {
-      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') f.back() += '"', ++i;
-      else if (c == '"') quoted = false;
-      else f.back() += c;
+      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"')
+        f.back() += '"', ++i;
+      else if (c == '"')
+        quoted = false;
+      else
+        f.back() += c;
     } else if (c == '"' && f.back().empty()) {
       quoted = true;
     } else if (c == ',') {
@@ -231,7 +237,8 @@ std::vector<std::string> csv_fields(const std::string& line, std::size_t line_no
       f.back() += c;
     }
   }
-  if (quoted) throw UsageError("--messages line " + std::to_string(line_no) + ": unterminated quote");
+  if (quoted)
+    throw UsageError("--messages line " + std::to_string(line_no) + ": unterminated quote");
   return f;
 }
 
@@ -250,11 +257,14 @@ std::map<std::string, MessageEntry> parse_messages_csv(const std::string& text) 
     if (line.empty()) continue;
     std::vector<std::string> f = csv_fields(line, line_no);
     if (line_no == 1 && lower(f[0]) == "path") continue;  // header
-    if (f.size() < 2 || f.size() > 3 || f[0].empty() || (f[1].empty() && (f.size() < 3 || f[2].empty())))
+    if (f.size() < 2 || f.size() > 3 || f[0].empty() ||
+        (f[1].empty() && (f.size() < 3 || f[2].empty())))
       throw UsageError("--messages line " + std::to_string(line_no) +
                        ": expected path,message[,recipient] with a message or a recipient");
     const std::string rel = fs::path(f[0]).lexically_normal().generic_string();
-    if (out.count(rel)) throw UsageError("--messages line " + std::to_string(line_no) + ": '" + rel + "' listed twice");
+    if (out.count(rel))
+      throw UsageError("--messages line " + std::to_string(line_no) + ": '" + rel +
+                       "' listed twice");
     out[rel] = {f[1], f.size() == 3 ? f[2] : ""};
   }
   return out;

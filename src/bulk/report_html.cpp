@@ -14,11 +14,20 @@ std::string esc(const std::string& s) {
   std::string o;
   for (char c : s) {
     switch (c) {
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '&': o += "&amp;"; break;
-      case '"': o += "&quot;"; break;
-      default: o += c;
+      case '<':
+        o += "&lt;";
+        break;
+      case '>':
+        o += "&gt;";
+        break;
+      case '&':
+        o += "&amp;";
+        break;
+      case '"':
+        o += "&quot;";
+        break;
+      default:
+        o += c;
     }
   }
   return o;
@@ -65,20 +74,27 @@ std::string report_html(const std::vector<SuspectResult>& rows, const BulkVerify
   h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n"
     << "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
     // Nothing may be fetched from a network: only the page's own side files and inline style.
-    << "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src file: data: 'self'; "
+    << "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src file: "
+       "data: 'self'; "
        "style-src 'unsafe-inline'; script-src 'unsafe-inline'\">\n"
-    << "<title>cagemark verification report</title>\n<style>" << kStyle << "</style></head>\n<body>\n"
+    << "<title>cagemark verification report</title>\n<style>" << kStyle
+    << "</style></head>\n<body>\n"
     << "<h1>cagemark verification report</h1>\n<div class=\"meta\">cagemark " << tool_version()
-    << " &middot; " << esc(c.references) << " &middot; detection threshold: false-alarm probability &lt; "
-    << sci(c.threshold) << " (corrected for the records tried)" << (c.generated.empty() ? "" : " &middot; " + esc(c.generated))
+    << " &middot; " << esc(c.references)
+    << " &middot; detection threshold: false-alarm probability &lt; " << sci(c.threshold)
+    << " (corrected for the records tried)"
+    << (c.generated.empty() ? "" : " &middot; " + esc(c.generated))
     << "</div>\n<div class=\"cards\">"
     << "<div class=\"card\"><b id=\"n-suspects\">" << s.suspects << "</b>suspects</div>"
     << "<div class=\"card\"><b id=\"n-detected\">" << s.detected << "</b>detected</div>"
     << "<div class=\"card\"><b id=\"n-not-detected\">" << s.not_detected << "</b>not detected</div>"
     << "<div class=\"card\"><b id=\"n-errors\">" << s.errors << "</b>unreadable</div>"
-    << "<div class=\"card\"><b>" << sci(s.elapsed_s) << " s</b>" << s.records << " records</div></div>\n"
-    << "<table>\n<thead><tr><th>#</th><th>suspect</th><th>verdict</th><th>asset</th><th>recipient</th>"
-    << "<th>message</th><th>false-alarm p.</th><th>bits</th><th>correspondence</th><th>level</th><th>fit residual</th>"
+    << "<div class=\"card\"><b>" << sci(s.elapsed_s) << " s</b>" << s.records
+    << " records</div></div>\n"
+    << "<table>\n<thead><tr><th>#</th><th>suspect</th><th>verdict</th><th>asset</th><th>recipient</"
+       "th>"
+    << "<th>message</th><th>false-alarm "
+       "p.</th><th>bits</th><th>correspondence</th><th>level</th><th>fit residual</th>"
     << "<th>records tried</th></tr></thead>\n<tbody>\n";
   for (const SuspectResult& r : rows) {
     const Identification& id = r.id;
@@ -89,22 +105,31 @@ std::string report_html(const std::vector<SuspectResult>& rows, const BulkVerify
     std::string level = "cage";
     double residual = id.verdict.fit_rms;
     if (id.sync.is_object()) {
-      if (id.sync.contains("level")) level = id.sync["level"].is_string() ? id.sync["level"].get<std::string>() : id.sync["level"].dump();
-      if (id.sync.contains("residuals") && id.sync["residuals"].is_array() && !id.sync["residuals"].empty())
+      if (id.sync.contains("level"))
+        level = id.sync["level"].is_string() ? id.sync["level"].get<std::string>()
+                                             : id.sync["level"].dump();
+      if (id.sync.contains("residuals") && id.sync["residuals"].is_array() &&
+          !id.sync["residuals"].empty())
         residual = id.sync["residuals"].back().get<double>();
     }
-    h << "<tr id=\"s" << r.index << "\"><td class=\"num\">" << r.index << "</td><td><code>" << esc(r.suspect) << "</code></td>";
+    h << "<tr id=\"s" << r.index << "\"><td class=\"num\">" << r.index << "</td><td><code>"
+      << esc(r.suspect) << "</code></td>";
     if (r.failed) {
-      h << "<td><span class=\"v err\">error</span></td><td colspan=\"9\" class=\"reason\">" << esc(exit_code_name(r.error_code))
-        << ": " << esc(r.error) << "</td></tr>\n";
+      h << "<td><span class=\"v err\">error</span></td><td colspan=\"9\" class=\"reason\">"
+        << esc(exit_code_name(r.error_code)) << ": " << esc(r.error) << "</td></tr>\n";
       continue;
     }
-    h << "<td><span class=\"v " << (id.detected ? "det\">detected" : "no\">not detected") << "</span></td>"
+    h << "<td><span class=\"v " << (id.detected ? "det\">detected" : "no\">not detected")
+      << "</span></td>"
       << "<td>" << (id.detected ? "<code>" + esc(id.asset) + "</code>" : "&ndash;") << "</td>"
       << "<td>" << (id.detected && !id.recipient.empty() ? esc(id.recipient) : "&ndash;") << "</td>"
-      << "<td>" << (id.detected ? "<code>" + bits_to_hex(e.decoded) + "</code>" : "&ndash;") << "</td>"
+      << "<td>" << (id.detected ? "<code>" + bits_to_hex(e.decoded) + "</code>" : "&ndash;")
+      << "</td>"
       << "<td class=\"num\">" << sci(id.false_alarm_probability) << "</td>"
-      << "<td class=\"num\">" << (extracted ? std::to_string(e.bits_matched) + "/" + std::to_string(e.bits_total) : "&ndash;") << "</td>"
+      << "<td class=\"num\">"
+      << (extracted ? std::to_string(e.bits_matched) + "/" + std::to_string(e.bits_total)
+                    : "&ndash;")
+      << "</td>"
       << "<td>" << (extracted ? esc(id.verdict.correspondence) : "&ndash;") << "</td>"
       << "<td>" << (extracted ? esc(level) : "&ndash;") << "</td>"
       << "<td class=\"num\">" << (extracted ? sci(residual) : "&ndash;") << "</td>"
@@ -114,10 +139,12 @@ std::string report_html(const std::vector<SuspectResult>& rows, const BulkVerify
     if (id.detected && (!r.evidence.svg.empty() || !r.evidence.error.empty())) {
       h << "<tr><td></td><td colspan=\"11\">";
       if (!r.evidence.svg.empty())
-        h << "<figure><img src=\"" << esc(r.evidence.svg) << "\" alt=\"distance heat map of " << esc(r.suspect)
-          << "\" width=\"560\" height=\"440\"><figcaption>Distance of the suspect's level-" << r.evidence.level
-          << " surface to the reference's: max " << sci(r.evidence.max) << ", mean " << sci(r.evidence.mean)
-          << " (fraction of the bounding box). <a href=\"" << esc(r.evidence.glb)
+        h << "<figure><img src=\"" << esc(r.evidence.svg) << "\" alt=\"distance heat map of "
+          << esc(r.suspect)
+          << "\" width=\"560\" height=\"440\"><figcaption>Distance of the suspect's level-"
+          << r.evidence.level << " surface to the reference's: max " << sci(r.evidence.max)
+          << ", mean " << sci(r.evidence.mean) << " (fraction of the bounding box). <a href=\""
+          << esc(r.evidence.glb)
           << "\">glTF copy with the distance as vertex colours</a></figcaption></figure>";
       else
         h << "<span class=\"reason\">no picture: " << esc(r.evidence.error) << "</span>";

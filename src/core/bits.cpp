@@ -16,7 +16,8 @@ int hex_value(char c) {
 }  // namespace
 
 Bits hex_to_bits(const std::string& hex, std::size_t k) {
-  if (k == 0 || k > 64) throw UsageError("payload size must be 1..64 bits, got " + std::to_string(k));
+  if (k == 0 || k > 64)
+    throw UsageError("payload size must be 1..64 bits, got " + std::to_string(k));
   if (hex.empty()) throw UsageError("empty hex message");
   Bits all;
   for (char c : hex) {
@@ -43,7 +44,8 @@ Bits parse_message(const std::string& message, std::size_t k) {
   if (message.rfind("hex:", 0) == 0) return hex_to_bits(message.substr(4), k);
   if (message.rfind("0x", 0) == 0 || message.rfind("0X", 0) == 0)
     return hex_to_bits(message.substr(2), k);
-  if (message.empty()) throw UsageError("empty message: give --message TEXT or --message hex:DIGITS");
+  if (message.empty())
+    throw UsageError("empty message: give --message TEXT or --message hex:DIGITS");
   static const char* digits = "0123456789abcdef";
   std::string hex;
   for (unsigned char c : message) {

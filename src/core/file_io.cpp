@@ -17,7 +17,8 @@ namespace cagemark {
 
 std::string read_file(const std::string& path, std::size_t max_bytes) {
   std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) throw InputError("cannot read '" + path + "': no such file");
+  if (!std::filesystem::exists(path, ec))
+    throw InputError("cannot read '" + path + "': no such file");
   if (std::filesystem::is_directory(path, ec))
     throw InputError("cannot read '" + path + "': it is a directory");
   // A FIFO or device could block or never end: only regular files (links to them included).
@@ -41,7 +42,8 @@ std::string read_file(const std::string& path, std::size_t max_bytes) {
 unsigned process_umask() {
   std::ifstream status("/proc/self/status");
   for (std::string line; std::getline(status, line);)
-    if (line.rfind("Umask:", 0) == 0) return static_cast<unsigned>(std::stoul(line.substr(6), nullptr, 8));
+    if (line.rfind("Umask:", 0) == 0)
+      return static_cast<unsigned>(std::stoul(line.substr(6), nullptr, 8));
   // No /proc: the classic read (umask sets and returns); serialised against other callers.
   static std::mutex m;
   std::lock_guard<std::mutex> lock(m);
@@ -78,7 +80,8 @@ void write_file_atomic(const std::string& path, const std::string& bytes, FileAc
     left -= static_cast<std::size_t>(n);
   }
   const unsigned wanted = access == FileAccess::Private ? 0600u : 0666u;
-  if (::fchmod(fd, static_cast<mode_t>(wanted & ~process_umask() & 0777u)) != 0) fail(std::strerror(errno));
+  if (::fchmod(fd, static_cast<mode_t>(wanted & ~process_umask() & 0777u)) != 0)
+    fail(std::strerror(errno));
   if (::fsync(fd) != 0) fail(std::strerror(errno));
   if (::close(fd) != 0) {
     ::unlink(tmpl.c_str());
@@ -129,14 +132,16 @@ void write_file_new(const std::string& path, const std::string& bytes, unsigned 
   if (::link(tmpl.c_str(), path.c_str()) != 0) {
     const int e = errno;
     ::unlink(tmpl.c_str());
-    if (e == EEXIST) throw OutputError("'" + path + "' exists; cagemark never overwrites it (move it away first)");
+    if (e == EEXIST)
+      throw OutputError("'" + path + "' exists; cagemark never overwrites it (move it away first)");
     throw OutputError("cannot write '" + path + "': " + std::strerror(e));
   }
   ::unlink(tmpl.c_str());
 }
 
 bool same_file(const std::string& a, const std::string& b) {
-  struct stat sa {}, sb {};
+  struct stat sa {
+  }, sb{};
   if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0)
     return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
   namespace fs = std::filesystem;
@@ -171,11 +176,14 @@ FileProtection::~FileProtection() {
 
 void protect_file(const std::string& path, const std::string& role) {
   struct stat st {};
-  if (path.empty() || ::stat(path.c_str(), &st) != 0) return;  // stat follows links: the file itself
+  if (path.empty() || ::stat(path.c_str(), &st) != 0)
+    return;  // stat follows links: the file itself
   std::lock_guard<std::mutex> lock(protection().mutex);
   if (protection().scopes == 0) return;
-  auto [it, fresh] = protection().files.emplace(std::make_pair(st.st_dev, st.st_ino), std::make_pair(role, path));
-  if (!fresh && role == kKeyFileRole) it->second = {role, path};  // the key stays the key when also an input
+  auto [it, fresh] =
+      protection().files.emplace(std::make_pair(st.st_dev, st.st_ino), std::make_pair(role, path));
+  if (!fresh && role == kKeyFileRole)
+    it->second = {role, path};  // the key stays the key when also an input
 }
 
 std::string protected_role(const std::string& path) {
@@ -193,7 +201,8 @@ void check_output_path(const std::string& path) {
   const auto it = protection().files.find({st.st_dev, st.st_ino});
   if (it == protection().files.end()) return;
   const auto& [role, original] = it->second;
-  const std::string how = path == original ? "" : " ('" + original + "', the same file through a link)";
+  const std::string how =
+      path == original ? "" : " ('" + original + "', the same file through a link)";
   throw UsageError("output '" + path + "' is " + role + how +
                    "; cagemark never writes over its key or its inputs — choose another path");
 }

@@ -20,12 +20,13 @@ HeapPolicy apply_heap_policy() {
     return p;
   }
 #ifdef CAGEMARK_GLIBC_HEAP
-  constexpr int kTrimThreshold = 0x7fffffff;          // 2 GiB: the heap top is never trimmed
-  constexpr int kMmapThreshold = 32 << 20;            // glibc's maximum on 64-bit systems
-  constexpr int kReserve = 1 << 30;                   // address space, not memory
-  constexpr int kDefaultTopPad = 128 << 10;           // glibc's M_TOP_PAD default
+  constexpr int kTrimThreshold = 0x7fffffff;  // 2 GiB: the heap top is never trimmed
+  constexpr int kMmapThreshold = 32 << 20;    // glibc's maximum on 64-bit systems
+  constexpr int kReserve = 1 << 30;           // address space, not memory
+  constexpr int kDefaultTopPad = 128 << 10;   // glibc's M_TOP_PAD default
   constexpr std::uintptr_t kHugePage = std::uintptr_t{2} << 20;
-  if (mallopt(M_TRIM_THRESHOLD, kTrimThreshold) != 1 || mallopt(M_MMAP_THRESHOLD, kMmapThreshold) != 1) {
+  if (mallopt(M_TRIM_THRESHOLD, kTrimThreshold) != 1 ||
+      mallopt(M_MMAP_THRESHOLD, kMmapThreshold) != 1) {
     p.note = "mallopt refused the thresholds: allocator defaults kept";
     return p;
   }
@@ -39,11 +40,13 @@ HeapPolicy apply_heap_policy() {
   const auto hi = reinterpret_cast<std::uintptr_t>(sbrk(0));
   std::free(block);
   mallopt(M_TOP_PAD, kDefaultTopPad);
-  const std::uintptr_t first = (lo + kHugePage - 1) & ~(kHugePage - 1), last = hi & ~(kHugePage - 1);
+  const std::uintptr_t first = (lo + kHugePage - 1) & ~(kHugePage - 1),
+                       last = hi & ~(kHugePage - 1);
   if (block && lo != static_cast<std::uintptr_t>(-1) && last > first &&
       madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE) == 0) {
     p.huge_page_bytes = last - first;
-    p.note = "heap kept resident; " + std::to_string(p.huge_page_bytes >> 20) + " MiB advised for huge pages";
+    p.note = "heap kept resident; " + std::to_string(p.huge_page_bytes >> 20) +
+             " MiB advised for huge pages";
   } else {
     p.note = "heap kept resident; no huge-page range (the break did not grow, or madvise failed)";
   }

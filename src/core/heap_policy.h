@@ -16,9 +16,9 @@
 namespace cagemark {
 
 struct HeapPolicy {
-  bool applied = false;           ///< false: not glibc/Linux, or disabled by the environment
+  bool applied = false;             ///< false: not glibc/Linux, or disabled by the environment
   std::size_t huge_page_bytes = 0;  ///< heap address range advised for transparent huge pages
-  std::string note;               ///< what was done, in words (diagnostics, tests)
+  std::string note;                 ///< what was done, in words (diagnostics, tests)
 };
 
 /// Applies the policy once, at the start of main() before any thread starts:

@@ -8,8 +8,8 @@
 namespace cagemark {
 
 Bytes key_from_text(std::string text, const std::string& origin) {
-  while (!text.empty() && (text.back() == '\n' || text.back() == '\r' || text.back() == ' ' ||
-                           text.back() == '\t'))
+  while (!text.empty() &&
+         (text.back() == '\n' || text.back() == '\r' || text.back() == ' ' || text.back() == '\t'))
     text.pop_back();
   if (text.size() < kMinKeyBytes)
     throw UsageError("the key from " + origin + " is " + std::to_string(text.size()) +

@@ -37,8 +37,8 @@ class Sha256 {
   Sha256(const Sha256&) = delete;
   Sha256& operator=(const Sha256&) = delete;
   void update(const void* data, std::size_t size);
-  void update_u64(std::uint64_t v);   ///< little-endian
-  void update_double(double v);       ///< IEEE bits, little-endian
+  void update_u64(std::uint64_t v);  ///< little-endian
+  void update_double(double v);      ///< IEEE bits, little-endian
   Digest finish();
 
  private:

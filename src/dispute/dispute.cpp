@@ -107,7 +107,8 @@ Loaded load_claim(const Claim& c, const DisputeOptions& o) {
     r.fingerprint = rc.fingerprint;
   } else {
     r.signature = "no public key given for this claimant: the identity is not checked";
-    r.timestamp = "not checked (the token is checked together with the signature: give public-key=)";
+    r.timestamp =
+        "not checked (the token is checked together with the signature: give public-key=)";
   }
   try {
     l.record = parse_record(text, c.key, limits().max_json_depth);
@@ -134,24 +135,28 @@ MarkFinding mark_in(const Loaded& who, const Loaded& where, const DisputeOptions
   std::optional<MarkFinding> best;
   for (std::size_t i = 0; i < who.record.cages.size(); ++i)
     for (const CageRecord& other : where.record.cages)
-      keep_best(best, finding_of(verify_cage(who.record.cages[i], who.analyses[i], other.original.topology,
-                                             other.original.positions, who.key, o.align, o.threshold)));
+      keep_best(best, finding_of(verify_cage(who.record.cages[i], who.analyses[i],
+                                             other.original.topology, other.original.positions,
+                                             who.key, o.align, o.threshold)));
   return best.value_or(MarkFinding{});
 }
 
 std::string list(const std::vector<std::string>& ids) {
   std::string s;
-  for (std::size_t i = 0; i < ids.size(); ++i) s += (i ? (i + 1 == ids.size() ? " and " : ", ") : "") + ids[i];
+  for (std::size_t i = 0; i < ids.size(); ++i)
+    s += (i ? (i + 1 == ids.size() ? " and " : ", ") : "") + ids[i];
   return s;
 }
 
 }  // namespace
 
 DisputeReport run_dispute(const DisputeOptions& o) {
-  if (o.claims.size() < 2) throw UsageError("a dispute needs at least two claims (--claim, twice or more)");
+  if (o.claims.size() < 2)
+    throw UsageError("a dispute needs at least two claims (--claim, twice or more)");
   std::set<std::string> ids;
   for (const Claim& c : o.claims)
-    if (!ids.insert(c.id).second) throw UsageError("two claims are named '" + c.id + "'; give each an id=");
+    if (!ids.insert(c.id).second)
+      throw UsageError("two claims are named '" + c.id + "'; give each an id=");
   std::vector<Loaded> loaded;
   for (const Claim& c : o.claims) loaded.push_back(load_claim(c, o));
   DisputeReport report;
@@ -169,7 +174,8 @@ DisputeReport run_dispute(const DisputeOptions& o) {
     for (const CageVerdict& v : verify_file(vo).cages) keep_best(best, finding_of(v));
     l.result.mark_in_asset = best.value_or(MarkFinding{});
     for (const Loaded& other : loaded)
-      if (&other != &l && !other.result.refused) l.result.mark_in_other_originals[other.result.id] = mark_in(l, other, o);
+      if (&other != &l && !other.result.refused)
+        l.result.mark_in_other_originals[other.result.id] = mark_in(l, other, o);
   }
   for (Loaded& l : loaded) report.claims.push_back(std::move(l.result));
   report.verdict = decide(report.claims);
@@ -184,7 +190,9 @@ bool mark_in_original(const ClaimResult& a, const ClaimResult& b) {
 }
 
 /// a's mark is in b's original and b's is not in a's: b's original was made from a's marked asset.
-bool precedes(const ClaimResult& a, const ClaimResult& b) { return mark_in_original(a, b) && !mark_in_original(b, a); }
+bool precedes(const ClaimResult& a, const ClaimResult& b) {
+  return mark_in_original(a, b) && !mark_in_original(b, a);
+}
 
 /// The claim with the strictly earliest verified signed time among `v`, when all have one.
 const ClaimResult* earliest(const std::vector<const ClaimResult*>& v) {
@@ -214,15 +222,17 @@ DisputeVerdict decide(const std::vector<ClaimResult>& claims) {
     }
     valid.push_back(&c);
     if (c.mark_in_asset.detected) in_asset.push_back(&c);
-    if (!c.signature_ok) v.reasons.push_back("claim " + c.id + ": identity not established (" + c.signature + ")");
-    if (!c.time_verified) v.reasons.push_back("claim " + c.id + " has no verified signed time (" + c.timestamp + ")");
+    if (!c.signature_ok)
+      v.reasons.push_back("claim " + c.id + ": identity not established (" + c.signature + ")");
+    if (!c.time_verified)
+      v.reasons.push_back("claim " + c.id + " has no verified signed time (" + c.timestamp + ")");
   }
   for (const ClaimResult* a : valid)
     for (const ClaimResult* b : valid)
       if (a != b && precedes(*a, *b))
         v.reasons.push_back(a->id + "'s mark is in " + b->id + "'s recorded original and " + b->id +
-                            "'s is not in " + a->id + "'s: " + b->id + "'s original was made from " + a->id +
-                            "'s marked asset");
+                            "'s is not in " + a->id + "'s: " + b->id +
+                            "'s original was made from " + a->id + "'s marked asset");
   if (in_asset.empty()) {
     v.reasons.push_back("no valid claim's mark is detected in the asset");
     return v;
@@ -238,7 +248,9 @@ DisputeVerdict decide(const std::vector<ClaimResult>& claims) {
   for (const ClaimResult* c : in_asset) found.push_back(c->id);
   if (in_asset.size() == 1) {
     if (candidates.empty()) {
-      v.reasons.push_back("only " + in_asset[0]->id + "'s mark is in the asset, but its original was made from another claimant's marked asset");
+      v.reasons.push_back("only " + in_asset[0]->id +
+                          "'s mark is in the asset, but its original was made from another "
+                          "claimant's marked asset");
       return v;
     }
     v.first = in_asset[0]->id;
@@ -254,20 +266,22 @@ DisputeVerdict decide(const std::vector<ClaimResult>& claims) {
   }
   const ClaimResult* by_time = earliest(in_asset);
   if (by_marks && by_time && by_time != by_marks) {
-    v.reasons.push_back("the marks show " + by_marks->id + " first but the signed times show " + by_time->id +
-                        " first (" + by_time->signed_time + " < " + by_marks->signed_time + "): contradictory evidence");
+    v.reasons.push_back("the marks show " + by_marks->id + " first but the signed times show " +
+                        by_time->id + " first (" + by_time->signed_time + " < " +
+                        by_marks->signed_time + "): contradictory evidence");
     return v;
   }
   if (by_marks) {
     v.first = by_marks->id;
-    v.reasons.push_back(v.first + "'s mark is in every other claimant's original, and theirs not in " + v.first +
-                        "'s" + (by_time ? "; the signed times agree" : ""));
+    v.reasons.push_back(v.first +
+                        "'s mark is in every other claimant's original, and theirs not in " +
+                        v.first + "'s" + (by_time ? "; the signed times agree" : ""));
     return v;
   }
   if (by_time) {
     v.first = by_time->id;
-    v.reasons.push_back("the marks do not order the claims; " + v.first + "'s record was timestamped first (" +
-                        by_time->signed_time + ")");
+    v.reasons.push_back("the marks do not order the claims; " + v.first +
+                        "'s record was timestamped first (" + by_time->signed_time + ")");
     return v;
   }
   v.reasons.push_back("neither the marks nor verified signed times order the claims");

@@ -20,11 +20,12 @@
 namespace cagemark {
 
 struct Claim {
-  std::string id;                      ///< the claimant's name in the report
-  std::string record;                  ///< record file
-  Bytes key;                           ///< the disclosed watermark key
-  std::string public_key;              ///< PEM public key file; empty = identity not checked
-  std::vector<std::string> tsa_certs;  ///< trust anchors for this claim's token (plus the shared ones)
+  std::string id;          ///< the claimant's name in the report
+  std::string record;      ///< record file
+  Bytes key;               ///< the disclosed watermark key
+  std::string public_key;  ///< PEM public key file; empty = identity not checked
+  std::vector<std::string>
+      tsa_certs;  ///< trust anchors for this claim's token (plus the shared ones)
 };
 
 struct DisputeOptions {
@@ -41,17 +42,17 @@ struct MarkFinding {
   bool detected = false;
   std::size_t bits_matched = 0, bits_total = 0;
   double false_alarm_probability = 1;
-  std::string correspondence;          ///< how the cages were matched ("none": they could not be)
+  std::string correspondence;  ///< how the cages were matched ("none": they could not be)
   nlohmann::json to_json() const;
 };
 
 struct ClaimResult {
   std::string id, record;
-  bool refused = false;                ///< the record cannot be a claim (forged, edited, wrong key)
+  bool refused = false;  ///< the record cannot be a claim (forged, edited, wrong key)
   std::string refusal;
   bool digest_ok = false, signature_ok = false, time_verified = false;
   std::string digest, signature, timestamp;  ///< "ok" or why not
-  std::string signed_time;             ///< verified token time (ISO 8601 UTC)
+  std::string signed_time;                   ///< verified token time (ISO 8601 UTC)
   std::string fingerprint;
   MarkFinding mark_in_asset;
   std::map<std::string, MarkFinding> mark_in_other_originals;  ///< by other claim id
@@ -60,7 +61,7 @@ struct ClaimResult {
 };
 
 struct DisputeVerdict {
-  std::string first = "undecided";     ///< a claim id or "undecided"
+  std::string first = "undecided";  ///< a claim id or "undecided"
   std::vector<std::string> reasons;
 };
 

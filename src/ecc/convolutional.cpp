@@ -91,17 +91,20 @@ void validate(const ConvCode& code) {
   std::uint32_t any = 0;
   for (std::uint32_t g : code.generators) {
     if (g == 0 || g >= (1u << K))
-      throw UsageError("convolutional code: generator " + octal(g) + " (octal) must be non-zero "
-                       "and fit in K=" + std::to_string(K) + " bits (at most " +
-                       octal((1u << K) - 1) + ")");
+      throw UsageError("convolutional code: generator " + octal(g) +
+                       " (octal) must be non-zero "
+                       "and fit in K=" +
+                       std::to_string(K) + " bits (at most " + octal((1u << K) - 1) + ")");
     any |= g;
   }
   if (!(any & top))
-    throw UsageError("convolutional code: no generator taps the current input (bit K-1); "
-                     "use a smaller K or set the top bit of a generator");
+    throw UsageError(
+        "convolutional code: no generator taps the current input (bit K-1); "
+        "use a smaller K or set the top bit of a generator");
   if (!(any & 1u))
-    throw UsageError("convolutional code: no generator taps the oldest register (bit 0); "
-                     "use a smaller K or set the low bit of a generator");
+    throw UsageError(
+        "convolutional code: no generator taps the oldest register (bit 0); "
+        "use a smaller K or set the low bit of a generator");
   // Massey–Sain: a rate 1/n code is non-catastrophic iff the gcd of its generator polynomials is
   // a power of D. Bit 0 is set in some generator, so that gcd cannot contain x here: it must be 1.
   std::uint32_t g = 0;
@@ -113,7 +116,8 @@ void validate(const ConvCode& code) {
 
 std::size_t coded_length(const ConvCode& code, std::size_t k) {
   validate(code);
-  const std::size_t tail = code.terminate ? static_cast<std::size_t>(code.constraint_length - 1) : 0;
+  const std::size_t tail =
+      code.terminate ? static_cast<std::size_t>(code.constraint_length - 1) : 0;
   const std::size_t n = code.generators.size();
   const std::size_t max = std::numeric_limits<std::size_t>::max();
   if (k > max - tail || k + tail > max / n)

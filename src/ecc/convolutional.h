@@ -1,6 +1,7 @@
 #pragma once
 /// \file convolutional.h
-/// Convolutional code of rate 1/n and its Viterbi decoders (Lavoué, Denis, Dupont 2007, §3.3.2–3.3.3).
+/// Convolutional code of rate 1/n and its Viterbi decoders (Lavoué, Denis, Dupont 2007,
+/// §3.3.2–3.3.3).
 ///
 /// Generator convention (it reproduces the paper's Fig. 4): a generator is an octal polynomial of
 /// K bits; its most significant bit (bit K-1) taps the current input bit U_n, the next bit taps

@@ -26,7 +26,8 @@ Interleaver make_interleaver(const Bytes& key, const std::string& label, std::si
 /// (`who` names the caller in the message).
 void check_interleaver(const Interleaver& il, std::size_t size, const char* who);
 
-/// out[i] = in[perm[i]]. Throws UsageError if in.size() != perm.size() or perm is not a permutation.
+/// out[i] = in[perm[i]]. Throws UsageError if in.size() != perm.size() or perm is not a
+/// permutation.
 template <class T>
 std::vector<T> interleave(const Interleaver& il, const std::vector<T>& in) {
   check_interleaver(il, in.size(), "interleave");

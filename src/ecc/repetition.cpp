@@ -11,9 +11,9 @@ Bits repetition_encode(const Bits& message, std::size_t m) {
   const std::size_t k = message.size();
   if (k == 0) throw UsageError("repetition_encode: the message is empty; it needs at least 1 bit");
   if (m < k)
-    throw CapacityError("repetition code: " + std::to_string(m) + " code positions cannot carry a " +
-                        std::to_string(k) + "-bit message; at least " + std::to_string(k) +
-                        " are needed");
+    throw CapacityError("repetition code: " + std::to_string(m) +
+                        " code positions cannot carry a " + std::to_string(k) +
+                        "-bit message; at least " + std::to_string(k) + " are needed");
   for (std::size_t i = 0; i < k; ++i)
     if (message[i] > 1)
       throw UsageError("repetition_encode: message bit " + std::to_string(i) + " is " +

@@ -17,10 +17,10 @@ struct Trellis {
   std::uint32_t reg(std::uint32_t state, std::uint32_t u) const { return (u << (K - 1)) | state; }
   static std::uint32_t next(std::uint32_t reg) { return reg >> 1; }
 
-  int K;                               ///< constraint length
-  std::size_t n;                       ///< code bits per input bit
-  std::uint32_t states;                ///< 2^(K-1)
-  std::vector<std::uint32_t> output;   ///< 2^K entries
+  int K;                              ///< constraint length
+  std::size_t n;                      ///< code bits per input bit
+  std::uint32_t states;               ///< 2^(K-1)
+  std::vector<std::uint32_t> output;  ///< 2^K entries
 };
 
 }  // namespace cagemark

@@ -1,10 +1,11 @@
 #include "evidence/identity.h"
 
 #include <openssl/bio.h>
-#include <cctype>
 #include <openssl/evp.h>
 #include <openssl/pem.h>
 #include <openssl/rand.h>
+
+#include <cctype>
 
 #include "core/error.h"
 #include "core/file_io.h"
@@ -55,7 +56,9 @@ IdentityKey IdentityKey::generate() {
   return IdentityKey(k, true);
 }
 
-IdentityKey IdentityKey::load_private(const std::string& path) { return IdentityKey(read_pem(path, true), true); }
+IdentityKey IdentityKey::load_private(const std::string& path) {
+  return IdentityKey(read_pem(path, true), true);
+}
 
 IdentityKey IdentityKey::load_public(const std::string& path) {
   EVP_PKEY* k = read_pem(path, false);
@@ -71,7 +74,8 @@ IdentityKey IdentityKey::load_public(const std::string& path) {
 }
 
 IdentityKey IdentityKey::from_public_bytes(const Bytes& raw) {
-  if (raw.size() != 32) throw InputError("an Ed25519 public key has 32 bytes, got " + std::to_string(raw.size()));
+  if (raw.size() != 32)
+    throw InputError("an Ed25519 public key has 32 bytes, got " + std::to_string(raw.size()));
   EVP_PKEY* k = EVP_PKEY_new_raw_public_key(EVP_PKEY_ED25519, nullptr, raw.data(), raw.size());
   if (!k) throw InputError("not a valid Ed25519 public key");
   return IdentityKey(k, false);
@@ -104,14 +108,16 @@ std::string IdentityKey::fingerprint() const { return key_fingerprint(public_byt
 std::string IdentityKey::private_pem() const {
   if (!has_private_) throw InternalError("private_pem of a public key");
   BIO* bio = BIO_new(BIO_s_mem());
-  if (!bio || PEM_write_bio_PrivateKey(bio, as_pkey(pkey_), nullptr, nullptr, 0, nullptr, nullptr) != 1)
+  if (!bio ||
+      PEM_write_bio_PrivateKey(bio, as_pkey(pkey_), nullptr, nullptr, 0, nullptr, nullptr) != 1)
     throw InternalError("cannot encode the private key");
   return bio_text(bio);
 }
 
 std::string IdentityKey::public_pem() const {
   BIO* bio = BIO_new(BIO_s_mem());
-  if (!bio || PEM_write_bio_PUBKEY(bio, as_pkey(pkey_)) != 1) throw InternalError("cannot encode the public key");
+  if (!bio || PEM_write_bio_PUBKEY(bio, as_pkey(pkey_)) != 1)
+    throw InternalError("cannot encode the public key");
   return bio_text(bio);
 }
 
@@ -120,9 +126,10 @@ Bytes IdentityKey::sign(const std::string& message) const {
   EVP_MD_CTX* ctx = EVP_MD_CTX_new();
   Bytes sig(64);
   std::size_t len = sig.size();
-  const bool ok = ctx && EVP_DigestSignInit(ctx, nullptr, nullptr, nullptr, as_pkey(pkey_)) == 1 &&
-                  EVP_DigestSign(ctx, sig.data(), &len, reinterpret_cast<const unsigned char*>(message.data()),
-                                 message.size()) == 1;
+  const bool ok =
+      ctx && EVP_DigestSignInit(ctx, nullptr, nullptr, nullptr, as_pkey(pkey_)) == 1 &&
+      EVP_DigestSign(ctx, sig.data(), &len, reinterpret_cast<const unsigned char*>(message.data()),
+                     message.size()) == 1;
   EVP_MD_CTX_free(ctx);
   if (!ok || len != 64) throw InternalError("Ed25519 signing failed");
   return sig;
@@ -131,16 +138,18 @@ Bytes IdentityKey::sign(const std::string& message) const {
 bool IdentityKey::verify(const std::string& message, const Bytes& signature) const {
   if (signature.size() != 64) return false;
   EVP_MD_CTX* ctx = EVP_MD_CTX_new();
-  const bool ok = ctx && EVP_DigestVerifyInit(ctx, nullptr, nullptr, nullptr, as_pkey(pkey_)) == 1 &&
-                  EVP_DigestVerify(ctx, signature.data(), signature.size(),
-                                   reinterpret_cast<const unsigned char*>(message.data()), message.size()) == 1;
+  const bool ok =
+      ctx && EVP_DigestVerifyInit(ctx, nullptr, nullptr, nullptr, as_pkey(pkey_)) == 1 &&
+      EVP_DigestVerify(ctx, signature.data(), signature.size(),
+                       reinterpret_cast<const unsigned char*>(message.data()), message.size()) == 1;
   EVP_MD_CTX_free(ctx);
   return ok;
 }
 
 Bytes random_bytes(std::size_t n) {
   Bytes b(n);
-  if (n > 0 && RAND_bytes(b.data(), static_cast<int>(n)) != 1) throw InternalError("no random bytes from OpenSSL");
+  if (n > 0 && RAND_bytes(b.data(), static_cast<int>(n)) != 1)
+    throw InternalError("no random bytes from OpenSSL");
   return b;
 }
 
@@ -151,19 +160,22 @@ std::string key_fingerprint(const Bytes& public_bytes) {
 std::string base64_encode(const std::string& bytes) {
   std::string out(4 * ((bytes.size() + 2) / 3) + 1, '\0');
   const int n = EVP_EncodeBlock(reinterpret_cast<unsigned char*>(out.data()),
-                                reinterpret_cast<const unsigned char*>(bytes.data()), static_cast<int>(bytes.size()));
+                                reinterpret_cast<const unsigned char*>(bytes.data()),
+                                static_cast<int>(bytes.size()));
   out.resize(static_cast<std::size_t>(n));
   return out;
 }
 
 std::string base64_decode(const std::string& text) {
-  if (text.size() % 4 != 0) throw InputError("base64 text has a length that is not a multiple of 4");
+  if (text.size() % 4 != 0)
+    throw InputError("base64 text has a length that is not a multiple of 4");
   for (char c : text)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '+' || c == '/' || c == '='))
       throw InputError("base64 text holds a character outside the alphabet");
   std::string out(3 * (text.size() / 4) + 1, '\0');
   const int n = EVP_DecodeBlock(reinterpret_cast<unsigned char*>(out.data()),
-                                reinterpret_cast<const unsigned char*>(text.data()), static_cast<int>(text.size()));
+                                reinterpret_cast<const unsigned char*>(text.data()),
+                                static_cast<int>(text.size()));
   if (n < 0) throw InputError("invalid base64 text");
   std::size_t len = static_cast<std::size_t>(n);
   // EVP_DecodeBlock counts the padding as zero bytes.

@@ -76,7 +76,8 @@ void describe(const TS_TST_INFO* tst, PKCS7* p7, TimestampToken& out) {
     STACK_OF(PKCS7_SIGNER_INFO)* infos = PKCS7_get_signer_info(p7);
     if (certs && infos && sk_PKCS7_SIGNER_INFO_num(infos) == 1) {
       PKCS7_ISSUER_AND_SERIAL* ias = sk_PKCS7_SIGNER_INFO_value(infos, 0)->issuer_and_serial;
-      X509* signer = ias ? X509_find_by_issuer_and_serial(certs, ias->issuer, ias->serial) : nullptr;
+      X509* signer =
+          ias ? X509_find_by_issuer_and_serial(certs, ias->issuer, ias->serial) : nullptr;
       if (signer) {
         char* name = X509_NAME_oneline(X509_get_subject_name(signer), nullptr, 0);
         out.tsa = name ? name : "";
@@ -97,8 +98,9 @@ void check_imprint(TS_TST_INFO* tst, const Digest& imprint) {
   ASN1_OCTET_STRING* msg = TS_MSG_IMPRINT_get_msg(mi);
   if (!msg || ASN1_STRING_length(msg) != 32 ||
       std::memcmp(ASN1_STRING_get0_data(msg), imprint.data(), 32) != 0)
-    throw RecordError("the timestamp token covers another digest than this record's (it belongs to "
-                      "another record or the record was changed after it was timestamped)");
+    throw RecordError(
+        "the timestamp token covers another digest than this record's (it belongs to "
+        "another record or the record was changed after it was timestamped)");
 }
 
 std::string der_of(PKCS7* p7) {
@@ -126,14 +128,16 @@ TimestampRequest make_timestamp_request(const Digest& imprint) {
   if (!req || !mi || !alg) throw InternalError("out of memory building a timestamp request");
   X509_ALGOR_set0(alg.get(), OBJ_nid2obj(NID_sha256), V_ASN1_NULL, nullptr);
   unsigned char nonce_bytes[8];
-  if (RAND_bytes(nonce_bytes, sizeof nonce_bytes) != 1) throw InternalError("no random bytes for a nonce");
+  if (RAND_bytes(nonce_bytes, sizeof nonce_bytes) != 1)
+    throw InternalError("no random bytes for a nonce");
   nonce_bytes[0] &= 0x7f;  // a positive INTEGER
   BnPtr bn(BN_bin2bn(nonce_bytes, sizeof nonce_bytes, nullptr));
   IntPtr nonce(bn ? BN_to_ASN1_INTEGER(bn.get(), nullptr) : nullptr);
-  if (!nonce || TS_REQ_set_version(req.get(), 1) != 1 || TS_MSG_IMPRINT_set_algo(mi.get(), alg.get()) != 1 ||
+  if (!nonce || TS_REQ_set_version(req.get(), 1) != 1 ||
+      TS_MSG_IMPRINT_set_algo(mi.get(), alg.get()) != 1 ||
       TS_MSG_IMPRINT_set_msg(mi.get(), const_cast<unsigned char*>(imprint.data()), 32) != 1 ||
-      TS_REQ_set_msg_imprint(req.get(), mi.get()) != 1 || TS_REQ_set_nonce(req.get(), nonce.get()) != 1 ||
-      TS_REQ_set_cert_req(req.get(), 1) != 1)
+      TS_REQ_set_msg_imprint(req.get(), mi.get()) != 1 ||
+      TS_REQ_set_nonce(req.get(), nonce.get()) != 1 || TS_REQ_set_cert_req(req.get(), 1) != 1)
     throw InternalError("cannot build a timestamp request: " + openssl_error());
   unsigned char* buf = nullptr;
   const int n = i2d_TS_REQ(req.get(), &buf);
@@ -145,7 +149,8 @@ TimestampRequest make_timestamp_request(const Digest& imprint) {
   return out;
 }
 
-TimestampToken token_from_response(const std::string& der, const Digest& imprint, const std::string& nonce_hex) {
+TimestampToken token_from_response(const std::string& der, const Digest& imprint,
+                                   const std::string& nonce_hex) {
   const unsigned char* p = reinterpret_cast<const unsigned char*>(der.data());
   RespPtr resp(d2i_TS_RESP(nullptr, &p, static_cast<long>(der.size())));
   ERR_clear_error();
@@ -201,7 +206,8 @@ std::string verify_token(const std::string& token_der, const Digest& imprint,
   } catch (const RecordError& e) {
     return e.what();
   }
-  if (trust_pem_files.empty()) return "no TSA certificate given to check the token against (--tsa-cert)";
+  if (trust_pem_files.empty())
+    return "no TSA certificate given to check the token against (--tsa-cert)";
   X509_STORE* store = X509_STORE_new();
   STACK_OF(X509)* untrusted = sk_X509_new_null();
   VerifyPtr ctx(TS_VERIFY_CTX_new());
@@ -226,8 +232,10 @@ std::string verify_token(const std::string& token_der, const Digest& imprint,
   X509_STORE_set_flags(store, X509_V_FLAG_PARTIAL_CHAIN);
   TS_VERIFY_CTX_set_flags(ctx.get(), TS_VFY_VERSION | TS_VFY_SIGNATURE);
   if (TS_RESP_verify_token(ctx.get(), p7.get()) != 1)
-    return "the timestamp token's signature or certificate chain does not verify against the given TSA "
-           "certificates (" + openssl_error() + ")";
+    return "the timestamp token's signature or certificate chain does not verify against the given "
+           "TSA "
+           "certificates (" +
+           openssl_error() + ")";
   return "";
 }
 
@@ -243,7 +251,8 @@ std::size_t collect(char* data, std::size_t size, std::size_t n, void* user) {
 
 }  // namespace
 
-std::string post_timestamp_request(const std::string& url, const std::string& request_der, long timeout_seconds) {
+std::string post_timestamp_request(const std::string& url, const std::string& request_der,
+                                   long timeout_seconds) {
   static const bool initialised = curl_global_init(CURL_GLOBAL_DEFAULT) == CURLE_OK;
   if (!initialised) throw InternalError("libcurl could not be initialised");
   CURL* curl = curl_easy_init();

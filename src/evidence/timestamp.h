@@ -22,11 +22,11 @@ TimestampRequest make_timestamp_request(const Digest& imprint);
 
 /// What a token says. Parsing does not trust it: verify_token does.
 struct TimestampToken {
-  std::string der;       ///< the TimeStampToken (CMS ContentInfo), DER
-  std::string time;      ///< genTime, ISO 8601 UTC ("2026-12-24T21:05:00Z")
-  std::string serial;    ///< hex
-  std::string policy;    ///< the TSA policy OID
-  std::string tsa;       ///< the signer certificate's subject, when the token embeds it
+  std::string der;     ///< the TimeStampToken (CMS ContentInfo), DER
+  std::string time;    ///< genTime, ISO 8601 UTC ("2026-12-24T21:05:00Z")
+  std::string serial;  ///< hex
+  std::string policy;  ///< the TSA policy OID
+  std::string tsa;     ///< the signer certificate's subject, when the token embeds it
 };
 
 /// The token of a TimeStampResp (DER, as a TSA answers) — or of a bare token file. RecordError
@@ -43,7 +43,8 @@ TimestampToken parse_token(const std::string& token_der);
 /// accepted), the timeStamping key usage, and that its imprint is SHA-256 `imprint`. Returns ""
 /// when valid, else the reason; `info` gets the parsed token either way when it parses.
 std::string verify_token(const std::string& token_der, const Digest& imprint,
-                         const std::vector<std::string>& trust_pem_files, TimestampToken* info = nullptr);
+                         const std::vector<std::string>& trust_pem_files,
+                         TimestampToken* info = nullptr);
 
 /// POSTs a request to a TSA over HTTP(S) (libcurl; Content-Type application/timestamp-query)
 /// and returns the response body. InputError naming the URL on a network error, an HTTP status

@@ -25,10 +25,10 @@ struct Member {
 
 struct Frame {
   bool object = false;
-  std::size_t start = 0;         ///< offset of '{' / '[' in the canonical text
-  std::size_t items = 0;         ///< elements (arrays) or written members (objects)
-  bool sorted = true;            ///< keys arrived in strictly increasing order so far
-  std::vector<Member> members;   ///< objects: in arrival order
+  std::size_t start = 0;        ///< offset of '{' / '[' in the canonical text
+  std::size_t items = 0;        ///< elements (arrays) or written members (objects)
+  bool sorted = true;           ///< keys arrived in strictly increasing order so far
+  std::vector<Member> members;  ///< objects: in arrival order
 };
 
 class Handler {
@@ -114,13 +114,27 @@ class Handler {
     for (const char ch : s) {
       const auto c = static_cast<unsigned char>(ch);
       switch (c) {
-        case '"': o += "\\\""; break;
-        case '\\': o += "\\\\"; break;
-        case '\b': o += "\\b"; break;
-        case '\f': o += "\\f"; break;
-        case '\n': o += "\\n"; break;
-        case '\r': o += "\\r"; break;
-        case '\t': o += "\\t"; break;
+        case '"':
+          o += "\\\"";
+          break;
+        case '\\':
+          o += "\\\\";
+          break;
+        case '\b':
+          o += "\\b";
+          break;
+        case '\f':
+          o += "\\f";
+          break;
+        case '\n':
+          o += "\\n";
+          break;
+        case '\r':
+          o += "\\r";
+          break;
+        case '\t':
+          o += "\\t";
+          break;
         default:
           if (c < 0x20) {
             static const char hex[] = "0123456789abcdef";
@@ -197,9 +211,8 @@ class Handler {
   bool reorder(Frame& f) {
     std::vector<std::size_t> order(f.members.size());
     std::iota(order.begin(), order.end(), std::size_t(0));
-    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-      return f.members[a].key < f.members[b].key;
-    });
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t a, std::size_t b) { return f.members[a].key < f.members[b].key; });
     for (std::size_t i = 1; i < order.size(); ++i)
       if (o_.refuse_duplicate_keys && f.members[order[i]].key == f.members[order[i - 1]].key)
         return duplicate(f.members[order[i]].key);
@@ -212,7 +225,8 @@ class Handler {
       if (!region.empty()) region.push_back(',');
       region.append(out(), m.begin, m.end - m.begin);
     }
-    std::copy(region.begin(), region.end(), out().begin() + static_cast<std::ptrdiff_t>(f.start + 1));
+    std::copy(region.begin(), region.end(),
+              out().begin() + static_cast<std::ptrdiff_t>(f.start + 1));
     return ok_;
   }
 
@@ -250,7 +264,8 @@ class Handler {
         continue;
       }
       if (f.members.empty()) continue;
-      for (char c : f.members.back().key) p += c == '~' ? std::string("~0") : c == '/' ? std::string("~1") : std::string(1, c);
+      for (char c : f.members.back().key)
+        p += c == '~' ? std::string("~0") : c == '/' ? std::string("~1") : std::string(1, c);
     }
     return p;
   }
@@ -281,7 +296,8 @@ JsonScan scan_json(std::string_view text, const JsonScanOptions& options) {
   JsonScan r;
   if (options.canonical) {
     // Compact text is never longer than its source unless numbers grow: one allocation.
-    r.canonical.reserve(std::min(options.canonical_prefix.size() + text.size(), options.max_canonical_bytes));
+    r.canonical.reserve(
+        std::min(options.canonical_prefix.size() + text.size(), options.max_canonical_bytes));
     r.canonical = options.canonical_prefix;
   }
   Handler h(options, r);

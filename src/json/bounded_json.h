@@ -52,9 +52,9 @@ struct JsonScanOptions {
 /// Why a text was refused.
 struct JsonRefusal {
   enum class Kind { Syntax, Depth, DuplicateKey, Values, Canonical } kind = Kind::Syntax;
-  std::string detail;        ///< the parser's message, the duplicated key, ...
-  std::string where;         ///< JSON pointer of the offending object or value ("" = root)
-  std::size_t count = 0;     ///< depth or value count reached (Depth, Values, Canonical)
+  std::string detail;     ///< the parser's message, the duplicated key, ...
+  std::string where;      ///< JSON pointer of the offending object or value ("" = root)
+  std::size_t count = 0;  ///< depth or value count reached (Depth, Values, Canonical)
 };
 
 struct JsonScan {
@@ -62,7 +62,7 @@ struct JsonScan {
   std::size_t values = 0;              ///< values seen (up to the refusal)
   std::size_t depth = 0;               ///< deepest nesting seen
   bool root_is_object = false;
-  std::string canonical;               ///< canonical_prefix + the text, when requested and not refused
+  std::string canonical;  ///< canonical_prefix + the text, when requested and not refused
   /// capture path joined with '/' -> its scalar value (only scalars; paths through arrays
   /// are not followed).
   std::map<std::string, nlohmann::json> captured;

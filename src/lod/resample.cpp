@@ -26,8 +26,8 @@ std::vector<double> shortest_edges(const Topology& t, const Positions& p) {
 }
 
 /// Suspect vertex of every reference vertex (-1: none): mutual nearest within the bound.
-std::vector<int> pair_survivors(const PointIndex& ref_index, const Positions& moved, const std::vector<double>& h,
-                                double fraction) {
+std::vector<int> pair_survivors(const PointIndex& ref_index, const Positions& moved,
+                                const std::vector<double>& h, double fraction) {
   const std::size_t nr = ref_index.size();
   std::vector<int> of_ref(nr, -1);
   std::vector<double> best(nr, std::numeric_limits<double>::infinity());
@@ -56,8 +56,11 @@ ResampleResult resample_coarse(const Cage& reference, const Topology& st, const 
     return r;
   }
   if (!sp.allFinite() || st.num_vertices != ns ||
-      std::any_of(st.face_vertices.begin(), st.face_vertices.end(), [&](std::uint32_t v) { return v >= ns; })) {
-    r.reason = "the suspect's faces or coordinates are not a mesh (indices out of range or non-finite values)";
+      std::any_of(st.face_vertices.begin(), st.face_vertices.end(),
+                  [&](std::uint32_t v) { return v >= ns; })) {
+    r.reason =
+        "the suspect's faces or coordinates are not a mesh (indices out of range or non-finite "
+        "values)";
     return r;
   }
   const Positions& ref = reference.positions;
@@ -76,7 +79,8 @@ ResampleResult resample_coarse(const Cage& reference, const Topology& st, const 
         rows_r.push_back(static_cast<Eigen::Index>(v));
       }
     if (rows_s.size() < 6) break;
-    Positions from(static_cast<Eigen::Index>(rows_s.size()), 3), to(static_cast<Eigen::Index>(rows_s.size()), 3);
+    Positions from(static_cast<Eigen::Index>(rows_s.size()), 3),
+        to(static_cast<Eigen::Index>(rows_s.size()), 3);
     for (std::size_t i = 0; i < rows_s.size(); ++i) {
       from.row(static_cast<Eigen::Index>(i)) = sp.row(rows_s[i]);
       to.row(static_cast<Eigen::Index>(i)) = ref.row(rows_r[i]);
@@ -87,7 +91,8 @@ ResampleResult resample_coarse(const Cage& reference, const Topology& st, const 
   }
 
   double sum = 0;
-  for (Eigen::Index s = 0; s < moved.rows(); ++s) sum += ref_index.nearest(moved.row(s).transpose()).squared_distance;
+  for (Eigen::Index s = 0; s < moved.rows(); ++s)
+    sum += ref_index.nearest(moved.row(s).transpose()).squared_distance;
   r.rms = std::sqrt(sum / static_cast<double>(ns)) / side;
   if (!(r.rms <= o.max_rms)) {
     r.reason = "the suspect's vertices do not lie on the reference after registration (RMS " +
@@ -102,8 +107,9 @@ ResampleResult resample_coarse(const Cage& reference, const Topology& st, const 
   }
   r.surface_rms = std::sqrt(sum_surface / static_cast<double>(ns)) / side;
   if (!(r.surface_rms <= o.max_surface_rms)) {
-    r.reason = "the suspect's vertices do not lie on the reference's surface after registration (RMS " +
-               std::to_string(r.surface_rms) + " of the bounding box)";
+    r.reason =
+        "the suspect's vertices do not lie on the reference's surface after registration (RMS " +
+        std::to_string(r.surface_rms) + " of the bounding box)";
     return r;
   }
   const TriangleIndex surface(moved, fan_triangulate(st));

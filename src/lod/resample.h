@@ -46,19 +46,20 @@ struct ResampleOptions {
 
 struct ResampleResult {
   bool ok = false;
-  std::string reason;        ///< why not, when !ok
-  Positions cage;            ///< #V(reference) by 3, reference order, in the reference's frame
-  Similarity pose;           ///< suspect → reference
-  std::size_t survivors = 0; ///< reference vertices taken from a suspect vertex
-  std::size_t projected = 0; ///< reference vertices projected onto the suspect's surface
-  double rms = 0;            ///< suspect vertices to nearest reference vertex, / bbox side
-  double surface_rms = 0;    ///< suspect vertices to the reference's surface, / bbox side
+  std::string reason;         ///< why not, when !ok
+  Positions cage;             ///< #V(reference) by 3, reference order, in the reference's frame
+  Similarity pose;            ///< suspect → reference
+  std::size_t survivors = 0;  ///< reference vertices taken from a suspect vertex
+  std::size_t projected = 0;  ///< reference vertices projected onto the suspect's surface
+  double rms = 0;             ///< suspect vertices to nearest reference vertex, / bbox side
+  double surface_rms = 0;     ///< suspect vertices to the reference's surface, / bbox side
 };
 
 /// Resamples a coarse suspect (polygons, #S by 3, any pose) onto `reference`. Deterministic.
 /// Never throws for a suspect that is not the reference's or not a clean mesh (a copy quantised
 /// until faces fold: ok = false, reason); only the surface is used, not its manifoldness.
 ResampleResult resample_coarse(const Cage& reference, const Topology& suspect_topology,
-                               const Positions& suspect_positions, const ResampleOptions& options = {});
+                               const Positions& suspect_positions,
+                               const ResampleOptions& options = {});
 
 }  // namespace cagemark

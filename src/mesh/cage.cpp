@@ -32,9 +32,12 @@ bool SubdivTags::operator==(const SubdivTags& o) const {
 
 const char* scheme_name(Scheme s) {
   switch (s) {
-    case Scheme::CatmullClark: return "catmull-clark";
-    case Scheme::Loop: return "loop";
-    case Scheme::Bilinear: return "bilinear";
+    case Scheme::CatmullClark:
+      return "catmull-clark";
+    case Scheme::Loop:
+      return "loop";
+    case Scheme::Bilinear:
+      return "bilinear";
   }
   return "?";
 }
@@ -50,14 +53,18 @@ Scheme parse_scheme(const std::string& s) {
   if (s == "catmull-clark" || s == "catmark" || s == "catmullClark") return Scheme::CatmullClark;
   if (s == "loop") return Scheme::Loop;
   if (s == "bilinear") return Scheme::Bilinear;
-  throw UsageError("unknown subdivision scheme '" + s + "' (expected catmull-clark, loop or bilinear)");
+  throw UsageError("unknown subdivision scheme '" + s +
+                   "' (expected catmull-clark, loop or bilinear)");
 }
 
 const char* boundary_name(BoundaryInterpolation b) {
   switch (b) {
-    case BoundaryInterpolation::None: return "none";
-    case BoundaryInterpolation::EdgeOnly: return "edge-only";
-    case BoundaryInterpolation::EdgeAndCorner: return "edge-and-corner";
+    case BoundaryInterpolation::None:
+      return "none";
+    case BoundaryInterpolation::EdgeOnly:
+      return "edge-only";
+    case BoundaryInterpolation::EdgeAndCorner:
+      return "edge-and-corner";
   }
   return "?";
 }
@@ -66,7 +73,8 @@ BoundaryInterpolation parse_boundary(const std::string& s) {
   if (s == "none") return BoundaryInterpolation::None;
   if (s == "edge-only") return BoundaryInterpolation::EdgeOnly;
   if (s == "edge-and-corner") return BoundaryInterpolation::EdgeAndCorner;
-  throw UsageError("unknown boundary interpolation '" + s + "' (expected none, edge-only, edge-and-corner)");
+  throw UsageError("unknown boundary interpolation '" + s +
+                   "' (expected none, edge-only, edge-and-corner)");
 }
 
 }  // namespace cagemark

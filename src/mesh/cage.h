@@ -63,7 +63,7 @@ struct Cage {
   std::size_t num_vertices() const { return topology.num_vertices; }
 };
 
-const char* scheme_name(Scheme s);  ///< "catmull-clark", "loop", "bilinear"
+const char* scheme_name(Scheme s);          ///< "catmull-clark", "loop", "bilinear"
 Scheme parse_scheme(const std::string& s);  ///< accepts the names above (UsageError otherwise)
 
 /// Where the file said nothing about subdivision (OFF, PLY, glTF, Draco, an OBJ without tag or

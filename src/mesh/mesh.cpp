@@ -77,18 +77,21 @@ void check_manifold(const Topology& t) {
   std::vector<std::uint32_t> out(corners);  // corner indices, grouped by their vertex
   {
     std::vector<std::size_t> fill(row.begin(), row.end() - 1);
-    for (std::size_t c = 0; c < corners; ++c) out[fill[t.face_vertices[c]]++] = static_cast<std::uint32_t>(c);
+    for (std::size_t c = 0; c < corners; ++c)
+      out[fill[t.face_vertices[c]]++] = static_cast<std::uint32_t>(c);
   }
   auto by_next = [&](std::uint32_t x, std::uint32_t y) {
     return next_of[x] < next_of[y] || (next_of[x] == next_of[y] && x < y);
   };
   for (std::size_t v = 0; v < t.num_vertices; ++v)
-    std::sort(out.begin() + static_cast<std::ptrdiff_t>(row[v]), out.begin() + static_cast<std::ptrdiff_t>(row[v + 1]),
-              by_next);
+    std::sort(out.begin() + static_cast<std::ptrdiff_t>(row[v]),
+              out.begin() + static_cast<std::ptrdiff_t>(row[v + 1]), by_next);
   // Corner of half-edge (a, b) among the corners before `before` (all when SIZE_MAX), or SIZE_MAX.
   auto find = [&](std::uint32_t a, std::uint32_t b, std::size_t before) -> std::size_t {
-    const auto lo = out.begin() + static_cast<std::ptrdiff_t>(row[a]), hi = out.begin() + static_cast<std::ptrdiff_t>(row[a + 1]);
-    const auto it = std::lower_bound(lo, hi, b, [&](std::uint32_t c, std::uint32_t target) { return next_of[c] < target; });
+    const auto lo = out.begin() + static_cast<std::ptrdiff_t>(row[a]),
+               hi = out.begin() + static_cast<std::ptrdiff_t>(row[a + 1]);
+    const auto it = std::lower_bound(
+        lo, hi, b, [&](std::uint32_t c, std::uint32_t target) { return next_of[c] < target; });
     return it != hi && next_of[*it] == b && *it < before ? *it : SIZE_MAX;
   };
   // Directed half-edges: each may appear once; the undirected edge at most twice. The error is
@@ -108,8 +111,8 @@ void check_manifold(const Topology& t) {
       throw InputError("cage is non-manifold: edge " + e + " is shared by more than two faces (" +
                        std::to_string(face_of[first_use]) + ", " + std::to_string(face_of[repeat]) +
                        ", ...); a cage must be a 2-manifold");
-    throw InputError("faces " + std::to_string(face_of[first_use]) + " and " + std::to_string(face_of[repeat]) +
-                     " both traverse edge " + e +
+    throw InputError("faces " + std::to_string(face_of[first_use]) + " and " +
+                     std::to_string(face_of[repeat]) + " both traverse edge " + e +
                      " in the same direction: the faces are duplicated or inconsistently "
                      "oriented; a cage must be a consistently oriented 2-manifold");
   }
@@ -124,7 +127,8 @@ void check_manifold(const Topology& t) {
       std::uint32_t v = t.face_vertices[off[f] + i];
       std::uint32_t prev = t.face_vertices[off[f] + (i + n - 1) % n];
       const std::size_t other = find(v, prev, SIZE_MAX);
-      if (other != SIZE_MAX) uf.unite(static_cast<std::uint32_t>(off[f] + i), static_cast<std::uint32_t>(other));
+      if (other != SIZE_MAX)
+        uf.unite(static_cast<std::uint32_t>(off[f] + i), static_cast<std::uint32_t>(other));
     }
   }
   std::vector<std::int64_t> root_of_vertex(t.num_vertices, -1);
@@ -294,8 +298,8 @@ std::vector<std::array<std::uint32_t, 3>> fan_triangulate(const Topology& t) {
   const auto off = t.face_offsets();
   for (std::size_t f = 0; f < t.num_faces(); ++f)
     for (std::size_t i = 1; i + 1 < t.face_sizes[f]; ++i)
-      tris.push_back({t.face_vertices[off[f]], t.face_vertices[off[f] + i],
-                      t.face_vertices[off[f] + i + 1]});
+      tris.push_back(
+          {t.face_vertices[off[f]], t.face_vertices[off[f] + i], t.face_vertices[off[f] + i + 1]});
   return tris;
 }
 

@@ -58,7 +58,8 @@ Digest cage_hash(const Cage& c);
 /// Triangulate polygons by fans from their first vertex (for distances, closest points).
 std::vector<std::array<std::uint32_t, 3>> fan_triangulate(const Topology& t);
 
-/// One line summary: "<V> vertices, <F> faces (a tri, b quad, c n-gon), <E> edges, <B> boundary edges".
+/// One line summary: "<V> vertices, <F> faces (a tri, b quad, c n-gon), <E> edges, <B> boundary
+/// edges".
 std::string describe(const Topology& t);
 
 }  // namespace cagemark

@@ -19,9 +19,11 @@ struct GridFrame {
 
   /// Cells of side `cell` from `lo`, as many as cover `extent` (at least one per axis).
   GridFrame() = default;
-  GridFrame(const Eigen::Vector3d& lo, const Eigen::Vector3d& extent, double cell) : origin(lo), inv_cell(1.0 / cell) {
+  GridFrame(const Eigen::Vector3d& lo, const Eigen::Vector3d& extent, double cell)
+      : origin(lo), inv_cell(1.0 / cell) {
     for (int k = 0; k < 3; ++k)
-      dims[static_cast<std::size_t>(k)] = std::max<std::int64_t>(1, static_cast<std::int64_t>(extent(k) * inv_cell) + 1);
+      dims[static_cast<std::size_t>(k)] =
+          std::max<std::int64_t>(1, static_cast<std::int64_t>(extent(k) * inv_cell) + 1);
   }
   /// The number of cells side `h` gives over `extent`, in floating point (no integer overflow
   /// while a cell size is searched for).
@@ -44,12 +46,16 @@ struct GridFrame {
   std::size_t cell(std::int64_t x, std::int64_t y, std::int64_t z) const {
     return static_cast<std::size_t>((z * dims[1] + y) * dims[0] + x);
   }
-  std::size_t cell_of(const Eigen::Vector3d& q) const { return cell(coord(q(0), 0), coord(q(1), 1), coord(q(2), 2)); }
+  std::size_t cell_of(const Eigen::Vector3d& q) const {
+    return cell(coord(q(0), 0), coord(q(1), 1), coord(q(2), 2));
+  }
 
   /// The cells of a box (clamped onto the grid): corners lo and hi in cell coordinates.
   struct Box {
     std::array<std::int64_t, 3> lo{}, hi{};
-    std::int64_t count() const { return (hi[0] - lo[0] + 1) * (hi[1] - lo[1] + 1) * (hi[2] - lo[2] + 1); }
+    std::int64_t count() const {
+      return (hi[0] - lo[0] + 1) * (hi[1] - lo[1] + 1) * (hi[2] - lo[2] + 1);
+    }
   };
   Box box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) const {
     Box b;
@@ -67,15 +73,16 @@ struct GridFrame {
   template <class Row>
   void for_each_row(const Box& b, Row&& row) const {
     for (std::int64_t z = b.lo[2]; z <= b.hi[2]; ++z)
-      for (std::int64_t y = b.lo[1]; y <= b.hi[1]; ++y) row(cell(b.lo[0], y, z), cell(b.hi[0], y, z));
+      for (std::int64_t y = b.lo[1]; y <= b.hi[1]; ++y)
+        row(cell(b.lo[0], y, z), cell(b.hi[0], y, z));
   }
 };
 
 /// Compressed rows of items per cell: cell c's items are entry[start[c] .. start[c + 1]), in
 /// item order. `for_cells(i, f)` calls f(cell) for every cell item i lies in.
 template <class ForCells>
-void fill_cells(std::size_t items, std::size_t cells, ForCells&& for_cells, std::vector<std::uint32_t>& start,
-                std::vector<std::uint32_t>& entry) {
+void fill_cells(std::size_t items, std::size_t cells, ForCells&& for_cells,
+                std::vector<std::uint32_t>& start, std::vector<std::uint32_t>& entry) {
   std::vector<std::uint32_t> count(cells + 1, 0);
   for (std::size_t i = 0; i < items; ++i) for_cells(i, [&](std::size_t c) { ++count[c + 1]; });
   for (std::size_t c = 0; c < cells; ++c) count[c + 1] += count[c];

@@ -1,14 +1,14 @@
 #include "metrics/closest_point.h"
 
-#include <Eigen/Geometry>
-
 #include <CGAL/AABB_primitive.h>
 #include <CGAL/AABB_traits.h>
 #include <CGAL/AABB_tree.h>
 #include <CGAL/Simple_cartesian.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
 #include <boost/iterator/counting_iterator.hpp>
 #include <boost/property_map/property_map.hpp>
-#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -52,11 +52,13 @@ struct ReferencePointMap {
   TriangleSource src{};
   friend CPoint get(const ReferencePointMap& m, std::uint32_t t) { return m.src.point(t, 0); }
 };
-using Primitive = CGAL::AABB_primitive<std::uint32_t, TriangleMap, ReferencePointMap,
-                                       /*ExternalPropertyMaps=*/CGAL::Tag_true, /*CacheDatum=*/CGAL::Tag_false>;
+using Primitive =
+    CGAL::AABB_primitive<std::uint32_t, TriangleMap, ReferencePointMap,
+                         /*ExternalPropertyMaps=*/CGAL::Tag_true, /*CacheDatum=*/CGAL::Tag_false>;
 using Tree = CGAL::AABB_tree<CGAL::AABB_traits<K, Primitive>>;
 
-TrianglePoint on_segment(const Eigen::Vector3d& q, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+TrianglePoint on_segment(const Eigen::Vector3d& q, const Eigen::Vector3d& a,
+                         const Eigen::Vector3d& b) {
   const Eigen::Vector3d ab = b - a;
   const double len2 = ab.squaredNorm();
   const double t = len2 > 0 ? std::clamp((q - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
@@ -138,7 +140,8 @@ struct TriangleGrid {
   void build(const Positions& v, const std::vector<std::array<std::uint32_t, 3>>& tris) {
     const std::size_t nt = tris.size();
     box.resize(nt);
-    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()),
+                    hi = -lo;
     double size_sum = 0;
     for (std::size_t t = 0; t < nt; ++t) {
       std::array<double, 6>& b = box[t];
@@ -162,15 +165,17 @@ struct TriangleGrid {
     // triangles.
     std::uint64_t total = 0;
     const std::uint64_t budget = 32 * static_cast<std::uint64_t>(nt) + 4096;
-    for (std::size_t t = 0; t < nt && total <= budget; ++t) total += static_cast<std::uint64_t>(cells_of(t).count());
+    for (std::size_t t = 0; t < nt && total <= budget; ++t)
+      total += static_cast<std::uint64_t>(cells_of(t).count());
     if (total > budget) return;
-    fill_cells(nt, frame.cells(),
-               [&](std::size_t t, auto&& f) {
-                 frame.for_each_row(cells_of(t), [&](std::size_t first, std::size_t last) {
-                   for (std::size_t c = first; c <= last; ++c) f(c);
-                 });
-               },
-               start, entry);
+    fill_cells(
+        nt, frame.cells(),
+        [&](std::size_t t, auto&& f) {
+          frame.for_each_row(cells_of(t), [&](std::size_t first, std::size_t last) {
+            for (std::size_t c = first; c <= last; ++c) f(c);
+          });
+        },
+        start, entry);
     usable = true;
   }
 };
@@ -198,7 +203,8 @@ struct TriangleIndex::Impl {
 };
 
 TriangleIndex::TriangleIndex(Positions vertices,
-                             std::vector<std::array<std::uint32_t, 3>> triangles, bool accelerate, bool grid)
+                             std::vector<std::array<std::uint32_t, 3>> triangles, bool accelerate,
+                             bool grid)
     : impl_(std::make_unique<Impl>()) {
   if (triangles.empty())
     throw InputError("closest-point index needs at least one triangle; the surface is empty");
@@ -214,8 +220,9 @@ TriangleIndex::TriangleIndex(Positions vertices,
   impl_->triangles = std::move(triangles);
   const TriangleSource src{&impl_->vertices, &impl_->triangles};
   const auto count = static_cast<std::uint32_t>(impl_->triangles.size());
-  impl_->tree.insert(boost::counting_iterator<std::uint32_t>(0), boost::counting_iterator<std::uint32_t>(count),
-                     TriangleMap{src}, ReferencePointMap{src});
+  impl_->tree.insert(boost::counting_iterator<std::uint32_t>(0),
+                     boost::counting_iterator<std::uint32_t>(count), TriangleMap{src},
+                     ReferencePointMap{src});
   // Build everything now: later const queries then never trigger a lazy (locked) build.
   impl_->tree.build();
   if (grid) impl_->grid.build(impl_->vertices, impl_->triangles);
@@ -237,11 +244,11 @@ TriangleIndex::Hit TriangleIndex::closest(const Eigen::Vector3d& query) const {
 }
 
 TriangleIndex::Hit TriangleIndex::hinted(const Eigen::Vector3d& query, std::uint32_t hint_triangle,
-                                          bool any_tie) const {
+                                         bool any_tie) const {
   if (hint_triangle >= impl_->triangles.size())
     throw UsageError("closest-point hint triangle " + std::to_string(hint_triangle) +
-                     " is out of range; the index holds " + std::to_string(impl_->triangles.size()) +
-                     " triangles");
+                     " is out of range; the index holds " +
+                     std::to_string(impl_->triangles.size()) + " triangles");
   // Start from the nearest point of the hint triangle: the tighter the start, the fewer boxes.
   const Hit start = impl_->finish(query, hint_triangle);
   const TriangleGrid& g = impl_->grid;
@@ -257,13 +264,16 @@ TriangleIndex::Hit TriangleIndex::hinted(const Eigen::Vector3d& query, std::uint
         const std::array<double, 6>& b = g.box[t];
         double d2 = 0;
         for (int k = 0; k < 3; ++k) {
-          const double below = b[static_cast<std::size_t>(k)] - query(k), above = query(k) - b[static_cast<std::size_t>(k) + 3];
+          const double below = b[static_cast<std::size_t>(k)] - query(k),
+                       above = query(k) - b[static_cast<std::size_t>(k) + 3];
           const double out = std::max({below, above, 0.0});
           d2 += out * out;
         }
         if (d2 > bound * bound) continue;
-        const double d =
-            (query - closest_on_triangle(query, impl_->corner(t, 0), impl_->corner(t, 1), impl_->corner(t, 2)).point).norm();
+        const double d = (query - closest_on_triangle(query, impl_->corner(t, 0),
+                                                      impl_->corner(t, 1), impl_->corner(t, 2))
+                                      .point)
+                             .norm();
         if (d < best_d) {
           other_d = best_d;
           best_d = d;
@@ -286,7 +296,8 @@ TriangleIndex::Hit TriangleIndex::hinted(const Eigen::Vector3d& query, std::uint
       });
       // A clear winner is the tree's answer too; a near tie is the tree's to break (unless any
       // of the tied triangles will do).
-      if (any_tie || other_d > best_d + g.tie_margin + 1e-9 * best_d) return impl_->finish(query, best);
+      if (any_tie || other_d > best_d + g.tie_margin + 1e-9 * best_d)
+        return impl_->finish(query, best);
     }
   }
   const Tree::Point_and_primitive_id hint(to_cgal(start.point), hint_triangle);
@@ -294,11 +305,13 @@ TriangleIndex::Hit TriangleIndex::hinted(const Eigen::Vector3d& query, std::uint
   return impl_->finish(query, pp.second);
 }
 
-TriangleIndex::Hit TriangleIndex::closest(const Eigen::Vector3d& query, std::uint32_t hint_triangle) const {
+TriangleIndex::Hit TriangleIndex::closest(const Eigen::Vector3d& query,
+                                          std::uint32_t hint_triangle) const {
   return hinted(query, hint_triangle, false);
 }
 
-TriangleIndex::Hit TriangleIndex::closest_any_tie(const Eigen::Vector3d& query, std::uint32_t hint_triangle) const {
+TriangleIndex::Hit TriangleIndex::closest_any_tie(const Eigen::Vector3d& query,
+                                                  std::uint32_t hint_triangle) const {
   return hinted(query, hint_triangle, true);
 }
 

@@ -43,10 +43,10 @@ class TriangleIndex {
   TriangleIndex& operator=(const TriangleIndex&) = delete;
 
   struct Hit {
-    double distance;               ///< Euclidean distance from the query to `point` (model units)
-    std::uint32_t triangle;        ///< index into the constructor's triangle list
-    Eigen::Vector3d point;         ///< closest point on the surface
-    Eigen::Vector3d barycentric;   ///< weights of the triangle's 3 vertices; they sum to 1
+    double distance;              ///< Euclidean distance from the query to `point` (model units)
+    std::uint32_t triangle;       ///< index into the constructor's triangle list
+    Eigen::Vector3d point;        ///< closest point on the surface
+    Eigen::Vector3d barycentric;  ///< weights of the triangle's 3 vertices; they sum to 1
   };
   /// Closest point of all triangles to `query`. Thread-safe.
   Hit closest(const Eigen::Vector3d& query) const;

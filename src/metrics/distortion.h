@@ -26,21 +26,21 @@ struct Distortion {
 /// meshes stand in for the limit surfaces, as dense subdivided meshes do in the paper's figures
 /// (at level 3 a vertex lies within 5e-4 of the side of its limit position on a 200-vertex torus,
 /// 6e-3 on a bare cube, and both surfaces are refined alike; pass a refine(..., limit = true)
-/// refinement to the overload below to sample limit positions instead). Samples are the vertices of the marked
-/// refined mesh that belong to a face (vertices of hole faces only are skipped); each is measured
-/// to the triangulated original refined surface, then divided by the ORIGINAL cage's largest
-/// bounding-box side. `symmetric`: also measure the original's samples to the marked surface
-/// and report, for each of L1, L2 and L∞, the larger of the two directions.
-/// `marked` is #V by 3 with the original cage's vertex count (InputError otherwise); level as
-/// refine() (UsageError outside 0..6; level 0 uses the cage's own vertices and faces).
+/// refinement to the overload below to sample limit positions instead). Samples are the vertices of
+/// the marked refined mesh that belong to a face (vertices of hole faces only are skipped); each is
+/// measured to the triangulated original refined surface, then divided by the ORIGINAL cage's
+/// largest bounding-box side. `symmetric`: also measure the original's samples to the marked
+/// surface and report, for each of L1, L2 and L∞, the larger of the two directions. `marked` is #V
+/// by 3 with the original cage's vertex count (InputError otherwise); level as refine() (UsageError
+/// outside 0..6; level 0 uses the cage's own vertices and faces).
 Distortion surface_distortion(const Cage& original, const Positions& marked, int level = 3,
                               bool symmetric = false);
 
 /// Same, with the refinement already built (e.g. once per topology, reused for many marked
 /// versions): `r` from refine(cage, level, limit) — limit rows sample the limit surface —,
 /// `original` and `marked` the cage positions (#V by 3 each).
-Distortion surface_distortion(const Refinement& r, const Positions& original, const Positions& marked,
-                              bool symmetric = false);
+Distortion surface_distortion(const Refinement& r, const Positions& original,
+                              const Positions& marked, bool symmetric = false);
 
 /// One-sided distance of two arbitrary meshes (`cagemark distortion A B`): every vertex of A
 /// that belongs to a face of A, to the triangulated surface of B, relative to B's largest

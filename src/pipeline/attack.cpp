@@ -19,8 +19,8 @@ struct ChainState {
   const Asset* asset = nullptr;
   std::vector<Topology> topology;
   std::vector<Positions> positions;
-  std::vector<bool> retopo;     ///< connectivity changed: the tags no longer apply
-  bool relabelled = false;      ///< some cage no longer has the input's numbering
+  std::vector<bool> retopo;  ///< connectivity changed: the tags no longer apply
+  bool relabelled = false;   ///< some cage no longer has the input's numbering
 
   /// Mesh i as a Cage for the connectivity attacks; after any relabelling only its scheme and
   /// boundary rule still hold.
@@ -62,17 +62,30 @@ ChainState start_chain(Asset& asset) {
 double apply_step(const AttackStep& step, std::size_t i, ChainState& s, DetRng& rng) {
   Positions& p = s.positions[i];
   switch (step.kind) {
-    case AttackKind::Subdivide: s.take(i, subdivide_mesh(s.current(i), static_cast<int>(step.value))); break;
-    case AttackKind::Triangulate: s.take(i, triangulate_mesh(s.current(i))); break;
+    case AttackKind::Subdivide:
+      s.take(i, subdivide_mesh(s.current(i), static_cast<int>(step.value)));
+      break;
+    case AttackKind::Triangulate:
+      s.take(i, triangulate_mesh(s.current(i)));
+      break;
     case AttackKind::Simplify: {
-      const auto target = static_cast<std::size_t>(std::llround(step.value * static_cast<double>(p.rows())));
+      const auto target =
+          static_cast<std::size_t>(std::llround(step.value * static_cast<double>(p.rows())));
       s.take(i, simplify_mesh(s.current(i), std::max<std::size_t>(4, target)));
       break;
     }
-    case AttackKind::SimplifyTo: s.take(i, simplify_mesh(s.current(i), static_cast<std::size_t>(step.value))); break;
-    case AttackKind::Smooth: s.take(i, smooth_mesh(s.current(i), static_cast<int>(step.value))); break;
-    case AttackKind::Remesh: s.take(i, remesh_mesh(s.current(i))); break;
-    case AttackKind::Symmetrise: p = symmetrise_positions(s.topology[i], p, step.value); break;
+    case AttackKind::SimplifyTo:
+      s.take(i, simplify_mesh(s.current(i), static_cast<std::size_t>(step.value)));
+      break;
+    case AttackKind::Smooth:
+      s.take(i, smooth_mesh(s.current(i), static_cast<int>(step.value)));
+      break;
+    case AttackKind::Remesh:
+      s.take(i, remesh_mesh(s.current(i)));
+      break;
+    case AttackKind::Symmetrise:
+      p = symmetrise_positions(s.topology[i], p, step.value);
+      break;
     case AttackKind::Reorder: {
       Reordered r = reorder(s.topology[i], p, rng);
       s.topology[i] = std::move(r.topology);
@@ -101,13 +114,15 @@ nlohmann::json applied_entry(const AttackStep& step, double similarity_scale) {
   const AttackSpec& spec = attack_spec(step.kind);
   const std::string key = attack_json_name(spec);
   if (step.kind == AttackKind::Similarity) return {{key, {{"scale", similarity_scale}}}};
-  if (step.kind == AttackKind::Remesh) return {{key, {{"target_edge", "mean edge length"}, {"iterations", 5}}}};
+  if (step.kind == AttackKind::Remesh)
+    return {{key, {{"target_edge", "mean edge length"}, {"iterations", 5}}}};
   if (spec.value == AttackValue::None) return {{key, true}};
   if (spec.value == AttackValue::Integer) return {{key, static_cast<long long>(step.value)}};
   return {{key, step.value}};
 }
 
-std::vector<WrittenFile> attacked_files(const ChainState& s, const Asset& asset, const std::string& output) {
+std::vector<WrittenFile> attacked_files(const ChainState& s, const Asset& asset,
+                                        const std::string& output) {
   // Same connectivity: the asset's own writer keeps every byte but the coordinates.
   if (!s.relabelled) return write_asset_as(asset, output, s.positions, {});
   std::vector<Cage> cages;
@@ -131,7 +146,8 @@ nlohmann::json AttackReport::to_json() const {
 AttackReport attack_file(const AttackOptions& o) {
   if (o.steps.empty()) throw UsageError("attack needs at least one of " + attack_flags());
   if (same_file(o.input, o.output))
-    throw UsageError("output '" + o.output + "' is the input file; cagemark never overwrites its input");
+    throw UsageError("output '" + o.output +
+                     "' is the input file; cagemark never overwrites its input");
   (void)asset_format_from_path(o.output, "");  // refuse an unknown output extension before any work
   const std::unique_ptr<Asset> asset = read_asset(o.input);
   ChainState s = start_chain(*asset);

@@ -20,14 +20,14 @@ struct AttackStep {
 struct AttackOptions {
   std::string input, output;
   std::vector<AttackStep> steps;
-  std::uint64_t seed = 1;       ///< seed of the attack RNG (DetRng)
+  std::uint64_t seed = 1;  ///< seed of the attack RNG (DetRng)
 };
 
 struct AttackReport {
   std::string output;
   nlohmann::json applied = nlohmann::json::array();  ///< one object per step, e.g. {"noise": 0.01}
   std::uint64_t seed = 1;
-  std::vector<std::string> files;                   ///< every file written, output first
+  std::vector<std::string> files;  ///< every file written, output first
   /// {"output", "attacks", "seed"}.
   nlohmann::json to_json() const;
 };

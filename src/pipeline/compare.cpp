@@ -16,7 +16,8 @@ CageDistortion compare_cages(const AssetMesh& a, const AssetMesh& b, int level) 
     r.distortion = surface_distortion(a.cage, b.cage.positions, level);
     r.method = "limit surfaces (subdivision level " + std::to_string(level) + ")";
   } else {
-    r.distortion = mesh_distance(b.cage.topology, b.cage.positions, a.cage.topology, a.cage.positions);
+    r.distortion =
+        mesh_distance(b.cage.topology, b.cage.positions, a.cage.topology, a.cage.positions);
     r.method = "vertices of B to the surface of A (different topologies)";
   }
   return r;
@@ -24,8 +25,8 @@ CageDistortion compare_cages(const AssetMesh& a, const AssetMesh& b, int level) 
 
 nlohmann::json pair_json(const CageDistortion& c) {
   const Distortion& d = c.distortion;
-  return {{"l1", d.l1}, {"l2", d.l2}, {"linf", d.linf}, {"level", d.level}, {"samples", d.samples},
-          {"method", c.method}};
+  return {{"l1", d.l1},       {"l2", d.l2},           {"linf", d.linf},
+          {"level", d.level}, {"samples", d.samples}, {"method", c.method}};
 }
 
 }  // namespace
@@ -46,8 +47,9 @@ nlohmann::json DistortionReport::to_json() const {
 DistortionReport distortion_between(const std::string& a, const std::string& b, int level) {
   const std::unique_ptr<Asset> da = read_asset(a), db = read_asset(b);
   if (da->meshes.size() != db->meshes.size())
-    throw UsageError("'" + a + "' holds " + std::to_string(da->meshes.size()) + " cage(s) and '" + b +
-                     "' " + std::to_string(db->meshes.size()) + "; distortion compares them mesh by mesh");
+    throw UsageError("'" + a + "' holds " + std::to_string(da->meshes.size()) + " cage(s) and '" +
+                     b + "' " + std::to_string(db->meshes.size()) +
+                     "; distortion compares them mesh by mesh");
   DistortionReport r;
   r.a = a;
   r.b = b;

@@ -11,8 +11,8 @@ namespace cagemark {
 
 /// One pair of cages (mesh i of A, mesh i of B).
 struct CageDistortion {
-  std::string label;        ///< mesh i of A
-  Distortion distortion;    ///< fractions of A's bounding box's largest side
+  std::string label;      ///< mesh i of A
+  Distortion distortion;  ///< fractions of A's bounding box's largest side
   /// "limit surfaces (subdivision level N)" when the topologies agree, else "vertices of B to
   /// the surface of A (different topologies)".
   std::string method;

@@ -23,7 +23,8 @@ bool drops_tags(const Asset& asset, AssetFormat to) {
 
 ConvertReport convert_file(const std::string& input, const std::string& output) {
   if (same_file(input, output))
-    throw UsageError("output '" + output + "' is the input file; cagemark never overwrites its input");
+    throw UsageError("output '" + output +
+                     "' is the input file; cagemark never overwrites its input");
   const AssetFormat to = asset_format_from_path(output, "");
   const std::unique_ptr<Asset> asset = read_asset(input);
   ConvertReport r;

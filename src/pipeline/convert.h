@@ -8,9 +8,9 @@ namespace cagemark {
 
 struct ConvertReport {
   std::string input, output;
-  std::string format;               ///< the output's format name ("obj", "glb", ...)
+  std::string format;  ///< the output's format name ("obj", "glb", ...)
   std::size_t cages = 0;
-  std::vector<std::string> files;   ///< every file written, output first
+  std::vector<std::string> files;  ///< every file written, output first
   /// The input had creases, corners or holes and the output format cannot store them.
   bool tags_dropped = false;
 };

@@ -42,10 +42,12 @@ void resolve_scheme(Cage& cage, const std::optional<Scheme>& override_scheme) {
 class Staging {
  public:
   explicit Staging(const std::string& output) {
-    fs::path dir = fs::path(output).has_parent_path() ? fs::path(output).parent_path() : fs::path(".");
+    fs::path dir =
+        fs::path(output).has_parent_path() ? fs::path(output).parent_path() : fs::path(".");
     std::error_code ec;
     if (!fs::is_directory(dir, ec))
-      throw OutputError("cannot write '" + output + "': folder '" + dir.string() + "' does not exist");
+      throw OutputError("cannot write '" + output + "': folder '" + dir.string() +
+                        "' does not exist");
     std::string tmpl = (dir / ".cagemark-stage-XXXXXX").string();
     if (!::mkdtemp(tmpl.data()))
       throw OutputError("cannot create a staging folder in '" + dir.string() + "'");
@@ -73,7 +75,8 @@ class Staging {
     for (const WrittenFile& f : files) check_output_path(f.path);
     for (const WrittenFile& f : files) {
       std::error_code ec;
-      fs::create_directories(fs::path(f.path).has_parent_path() ? fs::path(f.path).parent_path() : ".", ec);
+      fs::create_directories(
+          fs::path(f.path).has_parent_path() ? fs::path(f.path).parent_path() : ".", ec);
       fs::rename(staged(f.path), f.path, ec);
       if (ec) throw OutputError("cannot write '" + f.path + "': " + ec.message());
     }
@@ -122,8 +125,11 @@ struct MarkedCage {
 
 void skip(EmbedReport& report, const AssetMesh& m, std::size_t index, const std::string& reason,
           const std::string& detail) {
-  report.skipped.push_back({{"index", index}, {"label", m.label}, {"vertices", m.cage.num_vertices()},
-                            {"reason", reason}, {"detail", detail}});
+  report.skipped.push_back({{"index", index},
+                            {"label", m.label},
+                            {"vertices", m.cage.num_vertices()},
+                            {"reason", reason},
+                            {"detail", detail}});
 }
 
 /// The watermark options of an embed: a signed record's mark binds its message (evidence that
@@ -136,8 +142,8 @@ WatermarkOptions bound_if_signed(const EmbedOptions& o) {
 }
 
 /// The report line of a marked cage (counts, plan, displacement, distortion).
-nlohmann::json cage_report(const EmbedOptions& o, const Cage& cage, const MarkedCage& mc, const std::string& label,
-                           EmbedReport& report) {
+nlohmann::json cage_report(const EmbedOptions& o, const Cage& cage, const MarkedCage& mc,
+                           const std::string& label, EmbedReport& report) {
   const Plan& plan = mc.prepared.plan;
   nlohmann::json cj;
   cj["index"] = mc.index;
@@ -172,9 +178,10 @@ nlohmann::json cage_report(const EmbedOptions& o, const Cage& cage, const Marked
     // samples every face 4 times, and level 3 would cost more than the embed itself.
     const int level = o.distortion_level >= 0 ? o.distortion_level : nv <= 3000 ? 3 : 1;
     Distortion dist = surface_distortion(cage, mc.marked, level);
-    cj["distortion"] = {{"l1", dist.l1}, {"l2", dist.l2}, {"linf", dist.linf},
-                        {"level", dist.level}, {"samples", dist.samples},
-                        {"units", "fraction of the bounding box's largest side"}};
+    cj["distortion"] = {
+        {"l1", dist.l1},           {"l2", dist.l2},
+        {"linf", dist.linf},       {"level", dist.level},
+        {"samples", dist.samples}, {"units", "fraction of the bounding box's largest side"}};
     report.timings_ms["distortion"] += ms_since(t0);
   }
   return cj;
@@ -225,8 +232,10 @@ std::vector<MarkedCage> mark_cages(const EmbedOptions& o, const Asset& asset, Em
 }
 
 /// The files of the asset with every cage not skipped marked, and the writer's notes.
-std::vector<WrittenFile> write_marked(const Asset& asset, const EmbedOptions& o, const std::vector<MarkedCage>& cages,
-                                      const std::map<std::size_t, int>& bits, nlohmann::json& notes) {
+std::vector<WrittenFile> write_marked(const Asset& asset, const EmbedOptions& o,
+                                      const std::vector<MarkedCage>& cages,
+                                      const std::map<std::size_t, int>& bits,
+                                      nlohmann::json& notes) {
   std::vector<Positions> positions(asset.meshes.size());
   for (const MarkedCage& c : cages)
     if (!c.skipped) positions[c.index] = c.marked;
@@ -242,11 +251,12 @@ std::vector<WrittenFile> write_marked(const Asset& asset, const EmbedOptions& o,
 /// synchronisation — our own output must be found by identity, registration or nearest vertices
 /// (Draco's merged points); where it is not, its precision destroyed the cage, and fitting it
 /// would only cost seconds per attempt. Otherwise the output's meshes are searched as verify does.
-std::size_t bits_back(const MarkedCage& c, const Asset& back, std::size_t asset_meshes, const EmbedOptions& o) {
+std::size_t bits_back(const MarkedCage& c, const Asset& back, std::size_t asset_meshes,
+                      const EmbedOptions& o) {
   if (back.meshes.size() == asset_meshes) {
     const Cage& m = back.meshes[c.index].cage;
-    return verify_cage(c.record, c.prepared.analysis, m.topology, m.positions, o.key, Align::Similarity,
-                       kDefaultThreshold, false)
+    return verify_cage(c.record, c.prepared.analysis, m.topology, m.positions, o.key,
+                       Align::Similarity, kDefaultThreshold, false)
         .extraction.bits_matched;
   }
   std::vector<const Cage*> meshes;
@@ -254,7 +264,9 @@ std::size_t bits_back(const MarkedCage& c, const Asset& back, std::size_t asset_
   const std::size_t total = c.record.plan.bits;
   const CageVerdict best = verify_cage_among(
       c.record, c.prepared.analysis, meshes, o.key, Align::Similarity, kDefaultThreshold,
-      [](const CageVerdict& v, const CageVerdict& b) { return v.extraction.bits_matched > b.extraction.bits_matched; },
+      [](const CageVerdict& v, const CageVerdict& b) {
+        return v.extraction.bits_matched > b.extraction.bits_matched;
+      },
       [total](const CageVerdict& v) { return v.extraction.bits_matched == total; });
   return best.extraction.bits_matched;
 }
@@ -270,10 +282,12 @@ int draco_bits_written(const nlohmann::json& notes, std::size_t i) {
 /// mark does not come back whole gets one more Draco POSITION bit at a time (up to
 /// max_draco_bits: the smallest value that passes), else it is left unmarked and reported.
 /// Returns the files of the last write, staged.
-std::vector<WrittenFile> self_check(const EmbedOptions& o, const Asset& asset, std::vector<MarkedCage>& cages,
-                                    Staging& stage, EmbedReport& report, nlohmann::json& notes) {
+std::vector<WrittenFile> self_check(const EmbedOptions& o, const Asset& asset,
+                                    std::vector<MarkedCage>& cages, Staging& stage,
+                                    EmbedReport& report, nlohmann::json& notes) {
   std::map<std::size_t, int> bits;
-  std::map<std::size_t, std::vector<nlohmann::json>> tried;  // per cage: {bits, matched} per attempt
+  std::map<std::size_t, std::vector<nlohmann::json>>
+      tried;  // per cage: {bits, matched} per attempt
   std::vector<std::size_t> pending;
   for (std::size_t k = 0; k < cages.size(); ++k) pending.push_back(k);
   std::vector<WrittenFile> files;
@@ -289,7 +303,8 @@ std::vector<WrittenFile> self_check(const EmbedOptions& o, const Asset& asset, s
       const int b = draco_bits_written(notes, c.index);
       tried[k].push_back({{"draco_bits", b}, {"bits_matched", got}});
       if (got == c.record.plan.bits) {
-        if (back->meshes.size() == asset.meshes.size()) c.seen = back->meshes[c.index].cage.positions;
+        if (back->meshes.size() == asset.meshes.size())
+          c.seen = back->meshes[c.index].cage.positions;
         continue;
       }
       if (b > 0 && b < o.max_draco_bits) {
@@ -299,12 +314,15 @@ std::vector<WrittenFile> self_check(const EmbedOptions& o, const Asset& asset, s
       }
       c.skipped = true;
       bits.erase(c.index);
-      std::string detail = "self-check: the written file carries only " + std::to_string(got) + "/" +
-                           std::to_string(c.record.plan.bits) + " bits of its mark (the output's precision or " +
+      std::string detail = "self-check: the written file carries only " + std::to_string(got) +
+                           "/" + std::to_string(c.record.plan.bits) +
+                           " bits of its mark (the output's precision or " +
                            "compression destroys it)";
       if (b > 0)
-        detail += "; Draco POSITION bits " + std::to_string(tried[k].front()["draco_bits"].get<int>()) + ".." +
-                  std::to_string(b) + " tried (--max-draco-bits " + std::to_string(o.max_draco_bits) + ")";
+        detail += "; Draco POSITION bits " +
+                  std::to_string(tried[k].front()["draco_bits"].get<int>()) + ".." +
+                  std::to_string(b) + " tried (--max-draco-bits " +
+                  std::to_string(o.max_draco_bits) + ")";
       skip(report, asset.meshes[c.index], c.index, "self-check", detail);
       report.skipped.back()["attempts"] = tried[k];
       failing.push_back(k);  // written once more, unmarked
@@ -322,7 +340,8 @@ std::vector<WrittenFile> self_check(const EmbedOptions& o, const Asset& asset, s
                       back->meshes[c.index].cage.positions.rows() == c.seen.rows() &&
                       back->meshes[c.index].cage.positions == c.seen;
     if (!same && bits_back(c, *back, asset.meshes.size(), o) != c.record.plan.bits)
-      throw InternalError("self-check: " + c.record.label + " lost its mark when another mesh was written again");
+      throw InternalError("self-check: " + c.record.label +
+                          " lost its mark when another mesh was written again");
   }
   for (auto& [k, attempts] : tried)
     if (!cages[k].skipped && attempts.size() > 1) cages[k].report["draco_bits_attempts"] = attempts;
@@ -332,31 +351,37 @@ std::vector<WrittenFile> self_check(const EmbedOptions& o, const Asset& asset, s
 /// Refuses when nothing (or, with --require-all, not everything) could be marked.
 void check_outcome(const EmbedOptions& o, const Asset& asset, const std::vector<MarkedCage>& cages,
                    const EmbedReport& report) {
-  const bool any = std::any_of(cages.begin(), cages.end(), [](const MarkedCage& c) { return !c.skipped; });
+  const bool any =
+      std::any_of(cages.begin(), cages.end(), [](const MarkedCage& c) { return !c.skipped; });
   if (any && (report.skipped.empty() || !o.require_all)) return;
   std::string why;
   for (const auto& s : report.skipped)
     why += (why.empty() ? "" : "; ") + s["label"].get<std::string>() + " (" +
-           std::to_string(s["vertices"].get<std::size_t>()) + " vertices): " + s["detail"].get<std::string>();
+           std::to_string(s["vertices"].get<std::size_t>()) +
+           " vertices): " + s["detail"].get<std::string>();
   if (asset.meshes.size() == 1 && !report.skipped.empty())
-    throw CapacityError("self-check failed for " + report.skipped[0]["label"].get<std::string>() + ": " +
-                        report.skipped[0]["detail"].get<std::string>() +
-                        "; raise --strength, or for Draco raise --max-draco-bits or use --no-draco; nothing was written");
+    throw CapacityError("self-check failed for " + report.skipped[0]["label"].get<std::string>() +
+                        ": " + report.skipped[0]["detail"].get<std::string>() +
+                        "; raise --strength, or for Draco raise --max-draco-bits or use "
+                        "--no-draco; nothing was written");
   if (!any)
-    throw CapacityError("no mesh of '" + o.input + "' can carry the mark: " + why + "; nothing was written");
+    throw CapacityError("no mesh of '" + o.input + "' can carry the mark: " + why +
+                        "; nothing was written");
   throw CapacityError("--require-all: " + std::to_string(report.skipped.size()) + " of " +
-                      std::to_string(asset.meshes.size()) + " meshes cannot carry the mark: " + why +
-                      "; nothing was written");
+                      std::to_string(asset.meshes.size()) +
+                      " meshes cannot carry the mark: " + why + "; nothing was written");
 }
 
 }  // namespace
 
 EmbedReport embed_file(const EmbedOptions& o) {
   const auto t_start = Clock::now();
-  if (o.input.empty() || o.output.empty()) throw UsageError("embed needs an input and an output path");
+  if (o.input.empty() || o.output.empty())
+    throw UsageError("embed needs an input and an output path");
   const std::string record_path = o.record.empty() ? default_record_path(o.output) : o.record;
   if (same_file(o.input, o.output))
-    throw UsageError("output '" + o.output + "' is the input file; cagemark never overwrites its input");
+    throw UsageError("output '" + o.output +
+                     "' is the input file; cagemark never overwrites its input");
   if (same_file(o.input, record_path) || same_file(o.output, record_path))
     throw UsageError("record path '" + record_path + "' collides with the input or output");
   if (o.key.empty()) throw UsageError("no key: set CAGEMARK_KEY or pass --key-file");
@@ -376,7 +401,8 @@ EmbedReport embed_file(const EmbedOptions& o) {
   report.timings_ms["read"] = ms_since(t0);
 
   std::vector<MarkedCage> cages = mark_cages(o, *asset, report);
-  if (cages.empty()) throw CapacityError("no cage of '" + o.input + "' is large enough for the payload");
+  if (cages.empty())
+    throw CapacityError("no cage of '" + o.input + "' is large enough for the payload");
   if (o.require_all) check_outcome(o, *asset, cages, report);
 
   Staging stage(o.output);
@@ -395,7 +421,8 @@ EmbedReport embed_file(const EmbedOptions& o) {
     report.timings_ms["serialize"] = ms_since(t0);
   }
   for (const auto& f : files) {
-    if (same_file(f.path, o.input)) throw UsageError("output file '" + f.path + "' would overwrite the input");
+    if (same_file(f.path, o.input))
+      throw UsageError("output file '" + f.path + "' would overwrite the input");
     check_output_path(f.path);
     report.files.push_back(f.path);
   }
@@ -413,8 +440,9 @@ EmbedReport embed_file(const EmbedOptions& o) {
     const std::string k = std::to_string(c.index);
     if (notes.contains(k) && notes[k].contains("draco")) {
       c.report["draco"] = notes[k]["draco"];
-      c.report["draco"]["note"] = "re-encoded with Draco: its points are merged and split anew (points_in -> "
-                                  "points_out) and every quantised attribute is quantised again at the input's bits";
+      c.report["draco"]["note"] =
+          "re-encoded with Draco: its points are merged and split anew (points_in -> "
+          "points_out) and every quantised attribute is quantised again at the input's bits";
     }
     c.record.embed_report = c.report;
     report.cages.push_back(c.report);
@@ -429,7 +457,8 @@ EmbedReport embed_file(const EmbedOptions& o) {
   try {
     write_file_atomic(record_path, record_text, FileAccess::Private);  // it holds the original cage
   } catch (...) {
-    for (const auto& f : files) std::remove(f.path.c_str());  // never a marked asset without its record
+    for (const auto& f : files)
+      std::remove(f.path.c_str());  // never a marked asset without its record
     throw;
   }
   report.timings_ms["write"] = ms_since(t0);

@@ -20,7 +20,8 @@ constexpr std::size_t kSpectrumShown = 16;
 void add_spectrum(const Cage& c, CageInspection& r) {
   const std::size_t show = std::min(r.coefficients, kSpectrumShown);
   const SpectralBasis b = compute_basis(c.topology, show);
-  const Eigen::MatrixXd coef = coefficients(b, normalise(c.positions, normalisation_of(c.positions)));
+  const Eigen::MatrixXd coef =
+      coefficients(b, normalise(c.positions, normalisation_of(c.positions)));
   for (std::size_t i = r.components; i < r.components + show && i < b.size(); ++i) {
     r.eigenvalues.push_back(b.eigenvalues(static_cast<Eigen::Index>(i)));
     r.amplitudes.push_back(coef.row(static_cast<Eigen::Index>(i)).norm());
@@ -100,7 +101,8 @@ nlohmann::json CageInspection::to_json() const {
   j["creases"] = creases;
   j["corners"] = corners;
   j["holes"] = holes;
-  j["bbox"] = {{"min", {bbox.min.x(), bbox.min.y(), bbox.min.z()}}, {"max", {bbox.max.x(), bbox.max.y(), bbox.max.z()}}};
+  j["bbox"] = {{"min", {bbox.min.x(), bbox.min.y(), bbox.min.z()}},
+               {"max", {bbox.max.x(), bbox.max.y(), bbox.max.z()}}};
   j["spectrum"] = {{"eigenvalues", eigenvalues}, {"amplitudes", amplitudes}};
   j["capacity"] = {{"coefficients", coefficients},
                    {"max_bits_rate_1_2", max_bits_rate_1_2},

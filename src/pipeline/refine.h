@@ -11,16 +11,16 @@ namespace cagemark {
 struct SubdivideOptions {
   std::string input, output;
   int levels = 2;
-  bool limit = false;         ///< every refined vertex on the limit surface
-  bool triangulate = false;   ///< split the refined quads along their shorter diagonal
+  bool limit = false;        ///< every refined vertex on the limit surface
+  bool triangulate = false;  ///< split the refined quads along their shorter diagonal
 };
 
 struct SubdivideReport {
   SubdivideOptions options;
   /// Per cage: {"name", "vertices", "faces", "scheme"} of the refined mesh.
   nlohmann::json meshes = nlohmann::json::array();
-  std::vector<std::string> files;   ///< every file written, output first
-  nlohmann::json to_json() const;   ///< {"output", "levels", "limit", "triangulate", "meshes"}
+  std::vector<std::string> files;  ///< every file written, output first
+  nlohmann::json to_json() const;  ///< {"output", "levels", "limit", "triangulate", "meshes"}
 };
 
 /// Refines every cage of `input` (the scheme resolved as embed resolves it) and writes `output`.

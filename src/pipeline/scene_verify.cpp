@@ -24,7 +24,8 @@ SuspectScene::SuspectScene(std::vector<Mesh> meshes) : meshes_(std::move(meshes)
 const SceneParts& SuspectScene::parts() const {
   std::call_once(once_, [this] {
     std::vector<SceneMeshView> views;
-    for (const Mesh& m : meshes_) views.push_back({&m.cage->topology, &m.cage->positions, m.placements});
+    for (const Mesh& m : meshes_)
+      views.push_back({&m.cage->topology, &m.cage->positions, m.placements});
     parts_ = std::make_unique<SceneParts>(views);
   });
   return *parts_;
@@ -33,7 +34,8 @@ const SceneParts& SuspectScene::parts() const {
 Deadline::Deadline(double seconds)
     : seconds_(seconds),
       end_(std::chrono::steady_clock::now() +
-           std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(seconds > 0 ? seconds : 0))) {}
+           std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+               std::chrono::duration<double>(seconds > 0 ? seconds : 0))) {}
 
 bool Deadline::passed() const { return seconds_ > 0 && std::chrono::steady_clock::now() >= end_; }
 
@@ -67,7 +69,8 @@ class Search {
   /// Verifies one candidate; true when the search is over (detected, or the cage's copy found).
   bool consider(const Topology& t, const Positions& p, Align align, bool sync, std::size_t mesh,
                 const Assembly* assembly, const SceneBudget& budget, bool sync_coarse = true) {
-    CageVerdict v = verify_cage(rec_, analysis_(), t, p, key_, align, threshold_, sync, sync_coarse);
+    CageVerdict v =
+        verify_cage(rec_, analysis_(), t, p, key_, align, threshold_, sync, sync_coarse);
     v.suspect_mesh = mesh;
     if (assembly) v.scene = assembly_json(*assembly);
     if (v.correspondence != "none") {
@@ -83,7 +86,8 @@ class Search {
     }
     best_.suspect_candidates = extracted_;
     if (best_.detected) return true;
-    if (is_vertex_correspondence(best_.correspondence) && best_.fit_rms < budget.copy_fit) copy_found_ = true;
+    if (is_vertex_correspondence(best_.correspondence) && best_.fit_rms < budget.copy_fit)
+      copy_found_ = true;
     return false;
   }
 
@@ -100,7 +104,8 @@ class Search {
       best_.extraction.bits_total = rec_.plan.bits;
       best_.extraction.false_alarm_probability = 1.0;
       best_.correspondence = "none";
-      best_.reason = "no mesh or piece of the suspect has this cage's vertex counts or shape signature";
+      best_.reason =
+          "no mesh or piece of the suspect has this cage's vertex counts or shape signature";
     }
     best_.suspect_candidates = extracted_;
     return std::move(best_);
@@ -110,7 +115,8 @@ class Search {
  private:
   static bool better(const CageVerdict& v, const CageVerdict& b) {
     if (b.correspondence == "none") return v.correspondence != "none";
-    return v.correspondence != "none" && v.extraction.false_alarm_probability < b.extraction.false_alarm_probability;
+    return v.correspondence != "none" &&
+           v.extraction.false_alarm_probability < b.extraction.false_alarm_probability;
   }
   static nlohmann::json assembly_json(const Assembly& a) {
     nlohmann::json j;
@@ -136,8 +142,9 @@ class Search {
 };
 
 /// Stage 1: whole meshes whose counts allow a vertex correspondence, own index first.
-bool whole_meshes(Search& s, const CageRecord& rec, const SuspectScene& scene, Align align, const SceneBudget& b,
-                  const SurfaceSignature& own, const VertexSignature& own_vertices) {
+bool whole_meshes(Search& s, const CageRecord& rec, const SuspectScene& scene, Align align,
+                  const SceneBudget& b, const SurfaceSignature& own,
+                  const VertexSignature& own_vertices) {
   const Topology& rt = rec.original.topology;
   const double nr = static_cast<double>(rt.num_vertices);
   std::vector<std::pair<double, std::size_t>> order;
@@ -150,7 +157,8 @@ bool whole_meshes(Search& s, const CageRecord& rec, const SuspectScene& scene, A
     if (!same_counts && (ns < 0.8 * nr || ns > 1.25 * nr)) continue;
     const double d = mesh.has_signature ? signature_distance(mesh.signature, own, tol.cage)
                                         : std::numeric_limits<double>::infinity();
-    if (!same_counts && d > b.nearest_signature_distance && !vertex_moments_agree(mesh.vertex_signature, own_vertices))
+    if (!same_counts && d > b.nearest_signature_distance &&
+        !vertex_moments_agree(mesh.vertex_signature, own_vertices))
       continue;
     order.push_back({m == rec.index ? -1.0 : (same_counts ? d : d + 1e3), m});
   }
@@ -167,15 +175,16 @@ double level_distance(const SurfaceSignature& s, const std::vector<LevelSignatur
   const SignatureTolerance tol;
   double d = std::numeric_limits<double>::infinity();
   for (const LevelSignature& l : levels)
-    d = std::min(d, signature_distance(s, l.signature, l.level == "cage" ? tol.cage : tol.subdivided));
+    d = std::min(d,
+                 signature_distance(s, l.signature, l.level == "cage" ? tol.cage : tol.subdivided));
   return d;
 }
 
 }  // namespace
 
-CageVerdict verify_in_scene(const CageRecord& rec, const AnalysisSource& analysis, const SuspectScene& scene,
-                            const Bytes& key, Align align, double threshold, const SceneBudget& b,
-                            const Deadline& deadline) {
+CageVerdict verify_in_scene(const CageRecord& rec, const AnalysisSource& analysis,
+                            const SuspectScene& scene, const Bytes& key, Align align,
+                            double threshold, const SceneBudget& b, const Deadline& deadline) {
   Search s(rec, analysis, key, threshold);
   const Cage& ref = rec.original;
   SurfaceSignature own;
@@ -220,20 +229,24 @@ CageVerdict verify_in_scene(const CageRecord& rec, const AnalysisSource& analysi
   // unrelated pieces through, which costs nothing there and seconds here.
   for (const Assembly& a : assemblies)
     if (!a.whole_mesh && a.coverage >= b.sync_min_coverage &&
-        a.error <= (a.topology.num_vertices < ref.num_vertices() ? b.resample_signature_distance : b.sync_signature_distance))
+        a.error <= (a.topology.num_vertices < ref.num_vertices() ? b.resample_signature_distance
+                                                                 : b.sync_signature_distance))
       cands.push_back({a.error + (1.0 - a.coverage), a.mesh, &a});
-  std::stable_sort(cands.begin(), cands.end(),
-                   [](const SyncCandidate& x, const SyncCandidate& y) { return x.distance < y.distance; });
+  std::stable_sort(cands.begin(), cands.end(), [](const SyncCandidate& x, const SyncCandidate& y) {
+    return x.distance < y.distance;
+  });
   std::size_t done = 0;
   for (const SyncCandidate& c : cands) {
     if (done == b.max_synchronisations) {
-      s.best().budget = "work budget: " + std::to_string(done) + " of " + std::to_string(cands.size()) +
+      s.best().budget = "work budget: " + std::to_string(done) + " of " +
+                        std::to_string(cands.size()) +
                         " candidates synchronised (the rest rank lower by shape signature)";
       break;
     }
     if (deadline.passed()) {
-      s.best().budget = "time limit of " + std::to_string(deadline.seconds()) + " s reached after " +
-                        std::to_string(done) + " of " + std::to_string(cands.size()) + " candidates synchronised";
+      s.best().budget = "time limit of " + std::to_string(deadline.seconds()) +
+                        " s reached after " + std::to_string(done) + " of " +
+                        std::to_string(cands.size()) + " candidates synchronised";
       break;
     }
     ++done;
@@ -242,13 +255,16 @@ CageVerdict verify_in_scene(const CageRecord& rec, const AnalysisSource& analysi
     const Positions& p = whole ? whole->positions : c.assembly->positions;
     // A coarse candidate of a scene is resampled only: were it the cage's level of detail, the
     // resampling would have taken it.
-    if (s.consider(t, p, whole ? align : moved, true, c.mesh, c.assembly, b, scene.meshes().size() == 1)) break;
+    if (s.consider(t, p, whole ? align : moved, true, c.mesh, c.assembly, b,
+                   scene.meshes().size() == 1))
+      break;
   }
   const bool tried = s.have();
   CageVerdict v = s.take();
   if (tried && cands.empty() && v.correspondence == "none")
-    v.reason = (v.reason.empty() ? std::string() : v.reason + "; ") +
-               "no mesh or piece of the suspect matches this cage's shape signature (not synchronised)";
+    v.reason =
+        (v.reason.empty() ? std::string() : v.reason + "; ") +
+        "no mesh or piece of the suspect matches this cage's shape signature (not synchronised)";
   return v;
 }
 

@@ -67,8 +67,8 @@ class Deadline {
 /// extraction for is rejected without its basis (most of an unrelated scene's cost otherwise).
 using AnalysisSource = std::function<const CageAnalysis&()>;
 
-CageVerdict verify_in_scene(const CageRecord& rec, const AnalysisSource& analysis, const SuspectScene& scene,
-                            const Bytes& key, Align align, double threshold, const SceneBudget& budget,
-                            const Deadline& deadline);
+CageVerdict verify_in_scene(const CageRecord& rec, const AnalysisSource& analysis,
+                            const SuspectScene& scene, const Bytes& key, Align align,
+                            double threshold, const SceneBudget& budget, const Deadline& deadline);
 
 }  // namespace cagemark

@@ -3,12 +3,12 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <limits>
 #include <cmath>
+#include <limits>
 
 #include "core/error.h"
-#include "mesh/mesh.h"
 #include "lod/resample.h"
+#include "mesh/mesh.h"
 #include "registration/correspondence.h"
 #include "registration/icp.h"
 #include "registration/point_index.h"
@@ -19,9 +19,12 @@ namespace cagemark {
 
 const char* align_name(Align a) {
   switch (a) {
-    case Align::None: return "none";
-    case Align::Similarity: return "similarity";
-    case Align::Affine: return "affine";
+    case Align::None:
+      return "none";
+    case Align::Similarity:
+      return "similarity";
+    case Align::Affine:
+      return "affine";
   }
   return "?";
 }
@@ -44,9 +47,12 @@ constexpr double kSymmetryTolerance = 0.05;
 
 Positions global_fit(const Positions& suspect, const Positions& reference, Align align) {
   switch (align) {
-    case Align::None: return suspect;
-    case Align::Similarity: return fit_similarity(suspect, reference).apply(suspect);
-    case Align::Affine: return fit_affine(suspect, reference).apply(suspect);
+    case Align::None:
+      return suspect;
+    case Align::Similarity:
+      return fit_similarity(suspect, reference).apply(suspect);
+    case Align::Affine:
+      return fit_affine(suspect, reference).apply(suspect);
   }
   return suspect;
 }
@@ -87,15 +93,18 @@ Positions box_aligned(const Positions& sp, const Positions& reference) {
 /// when the caller has already run that very ICP, align_icp(sp, reference) with the default
 /// options; it is computed here otherwise).
 bool nearest_vertex_order(const Cage& reference, const Topology& st, const Positions& sp,
-                          Positions& ordered, std::string& reason, const Similarity* registered = nullptr) {
-  const double nr = static_cast<double>(reference.num_vertices()), ns = static_cast<double>(sp.rows());
+                          Positions& ordered, std::string& reason,
+                          const Similarity* registered = nullptr) {
+  const double nr = static_cast<double>(reference.num_vertices()),
+               ns = static_cast<double>(sp.rows());
   if (sp.rows() < 3 || ns < 0.8 * nr || ns > 1.25 * nr || st.num_faces() == 0) return false;
   const double side = bounding_box(reference.positions).largest_side();
   const Topology& rt = reference.topology;
   std::vector<std::vector<std::uint32_t>> faces_of(rt.num_vertices);
   const std::vector<std::size_t> roff = rt.face_offsets(), soff = st.face_offsets();
   for (std::size_t f = 0; f < rt.num_faces(); ++f)
-    for (std::size_t i = roff[f]; i < roff[f + 1]; ++i) faces_of[rt.face_vertices[i]].push_back(static_cast<std::uint32_t>(f));
+    for (std::size_t i = roff[f]; i < roff[f + 1]; ++i)
+      faces_of[rt.face_vertices[i]].push_back(static_cast<std::uint32_t>(f));
   const PointIndex ref_index(reference.positions);
   auto fits = [&](const Positions& moved) {
     const PointIndex index(moved);
@@ -109,7 +118,8 @@ bool nearest_vertex_order(const Cage& reference, const Topology& st, const Posit
     std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
     if (d[d.size() / 2] > 0.02 * side) return false;
     std::vector<std::uint32_t> near(static_cast<std::size_t>(moved.rows()));
-    for (Eigen::Index v = 0; v < moved.rows(); ++v) near[static_cast<std::size_t>(v)] = ref_index.nearest(moved.row(v).transpose()).index;
+    for (Eigen::Index v = 0; v < moved.rows(); ++v)
+      near[static_cast<std::size_t>(v)] = ref_index.nearest(moved.row(v).transpose()).index;
     std::size_t inside = 0;
     for (std::size_t f = 0; f < st.num_faces(); ++f) {
       const std::uint32_t first = near[st.face_vertices[soff[f]]];
@@ -117,9 +127,10 @@ bool nearest_vertex_order(const Cage& reference, const Topology& st, const Posit
         bool all = true;
         for (std::size_t i = soff[f] + 1; i < soff[f + 1] && all; ++i) {
           const std::uint32_t r = near[st.face_vertices[i]];
-          all = std::find(rt.face_vertices.begin() + static_cast<std::ptrdiff_t>(roff[rf]),
-                          rt.face_vertices.begin() + static_cast<std::ptrdiff_t>(roff[rf + 1]), r) !=
-                rt.face_vertices.begin() + static_cast<std::ptrdiff_t>(roff[rf + 1]);
+          all =
+              std::find(rt.face_vertices.begin() + static_cast<std::ptrdiff_t>(roff[rf]),
+                        rt.face_vertices.begin() + static_cast<std::ptrdiff_t>(roff[rf + 1]),
+                        r) != rt.face_vertices.begin() + static_cast<std::ptrdiff_t>(roff[rf + 1]);
         }
         if (all) {
           ++inside;
@@ -132,14 +143,21 @@ bool nearest_vertex_order(const Cage& reference, const Topology& st, const Posit
   if (fits(sp) || fits(box_aligned(sp, reference.positions)) ||
       fits((registered ? *registered : align_icp(sp, reference.positions).transform).apply(sp)))
     return true;
-  reason = "suspect has nearly the reference's vertex count but its vertices and faces are not "
-           "the reference's, as it is or after registration";
+  reason =
+      "suspect has nearly the reference's vertex count but its vertices and faces are not "
+      "the reference's, as it is or after registration";
   return false;
 }
 
 nlohmann::json resample_json(const ResampleResult& r) {
-  return {{"mode", "resampled"}, {"survivors", r.survivors}, {"projected", r.projected}, {"rms", r.rms}, {"surface_rms", r.surface_rms},
-          {"registration", {{"scale", r.pose.s}, {"rotation_deg", rotation_angle(r.pose.R) * 180.0 / 3.14159265358979323846}}}};
+  return {{"mode", "resampled"},
+          {"survivors", r.survivors},
+          {"projected", r.projected},
+          {"rms", r.rms},
+          {"surface_rms", r.surface_rms},
+          {"registration",
+           {{"scale", r.pose.s},
+            {"rotation_deg", rotation_angle(r.pose.R) * 180.0 / 3.14159265358979323846}}}};
 }
 
 /// Row i of the result is row map[i] of `p` (a vertex map onto the reference's order).
@@ -156,12 +174,14 @@ Positions rows_in_order(const Positions& p, const std::vector<std::uint32_t>& ma
 /// automorphism. `ordered` is in the reference's order (any frame), so the consistent vertex maps
 /// of it onto the reference list those permutations; they become alternatives, the mark decides
 /// among them (and the false-alarm probability is corrected for the number tried).
-void add_symmetric_alternatives(const Cage& reference, const Positions& ordered, Align align, Correspondence& c) {
+void add_symmetric_alternatives(const Cage& reference, const Positions& ordered, Align align,
+                                Correspondence& c) {
   const Topology& rt = reference.topology;
   // Vertex matching compares positions: the pose that made `ordered` fit is undone first (a
   // Draco copy's nearest order is still in the suspect's frame).
   const Positions aligned = fit_similarity(ordered, reference.positions).apply(ordered);
-  const auto maps = match_vertex_candidates(rt, reference.positions, rt, aligned, kMaxCandidateMaps);
+  const auto maps =
+      match_vertex_candidates(rt, reference.positions, rt, aligned, kMaxCandidateMaps);
   if (maps.size() <= 1) return;
   bool identity_listed = false;
   const std::size_t before = c.alternatives.size();
@@ -185,16 +205,18 @@ void add_symmetric_alternatives(const Cage& reference, const Positions& ordered,
 /// expected message, so the comparison with that message stays one test (a Bonferroni factor of
 /// 4 would leave a 20-bit mark, 2^-20 ≈ 9.5e-7 at best, above the 1e-6 threshold). Without a
 /// judge they become alternatives, corrected as the others.
-void judge_component_symmetries(const Cage& reference, Positions& ordered, Align align, const CageJudge& judge,
-                                Correspondence& c) {
+void judge_component_symmetries(const Cage& reference, Positions& ordered, Align align,
+                                const CageJudge& judge, Correspondence& c) {
   const double side = bounding_box(reference.positions).largest_side();
-  const auto maps =
-      component_symmetries(reference.topology, reference.positions, kSymmetryTolerance * side, kMaxCandidateMaps);
+  const auto maps = component_symmetries(reference.topology, reference.positions,
+                                         kSymmetryTolerance * side, kMaxCandidateMaps);
   if (maps.size() <= 1) return;
   c.symmetries_judged = maps.size();
   if (!judge) {
     for (const auto& map : maps)
-      if (!is_identity_map(map)) c.alternatives.push_back(global_fit(rows_in_order(ordered, map), reference.positions, align));
+      if (!is_identity_map(map))
+        c.alternatives.push_back(
+            global_fit(rows_in_order(ordered, map), reference.positions, align));
     c.symmetries_judged = 0;
     return;
   }
@@ -257,22 +279,26 @@ void judge_turns(const Cage& reference, const Positions& sp, const Similarity& p
   const double step = std::min(5.0 * kPi / 180.0, 0.25 * spacing / rim);
   // At most ~1M nearest-vertex queries in all (a dense cage then steps coarser than a quarter
   // of its spacing: a turn that misses the exact one maps some vertices wrong and is judged low).
-  const int cap = std::max(72, static_cast<int>(500000 / std::max<Eigen::Index>(1, reference.positions.rows())));
+  const int cap = std::max(
+      72, static_cast<int>(500000 / std::max<Eigen::Index>(1, reference.positions.rows())));
   const int turns = std::min({1440, cap, static_cast<int>(std::ceil(2 * kPi / step))});
   // A half-turn about a perpendicular axis too: it swaps the ends (the two wheels), which no
   // turn about the axis does.
   const Eigen::Vector3d side_axis =
-      axis.cross(std::abs(axis.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY()).normalized();
+      axis.cross(std::abs(axis.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY())
+          .normalized();
   const Eigen::Matrix3d flip = Eigen::AngleAxisd(kPi, side_axis).toRotationMatrix();
   // The reference is turned the other way instead of the suspect: one index of the suspect.
   const PointIndex index(pose.apply(sp));
   auto turned_map = [&](int k, std::vector<std::uint32_t>& map) {
-    const Eigen::Matrix3d R = Eigen::AngleAxisd(2 * kPi * (k % turns) / turns, axis).toRotationMatrix() *
-                              (k >= turns ? flip : Eigen::Matrix3d::Identity());
+    const Eigen::Matrix3d R =
+        Eigen::AngleAxisd(2 * kPi * (k % turns) / turns, axis).toRotationMatrix() *
+        (k >= turns ? flip : Eigen::Matrix3d::Identity());
     double sum = 0;
     map.resize(static_cast<std::size_t>(reference.positions.rows()));
     for (Eigen::Index r = 0; r < reference.positions.rows(); ++r) {
-      const Eigen::Vector3d q = R.transpose() * (reference.positions.row(r).transpose() - centre) + centre;
+      const Eigen::Vector3d q =
+          R.transpose() * (reference.positions.row(r).transpose() - centre) + centre;
       const PointIndex::Neighbour n = index.nearest(q);
       map[static_cast<std::size_t>(r)] = n.index;
       sum += n.squared_distance;
@@ -324,7 +350,8 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
     const auto maps =
         match_vertex_candidates(rt, reference.positions, st, aligned, kMaxCandidateMaps);
     if (maps.empty()) {
-      if (nearest_vertex_order(reference, st, sp, ordered, c.reason, &icp.transform)) c.method = "nearest";
+      if (nearest_vertex_order(reference, st, sp, ordered, c.reason, &icp.transform))
+        c.method = "nearest";
     } else {
       ordered = rows_in_order(sp, maps[0]);
       c.method = "registration";
@@ -339,7 +366,8 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
     std::string unused;
     if (!maps.empty() && nearest_vertex_order(reference, st, sp, near, unused, &icp.transform))
       c.alternatives.push_back(global_fit(near, reference.positions, align));
-    if (!c.method.empty() && judge) judge_turns(reference, sp, icp.transform, align, judge, c, ordered);
+    if (!c.method.empty() && judge)
+      judge_turns(reference, sp, icp.transform, align, judge, c, ordered);
   } else if (nearest_vertex_order(reference, st, sp, ordered, c.reason)) {
     c.method = "nearest";  // Draco / welded copy: order and count changed (see above)
     if (align == Align::None) align = Align::Similarity;
@@ -389,7 +417,9 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
       SyncOptions so;
       const Align sync_align = align == Align::None ? Align::Similarity : align;
       if (judge)
-        so.judge = [&](const Positions& cage) { return judge(global_fit(cage, reference.positions, sync_align)); };
+        so.judge = [&](const Positions& cage) {
+          return judge(global_fit(cage, reference.positions, sync_align));
+        };
       SyncResult s = synchronise(reference, st, sp, so);
       if (!s.rejected.empty()) {  // not this reference's surface: no correspondence, a result
         c.details = s.to_json();
@@ -423,7 +453,8 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
   return c;
 }
 
-Correspondence transfer_correspondence(const Correspondence& c, const Cage& from, const Cage& to, Align align) {
+Correspondence transfer_correspondence(const Correspondence& c, const Cage& from, const Cage& to,
+                                       Align align) {
   if (!(from.topology == to.topology))
     throw InputError("transfer_correspondence: the two references have different topologies");
   Correspondence out = c;
@@ -431,7 +462,8 @@ Correspondence transfer_correspondence(const Correspondence& c, const Cage& from
   if (align == Align::None) align = Align::Similarity;  // as correspond() for moved suspects
   out.positions = global_fit(c.positions, to.positions, align);
   out.alternatives.clear();
-  for (const Positions& a : c.alternatives) out.alternatives.push_back(global_fit(a, to.positions, align));
+  for (const Positions& a : c.alternatives)
+    out.alternatives.push_back(global_fit(a, to.positions, align));
   const double side = bounding_box(to.positions).largest_side();
   out.fit_rms = std::sqrt((out.positions - to.positions).rowwise().squaredNorm().mean()) / side;
   return out;

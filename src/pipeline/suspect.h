@@ -22,13 +22,13 @@ Align parse_align(const std::string& s);
 
 struct Correspondence {
   bool found = false;
-  std::string method;    ///< "identity", "registration" (relabelled/moved), "nearest" (Draco,
-                         ///< welded), "resampled" (coarser, lod/resample.h), "synchronisation"
-                         ///< (a subdivided/tessellated suspect, sync/synchronise.h), "" if none
-  std::string reason;    ///< why not found
-  Positions positions;   ///< #V(reference) × 3: suspect vertex matched to each reference vertex,
-                         ///< after the global fit (in the reference's units)
-  double fit_rms = 0;    ///< RMS distance to the reference after the fit, relative to its bbox side
+  std::string method;   ///< "identity", "registration" (relabelled/moved), "nearest" (Draco,
+                        ///< welded), "resampled" (coarser, lod/resample.h), "synchronisation"
+                        ///< (a subdivided/tessellated suspect, sync/synchronise.h), "" if none
+  std::string reason;   ///< why not found
+  Positions positions;  ///< #V(reference) × 3: suspect vertex matched to each reference vertex,
+                        ///< after the global fit (in the reference's units)
+  double fit_rms = 0;   ///< RMS distance to the reference after the fit, relative to its bbox side
   /// Other vertex maps consistent with topology and geometry (symmetric cages), fitted the same
   /// way; extraction tries each and corrects the false-alarm probability for the number tried.
   std::vector<Positions> alternatives;
@@ -52,9 +52,9 @@ using CageJudge = std::function<double(const Positions&)>;
 
 /// `align` chooses the global fit once correspondence is known. A suspect that is neither the
 /// cage, a relabelled copy nor a welded copy of it (another vertex or face count, no consistent
-/// vertex map) is synchronised: the reference cage is fitted to it (paper Sec. 3.4) and the fitted cage is
-/// the correspondence. Align::None is then raised to Similarity, as for relabelled suspects.
-/// With `allow_synchronisation` off that costly last step is skipped (found = false,
+/// vertex map) is synchronised: the reference cage is fitted to it (paper Sec. 3.4) and the fitted
+/// cage is the correspondence. Align::None is then raised to Similarity, as for relabelled
+/// suspects. With `allow_synchronisation` off that costly last step is skipped (found = false,
 /// needs_synchronisation = true): 1:N identification tries the cheap candidates first.
 /// `judge` (optional) decides, in a synchronisation, between registration poses that fit the
 /// suspect equally well (SyncOptions::judge), and, for a cage of several equal components,
@@ -74,6 +74,7 @@ Correspondence correspond(const Cage& reference, const Topology& suspect_topolog
 /// variant it started from (the vertex-order fit solves for the cage; the surface fit converges
 /// onto the suspect), so 1:N identification synchronises once and ranks the variants by fit_rms.
 /// InputError when the topologies differ.
-Correspondence transfer_correspondence(const Correspondence& c, const Cage& from, const Cage& to, Align align);
+Correspondence transfer_correspondence(const Correspondence& c, const Cage& from, const Cage& to,
+                                       Align align);
 
 }  // namespace cagemark

@@ -1,22 +1,22 @@
 #include "pipeline/verify.h"
 
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
 #include <algorithm>
 #include <chrono>
+#include <exception>
+#include <optional>
 
-#include "formats/asset.h"
-#include "formats/suspect_read.h"
 #include "core/error.h"
 #include "core/file_io.h"
 #include "core/limits.h"
 #include "evidence/identity.h"
 #include "evidence/timestamp.h"
-#include "watermark/detection.h"
+#include "formats/asset.h"
+#include "formats/suspect_read.h"
 #include "pipeline/scene_verify.h"
-
-#include <exception>
-#include <optional>
-#include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
+#include "watermark/detection.h"
 
 namespace cagemark {
 
@@ -87,14 +87,18 @@ CageAnalysis checked_analysis(CageRecord& rec, const SpectralOptions& spectral) 
   const BasisDigest d = basis_digest(a.basis, rec.plan.used());
   const std::string diff = compare_digest(rec.basis_digest, d);
   if (!diff.empty())
-    throw RecordError("this cagemark computes a different spectral basis for the recorded cage "
-                      "than the one that embedded the mark (" + diff +
-                      "); verifying would give a wrong verdict — use the cagemark version that "
-                      "wrote the record (" + std::string("see its tool.version") + ")");
+    throw RecordError(
+        "this cagemark computes a different spectral basis for the recorded cage "
+        "than the one that embedded the mark (" +
+        diff +
+        "); verifying would give a wrong verdict — use the cagemark version that "
+        "wrote the record (" +
+        std::string("see its tool.version") + ")");
   return a;
 }
 
-std::vector<Positions> marked_positions(const Record& record, const Bytes& key, const SpectralOptions& spectral) {
+std::vector<Positions> marked_positions(const Record& record, const Bytes& key,
+                                        const SpectralOptions& spectral) {
   std::vector<Positions> out;
   for (CageRecord rc : record.cages) {
     Prepared p;
@@ -113,17 +117,16 @@ CageJudge mark_judge(const Plan& plan, const CageAnalysis& analysis, const Bytes
   };
 }
 
-CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
-                        const Topology& st, const Positions& sp, const Bytes& key, Align align,
-                        double threshold, bool allow_synchronisation, bool synchronise_coarse) {
+CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis, const Topology& st,
+                        const Positions& sp, const Bytes& key, Align align, double threshold,
+                        bool allow_synchronisation, bool synchronise_coarse) {
   CageVerdict v;
   v.cage_index = rec.index;
   v.cage_name = rec.label.empty() ? rec.original.name : rec.label;
   v.expected = rec.message;
   v.extraction.bits_total = rec.plan.bits;
-  Correspondence c =
-      correspond(rec.original, st, sp, align, allow_synchronisation, mark_judge(rec.plan, analysis, key),
-                 synchronise_coarse);
+  Correspondence c = correspond(rec.original, st, sp, align, allow_synchronisation,
+                                mark_judge(rec.plan, analysis, key), synchronise_coarse);
   if (!c.found) {
     v.correspondence = "none";
     v.reason = c.reason;
@@ -149,11 +152,11 @@ CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
   return v;
 }
 
-CageVerdict verify_cage_among(const CageRecord& rec, const CageAnalysis& analysis,
-                              const std::vector<const Cage*>& meshes, const Bytes& key, Align align,
-                              double threshold,
-                              const std::function<bool(const CageVerdict&, const CageVerdict&)>& better,
-                              const std::function<bool(const CageVerdict&)>& enough) {
+CageVerdict verify_cage_among(
+    const CageRecord& rec, const CageAnalysis& analysis, const std::vector<const Cage*>& meshes,
+    const Bytes& key, Align align, double threshold,
+    const std::function<bool(const CageVerdict&, const CageVerdict&)>& better,
+    const std::function<bool(const CageVerdict&)>& enough) {
   CageVerdict best;
   bool have = false;
   auto consider = [&](CageVerdict v, std::size_t m) {
@@ -166,14 +169,17 @@ CageVerdict verify_cage_among(const CageRecord& rec, const CageAnalysis& analysi
   };
   std::vector<std::size_t> unmatched;
   for (std::size_t m = 0; m < meshes.size(); ++m) {
-    CageVerdict v = verify_cage(rec, analysis, meshes[m]->topology, meshes[m]->positions, key, align, threshold,
-                                /*allow_synchronisation=*/false);
+    CageVerdict v =
+        verify_cage(rec, analysis, meshes[m]->topology, meshes[m]->positions, key, align, threshold,
+                    /*allow_synchronisation=*/false);
     if (v.correspondence == "none") unmatched.push_back(m);
     consider(std::move(v), m);
     if (enough(best)) return best;
   }
   for (std::size_t m : unmatched) {
-    consider(verify_cage(rec, analysis, meshes[m]->topology, meshes[m]->positions, key, align, threshold), m);
+    consider(verify_cage(rec, analysis, meshes[m]->topology, meshes[m]->positions, key, align,
+                         threshold),
+             m);
     if (enough(best)) break;
   }
   return best;
@@ -197,7 +203,9 @@ nlohmann::json signed_time_of(const Record& rec, const std::vector<std::string>&
     } catch (const RecordError& e) {
       return {{"time", nullptr}, {"verified", false}, {"note", e.what()}};
     }
-    return {{"time", info.time}, {"verified", false}, {"note", "not checked against a TSA chain (give --tsa-cert)"}};
+    return {{"time", info.time},
+            {"verified", false},
+            {"note", "not checked against a TSA chain (give --tsa-cert)"}};
   }
   const std::string why = verify_token(der, timestamp_imprint(rec), certs, &info);
   return {{"time", why.empty() ? nlohmann::json(info.time) : nlohmann::json()},
@@ -211,8 +219,7 @@ VerifyReport verify_file(const VerifyOptions& o) {
   const auto t_start = Clock::now();
   if (o.key.empty()) throw UsageError("no key: set CAGEMARK_KEY or pass --key-file");
   if (o.record.empty()) throw UsageError("verify needs --record PATH");
-  if (!(o.threshold > 0 && o.threshold < 1))
-    throw UsageError("--threshold must be in (0, 1)");
+  if (!(o.threshold > 0 && o.threshold < 1)) throw UsageError("--threshold must be in (0, 1)");
   VerifyReport report;
   report.suspect = o.suspect;
   report.record = o.record;
@@ -228,7 +235,8 @@ VerifyReport verify_file(const VerifyOptions& o) {
   if (!o.public_key.empty()) {
     // The owner's identity, when the caller names it: a record signed by anyone else is refused.
     const RecordCheck check = check_record(record_text, IdentityKey::load_public(o.public_key), {});
-    if (!check.signature_ok) throw RecordError("the record is not signed by the given public key: " + check.signature);
+    if (!check.signature_ok)
+      throw RecordError("the record is not signed by the given public key: " + check.signature);
   }
   report.signed_time = signed_time_of(rec, o.tsa_certs);
   t0 = Clock::now();
@@ -266,7 +274,8 @@ VerifyReport verify_file(const VerifyOptions& o) {
           }
           return *a;
         };
-        verdicts[i] = verify_in_scene(cr, analysis, scene, o.key, o.align, o.threshold, o.budget, deadline);
+        verdicts[i] =
+            verify_in_scene(cr, analysis, scene, o.key, o.align, o.threshold, o.budget, deadline);
         extract_ms[i] = ms_since(t1) - spectral_ms[i];
       } catch (...) {
         errors[i] = std::current_exception();

@@ -45,7 +45,8 @@ struct SceneBudget {
   double nearest_signature_distance = 3.0;
   /// A vertex correspondence (identity, registration, nearest) fitting the cage within this
   /// share of its bounding-box side is the cage's own copy: the search ends there, marked or
-  /// not (a mark moves vertices by ~1 % of the box; another mesh of the same counts fits far worse).
+  /// not (a mark moves vertices by ~1 % of the box; another mesh of the same counts fits far
+  /// worse).
   double copy_fit = 0.02;
   /// Wall-clock limit of the whole verify in seconds (0: none): once passed, no further
   /// synchronisation starts and the verdicts say so. The work budget above is deterministic;
@@ -55,8 +56,10 @@ struct SceneBudget {
 };
 /// What every reported false-alarm probability assumes (printed by verify and dispute).
 constexpr const char* kFalseAlarmAssumption =
-    "the probability assumes the record (its original, message and key) was fixed before the suspect "
-    "existed; a record made after the suspect can be tuned to it, so check the record's signed time "
+    "the probability assumes the record (its original, message and key) was fixed before the "
+    "suspect "
+    "existed; a record made after the suspect can be tuned to it, so check the record's signed "
+    "time "
     "(`cagemark record check`) and, between claimants, use `cagemark dispute`";
 
 struct VerifyOptions {
@@ -69,25 +72,28 @@ struct VerifyOptions {
   /// Worker threads over the recorded cages (0 = all cores).
   int jobs = 0;
   SceneBudget budget;
-  std::string public_key;               ///< owner's public key (PEM): the record (or a registry's rows) must be signed by it
-  std::vector<std::string> tsa_certs;   ///< TSA certificates: the record's token is verified
+  std::string public_key;  ///< owner's public key (PEM): the record (or a registry's rows) must be
+                           ///< signed by it
+  std::vector<std::string> tsa_certs;  ///< TSA certificates: the record's token is verified
 };
 
 /// Verdict for one recorded cage.
 struct CageVerdict {
   std::size_t cage_index = 0;
   std::string cage_name;
-  std::size_t suspect_mesh = 0; ///< which mesh of the suspect asset matched
+  std::size_t suspect_mesh = 0;  ///< which mesh of the suspect asset matched
   bool detected = false;
-  std::string correspondence;   ///< "identity", "registration", "nearest", "synchronisation" or "none"
-  std::string reason;           ///< when no extraction was possible
+  std::string
+      correspondence;  ///< "identity", "registration", "nearest", "synchronisation" or "none"
+  std::string reason;  ///< when no extraction was possible
   double fit_rms = 0;
   /// Correspondence "synchronisation": detected level, mode, iterations, every iteration's
   /// residual, level scores, registration and timings (SyncResult::to_json). Null otherwise.
   nlohmann::json synchronisation;
   std::size_t candidates_tried = 0;  ///< vertex maps tried (FAP is multiplied by this)
   /// Whole-cage symmetries of a several-component cage chosen among by the mark's own decoding
-  /// confidence, blind to the expected message (no FAP factor; 0 = none). Correspondence::symmetries_judged.
+  /// confidence, blind to the expected message (no FAP factor; 0 = none).
+  /// Correspondence::symmetries_judged.
   std::size_t symmetries_judged = 0;
   Extraction extraction;
   Bits expected;
@@ -106,10 +112,10 @@ struct CageVerdict {
 
 struct VerifyReport {
   std::string suspect, record;
-  bool detected = false;        ///< any recorded cage detected
+  bool detected = false;  ///< any recorded cage detected
   std::vector<CageVerdict> cages;
   double threshold = kDefaultThreshold;
-  std::string reason;           ///< why nothing could be extracted (e.g. the record's key differs)
+  std::string reason;  ///< why nothing could be extracted (e.g. the record's key differs)
   std::vector<std::string> notes;  ///< about the record (e.g. an older format)
   /// The record's RFC 3161 time: {time, verified, note}; null when it carries no token.
   nlohmann::json signed_time;
@@ -131,8 +137,8 @@ CageJudge mark_judge(const Plan& plan, const CageAnalysis& analysis, const Bytes
 /// relabelled, nor a Draco/welded copy) gives correspondence "none" at once.
 CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
                         const Topology& suspect_topology, const Positions& suspect_positions,
-                        const Bytes& key, Align align, double threshold, bool allow_synchronisation = true,
-                        bool synchronise_coarse = true);
+                        const Bytes& key, Align align, double threshold,
+                        bool allow_synchronisation = true, bool synchronise_coarse = true);
 
 /// Verifies one recorded cage against the meshes of a suspect asset and returns the best
 /// verdict by `better` (CageVerdict::suspect_mesh says which mesh), stopping as soon as `enough`
@@ -140,11 +146,11 @@ CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis,
 /// when none of them is enough are the meshes without a vertex correspondence synchronised
 /// (seconds each). Otherwise each cage of a multi-mesh asset would first be fitted to the
 /// meshes before its own: the Cesium Milk Truck's wheels onto its body took 13 of a 14 s verify.
-CageVerdict verify_cage_among(const CageRecord& rec, const CageAnalysis& analysis,
-                              const std::vector<const Cage*>& meshes, const Bytes& key, Align align,
-                              double threshold,
-                              const std::function<bool(const CageVerdict&, const CageVerdict&)>& better,
-                              const std::function<bool(const CageVerdict&)>& enough);
+CageVerdict verify_cage_among(
+    const CageRecord& rec, const CageAnalysis& analysis, const std::vector<const Cage*>& meshes,
+    const Bytes& key, Align align, double threshold,
+    const std::function<bool(const CageVerdict&, const CageVerdict&)>& better,
+    const std::function<bool(const CageVerdict&)>& enough);
 
 /// Recomputes the reference analysis (and the plan's β in rec.plan) and checks it against the
 /// record's basis digest (RecordError naming the first differing column if this build computes
@@ -154,7 +160,8 @@ CageAnalysis checked_analysis(CageRecord& rec, const SpectralOptions& spectral);
 /// The marked positions of every cage of an authenticated record (record order), recomputed from
 /// its original, plan, message and the key — what the embed wrote. One spectral analysis per
 /// cage (RecordError as checked_analysis).
-std::vector<Positions> marked_positions(const Record& record, const Bytes& key, const SpectralOptions& spectral = {});
+std::vector<Positions> marked_positions(const Record& record, const Bytes& key,
+                                        const SpectralOptions& spectral = {});
 
 VerifyReport verify_file(const VerifyOptions& options);
 

@@ -9,8 +9,8 @@
 #include "core/error.h"
 #include "core/file_io.h"
 #include "core/limits.h"
-#include "json/bounded_json.h"
 #include "evidence/timestamp.h"
+#include "json/bounded_json.h"
 #include "watermark/mark.h"
 
 namespace cagemark {
@@ -62,9 +62,9 @@ U as_integer(const json& v, const std::string& what) {
     ok = v.get<std::uint64_t>() <= max;
   } else if (v.is_number_integer()) {
     const std::int64_t x = v.get<std::int64_t>();
-    ok = x >= 0 ? static_cast<std::uint64_t>(x) <= max
-                : std::is_signed_v<U> &&
-                      x >= static_cast<std::int64_t>(std::numeric_limits<U>::min());
+    ok = x >= 0
+             ? static_cast<std::uint64_t>(x) <= max
+             : std::is_signed_v<U> && x >= static_cast<std::int64_t>(std::numeric_limits<U>::min());
   }
   if (!ok) throw RecordError("record field '" + what + "' is not an integer in range");
   return v.get<U>();
@@ -220,7 +220,8 @@ Plan plan_from_json(const json& j, int version) {
   p.weighted_combining = get<bool>(j, "weighted_combining", w);
   p.salt = get<std::string>(j, "salt", w);
   try {
-    p.layout = parse_layout(j.value("layout", std::string("spectral")));  // absent before layouts existed
+    p.layout =
+        parse_layout(j.value("layout", std::string("spectral")));  // absent before layouts existed
   } catch (const UsageError& e) {
     throw RecordError(std::string("record: ") + e.what());
   } catch (const json::exception&) {
@@ -245,12 +246,14 @@ Plan plan_from_json(const json& j, int version) {
     throw RecordError(std::string("record: ") + e.what());
   }
   // The invariant layout's uncoded fallback carries the k message bits themselves.
-  const bool uncoded = p.layout == Layout::Invariant && p.code == CodeKind::Repetition && p.code_length == p.bits;
+  const bool uncoded =
+      p.layout == Layout::Invariant && p.code == CodeKind::Repetition && p.code_length == p.bits;
   if ((p.code_length != expected_length && !uncoded) || p.used_coefficients < p.code_length)
     throw RecordError("record: code length does not match the code parameters");
   if (p.layout == Layout::Invariant &&
       (p.carriers < p.code_length || p.symmetry_order < 2 || !(p.carrier_amplitude >= 0)))
-    throw RecordError("record: the invariant layout's carriers, group order or amplitude are invalid");
+    throw RecordError(
+        "record: the invariant layout's carriers, group order or amplitude are invalid");
   return p;
 }
 
@@ -279,11 +282,13 @@ json record_to_json(const Record& r) {
     cj["where"] = c.where;
     cj["cage"] = cage_to_json(c.original);
     cj["cage_sha256"] = to_hex(cage_hash(c.original));
-    cj["normalisation"] = {{"center", {c.normalisation.center.x(), c.normalisation.center.y(),
-                                       c.normalisation.center.z()}},
-                           {"scale", c.normalisation.scale},
-                           {"definition", "normalised = (p - center) * scale; center = bbox center, "
-                                          "scale = 1 / bbox largest side"}};
+    cj["normalisation"] = {
+        {"center",
+         {c.normalisation.center.x(), c.normalisation.center.y(), c.normalisation.center.z()}},
+        {"scale", c.normalisation.scale},
+        {"definition",
+         "normalised = (p - center) * scale; center = bbox center, "
+         "scale = 1 / bbox largest side"}};
     cj["watermark"] = plan_to_json(c.plan);
     cj["message_hex"] = bits_to_hex(c.message);
     cj["basis"] = {{"solver", c.basis_solver},
@@ -307,8 +312,8 @@ void check_salt(const CageRecord& c, int version, std::size_t i) {
   (void)version;  // both formats derive the salt alike; format 2 also binds the message (plan)
   const std::string expected = cage_salt(c.original);
   if (c.plan.salt != expected)
-    throw RecordError("record field 'cages[" + std::to_string(i) + "].watermark.salt' (" + c.plan.salt +
-                      ") is not the digest of the recorded cage (" + expected +
+    throw RecordError("record field 'cages[" + std::to_string(i) + "].watermark.salt' (" +
+                      c.plan.salt + ") is not the digest of the recorded cage (" + expected +
                       "): the keyed tables must derive from the recorded original, so this record "
                       "was forged or edited");
 }
@@ -334,14 +339,17 @@ void read_identity(const json& j, Record& r) {
 /// after the fact); an unsigned record's may not, and says so.
 void check_binding(Record& r) {
   bool unbound = false;
-  for (const CageRecord& c : r.cages) unbound = unbound || (c.plan.scramble && !c.plan.bind_message);
+  for (const CageRecord& c : r.cages)
+    unbound = unbound || (c.plan.scramble && !c.plan.bind_message);
   if (!unbound) return;
   if (!r.signer_public_key.empty())
-    throw RecordError("record field 'watermark.message_bound' is false in a signed record; the record "
-                      "was edited");
-  r.notes.push_back("unsigned record: its mark does not bind its message, so a record made after a "
-                    "suspect could be fitted to it; evidence for a dispute is a signed (embed "
-                    "--signing-key), timestamped record");
+    throw RecordError(
+        "record field 'watermark.message_bound' is false in a signed record; the record "
+        "was edited");
+  r.notes.push_back(
+      "unsigned record: its mark does not bind its message, so a record made after a "
+      "suspect could be fitted to it; evidence for a dispute is a signed (embed "
+      "--signing-key), timestamped record");
 }
 
 }  // namespace
@@ -350,7 +358,8 @@ Record record_from_json(const json& j) {
   Record r;
   r.format_version = get<int>(j, "format_version", "");
   if (r.format_version < 1 || r.format_version > kRecordFormatVersion)
-    throw RecordError("record format version " + std::to_string(r.format_version) + " is not supported");
+    throw RecordError("record format version " + std::to_string(r.format_version) +
+                      " is not supported");
   r.tool_version = get<json>(j, "tool", "").value("version", "");
   r.key_id = get<std::string>(j, "key_id", "");
   const json asset = get<json>(j, "asset", "");
@@ -397,9 +406,10 @@ Record record_from_json(const json& j) {
     read_identity(j, r);
     check_binding(r);
   } else {
-    r.notes.push_back("record format 1 (an older cagemark): its scrambler mask is not bound to the "
-                      "message and it has no signature or trusted time; it verifies as before but is "
-                      "weak evidence in a dispute (re-mark the original for a format 2 record)");
+    r.notes.push_back(
+        "record format 1 (an older cagemark): its scrambler mask is not bound to the "
+        "message and it has no signature or trusted time; it verifies as before but is "
+        "weak evidence in a dispute (re-mark the original for a format 2 record)");
   }
   return r;
 }
@@ -419,9 +429,13 @@ json body_of(json j) {
   return j;
 }
 
-std::string digest_hex(const json& body) { return to_hex(sha256("cagemark-record-v2\n" + body.dump())); }
+std::string digest_hex(const json& body) {
+  return to_hex(sha256("cagemark-record-v2\n" + body.dump()));
+}
 
-std::string signed_message(const std::string& digest) { return "cagemark-record-signature-v2\n" + digest; }
+std::string signed_message(const std::string& digest) {
+  return "cagemark-record-signature-v2\n" + digest;
+}
 
 Digest imprint_of(const std::string& digest, const std::string& signature) {
   return sha256("cagemark-timestamp-v2\n" + digest + "\n" + signature);
@@ -436,8 +450,9 @@ Digest imprint_of(const std::string& digest, const std::string& signature) {
       throw RecordError("record JSON nests deeper than " + std::to_string(max_depth) +
                         " levels (raise the limit with --max-json-depth)");
     case K::DuplicateKey:
-      throw RecordError("record JSON names the key \"" + r.detail.substr(0, 80) + "\" twice in one object" +
-                        at + "; a reader could take either value, so the record cannot be trusted");
+      throw RecordError("record JSON names the key \"" + r.detail.substr(0, 80) +
+                        "\" twice in one object" + at +
+                        "; a reader could take either value, so the record cannot be trusted");
     case K::Canonical:
       throw RecordError("record JSON is not in a form cagemark writes (its numbers grow past " +
                         std::to_string(r.count) + " bytes when written canonically)");
@@ -454,7 +469,8 @@ Digest imprint_of(const std::string& digest, const std::string& signature) {
 JsonScan scan_record(const std::string& text, std::size_t max_depth, bool canonical) {
   if (text.size() > limits().max_record_bytes)
     throw RecordError("record is " + std::to_string(text.size()) + " bytes, over the limit of " +
-                      std::to_string(limits().max_record_bytes) + " (raise it with --max-record-bytes)");
+                      std::to_string(limits().max_record_bytes) +
+                      " (raise it with --max-record-bytes)");
   JsonScanOptions so;
   so.max_depth = max_depth;
   so.canonical = canonical;
@@ -477,7 +493,8 @@ const json* captured(const JsonScan& s, const char* path) {
 /// The format and version found by the scan: a cagemark record of a version this build reads.
 void check_format(const JsonScan& s) {
   const json* format = captured(s, "format");
-  if (!s.root_is_object || !format || !format->is_string() || format->get<std::string>() != kRecordFormat)
+  if (!s.root_is_object || !format || !format->is_string() ||
+      format->get<std::string>() != kRecordFormat)
     throw RecordError("file is not a cagemark record (no \"format\": \"cagemark-record\")");
   const json* v = captured(s, "format_version");
   if (!v || !v->is_number_integer()) throw RecordError("record has no integer format_version");
@@ -566,7 +583,9 @@ Digest record_digest(const Record& r) {
   return sha256("cagemark-record-v2\n" + record_to_json(r).dump());
 }
 
-Digest timestamp_imprint(const Record& r) { return imprint_of(to_hex(record_digest(r)), r.signature); }
+Digest timestamp_imprint(const Record& r) {
+  return imprint_of(to_hex(record_digest(r)), r.signature);
+}
 
 std::string serialize_record(const Record& rec, const Bytes& key, const IdentityKey* signer) {
   Record r = rec;
@@ -584,7 +603,8 @@ std::string serialize_record(const Record& rec, const Bytes& key, const Identity
   }
   if (!signature.empty()) j["signature"] = {{"algorithm", "Ed25519"}, {"value", signature}};
   if (!r.timestamp_token.empty())
-    j["timestamp"] = {{"algorithm", "RFC 3161"}, {"token", r.timestamp_token},
+    j["timestamp"] = {{"algorithm", "RFC 3161"},
+                      {"token", r.timestamp_token},
                       {"time", timestamp_json_time(base64_decode(r.timestamp_token))}};
   j["mac"] = {{"algorithm", "HMAC-SHA256"}, {"value", mac}};
   return j.dump(1) + "\n";
@@ -593,10 +613,13 @@ std::string serialize_record(const Record& rec, const Bytes& key, const Identity
 std::string attach_timestamp(const std::string& text, const std::string& token_der) {
   json j = parse_document(text, 64);
   if (j["format_version"].get<int>() < 2)
-    throw RecordError("a format 1 record cannot carry a timestamp; re-mark the original with this cagemark");
+    throw RecordError(
+        "a format 1 record cannot carry a timestamp; re-mark the original with this cagemark");
   const Record r = record_of(j);
-  (void)token_from_response(token_der, timestamp_imprint(r));  // RecordError unless over this record
-  j["timestamp"] = {{"algorithm", "RFC 3161"}, {"token", base64_encode(token_der)},
+  (void)token_from_response(token_der,
+                            timestamp_imprint(r));  // RecordError unless over this record
+  j["timestamp"] = {{"algorithm", "RFC 3161"},
+                    {"token", base64_encode(token_der)},
                     {"time", timestamp_json_time(token_der)}};
   return j.dump(1) + "\n";
 }
@@ -649,8 +672,8 @@ std::string check_signature(const json& j, const Record* r, const IdentityKey& s
   if (r->signature.empty() || r->signer_public_key.empty())
     return "the record is not signed (embed with --signing-key)";
   if (r->signer_fingerprint != signer.fingerprint())
-    return "the record is signed by key " + r->signer_fingerprint + ", not by the given public key " +
-           signer.fingerprint();
+    return "the record is signed by key " + r->signer_fingerprint +
+           ", not by the given public key " + signer.fingerprint();
   Bytes sig;
   try {
     sig = hex_decode(r->signature);
@@ -691,7 +714,9 @@ RecordCheck check_record(const std::string& text, const IdentityKey& signer,
   c.signature = check_signature(j, r ? &*r : nullptr, signer);
   c.signature_ok = c.signature == "ok";
   if (!r || r->timestamp_token.empty()) {
-    c.timestamp = "the record carries no timestamp (embed with --tsa-url, or `cagemark timestamp request|attach`)";
+    c.timestamp =
+        "the record carries no timestamp (embed with --tsa-url, or `cagemark timestamp "
+        "request|attach`)";
     return c;
   }
   std::string der;

@@ -19,8 +19,8 @@
 #include <vector>
 
 #include "core/bits.h"
-#include "evidence/identity.h"
 #include "core/prf.h"
+#include "evidence/identity.h"
 #include "mesh/mesh.h"
 #include "spectral/basis.h"
 #include "spectral/digest.h"
@@ -33,23 +33,24 @@ constexpr int kRecordFormatVersion = 2;
 
 /// One marked cage inside an asset.
 struct CageRecord {
-  std::size_t index = 0;           ///< position of the cage in the asset (formats/asset.h meshes)
-  std::string label;               ///< where it is, for people ("mesh 0 'Duck'", "/World/Cube")
-  nlohmann::json where = nlohmann::json::object();  ///< format-specific location (mesh/node indices...)
-  Cage original;                   ///< topology, full-precision positions, tags
+  std::size_t index = 0;  ///< position of the cage in the asset (formats/asset.h meshes)
+  std::string label;      ///< where it is, for people ("mesh 0 'Duck'", "/World/Cube")
+  nlohmann::json where =
+      nlohmann::json::object();  ///< format-specific location (mesh/node indices...)
+  Cage original;                 ///< topology, full-precision positions, tags
   Normalisation normalisation;
   Plan plan;
   Bits message;
-  std::string basis_solver;        ///< "dense" / "sparse" (informative)
+  std::string basis_solver;  ///< "dense" / "sparse" (informative)
   BasisDigest basis_digest;
-  nlohmann::json embed_report;     ///< distortion and other figures measured at embed time
+  nlohmann::json embed_report;  ///< distortion and other figures measured at embed time
 };
 
 struct Record {
   int format_version = kRecordFormatVersion;
   std::string tool_version;
   std::string key_id;
-  std::string asset_format;        ///< "obj", "off", "ply", ...
+  std::string asset_format;  ///< "obj", "off", "ply", ...
   std::string input_path, input_sha256;
   std::string output_path, output_sha256;
   std::vector<CageRecord> cages;
@@ -61,9 +62,10 @@ struct Record {
   std::string signer_public_key;   ///< hex of the 32 raw Ed25519 public key bytes
   std::string signer_fingerprint;  ///< hex SHA-256 of those bytes
   std::string signature;           ///< hex Ed25519 signature of record_digest (outside the MAC)
-  std::string timestamp_token;     ///< base64 DER RFC 3161 token over timestamp_imprint (outside the MAC)
+  std::string
+      timestamp_token;  ///< base64 DER RFC 3161 token over timestamp_imprint (outside the MAC)
   std::vector<std::string> notes;  ///< what a reader should know (e.g. an older format)
-  std::string digest;              ///< hex record_digest of the body as read (empty for a new record)
+  std::string digest;  ///< hex record_digest of the body as read (empty for a new record)
 };
 
 /// Public identifier of a key: hex of the first 8 bytes of HMAC-SHA256(key, "cagemark/key-id/v1").
@@ -76,7 +78,8 @@ Record record_from_json(const nlohmann::json& j);
 
 /// Pretty JSON text with "mac": {"algorithm": "HMAC-SHA256", "value": hex}; with a signer, also
 /// "identity" (in the body) and "signature"; r.timestamp_token, when set, as "timestamp".
-std::string serialize_record(const Record& r, const Bytes& key, const IdentityKey* signer = nullptr);
+std::string serialize_record(const Record& r, const Bytes& key,
+                             const IdentityKey* signer = nullptr);
 
 /// Canonical digest of a record: SHA-256("cagemark-record-v2\n" || compact body), the body being
 /// the record JSON without "mac", "signature" and "timestamp". What the signature signs.
@@ -98,14 +101,14 @@ Record parse_record_unauthenticated(const std::string& text, std::size_t max_dep
 /// certificates, without the watermark key.
 struct RecordCheck {
   int format_version = 0;
-  bool digest_ok = false;      ///< structure, cage hash and salt derivation
-  bool signature_ok = false;   ///< Ed25519 signature by the expected key
-  bool timestamp_ok = false;   ///< token verified against the TSA certificates
-  bool timestamp_checked = false;  ///< TSA certificates were given
+  bool digest_ok = false;                    ///< structure, cage hash and salt derivation
+  bool signature_ok = false;                 ///< Ed25519 signature by the expected key
+  bool timestamp_ok = false;                 ///< token verified against the TSA certificates
+  bool timestamp_checked = false;            ///< TSA certificates were given
   std::string digest, signature, timestamp;  ///< "ok" or the reason
-  std::string fingerprint;     ///< the record's signer
-  std::string signed_time;     ///< the token's time, when it verified
-  std::string record_digest;   ///< hex
+  std::string fingerprint;                   ///< the record's signer
+  std::string signed_time;                   ///< the token's time, when it verified
+  std::string record_digest;                 ///< hex
   bool ok() const { return digest_ok && signature_ok && (!timestamp_checked || timestamp_ok); }
   nlohmann::json to_json() const;
 };

@@ -1,5 +1,7 @@
 #include "registration/correspondence.h"
 
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -7,9 +9,6 @@
 #include <queue>
 #include <string>
 #include <unordered_set>
-
-#include <Eigen/Cholesky>
-#include <Eigen/LU>
 
 #include "core/error.h"
 #include "mesh/mesh.h"
@@ -293,17 +292,23 @@ std::vector<std::vector<std::uint32_t>> match_vertex_candidates(const Topology& 
       for (int d : {1, -1})
         for (int o = 0; o < n; ++o) {
           if (probe.propagate_partly(fr, fs, o, d, patch))
-            starts.push_back({{fr, fs, o, d, 0.0}, affine_cost_bound(probe, ref, suspect_aligned), starts.size()});
+            starts.push_back({{fr, fs, o, d, 0.0},
+                              affine_cost_bound(probe, ref, suspect_aligned),
+                              starts.size()});
           probe.undo();
         }
     }
-    std::stable_sort(starts.begin(), starts.end(), [](const Start& x, const Start& y) { return x.bound < y.bound; });
+    std::stable_sort(starts.begin(), starts.end(),
+                     [](const Start& x, const Start& y) { return x.bound < y.bound; });
     // Whole maps completed so far, cheapest (then earliest) first out.
-    auto later = [](const Start& x, const Start& y) { return x.a.cost > y.a.cost || (x.a.cost == y.a.cost && x.order > y.order); };
+    auto later = [](const Start& x, const Start& y) {
+      return x.a.cost > y.a.cost || (x.a.cost == y.a.cost && x.order > y.order);
+    };
     std::priority_queue<Start, std::vector<Start>, decltype(later)> done(later);
     std::size_t next = 0;
     while (maps.size() < max_maps && (next < starts.size() || !done.empty())) {
-      const double bound = next < starts.size() ? starts[next].bound : std::numeric_limits<double>::infinity();
+      const double bound =
+          next < starts.size() ? starts[next].bound : std::numeric_limits<double>::infinity();
       if (!done.empty() && done.top().a.cost < bound) {
         emit(done.top().a);
         done.pop();
@@ -346,13 +351,15 @@ namespace {
 
 /// Whether one candidate pose G carries every vertex near a distinct vertex (within near2 of
 /// the image), in a strided order; fills map and the sum of squared distances.
-bool pose_fits(const Similarity& t, const Positions& x, const PointIndex& index, const std::vector<double>& near2,
-               std::size_t stride, std::vector<std::uint32_t>& map, std::vector<bool>& used, double& sum) {
+bool pose_fits(const Similarity& t, const Positions& x, const PointIndex& index,
+               const std::vector<double>& near2, std::size_t stride,
+               std::vector<std::uint32_t>& map, std::vector<bool>& used, double& sum) {
   const std::size_t nv = static_cast<std::size_t>(x.rows());
   std::fill(used.begin(), used.end(), false);
   sum = 0;
   for (std::size_t k = 0, i = 0; k < nv; ++k, i = (i + stride) % nv) {
-    const PointIndex::Neighbour nb = index.nearest(t.apply(Eigen::Vector3d(x.row(static_cast<Eigen::Index>(i)))));
+    const PointIndex::Neighbour nb =
+        index.nearest(t.apply(Eigen::Vector3d(x.row(static_cast<Eigen::Index>(i)))));
     if (nb.squared_distance > near2[nb.index] || used[nb.index]) return false;
     used[nb.index] = true;
     map[i] = nb.index;
@@ -381,11 +388,13 @@ bool fit_pose(const Positions& from, const Positions& to, bool mirrored, Similar
 
 }  // namespace
 
-std::vector<CageSymmetry> cage_symmetries(const Topology& topology, const Positions& x, const SymmetrySearch& search) {
+std::vector<CageSymmetry> cage_symmetries(const Topology& topology, const Positions& x,
+                                          const SymmetrySearch& search) {
   if (static_cast<std::size_t>(x.rows()) != topology.num_vertices)
     throw InputError("cage_symmetries: " + std::to_string(x.rows()) + " positions for " +
                      std::to_string(topology.num_vertices) + " vertices");
-  if (search.max_maps == 0 || topology.num_faces() == 0 || topology.num_faces() > kExhaustiveFaces) return {};
+  if (search.max_maps == 0 || topology.num_faces() == 0 || topology.num_faces() > kExhaustiveFaces)
+    return {};
   const FaceGraph g(topology, "cage");
   if (!g.manifold) return {};
   const auto comps = g.components();
@@ -417,7 +426,8 @@ std::vector<CageSymmetry> cage_symmetries(const Topology& topology, const Positi
     const auto nb = index.nearest_k(Eigen::Vector3d(x.row(static_cast<Eigen::Index>(i))), 2);
     if (nb.size() == 2) near2[i] = std::min(tol2, 0.25 * nb[1].squared_distance);
   }
-  std::size_t stride = std::max<std::size_t>(1, static_cast<std::size_t>(0.618 * static_cast<double>(nv)));
+  std::size_t stride =
+      std::max<std::size_t>(1, static_cast<std::size_t>(0.618 * static_cast<double>(nv)));
   while (std::gcd(stride, nv) != 1) ++stride;  // coprime: every vertex visited once
   std::vector<CageSymmetry> found;
   Propagator prop(g, g);
@@ -448,7 +458,8 @@ std::vector<CageSymmetry> cage_symmetries(const Topology& topology, const Positi
             bool near = true;
             for (std::size_t k = 0; k < v0.size() && near && !trusted; ++k)
               near = (t.apply(Eigen::Vector3d(from.row(static_cast<Eigen::Index>(k)).transpose())) -
-                      to.row(static_cast<Eigen::Index>(k)).transpose()).squaredNorm() <= near2[prop_image[k]];
+                      to.row(static_cast<Eigen::Index>(k)).transpose())
+                         .squaredNorm() <= near2[prop_image[k]];
             if (!near) continue;
             // Then every vertex, in a strided order, each image a distinct vertex: a pose that only
             // fits part of the cage (a grid of equal parts shifted by one) fails after a few of
@@ -457,17 +468,22 @@ std::vector<CageSymmetry> cage_symmetries(const Topology& topology, const Positi
             if (trusted) {
               bool fits = true;
               for (std::size_t k = 0; k < v0.size() && fits; ++k) {
-                const double d2 = (t.apply(Eigen::Vector3d(from.row(static_cast<Eigen::Index>(k)).transpose())) -
-                                   to.row(static_cast<Eigen::Index>(k)).transpose()).squaredNorm();
+                const double d2 =
+                    (t.apply(Eigen::Vector3d(from.row(static_cast<Eigen::Index>(k)).transpose())) -
+                     to.row(static_cast<Eigen::Index>(k)).transpose())
+                        .squaredNorm();
                 fits = d2 <= tol2;
                 map[v0[k]] = prop_image[k];
                 sum += d2;
               }
               if (!fits || v0.size() != nv || !verify(map, topology, topology)) continue;
-            } else if (!pose_fits(t, x, index, near2, stride, map, used, sum) || !verify(map, topology, topology)) {
+            } else if (!pose_fits(t, x, index, near2, stride, map, used, sum) ||
+                       !verify(map, topology, topology)) {
               continue;
             }
-            if (std::any_of(found.begin(), found.end(), [&](const CageSymmetry& f) { return f.map == map; })) continue;
+            if (std::any_of(found.begin(), found.end(),
+                            [&](const CageSymmetry& f) { return f.map == map; }))
+              continue;
             found.push_back({map, t, std::sqrt(sum / static_cast<double>(nv))});
           }
         }
@@ -482,8 +498,9 @@ std::vector<CageSymmetry> cage_symmetries(const Topology& topology, const Positi
   return found;
 }
 
-std::vector<std::vector<std::uint32_t>> component_symmetries(const Topology& topology, const Positions& x,
-                                                             double tolerance, std::size_t max_maps) {
+std::vector<std::vector<std::uint32_t>> component_symmetries(const Topology& topology,
+                                                             const Positions& x, double tolerance,
+                                                             std::size_t max_maps) {
   SymmetrySearch search;
   search.tolerance = tolerance;
   search.max_maps = max_maps;

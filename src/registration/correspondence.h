@@ -46,25 +46,27 @@ bool is_identity_map(const std::vector<std::uint32_t>& map);
 /// lists a one-component cage's automorphisms, but per component they would multiply): vertex
 /// maps σ that preserve the connectivity and under which one proper similarity G carries every
 /// vertex near its image: |G·x_i − x_σ(i)| <= `tolerance`, and within half the distance from
-/// x_σ(i) to its nearest other vertex (so that the nearest vertex is the image). Four equal icosahedra
-/// at the corners of a square (OpenSubdiv's loop_icos_semisharp without its creases) have four:
-/// the identity and three half turns, each swapping the components in pairs. A copy registered
-/// at one of those turns is the cage permuted by σ; the mark tells them apart.
+/// x_σ(i) to its nearest other vertex (so that the nearest vertex is the image). Four equal
+/// icosahedra at the corners of a square (OpenSubdiv's loop_icos_semisharp without its creases)
+/// have four: the identity and three half turns, each swapping the components in pairs. A copy
+/// registered at one of those turns is the cage permuted by σ; the mark tells them apart.
 ///
 /// Found by mapping the smallest component onto every component of the same face and vertex
 /// counts in every consistent way, fitting G to that map, and keeping the G under which every
 /// vertex lands near a vertex, bijectively, edges onto edges. The identity first, then by RMS
 /// (lowest first); at most `max_maps`. Empty for one component, a non-manifold cage, or
 /// more than 3000 faces (the enumeration's bound, as match_vertex_candidates').
-std::vector<std::vector<std::uint32_t>> component_symmetries(const Topology& topology, const Positions& positions,
-                                                             double tolerance, std::size_t max_maps);
+std::vector<std::vector<std::uint32_t>> component_symmetries(const Topology& topology,
+                                                             const Positions& positions,
+                                                             double tolerance,
+                                                             std::size_t max_maps);
 
 /// What cage_symmetries searches for.
 struct SymmetrySearch {
-  double tolerance = 0;          ///< per-vertex bound |G·x_i − x_σ(i)| (positions' units)
-  std::size_t max_maps = 8;      ///< at most this many maps (the identity included)
-  bool reflections = false;      ///< also orientation-reversing G (mirror symmetries, det R = −1)
-  bool single_component = false; ///< also cages of one component (then every automorphism of it)
+  double tolerance = 0;      ///< per-vertex bound |G·x_i − x_σ(i)| (positions' units)
+  std::size_t max_maps = 8;  ///< at most this many maps (the identity included)
+  bool reflections = false;  ///< also orientation-reversing G (mirror symmetries, det R = −1)
+  bool single_component = false;  ///< also cages of one component (then every automorphism of it)
   /// One-component cages: take the map the connectivity determines and check only
   /// |G·x_i − x_σ(i)| <= tolerance (no nearest-neighbour test, so vertices closer together than
   /// the residual do not refuse a symmetry).

@@ -39,7 +39,8 @@ FaceGraph::FaceGraph(const Topology& topology, const char* which)
   corner_across.assign(t.face_vertices.size(), kNone);
   for (std::uint32_t f = 0; f < t.num_faces(); ++f)
     for (std::uint32_t i = 0; i < size(f); ++i) {
-      const auto& faces = edge_faces.find(undirected_edge_key(vertex(f, i), vertex(f, (i + 1) % size(f))))->second;
+      const auto& faces =
+          edge_faces.find(undirected_edge_key(vertex(f, i), vertex(f, (i + 1) % size(f))))->second;
       corner_across[off[f] + i] = faces[0] == f ? faces[1] : faces[1] == f ? faces[0] : kNone;
     }
 }
@@ -97,7 +98,8 @@ bool Propagator::propagate(std::uint32_t fr, std::uint32_t fs, int o, int d) {
   return propagate_partly(fr, fs, o, d, std::numeric_limits<std::size_t>::max());
 }
 
-bool Propagator::propagate_partly(std::uint32_t fr, std::uint32_t fs, int o, int d, std::size_t vertex_limit) {
+bool Propagator::propagate_partly(std::uint32_t fr, std::uint32_t fs, int o, int d,
+                                  std::size_t vertex_limit) {
   queue_.clear();
   if (!assign(fr, fs, o, d, queue_)) return false;
   return spread(vertex_limit);

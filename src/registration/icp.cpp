@@ -1,12 +1,13 @@
 #include "registration/icp.h"
 
+#include <tbb/parallel_for.h>
+
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
 #include <string>
-#include <tbb/parallel_for.h>
 
 #include "core/error.h"
 #include "mesh/mesh.h"
@@ -53,8 +54,9 @@ bool close_poses(const Similarity& a, const Similarity& b, double radius, double
 // Truncated point-to-plane score of each pose in moving's units: sqrt(mean over all moving rows
 // of min(r, cap)²), r the distance to the tangent plane of the nearest fixed point, cap the
 // smallest median trimmed pair distance among the poses (a common cap, so scores compare).
-std::vector<double> plane_scores(const Positions& moving, const PointIndex& index, const Positions& normals,
-                                 const std::vector<Similarity>& poses, double trim) {
+std::vector<double> plane_scores(const Positions& moving, const PointIndex& index,
+                                 const Positions& normals, const std::vector<Similarity>& poses,
+                                 double trim) {
   std::vector<std::vector<PointIndex::Neighbour>> nbs;
   double cap = std::numeric_limits<double>::infinity();
   for (const Similarity& t : poses) {
@@ -66,7 +68,8 @@ std::vector<double> plane_scores(const Positions& moving, const PointIndex& inde
     double sum = 0;
     for (Eigen::Index i = 0; i < moving.rows(); ++i) {
       const PointIndex::Neighbour& nb = nbs[p][static_cast<std::size_t>(i)];
-      const Eigen::Vector3d d = poses[p].apply(Eigen::Vector3d(moving.row(i))) - index.points().row(nb.index).transpose();
+      const Eigen::Vector3d d =
+          poses[p].apply(Eigen::Vector3d(moving.row(i))) - index.points().row(nb.index).transpose();
       const double r = std::min(std::abs(normals.row(nb.index).dot(d)) / poses[p].s, cap);
       sum += r * r;
     }
@@ -98,7 +101,10 @@ void check_inputs(const Positions& moving, const Positions& fixed, const IcpOpti
 /// and at the screening and refinement subsample sizes, and the index over fixed.
 struct IcpSets {
   IcpSets(const Positions& moving_points, const PointIndex& fixed_index, const IcpOptions& o)
-      : moving(moving_points), mirrored(moving_points), index(fixed_index), n(moving_points.rows()) {
+      : moving(moving_points),
+        mirrored(moving_points),
+        index(fixed_index),
+        n(moving_points.rows()) {
     mirrored.col(2) = -mirrored.col(2);
     // Screening on an even-stride subsample of moving (the whole set when it is small), no polish.
     const Eigen::Index k0 = std::min<Eigen::Index>(n, o.coarse_points);
@@ -113,8 +119,8 @@ struct IcpSets {
   const Positions& moving;
   Positions mirrored;  ///< moving with z negated
   const PointIndex& index;
-  Eigen::Index n = 0;  ///< moving's rows
-  Eigen::Index k = 0;  ///< rows of the refinement subsample
+  Eigen::Index n = 0;                 ///< moving's rows
+  Eigen::Index k = 0;                 ///< rows of the refinement subsample
   Positions screen, screen_mirrored;  ///< coarse_points even-stride rows (screening)
   Positions sub, sub_mirrored;        ///< refine_points even-stride rows (refinement, ranking)
 };
@@ -147,7 +153,8 @@ Screen screen_starts(const IcpSets& s, const std::vector<Similarity>& starts, co
   // bishop noised or decimated, whose starts converge slowly), while the bishop's turns about
   // its flipped axis (half of its starts, and the slowest: far from the surface, each takes
   // every iteration) probe 9.5-12x on its CC3 suspect. Every picked start survived in all 58.
-  const bool probe = static_cast<int>(starts.size()) > kProbeKeep && o.coarse_iterations > kProbeIterations;
+  const bool probe =
+      static_cast<int>(starts.size()) > kProbeKeep && o.coarse_iterations > kProbeIterations;
   const int first = probe ? kProbeIterations : o.coarse_iterations;
   tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t i) {
     sc.coarse[i] = refine(s.screen, s.screen_mirrored, s.index, starts[i], first, 0, o);
@@ -156,14 +163,16 @@ Screen screen_starts(const IcpSets& s, const std::vector<Similarity>& starts, co
   if (probe) {
     std::vector<double> ranked = sc.score;
     std::nth_element(ranked.begin(), ranked.begin() + (kProbeKeep - 1), ranked.end());
-    const double keep_below = std::max(ranked[kProbeKeep - 1], kProbeRatio * *std::min_element(ranked.begin(), ranked.end()));
+    const double keep_below = std::max(
+        ranked[kProbeKeep - 1], kProbeRatio * *std::min_element(ranked.begin(), ranked.end()));
     tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t i) {
       if (!(sc.score[i] <= keep_below)) {
         sc.score[i] = std::numeric_limits<double>::infinity();
         return;
       }
       if (sc.coarse[i].converged) return;
-      IcpRun more = refine(s.screen, s.screen_mirrored, s.index, sc.coarse[i].transform, o.coarse_iterations - first, 0, o);
+      IcpRun more = refine(s.screen, s.screen_mirrored, s.index, sc.coarse[i].transform,
+                           o.coarse_iterations - first, 0, o);
       more.iterations += sc.coarse[i].iterations;
       sc.coarse[i] = more;
       sc.score[i] = run_score(sc.coarse[i]);
@@ -199,7 +208,8 @@ struct Ranking {
   double best_score = std::numeric_limits<double>::infinity();
 };
 
-Ranking rank_refined(const std::vector<IcpRun>& fine, const IcpSets& s, double moving_radius, double trim) {
+Ranking rank_refined(const std::vector<IcpRun>& fine, const IcpSets& s, double moving_radius,
+                     double trim) {
   // Common cap for the truncated score: 3 × the smallest median pair distance among the
   // candidates (in moving's units), kept above rounding level so exact fits still win.
   Ranking rk;
@@ -210,7 +220,8 @@ Ranking rank_refined(const std::vector<IcpRun>& fine, const IcpSets& s, double m
     if (mirrored_pose) proper.R = proper.R * kMirror;
     rk.nbs[c] = detail::nearest_all(mirrored_pose ? s.sub_mirrored : s.sub, proper, s.index);
     if (fine[c].transform.s > 0)
-      rk.tau = std::min(rk.tau, 3.0 * detail::median_kept_distance(rk.nbs[c], fine[c].transform.s, trim));
+      rk.tau = std::min(rk.tau,
+                        3.0 * detail::median_kept_distance(rk.nbs[c], fine[c].transform.s, trim));
   }
   rk.tau = std::max(rk.tau, 1e-12 * moving_radius);
   for (std::size_t c = 0; c < fine.size(); ++c) {
@@ -233,8 +244,8 @@ class Finisher {
   IcpRun operator()(IcpRun run, int& spent) {
     for (Eigen::Index size = std::min<Eigen::Index>(s_.n, 8 * s_.k); s_.k < s_.n;
          size = std::min<Eigen::Index>(s_.n, 8 * size)) {
-      run = refine(even_stride(s_.moving, size), even_stride(s_.mirrored, size), s_.index, run.transform,
-                   o_.max_iterations, o_.polish_iterations, o_);
+      run = refine(even_stride(s_.moving, size), even_stride(s_.mirrored, size), s_.index,
+                   run.transform, o_.max_iterations, o_.polish_iterations, o_);
       spent += run.iterations;
       if (size == s_.n) break;
     }
@@ -261,7 +272,8 @@ class Finisher {
     // test_sync_independent (decimated to 3x) lost a bit — its fit is that sensitive to the pose.
     po.point_weight = 0.05;
     po.fit_scale = false;
-    const PlaneIcpResult p = refine_point_to_plane(s_.moving, s_.index, normals_, run.transform, po);
+    const PlaneIcpResult p =
+        refine_point_to_plane(s_.moving, s_.index, normals_, run.transform, po);
     spent += p.iterations;
     // A slide along a near-symmetry is a few degrees (the torus: 2°); a bigger turn means the
     // planes do not pin the rotation (a near-sphere: every turn slides it onto itself) and
@@ -270,7 +282,8 @@ class Finisher {
       last_plane_ = p.transform;
       if (o_.plane_moves_poses) {
         run.transform = p.transform;
-        run.rms = detail::trimmed_rms(detail::nearest_all(s_.moving, run.transform, s_.index), o_.trim_fraction);
+        run.rms = detail::trimmed_rms(detail::nearest_all(s_.moving, run.transform, s_.index),
+                                      o_.trim_fraction);
       }
     }
   }
@@ -284,22 +297,25 @@ class Finisher {
 /// Finishes the runner-ups within alternative_ratio of the winner's score (up to
 /// max_alternatives distinct poses) into best.alternatives; plane_poses gets each one's
 /// point-to-plane pose after the winner's.
-void finish_alternatives(const std::vector<IcpRun>& fine, const Ranking& rk, const IcpRun& final_run, double radius,
-                         const IcpOptions& o, Finisher& finish, IcpResult& best,
-                         std::vector<Similarity>& plane_poses) {
+void finish_alternatives(const std::vector<IcpRun>& fine, const Ranking& rk,
+                         const IcpRun& final_run, double radius, const IcpOptions& o,
+                         Finisher& finish, IcpResult& best, std::vector<Similarity>& plane_poses) {
   std::vector<std::pair<double, std::size_t>> others;
   for (std::size_t c = 0; c < fine.size(); ++c) {
     if (c == rk.winner || !(fine[c].transform.s > 0)) continue;
-    const double ratio = detail::truncated_score(rk.nbs[c], fine[c].transform.s, rk.tau) / std::max(rk.best_score, 1e-300);
+    const double ratio = detail::truncated_score(rk.nbs[c], fine[c].transform.s, rk.tau) /
+                         std::max(rk.best_score, 1e-300);
     if (ratio <= o.alternative_ratio) others.emplace_back(ratio, c);
   }
-  std::stable_sort(others.begin(), others.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::stable_sort(others.begin(), others.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
   std::vector<std::size_t> finished{rk.winner};
   for (const auto& [ratio, c] : others) {
     if (static_cast<int>(best.alternatives.size()) >= o.max_alternatives) break;
     if (o.plane_iterations > 0 && o.plane_moves_poses) {
       bool near = false;
-      for (std::size_t f : finished) near = near || close_poses(fine[c].transform, fine[f].transform, radius, 5.0);
+      for (std::size_t f : finished)
+        near = near || close_poses(fine[c].transform, fine[f].transform, radius, 5.0);
       if (near) continue;
       finished.push_back(c);
     }
@@ -307,7 +323,8 @@ void finish_alternatives(const std::vector<IcpRun>& fine, const Ranking& rk, con
     const IcpRun alt = finish(fine[c], unused);
     // Finishing can bring a runner-up into the winner's basin: keep distinct poses only.
     bool duplicate = close_poses(alt.transform, final_run.transform, radius);
-    for (const auto& a : best.alternatives) duplicate = duplicate || close_poses(alt.transform, a.transform, radius);
+    for (const auto& a : best.alternatives)
+      duplicate = duplicate || close_poses(alt.transform, a.transform, radius);
     if (!duplicate) {
       best.alternatives.push_back({alt.transform, alt.rms, ratio});
       plane_poses.push_back(finish.last_plane());
@@ -320,8 +337,9 @@ void finish_alternatives(const std::vector<IcpRun>& fine, const Ranking& rk, con
 // runner-ups more than alternative_ratio above the best plane score are dropped. The winner
 // stays first (re-ranking it by plane score picked a turn of the Loop icosahedron of
 // test_sync_independent whose vertex match failed).
-void drop_by_plane_score(const IcpSets& s, const Positions& normals, const std::vector<Similarity>& poses,
-                         const IcpOptions& o, IcpResult& best) {
+void drop_by_plane_score(const IcpSets& s, const Positions& normals,
+                         const std::vector<Similarity>& poses, const IcpOptions& o,
+                         IcpResult& best) {
   const std::vector<double> sc = plane_scores(s.moving, s.index, normals, poses, o.trim_fraction);
   const double top = std::max(*std::min_element(sc.begin(), sc.end()), 1e-300);
   std::vector<IcpResult::Alternative> kept;
@@ -351,8 +369,8 @@ IcpResult align_icp(const Positions& moving, const Positions& fixed, const IcpOp
   const std::vector<std::size_t> chosen = distinct_best(screen, o.refine_best, mf.rms_radius);
   std::vector<IcpRun> fine(chosen.size());
   tbb::parallel_for(std::size_t{0}, chosen.size(), [&](std::size_t c) {
-    fine[c] = refine(sets.sub, sets.sub_mirrored, index, screen.coarse[chosen[c]].transform, o.max_iterations,
-                     o.polish_iterations, o);
+    fine[c] = refine(sets.sub, sets.sub_mirrored, index, screen.coarse[chosen[c]].transform,
+                     o.max_iterations, o.polish_iterations, o);
   });
   const Ranking rk = rank_refined(fine, sets, mm.rms_radius, o.trim_fraction);
 

@@ -33,11 +33,13 @@ std::vector<std::uint32_t> closest_rows(const std::vector<Neighbour>& nb, std::s
     return order;
   }
   std::vector<Key> keys(nb.size());
-  for (std::size_t i = 0; i < nb.size(); ++i) keys[i] = {nb[i].squared_distance, static_cast<std::uint32_t>(i)};
+  for (std::size_t i = 0; i < nb.size(); ++i)
+    keys[i] = {nb[i].squared_distance, static_cast<std::uint32_t>(i)};
   std::nth_element(keys.begin(), keys.begin() + static_cast<std::ptrdiff_t>(keep), keys.end());
   const Key cut = keys[keep];  // the first pair not kept
   for (std::size_t i = 0; i < nb.size(); ++i)
-    if (Key{nb[i].squared_distance, static_cast<std::uint32_t>(i)} < cut) order.push_back(static_cast<std::uint32_t>(i));
+    if (Key{nb[i].squared_distance, static_cast<std::uint32_t>(i)} < cut)
+      order.push_back(static_cast<std::uint32_t>(i));
   return order;
 }
 
@@ -93,8 +95,8 @@ struct PoseShift {
 
 }  // namespace
 
-std::vector<Neighbour> nearest_all(const Positions& moving, const Similarity& t, const PointIndex& fixed,
-                                   const std::vector<Neighbour>* hints) {
+std::vector<Neighbour> nearest_all(const Positions& moving, const Similarity& t,
+                                   const PointIndex& fixed, const std::vector<Neighbour>* hints) {
   std::vector<Neighbour> nb(static_cast<std::size_t>(moving.rows()));
   const bool hinted = hints && hints->size() == nb.size();
   for (Eigen::Index i = 0; i < moving.rows(); ++i) {

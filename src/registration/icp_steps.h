@@ -25,7 +25,8 @@ struct IcpRun {
 /// Nearest fixed point of every moving row under t (#N entries, squared distances in fixed units).
 /// `hints` (the pairs of a nearby pose, one per row) only speed the searches up
 /// (PointIndex::nearest with a hint): the result is the same.
-std::vector<Neighbour> nearest_all(const Positions& moving, const Similarity& t, const PointIndex& fixed,
+std::vector<Neighbour> nearest_all(const Positions& moving, const Similarity& t,
+                                   const PointIndex& fixed,
                                    const std::vector<Neighbour>* hints = nullptr);
 
 /// Number of pairs trimmed ICP keeps out of n: ceil(trim·n), at least min(3, n).

@@ -30,15 +30,18 @@ struct Sets {
 
 // With `before` (the pairs of a nearby pose, one per row), each search starts from the row's
 // last partner: the same nearest point (PointIndex::nearest's hint), found faster.
-std::vector<Pair> pair_up(const Sets& in, const Similarity& t, const std::vector<Pair>* before = nullptr) {
+std::vector<Pair> pair_up(const Sets& in, const Similarity& t,
+                          const std::vector<Pair>* before = nullptr) {
   std::vector<Pair> out;
   out.reserve(static_cast<std::size_t>(in.moving.rows()));
   const bool hinted = before && before->size() == static_cast<std::size_t>(in.moving.rows());
   for (Eigen::Index i = 0; i < in.moving.rows(); ++i) {
     const Eigen::Vector3d x = t.apply(Eigen::Vector3d(in.moving.row(i)));
     const PointIndex::Neighbour nb =
-        hinted ? in.fixed.nearest(x, (*before)[static_cast<std::size_t>(i)].fixed) : in.fixed.nearest(x);
-    out.push_back({static_cast<std::uint32_t>(i), nb.index, in.fixed.points().row(nb.index).transpose(),
+        hinted ? in.fixed.nearest(x, (*before)[static_cast<std::size_t>(i)].fixed)
+               : in.fixed.nearest(x);
+    out.push_back({static_cast<std::uint32_t>(i), nb.index,
+                   in.fixed.points().row(nb.index).transpose(),
                    in.fixed_normals.row(nb.index).transpose(), nb.squared_distance});
   }
   return out;
@@ -66,11 +69,15 @@ double residual2(const Eigen::Vector3d& d, const Eigen::Vector3d& n, double lamb
 }
 
 // Truncated cost of pose t with its pairs: residuals capped at (1 + λ) × the inlier limit.
-double cost_of(const Sets& in, const Similarity& t, const std::vector<Pair>& pairs, double cap2, double lambda) {
+double cost_of(const Sets& in, const Similarity& t, const std::vector<Pair>& pairs, double cap2,
+               double lambda) {
   const double cap = (1 + lambda) * cap2;
   double sum = 0;
   for (const Pair& p : pairs)
-    sum += p.d2 > cap2 ? cap : std::min(cap, residual2(t.apply(Eigen::Vector3d(in.moving.row(p.row))) - p.y, p.n, lambda));
+    sum += p.d2 > cap2
+               ? cap
+               : std::min(cap, residual2(t.apply(Eigen::Vector3d(in.moving.row(p.row))) - p.y, p.n,
+                                         lambda));
   return sum;
 }
 
@@ -96,8 +103,9 @@ Positions estimate_normals(const PointIndex& index, int k) {
   return n;
 }
 
-PlaneIcpResult refine_point_to_plane(const Positions& moving, const PointIndex& fixed, const Positions& normals,
-                                     const Similarity& start, const PlaneIcpOptions& o) {
+PlaneIcpResult refine_point_to_plane(const Positions& moving, const PointIndex& fixed,
+                                     const Positions& normals, const Similarity& start,
+                                     const PlaneIcpOptions& o) {
   if (normals.rows() != static_cast<Eigen::Index>(fixed.size()))
     throw InputError("refine_point_to_plane: " + std::to_string(normals.rows()) + " normals for " +
                      std::to_string(fixed.size()) + " fixed points");
@@ -150,8 +158,8 @@ PlaneIcpResult refine_point_to_plane(const Positions& moving, const PointIndex& 
     for (int halving = 0; halving < 4 && !accepted; ++halving, x *= 0.5) {
       const Eigen::Vector3d w = x.segment<3>(1) / radius;
       const double angle = w.norm();
-      const Eigen::Matrix3d dR =
-          angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix() : Eigen::Matrix3d::Identity();
+      const Eigen::Matrix3d dR = angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
+                                           : Eigen::Matrix3d::Identity();
       const double ds = 1 + x(0);
       if (!(ds > 0)) continue;
       Similarity u;  // p ↦ c + ds·dR·(p − c) + τ
@@ -164,7 +172,8 @@ PlaneIcpResult refine_point_to_plane(const Positions& moving, const PointIndex& 
     }
     if (!accepted) break;
     // How far the update moved the points, relative to their radius.
-    const double shift = std::sqrt((next.apply(moving) - q).rowwise().squaredNorm().mean()) / radius;
+    const double shift =
+        std::sqrt((next.apply(moving) - q).rowwise().squaredNorm().mean()) / radius;
     res.transform = next;
     ++res.iterations;
     pairs = std::move(next_pairs);

@@ -55,7 +55,8 @@ struct PlaneIcpResult {
 /// are those of fixed's points (estimate_normals). Deterministic; never moves to a pose whose
 /// inlier point-to-plane cost is higher than the start's. Throws InputError when `normals` and
 /// fixed differ in size or moving has fewer than 3 rows.
-PlaneIcpResult refine_point_to_plane(const Positions& moving, const PointIndex& fixed, const Positions& normals,
-                                     const Similarity& start, const PlaneIcpOptions& = {});
+PlaneIcpResult refine_point_to_plane(const Positions& moving, const PointIndex& fixed,
+                                     const Positions& normals, const Similarity& start,
+                                     const PlaneIcpOptions& = {});
 
 }  // namespace cagemark

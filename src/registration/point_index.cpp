@@ -45,7 +45,8 @@ struct Grid {
 
   explicit Grid(const Positions& p) {
     const auto n = static_cast<std::size_t>(p.rows());
-    const Eigen::Vector3d lo = p.colwise().minCoeff().transpose(), hi = p.colwise().maxCoeff().transpose();
+    const Eigen::Vector3d lo = p.colwise().minCoeff().transpose(),
+                          hi = p.colwise().maxCoeff().transpose();
     const Eigen::Vector3d extent = hi - lo;
     const double largest = extent.maxCoeff();
     double cell = largest > 0 ? largest / std::cbrt(static_cast<double>(n)) : 1.0;
@@ -55,11 +56,16 @@ struct Grid {
     while (cell > 0 && GridFrame::cells_for(extent, cell) > 4 * target) cell *= 1.25;
     if (!(cell > 0)) cell = 1.0;
     frame = GridFrame(lo, extent, cell);
-    fill_cells(n, frame.cells(), [&](std::size_t i, auto&& f) { f(frame.cell_of(p.row(static_cast<Eigen::Index>(i)).transpose())); },
-               start, index);
+    fill_cells(
+        n, frame.cells(),
+        [&](std::size_t i, auto&& f) {
+          f(frame.cell_of(p.row(static_cast<Eigen::Index>(i)).transpose()));
+        },
+        start, index);
     xyz.resize(3 * n);
     for (std::size_t e = 0; e < n; ++e)
-      for (int k = 0; k < 3; ++k) xyz[3 * e + static_cast<std::size_t>(k)] = p(static_cast<Eigen::Index>(index[e]), k);
+      for (int k = 0; k < 3; ++k)
+        xyz[3 * e + static_cast<std::size_t>(k)] = p(static_cast<Eigen::Index>(index[e]), k);
   }
 };
 
@@ -71,10 +77,11 @@ constexpr std::uint32_t kNoPoint = UINT32_MAX;
 // distance of the candidate idx, e.g. a hint; infinity with idx = kNoPoint for none) lies in
 // the cells of that ball's bounding box. Without a candidate, the query's own cell and then the
 // rings of cells around it (out to two) give one first. (With a hint, scanning the own cell
-// first to shrink the ball was slower: ICP's hints are mostly within a cell already.) Squared distances are summed as nanoflann's L2_Simple_Adaptor sums
-// them, so the nearest point is the tree's. False — ask the tree — when the ball spans more than
-// kMaxGridCells cells, nothing was found near q, or the nearest distance is an exact tie
-// (which the tree breaks by its own visiting order).
+// first to shrink the ball was slower: ICP's hints are mostly within a cell already.) Squared
+// distances are summed as nanoflann's L2_Simple_Adaptor sums them, so the nearest point is the
+// tree's. False — ask the tree — when the ball spans more than kMaxGridCells cells, nothing was
+// found near q, or the nearest distance is an exact tie (which the tree breaks by its own visiting
+// order).
 bool grid_nearest(const Grid& g, const Eigen::Vector3d& q, std::uint32_t& idx, double& best) {
   bool tie = false;
   auto scan = [&](std::uint32_t e0, std::uint32_t e1) {
@@ -96,7 +103,8 @@ bool grid_nearest(const Grid& g, const Eigen::Vector3d& q, std::uint32_t& idx, d
   };
   // Rows of cells are contiguous entries.
   auto scan_box = [&](const GridFrame::Box& b) {
-    g.frame.for_each_row(b, [&](std::size_t first, std::size_t last) { scan(g.start[first], g.start[last + 1]); });
+    g.frame.for_each_row(
+        b, [&](std::size_t first, std::size_t last) { scan(g.start[first], g.start[last + 1]); });
   };
   const GridFrame& f = g.frame;
   if (idx == kNoPoint) {
@@ -109,7 +117,8 @@ bool grid_nearest(const Grid& g, const Eigen::Vector3d& q, std::uint32_t& idx, d
     for (int k = 0; k < 3; ++k) {
       const std::int64_t c = f.coord(q(k), k);
       b.lo[static_cast<std::size_t>(k)] = std::max<std::int64_t>(0, c - ring);
-      b.hi[static_cast<std::size_t>(k)] = std::min<std::int64_t>(f.dims[static_cast<std::size_t>(k)] - 1, c + ring);
+      b.hi[static_cast<std::size_t>(k)] =
+          std::min<std::int64_t>(f.dims[static_cast<std::size_t>(k)] - 1, c + ring);
     }
     scan_box(b);
   }
@@ -187,7 +196,8 @@ PointIndex::Neighbour PointIndex::nearest(const Eigen::Vector3d& q, std::uint32_
   rs.init(&idx, &d2);
   rs.addPoint(bound, hint);
   impl_->tree->findNeighbors(rs, q.data(), nanoflann::SearchParams());
-  if (d2 == bound) {  // nothing nearer than the bound: the hint, at its distance summed as nanoflann sums
+  if (d2 ==
+      bound) {  // nothing nearer than the bound: the hint, at its distance summed as nanoflann sums
     d2 = 0;
     for (Eigen::Index k = 0; k < 3; ++k) {
       const double diff = q(k) - impl_->points(static_cast<Eigen::Index>(idx), k);

@@ -41,12 +41,15 @@ std::string row_json(std::int64_t seq, const RegistryEntry& e) {
 std::string chain_hash(const std::string& prev, const std::string& row) {
   return to_hex(sha256("cagemark-registry-row-v2\n" + prev + "\n" + row));
 }
-std::string row_message(const std::string& hash) { return "cagemark-registry-row-signature-v2\n" + hash; }
+std::string row_message(const std::string& hash) {
+  return "cagemark-registry-row-signature-v2\n" + hash;
+}
 std::string head_message(std::int64_t seq, const std::string& hash) {
   return "cagemark-registry-head-v2\n" + std::to_string(seq) + "\n" + hash;
 }
 Digest head_imprint(std::int64_t seq, const std::string& hash, const std::string& signature) {
-  return sha256("cagemark-registry-head-timestamp-v2\n" + std::to_string(seq) + "\n" + hash + "\n" + signature);
+  return sha256("cagemark-registry-head-timestamp-v2\n" + std::to_string(seq) + "\n" + hash + "\n" +
+                signature);
 }
 
 std::string meta_value(Database& db, const std::string& key) {
@@ -69,8 +72,8 @@ bool cage_messages(const std::string& text, std::map<std::size_t, std::string>& 
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
   if (!j.is_object() || !j.contains("cages") || !j["cages"].is_array()) return false;
   for (const auto& cj : j["cages"]) {
-    if (!cj.is_object() || !cj.contains("index") || !cj["index"].is_number_unsigned() || !cj.contains("message_hex") ||
-        !cj["message_hex"].is_string())
+    if (!cj.is_object() || !cj.contains("index") || !cj["index"].is_number_unsigned() ||
+        !cj.contains("message_hex") || !cj["message_hex"].is_string())
       return false;
     out[cj["index"].get<std::size_t>()] = cj["message_hex"].get<std::string>();
   }
@@ -89,7 +92,8 @@ std::string differing_fields(const std::string& signed_row, const std::string& a
       out += it.key();
       if (it.value().is_string() && a.contains(it.key()) && a[it.key()].is_string() &&
           it.key() != "record_sha256")
-        out += " ('" + a[it.key()].get<std::string>() + "' in the log, '" + it.value().get<std::string>() + "' now)";
+        out += " ('" + a[it.key()].get<std::string>() + "' in the log, '" +
+               it.value().get<std::string>() + "' now)";
     }
   return out;
 }
@@ -104,7 +108,8 @@ void Registry::set_signer(std::shared_ptr<const IdentityKey> signer) {
 void Registry::append_log(std::int64_t id) {
   RegistryEntry e;
   {
-    Statement s = db_->prepare(std::string("SELECT ") + kEntryColumns + " FROM records WHERE id = ?1");
+    Statement s =
+        db_->prepare(std::string("SELECT ") + kEntryColumns + " FROM records WHERE id = ?1");
     s.bind(1, id);
     if (!s.step()) throw InternalError("registry: the row just added is missing");
     e = entry_of(s);
@@ -122,7 +127,8 @@ void Registry::append_log(std::int64_t id) {
   const std::string hash = chain_hash(prev, row);
   std::optional<std::string> signature, signer;
   if (!signer_ && !meta_value(*db_, "signer_public_key").empty())
-    throw RecordError("registry '" + path_ + "' is signed: add rows with --signing-key (the owner's key), or an "
+    throw RecordError("registry '" + path_ +
+                      "' is signed: add rows with --signing-key (the owner's key), or an "
                       "unsigned row would make it fail its check");
   if (signer_) {
     const std::string registered = meta_value(*db_, "signer_public_key");
@@ -142,7 +148,14 @@ void Registry::append_log(std::int64_t id) {
   Statement ins = db_->prepare(
       "INSERT INTO log(seq, record_id, row_json, prev_hash, row_hash, signature, signer) VALUES "
       "(?1, ?2, ?3, ?4, ?5, ?6, ?7)");
-  ins.bind(1, seq).bind(2, id).bind(3, row).bind(4, prev).bind(5, hash).bind(6, signature).bind(7, signer).run();
+  ins.bind(1, seq)
+      .bind(2, id)
+      .bind(3, row)
+      .bind(4, prev)
+      .bind(5, hash)
+      .bind(6, signature)
+      .bind(7, signer)
+      .run();
 }
 
 void Registry::write_head(const std::string& tsa_url) {
@@ -167,7 +180,8 @@ void Registry::write_head(const std::string& tsa_url) {
   std::lock_guard<std::mutex> lock(mutex_);
   db_->write_transaction([&] {
     Statement ins = db_->prepare(
-        "INSERT OR REPLACE INTO heads(seq, head_hash, created_at, signature, signer, tsa_token) VALUES "
+        "INSERT OR REPLACE INTO heads(seq, head_hash, created_at, signature, signer, tsa_token) "
+        "VALUES "
         "(?1, ?2, ?3, ?4, ?5, ?6)");
     ins.bind(1, seq).bind(2, hash).bind(3, utc_now());
     ins.bind(4, signature_hex.empty() ? std::optional<std::string>() : signature_hex);
@@ -190,7 +204,8 @@ nlohmann::json RegistryCheck::to_json() const {
   j["last_timestamp"] = last_timestamp.empty() ? nlohmann::json() : nlohmann::json(last_timestamp);
   nlohmann::json p = nlohmann::json::array();
   for (const RegistryProblem& r : problems)
-    p.push_back({{"seq", r.seq}, {"record_id", r.record_id}, {"asset", r.asset}, {"problem", r.what}});
+    p.push_back(
+        {{"seq", r.seq}, {"record_id", r.record_id}, {"asset", r.asset}, {"problem", r.what}});
   j["problems"] = p;
   j["notes"] = notes;
   return j;
@@ -202,7 +217,9 @@ std::string RegistryCheck::summary(std::size_t max_items) const {
     const RegistryProblem& p = problems[i];
     s << (i ? "; " : "");
     if (p.seq) s << "row " << p.seq;
-    if (p.record_id) s << (p.seq ? " " : "") << "(record " << p.record_id << (p.asset.empty() ? "" : ", " + p.asset) << ")";
+    if (p.record_id)
+      s << (p.seq ? " " : "") << "(record " << p.record_id
+        << (p.asset.empty() ? "" : ", " + p.asset) << ")";
     s << ": " << p.what;
   }
   if (problems.size() > max_items) s << "; and " << problems.size() - max_items << " more";
@@ -223,13 +240,16 @@ std::optional<IdentityKey> check_key(Database& db, const IdentityKey* expected, 
     c.signer = expected->fingerprint();
     c.signer_pinned = true;
     if (!registered.empty() && registered != to_hex(expected->public_bytes().data(), 32))
-      c.problems.push_back({0, 0, "", "the registry names signing key " + key_fingerprint(hex_decode(registered)) +
-                                          ", not the given public key " + expected->fingerprint()});
+      c.problems.push_back({0, 0, "",
+                            "the registry names signing key " +
+                                key_fingerprint(hex_decode(registered)) +
+                                ", not the given public key " + expected->fingerprint()});
     return IdentityKey::from_public_bytes(expected->public_bytes());
   }
   if (registered.empty()) {
-    c.notes.push_back("the registry is unsigned: its hash chain shows edits made without cagemark, but "
-                      "anyone with write access could rebuild the chain (mark with --signing-key)");
+    c.notes.push_back(
+        "the registry is unsigned: its hash chain shows edits made without cagemark, but "
+        "anyone with write access could rebuild the chain (mark with --signing-key)");
     return std::nullopt;
   }
   std::optional<IdentityKey> k(IdentityKey::from_public_bytes(hex_decode(registered)));
@@ -241,7 +261,8 @@ std::optional<IdentityKey> check_key(Database& db, const IdentityKey* expected, 
 
 }  // namespace
 
-RegistryCheck Registry::check(const IdentityKey* expected, const std::vector<std::string>& tsa_certs) {
+RegistryCheck Registry::check(const IdentityKey* expected,
+                              const std::vector<std::string>& tsa_certs) {
   std::lock_guard<std::mutex> lock(mutex_);
   RegistryCheck c;
   c.schema_version = schema_version_;
@@ -253,7 +274,8 @@ RegistryCheck Registry::check(const IdentityKey* expected, const std::vector<std
     const std::optional<IdentityKey> key = check_key(*db_, expected, c);
     std::map<std::int64_t, RegistryEntry> records;
     {
-      Statement s = db_->prepare(std::string("SELECT ") + kEntryColumns + " FROM records ORDER BY id");
+      Statement s =
+          db_->prepare(std::string("SELECT ") + kEntryColumns + " FROM records ORDER BY id");
       while (s.step()) {
         RegistryEntry e = entry_of(s);
         records[e.id] = e;
@@ -271,15 +293,18 @@ RegistryCheck Registry::check(const IdentityKey* expected, const std::vector<std
         text_sha[id] = to_hex(sha256(text));
         if (!cage_messages(text, messages[id])) {
           const auto it = records.find(id);
-          c.problems.push_back({0, id, it == records.end() ? "" : it->second.asset, "the record text is not a readable record"});
+          c.problems.push_back({0, id, it == records.end() ? "" : it->second.asset,
+                                "the record text is not a readable record"});
         }
       }
     }
     std::vector<LogRow> log;
     {
-      Statement s = db_->prepare("SELECT seq, record_id, row_json, prev_hash, row_hash, signature FROM log ORDER BY seq");
+      Statement s = db_->prepare(
+          "SELECT seq, record_id, row_json, prev_hash, row_hash, signature FROM log ORDER BY seq");
       while (s.step())
-        log.push_back({s.int64(0), s.int64(1), s.text(2), s.text(3), s.text(4), s.is_null(5) ? "" : s.text(5)});
+        log.push_back({s.int64(0), s.int64(1), s.text(2), s.text(3), s.text(4),
+                       s.is_null(5) ? "" : s.text(5)});
     }
     c.rows = log.size();
     std::string prev = kGenesis;
@@ -289,18 +314,25 @@ RegistryCheck Registry::check(const IdentityKey* expected, const std::vector<std
     for (const LogRow& l : log) {
       auto add = [&](const std::string& what) {
         const auto it = records.find(l.record_id);
-        c.problems.push_back({l.seq, l.record_id, it == records.end() ? "" : it->second.asset, what});
+        c.problems.push_back(
+            {l.seq, l.record_id, it == records.end() ? "" : it->second.asset, what});
       };
       if (l.seq != expected_seq)
-        add("log rows " + std::to_string(expected_seq) + (l.seq - 1 > expected_seq ? ".." + std::to_string(l.seq - 1) : "") +
+        add("log rows " + std::to_string(expected_seq) +
+            (l.seq - 1 > expected_seq ? ".." + std::to_string(l.seq - 1) : "") +
             " are missing (deleted)");
       expected_seq = l.seq + 1;
-      if (l.prev != prev) add("the chain is broken before this row (a row before it was deleted, inserted or rewritten)");
+      if (l.prev != prev)
+        add("the chain is broken before this row (a row before it was deleted, inserted or "
+            "rewritten)");
       if (chain_hash(l.prev, l.row) != l.hash) add("the log's row text or hash was edited");
       if (key) {
-        if (l.signature.empty()) add("the row is not signed");
-        else if (!signature_valid(*key, row_message(l.hash), l.signature)) add("the row's signature does not verify");
-        else ++c.signed_rows;
+        if (l.signature.empty())
+          add("the row is not signed");
+        else if (!signature_valid(*key, row_message(l.hash), l.signature))
+          add("the row's signature does not verify");
+        else
+          ++c.signed_rows;
       }
       if (l.record_id <= last_record) add("the row is out of order (records were reordered)");
       last_record = std::max(last_record, l.record_id);
@@ -310,8 +342,11 @@ RegistryCheck Registry::check(const IdentityKey* expected, const std::vector<std
       const auto it = records.find(l.record_id);
       if (it == records.end()) {
         const nlohmann::json r = nlohmann::json::parse(l.row, nullptr, false);
-        const std::string asset = r.is_object() && r.contains("asset") && r["asset"].is_string() ? r["asset"].get<std::string>() : "";
-        c.problems.push_back({l.seq, l.record_id, asset, "the record was deleted from the records table"});
+        const std::string asset = r.is_object() && r.contains("asset") && r["asset"].is_string()
+                                      ? r["asset"].get<std::string>()
+                                      : "";
+        c.problems.push_back(
+            {l.seq, l.record_id, asset, "the record was deleted from the records table"});
         continue;
       }
       const std::string now = row_json(l.seq, it->second);
@@ -320,19 +355,23 @@ RegistryCheck Registry::check(const IdentityKey* expected, const std::vector<std
     }
     c.head_hash = prev;
     for (const auto& [id, e] : records)
-      if (!logged.count(id)) c.problems.push_back({0, id, e.asset, "the row is not in the log (inserted without cagemark)"});
+      if (!logged.count(id))
+        c.problems.push_back(
+            {0, id, e.asset, "the row is not in the log (inserted without cagemark)"});
     check_index(records, messages, c);
-    check_heads(hash_at, key ? &*key : nullptr, tsa_certs, static_cast<std::int64_t>(log.size() ? log.back().seq : 0), c);
+    check_heads(hash_at, key ? &*key : nullptr, tsa_certs,
+                static_cast<std::int64_t>(log.size() ? log.back().seq : 0), c);
   });
   return c;
 }
 
-void Registry::check_index(const std::map<std::int64_t, RegistryEntry>& records,
-                           const std::map<std::int64_t, std::map<std::size_t, std::string>>& messages,
-                           RegistryCheck& c) {
+void Registry::check_index(
+    const std::map<std::int64_t, RegistryEntry>& records,
+    const std::map<std::int64_t, std::map<std::size_t, std::string>>& messages, RegistryCheck& c) {
   // The cages table steers identification (its message_hex is compared with decoded bits): every
   // row must say what its record says.
-  Statement s = db_->prepare("SELECT record_id, cage_index, message_hex, key_id FROM cages ORDER BY id");
+  Statement s =
+      db_->prepare("SELECT record_id, cage_index, message_hex, key_id FROM cages ORDER BY id");
   while (s.step()) {
     const std::int64_t id = s.int64(0);
     const auto rec = records.find(id);
@@ -340,26 +379,33 @@ void Registry::check_index(const std::map<std::int64_t, RegistryEntry>& records,
     if (rec == records.end() || m == messages.end()) continue;  // reported above
     const auto cage = m->second.find(static_cast<std::size_t>(s.int64(1)));
     if (cage == m->second.end() || cage->second != s.text(2) || s.text(3) != rec->second.key_id)
-      c.problems.push_back({0, id, rec->second.asset, "the index table's cage row differs from the record (message or key edited)"});
+      c.problems.push_back(
+          {0, id, rec->second.asset,
+           "the index table's cage row differs from the record (message or key edited)"});
   }
 }
 
-void Registry::check_heads(const std::map<std::int64_t, std::string>& hash_at, const IdentityKey* key,
-                           const std::vector<std::string>& tsa_certs, std::int64_t last_seq, RegistryCheck& c) {
+void Registry::check_heads(const std::map<std::int64_t, std::string>& hash_at,
+                           const IdentityKey* key, const std::vector<std::string>& tsa_certs,
+                           std::int64_t last_seq, RegistryCheck& c) {
   Statement s = db_->prepare("SELECT seq, head_hash, signature, tsa_token FROM heads ORDER BY seq");
   while (s.step()) {
     ++c.heads;
     const std::int64_t seq = s.int64(0);
     const std::string hash = s.text(1), sig = s.is_null(2) ? "" : s.text(2);
-    auto add = [&](const std::string& what) { c.problems.push_back({seq, 0, "", "head: " + what}); };
+    auto add = [&](const std::string& what) {
+      c.problems.push_back({seq, 0, "", "head: " + what});
+    };
     if (seq > last_seq) {
-      add("it covers " + std::to_string(seq) + " rows but the log ends at row " + std::to_string(last_seq) +
-          ": rows were deleted from its end");
+      add("it covers " + std::to_string(seq) + " rows but the log ends at row " +
+          std::to_string(last_seq) + ": rows were deleted from its end");
       continue;
     }
     const auto at = hash_at.find(seq);
-    if (at == hash_at.end() || at->second != hash) add("it does not match the log at row " + std::to_string(seq) + " (the log was rewritten)");
-    if (key && (sig.empty() || !signature_valid(*key, head_message(seq, hash), sig))) add("its signature does not verify");
+    if (at == hash_at.end() || at->second != hash)
+      add("it does not match the log at row " + std::to_string(seq) + " (the log was rewritten)");
+    if (key && (sig.empty() || !signature_valid(*key, head_message(seq, hash), sig)))
+      add("its signature does not verify");
     if (s.is_null(3)) continue;
     ++c.heads_timestamped;
     std::string der;
@@ -379,8 +425,10 @@ void Registry::check_heads(const std::map<std::int64_t, std::string>& hash_at, c
       continue;
     }
     const std::string why = verify_token(der, head_imprint(seq, hash, sig), tsa_certs, &info);
-    if (!why.empty()) add("its timestamp: " + why);
-    else c.last_timestamp = info.time;
+    if (!why.empty())
+      add("its timestamp: " + why);
+    else
+      c.last_timestamp = info.time;
   }
 }
 

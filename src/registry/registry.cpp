@@ -14,9 +14,10 @@ namespace cagemark {
 
 namespace {
 
-// Schema version 2 (1 had no log and heads). Every statement is idempotent so that two processes creating the same new
-// registry at once both succeed. The R*Tree holds one box per surface signature (a point: min ==
-// max, stored as 32-bit floats rounded outwards by SQLite); `surfaces` keeps the exact doubles.
+// Schema version 2 (1 had no log and heads). Every statement is idempotent so that two processes
+// creating the same new registry at once both succeed. The R*Tree holds one box per surface
+// signature (a point: min == max, stored as 32-bit floats rounded outwards by SQLite); `surfaces`
+// keeps the exact doubles.
 const char* kSchema = R"sql(
 CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS records(
@@ -83,9 +84,12 @@ RegistryEntry entry_of(const Statement& s) {
 }
 
 std::string legacy_message(const std::string& path) {
-  return "registry '" + path + "' was made by an older cagemark (schema 1) and has no tamper-evident "
-         "log; move its records into a new registry: `cagemark registry export " + path +
-         " DIR && cagemark registry import NEW.db DIR/*.cagemark.json --key-file KEY --signing-key SK` "
+  return "registry '" + path +
+         "' was made by an older cagemark (schema 1) and has no tamper-evident "
+         "log; move its records into a new registry: `cagemark registry export " +
+         path +
+         " DIR && cagemark registry import NEW.db DIR/*.cagemark.json --key-file KEY --signing-key "
+         "SK` "
          "(asset and recipient are kept; the rows' times become the import time)";
 }
 
@@ -118,12 +122,14 @@ Registry::Registry(const std::string& path, bool create) : path_(path) {
   db_ = std::make_unique<Database>(path, create);
   bool has_meta = false;
   {
-    Statement s = db_->prepare("SELECT count(*) FROM sqlite_master WHERE type='table' AND name='meta'");
+    Statement s =
+        db_->prepare("SELECT count(*) FROM sqlite_master WHERE type='table' AND name='meta'");
     has_meta = s.step() && s.int64(0) > 0;
   }
   if (!has_meta) {
     if (!create)
-      throw InputError("'" + path + "' is an SQLite file but not a cagemark registry (no meta table)");
+      throw InputError("'" + path +
+                       "' is an SQLite file but not a cagemark registry (no meta table)");
     create_schema();
   }
   try {
@@ -175,19 +181,22 @@ void Registry::check_tables() {
   // columns (a damaged or hand-made file is an input error, not an SQL failure that would read
   // as an internal one). The R*Tree is checked by the queries themselves (SQLITE_CORRUPT_VTAB).
   static const std::vector<std::pair<const char*, std::vector<const char*>>> kTables = {
-      {"records", {"id", "asset", "output_path", "input_path", "input_sha256", "output_sha256",
-                   "key_id", "message_hex", "recipient", "vertices", "faces", "cages", "created_at",
-                   "record_sha256", "record_json"}},
-      {"cages", {"id", "record_id", "cage_index", "key_id", "group_key", "message_hex", "vertices",
-                 "faces", "vsig_skewness", "vsig_kurtosis"}},
+      {"records",
+       {"id", "asset", "output_path", "input_path", "input_sha256", "output_sha256", "key_id",
+        "message_hex", "recipient", "vertices", "faces", "cages", "created_at", "record_sha256",
+        "record_json"}},
+      {"cages",
+       {"id", "record_id", "cage_index", "key_id", "group_key", "message_hex", "vertices", "faces",
+        "vsig_skewness", "vsig_kurtosis"}},
       {"surfaces", {"id", "cage_id", "level", "f0", "f1", "f2", "f3", "area"}},
-      {"surface_index", {"id", "f0_min", "f0_max", "f1_min", "f1_max", "f2_min", "f2_max",
-                         "f3_min", "f3_max"}}};
+      {"surface_index",
+       {"id", "f0_min", "f0_max", "f1_min", "f1_max", "f2_min", "f2_max", "f3_min", "f3_max"}}};
   for (const auto& [table, columns] : kTables) {
     Statement t = db_->prepare("SELECT type FROM sqlite_master WHERE name = ?1");
     t.bind(1, std::string(table));
     if (!t.step() || t.text(0) != "table")
-      throw InputError("'" + path_ + "' is not a complete cagemark registry: it has no table '" + table + "'");
+      throw InputError("'" + path_ + "' is not a complete cagemark registry: it has no table '" +
+                       table + "'");
     std::unordered_set<std::string> have;
     Statement c = db_->prepare(std::string("PRAGMA table_info(") + table + ")");
     while (c.step()) have.insert(c.text(1));
@@ -215,8 +224,8 @@ std::string Registry::group_key_of(const Record& r, std::size_t cage) {
 AddResult Registry::add(const std::string& text, const Record& rec, const std::string& asset,
                         const std::string& recipient, const std::vector<Positions>* marked) {
   if (marked && marked->size() != rec.cages.size())
-    throw InternalError("registry add: " + std::to_string(marked->size()) + " marked cages for a record of " +
-                        std::to_string(rec.cages.size()));
+    throw InternalError("registry add: " + std::to_string(marked->size()) +
+                        " marked cages for a record of " + std::to_string(rec.cages.size()));
   if (rec.cages.empty()) throw RecordError("cannot register a record without cages");
   if (schema_version_ < 2) throw RecordError(legacy_message(path_));
   // The expensive part (subdividing each cage for its level signatures) runs before the lock.
@@ -231,7 +240,8 @@ AddResult Registry::add(const std::string& text, const Record& rec, const std::s
     Cage c = rec.cages[i].original;
     if (marked) {
       if ((*marked)[i].rows() != c.positions.rows())
-        throw InternalError("registry add: marked cage " + std::to_string(i) + " has another vertex count");
+        throw InternalError("registry add: marked cage " + std::to_string(i) +
+                            " has another vertex count");
       c.positions = (*marked)[i];
     }
     rows.push_back({group_key_of(rec, i), bits_to_hex(rec.cages[i].message),
@@ -251,7 +261,8 @@ AddResult Registry::add(const std::string& text, const Record& rec, const std::s
         "?13, ?14)");
     ins.bind(1, asset).bind(2, rec.output_path).bind(3, rec.input_path).bind(4, rec.input_sha256);
     ins.bind(5, rec.output_sha256).bind(6, rec.key_id).bind(7, rows[0].message);
-    ins.bind(8, recipient.empty() ? std::optional<std::string>() : std::optional<std::string>(recipient));
+    ins.bind(8, recipient.empty() ? std::optional<std::string>()
+                                  : std::optional<std::string>(recipient));
     ins.bind(9, static_cast<std::int64_t>(vertices)).bind(10, static_cast<std::int64_t>(faces));
     ins.bind(11, static_cast<std::int64_t>(rec.cages.size())).bind(12, utc_now());
     ins.bind(13, record_sha).bind(14, text);
@@ -270,7 +281,8 @@ AddResult Registry::add(const std::string& text, const Record& rec, const std::s
         "INSERT INTO cages(record_id, cage_index, key_id, group_key, message_hex, vertices, "
         "faces, vsig_skewness, vsig_kurtosis) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)");
     Statement surf = db_->prepare(
-        "INSERT INTO surfaces(cage_id, level, f0, f1, f2, f3, area) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)");
+        "INSERT INTO surfaces(cage_id, level, f0, f1, f2, f3, area) VALUES (?1, ?2, ?3, ?4, ?5, "
+        "?6, ?7)");
     Statement box = db_->prepare(
         "INSERT INTO surface_index(id, f0_min, f0_max, f1_min, f1_max, f2_min, f2_max, f3_min, "
         "f3_max) VALUES (?1, ?2, ?2, ?3, ?3, ?4, ?4, ?5, ?5)");
@@ -279,9 +291,12 @@ AddResult Registry::add(const std::string& text, const Record& rec, const std::s
       cage.reset();
       cage.bind(1, result.id).bind(2, static_cast<std::int64_t>(rec.cages[i].index));
       cage.bind(3, rec.key_id).bind(4, r.group).bind(5, r.message);
-      cage.bind(6, static_cast<std::int64_t>(r.vsig.vertices)).bind(7, static_cast<std::int64_t>(r.vsig.faces));
-      if (r.vsig.valid) cage.bind(8, r.vsig.skewness).bind(9, r.vsig.kurtosis);
-      else cage.bind_null(8).bind_null(9);
+      cage.bind(6, static_cast<std::int64_t>(r.vsig.vertices))
+          .bind(7, static_cast<std::int64_t>(r.vsig.faces));
+      if (r.vsig.valid)
+        cage.bind(8, r.vsig.skewness).bind(9, r.vsig.kurtosis);
+      else
+        cage.bind_null(8).bind_null(9);
       cage.run();
       const std::int64_t cage_id = db_->last_insert_rowid();
       for (const LevelSignature& l : r.levels) {
@@ -324,7 +339,8 @@ std::vector<RegistryEntry> Registry::find_by_input_sha256(const std::string& key
 
 std::optional<RegistryEntry> Registry::entry(std::int64_t id) {
   std::lock_guard<std::mutex> lock(mutex_);
-  Statement s = db_->prepare(std::string("SELECT ") + kEntryColumns + " FROM records WHERE id = ?1");
+  Statement s =
+      db_->prepare(std::string("SELECT ") + kEntryColumns + " FROM records WHERE id = ?1");
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
   return entry_of(s);
@@ -339,7 +355,8 @@ std::string Registry::record_text(std::int64_t id) {
   if (n.int64(0) < 0 || static_cast<std::uint64_t>(n.int64(0)) > limits().max_record_bytes)
     throw RecordError("registry '" + path_ + "': record " + std::to_string(id) + " is " +
                       std::to_string(n.int64(0)) + " bytes, over the limit of " +
-                      std::to_string(limits().max_record_bytes) + " (raise it with --max-record-bytes)");
+                      std::to_string(limits().max_record_bytes) +
+                      " (raise it with --max-record-bytes)");
   Statement s = db_->prepare("SELECT record_json FROM records WHERE id = ?1");
   s.bind(1, id);
   if (!s.step()) throw RecordError("registry '" + path_ + "' has no record " + std::to_string(id));
@@ -387,10 +404,14 @@ std::vector<CageCandidate> Registry::candidates(const std::string& key_id,
   // in the registry size, 150 ms per query at 10k records instead of about 1 ms).
   const char* sql =
       "SELECT c.id, c.record_id, c.cage_index, c.group_key, c.message_hex, s.level, "
-      "min(max(abs(s.f0 - ?1) / ?5, abs(s.f1 - ?2) / ?6, abs(s.f2 - ?3) / ?7, abs(s.f3 - ?4) / ?8)) AS d, "
-      "c.vertices FROM surface_index AS b CROSS JOIN surfaces AS s ON s.id = b.id CROSS JOIN cages AS c ON c.id = s.cage_id "
-      "WHERE b.f0_max >= ?1 - ?5 AND b.f0_min <= ?1 + ?5 AND b.f1_max >= ?2 - ?6 AND b.f1_min <= ?2 + ?6 "
-      "AND b.f2_max >= ?3 - ?7 AND b.f2_min <= ?3 + ?7 AND b.f3_max >= ?4 - ?8 AND b.f3_min <= ?4 + ?8 "
+      "min(max(abs(s.f0 - ?1) / ?5, abs(s.f1 - ?2) / ?6, abs(s.f2 - ?3) / ?7, abs(s.f3 - ?4) / "
+      "?8)) AS d, "
+      "c.vertices FROM surface_index AS b CROSS JOIN surfaces AS s ON s.id = b.id CROSS JOIN cages "
+      "AS c ON c.id = s.cage_id "
+      "WHERE b.f0_max >= ?1 - ?5 AND b.f0_min <= ?1 + ?5 AND b.f1_max >= ?2 - ?6 AND b.f1_min <= "
+      "?2 + ?6 "
+      "AND b.f2_max >= ?3 - ?7 AND b.f2_min <= ?3 + ?7 AND b.f3_max >= ?4 - ?8 AND b.f3_min <= ?4 "
+      "+ ?8 "
       "AND c.key_id = ?9 AND (?11 = (s.level = 'cage')) AND (?11 OR c.vertices * ?12 <= ?13) "
       "GROUP BY c.group_key ORDER BY d, c.id LIMIT ?10";
   for (int cage_level = 1; cage_level >= 0; --cage_level) {
@@ -400,7 +421,9 @@ std::vector<CageCandidate> Registry::candidates(const std::string& key_id,
       s.bind(1 + k, sig.f[static_cast<std::size_t>(k)]);
       s.bind(5 + k, half[static_cast<std::size_t>(k)]);
     }
-    s.bind(9, key_id).bind(10, static_cast<std::int64_t>(limit)).bind(11, static_cast<std::int64_t>(cage_level));
+    s.bind(9, key_id)
+        .bind(10, static_cast<std::int64_t>(limit))
+        .bind(11, static_cast<std::int64_t>(cage_level));
     s.bind(12, tol.subdivided_vertex_ratio).bind(13, static_cast<std::int64_t>(vsig.vertices));
     while (s.step()) {
       if (!seen.insert(s.text(3)).second) continue;
@@ -410,8 +433,9 @@ std::vector<CageCandidate> Registry::candidates(const std::string& key_id,
       out.push_back(c);
     }
   }
-  std::stable_sort(out.begin(), out.end(),
-                   [](const CageCandidate& a, const CageCandidate& b) { return a.distance < b.distance; });
+  std::stable_sort(out.begin(), out.end(), [](const CageCandidate& a, const CageCandidate& b) {
+    return a.distance < b.distance;
+  });
   if (out.size() > limit) out.resize(limit);
   seen.clear();
   for (const CageCandidate& c : out) seen.insert(c.group_key);
@@ -421,7 +445,8 @@ std::vector<CageCandidate> Registry::candidates(const std::string& key_id,
   std::vector<CageCandidate> affine;
   if (vsig.valid && affine_limit > 0) {
     Statement v = db_->prepare(
-        "SELECT id, record_id, cage_index, group_key, message_hex, vsig_skewness, vsig_kurtosis, vertices "
+        "SELECT id, record_id, cage_index, group_key, message_hex, vsig_skewness, vsig_kurtosis, "
+        "vertices "
         "FROM cages WHERE key_id = ?1 AND vertices = ?2 AND faces = ?3 AND vsig_kurtosis "
         "BETWEEN ?4 AND ?5 ORDER BY id");
     v.bind(1, key_id).bind(2, static_cast<std::int64_t>(vsig.vertices));
@@ -435,13 +460,15 @@ std::vector<CageCandidate> Registry::candidates(const std::string& key_id,
       if (!seen.insert(v.text(3)).second) continue;
       CageCandidate c = candidate_of(v, "counts");
       c.vertices = static_cast<std::size_t>(v.int64(7));
-      c.distance = std::max(std::abs(kurt - vsig.kurtosis) / (tol.kurtosis_relative * vsig.kurtosis),
-                            std::abs(skew - vsig.skewness) / skew_tol);
+      c.distance =
+          std::max(std::abs(kurt - vsig.kurtosis) / (tol.kurtosis_relative * vsig.kurtosis),
+                   std::abs(skew - vsig.skewness) / skew_tol);
       affine.push_back(c);
     }
   }
-  std::stable_sort(affine.begin(), affine.end(),
-                   [](const CageCandidate& a, const CageCandidate& b) { return a.distance < b.distance; });
+  std::stable_sort(
+      affine.begin(), affine.end(),
+      [](const CageCandidate& a, const CageCandidate& b) { return a.distance < b.distance; });
   if (affine.size() > affine_limit) affine.resize(affine_limit);
   out.insert(out.end(), affine.begin(), affine.end());
   return out;
@@ -451,7 +478,8 @@ std::vector<CageCandidate> Registry::candidates_by_output(const std::string& key
                                                           const std::string& sha) {
   std::lock_guard<std::mutex> lock(mutex_);
   Statement s = db_->prepare(
-      "SELECT min(c.id), c.record_id, c.cage_index, c.group_key, c.message_hex, c.vertices FROM cages AS c "
+      "SELECT min(c.id), c.record_id, c.cage_index, c.group_key, c.message_hex, c.vertices FROM "
+      "cages AS c "
       "JOIN records AS r ON r.id = c.record_id WHERE r.key_id = ?1 AND r.output_sha256 = ?2 "
       "GROUP BY c.group_key ORDER BY 1");
   s.bind(1, key_id).bind(2, sha);
@@ -466,7 +494,8 @@ std::vector<CageCandidate> Registry::candidates_by_output(const std::string& key
 std::vector<CageCandidate> Registry::all_groups(const std::string& key_id) {
   std::lock_guard<std::mutex> lock(mutex_);
   Statement s = db_->prepare(
-      "SELECT min(id), record_id, cage_index, group_key, message_hex, vertices FROM cages WHERE key_id = ?1 "
+      "SELECT min(id), record_id, cage_index, group_key, message_hex, vertices FROM cages WHERE "
+      "key_id = ?1 "
       "GROUP BY group_key ORDER BY 1");
   s.bind(1, key_id);
   std::vector<CageCandidate> out;
@@ -477,7 +506,8 @@ std::vector<CageCandidate> Registry::all_groups(const std::string& key_id) {
   return out;
 }
 
-std::vector<CageCandidate> Registry::group(const std::string& key_id, const std::string& group_key) {
+std::vector<CageCandidate> Registry::group(const std::string& key_id,
+                                           const std::string& group_key) {
   std::lock_guard<std::mutex> lock(mutex_);
   Statement s = db_->prepare(
       "SELECT id, record_id, cage_index, group_key, message_hex FROM cages WHERE key_id = ?1 AND "

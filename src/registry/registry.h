@@ -24,8 +24,8 @@
 #include <cstdint>
 #include <map>
 #include <memory>
-#include <nlohmann/json.hpp>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -69,13 +69,13 @@ struct RegistryCheck {
 /// One row of the registry's record table.
 struct RegistryEntry {
   std::int64_t id = 0;
-  std::string asset;          ///< relative path in the batch tree (or the output path)
+  std::string asset;  ///< relative path in the batch tree (or the output path)
   std::string output_path, input_path, input_sha256, output_sha256;
   std::string key_id, message_hex;
-  std::string recipient;      ///< empty when the message was given directly
+  std::string recipient;                           ///< empty when the message was given directly
   std::size_t vertices = 0, faces = 0, cages = 0;  ///< totals over the record's cages
-  std::string created_at;     ///< UTC, ISO 8601
-  std::string record_sha256;  ///< of the record text
+  std::string created_at;                          ///< UTC, ISO 8601
+  std::string record_sha256;                       ///< of the record text
 };
 
 /// A cage of a record found for a suspect.
@@ -84,14 +84,14 @@ struct CageCandidate {
   std::size_t cage_index = 0;
   std::string group_key;
   std::string message_hex;
-  double distance = 0;        ///< signature distance in tolerance units (0 for exact matches)
-  std::string via;            ///< "sha256", "surface:<level>", "counts" or "all"
-  std::size_t vertices = 0;   ///< of the recorded cage (0 when not fetched)
+  double distance = 0;       ///< signature distance in tolerance units (0 for exact matches)
+  std::string via;           ///< "sha256", "surface:<level>", "counts" or "all"
+  std::size_t vertices = 0;  ///< of the recorded cage (0 when not fetched)
 };
 
 struct AddResult {
   std::int64_t id = 0;
-  bool inserted = false;      ///< false: the very same record text was already there
+  bool inserted = false;  ///< false: the very same record text was already there
 };
 
 class Registry {
@@ -114,9 +114,11 @@ class Registry {
                 const std::string& recipient, const std::vector<Positions>* marked = nullptr);
 
   /// Records of `key_id` whose output (marked file) has this SHA-256 (hex).
-  std::vector<RegistryEntry> find_by_output_sha256(const std::string& key_id, const std::string& sha);
+  std::vector<RegistryEntry> find_by_output_sha256(const std::string& key_id,
+                                                   const std::string& sha);
   /// Records of `key_id` made from an input with this SHA-256.
-  std::vector<RegistryEntry> find_by_input_sha256(const std::string& key_id, const std::string& sha);
+  std::vector<RegistryEntry> find_by_input_sha256(const std::string& key_id,
+                                                  const std::string& sha);
   std::optional<RegistryEntry> entry(std::int64_t id);
   /// The record text (for parse_record / export).
   std::string record_text(std::int64_t id);
@@ -136,7 +138,8 @@ class Registry {
                                         const SignatureTolerance& tol, std::size_t limit,
                                         std::size_t affine_limit = 4);
   /// One cage per group of the records whose output has this SHA-256 (a byte copy).
-  std::vector<CageCandidate> candidates_by_output(const std::string& key_id, const std::string& sha);
+  std::vector<CageCandidate> candidates_by_output(const std::string& key_id,
+                                                  const std::string& sha);
   /// One cage per group key of `key_id` (exhaustive search: every record is tried).
   std::vector<CageCandidate> all_groups(const std::string& key_id);
   /// Every cage of `key_id` sharing `group_key` (all recipients of one original cage and plan).
@@ -153,7 +156,8 @@ class Registry {
   /// Checks the log: every row's chain hash, signature (against `expected`, else the key the
   /// registry names), columns and record text, the rows' order and count, the heads and the
   /// index tables' messages. `tsa_certs`: also verify the heads' timestamp tokens.
-  RegistryCheck check(const IdentityKey* expected = nullptr, const std::vector<std::string>& tsa_certs = {});
+  RegistryCheck check(const IdentityKey* expected = nullptr,
+                      const std::vector<std::string>& tsa_certs = {});
   /// Records a signed head over the whole log and, with a TSA URL, its RFC 3161 token.
   void write_head(const std::string& tsa_url);
   int schema_version() const { return schema_version_; }
@@ -167,9 +171,11 @@ class Registry {
   /// Appends records row `id` to the log (inside add's transaction).
   void append_log(std::int64_t id);
   void check_index(const std::map<std::int64_t, RegistryEntry>& records,
-                   const std::map<std::int64_t, std::map<std::size_t, std::string>>& messages, RegistryCheck& c);
+                   const std::map<std::int64_t, std::map<std::size_t, std::string>>& messages,
+                   RegistryCheck& c);
   void check_heads(const std::map<std::int64_t, std::string>& hash_at, const IdentityKey* key,
-                   const std::vector<std::string>& tsa_certs, std::int64_t last_seq, RegistryCheck& c);
+                   const std::vector<std::string>& tsa_certs, std::int64_t last_seq,
+                   RegistryCheck& c);
   int schema_version_ = kRegistrySchemaVersion;
   std::shared_ptr<const IdentityKey> signer_;
   std::string path_;

@@ -24,8 +24,12 @@ const std::array<QuadPoint, 7>& radon7() {
     const double a1 = (6 - s) / 21, b1 = (9 + 2 * s) / 21, w1 = (155 - s) / 1200;
     const double a2 = (6 + s) / 21, b2 = (9 - 2 * s) / 21, w2 = (155 + s) / 1200;
     return std::array<QuadPoint, 7>{{{1.0 / 3, 1.0 / 3, 1.0 / 3, 9.0 / 40},
-                                     {a1, a1, b1, w1}, {a1, b1, a1, w1}, {b1, a1, a1, w1},
-                                     {a2, a2, b2, w2}, {a2, b2, a2, w2}, {b2, a2, a2, w2}}};
+                                     {a1, a1, b1, w1},
+                                     {a1, b1, a1, w1},
+                                     {b1, a1, a1, w1},
+                                     {a2, a2, b2, w2},
+                                     {a2, b2, a2, w2},
+                                     {b2, a2, a2, w2}}};
   }();
   return q;
 }
@@ -49,7 +53,8 @@ SurfaceSignature surface_signature(const Topology& t, const Positions& p) {
   std::size_t o = 0;
   for (const std::uint32_t n : t.face_sizes) {
     if (n == 3) {
-      tris.push_back({at(t.face_vertices[o]), at(t.face_vertices[o + 1]), at(t.face_vertices[o + 2])});
+      tris.push_back(
+          {at(t.face_vertices[o]), at(t.face_vertices[o + 1]), at(t.face_vertices[o + 2])});
     } else if (n > 3) {
       Eigen::Vector3d c = Eigen::Vector3d::Zero();
       for (std::size_t i = 0; i < n; ++i) c += at(t.face_vertices[o + i]);
@@ -65,12 +70,13 @@ SurfaceSignature surface_signature(const Topology& t, const Positions& p) {
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   std::vector<double> areas(tris.size());
   for (std::size_t i = 0; i < tris.size(); ++i) {
-    const Eigen::Vector3d& a = tris[i][0], &b = tris[i][1], &c = tris[i][2];
+    const Eigen::Vector3d &a = tris[i][0], &b = tris[i][1], &c = tris[i][2];
     areas[i] = 0.5 * (b - a).cross(c - a).norm();
     area += areas[i];
     centroid += areas[i] * (a + b + c) / 3.0;
   }
-  if (!(area > 0)) throw InputError("signature: the mesh has no surface area (degenerate faces only)");
+  if (!(area > 0))
+    throw InputError("signature: the mesh has no surface area (degenerate faces only)");
   centroid /= area;
 
   Eigen::Matrix3d m2 = Eigen::Matrix3d::Zero();
@@ -78,7 +84,8 @@ SurfaceSignature surface_signature(const Topology& t, const Positions& p) {
   double s4 = 0;
   for (std::size_t i = 0; i < tris.size(); ++i) {
     if (areas[i] == 0) continue;
-    const Eigen::Vector3d a = tris[i][0] - centroid, b = tris[i][1] - centroid, c = tris[i][2] - centroid;
+    const Eigen::Vector3d a = tris[i][0] - centroid, b = tris[i][1] - centroid,
+                          c = tris[i][2] - centroid;
     for (const QuadPoint& q : radon7()) {
       const Eigen::Vector3d x = q.a * a + q.b * b + q.c * c;
       const double w = areas[i] * q.w, r2 = x.squaredNorm();
@@ -168,7 +175,8 @@ std::vector<LevelSignature> reference_signatures(const Cage& cage, std::size_t m
 double signature_distance(const SurfaceSignature& a, const SurfaceSignature& b,
                           const std::array<double, kSignatureDims>& half_widths) {
   double d = 0;
-  for (std::size_t i = 0; i < kSignatureDims; ++i) d = std::max(d, std::abs(a.f[i] - b.f[i]) / half_widths[i]);
+  for (std::size_t i = 0; i < kSignatureDims; ++i)
+    d = std::max(d, std::abs(a.f[i] - b.f[i]) / half_widths[i]);
   return d;
 }
 

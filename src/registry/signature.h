@@ -44,9 +44,9 @@ SurfaceSignature surface_signature(const Topology& t, const Positions& p);
 /// Affine-invariant vertex-set descriptors plus counts.
 struct VertexSignature {
   std::size_t vertices = 0, faces = 0;
-  bool valid = false;    ///< false when the vertices are (nearly) coplanar: no whitening exists
-  double skewness = 0;   ///< Mardia's b1 = Σ_abc (mean y_a y_b y_c)², y whitened vertices
-  double kurtosis = 0;   ///< Mardia's b2 = mean ‖y‖⁴ (15 for a 3-D normal cloud)
+  bool valid = false;   ///< false when the vertices are (nearly) coplanar: no whitening exists
+  double skewness = 0;  ///< Mardia's b1 = Σ_abc (mean y_a y_b y_c)², y whitened vertices
+  double kurtosis = 0;  ///< Mardia's b2 = mean ‖y‖⁴ (15 for a 3-D normal cloud)
 };
 VertexSignature vertex_signature(const Topology& t, const Positions& p);
 
@@ -75,8 +75,8 @@ struct SignatureTolerance {
   /// cage's vertex count (a tessellation is denser than its cage); a suspect of about the cage's
   /// size is matched against the cage's own signature only.
   double subdivided_vertex_ratio = 1.5;
-  double kurtosis_relative = 0.03;   ///< |Δb2| / b2
-  double skewness_absolute = 0.05;   ///< |Δb1| (+ 3 % of b1)
+  double kurtosis_relative = 0.03;  ///< |Δb2| / b2
+  double skewness_absolute = 0.05;  ///< |Δb1| (+ 3 % of b1)
 };
 
 /// Distance between two surface signatures in units of `half_widths` (max norm): <= 1 means

@@ -35,7 +35,8 @@ bool is_busy(int rc) {
 }  // namespace
 
 Statement::Statement(sqlite3* db, const std::string& sql) : db_(db), sql_(sql) {
-  const int rc = sqlite3_prepare_v2(db_, sql.c_str(), static_cast<int>(sql.size()), &stmt_, nullptr);
+  const int rc =
+      sqlite3_prepare_v2(db_, sql.c_str(), static_cast<int>(sql.size()), &stmt_, nullptr);
   if (rc != SQLITE_OK) fail(db_, rc, "registry: cannot prepare '" + sql + "'");
 }
 
@@ -86,7 +87,8 @@ bool Statement::is_null(int col) const { return sqlite3_column_type(stmt_, col) 
 std::string Statement::text(int col) const {
   const unsigned char* p = sqlite3_column_text(stmt_, col);
   const int n = sqlite3_column_bytes(stmt_, col);
-  return p ? std::string(reinterpret_cast<const char*>(p), static_cast<std::size_t>(n)) : std::string();
+  return p ? std::string(reinterpret_cast<const char*>(p), static_cast<std::size_t>(n))
+           : std::string();
 }
 
 Database::Database(const std::string& path, bool create, int busy_ms) : path_(path) {
@@ -112,7 +114,8 @@ Database::Database(const std::string& path, bool create, int busy_ms) : path_(pa
   // parse, an unsupported format) is an input error here rather than a failing statement later.
   {
     char* msg = nullptr;
-    const int probe = sqlite3_exec(db_, "SELECT count(*) FROM sqlite_master", nullptr, nullptr, &msg);
+    const int probe =
+        sqlite3_exec(db_, "SELECT count(*) FROM sqlite_master", nullptr, nullptr, &msg);
     const std::string why = msg ? msg : sqlite3_errstr(probe);
     sqlite3_free(msg);
     if (probe != SQLITE_OK && !is_busy(probe)) {

@@ -31,7 +31,8 @@ std::vector<BenchVariant> default_variants() {
       // Extensions, one at a time and together (the cagemark default is the last).
       {"lff+conv+affine", Modulation::LFF, CodeKind::Convolutional, false, true, Align::Affine},
       {"lff+conv+spread", Modulation::LFF, CodeKind::Convolutional, true, false, Align::None},
-      {"lff+conv+spread+affine", Modulation::LFF, CodeKind::Convolutional, true, false, Align::Affine},
+      {"lff+conv+spread+affine", Modulation::LFF, CodeKind::Convolutional, true, false,
+       Align::Affine},
       // Symmetry-aware: the mark on the cage's group-invariant carriers.
       {"invariant+affine", Modulation::LFF, CodeKind::Convolutional, true, false, Align::Affine,
        LayoutChoice::Invariant},
@@ -70,13 +71,15 @@ std::uint64_t mix(std::uint64_t a, std::uint64_t b) {
 std::uint64_t hash_string(const std::string& s) {
   Digest d = sha256(s);
   std::uint64_t v = 0;
-  for (int i = 0; i < 8; ++i) v |= static_cast<std::uint64_t>(d[static_cast<std::size_t>(i)]) << (8 * i);
+  for (int i = 0; i < 8; ++i)
+    v |= static_cast<std::uint64_t>(d[static_cast<std::size_t>(i)]) << (8 * i);
   return v;
 }
 
-Positions attacked_positions(const BenchAttack& a, double strength, const SymmetryGroup& group, const Positions& p,
-                             DetRng& rng) {
-  if (a.name == "symmetrise") return symmetrise(strength > 0 ? noise_symmetric(p, strength, rng) : p, group);
+Positions attacked_positions(const BenchAttack& a, double strength, const SymmetryGroup& group,
+                             const Positions& p, DetRng& rng) {
+  if (a.name == "symmetrise")
+    return symmetrise(strength > 0 ? noise_symmetric(p, strength, rng) : p, group);
   const AttackSpec* spec = find_attack(a.name);
   if (!spec || spec->bench_strengths.empty())
     throw UsageError("unknown bench attack '" + a.name + "'");
@@ -132,7 +135,8 @@ BenchCage load_bench_cage(const std::string& path) {
   b.group = find_symmetry_group(cage.topology, cage.positions, sym);
   b.analysis.normalisation = normalisation_of(cage.positions);
   b.analysis.basis = compute_basis(cage.topology, b.available, b.so);
-  b.analysis.coefficients = coefficients(b.analysis.basis, normalise(cage.positions, b.analysis.normalisation));
+  b.analysis.coefficients =
+      coefficients(b.analysis.basis, normalise(cage.positions, b.analysis.normalisation));
   return b;
 }
 
@@ -154,7 +158,8 @@ std::vector<Prepared> prepare_variants(const BenchConfig& cfg, const BenchCage& 
     // The coefficient count follows embed's rule for this cage size (every coefficient of a
     // dense basis, two code words on the partial one), so the bench measures what the CLI
     // does; the basis itself is computed dense here, which gives the same columns (to 1e-9).
-    p.plan = resolve_code(wo, b.n, b.null_dim, b.available, b.n <= SpectralOptions{}.dense_max_vertices);
+    p.plan =
+        resolve_code(wo, b.n, b.null_dim, b.available, b.n <= SpectralOptions{}.dense_max_vertices);
     p.plan.salt = cage_salt(b.cage);
     plan_strengths(p.plan, b.analysis.coefficients, b.n, 0);
     p.analysis = b.analysis;
@@ -165,15 +170,16 @@ std::vector<Prepared> prepare_variants(const BenchConfig& cfg, const BenchCage& 
 }
 
 /// Distortion of each variant (limit surface, level 3), mean over 3 random messages.
-void measure_distortion(const BenchConfig& cfg, const BenchCage& b, const std::vector<Prepared>& prepared,
-                        BenchResult& result) {
+void measure_distortion(const BenchConfig& cfg, const BenchCage& b,
+                        const std::vector<Prepared>& prepared, BenchResult& result) {
   for (std::size_t vi = 0; vi < cfg.variants.size(); ++vi) {
     DistortionRow d;
     d.cage = b.cage.name;
     d.variant = cfg.variants[vi].name;
     d.coefficients = slots(prepared[vi].plan);
     for (int t = 0; t < 3; ++t) {
-      DetRng rng(mix(cfg.seed, mix(hash_string(b.cage.name), 1000 + static_cast<std::uint64_t>(t))));
+      DetRng rng(
+          mix(cfg.seed, mix(hash_string(b.cage.name), 1000 + static_cast<std::uint64_t>(t))));
       Bits msg(cfg.bits);
       for (auto& bit : msg) bit = static_cast<std::uint8_t>(rng.next_u64() & 1);
       Bytes key = rng.bytes(32);
@@ -189,14 +195,15 @@ void measure_distortion(const BenchConfig& cfg, const BenchCage& b, const std::v
 
 /// cfg.trials trials of every variant against one attack strength (trials[variant][trial]).
 std::vector<std::vector<Trial>> run_trials(const BenchConfig& cfg, const BenchCage& b,
-                                           const std::vector<Prepared>& prepared, const BenchAttack& attack,
-                                           std::size_t si) {
+                                           const std::vector<Prepared>& prepared,
+                                           const BenchAttack& attack, std::size_t si) {
   const double strength = attack.strengths[si];
   const Cage& cage = b.cage;
   std::vector<std::vector<Trial>> trials(cfg.variants.size(), std::vector<Trial>(cfg.trials));
   tbb::parallel_for(std::size_t(0), cfg.trials, [&](std::size_t t) {
     // Paired design: every variant sees the same message, key and attack randomness.
-    const std::uint64_t base = mix(mix(cfg.seed, hash_string(cage.name + "/" + attack.name)), mix(si, t));
+    const std::uint64_t base =
+        mix(mix(cfg.seed, hash_string(cage.name + "/" + attack.name)), mix(si, t));
     for (std::size_t vi = 0; vi < cfg.variants.size(); ++vi) {
       DetRng rng(base);
       Bits msg(cfg.bits);
@@ -206,16 +213,21 @@ std::vector<std::vector<Trial>> run_trials(const BenchConfig& cfg, const BenchCa
       Positions attacked = attacked_positions(attack, strength, b.group, marked, rng);
       Positions aligned = fit(attacked, cage.positions, cfg.variants[vi].align);
       Extraction e = extract(prepared[vi].plan, prepared[vi].analysis, aligned, key, msg);
-      trials[vi][t] = {e.correlation, e.bit_error_rate, e.false_alarm_probability < 1e-6, e.bits_matched,
-                       rms_from(attacked, cage.positions, b.side), rms_from(marked, cage.positions, b.side)};
+      trials[vi][t] = {e.correlation,
+                       e.bit_error_rate,
+                       e.false_alarm_probability < 1e-6,
+                       e.bits_matched,
+                       rms_from(attacked, cage.positions, b.side),
+                       rms_from(marked, cage.positions, b.side)};
     }
   });
   return trials;
 }
 
 /// The table row of one variant's trials.
-BenchRow summarise(const BenchConfig& cfg, const BenchCage& b, const Prepared& prepared, const BenchVariant& variant,
-                   const BenchAttack& attack, double strength, const std::vector<Trial>& trials) {
+BenchRow summarise(const BenchConfig& cfg, const BenchCage& b, const Prepared& prepared,
+                   const BenchVariant& variant, const BenchAttack& attack, double strength,
+                   const std::vector<Trial>& trials) {
   BenchRow row;
   row.cage = b.cage.name;
   row.attack = attack.name;
@@ -263,8 +275,8 @@ BenchResult run_bench(const BenchConfig& cfg,
       for (std::size_t si = 0; si < attack.strengths.size(); ++si) {
         const std::vector<std::vector<Trial>> trials = run_trials(cfg, b, prepared, attack, si);
         for (std::size_t vi = 0; vi < cfg.variants.size(); ++vi)
-          result.rows.push_back(
-              summarise(cfg, b, prepared[vi], cfg.variants[vi], attack, attack.strengths[si], trials[vi]));
+          result.rows.push_back(summarise(cfg, b, prepared[vi], cfg.variants[vi], attack,
+                                          attack.strengths[si], trials[vi]));
         if (progress) progress(++done, total);
       }
     }
@@ -281,7 +293,8 @@ std::string bench_csv(const BenchResult& r) {
     s << row.cage << "," << row.vertices << "," << row.attack << "," << row.strength << ","
       << row.variant << "," << row.coefficients << "," << row.trials << "," << row.mean_correlation
       << "," << row.min_correlation << "," << row.mean_ber << "," << row.detected_fraction << ","
-      << row.mean_bits << "," << row.min_bits << "," << row.attack_rms << "," << row.mark_rms << "\n";
+      << row.mean_bits << "," << row.min_bits << "," << row.attack_rms << "," << row.mark_rms
+      << "\n";
   return s.str();
 }
 

@@ -17,7 +17,7 @@
 namespace cagemark {
 
 struct BenchVariant {
-  std::string name;            ///< e.g. "lff+conv", "lff+conv+spread+affine"
+  std::string name;  ///< e.g. "lff+conv", "lff+conv+spread+affine"
   Modulation modulation = Modulation::LFF;
   CodeKind code = CodeKind::Convolutional;
   bool spread = false;
@@ -51,9 +51,9 @@ struct BenchConfig {
   std::size_t trials = 100;
   std::size_t bits = 32;
   double alpha = kDefaultAlpha;
-  int rate_inverse = 0;           ///< 0 = auto per cage (the same for all variants)
+  int rate_inverse = 0;  ///< 0 = auto per cage (the same for all variants)
   std::uint64_t seed = 2007;
-  int jobs = 0;                   ///< 0 = all cores (TBB); results do not depend on it
+  int jobs = 0;  ///< 0 = all cores (TBB); results do not depend on it
 };
 
 struct BenchRow {
@@ -70,7 +70,7 @@ struct BenchRow {
 struct DistortionRow {
   std::string cage, variant;
   std::size_t coefficients = 0;
-  double l1 = 0, l2 = 0, linf = 0;   ///< limit surface, level 3, fraction of bbox side
+  double l1 = 0, l2 = 0, linf = 0;  ///< limit surface, level 3, fraction of bbox side
 };
 
 struct BenchResult {

@@ -30,7 +30,8 @@ std::uint64_t mix(std::uint64_t a, std::uint64_t b) {
 std::uint64_t hash_string(const std::string& s) {
   const Digest d = sha256(s);
   std::uint64_t v = 0;
-  for (int i = 0; i < 8; ++i) v |= static_cast<std::uint64_t>(d[static_cast<std::size_t>(i)]) << (8 * i);
+  for (int i = 0; i < 8; ++i)
+    v |= static_cast<std::uint64_t>(d[static_cast<std::size_t>(i)]) << (8 * i);
   return v;
 }
 
@@ -53,8 +54,8 @@ struct Outcome {
 
 /// Verification exactly as `cagemark verify` does it for one recorded cage (verify_cage:
 /// correspondence, alternatives of symmetric cages, global fit, extraction).
-Outcome verify_one(const CageRecord& rec, const Prepared& prep, const Topology& st, const Positions& sp,
-                   const Bytes& key, Align align) {
+Outcome verify_one(const CageRecord& rec, const Prepared& prep, const Topology& st,
+                   const Positions& sp, const Bytes& key, Align align) {
   Outcome o;
   const CageVerdict v = verify_cage(rec, prep.analysis, st, sp, key, align, kDefaultThreshold);
   const Extraction& e = v.extraction;
@@ -125,7 +126,8 @@ DracoSweepResult run_draco_sweep(const DracoSweepConfig& cfg,
         if (progress) progress(++done, total);
         continue;
       }
-      const std::size_t nv = cfg.variants.size(), nd = cfg.draco_bits.size(), nq = cfg.quantization_bits.size();
+      const std::size_t nv = cfg.variants.size(), nd = cfg.draco_bits.size(),
+                        nq = cfg.quantization_bits.size();
       // outcome[variant][setting][trial], settings = Draco Q then KHR N
       std::vector<std::vector<std::vector<Outcome>>> out(
           nv, std::vector<std::vector<Outcome>>(nd + nq, std::vector<Outcome>(cfg.trials)));
@@ -148,8 +150,9 @@ DracoSweepResult run_draco_sweep(const DracoSweepConfig& cfg,
             out[vi][s][t] = verify_one(rec, prep[vi], r.topology, r.positions, key, align);
           }
           for (std::size_t s = 0; s < nq; ++s)
-            out[vi][nd + s][t] = verify_one(rec, prep[vi], cage.topology,
-                                            khr_quantize(marked, cfg.quantization_bits[s]), key, align);
+            out[vi][nd + s][t] =
+                verify_one(rec, prep[vi], cage.topology,
+                           khr_quantize(marked, cfg.quantization_bits[s]), key, align);
         }
       });
       for (std::size_t vi = 0; vi < nv; ++vi) {
@@ -182,7 +185,8 @@ DracoSweepResult run_draco_sweep(const DracoSweepConfig& cfg,
         sm.variant = cfg.variants[vi].name;
         sm.vertices = cage.num_vertices();
         sm.lowest_draco = lowest_passing(result.rows, asset, m.label, sm.variant, "draco");
-        sm.lowest_quantization = lowest_passing(result.rows, asset, m.label, sm.variant, "khr_mesh_quantization");
+        sm.lowest_quantization =
+            lowest_passing(result.rows, asset, m.label, sm.variant, "khr_mesh_quantization");
         result.summary.push_back(sm);
       }
       if (progress) progress(++done, total);
@@ -210,9 +214,10 @@ std::string draco_sweep_csv(const DracoSweepResult& r) {
   s << "asset,cage,vertices,attack,bits,variant,trials,decoded_fraction,detected_fraction,"
        "mean_bits_matched,mean_correlation\n";
   for (const auto& row : r.rows)
-    s << csv_field(row.asset) << "," << csv_field(row.cage) << "," << row.vertices << "," << row.attack
-      << "," << row.bits << "," << row.variant << "," << row.trials << "," << row.decoded_fraction << ","
-      << row.detected_fraction << "," << row.mean_bits_matched << "," << row.mean_correlation << "\n";
+    s << csv_field(row.asset) << "," << csv_field(row.cage) << "," << row.vertices << ","
+      << row.attack << "," << row.bits << "," << row.variant << "," << row.trials << ","
+      << row.decoded_fraction << "," << row.detected_fraction << "," << row.mean_bits_matched << ","
+      << row.mean_correlation << "\n";
   return s.str();
 }
 
@@ -220,14 +225,15 @@ std::string draco_summary_csv(const DracoSweepResult& r) {
   std::ostringstream s;
   s << "asset,cage,vertices,variant,lowest_draco_bits,lowest_khr_quantization_bits\n";
   for (const auto& m : r.summary)
-    s << csv_field(m.asset) << "," << csv_field(m.cage) << "," << m.vertices << "," << m.variant << ","
-      << lowest_text(m.lowest_draco) << "," << lowest_text(m.lowest_quantization) << "\n";
+    s << csv_field(m.asset) << "," << csv_field(m.cage) << "," << m.vertices << "," << m.variant
+      << "," << lowest_text(m.lowest_draco) << "," << lowest_text(m.lowest_quantization) << "\n";
   return s.str();
 }
 
 std::string draco_summary_markdown(const DracoSweepResult& r) {
   std::ostringstream s;
-  s << "| asset | cage | vertices | variant | lowest Draco Q (bits) | lowest KHR_mesh_quantization (bits) |\n"
+  s << "| asset | cage | vertices | variant | lowest Draco Q (bits) | lowest KHR_mesh_quantization "
+       "(bits) |\n"
     << "|---|---|---:|---|---:|---:|\n";
   for (const auto& m : r.summary)
     s << "| " << m.asset << " | " << m.cage << " | " << m.vertices << " | " << m.variant << " | "

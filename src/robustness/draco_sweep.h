@@ -67,8 +67,9 @@ struct DracoSweepResult {
 };
 
 /// `progress(done, total)` counts cages, called from the calling thread.
-DracoSweepResult run_draco_sweep(const DracoSweepConfig& config,
-                                 const std::function<void(std::size_t, std::size_t)>& progress = {});
+DracoSweepResult run_draco_sweep(
+    const DracoSweepConfig& config,
+    const std::function<void(std::size_t, std::size_t)>& progress = {});
 
 std::string draco_sweep_csv(const DracoSweepResult& r);
 std::string draco_summary_csv(const DracoSweepResult& r);
@@ -76,6 +77,7 @@ std::string draco_summary_csv(const DracoSweepResult& r);
 std::string draco_summary_markdown(const DracoSweepResult& r);
 /// One SVG per cage: fraction of trials decoded (%) against bits, one line per variant and
 /// attack (Draco solid, KHR_mesh_quantization dashed).
-std::string draco_sweep_svg(const DracoSweepResult& r, const std::string& asset, const std::string& cage);
+std::string draco_sweep_svg(const DracoSweepResult& r, const std::string& asset,
+                            const std::string& cage);
 
 }  // namespace cagemark

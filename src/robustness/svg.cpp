@@ -92,15 +92,16 @@ std::string bench_svg(const BenchResult& r, const std::string& cage, const std::
     const char* colour = kColours[i % 8];
     const char* dash = kDashes[i % 7];
     s << "<polyline fill=\"none\" stroke=\"" << colour << "\" stroke-width=\"2\""
-      << (*dash ? std::string(" stroke-dasharray=\"") + dash + "\"" : std::string()) << " points=\"";
+      << (*dash ? std::string(" stroke-dasharray=\"") + dash + "\"" : std::string())
+      << " points=\"";
     for (auto& p : pts) s << X(p.first) << "," << Y(std::max(p.second, y0)) << " ";
     s << "\"/>\n";
     for (auto& p : pts)
       s << "<circle cx=\"" << X(p.first) << "\" cy=\"" << Y(std::max(p.second, y0))
         << "\" r=\"3\" fill=\"" << colour << "\"/>\n";
     const double ly = T + 10 + 20.0 * static_cast<double>(i);
-    s << "<line x1=\"" << L + pw + 15 << "\" x2=\"" << L + pw + 45 << "\" y1=\"" << ly
-      << "\" y2=\"" << ly << "\" stroke=\"" << colour << "\" stroke-width=\"2\""
+    s << "<line x1=\"" << L + pw + 15 << "\" x2=\"" << L + pw + 45 << "\" y1=\"" << ly << "\" y2=\""
+      << ly << "\" stroke=\"" << colour << "\" stroke-width=\"2\""
       << (*dash ? std::string(" stroke-dasharray=\"") + dash + "\"" : std::string()) << "/>\n"
       << "<text x=\"" << L + pw + 50 << "\" y=\"" << ly + 4 << "\">" << order[i] << "</text>\n";
   }

@@ -27,14 +27,16 @@ struct Match {
   std::string level;
 };
 
-std::vector<Match> matches_of(const ReferencePart& r, const SceneParts& scene, const AssembleOptions& o) {
+std::vector<Match> matches_of(const ReferencePart& r, const SceneParts& scene,
+                              const AssembleOptions& o) {
   const SignatureTolerance tol;
   std::map<std::size_t, Match> best;
   const double nr = static_cast<double>(r.part.vertices.size());
   for (const LevelSignature& l : r.levels) {
     const bool cage = l.level == "cage";
     const auto& hw = cage ? tol.cage : tol.subdivided;
-    for (const NearPart& n : scene.near(l.signature, hw, cage ? o.cage_signature_distance : o.signature_distance)) {
+    for (const NearPart& n :
+         scene.near(l.signature, hw, cage ? o.cage_signature_distance : o.signature_distance)) {
       // A piece of about the reference piece's size is a copy of the cage (Draco, noise, a
       // level of detail): compared with the cage only; a denser one with the refined levels.
       const double ratio = static_cast<double>(scene.parts()[n.part].part.vertices.size()) / nr;
@@ -68,7 +70,8 @@ void build_mesh(const SceneParts& scene, Assembly& a) {
   }
   std::sort(verts.begin(), verts.end());
   std::sort(faces.begin(), faces.end());
-  std::map<std::size_t, std::vector<std::uint32_t>> index_of;  // piece -> new index of each local vertex
+  std::map<std::size_t, std::vector<std::uint32_t>>
+      index_of;  // piece -> new index of each local vertex
   a.positions.resize(static_cast<Eigen::Index>(verts.size()), 3);
   for (std::size_t i = 0; i < verts.size(); ++i) {
     const auto& [key, p, v] = verts[i];
@@ -80,12 +83,14 @@ void build_mesh(const SceneParts& scene, Assembly& a) {
   a.topology = Topology{};
   a.topology.num_vertices = verts.size();
   std::map<std::size_t, std::vector<std::size_t>> offsets_of;
-  for (const auto& [p, idx] : index_of) offsets_of[p] = scene.parts()[p].part.topology.face_offsets();
+  for (const auto& [p, idx] : index_of)
+    offsets_of[p] = scene.parts()[p].part.topology.face_offsets();
   for (const auto& [key, p, f] : faces) {
     const Topology& t = scene.parts()[p].part.topology;
     const std::size_t o = offsets_of[p][f];
     a.topology.face_sizes.push_back(t.face_sizes[f]);
-    for (std::size_t i = 0; i < t.face_sizes[f]; ++i) a.topology.face_vertices.push_back(index_of[p][t.face_vertices[o + i]]);
+    for (std::size_t i = 0; i < t.face_sizes[f]; ++i)
+      a.topology.face_vertices.push_back(index_of[p][t.face_vertices[o + i]]);
   }
 }
 
@@ -127,7 +132,8 @@ namespace {
 
 /// An assembly in progress from one anchor match: the scale it sets and the pieces chosen.
 struct Placing {
-  Placing(const ReferenceParts& r, const SceneParts& s, const AssembleOptions& opt) : ref(r), scene(s), o(opt) {}
+  Placing(const ReferenceParts& r, const SceneParts& s, const AssembleOptions& opt)
+      : ref(r), scene(s), o(opt) {}
   const ReferenceParts& ref;
   const SceneParts& scene;
   const AssembleOptions& o;
@@ -144,16 +150,19 @@ struct Placing {
     double worst = 0;
     for (std::size_t j : pinned) {
       const ScenePart& sj = scene.parts()[a.parts[j]];
-      const double expected = scale * (ref.parts[i].shape.centroid - ref.parts[j].shape.centroid).norm();
+      const double expected =
+          scale * (ref.parts[i].shape.centroid - ref.parts[j].shape.centroid).norm();
       const double got = (s.shape.centroid - sj.shape.centroid).norm();
       const double allowed =
-          scale * (o.offset_tolerance * (ref.parts[i].shape.radius + ref.parts[j].shape.radius) + o.offset_slack * ref.side);
+          scale * (o.offset_tolerance * (ref.parts[i].shape.radius + ref.parts[j].shape.radius) +
+                   o.offset_slack * ref.side);
       worst = std::max(worst, std::abs(got - expected) / allowed);
     }
     return worst;
   }
   bool area_agrees(const ScenePart& s, double level_area) const {
-    return level_area > 0 && std::abs(std::log(s.shape.area / (scale2 * level_area))) <= o.area_tolerance;
+    return level_area > 0 &&
+           std::abs(std::log(s.shape.area / (scale2 * level_area))) <= o.area_tolerance;
   }
   void choose(std::size_t i, std::size_t part, double distance) {
     a.parts[i] = part;
@@ -171,8 +180,10 @@ double level_area(const ReferencePart& r, const std::string& level) {
   return r.shape.area;
 }
 
-/// Pieces by signature: each reference piece takes the matching scene piece whose offsets agree best.
-void place_by_signature(Placing& pl, const std::vector<std::size_t>& order, const std::vector<std::vector<Match>>& cand) {
+/// Pieces by signature: each reference piece takes the matching scene piece whose offsets agree
+/// best.
+void place_by_signature(Placing& pl, const std::vector<std::size_t>& order,
+                        const std::vector<std::vector<Match>>& cand) {
   for (std::size_t i : order) {
     double best = std::numeric_limits<double>::infinity();
     const Match* chosen = nullptr;
@@ -199,7 +210,8 @@ void place_by_position(Placing& pl, const std::vector<std::size_t>& order) {
   double reach = 0;
   for (const ReferencePart& r : pl.ref.parts)
     reach = std::max(reach, (r.shape.centroid - pl.ref.parts[pl.ref.anchor].shape.centroid).norm());
-  const std::vector<std::size_t> near = pl.scene.within(as.shape.centroid, pl.scale * reach * 1.1 + 1e-12);
+  const std::vector<std::size_t> near =
+      pl.scene.within(as.shape.centroid, pl.scale * reach * 1.1 + 1e-12);
   for (std::size_t i : order) {
     if (pl.a.parts[i] != kNone) continue;
     const ReferencePart& ri = pl.ref.parts[i];
@@ -208,7 +220,8 @@ void place_by_position(Placing& pl, const std::vector<std::size_t>& order) {
     for (std::size_t p : near) {
       if (pl.used.count(p)) continue;
       const ScenePart& s = pl.scene.parts()[p];
-      const double ratio = static_cast<double>(s.part.vertices.size()) / static_cast<double>(ri.part.vertices.size());
+      const double ratio = static_cast<double>(s.part.vertices.size()) /
+                           static_cast<double>(ri.part.vertices.size());
       if (ratio > 1.5 * pl.vertex_ratio || ratio * 1.5 < pl.vertex_ratio) continue;
       if (!pl.area_agrees(s, level_area(ri, pl.a.anchor_level))) continue;
       const double worst = pl.offset_error(i, s);
@@ -223,7 +236,8 @@ void place_by_position(Placing& pl, const std::vector<std::size_t>& order) {
 
 }  // namespace
 
-std::vector<Assembly> assemble(const ReferenceParts& ref, const SceneParts& scene, const AssembleOptions& o) {
+std::vector<Assembly> assemble(const ReferenceParts& ref, const SceneParts& scene,
+                               const AssembleOptions& o) {
   std::vector<Assembly> out;
   if (!ref.usable) return out;
   const std::size_t k = ref.parts.size();
@@ -234,8 +248,9 @@ std::vector<Assembly> assemble(const ReferenceParts& ref, const SceneParts& scen
   std::vector<std::size_t> order;
   for (std::size_t i = 0; i < k; ++i)
     if (i != ref.anchor) order.push_back(i);
-  std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t a, std::size_t b) { return ref.parts[a].shape.area > ref.parts[b].shape.area; });
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return ref.parts[a].shape.area > ref.parts[b].shape.area;
+  });
   std::set<std::vector<std::size_t>> seen;
   const auto& anchors = cand[ref.anchor];
   for (std::size_t ai = 0; ai < anchors.size() && ai < o.max_anchors; ++ai) {
@@ -246,7 +261,8 @@ std::vector<Assembly> assemble(const ReferenceParts& ref, const SceneParts& scen
     // The scale: from the pieces' RMS radii for a copy at the cage's resolution (noise
     // inflates areas), from the areas for a tessellation (whose radius is its level's).
     const double radius_ratio = as.shape.rms_radius / ref.parts[ref.anchor].shape.rms_radius;
-    pl.scale = am.level == "cage" && radius_ratio > 0 ? radius_ratio : std::sqrt(as.shape.area / am.level_area);
+    pl.scale = am.level == "cage" && radius_ratio > 0 ? radius_ratio
+                                                      : std::sqrt(as.shape.area / am.level_area);
     pl.scale2 = pl.scale * pl.scale;
     pl.vertex_ratio = static_cast<double>(as.part.vertices.size()) /
                       static_cast<double>(ref.parts[ref.anchor].part.vertices.size());
@@ -259,16 +275,18 @@ std::vector<Assembly> assemble(const ReferenceParts& ref, const SceneParts& scen
     if (pl.used.size() < k) place_by_position(pl, order);
     Assembly& a = pl.a;
     a.pieces_found = pl.used.size();
-    a.coverage = static_cast<double>(pl.found_vertices) / static_cast<double>(std::max<std::size_t>(1, ref.vertices));
+    a.coverage = static_cast<double>(pl.found_vertices) /
+                 static_cast<double>(std::max<std::size_t>(1, ref.vertices));
     a.error = pl.error / static_cast<double>(a.pieces_found);
     if (a.coverage < o.min_coverage) continue;
     std::vector<std::size_t> key(pl.used.begin(), pl.used.end());
     if (!seen.insert(key).second) continue;
     // Exactly one placed mesh's pieces, nothing else: the mesh itself.
-    a.whole_mesh = scene.pieces_of(a.mesh, a.placement) == key.size() &&
-                   std::all_of(key.begin(), key.end(), [&](std::size_t p) {
-                     return scene.parts()[p].mesh == a.mesh && scene.parts()[p].placement == a.placement;
-                   });
+    a.whole_mesh =
+        scene.pieces_of(a.mesh, a.placement) == key.size() &&
+        std::all_of(key.begin(), key.end(), [&](std::size_t p) {
+          return scene.parts()[p].mesh == a.mesh && scene.parts()[p].placement == a.placement;
+        });
     build_mesh(scene, a);
     out.push_back(std::move(a));
   }

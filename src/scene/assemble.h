@@ -20,9 +20,10 @@
 namespace cagemark {
 
 struct AssembleOptions {
-  /// A scene piece denser than 1.5 x a reference piece (SignatureTolerance::subdivided_vertex_ratio)
-  /// matches its refined levels within this many `subdivided` half-widths: twice the registry's
-  /// box, which already leaves a factor 2 over what tessellation moves a signature by.
+  /// A scene piece denser than 1.5 x a reference piece
+  /// (SignatureTolerance::subdivided_vertex_ratio) matches its refined levels within this many
+  /// `subdivided` half-widths: twice the registry's box, which already leaves a factor 2 over what
+  /// tessellation moves a signature by.
   double signature_distance = 2.0;
   /// A scene piece of about a reference piece's size matches the piece's cage within this many
   /// `cage` half-widths. Far wider than for a whole cage: the mark moves a small piece's
@@ -62,25 +63,25 @@ struct ReferencePart {
 /// A reference cage cut into pieces and signed, once per verify.
 struct ReferenceParts {
   std::vector<ReferencePart> parts;
-  std::size_t anchor = 0;     ///< the largest piece with a signature
+  std::size_t anchor = 0;  ///< the largest piece with a signature
   std::size_t vertices = 0;
-  double side = 0;            ///< the whole cage's bounding-box side
-  bool usable = false;        ///< false when no piece has a signature
+  double side = 0;      ///< the whole cage's bounding-box side
+  bool usable = false;  ///< false when no piece has a signature
 };
 
 ReferenceParts reference_parts(const Cage& cage, const AssembleOptions& options = {});
 
 /// Scene pieces that together stand for one reference cage, put together as one mesh.
 struct Assembly {
-  Topology topology;                  ///< vertices and faces in (mesh, placement, index) order
-  Positions positions;                ///< in the scene's frame
-  std::vector<std::size_t> parts;     ///< scene piece of each reference piece (SIZE_MAX: not found)
+  Topology topology;               ///< vertices and faces in (mesh, placement, index) order
+  Positions positions;             ///< in the scene's frame
+  std::vector<std::size_t> parts;  ///< scene piece of each reference piece (SIZE_MAX: not found)
   std::size_t pieces_found = 0;
-  double coverage = 0;                ///< share of the reference's vertices whose piece was found
-  double error = 0;                   ///< mean signature distance of the pieces found (ranking)
-  std::string anchor_level;           ///< level the anchor matched at ("cage", "1", "2", "limit")
+  double coverage = 0;                  ///< share of the reference's vertices whose piece was found
+  double error = 0;                     ///< mean signature distance of the pieces found (ranking)
+  std::string anchor_level;             ///< level the anchor matched at ("cage", "1", "2", "limit")
   std::size_t mesh = 0, placement = 0;  ///< the anchor piece's mesh and placement
-  bool whole_mesh = false;            ///< exactly the pieces of one placed mesh, nothing else
+  bool whole_mesh = false;              ///< exactly the pieces of one placed mesh, nothing else
 };
 
 /// Assemblies for `reference` among the scene's pieces, best first (coverage, then error);

@@ -1,7 +1,6 @@
 #include "scene/parts.h"
 
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -26,8 +25,8 @@ std::uint32_t find_root(std::vector<std::uint32_t>& up, std::uint32_t v) {
 
 std::vector<Part> split_parts(const Topology& t, const Positions& p) {
   if (static_cast<std::size_t>(p.rows()) != t.num_vertices)
-    throw InputError("parts: " + std::to_string(p.rows()) + " positions for " + std::to_string(t.num_vertices) +
-                     " vertices");
+    throw InputError("parts: " + std::to_string(p.rows()) + " positions for " +
+                     std::to_string(t.num_vertices) + " vertices");
   const std::size_t nv = t.num_vertices;
   std::vector<std::uint32_t> up(nv);
   std::iota(up.begin(), up.end(), 0u);
@@ -36,7 +35,9 @@ std::vector<Part> split_parts(const Topology& t, const Positions& p) {
   for (const std::uint32_t n : t.face_sizes) {
     for (std::size_t i = 0; i < n; ++i) {
       const std::uint32_t v = t.face_vertices.at(o + i);
-      if (v >= nv) throw InputError("parts: a face lists vertex " + std::to_string(v) + " of " + std::to_string(nv));
+      if (v >= nv)
+        throw InputError("parts: a face lists vertex " + std::to_string(v) + " of " +
+                         std::to_string(nv));
       used[v] = 1;
       const std::uint32_t a = find_root(up, t.face_vertices[o]), b = find_root(up, v);
       if (a != b) up[std::max(a, b)] = std::min(a, b);  // the lowest vertex stays the root
@@ -65,7 +66,8 @@ std::vector<Part> split_parts(const Topology& t, const Positions& p) {
       Part& part = parts[piece[t.face_vertices[o]]];
       part.faces.push_back(static_cast<std::uint32_t>(f));
       part.topology.face_sizes.push_back(n);
-      for (std::size_t i = 0; i < n; ++i) part.topology.face_vertices.push_back(local[t.face_vertices[o + i]]);
+      for (std::size_t i = 0; i < n; ++i)
+        part.topology.face_vertices.push_back(local[t.face_vertices[o + i]]);
     }
     o += n;
   }
@@ -88,19 +90,23 @@ PartShape part_shape(const Topology& t, const Positions& p) {
   double area = 0;
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   for (const auto& tri : fan_triangulate(t)) {
-    const Eigen::Vector3d a = p.row(tri[0]).transpose() - origin, b = p.row(tri[1]).transpose() - origin,
+    const Eigen::Vector3d a = p.row(tri[0]).transpose() - origin,
+                          b = p.row(tri[1]).transpose() - origin,
                           d = p.row(tri[2]).transpose() - origin;
     const double w = 0.5 * (b - a).cross(d - a).norm();
     area += w;
     c += w * (a + b + d) / 3.0;
   }
   s.area = area;
-  const Eigen::Vector3d local = area > 0 ? Eigen::Vector3d(c / area) : Eigen::Vector3d(p.colwise().mean().transpose() - origin);
+  const Eigen::Vector3d local = area > 0 ? Eigen::Vector3d(c / area)
+                                         : Eigen::Vector3d(p.colwise().mean().transpose() - origin);
   s.centroid = local + origin;
-  // Exact per triangle: the mean of |x|² over a triangle is (a·a + b·b + c·c + a·b + b·c + c·a) / 6.
+  // Exact per triangle: the mean of |x|² over a triangle is (a·a + b·b + c·c + a·b + b·c + c·a)
+  // / 6.
   double second = 0;
   for (const auto& tri : fan_triangulate(t)) {
-    const Eigen::Vector3d a = p.row(tri[0]).transpose() - s.centroid, b = p.row(tri[1]).transpose() - s.centroid,
+    const Eigen::Vector3d a = p.row(tri[0]).transpose() - s.centroid,
+                          b = p.row(tri[1]).transpose() - s.centroid,
                           d = p.row(tri[2]).transpose() - s.centroid;
     const double w = 0.5 * (b - a).cross(d - a).norm();
     second += w * (a.dot(a) + b.dot(b) + d.dot(d) + a.dot(b) + b.dot(d) + d.dot(a)) / 6.0;

@@ -28,11 +28,11 @@ std::vector<Part> split_parts(const Topology& t, const Positions& p);
 
 /// Pose-free description of a piece's surface.
 struct PartShape {
-  bool has_signature = false;     ///< false for a surface without area or extent
-  SurfaceSignature signature;     ///< similarity-invariant moments (registry/signature.h)
-  double area = 0;                ///< model units²
+  bool has_signature = false;  ///< false for a surface without area or extent
+  SurfaceSignature signature;  ///< similarity-invariant moments (registry/signature.h)
+  double area = 0;             ///< model units²
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  ///< area-weighted, model units
-  double radius = 0;              ///< largest vertex distance from the centroid
+  double radius = 0;  ///< largest vertex distance from the centroid
   /// sqrt of the area-weighted mean squared distance of the surface from its centroid: a scale
   /// that noise barely changes (noise inflates the area of a fine mesh by tens of percent).
   double rms_radius = 0;

@@ -16,14 +16,16 @@ SceneParts::SceneParts(const std::vector<SceneMeshView>& meshes, std::size_t max
   for (std::size_t m = 0; m < meshes.size(); ++m) {
     const SceneMeshView& view = meshes[m];
     std::vector<Part> pieces = split_parts(*view.topology, *view.positions);
-    const std::size_t np = std::max<std::size_t>(1, std::min(view.placements.size(), max_placements));
+    const std::size_t np =
+        std::max<std::size_t>(1, std::min(view.placements.size(), max_placements));
     for (std::size_t k = 0; k < np; ++k) {
       for (const Part& piece : pieces) {
         ScenePart sp;
         sp.mesh = m;
         sp.placement = k;
         sp.part = piece;
-        if (!view.placements.empty()) sp.part.positions = placed(piece.positions, view.placements[k]);
+        if (!view.placements.empty())
+          sp.part.positions = placed(piece.positions, view.placements[k]);
         sp.shape = part_shape(sp.part.topology, sp.part.positions);
         parts_.push_back(std::move(sp));
       }
@@ -35,7 +37,8 @@ SceneParts::SceneParts(const std::vector<SceneMeshView>& meshes, std::size_t max
   }
   if (!parts_.empty()) {
     Positions c(static_cast<Eigen::Index>(parts_.size()), 3);
-    for (std::size_t i = 0; i < parts_.size(); ++i) c.row(static_cast<Eigen::Index>(i)) = parts_[i].shape.centroid.transpose();
+    for (std::size_t i = 0; i < parts_.size(); ++i)
+      c.row(static_cast<Eigen::Index>(i)) = parts_[i].shape.centroid.transpose();
     centroids_ = std::make_unique<PointIndex>(c);
   }
   std::sort(by_first_.begin(), by_first_.end(), [&](std::size_t a, std::size_t b) {
@@ -43,12 +46,13 @@ SceneParts::SceneParts(const std::vector<SceneMeshView>& meshes, std::size_t max
   });
 }
 
-std::vector<NearPart> SceneParts::near(const SurfaceSignature& s, const std::array<double, kSignatureDims>& hw,
+std::vector<NearPart> SceneParts::near(const SurfaceSignature& s,
+                                       const std::array<double, kSignatureDims>& hw,
                                        double max_distance) const {
   const double lo = s.f[0] - max_distance * hw[0], hi = s.f[0] + max_distance * hw[0];
-  auto first = std::lower_bound(by_first_.begin(), by_first_.end(), lo, [&](std::size_t i, double v) {
-    return parts_[i].shape.signature.f[0] < v;
-  });
+  auto first =
+      std::lower_bound(by_first_.begin(), by_first_.end(), lo,
+                       [&](std::size_t i, double v) { return parts_[i].shape.signature.f[0] < v; });
   std::vector<NearPart> out;
   for (auto it = first; it != by_first_.end() && parts_[*it].shape.signature.f[0] <= hi; ++it) {
     const double d = signature_distance(parts_[*it].shape.signature, s, hw);

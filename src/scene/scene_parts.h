@@ -49,7 +49,8 @@ class SceneParts {
 
   /// Pieces whose signature lies within `max_distance` half-widths of `s` (signature_distance),
   /// nearest first. Pieces without a signature are never returned.
-  std::vector<NearPart> near(const SurfaceSignature& s, const std::array<double, kSignatureDims>& half_widths,
+  std::vector<NearPart> near(const SurfaceSignature& s,
+                             const std::array<double, kSignatureDims>& half_widths,
                              double max_distance) const;
 
   /// Pieces whose centroid lies within `radius` of `centre` (ascending index).
@@ -60,7 +61,7 @@ class SceneParts {
 
  private:
   std::vector<ScenePart> parts_;
-  std::vector<std::size_t> by_first_;  ///< pieces with a signature, by signature f[0]
+  std::vector<std::size_t> by_first_;      ///< pieces with a signature, by signature f[0]
   std::unique_ptr<PointIndex> centroids_;  ///< of every piece, row = piece index
   std::map<std::pair<std::size_t, std::size_t>, std::size_t> per_placement_;
 };

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
-#include <vector>
 #include <string>
+#include <vector>
 
 #include "core/error.h"
 #include "spectral/canonical.h"
@@ -35,7 +35,9 @@ std::size_t cluster_end(const Eigen::VectorXd& values, std::size_t last, std::si
 /// (usually) complete and the slowest-converging Ritz pairs are not among those kept. On 10k-vertex
 /// torus grids (need 104) 10 extra cost ~25 % less than 20; a cluster that is cut or has a
 /// missed copy then costs one more, small, deflated round (~15 % of the first).
-Index sparse_extra(std::size_t need) { return static_cast<Index>(std::max<std::size_t>(10, need / 10)); }
+Index sparse_extra(std::size_t need) {
+  return static_cast<Index>(std::max<std::size_t>(10, need / 10));
+}
 
 struct Truncated {
   EigenPairs pairs;
@@ -57,7 +59,8 @@ EigenPairs merge(const EigenPairs& found, const EigenPairs& more) {
   values << found.values, more.values;
   std::vector<Index> order(static_cast<std::size_t>(m));
   std::iota(order.begin(), order.end(), Index{0});
-  std::stable_sort(order.begin(), order.end(), [&](Index i, Index j) { return values[i] < values[j]; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](Index i, Index j) { return values[i] < values[j]; });
   EigenPairs out;
   out.values.resize(m);
   out.vectors.resize(more.vectors.rows(), m);
@@ -76,11 +79,13 @@ Truncated solve_dense(const Eigen::SparseMatrix<double>& L, std::size_t need, bo
     throw CapacityError("the cage has " + std::to_string(n) + " vertices; computing " +
                         (all ? std::string("all") : std::to_string(need)) +
                         " of its Laplacian eigenvectors needs the dense eigensolver, which is "
-                        "limited to " + std::to_string(o.dense_limit_vertices) +
+                        "limited to " +
+                        std::to_string(o.dense_limit_vertices) +
                         " vertices; request fewer spectral coefficients (at most about a third "
                         "of the vertex count) so that the partial solver can be used");
   EigenPairs pairs = detail::dense_eigenpairs(L);
-  const std::size_t end = all ? n : cluster_end(pairs.values, need - 1, null_dim, o.cluster_tolerance);
+  const std::size_t end =
+      all ? n : cluster_end(pairs.values, need - 1, null_dim, o.cluster_tolerance);
   return keep(pairs, end, "dense");
 }
 
@@ -119,8 +124,8 @@ bool solve_sparse(const Eigen::SparseMatrix<double>& L, std::size_t need, const 
       continue;
     }
     if (end != certified) {
-      const double tau = 0.5 * (found.values[static_cast<Index>(end - 1)] +
-                                found.values[static_cast<Index>(end)]);
+      const double tau =
+          0.5 * (found.values[static_cast<Index>(end - 1)] + found.values[static_cast<Index>(end)]);
       const Index below = solver.count_below(tau);
       if (below < static_cast<Index>(end))
         throw InternalError("partial eigensolver returned " + std::to_string(end) +
@@ -141,8 +146,8 @@ bool solve_sparse(const Eigen::SparseMatrix<double>& L, std::size_t need, const 
     return true;
   }
   throw InternalError("partial eigensolver could not certify the lowest " + std::to_string(need) +
-                      " Laplacian eigenpairs of the " + std::to_string(n) +
-                      "-vertex cage in " + std::to_string(kRounds) +
+                      " Laplacian eigenpairs of the " + std::to_string(n) + "-vertex cage in " +
+                      std::to_string(kRounds) +
                       " rounds (eigenspaces kept being cut or missed); use the dense solver");
 }
 
@@ -205,17 +210,22 @@ SpectralBasis compute_basis(const Topology& t, std::size_t usable, const Spectra
 
 Eigen::MatrixXd coefficients(const SpectralBasis& b, const Positions& p) {
   if (static_cast<std::size_t>(p.rows()) != b.num_vertices())
-    throw InputError("positions have " + std::to_string(p.rows()) + " rows but the spectral basis "
-                     "was built for " + std::to_string(b.num_vertices()) + " vertices");
+    throw InputError("positions have " + std::to_string(p.rows()) +
+                     " rows but the spectral basis "
+                     "was built for " +
+                     std::to_string(b.num_vertices()) + " vertices");
   return b.vectors.transpose() * p;
 }
 
 Positions apply_delta(const SpectralBasis& b, const Positions& p,
                       const Eigen::MatrixXd& delta_coefficients) {
   if (static_cast<std::size_t>(p.rows()) != b.num_vertices())
-    throw InputError("positions have " + std::to_string(p.rows()) + " rows but the spectral basis "
-                     "was built for " + std::to_string(b.num_vertices()) + " vertices");
-  if (static_cast<std::size_t>(delta_coefficients.rows()) != b.size() || delta_coefficients.cols() != 3)
+    throw InputError("positions have " + std::to_string(p.rows()) +
+                     " rows but the spectral basis "
+                     "was built for " +
+                     std::to_string(b.num_vertices()) + " vertices");
+  if (static_cast<std::size_t>(delta_coefficients.rows()) != b.size() ||
+      delta_coefficients.cols() != 3)
     throw InternalError("apply_delta: coefficient change is " +
                         std::to_string(delta_coefficients.rows()) + " by " +
                         std::to_string(delta_coefficients.cols()) + " but the basis needs " +

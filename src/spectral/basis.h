@@ -18,10 +18,11 @@ namespace cagemark {
 
 struct SpectralOptions {
   enum class Solver {
-    Auto,    ///< dense up to dense_max_vertices (or when most of the spectrum is wanted), else sparse
+    Auto,  ///< dense up to dense_max_vertices (or when most of the spectrum is wanted), else sparse
     Dense,   ///< full dense self-adjoint solve, O(#V³)
     Sparse,  ///< Spectra shift-invert Lanczos for the lowest eigenpairs; falls back to dense when
-             ///< the request is too close to #V for a partial solver (SpectralBasis::solver says so)
+             ///< the request is too close to #V for a partial solver (SpectralBasis::solver says
+             ///< so)
   };
   Solver solver = Solver::Auto;
   /// Auto: the dense solver is used up to this many vertices. Measured with usable = 103 on
@@ -42,10 +43,11 @@ struct SpectralOptions {
 
 /// The lowest eigenpairs of a cage's Laplacian, canonical (canonical.h).
 struct SpectralBasis {
-  Eigen::VectorXd eigenvalues;     ///< k, ascending; the first null_dimension are exactly 0
-  Eigen::MatrixXd vectors;         ///< #V by k, orthonormal columns (to ~1e-13)
-  std::size_t null_dimension = 0;  ///< leading zero eigenvalues = connected components; never modulated
-  std::string solver;              ///< "dense" or "sparse": the solver that produced it
+  Eigen::VectorXd eigenvalues;  ///< k, ascending; the first null_dimension are exactly 0
+  Eigen::MatrixXd vectors;      ///< #V by k, orthonormal columns (to ~1e-13)
+  std::size_t null_dimension =
+      0;               ///< leading zero eigenvalues = connected components; never modulated
+  std::string solver;  ///< "dense" or "sparse": the solver that produced it
   std::size_t size() const { return static_cast<std::size_t>(eigenvalues.size()); }  ///< k
   std::size_t num_vertices() const { return static_cast<std::size_t>(vectors.rows()); }
   /// k − null_dimension: columns that may carry a watermark.
@@ -63,7 +65,8 @@ constexpr std::size_t kAllEigenvectors = SIZE_MAX;
 /// number of connected components; the message gives both), or if the request needs the dense
 /// solver above dense_limit_vertices; UsageError for a non-positive cluster_tolerance;
 /// InternalError if an eigensolver fails to converge or to find the complete spectrum.
-SpectralBasis compute_basis(const Topology& t, std::size_t usable, const SpectralOptions& options = {});
+SpectralBasis compute_basis(const Topology& t, std::size_t usable,
+                            const SpectralOptions& options = {});
 
 /// Spectral coefficients of positions: k by 3, column c = Wᵀ X_c over the basis columns W
 /// (P, Q, R of the paper's Eq. 4 for X = x, y, z). Row i belongs to eigenvalue i.

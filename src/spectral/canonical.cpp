@@ -23,9 +23,9 @@ std::vector<std::pair<std::size_t, std::size_t>> eigen_clusters(const Eigen::Vec
   if (null_dimension > 0) clusters.emplace_back(0, null_dimension);
   std::size_t begin = null_dimension;
   for (std::size_t i = null_dimension + 1; i <= k; ++i) {
-    if (i == k || eigenvalues[static_cast<Eigen::Index>(i)] -
-                          eigenvalues[static_cast<Eigen::Index>(i - 1)] >=
-                      tolerance) {
+    if (i == k ||
+        eigenvalues[static_cast<Eigen::Index>(i)] - eigenvalues[static_cast<Eigen::Index>(i - 1)] >=
+            tolerance) {
       clusters.emplace_back(begin, i);
       begin = i;
     }

@@ -53,8 +53,10 @@ Components component_labels(const Topology& t) {
   for (const auto& [a, b] : unique_edges(t)) {
     const std::uint32_t ra = find_root(parent, a), rb = find_root(parent, b);
     // Keep the smaller index as root so that labels follow each component's smallest vertex.
-    if (ra < rb) parent[rb] = ra;
-    else if (rb < ra) parent[ra] = rb;
+    if (ra < rb)
+      parent[rb] = ra;
+    else if (rb < ra)
+      parent[ra] = rb;
   }
   Components c;
   c.label.assign(t.num_vertices, 0);

@@ -1,8 +1,9 @@
 // The only translation unit that includes Spectra: it is slow to compile (~30 s), so everything
 // else in the module talks to it through eigensolvers.h.
+#include <Spectra/SymEigsShiftSolver.h>
+
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
-#include <Spectra/SymEigsShiftSolver.h>
 #include <string>
 
 #include "core/error.h"
@@ -54,8 +55,9 @@ Eigen::MatrixXd orthonormalise(Eigen::MatrixXd y) {
     const Eigen::MatrixXd gram = y.transpose() * y;
     Eigen::LLT<Eigen::MatrixXd> llt(gram);
     if (llt.info() != Eigen::Success)
-      throw InternalError("partial eigensolver: the Ritz vectors are linearly dependent "
-                          "(Cholesky QR failed); the Lanczos result is unusable");
+      throw InternalError(
+          "partial eigensolver: the Ritz vectors are linearly dependent "
+          "(Cholesky QR failed); the Lanczos result is unusable");
     const Eigen::MatrixXd u = llt.matrixU();
     u.triangularView<Eigen::Upper>().solveInPlace<Eigen::OnTheRight>(y);
   }
@@ -77,10 +79,12 @@ EigenPairs PartialEigensolver::lowest(Eigen::Index nev, const Eigen::MatrixXd& f
   if (nev < 1 || nev + m > n - 2)
     throw InternalError("partial eigensolver asked for " + std::to_string(nev) +
                         " eigenpairs beyond " + std::to_string(m) + " found ones on " +
-                        std::to_string(n) + " vertices; it needs 1 <= nev and nev + found <= n - 2");
+                        std::to_string(n) +
+                        " vertices; it needs 1 <= nev and nev + found <= n - 2");
   // Subspace twice the wanted size (ARPACK's advice): on torus grids of 10k and 100k vertices
-  // 1.5× and 2× cost the same (±10 %), 1.3× and 2.6× more; 2× is large enough that the one-vector Krylov space rarely misses a copy of a
-  // repeated eigenvalue (those that are missed are recovered by the next, deflated call).
+  // 1.5× and 2× cost the same (±10 %), 1.3× and 2.6× more; 2× is large enough that the one-vector
+  // Krylov space rarely misses a copy of a repeated eigenvalue (those that are missed are recovered
+  // by the next, deflated call).
   const Eigen::Index ncv = std::min(n - m, 2 * nev + 1);
   DeflatedShiftInvert op(ldlt_, found);
   Spectra::SymEigsShiftSolver<DeflatedShiftInvert> solver(op, nev, ncv, shift_);
@@ -113,7 +117,8 @@ EigenPairs PartialEigensolver::lowest(Eigen::Index nev, const Eigen::MatrixXd& f
   return out;
 }
 
-EigenPairs PartialEigensolver::refine(const Eigen::MatrixXd& v, const Eigen::VectorXd& values) const {
+EigenPairs PartialEigensolver::refine(const Eigen::MatrixXd& v,
+                                      const Eigen::VectorXd& values) const {
   // Inverse iteration multiplies the component of column i along eigenvector j by
   // (λ_i − σ)/(λ_j − σ), damping what Lanczos left of the unwanted spectrum. Rescaling by
   // (λ_i − σ) keeps Y ≈ V, so Cholesky QR stays accurate.

@@ -1,11 +1,12 @@
 #include "subdiv/osd_refiner.h"
 
-#include <algorithm>
-#include <cmath>
-#include <mutex>
 #include <opensubdiv/far/error.h>
 #include <opensubdiv/far/topologyDescriptor.h>
 #include <opensubdiv/sdc/crease.h>
+
+#include <algorithm>
+#include <cmath>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -39,18 +40,24 @@ void install_callbacks() {
 
 Sdc::SchemeType to_osd(Scheme s) {
   switch (s) {
-    case Scheme::CatmullClark: return Sdc::SCHEME_CATMARK;
-    case Scheme::Loop: return Sdc::SCHEME_LOOP;
-    case Scheme::Bilinear: return Sdc::SCHEME_BILINEAR;
+    case Scheme::CatmullClark:
+      return Sdc::SCHEME_CATMARK;
+    case Scheme::Loop:
+      return Sdc::SCHEME_LOOP;
+    case Scheme::Bilinear:
+      return Sdc::SCHEME_BILINEAR;
   }
   throw InternalError("unknown subdivision scheme value");
 }
 
 Sdc::Options::VtxBoundaryInterpolation to_osd(BoundaryInterpolation b) {
   switch (b) {
-    case BoundaryInterpolation::None: return Sdc::Options::VTX_BOUNDARY_NONE;
-    case BoundaryInterpolation::EdgeOnly: return Sdc::Options::VTX_BOUNDARY_EDGE_ONLY;
-    case BoundaryInterpolation::EdgeAndCorner: return Sdc::Options::VTX_BOUNDARY_EDGE_AND_CORNER;
+    case BoundaryInterpolation::None:
+      return Sdc::Options::VTX_BOUNDARY_NONE;
+    case BoundaryInterpolation::EdgeOnly:
+      return Sdc::Options::VTX_BOUNDARY_EDGE_ONLY;
+    case BoundaryInterpolation::EdgeAndCorner:
+      return Sdc::Options::VTX_BOUNDARY_EDGE_AND_CORNER;
   }
   throw InternalError("unknown boundary interpolation value");
 }
@@ -71,13 +78,14 @@ void check_sharpness(double s, const std::string& what) {
 
 void check_request(const Cage& cage, int level, bool limit) {
   if (level < 0 || level > kMaxRefinementLevel)
-    throw UsageError("subdivision level " + std::to_string(level) + " is out of range; it must be 0.." +
-                     std::to_string(kMaxRefinementLevel));
+    throw UsageError("subdivision level " + std::to_string(level) +
+                     " is out of range; it must be 0.." + std::to_string(kMaxRefinementLevel));
   if (limit && level == 0 && cage.tags.scheme == Scheme::CatmullClark)
     for (auto s : cage.topology.face_sizes)
       if (s != 4)
-        throw UsageError("Catmull-Clark limit positions at level 0 need an all-quad cage (the limit "
-                         "masks assume quads); ask for level 1 or more");
+        throw UsageError(
+            "Catmull-Clark limit positions at level 0 need an all-quad cage (the limit "
+            "masks assume quads); ask for level 1 or more");
 }
 
 void check_cage_topology(const Cage& cage) {
@@ -97,15 +105,17 @@ void check_cage_topology(const Cage& cage) {
     total += t.face_sizes[f];
   }
   if (total != t.face_vertices.size())
-    throw InputError("face sizes add up to " + std::to_string(total) + " corners but the topology lists " +
-                     std::to_string(t.face_vertices.size()) + " face vertices; they must match");
+    throw InputError("face sizes add up to " + std::to_string(total) +
+                     " corners but the topology lists " + std::to_string(t.face_vertices.size()) +
+                     " face vertices; they must match");
   std::size_t at = 0;
   for (std::size_t f = 0; f < t.num_faces(); ++f) {
     const std::uint32_t* fv = t.face_vertices.data() + at;
     for (std::uint32_t i = 0; i < t.face_sizes[f]; ++i) {
       if (fv[i] >= nv)
-        throw InputError("face " + std::to_string(f) + " references vertex " + std::to_string(fv[i]) +
-                         " but the cage has only " + std::to_string(nv) + " vertices");
+        throw InputError("face " + std::to_string(f) + " references vertex " +
+                         std::to_string(fv[i]) + " but the cage has only " + std::to_string(nv) +
+                         " vertices");
       for (std::uint32_t j = 0; j < i; ++j)
         if (fv[j] == fv[i])
           throw InputError("face " + std::to_string(f) + " lists vertex " + std::to_string(fv[i]) +
@@ -123,8 +133,8 @@ void check_cage_topology(const Cage& cage) {
   }
   for (const Corner& c : cage.tags.corners) {
     if (c.v >= nv)
-      throw InputError("corner tag references vertex " + std::to_string(c.v) + " but the cage has only " +
-                       std::to_string(nv) + " vertices");
+      throw InputError("corner tag references vertex " + std::to_string(c.v) +
+                       " but the cage has only " + std::to_string(nv) + " vertices");
     check_sharpness(c.sharpness, "corner at vertex " + std::to_string(c.v));
   }
   for (std::uint32_t h : cage.tags.holes)
@@ -133,7 +143,8 @@ void check_cage_topology(const Cage& cage) {
                        std::to_string(t.num_faces()) + " faces");
 }
 
-std::unique_ptr<Far::TopologyRefiner> make_refiner(const Cage& cage, int level, bool full_topology) {
+std::unique_ptr<Far::TopologyRefiner> make_refiner(const Cage& cage, int level,
+                                                   bool full_topology) {
   check_request(cage, level, false);
   check_cage_topology(cage);
   install_callbacks();
@@ -204,7 +215,8 @@ Topology last_level_topology(const Far::TopologyRefiner& refiner) {
     if (lv.IsFaceHole(f)) continue;
     Far::ConstIndexArray fv = lv.GetFaceVertices(f);
     out.face_sizes.push_back(static_cast<std::uint32_t>(fv.size()));
-    for (int i = 0; i < fv.size(); ++i) out.face_vertices.push_back(static_cast<std::uint32_t>(fv[i]));
+    for (int i = 0; i < fv.size(); ++i)
+      out.face_vertices.push_back(static_cast<std::uint32_t>(fv[i]));
   }
   return out;
 }

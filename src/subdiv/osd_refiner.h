@@ -2,8 +2,9 @@
 /// \file osd_refiner.h
 /// INTERNAL to src/subdiv (includes OpenSubdiv; never include it from other modules).
 /// Turns a cagemark Cage into an OpenSubdiv Far::TopologyRefiner refined uniformly.
-#include <memory>
 #include <opensubdiv/far/topologyRefiner.h>
+
+#include <memory>
 
 #include "mesh/cage.h"
 

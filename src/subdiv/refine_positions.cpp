@@ -1,4 +1,5 @@
 #include <opensubdiv/far/primvarRefiner.h>
+
 #include <string>
 #include <vector>
 
@@ -42,14 +43,16 @@ std::vector<Positions> sized(std::size_t k, Eigen::Index rows) {
 
 }  // namespace
 
-RefinedPositions refine_positions(const Cage& cage, const std::vector<Positions>& sets, int level, bool limit) {
+RefinedPositions refine_positions(const Cage& cage, const std::vector<Positions>& sets, int level,
+                                  bool limit) {
   using namespace subdiv_detail;
   check_request(cage, level, limit);
   const auto nc = static_cast<Eigen::Index>(cage.topology.num_vertices);
   for (std::size_t j = 0; j < sets.size(); ++j)
     if (sets[j].rows() != nc)
-      throw InputError("position set " + std::to_string(j) + " has " + std::to_string(sets[j].rows()) +
-                       " rows but the cage has " + std::to_string(nc) + " vertices; they must match");
+      throw InputError("position set " + std::to_string(j) + " has " +
+                       std::to_string(sets[j].rows()) + " rows but the cage has " +
+                       std::to_string(nc) + " vertices; they must match");
   auto refiner = make_refiner(cage, level, limit);
   RefinedPositions out;
   out.level = level;

@@ -1,8 +1,9 @@
 #include "subdiv/stencil_table.h"
 
-#include <memory>
 #include <opensubdiv/far/stencilTable.h>
 #include <opensubdiv/far/stencilTableFactory.h>
+
+#include <memory>
 #include <string>
 #include <vector>
 

@@ -7,7 +7,6 @@
 
 namespace cagemark {
 
-
 /// S for `level` (limit = false) from Far::StencilTableFactoryReal<double> (vertex stencils,
 /// generateIntermediateLevels = false): #refined by #cage. Same errors as refine().
 SparseRows stencil_table_matrix(const Cage& cage, int level);

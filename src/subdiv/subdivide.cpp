@@ -33,8 +33,8 @@ Refinement refine(const Cage& cage, int level, bool limit) {
 Positions apply(const Refinement& r, const Positions& cage_positions) {
   if (cage_positions.rows() != r.S.cols())
     throw InputError("positions have " + std::to_string(cage_positions.rows()) +
-                     " rows but the refinement was built for a cage of " + std::to_string(r.S.cols()) +
-                     " vertices; they must match");
+                     " rows but the refinement was built for a cage of " +
+                     std::to_string(r.S.cols()) + " vertices; they must match");
   Positions out = r.S * cage_positions;
   return out;
 }

@@ -1,7 +1,8 @@
 #include "subdiv/weight_rows.h"
 
-#include <algorithm>
 #include <opensubdiv/far/primvarRefiner.h>
+
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -27,9 +28,12 @@ struct SourceRows {
 class Recorder {
  public:
   Recorder(const SparseRows& src, int rows)
-      : src_(src), out_(rows, src.cols()), begin_(static_cast<std::size_t>(rows), -1),
+      : src_(src),
+        out_(rows, src.cols()),
+        begin_(static_cast<std::size_t>(rows), -1),
         size_(static_cast<std::size_t>(rows), 0),
-        acc_(static_cast<std::size_t>(src.cols()), 0.0), seen_(static_cast<std::size_t>(src.cols()), 0) {
+        acc_(static_cast<std::size_t>(src.cols()), 0.0),
+        seen_(static_cast<std::size_t>(src.cols()), 0) {
     // Reserved, not touched: room costs address space only, and saves regrowing (copying) the
     // arrays of the largest level. Mean row lengths grow at most ~1.7x per Catmull-Clark level
     // (6.3, 10.6, 13.1, 14.5 on a quad torus) and ~2x for the limit step, so 1.5x + 12 fits.
@@ -40,12 +44,14 @@ class Recorder {
   void start(int row) {
     flush();
     if (row < 0 || row >= out_.rows() || begin_[static_cast<std::size_t>(row)] >= 0)
-      throw InternalError("OpenSubdiv visited vertex " + std::to_string(row) + " twice or out of range");
+      throw InternalError("OpenSubdiv visited vertex " + std::to_string(row) +
+                          " twice or out of range");
     current_ = row;
   }
   // Adds w * (row of the source level) or w * (finished row of this level) to the current row.
   void add(int row, bool from_this_level, int src_row, double w) {
-    if (row != current_) throw InternalError("OpenSubdiv filled a vertex in pieces; the recorder needs one run");
+    if (row != current_)
+      throw InternalError("OpenSubdiv filled a vertex in pieces; the recorder needs one run");
     const int* idx;
     const double* val;
     Eigen::Index n;
@@ -110,12 +116,13 @@ void Recorder::finish(SparseRows& result) {
   flush();
   const auto n = static_cast<std::size_t>(out_.rows());
   if (order_.size() != n)
-    throw InternalError("OpenSubdiv filled " + std::to_string(order_.size()) + " of " + std::to_string(n) +
-                        " vertices");
+    throw InternalError("OpenSubdiv filled " + std::to_string(order_.size()) + " of " +
+                        std::to_string(n) + " vertices");
   std::size_t k = 0;  // position in order_ where row 0 was written
   while (k < n && order_[k] != 0) ++k;
   bool rotation = k < n;
-  for (std::size_t i = 0; rotation && i < n; ++i) rotation = order_[(k + i) % n] == static_cast<int>(i);
+  for (std::size_t i = 0; rotation && i < n; ++i)
+    rotation = order_[(k + i) % n] == static_cast<int>(i);
   if (rotation) {
     auto& data = out_.data();
     const Eigen::Index split = begin_[0], total = data.size();

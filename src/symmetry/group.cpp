@@ -40,11 +40,12 @@ Eigen::Vector3d centroid(const Positions& p) {
 
 /// Least-squares orthogonal R about c with det R = `sign`: minimises Σ |R(x_i − c) − (x_σ(i) − c)|²
 /// (Procrustes; the sign constraint flips the weakest singular direction when needed).
-Eigen::Matrix3d fit_orthogonal(const Positions& x, const Eigen::Vector3d& c, const std::vector<std::uint32_t>& map,
-                               double sign) {
+Eigen::Matrix3d fit_orthogonal(const Positions& x, const Eigen::Vector3d& c,
+                               const std::vector<std::uint32_t>& map, double sign) {
   Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
   for (Eigen::Index i = 0; i < x.rows(); ++i)
-    H += (x.row(i).transpose() - c) * (x.row(map[static_cast<std::size_t>(i)]).transpose() - c).transpose();
+    H += (x.row(i).transpose() - c) *
+         (x.row(map[static_cast<std::size_t>(i)]).transpose() - c).transpose();
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
   if ((svd.matrixV() * svd.matrixU().transpose()).determinant() * sign < 0) D(2, 2) = -1;
@@ -69,7 +70,8 @@ bool maps_edges(const Topology& t, const std::vector<std::uint32_t>& map) {
   for (const auto& [a, b] : unique_edges(t)) edges.emplace_back(std::min(a, b), std::max(a, b));
   std::sort(edges.begin(), edges.end());
   for (const auto& [a, b] : edges) {
-    const std::pair<std::uint32_t, std::uint32_t> e(std::min(map[a], map[b]), std::max(map[a], map[b]));
+    const std::pair<std::uint32_t, std::uint32_t> e(std::min(map[a], map[b]),
+                                                    std::max(map[a], map[b]));
     if (!std::binary_search(edges.begin(), edges.end(), e)) return false;
   }
   return true;
@@ -79,15 +81,17 @@ bool maps_edges(const Topology& t, const std::vector<std::uint32_t>& map) {
 /// the closest pairs first (greedy), so two vertices closer together than the residual still
 /// get distinct partners. A quick pass over a few vertices (strided) refuses most wrong poses
 /// first. Empty unless every vertex gets a partner.
-std::vector<std::uint32_t> nearest_map(const Positions& x, const Eigen::Vector3d& c, const Eigen::Matrix3d& R,
-                                       const PointIndex& index, double tol, bool rms_bound = false) {
+std::vector<std::uint32_t> nearest_map(const Positions& x, const Eigen::Vector3d& c,
+                                       const Eigen::Matrix3d& R, const PointIndex& index,
+                                       double tol, bool rms_bound = false) {
   const std::size_t n = static_cast<std::size_t>(x.rows());
   // With rms_bound, a pair may be up to kRmsReach·tol apart and only the RMS must be within tol.
   const double tol2 = rms_bound ? kRmsReach * kRmsReach * tol * tol : tol * tol;
   auto image = [&](std::size_t i) {
     return Eigen::Vector3d(R * (x.row(static_cast<Eigen::Index>(i)).transpose() - c) + c);
   };
-  std::size_t stride = std::max<std::size_t>(1, static_cast<std::size_t>(0.618 * static_cast<double>(n)));
+  std::size_t stride =
+      std::max<std::size_t>(1, static_cast<std::size_t>(0.618 * static_cast<double>(n)));
   while (std::gcd(stride, n) != 1) ++stride;
   for (std::size_t k = 0, i = 0; k < std::min<std::size_t>(n, 16); ++k, i = (i + stride) % n)
     if (index.nearest(image(i)).squared_distance > tol2) return {};
@@ -105,7 +109,8 @@ std::vector<std::uint32_t> nearest_map(const Positions& x, const Eigen::Vector3d
       }
     if (!any) return {};
   }
-  std::stable_sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.d2 < b.d2; });
+  std::stable_sort(pairs.begin(), pairs.end(),
+                   [](const Pair& a, const Pair& b) { return a.d2 < b.d2; });
   std::vector<std::uint32_t> map(n, kNoVertex);
   std::vector<bool> used(n, false);
   std::size_t done = 0;
@@ -157,16 +162,19 @@ Eigen::Matrix3d frame(const Eigen::Vector3d& u, const Eigen::Vector3d& v) {
 /// it, with the fewest vertices at their distance from it) and every pair of candidate images
 /// (b, b2) at those distances and at a's distance from each other fix a rotation and a
 /// reflection; each is kept when its nearest-vertex map is a bijection within tol.
-std::vector<SymmetryElement> isometries_by_anchors(const Positions& x, const Eigen::Vector3d& c, double tol,
-                                                   bool reflections, std::size_t max_order) {
+std::vector<SymmetryElement> isometries_by_anchors(const Positions& x, const Eigen::Vector3d& c,
+                                                   double tol, bool reflections,
+                                                   std::size_t max_order) {
   const std::size_t n = static_cast<std::size_t>(x.rows());
   std::vector<SymmetryElement> out;
   if (n < 3) return out;
   std::vector<double> rho(n);
-  for (std::size_t i = 0; i < n; ++i) rho[i] = (x.row(static_cast<Eigen::Index>(i)).transpose() - c).norm();
+  for (std::size_t i = 0; i < n; ++i)
+    rho[i] = (x.row(static_cast<Eigen::Index>(i)).transpose() - c).norm();
   std::vector<std::uint32_t> by_rho(n);
   for (std::uint32_t i = 0; i < n; ++i) by_rho[i] = i;
-  std::stable_sort(by_rho.begin(), by_rho.end(), [&](std::uint32_t a, std::uint32_t b) { return rho[a] < rho[b]; });
+  std::stable_sort(by_rho.begin(), by_rho.end(),
+                   [&](std::uint32_t a, std::uint32_t b) { return rho[a] < rho[b]; });
   auto same_rho = [&](std::uint32_t a) {  // vertices within tol of a's distance from c
     const auto lo = std::lower_bound(by_rho.begin(), by_rho.end(), rho[a] - tol,
                                      [&](std::uint32_t v, double r) { return rho[v] < r; });
@@ -214,8 +222,9 @@ std::vector<SymmetryElement> isometries_by_anchors(const Positions& x, const Eig
       const Eigen::Matrix3d Fb = frame(ub, ub2);
       for (bool mirrored : {false, true}) {
         if (mirrored && !reflections) continue;
-        const Eigen::Matrix3d R = Fb * (mirrored ? Eigen::Vector3d(1, 1, -1) : Eigen::Vector3d(1, 1, 1)).asDiagonal() *
-                                  Fa.transpose();
+        const Eigen::Matrix3d R =
+            Fb * (mirrored ? Eigen::Vector3d(1, 1, -1) : Eigen::Vector3d(1, 1, 1)).asDiagonal() *
+            Fa.transpose();
         std::vector<std::uint32_t> map = nearest_map(x, c, R, index, tol);
         if (map.empty() || is_identity_map(map) ||
             std::find(seen.begin(), seen.end(), map) != seen.end())
@@ -248,9 +257,11 @@ void close_group(std::vector<SymmetryElement>& elements, std::size_t max_order, 
       for (std::size_t b = 0; b < n && elements.size() < max_order; ++b) {
         SymmetryElement p;
         p.map.resize(elements[b].map.size());
-        for (std::size_t i = 0; i < p.map.size(); ++i) p.map[i] = elements[a].map[elements[b].map[i]];
+        for (std::size_t i = 0; i < p.map.size(); ++i)
+          p.map[i] = elements[a].map[elements[b].map[i]];
         if (index.count(p.map)) continue;
-        p.R = fit_orthogonal(x, c, p.map, (elements[a].R * elements[b].R).determinant() < 0 ? -1.0 : 1.0);
+        p.R = fit_orthogonal(x, c, p.map,
+                             (elements[a].R * elements[b].R).determinant() < 0 ? -1.0 : 1.0);
         index[p.map] = kNoVertex;  // tried
         // A product of automorphisms is one (its map is fixed by the connectivity).
         p.automorphism = elements[a].automorphism && elements[b].automorphism;
@@ -264,10 +275,12 @@ void close_group(std::vector<SymmetryElement>& elements, std::size_t max_order, 
 
 }  // namespace
 
-SymmetryGroup find_symmetry_group(const Topology& topology, const Positions& x, const SymmetryOptions& o) {
+SymmetryGroup find_symmetry_group(const Topology& topology, const Positions& x,
+                                  const SymmetryOptions& o) {
   check_sizes(x, topology.num_vertices, "find_symmetry_group");
   if (!(o.tolerance >= 0) || !std::isfinite(o.tolerance))
-    throw UsageError("symmetry tolerance must be a finite number >= 0, got " + std::to_string(o.tolerance));
+    throw UsageError("symmetry tolerance must be a finite number >= 0, got " +
+                     std::to_string(o.tolerance));
   SymmetryGroup g;
   g.tolerance = o.tolerance;
   g.centre = centroid(x);
@@ -286,7 +299,8 @@ SymmetryGroup find_symmetry_group(const Topology& topology, const Positions& x, 
   search.single_component = true;
   search.trust_connectivity = true;
   auto known = [&](const std::vector<std::uint32_t>& map) {
-    return std::any_of(g.elements.begin(), g.elements.end(), [&](const SymmetryElement& e) { return e.map == map; });
+    return std::any_of(g.elements.begin(), g.elements.end(),
+                       [&](const SymmetryElement& e) { return e.map == map; });
   };
   for (const CageSymmetry& s : cage_symmetries(topology, x, search)) {
     if (known(s.map)) continue;
@@ -296,14 +310,16 @@ SymmetryGroup find_symmetry_group(const Topology& topology, const Positions& x, 
     e.automorphism = true;  // cage_symmetries maps edges onto edges
     g.elements.push_back(std::move(e));
   }
-  for (SymmetryElement& e : isometries_by_anchors(x, g.centre, o.tolerance * side, o.reflections, o.max_order))
+  for (SymmetryElement& e :
+       isometries_by_anchors(x, g.centre, o.tolerance * side, o.reflections, o.max_order))
     if (!known(e.map)) {
       e.automorphism = maps_edges(topology, e.map);
       g.elements.push_back(std::move(e));
     }
   close_group(g.elements, o.max_order, x, g.centre, PointIndex(x), o.tolerance * side);
   for (SymmetryElement& e : g.elements) {
-    if (!is_identity_map(e.map)) e.R = fit_orthogonal(x, g.centre, e.map, e.R.determinant() < 0 ? -1.0 : 1.0);
+    if (!is_identity_map(e.map))
+      e.R = fit_orthogonal(x, g.centre, e.map, e.R.determinant() < 0 ? -1.0 : 1.0);
     residuals(x, g.centre, side, e);
   }
   return g;
@@ -317,7 +333,8 @@ Positions symmetrise(const Positions& x, const SymmetryGroup& g) {
   Positions sum = Positions::Zero(x.rows(), 3);
   for (const SymmetryElement& e : g.elements) {
     // Row i: R_gᵀ (x_σ(i) − c), as a row vector (x_σ(i) − c)ᵀ R_g.
-    for (Eigen::Index i = 0; i < x.rows(); ++i) sum.row(i) += centred.row(e.map[static_cast<std::size_t>(i)]) * e.R;
+    for (Eigen::Index i = 0; i < x.rows(); ++i)
+      sum.row(i) += centred.row(e.map[static_cast<std::size_t>(i)]) * e.R;
   }
   Positions out = sum / static_cast<double>(g.elements.size());
   out.rowwise() += c.transpose();
@@ -355,13 +372,16 @@ SymmetryGroup revolution_group(const Positions& x, double tolerance, bool reflec
   };
   std::size_t fold = 1;
   for (std::size_t N = 64; N >= 2 && fold == 1; --N) {
-    const SymmetryElement e = element(Eigen::AngleAxisd(2 * M_PI / static_cast<double>(N), a).toRotationMatrix());
+    const SymmetryElement e =
+        element(Eigen::AngleAxisd(2 * M_PI / static_cast<double>(N), a).toRotationMatrix());
     if (!e.map.empty() && !is_identity_map(e.map)) fold = N;
   }
   if (fold == 1) return g;
   std::vector<SymmetryElement> turns;
   for (std::size_t k = 1; k < fold; ++k) {
-    SymmetryElement e = element(Eigen::AngleAxisd(2 * M_PI * static_cast<double>(k) / static_cast<double>(fold), a).toRotationMatrix());
+    SymmetryElement e =
+        element(Eigen::AngleAxisd(2 * M_PI * static_cast<double>(k) / static_cast<double>(fold), a)
+                    .toRotationMatrix());
     if (e.map.empty()) return g;  // a power of the turn does not fit: no consistent group
     turns.push_back(std::move(e));
   }
@@ -382,7 +402,10 @@ SymmetryGroup revolution_group(const Positions& x, double tolerance, bool reflec
       if (element(M).map.empty()) continue;
       std::vector<SymmetryElement> mirrors;
       for (std::size_t k = 0; k < fold; ++k) {
-        SymmetryElement e = element(Eigen::AngleAxisd(2 * M_PI * static_cast<double>(k) / static_cast<double>(fold), a).toRotationMatrix() * M);
+        SymmetryElement e = element(
+            Eigen::AngleAxisd(2 * M_PI * static_cast<double>(k) / static_cast<double>(fold), a)
+                .toRotationMatrix() *
+            M);
         if (e.map.empty()) break;
         mirrors.push_back(std::move(e));
       }
@@ -409,7 +432,8 @@ std::string group_digest(const SymmetryGroup& g) {
 GroupSummary summarise(const SymmetryGroup& g) {
   GroupSummary s;
   s.order = g.order();
-  std::vector<std::pair<Eigen::Vector3d, std::size_t>> axes;  // axis (up to sign), rotations about it
+  std::vector<std::pair<Eigen::Vector3d, std::size_t>>
+      axes;  // axis (up to sign), rotations about it
   for (const SymmetryElement& e : g.elements) {
     s.worst_rms = std::max(s.worst_rms, e.rms);
     if (is_identity_map(e.map)) continue;
@@ -418,8 +442,10 @@ GroupSummary summarise(const SymmetryGroup& g) {
       const Eigen::Vector3d axis = Eigen::AngleAxisd(e.R).axis();
       auto it = std::find_if(axes.begin(), axes.end(),
                              [&](const auto& a) { return std::abs(a.first.dot(axis)) > 0.999; });
-      if (it == axes.end()) axes.push_back({axis, 1});
-      else ++it->second;
+      if (it == axes.end())
+        axes.push_back({axis, 1});
+      else
+        ++it->second;
     } else if (std::abs(e.R.trace() - 1.0) < 1e-3 && (e.R - e.R.transpose()).norm() < 1e-3) {
       ++s.reflections;  // eigenvalues (−1, 1, 1): a mirror plane
     } else {
@@ -444,11 +470,15 @@ GroupSummary summarise(const SymmetryGroup& g) {
 
 nlohmann::json group_json(const SymmetryGroup& g) {
   const GroupSummary s = summarise(g);
-  return {{"order", s.order},         {"fold", s.fold},
-          {"rotations", s.rotations}, {"reflections", s.reflections},
+  return {{"order", s.order},
+          {"fold", s.fold},
+          {"rotations", s.rotations},
+          {"reflections", s.reflections},
           {"rotatory_reflections", s.rotoreflections},
-          {"worst_rms", s.worst_rms}, {"tolerance", g.tolerance},
-          {"description", s.text},    {"digest", group_digest(g)}};
+          {"worst_rms", s.worst_rms},
+          {"tolerance", g.tolerance},
+          {"description", s.text},
+          {"digest", group_digest(g)}};
 }
 
 }  // namespace cagemark

@@ -31,10 +31,10 @@ struct SymmetryOptions {
 
 /// One group element: σ and the orthogonal R (about the centroid) fitted to it.
 struct SymmetryElement {
-  std::vector<std::uint32_t> map;           ///< σ: vertex i ↦ map[i]
+  std::vector<std::uint32_t> map;                   ///< σ: vertex i ↦ map[i]
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  ///< det +1 rotation or det −1 reflection
-  double rms = 0;                           ///< RMS residual, fraction of the bbox's largest side
-  double max = 0;                           ///< largest residual, same units
+  double rms = 0;  ///< RMS residual, fraction of the bbox's largest side
+  double max = 0;  ///< largest residual, same units
   /// σ maps edges onto edges. A surface of revolution whose pole is capped by quads (a pawn:
   /// 24 vertices per ring, 12 quads at the pole) has more isometries than automorphisms.
   bool automorphism = false;
@@ -42,8 +42,8 @@ struct SymmetryElement {
 
 struct SymmetryGroup {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< vertex centroid (positions' units)
-  double tolerance = 0;                     ///< the per-vertex bound used (fraction of bbox side)
-  std::vector<SymmetryElement> elements;    ///< the identity first; closed under composition
+  double tolerance = 0;                   ///< the per-vertex bound used (fraction of bbox side)
+  std::vector<SymmetryElement> elements;  ///< the identity first; closed under composition
   std::size_t order() const { return elements.size(); }
   bool trivial() const { return elements.size() <= 1; }
 };
@@ -62,11 +62,12 @@ SymmetryGroup find_symmetry_group(const Topology& topology, const Positions& pos
 /// The attacker's shortcut for surfaces of revolution: the axis from the principal moments (the
 /// one whose moment differs most from the other two, through the centroid), the largest fold N
 /// (2..64) whose turn by 2π/N pairs every vertex with a distinct vertex at an RMS distance within
-/// `tolerance` (fraction of the bbox side; a pair at most 3× that apart), and, with `reflections`, the N mirror planes through the axis when one
-/// fits as well (a plane through the vertex farthest from the axis, or half a turn beside it).
-/// Vertex maps by nearest vertices (paired greedily), no connectivity needed. The identity
-/// alone when no fold fits.
-SymmetryGroup revolution_group(const Positions& positions, double tolerance, bool reflections = true);
+/// `tolerance` (fraction of the bbox side; a pair at most 3× that apart), and, with `reflections`,
+/// the N mirror planes through the axis when one fits as well (a plane through the vertex farthest
+/// from the axis, or half a turn beside it). Vertex maps by nearest vertices (paired greedily), no
+/// connectivity needed. The identity alone when no fold fits.
+SymmetryGroup revolution_group(const Positions& positions, double tolerance,
+                               bool reflections = true);
 
 /// The average over the group: y_i = c + (1/|G|) Σ_g R_gᵀ (x_σg(i) − c), #V by 3. For the
 /// exactly symmetric original this is the identity; on a marked copy it removes every part of
@@ -80,9 +81,9 @@ std::string group_digest(const SymmetryGroup& group);
 /// reflections, rotatory reflections, worst residual.
 struct GroupSummary {
   std::size_t order = 1, rotations = 0, reflections = 0, rotoreflections = 0;
-  std::size_t fold = 1;           ///< largest cyclic rotation group about one axis
-  double worst_rms = 0;           ///< fraction of the bbox side
-  std::string text;               ///< e.g. "order 48: 24-fold axis, 23 rotations, 24 reflections"
+  std::size_t fold = 1;  ///< largest cyclic rotation group about one axis
+  double worst_rms = 0;  ///< fraction of the bbox side
+  std::string text;      ///< e.g. "order 48: 24-fold axis, 23 rotations, 24 reflections"
 };
 GroupSummary summarise(const SymmetryGroup& group);
 nlohmann::json group_json(const SymmetryGroup& group);

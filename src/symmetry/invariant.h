@@ -25,7 +25,7 @@ struct InvariantCarriers {
   /// Unit-norm, mutually orthogonal displacement fields, one per column, 3·#V rows (axis-major:
   /// row axis·#V + i is vertex i's coordinate), each left unchanged by the group average.
   Eigen::MatrixXd fields;
-  std::size_t band_columns = 0;   ///< basis columns analysed (from the first non-null column)
+  std::size_t band_columns = 0;  ///< basis columns analysed (from the first non-null column)
   /// Largest distance of the band-share eigenvalues from 0 or 1: ~1e-12 when the band is every
   /// non-null column or the group's maps are automorphisms (which commute with the Laplacian);
   /// larger when carriers reach above a partial band.
@@ -43,8 +43,8 @@ constexpr std::uint64_t kCarrierProbeSeed = 0x63616765'696e7631ULL;  // "cageinv
 /// invariant (a map need not be an automorphism: a pawn's pole is capped by 12 quads, its rings
 /// have 24 vertices). `cluster_tolerance` is unused (kept for the interface). InternalError when
 /// the group's maps do not match the basis' vertex count.
-InvariantCarriers invariant_carriers(const SpectralBasis& basis, std::size_t first, const SymmetryGroup& group,
-                                     double cluster_tolerance);
+InvariantCarriers invariant_carriers(const SpectralBasis& basis, std::size_t first,
+                                     const SymmetryGroup& group, double cluster_tolerance);
 
 /// Σ_j amplitude_j · carrier_j as #V × 3 displacements.
 Positions carrier_delta(const InvariantCarriers& c, const std::vector<double>& amplitude);

@@ -11,11 +11,12 @@ namespace cagemark {
 struct CageSolver::Impl {
   const SparseRows& S;
   Eigen::Index n = 0;
-  // Block pattern of the lower triangle (block rows a >= block column b), per column, diagonal first.
+  // Block pattern of the lower triangle (block rows a >= block column b), per column, diagonal
+  // first.
   std::vector<Eigen::Index> block_start;  // n + 1
   std::vector<Eigen::Index> block_row;
-  Eigen::SparseMatrix<double> A;          // 3n × 3n, lower triangle only
-  std::vector<Eigen::Matrix3d> blocks;    // accumulated values, one per pattern block
+  Eigen::SparseMatrix<double> A;        // 3n × 3n, lower triangle only
+  std::vector<Eigen::Matrix3d> blocks;  // accumulated values, one per pattern block
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt;
   bool analysed = false;
   // Scratch for one merged row.
@@ -26,7 +27,7 @@ struct CageSolver::Impl {
 
   Positions factor_and_solve(const Positions& anchor, double relative, double absolute);
 
-  Eigen::SparseMatrix<double> GtG;        // n × n, empty without smoothing
+  Eigen::SparseMatrix<double> GtG;  // n × n, empty without smoothing
 
   Impl(const SparseRows& s, const std::vector<std::array<std::uint32_t, 3>>* triangles,
        const Eigen::SparseMatrix<double>* smoothing, bool by_products)
@@ -40,15 +41,18 @@ struct CageSolver::Impl {
     if (n <= kDenseLookup) {
       lookup.assign(static_cast<std::size_t>(n * n), -1);
       for (Eigen::Index b = 0; b < n; ++b)
-        for (auto p = block_start[static_cast<std::size_t>(b)]; p < block_start[static_cast<std::size_t>(b) + 1]; ++p)
-          lookup[static_cast<std::size_t>(b * n + block_row[static_cast<std::size_t>(p)])] = static_cast<std::int32_t>(p);
+        for (auto p = block_start[static_cast<std::size_t>(b)];
+             p < block_start[static_cast<std::size_t>(b) + 1]; ++p)
+          lookup[static_cast<std::size_t>(b * n + block_row[static_cast<std::size_t>(p)])] =
+              static_cast<std::int32_t>(p);
     }
     // Scalar lower-triangular pattern: column 3b+j holds, for the diagonal block, rows 3b+j..3b+2,
     // then 3 rows per off-diagonal block.
     std::vector<Eigen::Triplet<double>> trip;
     trip.reserve(block_row.size() * 9);
     for (Eigen::Index b = 0; b < n; ++b)
-      for (auto p = block_start[static_cast<std::size_t>(b)]; p < block_start[static_cast<std::size_t>(b) + 1]; ++p) {
+      for (auto p = block_start[static_cast<std::size_t>(b)];
+           p < block_start[static_cast<std::size_t>(b) + 1]; ++p) {
         const Eigen::Index a = block_row[static_cast<std::size_t>(p)];
         for (int j = 0; j < 3; ++j)
           for (int i = (a == b ? j : 0); i < 3; ++i) trip.emplace_back(3 * a + i, 3 * b + j, 1.0);
@@ -83,7 +87,8 @@ struct CageSolver::Impl {
         for (std::size_t j = 0; j <= i; ++j) set(sup[i], sup[j]);
     };
     auto support_of = [&](Eigen::Index r, std::vector<std::uint32_t>& out) {
-      for (SparseRows::InnerIterator it(S, r); it; ++it) out.push_back(static_cast<std::uint32_t>(it.col()));
+      for (SparseRows::InnerIterator it(S, r); it; ++it)
+        out.push_back(static_cast<std::uint32_t>(it.col()));
     };
     std::vector<std::uint32_t> sup;
     for (Eigen::Index r = 0; r < S.rows(); ++r) {
@@ -159,14 +164,16 @@ struct CageSolver::Impl {
   Eigen::Index find_block(Eigen::Index a, Eigen::Index b) const {
     if (!lookup.empty()) {
       const std::int32_t p = lookup[static_cast<std::size_t>(b * n + a)];
-      if (p < 0) throw InternalError("cage solver: a target reaches outside the normal-matrix pattern");
+      if (p < 0)
+        throw InternalError("cage solver: a target reaches outside the normal-matrix pattern");
       return p;
     }
     const auto first = block_row.begin() + block_start[static_cast<std::size_t>(b)];
     if (a == b) return first - block_row.begin();
     const auto last = block_row.begin() + block_start[static_cast<std::size_t>(b) + 1];
     const auto it = std::lower_bound(first + 1, last, a);  // [first] is the diagonal
-    if (it == last || *it != a) throw InternalError("cage solver: a target reaches outside the normal-matrix pattern");
+    if (it == last || *it != a)
+      throw InternalError("cage solver: a target reaches outside the normal-matrix pattern");
     return it - block_row.begin();
   }
 
@@ -177,7 +184,8 @@ struct CageSolver::Impl {
     for (std::size_t i = 0; i < row.size(); ++i) {
       rhs.segment<3>(3 * row[i].first) += row[i].second * Qt;
       for (std::size_t j = 0; j <= i; ++j)  // columns sorted: row[i] >= row[j] (lower triangle)
-        blocks[static_cast<std::size_t>(find_block(row[i].first, row[j].first))] += (row[i].second * row[j].second) * Q;
+        blocks[static_cast<std::size_t>(find_block(row[i].first, row[j].first))] +=
+            (row[i].second * row[j].second) * Q;
     }
   }
 
@@ -187,25 +195,29 @@ struct CageSolver::Impl {
     Eigen::Index at = 0;
     for (Eigen::Index b = 0; b < n; ++b)
       for (int j = 0; j < 3; ++j)
-        for (auto p = block_start[static_cast<std::size_t>(b)]; p < block_start[static_cast<std::size_t>(b) + 1]; ++p) {
+        for (auto p = block_start[static_cast<std::size_t>(b)];
+             p < block_start[static_cast<std::size_t>(b) + 1]; ++p) {
           const Eigen::Index a = block_row[static_cast<std::size_t>(p)];
           const Eigen::Matrix3d& m = blocks[static_cast<std::size_t>(p)];
-          for (int i = (a == b ? j : 0); i < 3; ++i) val[at++] = m(i, j) + (a == b && i == j ? lambda : 0.0);
+          for (int i = (a == b ? j : 0); i < 3; ++i)
+            val[at++] = m(i, j) + (a == b && i == j ? lambda : 0.0);
         }
   }
 };
 
-CageSolver::CageSolver(const SparseRows& S, const std::vector<std::array<std::uint32_t, 3>>* triangles,
+CageSolver::CageSolver(const SparseRows& S,
+                       const std::vector<std::array<std::uint32_t, 3>>* triangles,
                        const Eigen::SparseMatrix<double>* smoothing, PatternBuild build)
     : impl_(std::make_unique<Impl>(S, triangles, smoothing, build == PatternBuild::Products)) {}
 CageSolver::~CageSolver() = default;
 
-Positions CageSolver::solve(const SampleTargets& targets, const Positions& anchor, double relative, double absolute,
-                            const std::vector<MixedTarget>* mixed, double smoothing) {
+Positions CageSolver::solve(const SampleTargets& targets, const Positions& anchor, double relative,
+                            double absolute, const std::vector<MixedTarget>* mixed,
+                            double smoothing) {
   Impl& m = *impl_;
   const SparseRows& S = m.S;
-  if (targets.points.rows() != S.rows() || static_cast<Eigen::Index>(targets.forms.size()) != S.rows() ||
-      anchor.rows() != m.n)
+  if (targets.points.rows() != S.rows() ||
+      static_cast<Eigen::Index>(targets.forms.size()) != S.rows() || anchor.rows() != m.n)
     throw InternalError("cage solver: targets or anchor do not match the sample matrix");
   for (auto& b : m.blocks) b.setZero();
   Eigen::VectorXd rhs = Eigen::VectorXd::Zero(3 * m.n);
@@ -227,8 +239,10 @@ Positions CageSolver::solve(const SampleTargets& targets, const Positions& ancho
                 [](const auto& x, const auto& y) { return x.first < y.first; });
       std::size_t out = 0;  // merge equal columns
       for (std::size_t i = 0; i < m.merged.size(); ++i) {
-        if (out > 0 && m.merged[out - 1].first == m.merged[i].first) m.merged[out - 1].second += m.merged[i].second;
-        else m.merged[out++] = m.merged[i];
+        if (out > 0 && m.merged[out - 1].first == m.merged[i].first)
+          m.merged[out - 1].second += m.merged[i].second;
+        else
+          m.merged[out++] = m.merged[i];
       }
       m.merged.resize(out);
       m.accumulate(m.merged, t.form, t.point, rhs);
@@ -240,7 +254,8 @@ Positions CageSolver::solve(const SampleTargets& targets, const Positions& ancho
       rhs.segment<3>(3 * b) += smoothing * GP.row(b).transpose();
       for (Eigen::SparseMatrix<double>::InnerIterator it(m.GtG, b); it; ++it)
         if (it.row() >= b)
-          m.blocks[static_cast<std::size_t>(m.find_block(it.row(), b))] += (smoothing * it.value()) * Eigen::Matrix3d::Identity();
+          m.blocks[static_cast<std::size_t>(m.find_block(it.row(), b))] +=
+              (smoothing * it.value()) * Eigen::Matrix3d::Identity();
     }
   }
   double trace = 0;
@@ -254,11 +269,13 @@ Positions CageSolver::solve(const SampleTargets& targets, const Positions& ancho
 
 Positions CageSolver::resolve(const Positions& anchor, double relative, double absolute) {
   if (!impl_->assembled) throw UsageError("cage solver: resolve() needs a solve() first");
-  if (anchor.rows() != impl_->n) throw InternalError("cage solver: the anchor does not match the cage");
+  if (anchor.rows() != impl_->n)
+    throw InternalError("cage solver: the anchor does not match the cage");
   return impl_->factor_and_solve(anchor, relative, absolute);
 }
 
-Positions CageSolver::Impl::factor_and_solve(const Positions& anchor, double relative, double absolute) {
+Positions CageSolver::Impl::factor_and_solve(const Positions& anchor, double relative,
+                                             double absolute) {
   double lambda = std::max(relative, 1e-12) * mean_diag + std::max(absolute, 0.0);
   auto positions = [&](const Eigen::VectorXd& x) {
     Positions out(n, 3);
@@ -283,8 +300,9 @@ Positions CageSolver::Impl::factor_and_solve(const Positions& anchor, double rel
     if (ldlt.info() != Eigen::Success || !x.allFinite()) continue;
     return positions(x);
   }
-  throw InternalError("synchronisation: the cage fit's normal equations could not be factorised "
-                      "(the samples do not determine the control points even with regularisation)");
+  throw InternalError(
+      "synchronisation: the cage fit's normal equations could not be factorised "
+      "(the samples do not determine the control points even with regularisation)");
 }
 
 }  // namespace cagemark

@@ -1,12 +1,14 @@
 #pragma once
 /// \file cage_solver.h
 /// The least-squares core of the cage fits: argmin over the control points P (#n by 3) of
-///     Σ_k (S_k P − t_k)ᵀ Q_k (S_k P − t_k)  +  Σ_j (R_j P − u_j)ᵀ W_j (R_j P − u_j)  +  λ ‖P − P₀‖²
-/// (+ μ ‖G (P − P₀)‖² per axis with an optional sparse operator G), where S_k are rows of a sparse matrix S (#K by n; samples), R_j = Σ_c w_jc S_{i_jc} mixes three
-/// rows of S (a point inside a refined triangle, for the reverse direction of the surface fit),
-/// Q_k and W_j are 3×3 positive semi-definite forms and t_k, u_j target points. The normal
-/// equations are 3n×3n sparse; their block pattern (SᵀS plus the pairs that share a triangle) is
-/// built once and factorised with Eigen's SimplicialLDLT, its ordering analysed once.
+///     Σ_k (S_k P − t_k)ᵀ Q_k (S_k P − t_k)  +  Σ_j (R_j P − u_j)ᵀ W_j (R_j P − u_j)  +  λ ‖P −
+///     P₀‖²
+/// (+ μ ‖G (P − P₀)‖² per axis with an optional sparse operator G), where S_k are rows of a sparse
+/// matrix S (#K by n; samples), R_j = Σ_c w_jc S_{i_jc} mixes three rows of S (a point inside a
+/// refined triangle, for the reverse direction of the surface fit), Q_k and W_j are 3×3 positive
+/// semi-definite forms and t_k, u_j target points. The normal equations are 3n×3n sparse; their
+/// block pattern (SᵀS plus the pairs that share a triangle) is built once and factorised with
+/// Eigen's SimplicialLDLT, its ordering analysed once.
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
@@ -51,8 +53,9 @@ class CageSolver {
   /// One solve with λ = relative × (mean diagonal of the normal matrix) + absolute, anchored at
   /// `anchor` (#n by 3). `mixed` may be null. Throws InternalError when the factorisation fails
   /// even after raising λ a hundredfold five times.
-  Positions solve(const SampleTargets& targets, const Positions& anchor, double relative, double absolute = 0,
-                  const std::vector<MixedTarget>* mixed = nullptr, double smoothing = 0);
+  Positions solve(const SampleTargets& targets, const Positions& anchor, double relative,
+                  double absolute = 0, const std::vector<MixedTarget>* mixed = nullptr,
+                  double smoothing = 0);
   /// The last solve's targets again with another anchor and λ (no reassembly). UsageError
   /// before any solve().
   Positions resolve(const Positions& anchor, double relative, double absolute = 0);

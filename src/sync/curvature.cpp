@@ -48,11 +48,13 @@ Principal principal_curvatures(const Eigen::Matrix3d& tensor, const Eigen::Vecto
   return read_pair(l(a), es.eigenvectors().col(a), l(b), es.eigenvectors().col(b), normal);
 }
 
-Principal tangent_principal_curvatures(const Eigen::Matrix3d& tensor, const Eigen::Vector3d& normal) {
+Principal tangent_principal_curvatures(const Eigen::Matrix3d& tensor,
+                                       const Eigen::Vector3d& normal) {
   // Tangent basis (u, w) of the normal, then the 2×2 restriction: its eigenpairs are exact
   // tangent directions, whatever the tensor does along the normal.
   const Eigen::Vector3d n = normal.normalized();
-  const Eigen::Vector3d helper = std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d helper =
+      std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   const Eigen::Vector3d u = n.cross(helper).normalized(), w = n.cross(u);
   const Eigen::Matrix3d sym = 0.5 * (tensor + tensor.transpose());
   const double a = u.dot(sym * u), b = u.dot(sym * w), c = w.dot(sym * w);
@@ -65,7 +67,8 @@ Principal tangent_principal_curvatures(const Eigen::Matrix3d& tensor, const Eige
   return read_pair(mean + r, v_large, mean - r, v_small, n);
 }
 
-CurvatureField::CurvatureField(const SurfaceMesh& mesh, double radius) : mesh_(mesh), radius_(radius) {
+CurvatureField::CurvatureField(const SurfaceMesh& mesh, double radius)
+    : mesh_(mesh), radius_(radius) {
   if (!(radius > 0) || !std::isfinite(radius))
     throw UsageError("curvature: the neighbourhood radius must be a positive number, got " +
                      std::to_string(radius));
@@ -92,7 +95,9 @@ CurvatureField::CurvatureField(const SurfaceMesh& mesh, double radius) : mesh_(m
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   for (std::size_t t = 0; t < nt; ++t) {
     const auto& tg = mesh.triangles[t];
-    centroid[t] = (mesh.vertices.row(tg[0]) + mesh.vertices.row(tg[1]) + mesh.vertices.row(tg[2])).transpose() / 3.0;
+    centroid[t] = (mesh.vertices.row(tg[0]) + mesh.vertices.row(tg[1]) + mesh.vertices.row(tg[2]))
+                      .transpose() /
+                  3.0;
     lo = lo.cwiseMin(centroid[t]);
     hi = hi.cwiseMax(centroid[t]);
   }
@@ -106,7 +111,8 @@ CurvatureField::CurvatureField(const SurfaceMesh& mesh, double radius) : mesh_(m
       q[static_cast<std::size_t>(k)] = static_cast<std::uint32_t>(
           std::clamp((centroid[t](k) - lo(k)) / extent(k) * 1023.0, 0.0, 1023.0));
     for (int bit = 9; bit >= 0; --bit)
-      for (int k = 0; k < 3; ++k) code = (code << 1) | ((q[static_cast<std::size_t>(k)] >> bit) & 1u);
+      for (int k = 0; k < 3; ++k)
+        code = (code << 1) | ((q[static_cast<std::size_t>(k)] >> bit) & 1u);
     order[t] = {code, static_cast<std::uint32_t>(t)};
   }
   std::sort(order.begin(), order.end());
@@ -120,7 +126,8 @@ CurvatureField::CurvatureField(const SurfaceMesh& mesh, double radius) : mesh_(m
     f.normal = mesh.face_normals.row(t).transpose();
     f.centroid = centroid[t];
     f.area = mesh.face_areas(t);
-    for (std::size_t k = 0; k < 3; ++k) f.across[k] = mesh.across[t][k] == kNoFace ? kNoFace : slot_[mesh.across[t][k]];
+    for (std::size_t k = 0; k < 3; ++k)
+      f.across[k] = mesh.across[t][k] == kNoFace ? kNoFace : slot_[mesh.across[t][k]];
   }
   vertex_tensor_.assign(mesh.num_vertices(), Eigen::Matrix3d::Zero());
   vertex_normal_.assign(mesh.num_vertices(), Eigen::Vector3d::Zero());

@@ -42,7 +42,8 @@ Principal principal_curvatures(const Eigen::Matrix3d& tensor, const Eigen::Vecto
 /// The tensor restricted to the tangent plane of a given unit `normal` (P T P, P = I − n nᵀ),
 /// then read as above. This is what synchronisation uses: the mesh normal is reliable where the
 /// tensor's third eigenvector is not (flat parts, noise).
-Principal tangent_principal_curvatures(const Eigen::Matrix3d& tensor, const Eigen::Vector3d& normal);
+Principal tangent_principal_curvatures(const Eigen::Matrix3d& tensor,
+                                       const Eigen::Vector3d& normal);
 
 /// Per-vertex normal-cycle tensors of a SurfaceMesh, computed on demand (a huge suspect only
 /// pays for the vertices where footpoints land) and cached. The mesh must outlive the field.

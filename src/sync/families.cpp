@@ -27,7 +27,8 @@ Cage triangulated_cage(const Cage& reference, const Positions& p) {
     const std::uint32_t* v = t.face_vertices.data() + off[f];
     const std::size_t n = off[f + 1] - off[f];
     if (n == 4) {
-      const double d02 = (p.row(v[0]) - p.row(v[2])).squaredNorm(), d13 = (p.row(v[1]) - p.row(v[3])).squaredNorm();
+      const double d02 = (p.row(v[0]) - p.row(v[2])).squaredNorm(),
+                   d13 = (p.row(v[1]) - p.row(v[3])).squaredNorm();
       if (d02 <= d13) {
         emit(f, v[0], v[1], v[2]);
         emit(f, v[0], v[2], v[3]);
@@ -48,17 +49,22 @@ Cage triangulated_cage(const Cage& reference, const Positions& p) {
 
 const char* family_suffix(Family f) {
   switch (f) {
-    case Family::Own: return "";
-    case Family::Untagged: return " untagged";
-    case Family::Bilinear: return " bilinear";
-    case Family::Loop: return " loop";
+    case Family::Own:
+      return "";
+    case Family::Untagged:
+      return " untagged";
+    case Family::Bilinear:
+      return " bilinear";
+    case Family::Loop:
+      return " loop";
   }
   return "";
 }
 
 Cage family_cage(const Cage& reference, Family f, const Positions* diagonals_by) {
-  Cage out = f == Family::Loop ? triangulated_cage(reference, diagonals_by ? *diagonals_by : reference.positions)
-                               : reference;
+  Cage out = f == Family::Loop
+                 ? triangulated_cage(reference, diagonals_by ? *diagonals_by : reference.positions)
+                 : reference;
   if (f == Family::Own) return out;
   out.tags.creases.clear();
   out.tags.corners.clear();
@@ -72,7 +78,8 @@ Cage family_cage(const Cage& reference, Family f, const Positions* diagonals_by)
 
 std::vector<Family> other_families(const Cage& reference) {
   std::vector<Family> out;
-  if (!reference.tags.creases.empty() || !reference.tags.corners.empty()) out.push_back(Family::Untagged);
+  if (!reference.tags.creases.empty() || !reference.tags.corners.empty())
+    out.push_back(Family::Untagged);
   if (reference.tags.scheme != Scheme::Bilinear) out.push_back(Family::Bilinear);
   if (reference.tags.scheme != Scheme::Loop) out.push_back(Family::Loop);
   return out;

@@ -1,12 +1,13 @@
 #include "sync/fit.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include "core/error.h"
 #include "mesh/mesh.h"
@@ -28,7 +29,8 @@ bool on_boundary(const SurfaceMesh& m, std::uint32_t t, const Eigen::Vector3d& b
   constexpr double kEdge = 1e-9;
   // The edge opposite corner c is (c+1, c+2) = across[t][(c + 1) % 3].
   for (int c = 0; c < 3; ++c)
-    if (bary(c) <= kEdge && m.across[t][static_cast<std::size_t>((c + 1) % 3)] == kNoFace) return true;
+    if (bary(c) <= kEdge && m.across[t][static_cast<std::size_t>((c + 1) % 3)] == kNoFace)
+      return true;
   return false;
 }
 
@@ -51,7 +53,8 @@ class ReverseTerm {
     const std::size_t k = p.triangles->empty() ? 0 : std::min(max_points, on_face.size());
     points_.resize(static_cast<Eigen::Index>(k), 3);
     for (std::size_t i = 0; i < k; ++i)
-      points_.row(static_cast<Eigen::Index>(i)) = suspect.vertices.row(on_face[(i * on_face.size()) / k]);
+      points_.row(static_cast<Eigen::Index>(i)) =
+          suspect.vertices.row(on_face[(i * on_face.size()) / k]);
     for (std::uint32_t t = 0; t < p.triangles->size(); ++t)
       for (auto r : (*p.triangles)[t])
         if (first_triangle_[r] == kNoFace) first_triangle_[r] = t;
@@ -78,16 +81,22 @@ class ReverseTerm {
         own_adjacency_ = triangle_adjacency(*p_.triangles);
         adjacency_ = &own_adjacency_;
       }
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-          const std::uint32_t h = first_triangle_[nearest.nearest(points_.row(static_cast<Eigen::Index>(i)).transpose()).index];
-          hint_[i] = h == kNoFace ? 0 : h;  // a mesh vertex on no triangle: walk from anywhere
-        }
-      });
+      tbb::parallel_for(
+          tbb::blocked_range<std::size_t>(0, size(), 256),
+          [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+              const std::uint32_t h = first_triangle_
+                  [nearest.nearest(points_.row(static_cast<Eigen::Index>(i)).transpose()).index];
+              hint_[i] = h == kNoFace ? 0 : h;  // a mesh vertex on no triangle: walk from anywhere
+            }
+          });
     }
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
-      for (std::size_t i = r.begin(); i != r.end(); ++i) hits_[i] = walk(Y, points_.row(static_cast<Eigen::Index>(i)).transpose(), hint_[i]);
-    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, size(), 256),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t i = r.begin(); i != r.end(); ++i)
+                          hits_[i] = walk(Y, points_.row(static_cast<Eigen::Index>(i)).transpose(),
+                                          hint_[i]);
+                      });
     for (std::size_t i = 0; i < size(); ++i) hint_[i] = hits_[i].triangle;
     return hits_;
   }
@@ -104,7 +113,8 @@ class ReverseTerm {
       t.rows = tri;
       t.weights = h.barycentric;
       t.point = points_.row(static_cast<Eigen::Index>(i)).transpose();
-      const Eigen::Vector3d a = Y_.row(tri[0]).transpose(), b = Y_.row(tri[1]).transpose(), c = Y_.row(tri[2]).transpose();
+      const Eigen::Vector3d a = Y_.row(tri[0]).transpose(), b = Y_.row(tri[1]).transpose(),
+                            c = Y_.row(tri[2]).transpose();
       Eigen::Vector3d n = (b - a).cross(c - a);
       if (n.squaredNorm() < 1e-30) continue;
       n.normalize();
@@ -116,7 +126,8 @@ class ReverseTerm {
  private:
   TriangleIndex::Hit on(const Positions& Y, const Eigen::Vector3d& x, std::uint32_t t) const {
     const auto& f = (*p_.triangles)[t];
-    const TrianglePoint tp = closest_on_triangle(x, Y.row(f[0]).transpose(), Y.row(f[1]).transpose(), Y.row(f[2]).transpose());
+    const TrianglePoint tp = closest_on_triangle(x, Y.row(f[0]).transpose(),
+                                                 Y.row(f[1]).transpose(), Y.row(f[2]).transpose());
     return {(x - tp.point).norm(), t, tp.point, tp.barycentric};
   }
   // Greedy descent over edge-adjacent triangles (at most 64 steps).
@@ -136,7 +147,8 @@ class ReverseTerm {
   }
 
   const FitProblem p_;  // a copy: a session keeps the term beyond the caller's problem
-  const std::vector<std::array<std::uint32_t, 3>>* adjacency_ = nullptr;  // the problem's, or own_adjacency_
+  const std::vector<std::array<std::uint32_t, 3>>* adjacency_ =
+      nullptr;  // the problem's, or own_adjacency_
   std::vector<std::array<std::uint32_t, 3>> own_adjacency_;
   Positions points_;
   Positions Y_;  // the refined mesh of the last query's cage
@@ -151,18 +163,19 @@ void find_footpoints(const Positions& X, const SurfaceMesh& suspect, const Trian
                      const PointIndex& vertices, std::vector<std::uint32_t>& hint,
                      std::vector<TriangleIndex::Hit>& hits) {
   const std::size_t K = hits.size();
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, K, 128), [&](const tbb::blocked_range<std::size_t>& rg) {
-    for (std::size_t k = rg.begin(); k != rg.end(); ++k) {
-      const Eigen::Vector3d x = X.row(static_cast<Eigen::Index>(k)).transpose();
-      std::uint32_t h = hint[k];
-      if (h == kNoFace) {
-        const std::uint32_t v = vertices.nearest(x).index;
-        if (suspect.vertex_face_offsets[v] < suspect.vertex_face_offsets[v + 1])
-          h = suspect.vertex_faces[suspect.vertex_face_offsets[v]];
-      }
-      hits[k] = h == kNoFace ? index.closest(x) : index.closest(x, h);
-    }
-  });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, K, 128),
+                    [&](const tbb::blocked_range<std::size_t>& rg) {
+                      for (std::size_t k = rg.begin(); k != rg.end(); ++k) {
+                        const Eigen::Vector3d x = X.row(static_cast<Eigen::Index>(k)).transpose();
+                        std::uint32_t h = hint[k];
+                        if (h == kNoFace) {
+                          const std::uint32_t v = vertices.nearest(x).index;
+                          if (suspect.vertex_face_offsets[v] < suspect.vertex_face_offsets[v + 1])
+                            h = suspect.vertex_faces[suspect.vertex_face_offsets[v]];
+                        }
+                        hits[k] = h == kNoFace ? index.closest(x) : index.closest(x, h);
+                      }
+                    });
   for (std::size_t k = 0; k < K; ++k) hint[k] = hits[k].triangle;
 }
 
@@ -192,8 +205,9 @@ Trimmed trimmed(const std::vector<double>& d, double trim_factor) {
 // The quadratic form pulling forward row k of X towards its footpoint h: none beyond the cut,
 // point-to-point on a boundary or without a normal, else point-to-plane plus (use_curvature)
 // the Eq. 12 curvature terms.
-Eigen::Matrix3d footpoint_form(const TriangleIndex::Hit& h, const Positions& X, Eigen::Index k, double cut,
-                               const SurfaceMesh& suspect, CurvatureField& curvature, const FitOptions& o) {
+Eigen::Matrix3d footpoint_form(const TriangleIndex::Hit& h, const Positions& X, Eigen::Index k,
+                               double cut, const SurfaceMesh& suspect, CurvatureField& curvature,
+                               const FitOptions& o) {
   if (h.distance > cut) return Eigen::Matrix3d::Zero();
   // Beyond a boundary the nearest point is the boundary itself.
   if (on_boundary(suspect, h.triangle, h.barycentric)) return Eigen::Matrix3d::Identity();
@@ -206,7 +220,8 @@ Eigen::Matrix3d footpoint_form(const TriangleIndex::Hit& h, const Positions& X, 
   Eigen::Matrix3d Q = n * n.transpose();
   if (o.use_curvature) {
     const double dd = (X.row(k).transpose() - h.point).dot(n);
-    const Principal pc = tangent_principal_curvatures(curvature.tensor_at(h.triangle, h.barycentric), n);
+    const Principal pc =
+        tangent_principal_curvatures(curvature.tensor_at(h.triangle, h.barycentric), n);
     Q += pl_weight(dd * pc.k_max) * pc.d_max * pc.d_max.transpose() +
          pl_weight(dd * pc.k_min) * pc.d_min * pc.d_min.transpose();
   }
@@ -225,11 +240,13 @@ FitSession::FitSession(FitSession&&) noexcept = default;
 FitSession& FitSession::operator=(FitSession&&) noexcept = default;
 
 FitResult fit_surface(const FitProblem& pr, const Positions& start, const SurfaceMesh& suspect,
-                      const TriangleIndex& index, CurvatureField& curvature, const PointIndex& vertices,
-                      const FitOptions& o, FitSession* session) {
-  if (!pr.mesh_rows || !pr.triangles || start.rows() != pr.mesh_rows->cols() || pr.forward_rows < 1 ||
-      pr.forward_rows > pr.mesh_rows->rows() || (pr.anchor && pr.anchor->rows() != start.rows()))
-    throw InputError("cage fit: the start cage, the sample rows and the refined mesh do not match in size");
+                      const TriangleIndex& index, CurvatureField& curvature,
+                      const PointIndex& vertices, const FitOptions& o, FitSession* session) {
+  if (!pr.mesh_rows || !pr.triangles || start.rows() != pr.mesh_rows->cols() ||
+      pr.forward_rows < 1 || pr.forward_rows > pr.mesh_rows->rows() ||
+      (pr.anchor && pr.anchor->rows() != start.rows()))
+    throw InputError(
+        "cage fit: the start cage, the sample rows and the refined mesh do not match in size");
   const SparseRows& M = *pr.mesh_rows;
   const auto K = static_cast<std::size_t>(pr.forward_rows);
   std::unique_ptr<CageSolver> own;
@@ -238,7 +255,8 @@ FitResult fit_surface(const FitProblem& pr, const Positions& start, const Surfac
   FitSession::State fresh;
   if (session && !session->state) session->state = std::make_unique<FitSession::State>();
   FitSession::State& st = session ? *session->state : fresh;
-  if (o.reverse && !st.reverse) st.reverse = std::make_unique<ReverseTerm>(pr, suspect, o.reverse_points);
+  if (o.reverse && !st.reverse)
+    st.reverse = std::make_unique<ReverseTerm>(pr, suspect, o.reverse_points);
   ReverseTerm* const reverse = o.reverse ? st.reverse.get() : nullptr;
   if (st.hint.size() != K) st.hint.assign(K, kNoFace);
   FitResult r;
@@ -271,22 +289,27 @@ FitResult fit_surface(const FitProblem& pr, const Positions& start, const Surfac
       best_P = P;
       r.best = it;
     }
-    const bool stalled = it > 0 && !(rms < (1 - o.min_improvement) * r.residuals[static_cast<std::size_t>(it) - 1]);
+    const bool stalled =
+        it > 0 && !(rms < (1 - o.min_improvement) * r.residuals[static_cast<std::size_t>(it) - 1]);
     if (stalled || it >= o.max_iterations || rms == 0) break;
 
     // Approximants at the footpoints (serial: the curvature cache fills as footpoints land).
     for (std::size_t k = 0; k < K; ++k) {
       targets.points.row(static_cast<Eigen::Index>(k)) = hits[k].point.transpose();
-      targets.forms[k] = footpoint_form(hits[k], X, static_cast<Eigen::Index>(k), fwd.cut, suspect, curvature, o);
+      targets.forms[k] =
+          footpoint_form(hits[k], X, static_cast<Eigen::Index>(k), fwd.cut, suspect, curvature, o);
     }
     if (reverse && rev.kept > 0)
-      reverse->targets(rev.cut,
-                       o.reverse_weight * std::max(1.0, static_cast<double>(K) / static_cast<double>(suspect.num_vertices())) *
-                           static_cast<double>(fwd.kept) / static_cast<double>(rev.kept),
-                       mixed);
-    const double prior = o.prior_amplitude > 0 ? (rms / o.prior_amplitude) * (rms / o.prior_amplitude) : 0.0;
-    P = solver.solve(targets, pr.anchor ? *pr.anchor : start, o.regularisation, prior, reverse ? &mixed : nullptr,
-                     o.smoothness * prior);
+      reverse->targets(
+          rev.cut,
+          o.reverse_weight *
+              std::max(1.0, static_cast<double>(K) / static_cast<double>(suspect.num_vertices())) *
+              static_cast<double>(fwd.kept) / static_cast<double>(rev.kept),
+          mixed);
+    const double prior =
+        o.prior_amplitude > 0 ? (rms / o.prior_amplitude) * (rms / o.prior_amplitude) : 0.0;
+    P = solver.solve(targets, pr.anchor ? *pr.anchor : start, o.regularisation, prior,
+                     reverse ? &mixed : nullptr, o.smoothness * prior);
     ++r.iterations;
   }
   r.cage = best_P;
@@ -309,7 +332,8 @@ Eigen::SparseMatrix<double> cage_smoothing_operator(const Topology& cage) {
   }
   std::vector<Eigen::Triplet<double>> trip;
   trip.reserve(static_cast<std::size_t>(n) + 2 * edges.size());
-  for (Eigen::Index v = 0; v < n; ++v) trip.emplace_back(v, v, degree[static_cast<std::size_t>(v)] > 0 ? 1.0 : 0.0);
+  for (Eigen::Index v = 0; v < n; ++v)
+    trip.emplace_back(v, v, degree[static_cast<std::size_t>(v)] > 0 ? 1.0 : 0.0);
   for (const auto& [a, b] : edges) {
     trip.emplace_back(a, b, -1.0 / degree[a]);
     trip.emplace_back(b, a, -1.0 / degree[b]);
@@ -328,7 +352,8 @@ Positions fit_vertices(const SparseRows& S, const Positions& start, const Positi
   t.points = targets;
   t.forms.resize(use.size());
   for (std::size_t k = 0; k < use.size(); ++k)
-    t.forms[k] = use[k] ? Eigen::Matrix3d(Eigen::Matrix3d::Identity()) : Eigen::Matrix3d(Eigen::Matrix3d::Zero());
+    t.forms[k] = use[k] ? Eigen::Matrix3d(Eigen::Matrix3d::Identity())
+                        : Eigen::Matrix3d(Eigen::Matrix3d::Zero());
   CageSolver solver(S);
   return solver.solve(t, start, regularisation);
 }

@@ -47,9 +47,9 @@ struct FitOptions {
   double regularisation = 1e-6;   ///< λ floor, relative to the mean diagonal of the normal matrix
   /// Expected size of the displacement being recovered (the mark), in suspect units; 0 = no prior.
   double prior_amplitude = 0;
-  double trim_factor = 4.0;       ///< samples beyond this × median distance get weight 0
-  bool use_curvature = true;      ///< false: w1 = w2 = 0 (plain point-to-plane)
-  bool reverse = true;            ///< add the reverse direction (suspect vertices → reference)
+  double trim_factor = 4.0;   ///< samples beyond this × median distance get weight 0
+  bool use_curvature = true;  ///< false: w1 = w2 = 0 (plain point-to-plane)
+  bool reverse = true;        ///< add the reverse direction (suspect vertices → reference)
   /// Smoothness prior: adds smoothness × λ_prior × ‖G (P − anchor)‖² (FitProblem::smoothing),
   /// so what the surface cannot see is filled in from the neighbours rather than left at 0.
   double smoothness = 30;
@@ -61,13 +61,13 @@ struct FitOptions {
 };
 
 struct FitResult {
-  Positions cage;                  ///< #n by 3 fitted control points (units of the suspect)
+  Positions cage;  ///< #n by 3 fitted control points (units of the suspect)
   /// RMS residual (suspect units) of the start (entry 0) and after each solve: the forward RMS,
   /// or sqrt((forward² + reverse²) / 2) with the reverse term.
   std::vector<double> residuals;
   std::vector<double> mean_residuals;  ///< the forward mean (L1) distances
-  int iterations = 0;              ///< solves performed
-  int best = 0;                    ///< index into residuals of the returned cage
+  int iterations = 0;                  ///< solves performed
+  int best = 0;                        ///< index into residuals of the returned cage
 };
 
 /// What the surface fit works on. `mesh_rows` (#refined by n) are the rows of the refined
@@ -120,8 +120,9 @@ class FitSession {
 /// every first footpoint search a start face. `session` (optional): continue the fit that last
 /// used it (FitSession). Throws InputError when sizes do not match.
 FitResult fit_surface(const FitProblem& problem, const Positions& start, const SurfaceMesh& suspect,
-                      const TriangleIndex& index, CurvatureField& curvature, const PointIndex& vertices,
-                      const FitOptions& options = {}, FitSession* session = nullptr);
+                      const TriangleIndex& index, CurvatureField& curvature,
+                      const PointIndex& vertices, const FitOptions& options = {},
+                      FitSession* session = nullptr);
 
 /// Vertex fit: point-to-point onto fixed targets (#K by 3, rows matched to S's rows; `use[k]`
 /// false drops sample k). One solve, regularised towards `start`.

@@ -40,8 +40,10 @@ LevelCandidate cage_candidate(const Cage& reference) {
     for (std::size_t f = 0; f < shown.num_faces(); ++f) {
       if (hole[f]) continue;
       kept.face_sizes.push_back(shown.face_sizes[f]);
-      kept.face_vertices.insert(kept.face_vertices.end(), shown.face_vertices.begin() + static_cast<std::ptrdiff_t>(off[f]),
-                                shown.face_vertices.begin() + static_cast<std::ptrdiff_t>(off[f + 1]));
+      kept.face_vertices.insert(
+          kept.face_vertices.end(),
+          shown.face_vertices.begin() + static_cast<std::ptrdiff_t>(off[f]),
+          shown.face_vertices.begin() + static_cast<std::ptrdiff_t>(off[f + 1]));
     }
     shown = kept;
   }
@@ -53,14 +55,16 @@ LevelCandidate cage_candidate(const Cage& reference) {
 
 LevelCandidate make_candidate(const Cage& reference, int level, bool limit) {
   if (level == 0) return cage_candidate(reference);
-  const std::string name = limit ? (level == 2 ? std::string("limit") : "limit " + std::to_string(level))
-                                 : std::to_string(level);
+  const std::string name =
+      limit ? (level == 2 ? std::string("limit") : "limit " + std::to_string(level))
+            : std::to_string(level);
   return refined(reference, name.c_str(), level, limit);
 }
 
 std::vector<std::size_t> refined_vertex_counts(const Cage& reference, int max_level) {
   const Topology& t = reference.topology;
-  std::size_t v = t.num_vertices, e = unique_edges(t).size(), f = t.num_faces(), corners = t.face_vertices.size();
+  std::size_t v = t.num_vertices, e = unique_edges(t).size(), f = t.num_faces(),
+              corners = t.face_vertices.size();
   std::vector<std::size_t> out{v};
   for (int l = 1; l <= max_level; ++l) {
     if (reference.tags.scheme == Scheme::Loop) {

@@ -35,7 +35,8 @@ struct LevelCandidate {
 /// The candidates for a cage, cheapest first: cage, 1, 2, 3 (if max_level >= 3), limit (if
 /// `limit`). Bilinear cages get only "cage" and "1" (their refinement does not move the surface;
 /// "1" gives the fit more samples). Throws like refine() on malformed cages.
-std::vector<LevelCandidate> level_candidates(const Cage& reference, int max_level = 3, bool limit = true);
+std::vector<LevelCandidate> level_candidates(const Cage& reference, int max_level = 3,
+                                             bool limit = true);
 
 /// One candidate: level 0 is "cage"; `limit` puts the level's vertices on the limit surface
 /// (named "limit" at level 2, "limit L" otherwise).
@@ -48,7 +49,7 @@ std::vector<std::size_t> refined_vertex_counts(const Cage& reference, int max_le
 /// A candidate's match to the suspect after registration.
 struct LevelScore {
   std::string name;
-  double mean_l1 = 0;  ///< trimmed mean distance candidate → suspect, / reference bbox side
+  double mean_l1 = 0;       ///< trimmed mean distance candidate → suspect, / reference bbox side
   Similarity registration;  ///< suspect → reference frame, refined for this candidate
 };
 

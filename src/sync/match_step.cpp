@@ -3,11 +3,12 @@
 // the OBJ `t` tags) refine the same cage by the smooth rules: when the tagged reference matches
 // nothing, steps 1 and 3 are tried again with the tags removed (same control points, so the
 // fitted cage is the reference's all the same).
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
-#include <tbb/parallel_for.h>
 
 #include "mesh/mesh.h"
 #include "registration/correspondence.h"
@@ -50,12 +51,15 @@ class CageSymmetries {
     if (listed_) return maps_;
     listed_ = true;
     const Positions& x = reference_.positions;
-    for (auto& map : match_vertex_candidates(reference_.topology, x, reference_.topology, x, tuning_.symmetry_maps)) {
+    for (auto& map : match_vertex_candidates(reference_.topology, x, reference_.topology, x,
+                                             tuning_.symmetry_maps)) {
       Positions y(x.rows(), 3);
       for (std::size_t i = 0; i < map.size(); ++i)
         y.row(static_cast<Eigen::Index>(i)) = x.row(static_cast<Eigen::Index>(map[i]));
-      const double rms = std::sqrt((fit_similarity(y, x).apply(y) - x).rowwise().squaredNorm().mean());
-      if (!is_identity_map(map) && rms < tuning_.symmetry_rms * side_) maps_.push_back(std::move(map));
+      const double rms =
+          std::sqrt((fit_similarity(y, x).apply(y) - x).rowwise().squaredNorm().mean());
+      if (!is_identity_map(map) && rms < tuning_.symmetry_rms * side_)
+        maps_.push_back(std::move(map));
     }
     return maps_;
   }
@@ -114,14 +118,16 @@ struct VariantPose {
 // refined by ICP of the suspect's vertices onto the candidate's refined vertices (two samplings
 // of one surface, about equally many) and the match is tried again. Returns the first match's
 // share.
-double match_candidate(const SyncContext& ctx, VariantPose& vp, const SparseRows& rows, const LevelCandidate& c,
-                       const std::string& name, MatchSearch& s, SyncResult& res) {
+double match_candidate(const SyncContext& ctx, VariantPose& vp, const SparseRows& rows,
+                       const LevelCandidate& c, const std::string& name, MatchSearch& s,
+                       SyncResult& res) {
   const SyncOptions& o = ctx.options;
   const SyncTuning& tu = ctx.tuning();
   const SurfaceMesh& surf = ctx.surf;
   vp.ensure();
-  VertexFit f = fit_to_vertices(rows, c.triangles, vp.start, surf.vertices, surf.triangles, ctx.suspect_vertices, 8,
-                                o.match_fraction, tu.vertex_rms, /*refit=*/false);
+  VertexFit f =
+      fit_to_vertices(rows, c.triangles, vp.start, surf.vertices, surf.triangles,
+                      ctx.suspect_vertices, 8, o.match_fraction, tu.vertex_rms, /*refit=*/false);
   res.vertex_attempts[name + " (match)"] = f.fraction;
   const double fraction = f.fraction;
   if (!f.accepted && fraction > tu.close_match) {
@@ -130,11 +136,13 @@ double match_candidate(const SyncContext& ctx, VariantPose& vp, const SparseRows
     pose.tolerance = 1e-8;
     // An even stride of the suspect's vertices: as good a pose, at a fraction of the
     // nearest-neighbour queries on a dense suspect.
-    const IcpResult r = align_icp(even_stride(surf.vertices, tu.pose_refine_points), rows * vp.start, pose);
+    const IcpResult r =
+        align_icp(even_stride(surf.vertices, tu.pose_refine_points), rows * vp.start, pose);
     if (r.transform.s > tu.pose_refine_min_scale && r.transform.s < tu.pose_refine_max_scale) {
-      VertexFit g = fit_to_vertices(rows, c.triangles, r.transform.inverse().apply(vp.start), surf.vertices,
-                                    surf.triangles, ctx.suspect_vertices, 8, o.match_fraction, tu.vertex_rms,
-                                    /*refit=*/false);
+      VertexFit g =
+          fit_to_vertices(rows, c.triangles, r.transform.inverse().apply(vp.start), surf.vertices,
+                          surf.triangles, ctx.suspect_vertices, 8, o.match_fraction, tu.vertex_rms,
+                          /*refit=*/false);
       res.vertex_attempts[name + " (match, refined pose)"] = g.fraction;
       if (g.accepted || g.fraction > f.fraction) f = std::move(g);
     }
@@ -151,8 +159,9 @@ double match_candidate(const SyncContext& ctx, VariantPose& vp, const SparseRows
 // The candidates of one variant (the tagged reference, or `ref` untagged with `suffix`)
 // matched in order, each also on the limit surface when its refined vertices came close.
 void match_variant(const SyncContext& ctx, const Cage& ref, const std::vector<LevelCandidate>& vc,
-                   const std::string& suffix, const std::function<bool(const LevelCandidate&)>& in_range,
-                   VariantPose& vp, MatchSearch& s, SyncResult& res, bool limit_twins = true) {
+                   const std::string& suffix,
+                   const std::function<bool(const LevelCandidate&)>& in_range, VariantPose& vp,
+                   MatchSearch& s, SyncResult& res, bool limit_twins = true) {
   const double close = ctx.tuning().close_match;
   for (const LevelCandidate& c : vc) {
     if (s.best.accepted) break;
@@ -160,7 +169,8 @@ void match_variant(const SyncContext& ctx, const Cage& ref, const std::vector<Le
     const double fraction = match_candidate(ctx, vp, c.mesh_rows, c, c.name + suffix, s, res);
     // Tools that put refined vertices on the limit surface (the level-2 one is a candidate);
     // not worth trying when the refined vertices matched nothing like a vertex set.
-    if (limit_twins && !c.limit && c.level != 2 && c.name != "cage" && !s.best.accepted && fraction > close)
+    if (limit_twins && !c.limit && c.level != 2 && c.name != "cage" && !s.best.accepted &&
+        fraction > close)
       match_candidate(ctx, vp, refine(ref, c.level, true).S, c, "limit " + c.name + suffix, s, res);
     if (c.name == "2" && fraction <= close) break;  // nor its limit-surface twin, next
   }
@@ -175,8 +185,8 @@ void refit_close_matches(const SyncContext& ctx, MatchSearch& s, SyncResult& res
                    [](const Attempt& x, const Attempt& y) { return x.fraction > y.fraction; });
   for (Attempt& at : s.attempts) {
     if (s.best.accepted && s.best.fraction >= tu.sure_match) break;
-    refit_vertices(at.rows, at.triangles, ctx.surf.vertices, ctx.surf.triangles, ctx.suspect_vertices,
-                   ctx.options.match_fraction, tu.vertex_rms, at.fit);
+    refit_vertices(at.rows, at.triangles, ctx.surf.vertices, ctx.surf.triangles,
+                   ctx.suspect_vertices, ctx.options.match_fraction, tu.vertex_rms, at.fit);
     res.vertex_attempts[at.name + " (refit)"] = at.fit.accepted ? at.fit.fraction : 0.0;
     if (at.fit.accepted && (!s.best.accepted || at.fit.fraction > s.best.fraction)) {
       s.best = at.fit;
@@ -192,32 +202,37 @@ void refit_close_matches(const SyncContext& ctx, MatchSearch& s, SyncResult& res
 // be such a one. Each start is screened by the share of its refined vertices mutually nearest to
 // a suspect vertex (cheap); the best other_starts are matched, and the match whose rows coincide
 // most wins.
-void match_from_other_starts(const SyncContext& ctx, CageSymmetries& symmetries, MatchSearch& s, SyncResult& res,
-                             std::size_t which = 0, bool refit = true) {
+void match_from_other_starts(const SyncContext& ctx, CageSymmetries& symmetries, MatchSearch& s,
+                             SyncResult& res, std::size_t which = 0, bool refit = true) {
   const SyncTuning& tu = ctx.tuning();
   const Attempt& at = s.attempts[which];
   const double nsv = static_cast<double>(ctx.surf.num_vertices());
   std::vector<std::pair<std::string, Positions>> starts;
   for (std::size_t i = 1; i < at.poses.size(); ++i)
-    starts.emplace_back("pose " + std::to_string(i + 1), at.poses[i].inverse().apply(ctx.reference.positions));
+    starts.emplace_back("pose " + std::to_string(i + 1),
+                        at.poses[i].inverse().apply(ctx.reference.positions));
   if (std::abs(nsv - static_cast<double>(at.rows.rows())) < 0.5)
     for (const auto& map : symmetries.maps()) {
       Positions permuted(at.start.rows(), 3);
       for (std::size_t i = 0; i < map.size(); ++i)
-        permuted.row(static_cast<Eigen::Index>(i)) = at.start.row(static_cast<Eigen::Index>(map[i]));
+        permuted.row(static_cast<Eigen::Index>(i)) =
+            at.start.row(static_cast<Eigen::Index>(map[i]));
       starts.emplace_back("turned", std::move(permuted));
     }
   for (Positions& x : turned_starts(ctx.reference.positions, at.poses.front()))
     starts.emplace_back("axis turn", std::move(x));
   std::vector<std::pair<double, std::size_t>> screened(starts.size());
   tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t i) {
-    screened[i] = {mutual_nearest(at.rows * starts[i].second, ctx.suspect_vertices, 0.5).fraction, i};
+    screened[i] = {mutual_nearest(at.rows * starts[i].second, ctx.suspect_vertices, 0.5).fraction,
+                   i};
   });
-  std::stable_sort(screened.begin(), screened.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
+  std::stable_sort(screened.begin(), screened.end(),
+                   [](const auto& x, const auto& y) { return x.first > y.first; });
   for (std::size_t k = 0; k < std::min<std::size_t>(tu.other_starts, screened.size()); ++k) {
     const auto& [label, x] = starts[screened[k].second];
-    VertexFit g = fit_to_vertices(at.rows, at.triangles, x, ctx.surf.vertices, ctx.surf.triangles,
-                                  ctx.suspect_vertices, 8, ctx.options.match_fraction, tu.vertex_rms, refit);
+    VertexFit g =
+        fit_to_vertices(at.rows, at.triangles, x, ctx.surf.vertices, ctx.surf.triangles,
+                        ctx.suspect_vertices, 8, ctx.options.match_fraction, tu.vertex_rms, refit);
     if (g.accepted && (!s.best.accepted || g.fraction > s.best.fraction + 0.01)) {
       s.best = std::move(g);
       res.level = at.name;
@@ -250,8 +265,8 @@ std::vector<LevelCandidate> family_candidates(const Cage& fc, Family f, const Sy
 // does not tell the families apart (their vertices lie within a fraction of the spacing of each
 // other): the closest attempts by matched RMS over the spacing get the other starts (a turned
 // correspondence of a near-symmetric cage). Returns true when `res` is the answer.
-bool match_other_families(const SyncContext& ctx, const Registration& reg, CageSymmetries& symmetries,
-                          MatchSearch& fam, SyncResult& res) {
+bool match_other_families(const SyncContext& ctx, const Registration& reg,
+                          CageSymmetries& symmetries, MatchSearch& fam, SyncResult& res) {
   const SyncOptions& o = ctx.options;
   const SyncTuning& tu = ctx.tuning();
   const double nsv = static_cast<double>(ctx.surf.num_vertices());
@@ -271,24 +286,31 @@ bool match_other_families(const SyncContext& ctx, const Registration& reg, CageS
     const std::vector<std::size_t> counts = refined_vertex_counts(fc, std::min(o.max_level, 3));
     auto count_in_range = [&](std::size_t n) {
       const double nr = static_cast<double>(n);
-      return n <= static_cast<std::size_t>(tu.dense_rows) && std::abs(nsv - nr) <= o.vertex_count_tolerance * nr;
+      return n <= static_cast<std::size_t>(tu.dense_rows) &&
+             std::abs(nsv - nr) <= o.vertex_count_tolerance * nr;
     };
     if (std::none_of(counts.begin() + 1, counts.end(), count_in_range)) continue;
     const std::vector<LevelCandidate> cands = family_candidates(fc, f, o);
-    auto in_range = [&](const LevelCandidate& c) { return count_in_range(static_cast<std::size_t>(c.mesh_rows.rows())); };
+    auto in_range = [&](const LevelCandidate& c) {
+      return count_in_range(static_cast<std::size_t>(c.mesh_rows.rows()));
+    };
     VariantPose vp;
     vp.reference = &ctx.reference.positions;
     vp.make = [&] { return Registration{reg.poses, false}; };
-    match_variant(ctx, fc, cands, suffix, in_range, vp, fam, res, /*limit_twins=*/f != Family::Bilinear);
+    match_variant(ctx, fc, cands, suffix, in_range, vp, fam, res,
+                  /*limit_twins=*/f != Family::Bilinear);
   }
   if (fam.best.accepted || fam.attempts.empty()) return false;
   auto relative_rms = [](const Attempt& a) {
     return a.fit.rms.empty() || !(a.fit.spacing > 0) ? std::numeric_limits<double>::infinity()
                                                      : a.fit.rms.back() / a.fit.spacing;
   };
-  std::stable_sort(fam.attempts.begin(), fam.attempts.end(),
-                   [&](const Attempt& x, const Attempt& y) { return relative_rms(x) < relative_rms(y); });
-  for (std::size_t k = 0; k < std::min<std::size_t>(tu.family_other_starts, fam.attempts.size()) && !fam.best.accepted; ++k)
+  std::stable_sort(
+      fam.attempts.begin(), fam.attempts.end(),
+      [&](const Attempt& x, const Attempt& y) { return relative_rms(x) < relative_rms(y); });
+  for (std::size_t k = 0;
+       k < std::min<std::size_t>(tu.family_other_starts, fam.attempts.size()) && !fam.best.accepted;
+       ++k)
     match_from_other_starts(ctx, symmetries, fam, res, k, /*refit=*/false);
   // For the judge: the closest by paired share first, as the cage's own attempts.
   std::stable_sort(fam.attempts.begin(), fam.attempts.end(),
@@ -347,7 +369,8 @@ MatchOutcome match_vertices(const SyncContext& ctx, const Registration& reg, Syn
     };
     if (variant == 1 && std::none_of(ctx.candidates.begin(), ctx.candidates.end(), in_range)) break;
     const std::vector<LevelCandidate> variant_cands =
-        variant == 0 ? std::vector<LevelCandidate>{} : level_candidates(plain, o.max_level, o.try_limit);
+        variant == 0 ? std::vector<LevelCandidate>{}
+                     : level_candidates(plain, o.max_level, o.try_limit);
     const std::vector<LevelCandidate>& vc = variant == 0 ? ctx.candidates : variant_cands;
     VariantPose vp;
     vp.reference = &reference.positions;
@@ -371,7 +394,8 @@ MatchOutcome match_vertices(const SyncContext& ctx, const Registration& reg, Syn
   if (!s.best.accepted && o.judge)
     for (std::vector<Attempt>* pool : {&s.attempts, &fam.attempts})
       for (Attempt& at : *pool) {  // closest first
-        if (out.close_matches.size() >= tu.judged_matches || at.fraction < tu.judged_match_fraction) break;
+        if (out.close_matches.size() >= tu.judged_matches || at.fraction < tu.judged_match_fraction)
+          break;
         out.close_matches.push_back({at.name, at.fraction, std::move(at.fit)});
       }
   if (s.best.accepted) {

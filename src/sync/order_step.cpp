@@ -13,7 +13,8 @@ namespace cagemark::sync_detail {
 // Step 1: the suspect's vertices in OpenSubdiv's order, at every level whose vertex count is the
 // suspect's (refined or limit positions). No registration needed: rows·P = suspect is solved in
 // the suspect's own frame (the rows sum to 1, so any pose is just another cage).
-bool fit_vertices_in_order(const Cage& reference, const SurfaceMesh& surf, const SyncOptions& o, SyncResult& res) {
+bool fit_vertices_in_order(const Cage& reference, const SurfaceMesh& surf, const SyncOptions& o,
+                           SyncResult& res) {
   const std::size_t nsv = surf.num_vertices();
   const std::vector<std::size_t> counts = refined_vertex_counts(reference, kMaxRefinementLevel);
   const double side_s = bounding_box(surf.vertices).largest_side();
@@ -28,17 +29,23 @@ bool fit_vertices_in_order(const Cage& reference, const SurfaceMesh& surf, const
     std::vector<std::pair<double, bool>> screened;
     for (bool limit : {false, true}) {
       if (limit && (level == 0 || reference.tags.scheme == Scheme::Bilinear)) continue;
-      const Positions X = level == 0 ? reference.positions
-                                     : refine_positions(reference, {reference.positions}, level, limit).positions.front();
+      const Positions X =
+          level == 0
+              ? reference.positions
+              : refine_positions(reference, {reference.positions}, level, limit).positions.front();
       if (X.rows() != static_cast<Eigen::Index>(nsv)) continue;
-      const double rms = std::sqrt((fit_similarity(X, surf.vertices).apply(X) - surf.vertices).rowwise().squaredNorm().mean());
+      const double rms = std::sqrt((fit_similarity(X, surf.vertices).apply(X) - surf.vertices)
+                                       .rowwise()
+                                       .squaredNorm()
+                                       .mean());
       res.vertex_attempts[make_candidate_name(level, limit) + " (order screen)"] = rms / side_s;
       if (rms <= order_rms) screened.emplace_back(rms, limit);
     }
     std::sort(screened.begin(), screened.end());
     // Both close (order_screen_ratio): deep levels, where refined and limit positions nearly
     // agree — fit both only while they still differ enough to matter (order_both_max_level).
-    if (screened.size() == 2 && screened[1].first > tu.order_screen_ratio * screened[0].first) screened.pop_back();
+    if (screened.size() == 2 && screened[1].first > tu.order_screen_ratio * screened[0].first)
+      screened.pop_back();
     if (screened.size() == 2 && level > tu.order_both_max_level) {
       screened.clear();
       screened.emplace_back(0.0, false);
@@ -56,7 +63,8 @@ bool fit_vertices_in_order(const Cage& reference, const SurfaceMesh& surf, const
       // Procrustes with the order as correspondence gives the start and the prior's centre.
       const Similarity pose = fit_similarity(S * reference.positions, target);
       const Positions start = pose.apply(reference.positions);
-      VertexFit f = fit_in_order(S, start, target, order_rms, o.prior_fraction * bounding_box(start).largest_side());
+      VertexFit f = fit_in_order(S, start, target, order_rms,
+                                 o.prior_fraction * bounding_box(start).largest_side());
       res.vertex_attempts[c.name + " (order)"] = f.rms.back() / side_s;
       if (f.accepted && f.rms.back() < best_rms) {
         best_rms = f.rms.back();

@@ -1,11 +1,12 @@
 #include "sync/pose_search.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include "core/error.h"
 #include "registration/icp.h"
@@ -45,7 +46,8 @@ constexpr double kTurnSlack = 1e-4;
 constexpr double kCapShare = 0.02;  // distances capped at 2 % of the side (outliers, lost parts)
 
 // centre + R (x - centre) after `pose`: the pose turned by `angle` about the axis.
-Similarity turned(const Similarity& pose, const Eigen::Vector3d& centre, const Eigen::Vector3d& axis, double angle) {
+Similarity turned(const Similarity& pose, const Eigen::Vector3d& centre,
+                  const Eigen::Vector3d& axis, double angle) {
   const Eigen::Matrix3d r = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
   Similarity out = pose;
   out.R = r * pose.R;
@@ -57,21 +59,24 @@ Similarity turned(const Similarity& pose, const Eigen::Vector3d& centre, const E
 // there; an empty `hint` is filled (searched without one). The sum is serial, in index order:
 // independent of the thread count.
 template <class At>
-double capped_mean(Eigen::Index n, At&& at, const TriangleIndex& surface, double cap, std::vector<std::uint32_t>* hint) {
+double capped_mean(Eigen::Index n, At&& at, const TriangleIndex& surface, double cap,
+                   std::vector<std::uint32_t>* hint) {
   const bool hinted = hint && !hint->empty();
   if (hinted && hint->size() != static_cast<std::size_t>(n))
     throw InternalError("pose search: one hint triangle per point is needed");
   if (hint && !hinted) hint->assign(static_cast<std::size_t>(n), 0);
   std::vector<double> d(static_cast<std::size_t>(n));
-  tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 64), [&](const tbb::blocked_range<Eigen::Index>& b) {
-    for (Eigen::Index i = b.begin(); i != b.end(); ++i) {
-      const auto k = static_cast<std::size_t>(i);
-      // Only the distance counts here: a near tie need not learn which triangle CGAL picks.
-      const TriangleIndex::Hit h = hinted ? surface.closest_any_tie(at(i), (*hint)[k]) : surface.closest(at(i));
-      if (hint) (*hint)[k] = h.triangle;
-      d[k] = std::min(h.distance, cap);
-    }
-  });
+  tbb::parallel_for(
+      tbb::blocked_range<Eigen::Index>(0, n, 64), [&](const tbb::blocked_range<Eigen::Index>& b) {
+        for (Eigen::Index i = b.begin(); i != b.end(); ++i) {
+          const auto k = static_cast<std::size_t>(i);
+          // Only the distance counts here: a near tie need not learn which triangle CGAL picks.
+          const TriangleIndex::Hit h =
+              hinted ? surface.closest_any_tie(at(i), (*hint)[k]) : surface.closest(at(i));
+          if (hint) (*hint)[k] = h.triangle;
+          d[k] = std::min(h.distance, cap);
+        }
+      });
   double s = 0;
   for (double v : d) s += v;
   return n > 0 ? s / static_cast<double>(n) : 0.0;
@@ -106,11 +111,11 @@ std::pair<double, double> golden(F&& f, double a, double b) {
 // brought to the reference's centroid and RMS radius (no rotation), so the identity start only
 // has a rotation left to find whatever the suspect's translation and scale. The identity and the
 // principal-axes starts settle unmoved and most moved suspects; the full moment search (sign
-// flips, sweeps for symmetric shapes) runs unless the identity start fits to within `accept`. A pose
-// counts only with a plausible scale: trimmed ICP with scale can shrink the suspect onto a few
+// flips, sweeps for symmetric shapes) runs unless the identity start fits to within `accept`. A
+// pose counts only with a plausible scale: trimmed ICP with scale can shrink the suspect onto a few
 // target points, where its RMS (in the target's units) is tiny too.
-std::vector<Similarity> initial_registration(const Positions& moving, const Positions& fixed, double accept,
-                                             bool* settled) {
+std::vector<Similarity> initial_registration(const Positions& moving, const Positions& fixed,
+                                             double accept, bool* settled) {
   if (settled) *settled = false;
   const Moments mm = moments_of(moving), mf = moments_of(fixed);
   Similarity pre;
@@ -151,15 +156,17 @@ std::vector<Similarity> initial_registration(const Positions& moving, const Posi
   return poses;
 }
 
-double surface_score(const Positions& points, const Similarity& pose, const TriangleIndex& surface, double cap,
-                     std::vector<std::uint32_t>* hint) {
+double surface_score(const Positions& points, const Similarity& pose, const TriangleIndex& surface,
+                     double cap, std::vector<std::uint32_t>* hint) {
   const Positions x = pose.apply(points);
-  return capped_mean(x.rows(), [&](Eigen::Index i) -> Eigen::Vector3d { return x.row(i).transpose(); }, surface, cap,
-                     hint);
+  return capped_mean(
+      x.rows(), [&](Eigen::Index i) -> Eigen::Vector3d { return x.row(i).transpose(); }, surface,
+      cap, hint);
 }
 
-std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& pose, const Eigen::Vector3d& centre,
-                                    const Eigen::Vector3d& axis, const TriangleIndex& surface, double cap,
+std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& pose,
+                                    const Eigen::Vector3d& centre, const Eigen::Vector3d& axis,
+                                    const TriangleIndex& surface, double cap,
                                     std::size_t max_poses) {
   const Positions x = pose.apply(points);
   const Eigen::Index n = x.rows();
@@ -168,8 +175,11 @@ std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& p
   auto score = [&](double angle) {
     const Eigen::Matrix3d r = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
     return capped_mean(
-        n, [&](Eigen::Index i) -> Eigen::Vector3d { return centre + r * (x.row(i).transpose() - centre); }, surface,
-        cap, &hint);
+        n,
+        [&](Eigen::Index i) -> Eigen::Vector3d {
+          return centre + r * (x.row(i).transpose() - centre);
+        },
+        surface, cap, &hint);
   };
   const double step = 2 * kPi / kSweepSteps;
   std::vector<double> grid(kSweepSteps);
@@ -187,7 +197,9 @@ std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& p
     double prominence;
   };
   std::vector<GridMinimum> found;
-  auto at = [&](int k) { return grid[static_cast<std::size_t>(((k % kSweepSteps) + kSweepSteps) % kSweepSteps)]; };
+  auto at = [&](int k) {
+    return grid[static_cast<std::size_t>(((k % kSweepSteps) + kSweepSteps) % kSweepSteps)];
+  };
   for (int k = 0; k < kSweepSteps; ++k) {
     const double here = at(k);
     if (!(here <= at(k - 1) && here < at(k + 1))) continue;
@@ -198,14 +210,16 @@ std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& p
     }
     found.push_back({k, std::min(left, right) - here});
   }
-  std::stable_sort(found.begin(), found.end(),
-                   [](const GridMinimum& u, const GridMinimum& v) { return u.prominence > v.prominence; });
+  std::stable_sort(found.begin(), found.end(), [](const GridMinimum& u, const GridMinimum& v) {
+    return u.prominence > v.prominence;
+  });
   if (found.size() > max_poses) found.resize(max_poses);
   std::vector<TurnedPose> minima;
   for (const GridMinimum& m : found) {
     const int k = m.k;
     const double here = at(k);
-    hint = grid_hints[static_cast<std::size_t>(k)];  // the bracket's searches start from its centre's triangles
+    hint = grid_hints[static_cast<std::size_t>(
+        k)];  // the bracket's searches start from its centre's triangles
     const auto [arg, f] = golden(score, (k - 1) * step, (k + 1) * step);
     const double best = f < here ? arg : k * step;
     minima.push_back({turned(pose, centre, axis, best), std::min(f, here), best, m.prominence});
@@ -213,8 +227,10 @@ std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& p
   return minima;
 }
 
-std::vector<Similarity> axial_poses(const Positions& moving, const std::vector<Similarity>& icp_poses,
-                                    const Positions& fixed, const TriangleIndex& surface, double side) {
+std::vector<Similarity> axial_poses(const Positions& moving,
+                                    const std::vector<Similarity>& icp_poses,
+                                    const Positions& fixed, const TriangleIndex& surface,
+                                    double side) {
   const Moments mf = moments_of(fixed);
   const Degeneracy d = degeneracy_of(mf.moments);
   if (d.kind != Degeneracy::Axial || icp_poses.empty()) return icp_poses;
@@ -249,34 +265,41 @@ std::vector<Similarity> axial_poses(const Positions& moving, const std::vector<S
   // shifted for another basin (the three-bump torus of test_sync: one of its three turns stopped
   // at 2.4x the others' score without this, 1.2x with it).
   tbb::parallel_for(std::size_t{0}, all.size(), [&](std::size_t i) {
-    const Similarity r = refine_point_to_plane(points, fixed_index, normals, all[i].pose, po).transform;
+    const Similarity r =
+        refine_point_to_plane(points, fixed_index, normals, all[i].pose, po).transform;
     const double half = kPi / kSweepSteps;  // half a grid step either side
     // Every score of this minimum starts its searches where the previous one ended (its turns
     // are within a grid step of each other): the same scores, at a fraction of the queries.
     std::vector<std::uint32_t> hint;
     const double unturned = surface_score(points, r, surface, cap, &hint);
     const auto [turn, f] = golden(
-        [&](double a) { return surface_score(points, turned(r, mf.centroid, axis, a), surface, cap, &hint); }, -half,
-        half);
+        [&](double a) {
+          return surface_score(points, turned(r, mf.centroid, axis, a), surface, cap, &hint);
+        },
+        -half, half);
     const Similarity t = f < unturned ? turned(r, mf.centroid, axis, turn) : r;
     const Similarity r2 = refine_point_to_plane(points, fixed_index, normals, t, po).transform;
     refined[i] = {surface_score(points, r2, surface, cap, &hint), r2};
   });
-  std::stable_sort(refined.begin(), refined.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::stable_sort(refined.begin(), refined.end(),
+                   [](const auto& x, const auto& y) { return x.first < y.first; });
   std::vector<Similarity> out;
   constexpr double kOneDegree = kPi / 180;
   // ICP's own pose stays first while it scores with the best: the sweep only overrules it when
   // it found a clearly better turn (the bishop); a shape with a discrete near-symmetry that
   // happens to have two equal moments (the Loop icosahedron of test_sync_independent) keeps
   // the pose the vertex match starts from, and the judge still sees every kept turn.
-  const double keep = refined.empty() ? 0.0 : kTurnRatio * refined.front().first + kTurnSlack * side;
-  const bool icp_leads = !refined.empty() && surface_score(points, icp_poses.front(), surface, cap) <= keep;
+  const double keep =
+      refined.empty() ? 0.0 : kTurnRatio * refined.front().first + kTurnSlack * side;
+  const bool icp_leads =
+      !refined.empty() && surface_score(points, icp_poses.front(), surface, cap) <= keep;
   if (icp_leads) out.push_back(icp_poses.front());
-  auto distinct = [&](const Similarity& pose) {  // two sweeps or neighbouring minima may refine into one basin
-    for (const Similarity& o : out)
-      if (rotation_angle(o.R.transpose() * pose.R) <= kOneDegree) return false;
-    return true;
-  };
+  auto distinct =
+      [&](const Similarity& pose) {  // two sweeps or neighbouring minima may refine into one basin
+        for (const Similarity& o : out)
+          if (rotation_angle(o.R.transpose() * pose.R) <= kOneDegree) return false;
+        return true;
+      };
   for (const auto& [score, pose] : refined) {
     if (out.size() >= kMaxTurnPoses || score > keep) break;
     if (distinct(pose)) out.push_back(pose);

@@ -13,22 +13,22 @@ namespace cagemark {
 /// `accept` is the RMS (reference units) under which a pose near the identity is taken at once.
 /// `settled` (optional) is set when the identity start was accepted at once (an unmoved or
 /// merely shifted and scaled suspect: no moment search ran).
-std::vector<Similarity> initial_registration(const Positions& moving, const Positions& fixed, double accept,
-                                             bool* settled = nullptr);
+std::vector<Similarity> initial_registration(const Positions& moving, const Positions& fixed,
+                                             double accept, bool* settled = nullptr);
 
 /// Mean distance of `points` (suspect units) mapped by `pose` to `surface` (reference units), each
 /// capped at `cap`. Deterministic (serial sum). With `hint` (one triangle per point, or empty:
 /// then filled), each point's search starts from its triangle there and leaves its new one:
 /// the same score, found faster when the pose moved little since the hints were left.
-double surface_score(const Positions& points, const Similarity& pose, const TriangleIndex& surface, double cap,
-                     std::vector<std::uint32_t>* hint = nullptr);
+double surface_score(const Positions& points, const Similarity& pose, const TriangleIndex& surface,
+                     double cap, std::vector<std::uint32_t>* hint = nullptr);
 
 /// A pose turned about an axis of revolution to a local minimum of the surface distance.
 struct TurnedPose {
-  Similarity pose;          ///< suspect -> reference
-  double score = 0;         ///< mean distance of the swept points to the surface, capped (reference units)
-  double turn = 0;          ///< radians about the axis, relative to the pose swept from
-  double prominence = 0;    ///< depth of the minimum below the grid's ridges 10 degrees either side
+  Similarity pose;   ///< suspect -> reference
+  double score = 0;  ///< mean distance of the swept points to the surface, capped (reference units)
+  double turn = 0;   ///< radians about the axis, relative to the pose swept from
+  double prominence = 0;  ///< depth of the minimum below the grid's ridges 10 degrees either side
 };
 
 /// Turn sweep for a reference with an axis of revolution (two equal principal moments): ICP
@@ -39,8 +39,9 @@ struct TurnedPose {
 /// distance to the reference `surface`, each capped at `cap`. The `max_poses` most prominent
 /// local minima are refined by golden-section search to ~0.01 degree and returned, most
 /// prominent first. Deterministic.
-std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& pose, const Eigen::Vector3d& centre,
-                                    const Eigen::Vector3d& axis, const TriangleIndex& surface, double cap,
+std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& pose,
+                                    const Eigen::Vector3d& centre, const Eigen::Vector3d& axis,
+                                    const TriangleIndex& surface, double cap,
                                     std::size_t max_poses);
 
 /// Step 2 for a reference whose area samples `fixed` have an axis of revolution (axial
@@ -55,7 +56,9 @@ std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& p
 /// near-symmetry (the rook's 8 crenels) those are its turns, which no distance tells apart: the
 /// surface fit's judge decides (SyncOptions::judge). `surface` is the reference's level-2
 /// surface, `side` its bounding-box side (distances are capped at 2 % of it).
-std::vector<Similarity> axial_poses(const Positions& moving, const std::vector<Similarity>& icp_poses,
-                                    const Positions& fixed, const TriangleIndex& surface, double side);
+std::vector<Similarity> axial_poses(const Positions& moving,
+                                    const std::vector<Similarity>& icp_poses,
+                                    const Positions& fixed, const TriangleIndex& surface,
+                                    double side);
 
 }  // namespace cagemark

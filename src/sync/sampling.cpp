@@ -27,14 +27,16 @@ void check_indices(const Positions& v, const std::vector<std::array<std::uint32_
 
 }  // namespace
 
-double total_area(const Positions& vertices, const std::vector<std::array<std::uint32_t, 3>>& triangles) {
+double total_area(const Positions& vertices,
+                  const std::vector<std::array<std::uint32_t, 3>>& triangles) {
   check_indices(vertices, triangles);
   double s = 0;
   for (const auto& t : triangles) s += triangle_area(vertices, t);
   return s;
 }
 
-Positions area_samples(const Positions& vertices, const std::vector<std::array<std::uint32_t, 3>>& triangles,
+Positions area_samples(const Positions& vertices,
+                       const std::vector<std::array<std::uint32_t, 3>>& triangles,
                        std::size_t count, std::uint64_t seed) {
   check_indices(vertices, triangles);
   std::vector<double> cdf(triangles.size());
@@ -55,7 +57,8 @@ Positions area_samples(const Positions& vertices, const std::vector<std::array<s
     const auto& t = triangles[static_cast<std::size_t>(it - cdf.begin())];
     const double r1 = std::sqrt(rng.uniform01()), r2 = rng.uniform01();
     const Eigen::Vector3d a = vertices.row(t[0]), b = vertices.row(t[1]), c = vertices.row(t[2]);
-    out.row(static_cast<Eigen::Index>(i)) = ((1 - r1) * a + r1 * (1 - r2) * b + r1 * r2 * c).transpose();
+    out.row(static_cast<Eigen::Index>(i)) =
+        ((1 - r1) * a + r1 * (1 - r2) * b + r1 * r2 * c).transpose();
   }
   return out;
 }

@@ -32,10 +32,10 @@ struct SyncContext {
   const SyncOptions& options;
   double side;  ///< the reference's bounding-box side
   const SurfaceMesh& surf;
-  const TriangleIndex& index;             ///< over surf (footpoints)
-  const PointIndex& suspect_vertices;     ///< over surf.vertices
+  const TriangleIndex& index;                     ///< over surf (footpoints)
+  const PointIndex& suspect_vertices;             ///< over surf.vertices
   const std::vector<LevelCandidate>& candidates;  ///< level_candidates(reference)
-  const Positions& moving;                ///< the suspect's area samples moved by registration
+  const Positions& moving;  ///< the suspect's area samples moved by registration
   const SyncTuning& tuning() const { return options.tuning; }
 };
 
@@ -47,14 +47,16 @@ Cage untagged(const Cage& c);
 std::string make_candidate_name(int level, bool limit);
 /// Mean distance from up to `count` rows of a candidate's refined mesh (an even stride) to the
 /// suspect surface, each search started from a face of the nearest suspect vertex.
-double mean_distance(const SparseRows& rows, const Positions& cage, std::size_t count, const SurfaceMesh& surf,
-                     const TriangleIndex& index, const PointIndex& vertices);
+double mean_distance(const SparseRows& rows, const Positions& cage, std::size_t count,
+                     const SurfaceMesh& surf, const TriangleIndex& index,
+                     const PointIndex& vertices);
 
 // ---- step 1 ---------------------------------------------------------------------------------
 /// The suspect's vertices in OpenSubdiv's order, at every level whose vertex count is the
 /// suspect's (refined or limit positions), solved in the suspect's own frame. True (and `res`
 /// filled as the answer) when a fit was accepted; `res.vertex_attempts` gets every try.
-bool fit_vertices_in_order(const Cage& reference, const SurfaceMesh& surf, const SyncOptions& o, SyncResult& res);
+bool fit_vertices_in_order(const Cage& reference, const SurfaceMesh& surf, const SyncOptions& o,
+                           SyncResult& res);
 
 // ---- step 2 ---------------------------------------------------------------------------------
 /// The registration target: area samples of a reference's level-2 surface (its candidates'
@@ -65,7 +67,8 @@ struct ReferenceSamples {
   Positions fixed;        ///< options.reference_points area samples of its surface
   double spacing = 0;     ///< sqrt(area / samples)
 };
-ReferenceSamples reference_samples(const SyncContext& ctx, const Cage& ref, const std::vector<LevelCandidate>& cands);
+ReferenceSamples reference_samples(const SyncContext& ctx, const Cage& ref,
+                                   const std::vector<LevelCandidate>& cands);
 /// Sorted distances of points to their centroid over their RMS, at 32 quantiles: invariants of
 /// a surface's area samples under any similarity, as stable as the samples under tessellation,
 /// simplification and noise.
@@ -78,7 +81,8 @@ struct Registration {
   bool swept = false;             ///< the poses came from the turn sweep (an axis of revolution)
 };
 /// The suspect's area samples registered onto `ref`'s level-2 surface (its candidates `cands`).
-Registration register_suspect(const SyncContext& ctx, const Cage& ref, const std::vector<LevelCandidate>& cands,
+Registration register_suspect(const SyncContext& ctx, const Cage& ref,
+                              const std::vector<LevelCandidate>& cands,
                               const ReferenceSamples* samples = nullptr);
 
 // ---- step 3 ---------------------------------------------------------------------------------
@@ -101,7 +105,8 @@ MatchOutcome match_vertices(const SyncContext& ctx, const Registration& reg, Syn
 /// Level detection from the registered start (`start`, suspect frame): fills res.scores and
 /// res.level; returns the winner's index in ctx.candidates. UsageError for an unknown
 /// options.force_level.
-std::size_t detect_level(const SyncContext& ctx, const Positions& start, double to_rel, SyncResult& res);
+std::size_t detect_level(const SyncContext& ctx, const Positions& start, double to_rel,
+                         SyncResult& res);
 
 // ---- step 5 ---------------------------------------------------------------------------------
 /// One fit of the chosen pose on the way to the last (with a judge).
@@ -112,7 +117,8 @@ struct FitStage {
 /// What every fit of step 5 shares: options, priors, the curvature field, the starts of every
 /// pose and one solver for the winner's rows. Holds pointers into itself: not movable.
 struct SurfaceFitSetup {
-  SurfaceFitSetup(const SyncContext& ctx, const Registration& reg, const LevelCandidate& win, const Positions& start);
+  SurfaceFitSetup(const SyncContext& ctx, const Registration& reg, const LevelCandidate& win,
+                  const Positions& start);
   SurfaceFitSetup(const SurfaceFitSetup&) = delete;
   SurfaceFitSetup& operator=(const SurfaceFitSetup&) = delete;
   /// The winner's problem anchored at `anchor` (the centre of the prior).
@@ -130,37 +136,41 @@ struct SurfaceFitSetup {
 /// Step 5's state as it goes: the fit kept so far and the pose it came from.
 struct SurfaceFitState {
   FitResult fit;
-  std::size_t chosen = 0;  ///< index into the registration poses
-  int round_solves = 0;    ///< solves of fits no longer kept (pose rounds, the tagged fit)
+  std::size_t chosen = 0;        ///< index into the registration poses
+  int round_solves = 0;          ///< solves of fits no longer kept (pose rounds, the tagged fit)
   std::vector<FitStage> stages;  ///< with a judge: the chosen pose's earlier fits
-  std::vector<std::pair<std::size_t, Positions>> other_trials;  ///< coarse suspects: other poses' trial fits
+  std::vector<std::pair<std::size_t, Positions>>
+      other_trials;            ///< coarse suspects: other poses' trial fits
   bool kept_untagged = false;  ///< the untagged twin's fit is kept
 };
 /// Every pose's trial fit (or the one fit of a single pose), the chosen one continued.
-void fit_poses(const SyncContext& ctx, const Registration& reg, bool subset_step, SurfaceFitSetup& setup,
-               SurfaceFitState& st, SyncResult& res);
+void fit_poses(const SyncContext& ctx, const Registration& reg, bool subset_step,
+               SurfaceFitSetup& setup, SurfaceFitState& st, SyncResult& res);
 /// Coarse suspects with a close fit: re-anchored at the fitted cage's pose and refitted.
-void run_pose_rounds(const SyncContext& ctx, const Registration& reg, SurfaceFitSetup& setup, SurfaceFitState& st,
-                     SyncResult& res);
+void run_pose_rounds(const SyncContext& ctx, const Registration& reg, SurfaceFitSetup& setup,
+                     SurfaceFitState& st, SyncResult& res);
 /// A tagged cage's untagged twin fitted from the chosen pose; the lower residual is kept.
-void fit_untagged_twin(const SyncContext& ctx, const Registration& reg, SurfaceFitSetup& setup, SurfaceFitState& st,
-                       SyncResult& res);
+void fit_untagged_twin(const SyncContext& ctx, const Registration& reg, SurfaceFitSetup& setup,
+                       SurfaceFitState& st, SyncResult& res);
 /// Other rule families' twins (families.h; bilinear: Loop's is not fitted, see the .cpp) at
 /// their nearest level, each fitted from the chosen pose unless the surface ratio rules it out;
 /// the lower residual is kept (res.family_twins).
-void fit_family_twins(const SyncContext& ctx, const Registration& reg, SurfaceFitSetup& setup, SurfaceFitState& st,
-                      SyncResult& res);
+void fit_family_twins(const SyncContext& ctx, const Registration& reg, SurfaceFitSetup& setup,
+                      SurfaceFitState& st, SyncResult& res);
 /// With a judge: the chosen pose's earlier fits judged against the last (res.stage_judgements).
-void choose_judged_stage(std::vector<FitStage>& stages, const std::function<double(const Positions&)>& judge,
-                         double floor, double margin, FitResult& fr, SyncResult& res);
+void choose_judged_stage(std::vector<FitStage>& stages,
+                         const std::function<double(const Positions&)>& judge, double floor,
+                         double margin, FitResult& fr, SyncResult& res);
 
 // ---- step 5b and the close matches ----------------------------------------------------------
 /// Step 5b for a coarse suspect: its vertices as a subset of a candidate's refined vertices,
 /// from the surface fit's `cage` (replaced, and `res` reporting it, when one is accepted).
-bool fit_subset_step(const SyncContext& ctx, const std::vector<std::pair<std::size_t, Positions>>& other_trials,
+bool fit_subset_step(const SyncContext& ctx,
+                     const std::vector<std::pair<std::size_t, Positions>>& other_trials,
                      double to_rel, Positions& cage, SyncResult& res);
 /// The close vertex matches judged against the surface fit's `cage`; the clearer mark is kept.
-void judge_close_matches(const std::vector<CloseMatch>& matches, const std::function<double(const Positions&)>& judge,
-                         double to_rel, Positions& cage, SyncResult& res);
+void judge_close_matches(const std::vector<CloseMatch>& matches,
+                         const std::function<double(const Positions&)>& judge, double to_rel,
+                         Positions& cage, SyncResult& res);
 
 }  // namespace cagemark::sync_detail

@@ -52,7 +52,8 @@ void link_faces(SurfaceMesh& m) {
   double length_sum = 0;
   std::size_t edges = 0;
   link_faces(m.triangles, m.across, [&](std::uint64_t key) {
-    const auto a = static_cast<Eigen::Index>(key >> 32), b = static_cast<Eigen::Index>(key & 0xffffffffu);
+    const auto a = static_cast<Eigen::Index>(key >> 32),
+               b = static_cast<Eigen::Index>(key & 0xffffffffu);
     length_sum += (m.vertices.row(a) - m.vertices.row(b)).norm();
     ++edges;
   });
@@ -66,7 +67,8 @@ void compute_normals(SurfaceMesh& m) {
   m.vertex_normals.setZero(m.vertices.rows(), 3);
   for (Eigen::Index t = 0; t < nt; ++t) {
     const auto& f = m.triangles[static_cast<std::size_t>(t)];
-    const Eigen::Vector3d a = m.vertices.row(f[0]), b = m.vertices.row(f[1]), c = m.vertices.row(f[2]);
+    const Eigen::Vector3d a = m.vertices.row(f[0]), b = m.vertices.row(f[1]),
+                          c = m.vertices.row(f[2]);
     const Eigen::Vector3d n = (b - a).cross(c - a);
     const double len = n.norm();
     m.face_areas(t) = 0.5 * len;
@@ -94,7 +96,8 @@ void vertex_face_lists(SurfaceMesh& m) {
 
 }  // namespace
 
-std::vector<std::array<std::uint32_t, 3>> triangle_adjacency(const std::vector<std::array<std::uint32_t, 3>>& triangles) {
+std::vector<std::array<std::uint32_t, 3>> triangle_adjacency(
+    const std::vector<std::array<std::uint32_t, 3>>& triangles) {
   std::vector<std::array<std::uint32_t, 3>> across;
   link_faces(triangles, across, [](std::uint64_t) {});
   return across;
@@ -102,16 +105,17 @@ std::vector<std::array<std::uint32_t, 3>> triangle_adjacency(const std::vector<s
 
 SurfaceMesh make_surface(Positions positions, std::vector<std::array<std::uint32_t, 3>> triangles) {
   if (triangles.empty())
-    throw InputError("the suspect has no faces; synchronisation needs a surface (a mesh with "
-                     "triangles or polygons), not a point cloud");
+    throw InputError(
+        "the suspect has no faces; synchronisation needs a surface (a mesh with "
+        "triangles or polygons), not a point cloud");
   if (!positions.allFinite())
     throw InputError("the suspect has NaN or infinite coordinates; every vertex must be finite");
   const auto nv = static_cast<std::uint64_t>(positions.rows());
   for (const auto& t : triangles)
     for (auto v : t)
       if (v >= nv)
-        throw InputError("a suspect face references vertex " + std::to_string(v) + " but there are only " +
-                         std::to_string(nv) + " vertices");
+        throw InputError("a suspect face references vertex " + std::to_string(v) +
+                         " but there are only " + std::to_string(nv) + " vertices");
   SurfaceMesh m;
   m.vertices = std::move(positions);
   m.triangles = std::move(triangles);
@@ -128,12 +132,14 @@ SurfaceMesh make_surface(const Topology& topology, const Positions& positions) {
   std::size_t total = 0;
   for (auto s : topology.face_sizes) {
     if (s < 3)
-      throw InputError("a suspect face has " + std::to_string(s) + " vertices; every face needs at least 3");
+      throw InputError("a suspect face has " + std::to_string(s) +
+                       " vertices; every face needs at least 3");
     total += s;
   }
   if (total != topology.face_vertices.size())
-    throw InputError("the suspect's face sizes add up to " + std::to_string(total) + " indices but " +
-                     std::to_string(topology.face_vertices.size()) + " are listed");
+    throw InputError("the suspect's face sizes add up to " + std::to_string(total) +
+                     " indices but " + std::to_string(topology.face_vertices.size()) +
+                     " are listed");
   return make_surface(positions, fan_triangulate(topology));
 }
 

@@ -19,9 +19,9 @@ constexpr std::uint32_t kNoFace = std::numeric_limits<std::uint32_t>::max();
 struct SurfaceMesh {
   Positions vertices;                                   ///< #V by 3 (model units)
   std::vector<std::array<std::uint32_t, 3>> triangles;  ///< #T index triples, counter-clockwise
-  Positions face_normals;                               ///< #T by 3, unit (zero for zero-area faces)
-  Eigen::VectorXd face_areas;                           ///< #T (units²)
-  Positions vertex_normals;                             ///< #V by 3, unit, area-weighted (zero if isolated)
+  Positions face_normals;      ///< #T by 3, unit (zero for zero-area faces)
+  Eigen::VectorXd face_areas;  ///< #T (units²)
+  Positions vertex_normals;    ///< #V by 3, unit, area-weighted (zero if isolated)
   /// across[t][k]: the face on the other side of edge (corner k, corner k+1 mod 3) of triangle t,
   /// kNoFace on a boundary or on an edge shared by more than two faces.
   std::vector<std::array<std::uint32_t, 3>> across;
@@ -44,6 +44,7 @@ SurfaceMesh make_surface(Positions positions, std::vector<std::array<std::uint32
 
 /// SurfaceMesh::across of a triangle list alone (no positions needed): the edge-adjacent
 /// triangles of each, kNoFace on boundary and non-manifold edges.
-std::vector<std::array<std::uint32_t, 3>> triangle_adjacency(const std::vector<std::array<std::uint32_t, 3>>& triangles);
+std::vector<std::array<std::uint32_t, 3>> triangle_adjacency(
+    const std::vector<std::array<std::uint32_t, 3>>& triangles);
 
 }  // namespace cagemark

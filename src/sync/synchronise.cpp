@@ -1,10 +1,11 @@
 #include "sync/synchronise.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include "core/error.h"
 #include "mesh/mesh.h"
@@ -24,7 +25,9 @@ constexpr std::uint64_t kSuspectSeed = 0x73796e632d737573ULL;    // "sync-sus"
 constexpr std::uint64_t kReferenceSeed = 0x73796e632d726566ULL;  // "sync-ref"
 }  // namespace
 
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
 
 bool tagged_reference(const Cage& c) { return !c.tags.creases.empty() || !c.tags.corners.empty(); }
 
@@ -37,28 +40,35 @@ Cage untagged(const Cage& c) {
 
 std::string make_candidate_name(int level, bool limit) {
   if (level == 0) return "cage";
-  return limit ? (level == 2 ? std::string("limit") : "limit " + std::to_string(level)) : std::to_string(level);
+  return limit ? (level == 2 ? std::string("limit") : "limit " + std::to_string(level))
+               : std::to_string(level);
 }
 
-double mean_distance(const SparseRows& rows, const Positions& cage, std::size_t count, const SurfaceMesh& surf,
-                     const TriangleIndex& index, const PointIndex& vertices) {
-  const Eigen::Index n = rows.rows(), k = std::min<Eigen::Index>(n, static_cast<Eigen::Index>(count));
+double mean_distance(const SparseRows& rows, const Positions& cage, std::size_t count,
+                     const SurfaceMesh& surf, const TriangleIndex& index,
+                     const PointIndex& vertices) {
+  const Eigen::Index n = rows.rows(),
+                     k = std::min<Eigen::Index>(n, static_cast<Eigen::Index>(count));
   std::vector<double> d(static_cast<std::size_t>(k));
-  tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, k, 256), [&](const tbb::blocked_range<Eigen::Index>& r) {
-    for (Eigen::Index i = r.begin(); i != r.end(); ++i) {
-      const Eigen::Vector3d x = (rows.row((i * n) / k) * cage).transpose();  // the measured rows only
-      const std::uint32_t v = vertices.nearest(x).index;
-      const bool has_face = surf.vertex_face_offsets[v] < surf.vertex_face_offsets[v + 1];
-      d[static_cast<std::size_t>(i)] = has_face ? index.closest(x, surf.vertex_faces[surf.vertex_face_offsets[v]]).distance
-                                                : index.closest(x).distance;
-    }
-  });
+  tbb::parallel_for(
+      tbb::blocked_range<Eigen::Index>(0, k, 256), [&](const tbb::blocked_range<Eigen::Index>& r) {
+        for (Eigen::Index i = r.begin(); i != r.end(); ++i) {
+          const Eigen::Vector3d x =
+              (rows.row((i * n) / k) * cage).transpose();  // the measured rows only
+          const std::uint32_t v = vertices.nearest(x).index;
+          const bool has_face = surf.vertex_face_offsets[v] < surf.vertex_face_offsets[v + 1];
+          d[static_cast<std::size_t>(i)] =
+              has_face ? index.closest(x, surf.vertex_faces[surf.vertex_face_offsets[v]]).distance
+                       : index.closest(x).distance;
+        }
+      });
   double s = 0;
   for (double x : d) s += x;  // serial sum in index order: independent of the thread count
   return d.empty() ? 0.0 : s / static_cast<double>(d.size());
 }
 
-ReferenceSamples reference_samples(const SyncContext& ctx, const Cage& ref, const std::vector<LevelCandidate>& cs) {
+ReferenceSamples reference_samples(const SyncContext& ctx, const Cage& ref,
+                                   const std::vector<LevelCandidate>& cs) {
   const SyncOptions& o = ctx.options;
   ReferenceSamples r;
   r.base = cs.size() - 1;
@@ -66,7 +76,8 @@ ReferenceSamples reference_samples(const SyncContext& ctx, const Cage& ref, cons
     if (cs[c].name == "2") r.base = c;
   r.base_points = cs[r.base].mesh_rows * ref.positions;
   r.fixed = area_samples(r.base_points, cs[r.base].triangles, o.reference_points, kReferenceSeed);
-  r.spacing = std::sqrt(total_area(r.base_points, cs[r.base].triangles) / static_cast<double>(o.reference_points));
+  r.spacing = std::sqrt(total_area(r.base_points, cs[r.base].triangles) /
+                        static_cast<double>(o.reference_points));
   return r;
 }
 
@@ -83,17 +94,20 @@ std::vector<double> radial_profile(const Positions& p) {
   const double rms = std::sqrt(ms / static_cast<double>(r.size()));
   if (!(rms > 0)) return out;
   std::sort(r.begin(), r.end());
-  for (std::size_t q = 0; q < out.size(); ++q) out[q] = r[(q * 2 + 1) * (r.size() - 1) / (2 * out.size())] / rms;
+  for (std::size_t q = 0; q < out.size(); ++q)
+    out[q] = r[(q * 2 + 1) * (r.size() - 1) / (2 * out.size())] / rms;
   return out;
 }
 
 double profile_distance(const std::vector<double>& a, const std::vector<double>& b) {
   double d = 0;
-  for (std::size_t i = 1; i + 1 < std::min(a.size(), b.size()); ++i) d = std::max(d, std::abs(a[i] - b[i]));
+  for (std::size_t i = 1; i + 1 < std::min(a.size(), b.size()); ++i)
+    d = std::max(d, std::abs(a[i] - b[i]));
   return d;
 }
 
-Registration register_suspect(const SyncContext& ctx, const Cage& ref, const std::vector<LevelCandidate>& cs,
+Registration register_suspect(const SyncContext& ctx, const Cage& ref,
+                              const std::vector<LevelCandidate>& cs,
                               const ReferenceSamples* given) {
   const ReferenceSamples own = given ? ReferenceSamples{} : reference_samples(ctx, ref, cs);
   const ReferenceSamples& rs = given ? *given : own;
@@ -104,9 +118,10 @@ Registration register_suspect(const SyncContext& ctx, const Cage& ref, const std
   const double spacing = rs.spacing;
   bool settled = false;
   Registration reg;
-  reg.poses = initial_registration(ctx.moving, fixed,
-                                   std::max(ctx.tuning().accept_side * ctx.side, ctx.tuning().accept_spacing * spacing),
-                                   &settled);
+  reg.poses = initial_registration(
+      ctx.moving, fixed,
+      std::max(ctx.tuning().accept_side * ctx.side, ctx.tuning().accept_spacing * spacing),
+      &settled);
   // A moved suspect of a surface of revolution: ICP stops wherever it started about the axis;
   // the turn sweep finds the turns (axial_poses). Other shapes keep the ICP poses, and so do
   // suspects that settled from the identity start (unmoved: their turn is ICP's).
@@ -126,11 +141,14 @@ Registration register_suspect(const SyncContext& ctx, const Cage& ref, const std
 // the chosen pose's fit though one came close (subset_close) and the judge is unsure of that fit
 // (stage_floor), the other poses' trial fits are tried too, the highest judged kept when it beats
 // the fit by stage_margin. timings_ms["subset"] is part of "fit".
-bool fit_subset_step(const SyncContext& ctx, const std::vector<std::pair<std::size_t, Positions>>& other_trials,
+bool fit_subset_step(const SyncContext& ctx,
+                     const std::vector<std::pair<std::size_t, Positions>>& other_trials,
                      double to_rel, Positions& cage, SyncResult& res) {
   const auto ts = Clock::now();
   const SyncTuning& tu = ctx.tuning();
-  auto sparse = [&](const LevelCandidate& c) { return c.name != "cage" && c.mesh_rows.rows() <= tu.dense_rows; };
+  auto sparse = [&](const LevelCandidate& c) {
+    return c.name != "cage" && c.mesh_rows.rows() <= tu.dense_rows;
+  };
   std::vector<LevelCandidate> plain;
   if (tagged_reference(ctx.reference)) {
     const Cage smooth = untagged(ctx.reference);
@@ -140,10 +158,11 @@ bool fit_subset_step(const SyncContext& ctx, const std::vector<std::pair<std::si
   std::vector<std::pair<std::string, const SparseRows*>> subset_candidates;
   for (const LevelCandidate& c : ctx.candidates)
     if (sparse(c)) subset_candidates.emplace_back(c.name, &c.mesh_rows);
-  for (const LevelCandidate& c : plain) subset_candidates.emplace_back(c.name + " untagged", &c.mesh_rows);
-  const SubsetChoice chosen = choose_vertex_subset(subset_candidates, cage, other_trials, ctx.surf.vertices,
-                                                   ctx.options.judge, tu.subset_close, tu.stage_floor,
-                                                   tu.stage_margin, res.vertex_attempts);
+  for (const LevelCandidate& c : plain)
+    subset_candidates.emplace_back(c.name + " untagged", &c.mesh_rows);
+  const SubsetChoice chosen = choose_vertex_subset(
+      subset_candidates, cage, other_trials, ctx.surf.vertices, ctx.options.judge, tu.subset_close,
+      tu.stage_floor, tu.stage_margin, res.vertex_attempts);
   const bool accepted = chosen.fit.accepted;
   if (accepted) {
     const SubsetFit& sf = chosen.fit;
@@ -169,8 +188,9 @@ bool fit_subset_step(const SyncContext& ctx, const std::vector<std::pair<std::si
 // message, so no false-alarm factor) keeps the clearer mark — `cage` (the fit's, suspect units)
 // is replaced and `res` reports the match — and wrong matches (a turned correspondence) judge
 // like noise. `to_rel`: suspect units to a share of the reference's side.
-void judge_close_matches(const std::vector<CloseMatch>& matches, const std::function<double(const Positions&)>& judge,
-                         double to_rel, Positions& cage, SyncResult& res) {
+void judge_close_matches(const std::vector<CloseMatch>& matches,
+                         const std::function<double(const Positions&)>& judge, double to_rel,
+                         Positions& cage, SyncResult& res) {
   const double surface_value = judge(cage);
   res.match_judgements["surface"] = surface_value;
   double top = surface_value;
@@ -193,28 +213,32 @@ void judge_close_matches(const std::vector<CloseMatch>& matches, const std::func
   for (double r : picked->fit.rms) res.vertex_residuals.push_back(r * to_rel);
 }
 
-
 namespace {
 
 // Step 5 from the winner of step 4: pose trials, pose rounds, the untagged twin and the judged
 // stage; then step 5b for coarse suspects and the judged close matches. Returns the fitted
 // cage (suspect frame); res reports the fit.
-Positions fit_winner(const SyncContext& ctx, Registration& reg, const LevelCandidate& win, const Positions& start,
-                     const std::vector<CloseMatch>& close_matches, SyncResult& res) {
+Positions fit_winner(const SyncContext& ctx, Registration& reg, const LevelCandidate& win,
+                     const Positions& start, const std::vector<CloseMatch>& close_matches,
+                     SyncResult& res) {
   const SyncOptions& o = ctx.options;
   const SyncTuning& tu = ctx.tuning();
   const double to_rel = reg.poses.front().s / ctx.side;
-  const bool subset_step = o.vertex_subset && static_cast<double>(ctx.surf.num_vertices()) <
-                                                  tu.subset_suspect * static_cast<double>(ctx.reference.positions.rows());
+  const bool subset_step =
+      o.vertex_subset &&
+      static_cast<double>(ctx.surf.num_vertices()) <
+          tu.subset_suspect * static_cast<double>(ctx.reference.positions.rows());
   SurfaceFitSetup setup(ctx, reg, win, start);
   SurfaceFitState fit;
   fit_poses(ctx, reg, subset_step, setup, fit, res);
   run_pose_rounds(ctx, reg, setup, fit, res);
   fit_untagged_twin(ctx, reg, setup, fit, res);
   if (o.families) fit_family_twins(ctx, reg, setup, fit, res);
-  res.iterations = fit.round_solves + fit.fit.iterations;  // every solve spent, whichever fit is kept
+  res.iterations =
+      fit.round_solves + fit.fit.iterations;  // every solve spent, whichever fit is kept
   if (o.judge && !fit.stages.empty()) {
-    fit.stages.push_back({res.pose_rounds > 0 ? "pose round " + std::to_string(tu.pose_rounds) : "fit", fit.fit});
+    fit.stages.push_back(
+        {res.pose_rounds > 0 ? "pose round " + std::to_string(tu.pose_rounds) : "fit", fit.fit});
     choose_judged_stage(fit.stages, o.judge, tu.stage_floor, tu.stage_margin, fit.fit, res);
   }
   res.registration = reg.poses[fit.chosen];
@@ -223,7 +247,8 @@ Positions fit_winner(const SyncContext& ctx, Registration& reg, const LevelCandi
   Positions cage = fit.fit.cage;
   res.mode = "surface";
   const bool subset = subset_step && fit_subset_step(ctx, fit.other_trials, to_rel, cage, res);
-  if (!subset && !close_matches.empty()) judge_close_matches(close_matches, o.judge, to_rel, cage, res);
+  if (!subset && !close_matches.empty())
+    judge_close_matches(close_matches, o.judge, to_rel, cage, res);
   return cage;
 }
 
@@ -244,7 +269,8 @@ nlohmann::json SyncResult::to_json() const {
   if (!pose_trials.empty()) j["pose_trials"] = pose_trials;
   if (!pose_judgements.empty()) {
     nlohmann::json pj = nlohmann::json::array();
-    for (double v : pose_judgements) pj.push_back(std::isfinite(v) ? nlohmann::json(v) : nlohmann::json());
+    for (double v : pose_judgements)
+      pj.push_back(std::isfinite(v) ? nlohmann::json(v) : nlohmann::json());
     j["pose_judgements"] = pj;
   }
   if (!pose_finalists.empty()) {
@@ -252,7 +278,8 @@ nlohmann::json SyncResult::to_json() const {
     for (const PoseFinalist& f : pose_finalists)
       pf.push_back({{"pose", f.pose},
                     {"residual", f.residual},
-                    {"judgement", std::isfinite(f.judgement) ? nlohmann::json(f.judgement) : nlohmann::json()}});
+                    {"judgement",
+                     std::isfinite(f.judgement) ? nlohmann::json(f.judgement) : nlohmann::json()}});
     j["pose_finalists"] = pf;
   }
   if (pose_rounds > 0) j["pose_rounds"] = pose_rounds;
@@ -260,28 +287,32 @@ nlohmann::json SyncResult::to_json() const {
   if (!stage_judgements.empty()) {
     nlohmann::json sj = nlohmann::json::array();
     for (const auto& [name, v] : stage_judgements)
-      sj.push_back({{"stage", name}, {"judgement", std::isfinite(v) ? nlohmann::json(v) : nlohmann::json()}});
+      sj.push_back({{"stage", name},
+                    {"judgement", std::isfinite(v) ? nlohmann::json(v) : nlohmann::json()}});
     j["stage_judgements"] = sj;
     j["fit_stage"] = fit_stage.empty() ? stage_judgements.back().first : fit_stage;
   }
   if (tagged_residual > 0) {
-    j["surface_residuals"] = {{"tagged", tagged_residual},
-                              {"untagged", untagged_residual > 0 ? nlohmann::json(untagged_residual) : nlohmann::json()},
-                              {"untagged_surface_ratio", untagged_surface_ratio}};
-    if (untagged_abandoned_after > 0) j["surface_residuals"]["untagged_abandoned_after"] = untagged_abandoned_after;
+    j["surface_residuals"] = {
+        {"tagged", tagged_residual},
+        {"untagged", untagged_residual > 0 ? nlohmann::json(untagged_residual) : nlohmann::json()},
+        {"untagged_surface_ratio", untagged_surface_ratio}};
+    if (untagged_abandoned_after > 0)
+      j["surface_residuals"]["untagged_abandoned_after"] = untagged_abandoned_after;
   }
   if (!family_twins.empty()) {
     nlohmann::json ft = nlohmann::json::array();
     for (const FamilyTwin& t : family_twins)
-      ft.push_back({{"family", t.family},
-                    {"level", t.level},
-                    {"surface_ratio", t.surface_ratio},
-                    {"residual", t.residual > 0 ? nlohmann::json(t.residual) : nlohmann::json()},
-                    {"abandoned_after", t.abandoned_after},
-                    {"judgements", t.judgements.first > 0 || t.judgements.second > 0
-                                       ? nlohmann::json::array({t.judgements.first, t.judgements.second})
-                                       : nlohmann::json()},
-                    {"won", t.won}});
+      ft.push_back(
+          {{"family", t.family},
+           {"level", t.level},
+           {"surface_ratio", t.surface_ratio},
+           {"residual", t.residual > 0 ? nlohmann::json(t.residual) : nlohmann::json()},
+           {"abandoned_after", t.abandoned_after},
+           {"judgements", t.judgements.first > 0 || t.judgements.second > 0
+                              ? nlohmann::json::array({t.judgements.first, t.judgements.second})
+                              : nlohmann::json()},
+           {"won", t.won}});
     j["family_twins"] = ft;
   }
   if (!vertex_attempts.empty()) j["vertex_attempts"] = vertex_attempts;
@@ -295,20 +326,22 @@ nlohmann::json SyncResult::to_json() const {
     if (std::isfinite(c.mean_l1)) s[c.name] = c.mean_l1;  // "cage" is judged by its vertices only
   j["level_scores"] = s;
   const double deg = rotation_angle(registration.R) * 180.0 / 3.14159265358979323846;
-  j["registration"] = {{"scale", registration.s},
-                       {"rotation_deg", deg},
-                       {"translation", {registration.t.x(), registration.t.y(), registration.t.z()}}};
+  j["registration"] = {
+      {"scale", registration.s},
+      {"rotation_deg", deg},
+      {"translation", {registration.t.x(), registration.t.y(), registration.t.z()}}};
   j["timings_ms"] = timings_ms;
   return j;
 }
 
-
-SyncResult synchronise(const Cage& reference, const Topology& st, const Positions& sp, const SyncOptions& o) {
+SyncResult synchronise(const Cage& reference, const Topology& st, const Positions& sp,
+                       const SyncOptions& o) {
   using namespace sync_detail;
   const auto t_start = Clock::now();
   SyncResult res;
   const double side = bounding_box(reference.positions).largest_side();
-  if (!(side > 0)) throw InputError("the reference cage has zero extent; it cannot be synchronised");
+  if (!(side > 0))
+    throw InputError("the reference cage has zero extent; it cannot be synchronised");
   auto finish = [&](const char* step, Clock::time_point t0) {
     res.timings_ms[step] += ms_since(t0);
     res.timings_ms["total"] = ms_since(t_start);
@@ -334,7 +367,8 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
 
   // 2. registration against the level-2 surface
   t0 = Clock::now();
-  const Positions moving = area_samples(surf.vertices, surf.triangles, o.registration_points, kSuspectSeed);
+  const Positions moving =
+      area_samples(surf.vertices, surf.triangles, o.registration_points, kSuspectSeed);
   const SyncContext ctx{reference, o, side, surf, index, suspect_vertices, cands, moving};
   const ReferenceSamples target = reference_samples(ctx, reference, cands);
   // Shape gate, before any fit: a suspect whose radial profile is far from the reference
@@ -343,7 +377,8 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
   if (res.shape_distance > o.tuning.shape_gate) {
     res.mode = "rejected";
     res.rejected = "shape: the suspect's radial profile is " + std::to_string(res.shape_distance) +
-                   " of its RMS radius from the reference surface's (gate " + std::to_string(o.tuning.shape_gate) + ")";
+                   " of its RMS radius from the reference surface's (gate " +
+                   std::to_string(o.tuning.shape_gate) + ")";
     return finish("registration", t0);
   }
   Registration reg = register_suspect(ctx, reference, cands, &target);

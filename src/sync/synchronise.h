@@ -41,8 +41,8 @@
 ///    where they were (OpenMesh's decimater, meshoptimizer): its vertices are then a subset of
 ///    a candidate's refined vertices. Non-rigid ICP from the surface fit's cage pairs them (the
 ///    surface fit leaves the refined vertices slid along the few large facets by up to 0.75 of
-///    their spacing) and solves the cage point to point; every candidate up to tuning.dense_rows rows,
-///    tagged and untagged, is tried, and an accepted fit (>= 90 % of the suspect's vertices
+///    their spacing) and solves the cage point to point; every candidate up to tuning.dense_rows
+///    rows, tagged and untagged, is tried, and an accepted fit (>= 90 % of the suspect's vertices
 ///    paired with a median residual below 2 % of the spacing, or exact pairs beyond 1.5 x the
 ///    control points) replaces the surface fit (mode "vertex subset"; residuals stay the fit's).
 ///    None accepted and the judge unsure of the chosen pose's fit (< 0.85): the other poses'
@@ -66,15 +66,15 @@
 namespace cagemark {
 
 struct SyncOptions {
-  int max_level = 3;                    ///< highest exact level tried (1..3)
-  std::string force_level;              ///< "", or a candidate name ("1", "2", "3", "limit") to skip detection
-  bool try_limit = true;                ///< also try the limit surface
+  int max_level = 3;        ///< highest exact level tried (1..3)
+  std::string force_level;  ///< "", or a candidate name ("1", "2", "3", "limit") to skip detection
+  bool try_limit = true;    ///< also try the limit surface
   std::size_t registration_points = 3000;  ///< suspect area samples moved by ICP
   std::size_t reference_points = 10000;    ///< area samples of the level-2 surface (ICP target)
-  double curvature_radius = 1.0;        ///< ball radius, × the candidate mesh's mean edge length
-  std::size_t level_points = 5000;      ///< refined vertices per candidate measured for the level score
-  bool vertex_refinement = true;        ///< steps 1 and 3
-  std::size_t order_rows = 200000;      ///< step 1 solves on at most this many rows (a prefix)
+  double curvature_radius = 1.0;    ///< ball radius, × the candidate mesh's mean edge length
+  std::size_t level_points = 5000;  ///< refined vertices per candidate measured for the level score
+  bool vertex_refinement = true;    ///< steps 1 and 3
+  std::size_t order_rows = 200000;  ///< step 1 solves on at most this many rows (a prefix)
   double vertex_count_tolerance = 0.1;  ///< |#suspect − #level| / #level allowed for matching
   double match_fraction = 0.9;          ///< mutual nearest-neighbour share needed for matching
   /// Expected mark displacement, as a fraction of the reference's bounding-box side: the prior of
@@ -113,8 +113,8 @@ struct SyncOptions {
 struct SyncResult {
   std::string level;  ///< winning candidate: "cage", "1", "2", "3" or "limit"
   std::string mode;   ///< "vertex order" (step 1), "vertex match" (step 3), "surface" (step 5),
-                      ///< "vertex match (judged)" (a close step-3 match the judge preferred to step 5)
-                      ///< or "vertex subset" (step 5b)
+                      ///< "vertex match (judged)" (a close step-3 match the judge preferred to step
+                      ///< 5) or "vertex subset" (step 5b)
   Positions cage;     ///< fitted cage, #V(reference) by 3, in the reference's frame and units
                       ///< (empty when `rejected`)
   /// The shape gate's measure (largest difference of the radial profiles, in RMS radii; 0 when
@@ -126,15 +126,15 @@ struct SyncResult {
   /// Surface fit: RMS distance of the samples to the suspect, relative to the reference's
   /// bounding-box side, at the start (entry 0) and after every solve.
   std::vector<double> residuals;
-  std::vector<double> vertex_residuals;  ///< RMS matched-vertex distance per vertex round (same units;
-                                         ///< step 5b: its final RMS only)
+  std::vector<double> vertex_residuals;  ///< RMS matched-vertex distance per vertex round (same
+                                         ///< units; step 5b: its final RMS only)
   int iterations = 0;                    ///< surface solves + vertex solves
-  double matched_fraction = 0;           ///< vertex fit's mutual nearest-neighbour share (0 if not used;
-                                         ///< step 5b: the share of the suspect's vertices paired)
+  double matched_fraction = 0;  ///< vertex fit's mutual nearest-neighbour share (0 if not used;
+                                ///< step 5b: the share of the suspect's vertices paired)
   /// Matched share of every vertex fit tried; step 5b's as "<candidate> (subset)" (of the
   /// suspect's vertices, where the pairing ended or was given up).
   std::map<std::string, double> vertex_attempts;
-  std::vector<LevelScore> scores;        ///< every candidate, in level_candidates order
+  std::vector<LevelScore> scores;  ///< every candidate, in level_candidates order
   /// Surface fit from more than one registration pose (near-symmetric shapes): each pose's
   /// residual after its trial solves (relative to the bbox side), in pose order; the lowest won
   /// (with a judge and swept poses: after one solve each; see pose_finalists).
@@ -181,10 +181,10 @@ struct SyncResult {
   /// > 0: the untagged twin's fit was given up after this many solves, trailing the tagged fit
   /// (untagged_residual is then its residual there).
   int untagged_abandoned_after = 0;
-  /// Surface fit: the other rule families' twins tried (families.h) — the family and its level, its surface
-  /// ratio (as untagged_surface_ratio; above SyncOptions::twin_skip_ratio it was not fitted),
-  /// its final residual (0: not fitted), the solves after which it was given up (0: not), and
-  /// whether it won (res.level then names it, e.g. "2 loop").
+  /// Surface fit: the other rule families' twins tried (families.h) — the family and its level, its
+  /// surface ratio (as untagged_surface_ratio; above SyncOptions::twin_skip_ratio it was not
+  /// fitted), its final residual (0: not fitted), the solves after which it was given up (0: not),
+  /// and whether it won (res.level then names it, e.g. "2 loop").
   struct FamilyTwin {
     std::string family;
     std::string level;  ///< the family's candidate fitted: "2", "3" or "limit"
@@ -203,17 +203,18 @@ struct SyncResult {
   /// fit and of the subset fit kept.
   int subset_pose = -1;
   std::pair<double, double> subset_judgements{0, 0};
-  std::map<std::string, double> timings_ms;  ///< registration, levels, fit, vertices, subset (5b), total
+  std::map<std::string, double>
+      timings_ms;  ///< registration, levels, fit, vertices, subset (5b), total
   /// {level, mode, iterations, residuals[], vertex_residuals[], matched_fraction, pose_trials[]
   /// and pose_judgements[] when tried, poses_untried (when > 0), pose_finalists[{pose,
   /// residual, judgement (null where not judged)}] when judged, pose_rounds (when run),
   /// stage_judgements[{stage, judgement}] and
   /// fit_stage (the kept one's name) when judged, surface_residuals{tagged, untagged (null when
   /// not fitted), untagged_surface_ratio, untagged_abandoned_after} for a tagged cage's surface
-  /// fit, family_twins[{family, level, surface_ratio, residual (null when not fitted), abandoned_after,
-  /// won}] when tried, vertex_attempts{...}, subset_from_pose{pose, surface_judgement, subset_judgement}
-  /// (step 5b from another pose), scores{name: mean_l1}, registration{scale, rotation_deg,
-  /// translation[]}, timings_ms{...}}
+  /// fit, family_twins[{family, level, surface_ratio, residual (null when not fitted),
+  /// abandoned_after, won}] when tried, vertex_attempts{...}, subset_from_pose{pose,
+  /// surface_judgement, subset_judgement} (step 5b from another pose), scores{name: mean_l1},
+  /// registration{scale, rotation_deg, translation[]}, timings_ms{...}}
   nlohmann::json to_json() const;
 };
 

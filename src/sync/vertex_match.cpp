@@ -1,16 +1,18 @@
 #include "sync/vertex_match.h"
 
-#include <algorithm>
-#include <limits>
-#include "sync/fit.h"
-
-#include <cmath>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "sync/fit.h"
+
 namespace cagemark {
 
-VertexMatch mutual_nearest(const Positions& samples, const PointIndex& suspect_index, double ratio) {
+VertexMatch mutual_nearest(const Positions& samples, const PointIndex& suspect_index,
+                           double ratio) {
   const auto K = static_cast<std::size_t>(samples.rows());
   VertexMatch m;
   m.targets = samples;
@@ -21,17 +23,21 @@ VertexMatch mutual_nearest(const Positions& samples, const PointIndex& suspect_i
   std::vector<PointIndex::Neighbour> nb(K);
   std::vector<std::uint8_t> mutual(K, 0);
   // Slots are written independently, so the result does not depend on the thread count.
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, K, 256), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t k = r.begin(); k != r.end(); ++k) {
-      const auto two = suspect_index.nearest_k(samples.row(static_cast<Eigen::Index>(k)).transpose(), 2);
-      nb[k] = two.front();
-      // Ratio test: a sample about halfway between two suspect vertices is ambiguous (the cage
-      // may have slid there); leave it out until the fit brings it close to one of them.
-      if (two.size() == 2 && !(two[0].squared_distance < ratio * ratio * two[1].squared_distance)) continue;
-      const auto back = sample_index.nearest(sv.row(nb[k].index).transpose());
-      mutual[k] = back.index == k;
-    }
-  });
+  tbb::parallel_for(
+      tbb::blocked_range<std::size_t>(0, K, 256), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t k = r.begin(); k != r.end(); ++k) {
+          const auto two =
+              suspect_index.nearest_k(samples.row(static_cast<Eigen::Index>(k)).transpose(), 2);
+          nb[k] = two.front();
+          // Ratio test: a sample about halfway between two suspect vertices is ambiguous (the cage
+          // may have slid there); leave it out until the fit brings it close to one of them.
+          if (two.size() == 2 &&
+              !(two[0].squared_distance < ratio * ratio * two[1].squared_distance))
+            continue;
+          const auto back = sample_index.nearest(sv.row(nb[k].index).transpose());
+          mutual[k] = back.index == k;
+        }
+      });
   double sum2 = 0;
   std::size_t used = 0;
   for (std::size_t k = 0; k < K; ++k) {
@@ -68,7 +74,8 @@ struct Adjacency {
     pairs.reserve(6 * tris.size());
     for (const auto& t : tris)
       for (int k = 0; k < 3; ++k) {
-        const std::uint64_t a = t[static_cast<std::size_t>(k)], b = t[static_cast<std::size_t>((k + 1) % 3)];
+        const std::uint64_t a = t[static_cast<std::size_t>(k)],
+                            b = t[static_cast<std::size_t>((k + 1) % 3)];
         pairs.push_back(a << 32 | b);
         pairs.push_back(b << 32 | a);
       }
@@ -78,7 +85,8 @@ struct Adjacency {
     for (auto p : pairs) ++offset[(p >> 32) + 1];
     for (std::size_t v = 0; v < nv; ++v) offset[v + 1] += offset[v];
     list.resize(pairs.size());
-    for (std::size_t i = 0; i < pairs.size(); ++i) list[i] = static_cast<std::uint32_t>(pairs[i] & 0xffffffffu);
+    for (std::size_t i = 0; i < pairs.size(); ++i)
+      list[i] = static_cast<std::uint32_t>(pairs[i] & 0xffffffffu);
   }
 };
 
@@ -86,15 +94,17 @@ struct Adjacency {
 
 namespace {
 
-std::vector<std::uint32_t> propagate(const Positions& refined, const Adjacency& ra, const Positions& suspect,
-                                     const Adjacency& sa, const VertexMatch& seeds, const PointIndex& suspect_index) {
+std::vector<std::uint32_t> propagate(const Positions& refined, const Adjacency& ra,
+                                     const Positions& suspect, const Adjacency& sa,
+                                     const VertexMatch& seeds, const PointIndex& suspect_index) {
   const auto K = static_cast<std::size_t>(refined.rows());
   const auto V = static_cast<std::size_t>(suspect.rows());
   std::vector<std::uint32_t> r2s(K, kNoMatch), s2r(V, kNoMatch);
   std::vector<std::uint32_t> queue;
   for (std::size_t k = 0; k < K; ++k) {
     if (!seeds.used[k]) continue;
-    const auto s = suspect_index.nearest(seeds.targets.row(static_cast<Eigen::Index>(k)).transpose()).index;
+    const auto s =
+        suspect_index.nearest(seeds.targets.row(static_cast<Eigen::Index>(k)).transpose()).index;
     if (s2r[s] != kNoMatch) continue;
     r2s[k] = s;
     s2r[s] = static_cast<std::uint32_t>(k);
@@ -122,7 +132,8 @@ std::vector<std::uint32_t> propagate(const Positions& refined, const Adjacency& 
           d2 = d;
         }
       }
-      if (best == kNoMatch || s2r[best] != kNoMatch || !(d1 < 0.25 * d2) || !(d1 < 0.0625 * step.squaredNorm()))
+      if (best == kNoMatch || s2r[best] != kNoMatch || !(d1 < 0.25 * d2) ||
+          !(d1 < 0.0625 * step.squaredNorm()))
         continue;
       r2s[r2] = best;
       s2r[best] = r2;
@@ -134,11 +145,10 @@ std::vector<std::uint32_t> propagate(const Positions& refined, const Adjacency& 
 
 }  // namespace
 
-std::vector<std::uint32_t> propagate_matches(const Positions& refined,
-                                             const std::vector<std::array<std::uint32_t, 3>>& refined_triangles,
-                                             const Positions& suspect,
-                                             const std::vector<std::array<std::uint32_t, 3>>& suspect_triangles,
-                                             const VertexMatch& seeds, const PointIndex& suspect_index) {
+std::vector<std::uint32_t> propagate_matches(
+    const Positions& refined, const std::vector<std::array<std::uint32_t, 3>>& refined_triangles,
+    const Positions& suspect, const std::vector<std::array<std::uint32_t, 3>>& suspect_triangles,
+    const VertexMatch& seeds, const PointIndex& suspect_index) {
   const Adjacency ra(static_cast<std::size_t>(refined.rows()), refined_triangles);
   const Adjacency sa(static_cast<std::size_t>(suspect.rows()), suspect_triangles);
   return propagate(refined, ra, suspect, sa, seeds, suspect_index);
@@ -158,8 +168,9 @@ namespace {
 // all start off: they keep their wrong place and their rows stay off (the OpenMesh rook at one
 // level: 57 % of the rows exact, the rest stuck). Down-weighted rows still move such vertices,
 // while the rows of foreign rules weigh next to nothing once the rest coincide.
-void refit_matched(const SparseRows& rows, const Adjacency& ra, const Adjacency& sa, const Positions& suspect,
-                   const PointIndex& suspect_index, CageSolver& solver, double max_rms_ratio, VertexFit& f) {
+void refit_matched(const SparseRows& rows, const Adjacency& ra, const Adjacency& sa,
+                   const Positions& suspect, const PointIndex& suspect_index, CageSolver& solver,
+                   double max_rms_ratio, VertexFit& f) {
   constexpr double kRatio = 0.5;
   constexpr int kAnneal = 8, kRounds = 12;
   const auto K = static_cast<std::size_t>(rows.rows());
@@ -181,7 +192,8 @@ void refit_matched(const SparseRows& rows, const Adjacency& ra, const Adjacency&
       sorted.push_back(d[k]);
     }
     if (sorted.empty()) return -1.0;
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+    std::nth_element(sorted.begin(),
+                     sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
     return sorted[sorted.size() / 2];
   };
   Positions cage = f.cage, targets;
@@ -228,8 +240,8 @@ void refit_matched(const SparseRows& rows, const Adjacency& ra, const Adjacency&
 // dropped, the reweighted refit keeps under 3/4 of the rows while this one closes): up to four
 // refits on the mutually nearest pairs within 3 × their median distance; accepted when at least
 // 3/4 of all rows remain and the refit's RMS on them is within `max_rms_ratio` of the spacing.
-void trim_matched(const SparseRows& rows, const PointIndex& suspect_index, CageSolver& solver, double max_rms_ratio,
-                  VertexFit& f) {
+void trim_matched(const SparseRows& rows, const PointIndex& suspect_index, CageSolver& solver,
+                  double max_rms_ratio, VertexFit& f) {
   const auto K = static_cast<std::size_t>(rows.rows());
   SampleTargets t;
   t.forms.assign(K, Eigen::Matrix3d::Zero());
@@ -239,18 +251,24 @@ void trim_matched(const SparseRows& rows, const PointIndex& suspect_index, CageS
     const VertexMatch m = mutual_nearest(X, suspect_index);
     std::vector<double> d;
     for (std::size_t k = 0; k < K; ++k)
-      if (m.used[k]) d.push_back((X.row(static_cast<Eigen::Index>(k)) - m.targets.row(static_cast<Eigen::Index>(k))).norm());
+      if (m.used[k])
+        d.push_back(
+            (X.row(static_cast<Eigen::Index>(k)) - m.targets.row(static_cast<Eigen::Index>(k)))
+                .norm());
     if (d.empty()) return;
     std::vector<double> sorted = d;
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+    std::nth_element(sorted.begin(),
+                     sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
     const double tau = std::max(3.0 * sorted[sorted.size() / 2], 1e-9 * f.spacing);
     t.points = X;
     std::size_t kept = 0;
     for (std::size_t k = 0, j = 0; k < K; ++k) {
       const bool keep = m.used[k] && d[j] <= tau;
       if (m.used[k]) ++j;
-      if (keep) t.points.row(static_cast<Eigen::Index>(k)) = m.targets.row(static_cast<Eigen::Index>(k));
-      t.forms[k] = keep ? Eigen::Matrix3d(Eigen::Matrix3d::Identity()) : Eigen::Matrix3d(Eigen::Matrix3d::Zero());
+      if (keep)
+        t.points.row(static_cast<Eigen::Index>(k)) = m.targets.row(static_cast<Eigen::Index>(k));
+      t.forms[k] = keep ? Eigen::Matrix3d(Eigen::Matrix3d::Identity())
+                        : Eigen::Matrix3d(Eigen::Matrix3d::Zero());
       kept += keep;
     }
     cage = solver.solve(t, cage, 1e-6);
@@ -259,7 +277,8 @@ void trim_matched(const SparseRows& rows, const PointIndex& suspect_index, CageS
     double sum2 = 0;
     for (std::size_t k = 0; k < K; ++k)
       if (t.forms[k](0, 0) > 0)
-        sum2 += (Y.row(static_cast<Eigen::Index>(k)) - t.points.row(static_cast<Eigen::Index>(k))).squaredNorm();
+        sum2 += (Y.row(static_cast<Eigen::Index>(k)) - t.points.row(static_cast<Eigen::Index>(k)))
+                    .squaredNorm();
     const double kept_fraction = static_cast<double>(kept) / static_cast<double>(K);
     const double kept_rms = kept ? std::sqrt(sum2 / static_cast<double>(kept)) : 0.0;
     f.rms.push_back(kept_rms);
@@ -273,15 +292,17 @@ void trim_matched(const SparseRows& rows, const PointIndex& suspect_index, CageS
 }
 
 // Reweighted refits, then the hard-trimmed ones from the same start.
-void refit_both(const SparseRows& rows, const Adjacency& ra, const Adjacency& sa, const Positions& suspect,
-                const PointIndex& suspect_index, CageSolver& solver, double max_rms_ratio, VertexFit& f) {
+void refit_both(const SparseRows& rows, const Adjacency& ra, const Adjacency& sa,
+                const Positions& suspect, const PointIndex& suspect_index, CageSolver& solver,
+                double max_rms_ratio, VertexFit& f) {
   refit_matched(rows, ra, sa, suspect, suspect_index, solver, max_rms_ratio, f);
   if (!f.accepted) trim_matched(rows, suspect_index, solver, max_rms_ratio, f);
 }
 
 }  // namespace
 
-VertexFit fit_to_vertices(const SparseRows& rows, const std::vector<std::array<std::uint32_t, 3>>& refined_triangles,
+VertexFit fit_to_vertices(const SparseRows& rows,
+                          const std::vector<std::array<std::uint32_t, 3>>& refined_triangles,
                           const Positions& start, const Positions& suspect,
                           const std::vector<std::array<std::uint32_t, 3>>& suspect_triangles,
                           const PointIndex& suspect_index, int max_rounds, double min_fraction,
@@ -290,7 +311,8 @@ VertexFit fit_to_vertices(const SparseRows& rows, const std::vector<std::array<s
   VertexFit f;
   f.cage = start;
   const auto K = static_cast<std::size_t>(rows.rows());
-  const Adjacency ra(K, refined_triangles), sa(static_cast<std::size_t>(suspect.rows()), suspect_triangles);
+  const Adjacency ra(K, refined_triangles),
+      sa(static_cast<std::size_t>(suspect.rows()), suspect_triangles);
   CageSolver solver(rows);
   SampleTargets t;
   t.forms.assign(K, Eigen::Matrix3d::Zero());
@@ -307,7 +329,8 @@ VertexFit fit_to_vertices(const SparseRows& rows, const std::vector<std::array<s
     for (std::size_t k = 0; k < K; ++k) {
       const bool m = r2s[k] != kNoMatch;
       if (m) t.points.row(static_cast<Eigen::Index>(k)) = suspect.row(r2s[k]);
-      t.forms[k] = m ? Eigen::Matrix3d(Eigen::Matrix3d::Identity()) : Eigen::Matrix3d(Eigen::Matrix3d::Zero());
+      t.forms[k] = m ? Eigen::Matrix3d(Eigen::Matrix3d::Identity())
+                     : Eigen::Matrix3d(Eigen::Matrix3d::Zero());
       matched += m;
     }
     f.cage = solver.solve(t, f.cage, 1e-6);
@@ -329,18 +352,22 @@ VertexFit fit_to_vertices(const SparseRows& rows, const std::vector<std::array<s
   return f;
 }
 
-void refit_vertices(const SparseRows& rows, const std::vector<std::array<std::uint32_t, 3>>& refined_triangles,
-                    const Positions& suspect, const std::vector<std::array<std::uint32_t, 3>>& suspect_triangles,
-                    const PointIndex& suspect_index, double min_fraction, double max_rms_ratio, VertexFit& f) {
+void refit_vertices(const SparseRows& rows,
+                    const std::vector<std::array<std::uint32_t, 3>>& refined_triangles,
+                    const Positions& suspect,
+                    const std::vector<std::array<std::uint32_t, 3>>& suspect_triangles,
+                    const PointIndex& suspect_index, double min_fraction, double max_rms_ratio,
+                    VertexFit& f) {
   if (f.accepted || f.rounds == 0 || f.fraction < min_fraction) return;
   const auto K = static_cast<std::size_t>(rows.rows());
-  const Adjacency ra(K, refined_triangles), sa(static_cast<std::size_t>(suspect.rows()), suspect_triangles);
+  const Adjacency ra(K, refined_triangles),
+      sa(static_cast<std::size_t>(suspect.rows()), suspect_triangles);
   CageSolver solver(rows);
   refit_both(rows, ra, sa, suspect, suspect_index, solver, max_rms_ratio, f);
 }
 
-VertexFit fit_in_order(const SparseRows& rows, const Positions& start, const Positions& suspect, double max_rms,
-                       double prior) {
+VertexFit fit_in_order(const SparseRows& rows, const Positions& start, const Positions& suspect,
+                       double max_rms, double prior) {
   VertexFit f;
   f.cage = start;
   if (rows.rows() != suspect.rows()) return f;
@@ -354,7 +381,8 @@ VertexFit fit_in_order(const SparseRows& rows, const Positions& start, const Pos
   ++f.rounds;
   f.rms.push_back(rms);
   // Noise in the vertices: the Gaussian prior of the mark's size (see FitOptions::prior_amplitude)
-  // keeps it out of the cage's high frequencies, which subdivision damps and a plain solve amplifies.
+  // keeps it out of the cage's high frequencies, which subdivision damps and a plain solve
+  // amplifies.
   const double sigma = rms / std::sqrt(3.0);
   if (prior > 0 && sigma > 1e-6 * prior) {
     f.cage = solver.resolve(start, 1e-9, (sigma / prior) * (sigma / prior));

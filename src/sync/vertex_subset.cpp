@@ -10,8 +10,9 @@
 
 namespace cagemark {
 
-SubsetFit fit_vertex_subset(const SparseRows& rows, const Positions& start, const Positions& suspect,
-                            double min_fraction, double min_redundancy, double max_rms_ratio) {
+SubsetFit fit_vertex_subset(const SparseRows& rows, const Positions& start,
+                            const Positions& suspect, double min_fraction, double min_redundancy,
+                            double max_rms_ratio) {
   // Pairing radius: 0.6 of the spacing, x 0.75 per round down to 0.1 (round kAnneal on); the
   // solves are held towards the start (λ = 1e-2 of the mean diagonal) while it shrinks, so that
   // the wrong pairs of the first rounds cannot carry the cage away, then solved exactly (1e-9,
@@ -43,7 +44,8 @@ SubsetFit fit_vertex_subset(const SparseRows& rows, const Positions& start, cons
     for (std::size_t i = 0; i < V; ++i) {
       const auto nb = refined.nearest_k(suspect.row(static_cast<Eigen::Index>(i)).transpose(), 2);
       const double d1 = std::sqrt(nb[0].squared_distance);
-      const double d2 = nb.size() > 1 ? std::sqrt(nb[1].squared_distance) : std::numeric_limits<double>::infinity();
+      const double d2 = nb.size() > 1 ? std::sqrt(nb[1].squared_distance)
+                                      : std::numeric_limits<double>::infinity();
       if (!(d1 < radius && d1 < 0.8 * d2)) continue;
       dist[i] = d1;
       std::uint32_t& o = owner[nb[0].index];
@@ -101,24 +103,25 @@ SubsetFit fit_vertex_subset(const SparseRows& rows, const Positions& start, cons
     }
     f.rms = std::sqrt(e.squaredNorm() / static_cast<double>(e.size()));
     std::vector<double> sorted(e.data(), e.data() + e.size());
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+    std::nth_element(sorted.begin(),
+                     sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
     f.median = sorted[sorted.size() / 2];
     f.exact = static_cast<std::size_t>((e.array() <= kExact * f.spacing).count());
     ++f.rounds;
   }
   f.fraction = static_cast<double>(f.pairs) / static_cast<double>(V);
   f.exact_evidence = static_cast<double>(f.exact) > kEvidence * n;
-  f.accepted = f.rounds > kAnneal && static_cast<double>(f.pairs) > min_redundancy * n &&
-               ((f.fraction >= min_fraction && f.median <= max_rms_ratio * f.spacing) || f.exact_evidence);
+  f.accepted =
+      f.rounds > kAnneal && static_cast<double>(f.pairs) > min_redundancy * n &&
+      ((f.fraction >= min_fraction && f.median <= max_rms_ratio * f.spacing) || f.exact_evidence);
   return f;
 }
 
-SubsetChoice choose_vertex_subset(const std::vector<std::pair<std::string, const SparseRows*>>& candidates,
-                                  const Positions& fitted,
-                                  const std::vector<std::pair<std::size_t, Positions>>& other_trials,
-                                  const Positions& suspect, const std::function<double(const Positions&)>& judge,
-                                  double close, double judge_floor, double judge_margin,
-                                  std::map<std::string, double>& attempts) {
+SubsetChoice choose_vertex_subset(
+    const std::vector<std::pair<std::string, const SparseRows*>>& candidates,
+    const Positions& fitted, const std::vector<std::pair<std::size_t, Positions>>& other_trials,
+    const Positions& suspect, const std::function<double(const Positions&)>& judge, double close,
+    double judge_floor, double judge_margin, std::map<std::string, double>& attempts) {
   double closest = 0;  // the largest share paired from `fitted`
   auto best_from = [&](const Positions& from, bool record) {
     SubsetChoice best;
@@ -131,7 +134,8 @@ SubsetChoice choose_vertex_subset(const std::vector<std::pair<std::string, const
       const SubsetFit& b = best.fit;
       const bool better = !b.accepted || (sf.exact_evidence && !b.exact_evidence) ||
                           (sf.exact_evidence && b.exact_evidence && sf.exact > b.exact) ||
-                          (!sf.exact_evidence && !b.exact_evidence && sf.median / sf.spacing < b.median / b.spacing);
+                          (!sf.exact_evidence && !b.exact_evidence &&
+                           sf.median / sf.spacing < b.median / b.spacing);
       if (sf.accepted && better) {
         best.fit = std::move(sf);
         best.name = name;

@@ -28,28 +28,29 @@ namespace cagemark {
 /// 0.6 of the suspect's vertices after one solve, 0.85 after two and later). Accepted when the
 /// pairs are more than `min_redundancy` × the control points and either at least `min_fraction`
 /// of the suspect's vertices are paired with a median residual below `max_rms_ratio` × the
-/// spacing (the vertex matches' bound, SyncTuning::vertex_rms), or more than 1.5 × the control points are
-/// fitted exactly (`exact_evidence`). Pairs from another implementation's boundary rules
+/// spacing (the vertex matches' bound, SyncTuning::vertex_rms), or more than 1.5 × the control
+/// points are fitted exactly (`exact_evidence`). Pairs from another implementation's boundary rules
 /// (OpenMesh: (4v + a + b) / 6) are off by a few hundredths of the spacing and stay in, weighted
 /// down.
 struct SubsetFit {
   bool accepted = false;
-  Positions cage;           ///< #n by 3, units of the inputs (the start if nothing was solved)
-  std::size_t pairs = 0;    ///< suspect vertices paired at the end
-  double fraction = 0;      ///< pairs / suspect vertices
-  double rms = 0;           ///< RMS residual of the pairs after the last solve (units of the inputs)
-  double median = 0;        ///< their median residual (the acceptance and the choice between candidates)
+  Positions cage;         ///< #n by 3, units of the inputs (the start if nothing was solved)
+  std::size_t pairs = 0;  ///< suspect vertices paired at the end
+  double fraction = 0;    ///< pairs / suspect vertices
+  double rms = 0;         ///< RMS residual of the pairs after the last solve (units of the inputs)
+  double median = 0;  ///< their median residual (the acceptance and the choice between candidates)
   /// Pairs the last solve fits exactly (residual below 1e-4 of the spacing: the rows the suspect
   /// holds as they are; another implementation's boundary rules, a wrong pair or a wrong level
   /// are off), and whether they are more than 1.5 x the control points: with 3n unknowns a
   /// solve can fit up to n pairs of any vertex set exactly, so only more are evidence.
   std::size_t exact = 0;
   bool exact_evidence = false;
-  double spacing = 0;       ///< median spacing of the refined vertices at the start
-  int rounds = 0;           ///< pairings solved
+  double spacing = 0;  ///< median spacing of the refined vertices at the start
+  int rounds = 0;      ///< pairings solved
 };
-SubsetFit fit_vertex_subset(const SparseRows& rows, const Positions& start, const Positions& suspect,
-                            double min_fraction = 0.9, double min_redundancy = 1.1, double max_rms_ratio = 0.02);
+SubsetFit fit_vertex_subset(const SparseRows& rows, const Positions& start,
+                            const Positions& suspect, double min_fraction = 0.9,
+                            double min_redundancy = 1.1, double max_rms_ratio = 0.02);
 
 /// What step 5b keeps: the accepted subset fit (fit.accepted false: none), its candidate's
 /// name, and when it came from another pose's trial fit, that pose and the judge's values of the
@@ -69,11 +70,10 @@ struct SubsetChoice {
 /// vertices, and `judge` (may be empty) values `fitted` below `judge_floor`: the other poses'
 /// trial fits (`other_trials`: pose index, cage) are tried as well, and the best of each judged;
 /// the highest is kept if it beats `fitted` by `judge_margin`.
-SubsetChoice choose_vertex_subset(const std::vector<std::pair<std::string, const SparseRows*>>& candidates,
-                                  const Positions& fitted,
-                                  const std::vector<std::pair<std::size_t, Positions>>& other_trials,
-                                  const Positions& suspect, const std::function<double(const Positions&)>& judge,
-                                  double close, double judge_floor, double judge_margin,
-                                  std::map<std::string, double>& attempts);
+SubsetChoice choose_vertex_subset(
+    const std::vector<std::pair<std::string, const SparseRows*>>& candidates,
+    const Positions& fitted, const std::vector<std::pair<std::size_t, Positions>>& other_trials,
+    const Positions& suspect, const std::function<double(const Positions&)>& judge, double close,
+    double judge_floor, double judge_margin, std::map<std::string, double>& attempts);
 
 }  // namespace cagemark

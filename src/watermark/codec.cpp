@@ -11,8 +11,8 @@ Bits scramble_mask(const Plan& plan, const Bytes& key, const Bits& message) {
   if (!plan.scramble) return mask;
   // Format 1 keyed the mask by the salt alone; format 2 also by the message it scrambles.
   const std::string label = plan.bind_message
-                                ? "cagemark/v2/scramble/" + plan.salt + "/" + std::to_string(plan.bits) + "/" +
-                                      bits_to_hex(message)
+                                ? "cagemark/v2/scramble/" + plan.salt + "/" +
+                                      std::to_string(plan.bits) + "/" + bits_to_hex(message)
                                 : "cagemark/v1/scramble/" + plan.salt;
   KeyedStream ks(key, label);
   std::uint64_t v = ks.next_u64();
@@ -49,7 +49,7 @@ Eigen::MatrixXd modulation_delta(const Plan& plan, const Bits& codeword, const K
   for (int axis = 0; axis < 3; ++axis)
     for (std::size_t j = 0; j < used; ++j) {
       const Interleaver& p = t.perm(axis, j / m, copies);
-      const double b = codeword[p.perm[j % m]] ? 1.0 : -1.0;  // Eq. 16
+      const double b = codeword[p.perm[j % m]] ? 1.0 : -1.0;                      // Eq. 16
       delta(static_cast<Eigen::Index>(j), axis) = b * plan.alpha * plan.beta[j];  // Eq. 17
     }
   return delta;
@@ -79,7 +79,7 @@ std::vector<double> soft_codeword(const Plan& plan, const Eigen::MatrixXd& diff,
 
 Bits decode_message(const Plan& plan, const std::vector<double>& soft, const KeyedTables& t) {
   Bits m = plan.code == CodeKind::Convolutional ? viterbi_decode(plan.conv, soft, plan.bits)
-                                                 : repetition_decode(soft, plan.bits);
+                                                : repetition_decode(soft, plan.bits);
   for (std::size_t i = 0; i < m.size(); ++i) m[i] ^= t.mask[i];
   return m;
 }

@@ -16,7 +16,8 @@ double false_alarm_probability(std::size_t matched, std::size_t k) {
   // Sum C(k, j) / 2^k for j >= matched in log space (k <= 64, exact enough in double).
   double total = 0;
   for (std::size_t j = matched; j <= k; ++j) {
-    const double lc = std::lgamma(static_cast<double>(k) + 1) - std::lgamma(static_cast<double>(j) + 1) -
+    const double lc = std::lgamma(static_cast<double>(k) + 1) -
+                      std::lgamma(static_cast<double>(j) + 1) -
                       std::lgamma(static_cast<double>(k - j) + 1);
     total += std::exp(lc - static_cast<double>(k) * std::log(2.0));
   }

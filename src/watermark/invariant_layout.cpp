@@ -22,7 +22,8 @@ constexpr std::size_t kAutoMinOrder = 3;
 /// (rate 1/3, else 1/2, or the user's rate/code), else — unless the user asked for a rate — the
 /// message bits themselves repeated over the carriers (code length k). nullopt when even k
 /// carriers are not there.
-std::optional<Plan> invariant_code(const WatermarkOptions& o, const Plan& spectral, std::size_t n, std::size_t carriers) {
+std::optional<Plan> invariant_code(const WatermarkOptions& o, const Plan& spectral, std::size_t n,
+                                   std::size_t carriers) {
   try {
     Plan p = resolve_code(o, n, spectral.first_column, carriers, true);
     return p;
@@ -32,7 +33,8 @@ std::optional<Plan> invariant_code(const WatermarkOptions& o, const Plan& spectr
   WatermarkOptions r = o;
   r.code = CodeKind::Repetition;
   r.rate_inverse = 2;
-  Plan p = resolve_code(r, n, spectral.first_column, std::max(carriers, coded_length(default_code(2), o.bits)), true);
+  Plan p = resolve_code(r, n, spectral.first_column,
+                        std::max(carriers, coded_length(default_code(2), o.bits)), true);
   p.code_length = o.bits;  // uncoded: each copy is the (scrambled) message itself
   return p;
 }
@@ -41,7 +43,8 @@ std::string summary_text(const SymmetryGroup& g) { return summarise(g).text; }
 
 }  // namespace
 
-void plan_invariant(const Cage& cage, const WatermarkOptions& o, const SpectralOptions& spectral, Prepared& prepared) {
+void plan_invariant(const Cage& cage, const WatermarkOptions& o, const SpectralOptions& spectral,
+                    Prepared& prepared) {
   if (o.layout == LayoutChoice::Spectral) return;
   if (!(o.symmetry_tolerance >= 0) || !std::isfinite(o.symmetry_tolerance))
     throw UsageError("--symmetry-tolerance must be a finite number >= 0");
@@ -51,13 +54,15 @@ void plan_invariant(const Cage& cage, const WatermarkOptions& o, const SpectralO
   so.tolerance = o.symmetry_tolerance * o.alpha;
   a.group = find_symmetry_group(cage.topology, cage.positions, so);
   if (a.group.trivial()) {
-    plan.layout_note = "no symmetry within " + std::to_string(so.tolerance) + " of the bbox side: spectral layout";
+    plan.layout_note =
+        "no symmetry within " + std::to_string(so.tolerance) + " of the bbox side: spectral layout";
     return;
   }
   if (o.layout == LayoutChoice::Auto && a.group.order() < kAutoMinOrder) {
-    plan.layout_note = "symmetry group " + summary_text(a.group) +
-                       ": averaging over it leaves the spectral mark decodable (measured on mirrored cages), "
-                       "spectral layout";
+    plan.layout_note =
+        "symmetry group " + summary_text(a.group) +
+        ": averaging over it leaves the spectral mark decodable (measured on mirrored cages), "
+        "spectral layout";
     return;
   }
   const std::size_t n = cage.num_vertices(), first = plan.first_column, available = n - first;
@@ -65,7 +70,8 @@ void plan_invariant(const Cage& cage, const WatermarkOptions& o, const SpectralO
   for (double b : plan.beta) energy += 3.0 * (plan.alpha * b) * (plan.alpha * b);
   // Columns for about two rate-1/3 code words of carriers (3 per column, shared by |G|).
   const std::size_t m3 = coded_length(default_code(3), o.bits);
-  const auto want = static_cast<std::size_t>(std::ceil(2.0 * static_cast<double>(m3 * a.group.order()) / 3.0));
+  const auto want =
+      static_cast<std::size_t>(std::ceil(2.0 * static_cast<double>(m3 * a.group.order()) / 3.0));
   const std::size_t band = std::min(available, std::max(plan.used(), want));
   if (band > a.basis.usable()) {
     a.basis = compute_basis(cage.topology, band, spectral);
@@ -76,11 +82,15 @@ void plan_invariant(const Cage& cage, const WatermarkOptions& o, const SpectralO
   const std::size_t r = a.carriers.size();
   const std::optional<Plan> code = invariant_code(o, plan, n, r);
   if (!code) {
-    const std::string why = "the cage's symmetry group (" + summary_text(a.group) + ") leaves " + std::to_string(r) +
-                            " invariant carriers; a " + std::to_string(o.bits) + "-bit mark needs at least " +
-                            std::to_string(o.rate_inverse ? coded_length(default_code(o.rate_inverse), o.bits) : o.bits);
+    const std::string why =
+        "the cage's symmetry group (" + summary_text(a.group) + ") leaves " + std::to_string(r) +
+        " invariant carriers; a " + std::to_string(o.bits) + "-bit mark needs at least " +
+        std::to_string(o.rate_inverse ? coded_length(default_code(o.rate_inverse), o.bits)
+                                      : o.bits);
     if (o.layout == LayoutChoice::Invariant)
-      throw CapacityError(why + " (use fewer --bits, or --layout spectral, which averaging over the group can remove)");
+      throw CapacityError(
+          why +
+          " (use fewer --bits, or --layout spectral, which averaging over the group can remove)");
     plan.layout_note = why + ": spectral layout (averaging over the group can remove it)";
     a.carriers = {};
     return;
@@ -96,26 +106,31 @@ void plan_invariant(const Cage& cage, const WatermarkOptions& o, const SpectralO
   plan.carrier_amplitude = std::sqrt(energy / static_cast<double>(r));
   plan.used_coefficients = a.basis.usable();
   plan_strengths(plan, a.coefficients, n, o.T);  // β sized to the band (recorded T, g unchanged)
-  plan.layout_note = "invariant: " + summary_text(a.group) + "; " + std::to_string(r) + " carriers in " +
-                     std::to_string(plan.used()) + " columns, " +
-                     (plan.code == CodeKind::Convolutional ? "rate 1/" + std::to_string(plan.rate_inverse())
-                                                           : std::string("uncoded")) +
-                     ", " + std::to_string(plan.copies()) + " cop" + (plan.copies() == 1 ? "y" : "ies");
+  plan.layout_note =
+      "invariant: " + summary_text(a.group) + "; " + std::to_string(r) + " carriers in " +
+      std::to_string(plan.used()) + " columns, " +
+      (plan.code == CodeKind::Convolutional ? "rate 1/" + std::to_string(plan.rate_inverse())
+                                            : std::string("uncoded")) +
+      ", " + std::to_string(plan.copies()) + " cop" + (plan.copies() == 1 ? "y" : "ies");
 }
 
-void analyse_invariant(const Cage& original, const Plan& plan, CageAnalysis& a, const SpectralOptions& spectral) {
+void analyse_invariant(const Cage& original, const Plan& plan, CageAnalysis& a,
+                       const SpectralOptions& spectral) {
   SymmetryOptions so;
   so.tolerance = plan.symmetry_tolerance;
   a.group = find_symmetry_group(original.topology, original.positions, so);
   if (a.group.order() != plan.symmetry_order || group_digest(a.group) != plan.symmetry_digest)
-    throw RecordError("this cagemark finds another symmetry group for the recorded cage (" + summary_text(a.group) +
-                      ") than the one that embedded the mark (order " + std::to_string(plan.symmetry_order) +
-                      "); verifying would give a wrong verdict — use the cagemark version that wrote the record");
+    throw RecordError(
+        "this cagemark finds another symmetry group for the recorded cage (" +
+        summary_text(a.group) + ") than the one that embedded the mark (order " +
+        std::to_string(plan.symmetry_order) +
+        "); verifying would give a wrong verdict — use the cagemark version that wrote the record");
   a.carriers = invariant_carriers(a.basis, plan.first_column, a.group, spectral.cluster_tolerance);
   a.original = normalise(original.positions, a.normalisation);
   if (a.carriers.size() != plan.carriers)
     throw RecordError("the recorded cage has " + std::to_string(a.carriers.size()) +
-                      " invariant carriers here but the record says " + std::to_string(plan.carriers));
+                      " invariant carriers here but the record says " +
+                      std::to_string(plan.carriers));
 }
 
 Positions invariant_delta(const Plan& plan, const InvariantCarriers& carriers, const Bits& codeword,
@@ -129,8 +144,8 @@ Positions invariant_delta(const Plan& plan, const InvariantCarriers& carriers, c
   return carrier_delta(carriers, amplitude);
 }
 
-std::vector<double> invariant_soft(const Plan& plan, const InvariantCarriers& carriers, const Positions& diff,
-                                   const KeyedTables& t) {
+std::vector<double> invariant_soft(const Plan& plan, const InvariantCarriers& carriers,
+                                   const Positions& diff, const KeyedTables& t) {
   const std::size_t m = plan.code_length, copies = plan.copies();
   const std::vector<double> proj = carrier_projections(carriers, diff);
   std::vector<double> num(m, 0.0), den(m, 0.0);

@@ -23,8 +23,8 @@ namespace cagemark {
 /// carriers need, chooses the code, and fills the plan's symmetry fields. Leaves the spectral
 /// plan (with Plan::layout_note saying why) when the group is trivial, or under Auto when the
 /// carriers cannot hold the payload; CapacityError for the latter under Invariant.
-void plan_invariant(const Cage& cage, const WatermarkOptions& options, const SpectralOptions& spectral,
-                    Prepared& prepared);
+void plan_invariant(const Cage& cage, const WatermarkOptions& options,
+                    const SpectralOptions& spectral, Prepared& prepared);
 
 /// Verify side: the group and carriers for a recorded invariant plan, found on the record's
 /// original with the recorded tolerance. RecordError when the group's digest or the carrier
@@ -39,7 +39,7 @@ Positions invariant_delta(const Plan& plan, const InvariantCarriers& carriers, c
 
 /// Soft code word (±1 scale) from the suspect's displacement from the original (#V × 3,
 /// normalised): each carrier's projection over the amplitude, averaged over its code bit's copies.
-std::vector<double> invariant_soft(const Plan& plan, const InvariantCarriers& carriers, const Positions& diff,
-                                   const KeyedTables& tables);
+std::vector<double> invariant_soft(const Plan& plan, const InvariantCarriers& carriers,
+                                   const Positions& diff, const KeyedTables& tables);
 
 }  // namespace cagemark

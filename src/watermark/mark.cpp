@@ -33,9 +33,9 @@ Prepared prepare_cage(const Cage& cage, const WatermarkOptions& options,
   const std::size_t n = cage.num_vertices();
   const std::size_t null_dim = connected_components(cage.topology);
   const std::size_t available = n > null_dim ? n - null_dim : 0;
-  const bool dense = spectral.solver == SpectralOptions::Solver::Dense ||
-                     (spectral.solver == SpectralOptions::Solver::Auto &&
-                      n <= spectral.dense_max_vertices);
+  const bool dense =
+      spectral.solver == SpectralOptions::Solver::Dense ||
+      (spectral.solver == SpectralOptions::Solver::Auto && n <= spectral.dense_max_vertices);
   Prepared p;
   p.plan = resolve_code(options, n, null_dim, available, dense);
   p.plan.salt = cage_salt(cage);
@@ -49,8 +49,7 @@ Prepared prepare_cage(const Cage& cage, const WatermarkOptions& options,
   return p;
 }
 
-CageAnalysis analyse_for_plan(const Cage& original, Plan& plan,
-                              const SpectralOptions& spectral) {
+CageAnalysis analyse_for_plan(const Cage& original, Plan& plan, const SpectralOptions& spectral) {
   CageAnalysis a = analyse(original, plan.used(), spectral);
   if (a.basis.null_dimension != plan.first_column)
     throw RecordError("the record's cage has " + std::to_string(a.basis.null_dimension) +
@@ -74,7 +73,8 @@ Positions embed_positions(const Cage& cage, const Prepared& prepared, const Bits
   Bits codeword = encode_message(plan, message, t);
   Positions normalised = normalise(cage.positions, a.normalisation);
   if (plan.layout == Layout::Invariant)
-    return denormalise(normalised + invariant_delta(plan, a.carriers, codeword, t), a.normalisation);
+    return denormalise(normalised + invariant_delta(plan, a.carriers, codeword, t),
+                       a.normalisation);
   Eigen::MatrixXd delta = Eigen::MatrixXd::Zero(a.basis.size(), 3);
   delta.middleRows(static_cast<Eigen::Index>(plan.first_column),
                    static_cast<Eigen::Index>(plan.used())) = modulation_delta(plan, codeword, t);
@@ -93,9 +93,11 @@ Extraction extract(const Plan& plan, const CageAnalysis& a, const Positions& sus
     e.soft = invariant_soft(plan, a.carriers, normalise(suspect, a.normalisation) - a.original, t);
   } else {
     const Eigen::MatrixXd c_hat = coefficients(a.basis, normalise(suspect, a.normalisation));
-    e.soft = soft_codeword(plan, (c_hat - a.coefficients)
-                                     .middleRows(static_cast<Eigen::Index>(plan.first_column),
-                                                 static_cast<Eigen::Index>(plan.used())), t);
+    e.soft = soft_codeword(plan,
+                           (c_hat - a.coefficients)
+                               .middleRows(static_cast<Eigen::Index>(plan.first_column),
+                                           static_cast<Eigen::Index>(plan.used())),
+                           t);
   }
   e.decoded = decode_message(plan, e.soft, t);
   e.bound_to = expected;
@@ -124,7 +126,8 @@ Extraction extract(const Plan& plan, const CageAnalysis& a, const Positions& sus
 double decoding_confidence(const Plan& plan, const Extraction& e, const Bytes& key) {
   if (e.soft.empty()) return 0;
   const Bits code = encode_message(plan, e.decoded, keyed_tables(plan, key, e.bound_to));
-  if (code.size() != e.soft.size()) throw InternalError("decoding_confidence: code word and soft word differ in length");
+  if (code.size() != e.soft.size())
+    throw InternalError("decoding_confidence: code word and soft word differ in length");
   double agree = 0, power = 0;
   for (std::size_t i = 0; i < e.soft.size(); ++i) {
     agree += e.soft[i] * (code[i] ? 1.0 : -1.0);

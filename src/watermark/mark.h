@@ -17,9 +17,9 @@ struct CageAnalysis {
   Normalisation normalisation;   ///< the paper's bbox-of-length-1 normalisation
   SpectralBasis basis;           ///< at least plan.first_column + plan.used() columns
   Eigen::MatrixXd coefficients;  ///< basis.size() × 3, of the normalised original positions
-  SymmetryGroup group;           ///< the original's symmetry group (Auto/Invariant layouts; else empty)
-  InvariantCarriers carriers;    ///< Layout::Invariant: the carriers of the band (else empty)
-  Positions original;            ///< Layout::Invariant: the normalised original positions
+  SymmetryGroup group;  ///< the original's symmetry group (Auto/Invariant layouts; else empty)
+  InvariantCarriers carriers;  ///< Layout::Invariant: the carriers of the band (else empty)
+  Positions original;          ///< Layout::Invariant: the normalised original positions
 };
 
 /// Plans the mark for a cage (code, rate, spreading, LFF strengths, salt) and computes the basis.
@@ -52,16 +52,17 @@ Positions embed_positions(const Cage& cage, const Prepared& prepared, const Bits
 /// What extraction found in a suspect that is already in correspondence with the original
 /// (row i = original vertex i) and aligned to it.
 struct Extraction {
-  Bits decoded;               ///< k message bits
-  std::vector<double> soft;   ///< soft code word (±1 scale)
+  Bits decoded;              ///< k message bits
+  std::vector<double> soft;  ///< soft code word (±1 scale)
   std::size_t bits_total = 0;
   std::size_t bits_matched = 0;
   double bit_error_rate = 0;
-  double correlation = 0;     ///< Eq. 20, percent
+  double correlation = 0;  ///< Eq. 20, percent
   double false_alarm_probability = 1;
-  double mark_strength = 0;   ///< mean of soft·(±1 code word of the expected message); 1 = intact, ~0 = absent
-  bool no_signal = false;     ///< the suspect's coefficients equal the original's (an unmarked copy)
-  Bits bound_to;              ///< the message whose scrambler mask unscrambled `decoded`
+  double mark_strength =
+      0;  ///< mean of soft·(±1 code word of the expected message); 1 = intact, ~0 = absent
+  bool no_signal = false;  ///< the suspect's coefficients equal the original's (an unmarked copy)
+  Bits bound_to;           ///< the message whose scrambler mask unscrambled `decoded`
 };
 Extraction extract(const Plan& plan, const CageAnalysis& analysis, const Positions& suspect,
                    const Bytes& key, const Bits& expected);

@@ -29,9 +29,9 @@ enum class Layout {
 };
 /// What the user asks for.
 enum class LayoutChoice {
-  Auto,       ///< Invariant when the cage's symmetry group has rotations (order >= 3; a mirror
-              ///< alone leaves a spectral mark decodable) and its carriers hold the payload,
-              ///< else Spectral (with the reason in Plan::layout_note)
+  Auto,  ///< Invariant when the cage's symmetry group has rotations (order >= 3; a mirror
+         ///< alone leaves a spectral mark decodable) and its carriers hold the payload,
+         ///< else Spectral (with the reason in Plan::layout_note)
   Spectral,
   Invariant,  ///< CapacityError when the group leaves too few carriers; Spectral on an
               ///< asymmetric cage (every pattern is invariant there)
@@ -53,23 +53,24 @@ constexpr double kDefaultAlpha = 0.005;
 /// extensions that `paper = true` turns off (spreading over spare coefficients and a keyed
 /// message scrambler; the affine correction is a verify-side option).
 struct WatermarkOptions {
-  std::size_t bits = 32;                 ///< payload k, 1..64
-  double alpha = kDefaultAlpha;          ///< strength, in normalised units (bbox largest side = 1)
+  std::size_t bits = 32;         ///< payload k, 1..64
+  double alpha = kDefaultAlpha;  ///< strength, in normalised units (bbox largest side = 1)
   Modulation modulation = Modulation::LFF;
-  std::size_t T = 0;                     ///< LFF threshold; 0 = n/10 (n = vertex count), >= 2
+  std::size_t T = 0;  ///< LFF threshold; 0 = n/10 (n = vertex count), >= 2
   CodeKind code = CodeKind::Convolutional;
-  int rate_inverse = 0;                  ///< 2 or 3; 0 = auto (1/3 when it fits, else 1/2)
-  std::vector<std::uint32_t> generators; ///< octal generator polynomials; empty = default for the rate
-  int constraint_length = 0;             ///< 0 = default for the rate (3)
-  bool spread = true;                    ///< repeat the interleaved code word over spare coefficients
-  std::size_t max_coefficients = 0;      ///< spreading cap per axis; 0 = automatic (see plan.cpp)
-  bool scramble = true;                  ///< XOR the message with a keyed mask before coding
+  int rate_inverse = 0;  ///< 2 or 3; 0 = auto (1/3 when it fits, else 1/2)
+  std::vector<std::uint32_t>
+      generators;                    ///< octal generator polynomials; empty = default for the rate
+  int constraint_length = 0;         ///< 0 = default for the rate (3)
+  bool spread = true;                ///< repeat the interleaved code word over spare coefficients
+  std::size_t max_coefficients = 0;  ///< spreading cap per axis; 0 = automatic (see plan.cpp)
+  bool scramble = true;              ///< XOR the message with a keyed mask before coding
   /// Key the scrambler mask by the message too (Plan::bind_message). embed turns it on for a
   /// signed record: evidence whose message cannot be chosen after the fact. Off, the mark is
   /// bit for bit the unsigned one of every earlier version.
   bool bind_message = false;
-  bool weighted_combining = true;        ///< soft values combined with weights β² (maximum-ratio)
-                                         ///< instead of Eq. 19's plain mean
+  bool weighted_combining = true;  ///< soft values combined with weights β² (maximum-ratio)
+                                   ///< instead of Eq. 19's plain mean
   /// Spectral by default: the invariant layout gives up robustness to coarse axis-aligned
   /// quantisation (a ring's vertices snap alike, so the error lands on the invariant carriers:
   /// 5 bits keep 62-68 % correlation on the pawn and rook, spectral 100 %); docs/threat-model.md.
@@ -94,16 +95,16 @@ struct Plan {
   double alpha = kDefaultAlpha;
   Modulation modulation = Modulation::LFF;
   CodeKind code = CodeKind::Convolutional;
-  ConvCode conv;                   ///< generators/K/termination (also sizes the repetition code)
-  std::size_t code_length = 0;     ///< m: coded bits per copy
+  ConvCode conv;                      ///< generators/K/termination (also sizes the repetition code)
+  std::size_t code_length = 0;        ///< m: coded bits per copy
   std::size_t used_coefficients = 0;  ///< per axis; >= code_length; the last copy may be partial
-  std::size_t first_column = 1;    ///< = the basis' null dimension (DC never modulated)
+  std::size_t first_column = 1;       ///< = the basis' null dimension (DC never modulated)
   std::size_t T = 10;
-  double lff_gradient = 0;         ///< g of Eq. 10 (0 for simple modulation)
-  std::vector<double> beta;        ///< β_i for i = 1..used(); all 1 for simple modulation
+  double lff_gradient = 0;   ///< g of Eq. 10 (0 for simple modulation)
+  std::vector<double> beta;  ///< β_i for i = 1..used(); all 1 for simple modulation
   bool scramble = true;
   bool weighted_combining = true;
-  std::string salt;                ///< hex; per-cage input to the keyed interleavers/scrambler
+  std::string salt;  ///< hex; per-cage input to the keyed interleavers/scrambler
   Layout layout = Layout::Spectral;
   /// Invariant layout: the group (order, symmetry/group.h digest) found on the original with
   /// per-vertex tolerance symmetry_tolerance (fraction of the bbox side), its carriers and their
@@ -113,7 +114,7 @@ struct Plan {
   double symmetry_tolerance = 0;
   std::size_t carriers = 0;
   double carrier_amplitude = 0;
-  std::string layout_note;         ///< why Auto chose what it chose (reports only, not recorded)
+  std::string layout_note;  ///< why Auto chose what it chose (reports only, not recorded)
   /// The scrambler mask is keyed by the message too (signed records, format 2): a record's
   /// message can then not be chosen after the fact to match what a suspect decodes to
   /// (docs/threat-model.md).

@@ -108,11 +108,10 @@ Plan resolve_code(const WatermarkOptions& o, std::size_t num_vertices, std::size
   plan.code_length = coded_length(plan.conv, o.bits);
   if (plan.code_length > available) {
     std::size_t need = plan.code_length + std::max<std::size_t>(null_dimension, 1);
-    throw CapacityError("cage has " + std::to_string(num_vertices) + " vertices; a " +
-                        std::to_string(o.bits) + "-bit mark at rate " + rate_text(rate) +
-                        " needs at least " + std::to_string(need) +
-                        (rate == 3 ? " (try --rate 1/2)" : "") +
-                        (o.bits > 8 ? " (or fewer --bits)" : ""));
+    throw CapacityError(
+        "cage has " + std::to_string(num_vertices) + " vertices; a " + std::to_string(o.bits) +
+        "-bit mark at rate " + rate_text(rate) + " needs at least " + std::to_string(need) +
+        (rate == 3 ? " (try --rate 1/2)" : "") + (o.bits > 8 ? " (or fewer --bits)" : ""));
   }
   std::size_t cap = plan.code_length;
   if (o.spread) {
@@ -154,7 +153,8 @@ std::vector<double> lff_beta(const Eigen::VectorXd& s, std::size_t T, std::size_
   if (gradient) *gradient = g;
   std::vector<double> beta(count, 1.0);
   for (std::size_t i = 1; i <= count && i < T; ++i)
-    beta[i - 1] = std::clamp(g * static_cast<double>(i) + (1.0 - g * static_cast<double>(T)), 1.0, 10.0);
+    beta[i - 1] =
+        std::clamp(g * static_cast<double>(i) + (1.0 - g * static_cast<double>(T)), 1.0, 10.0);
   return beta;
 }
 

@@ -10,7 +10,8 @@ namespace cagemark {
 /// Number of non-DC coefficients a payload needs: code length of one copy (rate 1/r, K, zero tail).
 std::size_t coefficients_needed(std::size_t bits, int rate_inverse, int constraint_length);
 /// The largest payload (at most 64 bits) whose code fits `available` coefficients at rate
-/// 1/rate_inverse and constraint length K: the largest k with (k + K − 1)·rate <= available; 0 if none.
+/// 1/rate_inverse and constraint length K: the largest k with (k + K − 1)·rate <= available; 0 if
+/// none.
 std::size_t max_payload_bits(std::size_t available, int rate_inverse, int constraint_length = 3);
 
 /// Resolves rate/K/generators and the number of copies for a cage whose basis offers
