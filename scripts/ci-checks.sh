@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # CI stage 2, run by .ci/run after scripts/test.sh (which built ./build): the habits and the
 # library's packaging.
-#  1. clang-tidy: .clang-tidy's checks on the C++ sources the last commit changed
+#  1. clang-format: every C++ file as .clang-format writes it (scripts/format.sh --check);
+#  2. clang-tidy: .clang-tidy's checks on the C++ sources the last commit changed
 #     (scripts/tidy.sh; TIDY_BASE=v0.1.0 checks every file changed since that tag);
-#  2. `cmake --install` into a temporary prefix, then examples/consumer configured with
+#  3. `cmake --install` into a temporary prefix, then examples/consumer configured with
 #     find_package(cagemark), built and run against the installed tree only.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,6 +14,9 @@ trap 'rm -rf "$tmp"' EXIT
 
 stage "dependencies"
 scripts/install-deps.sh --lint
+
+stage "clang-format"
+scripts/format.sh --check
 
 stage "clang-tidy"
 scripts/tidy.sh "${TIDY_BASE:-HEAD~1}"
