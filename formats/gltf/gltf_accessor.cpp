@@ -119,7 +119,6 @@ int components_of(int type) {
     case TINYGLTF_TYPE_VEC3:
       return 3;
     case TINYGLTF_TYPE_VEC4:
-      return 4;
     case TINYGLTF_TYPE_MAT2:
       return 4;
     case TINYGLTF_TYPE_MAT3:
@@ -153,8 +152,8 @@ std::vector<Slot> element_slots(const tinygltf::Model& m, int a, const BufferByt
     throw InputError(acc_name(a) + " does not exist");
   const tinygltf::Accessor& acc = m.accessors[static_cast<std::size_t>(a)];
   const std::string what = acc_name(a);
-  const std::size_t esize =
-      static_cast<std::size_t>(components_of(acc.type) * component_size(acc.componentType));
+  const std::size_t esize = static_cast<std::size_t>(components_of(acc.type)) *
+                            static_cast<std::size_t>(component_size(acc.componentType));
   const std::size_t count = acc.count;
   std::vector<Slot> slots(count);
   if (acc.bufferView >= 0) {

@@ -10,9 +10,10 @@ namespace {
 Eigen::Matrix4d local_matrix(const tinygltf::Node& n) {
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
   if (n.matrix.size() == 16) {
-    for (int c = 0; c < 4; ++c)
-      for (int r = 0; r < 4; ++r)
-        m(r, c) = n.matrix[static_cast<std::size_t>(4 * c + r)];  // column-major
+    for (std::size_t c = 0; c < 4; ++c)
+      for (std::size_t r = 0; r < 4; ++r)
+        m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) =
+            n.matrix[4 * c + r];  // column-major
     return m;
   }
   if (n.scale.size() == 3)

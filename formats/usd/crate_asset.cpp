@@ -73,7 +73,9 @@ std::string rewrite_crate_points(const CrateDocument& doc,
         const double now = stored(t, p(static_cast<Eigen::Index>(s / 3), static_cast<int>(s % 3)));
         const double base = m.points[0].values[s];
         const double v = &a == &m.points[0] ? now : stored(t, a.values[s] + (now - base));
-        if (std::memcmp(&v, &a.values[s], sizeof v) == 0) continue;  // unchanged: same bytes
+        // Unchanged means the same bytes (a -0.0 or NaN payload kept as written), not equal values.
+        // NOLINTNEXTLINE(bugprone-suspicious-memory-comparison)
+        if (std::memcmp(&v, &a.values[s], sizeof v) == 0) continue;
         if (!std::isfinite(v))
           throw UsageError("rewrite_crate_points: a moved time sample of " + m.path +
                            " is not finite");

@@ -377,8 +377,7 @@ std::vector<double> read_numeric_scalar(const CrateFile& f, ValueRep r, const ch
   const std::uint32_t bits = static_cast<std::uint32_t>(r.payload() & 0xffffffffu);
   if (r.is_inlined()) {
     if (s.matrix) {  // the diagonal as int8, zeros elsewhere
-      for (int i = 0; i < 4; ++i)
-        out[static_cast<std::size_t>(5 * i)] = static_cast<std::int8_t>(bits >> (8 * i));
+      for (std::size_t i = 0; i < 4; ++i) out[5 * i] = static_cast<std::int8_t>(bits >> (8 * i));
     } else if (s.n > 1) {  // components as int8
       for (int i = 0; i < s.n; ++i)
         out[static_cast<std::size_t>(i)] = static_cast<std::int8_t>(bits >> (8 * i));

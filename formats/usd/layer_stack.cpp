@@ -196,7 +196,7 @@ class UsdStackAsset final : public Asset {
         a.label = layers_[l].rel + ":" + ms[i].path;
         a.where = {{"layer", layers_[l].rel}, {"prim_path", ms[i].path}};
         meshes.push_back(std::move(a));
-        mesh_of_.push_back({l, layers_[l].marked.size()});
+        mesh_of_.emplace_back(l, layers_[l].marked.size());
         layers_[l].marked.push_back(i);
       }
     }

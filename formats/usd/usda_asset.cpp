@@ -34,7 +34,10 @@ const char* specifier_name(usd::Specifier s) {
   return "?";
 }
 
-bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+// Bit identity on purpose (-0.0 and NaN payloads are kept as written), not value equality.
+bool same_bits(double a, double b) {
+  return std::memcmp(&a, &b, sizeof a) == 0;  // NOLINT(bugprone-suspicious-memory-comparison)
+}
 
 std::string list_refused(const std::vector<std::string>& items) {
   std::string s;

@@ -45,7 +45,7 @@ class UsdzAsset final : public Asset {
         a.label = zip_.members[i].name + ":" + ms[k].path;
         a.where = {{"member", zip_.members[i].name}, {"prim_path", ms[k].path}};
         meshes.push_back(std::move(a));
-        mesh_of_.push_back({members_.size(), mem.marked.size()});
+        mesh_of_.emplace_back(members_.size(), mem.marked.size());
         mem.marked.push_back(k);
       }
       notes.push_back("member " + zip_.members[i].name + ": " + std::to_string(mem.marked.size()) +

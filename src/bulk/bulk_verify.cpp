@@ -166,7 +166,7 @@ BulkVerifySummary run_bulk_verify(const BulkVerifyOptions& o, const ResultSink& 
     identifier = std::make_unique<Identifier>(*registry, o.identify);
   } else {
     std::vector<std::pair<std::string, std::string>> texts;
-    for (const std::string& r : o.records) texts.push_back({r, read_record_file(r)});
+    for (const std::string& r : o.records) texts.emplace_back(r, read_record_file(r));
     identifier = std::make_unique<Identifier>(texts, o.identify);
   }
   if (!o.evidence_dir.empty()) {

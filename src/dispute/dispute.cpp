@@ -234,7 +234,7 @@ DisputeVerdict decide(const std::vector<ClaimResult>& claims) {
                             "'s is not in " + a->id + "'s: " + b->id +
                             "'s original was made from " + a->id + "'s marked asset");
   if (in_asset.empty()) {
-    v.reasons.push_back("no valid claim's mark is detected in the asset");
+    v.reasons.emplace_back("no valid claim's mark is detected in the asset");
     return v;
   }
   // A claim preceded by any valid claim cannot be first, whatever else holds.
@@ -245,6 +245,7 @@ DisputeVerdict decide(const std::vector<ClaimResult>& claims) {
     if (!preceded) candidates.push_back(c);
   }
   std::vector<std::string> found;
+  found.reserve(in_asset.size());
   for (const ClaimResult* c : in_asset) found.push_back(c->id);
   if (in_asset.size() == 1) {
     if (candidates.empty()) {
@@ -284,7 +285,7 @@ DisputeVerdict decide(const std::vector<ClaimResult>& claims) {
                         "'s record was timestamped first (" + by_time->signed_time + ")");
     return v;
   }
-  v.reasons.push_back("neither the marks nor verified signed times order the claims");
+  v.reasons.emplace_back("neither the marks nor verified signed times order the claims");
   return v;
 }
 

@@ -91,7 +91,7 @@ class Staging {
 std::string default_record_path(const std::string& output) { return output + ".cagemark.json"; }
 
 std::string sign_and_timestamp(const Record& record, const Bytes& key, const EvidenceOptions& o) {
-  const std::string text = serialize_record(record, key, o.signer.get());
+  std::string text = serialize_record(record, key, o.signer.get());
   if (o.tsa_url.empty()) return text;
   const Record signed_record = parse_record_unauthenticated(text);
   const TimestampToken token = fetch_timestamp(o.tsa_url, timestamp_imprint(signed_record));

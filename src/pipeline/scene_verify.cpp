@@ -160,7 +160,7 @@ bool whole_meshes(Search& s, const CageRecord& rec, const SuspectScene& scene, A
     if (!same_counts && d > b.nearest_signature_distance &&
         !vertex_moments_agree(mesh.vertex_signature, own_vertices))
       continue;
-    order.push_back({m == rec.index ? -1.0 : (same_counts ? d : d + 1e3), m});
+    order.emplace_back(m == rec.index ? -1.0 : (same_counts ? d : d + 1e3), m);
   }
   std::sort(order.begin(), order.end());
   for (const auto& [d, m] : order) {

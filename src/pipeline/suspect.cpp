@@ -240,7 +240,7 @@ bool revolution_axis(const Positions& p, Eigen::Vector3d& centre, Eigen::Vector3
   centre = p.colwise().mean().transpose();
   const Eigen::MatrixXd x = p.rowwise() - centre.transpose();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(x.transpose() * x);
-  const Eigen::Vector3d l = es.eigenvalues();  // ascending
+  const Eigen::Vector3d& l = es.eigenvalues();  // ascending
   if (!(l(2) > 0)) return false;
   if (l(2) - l(1) < 0.03 * l(2)) {
     axis = es.eigenvectors().col(0);
@@ -315,9 +315,10 @@ void judge_turns(const Cage& reference, const Positions& sp, const Similarity& p
   int judged = 0;
   for (int k = 1; k < 2 * turns && judged < 64; ++k) {
     const int base = k >= turns ? turns : 0, i = k - base;
+    const int previous = base + (i + turns - 1) % turns, next = base + (i + 1) % turns;
     const double here = residual[static_cast<std::size_t>(k)];
-    const double before = residual[static_cast<std::size_t>(base + (i + turns - 1) % turns)];
-    const double after = residual[static_cast<std::size_t>(base + (i + 1) % turns)];
+    const double before = residual[static_cast<std::size_t>(previous)];
+    const double after = residual[static_cast<std::size_t>(next)];
     if (here > 2 * least + 1e-18 || here > before || here > after) continue;
     ++judged;
     turned_map(k, map);

@@ -346,7 +346,7 @@ void check_binding(Record& r) {
     throw RecordError(
         "record field 'watermark.message_bound' is false in a signed record; the record "
         "was edited");
-  r.notes.push_back(
+  r.notes.emplace_back(
       "unsigned record: its mark does not bind its message, so a record made after a "
       "suspect could be fitted to it; evidence for a dispute is a signed (embed "
       "--signing-key), timestamped record");
@@ -406,7 +406,7 @@ Record record_from_json(const json& j) {
     read_identity(j, r);
     check_binding(r);
   } else {
-    r.notes.push_back(
+    r.notes.emplace_back(
         "record format 1 (an older cagemark): its scrambler mask is not bound to the "
         "message and it has no signature or trusted time; it verifies as before but is "
         "weak evidence in a dispute (re-mark the original for a format 2 record)");

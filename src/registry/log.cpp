@@ -247,7 +247,7 @@ std::optional<IdentityKey> check_key(Database& db, const IdentityKey* expected, 
     return IdentityKey::from_public_bytes(expected->public_bytes());
   }
   if (registered.empty()) {
-    c.notes.push_back(
+    c.notes.emplace_back(
         "the registry is unsigned: its hash chain shows edits made without cagemark, but "
         "anyone with write access could rebuild the chain (mark with --signing-key)");
     return std::nullopt;

@@ -99,7 +99,7 @@ SurfaceSignature surface_signature(const Topology& t, const Positions& p) {
   s4 /= area;
   const double er2 = m2.trace();
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(m2, Eigen::EigenvaluesOnly);
-  const Eigen::Vector3d ev = es.eigenvalues();  // ascending
+  const Eigen::Vector3d& ev = es.eigenvalues();  // ascending
   const double l1 = std::max(ev(2), 0.0), l2 = std::max(ev(1), 0.0), l3 = std::max(ev(0), 0.0);
   if (!(l1 > 0) || !(er2 > 0)) throw InputError("signature: the surface has no extent");
   SurfaceSignature s;
@@ -118,7 +118,7 @@ VertexSignature vertex_signature(const Topology& t, const Positions& p) {
   const Eigen::MatrixXd x = p.rowwise() - mean;
   const Eigen::Matrix3d cov = (x.transpose() * x) / static_cast<double>(n);
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
-  const Eigen::Vector3d d = es.eigenvalues();
+  const Eigen::Vector3d& d = es.eigenvalues();
   // Flat vertex sets have no affine frame: their whitening would only amplify rounding.
   if (!(d(0) > 1e-10 * d(2))) return s;
   const Eigen::Matrix3d w = es.eigenvectors() * d.cwiseSqrt().cwiseInverse().asDiagonal();

@@ -71,7 +71,7 @@ int lowest_passing(const std::vector<DracoSweepRow>& rows, const std::string& as
   std::vector<std::pair<int, double>> pts;
   for (const auto& r : rows)
     if (r.asset == asset && r.cage == cage && r.variant == variant && r.attack == attack)
-      pts.push_back({r.bits, r.decoded_fraction});
+      pts.emplace_back(r.bits, r.decoded_fraction);
   std::sort(pts.rbegin(), pts.rend());  // finest first
   int lowest = 0;
   for (const auto& [b, f] : pts) {

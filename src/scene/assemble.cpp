@@ -48,6 +48,7 @@ std::vector<Match> matches_of(const ReferencePart& r, const SceneParts& scene,
     }
   }
   std::vector<Match> out;
+  out.reserve(best.size());
   for (auto& [k, m] : best) out.push_back(m);
   std::sort(out.begin(), out.end(), [](const Match& a, const Match& b) {
     return a.distance < b.distance || (a.distance == b.distance && a.part < b.part);

@@ -215,8 +215,7 @@ Topology last_level_topology(const Far::TopologyRefiner& refiner) {
     if (lv.IsFaceHole(f)) continue;
     Far::ConstIndexArray fv = lv.GetFaceVertices(f);
     out.face_sizes.push_back(static_cast<std::uint32_t>(fv.size()));
-    for (int i = 0; i < fv.size(); ++i)
-      out.face_vertices.push_back(static_cast<std::uint32_t>(fv[i]));
+    for (const int v : fv) out.face_vertices.push_back(static_cast<std::uint32_t>(v));
   }
   return out;
 }

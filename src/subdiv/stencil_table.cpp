@@ -44,7 +44,7 @@ SparseRows stencil_table_matrix(const Cage& cage, int level) {
   trips.reserve(index.size());
   for (int r = 0; r < rows; ++r)
     for (int k = 0; k < sizes[r]; ++k) {
-      const std::size_t at = static_cast<std::size_t>(offsets[r] + k);
+      const std::size_t at = static_cast<std::size_t>(offsets[r]) + static_cast<std::size_t>(k);
       trips.emplace_back(r, index[at], weight[at]);
     }
   SparseRows S(rows, static_cast<Eigen::Index>(cage.topology.num_vertices));

@@ -355,7 +355,7 @@ SymmetryGroup revolution_group(const Positions& x, double tolerance, bool reflec
   const double tol = tolerance * side;
   const Positions y = x.rowwise() - g.centre.transpose();
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(y.transpose() * y);
-  const Eigen::Vector3d l = es.eigenvalues();
+  const Eigen::Vector3d& l = es.eigenvalues();
   int axis = 0;
   double far = -1;
   for (int i = 0; i < 3; ++i) {
@@ -443,7 +443,7 @@ GroupSummary summarise(const SymmetryGroup& g) {
       auto it = std::find_if(axes.begin(), axes.end(),
                              [&](const auto& a) { return std::abs(a.first.dot(axis)) > 0.999; });
       if (it == axes.end())
-        axes.push_back({axis, 1});
+        axes.emplace_back(axis, 1);
       else
         ++it->second;
     } else if (std::abs(e.R.trace() - 1.0) < 1e-3 && (e.R - e.R.transpose()).norm() < 1e-3) {

@@ -38,7 +38,7 @@ Principal read_pair(double la, const Eigen::Vector3d& va, double lb, const Eigen
 
 Principal principal_curvatures(const Eigen::Matrix3d& tensor, const Eigen::Vector3d& orientation) {
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(0.5 * (tensor + tensor.transpose()));
-  const Eigen::Vector3d l = es.eigenvalues();
+  const Eigen::Vector3d& l = es.eigenvalues();
   int n = 0;
   for (int i = 1; i < 3; ++i)
     if (std::abs(l(i)) < std::abs(l(n))) n = i;

@@ -437,7 +437,7 @@ void choose_judged_stage(std::vector<FitStage>& stages,
   std::vector<double> judged;
   for (const FitStage& stage : stages) {
     judged.push_back(judge(stage.fit.cage));
-    res.stage_judgements.push_back({stage.name, judged.back()});
+    res.stage_judgements.emplace_back(stage.name, judged.back());
   }
   const std::size_t last = stages.size() - 1;
   std::size_t pick = last;
