@@ -116,6 +116,9 @@ TEST(KillEmbed, OutputIsAbsentOldOrCompleteNeverTruncated) {
     ::kill(c.pid, SIGKILL);
     const int status = wait_child(c.pid);
     killed += status == -SIGKILL;
+    // A run that ended before its kill was faster than the reference (the machine's load
+    // changed): it ended within `at`, so later kill times are scaled to that.
+    if (status != -SIGKILL) full = std::min(full, at);
 
     if (present(out)) {
       const std::string got = read_file(out.string());

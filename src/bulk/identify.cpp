@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "mesh/mesh.h"
+#include "mesh/profile.h"
 #include "registration/transform.h"
 #include "watermark/detection.h"
 
@@ -24,28 +25,6 @@ std::size_t bytes_of(const ReferenceCage& r) {
   const std::size_t cols = v <= 1500 ? v : r.cage.plan.first_column + r.cage.plan.used();
   return 8 * (v * cols + cols * 3 + 3 * v) + 4 * r.cage.original.topology.face_vertices.size() +
          4096;
-}
-
-/// Sorted distances of the vertices to their centroid, over their RMS, at 32 quantiles: exact
-/// invariants of a vertex set under relabelling and similarity, stable under noise, Draco's
-/// quantisation and welding. A cheap ranking of candidates that need a registration when the
-/// index finds many variants of one mesh (which its 4-number signature cannot tell apart).
-std::vector<double> radial_profile(const Positions& p) {
-  std::vector<double> out(32, 0.0);
-  if (p.rows() < 2) return out;
-  const Eigen::RowVector3d c = p.colwise().mean();
-  std::vector<double> r(static_cast<std::size_t>(p.rows()));
-  double ms = 0;
-  for (Eigen::Index i = 0; i < p.rows(); ++i) {
-    r[static_cast<std::size_t>(i)] = (p.row(i) - c).norm();
-    ms += r[static_cast<std::size_t>(i)] * r[static_cast<std::size_t>(i)];
-  }
-  const double rms = std::sqrt(ms / static_cast<double>(r.size()));
-  if (!(rms > 0)) return out;
-  std::sort(r.begin(), r.end());
-  for (std::size_t q = 0; q < out.size(); ++q)
-    out[q] = r[(q * 2 + 1) * (r.size() - 1) / (2 * out.size())] / rms;
-  return out;
 }
 
 double profile_distance(const std::vector<double>& a, const std::vector<double>& b) {

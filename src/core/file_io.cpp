@@ -52,58 +52,25 @@ unsigned process_umask() {
   return static_cast<unsigned>(old);
 }
 
-void write_file_atomic(const std::string& path, const std::string& bytes, FileAccess access) {
+namespace {
+
+/// The folder `path` will be written in; OutputError when it does not exist.
+std::filesystem::path output_folder(const std::string& path) {
   namespace fs = std::filesystem;
-  check_output_path(path);
-  fs::path target(path);
+  const fs::path target(path);
   fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
   std::error_code ec;
   if (!fs::is_directory(dir, ec))
     throw OutputError("cannot write '" + path + "': folder '" + dir.string() + "' does not exist");
-  std::string tmpl = (dir / ("." + target.filename().string() + ".tmp-XXXXXX")).string();
-  int fd = ::mkstemp(tmpl.data());  // created 0600: never readable by others while written
-  if (fd < 0) throw OutputError("cannot write '" + path + "': " + std::strerror(errno));
-  auto fail = [&](const std::string& why) {
-    ::close(fd);
-    ::unlink(tmpl.c_str());
-    throw OutputError("cannot write '" + path + "': " + why);
-  };
-  const char* p = bytes.data();
-  std::size_t left = bytes.size();
-  while (left > 0) {
-    ssize_t n = ::write(fd, p, left);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      fail(std::strerror(errno));
-    }
-    p += n;
-    left -= static_cast<std::size_t>(n);
-  }
-  const unsigned wanted = access == FileAccess::Private ? 0600u : 0666u;
-  if (::fchmod(fd, static_cast<mode_t>(wanted & ~process_umask() & 0777u)) != 0)
-    fail(std::strerror(errno));
-  if (::fsync(fd) != 0) fail(std::strerror(errno));
-  if (::close(fd) != 0) {
-    ::unlink(tmpl.c_str());
-    throw OutputError("cannot write '" + path + "': " + std::strerror(errno));
-  }
-  if (::rename(tmpl.c_str(), path.c_str()) != 0) {
-    int e = errno;
-    ::unlink(tmpl.c_str());
-    throw OutputError("cannot write '" + path + "': " + std::strerror(e));
-  }
+  return dir;
 }
 
-void write_file_new(const std::string& path, const std::string& bytes, unsigned mode) {
-  namespace fs = std::filesystem;
-  fs::path target(path);
-  fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec))
-    throw OutputError("cannot write '" + path + "': folder '" + dir.string() + "' does not exist");
-  if (fs::exists(fs::symlink_status(target, ec)))
-    throw OutputError("'" + path + "' exists; cagemark never overwrites it (move it away first)");
-  std::string tmpl = (dir / ("." + target.filename().string() + ".tmp-XXXXXX")).string();
+/// `bytes` in a new temporary file beside `path` (mkstemp: 0600, never readable by others while
+/// written), given `mode`, synced and closed; its name. OutputError, nothing left, on failure.
+std::string write_temporary(const std::string& path, const std::filesystem::path& dir,
+                            const std::string& bytes, unsigned mode) {
+  std::string tmpl =
+      (dir / ("." + std::filesystem::path(path).filename().string() + ".tmp-XXXXXX")).string();
   int fd = ::mkstemp(tmpl.data());
   if (fd < 0) throw OutputError("cannot write '" + path + "': " + std::strerror(errno));
   auto fail = [&](const std::string& why) {
@@ -128,15 +95,39 @@ void write_file_new(const std::string& path, const std::string& bytes, unsigned 
     ::unlink(tmpl.c_str());
     throw OutputError("cannot write '" + path + "': " + std::strerror(errno));
   }
+  return tmpl;
+}
+
+}  // namespace
+
+void write_file_atomic(const std::string& path, const std::string& bytes, FileAccess access) {
+  check_output_path(path);
+  const std::filesystem::path dir = output_folder(path);
+  const unsigned wanted = access == FileAccess::Private ? 0600u : 0666u;
+  const std::string tmp = write_temporary(path, dir, bytes, wanted & ~process_umask() & 0777u);
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    int e = errno;
+    ::unlink(tmp.c_str());
+    throw OutputError("cannot write '" + path + "': " + std::strerror(e));
+  }
+}
+
+void write_file_new(const std::string& path, const std::string& bytes, unsigned mode) {
+  namespace fs = std::filesystem;
+  const fs::path dir = output_folder(path);
+  std::error_code ec;
+  if (fs::exists(fs::symlink_status(fs::path(path), ec)))
+    throw OutputError("'" + path + "' exists; cagemark never overwrites it (move it away first)");
+  const std::string tmp = write_temporary(path, dir, bytes, mode);
   // link() refuses an existing target: no window in which another file could be replaced.
-  if (::link(tmpl.c_str(), path.c_str()) != 0) {
+  if (::link(tmp.c_str(), path.c_str()) != 0) {
     const int e = errno;
-    ::unlink(tmpl.c_str());
+    ::unlink(tmp.c_str());
     if (e == EEXIST)
       throw OutputError("'" + path + "' exists; cagemark never overwrites it (move it away first)");
     throw OutputError("cannot write '" + path + "': " + std::strerror(e));
   }
-  ::unlink(tmpl.c_str());
+  ::unlink(tmp.c_str());
 }
 
 bool same_file(const std::string& a, const std::string& b) {

@@ -69,10 +69,6 @@ struct ReferenceSamples {
 };
 ReferenceSamples reference_samples(const SyncContext& ctx, const Cage& ref,
                                    const std::vector<LevelCandidate>& cands);
-/// Sorted distances of points to their centroid over their RMS, at 32 quantiles: invariants of
-/// a surface's area samples under any similarity, as stable as the samples under tessellation,
-/// simplification and noise.
-std::vector<double> radial_profile(const Positions& points);
 /// The shape gate: the largest difference between the suspect's and the reference's radial
 /// profiles (inner quantiles 1..30 of 0..31: the extremes are a few samples each).
 double profile_distance(const std::vector<double>& a, const std::vector<double>& b);
