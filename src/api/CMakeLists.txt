@@ -15,5 +15,10 @@ target_include_directories(cagemark_shared PUBLIC
 target_compile_features(cagemark_shared PUBLIC cxx_std_17)
 target_link_libraries(cagemark_shared PRIVATE cagemark_pipeline)
 target_link_options(cagemark_shared PRIVATE "LINKER:--version-script=${CMAKE_CURRENT_SOURCE_DIR}/api.map"
-                    "LINKER:--exclude-libs,ALL" "LINKER:--no-undefined")
+                    "LINKER:--exclude-libs,ALL")
+# Every symbol resolved at link time, except under the sanitizers and libFuzzer, whose runtimes
+# a shared library takes from the executable that loads it.
+if(NOT CAGEMARK_SANITIZE AND NOT CAGEMARK_FUZZ)
+  target_link_options(cagemark_shared PRIVATE "LINKER:--no-undefined")
+endif()
 cagemark_warnings(cagemark_shared)
