@@ -4,8 +4,12 @@
 #  1. installs clang and its libFuzzer/sanitizer runtimes (scripts/install-deps.sh --fuzz);
 #  2. builds the ASan + UBSan configuration (CAGEMARK_SANITIZE, clang, benches off) in $BUILD,
 #     with the libFuzzer targets (CAGEMARK_FUZZ) in the same build, so one build serves both;
-#  3. runs the WHOLE ctest suite under the sanitizers (any ASan/UBSan report or leak aborts
-#     the test that made it, so ctest fails);
+#  3. runs the suite under the sanitizers: every `quick` test and every ASAN_FULL_STRIDE-th
+#     `full` test (default 4; 1 = all of them), each full test itself running every 4th of its
+#     cases in this build (tests/case_subset.h). The whole suite runs without sanitizers in
+#     stage 1; under ASan the long synchronisation sweeps take 40-90 s each, and all of them
+#     would take the run past its time limit. Any ASan/UBSan report or leak aborts the test that
+#     made it, so ctest fails;
 #  4. runs every fuzz target for FUZZ_SECONDS (scripts/fuzz.sh, FUZZ_JOBS at a time), failing
 #     on any crash, sanitizer report, leak, timeout or out-of-memory.
 # -O2 with line tables only: symbolised stack traces (file:line) without full debug info. -O2,
@@ -21,6 +25,7 @@ cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build-asan}
 FUZZ_SECONDS=${FUZZ_SECONDS:-20}
 FUZZ_JOBS=${FUZZ_JOBS:-$(nproc)}
+ASAN_FULL_STRIDE=${ASAN_FULL_STRIDE:-4}
 stage() { echo "ci-hardening: $* ($(date -u +%H:%M:%S), ${SECONDS}s)"; }
 
 stage "dependencies"
@@ -32,11 +37,12 @@ cmake -S . -B "$BUILD" -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=
   -DCAGEMARK_SANITIZE=ON -DCAGEMARK_FUZZ=ON -DCAGEMARK_BUILD_BENCH=OFF >/dev/null
 cmake --build "$BUILD" -j"$(nproc)"
 
-stage "test suite under ASan + UBSan"
+stage "test suite under ASan + UBSan: every quick test, every ${ASAN_FULL_STRIDE}th full test"
 # Errors abort (UBSan is compiled with -fno-sanitize-recover); leaks are checked at exit.
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:symbolize=1:check_initialization_order=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
-ctest --test-dir "$BUILD" --output-on-failure -j"$(nproc)"
+ctest --test-dir "$BUILD" --output-on-failure -j"$(nproc)" -L quick
+ctest --test-dir "$BUILD" --output-on-failure -j"$(nproc)" -L full -I "1,,${ASAN_FULL_STRIDE}"
 
 stage "fuzzing, ${FUZZ_SECONDS} s per target, ${FUZZ_JOBS} at a time"
 BUILD="$BUILD" FUZZ_JOBS="$FUZZ_JOBS" scripts/fuzz.sh "$FUZZ_SECONDS"
