@@ -23,7 +23,7 @@ TimestampRequest make_timestamp_request(const Digest& imprint);
 /// What a token says. Parsing does not trust it: verify_token does.
 struct TimestampToken {
   std::string der;     ///< the TimeStampToken (CMS ContentInfo), DER
-  std::string time;    ///< genTime, ISO 8601 UTC ("2026-12-24T21:05:00Z")
+  std::string time;    ///< genTime, ISO 8601 UTC (YYYY-MM-DDThh:mm:ssZ)
   std::string serial;  ///< hex
   std::string policy;  ///< the TSA policy OID
   std::string tsa;     ///< the signer certificate's subject, when the token embeds it
