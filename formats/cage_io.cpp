@@ -62,7 +62,7 @@ CageDocument parse_cage(const std::string& bytes, CageFormat format, const std::
                         " coordinate slots for " + std::to_string(parsed.cage.num_vertices()) +
                         " vertices");
   try {
-    validate_cage(parsed.cage);
+    validate_polygon_cage(parsed.cage);
     check_no_isolated_vertices(parsed.cage);
   } catch (const InputError& e) {
     // validate_cage names faces and vertices; add which file they belong to.
@@ -86,7 +86,7 @@ CageDocument read_cage(const std::string& path) {
 
 std::string serialize_cage(const Cage& cage, CageFormat format, const SerializeOptions& options) {
   // Writers index faces and rows directly; an inconsistent cage must not reach them.
-  validate_cage(cage);
+  validate_polygon_cage(cage);
   switch (format) {
     case CageFormat::Obj:
       return detail::write_obj(cage);

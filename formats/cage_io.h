@@ -10,8 +10,9 @@
 /// only the positions change. Readers here treat input as hostile: they never allocate from a
 /// declared count that the file's size cannot back, and every failure is an InputError that says
 /// where (line number or element index) and what is needed. After parsing, every cage goes
-/// through validate_cage (mesh/mesh.h): non-manifold, degenerate or non-finite cages are refused,
-/// and so are vertices that no face uses (validate_cage allows them; a cage cannot have them).
+/// through validate_polygon_cage (mesh/mesh.h): degenerate faces, bad indices or tags and
+/// non-finite coordinates are refused, and so are vertices that no face uses (a cage cannot have
+/// them). Non-manifold meshes are read as they are: embed marks them on their manifold split.
 ///
 /// Format notes (what is accepted):
 /// - OBJ: `v x y z [w | r g b | w r g b]` (w is ignored, as for polygons), `f` with `a`, `a/b`,

@@ -63,7 +63,7 @@ Cage welded_cage(const Cage& parsed) {
   c.name = parsed.name;
   c.topology = std::move(fc.topology);
   c.positions = std::move(fc.positions);
-  validate_cage(c);
+  validate_polygon_cage(c);
   return c;
 }
 

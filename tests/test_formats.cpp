@@ -15,6 +15,8 @@
 #include "core/prf.h"
 #include "formats/asset.h"
 #include "formats/cage_io.h"
+#include "mesh/manifold_split.h"
+#include "mesh/mesh.h"
 
 namespace cagemark {
 namespace {
@@ -162,14 +164,12 @@ TEST(OpenSubdivShapes, TagValuesOfChosenShapes) {
 TEST(OpenSubdivShapes, BrokenCagesAreRefusedWithTheReason) {
   REQUIRE_DATA();
   const std::vector<std::pair<std::string, std::string>> cases = {
-      {"opensubdiv/nonmanifold/catmark_fan.obj", "manifold"},
       {"opensubdiv/nonmanifold/catmark_nonman_bareverts.obj", "isolated vertex"},
       {"opensubdiv/nonmanifold/catmark_nonman_edges.obj", "degenerate"},
       {"opensubdiv/nonmanifold/loop_nonman_edges.obj", "degenerate"},
-      {"draco-testdata/non_manifold_wrap.obj", "manifold"},
       {"draco-testdata/deg_faces.obj", "degenerate"},
       {"draco-testdata/inf_nan.obj", "non-finite"},
-      {"draco-testdata/test_nm.obj", "non-manifold"},
+      {"draco-testdata/test_nm.obj", "isolated vertex"},
   };
   for (const auto& [file, reason] : cases) {
     SCOPED_TRACE(file);
@@ -178,6 +178,24 @@ TEST(OpenSubdivShapes, BrokenCagesAreRefusedWithTheReason) {
     const std::string msg = input_error_of([&] { read_cage(path); });
     EXPECT_TRUE(contains(msg, reason)) << msg;
     EXPECT_TRUE(contains(msg, fs::path(file).stem().string() + " (OBJ)")) << msg;
+  }
+}
+
+// Non-manifold but sound polygons are read as they are (embed marks their manifold split).
+TEST(OpenSubdivShapes, NonManifoldCagesAreReadAsTheyAre) {
+  REQUIRE_DATA();
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"opensubdiv/nonmanifold/catmark_fan.obj", "traverse edge (7, 8) in the same direction"},
+      {"draco-testdata/non_manifold_wrap.obj", "traverse edge (0, 1) in the same direction"},
+  };
+  for (const auto& [file, defect] : cases) {
+    SCOPED_TRACE(file);
+    const CageDocument d = read_cage((kData / file).string());
+    EXPECT_TRUE(contains(manifold_problem(d.cage.topology), defect))
+        << manifold_problem(d.cage.topology);
+    const ManifoldSplit s = manifold_split(d.cage.topology);
+    EXPECT_FALSE(s.identity());
+    EXPECT_EQ(manifold_problem(s.topology), "");
   }
 }
 

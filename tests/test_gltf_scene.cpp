@@ -211,8 +211,8 @@ class GltfScene : public ::testing::Test {
     return verify_file(vo);
   }
   /// The engine-like scene: a plain float mesh, Draco meshes at the pipeline's 11 bits (one of
-  /// them small: 72 vertices, just enough for 32 bits at rate 1/2), a non-manifold "fin" and two
-  /// meshes too small for a 32-bit payload.
+  /// them small: 72 vertices, just enough for 32 bits at rate 1/2), a non-manifold "fin" (its
+  /// manifold split has 7 vertices) and two meshes too small for a 32-bit payload.
   std::vector<Part> engine() const {
     Cage fin;  // a tetrahedron with a third face on one edge: not a 2-manifold
     fin.name = "fin";
@@ -236,13 +236,15 @@ TEST_F(GltfScene, PerMeshPolicyMarksWhatItCanAndReportsTheRest) {
   CAGEMARK_REQUIRE_DATA("opensubdiv/catmark_helmet.obj");
   write_scene(engine(), p("engine.glb"));
   const EmbedReport r = embed_file(options(p("engine.glb"), p("engine_marked.glb")));
-  // Marked: pawn, bishop, helmet; skipped: the fin (not a cage), torus and icosahedron (too small).
+  // Marked: pawn, bishop, helmet; skipped as too small: the fin (a non-manifold mesh is marked
+  // on its manifold split, 7 vertices here), torus and icosahedron.
   ASSERT_EQ(r.cages.size(), 3u);
   ASSERT_EQ(r.skipped.size(), 3u);
   EXPECT_EQ(r.cages[2]["index"], 2);
   EXPECT_EQ(r.cages[2]["vertices"], 72);
   EXPECT_EQ(r.skipped[0]["index"], 3);
-  EXPECT_EQ(r.skipped[0]["reason"], "invalid-cage");
+  EXPECT_EQ(r.skipped[0]["reason"], "capacity");
+  EXPECT_EQ(r.skipped[0]["vertices"], 5);
   EXPECT_EQ(r.skipped[1]["index"], 4);
   EXPECT_EQ(r.skipped[1]["reason"], "capacity");
   EXPECT_EQ(r.skipped[2]["index"], 5);

@@ -20,6 +20,8 @@
 #include "formats/usd/layer_stack.h"
 #include "formats/usd/usda.h"
 #include "formats/usd/usdz.h"
+#include "mesh/manifold_split.h"
+#include "mesh/mesh.h"
 #include "test_env.h"
 
 using namespace cagemark;
@@ -195,26 +197,26 @@ TEST(CrateData, RookGeometryIsOneLeftHandedCatmullClarkMesh) {
   EXPECT_FALSE(m.animated);
 }
 
-TEST(CrateData, PawnMarksItsTopAndReportsTheNonManifoldBody) {
+TEST(CrateData, PawnReadsItsTopAndItsNonManifoldBody) {
   CAGEMARK_REQUIRE_DATA(std::string(kPawn) + "Pawn_geom.usd");
   const auto a = read_asset(data(std::string(kPawn) + "Pawn_geom.usd"));
   EXPECT_EQ(a->format, AssetFormat::Usdc);
-  ASSERT_EQ(a->meshes.size(), 1u);
-  EXPECT_EQ(a->meshes[0].label, "/Pawn/Geom_Top/Render");
-  EXPECT_EQ(a->meshes[0].cage.num_vertices(), 1106u);
-  EXPECT_EQ(a->meshes[0].where, (nlohmann::json{{"prim_path", "/Pawn/Geom_Top/Render"}}));
-  const auto& refused = dynamic_cast<const CrateAsset&>(*a).refused;
-  ASSERT_EQ(refused.size(), 1u);
-  EXPECT_NE(refused[0].find("/Pawn/Geom_Body/Render: not a valid cage: cage is non-manifold"),
+  ASSERT_EQ(a->meshes.size(), 2u);
+  EXPECT_EQ(a->meshes[0].label, "/Pawn/Geom_Body/Render");
+  EXPECT_EQ(a->meshes[0].cage.num_vertices(), 21354u);
+  EXPECT_EQ(a->meshes[1].label, "/Pawn/Geom_Top/Render");
+  EXPECT_EQ(a->meshes[1].cage.num_vertices(), 1106u);
+  EXPECT_EQ(a->meshes[1].where, (nlohmann::json{{"prim_path", "/Pawn/Geom_Top/Render"}}));
+  EXPECT_TRUE(dynamic_cast<const CrateAsset&>(*a).refused.empty());
+  // The body is no 2-manifold (embed marks its manifold split); the top is one.
+  EXPECT_NE(manifold_problem(a->meshes[0].cage.topology)
+                .find("edge (14091, 14090) is shared by more than two faces"),
             std::string::npos)
-      << refused[0];
-  bool noted = false;
-  for (const std::string& n : a->notes)
-    noted = noted || n.rfind(
-                         "/Pawn/Geom_Body/Render (def Mesh, catmullClark, edgeAndCorner, 21354 "
-                         "points, 21951 faces): not marked: not a valid cage",
-                         0) == 0;
-  EXPECT_TRUE(noted) << nlohmann::json(a->notes).dump(1);
+      << manifold_problem(a->meshes[0].cage.topology);
+  EXPECT_EQ(manifold_problem(a->meshes[1].cage.topology), "");
+  const ManifoldSplit split = manifold_split(a->meshes[0].cage.topology);
+  EXPECT_GT(split.non_manifold_edges, 0u);
+  EXPECT_EQ(manifold_problem(split.topology), "");
 }
 
 // ---- marking in place -------------------------------------------------------------------------
@@ -534,11 +536,12 @@ TEST(Usdz, HostilePackagesAreRefused) {
   big[end + 12] = '\xff';  // central directory size past the archive
   big[end + 13] = '\xff';
   EXPECT_NE(err(big).find("central directory"), std::string::npos);
-  // BoxAnimated's meshes are no cages (inconsistent winding): the package is read and refused.
-  const std::string box = input_error([&] { read_asset(data("usd/usdz/BoxAnimated.usdz")); });
-  EXPECT_NE(box.find("no Mesh prim of the package's layers can be marked"), std::string::npos)
-      << box;
-  EXPECT_NE(box.find("inconsistently oriented"), std::string::npos) << box;
+  // BoxAnimated's meshes are no 2-manifolds (inconsistent winding): the package is read, and
+  // embed would mark their manifold splits.
+  const auto box = read_asset(data("usd/usdz/BoxAnimated.usdz"));
+  ASSERT_FALSE(box->meshes.empty());
+  const std::string problem = manifold_problem(box->meshes[0].cage.topology);
+  EXPECT_NE(problem.find("inconsistently oriented"), std::string::npos) << problem;
 }
 
 // ---- layer stacks -----------------------------------------------------------------------------
@@ -629,20 +632,37 @@ TEST(UsdPipeline, PawnStackEmbedsVerifiesAndChangesOnlyItsGeometryLayer) {
   ASSERT_EQ(report["files"].size(), 4u);
   const nlohmann::json rec =
       nlohmann::json::parse(read_file((dir / "Pawn.usd.cagemark.json").string()));
+  ASSERT_EQ(rec["cages"].size(), 2u);  // the non-manifold body too, on its manifold split
   EXPECT_EQ(rec["cages"][0]["where"],
+            (nlohmann::json{{"layer", "Pawn_geom.usd"}, {"prim_path", "/Pawn/Geom_Body/Render"}}));
+  EXPECT_EQ(rec["cages"][1]["where"],
             (nlohmann::json{{"layer", "Pawn_geom.usd"}, {"prim_path", "/Pawn/Geom_Top/Render"}}));
+  const nlohmann::json& split = report["cages"][0]["non_manifold"];
+  EXPECT_GT(split["non_manifold_edges"].get<int>(), 0);
+  EXPECT_EQ(split["marked_vertices"].get<std::size_t>(),
+            21354 + split["added_vertices"].get<std::size_t>());
+  EXPECT_FALSE(report["cages"][1].contains("non_manifold"));
   for (const char* name : {"Pawn.usd", "Pawn_payload.usd", "Pawn_look.usd"})
     EXPECT_EQ(read_file((dir / name).string()), read_file(data(std::string(kPawn) + name))) << name;
   const std::string src = read_file(data(std::string(kPawn) + "Pawn_geom.usd"));
   const std::string out = read_file((dir / "Pawn_geom.usd").string());
   ASSERT_EQ(out.size(), src.size());
   const CrateDocument d = parse_crate(src, "Pawn_geom.usd");
-  const CratePointArray& top = d.meshes[1].points[0];
+  ASSERT_EQ(d.meshes[0].path, "/Pawn/Geom_Body/Render");
   ASSERT_EQ(d.meshes[1].path, "/Pawn/Geom_Top/Render");
-  const std::vector<std::size_t> diff = diff_offsets(src, out);
-  ASSERT_FALSE(diff.empty());
-  EXPECT_GE(diff.front(), top.offset);
-  EXPECT_LT(diff.back(), top.offset + top.values.size() * 4);
+  // Every changed byte lies in one of the two points arrays, and both arrays changed.
+  std::size_t in_body = 0, in_top = 0;
+  for (std::size_t off : diff_offsets(src, out)) {
+    const CratePointArray& body = d.meshes[0].points[0];
+    const CratePointArray& top = d.meshes[1].points[0];
+    const bool b = off >= body.offset && off < body.offset + body.values.size() * 4;
+    const bool t = off >= top.offset && off < top.offset + top.values.size() * 4;
+    ASSERT_TRUE(b || t) << "byte " << off << " changed outside the points";
+    in_body += b;
+    in_top += t;
+  }
+  EXPECT_GT(in_body, 21354u);
+  EXPECT_GT(in_top, 1106u);
   // The stack, its crate layer alone, and the layer inside a USDZ all verify.
   write_file_atomic((dir / "pawn.usdz").string(), [&] {
     ZipArchive z = read_zip(read_file(data("usd/usdz/BoxAnimated.usdz")), "b");
@@ -654,13 +674,16 @@ TEST(UsdPipeline, PawnStackEmbedsVerifiesAndChangesOnlyItsGeometryLayer) {
                    (dir / "Pawn.usd.cagemark.json").string(), "--key-file", key, "--json"});
     ASSERT_EQ(v.code, 0) << suspect << ": " << v.out << v.err;
     const nlohmann::json j = nlohmann::json::parse(v.out);
-    EXPECT_EQ((j.is_array() ? j[0] : j)["bits_matched"], 32) << suspect;
+    const nlohmann::json& cages = (j.is_array() ? j[0] : j)["cages"];
+    ASSERT_EQ(cages.size(), 2u) << suspect;
+    for (const auto& c : cages)
+      EXPECT_EQ(c["bits_matched"], 32) << suspect << " " << c["cage_name"];
   }
   const auto i = test::cli({"inspect", (dir / "Pawn.usd").string(), "--json"});
   ASSERT_EQ(i.code, 0) << i.err;
-  const nlohmann::json notes = nlohmann::json::parse(i.out)["notes"];
-  EXPECT_NE(notes.dump().find("Pawn_geom.usd:/Pawn/Geom_Body/Render (def Mesh, catmullClark"),
-            std::string::npos)
-      << notes;
+  const nlohmann::json cages = nlohmann::json::parse(i.out)["cages"];
+  ASSERT_EQ(cages.size(), 2u);
+  EXPECT_GT(cages[0]["non_manifold"]["non_manifold_edges"].get<int>(), 0) << cages[0];
+  EXPECT_FALSE(cages[1].contains("non_manifold"));
   fs::remove_all(dir);
 }

@@ -16,6 +16,7 @@
 #include "cli_run.h"
 #include "core/file_io.h"
 #include "formats/asset.h"
+#include "formats/usd/crate.h"
 #include "formats/usd/usda.h"
 #include "formats/usd/usdz.h"
 #include "test_env.h"
@@ -27,6 +28,7 @@ namespace {
 
 const std::string kSource = CAGEMARK_SOURCE_DIR;
 const char* kRook = "usd/openchessset/assets/Rook/";
+const char* kBishop = "usd/openchessset/assets/Bishop/";
 
 struct Work {
   fs::path dir;
@@ -178,4 +180,64 @@ TEST(UsdIndependent, RepackagedAndTessellatedCopiesVerifyAgainstTheUsdRecord) {
             0);
   EXPECT_EQ(verified_bits(w, w.p("rook.obj"), record), 32);
   EXPECT_EQ(verified_bits(w, w.p("rook_tri.glb"), record), 32);
+}
+
+// The Bishop's render mesh is non-manifold (80 edges on more than two faces): it is marked on
+// its manifold split and verifies through every route the Rook does.
+TEST(UsdIndependent, NonManifoldBishopVerifiesAsWrittenRepackagedAndExported) {
+  CAGEMARK_REQUIRE_DATA(std::string(kBishop) + "Bishop.usd");
+  CAGEMARK_NEEDS_TOOL(have("python3"), "python3");
+  Work w;
+  fs::create_directories(w.p("stack"));
+  const auto e = test::cli({"embed", test::data_path(std::string(kBishop) + "Bishop.usd"),
+                            w.p("stack/Bishop.usd"), "-m", "hex:c0ffee42", "--key-file", w.key,
+                            "--no-distortion", "--json"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  const nlohmann::json split = nlohmann::json::parse(e.out)["cages"][0]["non_manifold"];
+  EXPECT_EQ(split["non_manifold_edges"], 80);
+  EXPECT_EQ(split["split_vertices"], 80);
+  EXPECT_EQ(split["bow_tie_vertices"], 0);
+  EXPECT_EQ(split["added_vertices"], 240);
+  // Only the points bytes of the geometry layer changed; the other layers are copies.
+  for (const char* name : {"Bishop.usd", "Bishop_payload.usd", "Bishop_look.usd"})
+    EXPECT_EQ(read_file(w.p(std::string("stack/") + name)),
+              read_file(test::data_path(std::string(kBishop) + name)))
+        << name;
+  const std::string src = read_file(test::data_path(std::string(kBishop) + "Bishop_geom.usd"));
+  const std::string out = read_file(w.p("stack/Bishop_geom.usd"));
+  ASSERT_EQ(out.size(), src.size());
+  const CrateDocument d = parse_crate(src, "Bishop_geom.usd");
+  ASSERT_EQ(d.meshes.size(), 1u);
+  const CratePointArray& pts = d.meshes[0].points.at(0);
+  std::size_t changed = 0;
+  for (std::size_t i = 0; i < src.size(); ++i)
+    if (src[i] != out[i]) {
+      ++changed;
+      ASSERT_GE(i, pts.offset);
+      ASSERT_LT(i, pts.offset + pts.values.size() * 4);
+    }
+  EXPECT_GT(changed, 37464u);  // nearly every point moved
+  // As written, its layer alone, packaged by Python's zipfile, as USDA, as OBJ, and triangulated
+  // and renumbered into a GLB by the independent tool.
+  const std::string record = w.p("stack/Bishop.usd.cagemark.json");
+  ASSERT_EQ(shell("cd " + w.p("stack") +
+                  " && python3 -c \"import zipfile; z = zipfile.ZipFile('../py.usdz', 'w', "
+                  "zipfile.ZIP_STORED); z.write('Bishop_geom.usd', 'Bishop.usdc'); z.close()\""),
+            0);
+  for (const char* ext : {"usda", "obj"}) {
+    const auto c =
+        test::cli({"convert", w.p("stack/Bishop_geom.usd"), w.p(std::string("b.") + ext)});
+    ASSERT_EQ(c.code, 0) << c.err;
+  }
+  ASSERT_EQ(shell("python3 " + kSource + "/tests/independent_subdiv.py " + w.p("b.obj") + " " +
+                  w.p("b_tri.glb") + " --levels 0 --triangulate --shuffle 7 > /dev/null"),
+            0);
+  for (const char* suspect :
+       {"stack/Bishop.usd", "stack/Bishop_geom.usd", "py.usdz", "b.usda", "b.obj", "b_tri.glb"})
+    EXPECT_EQ(verified_bits(w, w.p(suspect), record), 32) << suspect;
+  // The unmarked piece is not detected.
+  const auto v = test::cli({"verify", test::data_path(std::string(kBishop) + "Bishop_geom.usd"),
+                            "-r", record, "--key-file", w.key, "--json"});
+  EXPECT_EQ(v.code, 1) << v.out << v.err;
+  EXPECT_EQ(nlohmann::json::parse(v.out)["detected"], false);
 }

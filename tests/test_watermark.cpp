@@ -223,3 +223,43 @@ TEST(Watermark, SurvivesPaperAttacks) {
   EXPECT_GE(sum_scale / trials, 99.0);
   EXPECT_GE(sum_quant / trials, 99.0);
 }
+
+// A non-manifold cage (the torus with fins: two extra quads on one edge, a triangle on another)
+// carries its mark on its manifold split; the file's positions (copies merged by their mean)
+// decode whole, an unmarked copy shows no signal, and the salt is the input's digest.
+TEST(Watermark, NonManifoldCageIsMarkedOnItsSplitAndSaltedByTheInput) {
+  Cage c = torus(16, 10);
+  const std::uint32_t n = 160;
+  c.topology.num_vertices = n + 3;
+  c.positions.conservativeResize(n + 3, 3);
+  c.positions.row(n) << 1.6, 0.0, 0.3;
+  c.positions.row(n + 1) << 1.6, 0.2, 0.3;
+  c.positions.row(n + 2) << 0.0, 1.7, 0.0;
+  for (std::uint32_t v : {0u, 1u, n + 1, n}) c.topology.face_vertices.push_back(v);  // edge {0,1}
+  for (std::uint32_t v : {1u, 0u, n, n + 1}) c.topology.face_vertices.push_back(v);
+  for (std::uint32_t v : {40u, 41u, n + 2}) c.topology.face_vertices.push_back(v);  // edge {40,41}
+  c.topology.face_sizes.insert(c.topology.face_sizes.end(), {4, 4, 3});
+  ASSERT_NE(manifold_problem(c.topology), "");
+  const Prepared p = prepare_cage(c, WatermarkOptions{});
+  ASSERT_NE(p.analysis.split, nullptr);
+  EXPECT_EQ(p.analysis.split->non_manifold_edges, 2u);
+  EXPECT_EQ(static_cast<std::size_t>(p.analysis.basis.vectors.rows()),
+            p.analysis.split->topology.num_vertices);
+  EXPECT_EQ(p.plan.salt, cage_salt(c));
+  EXPECT_NE(p.plan.salt, cage_salt(split_cage(c, *p.analysis.split)));
+  DetRng r(5);
+  const Bits msg = random_bits(r, 32);
+  const Positions m = embed_positions(c, p, msg, kKey);
+  ASSERT_EQ(m.rows(), c.positions.rows());
+  const Extraction e = extract(p.plan, p.analysis, m, kKey, msg);
+  EXPECT_EQ(e.bits_matched, 32u);
+  EXPECT_GT(e.mark_strength, 0.8);
+  EXPECT_LT(e.false_alarm_probability, 1e-9);
+  const Extraction none = extract(p.plan, p.analysis, c.positions, kKey, msg);
+  EXPECT_TRUE(none.no_signal);
+  EXPECT_EQ(none.false_alarm_probability, 1.0);
+  // A record's plan re-analysed from the same non-manifold original decodes the same.
+  Plan again = p.plan;
+  const CageAnalysis a = analyse_for_plan(c, again);
+  EXPECT_EQ(extract(again, a, m, kKey, msg).bits_matched, 32u);
+}

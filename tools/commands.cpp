@@ -55,6 +55,15 @@ int cmd_embed(const EmbedOptions& o, bool json, std::ostream& out, std::ostream&
         << c["coefficients_used"].get<std::size_t>() << " coefficients per axis ("
         << c["copies"].get<std::size_t>() << " copies), T = " << c["T"].get<std::size_t>() << ", "
         << c["solver"].get<std::string>() << " basis\n";
+    if (c.contains("non_manifold")) {
+      const auto& n = c["non_manifold"];
+      out << "  non-manifold: marked on its manifold split ("
+          << n["non_manifold_edges"].get<std::size_t>() << " edges cut, "
+          << n["split_vertices"].get<std::size_t>() << " vertices split ("
+          << n["bow_tie_vertices"].get<std::size_t>() << " bow-ties), "
+          << n["added_vertices"].get<std::size_t>()
+          << " vertex copies added); each vertex written at its copies' mean\n";
+    }
     if (c.contains("distortion"))
       out << "  distortion (limit surface, level " << c["distortion"]["level"].get<int>()
           << ", fraction of bbox): L1 " << sci(c["distortion"]["l1"].get<double>()) << ", L2 "
@@ -167,6 +176,9 @@ int cmd_inspect(const std::string& path, bool json, std::ostream& out, std::ostr
         << (c.scheme_given ? "" : " (not given by the file: embed's choice)") << ", boundary "
         << boundary_name(c.boundary) << ", " << c.creases << " creases, " << c.corners
         << " corners, " << c.holes << " holes\n"
+        << (c.non_manifold.is_null()
+                ? std::string()
+                : "  non-manifold: " + c.non_manifold["text"].get<std::string>() + "\n")
         << "  capacity: " << c.coefficients << " coefficients; up to " << c.max_bits_rate_1_3
         << " bits at rate 1/3, " << c.max_bits_rate_1_2 << " at rate 1/2\n"
         << "  symmetry: " << c.symmetry_text << "\n"

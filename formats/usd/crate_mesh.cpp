@@ -360,8 +360,8 @@ CrateMesh read_mesh(const Layer& L, const std::string& path, const PrimInfo& inf
   m.faces_count = raw.face_vertex_counts.values.size();
   std::string invalid;
   if (missing.empty()) {
-    // Production layers mix cages with meshes that are no cage (non-manifold, bow-ties): those
-    // are reported and left alone, the others marked.
+    // A mesh that is no cage even through its manifold split (degenerate faces, points on no
+    // face) is reported and left alone, the others marked.
     try {
       m.cage = usd::build_cage(raw, L.f.label, m.left_handed);
       m.has_cage = true;

@@ -252,7 +252,7 @@ Cage build_cage(const RawMesh& m, const std::string& label, bool& left_handed) {
   read_creases(m, c, fail);
   read_corners_and_holes(m, c, fail);
   try {
-    validate_cage(c);
+    validate_polygon_cage(c);
     // As for OBJ/OFF/PLY: a point on no face carries no surface and makes the Laplacian singular.
     std::vector<bool> used(nv, false);
     for (auto v : c.topology.face_vertices) used[v] = true;

@@ -14,9 +14,10 @@ namespace cagemark::usd {
 /// message ("'points' has only time samples (line 12); ...").
 std::string missing_geometry(const RawMesh& m);
 
-/// Builds the cage of a complete mesh (missing_geometry empty) and validates it (validate_cage,
-/// and no vertex outside every face). `left_handed` tells whether faces were reversed.
-/// InputError "<label>, line <n>: Mesh <path>: <what is wrong and what is needed>".
+/// Builds the cage of a complete mesh (missing_geometry empty) and validates it
+/// (validate_polygon_cage — non-manifold meshes are accepted — and no vertex outside every face).
+/// `left_handed` tells whether faces were reversed. InputError "<label>, line <n>: Mesh <path>:
+/// <what is wrong and what is needed>".
 Cage build_cage(const RawMesh& m, const std::string& label, bool& left_handed);
 
 }  // namespace cagemark::usd

@@ -140,7 +140,7 @@ void put_mesh(std::string& out, const Cage& c, const std::string& name) {
 std::string serialize_usda(const std::vector<Cage>& cages) {
   if (cages.empty()) throw UsageError("serialize_usda: no cage to write");
   for (const Cage& c : cages) {
-    validate_cage(c);
+    validate_polygon_cage(c);
     for (Eigen::Index v = 0; v < c.positions.rows(); ++v)
       for (int k = 0; k < 3; ++k)
         if (std::abs(c.positions(v, k)) > std::numeric_limits<float>::max())

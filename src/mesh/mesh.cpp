@@ -8,6 +8,7 @@
 #include <unordered_map>
 
 #include "core/error.h"
+#include "mesh/half_edges.h"
 
 namespace cagemark {
 
@@ -57,79 +58,41 @@ void check_faces(const Topology& t) {
   }
 }
 
-void check_manifold(const Topology& t) {
-  const auto off = t.face_offsets();
+/// The first manifold defect of a topology whose faces passed check_faces, as the message
+/// validate_mesh throws; empty when the topology is a consistently oriented 2-manifold.
+std::string first_manifold_problem(const Topology& t) {
+  const detail::HalfEdges he(t);
   const std::size_t corners = t.face_vertices.size();
-  // Every corner c (vertex a = face_vertices[c]) starts the half-edge (a, next); per vertex, its
-  // outgoing half-edges sorted by (next, corner): compressed rows instead of hash maps (two maps
-  // of every half-edge were ~0.3 s of reading a 120k-triangle suspect).
-  std::vector<std::uint32_t> next_of(corners), face_of(corners);
-  for (std::size_t f = 0; f < t.num_faces(); ++f) {
-    const std::size_t n = t.face_sizes[f];
-    for (std::size_t i = 0; i < n; ++i) {
-      next_of[off[f] + i] = t.face_vertices[off[f] + (i + 1) % n];
-      face_of[off[f] + i] = static_cast<std::uint32_t>(f);
-    }
-  }
-  std::vector<std::size_t> row(t.num_vertices + 1, 0);
-  for (std::size_t c = 0; c < corners; ++c) ++row[t.face_vertices[c] + 1];
-  for (std::size_t v = 0; v < t.num_vertices; ++v) row[v + 1] += row[v];
-  std::vector<std::uint32_t> out(corners);  // corner indices, grouped by their vertex
-  {
-    std::vector<std::size_t> fill(row.begin(), row.end() - 1);
-    for (std::size_t c = 0; c < corners; ++c)
-      out[fill[t.face_vertices[c]]++] = static_cast<std::uint32_t>(c);
-  }
-  auto by_next = [&](std::uint32_t x, std::uint32_t y) {
-    return next_of[x] < next_of[y] || (next_of[x] == next_of[y] && x < y);
-  };
-  for (std::size_t v = 0; v < t.num_vertices; ++v)
-    std::sort(out.begin() + static_cast<std::ptrdiff_t>(row[v]),
-              out.begin() + static_cast<std::ptrdiff_t>(row[v + 1]), by_next);
-  // Corner of half-edge (a, b) among the corners before `before` (all when SIZE_MAX), or SIZE_MAX.
-  auto find = [&](std::uint32_t a, std::uint32_t b, std::size_t before) -> std::size_t {
-    const auto lo = out.begin() + static_cast<std::ptrdiff_t>(row[a]),
-               hi = out.begin() + static_cast<std::ptrdiff_t>(row[a + 1]);
-    const auto it = std::lower_bound(
-        lo, hi, b, [&](std::uint32_t c, std::uint32_t target) { return next_of[c] < target; });
-    return it != hi && next_of[*it] == b && *it < before ? *it : SIZE_MAX;
-  };
   // Directed half-edges: each may appear once; the undirected edge at most twice. The error is
   // the one a pass over the corners in order meets first: the earliest second use of a half-edge.
   std::size_t repeat = SIZE_MAX, first_use = 0;
   for (std::size_t v = 0; v < t.num_vertices; ++v)
-    for (std::size_t k = row[v] + 1; k < row[v + 1]; ++k)
-      if (next_of[out[k]] == next_of[out[k - 1]] && out[k] < repeat) {
-        repeat = out[k];
-        first_use = out[k - 1];
+    for (std::size_t k = he.row[v] + 1; k < he.row[v + 1]; ++k)
+      if (he.next_of[he.out[k]] == he.next_of[he.out[k - 1]] && he.out[k] < repeat) {
+        repeat = he.out[k];
+        first_use = he.out[k - 1];
       }
   if (repeat != SIZE_MAX) {
-    const std::uint32_t a = t.face_vertices[repeat], b = next_of[repeat];
-    const bool reverse_exists = find(b, a, repeat) != SIZE_MAX;
+    const std::uint32_t a = t.face_vertices[repeat], b = he.next_of[repeat];
+    const bool reverse_exists = he.find(b, a, repeat) != SIZE_MAX;
     const std::string e = "(" + std::to_string(a) + ", " + std::to_string(b) + ")";
     if (reverse_exists)
-      throw InputError("cage is non-manifold: edge " + e + " is shared by more than two faces (" +
-                       std::to_string(face_of[first_use]) + ", " + std::to_string(face_of[repeat]) +
-                       ", ...); a cage must be a 2-manifold");
-    throw InputError("faces " + std::to_string(face_of[first_use]) + " and " +
-                     std::to_string(face_of[repeat]) + " both traverse edge " + e +
-                     " in the same direction: the faces are duplicated or inconsistently "
-                     "oriented; a cage must be a consistently oriented 2-manifold");
+      return "cage is non-manifold: edge " + e + " is shared by more than two faces (" +
+             std::to_string(he.face_of[first_use]) + ", " + std::to_string(he.face_of[repeat]) +
+             ", ...); a cage must be a 2-manifold";
+    return "faces " + std::to_string(he.face_of[first_use]) + " and " +
+           std::to_string(he.face_of[repeat]) + " both traverse edge " + e +
+           " in the same direction: the faces are duplicated or inconsistently "
+           "oriented; a cage must be a consistently oriented 2-manifold";
   }
   // Bow-tie vertices: the corners around a vertex must form one fan, i.e. be connected through
-  // the edges incident to the vertex.
+  // the edges incident to the vertex. Corner c's incoming edge is (prev, v); the neighbouring
+  // face across it traverses (v, prev) and owns the corner at v there.
   UnionFind uf(corners);
-  for (std::size_t f = 0; f < t.num_faces(); ++f) {
-    const std::size_t n = t.face_sizes[f];
-    for (std::size_t i = 0; i < n; ++i) {
-      // corner at v = face_vertices[off+i]; its incoming edge is (prev, v); the neighbouring
-      // face across that edge traverses (v, prev) and owns the corner at v there.
-      std::uint32_t v = t.face_vertices[off[f] + i];
-      std::uint32_t prev = t.face_vertices[off[f] + (i + n - 1) % n];
-      const std::size_t other = find(v, prev, SIZE_MAX);
-      if (other != SIZE_MAX)
-        uf.unite(static_cast<std::uint32_t>(off[f] + i), static_cast<std::uint32_t>(other));
-    }
+  for (std::size_t c = 0; c < corners; ++c) {
+    const std::size_t other = he.find(t.face_vertices[c], he.prev_of[c]);
+    if (other != SIZE_MAX)
+      uf.unite(static_cast<std::uint32_t>(c), static_cast<std::uint32_t>(other));
   }
   std::vector<std::int64_t> root_of_vertex(t.num_vertices, -1);
   for (std::size_t c = 0; c < corners; ++c) {
@@ -138,10 +101,53 @@ void check_manifold(const Topology& t) {
     if (root_of_vertex[v] < 0)
       root_of_vertex[v] = r;
     else if (root_of_vertex[v] != r)
-      throw InputError("cage is non-manifold at vertex " + std::to_string(v) +
-                       ": its faces form more than one fan (a bow-tie vertex); a cage must be a "
-                       "2-manifold");
+      return "cage is non-manifold at vertex " + std::to_string(v) +
+             ": its faces form more than one fan (a bow-tie vertex); a cage must be a 2-manifold";
   }
+  return {};
+}
+
+void check_mesh_values(const Topology& t, const Positions& p) {
+  if (static_cast<std::size_t>(p.rows()) != t.num_vertices)
+    throw InputError("cage has " + std::to_string(t.num_vertices) + " vertices but " +
+                     std::to_string(p.rows()) + " positions");
+  if (t.num_vertices == 0) throw InputError("cage has no vertices");
+  if (t.num_faces() == 0) throw InputError("cage has no faces (a point cloud is not a cage)");
+  for (Eigen::Index i = 0; i < p.rows(); ++i)
+    for (int c = 0; c < 3; ++c)
+      if (!std::isfinite(p(i, c)))
+        throw InputError("vertex " + std::to_string(i) + " has a non-finite coordinate (" +
+                         (std::isnan(p(i, c)) ? std::string("NaN") : std::string("Inf")) +
+                         "); every coordinate must be a finite number");
+}
+
+void check_tags(const Cage& cage) {
+  const Topology& t = cage.topology;
+  const auto edges = unique_edges(t);
+  for (const Crease& c : cage.tags.creases) {
+    if (c.v0 >= t.num_vertices || c.v1 >= t.num_vertices)
+      throw InputError("crease (" + std::to_string(c.v0) + ", " + std::to_string(c.v1) +
+                       ") references a vertex beyond the cage's " + std::to_string(t.num_vertices));
+    auto key = std::make_pair(std::min(c.v0, c.v1), std::max(c.v0, c.v1));
+    if (!std::binary_search(edges.begin(), edges.end(), key))
+      throw InputError("crease (" + std::to_string(c.v0) + ", " + std::to_string(c.v1) +
+                       ") is not an edge of the cage");
+    if (!std::isfinite(c.sharpness) || c.sharpness < 0)
+      throw InputError("crease (" + std::to_string(c.v0) + ", " + std::to_string(c.v1) +
+                       ") has an invalid sharpness; it must be a finite number >= 0");
+  }
+  for (const Corner& c : cage.tags.corners) {
+    if (c.v >= t.num_vertices)
+      throw InputError("corner tag references vertex " + std::to_string(c.v) +
+                       " but the cage has only " + std::to_string(t.num_vertices) + " vertices");
+    if (!std::isfinite(c.sharpness) || c.sharpness < 0)
+      throw InputError("corner at vertex " + std::to_string(c.v) +
+                       " has an invalid sharpness; it must be a finite number >= 0");
+  }
+  for (std::uint32_t h : cage.tags.holes)
+    if (h >= t.num_faces())
+      throw InputError("hole tag references face " + std::to_string(h) + " but the cage has only " +
+                       std::to_string(t.num_faces()) + " faces");
 }
 
 }  // namespace
@@ -171,50 +177,27 @@ std::size_t connected_components(const Topology& t) {
   return n;
 }
 
-void validate_mesh(const Topology& t, const Positions& p) {
-  if (static_cast<std::size_t>(p.rows()) != t.num_vertices)
-    throw InputError("cage has " + std::to_string(t.num_vertices) + " vertices but " +
-                     std::to_string(p.rows()) + " positions");
-  if (t.num_vertices == 0) throw InputError("cage has no vertices");
-  if (t.num_faces() == 0) throw InputError("cage has no faces (a point cloud is not a cage)");
-  for (Eigen::Index i = 0; i < p.rows(); ++i)
-    for (int c = 0; c < 3; ++c)
-      if (!std::isfinite(p(i, c)))
-        throw InputError("vertex " + std::to_string(i) + " has a non-finite coordinate (" +
-                         (std::isnan(p(i, c)) ? std::string("NaN") : std::string("Inf")) +
-                         "); every coordinate must be a finite number");
+void validate_polygon_mesh(const Topology& t, const Positions& p) {
+  check_mesh_values(t, p);
   check_faces(t);
-  check_manifold(t);
+}
+
+void validate_mesh(const Topology& t, const Positions& p) {
+  validate_polygon_mesh(t, p);
+  const std::string problem = first_manifold_problem(t);
+  if (!problem.empty()) throw InputError(problem);
+}
+
+std::string manifold_problem(const Topology& t) { return first_manifold_problem(t); }
+
+void validate_polygon_cage(const Cage& cage) {
+  validate_polygon_mesh(cage.topology, cage.positions);
+  check_tags(cage);
 }
 
 void validate_cage(const Cage& cage) {
-  const Topology& t = cage.topology;
-  validate_mesh(t, cage.positions);
-  const auto edges = unique_edges(t);
-  for (const Crease& c : cage.tags.creases) {
-    if (c.v0 >= t.num_vertices || c.v1 >= t.num_vertices)
-      throw InputError("crease (" + std::to_string(c.v0) + ", " + std::to_string(c.v1) +
-                       ") references a vertex beyond the cage's " + std::to_string(t.num_vertices));
-    auto key = std::make_pair(std::min(c.v0, c.v1), std::max(c.v0, c.v1));
-    if (!std::binary_search(edges.begin(), edges.end(), key))
-      throw InputError("crease (" + std::to_string(c.v0) + ", " + std::to_string(c.v1) +
-                       ") is not an edge of the cage");
-    if (!std::isfinite(c.sharpness) || c.sharpness < 0)
-      throw InputError("crease (" + std::to_string(c.v0) + ", " + std::to_string(c.v1) +
-                       ") has an invalid sharpness; it must be a finite number >= 0");
-  }
-  for (const Corner& c : cage.tags.corners) {
-    if (c.v >= t.num_vertices)
-      throw InputError("corner tag references vertex " + std::to_string(c.v) +
-                       " but the cage has only " + std::to_string(t.num_vertices) + " vertices");
-    if (!std::isfinite(c.sharpness) || c.sharpness < 0)
-      throw InputError("corner at vertex " + std::to_string(c.v) +
-                       " has an invalid sharpness; it must be a finite number >= 0");
-  }
-  for (std::uint32_t h : cage.tags.holes)
-    if (h >= t.num_faces())
-      throw InputError("hole tag references face " + std::to_string(h) + " but the cage has only " +
-                       std::to_string(t.num_faces()) + " faces");
+  validate_mesh(cage.topology, cage.positions);
+  check_tags(cage);
 }
 
 Positions even_stride(const Positions& p, Eigen::Index count) {

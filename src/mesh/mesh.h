@@ -26,6 +26,18 @@ void validate_cage(const Cage& cage);
 /// Same checks on topology + positions only (used for suspects, which carry no tags).
 void validate_mesh(const Topology& t, const Positions& p);
 
+/// validate_cage / validate_mesh without the 2-manifold checks (edges on more than two faces,
+/// two faces traversing an edge in the same direction, bow-tie vertices): what every reader
+/// demands of a mesh. Production meshes are often non-manifold; embed and verify mark them
+/// through their manifold split (mesh/manifold_split.h).
+void validate_polygon_cage(const Cage& cage);
+void validate_polygon_mesh(const Topology& t, const Positions& p);
+
+/// The first 2-manifold defect of a topology that passed validate_polygon_mesh, as the message
+/// validate_mesh would throw; empty for a consistently oriented 2-manifold. Linear time up to
+/// the per-vertex sort of its edges.
+std::string manifold_problem(const Topology& t);
+
 struct BoundingBox {
   Eigen::Vector3d min, max;
   Eigen::Vector3d center() const { return 0.5 * (min + max); }

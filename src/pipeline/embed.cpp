@@ -141,6 +141,19 @@ WatermarkOptions bound_if_signed(const EmbedOptions& o) {
   return w;
 }
 
+/// What the manifold split of a non-manifold cage did (mesh/manifold_split.h).
+nlohmann::json split_json(const ManifoldSplit& s) {
+  return {{"non_manifold_edges", s.non_manifold_edges},
+          {"split_vertices", s.split_vertices},
+          {"bow_tie_vertices", s.bow_tie_vertices},
+          {"added_vertices", s.added_vertices()},
+          {"marked_vertices", s.topology.num_vertices},
+          {"note",
+           "marked on its manifold split: every non-manifold edge cut, every vertex "
+           "copied once per fan; the file keeps its topology, each vertex at the mean of "
+           "its copies' marked positions"}};
+}
+
 /// The report line of a marked cage (counts, plan, displacement, distortion).
 nlohmann::json cage_report(const EmbedOptions& o, const Cage& cage, const MarkedCage& mc,
                            const std::string& label, EmbedReport& report) {
@@ -167,6 +180,7 @@ nlohmann::json cage_report(const EmbedOptions& o, const Cage& cage, const Marked
     sj["note"] = plan.layout_note;
     cj["symmetry"] = sj;
   }
+  if (const auto& split = mc.prepared.analysis.split) cj["non_manifold"] = split_json(*split);
   const double side = bounding_box(cage.positions).largest_side();
   const Positions d = mc.marked - cage.positions;
   cj["cage_displacement"] = {{"rms", std::sqrt(d.rowwise().squaredNorm().mean()) / side},
@@ -177,7 +191,11 @@ nlohmann::json cage_report(const EmbedOptions& o, const Cage& cage, const Marked
     // Level 3 as the paper's Table 2 for cage-sized meshes; above 3k vertices level 1 already
     // samples every face 4 times, and level 3 would cost more than the embed itself.
     const int level = o.distortion_level >= 0 ? o.distortion_level : nv <= 3000 ? 3 : 1;
-    Distortion dist = surface_distortion(cage, mc.marked, level);
+    // A non-manifold cage's surface is its split's (the surface the mark was planned on).
+    const auto& split = mc.prepared.analysis.split;
+    const Distortion dist =
+        split ? surface_distortion(split_cage(cage, *split), split_rows(mc.marked, *split), level)
+              : surface_distortion(cage, mc.marked, level);
     cj["distortion"] = {
         {"l1", dist.l1},           {"l2", dist.l2},
         {"linf", dist.linf},       {"level", dist.level},
@@ -195,8 +213,10 @@ std::vector<MarkedCage> mark_cages(const EmbedOptions& o, const Asset& asset, Em
     Cage cage = asset.meshes[i].cage;
     resolve_scheme(cage, o.scheme);
     try {
-      validate_cage(cage);
-    } catch (const InputError& e) {  // e.g. one non-manifold mesh among many: not a cage
+      // A non-manifold mesh is marked on its manifold split (mesh/manifold_split.h); only
+      // polygons that no split can fix (degenerate faces, non-finite points) are refused here.
+      validate_polygon_cage(cage);
+    } catch (const InputError& e) {  // e.g. one degenerate mesh among many: not a cage
       if (asset.meshes.size() == 1 || o.require_all) throw;
       skip(report, asset.meshes[i], i, "invalid-cage", e.what());
       continue;

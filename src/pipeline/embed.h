@@ -60,7 +60,8 @@ struct EmbedReport {
   std::string output, record;
   nlohmann::json cages = nlohmann::json::array();  ///< per marked cage: counts, plan, distortion
   /// Meshes left unmarked: index, label, vertices, reason ("capacity": too few coefficients;
-  /// "invalid-cage": not a 2-manifold cage; "self-check": the mark did not survive the output),
+  /// "invalid-cage": no cage even through its manifold split — degenerate faces, non-finite
+  /// points; "self-check": the mark did not survive the output),
   /// detail, attempts (Draco bits tried).
   nlohmann::json skipped = nlohmann::json::array();
   std::vector<std::string> files;  ///< every file written (output first)

@@ -22,7 +22,7 @@ void add_spectrum(const Cage& c, CageInspection& r) {
   const SpectralBasis b = compute_basis(c.topology, show);
   const Eigen::MatrixXd coef =
       coefficients(b, normalise(c.positions, normalisation_of(c.positions)));
-  for (std::size_t i = r.components; i < r.components + show && i < b.size(); ++i) {
+  for (std::size_t i = b.null_dimension; i < b.null_dimension + show && i < b.size(); ++i) {
     r.eigenvalues.push_back(b.eigenvalues(static_cast<Eigen::Index>(i)));
     r.amplitudes.push_back(coef.row(static_cast<Eigen::Index>(i)).norm());
   }
@@ -49,35 +49,59 @@ void add_symmetry(const Cage& c, CageInspection& r) {
   }
 }
 
-void add_capacity(CageInspection& r) {
-  r.coefficients = r.vertices > r.components ? r.vertices - r.components : 0;
+/// Capacity of the cage the mark lives on (the split of a non-manifold cage).
+void add_capacity(CageInspection& r, const Cage& c) {
+  const std::size_t n = c.num_vertices(), null_dim = connected_components(c.topology);
+  r.coefficients = n > null_dim ? n - null_dim : 0;
   r.max_bits_rate_1_2 = max_payload_bits(r.coefficients, 2);
   r.max_bits_rate_1_3 = max_payload_bits(r.coefficients, 3);
   r.vertices_needed_32_bits_rate_1_2 = coefficients_needed(32, 2, 3) + r.components;
   r.vertices_needed_32_bits_rate_1_3 = coefficients_needed(32, 3, 3) + r.components;
 }
 
+/// What the manifold split of a non-manifold cage does (null for a 2-manifold).
+nlohmann::json split_inspection(const Cage& c, const MarkingCage& mk) {
+  if (!mk.split) return nullptr;
+  const ManifoldSplit& s = *mk.split;
+  return {
+      {"problem", manifold_problem(c.topology)},
+      {"non_manifold_edges", s.non_manifold_edges},
+      {"split_vertices", s.split_vertices},
+      {"bow_tie_vertices", s.bow_tie_vertices},
+      {"added_vertices", s.added_vertices()},
+      {"text", std::to_string(s.non_manifold_edges) +
+                   " edges on 3+ faces or twice in one "
+                   "direction, " +
+                   std::to_string(s.split_vertices) + " vertices split (" +
+                   std::to_string(s.bow_tie_vertices) + " bow-ties), " +
+                   std::to_string(s.added_vertices()) +
+                   " copies added; embed marks the split, capacity and spectrum below are its"}};
+}
+
 CageInspection inspect_cage(const AssetMesh& m) {
-  Cage c = m.cage;
-  resolve_default_scheme(c);  // what embed will use: an all-triangle cage without a scheme is Loop
+  Cage input = m.cage;
+  resolve_default_scheme(input);  // embed's: an all-triangle cage without a scheme is Loop
+  const MarkingCage mk = marking_cage(input);
+  const Cage& c = mk.cage;
   CageInspection r;
+  r.non_manifold = split_inspection(input, mk);
   r.name = c.name;
   r.label = m.label;
   r.where = m.where;
-  r.topology = describe(c.topology);
-  r.vertices = c.num_vertices();
-  r.faces = c.topology.num_faces();
-  r.edges = unique_edges(c.topology).size();
-  r.components = connected_components(c.topology);
-  for (auto s : c.topology.face_sizes) (s == 3 ? r.triangles : s == 4 ? r.quads : r.ngons)++;
+  r.topology = describe(input.topology);
+  r.vertices = input.num_vertices();
+  r.faces = input.topology.num_faces();
+  r.edges = unique_edges(input.topology).size();
+  r.components = connected_components(input.topology);
+  for (auto s : input.topology.face_sizes) (s == 3 ? r.triangles : s == 4 ? r.quads : r.ngons)++;
   r.scheme = c.tags.scheme;
   r.scheme_given = c.tags.scheme_given;
   r.boundary = c.tags.boundary;
-  r.creases = c.tags.creases.size();
-  r.corners = c.tags.corners.size();
+  r.creases = input.tags.creases.size();
+  r.corners = input.tags.corners.size();
   r.holes = c.tags.holes.size();
   r.bbox = bounding_box(c.positions);
-  add_capacity(r);
+  add_capacity(r, c);
   add_spectrum(c, r);
   add_symmetry(c, r);
   return r;
@@ -110,6 +134,7 @@ nlohmann::json CageInspection::to_json() const {
                    {"vertices_needed_32_bits_rate_1_2", vertices_needed_32_bits_rate_1_2},
                    {"vertices_needed_32_bits_rate_1_3", vertices_needed_32_bits_rate_1_3}};
   j["symmetry"] = symmetry;
+  if (!non_manifold.is_null()) j["non_manifold"] = non_manifold;
   return j;
 }
 

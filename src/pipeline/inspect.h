@@ -31,6 +31,11 @@ struct CageInspection {
   /// what `embed --layout auto` would do with a 32-bit mark: layout, carriers, note.
   nlohmann::json symmetry;
   std::string symmetry_text;  ///< one line for people
+  /// A non-manifold cage: what its manifold split (mesh/manifold_split.h, the cage embed marks)
+  /// cuts and copies: {problem, non_manifold_edges, split_vertices, bow_tie_vertices,
+  /// added_vertices, text}. Null for a 2-manifold. Capacity, spectrum and symmetry are the
+  /// split's.
+  nlohmann::json non_manifold;
   nlohmann::json to_json() const;
 };
 

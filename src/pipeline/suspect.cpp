@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "lod/resample.h"
+#include "mesh/manifold_split.h"
 #include "mesh/mesh.h"
 #include "registration/correspondence.h"
 #include "registration/icp.h"
@@ -334,9 +335,11 @@ void judge_turns(const Cage& reference, const Positions& sp, const Similarity& p
 
 }  // namespace
 
-Correspondence correspond(const Cage& reference, const Topology& st, const Positions& sp,
-                          Align align, bool allow_synchronisation, const CageJudge& judge,
-                          bool synchronise_coarse) {
+namespace {
+
+Correspondence correspond_manifold(const Cage& reference, const Topology& st, const Positions& sp,
+                                   Align align, bool allow_synchronisation, const CageJudge& judge,
+                                   bool synchronise_coarse) {
   Correspondence c;
   const Topology& rt = reference.topology;
   Positions ordered;
@@ -451,6 +454,32 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
   const double side = bounding_box(reference.positions).largest_side();
   c.fit_rms = std::sqrt((c.positions - reference.positions).rowwise().squaredNorm().mean()) / side;
   c.found = true;
+  return c;
+}
+
+}  // namespace
+
+Correspondence correspond(const Cage& reference, const Topology& st, const Positions& sp,
+                          Align align, bool allow_synchronisation, const CageJudge& judge,
+                          bool synchronise_coarse) {
+  // A non-manifold reference carries its mark on its manifold split (mesh/manifold_split.h):
+  // the correspondence is found there — a suspect with the reference's own topology expanded the
+  // same way, any other suspect as it is — and merged back, one row per original vertex (the
+  // mean of the copies, as embed wrote them).
+  const MarkingCage m = marking_cage(reference);
+  if (!m.split)
+    return correspond_manifold(reference, st, sp, align, allow_synchronisation, judge,
+                               synchronise_coarse);
+  const ManifoldSplit& s = *m.split;
+  const bool same = st == reference.topology;
+  CageJudge split_judge;
+  if (judge) split_judge = [&](const Positions& cage) { return judge(merge_rows(cage, s)); };
+  Correspondence c =
+      correspond_manifold(m.cage, same ? s.topology : st, same ? split_rows(sp, s) : sp, align,
+                          allow_synchronisation, split_judge, synchronise_coarse);
+  if (!c.found) return c;
+  c.positions = merge_rows(c.positions, s);
+  for (Positions& a : c.alternatives) a = merge_rows(a, s);
   return c;
 }
 

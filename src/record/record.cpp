@@ -137,7 +137,7 @@ Cage cage_from_json(const json& j) {
   }
   c.tags.holes = get<std::vector<std::uint32_t>>(j, "holes", w);
   try {
-    validate_cage(c);
+    validate_polygon_cage(c);
   } catch (const InputError& e) {
     throw RecordError(std::string("record holds an invalid cage: ") + e.what());
   }

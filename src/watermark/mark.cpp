@@ -26,10 +26,17 @@ CageAnalysis analyse(const Cage& cage, std::size_t usable, const SpectralOptions
   return a;
 }
 
+/// Rows per original vertex -> rows the analysis uses (the split's, when there is one).
+Positions analysis_rows(const CageAnalysis& a, const Positions& p) {
+  return a.split ? split_rows(p, *a.split) : p;
+}
+
 }  // namespace
 
-Prepared prepare_cage(const Cage& cage, const WatermarkOptions& options,
+Prepared prepare_cage(const Cage& input, const WatermarkOptions& options,
                       const SpectralOptions& spectral) {
+  const MarkingCage marking = marking_cage(input);
+  const Cage& cage = marking.cage;
   const std::size_t n = cage.num_vertices();
   const std::size_t null_dim = connected_components(cage.topology);
   const std::size_t available = n > null_dim ? n - null_dim : 0;
@@ -37,9 +44,16 @@ Prepared prepare_cage(const Cage& cage, const WatermarkOptions& options,
       spectral.solver == SpectralOptions::Solver::Dense ||
       (spectral.solver == SpectralOptions::Solver::Auto && n <= spectral.dense_max_vertices);
   Prepared p;
-  p.plan = resolve_code(options, n, null_dim, available, dense);
-  p.plan.salt = cage_salt(cage);
+  try {
+    p.plan = resolve_code(options, n, null_dim, available, dense);
+  } catch (const CapacityError& e) {
+    if (!marking.split) throw;
+    throw CapacityError("non-manifold " + std::to_string(input.num_vertices()) +
+                        "-vertex cage, marked on its manifold split: " + e.what());
+  }
+  p.plan.salt = cage_salt(input);  // the input's digest: the split has no say in the tables
   p.analysis = analyse(cage, p.plan.used(), spectral);
+  p.analysis.split = marking.split;
   if (p.analysis.basis.null_dimension != null_dim)
     throw InternalError("basis null dimension " + std::to_string(p.analysis.basis.null_dimension) +
                         " differs from the cage's " + std::to_string(null_dim) +
@@ -49,8 +63,11 @@ Prepared prepare_cage(const Cage& cage, const WatermarkOptions& options,
   return p;
 }
 
-CageAnalysis analyse_for_plan(const Cage& original, Plan& plan, const SpectralOptions& spectral) {
+CageAnalysis analyse_for_plan(const Cage& input, Plan& plan, const SpectralOptions& spectral) {
+  const MarkingCage marking = marking_cage(input);
+  const Cage& original = marking.cage;
   CageAnalysis a = analyse(original, plan.used(), spectral);
+  a.split = marking.split;
   if (a.basis.null_dimension != plan.first_column)
     throw RecordError("the record's cage has " + std::to_string(a.basis.null_dimension) +
                       " connected components but the record says " +
@@ -71,18 +88,26 @@ Positions embed_positions(const Cage& cage, const Prepared& prepared, const Bits
   const CageAnalysis& a = prepared.analysis;
   KeyedTables t = keyed_tables(plan, key, message);
   Bits codeword = encode_message(plan, message, t);
-  Positions normalised = normalise(cage.positions, a.normalisation);
-  if (plan.layout == Layout::Invariant)
-    return denormalise(normalised + invariant_delta(plan, a.carriers, codeword, t),
-                       a.normalisation);
-  Eigen::MatrixXd delta = Eigen::MatrixXd::Zero(a.basis.size(), 3);
-  delta.middleRows(static_cast<Eigen::Index>(plan.first_column),
-                   static_cast<Eigen::Index>(plan.used())) = modulation_delta(plan, codeword, t);
-  return denormalise(apply_delta(a.basis, normalised, delta), a.normalisation);
+  Positions normalised = normalise(analysis_rows(a, cage.positions), a.normalisation);
+  Positions marked;
+  if (plan.layout == Layout::Invariant) {
+    marked =
+        denormalise(normalised + invariant_delta(plan, a.carriers, codeword, t), a.normalisation);
+  } else {
+    Eigen::MatrixXd delta = Eigen::MatrixXd::Zero(a.basis.size(), 3);
+    delta.middleRows(static_cast<Eigen::Index>(plan.first_column),
+                     static_cast<Eigen::Index>(plan.used())) = modulation_delta(plan, codeword, t);
+    marked = denormalise(apply_delta(a.basis, normalised, delta), a.normalisation);
+  }
+  // The file has one position per original vertex: its copies' mean (mesh/manifold_split.h).
+  return a.split ? merge_rows(marked, *a.split) : marked;
 }
 
-Extraction extract(const Plan& plan, const CageAnalysis& a, const Positions& suspect,
+Extraction extract(const Plan& plan, const CageAnalysis& a, const Positions& original_rows,
                    const Bytes& key, const Bits& expected) {
+  Positions expanded;
+  const Positions& suspect =
+      a.split ? (expanded = split_rows(original_rows, *a.split)) : original_rows;
   if (static_cast<std::size_t>(suspect.rows()) != static_cast<std::size_t>(a.basis.vectors.rows()))
     throw InternalError("suspect has " + std::to_string(suspect.rows()) +
                         " vertices, the reference " + std::to_string(a.basis.vectors.rows()));

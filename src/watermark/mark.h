@@ -1,10 +1,12 @@
 #pragma once
 /// \file mark.h
 /// Embedding in and extraction from one cage (positions in the cage's own units).
+#include <memory>
 #include <string>
 
 #include "core/bits.h"
 #include "core/prf.h"
+#include "mesh/manifold_split.h"
 #include "mesh/mesh.h"
 #include "spectral/basis.h"
 #include "symmetry/invariant.h"
@@ -13,6 +15,10 @@
 namespace cagemark {
 
 /// The original cage's spectral analysis, reused by embed and every extraction against it.
+/// A non-manifold original is analysed on its manifold split (mesh/manifold_split.h): the basis,
+/// coefficients and carriers have one row per split vertex, while every position this header
+/// takes or returns keeps one row per original vertex (expanded by split_rows on the way in; the
+/// marked copies merged by their mean on the way out).
 struct CageAnalysis {
   Normalisation normalisation;   ///< the paper's bbox-of-length-1 normalisation
   SpectralBasis basis;           ///< at least plan.first_column + plan.used() columns
@@ -20,6 +26,8 @@ struct CageAnalysis {
   SymmetryGroup group;  ///< the original's symmetry group (Auto/Invariant layouts; else empty)
   InvariantCarriers carriers;  ///< Layout::Invariant: the carriers of the band (else empty)
   Positions original;          ///< Layout::Invariant: the normalised original positions
+  /// The manifold split the analysis lives on; null when the original is a 2-manifold.
+  std::shared_ptr<const ManifoldSplit> split;
 };
 
 /// Plans the mark for a cage (code, rate, spreading, LFF strengths, salt) and computes the basis.
@@ -38,7 +46,8 @@ CageAnalysis analyse_for_plan(const Cage& original, Plan& plan,
                               const SpectralOptions& spectral = {});
 
 /// Per-cage salt: hex of the first 16 bytes of cage_hash(original), a digest of the original's
-/// canonical bytes (topology, positions, tags). It feeds the keyed tables, so two cages marked
+/// canonical bytes (topology, positions, tags) — of the input, never of its manifold split, which
+/// the input's topology fixes. It feeds the keyed tables, so two cages marked
 /// with one key get unrelated interleavers, and every reader recomputes it from the recorded
 /// cage (record.h): a record can only carry the pattern its own original implies, so a
 /// fabricated original (a published asset minus a chosen pattern) would have to be a fixed
