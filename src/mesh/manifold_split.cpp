@@ -143,6 +143,7 @@ std::vector<Crease> split_creases(const std::vector<Crease>& creases, const Mani
   std::sort(found.begin(), found.end());
   found.erase(std::unique(found.begin(), found.end()), found.end());
   std::vector<Crease> out;
+  out.reserve(found.size());
   for (const auto& [i, k] : found)
     out.push_back({static_cast<std::uint32_t>(k >> 32), static_cast<std::uint32_t>(k & 0xffffffffu),
                    creases[i].sharpness});
