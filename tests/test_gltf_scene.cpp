@@ -326,7 +326,11 @@ TEST_F(GltfScene, BoundedRaiseSkipsAndRequireAllRefuses) {
     embed_file(eo);
     ADD_FAILURE() << "--require-all must refuse a scene with meshes that cannot carry the mark";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("2-manifold"), std::string::npos) << e.what();
+    // The fin, first to fail: its manifold split (7 vertices) is too small for 32 bits.
+    EXPECT_NE(
+        std::string(e.what()).find("non-manifold 5-vertex cage, marked on its manifold split"),
+        std::string::npos)
+        << e.what();
   }
   write_scene({engine()[0], engine()[1], engine()[4]}, p("small.glb"));
   eo.input = p("small.glb");
@@ -362,7 +366,7 @@ TEST_F(GltfScene, CliReportsEveryMeshAndExitCodes) {
   EXPECT_NE(text.find("skipped mesh 4 'catmark_torus' (32 vertices, left unmarked)"),
             std::string::npos)
       << text;
-  EXPECT_NE(text.find("skipped mesh 3 'fin' (5 vertices, left unmarked): faces 0 and 3"),
+  EXPECT_NE(text.find("skipped mesh 3 'fin' (5 vertices, left unmarked): non-manifold 5-vertex"),
             std::string::npos)
       << text;
   EXPECT_NE(text.find("Draco: re-encoded at 11 POSITION bits"), std::string::npos) << text;
@@ -382,8 +386,8 @@ TEST_F(GltfScene, CliReportsEveryMeshAndExitCodes) {
   EXPECT_EQ(cli({"embed", p("engine.glb"), p("s.glb"), "-m", "hex:c0ffee42", "--no-distortion",
                  "--key-file", keyfile, "--require-all"},
                 &text),
-            static_cast<int>(ExitCode::Input))
-      << text;  // the fin: not a cage
+            static_cast<int>(ExitCode::Capacity))
+      << text;  // the fin: its split is too small
   EXPECT_FALSE(fs::exists(p("s.glb")));
   // inspect names the scheme embed uses: Loop for the all-triangle glTF meshes.
   ASSERT_EQ(cli({"inspect", test::data_path(kDuckGlb), "--json"}, &text), 0);
