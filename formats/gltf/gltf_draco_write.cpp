@@ -13,8 +13,6 @@ namespace cagemark::gltf {
 
 namespace {
 
-constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
-
 std::string prim_name(const PrimitivePart& p, const Document& d) {
   return "mesh " + std::to_string(p.mesh) + " primitive " + std::to_string(p.primitive) + " of '" +
          d.path + "'";

@@ -12,10 +12,6 @@
 
 namespace cagemark::gltf {
 
-namespace {
-constexpr int kArrayBuffer = 34962;
-}
-
 Writer::Writer(const Document& d)
     : d_(d),
       json_(d.json),

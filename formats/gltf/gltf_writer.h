@@ -14,6 +14,9 @@
 
 namespace cagemark::gltf {
 
+/// bufferView targets (glTF 2.0).
+constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
+
 /// What re-encoding a Draco primitive did besides moving positions (reported by embed).
 struct DracoNote {
   std::size_t points_in = 0,

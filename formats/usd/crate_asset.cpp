@@ -6,21 +6,13 @@
 #include <limits>
 
 #include "core/error.h"
+#include "core/text.h"
 #include "formats/text/text_scan.h"
 #include "formats/usd/crate.h"
 
 namespace cagemark {
 
 namespace {
-
-constexpr std::size_t kListed = 5;  // meshes named in a refusal; the rest are counted
-
-std::string list_items(const std::vector<std::string>& items) {
-  std::string s;
-  for (std::size_t i = 0; i < items.size() && i < kListed; ++i) s += (i ? "; " : "") + items[i];
-  if (items.size() > kListed) s += "; and " + std::to_string(items.size() - kListed) + " more";
-  return s;
-}
 
 /// Writes `v` into out[at] as the array's scalar type; true when the stored bytes changed.
 void put(std::string& out, std::uint64_t at, ScalarType t, double v) {
@@ -134,7 +126,7 @@ CrateAsset::CrateAsset(CrateDocument doc) : doc_(std::move(doc)) {
   const std::string label = detail::source_label(doc_.name, "USD crate");
   if (!refused.empty())
     detail::fail(label,
-                 "no Mesh prim of this layer can be marked: " + list_items(refused) +
+                 "no Mesh prim of this layer can be marked: " + list_some(refused) +
                      (composed ? "; point cagemark at the layer stack's top layer, or flatten the "
                                  "stage first (`usdcat --flatten`)"
                                : ""));
@@ -142,7 +134,7 @@ CrateAsset::CrateAsset(CrateDocument doc) : doc_(std::move(doc)) {
                           (doc_.arcs.empty() && doc_.sublayers.empty()
                                ? std::string()
                                : "; it composes other layers (" +
-                                     list_items(doc_.arcs.empty() ? doc_.sublayers : doc_.arcs) +
+                                     list_some(doc_.arcs.empty() ? doc_.sublayers : doc_.arcs) +
                                      "): point cagemark at it as a layer stack or flatten it"));
 }
 

@@ -325,14 +325,10 @@ std::string tag_summary(const usd::RawMesh& r) {
   return s;
 }
 
-const char* specifier_name(usd::Specifier s) {
-  return s == usd::Specifier::Def ? "def" : s == usd::Specifier::Over ? "over" : "class";
-}
-
 CrateMesh read_mesh(const Layer& L, const std::string& path, const PrimInfo& info) {
   CrateMesh m;
   m.path = path;
-  m.specifier = specifier_name(info.specifier);
+  m.specifier = usd::specifier_name(info.specifier);
   usd::RawMesh raw;
   raw.path = path;
   raw.specifier = info.specifier;

@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/file_io.h"
 #include "core/limits.h"
+#include "core/text.h"
 #include "formats/usd/usd_layer.h"
 
 namespace cagemark {
@@ -19,7 +20,6 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr std::size_t kMaxLayers = 256;  // a stack deeper or wider than this is not an asset
-constexpr std::size_t kListed = 5;
 
 std::string canonical_path(const fs::path& p) {
   std::error_code ec;
@@ -59,13 +59,6 @@ bool is_layer_name(const std::string& a) {
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext == ".usd" || ext == ".usda" || ext == ".usdc";
-}
-
-std::string list_items(const std::vector<std::string>& items) {
-  std::string s;
-  for (std::size_t i = 0; i < items.size() && i < kListed; ++i) s += (i ? "; " : "") + items[i];
-  if (items.size() > kListed) s += "; and " + std::to_string(items.size() - kListed) + " more";
-  return s;
 }
 
 }  // namespace
@@ -205,8 +198,8 @@ class UsdStackAsset final : public Asset {
     std::string why = layers_[0].rel + ": no Mesh prim of the layer stack (" +
                       std::to_string(layers_.size()) + " layer" + (layers_.size() == 1 ? "" : "s") +
                       ") can be marked";
-    if (!refused_.empty()) why += ": " + list_items(refused_);
-    if (!missing_.empty()) why += "; missing layers: " + list_items(missing_);
+    if (!refused_.empty()) why += ": " + list_some(refused_);
+    if (!missing_.empty()) why += "; missing layers: " + list_some(missing_);
     if (composed_ || refused_.empty())
       why += "; flatten the stage first, e.g. `usdcat --flatten in.usd -o flat.usda`";
     throw InputError(why);

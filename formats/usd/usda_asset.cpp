@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "core/limits.h"
+#include "core/text.h"
 #include "formats/text/text_scan.h"
 #include "formats/usd/usda.h"
 #include "formats/usd/usda_lexer.h"
@@ -18,32 +19,12 @@ namespace cagemark {
 
 namespace {
 
-constexpr std::size_t kListed = 5;  // meshes named in a refusal; the rest are counted
 constexpr const char* kFlatten =
     "flatten the stage first, e.g. `usdcat --flatten in.usda -o flat.usda`";
-
-const char* specifier_name(usd::Specifier s) {
-  switch (s) {
-    case usd::Specifier::Def:
-      return "def";
-    case usd::Specifier::Over:
-      return "over";
-    case usd::Specifier::Class:
-      return "class";
-  }
-  return "?";
-}
 
 // Bit identity on purpose (-0.0 and NaN payloads are kept as written), not value equality.
 bool same_bits(double a, double b) {
   return std::memcmp(&a, &b, sizeof a) == 0;  // NOLINT(bugprone-suspicious-memory-comparison)
-}
-
-std::string list_refused(const std::vector<std::string>& items) {
-  std::string s;
-  for (std::size_t i = 0; i < items.size() && i < kListed; ++i) s += (i ? "; " : "") + items[i];
-  if (items.size() > kListed) s += "; and " + std::to_string(items.size() - kListed) + " more";
-  return s;
 }
 
 }  // namespace
@@ -62,7 +43,7 @@ UsdaDocument parse_usda(const std::string& bytes, const std::string& name) {
     UsdaMesh m;
     m.path = raw.path;
     m.line = raw.line;
-    m.specifier = specifier_name(raw.specifier);
+    m.specifier = usd::specifier_name(raw.specifier);
     for (const std::string& r : raw.hidden) m.unmarkable += (m.unmarkable.empty() ? "" : "; ") + r;
     m.composed = !raw.hidden.empty();
     const std::string missing = usd::missing_geometry(raw);
@@ -112,14 +93,14 @@ UsdaAsset::UsdaAsset(UsdaDocument doc) : doc_(std::move(doc)) {
   if (!meshes.empty()) return;
   const std::string label = detail::source_label(doc_.name, "USDA");
   if (!refused.empty())
-    detail::fail(label, "no Mesh prim of this layer can be marked: " + list_refused(refused) +
+    detail::fail(label, "no Mesh prim of this layer can be marked: " + list_some(refused) +
                             (composed ? std::string("; ") + kFlatten : std::string()));
   std::string why = "the layer defines no Mesh prim, so it holds no cage to mark";
   if (!doc_.arcs.empty())
-    why += "; its prims get their content through composition arcs (" + list_refused(doc_.arcs) +
+    why += "; its prims get their content through composition arcs (" + list_some(doc_.arcs) +
            "): " + kFlatten;
   else if (!doc_.sublayers.empty())
-    why += "; it has subLayers (" + list_refused(doc_.sublayers) + "): " + kFlatten;
+    why += "; it has subLayers (" + list_some(doc_.sublayers) + "): " + kFlatten;
   detail::fail(label, why);
 }
 

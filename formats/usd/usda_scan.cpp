@@ -435,4 +435,16 @@ LayerScan scan_layer(const std::string& source, const std::string& label) {
   return Parser(source, label).run();
 }
 
+const char* specifier_name(Specifier s) {
+  switch (s) {
+    case Specifier::Def:
+      return "def";
+    case Specifier::Over:
+      return "over";
+    case Specifier::Class:
+      return "class";
+  }
+  return "?";
+}
+
 }  // namespace cagemark::usd

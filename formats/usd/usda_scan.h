@@ -56,6 +56,9 @@ struct RawPoints {
 
 enum class Specifier { Def, Over, Class };
 
+/// "def", "over" or "class".
+const char* specifier_name(Specifier s);
+
 /// A prim of type Mesh with the attributes a cage needs.
 struct RawMesh {
   std::string path;      ///< e.g. "/World/Geo/Cube"; variant selections as "/A{set=v}B"

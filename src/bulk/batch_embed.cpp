@@ -11,6 +11,7 @@
 #include <set>
 
 #include "bulk/identify.h"
+#include "core/clock.h"
 #include "core/file_io.h"
 #include "registry/registry.h"
 
@@ -19,11 +20,6 @@ namespace cagemark {
 namespace fs = std::filesystem;
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 struct Failure {
   ExitCode code;

@@ -11,6 +11,7 @@
 #include <mutex>
 #include <optional>
 
+#include "core/clock.h"
 #include "core/error.h"
 #include "core/file_io.h"
 
@@ -19,11 +20,6 @@ namespace cagemark {
 namespace fs = std::filesystem;
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 nlohmann::json or_null(const std::string& s) {
   return s.empty() ? nlohmann::json() : nlohmann::json(s);

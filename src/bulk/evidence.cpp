@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/text.h"
 #include "mesh/mesh.h"
 #include "metrics/closest_point.h"
 #include "subdiv/subdivide.h"
@@ -18,23 +19,6 @@ namespace {
 
 std::vector<std::array<std::uint32_t, 3>> triangles_of(const Topology& t) {
   return fan_triangulate(triangulated(t));
-}
-
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '<')
-      o += "&lt;";
-    else if (c == '>')
-      o += "&gt;";
-    else if (c == '&')
-      o += "&amp;";
-    else if (c == '"')
-      o += "&quot;";
-    else
-      o += c;
-  }
-  return o;
 }
 
 std::string num(double v, const char* f = "%.1f") {
@@ -159,7 +143,7 @@ std::string heatmap_svg(const DistanceField& f, const std::string& title) {
   s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H
     << "\" viewBox=\"0 0 " << W << " " << H << "\">\n"
     << "<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>\n"
-    << "<text x=\"10\" y=\"18\" font-family=\"sans-serif\" font-size=\"13\">" << esc(title)
+    << "<text x=\"10\" y=\"18\" font-family=\"sans-serif\" font-size=\"13\">" << xml_escape(title)
     << "</text>\n<g stroke-width=\"0.4\" stroke-linejoin=\"round\">\n";
   for (std::size_t t : order) {
     const auto& tri = f.triangles[t];

@@ -4,34 +4,12 @@
 #include <filesystem>
 #include <sstream>
 
+#include "core/text.h"
 #include "core/version.h"
 
 namespace cagemark {
 
 namespace {
-
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    switch (c) {
-      case '<':
-        o += "&lt;";
-        break;
-      case '>':
-        o += "&gt;";
-        break;
-      case '&':
-        o += "&amp;";
-        break;
-      case '"':
-        o += "&quot;";
-        break;
-      default:
-        o += c;
-    }
-  }
-  return o;
-}
 
 std::string sci(double v) {
   char buf[32];
@@ -80,10 +58,10 @@ std::string report_html(const std::vector<SuspectResult>& rows, const BulkVerify
     << "<title>cagemark verification report</title>\n<style>" << kStyle
     << "</style></head>\n<body>\n"
     << "<h1>cagemark verification report</h1>\n<div class=\"meta\">cagemark " << tool_version()
-    << " &middot; " << esc(c.references)
+    << " &middot; " << xml_escape(c.references)
     << " &middot; detection threshold: false-alarm probability &lt; " << sci(c.threshold)
     << " (corrected for the records tried)"
-    << (c.generated.empty() ? "" : " &middot; " + esc(c.generated))
+    << (c.generated.empty() ? "" : " &middot; " + xml_escape(c.generated))
     << "</div>\n<div class=\"cards\">"
     << "<div class=\"card\"><b id=\"n-suspects\">" << s.suspects << "</b>suspects</div>"
     << "<div class=\"card\"><b id=\"n-detected\">" << s.detected << "</b>detected</div>"
@@ -113,16 +91,19 @@ std::string report_html(const std::vector<SuspectResult>& rows, const BulkVerify
         residual = id.sync["residuals"].back().get<double>();
     }
     h << "<tr id=\"s" << r.index << "\"><td class=\"num\">" << r.index << "</td><td><code>"
-      << esc(r.suspect) << "</code></td>";
+      << xml_escape(r.suspect) << "</code></td>";
     if (r.failed) {
       h << "<td><span class=\"v err\">error</span></td><td colspan=\"9\" class=\"reason\">"
-        << esc(exit_code_name(r.error_code)) << ": " << esc(r.error) << "</td></tr>\n";
+        << xml_escape(exit_code_name(r.error_code)) << ": " << xml_escape(r.error)
+        << "</td></tr>\n";
       continue;
     }
     h << "<td><span class=\"v " << (id.detected ? "det\">detected" : "no\">not detected")
       << "</span></td>"
-      << "<td>" << (id.detected ? "<code>" + esc(id.asset) + "</code>" : "&ndash;") << "</td>"
-      << "<td>" << (id.detected && !id.recipient.empty() ? esc(id.recipient) : "&ndash;") << "</td>"
+      << "<td>" << (id.detected ? "<code>" + xml_escape(id.asset) + "</code>" : "&ndash;")
+      << "</td>"
+      << "<td>" << (id.detected && !id.recipient.empty() ? xml_escape(id.recipient) : "&ndash;")
+      << "</td>"
       << "<td>" << (id.detected ? "<code>" + bits_to_hex(e.decoded) + "</code>" : "&ndash;")
       << "</td>"
       << "<td class=\"num\">" << sci(id.false_alarm_probability) << "</td>"
@@ -130,24 +111,25 @@ std::string report_html(const std::vector<SuspectResult>& rows, const BulkVerify
       << (extracted ? std::to_string(e.bits_matched) + "/" + std::to_string(e.bits_total)
                     : "&ndash;")
       << "</td>"
-      << "<td>" << (extracted ? esc(id.verdict.correspondence) : "&ndash;") << "</td>"
-      << "<td>" << (extracted ? esc(level) : "&ndash;") << "</td>"
+      << "<td>" << (extracted ? xml_escape(id.verdict.correspondence) : "&ndash;") << "</td>"
+      << "<td>" << (extracted ? xml_escape(level) : "&ndash;") << "</td>"
       << "<td class=\"num\">" << (extracted ? sci(residual) : "&ndash;") << "</td>"
       << "<td class=\"num\">" << id.records_tried << "</td></tr>\n";
     if (!id.reason.empty() && !id.detected)
-      h << "<tr><td></td><td colspan=\"11\" class=\"reason\">" << esc(id.reason) << "</td></tr>\n";
+      h << "<tr><td></td><td colspan=\"11\" class=\"reason\">" << xml_escape(id.reason)
+        << "</td></tr>\n";
     if (id.detected && (!r.evidence.svg.empty() || !r.evidence.error.empty())) {
       h << "<tr><td></td><td colspan=\"11\">";
       if (!r.evidence.svg.empty())
-        h << "<figure><img src=\"" << esc(r.evidence.svg) << "\" alt=\"distance heat map of "
-          << esc(r.suspect)
+        h << "<figure><img src=\"" << xml_escape(r.evidence.svg) << "\" alt=\"distance heat map of "
+          << xml_escape(r.suspect)
           << "\" width=\"560\" height=\"440\"><figcaption>Distance of the suspect's level-"
           << r.evidence.level << " surface to the reference's: max " << sci(r.evidence.max)
           << ", mean " << sci(r.evidence.mean) << " (fraction of the bounding box). <a href=\""
-          << esc(r.evidence.glb)
+          << xml_escape(r.evidence.glb)
           << "\">glTF copy with the distance as vertex colours</a></figcaption></figure>";
       else
-        h << "<span class=\"reason\">no picture: " << esc(r.evidence.error) << "</span>";
+        h << "<span class=\"reason\">no picture: " << xml_escape(r.evidence.error) << "</span>";
       h << "</td></tr>\n";
     }
   }

@@ -1,4 +1,4 @@
-add_library(cagemark_core STATIC error.cpp prf.cpp bits.cpp version.cpp file_io.cpp heap_policy.cpp key_text.cpp)
+add_library(cagemark_core STATIC error.cpp prf.cpp bits.cpp version.cpp file_io.cpp heap_policy.cpp key_text.cpp text.cpp)
 target_include_directories(cagemark_core PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(cagemark_core PRIVATE OpenSSL::Crypto)
 target_compile_definitions(cagemark_core PRIVATE CAGEMARK_VERSION_STRING="${PROJECT_VERSION}")

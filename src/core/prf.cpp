@@ -132,6 +132,19 @@ std::uint64_t splitmix64(std::uint64_t& state) {
   return z ^ (z >> 31);
 }
 
+std::uint64_t mix_seeds(std::uint64_t a, std::uint64_t b) {
+  std::uint64_t s = a * 0x9e3779b97f4a7c15ULL ^ (b + 0x632be59bd9b4e019ULL);
+  return splitmix64(s);
+}
+
+std::uint64_t string_seed(const std::string& s) {
+  const Digest d = sha256(s);
+  std::uint64_t v = 0;
+  for (int i = 0; i < 8; ++i)
+    v |= static_cast<std::uint64_t>(d[static_cast<std::size_t>(i)]) << (8 * i);
+  return v;
+}
+
 DetRng::DetRng(std::uint64_t seed) {
   for (auto& s : s_) s = splitmix64(seed);
 }

@@ -69,6 +69,12 @@ std::vector<std::uint32_t> keyed_permutation(const Bytes& key, const std::string
 /// SplitMix64 step (public mixing function).
 std::uint64_t splitmix64(std::uint64_t& state);
 
+/// A seed from two seeds (non-secret: benches and sweeps derive per-case seeds with it).
+std::uint64_t mix_seeds(std::uint64_t a, std::uint64_t b);
+
+/// A seed from a string: the first 8 bytes of its SHA-256, little-endian.
+std::uint64_t string_seed(const std::string& s);
+
 /// Deterministic, non-secret RNG (xoshiro256**), identical on every platform.
 class DetRng {
  public:

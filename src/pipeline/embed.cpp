@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "core/clock.h"
 #include "core/error.h"
 #include "core/file_io.h"
 #include "core/version.h"
@@ -21,11 +22,6 @@ namespace cagemark {
 namespace fs = std::filesystem;
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 /// --scheme, else what the file says, else resolve_default_scheme (mesh/cage.h).
 void resolve_scheme(Cage& cage, const std::optional<Scheme>& override_scheme) {

@@ -8,6 +8,7 @@
 #include <exception>
 #include <optional>
 
+#include "core/clock.h"
 #include "core/error.h"
 #include "core/file_io.h"
 #include "core/limits.h"
@@ -19,13 +20,6 @@
 #include "watermark/detection.h"
 
 namespace cagemark {
-
-namespace {
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-}  // namespace
 
 nlohmann::json CageVerdict::to_json() const {
   nlohmann::json j;

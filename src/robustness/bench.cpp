@@ -63,19 +63,6 @@ std::vector<BenchAttack> bench_attacks_named(const std::vector<std::string>& nam
 
 namespace {
 
-std::uint64_t mix(std::uint64_t a, std::uint64_t b) {
-  std::uint64_t s = a * 0x9e3779b97f4a7c15ULL ^ (b + 0x632be59bd9b4e019ULL);
-  return splitmix64(s);
-}
-
-std::uint64_t hash_string(const std::string& s) {
-  Digest d = sha256(s);
-  std::uint64_t v = 0;
-  for (int i = 0; i < 8; ++i)
-    v |= static_cast<std::uint64_t>(d[static_cast<std::size_t>(i)]) << (8 * i);
-  return v;
-}
-
 Positions attacked_positions(const BenchAttack& a, double strength, const SymmetryGroup& group,
                              const Positions& p, DetRng& rng) {
   if (a.name == "symmetrise")
@@ -178,8 +165,8 @@ void measure_distortion(const BenchConfig& cfg, const BenchCage& b,
     d.variant = cfg.variants[vi].name;
     d.coefficients = slots(prepared[vi].plan);
     for (int t = 0; t < 3; ++t) {
-      DetRng rng(
-          mix(cfg.seed, mix(hash_string(b.cage.name), 1000 + static_cast<std::uint64_t>(t))));
+      DetRng rng(mix_seeds(
+          cfg.seed, mix_seeds(string_seed(b.cage.name), 1000 + static_cast<std::uint64_t>(t))));
       Bits msg(cfg.bits);
       for (auto& bit : msg) bit = static_cast<std::uint8_t>(rng.next_u64() & 1);
       Bytes key = rng.bytes(32);
@@ -202,8 +189,8 @@ std::vector<std::vector<Trial>> run_trials(const BenchConfig& cfg, const BenchCa
   std::vector<std::vector<Trial>> trials(cfg.variants.size(), std::vector<Trial>(cfg.trials));
   tbb::parallel_for(std::size_t(0), cfg.trials, [&](std::size_t t) {
     // Paired design: every variant sees the same message, key and attack randomness.
-    const std::uint64_t base =
-        mix(mix(cfg.seed, hash_string(cage.name + "/" + attack.name)), mix(si, t));
+    const std::uint64_t base = mix_seeds(
+        mix_seeds(cfg.seed, string_seed(cage.name + "/" + attack.name)), mix_seeds(si, t));
     for (std::size_t vi = 0; vi < cfg.variants.size(); ++vi) {
       DetRng rng(base);
       Bits msg(cfg.bits);

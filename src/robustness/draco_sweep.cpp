@@ -22,19 +22,6 @@ namespace cagemark {
 
 namespace {
 
-std::uint64_t mix(std::uint64_t a, std::uint64_t b) {
-  std::uint64_t s = a * 0x9e3779b97f4a7c15ULL ^ (b + 0x632be59bd9b4e019ULL);
-  return splitmix64(s);
-}
-
-std::uint64_t hash_string(const std::string& s) {
-  const Digest d = sha256(s);
-  std::uint64_t v = 0;
-  for (int i = 0; i < 8; ++i)
-    v |= static_cast<std::uint64_t>(d[static_cast<std::size_t>(i)]) << (8 * i);
-  return v;
-}
-
 /// KHR_mesh_quantization as gltfpack writes it (-vp N, integer positions): one uniform grid of
 /// 2^N − 1 steps over the largest bounding-box side, origin at the box's minimum corner. The
 /// cage read from such a file is in grid units (the scale lives in the node transform).
@@ -132,7 +119,8 @@ DracoSweepResult run_draco_sweep(const DracoSweepConfig& cfg,
       std::vector<std::vector<std::vector<Outcome>>> out(
           nv, std::vector<std::vector<Outcome>>(nd + nq, std::vector<Outcome>(cfg.trials)));
       tbb::parallel_for(std::size_t(0), cfg.trials, [&](std::size_t t) {
-        const std::uint64_t base = mix(mix(cfg.seed, hash_string(asset + "/" + m.label)), t);
+        const std::uint64_t base =
+            mix_seeds(mix_seeds(cfg.seed, string_seed(asset + "/" + m.label)), t);
         for (std::size_t vi = 0; vi < nv; ++vi) {
           DetRng rng(base);
           Bits msg(cfg.bits);

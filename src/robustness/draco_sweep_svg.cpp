@@ -5,30 +5,14 @@
 #include <map>
 #include <sstream>
 
+#include "core/text.h"
 #include "robustness/draco_sweep.h"
 
 namespace cagemark {
 
 namespace {
 
-const char* kColours[] = {"#d55e00", "#0072b2", "#009e73", "#cc79a7"};
-
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '<')
-      o += "&lt;";
-    else if (c == '>')
-      o += "&gt;";
-    else if (c == '&')
-      o += "&amp;";
-    else if (c == '"')
-      o += "&quot;";
-    else
-      o += c;
-  }
-  return o;
-}
+const char* kSweepColours[] = {"#d55e00", "#0072b2", "#009e73", "#cc79a7"};
 
 }  // namespace
 
@@ -53,9 +37,9 @@ std::string draco_sweep_svg(const DracoSweepResult& r, const std::string& asset,
   s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H
     << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
     << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
-    << "<text x=\"" << L << "\" y=\"22\" font-size=\"14\" font-weight=\"bold\">" << esc(asset)
-    << " " << esc(cage) << ": whole " << r.bits << "-bit message decoded, " << r.trials
-    << " trials</text>\n";
+    << "<text x=\"" << L << "\" y=\"22\" font-size=\"14\" font-weight=\"bold\">"
+    << xml_escape(asset) << " " << xml_escape(cage) << ": whole " << r.bits
+    << "-bit message decoded, " << r.trials << " trials</text>\n";
   for (int i = 0; i <= 5; ++i) {
     const double y = 20.0 * i;
     s << "<line x1=\"" << L << "\" x2=\"" << L + pw << "\" y1=\"" << Y(y) << "\" y2=\"" << Y(y)
@@ -81,7 +65,7 @@ std::string draco_sweep_svg(const DracoSweepResult& r, const std::string& asset,
     std::sort(pts.begin(), pts.end());
     const std::size_t vi = static_cast<std::size_t>(
         std::find(variants.begin(), variants.end(), order[i].first) - variants.begin());
-    const char* colour = kColours[vi % 4];
+    const char* colour = kSweepColours[vi % 4];
     const bool dashed = order[i].second != "draco";
     const std::string dash = dashed ? " stroke-dasharray=\"6,3\"" : "";
     s << "<polyline fill=\"none\" stroke=\"" << colour << "\" stroke-width=\"2\"" << dash
@@ -94,8 +78,8 @@ std::string draco_sweep_svg(const DracoSweepResult& r, const std::string& asset,
     const double ly = T + 10 + 20.0 * static_cast<double>(i);
     s << "<line x1=\"" << L + pw + 15 << "\" x2=\"" << L + pw + 45 << "\" y1=\"" << ly << "\" y2=\""
       << ly << "\" stroke=\"" << colour << "\" stroke-width=\"2\"" << dash << "/><text x=\""
-      << L + pw + 50 << "\" y=\"" << ly + 4 << "\">" << esc(order[i].first) << ", "
-      << esc(order[i].second) << "</text>\n";
+      << L + pw + 50 << "\" y=\"" << ly + 4 << "\">" << xml_escape(order[i].first) << ", "
+      << xml_escape(order[i].second) << "</text>\n";
   }
   s << "</svg>\n";
   return s.str();

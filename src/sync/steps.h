@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/clock.h"
 #include "metrics/closest_point.h"
 #include "registration/point_index.h"
 #include "sync/cage_solver.h"
@@ -21,9 +22,6 @@
 #include "sync/vertex_match.h"
 
 namespace cagemark::sync_detail {
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0);
 
 /// What the steps after step 1 read: the reference and the options, the suspect with its
 /// indexes, the reference's level candidates and the suspect's registration samples.

@@ -26,10 +26,6 @@ constexpr std::uint64_t kSuspectSeed = 0x73796e632d737573ULL;    // "sync-sus"
 constexpr std::uint64_t kReferenceSeed = 0x73796e632d726566ULL;  // "sync-ref"
 }  // namespace
 
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-
 bool tagged_reference(const Cage& c) { return !c.tags.creases.empty() || !c.tags.corners.empty(); }
 
 Cage untagged(const Cage& c) {
