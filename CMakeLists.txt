@@ -22,8 +22,12 @@ option(CAGEMARK_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(CAGEMARK_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(CAGEMARK_WERROR "Treat compiler warnings on cagemark's own targets as errors (CI)" OFF)
 
+# The sanitizers instrument the libraries, the tool and the fuzz targets; the test drivers are
+# linked with their runtimes but compiled without them (tests/CMakeLists.txt).
+set(CAGEMARK_SANITIZE_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer
+                            -fno-sanitize-recover=undefined)
 if(CAGEMARK_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_compile_options(${CAGEMARK_SANITIZE_FLAGS})
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -13,6 +13,9 @@ if(NOT CAGEMARK_SANITIZE)
                       "finds crashes only, not the memory errors that precede them")
 endif()
 
+# The harnesses are instrumented like the libraries (tests/, which adds this folder, is not).
+add_compile_options(${CAGEMARK_SANITIZE_FLAGS})
+
 # Coverage instrumentation for the code under test (libFuzzer's main comes with the targets).
 foreach(lib cagemark_core cagemark_json cagemark_mesh cagemark_formats cagemark_ecc cagemark_record
             cagemark_registry cagemark_bulk)

@@ -8,12 +8,12 @@ PKGS=(cmake ninja-build g++ pkg-config
       libssl-dev libcurl4-openssl-dev openssl
       libtbb-dev libsqlite3-dev libgtest-dev libgmock-dev libbenchmark-dev
       chromium)  # chromium: tests/test_report.cpp opens the bulk HTML report headless (no network)
-# --fuzz: also clang and its libFuzzer/sanitizer runtimes, for the sanitizer build and fuzz/
+# --fuzz: also clang, its libFuzzer/sanitizer runtimes and lld, for the sanitizer build and fuzz/
 # (scripts/fuzz.sh, CI); optional for everything else.
 # --lint: clang-format and clang-tidy (scripts/format.sh, scripts/tidy.sh; CI).
 for a in "$@"; do
   case $a in
-    --fuzz) PKGS+=(clang libclang-rt-14-dev) ;;
+    --fuzz) PKGS+=(clang libclang-rt-14-dev lld) ;;
     --lint) PKGS+=(clang-format clang-tidy) ;;
     *) echo "install-deps: unknown option $a (--fuzz, --lint)" >&2; exit 2 ;;
   esac

@@ -1,6 +1,15 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Under CAGEMARK_SANITIZE the test drivers are linked with the ASan/UBSan runtimes (malloc is
+# ASan's, leaks are checked at exit) but not instrumented: the code under test is the libraries'
+# and the tool's, which are; instrumenting the drivers (GoogleTest macros, test-local mesh
+# builders) doubled their compile time for checks of test code only.
+if(CAGEMARK_SANITIZE)
+  set_property(DIRECTORY PROPERTY COMPILE_OPTIONS -fno-omit-frame-pointer)
+  add_compile_definitions(CAGEMARK_TEST_SANITIZED=1)
+endif()
+
 # cagemark_test(<name> <libs...> [COST <c>] [LABEL quick|full] [PROPERTIES <p> <v>...]):
 # tests/<name>.cpp -> executable <name>, discovered by ctest. Test data are read from
 # CAGEMARK_TEST_DATA (tests/data, part of the repository; tests/test_env.h): a missing file fails.
@@ -22,6 +31,9 @@ else()
   set(CAGEMARK_TEST_CASE_STRIDE 1)
   set(CAGEMARK_CASE_TIMEOUT 180)  # one independent_tools verify (the known misses synchronise long)
 endif()
+# CAGEMARK_TEST_LABELS: the labels whose tests are built and registered (the sanitizer stage of
+# CI runs only the quick ones, so it builds only their executables).
+set(CAGEMARK_TEST_LABELS "quick;full" CACHE STRING "Test labels to build and register (quick, full)")
 function(cagemark_test name)
   cmake_parse_arguments(PARSE_ARGV 1 T "" "COST;LABEL" "PROPERTIES")
   if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp)
@@ -32,6 +44,9 @@ function(cagemark_test name)
   endif()
   if(NOT T_LABEL)
     set(T_LABEL quick)
+  endif()
+  if(NOT T_LABEL IN_LIST CAGEMARK_TEST_LABELS)
+    return()
   endif()
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE ${T_UNPARSED_ARGUMENTS} GTest::gtest_main)
@@ -107,11 +122,13 @@ endif()
 # tests/independent-tools/matrix.tsv.
 # In the sanitizer build every 4th verify runs (CAGEMARK_TEST_CASE_STRIDE; every tool and
 # refusal still runs): the test took 924 s there with all 125 verifies, 735 s with 37.
-add_test(NAME independent_tools
-         COMMAND ${PROJECT_SOURCE_DIR}/scripts/independent_tools.sh $<TARGET_FILE:cagemark>
-                 ${CMAKE_CURRENT_BINARY_DIR}/independent-tools)
-set_tests_properties(independent_tools PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 3000 COST 400 LABELS full
-  ENVIRONMENT "CAGEMARK_TEST_DATA=${PROJECT_SOURCE_DIR}/tests/data;CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator;CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TEST_CASE_STRIDE};CAGEMARK_CASE_TIMEOUT=${CAGEMARK_CASE_TIMEOUT}")
+if("full" IN_LIST CAGEMARK_TEST_LABELS)
+  add_test(NAME independent_tools
+           COMMAND ${PROJECT_SOURCE_DIR}/scripts/independent_tools.sh $<TARGET_FILE:cagemark>
+                   ${CMAKE_CURRENT_BINARY_DIR}/independent-tools)
+  set_tests_properties(independent_tools PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 3000 COST 400 LABELS full
+    ENVIRONMENT "CAGEMARK_TEST_DATA=${PROJECT_SOURCE_DIR}/tests/data;CAGEMARK_TOOLS_PREFIX=${PROJECT_BINARY_DIR}/indep-tools;CAGEMARK_VALIDATOR_PREFIX=${PROJECT_BINARY_DIR}/validator;CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TEST_CASE_STRIDE};CAGEMARK_CASE_TIMEOUT=${CAGEMARK_CASE_TIMEOUT}")
+endif()
 # docs/cli.md is generated from the tool's --help (scripts/cli_docs.sh): it must match the build.
 add_test(NAME cli_docs COMMAND ${PROJECT_SOURCE_DIR}/scripts/cli_docs.sh --check $<TARGET_FILE:cagemark>)
 set_tests_properties(cli_docs PROPERTIES LABELS quick)

@@ -138,7 +138,7 @@ std::string vm_flags_at(const void* a) {
 }
 }  // namespace
 
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(CAGEMARK_TEST_SANITIZED) || defined(__SANITIZE_ADDRESS__)
 #define CAGEMARK_TEST_ASAN 1
 #elif defined(__has_feature)
 #if __has_feature(address_sanitizer)

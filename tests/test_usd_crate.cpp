@@ -619,71 +619,36 @@ TEST(UsdStack, MissingAndEscapingLayersAreReportedByName) {
 
 // ---- the whole pipeline -----------------------------------------------------------------------
 
-TEST(UsdPipeline, PawnStackEmbedsVerifiesAndChangesOnlyItsGeometryLayer) {
-  CAGEMARK_REQUIRE_DATA(std::string(kPawn) + "Pawn.usd");
+TEST(UsdPipeline, RookStackEmbedsAndVerifiesThroughTheCli) {
+  CAGEMARK_REQUIRE_DATA(std::string(kRook) + "Rook.usd");
   const fs::path dir = temp_dir("pipeline");
   write_file_atomic((dir / "key").string(), "usd-pipeline-test-key-0123456789\n");
   const std::string key = (dir / "key").string();
   const auto e =
-      test::cli({"embed", data(std::string(kPawn) + "Pawn.usd"), (dir / "Pawn.usd").string(), "-m",
-                 "hex:c0ffee42", "--key-file", key, "--json"});
+      test::cli({"embed", data(std::string(kRook) + "Rook.usd"), (dir / "Rook.usd").string(), "-m",
+                 "hex:c0ffee42", "--key-file", key, "--no-distortion", "--json"});
   ASSERT_EQ(e.code, 0) << e.err;
-  const nlohmann::json report = nlohmann::json::parse(e.out);
-  ASSERT_EQ(report["files"].size(), 4u);
-  const nlohmann::json rec =
-      nlohmann::json::parse(read_file((dir / "Pawn.usd.cagemark.json").string()));
-  ASSERT_EQ(rec["cages"].size(), 2u);  // the non-manifold body too, on its manifold split
-  EXPECT_EQ(rec["cages"][0]["where"],
-            (nlohmann::json{{"layer", "Pawn_geom.usd"}, {"prim_path", "/Pawn/Geom_Body/Render"}}));
-  EXPECT_EQ(rec["cages"][1]["where"],
-            (nlohmann::json{{"layer", "Pawn_geom.usd"}, {"prim_path", "/Pawn/Geom_Top/Render"}}));
-  const nlohmann::json& split = report["cages"][0]["non_manifold"];
-  EXPECT_GT(split["non_manifold_edges"].get<int>(), 0);
-  EXPECT_EQ(split["marked_vertices"].get<std::size_t>(),
-            21354 + split["added_vertices"].get<std::size_t>());
-  EXPECT_FALSE(report["cages"][1].contains("non_manifold"));
-  for (const char* name : {"Pawn.usd", "Pawn_payload.usd", "Pawn_look.usd"})
-    EXPECT_EQ(read_file((dir / name).string()), read_file(data(std::string(kPawn) + name))) << name;
-  const std::string src = read_file(data(std::string(kPawn) + "Pawn_geom.usd"));
-  const std::string out = read_file((dir / "Pawn_geom.usd").string());
+  ASSERT_EQ(nlohmann::json::parse(e.out)["files"].size(), 4u);
+  for (const char* name : {"Rook.usd", "Rook_payload.usd", "Rook_look.usd"})
+    EXPECT_EQ(read_file((dir / name).string()), read_file(data(std::string(kRook) + name))) << name;
+  const std::string src = read_file(data(std::string(kRook) + "Rook_geom.usd"));
+  const std::string out = read_file((dir / "Rook_geom.usd").string());
   ASSERT_EQ(out.size(), src.size());
-  const CrateDocument d = parse_crate(src, "Pawn_geom.usd");
-  ASSERT_EQ(d.meshes[0].path, "/Pawn/Geom_Body/Render");
-  ASSERT_EQ(d.meshes[1].path, "/Pawn/Geom_Top/Render");
-  // Every changed byte lies in one of the two points arrays, and both arrays changed.
-  std::size_t in_body = 0, in_top = 0;
-  for (std::size_t off : diff_offsets(src, out)) {
-    const CratePointArray& body = d.meshes[0].points[0];
-    const CratePointArray& top = d.meshes[1].points[0];
-    const bool b = off >= body.offset && off < body.offset + body.values.size() * 4;
-    const bool t = off >= top.offset && off < top.offset + top.values.size() * 4;
-    ASSERT_TRUE(b || t) << "byte " << off << " changed outside the points";
-    in_body += b;
-    in_top += t;
+  const CrateDocument d = parse_crate(src, "Rook_geom.usd");
+  const CratePointArray& pts = d.meshes.at(0).points.at(0);
+  const std::vector<std::size_t> diff = diff_offsets(src, out);
+  ASSERT_FALSE(diff.empty());
+  for (std::size_t off : diff) {
+    ASSERT_GE(off, pts.offset);
+    ASSERT_LT(off, pts.offset + pts.values.size() * 4);
   }
-  EXPECT_GT(in_body, 21354u);
-  EXPECT_GT(in_top, 1106u);
-  // The stack, its crate layer alone, and the layer inside a USDZ all verify.
-  write_file_atomic((dir / "pawn.usdz").string(), [&] {
-    ZipArchive z = read_zip(read_file(data("usd/usdz/BoxAnimated.usdz")), "b");
-    return write_zip(z, {out});
-  }());
-  for (const char* suspect : {"Pawn.usd", "Pawn_geom.usd", "pawn.usdz"}) {
+  for (const char* suspect : {"Rook.usd", "Rook_geom.usd"}) {
     const auto v =
         test::cli({"verify", (dir / suspect).string(), "-r",
-                   (dir / "Pawn.usd.cagemark.json").string(), "--key-file", key, "--json"});
+                   (dir / "Rook.usd.cagemark.json").string(), "--key-file", key, "--json"});
     ASSERT_EQ(v.code, 0) << suspect << ": " << v.out << v.err;
     const nlohmann::json j = nlohmann::json::parse(v.out);
-    const nlohmann::json& cages = (j.is_array() ? j[0] : j)["cages"];
-    ASSERT_EQ(cages.size(), 2u) << suspect;
-    for (const auto& c : cages)
-      EXPECT_EQ(c["bits_matched"], 32) << suspect << " " << c["cage_name"];
+    EXPECT_EQ((j.is_array() ? j[0] : j)["bits_matched"], 32) << suspect;
   }
-  const auto i = test::cli({"inspect", (dir / "Pawn.usd").string(), "--json"});
-  ASSERT_EQ(i.code, 0) << i.err;
-  const nlohmann::json cages = nlohmann::json::parse(i.out)["cages"];
-  ASSERT_EQ(cages.size(), 2u);
-  EXPECT_GT(cages[0]["non_manifold"]["non_manifold_edges"].get<int>(), 0) << cages[0];
-  EXPECT_FALSE(cages[1].contains("non_manifold"));
   fs::remove_all(dir);
 }

@@ -29,6 +29,7 @@ namespace {
 const std::string kSource = CAGEMARK_SOURCE_DIR;
 const char* kRook = "usd/openchessset/assets/Rook/";
 const char* kBishop = "usd/openchessset/assets/Bishop/";
+const char* kPawn = "usd/openchessset/assets/Pawn/";
 
 struct Work {
   fs::path dir;
@@ -240,4 +241,80 @@ TEST(UsdIndependent, NonManifoldBishopVerifiesAsWrittenRepackagedAndExported) {
                             "-r", record, "--key-file", w.key, "--json"});
   EXPECT_EQ(v.code, 1) << v.out << v.err;
   EXPECT_EQ(nlohmann::json::parse(v.out)["detected"], false);
+}
+
+// The whole pipeline on a two-mesh stack whose body is non-manifold: both meshes marked in
+// the one geometry layer, only their points bytes changed, the stack, the layer alone and the
+// layer in a USDZ verified 32/32 per cage (a 21k-vertex body: minutes under the sanitizers, so
+// here with the full tests, not in test_usd_crate).
+TEST(UsdIndependent, PawnStackEmbedsVerifiesAndChangesOnlyItsGeometryLayer) {
+  CAGEMARK_REQUIRE_DATA(std::string(kPawn) + "Pawn.usd");
+  Work w;
+  const fs::path dir = w.dir / "pawn";
+  fs::create_directories(dir);
+  const std::string& key = w.key;
+  const auto e =
+      test::cli({"embed", test::data_path(std::string(kPawn) + "Pawn.usd"),
+                 (dir / "Pawn.usd").string(), "-m", "hex:c0ffee42", "--key-file", key, "--json"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  const nlohmann::json report = nlohmann::json::parse(e.out);
+  ASSERT_EQ(report["files"].size(), 4u);
+  const nlohmann::json rec =
+      nlohmann::json::parse(read_file((dir / "Pawn.usd.cagemark.json").string()));
+  ASSERT_EQ(rec["cages"].size(), 2u);  // the non-manifold body too, on its manifold split
+  EXPECT_EQ(rec["cages"][0]["where"],
+            (nlohmann::json{{"layer", "Pawn_geom.usd"}, {"prim_path", "/Pawn/Geom_Body/Render"}}));
+  EXPECT_EQ(rec["cages"][1]["where"],
+            (nlohmann::json{{"layer", "Pawn_geom.usd"}, {"prim_path", "/Pawn/Geom_Top/Render"}}));
+  const nlohmann::json& split = report["cages"][0]["non_manifold"];
+  EXPECT_GT(split["non_manifold_edges"].get<int>(), 0);
+  EXPECT_EQ(split["marked_vertices"].get<std::size_t>(),
+            21354 + split["added_vertices"].get<std::size_t>());
+  EXPECT_FALSE(report["cages"][1].contains("non_manifold"));
+  for (const char* name : {"Pawn.usd", "Pawn_payload.usd", "Pawn_look.usd"})
+    EXPECT_EQ(read_file((dir / name).string()),
+              read_file(test::data_path(std::string(kPawn) + name)))
+        << name;
+  const std::string src = read_file(test::data_path(std::string(kPawn) + "Pawn_geom.usd"));
+  const std::string out = read_file((dir / "Pawn_geom.usd").string());
+  ASSERT_EQ(out.size(), src.size());
+  const CrateDocument d = parse_crate(src, "Pawn_geom.usd");
+  ASSERT_EQ(d.meshes[0].path, "/Pawn/Geom_Body/Render");
+  ASSERT_EQ(d.meshes[1].path, "/Pawn/Geom_Top/Render");
+  // Every changed byte lies in one of the two points arrays, and both arrays changed.
+  std::size_t in_body = 0, in_top = 0;
+  for (std::size_t off = 0; off < src.size(); ++off) {
+    if (src[off] == out[off]) continue;
+    const CratePointArray& body = d.meshes[0].points[0];
+    const CratePointArray& top = d.meshes[1].points[0];
+    const bool b = off >= body.offset && off < body.offset + body.values.size() * 4;
+    const bool t = off >= top.offset && off < top.offset + top.values.size() * 4;
+    ASSERT_TRUE(b || t) << "byte " << off << " changed outside the points";
+    in_body += b;
+    in_top += t;
+  }
+  EXPECT_GT(in_body, 21354u);
+  EXPECT_GT(in_top, 1106u);
+  // The stack, its crate layer alone, and the layer inside a USDZ all verify.
+  write_file_atomic((dir / "pawn.usdz").string(), [&] {
+    ZipArchive z = read_zip(read_file(test::data_path("usd/usdz/BoxAnimated.usdz")), "b");
+    return write_zip(z, {out});
+  }());
+  for (const char* suspect : {"Pawn.usd", "Pawn_geom.usd", "pawn.usdz"}) {
+    const auto v =
+        test::cli({"verify", (dir / suspect).string(), "-r",
+                   (dir / "Pawn.usd.cagemark.json").string(), "--key-file", key, "--json"});
+    ASSERT_EQ(v.code, 0) << suspect << ": " << v.out << v.err;
+    const nlohmann::json j = nlohmann::json::parse(v.out);
+    const nlohmann::json& cages = (j.is_array() ? j[0] : j)["cages"];
+    ASSERT_EQ(cages.size(), 2u) << suspect;
+    for (const auto& c : cages)
+      EXPECT_EQ(c["bits_matched"], 32) << suspect << " " << c["cage_name"];
+  }
+  const auto i = test::cli({"inspect", (dir / "Pawn.usd").string(), "--json"});
+  ASSERT_EQ(i.code, 0) << i.err;
+  const nlohmann::json cages = nlohmann::json::parse(i.out)["cages"];
+  ASSERT_EQ(cages.size(), 2u);
+  EXPECT_GT(cages[0]["non_manifold"]["non_manifold_edges"].get<int>(), 0) << cages[0];
+  EXPECT_FALSE(cages[1].contains("non_manifold"));
 }
