@@ -57,6 +57,10 @@ function(cagemark_test name)
     CAGEMARK_BINARY_DIR="${PROJECT_BINARY_DIR}")
   target_compile_definitions(${name} PRIVATE CAGEMARK_TEST_CASE_STRIDE=${CAGEMARK_TEST_CASE_STRIDE})  # case_subset.h
   cagemark_warnings(${name})
+  # The drivers' own code is light (the code under test is the libraries', built with the
+  # configuration's flags): -O1 compiles them in two thirds of the time of -O3
+  # (test_sync_independent.cpp: 15.8 s at -O3, 10.9 s at -O1).
+  target_compile_options(${name} PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O1>)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
                        PROPERTIES TIMEOUT ${CAGEMARK_TEST_TIMEOUT} COST ${T_COST} LABELS ${T_LABEL} ${T_PROPERTIES})
 endfunction()
