@@ -30,4 +30,21 @@ struct HalfEdges {
   }
 };
 
+/// Disjoint sets of 0..n-1 with path halving; a set's root is its lowest element.
+struct UnionFind {
+  std::vector<std::uint32_t> parent;
+  explicit UnionFind(std::size_t n) : parent(n) {
+    for (std::size_t i = 0; i < n; ++i) parent[i] = static_cast<std::uint32_t>(i);
+  }
+  std::uint32_t find(std::uint32_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  }
+  void unite(std::uint32_t a, std::uint32_t b) {
+    a = find(a);
+    b = find(b);
+    if (a != b) parent[a < b ? b : a] = a < b ? a : b;
+  }
+};
+
 }  // namespace cagemark::detail

@@ -12,20 +12,6 @@ namespace cagemark {
 
 namespace {
 
-struct Fans {
-  std::vector<std::uint32_t> parent;
-  explicit Fans(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0u); }
-  std::uint32_t find(std::uint32_t x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  }
-  void unite(std::uint32_t a, std::uint32_t b) {
-    a = find(a);
-    b = find(b);
-    if (a != b) parent[std::max(a, b)] = std::min(a, b);  // root = the fan's lowest corner
-  }
-};
-
 std::uint64_t edge_key(std::uint32_t a, std::uint32_t b) {
   return (static_cast<std::uint64_t>(std::min(a, b)) << 32) | std::max(a, b);
 }
@@ -56,7 +42,7 @@ ManifoldSplit manifold_split(const Topology& t) {
   const std::size_t corners = t.face_vertices.size();
   // Corners at one vertex join across their incoming edge (prev, v) when it is manifold: the
   // face across it traverses (v, prev) and owns the corner at v there.
-  Fans fans(corners);
+  detail::UnionFind fans(corners);  // a fan's root is its lowest corner
   for (std::size_t c = 0; c < corners; ++c) {
     const std::uint32_t v = t.face_vertices[c], prev = he.prev_of[c];
     if (he.manifold_edge(v, prev))
