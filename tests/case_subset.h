@@ -1,7 +1,8 @@
 #pragma once
 /// \file case_subset.h
-/// The sanitizer build (CMake option CAGEMARK_SANITIZE) runs every test of the suite, but under
-/// ASan + UBSan the synchronisation code runs 10-16x slower than in Release
+/// Where the sanitizer build (CMake option CAGEMARK_SANITIZE) runs the full tests
+/// (scripts/ci-hardening.sh with ASAN_FULL_STRIDE), ASan + UBSan make the synchronisation code
+/// 10-16x slower than in Release
 /// (IndependentSync.OpenMeshCatmullClarkTwoLevelsOfRookAndBishop: 46 s in Release, 742 s under
 /// the sanitizers at -O2). There, the long robustness tests that repeat one verify over many
 /// suspects (poses, levels, tools) run every 4th of their cases (CAGEMARK_TEST_CASE_STRIDE), the
