@@ -11,9 +11,12 @@
 #include "core/limits.h"
 #include "evidence/timestamp.h"
 #include "json/bounded_json.h"
+#include "record/record_detail.h"
 #include "watermark/mark.h"
 
 namespace cagemark {
+
+using namespace record_detail;  // NOLINT(google-build-using-namespace): this file defines them
 
 using nlohmann::json;
 
@@ -423,20 +426,6 @@ std::string mac_of(const json& body, const Bytes& key) {
 /// The members of a record's root that neither its MAC nor its signature covers.
 const std::vector<std::string> kUncoveredMembers = {"mac", "signature", "timestamp"};
 
-/// The signed and MAC'd part: everything but the MAC, the signature and the token.
-json body_of(json j) {
-  for (const std::string& k : kUncoveredMembers) j.erase(k);
-  return j;
-}
-
-std::string digest_hex(const json& body) {
-  return to_hex(sha256("cagemark-record-v2\n" + body.dump()));
-}
-
-std::string signed_message(const std::string& digest) {
-  return "cagemark-record-signature-v2\n" + digest;
-}
-
 Digest imprint_of(const std::string& digest, const std::string& signature) {
   return sha256("cagemark-timestamp-v2\n" + digest + "\n" + signature);
 }
@@ -515,13 +504,6 @@ json parse_scanned(const std::string& text) {
   }
 }
 
-/// A record's document without its MAC checked (record check, disputes, timestamps): the
-/// same bounded scan first.
-json parse_document(const std::string& text, std::size_t max_depth) {
-  check_format(scan_record(text, max_depth, false));
-  return parse_scanned(text);
-}
-
 /// The signature and the token, which sit outside the body.
 void read_evidence(const json& j, Record& r) {
   r.digest = digest_hex(body_of(j));
@@ -539,7 +521,30 @@ void read_evidence(const json& j, Record& r) {
   }
 }
 
-Record record_of(const json& j) {
+}  // namespace
+
+/// The signed and MAC'd part: everything but the MAC, the signature and the token.
+json record_detail::body_of(json j) {
+  for (const std::string& k : kUncoveredMembers) j.erase(k);
+  return j;
+}
+
+std::string record_detail::digest_hex(const json& body) {
+  return to_hex(sha256("cagemark-record-v2\n" + body.dump()));
+}
+
+std::string record_detail::signed_message(const std::string& digest) {
+  return "cagemark-record-signature-v2\n" + digest;
+}
+
+/// A record's document without its MAC checked (record check, disputes, timestamps): the
+/// same bounded scan first.
+json record_detail::parse_document(const std::string& text, std::size_t max_depth) {
+  check_format(scan_record(text, max_depth, false));
+  return parse_scanned(text);
+}
+
+Record record_detail::record_of(const json& j) {
   try {
     Record r = record_from_json(body_of(j));
     read_evidence(j, r);
@@ -549,15 +554,13 @@ Record record_of(const json& j) {
   }
 }
 
-std::string timestamp_json_time(const std::string& token_der) {
+std::string record_detail::timestamp_json_time(const std::string& token_der) {
   try {
     return parse_token(token_der).time;
   } catch (const Error&) {
     return "";
   }
 }
-
-}  // namespace
 
 std::string read_record_file(const std::string& path) {
   std::error_code ec;
@@ -645,101 +648,6 @@ Record parse_record(const std::string& text, const Bytes& key, std::size_t max_d
   if (!equal_constant_time(mac->get<std::string>(), expected))
     throw RecordError("record MAC does not match: the record was modified after it was written");
   return record_of(parse_scanned(text));
-}
-
-nlohmann::json RecordCheck::to_json() const {
-  json j;
-  j["ok"] = ok();
-  j["format_version"] = format_version;
-  j["digest_ok"] = digest_ok;
-  j["digest"] = digest;
-  j["signature_ok"] = signature_ok;
-  j["signature"] = signature;
-  j["timestamp_checked"] = timestamp_checked;
-  j["timestamp_ok"] = timestamp_ok;
-  j["timestamp"] = timestamp;
-  j["signed_time"] = signed_time.empty() ? json() : json(signed_time);
-  j["fingerprint"] = fingerprint;
-  j["record_digest"] = record_digest;
-  return j;
-}
-
-namespace {
-
-std::string check_signature(const json& j, const Record* r, const IdentityKey& signer) {
-  if (j["format_version"].get<int>() < 2) return "a format 1 record is not signed";
-  if (!r) return "the record cannot be read, so its signature cannot be checked";
-  if (r->signature.empty() || r->signer_public_key.empty())
-    return "the record is not signed (embed with --signing-key)";
-  if (r->signer_fingerprint != signer.fingerprint())
-    return "the record is signed by key " + r->signer_fingerprint +
-           ", not by the given public key " + signer.fingerprint();
-  Bytes sig;
-  try {
-    sig = hex_decode(r->signature);
-  } catch (const InputError&) {
-    return "the signature is not hex";
-  }
-  if (!signer.verify(signed_message(r->digest), sig))
-    return "the signature does not verify: the record was changed after it was signed";
-  return "ok";
-}
-
-}  // namespace
-
-RecordCheck check_record(const std::string& text, const IdentityKey& signer,
-                         const std::vector<std::string>& tsa_certs, std::size_t max_depth) {
-  RecordCheck c;
-  c.timestamp_checked = !tsa_certs.empty();
-  json j;
-  try {
-    j = parse_document(text, max_depth);
-  } catch (const RecordError& e) {
-    c.digest = c.signature = c.timestamp = e.what();
-    return c;
-  }
-  c.format_version = j["format_version"].get<int>();
-  std::optional<Record> r;
-  try {
-    r = record_of(j);
-    c.digest_ok = true;
-    c.digest = "ok";
-  } catch (const RecordError& e) {
-    c.digest = e.what();
-  }
-  c.record_digest = digest_hex(body_of(j));
-  if (r) {
-    c.fingerprint = r->signer_fingerprint;
-  }
-  c.signature = check_signature(j, r ? &*r : nullptr, signer);
-  c.signature_ok = c.signature == "ok";
-  if (!r || r->timestamp_token.empty()) {
-    c.timestamp =
-        "the record carries no timestamp (embed with --tsa-url, or `cagemark timestamp "
-        "request|attach`)";
-    return c;
-  }
-  std::string der;
-  try {
-    der = base64_decode(r->timestamp_token);
-  } catch (const InputError&) {
-    c.timestamp = "the timestamp token is not base64";
-    return c;
-  }
-  if (!c.timestamp_checked) {
-    const std::string t = timestamp_json_time(der);
-    c.timestamp = "a token dated " + (t.empty() ? std::string("?") : t) +
-                  " is present but was not checked (give --tsa-cert)";
-    return c;
-  }
-  TimestampToken info;
-  c.timestamp = verify_token(der, timestamp_imprint(*r), tsa_certs, &info);
-  c.timestamp_ok = c.timestamp.empty();
-  if (c.timestamp_ok) {
-    c.timestamp = "ok";
-    c.signed_time = info.time;
-  }
-  return c;
 }
 
 }  // namespace cagemark
