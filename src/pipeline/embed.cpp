@@ -13,6 +13,7 @@
 #include "core/version.h"
 #include "evidence/timestamp.h"
 #include "metrics/distortion.h"
+#include "pipeline/inspect.h"
 #include "pipeline/verify.h"
 #include "record/record.h"
 #include "watermark/mark.h"
@@ -139,15 +140,12 @@ WatermarkOptions bound_if_signed(const EmbedOptions& o) {
 
 /// What the manifold split of a non-manifold cage did (mesh/manifold_split.h).
 nlohmann::json split_json(const ManifoldSplit& s) {
-  return {{"non_manifold_edges", s.non_manifold_edges},
-          {"split_vertices", s.split_vertices},
-          {"bow_tie_vertices", s.bow_tie_vertices},
-          {"added_vertices", s.added_vertices()},
-          {"marked_vertices", s.topology.num_vertices},
-          {"note",
-           "marked on its manifold split: every non-manifold edge cut, every vertex "
-           "copied once per fan; the file keeps its topology, each vertex at the mean of "
-           "its copies' marked positions"}};
+  nlohmann::json j = manifold_split_json(s);
+  j["marked_vertices"] = s.topology.num_vertices;
+  j["note"] =
+      "marked on its manifold split: every non-manifold edge cut, every vertex copied once per "
+      "fan; the file keeps its topology, each vertex at the mean of its copies' marked positions";
+  return j;
 }
 
 /// The report line of a marked cage (counts, plan, displacement, distortion).

@@ -12,6 +12,13 @@
 
 namespace cagemark {
 
+nlohmann::json manifold_split_json(const ManifoldSplit& s) {
+  return {{"non_manifold_edges", s.non_manifold_edges},
+          {"split_vertices", s.split_vertices},
+          {"bow_tie_vertices", s.bow_tie_vertices},
+          {"added_vertices", s.added_vertices()}};
+}
+
 namespace {
 
 constexpr std::size_t kSpectrumShown = 16;
@@ -63,19 +70,16 @@ void add_capacity(CageInspection& r, const Cage& c) {
 nlohmann::json split_inspection(const Cage& c, const MarkingCage& mk) {
   if (!mk.split) return nullptr;
   const ManifoldSplit& s = *mk.split;
-  return {
-      {"problem", manifold_problem(c.topology)},
-      {"non_manifold_edges", s.non_manifold_edges},
-      {"split_vertices", s.split_vertices},
-      {"bow_tie_vertices", s.bow_tie_vertices},
-      {"added_vertices", s.added_vertices()},
-      {"text", std::to_string(s.non_manifold_edges) +
-                   " edges on 3+ faces or twice in one "
-                   "direction, " +
-                   std::to_string(s.split_vertices) + " vertices split (" +
-                   std::to_string(s.bow_tie_vertices) + " bow-ties), " +
-                   std::to_string(s.added_vertices()) +
-                   " copies added; embed marks the split, capacity and spectrum below are its"}};
+  nlohmann::json j = manifold_split_json(s);
+  j["problem"] = manifold_problem(c.topology);
+  j["text"] = std::to_string(s.non_manifold_edges) +
+              " edges on 3+ faces or twice in one "
+              "direction, " +
+              std::to_string(s.split_vertices) + " vertices split (" +
+              std::to_string(s.bow_tie_vertices) + " bow-ties), " +
+              std::to_string(s.added_vertices()) +
+              " copies added; embed marks the split, capacity and spectrum below are its";
+  return j;
 }
 
 CageInspection inspect_cage(const AssetMesh& m) {

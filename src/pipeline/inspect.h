@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "mesh/cage.h"
+#include "mesh/manifold_split.h"
 #include "mesh/mesh.h"
 
 namespace cagemark {
@@ -50,5 +51,9 @@ struct AssetInspection {
 
 /// Reads the asset at `path` and describes every cage (a spectrum of up to 16 eigenpairs each).
 AssetInspection inspect_file(const std::string& path);
+
+/// What the manifold split of a non-manifold cage did (edges cut, vertices split, bow-ties,
+/// copies added), as embed's report and inspect give it.
+nlohmann::json manifold_split_json(const ManifoldSplit& s);
 
 }  // namespace cagemark
