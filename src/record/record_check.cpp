@@ -1,5 +1,3 @@
-#include "record/record.h"
-
 #include <optional>
 #include <string>
 #include <vector>
@@ -7,6 +5,7 @@
 #include "core/error.h"
 #include "evidence/identity.h"
 #include "evidence/timestamp.h"
+#include "record/record.h"
 #include "record/record_detail.h"
 
 namespace cagemark {
