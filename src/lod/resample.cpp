@@ -44,7 +44,7 @@ std::vector<int> pair_survivors(const PointIndex& ref_index, const Positions& mo
 }  // namespace
 
 ResampleResult resample_coarse(const Cage& reference, const Topology& st, const Positions& sp,
-                               const ResampleOptions& o) {
+                               const ResampleOptions& o, const MarkBand& band) {
   ResampleResult r;
   const std::size_t nr = reference.num_vertices(), ns = static_cast<std::size_t>(sp.rows());
   if (ns < 4 || st.num_faces() == 0) {
@@ -114,15 +114,22 @@ ResampleResult resample_coarse(const Cage& reference, const Topology& st, const 
   }
   const TriangleIndex surface(moved, fan_triangulate(st));
   r.cage.resize(static_cast<Eigen::Index>(nr), 3);
+  Eigen::VectorXd weights(static_cast<Eigen::Index>(nr));
   for (std::size_t v = 0; v < nr; ++v) {
     const Eigen::Index row = static_cast<Eigen::Index>(v);
     if (of_ref[v] >= 0) {
       r.cage.row(row) = moved.row(of_ref[v]);
+      weights[row] = 1;
       ++r.survivors;
     } else {
       r.cage.row(row) = surface.closest(ref.row(row).transpose()).point.transpose();
+      weights[row] = o.projected_weight;
       ++r.projected;
     }
+  }
+  if (!band.empty()) {
+    r.cage = band_fill(ref, r.cage, weights, band, o.ridge);
+    r.filled = true;
   }
   r.ok = true;
   return r;

@@ -10,13 +10,17 @@
 ///    `pair_fraction` of that vertex's shortest edge, is taken as that vertex, where it is (a
 ///    collapse that keeps one endpoint keeps that vertex's mark);
 /// 3. the rest: every other reference vertex is projected onto the suspect's surface (closest
-///    point), in the fitted pose: the simplified surface still carries the survivors' marked
-///    displacement around it, and its normal part is what the low frequencies hold most of.
+///    point), in the fitted pose;
+/// 4. with the band the mark can occupy (lod/band_fill.h): the cage rebuilt from the band's
+///    coefficients fitted to the survivors, the projected vertices down-weighted — they carry the
+///    simplifier's chordal error, much larger than the mark, in their normal direction, and
+///    taken as they are would drown the low frequencies the mark lives in.
 /// The result is in the reference's frame and vertex order; extraction then proceeds as for
 /// any other correspondence.
 #include <cstddef>
 #include <string>
 
+#include "lod/band_fill.h"
 #include "mesh/cage.h"
 #include "registration/transform.h"
 
@@ -42,6 +46,14 @@ struct ResampleOptions {
   /// ... and the suspect has at most this share of the reference's vertices (a denser suspect is
   /// a refinement: synchronisation's case).
   double max_vertex_ratio = 1.0;
+  /// Band fill: a projected vertex's weight against a survivor's 1. Its position is off the
+  /// marked surface by the simplifier's chordal error (several times the mark), yet it still
+  /// holds the band where survivors are sparse: 0.01 read the Duck, knight and Milk Truck at
+  /// 75 % better than both 0 and 0.1.
+  double projected_weight = 0.01;
+  /// Band fill: ridge λ as a share of the mean diagonal of the normal matrix; keeps coefficients
+  /// that the survivors do not determine (fewer survivors than band columns) near zero.
+  double ridge = 0.01;
 };
 
 struct ResampleResult {
@@ -51,6 +63,7 @@ struct ResampleResult {
   Similarity pose;            ///< suspect → reference
   std::size_t survivors = 0;  ///< reference vertices taken from a suspect vertex
   std::size_t projected = 0;  ///< reference vertices projected onto the suspect's surface
+  bool filled = false;        ///< cage rebuilt from the band's fitted coefficients (band given)
   double rms = 0;             ///< suspect vertices to nearest reference vertex, / bbox side
   double surface_rms = 0;     ///< suspect vertices to the reference's surface, / bbox side
 };
@@ -58,8 +71,9 @@ struct ResampleResult {
 /// Resamples a coarse suspect (polygons, #S by 3, any pose) onto `reference`. Deterministic.
 /// Never throws for a suspect that is not the reference's or not a clean mesh (a copy quantised
 /// until faces fold: ok = false, reason); only the surface is used, not its manifoldness.
+/// With a non-empty `band` (#V(reference) rows) the cage is band-filled (step 4).
 ResampleResult resample_coarse(const Cage& reference, const Topology& suspect_topology,
                                const Positions& suspect_positions,
-                               const ResampleOptions& options = {});
+                               const ResampleOptions& options = {}, const MarkBand& band = {});
 
 }  // namespace cagemark

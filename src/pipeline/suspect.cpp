@@ -154,6 +154,7 @@ nlohmann::json resample_json(const ResampleResult& r) {
   return {{"mode", "resampled"},
           {"survivors", r.survivors},
           {"projected", r.projected},
+          {"band_filled", r.filled},
           {"rms", r.rms},
           {"surface_rms", r.surface_rms},
           {"registration",
@@ -339,7 +340,7 @@ namespace {
 
 Correspondence correspond_manifold(const Cage& reference, const Topology& st, const Positions& sp,
                                    Align align, bool allow_synchronisation, const CageJudge& judge,
-                                   bool synchronise_coarse) {
+                                   bool synchronise_coarse, const MarkBand& band) {
   Correspondence c;
   const Topology& rt = reference.topology;
   Positions ordered;
@@ -383,7 +384,7 @@ Correspondence correspond_manifold(const Cage& reference, const Topology& st, co
   // read its neighbour's position there; the resampling projects it instead. The judge (blind)
   // keeps the clearer of the two.
   if (c.method == "nearest" && judge && st.num_vertices < rt.num_vertices) {
-    const ResampleResult lod = resample_coarse(reference, st, sp);
+    const ResampleResult lod = resample_coarse(reference, st, sp, {}, band);
     if (lod.ok && judge(global_fit(lod.cage, reference.positions, align)) >
                       judge(global_fit(ordered, reference.positions, align))) {
       ordered = lod.cage;
@@ -399,7 +400,7 @@ Correspondence correspond_manifold(const Cage& reference, const Topology& st, co
   }
   if (c.method.empty() && st.num_vertices < rt.num_vertices) {
     // Coarser than the cage (a level of detail): resampled onto the cage (lod/resample.h).
-    const ResampleResult lod = resample_coarse(reference, st, sp);
+    const ResampleResult lod = resample_coarse(reference, st, sp, {}, band);
     if (lod.ok) {
       ordered = lod.cage;
       c.method = "resampled";
@@ -461,7 +462,7 @@ Correspondence correspond_manifold(const Cage& reference, const Topology& st, co
 
 Correspondence correspond(const Cage& reference, const Topology& st, const Positions& sp,
                           Align align, bool allow_synchronisation, const CageJudge& judge,
-                          bool synchronise_coarse) {
+                          bool synchronise_coarse, const MarkBand& band) {
   // A non-manifold reference carries its mark on its manifold split (mesh/manifold_split.h):
   // the correspondence is found there — a suspect with the reference's own topology expanded the
   // same way, any other suspect as it is — and merged back, one row per original vertex (the
@@ -469,14 +470,14 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
   const MarkingCage m = marking_cage(reference);
   if (!m.split)
     return correspond_manifold(reference, st, sp, align, allow_synchronisation, judge,
-                               synchronise_coarse);
+                               synchronise_coarse, band);
   const ManifoldSplit& s = *m.split;
   const bool same = st == reference.topology;
   CageJudge split_judge;
   if (judge) split_judge = [&](const Positions& cage) { return judge(merge_rows(cage, s)); };
   Correspondence c =
       correspond_manifold(m.cage, same ? s.topology : st, same ? split_rows(sp, s) : sp, align,
-                          allow_synchronisation, split_judge, synchronise_coarse);
+                          allow_synchronisation, split_judge, synchronise_coarse, band);
   if (!c.found) return c;
   c.positions = merge_rows(c.positions, s);
   for (Positions& a : c.alternatives) a = merge_rows(a, s);

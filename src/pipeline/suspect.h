@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "lod/band_fill.h"
 #include "mesh/mesh.h"
 
 namespace cagemark {
@@ -63,10 +64,13 @@ using CageJudge = std::function<double(const Positions&)>;
 /// `synchronise_coarse` false: a suspect coarser than the cage that resampling refused is not
 /// synchronised either (a scene's many meshes: synchronising a coarse mesh that is not the
 /// cage's level of detail costs seconds and finds nothing).
+/// `band` (optional): the basis columns the mark can occupy, for the reference's marking cage
+/// (its manifold split when it has one); a coarser suspect's resampled cage is then band-filled
+/// from its surviving vertices (lod/band_fill.h) instead of taken with its projected ones.
 Correspondence correspond(const Cage& reference, const Topology& suspect_topology,
                           const Positions& suspect_positions, Align align,
                           bool allow_synchronisation = true, const CageJudge& judge = {},
-                          bool synchronise_coarse = true);
+                          bool synchronise_coarse = true, const MarkBand& band = {});
 
 /// A correspondence found against one reference, moved onto another reference cage of the same
 /// topology (variants of one base mesh): the suspect's cage in vertex order is the same, only

@@ -119,8 +119,9 @@ CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis, con
   v.cage_name = rec.label.empty() ? rec.original.name : rec.label;
   v.expected = rec.message;
   v.extraction.bits_total = rec.plan.bits;
+  const MarkBand band{&analysis.basis.vectors, static_cast<Eigen::Index>(rec.plan.first_column)};
   Correspondence c = correspond(rec.original, st, sp, align, allow_synchronisation,
-                                mark_judge(rec.plan, analysis, key), synchronise_coarse);
+                                mark_judge(rec.plan, analysis, key), synchronise_coarse, band);
   if (!c.found) {
     v.correspondence = "none";
     v.reason = c.reason;
