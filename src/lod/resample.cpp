@@ -41,6 +41,134 @@ std::vector<int> pair_survivors(const PointIndex& ref_index, const Positions& mo
   return of_ref;
 }
 
+/// Uniform scale and translation mapping the bounding box of `from` onto that of `to`.
+Similarity box_pose(const Positions& from, const Positions& to) {
+  const BoundingBox a = bounding_box(from), b = bounding_box(to);
+  Similarity p;
+  p.s = a.largest_side() > 0 ? b.largest_side() / a.largest_side() : 1.0;
+  p.t = b.center() - p.s * a.center();
+  return p;
+}
+
+/// A pose refitted on its pairs, the suspect moved by it, and the pairs.
+struct Posed {
+  Similarity pose;
+  Positions moved;
+  std::vector<int> of_ref;
+  std::size_t pairs = 0;
+};
+
+/// From `start`: pair, then refit the pose on the pairs' Procrustes fit (the ICP pose is biased
+/// by the vertices that have no partner, the pairs' fit is not) and pair again, pose_refits times.
+Posed refit_pose(const Similarity& start, const Positions& sp, const Positions& ref,
+                 const PointIndex& ref_index, const std::vector<double>& h,
+                 const ResampleOptions& o) {
+  Posed p;
+  p.pose = start;
+  p.moved = p.pose.apply(sp);
+  p.of_ref = pair_survivors(ref_index, p.moved, h, o.pair_fraction);
+  for (int round = 0; round < o.pose_refits; ++round) {
+    std::vector<Eigen::Index> rows_s, rows_r;
+    for (std::size_t v = 0; v < p.of_ref.size(); ++v)
+      if (p.of_ref[v] >= 0) {
+        rows_s.push_back(p.of_ref[v]);
+        rows_r.push_back(static_cast<Eigen::Index>(v));
+      }
+    if (rows_s.size() < 6) break;
+    Positions from(static_cast<Eigen::Index>(rows_s.size()), 3),
+        to(static_cast<Eigen::Index>(rows_s.size()), 3);
+    for (std::size_t i = 0; i < rows_s.size(); ++i) {
+      from.row(static_cast<Eigen::Index>(i)) = sp.row(rows_s[i]);
+      to.row(static_cast<Eigen::Index>(i)) = ref.row(rows_r[i]);
+    }
+    p.pose = fit_similarity(from, to);
+    p.moved = p.pose.apply(sp);
+    p.of_ref = pair_survivors(ref_index, p.moved, h, o.pair_fraction);
+  }
+  p.pairs = static_cast<std::size_t>(
+      std::count_if(p.of_ref.begin(), p.of_ref.end(), [](int v) { return v >= 0; }));
+  return p;
+}
+
+/// Every reference vertex's measurement: its survivor where it has one (weight 1), else the
+/// closest point of the suspect's surface to `at`'s row (weight `projected_weight`).
+Positions measured_cage(const Positions& at, const Positions& moved, const TriangleIndex& surface,
+                        const std::vector<int>& of_ref, double projected_weight,
+                        Eigen::VectorXd& weights) {
+  Positions cage(at.rows(), 3);
+  weights.resize(at.rows());
+  for (Eigen::Index v = 0; v < at.rows(); ++v) {
+    const int s = of_ref[static_cast<std::size_t>(v)];
+    cage.row(v) = s >= 0 ? Eigen::RowVector3d(moved.row(s))
+                         : Eigen::RowVector3d(surface.closest(at.row(v).transpose()).point);
+    weights[v] = s >= 0 ? 1.0 : projected_weight;
+  }
+  return cage;
+}
+
+/// The distinct poses worth resampling at, most pairs first: ICP's winner and runner-ups
+/// (near-symmetries), no move at all (a level of detail usually keeps the asset's frame, and ICP
+/// may slide a shape with near-symmetries — a pair of wheels turned about their axle — off it by
+/// a fraction of an edge, which pairs no vertex with its own), and the bounding box mapped onto
+/// the reference's (a quantised copy — gltfpack, KHR_mesh_quantization — sits in grid units).
+/// Each is refitted on its pairs; those with at least alternative_pairs × the best's pairs are
+/// kept, at most max_poses.
+std::vector<Posed> candidate_poses(const Positions& sp, const Positions& ref,
+                                   const PointIndex& ref_index, const std::vector<double>& h,
+                                   const ResampleOptions& o) {
+  IcpOptions icp_options;
+  icp_options.alternative_ratio = o.icp_alternative_ratio;
+  icp_options.max_alternatives = o.icp_alternatives;
+  const IcpResult icp = align_icp(sp, ref, icp_options);
+  std::vector<Similarity> starts = {icp.transform, Similarity{}, box_pose(sp, ref)};
+  for (const IcpResult::Alternative& a : icp.alternatives) starts.push_back(a.transform);
+  std::vector<Posed> all;
+  for (const Similarity& start : starts) all.push_back(refit_pose(start, sp, ref, ref_index, h, o));
+  std::stable_sort(all.begin(), all.end(),
+                   [](const Posed& a, const Posed& b) { return a.pairs > b.pairs; });
+  const double side = bounding_box(ref).largest_side();
+  std::vector<Posed> kept;
+  for (Posed& p : all) {
+    if (kept.size() >= static_cast<std::size_t>(o.max_poses)) break;
+    if (!kept.empty() && static_cast<double>(p.pairs) <
+                             o.alternative_pairs * static_cast<double>(kept.front().pairs))
+      break;
+    // Two starts that converged to one pose: the same pairs and a vertex moved by a rounding.
+    const bool seen = std::any_of(kept.begin(), kept.end(), [&](const Posed& k) {
+      return k.of_ref == p.of_ref &&
+             (k.moved - p.moved).rowwise().norm().maxCoeff() < 1e-6 * side;
+    });
+    if (!seen) kept.push_back(std::move(p));
+  }
+  return kept;
+}
+
+/// The cage at one pose: survivors and projections, band-filled when a band is given.
+ResampledCandidate finish(const Posed& posed, const Positions& ref, const Topology& st,
+                          const std::vector<double>& h, const MarkBand& band,
+                          const ResampleOptions& o) {
+  ResampledCandidate c;
+  c.pose = posed.pose;
+  const TriangleIndex surface(posed.moved, fan_triangulate(st));
+  std::vector<int> of_ref = posed.of_ref;
+  Eigen::VectorXd weights;
+  c.cage = measured_cage(ref, posed.moved, surface, of_ref, o.projected_weight, weights);
+  if (!band.empty()) {
+    c.cage = band_fill(ref, c.cage, weights, band, o.ridge);
+    // The fitted cage predicts where the mark put every vertex: pairs whose mark moved them
+    // further than the pairing bound (short edges, a strong mark) are found against it.
+    for (int round = 0; round < o.fill_rounds; ++round) {
+      const Positions predicted = c.cage;
+      of_ref = pair_survivors(PointIndex(predicted), posed.moved, h, o.pair_fraction);
+      c.cage = band_fill(
+          ref, measured_cage(predicted, posed.moved, surface, of_ref, o.projected_weight, weights),
+          weights, band, o.ridge);
+    }
+  }
+  for (int v : of_ref) (v >= 0 ? c.survivors : c.projected) += 1;
+  return c;
+}
+
 }  // namespace
 
 ResampleResult resample_coarse(const Cage& reference, const Topology& st, const Positions& sp,
@@ -68,27 +196,10 @@ ResampleResult resample_coarse(const Cage& reference, const Topology& st, const 
   const std::vector<double> h = shortest_edges(reference.topology, ref);
   const PointIndex ref_index(ref);
 
-  r.pose = align_icp(sp, ref).transform;
-  Positions moved = r.pose.apply(sp);
-  std::vector<int> of_ref = pair_survivors(ref_index, moved, h, o.pair_fraction);
-  for (int round = 0; round < o.pose_refits; ++round) {
-    std::vector<Eigen::Index> rows_s, rows_r;
-    for (std::size_t v = 0; v < nr; ++v)
-      if (of_ref[v] >= 0) {
-        rows_s.push_back(of_ref[v]);
-        rows_r.push_back(static_cast<Eigen::Index>(v));
-      }
-    if (rows_s.size() < 6) break;
-    Positions from(static_cast<Eigen::Index>(rows_s.size()), 3),
-        to(static_cast<Eigen::Index>(rows_s.size()), 3);
-    for (std::size_t i = 0; i < rows_s.size(); ++i) {
-      from.row(static_cast<Eigen::Index>(i)) = sp.row(rows_s[i]);
-      to.row(static_cast<Eigen::Index>(i)) = ref.row(rows_r[i]);
-    }
-    r.pose = fit_similarity(from, to);
-    moved = r.pose.apply(sp);
-    of_ref = pair_survivors(ref_index, moved, h, o.pair_fraction);
-  }
+  std::vector<Posed> poses = candidate_poses(sp, ref, ref_index, h, o);
+  const Posed& best = poses.front();
+  r.pose = best.pose;
+  const Positions& moved = best.moved;
 
   double sum = 0;
   for (Eigen::Index s = 0; s < moved.rows(); ++s)
@@ -112,25 +223,17 @@ ResampleResult resample_coarse(const Cage& reference, const Topology& st, const 
         std::to_string(r.surface_rms) + " of the bounding box)";
     return r;
   }
-  const TriangleIndex surface(moved, fan_triangulate(st));
-  r.cage.resize(static_cast<Eigen::Index>(nr), 3);
-  Eigen::VectorXd weights(static_cast<Eigen::Index>(nr));
-  for (std::size_t v = 0; v < nr; ++v) {
-    const Eigen::Index row = static_cast<Eigen::Index>(v);
-    if (of_ref[v] >= 0) {
-      r.cage.row(row) = moved.row(of_ref[v]);
-      weights[row] = 1;
-      ++r.survivors;
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    ResampledCandidate c = finish(poses[k], ref, st, h, band, o);
+    if (k == 0) {
+      r.cage = std::move(c.cage);
+      r.survivors = c.survivors;
+      r.projected = c.projected;
     } else {
-      r.cage.row(row) = surface.closest(ref.row(row).transpose()).point.transpose();
-      weights[row] = o.projected_weight;
-      ++r.projected;
+      r.alternatives.push_back(std::move(c));
     }
   }
-  if (!band.empty()) {
-    r.cage = band_fill(ref, r.cage, weights, band, o.ridge);
-    r.filled = true;
-  }
+  r.filled = !band.empty();
   r.ok = true;
   return r;
 }

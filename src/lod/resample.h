@@ -19,6 +19,7 @@
 /// any other correspondence.
 #include <cstddef>
 #include <string>
+#include <vector>
 
 #include "lod/band_fill.h"
 #include "mesh/cage.h"
@@ -34,6 +35,12 @@ struct ResampleOptions {
   /// Pose refits on the pairs (each followed by re-pairing): the ICP pose is biased by the
   /// vertices that have no partner, the pairs' Procrustes fit is not.
   int pose_refits = 2;
+  /// ICP's runner-up poses within this factor of the winner's score, at most icp_alternatives,
+  /// are tried too: a shape with near-symmetries fits turned poses about as well (the Milk
+  /// Truck's wheels requantised by gltfpack, in a frame turned by their node's 10°: the right
+  /// pose was ICP's fourth at a factor of 3).
+  double icp_alternative_ratio = 3;
+  int icp_alternatives = 6;
   /// Accepted only when the suspect lies on the reference: the RMS distance of its vertices to
   /// their nearest reference vertex, after the pose, below this share of the bounding-box side
   /// (a simplified copy's moved vertices sit within an edge of the cage's; another shape does not).
@@ -54,6 +61,20 @@ struct ResampleOptions {
   /// Band fill: ridge λ as a share of the mean diagonal of the normal matrix; keeps coefficients
   /// that the survivors do not determine (fewer survivors than band columns) near zero.
   double ridge = 0.01;
+  /// Band fill: re-pairings against the fitted cage (each followed by a refit).
+  int fill_rounds = 2;
+  /// Other poses are resampled too when they pair at least this share of the best pose's pairs
+  /// (a near-symmetric shape pairs as many vertices turned as in place), at most max_poses in
+  /// all; the caller chooses among them (verify: by the blind decoding confidence).
+  double alternative_pairs = 0.8;
+  int max_poses = 8;
+};
+
+/// The cage resampled at one pose.
+struct ResampledCandidate {
+  Positions cage;  ///< #V(reference) by 3, reference order, in the reference's frame
+  Similarity pose;
+  std::size_t survivors = 0, projected = 0;
 };
 
 struct ResampleResult {
@@ -66,6 +87,8 @@ struct ResampleResult {
   bool filled = false;        ///< cage rebuilt from the band's fitted coefficients (band given)
   double rms = 0;             ///< suspect vertices to nearest reference vertex, / bbox side
   double surface_rms = 0;     ///< suspect vertices to the reference's surface, / bbox side
+  /// The same at other poses that pair about as many vertices (near-symmetries), best first.
+  std::vector<ResampledCandidate> alternatives;
 };
 
 /// Resamples a coarse suspect (polygons, #S by 3, any pose) onto `reference`. Deterministic.

@@ -155,11 +155,31 @@ nlohmann::json resample_json(const ResampleResult& r) {
           {"survivors", r.survivors},
           {"projected", r.projected},
           {"band_filled", r.filled},
+          {"poses_judged", 1 + r.alternatives.size()},
           {"rms", r.rms},
           {"surface_rms", r.surface_rms},
           {"registration",
            {{"scale", r.pose.s},
             {"rotation_deg", rotation_angle(r.pose.R) * 180.0 / 3.14159265358979323846}}}};
+}
+
+/// A resampling's poses (near-symmetries pair as many vertices turned as in place): the one
+/// whose cage the judge finds clearest becomes the result. The judge is blind to the expected
+/// message, so the choice needs no false-alarm correction (see judge_component_symmetries).
+void choose_resampled_pose(ResampleResult& lod, const Positions& reference, Align align,
+                           const CageJudge& judge) {
+  if (!judge || lod.alternatives.empty()) return;
+  if (align == Align::None) align = Align::Similarity;
+  double best = judge(global_fit(lod.cage, reference, align));
+  for (ResampledCandidate& c : lod.alternatives) {
+    const double j = judge(global_fit(c.cage, reference, align));
+    if (!(j > best)) continue;
+    best = j;
+    std::swap(lod.cage, c.cage);
+    std::swap(lod.pose, c.pose);
+    std::swap(lod.survivors, c.survivors);
+    std::swap(lod.projected, c.projected);
+  }
 }
 
 /// Row i of the result is row map[i] of `p` (a vertex map onto the reference's order).
@@ -384,7 +404,8 @@ Correspondence correspond_manifold(const Cage& reference, const Topology& st, co
   // read its neighbour's position there; the resampling projects it instead. The judge (blind)
   // keeps the clearer of the two.
   if (c.method == "nearest" && judge && st.num_vertices < rt.num_vertices) {
-    const ResampleResult lod = resample_coarse(reference, st, sp, {}, band);
+    ResampleResult lod = resample_coarse(reference, st, sp, {}, band);
+    if (lod.ok) choose_resampled_pose(lod, reference.positions, align, judge);
     if (lod.ok && judge(global_fit(lod.cage, reference.positions, align)) >
                       judge(global_fit(ordered, reference.positions, align))) {
       ordered = lod.cage;
@@ -400,7 +421,8 @@ Correspondence correspond_manifold(const Cage& reference, const Topology& st, co
   }
   if (c.method.empty() && st.num_vertices < rt.num_vertices) {
     // Coarser than the cage (a level of detail): resampled onto the cage (lod/resample.h).
-    const ResampleResult lod = resample_coarse(reference, st, sp, {}, band);
+    ResampleResult lod = resample_coarse(reference, st, sp, {}, band);
+    if (lod.ok) choose_resampled_pose(lod, reference.positions, align, judge);
     if (lod.ok) {
       ordered = lod.cage;
       c.method = "resampled";
