@@ -15,8 +15,6 @@
 // Assets: the Duck and the two-mesh Cesium Milk Truck (glTF), the OpenSubdiv pawn, rook and
 // bishop cages (OBJ). Writes OUT/lod.csv: asset, simplifier, ratio asked, vertex ratio got,
 // bits per cage, detected.
-#include <meshoptimizer.h>
-
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
@@ -28,6 +26,7 @@
 #include "core/error.h"
 #include "pipeline/embed.h"
 #include "pipeline/verify.h"
+#include "lod_fixtures.h"
 #include "scene_fixtures.h"
 
 using namespace cagemark;
@@ -39,41 +38,6 @@ namespace {
 Bytes bench_key() {
   const std::string k = "bench-lod-key-0123456789abcdef!!";
   return Bytes(k.begin(), k.end());
-}
-
-Cage meshopt_simplified(const Cage& mesh, double ratio) {
-  const Cage tri = triangulate_mesh(mesh);
-  std::vector<float> pos(static_cast<std::size_t>(tri.positions.size()));
-  for (Eigen::Index v = 0; v < tri.positions.rows(); ++v)
-    for (int c = 0; c < 3; ++c)
-      pos[static_cast<std::size_t>(3 * v + c)] = static_cast<float>(tri.positions(v, c));
-  std::vector<unsigned> idx(tri.topology.face_vertices.begin(), tri.topology.face_vertices.end()),
-      out(idx.size());
-  const std::size_t target =
-      static_cast<std::size_t>(ratio * static_cast<double>(idx.size())) / 3 * 3;
-  out.resize(meshopt_simplify(out.data(), idx.data(), idx.size(), pos.data(),
-                              static_cast<std::size_t>(tri.positions.rows()), 3 * sizeof(float),
-                              target, 1.0f));
-  // Compact: vertices no triangle uses go.
-  std::vector<std::uint32_t> id(static_cast<std::size_t>(tri.positions.rows()), UINT32_MAX);
-  Cage c;
-  c.name = mesh.name;
-  c.tags.scheme = mesh.tags.scheme;
-  std::vector<Eigen::Index> rows;
-  for (unsigned& i : out) {
-    if (id[i] == UINT32_MAX) {
-      id[i] = static_cast<std::uint32_t>(rows.size());
-      rows.push_back(i);
-    }
-    c.topology.face_vertices.push_back(id[i]);
-  }
-  c.topology.face_sizes.assign(out.size() / 3, 3);
-  c.topology.num_vertices = rows.size();
-  c.positions.resize(static_cast<Eigen::Index>(rows.size()), 3);
-  for (std::size_t i = 0; i < rows.size(); ++i)
-    for (int k = 0; k < 3; ++k)
-      c.positions(static_cast<Eigen::Index>(i), k) = pos[static_cast<std::size_t>(3 * rows[i] + k)];
-  return c;
 }
 
 Cage simplified(const Cage& mesh, const std::string& how, double ratio) {

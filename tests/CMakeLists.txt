@@ -140,6 +140,12 @@ cagemark_test(test_sync COST 60 LABEL full cagemark_sync cagemark_pipeline cagem
 cagemark_test(test_vertex_subset cagemark_sync)
 cagemark_test(test_scene COST 20 LABEL full cagemark_pipeline cagemark_scene cagemark_attacks)
 cagemark_test(test_lod COST 20 LABEL full cagemark_pipeline cagemark_lod cagemark_attacks)
+# Levels of detail by meshoptimizer's own simplifier (libmeshoptimizer-dev) on real cages.
+cagemark_test(test_lod_meshopt COST 40 LABEL full cagemark_pipeline cagemark_lod cagemark_attacks)
+if(TARGET test_lod_meshopt)
+  find_package(meshoptimizer REQUIRED)
+  target_link_libraries(test_lod_meshopt PRIVATE meshoptimizer::meshoptimizer)
+endif()
 # Independent subdividers (OpenMesh, tests/independent_subdiv.py) then `cagemark verify`.
 cagemark_test(test_sync_independent COST 100 LABEL full cagemark_cli cagemark_attacks cagemark_formats OpenMeshCore OpenMeshTools)
 
