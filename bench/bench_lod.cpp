@@ -14,13 +14,15 @@
 //             decimation; no vertex stays where it was).
 // Assets: the Duck and the two-mesh Cesium Milk Truck (glTF), the OpenSubdiv pawn, rook and
 // bishop cages (OBJ). Writes OUT/lod.csv: asset, simplifier, ratio asked, vertex ratio got,
-// bits per cage, detected.
+// bits per cage, detected; OUT/lod_unmarked.csv the same for the unmarked original simplified
+// the same way (must never be detected).
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <sstream>
+#include <tuple>
 
 #include "attacks/tessellate.h"
 #include "core/error.h"
@@ -45,6 +47,50 @@ Cage simplified(const Cage& mesh, const std::string& how, double ratio) {
   const auto target = std::max<std::size_t>(
       4, static_cast<std::size_t>(ratio * static_cast<double>(mesh.num_vertices())));
   return how == "quadric" ? simplify_mesh(mesh, target) : simplify_mesh_placed(mesh, target);
+}
+
+std::string fmt(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+
+/// Every mesh of `m` simplified, written to `suspect`, verified: "vertex_ratio,bits,detected,
+/// correspondence,seconds" (bits per recorded cage).
+std::string run_case(const Asset& m, const std::string& how, double ratio,
+                     const std::string& suspect, const std::string& record, int jobs) {
+  std::vector<Cage> lods;
+  std::size_t before = 0, after = 0;
+  for (const AssetMesh& am : m.meshes) {
+    Cage c = am.cage;
+    resolve_default_scheme(c);
+    lods.push_back(simplified(c, how, ratio));
+    before += c.num_vertices();
+    after += lods.back().num_vertices();
+  }
+  const std::string vr = fmt(static_cast<double>(after) / static_cast<double>(before));
+  VerifyReport r;
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    write_scene(lods, suspect);
+    VerifyOptions o;
+    o.suspect = suspect;
+    o.record = record;
+    o.key = bench_key();
+    o.jobs = jobs;
+    r = verify_file(o);
+  } catch (const Error& err) {
+    // A simplifier may leave an edge shared by three faces: no cage, so no verify.
+    return vr + ",unreadable,0,\"" + err.what() + "\",0";
+  }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::string bits, corr;
+  for (const CageVerdict& c : r.cages) {
+    bits += (bits.empty() ? "" : " ") + std::to_string(c.extraction.bits_matched) + "/" +
+            std::to_string(c.extraction.bits_total);
+    corr += (corr.empty() ? "" : " ") + c.correspondence;
+  }
+  return vr + "," + bits + "," + (r.detected ? "1" : "0") + "," + corr + "," + fmt(secs);
 }
 
 }  // namespace
@@ -80,8 +126,10 @@ int main(int argc, char** argv) {
       {"pawn", data + "/opensubdiv/catmark_pawn.obj"},
       {"rook", data + "/opensubdiv/catmark_rook.obj"},
       {"bishop", data + "/opensubdiv/catmark_bishop.obj"}};
-  std::ofstream csv(out_dir + "/lod.csv");
-  csv << "asset,simplifier,ratio,vertex_ratio,bits,detected,correspondence,seconds\n";
+  // The unmarked original simplified the same way must never be detected: lod_unmarked.csv.
+  std::ofstream csv(out_dir + "/lod.csv"), unmarked_csv(out_dir + "/lod_unmarked.csv");
+  for (std::ofstream* f : {&csv, &unmarked_csv})
+    *f << "asset,simplifier,ratio,vertex_ratio,bits,detected,correspondence,seconds\n";
   for (const auto& [name, path] : assets) {
     const std::string marked = work + "/" + name + "_marked" + fs::path(path).extension().string();
     EmbedOptions e;
@@ -92,53 +140,20 @@ int main(int argc, char** argv) {
     e.distortion = false;
     e.self_check = false;
     const std::string record = embed_file(e).record;
-    std::unique_ptr<Asset> m = read_asset(marked);
-    for (const char* how : {"meshopt", "quadric", "placed"}) {
-      for (double ratio : ratios) {
-        std::vector<Cage> lods;
-        std::size_t before = 0, after = 0;
-        for (const AssetMesh& am : m->meshes) {
-          Cage c = am.cage;
-          resolve_default_scheme(c);
-          lods.push_back(simplified(c, how, ratio));
-          before += c.num_vertices();
-          after += lods.back().num_vertices();
+    const std::tuple<const char*, std::string, std::ofstream*> copies[] = {
+        {"marked", marked, &csv}, {"unmarked", path, &unmarked_csv}};
+    for (const auto& [copy, file, out] : copies) {
+      std::unique_ptr<Asset> m = read_asset(file);
+      for (const char* how : {"meshopt", "quadric", "placed"})
+        for (double ratio : ratios) {
+          const std::string row = name + "," + how + "," + fmt(ratio);
+          const std::string suspect = work + "/" + name + "_" + copy + "_" + how + "_" +
+                                      std::to_string(ratio) + ".glb";
+          const std::string result = run_case(*m, how, ratio, suspect, record, jobs);
+          *out << row << "," << result << "\n";
+          out->flush();
+          std::cerr << copy << " " << row << ": " << result << "\n";
         }
-        const std::string suspect =
-            work + "/" + name + "_" + how + "_" + std::to_string(ratio) + ".glb";
-        const double vr = static_cast<double>(after) / static_cast<double>(before);
-        VerifyReport r;
-        const auto t0 = std::chrono::steady_clock::now();
-        try {
-          write_scene(lods, suspect);
-          VerifyOptions o;
-          o.suspect = suspect;
-          o.record = record;
-          o.key = bench_key();
-          o.jobs = jobs;
-          r = verify_file(o);
-        } catch (const Error& err) {
-          // A simplifier may leave an edge shared by three faces: no cage, so no verify.
-          csv << name << "," << how << "," << ratio << "," << vr << ",unreadable,0,\"" << err.what()
-              << "\",0\n";
-          std::cerr << name << " " << how << " " << ratio << ": " << err.what() << "\n";
-          continue;
-        }
-        const double secs =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        std::string bits, corr;
-        for (const CageVerdict& c : r.cages) {
-          bits += (bits.empty() ? "" : " ") + std::to_string(c.extraction.bits_matched) + "/" +
-                  std::to_string(c.extraction.bits_total);
-          corr += (corr.empty() ? "" : " ") + c.correspondence;
-        }
-        csv << name << "," << how << "," << ratio << "," << vr << "," << bits << ","
-            << (r.detected ? 1 : 0) << "," << corr << "," << secs << "\n";
-        csv.flush();
-        std::cerr << name << " " << how << " " << ratio << " (" << vr << "): " << bits << " "
-                  << (r.detected ? "DETECTED" : "not detected") << " [" << corr << "] " << secs
-                  << " s\n";
-      }
     }
   }
   return 0;

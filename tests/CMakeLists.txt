@@ -139,7 +139,7 @@ set_tests_properties(cli_docs PROPERTIES LABELS quick)
 cagemark_test(test_sync COST 60 LABEL full cagemark_sync cagemark_pipeline cagemark_attacks)
 cagemark_test(test_vertex_subset cagemark_sync)
 cagemark_test(test_scene COST 20 LABEL full cagemark_pipeline cagemark_scene cagemark_attacks)
-cagemark_test(test_lod COST 20 LABEL full cagemark_pipeline cagemark_lod cagemark_attacks)
+cagemark_test(test_lod COST 20 LABEL full cagemark_pipeline cagemark_lod cagemark_attacks cagemark_spectral)
 # Levels of detail by meshoptimizer's own simplifier (libmeshoptimizer-dev) on real cages.
 cagemark_test(test_lod_meshopt COST 40 LABEL full cagemark_pipeline cagemark_lod cagemark_attacks)
 if(TARGET test_lod_meshopt)

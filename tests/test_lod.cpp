@@ -2,11 +2,15 @@
 // simplified copies of a marked asset.
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
+
 #include <filesystem>
 
 #include "attacks/attacks.h"
 #include "attacks/tessellate.h"
+#include "lod/band_fill.h"
 #include "lod/resample.h"
+#include "spectral/basis.h"
 #include "pipeline/embed.h"
 #include "pipeline/verify.h"
 #include "registration/transform.h"
@@ -50,6 +54,38 @@ TEST(Resample, SurvivorsTakenWhereTheyAreTheRestProjected) {
   }
   EXPECT_EQ(exact, lod.num_vertices());
   EXPECT_LT(worst, 0.2);
+}
+
+TEST(BandFill, RecoversTheBandFromTheMeasuredRowsAndMatchesTheDirectNormalEquations) {
+  const Cage ref = cagemark_test::torus_cage(24, 16);  // 384 vertices
+  const SpectralBasis basis = compute_basis(ref.topology, 40);
+  const MarkBand band{&basis.vectors, 1};
+  const Eigen::Index n = ref.positions.rows(), m = basis.vectors.cols() - 1;
+  DetRng rng(9);
+  Eigen::MatrixXd delta(m, 3);
+  for (Eigen::Index i = 0; i < delta.size(); ++i) delta(i) = rng.uniform(-0.5, 0.5);
+  const Positions marked = ref.positions + basis.vectors.rightCols(m) * delta;
+  // A quarter of the rows missing (weight 0, their positions garbage), the rest exact.
+  Positions measured = marked;
+  Eigen::VectorXd w = Eigen::VectorXd::Ones(n);
+  for (Eigen::Index v = 0; v < n; v += 4) {
+    w[v] = 0;
+    measured.row(v) += Eigen::RowVector3d(5, -3, 2);
+  }
+  const Positions filled = band_fill(ref.positions, measured, w, band, 1e-9);
+  EXPECT_LT((filled - marked).cwiseAbs().maxCoeff(), 1e-6);
+  // Mixed weights against the normal equations written out in full.
+  for (Eigen::Index v = 1; v < n; v += 3) w[v] = 0.01;
+  const Eigen::MatrixXd E = basis.vectors.rightCols(m);
+  Eigen::MatrixXd N = E.transpose() * w.asDiagonal() * E;
+  N.diagonal().array() += 0.01 * N.trace() / static_cast<double>(m);
+  const Positions direct =
+      ref.positions + E * N.ldlt().solve(E.transpose() * w.asDiagonal() * (measured - ref.positions));
+  EXPECT_LT((band_fill(ref.positions, measured, w, band, 0.01) - direct).cwiseAbs().maxCoeff(),
+            1e-9);
+  // Nothing measured: no displacement at all.
+  EXPECT_EQ(band_fill(ref.positions, measured, Eigen::VectorXd::Zero(n), band, 0.01),
+            ref.positions);
 }
 
 TEST(Resample, AnotherShapeIsRefused) {

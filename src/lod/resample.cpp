@@ -143,26 +143,54 @@ std::vector<Posed> candidate_poses(const Positions& sp, const Positions& ref,
   return kept;
 }
 
+/// The projections' weight against the survivors' 1 from how far each kind lies from the fitted
+/// cage (inverse variances): a simplifier that keeps its survivors where they were (meshoptimizer,
+/// halfedge collapses) leaves them on the fit and the projections far off it, so `floor`; one
+/// that moves every kept vertex to a quadric optimum (Blender-style decimation) leaves both kinds
+/// off by the same chordal error, so up to 1.
+double residual_weight(const Positions& measured, const Positions& fitted,
+                       const std::vector<int>& of_ref, double floor) {
+  double survivors = 0, projected = 0;
+  std::size_t ns = 0, np = 0;
+  for (Eigen::Index v = 0; v < measured.rows(); ++v) {
+    const double d = (measured.row(v) - fitted.row(v)).squaredNorm();
+    if (of_ref[static_cast<std::size_t>(v)] >= 0) {
+      survivors += d;
+      ++ns;
+    } else {
+      projected += d;
+      ++np;
+    }
+  }
+  if (ns == 0 || np == 0 || !(projected > 0)) return floor;
+  const double ratio = (survivors / static_cast<double>(ns)) / (projected / static_cast<double>(np));
+  return std::clamp(ratio, floor, 1.0);
+}
+
 /// The cage at one pose: survivors and projections, band-filled when a band is given.
 ResampledCandidate finish(const Posed& posed, const Positions& ref, const Topology& st,
                           const std::vector<double>& h, const MarkBand& band,
-                          const ResampleOptions& o) {
+                          const ResampleOptions& o, Positions* unfilled = nullptr) {
   ResampledCandidate c;
   c.pose = posed.pose;
   const TriangleIndex surface(posed.moved, fan_triangulate(st));
   std::vector<int> of_ref = posed.of_ref;
   Eigen::VectorXd weights;
-  c.cage = measured_cage(ref, posed.moved, surface, of_ref, o.projected_weight, weights);
+  double projected_weight = o.projected_weight;
+  Positions measured =
+      measured_cage(ref, posed.moved, surface, of_ref, projected_weight, weights);
+  c.cage = measured;
+  if (unfilled) *unfilled = measured;
   if (!band.empty()) {
-    c.cage = band_fill(ref, c.cage, weights, band, o.ridge);
+    c.cage = band_fill(ref, measured, weights, band, o.ridge);
     // The fitted cage predicts where the mark put every vertex: pairs whose mark moved them
     // further than the pairing bound (short edges, a strong mark) are found against it.
     for (int round = 0; round < o.fill_rounds; ++round) {
+      projected_weight = residual_weight(measured, c.cage, of_ref, o.projected_weight);
       const Positions predicted = c.cage;
       of_ref = pair_survivors(PointIndex(predicted), posed.moved, h, o.pair_fraction);
-      c.cage = band_fill(
-          ref, measured_cage(predicted, posed.moved, surface, of_ref, o.projected_weight, weights),
-          weights, band, o.ridge);
+      measured = measured_cage(predicted, posed.moved, surface, of_ref, projected_weight, weights);
+      c.cage = band_fill(ref, measured, weights, band, o.ridge);
     }
   }
   for (int v : of_ref) (v >= 0 ? c.survivors : c.projected) += 1;
@@ -223,16 +251,22 @@ ResampleResult resample_coarse(const Cage& reference, const Topology& st, const 
         std::to_string(r.surface_rms) + " of the bounding box)";
     return r;
   }
+  ResampledCandidate unfilled;
   for (std::size_t k = 0; k < poses.size(); ++k) {
-    ResampledCandidate c = finish(poses[k], ref, st, h, band, o);
+    ResampledCandidate c = finish(poses[k], ref, st, h, band, o, k == 0 ? &unfilled.cage : nullptr);
     if (k == 0) {
       r.cage = std::move(c.cage);
-      r.survivors = c.survivors;
-      r.projected = c.projected;
+      r.survivors = unfilled.survivors = c.survivors;
+      r.projected = unfilled.projected = c.projected;
+      unfilled.pose = c.pose;
     } else {
       r.alternatives.push_back(std::move(c));
     }
   }
+  // The best pose's cage as measured, unfilled: where the simplifier moved every kept vertex to
+  // a quadric optimum (no survivor is exact) the projections, all of them, may read the band
+  // better than the fit does.
+  if (!band.empty()) r.alternatives.push_back(std::move(unfilled));
   r.filled = !band.empty();
   r.ok = true;
   return r;

@@ -53,10 +53,12 @@ struct ResampleOptions {
   /// ... and the suspect has at most this share of the reference's vertices (a denser suspect is
   /// a refinement: synchronisation's case).
   double max_vertex_ratio = 1.0;
-  /// Band fill: a projected vertex's weight against a survivor's 1. Its position is off the
-  /// marked surface by the simplifier's chordal error (several times the mark), yet it still
-  /// holds the band where survivors are sparse: 0.01 read the Duck, knight and Milk Truck at
-  /// 75 % better than both 0 and 0.1.
+  /// Band fill: a projected vertex's weight against a survivor's 1 in the first fit, and its
+  /// floor in the re-fits (which weigh each kind by the inverse of its mean squared distance to
+  /// the previous fit: survivors a simplifier moved — quadric placement — are no better than
+  /// projections). A projection is off the marked surface by the simplifier's chordal error
+  /// (several times the mark), yet still holds the band where survivors are sparse: 0.01 read
+  /// the Duck, knight and Milk Truck at 75 % better than both 0 and 0.1.
   double projected_weight = 0.01;
   /// Band fill: ridge λ as a share of the mean diagonal of the normal matrix; keeps coefficients
   /// that the survivors do not determine (fewer survivors than band columns) near zero.
