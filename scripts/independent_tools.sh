@@ -22,8 +22,8 @@
 # Draco-compressed at 8 position bits) is marked with the per-mesh policy: the meshes too small
 # for the payload must be reported skipped and every other one marked; meshopt inputs (gltfpack
 # -cc of the Duck and the truck) are marked and written back compressed. Cases in KNOWN_MISSES
-# (below: suspects coarser than the cage, or whose meshes were merged by glTF-Transform `join` or
-# gltfpack's default mesh merging — not matched by this version) are run and listed as
+# (below: suspects whose meshes were merged by glTF-Transform `join` or gltfpack's default mesh
+# merging — not matched by this version) are run and listed as
 # "known-miss" (or "pass" once they pass) without failing.
 #
 # The npm tools are installed on first use into a project-local prefix (never globally):
@@ -105,16 +105,7 @@ let s = ""; process.stdin.on("data", d => s += d).on("end", () => {
 
 # asset|tool|setting of the cases this version is known not to detect (see the header).
 KNOWN_MISSES='
-truck|gltfpack|-si 0.75
-duck|gltfpack|-si 0.75
-pawn|gltfpack|-si 0.75
-knight|gltfpack|-si 0.75
-truck|gltf-transform simplify|--ratio 0.75
-duck|gltf-transform simplify|--ratio 0.75
-pawn|gltf-transform simplify|--ratio 0.75
-truck-draco|gltf-transform simplify|--ratio 0.75
 engine|gltf-transform join|defaults
-engine|gltf-transform simplify|--ratio 0.75
 engine|gltfpack (on the --no-draco output)|-c
 engine|gltfpack (on the --no-draco output)|-cc
 '

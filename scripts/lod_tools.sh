@@ -38,7 +38,7 @@ file_of() { [ "$2" = truck ] && echo "$1/truck/CesiumMilkTruck.gltf" || echo "$1
 for a in duck truck pawn knight; do
   "$cagemark" embed "$(file_of orig $a)" "$(file_of marked $a)" -m hex:c0ffee42 --bits 32 --key-file key > /dev/null
 done
-vertices() { "$cagemark" inspect "$1" | sed -n 's/^  cage [^:]*: \([0-9]*\) vertices.*/\1/p' | paste -sd+ | bc; }
+vertices() { "$cagemark" inspect "$1" | sed -n 's/^  cage [^:]*: \([0-9]*\) vertices.*/\1/p' | awk '{ n += $1 } END { print n }'; }
 summary='
 let s = ""; process.stdin.on("data", d => s += d).on("end", () => {
   let j; try { j = JSON.parse(s); } catch (e) { console.log("-,-,0,1,no JSON"); return; }
@@ -60,11 +60,12 @@ for a in duck truck pawn knight; do
         o=lods/$a.$copy.$(echo "$tool" | tr -c 'a-z' _)$r.glb
         if [ "$tool" = "gltfpack -si" ]; then "$gp" -i "$in" -o "$o" -si $r > /dev/null 2>&1
         else "$gt" simplify "$in" "$o" --ratio $r --error 0.01 > /dev/null 2>&1; fi
-        vr=$(echo "scale=3; $(vertices "$o") / $full" | bc)
+        vr=$(awk -v a="$(vertices "$o")" -v b="$full" 'BEGIN { printf "%.3f", a / b }')
         /usr/bin/time -f "%e %U %S" -o time.txt "$cagemark" verify "$o" --record "$record" --key-file key --json > verify.json 2>/dev/null || true
-        read -r wall user sys < time.txt
+        read -r wall user sys < <(tail -n 1 time.txt)  # after "Command exited with..." if exit 1
         line=$(node -e "$summary" < verify.json)
-        echo "$a,$([ $copy = orig ] && echo unmarked || echo marked),$tool,$r,0$vr,$line,$wall,$(echo "$user + $sys" | bc)" | tee -a "$csv"
+        cpu=$(awk -v u="$user" -v s="$sys" 'BEGIN { printf "%.2f", u + s }')
+        echo "$a,$([ $copy = orig ] && echo unmarked || echo marked),$tool,$r,$vr,$line,$wall,$cpu" | tee -a "$csv"
       done
     done
   done
