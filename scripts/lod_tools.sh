@@ -6,11 +6,13 @@
 # copy AND its unmarked original with
 #   gltf-transform simplify --ratio R --error 0.01   (meshoptimizer, per primitive, float)
 #   gltfpack -si R                                   (meshoptimizer, 14-bit positions by default)
+#   Blender's Decimate modifier, Collapse, ratio R   (scripts/blender_decimate.py; when blender is
+#                                                     installed, Debian 12: 3.4.1)
 # for R = 0.75 0.5 0.25 and verifies every result against the marked copy's record. Writes
 # OUT_DIR/tools.csv (one row per suspect: asset, copy, tool, ratio, vertex ratio got, bits per
 # cage, mark strength per cage, detected, false-alarm probability, correspondence, verify wall
 # and CPU seconds) and OUT_DIR/tools.md (the table). Default OUT_DIR results/lod. Run by hand
-# (about 3 minutes on 2 cores); the npm tools come from scripts/independent_tools.sh's prefix
+# (about 3 minutes on 2 cores, 10 with Blender); the npm tools come from scripts/independent_tools.sh's prefix
 # ($CAGEMARK_TOOLS_PREFIX, default <build>/indep-tools), installed there on first use.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -48,6 +50,8 @@ let s = ""; process.stdin.on("data", d => s += d).on("end", () => {
                j.false_alarm_probability.toPrecision(2),
                [...new Set(c.map(x => x.correspondence))].join(" ")].join(","));
 });'
+tools=("gltf-transform simplify" "gltfpack -si")
+if command -v blender > /dev/null; then tools+=("blender decimate"); else echo "lod_tools: no blender: its rows are left out" >&2; fi
 csv=$out/tools.csv
 echo "asset,copy,tool,ratio,vertex_ratio,bits,mark_strength,detected,false_alarm_probability,correspondence,wall_s,cpu_s" > "$csv"
 for a in duck truck pawn knight; do
@@ -56,10 +60,13 @@ for a in duck truck pawn knight; do
   for copy in marked orig; do
     in=$(file_of $copy $a)
     for r in 0.75 0.5 0.25; do
-      for tool in "gltf-transform simplify" "gltfpack -si"; do
+      for tool in "${tools[@]}"; do
         o=lods/$a.$copy.$(echo "$tool" | tr -c 'a-z' _)$r.glb
-        if [ "$tool" = "gltfpack -si" ]; then "$gp" -i "$in" -o "$o" -si $r > /dev/null 2>&1
-        else "$gt" simplify "$in" "$o" --ratio $r --error 0.01 > /dev/null 2>&1; fi
+        case $tool in
+          "gltfpack -si") "$gp" -i "$in" -o "$o" -si $r > /dev/null 2>&1 ;;
+          "gltf-transform simplify") "$gt" simplify "$in" "$o" --ratio $r --error 0.01 > /dev/null 2>&1 ;;
+          "blender decimate") blender -b --factory-startup --python "$root/scripts/blender_decimate.py" -- "$in" "$o" $r > blender.log 2>&1 ;;
+        esac
         vr=$(awk -v a="$(vertices "$o")" -v b="$full" 'BEGIN { printf "%.3f", a / b }')
         /usr/bin/time -f "%e %U %S" -o time.txt "$cagemark" verify "$o" --record "$record" --key-file key --json > verify.json 2>/dev/null || true
         read -r wall user sys < <(tail -n 1 time.txt)  # after "Command exited with..." if exit 1

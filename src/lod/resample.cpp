@@ -182,6 +182,7 @@ ResampledCandidate finish(const Posed& posed, const Positions& ref, const Topolo
   c.cage = measured;
   if (unfilled) *unfilled = measured;
   if (!band.empty()) {
+    c.filled = true;
     c.cage = band_fill(ref, measured, weights, band, o.ridge);
     // The fitted cage predicts where the mark put every vertex: pairs whose mark moved them
     // further than the pairing bound (short edges, a strong mark) are found against it.
@@ -256,9 +257,12 @@ ResampleResult resample_coarse(const Cage& reference, const Topology& st, const 
     ResampledCandidate c = finish(poses[k], ref, st, h, band, o, k == 0 ? &unfilled.cage : nullptr);
     if (k == 0) {
       r.cage = std::move(c.cage);
-      r.survivors = unfilled.survivors = c.survivors;
-      r.projected = unfilled.projected = c.projected;
+      r.survivors = c.survivors;
+      r.projected = c.projected;
+      r.filled = c.filled;
       unfilled.pose = c.pose;
+      unfilled.survivors = poses[0].pairs;
+      unfilled.projected = nr - poses[0].pairs;
     } else {
       r.alternatives.push_back(std::move(c));
     }
@@ -267,7 +271,6 @@ ResampleResult resample_coarse(const Cage& reference, const Topology& st, const 
   // a quadric optimum (no survivor is exact) the projections, all of them, may read the band
   // better than the fit does.
   if (!band.empty()) r.alternatives.push_back(std::move(unfilled));
-  r.filled = !band.empty();
   r.ok = true;
   return r;
 }

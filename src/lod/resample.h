@@ -4,8 +4,10 @@
 /// collapses by meshoptimizer, quadric decimation, Blender's decimate), with fewer vertices
 /// than the marked cage — resampled onto the reference cage's vertices so that the mark can be
 /// read in the cage's own vertex order:
-/// 1. pose: the suspect's vertices registered onto the reference's (ICP with scale), then
-///    refitted on the pairs found (Procrustes);
+/// 1. poses: the suspect's vertices registered onto the reference's from several starts (ICP
+///    with scale and its runner-ups, no move, the bounding boxes), each refitted on the pairs
+///    found (Procrustes); the distinct poses that pair about as many vertices as the best are
+///    all resampled (alternatives), the caller chooses;
 /// 2. survivors: a suspect vertex that is the mutual nearest of a reference vertex, within
 ///    `pair_fraction` of that vertex's shortest edge, is taken as that vertex, where it is (a
 ///    collapse that keeps one endpoint keeps that vertex's mark);
@@ -14,7 +16,9 @@
 /// 4. with the band the mark can occupy (lod/band_fill.h): the cage rebuilt from the band's
 ///    coefficients fitted to the survivors, the projected vertices down-weighted — they carry the
 ///    simplifier's chordal error, much larger than the mark, in their normal direction, and
-///    taken as they are would drown the low frequencies the mark lives in.
+///    taken as they are would drown the low frequencies the mark lives in — then the survivors
+///    paired again against the fitted cage and the fit repeated; the best pose's unfilled cage
+///    is one more alternative.
 /// The result is in the reference's frame and vertex order; extraction then proceeds as for
 /// any other correspondence.
 #include <cstddef>
@@ -77,6 +81,7 @@ struct ResampledCandidate {
   Positions cage;  ///< #V(reference) by 3, reference order, in the reference's frame
   Similarity pose;
   std::size_t survivors = 0, projected = 0;
+  bool filled = false;  ///< band-filled (step 4), else survivors and projections as measured
 };
 
 struct ResampleResult {
@@ -86,7 +91,7 @@ struct ResampleResult {
   Similarity pose;            ///< suspect → reference
   std::size_t survivors = 0;  ///< reference vertices taken from a suspect vertex
   std::size_t projected = 0;  ///< reference vertices projected onto the suspect's surface
-  bool filled = false;        ///< cage rebuilt from the band's fitted coefficients (band given)
+  bool filled = false;        ///< cage rebuilt from the band's fitted coefficients (step 4)
   double rms = 0;             ///< suspect vertices to nearest reference vertex, / bbox side
   double surface_rms = 0;     ///< suspect vertices to the reference's surface, / bbox side
   /// The same at other poses that pair about as many vertices (near-symmetries), best first.

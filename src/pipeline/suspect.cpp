@@ -179,6 +179,7 @@ void choose_resampled_pose(ResampleResult& lod, const Positions& reference, Alig
     std::swap(lod.pose, c.pose);
     std::swap(lod.survivors, c.survivors);
     std::swap(lod.projected, c.projected);
+    std::swap(lod.filled, c.filled);
   }
 }
 
