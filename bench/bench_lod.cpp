@@ -26,9 +26,9 @@
 
 #include "attacks/tessellate.h"
 #include "core/error.h"
+#include "lod_fixtures.h"
 #include "pipeline/embed.h"
 #include "pipeline/verify.h"
-#include "lod_fixtures.h"
 #include "scene_fixtures.h"
 
 using namespace cagemark;
@@ -147,8 +147,8 @@ int main(int argc, char** argv) {
       for (const char* how : {"meshopt", "quadric", "placed"})
         for (double ratio : ratios) {
           const std::string row = name + "," + how + "," + fmt(ratio);
-          const std::string suspect = work + "/" + name + "_" + copy + "_" + how + "_" +
-                                      std::to_string(ratio) + ".glb";
+          const std::string suspect =
+              work + "/" + name + "_" + copy + "_" + how + "_" + std::to_string(ratio) + ".glb";
           const std::string result = run_case(*m, how, ratio, suspect, record, jobs);
           *out << row << "," << result << "\n";
           out->flush();

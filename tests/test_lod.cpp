@@ -3,18 +3,17 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
-
 #include <filesystem>
 
 #include "attacks/attacks.h"
 #include "attacks/tessellate.h"
 #include "lod/band_fill.h"
 #include "lod/resample.h"
-#include "spectral/basis.h"
 #include "pipeline/embed.h"
 #include "pipeline/verify.h"
 #include "registration/transform.h"
 #include "scene_fixtures.h"
+#include "spectral/basis.h"
 #include "test_env.h"
 #include "torus_cage.h"
 
@@ -79,8 +78,8 @@ TEST(BandFill, RecoversTheBandFromTheMeasuredRowsAndMatchesTheDirectNormalEquati
   const Eigen::MatrixXd E = basis.vectors.rightCols(m);
   Eigen::MatrixXd N = E.transpose() * w.asDiagonal() * E;
   N.diagonal().array() += 0.01 * N.trace() / static_cast<double>(m);
-  const Positions direct =
-      ref.positions + E * N.ldlt().solve(E.transpose() * w.asDiagonal() * (measured - ref.positions));
+  const Positions direct = ref.positions + E * N.ldlt().solve(E.transpose() * w.asDiagonal() *
+                                                              (measured - ref.positions));
   EXPECT_LT((band_fill(ref.positions, measured, w, band, 0.01) - direct).cwiseAbs().maxCoeff(),
             1e-9);
   // Nothing measured: no displacement at all.

@@ -89,9 +89,9 @@ TEST_P(LodMeshopt, SimplifiedMarkedCopyDetectedUnmarkedCopyNot) {
   fs::remove_all(dir);
 }
 
-INSTANTIATE_TEST_SUITE_P(RealCages, LodMeshopt,
-                         ::testing::Values("draco-testdata/KhronosSampleModels/Duck/glTF_Binary/Duck.glb",
-                                           "opensubdiv/catmark_pawn.obj",
-                                           "libigl-tutorial-data/decimated-knight.off"));
+INSTANTIATE_TEST_SUITE_P(
+    RealCages, LodMeshopt,
+    ::testing::Values("draco-testdata/KhronosSampleModels/Duck/glTF_Binary/Duck.glb",
+                      "opensubdiv/catmark_pawn.obj", "libigl-tutorial-data/decimated-knight.off"));
 
 }  // namespace

@@ -135,8 +135,7 @@ std::vector<Posed> candidate_poses(const Positions& sp, const Positions& ref,
       break;
     // Two starts that converged to one pose: the same pairs and a vertex moved by a rounding.
     const bool seen = std::any_of(kept.begin(), kept.end(), [&](const Posed& k) {
-      return k.of_ref == p.of_ref &&
-             (k.moved - p.moved).rowwise().norm().maxCoeff() < 1e-6 * side;
+      return k.of_ref == p.of_ref && (k.moved - p.moved).rowwise().norm().maxCoeff() < 1e-6 * side;
     });
     if (!seen) kept.push_back(std::move(p));
   }
@@ -163,7 +162,8 @@ double residual_weight(const Positions& measured, const Positions& fitted,
     }
   }
   if (ns == 0 || np == 0 || !(projected > 0)) return floor;
-  const double ratio = (survivors / static_cast<double>(ns)) / (projected / static_cast<double>(np));
+  const double ratio =
+      (survivors / static_cast<double>(ns)) / (projected / static_cast<double>(np));
   return std::clamp(ratio, floor, 1.0);
 }
 
@@ -177,8 +177,7 @@ ResampledCandidate finish(const Posed& posed, const Positions& ref, const Topolo
   std::vector<int> of_ref = posed.of_ref;
   Eigen::VectorXd weights;
   double projected_weight = o.projected_weight;
-  Positions measured =
-      measured_cage(ref, posed.moved, surface, of_ref, projected_weight, weights);
+  Positions measured = measured_cage(ref, posed.moved, surface, of_ref, projected_weight, weights);
   c.cage = measured;
   if (unfilled) *unfilled = measured;
   if (!band.empty()) {
