@@ -123,6 +123,7 @@ std::vector<Posed> candidate_poses(const Positions& sp, const Positions& ref,
   std::vector<Similarity> starts = {icp.transform, Similarity{}, box_pose(sp, ref)};
   for (const IcpResult::Alternative& a : icp.alternatives) starts.push_back(a.transform);
   std::vector<Posed> all;
+  all.reserve(starts.size());
   for (const Similarity& start : starts) all.push_back(refit_pose(start, sp, ref, ref_index, h, o));
   std::stable_sort(all.begin(), all.end(),
                    [](const Posed& a, const Posed& b) { return a.pairs > b.pairs; });
