@@ -546,7 +546,9 @@ TEST_F(Gltf, DracoAttackedCopiesVerify) {
     EXPECT_EQ(r.cages[0].correspondence, "nearest");  // quads became triangles: no bijection
   }
   // Draco at 8 bits on the Duck: vertices collapse onto one grid point, so the copy, welded
-  // again, has fewer vertices (2104 of 2108); the nearest-vertex correspondence still works.
+  // again, has fewer vertices (2104 of 2108). The nearest-vertex order reads each collapsed
+  // vertex at its neighbour; the resampling treats it as missing and fills the mark's band from
+  // the others (lod/band_fill.h), which the judge finds the clearer.
   eo.input = data(kDuckGlb);
   eo.output = p("duck_marked.glb");
   const EmbedReport ed = embed_file(eo);
@@ -561,7 +563,7 @@ TEST_F(Gltf, DracoAttackedCopiesVerify) {
   vo.key = key;
   const VerifyReport v8 = verify_file(vo);
   expect_full(v8, 1);
-  EXPECT_EQ(v8.cages[0].correspondence, "nearest");
+  EXPECT_EQ(v8.cages[0].correspondence, "resampled");
 }
 
 TEST_F(Gltf, DracoPrimitivesShareOneGrid) {
