@@ -1,7 +1,8 @@
 // Verify of multi-mesh scenes: merged, relabelled, moved, noised copies, unmarked originals and
 // unrelated scenes against a record, timed (wall clock, median of --repeat runs).
 //
-//   bench_scene [--out results/scene] [--work DIR] [--jobs 2] [--repeat 3] [--only truck|scene30]
+//   bench_scene [--out results/scene] [--work DIR] [--jobs 2] [--repeat 3]
+//               [--only truck|scene30|engine]
 //
 // Assets (built from tests/data by our own code, bench/scene_fixtures.h):
 //   truck    the two-mesh Cesium Milk Truck (body of 3 primitives, wheels drawn twice), marked;
@@ -14,12 +15,17 @@
 //            merged + moved + noised (0.01 % of the scene's side); the unmarked original; the
 //            marked 30 meshes among 70 unrelated ones (100 meshes); 100 unrelated meshes; 115
 //            unrelated meshes of ~110k triangles.
+//   engine   scene30's meshes at sizes over two orders of magnitude (x0.1 to x3), marked;
+//            suspects: the marked file; joined by material into 4 meshes (gltf-transform join);
+//            joined, quantised to 14 / 12 bits per axis and relabelled (what gltfpack -c and
+//            -vp 12 do to the vertices); the unmarked original, as it is and joined + quantised.
 // Writes OUT/scene.csv (OUT/scene_ONLY.csv with --only; one row per suspect: verdict, cages
 // detected, bits, wall and CPU time, load) and prints it.
 #include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -237,6 +243,37 @@ Cage shuffled(const Cage& c, DetRng& rng) {
   return out;
 }
 
+/// The engine: scene30's meshes each rescaled about its centre by a log-uniform factor in
+/// [0.1, 3] (bolts to engine blocks: sizes over two orders of magnitude, as a game asset's parts).
+std::vector<Cage> engine_scene(const std::string& data, DetRng& rng) {
+  std::vector<Cage> out = scene30(data, rng);
+  for (Cage& c : out) {
+    const Eigen::RowVector3d centre = bounding_box(c.positions).center().transpose();
+    const double f = std::exp(rng.uniform(std::log(0.1), std::log(3.0)));
+    c.positions = ((c.positions.rowwise() - centre) * f).rowwise() + centre;
+  }
+  return out;
+}
+
+/// What gltfpack -c does to the vertices of a scene: the meshes joined by material (`materials`
+/// interleaved groups: parts of one material lie all over the scene), each joined mesh's
+/// positions quantised to `bits` per axis (KHR_mesh_quantization, meshopt's default 14) and its
+/// vertices and faces put in a new order (vertex-cache optimisation: a relabelling).
+std::vector<Cage> joined_quantised(const std::vector<Cage>& meshes, std::size_t materials,
+                                   int bits, bool relabel, DetRng& rng) {
+  std::vector<std::vector<Cage>> groups(materials);
+  for (std::size_t i = 0; i < meshes.size(); ++i) groups[i % materials].push_back(meshes[i]);
+  std::vector<Cage> out;
+  for (const std::vector<Cage>& g : groups) {
+    Cage m = merge(g, "material " + std::to_string(out.size()));
+    if (bits > 0) m.positions = quantize(m.positions, bits);
+    if (relabel) m = shuffled(m, rng);
+    out.push_back(std::move(m));
+  }
+  return out;
+}
+
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -325,6 +362,26 @@ int main(int argc, char** argv) {
     report(run("scene30", "unmarked original", original, record, a));
     for (const char* s : {"decoys100", "unrelated100", "unrelated115"})
       report(run("scene30", s, w + "/s30/" + s + ".glb", record, a));
+  }
+
+  if (a.only.empty() || a.only == "engine") {
+    DetRng rng(29);
+    const std::vector<Cage> scene = engine_scene(data, rng);
+    const std::string original = w + "/engine/original.glb", marked = w + "/engine/marked.glb";
+    write_scene(scene, original);
+    const std::string record = embed(original, marked);
+    const std::vector<Cage> mc = placed_meshes(*read_asset(marked));
+    write_scene(joined_quantised(mc, 4, 0, false, rng), w + "/engine/joined.glb");
+    write_scene(joined_quantised(mc, 4, 14, true, rng), w + "/engine/meshopt14.glb");
+    write_scene(joined_quantised(mc, 4, 12, true, rng), w + "/engine/meshopt12.glb");
+    write_scene(joined_quantised(scene, 4, 14, true, rng), w + "/engine/original_meshopt14.glb");
+    report(run("engine", "marked copy", marked, record, a));
+    report(run("engine", "joined by material", w + "/engine/joined.glb", record, a));
+    report(run("engine", "joined + 14-bit + reordered", w + "/engine/meshopt14.glb", record, a));
+    report(run("engine", "joined + 12-bit + reordered", w + "/engine/meshopt12.glb", record, a));
+    report(run("engine", "unmarked original", original, record, a));
+    report(run("engine", "unmarked joined + 14-bit + reordered",
+               w + "/engine/original_meshopt14.glb", record, a));
   }
 
   const std::string csv_path = a.out + "/scene" + (a.only.empty() ? "" : "_" + a.only) + ".csv";

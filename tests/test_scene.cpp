@@ -201,3 +201,80 @@ TEST_F(MergedTruck, UnmarkedOriginalRejectedWithoutSynchronisation) {
     EXPECT_GT(c.extraction.false_alarm_probability, 1e-3) << c.cage_name;
   }
 }
+
+// An engine-like scene through what gltfpack -c does to its vertices: parts of many sizes, one
+// shape three times (pawns of different sizes), joined by material into two meshes whose parts
+// lie all over the scene, quantised to 14 bits per axis and relabelled. Every marked part must
+// come back from the joined meshes, its own copy first (the other pawns are not extracted), and
+// the unmarked original treated the same way must be rejected.
+TEST(EngineScene, JoinedQuantisedRelabelledPartsDetectedOriginalRejected) {
+  CAGEMARK_REQUIRE_DATA("opensubdiv/catmark_pawn.obj");
+  const std::string dir = (fs::temp_directory_path() / "cagemark_test_engine").string();
+  fs::remove_all(dir);
+  DetRng rng(29);
+  std::vector<Cage> parts;
+  const struct {
+    const char* name;
+    double size;
+  } slots[] = {{"catmark_pawn", 1.0},   {"catmark_rook", 3.0},  {"catmark_pawn", 0.4},
+               {"catmark_helmet", 0.5}, {"catmark_pawn", 2.0},  {"catmark_cube", 0.05},
+               {"catmark_bishop", 1.5}, {"catmark_cube", 0.05}};
+  for (const auto& s : slots) {
+    Cage c = load_cage(test::data_path(std::string("opensubdiv/") + s.name + ".obj"));
+    const BoundingBox b = bounding_box(c.positions);
+    c.positions = (c.positions.rowwise() - b.center().transpose()) * (s.size / b.largest_side());
+    Similarity pose = random_similarity(rng, 4.0);
+    pose.s = 1.0;
+    c = moved(c, pose);
+    c.name = std::string(s.name) + "_" + std::to_string(parts.size());
+    parts.push_back(std::move(c));
+  }
+  const std::string original = dir + "/original.glb";
+  write_scene(parts, original);
+  EmbedOptions e;
+  e.input = original;
+  e.output = dir + "/marked.glb";
+  e.key = key();
+  e.message = parse_message("hex:5ca1ab1e", 32);
+  e.distortion = false;
+  e.self_check = false;
+  const EmbedReport er = embed_file(e);
+  ASSERT_EQ(er.cages.size(), 6u);  // the two 8-vertex bolts cannot carry 32 bits
+  auto joined = [&](const std::vector<Cage>& meshes, const std::string& name) {
+    std::vector<Cage> by_material(2);
+    std::vector<std::vector<Cage>> groups(2);
+    for (std::size_t i = 0; i < meshes.size(); ++i) groups[i % 2].push_back(meshes[i]);
+    for (std::size_t g = 0; g < 2; ++g) {
+      Cage m = merge(groups[g], "material " + std::to_string(g));
+      m.positions = quantize(m.positions, 14);
+      const Reordered r = reorder(m.topology, m.positions, rng);
+      m.topology = r.topology;
+      m.positions = r.positions;
+      by_material[g] = std::move(m);
+    }
+    const std::string path = dir + "/" + name + ".glb";
+    write_scene(by_material, path);
+    VerifyOptions o;
+    o.suspect = path;
+    o.record = er.record;
+    o.key = key();
+    o.jobs = 2;
+    return verify_file(o);
+  };
+  const VerifyReport marked = joined(placed_meshes(*read_asset(e.output)), "marked_joined");
+  ASSERT_EQ(marked.cages.size(), 6u);
+  EXPECT_TRUE(marked.detected);
+  for (const CageVerdict& c : marked.cages) {
+    EXPECT_TRUE(c.detected) << c.cage_name;
+    EXPECT_EQ(c.extraction.bits_matched, 32u) << c.cage_name;
+    EXPECT_EQ(c.correspondence, "registration") << c.cage_name;
+    EXPECT_FALSE(c.scene.is_null()) << c.cage_name;
+    // The part lying where the cage lies is tried before the other pawns.
+    EXPECT_EQ(c.suspect_candidates, 1u) << c.cage_name;
+  }
+  const VerifyReport unmarked = joined(parts, "original_joined");
+  EXPECT_FALSE(unmarked.detected);
+  for (const CageVerdict& c : unmarked.cages)
+    EXPECT_GT(c.extraction.false_alarm_probability, 1e-3) << c.cage_name;
+  fs::remove_all(dir);
+}

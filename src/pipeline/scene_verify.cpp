@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "mesh/mesh.h"
 #include "registry/signature.h"
 
 namespace cagemark {
@@ -170,6 +171,31 @@ bool whole_meshes(Search& s, const CageRecord& rec, const SuspectScene& scene, A
   return false;
 }
 
+/// Assemblies of equal coverage, those lying where the cage lies first (same box centre and
+/// size within 2 % of its side): a merge that kept the scene's frame holds the cage's own
+/// copy there, while the scene's other copies of the shape (three equal pawns) lie elsewhere
+/// and would each cost a registration and an extraction before it.
+std::vector<const Assembly*> in_place_first(const std::vector<Assembly>& assemblies,
+                                            const Positions& cage) {
+  const BoundingBox box = bounding_box(cage);
+  const double tol = 0.02 * box.largest_side();
+  auto placed = [&](const Assembly& a) {
+    if (a.positions.rows() == 0) return false;
+    const BoundingBox ab = bounding_box(a.positions);
+    return (ab.center() - box.center()).norm() <= tol &&
+           std::abs(ab.largest_side() - box.largest_side()) <= tol;
+  };
+  std::vector<std::pair<const Assembly*, bool>> order;
+  for (const Assembly& a : assemblies) order.emplace_back(&a, placed(a));
+  std::stable_sort(order.begin(), order.end(), [](const auto& x, const auto& y) {
+    return x.first->coverage > y.first->coverage ||
+           (x.first->coverage == y.first->coverage && x.second && !y.second);
+  });
+  std::vector<const Assembly*> out;
+  for (const auto& [a, p] : order) out.push_back(a);
+  return out;
+}
+
 /// Signature distance of a suspect surface to the nearest level of the cage (half-widths).
 double level_distance(const SurfaceSignature& s, const std::vector<LevelSignature>& levels) {
   const SignatureTolerance tol;
@@ -203,9 +229,9 @@ CageVerdict verify_in_scene(const CageRecord& rec, const AnalysisSource& analysi
   const Align moved = align == Align::None ? Align::Similarity : align;
   const ReferenceParts parts = reference_parts(ref, b.assemble);
   const std::vector<Assembly> assemblies = assemble(parts, scene.parts(), b.assemble);
-  for (const Assembly& a : assemblies) {
-    if (a.whole_mesh) continue;  // the mesh itself, tried in stage 1
-    if (s.consider(a.topology, a.positions, moved, false, a.mesh, &a, b)) return s.take();
+  for (const Assembly* a : in_place_first(assemblies, ref.positions)) {
+    if (a->whole_mesh) continue;  // the mesh itself, tried in stage 1
+    if (s.consider(a->topology, a->positions, moved, false, a->mesh, a, b)) return s.take();
   }
   // The cage's copy was found, not marked: no synchronisation can find a better one.
   if (s.copy_found()) return s.take();

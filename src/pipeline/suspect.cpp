@@ -45,6 +45,9 @@ constexpr std::size_t kMaxCandidateMaps = 8;
 /// A several-component cage's symmetries move every vertex within this share of the bbox side
 /// of a vertex (the synchronisation's near-automorphisms use the same 5 %).
 constexpr double kSymmetryTolerance = 0.05;
+/// A nearest-order copy competes with its resampling only when fewer than this share of the
+/// cage's vertices survived (see correspond_manifold).
+constexpr double kResampleBelow = 0.98;
 
 Positions global_fit(const Positions& suspect, const Positions& reference, Align align) {
   switch (align) {
@@ -75,6 +78,26 @@ Positions box_aligned(const Positions& sp, const Positions& reference) {
     out.col(c) = (sp.col(c).array() - a.center()(c)) * scale + b.center()(c);
   }
   return out;
+}
+
+/// A suspect left where the reference lies (a relabelling that kept the mesh's space, a merge
+/// that kept the scene's frame): the bounding boxes agree and the median distance from a
+/// reference vertex to the nearest suspect vertex is under 2 % of the box side (the mark moves
+/// vertices by ~1 %). Its vertex maps are then found without registration, whose many ICP starts
+/// cost as much as the spectral analysis; a copy that is not in place still gets them.
+bool in_place(const Positions& sp, const Positions& reference) {
+  if (sp.rows() < 3 || reference.rows() < 3) return false;
+  const BoundingBox a = bounding_box(sp), b = bounding_box(reference);
+  const double side = b.largest_side(), tol = 0.02 * side;
+  if (!(side > 0) || (a.center() - b.center()).norm() > tol ||
+      std::abs(a.largest_side() - side) > tol)
+    return false;
+  const PointIndex index(sp);
+  std::vector<double> d(static_cast<std::size_t>(reference.rows()));
+  for (Eigen::Index r = 0; r < reference.rows(); ++r)
+    d[static_cast<std::size_t>(r)] = index.nearest(reference.row(r).transpose()).squared_distance;
+  std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+  return d[d.size() / 2] <= tol * tol;
 }
 
 /// Suspects that went through Draco or a welding optimiser: vertex order changed and the count
@@ -348,13 +371,19 @@ Correspondence correspond_manifold(const Cage& reference, const Topology& st, co
     ordered = sp;
   } else if (st.num_vertices == rt.num_vertices && st.num_faces() == rt.num_faces() &&
              st.face_vertices.size() == rt.face_vertices.size()) {
-    // Same counts, other labels: undo the pose without correspondence first, then match.
-    IcpResult icp = align_icp(sp, reference.positions);
-    Positions aligned = icp.transform.apply(sp);
-    const auto maps =
-        match_vertex_candidates(rt, reference.positions, st, aligned, kMaxCandidateMaps);
+    // Same counts, other labels: matched where the suspect lies when it lies on the reference;
+    // otherwise the pose is undone without correspondence first (ICP), then matched.
+    Similarity pose;  // suspect -> reference: the identity for a copy in place
+    std::vector<std::vector<std::uint32_t>> maps;
+    if (in_place(sp, reference.positions))
+      maps = match_vertex_candidates(rt, reference.positions, st, sp, kMaxCandidateMaps);
     if (maps.empty()) {
-      if (nearest_vertex_order(reference, st, sp, ordered, c.reason, &icp.transform))
+      pose = align_icp(sp, reference.positions).transform;
+      maps = match_vertex_candidates(rt, reference.positions, st, pose.apply(sp),
+                                     kMaxCandidateMaps);
+    }
+    if (maps.empty()) {
+      if (nearest_vertex_order(reference, st, sp, ordered, c.reason, &pose))
         c.method = "nearest";
     } else {
       ordered = rows_in_order(sp, maps[0]);
@@ -368,10 +397,9 @@ Correspondence correspond_manifold(const Cage& reference, const Topology& st, co
     // topologically the wrong way round; the nearest-vertex order is one more candidate.
     Positions near;
     std::string unused;
-    if (!maps.empty() && nearest_vertex_order(reference, st, sp, near, unused, &icp.transform))
+    if (!maps.empty() && nearest_vertex_order(reference, st, sp, near, unused, &pose))
       c.alternatives.push_back(global_fit(near, reference.positions, align));
-    if (!c.method.empty() && judge)
-      judge_turns(reference, sp, icp.transform, align, judge, c, ordered);
+    if (!c.method.empty() && judge) judge_turns(reference, sp, pose, align, judge, c, ordered);
   } else if (nearest_vertex_order(reference, st, sp, ordered, c.reason)) {
     c.method = "nearest";  // Draco / welded copy: order and count changed (see above)
     if (align == Align::None) align = Align::Similarity;
@@ -381,8 +409,11 @@ Correspondence correspond_manifold(const Cage& reference, const Topology& st, co
   }
   // A coarser copy (a level of detail) in the nearest-vertex range: each collapsed-away vertex
   // read its neighbour's position there; the resampling projects it instead. The judge (blind)
-  // keeps the clearer of the two.
-  if (c.method == "nearest" && judge && st.num_vertices < rt.num_vertices) {
+  // keeps the clearer of the two. Not when nearly every vertex survived (gltfpack drops a few
+  // unused or degenerate ones): the few neighbours' positions read are noise the code absorbs,
+  // and the resampling's registration would cost as much as the rest of the cage's search.
+  if (c.method == "nearest" && judge &&
+      static_cast<double>(st.num_vertices) < kResampleBelow * static_cast<double>(rt.num_vertices)) {
     const ResampleResult lod = resample_coarse(reference, st, sp);
     if (lod.ok && judge(global_fit(lod.cage, reference.positions, align)) >
                       judge(global_fit(ordered, reference.positions, align))) {
