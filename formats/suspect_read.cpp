@@ -67,11 +67,35 @@ Cage welded_cage(const Cage& parsed) {
   return c;
 }
 
+/// Appends, to a valid OBJ/OFF/PLY suspect whose vertices split at seams (several vertices at
+/// one position: a glTF's vertices written out by Blender or a converter), the same mesh welded
+/// by exact position as a second mesh: the seam-split pieces are not the cage's pieces, the
+/// welded ones are (a multi-mesh scene baked into one OBJ is matched piece by piece). The mesh
+/// as read stays first, so an exact copy is still found by identity.
+void add_welded_view(Asset& a) {
+  if (!is_cage_format(a.format) || a.meshes.size() != 1) return;
+  const Cage& c = a.meshes[0].cage;
+  Cage w;
+  try {
+    w = welded_cage(c);
+  } catch (const InputError&) {
+    return;  // welding makes it invalid (three faces on an edge): the mesh as read only
+  }
+  if (w.num_vertices() == c.num_vertices()) return;
+  AssetMesh m;
+  m.label = a.meshes[0].label + " (welded by position)";
+  m.where = nlohmann::json::object();
+  m.cage = std::move(w);
+  a.meshes.push_back(std::move(m));
+}
+
 }  // namespace
 
 std::unique_ptr<Asset> read_suspect_asset(const std::string& path) {
   try {
-    return read_asset(path);
+    std::unique_ptr<Asset> a = read_asset(path);
+    add_welded_view(*a);
+    return a;
   } catch (const InputError& strict) {
     const std::string bytes = read_file(path, limits().max_file_bytes);
     AssetFormat f;

@@ -9,7 +9,9 @@
 /// exact position, faces whose corners weld together and second copies of a face left out,
 /// bow-tie vertices split into one vertex per fan, vertices no face uses dropped. What is still
 /// not a valid cage after that (an edge shared by three faces, NaN) is refused with the strict
-/// reader's message.
+/// reader's message. A valid OBJ/OFF/PLY mesh with several vertices at one position (seams
+/// split) is read as it is, followed by the same mesh welded that way as a second mesh: its
+/// connected pieces are then the cage's (scene-level matching splits a suspect into pieces).
 #include <memory>
 #include <string>
 

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "attacks/attacks.h"
+#include "formats/suspect_read.h"
 #include "pipeline/embed.h"
 #include "pipeline/verify.h"
 #include "scene/assemble.h"
@@ -185,6 +186,41 @@ TEST_F(MergedTruck, BakedMovedRelabelledNoisedStillDetected) {
       EXPECT_TRUE(c.detected) << name << " " << c.cage_name;
       EXPECT_GE(c.extraction.bits_matched, 31u) << name << " " << c.cage_name;
     }
+  }
+}
+
+// What Blender's OBJ export of the truck looks like: the baked scene with its vertices split at
+// seams (here at every edge: each face on vertices of its own, at the same positions, a valid
+// mesh of one-face pieces). Those pieces are not the cage's; the suspect reader adds the mesh
+// welded by position, whose pieces are.
+TEST_F(MergedTruck, SeamSplitObjIsMatchedThroughItsWeldedView) {
+  CAGEMARK_REQUIRE_DATA("draco-testdata/CesiumMilkTruck/glTF/CesiumMilkTruck.gltf");
+  Cage split = *baked_;
+  split.positions.resize(static_cast<Eigen::Index>(baked_->topology.face_vertices.size()), 3);
+  for (std::size_t i = 0; i < baked_->topology.face_vertices.size(); ++i) {
+    split.positions.row(static_cast<Eigen::Index>(i)) =
+        baked_->positions.row(baked_->topology.face_vertices[i]);
+    split.topology.face_vertices[i] = static_cast<std::uint32_t>(i);
+  }
+  split.topology.num_vertices = baked_->topology.face_vertices.size();
+  const std::string path = *dir_ + "/seams.obj";
+  for (const WrittenFile& w : serialize_asset({split}, AssetFormat::Obj, path))
+    write_file_atomic(w.path, w.bytes);
+  const std::unique_ptr<Asset> read = read_suspect_asset(path);
+  ASSERT_EQ(read->meshes.size(), 2u);
+  EXPECT_EQ(read->meshes[0].cage.num_vertices(), split.num_vertices());
+  EXPECT_EQ(read->meshes[1].cage.num_vertices(), baked_->num_vertices());
+  VerifyOptions o;
+  o.suspect = path;
+  o.record = *record_;
+  o.key = key();
+  o.jobs = 2;
+  const VerifyReport r = verify_file(o);
+  ASSERT_EQ(r.cages.size(), 2u);
+  for (const CageVerdict& c : r.cages) {
+    EXPECT_TRUE(c.detected) << c.cage_name;
+    EXPECT_EQ(c.extraction.bits_matched, 32u) << c.cage_name;
+    EXPECT_EQ(c.suspect_mesh, 1u) << c.cage_name;
   }
 }
 

@@ -174,9 +174,10 @@ bool whole_meshes(Search& s, const CageRecord& rec, const SuspectScene& scene, A
 /// Assemblies of equal coverage, those lying where the cage lies first (same box centre and
 /// size within 2 % of its side): a merge that kept the scene's frame holds the cage's own
 /// copy there, while the scene's other copies of the shape (three equal pawns) lie elsewhere
-/// and would each cost a registration and an extraction before it.
-std::vector<const Assembly*> in_place_first(const std::vector<Assembly>& assemblies,
-                                            const Positions& cage) {
+/// and would each cost a registration and an extraction before it. Each with whether it lies
+/// there.
+std::vector<std::pair<const Assembly*, bool>> in_place_first(
+    const std::vector<Assembly>& assemblies, const Positions& cage) {
   const BoundingBox box = bounding_box(cage);
   const double tol = 0.02 * box.largest_side();
   auto placed = [&](const Assembly& a) {
@@ -191,9 +192,7 @@ std::vector<const Assembly*> in_place_first(const std::vector<Assembly>& assembl
     return x.first->coverage > y.first->coverage ||
            (x.first->coverage == y.first->coverage && x.second && !y.second);
   });
-  std::vector<const Assembly*> out;
-  for (const auto& [a, p] : order) out.push_back(a);
-  return out;
+  return order;
 }
 
 /// Signature distance of a suspect surface to the nearest level of the cage (half-widths).
@@ -229,9 +228,13 @@ CageVerdict verify_in_scene(const CageRecord& rec, const AnalysisSource& analysi
   const Align moved = align == Align::None ? Align::Similarity : align;
   const ReferenceParts parts = reference_parts(ref, b.assemble);
   const std::vector<Assembly> assemblies = assemble(parts, scene.parts(), b.assemble);
-  for (const Assembly* a : in_place_first(assemblies, ref.positions)) {
+  for (const auto& [a, placed] : in_place_first(assemblies, ref.positions)) {
     if (a->whole_mesh) continue;  // the mesh itself, tried in stage 1
     if (s.consider(a->topology, a->positions, moved, false, a->mesh, a, b)) return s.take();
+    // The cage's own copy, unmarked, where the cage lies: the scene's other copies of the shape
+    // (elsewhere) are not it. A copy found elsewhere does not end this stage: the scene may have
+    // been moved as a whole, and another copy of the shape may come first then.
+    if (placed && s.copy_found()) return s.take();
   }
   // The cage's copy was found, not marked: no synchronisation can find a better one.
   if (s.copy_found()) return s.take();
