@@ -81,7 +81,7 @@ cd "$work" || exit 1
 key=$work/test.key
 printf 'Y2FnZW1hcmsvaW5kZXBlbmRlbnQtdG9vbHMvdGVzdC1rZXkvMDE=\n' > "$key"
 chmod 600 "$key"
-printf 'asset\ttool\tsetting\tverdict\tbits (per cage)\tcorrespondence\tnote\n' > matrix.tsv
+printf 'asset\ttool\tsetting\tverdict\tbits (per cage)\tcorrespondence\tnote\tverify s (wall / CPU)\n' > matrix.tsv
 failures=0
 cases=0
 skipped=0
@@ -113,10 +113,8 @@ truck|gltf-transform simplify|--ratio 0.75
 duck|gltf-transform simplify|--ratio 0.75
 pawn|gltf-transform simplify|--ratio 0.75
 truck-draco|gltf-transform simplify|--ratio 0.75
-engine|gltf-transform join|defaults
 engine|gltf-transform simplify|--ratio 0.75
-engine|gltfpack (on the --no-draco output)|-c
-engine|gltfpack (on the --no-draco output)|-cc
+engine30|gltf-transform simplify|--ratio 0.75
 '
 known_miss() { case "$KNOWN_MISSES" in *"
 $1|$2|$3
@@ -125,7 +123,28 @@ $1|$2|$3
 # ONLY_ASSETS="duck pawn-obj ...": run just the cases of those assets (for a quick look).
 want() { [ -z "${ONLY_ASSETS:-}" ] || case " $ONLY_ASSETS " in *" $1 "*) true ;; *) false ;; esac; }
 
-row() { printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$@" >> matrix.tsv; }
+# row ASSET TOOL SETTING VERDICT BITS CORRESPONDENCE NOTE [TIME]
+# The 29-mesh engine30 scene (~100k triangles, ~3 minutes more): only when ONLY_ASSETS names it
+# or CAGEMARK_HEAVY_SCENES=1.
+want_heavy() { [ -n "${CAGEMARK_HEAVY_SCENES:-}" ] || case " ${ONLY_ASSETS:-} " in *" $1 "*) true ;; *) false ;; esac; }
+
+row() { printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$1" "$2" "$3" "$4" "$5" "$6" "$7" "${8:--}" >> matrix.tsv; }
+
+# timed_verify LIMIT SUSPECT RECORD: `cagemark verify --json` into verify.out under `timeout
+# LIMIT`; sets vrc (its exit status) and vtime "WALL / CPU" seconds (CPU: user + system of the
+# verify, all its threads).
+timed_verify() {
+  local limit=$1 suspect=$2 record=$3 w u sy
+  TIMEFORMAT='%R %U %S'
+  { time {
+    timeout "$limit" "$cagemark" verify "$suspect" --record "$record" --key-file "$key" --json \
+      > verify.out 2>>verify.log
+    echo $? > verify.rc
+  }; } 2> verify.time
+  vrc=$(cat verify.rc)
+  read -r w u sy < verify.time
+  vtime=$(awk -v w="$w" -v u="$u" -v s="$sy" 'BEGIN { printf "%.1f / %.1f", w, u + s }')
+}
 
 # verify_case ASSET TOOL SETTING SUSPECT RECORD: the suspect must verify at 100%.
 verify_case() {
@@ -145,19 +164,19 @@ verify_case() {
   local out rc
   local limit=$case_timeout
   known_miss "$asset" "$tool" "${setting:-defaults}" && limit=$miss_timeout
-  out=$(timeout "$limit" "$cagemark" verify "$suspect" --record "$record" --key-file "$key" --json 2>>verify.log)
-  rc=$?
-  IFS='|' read -r verdict bits corr reason <<<"$(printf '%s' "$out" | node -e "$summarise")"
+  timed_verify "$limit" "$suspect" "$record"
+  rc=$vrc
+  IFS='|' read -r verdict bits corr reason <<<"$(node -e "$summarise" < verify.out)"
   [ $rc -eq 124 ] && reason="verify timed out after ${limit} s"
   if [ "$verdict" = pass ] && [ $rc -eq 0 ]; then
-    row "$asset" "$tool" "$setting" pass "$bits" "$corr" "$(known_miss "$asset" "$tool" "${setting:-defaults}" && echo "listed in KNOWN_MISSES, passes now")"
-    echo "ok   $asset / $tool $setting: $bits ($corr)"
+    row "$asset" "$tool" "$setting" pass "$bits" "$corr" "$(known_miss "$asset" "$tool" "${setting:-defaults}" && echo "listed in KNOWN_MISSES, passes now")" "$vtime"
+    echo "ok   $asset / $tool $setting: $bits ($corr) [$vtime s]"
   elif known_miss "$asset" "$tool" "${setting:-defaults}"; then
-    row "$asset" "$tool" "$setting" known-miss "$bits" "$corr" "exit $rc $reason"
-    echo "miss $asset / $tool $setting: $bits ($corr) exit $rc (known: KNOWN_MISSES)"
+    row "$asset" "$tool" "$setting" known-miss "$bits" "$corr" "exit $rc $reason" "$vtime"
+    echo "miss $asset / $tool $setting: $bits ($corr) exit $rc (known: KNOWN_MISSES) [$vtime s]"
   else
-    row "$asset" "$tool" "$setting" FAIL "$bits" "$corr" "exit $rc $reason"
-    echo "FAIL $asset / $tool $setting: $bits ($corr) exit $rc $reason" >&2
+    row "$asset" "$tool" "$setting" FAIL "$bits" "$corr" "exit $rc $reason" "$vtime"
+    echo "FAIL $asset / $tool $setting: $bits ($corr) exit $rc $reason [$vtime s]" >&2
     failures=$((failures + 1))
   fi
 }
@@ -176,6 +195,23 @@ refuse_case() {
   else
     row "$asset" "$tool" "$setting" FAIL - - "expected exit 3 matching '$pattern', got exit $rc: $msg"
     echo "FAIL $asset / $tool $setting: expected a refusal matching '$pattern', got exit $rc: $msg" >&2
+    failures=$((failures + 1))
+  fi
+}
+
+# reject_case ASSET TOOL SETTING SUSPECT RECORD: an unmarked suspect: verify must answer "not
+# detected" (exit 1) within the per-case timeout.
+reject_case() {
+  local asset=$1 tool=$2 setting=$3 suspect=$4 record=$5 verdict bits corr reason
+  cases=$((cases + 1))
+  timed_verify "$case_timeout" "$suspect" "$record"
+  IFS='|' read -r verdict bits corr reason <<<"$(node -e "$summarise" < verify.out)"
+  if [ "$vrc" -eq 1 ] && [ "$verdict" = fail ]; then
+    row "$asset" "$tool" "$setting" rejected "$bits" "$corr" "not detected (exit 1), as an unmarked suspect must be" "$vtime"
+    echo "ok   $asset / $tool $setting: rejected, $bits ($corr) [$vtime s]"
+  else
+    row "$asset" "$tool" "$setting" FAIL "$bits" "$corr" "expected not detected (exit 1), got exit $vrc $reason" "$vtime"
+    echo "FAIL $asset / $tool $setting: expected exit 1 (not detected), got exit $vrc [$vtime s]" >&2
     failures=$((failures + 1))
   fi
 }
@@ -409,6 +445,60 @@ let s = ""; process.stdin.on("data", d => s += d).on("end", () => {
   fi
 fi
 
+# ---- a 29-mesh, ~100k-triangle scene through real tools: verify time and detection -----------
+# OpenSubdiv cages refined 1-2 levels by `cagemark subdivide`, copies placed and sized by
+# `cagemark attack --similarity` (scale 0.5-2 on cages of their own sizes), six 8-vertex bolts,
+# two Ducks and the two-mesh truck, merged into one scene by `gltf-transform merge`. Marked,
+# then re-processed: every verify's wall and CPU seconds are in the matrix; the unmarked
+# original, as it is and after gltfpack -c, must be rejected.
+if want_heavy engine30; then
+  mkdir -p engine30
+  parts=()
+  seed=0
+  for slot in pawn:1:3 rook:1:3 bishop:1:2 car:1:2 helmet:2:2 torus:2:2 xord_interior:1:1 \
+              tent:2:1 pyramid:2:1 righthanded:1:1 single_crease:2:1 cube:0:6; do
+    IFS=: read -r c l n <<<"$slot"
+    if [ "$l" = 0 ]; then
+      "$cagemark" convert "$data/opensubdiv/catmark_$c.obj" "engine30/$c.glb" >> embed.log 2>&1
+    else
+      "$cagemark" subdivide -l "$l" "$data/opensubdiv/catmark_$c.obj" "engine30/$c.glb" >> embed.log 2>&1
+    fi
+    for k in $(seq 1 "$n"); do
+      seed=$((seed + 1))
+      "$cagemark" attack "engine30/$c.glb" "engine30/${c}_$k.glb" --similarity --seed $seed >> embed.log 2>&1
+      parts+=("engine30/${c}_$k.glb")
+    done
+  done
+  for k in 1 2; do
+    seed=$((seed + 1))
+    "$cagemark" attack "$data/draco-testdata/KhronosSampleModels/Duck/glTF_Binary/Duck.glb" "engine30/duck_$k.glb" --similarity --seed $seed >> embed.log 2>&1
+    parts+=("engine30/duck_$k.glb")
+  done
+  run_tool "$gt" merge "${parts[@]}" "$data/draco-testdata/CesiumMilkTruck/glTF/CesiumMilkTruck.gltf" engine30/engine30.glb --merge-scenes
+  if embed engine30/engine30.glb marked/engine30.glb c0ffee42; then
+    record=marked/engine30.glb.cagemark.json
+    verify_case engine30 "cagemark (marked output)" "" marked/engine30.glb "$record"
+    reject_case engine30 "unmarked original" "" engine30/engine30.glb "$record"
+    for op in join flatten reorder; do
+      run_tool "$gt" $op marked/engine30.glb "out/engine30.gt-$op.glb"
+      verify_case engine30 "gltf-transform $op" "" "out/engine30.gt-$op.glb" "$record"
+    done
+    for q in 8 14; do
+      run_tool "$gt" draco marked/engine30.glb "out/engine30.gt-draco$q.glb" --quantize-position $q
+      verify_case engine30 "gltf-transform draco" "--quantize-position $q" "out/engine30.gt-draco$q.glb" "$record"
+    done
+    run_tool "$gt" simplify marked/engine30.glb out/engine30.gt-simplify.glb --ratio 0.75 --error 0.01
+    verify_case engine30 "gltf-transform simplify" "--ratio 0.75" out/engine30.gt-simplify.glb "$record"
+    for flags in "-c" "-cc" "-vp 12"; do
+      o=out/engine30.gp$(echo "$flags" | tr -d ' ').glb
+      run_tool "$gp" -i marked/engine30.glb -o "$o" $flags
+      verify_case engine30 "gltfpack" "$flags" "$o" "$record"
+    done
+    run_tool "$gp" -i engine30/engine30.glb -o out/engine30.original.gp-c.glb -c
+    reject_case engine30 "unmarked original + gltfpack" "-c" out/engine30.original.gp-c.glb "$record"
+  fi
+fi
+
 echo "== Khronos glTF-Validator on the marked meshopt, engine and --no-draco outputs"
 if [ -n "$(find marked -maxdepth 1 \( -name '*meshopt*.glb' -o -name 'engine*.glb' \) -print -quit)" ]; then
   CAGEMARK_VALIDATOR_PREFIX=${CAGEMARK_VALIDATOR_PREFIX:-$(dirname "$prefix")/validator} \
@@ -444,6 +534,89 @@ for entry in "${obj_assets[@]}"; do
     verify_case "$name" "draco_encoder+draco_decoder" "-qp $q (.obj)" "out/$name.qp$q.obj" "$record"
   done
 done
+
+# ---- Blender (optional: scripts/install-deps.sh --blender) ----------------------------------
+# Headless import -> export by scripts/blender_roundtrip.py: glTF -> GLB (defaults; "Apply
+# Modifiers" with a Triangulate modifier on every mesh; Draco asked for), glTF -> OBJ, OBJ -> OBJ,
+# on the single-mesh Duck and pawn, the two-mesh truck and the 7-mesh engine (its --no-draco
+# output). Debian's Blender has no libextern_draco.so (Blender's Draco wrapper), so it can
+# neither write nor read Draco: those rows say so (n/a) and check that it really cannot.
+blender_rt() {  # blender_rt IN OUT [OPTION...]: Blender's printout goes to tools.log
+  echo "+ blender -b --factory-startup --python blender_roundtrip.py -- $*" >> tools.log
+  blender -b --factory-startup --python "$root/scripts/blender_roundtrip.py" -- "$@" > blender.out 2>&1
+  local rc=$?
+  cat blender.out >> tools.log
+  return $rc
+}
+bl_case() {  # bl_case ASSET TOOL SETTING IN OUT RECORD [OPTION...]: round trip, then verify
+  local asset=$1 tool=$2 setting=$3 in=$4 out=$5 record=$6
+  shift 6
+  if blender_rt "$in" "$out" "$@"; then
+    verify_case "$asset" "$tool" "$setting" "$out" "$record"
+  else
+    cases=$((cases + 1))
+    row "$asset" "$tool" "$setting" FAIL - - "blender failed: $(grep '^roundtrip' blender.out | tail -1)"
+    echo "FAIL $asset / $tool $setting: blender failed (see $work/tools.log)" >&2
+    failures=$((failures + 1))
+  fi
+}
+if ! command -v blender >/dev/null 2>&1; then
+  row blender "blender" "(all settings)" "n/a" - - "blender not installed (scripts/install-deps.sh --blender)"
+  echo "n/a  blender: not installed (scripts/install-deps.sh --blender)"
+  if [ -n "${CAGEMARK_REQUIRE_BLENDER:-}" ]; then
+    echo "FAIL: CAGEMARK_REQUIRE_BLENDER is set and blender is missing" >&2
+    failures=$((failures + 1))
+  fi
+else
+  mkdir -p blender
+  bl_gltf=()
+  for entry in "${gltf_assets[@]}"; do
+    case ${entry%%:*} in duck | truck) bl_gltf+=("$entry") ;; esac
+  done
+  [ "${gltf_engine:-0}" = 1 ] && bl_gltf+=("engine:marked/engine_plain.glb")
+  for entry in "${bl_gltf[@]}"; do
+    name=${entry%%:*}
+    marked=${entry#*:}
+    record=$marked.cagemark.json
+    bl_case "$name" "blender glTF import -> export" "defaults" "$marked" "blender/$name.glb" "$record"
+    bl_case "$name" "blender glTF import -> export" "Apply Modifiers (Triangulate)" "$marked" "blender/$name.apply.glb" "$record" apply
+    cases=$((cases + 1))
+    if blender_rt "$marked" "blender/$name.draco.glb" draco && grep -q "^roundtrip: no Draco" blender.out; then
+      row "$name" "blender glTF import -> export" "Draco compression" "n/a" - - "$(grep '^roundtrip: no Draco' blender.out | sed 's/^roundtrip: no Draco: //'); the file is written uncompressed"
+      echo "n/a  $name / blender Draco export: no libextern_draco.so in Debian's blender"
+    elif grep -q KHR_draco_mesh_compression "blender/$name.draco.glb" 2>/dev/null; then
+      cases=$((cases - 1))  # a Blender with Draco: verified like any other
+      verify_case "$name" "blender glTF import -> export" "Draco compression" "blender/$name.draco.glb" "$record"
+    else
+      row "$name" "blender glTF import -> export" "Draco compression" FAIL - - "blender failed: $(grep '^roundtrip' blender.out | tail -1)"
+      failures=$((failures + 1))
+    fi
+    bl_case "$name" "blender glTF import -> OBJ export" "defaults" "$marked" "blender/$name.obj" "$record"
+  done
+  for entry in "${obj_assets[@]}"; do
+    name=${entry%%:*}
+    case $name in pawn-obj | knight-obj) ;; *) continue ;; esac
+    marked=${entry#*:}
+    bl_case "$name" "blender OBJ import -> export" "defaults" "$marked" "blender/$name.obj" "$marked.cagemark.json"
+  done
+  # A multi-object OBJ (Blender's own export of the truck) through Blender's OBJ importer.
+  if [ -s blender/truck.obj ]; then
+    bl_case truck "blender OBJ import -> export" "(of its glTF -> OBJ export)" blender/truck.obj blender/truck.obj2.obj marked/truck/CesiumMilkTruck.gltf.cagemark.json
+  fi
+  if want engine && [ -s marked/engine.glb ]; then
+    cases=$((cases + 1))
+    if ! blender_rt marked/engine.glb blender/engine.fromdraco.glb && grep -q "libextern_draco" blender.out; then
+      row engine "blender glTF import -> export" "Draco input" "n/a" - - "Blender cannot import KHR_draco_mesh_compression either: $(grep -o 'OSError: [^|]*libextern_draco.so[^|]*' blender.out | head -1)"
+      echo "n/a  engine / blender Draco import: no libextern_draco.so"
+    elif [ -s blender/engine.fromdraco.glb ]; then
+      cases=$((cases - 1))
+      verify_case engine "blender glTF import -> export" "Draco input" blender/engine.fromdraco.glb marked/engine.glb.cagemark.json
+    else
+      row engine "blender glTF import -> export" "Draco input" FAIL - - "blender failed: $(grep '^roundtrip' blender.out | tail -1)"
+      failures=$((failures + 1))
+    fi
+  fi
+fi
 
 note=""
 [ "$stride" -gt 1 ] && note=" ($skipped not verified: CAGEMARK_TEST_CASE_STRIDE=$stride)"

@@ -11,11 +11,14 @@ PKGS=(cmake ninja-build g++ pkg-config
 # --fuzz: also clang, its libFuzzer/sanitizer runtimes and lld, for the sanitizer build and fuzz/
 # (scripts/fuzz.sh, CI); optional for everything else.
 # --lint: clang-format and clang-tidy (scripts/format.sh, scripts/tidy.sh; CI).
+# --blender: Blender 3.4.1 and numpy, for the Blender round trips of scripts/independent_tools.sh
+# (skipped without it). Not in CI's install: ~110 packages, 79 MB to download, ~2.5 min here.
 for a in "$@"; do
   case $a in
     --fuzz) PKGS+=(clang libclang-rt-14-dev lld) ;;
     --lint) PKGS+=(clang-format clang-tidy) ;;
-    *) echo "install-deps: unknown option $a (--fuzz, --lint)" >&2; exit 2 ;;
+    --blender) PKGS+=(blender python3-numpy) ;;
+    *) echo "install-deps: unknown option $a (--fuzz, --lint, --blender)" >&2; exit 2 ;;
   esac
 done
 # Test-only tools: node/npm (glTF-Transform, gltfpack, the Khronos validator, installed by the
