@@ -2,14 +2,21 @@
 """Markdown table of an independent_tools matrix: one row per tool and setting, one column per
 asset, each cell the verdict or the bits per recorded cage with the correspondence.
 
-    scripts/independent_tools_table.py results/formats/independent_tools.tsv [ASSET...]
+    scripts/independent_tools_table.py [--times] results/formats/independent_tools.tsv [ASSET...]
 
-With ASSET names, only those columns (in that order)."""
+With ASSET names, only those columns (in that order). --times: each verified cell also gives the
+verify's wall / CPU seconds (column "verify s (wall / CPU)")."""
 import csv
 import sys
 
 
-def cell(row):
+def cell(row, times=False):
+    text = verdict_cell(row)
+    t = row.get("verify s (wall / CPU)") or "-"
+    return f"{text} · {t} s" if times and t != "-" else text
+
+
+def verdict_cell(row):
     verdict, bits, corr, note = row["verdict"], row["bits (per cage)"], row["correspondence"], row["note"]
     if verdict == "pass" and bits not in ("", "-"):
         return f"{bits} ({corr})" + (" — listed as a known miss" if "KNOWN_MISSES" in note else "")
@@ -19,19 +26,26 @@ def cell(row):
         return f"known miss: {bits} ({corr})"
     if verdict == "refused":
         return "refused (exit 3)"
+    if verdict == "rejected":
+        return f"not detected: {bits} ({corr})"
+    if verdict == "n/a":
+        return "n/a"
     if verdict == "pass":
         return "pass"
     return verdict
 
 
 def main():
-    if len(sys.argv) < 2:
+    args = sys.argv[1:]
+    times = "--times" in args
+    args = [a for a in args if a != "--times"]
+    if not args:
         sys.exit(__doc__)
-    with open(sys.argv[1], newline="") as f:
+    with open(args[0], newline="") as f:
         rows = list(csv.DictReader(f, delimiter="\t"))
-    assets = sys.argv[2:] or list(dict.fromkeys(r["asset"] for r in rows))
+    assets = args[1:] or list(dict.fromkeys(r["asset"] for r in rows))
     keys = list(dict.fromkeys((r["tool"], r["setting"] or "defaults") for r in rows if r["asset"] in assets))
-    table = {(r["tool"], r["setting"] or "defaults", r["asset"]): cell(r) for r in rows}
+    table = {(r["tool"], r["setting"] or "defaults", r["asset"]): cell(r, times) for r in rows}
     print("| tool | setting | " + " | ".join(assets) + " |")
     print("|---|---|" + "---|" * len(assets))
     for tool, setting in keys:
