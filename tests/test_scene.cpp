@@ -224,6 +224,28 @@ TEST_F(MergedTruck, SeamSplitObjIsMatchedThroughItsWeldedView) {
   }
 }
 
+// The wall-clock limit bounds every stage, not only synchronisation: once passed, no whole mesh
+// or assembly is tried either, and each verdict says why.
+TEST_F(MergedTruck, TimeLimitEndsEveryStage) {
+  CAGEMARK_REQUIRE_DATA("draco-testdata/CesiumMilkTruck/glTF/CesiumMilkTruck.gltf");
+  const std::string path = *dir_ + "/limited.glb";
+  write_scene({*baked_}, path);
+  VerifyOptions o;
+  o.suspect = path;
+  o.record = *record_;
+  o.key = key();
+  o.jobs = 2;
+  o.budget.time_limit_s = 1e-9;  // passed before the first candidate
+  const VerifyReport r = verify_file(o);
+  EXPECT_FALSE(r.detected);
+  ASSERT_EQ(r.cages.size(), 2u);
+  for (const CageVerdict& c : r.cages) {
+    EXPECT_EQ(c.correspondence, "none") << c.cage_name;
+    EXPECT_EQ(c.suspect_candidates, 0u) << c.cage_name;
+    EXPECT_NE(c.budget.find("time limit"), std::string::npos) << c.budget;
+  }
+}
+
 TEST_F(MergedTruck, UnmarkedOriginalRejectedWithoutSynchronisation) {
   CAGEMARK_REQUIRE_DATA("draco-testdata/CesiumMilkTruck/glTF/CesiumMilkTruck.gltf");
   std::unique_ptr<Asset> o =

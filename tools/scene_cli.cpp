@@ -18,9 +18,9 @@ void add_scene_budget_options(CLI::App& verify, SceneBudget& b) {
       ->check(CLI::Range(0, 1000));
   verify
       .add_option("--time-limit", b.time_limit_s,
-                  "Wall-clock limit in seconds (0 = none): once passed, no further synchronisation "
-                  "starts and "
-                  "each cage's verdict says so in `budget`")
+                  "Wall-clock limit in seconds (0 = none): once passed, no further candidate "
+                  "(whole mesh, assembly of pieces, synchronisation) is tried and each cage's "
+                  "verdict says so in `budget`; the one running finishes (seconds at most)")
       ->default_val(b.time_limit_s)
       ->check(CLI::Range(0.0, 1e6));
 }

@@ -142,9 +142,16 @@ class Search {
   std::size_t extracted_ = 0;
 };
 
+/// What a verdict says when the wall-clock limit ended its search.
+std::string time_limit_note(const Deadline& d, std::size_t done, std::size_t of,
+                            const std::string& what) {
+  return "time limit of " + std::to_string(d.seconds()) + " s reached after " +
+         std::to_string(done) + " of " + std::to_string(of) + " " + what;
+}
+
 /// Stage 1: whole meshes whose counts allow a vertex correspondence, own index first.
 bool whole_meshes(Search& s, const CageRecord& rec, const SuspectScene& scene, Align align,
-                  const SceneBudget& b, const SurfaceSignature& own,
+                  const SceneBudget& b, const Deadline& deadline, const SurfaceSignature& own,
                   const VertexSignature& own_vertices) {
   const Topology& rt = rec.original.topology;
   const double nr = static_cast<double>(rt.num_vertices);
@@ -164,7 +171,13 @@ bool whole_meshes(Search& s, const CageRecord& rec, const SuspectScene& scene, A
     order.emplace_back(m == rec.index ? -1.0 : (same_counts ? d : d + 1e3), m);
   }
   std::sort(order.begin(), order.end());
+  std::size_t done = 0;
   for (const auto& [d, m] : order) {
+    if (deadline.passed()) {
+      s.best().budget = time_limit_note(deadline, done, order.size(), "whole meshes tried");
+      return true;
+    }
+    ++done;
     const Cage& c = *scene.meshes()[m].cage;
     if (s.consider(c.topology, c.positions, align, false, m, nullptr, b)) return true;
   }
@@ -222,14 +235,21 @@ CageVerdict verify_in_scene(const CageRecord& rec, const AnalysisSource& analysi
   const VertexSignature own_vertices = vertex_signature(ref.topology, ref.positions);
   // A whole mesh that is the cage's copy, unmarked: no merge elsewhere can hold a better one
   // (whoever has the unmarked original needs no marked copy to evade).
-  if (whole_meshes(s, rec, scene, align, b, own, own_vertices) || s.copy_found()) return s.take();
+  if (whole_meshes(s, rec, scene, align, b, deadline, own, own_vertices) || s.copy_found())
+    return s.take();
 
   // Stage 2: the scene's pieces put together (merged, split, placed meshes).
   const Align moved = align == Align::None ? Align::Similarity : align;
   const ReferenceParts parts = reference_parts(ref, b.assemble);
   const std::vector<Assembly> assemblies = assemble(parts, scene.parts(), b.assemble);
-  for (const auto& [a, placed] : in_place_first(assemblies, ref.positions)) {
+  const auto ordered = in_place_first(assemblies, ref.positions);
+  for (std::size_t i = 0; i < ordered.size(); ++i) {
+    const auto& [a, placed] = ordered[i];
     if (a->whole_mesh) continue;  // the mesh itself, tried in stage 1
+    if (deadline.passed()) {
+      s.best().budget = time_limit_note(deadline, i, ordered.size(), "assemblies of pieces tried");
+      return s.take();
+    }
     if (s.consider(a->topology, a->positions, moved, false, a->mesh, a, b)) return s.take();
     // The cage's own copy, unmarked, where the cage lies: the scene's other copies of the shape
     // (elsewhere) are not it. A copy found elsewhere does not end this stage: the scene may have
@@ -273,9 +293,7 @@ CageVerdict verify_in_scene(const CageRecord& rec, const AnalysisSource& analysi
       break;
     }
     if (deadline.passed()) {
-      s.best().budget = "time limit of " + std::to_string(deadline.seconds()) +
-                        " s reached after " + std::to_string(done) + " of " +
-                        std::to_string(cands.size()) + " candidates synchronised";
+      s.best().budget = time_limit_note(deadline, done, cands.size(), "candidates synchronised");
       break;
     }
     ++done;
