@@ -259,8 +259,8 @@ std::vector<Cage> engine_scene(const std::string& data, DetRng& rng) {
 /// interleaved groups: parts of one material lie all over the scene), each joined mesh's
 /// positions quantised to `bits` per axis (KHR_mesh_quantization, meshopt's default 14) and its
 /// vertices and faces put in a new order (vertex-cache optimisation: a relabelling).
-std::vector<Cage> joined_quantised(const std::vector<Cage>& meshes, std::size_t materials,
-                                   int bits, bool relabel, DetRng& rng) {
+std::vector<Cage> joined_quantised(const std::vector<Cage>& meshes, std::size_t materials, int bits,
+                                   bool relabel, DetRng& rng) {
   std::vector<std::vector<Cage>> groups(materials);
   for (std::size_t i = 0; i < meshes.size(); ++i) groups[i % materials].push_back(meshes[i]);
   std::vector<Cage> out;
@@ -272,7 +272,6 @@ std::vector<Cage> joined_quantised(const std::vector<Cage>& meshes, std::size_t 
   }
   return out;
 }
-
 
 }  // namespace
 

@@ -274,8 +274,8 @@ TEST(EngineScene, JoinedQuantisedRelabelledPartsDetectedOriginalRejected) {
   const struct {
     const char* name;
     double size;
-  } slots[] = {{"catmark_pawn", 1.0},   {"catmark_rook", 3.0},  {"catmark_pawn", 0.4},
-               {"catmark_helmet", 0.5}, {"catmark_pawn", 2.0},  {"catmark_cube", 0.05},
+  } slots[] = {{"catmark_pawn", 1.0},   {"catmark_rook", 3.0}, {"catmark_pawn", 0.4},
+               {"catmark_helmet", 0.5}, {"catmark_pawn", 2.0}, {"catmark_cube", 0.05},
                {"catmark_bishop", 1.5}, {"catmark_cube", 0.05}};
   for (const auto& s : slots) {
     Cage c = load_cage(test::data_path(std::string("opensubdiv/") + s.name + ".obj"));

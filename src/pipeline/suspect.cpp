@@ -379,12 +379,11 @@ Correspondence correspond_manifold(const Cage& reference, const Topology& st, co
       maps = match_vertex_candidates(rt, reference.positions, st, sp, kMaxCandidateMaps);
     if (maps.empty()) {
       pose = align_icp(sp, reference.positions).transform;
-      maps = match_vertex_candidates(rt, reference.positions, st, pose.apply(sp),
-                                     kMaxCandidateMaps);
+      maps =
+          match_vertex_candidates(rt, reference.positions, st, pose.apply(sp), kMaxCandidateMaps);
     }
     if (maps.empty()) {
-      if (nearest_vertex_order(reference, st, sp, ordered, c.reason, &pose))
-        c.method = "nearest";
+      if (nearest_vertex_order(reference, st, sp, ordered, c.reason, &pose)) c.method = "nearest";
     } else {
       ordered = rows_in_order(sp, maps[0]);
       c.method = "registration";
@@ -413,7 +412,8 @@ Correspondence correspond_manifold(const Cage& reference, const Topology& st, co
   // unused or degenerate ones): the few neighbours' positions read are noise the code absorbs,
   // and the resampling's registration would cost as much as the rest of the cage's search.
   if (c.method == "nearest" && judge &&
-      static_cast<double>(st.num_vertices) < kResampleBelow * static_cast<double>(rt.num_vertices)) {
+      static_cast<double>(st.num_vertices) <
+          kResampleBelow * static_cast<double>(rt.num_vertices)) {
     const ResampleResult lod = resample_coarse(reference, st, sp);
     if (lod.ok && judge(global_fit(lod.cage, reference.positions, align)) >
                       judge(global_fit(ordered, reference.positions, align))) {

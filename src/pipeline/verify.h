@@ -49,8 +49,8 @@ struct SceneBudget {
   /// worse).
   double copy_fit = 0.02;
   /// Wall-clock limit of the whole verify in seconds (0: none): once passed, no further
-  /// candidate (whole mesh, assembly, synchronisation) is tried and the verdicts say so. The work budget above is deterministic;
-  /// this is the safety net of a CI stage.
+  /// candidate (whole mesh, assembly, synchronisation) is tried and the verdicts say so. The work
+  /// budget above is deterministic; this is the safety net of a CI stage.
   double time_limit_s = 0;
   AssembleOptions assemble;
 };
