@@ -18,6 +18,9 @@ python3 - "$out" <<'PY'
 import csv, os, sys
 out = sys.argv[1]
 with open(f"{out}/scene/scene.md", "w") as f:
+    f.write(f"Made by `scripts/bench_scene.sh` (bench_scene --jobs 2; truck and engine: median of 3, scene30: 1 run) "
+            f"on {os.cpu_count()} cores shared with other work (1-minute load in column `load`); "
+            "`CPU s` = user + system time of all threads. Suspects and history: README.md.\n\n")
     f.write("| asset | suspect | meshes | triangles | detected | cages detected | cages with every bit | min bits | wall s | CPU s | load | correspondences |\n")
     f.write("|---|---|---|---|---|---|---|---|---|---|---|---|\n")
     for name in ("truck", "scene30", "engine"):
