@@ -1,6 +1,7 @@
 // Scene-level correspondence: pieces, the signature index, assemblies, and verify of merged,
 // moved, relabelled and noised multi-mesh copies (the Cesium Milk Truck of tests/data).
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 
@@ -114,7 +115,10 @@ TEST(Assemble, PlacementsPutSplitMeshesInOneFrame) {
 class MergedTruck : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new std::string((fs::temp_directory_path() / "cagemark_test_scene").string());
+    // One folder per process: ctest runs each test of the suite as a process of its own, in
+    // parallel, and a shared folder would be removed under the others' feet.
+    dir_ = new std::string(
+        (fs::temp_directory_path() / ("cagemark_test_scene_" + std::to_string(getpid()))).string());
     fs::remove_all(*dir_);
     fs::create_directories(*dir_);
     EmbedOptions e;
@@ -267,7 +271,8 @@ TEST_F(MergedTruck, UnmarkedOriginalRejectedWithoutSynchronisation) {
 // the unmarked original treated the same way must be rejected.
 TEST(EngineScene, JoinedQuantisedRelabelledPartsDetectedOriginalRejected) {
   CAGEMARK_REQUIRE_DATA("opensubdiv/catmark_pawn.obj");
-  const std::string dir = (fs::temp_directory_path() / "cagemark_test_engine").string();
+  const std::string dir =
+      (fs::temp_directory_path() / ("cagemark_test_engine_" + std::to_string(getpid()))).string();
   fs::remove_all(dir);
   DetRng rng(29);
   std::vector<Cage> parts;
