@@ -144,6 +144,9 @@ void run(benchmark::State& state, const std::string& kind) {
                                       Align::Affine, kDefaultThreshold);
     bits = v.extraction.bits_matched;
     const nlohmann::json& d = v.synchronisation;
+    if (const char* e = std::getenv("CAGEMARK_BENCH_DETAILS");
+        e && *e == '1' && v.correspondence == "none" && d.is_object())
+      std::cerr << kind << "/" << state.range(0) << " rejected " << d.dump() << "\n";
     if (v.correspondence == "none") {
       level = "-";
       mode = "no correspondence: " + v.reason.substr(0, 60);

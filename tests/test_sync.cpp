@@ -745,6 +745,69 @@ TEST(SyncVerify, UnmarkedSubdividedOriginalIsNotDetected) {
   EXPECT_LT(e.bits_matched, 28u);
 }
 
+// Early rejection (SyncOptions::marked, SyncTuning::unmarked_ratio), on bench_sync's torus (25 x
+// 25 quads, three waves): an unmarked copy subdivided twice, triangulated, simplified to 5000
+// vertices, relabelled and moved lies far closer to the unmarked reference surface at the quick
+// pose than the recorded mark moves that surface (0.05 of it in bench_sync); verify stops there
+// with the reason and the measures. The marked cage under the same processing lies about the
+// mark's own displacement away: the check does not stop it, and every bit decodes.
+TEST(SyncVerify, UnmarkedCopyIsRejectedEarlyAndTheMarkedCopyIsStillDecoded) {
+  constexpr double kPi = 3.14159265358979323846;
+  Cage torus;
+  torus.topology.num_vertices = 625;
+  torus.positions.resize(625, 3);
+  for (int i = 0; i < 25; ++i)
+    for (int j = 0; j < 25; ++j) {
+      const double a = 2 * kPi * i / 25, b = 2 * kPi * j / 25;
+      const double r = 0.35 * (1 + 0.25 * std::cos(3 * a) * std::sin(2 * b));
+      torus.positions.row(i * 25 + j) << (1 + r * std::cos(b)) * std::cos(a),
+          (1 + r * std::cos(b)) * std::sin(a), r * std::sin(b) + 0.15 * std::cos(a);
+      torus.topology.face_sizes.push_back(4);
+      for (auto [p, q] : {std::pair{i, j}, {i + 1, j}, {i + 1, j + 1}, {i, j + 1}})
+        torus.topology.face_vertices.push_back(static_cast<std::uint32_t>((p % 25) * 25 + q % 25));
+    }
+  const Marked m = mark(torus, 5);
+  auto processed = [](const Cage& from) {
+    Cage s = simplify_mesh(triangulate_mesh(subdivide_mesh(from, 2)), 5000);
+    DetRng rng(9);
+    const Reordered r = reorder(s.topology, s.positions, rng);
+    s.topology = r.topology;
+    DetRng move(31);
+    s.positions = random_similarity(move, 1.0).apply(r.positions);
+    return s;
+  };
+  const double gate = SyncTuning{}.unmarked_ratio;
+  const CageVerdict unmarked = verdict(m, processed(m.original));
+  EXPECT_EQ(unmarked.correspondence, "none");
+  EXPECT_FALSE(unmarked.detected);
+  EXPECT_NE(unmarked.reason.find("synchronisation rejected the suspect: unmarked:"),
+            std::string::npos)
+      << unmarked.reason;
+  const nlohmann::json& u = unmarked.synchronisation;
+  ASSERT_TRUE(u.contains("unmarked_check")) << u.dump();
+  EXPECT_EQ(u["mode"], "rejected");
+  EXPECT_LT(u["unmarked_check"]["ratio"].get<double>(), gate) << u.dump();
+  EXPECT_GT(u["unmarked_check"]["mark"].get<double>(), 0.0);
+  std::printf("unmarked copy: %s\n", u["unmarked_check"].dump().c_str());
+
+  const CageVerdict marked = verdict(m, processed(m.marked));
+  const nlohmann::json& k = marked.synchronisation;
+  ASSERT_TRUE(k.contains("unmarked_check")) << k.dump();
+  EXPECT_GT(k["unmarked_check"]["ratio"].get<double>(), 5 * gate) << k.dump();
+  std::printf("marked copy: %s\n", k["unmarked_check"].dump().c_str());
+  EXPECT_EQ(marked.correspondence, "synchronisation");
+  EXPECT_EQ(marked.extraction.bits_matched, 32u);
+  EXPECT_TRUE(marked.detected);
+
+  // Without the recorded mark (a library caller that passes none) nothing is checked, and the
+  // unmarked copy runs the whole synchronisation to the same answer: not detected.
+  std::string method;
+  const Extraction full = verify_suspect(m, processed(m.original), &method);
+  EXPECT_EQ(method, "synchronisation");
+  EXPECT_TRUE(full.no_signal || full.false_alarm_probability > 1e-3)
+      << full.false_alarm_probability;
+}
+
 // A suspect asset whose first mesh is a tessellated copy of the marked cage and whose second is
 // the marked cage itself (a multi-mesh asset: each recorded cage has its own mesh, the others
 // are other objects). Every mesh is tried without synchronisation first, so the cage is found

@@ -339,7 +339,7 @@ namespace {
 
 Correspondence correspond_manifold(const Cage& reference, const Topology& st, const Positions& sp,
                                    Align align, bool allow_synchronisation, const CageJudge& judge,
-                                   bool synchronise_coarse) {
+                                   bool synchronise_coarse, const Positions* marked) {
   Correspondence c;
   const Topology& rt = reference.topology;
   Positions ordered;
@@ -419,6 +419,7 @@ Correspondence correspond_manifold(const Cage& reference, const Topology& st, co
     // Subdivided, tessellated, simplified, remeshed...: fit the reference cage to the surface.
     try {
       SyncOptions so;
+      if (marked) so.marked = *marked;
       const Align sync_align = align == Align::None ? Align::Similarity : align;
       if (judge)
         so.judge = [&](const Positions& cage) {
@@ -461,7 +462,7 @@ Correspondence correspond_manifold(const Cage& reference, const Topology& st, co
 
 Correspondence correspond(const Cage& reference, const Topology& st, const Positions& sp,
                           Align align, bool allow_synchronisation, const CageJudge& judge,
-                          bool synchronise_coarse) {
+                          bool synchronise_coarse, const Positions* marked) {
   // A non-manifold reference carries its mark on its manifold split (mesh/manifold_split.h):
   // the correspondence is found there — a suspect with the reference's own topology expanded the
   // same way, any other suspect as it is — and merged back, one row per original vertex (the
@@ -469,14 +470,16 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
   const MarkingCage m = marking_cage(reference);
   if (!m.split)
     return correspond_manifold(reference, st, sp, align, allow_synchronisation, judge,
-                               synchronise_coarse);
+                               synchronise_coarse, marked);
   const ManifoldSplit& s = *m.split;
   const bool same = st == reference.topology;
   CageJudge split_judge;
   if (judge) split_judge = [&](const Positions& cage) { return judge(merge_rows(cage, s)); };
+  const Positions split_marked = marked ? split_rows(*marked, s) : Positions();
   Correspondence c =
       correspond_manifold(m.cage, same ? s.topology : st, same ? split_rows(sp, s) : sp, align,
-                          allow_synchronisation, split_judge, synchronise_coarse);
+                          allow_synchronisation, split_judge, synchronise_coarse,
+                          marked ? &split_marked : nullptr);
   if (!c.found) return c;
   c.positions = merge_rows(c.positions, s);
   for (Positions& a : c.alternatives) a = merge_rows(a, s);

@@ -63,10 +63,12 @@ using CageJudge = std::function<double(const Positions&)>;
 /// `synchronise_coarse` false: a suspect coarser than the cage that resampling refused is not
 /// synchronised either (a scene's many meshes: synchronising a coarse mesh that is not the
 /// cage's level of detail costs seconds and finds nothing).
+/// `marked` (optional): the cage the record's mark gives (SyncOptions::marked) — a
+/// synchronisation then rejects an unmarked copy of the reference early.
 Correspondence correspond(const Cage& reference, const Topology& suspect_topology,
                           const Positions& suspect_positions, Align align,
                           bool allow_synchronisation = true, const CageJudge& judge = {},
-                          bool synchronise_coarse = true);
+                          bool synchronise_coarse = true, const Positions* marked = nullptr);
 
 /// A correspondence found against one reference, moved onto another reference cage of the same
 /// topology (variants of one base mesh): the suspect's cage in vertex order is the same, only

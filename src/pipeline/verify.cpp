@@ -119,11 +119,15 @@ CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis, con
   v.cage_name = rec.label.empty() ? rec.original.name : rec.label;
   v.expected = rec.message;
   v.extraction.bits_total = rec.plan.bits;
+  // The cage the record's mark gives: a synchronisation rejects unmarked copies early.
+  const Positions marked = embed_positions(rec.original, Prepared{rec.plan, analysis},
+                                           rec.message, key);
   Correspondence c = correspond(rec.original, st, sp, align, allow_synchronisation,
-                                mark_judge(rec.plan, analysis, key), synchronise_coarse);
+                                mark_judge(rec.plan, analysis, key), synchronise_coarse, &marked);
   if (!c.found) {
     v.correspondence = "none";
     v.reason = c.reason;
+    v.synchronisation = c.details;  // a rejected synchronisation's measures (shape, unmarked)
     v.extraction.false_alarm_probability = 1.0;
     return v;
   }

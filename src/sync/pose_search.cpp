@@ -115,7 +115,8 @@ std::pair<double, double> golden(F&& f, double a, double b) {
 // pose counts only with a plausible scale: trimmed ICP with scale can shrink the suspect onto a few
 // target points, where its RMS (in the target's units) is tiny too.
 std::vector<Similarity> initial_registration(const Positions& moving, const Positions& fixed,
-                                             double accept, bool* settled) {
+                                             double accept, bool* settled, bool full_search,
+                                             IcpResult* quick_icp) {
   if (settled) *settled = false;
   const Moments mm = moments_of(moving), mf = moments_of(fixed);
   Similarity pre;
@@ -133,7 +134,8 @@ std::vector<Similarity> initial_registration(const Positions& moving, const Posi
   search.tolerance = 1e-7;  // the fit refines the pose further; no need to creep to 1e-10
   IcpOptions quick = search;
   quick.try_sign_flips = false;
-  const IcpResult r = align_icp(normalised, fixed, quick);
+  if (quick_icp && quick_icp->starts_tried == 0) *quick_icp = align_icp(normalised, fixed, quick);
+  const IcpResult r = quick_icp ? *quick_icp : align_icp(normalised, fixed, quick);
   // Only an unmoved (or merely shifted and scaled) suspect settles within 10° of the identity
   // (from the identity or the unflipped principal-axes start, which then land in one basin): a
   // turned one may sit in a near-symmetric basin that fits as well (a wrong turn about the axis
@@ -143,6 +145,7 @@ std::vector<Similarity> initial_registration(const Positions& moving, const Posi
     if (settled) *settled = true;
     return {compose(r.transform, pre)};
   }
+  if (!full_search) return {compose(r.transform, pre)};
   // The full search also returns the distinct poses that fit nearly as well: a surface can be
   // symmetric where its cage is not (the cage's vertices fall between each other's images), and
   // point distances cannot tell those poses apart. The surface fit decides (step 5).
@@ -230,12 +233,12 @@ std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& p
 std::vector<Similarity> axial_poses(const Positions& moving,
                                     const std::vector<Similarity>& icp_poses,
                                     const Positions& fixed, const TriangleIndex& surface,
-                                    double side) {
+                                    double side, std::size_t minima, Eigen::Index sweep_points) {
   const Moments mf = moments_of(fixed);
   const Degeneracy d = degeneracy_of(mf.moments);
   if (d.kind != Degeneracy::Axial || icp_poses.empty()) return icp_poses;
   const Eigen::Vector3d axis = mf.axes.col(d.distinct);
-  const Positions points = even_stride(moving, kSweepPoints);
+  const Positions points = even_stride(moving, sweep_points > 0 ? sweep_points : kSweepPoints);
   const double cap = kCapShare * side;
   // The axis as the suspect sees it under each pose: a pose that reverses it starts a sweep too.
   std::vector<const Similarity*> from{&icp_poses.front()};
@@ -256,7 +259,8 @@ std::vector<Similarity> axial_poses(const Positions& moving,
   std::vector<TurnedPose> all;
   for (const Similarity* p : from) {
     const Similarity start = refine_point_to_plane(points, fixed_index, normals, *p, po).transform;
-    for (TurnedPose& t : sweep_turns(points, start, mf.centroid, axis, surface, cap, kSweepMinima))
+    for (TurnedPose& t : sweep_turns(points, start, mf.centroid, axis, surface, cap,
+                                           minima > 0 ? minima : kSweepMinima))
       all.push_back(std::move(t));
   }
   std::vector<std::pair<double, Similarity>> refined(all.size());

@@ -4,6 +4,7 @@
 
 #include "mesh/mesh.h"
 #include "metrics/closest_point.h"
+#include "registration/icp.h"
 #include "registration/transform.h"
 
 namespace cagemark {
@@ -12,9 +13,13 @@ namespace cagemark {
 /// best; the others fit nearly as well (near-symmetric poses the surface fit decides between).
 /// `accept` is the RMS (reference units) under which a pose near the identity is taken at once.
 /// `settled` (optional) is set when the identity start was accepted at once (an unmoved or
-/// merely shifted and scaled suspect: no moment search ran).
+/// merely shifted and scaled suspect: no moment search ran). `full_search` false: the identity
+/// and principal-axes starts' pose only, never the moment search (a quick first pose).
+/// `quick` (optional): the ICP of those two starts, computed into it when its starts_tried is 0
+/// and reused when not (a second call on the same `moving` and `fixed`: the same result).
 std::vector<Similarity> initial_registration(const Positions& moving, const Positions& fixed,
-                                             double accept, bool* settled = nullptr);
+                                             double accept, bool* settled = nullptr,
+                                             bool full_search = true, IcpResult* quick = nullptr);
 
 /// Mean distance of `points` (suspect units) mapped by `pose` to `surface` (reference units), each
 /// capped at `cap`. Deterministic (serial sum). With `hint` (one triangle per point, or empty:
@@ -55,10 +60,12 @@ std::vector<TurnedPose> sweep_turns(const Positions& points, const Similarity& p
 /// it absorbs part of the mark's low frequencies). On a surface with an n-fold
 /// near-symmetry (the rook's 8 crenels) those are its turns, which no distance tells apart: the
 /// surface fit's judge decides (SyncOptions::judge). `surface` is the reference's level-2
-/// surface, `side` its bounding-box side (distances are capped at 2 % of it).
+/// surface, `side` its bounding-box side (distances are capped at 2 % of it). `minima` and
+/// `points`: the most prominent minima of each sweep refined and the suspect samples swept (0:
+/// the defaults, 16 and 500; fewer for a quick look).
 std::vector<Similarity> axial_poses(const Positions& moving,
                                     const std::vector<Similarity>& icp_poses,
                                     const Positions& fixed, const TriangleIndex& surface,
-                                    double side);
+                                    double side, std::size_t minima = 0, Eigen::Index points = 0);
 
 }  // namespace cagemark

@@ -5,6 +5,7 @@
 #include <array>
 #include <chrono>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <utility>
@@ -12,6 +13,7 @@
 
 #include "core/clock.h"
 #include "metrics/closest_point.h"
+#include "registration/icp.h"
 #include "registration/point_index.h"
 #include "sync/cage_solver.h"
 #include "sync/curvature.h"
@@ -75,9 +77,32 @@ struct Registration {
   bool swept = false;             ///< the poses came from the turn sweep (an axis of revolution)
 };
 /// The suspect's area samples registered onto `ref`'s level-2 surface (its candidates `cands`).
+/// `quick` (optional): the identity and principal-axes ICP, shared with check_unmarked.
 Registration register_suspect(const SyncContext& ctx, const Cage& ref,
                               const std::vector<LevelCandidate>& cands,
-                              const ReferenceSamples* samples = nullptr);
+                              const ReferenceSamples* samples = nullptr,
+                              IcpResult* quick = nullptr);
+
+/// Early rejection of an unmarked copy (SyncOptions::marked): the nearest candidate surface of
+/// the unmarked reference at a quick pose (ICP's identity and principal-axes starts; a surface
+/// of revolution's turn sweep of that pose and of it with the axis reversed), against the
+/// recorded mark's own displacement of that surface.
+struct UnmarkedCheck {
+  bool rejected = false;
+  double distance = 0;  ///< mean L1, candidate's refined vertices to the suspect (x side)
+  double mark = 0;      ///< the mark's mean normal displacement of the same rows (x side)
+  double ratio = std::numeric_limits<double>::infinity();  ///< distance / mark
+  std::string level;                                       ///< the nearest candidate
+  std::size_t poses = 0;                                   ///< quick poses measured
+};
+/// `quick`: the identity and principal-axes ICP onto `target` (computed, or reused).
+UnmarkedCheck check_unmarked(const SyncContext& ctx, const ReferenceSamples& target,
+                             IcpResult& quick);
+/// Mean |normal component| of the displacement `marked` - `reference` (cage positions) on up to
+/// `count` rows of a candidate's refined mesh (an even stride, the rows mean_distance measures),
+/// normals of the reference's refined mesh.
+double mark_surface_displacement(const LevelCandidate& c, const Positions& reference,
+                                 const Positions& marked, std::size_t count);
 
 // ---- step 3 ---------------------------------------------------------------------------------
 /// A vertex match that came close but was not accepted, for judge_close_matches.

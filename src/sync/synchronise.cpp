@@ -87,7 +87,7 @@ double profile_distance(const std::vector<double>& a, const std::vector<double>&
 
 Registration register_suspect(const SyncContext& ctx, const Cage& ref,
                               const std::vector<LevelCandidate>& cs,
-                              const ReferenceSamples* given) {
+                              const ReferenceSamples* given, IcpResult* quick) {
   const ReferenceSamples own = given ? ReferenceSamples{} : reference_samples(ctx, ref, cs);
   const ReferenceSamples& rs = given ? *given : own;
   const std::size_t base = rs.base;
@@ -100,7 +100,7 @@ Registration register_suspect(const SyncContext& ctx, const Cage& ref,
   reg.poses = initial_registration(
       ctx.moving, fixed,
       std::max(ctx.tuning().accept_side * ctx.side, ctx.tuning().accept_spacing * spacing),
-      &settled);
+      &settled, /*full_search=*/true, quick);
   // A moved suspect of a surface of revolution: ICP stops wherever it started about the axis;
   // the turn sweep finds the turns (axial_poses). Other shapes keep the ICP poses, and so do
   // suspects that settled from the identity start (unmoved: their turn is ICP's).
@@ -241,6 +241,11 @@ nlohmann::json SyncResult::to_json() const {
   j["mode"] = mode;
   if (shape_distance > 0) j["shape_distance"] = shape_distance;
   if (!rejected.empty()) j["rejected"] = rejected;
+  if (unmarked_mark > 0)
+    j["unmarked_check"] = {{"distance", unmarked_distance},
+                           {"mark", unmarked_mark},
+                           {"ratio", unmarked_ratio},
+                           {"level", unmarked_level}};
   j["iterations"] = iterations;
   j["residuals"] = residuals;
   j["vertex_residuals"] = vertex_residuals;
@@ -360,7 +365,27 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
                    std::to_string(o.tuning.shape_gate) + ")";
     return finish("registration", t0);
   }
-  Registration reg = register_suspect(ctx, reference, cands, &target);
+  // Early rejection of an unmarked copy of the reference (SyncTuning::unmarked_ratio).
+  IcpResult quick;  // the quick ICP, shared by the check and the registration
+  if (o.marked.rows() == reference.positions.rows() && o.marked.rows() > 0) {
+    const auto tu0 = Clock::now();
+    const UnmarkedCheck u = check_unmarked(ctx, target, quick);
+    res.timings_ms["unmarked"] = ms_since(tu0);
+    res.unmarked_distance = u.distance;
+    res.unmarked_mark = u.mark;
+    res.unmarked_ratio = u.ratio;
+    res.unmarked_level = u.level;
+    if (u.rejected) {
+      res.mode = "rejected";
+      res.rejected = "unmarked: the unmarked reference surface (" + u.level +
+                     ") lies within " + std::to_string(u.distance) +
+                     " of the side of the suspect, " + std::to_string(u.ratio) +
+                     " of the recorded mark's own displacement of it (gate " +
+                     std::to_string(o.tuning.unmarked_ratio) + ")";
+      return finish("registration", t0);
+    }
+  }
+  Registration reg = register_suspect(ctx, reference, cands, &target, &quick);
   res.registration = reg.poses.front();
   res.timings_ms["registration"] = ms_since(t0);
   const double to_rel = res.registration.s / side;  // suspect units -> fraction of the bbox side

@@ -106,6 +106,11 @@ struct SyncOptions {
   /// triangulated in the vertex match, bilinear as a twin of the surface fit). false: the cage's
   /// own rules and its untagged twin only.
   bool families = true;
+  /// The cage the record's mark gives (the reference's rows and frame; empty: no early
+  /// rejection). With it, a suspect that the unmarked reference surface already follows far
+  /// more closely than this mark moves it is rejected before the full registration
+  /// (SyncTuning::unmarked_ratio; SyncResult::unmarked_*).
+  Positions marked;
   /// The steps' tuning constants (sync/tuning.h; their measurements in docs/sync.md).
   SyncTuning tuning;
 };
@@ -122,6 +127,12 @@ struct SyncResult {
   /// (mode "rejected": the suspect is not this reference's surface; no cage).
   double shape_distance = 0;
   std::string rejected;
+  /// With SyncOptions::marked: the early check for an unmarked copy — the nearest unmarked
+  /// candidate surface's mean distance to the suspect at a quick pose and the mark's own mean
+  /// normal displacement of it (both x the reference's side; 0: not checked), their ratio and
+  /// the candidate.
+  double unmarked_distance = 0, unmarked_mark = 0, unmarked_ratio = 0;
+  std::string unmarked_level;
   Similarity registration;  ///< suspect → reference frame (final Procrustes pose, step 6)
   /// Surface fit: RMS distance of the samples to the suspect, relative to the reference's
   /// bounding-box side, at the start (entry 0) and after every solve.

@@ -28,10 +28,20 @@ struct SyncTuning {
   /// Shape gate: a suspect whose radial profile (area samples' distances to their centroid
   /// over their RMS, 32 quantiles) differs from the reference level-2 surface's by more than
   /// this at some inner quantile is another shape, rejected before registration. True copies
-  /// measured up to 0.048 (Loop, bilinear, smoothed, 1.3x, noised, remeshed copies), other
-  /// assets from 0.06 (the rook against the helmet) to 0.27: the gate keeps 2.5x the largest
-  /// true copy's, and rejects only clearly other shapes.
-  double shape_gate = 0.12;
+  /// measured up to 0.159 (the bishop's three levels + 0.4 % noise, moved: noise inflates the
+  /// area of the dense parts, 0.131-0.159 over 8 poses; Loop, bilinear, smoothed, 1.3x and
+  /// remeshed copies up to 0.048), other assets from 0.06 (the rook against the helmet) to 0.27
+  /// (the bench's other torus 0.22): the gate rejects only clearly other shapes.
+  double shape_gate = 0.2;
+  /// Early rejection (SyncOptions::marked): a suspect whose nearest unmarked candidate surface,
+  /// at a quick pose, lies within this share of the recorded mark's own surface displacement
+  /// is an unmarked copy; no mark of the recorded strength is on it.
+  double unmarked_ratio = 0.1;
+  /// ... the refined vertices per candidate measured, the suspect samples a surface of
+  /// revolution's quick turn sweep uses and the sweep's minima refined.
+  std::size_t unmarked_points = 2000;
+  std::size_t unmarked_sweep_points = 150;
+  std::size_t unmarked_turns = 3;
 
   // ---- step 3: vertex match ----------------------------------------------------------------
   /// A vertex match is accepted when its matched RMS is below this share of the vertex spacing.
