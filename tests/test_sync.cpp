@@ -908,11 +908,16 @@ TEST(SyncVerify, CageOfEqualComponentsTurnedOntoItselfIsJudgedByItsMark) {
     EXPECT_TRUE(v.detected);
     EXPECT_LT(v.extraction.false_alarm_probability, 1e-9);
   }
-  // The unmarked original, turned the same way, is still not detected.
-  const CageVerdict u = verdict(m, turned(triangulate_mesh(subdivide_mesh(m.original, 2))));
-  EXPECT_EQ(u.symmetries_judged, 2u);
+  // The unmarked original, turned the same way: an unmarked copy of the reference, rejected
+  // before the registration (SyncTuning::unmarked_ratio), not detected; the whole search (no
+  // recorded mark given) finds no mark either.
+  const Cage plain = turned(triangulate_mesh(subdivide_mesh(m.original, 2)));
+  const CageVerdict u = verdict(m, plain);
+  EXPECT_EQ(u.correspondence, "none");
+  EXPECT_NE(u.reason.find("unmarked:"), std::string::npos) << u.reason;
   EXPECT_FALSE(u.detected);
-  EXPECT_LT(u.extraction.bits_matched, 28u);
+  const Extraction full = verify_suspect(m, plain);
+  EXPECT_LT(full.bits_matched, 28u);
 }
 
 // A cage whose smooth surface has a symmetry its control points do not share: this torus is
