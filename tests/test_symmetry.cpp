@@ -116,25 +116,36 @@ TEST(SymmetryGroup, SymmetriseIsAProjection) {
   EXPECT_GT(rms_displacement(noisy, once), 5e-4);  // most of the noise is not invariant
 }
 
-TEST(InvariantCarriers, AreInvariantAndOrthonormal) {
+TEST(InvariantCarriers, AreInvariantOrthonormalAndFreeOfSimilarityMotions) {
   const Cage c = load("opensubdiv/catmark_rook.obj");
   const SymmetryGroup g = find_symmetry_group(c.topology, c.positions);
-  const SpectralBasis b = compute_basis(c.topology, 300);
-  const InvariantCarriers inv =
-      invariant_carriers(b, b.null_dimension, g, SpectralOptions{}.cluster_tolerance);
-  // About 2 of the 3·300 coordinates per 16 group elements (x, y radial and z axial patterns
-  // survive the 8 turns; the mirror planes remove the tangential one).
-  EXPECT_GT(inv.size(), 3 * 300 / 16 / 2);
-  EXPECT_LT(inv.size(), 3 * 300 / 16 * 2);
-  std::vector<double> amp(inv.size(), 0.0);
-  for (std::size_t j = 0; j < inv.size(); j += 7) {
+  const double tol = SpectralOptions{}.cluster_tolerance;
+  const InvariantCarriers all = invariant_carriers(c.topology, c.positions, g, 100000, tol, false);
+  // About 2 of every vertex's 3 coordinates per 16 group elements (radial and axial patterns
+  // survive the 8 turns; the mirror planes remove the tangential one), all of them carriers.
+  const std::size_t n = c.num_vertices();
+  EXPECT_EQ(all.size(), all.invariant_dimension);
+  EXPECT_GT(all.size(), 3 * n / 16 / 2);
+  EXPECT_LT(all.size(), 3 * n / 16 * 2);
+  const InvariantCarriers low = invariant_carriers(c.topology, c.positions, g, 40, tol, false);
+  ASSERT_GE(low.size(), 40u);
+  EXPECT_LT(low.size(), 48u);  // 40, extended to the end of a cluster at most
+  EXPECT_LT(low.top_eigenvalue, all.top_eigenvalue);
+  const Eigen::Vector3d centre = c.positions.colwise().mean().transpose();
+  Positions scale = c.positions.rowwise() - centre.transpose();
+  scale /= scale.norm();
+  std::vector<double> amp(low.size(), 0.0);
+  for (std::size_t j = 0; j < low.size(); j += 3) {
     std::fill(amp.begin(), amp.end(), 0.0);
     amp[j] = 1.0;
-    const Positions d = carrier_delta(inv, amp);
+    const Positions d = carrier_delta(low, amp);
     EXPECT_NEAR(d.squaredNorm(), 1.0, 1e-9);  // unit norm (orthonormal basis columns)
-    // A displacement along a carrier is unchanged by the group average.
-    // (to the group's own closure error: each R is fitted to its map, so R_gh ≈ R_g R_h)
+    // A displacement along a carrier is unchanged by the group average
+    // (to the group's own closure error: each R is fitted to its map, so R_gh ≈ R_g R_h) ...
     EXPECT_LT((average_displacement(d, g) - d).norm(), 1e-5) << "carrier " << j;
+    // ... and is no similarity motion: no uniform scale, no translation.
+    EXPECT_LT(std::abs((d.array() * scale.array()).sum()), 1e-9) << "carrier " << j;
+    EXPECT_LT(d.colwise().sum().norm(), 1e-9) << "carrier " << j;
   }
 }
 
@@ -163,9 +174,16 @@ TEST(InvariantLayout, MarkSurvivesSymmetrisationWhereTheSpectralOneDoesNot) {
     const double d_inv = rms_displacement(c.positions, marked_inv),
                  d_spec = rms_displacement(c.positions, marked_spec);
     EXPECT_NEAR(d_inv / d_spec, 1.0, 0.05) << file;
-    // Symmetrising an invariant mark removes nothing of it (only the original's own asymmetry
-    // moves: 1e-4 of the side on the pawn, 4e-4 on the rook); the spectral one loses most.
-    EXPECT_NEAR(rms_displacement(c.positions, att_inv), d_inv, 0.1 * d_inv) << file;
+    // Symmetrising an invariant-layout mark removes its spectral part and nothing of its
+    // carrier part (only the original's own asymmetry moves: 1e-4 of the side on the pawn, 4e-4
+    // on the rook), which holds carrier_share of the energy and is what verify then reads.
+    EXPECT_EQ(e_inv.part, MarkPart::Carriers) << file;
+    EXPECT_NEAR(rms_displacement(c.positions, att_inv), std::sqrt(inv.plan.carrier_share) * d_inv,
+                0.1 * d_inv)
+        << file;
+    // Unattacked, both parts are there (the choice between them is blind).
+    const Extraction whole = extract(inv.plan, inv.analysis, marked_inv, key, msg);
+    EXPECT_EQ(whole.bits_matched, 32u) << file;
     EXPECT_LT(rms_displacement(c.positions, att_spec), 0.6 * d_spec) << file;
   }
 }

@@ -11,8 +11,8 @@ asymmetric cage with the earlier table's trials) is compared row by row with REF
 import csv
 import sys
 
-PAPER, DEFAULT, INV = "lff+conv", "lff+conv+spread+affine", "invariant+affine"
-NAMES = {PAPER: "paper", DEFAULT: "default (spectral)", INV: "symmetry-aware"}
+PAPER, DEFAULT, INV = "lff+conv", "lff+conv+spread+affine", "auto+affine"
+NAMES = {PAPER: "paper", DEFAULT: "default (spectral)", INV: "symmetry-aware (auto)"}
 
 
 def load(path):
@@ -57,7 +57,7 @@ def main():
         print(f"| {c} | " + " | ".join(
             f"{float(dist[(c, v)]['l2']):.5f} ({dist[(c, v)]['coefficients']})" for v in (PAPER, DEFAULT, INV)) + " |")
     print("\n# The other attacks: symmetry-aware against the default\n")
-    print("Mean correlation (%), default / symmetry-aware, at each attack's two strongest levels.\n")
+    print("Mean correlation (%), default / symmetry-aware (auto), at each attack's two strongest levels.\n")
     print("| cage | " + " | ".join(["noise 0.025", "noise 0.03", "noise-sym 0.0125", "noise-sym 0.015",
                                      "scale 0.25", "scale 0.3", "quantize 5", "quantize 4"]) + " |")
     print("|---|---|---|---|---|---|---|---|---|")

@@ -236,9 +236,20 @@ CollusionReport test_group_collusion(const Plan& plan, const Bytes& key,
                                      const std::vector<CageCandidate>& members,
                                      double records_searched, double threshold) {
   if (members.size() < 2) return {};
-  std::vector<std::vector<double>> soft;
+  // An invariant-layout plan holds two marks: the soft words of the one most of the readings
+  // kept, with that part's plan.
+  std::size_t carriers = 0, readable = 0;
   for (const Extraction& e : decoded)
-    if (!e.no_signal) soft.push_back(e.soft);
+    if (!e.no_signal) ++readable, carriers += e.part == MarkPart::Carriers ? 1 : 0;
+  const bool use_carriers = 2 * carriers > readable;
+  std::vector<std::vector<double>> soft;
+  const Extraction* chosen = nullptr;
+  for (const Extraction& e : decoded) {
+    if (e.no_signal || (e.part == MarkPart::Carriers) != use_carriers) continue;
+    if (chosen == nullptr) chosen = &e;
+    soft.push_back(e.soft);
+  }
+  const Plan part = chosen != nullptr ? part_plan(plan, *chosen) : plan;
   std::vector<std::int64_t> ids;
   std::vector<std::string> messages;
   for (const CageCandidate& m : members) {
@@ -247,7 +258,7 @@ CollusionReport test_group_collusion(const Plan& plan, const Bytes& key,
   }
   CollusionOptions o;
   o.threshold = threshold;
-  return test_collusion(plan, key, soft, ids, messages, records_searched, o);
+  return test_collusion(part, key, soft, ids, messages, records_searched, o);
 }
 
 void keep_stronger(CollusionReport& best, CollusionReport c) {

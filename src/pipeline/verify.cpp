@@ -41,6 +41,8 @@ nlohmann::json CageVerdict::to_json() const {
   j["correlation"] = extraction.correlation;
   j["false_alarm_probability"] = extraction.false_alarm_probability;
   j["mark_strength"] = extraction.mark_strength;
+  if (extraction.part != MarkPart::Whole)
+    j["mark_part"] = extraction.part == MarkPart::Carriers ? "carriers" : "spectral";
   j["suspect_candidates"] = suspect_candidates;
   if (!scene.is_null()) j["scene"] = scene;
   if (!resampling.is_null()) j["resampling"] = resampling;
@@ -105,9 +107,7 @@ std::vector<Positions> marked_positions(const Record& record, const Bytes& key,
 
 CageJudge mark_judge(const Plan& plan, const CageAnalysis& analysis, const Bytes& key) {
   return [&plan, &analysis, &key](const Positions& cage) {
-    // The expected message only sets bits_matched, which the confidence does not read.
-    const Extraction e = extract(plan, analysis, cage, key, Bits(plan.bits, 0));
-    return decoding_confidence(plan, e, key);
+    return blind_confidence(plan, analysis, cage, key);
   };
 }
 

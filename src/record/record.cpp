@@ -147,6 +147,65 @@ Cage cage_from_json(const json& j) {
   return c;
 }
 
+/// A code's parameters (code, rate, K, generators, termination, code length) into `j`.
+void code_to_json(json& j, CodeKind code, const ConvCode& conv, std::size_t code_length) {
+  j["code"] = code_name(code);
+  j["rate"] = "1/" + std::to_string(conv.generators.size());
+  j["constraint_length"] = conv.constraint_length;
+  json g = json::array();
+  for (auto v : conv.generators) {
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "%o", v);
+    g.push_back(buf);
+  }
+  j["generators_octal"] = g;
+  j["terminated"] = conv.terminate;
+  j["code_length"] = code_length;
+}
+
+/// The code parameters code_to_json wrote (`where` names the object in errors).
+void code_from_json(const json& j, const std::string& w, CodeKind& code, ConvCode& conv,
+                    std::size_t& code_length) {
+  try {
+    code = parse_code(get<std::string>(j, "code", w));
+  } catch (const UsageError& e) {
+    throw RecordError(std::string("record: ") + e.what());
+  }
+  conv.constraint_length = get<int>(j, "constraint_length", w);
+  conv.generators.clear();
+  for (auto& g : get<std::vector<std::string>>(j, "generators_octal", w)) {
+    std::size_t used = 0;
+    unsigned long v = 0;
+    try {
+      v = std::stoul(g, &used, 8);
+    } catch (...) {
+      used = 0;
+    }
+    if (used != g.size() || g.empty()) throw RecordError("record: bad octal generator '" + g + "'");
+    conv.generators.push_back(static_cast<std::uint32_t>(v));
+  }
+  conv.terminate = get<bool>(j, "terminated", w);
+  try {
+    validate(conv);
+  } catch (const UsageError& e) {
+    throw RecordError(std::string("record: ") + e.what());
+  }
+  code_length = get<std::size_t>(j, "code_length", w);
+}
+
+/// Whether code_length is what the code gives k bits (or, `uncoded_allowed`, k itself).
+bool code_length_valid(const ConvCode& conv, CodeKind code, std::size_t code_length,
+                       std::size_t bits, bool uncoded_allowed) {
+  std::size_t expected = 0;
+  try {
+    expected = coded_length(conv, bits);
+  } catch (const UsageError& e) {
+    throw RecordError(std::string("record: ") + e.what());
+  }
+  return code_length == expected ||
+         (uncoded_allowed && code == CodeKind::Repetition && code_length == bits);
+}
+
 json plan_to_json(const Plan& p) {
   json j;
   j["bits"] = p.bits;
@@ -155,18 +214,7 @@ json plan_to_json(const Plan& p) {
   j["modulation"] = modulation_name(p.modulation);
   j["T"] = p.T;
   j["lff_gradient"] = p.lff_gradient;
-  j["code"] = code_name(p.code);
-  j["rate"] = "1/" + std::to_string(p.rate_inverse());
-  j["constraint_length"] = p.conv.constraint_length;
-  json g = json::array();
-  for (auto v : p.conv.generators) {
-    char buf[16];
-    std::snprintf(buf, sizeof buf, "%o", v);
-    g.push_back(buf);
-  }
-  j["generators_octal"] = g;
-  j["terminated"] = p.conv.terminate;
-  j["code_length"] = p.code_length;
+  code_to_json(j, p.code, p.conv, p.code_length);
   j["first_coefficient_column"] = p.first_column;
   j["coefficients_used"] = p.used_coefficients;
   j["copies"] = p.copies();
@@ -174,12 +222,17 @@ json plan_to_json(const Plan& p) {
   j["weighted_combining"] = p.weighted_combining;
   j["salt"] = p.salt;
   j["layout"] = layout_name(p.layout);
-  if (p.layout == Layout::Invariant)
+  if (p.layout == Layout::Invariant) {
+    json carrier_code;
+    code_to_json(carrier_code, p.carrier_code, p.carrier_conv, p.carrier_code_length);
     j["symmetry"] = {{"order", p.symmetry_order},
                      {"digest", p.symmetry_digest},
                      {"tolerance", p.symmetry_tolerance},
                      {"carriers", p.carriers},
-                     {"carrier_amplitude", p.carrier_amplitude}};
+                     {"carrier_amplitude", p.carrier_amplitude},
+                     {"carrier_share", p.carrier_share},
+                     {"carrier_code", carrier_code}};
+  }
   j["message_bound"] = p.bind_message;
   return j;
 }
@@ -191,32 +244,12 @@ Plan plan_from_json(const json& j, int version) {
   p.alpha = get<double>(j, "alpha", w);
   try {
     p.modulation = parse_modulation(get<std::string>(j, "modulation", w));
-    p.code = parse_code(get<std::string>(j, "code", w));
   } catch (const UsageError& e) {
     throw RecordError(std::string("record: ") + e.what());
   }
   p.T = get<std::size_t>(j, "T", w);
   p.lff_gradient = get<double>(j, "lff_gradient", w);
-  p.conv.constraint_length = get<int>(j, "constraint_length", w);
-  p.conv.generators.clear();
-  for (auto& g : get<std::vector<std::string>>(j, "generators_octal", w)) {
-    std::size_t used = 0;
-    unsigned long v = 0;
-    try {
-      v = std::stoul(g, &used, 8);
-    } catch (...) {
-      used = 0;
-    }
-    if (used != g.size() || g.empty()) throw RecordError("record: bad octal generator '" + g + "'");
-    p.conv.generators.push_back(static_cast<std::uint32_t>(v));
-  }
-  p.conv.terminate = get<bool>(j, "terminated", w);
-  try {
-    validate(p.conv);
-  } catch (const UsageError& e) {
-    throw RecordError(std::string("record: ") + e.what());
-  }
-  p.code_length = get<std::size_t>(j, "code_length", w);
+  code_from_json(j, w, p.code, p.conv, p.code_length);
   p.first_column = get<std::size_t>(j, "first_coefficient_column", w);
   p.used_coefficients = get<std::size_t>(j, "coefficients_used", w);
   p.scramble = get<bool>(j, "scramble", w);
@@ -237,26 +270,25 @@ Plan plan_from_json(const json& j, int version) {
     p.symmetry_tolerance = get<double>(sj, "tolerance", w + "symmetry.");
     p.carriers = get<std::size_t>(sj, "carriers", w + "symmetry.");
     p.carrier_amplitude = get<double>(sj, "carrier_amplitude", w + "symmetry.");
+    p.carrier_share = get<double>(sj, "carrier_share", w + "symmetry.");
+    code_from_json(get<json>(sj, "carrier_code", w + "symmetry."), w + "symmetry.carrier_code.",
+                   p.carrier_code, p.carrier_conv, p.carrier_code_length);
   }
   // Format 1 keyed the scrambler by the salt alone; format 2 binds the message when the record
   // is signed (checked in record_from_json: a signed record cannot opt out).
   p.bind_message = version >= 2 && get<bool>(j, "message_bound", w);
   if (p.bits < 1 || p.bits > 64) throw RecordError("record: payload size out of range");
-  std::size_t expected_length = 0;
-  try {
-    expected_length = coded_length(p.conv, p.bits);
-  } catch (const UsageError& e) {
-    throw RecordError(std::string("record: ") + e.what());
-  }
-  // The invariant layout's uncoded fallback carries the k message bits themselves.
-  const bool uncoded =
-      p.layout == Layout::Invariant && p.code == CodeKind::Repetition && p.code_length == p.bits;
-  if ((p.code_length != expected_length && !uncoded) || p.used_coefficients < p.code_length)
+  if (!code_length_valid(p.conv, p.code, p.code_length, p.bits, false) ||
+      p.used_coefficients < p.code_length)
     throw RecordError("record: code length does not match the code parameters");
+  // The invariant layout's carrier code may be uncoded: the k message bits themselves.
   if (p.layout == Layout::Invariant &&
-      (p.carriers < p.code_length || p.symmetry_order < 2 || !(p.carrier_amplitude >= 0)))
+      (!code_length_valid(p.carrier_conv, p.carrier_code, p.carrier_code_length, p.bits, true) ||
+       p.carriers < p.carrier_code_length || p.symmetry_order < 2 || !(p.carrier_amplitude >= 0) ||
+       !(p.carrier_share > 0 && p.carrier_share <= 1)))
     throw RecordError(
-        "record: the invariant layout's carriers, group order or amplitude are invalid");
+        "record: the invariant layout's carriers, code, group order, amplitude or share are "
+        "invalid");
   return p;
 }
 

@@ -33,9 +33,12 @@ std::vector<BenchVariant> default_variants() {
       {"lff+conv+spread", Modulation::LFF, CodeKind::Convolutional, true, false, Align::None},
       {"lff+conv+spread+affine", Modulation::LFF, CodeKind::Convolutional, true, false,
        Align::Affine},
-      // Symmetry-aware: the mark on the cage's group-invariant carriers.
+      // Symmetry-aware: the mark on the cage's group-invariant carriers, for any group
+      // (invariant) or for groups with rotations (auto).
       {"invariant+affine", Modulation::LFF, CodeKind::Convolutional, true, false, Align::Affine,
        LayoutChoice::Invariant},
+      {"auto+affine", Modulation::LFF, CodeKind::Convolutional, true, false, Align::Affine,
+       LayoutChoice::Auto},
   };
   return v;
 }

@@ -23,11 +23,13 @@ struct BenchVariant {
   bool spread = false;
   bool paper_combining = true;  ///< Eq. 19's plain mean (paper) vs weighted combining
   Align align = Align::None;
-  /// Invariant: the symmetry-aware layout (falls back to spectral on an asymmetric cage).
+  /// Invariant / Auto: the symmetry-aware layout (spectral on an asymmetric cage; Auto also on a
+  /// mirror-only one).
   LayoutChoice layout = LayoutChoice::Spectral;
 };
 /// The paper's four variants, the three extension variants (spectral layout), and the
-/// symmetry-aware one ("invariant+affine": the last extension on the invariant carriers).
+/// symmetry-aware ones: the last extension on the invariant carriers for any group
+/// ("invariant+affine") and for groups with rotations ("auto+affine", what `--layout auto` does).
 std::vector<BenchVariant> default_variants();
 
 struct BenchAttack {

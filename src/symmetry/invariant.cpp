@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/prf.h"
+#include "spectral/laplacian.h"
 
 namespace cagemark {
 
@@ -17,8 +18,9 @@ namespace {
 
 using Index = Eigen::Index;
 
-/// Kept: eigenvalues of an average at least this (an average is a projection: 0 or 1 exactly
-/// for automorphisms; the share of a pattern's energy that survives, otherwise).
+/// Kept: an orbit's averaged unit displacements whose singular value is at least this share of
+/// the largest (a vertex on a mirror plane or on the axis keeps only the directions its
+/// stabiliser fixes).
 constexpr double kKeep = 0.5;
 
 /// Canonical orthonormal basis of span(U) (orthonormal columns): Q of QR(U Uᵀ G) with R's
@@ -107,6 +109,48 @@ Eigen::SparseMatrix<double> orbit_fields(const SymmetryGroup& g, Index n) {
   return Q;
 }
 
+/// The similarity motions about `centre` as 3·#V fields (axis-major): three translations,
+/// three rotations, one uniform scale.
+Eigen::MatrixXd similarity_fields(const Positions& p, const Eigen::Vector3d& centre) {
+  const Index n = p.rows();
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(3 * n, 7);
+  for (Index i = 0; i < n; ++i) {
+    const Eigen::Vector3d x = p.row(i).transpose() - centre;
+    for (int a = 0; a < 3; ++a) {
+      S(a * n + i, a) = 1.0;
+      const Eigen::Vector3d twist = Eigen::Vector3d::Unit(a).cross(x);
+      for (int c = 0; c < 3; ++c) S(c * n + i, 3 + a) = twist[c];
+      S(a * n + i, 6) = x[a];
+    }
+  }
+  return S;
+}
+
+/// Orthonormal basis (columns) of the coordinates, in the invariant fields Q, of the invariant
+/// fields orthogonal to every similarity motion: the complement of span(Qᵀ S).
+Eigen::MatrixXd free_coordinates(const Eigen::SparseMatrix<double>& Q, const Eigen::MatrixXd& S) {
+  const Eigen::MatrixXd C = Eigen::MatrixXd(Q.transpose() * S);
+  const Index nb = C.rows();
+  if (nb == 0) return Eigen::MatrixXd(0, 0);
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(C);
+  qr.setThreshold(1e-9);
+  const Index rank = qr.rank();
+  const Eigen::MatrixXd full = qr.householderQ() * Eigen::MatrixXd::Identity(nb, nb);
+  return full.rightCols(nb - rank);
+}
+
+/// Qᵀ (L ⊗ I₃) Q: the vector Laplacian on the invariant fields' coordinates.
+Eigen::MatrixXd restricted_laplacian(const Eigen::SparseMatrix<double>& L,
+                                     const Eigen::SparseMatrix<double>& Q) {
+  const Index n = L.rows();
+  Eigen::MatrixXd R = Eigen::MatrixXd::Zero(Q.cols(), Q.cols());
+  for (int axis = 0; axis < 3; ++axis) {
+    const Eigen::SparseMatrix<double> Qa = Q.middleRows(axis * n, n);
+    R += Eigen::MatrixXd(Eigen::SparseMatrix<double>(Qa.transpose()) * (L * Qa));
+  }
+  return R;
+}
+
 }  // namespace
 
 Positions average_displacement(const Positions& d, const SymmetryGroup& g) {
@@ -118,50 +162,54 @@ Positions average_displacement(const Positions& d, const SymmetryGroup& g) {
   return sum / static_cast<double>(g.elements.size());
 }
 
-InvariantCarriers invariant_carriers(const SpectralBasis& basis, std::size_t first,
-                                     const SymmetryGroup& group, double /*cluster_tolerance*/) {
+InvariantCarriers invariant_carriers(const Topology& topology, const Positions& positions,
+                                     const SymmetryGroup& group, std::size_t count,
+                                     double cluster_tolerance, bool exact) {
   InvariantCarriers out;
-  const Index n = basis.vectors.rows(), k = basis.vectors.cols();
-  if (first > static_cast<std::size_t>(k))
-    throw InternalError("invariant_carriers: first column beyond the basis");
-  out.band_columns = static_cast<std::size_t>(k) - first;
+  const Index n = positions.rows();
   out.fields.resize(3 * n, 0);
-  if (group.elements.empty()) return out;
+  if (group.elements.empty() || count == 0) return out;
+  if (static_cast<Index>(topology.num_vertices) != n)
+    throw InternalError("invariant_carriers: topology and positions differ in vertex count");
   for (const SymmetryElement& e : group.elements)
     if (static_cast<Index>(e.map.size()) != n)
       throw InternalError("invariant_carriers: a group map has " + std::to_string(e.map.size()) +
-                          " entries for a " + std::to_string(n) + "-vertex basis");
+                          " entries for a " + std::to_string(n) + "-vertex cage");
   const Eigen::SparseMatrix<double> Q = orbit_fields(group, n);
-  // P = [Q_xᵀ W, Q_yᵀ W, Q_zᵀ W] (W: the band): PᵀP holds the band's share of the invariant
-  // fields' energy; its eigenvectors v with λ >= 1/2 give the carriers Q P v / √λ. For a band of
-  // every non-null column that is every invariant field but the translations.
-  const Index d = static_cast<Index>(out.band_columns);
-  const Eigen::MatrixXd W = basis.vectors.rightCols(d);
-  Eigen::MatrixXd P(Q.cols(), 3 * d);
-  for (int axis = 0; axis < 3; ++axis)
-    P.middleCols(axis * d, d) =
-        Eigen::SparseMatrix<double>(Q.middleRows(axis * n, n)).transpose() * W;
-  // The smaller of P Pᵀ (invariant fields) and Pᵀ P (band coordinates) has the same non-zero
-  // eigenvalues; its eigenvectors give the carriers either way.
-  const bool by_fields = P.rows() <= P.cols();
-  const Eigen::MatrixXd C =
-      by_fields ? Eigen::MatrixXd(P * P.transpose()) : Eigen::MatrixXd(P.transpose() * P);
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(C);
-  std::vector<Index> kept;
-  for (Index i = 0; i < C.rows(); ++i) {
-    const double l = eig.eigenvalues()[i];
-    out.projection_error = std::max(out.projection_error, std::min(std::abs(l), std::abs(l - 1.0)));
-    if (l >= kKeep) kept.push_back(i);
+  out.space = Q;
+  if (static_cast<std::size_t>(Q.cols()) > kMaxInvariantDimension + 7) {
+    out.invariant_dimension = static_cast<std::size_t>(Q.cols());
+    return out;
   }
-  Eigen::MatrixXd V(C.rows(), static_cast<Index>(kept.size()));
-  for (std::size_t j = 0; j < kept.size(); ++j)
-    V.col(static_cast<Index>(j)) = eig.eigenvectors().col(kept[j]);
-  if (!by_fields)
-    for (std::size_t j = 0; j < kept.size(); ++j)
-      V.col(static_cast<Index>(j)) /= std::sqrt(eig.eigenvalues()[kept[j]]);
-  const Eigen::MatrixXd U = by_fields ? Eigen::MatrixXd(Q * V) : Eigen::MatrixXd(Q * (P * V));
+  const Eigen::MatrixXd Z = free_coordinates(Q, similarity_fields(positions, group.centre));
+  out.invariant_dimension = static_cast<std::size_t>(Z.cols());
+  if (Z.cols() == 0 || out.invariant_dimension > kMaxInvariantDimension) return out;
+  const Eigen::MatrixXd Lz = Z.transpose() * (restricted_laplacian(laplacian(topology), Q) * Z);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(Lz);
+  const Eigen::VectorXd& values = eig.eigenvalues();
+  // Per-component rigid motions of a disconnected cage sit at 0 like the translations.
+  const double floor = 1e-9 * std::max(1.0, values.cwiseAbs().maxCoeff());
+  Index first = 0;
+  while (first < values.size() && values[first] < floor) ++first;
+  Index last = std::min<Index>(values.size(), first + static_cast<Index>(count));
+  if (!exact)
+    while (last < values.size() && last > first &&
+           values[last] - values[last - 1] < cluster_tolerance)
+      ++last;
+  if (last <= first) return out;
+  out.top_eigenvalue = values[last - 1];
+  const Eigen::MatrixXd U = Q * (Z * eig.eigenvectors().middleCols(first, last - first));
   out.fields = canonical_span(U);
   return out;
+}
+
+Positions remove_invariant(const InvariantCarriers& c, const Positions& d) {
+  if (3 * d.rows() != c.space.rows())
+    throw InternalError("remove_invariant: displacements have " + std::to_string(d.rows()) +
+                        " rows, the invariant fields " + std::to_string(c.space.rows() / 3));
+  const Eigen::VectorXd f = as_field(d);
+  const Eigen::VectorXd inside = c.space * (c.space.transpose() * f);
+  return as_positions(f - inside, d.rows());
 }
 
 Positions carrier_delta(const InvariantCarriers& c, const std::vector<double>& amplitude) {

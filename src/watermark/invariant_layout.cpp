@@ -65,21 +65,25 @@ void plan_invariant(const Cage& cage, const WatermarkOptions& o, const SpectralO
         "spectral layout";
     return;
   }
-  const std::size_t n = cage.num_vertices(), first = plan.first_column, available = n - first;
+  const std::size_t n = cage.num_vertices();
   double energy = 0;  // of the spectral plan, normalised units²
   for (double b : plan.beta) energy += 3.0 * (plan.alpha * b) * (plan.alpha * b);
-  // Columns for about two rate-1/3 code words of carriers (3 per column, shared by |G|).
-  const std::size_t m3 = coded_length(default_code(3), o.bits);
-  const auto want =
-      static_cast<std::size_t>(std::ceil(2.0 * static_cast<double>(m3 * a.group.order()) / 3.0));
-  const std::size_t band = std::min(available, std::max(plan.used(), want));
-  if (band > a.basis.usable()) {
-    a.basis = compute_basis(cage.topology, band, spectral);
-    a.coefficients = coefficients(a.basis, normalise(cage.positions, a.normalisation));
-  }
-  a.carriers = invariant_carriers(a.basis, first, a.group, spectral.cluster_tolerance);
+  // About two rate-1/3 code words of carriers, the lowest in frequency.
+  const std::size_t want = 2 * coded_length(default_code(3), o.bits);
+  a.carriers = invariant_carriers(cage.topology, cage.positions, a.group, want,
+                                  spectral.cluster_tolerance, false);
   a.original = normalise(cage.positions, a.normalisation);
   const std::size_t r = a.carriers.size();
+  if (a.carriers.invariant_dimension > kMaxInvariantDimension) {
+    const std::string why = "the cage's symmetry group (" + summary_text(a.group) + ") leaves " +
+                            std::to_string(a.carriers.invariant_dimension) +
+                            " invariant dimensions, more than the " +
+                            std::to_string(kMaxInvariantDimension) + " solved for";
+    if (o.layout == LayoutChoice::Invariant) throw CapacityError(why + " (use --layout spectral)");
+    plan.layout_note = why + ": spectral layout (averaging over the group can remove it)";
+    a.carriers = {};
+    return;
+  }
   const std::optional<Plan> code = invariant_code(o, plan, n, r);
   if (!code) {
     const std::string why =
@@ -95,23 +99,27 @@ void plan_invariant(const Cage& cage, const WatermarkOptions& o, const SpectralO
     a.carriers = {};
     return;
   }
-  plan.code = code->code;
-  plan.conv = code->conv;
-  plan.code_length = code->code_length;
+  if (!(o.carrier_share > 0 && o.carrier_share <= 1))
+    throw UsageError("the carriers' share of the mark's energy must be in (0, 1]");
+  plan.carrier_code = code->code;
+  plan.carrier_conv = code->conv;
+  plan.carrier_code_length = code->code_length;
+  plan.carrier_share = o.carrier_share;
   plan.layout = Layout::Invariant;
   plan.symmetry_order = a.group.order();
   plan.symmetry_digest = group_digest(a.group);
   plan.symmetry_tolerance = so.tolerance;
   plan.carriers = r;
-  plan.carrier_amplitude = std::sqrt(energy / static_cast<double>(r));
-  plan.used_coefficients = a.basis.usable();
-  plan_strengths(plan, a.coefficients, n, o.T);  // β sized to the band (recorded T, g unchanged)
+  plan.carrier_amplitude = std::sqrt(o.carrier_share * energy / static_cast<double>(r));
+  const Plan cp = carrier_part(plan);
   plan.layout_note =
-      "invariant: " + summary_text(a.group) + "; " + std::to_string(r) + " carriers in " +
-      std::to_string(plan.used()) + " columns, " +
-      (plan.code == CodeKind::Convolutional ? "rate 1/" + std::to_string(plan.rate_inverse())
-                                            : std::string("uncoded")) +
-      ", " + std::to_string(plan.copies()) + " cop" + (plan.copies() == 1 ? "y" : "ies");
+      "invariant: " + summary_text(a.group) + "; " + std::to_string(r) + " carriers (of " +
+      std::to_string(a.carriers.invariant_dimension) + " invariant dimensions), " +
+      (cp.code == CodeKind::Convolutional ? "rate 1/" + std::to_string(cp.rate_inverse())
+                                          : std::string("uncoded")) +
+      ", " + std::to_string(cp.copies()) + " cop" + (cp.copies() == 1 ? "y" : "ies") + ", " +
+      std::to_string(static_cast<int>(std::lround(100 * o.carrier_share))) +
+      " % of the energy; the rest spectral, orthogonal to the invariant fields";
 }
 
 void analyse_invariant(const Cage& original, const Plan& plan, CageAnalysis& a,
@@ -125,7 +133,8 @@ void analyse_invariant(const Cage& original, const Plan& plan, CageAnalysis& a,
         summary_text(a.group) + ") than the one that embedded the mark (order " +
         std::to_string(plan.symmetry_order) +
         "); verifying would give a wrong verdict — use the cagemark version that wrote the record");
-  a.carriers = invariant_carriers(a.basis, plan.first_column, a.group, spectral.cluster_tolerance);
+  a.carriers = invariant_carriers(original.topology, original.positions, a.group, plan.carriers,
+                                  spectral.cluster_tolerance, true);
   a.original = normalise(original.positions, a.normalisation);
   if (a.carriers.size() != plan.carriers)
     throw RecordError("the recorded cage has " + std::to_string(a.carriers.size()) +

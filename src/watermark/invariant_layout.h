@@ -6,7 +6,8 @@
 /// Averaging a cage over its symmetry group projects a mark onto the invariant subspace; a
 /// spectral mark keeps only ~1/|G| of its energy there (the pawn's 24-fold group kept 17-23 of
 /// 32 bits). Carriers lie in that subspace, so symmetrisation changes them by the original's
-/// own asymmetry only. The capacity is what the group leaves: about 3·(band columns)/|G|
+/// own asymmetry only. The capacity is what the group leaves: the invariant fields are about
+/// 3·#V/|G| dimensions, of which the lowest-frequency two rate-1/3 code words' worth are
 /// carriers. The code is the strongest that fits (rate 1/3, then 1/2, then the message bits
 /// themselves, repeated), copies of the interleaved code word fill the carriers, and the
 /// spectral plan's energy (3·Σ(αβ)²) is shared equally among them, so the two layouts cost
@@ -19,10 +20,10 @@
 namespace cagemark {
 
 /// Turns a prepared spectral plan into the invariant one when the options ask for it (Auto or
-/// Invariant) and the cage's group allows: finds the group, widens the basis to the band the
-/// carriers need, chooses the code, and fills the plan's symmetry fields. Leaves the spectral
-/// plan (with Plan::layout_note saying why) when the group is trivial, or under Auto when the
-/// carriers cannot hold the payload; CapacityError for the latter under Invariant.
+/// Invariant) and the cage's group allows: finds the group and its carriers, chooses the code, and
+/// fills the plan's symmetry fields. Leaves the spectral plan (with Plan::layout_note saying why)
+/// when the group is trivial, or under Auto when the carriers cannot hold the payload;
+/// CapacityError for the latter under Invariant.
 void plan_invariant(const Cage& cage, const WatermarkOptions& options,
                     const SpectralOptions& spectral, Prepared& prepared);
 

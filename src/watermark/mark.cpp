@@ -82,48 +82,39 @@ CageAnalysis analyse_for_plan(const Cage& input, Plan& plan, const SpectralOptio
   return a;
 }
 
-Positions embed_positions(const Cage& cage, const Prepared& prepared, const Bits& message,
-                          const Bytes& key) {
-  const Plan& plan = prepared.plan;
-  const CageAnalysis& a = prepared.analysis;
-  KeyedTables t = keyed_tables(plan, key, message);
-  Bits codeword = encode_message(plan, message, t);
-  Positions normalised = normalise(analysis_rows(a, cage.positions), a.normalisation);
-  Positions marked;
-  if (plan.layout == Layout::Invariant) {
-    marked =
-        denormalise(normalised + invariant_delta(plan, a.carriers, codeword, t), a.normalisation);
-  } else {
-    Eigen::MatrixXd delta = Eigen::MatrixXd::Zero(a.basis.size(), 3);
-    delta.middleRows(static_cast<Eigen::Index>(plan.first_column),
-                     static_cast<Eigen::Index>(plan.used())) = modulation_delta(plan, codeword, t);
-    marked = denormalise(apply_delta(a.basis, normalised, delta), a.normalisation);
-  }
-  // The file has one position per original vertex: its copies' mean (mesh/manifold_split.h).
-  return a.split ? merge_rows(marked, *a.split) : marked;
+namespace {
+
+/// The spectral mark's change of coefficients (basis columns × 3, normalised units) for `plan`
+/// (layout Spectral).
+Eigen::MatrixXd spectral_delta(const Plan& plan, const CageAnalysis& a, const Bits& message,
+                               const Bytes& key) {
+  const KeyedTables t = keyed_tables(plan, key, message);
+  Eigen::MatrixXd delta = Eigen::MatrixXd::Zero(a.basis.size(), 3);
+  delta.middleRows(static_cast<Eigen::Index>(plan.first_column),
+                   static_cast<Eigen::Index>(plan.used())) =
+      modulation_delta(plan, encode_message(plan, message, t), t);
+  return delta;
 }
 
-Extraction extract(const Plan& plan, const CageAnalysis& a, const Positions& original_rows,
-                   const Bytes& key, const Bits& expected) {
-  Positions expanded;
-  const Positions& suspect =
-      a.split ? (expanded = split_rows(original_rows, *a.split)) : original_rows;
-  if (static_cast<std::size_t>(suspect.rows()) != static_cast<std::size_t>(a.basis.vectors.rows()))
-    throw InternalError("suspect has " + std::to_string(suspect.rows()) +
-                        " vertices, the reference " + std::to_string(a.basis.vectors.rows()));
-  KeyedTables t = keyed_tables(plan, key, expected);
-  // Both cages on the reference basis, in the reference's normalised frame (Sec. 3.5.2).
+/// The invariant layout's displacement: the carriers' mark plus the spectral one (at
+/// √(1 − share)) less its invariant part, so the two are orthogonal.
+Positions hybrid_delta(const Plan& plan, const CageAnalysis& a, const Bits& message,
+                       const Bytes& key) {
+  const Plan cp = carrier_part(plan);
+  const KeyedTables t = keyed_tables(cp, key, message);
+  Positions d = invariant_delta(cp, a.carriers, encode_message(cp, message, t), t);
+  if (plan.carrier_share < 1)
+    d += std::sqrt(1 - plan.carrier_share) *
+         remove_invariant(a.carriers,
+                          a.basis.vectors * spectral_delta(spectral_part(plan), a, message, key));
+  return d;
+}
+
+/// Decoded bits, counts and probabilities of a soft code word read with `plan`.
+Extraction read_soft(const Plan& plan, std::vector<double> soft, const KeyedTables& t,
+                     const Bits& expected) {
   Extraction e;
-  if (plan.layout == Layout::Invariant) {
-    e.soft = invariant_soft(plan, a.carriers, normalise(suspect, a.normalisation) - a.original, t);
-  } else {
-    const Eigen::MatrixXd c_hat = coefficients(a.basis, normalise(suspect, a.normalisation));
-    e.soft = soft_codeword(plan,
-                           (c_hat - a.coefficients)
-                               .middleRows(static_cast<Eigen::Index>(plan.first_column),
-                                           static_cast<Eigen::Index>(plan.used())),
-                           t);
-  }
+  e.soft = std::move(soft);
   e.decoded = decode_message(plan, e.soft, t);
   e.bound_to = expected;
   e.bits_total = plan.bits;
@@ -148,9 +139,125 @@ Extraction extract(const Plan& plan, const CageAnalysis& a, const Positions& ori
   return e;
 }
 
+/// The spectral mark read from the change of coefficients `c` (basis columns × 3).
+Extraction extract_spectral(const Plan& plan, const Eigen::MatrixXd& c, const Bytes& key,
+                            const Bits& expected) {
+  const KeyedTables t = keyed_tables(plan, key, expected);
+  return read_soft(plan,
+                   soft_codeword(plan,
+                                 c.middleRows(static_cast<Eigen::Index>(plan.first_column),
+                                              static_cast<Eigen::Index>(plan.used())),
+                                 t),
+                   t, expected);
+}
+
+/// The two marks of an invariant-layout plan, each read with its own plan.
+struct HybridReading {
+  Extraction carriers, spectral;
+};
+
+HybridReading read_hybrid(const Plan& plan, const CageAnalysis& a, const Positions& diff,
+                          const Bytes& key, const Bits& expected) {
+  const Plan cp = carrier_part(plan);
+  const KeyedTables t = keyed_tables(cp, key, expected);
+  HybridReading r;
+  r.carriers = read_soft(cp, invariant_soft(cp, a.carriers, diff, t), t, expected);
+  r.carriers.part = MarkPart::Carriers;
+  if (plan.carrier_share < 1) {
+    r.spectral = extract_spectral(spectral_part(plan),
+                                  a.basis.vectors.transpose() * remove_invariant(a.carriers, diff),
+                                  key, expected);
+    r.spectral.part = MarkPart::Spectral;
+  }
+  return r;
+}
+
+/// Public seed of the noise words behind null_confidence.
+constexpr std::uint64_t kNullConfidenceSeed = 0x6e756c6c'636f6e66ULL;  // "nullconf"
+constexpr int kNullConfidenceDraws = 16;
+
+/// Where decoding_confidence sits for soft words of noise alone (the mean of 16 Gaussian words
+/// from a public seed) under `part`'s code: ~0.4 for the convolutional codes, ~0.8 for the
+/// uncoded message (each bit is then its own best decoding).
+double null_confidence(const Plan& part, const Bytes& key) {
+  const Bits zeros(part.bits, 0);
+  const KeyedTables t = keyed_tables(part, key, zeros);
+  DetRng rng(kNullConfidenceSeed);
+  double sum = 0;
+  for (int d = 0; d < kNullConfidenceDraws; ++d) {
+    std::vector<double> soft(part.code_length);
+    for (double& v : soft) v = rng.normal();
+    sum += decoding_confidence(part, read_soft(part, std::move(soft), t, zeros), key);
+  }
+  return sum / kNullConfidenceDraws;
+}
+
+/// A reading's confidence as a share of the way from its code's noise level to an intact mark
+/// (1): comparable between the two marks' codes. Blind: no expected message involved.
+double excess_confidence(const Plan& part, const Extraction& e, const Bytes& key) {
+  const double floor = null_confidence(part, key);
+  return (decoding_confidence(part, e, key) - floor) / std::max(1e-9, 1 - floor);
+}
+
+/// Both marks read; the one whose confidence stands further above its code's noise level is
+/// kept. The choice is blind, so the kept reading's probability needs no correction (as for a
+/// symmetric cage's candidate maps).
+Extraction extract_hybrid(const Plan& plan, const CageAnalysis& a, const Positions& diff,
+                          const Bytes& key, const Bits& expected) {
+  HybridReading r = read_hybrid(plan, a, diff, key, expected);
+  if (plan.carrier_share >= 1) return r.carriers;
+  const bool spectral = excess_confidence(spectral_part(plan), r.spectral, key) >
+                        excess_confidence(carrier_part(plan), r.carriers, key);
+  return spectral ? std::move(r.spectral) : std::move(r.carriers);
+}
+
+}  // namespace
+
+Positions embed_positions(const Cage& cage, const Prepared& prepared, const Bits& message,
+                          const Bytes& key) {
+  const Plan& plan = prepared.plan;
+  const CageAnalysis& a = prepared.analysis;
+  const Positions normalised = normalise(analysis_rows(a, cage.positions), a.normalisation);
+  const Positions marked =
+      plan.layout == Layout::Invariant
+          ? denormalise(normalised + hybrid_delta(plan, a, message, key), a.normalisation)
+          : denormalise(apply_delta(a.basis, normalised, spectral_delta(plan, a, message, key)),
+                        a.normalisation);
+  // The file has one position per original vertex: its copies' mean (mesh/manifold_split.h).
+  return a.split ? merge_rows(marked, *a.split) : marked;
+}
+
+Extraction extract(const Plan& plan, const CageAnalysis& a, const Positions& original_rows,
+                   const Bytes& key, const Bits& expected) {
+  Positions expanded;
+  const Positions& suspect =
+      a.split ? (expanded = split_rows(original_rows, *a.split)) : original_rows;
+  if (static_cast<std::size_t>(suspect.rows()) != static_cast<std::size_t>(a.basis.vectors.rows()))
+    throw InternalError("suspect has " + std::to_string(suspect.rows()) +
+                        " vertices, the reference " + std::to_string(a.basis.vectors.rows()));
+  // Both cages on the reference basis, in the reference's normalised frame (Sec. 3.5.2).
+  const Positions normalised = normalise(suspect, a.normalisation);
+  if (plan.layout == Layout::Invariant)
+    return extract_hybrid(plan, a, normalised - a.original, key, expected);
+  return extract_spectral(plan, coefficients(a.basis, normalised) - a.coefficients, key, expected);
+}
+
+Plan part_plan(const Plan& plan, const Extraction& e) {
+  switch (e.part) {
+    case MarkPart::Carriers:
+      return carrier_part(plan);
+    case MarkPart::Spectral:
+      return spectral_part(plan);
+    case MarkPart::Whole:
+      break;
+  }
+  return plan;
+}
+
 double decoding_confidence(const Plan& plan, const Extraction& e, const Bytes& key) {
   if (e.soft.empty()) return 0;
-  const Bits code = encode_message(plan, e.decoded, keyed_tables(plan, key, e.bound_to));
+  const Plan p = part_plan(plan, e);
+  const Bits code = encode_message(p, e.decoded, keyed_tables(p, key, e.bound_to));
   if (code.size() != e.soft.size())
     throw InternalError("decoding_confidence: code word and soft word differ in length");
   double agree = 0, power = 0;
@@ -161,6 +268,20 @@ double decoding_confidence(const Plan& plan, const Extraction& e, const Bytes& k
   if (!(power > 0)) return 0;
   const double n = static_cast<double>(e.soft.size());
   return (agree / n) / std::sqrt(power / n);
+}
+
+double blind_confidence(const Plan& plan, const CageAnalysis& a, const Positions& suspect,
+                        const Bytes& key) {
+  const Bits zeros(plan.bits, 0);  // sets bits_matched only, which no confidence reads
+  if (plan.layout != Layout::Invariant)
+    return decoding_confidence(plan, extract(plan, a, suspect, key, zeros), key);
+  Positions expanded;
+  const Positions& rows = a.split ? (expanded = split_rows(suspect, *a.split)) : suspect;
+  const HybridReading r =
+      read_hybrid(plan, a, normalise(rows, a.normalisation) - a.original, key, zeros);
+  const double c = excess_confidence(carrier_part(plan), r.carriers, key);
+  if (plan.carrier_share >= 1) return c;
+  return std::max(c, excess_confidence(spectral_part(plan), r.spectral, key));
 }
 
 Bits decoded_as(const Plan& plan, const Extraction& e, const Bytes& key, const Bits& message) {

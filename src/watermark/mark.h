@@ -60,7 +60,15 @@ Positions embed_positions(const Cage& cage, const Prepared& prepared, const Bits
 
 /// What extraction found in a suspect that is already in correspondence with the original
 /// (row i = original vertex i) and aligned to it.
+/// Which mark an extraction read: the plan's only one, or one of an invariant-layout plan's two.
+enum class MarkPart {
+  Whole,     ///< the spectral layout's mark
+  Carriers,  ///< the invariant layout's carrier mark (carrier_part())
+  Spectral,  ///< the invariant layout's spectral mark, orthogonal to the invariant fields
+};
+
 struct Extraction {
+  MarkPart part = MarkPart::Whole;
   Bits decoded;              ///< k message bits
   std::vector<double> soft;  ///< soft code word (±1 scale)
   std::size_t bits_total = 0;
@@ -73,8 +81,14 @@ struct Extraction {
   bool no_signal = false;  ///< the suspect's coefficients equal the original's (an unmarked copy)
   Bits bound_to;           ///< the message whose scrambler mask unscrambled `decoded`
 };
+/// Reads the mark from a suspect in the reference's vertex order. An invariant-layout plan's two
+/// marks are both read and the one whose decoding confidence stands further above its code's
+/// noise level is returned (Extraction::part); a blind choice, so its probability stands.
 Extraction extract(const Plan& plan, const CageAnalysis& analysis, const Positions& suspect,
                    const Bytes& key, const Bits& expected);
+
+/// The plan `e`'s soft word and decoded bits belong to (plan itself, or one of its parts).
+Plan part_plan(const Plan& plan, const Extraction& e);
 
 /// Blind evidence of a mark, without the expected message: how well the soft code word agrees
 /// with the code word of its own decoded message, mean(soft · (±1 code word)) / RMS(soft), in
@@ -84,6 +98,12 @@ Extraction extract(const Plan& plan, const CageAnalysis& analysis, const Positio
 /// probability needs no correction for the number compared (under the null hypothesis its bits
 /// are as independent of the expected message as any candidate's).
 double decoding_confidence(const Plan& plan, const Extraction& e, const Bytes& key);
+
+/// decoding_confidence of the mark in `suspect` (reference vertex order), for choosing among
+/// candidate correspondences without the expected message. An invariant-layout plan: the larger
+/// of its two marks' confidences, each as a share of the way from its code's noise level to 1.
+double blind_confidence(const Plan& plan, const CageAnalysis& analysis, const Positions& suspect,
+                        const Bytes& key);
 
 /// What `e` decodes to when the mark is assumed to carry `message` (a message-bound plan
 /// unscrambles with that message's mask): equal to `message` bit for bit only when the suspect

@@ -71,10 +71,16 @@ struct WatermarkOptions {
   bool bind_message = false;
   bool weighted_combining = true;  ///< soft values combined with weights β² (maximum-ratio)
                                    ///< instead of Eq. 19's plain mean
-  /// Spectral by default: the invariant layout gives up robustness to coarse axis-aligned
-  /// quantisation (a ring's vertices snap alike, so the error lands on the invariant carriers:
-  /// 5 bits keep 62-68 % correlation on the pawn and rook, spectral 100 %); docs/threat-model.md.
+  /// Spectral by default: on a symmetric cage, errors that are themselves symmetric (coarse
+  /// axis-aligned quantisation, the fit of a symmetric tessellation) land on the invariant
+  /// carriers, so the invariant layout gives up robustness there (docs/threat-model.md).
   LayoutChoice layout = LayoutChoice::Spectral;
+  /// Invariant layout: share of the mark's energy on the invariant carriers; the rest is a
+  /// spectral mark on the fields orthogonal to them. Symmetrisation erases the second part and
+  /// leaves the first exactly; errors that are themselves symmetric (a symmetric tessellation's
+  /// fit, ring-aligned quantisation) fall on the first part only. Half each: either part alone
+  /// then holds the mark at -3 dB.
+  double carrier_share = 0.5;
   /// Near-symmetries defended against: per-vertex residual up to this many α (normalised units).
   /// Averaging over a near-symmetry moves vertices by about its residual, so up to ~2α it costs
   /// an attacker no more than the mark's own displacement (measured 1.5-2.5α RMS).
@@ -114,6 +120,12 @@ struct Plan {
   double symmetry_tolerance = 0;
   std::size_t carriers = 0;
   double carrier_amplitude = 0;
+  /// Invariant layout: the carriers' own code (the fields above, code..code_length, are the
+  /// spectral part's) and their share of the energy (the spectral part has the rest).
+  CodeKind carrier_code = CodeKind::Convolutional;
+  ConvCode carrier_conv;
+  std::size_t carrier_code_length = 0;
+  double carrier_share = 0;
   std::string layout_note;  ///< why Auto chose what it chose (reports only, not recorded)
   /// The scrambler mask is keyed by the message too (signed records, format 2): a record's
   /// message can then not be chosen after the fact to match what a suspect decodes to
@@ -121,7 +133,7 @@ struct Plan {
   bool bind_message = false;
   std::size_t used() const { return used_coefficients; }
   /// Number of (possibly partial) copies of the code word: per axis (spectral) or over the
-  /// carriers (invariant).
+  /// carriers (a carrier part, see carrier_part()).
   std::size_t copies() const {
     const std::size_t slots = layout == Layout::Invariant ? carriers : used_coefficients;
     return (slots + code_length - 1) / code_length;

@@ -178,4 +178,18 @@ void plan_strengths(Plan& plan, const Eigen::MatrixXd& coefficients, std::size_t
   plan.beta = lff_beta(amp, T, used, &plan.lff_gradient);
 }
 
+Plan carrier_part(const Plan& plan) {
+  Plan p = plan;
+  p.code = plan.carrier_code;
+  p.conv = plan.carrier_conv;
+  p.code_length = plan.carrier_code_length;
+  return p;
+}
+
+Plan spectral_part(const Plan& plan) {
+  Plan p = plan;
+  p.layout = Layout::Spectral;
+  return p;
+}
+
 }  // namespace cagemark

@@ -34,4 +34,10 @@ std::vector<double> lff_beta(const Eigen::VectorXd& amplitudes, std::size_t T, s
 void plan_strengths(Plan& plan, const Eigen::MatrixXd& coefficients, std::size_t num_vertices,
                     std::size_t requested_T);
 
+/// The two marks of an invariant-layout plan, each a plan of its own: the carriers' (layout
+/// Invariant, the carrier code, amplitude carrier_amplitude) and the spectral one on the fields
+/// orthogonal to the invariant ones (layout Spectral, scaled by √(1 − carrier_share)).
+Plan carrier_part(const Plan& plan);
+Plan spectral_part(const Plan& plan);
+
 }  // namespace cagemark
