@@ -2,12 +2,21 @@
 // noised + quantised, Draco round trips, tessellated copies and unrelated meshes — against
 // registries of 1k real records (100 assets x 10 recipients, marked by the batch embed), then
 // 10k and 100k records (the 1k plus synthesised decoy records: real, authenticated records of
-// randomly deformed cages, each with its signatures). Writes results/bulk/*.csv and summary.md.
+// synthesised cages, each with its signatures). Writes results/bulk/*.csv and summary.md.
 // Not a Google Benchmark: each measurement is one whole bulk run, as a user would time it.
+//
+// Two kinds of decoys (--registry-kind):
+//   adversarial  deformed variants of the real assets' own small base cages: thousands of
+//                near-identical shapes of the same topologies (a registry flooded with
+//                look-alikes);
+//   distinct     procedural shapes of their own (bumpy tori of 70..216 vertices, 54 topologies):
+//                a registry of many different assets.
 //
 // Usage: bench_bulk [--out results/bulk] [--work DIR] [--sizes 1000,10000,100000] [--jobs 2]
 //                   [--suspects 1000] [--assets 100] [--recipients 10]
 //                   [--suspects-per-size 1000,1000,300]  (a spread subset of the suspects per size)
+//                   [--registry-kind adversarial|distinct]
+#include <sys/resource.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -75,6 +84,53 @@ Positions deform(const Positions& p, DetRng& rng, double strength) {
   return out;
 }
 
+/// A distinct asset: a torus of u x v quads (u 10..18, v 7..12: 70..216 vertices, enough for 32
+/// bits) with random tube radius, three random periodic bumps and an anisotropic stretch.
+Cage distinct_shape(DetRng& r) {
+  const std::size_t u = 10 + r.below(9), v = 7 + r.below(6);
+  const double tube = r.uniform(0.25, 0.55);
+  double amp[3], fu[3], fv[3], phase[3];
+  for (int k = 0; k < 3; ++k) {
+    amp[k] = r.uniform(0.0, 0.25);
+    fu[k] = static_cast<double>(1 + r.below(3));
+    fv[k] = static_cast<double>(r.below(3));
+    phase[k] = r.uniform(0.0, 6.283185307179586);
+  }
+  const Eigen::Vector3d stretch(std::exp(r.uniform(-0.5, 0.5)), std::exp(r.uniform(-0.5, 0.5)),
+                                std::exp(r.uniform(-0.5, 0.5)));
+  Cage c;
+  c.name = "torus";
+  c.topology.num_vertices = u * v;
+  c.positions.resize(static_cast<Eigen::Index>(u * v), 3);
+  for (std::size_t i = 0; i < u; ++i)
+    for (std::size_t j = 0; j < v; ++j) {
+      const double th = 6.283185307179586 * static_cast<double>(i) / static_cast<double>(u),
+                   ph = 6.283185307179586 * static_cast<double>(j) / static_cast<double>(v);
+      double rad = tube;
+      for (int k = 0; k < 3; ++k) rad *= 1 + amp[k] * std::sin(fu[k] * th + fv[k] * ph + phase[k]);
+      const Eigen::Vector3d x((1 + rad * std::cos(ph)) * std::cos(th),
+                              (1 + rad * std::cos(ph)) * std::sin(th), rad * std::sin(ph));
+      c.positions.row(static_cast<Eigen::Index>(i * v + j)) = stretch.cwiseProduct(x).transpose();
+    }
+  for (std::size_t i = 0; i < u; ++i)
+    for (std::size_t j = 0; j < v; ++j) {
+      const std::size_t i1 = (i + 1) % u, j1 = (j + 1) % v;
+      c.topology.face_sizes.push_back(4);
+      for (std::size_t q : {i * v + j, i1 * v + j, i1 * v + j1, i * v + j1})
+        c.topology.face_vertices.push_back(static_cast<std::uint32_t>(q));
+    }
+  c.tags.scheme = Scheme::CatmullClark;
+  c.tags.scheme_given = true;
+  return c;
+}
+
+double cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 void write_cage(const Cage& c, AssetFormat f, const std::string& path) {
   fs::create_directories(fs::path(path).parent_path());
   for (const WrittenFile& w : serialize_asset({c}, f, path)) write_file_atomic(w.path, w.bytes);
@@ -90,6 +146,8 @@ struct Args {
   int jobs = 2;
   std::size_t suspects = 1000, assets = 100, recipients = 10;
   std::vector<std::size_t> per_size;  ///< suspects measured at each size (default: all)
+  std::string kind = "adversarial";   ///< decoys: "adversarial" (look-alikes) or "distinct"
+  bool reuse = false;  ///< keep the work folder's registries from an earlier run (same options)
 };
 
 double load1() {
@@ -128,7 +186,15 @@ int main(int argc, char** argv) {
       a.assets = std::stoul(v);
     else if (k == "--recipients")
       a.recipients = std::stoul(v);
-    else if (k == "--suspects-per-size") {
+    else if (k == "--reuse")
+      a.reuse = v == "1" || v == "yes";
+    else if (k == "--registry-kind") {
+      a.kind = v;
+      if (v != "adversarial" && v != "distinct") {
+        std::cerr << "--registry-kind: adversarial or distinct\n";
+        return 2;
+      }
+    } else if (k == "--suspects-per-size") {
       std::stringstream ss(v);
       for (std::string t; std::getline(ss, t, ',');) a.per_size.push_back(std::stoul(t));
     } else if (k == "--sizes") {
@@ -141,7 +207,7 @@ int main(int argc, char** argv) {
     }
   }
   if (a.work.empty()) a.work = (fs::temp_directory_path() / "cagemark_bench_bulk").string();
-  fs::remove_all(a.work);
+  if (!a.reuse) fs::remove_all(a.work);
   fs::create_directories(a.work);
   fs::create_directories(a.out);
   const std::string data = CAGEMARK_TEST_DATA;
@@ -184,7 +250,11 @@ int main(int argc, char** argv) {
   bo.jobs = a.jobs;
   const auto t_embed = Clock::now();
   std::size_t marked = 0;
-  for (std::size_t r = 0; r < a.recipients; ++r) {
+  if (a.reuse && fs::exists(reg1k)) {
+    marked = Registry(reg1k, false).size();
+    std::cerr << "bench_bulk: reusing " << reg1k << " (" << marked << " records)\n";
+  }
+  for (std::size_t r = 0; r < a.recipients && !(a.reuse && marked > 0); ++r) {
     bo.output_root = w + "/out/r" + std::to_string(r);
     bo.recipient = "recipient-" + std::to_string(r);
     const BatchEmbedResult res = run_batch_embed(bo);
@@ -231,7 +301,7 @@ int main(int argc, char** argv) {
       std::string path = base + ".obj";
       if (cat == "copy") {
         fs::create_directories(fs::path(path).parent_path());
-        fs::copy_file(src, path);
+        fs::copy_file(src, path, fs::copy_options::overwrite_existing);
       } else if (cat == "moved") {
         const Reordered r = reorder(
             c.topology,
@@ -270,18 +340,19 @@ int main(int argc, char** argv) {
       build(a.out + "/registry_build.csv");
   thr << "registry_records,suspects,jobs,wall_s,suspects_per_s,cage_sized_per_s,cage_sized_p50_ms,"
          "mean_index_ms,detected,correct,false_positives,missed,errors,load_before,load_after,"
-         "machine\n";
+         "cpu_s,cpu_suspects_per_s,registry_kind,machine\n";
   cat_csv << "registry_records,category,suspects,detected,correct,false_positives,mean_ms,p50_ms,"
              "p95_ms,mean_index_ms,mean_records_tried,mean_groups_tried\n";
   build << "registry_records,added,build_s,file_mb\n";
   build << marked << "," << marked << "," << embed_s << "," << fs::file_size(reg1k) / 1048576.0
         << "\n";
   std::ostringstream md;
-  md << "| registry records | suspects | suspects/s (all, " << a.jobs
-     << " threads) | suspects/s (cage-sized) | median ms (cage-sized) | index ms/suspect | correct "
+  md << "| registry records | suspects | suspects/s (wall, " << a.jobs
+     << " threads) | suspects/s (CPU time, " << a.jobs
+     << " cores) | suspects/s (cage-sized) | median ms (cage-sized) | index ms/suspect | correct "
         "| false positives | missed | mean ms: copy / moved / noise / draco / tessellated / "
         "unrelated | load before/after |\n"
-     << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+     << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
 
   const std::vector<std::pair<std::string, Cage>> decoy_bases = [&] {
     std::vector<std::pair<std::string, Cage>> v;
@@ -293,10 +364,15 @@ int main(int argc, char** argv) {
   std::size_t have = marked, decoy_seed = 0;
   for (std::size_t si = 0; si < a.sizes.size(); ++si) {
     const std::size_t size = a.sizes[si];
-    if (size > have) {
-      // Decoys: real authenticated records of deformed small cages (no files: the record is all
+    const std::string next = w + "/registry-" + a.kind + "-" + std::to_string(size) + ".db";
+    if (size > have && a.reuse && fs::exists(next)) {
+      std::cerr << "bench_bulk: reusing " << next << "\n";
+      decoy_seed += size - have;
+      have = size;
+      current = next;
+    } else if (size > have) {
+      // Decoys: real authenticated records of synthesised cages (no files: the record is all
       // the registry needs), added by `jobs` threads at once like parallel pipeline jobs.
-      const std::string next = w + "/registry-" + std::to_string(size) + ".db";
       fs::copy_file(current, next, fs::copy_options::overwrite_existing);
       const auto t0 = Clock::now();
       Registry reg(next, false);
@@ -306,9 +382,16 @@ int main(int argc, char** argv) {
         tbb::parallel_for(std::size_t(0), add, [&](std::size_t j) {
           const std::size_t id = decoy_seed + j;
           DetRng r(0xdec0 + id);
-          const auto& [name, base] = decoy_bases[id % decoy_bases.size()];
-          Cage c = base;
-          c.positions = deform(base.positions, r, 0.8);
+          std::string name = "torus";
+          Cage c;
+          if (a.kind == "distinct") {
+            c = distinct_shape(r);
+          } else {
+            const auto& [base_name, base] = decoy_bases[id % decoy_bases.size()];
+            name = base_name;
+            c = base;
+            c.positions = deform(base.positions, r, 0.8);
+          }
           WatermarkOptions wo;
           const Prepared pr = prepare_cage(c, wo);
           Record rec;
@@ -359,6 +442,7 @@ int main(int argc, char** argv) {
     std::map<std::string, std::size_t> n, det, ok, fp;
     std::map<std::string, double> tried, groups, index_ms;
     std::size_t errors = 0;
+    const double cpu_before = cpu_seconds();
     const BulkVerifySummary s = run_bulk_verify(vo, [&](const SuspectResult& r) {
       const Expect& e = expect[r.suspect];
       ++n[e.category];
@@ -384,6 +468,10 @@ int main(int argc, char** argv) {
         ++ok[e.category];
     });
     const double load_after = load1();
+    // CPU time of the whole run (every thread): the rate a dedicated `jobs`-core machine would
+    // reach, whatever else the shared machine ran meanwhile.
+    const double cpu_s = cpu_seconds() - cpu_before;
+    const double cpu_rate = cpu_s > 0 ? static_cast<double>(s.suspects) / (cpu_s / a.jobs) : 0;
     std::size_t correct = 0, false_pos = 0, expected_det = 0;
     double cage_ms = 0, cage_n = 0, all_index = 0;
     std::vector<double> cage_times;
@@ -422,23 +510,26 @@ int main(int argc, char** argv) {
     thr << size << "," << s.suspects << "," << a.jobs << "," << s.elapsed_s << ","
         << s.suspects / s.elapsed_s << "," << cage_rate << "," << cage_p50 << "," << mean_index
         << "," << s.detected << "," << correct << "," << false_pos << "," << expected_det - correct
-        << "," << errors << "," << load_before << "," << load_after << ",\"" << mach << "\"\n"
+        << "," << errors << "," << load_before << "," << load_after << "," << cpu_s << ","
+        << cpu_rate << "," << a.kind << ",\"" << mach << "\"\n"
         << std::flush;
+    cat_csv << std::flush;
     char line[512];
-    std::snprintf(
-        line, sizeof line,
-        "| %zu | %zu | %.1f | %.1f | %.0f | %.2f | %zu/%zu | %zu | %zu | %s | %.1f / %.1f |\n",
-        size, s.suspects, s.suspects / s.elapsed_s, cage_rate, cage_p50, mean_index, correct,
-        expected_det, false_pos, expected_det - correct, per_cat.c_str(), load_before, load_after);
+    std::snprintf(line, sizeof line,
+                  "| %zu | %zu | %.1f | %.1f | %.1f | %.0f | %.2f | %zu/%zu | %zu | %zu | %s | "
+                  "%.1f / %.1f |\n",
+                  size, s.suspects, s.suspects / s.elapsed_s, cpu_rate, cage_rate, cage_p50,
+                  mean_index, correct, expected_det, false_pos, expected_det - correct,
+                  per_cat.c_str(), load_before, load_after);
     md << line;
     std::cerr << "bench_bulk: " << size << " records: " << s.suspects / s.elapsed_s
-              << " suspects/s, " << correct << "/" << expected_det << " correct, " << false_pos
-              << " false positives\n";
+              << " suspects/s (" << cpu_rate << " by CPU time), " << correct << "/" << expected_det
+              << " correct, " << false_pos << " false positives\n";
   }
   std::ofstream(a.out + "/summary.md")
-      << "Bulk verify of " << a.suspects << " suspects (or the spread subset in column 2), "
-      << a.jobs << " threads, " << mach << ", cagemark " << tool_version()
-      << ". Load averages (1 min) are the machine's, shared with other work.\n\n"
+      << "Bulk verify of " << a.suspects << " suspects (or the spread subset in column 2) against "
+      << a.kind << " registries, " << a.jobs << " threads, " << mach << ", cagemark "
+      << tool_version() << ". Load averages (1 min) are the machine's, shared with other work.\n\n"
       << md.str();
   std::cout << md.str();
   return 0;

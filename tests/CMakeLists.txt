@@ -168,6 +168,7 @@ endif()
 cagemark_test(test_registry cagemark_registry cagemark_attacks cagemark_pipeline)
 cagemark_test(test_bulk COST 10 cagemark_cli cagemark_bulk cagemark_attacks)
 cagemark_test(test_identify cagemark_pipeline cagemark_formats cagemark_attacks)
+cagemark_test(test_bulk_scale cagemark_bulk cagemark_formats cagemark_attacks)
 cagemark_test(test_collusion cagemark_bulk cagemark_formats)
 if(TARGET test_bulk)
   add_dependencies(test_bulk cagemark)  # the concurrency test runs two real processes

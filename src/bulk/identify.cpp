@@ -35,22 +35,28 @@ double profile_distance(const std::vector<double>& a, const std::vector<double>&
 
 }  // namespace
 
-const CageAnalysis& ReferenceCage::analysis(const SpectralOptions& spectral) const {
+const CageAnalysis& ReferenceCage::analysis(const SpectralOptions& spectral,
+                                            const BasisSource& basis) const {
   std::call_once(once_, [&] {
     // checked_analysis recomputes plan.beta in place: done once, before any extraction reads it.
-    analysis_ = checked_analysis(const_cast<CageRecord&>(cage), spectral);
+    analysis_ = checked_analysis(const_cast<CageRecord&>(cage), spectral, basis);
   });
   return analysis_;
 }
 
 Identifier::Identifier(Registry& registry, IdentifyOptions options)
-    : registry_(&registry), options_(std::move(options)), key_id_(key_id(options_.key)) {
+    : registry_(&registry),
+      options_(std::move(options)),
+      bases_(std::make_unique<BasisCache>(options_.spectral, options_.basis_cache_bytes)),
+      key_id_(key_id(options_.key)) {
   if (options_.key.empty()) throw UsageError("no key: set CAGEMARK_KEY or pass --key-file");
 }
 
 Identifier::Identifier(const std::vector<std::pair<std::string, std::string>>& records,
                        IdentifyOptions options)
-    : options_(std::move(options)), key_id_(key_id(options_.key)) {
+    : options_(std::move(options)),
+      bases_(std::make_unique<BasisCache>(options_.spectral, options_.basis_cache_bytes)),
+      key_id_(key_id(options_.key)) {
   if (options_.key.empty()) throw UsageError("no key: set CAGEMARK_KEY or pass --key-file");
   for (const auto& [name, text] : records) {
     // As in single verify, a record of another key is refused (RecordError), not skipped.
@@ -60,7 +66,7 @@ Identifier::Identifier(const std::vector<std::pair<std::string, std::string>>& r
       auto ref = std::make_shared<ReferenceCage>();
       ref->asset = name;
       ref->cage = c;
-      ref->analysis(options_.spectral);  // a record file's basis is checked up front
+      ref->analysis(options_.spectral, bases_->source());  // checked up front
       fixed_.push_back(std::move(ref));
     }
   }
@@ -151,7 +157,8 @@ CageJudge Identifier::judge_for(const ReferenceCage& ref) const {
   // Lazy: the reference's spectral analysis is computed only if a synchronisation asks.
   return [this, &ref](const Positions& cage) {
     try {
-      return mark_judge(ref.cage.plan, ref.analysis(options_.spectral), options_.key)(cage);
+      return mark_judge(ref.cage.plan, ref.analysis(options_.spectral, bases_->source()),
+                        options_.key)(cage);
     } catch (const RecordError&) {
       return 0.0;  // a damaged record: no judgement (the decode reports it)
     }
@@ -163,7 +170,7 @@ void Identifier::try_group(const Group& g, const ReferenceCage& ref,
                            std::size_t mesh_index, Identification& best) {
   const CageAnalysis* analysis = nullptr;
   try {
-    analysis = &ref.analysis(options_.spectral);
+    analysis = &ref.analysis(options_.spectral, bases_->source());
   } catch (const RecordError& e) {
     // A damaged record (or one of another cagemark's basis) must not stop the others being tried.
     if (best.reason.empty()) best.reason = e.what();
@@ -232,6 +239,9 @@ struct Identifier::Try {
   const Group* group;
   std::shared_ptr<const ReferenceCage> ref;
   Correspondence c;
+  /// Listed only as a sibling (same topology) of a budgeted candidate: decoded with the vertex
+  /// map that candidate's registration found, never registered on its own.
+  bool sibling_only = false;
 };
 
 /// A suspect mesh's search list by cost tier, cheapest first.
@@ -317,6 +327,21 @@ void Identifier::shortlist_others(const AssetMesh& mesh, std::vector<Try>& other
     taken[near[k].second] = true;
     kept.push_back(others[near[k].second]);
   }
+  // Past the budget, the listed cages of a kept one's topology stay too (look-alikes of one
+  // mesh): they take the vertex map its registration finds (decode_mesh) and cost a fit and a
+  // decode each, so a flood of look-alikes cannot push the true record out of the budget.
+  const std::size_t registrations = kept.size();
+  for (const auto& [profile, i] : near) {
+    if (taken[i] || kept.size() >= options_.max_same_topology + registrations) continue;
+    for (std::size_t k = 0; k < registrations; ++k)
+      if (kept[k].ref->cage.original.topology == others[i].ref->cage.original.topology) {
+        taken[i] = true;
+        Try t = others[i];
+        t.sibling_only = true;
+        kept.push_back(std::move(t));
+        break;
+      }
+  }
   std::size_t affine = 0;
   for (std::size_t i = 0; i < others.size() && affine < options_.max_affine; ++i)
     if (!taken[i] && others[i].group->representative.via == "counts") {
@@ -396,8 +421,8 @@ void Identifier::rank_same_topology(const AssetMesh& mesh, MeshPlan& plan) const
   ranked.reserve(rank.size());
   for (const auto& [r, i] : rank) ranked.push_back(std::move(plan.same_topology[i]));
   plan.same_topology = std::move(ranked);
-  if (registry_ && !options_.exhaustive && plan.same_topology.size() > options_.max_groups)
-    plan.same_topology.resize(options_.max_groups);
+  if (registry_ && !options_.exhaustive && plan.same_topology.size() > options_.max_same_topology)
+    plan.same_topology.resize(options_.max_same_topology);
 }
 
 std::size_t Identifier::plan_mesh(const AssetMesh& mesh, const std::string& sha, bool copies_only,
@@ -509,9 +534,21 @@ void Identifier::decode_mesh(const AssetMesh& mesh, std::size_t m, MeshPlan& pla
     try_group(*t.group, *t.ref, t.ref, t.c, m, best);
   }
   SyncQueue q;
+  std::vector<const Try*> registered;  // vertex maps found without synchronisation
   for (Try& t : plan.others) {
     if (decisive(best, hypotheses)) break;
+    if (t.sibling_only) {
+      const Try* from = nullptr;
+      for (const Try* r : registered)
+        if (r->ref->cage.original.topology == t.ref->cage.original.topology &&
+            (!from || r->c.fit_rms < from->c.fit_rms))
+          from = r;
+      if (!from) continue;  // no registration of its topology succeeded: nothing to decode
+      t.c = transfer_correspondence(from->c, from->ref->cage.original, t.ref->cage.original,
+                                    options_.align);
+    }
     attempt(t, false, mesh, m, best);
+    if (t.c.found && !t.sibling_only) registered.push_back(&t);
     if (t.c.needs_synchronisation) q.need_sync.push_back(&t);
   }
   // Variants of one base mesh (same topology, other shapes) share a synchronised cage: it is

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "bulk/basis_cache.h"
 #include "bulk/collusion.h"
 #include "formats/asset.h"
 #include "pipeline/suspect.h"
@@ -43,6 +44,12 @@ struct IdentifyOptions {
   /// has over 1.25x the vertices (a remesh at the cage's own density, or a suspect coarser than
   /// the cage: `exhaustive`).
   std::size_t max_sync = 2;
+  /// Cages of the suspect's very topology (copies in the original vertex order) decoded at
+  /// most, best affine-fit residual first. Each costs an affine fit and a decode on the shared
+  /// basis of that topology (milliseconds), so every one the index lists is kept: a flood of
+  /// unmarked look-alikes closer to the original than the mark itself ties the true record on
+  /// residual, and a cut at a few would let it hide the true record.
+  std::size_t max_same_topology = 64;
   std::size_t max_affine = 4;    ///< second-tier candidates from counts + affine moments
   std::size_t fetch_factor = 4;  ///< index rows fetched per budgeted candidate
   /// Stop trying candidates once the best record's false-alarm probability, multiplied by the
@@ -52,6 +59,9 @@ struct IdentifyOptions {
   bool early_stop = true;
   bool exhaustive = false;  ///< try every group of the key (a scan; for small registries)
   std::size_t cache_bytes = std::size_t(1) << 30;  ///< bound on cached spectral analyses
+  /// Bound on the cached Laplacian bases, one per topology: a flood of look-alike records of one
+  /// mesh shares one eigen-decomposition, which is most of a never-seen reference's cost.
+  std::size_t basis_cache_bytes = std::size_t(256) << 20;
 };
 
 /// A reference cage ready for extraction: the authenticated record's cage and, computed on
@@ -61,8 +71,10 @@ struct ReferenceCage {
   std::int64_t record_id = 0;  ///< 0 for a record given by path
   std::string asset;           ///< registry asset column, or the record's output path
   CageRecord cage;             ///< plan.beta is valid once analysis() has returned
-  /// Thread-safe; RecordError when the basis differs from the recorded digest.
-  const CageAnalysis& analysis(const SpectralOptions& spectral) const;
+  /// Thread-safe; RecordError when the basis differs from the recorded digest. `basis`: where
+  /// the Laplacian's eigenvectors come from (a cache shared by the cages of one topology).
+  const CageAnalysis& analysis(const SpectralOptions& spectral,
+                               const BasisSource& basis = {}) const;
 
  private:
   mutable std::once_flag once_;
@@ -113,6 +125,7 @@ class Identifier {
 
   std::size_t reference_count() const;  ///< records in the registry / records given
   const IdentifyOptions& options() const { return options_; }
+  const BasisCache& bases() const { return *bases_; }  ///< the shared Laplacian bases
 
  private:
   struct Group {
@@ -164,6 +177,7 @@ class Identifier {
 
   Registry* registry_ = nullptr;
   IdentifyOptions options_;
+  std::unique_ptr<BasisCache> bases_;
   std::string key_id_;
   std::vector<std::shared_ptr<const ReferenceCage>> fixed_;  ///< record-file mode
   std::size_t fixed_records_ = 0;

@@ -76,8 +76,9 @@ nlohmann::json VerifyReport::to_json() const {
   return j;
 }
 
-CageAnalysis checked_analysis(CageRecord& rec, const SpectralOptions& spectral) {
-  CageAnalysis a = analyse_for_plan(rec.original, rec.plan, spectral);
+CageAnalysis checked_analysis(CageRecord& rec, const SpectralOptions& spectral,
+                              const BasisSource& basis) {
+  CageAnalysis a = analyse_for_plan(rec.original, rec.plan, spectral, basis);
   const BasisDigest d = basis_digest(a.basis, rec.plan.used());
   const std::string diff = compare_digest(rec.basis_digest, d);
   if (!diff.empty())

@@ -155,7 +155,8 @@ CageVerdict verify_cage_among(
 /// Recomputes the reference analysis (and the plan's β in rec.plan) and checks it against the
 /// record's basis digest (RecordError naming the first differing column if this build computes
 /// another basis).
-CageAnalysis checked_analysis(CageRecord& rec, const SpectralOptions& spectral);
+CageAnalysis checked_analysis(CageRecord& rec, const SpectralOptions& spectral,
+                              const BasisSource& basis = {});
 
 /// The marked positions of every cage of an authenticated record (record order), recomputed from
 /// its original, plan, message and the key — what the embed wrote. One spectral analysis per

@@ -105,6 +105,10 @@ std::string utc_now() {
 namespace {
 
 /// Columns 0..4 of every candidate query: cage id, record id, cage index, group key, message.
+/// Fractions of the search half-widths tried in turn by the nearest-first queries (each box
+/// doubles the last: the rows read stay within a small factor of those the answer needs).
+constexpr double kBoxFractions[] = {1.0 / 16, 1.0 / 8, 1.0 / 4, 1.0 / 2, 1.0};
+
 CageCandidate candidate_of(const Statement& s, const std::string& via) {
   CageCandidate c;
   c.cage_id = s.int64(0);
@@ -408,30 +412,43 @@ std::vector<CageCandidate> Registry::candidates(const std::string& key_id,
       "?8)) AS d, "
       "c.vertices FROM surface_index AS b CROSS JOIN surfaces AS s ON s.id = b.id CROSS JOIN cages "
       "AS c ON c.id = s.cage_id "
-      "WHERE b.f0_max >= ?1 - ?5 AND b.f0_min <= ?1 + ?5 AND b.f1_max >= ?2 - ?6 AND b.f1_min <= "
-      "?2 + ?6 "
-      "AND b.f2_max >= ?3 - ?7 AND b.f2_min <= ?3 + ?7 AND b.f3_max >= ?4 - ?8 AND b.f3_min <= ?4 "
-      "+ ?8 "
+      "WHERE b.f0_max >= ?1 - ?14 AND b.f0_min <= ?1 + ?14 AND b.f1_max >= ?2 - ?15 AND b.f1_min "
+      "<= ?2 + ?15 AND b.f2_max >= ?3 - ?16 AND b.f2_min <= ?3 + ?16 AND b.f3_max >= ?4 - ?17 "
+      "AND b.f3_min <= ?4 + ?17 "
       "AND c.key_id = ?9 AND (?11 = (s.level = 'cage')) AND (?11 OR c.vertices * ?12 <= ?13) "
       "GROUP BY c.group_key ORDER BY d, c.id LIMIT ?10";
+  // Nearest first by growing boxes (k nearest by the max norm, exactly): a box of `f` times the
+  // half-widths holds every group whose distance is <= f, so once it holds `limit` of them no
+  // group outside can rank among the first `limit`. The cost then follows the rows near the
+  // suspect, not the rows of the whole box: a registry flooded with look-alikes of one shape
+  // fills the full box with thousands of rows, which the first small box never reads.
   for (int cage_level = 1; cage_level >= 0; --cage_level) {
     const auto& half = cage_level ? tol.cage : tol.subdivided;
-    Statement s = db_->prepare(sql);
-    for (int k = 0; k < 4; ++k) {
-      s.bind(1 + k, sig.f[static_cast<std::size_t>(k)]);
-      s.bind(5 + k, half[static_cast<std::size_t>(k)]);
+    std::vector<CageCandidate> level;
+    for (double f : kBoxFractions) {
+      level.clear();
+      Statement s = db_->prepare(sql);
+      for (int k = 0; k < 4; ++k) {
+        s.bind(1 + k, sig.f[static_cast<std::size_t>(k)]);
+        s.bind(5 + k, half[static_cast<std::size_t>(k)]);
+        s.bind(14 + k, f * half[static_cast<std::size_t>(k)]);
+      }
+      s.bind(9, key_id)
+          .bind(10, static_cast<std::int64_t>(limit))
+          .bind(11, static_cast<std::int64_t>(cage_level));
+      s.bind(12, tol.subdivided_vertex_ratio).bind(13, static_cast<std::int64_t>(vsig.vertices));
+      std::size_t certain = 0;  // rows within f (the R*Tree's float boxes may hold a few more)
+      while (s.step()) {
+        CageCandidate c = candidate_of(s, "surface:" + s.text(5));
+        c.distance = s.real(6);
+        c.vertices = static_cast<std::size_t>(s.int64(7));
+        certain += c.distance <= f ? 1 : 0;
+        level.push_back(c);
+      }
+      if (certain >= limit) break;
     }
-    s.bind(9, key_id)
-        .bind(10, static_cast<std::int64_t>(limit))
-        .bind(11, static_cast<std::int64_t>(cage_level));
-    s.bind(12, tol.subdivided_vertex_ratio).bind(13, static_cast<std::int64_t>(vsig.vertices));
-    while (s.step()) {
-      if (!seen.insert(s.text(3)).second) continue;
-      CageCandidate c = candidate_of(s, "surface:" + s.text(5));
-      c.distance = s.real(6);
-      c.vertices = static_cast<std::size_t>(s.int64(7));
-      out.push_back(c);
-    }
+    for (CageCandidate& c : level)
+      if (seen.insert(c.group_key).second) out.push_back(std::move(c));
   }
   std::stable_sort(out.begin(), out.end(), [](const CageCandidate& a, const CageCandidate& b) {
     return a.distance < b.distance;
@@ -443,7 +460,12 @@ std::vector<CageCandidate> Registry::candidates(const std::string& key_id,
   // after the surface hits: these moments cannot tell apart shapes that differ by an affine map,
   // so in a registry of many variants of one mesh they match many records.
   std::vector<CageCandidate> affine;
-  if (vsig.valid && affine_limit > 0) {
+  // Nearest first by a growing kurtosis band, as above: a band of `f` times the tolerance holds
+  // every cage whose distance is <= f.
+  for (double f : kBoxFractions) {
+    if (!vsig.valid || affine_limit == 0) break;
+    affine.clear();
+    std::unordered_set<std::string> listed;
     Statement v = db_->prepare(
         "SELECT id, record_id, cage_index, group_key, message_hex, vsig_skewness, vsig_kurtosis, "
         "vertices "
@@ -451,20 +473,23 @@ std::vector<CageCandidate> Registry::candidates(const std::string& key_id,
         "BETWEEN ?4 AND ?5 ORDER BY id");
     v.bind(1, key_id).bind(2, static_cast<std::int64_t>(vsig.vertices));
     v.bind(3, static_cast<std::int64_t>(vsig.faces));
-    v.bind(4, vsig.kurtosis * (1 - tol.kurtosis_relative));
-    v.bind(5, vsig.kurtosis * (1 + tol.kurtosis_relative));
+    v.bind(4, vsig.kurtosis * (1 - f * tol.kurtosis_relative));
+    v.bind(5, vsig.kurtosis * (1 + f * tol.kurtosis_relative));
+    std::size_t certain = 0;
     while (v.step()) {
       const double skew = v.real(5), kurt = v.real(6);
       const double skew_tol = tol.skewness_absolute + 0.03 * std::max(skew, vsig.skewness);
       if (std::abs(skew - vsig.skewness) > skew_tol) continue;
-      if (!seen.insert(v.text(3)).second) continue;
+      if (seen.count(v.text(3)) || !listed.insert(v.text(3)).second) continue;
       CageCandidate c = candidate_of(v, "counts");
       c.vertices = static_cast<std::size_t>(v.int64(7));
       c.distance =
           std::max(std::abs(kurt - vsig.kurtosis) / (tol.kurtosis_relative * vsig.kurtosis),
                    std::abs(skew - vsig.skewness) / skew_tol);
+      certain += c.distance <= f ? 1 : 0;
       affine.push_back(c);
     }
+    if (certain >= affine_limit) break;
   }
   std::stable_sort(
       affine.begin(), affine.end(),

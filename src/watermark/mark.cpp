@@ -18,10 +18,11 @@ std::string cage_salt(const Cage& cage) {
 
 namespace {
 
-CageAnalysis analyse(const Cage& cage, std::size_t usable, const SpectralOptions& spectral) {
+CageAnalysis analyse(const Cage& cage, std::size_t usable, const SpectralOptions& spectral,
+                     const BasisSource& basis = {}) {
   CageAnalysis a;
   a.normalisation = normalisation_of(cage.positions);
-  a.basis = compute_basis(cage.topology, usable, spectral);
+  a.basis = basis ? basis(cage.topology, usable) : compute_basis(cage.topology, usable, spectral);
   a.coefficients = coefficients(a.basis, normalise(cage.positions, a.normalisation));
   return a;
 }
@@ -64,9 +65,14 @@ Prepared prepare_cage(const Cage& input, const WatermarkOptions& options,
 }
 
 CageAnalysis analyse_for_plan(const Cage& input, Plan& plan, const SpectralOptions& spectral) {
+  return analyse_for_plan(input, plan, spectral, BasisSource{});
+}
+
+CageAnalysis analyse_for_plan(const Cage& input, Plan& plan, const SpectralOptions& spectral,
+                              const BasisSource& basis) {
   const MarkingCage marking = marking_cage(input);
   const Cage& original = marking.cage;
-  CageAnalysis a = analyse(original, plan.used(), spectral);
+  CageAnalysis a = analyse(original, plan.used(), spectral, basis);
   a.split = marking.split;
   if (a.basis.null_dimension != plan.first_column)
     throw RecordError("the record's cage has " + std::to_string(a.basis.null_dimension) +

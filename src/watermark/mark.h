@@ -1,6 +1,7 @@
 #pragma once
 /// \file mark.h
 /// Embedding in and extraction from one cage (positions in the cage's own units).
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -44,6 +45,14 @@ Prepared prepare_cage(const Cage& cage, const WatermarkOptions& options,
 /// when the recomputed gradient differs from the recorded one.
 CageAnalysis analyse_for_plan(const Cage& original, Plan& plan,
                               const SpectralOptions& spectral = {});
+
+/// The basis of a topology's Laplacian with at least `usable` non-null columns, as compute_basis
+/// returns it. The Laplacian depends on the connectivity alone, so cages of one topology (the
+/// variants of one mesh) can share one computation: bulk identification passes a cache.
+using BasisSource = std::function<SpectralBasis(const Topology&, std::size_t usable)>;
+/// analyse_for_plan with the basis taken from `basis` (compute_basis when empty).
+CageAnalysis analyse_for_plan(const Cage& original, Plan& plan, const SpectralOptions& spectral,
+                              const BasisSource& basis);
 
 /// Per-cage salt: hex of the first 16 bytes of cage_hash(original), a digest of the original's
 /// canonical bytes (topology, positions, tags) — of the input, never of its manifold split, which
