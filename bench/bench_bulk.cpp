@@ -340,19 +340,21 @@ int main(int argc, char** argv) {
       build(a.out + "/registry_build.csv");
   thr << "registry_records,suspects,jobs,wall_s,suspects_per_s,cage_sized_per_s,cage_sized_p50_ms,"
          "mean_index_ms,detected,correct,false_positives,missed,errors,load_before,load_after,"
-         "cpu_s,cpu_suspects_per_s,registry_kind,machine\n";
+         "check_cpu_s,cpu_s,cpu_suspects_per_s,registry_kind,machine\n";
   cat_csv << "registry_records,category,suspects,detected,correct,false_positives,mean_ms,p50_ms,"
-             "p95_ms,mean_index_ms,mean_records_tried,mean_groups_tried\n";
+             "p95_ms,mean_index_ms,mean_records_tried,mean_groups_tried,mean_load_ms,mean_fit_ms,"
+             "mean_register_ms,mean_sync_ms,mean_decode_ms\n";
   build << "registry_records,added,build_s,file_mb\n";
   build << marked << "," << marked << "," << embed_s << "," << fs::file_size(reg1k) / 1048576.0
         << "\n";
   std::ostringstream md;
   md << "| registry records | suspects | suspects/s (wall, " << a.jobs
      << " threads) | suspects/s (CPU time, " << a.jobs
-     << " cores) | suspects/s (cage-sized) | median ms (cage-sized) | index ms/suspect | correct "
+     << " cores) | registry check (CPU s, once per run) | suspects/s (cage-sized) | median ms "
+        "(cage-sized) | index ms/suspect | correct "
         "| false positives | missed | mean ms: copy / moved / noise / draco / tessellated / "
         "unrelated | load before/after |\n"
-     << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+     << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
 
   const std::vector<std::pair<std::string, Cage>> decoy_bases = [&] {
     std::vector<std::pair<std::string, Cage>> v;
@@ -441,7 +443,19 @@ int main(int argc, char** argv) {
     std::map<std::string, std::vector<double>> times;
     std::map<std::string, std::size_t> n, det, ok, fp;
     std::map<std::string, double> tried, groups, index_ms;
+    const char* stages[] = {"load", "fit", "register", "sync", "decode"};
+    std::map<std::string, std::map<std::string, double>> stage_ms;  // category -> stage -> sum
     std::size_t errors = 0;
+    // Bulk verify first checks the whole registry's tamper-evident log (every record text hashed
+    // and read): a cost per run, not per suspect, timed here on its own (one thread) and taken
+    // out of the identification rate below.
+    double check_cpu_s = 0;
+    {
+      Registry reg(current, false);
+      const double c0 = cpu_seconds();
+      if (!reg.check().ok()) std::cerr << "bench_bulk: " << current << " fails its check\n";
+      check_cpu_s = cpu_seconds() - c0;
+    }
     const double cpu_before = cpu_seconds();
     const BulkVerifySummary s = run_bulk_verify(vo, [&](const SuspectResult& r) {
       const Expect& e = expect[r.suspect];
@@ -450,6 +464,7 @@ int main(int argc, char** argv) {
       tried[e.category] += static_cast<double>(r.id.records_tried);
       groups[e.category] += static_cast<double>(r.id.groups_tried);
       index_ms[e.category] += r.id.index_ms;
+      for (const auto& [stage, ms] : r.id.stage_ms) stage_ms[e.category][stage] += ms;
       if (r.failed) {
         ++errors;
         std::cerr << "  error " << r.suspect << ": " << r.error << "\n";
@@ -470,7 +485,7 @@ int main(int argc, char** argv) {
     const double load_after = load1();
     // CPU time of the whole run (every thread): the rate a dedicated `jobs`-core machine would
     // reach, whatever else the shared machine ran meanwhile.
-    const double cpu_s = cpu_seconds() - cpu_before;
+    const double cpu_s = cpu_seconds() - cpu_before - check_cpu_s;
     const double cpu_rate = cpu_s > 0 ? static_cast<double>(s.suspects) / (cpu_s / a.jobs) : 0;
     std::size_t correct = 0, false_pos = 0, expected_det = 0;
     double cage_ms = 0, cage_n = 0, all_index = 0;
@@ -488,7 +503,10 @@ int main(int argc, char** argv) {
               << "," << mean << "," << p50 << "," << p95 << ","
               << index_ms[c] / std::max<std::size_t>(1, n[c]) << ","
               << tried[c] / std::max<std::size_t>(1, n[c]) << ","
-              << groups[c] / std::max<std::size_t>(1, n[c]) << "\n";
+              << groups[c] / std::max<std::size_t>(1, n[c]);
+      for (const char* st : stages)
+        cat_csv << "," << stage_ms[c][st] / static_cast<double>(std::max<std::size_t>(1, n[c]));
+      cat_csv << "\n";
       correct += ok[c];
       all_index += index_ms[c];
       false_pos += fp[c];
@@ -510,16 +528,16 @@ int main(int argc, char** argv) {
     thr << size << "," << s.suspects << "," << a.jobs << "," << s.elapsed_s << ","
         << s.suspects / s.elapsed_s << "," << cage_rate << "," << cage_p50 << "," << mean_index
         << "," << s.detected << "," << correct << "," << false_pos << "," << expected_det - correct
-        << "," << errors << "," << load_before << "," << load_after << "," << cpu_s << ","
-        << cpu_rate << "," << a.kind << ",\"" << mach << "\"\n"
+        << "," << errors << "," << load_before << "," << load_after << "," << check_cpu_s << ","
+        << cpu_s << "," << cpu_rate << "," << a.kind << ",\"" << mach << "\"\n"
         << std::flush;
     cat_csv << std::flush;
     char line[512];
     std::snprintf(line, sizeof line,
-                  "| %zu | %zu | %.1f | %.1f | %.1f | %.0f | %.2f | %zu/%zu | %zu | %zu | %s | "
-                  "%.1f / %.1f |\n",
-                  size, s.suspects, s.suspects / s.elapsed_s, cpu_rate, cage_rate, cage_p50,
-                  mean_index, correct, expected_det, false_pos, expected_det - correct,
+                  "| %zu | %zu | %.1f | %.1f | %.1f | %.1f | %.0f | %.2f | %zu/%zu | %zu | %zu | "
+                  "%s | %.1f / %.1f |\n",
+                  size, s.suspects, s.suspects / s.elapsed_s, cpu_rate, check_cpu_s, cage_rate,
+                  cage_p50, mean_index, correct, expected_det, false_pos, expected_det - correct,
                   per_cat.c_str(), load_before, load_after);
     md << line;
     std::cerr << "bench_bulk: " << size << " records: " << s.suspects / s.elapsed_s

@@ -111,6 +111,7 @@ nlohmann::json SuspectResult::to_json(double threshold) const {
   else if (!evidence.error.empty())
     j["evidence"] = {{"error", evidence.error}};
   j["index_ms"] = id.index_ms;
+  j["stage_ms"] = id.stage_ms;
   j["time_ms"] = time_ms;
   return j;
 }

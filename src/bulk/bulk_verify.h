@@ -23,7 +23,8 @@ constexpr const char* kVerifyLineSchema = "cagemark-verify-line";
 /// suspect_mesh, via, reason, collusion{tested, members, screened, records_searched, colluders[]}
 /// (bulk/collusion.h; when a group of 2+ records was decoded; added in 0.1.2), error{kind, message}
 /// (only when the suspect could not be read; `detected` is then false), index_ms (finding
-/// candidates), time_ms (the whole suspect).
+/// candidates), stage_ms{load, fit, register, sync, decode} (Identification::stage_ms; the
+/// stages that ran), time_ms (the whole suspect).
 constexpr int kVerifyLineSchemaVersion = 1;
 
 struct BulkVerifyOptions {

@@ -27,6 +27,23 @@ std::size_t bytes_of(const ReferenceCage& r) {
          4096;
 }
 
+/// Adds the wall time of its scope to one stage of an Identification.
+class StageTimer {
+ public:
+  StageTimer(Identification& id, const char* stage)
+      : ms_(id.stage_ms[stage]), t0_(std::chrono::steady_clock::now()) {}
+  ~StageTimer() {
+    ms_ +=
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0_).count();
+  }
+  StageTimer(const StageTimer&) = delete;
+  StageTimer& operator=(const StageTimer&) = delete;
+
+ private:
+  double& ms_;
+  std::chrono::steady_clock::time_point t0_;
+};
+
 double profile_distance(const std::vector<double>& a, const std::vector<double>& b) {
   double d = 0;
   for (std::size_t i = 0; i < a.size(); ++i) d += (a[i] - b[i]) * (a[i] - b[i]);
@@ -168,6 +185,7 @@ CageJudge Identifier::judge_for(const ReferenceCage& ref) const {
 void Identifier::try_group(const Group& g, const ReferenceCage& ref,
                            std::shared_ptr<const ReferenceCage> keep, const Correspondence& c,
                            std::size_t mesh_index, Identification& best) {
+  StageTimer timer(best, "decode");
   const CageAnalysis* analysis = nullptr;
   try {
     analysis = &ref.analysis(options_.spectral, bases_->source());
@@ -281,6 +299,7 @@ void order_by_rank_sum(std::vector<std::pair<double, std::size_t>>& near) {
 }  // namespace
 
 void Identifier::split_tiers(const AssetMesh& mesh, MeshPlan& plan, Identification& best) {
+  StageTimer timer(best, "load");
   for (const Group& g : plan.groups) {
     std::shared_ptr<const ReferenceCage> ref;
     try {
@@ -364,8 +383,11 @@ void Identifier::presynchronise(const AssetMesh& mesh, MeshPlan& plan, Identific
   }
   if (!all_far) return;
   Try& first = plan.others.front();
-  first.c = correspond(first.ref->cage.original, mesh.cage.topology, mesh.cage.positions,
-                       options_.align, true, judge_for(*first.ref));
+  {
+    StageTimer timer(best, "sync");
+    first.c = correspond(first.ref->cage.original, mesh.cage.topology, mesh.cage.positions,
+                         options_.align, true, judge_for(*first.ref));
+  }
   ++plan.presynced;
   if (!first.c.found) return;
   std::vector<CageCandidate> more;
@@ -450,7 +472,10 @@ std::size_t Identifier::plan_mesh(const AssetMesh& mesh, const std::string& sha,
   // over the suspect's box): c.fit_rms, over each reference's own box, favoured references
   // stretched along one axis, and an affine fit absorbs much of a small cage's
   // low-frequency mark, so unmarked stretched variants outranked the true record.
-  rank_same_topology(mesh, plan);
+  {
+    StageTimer timer(best, "fit");
+    rank_same_topology(mesh, plan);
+  }
   std::size_t searched = 0;
   for (const auto* tier : {&plan.exact, &plan.same_topology, &plan.others})
     for (const Try& t : *tier) searched += t.group->members.size();
@@ -464,9 +489,16 @@ bool Identifier::decisive(const Identification& best, double hypotheses) const {
 
 void Identifier::attempt(Try& t, bool allow_sync, const AssetMesh& mesh, std::size_t m,
                          Identification& best) {
-  if (t.c.positions.size() == 0)
+  if (t.c.positions.size() == 0) {
+    const auto t0 = std::chrono::steady_clock::now();
     t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align,
                      allow_sync, judge_for(*t.ref));
+    // A synchronisation that was tried (found or not) is "sync"; vertex maps are "register".
+    const bool synced =
+        allow_sync && !t.c.needs_synchronisation && (t.c.method == "synchronisation" || !t.c.found);
+    best.stage_ms[synced ? "sync" : "register"] +=
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  }
   if (!t.c.found) {
     if (best.verdict.correspondence.empty() && best.reason.empty() && !t.c.needs_synchronisation)
       best.reason = t.c.reason;

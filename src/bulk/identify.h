@@ -97,6 +97,10 @@ struct Identification {
   std::size_t records_tried = 0, groups_tried = 0, records_searched = 0;
   std::string via;      ///< how the best group was found ("sha256", "surface:2", ...)
   double index_ms = 0;  ///< spent finding candidates (signatures + registry queries)
+  /// Wall time by stage (ms): "load" (reading and authenticating the listed references), "fit"
+  /// (the same-topology tier's affine fits), "register" (vertex maps of relabelled or Draco
+  /// copies), "sync" (synchronisations), "decode" (analyses, extractions, collusion tests).
+  std::map<std::string, double> stage_ms;
   /// Synchronisation of a tessellated suspect (Correspondence::details: detected level, mode,
   /// residuals, ...); null for suspects matched vertex to vertex.
   nlohmann::json sync;
