@@ -1,21 +1,42 @@
 #!/usr/bin/env bash
-# Bulk verify throughput: 1,000 suspects (byte copies, moved/relabelled, noised +
-# quantised, Draco round trips, tessellated copies, unrelated meshes) against registries of 1k
-# real records (100 assets x 10 recipients, batch embed) and 10k / 100k records (plus synthesised
-# decoy records). Writes results/bulk/{throughput,categories,registry_build}.csv and summary.md.
-# 1,000 suspects at 1k and 10k records, a spread subset of 300 at 100k. On a loaded 2-core
-# machine the full run takes well over 35 minutes (the 1k pass alone over 20; measured times in
-# results/bulk/) — use --sizes/--suspects-per-size to cut it (e.g. --suspects-per-size
-# 300,300,100). Needs ~2.5 GB in the work folder
-# (default $TMPDIR/cagemark_bench_bulk) for the 100k registry.
-# Usage: scripts/bench_bulk.sh [BUILD_DIR] [bench_bulk options, e.g. --sizes 1000,10000]
+# Bulk verify throughput: 1,000 suspects (byte copies, moved/relabelled, noised + quantised,
+# Draco round trips, tessellated copies, unrelated meshes) against registries of 1k real records
+# (100 assets x 10 recipients, batch embed) and 10k / 100k records (plus synthesised decoy
+# records), once per registry kind:
+#   adversarial  decoys are look-alikes (deformed variants) of the real assets' own base cages;
+#   distinct     decoys are shapes of their own (bumpy tori of 54 topologies).
+# Writes results/bulk/<kind>/{throughput,categories,registry_build}.csv and summary.md, and
+# results/bulk/summary.md with both tables. The suspects/s "CPU time" column is the rate a
+# dedicated 2-core machine reaches (the run's CPU seconds over 2 cores, the once-per-run registry
+# check left out and reported beside it); wall-clock rates depend on the machine's other load.
+# On a loaded 2-core machine the full run takes hours (each 100k registry alone 25-35 minutes to
+# build): cut it with --suspects-per-size (e.g. 200,200,100) or --sizes. Needs ~6 GB in the work
+# folder (default $TMPDIR/cagemark_bench_bulk) for the two 100k registries.
+# Usage: scripts/bench_bulk.sh [BUILD_DIR] [bench_bulk options, e.g. --suspects-per-size 200,200,100]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${1:-build}
 shift || true
+WORK=${TMPDIR:-/tmp}/cagemark_bench_bulk
 cmake -S . -B "$BUILD" -G Ninja -DCAGEMARK_BUILD_BENCH=ON >/dev/null
 cmake --build "$BUILD" --target bench_bulk -j"$(nproc)"
+rm -rf "$WORK"
 mkdir -p results/bulk
 echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)" | tee results/bulk/load.txt
-"$BUILD/bench/bench_bulk" --out results/bulk --jobs 2 --suspects-per-size 1000,1000,300 "$@"
+# The second kind reuses the first's 1k registry and suspects (same seeds), not its decoys.
+for kind in adversarial distinct; do
+  mkdir -p "results/bulk/$kind"
+  "$BUILD/bench/bench_bulk" --out "results/bulk/$kind" --work "$WORK" --reuse 1 \
+    --registry-kind "$kind" --jobs 2 --suspects-per-size 1000,1000,300 "$@"
+done
 echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)" | tee -a results/bulk/load.txt
+{
+  echo "# Bulk identification throughput (scripts/bench_bulk.sh $*)"
+  echo
+  for kind in adversarial distinct; do
+    echo "## $kind registry"
+    echo
+    cat "results/bulk/$kind/summary.md"
+    echo
+  done
+} > results/bulk/summary.md
