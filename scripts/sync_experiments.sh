@@ -10,10 +10,11 @@
 # test key (written there), so a rerun gives the same table.
 #
 # EMBED_ARGS (environment) is passed to every embed, e.g. EMBED_ARGS="--layout auto" for the
-# symmetry-aware layout (results/sync/experiments_auto.md).
+# symmetry-aware layout; EXTRA_CAGES adds cages as NAME:BITS:HEXMESSAGE (e.g.
+# EXTRA_CAGES=catmark_pawn:32:5ca1ab1e, a surface of revolution).
 #
-# Cages: catmark_helmet, catmark_rook, catmark_bishop (CAD-like, creased; 32 bits), catmark_pawn
-# (a surface of revolution, 24-fold) and loop_icos_semisharp (Loop, 48 vertices: 20 bits, the most it holds at rate 1/2; 2^-20 is
+# Cages: catmark_helmet, catmark_rook, catmark_bishop (CAD-like, creased; 32 bits) and
+# loop_icos_semisharp (Loop, 48 vertices: 20 bits, the most it holds at rate 1/2; 2^-20 is
 # below the default 1e-6 threshold, so only a perfect decode is "detected").
 # Attacks (each chain from the marked cage; seeds fixed):
 #   sub2+tri        2 subdivisions + triangulation                       (paper 4.4.1, Fig. 14a)
@@ -56,7 +57,7 @@ PY
 }
 
 for spec in catmark_helmet:32:5ca1ab1e catmark_rook:32:5ca1ab1e catmark_bishop:32:5ca1ab1e \
-    catmark_pawn:32:5ca1ab1e loop_icos_semisharp:20:ca1ab; do
+    ${EXTRA_CAGES:-} loop_icos_semisharp:20:ca1ab; do
   IFS=: read -r cage bits message <<< "$spec"
   src="$DATA/$cage.obj"
   [ -f "$src" ] || { echo "skipping $cage: $src is missing" >&2; continue; }
