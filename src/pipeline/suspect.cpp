@@ -532,10 +532,9 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
   CageJudge split_judge;
   if (judge) split_judge = [&](const Positions& cage) { return judge(merge_rows(cage, s)); };
   const Positions split_marked = marked ? split_rows(*marked, s) : Positions();
-  Correspondence c =
-      correspond_manifold(m.cage, same ? s.topology : st, same ? split_rows(sp, s) : sp, align,
-                          allow_synchronisation, split_judge, synchronise_coarse, band,
-                          marked ? &split_marked : nullptr);
+  Correspondence c = correspond_manifold(
+      m.cage, same ? s.topology : st, same ? split_rows(sp, s) : sp, align, allow_synchronisation,
+      split_judge, synchronise_coarse, band, marked ? &split_marked : nullptr);
   if (!c.found) return c;
   c.positions = merge_rows(c.positions, s);
   for (Positions& a : c.alternatives) a = merge_rows(a, s);

@@ -122,11 +122,11 @@ CageVerdict verify_cage(const CageRecord& rec, const CageAnalysis& analysis, con
   v.extraction.bits_total = rec.plan.bits;
   const MarkBand band{&analysis.basis.vectors, static_cast<Eigen::Index>(rec.plan.first_column)};
   // The cage the record's mark gives: a synchronisation rejects unmarked copies early.
-  const Positions marked = embed_positions(rec.original, Prepared{rec.plan, analysis},
-                                           rec.message, key);
-  Correspondence c = correspond(rec.original, st, sp, align, allow_synchronisation,
-                                mark_judge(rec.plan, analysis, key), synchronise_coarse, band,
-                                &marked);
+  const Positions marked =
+      embed_positions(rec.original, Prepared{rec.plan, analysis}, rec.message, key);
+  Correspondence c =
+      correspond(rec.original, st, sp, align, allow_synchronisation,
+                 mark_judge(rec.plan, analysis, key), synchronise_coarse, band, &marked);
   if (!c.found) {
     v.correspondence = "none";
     v.reason = c.reason;

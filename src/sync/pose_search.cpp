@@ -260,7 +260,7 @@ std::vector<Similarity> axial_poses(const Positions& moving,
   for (const Similarity* p : from) {
     const Similarity start = refine_point_to_plane(points, fixed_index, normals, *p, po).transform;
     for (TurnedPose& t : sweep_turns(points, start, mf.centroid, axis, surface, cap,
-                                           minima > 0 ? minima : kSweepMinima))
+                                     minima > 0 ? minima : kSweepMinima))
       all.push_back(std::move(t));
   }
   std::vector<std::pair<double, Similarity>> refined(all.size());

@@ -86,8 +86,8 @@ double profile_distance(const std::vector<double>& a, const std::vector<double>&
 }
 
 Registration register_suspect(const SyncContext& ctx, const Cage& ref,
-                              const std::vector<LevelCandidate>& cs,
-                              const ReferenceSamples* given, IcpResult* quick) {
+                              const std::vector<LevelCandidate>& cs, const ReferenceSamples* given,
+                              IcpResult* quick) {
   const ReferenceSamples own = given ? ReferenceSamples{} : reference_samples(ctx, ref, cs);
   const ReferenceSamples& rs = given ? *given : own;
   const std::size_t base = rs.base;
@@ -377,9 +377,9 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     res.unmarked_level = u.level;
     if (u.rejected) {
       res.mode = "rejected";
-      res.rejected = "unmarked: the unmarked reference surface (" + u.level +
-                     ") lies within " + std::to_string(u.distance) +
-                     " of the side of the suspect, " + std::to_string(u.ratio) +
+      res.rejected = "unmarked: the unmarked reference surface (" + u.level + ") lies within " +
+                     std::to_string(u.distance) + " of the side of the suspect, " +
+                     std::to_string(u.ratio) +
                      " of the recorded mark's own displacement of it (gate " +
                      std::to_string(o.tuning.unmarked_ratio) + ")";
       return finish("registration", t0);

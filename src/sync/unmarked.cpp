@@ -80,9 +80,9 @@ UnmarkedCheck check_unmarked(const SyncContext& ctx, const ReferenceSamples& tar
     u.mark = 0;
     for (const LevelCandidate& c : ctx.candidates)
       if (c.name == u.level)
-        u.mark = mark_surface_displacement(c, ctx.reference.positions, o.marked,
-                                           tu.unmarked_points) /
-                 ctx.side;
+        u.mark =
+            mark_surface_displacement(c, ctx.reference.positions, o.marked, tu.unmarked_points) /
+            ctx.side;
     u.ratio = u.mark > 0 ? u.distance / u.mark : std::numeric_limits<double>::infinity();
     u.rejected = u.ratio < tu.unmarked_ratio;
     return u.rejected;
