@@ -563,7 +563,9 @@ TEST_F(Gltf, DracoAttackedCopiesVerify) {
   vo.key = key;
   const VerifyReport v8 = verify_file(vo);
   expect_full(v8, 1);
-  EXPECT_EQ(v8.cages[0].correspondence, "resampled");
+  // 2104 of 2108 vertices survive: above the share below which a coarser copy is resampled, the
+  // nearest-vertex order is read as it is (the few neighbours read are noise the code absorbs).
+  EXPECT_EQ(v8.cages[0].correspondence, "nearest");
 }
 
 TEST_F(Gltf, DracoPrimitivesShareOneGrid) {
