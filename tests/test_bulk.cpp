@@ -243,13 +243,14 @@ TEST_F(Bulk, ShardsPartitionTheSuspectsAndConcatenate) {
       joined.insert(l.dump());
     }
   }
-  // Same lines, each exactly once (time_ms differs between runs: compare without it).
+  // Same lines, each exactly once (the timings differ between runs: compare without them).
   auto strip = [](const std::multiset<std::string>& in) {
     std::multiset<std::string> out;
     for (const std::string& s : in) {
       json j = json::parse(s);
       j.erase("time_ms");
       j.erase("index_ms");
+      j.erase("stage_ms");
       if (j.contains("sync")) j["sync"].erase("timings_ms");
       out.insert(j.dump());
     }
