@@ -187,7 +187,7 @@ InvariantCarriers invariant_carriers(const Topology& topology, const Positions& 
   const Eigen::MatrixXd Lz = Z.transpose() * (restricted_laplacian(laplacian(topology), Q) * Z);
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(Lz);
   const Eigen::VectorXd& values = eig.eigenvalues();
-  // Per-component rigid motions of a disconnected cage sit at 0 like the translations.
+  // Per-component translations of a disconnected cage sit at 0 like the global ones.
   const double floor = 1e-9 * std::max(1.0, values.cwiseAbs().maxCoeff());
   Index first = 0;
   while (first < values.size() && values[first] < floor) ++first;
