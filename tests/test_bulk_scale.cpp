@@ -11,6 +11,7 @@
 #include <string>
 
 #include "attacks/attacks.h"
+#include "attacks/tessellate.h"
 #include "bulk/basis_cache.h"
 #include "bulk/identify.h"
 #include "bulk/inputs.h"
@@ -216,4 +217,51 @@ TEST_F(Scale, LookAlikeFloodDoesNotHideTheTrueRecipient) {
   EXPECT_EQ(id.bases().computed(), 1u);
   EXPECT_GE(id.bases().computed() + id.bases().hits(),
             std::max({n.groups_tried, m.groups_tried, u.groups_tried}));
+}
+
+// A tessellated copy: one synchronisation serves the whole group of an asset's recipients (they
+// share the original cage and plan), yet every recipient's message is tested and the true one
+// named. The group's marked cage is passed to the synchronisation (SyncOptions::marked: its early
+// check for unmarked copies), and the unmarked original, tessellated the same way, is not detected.
+TEST_F(Scale, TessellatedCopySynchronisedOnceForEveryRecipient) {
+  Registry reg((dir / "reg.db").string(), true);
+  const Cage base = blob();
+  std::vector<Made> recipients;
+  for (const char* r : {"ann", "ben", "cat", "dan"}) {
+    recipients.push_back(make_record(base, recipient_message(kKey, r, 32), "blob.obj"));
+    const std::vector<Positions> marked{recipients.back().marked};
+    reg.add(recipients.back().text, recipients.back().record, "blob.obj", r, &marked);
+  }
+  IdentifyOptions o;
+  o.key = kKey;
+  Identifier id(reg, o);
+  DetRng rng(29);
+  auto identify = [&](const Positions& cage_positions) {
+    Cage c = base;
+    c.positions = cage_positions;
+    Cage s = subdivide_mesh(c, 1);
+    // Relabelled and moved: no vertex-order shortcut, the synchronisation fits the surface.
+    const Reordered r = reorder(
+        s.topology,
+        random_similarity(rng, bounding_box(s.positions).largest_side()).apply(s.positions), rng);
+    s.topology = r.topology;
+    s.positions = r.positions;
+    s.tags = SubdivTags{};
+    std::unique_ptr<Asset> a = read_asset(kSamples + "/blob.obj");
+    a->meshes.at(0).cage = s;
+    return id.identify(*a, "");
+  };
+  const Identification t = identify(recipients[2].marked);
+  EXPECT_TRUE(t.detected) << t.reason;
+  EXPECT_EQ(t.recipient, "cat");
+  EXPECT_EQ(t.verdict.correspondence, "synchronisation");
+  EXPECT_EQ(t.groups_tried, 1u) << "one group, one synchronisation";
+  EXPECT_EQ(t.records_tried, 4u) << "every recipient of the group tested";
+  EXPECT_EQ(t.verdict.extraction.bits_matched, 32u);
+  const Identification u = identify(base.positions);
+  EXPECT_FALSE(u.detected);
+  // The group's marked cage reached the synchronisation: its unmarked-copy check was measured.
+  ASSERT_TRUE(u.sync.contains("unmarked_check")) << u.reason << " " << u.sync.dump();
+  EXPECT_GT(u.sync["unmarked_check"]["mark"].get<double>(), 0.0);
+  EXPECT_TRUE(t.sync.contains("unmarked_check")) << t.sync.dump();
 }

@@ -61,6 +61,15 @@ const CageAnalysis& ReferenceCage::analysis(const SpectralOptions& spectral,
   return analysis_;
 }
 
+const Positions& ReferenceCage::marked(const SpectralOptions& spectral, const BasisSource& basis,
+                                       const Bytes& key) const {
+  const CageAnalysis& a = analysis(spectral, basis);
+  std::call_once(marked_once_, [&] {
+    marked_ = embed_positions(cage.original, Prepared{cage.plan, a}, cage.message, key);
+  });
+  return marked_;
+}
+
 Identifier::Identifier(Registry& registry, IdentifyOptions options)
     : registry_(&registry),
       options_(std::move(options)),
@@ -182,6 +191,25 @@ CageJudge Identifier::judge_for(const ReferenceCage& ref) const {
   };
 }
 
+Correspondence Identifier::correspond_to(const ReferenceCage& ref, const AssetMesh& mesh,
+                                         bool allow_sync) const {
+  MarkBand band;
+  const Positions* marked = nullptr;
+  try {
+    // The band only matters to a suspect with fewer vertices than the cage (resampling), the
+    // marked cage only to a synchronisation: neither costs an analysis otherwise.
+    if (mesh.cage.num_vertices() < ref.cage.original.num_vertices()) {
+      const CageAnalysis& a = ref.analysis(options_.spectral, bases_->source());
+      band = MarkBand{&a.basis.vectors, static_cast<Eigen::Index>(ref.cage.plan.first_column)};
+    }
+    if (allow_sync) marked = &ref.marked(options_.spectral, bases_->source(), options_.key);
+  } catch (const RecordError&) {
+    // a damaged record: matched without band or early rejection (the decode reports it)
+  }
+  return correspond(ref.cage.original, mesh.cage.topology, mesh.cage.positions, options_.align,
+                    allow_sync, judge_for(ref), true, band, marked);
+}
+
 void Identifier::try_group(const Group& g, const ReferenceCage& ref,
                            std::shared_ptr<const ReferenceCage> keep, const Correspondence& c,
                            std::size_t mesh_index, Identification& best) {
@@ -260,6 +288,7 @@ struct Identifier::Try {
   /// Listed only as a sibling (same topology) of a budgeted candidate: decoded with the vertex
   /// map that candidate's registration found, never registered on its own.
   bool sibling_only = false;
+  bool tried = false;  ///< c holds an attempt's answer (found or not)
 };
 
 /// A suspect mesh's search list by cost tier, cheapest first.
@@ -385,8 +414,8 @@ void Identifier::presynchronise(const AssetMesh& mesh, MeshPlan& plan, Identific
   Try& first = plan.others.front();
   {
     StageTimer timer(best, "sync");
-    first.c = correspond(first.ref->cage.original, mesh.cage.topology, mesh.cage.positions,
-                         options_.align, true, judge_for(*first.ref));
+    first.c = correspond_to(*first.ref, mesh, true);
+    first.tried = true;
   }
   ++plan.presynced;
   if (!first.c.found) return;
@@ -426,8 +455,8 @@ void Identifier::rank_same_topology(const AssetMesh& mesh, MeshPlan& plan) const
   const double suspect_side = bounding_box(mesh.cage.positions).largest_side();
   for (std::size_t i = 0; i < plan.same_topology.size(); ++i) {
     Try& t = plan.same_topology[i];
-    t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align,
-                     true, judge_for(*t.ref));
+    t.c = correspond_to(*t.ref, mesh, true);
+    t.tried = true;
     const Positions& rp = t.ref->cage.original.positions;
     double r = std::numeric_limits<double>::infinity();
     try {
@@ -489,10 +518,11 @@ bool Identifier::decisive(const Identification& best, double hypotheses) const {
 
 void Identifier::attempt(Try& t, bool allow_sync, const AssetMesh& mesh, std::size_t m,
                          Identification& best) {
-  if (t.c.positions.size() == 0) {
+  // Once per candidate: a synchronisation that failed while planning is not run again.
+  if (!t.tried) {
     const auto t0 = std::chrono::steady_clock::now();
-    t.c = correspond(t.ref->cage.original, mesh.cage.topology, mesh.cage.positions, options_.align,
-                     allow_sync, judge_for(*t.ref));
+    t.c = correspond_to(*t.ref, mesh, allow_sync);
+    t.tried = true;
     // A synchronisation that was tried (found or not) is "sync"; vertex maps are "register".
     const bool synced =
         allow_sync && !t.c.needs_synchronisation && (t.c.method == "synchronisation" || !t.c.found);
@@ -517,6 +547,7 @@ void Identifier::decode_siblings(SyncQueue& q, std::size_t m, double hypotheses,
       if (s->ref->cage.original.topology == t.ref->cage.original.topology) {
         t.c = transfer_correspondence(s->c, s->ref->cage.original, t.ref->cage.original,
                                       options_.align);
+        t.tried = true;
         siblings.emplace_back(t.c.fit_rms, j);
         q.done[j] = true;
         break;
@@ -547,6 +578,7 @@ void Identifier::synchronise_queue(SyncQueue& q, const AssetMesh& mesh, std::siz
     ++syncs;
     q.done[k] = true;
     t->c = Correspondence{};
+    t->tried = false;  // its vertex-map attempt asked for this synchronisation
     attempt(*t, true, mesh, m, best);
     if (!t->c.found) continue;
     q.synced.push_back(t);
@@ -578,6 +610,7 @@ void Identifier::decode_mesh(const AssetMesh& mesh, std::size_t m, MeshPlan& pla
       if (!from) continue;  // no registration of its topology succeeded: nothing to decode
       t.c = transfer_correspondence(from->c, from->ref->cage.original, t.ref->cage.original,
                                     options_.align);
+      t.tried = true;
     }
     attempt(t, false, mesh, m, best);
     if (t.c.found && !t.sibling_only) registered.push_back(&t);

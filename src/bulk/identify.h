@@ -75,10 +75,18 @@ struct ReferenceCage {
   /// the Laplacian's eigenvectors come from (a cache shared by the cages of one topology).
   const CageAnalysis& analysis(const SpectralOptions& spectral,
                                const BasisSource& basis = {}) const;
+  /// The cage this record's mark gives (its original, plan, message and the key: what the embed
+  /// wrote), computed once; a synchronisation uses it to reject unmarked copies early
+  /// (SyncOptions::marked). Every recipient of a group shares the original and plan, so their
+  /// marks move the cage by the same amount: one marked cage serves the whole group. Thread-safe;
+  /// RecordError as analysis().
+  const Positions& marked(const SpectralOptions& spectral, const BasisSource& basis,
+                          const Bytes& key) const;
 
  private:
-  mutable std::once_flag once_;
+  mutable std::once_flag once_, marked_once_;
   mutable CageAnalysis analysis_;
+  mutable Positions marked_;
 };
 
 /// The answer for one suspect.
@@ -144,6 +152,11 @@ class Identifier {
   /// computing its analysis on first use; 0 for every pose when that fails (the decode reports
   /// it). `ref` must outlive the judge.
   CageJudge judge_for(const ReferenceCage& ref) const;
+  /// correspond() as verify calls it: with the reference's mark band for a suspect coarser than
+  /// the cage (the resampled cage band-filled from its surviving vertices) and, when a
+  /// synchronisation is allowed, the group's marked cage (early rejection of unmarked copies).
+  Correspondence correspond_to(const ReferenceCage& ref, const AssetMesh& mesh,
+                               bool allow_sync) const;
   void try_group(const Group& g, const ReferenceCage& ref,
                  std::shared_ptr<const ReferenceCage> keep, const Correspondence& c,
                  std::size_t mesh_index, Identification& best);
