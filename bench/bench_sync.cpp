@@ -16,6 +16,16 @@
 //   RejectUnmarked/N  the SurfaceMoved recipe from the unmarked original: not detected.
 //   RejectOtherShape/N  the same recipe from another asset (a fatter torus with five waves):
 //              not detected; the shape gate rejects it before registration.
+//   RejectUnmarkedNoised/N  RejectUnmarked's suspect plus zero-mean noise of +-0.4 % of the
+//              bbox per coordinate (paper 4.4's noise): not detected.
+//   RejectUnmarkedCoarse/N  the unmarked original simplified to N/8 vertices (2x the cage's at
+//              10k, 20x at 100k), re-tessellated flat (every triangle split 1-to-4) to N
+//              triangles, relabelled and moved: the facets' chordal error stays. Not detected.
+//   RejectSimilarOtherAsset/N  the SurfaceMoved recipe from ANOTHER asset of similar shape (the
+//              torus with four waves, same topology), marked with the same key and message:
+//              passes the shape gate, not detected.
+// CAGEMARK_BENCH_BLEND=a: the unmarked suspects (Unmarked, Noised, Coarse) made from the
+// original with the mark blended in at strength a (0 = unmarked, 1 = marked).
 // Each iteration runs what `cagemark verify` runs after reading the files: verify_cage()
 // (synchronisation, the global affine fit, extraction from the fitted cage and from every
 // alternative vertex map of the correspondence — the cage's near-automorphisms — with the
@@ -30,6 +40,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
+#include <array>
 #include <map>
 #include <memory>
 
@@ -66,6 +77,39 @@ Cage torus(int nu, int nv, double tube = 0.35, int waves = 3) {
   return c;
 }
 
+// Every triangle split 1-to-4 at its edge midpoints (shared midpoints merged): a finer
+// tessellation of the same flat facets.
+Cage split_flat(const Cage& m) {
+  Cage out;
+  out.name = m.name;
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> mid;
+  std::vector<Eigen::RowVector3d> pts;
+  for (Eigen::Index i = 0; i < m.positions.rows(); ++i) pts.push_back(m.positions.row(i));
+  auto midpoint = [&](std::uint32_t a, std::uint32_t b) {
+    const auto key = std::minmax(a, b);
+    auto it = mid.find({key.first, key.second});
+    if (it != mid.end()) return it->second;
+    pts.push_back(0.5 * (m.positions.row(a) + m.positions.row(b)));
+    const auto id = static_cast<std::uint32_t>(pts.size() - 1);
+    mid.emplace(std::pair{key.first, key.second}, id);
+    return id;
+  };
+  std::size_t o = 0;
+  for (std::size_t f = 0; f < m.topology.face_sizes.size(); o += m.topology.face_sizes[f++]) {
+    const std::uint32_t a = m.topology.face_vertices[o], b = m.topology.face_vertices[o + 1],
+                        c = m.topology.face_vertices[o + 2];
+    const std::uint32_t ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
+    for (auto t : {std::array{a, ab, ca}, {ab, b, bc}, {ca, bc, c}, {ab, bc, ca}}) {
+      out.topology.face_sizes.push_back(3);
+      for (std::uint32_t v : t) out.topology.face_vertices.push_back(v);
+    }
+  }
+  out.topology.num_vertices = pts.size();
+  out.positions.resize(static_cast<Eigen::Index>(pts.size()), 3);
+  for (std::size_t i = 0; i < pts.size(); ++i) out.positions.row(static_cast<Eigen::Index>(i)) = pts[i];
+  return out;
+}
+
 struct Fixture {
   Cage original;
   Prepared prepared;
@@ -87,6 +131,15 @@ struct Fixture {
     record.message = message;
   }
 
+  // The unmarked suspects' source: the original, or with CAGEMARK_BENCH_BLEND=a the mark
+  // blended in at strength a (O + a (M - O)), to measure what the early rejection gives up.
+  Cage blended() const {
+    Cage c = original;
+    if (const char* e = std::getenv("CAGEMARK_BENCH_BLEND"))
+      c.positions = original.positions + std::atof(e) * (marked.positions - original.positions);
+    return c;
+  }
+
   const Cage& suspect(const std::string& kind, long triangles) {
     const std::string name = kind + "/" + std::to_string(triangles);
     auto it = suspects.find(name);
@@ -96,10 +149,37 @@ struct Fixture {
       s = suspect("surface", triangles);
       DetRng rng(31);
       s.positions = random_similarity(rng, 1.0).apply(s.positions);
+    } else if (kind == "noised") {
+      s = suspect("unmarked", triangles);
+      DetRng rng(3);
+      s.positions = noise_symmetric(s.positions, 0.004, rng);
+    } else if (kind == "coarse") {
+      const Cage fine = triangulate_mesh(subdivide_mesh(blended(), 3));
+      s = split_flat(simplify_mesh(fine, static_cast<std::size_t>(triangles / 8)));
+      DetRng rng(9);
+      const Reordered r = reorder(s.topology, s.positions, rng);
+      s.topology = r.topology;
+      DetRng move(31);
+      s.positions = random_similarity(move, 1.0).apply(r.positions);
+    } else if (kind == "similar") {
+      // Another asset (four waves instead of three) marked with the same key and message.
+      const Cage other = torus(25, 25, 0.35, 4);
+      Cage other_marked = other;
+      other_marked.positions =
+          embed_positions(other, prepare_cage(other, WatermarkOptions{}), message, key);
+      int level = 1;
+      while (2 * 625 * (1L << (2 * level)) < 2 * triangles) ++level;
+      s = simplify_mesh(triangulate_mesh(subdivide_mesh(other_marked, level)),
+                        static_cast<std::size_t>(triangles / 2));
+      DetRng rng(9);
+      const Reordered r = reorder(s.topology, s.positions, rng);
+      s.topology = r.topology;
+      DetRng move(31);
+      s.positions = random_similarity(move, 1.0).apply(r.positions);
     } else if (kind == "unmarked" || kind == "other") {
       // The moved suspect's recipe from the ORIGINAL cage, or from another asset (a fatter
       // torus with five waves: same topology and size, another shape).
-      const Cage source = kind == "unmarked" ? original : torus(25, 25, 0.6, 5);
+      const Cage source = kind == "unmarked" ? blended() : torus(25, 25, 0.6, 5);
       int level = 1;
       while (2 * 625 * (1L << (2 * level)) < 2 * triangles) ++level;
       s = simplify_mesh(triangulate_mesh(subdivide_mesh(source, level)),
@@ -178,6 +258,9 @@ void BM_VerifySurfaceMoved(benchmark::State& state) { run(state, "moved"); }
 // Non-matching suspects (must be rejected: not detected, and fast).
 void BM_RejectUnmarked(benchmark::State& state) { run(state, "unmarked"); }
 void BM_RejectOtherShape(benchmark::State& state) { run(state, "other"); }
+void BM_RejectUnmarkedNoised(benchmark::State& state) { run(state, "noised"); }
+void BM_RejectUnmarkedCoarse(benchmark::State& state) { run(state, "coarse"); }
+void BM_RejectSimilarOtherAsset(benchmark::State& state) { run(state, "similar"); }
 
 }  // namespace
 
@@ -214,6 +297,27 @@ BENCHMARK(BM_RejectUnmarked)
     ->Repetitions(3)
     ->ReportAggregatesOnly(true);
 BENCHMARK(BM_RejectOtherShape)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_RejectUnmarkedNoised)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_RejectUnmarkedCoarse)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_RejectSimilarOtherAsset)
     ->Arg(10000)
     ->Arg(100000)
     ->Unit(benchmark::kMillisecond)

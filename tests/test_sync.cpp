@@ -3,6 +3,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <functional>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
@@ -751,7 +752,9 @@ TEST(SyncVerify, UnmarkedSubdividedOriginalIsNotDetected) {
 // pose than the recorded mark moves that surface (0.05 of it in bench_sync); verify stops there
 // with the reason and the measures. The marked cage under the same processing lies about the
 // mark's own displacement away: the check does not stop it, and every bit decodes.
-TEST(SyncVerify, UnmarkedCopyIsRejectedEarlyAndTheMarkedCopyIsStillDecoded) {
+namespace {
+// bench_sync's torus: 25 x 25 quads, three waves.
+Cage bench_torus() {
   constexpr double kPi = 3.14159265358979323846;
   Cage torus;
   torus.topology.num_vertices = 625;
@@ -766,7 +769,12 @@ TEST(SyncVerify, UnmarkedCopyIsRejectedEarlyAndTheMarkedCopyIsStillDecoded) {
       for (auto [p, q] : {std::pair{i, j}, {i + 1, j}, {i + 1, j + 1}, {i, j + 1}})
         torus.topology.face_vertices.push_back(static_cast<std::uint32_t>((p % 25) * 25 + q % 25));
     }
-  const Marked m = mark(torus, 5);
+  return torus;
+}
+}  // namespace
+
+TEST(SyncVerify, UnmarkedCopyIsRejectedEarlyAndTheMarkedCopyIsStillDecoded) {
+  const Marked m = mark(bench_torus(), 5);
   auto processed = [](const Cage& from) {
     Cage s = simplify_mesh(triangulate_mesh(subdivide_mesh(from, 2)), 5000);
     DetRng rng(9);
@@ -806,6 +814,70 @@ TEST(SyncVerify, UnmarkedCopyIsRejectedEarlyAndTheMarkedCopyIsStillDecoded) {
   EXPECT_EQ(method, "synchronisation");
   EXPECT_TRUE(full.no_signal || full.false_alarm_probability > 1e-3)
       << full.false_alarm_probability;
+}
+
+// The informed test (SyncTuning::mark_test_*): copies that the distance ratio cannot stop —
+// noise of +-0.4 % of the bbox adds its own distance (ratio 0.35-0.5), and so does a coarse
+// copy's chordal error (simplified to 2x the cage's vertices, then split flat: 0.17) — carry no
+// component along the mark's own offsets (estimated strength ~0, its upper bound below the
+// gate): rejected early with the reason and the measures. The marked cage under the same
+// processing is not stopped (estimated strength near 1, or not tested) and every bit decodes.
+TEST(SyncVerify, NoisedAndCoarseUnmarkedCopiesAreRejectedByTheMarkTestAndMarkedOnesDecoded) {
+  const Marked m = mark(bench_torus(), 5);
+  auto moved = [](Cage s) {
+    DetRng rng(9);
+    const Reordered r = reorder(s.topology, s.positions, rng);
+    s.topology = r.topology;
+    DetRng move(31);
+    s.positions = random_similarity(move, 1.0).apply(r.positions);
+    return s;
+  };
+  auto noised = [&](const Cage& from) {
+    Cage s = simplify_mesh(triangulate_mesh(subdivide_mesh(from, 2)), 5000);
+    DetRng rng(3);
+    s.positions = noise_symmetric(s.positions, 0.004, rng);
+    return moved(s);
+  };
+  auto coarse = [&](const Cage& from) {
+    Cage c = simplify_mesh(triangulate_mesh(subdivide_mesh(from, 3)), 1250);
+    c.tags.scheme = Scheme::Bilinear;  // split flat: the facets' chords stay
+    return moved(triangulate_mesh(subdivide_mesh(c, 1)));
+  };
+  const SyncTuning tu;
+  for (const auto& [name, make] :
+       std::vector<std::pair<std::string, std::function<Cage(const Cage&)>>>{{"noised", noised},
+                                                                           {"coarse", coarse}}) {
+    const CageVerdict unmarked = verdict(m, make(m.original));
+    EXPECT_EQ(unmarked.correspondence, "none") << name;
+    EXPECT_FALSE(unmarked.detected) << name;
+    EXPECT_NE(unmarked.reason.find("unmarked: the recorded mark's estimated strength"),
+              std::string::npos)
+        << name << ": " << unmarked.reason;
+    const nlohmann::json& u = unmarked.synchronisation;
+    ASSERT_TRUE(u.contains("unmarked_check")) << u.dump();
+    EXPECT_GE(u["unmarked_check"]["ratio"].get<double>(), tu.unmarked_ratio) << u.dump();
+    ASSERT_TRUE(u["unmarked_check"].contains("mark_test")) << u.dump();
+    const nlohmann::json& t = u["unmarked_check"]["mark_test"];
+    EXPECT_LT(t["bound"].get<double>(), tu.mark_test_gate) << t.dump();
+    EXPECT_LT(std::abs(t["strength"].get<double>()), 0.05) << t.dump();
+    EXPECT_LT(t["residual"].get<double>(), tu.mark_test_residual) << t.dump();
+    std::printf("%s unmarked copy: %s\n", name.c_str(), u["unmarked_check"].dump().c_str());
+
+    const CageVerdict marked = verdict(m, make(m.marked));
+    const nlohmann::json& k = marked.synchronisation;
+    ASSERT_TRUE(k.contains("unmarked_check")) << k.dump();
+    // Tested (the distance ratio is near 1): the best quick pose may be the surface's half-turn,
+    // which leaves the mark in the residual; the mark shows at another quick pose.
+    if (k["unmarked_check"].contains("mark_test")) {
+      const nlohmann::json& t = k["unmarked_check"]["mark_test"];
+      EXPECT_GT(t["bound"].get<double>(), 0.5) << t.dump();
+      EXPECT_GE(t["poses"].get<int>(), 1) << t.dump();
+    }
+    std::printf("%s marked copy: %s\n", name.c_str(), k["unmarked_check"].dump().c_str());
+    EXPECT_EQ(marked.correspondence, "synchronisation") << name;
+    EXPECT_EQ(marked.extraction.bits_matched, 32u) << name;
+    EXPECT_TRUE(marked.detected) << name;
+  }
 }
 
 // A suspect asset whose first mesh is a tessellated copy of the marked cage and whose second is

@@ -94,7 +94,32 @@ struct UnmarkedCheck {
   double ratio = std::numeric_limits<double>::infinity();  ///< distance / mark
   std::string level;                                       ///< the nearest candidate
   std::size_t poses = 0;                                   ///< quick poses measured
+  /// The informed test (SyncTuning::mark_test_*), when run (tested): the mark's estimated
+  /// strength at the best quick pose, its clustered standard error, the highest upper bound
+  /// over the quick poses tested, and the averaged residual over the mark's own average.
+  bool tested = false;
+  double strength = 0, strength_se = 0, strength_bound = 0, residual = 0;
+  std::size_t strength_poses = 0;
 };
+/// The informed test's reference side, for one candidate: its unmarked refined surface (the
+/// reference's frame), normals, the mark's normal offset of every refined vertex, and indexes.
+struct MarkTarget {
+  MarkTarget(const SyncContext& ctx, const LevelCandidate& c);
+  const LevelCandidate& c;
+  Positions surface, normals;
+  Eigen::VectorXd mark;
+  TriangleIndex index;
+  PointIndex vertices;
+  std::vector<std::uint32_t> first_face;  ///< a triangle of each refined vertex
+};
+/// The informed test at one pose (suspect -> reference): the suspect vertices' signed heights
+/// over the unmarked surface regressed on the mark's offsets at their footpoints.
+struct MarkEstimate {
+  double strength = 0, se = 0, residual = 0;
+  std::size_t blocks = 0;
+};
+MarkEstimate estimate_mark(const SyncContext& ctx, const MarkTarget& target, const Similarity& pose,
+                           std::size_t points);
 /// `quick`: the identity and principal-axes ICP onto `target` (computed, or reused).
 UnmarkedCheck check_unmarked(const SyncContext& ctx, const ReferenceSamples& target,
                              IcpResult& quick);

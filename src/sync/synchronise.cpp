@@ -246,6 +246,12 @@ nlohmann::json SyncResult::to_json() const {
                            {"mark", unmarked_mark},
                            {"ratio", unmarked_ratio},
                            {"level", unmarked_level}};
+  if (unmarked_tested)
+    j["unmarked_check"]["mark_test"] = {{"strength", unmarked_strength},
+                                        {"se", unmarked_strength_se},
+                                        {"bound", unmarked_strength_bound},
+                                        {"residual", unmarked_residual},
+                                        {"poses", unmarked_strength_poses}};
   j["iterations"] = iterations;
   j["residuals"] = residuals;
   j["vertex_residuals"] = vertex_residuals;
@@ -375,6 +381,23 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
     res.unmarked_mark = u.mark;
     res.unmarked_ratio = u.ratio;
     res.unmarked_level = u.level;
+    res.unmarked_tested = u.tested;
+    res.unmarked_strength = u.strength;
+    res.unmarked_strength_se = u.strength_se;
+    res.unmarked_strength_bound = u.strength_bound;
+    res.unmarked_residual = u.residual;
+    res.unmarked_strength_poses = u.strength_poses;
+    if (u.rejected && u.ratio >= o.tuning.unmarked_ratio) {
+      res.mode = "rejected";
+      res.rejected = "unmarked: the recorded mark's estimated strength on the suspect is " +
+                     std::to_string(u.strength) + " (upper bound " +
+                     std::to_string(u.strength_bound) + " over " +
+                     std::to_string(u.strength_poses) + " quick poses, gate " +
+                     std::to_string(o.tuning.mark_test_gate) + "; 1 = the full mark), residual " +
+                     std::to_string(u.residual) + " of the mark (gate " +
+                     std::to_string(o.tuning.mark_test_residual) + ")";
+      return finish("registration", t0);
+    }
     if (u.rejected) {
       res.mode = "rejected";
       res.rejected = "unmarked: the unmarked reference surface (" + u.level + ") lies within " +

@@ -133,6 +133,14 @@ struct SyncResult {
   /// the candidate.
   double unmarked_distance = 0, unmarked_mark = 0, unmarked_ratio = 0;
   std::string unmarked_level;
+  /// ... and the informed test when it ran (unmarked_tested; SyncTuning::mark_test_*): the
+  /// mark's estimated strength (0 unmarked, 1 marked) at the best quick pose with its standard
+  /// error, the highest upper bound over the quick poses tested, and the averaged residual over
+  /// the mark's own average.
+  bool unmarked_tested = false;
+  double unmarked_strength = 0, unmarked_strength_se = 0, unmarked_strength_bound = 0,
+         unmarked_residual = 0;
+  std::size_t unmarked_strength_poses = 0;
   Similarity registration;  ///< suspect → reference frame (final Procrustes pose, step 6)
   /// Surface fit: RMS distance of the samples to the suspect, relative to the reference's
   /// bounding-box side, at the start (entry 0) and after every solve.

@@ -37,6 +37,25 @@ struct SyncTuning {
   /// at a quick pose, lies within this share of the recorded mark's own surface displacement
   /// is an unmarked copy; no mark of the recorded strength is on it.
   double unmarked_ratio = 0.1;
+  /// The informed test (SyncOptions::marked; sync/unmarked.cpp) for suspects the distance
+  /// ratio does not stop but that lie within mark_test_ratio of the mark from the unmarked
+  /// surface (marked copies measure 0.85-0.93 and skip it): the suspect's signed normal offsets
+  /// from the unmarked surface regressed on the mark's own (t: 0 unmarked, 1 marked; noise and
+  /// chordal error add to both hypotheses alike). Rejected when t plus mark_test_z standard
+  /// errors (clustered over mark_test_cells^3 cells of the side: neighbouring errors are
+  /// correlated) is below mark_test_gate — the full search detects blends from 0.2 of the mark
+  /// — at every quick pose within mark_test_poses of the best, and the residual left, averaged
+  /// over mark_test_neighbours neighbouring rows (white noise averages out, a mark-sized field at
+  /// a wrong correspondence does not), is below mark_test_residual of the mark's own average.
+  double mark_test_ratio = 3.0;
+  double mark_test_gate = 0.05;
+  double mark_test_z = 2.0;
+  int mark_test_cells = 8;
+  double mark_test_poses = 1.25;
+  std::size_t mark_test_neighbours = 24;
+  double mark_test_residual = 0.35;
+  std::size_t mark_test_points = 8000;
+  std::size_t mark_test_screen = 1000;
   /// ... the refined vertices per candidate measured, the suspect samples a surface of
   /// revolution's quick turn sweep uses and the sweep's minima refined.
   std::size_t unmarked_points = 2000;
