@@ -343,7 +343,7 @@ int main(int argc, char** argv) {
          "check_cpu_s,cpu_s,cpu_suspects_per_s,registry_kind,machine\n";
   cat_csv << "registry_records,category,suspects,detected,correct,false_positives,mean_ms,p50_ms,"
              "p95_ms,mean_index_ms,mean_records_tried,mean_groups_tried,mean_load_ms,mean_fit_ms,"
-             "mean_register_ms,mean_sync_ms,mean_decode_ms\n";
+             "mean_register_ms,mean_sync_ms,mean_decode_ms,mean_synchronisations\n";
   build << "registry_records,added,build_s,file_mb\n";
   build << marked << "," << marked << "," << embed_s << "," << fs::file_size(reg1k) / 1048576.0
         << "\n";
@@ -442,7 +442,7 @@ int main(int argc, char** argv) {
     vo.jobs = a.jobs;
     std::map<std::string, std::vector<double>> times;
     std::map<std::string, std::size_t> n, det, ok, fp;
-    std::map<std::string, double> tried, groups, index_ms;
+    std::map<std::string, double> tried, groups, syncs, index_ms;
     const char* stages[] = {"load", "fit", "register", "sync", "decode"};
     std::map<std::string, std::map<std::string, double>> stage_ms;  // category -> stage -> sum
     std::size_t errors = 0;
@@ -463,6 +463,7 @@ int main(int argc, char** argv) {
       times[e.category].push_back(r.time_ms);
       tried[e.category] += static_cast<double>(r.id.records_tried);
       groups[e.category] += static_cast<double>(r.id.groups_tried);
+      syncs[e.category] += static_cast<double>(r.id.synchronisations);
       index_ms[e.category] += r.id.index_ms;
       for (const auto& [stage, ms] : r.id.stage_ms) stage_ms[e.category][stage] += ms;
       if (r.failed) {
@@ -506,7 +507,7 @@ int main(int argc, char** argv) {
               << groups[c] / std::max<std::size_t>(1, n[c]);
       for (const char* st : stages)
         cat_csv << "," << stage_ms[c][st] / static_cast<double>(std::max<std::size_t>(1, n[c]));
-      cat_csv << "\n";
+      cat_csv << "," << syncs[c] / static_cast<double>(std::max<std::size_t>(1, n[c])) << "\n";
       correct += ok[c];
       all_index += index_ms[c];
       false_pos += fp[c];

@@ -221,8 +221,8 @@ TEST_F(Scale, LookAlikeFloodDoesNotHideTheTrueRecipient) {
 
 // A tessellated copy: one synchronisation serves the whole group of an asset's recipients (they
 // share the original cage and plan), yet every recipient's message is tested and the true one
-// named. The group's marked cage is passed to the synchronisation (SyncOptions::marked: its early
-// check for unmarked copies), and the unmarked original, tessellated the same way, is not detected.
+// named. The group's marked cage is passed to the synchronisation (SyncOptions::marked), whose
+// early check rejects the unmarked original, tessellated the same way, before any full fit.
 TEST_F(Scale, TessellatedCopySynchronisedOnceForEveryRecipient) {
   Registry reg((dir / "reg.db").string(), true);
   const Cage base = blob();
@@ -260,8 +260,47 @@ TEST_F(Scale, TessellatedCopySynchronisedOnceForEveryRecipient) {
   EXPECT_EQ(t.verdict.extraction.bits_matched, 32u);
   const Identification u = identify(base.positions);
   EXPECT_FALSE(u.detected);
-  // The group's marked cage reached the synchronisation: its unmarked-copy check was measured.
-  ASSERT_TRUE(u.sync.contains("unmarked_check")) << u.reason << " " << u.sync.dump();
-  EXPECT_GT(u.sync["unmarked_check"]["mark"].get<double>(), 0.0);
+  // The group's marked cage reached the synchronisation: the unmarked copy was rejected by its
+  // early check, and the marked copy passed the same check.
+  EXPECT_NE(u.reason.find("rejected the suspect: unmarked"), std::string::npos) << u.reason;
   EXPECT_TRUE(t.sync.contains("unmarked_check")) << t.sync.dump();
+}
+
+// A flood of look-alikes of one asset fills the candidate budget (max_groups) of a tessellated
+// suspect, so its own record is not on the first list: the one synchronisation it gets (onto a
+// look-alike) recovers its cage, whose signature then finds the record, decoded without a
+// second synchronisation; the true recipient is named.
+TEST_F(Scale, CappedListStillFindsTheTessellatedTrueRecord) {
+  Registry reg((dir / "reg.db").string(), true);
+  const Cage base = blob();
+  DetRng rng(31);
+  for (int v = 0; v < 40; ++v) {
+    Cage c = base;
+    c.positions = look_alike(base.positions, rng, 0.01 + 0.002 * v);
+    const Made m = make_record(c, recipient_message(kKey, "decoy" + std::to_string(v), 32),
+                               "decoy" + std::to_string(v));
+    const std::vector<Positions> marked{m.marked};
+    reg.add(m.text, m.record, m.record.input_path, "decoy" + std::to_string(v), &marked);
+  }
+  std::vector<Made> recipients;
+  for (const char* r : {"ann", "ben"}) {
+    recipients.push_back(make_record(base, recipient_message(kKey, r, 32), "blob.obj"));
+    const std::vector<Positions> marked{recipients.back().marked};
+    reg.add(recipients.back().text, recipients.back().record, "blob.obj", r, &marked);
+  }
+  IdentifyOptions o;
+  o.key = kKey;
+  Identifier id(reg, o);
+  Cage c = base;
+  c.positions = recipients[1].marked;
+  Cage s = subdivide_mesh(c, 1);
+  s.positions = random_similarity(rng, bounding_box(s.positions).largest_side()).apply(s.positions);
+  std::unique_ptr<Asset> a = read_asset(kSamples + "/blob.obj");
+  a->meshes.at(0).cage = s;
+  const Identification t = id.identify(*a, "");
+  EXPECT_TRUE(t.detected) << t.reason;
+  EXPECT_EQ(t.recipient, "ben");
+  EXPECT_EQ(t.verdict.extraction.bits_matched, 32u);
+  EXPECT_EQ(t.synchronisations, 1u);
+  EXPECT_EQ(t.via.rfind("sync:", 0), 0u) << t.via << ": found through the fitted cage";
 }

@@ -82,6 +82,7 @@ nlohmann::json SuspectResult::to_json(double threshold) const {
   j["records_tried"] = id.records_tried;
   j["records_searched"] = id.records_searched;
   j["groups_tried"] = id.groups_tried;
+  j["synchronisations"] = id.synchronisations;
   j["bits_matched"] = e.bits_matched;
   j["bits_total"] = e.bits_total;
   j["correlation"] = e.correlation;

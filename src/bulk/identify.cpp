@@ -192,7 +192,7 @@ CageJudge Identifier::judge_for(const ReferenceCage& ref) const {
 }
 
 Correspondence Identifier::correspond_to(const ReferenceCage& ref, const AssetMesh& mesh,
-                                         bool allow_sync) const {
+                                         bool allow_sync, std::optional<Align> align) const {
   MarkBand band;
   const Positions* marked = nullptr;
   try {
@@ -206,8 +206,8 @@ Correspondence Identifier::correspond_to(const ReferenceCage& ref, const AssetMe
   } catch (const RecordError&) {
     // a damaged record: matched without band or early rejection (the decode reports it)
   }
-  return correspond(ref.cage.original, mesh.cage.topology, mesh.cage.positions, options_.align,
-                    allow_sync, judge_for(ref), true, band, marked);
+  return correspond(ref.cage.original, mesh.cage.topology, mesh.cage.positions,
+                    align.value_or(options_.align), allow_sync, judge_for(ref), true, band, marked);
 }
 
 void Identifier::try_group(const Group& g, const ReferenceCage& ref,
@@ -397,6 +397,31 @@ void Identifier::shortlist_others(const AssetMesh& mesh, std::vector<Try>& other
       kept.push_back(others[i]);
       ++affine;
     }
+  // Cages the suspect is denser than, nearest in vertex order first (stable: index order
+  // otherwise). A tessellation in the refiner's usual order starts with the cage's own vertex
+  // points, so the true record's cage fits the suspect's first rows far better than a
+  // look-alike's; its synchronisation then answers in its cheap vertex-order step, while a
+  // look-alike's runs the full surface fit. Geometry only: the search list stays fixed.
+  {
+    std::vector<std::pair<double, std::size_t>> lead;
+    for (std::size_t i : far) {
+      const Positions& rp = others[i].ref->cage.original.positions;
+      const Positions head = mesh.cage.positions.topRows(rp.rows());
+      double r = std::numeric_limits<double>::infinity();
+      try {
+        const double side = bounding_box(head).largest_side();
+        if (side > 0)
+          r = std::sqrt((fit_affine(rp, head).apply(rp) - head).rowwise().squaredNorm().mean()) /
+              side;
+      } catch (const InputError&) {
+        // a degenerate (flat) reference: last
+      }
+      lead.emplace_back(r, i);
+    }
+    std::stable_sort(lead.begin(), lead.end(),
+                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    for (std::size_t k = 0; k < lead.size(); ++k) far[k] = lead[k].second;
+  }
   for (std::size_t k = 0; k < far.size() && k < options_.max_groups; ++k)
     kept.push_back(others[far[k]]);
   others = std::move(kept);
@@ -412,10 +437,19 @@ void Identifier::presynchronise(const AssetMesh& mesh, MeshPlan& plan, Identific
   }
   if (!all_far) return;
   Try& first = plan.others.front();
+  Correspondence sim;
   {
     StageTimer timer(best, "sync");
-    first.c = correspond_to(*first.ref, mesh, true);
+    // Fitted by a similarity only: the cage keeps the suspect's own shape (an affine fit would
+    // bend it towards this reference's), so its signature finds the suspect's record even when
+    // a flood of look-alikes kept that record off the list. The affine fit is applied after.
+    sim = correspond_to(*first.ref, mesh, true, Align::Similarity);
+    first.c = options_.align == Align::Similarity
+                  ? sim
+                  : transfer_correspondence(sim, first.ref->cage.original, first.ref->cage.original,
+                                            options_.align);
     first.tried = true;
+    ++best.synchronisations;
   }
   ++plan.presynced;
   if (!first.c.found) return;
@@ -423,7 +457,7 @@ void Identifier::presynchronise(const AssetMesh& mesh, MeshPlan& plan, Identific
   try {
     const Topology& ft = first.ref->cage.original.topology;
     more = registry_->candidates(
-        key_id_, surface_signature(ft, first.c.positions), vertex_signature(ft, first.c.positions),
+        key_id_, surface_signature(ft, sim.positions), vertex_signature(ft, sim.positions),
         options_.tolerance, std::max<std::size_t>(1, options_.fetch_factor) * options_.max_groups,
         0);
   } catch (const InputError&) {
@@ -526,6 +560,7 @@ void Identifier::attempt(Try& t, bool allow_sync, const AssetMesh& mesh, std::si
     // A synchronisation that was tried (found or not) is "sync"; vertex maps are "register".
     const bool synced =
         allow_sync && !t.c.needs_synchronisation && (t.c.method == "synchronisation" || !t.c.found);
+    best.synchronisations += synced ? 1 : 0;
     best.stage_ms[synced ? "sync" : "register"] +=
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   }

@@ -15,6 +15,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -103,8 +104,9 @@ struct Identification {
   /// any decoding; >= records_tried, which stops at the first decisive record). The correction
   /// uses records_searched, which keeps it valid despite the early stop.
   std::size_t records_tried = 0, groups_tried = 0, records_searched = 0;
-  std::string via;      ///< how the best group was found ("sha256", "surface:2", ...)
-  double index_ms = 0;  ///< spent finding candidates (signatures + registry queries)
+  std::size_t synchronisations = 0;  ///< surface fits run (the costly step; <= max_sync a mesh)
+  std::string via;                   ///< how the best group was found ("sha256", "surface:2", ...)
+  double index_ms = 0;               ///< spent finding candidates (signatures + registry queries)
   /// Wall time by stage (ms): "load" (reading and authenticating the listed references), "fit"
   /// (the same-topology tier's affine fits), "register" (vertex maps of relabelled or Draco
   /// copies), "sync" (synchronisations), "decode" (analyses, extractions, collusion tests).
@@ -155,8 +157,9 @@ class Identifier {
   /// correspond() as verify calls it: with the reference's mark band for a suspect coarser than
   /// the cage (the resampled cage band-filled from its surviving vertices) and, when a
   /// synchronisation is allowed, the group's marked cage (early rejection of unmarked copies).
-  Correspondence correspond_to(const ReferenceCage& ref, const AssetMesh& mesh,
-                               bool allow_sync) const;
+  /// `align`: the global fit, options.align unless given.
+  Correspondence correspond_to(const ReferenceCage& ref, const AssetMesh& mesh, bool allow_sync,
+                               std::optional<Align> align = std::nullopt) const;
   void try_group(const Group& g, const ReferenceCage& ref,
                  std::shared_ptr<const ReferenceCage> keep, const Correspondence& c,
                  std::size_t mesh_index, Identification& best);
