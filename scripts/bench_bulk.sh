@@ -12,28 +12,36 @@
 # On a loaded 2-core machine the full run takes hours (each 100k registry alone 25-35 minutes to
 # build): cut it with --suspects-per-size (e.g. 200,200,100) or --sizes. Needs ~6 GB in the work
 # folder (default $TMPDIR/cagemark_bench_bulk) for the two 100k registries.
-# Usage: scripts/bench_bulk.sh [BUILD_DIR] [bench_bulk options, e.g. --suspects-per-size 200,200,100]
+# The registries are kept in the work folder ($BENCH_BULK_WORK, default
+# $TMPDIR/cagemark_bench_bulk) and reused by later runs (they depend on the bench's seeds and the
+# record format, not on the identification code); FRESH=1 deletes them first. KINDS selects the
+# registry kinds run (default "adversarial distinct"); results/bulk/summary.md gathers every
+# kind's latest tables.
+# Usage: [FRESH=1] [KINDS=adversarial] scripts/bench_bulk.sh [BUILD_DIR] [bench_bulk options, e.g. --suspects-per-size 200,200,100]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${1:-build}
 shift || true
-WORK=${TMPDIR:-/tmp}/cagemark_bench_bulk
+WORK=${BENCH_BULK_WORK:-${TMPDIR:-/tmp}/cagemark_bench_bulk}
+KINDS=${KINDS:-adversarial distinct}
 cmake -S . -B "$BUILD" -G Ninja -DCAGEMARK_BUILD_BENCH=ON >/dev/null
 cmake --build "$BUILD" --target bench_bulk -j"$(nproc)"
-rm -rf "$WORK"
+if [ "${FRESH:-0}" = 1 ]; then rm -rf "$WORK"; fi
 mkdir -p results/bulk
-echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)" | tee results/bulk/load.txt
 # The second kind reuses the first's 1k registry and suspects (same seeds), not its decoys.
-for kind in adversarial distinct; do
+for kind in $KINDS; do
   mkdir -p "results/bulk/$kind"
-  "$BUILD/bench/bench_bulk" --out "results/bulk/$kind" --work "$WORK" --reuse 1 \
-    --registry-kind "$kind" --jobs 2 --suspects-per-size 1000,1000,300 "$@"
+  echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)" | tee "results/bulk/$kind/load.txt"
+  /usr/bin/time -v "$BUILD/bench/bench_bulk" --out "results/bulk/$kind" --work "$WORK" --reuse 1 \
+    --registry-kind "$kind" --jobs 2 --suspects-per-size 1000,1000,300 "$@" \
+    2> >(tee "results/bulk/$kind/bench.log" >&2)
+  echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)" | tee -a "results/bulk/$kind/load.txt"
 done
-echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)" | tee -a results/bulk/load.txt
 {
   echo "# Bulk identification throughput (scripts/bench_bulk.sh $*)"
   echo
   for kind in adversarial distinct; do
+    [ -f "results/bulk/$kind/summary.md" ] || continue
     echo "## $kind registry"
     echo
     cat "results/bulk/$kind/summary.md"
