@@ -37,10 +37,10 @@
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
-#include <array>
 #include <map>
 #include <memory>
 
@@ -106,7 +106,8 @@ Cage split_flat(const Cage& m) {
   }
   out.topology.num_vertices = pts.size();
   out.positions.resize(static_cast<Eigen::Index>(pts.size()), 3);
-  for (std::size_t i = 0; i < pts.size(); ++i) out.positions.row(static_cast<Eigen::Index>(i)) = pts[i];
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    out.positions.row(static_cast<Eigen::Index>(i)) = pts[i];
   return out;
 }
 

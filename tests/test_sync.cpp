@@ -3,9 +3,9 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
-#include <functional>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <map>
 
@@ -846,7 +846,7 @@ TEST(SyncVerify, NoisedAndCoarseUnmarkedCopiesAreRejectedByTheMarkTestAndMarkedO
   const SyncTuning tu;
   for (const auto& [name, make] :
        std::vector<std::pair<std::string, std::function<Cage(const Cage&)>>>{{"noised", noised},
-                                                                           {"coarse", coarse}}) {
+                                                                             {"coarse", coarse}}) {
     const CageVerdict unmarked = verdict(m, make(m.original));
     EXPECT_EQ(unmarked.correspondence, "none") << name;
     EXPECT_FALSE(unmarked.detected) << name;

@@ -135,7 +135,8 @@ MarkEstimate estimate_mark(const SyncContext& ctx, const MarkTarget& tg, const S
                            std::size_t points) {
   const SyncTuning& tu = ctx.tuning();
   const Positions& sv = ctx.surf.vertices;
-  const Eigen::Index n = sv.rows(), k = std::min<Eigen::Index>(n, static_cast<Eigen::Index>(points));
+  const Eigen::Index n = sv.rows(),
+                     k = std::min<Eigen::Index>(n, static_cast<Eigen::Index>(points));
   const double cap = kCapShare * ctx.side;
   // Suspect vertices (an even stride, unbiased samples of its surface: a vertex's height over
   // a smooth surface carries noise and mark alike) at the pose, in the reference's frame; their
