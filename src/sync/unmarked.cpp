@@ -197,6 +197,45 @@ void measure_pose(const SyncContext& ctx, const Similarity& pose, UnmarkedCheck&
   ++u.poses;
 }
 
+// The informed test at `poses` (the best first), for a suspect the distance ratio did not stop
+// but that lies within mark_test_ratio marks of the measured candidate: rejected when every
+// pose's upper bound is below the gate and the best pose's averaged residual below its gate.
+void run_mark_test(const SyncContext& ctx, const std::vector<Similarity>& poses, UnmarkedCheck& u) {
+  const SyncTuning& tu = ctx.tuning();
+  if (u.rejected || !(u.ratio < tu.mark_test_ratio) || poses.empty()) return;
+  const LevelCandidate* c = nullptr;
+  for (const LevelCandidate& cand : ctx.candidates)
+    if (cand.name == u.level) c = &cand;
+  if (!c) return;
+  u.tested = true;
+  const MarkTarget target(ctx, *c);
+  auto keep = [&](const MarkEstimate& e) {
+    u.strength = e.strength;
+    u.strength_se = e.se;
+    u.residual = e.residual;
+    u.strength_bound = e.strength + tu.mark_test_z * e.se;
+  };
+  // A screen on few vertices first: a marked copy's strength (near 1) is clear on them at one
+  // of the poses.
+  for (const Similarity& p : poses) {
+    const MarkEstimate screen = estimate_mark(ctx, target, p, tu.mark_test_screen);
+    ++u.strength_poses;
+    if (screen.strength - tu.mark_test_z * screen.se > tu.mark_test_gate) {
+      keep(screen);
+      return;
+    }
+  }
+  u.strength_poses = 0;
+  double bound = -std::numeric_limits<double>::infinity();
+  for (const Similarity& p : poses) {
+    const MarkEstimate e = estimate_mark(ctx, target, p, tu.mark_test_points);
+    if (u.strength_poses++ == 0) keep(e);
+    bound = std::max(bound, e.strength + tu.mark_test_z * e.se);
+  }
+  u.strength_bound = bound;
+  u.rejected = u.strength_bound < tu.mark_test_gate && u.residual < tu.mark_test_residual;
+}
+
 }  // namespace
 
 UnmarkedCheck check_unmarked(const SyncContext& ctx, const ReferenceSamples& target,
@@ -215,44 +254,7 @@ UnmarkedCheck check_unmarked(const SyncContext& ctx, const ReferenceSamples& tar
     u.rejected = u.ratio < tu.unmarked_ratio;
     return u.rejected;
   };
-  // The informed test at `poses` (the best first): rejected when every upper bound is below
-  // the gate and the best pose's averaged residual below its gate.
-  auto test = [&](const std::vector<Similarity>& poses) {
-    if (u.rejected || !(u.ratio < tu.mark_test_ratio) || poses.empty()) return;
-    const LevelCandidate* c = nullptr;
-    for (const LevelCandidate& cand : ctx.candidates)
-      if (cand.name == u.level) c = &cand;
-    if (!c) return;
-    u.tested = true;
-    const MarkTarget target(ctx, *c);
-    // A screen on few vertices first: a marked copy's strength (near 1) is clear on them at
-    // one of the poses.
-    for (const Similarity& p : poses) {
-      const MarkEstimate screen = estimate_mark(ctx, target, p, tu.mark_test_screen);
-      ++u.strength_poses;
-      if (screen.strength - tu.mark_test_z * screen.se > tu.mark_test_gate) {
-        u.strength = screen.strength;
-        u.strength_se = screen.se;
-        u.residual = screen.residual;
-        u.strength_bound = screen.strength + tu.mark_test_z * screen.se;
-        return;
-      }
-    }
-    u.strength_poses = 0;
-    for (const Similarity& p : poses) {
-      const MarkEstimate e = estimate_mark(ctx, target, p, tu.mark_test_points);
-      const double bound = e.strength + tu.mark_test_z * e.se;
-      if (u.strength_poses == 0) {
-        u.strength = e.strength;
-        u.strength_se = e.se;
-        u.residual = e.residual;
-        u.strength_bound = bound;
-      }
-      u.strength_bound = std::max(u.strength_bound, bound);
-      ++u.strength_poses;
-    }
-    u.rejected = u.strength_bound < tu.mark_test_gate && u.residual < tu.mark_test_residual;
-  };
+  auto test = [&](const std::vector<Similarity>& poses) { run_mark_test(ctx, poses, u); };
   // The quick pose: ICP from the identity and the principal-axes starts only (no moment
   // search).
   bool settled = false;
@@ -278,8 +280,9 @@ UnmarkedCheck check_unmarked(const SyncContext& ctx, const ReferenceSamples& tar
   flipped.t = half * (flipped.t - mf.centroid) + mf.centroid;
   const TriangleIndex surface(target.base_points, ctx.candidates[target.base].triangles);
   // The best turn is measured only when the swept samples lie near the level-2 surface (within
-  // twice the gate's share of the mark's displacement of it): a marked copy, or a wrong basin,
-  // is left to the full search without the candidates' measurement.
+  // twice the ratio gate's share of the mark's displacement of it, or mark_test_ratio marks for
+  // the informed test): a wrong basin or another shape is left to the full search without the
+  // candidates' measurement.
   const std::vector<Similarity> turned =
       axial_poses(ctx.moving, {quick.front(), flipped}, target.fixed, surface, ctx.side,
                   tu.unmarked_turns, static_cast<Eigen::Index>(tu.unmarked_sweep_points));
