@@ -38,15 +38,18 @@ struct SyncTuning {
   /// is an unmarked copy; no mark of the recorded strength is on it.
   double unmarked_ratio = 0.1;
   /// The informed test (SyncOptions::marked; sync/unmarked.cpp) for suspects the distance
-  /// ratio does not stop but that lie within mark_test_ratio of the mark from the unmarked
-  /// surface (marked copies measure 0.85-0.93 and skip it): the suspect's signed normal offsets
-  /// from the unmarked surface regressed on the mark's own (t: 0 unmarked, 1 marked; noise and
-  /// chordal error add to both hypotheses alike). Rejected when t plus mark_test_z standard
-  /// errors (clustered over mark_test_cells^3 cells of the side: neighbouring errors are
-  /// correlated) is below mark_test_gate — the full search detects blends from 0.2 of the mark
-  /// — at every quick pose within mark_test_poses of the best, and the residual left, averaged
-  /// over mark_test_neighbours neighbouring rows (white noise averages out, a mark-sized field at
-  /// a wrong correspondence does not), is below mark_test_residual of the mark's own average.
+  /// ratio does not stop but that lie within mark_test_ratio marks of the unmarked surface (a
+  /// coarse copy's quick pose 1.2-1.3): the suspect vertices' signed heights over the unmarked
+  /// surface regressed on the mark's own offsets at their footpoints (strength t: 0 unmarked, 1
+  /// marked; noise and chordal error add to both hypotheses alike). Rejected when t plus
+  /// mark_test_z standard errors (clustered over mark_test_cells^3 cells of the side:
+  /// neighbouring errors are correlated) is below mark_test_gate — the full search detects
+  /// blends from 0.15 of the mark, measured t 0.12 there — at every quick pose within
+  /// mark_test_poses of the best score, and the residual left, averaged over
+  /// mark_test_neighbours neighbouring vertices (white noise averages out, a mark-sized field at
+  /// a wrong turn does not), is below mark_test_residual of the mark's own average. On
+  /// mark_test_points suspect vertices, after a screen on mark_test_screen that ends the test at
+  /// the first pose where t is clearly above the gate (a marked copy).
   double mark_test_ratio = 3.0;
   double mark_test_gate = 0.05;
   double mark_test_z = 2.0;
