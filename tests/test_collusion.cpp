@@ -169,6 +169,19 @@ TEST(Collusion, InvariantMarksOfASymmetricCage) {
   const Recipients r = recipients(key, 100);
   const Extraction e =
       extract(p.plan, p.analysis, average(c, p, r, key, {5, 60}, {0.5, 0.5}), key, r.bits[5]);
-  EXPECT_EQ(named_ids(test_collusion(p.plan, key, {e.soft}, r.ids, r.hex, 100.0)),
+  // The two marks read as one; the collusion test takes the spectral mark's values of it.
+  ASSERT_EQ(e.part, MarkPart::Joint);
+  EXPECT_EQ(named_ids(test_collusion(spectral_part(p.plan), key, {part_soft(e, MarkPart::Spectral)},
+                                     r.ids, r.hex, 100.0)),
+            std::vector<std::int64_t>({6, 61}));
+  // What bulk identification runs: the group's test picks the part itself.
+  std::vector<CageCandidate> members;
+  for (std::size_t i = 0; i < r.ids.size(); ++i) {
+    CageCandidate m;
+    m.record_id = r.ids[i];
+    m.message_hex = r.hex[i];
+    members.push_back(m);
+  }
+  EXPECT_EQ(named_ids(test_group_collusion(p.plan, key, {e}, members, 100.0, 1e-6)),
             std::vector<std::int64_t>({6, 61}));
 }

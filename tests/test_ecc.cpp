@@ -11,6 +11,7 @@
 #include "core/prf.h"
 #include "ecc/convolutional.h"
 #include "ecc/interleaver.h"
+#include "ecc/joint.h"
 #include "ecc/repetition.h"
 
 using namespace cagemark;
@@ -348,6 +349,91 @@ TEST(ConvCode, SoftDecodingGainAt3dB) {
   EXPECT_LT(n.soft * 2, n.uncoded);
   EXPECT_LT(n.soft * 4, n.hard);
   EXPECT_GE(n.soft, 1u);  // not a trivially clean channel
+}
+
+// ---------------------------------------------------------------- joint decoding
+
+namespace {
+
+std::vector<double> noisy(const Bits& code, double sigma, DetRng& rng) {
+  std::vector<double> s = to_pm1(code);
+  for (double& v : s) v += sigma * rng.normal();
+  return s;
+}
+
+}  // namespace
+
+TEST(JointViterbi, OneWordDecodesAsViterbi) {
+  DetRng rng(31);
+  for (bool terminate : {true, false})
+    for (const ConvCode& c : test_codes(terminate))
+      for (int trial = 0; trial < 20; ++trial) {
+        const Bits m = random_bits(rng, 24);
+        const std::vector<double> soft = noisy(conv_encode(c, m), 1.2, rng);
+        EXPECT_EQ(viterbi_decode_joint({{&c, &soft, 0.7}}, m.size()), viterbi_decode(c, soft, 24));
+      }
+}
+
+TEST(JointViterbi, EqualsBruteForceMaximumLikelihood) {
+  // Two convolutional words of one K (rates 1/2 and 1/3) and an uncoded repetition word, at
+  // unequal weights: the decoder's message maximises the weighted sum of correlations over all
+  // 2^k messages.
+  const ConvCode a = default_code(2), b = default_code(3);
+  DetRng rng(99);
+  const std::size_t k = 8;
+  for (int trial = 0; trial < 30; ++trial) {
+    const Bits m = random_bits(rng, k);
+    const std::vector<double> sa = noisy(conv_encode(a, m), 1.5, rng),
+                              sb = noisy(conv_encode(b, m), 1.5, rng),
+                              sr = noisy(repetition_encode(m, 2 * k), 1.5, rng);
+    const double wa = 0.8, wb = 0.35, wr = 0.5;
+    const Bits got = viterbi_decode_joint({{&a, &sa, wa}, {&b, &sb, wb}, {nullptr, &sr, wr}}, k);
+    double best = -std::numeric_limits<double>::infinity();
+    for (std::uint32_t x = 0; x < (1u << k); ++x) {
+      Bits c(k);
+      for (std::size_t i = 0; i < k; ++i) c[i] = static_cast<std::uint8_t>((x >> i) & 1u);
+      best = std::max(best, wa * correlation(sa, conv_encode(a, c)) +
+                                wb * correlation(sb, conv_encode(b, c)) +
+                                wr * correlation(sr, repetition_encode(c, 2 * k)));
+    }
+    const double mine = wa * correlation(sa, conv_encode(a, got)) +
+                        wb * correlation(sb, conv_encode(b, got)) +
+                        wr * correlation(sr, repetition_encode(got, 2 * k));
+    EXPECT_NEAR(mine, best, 1e-9 * (1 + std::abs(best)));
+  }
+}
+
+TEST(JointViterbi, TwoHalfEnergyWordsDecodeBetterTogether) {
+  // One message in a rate-1/2 and a rate-1/3 word at equal noise: each alone has the energy of
+  // its own word only; together (maximum-ratio weights, equal here) they have both. Measured
+  // with this seed: bit errors alone 516 (1/2) and 135 (1/3), together 6, of 6400.
+  const ConvCode a = default_code(2), b = default_code(3);
+  DetRng rng(4242);
+  std::size_t ea = 0, eb = 0, ej = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const Bits m = random_bits(rng, 32);
+    const std::vector<double> sa = noisy(conv_encode(a, m), 0.9, rng),
+                              sb = noisy(conv_encode(b, m), 0.9, rng);
+    ea += hamming(viterbi_decode(a, sa, 32), m);
+    eb += hamming(viterbi_decode(b, sb, 32), m);
+    ej += hamming(viterbi_decode_joint({{&a, &sa, 1.0}, {&b, &sb, 1.0}}, 32), m);
+  }
+  SCOPED_TRACE("alone " + std::to_string(ea) + " / " + std::to_string(eb) + ", together " +
+               std::to_string(ej));
+  EXPECT_GE(eb, 20u);  // a channel noisy enough for the comparison to mean something
+  EXPECT_LT(ej * 4, eb);
+  EXPECT_LT(ej * 4, ea);
+}
+
+TEST(JointViterbi, RejectsWordsThatShareNoTrellis) {
+  const ConvCode a = default_code(2), k7 = code_of(7, {0171, 0133}, true);
+  const std::vector<double> sa(coded_length(a, 8), 0.5), s7(coded_length(k7, 8), 0.5);
+  EXPECT_THROW(viterbi_decode_joint({{&a, &sa, 1}, {&k7, &s7, 1}}, 8), UsageError);
+  EXPECT_THROW(viterbi_decode_joint({}, 8), UsageError);
+  const std::vector<double> short_word(5, 1.0);
+  EXPECT_THROW(viterbi_decode_joint({{&a, &short_word, 1}}, 8), UsageError);
+  const std::vector<double> bad{std::nan("")};
+  EXPECT_THROW(viterbi_decode_joint({{nullptr, &bad, 1}}, 1), UsageError);
 }
 
 // ---------------------------------------------------------------- repetition code

@@ -79,30 +79,43 @@ TEST(Identify, MovedDracoCopiesOfSymmetricCagesTryTheirTurns) {
   const std::string path = kData + "/opensubdiv/catmark_pawn.obj";
   ASSERT_TRUE(fs::exists(path)) << "test data missing: " << path;
   const Cage cage = read_asset(path)->meshes.at(0).cage;
-  const Prepared prep = prepare_cage(cage, WatermarkOptions{});
-  Bits message(32, 0);
-  DetRng rng(21);
-  for (auto& bit : message) bit = static_cast<std::uint8_t>(rng.next_u64() & 1);
-  const Bytes key(32, 0x17);
-  const Positions marked = embed_positions(cage, prep, message, key);
-  std::size_t turned = 0;
-  for (int seed = 1; seed <= 8; ++seed) {
-    DetRng r(static_cast<std::uint64_t>(seed));
-    const DracoRoundTrip d = draco_roundtrip(cage.topology, marked, 14);
-    const Positions moved =
-        random_similarity(r, bounding_box(d.positions).largest_side()).apply(d.positions);
-    const Correspondence c = correspond(cage, d.topology, moved, Align::Affine);
-    ASSERT_TRUE(c.found) << seed << ": " << c.reason;
-    EXPECT_EQ(c.method, "nearest") << seed;
-    std::size_t best = extract(prep.plan, prep.analysis, c.positions, key, message).bits_matched;
-    const bool primary_ok = best == 32;
-    for (const Positions& a : c.alternatives)
-      best = std::max(best, extract(prep.plan, prep.analysis, a, key, message).bits_matched);
-    EXPECT_EQ(best, 32u) << "seed " << seed;
-    turned += primary_ok ? 0 : 1;
+  // The spectral layout: a turned match permutes its mark, the alternatives recover it. The
+  // default (symmetry-aware) layout's carrier mark is the same on every turn: the primary match
+  // reads it.
+  for (LayoutChoice layout : {LayoutChoice::Spectral, LayoutChoice::Auto}) {
+    WatermarkOptions o;
+    o.layout = layout;
+    const Prepared prep = prepare_cage(cage, o);
+    Bits message(32, 0);
+    DetRng rng(21);
+    for (auto& bit : message) bit = static_cast<std::uint8_t>(rng.next_u64() & 1);
+    const Bytes key(32, 0x17);
+    const Positions marked = embed_positions(cage, prep, message, key);
+    std::size_t turned = 0;
+    for (int seed = 1; seed <= 8; ++seed) {
+      DetRng r(static_cast<std::uint64_t>(seed));
+      const DracoRoundTrip d = draco_roundtrip(cage.topology, marked, 14);
+      const Positions moved =
+          random_similarity(r, bounding_box(d.positions).largest_side()).apply(d.positions);
+      const Correspondence c = correspond(cage, d.topology, moved, Align::Affine);
+      ASSERT_TRUE(c.found) << seed << ": " << c.reason;
+      EXPECT_EQ(c.method, "nearest") << seed;
+      std::size_t best = extract(prep.plan, prep.analysis, c.positions, key, message).bits_matched;
+      const bool primary_ok = best == 32;
+      for (const Positions& a : c.alternatives)
+        best = std::max(best, extract(prep.plan, prep.analysis, a, key, message).bits_matched);
+      EXPECT_EQ(best, 32u) << "seed " << seed;
+      turned += primary_ok ? 0 : 1;
+    }
+    if (layout == LayoutChoice::Spectral) {
+      // The pawn, a surface of revolution, is matched turned about its axis by every pose here
+      // (8 of 8 measured): the case this test is about.
+      EXPECT_GE(turned, 1u);
+    } else {
+      EXPECT_EQ(prep.plan.layout, Layout::Invariant);
+      EXPECT_EQ(turned, 0u);
+    }
+    std::cout << "[ info ] " << layout_choice_name(layout) << ": " << turned
+              << " of 8 moved Draco copies were matched turned and misread\n";
   }
-  // The pawn, a surface of revolution, is matched turned about its axis by every pose here (8 of
-  // 8 measured): the case this test is about.
-  EXPECT_GE(turned, 1u);
-  std::cout << "[ info ] " << turned << " of 8 moved Draco copies were matched turned\n";
 }

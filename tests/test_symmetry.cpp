@@ -176,8 +176,10 @@ TEST(InvariantLayout, MarkSurvivesSymmetrisationWhereTheSpectralOneDoesNot) {
     EXPECT_NEAR(d_inv / d_spec, 1.0, 0.05) << file;
     // Symmetrising an invariant-layout mark removes its spectral part and nothing of its
     // carrier part (only the original's own asymmetry moves: 1e-4 of the side on the pawn, 4e-4
-    // on the rook), which holds carrier_share of the energy and is what verify then reads.
-    EXPECT_EQ(e_inv.part, MarkPart::Carriers) << file;
+    // on the rook), which holds carrier_share of the energy: the joint reading's measured weights
+    // then rest on the carriers.
+    EXPECT_EQ(e_inv.part, MarkPart::Joint) << file;
+    EXPECT_GT(e_inv.carrier_weight, 0.8) << file;
     EXPECT_NEAR(rms_displacement(c.positions, att_inv), std::sqrt(inv.plan.carrier_share) * d_inv,
                 0.1 * d_inv)
         << file;
@@ -186,6 +188,41 @@ TEST(InvariantLayout, MarkSurvivesSymmetrisationWhereTheSpectralOneDoesNot) {
     EXPECT_EQ(whole.bits_matched, 32u) << file;
     EXPECT_LT(rms_displacement(c.positions, att_spec), 0.6 * d_spec) << file;
   }
+}
+
+TEST(InvariantLayout, JointReadingHasBothMarksEnergyUnderNoise) {
+  // White noise on the marked cage hits both marks: each alone holds half the energy, the joint
+  // reading both. Over all trials the joint reading makes far fewer errors than either mark
+  // alone, and per trial at most two bits fewer than the better one. Measured (pawn, rook,
+  // helmet; 6 trials each, Gaussian noise of 0.9 % of the side per coordinate): bit errors
+  // carriers 27, spectral 61, joint 13 of 576; the joint reading below the better mark in 2 of 18
+  // trials, by one bit each.
+  std::size_t errors[3] = {0, 0, 0};
+  for (const char* file : {"opensubdiv/catmark_pawn.obj", "opensubdiv/catmark_rook.obj",
+                           "opensubdiv/catmark_helmet.obj"}) {
+    const Cage c = load(file);
+    const Prepared inv = prepare_cage(c, layout_options(LayoutChoice::Auto));
+    ASSERT_EQ(inv.plan.layout, Layout::Invariant) << file << ": " << inv.plan.layout_note;
+    const double side = bounding_box(c.positions).largest_side();
+    for (std::uint64_t t = 0; t < 6; ++t) {
+      const Bits msg = message(300 + t);
+      const Bytes key = key_of(400 + t);
+      Positions noisy = embed_positions(c, inv, msg, key);
+      DetRng rng(500 + t);
+      for (Eigen::Index i = 0; i < noisy.size(); ++i) noisy(i) += 0.009 * side * rng.normal();
+      const std::vector<Extraction> r = extract_readings(inv.plan, inv.analysis, noisy, key, msg);
+      ASSERT_EQ(r.size(), 3u);
+      ASSERT_EQ(r[2].part, MarkPart::Joint);
+      EXPECT_GE(r[2].bits_matched + 2, std::max(r[0].bits_matched, r[1].bits_matched)) << file;
+      for (int k = 0; k < 3; ++k) errors[k] += 32 - r[static_cast<std::size_t>(k)].bits_matched;
+      const Extraction chosen = extract(inv.plan, inv.analysis, noisy, key, msg);
+      EXPECT_EQ(chosen.decoded, r[2].decoded);
+    }
+  }
+  SCOPED_TRACE("errors carriers " + std::to_string(errors[0]) + ", spectral " +
+               std::to_string(errors[1]) + ", joint " + std::to_string(errors[2]));
+  EXPECT_GE(std::min(errors[0], errors[1]), 10u);  // noisy enough to tell them apart
+  EXPECT_LT(3 * errors[2], 2 * std::min(errors[0], errors[1]));
 }
 
 TEST(InvariantLayout, IndependentAttackerAndNoiseInTheInvariantBand) {

@@ -126,6 +126,8 @@ TEST(Watermark, RoundTripAllVariants) {
           o.modulation = mod;
           o.code = code;
           o.rate_inverse = rate;
+          o.layout = LayoutChoice::Spectral;  // the coefficients checked below (the torus is
+                                              // 16-fold symmetric: auto would use its carriers)
           if (paper) o.set_paper();
           Prepared p = prepare_cage(c, o);
           Bits msg = random_bits(r, 32);
@@ -176,7 +178,9 @@ TEST(Watermark, UnmarkedAndWrongKeyAreNotDetected) {
 // decoder finds in noise for none (an unmarked noised copy, the mark read with wrong keys).
 TEST(Watermark, DecodingConfidenceTellsAMarkFromNoise) {
   Cage c = torus(16, 10);
-  Prepared p = prepare_cage(c, WatermarkOptions{});
+  WatermarkOptions spectral;
+  spectral.layout = LayoutChoice::Spectral;  // one code word's confidence (the torus is symmetric)
+  Prepared p = prepare_cage(c, spectral);
   DetRng r(11);
   const Bits msg = random_bits(r, 32);
   const Positions m = embed_positions(c, p, msg, kKey);

@@ -10,6 +10,7 @@
 #include "ecc/convolutional.h"
 #include "registry/registry.h"
 #include "watermark/codec.h"
+#include "watermark/plan.h"
 
 namespace cagemark {
 
@@ -237,19 +238,23 @@ CollusionReport test_group_collusion(const Plan& plan, const Bytes& key,
                                      double records_searched, double threshold) {
   if (members.size() < 2) return {};
   // An invariant-layout plan holds two marks: the soft words of the one most of the readings
-  // kept, with that part's plan.
+  // kept (a joint reading counts for the spectral mark and gives its values), with that part's
+  // plan.
   std::size_t carriers = 0, readable = 0;
   for (const Extraction& e : decoded)
     if (!e.no_signal) ++readable, carriers += e.part == MarkPart::Carriers ? 1 : 0;
-  const bool use_carriers = 2 * carriers > readable;
+  const MarkPart use = plan.layout != Layout::Invariant ? MarkPart::Whole
+                       : 2 * carriers > readable        ? MarkPart::Carriers
+                                                        : MarkPart::Spectral;
   std::vector<std::vector<double>> soft;
-  const Extraction* chosen = nullptr;
   for (const Extraction& e : decoded) {
-    if (e.no_signal || (e.part == MarkPart::Carriers) != use_carriers) continue;
-    if (chosen == nullptr) chosen = &e;
-    soft.push_back(e.soft);
+    if (e.no_signal) continue;
+    std::vector<double> s = part_soft(e, use);
+    if (!s.empty()) soft.push_back(std::move(s));
   }
-  const Plan part = chosen != nullptr ? part_plan(plan, *chosen) : plan;
+  const Plan part = use == MarkPart::Carriers   ? carrier_part(plan)
+                    : use == MarkPart::Spectral ? spectral_part(plan)
+                                                : plan;
   std::vector<std::int64_t> ids;
   std::vector<std::string> messages;
   for (const CageCandidate& m : members) {

@@ -42,7 +42,9 @@ nlohmann::json CageVerdict::to_json() const {
   j["false_alarm_probability"] = extraction.false_alarm_probability;
   j["mark_strength"] = extraction.mark_strength;
   if (extraction.part != MarkPart::Whole)
-    j["mark_part"] = extraction.part == MarkPart::Carriers ? "carriers" : "spectral";
+    j["mark_part"] = extraction.part == MarkPart::Carriers   ? "carriers"
+                     : extraction.part == MarkPart::Spectral ? "spectral"
+                                                             : "joint";
   j["suspect_candidates"] = suspect_candidates;
   if (!scene.is_null()) j["scene"] = scene;
   if (!resampling.is_null()) j["resampling"] = resampling;

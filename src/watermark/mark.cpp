@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "ecc/joint.h"
 #include "watermark/codec.h"
 #include "watermark/detection.h"
 #include "watermark/invariant_layout.h"
@@ -116,14 +117,11 @@ Positions hybrid_delta(const Plan& plan, const CageAnalysis& a, const Bits& mess
   return d;
 }
 
-/// Decoded bits, counts and probabilities of a soft code word read with `plan`.
-Extraction read_soft(const Plan& plan, std::vector<double> soft, const KeyedTables& t,
-                     const Bits& expected) {
-  Extraction e;
-  e.soft = std::move(soft);
-  e.decoded = decode_message(plan, e.soft, t);
+/// Bits, counts and probability of `e.decoded` against `expected`; no_signal for an all-zero
+/// soft word.
+void judge_bits(Extraction& e, const Bits& expected) {
   e.bound_to = expected;
-  e.bits_total = plan.bits;
+  e.bits_total = expected.size();
   e.bits_matched = count_equal(e.decoded, expected);
   e.bit_error_rate =
       static_cast<double>(e.bits_total - e.bits_matched) / static_cast<double>(e.bits_total);
@@ -138,10 +136,25 @@ Extraction read_soft(const Plan& plan, std::vector<double> soft, const KeyedTabl
     e.false_alarm_probability = 1.0;
     e.no_signal = true;
   }
-  Bits expected_code = encode_message(plan, expected, t);
+}
+
+/// Mean of soft[from, to) · (±1 code[from, to)), over `intact` (what an intact mark reads).
+double strength_of(const std::vector<double>& soft, const Bits& code, std::size_t from,
+                   std::size_t to, double intact) {
+  if (to <= from) return 0;
   double s = 0;
-  for (std::size_t i = 0; i < e.soft.size(); ++i) s += e.soft[i] * (expected_code[i] ? 1.0 : -1.0);
-  e.mark_strength = e.soft.empty() ? 0 : s / static_cast<double>(e.soft.size());
+  for (std::size_t i = from; i < to; ++i) s += soft[i] * (code[i] ? 1.0 : -1.0);
+  return s / static_cast<double>(to - from) / intact;
+}
+
+/// Decoded bits, counts and probabilities of a soft code word read with `plan`.
+Extraction read_soft(const Plan& plan, std::vector<double> soft, const KeyedTables& t,
+                     const Bits& expected) {
+  Extraction e;
+  e.soft = std::move(soft);
+  e.decoded = decode_message(plan, e.soft, t);
+  judge_bits(e, expected);
+  e.mark_strength = strength_of(e.soft, encode_message(plan, expected, t), 0, e.soft.size(), 1.0);
   return e;
 }
 
@@ -157,64 +170,223 @@ Extraction extract_spectral(const Plan& plan, const Eigen::MatrixXd& c, const By
                    t, expected);
 }
 
-/// The two marks of an invariant-layout plan, each read with its own plan.
+/// An invariant-layout plan's two marks: their plans and keyed tables (one scrambler mask: the
+/// tables differ only in their interleavers' lengths).
+struct HybridParts {
+  HybridParts(const Plan& plan, const Bytes& key, const Bits& message)
+      : carriers(carrier_part(plan)),
+        spectral(spectral_part(plan)),
+        tc(keyed_tables(carriers, key, message)),
+        ts(keyed_tables(spectral, key, message)),
+        share(plan.carrier_share) {}
+  Plan carriers, spectral;
+  KeyedTables tc, ts;
+  double share;
+  /// What the spectral mark's soft values read when intact (it is embedded at √(1 − share)).
+  double spectral_intact() const { return std::sqrt(1 - share); }
+  /// One trellis holds both code words: convolutional codes of one K and tail, or repetition.
+  bool joint() const {
+    if (share >= 1) return false;
+    const bool cc = carriers.code == CodeKind::Convolutional,
+               sc = spectral.code == CodeKind::Convolutional;
+    return !(cc && sc) || (carriers.conv.constraint_length == spectral.conv.constraint_length &&
+                           carriers.conv.terminate == spectral.conv.terminate);
+  }
+  /// Prior maximum-ratio weights (white noise on the cage): mean over variance per soft value.
+  /// A carrier value reads 1 intact at a variance ∝ m_c / share, a spectral one √(1 − share) at
+  /// a variance ∝ m_s (both marks spend the plan's energy E over their own code length).
+  double carrier_prior() const { return share / static_cast<double>(carriers.code_length); }
+  double spectral_prior() const {
+    return spectral_intact() / static_cast<double>(spectral.code_length);
+  }
+  Bits decode(const std::vector<double>& soft, std::size_t split, double wc, double ws) const {
+    const std::vector<double> c(soft.begin(), soft.begin() + static_cast<std::ptrdiff_t>(split)),
+        s(soft.begin() + static_cast<std::ptrdiff_t>(split), soft.end());
+    const SoftWord a{carriers.code == CodeKind::Convolutional ? &carriers.conv : nullptr, &c, wc};
+    const SoftWord b{spectral.code == CodeKind::Convolutional ? &spectral.conv : nullptr, &s, ws};
+    Bits m = viterbi_decode_joint({a, b}, carriers.bits);
+    for (std::size_t i = 0; i < m.size(); ++i) m[i] ^= tc.mask[i];
+    return m;
+  }
+  Bits encode(const Bits& message) const {
+    Bits code = encode_message(carriers, message, tc);
+    const Bits s = encode_message(spectral, message, ts);
+    code.insert(code.end(), s.begin(), s.end());
+    return code;
+  }
+};
+
+/// A mark's maximum-ratio weight measured on its own reading: mean over noise variance of its
+/// soft values against the code word of its own decoding, the mean at most what the intact
+/// mark reads (an attack adds error, it cannot strengthen the mark) and the variance what the
+/// values' power leaves beside that mean. So a mark the suspect lost (tiny values, or values
+/// swamped by error: a symmetric quantisation on the carriers) weighs little, one that survives
+/// counts at its own reliability.
+double measured_weight(const std::vector<double>& soft, const Bits& own_code, double intact) {
+  if (soft.empty()) return 0;
+  const double n = static_cast<double>(soft.size());
+  double agree = 0, power = 0;
+  for (std::size_t i = 0; i < soft.size(); ++i) {
+    agree += soft[i] * (own_code[i] ? 1.0 : -1.0);
+    power += soft[i] * soft[i];
+  }
+  const double mean = std::clamp(agree / n, 0.0, intact);
+  const double var = std::max(power / n - mean * mean, 1e-6 * (power / n) + 1e-12);
+  return mean / var;
+}
+
+/// Both marks read as one: the carriers' soft values, then the spectral mark's, decoded in one
+/// trellis search, each mark weighted by measured_weight on its own reading (the white-noise
+/// prior weights when neither reads anything). No expected message is involved.
+Extraction read_joint(const HybridParts& h, const Extraction& carriers, const Extraction& spectral,
+                      const Bits& expected) {
+  Extraction e;
+  e.part = MarkPart::Joint;
+  e.carrier_values = carriers.soft.size();
+  e.soft = carriers.soft;
+  e.soft.insert(e.soft.end(), spectral.soft.begin(), spectral.soft.end());
+  const std::size_t split = e.carrier_values;
+  // Each mark weighed on its own decoding, then again on the joint decoding these weights give
+  // (better decisions, so better estimates), and the final decoding with those.
+  auto weigh = [&](const Bits& code_c, const Bits& code_s) {
+    double wc = measured_weight(carriers.soft, code_c, 1.0),
+           ws = measured_weight(spectral.soft, code_s, h.spectral_intact());
+    if (!(wc + ws > 0)) wc = h.carrier_prior(), ws = h.spectral_prior();
+    e.carrier_weight = wc / (wc + ws);
+    e.spectral_weight = ws / (wc + ws);
+    e.decoded = h.decode(e.soft, split, e.carrier_weight, e.spectral_weight);
+  };
+  weigh(encode_message(h.carriers, carriers.decoded, h.tc),
+        encode_message(h.spectral, spectral.decoded, h.ts));
+  weigh(encode_message(h.carriers, e.decoded, h.tc), encode_message(h.spectral, e.decoded, h.ts));
+  judge_bits(e, expected);
+  const Bits code = h.encode(expected);
+  const double mc = static_cast<double>(split), ms = static_cast<double>(spectral.soft.size());
+  e.mark_strength = (mc * strength_of(e.soft, code, 0, split, 1.0) +
+                     ms * strength_of(e.soft, code, split, e.soft.size(), h.spectral_intact())) /
+                    (mc + ms);
+  return e;
+}
+
+/// The readings of an invariant-layout plan: each mark alone and, when one trellis holds both,
+/// the two together.
 struct HybridReading {
-  Extraction carriers, spectral;
+  Extraction carriers, spectral, joint;
+  bool has_spectral = false, has_joint = false;
 };
 
 HybridReading read_hybrid(const Plan& plan, const CageAnalysis& a, const Positions& diff,
                           const Bytes& key, const Bits& expected) {
-  const Plan cp = carrier_part(plan);
-  const KeyedTables t = keyed_tables(cp, key, expected);
+  const HybridParts h(plan, key, expected);
   HybridReading r;
-  r.carriers = read_soft(cp, invariant_soft(cp, a.carriers, diff, t), t, expected);
+  r.carriers =
+      read_soft(h.carriers, invariant_soft(h.carriers, a.carriers, diff, h.tc), h.tc, expected);
   r.carriers.part = MarkPart::Carriers;
-  if (plan.carrier_share < 1) {
-    r.spectral = extract_spectral(spectral_part(plan),
-                                  a.basis.vectors.transpose() * remove_invariant(a.carriers, diff),
-                                  key, expected);
-    r.spectral.part = MarkPart::Spectral;
+  if (plan.carrier_share >= 1) return r;
+  r.spectral = extract_spectral(
+      h.spectral, a.basis.vectors.transpose() * remove_invariant(a.carriers, diff), key, expected);
+  r.spectral.part = MarkPart::Spectral;
+  r.has_spectral = true;
+  if (h.joint()) {
+    r.joint = read_joint(h, r.carriers, r.spectral, expected);
+    r.has_joint = true;
   }
   return r;
+}
+
+/// The code word of `message` in the part `e` was read from (both parts' words, carriers first,
+/// for a joint reading), scrambled with the mask `e` was read under (of e.bound_to).
+Bits code_of(const Plan& plan, const Extraction& e, const Bytes& key, const Bits& message) {
+  if (e.part == MarkPart::Joint) return HybridParts(plan, key, e.bound_to).encode(message);
+  const Plan p = part_plan(plan, e);
+  return encode_message(p, message, keyed_tables(p, key, e.bound_to));
 }
 
 /// Public seed of the noise words behind null_confidence.
 constexpr std::uint64_t kNullConfidenceSeed = 0x6e756c6c'636f6e66ULL;  // "nullconf"
 constexpr int kNullConfidenceDraws = 16;
 
-/// Where decoding_confidence sits for soft words of noise alone (the mean of 16 Gaussian words
-/// from a public seed) under `part`'s code: ~0.4 for the convolutional codes, ~0.8 for the
-/// uncoded message (each bit is then its own best decoding).
-double null_confidence(const Plan& part, const Bytes& key) {
-  const Bits zeros(part.bits, 0);
-  const KeyedTables t = keyed_tables(part, key, zeros);
+/// A noise reading of `part`: Gaussian soft values at the variances white noise on the cage
+/// gives each part's values (a joint reading's two words at their ratio, HybridParts).
+Extraction noise_reading(const Plan& plan, MarkPart part, const Bytes& key, DetRng& rng) {
+  const Bits zeros(plan.bits, 0);
+  auto draw = [&](std::size_t n, double sd) {
+    std::vector<double> v(n);
+    for (double& x : v) x = sd * rng.normal();
+    return v;
+  };
+  if (part != MarkPart::Joint) {
+    Extraction probe;
+    probe.part = part;
+    const Plan p = part_plan(plan, probe);
+    const KeyedTables t = keyed_tables(p, key, zeros);
+    Extraction e = read_soft(p, draw(p.code_length, 1.0), t, zeros);
+    e.part = part;
+    return e;
+  }
+  const HybridParts h(plan, key, zeros);
+  const Extraction c =
+      read_soft(h.carriers,
+                draw(h.carriers.code_length,
+                     std::sqrt(static_cast<double>(h.carriers.code_length) / h.share)),
+                h.tc, zeros);
+  const Extraction s = read_soft(
+      h.spectral,
+      draw(h.spectral.code_length, std::sqrt(static_cast<double>(h.spectral.code_length))), h.ts,
+      zeros);
+  return read_joint(h, c, s, zeros);
+}
+
+/// Where decoding_confidence sits for soft words of noise alone (the mean of 16 draws from a
+/// public seed) under `part`'s code: ~0.4 for the convolutional codes, ~0.8 for the uncoded
+/// message (each bit is then its own best decoding).
+double null_confidence(const Plan& plan, MarkPart part, const Bytes& key) {
   DetRng rng(kNullConfidenceSeed);
   double sum = 0;
-  for (int d = 0; d < kNullConfidenceDraws; ++d) {
-    std::vector<double> soft(part.code_length);
-    for (double& v : soft) v = rng.normal();
-    sum += decoding_confidence(part, read_soft(part, std::move(soft), t, zeros), key);
-  }
+  for (int d = 0; d < kNullConfidenceDraws; ++d)
+    sum += decoding_confidence(plan, noise_reading(plan, part, key, rng), key);
   return sum / kNullConfidenceDraws;
 }
 
 /// A reading's confidence as a share of the way from its code's noise level to an intact mark
-/// (1): comparable between the two marks' codes. Blind: no expected message involved.
-double excess_confidence(const Plan& part, const Extraction& e, const Bytes& key) {
-  const double floor = null_confidence(part, key);
-  return (decoding_confidence(part, e, key) - floor) / std::max(1e-9, 1 - floor);
+/// (1): comparable between the readings' codes. Blind: no expected message involved.
+double excess_confidence(const Plan& plan, const Extraction& e, const Bytes& key) {
+  const double floor = null_confidence(plan, e.part, key);
+  return (decoding_confidence(plan, e, key) - floor) / std::max(1e-9, 1 - floor);
 }
 
-/// Both marks read; the one whose confidence stands further above its code's noise level is
-/// kept. The choice is blind, so the kept reading's probability needs no correction (as for a
-/// symmetric cage's candidate maps).
-Extraction extract_hybrid(const Plan& plan, const CageAnalysis& a, const Positions& diff,
-                          const Bytes& key, const Bits& expected) {
-  HybridReading r = read_hybrid(plan, a, diff, key, expected);
-  if (plan.carrier_share >= 1) return r.carriers;
-  const bool spectral = excess_confidence(spectral_part(plan), r.spectral, key) >
-                        excess_confidence(carrier_part(plan), r.carriers, key);
-  return spectral ? std::move(r.spectral) : std::move(r.carriers);
+/// The readings of `r` that exist.
+std::vector<Extraction*> readings(HybridReading& r) {
+  std::vector<Extraction*> out{&r.carriers};
+  if (r.has_spectral) out.push_back(&r.spectral);
+  if (r.has_joint) out.push_back(&r.joint);
+  return out;
+}
+
+/// The joint reading when one trellis holds both marks: its measured weights follow whichever
+/// mark survived, and on every attack measured it decoded at least as many bits as the better
+/// mark alone (docs/threat-model.md). Otherwise the reading whose confidence stands further
+/// above its code's noise level. Either way blind, so the kept reading's probability needs no
+/// correction.
+Extraction choose_reading(const Plan& plan, HybridReading& r, const Bytes& key) {
+  if (r.has_joint) return std::move(r.joint);
+  Extraction* best = nullptr;
+  double best_excess = 0;
+  for (Extraction* e : readings(r)) {
+    const double x = excess_confidence(plan, *e, key);
+    if (best == nullptr || x > best_excess) best = e, best_excess = x;
+  }
+  return std::move(*best);
+}
+
+/// The suspect's rows in the analysis' order (the split's, when there is one), after a check of
+/// their number.
+Positions suspect_rows(const CageAnalysis& a, const Positions& original_rows) {
+  Positions rows = a.split ? split_rows(original_rows, *a.split) : original_rows;
+  if (static_cast<std::size_t>(rows.rows()) != static_cast<std::size_t>(a.basis.vectors.rows()))
+    throw InternalError("suspect has " + std::to_string(rows.rows()) + " vertices, the reference " +
+                        std::to_string(a.basis.vectors.rows()));
+  return rows;
 }
 
 }  // namespace
@@ -235,17 +407,24 @@ Positions embed_positions(const Cage& cage, const Prepared& prepared, const Bits
 
 Extraction extract(const Plan& plan, const CageAnalysis& a, const Positions& original_rows,
                    const Bytes& key, const Bits& expected) {
-  Positions expanded;
-  const Positions& suspect =
-      a.split ? (expanded = split_rows(original_rows, *a.split)) : original_rows;
-  if (static_cast<std::size_t>(suspect.rows()) != static_cast<std::size_t>(a.basis.vectors.rows()))
-    throw InternalError("suspect has " + std::to_string(suspect.rows()) +
-                        " vertices, the reference " + std::to_string(a.basis.vectors.rows()));
   // Both cages on the reference basis, in the reference's normalised frame (Sec. 3.5.2).
-  const Positions normalised = normalise(suspect, a.normalisation);
-  if (plan.layout == Layout::Invariant)
-    return extract_hybrid(plan, a, normalised - a.original, key, expected);
+  const Positions normalised = normalise(suspect_rows(a, original_rows), a.normalisation);
+  if (plan.layout == Layout::Invariant) {
+    HybridReading r = read_hybrid(plan, a, normalised - a.original, key, expected);
+    return choose_reading(plan, r, key);
+  }
   return extract_spectral(plan, coefficients(a.basis, normalised) - a.coefficients, key, expected);
+}
+
+std::vector<Extraction> extract_readings(const Plan& plan, const CageAnalysis& a,
+                                         const Positions& original_rows, const Bytes& key,
+                                         const Bits& expected) {
+  if (plan.layout != Layout::Invariant) return {extract(plan, a, original_rows, key, expected)};
+  const Positions normalised = normalise(suspect_rows(a, original_rows), a.normalisation);
+  HybridReading r = read_hybrid(plan, a, normalised - a.original, key, expected);
+  std::vector<Extraction> out;
+  for (Extraction* e : readings(r)) out.push_back(std::move(*e));
+  return out;
 }
 
 Plan part_plan(const Plan& plan, const Extraction& e) {
@@ -254,22 +433,35 @@ Plan part_plan(const Plan& plan, const Extraction& e) {
       return carrier_part(plan);
     case MarkPart::Spectral:
       return spectral_part(plan);
+    case MarkPart::Joint:
+      throw InternalError("part_plan: a joint reading belongs to both of the plan's marks");
     case MarkPart::Whole:
       break;
   }
   return plan;
 }
 
+std::vector<double> part_soft(const Extraction& e, MarkPart part) {
+  if (e.part == part) return e.soft;
+  if (e.part != MarkPart::Joint) return {};
+  const auto split = e.soft.begin() + static_cast<std::ptrdiff_t>(e.carrier_values);
+  if (part == MarkPart::Carriers) return {e.soft.begin(), split};
+  if (part == MarkPart::Spectral) return {split, e.soft.end()};
+  return {};
+}
+
 double decoding_confidence(const Plan& plan, const Extraction& e, const Bytes& key) {
   if (e.soft.empty()) return 0;
-  const Plan p = part_plan(plan, e);
-  const Bits code = encode_message(p, e.decoded, keyed_tables(p, key, e.bound_to));
+  const Bits code = code_of(plan, e, key, e.decoded);
   if (code.size() != e.soft.size())
     throw InternalError("decoding_confidence: code word and soft word differ in length");
   double agree = 0, power = 0;
   for (std::size_t i = 0; i < e.soft.size(); ++i) {
-    agree += e.soft[i] * (code[i] ? 1.0 : -1.0);
-    power += e.soft[i] * e.soft[i];
+    const double w = e.part != MarkPart::Joint ? 1.0
+                     : i < e.carrier_values    ? e.carrier_weight
+                                               : e.spectral_weight;
+    agree += w * e.soft[i] * (code[i] ? 1.0 : -1.0);
+    power += w * w * e.soft[i] * e.soft[i];
   }
   if (!(power > 0)) return 0;
   const double n = static_cast<double>(e.soft.size());
@@ -281,13 +473,11 @@ double blind_confidence(const Plan& plan, const CageAnalysis& a, const Positions
   const Bits zeros(plan.bits, 0);  // sets bits_matched only, which no confidence reads
   if (plan.layout != Layout::Invariant)
     return decoding_confidence(plan, extract(plan, a, suspect, key, zeros), key);
-  Positions expanded;
-  const Positions& rows = a.split ? (expanded = split_rows(suspect, *a.split)) : suspect;
-  const HybridReading r =
-      read_hybrid(plan, a, normalise(rows, a.normalisation) - a.original, key, zeros);
-  const double c = excess_confidence(carrier_part(plan), r.carriers, key);
-  if (plan.carrier_share >= 1) return c;
-  return std::max(c, excess_confidence(spectral_part(plan), r.spectral, key));
+  HybridReading r = read_hybrid(
+      plan, a, normalise(suspect_rows(a, suspect), a.normalisation) - a.original, key, zeros);
+  double best = -1;
+  for (const Extraction* e : readings(r)) best = std::max(best, excess_confidence(plan, *e, key));
+  return best;
 }
 
 Bits decoded_as(const Plan& plan, const Extraction& e, const Bytes& key, const Bits& message) {

@@ -74,6 +74,8 @@ enum class MarkPart {
   Whole,     ///< the spectral layout's mark
   Carriers,  ///< the invariant layout's carrier mark (carrier_part())
   Spectral,  ///< the invariant layout's spectral mark, orthogonal to the invariant fields
+  Joint,     ///< both of the invariant layout's marks decoded as one (soft: the carriers' values,
+             ///< then the spectral mark's; Extraction::carrier_values of them the carriers')
 };
 
 struct Extraction {
@@ -89,15 +91,33 @@ struct Extraction {
       0;  ///< mean of soft·(±1 code word of the expected message); 1 = intact, ~0 = absent
   bool no_signal = false;  ///< the suspect's coefficients equal the original's (an unmarked copy)
   Bits bound_to;           ///< the message whose scrambler mask unscrambled `decoded`
+  std::size_t carrier_values = 0;  ///< MarkPart::Joint: the carriers' share of `soft`
+  /// MarkPart::Joint: the two words' measured weights (sum 1) in the decoding and its confidence.
+  double carrier_weight = 0, spectral_weight = 0;
 };
 /// Reads the mark from a suspect in the reference's vertex order. An invariant-layout plan's two
-/// marks are both read and the one whose decoding confidence stands further above its code's
-/// noise level is returned (Extraction::part); a blind choice, so its probability stands.
+/// marks are read as one (Extraction::part Joint): one message, both code words in one trellis
+/// search, each weighted by the reliability measured on the suspect — the whole mark's energy
+/// where both survive, the carriers' alone after symmetrisation, the spectral mark's alone under
+/// errors that fall on the invariant fields. Blind (no expected message involved), so its
+/// probability stands. (Codes that share no trellis: the single mark whose decoding confidence
+/// stands further above its code's noise level.)
 Extraction extract(const Plan& plan, const CageAnalysis& analysis, const Positions& suspect,
                    const Bytes& key, const Bits& expected);
 
-/// The plan `e`'s soft word and decoded bits belong to (plan itself, or one of its parts).
+/// Every reading of the mark: the plan's only one, or an invariant-layout plan's carriers,
+/// spectral mark and (when one trellis holds both) joint reading, in that order — for reports and
+/// benches; extract() returns the one verify uses.
+std::vector<Extraction> extract_readings(const Plan& plan, const CageAnalysis& analysis,
+                                         const Positions& suspect, const Bytes& key,
+                                         const Bits& expected);
+
+/// The plan `e`'s soft word and decoded bits belong to (plan itself, or one of its parts; a
+/// joint reading's soft word belongs to both parts: InternalError).
 Plan part_plan(const Plan& plan, const Extraction& e);
+/// One part's soft values of `e`: the whole word, or a joint reading's carriers' (`part`
+/// Carriers) or spectral mark's (Spectral) values. Empty when `e` holds none of that part.
+std::vector<double> part_soft(const Extraction& e, MarkPart part);
 
 /// Blind evidence of a mark, without the expected message: how well the soft code word agrees
 /// with the code word of its own decoded message, mean(soft · (±1 code word)) / RMS(soft), in
@@ -109,8 +129,9 @@ Plan part_plan(const Plan& plan, const Extraction& e);
 double decoding_confidence(const Plan& plan, const Extraction& e, const Bytes& key);
 
 /// decoding_confidence of the mark in `suspect` (reference vertex order), for choosing among
-/// candidate correspondences without the expected message. An invariant-layout plan: the larger
-/// of its two marks' confidences, each as a share of the way from its code's noise level to 1.
+/// candidate correspondences without the expected message. An invariant-layout plan: the largest
+/// of its readings' (each mark alone, both together) confidences, each as a share of the way
+/// from its code's noise level to 1.
 double blind_confidence(const Plan& plan, const CageAnalysis& analysis, const Positions& suspect,
                         const Bytes& key);
 

@@ -71,10 +71,10 @@ struct WatermarkOptions {
   bool bind_message = false;
   bool weighted_combining = true;  ///< soft values combined with weights β² (maximum-ratio)
                                    ///< instead of Eq. 19's plain mean
-  /// Spectral by default: on a symmetric cage, errors that are themselves symmetric (coarse
-  /// axis-aligned quantisation, the fit of a symmetric tessellation) land on the invariant
-  /// carriers, so the invariant layout gives up robustness there (docs/threat-model.md).
-  LayoutChoice layout = LayoutChoice::Spectral;
+  /// Auto by default: a cage whose symmetry group has rotations gets the invariant layout (two
+  /// marks of one message, read as one), so averaging it over its group cannot remove the mark;
+  /// any other cage the spectral one, bit for bit (docs/threat-model.md).
+  LayoutChoice layout = LayoutChoice::Auto;
   /// Invariant layout: share of the mark's energy on the invariant carriers; the rest is a
   /// spectral mark on the fields orthogonal to them. Symmetrisation erases the second part and
   /// leaves the first exactly; errors that are themselves symmetric (a symmetric tessellation's
