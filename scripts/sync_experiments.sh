@@ -9,11 +9,13 @@
 # intermediate file live in a temporary folder that is removed at the end. The key is a fixed
 # test key (written there), so a rerun gives the same table.
 #
-# EMBED_ARGS (environment) is passed to every embed, e.g. EMBED_ARGS="--layout auto" for the
-# symmetry-aware layout; EXTRA_CAGES adds cages as NAME:BITS:HEXMESSAGE (e.g.
-# EXTRA_CAGES=catmark_pawn:32:5ca1ab1e, a surface of revolution).
+# EMBED_ARGS (environment) is passed to every embed, e.g. EMBED_ARGS="--layout spectral" for the
+# spectral layout (the default, auto, gives symmetric cages the symmetry-aware one); EXTRA_CAGES
+# adds cages as NAME:BITS:HEXMESSAGE (e.g. EXTRA_CAGES=catmark_car:32:5ca1ab1e).
 #
-# Cages: catmark_helmet, catmark_rook, catmark_bishop (CAD-like, creased; 32 bits) and
+# Cages: catmark_helmet, catmark_rook, catmark_bishop (CAD-like, creased; 32 bits; the helmet
+# 4-fold and the rook 8-fold symmetric, the bishop a mirror), catmark_pawn (a 24-fold surface of
+# revolution; 32 bits) and
 # loop_icos_semisharp (Loop, 48 vertices: 20 bits, the most it holds at rate 1/2; 2^-20 is
 # below the default 1e-6 threshold, so only a perfect decode is "detected").
 # Attacks (each chain from the marked cage; seeds fixed):
@@ -57,7 +59,7 @@ PY
 }
 
 for spec in catmark_helmet:32:5ca1ab1e catmark_rook:32:5ca1ab1e catmark_bishop:32:5ca1ab1e \
-    ${EXTRA_CAGES:-} loop_icos_semisharp:20:ca1ab; do
+    catmark_pawn:32:5ca1ab1e ${EXTRA_CAGES:-} loop_icos_semisharp:20:ca1ab; do
   IFS=: read -r cage bits message <<< "$spec"
   src="$DATA/$cage.obj"
   [ -f "$src" ] || { echo "skipping $cage: $src is missing" >&2; continue; }

@@ -185,3 +185,44 @@ TEST(Collusion, InvariantMarksOfASymmetricCage) {
   EXPECT_EQ(named_ids(test_group_collusion(p.plan, key, {e}, members, 100.0, 1e-6)),
             std::vector<std::int64_t>({6, 61}));
 }
+
+TEST(Collusion, DefaultLayoutOfSymmetricCagesAmongAThousandRecipients) {
+  // The default (symmetry-aware) layout of a surface of revolution: averages of 2 and 3 of 1,000
+  // recipients' copies, through bulk identification's group test. Pairs name both colluders,
+  // trios at least one, nobody else is named.
+  for (const char* file : {"opensubdiv/catmark_rook.obj", "opensubdiv/catmark_pawn.obj"}) {
+    const Cage c = load(file);
+    DetRng rng(31);
+    const Bytes key = rng.bytes(32);
+    const Prepared p = prepare_cage(c, WatermarkOptions{});
+    ASSERT_EQ(p.plan.layout, Layout::Invariant) << file;
+    const Recipients r = recipients(key, 1000);
+    std::vector<CageCandidate> members;
+    for (std::size_t i = 0; i < r.ids.size(); ++i) {
+      CageCandidate m;
+      m.record_id = r.ids[i];
+      m.message_hex = r.hex[i];
+      members.push_back(m);
+    }
+    auto named = [&](const std::vector<std::size_t>& who) {
+      const std::vector<double> w(who.size(), 1.0 / static_cast<double>(who.size()));
+      const Extraction e =
+          extract(p.plan, p.analysis, average(c, p, r, key, who, w), key, r.bits[who[0]]);
+      return named_ids(test_group_collusion(p.plan, key, {e}, members, 1000.0, 1e-6));
+    };
+    for (std::size_t t = 0; t < 4; ++t) {
+      const std::size_t a = (t * 97 + 13) % 1000, b = (t * 97 + 344) % 1000,
+                        d = (t * 97 + 675) % 1000;
+      EXPECT_EQ(named({a, b}), std::vector<std::int64_t>({static_cast<std::int64_t>(a + 1),
+                                                          static_cast<std::int64_t>(b + 1)}))
+          << file << " pair " << t;
+      const std::vector<std::int64_t> trio = named({a, b, d});
+      EXPECT_GE(trio.size(), 1u) << file << " trio " << t;
+      for (std::int64_t id : trio)
+        EXPECT_TRUE(id == static_cast<std::int64_t>(a + 1) ||
+                    id == static_cast<std::int64_t>(b + 1) ||
+                    id == static_cast<std::int64_t>(d + 1))
+            << file << " innocent " << id;
+    }
+  }
+}

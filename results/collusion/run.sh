@@ -4,6 +4,7 @@
 # into one registry (the batch embed's recipient messages), then verifies averages of 2 and 3
 # copies, single copies and the unmarked original with `verify --registry` and tabulates the
 # colluders named. Usage: results/collusion/run.sh [CAGEMARK] [ASSET] [RECIPIENTS] [TRIALS]
+# (OUT: the folder for collusion.csv / collusion.md, default this one; WORK: the copies.)
 set -eu
 CAGEMARK=${1:-build/tools/cagemark}
 ASSET=${2:-tests/data/libigl-tutorial-data/decimated-knight.off}
@@ -25,7 +26,9 @@ while [ $i -lt "$N" ]; do
       --no-distortion --no-self-check > /dev/null
   i=$((i + 1))
 done
-CSV="$HERE/collusion.csv"
+OUT=${OUT:-$HERE}
+mkdir -p "$OUT"
+CSV="$OUT/collusion.csv"
 echo "case,trial,colluders,named,named_colluders,named_innocents,best_false_alarm_probability,detected,screened,records_searched" > "$CSV"
 # Deterministic choices of colluders (trial t: recipients spread over the list).
 pick() {  # pick COUNT TRIAL -> recipient ids
@@ -60,7 +63,7 @@ while [ $t -lt "$TRIALS" ]; do
   [ $t -lt 3 ] && run_case unmarked 0 $t
   t=$((t + 1))
 done
-python3 - "$CSV" "$N" "$ASSET" > "$HERE/collusion.md" <<'PY'
+python3 - "$CSV" "$N" "$ASSET" > "$OUT/collusion.md" <<'PY'
 import csv, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
 print(f"# Collusion among {sys.argv[2]} recipients of `{sys.argv[3]}`\n")
@@ -77,4 +80,4 @@ for case in ["single", "pair", "trio", "unmarked"]:
     worst = max(float(r["best_false_alarm_probability"]) for r in rs)
     print(f"| {case} ({k}) | {len(rs)} | {allnamed} | {one} | {bad} | {worst:.3g} |")
 PY
-cat "$HERE/collusion.md"
+cat "$OUT/collusion.md"

@@ -12,7 +12,7 @@ import csv
 import sys
 
 PAPER, DEFAULT, INV = "lff+conv", "lff+conv+spread+affine", "auto+affine"
-NAMES = {PAPER: "paper", DEFAULT: "default (spectral)", INV: "symmetry-aware (auto)"}
+NAMES = {PAPER: "paper", DEFAULT: "spectral", INV: "symmetry-aware (auto, the default)"}
 
 
 def load(path):
@@ -56,8 +56,8 @@ def main():
     for c in cages:
         print(f"| {c} | " + " | ".join(
             f"{float(dist[(c, v)]['l2']):.5f} ({dist[(c, v)]['coefficients']})" for v in (PAPER, DEFAULT, INV)) + " |")
-    print("\n# The other attacks: symmetry-aware against the default\n")
-    print("Mean correlation (%), default / symmetry-aware (auto), at each attack's two strongest levels.\n")
+    print("\n# The other attacks: symmetry-aware against spectral\n")
+    print("Mean correlation (%), spectral / symmetry-aware (auto, the default), at each attack's two strongest levels.\n")
     print("| cage | " + " | ".join(["noise 0.025", "noise 0.03", "noise-sym 0.0125", "noise-sym 0.015",
                                      "scale 0.25", "scale 0.3", "quantize 5", "quantize 4"]) + " |")
     print("|---|---|---|---|---|---|---|---|---|")

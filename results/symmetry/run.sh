@@ -1,14 +1,15 @@
 #!/bin/sh
-# The symmetrisation table: `cagemark bench` on the five robustness cages (symmetrise attack and
-# the invariant+affine variant included by default), then make_table.py. TRIALS defaults to 20
-# (the shared 2-core machine; results/robustness used 100).
+# The symmetrisation table: `cagemark bench` on the five robustness cages and the helmet
+# (symmetrise attack and the invariant+affine variant included by default), then make_table.py.
+# TRIALS defaults to 20 (the shared 2-core machine; results/robustness used 100).
 set -eu
 CAGEMARK=${CAGEMARK:-build/tools/cagemark}
 TRIALS=${TRIALS:-20}
 OUT=${OUT:-results/symmetry}
 D=tests/data
 "$CAGEMARK" bench $D/opensubdiv/catmark_bishop.obj $D/opensubdiv/catmark_rook.obj \
-  $D/opensubdiv/catmark_pawn.obj $D/libigl-tutorial-data/decimated-knight.off samples/vase.obj \
+  $D/opensubdiv/catmark_helmet.obj $D/opensubdiv/catmark_pawn.obj \
+  $D/libigl-tutorial-data/decimated-knight.off samples/vase.obj \
   --trials "$TRIALS" --jobs 1 --out "$OUT"
 # The asymmetric cage with the earlier table's 100 trials: must match it row for row.
 "$CAGEMARK" bench $D/libigl-tutorial-data/decimated-knight.off --trials 100 --jobs 1 \

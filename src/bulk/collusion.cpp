@@ -232,29 +232,35 @@ CollusionReport test_collusion(const Plan& plan, const Bytes& key,
   return rep;
 }
 
+namespace {
+
+/// The collusion test on one of the plan's marks (`part`: Whole, or an invariant-layout plan's
+/// Carriers / Spectral values of every reading that has them).
+CollusionReport test_part(const Plan& plan, MarkPart part, const Bytes& key,
+                          const std::vector<Extraction>& decoded,
+                          const std::vector<std::int64_t>& ids,
+                          const std::vector<std::string>& messages, double records_searched,
+                          const CollusionOptions& o) {
+  std::vector<std::vector<double>> soft;
+  for (const Extraction& e : decoded) {
+    if (e.no_signal) continue;
+    std::vector<double> s = part_soft(e, part);
+    if (!s.empty()) soft.push_back(std::move(s));
+  }
+  if (soft.empty()) return {};
+  const Plan p = part == MarkPart::Carriers   ? carrier_part(plan)
+                 : part == MarkPart::Spectral ? spectral_part(plan)
+                                              : plan;
+  return test_collusion(p, key, soft, ids, messages, records_searched, o);
+}
+
+}  // namespace
+
 CollusionReport test_group_collusion(const Plan& plan, const Bytes& key,
                                      const std::vector<Extraction>& decoded,
                                      const std::vector<CageCandidate>& members,
                                      double records_searched, double threshold) {
   if (members.size() < 2) return {};
-  // An invariant-layout plan holds two marks: the soft words of the one most of the readings
-  // kept (a joint reading counts for the spectral mark and gives its values), with that part's
-  // plan.
-  std::size_t carriers = 0, readable = 0;
-  for (const Extraction& e : decoded)
-    if (!e.no_signal) ++readable, carriers += e.part == MarkPart::Carriers ? 1 : 0;
-  const MarkPart use = plan.layout != Layout::Invariant ? MarkPart::Whole
-                       : 2 * carriers > readable        ? MarkPart::Carriers
-                                                        : MarkPart::Spectral;
-  std::vector<std::vector<double>> soft;
-  for (const Extraction& e : decoded) {
-    if (e.no_signal) continue;
-    std::vector<double> s = part_soft(e, use);
-    if (!s.empty()) soft.push_back(std::move(s));
-  }
-  const Plan part = use == MarkPart::Carriers   ? carrier_part(plan)
-                    : use == MarkPart::Spectral ? spectral_part(plan)
-                                                : plan;
   std::vector<std::int64_t> ids;
   std::vector<std::string> messages;
   for (const CageCandidate& m : members) {
@@ -263,7 +269,16 @@ CollusionReport test_group_collusion(const Plan& plan, const Bytes& key,
   }
   CollusionOptions o;
   o.threshold = threshold;
-  return test_collusion(part, key, soft, ids, messages, records_searched, o);
+  if (plan.layout != Layout::Invariant)
+    return test_part(plan, MarkPart::Whole, key, decoded, ids, messages, records_searched, o);
+  // An invariant-layout plan holds two marks: each is tested on its own values (a joint reading
+  // has both), every record twice, so each test's probabilities carry twice the records
+  // (Bonferroni), and the report naming more colluders (then the surer) is kept.
+  CollusionReport best;
+  for (MarkPart part : {MarkPart::Carriers, MarkPart::Spectral})
+    keep_stronger(best,
+                  test_part(plan, part, key, decoded, ids, messages, 2 * records_searched, o));
+  return best;
 }
 
 void keep_stronger(CollusionReport& best, CollusionReport c) {

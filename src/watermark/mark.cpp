@@ -364,10 +364,9 @@ std::vector<Extraction*> readings(HybridReading& r) {
 }
 
 /// The joint reading when one trellis holds both marks: its measured weights follow whichever
-/// mark survived, and on every attack measured it decoded at least as many bits as the better
-/// mark alone (docs/threat-model.md). Otherwise the reading whose confidence stands further
-/// above its code's noise level. Either way blind, so the kept reading's probability needs no
-/// correction.
+/// mark survived (symmetrisation, symmetric quantisation) and add both where both survive
+/// (docs/threat-model.md). Otherwise the reading whose confidence stands further above its
+/// code's noise level. Either way blind, so the kept reading's probability needs no correction.
 Extraction choose_reading(const Plan& plan, HybridReading& r, const Bytes& key) {
   if (r.has_joint) return std::move(r.joint);
   Extraction* best = nullptr;
