@@ -20,7 +20,7 @@ namespace cagemark {
 class BasisCache {
  public:
   BasisCache(SpectralOptions spectral, std::size_t max_bytes)
-      : spectral_(std::move(spectral)), max_bytes_(max_bytes) {}
+      : spectral_(spectral), max_bytes_(max_bytes) {}
 
   /// compute_basis(t, usable, spectral) — computed once per (topology, usable) while cached.
   /// Concurrent callers asking for the same basis wait for one computation.
