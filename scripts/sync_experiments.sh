@@ -13,9 +13,9 @@
 # spectral layout (the default, auto, gives symmetric cages the symmetry-aware one); EXTRA_CAGES
 # adds cages as NAME:BITS:HEXMESSAGE (e.g. EXTRA_CAGES=catmark_car:32:5ca1ab1e).
 #
-# Cages: catmark_helmet, catmark_rook, catmark_bishop (CAD-like, creased; 32 bits; the helmet
-# of symmetry order 4 and the rook 8-fold, the bishop a mirror), catmark_pawn (a 24-fold surface of
-# revolution; 32 bits) and
+# Cages: catmark_helmet, catmark_rook, catmark_bishop (CAD-like, creased; 32 bits; the rook
+# 8-fold symmetric, so symmetry-aware by default, the helmet and bishop of small groups, so
+# spectral), catmark_pawn (a 24-fold surface of revolution, symmetry-aware; 32 bits) and
 # loop_icos_semisharp (Loop, 48 vertices: 20 bits, the most it holds at rate 1/2; 2^-20 is
 # below the default 1e-6 threshold, so only a perfect decode is "detected").
 # Attacks (each chain from the marked cage; seeds fixed):

@@ -201,7 +201,7 @@ TEST(InvariantLayout, JointReadingHasBothMarksEnergyUnderNoise) {
   for (const char* file : {"opensubdiv/catmark_pawn.obj", "opensubdiv/catmark_rook.obj",
                            "opensubdiv/catmark_helmet.obj"}) {
     const Cage c = load(file);
-    const Prepared inv = prepare_cage(c, layout_options(LayoutChoice::Auto));
+    const Prepared inv = prepare_cage(c, layout_options(LayoutChoice::Invariant));
     ASSERT_EQ(inv.plan.layout, Layout::Invariant) << file << ": " << inv.plan.layout_note;
     const double side = bounding_box(c.positions).largest_side();
     for (std::uint64_t t = 0; t < 6; ++t) {

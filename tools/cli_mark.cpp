@@ -131,11 +131,12 @@ void add_embed_flags(CLI::App* e, EmbedFlags& f) {
   e->add_flag("--no-scramble", f.no_scramble,
               "Do not XOR the message with a keyed mask before coding");
   e->add_option("--layout", f.layout,
-                "Where the mark goes: auto (the default: a cage whose symmetry group has rotations "
-                "gets a mark on its symmetry-invariant carriers plus a spectral one orthogonal to "
-                "them, read as one, so averaging the cage over its group cannot remove the mark; "
-                "any other cage the spectral layout), spectral (coefficients 1..m, the paper's), "
-                "invariant (as auto for any group, failing when it leaves too few carriers)")
+                "Where the mark goes: auto (the default: a cage whose symmetry group has an axis "
+                "of 3 or more turns, or more than 4 elements, gets a mark on its "
+                "symmetry-invariant carriers plus a spectral one orthogonal to them, read as one, "
+                "so averaging the cage over its group cannot remove the mark; any other cage the "
+                "spectral layout), spectral (coefficients 1..m, the paper's), invariant (as auto "
+                "for any group, failing when it leaves too few carriers)")
       ->check(CLI::IsMember({"auto", "spectral", "invariant"}));
   e->add_flag("--no-distortion", f.no_distortion, "Skip the limit-surface distortion measurement");
   e->add_option("--distortion-level", o.distortion_level,

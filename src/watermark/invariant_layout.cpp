@@ -13,10 +13,14 @@ namespace cagemark {
 
 namespace {
 
-/// Auto: the invariant layout from this group order up. Averaging over a mirror (order 2) halves
-/// a spectral mark's energy and leaves it decodable (bishop, vase: 100 % after symmetrisation,
-/// results/symmetry); rotation groups remove ~(1 − 1/|G|) of it.
-constexpr std::size_t kAutoMinOrder = 3;
+/// Auto: the invariant layout for a group with an N-fold axis, N >= 3 (surfaces of revolution,
+/// N-fold parts), or of more than 4 elements. Averaging over a smaller group (a mirror, a
+/// half-turn and its mirrors) leaves a spectral mark 1/2 to 1/4 of its energy: the bishop and the
+/// vase read it after symmetrisation (100 %), the 72-vertex helmet (2-fold axis, order 4) mostly
+/// (90 %), while its two half-energy marks lost bits through synchronisation (OpenMesh's
+/// decimation to 3x: 29/32 against 32/32) — results/symmetry, docs/threat-model.md.
+constexpr std::size_t kAutoMinFold = 3;
+constexpr std::size_t kAutoMinOrder = 5;
 
 /// The strongest code the carriers hold: what resolve_code picks with `available` = carriers
 /// (rate 1/3, else 1/2, or the user's rate/code), else — unless the user asked for a rate — the
@@ -58,11 +62,11 @@ void plan_invariant(const Cage& cage, const WatermarkOptions& o, const SpectralO
         "no symmetry within " + std::to_string(so.tolerance) + " of the bbox side: spectral layout";
     return;
   }
-  if (o.layout == LayoutChoice::Auto && a.group.order() < kAutoMinOrder) {
-    plan.layout_note =
-        "symmetry group " + summary_text(a.group) +
-        ": averaging over it leaves the spectral mark decodable (measured on mirrored cages), "
-        "spectral layout";
+  if (o.layout == LayoutChoice::Auto && summarise(a.group).fold < kAutoMinFold &&
+      a.group.order() < kAutoMinOrder) {
+    plan.layout_note = "symmetry group " + summary_text(a.group) +
+                       ": averaging over it leaves the spectral mark 1/" +
+                       std::to_string(a.group.order()) + " of its energy, spectral layout";
     return;
   }
   const std::size_t n = cage.num_vertices();

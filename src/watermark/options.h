@@ -29,9 +29,9 @@ enum class Layout {
 };
 /// What the user asks for.
 enum class LayoutChoice {
-  Auto,  ///< Invariant when the cage's symmetry group has rotations (order >= 3; a mirror
-         ///< alone leaves a spectral mark decodable) and its carriers hold the payload,
-         ///< else Spectral (with the reason in Plan::layout_note)
+  Auto,  ///< Invariant when the cage's symmetry group has an axis of 3 or more turns or more
+         ///< than 4 elements (a smaller group leaves a spectral mark decodable) and its carriers
+         ///< hold the payload, else Spectral (with the reason in Plan::layout_note)
   Spectral,
   Invariant,  ///< CapacityError when the group leaves too few carriers; Spectral on an
               ///< asymmetric cage (every pattern is invariant there)
@@ -71,7 +71,7 @@ struct WatermarkOptions {
   bool bind_message = false;
   bool weighted_combining = true;  ///< soft values combined with weights β² (maximum-ratio)
                                    ///< instead of Eq. 19's plain mean
-  /// Auto by default: a cage whose symmetry group has rotations gets the invariant layout (two
+  /// Auto by default: a cage with an N-fold axis (N >= 3) gets the invariant layout (two
   /// marks of one message, read as one), so averaging it over its group cannot remove the mark;
   /// any other cage the spectral one, bit for bit (docs/threat-model.md).
   LayoutChoice layout = LayoutChoice::Auto;
