@@ -10,6 +10,7 @@
 #include "ecc/convolutional.h"
 #include "registry/registry.h"
 #include "watermark/codec.h"
+#include "watermark/plan.h"
 
 namespace cagemark {
 
@@ -231,25 +232,35 @@ CollusionReport test_collusion(const Plan& plan, const Bytes& key,
   return rep;
 }
 
+namespace {
+
+/// The collusion test on one of the plan's marks (`part`: Whole, or an invariant-layout plan's
+/// Carriers / Spectral values of every reading that has them).
+CollusionReport test_part(const Plan& plan, MarkPart part, const Bytes& key,
+                          const std::vector<Extraction>& decoded,
+                          const std::vector<std::int64_t>& ids,
+                          const std::vector<std::string>& messages, double records_searched,
+                          const CollusionOptions& o) {
+  std::vector<std::vector<double>> soft;
+  for (const Extraction& e : decoded) {
+    if (e.no_signal) continue;
+    std::vector<double> s = part_soft(e, part);
+    if (!s.empty()) soft.push_back(std::move(s));
+  }
+  if (soft.empty()) return {};
+  const Plan p = part == MarkPart::Carriers   ? carrier_part(plan)
+                 : part == MarkPart::Spectral ? spectral_part(plan)
+                                              : plan;
+  return test_collusion(p, key, soft, ids, messages, records_searched, o);
+}
+
+}  // namespace
+
 CollusionReport test_group_collusion(const Plan& plan, const Bytes& key,
                                      const std::vector<Extraction>& decoded,
                                      const std::vector<CageCandidate>& members,
                                      double records_searched, double threshold) {
   if (members.size() < 2) return {};
-  // An invariant-layout plan holds two marks: the soft words of the one most of the readings
-  // kept, with that part's plan.
-  std::size_t carriers = 0, readable = 0;
-  for (const Extraction& e : decoded)
-    if (!e.no_signal) ++readable, carriers += e.part == MarkPart::Carriers ? 1 : 0;
-  const bool use_carriers = 2 * carriers > readable;
-  std::vector<std::vector<double>> soft;
-  const Extraction* chosen = nullptr;
-  for (const Extraction& e : decoded) {
-    if (e.no_signal || (e.part == MarkPart::Carriers) != use_carriers) continue;
-    if (chosen == nullptr) chosen = &e;
-    soft.push_back(e.soft);
-  }
-  const Plan part = chosen != nullptr ? part_plan(plan, *chosen) : plan;
   std::vector<std::int64_t> ids;
   std::vector<std::string> messages;
   for (const CageCandidate& m : members) {
@@ -258,7 +269,16 @@ CollusionReport test_group_collusion(const Plan& plan, const Bytes& key,
   }
   CollusionOptions o;
   o.threshold = threshold;
-  return test_collusion(part, key, soft, ids, messages, records_searched, o);
+  if (plan.layout != Layout::Invariant)
+    return test_part(plan, MarkPart::Whole, key, decoded, ids, messages, records_searched, o);
+  // An invariant-layout plan holds two marks: each is tested on its own values (a joint reading
+  // has both), every record twice, so each test's probabilities carry twice the records
+  // (Bonferroni), and the report naming more colluders (then the surer) is kept.
+  CollusionReport best;
+  for (MarkPart part : {MarkPart::Carriers, MarkPart::Spectral})
+    keep_stronger(best,
+                  test_part(plan, part, key, decoded, ids, messages, 2 * records_searched, o));
+  return best;
 }
 
 void keep_stronger(CollusionReport& best, CollusionReport c) {

@@ -29,9 +29,9 @@ enum class Layout {
 };
 /// What the user asks for.
 enum class LayoutChoice {
-  Auto,  ///< Invariant when the cage's symmetry group has rotations (order >= 3; a mirror
-         ///< alone leaves a spectral mark decodable) and its carriers hold the payload,
-         ///< else Spectral (with the reason in Plan::layout_note)
+  Auto,  ///< Invariant when the cage's symmetry group has an axis of 3 or more turns or more
+         ///< than 4 elements (a smaller group leaves a spectral mark decodable) and its carriers
+         ///< hold the payload, else Spectral (with the reason in Plan::layout_note)
   Spectral,
   Invariant,  ///< CapacityError when the group leaves too few carriers; Spectral on an
               ///< asymmetric cage (every pattern is invariant there)
@@ -71,10 +71,10 @@ struct WatermarkOptions {
   bool bind_message = false;
   bool weighted_combining = true;  ///< soft values combined with weights β² (maximum-ratio)
                                    ///< instead of Eq. 19's plain mean
-  /// Spectral by default: on a symmetric cage, errors that are themselves symmetric (coarse
-  /// axis-aligned quantisation, the fit of a symmetric tessellation) land on the invariant
-  /// carriers, so the invariant layout gives up robustness there (docs/threat-model.md).
-  LayoutChoice layout = LayoutChoice::Spectral;
+  /// Auto by default: a cage with an N-fold axis (N >= 3) gets the invariant layout (two
+  /// marks of one message, read as one), so averaging it over its group cannot remove the mark;
+  /// any other cage the spectral one, bit for bit (docs/threat-model.md).
+  LayoutChoice layout = LayoutChoice::Auto;
   /// Invariant layout: share of the mark's energy on the invariant carriers; the rest is a
   /// spectral mark on the fields orthogonal to them. Symmetrisation erases the second part and
   /// leaves the first exactly; errors that are themselves symmetric (a symmetric tessellation's
