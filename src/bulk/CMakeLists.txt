@@ -3,6 +3,7 @@
 add_library(cagemark_bulk STATIC
   inputs.cpp
   identify.cpp
+  identify_plan.cpp
   basis_cache.cpp
   collusion.cpp
   batch_embed.cpp
