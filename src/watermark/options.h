@@ -79,7 +79,7 @@ struct WatermarkOptions {
   /// spectral mark on the fields orthogonal to them. Symmetrisation erases the second part and
   /// leaves the first exactly; errors that are themselves symmetric (a symmetric tessellation's
   /// fit, ring-aligned quantisation) fall on the first part only. Half each: either part alone
-  /// then holds the mark at -3 dB.
+  /// holds the mark at -3 dB; verify reads the two as one, at full strength where both survive.
   double carrier_share = 0.5;
   /// Near-symmetries defended against: per-vertex residual up to this many α (normalised units).
   /// Averaging over a near-symmetry moves vertices by about its residual, so up to ~2α it costs
