@@ -225,6 +225,26 @@ TEST(InvariantLayout, JointReadingHasBothMarksEnergyUnderNoise) {
   EXPECT_LT(3 * errors[2], 2 * std::min(errors[0], errors[1]));
 }
 
+TEST(InvariantLayout, AutoChoosesByTheGroup) {
+  // An axis of 3 or more turns: symmetry-aware; a mirror, or a half-turn and two mirrors (the
+  // helmet, order 4): spectral, with the reason; --layout invariant still marks the helmet so.
+  const std::pair<const char*, Layout> cases[] = {
+      {"opensubdiv/catmark_pawn.obj", Layout::Invariant},
+      {"opensubdiv/catmark_rook.obj", Layout::Invariant},
+      {"opensubdiv/catmark_helmet.obj", Layout::Spectral},
+      {"opensubdiv/catmark_bishop.obj", Layout::Spectral}};
+  for (const auto& [file, layout] : cases) {
+    const Prepared p = prepare_cage(load(file), WatermarkOptions{});
+    EXPECT_EQ(p.plan.layout, layout) << file << ": " << p.plan.layout_note;
+    if (layout == Layout::Spectral)
+      EXPECT_NE(p.plan.layout_note.find("of its energy, spectral layout"), std::string::npos)
+          << file << ": " << p.plan.layout_note;
+  }
+  const Prepared forced =
+      prepare_cage(load("opensubdiv/catmark_helmet.obj"), layout_options(LayoutChoice::Invariant));
+  EXPECT_EQ(forced.plan.layout, Layout::Invariant) << forced.plan.layout_note;
+}
+
 TEST(InvariantLayout, IndependentAttackerAndNoiseInTheInvariantBand) {
   const Cage c = load("opensubdiv/catmark_pawn.obj");
   const Prepared inv = prepare_cage(c, layout_options(LayoutChoice::Invariant));
