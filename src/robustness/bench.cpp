@@ -34,7 +34,7 @@ std::vector<BenchVariant> default_variants() {
       {"lff+conv+spread+affine", Modulation::LFF, CodeKind::Convolutional, true, false,
        Align::Affine},
       // Symmetry-aware: the mark on the cage's group-invariant carriers, for any group
-      // (invariant) or for groups with rotations (auto).
+      // (invariant) or for groups with an axis of 3 or more turns or over 4 elements (auto).
       {"invariant+affine", Modulation::LFF, CodeKind::Convolutional, true, false, Align::Affine,
        LayoutChoice::Invariant},
       {"auto+affine", Modulation::LFF, CodeKind::Convolutional, true, false, Align::Affine,

@@ -29,7 +29,7 @@ struct BenchVariant {
 };
 /// The paper's four variants, the three extension variants (spectral layout), and the
 /// symmetry-aware ones: the last extension on the invariant carriers for any group
-/// ("invariant+affine") and for groups with rotations ("auto+affine", what `--layout auto` does).
+/// ("invariant+affine") and as the default `--layout auto` chooses ("auto+affine").
 std::vector<BenchVariant> default_variants();
 
 struct BenchAttack {
