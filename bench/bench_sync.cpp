@@ -141,6 +141,24 @@ struct Fixture {
     return c;
   }
 
+  // Decimated to `triangles` from the first level of `source` with at least twice as many.
+  static Cage decimated(const Cage& source, long triangles) {
+    int level = 1;
+    while (2 * 625 * (1L << (2 * level)) < 2 * triangles) ++level;
+    return simplify_mesh(triangulate_mesh(subdivide_mesh(source, level)),
+                         static_cast<std::size_t>(triangles / 2));
+  }
+
+  // Relabelled (seed 9) and moved (seed 31), as a copy from other tools comes.
+  static Cage relabelled_and_moved(Cage s) {
+    DetRng rng(9);
+    const Reordered r = reorder(s.topology, s.positions, rng);
+    s.topology = r.topology;
+    DetRng move(31);
+    s.positions = random_similarity(move, 1.0).apply(r.positions);
+    return s;
+  }
+
   const Cage& suspect(const std::string& kind, long triangles) {
     const std::string name = kind + "/" + std::to_string(triangles);
     auto it = suspects.find(name);
@@ -156,49 +174,25 @@ struct Fixture {
       s.positions = noise_symmetric(s.positions, 0.004, rng);
     } else if (kind == "coarse") {
       const Cage fine = triangulate_mesh(subdivide_mesh(blended(), 3));
-      s = split_flat(simplify_mesh(fine, static_cast<std::size_t>(triangles / 8)));
-      DetRng rng(9);
-      const Reordered r = reorder(s.topology, s.positions, rng);
-      s.topology = r.topology;
-      DetRng move(31);
-      s.positions = random_similarity(move, 1.0).apply(r.positions);
+      s = relabelled_and_moved(
+          split_flat(simplify_mesh(fine, static_cast<std::size_t>(triangles / 8))));
     } else if (kind == "similar") {
       // Another asset (four waves instead of three) marked with the same key and message.
       const Cage other = torus(25, 25, 0.35, 4);
       Cage other_marked = other;
       other_marked.positions =
           embed_positions(other, prepare_cage(other, WatermarkOptions{}), message, key);
-      int level = 1;
-      while (2 * 625 * (1L << (2 * level)) < 2 * triangles) ++level;
-      s = simplify_mesh(triangulate_mesh(subdivide_mesh(other_marked, level)),
-                        static_cast<std::size_t>(triangles / 2));
-      DetRng rng(9);
-      const Reordered r = reorder(s.topology, s.positions, rng);
-      s.topology = r.topology;
-      DetRng move(31);
-      s.positions = random_similarity(move, 1.0).apply(r.positions);
+      s = relabelled_and_moved(decimated(other_marked, triangles));
     } else if (kind == "unmarked" || kind == "other") {
       // The moved suspect's recipe from the ORIGINAL cage, or from another asset (a fatter
       // torus with five waves: same topology and size, another shape).
       const Cage source = kind == "unmarked" ? blended() : torus(25, 25, 0.6, 5);
-      int level = 1;
-      while (2 * 625 * (1L << (2 * level)) < 2 * triangles) ++level;
-      s = simplify_mesh(triangulate_mesh(subdivide_mesh(source, level)),
-                        static_cast<std::size_t>(triangles / 2));
-      DetRng rng(9);
-      const Reordered r = reorder(s.topology, s.positions, rng);
-      s.topology = r.topology;
-      DetRng move(31);
-      s.positions = random_similarity(move, 1.0).apply(r.positions);
+      s = relabelled_and_moved(decimated(source, triangles));
     } else if (kind == "exact") {
       const int level = triangles <= 20000 ? 2 : triangles <= 100000 ? 3 : 5;
       s = triangulate_mesh(subdivide_mesh(marked, level));
     } else {
-      // Decimate from the first level with at least twice the wanted triangles.
-      int level = 1;
-      while (2 * 625 * (1L << (2 * level)) < 2 * triangles) ++level;
-      s = simplify_mesh(triangulate_mesh(subdivide_mesh(marked, level)),
-                        static_cast<std::size_t>(triangles / 2));
+      s = decimated(marked, triangles);
       DetRng rng(9);
       const Reordered r = reorder(s.topology, s.positions, rng);
       s.topology = r.topology;
