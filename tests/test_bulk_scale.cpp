@@ -80,6 +80,20 @@ Made make_record(const Cage& c, const Bits& message, const std::string& name) {
   return m;
 }
 
+/// Adds `count` marked look-alikes of `base` to `reg`: look-alike v at strength first + step·v,
+/// named and keyed as prefix + v (also its recipient when `named_recipients`).
+void add_look_alikes(Registry& reg, const Cage& base, DetRng& rng, int count, double first,
+                     double step, const std::string& prefix, bool named_recipients) {
+  for (int v = 0; v < count; ++v) {
+    Cage c = base;
+    c.positions = look_alike(base.positions, rng, first + step * v);
+    const std::string name = prefix + std::to_string(v);
+    const Made m = make_record(c, recipient_message(kKey, name, 32), name);
+    const std::vector<Positions> marked{m.marked};
+    reg.add(m.text, m.record, m.record.input_path, named_recipients ? name : "", &marked);
+  }
+}
+
 class Scale : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -129,14 +143,7 @@ TEST_F(Scale, NearestFirstQueriesMatchTheFullBox) {
   Registry reg((dir / "reg.db").string(), true);
   const Cage base = blob();
   DetRng rng(5);
-  for (int v = 0; v < 40; ++v) {
-    Cage c = base;
-    c.positions = look_alike(base.positions, rng, 0.01 + 0.004 * v);
-    const Made m = make_record(c, recipient_message(kKey, "d" + std::to_string(v), 32),
-                               "d" + std::to_string(v));
-    const std::vector<Positions> marked{m.marked};
-    reg.add(m.text, m.record, m.record.input_path, "", &marked);
-  }
+  add_look_alikes(reg, base, rng, 40, 0.01, 0.004, "d", false);
   const SignatureTolerance tol;
   for (int q = 0; q < 3; ++q) {
     const Positions p = look_alike(base.positions, rng, 0.05);
@@ -176,14 +183,7 @@ TEST_F(Scale, LookAlikeFloodDoesNotHideTheTrueRecipient) {
     reg.add(recipients.back().text, recipients.back().record, "blob.obj", r, &marked);
   }
   DetRng rng(17);
-  for (int v = 0; v < 60; ++v) {
-    Cage c = base;
-    c.positions = look_alike(base.positions, rng, 0.004 + 0.002 * v);
-    const Made m = make_record(c, recipient_message(kKey, "decoy" + std::to_string(v), 32),
-                               "decoy" + std::to_string(v));
-    const std::vector<Positions> marked{m.marked};
-    reg.add(m.text, m.record, m.record.input_path, "decoy" + std::to_string(v), &marked);
-  }
+  add_look_alikes(reg, base, rng, 60, 0.004, 0.002, "decoy", true);
   IdentifyOptions o;
   o.key = kKey;
   Identifier id(reg, o);
@@ -274,14 +274,7 @@ TEST_F(Scale, CappedListStillFindsTheTessellatedTrueRecord) {
   Registry reg((dir / "reg.db").string(), true);
   const Cage base = blob();
   DetRng rng(31);
-  for (int v = 0; v < 40; ++v) {
-    Cage c = base;
-    c.positions = look_alike(base.positions, rng, 0.01 + 0.002 * v);
-    const Made m = make_record(c, recipient_message(kKey, "decoy" + std::to_string(v), 32),
-                               "decoy" + std::to_string(v));
-    const std::vector<Positions> marked{m.marked};
-    reg.add(m.text, m.record, m.record.input_path, "decoy" + std::to_string(v), &marked);
-  }
+  add_look_alikes(reg, base, rng, 40, 0.01, 0.002, "decoy", true);
   std::vector<Made> recipients;
   for (const char* r : {"ann", "ben"}) {
     recipients.push_back(make_record(base, recipient_message(kKey, r, 32), "blob.obj"));
