@@ -2,18 +2,17 @@
 # Scene and level-of-detail measurements of `verify` (docs/scenes.md):
 #   scripts/bench_scene.sh BUILD_DIR [OUT_ROOT]
 # Runs bench_scene (truck and engine: median of 3; scene30: 1 run each, the 110k-triangle
-# suspects are the slow ones) and bench_lod, writing OUT_ROOT/scene/scene_{truck,scene30,engine}.csv
-# and OUT_ROOT/lod/lod.csv (default OUT_ROOT: results), then Markdown tables next to them
-# (scene.md, lod.md). SKIP_LOD=1: the scene benches only. Times are wall clock AND process CPU (user + system, all threads), with the 1-minute
-# load average: on a shared machine the CPU time is the figure to compare.
+# suspects are the slow ones), writing OUT_ROOT/scene/scene_{truck,scene30,engine}.csv and
+# scene.md (default OUT_ROOT: results), then scripts/bench_lod.sh into OUT_ROOT/lod. SKIP_LOD=1:
+# the scene benches only. Times are wall clock AND process CPU (user + system, all threads), with
+# the 1-minute load average: on a shared machine the CPU time is the figure to compare.
 set -euo pipefail
 build=${1:?usage: $0 BUILD_DIR [OUT_ROOT]}
 out=${2:-results}
-mkdir -p "$out/scene" "$out/lod"
+mkdir -p "$out/scene"
 "$build/bench/bench_scene" --only truck --repeat 3 --jobs 2 --out "$out/scene"
 "$build/bench/bench_scene" --only scene30 --repeat 1 --jobs 2 --out "$out/scene"
 "$build/bench/bench_scene" --only engine --repeat 3 --jobs 2 --out "$out/scene"
-[ -n "${SKIP_LOD:-}" ] || "$build/bench/bench_lod" --jobs 2 --out "$out/lod"
 python3 - "$out" <<'PY'
 import csv, os, sys
 out = sys.argv[1]
@@ -28,27 +27,7 @@ with open(f"{out}/scene/scene.md", "w") as f:
             f.write(f"| {r['asset']} | {r['suspect']} | {r['meshes']} | {r['triangles']} | {'yes' if r['detected'] == '1' else 'no'} | "
                     f"{r['cages_detected']}/{r['cages']} | {r['cages_all_bits']} | {r['min_bits']} | {float(r['median_s']):.1f} | "
                     f"{float(r['median_cpu_s']):.1f} | {r['load1']} | {r['correspondences']} |\n")
-if os.environ.get("SKIP_LOD"):
-    sys.exit(0)
-rows = list(csv.DictReader(open(f"{out}/lod/lod.csv")))
-ratios = sorted({r["ratio"] for r in rows}, key=float, reverse=True)
-with open(f"{out}/lod/lod.md", "w") as f:
-    f.write("| asset | simplifier | " + " | ".join(f"{float(x):.0%}" for x in ratios) + " |\n")
-    f.write("|---|---|" + "---|" * len(ratios) + "\n")
-    seen = []
-    for r in rows:
-        if (r["asset"], r["simplifier"]) not in seen:
-            seen.append((r["asset"], r["simplifier"]))
-    for a, s in seen:
-        cells = []
-        for x in ratios:
-            m = [r for r in rows if r["asset"] == a and r["simplifier"] == s and r["ratio"] == x]
-            if not m:
-                cells.append("-")
-            elif m[0]["bits"] == "unreadable":
-                cells.append("unreadable")
-            else:
-                cells.append(m[0]["bits"] + (" ✓" if m[0]["detected"] == "1" else " ✗"))
-        f.write(f"| {a} | {s} | " + " | ".join(cells) + " |\n")
 PY
-echo "wrote $out/scene/scene.md$([ -n "${SKIP_LOD:-}" ] || echo " and $out/lod/lod.md")"
+echo "wrote $out/scene/scene.md"
+# Levels of detail: scripts/bench_lod.sh's run and tables.
+[ -n "${SKIP_LOD:-}" ] || "$(dirname "$0")/bench_lod.sh" "$build" "$out/lod"
