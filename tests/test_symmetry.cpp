@@ -236,9 +236,10 @@ TEST(InvariantLayout, AutoChoosesByTheGroup) {
   for (const auto& [file, layout] : cases) {
     const Prepared p = prepare_cage(load(file), WatermarkOptions{});
     EXPECT_EQ(p.plan.layout, layout) << file << ": " << p.plan.layout_note;
-    if (layout == Layout::Spectral)
+    if (layout == Layout::Spectral) {
       EXPECT_NE(p.plan.layout_note.find("of its energy, spectral layout"), std::string::npos)
           << file << ": " << p.plan.layout_note;
+    }
   }
   const Prepared forced =
       prepare_cage(load("opensubdiv/catmark_helmet.obj"), layout_options(LayoutChoice::Invariant));
