@@ -49,6 +49,8 @@ nlohmann::json CageVerdict::to_json() const {
   if (!scene.is_null()) j["scene"] = scene;
   if (!resampling.is_null()) j["resampling"] = resampling;
   if (!budget.empty()) j["budget"] = budget;
+  if (spectral_ms > 0 || search_ms > 0)
+    j["timings_ms"] = {{"spectral", spectral_ms}, {"search", search_ms}};
   return j;
 }
 
@@ -291,6 +293,8 @@ VerifyReport verify_file(const VerifyOptions& o) {
     // Summed over the cages (CPU time across the workers, not wall time).
     report.timings_ms["spectral"] += spectral_ms[i];
     report.timings_ms["extract"] += extract_ms[i];
+    verdicts[i].spectral_ms = spectral_ms[i];
+    verdicts[i].search_ms = extract_ms[i];
     report.detected = report.detected || verdicts[i].detected;
     report.cages.push_back(std::move(verdicts[i]));
   }

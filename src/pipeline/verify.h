@@ -107,6 +107,9 @@ struct CageVerdict {
   nlohmann::json resampling;
   /// Set when a budget ended the search before every candidate was tried (what and why).
   std::string budget;
+  /// This cage's share of the run, milliseconds: the record's spectral analysis and the search
+  /// over the suspect's meshes (both 0 when not measured).
+  double spectral_ms = 0, search_ms = 0;
   nlohmann::json to_json() const;
 };
 
