@@ -6,7 +6,7 @@ PKGS=(cmake ninja-build g++ pkg-config
       libeigen3-dev libspectra-dev libosd-dev libopenmesh-dev libcgal-dev libnanoflann-dev
       libtinygltf-dev libdraco-dev draco libmeshoptimizer-dev libstb-dev liblz4-dev nlohmann-json3-dev libcli11-dev
       libssl-dev libcurl4-openssl-dev openssl
-      libtbb-dev libsqlite3-dev libgtest-dev libgmock-dev libbenchmark-dev
+      libtbb-dev libsqlite3-dev libsimdjson-dev libgtest-dev libgmock-dev libbenchmark-dev
       chromium)  # chromium: tests/test_report.cpp opens the bulk HTML report headless (no network)
 # --fuzz: also clang, its libFuzzer/sanitizer runtimes and lld, for the sanitizer build and fuzz/
 # (scripts/fuzz.sh, CI); optional for everything else.

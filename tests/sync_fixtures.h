@@ -17,7 +17,8 @@
 
 namespace cagemark::sync_test {
 
-inline const Bytes kKey = {'s', 'y', 'n', 'c', '-', 't', 'e', 's', 't', '-', 'k', 'e', 'y', '-', '0', '1'};
+inline const Bytes kKey = {'s', 'y', 'n', 'c', '-', 't', 'e', 's',
+                           't', '-', 'k', 'e', 'y', '-', '0', '1'};
 
 // The reference cage, its plan and a marked copy (k = 32 bits, alpha = 0.005).
 struct Marked {
@@ -48,7 +49,8 @@ inline double rel_rms_pose_free(const Positions& a, const Positions& b, const Po
 }
 
 // Suspect -> correspondence (the verify path: synchronisation + affine fit) -> extraction.
-inline Extraction verify_suspect(const Marked& m, const Cage& suspect, std::string* method = nullptr) {
+inline Extraction verify_suspect(const Marked& m, const Cage& suspect,
+                                 std::string* method = nullptr) {
   const Correspondence c =
       correspond(m.original, suspect.topology, suspect.positions, Align::Affine);
   if (method) *method = c.method;
@@ -81,6 +83,5 @@ inline Cage simplified_moved(const Marked& m, double factor, std::uint64_t seed)
   s.positions = random_similarity(rng, 1.0).apply(r.positions);
   return s;
 }
-
 
 }  // namespace cagemark::sync_test

@@ -347,6 +347,11 @@ TEST_F(RegistryLog, EverySqliteEditIsFoundAndBulkVerifyRefuses) {
        "the log's row text or hash was edited"},
       {"index", "UPDATE cages SET message_hex = '0a0a0a0a' WHERE record_id = 2",
        "index table's cage row differs"},
+      // Well-formed but for one number deep in the text: the check validates every value.
+      {"unreadable_text",
+       "UPDATE records SET record_json = '{\"cages\": [{\"index\": 0, \"message_hex\": "
+       "\"0a\", \"basis\": [1.5e]}]}' WHERE id = 2",
+       "the record text is not a readable record"},
       {"truncated", "DELETE FROM records WHERE id = 3; DELETE FROM log WHERE seq = 3",
        "rows were deleted from its end"},
   };

@@ -1,8 +1,15 @@
 // The registry's append-only log: hash chain, row signatures, heads and the check (registry.h).
+#include <simdjson.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <cstdint>
 #include <map>
 #include <optional>
 #include <set>
 #include <sstream>
+#include <string_view>
+#include <vector>
 
 #include "core/error.h"
 #include "evidence/timestamp.h"
@@ -67,17 +74,78 @@ bool signature_valid(const IdentityKey& key, const std::string& message, const s
 }
 
 /// The message of each cage of a record text (false when it is not a readable record). The text
-/// itself is bound to the log by its SHA-256; only these fields are read here.
-bool cage_messages(const std::string& text, std::map<std::size_t, std::string>& out) {
-  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
-  if (!j.is_object() || !j.contains("cages") || !j["cages"].is_array()) return false;
-  for (const auto& cj : j["cages"]) {
-    if (!cj.is_object() || !cj.contains("index") || !cj["index"].is_number_unsigned() ||
-        !cj.contains("message_hex") || !cj["message_hex"].is_string())
-      return false;
-    out[cj["index"].get<std::size_t>()] = cj["message_hex"].get<std::string>();
+/// itself is bound to the log by its SHA-256; only these fields are read here. simdjson's DOM
+/// parser validates the whole text (numbers included) as nlohmann's does, several times faster
+/// on records that are mostly numbers (a 100k-record registry holds ~3 GB of them); a repeated
+/// key counts by its last occurrence, as nlohmann reads it.
+bool cage_messages(simdjson::dom::parser& parser, const std::string& text,
+                   std::map<std::size_t, std::string>& out) {
+  simdjson::dom::object root;
+  if (parser.parse(text).get_object().get(root)) return false;
+  std::optional<simdjson::dom::element> cages;
+  for (simdjson::dom::key_value_pair field : root)
+    if (field.key == "cages") cages = field.value;
+  simdjson::dom::array list;
+  if (!cages || cages->get_array().get(list)) return false;
+  for (simdjson::dom::element c : list) {
+    simdjson::dom::object o;
+    if (c.get_object().get(o)) return false;
+    std::optional<std::uint64_t> index;
+    std::optional<std::string_view> message;
+    for (simdjson::dom::key_value_pair field : o) {
+      if (field.key == "index") {
+        std::uint64_t i = 0;
+        index = field.value.get_uint64().get(i) ? std::nullopt : std::optional<std::uint64_t>(i);
+      } else if (field.key == "message_hex") {
+        std::string_view m;
+        message =
+            field.value.get_string().get(m) ? std::nullopt : std::optional<std::string_view>(m);
+      }
+    }
+    if (!index || !message) return false;
+    out[static_cast<std::size_t>(*index)] = std::string(*message);
   }
   return true;
+}
+
+/// Every record text's SHA-256 and its cages' messages. A registry may hold gigabytes of
+/// records: they are read in batches, each hashed and parsed in parallel, and reported in id
+/// order (the problems list does not depend on the threads).
+void read_record_texts(Database& db, const std::map<std::int64_t, RegistryEntry>& records,
+                       std::map<std::int64_t, std::string>& text_sha,
+                       std::map<std::int64_t, std::map<std::size_t, std::string>>& messages,
+                       RegistryCheck& c) {
+  struct Text {
+    std::int64_t id = 0;
+    std::string text, sha;
+    std::map<std::size_t, std::string> messages;
+    bool readable = false;
+  };
+  constexpr std::size_t kBatch = 256;
+  tbb::enumerable_thread_specific<simdjson::dom::parser> parsers;
+  std::vector<Text> batch;
+  auto flush = [&] {
+    tbb::parallel_for(std::size_t{0}, batch.size(), [&](std::size_t i) {
+      Text& t = batch[i];
+      t.sha = to_hex(sha256(t.text));
+      t.readable = cage_messages(parsers.local(), t.text, t.messages);
+    });
+    for (Text& t : batch) {
+      text_sha[t.id] = t.sha;
+      messages[t.id] = std::move(t.messages);
+      if (t.readable) continue;
+      const auto it = records.find(t.id);
+      c.problems.push_back({0, t.id, it == records.end() ? "" : it->second.asset,
+                            "the record text is not a readable record"});
+    }
+    batch.clear();
+  };
+  Statement s = db.prepare("SELECT id, record_json FROM records ORDER BY id");
+  while (s.step()) {
+    batch.push_back({s.int64(0), s.text(1), "", {}, false});
+    if (batch.size() == kBatch) flush();
+  }
+  flush();
 }
 
 /// Which column of a records row differs from the signed row text ("" when none).
@@ -281,23 +349,9 @@ RegistryCheck Registry::check(const IdentityKey* expected,
         records[e.id] = e;
       }
     }
-    // One record text at a time: its SHA-256 and its cages' messages (a registry may hold
-    // gigabytes of records).
     std::map<std::int64_t, std::string> text_sha;
     std::map<std::int64_t, std::map<std::size_t, std::string>> messages;
-    {
-      Statement s = db_->prepare("SELECT id, record_json FROM records ORDER BY id");
-      while (s.step()) {
-        const std::int64_t id = s.int64(0);
-        const std::string text = s.text(1);
-        text_sha[id] = to_hex(sha256(text));
-        if (!cage_messages(text, messages[id])) {
-          const auto it = records.find(id);
-          c.problems.push_back({0, id, it == records.end() ? "" : it->second.asset,
-                                "the record text is not a readable record"});
-        }
-      }
-    }
+    read_record_texts(*db_, records, text_sha, messages, c);
     std::vector<LogRow> log;
     {
       Statement s = db_->prepare(
