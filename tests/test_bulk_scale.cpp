@@ -94,6 +94,18 @@ void add_look_alikes(Registry& reg, const Cage& base, DetRng& rng, int count, do
   }
 }
 
+/// Records of `base` as "blob.obj" for each recipient (their own messages), added to `reg`.
+std::vector<Made> add_recipients(Registry& reg, const Cage& base,
+                                 const std::vector<std::string>& names) {
+  std::vector<Made> made;
+  for (const std::string& r : names) {
+    made.push_back(make_record(base, recipient_message(kKey, r, 32), "blob.obj"));
+    const std::vector<Positions> marked{made.back().marked};
+    reg.add(made.back().text, made.back().record, "blob.obj", r, &marked);
+  }
+  return made;
+}
+
 class Scale : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -176,12 +188,7 @@ TEST_F(Scale, NearestFirstQueriesMatchTheFullBox) {
 TEST_F(Scale, LookAlikeFloodDoesNotHideTheTrueRecipient) {
   Registry reg((dir / "reg.db").string(), true);
   const Cage base = blob();
-  std::vector<Made> recipients;
-  for (const char* r : {"ann", "ben", "cat"}) {
-    recipients.push_back(make_record(base, recipient_message(kKey, r, 32), "blob.obj"));
-    const std::vector<Positions> marked{recipients.back().marked};
-    reg.add(recipients.back().text, recipients.back().record, "blob.obj", r, &marked);
-  }
+  const std::vector<Made> recipients = add_recipients(reg, base, {"ann", "ben", "cat"});
   DetRng rng(17);
   add_look_alikes(reg, base, rng, 60, 0.004, 0.002, "decoy", true);
   IdentifyOptions o;
@@ -226,12 +233,7 @@ TEST_F(Scale, LookAlikeFloodDoesNotHideTheTrueRecipient) {
 TEST_F(Scale, TessellatedCopySynchronisedOnceForEveryRecipient) {
   Registry reg((dir / "reg.db").string(), true);
   const Cage base = blob();
-  std::vector<Made> recipients;
-  for (const char* r : {"ann", "ben", "cat", "dan"}) {
-    recipients.push_back(make_record(base, recipient_message(kKey, r, 32), "blob.obj"));
-    const std::vector<Positions> marked{recipients.back().marked};
-    reg.add(recipients.back().text, recipients.back().record, "blob.obj", r, &marked);
-  }
+  const std::vector<Made> recipients = add_recipients(reg, base, {"ann", "ben", "cat", "dan"});
   IdentifyOptions o;
   o.key = kKey;
   Identifier id(reg, o);
@@ -275,12 +277,7 @@ TEST_F(Scale, CappedListStillFindsTheTessellatedTrueRecord) {
   const Cage base = blob();
   DetRng rng(31);
   add_look_alikes(reg, base, rng, 40, 0.01, 0.002, "decoy", true);
-  std::vector<Made> recipients;
-  for (const char* r : {"ann", "ben"}) {
-    recipients.push_back(make_record(base, recipient_message(kKey, r, 32), "blob.obj"));
-    const std::vector<Positions> marked{recipients.back().marked};
-    reg.add(recipients.back().text, recipients.back().record, "blob.obj", r, &marked);
-  }
+  const std::vector<Made> recipients = add_recipients(reg, base, {"ann", "ben"});
   IdentifyOptions o;
   o.key = kKey;
   Identifier id(reg, o);

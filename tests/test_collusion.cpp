@@ -55,6 +55,18 @@ Recipients recipients(const Bytes& key, std::size_t n) {
   return r;
 }
 
+/// The recipients as the members of one bulk-identification group.
+std::vector<CageCandidate> members_of(const Recipients& r) {
+  std::vector<CageCandidate> members;
+  for (std::size_t i = 0; i < r.ids.size(); ++i) {
+    CageCandidate m;
+    m.record_id = r.ids[i];
+    m.message_hex = r.hex[i];
+    members.push_back(m);
+  }
+  return members;
+}
+
 Cage load(const std::string& rel) {
   Cage c = read_cage(test::data_path(rel)).cage;
   resolve_default_scheme(c);
@@ -175,13 +187,7 @@ TEST(Collusion, InvariantMarksOfASymmetricCage) {
                                      r.ids, r.hex, 100.0)),
             std::vector<std::int64_t>({6, 61}));
   // What bulk identification runs: the group's test picks the part itself.
-  std::vector<CageCandidate> members;
-  for (std::size_t i = 0; i < r.ids.size(); ++i) {
-    CageCandidate m;
-    m.record_id = r.ids[i];
-    m.message_hex = r.hex[i];
-    members.push_back(m);
-  }
+  const std::vector<CageCandidate> members = members_of(r);
   EXPECT_EQ(named_ids(test_group_collusion(p.plan, key, {e}, members, 100.0, 1e-6)),
             std::vector<std::int64_t>({6, 61}));
 }
@@ -197,13 +203,7 @@ TEST(Collusion, DefaultLayoutOfSymmetricCagesAmongAThousandRecipients) {
     const Prepared p = prepare_cage(c, WatermarkOptions{});
     ASSERT_EQ(p.plan.layout, Layout::Invariant) << file;
     const Recipients r = recipients(key, 1000);
-    std::vector<CageCandidate> members;
-    for (std::size_t i = 0; i < r.ids.size(); ++i) {
-      CageCandidate m;
-      m.record_id = r.ids[i];
-      m.message_hex = r.hex[i];
-      members.push_back(m);
-    }
+    const std::vector<CageCandidate> members = members_of(r);
     auto named = [&](const std::vector<std::size_t>& who) {
       const std::vector<double> w(who.size(), 1.0 / static_cast<double>(who.size()));
       const Extraction e =

@@ -52,18 +52,22 @@ Cage bench_torus() {
     }
   return torus;
 }
+// Relabelled (seed 9) and moved (seed 31), as a copy from other tools comes (bench_sync's
+// recipe).
+Cage relabelled_and_moved(Cage s) {
+  DetRng rng(9);
+  const Reordered r = reorder(s.topology, s.positions, rng);
+  s.topology = r.topology;
+  DetRng move(31);
+  s.positions = random_similarity(move, 1.0).apply(r.positions);
+  return s;
+}
 }  // namespace
 
 TEST(SyncVerify, UnmarkedCopyIsRejectedEarlyAndTheMarkedCopyIsStillDecoded) {
   const Marked m = mark(bench_torus(), 5);
   auto processed = [](const Cage& from) {
-    Cage s = simplify_mesh(triangulate_mesh(subdivide_mesh(from, 2)), 5000);
-    DetRng rng(9);
-    const Reordered r = reorder(s.topology, s.positions, rng);
-    s.topology = r.topology;
-    DetRng move(31);
-    s.positions = random_similarity(move, 1.0).apply(r.positions);
-    return s;
+    return relabelled_and_moved(simplify_mesh(triangulate_mesh(subdivide_mesh(from, 2)), 5000));
   };
   const double gate = SyncTuning{}.unmarked_ratio;
   const CageVerdict unmarked = verdict(m, processed(m.original));
@@ -105,24 +109,16 @@ TEST(SyncVerify, UnmarkedCopyIsRejectedEarlyAndTheMarkedCopyIsStillDecoded) {
 // processing is not stopped (estimated strength near 1, or not tested) and every bit decodes.
 TEST(SyncVerify, NoisedAndCoarseUnmarkedCopiesAreRejectedByTheMarkTestAndMarkedOnesDecoded) {
   const Marked m = mark(bench_torus(), 5);
-  auto moved = [](Cage s) {
-    DetRng rng(9);
-    const Reordered r = reorder(s.topology, s.positions, rng);
-    s.topology = r.topology;
-    DetRng move(31);
-    s.positions = random_similarity(move, 1.0).apply(r.positions);
-    return s;
-  };
   auto noised = [&](const Cage& from) {
     Cage s = simplify_mesh(triangulate_mesh(subdivide_mesh(from, 2)), 5000);
     DetRng rng(3);
     s.positions = noise_symmetric(s.positions, 0.004, rng);
-    return moved(s);
+    return relabelled_and_moved(s);
   };
   auto coarse = [&](const Cage& from) {
     Cage c = simplify_mesh(triangulate_mesh(subdivide_mesh(from, 3)), 1250);
     c.tags.scheme = Scheme::Bilinear;  // split flat: the facets' chords stay
-    return moved(triangulate_mesh(subdivide_mesh(c, 1)));
+    return relabelled_and_moved(triangulate_mesh(subdivide_mesh(c, 1)));
   };
   const SyncTuning tu;
   for (const auto& [name, make] :
