@@ -345,6 +345,11 @@ TEST_F(RegistryLog, EverySqliteEditIsFoundAndBulkVerifyRefuses) {
        "edited: "},
       {"log_rewritten", "UPDATE log SET row_json = replace(row_json, 'bob', 'eve') WHERE seq = 2",
        "the log's row text or hash was edited"},
+      {"signature_swapped",
+       "UPDATE log SET signature = (SELECT signature FROM log WHERE seq = 1) WHERE seq = 2",
+       "the row's signature does not verify"},
+      {"signature_removed", "UPDATE log SET signature = NULL WHERE seq = 2",
+       "the row is not signed"},
       {"index", "UPDATE cages SET message_hex = '0a0a0a0a' WHERE record_id = 2",
        "index table's cage row differs"},
       // Well-formed but for one number deep in the text: the check validates every value.

@@ -2,9 +2,11 @@
 #include <simdjson.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_pipeline.h>
 
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -109,8 +111,9 @@ bool cage_messages(simdjson::dom::parser& parser, const std::string& text,
 }
 
 /// Every record text's SHA-256 and its cages' messages. A registry may hold gigabytes of
-/// records: they are read in batches, each hashed and parsed in parallel, and reported in id
-/// order (the problems list does not depend on the threads).
+/// records: a pipeline reads them in batches (one thread at a time: the statement), hashes and
+/// parses batches in parallel while the next are read, and reports them in id order (the
+/// problems list does not depend on the threads). At most kTokens batches are in flight.
 void read_record_texts(Database& db, const std::map<std::int64_t, RegistryEntry>& records,
                        std::map<std::int64_t, std::string>& text_sha,
                        std::map<std::int64_t, std::map<std::size_t, std::string>>& messages,
@@ -121,16 +124,32 @@ void read_record_texts(Database& db, const std::map<std::int64_t, RegistryEntry>
     std::map<std::size_t, std::string> messages;
     bool readable = false;
   };
-  constexpr std::size_t kBatch = 256;
+  using Batch = std::vector<Text>;
+  constexpr std::size_t kBatch = 64;
+  constexpr std::size_t kTokens = 8;
   tbb::enumerable_thread_specific<simdjson::dom::parser> parsers;
-  std::vector<Text> batch;
-  auto flush = [&] {
-    tbb::parallel_for(std::size_t{0}, batch.size(), [&](std::size_t i) {
-      Text& t = batch[i];
+  Statement s = db.prepare("SELECT id, record_json FROM records ORDER BY id");
+  bool done = false;  // stepping a finished statement again would restart it
+  auto read = [&](tbb::flow_control& fc) -> std::shared_ptr<Batch> {
+    auto batch = std::make_shared<Batch>();
+    while (!done && batch->size() < kBatch) {
+      done = !s.step();
+      if (!done) batch->push_back({s.int64(0), s.text(1), "", {}, false});
+    }
+    if (batch->empty()) fc.stop();
+    return batch;
+  };
+  auto parse = [&](std::shared_ptr<Batch> batch) {
+    simdjson::dom::parser& parser = parsers.local();
+    for (Text& t : *batch) {
       t.sha = to_hex(sha256(t.text));
-      t.readable = cage_messages(parsers.local(), t.text, t.messages);
-    });
-    for (Text& t : batch) {
+      t.readable = cage_messages(parser, t.text, t.messages);
+      std::string().swap(t.text);
+    }
+    return batch;
+  };
+  auto report = [&](const std::shared_ptr<Batch>& batch) {
+    for (Text& t : *batch) {
       text_sha[t.id] = t.sha;
       messages[t.id] = std::move(t.messages);
       if (t.readable) continue;
@@ -138,14 +157,14 @@ void read_record_texts(Database& db, const std::map<std::int64_t, RegistryEntry>
       c.problems.push_back({0, t.id, it == records.end() ? "" : it->second.asset,
                             "the record text is not a readable record"});
     }
-    batch.clear();
   };
-  Statement s = db.prepare("SELECT id, record_json FROM records ORDER BY id");
-  while (s.step()) {
-    batch.push_back({s.int64(0), s.text(1), "", {}, false});
-    if (batch.size() == kBatch) flush();
-  }
-  flush();
+  tbb::parallel_pipeline(
+      kTokens,
+      tbb::make_filter<void, std::shared_ptr<Batch>>(tbb::filter_mode::serial_in_order, read) &
+          tbb::make_filter<std::shared_ptr<Batch>, std::shared_ptr<Batch>>(
+              tbb::filter_mode::parallel, parse) &
+          tbb::make_filter<std::shared_ptr<Batch>, void>(tbb::filter_mode::serial_in_order,
+                                                         report));
 }
 
 /// Which column of a records row differs from the signed row text ("" when none).
@@ -301,6 +320,30 @@ struct LogRow {
   std::string row, prev, hash, signature;
 };
 
+/// What each log row shows on its own, independent of the other rows (so computed in
+/// parallel): whether its hash is that of its stored predecessor hash and its text, whether its
+/// text is what its record's row serialises to now (true when the record is gone: reported
+/// apart), and with a key whether its signature verifies (false when it has none).
+struct RowChecks {
+  std::vector<char> hash_ok, row_ok, signature_ok;
+};
+RowChecks check_rows(const std::vector<LogRow>& log,
+                     const std::map<std::int64_t, RegistryEntry>& records, const IdentityKey* key) {
+  RowChecks r;
+  r.hash_ok.assign(log.size(), 0);
+  r.row_ok.assign(log.size(), 0);
+  r.signature_ok.assign(log.size(), 0);
+  tbb::parallel_for(std::size_t{0}, log.size(), [&](std::size_t i) {
+    const LogRow& l = log[i];
+    r.hash_ok[i] = chain_hash(l.prev, l.row) == l.hash;
+    const auto it = records.find(l.record_id);
+    r.row_ok[i] = it == records.end() || row_json(l.seq, it->second) == l.row;
+    r.signature_ok[i] =
+        key && !l.signature.empty() && signature_valid(*key, row_message(l.hash), l.signature);
+  });
+  return r;
+}
+
 /// Which key the rows are checked against: the caller's, else the one the registry names.
 std::optional<IdentityKey> check_key(Database& db, const IdentityKey* expected, RegistryCheck& c) {
   const std::string registered = meta_value(db, "signer_public_key");
@@ -361,11 +404,13 @@ RegistryCheck Registry::check(const IdentityKey* expected,
                        s.is_null(5) ? "" : s.text(5)});
     }
     c.rows = log.size();
+    const RowChecks row_checks = check_rows(log, records, key ? &*key : nullptr);
     std::string prev = kGenesis;
     std::set<std::int64_t> logged;
     std::map<std::int64_t, std::string> hash_at;
     std::int64_t expected_seq = 1, last_record = 0;
-    for (const LogRow& l : log) {
+    for (std::size_t i = 0; i < log.size(); ++i) {
+      const LogRow& l = log[i];
       auto add = [&](const std::string& what) {
         const auto it = records.find(l.record_id);
         c.problems.push_back(
@@ -379,11 +424,11 @@ RegistryCheck Registry::check(const IdentityKey* expected,
       if (l.prev != prev)
         add("the chain is broken before this row (a row before it was deleted, inserted or "
             "rewritten)");
-      if (chain_hash(l.prev, l.row) != l.hash) add("the log's row text or hash was edited");
+      if (!row_checks.hash_ok[i]) add("the log's row text or hash was edited");
       if (key) {
         if (l.signature.empty())
           add("the row is not signed");
-        else if (!signature_valid(*key, row_message(l.hash), l.signature))
+        else if (!row_checks.signature_ok[i])
           add("the row's signature does not verify");
         else
           ++c.signed_rows;
@@ -403,8 +448,8 @@ RegistryCheck Registry::check(const IdentityKey* expected,
             {l.seq, l.record_id, asset, "the record was deleted from the records table"});
         continue;
       }
-      const std::string now = row_json(l.seq, it->second);
-      if (now != l.row) add("edited: " + differing_fields(l.row, now));
+      if (!row_checks.row_ok[i])
+        add("edited: " + differing_fields(l.row, row_json(l.seq, it->second)));
       if (text_sha[l.record_id] != it->second.record_sha256) add("the record text was edited");
     }
     c.head_hash = prev;
