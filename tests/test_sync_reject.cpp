@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <functional>
 #include <string>
 #include <utility>
@@ -11,6 +12,7 @@
 #include "attacks/attacks.h"
 #include "attacks/tessellate.h"
 #include "core/prf.h"
+#include "formats/cage_io.h"
 #include "pipeline/verify.h"
 #include "sync/synchronise.h"
 #include "sync_fixtures.h"
@@ -155,4 +157,42 @@ TEST(SyncVerify, NoisedAndCoarseUnmarkedCopiesAreRejectedByTheMarkTestAndMarkedO
     EXPECT_EQ(marked.extraction.bits_matched, 32u) << name;
     EXPECT_TRUE(marked.detected) << name;
   }
+}
+
+// The far-surface gate (SyncTuning::far_gate): a suspect of another shape that passes the shape
+// gate — a tessellated pawn checked against a marked rook's record, the bulk bench's case of an
+// unrelated suspect against a decoy its vertex count suits — lies, at every pose of the moment
+// search, mostly farther from the reference surface than a mark could survive: rejected with
+// the reason "far" before the turn sweep and the fit. A marked copy stretched by up to 25 % per
+// axis (which the affine fit of verify undoes) is measured as near as an unstretched one,
+// not stopped, and decodes every bit.
+TEST(SyncVerify, FarSuspectIsRejectedAfterTheMomentSearchAndStretchedCopiesPass) {
+  const std::string dir = std::string(CAGEMARK_TEST_DATA) + "/opensubdiv";
+  ASSERT_TRUE(std::filesystem::exists(dir)) << "test data missing: " << dir;
+  const Marked rook = mark(read_cage(dir + "/catmark_rook.obj").cage, 7);
+  const Cage pawn = read_cage(dir + "/catmark_pawn.obj").cage;
+  const SyncTuning tu;
+  const CageVerdict far =
+      verdict(rook, relabelled_and_moved(triangulate_mesh(subdivide_mesh(pawn, 2))));
+  std::printf("pawn against the rook: %s\n", far.synchronisation.dump().c_str());
+  EXPECT_EQ(far.correspondence, "none");
+  EXPECT_FALSE(far.detected);
+  EXPECT_NE(far.reason.find("synchronisation rejected the suspect: far:"), std::string::npos)
+      << far.reason;
+  ASSERT_TRUE(far.synchronisation.contains("far_distance")) << far.synchronisation.dump();
+  EXPECT_GT(far.synchronisation["far_distance"].get<double>(), tu.far_gate);
+  EXPECT_LT(far.synchronisation["shape_distance"].get<double>(), tu.shape_gate);
+
+  DetRng rng(11);
+  Cage stretched = triangulate_mesh(subdivide_mesh(rook.marked, 2));
+  Eigen::Vector3d factors;
+  stretched.positions = scale_axes(stretched.positions, 0.25, rng, &factors);
+  const CageVerdict marked = verdict(rook, relabelled_and_moved(stretched));
+  std::printf("stretched marked rook (axes x %.3f %.3f %.3f): %s\n", factors.x(), factors.y(),
+              factors.z(), marked.synchronisation.dump().c_str());
+  ASSERT_TRUE(marked.synchronisation.contains("far_distance")) << marked.synchronisation.dump();
+  EXPECT_LT(marked.synchronisation["far_distance"].get<double>(), tu.far_gate / 3);
+  EXPECT_EQ(marked.correspondence, "synchronisation");
+  EXPECT_EQ(marked.extraction.bits_matched, 32u);
+  EXPECT_TRUE(marked.detected);
 }

@@ -75,13 +75,23 @@ double profile_distance(const std::vector<double>& a, const std::vector<double>&
 struct Registration {
   std::vector<Similarity> poses;  ///< suspect -> reference, best first
   bool swept = false;             ///< the poses came from the turn sweep (an axis of revolution)
+  /// With a far gate: the median distance of the suspect's samples to the level-2 surface at the
+  /// moment search's nearest pose (x the side; 0 when not measured), and whether it exceeds the
+  /// gate (the turn sweep was then not run).
+  double far = 0;
+  bool too_far = false;
 };
 /// The suspect's area samples registered onto `ref`'s level-2 surface (its candidates `cands`).
 /// `quick` (optional): the identity and principal-axes ICP, shared with check_unmarked.
+/// `far_gate` > 0: the far-surface gate (SyncTuning::far_gate) after the moment search.
 Registration register_suspect(const SyncContext& ctx, const Cage& ref,
                               const std::vector<LevelCandidate>& cands,
-                              const ReferenceSamples* samples = nullptr,
-                              IcpResult* quick = nullptr);
+                              const ReferenceSamples* samples = nullptr, IcpResult* quick = nullptr,
+                              double far_gate = 0);
+/// The median distance of `points` (suspect units) to `surface` (reference units) at the nearest
+/// of `poses`, in reference units.
+double median_surface_distance(const Positions& points, const std::vector<Similarity>& poses,
+                               const TriangleIndex& surface);
 
 /// Early rejection of an unmarked copy (SyncOptions::marked): the nearest candidate surface of
 /// the unmarked reference at a quick pose (ICP's identity and principal-axes starts; a surface

@@ -3,6 +3,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -24,6 +25,9 @@ namespace sync_detail {
 namespace {
 constexpr std::uint64_t kSuspectSeed = 0x73796e632d737573ULL;    // "sync-sus"
 constexpr std::uint64_t kReferenceSeed = 0x73796e632d726566ULL;  // "sync-ref"
+constexpr Eigen::Index kFarPoints = 500;  // suspect samples the far-surface gate measures
+constexpr int kAffineRounds = 10;         // its affine refinements of each pose
+constexpr double kAffineSpread = 2.0;     // largest ratio of an accepted affine's stretches
 }  // namespace
 
 bool tagged_reference(const Cage& c) { return !c.tags.creases.empty() || !c.tags.corners.empty(); }
@@ -85,9 +89,44 @@ double profile_distance(const std::vector<double>& a, const std::vector<double>&
   return d;
 }
 
+double median_surface_distance(const Positions& points, const std::vector<Similarity>& poses,
+                               const TriangleIndex& surface) {
+  double best = std::numeric_limits<double>::infinity();
+  const Eigen::Index n = points.rows();
+  if (n == 0) return best;
+  std::vector<double> d(static_cast<std::size_t>(n));
+  Positions x, foot(n, 3);
+  auto project = [&] {  // footpoints of x and their distances
+    tbb::parallel_for(Eigen::Index{0}, n, [&](Eigen::Index i) {
+      const TriangleIndex::Hit h = surface.closest(Eigen::Vector3d(x.row(i).transpose()));
+      foot.row(i) = h.point.transpose();
+      d[static_cast<std::size_t>(i)] = h.distance;
+    });
+  };
+  for (const Similarity& pose : poses) {
+    // The pose, then an affine fit onto the footpoints, kAffineRounds times: a stretched copy
+    // (non-uniform scale, which the mark survives) is measured as near as an unstretched one.
+    // A fit that would distort the samples by more than kAffineSpread is not taken.
+    const Positions start = pose.apply(points);
+    x = start;
+    project();
+    for (int round = 0; round < kAffineRounds; ++round) {
+      const Affine a = fit_affine(start, foot);
+      const Eigen::JacobiSVD<Eigen::Matrix3d> svd(a.A);
+      const Eigen::Vector3d sv = svd.singularValues();
+      if (!(sv(2) > 0) || sv(0) / sv(2) > kAffineSpread) break;
+      x = a.apply(start);
+      project();
+    }
+    std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+    best = std::min(best, d[d.size() / 2]);
+  }
+  return best;
+}
+
 Registration register_suspect(const SyncContext& ctx, const Cage& ref,
                               const std::vector<LevelCandidate>& cs, const ReferenceSamples* given,
-                              IcpResult* quick) {
+                              IcpResult* quick, double far_gate) {
   const ReferenceSamples own = given ? ReferenceSamples{} : reference_samples(ctx, ref, cs);
   const ReferenceSamples& rs = given ? *given : own;
   const std::size_t base = rs.base;
@@ -101,12 +140,22 @@ Registration register_suspect(const SyncContext& ctx, const Cage& ref,
       ctx.moving, fixed,
       std::max(ctx.tuning().accept_side * ctx.side, ctx.tuning().accept_spacing * spacing),
       &settled, /*full_search=*/true, quick);
-  // A moved suspect of a surface of revolution: ICP stops wherever it started about the axis;
-  // the turn sweep finds the turns (axial_poses). Other shapes keep the ICP poses, and so do
-  // suspects that settled from the identity start (unmoved: their turn is ICP's).
-  if (settled || degeneracy_of(moments_of(fixed).moments).kind != Degeneracy::Axial) return reg;
-  reg.swept = true;
+  // Suspects that settled from the identity start (unmoved) keep ICP's pose. The far-surface
+  // gate (SyncTuning::far_gate) comes next: a suspect that no pose of the moment search brings
+  // near the surface is another shape, and a turn sweep would not change that. A moved suspect
+  // of a surface of revolution: ICP stops wherever it started about the axis; the turn sweep
+  // finds the turns (axial_poses). Other shapes keep the ICP poses.
+  if (settled) return reg;
+  const bool axial = degeneracy_of(moments_of(fixed).moments).kind == Degeneracy::Axial;
+  if (!axial && !(far_gate > 0)) return reg;
   const TriangleIndex surface(base_points, cs[base].triangles);
+  if (far_gate > 0) {
+    reg.far =
+        median_surface_distance(even_stride(ctx.moving, kFarPoints), reg.poses, surface) / ctx.side;
+    reg.too_far = reg.far > far_gate;
+  }
+  if (reg.too_far || !axial) return reg;
+  reg.swept = true;
   reg.poses = axial_poses(ctx.moving, reg.poses, fixed, surface, ctx.side);
   return reg;
 }
@@ -240,6 +289,7 @@ nlohmann::json SyncResult::to_json() const {
   j["level"] = level;
   j["mode"] = mode;
   if (shape_distance > 0) j["shape_distance"] = shape_distance;
+  if (far_distance > 0) j["far_distance"] = far_distance;
   if (!rejected.empty()) j["rejected"] = rejected;
   if (unmarked_mark > 0)
     j["unmarked_check"] = {{"distance", unmarked_distance},
@@ -408,7 +458,18 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       return finish("registration", t0);
     }
   }
-  Registration reg = register_suspect(ctx, reference, cands, &target, &quick);
+  const double far_gate = std::max(o.tuning.far_gate, o.tuning.far_gate_marks * res.unmarked_mark);
+  Registration reg = register_suspect(ctx, reference, cands, &target, &quick, far_gate);
+  res.far_distance = reg.far;
+  if (reg.too_far) {
+    res.mode = "rejected";
+    res.rejected = "far: at each of the " + std::to_string(reg.poses.size()) +
+                   " poses the moment search kept, half of the suspect lies farther from the "
+                   "reference surface than " +
+                   std::to_string(reg.far) + " of its side (the nearest pose's median; gate " +
+                   std::to_string(far_gate) + ")";
+    return finish("registration", t0);
+  }
   res.registration = reg.poses.front();
   res.timings_ms["registration"] = ms_since(t0);
   const double to_rel = res.registration.s / side;  // suspect units -> fraction of the bbox side

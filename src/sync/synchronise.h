@@ -126,6 +126,10 @@ struct SyncResult {
   /// step 1 answered first) and, when non-empty, why the suspect was rejected before any fit
   /// (mode "rejected": the suspect is not this reference's surface; no cage).
   double shape_distance = 0;
+  /// The far-surface gate's measure (SyncTuning::far_gate: the median distance of the suspect's
+  /// samples to the reference's level-2 surface at the moment search's nearest pose, x the side;
+  /// 0 when not measured: step 1 answered, or the identity start settled at once).
+  double far_distance = 0;
   std::string rejected;
   /// With SyncOptions::marked: the early check for an unmarked copy — the nearest unmarked
   /// candidate surface's mean distance to the suspect at a quick pose and the mark's own mean
