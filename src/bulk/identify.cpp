@@ -172,7 +172,8 @@ CageJudge Identifier::judge_for(const ReferenceCage& ref) const {
 }
 
 Correspondence Identifier::correspond_to(const ReferenceCage& ref, const AssetMesh& mesh,
-                                         bool allow_sync, std::optional<Align> align) const {
+                                         bool allow_sync, std::optional<Align> align,
+                                         bool early_rejection) const {
   MarkBand band;
   const Positions* marked = nullptr;
   try {
@@ -182,7 +183,8 @@ Correspondence Identifier::correspond_to(const ReferenceCage& ref, const AssetMe
       const CageAnalysis& a = ref.analysis(options_.spectral, bases_->source());
       band = MarkBand{&a.basis.vectors, static_cast<Eigen::Index>(ref.cage.plan.first_column)};
     }
-    if (allow_sync) marked = &ref.marked(options_.spectral, bases_->source(), options_.key);
+    if (allow_sync && early_rejection)
+      marked = &ref.marked(options_.spectral, bases_->source(), options_.key);
   } catch (const RecordError&) {
     // a damaged record: matched without band or early rejection (the decode reports it)
   }

@@ -156,10 +156,13 @@ class Identifier {
   CageJudge judge_for(const ReferenceCage& ref) const;
   /// correspond() as verify calls it: with the reference's mark band for a suspect coarser than
   /// the cage (the resampled cage band-filled from its surviving vertices) and, when a
-  /// synchronisation is allowed, the group's marked cage (early rejection of unmarked copies).
-  /// `align`: the global fit, options.align unless given.
+  /// synchronisation is allowed, the group's marked cage (early rejection of unmarked copies and
+  /// of far suspects: sync/synchronise.h). `align`: the global fit, options.align unless given.
+  /// `early_rejection` false: no marked cage, so neither rejection (a synchronisation run for its
+  /// fitted cage, whoever's record it is: presynchronise).
   Correspondence correspond_to(const ReferenceCage& ref, const AssetMesh& mesh, bool allow_sync,
-                               std::optional<Align> align = std::nullopt) const;
+                               std::optional<Align> align = std::nullopt,
+                               bool early_rejection = true) const;
   void try_group(const Group& g, const ReferenceCage& ref,
                  std::shared_ptr<const ReferenceCage> keep, const Correspondence& c,
                  std::size_t mesh_index, Identification& best);
