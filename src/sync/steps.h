@@ -75,7 +75,7 @@ double profile_distance(const std::vector<double>& a, const std::vector<double>&
 struct Registration {
   std::vector<Similarity> poses;  ///< suspect -> reference, best first
   bool swept = false;             ///< the poses came from the turn sweep (an axis of revolution)
-  /// With a far gate: the median distance of the suspect's samples to the level-2 surface at the
+  /// With a far gate: the median distance of the suspect's vertices to the level-2 surface at the
   /// moment search's nearest pose (x the side; 0 when not measured), and whether it exceeds the
   /// gate (the turn sweep was then not run).
   double far = 0;

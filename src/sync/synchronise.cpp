@@ -25,7 +25,7 @@ namespace sync_detail {
 namespace {
 constexpr std::uint64_t kSuspectSeed = 0x73796e632d737573ULL;    // "sync-sus"
 constexpr std::uint64_t kReferenceSeed = 0x73796e632d726566ULL;  // "sync-ref"
-constexpr Eigen::Index kFarPoints = 500;  // suspect samples the far-surface gate measures
+constexpr Eigen::Index kFarPoints = 500;  // suspect vertices the far-surface gate measures
 constexpr int kAffineRounds = 10;         // its affine refinements of each pose
 constexpr double kAffineSpread = 2.0;     // largest ratio of an accepted affine's stretches
 }  // namespace
@@ -150,8 +150,11 @@ Registration register_suspect(const SyncContext& ctx, const Cage& ref,
   if (!axial && !(far_gate > 0)) return reg;
   const TriangleIndex surface(base_points, cs[base].triangles);
   if (far_gate > 0) {
+    // The suspect's vertices, not its area samples: a coarse copy's facets cut chords under the
+    // smooth surface while its vertices stay on it; noise moves both alike.
     reg.far =
-        median_surface_distance(even_stride(ctx.moving, kFarPoints), reg.poses, surface) / ctx.side;
+        median_surface_distance(even_stride(ctx.surf.vertices, kFarPoints), reg.poses, surface) /
+        ctx.side;
     reg.too_far = reg.far > far_gate;
   }
   if (reg.too_far || !axial) return reg;
@@ -458,7 +461,10 @@ SyncResult synchronise(const Cage& reference, const Topology& st, const Position
       return finish("registration", t0);
     }
   }
-  const double far_gate = std::max(o.tuning.far_gate, o.tuning.far_gate_marks * res.unmarked_mark);
+  // With the recorded mark only (a decision about this record), as the unmarked check.
+  const bool marked = o.marked.rows() == reference.positions.rows() && o.marked.rows() > 0;
+  const double far_gate =
+      marked ? std::max(o.tuning.far_gate, o.tuning.far_gate_marks * res.unmarked_mark) : 0.0;
   Registration reg = register_suspect(ctx, reference, cands, &target, &quick, far_gate);
   res.far_distance = reg.far;
   if (reg.too_far) {

@@ -127,7 +127,7 @@ struct SyncResult {
   /// (mode "rejected": the suspect is not this reference's surface; no cage).
   double shape_distance = 0;
   /// The far-surface gate's measure (SyncTuning::far_gate: the median distance of the suspect's
-  /// samples to the reference's level-2 surface at the moment search's nearest pose, x the side;
+  /// vertices to the reference's level-2 surface at the moment search's nearest pose, x the side;
   /// 0 when not measured: step 1 answered, or the identity start settled at once).
   double far_distance = 0;
   std::string rejected;

@@ -33,18 +33,18 @@ struct SyncTuning {
   /// remeshed copies up to 0.048), other assets from 0.06 (the rook against the helmet) to 0.27
   /// (the bench's other torus 0.22): the gate rejects only clearly other shapes.
   double shape_gate = 0.2;
-  /// Far-surface gate, after the full moment search and before a surface of revolution's turn
-  /// sweep and any fit: when, at every pose the search kept (each refined by an affine fit onto
-  /// the surface: stretched copies keep their mark), half of 500 of the suspect's area samples
-  /// lie farther from the reference's level-2 surface than the larger of far_gate (a share of
-  /// the side) and far_gate_marks times the recorded mark's own mean displacement of that
-  /// surface, no copy of this reference that could still carry the mark is there: rejected,
-  /// reason "far". Measured (docs/sync.md, "Far-surface gate"): marked copies that decode
-  /// 0.0015-0.0031 of the side (tessellated, simplified to 1.3x, remeshed, noised, smoothed,
-  /// stretched by up to 30 % per axis, moved), a marked copy whose noise already defeats
-  /// detection (rook, three levels, noise-sym 0.016: 12/32 bits) 0.0044, the bulk bench's
-  /// unrelated suspects against the decoys they were synchronised onto 0.0012-0.023 (most above
-  /// 0.015). The default mark moves the surface by ~0.0027 of the side: the gate is ~4.5 marks.
+  /// Far-surface gate (with SyncOptions::marked), after the full moment search and before a
+  /// surface of revolution's turn sweep and any fit: when, at every pose the search kept (each
+  /// refined by an affine fit onto the surface: stretched copies keep their mark), half of up to
+  /// 500 of the suspect's vertices lie farther from the reference's level-2 surface than the
+  /// larger of far_gate (a share of the side) and far_gate_marks times the recorded mark's own
+  /// mean displacement of that surface, no copy that could still carry the mark is there:
+  /// rejected, reason "far". Measured (scripts/sync_far_gate.sh, docs/sync.md "Far-surface
+  /// gate"): the 32 marked copies there that decode 0.0013-0.0072 of the side (the farthest
+  /// the pawn under noise-sym 0.016), the two rows the gate rejects (noise 0.03, ten smoothing
+  /// passes of the Loop cage) do not decode without it either; the bulk bench's unrelated suspects
+  /// against the records they were synchronised onto 0.0018-0.040 (68 of 72 above). The
+  /// default mark moves the surface by ~0.0027 of the side: the gate is ~4.5 marks.
   double far_gate = 0.012;
   double far_gate_marks = 4.5;
   /// Early rejection (SyncOptions::marked): a suspect whose nearest unmarked candidate surface,
