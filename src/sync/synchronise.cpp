@@ -113,7 +113,7 @@ double median_surface_distance(const Positions& points, const std::vector<Simila
     for (int round = 0; round < kAffineRounds; ++round) {
       const Affine a = fit_affine(start, foot);
       const Eigen::JacobiSVD<Eigen::Matrix3d> svd(a.A);
-      const Eigen::Vector3d sv = svd.singularValues();
+      const Eigen::Vector3d& sv = svd.singularValues();
       if (!(sv(2) > 0) || sv(0) / sv(2) > kAffineSpread) break;
       x = a.apply(start);
       project();
