@@ -173,7 +173,7 @@ CageJudge Identifier::judge_for(const ReferenceCage& ref) const {
 
 Correspondence Identifier::correspond_to(const ReferenceCage& ref, const AssetMesh& mesh,
                                          bool allow_sync, std::optional<Align> align,
-                                         bool early_rejection) const {
+                                         bool far_gate) const {
   MarkBand band;
   const Positions* marked = nullptr;
   try {
@@ -183,13 +183,13 @@ Correspondence Identifier::correspond_to(const ReferenceCage& ref, const AssetMe
       const CageAnalysis& a = ref.analysis(options_.spectral, bases_->source());
       band = MarkBand{&a.basis.vectors, static_cast<Eigen::Index>(ref.cage.plan.first_column)};
     }
-    if (allow_sync && early_rejection)
-      marked = &ref.marked(options_.spectral, bases_->source(), options_.key);
+    if (allow_sync) marked = &ref.marked(options_.spectral, bases_->source(), options_.key);
   } catch (const RecordError&) {
     // a damaged record: matched without band or early rejection (the decode reports it)
   }
   return correspond(ref.cage.original, mesh.cage.topology, mesh.cage.positions,
-                    align.value_or(options_.align), allow_sync, judge_for(ref), true, band, marked);
+                    align.value_or(options_.align), allow_sync, judge_for(ref), true, band, marked,
+                    far_gate);
 }
 
 void Identifier::try_group(const Group& g, const ReferenceCage& ref,

@@ -158,11 +158,11 @@ class Identifier {
   /// the cage (the resampled cage band-filled from its surviving vertices) and, when a
   /// synchronisation is allowed, the group's marked cage (early rejection of unmarked copies and
   /// of far suspects: sync/synchronise.h). `align`: the global fit, options.align unless given.
-  /// `early_rejection` false: no marked cage, so neither rejection (a synchronisation run for its
-  /// fitted cage, whoever's record it is: presynchronise).
+  /// `far_gate` false: no far-surface gate (a synchronisation run for its fitted cage, whoever's
+  /// record it leads to: presynchronise).
   Correspondence correspond_to(const ReferenceCage& ref, const AssetMesh& mesh, bool allow_sync,
                                std::optional<Align> align = std::nullopt,
-                               bool early_rejection = true) const;
+                               bool far_gate = true) const;
   void try_group(const Group& g, const ReferenceCage& ref,
                  std::shared_ptr<const ReferenceCage> keep, const Correspondence& c,
                  std::size_t mesh_index, Identification& best);

@@ -155,10 +155,10 @@ void Identifier::presynchronise(const AssetMesh& mesh, MeshPlan& plan, Identific
     // Fitted by a similarity only: the cage keeps the suspect's own shape (an affine fit would
     // bend it towards this reference's), so its signature finds the suspect's record even when
     // a flood of look-alikes kept that record off the list. The affine fit is applied after.
-    // Without early rejection: the nearest record is often a look-alike of the suspect's own
-    // (another variant of its base mesh), whose surface lies farther from the suspect than the
-    // far-surface gate allows, yet whose fit gives the suspect's cage all the same.
-    sim = correspond_to(*first.ref, mesh, true, Align::Similarity, /*early_rejection=*/false);
+    // Without the far-surface gate: the nearest record is often a look-alike of the suspect's
+    // own (another variant of its base mesh), whose surface lies farther from the suspect than
+    // the gate allows, yet whose fit gives the suspect's cage all the same.
+    sim = correspond_to(*first.ref, mesh, true, Align::Similarity, /*far_gate=*/false);
     first.c = options_.align == Align::Similarity
                   ? sim
                   : transfer_correspondence(sim, first.ref->cage.original, first.ref->cage.original,

@@ -385,7 +385,7 @@ namespace {
 Correspondence correspond_manifold(const Cage& reference, const Topology& st, const Positions& sp,
                                    Align align, bool allow_synchronisation, const CageJudge& judge,
                                    bool synchronise_coarse, const MarkBand& band,
-                                   const Positions* marked) {
+                                   const Positions* marked, bool far_gate) {
   Correspondence c;
   const Topology& rt = reference.topology;
   Positions ordered;
@@ -476,6 +476,7 @@ Correspondence correspond_manifold(const Cage& reference, const Topology& st, co
     try {
       SyncOptions so;
       if (marked) so.marked = *marked;
+      if (!far_gate) so.tuning.far_gate = so.tuning.far_gate_marks = 0;
       const Align sync_align = align == Align::None ? Align::Similarity : align;
       if (judge)
         so.judge = [&](const Positions& cage) {
@@ -518,7 +519,8 @@ Correspondence correspond_manifold(const Cage& reference, const Topology& st, co
 
 Correspondence correspond(const Cage& reference, const Topology& st, const Positions& sp,
                           Align align, bool allow_synchronisation, const CageJudge& judge,
-                          bool synchronise_coarse, const MarkBand& band, const Positions* marked) {
+                          bool synchronise_coarse, const MarkBand& band, const Positions* marked,
+                          bool far_gate) {
   // A non-manifold reference carries its mark on its manifold split (mesh/manifold_split.h):
   // the correspondence is found there — a suspect with the reference's own topology expanded the
   // same way, any other suspect as it is — and merged back, one row per original vertex (the
@@ -526,7 +528,7 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
   const MarkingCage m = marking_cage(reference);
   if (!m.split)
     return correspond_manifold(reference, st, sp, align, allow_synchronisation, judge,
-                               synchronise_coarse, band, marked);
+                               synchronise_coarse, band, marked, far_gate);
   const ManifoldSplit& s = *m.split;
   const bool same = st == reference.topology;
   CageJudge split_judge;
@@ -534,7 +536,7 @@ Correspondence correspond(const Cage& reference, const Topology& st, const Posit
   const Positions split_marked = marked ? split_rows(*marked, s) : Positions();
   Correspondence c = correspond_manifold(
       m.cage, same ? s.topology : st, same ? split_rows(sp, s) : sp, align, allow_synchronisation,
-      split_judge, synchronise_coarse, band, marked ? &split_marked : nullptr);
+      split_judge, synchronise_coarse, band, marked ? &split_marked : nullptr, far_gate);
   if (!c.found) return c;
   c.positions = merge_rows(c.positions, s);
   for (Positions& a : c.alternatives) a = merge_rows(a, s);

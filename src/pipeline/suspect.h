@@ -68,12 +68,14 @@ using CageJudge = std::function<double(const Positions&)>;
 /// (its manifold split when it has one); a coarser suspect's resampled cage is then band-filled
 /// from its surviving vertices (lod/band_fill.h) instead of taken with its projected ones.
 /// `marked` (optional): the cage the record's mark gives (SyncOptions::marked) — a
-/// synchronisation then rejects an unmarked copy of the reference early.
+/// synchronisation then rejects an unmarked copy of the reference early, and a suspect far from
+/// its surface (SyncTuning::far_gate) unless `far_gate` is false (a synchronisation run for its
+/// fitted cage, whichever record it leads to).
 Correspondence correspond(const Cage& reference, const Topology& suspect_topology,
                           const Positions& suspect_positions, Align align,
                           bool allow_synchronisation = true, const CageJudge& judge = {},
                           bool synchronise_coarse = true, const MarkBand& band = {},
-                          const Positions* marked = nullptr);
+                          const Positions* marked = nullptr, bool far_gate = true);
 
 /// A correspondence found against one reference, moved onto another reference cage of the same
 /// topology (variants of one base mesh): the suspect's cage in vertex order is the same, only
